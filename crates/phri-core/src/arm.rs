@@ -1,0 +1,184 @@
+//! The planar arm model: validated parameters and the constants the dynamics are built from.
+//!
+//! In absolute link angles `theta_a = q_0 + ... + q_a` the kinetic energy of a planar chain is
+//! `T = ½ Σ_ab θ̇_a θ̇_b [δ_ab I_a + D_ab cos(θ_a − θ_b)]` with a **constant** symmetric matrix
+//! `D_ab = Σ_{k ≥ max(a,b)} m_k λ_ka λ_kb` (`λ_ka = l_a` for a < k, `c_k` for a = k). It has the
+//! structure `D_ab = l_min(a,b) G_max(a,b)` off the diagonal, with `G_a = m_a c_a + l_a Σ_{k>a} m_k`
+//! (the same `G` as in the gravity torque), which is what makes every product with `M` or `C`
+//! O(n) and the explicit matrices O(n²) (see `dynamics.rs`).
+
+use crate::error::{Error, Result, check_len, check_positive};
+
+/// A planar serial chain of `n` revolute joints (SPEC §2). Immutable once built.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanarArm {
+    lengths: Vec<f64>,
+    masses: Vec<f64>,
+    com: Vec<f64>,
+    inertias: Vec<f64>,
+    gravity: f64,
+    /// `G_a = m_a c_a + l_a Σ_{k>a} m_k` (kg·m).
+    pub(crate) g_coef: Vec<f64>,
+    /// `M^θ_aa = I_a + m_a c_a² + l_a² Σ_{k>a} m_k` (kg·m²).
+    pub(crate) diag: Vec<f64>,
+}
+
+impl PlanarArm {
+    /// Builds an arm from per-link parameters, all of length `n ≥ 1`:
+    /// `lengths` (m, > 0), `masses` (kg, > 0), `com` (m, distance of the centre of mass from the
+    /// joint along the link, in `[0, l]`), `inertias` (kg·m² about the centre of mass, > 0), and
+    /// `gravity` (m/s², finite, acting along −y of the base frame; 0 for a horizontal arm).
+    pub fn try_new(
+        lengths: &[f64],
+        masses: &[f64],
+        com: &[f64],
+        inertias: &[f64],
+        gravity: f64,
+    ) -> Result<Self> {
+        let n = lengths.len();
+        if n == 0 {
+            return Err(Error::Invalid {
+                arg: "lengths",
+                reason: "expected at least 1 link, got 0".into(),
+            });
+        }
+        check_positive("lengths", lengths)?;
+        check_len("masses", masses, n)?;
+        check_positive("masses", masses)?;
+        check_len("com", com, n)?;
+        crate::error::check_finite("com", com)?;
+        for (i, (&c, &l)) in com.iter().zip(lengths).enumerate() {
+            if !(0.0..=l).contains(&c) {
+                return Err(Error::OutOfRange {
+                    arg: crate::error::Arg::at("com", i),
+                    value: c,
+                    min: 0.0,
+                    max: l,
+                });
+            }
+        }
+        check_len("inertias", inertias, n)?;
+        check_positive("inertias", inertias)?;
+        if !gravity.is_finite() {
+            return Err(Error::NotFinite {
+                arg: crate::error::Arg::new("gravity"),
+                value: gravity,
+            });
+        }
+        let mut g_coef = vec![0.0; n];
+        let mut diag = vec![0.0; n];
+        let mut outboard_mass = 0.0;
+        for a in (0..n).rev() {
+            g_coef[a] = masses[a] * com[a] + lengths[a] * outboard_mass;
+            diag[a] =
+                inertias[a] + masses[a] * com[a] * com[a] + lengths[a] * lengths[a] * outboard_mass;
+            outboard_mass += masses[a];
+        }
+        Ok(Self {
+            lengths: lengths.to_vec(),
+            masses: masses.to_vec(),
+            com: com.to_vec(),
+            inertias: inertias.to_vec(),
+            gravity,
+            g_coef,
+            diag,
+        })
+    }
+
+    /// An arm of uniform rods: `com = l/2`, `I = m l²/12`.
+    pub fn uniform_rods(lengths: &[f64], masses: &[f64], gravity: f64) -> Result<Self> {
+        check_len("masses", masses, lengths.len())?;
+        let com: Vec<f64> = lengths.iter().map(|l| l / 2.0).collect();
+        let inertias: Vec<f64> = lengths
+            .iter()
+            .zip(masses)
+            .map(|(l, m)| m * l * l / 12.0)
+            .collect();
+        Self::try_new(lengths, masses, &com, &inertias, gravity)
+    }
+
+    /// The SPEC §7 robot: two uniform rods, l = (0.5, 0.4) m, m = (8, 3) kg, horizontal plane.
+    pub fn default_robot() -> Self {
+        Self::uniform_rods(&[0.5, 0.4], &[8.0, 3.0], 0.0).expect("the default robot is valid")
+    }
+
+    /// Number of links (and joints).
+    #[inline]
+    pub fn n(&self) -> usize {
+        self.lengths.len()
+    }
+    /// Link lengths (m).
+    pub fn lengths(&self) -> &[f64] {
+        &self.lengths
+    }
+    /// Link masses (kg).
+    pub fn masses(&self) -> &[f64] {
+        &self.masses
+    }
+    /// Centre-of-mass distances along each link from its joint (m).
+    pub fn com(&self) -> &[f64] {
+        &self.com
+    }
+    /// Link inertias about their centres of mass (kg·m²).
+    pub fn inertias(&self) -> &[f64] {
+        &self.inertias
+    }
+    /// Gravity along −y of the base frame (m/s²).
+    pub fn gravity(&self) -> f64 {
+        self.gravity
+    }
+
+    /// Checks a state vector against this arm (length n, finite).
+    pub fn check_state(&self, arg: &'static str, v: &[f64]) -> Result<()> {
+        crate::error::check_vec(arg, v, self.n())
+    }
+
+    /// Checks a link index and a distance along that link (`0 ≤ d ≤ l_k`).
+    pub fn check_point(&self, link: i64, distance: f64) -> Result<usize> {
+        let k = crate::error::check_link("link", link, self.n())?;
+        let l = self.lengths[k];
+        if !distance.is_finite() {
+            return Err(Error::NotFinite {
+                arg: crate::error::Arg::new("distance"),
+                value: distance,
+            });
+        }
+        if !(0.0..=l).contains(&distance) {
+            return Err(Error::OutOfRange {
+                arg: crate::error::Arg::new("distance"),
+                value: distance,
+                min: 0.0,
+                max: l,
+            });
+        }
+        Ok(k)
+    }
+}
+
+impl Default for PlanarArm {
+    fn default() -> Self {
+        Self::default_robot()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rejects_bad_parameters() {
+        let e = PlanarArm::try_new(&[0.5, 0.4], &[8.0, -1.0], &[0.25, 0.2], &[0.1, 0.1], 0.0)
+            .unwrap_err();
+        assert_eq!(e.to_string(), "masses[1]: must be > 0, got -1.0");
+        let e = PlanarArm::try_new(&[0.5, 0.4], &[8.0, 1.0], &[0.25, 0.5], &[0.1, 0.1], 0.0)
+            .unwrap_err();
+        assert!(
+            e.to_string().starts_with("com[1]: must be in [0.0, 0.4]"),
+            "{e}"
+        );
+        let e = PlanarArm::try_new(&[], &[], &[], &[], 0.0).unwrap_err();
+        assert!(e.to_string().starts_with("lengths:"));
+        let e = PlanarArm::try_new(&[0.5], &[1.0], &[0.2], &[0.1], f64::NAN).unwrap_err();
+        assert!(e.to_string().starts_with("gravity: must be finite"));
+    }
+}

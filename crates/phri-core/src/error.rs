@@ -1,0 +1,232 @@
+//! Structured errors. Every fallible public function returns [`Result`]; the messages name the
+//! argument and say what was expected, e.g. `q: expected 2 values, got 3` or
+//! `masses[1]: must be > 0, got -1.0`. The Python binding maps each variant to `phri.PhriError`
+//! (or a subclass) with the same message.
+
+use std::fmt;
+
+/// The name of an argument, optionally with the index of the offending element.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Arg {
+    pub name: &'static str,
+    pub index: Option<usize>,
+}
+
+impl Arg {
+    pub const fn new(name: &'static str) -> Self {
+        Self { name, index: None }
+    }
+    pub const fn at(name: &'static str, index: usize) -> Self {
+        Self {
+            name,
+            index: Some(index),
+        }
+    }
+}
+
+impl fmt::Display for Arg {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.index {
+            Some(i) => write!(f, "{}[{}]", self.name, i),
+            None => f.write_str(self.name),
+        }
+    }
+}
+
+/// What can go wrong. `#[non_exhaustive]` so that new checks do not break matches downstream.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A vector or matrix argument has the wrong number of elements.
+    #[error("{arg}: expected {expected} values, got {got}")]
+    Length {
+        arg: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    /// NaN or infinity where a finite number is required.
+    #[error("{arg}: must be finite, got {value:?}")]
+    NotFinite { arg: Arg, value: f64 },
+    /// A value that must be strictly positive (mass, length, gain, dt, ...).
+    #[error("{arg}: must be > 0, got {value:?}")]
+    NotPositive { arg: Arg, value: f64 },
+    /// A value outside a closed interval.
+    #[error("{arg}: must be in [{min:?}, {max:?}], got {value:?}")]
+    OutOfRange {
+        arg: Arg,
+        value: f64,
+        min: f64,
+        max: f64,
+    },
+    /// A link (or joint) index outside `0..n`.
+    #[error("{arg}: expected a link index in 0..={max}, got {got}")]
+    LinkOutOfRange {
+        arg: &'static str,
+        got: i64,
+        max: usize,
+    },
+    /// An argument that is well-formed but inconsistent with another one or with the model.
+    #[error("{arg}: {reason}")]
+    Invalid { arg: &'static str, reason: String },
+    /// The momentum-residual reaction strategy would make the discrete loop unstable
+    /// (SPEC §5: `K_I dt (1 + λ_max(M K_C)) < 2` over the workspace).
+    #[error(
+        "kc: the reaction strategy with the momentum residual is unstable: \
+         max(K_I) dt (1 + max_q λ_max(M(q) K_C)) = {value:.4} must be < 2; \
+         the largest stable uniform K_C is {max_stable_kc:.4} (80 % of it: {recommended_kc:.4})"
+    )]
+    UnstableReaction {
+        value: f64,
+        max_stable_kc: f64,
+        recommended_kc: f64,
+    },
+    /// A matrix that must be invertible (e.g. the mass matrix in forward dynamics) is not.
+    #[error("{what}: matrix is singular or not positive definite")]
+    Singular { what: &'static str },
+}
+
+/// Result alias used across the crate.
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Checks that `values` has exactly `expected` elements.
+pub fn check_len(arg: &'static str, values: &[f64], expected: usize) -> Result<()> {
+    if values.len() == expected {
+        Ok(())
+    } else {
+        Err(Error::Length {
+            arg,
+            expected,
+            got: values.len(),
+        })
+    }
+}
+
+/// Checks that every element is finite.
+pub fn check_finite(arg: &'static str, values: &[f64]) -> Result<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(Error::NotFinite {
+            arg: if values.len() == 1 {
+                Arg::new(arg)
+            } else {
+                Arg::at(arg, i)
+            },
+            value: values[i],
+        }),
+    }
+}
+
+/// Checks length and finiteness: the usual validation of a state vector.
+pub fn check_vec(arg: &'static str, values: &[f64], expected: usize) -> Result<()> {
+    check_len(arg, values, expected)?;
+    check_finite(arg, values)
+}
+
+/// Checks that a scalar is finite and strictly positive.
+pub fn check_positive_scalar(arg: &'static str, value: f64) -> Result<()> {
+    if !value.is_finite() {
+        return Err(Error::NotFinite {
+            arg: Arg::new(arg),
+            value,
+        });
+    }
+    if value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::NotPositive {
+            arg: Arg::new(arg),
+            value,
+        })
+    }
+}
+
+/// Checks that every element is finite and strictly positive.
+pub fn check_positive(arg: &'static str, values: &[f64]) -> Result<()> {
+    check_finite(arg, values)?;
+    match values.iter().position(|&v| v <= 0.0) {
+        None => Ok(()),
+        Some(i) => Err(Error::NotPositive {
+            arg: if values.len() == 1 {
+                Arg::new(arg)
+            } else {
+                Arg::at(arg, i)
+            },
+            value: values[i],
+        }),
+    }
+}
+
+/// Checks that every element is finite and `>= 0`.
+pub fn check_non_negative(arg: &'static str, values: &[f64]) -> Result<()> {
+    check_finite(arg, values)?;
+    match values.iter().position(|&v| v < 0.0) {
+        None => Ok(()),
+        Some(i) => Err(Error::OutOfRange {
+            arg: if values.len() == 1 {
+                Arg::new(arg)
+            } else {
+                Arg::at(arg, i)
+            },
+            value: values[i],
+            min: 0.0,
+            max: f64::INFINITY,
+        }),
+    }
+}
+
+/// A gain or threshold given as one value for every joint or one value per joint.
+/// Expands it to `n` values after checking it.
+pub fn expand_per_joint(arg: &'static str, values: &[f64], n: usize) -> Result<Vec<f64>> {
+    match values.len() {
+        1 => Ok(vec![values[0]; n]),
+        len if len == n => Ok(values.to_vec()),
+        got => Err(Error::Invalid {
+            arg,
+            reason: format!(
+                "expected 1 value (every joint) or {n} values (one per joint), got {got}"
+            ),
+        }),
+    }
+}
+
+/// Checks a link index against an arm of `n` links.
+pub fn check_link(arg: &'static str, link: i64, n: usize) -> Result<usize> {
+    if link >= 0 && (link as usize) < n {
+        Ok(link as usize)
+    } else {
+        Err(Error::LinkOutOfRange {
+            arg,
+            got: link,
+            max: n - 1,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_name_the_argument() {
+        assert_eq!(
+            check_len("q", &[0.0; 3], 2).unwrap_err().to_string(),
+            "q: expected 2 values, got 3"
+        );
+        assert_eq!(
+            check_positive("masses", &[1.0, -1.0])
+                .unwrap_err()
+                .to_string(),
+            "masses[1]: must be > 0, got -1.0"
+        );
+        assert_eq!(
+            check_finite("qd", &[0.0, f64::NAN])
+                .unwrap_err()
+                .to_string(),
+            "qd[1]: must be finite, got NaN"
+        );
+        assert_eq!(
+            check_link("link", 2, 2).unwrap_err().to_string(),
+            "link: expected a link index in 0..=1, got 2"
+        );
+    }
+}

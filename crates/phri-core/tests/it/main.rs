@@ -1,0 +1,5 @@
+//! Integration tests of phri-core: one test binary, one module per core module.
+
+mod common;
+mod dynamics;
+mod plant;

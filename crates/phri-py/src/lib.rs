@@ -1,0 +1,26 @@
+//! The extension module `phri._core`: thin wrappers around `phri-core`, one file per core
+//! module. All validation happens in the core; this crate converts arguments and maps errors.
+
+mod arm;
+mod conv;
+mod errors;
+mod plant;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+mod _core {
+    #[pymodule_export]
+    use super::arm::PyPlanarArm;
+    #[pymodule_export]
+    use super::errors::{DomainError, PhriError, ShapeError, SingularityError, StabilityError};
+    #[pymodule_export]
+    use super::plant::PyPlant;
+
+    #[pymodule_init]
+    fn init(m: &pyo3::Bound<'_, pyo3::types::PyModule>) -> pyo3::PyResult<()> {
+        use pyo3::types::PyModuleMethods;
+        m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+        Ok(())
+    }
+}

@@ -1,0 +1,28 @@
+"""phri: sensorless collision detection, contact estimation and reaction for planar robot arms.
+
+The math lives in Rust (``phri._core``); this package re-exports it with a stable surface.
+SI units everywhere (m, kg, s, N, N·m, rad); links and joints are indexed from 0.
+The pymunk simulation is in :mod:`phri.sim` and is not imported here.
+"""
+
+from phri._core import (
+    DomainError,
+    PhriError,
+    Plant,
+    PlanarArm,
+    ShapeError,
+    SingularityError,
+    StabilityError,
+    __version__,
+)
+
+__all__ = [
+    "DomainError",
+    "PhriError",
+    "PlanarArm",
+    "Plant",
+    "ShapeError",
+    "SingularityError",
+    "StabilityError",
+    "__version__",
+]
