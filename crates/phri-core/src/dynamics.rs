@@ -17,7 +17,8 @@ use crate::arm::PlanarArm;
 use crate::error::{Error, Result, check_finite};
 
 /// Scratch buffers sized for one arm, reused by every hot-path routine (no per-step allocation).
-#[derive(Debug, Clone)]
+/// `Default` is an empty placeholder (no allocation) for moving a workspace out of a struct.
+#[derive(Debug, Clone, Default)]
 pub struct Workspace {
     n: usize,
     pub(crate) cos: Vec<f64>,

@@ -1,22 +1,43 @@
 //! phri-core: the math of phri, in pure Rust.
 //!
-//! Planar-arm dynamics (SPEC §2), an exact-model plant, and (in later modules) the 1 kHz path:
-//! residuals, detection, control and contact estimation. Knows nothing of Python; the binding
+//! Planar-arm dynamics (SPEC §2), an exact-model plant, and the 1 kHz path: residuals (§3),
+//! detection and isolation (§4), control and reaction (§5), contact force and point estimation
+//! (§6), and the whole cycle in one call ([`Controller`]). Knows nothing of Python; the binding
 //! crate `phri-py` wraps this surface.
 //!
 //! Conventions (SPEC §1): SI units, 0-based link and joint indices, base frame with gravity
-//! along −y, row-major matrices in flat slices.
+//! along −y, row-major matrices in flat slices. The `*_into`/`*_unchecked` routines are the
+//! allocation-free hot path; the others validate their inputs and return [`Result`].
 
 mod arm;
+mod closed_loop;
+mod contact;
+mod control;
+mod controller;
+mod detect;
 mod dynamics;
 mod error;
 mod kinematics;
+mod observer;
 mod plant;
 
 pub use arm::PlanarArm;
+pub use closed_loop::{ClosedLoopLog, ContactInput, run_closed_loop};
+pub use contact::{
+    ContactEstimate, ContactEstimator, EstimateStatus, EstimatorConfig, EstimatorMethod,
+};
+pub use control::{
+    ComputedTorque, JointImpedance, check_momentum_reaction_stability, computed_torque_law,
+    impedance_law, max_eig_mass_kc, saturate, solve_reaction_estimate,
+};
+pub use controller::{Controller, ControllerConfig, Reaction, ResidualKind, Trajectory};
+pub use detect::{CollisionDetector, DetectorConfig};
 pub use dynamics::{Workspace, closed_form2};
 pub use error::{
     Arg, Error, Result, check_finite, check_len, check_link, check_non_negative, check_positive,
     check_positive_scalar, check_vec, expand_per_joint,
+};
+pub use observer::{
+    MomentumObserver, ObserverCore, error_residual, error_residual_into, replay_observer,
 };
 pub use plant::{Plant, PointForce};

@@ -1,5 +1,9 @@
 //! Integration tests of phri-core: one test binary, one module per core module.
 
 mod common;
+mod contact;
+mod controller;
+mod detect;
 mod dynamics;
+mod observer;
 mod plant;

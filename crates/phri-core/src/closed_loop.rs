@@ -1,0 +1,205 @@
+//! The controller in closed loop with the exact plant for N steps, every signal logged.
+//!
+//! Tick k (t = k·dt): the controller reads the plant's exact state, commands a torque, and the
+//! plant integrates one period under that torque and the contact force of period k. This is
+//! what benchmarks and property tests hammer, so the loop itself allocates nothing (the log is
+//! sized up front).
+
+use crate::contact::ContactEstimate;
+use crate::controller::Controller;
+use crate::error::{Error, Result, check_finite};
+use crate::plant::{Plant, PointForce};
+
+/// The contact force applied to the plant during the run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContactInput<'a> {
+    /// Free motion.
+    None,
+    /// A constant force at a point, on for `t_on ≤ t < t_off` (s).
+    Window {
+        force: PointForce,
+        t_on: f64,
+        t_off: f64,
+    },
+    /// A force per period (T×2 row-major, base frame, N) at a fixed point.
+    Table {
+        link: usize,
+        distance: f64,
+        forces: &'a [f64],
+    },
+}
+
+/// Every signal of a closed-loop run, row-major `steps × width` arrays.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ClosedLoopLog {
+    pub n: usize,
+    pub steps: usize,
+    /// t (s), steps.
+    pub time: Vec<f64>,
+    /// q, qd (rad, rad/s) at each tick, steps × n.
+    pub q: Vec<f64>,
+    pub qd: Vec<f64>,
+    /// Commanded (saturated) torque of each tick, steps × n.
+    pub tau: Vec<f64>,
+    /// Momentum and error residuals, steps × n.
+    pub r_momentum: Vec<f64>,
+    pub r_error: Vec<f64>,
+    /// True contact torque J[:2]ᵀ F at the start of each period, steps × n.
+    pub tau_ext: Vec<f64>,
+    /// The reference tracked, steps × n.
+    pub q_ref: Vec<f64>,
+    /// Collision in progress; isolated link (−1: none).
+    pub active: Vec<bool>,
+    pub link: Vec<i64>,
+    /// Estimate: force (steps × 2), normal force, distance, moment, validity.
+    pub est_force: Vec<f64>,
+    pub est_normal_force: Vec<f64>,
+    pub est_distance: Vec<f64>,
+    pub est_moment: Vec<f64>,
+    pub est_valid: Vec<bool>,
+}
+
+impl ClosedLoopLog {
+    fn with_capacity(n: usize, steps: usize) -> Self {
+        let v = |w: usize| Vec::with_capacity(steps * w);
+        Self {
+            n,
+            steps: 0,
+            time: v(1),
+            q: v(n),
+            qd: v(n),
+            tau: v(n),
+            r_momentum: v(n),
+            r_error: v(n),
+            tau_ext: v(n),
+            q_ref: v(n),
+            active: Vec::with_capacity(steps),
+            link: Vec::with_capacity(steps),
+            est_force: v(2),
+            est_normal_force: v(1),
+            est_distance: v(1),
+            est_moment: v(1),
+            est_valid: Vec::with_capacity(steps),
+        }
+    }
+
+    fn push_estimate(&mut self, e: &ContactEstimate) {
+        self.est_force.extend_from_slice(&e.force);
+        self.est_normal_force.push(e.normal_force);
+        self.est_distance.push(e.distance);
+        self.est_moment.push(e.moment);
+        self.est_valid.push(e.is_valid());
+    }
+}
+
+/// Runs `steps` ticks. With `reset`, the controller first starts over at the plant's state.
+/// The controller's and the plant's periods must be equal. With `record = false` only the
+/// final state is kept (for benchmarks of the bare loop).
+pub fn run_closed_loop(
+    ctl: &mut Controller,
+    plant: &mut Plant,
+    steps: usize,
+    contact: ContactInput<'_>,
+    reset: bool,
+    record: bool,
+) -> Result<ClosedLoopLog> {
+    let dt = ctl.config().dt;
+    if (plant.dt() - dt).abs() > 1e-12 * dt {
+        return Err(Error::Invalid {
+            arg: "plant",
+            reason: format!(
+                "plant dt = {:?} must equal the controller's dt = {:?}",
+                plant.dt(),
+                dt
+            ),
+        });
+    }
+    if ctl.arm().n() != plant.arm().n() {
+        return Err(Error::Invalid {
+            arg: "plant",
+            reason: format!(
+                "plant has {} links, the controller {}",
+                plant.arm().n(),
+                ctl.arm().n()
+            ),
+        });
+    }
+    match contact {
+        ContactInput::None => {}
+        ContactInput::Window { force, t_on, t_off } => {
+            PointForce::try_new(plant.arm(), force.link as i64, force.distance, force.force)?;
+            check_finite("t_on", &[t_on])?;
+            if t_off.is_nan() {
+                return Err(Error::NotFinite {
+                    arg: crate::error::Arg::new("t_off"),
+                    value: t_off,
+                });
+            }
+        }
+        ContactInput::Table {
+            link,
+            distance,
+            forces,
+        } => {
+            plant.arm().check_point(link as i64, distance)?;
+            if forces.len() != 2 * steps {
+                return Err(Error::Length {
+                    arg: "forces",
+                    expected: 2 * steps,
+                    got: forces.len(),
+                });
+            }
+            check_finite("forces", forces)?;
+        }
+    }
+    if reset {
+        let (q, qd) = (plant.q().to_vec(), plant.qd().to_vec());
+        ctl.reset(&q, &qd)?;
+    }
+    let n = ctl.arm().n();
+    let mut log = ClosedLoopLog::with_capacity(n, if record { steps } else { 0 });
+    let t0 = plant.time();
+    // The plant's state is moved through a fixed buffer so the controller can read it while
+    // the plant is borrowed mutably below.
+    let mut q = vec![0.0; n];
+    let mut qd = vec![0.0; n];
+    let mut tau = vec![0.0; n];
+    for k in 0..steps {
+        let t = t0 + k as f64 * dt;
+        q.copy_from_slice(plant.q());
+        qd.copy_from_slice(plant.qd());
+        ctl.step_unchecked(&q, &qd);
+        tau.copy_from_slice(ctl.torque());
+        let force = match contact {
+            ContactInput::None => None,
+            ContactInput::Window { force, t_on, t_off } => {
+                (t >= t_on && t < t_off).then_some(force)
+            }
+            ContactInput::Table {
+                link,
+                distance,
+                forces,
+            } => Some(PointForce {
+                link,
+                distance,
+                force: [forces[2 * k], forces[2 * k + 1]],
+            }),
+        };
+        plant.step_unchecked(&tau, force.as_ref())?;
+        if record {
+            log.time.push(t);
+            log.q.extend_from_slice(&q);
+            log.qd.extend_from_slice(&qd);
+            log.tau.extend_from_slice(&tau);
+            log.r_momentum.extend_from_slice(ctl.momentum_residual());
+            log.r_error.extend_from_slice(ctl.error_residual());
+            log.tau_ext.extend_from_slice(plant.external_torque());
+            log.q_ref.extend_from_slice(ctl.reference());
+            log.active.push(ctl.is_active());
+            log.link.push(ctl.link().map_or(-1, |l| l as i64));
+            log.push_estimate(ctl.estimate());
+            log.steps += 1;
+        }
+    }
+    Ok(log)
+}

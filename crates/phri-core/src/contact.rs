@@ -1,0 +1,369 @@
+//! Contact force and contact point from a residual (SPEC §6, paper §4).
+//!
+//! The contact on link k is written as a planar wrench `(Fx, Fy, mu_z)` at a point P at distance
+//! `d_P` on link k; its joint torques are `tau_i = ((P − o_i) × F)_z + mu_z` for `i ≤ k`. With the
+//! true point at distance d and the force not along the link, `mu_z = (d − d_P) F_y_link`, so
+//! `d = d_P + mu_z / F_y_link`.
+//!
+//! * k ≥ 2: three unknowns from k+1 equations, least squares (`pinv(J_P[:, :k+1]ᵀ) r`), any
+//!   direction. Singular when joints 0..k are collinear (the force along that line is lost).
+//! * k = 1: two equations; the force is assumed normal to the link (`F = F_n y_1`) as in the
+//!   paper; the 2×2 determinant is `l_0 cos q_1` (singular when the force line passes through
+//!   joint 0).
+//! * k = 0: one equation; only the torque is reported (flagged not valid).
+//!
+//! **Direct**: P at joint k (`d_P = 0`), d from the formula each step. **Adaptive** (eqs. 22–23):
+//! P = the current estimate d̂, then `d̂ += dt k_a mu_z / F_y_link`, which drives the moment at the
+//! estimated point to zero (`ḋ̂ = k_a (d − d̂)` for a still contact). d̂ is held while `|F| <
+//! min_force` and kept on the link.
+
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+
+use crate::arm::PlanarArm;
+use crate::dynamics::Workspace;
+use crate::error::{Error, Result, check_non_negative, check_positive_scalar};
+
+/// `|l_0 cos q_1| / l_0` below this is singular for the k = 1 model.
+const SINGULAR_COS: f64 = 1e-6;
+/// Smallest/largest eigenvalue of the (length-scaled) normal matrix below this is singular (k ≥ 2).
+const SINGULAR_EIG_RATIO: f64 = 1e-10;
+
+/// Why an estimate is (not) valid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EstimateStatus {
+    /// Force and point estimated.
+    Ok,
+    /// Estimated, with the point clamped to the link.
+    Clamped,
+    /// No colliding link given.
+    NoContact,
+    /// Link 0: one joint torque cannot give a force and a point; only the torque is reported.
+    TorqueOnly,
+    /// The configuration makes the force (or its point) unobservable.
+    Singular,
+    /// The force along the link's normal is too small to place the point; the point is held.
+    Tangential,
+    /// `|F| < min_force`: the point is held.
+    BelowMinForce,
+}
+
+impl EstimateStatus {
+    /// Whether force and point are estimates that can be used.
+    pub fn is_valid(self) -> bool {
+        matches!(self, Self::Ok | Self::Clamped)
+    }
+    /// A short human-readable reason.
+    pub fn reason(self) -> &'static str {
+        match self {
+            Self::Ok => "ok",
+            Self::Clamped => "ok (point clamped to the link)",
+            Self::NoContact => "no contact",
+            Self::TorqueOnly => "link 0: only the joint torque is observable",
+            Self::Singular => "singular configuration: force or point not observable",
+            Self::Tangential => "force along the link: point not observable, held",
+            Self::BelowMinForce => "force below min_force: point held",
+        }
+    }
+}
+
+/// One step's estimate. Every number is finite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactEstimate {
+    /// The link the estimate is for.
+    pub link: Option<usize>,
+    /// Contact force, base frame (N).
+    pub force: [f64; 2],
+    /// Force component along the link's normal y_k (N).
+    pub normal_force: f64,
+    /// Estimated contact point, distance along the link from joint k (m).
+    pub distance: f64,
+    /// That point in the base frame (m).
+    pub point: [f64; 2],
+    /// Moment of the contact wrench about the point the estimate was computed at (N·m): the
+    /// estimated point (adaptive) or joint k (direct).
+    pub moment: f64,
+    /// Validity and reason.
+    pub status: EstimateStatus,
+}
+
+impl ContactEstimate {
+    /// The estimate when there is no contact.
+    pub const NONE: Self = Self {
+        link: None,
+        force: [0.0; 2],
+        normal_force: 0.0,
+        distance: 0.0,
+        point: [0.0; 2],
+        moment: 0.0,
+        status: EstimateStatus::NoContact,
+    };
+    /// Whether force and point are usable.
+    pub fn is_valid(&self) -> bool {
+        self.status.is_valid()
+    }
+}
+
+/// Direct or adaptive contact-point estimation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EstimatorMethod {
+    Direct,
+    Adaptive,
+}
+
+impl EstimatorMethod {
+    /// Parses "direct" or "adaptive".
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "direct" => Ok(Self::Direct),
+            "adaptive" => Ok(Self::Adaptive),
+            other => Err(Error::Invalid {
+                arg: "method",
+                reason: format!("expected \"direct\" or \"adaptive\", got {other:?}"),
+            }),
+        }
+    }
+}
+
+/// Estimator settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorConfig {
+    pub method: EstimatorMethod,
+    /// Adaptation gain k_a (1/s), > 0.
+    pub gain: f64,
+    /// Period (s), > 0.
+    pub dt: f64,
+    /// Below this |F| (N) the point is held, ≥ 0.
+    pub min_force: f64,
+    /// Starting guess of the adaptive point (m along the link, clamped to it); `None` = mid-link.
+    pub initial_distance: Option<f64>,
+}
+
+impl EstimatorConfig {
+    /// Validated settings.
+    pub fn try_new(
+        method: EstimatorMethod,
+        gain: f64,
+        dt: f64,
+        min_force: f64,
+        initial_distance: Option<f64>,
+    ) -> Result<Self> {
+        check_positive_scalar("gain", gain)?;
+        check_positive_scalar("dt", dt)?;
+        check_non_negative("min_force", &[min_force])?;
+        if let Some(d) = initial_distance {
+            check_non_negative("initial_distance", &[d])?;
+        }
+        if method == EstimatorMethod::Adaptive && gain * dt >= 2.0 {
+            return Err(Error::Invalid {
+                arg: "gain",
+                reason: format!(
+                    "gain·dt = {:?} must be < 2 for the adaptive update to be stable",
+                    gain * dt
+                ),
+            });
+        }
+        Ok(Self {
+            method,
+            gain,
+            dt,
+            min_force,
+            initial_distance,
+        })
+    }
+}
+
+/// The estimator state (the adaptive point). Allocation-free.
+#[derive(Debug, Clone)]
+pub struct ContactEstimator {
+    arm: PlanarArm,
+    cfg: EstimatorConfig,
+    ws: Workspace,
+    d_hat: f64,
+    last_link: Option<usize>,
+    estimate: ContactEstimate,
+}
+
+/// The wrench at a point, or why it cannot be had.
+struct Wrench {
+    force: [f64; 2],
+    moment: f64,
+}
+
+impl ContactEstimator {
+    pub fn try_new(arm: &PlanarArm, cfg: EstimatorConfig) -> Result<Self> {
+        // Re-validate (the struct's fields are public).
+        let cfg = EstimatorConfig::try_new(
+            cfg.method,
+            cfg.gain,
+            cfg.dt,
+            cfg.min_force,
+            cfg.initial_distance,
+        )?;
+        Ok(Self {
+            arm: arm.clone(),
+            cfg,
+            ws: Workspace::new(arm),
+            d_hat: 0.0,
+            last_link: None,
+            estimate: ContactEstimate::NONE,
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &EstimatorConfig {
+        &self.cfg
+    }
+    /// The last estimate.
+    pub fn estimate(&self) -> &ContactEstimate {
+        &self.estimate
+    }
+    /// Forgets the contact: the next update starts the adaptive point afresh.
+    pub fn reset(&mut self) {
+        self.last_link = None;
+        self.estimate = ContactEstimate::NONE;
+    }
+
+    /// Validated update from the state q, a residual r (N·m) and the colliding link (None: no
+    /// contact).
+    pub fn update(&mut self, q: &[f64], r: &[f64], link: Option<i64>) -> Result<ContactEstimate> {
+        self.arm.check_state("q", q)?;
+        self.arm.check_state("r", r)?;
+        let link = match link {
+            Some(l) => Some(crate::error::check_link("link", l, self.arm.n())?),
+            None => None,
+        };
+        let mut ws = std::mem::take(&mut self.ws);
+        self.arm.update_kinematics(q, &mut ws);
+        let e = self.update_with_kinematics(&ws, r, link);
+        self.ws = ws;
+        Ok(e)
+    }
+
+    fn initial_distance(&self, k: usize) -> f64 {
+        let l = self.arm.lengths()[k];
+        self.cfg
+            .initial_distance
+            .map_or(0.5 * l, |d| d.clamp(0.0, l))
+    }
+
+    /// The hot-path update with the kinematics of q in `ws` (r finite, link < n).
+    pub fn update_with_kinematics(
+        &mut self,
+        ws: &Workspace,
+        r: &[f64],
+        link: Option<usize>,
+    ) -> ContactEstimate {
+        let Some(k) = link else {
+            self.reset();
+            return self.estimate;
+        };
+        if self.last_link != Some(k) {
+            self.d_hat = self.initial_distance(k);
+            self.last_link = Some(k);
+        }
+        let l = self.arm.lengths()[k];
+        let (c, s) = (ws.cos[k], ws.sin[k]);
+        let d_p = match self.cfg.method {
+            EstimatorMethod::Adaptive => self.d_hat,
+            EstimatorMethod::Direct => 0.0,
+        };
+        let mut est = ContactEstimate {
+            link: Some(k),
+            force: [0.0; 2],
+            normal_force: 0.0,
+            distance: self.d_hat,
+            point: self.arm.point_from_kinematics(ws, k, self.d_hat),
+            moment: 0.0,
+            status: EstimateStatus::Ok,
+        };
+        let wrench = match k {
+            0 => {
+                est.moment = r[0];
+                est.status = EstimateStatus::TorqueOnly;
+                None
+            }
+            1 => self.wrench_normal_model(ws, d_p, r),
+            _ => self.wrench_least_squares(ws, k, d_p, r),
+        };
+        let Some(w) = wrench else {
+            if est.status == EstimateStatus::Ok {
+                est.status = EstimateStatus::Singular;
+            }
+            self.estimate = est;
+            return est;
+        };
+        est.force = w.force;
+        est.moment = w.moment;
+        est.normal_force = -w.force[0] * s + w.force[1] * c;
+        let f_abs = w.force[0].hypot(w.force[1]);
+        if f_abs < self.cfg.min_force || f_abs == 0.0 {
+            est.status = EstimateStatus::BelowMinForce;
+        } else if est.normal_force.abs() <= 1e-9 * f_abs {
+            est.status = EstimateStatus::Tangential;
+        } else {
+            let target = match self.cfg.method {
+                EstimatorMethod::Adaptive => {
+                    self.d_hat + self.cfg.dt * self.cfg.gain * w.moment / est.normal_force
+                }
+                EstimatorMethod::Direct => d_p + w.moment / est.normal_force,
+            };
+            let clamped = target.clamp(0.0, l);
+            if clamped != target {
+                est.status = EstimateStatus::Clamped;
+            }
+            self.d_hat = clamped;
+        }
+        est.distance = self.d_hat;
+        est.point = self.arm.point_from_kinematics(ws, k, self.d_hat);
+        self.estimate = est;
+        est
+    }
+
+    /// k = 1 with `F = F_n y_1`: `r_0 = a_0 F_n + mu`, `r_1 = a_1 F_n + mu`, `a_i = (P − o_i)·x_1`.
+    fn wrench_normal_model(&self, ws: &Workspace, d_p: f64, r: &[f64]) -> Option<Wrench> {
+        let (c, s) = (ws.cos[1], ws.sin[1]);
+        let o1 = ws.origins[1];
+        // (o_1 − o_0)·x_1 = l_0 cos q_1.
+        let det = o1[0] * c + o1[1] * s;
+        if det.abs() < SINGULAR_COS * self.arm.lengths()[0] {
+            return None;
+        }
+        let f_n = (r[0] - r[1]) / det;
+        let moment = r[1] - d_p * f_n;
+        Some(Wrench {
+            force: [-f_n * s, f_n * c],
+            moment,
+        })
+    }
+
+    /// k ≥ 2: least squares over joints 0..=k for `(Fx, Fy, mu/L)` with L the chain length up to
+    /// k (so the three columns share a unit and the conditioning test is scale-free).
+    fn wrench_least_squares(
+        &self,
+        ws: &Workspace,
+        k: usize,
+        d_p: f64,
+        r: &[f64],
+    ) -> Option<Wrench> {
+        let p = self.arm.point_from_kinematics(ws, k, d_p);
+        let scale: f64 = self.arm.lengths()[..=k].iter().sum();
+        let mut normal = Matrix3::<f64>::zeros();
+        let mut rhs = Vector3::<f64>::zeros();
+        for i in 0..=k {
+            let o = ws.origins[i];
+            let row = Vector3::new(-(p[1] - o[1]), p[0] - o[0], scale);
+            normal += row * row.transpose();
+            rhs += row * r[i];
+        }
+        let eig = SymmetricEigen::new(normal);
+        let (lmin, lmax) = (eig.eigenvalues.min(), eig.eigenvalues.max());
+        if !(lmax > 0.0) || lmin <= SINGULAR_EIG_RATIO * lmax {
+            return None;
+        }
+        let gamma = normal.cholesky()?.solve(&rhs);
+        Some(Wrench {
+            force: [gamma[0], gamma[1]],
+            moment: gamma[2] * scale,
+        })
+    }
+}

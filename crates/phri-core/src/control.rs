@@ -1,0 +1,372 @@
+//! Control laws (SPEC §5): computed torque, joint impedance, torque saturation, and the pieces
+//! of the paper's reaction strategy (its exact solution with the error residual, and the
+//! stability bound with the momentum residual).
+
+use nalgebra::{DMatrix, SymmetricEigen};
+
+use crate::arm::PlanarArm;
+use crate::dynamics::{Workspace, closed_form2};
+use crate::error::{Error, Result, check_positive, check_vec, expand_per_joint};
+
+/// Clamps each torque to `±limit_i`.
+#[inline]
+pub fn saturate(tau: &mut [f64], limit: Option<&[f64]>) {
+    if let Some(limit) = limit {
+        for (t, l) in tau.iter_mut().zip(limit) {
+            *t = t.clamp(-*l, *l);
+        }
+    }
+}
+
+/// Validates an optional per-joint torque limit (one value or n, each > 0).
+pub fn torque_limit_config(limit: Option<&[f64]>, n: usize) -> Result<Option<Vec<f64>>> {
+    match limit {
+        None => Ok(None),
+        Some(l) => {
+            let l = expand_per_joint("torque_limit", l, n)?;
+            check_positive("torque_limit", &l)?;
+            Ok(Some(l))
+        }
+    }
+}
+
+/// `out = M(q)[qdd_ref + K_D (qd_ref − qd) + K_P (q_ref − q)] + C qd + g` (eq. 6), with the
+/// kinematics of q in `ws` and `C qd`, `g` already computed. `v` is an n-vector of scratch.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn computed_torque_law(
+    arm: &PlanarArm,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    q_ref: &[f64],
+    qd_ref: &[f64],
+    qdd_ref: &[f64],
+    kp: &[f64],
+    kd: &[f64],
+    c_qd: &[f64],
+    g: &[f64],
+    v: &mut [f64],
+    out: &mut [f64],
+) {
+    for i in 0..q.len() {
+        v[i] = qdd_ref[i] + kd[i] * (qd_ref[i] - qd[i]) + kp[i] * (q_ref[i] - q[i]);
+    }
+    arm.mass_times(ws, v, out);
+    for i in 0..q.len() {
+        out[i] += c_qd[i] + g[i];
+    }
+}
+
+/// Joint impedance (SPEC §5): the closed loop behaves as `M_d ë + B_d ė + K_d e = −tau_ext`,
+/// e = q_d − q. `inertia = None` is `M_d = M(q)`, where the estimate cancels (PD + feed-forward);
+/// a diagonal `M_d` uses the estimate `tau_ext_hat` as force feedback.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn impedance_law(
+    arm: &PlanarArm,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    q_d: &[f64],
+    qd_d: &[f64],
+    qdd_d: &[f64],
+    stiffness: &[f64],
+    damping: &[f64],
+    inertia: Option<&[f64]>,
+    tau_ext_hat: &[f64],
+    c_qd: &[f64],
+    g: &[f64],
+    v: &mut [f64],
+    out: &mut [f64],
+) {
+    let n = q.len();
+    match inertia {
+        None => {
+            arm.mass_times(ws, qdd_d, out);
+            for i in 0..n {
+                out[i] += c_qd[i]
+                    + g[i]
+                    + damping[i] * (qd_d[i] - qd[i])
+                    + stiffness[i] * (q_d[i] - q[i]);
+            }
+        }
+        Some(md) => {
+            for i in 0..n {
+                v[i] = qdd_d[i]
+                    + (damping[i] * (qd_d[i] - qd[i])
+                        + stiffness[i] * (q_d[i] - q[i])
+                        + tau_ext_hat[i])
+                        / md[i];
+            }
+            arm.mass_times(ws, v, out);
+            for i in 0..n {
+                out[i] += c_qd[i] + g[i] - tau_ext_hat[i];
+            }
+        }
+    }
+}
+
+/// `max_q λ_max(M(q) K_C)`. It is attained at the straight arm, q = 0: in absolute angles
+/// `xᵀ M x = wᵀ (diag(I) + D ∘ cos(θ_a − θ_b)) w` with `w = T x` and D ≥ 0 elementwise, so
+/// `xᵀ M(q) x ≤ |x|ᵀ M(0) |x|` for every q (|w| ≤ T|x| elementwise), and likewise with
+/// `K_C^{1/2}` on both sides (K_C diagonal, positive).
+pub fn max_eig_mass_kc(arm: &PlanarArm, kc: &[f64]) -> f64 {
+    let n = arm.n();
+    let m0 = arm
+        .mass_matrix(&vec![0.0; n])
+        .expect("zeros are a valid state");
+    let mut a = DMatrix::from_row_slice(n, n, &m0);
+    for i in 0..n {
+        for j in 0..n {
+            a[(i, j)] *= (kc[i] * kc[j]).sqrt();
+        }
+    }
+    SymmetricEigen::new(a).eigenvalues.max()
+}
+
+/// Checks the linearized stability of the momentum-residual reaction, SPEC §5:
+/// `max_i(k_i) dt (1 + max_q λ_max(M(q) K_C)) < 2`. On failure the error states the bound, the
+/// largest stable uniform K_C, and 80 % of it.
+pub fn check_momentum_reaction_stability(
+    arm: &PlanarArm,
+    observer_gain: &[f64],
+    dt: f64,
+    kc: &[f64],
+) -> Result<()> {
+    let k_max = observer_gain.iter().fold(0.0f64, |a, &b| a.max(b));
+    let lam = max_eig_mass_kc(arm, kc);
+    let value = k_max * dt * (1.0 + lam);
+    if value < 2.0 {
+        return Ok(());
+    }
+    let lam_m = max_eig_mass_kc(arm, &vec![1.0; arm.n()]);
+    let max_stable = ((2.0 / (k_max * dt) - 1.0) / lam_m).max(0.0);
+    Err(Error::UnstableReaction {
+        value,
+        max_stable_kc: max_stable,
+        recommended_kc: 0.8 * max_stable,
+    })
+}
+
+/// The exact solution of the error-residual reaction's algebraic loop (SPEC §5):
+/// `tau_ext_hat = (I + M K_C)⁻¹ raw` with `raw = M K_P (q − q_d)`. Since
+/// `I + M K_C = (K_C⁻¹ + M) K_C` and `K_C⁻¹ + M` is SPD, this is an SPD solve; `raw` becomes
+/// the result. The kinematics of q must be in `ws`.
+pub fn solve_reaction_estimate(
+    arm: &PlanarArm,
+    ws: &mut Workspace,
+    q: &[f64],
+    kc: &[f64],
+    raw: &mut [f64],
+) -> Result<()> {
+    let n = arm.n();
+    if n == 2 {
+        let m = closed_form2::mass_matrix(arm, q);
+        let (a, b, d) = (m[0] + 1.0 / kc[0], m[1], m[3] + 1.0 / kc[1]);
+        let det = a * d - b * b;
+        if !(det > 0.0) {
+            return Err(Error::Singular { what: "reaction" });
+        }
+        let (r0, r1) = (raw[0], raw[1]);
+        raw[0] = (d * r0 - b * r1) / det / kc[0];
+        raw[1] = (a * r1 - b * r0) / det / kc[1];
+        return Ok(());
+    }
+    let mut mat = std::mem::take(&mut ws.mat);
+    arm.mass_matrix_general_into(ws, &mut mat);
+    for i in 0..n {
+        mat[i * n + i] += 1.0 / kc[i];
+    }
+    let res = crate::dynamics::cholesky_solve_in_place(&mut mat, n, raw);
+    ws.mat = mat;
+    res.map_err(|()| Error::Singular { what: "reaction" })?;
+    for i in 0..n {
+        raw[i] /= kc[i];
+    }
+    Ok(())
+}
+
+/// Computed-torque control (eq. 6) with optional torque limits, as a stand-alone object.
+#[derive(Debug, Clone)]
+pub struct ComputedTorque {
+    arm: PlanarArm,
+    kp: Vec<f64>,
+    kd: Vec<f64>,
+    limit: Option<Vec<f64>>,
+    ws: Workspace,
+    c_qd: Vec<f64>,
+    ct_qd: Vec<f64>,
+    g: Vec<f64>,
+    v: Vec<f64>,
+    tau: Vec<f64>,
+}
+
+impl ComputedTorque {
+    /// `kp` (1/s²) and `kd` (1/s) are acceleration gains, one value or one per joint, > 0;
+    /// `torque_limit` (N·m) one value or one per joint, > 0.
+    pub fn try_new(
+        arm: &PlanarArm,
+        kp: &[f64],
+        kd: &[f64],
+        torque_limit: Option<&[f64]>,
+    ) -> Result<Self> {
+        let n = arm.n();
+        let kp = expand_per_joint("kp", kp, n)?;
+        check_positive("kp", &kp)?;
+        let kd = expand_per_joint("kd", kd, n)?;
+        check_positive("kd", &kd)?;
+        let limit = torque_limit_config(torque_limit, n)?;
+        let z = || vec![0.0; n];
+        Ok(Self {
+            arm: arm.clone(),
+            kp,
+            kd,
+            limit,
+            ws: Workspace::new(arm),
+            c_qd: z(),
+            ct_qd: z(),
+            g: z(),
+            v: z(),
+            tau: z(),
+        })
+    }
+
+    /// The saturated torque (N·m) tracking (q_d, qd_d, qdd_d) from the state (q, qd).
+    pub fn torque(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        q_d: &[f64],
+        qd_d: &[f64],
+        qdd_d: &[f64],
+    ) -> Result<&[f64]> {
+        let n = self.arm.n();
+        check_vec("q", q, n)?;
+        check_vec("qd", qd, n)?;
+        check_vec("q_d", q_d, n)?;
+        check_vec("qd_d", qd_d, n)?;
+        check_vec("qdd_d", qdd_d, n)?;
+        self.arm.update_kinematics(q, &mut self.ws);
+        self.arm
+            .coriolis_products(&mut self.ws, qd, &mut self.c_qd, &mut self.ct_qd);
+        self.arm.gravity_into(&self.ws, &mut self.g);
+        computed_torque_law(
+            &self.arm,
+            &mut self.ws,
+            q,
+            qd,
+            q_d,
+            qd_d,
+            qdd_d,
+            &self.kp,
+            &self.kd,
+            &self.c_qd,
+            &self.g,
+            &mut self.v,
+            &mut self.tau,
+        );
+        saturate(&mut self.tau, self.limit.as_deref());
+        Ok(&self.tau)
+    }
+}
+
+/// Joint impedance control (SPEC §5) as a stand-alone object.
+#[derive(Debug, Clone)]
+pub struct JointImpedance {
+    arm: PlanarArm,
+    stiffness: Vec<f64>,
+    damping: Vec<f64>,
+    inertia: Option<Vec<f64>>,
+    limit: Option<Vec<f64>>,
+    ws: Workspace,
+    c_qd: Vec<f64>,
+    ct_qd: Vec<f64>,
+    g: Vec<f64>,
+    v: Vec<f64>,
+    tau: Vec<f64>,
+}
+
+impl JointImpedance {
+    /// `stiffness` K_d (N·m/rad) and `damping` B_d (N·m·s/rad) ≥ 0 … > 0, `inertia` M_d diagonal
+    /// (kg·m², > 0) or None for M_d = M(q); each one value or one per joint.
+    pub fn try_new(
+        arm: &PlanarArm,
+        stiffness: &[f64],
+        damping: &[f64],
+        inertia: Option<&[f64]>,
+        torque_limit: Option<&[f64]>,
+    ) -> Result<Self> {
+        let n = arm.n();
+        let stiffness = expand_per_joint("stiffness", stiffness, n)?;
+        crate::error::check_non_negative("stiffness", &stiffness)?;
+        let damping = expand_per_joint("damping", damping, n)?;
+        check_positive("damping", &damping)?;
+        let inertia = match inertia {
+            Some(m) => {
+                let m = expand_per_joint("inertia", m, n)?;
+                check_positive("inertia", &m)?;
+                Some(m)
+            }
+            None => None,
+        };
+        let limit = torque_limit_config(torque_limit, n)?;
+        let z = || vec![0.0; n];
+        Ok(Self {
+            arm: arm.clone(),
+            stiffness,
+            damping,
+            inertia,
+            limit,
+            ws: Workspace::new(arm),
+            c_qd: z(),
+            ct_qd: z(),
+            g: z(),
+            v: z(),
+            tau: z(),
+        })
+    }
+
+    /// The saturated torque (N·m); `tau_ext_hat` is the contact-torque estimate (N·m).
+    #[allow(clippy::too_many_arguments)]
+    pub fn torque(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        q_d: &[f64],
+        qd_d: &[f64],
+        qdd_d: &[f64],
+        tau_ext_hat: &[f64],
+    ) -> Result<&[f64]> {
+        let n = self.arm.n();
+        check_vec("q", q, n)?;
+        check_vec("qd", qd, n)?;
+        check_vec("q_d", q_d, n)?;
+        check_vec("qd_d", qd_d, n)?;
+        check_vec("qdd_d", qdd_d, n)?;
+        check_vec("tau_ext_hat", tau_ext_hat, n)?;
+        self.arm.update_kinematics(q, &mut self.ws);
+        self.arm
+            .coriolis_products(&mut self.ws, qd, &mut self.c_qd, &mut self.ct_qd);
+        self.arm.gravity_into(&self.ws, &mut self.g);
+        impedance_law(
+            &self.arm,
+            &mut self.ws,
+            q,
+            qd,
+            q_d,
+            qd_d,
+            qdd_d,
+            &self.stiffness,
+            &self.damping,
+            self.inertia.as_deref(),
+            tau_ext_hat,
+            &self.c_qd,
+            &self.g,
+            &mut self.v,
+            &mut self.tau,
+        );
+        saturate(&mut self.tau, self.limit.as_deref());
+        Ok(&self.tau)
+    }
+}

@@ -1,0 +1,605 @@
+//! The whole 1 kHz cycle in one call: residuals → detection → estimation → nominal or reaction
+//! control → saturated torque (SPEC §3–§6).
+//!
+//! Per tick, [`Controller::step`] evaluates the kinematics once (sin/cos of the absolute angles),
+//! the O(n) dynamics terms once (`M qd`, `C qd`, `Cᵀ qd`, `g`) and shares them between the
+//! observer and the control law. Both residuals are computed every tick (so a log can show
+//! both); the configured one drives detection, estimation and the reaction. Every buffer is
+//! allocated in the constructor: the step allocates nothing.
+
+use crate::arm::PlanarArm;
+use crate::contact::{ContactEstimate, ContactEstimator, EstimatorConfig};
+use crate::control::{
+    check_momentum_reaction_stability, computed_torque_law, impedance_law, saturate,
+    solve_reaction_estimate,
+};
+use crate::detect::{CollisionDetector, DetectorConfig};
+use crate::dynamics::Workspace;
+use crate::error::{Error, Result, check_non_negative, check_positive, check_positive_scalar};
+use crate::observer::{ObserverCore, error_residual_into};
+
+/// Which residual drives detection, estimation and the reaction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ResidualKind {
+    /// The momentum observer (SPEC §3): valid under any controller.
+    Momentum,
+    /// The error-based residual `M K_P (q − q_d)` (eq. 7, sign of §9): valid under computed torque.
+    Error,
+}
+
+impl ResidualKind {
+    /// Parses "momentum" or "error".
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "momentum" => Ok(Self::Momentum),
+            "error" => Ok(Self::Error),
+            other => Err(Error::Invalid {
+                arg: "residual",
+                reason: format!("expected \"momentum\" or \"error\", got {other:?}"),
+            }),
+        }
+    }
+}
+
+/// What the controller does while a collision is detected.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Reaction {
+    /// Keep tracking q_d.
+    None,
+    /// Hold the position at detection (zero velocity) until release.
+    Stop,
+    /// The paper's strategy (eqs. 10–11, sign of §9): track `q_r = q_d + K_P⁻¹ K_C tau_ext_hat`.
+    Strategy { kc: Vec<f64> },
+    /// Switch to joint impedance around q_d with this stiffness (N·m/rad) and damping (N·m·s/rad).
+    Impedance {
+        stiffness: Vec<f64>,
+        damping: Vec<f64>,
+    },
+    /// Torque reflex `tau = g + K_R r` for `duration` s, then hold where it ended.
+    Reflex { gain: Vec<f64>, duration: f64 },
+}
+
+/// A reference the controller generates itself, sampled at its own clock (t = steps · dt).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Trajectory {
+    /// The reference last given to `set_reference`.
+    Fixed,
+    /// `q_d = offset + amplitude sin(2π f t + phase)` per joint (rad, rad, Hz, rad).
+    Sinusoid {
+        offset: Vec<f64>,
+        amplitude: Vec<f64>,
+        frequency: Vec<f64>,
+        phase: Vec<f64>,
+    },
+}
+
+/// Every setting of the cycle. Build with [`ControllerConfig::try_new`] (validated) or start from
+/// [`ControllerConfig::paper`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerConfig {
+    /// Control period (s).
+    pub dt: f64,
+    /// Computed-torque gains (1/s², 1/s), per joint.
+    pub kp: Vec<f64>,
+    pub kd: Vec<f64>,
+    pub residual: ResidualKind,
+    /// Observer gains K_I (1/s), per joint.
+    pub observer_gain: Vec<f64>,
+    /// Include the K_D term in the error residual (default off, SPEC §3).
+    pub error_kd: bool,
+    pub detector: DetectorConfig,
+    pub reaction: Reaction,
+    /// Motor limits (N·m), per joint.
+    pub torque_limit: Option<Vec<f64>>,
+    pub estimator: EstimatorConfig,
+}
+
+impl ControllerConfig {
+    /// The paper's settings for `arm` (SPEC §7) with the given residual and threshold, no
+    /// reaction: K_P = 500, K_D = 50 on joint 0 and 100, 10 on the others, K_I = 200, torque
+    /// limits 250 N·m on joint 0 and 40 N·m on the others, adaptive estimator with k_a = 10.
+    pub fn paper(arm: &PlanarArm, residual: ResidualKind, threshold: &[f64]) -> Result<Self> {
+        let n = arm.n();
+        let per = |first: f64, rest: f64| {
+            (0..n)
+                .map(|i| if i == 0 { first } else { rest })
+                .collect::<Vec<_>>()
+        };
+        Ok(Self {
+            dt: 1e-3,
+            kp: per(500.0, 100.0),
+            kd: per(50.0, 10.0),
+            residual,
+            observer_gain: vec![200.0; n],
+            error_kd: false,
+            detector: DetectorConfig::try_new(n, threshold, None, None)?,
+            reaction: Reaction::None,
+            torque_limit: Some(per(250.0, 40.0)),
+            estimator: EstimatorConfig::try_new(
+                crate::contact::EstimatorMethod::Adaptive,
+                10.0,
+                1e-3,
+                0.5,
+                None,
+            )?,
+        })
+    }
+
+    /// Checks every field against `arm` (lengths, signs, the reaction's stability).
+    pub fn validate(&self, arm: &PlanarArm) -> Result<()> {
+        let n = arm.n();
+        check_positive_scalar("dt", self.dt)?;
+        let len = |arg: &'static str, v: &[f64]| crate::error::check_len(arg, v, n);
+        len("kp", &self.kp)?;
+        check_positive("kp", &self.kp)?;
+        len("kd", &self.kd)?;
+        check_positive("kd", &self.kd)?;
+        len("observer_gain", &self.observer_gain)?;
+        check_positive("observer_gain", &self.observer_gain)?;
+        len("threshold", &self.detector.threshold)?;
+        if let Some(l) = &self.torque_limit {
+            len("torque_limit", l)?;
+            check_positive("torque_limit", l)?;
+        }
+        if (self.estimator.dt - self.dt).abs() > 1e-15 * self.dt {
+            return Err(Error::Invalid {
+                arg: "estimator.dt",
+                reason: format!("must equal dt = {:?}, got {:?}", self.dt, self.estimator.dt),
+            });
+        }
+        match &self.reaction {
+            Reaction::None | Reaction::Stop => {}
+            Reaction::Strategy { kc } => {
+                len("kc", kc)?;
+                check_positive("kc", kc)?;
+                if self.residual == ResidualKind::Momentum {
+                    check_momentum_reaction_stability(arm, &self.observer_gain, self.dt, kc)?;
+                }
+            }
+            Reaction::Impedance { stiffness, damping } => {
+                len("stiffness", stiffness)?;
+                check_non_negative("stiffness", stiffness)?;
+                len("damping", damping)?;
+                check_positive("damping", damping)?;
+            }
+            Reaction::Reflex { gain, duration } => {
+                len("reflex_gain", gain)?;
+                check_non_negative("reflex_gain", gain)?;
+                check_positive_scalar("reflex_duration", *duration)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The controller: configuration, model, state and scratch.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    arm: PlanarArm,
+    cfg: ControllerConfig,
+    ws: Workspace,
+    observer: ObserverCore,
+    detector: CollisionDetector,
+    estimator: ContactEstimator,
+    trajectory: Trajectory,
+    // reference
+    q_d: Vec<f64>,
+    qd_d: Vec<f64>,
+    qdd_d: Vec<f64>,
+    q_ref: Vec<f64>,
+    qd_ref: Vec<f64>,
+    qdd_ref: Vec<f64>,
+    hold: Vec<f64>,
+    // outputs
+    r_mom: Vec<f64>,
+    r_err: Vec<f64>,
+    residual: Vec<f64>,
+    tau: Vec<f64>,
+    estimate: ContactEstimate,
+    // per-tick scratch
+    p: Vec<f64>,
+    c_qd: Vec<f64>,
+    ct_qd: Vec<f64>,
+    g: Vec<f64>,
+    beta: Vec<f64>,
+    v: Vec<f64>,
+    steps: u64,
+    needs_start: bool,
+    hold_set: bool,
+}
+
+impl Controller {
+    /// Builds a controller after validating `cfg` against `arm` (including the SPEC §5
+    /// stability bound for the momentum-residual reaction). Starts with q_d = 0.
+    pub fn try_new(arm: &PlanarArm, cfg: ControllerConfig) -> Result<Self> {
+        cfg.validate(arm)?;
+        let n = arm.n();
+        let z = || vec![0.0; n];
+        let observer = ObserverCore::try_new(arm, &cfg.observer_gain, cfg.dt)?;
+        let detector = CollisionDetector::try_new(cfg.detector.clone(), cfg.dt)?;
+        let estimator = ContactEstimator::try_new(arm, cfg.estimator)?;
+        Ok(Self {
+            arm: arm.clone(),
+            ws: Workspace::new(arm),
+            observer,
+            detector,
+            estimator,
+            trajectory: Trajectory::Fixed,
+            q_d: z(),
+            qd_d: z(),
+            qdd_d: z(),
+            q_ref: z(),
+            qd_ref: z(),
+            qdd_ref: z(),
+            hold: z(),
+            r_mom: z(),
+            r_err: z(),
+            residual: z(),
+            tau: z(),
+            estimate: ContactEstimate::NONE,
+            p: z(),
+            c_qd: z(),
+            ct_qd: z(),
+            g: z(),
+            beta: z(),
+            v: z(),
+            steps: 0,
+            needs_start: true,
+            hold_set: false,
+            cfg,
+        })
+    }
+
+    pub fn arm(&self) -> &PlanarArm {
+        &self.arm
+    }
+    pub fn config(&self) -> &ControllerConfig {
+        &self.cfg
+    }
+    /// The momentum residual (N·m) after the last step.
+    pub fn momentum_residual(&self) -> &[f64] {
+        &self.r_mom
+    }
+    /// The error-based estimate (N·m) after the last step: `M K_P (q − q_d)`, or while the
+    /// error-residual reaction is engaged its exact solution `(I + M K_C)⁻¹ M K_P (q − q_d)`.
+    pub fn error_residual(&self) -> &[f64] {
+        &self.r_err
+    }
+    /// The residual in use (N·m).
+    pub fn residual(&self) -> &[f64] {
+        &self.residual
+    }
+    /// The last commanded (saturated) torque (N·m).
+    pub fn torque(&self) -> &[f64] {
+        &self.tau
+    }
+    /// Whether a collision is in progress.
+    pub fn is_active(&self) -> bool {
+        self.detector.is_active()
+    }
+    /// The isolated link of the current collision (None when none is in progress).
+    pub fn link(&self) -> Option<usize> {
+        if self.detector.is_active() {
+            self.detector.link()
+        } else {
+            None
+        }
+    }
+    pub fn detector(&self) -> &CollisionDetector {
+        &self.detector
+    }
+    /// The contact estimate of the last step.
+    pub fn estimate(&self) -> &ContactEstimate {
+        &self.estimate
+    }
+    /// The position reference tracked in the last step (rad).
+    pub fn reference(&self) -> &[f64] {
+        &self.q_ref
+    }
+    /// The nominal reference q_d of the last step (rad).
+    pub fn desired(&self) -> &[f64] {
+        &self.q_d
+    }
+    /// Time of the last step on the controller's clock (s): step k is at k·dt.
+    pub fn time(&self) -> f64 {
+        self.steps.saturating_sub(1) as f64 * self.cfg.dt
+    }
+    /// Number of steps since reset.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Starts over at the measured state (q, qd): observer, detector, estimator and clock.
+    pub fn reset(&mut self, q: &[f64], qd: &[f64]) -> Result<()> {
+        self.arm.check_state("q", q)?;
+        self.arm.check_state("qd", qd)?;
+        self.arm.update_kinematics(q, &mut self.ws);
+        self.observer.reset(&self.arm, &mut self.ws, qd);
+        self.detector.reset();
+        self.estimator.reset();
+        self.estimate = ContactEstimate::NONE;
+        self.r_mom.fill(0.0);
+        self.r_err.fill(0.0);
+        self.residual.fill(0.0);
+        self.tau.fill(0.0);
+        self.steps = 0;
+        self.needs_start = false;
+        self.hold_set = false;
+        Ok(())
+    }
+
+    /// Sets a fixed reference (rad, rad/s, rad/s²); `qd_d`, `qdd_d` None are zero.
+    pub fn set_reference(
+        &mut self,
+        q_d: &[f64],
+        qd_d: Option<&[f64]>,
+        qdd_d: Option<&[f64]>,
+    ) -> Result<()> {
+        self.arm.check_state("q_d", q_d)?;
+        if let Some(v) = qd_d {
+            self.arm.check_state("qd_d", v)?;
+        }
+        if let Some(v) = qdd_d {
+            self.arm.check_state("qdd_d", v)?;
+        }
+        self.q_d.copy_from_slice(q_d);
+        match qd_d {
+            Some(v) => self.qd_d.copy_from_slice(v),
+            None => self.qd_d.fill(0.0),
+        }
+        match qdd_d {
+            Some(v) => self.qdd_d.copy_from_slice(v),
+            None => self.qdd_d.fill(0.0),
+        }
+        self.trajectory = Trajectory::Fixed;
+        Ok(())
+    }
+
+    /// Lets the controller generate its reference (sampled at its own clock).
+    pub fn set_trajectory(&mut self, trajectory: Trajectory) -> Result<()> {
+        if let Trajectory::Sinusoid {
+            offset,
+            amplitude,
+            frequency,
+            phase,
+        } = &trajectory
+        {
+            for (arg, v) in [
+                ("offset", offset),
+                ("amplitude", amplitude),
+                ("frequency", frequency),
+                ("phase", phase),
+            ] {
+                self.arm.check_state(arg, v)?;
+            }
+        }
+        self.trajectory = trajectory;
+        Ok(())
+    }
+
+    /// Replaces the detection thresholds (after a calibration run, say).
+    pub fn set_detector(&mut self, cfg: DetectorConfig) -> Result<()> {
+        self.detector.set_config(cfg.clone())?;
+        self.cfg.detector = cfg;
+        Ok(())
+    }
+
+    fn sample_trajectory(&mut self) {
+        if let Trajectory::Sinusoid {
+            offset,
+            amplitude,
+            frequency,
+            phase,
+        } = &self.trajectory
+        {
+            let t = self.steps as f64 * self.cfg.dt;
+            for i in 0..self.q_d.len() {
+                let w = 2.0 * std::f64::consts::PI * frequency[i];
+                let (s, c) = (w * t + phase[i]).sin_cos();
+                self.q_d[i] = offset[i] + amplitude[i] * s;
+                self.qd_d[i] = amplitude[i] * w * c;
+                self.qdd_d[i] = -amplitude[i] * w * w * s;
+            }
+        }
+    }
+
+    /// One control tick with the measured (q, qd). The observer integrates the torque this
+    /// controller commanded at the previous tick (what the motors applied, after saturation).
+    /// Returns the new saturated torque (N·m). Validated; on error nothing changes.
+    pub fn step(&mut self, q: &[f64], qd: &[f64]) -> Result<&[f64]> {
+        self.arm.check_state("q", q)?;
+        self.arm.check_state("qd", qd)?;
+        self.step_unchecked(q, qd);
+        Ok(&self.tau)
+    }
+
+    /// Like [`Controller::step`] but with the torque actually applied over the last period
+    /// (e.g. after a motor model outside the controller) for the observer.
+    pub fn step_with_applied(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        tau_applied: &[f64],
+    ) -> Result<&[f64]> {
+        self.arm.check_state("q", q)?;
+        self.arm.check_state("qd", qd)?;
+        self.arm.check_state("tau_applied", tau_applied)?;
+        self.tau.copy_from_slice(tau_applied);
+        self.step_unchecked(q, qd);
+        Ok(&self.tau)
+    }
+
+    /// The tick without input validation (q, qd of length n and finite).
+    pub fn step_unchecked(&mut self, q: &[f64], qd: &[f64]) {
+        let n = self.arm.n();
+        self.sample_trajectory();
+        let arm = &self.arm;
+        let ws = &mut self.ws;
+        arm.update_kinematics(q, ws);
+        arm.mass_times(ws, qd, &mut self.p);
+        arm.coriolis_products(ws, qd, &mut self.c_qd, &mut self.ct_qd);
+        arm.gravity_into(ws, &mut self.g);
+
+        // 1. Momentum residual (started at this state on the first tick after construction).
+        if self.needs_start {
+            self.observer.reset(arm, ws, qd);
+            self.needs_start = false;
+        } else if self.steps == 0 {
+            // First tick after reset(): the observer started at this sample, r = 0.
+        } else {
+            for i in 0..n {
+                self.beta[i] = self.ct_qd[i] - self.g[i];
+            }
+            self.observer
+                .update_from_terms(&self.p, &self.beta, &self.tau);
+        }
+        self.r_mom.copy_from_slice(self.observer.residual());
+
+        // 2. Error residual with respect to the nominal reference.
+        let kd_term = if self.cfg.error_kd {
+            Some(self.cfg.kd.as_slice())
+        } else {
+            None
+        };
+        error_residual_into(
+            arm,
+            ws,
+            q,
+            qd,
+            &self.q_d,
+            &self.qd_d,
+            &self.cfg.kp,
+            kd_term,
+            &mut self.v,
+            &mut self.r_err,
+        );
+        let solved_loop = matches!(self.cfg.reaction, Reaction::Strategy { .. })
+            && self.cfg.residual == ResidualKind::Error;
+        let was_active = self.detector.is_active();
+        if solved_loop && was_active {
+            Self::solve_loop(arm, ws, q, &self.cfg.reaction, &mut self.r_err);
+        }
+
+        // 3. Detection on the residual in use.
+        match self.cfg.residual {
+            ResidualKind::Momentum => self.residual.copy_from_slice(&self.r_mom),
+            ResidualKind::Error => self.residual.copy_from_slice(&self.r_err),
+        }
+        let active = self.detector.update_unchecked(&self.residual);
+        if active && !was_active {
+            self.hold_set = false;
+            if solved_loop {
+                // Engage with the consistent estimate from the first reacting tick.
+                Self::solve_loop(arm, ws, q, &self.cfg.reaction, &mut self.r_err);
+                self.residual.copy_from_slice(&self.r_err);
+            }
+        }
+
+        // 4. Contact estimation while a collision is in progress.
+        self.estimate = if active {
+            self.estimator
+                .update_with_kinematics(ws, &self.residual, self.detector.link())
+        } else {
+            self.estimator.reset();
+            ContactEstimate::NONE
+        };
+
+        // 5. Control: the reference in use and the law.
+        self.q_ref.copy_from_slice(&self.q_d);
+        self.qd_ref.copy_from_slice(&self.qd_d);
+        self.qdd_ref.copy_from_slice(&self.qdd_d);
+        let mut law_done = false;
+        if active {
+            match &self.cfg.reaction {
+                Reaction::None => {}
+                Reaction::Strategy { kc } => {
+                    for i in 0..n {
+                        self.q_ref[i] = self.q_d[i] + kc[i] / self.cfg.kp[i] * self.residual[i];
+                    }
+                }
+                Reaction::Stop => {
+                    if !self.hold_set {
+                        self.hold.copy_from_slice(q);
+                        self.hold_set = true;
+                    }
+                    self.q_ref.copy_from_slice(&self.hold);
+                    self.qd_ref.fill(0.0);
+                    self.qdd_ref.fill(0.0);
+                }
+                Reaction::Impedance { stiffness, damping } => {
+                    impedance_law(
+                        arm,
+                        ws,
+                        q,
+                        qd,
+                        &self.q_d,
+                        &self.qd_d,
+                        &self.qdd_d,
+                        stiffness,
+                        damping,
+                        None,
+                        &self.residual,
+                        &self.c_qd,
+                        &self.g,
+                        &mut self.v,
+                        &mut self.tau,
+                    );
+                    law_done = true;
+                }
+                Reaction::Reflex { gain, duration } => {
+                    let since = (self.steps - self.detector.onset_step().unwrap_or(self.steps))
+                        as f64
+                        * self.cfg.dt;
+                    if since < *duration {
+                        for i in 0..n {
+                            self.tau[i] = self.g[i] + gain[i] * self.residual[i];
+                        }
+                        law_done = true;
+                    } else {
+                        if !self.hold_set {
+                            self.hold.copy_from_slice(q);
+                            self.hold_set = true;
+                        }
+                        self.q_ref.copy_from_slice(&self.hold);
+                        self.qd_ref.fill(0.0);
+                        self.qdd_ref.fill(0.0);
+                    }
+                }
+            }
+        }
+        if !law_done {
+            computed_torque_law(
+                arm,
+                ws,
+                q,
+                qd,
+                &self.q_ref,
+                &self.qd_ref,
+                &self.qdd_ref,
+                &self.cfg.kp,
+                &self.cfg.kd,
+                &self.c_qd,
+                &self.g,
+                &mut self.v,
+                &mut self.tau,
+            );
+        }
+        saturate(&mut self.tau, self.cfg.torque_limit.as_deref());
+        self.steps += 1;
+    }
+
+    /// The solved error-residual loop in place. `K_C⁻¹ + M` is SPD for kc > 0 (validated), so
+    /// the solve cannot fail; if it ever did, `r` is left as the raw residual (never NaN).
+    fn solve_loop(
+        arm: &PlanarArm,
+        ws: &mut Workspace,
+        q: &[f64],
+        reaction: &Reaction,
+        r: &mut [f64],
+    ) {
+        if let Reaction::Strategy { kc } = reaction {
+            let solved = solve_reaction_estimate(arm, ws, q, kc, r);
+            debug_assert!(solved.is_ok());
+        }
+    }
+}

@@ -1,0 +1,215 @@
+//! Collision detection and isolation (SPEC §4).
+//!
+//! A collision starts when `|r_i| > threshold_i` for some joint (or, optionally, `‖r‖ > norm
+//! threshold`). It ends when every `|r_i| < release_i` (and the norm is below its release), so a
+//! release below the threshold gives hysteresis. The colliding link is the **highest** joint
+//! whose residual is above its threshold (a force on link k produces no torque at joints above
+//! k), re-evaluated every tick of the contact and kept while no joint is above threshold: the
+//! error residual leaks into higher joints during the closed-loop transient (it equals
+//! tau_ext only at rest), so the isolation settles as the contact does.
+
+use crate::error::{
+    Error, Result, check_non_negative, check_positive, check_positive_scalar, expand_per_joint,
+};
+
+/// Detector settings, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectorConfig {
+    /// Per-joint thresholds (N·m), > 0.
+    pub threshold: Vec<f64>,
+    /// Per-joint release levels (N·m), `0 ≤ release ≤ threshold`.
+    pub release: Vec<f64>,
+    /// Optional threshold on ‖r‖ and its release level (N·m).
+    pub norm_threshold: Option<(f64, f64)>,
+}
+
+impl DetectorConfig {
+    /// `threshold`/`release`: one value or one per joint; `release = None` is the threshold
+    /// itself (no hysteresis). `norm = Some((threshold, release))` adds the paper's ‖r‖ test.
+    pub fn try_new(
+        n: usize,
+        threshold: &[f64],
+        release: Option<&[f64]>,
+        norm: Option<(f64, Option<f64>)>,
+    ) -> Result<Self> {
+        let threshold = expand_per_joint("threshold", threshold, n)?;
+        check_positive("threshold", &threshold)?;
+        let release = match release {
+            Some(r) => {
+                let r = expand_per_joint("release", r, n)?;
+                check_non_negative("release", &r)?;
+                if let Some(i) = (0..n).find(|&i| r[i] > threshold[i]) {
+                    return Err(Error::Invalid {
+                        arg: "release",
+                        reason: format!(
+                            "release[{i}] = {:?} must not exceed threshold[{i}] = {:?}",
+                            r[i], threshold[i]
+                        ),
+                    });
+                }
+                r
+            }
+            None => threshold.clone(),
+        };
+        let norm_threshold = match norm {
+            Some((t, r)) => {
+                check_positive_scalar("norm_threshold", t)?;
+                let r = r.unwrap_or(t);
+                if !(r.is_finite() && (0.0..=t).contains(&r)) {
+                    return Err(Error::OutOfRange {
+                        arg: crate::error::Arg::new("norm_release"),
+                        value: r,
+                        min: 0.0,
+                        max: t,
+                    });
+                }
+                Some((t, r))
+            }
+            None => None,
+        };
+        Ok(Self {
+            threshold,
+            release,
+            norm_threshold,
+        })
+    }
+}
+
+/// The detector's state machine. Allocation-free.
+#[derive(Debug, Clone)]
+pub struct CollisionDetector {
+    cfg: DetectorConfig,
+    dt: f64,
+    active: bool,
+    link: Option<usize>,
+    steps: u64,
+    onset_step: Option<u64>,
+    release_step: Option<u64>,
+    detections: u64,
+}
+
+impl CollisionDetector {
+    /// A detector for residual vectors of `cfg.threshold.len()` joints, updated every `dt` s.
+    pub fn try_new(cfg: DetectorConfig, dt: f64) -> Result<Self> {
+        check_positive_scalar("dt", dt)?;
+        Ok(Self {
+            cfg,
+            dt,
+            active: false,
+            link: None,
+            steps: 0,
+            onset_step: None,
+            release_step: None,
+            detections: 0,
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &DetectorConfig {
+        &self.cfg
+    }
+    /// Whether a collision is in progress.
+    pub fn is_active(&self) -> bool {
+        self.active
+    }
+    /// The isolated link of the current (or last) collision.
+    pub fn link(&self) -> Option<usize> {
+        self.link
+    }
+    /// Index of the update (0-based since reset) at which the current/last collision was
+    /// detected.
+    pub fn onset_step(&self) -> Option<u64> {
+        self.onset_step
+    }
+    /// Time of that update (s since reset; update k is at time k·dt).
+    pub fn detection_time(&self) -> Option<f64> {
+        self.onset_step.map(|s| s as f64 * self.dt)
+    }
+    /// Time of the last release (s since reset).
+    pub fn release_time(&self) -> Option<f64> {
+        self.release_step.map(|s| s as f64 * self.dt)
+    }
+    /// How many collisions have started since reset.
+    pub fn detections(&self) -> u64 {
+        self.detections
+    }
+    /// Number of updates since reset.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Clears the state (no collision, counters at zero).
+    pub fn reset(&mut self) {
+        self.active = false;
+        self.link = None;
+        self.steps = 0;
+        self.onset_step = None;
+        self.release_step = None;
+        self.detections = 0;
+    }
+
+    /// Replaces the thresholds (e.g. after a calibration run); the state is kept.
+    pub fn set_config(&mut self, cfg: DetectorConfig) -> Result<()> {
+        if cfg.threshold.len() != self.cfg.threshold.len() {
+            return Err(Error::Length {
+                arg: "threshold",
+                expected: self.cfg.threshold.len(),
+                got: cfg.threshold.len(),
+            });
+        }
+        self.cfg = cfg;
+        Ok(())
+    }
+
+    /// Validated update; returns whether a collision is in progress after it.
+    pub fn update(&mut self, r: &[f64]) -> Result<bool> {
+        crate::error::check_vec("r", r, self.cfg.threshold.len())?;
+        Ok(self.update_unchecked(r))
+    }
+
+    /// The hot-path update (r has the right length and is finite).
+    #[inline]
+    pub fn update_unchecked(&mut self, r: &[f64]) -> bool {
+        let highest_above = (0..r.len())
+            .rev()
+            .find(|&i| r[i].abs() > self.cfg.threshold[i]);
+        let norm = if self.cfg.norm_threshold.is_some() {
+            r.iter().map(|v| v * v).sum::<f64>().sqrt()
+        } else {
+            0.0
+        };
+        if !self.active {
+            let by_norm = self.cfg.norm_threshold.is_some_and(|(t, _)| norm > t);
+            if highest_above.is_some() || by_norm {
+                self.active = true;
+                self.detections += 1;
+                self.onset_step = Some(self.steps);
+                // With only the norm over its threshold, isolate on the release levels.
+                self.link = highest_above.or_else(|| {
+                    (0..r.len())
+                        .rev()
+                        .find(|&i| r[i].abs() > self.cfg.release[i])
+                        .or_else(|| {
+                            (0..r.len()).max_by(|&a, &b| {
+                                let ra = r[a].abs() / self.cfg.threshold[a];
+                                let rb = r[b].abs() / self.cfg.threshold[b];
+                                ra.total_cmp(&rb)
+                            })
+                        })
+                });
+            }
+        } else {
+            if highest_above.is_some() {
+                self.link = highest_above;
+            }
+            let below = (0..r.len()).all(|i| r[i].abs() < self.cfg.release[i])
+                && self.cfg.norm_threshold.is_none_or(|(_, rel)| norm < rel);
+            if below {
+                self.active = false;
+                self.release_step = Some(self.steps);
+            }
+        }
+        self.steps += 1;
+        self.active
+    }
+}

@@ -1,0 +1,81 @@
+//! Detection and isolation (SPEC §4).
+
+use crate::common::*;
+use phri_core::{CollisionDetector, DetectorConfig, PlanarArm, Reaction, ResidualKind};
+
+/// A contact on each link of a 5-link arm is isolated to that link, and detected only after it starts.
+#[test]
+fn isolates_the_right_link_on_a_5_link_arm() {
+    let arm = PlanarArm::uniform_rods(
+        &[0.4, 0.35, 0.3, 0.25, 0.2],
+        &[6.0, 4.0, 3.0, 2.0, 1.0],
+        9.81,
+    )
+    .unwrap();
+    let q0 = [0.2, 0.5, -0.4, 0.6, -0.3];
+    for link in 0..5 {
+        for residual in [ResidualKind::Momentum, ResidualKind::Error] {
+            let mut ctl = holding_controller(&arm, residual, &[0.05], Reaction::None, &q0);
+            let d = 0.6 * arm.lengths()[link];
+            let log = run_with_force(
+                &mut ctl,
+                &q0,
+                2500,
+                Some((link, d, [3.0, 8.0], 0.2, f64::INFINITY)),
+            );
+            let onset = log.active.iter().position(|&a| a).expect("detected");
+            assert!(
+                log.time[onset] >= 0.2,
+                "link {link} {residual:?}: false alarm at {}",
+                log.time[onset]
+            );
+            assert!(
+                log.time[onset] < 0.3,
+                "link {link} {residual:?}: late detection at {}",
+                log.time[onset]
+            );
+            assert_eq!(
+                *log.link.last().unwrap(),
+                link as i64,
+                "link {link} {residual:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn hysteresis_and_detection_time() {
+    let cfg = DetectorConfig::try_new(2, &[1.0], Some(&[0.5]), None).unwrap();
+    let mut det = CollisionDetector::try_new(cfg, 1e-3).unwrap();
+    assert!(!det.update(&[0.9, 0.0]).unwrap());
+    assert!(det.update(&[1.1, 0.0]).unwrap());
+    assert_eq!(det.link(), Some(0));
+    assert_eq!(det.detection_time(), Some(1e-3));
+    assert!(det.update(&[0.7, 1.2]).unwrap(), "still above release");
+    assert_eq!(det.link(), Some(1), "the highest joint above threshold");
+    assert!(det.update(&[1.2, 0.7]).unwrap());
+    assert_eq!(det.link(), Some(0), "re-isolated on the current residual");
+    assert!(det.update(&[0.7, 0.7]).unwrap());
+    assert_eq!(
+        det.link(),
+        Some(0),
+        "kept while no joint is above threshold"
+    );
+    assert!(
+        !det.update(&[0.4, 0.4]).unwrap(),
+        "below release on every joint"
+    );
+    assert!(det.update(&[0.0, 0.0]).is_ok());
+    assert!(det.update(&[0.0]).is_err());
+    assert!(det.update(&[f64::NAN, 0.0]).is_err());
+    assert!(
+        DetectorConfig::try_new(2, &[1.0], Some(&[1.5]), None).is_err(),
+        "release above threshold"
+    );
+    assert!(DetectorConfig::try_new(2, &[0.0], None, None).is_err());
+    assert!(DetectorConfig::try_new(2, &[1.0, 2.0, 3.0], None, None).is_err());
+    let norm = DetectorConfig::try_new(2, &[10.0], None, Some((1.0, Some(0.5)))).unwrap();
+    let mut det = CollisionDetector::try_new(norm, 1e-3).unwrap();
+    assert!(det.update(&[0.8, 0.8]).unwrap(), "‖r‖ = 1.13 > 1");
+    assert_eq!(det.link(), Some(1));
+}

@@ -1,0 +1,225 @@
+"""Joint friction of the simulated arm, applied as joint torques in every physics substep.
+
+The controller never sees these models: friction shows up in every residual, as on a real arm.
+`LuGre` is the default for paper-like runs (SPEC §7): it has stiction, so the "small constant
+error caused by friction" of the paper can appear; a smooth tanh model has no friction at rest.
+
+The models run inside the substep loop, so they use plain Python floats over joints (a numpy op
+on a 2-element array costs ~1 µs, more than a pymunk substep).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from phri import PhriError
+
+__all__ = [
+    "FrictionModel",
+    "LuGre",
+    "NoFriction",
+    "ViscousCoulomb",
+    "default_bristle_deflection",
+]
+
+
+def default_bristle_deflection() -> float:
+    """A quarter of the default encoder count (rad): 2π / 76,800 / 4.
+
+    The bristle deflection at breakaway; stiffer bristles than this are not seen by the encoder
+    anyway, and softer ones would let a stuck joint creep visibly.
+    """
+    return 2.0 * math.pi / 76_800.0 / 4.0
+
+
+def _per_joint(name: str, value: float | Sequence[float], n: int, *, positive: bool = False
+               ) -> list[float]:
+    """Broadcasts a scalar or per-joint parameter and checks it is finite and ≥ 0 (or > 0)."""
+    if isinstance(value, (int, float)):
+        vals = [float(value)] * n
+    else:
+        vals = [float(v) for v in value]
+    if len(vals) != n:
+        raise PhriError(f"{name}: must be a scalar or have {n} entries, got {len(vals)}")
+    for v in vals:
+        if not math.isfinite(v) or v < 0.0 or (positive and v == 0.0):
+            bound = "> 0" if positive else "≥ 0"
+            raise PhriError(f"{name}: every entry must be finite and {bound}, got {vals}")
+    return vals
+
+
+class FrictionModel:
+    """Interface: `torques(qd, h)` returns the friction torque of each joint (N·m, opposing the
+    motion, so the joint receives tau − friction) for joint velocities `qd` (rad/s) held over a
+    substep of `h` seconds, and advances any internal state over that substep."""
+
+    #: True for the ideal model; the world then skips the per-substep velocity reads.
+    is_none: bool = False
+
+    def __init__(self, n: int) -> None:
+        self.n = int(n)
+
+    def torques(self, qd: list[float], h: float) -> list[float]:
+        """Friction torques (N·m) for joint velocities `qd` (rad/s) over a substep `h` (s)."""
+        raise NotImplementedError
+
+    def reset(self) -> None:
+        """Clears the internal state (no-op for memoryless models)."""
+
+    def describe(self) -> dict:
+        """The parameters as a JSON-ready dict (for the log metadata)."""
+        return {"model": "none"}
+
+
+class NoFriction(FrictionModel):
+    """No joint friction (ideal runs)."""
+
+    is_none = True
+
+    def torques(self, qd: list[float], h: float) -> list[float]:
+        """Zero torque on every joint (N·m)."""
+        return [0.0] * self.n
+
+
+class ViscousCoulomb(FrictionModel):
+    """Viscous + Coulomb friction, `b·qd + F_c·tanh(qd / v_eps)` per joint (N·m).
+
+    No stiction: at rest it exerts no torque. Kept as the smooth comparison model.
+
+    Args:
+        n: number of joints.
+        viscous: b (N·m·s/rad), scalar or per joint.
+        coulomb: F_c (N·m), scalar or per joint.
+        smoothing_velocity: v_eps of the tanh (rad/s), > 0.
+    """
+
+    def __init__(self, n: int, *, viscous: float | Sequence[float] = (0.5, 0.1),
+                 coulomb: float | Sequence[float] = (0.5, 0.2),
+                 smoothing_velocity: float = 0.01) -> None:
+        super().__init__(n)
+        self.viscous = _per_joint("friction.viscous", viscous, n)
+        self.coulomb = _per_joint("friction.coulomb", coulomb, n)
+        if not (math.isfinite(smoothing_velocity) and smoothing_velocity > 0.0):
+            raise PhriError(
+                f"friction.smoothing_velocity: must be finite and > 0, got {smoothing_velocity}")
+        self.smoothing_velocity = float(smoothing_velocity)
+        self._coef = list(zip(self.viscous, self.coulomb, strict=True))
+
+    def torques(self, qd: list[float], h: float) -> list[float]:
+        """Friction torques (N·m); memoryless, `h` unused."""
+        inv = 1.0 / self.smoothing_velocity
+        tanh = math.tanh
+        return [b * v + fc * tanh(v * inv) for (b, fc), v in zip(self._coef, qd, strict=True)]
+
+    def describe(self) -> dict:
+        """The parameters as a JSON-ready dict."""
+        return {"model": "viscous_coulomb", "viscous": self.viscous, "coulomb": self.coulomb,
+                "smoothing_velocity": self.smoothing_velocity}
+
+
+class LuGre(FrictionModel):
+    """LuGre friction (Canudas de Wit et al. 1995) per joint, with Stribeck curve.
+
+        g(v) = F_c + (F_s − F_c) exp(−(v / v_s)²)
+        ż = v − σ0 |v| z / g(v)
+        τ_f = σ0 z + σ1 ż + σ2 v
+
+    The bristle state z is integrated **exactly** over each substep with v held (ż is linear in
+    z), so it is stable for any substep; the damping term uses the substep's mean ż = Δz / h.
+    σ1 defaults to 10 % of critical for the bristle spring on the joint's inertia: the critical
+    value spiked ~2 N·m at every velocity reversal (4x Coulomb, notes/claims-feasibility.md).
+
+    Args:
+        n: number of joints.
+        viscous: σ2 (N·m·s/rad). coulomb: F_c (N·m). static_ratio: F_s / F_c (≥ 1).
+        stribeck_velocity: v_s (rad/s), > 0.
+        stiffness: σ0 (N·m/rad); default F_s / `bristle_deflection`.
+        bristle_deflection: breakaway bristle deflection (rad) used for the default σ0.
+        damping: σ1 (N·m·s/rad); default `2 · damping_ratio · sqrt(σ0 · inertia)`.
+        damping_ratio: fraction of critical bristle damping for the default σ1.
+        inertia: joint inertia (kg·m²) for the default σ1, e.g. diag M(q) at the working pose.
+    """
+
+    def __init__(
+        self,
+        n: int,
+        *,
+        viscous: float | Sequence[float] = (0.5, 0.1),
+        coulomb: float | Sequence[float] = (0.5, 0.2),
+        static_ratio: float = 1.2,
+        stribeck_velocity: float = 0.01,
+        stiffness: float | Sequence[float] | None = None,
+        bristle_deflection: float | None = None,
+        damping: float | Sequence[float] | None = None,
+        damping_ratio: float = 0.1,
+        inertia: float | Sequence[float] = 1.0,
+    ) -> None:
+        super().__init__(n)
+        self.viscous = _per_joint("friction.viscous", viscous, n)
+        self.coulomb = _per_joint("friction.coulomb", coulomb, n)
+        if not (math.isfinite(static_ratio) and static_ratio >= 1.0):
+            raise PhriError(f"friction.static_ratio: must be finite and ≥ 1, got {static_ratio}")
+        if not (math.isfinite(stribeck_velocity) and stribeck_velocity > 0.0):
+            raise PhriError(
+                f"friction.stribeck_velocity: must be finite and > 0, got {stribeck_velocity}")
+        self.static_ratio = float(static_ratio)
+        self.stribeck_velocity = float(stribeck_velocity)
+        self.static = [self.static_ratio * fc for fc in self.coulomb]
+        if stiffness is None:
+            defl = default_bristle_deflection() if bristle_deflection is None else bristle_deflection
+            if not (math.isfinite(defl) and defl > 0.0):
+                raise PhriError(f"friction.bristle_deflection: must be finite and > 0, got {defl}")
+            # A joint without Coulomb friction gets a nominal stiffness: z stays 0 there anyway.
+            stiffness = [fs / defl if fs > 0.0 else 1.0 for fs in self.static]
+        self.stiffness = _per_joint("friction.stiffness", stiffness, n, positive=True)
+        if damping is None:
+            if not (math.isfinite(damping_ratio) and damping_ratio >= 0.0):
+                raise PhriError(
+                    f"friction.damping_ratio: must be finite and ≥ 0, got {damping_ratio}")
+            inertias = _per_joint("friction.inertia", inertia, n, positive=True)
+            damping = [2.0 * damping_ratio * math.sqrt(s0 * j)
+                       for s0, j in zip(self.stiffness, inertias, strict=True)]
+        self.damping = _per_joint("friction.damping", damping, n)
+        self._z = [0.0] * n
+        self._params = list(zip(self.coulomb, [fs - fc for fs, fc in
+                                               zip(self.static, self.coulomb, strict=True)],
+                                self.stiffness, self.damping, self.viscous, strict=True))
+
+    def reset(self) -> None:
+        """Relaxes every bristle (z = 0)."""
+        self._z = [0.0] * self.n
+
+    @property
+    def bristle_state(self) -> list[float]:
+        """The bristle deflections z (rad), one per joint."""
+        return list(self._z)
+
+    def torques(self, qd: list[float], h: float) -> list[float]:
+        """Friction torques (N·m) over the substep; advances z exactly with v held."""
+        inv_vs = 1.0 / self.stribeck_velocity
+        inv_h = 1.0 / h
+        exp = math.exp
+        z_all = self._z
+        out = []
+        for k, (fc, dfs, s0, s1, s2) in enumerate(self._params):
+            v = qd[k]
+            z = z_all[k]
+            g = fc + dfs * exp(-(v * inv_vs) ** 2)
+            if v != 0.0 and g > 0.0:
+                a = s0 * abs(v) / g  # relaxation rate of z (1/s)
+                z_ss = g / s0 if v > 0.0 else -g / s0
+                z_new = z_ss + (z - z_ss) * exp(-a * h)
+            elif g > 0.0:
+                z_new = z
+            else:
+                z_new = 0.0
+            out.append(s0 * z_new + s1 * (z_new - z) * inv_h + s2 * v)
+            z_all[k] = z_new
+        return out
+
+    def describe(self) -> dict:
+        """The parameters as a JSON-ready dict."""
+        return {"model": "lugre", "viscous": self.viscous, "coulomb": self.coulomb,
+                "static": self.static, "stribeck_velocity": self.stribeck_velocity,
+                "stiffness": self.stiffness, "damping": self.damping}

@@ -1,0 +1,461 @@
+"""The human in the simulated world (SPEC §8): a scripted hand and compliant body obstacles.
+
+* `Hand`: a dynamic circle pulled through a spring–damper (`DampedSpring`) by a kinematic wrist
+  that follows a script along a line normal to a chosen link at a chosen point: wait, press (to a
+  target depth of wrist travel, or to a target force with a slow force servo, like a person
+  pushing), hold (optionally sliding along the link), release. Optionally a `GrooveJoint` keeps
+  the hand on the line (a compressed spring alone is laterally unstable).
+* `BodyObstacle`: a torso/arm/head shape on a compliant mount (a dynamic body tied to static
+  anchors by two orthogonal `DampedSpring`s, plus a rotary spring) or rigidly fixed; a moving
+  arm can run into it.
+
+Every part carries a `region` (ISO/TS 15066 body-model names, `REGIONS`), and the force sensor
+reports which part the arm touched.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pymunk
+
+from phri import PhriError
+
+from .sensors import ForceSensor
+from .world import CT_HUMAN, HUMAN_GROUP, World
+
+__all__ = [
+    "PHASES",
+    "REGIONS",
+    "BodyObstacle",
+    "Hand",
+    "HumanPart",
+    "HumanScene",
+    "approach_line",
+    "deflected_pose",
+]
+
+#: Body regions a part may carry: the ISO/TS 15066 body model, plus coarse "head" and "torso".
+REGIONS = ("skull_forehead", "face", "neck", "back_shoulders", "chest", "abdomen", "pelvis",
+           "upper_arm", "lower_arm", "hand", "thigh", "lower_leg", "head", "torso")
+
+#: Hand script phases, in order; the log stores the index.
+PHASES = ("wait", "press", "hold", "release", "done")
+
+
+def _pos(name: str, v: float, *, zero_ok: bool = False) -> float:
+    v = float(v)
+    if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not zero_ok):
+        raise PhriError(f"{name}: must be finite and {'≥' if zero_ok else '>'} 0, got {v}")
+    return v
+
+
+def _region(name: str, region: str) -> str:
+    if region not in REGIONS:
+        raise PhriError(f"{name}: unknown body region {region!r}; expected one of {REGIONS}")
+    return region
+
+
+def _gravity_free(body: pymunk.Body, gravity, damping: float, dt: float) -> None:
+    # Held up by the person (hand) or by the mount (obstacle): no weight in the vertical plane.
+    pymunk.Body.update_velocity(body, (0.0, 0.0), damping, dt)
+
+
+@dataclass
+class HumanPart:
+    """One shape of the human the arm can touch: `name` (unique), `region` (see `REGIONS`)."""
+
+    name: str
+    region: str
+    body: pymunk.Body
+    shape: pymunk.Shape
+
+
+# ----------------------------------------------------------------------------- geometry
+def approach_line(arm, pose: Sequence[float], link: int, distance: float, *, side: int = 1,
+                  link_width: float = 0.04) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The line along which a hand reaches the point at `distance` (m) on `link` at `pose` (rad).
+
+    Returns `(surface, u, t)`: the surface point (base frame, m) on the `side` (+1: the +y_k side
+    of the link, −1: the −y_k side), the unit approach direction `u` (towards the link, = −side·y_k)
+    and the unit link direction `t` (= x_k) for sliding.
+    """
+    q = np.asarray(pose, dtype=np.float64)
+    theta = float(np.cumsum(q)[link])
+    x_k = np.array([math.cos(theta), math.sin(theta)])
+    y_k = np.array([-x_k[1], x_k[0]])
+    origin = np.asarray(arm.joint_positions(q), dtype=np.float64)[link]
+    surface = origin + distance * x_k + side * 0.5 * link_width * y_k
+    return surface, -side * y_k, x_k
+
+
+def deflected_pose(arm, q_d: Sequence[float], link: int, distance: float, force: float, *,
+                   kp: float | Sequence[float] = (500.0, 100.0), kc: float | Sequence[float] = 0.0,
+                   side: int = 1, iterations: int = 60) -> np.ndarray:
+    """The static pose (rad) of a computed-torque arm holding `q_d` while a force of `force` (N)
+    pushes the point at `distance` on `link`, normal to the link at that pose (SPEC §5):
+    q − q_d = (M(q) K_P)⁻¹ (I + M(q) K_C) J_c(q)ᵀ F. Friction is ignored.
+
+    Use it to place a hand's approach line for the deflected pose (the joint-1 stiffness of the
+    default arm is only ~16 N·m/rad: 15 N deflect q1 by ~0.3 rad). Solved by damped fixed-point
+    iteration on the arm's own dynamics (Rust).
+    """
+    n = int(arm.n)
+    q_ref = np.asarray(q_d, dtype=np.float64)
+    kp_v = np.broadcast_to(np.asarray(kp, dtype=np.float64), (n,))
+    kc_v = np.broadcast_to(np.asarray(kc, dtype=np.float64), (n,))
+    q = q_ref.copy()
+    for _ in range(int(iterations)):
+        _, u, _ = approach_line(arm, q, link, distance, side=side)
+        tau = np.asarray(arm.contact_torque(q, link, distance, force * u), dtype=np.float64)
+        m = np.asarray(arm.mass_matrix(q), dtype=np.float64)
+        shaped = tau + m @ (kc_v * tau)
+        q_new = q_ref + np.linalg.solve(m * kp_v[None, :], shaped)
+        q = 0.5 * (q + q_new)
+    return q
+
+
+# ---------------------------------------------------------------------------------- hand
+class Hand:
+    """A hand driven by a scripted wrist through a spring–damper along an approach line.
+
+    The line is normal to `link` through the point at `distance` (m) at pose `pose` (rad, e.g.
+    from `deflected_pose`), on the `side` (±1) of the link. The hand starts `gap` (m) short of
+    touching the link at `start_pose` (the arm's pose at t = 0; default `pose`), the wrist
+    `rest_length` behind it.
+
+    Script: wait until `t_start` (s); press: the wrist advances at `approach_speed` (m/s) to its
+    goal, `depth` (m) past the first touch (`mode="depth"`: the spring would be compressed by
+    `depth` against a rigid link), or (`mode="force"`) to where the spring pushes `force` (N)
+    once the arm sits at `pose`, so a line placed for the deflected pose gives the force at
+    once; hold for `hold_time` (s) from reaching the goal, with (force mode) a slow force servo
+    ẋ_w = force_gain · (force − F_spring) (clipped to the approach and release speeds) that
+    trims what friction and model errors leave, and sliding the line by `slide_distance` (m)
+    along the link at `slide_speed` (m/s); release: the wrist returns to its start at
+    `release_speed` (m/s); done. Phases are `PHASES`.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        sensor: ForceSensor | None,
+        *,
+        link: int,
+        distance: float,
+        pose: Sequence[float],
+        start_pose: Sequence[float] | None = None,
+        side: int = 1,
+        mode: str = "force",
+        force: float = 10.0,
+        depth: float = 0.02,
+        gap: float = 0.03,
+        t_start: float = 0.5,
+        approach_speed: float = 0.1,
+        hold_time: float = 2.0,
+        slide_distance: float = 0.0,
+        slide_speed: float = 0.02,
+        release_speed: float = 0.1,
+        force_gain: float = 0.02,
+        mass: float = 0.5,
+        radius: float = 0.025,
+        friction: float = 0.0,
+        stiffness: float = 1000.0,
+        damping: float = 20.0,
+        rest_length: float = 0.1,
+        groove: bool = True,
+        name: str = "hand",
+        region: str = "hand",
+    ) -> None:
+        n = world.n
+        if int(link) != link or not 0 <= link < n:
+            raise PhriError(f"hand.link: must be an integer in [0, {n - 1}], got {link}")
+        ln = world.lengths[int(link)]
+        if not (math.isfinite(distance) and 0.0 <= distance <= ln):
+            raise PhriError(f"hand.distance: must be in [0, {ln}], got {distance}")
+        if side not in (1, -1):
+            raise PhriError(f"hand.side: must be +1 or -1, got {side}")
+        if mode not in ("force", "depth"):
+            raise PhriError(f"hand.mode: must be 'force' or 'depth', got {mode!r}")
+        pose_arr = np.asarray(pose, dtype=np.float64)
+        if pose_arr.shape != (n,) or not np.all(np.isfinite(pose_arr)):
+            raise PhriError(f"hand.pose: must be {n} finite joint angles, got {list(pose)}")
+        self.world = world
+        self.link, self.distance, self.side, self.mode = int(link), float(distance), side, mode
+        self.force = _pos("hand.force", force, zero_ok=True)
+        self.depth = float(depth)
+        if not math.isfinite(self.depth):
+            raise PhriError(f"hand.depth: must be finite, got {depth}")
+        self.gap = _pos("hand.gap", gap, zero_ok=True)
+        self.t_start = _pos("hand.t_start", t_start, zero_ok=True)
+        self.approach_speed = _pos("hand.approach_speed", approach_speed)
+        self.hold_time = _pos("hand.hold_time", hold_time, zero_ok=True)
+        self.slide_distance = float(slide_distance)
+        if not math.isfinite(self.slide_distance):
+            raise PhriError(f"hand.slide_distance: must be finite, got {slide_distance}")
+        self.slide_speed = _pos("hand.slide_speed", slide_speed)
+        self.release_speed = _pos("hand.release_speed", release_speed)
+        self.force_gain = _pos("hand.force_gain", force_gain)
+        self.mass = _pos("hand.mass", mass)
+        self.radius = _pos("hand.radius", radius)
+        self.friction = _pos("hand.friction", friction, zero_ok=True)
+        self.stiffness = _pos("hand.stiffness", stiffness)
+        self.damping = _pos("hand.damping", damping, zero_ok=True)
+        self.rest_length = _pos("hand.rest_length", rest_length)
+        self.region = _region("hand.region", region)
+        self.name = name
+
+        surface, u, t_dir = approach_line(world.arm, pose_arr, self.link, self.distance,
+                                          side=side, link_width=world.link_width)
+        self._u = (float(u[0]), float(u[1]))
+        self._t = (float(t_dir[0]), float(t_dir[1]))
+        p0 = surface - self.radius * u
+        self._p0 = (float(p0[0]), float(p0[1]))
+        # Line coordinate x (m, along u from p0) where the hand first touches the link at the
+        # start pose: the arm deflects under the push, so the line may be placed for another pose.
+        start = pose_arr if start_pose is None else np.asarray(start_pose, dtype=np.float64)
+        if start.shape != (n,) or not np.all(np.isfinite(start)):
+            raise PhriError(f"hand.start_pose: must be {n} finite joint angles, got {start}")
+        theta0 = float(np.cumsum(start)[self.link])
+        y0 = np.array([-math.sin(theta0), math.cos(theta0)])
+        o0 = np.asarray(world.arm.joint_positions(start), dtype=np.float64)[self.link]
+        cos_in = float(u @ y0)
+        if abs(cos_in) < 0.2:
+            raise PhriError("hand.pose: the approach line is almost parallel to the link at the "
+                            "start pose (more than 78° of deflection)")
+        clear = side * (0.5 * world.link_width + self.radius)
+        self._x_touch = float((clear - (p0 - o0) @ y0) / cos_in)
+        self._xh0 = self._x_touch - self.gap  # hand start on the line (m)
+        self._xw0 = self._xh0 - self.rest_length  # wrist start on the line (m)
+        self._xw = self._xw0
+        self._slide = 0.0
+        self.phase = 0
+        self._t_phase = 0.0
+
+        space = world.space
+        wrist = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        wrist.angle = math.atan2(self._u[1], self._u[0])  # local x = approach direction
+        wrist.position = self._point(self._xw, 0.0)
+        hand = pymunk.Body(self.mass, pymunk.moment_for_circle(self.mass, 0.0, self.radius))
+        hand.position = self._point(self._xh0, 0.0)
+        if world.arm.gravity != 0.0:
+            hand.velocity_func = _gravity_free
+        shape = pymunk.Circle(hand, self.radius)
+        shape.filter = pymunk.ShapeFilter(group=HUMAN_GROUP)
+        shape.collision_type = CT_HUMAN
+        shape.friction = self.friction
+        spring = pymunk.DampedSpring(wrist, hand, (0.0, 0.0), (0.0, 0.0), self.rest_length,
+                                     self.stiffness, self.damping)
+        space.add(wrist, hand, shape, spring)
+        if groove:
+            # Groove in the wrist's frame along its local x: the approach line itself.
+            reach = 2.0 * (self.rest_length + self.gap + abs(self._x_touch) + abs(self.depth) + 1.0)
+            joint = pymunk.GrooveJoint(wrist, hand, (-reach, 0.0), (reach, 0.0), (0.0, 0.0))
+            space.add(joint)
+        self.wrist_body, self.hand_body, self.shape, self.spring = wrist, hand, shape, spring
+        self.part = HumanPart(name, self.region, hand, shape)
+        world.human_parts.append(self.part)
+        if sensor is not None:
+            sensor.register(shape, len(world.human_parts) - 1)
+        self._last_force = 0.0
+
+    def _point(self, x: float, slide: float) -> tuple[float, float]:
+        """World point at line coordinate `x` (m) with the line slid by `slide` (m)."""
+        (px, py), (ux, uy), (tx, ty) = self._p0, self._u, self._t
+        return (px + x * ux + slide * tx, py + x * uy + slide * ty)
+
+    def spring_force(self) -> float:
+        """The spring–damper force pushing the hand towards the link (N): k (L0 − ℓ) − c ℓ̇."""
+        wp, hp = self.wrist_body.position, self.hand_body.position
+        wv, hv = self.wrist_body.velocity, self.hand_body.velocity
+        dx, dy = hp.x - wp.x, hp.y - wp.y
+        length = math.hypot(dx, dy)
+        rate = (dx * (hv.x - wv.x) + dy * (hv.y - wv.y)) / length if length > 0.0 else 0.0
+        return self.stiffness * (self.rest_length - length) - self.damping * rate
+
+    def update(self, t: float, dt: float) -> None:
+        """Advances the script to time `t` (s) and sets the wrist's pose and velocity for the
+        coming period of `dt` (s). Called once per control tick, before the physics."""
+        f_s = self.spring_force()
+        self._last_force = f_s
+        phase = self.phase
+        v = 0.0  # wrist speed along the line (m/s)
+        v_slide = 0.0
+        if phase == 0 and t >= self.t_start:
+            phase, self._t_phase = 1, t
+        if phase == 1:
+            if self.mode == "depth":
+                goal = self._x_touch + self.depth - self.rest_length
+            else:  # the spring compressed by force / k with the hand touching at `pose` (x = 0)
+                goal = self.force / self.stiffness - self.rest_length
+            v = min(self.approach_speed, max(-self.release_speed, (goal - self._xw) / dt))
+            if abs(goal - self._xw) <= 1e-12 + 1e-9 * abs(goal):
+                phase, self._t_phase, v = 2, t, 0.0
+        elif phase == 2:
+            if self.mode == "force":
+                v = self._servo(f_s)
+            remaining = self.slide_distance - self._slide
+            if remaining != 0.0:
+                v_slide = math.copysign(min(self.slide_speed, abs(remaining) / dt), remaining)
+            if t - self._t_phase >= self.hold_time:
+                phase, self._t_phase, v, v_slide = 3, t, 0.0, 0.0
+        if phase == 3:
+            v = max(-self.release_speed, (self._xw0 - self._xw) / dt)
+            if self._xw <= self._xw0 + 1e-12:
+                phase, v = 4, 0.0
+        self.phase = phase
+        wx, wy = self._point(self._xw, self._slide)
+        self.wrist_body.position = (wx, wy)
+        (ux, uy), (tx, ty) = self._u, self._t
+        self.wrist_body.velocity = (v * ux + v_slide * tx, v * uy + v_slide * ty)
+        self._xw += v * dt
+        self._slide += v_slide * dt
+
+    def _servo(self, f_s: float) -> float:
+        """Force-servo wrist speed (m/s): slow and rate-limited, like a person pushing."""
+        v = self.force_gain * (self.force - f_s)
+        return min(self.approach_speed, max(-self.release_speed, v))
+
+    def state(self) -> list[float]:
+        """[wrist x, wrist y, hand x, hand y (m), spring force (N), phase index]."""
+        wp, hp = self.wrist_body.position, self.hand_body.position
+        return [wp.x, wp.y, hp.x, hp.y, self._last_force, float(self.phase)]
+
+    def describe(self) -> dict:
+        """The script and the line as a JSON-ready dict."""
+        return {"link": self.link, "distance": self.distance, "side": self.side,
+                "mode": self.mode, "force": self.force, "depth": self.depth,
+                "line_point": list(self._p0), "approach_direction": list(self._u),
+                "region": self.region, "name": self.name}
+
+
+# ------------------------------------------------------------------------------ obstacle
+class BodyObstacle:
+    """A part of the human body fixed in the world that a moving arm can run into.
+
+    A circle (`radius`) or a box (`size` = (width, height), rotated by `angle`) centred at
+    `position` (m, base frame). `mount="spring"`: a dynamic body of `mass` (kg) tied to static
+    anchors by two orthogonal `DampedSpring`s of `stiffness` (N/m) and `damping` (N·s/m) each,
+    plus a rotary spring that keeps its orientation; `mount="fixed"`: a rigid static shape.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        sensor: ForceSensor | None,
+        *,
+        name: str,
+        region: str,
+        position: Sequence[float],
+        shape: str = "circle",
+        radius: float = 0.05,
+        size: Sequence[float] = (0.1, 0.1),
+        angle: float = 0.0,
+        mass: float = 5.0,
+        stiffness: float = 5000.0,
+        damping: float = 50.0,
+        mount: str = "spring",
+        friction: float = 0.0,
+    ) -> None:
+        label = f"obstacles[{name}]"
+        self.region = _region(f"{label}.region", region)
+        pos = [float(v) for v in position]
+        if len(pos) != 2 or not all(math.isfinite(v) for v in pos):
+            raise PhriError(f"{label}.position: must be 2 finite numbers (m), got {position}")
+        if shape not in ("circle", "box"):
+            raise PhriError(f"{label}.shape: must be 'circle' or 'box', got {shape!r}")
+        if mount not in ("spring", "fixed"):
+            raise PhriError(f"{label}.mount: must be 'spring' or 'fixed', got {mount!r}")
+        self.name, self.mount, self.rest_position = name, mount, (pos[0], pos[1])
+        self.mass = _pos(f"{label}.mass", mass)
+        self.stiffness = _pos(f"{label}.stiffness", stiffness)
+        self.damping = _pos(f"{label}.damping", damping, zero_ok=True)
+        friction = _pos(f"{label}.friction", friction, zero_ok=True)
+        space = world.space
+        if mount == "fixed":
+            body = space.static_body
+            offset = (pos[0], pos[1])
+        else:
+            if shape == "circle":
+                moment = pymunk.moment_for_circle(self.mass, 0.0, _pos(f"{label}.radius", radius))
+            else:
+                w, h = (_pos(f"{label}.size", v) for v in size)
+                moment = pymunk.moment_for_box(self.mass, (w, h))
+            body = pymunk.Body(self.mass, moment)
+            body.position = (pos[0], pos[1])
+            body.angle = float(angle)
+            if world.arm.gravity != 0.0:
+                body.velocity_func = _gravity_free
+            offset = (0.0, 0.0)
+        if shape == "circle":
+            shp: pymunk.Shape = pymunk.Circle(body, _pos(f"{label}.radius", radius), offset)
+            extent = float(radius)
+        else:
+            w, h = (_pos(f"{label}.size", v) for v in size)
+            c, s = math.cos(angle), math.sin(angle)
+            corners = [(-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2), (-w / 2, h / 2)]
+            if mount == "fixed":  # static shape: vertices in world coordinates
+                verts = [(offset[0] + c * x - s * y, offset[1] + s * x + c * y) for x, y in corners]
+                shp = pymunk.Poly(body, verts)
+            else:
+                shp = pymunk.Poly(body, corners)
+            extent = 0.5 * math.hypot(w, h)
+        shp.filter = pymunk.ShapeFilter(group=HUMAN_GROUP)
+        shp.collision_type = CT_HUMAN
+        shp.friction = friction
+        items: list = [shp]
+        if mount == "spring":
+            arm_len = 0.2  # spring length (m): long enough that small motions stay linear
+            static = space.static_body
+            items += [body,
+                      pymunk.DampedSpring(static, body, (pos[0] - arm_len, pos[1]), (0.0, 0.0),
+                                          arm_len, self.stiffness, self.damping),
+                      pymunk.DampedSpring(static, body, (pos[0], pos[1] - arm_len), (0.0, 0.0),
+                                          arm_len, self.stiffness, self.damping),
+                      pymunk.DampedRotarySpring(static, body, float(angle),
+                                                self.stiffness * extent**2,
+                                                self.damping * extent**2)]
+        space.add(*items)
+        self.body, self.shape = body, shp
+        self.part = HumanPart(name, self.region, body, shp)
+        world.human_parts.append(self.part)
+        if sensor is not None:
+            sensor.register(shp, len(world.human_parts) - 1)
+
+    def displacement(self) -> tuple[float, float]:
+        """How far the obstacle has been pushed from its rest position (m); 0 when fixed."""
+        if self.mount == "fixed":
+            return (0.0, 0.0)
+        p = self.body.position
+        return (p.x - self.rest_position[0], p.y - self.rest_position[1])
+
+
+# -------------------------------------------------------------------------------- scene
+class HumanScene:
+    """The hand (optional) and the obstacles of one run; what the loop updates and records."""
+
+    def __init__(self, hand: Hand | None = None, obstacles: Sequence[BodyObstacle] = ()) -> None:
+        self.hand = hand
+        self.obstacles = list(obstacles)
+        names = [p.part.name for p in self.parts_owners()]
+        if len(set(names)) != len(names):
+            raise PhriError(f"obstacles: part names must be unique, got {names}")
+        self.width = (6 if hand is not None else 0) + 2 * len(self.obstacles)
+
+    def parts_owners(self) -> list:
+        """The hand (if any) followed by the obstacles."""
+        return ([self.hand] if self.hand is not None else []) + self.obstacles
+
+    def update(self, t: float, dt: float) -> None:
+        """Advances the hand script to time `t` (s) for the coming period `dt` (s)."""
+        if self.hand is not None:
+            self.hand.update(t, dt)
+
+    def state(self) -> list[float]:
+        """Flat human state: hand `Hand.state()` (6 values) then each obstacle's displacement."""
+        out = self.hand.state() if self.hand is not None else []
+        for ob in self.obstacles:
+            out.extend(ob.displacement())
+        return out

@@ -1,0 +1,447 @@
+"""The 1 kHz loop: sensors → `phri.Controller.step` (Rust) → motors → physics, every signal logged.
+
+Each control period i (t = i·dt):
+  1. encoder and velocity estimate from the true state at t;
+  2. the reference for t, then `tau_cmd = ctl.step(q_meas, qd_meas)` (the whole cycle in Rust);
+  3. the motors deliver `tau_applied` (saturation, optional noise);
+  4. the hand script sets the wrist for the period; the physics runs its substeps with joint
+     friction re-applied before each; the force sensor closes the period;
+  5. one row of the preallocated log buffer is written (a single list assignment).
+
+The loop body is plain Python floats and lists on purpose: it is benchmarked (targets: ≥ 60×
+real time at 1 substep, ≥ 25× at 10 on the default scenario). `Simulation.run(profile=True)`
+splits the wall time into physics, controller and glue.
+
+Also here: the standard run-level helpers `calibrate_thresholds` (SPEC §7: 1.25 × the peak
+residual of a free-motion run), `count_detections` and `sensor_quality_table`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import pymunk
+
+import phri
+from phri import PhriError
+
+from .friction import FrictionModel, LuGre, NoFriction, ViscousCoulomb
+from .human import BodyObstacle, Hand, HumanScene, deflected_pose
+from .log import Log
+from .scenario import (
+    EXPERIMENT_POSE,
+    ControllerConfig,
+    FrictionConfig,
+    Scenario,
+    SensorConfig,
+    TrajectoryConfig,
+    WorldConfig,
+    friction_preset,
+    sensor_preset,
+)
+from .sensors import (
+    Encoder,
+    ForceSensor,
+    LowPassDifference,
+    Motor,
+    SensorSet,
+    TrackingLoop,
+    TrueVelocity,
+)
+from .world import ModelMismatch, World
+
+__all__ = [
+    "Simulation",
+    "build_friction",
+    "build_sensors",
+    "calibrate_thresholds",
+    "controller_state",
+    "count_detections",
+    "run",
+    "sensor_quality_table",
+]
+
+Reference = Callable[[float], tuple[Sequence[float], Sequence[float], Sequence[float]]]
+
+
+# ================================================================================ builders
+def build_friction(cfg: FrictionConfig, n: int, inertia: Sequence[float]) -> FrictionModel:
+    """The friction model of `cfg` for `n` joints; `inertia` (kg·m²) sizes the LuGre bristle
+    damping (diag M at the starting pose)."""
+    if cfg.model == "none":
+        return NoFriction(n)
+    if cfg.model == "viscous_coulomb":
+        return ViscousCoulomb(n, viscous=cfg.viscous, coulomb=cfg.coulomb,
+                              smoothing_velocity=cfg.smoothing_velocity)
+    return LuGre(n, viscous=cfg.viscous, coulomb=cfg.coulomb, static_ratio=cfg.static_ratio,
+                 stribeck_velocity=cfg.stribeck_velocity, stiffness=cfg.stiffness,
+                 bristle_deflection=cfg.bristle_deflection, damping=cfg.damping,
+                 damping_ratio=cfg.damping_ratio, inertia=list(inertia))
+
+
+def build_sensors(cfg: SensorConfig, n: int, dt: float, seed: int) -> SensorSet:
+    """The sensor set of `cfg`; the encoder jitter and torque noise get independent generators
+    spawned from `seed`."""
+    enc_seed, motor_seed = np.random.SeedSequence(seed).spawn(2)
+    motor = Motor(n, limits=cfg.torque_limit, noise_std=cfg.torque_noise,
+                  rng=np.random.default_rng(motor_seed))
+    if cfg.ideal:
+        return SensorSet(Encoder(n, decoding=0), TrueVelocity(n, dt), motor)
+    encoder = Encoder(n, ppr=cfg.encoder_ppr, decoding=cfg.decoding,
+                      jitter_counts=cfg.jitter_counts, rng=np.random.default_rng(enc_seed))
+    if cfg.velocity == "tracking":
+        velocity = TrackingLoop(n, dt, bandwidth_hz=cfg.velocity_hz,
+                                damping=cfg.velocity_damping)
+    elif cfg.velocity == "lowpass":
+        velocity = LowPassDifference(n, dt, cutoff_hz=cfg.velocity_hz)
+    else:
+        velocity = TrueVelocity(n, dt)
+    return SensorSet(encoder, velocity, motor)
+
+
+# ====================================================================== controller read-out
+#: Names and widths of `controller_state` (n = joints).
+def _controller_layout(n: int) -> list[tuple[str, int, Any]]:
+    return [("r_momentum", n, np.float64), ("r_error", n, np.float64), ("detected", 1, bool),
+            ("detected_link", 1, np.int64), ("q_ref", n, np.float64), ("est_link", 1, np.int64),
+            ("est_force", 2, np.float64), ("est_normal_force", 1, np.float64),
+            ("est_distance", 1, np.float64), ("est_point", 2, np.float64),
+            ("est_moment", 1, np.float64), ("est_valid", 1, bool), ("est_reason", 1, np.int64)]
+
+
+def controller_state(ctl: Any, reasons: dict[str, int]) -> list[float]:
+    """Everything the loop records from the controller after a step, as one flat list.
+
+    This is the ONE place that knows the controller's attribute names: momentum_residual,
+    error_residual, active, link, reference, estimate(.link .force .normal_force .distance
+    .point .moment .valid .reason). Reason strings are coded through `reasons` (grown here).
+    """
+    est = ctl.estimate
+    link = ctl.link
+    out = [*ctl.momentum_residual.tolist(), *ctl.error_residual.tolist(),
+           1.0 if ctl.active else 0.0, -1.0 if link is None else float(link),
+           *ctl.reference.tolist()]
+    if est is None:
+        out += [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        return out
+    reason = est.reason or ""
+    code = reasons.get(reason)
+    if code is None:
+        code = reasons[reason] = len(reasons)
+    e_link = est.link
+    force, point = est.force, est.point
+    out += [-1.0 if e_link is None else float(e_link), float(force[0]), float(force[1]),
+            float(est.normal_force), float(est.distance), float(point[0]), float(point[1]),
+            float(est.moment), 1.0 if est.valid else 0.0, float(code)]
+    return out
+
+
+# ================================================================================ simulation
+class Simulation:
+    """One scenario wired up: the arm model, the pymunk world, friction, sensors, human, force
+    sensor and the Rust controller. `run()` executes it once and returns the `Log`.
+
+    Args:
+        scenario: what to simulate (validated here).
+        controller: use this controller instead of building `phri.Controller` from the
+            scenario (must offer the same interface; the package itself always uses phri's).
+        fast: use pymunk's cffi binding in the substep loop (bit-identical, ~3x faster).
+    """
+
+    def __init__(self, scenario: Scenario, *, controller: Any = None, fast: bool = True) -> None:
+        scenario.validate()
+        self.scenario = scenario
+        s = scenario
+        self.arm = s.robot.build()
+        n = self.n = int(self.arm.n)
+        self.dt = s.dt
+        self.ticks = s.ticks
+        t = np.arange(self.ticks) * s.dt
+        self._q_d, self._qd_d, self._qdd_d = s.trajectory.sample(t, n)
+        q0 = np.asarray(s.initial_q if s.initial_q is not None else self._q_d[0], np.float64)
+        qd0 = np.asarray(s.initial_qd if s.initial_qd is not None else self._qd_d[0], np.float64)
+        self.q0, self.qd0 = q0, qd0
+        inertia = np.diag(np.asarray(self.arm.mass_matrix(q0))).tolist()
+        w = s.world
+        self.world = World(
+            self.arm, dt=s.dt, substeps=w.substeps, iterations=w.iterations,
+            link_width=w.link_width, collision_slop=w.collision_slop,
+            mismatch=ModelMismatch(w.mismatch_mass, w.mismatch_inertia, w.mismatch_com),
+            friction=build_friction(s.friction, n, inertia), fast=fast)
+        self.force_sensor = ForceSensor(self.world)
+        self.human = HumanScene(self._build_hand(), [
+            BodyObstacle(self.world, self.force_sensor, name=o.name, region=o.region,
+                         position=o.position, shape=o.shape, radius=o.radius, size=o.size,
+                         angle=o.angle, mass=o.mass, stiffness=o.stiffness, damping=o.damping,
+                         mount=o.mount, friction=o.friction)
+            for o in s.obstacles])
+        self.sensors = build_sensors(s.sensors, n, s.dt, s.seed)
+        self.controller = controller if controller is not None else phri.Controller(
+            self.arm, dt=s.dt, **s.controller.kwargs())
+        #: Wall-time split of the last `run(profile=True)` (s), else None.
+        self.timing: dict[str, float] | None = None
+
+    def _build_hand(self) -> Hand | None:
+        h = self.scenario.hand
+        if h is None:
+            return None
+        pose = h.pose
+        if pose is None:
+            f = h.pose_force if h.pose_force is not None else (h.force if h.mode == "force"
+                                                               else 0.0)
+            pose = tuple(deflected_pose(self.arm, self._q_d[0], h.link, h.distance, f,
+                                        kp=self.scenario.controller.kp, kc=h.pose_kc,
+                                        side=h.side).tolist())
+        self.hand_pose = pose
+        return Hand(self.world, self.force_sensor, link=h.link, distance=h.distance, pose=pose,
+                    start_pose=self.q0.tolist(), side=h.side, mode=h.mode, force=h.force, depth=h.depth, gap=h.gap,
+                    t_start=h.t_start, approach_speed=h.approach_speed, hold_time=h.hold_time,
+                    slide_distance=h.slide_distance,
+                    slide_speed=h.slide_speed, release_speed=h.release_speed,
+                    force_gain=h.force_gain, mass=h.mass, radius=h.radius, friction=h.friction,
+                    stiffness=h.stiffness, damping=h.damping, rest_length=h.rest_length,
+                    groove=h.groove, name=h.name, region=h.region)
+
+    # ------------------------------------------------------------------------ layout
+    def _layout(self) -> list[tuple[str, int, Any]]:
+        n = self.n
+        cols: list[tuple[str, int, Any]] = [
+            ("q_true", n, np.float64), ("qd_true", n, np.float64), ("q_meas", n, np.float64),
+            ("qd_meas", n, np.float64), ("tau_cmd", n, np.float64),
+            ("tau_applied", n, np.float64), ("tau_friction", n, np.float64)]
+        cols += _controller_layout(n)
+        cols += [("contact_link", 1, np.int64), ("contact_distance", 1, np.float64),
+                 ("contact_lateral", 1, np.float64), ("contact_point", 2, np.float64),
+                 ("contact_force", 2, np.float64), ("contact_normal_force", 1, np.float64),
+                 ("contact_part", 1, np.int64), ("contact_pairs", 1, np.int64),
+                 ("contact_tau", n, np.float64)]
+        if self.human.hand is not None:
+            cols += [("hand_wrist", 2, np.float64), ("hand_position", 2, np.float64),
+                     ("hand_spring_force", 1, np.float64), ("hand_phase", 1, np.int64)]
+        if self.human.obstacles:
+            cols += [("obstacle_displacement", 2 * len(self.human.obstacles), np.float64)]
+        return cols
+
+    # --------------------------------------------------------------------------- run
+    def run(self, *, progress: bool | None = None, reference: Reference | tuple | None = None,
+            profile: bool = False) -> Log:
+        """Runs the scenario from t = 0 once and returns the log.
+
+        Args:
+            progress: show a tqdm bar; None = only for runs longer than 5 s (simulated).
+            reference: override the scenario's trajectory: a callable t (s) → (q_d, qd_d, qdd_d)
+                or a tuple of three (ticks, n) arrays.
+            profile: measure the wall-time split into `self.timing` (adds ~0.3 µs per tick).
+        """
+        n, dt, ticks = self.n, self.dt, self.ticks
+        world, ctl, sensors, human, fsensor = (self.world, self.controller, self.sensors,
+                                               self.human, self.force_sensor)
+        q_d, qd_d, qdd_d = self._q_d, self._qd_d, self._qdd_d
+        ref_fn: Reference | None = None
+        if callable(reference):
+            ref_fn = reference
+        elif reference is not None:
+            q_d, qd_d, qdd_d = (np.ascontiguousarray(a, dtype=np.float64) for a in reference)
+            if not (q_d.shape == qd_d.shape == qdd_d.shape == (ticks, n)):
+                raise PhriError(f"reference: arrays must have shape ({ticks}, {n})")
+        constant = ref_fn is None and self.scenario.trajectory.kind == "hold" and reference is None
+
+        layout = self._layout()
+        width = sum(w for _, w, _ in layout)
+        buf = np.empty((ticks, width), dtype=np.float64)
+        q_d_log = np.empty((ticks, n)) if ref_fn is not None else q_d
+        reasons: dict[str, int] = {}
+
+        world.set_state(self.q0, self.qd0)
+        q, qd = world.state()
+        sensors.prepare(ticks)
+        sensors.reset(q, qd)
+        q_meas0 = sensors.encoder.measure(0, q)
+        ctl.reset(np.array(q_meas0), np.array(qd))
+        if constant:
+            ctl.set_reference(q_d[0], qd_d[0], qdd_d[0])
+
+        measure, vel_update = sensors.encoder.measure, sensors.velocity.update
+        motor = sensors.motor.apply
+        step_ctl, set_ref = ctl.step, ctl.set_reference
+        world_step, world_state = world.step, world.state
+        collect = fsensor.collect
+        has_human = human.width > 0
+        human_update, human_state = human.update, human.state
+        asarray = np.array
+        perf = time.perf_counter
+        t_phys = t_ctl = 0.0
+        t_begin = perf()
+
+        show = (self.scenario.duration > 5.0) if progress is None else progress
+        bar = None
+        if show:
+            from tqdm import tqdm
+
+            bar = tqdm(total=ticks, unit="tick", unit_scale=True, leave=False,
+                       desc=self.scenario.name)
+        chunk = 1000
+        for start in range(0, ticks, chunk):
+            for i in range(start, min(start + chunk, ticks)):
+                t = i * dt
+                qm = measure(i, q)
+                qdm = vel_update(qm, qd)
+                if ref_fn is not None:
+                    r0, r1, r2 = ref_fn(t)
+                    q_d_log[i] = r0
+                    set_ref(asarray(r0, dtype=np.float64), asarray(r1, dtype=np.float64),
+                            asarray(r2, dtype=np.float64))
+                elif not constant:
+                    set_ref(q_d[i], qd_d[i], qdd_d[i])
+                if profile:
+                    t0 = perf()
+                    tau_cmd = step_ctl(asarray(qm), asarray(qdm)).tolist()
+                    c_state = controller_state(ctl, reasons)
+                    t1 = perf()
+                    t_ctl += t1 - t0
+                else:
+                    tau_cmd = step_ctl(asarray(qm), asarray(qdm)).tolist()
+                    c_state = controller_state(ctl, reasons)
+                tau_app = motor(i, tau_cmd)
+                if has_human:
+                    human_update(t, dt)
+                if profile:
+                    t0 = perf()
+                    tau_f = world_step(tau_app)
+                    t_phys += perf() - t0
+                else:
+                    tau_f = world_step(tau_app)
+                q_next, qd_next = world_state()
+                row = q + qd + qm + qdm + tau_cmd + tau_app + tau_f + c_state + collect(q_next)
+                if has_human:
+                    row += human_state()
+                buf[i] = row
+                q, qd = q_next, qd_next
+            if not math.isfinite(sum(q) + sum(qd)):
+                raise PhriError(f"simulation: the physics diverged before t = "
+                                f"{min(start + chunk, ticks) * dt:.3f} s (non-finite state)")
+            if bar is not None:
+                bar.update(min(start + chunk, ticks) - start)
+        if bar is not None:
+            bar.close()
+        total = perf() - t_begin
+        self.timing = ({"total": total, "physics": t_phys, "controller": t_ctl,
+                        "glue": total - t_phys - t_ctl, "ticks": float(ticks),
+                        "real_time_factor": ticks * dt / total} if profile else None)
+        return self._make_log(buf, layout, q_d_log, reasons)
+
+    def _make_log(self, buf: np.ndarray, layout: list, q_d: np.ndarray,
+                  reasons: dict[str, int]) -> Log:
+        signals: dict[str, np.ndarray] = {"time": np.arange(self.ticks) * self.dt,
+                                          "q_d": np.array(q_d, dtype=np.float64)}
+        col = 0
+        for name, w, dtype in layout:
+            block = buf[:, col:col + w]
+            col += w
+            if w == 1:
+                block = block[:, 0]
+            if name == "obstacle_displacement":
+                block = block.reshape(self.ticks, -1, 2)
+            signals[name] = np.ascontiguousarray(block.astype(dtype))
+        return Log(signals, self._meta(reasons))
+
+    def _meta(self, reasons: dict[str, int]) -> dict:
+        s = self.scenario
+        return {
+            "scenario": s.to_dict(),
+            "n": self.n,
+            "dt": self.dt,
+            "residual": s.controller.residual,
+            "parts": [{"name": p.name, "region": p.region} for p in self.world.human_parts],
+            "est_reasons": [k for k, _ in sorted(reasons.items(), key=lambda kv: kv[1])],
+            "hand_phases": ["wait", "press", "hold", "release", "done"],
+            "hand": self.human.hand.describe() if self.human.hand is not None else None,
+            "friction": self.world.friction.describe(),
+            "sensors": self.sensors.describe(),
+            "world": {"substeps": self.world.substeps, "masses": list(self.world.masses),
+                      "inertias": list(self.world.inertias), "com": list(self.world.com)},
+            "versions": {"phri": getattr(phri, "__version__", None),
+                         "pymunk": pymunk.version, "numpy": np.__version__},
+        }
+
+
+def run(scenario: Scenario, *, progress: bool | None = None, controller: Any = None) -> Log:
+    """Builds a `Simulation` for `scenario`, runs it once and returns the `Log`."""
+    return Simulation(scenario, controller=controller).run(progress=progress)
+
+
+# ================================================================================ helpers
+def count_detections(log: Log) -> int:
+    """Number of detections in a log: rising edges of `detected` (including one at tick 0)."""
+    d = np.asarray(log["detected"], dtype=bool)
+    if d.size == 0:
+        return 0
+    return int(d[0]) + int(np.count_nonzero(d[1:] & ~d[:-1]))
+
+
+def calibrate_thresholds(scenario: Scenario, *, factor: float = 1.25,
+                         progress: bool | None = False, controller_factory: Any = None
+                         ) -> np.ndarray:
+    """SPEC §7 threshold calibration: `factor` × the peak |residual| per joint (N·m) over one
+    free-motion run of the same configuration (the human removed, no reaction, detection
+    disabled). The residual is the one the scenario's controller uses.
+
+    `controller_factory(arm, scenario)` may build a stand-in controller (tests only).
+    """
+    if not (math.isfinite(factor) and factor > 0.0):
+        raise PhriError(f"factor: must be finite and > 0, got {factor}")
+    free = scenario.replace(
+        hand=None, obstacles=(),
+        controller=replace(scenario.controller, reaction="none", threshold=1e9, release=None,
+                           kc=None))
+    sim = Simulation(free, controller=(controller_factory(free.robot.build(), free)
+                                       if controller_factory is not None else None))
+    log = sim.run(progress=progress)
+    r = log.r_momentum if free.controller.residual == "momentum" else log.r_error
+    return factor * np.max(np.abs(r), axis=0)
+
+
+def sensor_quality_table(*, duration: float = 3.0, settle: float = 1.0,
+                         gains: Sequence[float] = (200.0, 50.0),
+                         variants: Sequence[tuple[str, SensorConfig]] | None = None,
+                         friction: str | FrictionConfig = "none", substeps: int = 10,
+                         pose: Sequence[float] = EXPERIMENT_POSE, seed: int = 0,
+                         progress: bool | None = False) -> list[dict]:
+    """Residual noise while the arm holds `pose` without contact, per sensor set and K_I.
+
+    One hold run of `duration` (s) per (variant, gain); the std of each residual over
+    [settle, duration] (N·m). Default variants: ideal; ×4 with the 50 Hz tracking loop; ×1 with
+    it; ×4 with a 100 Hz tracking loop; ×4 with 20 Hz and 50 Hz low-pass differences. Returns rows
+    `{"sensors", "observer_gain", "momentum_std" (n,), "error_std" (n,), "momentum_peak" (n,),
+    "error_peak" (n,)}`. No plotting.
+    """
+    if variants is None:
+        x4 = sensor_preset("x4")
+        variants = [("ideal", sensor_preset("ideal")), ("x4 TL50", x4),
+                    ("x1 TL50", sensor_preset("x1")),
+                    ("x4 TL100", replace(x4, velocity_hz=100.0)),
+                    ("x4 LPF20", replace(x4, velocity="lowpass", velocity_hz=20.0)),
+                    ("x4 LPF50", replace(x4, velocity="lowpass", velocity_hz=50.0))]
+    fric = friction_preset(friction) if isinstance(friction, str) else friction
+    rows = []
+    for name, sens in variants:
+        for gain in gains:
+            sc = Scenario(name=f"quality {name} K_I={gain}", duration=duration, seed=seed,
+                          world=WorldConfig(substeps=substeps), friction=fric, sensors=sens,
+                          controller=ControllerConfig(residual="momentum", observer_gain=gain,
+                                                      threshold=1e9),
+                          trajectory=TrajectoryConfig(kind="hold", position=tuple(pose)))
+            log = Simulation(sc).run(progress=progress)
+            k0 = round(settle / sc.dt)
+            rm, re = log.r_momentum[k0:], log.r_error[k0:]
+            rows.append({"sensors": name, "observer_gain": float(gain),
+                         "momentum_std": rm.std(axis=0).tolist(),
+                         "error_std": re.std(axis=0).tolist(),
+                         "momentum_peak": np.abs(rm).max(axis=0).tolist(),
+                         "error_peak": np.abs(re).max(axis=0).tolist()})
+    return rows

@@ -1,0 +1,437 @@
+"""What the controller can know about the simulated arm, and the ground-truth force sensor.
+
+* `Encoder`: quantized joint positions (counts of 2π / (ppr · decoding)), optionally with
+  Gaussian jitter in counts before rounding (a converter's last-bit toggling, SPEC §7).
+* Velocity estimators on the quantized position: `TrackingLoop` (type-II loop like a
+  resolver-to-digital converter, the default), `LowPassDifference` (first-order low-pass of the
+  backward difference), `TrueVelocity` (ideal).
+* `Motor`: torque saturation at the motor limits, optional seeded torque noise.
+* `ForceSensor`: the true contact force on the arm from the collision arbiters (post_solve,
+  summed over the substeps of a control period), the contact point, the human part touched and
+  the joint torque J_cᵀF (through the arm's point Jacobian: the robot math lives in Rust).
+
+Everything per tick works on plain Python floats (one numpy op costs ~1 µs); random numbers are
+drawn once per run from seeded numpy Generators, so runs are bit-for-bit repeatable.
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from phri import PhriError
+
+from .world import CT_HUMAN, CT_LINK, World
+
+__all__ = [
+    "CONTACT_FIELDS",
+    "ContactReading",
+    "Encoder",
+    "ForceSensor",
+    "LowPassDifference",
+    "Motor",
+    "SensorSet",
+    "TrackingLoop",
+    "TrueVelocity",
+    "VelocityEstimator",
+]
+
+
+def _check_pos(name: str, value: float) -> float:
+    v = float(value)
+    if not (math.isfinite(v) and v > 0.0):
+        raise PhriError(f"{name}: must be finite and > 0, got {value}")
+    return v
+
+
+def _per_joint(name: str, value: float | Sequence[float] | None, n: int, *, allow_inf: bool
+               ) -> list[float]:
+    """Broadcasts a scalar or per-joint value; entries must be ≥ 0 (finite unless allow_inf)."""
+    if value is None:
+        return [math.inf] * n
+    vals = [float(value)] * n if np.isscalar(value) else [float(v) for v in value]  # type: ignore[union-attr]
+    if len(vals) != n:
+        raise PhriError(f"{name}: must be a scalar or have {n} entries, got {len(vals)}")
+    for v in vals:
+        if math.isnan(v) or v < 0.0 or (not allow_inf and math.isinf(v)):
+            raise PhriError(f"{name}: every entry must be {'' if allow_inf else 'finite and '}"
+                            f"≥ 0, got {vals}")
+    return vals
+
+
+# --------------------------------------------------------------------------------- encoder
+class Encoder:
+    """Quantized joint position: round(q / quantum + jitter) · quantum.
+
+    Args:
+        n: number of joints.
+        ppr: encoder pulses per revolution (19,200 default).
+        decoding: 4 (quadrature ×4, quantum 2π/76,800) or 1 (2π/19,200). 0 means no quantization.
+        jitter_counts: std of the Gaussian noise added before rounding (counts); 0 = none.
+        rng: seeded generator for the jitter.
+    """
+
+    def __init__(self, n: int, *, ppr: int = 19_200, decoding: int = 4,
+                 jitter_counts: float = 0.0, rng: np.random.Generator | None = None) -> None:
+        if decoding not in (0, 1, 2, 4):
+            raise PhriError(f"sensors.decoding: must be 0 (none), 1, 2 or 4, got {decoding}")
+        if decoding and (int(ppr) != ppr or ppr < 1):
+            raise PhriError(f"sensors.encoder_ppr: must be an integer ≥ 1, got {ppr}")
+        if not (math.isfinite(jitter_counts) and jitter_counts >= 0.0):
+            raise PhriError(f"sensors.jitter_counts: must be finite and ≥ 0, got {jitter_counts}")
+        self.n = int(n)
+        self.ppr = int(ppr)
+        self.decoding = int(decoding)
+        #: Position quantum (rad); 0 without quantization.
+        self.quantum = 2.0 * math.pi / (self.ppr * self.decoding) if self.decoding else 0.0
+        self.jitter_counts = float(jitter_counts)
+        self._rng = rng if rng is not None else np.random.default_rng(0)
+        self._jitter: list[list[float]] | None = None
+
+    def prepare(self, ticks: int) -> None:
+        """Draws the jitter for a run of `ticks` control periods (one block: deterministic)."""
+        if self.jitter_counts > 0.0 and self.decoding:
+            draws = self._rng.normal(0.0, self.jitter_counts, size=(ticks, self.n))
+            self._jitter = draws.tolist()
+        else:
+            self._jitter = None
+
+    def measure(self, i: int, q: list[float]) -> list[float]:
+        """The encoder reading (rad) at tick `i` of true positions `q` (rad)."""
+        quantum = self.quantum
+        if not quantum:
+            return list(q)
+        inv = 1.0 / quantum
+        floor = math.floor
+        if self._jitter is None:
+            return [floor(x * inv + 0.5) * quantum for x in q]
+        jit = self._jitter[i]
+        return [floor(x * inv + j + 0.5) * quantum for x, j in zip(q, jit, strict=True)]
+
+
+# ------------------------------------------------------------------------------- velocity
+class VelocityEstimator:
+    """Interface: `reset(q, qd)` at the start, `update(q_meas, qd_true)` once per tick → rad/s."""
+
+    def __init__(self, n: int, dt: float) -> None:
+        self.n = int(n)
+        self.dt = _check_pos("sensors.dt", dt)
+
+    def reset(self, q: list[float], qd: list[float]) -> None:
+        """Initializes the estimator at positions `q` (rad) and velocities `qd` (rad/s)."""
+
+    def update(self, q_meas: list[float], qd_true: list[float]) -> list[float]:
+        """The velocity estimate (rad/s) from this tick's measured positions."""
+        raise NotImplementedError
+
+    def describe(self) -> dict:
+        """The parameters as a JSON-ready dict."""
+        return {"velocity": "true"}
+
+
+class TrueVelocity(VelocityEstimator):
+    """The ideal velocity sensor: returns the true joint velocities."""
+
+    def update(self, q_meas: list[float], qd_true: list[float]) -> list[float]:
+        """The true velocity (rad/s)."""
+        return list(qd_true)
+
+
+class TrackingLoop(VelocityEstimator):
+    """A type-II tracking loop on the measured position, like a resolver-to-digital converter.
+
+        e = q_m − θ̂;   ω̂ += a·e;   θ̂ += dt·ω̂ + b·e;   velocity = ω̂
+
+    The gains place the two discrete closed-loop poles at e^{s·dt}, with s the roots of
+    s² + 2ζω_n s + ω_n²: the velocity is a 2nd-order low-pass (Butterworth at ζ = 0.707) of the
+    derivative of the position, with no lag on a ramp (type II).
+
+    Args:
+        n, dt: joints, control period (s).
+        bandwidth_hz: f_n (Hz), ω_n = 2π f_n. damping: ζ.
+    """
+
+    def __init__(self, n: int, dt: float, *, bandwidth_hz: float = 50.0,
+                 damping: float = 0.707) -> None:
+        super().__init__(n, dt)
+        self.bandwidth_hz = _check_pos("sensors.velocity_hz", bandwidth_hz)
+        self.damping = _check_pos("sensors.velocity_damping", damping)
+        wn = 2.0 * math.pi * self.bandwidth_hz
+        root = cmath.sqrt(self.damping**2 - 1.0)
+        z1 = cmath.exp((-self.damping + root) * wn * self.dt)
+        z2 = cmath.exp((-self.damping - root) * wn * self.dt)
+        trace, det = (z1 + z2).real, (z1 * z2).real
+        # Closed loop of the update above: trace = 2 − a·dt − b, det = 1 − b.
+        self._b = 1.0 - det
+        self._a = (2.0 - self._b - trace) / self.dt
+        self._th = [0.0] * self.n
+        self._w = [0.0] * self.n
+
+    def reset(self, q: list[float], qd: list[float]) -> None:
+        """Starts locked on `q` (rad) at velocity `qd` (rad/s)."""
+        self._th = [float(x) for x in q]
+        self._w = [float(x) for x in qd]
+
+    def update(self, q_meas: list[float], qd_true: list[float]) -> list[float]:
+        """One loop update; returns ω̂ (rad/s)."""
+        a, b, dt = self._a, self._b, self.dt
+        th, w = self._th, self._w
+        for k, qm in enumerate(q_meas):
+            e = qm - th[k]
+            wk = w[k] + a * e
+            w[k] = wk
+            th[k] += dt * wk + b * e
+        return list(w)
+
+    def describe(self) -> dict:
+        """The parameters as a JSON-ready dict."""
+        return {"velocity": "tracking", "bandwidth_hz": self.bandwidth_hz,
+                "damping": self.damping}
+
+
+class LowPassDifference(VelocityEstimator):
+    """First-order low-pass (cut-off `cutoff_hz`) of the backward difference (q_k − q_{k−1})/dt.
+
+    The discrete pole is matched to the continuous one: α = exp(−2π f_c dt).
+    """
+
+    def __init__(self, n: int, dt: float, *, cutoff_hz: float = 50.0) -> None:
+        super().__init__(n, dt)
+        self.cutoff_hz = _check_pos("sensors.velocity_hz", cutoff_hz)
+        self._alpha = math.exp(-2.0 * math.pi * self.cutoff_hz * self.dt)
+        self._prev = [0.0] * self.n
+        self._v = [0.0] * self.n
+
+    def reset(self, q: list[float], qd: list[float]) -> None:
+        """Starts at measured positions `q` (rad) with the filter at `qd` (rad/s)."""
+        self._prev = [float(x) for x in q]
+        self._v = [float(x) for x in qd]
+
+    def update(self, q_meas: list[float], qd_true: list[float]) -> list[float]:
+        """One filter update; returns the filtered velocity (rad/s)."""
+        al = self._alpha
+        gain = (1.0 - al) / self.dt
+        prev, v = self._prev, self._v
+        for k, qm in enumerate(q_meas):
+            v[k] = al * v[k] + gain * (qm - prev[k])
+            prev[k] = qm
+        return list(v)
+
+    def describe(self) -> dict:
+        """The parameters as a JSON-ready dict."""
+        return {"velocity": "lowpass", "cutoff_hz": self.cutoff_hz}
+
+
+# ----------------------------------------------------------------------------------- motor
+class Motor:
+    """The torque the motors deliver: (commanded + noise) saturated at ±limit (N·m).
+
+    Args:
+        n: joints. limits: per-joint limit (N·m) or None (no saturation).
+        noise_std: per-joint std of Gaussian torque noise (N·m); 0 = none.
+        rng: seeded generator for the noise.
+    """
+
+    def __init__(self, n: int, *, limits: float | Sequence[float] | None = (250.0, 40.0),
+                 noise_std: float | Sequence[float] = 0.0,
+                 rng: np.random.Generator | None = None) -> None:
+        self.n = int(n)
+        self.limits = _per_joint("sensors.torque_limit", limits, n, allow_inf=True)
+        if any(v == 0.0 for v in self.limits):
+            raise PhriError(f"sensors.torque_limit: every entry must be > 0, got {self.limits}")
+        self.noise_std = _per_joint("sensors.torque_noise", noise_std, n, allow_inf=False)
+        self._rng = rng if rng is not None else np.random.default_rng(0)
+        self._noise: list[list[float]] | None = None
+        self._lim = list(zip([-v for v in self.limits], self.limits, strict=True))
+
+    def prepare(self, ticks: int) -> None:
+        """Draws the torque noise of a run of `ticks` control periods."""
+        if any(s > 0.0 for s in self.noise_std):
+            self._noise = (self._rng.standard_normal(size=(ticks, self.n))
+                           * np.asarray(self.noise_std)).tolist()
+        else:
+            self._noise = None
+
+    def apply(self, i: int, tau_cmd: list[float]) -> list[float]:
+        """The delivered torque (N·m) at tick `i` for the commanded `tau_cmd` (N·m)."""
+        if self._noise is not None:
+            tau_cmd = [t + e for t, e in zip(tau_cmd, self._noise[i], strict=True)]
+        return [lo if t < lo else hi if t > hi else t
+                for t, (lo, hi) in zip(tau_cmd, self._lim, strict=True)]
+
+
+# ------------------------------------------------------------------------------ sensor set
+@dataclass
+class SensorSet:
+    """The sensors of one run: an encoder, a velocity estimator and the motors.
+
+    `SensorSet.ideal(n, dt)` has no quantization and the true velocity (the motors still
+    saturate unless `torque_limit=None`).
+    """
+
+    encoder: Encoder
+    velocity: VelocityEstimator
+    motor: Motor
+
+    @classmethod
+    def ideal(cls, n: int, dt: float, *, torque_limit: float | Sequence[float] | None = None
+              ) -> SensorSet:
+        """Perfect sensors: exact position, exact velocity, torque saturated at `torque_limit`."""
+        return cls(Encoder(n, decoding=0), TrueVelocity(n, dt), Motor(n, limits=torque_limit))
+
+    def prepare(self, ticks: int) -> None:
+        """Draws every random sequence of a run of `ticks` periods."""
+        self.encoder.prepare(ticks)
+        self.motor.prepare(ticks)
+
+    def reset(self, q: list[float], qd: list[float]) -> None:
+        """Initializes the velocity estimator on the first reading of `q` at velocity `qd`."""
+        self.velocity.reset(self.encoder.measure(0, q), qd)
+
+    def describe(self) -> dict:
+        """The parameters as a JSON-ready dict."""
+        return {"quantum": self.encoder.quantum, "decoding": self.encoder.decoding,
+                "jitter_counts": self.encoder.jitter_counts, **self.velocity.describe(),
+                "torque_limit": [v if math.isfinite(v) else None for v in self.motor.limits],
+                "torque_noise": self.motor.noise_std}
+
+
+# ---------------------------------------------------------------------------- force sensor
+#: Layout of `ForceSensor.collect()` (names of the flat values, n = arm.n for "tau").
+CONTACT_FIELDS = ("link", "distance", "lateral", "point_x", "point_y", "force_x", "force_y",
+                  "normal_force", "part", "pairs")
+
+
+@dataclass
+class ContactReading:
+    """The true contact of one control period (ground truth for plots and checks).
+
+    `link` is −1 and every value 0 when nothing touched the arm. With several contacts, the
+    geometric fields describe the link with the largest impulse and `tau` sums all of them.
+    """
+
+    link: int
+    distance: float  # m along the link from its joint (impulse-weighted mean point)
+    lateral: float  # m off the link axis (± half the link width on the surface)
+    point: tuple[float, float]  # base frame (m)
+    force: tuple[float, float]  # on the arm, base frame (N), mean over the period
+    normal_force: float  # along the contact normal, > 0 = pressing (N)
+    part: int  # index in world.human_parts of the part with the largest impulse, −1 = none
+    pairs: int  # part–link contact pairs seen in the period
+    tau: list[float] = field(default_factory=list)  # J_cᵀF (N·m)
+
+
+class ForceSensor:
+    """Ideal force sensor: contacts between any human part and any link, from pymunk's arbiters.
+
+    The impulse on the link (−total_impulse of the human shape) is summed over the substeps of a
+    period and divided by the period: F = −Σ J / dt. The wrench is accumulated at the joint of the
+    touched link, (F, μ_k) with μ_k = Σ (p − o_k) × J / dt, so J_cᵀF = J(q, k, 0)ᵀ (F, μ_k) is exact
+    for any point (including off the axis and with several contacts).
+    """
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        self.n = world.n
+        self.dt = world.dt
+        self._link_of = world.link_of_shape
+        self._com = world.com
+        self._part_of: dict = {}
+        self._acc: dict[int, list[float]] = {}
+        self._part_w: dict[int, float] = {}
+        self._pairs = 0
+        self._none = [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0] + [0.0] * self.n
+        world.space.on_collision(CT_HUMAN, CT_LINK, post_solve=self._post_solve)
+
+    def register(self, shape, part_index: int) -> None:
+        """Maps a human shape to its index in `world.human_parts` (called by `phri.sim.human`)."""
+        self._part_of[shape] = int(part_index)
+
+    def _post_solve(self, arb, space, data) -> None:
+        # Runs once per substep per touching pair; copy values out, never keep the arbiter.
+        human_shape, link_shape = arb.shapes
+        k = self._link_of[link_shape]
+        imp = arb.total_impulse  # acts on shapes[0] (the human part)
+        jx, jy = -imp.x, -imp.y
+        cps = arb.contact_point_set
+        pts = cps.points
+        if not pts:
+            return
+        px = py = 0.0
+        for cp in pts:
+            px += cp.point_a.x + cp.point_b.x
+            py += cp.point_a.y + cp.point_b.y
+        inv = 0.5 / len(pts)
+        px *= inv
+        py *= inv
+        nrm = cps.normal  # from shapes[0] to shapes[1]: human → link
+        body = link_shape.body
+        ang = body.angle
+        c, s = math.cos(ang), math.sin(ang)
+        pos = body.position
+        ck = self._com[k]
+        rx, ry = px - (pos.x - ck * c), py - (pos.y - ck * s)  # point relative to joint k
+        w = math.hypot(jx, jy)
+        acc = self._acc.get(k)
+        if acc is None:
+            acc = self._acc[k] = [0.0] * 10
+        acc[0] += jx
+        acc[1] += jy
+        acc[2] += rx * jy - ry * jx  # moment of the impulse about joint k
+        acc[3] += jx * nrm.x + jy * nrm.y
+        acc[4] += w
+        acc[5] += w * (rx * c + ry * s)
+        acc[6] += w * (-rx * s + ry * c)
+        acc[7] += 1.0
+        acc[8] += rx * c + ry * s
+        acc[9] += -rx * s + ry * c
+        part = self._part_of.get(human_shape, -1)
+        self._part_w[part] = self._part_w.get(part, 0.0) + w
+        self._pairs += 1
+
+    def collect(self, q: Sequence[float]) -> list[float]:
+        """Ends the period: returns the flat `CONTACT_FIELDS` values followed by the n values of
+        J_cᵀF (N·m), evaluated at the true positions `q` (rad) of the end of the period."""
+        if not self._acc:
+            return self._none
+        inv_dt = 1.0 / self.dt
+        q_arr = np.asarray(q, dtype=np.float64)
+        tau = np.zeros(self.n)
+        best_k, best = -1, -1.0
+        for k, acc in self._acc.items():
+            wrench = np.array([acc[0] * inv_dt, acc[1] * inv_dt, acc[2] * inv_dt])
+            tau += np.asarray(self.world.arm.point_jacobian(q_arr, k, 0.0)).T @ wrench
+            mag = math.hypot(acc[0], acc[1])
+            if mag > best:
+                best_k, best = k, mag
+        acc = self._acc[best_k]
+        if acc[4] > 0.0:
+            dist, lat = acc[5] / acc[4], acc[6] / acc[4]
+        else:  # touching without impulse: plain mean of the points
+            dist, lat = acc[8] / acc[7], acc[9] / acc[7]
+        # Point in the base frame from the link pose at the end of the period.
+        joints = self.world.bodies
+        body = joints[best_k]
+        ang = body.angle
+        c, s = math.cos(ang), math.sin(ang)
+        ox = body.position.x - self._com[best_k] * c
+        oy = body.position.y - self._com[best_k] * s
+        point = (ox + dist * c - lat * s, oy + dist * s + lat * c)
+        part = max(self._part_w.items(), key=lambda kv: kv[1])[0]
+        out = [float(best_k), dist, lat, point[0], point[1], acc[0] * inv_dt, acc[1] * inv_dt,
+               acc[3] * inv_dt, float(part), float(self._pairs), *tau.tolist()]
+        self._acc = {}
+        self._part_w = {}
+        self._pairs = 0
+        return out
+
+    def read(self, q: Sequence[float]) -> ContactReading:
+        """`collect` as a `ContactReading` (convenience for interactive use; slower)."""
+        v = self.collect(q)
+        return ContactReading(link=int(v[0]), distance=v[1], lateral=v[2], point=(v[3], v[4]),
+                              force=(v[5], v[6]), normal_force=v[7], part=int(v[8]),
+                              pairs=int(v[9]), tau=list(v[10:]))
