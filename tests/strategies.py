@@ -9,6 +9,7 @@ would have to depend on the draw.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import phri
@@ -44,7 +45,7 @@ def gravities(gravity: bool | None) -> st.SearchStrategy[float]:
 @st.composite
 def arm_parameters(
     draw: st.DrawFn, min_n: int = 1, max_n: int = MAX_N, gravity: bool | None = None
-) -> dict[str, np.ndarray | float]:
+) -> dict[str, Any]:
     """Keyword arguments of a valid ``phri.PlanarArm``: com is drawn as a fraction of the length,
     so it covers both ends of [0, l] (0 and l themselves included)."""
     n = draw(st.integers(min_n, max_n))
@@ -135,10 +136,8 @@ scalars = st.one_of(
     st.complex_numbers(max_magnitude=10.0),
 )
 
-numpy_arrays = hnp.arrays(
-    dtype=st.sampled_from(
-        [np.float64, np.float32, np.int64, np.int8, np.uint8, np.bool_, np.complex128, "U3"]
-    ),
+numpy_arrays: st.SearchStrategy[np.ndarray] = hnp.arrays(
+    dtype=st.sampled_from([np.dtype(t) for t in ("f8", "f4", "i8", "i1", "u1", "?", "c16", "U3")]),
     shape=hnp.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=4),
 )
 

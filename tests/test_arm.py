@@ -278,7 +278,9 @@ def test_two_links_match_the_closed_form(worst, params, state, qdd):
         "g": (arm.gravity_torque(q), g, max(max_abs(g), 1e-300)),
     }
     tau = M @ qdd + C @ qd + g
-    tau_scale = max_abs(M @ qdd, C @ qd, g, np.ones(1) * 1e-9)
+    # The size of the terms that are summed (they may cancel: C qd = 0 at q1 = 0 in the closed
+    # form, while the general path sums absolute-angle terms of size |M| |qd|²).
+    tau_scale = M_scale * (max_abs(qdd) + max_abs(qd) ** 2) + max_abs(g) + 1e-300
     checks["inverse_dynamics"] = (arm.inverse_dynamics(q, qd, qdd), tau, tau_scale)
     checks["forward_dynamics"] = (arm.forward_dynamics(q, qd, tau), qdd, max(max_abs(qdd), 1.0))
     for name, (actual, expected, scale) in checks.items():
@@ -424,7 +426,8 @@ def test_equality_compares_every_parameter(params, which, factor):
     changed["gravity"] = params["gravity"]
     if name == "com":  # stay within [0, l]
         c, l = changed["com"][0], changed["lengths"][0]
-        changed["com"][0] = c / factor if c > 0 else l / factor
+        # (a subnormal com divided by 1.01–2 can round back to itself)
+        changed["com"][0] = c / factor if c > 1e-300 else l / factor
     else:
         changed[name][0] *= factor  # a longer link keeps com <= l
     assert phri.PlanarArm(**changed) != arm

@@ -114,7 +114,7 @@ def params_for(names: tuple[str, ...], exclude: tuple[tuple[str, str], ...] = ()
         pytest.param(call, arg, id=f"{call}:{arg}")
         for call, (_, valid) in CALLS.items()
         for arg, value in valid.items()
-        if arg in names and (call, arg) not in exclude and np.ndim(value) == 1
+        if arg in names and (call, arg) not in exclude and np.ndim(value) == 1  # type: ignore[arg-type]
     ]
 
 

@@ -6,12 +6,9 @@ import cmath
 import math
 
 import numpy as np
-import pytest
-
 import phri
-
-pytest.importorskip("pymunk")
-from phri import sim  # noqa: E402
+import pytest
+from phri import sim
 
 DT = 1e-3
 
@@ -28,9 +25,9 @@ def test_encoder_quantum_and_rounding():
     none = sim.Encoder(2, decoding=0)
     none.prepare(1)
     assert none.measure(0, [0.123, -4.5]) == [0.123, -4.5]
-    with pytest.raises(phri.PhriError, match="sensors.decoding"):
+    with pytest.raises(phri.PhriError, match=r"sensors.decoding"):
         sim.Encoder(2, decoding=3)
-    with pytest.raises(phri.PhriError, match="sensors.jitter_counts"):
+    with pytest.raises(phri.PhriError, match=r"sensors.jitter_counts"):
         sim.Encoder(2, jitter_counts=-1.0)
 
 
@@ -58,8 +55,9 @@ def test_tracking_loop_poles_are_matched(hz, zeta):
     got = np.sort_complex(np.linalg.eigvals(mat))
     wn = 2 * math.pi * hz
     root = cmath.sqrt(zeta**2 - 1)
-    want = np.sort_complex(np.array([cmath.exp((-zeta + root) * wn * DT),
-                                     cmath.exp((-zeta - root) * wn * DT)]))
+    want = np.sort_complex(
+        np.array([cmath.exp((-zeta + root) * wn * DT), cmath.exp((-zeta - root) * wn * DT)])
+    )
     np.testing.assert_allclose(got, want, atol=1e-12)
 
 
@@ -106,7 +104,7 @@ def test_motor_saturates_and_adds_seeded_noise():
     assert a.tobytes() == b.tobytes()
     np.testing.assert_allclose(a.std(axis=0), [1.0, 0.1], rtol=0.1)
     assert sim.Motor(2, limits=None).apply(0, [1e6, -1e6]) == [1e6, -1e6]
-    with pytest.raises(phri.PhriError, match="sensors.torque_limit"):
+    with pytest.raises(phri.PhriError, match=r"sensors.torque_limit"):
         sim.Motor(2, limits=(250.0, 0.0))
 
 
@@ -117,9 +115,19 @@ def press_against_held_arm(force=8.0, substeps=10, friction=0.0, seconds=1.5):
     world = sim.World(arm, substeps=substeps)
     sensor = sim.ForceSensor(world)
     q_hold = np.array([0.0, 0.6])
-    hand = sim.Hand(world, sensor, link=1, distance=0.3, pose=q_hold, force=force,
-                    t_start=0.0, hold_time=10.0, approach_speed=0.2, gap=0.01,
-                    friction=friction)
+    hand = sim.Hand(
+        world,
+        sensor,
+        link=1,
+        distance=0.3,
+        pose=q_hold,
+        force=force,
+        t_start=0.0,
+        hold_time=10.0,
+        approach_speed=0.2,
+        gap=0.01,
+        friction=friction,
+    )
     world.set_state(q_hold, [0.0, 0.0])
     rows = []
     for i in range(round(seconds / DT)):
@@ -133,7 +141,7 @@ def press_against_held_arm(force=8.0, substeps=10, friction=0.0, seconds=1.5):
 
 
 def test_force_sensor_reads_the_spring_force_and_the_point():
-    arm, world, hand, rows = press_against_held_arm()
+    arm, world, _, rows = press_against_held_arm()
     reading, q, spring, phase = rows[-1]
     assert phase == 2
     assert reading.link == 1 and reading.pairs == 10  # one pair, every substep
@@ -154,7 +162,7 @@ def test_force_sensor_reads_the_spring_force_and_the_point():
 def test_force_sensor_with_contact_friction_keeps_the_exact_wrench():
     """With friction the force has a tangential part at the surface (lateral = w/2): the
     joint torque must include its moment about the link axis."""
-    arm, world, hand, rows = press_against_held_arm(friction=0.8)
+    arm, _, _, rows = press_against_held_arm(friction=0.8)
     reading, q, _, _ = rows[-1]
     theta = sum(q)
     x_axis = np.array([math.cos(theta), math.sin(theta)])
@@ -179,7 +187,7 @@ def test_force_sensor_reports_nothing_without_contact():
 
 # -------------------------------------------------------------------------------------- human
 def test_hand_script_phases_and_release():
-    arm, world, hand, rows = press_against_held_arm(seconds=0.6)
+    _, world, hand, rows = press_against_held_arm(seconds=0.6)
     phases = [r[3] for r in rows]
     assert phases[0] == 1 and phases[-1] == 2
     hand.hold_time = 0.0
@@ -193,9 +201,19 @@ def test_hand_script_phases_and_release():
 def test_hand_depth_mode_slide_and_validation():
     arm = phri.PlanarArm.default()
     world = sim.World(arm)
-    hand = sim.Hand(world, None, link=1, distance=0.2, pose=[0.0, 0.6], mode="depth",
-                    depth=0.01, t_start=0.0, slide_distance=0.05, slide_speed=0.05,
-                    hold_time=2.0)
+    hand = sim.Hand(
+        world,
+        None,
+        link=1,
+        distance=0.2,
+        pose=[0.0, 0.6],
+        mode="depth",
+        depth=0.01,
+        t_start=0.0,
+        slide_distance=0.05,
+        slide_speed=0.05,
+        hold_time=2.0,
+    )
     world.set_state([0.0, 0.6], [0.0, 0.0])
     start = np.array(hand.wrist_body.position)
     for i in range(2500):
@@ -205,13 +223,13 @@ def test_hand_depth_mode_slide_and_validation():
     theta = 0.6
     along = moved @ [math.cos(theta), math.sin(theta)]
     assert along == pytest.approx(0.05, abs=1e-6)
-    with pytest.raises(phri.PhriError, match="hand.distance"):
+    with pytest.raises(phri.PhriError, match=r"hand.distance"):
         sim.Hand(world, None, link=1, distance=0.5, pose=[0.0, 0.6])
-    with pytest.raises(phri.PhriError, match="hand.link"):
+    with pytest.raises(phri.PhriError, match=r"hand.link"):
         sim.Hand(world, None, link=2, distance=0.1, pose=[0.0, 0.6])
-    with pytest.raises(phri.PhriError, match="hand.region"):
+    with pytest.raises(phri.PhriError, match=r"hand.region"):
         sim.Hand(world, None, link=1, distance=0.1, pose=[0.0, 0.6], region="elbow_pit")
-    with pytest.raises(phri.PhriError, match="hand.stiffness"):
+    with pytest.raises(phri.PhriError, match=r"hand.stiffness"):
         sim.Hand(world, None, link=1, distance=0.1, pose=[0.0, 0.6], stiffness=-5.0)
 
 
@@ -230,10 +248,19 @@ def test_obstacle_mounts_and_regions():
     arm = phri.PlanarArm.default()
     world = sim.World(arm)
     sensor = sim.ForceSensor(world)
-    ob = sim.BodyObstacle(world, sensor, name="torso", region="chest", position=(0.3, 0.5),
-                          shape="box", size=(0.3, 0.1), angle=0.2)
-    fixed = sim.BodyObstacle(world, sensor, name="head", region="skull_forehead",
-                             position=(-0.4, 0.4), mount="fixed")
+    ob = sim.BodyObstacle(
+        world,
+        sensor,
+        name="torso",
+        region="chest",
+        position=(0.3, 0.5),
+        shape="box",
+        size=(0.3, 0.1),
+        angle=0.2,
+    )
+    fixed = sim.BodyObstacle(
+        world, sensor, name="head", region="skull_forehead", position=(-0.4, 0.4), mount="fixed"
+    )
     assert [p.region for p in world.human_parts] == ["chest", "skull_forehead"]
     ob.body.apply_impulse_at_local_point((0.5, 0.0))
     for _ in range(200):

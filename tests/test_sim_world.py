@@ -11,25 +11,22 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
-
 import phri
-
-pytest.importorskip("pymunk")
-from phri import sim  # noqa: E402
-from phri.sim.world import ARM_GROUP, CT_LINK  # noqa: E402
+import pytest
+from phri import sim
+from phri.sim.world import ARM_GROUP, CT_LINK
 
 
 def three_link_arm(gravity: float = 0.0) -> phri.PlanarArm:
     lengths = np.array([0.4, 0.3, 0.2])
     masses = np.array([4.0, 2.0, 1.0])
-    return phri.PlanarArm(lengths, masses, 0.5 * lengths, masses * lengths**2 / 12,
-                          gravity=gravity)
+    return phri.PlanarArm(lengths, masses, 0.5 * lengths, masses * lengths**2 / 12, gravity=gravity)
 
 
 def one_link_arm(gravity: float = 0.0) -> phri.PlanarArm:
-    return phri.PlanarArm(np.array([0.5]), np.array([2.0]), np.array([0.2]), np.array([0.05]),
-                          gravity=gravity)
+    return phri.PlanarArm(
+        np.array([0.5]), np.array([2.0]), np.array([0.2]), np.array([0.05]), gravity=gravity
+    )
 
 
 # ------------------------------------------------------------------- stand-in control (test only)
@@ -58,8 +55,11 @@ class NumpyObserver:
 
 def computed_torque(arm, q, qd, q_d, qd_d, qdd_d, kp, kd):
     m = arm.mass_matrix(q)
-    return (m @ (qdd_d + kd * (qd_d - qd) + kp * (q_d - q)) + arm.coriolis_matrix(q, qd) @ qd
-            + arm.gravity_torque(q))
+    return (
+        m @ (qdd_d + kd * (qd_d - qd) + kp * (q_d - q))
+        + arm.coriolis_matrix(q, qd) @ qd
+        + arm.gravity_torque(q)
+    )
 
 
 def track_sinusoid(world: sim.World, seconds: float, *, kp, kd, q_d, qd_d, qdd_d):
@@ -125,15 +125,15 @@ def test_bodies_carry_model_parameters_and_mismatch():
 
 def test_world_rejects_bad_settings():
     arm = phri.PlanarArm.default()
-    with pytest.raises(phri.PhriError, match="world.substeps"):
+    with pytest.raises(phri.PhriError, match=r"world.substeps"):
         sim.World(arm, substeps=0)
-    with pytest.raises(phri.PhriError, match="world.dt"):
+    with pytest.raises(phri.PhriError, match=r"world.dt"):
         sim.World(arm, dt=-1e-3)
-    with pytest.raises(phri.PhriError, match="world.mismatch.com"):
+    with pytest.raises(phri.PhriError, match=r"world.mismatch.com"):
         sim.World(arm, mismatch=sim.ModelMismatch(com=3.0))
-    with pytest.raises(phri.PhriError, match="world.mismatch.mass"):
+    with pytest.raises(phri.PhriError, match=r"world.mismatch.mass"):
         sim.World(arm, mismatch=sim.ModelMismatch(mass=(1.0, -1.0)))
-    with pytest.raises(phri.PhriError, match="friction"):
+    with pytest.raises(phri.PhriError, match=r"friction"):
         sim.World(arm, friction=sim.NoFriction(3))
 
 
@@ -156,10 +156,12 @@ def test_free_motion_floor_against_the_model():
     t = np.arange(3000) * 1e-3
     refs = sim.sinusoid(t, (0.0, 1.2), (0.8, 0.7), (math.pi, 1.6 * math.pi), (0.0, 0.0))
     kw = dict(kp=np.array([500.0, 100.0]), kd=np.array([50.0, 10.0]))
-    fine = track_sinusoid(sim.World(arm, substeps=10), 3.0, q_d=refs[0], qd_d=refs[1],
-                          qdd_d=refs[2], **kw)
-    coarse = track_sinusoid(sim.World(arm, substeps=1), 3.0, q_d=refs[0], qd_d=refs[1],
-                            qdd_d=refs[2], **kw)
+    fine = track_sinusoid(
+        sim.World(arm, substeps=10), 3.0, q_d=refs[0], qd_d=refs[1], qdd_d=refs[2], **kw
+    )
+    coarse = track_sinusoid(
+        sim.World(arm, substeps=1), 3.0, q_d=refs[0], qd_d=refs[1], qdd_d=refs[2], **kw
+    )
     assert np.all(fine < 0.005), fine
     assert np.all(coarse > 3 * fine), (coarse, fine)
 
@@ -256,9 +258,9 @@ def test_viscous_coulomb_and_none():
     assert tf[0] == pytest.approx(0.5 + 0.5 * math.tanh(100.0))
     assert tf[1] == pytest.approx(-0.2 - 0.2 * math.tanh(200.0))
     assert sim.NoFriction(2).torques([1.0, 1.0], 1e-4) == [0.0, 0.0]
-    with pytest.raises(phri.PhriError, match="friction.coulomb"):
+    with pytest.raises(phri.PhriError, match=r"friction.coulomb"):
         sim.LuGre(2, coulomb=(0.5, -0.2))
-    with pytest.raises(phri.PhriError, match="friction.viscous"):
+    with pytest.raises(phri.PhriError, match=r"friction.viscous"):
         sim.ViscousCoulomb(2, viscous=(0.5,))
 
 
@@ -266,11 +268,11 @@ def test_public_api_path_is_bit_identical_to_the_fast_path():
     arm = phri.PlanarArm.default()
     results = []
     for fast in (True, False):
-        world = sim.World(arm, substeps=5, friction=sim.LuGre(2, inertia=(2.07, 0.16)),
-                          fast=fast)
+        world = sim.World(arm, substeps=5, friction=sim.LuGre(2, inertia=(2.07, 0.16)), fast=fast)
         world.set_state([0.1, 0.5], [0.5, -0.5])
         trace = []
         for i in range(400):
-            trace.append(world.step([3.0 * math.sin(0.02 * i), 0.4]) + sum(world.state(), []))
+            q, qd = world.state()
+            trace.append(world.step([3.0 * math.sin(0.02 * i), 0.4]) + q + qd)
         results.append(np.array(trace))
     assert results[0].tobytes() == results[1].tobytes()

@@ -6,7 +6,14 @@ The pymunk simulation is in :mod:`phri.sim` and is not imported here.
 """
 
 from phri._core import (
+    CollisionDetector,
+    ComputedTorque,
+    ContactEstimate,
+    ContactEstimator,
+    Controller,
     DomainError,
+    JointImpedance,
+    MomentumObserver,
     PhriError,
     Plant,
     PlanarArm,
@@ -14,10 +21,21 @@ from phri._core import (
     SingularityError,
     StabilityError,
     __version__,
+    error_residual,
+    max_stable_kc,
+    replay_observer,
+    simulate,
 )
 
 __all__ = [
+    "CollisionDetector",
+    "ComputedTorque",
+    "ContactEstimate",
+    "ContactEstimator",
+    "Controller",
     "DomainError",
+    "JointImpedance",
+    "MomentumObserver",
     "PhriError",
     "PlanarArm",
     "Plant",
@@ -25,4 +43,8 @@ __all__ = [
     "SingularityError",
     "StabilityError",
     "__version__",
+    "error_residual",
+    "max_stable_kc",
+    "replay_observer",
+    "simulate",
 ]

@@ -206,6 +206,10 @@ pub struct Controller {
     steps: u64,
     needs_start: bool,
     hold_set: bool,
+    /// A stop (or a reflex's hold) is a protective stop: it stays engaged after the residual
+    /// falls below release, until `reset` or `resume`. Resuming on release would drive the arm
+    /// straight back into whatever it hit.
+    latched: bool,
 }
 
 impl Controller {
@@ -246,6 +250,7 @@ impl Controller {
             steps: 0,
             needs_start: true,
             hold_set: false,
+            latched: false,
             cfg,
         })
     }
@@ -276,6 +281,17 @@ impl Controller {
     /// Whether a collision is in progress.
     pub fn is_active(&self) -> bool {
         self.detector.is_active()
+    }
+    /// Whether a stop (or a reflex's hold) is latched: the arm holds the position it had when
+    /// the reaction engaged until [`Controller::resume`] or [`Controller::reset`].
+    pub fn is_latched(&self) -> bool {
+        self.latched
+    }
+    /// Clears a latched stop: the nominal reference is tracked again from the next tick (a
+    /// collision still in progress re-engages the reaction).
+    pub fn resume(&mut self) {
+        self.latched = false;
+        self.hold_set = false;
     }
     /// The isolated link of the current collision (None when none is in progress).
     pub fn link(&self) -> Option<usize> {
@@ -325,6 +341,7 @@ impl Controller {
         self.steps = 0;
         self.needs_start = false;
         self.hold_set = false;
+        self.latched = false;
         Ok(())
     }
 
@@ -509,7 +526,10 @@ impl Controller {
         self.qd_ref.copy_from_slice(&self.qd_d);
         self.qdd_ref.copy_from_slice(&self.qdd_d);
         let mut law_done = false;
-        if active {
+        if active && matches!(self.cfg.reaction, Reaction::Stop | Reaction::Reflex { .. }) {
+            self.latched = true;
+        }
+        if active || self.latched {
             match &self.cfg.reaction {
                 Reaction::None => {}
                 Reaction::Strategy { kc } => {
@@ -550,7 +570,7 @@ impl Controller {
                     let since = (self.steps - self.detector.onset_step().unwrap_or(self.steps))
                         as f64
                         * self.cfg.dt;
-                    if since < *duration {
+                    if active && since < *duration {
                         for i in 0..n {
                             self.tau[i] = self.g[i] + gain[i] * self.residual[i];
                         }

@@ -2,8 +2,13 @@
 //! module. All validation happens in the core; this crate converts arguments and maps errors.
 
 mod arm;
+mod contact;
+mod control;
+mod controller;
 mod conv;
+mod detect;
 mod errors;
+mod observer;
 mod plant;
 
 use pyo3::prelude::*;
@@ -13,7 +18,17 @@ mod _core {
     #[pymodule_export]
     use super::arm::PyPlanarArm;
     #[pymodule_export]
+    use super::contact::{PyContactEstimate, PyContactEstimator};
+    #[pymodule_export]
+    use super::control::{PyComputedTorque, PyJointImpedance, max_stable_kc};
+    #[pymodule_export]
+    use super::controller::{PyController, simulate};
+    #[pymodule_export]
+    use super::detect::PyCollisionDetector;
+    #[pymodule_export]
     use super::errors::{DomainError, PhriError, ShapeError, SingularityError, StabilityError};
+    #[pymodule_export]
+    use super::observer::{PyMomentumObserver, error_residual, replay_observer};
     #[pymodule_export]
     use super::plant::PyPlant;
 

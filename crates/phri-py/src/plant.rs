@@ -43,6 +43,18 @@ fn point_force(
     }
 }
 
+impl PyPlant {
+    pub fn inner(&self) -> &Plant {
+        &self.inner
+    }
+    pub fn inner_mut(&mut self) -> &mut Plant {
+        &mut self.inner
+    }
+}
+
+/// `(q, qd)` logs returned by `Plant.run`.
+type StateLogs<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+
 #[pymethods]
 impl PyPlant {
     #[new]
@@ -91,7 +103,7 @@ impl PyPlant {
         forces: Option<&Bound<'py, PyAny>>,
         link: Option<&Bound<'py, PyAny>>,
         distance: Option<&Bound<'py, PyAny>>,
-    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+    ) -> PyResult<StateLogs<'py>> {
         let n = self.inner.arm().n();
         let (tau, steps) = read_rows(tau, "tau", n)?;
         let f = match (forces, link, distance) {

@@ -114,5 +114,6 @@ __all__ = [
     "run",
     "save",
     "sensor_preset",
+    "sensor_quality_table",
     "sinusoid",
 ]

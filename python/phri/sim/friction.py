@@ -33,8 +33,9 @@ def default_bristle_deflection() -> float:
     return 2.0 * math.pi / 76_800.0 / 4.0
 
 
-def _per_joint(name: str, value: float | Sequence[float], n: int, *, positive: bool = False
-               ) -> list[float]:
+def _per_joint(
+    name: str, value: float | Sequence[float], n: int, *, positive: bool = False
+) -> list[float]:
     """Broadcasts a scalar or per-joint parameter and checks it is finite and ≥ 0 (or > 0)."""
     if isinstance(value, (int, float)):
         vals = [float(value)] * n
@@ -94,15 +95,21 @@ class ViscousCoulomb(FrictionModel):
         smoothing_velocity: v_eps of the tanh (rad/s), > 0.
     """
 
-    def __init__(self, n: int, *, viscous: float | Sequence[float] = (0.5, 0.1),
-                 coulomb: float | Sequence[float] = (0.5, 0.2),
-                 smoothing_velocity: float = 0.01) -> None:
+    def __init__(
+        self,
+        n: int,
+        *,
+        viscous: float | Sequence[float] = (0.5, 0.1),
+        coulomb: float | Sequence[float] = (0.5, 0.2),
+        smoothing_velocity: float = 0.01,
+    ) -> None:
         super().__init__(n)
         self.viscous = _per_joint("friction.viscous", viscous, n)
         self.coulomb = _per_joint("friction.coulomb", coulomb, n)
         if not (math.isfinite(smoothing_velocity) and smoothing_velocity > 0.0):
             raise PhriError(
-                f"friction.smoothing_velocity: must be finite and > 0, got {smoothing_velocity}")
+                f"friction.smoothing_velocity: must be finite and > 0, got {smoothing_velocity}"
+            )
         self.smoothing_velocity = float(smoothing_velocity)
         self._coef = list(zip(self.viscous, self.coulomb, strict=True))
 
@@ -114,8 +121,12 @@ class ViscousCoulomb(FrictionModel):
 
     def describe(self) -> dict:
         """The parameters as a JSON-ready dict."""
-        return {"model": "viscous_coulomb", "viscous": self.viscous, "coulomb": self.coulomb,
-                "smoothing_velocity": self.smoothing_velocity}
+        return {
+            "model": "viscous_coulomb",
+            "viscous": self.viscous,
+            "coulomb": self.coulomb,
+            "smoothing_velocity": self.smoothing_velocity,
+        }
 
 
 class LuGre(FrictionModel):
@@ -162,12 +173,17 @@ class LuGre(FrictionModel):
             raise PhriError(f"friction.static_ratio: must be finite and ≥ 1, got {static_ratio}")
         if not (math.isfinite(stribeck_velocity) and stribeck_velocity > 0.0):
             raise PhriError(
-                f"friction.stribeck_velocity: must be finite and > 0, got {stribeck_velocity}")
+                f"friction.stribeck_velocity: must be finite and > 0, got {stribeck_velocity}"
+            )
         self.static_ratio = float(static_ratio)
         self.stribeck_velocity = float(stribeck_velocity)
         self.static = [self.static_ratio * fc for fc in self.coulomb]
         if stiffness is None:
-            defl = default_bristle_deflection() if bristle_deflection is None else bristle_deflection
+            defl = (
+                default_bristle_deflection()
+                if bristle_deflection is None
+                else float(bristle_deflection)
+            )
             if not (math.isfinite(defl) and defl > 0.0):
                 raise PhriError(f"friction.bristle_deflection: must be finite and > 0, got {defl}")
             # A joint without Coulomb friction gets a nominal stiffness: z stays 0 there anyway.
@@ -176,15 +192,25 @@ class LuGre(FrictionModel):
         if damping is None:
             if not (math.isfinite(damping_ratio) and damping_ratio >= 0.0):
                 raise PhriError(
-                    f"friction.damping_ratio: must be finite and ≥ 0, got {damping_ratio}")
+                    f"friction.damping_ratio: must be finite and ≥ 0, got {damping_ratio}"
+                )
             inertias = _per_joint("friction.inertia", inertia, n, positive=True)
-            damping = [2.0 * damping_ratio * math.sqrt(s0 * j)
-                       for s0, j in zip(self.stiffness, inertias, strict=True)]
+            damping = [
+                2.0 * damping_ratio * math.sqrt(s0 * j)
+                for s0, j in zip(self.stiffness, inertias, strict=True)
+            ]
         self.damping = _per_joint("friction.damping", damping, n)
         self._z = [0.0] * n
-        self._params = list(zip(self.coulomb, [fs - fc for fs, fc in
-                                               zip(self.static, self.coulomb, strict=True)],
-                                self.stiffness, self.damping, self.viscous, strict=True))
+        self._params = list(
+            zip(
+                self.coulomb,
+                [fs - fc for fs, fc in zip(self.static, self.coulomb, strict=True)],
+                self.stiffness,
+                self.damping,
+                self.viscous,
+                strict=True,
+            )
+        )
 
     def reset(self) -> None:
         """Relaxes every bristle (z = 0)."""
@@ -205,7 +231,7 @@ class LuGre(FrictionModel):
         for k, (fc, dfs, s0, s1, s2) in enumerate(self._params):
             v = qd[k]
             z = z_all[k]
-            g = fc + dfs * exp(-(v * inv_vs) ** 2)
+            g = fc + dfs * exp(-((v * inv_vs) ** 2))
             if v != 0.0 and g > 0.0:
                 a = s0 * abs(v) / g  # relaxation rate of z (1/s)
                 z_ss = g / s0 if v > 0.0 else -g / s0
@@ -220,6 +246,12 @@ class LuGre(FrictionModel):
 
     def describe(self) -> dict:
         """The parameters as a JSON-ready dict."""
-        return {"model": "lugre", "viscous": self.viscous, "coulomb": self.coulomb,
-                "static": self.static, "stribeck_velocity": self.stribeck_velocity,
-                "stiffness": self.stiffness, "damping": self.damping}
+        return {
+            "model": "lugre",
+            "viscous": self.viscous,
+            "coulomb": self.coulomb,
+            "static": self.static,
+            "stribeck_velocity": self.stribeck_velocity,
+            "stiffness": self.stiffness,
+            "damping": self.damping,
+        }

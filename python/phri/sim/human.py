@@ -39,8 +39,22 @@ __all__ = [
 ]
 
 #: Body regions a part may carry: the ISO/TS 15066 body model, plus coarse "head" and "torso".
-REGIONS = ("skull_forehead", "face", "neck", "back_shoulders", "chest", "abdomen", "pelvis",
-           "upper_arm", "lower_arm", "hand", "thigh", "lower_leg", "head", "torso")
+REGIONS = (
+    "skull_forehead",
+    "face",
+    "neck",
+    "back_shoulders",
+    "chest",
+    "abdomen",
+    "pelvis",
+    "upper_arm",
+    "lower_arm",
+    "hand",
+    "thigh",
+    "lower_leg",
+    "head",
+    "torso",
+)
 
 #: Hand script phases, in order; the log stores the index.
 PHASES = ("wait", "press", "hold", "release", "done")
@@ -75,8 +89,15 @@ class HumanPart:
 
 
 # ----------------------------------------------------------------------------- geometry
-def approach_line(arm, pose: Sequence[float], link: int, distance: float, *, side: int = 1,
-                  link_width: float = 0.04) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def approach_line(
+    arm,
+    pose: Sequence[float],
+    link: int,
+    distance: float,
+    *,
+    side: int = 1,
+    link_width: float = 0.04,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The line along which a hand reaches the point at `distance` (m) on `link` at `pose` (rad).
 
     Returns `(surface, u, t)`: the surface point (base frame, m) on the `side` (+1: the +y_k side
@@ -92,9 +113,18 @@ def approach_line(arm, pose: Sequence[float], link: int, distance: float, *, sid
     return surface, -side * y_k, x_k
 
 
-def deflected_pose(arm, q_d: Sequence[float], link: int, distance: float, force: float, *,
-                   kp: float | Sequence[float] = (500.0, 100.0), kc: float | Sequence[float] = 0.0,
-                   side: int = 1, iterations: int = 60) -> np.ndarray:
+def deflected_pose(
+    arm,
+    q_d: Sequence[float],
+    link: int,
+    distance: float,
+    force: float,
+    *,
+    kp: float | Sequence[float] = (500.0, 100.0),
+    kc: float | Sequence[float] = 0.0,
+    side: int = 1,
+    iterations: int = 60,
+) -> np.ndarray:
     """The static pose (rad) of a computed-torque arm holding `q_d` while a force of `force` (N)
     pushes the point at `distance` on `link`, normal to the link at that pose (SPEC §5):
     q − q_d = (M(q) K_P)⁻¹ (I + M(q) K_C) J_c(q)ᵀ F. Friction is ignored.
@@ -207,8 +237,9 @@ class Hand:
         self.region = _region("hand.region", region)
         self.name = name
 
-        surface, u, t_dir = approach_line(world.arm, pose_arr, self.link, self.distance,
-                                          side=side, link_width=world.link_width)
+        surface, u, t_dir = approach_line(
+            world.arm, pose_arr, self.link, self.distance, side=side, link_width=world.link_width
+        )
         self._u = (float(u[0]), float(u[1]))
         self._t = (float(t_dir[0]), float(t_dir[1]))
         p0 = surface - self.radius * u
@@ -223,8 +254,10 @@ class Hand:
         o0 = np.asarray(world.arm.joint_positions(start), dtype=np.float64)[self.link]
         cos_in = float(u @ y0)
         if abs(cos_in) < 0.2:
-            raise PhriError("hand.pose: the approach line is almost parallel to the link at the "
-                            "start pose (more than 78° of deflection)")
+            raise PhriError(
+                "hand.pose: the approach line is almost parallel to the link at the "
+                "start pose (more than 78° of deflection)"
+            )
         clear = side * (0.5 * world.link_width + self.radius)
         self._x_touch = float((clear - (p0 - o0) @ y0) / cos_in)
         self._xh0 = self._x_touch - self.gap  # hand start on the line (m)
@@ -246,8 +279,9 @@ class Hand:
         shape.filter = pymunk.ShapeFilter(group=HUMAN_GROUP)
         shape.collision_type = CT_HUMAN
         shape.friction = self.friction
-        spring = pymunk.DampedSpring(wrist, hand, (0.0, 0.0), (0.0, 0.0), self.rest_length,
-                                     self.stiffness, self.damping)
+        spring = pymunk.DampedSpring(
+            wrist, hand, (0.0, 0.0), (0.0, 0.0), self.rest_length, self.stiffness, self.damping
+        )
         space.add(wrist, hand, shape, spring)
         if groove:
             # Groove in the wrist's frame along its local x: the approach line itself.
@@ -325,10 +359,18 @@ class Hand:
 
     def describe(self) -> dict:
         """The script and the line as a JSON-ready dict."""
-        return {"link": self.link, "distance": self.distance, "side": self.side,
-                "mode": self.mode, "force": self.force, "depth": self.depth,
-                "line_point": list(self._p0), "approach_direction": list(self._u),
-                "region": self.region, "name": self.name}
+        return {
+            "link": self.link,
+            "distance": self.distance,
+            "side": self.side,
+            "mode": self.mode,
+            "force": self.force,
+            "depth": self.depth,
+            "line_point": list(self._p0),
+            "approach_direction": list(self._u),
+            "region": self.region,
+            "name": self.name,
+        }
 
 
 # ------------------------------------------------------------------------------ obstacle
@@ -409,14 +451,30 @@ class BodyObstacle:
         if mount == "spring":
             arm_len = 0.2  # spring length (m): long enough that small motions stay linear
             static = space.static_body
-            items += [body,
-                      pymunk.DampedSpring(static, body, (pos[0] - arm_len, pos[1]), (0.0, 0.0),
-                                          arm_len, self.stiffness, self.damping),
-                      pymunk.DampedSpring(static, body, (pos[0], pos[1] - arm_len), (0.0, 0.0),
-                                          arm_len, self.stiffness, self.damping),
-                      pymunk.DampedRotarySpring(static, body, float(angle),
-                                                self.stiffness * extent**2,
-                                                self.damping * extent**2)]
+            items += [
+                body,
+                pymunk.DampedSpring(
+                    static,
+                    body,
+                    (pos[0] - arm_len, pos[1]),
+                    (0.0, 0.0),
+                    arm_len,
+                    self.stiffness,
+                    self.damping,
+                ),
+                pymunk.DampedSpring(
+                    static,
+                    body,
+                    (pos[0], pos[1] - arm_len),
+                    (0.0, 0.0),
+                    arm_len,
+                    self.stiffness,
+                    self.damping,
+                ),
+                pymunk.DampedRotarySpring(
+                    static, body, float(angle), self.stiffness * extent**2, self.damping * extent**2
+                ),
+            ]
         space.add(*items)
         self.body, self.shape = body, shp
         self.part = HumanPart(name, self.region, body, shp)

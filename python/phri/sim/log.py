@@ -45,8 +45,9 @@ class Log:
     SPEC §1 (s, rad, rad/s, N·m, N, m); `log.meta["signals"]` lists the names in order.
     """
 
-    def __init__(self, signals: Mapping[str, np.ndarray], meta: Mapping[str, Any] | None = None
-                 ) -> None:
+    def __init__(
+        self, signals: Mapping[str, np.ndarray], meta: Mapping[str, Any] | None = None
+    ) -> None:
         sig = {str(k): np.asarray(v) for k, v in signals.items()}
         if _META_KEY in sig:
             raise PhriError(f"log.signals: {_META_KEY!r} is reserved for the metadata")
@@ -55,8 +56,9 @@ class Log:
             bad = [k for k, n in lengths.items() if n is None]
             raise PhriError(f"log.signals: every signal needs a tick axis; scalars: {bad}")
         if len(set(lengths.values())) > 1:
-            raise PhriError(f"log.signals: every signal must have the same number of ticks, "
-                            f"got {lengths}")
+            raise PhriError(
+                f"log.signals: every signal must have the same number of ticks, got {lengths}"
+            )
         self.signals: dict[str, np.ndarray] = sig
         ticks = next(iter(lengths.values())) if lengths else 0
         base = dict(meta or {})
@@ -108,8 +110,10 @@ class Log:
     __hash__ = None  # type: ignore[assignment]
 
     def __repr__(self) -> str:
-        return (f"Log({len(self)} ticks, {len(self.signals)} signals, "
-                f"scenario={self.meta.get('scenario', {}).get('name')!r})")
+        return (
+            f"Log({len(self)} ticks, {len(self.signals)} signals, "
+            f"scenario={self.meta.get('scenario', {}).get('name')!r})"
+        )
 
     # ---------------------------------------------------------------- file I/O
     def save(self, path: str | os.PathLike, *, compress: bool = True) -> Path:
@@ -158,8 +162,10 @@ def load(path: str | os.PathLike) -> Log:
             if not isinstance(meta, dict) or meta.get("format") != FORMAT:
                 raise PhriError(f"{p}: not a {FORMAT} file (format tag missing or wrong)")
             if meta.get("format_version") != FORMAT_VERSION:
-                raise PhriError(f"{p}: format version {meta.get('format_version')!r} is not "
-                                f"supported (expected {FORMAT_VERSION})")
+                raise PhriError(
+                    f"{p}: format version {meta.get('format_version')!r} is not "
+                    f"supported (expected {FORMAT_VERSION})"
+                )
             names = meta.get("signals")
             ticks = meta.get("ticks")
             if not isinstance(names, list) or not isinstance(ticks, int):
@@ -174,17 +180,24 @@ def load(path: str | os.PathLike) -> Log:
             for k in names:
                 arr = npz[k]
                 if arr.ndim == 0 or arr.shape[0] != ticks:
-                    raise PhriError(f"{p}: signal {k!r} has shape {arr.shape}, expected "
-                                    f"{ticks} ticks on axis 0")
+                    raise PhriError(
+                        f"{p}: signal {k!r} has shape {arr.shape}, expected {ticks} ticks on axis 0"
+                    )
                 signals[k] = arr
     except PhriError:
         raise
     except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
-        raise PhriError(f"{p}: corrupt or truncated log file ({type(exc).__name__}: {exc})"
-                        ) from exc
-    log = Log(signals, {k: v for k, v in meta.items()
-                        if k not in ("signals", "ticks", "format", "format_version")})
+        raise PhriError(
+            f"{p}: corrupt or truncated log file ({type(exc).__name__}: {exc})"
+        ) from exc
+    log = Log(
+        signals,
+        {
+            k: v
+            for k, v in meta.items()
+            if k not in ("signals", "ticks", "format", "format_version")
+        },
+    )
     if log.meta != meta:
         raise PhriError(f"{p}: the metadata does not round-trip (edited by hand?)")
     return log
-

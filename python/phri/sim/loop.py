@@ -19,6 +19,7 @@ residual of a free-motion run), `count_detections` and `sensor_quality_table`.
 from __future__ import annotations
 
 import math
+import struct
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
@@ -76,27 +77,44 @@ def build_friction(cfg: FrictionConfig, n: int, inertia: Sequence[float]) -> Fri
     if cfg.model == "none":
         return NoFriction(n)
     if cfg.model == "viscous_coulomb":
-        return ViscousCoulomb(n, viscous=cfg.viscous, coulomb=cfg.coulomb,
-                              smoothing_velocity=cfg.smoothing_velocity)
-    return LuGre(n, viscous=cfg.viscous, coulomb=cfg.coulomb, static_ratio=cfg.static_ratio,
-                 stribeck_velocity=cfg.stribeck_velocity, stiffness=cfg.stiffness,
-                 bristle_deflection=cfg.bristle_deflection, damping=cfg.damping,
-                 damping_ratio=cfg.damping_ratio, inertia=list(inertia))
+        return ViscousCoulomb(
+            n, viscous=cfg.viscous, coulomb=cfg.coulomb, smoothing_velocity=cfg.smoothing_velocity
+        )
+    return LuGre(
+        n,
+        viscous=cfg.viscous,
+        coulomb=cfg.coulomb,
+        static_ratio=cfg.static_ratio,
+        stribeck_velocity=cfg.stribeck_velocity,
+        stiffness=cfg.stiffness,
+        bristle_deflection=cfg.bristle_deflection,
+        damping=cfg.damping,
+        damping_ratio=cfg.damping_ratio,
+        inertia=list(inertia),
+    )
 
 
 def build_sensors(cfg: SensorConfig, n: int, dt: float, seed: int) -> SensorSet:
     """The sensor set of `cfg`; the encoder jitter and torque noise get independent generators
     spawned from `seed`."""
     enc_seed, motor_seed = np.random.SeedSequence(seed).spawn(2)
-    motor = Motor(n, limits=cfg.torque_limit, noise_std=cfg.torque_noise,
-                  rng=np.random.default_rng(motor_seed))
+    motor = Motor(
+        n,
+        limits=cfg.torque_limit,
+        noise_std=cfg.torque_noise,
+        rng=np.random.default_rng(motor_seed),
+    )
     if cfg.ideal:
         return SensorSet(Encoder(n, decoding=0), TrueVelocity(n, dt), motor)
-    encoder = Encoder(n, ppr=cfg.encoder_ppr, decoding=cfg.decoding,
-                      jitter_counts=cfg.jitter_counts, rng=np.random.default_rng(enc_seed))
+    encoder = Encoder(
+        n,
+        ppr=cfg.encoder_ppr,
+        decoding=cfg.decoding,
+        jitter_counts=cfg.jitter_counts,
+        rng=np.random.default_rng(enc_seed),
+    )
     if cfg.velocity == "tracking":
-        velocity = TrackingLoop(n, dt, bandwidth_hz=cfg.velocity_hz,
-                                damping=cfg.velocity_damping)
+        velocity = TrackingLoop(n, dt, bandwidth_hz=cfg.velocity_hz, damping=cfg.velocity_damping)
     elif cfg.velocity == "lowpass":
         velocity = LowPassDifference(n, dt, cutoff_hz=cfg.velocity_hz)
     else:
@@ -107,25 +125,41 @@ def build_sensors(cfg: SensorConfig, n: int, dt: float, seed: int) -> SensorSet:
 # ====================================================================== controller read-out
 #: Names and widths of `controller_state` (n = joints).
 def _controller_layout(n: int) -> list[tuple[str, int, Any]]:
-    return [("r_momentum", n, np.float64), ("r_error", n, np.float64), ("detected", 1, bool),
-            ("detected_link", 1, np.int64), ("q_ref", n, np.float64), ("est_link", 1, np.int64),
-            ("est_force", 2, np.float64), ("est_normal_force", 1, np.float64),
-            ("est_distance", 1, np.float64), ("est_point", 2, np.float64),
-            ("est_moment", 1, np.float64), ("est_valid", 1, bool), ("est_reason", 1, np.int64)]
+    return [
+        ("r_momentum", n, np.float64),
+        ("r_error", n, np.float64),
+        ("detected", 1, bool),
+        ("detected_link", 1, np.int64),
+        ("q_ref", n, np.float64),
+        ("est_link", 1, np.int64),
+        ("est_force", 2, np.float64),
+        ("est_normal_force", 1, np.float64),
+        ("est_distance", 1, np.float64),
+        ("est_point", 2, np.float64),
+        ("est_moment", 1, np.float64),
+        ("est_valid", 1, bool),
+        ("est_reason", 1, np.int64),
+    ]
 
 
 def controller_state(ctl: Any, reasons: dict[str, int]) -> list[float]:
-    """Everything the loop records from the controller after a step, as one flat list.
+    """Everything the loop records from the controller after a step, as one flat list
+    (layout `_controller_layout`).
 
-    This is the ONE place that knows the controller's attribute names: momentum_residual,
-    error_residual, active, link, reference, estimate(.link .force .normal_force .distance
-    .point .moment .valid .reason). Reason strings are coded through `reasons` (grown here).
+    With `_ControllerPort` this is the ONE place that knows the controller's attribute names:
+    momentum_residual, error_residual, active, link, reference, estimate(.link .force
+    .normal_force .distance .point .moment .valid .reason). Reason strings are coded through
+    `reasons` (grown here).
     """
     est = ctl.estimate
     link = ctl.link
-    out = [*ctl.momentum_residual.tolist(), *ctl.error_residual.tolist(),
-           1.0 if ctl.active else 0.0, -1.0 if link is None else float(link),
-           *ctl.reference.tolist()]
+    out = [
+        *ctl.momentum_residual.tolist(),
+        *ctl.error_residual.tolist(),
+        1.0 if ctl.active else 0.0,
+        -1.0 if link is None else float(link),
+        *ctl.reference.tolist(),
+    ]
     if est is None:
         out += [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
         return out
@@ -135,10 +169,70 @@ def controller_state(ctl: Any, reasons: dict[str, int]) -> list[float]:
         code = reasons[reason] = len(reasons)
     e_link = est.link
     force, point = est.force, est.point
-    out += [-1.0 if e_link is None else float(e_link), float(force[0]), float(force[1]),
-            float(est.normal_force), float(est.distance), float(point[0]), float(point[1]),
-            float(est.moment), 1.0 if est.valid else 0.0, float(code)]
+    out += [
+        -1.0 if e_link is None else float(e_link),
+        float(force[0]),
+        float(force[1]),
+        float(est.normal_force),
+        float(est.distance),
+        float(point[0]),
+        float(point[1]),
+        float(est.moment),
+        1.0 if est.valid else 0.0,
+        float(code),
+    ]
     return out
+
+
+class _ControllerPort:
+    """How the loop calls the controller: the fastest entry points phri.Controller offers
+    (`step_scalars` with plain floats, `set_sinusoid`), with the plain numpy interface
+    (`step(q, qd)`, `set_reference`) as the fallback for any other controller object."""
+
+    def __init__(self, ctl: Any) -> None:
+        self.ctl = ctl
+        scalars = getattr(ctl, "step_scalars", None)
+        if scalars is not None:
+
+            def step(q: list[float], qd: list[float]) -> list[float]:
+                return list(scalars(*q, *qd))
+        else:
+
+            def step(q: list[float], qd: list[float]) -> list[float]:
+                return ctl.step(np.array(q), np.array(qd)).tolist()
+
+        self.step = step
+
+    def reset(self, q: Sequence[float], qd: Sequence[float]) -> None:
+        """Starts the controller at the measured state."""
+        self.ctl.reset(np.array(q, dtype=np.float64), np.array(qd, dtype=np.float64))
+
+    def set_reference(self, q_d: Any, qd_d: Any, qdd_d: Any) -> None:
+        """A fixed reference for the coming step (rad, rad/s, rad/s²)."""
+        self.ctl.set_reference(
+            np.asarray(q_d, dtype=np.float64),
+            np.asarray(qd_d, dtype=np.float64),
+            np.asarray(qdd_d, dtype=np.float64),
+        )
+
+    def set_sinusoid(self, traj: TrajectoryConfig, n: int) -> bool:
+        """Hands a sinusoidal trajectory to the controller; False if it cannot take one."""
+        native = getattr(self.ctl, "set_sinusoid", None)
+        if native is None:
+            return False
+        zeros = (0.0,) * n
+        omega = np.asarray(traj.omega or zeros, dtype=np.float64)
+        native(
+            np.asarray(traj.offset or zeros, dtype=np.float64),
+            np.asarray(traj.amplitude or zeros, dtype=np.float64),
+            omega / (2.0 * math.pi),
+            np.asarray(traj.phase or zeros, dtype=np.float64),
+        )
+        return True
+
+    def state(self, reasons: dict[str, int]) -> list[float]:
+        """The controller's state after the step (see `controller_state`)."""
+        return controller_state(self.ctl, reasons)
 
 
 # ================================================================================ simulation
@@ -169,20 +263,45 @@ class Simulation:
         inertia = np.diag(np.asarray(self.arm.mass_matrix(q0))).tolist()
         w = s.world
         self.world = World(
-            self.arm, dt=s.dt, substeps=w.substeps, iterations=w.iterations,
-            link_width=w.link_width, collision_slop=w.collision_slop,
+            self.arm,
+            dt=s.dt,
+            substeps=w.substeps,
+            iterations=w.iterations,
+            link_width=w.link_width,
+            collision_slop=w.collision_slop,
             mismatch=ModelMismatch(w.mismatch_mass, w.mismatch_inertia, w.mismatch_com),
-            friction=build_friction(s.friction, n, inertia), fast=fast)
+            friction=build_friction(s.friction, n, inertia),
+            fast=fast,
+        )
         self.force_sensor = ForceSensor(self.world)
-        self.human = HumanScene(self._build_hand(), [
-            BodyObstacle(self.world, self.force_sensor, name=o.name, region=o.region,
-                         position=o.position, shape=o.shape, radius=o.radius, size=o.size,
-                         angle=o.angle, mass=o.mass, stiffness=o.stiffness, damping=o.damping,
-                         mount=o.mount, friction=o.friction)
-            for o in s.obstacles])
+        self.human = HumanScene(
+            self._build_hand(),
+            [
+                BodyObstacle(
+                    self.world,
+                    self.force_sensor,
+                    name=o.name,
+                    region=o.region,
+                    position=o.position,
+                    shape=o.shape,
+                    radius=o.radius,
+                    size=o.size,
+                    angle=o.angle,
+                    mass=o.mass,
+                    stiffness=o.stiffness,
+                    damping=o.damping,
+                    mount=o.mount,
+                    friction=o.friction,
+                )
+                for o in s.obstacles
+            ],
+        )
         self.sensors = build_sensors(s.sensors, n, s.dt, s.seed)
-        self.controller = controller if controller is not None else phri.Controller(
-            self.arm, dt=s.dt, **s.controller.kwargs())
+        self.controller = (
+            controller
+            if controller is not None
+            else phri.Controller(self.arm, dt=s.dt, **s.controller.kwargs())
+        )
         #: Wall-time split of the last `run(profile=True)` (s), else None.
         self.timing: dict[str, float] | None = None
 
@@ -192,44 +311,97 @@ class Simulation:
             return None
         pose = h.pose
         if pose is None:
-            f = h.pose_force if h.pose_force is not None else (h.force if h.mode == "force"
-                                                               else 0.0)
-            pose = tuple(deflected_pose(self.arm, self._q_d[0], h.link, h.distance, f,
-                                        kp=self.scenario.controller.kp, kc=h.pose_kc,
-                                        side=h.side).tolist())
+            f = (
+                h.pose_force
+                if h.pose_force is not None
+                else (h.force if h.mode == "force" else 0.0)
+            )
+            pose = tuple(
+                deflected_pose(
+                    self.arm,
+                    self._q_d[0],
+                    h.link,
+                    h.distance,
+                    f,
+                    kp=self.scenario.controller.kp,
+                    kc=h.pose_kc,
+                    side=h.side,
+                ).tolist()
+            )
         self.hand_pose = pose
-        return Hand(self.world, self.force_sensor, link=h.link, distance=h.distance, pose=pose,
-                    start_pose=self.q0.tolist(), side=h.side, mode=h.mode, force=h.force, depth=h.depth, gap=h.gap,
-                    t_start=h.t_start, approach_speed=h.approach_speed, hold_time=h.hold_time,
-                    slide_distance=h.slide_distance,
-                    slide_speed=h.slide_speed, release_speed=h.release_speed,
-                    force_gain=h.force_gain, mass=h.mass, radius=h.radius, friction=h.friction,
-                    stiffness=h.stiffness, damping=h.damping, rest_length=h.rest_length,
-                    groove=h.groove, name=h.name, region=h.region)
+        return Hand(
+            self.world,
+            self.force_sensor,
+            link=h.link,
+            distance=h.distance,
+            pose=pose,
+            start_pose=self.q0.tolist(),
+            side=h.side,
+            mode=h.mode,
+            force=h.force,
+            depth=h.depth,
+            gap=h.gap,
+            t_start=h.t_start,
+            approach_speed=h.approach_speed,
+            hold_time=h.hold_time,
+            slide_distance=h.slide_distance,
+            slide_speed=h.slide_speed,
+            release_speed=h.release_speed,
+            force_gain=h.force_gain,
+            mass=h.mass,
+            radius=h.radius,
+            friction=h.friction,
+            stiffness=h.stiffness,
+            damping=h.damping,
+            rest_length=h.rest_length,
+            groove=h.groove,
+            name=h.name,
+            region=h.region,
+        )
 
     # ------------------------------------------------------------------------ layout
     def _layout(self) -> list[tuple[str, int, Any]]:
         n = self.n
         cols: list[tuple[str, int, Any]] = [
-            ("q_true", n, np.float64), ("qd_true", n, np.float64), ("q_meas", n, np.float64),
-            ("qd_meas", n, np.float64), ("tau_cmd", n, np.float64),
-            ("tau_applied", n, np.float64), ("tau_friction", n, np.float64)]
+            ("q_true", n, np.float64),
+            ("qd_true", n, np.float64),
+            ("q_meas", n, np.float64),
+            ("qd_meas", n, np.float64),
+            ("tau_cmd", n, np.float64),
+            ("tau_applied", n, np.float64),
+            ("tau_friction", n, np.float64),
+        ]
         cols += _controller_layout(n)
-        cols += [("contact_link", 1, np.int64), ("contact_distance", 1, np.float64),
-                 ("contact_lateral", 1, np.float64), ("contact_point", 2, np.float64),
-                 ("contact_force", 2, np.float64), ("contact_normal_force", 1, np.float64),
-                 ("contact_part", 1, np.int64), ("contact_pairs", 1, np.int64),
-                 ("contact_tau", n, np.float64)]
+        cols += [
+            ("contact_link", 1, np.int64),
+            ("contact_distance", 1, np.float64),
+            ("contact_lateral", 1, np.float64),
+            ("contact_point", 2, np.float64),
+            ("contact_force", 2, np.float64),
+            ("contact_normal_force", 1, np.float64),
+            ("contact_part", 1, np.int64),
+            ("contact_pairs", 1, np.int64),
+            ("contact_tau", n, np.float64),
+        ]
         if self.human.hand is not None:
-            cols += [("hand_wrist", 2, np.float64), ("hand_position", 2, np.float64),
-                     ("hand_spring_force", 1, np.float64), ("hand_phase", 1, np.int64)]
+            cols += [
+                ("hand_wrist", 2, np.float64),
+                ("hand_position", 2, np.float64),
+                ("hand_spring_force", 1, np.float64),
+                ("hand_phase", 1, np.int64),
+            ]
         if self.human.obstacles:
             cols += [("obstacle_displacement", 2 * len(self.human.obstacles), np.float64)]
         return cols
 
     # --------------------------------------------------------------------------- run
-    def run(self, *, progress: bool | None = None, reference: Reference | tuple | None = None,
-            profile: bool = False) -> Log:
+    def run(
+        self,
+        *,
+        progress: bool | None = None,
+        reference: Reference | tuple | None = None,
+        profile: bool = False,
+    ) -> Log:
         """Runs the scenario from t = 0 once and returns the log.
 
         Args:
@@ -239,8 +411,13 @@ class Simulation:
             profile: measure the wall-time split into `self.timing` (adds ~0.3 µs per tick).
         """
         n, dt, ticks = self.n, self.dt, self.ticks
-        world, ctl, sensors, human, fsensor = (self.world, self.controller, self.sensors,
-                                               self.human, self.force_sensor)
+        world, ctl, sensors, human, fsensor = (
+            self.world,
+            self.controller,
+            self.sensors,
+            self.human,
+            self.force_sensor,
+        )
         q_d, qd_d, qdd_d = self._q_d, self._qd_d, self._qdd_d
         ref_fn: Reference | None = None
         if callable(reference):
@@ -254,6 +431,9 @@ class Simulation:
         layout = self._layout()
         width = sum(w for _, w, _ in layout)
         buf = np.empty((ticks, width), dtype=np.float64)
+        # One struct write per tick into the preallocated buffer (3x cheaper than buf[i] = row).
+        pack_row = struct.Struct(f"{width}d").pack_into
+        row_bytes = 8 * width
         q_d_log = np.empty((ticks, n)) if ref_fn is not None else q_d
         reasons: dict[str, int] = {}
 
@@ -261,19 +441,22 @@ class Simulation:
         q, qd = world.state()
         sensors.prepare(ticks)
         sensors.reset(q, qd)
-        q_meas0 = sensors.encoder.measure(0, q)
-        ctl.reset(np.array(q_meas0), np.array(qd))
+        port = _ControllerPort(ctl)
+        port.reset(sensors.encoder.measure(0, q), qd)
+        per_tick_ref = ref_fn is None and not constant
         if constant:
-            ctl.set_reference(q_d[0], qd_d[0], qdd_d[0])
+            port.set_reference(q_d[0], qd_d[0], qdd_d[0])
+        elif reference is None and self.scenario.trajectory.kind == "sinusoid":
+            # The controller samples the sinusoid on its own clock: no per-tick reference call.
+            per_tick_ref = not port.set_sinusoid(self.scenario.trajectory, n)
 
         measure, vel_update = sensors.encoder.measure, sensors.velocity.update
         motor = sensors.motor.apply
-        step_ctl, set_ref = ctl.step, ctl.set_reference
+        step_ctl, read_ctl, set_ref = port.step, port.state, port.set_reference
         world_step, world_state = world.step, world.state
         collect = fsensor.collect
         has_human = human.width > 0
         human_update, human_state = human.update, human.state
-        asarray = np.array
         perf = time.perf_counter
         t_phys = t_ctl = 0.0
         t_begin = perf()
@@ -283,8 +466,9 @@ class Simulation:
         if show:
             from tqdm import tqdm
 
-            bar = tqdm(total=ticks, unit="tick", unit_scale=True, leave=False,
-                       desc=self.scenario.name)
+            bar = tqdm(
+                total=ticks, unit="tick", unit_scale=True, leave=False, desc=self.scenario.name
+            )
         chunk = 1000
         for start in range(0, ticks, chunk):
             for i in range(start, min(start + chunk, ticks)):
@@ -294,19 +478,17 @@ class Simulation:
                 if ref_fn is not None:
                     r0, r1, r2 = ref_fn(t)
                     q_d_log[i] = r0
-                    set_ref(asarray(r0, dtype=np.float64), asarray(r1, dtype=np.float64),
-                            asarray(r2, dtype=np.float64))
-                elif not constant:
+                    set_ref(r0, r1, r2)
+                elif per_tick_ref:
                     set_ref(q_d[i], qd_d[i], qdd_d[i])
                 if profile:
                     t0 = perf()
-                    tau_cmd = step_ctl(asarray(qm), asarray(qdm)).tolist()
-                    c_state = controller_state(ctl, reasons)
-                    t1 = perf()
-                    t_ctl += t1 - t0
+                    tau_cmd = step_ctl(qm, qdm)
+                    c_state = read_ctl(reasons)
+                    t_ctl += perf() - t0
                 else:
-                    tau_cmd = step_ctl(asarray(qm), asarray(qdm)).tolist()
-                    c_state = controller_state(ctl, reasons)
+                    tau_cmd = step_ctl(qm, qdm)
+                    c_state = read_ctl(reasons)
                 tau_app = motor(i, tau_cmd)
                 if has_human:
                     human_update(t, dt)
@@ -320,28 +502,42 @@ class Simulation:
                 row = q + qd + qm + qdm + tau_cmd + tau_app + tau_f + c_state + collect(q_next)
                 if has_human:
                     row += human_state()
-                buf[i] = row
+                pack_row(buf, i * row_bytes, *row)
                 q, qd = q_next, qd_next
             if not math.isfinite(sum(q) + sum(qd)):
-                raise PhriError(f"simulation: the physics diverged before t = "
-                                f"{min(start + chunk, ticks) * dt:.3f} s (non-finite state)")
+                raise PhriError(
+                    f"simulation: the physics diverged before t = "
+                    f"{min(start + chunk, ticks) * dt:.3f} s (non-finite state)"
+                )
             if bar is not None:
                 bar.update(min(start + chunk, ticks) - start)
         if bar is not None:
             bar.close()
         total = perf() - t_begin
-        self.timing = ({"total": total, "physics": t_phys, "controller": t_ctl,
-                        "glue": total - t_phys - t_ctl, "ticks": float(ticks),
-                        "real_time_factor": ticks * dt / total} if profile else None)
+        self.timing = (
+            {
+                "total": total,
+                "physics": t_phys,
+                "controller": t_ctl,
+                "glue": total - t_phys - t_ctl,
+                "ticks": float(ticks),
+                "real_time_factor": ticks * dt / total,
+            }
+            if profile
+            else None
+        )
         return self._make_log(buf, layout, q_d_log, reasons)
 
-    def _make_log(self, buf: np.ndarray, layout: list, q_d: np.ndarray,
-                  reasons: dict[str, int]) -> Log:
-        signals: dict[str, np.ndarray] = {"time": np.arange(self.ticks) * self.dt,
-                                          "q_d": np.array(q_d, dtype=np.float64)}
+    def _make_log(
+        self, buf: np.ndarray, layout: list, q_d: np.ndarray, reasons: dict[str, int]
+    ) -> Log:
+        signals: dict[str, np.ndarray] = {
+            "time": np.arange(self.ticks) * self.dt,
+            "q_d": np.array(q_d, dtype=np.float64),
+        }
         col = 0
         for name, w, dtype in layout:
-            block = buf[:, col:col + w]
+            block = buf[:, col : col + w]
             col += w
             if w == 1:
                 block = block[:, 0]
@@ -363,10 +559,17 @@ class Simulation:
             "hand": self.human.hand.describe() if self.human.hand is not None else None,
             "friction": self.world.friction.describe(),
             "sensors": self.sensors.describe(),
-            "world": {"substeps": self.world.substeps, "masses": list(self.world.masses),
-                      "inertias": list(self.world.inertias), "com": list(self.world.com)},
-            "versions": {"phri": getattr(phri, "__version__", None),
-                         "pymunk": pymunk.version, "numpy": np.__version__},
+            "world": {
+                "substeps": self.world.substeps,
+                "masses": list(self.world.masses),
+                "inertias": list(self.world.inertias),
+                "com": list(self.world.com),
+            },
+            "versions": {
+                "phri": getattr(phri, "__version__", None),
+                "pymunk": pymunk.version,
+                "numpy": np.__version__,
+            },
         }
 
 
@@ -384,9 +587,13 @@ def count_detections(log: Log) -> int:
     return int(d[0]) + int(np.count_nonzero(d[1:] & ~d[:-1]))
 
 
-def calibrate_thresholds(scenario: Scenario, *, factor: float = 1.25,
-                         progress: bool | None = False, controller_factory: Any = None
-                         ) -> np.ndarray:
+def calibrate_thresholds(
+    scenario: Scenario,
+    *,
+    factor: float = 1.25,
+    progress: bool | None = False,
+    controller_factory: Any = None,
+) -> np.ndarray:
     """SPEC §7 threshold calibration: `factor` × the peak |residual| per joint (N·m) over one
     free-motion run of the same configuration (the human removed, no reaction, detection
     disabled). The residual is the one the scenario's controller uses.
@@ -396,22 +603,35 @@ def calibrate_thresholds(scenario: Scenario, *, factor: float = 1.25,
     if not (math.isfinite(factor) and factor > 0.0):
         raise PhriError(f"factor: must be finite and > 0, got {factor}")
     free = scenario.replace(
-        hand=None, obstacles=(),
-        controller=replace(scenario.controller, reaction="none", threshold=1e9, release=None,
-                           kc=None))
-    sim = Simulation(free, controller=(controller_factory(free.robot.build(), free)
-                                       if controller_factory is not None else None))
+        hand=None,
+        obstacles=(),
+        controller=replace(
+            scenario.controller, reaction="none", threshold=1e9, release=None, kc=None
+        ),
+    )
+    sim = Simulation(
+        free,
+        controller=(
+            controller_factory(free.robot.build(), free) if controller_factory is not None else None
+        ),
+    )
     log = sim.run(progress=progress)
     r = log.r_momentum if free.controller.residual == "momentum" else log.r_error
     return factor * np.max(np.abs(r), axis=0)
 
 
-def sensor_quality_table(*, duration: float = 3.0, settle: float = 1.0,
-                         gains: Sequence[float] = (200.0, 50.0),
-                         variants: Sequence[tuple[str, SensorConfig]] | None = None,
-                         friction: str | FrictionConfig = "none", substeps: int = 10,
-                         pose: Sequence[float] = EXPERIMENT_POSE, seed: int = 0,
-                         progress: bool | None = False) -> list[dict]:
+def sensor_quality_table(
+    *,
+    duration: float = 3.0,
+    settle: float = 1.0,
+    gains: Sequence[float] = (200.0, 50.0),
+    variants: Sequence[tuple[str, SensorConfig]] | None = None,
+    friction: str | FrictionConfig = "none",
+    substeps: int = 10,
+    pose: Sequence[float] = EXPERIMENT_POSE,
+    seed: int = 0,
+    progress: bool | None = False,
+) -> list[dict]:
     """Residual noise while the arm holds `pose` without contact, per sensor set and K_I.
 
     One hold run of `duration` (s) per (variant, gain); the std of each residual over
@@ -422,26 +642,39 @@ def sensor_quality_table(*, duration: float = 3.0, settle: float = 1.0,
     """
     if variants is None:
         x4 = sensor_preset("x4")
-        variants = [("ideal", sensor_preset("ideal")), ("x4 TL50", x4),
-                    ("x1 TL50", sensor_preset("x1")),
-                    ("x4 TL100", replace(x4, velocity_hz=100.0)),
-                    ("x4 LPF20", replace(x4, velocity="lowpass", velocity_hz=20.0)),
-                    ("x4 LPF50", replace(x4, velocity="lowpass", velocity_hz=50.0))]
+        variants = [
+            ("ideal", sensor_preset("ideal")),
+            ("x4 TL50", x4),
+            ("x1 TL50", sensor_preset("x1")),
+            ("x4 TL100", replace(x4, velocity_hz=100.0)),
+            ("x4 LPF20", replace(x4, velocity="lowpass", velocity_hz=20.0)),
+            ("x4 LPF50", replace(x4, velocity="lowpass", velocity_hz=50.0)),
+        ]
     fric = friction_preset(friction) if isinstance(friction, str) else friction
     rows = []
     for name, sens in variants:
         for gain in gains:
-            sc = Scenario(name=f"quality {name} K_I={gain}", duration=duration, seed=seed,
-                          world=WorldConfig(substeps=substeps), friction=fric, sensors=sens,
-                          controller=ControllerConfig(residual="momentum", observer_gain=gain,
-                                                      threshold=1e9),
-                          trajectory=TrajectoryConfig(kind="hold", position=tuple(pose)))
+            sc = Scenario(
+                name=f"quality {name} K_I={gain}",
+                duration=duration,
+                seed=seed,
+                world=WorldConfig(substeps=substeps),
+                friction=fric,
+                sensors=sens,
+                controller=ControllerConfig(residual="momentum", observer_gain=gain, threshold=1e9),
+                trajectory=TrajectoryConfig(kind="hold", position=tuple(pose)),
+            )
             log = Simulation(sc).run(progress=progress)
             k0 = round(settle / sc.dt)
             rm, re = log.r_momentum[k0:], log.r_error[k0:]
-            rows.append({"sensors": name, "observer_gain": float(gain),
-                         "momentum_std": rm.std(axis=0).tolist(),
-                         "error_std": re.std(axis=0).tolist(),
-                         "momentum_peak": np.abs(rm).max(axis=0).tolist(),
-                         "error_peak": np.abs(re).max(axis=0).tolist()})
+            rows.append(
+                {
+                    "sensors": name,
+                    "observer_gain": float(gain),
+                    "momentum_std": rm.std(axis=0).tolist(),
+                    "error_std": re.std(axis=0).tolist(),
+                    "momentum_peak": np.abs(rm).max(axis=0).tolist(),
+                    "error_peak": np.abs(re).max(axis=0).tolist(),
+                }
+            )
     return rows

@@ -57,23 +57,29 @@ EXPERIMENT_POSE = (0.0, 0.6)
 
 
 # =============================================================================== trajectories
-def sinusoid(t: np.ndarray, offset: Sequence[float], amplitude: Sequence[float],
-             omega: Sequence[float], phase: Sequence[float]
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def sinusoid(
+    t: np.ndarray,
+    offset: Sequence[float],
+    amplitude: Sequence[float],
+    omega: Sequence[float],
+    phase: Sequence[float],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """q_d = offset + amplitude · sin(omega t + phase) per joint, and its first two derivatives.
 
     `t` (s) of shape (T,); the others of length n (rad, rad, rad/s, rad). Returns (T, n) arrays
     q_d (rad), qd_d (rad/s), qdd_d (rad/s²).
     """
     t = np.asarray(t, dtype=np.float64)[:, None]
-    off, amp, om, ph = (np.asarray(v, dtype=np.float64)[None, :]
-                        for v in (offset, amplitude, omega, phase))
+    off, amp, om, ph = (
+        np.asarray(v, dtype=np.float64)[None, :] for v in (offset, amplitude, omega, phase)
+    )
     arg = om * t + ph
     return off + amp * np.sin(arg), amp * om * np.cos(arg), -amp * om**2 * np.sin(arg)
 
 
-def min_jerk(t: np.ndarray, start: Sequence[float], goal: Sequence[float], t_start: float,
-             duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def min_jerk(
+    t: np.ndarray, start: Sequence[float], goal: Sequence[float], t_start: float, duration: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Minimum-jerk point-to-point motion from `start` to `goal` (rad) during
     [t_start, t_start + duration] (s), at rest before and after. Returns (T, n) q, qd, qdd."""
     t = np.asarray(t, dtype=np.float64)[:, None]
@@ -106,16 +112,19 @@ class RobotConfig:
             lengths = tuple(float(v) for v in d.lengths)
             masses = tuple(float(v) for v in d.masses)
             com = self.com if self.com is not None else tuple(float(v) for v in d.com)
-            inertias = (self.inertias if self.inertias is not None
-                        else tuple(float(v) for v in d.inertias))
+            inertias = (
+                self.inertias if self.inertias is not None else tuple(float(v) for v in d.inertias)
+            )
             return lengths, masses, com, inertias
         if self.lengths is None or self.masses is None:
             missing = "robot.lengths" if self.lengths is None else "robot.masses"
             raise PhriError(f"{missing}: required when the other of lengths/masses is given")
         com = self.com if self.com is not None else tuple(0.5 * v for v in self.lengths)
-        inertias = (self.inertias if self.inertias is not None else
-                    tuple(m * ln**2 / 12.0 for m, ln in zip(self.masses, self.lengths,
-                                                            strict=False)))
+        inertias = (
+            self.inertias
+            if self.inertias is not None
+            else tuple(m * ln**2 / 12.0 for m, ln in zip(self.masses, self.lengths, strict=False))
+        )
         return self.lengths, self.masses, com, inertias
 
     @property
@@ -126,8 +135,13 @@ class RobotConfig:
     def build(self) -> phri.PlanarArm:
         """The `phri.PlanarArm` of this config."""
         lengths, masses, com, inertias = self.parameters()
-        return phri.PlanarArm(np.array(lengths), np.array(masses), np.array(com),
-                              np.array(inertias), gravity=float(self.gravity))
+        return phri.PlanarArm(
+            np.array(lengths),
+            np.array(masses),
+            np.array(com),
+            np.array(inertias),
+            gravity=float(self.gravity),
+        )
 
 
 @dataclass(frozen=True)
@@ -242,8 +256,13 @@ class TrajectoryConfig:
         """q_d, qd_d, qdd_d (T, n) at times `t` (s)."""
         if self.kind == "sinusoid":
             zeros = (0.0,) * n
-            return sinusoid(t, self.offset or zeros, self.amplitude or zeros,
-                            self.omega or zeros, self.phase or zeros)
+            return sinusoid(
+                t,
+                self.offset or zeros,
+                self.amplitude or zeros,
+                self.omega or zeros,
+                self.phase or zeros,
+            )
         start = self.hold_position(n)
         if self.kind == "move":
             return min_jerk(t, start, self.goal or start, self.t_start, self.move_duration)
@@ -388,20 +407,27 @@ def _convert(path: str, value: Any, tp: Any) -> Any:
     """Converts a TOML/JSON value to the annotated type `tp`, or raises PhriError at `path`."""
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
-        args = typing.get_args(tp)
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
         if value is None:
-            if type(None) in args:
+            if len(args) < len(typing.get_args(tp)):
                 return None
             raise PhriError(f"{path}: must not be empty")
-        errors = []
-        for arg in args:
-            if arg is type(None):
-                continue
-            try:
-                return _convert(path, value, arg)
-            except PhriError as exc:
-                errors.append(str(exc))
-        expected = " or ".join(_describe(a) for a in args if a is not type(None))
+        # Pick the member matching the value's kind, so that its own error is the one reported.
+        if isinstance(value, (list, tuple)):
+            fits = [a for a in args if typing.get_origin(a) is tuple]
+        elif isinstance(value, Mapping):
+            fits = [a for a in args if dataclasses.is_dataclass(a)]
+        else:
+            fits = [
+                a
+                for a in args
+                if typing.get_origin(a) is not tuple and not dataclasses.is_dataclass(a)
+            ]
+        if len(fits) == 1:
+            return _convert(path, value, fits[0])
+        if len(args) == 1:
+            return _convert(path, value, args[0])
+        expected = " or ".join(_describe(a) for a in args)
         raise PhriError(f"{path}: expected {expected}, got {value!r}")
     if origin is tuple:
         args = typing.get_args(tp)
@@ -411,8 +437,9 @@ def _convert(path: str, value: Any, tp: Any) -> Any:
             return tuple(_convert(f"{path}[{i}]", v, args[0]) for i, v in enumerate(value))
         if len(value) != len(args):
             raise PhriError(f"{path}: expected {len(args)} entries, got {len(value)}")
-        return tuple(_convert(f"{path}[{i}]", v, a) for i, (v, a) in
-                     enumerate(zip(value, args, strict=True)))
+        return tuple(
+            _convert(f"{path}[{i}]", v, a) for i, (v, a) in enumerate(zip(value, args, strict=True))
+        )
     if dataclasses.is_dataclass(tp):
         if isinstance(value, tp):
             return value
@@ -444,7 +471,8 @@ def _describe(tp: Any) -> str:
     if typing.get_origin(tp) is tuple:
         return "a list of numbers"
     return {float: "a number", int: "an integer", str: "a string", bool: "a boolean"}.get(
-        tp, _type_name(tp))
+        tp, _type_name(tp)
+    )
 
 
 def _build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
@@ -515,16 +543,16 @@ def _validate(s: Scenario) -> None:
     _positive("dt", s.dt)
     _positive("duration", s.duration)
     if s.duration < s.dt:
-        raise PhriError(f"duration: must be at least one control period ({s.dt} s), got "
-                        f"{s.duration}")
+        raise PhriError(
+            f"duration: must be at least one control period ({s.dt} s), got {s.duration}"
+        )
     if s.seed < 0:
         raise PhriError(f"seed: must be ≥ 0, got {s.seed}")
     lengths, masses, com, inertias = s.robot.parameters()
     n = len(lengths)
     if n < 1:
         raise PhriError("robot.lengths: the arm needs at least one link")
-    for name, vals in (("robot.masses", masses), ("robot.com", com),
-                       ("robot.inertias", inertias)):
+    for name, vals in (("robot.masses", masses), ("robot.com", com), ("robot.inertias", inertias)):
         if len(vals) != n:
             raise PhriError(f"{name}: must have {n} entries (one per link), got {len(vals)}")
     for i in range(n):
@@ -547,8 +575,10 @@ def _validate(s: Scenario) -> None:
     scale_c = w.mismatch_com if isinstance(w.mismatch_com, tuple) else (w.mismatch_com,) * n
     for i in range(n):
         if com[i] * scale_c[i] > lengths[i]:
-            raise PhriError(f"world.mismatch_com[{i}]: moves the centre of mass off the link "
-                            f"({com[i] * scale_c[i]} m > {lengths[i]} m)")
+            raise PhriError(
+                f"world.mismatch_com[{i}]: moves the centre of mass off the link "
+                f"({com[i] * scale_c[i]} m > {lengths[i]} m)"
+            )
 
     f = s.friction
     _choice("friction.model", f.model, ("lugre", "viscous_coulomb", "none"))
@@ -575,8 +605,10 @@ def _validate(s: Scenario) -> None:
         _choice("sensors.velocity", se.velocity, ("tracking", "lowpass", "true"))
         _positive("sensors.velocity_hz", se.velocity_hz)
         if se.velocity_hz >= 0.5 / s.dt:
-            raise PhriError(f"sensors.velocity_hz: must be below the Nyquist frequency "
-                            f"{0.5 / s.dt} Hz, got {se.velocity_hz}")
+            raise PhriError(
+                f"sensors.velocity_hz: must be below the Nyquist frequency "
+                f"{0.5 / s.dt} Hz, got {se.velocity_hz}"
+            )
         _positive("sensors.velocity_damping", se.velocity_damping)
     _per_joint("sensors.torque_limit", se.torque_limit, n, _positive)
     _per_joint("sensors.torque_noise", se.torque_noise, n, _nonneg)
@@ -644,14 +676,23 @@ def _validate_hand(h: HandConfig, lengths: Vec, link_width: float) -> None:
     _choice("hand.mode", h.mode, ("force", "depth"))
     for name in ("force", "gap", "t_start", "hold_time", "friction", "damping"):
         _nonneg(f"hand.{name}", getattr(h, name))
-    for name in ("approach_speed", "slide_speed", "release_speed",
-                 "force_gain", "mass", "radius", "stiffness", "rest_length"):
+    for name in (
+        "approach_speed",
+        "slide_speed",
+        "release_speed",
+        "force_gain",
+        "mass",
+        "radius",
+        "stiffness",
+        "rest_length",
+    ):
         _positive(f"hand.{name}", getattr(h, name))
     _finite("hand.depth", h.depth)
     _finite("hand.slide_distance", h.slide_distance)
     if h.region not in REGIONS:
-        raise PhriError(f"hand.region: unknown body region {h.region!r}; expected one of "
-                        f"{list(REGIONS)}")
+        raise PhriError(
+            f"hand.region: unknown body region {h.region!r}; expected one of {list(REGIONS)}"
+        )
     _positive("world.link_width", link_width)
 
 
@@ -659,8 +700,9 @@ def _validate_obstacle(path: str, ob: ObstacleConfig) -> None:
     from .human import REGIONS
 
     if ob.region not in REGIONS:
-        raise PhriError(f"{path}.region: unknown body region {ob.region!r}; expected one of "
-                        f"{list(REGIONS)}")
+        raise PhriError(
+            f"{path}.region: unknown body region {ob.region!r}; expected one of {list(REGIONS)}"
+        )
     _vec(f"{path}.position", ob.position, 2)
     _choice(f"{path}.shape", ob.shape, ("circle", "box"))
     _choice(f"{path}.mount", ob.mount, ("spring", "fixed"))
@@ -716,72 +758,126 @@ def _friction(v: str | FrictionConfig) -> FrictionConfig:
 
 # ============================================================================== factories
 #: The free-motion trajectory of notes/pymunk7-as-plant.md (peak speeds 2.5 and 3.5 rad/s).
-CALIBRATION_TRAJECTORY = TrajectoryConfig(kind="sinusoid", offset=(0.0, 1.2), amplitude=(0.8, 0.7),
-                                          omega=(math.pi, 1.6 * math.pi), phase=(0.0, 0.0))
+CALIBRATION_TRAJECTORY = TrajectoryConfig(
+    kind="sinusoid",
+    offset=(0.0, 1.2),
+    amplitude=(0.8, 0.7),
+    omega=(math.pi, 1.6 * math.pi),
+    phase=(0.0, 0.0),
+)
 #: A different, slightly slower trajectory for counting false detections (other phases too).
-VALIDATION_TRAJECTORY = TrajectoryConfig(kind="sinusoid", offset=(0.0, 1.2),
-                                         amplitude=(0.8, 0.7),
-                                         omega=(0.95 * math.pi, 1.35 * math.pi),
-                                         phase=(0.7, 1.9))
+VALIDATION_TRAJECTORY = TrajectoryConfig(
+    kind="sinusoid",
+    offset=(0.0, 1.2),
+    amplitude=(0.8, 0.7),
+    omega=(0.95 * math.pi, 1.35 * math.pi),
+    phase=(0.7, 1.9),
+)
 
 
-def free_motion(duration: float = 5.0, *, sensors: str | SensorConfig = "ideal",
-                friction: str | FrictionConfig = "none", substeps: int = 10,
-                residual: str = "momentum", observer_gain: float = 200.0,
-                trajectory: str | TrajectoryConfig = "calibration", seed: int = 0,
-                threshold: ScalarOrVec | None = None) -> Scenario:
+def free_motion(
+    duration: float = 5.0,
+    *,
+    sensors: str | SensorConfig = "ideal",
+    friction: str | FrictionConfig = "none",
+    substeps: int = 10,
+    residual: str = "momentum",
+    observer_gain: float = 200.0,
+    trajectory: str | TrajectoryConfig = "calibration",
+    seed: int = 0,
+    threshold: ScalarOrVec | None = None,
+) -> Scenario:
     """Free-motion sinusoidal tracking, no human (duration s). `trajectory` "calibration"
     (q0 = 0.8 sin(πt), q1 = 1.2 + 0.7 sin(1.6πt)) or "validation" (0.95π, 1.35π rad/s, other
     phases) or a `TrajectoryConfig`."""
-    traj = {"calibration": CALIBRATION_TRAJECTORY,
-            "validation": VALIDATION_TRAJECTORY}.get(trajectory) if isinstance(
-        trajectory, str) else trajectory
+    traj = (
+        {"calibration": CALIBRATION_TRAJECTORY, "validation": VALIDATION_TRAJECTORY}.get(trajectory)
+        if isinstance(trajectory, str)
+        else trajectory
+    )
     if traj is None:
-        raise PhriError(f"trajectory: must be 'calibration', 'validation' or a "
-                        f"TrajectoryConfig, got {trajectory!r}")
+        raise PhriError(
+            f"trajectory: must be 'calibration', 'validation' or a "
+            f"TrajectoryConfig, got {trajectory!r}"
+        )
     return Scenario(
-        name="free_motion", duration=duration, seed=seed,
-        world=WorldConfig(substeps=substeps), friction=_friction(friction),
+        name="free_motion",
+        duration=duration,
+        seed=seed,
+        world=WorldConfig(substeps=substeps),
+        friction=_friction(friction),
         sensors=_sensors(sensors),
-        controller=ControllerConfig(residual=residual, observer_gain=observer_gain,
-                                    threshold=threshold),
+        controller=ControllerConfig(
+            residual=residual, observer_gain=observer_gain, threshold=threshold
+        ),
         trajectory=traj,
     ).validate()
 
 
-def held_contact(force: float = 10.0, distance: float = 0.35, *, link: int = 1,
-                 sensors: str | SensorConfig = "ideal", friction: str | FrictionConfig = "none",
-                 substeps: int = 10, residual: str = "momentum", observer_gain: float = 200.0,
-                 reaction: str = "none", kc: ScalarOrVec | None = None,
-                 threshold: ScalarOrVec | None = None, hold_time: float = 2.5,
-                 duration: float | None = None, seed: int = 0) -> Scenario:
+def held_contact(
+    force: float = 10.0,
+    distance: float = 0.35,
+    *,
+    link: int = 1,
+    sensors: str | SensorConfig = "ideal",
+    friction: str | FrictionConfig = "none",
+    substeps: int = 10,
+    residual: str = "momentum",
+    observer_gain: float = 200.0,
+    reaction: str = "none",
+    kc: ScalarOrVec | None = None,
+    threshold: ScalarOrVec | None = None,
+    hold_time: float = 2.5,
+    duration: float | None = None,
+    seed: int = 0,
+) -> Scenario:
     """Experiment 1 of SPEC §8: the arm holds q_d = (0, 0.6) and the hand presses `force` (N)
     normal to `link` at `distance` (m), the line placed for the deflected pose; hold for
     `hold_time` (s), then release. `duration` defaults to the script's length plus 1 s."""
-    hand = HandConfig(link=link, distance=distance, mode="force", force=force,
-                      hold_time=hold_time, t_start=0.3)
+    hand = HandConfig(
+        link=link, distance=distance, mode="force", force=force, hold_time=hold_time, t_start=0.3
+    )
     if duration is None:
         duration = hand.t_start + 1.5 + hold_time + 1.0
     return Scenario(
-        name="held_contact", duration=duration, seed=seed,
-        world=WorldConfig(substeps=substeps), friction=_friction(friction),
+        name="held_contact",
+        duration=duration,
+        seed=seed,
+        world=WorldConfig(substeps=substeps),
+        friction=_friction(friction),
         sensors=_sensors(sensors),
-        controller=ControllerConfig(residual=residual, observer_gain=observer_gain,
-                                    reaction=reaction, kc=kc, threshold=threshold),
+        controller=ControllerConfig(
+            residual=residual,
+            observer_gain=observer_gain,
+            reaction=reaction,
+            kc=kc,
+            threshold=threshold,
+        ),
         trajectory=TrajectoryConfig(kind="hold", position=EXPERIMENT_POSE),
         hand=hand,
     ).validate()
 
 
-def obstacle_collision(*, region: str = "lower_arm", reaction: str = "stop",
-                       sensors: str | SensorConfig = "ideal",
-                       friction: str | FrictionConfig = "none", substeps: int = 10,
-                       residual: str = "momentum", observer_gain: float = 200.0,
-                       threshold: ScalarOrVec | None = (2.0, 0.5), kc: ScalarOrVec | None = None,
-                       contact_q0: float = 0.2, distance: float = 0.3,
-                       move_duration: float = 3.0, duration: float = 4.5,
-                       stiffness: float = 40_000.0, mass: float = 2.0, radius: float = 0.04,
-                       seed: int = 0) -> Scenario:
+def obstacle_collision(
+    *,
+    region: str = "lower_arm",
+    reaction: str = "stop",
+    sensors: str | SensorConfig = "ideal",
+    friction: str | FrictionConfig = "none",
+    substeps: int = 10,
+    residual: str = "momentum",
+    observer_gain: float = 200.0,
+    threshold: ScalarOrVec | None = (2.0, 0.5),
+    kc: ScalarOrVec | None = None,
+    contact_q0: float = 0.2,
+    distance: float = 0.3,
+    move_duration: float = 3.0,
+    duration: float = 4.5,
+    stiffness: float = 40_000.0,
+    mass: float = 2.0,
+    radius: float = 0.04,
+    seed: int = 0,
+) -> Scenario:
     """A moving arm runs into a body part: joint 0 sweeps from −0.6 to 0.6 rad (minimum jerk,
     `move_duration` s) with q1 = 0.6; a circle of `radius` (m) on a spring mount (`stiffness`
     N/m, `mass` kg) sits where the point at `distance` on the second link passes at
@@ -790,21 +886,40 @@ def obstacle_collision(*, region: str = "lower_arm", reaction: str = "stop",
 
     arm = RobotConfig().build()
     q_contact = (contact_q0, EXPERIMENT_POSE[1])
-    surface, u, _ = approach_line(arm, q_contact, 1, distance, side=1,
-                                  link_width=WorldConfig().link_width)
+    surface, u, _ = approach_line(
+        arm, q_contact, 1, distance, side=1, link_width=WorldConfig().link_width
+    )
     centre = surface - (radius + 1e-3) * u  # 1 mm clear of the link at that pose
     damping = 2.0 * 0.1 * math.sqrt(stiffness * mass)  # 10 % of critical on the mount
-    obstacle = ObstacleConfig(name=region, region=region,
-                              position=(float(centre[0]), float(centre[1])), radius=radius,
-                              mass=mass, stiffness=stiffness, damping=damping)
+    obstacle = ObstacleConfig(
+        name=region,
+        region=region,
+        position=(float(centre[0]), float(centre[1])),
+        radius=radius,
+        mass=mass,
+        stiffness=stiffness,
+        damping=damping,
+    )
     return Scenario(
-        name="obstacle_collision", duration=duration, seed=seed,
-        world=WorldConfig(substeps=substeps), friction=_friction(friction),
+        name="obstacle_collision",
+        duration=duration,
+        seed=seed,
+        world=WorldConfig(substeps=substeps),
+        friction=_friction(friction),
         sensors=_sensors(sensors),
-        controller=ControllerConfig(residual=residual, observer_gain=observer_gain,
-                                    reaction=reaction, kc=kc, threshold=threshold),
-        trajectory=TrajectoryConfig(kind="move", position=(-0.6, EXPERIMENT_POSE[1]),
-                                    goal=(0.6, EXPERIMENT_POSE[1]), t_start=0.25,
-                                    move_duration=move_duration),
+        controller=ControllerConfig(
+            residual=residual,
+            observer_gain=observer_gain,
+            reaction=reaction,
+            kc=kc,
+            threshold=threshold,
+        ),
+        trajectory=TrajectoryConfig(
+            kind="move",
+            position=(-0.6, EXPERIMENT_POSE[1]),
+            goal=(0.6, EXPERIMENT_POSE[1]),
+            t_start=0.25,
+            move_duration=move_duration,
+        ),
         obstacles=(obstacle,),
     ).validate()

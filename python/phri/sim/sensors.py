@@ -48,8 +48,9 @@ def _check_pos(name: str, value: float) -> float:
     return v
 
 
-def _per_joint(name: str, value: float | Sequence[float] | None, n: int, *, allow_inf: bool
-               ) -> list[float]:
+def _per_joint(
+    name: str, value: float | Sequence[float] | None, n: int, *, allow_inf: bool
+) -> list[float]:
     """Broadcasts a scalar or per-joint value; entries must be ≥ 0 (finite unless allow_inf)."""
     if value is None:
         return [math.inf] * n
@@ -58,8 +59,9 @@ def _per_joint(name: str, value: float | Sequence[float] | None, n: int, *, allo
         raise PhriError(f"{name}: must be a scalar or have {n} entries, got {len(vals)}")
     for v in vals:
         if math.isnan(v) or v < 0.0 or (not allow_inf and math.isinf(v)):
-            raise PhriError(f"{name}: every entry must be {'' if allow_inf else 'finite and '}"
-                            f"≥ 0, got {vals}")
+            raise PhriError(
+                f"{name}: every entry must be {'' if allow_inf else 'finite and '}≥ 0, got {vals}"
+            )
     return vals
 
 
@@ -75,8 +77,15 @@ class Encoder:
         rng: seeded generator for the jitter.
     """
 
-    def __init__(self, n: int, *, ppr: int = 19_200, decoding: int = 4,
-                 jitter_counts: float = 0.0, rng: np.random.Generator | None = None) -> None:
+    def __init__(
+        self,
+        n: int,
+        *,
+        ppr: int = 19_200,
+        decoding: int = 4,
+        jitter_counts: float = 0.0,
+        rng: np.random.Generator | None = None,
+    ) -> None:
         if decoding not in (0, 1, 2, 4):
             raise PhriError(f"sensors.decoding: must be 0 (none), 1, 2 or 4, got {decoding}")
         if decoding and (int(ppr) != ppr or ppr < 1):
@@ -155,8 +164,9 @@ class TrackingLoop(VelocityEstimator):
         bandwidth_hz: f_n (Hz), ω_n = 2π f_n. damping: ζ.
     """
 
-    def __init__(self, n: int, dt: float, *, bandwidth_hz: float = 50.0,
-                 damping: float = 0.707) -> None:
+    def __init__(
+        self, n: int, dt: float, *, bandwidth_hz: float = 50.0, damping: float = 0.707
+    ) -> None:
         super().__init__(n, dt)
         self.bandwidth_hz = _check_pos("sensors.velocity_hz", bandwidth_hz)
         self.damping = _check_pos("sensors.velocity_damping", damping)
@@ -189,8 +199,7 @@ class TrackingLoop(VelocityEstimator):
 
     def describe(self) -> dict:
         """The parameters as a JSON-ready dict."""
-        return {"velocity": "tracking", "bandwidth_hz": self.bandwidth_hz,
-                "damping": self.damping}
+        return {"velocity": "tracking", "bandwidth_hz": self.bandwidth_hz, "damping": self.damping}
 
 
 class LowPassDifference(VelocityEstimator):
@@ -236,9 +245,14 @@ class Motor:
         rng: seeded generator for the noise.
     """
 
-    def __init__(self, n: int, *, limits: float | Sequence[float] | None = (250.0, 40.0),
-                 noise_std: float | Sequence[float] = 0.0,
-                 rng: np.random.Generator | None = None) -> None:
+    def __init__(
+        self,
+        n: int,
+        *,
+        limits: float | Sequence[float] | None = (250.0, 40.0),
+        noise_std: float | Sequence[float] = 0.0,
+        rng: np.random.Generator | None = None,
+    ) -> None:
         self.n = int(n)
         self.limits = _per_joint("sensors.torque_limit", limits, n, allow_inf=True)
         if any(v == 0.0 for v in self.limits):
@@ -251,8 +265,9 @@ class Motor:
     def prepare(self, ticks: int) -> None:
         """Draws the torque noise of a run of `ticks` control periods."""
         if any(s > 0.0 for s in self.noise_std):
-            self._noise = (self._rng.standard_normal(size=(ticks, self.n))
-                           * np.asarray(self.noise_std)).tolist()
+            self._noise = (
+                self._rng.standard_normal(size=(ticks, self.n)) * np.asarray(self.noise_std)
+            ).tolist()
         else:
             self._noise = None
 
@@ -260,8 +275,10 @@ class Motor:
         """The delivered torque (N·m) at tick `i` for the commanded `tau_cmd` (N·m)."""
         if self._noise is not None:
             tau_cmd = [t + e for t, e in zip(tau_cmd, self._noise[i], strict=True)]
-        return [lo if t < lo else hi if t > hi else t
-                for t, (lo, hi) in zip(tau_cmd, self._lim, strict=True)]
+        return [
+            lo if t < lo else hi if t > hi else t
+            for t, (lo, hi) in zip(tau_cmd, self._lim, strict=True)
+        ]
 
 
 # ------------------------------------------------------------------------------ sensor set
@@ -278,8 +295,9 @@ class SensorSet:
     motor: Motor
 
     @classmethod
-    def ideal(cls, n: int, dt: float, *, torque_limit: float | Sequence[float] | None = None
-              ) -> SensorSet:
+    def ideal(
+        cls, n: int, dt: float, *, torque_limit: float | Sequence[float] | None = None
+    ) -> SensorSet:
         """Perfect sensors: exact position, exact velocity, torque saturated at `torque_limit`."""
         return cls(Encoder(n, decoding=0), TrueVelocity(n, dt), Motor(n, limits=torque_limit))
 
@@ -294,16 +312,30 @@ class SensorSet:
 
     def describe(self) -> dict:
         """The parameters as a JSON-ready dict."""
-        return {"quantum": self.encoder.quantum, "decoding": self.encoder.decoding,
-                "jitter_counts": self.encoder.jitter_counts, **self.velocity.describe(),
-                "torque_limit": [v if math.isfinite(v) else None for v in self.motor.limits],
-                "torque_noise": self.motor.noise_std}
+        return {
+            "quantum": self.encoder.quantum,
+            "decoding": self.encoder.decoding,
+            "jitter_counts": self.encoder.jitter_counts,
+            **self.velocity.describe(),
+            "torque_limit": [v if math.isfinite(v) else None for v in self.motor.limits],
+            "torque_noise": self.motor.noise_std,
+        }
 
 
 # ---------------------------------------------------------------------------- force sensor
 #: Layout of `ForceSensor.collect()` (names of the flat values, n = arm.n for "tau").
-CONTACT_FIELDS = ("link", "distance", "lateral", "point_x", "point_y", "force_x", "force_y",
-                  "normal_force", "part", "pairs")
+CONTACT_FIELDS = (
+    "link",
+    "distance",
+    "lateral",
+    "point_x",
+    "point_y",
+    "force_x",
+    "force_y",
+    "normal_force",
+    "part",
+    "pairs",
+)
 
 
 @dataclass
@@ -422,8 +454,19 @@ class ForceSensor:
         oy = body.position.y - self._com[best_k] * s
         point = (ox + dist * c - lat * s, oy + dist * s + lat * c)
         part = max(self._part_w.items(), key=lambda kv: kv[1])[0]
-        out = [float(best_k), dist, lat, point[0], point[1], acc[0] * inv_dt, acc[1] * inv_dt,
-               acc[3] * inv_dt, float(part), float(self._pairs), *tau.tolist()]
+        out = [
+            float(best_k),
+            dist,
+            lat,
+            point[0],
+            point[1],
+            acc[0] * inv_dt,
+            acc[1] * inv_dt,
+            acc[3] * inv_dt,
+            float(part),
+            float(self._pairs),
+            *tau.tolist(),
+        ]
         self._acc = {}
         self._part_w = {}
         self._pairs = 0
@@ -432,6 +475,14 @@ class ForceSensor:
     def read(self, q: Sequence[float]) -> ContactReading:
         """`collect` as a `ContactReading` (convenience for interactive use; slower)."""
         v = self.collect(q)
-        return ContactReading(link=int(v[0]), distance=v[1], lateral=v[2], point=(v[3], v[4]),
-                              force=(v[5], v[6]), normal_force=v[7], part=int(v[8]),
-                              pairs=int(v[9]), tau=list(v[10:]))
+        return ContactReading(
+            link=int(v[0]),
+            distance=v[1],
+            lateral=v[2],
+            point=(v[3], v[4]),
+            force=(v[5], v[6]),
+            normal_force=v[7],
+            part=int(v[8]),
+            pairs=int(v[9]),
+            tau=list(v[10:]),
+        )

@@ -48,8 +48,7 @@ try:  # pymunk's cffi binding; present in pymunk 7.x, private, so guarded.
 
     _FAST = all(
         hasattr(_lib, name)
-        for name in ("cpBodySetTorque", "cpBodyGetAngularVelocity", "cpBodyGetAngle",
-                     "cpSpaceStep")
+        for name in ("cpBodySetTorque", "cpBodyGetAngularVelocity", "cpBodyGetAngle", "cpSpaceStep")
     )
 except ImportError:  # pragma: no cover - depends on the pymunk build
     _lib = None
@@ -181,8 +180,13 @@ class World:
         if self._fast:
             self._ptrs = [b._body for b in self.bodies]
             self._space_ptr = space._space
-            self._io = (_lib.cpBodySetTorque, _lib.cpBodyGetAngularVelocity, _lib.cpSpaceStep,
-                        self._ptrs, self._space_ptr)
+            self._io = (
+                _lib.cpBodySetTorque,
+                _lib.cpBodyGetAngularVelocity,
+                _lib.cpSpaceStep,
+                self._ptrs,
+                self._space_ptr,
+            )
         else:
             self._io = (_set_torque, _get_angular_velocity, _space_step, self.bodies, space)
         self.time = 0.0
@@ -195,8 +199,9 @@ class World:
         q_arr = np.asarray(q, dtype=np.float64)
         qd_arr = np.asarray(qd, dtype=np.float64)
         if q_arr.shape != (self.n,) or qd_arr.shape != (self.n,):
-            raise PhriError(f"state: q and qd must have shape ({self.n},), got "
-                            f"{q_arr.shape} and {qd_arr.shape}")
+            raise PhriError(
+                f"state: q and qd must have shape ({self.n},), got {q_arr.shape} and {qd_arr.shape}"
+            )
         if not (np.all(np.isfinite(q_arr)) and np.all(np.isfinite(qd_arr))):
             raise PhriError("state: q and qd must be finite")
         theta = np.cumsum(q_arr)

@@ -1,0 +1,166 @@
+//! `phri.ContactEstimator` and `phri.ContactEstimate`.
+
+use numpy::PyArray1;
+use phri_core::{ContactEstimate, ContactEstimator, EstimatorConfig, EstimatorMethod};
+use pyo3::prelude::*;
+
+use crate::arm::PyPlanarArm;
+use crate::conv::{read_link, read_vec_into, vec_out};
+use crate::errors::IntoPyResult;
+
+/// One step's contact estimate (SPEC §6). Every number is finite; `valid` says whether force
+/// and point can be used and `reason` why not.
+#[pyclass(name = "ContactEstimate", module = "phri._core", frozen)]
+#[derive(Clone)]
+pub struct PyContactEstimate {
+    pub inner: ContactEstimate,
+}
+
+#[pymethods]
+impl PyContactEstimate {
+    /// The link (0-based) the estimate is for, or None (no contact).
+    #[getter]
+    fn link(&self) -> Option<usize> {
+        self.inner.link
+    }
+    /// Contact force in the base frame (N), shape (2,).
+    #[getter]
+    fn force<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec_out(py, &self.inner.force)
+    }
+    /// Force along the link's normal y_k (N).
+    #[getter]
+    fn normal_force(&self) -> f64 {
+        self.inner.normal_force
+    }
+    /// Contact point: distance along the link from joint `link` (m).
+    #[getter]
+    fn distance(&self) -> f64 {
+        self.inner.distance
+    }
+    /// Contact point in the base frame (m), shape (2,).
+    #[getter]
+    fn point<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec_out(py, &self.inner.point)
+    }
+    /// Moment of the contact wrench about the point it was computed at (N·m): the estimated
+    /// point (adaptive) or joint `link` (direct).
+    #[getter]
+    fn moment(&self) -> f64 {
+        self.inner.moment
+    }
+    /// Whether force and point are usable.
+    #[getter]
+    fn valid(&self) -> bool {
+        self.inner.is_valid()
+    }
+    /// Why (not) valid, in words.
+    #[getter]
+    fn reason(&self) -> &'static str {
+        self.inner.status.reason()
+    }
+    /// The status as a short code: ok, clamped, no_contact, torque_only, singular, tangential,
+    /// below_min_force.
+    #[getter]
+    fn status(&self) -> &'static str {
+        use phri_core::EstimateStatus as S;
+        match self.inner.status {
+            S::Ok => "ok",
+            S::Clamped => "clamped",
+            S::NoContact => "no_contact",
+            S::TorqueOnly => "torque_only",
+            S::Singular => "singular",
+            S::Tangential => "tangential",
+            S::BelowMinForce => "below_min_force",
+        }
+    }
+    fn __repr__(&self) -> String {
+        let e = &self.inner;
+        format!(
+            "ContactEstimate(link={:?}, force={:?}, normal_force={:.4}, distance={:.4}, moment={:.4}, valid={}, reason={:?})",
+            e.link,
+            e.force,
+            e.normal_force,
+            e.distance,
+            e.moment,
+            e.is_valid(),
+            e.status.reason()
+        )
+    }
+}
+
+/// Contact force and point from a residual (SPEC §6). `method`: "adaptive" (eqs. 22–23) or
+/// "direct"; `gain` k_a (1/s); `dt` (s); `min_force` (N): below it the point is held;
+/// `initial_distance` (m): the adaptive point's start on a new contact (None: mid-link).
+#[pyclass(name = "ContactEstimator", module = "phri._core")]
+pub struct PyContactEstimator {
+    inner: ContactEstimator,
+    q: Vec<f64>,
+    r: Vec<f64>,
+}
+
+#[pymethods]
+impl PyContactEstimator {
+    #[new]
+    #[pyo3(signature = (arm, method = "adaptive", gain = 10.0, dt = 0.001, min_force = 0.5, initial_distance = None))]
+    fn new(
+        arm: &PyPlanarArm,
+        method: &str,
+        gain: f64,
+        dt: f64,
+        min_force: f64,
+        initial_distance: Option<f64>,
+    ) -> PyResult<Self> {
+        let cfg = EstimatorConfig::try_new(
+            EstimatorMethod::parse(method).py()?,
+            gain,
+            dt,
+            min_force,
+            initial_distance,
+        )
+        .py()?;
+        let n = arm.inner.n();
+        Ok(Self {
+            inner: ContactEstimator::try_new(&arm.inner, cfg).py()?,
+            q: vec![0.0; n],
+            r: vec![0.0; n],
+        })
+    }
+
+    /// One update from the state q (rad), a residual r (N·m) and the colliding link (None: no
+    /// contact, which also restarts the adaptive point).
+    #[pyo3(signature = (q, r, link))]
+    fn update(
+        &mut self,
+        q: &Bound<'_, PyAny>,
+        r: &Bound<'_, PyAny>,
+        link: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<PyContactEstimate> {
+        read_vec_into(q, "q", &mut self.q)?;
+        read_vec_into(r, "r", &mut self.r)?;
+        let link = link.map(|l| read_link(l, "link")).transpose()?;
+        let inner = self.inner.update(&self.q, &self.r, link).py()?;
+        Ok(PyContactEstimate { inner })
+    }
+
+    /// Forgets the contact.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// The last estimate.
+    #[getter]
+    fn estimate(&self) -> PyContactEstimate {
+        PyContactEstimate {
+            inner: *self.inner.estimate(),
+        }
+    }
+    /// "adaptive" or "direct".
+    #[getter]
+    fn method(&self) -> &'static str {
+        match self.inner.config().method {
+            EstimatorMethod::Adaptive => "adaptive",
+            EstimatorMethod::Direct => "direct",
+        }
+    }
+}

@@ -1,0 +1,164 @@
+//! `phri.ComputedTorque`, `phri.JointImpedance`, `phri.max_stable_kc`.
+
+use numpy::PyArray1;
+use phri_core::{ComputedTorque, JointImpedance};
+use pyo3::prelude::*;
+
+use crate::arm::PyPlanarArm;
+use crate::conv::{read_per_joint, read_vec_into, vec_out};
+use crate::errors::IntoPyResult;
+
+fn opt_per_joint(
+    obj: Option<&Bound<'_, PyAny>>,
+    name: &'static str,
+    n: usize,
+) -> PyResult<Option<Vec<f64>>> {
+    obj.map(|o| read_per_joint(o, name, n)).transpose()
+}
+
+/// Computed torque (eq. 6): `tau = M(q)[qdd_d + K_D (qd_d − qd) + K_P (q_d − q)] + C qd + g`,
+/// saturated at `torque_limit` (N·m). `kp` (1/s²) and `kd` (1/s) are acceleration gains.
+#[pyclass(name = "ComputedTorque", module = "phri._core")]
+pub struct PyComputedTorque {
+    inner: ComputedTorque,
+    buf: [Vec<f64>; 5],
+}
+
+#[pymethods]
+impl PyComputedTorque {
+    #[new]
+    #[pyo3(signature = (arm, kp, kd, torque_limit = None))]
+    fn new(
+        arm: &PyPlanarArm,
+        kp: &Bound<'_, PyAny>,
+        kd: &Bound<'_, PyAny>,
+        torque_limit: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let n = arm.inner.n();
+        let kp = read_per_joint(kp, "kp", n)?;
+        let kd = read_per_joint(kd, "kd", n)?;
+        let limit = opt_per_joint(torque_limit, "torque_limit", n)?;
+        let inner = ComputedTorque::try_new(&arm.inner, &kp, &kd, limit.as_deref()).py()?;
+        Ok(Self {
+            inner,
+            buf: std::array::from_fn(|_| vec![0.0; n]),
+        })
+    }
+
+    /// The saturated torque (N·m), shape (n,).
+    #[pyo3(signature = (q, qd, q_d, qd_d = None, qdd_d = None))]
+    fn torque<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        q_d: &Bound<'py, PyAny>,
+        qd_d: Option<&Bound<'py, PyAny>>,
+        qdd_d: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let [bq, bqd, bq_d, bqd_d, bqdd_d] = &mut self.buf;
+        read_vec_into(q, "q", bq)?;
+        read_vec_into(qd, "qd", bqd)?;
+        read_vec_into(q_d, "q_d", bq_d)?;
+        match qd_d {
+            Some(v) => read_vec_into(v, "qd_d", bqd_d)?,
+            None => bqd_d.fill(0.0),
+        }
+        match qdd_d {
+            Some(v) => read_vec_into(v, "qdd_d", bqdd_d)?,
+            None => bqdd_d.fill(0.0),
+        }
+        Ok(vec_out(
+            py,
+            self.inner.torque(bq, bqd, bq_d, bqd_d, bqdd_d).py()?,
+        ))
+    }
+}
+
+/// Joint impedance (SPEC §5): the closed loop behaves as `M_d ë + B_d ė + K_d e = −tau_ext`,
+/// e = q_d − q. `stiffness` K_d (N·m/rad, ≥ 0), `damping` B_d (N·m·s/rad, > 0), `inertia` M_d
+/// (diagonal, kg·m²) or None for M_d = M(q) (then the estimate cancels: PD + feed-forward).
+#[pyclass(name = "JointImpedance", module = "phri._core")]
+pub struct PyJointImpedance {
+    inner: JointImpedance,
+    buf: [Vec<f64>; 6],
+}
+
+#[pymethods]
+impl PyJointImpedance {
+    #[new]
+    #[pyo3(signature = (arm, stiffness, damping, inertia = None, torque_limit = None))]
+    fn new(
+        arm: &PyPlanarArm,
+        stiffness: &Bound<'_, PyAny>,
+        damping: &Bound<'_, PyAny>,
+        inertia: Option<&Bound<'_, PyAny>>,
+        torque_limit: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let n = arm.inner.n();
+        let k = read_per_joint(stiffness, "stiffness", n)?;
+        let b = read_per_joint(damping, "damping", n)?;
+        let m = opt_per_joint(inertia, "inertia", n)?;
+        let limit = opt_per_joint(torque_limit, "torque_limit", n)?;
+        let inner =
+            JointImpedance::try_new(&arm.inner, &k, &b, m.as_deref(), limit.as_deref()).py()?;
+        Ok(Self {
+            inner,
+            buf: std::array::from_fn(|_| vec![0.0; n]),
+        })
+    }
+
+    /// The saturated torque (N·m), shape (n,); `tau_ext_hat` the contact-torque estimate (N·m).
+    #[pyo3(signature = (q, qd, q_d, qd_d = None, qdd_d = None, tau_ext_hat = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn torque<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        q_d: &Bound<'py, PyAny>,
+        qd_d: Option<&Bound<'py, PyAny>>,
+        qdd_d: Option<&Bound<'py, PyAny>>,
+        tau_ext_hat: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let [bq, bqd, bq_d, bqd_d, bqdd_d, bth] = &mut self.buf;
+        read_vec_into(q, "q", bq)?;
+        read_vec_into(qd, "qd", bqd)?;
+        read_vec_into(q_d, "q_d", bq_d)?;
+        for (obj, name, buf) in [
+            (qd_d, "qd_d", &mut *bqd_d),
+            (qdd_d, "qdd_d", &mut *bqdd_d),
+            (tau_ext_hat, "tau_ext_hat", &mut *bth),
+        ] {
+            match obj {
+                Some(v) => read_vec_into(v, name, buf)?,
+                None => buf.fill(0.0),
+            }
+        }
+        Ok(vec_out(
+            py,
+            self.inner.torque(bq, bqd, bq_d, bqd_d, bqdd_d, bth).py()?,
+        ))
+    }
+}
+
+/// The largest uniform K_C for which the momentum-residual reaction is stable (SPEC §5):
+/// `(2/(max K_I · dt) − 1) / max_q λ_max(M(q))`. SPEC §7 uses 80 % of it.
+#[pyfunction]
+#[pyo3(signature = (arm, observer_gain = None, dt = 0.001))]
+pub fn max_stable_kc(
+    arm: &PyPlanarArm,
+    observer_gain: Option<&Bound<'_, PyAny>>,
+    dt: f64,
+) -> PyResult<f64> {
+    let n = arm.inner.n();
+    let gain = match observer_gain {
+        Some(g) => read_per_joint(g, "observer_gain", n)?,
+        None => vec![200.0; n],
+    };
+    phri_core::check_positive("observer_gain", &gain).py()?;
+    phri_core::check_positive_scalar("dt", dt).py()?;
+    let k_max = gain.iter().fold(0.0f64, |a, &b| a.max(b));
+    let lam = phri_core::max_eig_mass_kc(&arm.inner, &vec![1.0; n]);
+    Ok(((2.0 / (k_max * dt) - 1.0) / lam).max(0.0))
+}

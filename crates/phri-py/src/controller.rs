@@ -1,0 +1,544 @@
+//! `phri.Controller` (the whole 1 kHz cycle in one call) and `phri.simulate` (closed loop with
+//! the exact plant).
+
+use numpy::{PyArray1, PyArrayMethods};
+use phri_core::{
+    ContactInput, Controller, ControllerConfig, DetectorConfig, EstimatorConfig, EstimatorMethod,
+    PointForce, Reaction, ResidualKind, Trajectory,
+};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+
+use crate::arm::PyPlanarArm;
+use crate::contact::PyContactEstimate;
+use crate::conv::{read_link, read_per_joint, read_rows, read_vec, read_vec_into, vec_out};
+use crate::errors::{IntoPyResult, PhriError, ShapeError};
+use crate::plant::PyPlant;
+
+fn per_joint_or(
+    obj: Option<&Bound<'_, PyAny>>,
+    name: &'static str,
+    n: usize,
+    default: impl FnOnce() -> Vec<f64>,
+) -> PyResult<Vec<f64>> {
+    match obj {
+        Some(o) => read_per_joint(o, name, n),
+        None => Ok(default()),
+    }
+}
+
+/// The paper's pattern: `first` on joint 0, `rest` on the others.
+fn paper_pattern(n: usize, first: f64, rest: f64) -> Vec<f64> {
+    (0..n).map(|i| if i == 0 { first } else { rest }).collect()
+}
+
+/// The whole 1 kHz cycle (SPEC §3–§6) in one Rust call per tick: both residuals → detection
+/// and isolation → contact estimation → nominal or reaction control → saturated torque.
+///
+/// Keyword settings (per-joint ones take one value or one per joint):
+/// `dt` (s); `kp` (1/s², default 500 on joint 0 and 100 elsewhere), `kd` (1/s, 50 and 10);
+/// `residual` "error" (eq. 7) or "momentum"; `observer_gain` K_I (1/s, 200);
+/// `threshold`, `release` (N·m; calibrate them: SPEC §7); `norm_threshold`, `norm_release`;
+/// `reaction` "none", "stop", "strategy" (the paper's, with `kc`: default 5 with the error
+/// residual, 80 % of the stability bound with the momentum residual), "impedance"
+/// (`stiffness` N·m/rad, `damping` N·m·s/rad) or "reflex" (`reflex_gain`, `reflex_duration` s);
+/// `torque_limit` (N·m, None = unlimited); `estimator` "adaptive" or "direct",
+/// `estimator_gain` k_a (1/s), `min_force` (N), `initial_distance` (m); `error_kd` adds the
+/// K_D term to the error residual.
+#[pyclass(name = "Controller", module = "phri._core")]
+pub struct PyController {
+    inner: Controller,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    extra: Vec<f64>,
+}
+
+#[pymethods]
+impl PyController {
+    #[new]
+    #[pyo3(signature = (
+        arm, *, dt = 0.001, kp = None, kd = None, residual = "error", observer_gain = None,
+        threshold = None, release = None, norm_threshold = None, norm_release = None,
+        reaction = "none", kc = None, stiffness = None, damping = None, reflex_gain = None,
+        reflex_duration = 0.05, torque_limit = None, estimator = "adaptive", estimator_gain = 10.0,
+        min_force = 0.5, initial_distance = None, error_kd = false
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        arm: &PyPlanarArm,
+        dt: f64,
+        kp: Option<&Bound<'_, PyAny>>,
+        kd: Option<&Bound<'_, PyAny>>,
+        residual: &str,
+        observer_gain: Option<&Bound<'_, PyAny>>,
+        threshold: Option<&Bound<'_, PyAny>>,
+        release: Option<&Bound<'_, PyAny>>,
+        norm_threshold: Option<f64>,
+        norm_release: Option<f64>,
+        reaction: &str,
+        kc: Option<&Bound<'_, PyAny>>,
+        stiffness: Option<&Bound<'_, PyAny>>,
+        damping: Option<&Bound<'_, PyAny>>,
+        reflex_gain: Option<&Bound<'_, PyAny>>,
+        reflex_duration: f64,
+        torque_limit: Option<&Bound<'_, PyAny>>,
+        estimator: &str,
+        estimator_gain: f64,
+        min_force: f64,
+        initial_distance: Option<f64>,
+        error_kd: bool,
+    ) -> PyResult<Self> {
+        let a = &arm.inner;
+        let n = a.n();
+        phri_core::check_positive_scalar("dt", dt).py()?;
+        let residual = ResidualKind::parse(residual).py()?;
+        let observer_gain = per_joint_or(observer_gain, "observer_gain", n, || vec![200.0; n])?;
+        phri_core::check_positive("observer_gain", &observer_gain).py()?;
+        let threshold = per_joint_or(threshold, "threshold", n, || vec![1.0; n])?;
+        let release = release
+            .map(|r| read_per_joint(r, "release", n))
+            .transpose()?;
+        if norm_release.is_some() && norm_threshold.is_none() {
+            return Err(PhriError::new_err(
+                "norm_release: given without norm_threshold",
+            ));
+        }
+        let detector = DetectorConfig::try_new(
+            n,
+            &threshold,
+            release.as_deref(),
+            norm_threshold.map(|t| (t, norm_release)),
+        )
+        .py()?;
+        let reaction = match reaction {
+            "none" => Reaction::None,
+            "stop" => Reaction::Stop,
+            "strategy" => {
+                let kc = match kc {
+                    Some(k) => read_per_joint(k, "kc", n)?,
+                    None => match residual {
+                        ResidualKind::Error => vec![5.0; n],
+                        ResidualKind::Momentum => {
+                            let k_max = observer_gain.iter().fold(0.0f64, |x, &y| x.max(y));
+                            let lam = phri_core::max_eig_mass_kc(a, &vec![1.0; n]);
+                            vec![0.8 * ((2.0 / (k_max * dt) - 1.0) / lam).max(0.0); n]
+                        }
+                    },
+                };
+                Reaction::Strategy { kc }
+            }
+            "impedance" => {
+                let stiffness = per_joint_or(stiffness, "stiffness", n, || vec![2.0; n])?;
+                phri_core::check_non_negative("stiffness", &stiffness).py()?;
+                let damping = match damping {
+                    Some(d) => read_per_joint(d, "damping", n)?,
+                    None => {
+                        // 0.7 of critical damping on each joint's own inertia at the straight arm.
+                        let m0 = a.mass_matrix(&vec![0.0; n]).py()?;
+                        (0..n)
+                            .map(|i| (2.0 * 0.7 * (stiffness[i] * m0[i * n + i]).sqrt()).max(1e-3))
+                            .collect()
+                    }
+                };
+                Reaction::Impedance { stiffness, damping }
+            }
+            "reflex" => Reaction::Reflex {
+                gain: per_joint_or(reflex_gain, "reflex_gain", n, || vec![1.0; n])?,
+                duration: reflex_duration,
+            },
+            other => {
+                return Err(PhriError::new_err(format!(
+                    "reaction: expected \"none\", \"stop\", \"strategy\", \"impedance\" or \"reflex\", got {other:?}"
+                )));
+            }
+        };
+        let torque_limit = torque_limit
+            .map(|l| read_per_joint(l, "torque_limit", n))
+            .transpose()?;
+        let cfg = ControllerConfig {
+            dt,
+            kp: per_joint_or(kp, "kp", n, || paper_pattern(n, 500.0, 100.0))?,
+            kd: per_joint_or(kd, "kd", n, || paper_pattern(n, 50.0, 10.0))?,
+            residual,
+            observer_gain,
+            error_kd,
+            detector,
+            reaction,
+            torque_limit,
+            estimator: EstimatorConfig::try_new(
+                EstimatorMethod::parse(estimator).py()?,
+                estimator_gain,
+                dt,
+                min_force,
+                initial_distance,
+            )
+            .py()?,
+        };
+        let inner = Controller::try_new(a, cfg).py()?;
+        Ok(Self {
+            inner,
+            q: vec![0.0; n],
+            qd: vec![0.0; n],
+            extra: vec![0.0; n],
+        })
+    }
+
+    /// Starts over at the measured state: observer (p_0), detector, estimator, clock.
+    fn reset(&mut self, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>) -> PyResult<()> {
+        read_vec_into(q, "q", &mut self.q)?;
+        read_vec_into(qd, "qd", &mut self.qd)?;
+        self.inner.reset(&self.q, &self.qd).py()
+    }
+
+    /// Clears a latched stop: the nominal reference is tracked again from the next tick.
+    fn resume(&mut self) {
+        self.inner.resume()
+    }
+
+    /// A fixed reference q_d (rad) with velocity and acceleration (default 0).
+    #[pyo3(signature = (q_d, qd_d = None, qdd_d = None))]
+    fn set_reference(
+        &mut self,
+        q_d: &Bound<'_, PyAny>,
+        qd_d: Option<&Bound<'_, PyAny>>,
+        qdd_d: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let n = self.inner.arm().n();
+        let q_d = read_vec(q_d, "q_d")?;
+        let qd_d = qd_d.map(|v| read_vec(v, "qd_d")).transpose()?;
+        let qdd_d = qdd_d.map(|v| read_vec(v, "qdd_d")).transpose()?;
+        let _ = n;
+        self.inner
+            .set_reference(&q_d, qd_d.as_deref(), qdd_d.as_deref())
+            .py()
+    }
+
+    /// The controller generates `q_d = offset + amplitude sin(2π frequency t + phase)` itself
+    /// (rad, rad, Hz, rad; per joint), sampled at its clock t = steps · dt.
+    #[pyo3(signature = (offset, amplitude, frequency, phase = None))]
+    fn set_sinusoid(
+        &mut self,
+        offset: &Bound<'_, PyAny>,
+        amplitude: &Bound<'_, PyAny>,
+        frequency: &Bound<'_, PyAny>,
+        phase: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let n = self.inner.arm().n();
+        let traj = Trajectory::Sinusoid {
+            offset: read_per_joint(offset, "offset", n)?,
+            amplitude: read_per_joint(amplitude, "amplitude", n)?,
+            frequency: read_per_joint(frequency, "frequency", n)?,
+            phase: per_joint_or(phase, "phase", n, || vec![0.0; n])?,
+        };
+        self.inner.set_trajectory(traj).py()
+    }
+
+    /// Replaces the detection thresholds (N·m), e.g. after a calibration run.
+    #[pyo3(signature = (threshold, release = None, norm_threshold = None, norm_release = None))]
+    fn set_thresholds(
+        &mut self,
+        threshold: &Bound<'_, PyAny>,
+        release: Option<&Bound<'_, PyAny>>,
+        norm_threshold: Option<f64>,
+        norm_release: Option<f64>,
+    ) -> PyResult<()> {
+        let n = self.inner.arm().n();
+        let t = read_per_joint(threshold, "threshold", n)?;
+        let r = release
+            .map(|r| read_per_joint(r, "release", n))
+            .transpose()?;
+        let cfg = DetectorConfig::try_new(
+            n,
+            &t,
+            r.as_deref(),
+            norm_threshold.map(|x| (x, norm_release)),
+        )
+        .py()?;
+        self.inner.set_detector(cfg).py()
+    }
+
+    /// One tick with the measured q (rad), qd (rad/s); returns the saturated torque (N·m).
+    /// The observer integrates the torque commanded at the previous tick; pass `tau_applied`
+    /// when the motors delivered something else.
+    #[pyo3(signature = (q, qd, tau_applied = None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        tau_applied: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        read_vec_into(q, "q", &mut self.q)?;
+        read_vec_into(qd, "qd", &mut self.qd)?;
+        let tau = match tau_applied {
+            None => self.inner.step(&self.q, &self.qd).py()?,
+            Some(t) => {
+                read_vec_into(t, "tau_applied", &mut self.extra)?;
+                self.inner
+                    .step_with_applied(&self.q, &self.qd, &self.extra)
+                    .py()?
+            }
+        };
+        Ok(vec_out(py, tau))
+    }
+
+    /// The fast path for plain floats: `step_scalars(q_0, …, q_{n−1}, qd_0, …, qd_{n−1})`
+    /// returns the torque as a tuple of n floats.
+    #[pyo3(signature = (*values))]
+    fn step_scalars<'py>(
+        &mut self,
+        py: Python<'py>,
+        values: &Bound<'py, PyTuple>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let n = self.q.len();
+        if values.len() != 2 * n {
+            return Err(ShapeError::new_err(format!(
+                "step_scalars: expected {} values (q then qd), got {}",
+                2 * n,
+                values.len()
+            )));
+        }
+        for (i, v) in values.iter().enumerate() {
+            let x: f64 = v.extract().map_err(|_| {
+                PhriError::new_err(format!("step_scalars: value {i} is not a number"))
+            })?;
+            if i < n {
+                self.q[i] = x;
+            } else {
+                self.qd[i - n] = x;
+            }
+        }
+        let tau = self.inner.step(&self.q, &self.qd).py()?;
+        PyTuple::new(py, tau.iter().copied())
+    }
+
+    /// Number of links.
+    #[getter]
+    fn n(&self) -> usize {
+        self.inner.arm().n()
+    }
+    /// The period (s).
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.inner.config().dt
+    }
+    /// "error" or "momentum".
+    #[getter]
+    fn residual_kind(&self) -> &'static str {
+        match self.inner.config().residual {
+            ResidualKind::Error => "error",
+            ResidualKind::Momentum => "momentum",
+        }
+    }
+    /// The reaction's name.
+    #[getter]
+    fn reaction(&self) -> &'static str {
+        match self.inner.config().reaction {
+            Reaction::None => "none",
+            Reaction::Stop => "stop",
+            Reaction::Strategy { .. } => "strategy",
+            Reaction::Impedance { .. } => "impedance",
+            Reaction::Reflex { .. } => "reflex",
+        }
+    }
+    /// The reaction gain K_C in use (None unless reaction="strategy").
+    #[getter]
+    fn kc(&self) -> Option<Vec<f64>> {
+        match &self.inner.config().reaction {
+            Reaction::Strategy { kc } => Some(kc.clone()),
+            _ => None,
+        }
+    }
+    /// Per-joint thresholds and release levels (N·m).
+    #[getter]
+    fn threshold(&self) -> Vec<f64> {
+        self.inner.config().detector.threshold.clone()
+    }
+    #[getter]
+    fn release(&self) -> Vec<f64> {
+        self.inner.config().detector.release.clone()
+    }
+    /// Momentum residual of the last step (N·m).
+    #[getter]
+    fn momentum_residual<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec_out(py, self.inner.momentum_residual())
+    }
+    /// Error-based estimate of the last step (N·m): M K_P (q − q_d), or its exact solution
+    /// (I + M K_C)⁻¹ M K_P (q − q_d) while the error-residual reaction is engaged.
+    #[getter]
+    fn error_residual<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec_out(py, self.inner.error_residual())
+    }
+    /// The residual in use (N·m).
+    #[getter]
+    fn residual<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec_out(py, self.inner.residual())
+    }
+    /// The last commanded (saturated) torque (N·m).
+    #[getter]
+    fn torque<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec_out(py, self.inner.torque())
+    }
+    /// Whether a collision is in progress.
+    #[getter]
+    fn active(&self) -> bool {
+        self.inner.is_active()
+    }
+    /// Whether a "stop" (or the hold after a "reflex") is latched: the arm keeps the position
+    /// it had when the reaction engaged until `resume()` or `reset()`.
+    #[getter]
+    fn latched(&self) -> bool {
+        self.inner.is_latched()
+    }
+    /// The isolated link of the current collision (None when none).
+    #[getter]
+    fn link(&self) -> Option<usize> {
+        self.inner.link()
+    }
+    /// Time (s, controller clock) at which the current/last collision was detected.
+    #[getter]
+    fn detection_time(&self) -> Option<f64> {
+        self.inner.detector().detection_time()
+    }
+    /// Collisions detected since reset.
+    #[getter]
+    fn detections(&self) -> u64 {
+        self.inner.detector().detections()
+    }
+    /// The contact estimate of the last step.
+    #[getter]
+    fn estimate(&self) -> PyContactEstimate {
+        PyContactEstimate {
+            inner: *self.inner.estimate(),
+        }
+    }
+    /// The position reference tracked in the last step (rad): q_d, or the reaction's q_r.
+    #[getter]
+    fn reference<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec_out(py, self.inner.reference())
+    }
+    /// The nominal reference q_d of the last step (rad).
+    #[getter]
+    fn desired<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec_out(py, self.inner.desired())
+    }
+    /// Time of the last step (s): step k is at k·dt.
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.time()
+    }
+    /// Steps since reset.
+    #[getter]
+    fn steps(&self) -> u64 {
+        self.inner.steps()
+    }
+}
+
+fn array2<'py>(
+    py: Python<'py>,
+    v: Vec<f64>,
+    rows: usize,
+    cols: usize,
+) -> PyResult<Bound<'py, PyAny>> {
+    Ok(PyArray1::from_vec(py, v).reshape([rows, cols])?.into_any())
+}
+
+/// Runs `controller` in closed loop with the exact `plant` for `steps` ticks (both with the
+/// same dt) and returns every signal as arrays: time (T,), q, qd, tau, r_momentum, r_error,
+/// tau_ext (true J[:2]ᵀF), q_ref (T, n), active (T,) bool, link (T,) int (−1: none),
+/// est_force (T, 2), est_normal_force, est_distance, est_moment (T,), est_valid (T,) bool.
+///
+/// The contact: a constant base-frame `force` (N) at `distance` (m) on `link`, on for
+/// `t_on ≤ t < t_off` (s); or `forces` (T, 2), one row per tick, at `distance` on `link`.
+/// With `reset`, the controller starts over at the plant's state. With `record=False` only the
+/// final states are kept (an empty log), which is how the bare loop is benchmarked.
+#[pyfunction]
+#[pyo3(signature = (controller, plant, steps, *, force = None, link = None, distance = None, t_on = 0.0, t_off = None, forces = None, reset = true, record = true))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate<'py>(
+    py: Python<'py>,
+    controller: &mut PyController,
+    plant: &mut PyPlant,
+    steps: usize,
+    force: Option<&Bound<'py, PyAny>>,
+    link: Option<&Bound<'py, PyAny>>,
+    distance: Option<f64>,
+    t_on: f64,
+    t_off: Option<f64>,
+    forces: Option<&Bound<'py, PyAny>>,
+    reset: bool,
+    record: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let link = link.map(|l| read_link(l, "link")).transpose()?;
+    let table;
+    let contact = match (force, forces) {
+        (None, None) => {
+            if link.is_some() || distance.is_some() {
+                return Err(PhriError::new_err(
+                    "force: link/distance given without force or forces",
+                ));
+            }
+            ContactInput::None
+        }
+        (Some(_), Some(_)) => {
+            return Err(PhriError::new_err("force: give force or forces, not both"));
+        }
+        (Some(f), None) => {
+            let (Some(l), Some(d)) = (link, distance) else {
+                return Err(PhriError::new_err("force: needs link and distance"));
+            };
+            let mut fv = [0.0; 2];
+            read_vec_into(f, "force", &mut fv)?;
+            let pf = PointForce::try_new(plant.inner().arm(), l, d, fv).py()?;
+            ContactInput::Window {
+                force: pf,
+                t_on,
+                t_off: t_off.unwrap_or(f64::INFINITY),
+            }
+        }
+        (None, Some(f)) => {
+            let (Some(l), Some(d)) = (link, distance) else {
+                return Err(PhriError::new_err("forces: needs link and distance"));
+            };
+            let k = plant.inner().arm().check_point(l, d).py()?;
+            let (fv, rows) = read_rows(f, "forces", 2)?;
+            if rows != steps {
+                return Err(ShapeError::new_err(format!(
+                    "forces: expected {steps} rows, got {rows}"
+                )));
+            }
+            table = fv;
+            ContactInput::Table {
+                link: k,
+                distance: d,
+                forces: &table,
+            }
+        }
+    };
+    let ctl = &mut controller.inner;
+    let pl = plant.inner_mut();
+    let log = py
+        .detach(|| phri_core::run_closed_loop(ctl, pl, steps, contact, reset, record))
+        .py()?;
+    let (t, n) = (log.steps, log.n);
+    let d = PyDict::new(py);
+    d.set_item("time", PyArray1::from_vec(py, log.time))?;
+    d.set_item("q", array2(py, log.q, t, n)?)?;
+    d.set_item("qd", array2(py, log.qd, t, n)?)?;
+    d.set_item("tau", array2(py, log.tau, t, n)?)?;
+    d.set_item("r_momentum", array2(py, log.r_momentum, t, n)?)?;
+    d.set_item("r_error", array2(py, log.r_error, t, n)?)?;
+    d.set_item("tau_ext", array2(py, log.tau_ext, t, n)?)?;
+    d.set_item("q_ref", array2(py, log.q_ref, t, n)?)?;
+    d.set_item("active", PyArray1::from_vec(py, log.active))?;
+    d.set_item("link", PyArray1::from_vec(py, log.link))?;
+    d.set_item("est_force", array2(py, log.est_force, t, 2)?)?;
+    d.set_item(
+        "est_normal_force",
+        PyArray1::from_vec(py, log.est_normal_force),
+    )?;
+    d.set_item("est_distance", PyArray1::from_vec(py, log.est_distance))?;
+    d.set_item("est_moment", PyArray1::from_vec(py, log.est_moment))?;
+    d.set_item("est_valid", PyArray1::from_vec(py, log.est_valid))?;
+    Ok(d)
+}

@@ -1,0 +1,158 @@
+//! `phri.CollisionDetector`.
+
+use phri_core::{CollisionDetector, DetectorConfig};
+use pyo3::prelude::*;
+
+use crate::conv::{read_vec, read_vec_into};
+use crate::errors::{IntoPyResult, PhriError};
+
+/// Threshold detection with hysteresis and isolation (SPEC §4). `threshold`, `release` (N·m):
+/// one value (every joint) or one per joint; `release=None` is the threshold (no hysteresis).
+/// With scalar settings the number of joints is taken from the first residual.
+#[pyclass(name = "CollisionDetector", module = "phri._core")]
+pub struct PyCollisionDetector {
+    threshold: Vec<f64>,
+    release: Option<Vec<f64>>,
+    norm: Option<(f64, Option<f64>)>,
+    dt: f64,
+    inner: Option<CollisionDetector>,
+    buf: Vec<f64>,
+}
+
+impl PyCollisionDetector {
+    fn build(&mut self, n: usize) -> PyResult<&mut CollisionDetector> {
+        if self.inner.is_none() {
+            let cfg =
+                DetectorConfig::try_new(n, &self.threshold, self.release.as_deref(), self.norm)
+                    .py()?;
+            self.inner = Some(CollisionDetector::try_new(cfg, self.dt).py()?);
+            self.buf = vec![0.0; n];
+        }
+        Ok(self.inner.as_mut().expect("built above"))
+    }
+}
+
+#[pymethods]
+impl PyCollisionDetector {
+    #[new]
+    #[pyo3(signature = (threshold, release = None, *, norm_threshold = None, norm_release = None, dt = 0.001))]
+    fn new(
+        threshold: &Bound<'_, PyAny>,
+        release: Option<&Bound<'_, PyAny>>,
+        norm_threshold: Option<f64>,
+        norm_release: Option<f64>,
+        dt: f64,
+    ) -> PyResult<Self> {
+        let threshold = read_vec(threshold, "threshold")?;
+        let release = release.map(|r| read_vec(r, "release")).transpose()?;
+        if norm_release.is_some() && norm_threshold.is_none() {
+            return Err(PhriError::new_err(
+                "norm_release: given without norm_threshold",
+            ));
+        }
+        let norm = norm_threshold.map(|t| (t, norm_release));
+        // Validate now (with the widest n the settings allow) so that bad settings fail here.
+        let n = threshold.len().max(release.as_ref().map_or(1, |r| r.len()));
+        DetectorConfig::try_new(n, &threshold, release.as_deref(), norm).py()?;
+        let mut det = Self {
+            threshold,
+            release,
+            norm,
+            dt,
+            inner: None,
+            buf: Vec::new(),
+        };
+        phri_core::check_positive_scalar("dt", dt).py()?;
+        if n > 1 {
+            det.build(n)?;
+        }
+        Ok(det)
+    }
+
+    /// One update with the residual r (N·m); returns whether a collision is in progress.
+    fn update(&mut self, r: &Bound<'_, PyAny>) -> PyResult<bool> {
+        let n = match &self.inner {
+            Some(_) => self.buf.len(),
+            None => read_vec(r, "r")?.len(),
+        };
+        self.build(n)?;
+        let mut buf = std::mem::take(&mut self.buf);
+        let res = read_vec_into(r, "r", &mut buf);
+        let out = match res {
+            Ok(()) => self.inner.as_mut().expect("built").update(&buf).py(),
+            Err(e) => Err(e),
+        };
+        self.buf = buf;
+        out
+    }
+
+    /// Clears the state.
+    fn reset(&mut self) {
+        if let Some(d) = self.inner.as_mut() {
+            d.reset();
+        }
+    }
+
+    /// Whether a collision is in progress.
+    #[getter]
+    fn active(&self) -> bool {
+        self.inner.as_ref().is_some_and(|d| d.is_active())
+    }
+    /// The isolated link (0-based) of the current collision, or None.
+    #[getter]
+    fn link(&self) -> Option<usize> {
+        self.inner
+            .as_ref()
+            .filter(|d| d.is_active())
+            .and_then(|d| d.link())
+    }
+    /// The isolated link of the last collision (kept after release), or None.
+    #[getter]
+    fn last_link(&self) -> Option<usize> {
+        self.inner.as_ref().and_then(|d| d.link())
+    }
+    /// Time (s since reset; update k at k·dt) at which the current/last collision was detected.
+    #[getter]
+    fn detection_time(&self) -> Option<f64> {
+        self.inner.as_ref().and_then(|d| d.detection_time())
+    }
+    /// Index of the update at which the current/last collision was detected.
+    #[getter]
+    fn detection_step(&self) -> Option<u64> {
+        self.inner.as_ref().and_then(|d| d.onset_step())
+    }
+    /// Time of the last release (s).
+    #[getter]
+    fn release_time(&self) -> Option<f64> {
+        self.inner.as_ref().and_then(|d| d.release_time())
+    }
+    /// Collisions started since reset.
+    #[getter]
+    fn detections(&self) -> u64 {
+        self.inner.as_ref().map_or(0, |d| d.detections())
+    }
+    /// Per-joint thresholds (N·m) as given.
+    #[getter]
+    fn threshold(&self) -> Vec<f64> {
+        self.inner
+            .as_ref()
+            .map_or(self.threshold.clone(), |d| d.config().threshold.clone())
+    }
+    /// Per-joint release levels (N·m).
+    #[getter]
+    fn release(&self) -> Vec<f64> {
+        self.inner.as_ref().map_or_else(
+            || {
+                self.release
+                    .clone()
+                    .unwrap_or_else(|| self.threshold.clone())
+            },
+            |d| d.config().release.clone(),
+        )
+    }
+    /// The period (s).
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+}
