@@ -9,8 +9,6 @@ Table-driven: every call is described once (its argument names and a valid value
 each class of mistake is put into every argument it applies to. The last test throws random
 objects at every call and accepts only success or a PhriError.
 
-Cases marked `xfail(strict=True)` are known binding defects (reported, to be fixed in
-crates/phri-py); once fixed they XPASS and fail, so remove the marker then.
 """
 
 from __future__ import annotations
@@ -208,16 +206,6 @@ def test_scalar_where_a_vector_is_expected(call, arg):
     raises_named(phri.ShapeError, expected, call, **{arg: np.float64(0.1)})
 
 
-# Nested Python sequences whose outer length equals the expected length go through the binding's
-# element-by-element fast path (`read_vec_into`), which reports the inner sequence as "not a
-# number" (plain PhriError) instead of a ShapeError. Known defect, reported.
-READ_VEC_INTO = {
-    ("Plant.set_state", "q"),
-    ("Plant.set_state", "qd"),
-    ("Plant.step", "tau"),
-    ("Plant.step", "force"),
-    ("PlanarArm.contact_torque", "force"),
-}
 TWO_D = {
     "(1, n) list": lambda v: [list(v)],
     "(n, 1) list": lambda v: [[x] for x in v],
@@ -234,17 +222,7 @@ def two_d_params():
     for p in params_for(VECTORS):
         call, arg = p.values
         for shape in TWO_D:
-            marks = []
-            if (call, arg) in READ_VEC_INTO and shape.startswith("(n,") and "array" not in shape:
-                marks = [
-                    pytest.mark.xfail(
-                        strict=True,
-                        raises=AssertionError,
-                        reason="binding defect: nested sequence of the right outer length "
-                        "gives PhriError 'expected an array of numbers, got list', not ShapeError",
-                    )
-                ]
-            out.append(pytest.param(call, arg, shape, id=f"{call}:{arg}:{shape}", marks=marks))
+            out.append(pytest.param(call, arg, shape, id=f"{call}:{arg}:{shape}"))
     return out
 
 
@@ -283,9 +261,6 @@ def test_run_log_shapes(changes, message):
     raises_named(phri.ShapeError, message, "Plant.run", **changes)
 
 
-@pytest.mark.xfail(
-    strict=True, raises=AssertionError, reason="binding defect: an empty arm is a plain PhriError"
-)
 @pytest.mark.parametrize("call", ["PlanarArm", "PlanarArm.uniform_rods"])
 def test_empty_arm_is_a_shape_error(call):
     empty = {k: [] for k in args_of(call) if k != "gravity"}
@@ -310,13 +285,6 @@ def test_not_numbers_where_a_vector_is_expected(call, arg, value):
     assert str(info.value).startswith(f"{arg}: expected an array of numbers, got "), info.value
 
 
-PLANT_DT_TYPE_ERROR = pytest.mark.xfail(
-    strict=True,
-    raises=TypeError,
-    reason="binding defect: Plant(arm, dt) declares dt: f64, so pyo3 raises TypeError",
-)
-
-
 def scalar_params():
     out = []
     for call, (_, valid) in CALLS.items():
@@ -328,9 +296,8 @@ def scalar_params():
                     continue  # gravity=None is the default (0)
                 if value is None and call.startswith("Plant."):
                     continue  # None means "no force" in Plant.step/run (tested below)
-                marks = [PLANT_DT_TYPE_ERROR] if arg == "dt" else []
                 ident = f"{call}:{arg}:{type(value).__name__}:{value!r}"
-                out.append(pytest.param(call, arg, value, id=ident, marks=marks))
+                out.append(pytest.param(call, arg, value, id=ident))
     return out
 
 
@@ -377,11 +344,6 @@ def test_force_link_and_distance_come_together(call, given_):
     assert str(info.value) == expected
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=TypeError,
-    reason="binding defect: Plant(arm, dt) declares arm: &PyPlanarArm, so pyo3 raises TypeError",
-)
 @pytest.mark.parametrize("value", [None, "arm", [0.5, 0.4], 2], ids=repr)
 def test_plant_needs_an_arm(value):
     with pytest.raises(phri.PhriError) as info:
@@ -389,11 +351,6 @@ def test_plant_needs_an_arm(value):
     assert str(info.value).startswith("arm: ")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="binding defect: numpy.asarray(x, float64) drops the imaginary part of a complex "
-    "array with only a ComplexWarning",
-)
 @pytest.mark.filterwarnings("ignore::numpy.exceptions.ComplexWarning")
 @pytest.mark.parametrize(("call", "arg"), params_for(VECTORS))
 def test_complex_arrays_are_refused(call, arg):
@@ -461,12 +418,6 @@ def test_link_index_out_of_range(call, link):
     raises_named(phri.DomainError, expected, call, link=link)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="binding defect: a link beyond i64 is 'expected an integer link index, got int' "
-    "(plain PhriError) instead of out of range",
-)
 @pytest.mark.parametrize("link", [2**63, -(2**63) - 1, 10**30], ids=repr)
 @pytest.mark.parametrize("call", LINK_CALLS)
 def test_huge_link_index_is_out_of_range(call, link):
@@ -499,15 +450,7 @@ def test_distance_at_either_end_of_the_link_is_valid(call):
     "magnitude",
     [
         1e50,
-        pytest.param(
-            1e300,
-            marks=pytest.mark.xfail(
-                strict=True,
-                raises=AssertionError,
-                reason="core/binding defect: an overflow that reaches the mass matrix is "
-                "SingularityError 'mass_matrix: matrix is singular or not positive definite'",
-            ),
-        ),
+        1e300,
     ],
 )
 @pytest.mark.parametrize("call", ["Plant.step", "Plant.run"])
@@ -527,17 +470,7 @@ def test_a_torque_too_large_for_dt_is_refused_naming_tau(call, magnitude):
 def fuzz_params():
     out = []
     for call in CALLS:
-        marks = []
-        if call == "Plant":
-            marks = [
-                pytest.mark.xfail(
-                    strict=True,
-                    raises=AssertionError,
-                    reason="binding defect: Plant(arm, dt) raises TypeError for a non-PlanarArm "
-                    "arm and for a dt that is not a real number",
-                )
-            ]
-        out.append(pytest.param(call, id=call, marks=marks))
+        out.append(pytest.param(call, id=call))
     return out
 
 

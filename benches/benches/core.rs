@@ -1,7 +1,9 @@
-//! Criterion benchmarks of the phri-core dynamics and the plant, for n = 2 (the SPEC §7 robot)
-//! and n = 7 (a seeded 7-link arm under gravity).
+//! Criterion benchmarks of phri-core: the dynamics terms and the plant (n = 2, the SPEC §7
+//! robot, and n = 7, a seeded 7-link arm under gravity), and the 1 kHz path: one momentum-observer
+//! update, one contact-estimator update, one full controller cycle, and one closed-loop cycle
+//! with the plant step.
 //!
-//! Two forms of each term:
+//! Two forms of the dynamics terms:
 //! - `validated`: the allocating, input-checking API the Python binding calls
 //!   (`mass_matrix`, `coriolis_matrix`, `gravity_torque`);
 //! - `hot_path`: the allocation-free forms a 1 kHz loop uses, reading the kinematics left in a
@@ -9,14 +11,26 @@
 //!   `coriolis_products`, `gravity_into`, `mass_times`), so each measurement includes the
 //!   kinematics it needs.
 //!
+//! The 1 kHz path is measured on a recorded closed-loop run (the controller of
+//! [`ControllerConfig::paper`] with the momentum residual and no reaction, the exact plant, a
+//! constant push on the last link from t = 0), replayed state by state: every branch is the one
+//! a real contact takes (collision detected on the last link, estimate valid). At the end of
+//! the recording the replay starts over with a `reset` (once per 1000 steps). n = 2 is the SPEC
+//! §7 robot at the experiment pose (0, 0.6); n = 3, 7, 20, 50 are seeded arms of uniform rods
+//! under gravity, without torque limits.
+//!
 //! Inputs are drawn from a fixed-seed generator, so every run measures the same numbers.
-//! `cargo bench -p phri-benches` (add `-- --quick` for a fast look).
+//! `cargo bench -p phri-benches` (add `-- --quick` for a fast look, `-- controller` to run one
+//! group).
 
 use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use phri_core::{PlanarArm, Plant, PointForce, Workspace};
+use phri_core::{
+    ContactEstimator, ContactInput, Controller, ControllerConfig, MomentumObserver, ObserverCore,
+    PlanarArm, Plant, PointForce, ResidualKind, Workspace, run_closed_loop,
+};
 
 /// SplitMix64: a tiny deterministic generator (no dependency, same numbers on every machine).
 struct SplitMix64(u64);
@@ -170,6 +184,286 @@ fn plant_step(c: &mut Criterion) {
     group.finish();
 }
 
+/// Ticks in a recording (1 s at 1 kHz).
+const RECORD_STEPS: usize = 1000;
+/// Sizes of the full-cycle scaling benchmark.
+const CYCLE_SIZES: [usize; 5] = [2, 3, 7, 20, 50];
+
+/// A recorded closed-loop run: the arm, the controller settings, the push and every state the
+/// controller saw (row-major `RECORD_STEPS × n`).
+struct Recording {
+    n: usize,
+    arm: PlanarArm,
+    cfg: ControllerConfig,
+    q_d: Vec<f64>,
+    force: PointForce,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    tau: Vec<f64>,
+    r: Vec<f64>,
+}
+
+impl Recording {
+    fn row<'a>(&self, v: &'a [f64], k: usize) -> &'a [f64] {
+        &v[k * self.n..(k + 1) * self.n]
+    }
+
+    /// A controller at the recording's settings and reference, reset at its first state.
+    fn controller(&self) -> Controller {
+        let mut ctl = Controller::try_new(&self.arm, self.cfg.clone()).unwrap();
+        ctl.set_reference(&self.q_d, None, None).unwrap();
+        ctl.reset(self.row(&self.q, 0), self.row(&self.qd, 0))
+            .unwrap();
+        ctl
+    }
+
+    /// A plant at the recording's first state.
+    fn plant(&self) -> Plant {
+        let mut plant = Plant::try_new(&self.arm, self.cfg.dt).unwrap();
+        plant
+            .set_state(self.row(&self.q, 0), self.row(&self.qd, 0))
+            .unwrap();
+        plant
+    }
+
+    fn contact(&self) -> ContactInput<'static> {
+        ContactInput::Window {
+            force: self.force,
+            t_on: 0.0,
+            t_off: f64::INFINITY,
+        }
+    }
+}
+
+/// The paper's controller (K_P, K_D, K_I = 200, adaptive estimator) with the momentum residual,
+/// no reaction, a 0.5 N·m threshold; torque limits only on the 2-link robot.
+fn controller_config(arm: &PlanarArm) -> ControllerConfig {
+    let mut cfg = ControllerConfig::paper(arm, ResidualKind::Momentum, &[0.5]).unwrap();
+    if arm.n() != 2 {
+        cfg.torque_limit = None;
+    }
+    cfg
+}
+
+fn record(n: usize) -> Recording {
+    let (arm, q_d, force) = if n == 2 {
+        // SPEC §7 robot and pose, a 10 N push normal to link 1 at 0.3 m.
+        let arm = PlanarArm::default_robot();
+        let q_d = vec![0.0, 0.6];
+        let th: f64 = 0.6;
+        let force = PointForce::try_new(&arm, 1, 0.3, [10.0 * th.sin(), -10.0 * th.cos()]);
+        (arm, q_d, force.unwrap())
+    } else {
+        let Case { arm, q, .. } = case(n);
+        let d = 0.6 * arm.lengths()[n - 1];
+        let force = PointForce::try_new(&arm, n as i64 - 1, d, [3.0, -8.0]).unwrap();
+        (arm, q, force)
+    };
+    let cfg = controller_config(&arm);
+    let mut ctl = Controller::try_new(&arm, cfg.clone()).unwrap();
+    ctl.set_reference(&q_d, None, None).unwrap();
+    let mut plant = Plant::try_new(&arm, cfg.dt).unwrap();
+    plant.set_state(&q_d, &vec![0.0; n]).unwrap();
+    let contact = ContactInput::Window {
+        force,
+        t_on: 0.0,
+        t_off: f64::INFINITY,
+    };
+    let log = run_closed_loop(&mut ctl, &mut plant, RECORD_STEPS, contact, true, true).unwrap();
+    assert!(
+        log.active[RECORD_STEPS / 10..].iter().all(|&a| a),
+        "n = {n}: the push must be detected"
+    );
+    assert!(
+        log.link[RECORD_STEPS / 10..]
+            .iter()
+            .all(|&l| l == n as i64 - 1),
+        "n = {n}: the push must be isolated on the last link"
+    );
+    let rec = Recording {
+        n,
+        arm,
+        cfg,
+        q_d,
+        force,
+        q: log.q,
+        qd: log.qd,
+        tau: log.tau,
+        r: log.r_momentum,
+    };
+    // The replay reproduces the run: the benchmark measures the path the real loop takes.
+    let mut ctl = rec.controller();
+    for k in 0..RECORD_STEPS {
+        ctl.step_unchecked(rec.row(&rec.q, k), rec.row(&rec.qd, k));
+        assert_eq!(ctl.torque(), rec.row(&rec.tau, k), "n = {n}, tick {k}");
+    }
+    rec
+}
+
+fn observer(c: &mut Criterion) {
+    let mut group = c.benchmark_group("observer_update");
+    let rec = record(2);
+    let n = rec.n;
+    let gain = &rec.cfg.observer_gain;
+    // What `phri.MomentumObserver.update` runs: validation, kinematics, terms, integration.
+    let mut obs = MomentumObserver::try_new(&rec.arm, gain, rec.cfg.dt).unwrap();
+    let mut k = 0;
+    group.bench_with_input(BenchmarkId::new("validated", n), &n, |b, _| {
+        b.iter(|| {
+            if k == RECORD_STEPS {
+                k = 1;
+            }
+            let tau = rec.row(&rec.tau, k - usize::from(k > 0));
+            let r = obs.update(
+                black_box(rec.row(&rec.q, k)),
+                black_box(rec.row(&rec.qd, k)),
+                black_box(tau),
+            );
+            k += 1;
+            r.unwrap()[0]
+        })
+    });
+    // The hot path: kinematics, M qd, C qd, Cᵀ qd, g, and the trapezoid update.
+    let mut core = ObserverCore::try_new(&rec.arm, gain, rec.cfg.dt).unwrap();
+    let mut ws = Workspace::new(&rec.arm);
+    rec.arm.update_kinematics(rec.row(&rec.q, 0), &mut ws);
+    core.reset(&rec.arm, &mut ws, rec.row(&rec.qd, 0));
+    let mut k = 1;
+    group.bench_with_input(BenchmarkId::new("hot_path", n), &n, |b, _| {
+        b.iter(|| {
+            if k == RECORD_STEPS {
+                k = 1;
+            }
+            rec.arm
+                .update_kinematics(black_box(rec.row(&rec.q, k)), &mut ws);
+            core.update(
+                &rec.arm,
+                &mut ws,
+                black_box(rec.row(&rec.qd, k)),
+                black_box(rec.row(&rec.tau, k - 1)),
+            );
+            k += 1;
+            core.residual()[0]
+        })
+    });
+    group.finish();
+}
+
+fn estimator(c: &mut Criterion) {
+    let mut group = c.benchmark_group("estimator_update");
+    let rec = record(2);
+    let n = rec.n;
+    let link = n - 1;
+    // The recorded contact: from tick 100 on the residual is a settled push on link 1.
+    let first = RECORD_STEPS / 10;
+    let mut est = ContactEstimator::try_new(&rec.arm, rec.cfg.estimator).unwrap();
+    let mut k = first;
+    group.bench_with_input(BenchmarkId::new("validated", n), &n, |b, _| {
+        b.iter(|| {
+            if k == RECORD_STEPS {
+                k = first;
+            }
+            let e = est.update(
+                black_box(rec.row(&rec.q, k)),
+                black_box(rec.row(&rec.r, k)),
+                Some(link as i64),
+            );
+            k += 1;
+            e.unwrap().distance
+        })
+    });
+    let mut est = ContactEstimator::try_new(&rec.arm, rec.cfg.estimator).unwrap();
+    let mut ws = Workspace::new(&rec.arm);
+    let mut k = first;
+    group.bench_with_input(BenchmarkId::new("hot_path", n), &n, |b, _| {
+        b.iter(|| {
+            if k == RECORD_STEPS {
+                k = first;
+            }
+            rec.arm
+                .update_kinematics(black_box(rec.row(&rec.q, k)), &mut ws);
+            let e = est.update_with_kinematics(&ws, black_box(rec.row(&rec.r, k)), Some(link));
+            k += 1;
+            e.distance
+        })
+    });
+    group.finish();
+}
+
+fn controller_cycle(c: &mut Criterion) {
+    let mut group = c.benchmark_group("controller_cycle");
+    for n in CYCLE_SIZES {
+        let rec = record(n);
+        // The whole tick: kinematics, M qd, C qd, Cᵀ qd, g, observer, error residual,
+        // detection, contact estimate, computed torque, saturation.
+        let mut ctl = rec.controller();
+        let mut k = 0;
+        group.bench_with_input(BenchmarkId::new("step_unchecked", n), &n, |b, _| {
+            b.iter(|| {
+                if k == RECORD_STEPS {
+                    k = 0;
+                    ctl.reset(rec.row(&rec.q, 0), rec.row(&rec.qd, 0)).unwrap();
+                }
+                ctl.step_unchecked(
+                    black_box(rec.row(&rec.q, k)),
+                    black_box(rec.row(&rec.qd, k)),
+                );
+                k += 1;
+                ctl.torque()[0]
+            })
+        });
+        if n == 2 {
+            // With the input checks of `step` (what the Python binding calls).
+            let mut ctl = rec.controller();
+            let mut k = 0;
+            group.bench_with_input(BenchmarkId::new("step_validated", n), &n, |b, _| {
+                b.iter(|| {
+                    if k == RECORD_STEPS {
+                        k = 0;
+                        ctl.reset(rec.row(&rec.q, 0), rec.row(&rec.qd, 0)).unwrap();
+                    }
+                    let tau = ctl.step(
+                        black_box(rec.row(&rec.q, k)),
+                        black_box(rec.row(&rec.qd, k)),
+                    );
+                    k += 1;
+                    tau.unwrap()[0]
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+fn closed_loop(c: &mut Criterion) {
+    let mut group = c.benchmark_group("closed_loop");
+    for n in SIZES {
+        let rec = record(n);
+        // One controller tick and one RK4 plant step with the push, per iteration: `iters`
+        // consecutive ticks of `run_closed_loop` (no log) in one call, so its per-call set-up
+        // (checks, three n-vectors) is amortized. The push holds the arm still in contact.
+        let mut ctl = rec.controller();
+        let mut plant = rec.plant();
+        group.bench_with_input(BenchmarkId::new("cycle_plus_plant", n), &n, |b, _| {
+            b.iter_custom(|iters| {
+                let start = std::time::Instant::now();
+                let log = run_closed_loop(
+                    &mut ctl,
+                    &mut plant,
+                    black_box(iters as usize),
+                    rec.contact(),
+                    false,
+                    false,
+                );
+                let elapsed = start.elapsed();
+                black_box(log.unwrap());
+                elapsed
+            })
+        });
+    }
+    group.finish();
+}
+
 fn config() -> Criterion {
     // Each routine takes nanoseconds to a microsecond: short windows give tight intervals.
     Criterion::default()
@@ -180,6 +474,7 @@ fn config() -> Criterion {
 criterion_group! {
     name = benches;
     config = config();
-    targets = mass_matrix, coriolis, gravity, mass_times, plant_step
+    targets = mass_matrix, coriolis, gravity, mass_times, plant_step, observer, estimator,
+        controller_cycle, closed_loop
 }
 criterion_main!(benches);

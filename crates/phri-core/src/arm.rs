@@ -37,10 +37,7 @@ impl PlanarArm {
     ) -> Result<Self> {
         let n = lengths.len();
         if n == 0 {
-            return Err(Error::Invalid {
-                arg: "lengths",
-                reason: "expected at least 1 link, got 0".into(),
-            });
+            return Err(Error::Empty { arg: "lengths" });
         }
         check_positive("lengths", lengths)?;
         check_len("masses", masses, n)?;

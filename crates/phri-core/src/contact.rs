@@ -190,6 +190,10 @@ struct Wrench {
 }
 
 impl ContactEstimator {
+    /// The arm model this estimator was built for.
+    pub fn arm(&self) -> &PlanarArm {
+        &self.arm
+    }
     pub fn try_new(arm: &PlanarArm, cfg: EstimatorConfig) -> Result<Self> {
         // Re-validate (the struct's fields are public).
         let cfg = EstimatorConfig::try_new(

@@ -44,6 +44,9 @@ pub enum Error {
         expected: usize,
         got: usize,
     },
+    /// An arm (or a per-link list) with no links.
+    #[error("{arg}: expected at least 1 link, got 0")]
+    Empty { arg: &'static str },
     /// NaN or infinity where a finite number is required.
     #[error("{arg}: must be finite, got {value:?}")]
     NotFinite { arg: Arg, value: f64 },

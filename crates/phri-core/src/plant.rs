@@ -158,11 +158,7 @@ impl Plant {
             self.qd_stage[i] = vn;
         }
         if !next_ok {
-            return Err(Error::Invalid {
-                arg: "tau",
-                reason: "the plant state became non-finite (torque or force too large for dt)"
-                    .into(),
-            });
+            return Err(non_finite_state());
         }
         std::mem::swap(&mut self.q, &mut self.q_stage);
         std::mem::swap(&mut self.qd, &mut self.qd_stage);
@@ -173,6 +169,13 @@ impl Plant {
     /// Stage derivative at (q_stage, qd_stage) into kq[s], kv[s].
     fn derivative(&mut self, tau: &[f64], force: Option<&PointForce>, s: usize) -> Result<()> {
         let n = self.arm.n();
+        // An intermediate RK stage can overflow before the final state does; say why (the
+        // input), rather than letting the mass matrix of an infinite state report singular.
+        if !(self.q_stage.iter().all(|v| v.is_finite())
+            && self.qd_stage.iter().all(|v| v.is_finite()))
+        {
+            return Err(non_finite_state());
+        }
         self.tau_total.copy_from_slice(tau);
         if let Some(f) = force {
             self.arm.update_kinematics(&self.q_stage, &mut self.ws);
@@ -245,5 +248,12 @@ impl Plant {
             qd_log.extend_from_slice(&self.qd);
         }
         Ok((q_log, qd_log))
+    }
+}
+
+fn non_finite_state() -> Error {
+    Error::Invalid {
+        arg: "tau",
+        reason: "the plant state became non-finite (torque or force too large for dt)".into(),
     }
 }

@@ -200,7 +200,10 @@ impl PyPlanarArm {
         distance: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let q = self.vec1(q, "q")?;
-        let (link, d) = (read_link(link, "link")?, read_scalar(distance, "distance")?);
+        let (link, d) = (
+            read_link(link, "link", self.inner.n())?,
+            read_scalar(distance, "distance")?,
+        );
         mat_out(
             py,
             self.inner.point_jacobian(&q, link, d).py()?,
@@ -219,7 +222,10 @@ impl PyPlanarArm {
         force: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q = self.vec1(q, "q")?;
-        let (link, d) = (read_link(link, "link")?, read_scalar(distance, "distance")?);
+        let (link, d) = (
+            read_link(link, "link", self.inner.n())?,
+            read_scalar(distance, "distance")?,
+        );
         let mut f = [0.0; 2];
         crate::conv::read_vec_into(force, "force", &mut f)?;
         Ok(vec_out(

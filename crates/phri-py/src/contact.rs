@@ -102,17 +102,17 @@ pub struct PyContactEstimator {
 #[pymethods]
 impl PyContactEstimator {
     #[new]
-    #[pyo3(signature = (arm, method = "adaptive", gain = 10.0, dt = 0.001, min_force = 0.5, initial_distance = None))]
+    #[pyo3(signature = (arm, method = "adaptive".to_owned(), gain = 10.0, dt = 0.001, min_force = 0.5, initial_distance = None))]
     fn new(
-        arm: &PyPlanarArm,
-        method: &str,
-        gain: f64,
-        dt: f64,
-        min_force: f64,
-        initial_distance: Option<f64>,
+        #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
+        #[pyo3(from_py_with = crate::conv::args::method)] method: String,
+        #[pyo3(from_py_with = crate::conv::args::gain)] gain: f64,
+        #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
+        #[pyo3(from_py_with = crate::conv::args::min_force)] min_force: f64,
+        #[pyo3(from_py_with = crate::conv::args::initial_distance)] initial_distance: Option<f64>,
     ) -> PyResult<Self> {
         let cfg = EstimatorConfig::try_new(
-            EstimatorMethod::parse(method).py()?,
+            EstimatorMethod::parse(&method).py()?,
             gain,
             dt,
             min_force,
@@ -138,7 +138,9 @@ impl PyContactEstimator {
     ) -> PyResult<PyContactEstimate> {
         read_vec_into(q, "q", &mut self.q)?;
         read_vec_into(r, "r", &mut self.r)?;
-        let link = link.map(|l| read_link(l, "link")).transpose()?;
+        let link = link
+            .map(|l| read_link(l, "link", self.inner.arm().n()))
+            .transpose()?;
         let inner = self.inner.update(&self.q, &self.r, link).py()?;
         Ok(PyContactEstimate { inner })
     }

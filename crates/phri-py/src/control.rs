@@ -29,7 +29,7 @@ impl PyComputedTorque {
     #[new]
     #[pyo3(signature = (arm, kp, kd, torque_limit = None))]
     fn new(
-        arm: &PyPlanarArm,
+        #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         kp: &Bound<'_, PyAny>,
         kd: &Bound<'_, PyAny>,
         torque_limit: Option<&Bound<'_, PyAny>>,
@@ -89,7 +89,7 @@ impl PyJointImpedance {
     #[new]
     #[pyo3(signature = (arm, stiffness, damping, inertia = None, torque_limit = None))]
     fn new(
-        arm: &PyPlanarArm,
+        #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         stiffness: &Bound<'_, PyAny>,
         damping: &Bound<'_, PyAny>,
         inertia: Option<&Bound<'_, PyAny>>,
@@ -147,9 +147,9 @@ impl PyJointImpedance {
 #[pyfunction]
 #[pyo3(signature = (arm, observer_gain = None, dt = 0.001))]
 pub fn max_stable_kc(
-    arm: &PyPlanarArm,
+    #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
     observer_gain: Option<&Bound<'_, PyAny>>,
-    dt: f64,
+    #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
 ) -> PyResult<f64> {
     let n = arm.inner.n();
     let gain = match observer_gain {

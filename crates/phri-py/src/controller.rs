@@ -57,41 +57,41 @@ pub struct PyController {
 impl PyController {
     #[new]
     #[pyo3(signature = (
-        arm, *, dt = 0.001, kp = None, kd = None, residual = "error", observer_gain = None,
+        arm, *, dt = 0.001, kp = None, kd = None, residual = "error".to_owned(), observer_gain = None,
         threshold = None, release = None, norm_threshold = None, norm_release = None,
-        reaction = "none", kc = None, stiffness = None, damping = None, reflex_gain = None,
-        reflex_duration = 0.05, torque_limit = None, estimator = "adaptive", estimator_gain = 10.0,
+        reaction = "none".to_owned(), kc = None, stiffness = None, damping = None, reflex_gain = None,
+        reflex_duration = 0.05, torque_limit = None, estimator = "adaptive".to_owned(), estimator_gain = 10.0,
         min_force = 0.5, initial_distance = None, error_kd = false
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        arm: &PyPlanarArm,
-        dt: f64,
+        #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
+        #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
         kp: Option<&Bound<'_, PyAny>>,
         kd: Option<&Bound<'_, PyAny>>,
-        residual: &str,
+        #[pyo3(from_py_with = crate::conv::args::residual)] residual: String,
         observer_gain: Option<&Bound<'_, PyAny>>,
         threshold: Option<&Bound<'_, PyAny>>,
         release: Option<&Bound<'_, PyAny>>,
-        norm_threshold: Option<f64>,
-        norm_release: Option<f64>,
-        reaction: &str,
+        #[pyo3(from_py_with = crate::conv::args::norm_threshold)] norm_threshold: Option<f64>,
+        #[pyo3(from_py_with = crate::conv::args::norm_release)] norm_release: Option<f64>,
+        #[pyo3(from_py_with = crate::conv::args::reaction)] reaction: String,
         kc: Option<&Bound<'_, PyAny>>,
         stiffness: Option<&Bound<'_, PyAny>>,
         damping: Option<&Bound<'_, PyAny>>,
         reflex_gain: Option<&Bound<'_, PyAny>>,
-        reflex_duration: f64,
+        #[pyo3(from_py_with = crate::conv::args::reflex_duration)] reflex_duration: f64,
         torque_limit: Option<&Bound<'_, PyAny>>,
-        estimator: &str,
-        estimator_gain: f64,
-        min_force: f64,
-        initial_distance: Option<f64>,
-        error_kd: bool,
+        #[pyo3(from_py_with = crate::conv::args::estimator)] estimator: String,
+        #[pyo3(from_py_with = crate::conv::args::estimator_gain)] estimator_gain: f64,
+        #[pyo3(from_py_with = crate::conv::args::min_force)] min_force: f64,
+        #[pyo3(from_py_with = crate::conv::args::initial_distance)] initial_distance: Option<f64>,
+        #[pyo3(from_py_with = crate::conv::args::error_kd)] error_kd: bool,
     ) -> PyResult<Self> {
         let a = &arm.inner;
         let n = a.n();
         phri_core::check_positive_scalar("dt", dt).py()?;
-        let residual = ResidualKind::parse(residual).py()?;
+        let residual = ResidualKind::parse(&residual).py()?;
         let observer_gain = per_joint_or(observer_gain, "observer_gain", n, || vec![200.0; n])?;
         phri_core::check_positive("observer_gain", &observer_gain).py()?;
         let threshold = per_joint_or(threshold, "threshold", n, || vec![1.0; n])?;
@@ -110,7 +110,7 @@ impl PyController {
             norm_threshold.map(|t| (t, norm_release)),
         )
         .py()?;
-        let reaction = match reaction {
+        let reaction = match reaction.as_str() {
             "none" => Reaction::None,
             "stop" => Reaction::Stop,
             "strategy" => {
@@ -166,7 +166,7 @@ impl PyController {
             reaction,
             torque_limit,
             estimator: EstimatorConfig::try_new(
-                EstimatorMethod::parse(estimator).py()?,
+                EstimatorMethod::parse(&estimator).py()?,
                 estimator_gain,
                 dt,
                 min_force,
@@ -239,8 +239,8 @@ impl PyController {
         &mut self,
         threshold: &Bound<'_, PyAny>,
         release: Option<&Bound<'_, PyAny>>,
-        norm_threshold: Option<f64>,
-        norm_release: Option<f64>,
+        #[pyo3(from_py_with = crate::conv::args::norm_threshold)] norm_threshold: Option<f64>,
+        #[pyo3(from_py_with = crate::conv::args::norm_release)] norm_release: Option<f64>,
     ) -> PyResult<()> {
         let n = self.inner.arm().n();
         let t = read_per_joint(threshold, "threshold", n)?;
@@ -457,19 +457,24 @@ fn array2<'py>(
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
-    controller: &mut PyController,
-    plant: &mut PyPlant,
-    steps: usize,
+    #[pyo3(from_py_with = crate::conv::args::controller)] mut controller: PyRefMut<
+        '_,
+        PyController,
+    >,
+    #[pyo3(from_py_with = crate::conv::args::plant)] mut plant: PyRefMut<'_, PyPlant>,
+    #[pyo3(from_py_with = crate::conv::args::steps)] steps: usize,
     force: Option<&Bound<'py, PyAny>>,
     link: Option<&Bound<'py, PyAny>>,
-    distance: Option<f64>,
-    t_on: f64,
-    t_off: Option<f64>,
+    #[pyo3(from_py_with = crate::conv::args::distance)] distance: Option<f64>,
+    #[pyo3(from_py_with = crate::conv::args::t_on)] t_on: f64,
+    #[pyo3(from_py_with = crate::conv::args::t_off)] t_off: Option<f64>,
     forces: Option<&Bound<'py, PyAny>>,
-    reset: bool,
-    record: bool,
+    #[pyo3(from_py_with = crate::conv::args::reset)] reset: bool,
+    #[pyo3(from_py_with = crate::conv::args::record)] record: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let link = link.map(|l| read_link(l, "link")).transpose()?;
+    let link = link
+        .map(|l| read_link(l, "link", plant.inner().arm().n()))
+        .transpose()?;
     let table;
     let contact = match (force, forces) {
         (None, None) => {

@@ -9,7 +9,7 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyFloat, PyInt, PyList, PyTuple};
 
-use crate::errors::{PhriError, ShapeError};
+use crate::errors::{DomainError, PhriError, ShapeError};
 
 fn not_numeric(name: &str, obj: &Bound<'_, PyAny>) -> PyErr {
     let ty = obj
@@ -23,6 +23,17 @@ fn not_numeric(name: &str, obj: &Bound<'_, PyAny>) -> PyErr {
 /// Converts anything array-like into a float64 numpy array via `numpy.asarray`.
 fn as_f64_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyAny>> {
     let np = PyModule::import(obj.py(), "numpy")?;
+    // numpy would drop an imaginary part with only a warning.
+    let complex: bool = np
+        .getattr("iscomplexobj")?
+        .call1((obj,))
+        .and_then(|v| v.extract())
+        .unwrap_or(false);
+    if complex {
+        return Err(PhriError::new_err(format!(
+            "{name}: expected real numbers, got complex values"
+        )));
+    }
     let arr = np
         .getattr("asarray")?
         .call((obj, np.getattr("float64")?), None)
@@ -56,12 +67,14 @@ pub fn read_vec_into(obj: &Bound<'_, PyAny>, name: &'static str, out: &mut [f64]
             return Err(len_err(name, n, list.len()));
         }
         let mut tmp = [0.0f64; 64];
-        if n <= tmp.len() {
-            for (i, item) in list.iter().enumerate() {
-                tmp[i] = item
-                    .extract::<f64>()
-                    .map_err(|_| not_numeric(name, &item))?;
-            }
+        // A non-number item (e.g. a nested list) falls through to the numpy path, which
+        // reports the shape or the type precisely.
+        if n <= tmp.len()
+            && list
+                .iter()
+                .enumerate()
+                .all(|(i, item)| item.extract::<f64>().map(|v| tmp[i] = v).is_ok())
+        {
             out.copy_from_slice(&tmp[..n]);
             return Ok(());
         }
@@ -71,12 +84,14 @@ pub fn read_vec_into(obj: &Bound<'_, PyAny>, name: &'static str, out: &mut [f64]
             return Err(len_err(name, n, tuple.len()));
         }
         let mut tmp = [0.0f64; 64];
-        if n <= tmp.len() {
-            for (i, item) in tuple.iter().enumerate() {
-                tmp[i] = item
-                    .extract::<f64>()
-                    .map_err(|_| not_numeric(name, &item))?;
-            }
+        // A non-number item (e.g. a nested list) falls through to the numpy path, which
+        // reports the shape or the type precisely.
+        if n <= tmp.len()
+            && tuple
+                .iter()
+                .enumerate()
+                .all(|(i, item)| item.extract::<f64>().map(|v| tmp[i] = v).is_ok())
+        {
             out.copy_from_slice(&tmp[..n]);
             return Ok(());
         }
@@ -165,19 +180,28 @@ pub fn mat_out<'py>(
     PyArray1::from_vec(py, v).reshape([rows, cols])
 }
 
-/// A link index: an int `>= 0` (negative Python-style indices are refused by the core).
-pub fn read_link(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<i64> {
+/// A link index of an `n`-link arm: an int `>= 0` (negative Python-style indices are refused
+/// by the core). An int too large for i64 is out of range, not "not an int".
+pub fn read_link(obj: &Bound<'_, PyAny>, name: &'static str, n: usize) -> PyResult<i64> {
     if obj.is_instance_of::<pyo3::types::PyBool>() {
         return Err(PhriError::new_err(format!(
             "{name}: expected an integer link index, got bool"
         )));
     }
-    obj.extract::<i64>().map_err(|_| {
-        PhriError::new_err(format!(
-            "{name}: expected an integer link index, got {}",
-            type_name(obj)
-        ))
-    })
+    if let Ok(v) = obj.extract::<i64>() {
+        return Ok(v);
+    }
+    if obj.is_instance_of::<PyInt>() {
+        let shown = obj.str().map(|s| s.to_string()).unwrap_or_default();
+        return Err(DomainError::new_err(format!(
+            "{name}: expected a link index in 0..={}, got {shown}",
+            n.saturating_sub(1)
+        )));
+    }
+    Err(PhriError::new_err(format!(
+        "{name}: expected an integer link index, got {}",
+        type_name(obj)
+    )))
 }
 
 /// A finite float scalar.
@@ -192,4 +216,144 @@ pub fn type_name(obj: &Bound<'_, PyAny>) -> String {
         .name()
         .map(|n| n.to_string())
         .unwrap_or_else(|_| "?".into())
+}
+
+/// An optional float scalar (`None` stays `None`).
+pub fn read_opt_scalar(
+    obj: Option<&Bound<'_, PyAny>>,
+    name: &'static str,
+) -> PyResult<Option<f64>> {
+    match obj {
+        Some(o) if !o.is_none() => read_scalar(o, name).map(Some),
+        _ => Ok(None),
+    }
+}
+
+/// A string option (e.g. `residual="momentum"`).
+pub fn read_str(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<String> {
+    obj.extract::<String>().map_err(|_| {
+        PhriError::new_err(format!("{name}: expected a string, got {}", type_name(obj)))
+    })
+}
+
+/// A bool flag (only `True`/`False`; numpy bools too).
+pub fn read_bool(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<bool> {
+    obj.extract::<bool>().map_err(|_| {
+        PhriError::new_err(format!(
+            "{name}: expected True or False, got {}",
+            type_name(obj)
+        ))
+    })
+}
+
+/// A count `>= 0` (e.g. a number of steps).
+pub fn read_count(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<usize> {
+    if obj.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(PhriError::new_err(format!(
+            "{name}: expected an integer, got bool"
+        )));
+    }
+    match obj.extract::<i64>() {
+        Ok(v) if v >= 0 => Ok(v as usize),
+        Ok(v) => Err(DomainError::new_err(format!(
+            "{name}: must be >= 0, got {v}"
+        ))),
+        Err(_) if obj.is_instance_of::<PyInt>() => Err(DomainError::new_err(format!(
+            "{name}: too large, got {}",
+            obj.str().map(|s| s.to_string()).unwrap_or_default()
+        ))),
+        Err(_) => Err(PhriError::new_err(format!(
+            "{name}: expected an integer, got {}",
+            type_name(obj)
+        ))),
+    }
+}
+
+/// The `phri.PlanarArm` argument of a constructor or function.
+pub fn read_arm<'py>(
+    obj: &Bound<'py, PyAny>,
+    name: &'static str,
+) -> PyResult<PyRef<'py, crate::arm::PyPlanarArm>> {
+    obj.cast::<crate::arm::PyPlanarArm>()
+        .map(|a| a.borrow())
+        .map_err(|_| {
+            PhriError::new_err(format!(
+                "{name}: expected a phri.PlanarArm, got {}",
+                type_name(obj)
+            ))
+        })
+}
+
+/// Extractors for `#[pyo3(from_py_with = ...)]`: each names its argument, so a wrong type is a
+/// `PhriError` saying which argument and what was expected (pyo3's own extraction would raise a
+/// `TypeError`, which is not part of phri's error contract).
+pub mod args {
+    use super::*;
+
+    macro_rules! named {
+        ($($fn:ident: $reader:ident($name:literal) -> $t:ty;)*) => {$(
+            pub fn $fn(obj: &Bound<'_, PyAny>) -> PyResult<$t> {
+                $reader(obj, $name)
+            }
+        )*};
+    }
+    macro_rules! named_opt {
+        ($($fn:ident: $name:literal;)*) => {$(
+            pub fn $fn(obj: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
+                read_opt_scalar(Some(obj), $name)
+            }
+        )*};
+    }
+
+    named! {
+        dt: read_scalar("dt") -> f64;
+        gain: read_scalar("gain") -> f64;
+        min_force: read_scalar("min_force") -> f64;
+        estimator_gain: read_scalar("estimator_gain") -> f64;
+        reflex_duration: read_scalar("reflex_duration") -> f64;
+        t_on: read_scalar("t_on") -> f64;
+        method: read_str("method") -> String;
+        residual: read_str("residual") -> String;
+        reaction: read_str("reaction") -> String;
+        estimator: read_str("estimator") -> String;
+        error_kd: read_bool("error_kd") -> bool;
+        reset: read_bool("reset") -> bool;
+        record: read_bool("record") -> bool;
+        steps: read_count("steps") -> usize;
+    }
+    named_opt! {
+        initial_distance: "initial_distance";
+        norm_threshold: "norm_threshold";
+        norm_release: "norm_release";
+        distance: "distance";
+        t_off: "t_off";
+    }
+
+    pub fn arm<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, crate::arm::PyPlanarArm>> {
+        read_arm(obj, "arm")
+    }
+    pub fn controller<'py>(
+        obj: &Bound<'py, PyAny>,
+    ) -> PyResult<PyRefMut<'py, crate::controller::PyController>> {
+        obj.cast::<crate::controller::PyController>()
+            .map_err(|_| {
+                PhriError::new_err(format!(
+                    "controller: expected a phri.Controller, got {}",
+                    type_name(obj)
+                ))
+            })?
+            .try_borrow_mut()
+            .map_err(|_| PhriError::new_err("controller: is in use elsewhere"))
+    }
+    pub fn plant<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRefMut<'py, crate::plant::PyPlant>> {
+        obj.cast::<crate::plant::PyPlant>()
+            .map_err(|_| {
+                PhriError::new_err(format!(
+                    "plant: expected a phri.Plant, got {}",
+                    type_name(obj)
+                ))
+            })?
+            .try_borrow_mut()
+            .map_err(|_| PhriError::new_err("plant: is in use elsewhere"))
+    }
 }

@@ -39,9 +39,9 @@ impl PyCollisionDetector {
     fn new(
         threshold: &Bound<'_, PyAny>,
         release: Option<&Bound<'_, PyAny>>,
-        norm_threshold: Option<f64>,
-        norm_release: Option<f64>,
-        dt: f64,
+        #[pyo3(from_py_with = crate::conv::args::norm_threshold)] norm_threshold: Option<f64>,
+        #[pyo3(from_py_with = crate::conv::args::norm_release)] norm_release: Option<f64>,
+        #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
     ) -> PyResult<Self> {
         let threshold = read_vec(threshold, "threshold")?;
         let release = release.map(|r| read_vec(r, "release")).transpose()?;

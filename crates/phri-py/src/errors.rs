@@ -41,7 +41,7 @@ create_exception!(
 pub fn to_py_err(e: Error) -> PyErr {
     let msg = e.to_string();
     match e {
-        Error::Length { .. } => ShapeError::new_err(msg),
+        Error::Length { .. } | Error::Empty { .. } => ShapeError::new_err(msg),
         Error::NotFinite { .. }
         | Error::NotPositive { .. }
         | Error::OutOfRange { .. }

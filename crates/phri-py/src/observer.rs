@@ -20,7 +20,11 @@ pub struct PyMomentumObserver {
 impl PyMomentumObserver {
     #[new]
     #[pyo3(signature = (arm, gain, dt = 0.001))]
-    fn new(arm: &PyPlanarArm, gain: &Bound<'_, PyAny>, dt: f64) -> PyResult<Self> {
+    fn new(
+        arm: &PyPlanarArm,
+        gain: &Bound<'_, PyAny>,
+        #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
+    ) -> PyResult<Self> {
         let n = arm.inner.n();
         let gain = read_per_joint(gain, "gain", n)?;
         let inner = MomentumObserver::try_new(&arm.inner, &gain, dt).py()?;
@@ -78,7 +82,7 @@ impl PyMomentumObserver {
 #[allow(clippy::too_many_arguments)]
 pub fn error_residual<'py>(
     py: Python<'py>,
-    arm: &PyPlanarArm,
+    #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
     q: &Bound<'py, PyAny>,
     qd: &Bound<'py, PyAny>,
     q_ref: &Bound<'py, PyAny>,
@@ -106,20 +110,21 @@ pub fn error_residual<'py>(
 #[pyo3(signature = (arm, q, qd, tau, gain, dt = 0.001))]
 pub fn replay_observer<'py>(
     py: Python<'py>,
-    arm: &PyPlanarArm,
+    #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
     q: &Bound<'py, PyAny>,
     qd: &Bound<'py, PyAny>,
     tau: &Bound<'py, PyAny>,
     gain: &Bound<'py, PyAny>,
-    dt: f64,
+    #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let n = arm.inner.n();
     let (q, t) = read_rows(q, "q", n)?;
     let (qd, _) = read_rows(qd, "qd", n)?;
     let (tau, _) = read_rows(tau, "tau", n)?;
     let gain = read_per_joint(gain, "gain", n)?;
+    let model = arm.inner.clone();
     let r = py
-        .detach(|| phri_core::replay_observer(&arm.inner, &q, &qd, &tau, &gain, dt))
+        .detach(|| phri_core::replay_observer(&model, &q, &qd, &tau, &gain, dt))
         .py()?;
     mat_out(py, r, t, n)
 }

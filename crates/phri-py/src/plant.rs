@@ -30,7 +30,7 @@ fn point_force(
             Ok(Some(
                 PointForce::try_new(
                     plant.arm(),
-                    read_link(l, "link")?,
+                    read_link(l, "link", plant.arm().n())?,
                     read_scalar(d, "distance")?,
                     fv,
                 )
@@ -59,7 +59,10 @@ type StateLogs<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 impl PyPlant {
     #[new]
     #[pyo3(signature = (arm, dt = 0.001))]
-    fn new(arm: &PyPlanarArm, dt: f64) -> PyResult<Self> {
+    fn new(
+        #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
+        #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
+    ) -> PyResult<Self> {
         let inner = Plant::try_new(&arm.inner, dt).py()?;
         let n = arm.inner.n();
         Ok(Self {
@@ -115,7 +118,11 @@ impl PyPlant {
                         "forces: expected {steps} rows (one per torque row), got {rows}"
                     )));
                 }
-                Some((fv, read_link(l, "link")?, read_scalar(d, "distance")?))
+                Some((
+                    fv,
+                    read_link(l, "link", self.inner.arm().n())?,
+                    read_scalar(d, "distance")?,
+                ))
             }
             _ => {
                 return Err(PhriError::new_err(

@@ -36,6 +36,7 @@ __all__ = [
     "HumanScene",
     "approach_line",
     "deflected_pose",
+    "touch_coordinate",
 ]
 
 #: Body regions a part may carry: the ISO/TS 15066 body model, plus coarse "head" and "torso".
@@ -111,6 +112,42 @@ def approach_line(
     origin = np.asarray(arm.joint_positions(q), dtype=np.float64)[link]
     surface = origin + distance * x_k + side * 0.5 * link_width * y_k
     return surface, -side * y_k, x_k
+
+
+def touch_coordinate(
+    arm,
+    pose: Sequence[float],
+    start_pose: Sequence[float],
+    link: int,
+    distance: float,
+    *,
+    side: int = 1,
+    link_width: float = 0.04,
+    radius: float = 0.025,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """The line of a hand of `radius` (m) placed for `pose` (rad), and where on it the hand
+    first touches the link when the arm is at `start_pose` (rad).
+
+    Returns `(p0, u, t, x_touch)`: the line's origin p0 (the hand centre touching the link at
+    `pose`, base frame, m), the unit approach direction u and link direction t (see
+    `approach_line`), and the line coordinate x_touch (m along u from p0) of the first touch at
+    `start_pose`. The arm deflects under the push, so the line may be placed for another pose
+    than the start; x_touch < 0 when the start pose is nearer the hand.
+    """
+    surface, u, t_dir = approach_line(arm, pose, link, distance, side=side, link_width=link_width)
+    p0 = surface - radius * u
+    start = np.asarray(start_pose, dtype=np.float64)
+    theta0 = float(np.cumsum(start)[link])
+    y0 = np.array([-math.sin(theta0), math.cos(theta0)])
+    o0 = np.asarray(arm.joint_positions(start), dtype=np.float64)[link]
+    cos_in = float(u @ y0)
+    if abs(cos_in) < 0.2:
+        raise PhriError(
+            "hand.pose: the approach line is almost parallel to the link at the "
+            "start pose (more than 78° of deflection)"
+        )
+    clear = side * (0.5 * link_width + radius)
+    return p0, u, t_dir, float((clear - (p0 - o0) @ y0) / cos_in)
 
 
 def deflected_pose(
@@ -237,29 +274,22 @@ class Hand:
         self.region = _region("hand.region", region)
         self.name = name
 
-        surface, u, t_dir = approach_line(
-            world.arm, pose_arr, self.link, self.distance, side=side, link_width=world.link_width
-        )
-        self._u = (float(u[0]), float(u[1]))
-        self._t = (float(t_dir[0]), float(t_dir[1]))
-        p0 = surface - self.radius * u
-        self._p0 = (float(p0[0]), float(p0[1]))
-        # Line coordinate x (m, along u from p0) where the hand first touches the link at the
-        # start pose: the arm deflects under the push, so the line may be placed for another pose.
         start = pose_arr if start_pose is None else np.asarray(start_pose, dtype=np.float64)
         if start.shape != (n,) or not np.all(np.isfinite(start)):
             raise PhriError(f"hand.start_pose: must be {n} finite joint angles, got {start}")
-        theta0 = float(np.cumsum(start)[self.link])
-        y0 = np.array([-math.sin(theta0), math.cos(theta0)])
-        o0 = np.asarray(world.arm.joint_positions(start), dtype=np.float64)[self.link]
-        cos_in = float(u @ y0)
-        if abs(cos_in) < 0.2:
-            raise PhriError(
-                "hand.pose: the approach line is almost parallel to the link at the "
-                "start pose (more than 78° of deflection)"
-            )
-        clear = side * (0.5 * world.link_width + self.radius)
-        self._x_touch = float((clear - (p0 - o0) @ y0) / cos_in)
+        p0, u, t_dir, self._x_touch = touch_coordinate(
+            world.arm,
+            pose_arr,
+            start,
+            self.link,
+            self.distance,
+            side=side,
+            link_width=world.link_width,
+            radius=self.radius,
+        )
+        self._u = (float(u[0]), float(u[1]))
+        self._t = (float(t_dir[0]), float(t_dir[1]))
+        self._p0 = (float(p0[0]), float(p0[1]))
         self._xh0 = self._x_touch - self.gap  # hand start on the line (m)
         self._xw0 = self._xh0 - self.rest_length  # wrist start on the line (m)
         self._xw = self._xw0

@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import sys
 import tomllib
 import types
 import typing
@@ -164,11 +165,15 @@ class FrictionConfig:
     with stiction), "viscous_coulomb" (smooth, no stiction) or "none". Per-joint values are
     scalars or one entry per joint: viscous (N·m·s/rad), coulomb (N·m); static = static_ratio ×
     Coulomb; stribeck_velocity (rad/s); bristle stiffness (N·m/rad) and damping (N·m·s/rad)
-    default to F_s / bristle_deflection and damping_ratio × critical at the starting pose."""
+    default to F_s / bristle_deflection and damping_ratio × critical at the starting pose.
+
+    `viscous` and `coulomb` left at None take the SPEC §7 values, (0.5, 0.1) N·m·s/rad and
+    (0.5, 0.2) N·m on the two-link arm: joint 0 the first value, every further joint the second
+    (filled in by `Scenario` for its robot)."""
 
     model: str = "lugre"
-    viscous: ScalarOrVec = (0.5, 0.1)
-    coulomb: ScalarOrVec = (0.5, 0.2)
+    viscous: ScalarOrVec | None = None
+    coulomb: ScalarOrVec | None = None
     static_ratio: float = 1.2
     stribeck_velocity: float = 0.01
     damping_ratio: float = 0.1
@@ -185,7 +190,10 @@ class SensorConfig:
     decoded ×`decoding` (4 or 1; quantum 2π/(ppr·decoding)) with `jitter_counts` of Gaussian
     noise (counts) before rounding; velocity "tracking" (type-II loop, `velocity_hz`,
     `velocity_damping`), "lowpass" (first order, cut-off `velocity_hz`) or "true"; motor limits
-    `torque_limit` (N·m, None = none) and torque noise std `torque_noise` (N·m)."""
+    `torque_limit` (N·m; `inf` = no limit) and torque noise std `torque_noise` (N·m).
+
+    `torque_limit` left at None is the paper's (250, 40) N·m on the default robot and no limit
+    on any other robot (filled in by `Scenario`)."""
 
     ideal: bool = False
     encoder_ppr: int = 19_200
@@ -194,35 +202,68 @@ class SensorConfig:
     velocity: str = "tracking"
     velocity_hz: float = 50.0
     velocity_damping: float = 0.707
-    torque_limit: ScalarOrVec | None = (250.0, 40.0)
+    torque_limit: ScalarOrVec | None = None
     torque_noise: ScalarOrVec = 0.0
 
 
 @dataclass(frozen=True)
 class ControllerConfig:
     """Options of `phri.Controller` (the whole 1 kHz cycle in Rust). None = the controller's own
-    default. Gains: kp (s⁻²), kd (s⁻¹), observer_gain K_I (s⁻¹), kc (reaction); threshold and
-    release (N·m); torque_limit (N·m); min_force (N); estimator_gain k_a (s⁻¹)."""
+    default. Gains: kp (s⁻²), kd (s⁻¹), observer_gain K_I (s⁻¹); detection `threshold` and
+    `release` (N·m, per joint) and optionally `norm_threshold` / `norm_release` (N·m, on ‖r‖);
+    `torque_limit` (N·m; `inf` = no limit); contact estimator `estimator` ("adaptive" or
+    "direct"), `estimator_gain` k_a (s⁻¹), `min_force` (N), `initial_distance` (m);
+    `error_kd` adds the K_D term to the error residual.
 
-    kp: ScalarOrVec = (500.0, 100.0)
-    kd: ScalarOrVec = (50.0, 10.0)
+    `reaction` after a detection: "none"; "stop" (latched: holds the position of the detection
+    until `phri.Controller.resume()`); "strategy" (the paper's, q_r = q_d + K_P⁻¹ K_C τ̂ with
+    `kc` K_C in 1/(kg·m²), SPEC §5; default 5 with the error residual, 80 % of the stability
+    bound with the momentum residual); "impedance" (`stiffness`
+    N·m/rad, `damping` N·m·s/rad); "reflex" (τ = g + `reflex_gain` · r for `reflex_duration` s,
+    then a latched hold).
+
+    `kp`, `kd` and `torque_limit` left at None are filled in by `Scenario` for its robot: kp
+    (500, 100, 100, …) s⁻² and kd (50, 10, 10, …) s⁻¹ (the paper's values on joints 0 and 1,
+    joint 1's on further joints, as `phri.Controller` does); torque_limit the paper's (250, 40)
+    N·m on the default robot, no limit on any other robot."""
+
+    kp: ScalarOrVec | None = None
+    kd: ScalarOrVec | None = None
     residual: str = "error"
     observer_gain: ScalarOrVec = 200.0
     threshold: ScalarOrVec | None = None
     release: ScalarOrVec | None = None
+    norm_threshold: float | None = None
+    norm_release: float | None = None
     reaction: str = "none"
     kc: ScalarOrVec | None = None
-    torque_limit: ScalarOrVec | None = (250.0, 40.0)
+    stiffness: ScalarOrVec | None = None
+    damping: ScalarOrVec | None = None
+    reflex_gain: ScalarOrVec | None = None
+    reflex_duration: float = 0.05
+    torque_limit: ScalarOrVec | None = None
     estimator: str = "adaptive"
     estimator_gain: float = 10.0
     min_force: float = 0.5
+    initial_distance: float | None = None
+    error_kd: bool = False
 
     def kwargs(self) -> dict[str, Any]:
-        """Keyword arguments for `phri.Controller` (None entries left to its defaults)."""
+        """Keyword arguments for `phri.Controller` (None entries left to its defaults).
+
+        An infinite torque limit (no limit) is passed as the largest float, which the Rust
+        controller accepts; a limit that is infinite on every joint is left out (none)."""
         out: dict[str, Any] = {}
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
             if v is None:
+                continue
+            if f.name == "torque_limit":
+                lim = np.broadcast_to(np.asarray(v, dtype=np.float64), np.shape(v))
+                if np.all(np.isinf(lim)):
+                    continue
+                v = np.where(np.isinf(lim), sys.float_info.max, lim)
+                out[f.name] = v if v.ndim else float(v)
                 continue
             out[f.name] = np.array(v, dtype=np.float64) if isinstance(v, tuple) else v
         return out
@@ -345,6 +386,27 @@ class Scenario:
     initial_q: Vec | None = None
     initial_qd: Vec | None = None
 
+    def __post_init__(self) -> None:
+        # Fill in the per-joint defaults left at None for this scenario's robot (any n), so
+        # that every config reads as concrete values. A robot that cannot be read is left for
+        # `validate` to report.
+        try:
+            n = len(self.robot.parameters()[0])
+        except (PhriError, TypeError, AttributeError):
+            return
+        for name, cfg in (
+            ("controller", self.controller),
+            ("friction", self.friction),
+            ("sensors", self.sensors),
+        ):
+            changes = {
+                key: value
+                for key, value in _joint_defaults(name, n, self.robot).items()
+                if getattr(cfg, key, 0.0) is None
+            }
+            if changes and dataclasses.is_dataclass(cfg):
+                object.__setattr__(self, name, replace(cfg, **changes))
+
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Scenario:
@@ -392,6 +454,35 @@ class Scenario:
         """Checks every value; raises `phri.PhriError` naming the first bad field. Returns self."""
         _validate(self)
         return self
+
+
+# ======================================================================= per-joint defaults
+#: The paper's motor limits (N·m) of the default robot (SPEC §7).
+PAPER_TORQUE_LIMIT = (250.0, 40.0)
+
+
+def joint_pattern(first: float, rest: float, n: int) -> Vec:
+    """`first` on joint 0 and `rest` on every further joint: how the SPEC §7 two-joint values
+    extend to an arm of `n` joints (the rule `phri.Controller` uses for its own kp, kd)."""
+    return (float(first),) + (float(rest),) * max(n - 1, 0)
+
+
+def _joint_defaults(section: str, n: int, robot: RobotConfig) -> dict[str, Any]:
+    """The per-joint defaults of `section` ("controller", "friction", "sensors") for `n` joints.
+    Torque limits (N·m): the paper's on the default robot, none (inf) on any other robot."""
+    default_robot = robot.lengths is None and robot.masses is None
+    limit = PAPER_TORQUE_LIMIT if default_robot and n == 2 else math.inf
+    if section == "controller":
+        return {
+            "kp": joint_pattern(500.0, 100.0, n),
+            "kd": joint_pattern(50.0, 10.0, n),
+            "torque_limit": limit,
+        }
+    if section == "friction":
+        return {"viscous": joint_pattern(0.5, 0.1, n), "coulomb": joint_pattern(0.5, 0.2, n)}
+    if section == "sensors":
+        return {"torque_limit": limit}
+    raise ValueError(section)  # pragma: no cover
 
 
 # ==================================================================== dict → dataclass
@@ -509,6 +600,12 @@ def _positive(path: str, v: float) -> None:
         raise PhriError(f"{path}: must be finite and > 0, got {v}")
 
 
+def _limit(path: str, v: float) -> None:
+    """A torque limit: > 0, `inf` meaning no limit."""
+    if math.isnan(v) or v <= 0.0:
+        raise PhriError(f"{path}: must be > 0 (inf = no limit), got {v}")
+
+
 def _nonneg(path: str, v: float) -> None:
     if not (math.isfinite(v) and v >= 0.0):
         raise PhriError(f"{path}: must be finite and ≥ 0, got {v}")
@@ -610,7 +707,7 @@ def _validate(s: Scenario) -> None:
                 f"{0.5 / s.dt} Hz, got {se.velocity_hz}"
             )
         _positive("sensors.velocity_damping", se.velocity_damping)
-    _per_joint("sensors.torque_limit", se.torque_limit, n, _positive)
+    _per_joint("sensors.torque_limit", se.torque_limit, n, _limit)
     _per_joint("sensors.torque_noise", se.torque_noise, n, _nonneg)
 
     c = s.controller
@@ -620,12 +717,26 @@ def _validate(s: Scenario) -> None:
     _per_joint("controller.observer_gain", c.observer_gain, n, _positive)
     _per_joint("controller.threshold", c.threshold, n, _positive)
     _per_joint("controller.release", c.release, n, _nonneg)
-    _choice("controller.reaction", c.reaction, ("none", "strategy", "stop", "impedance"))
+    if c.norm_threshold is not None:
+        _positive("controller.norm_threshold", c.norm_threshold)
+    if c.norm_release is not None:
+        if c.norm_threshold is None:
+            raise PhriError("controller.norm_release: given without controller.norm_threshold")
+        _nonneg("controller.norm_release", c.norm_release)
+    _choice(
+        "controller.reaction", c.reaction, ("none", "stop", "strategy", "impedance", "reflex")
+    )
     _per_joint("controller.kc", c.kc, n, _nonneg)
-    _per_joint("controller.torque_limit", c.torque_limit, n, _positive)
+    _per_joint("controller.stiffness", c.stiffness, n, _nonneg)
+    _per_joint("controller.damping", c.damping, n, _nonneg)
+    _per_joint("controller.reflex_gain", c.reflex_gain, n, _nonneg)
+    _positive("controller.reflex_duration", c.reflex_duration)
+    _per_joint("controller.torque_limit", c.torque_limit, n, _limit)
     _choice("controller.estimator", c.estimator, ("adaptive", "direct"))
     _positive("controller.estimator_gain", c.estimator_gain)
     _nonneg("controller.min_force", c.min_force)
+    if c.initial_distance is not None:
+        _nonneg("controller.initial_distance", c.initial_distance)
 
     tr = s.trajectory
     _choice("trajectory.kind", tr.kind, ("hold", "sinusoid", "move"))

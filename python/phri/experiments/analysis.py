@@ -1,0 +1,322 @@
+"""Offline analysis of logged runs: residuals replayed from the sensors, detection and contact
+estimation re-run on them, the time windows of a press, and the calibration of thresholds.
+
+Everything here reads only what the controller could see (measured q and qd, the torque the
+motors applied) and runs phri's Rust code on it (`phri.replay_observer`,
+`phri.CollisionDetector`, `phri.ContactEstimator`). Replaying is faithful when the residual
+being replayed does not act on the run: with no reaction (Experiment 1, free motion) the
+control law does not depend on any residual, so one world run serves every residual.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+import phri
+from phri import PhriError
+from phri import sim
+
+from .setups import ResidualSpec, Setup, residual_specs
+
+__all__ = [
+    "Calibration",
+    "ContactTrack",
+    "Detection",
+    "PressWindows",
+    "Validation",
+    "calibrate",
+    "detect",
+    "estimate_contact",
+    "press_windows",
+    "replay_residuals",
+    "validate",
+]
+
+#: SPEC §7: a threshold is this factor times the largest |residual| of a free-motion run.
+THRESHOLD_FACTOR = 1.25
+#: The release level (hysteresis) as a fraction of the threshold.
+RELEASE_FRACTION = 0.5
+
+
+# ===================================================================================== residuals
+def replay_residuals(
+    arm: phri.PlanarArm, log: sim.Log, specs: Sequence[ResidualSpec]
+) -> dict[str, np.ndarray]:
+    """Every residual of `specs` for a logged run, (T, n) in N·m, keyed by `ResidualSpec.key`.
+
+    "error": the controller's own error residual (`log.r_error`, computed in Rust each tick from
+    the measured q and the tracked reference). "momentum": `phri.replay_observer` over the
+    measured q, qd and the applied torque (tau[k] acts from tick k to k + 1), dt from the log.
+    """
+    dt = float(log.meta["dt"])
+    out: dict[str, np.ndarray] = {}
+    for s in specs:
+        if s.kind == "error":
+            out[s.key] = np.asarray(log.r_error, dtype=np.float64)
+        else:
+            out[s.key] = np.asarray(
+                phri.replay_observer(arm, log.q_meas, log.qd_meas, log.tau_applied, s.gain, dt)
+            )
+    return out
+
+
+# ===================================================================================== detection
+@dataclass
+class Detection:
+    """Offline detection on one residual (SPEC §4) with `phri.CollisionDetector`.
+
+    Attributes:
+        threshold, release: per-joint levels (N·m).
+        active: (T,) bool, collision in progress after each tick.
+        link: (T,) int, the isolated link (−1: none).
+        onsets: tick indices at which a detection started (rising edges).
+    """
+
+    threshold: np.ndarray
+    release: np.ndarray
+    active: np.ndarray
+    link: np.ndarray
+    onsets: np.ndarray
+
+    def count(self, start: int = 0, stop: int | None = None) -> int:
+        """Detections that started in ticks [start, stop)."""
+        o = self.onsets
+        return int(np.count_nonzero((o >= start) & (o < (len(self.active) if stop is None else stop))))
+
+    def first_after(self, tick: int) -> int | None:
+        """The first detection onset at or after `tick` (a tick index), or None."""
+        later = self.onsets[self.onsets >= tick]
+        return int(later[0]) if later.size else None
+
+
+def detect(r: np.ndarray, threshold: np.ndarray, release: np.ndarray | None = None) -> Detection:
+    """Runs `phri.CollisionDetector(threshold, release)` over a (T, n) residual log (N·m).
+
+    `release` defaults to `RELEASE_FRACTION` × `threshold`."""
+    thr = np.asarray(threshold, dtype=np.float64)
+    rel = RELEASE_FRACTION * thr if release is None else np.asarray(release, dtype=np.float64)
+    det = phri.CollisionDetector(thr, release=rel)
+    t = r.shape[0]
+    active = np.zeros(t, dtype=bool)
+    link = np.full(t, -1, dtype=np.int64)
+    update = det.update
+    for k, row in enumerate(np.asarray(r, dtype=np.float64)):
+        if update(row):
+            active[k] = True
+            lk = det.link
+            link[k] = -1 if lk is None else lk
+    rising = np.flatnonzero(active & ~np.concatenate(([False], active[:-1])))
+    return Detection(thr, rel, active, link, rising)
+
+
+# ============================================================================ contact estimation
+@dataclass
+class ContactTrack:
+    """The contact estimate of every tick (SPEC §6), from `phri.ContactEstimator`.
+
+    Attributes:
+        method: "adaptive" or "direct".
+        force: (T, 2) base-frame force (N); zero while no contact is being estimated.
+        normal_force: (T,) force along the link normal y_k (N).
+        distance: (T,) contact point distance along the link (m); NaN while not estimated.
+        moment: (T,) moment about the point the estimate is computed at (N·m): the estimated
+            point (adaptive) or the joint of the link (direct).
+        valid: (T,) bool.
+    """
+
+    method: str
+    force: np.ndarray
+    normal_force: np.ndarray
+    distance: np.ndarray
+    moment: np.ndarray
+    valid: np.ndarray
+
+    @property
+    def force_magnitude(self) -> np.ndarray:
+        """|F| (N), (T,)."""
+        return np.hypot(self.force[:, 0], self.force[:, 1])
+
+
+def estimate_contact(
+    arm: phri.PlanarArm,
+    q: np.ndarray,
+    r: np.ndarray,
+    link: np.ndarray,
+    *,
+    method: str = "adaptive",
+    gain: float = 10.0,
+    dt: float = 0.001,
+    min_force: float = 0.5,
+) -> ContactTrack:
+    """Runs `phri.ContactEstimator` over a log: measured `q` (T, n) in rad, residual `r` (T, n)
+    in N·m, and the colliding `link` (T,) per tick (−1: no contact; the adaptive point restarts
+    at each new contact, as in the controller). `gain` k_a (1/s), `dt` (s), `min_force` (N)."""
+    est = phri.ContactEstimator(arm, method=method, gain=gain, dt=dt, min_force=min_force)
+    t = q.shape[0]
+    force = np.zeros((t, 2))
+    normal = np.zeros(t)
+    dist = np.full(t, np.nan)
+    moment = np.zeros(t)
+    valid = np.zeros(t, dtype=bool)
+    update = est.update
+    q = np.asarray(q, dtype=np.float64)
+    r = np.asarray(r, dtype=np.float64)
+    for k in range(t):
+        lk = int(link[k])
+        e = update(q[k], r[k], None if lk < 0 else lk)
+        if lk < 0:
+            continue
+        force[k] = e.force
+        normal[k] = e.normal_force
+        dist[k] = e.distance
+        moment[k] = e.moment
+        valid[k] = e.valid
+    return ContactTrack(method, force, normal, dist, moment, valid)
+
+
+# ======================================================================================= windows
+@dataclass(frozen=True)
+class PressWindows:
+    """Tick indices of one hand press (from the force sensor and the hand script).
+
+    Attributes:
+        onset: first tick with the hand touching the arm.
+        contact_end: one past the last tick of that contact.
+        hold_start, hold_end: the hand's hold phase [hold_start, hold_end).
+        settled: `hold_start` + the settle time (the steady part of the hold starts here).
+        end: start of the last 100 ms of the hold.
+        release: first tick of the hand's release phase.
+    """
+
+    onset: int
+    contact_end: int
+    hold_start: int
+    hold_end: int
+    settled: int
+    end: int
+    release: int
+
+    @property
+    def hold(self) -> slice:
+        """The steady hold [settled, hold_end)."""
+        return slice(self.settled, self.hold_end)
+
+    @property
+    def contact(self) -> slice:
+        """The whole contact [onset, contact_end)."""
+        return slice(self.onset, self.contact_end)
+
+    @property
+    def final(self) -> slice:
+        """The last 100 ms of the hold."""
+        return slice(self.end, self.hold_end)
+
+
+def press_windows(log: sim.Log, *, settle: float = 0.5, final: float = 0.1) -> PressWindows:
+    """The windows of the first hand press in `log` (see `PressWindows`); `settle` and `final`
+    in s. Raises PhriError if the hand never touched the arm or never held."""
+    dt = float(log.meta["dt"])
+    touching = np.asarray(log.contact_link) >= 0
+    if not touching.any():
+        raise PhriError("log: the hand never touched the arm (no contact in the force sensor)")
+    onset = int(np.argmax(touching))
+    phase = np.asarray(log.hand_phase)
+    hold = np.flatnonzero(phase == sim.PHASES.index("hold"))
+    if hold.size == 0:
+        raise PhriError("log: the hand never reached its hold phase")
+    hold_start, hold_end = int(hold[0]), int(hold[-1]) + 1
+    after = np.flatnonzero(~touching[hold_end:])
+    contact_end = hold_end + int(after[0]) if after.size else len(touching)
+    settled = min(hold_start + round(settle / dt), hold_end - 1)
+    end = max(hold_end - round(final / dt), settled)
+    rel = np.flatnonzero(phase >= sim.PHASES.index("release"))
+    release = int(rel[0]) if rel.size else len(phase)
+    return PressWindows(onset, contact_end, hold_start, hold_end, settled, end, release)
+
+
+# =================================================================================== calibration
+@dataclass
+class Calibration:
+    """Detection thresholds of one setup (SPEC §7): per residual key, `THRESHOLD_FACTOR` × the
+    largest |residual| per joint (N·m) over a free-motion run of `duration` (s)."""
+
+    setup: Setup
+    duration: float
+    observer_gains: tuple[float, ...]
+    thresholds: dict[str, np.ndarray]
+    log: sim.Log
+
+    def release(self, key: str) -> np.ndarray:
+        """The release levels for residual `key` (N·m)."""
+        return RELEASE_FRACTION * self.thresholds[key]
+
+
+def _free_run(setup: Setup, duration: float, trajectory: str, seed: int) -> sim.Log:
+    sc = sim.free_motion(
+        duration,
+        sensors=setup.sensors,
+        friction=setup.friction,
+        residual="error",
+        trajectory=trajectory,
+        seed=seed,
+        threshold=1e9,
+    )
+    return sim.run(sc.replace(name=f"{trajectory} {setup.name}"), progress=False)
+
+
+def calibrate(
+    setup: Setup,
+    *,
+    duration: float = 20.0,
+    observer_gains: Sequence[float] = (200.0, 50.0),
+    seed: int = 0,
+) -> Calibration:
+    """Calibrates the thresholds of every residual of `setup` from ONE free-motion run of
+    `duration` (s) on the calibration trajectory (`phri.sim.free_motion`); the momentum
+    residuals are replayed on it. Same rule as `phri.sim.calibrate_thresholds`."""
+    log = _free_run(setup, duration, "calibration", seed)
+    arm = sim.RobotConfig().build()
+    specs = residual_specs(tuple(observer_gains))
+    res = replay_residuals(arm, log, specs)
+    thr = {k: THRESHOLD_FACTOR * np.max(np.abs(r), axis=0) for k, r in res.items()}
+    return Calibration(setup, float(duration), tuple(float(g) for g in observer_gains), thr, log)
+
+
+@dataclass
+class Validation:
+    """False detections of every residual at `calibration`'s thresholds over a free-motion run
+    on a different trajectory and jitter seed (`duration` s)."""
+
+    setup: Setup
+    duration: float
+    false_detections: dict[str, int]
+    peak_ratio: dict[str, np.ndarray]
+    log: sim.Log
+
+
+def validate(calibration: Calibration, *, duration: float = 20.0, seed: int = 1) -> Validation:
+    """Counts detections (all false: there is no contact) of each residual over a free-motion
+    run on the validation trajectory; `peak_ratio` is max|r| / threshold per joint."""
+    setup = calibration.setup
+    log = _free_run(setup, duration, "validation", seed)
+    arm = sim.RobotConfig().build()
+    res = replay_residuals(arm, log, residual_specs(calibration.observer_gains))
+    false: dict[str, int] = {}
+    ratio: dict[str, np.ndarray] = {}
+    for k, r in res.items():
+        thr = calibration.thresholds[k]
+        false[k] = detect(r, thr, calibration.release(k)).count()
+        ratio[k] = np.max(np.abs(r), axis=0) / thr
+    return Validation(setup, float(duration), false, ratio, log)
+
+
+# ======================================================================================= helpers
+def thresholds_from_meta(meta: Mapping, key: str) -> np.ndarray:
+    """The per-joint threshold array stored under meta["phri_experiment"]["thresholds"][key]."""
+    try:
+        return np.asarray(meta["phri_experiment"]["thresholds"][key], dtype=np.float64)
+    except (KeyError, TypeError):
+        raise PhriError(f"log: no stored threshold for residual {key!r}") from None

@@ -1,0 +1,123 @@
+"""The configurations the experiments run in: sensor and friction settings, and the residuals.
+
+A `Setup` names one sensor set and one joint-friction model of the simulated world (SPEC §7):
+
+* ``clean``: no joint friction, 19,200 ppr encoder decoded ×4, 50 Hz tracking-loop velocity,
+  no jitter;
+* ``paper``: paper-like, LuGre friction with stiction and 0.5 count of encoder jitter;
+* ``ideal``, ``x1``, ``lpf50``: the sensitivity variants (exact sensors; ×1 decoding; a 50 Hz
+  first-order low-pass of the backward difference instead of the tracking loop), no friction.
+
+A `ResidualSpec` names one estimate of tau_ext: the error-based residual (paper eq. 7, K_P term
+only) or the momentum observer at a gain K_I (1/s).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from phri import PhriError
+from phri.sim import FrictionConfig, SensorConfig, friction_preset, sensor_preset
+
+__all__ = [
+    "PAPER_GAIN",
+    "SETUPS",
+    "ResidualSpec",
+    "Setup",
+    "residual_specs",
+    "setup",
+]
+
+#: The paper's observer gain K_I (1/s): its τ = 0.005 s read as the observer time constant.
+PAPER_GAIN = 200.0
+
+
+@dataclass(frozen=True)
+class Setup:
+    """One sensor set and friction model of the simulated world.
+
+    Attributes:
+        name: short identifier used in file names and metrics keys.
+        label: a one-line description for people.
+        sensors: the `phri.sim.SensorConfig`.
+        friction: the `phri.sim.FrictionConfig`.
+    """
+
+    name: str
+    label: str
+    sensors: SensorConfig
+    friction: FrictionConfig
+
+
+def _setups() -> dict[str, Setup]:
+    x4 = sensor_preset("x4")
+    none = friction_preset("none")
+    return {
+        "clean": Setup(
+            "clean", "clean: no friction, ×4 encoder, 50 Hz tracking loop, no jitter", x4, none
+        ),
+        "paper": Setup(
+            "paper",
+            "paper-like: LuGre stiction, ×4 encoder with 0.5-count jitter, 50 Hz tracking loop",
+            sensor_preset("paper"),
+            friction_preset("lugre"),
+        ),
+        "ideal": Setup("ideal", "ideal sensors (exact q, qd), no friction", sensor_preset("ideal"), none),
+        "x1": Setup("x1", "×1 decoding (2π/19,200), 50 Hz tracking loop, no friction", sensor_preset("x1"), none),
+        "lpf50": Setup(
+            "lpf50",
+            "×4 encoder, 50 Hz low-pass of the backward difference, no friction",
+            replace(x4, velocity="lowpass", velocity_hz=50.0),
+            none,
+        ),
+    }
+
+
+#: Every named setup, in report order.
+SETUPS: dict[str, Setup] = _setups()
+
+
+def setup(name: str | Setup) -> Setup:
+    """The setup called `name` (one of `SETUPS`), or `name` itself if it is a `Setup`."""
+    if isinstance(name, Setup):
+        return name
+    try:
+        return SETUPS[name]
+    except KeyError:
+        raise PhriError(f"setup: unknown setup {name!r}; expected one of {list(SETUPS)}") from None
+
+
+@dataclass(frozen=True)
+class ResidualSpec:
+    """One estimate of tau_ext.
+
+    Attributes:
+        key: identifier in results and metrics ("error", "momentum200", "momentum50", ...).
+        kind: "error" (M K_P (q − q_ref), paper eq. 7) or "momentum" (paper eqs. 3–5).
+        gain: the observer gain K_I (1/s) for "momentum", None for "error".
+    """
+
+    key: str
+    kind: str
+    gain: float | None = None
+
+    @property
+    def label(self) -> str:
+        """Legend text, e.g. "momentum K_I=200"."""
+        if self.kind == "error":
+            return "error-based (K_P)"
+        return f"momentum K_I={self.gain:g}"
+
+
+def residual_specs(observer_gains: tuple[float, ...] = (PAPER_GAIN, 50.0)) -> tuple[ResidualSpec, ...]:
+    """The error-based residual and one momentum observer per gain K_I (1/s), in that order."""
+    specs = [ResidualSpec("error", "error")]
+    for g in observer_gains:
+        g = float(g)
+        if not g > 0.0:
+            raise PhriError(f"observer_gains: every K_I must be > 0, got {g}")
+        specs.append(ResidualSpec(f"momentum{g:g}", "momentum", g))
+    keys = [s.key for s in specs]
+    if len(set(keys)) != len(keys):
+        raise PhriError(f"observer_gains: repeated gain in {observer_gains}")
+    return tuple(specs)
