@@ -6,18 +6,24 @@ parameter name, default and kind (property, staticmethod) as the binding declare
 Conventions (SPEC §1): SI units (m, kg, s, N, N·m, rad); links and joints indexed from 0;
 base frame with gravity along −y; a point Jacobian has rows (vx, vy, omega_z).
 
-Layout: type aliases; exceptions; the model (`PlanarArm`); the plant (`Plant`). New classes
-(observers, detection, control, contact estimation, the 1 kHz controller) get a section each,
-in the order of the core modules.
+Layout: type aliases; exceptions; the model (`PlanarArm`); the plant (`Plant`); residuals;
+detection; control laws; contact estimation; the 1 kHz controller and its closed-loop batch.
 """
 
-from typing import ClassVar, TypeAlias, final
+from typing import Any, ClassVar, Literal, TypeAlias, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "CollisionDetector",
+    "ComputedTorque",
+    "ContactEstimate",
+    "ContactEstimator",
+    "Controller",
     "DomainError",
+    "JointImpedance",
+    "MomentumObserver",
     "PhriError",
     "PlanarArm",
     "Plant",
@@ -25,6 +31,10 @@ __all__ = [
     "SingularityError",
     "StabilityError",
     "__version__",
+    "error_residual",
+    "max_stable_kc",
+    "replay_observer",
+    "simulate",
 ]
 
 __version__: str
@@ -44,6 +54,9 @@ _Vector: TypeAlias = ArrayLike
 
 _Force: TypeAlias = ArrayLike
 """A base-frame planar force (Fx, Fy) in N: two numbers."""
+
+_Gains: TypeAlias = ArrayLike
+"""A per-joint setting: one number (every joint) or one per joint."""
 
 _Log: TypeAlias = ArrayLike
 """A (T, k) array-like of T rows, one per control period (a 1-D array is refused)."""
@@ -237,3 +250,445 @@ class Plant:
     def external_torque(self) -> _FloatArray:
         """Joint torque J[:2]ᵀ F of the external force at the start of the last step, shape
         (n,), N·m (zeros after a step without force and after ``set_state``)."""
+
+# ---------------------------------------------------------------------------------------------
+# Residuals (SPEC §3): estimates of tau_ext
+# ---------------------------------------------------------------------------------------------
+
+@final
+class MomentumObserver:
+    """The momentum observer (SPEC §3, trapezoid discretization): r follows tau_ext through a
+    first-order lag of time constant 1/K_I. ``gain`` K_I (1/s, > 0) per joint or one value;
+    ``dt`` (s, > 0). Call ``reset`` at the first sample, then ``update`` every period."""
+
+    def __new__(cls, arm: PlanarArm, gain: _Gains, dt: float = 0.001) -> MomentumObserver: ...
+    def reset(self, q: _Vector, qd: _Vector) -> None:
+        """Starts at (q, qd): p_0 = M(q) qd, integral and r cleared."""
+
+    def update(self, q: _Vector, qd: _Vector, tau: _Vector) -> _FloatArray:
+        """One update with the new (q, qd) and ``tau``, the torque applied over the period that
+        just ended (N·m). Returns r (N·m), shape (n,)."""
+
+    @property
+    def residual(self) -> _FloatArray:
+        """The current residual r (N·m), shape (n,)."""
+
+    @property
+    def gain(self) -> _FloatArray:
+        """K_I (1/s), shape (n,)."""
+
+    @property
+    def dt(self) -> float:
+        """The period (s)."""
+
+def error_residual(
+    arm: PlanarArm,
+    q: _Vector,
+    qd: _Vector,
+    q_ref: _Vector,
+    qd_ref: _Vector,
+    kp: _Gains,
+    kd: _Gains | None = None,
+) -> _FloatArray:
+    """The error-based estimate ``M(q)[K_P (q − q_ref) + K_D (qd − qd_ref)]`` (N·m), SPEC §3 with
+    the sign of §9 (a push that makes q exceed q_ref is positive); ``kd=None`` is the paper's
+    K_P-only form. ``kp`` (1/s²), ``kd`` (1/s)."""
+
+def replay_observer(
+    arm: PlanarArm, q: _Log, qd: _Log, tau: _Log, gain: _Gains, dt: float = 0.001
+) -> _FloatArray:
+    """Runs the momentum observer over a whole log: ``q`` (rad), ``qd`` (rad/s), ``tau`` (N·m)
+    of shape (T, n), ``tau[k]`` applied from sample k to k+1. Returns r, shape (T, n), r[0] = 0."""
+
+# ---------------------------------------------------------------------------------------------
+# Detection and isolation (SPEC §4)
+# ---------------------------------------------------------------------------------------------
+
+@final
+class CollisionDetector:
+    """Threshold detection with hysteresis and isolation (SPEC §4): a collision starts when
+    some |r_i| exceeds ``threshold`` (or ‖r‖ exceeds ``norm_threshold``) and ends when every
+    |r_i| is below ``release`` (default: the threshold). The isolated link is the highest joint
+    above its threshold. Settings in N·m, one value or one per joint; ``dt`` (s)."""
+
+    def __new__(
+        cls,
+        threshold: _Gains,
+        release: _Gains | None = None,
+        *,
+        norm_threshold: float | None = None,
+        norm_release: float | None = None,
+        dt: float = 0.001,
+    ) -> CollisionDetector: ...
+    def update(self, r: _Vector) -> bool:
+        """One update with the residual r (N·m); returns whether a collision is in progress."""
+
+    def reset(self) -> None:
+        """Clears the state."""
+
+    @property
+    def active(self) -> bool:
+        """Whether a collision is in progress."""
+
+    @property
+    def link(self) -> int | None:
+        """The isolated link (0-based) of the current collision, or None."""
+
+    @property
+    def last_link(self) -> int | None:
+        """The isolated link of the last collision (kept after release), or None."""
+
+    @property
+    def detection_time(self) -> float | None:
+        """Time (s; update k is at k·dt) at which the current/last collision was detected."""
+
+    @property
+    def detection_step(self) -> int | None:
+        """Index of the update at which the current/last collision was detected."""
+
+    @property
+    def release_time(self) -> float | None:
+        """Time of the last release (s)."""
+
+    @property
+    def detections(self) -> int:
+        """Collisions started since reset."""
+
+    @property
+    def threshold(self) -> list[float]:
+        """Per-joint thresholds (N·m) as given."""
+
+    @property
+    def release(self) -> list[float]:
+        """Per-joint release levels (N·m)."""
+
+    @property
+    def dt(self) -> float:
+        """The period (s)."""
+
+# ---------------------------------------------------------------------------------------------
+# Control laws (SPEC §5)
+# ---------------------------------------------------------------------------------------------
+
+@final
+class ComputedTorque:
+    """Computed torque (eq. 6): ``tau = M(q)[qdd_d + K_D (qd_d − qd) + K_P (q_d − q)] + C qd + g``,
+    saturated at ``torque_limit`` (N·m, None = unlimited). ``kp`` (1/s²), ``kd`` (1/s)."""
+
+    def __new__(
+        cls, arm: PlanarArm, kp: _Gains, kd: _Gains, torque_limit: _Gains | None = None
+    ) -> ComputedTorque: ...
+    def torque(
+        self,
+        q: _Vector,
+        qd: _Vector,
+        q_d: _Vector,
+        qd_d: _Vector | None = None,
+        qdd_d: _Vector | None = None,
+    ) -> _FloatArray:
+        """The saturated torque (N·m), shape (n,)."""
+
+@final
+class JointImpedance:
+    """Joint impedance (SPEC §5): the closed loop behaves as ``M_d ë + B_d ė + K_d e = −tau_ext``,
+    e = q_d − q. ``stiffness`` K_d (N·m/rad, ≥ 0), ``damping`` B_d (N·m·s/rad, > 0), ``inertia``
+    M_d (diagonal, kg·m²) or None for M_d = M(q) (then the estimate cancels: PD + feed-forward)."""
+
+    def __new__(
+        cls,
+        arm: PlanarArm,
+        stiffness: _Gains,
+        damping: _Gains,
+        inertia: _Gains | None = None,
+        torque_limit: _Gains | None = None,
+    ) -> JointImpedance: ...
+    def torque(
+        self,
+        q: _Vector,
+        qd: _Vector,
+        q_d: _Vector,
+        qd_d: _Vector | None = None,
+        qdd_d: _Vector | None = None,
+        tau_ext_hat: _Vector | None = None,
+    ) -> _FloatArray:
+        """The saturated torque (N·m), shape (n,); ``tau_ext_hat`` the contact-torque estimate."""
+
+def max_stable_kc(
+    arm: PlanarArm, observer_gain: _Gains | None = None, dt: float = 0.001
+) -> float:
+    """The largest uniform K_C for which the momentum-residual reaction is stable (SPEC §5):
+    ``(2/(max K_I · dt) − 1) / max_q λ_max(M(q))``; ``observer_gain`` default 200 1/s.
+    SPEC §7 uses 80 % of it."""
+
+# ---------------------------------------------------------------------------------------------
+# Contact force and point (SPEC §6)
+# ---------------------------------------------------------------------------------------------
+
+@final
+class ContactEstimate:
+    """One step's contact estimate. Every number is finite; ``valid`` says whether force and
+    point can be used and ``reason`` why not."""
+
+    @property
+    def link(self) -> int | None:
+        """The link (0-based) the estimate is for, or None (no contact)."""
+
+    @property
+    def force(self) -> _FloatArray:
+        """Contact force in the base frame (N), shape (2,)."""
+
+    @property
+    def normal_force(self) -> float:
+        """Force along the link's normal y_k (N)."""
+
+    @property
+    def distance(self) -> float:
+        """Contact point: distance along the link from joint ``link`` (m)."""
+
+    @property
+    def point(self) -> _FloatArray:
+        """Contact point in the base frame (m), shape (2,)."""
+
+    @property
+    def moment(self) -> float:
+        """Moment of the contact wrench about the point it was computed at (N·m): the estimated
+        point (adaptive) or joint ``link`` (direct)."""
+
+    @property
+    def valid(self) -> bool:
+        """Whether force and point are usable."""
+
+    @property
+    def reason(self) -> str:
+        """Why (not) valid, in words."""
+
+    @property
+    def status(self) -> Literal[
+        "ok", "clamped", "no_contact", "torque_only", "singular", "tangential", "below_min_force"
+    ]:
+        """The status as a short code."""
+
+@final
+class ContactEstimator:
+    """Contact force and point from a residual (SPEC §6): k ≥ 2 any direction, k = 1 normal
+    force, k = 0 torque only (flagged). ``method`` "adaptive" (eqs. 22–23) or "direct";
+    ``gain`` k_a (1/s); ``dt`` (s); ``min_force`` (N): below it the point is held;
+    ``initial_distance`` (m): the adaptive point's start on a new contact (None: mid-link)."""
+
+    def __new__(
+        cls,
+        arm: PlanarArm,
+        method: Literal["adaptive", "direct"] = ...,
+        gain: float = 10.0,
+        dt: float = 0.001,
+        min_force: float = 0.5,
+        initial_distance: float | None = None,
+    ) -> ContactEstimator: ...
+    def update(self, q: _Vector, r: _Vector, link: int | None) -> ContactEstimate:
+        """One update from the state q (rad), a residual r (N·m) and the colliding link (None:
+        no contact, which also restarts the adaptive point)."""
+
+    def reset(self) -> None:
+        """Forgets the contact."""
+
+    @property
+    def estimate(self) -> ContactEstimate:
+        """The last estimate."""
+
+    @property
+    def method(self) -> Literal["adaptive", "direct"]:
+        """The method in use."""
+
+# ---------------------------------------------------------------------------------------------
+# The whole 1 kHz cycle
+# ---------------------------------------------------------------------------------------------
+
+@final
+class Controller:
+    """The whole cycle (SPEC §3–§6) in one Rust call per tick: both residuals → detection and
+    isolation → contact estimation → nominal or reaction control → saturated torque.
+
+    Keyword settings (per-joint ones take one value or one per joint): ``dt`` (s); ``kp``
+    (1/s², default 500 on joint 0 and 100 elsewhere), ``kd`` (1/s, 50 and 10); ``residual``
+    "error" (eq. 7) or "momentum"; ``observer_gain`` K_I (1/s, 200); ``threshold``, ``release``
+    (N·m; calibrate them, SPEC §7); ``norm_threshold``, ``norm_release``; ``reaction`` "none",
+    "stop" (latched hold, see ``resume``), "strategy" (the paper's, with ``kc``: default 5 with
+    the error residual, 80 % of the stability bound with the momentum residual), "impedance"
+    (``stiffness`` N·m/rad, ``damping`` N·m·s/rad) or "reflex" (``tau = g + reflex_gain · r`` for
+    ``reflex_duration`` s, then a latched hold); ``torque_limit`` (N·m, None = unlimited);
+    ``estimator`` "adaptive" or "direct", ``estimator_gain`` k_a (1/s), ``min_force`` (N),
+    ``initial_distance`` (m); ``error_kd`` adds the K_D term to the error residual."""
+
+    def __new__(
+        cls,
+        arm: PlanarArm,
+        *,
+        dt: float = 0.001,
+        kp: _Gains | None = None,
+        kd: _Gains | None = None,
+        residual: Literal["error", "momentum"] = ...,
+        observer_gain: _Gains | None = None,
+        threshold: _Gains | None = None,
+        release: _Gains | None = None,
+        norm_threshold: float | None = None,
+        norm_release: float | None = None,
+        reaction: Literal["none", "stop", "strategy", "impedance", "reflex"] = ...,
+        kc: _Gains | None = None,
+        stiffness: _Gains | None = None,
+        damping: _Gains | None = None,
+        reflex_gain: _Gains | None = None,
+        reflex_duration: float = 0.05,
+        torque_limit: _Gains | None = None,
+        estimator: Literal["adaptive", "direct"] = ...,
+        estimator_gain: float = 10.0,
+        min_force: float = 0.5,
+        initial_distance: float | None = None,
+        error_kd: bool = False,
+    ) -> Controller: ...
+    def reset(self, q: _Vector, qd: _Vector) -> None:
+        """Starts over at the measured state: observer (p_0), detector, estimator, clock."""
+
+    def resume(self) -> None:
+        """Clears a latched stop: the nominal reference is tracked again from the next tick."""
+
+    def set_reference(
+        self, q_d: _Vector, qd_d: _Vector | None = None, qdd_d: _Vector | None = None
+    ) -> None:
+        """A fixed reference q_d (rad) with velocity (rad/s) and acceleration (rad/s², default 0)."""
+
+    def set_sinusoid(
+        self,
+        offset: _Gains,
+        amplitude: _Gains,
+        frequency: _Gains,
+        phase: _Gains | None = None,
+    ) -> None:
+        """The controller generates ``q_d = offset + amplitude sin(2π frequency t + phase)``
+        itself (rad, rad, Hz, rad; per joint), sampled at its clock t = steps · dt."""
+
+    def set_thresholds(
+        self,
+        threshold: _Gains,
+        release: _Gains | None = None,
+        norm_threshold: float | None = None,
+        norm_release: float | None = None,
+    ) -> None:
+        """Replaces the detection thresholds (N·m), e.g. after a calibration run."""
+
+    def step(self, q: _Vector, qd: _Vector, tau_applied: _Vector | None = None) -> _FloatArray:
+        """One tick with the measured q (rad), qd (rad/s); returns the saturated torque (N·m).
+        The observer integrates the torque commanded at the previous tick; pass
+        ``tau_applied`` when the motors delivered something else."""
+
+    def step_scalars(self, *values: float) -> tuple[float, ...]:
+        """The fast path for plain floats: ``step_scalars(q_0, …, q_{n−1}, qd_0, …, qd_{n−1})``
+        returns the torque as a tuple of n floats."""
+
+    @property
+    def n(self) -> int:
+        """Number of links."""
+
+    @property
+    def dt(self) -> float:
+        """The period (s)."""
+
+    @property
+    def residual_kind(self) -> Literal["error", "momentum"]:
+        """The residual used for detection, estimation and reaction."""
+
+    @property
+    def reaction(self) -> str:
+        """The reaction's name."""
+
+    @property
+    def kc(self) -> list[float] | None:
+        """The reaction gain K_C in use (None unless reaction="strategy")."""
+
+    @property
+    def threshold(self) -> list[float]:
+        """Per-joint detection thresholds (N·m)."""
+
+    @property
+    def release(self) -> list[float]:
+        """Per-joint release levels (N·m)."""
+
+    @property
+    def momentum_residual(self) -> _FloatArray:
+        """Momentum residual of the last step (N·m)."""
+
+    @property
+    def error_residual(self) -> _FloatArray:
+        """Error-based estimate of the last step (N·m): M K_P (q − q_d), or its exact solution
+        (I + M K_C)⁻¹ M K_P (q − q_d) while the error-residual reaction is engaged."""
+
+    @property
+    def residual(self) -> _FloatArray:
+        """The residual in use (N·m)."""
+
+    @property
+    def torque(self) -> _FloatArray:
+        """The last commanded (saturated) torque (N·m)."""
+
+    @property
+    def active(self) -> bool:
+        """Whether a collision is in progress."""
+
+    @property
+    def latched(self) -> bool:
+        """Whether a "stop" (or the hold after a "reflex") is latched."""
+
+    @property
+    def link(self) -> int | None:
+        """The isolated link of the current collision (None when none)."""
+
+    @property
+    def detection_time(self) -> float | None:
+        """Time (s, controller clock) at which the current/last collision was detected."""
+
+    @property
+    def detections(self) -> int:
+        """Collisions detected since reset."""
+
+    @property
+    def estimate(self) -> ContactEstimate:
+        """The contact estimate of the last step."""
+
+    @property
+    def reference(self) -> _FloatArray:
+        """The position reference tracked in the last step (rad): q_d, or the reaction's q_r."""
+
+    @property
+    def desired(self) -> _FloatArray:
+        """The nominal reference q_d of the last step (rad)."""
+
+    @property
+    def time(self) -> float:
+        """Time of the last step (s): step k is at k·dt."""
+
+    @property
+    def steps(self) -> int:
+        """Steps since reset."""
+
+def simulate(
+    controller: Controller,
+    plant: Plant,
+    steps: int,
+    *,
+    force: _Force | None = None,
+    link: int | None = None,
+    distance: float | None = None,
+    t_on: float = 0.0,
+    t_off: float | None = None,
+    forces: _Log | None = None,
+    reset: bool = True,
+    record: bool = True,
+) -> dict[str, Any]:
+    """Runs ``controller`` in closed loop with the exact ``plant`` for ``steps`` ticks (same dt)
+    and returns every signal as arrays: time (T,), q, qd, tau, r_momentum, r_error, tau_ext
+    (true J[:2]ᵀF), q_ref (T, n), active (T,) bool, link (T,) int (−1: none), est_force (T, 2),
+    est_normal_force, est_distance, est_moment (T,), est_valid (T,) bool.
+
+    The contact: a constant base-frame ``force`` (N) at ``distance`` (m) on ``link``, on for
+    ``t_on ≤ t < t_off`` (s); or ``forces`` (T, 2), one row per tick. With ``reset`` the
+    controller starts over at the plant's state; with ``record=False`` only the final states
+    are kept (the bare loop, for benchmarks)."""

@@ -44,6 +44,13 @@ pub enum Error {
         expected: usize,
         got: usize,
     },
+    /// A per-joint setting that is neither one value nor one per joint.
+    #[error("{arg}: expected 1 value (every joint) or {n} values (one per joint), got {got}")]
+    PerJointLength {
+        arg: &'static str,
+        n: usize,
+        got: usize,
+    },
     /// An arm (or a per-link list) with no links.
     #[error("{arg}: expected at least 1 link, got 0")]
     Empty { arg: &'static str },
@@ -183,12 +190,7 @@ pub fn expand_per_joint(arg: &'static str, values: &[f64], n: usize) -> Result<V
     match values.len() {
         1 => Ok(vec![values[0]; n]),
         len if len == n => Ok(values.to_vec()),
-        got => Err(Error::Invalid {
-            arg,
-            reason: format!(
-                "expected 1 value (every joint) or {n} values (one per joint), got {got}"
-            ),
-        }),
+        got => Err(Error::PerJointLength { arg, n, got }),
     }
 }
 

@@ -166,7 +166,11 @@ impl PyController {
             reaction,
             torque_limit,
             estimator: EstimatorConfig::try_new(
-                EstimatorMethod::parse(&estimator).py()?,
+                EstimatorMethod::parse(&estimator).map_err(|_| {
+                    PhriError::new_err(format!(
+                        "estimator: expected \"direct\" or \"adaptive\", got {estimator:?}"
+                    ))
+                })?,
                 estimator_gain,
                 dt,
                 min_force,

@@ -41,7 +41,9 @@ create_exception!(
 pub fn to_py_err(e: Error) -> PyErr {
     let msg = e.to_string();
     match e {
-        Error::Length { .. } | Error::Empty { .. } => ShapeError::new_err(msg),
+        Error::Length { .. } | Error::PerJointLength { .. } | Error::Empty { .. } => {
+            ShapeError::new_err(msg)
+        }
         Error::NotFinite { .. }
         | Error::NotPositive { .. }
         | Error::OutOfRange { .. }

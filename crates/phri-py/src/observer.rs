@@ -21,7 +21,7 @@ impl PyMomentumObserver {
     #[new]
     #[pyo3(signature = (arm, gain, dt = 0.001))]
     fn new(
-        arm: &PyPlanarArm,
+        #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         gain: &Bound<'_, PyAny>,
         #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
     ) -> PyResult<Self> {

@@ -1,0 +1,219 @@
+"""The 1 kHz path through the Python bindings, on the exact plant (issue 3, SPEC §3–§6).
+
+Every check compares against an independent formula computed here with numpy from the model's
+matrices (mass matrix, Jacobian), never against a stored output.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import phri
+import pytest
+
+KP, KD = np.array([500.0, 100.0]), np.array([50.0, 10.0])
+Q_D = np.array([0.0, 0.6])
+
+
+def normal_push(force: float, q1: float = 0.6) -> np.ndarray:
+    """A base-frame force of magnitude `force` along +y of link 1 at absolute angle q1."""
+    return force * np.array([-math.sin(q1), math.cos(q1)])
+
+
+def three_link_arm(gravity: float = 9.81) -> phri.PlanarArm:
+    return phri.PlanarArm.uniform_rods([0.5, 0.4, 0.3], [8.0, 3.0, 1.5], gravity)
+
+
+def holding(arm: phri.PlanarArm, q0, **settings) -> tuple[phri.Controller, phri.Plant]:
+    """A controller holding q0 and a plant at rest there."""
+    settings.setdefault("threshold", 1e9)
+    ctl = phri.Controller(arm, **settings)
+    ctl.set_reference(q0)
+    plant = phri.Plant(arm, 1e-3)
+    plant.set_state(q0, np.zeros(arm.n))
+    return ctl, plant
+
+
+def test_momentum_residual_is_the_observers_first_order_filter_of_tau_ext(worst):
+    """Constant force on the last link from t = 0.2 s: r_i(k) = filter(tau_ext)_i with the
+    discrete pole 1 − K_I dt, within 1 % of max |tau_ext| at every step; then r → tau_ext."""
+    arm = three_link_arm()
+    q0 = [0.3, 0.7, -0.5]
+    ctl, plant = holding(arm, q0, residual="momentum", observer_gain=200.0)
+    log = phri.simulate(ctl, plant, 1500, force=[4.0, -9.0], link=2, distance=0.2, t_on=0.2)
+    tau_ext, r = log["tau_ext"], log["r_momentum"]
+    a = 200.0 * 1e-3
+    y = np.zeros(3)
+    err = 0.0
+    for k in range(1, len(r)):
+        y = (1 - a) * y + a * tau_ext[k - 1]
+        err = max(err, np.abs(r[k] - y).max())
+    scale = np.abs(tau_ext).max()
+    assert scale > 1.0
+    worst("python: momentum residual vs its discrete filter / max|tau_ext|", err / scale)
+    assert err < 0.01 * scale
+    np.testing.assert_allclose(r[-1], tau_ext[-1], rtol=1e-4, atol=1e-9 * scale)
+
+
+def test_replay_observer_equals_the_online_observer():
+    arm = three_link_arm()
+    q0 = [0.3, 0.7, -0.5]
+    ctl, plant = holding(arm, q0, residual="momentum", observer_gain=80.0)
+    ctl.set_sinusoid(q0, [0.2, 0.3, 0.1], [0.5, 0.7, 1.1])
+    log = phri.simulate(ctl, plant, 600, force=[3.0, 2.0], link=1, distance=0.1, t_on=0.3)
+    # tau[k] is applied from sample k to k+1; the log's rows are the samples the controller saw.
+    r = phri.replay_observer(arm, log["q"], log["qd"], log["tau"], 80.0, 1e-3)
+    np.testing.assert_allclose(r[1:], log["r_momentum"][1:], atol=1e-9)
+    obs = phri.MomentumObserver(arm, 80.0, 1e-3)
+    obs.reset(log["q"][0], log["qd"][0])
+    for k in range(1, 50):
+        out = obs.update(log["q"][k], log["qd"][k], log["tau"][k - 1])
+        np.testing.assert_allclose(out, r[k], atol=1e-12)
+
+
+def test_observer_is_quiet_in_free_motion(worst):
+    arm = three_link_arm()
+    ctl, plant = holding(arm, [0.2, 0.5, -0.3], residual="momentum")
+    ctl.set_sinusoid([0.2, 0.5, -0.3], [0.4, 0.5, 0.6], [0.5, 0.8, 1.2])
+    log = phri.simulate(ctl, plant, 3000)
+    peak = np.abs(log["r_momentum"]).max()
+    worst("python: free-motion max|r_momentum| (N·m)", peak)
+    assert peak < 1e-3
+    assert not log["active"].any()
+
+
+def test_error_residual_equals_tau_ext_at_rest_and_has_the_corrected_sign(worst):
+    """Static push under computed torque: M K_P (q − q_d) = tau_ext to 1e-6 (relative), and a
+    push that makes q exceed q_d gives a positive estimate (SPEC §9)."""
+    arm = phri.PlanarArm.default()
+    ctl, plant = holding(arm, Q_D, residual="error", kp=KP, kd=KD)
+    log = phri.simulate(ctl, plant, 6000, force=normal_push(10.0), link=1, distance=0.3)
+    q, tau_ext = log["q"][-1], log["tau_ext"][-1]
+    est = phri.error_residual(arm, q, log["qd"][-1], Q_D, [0, 0], KP)
+    rel = np.abs(est - tau_ext).max() / np.abs(tau_ext).max()
+    worst("python: error residual vs tau_ext at rest (rel)", rel)
+    assert rel < 1e-6
+    np.testing.assert_allclose(log["r_error"][-1], est, rtol=1e-9, atol=1e-12)
+    # Independent formula, and the sign: q − q_d > 0 on a joint ⇒ that component of M K_P e > 0.
+    e = q - Q_D
+    np.testing.assert_allclose(est, arm.mass_matrix(q) @ (KP * e), rtol=1e-12)
+    single = phri.error_residual(arm, Q_D + np.array([0.01, 0.0]), [0, 0], Q_D, [0, 0], KP)
+    assert single[0] > 0
+
+
+def deflection_prediction(arm, q, tau_ext, kc):
+    m = arm.mass_matrix(q)
+    return np.linalg.solve(m @ np.diag(KP), (np.eye(2) + m @ np.diag(kc)) @ tau_ext)
+
+
+@pytest.mark.parametrize(
+    ("residual", "reaction", "kc", "hold"),
+    [
+        ("error", "none", 0.0, 4.0),
+        ("error", "strategy", 5.0, 7.0),
+        ("momentum", "strategy", 3.0, 4.0),
+    ],
+)
+def test_reaction_deflection_is_the_assigned_compliance(worst, residual, reaction, kc, hold):
+    """q − q_d = (M K_P)⁻¹ (I + M K_C) tau_ext within 1 %, yielding along the push."""
+    arm = phri.PlanarArm.default()
+    settings = dict(residual=residual, reaction=reaction, kp=KP, kd=KD)
+    if reaction == "strategy":
+        settings["kc"] = kc
+    ctl, plant = holding(arm, Q_D, threshold=[1.4, 0.32], release=[0.7, 0.16], **settings)
+    force = normal_push(10.0)
+    steps = int((0.2 + hold) / 1e-3)
+    log = phri.simulate(ctl, plant, steps, force=force, link=1, distance=0.3, t_on=0.2)
+    q, tau_ext = log["q"][-1], log["tau_ext"][-1]
+    pred = deflection_prediction(arm, q, tau_ext, [kc, kc])
+    rel = np.abs((q - Q_D - pred) / pred).max()
+    worst(f"python: deflection vs compliance, {residual} {reaction} K_C={kc} (rel)", rel)
+    assert rel < 0.01
+    if reaction == "strategy":
+        assert log["active"][-1] and log["link"][-1] == 1
+
+    # The contact point moved along the force (positive work: the arm yields).
+    def point(qq):
+        return arm.joint_positions(qq)[1] + 0.3 * np.array([math.cos(qq.sum()), math.sin(qq.sum())])
+
+    dp = point(q) - point(Q_D)
+    assert dp @ force / (np.linalg.norm(dp) * 10.0) > 0.99
+
+
+def test_momentum_reaction_beyond_the_bound_is_refused_with_the_bound():
+    arm = phri.PlanarArm.default()
+    bound = phri.max_stable_kc(arm, 200.0, 1e-3)
+    np.testing.assert_allclose(bound, 9.0 / np.linalg.eigvalsh(arm.mass_matrix([0, 0])).max())
+    with pytest.raises(phri.StabilityError, match=r"kc: .*largest stable uniform K_C is") as e:
+        phri.Controller(arm, residual="momentum", reaction="strategy", kc=5.0, observer_gain=200.0)
+    assert f"{bound:.4f}" in str(e.value)
+    ctl = phri.Controller(arm, residual="momentum", reaction="strategy")
+    np.testing.assert_allclose(ctl.kc, [0.8 * bound] * 2)
+
+
+def test_detector_isolates_each_link_of_a_five_link_arm():
+    arm = phri.PlanarArm.uniform_rods([0.4, 0.35, 0.3, 0.25, 0.2], [6, 5, 4, 3, 2], 0.0)
+    q0 = np.array([0.3, 0.4, -0.5, 0.6, -0.4])
+    for link in range(5):
+        ctl, plant = holding(arm, q0, residual="momentum", threshold=0.2)
+        log = phri.simulate(ctl, plant, 400, force=[5.0, -8.0], link=link, distance=0.1, t_on=0.1)
+        active = log["active"]
+        assert active[250:].all(), link
+        assert set(log["link"][250:]) == {link}, (link, set(log["link"][250:]))
+        assert not active[:100].any()
+
+
+def test_collision_detector_hysteresis_and_timing():
+    det = phri.CollisionDetector([1.0, 0.5], release=[0.5, 0.25], dt=0.01)
+    seq = [[0.2, 0.1], [1.2, 0.1], [0.7, 0.3], [0.4, 0.1], [0.1, 0.6]]
+    active = [det.update(r) for r in seq]
+    assert active == [False, True, True, False, True]
+    assert det.link == 1 and det.detections == 2
+    assert det.detection_time == pytest.approx(0.04)
+    assert det.release_time == pytest.approx(0.03)
+    with pytest.raises(phri.PhriError, match=r"release"):
+        phri.CollisionDetector(1.0, release=2.0)
+
+
+def test_stop_reaction_latches_until_resume():
+    arm = phri.PlanarArm.default()
+    ctl, plant = holding(arm, Q_D, residual="momentum", reaction="stop", threshold=[1.4, 0.32])
+    log = phri.simulate(
+        ctl, plant, 1500, force=normal_push(15.0), link=1, distance=0.3, t_on=0.2, t_off=0.6
+    )
+    k = int(np.argmax(log["active"]))
+    hold = log["q_ref"][k]
+    assert not log["active"][-1] and ctl.latched  # released, still stopped
+    np.testing.assert_allclose(log["q_ref"][k:], np.tile(hold, (1500 - k, 1)))
+    ctl.resume()
+    assert not ctl.latched
+    phri.simulate(ctl, plant, 1500, reset=False)
+    np.testing.assert_allclose(ctl.reference, Q_D)
+
+
+def test_controller_runs_are_deterministic():
+    arm = phri.PlanarArm.default()
+    a = phri.simulate(
+        *holding(arm, Q_D, residual="momentum"), 500, force=[1, 5], link=1, distance=0.2
+    )
+    b = phri.simulate(
+        *holding(arm, Q_D, residual="momentum"), 500, force=[1, 5], link=1, distance=0.2
+    )
+    for key in a:
+        assert np.array_equal(a[key], b[key]), key
+
+
+def test_step_and_step_scalars_agree():
+    arm = phri.PlanarArm.default()
+    one = phri.Controller(arm, residual="momentum")
+    two = phri.Controller(arm, residual="momentum")
+    for c in (one, two):
+        c.set_sinusoid([0.0, 0.6], [0.2, 0.2], [0.5, 0.5])
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q, qd = rng.normal(size=2), rng.normal(size=2)
+        t1 = one.step(q, qd)
+        t2 = two.step_scalars(*q, *qd)
+        assert tuple(t1) == t2
+    np.testing.assert_array_equal(one.momentum_residual, two.momentum_residual)
