@@ -217,3 +217,89 @@ def test_step_and_step_scalars_agree():
         t2 = two.step_scalars(*q, *qd)
         assert tuple(t1) == t2
     np.testing.assert_array_equal(one.momentum_residual, two.momentum_residual)
+
+
+# ---------------------------------------------------------------------------------------------
+# Detector options (issue 7): contact level, velocity-scaled levels, bias capture
+# ---------------------------------------------------------------------------------------------
+
+
+def test_contact_level_flags_without_reacting():
+    arm = phri.PlanarArm.default()
+    settings = dict(residual="momentum", reaction="stop", threshold=[4.0, 2.0])
+    ctl, plant = holding(arm, Q_D, contact_threshold=[0.5, 0.25], **settings)
+    log = phri.simulate(ctl, plant, 1200, force=normal_push(3.0), link=1, distance=0.3, t_on=0.2)
+    # 3 N at 0.3 m: |tau_ext| ≈ (1.5, 0.9) N·m, between the two levels.
+    assert np.all(np.abs(log["tau_ext"][-1]) > [0.5, 0.25])
+    assert np.all(np.abs(log["tau_ext"][-1]) < [4.0, 2.0])
+    assert log["contact"][400:].all() and not log["contact"][:200].any()
+    assert not log["active"].any() and not ctl.latched
+    with pytest.raises(phri.PhriError, match=r"^contact_threshold: .*must not exceed"):
+        phri.Controller(arm, threshold=1.0, contact_threshold=2.0)
+
+
+def run_with_viscous_friction(ctl, arm, b, steps, q0, qd0):
+    """A Python loop (the exact plant has no friction): the plant receives tau − b·qd while the
+    controller's observer assumes tau was applied, so r_momentum ≈ −b·qd (a speed-dependent
+    model error, like unmodelled viscous friction)."""
+    plant = phri.Plant(arm, 1e-3)
+    plant.set_state(q0, qd0)
+    ctl.reset(q0, qd0)
+    active, r = [], []
+    for _ in range(steps):
+        tau = ctl.step(plant.q, plant.qd)
+        active.append(ctl.active)
+        r.append(ctl.momentum_residual)
+        plant.step(tau - b * plant.qd)
+    return np.array(active), np.array(r)
+
+
+def test_velocity_scaled_levels_suppress_speed_dependent_model_errors():
+    """Unmodelled viscous friction b = (1.0, 0.3) N·m·s/rad: in fast free motion |r| reaches
+    b·|qd|, above a fixed level that a light push at rest exceeds. Scaled by |qd| the levels
+    stay quiet in motion, and the push at rest is still detected."""
+    arm = phri.PlanarArm.default()
+    b = np.array([1.0, 0.3])
+    amp, freq = np.array([0.8, 0.8]), np.array([0.5, 0.5])
+    qd0 = 2 * np.pi * freq * amp
+    for gain, expect_alarm in ((None, True), (1.3 * b, False)):
+        ctl = phri.Controller(
+            arm, residual="momentum", threshold=[1.0, 0.3], threshold_velocity_gain=gain
+        )
+        ctl.set_sinusoid(Q_D, amp, freq)
+        active, r = run_with_viscous_friction(ctl, arm, b, 3000, Q_D, qd0)
+        assert np.abs(r).max(axis=0)[0] > 1.0  # the model error exceeds the fixed level
+        assert active.any() == expect_alarm
+    ctl, plant = holding(
+        arm, Q_D, residual="momentum", threshold=[1.0, 0.3], threshold_velocity_gain=1.3 * b
+    )
+    log = phri.simulate(ctl, plant, 1500, force=normal_push(5.0), link=1, distance=0.3, t_on=0.5)
+    assert log["active"][800:].all() and log["link"][-1] == 1
+
+
+def test_bias_capture_removes_a_static_model_offset():
+    """Under gravity with a 5 % mass error the error residual at rest is offset by the gravity
+    mismatch; a 0.3 s capture at rest removes it, so a later push is estimated from zero."""
+    truth = phri.PlanarArm.uniform_rods([0.5, 0.4], [8.0, 3.0], 9.81)
+    model = phri.PlanarArm.uniform_rods([0.5, 0.4], [8.4, 3.15], 9.81)
+    q0 = np.array([0.3, 0.6])
+    results = {}
+    for window in (0.0, 0.3):
+        ctl = phri.Controller(model, residual="momentum", threshold=[1.0, 0.5], bias_window=window)
+        ctl.set_reference(q0)
+        plant = phri.Plant(truth, 1e-3)
+        plant.set_state(q0, [0, 0])
+        log = phri.simulate(
+            ctl, plant, 2500, force=normal_push(8.0, 0.9), link=1, distance=0.3, t_on=1.0
+        )
+        results[window] = (log, ctl.bias.copy())
+    raw, _ = results[0.0]
+    fixed, bias = results[0.3]
+    offset = raw["r_momentum"][900]  # before the push, settled
+    assert np.abs(offset).max() > 0.5  # the mismatch is visible
+    np.testing.assert_allclose(bias, offset, rtol=0.05, atol=0.02)
+    est = fixed["r_momentum"][-1] - bias
+    true = fixed["tau_ext"][-1]
+    assert np.abs(est - true).max() < 0.1 * np.abs(true).max()
+    assert np.abs(raw["r_momentum"][-1] - raw["tau_ext"][-1]).max() > 0.5
+    assert not fixed["active"][:1000].any() and fixed["active"][-1]

@@ -114,9 +114,7 @@ class PlanarArm:
         I = m l²/12, horizontal plane (g0 = 0)."""
 
     @staticmethod
-    def uniform_rods(
-        lengths: _Vector, masses: _Vector, gravity: float | None = None
-    ) -> PlanarArm:
+    def uniform_rods(lengths: _Vector, masses: _Vector, gravity: float | None = None) -> PlanarArm:
         """An arm of uniform rods: com = l/2 (m), I = m l²/12 (kg·m²); lengths in m, masses in
         kg, gravity in m/s² along −y."""
 
@@ -169,9 +167,7 @@ class PlanarArm:
         shape (3, n), rows (vx, vy, omega_z) per unit joint velocity: m/rad and 1. Columns
         above ``link`` are zero. q in rad."""
 
-    def contact_torque(
-        self, q: _Vector, link: int, distance: float, force: _Force
-    ) -> _FloatArray:
+    def contact_torque(self, q: _Vector, link: int, distance: float, force: _Force) -> _FloatArray:
         """Joint torques J[:2]ᵀ F, shape (n,), N·m, of a base-frame force F = (Fx, Fy) (N) at
         ``distance`` (m) along ``link``. q in rad."""
 
@@ -186,9 +182,7 @@ class PlanarArm:
 
     def __reduce__(
         self,
-    ) -> tuple[
-        type[PlanarArm], tuple[list[float], list[float], list[float], list[float], float]
-    ]:
+    ) -> tuple[type[PlanarArm], tuple[list[float], list[float], list[float], list[float], float]]:
         """Pickling: rebuilt from (lengths, masses, com, inertias, gravity)."""
 
 # ---------------------------------------------------------------------------------------------
@@ -413,9 +407,7 @@ class JointImpedance:
     ) -> _FloatArray:
         """The saturated torque (N·m), shape (n,); ``tau_ext_hat`` the contact-torque estimate."""
 
-def max_stable_kc(
-    arm: PlanarArm, observer_gain: _Gains | None = None, dt: float = 0.001
-) -> float:
+def max_stable_kc(arm: PlanarArm, observer_gain: _Gains | None = None, dt: float = 0.001) -> float:
     """The largest uniform K_C for which the momentum-residual reaction is stable (SPEC §5):
     ``(2/(max K_I · dt) − 1) / max_q λ_max(M(q))``; ``observer_gain`` default 200 1/s.
     SPEC §7 uses 80 % of it."""
@@ -463,7 +455,9 @@ class ContactEstimate:
         """Why (not) valid, in words."""
 
     @property
-    def status(self) -> Literal[
+    def status(
+        self,
+    ) -> Literal[
         "ok", "clamped", "no_contact", "torque_only", "singular", "tangential", "below_min_force"
     ]:
         """The status as a short code."""
@@ -517,7 +511,13 @@ class Controller:
     (``stiffness`` N·m/rad, ``damping`` N·m·s/rad) or "reflex" (``tau = g + reflex_gain · r`` for
     ``reflex_duration`` s, then a latched hold); ``torque_limit`` (N·m, None = unlimited);
     ``estimator`` "adaptive" or "direct", ``estimator_gain`` k_a (1/s), ``min_force`` (N),
-    ``initial_distance`` (m); ``error_kd`` adds the K_D term to the error residual."""
+    ``initial_distance`` (m); ``error_kd`` adds the K_D term to the error residual.
+
+    Detector options: ``contact_threshold`` (N·m, ≤ threshold) a lower level that only flags
+    (``contact``); ``threshold_velocity_gain`` (N·m·s/rad, ≥ 0) scales every level of joint i to
+    ``level_i + gain_i·|qd_i|``; ``bias_window`` (s, ≥ 0, 0 = off): after construction or
+    ``reset`` (or ``capture_bias``) the residual in use is averaged over the window with
+    detection off, and that bias is subtracted afterwards."""
 
     def __new__(
         cls,
@@ -544,6 +544,9 @@ class Controller:
         min_force: float = 0.5,
         initial_distance: float | None = None,
         error_kd: bool = False,
+        contact_threshold: _Gains | None = None,
+        threshold_velocity_gain: _Gains | None = None,
+        bias_window: float = 0.0,
     ) -> Controller: ...
     def reset(self, q: _Vector, qd: _Vector) -> None:
         """Starts over at the measured state: observer (p_0), detector, estimator, clock."""
@@ -551,10 +554,13 @@ class Controller:
     def resume(self) -> None:
         """Clears a latched stop: the nominal reference is tracked again from the next tick."""
 
+    def capture_bias(self) -> None:
+        """Starts a bias capture of ``bias_window`` s (arm at rest and free)."""
+
     def set_reference(
         self, q_d: _Vector, qd_d: _Vector | None = None, qdd_d: _Vector | None = None
     ) -> None:
-        """A fixed reference q_d (rad) with velocity (rad/s) and acceleration (rad/s², default 0)."""
+        """A fixed reference q_d (rad) and its rates (rad/s, rad/s²; default 0)."""
 
     def set_sinusoid(
         self,
@@ -634,6 +640,18 @@ class Controller:
         """Whether a collision is in progress."""
 
     @property
+    def contact(self) -> bool:
+        """Whether some residual is above its contact level (flag only) or a collision is on."""
+
+    @property
+    def bias(self) -> _FloatArray:
+        """The bias subtracted from the residual in use (N·m), shape (n,)."""
+
+    @property
+    def capturing_bias(self) -> bool:
+        """Whether a bias capture is in progress."""
+
+    @property
     def latched(self) -> bool:
         """Whether a "stop" (or the hold after a "reflex") is latched."""
 
@@ -685,7 +703,8 @@ def simulate(
 ) -> dict[str, Any]:
     """Runs ``controller`` in closed loop with the exact ``plant`` for ``steps`` ticks (same dt)
     and returns every signal as arrays: time (T,), q, qd, tau, r_momentum, r_error, tau_ext
-    (true J[:2]ᵀF), q_ref (T, n), active (T,) bool, link (T,) int (−1: none), est_force (T, 2),
+    (true J[:2]ᵀF), q_ref (T, n), active and contact (T,) bool, link (T,) int (−1: none),
+    est_force (T, 2),
     est_normal_force, est_distance, est_moment (T,), est_valid (T,) bool.
 
     The contact: a constant base-frame ``force`` (N) at ``distance`` (m) on ``link``, on for

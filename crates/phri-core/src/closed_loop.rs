@@ -50,6 +50,8 @@ pub struct ClosedLoopLog {
     pub q_ref: Vec<f64>,
     /// Collision in progress; isolated link (−1: none).
     pub active: Vec<bool>,
+    /// The contact flag (contact level exceeded, or a collision).
+    pub contact: Vec<bool>,
     pub link: Vec<i64>,
     /// Estimate: force (steps × 2), normal force, distance, moment, validity.
     pub est_force: Vec<f64>,
@@ -74,6 +76,7 @@ impl ClosedLoopLog {
             tau_ext: v(n),
             q_ref: v(n),
             active: Vec::with_capacity(steps),
+            contact: Vec::with_capacity(steps),
             link: Vec::with_capacity(steps),
             est_force: v(2),
             est_normal_force: v(1),
@@ -196,6 +199,7 @@ pub fn run_closed_loop(
             log.tau_ext.extend_from_slice(plant.external_torque());
             log.q_ref.extend_from_slice(ctl.reference());
             log.active.push(ctl.is_active());
+            log.contact.push(ctl.is_contact());
             log.link.push(ctl.link().map_or(-1, |l| l as i64));
             log.push_estimate(ctl.estimate());
             log.steps += 1;

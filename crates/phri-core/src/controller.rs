@@ -92,6 +92,10 @@ pub struct ControllerConfig {
     /// Motor limits (N·m), per joint.
     pub torque_limit: Option<Vec<f64>>,
     pub estimator: EstimatorConfig,
+    /// Bias capture (s, ≥ 0; 0 = off): after `reset` (or `capture_bias`) the residual in use is
+    /// averaged over this window with detection off, and that bias is subtracted afterwards
+    /// (a model or friction offset measured at rest, before any contact).
+    pub bias_window: f64,
 }
 
 impl ControllerConfig {
@@ -122,6 +126,7 @@ impl ControllerConfig {
                 0.5,
                 None,
             )?,
+            bias_window: 0.0,
         })
     }
 
@@ -129,6 +134,14 @@ impl ControllerConfig {
     pub fn validate(&self, arm: &PlanarArm) -> Result<()> {
         let n = arm.n();
         check_positive_scalar("dt", self.dt)?;
+        if !(self.bias_window.is_finite() && self.bias_window >= 0.0) {
+            return Err(Error::OutOfRange {
+                arg: crate::error::Arg::new("bias_window"),
+                value: self.bias_window,
+                min: 0.0,
+                max: f64::INFINITY,
+            });
+        }
         let len = |arg: &'static str, v: &[f64]| crate::error::check_len(arg, v, n);
         len("kp", &self.kp)?;
         check_positive("kp", &self.kp)?;
@@ -210,6 +223,11 @@ pub struct Controller {
     /// falls below release, until `reset` or `resume`. Resuming on release would drive the arm
     /// straight back into whatever it hit.
     latched: bool,
+    // bias capture
+    bias: Vec<f64>,
+    bias_sum: Vec<f64>,
+    bias_count: u64,
+    bias_remaining: u64,
 }
 
 impl Controller {
@@ -222,6 +240,7 @@ impl Controller {
         let observer = ObserverCore::try_new(arm, &cfg.observer_gain, cfg.dt)?;
         let detector = CollisionDetector::try_new(cfg.detector.clone(), cfg.dt)?;
         let estimator = ContactEstimator::try_new(arm, cfg.estimator)?;
+        let bias_steps = (cfg.bias_window / cfg.dt).round() as u64;
         Ok(Self {
             arm: arm.clone(),
             ws: Workspace::new(arm),
@@ -251,6 +270,10 @@ impl Controller {
             needs_start: true,
             hold_set: false,
             latched: false,
+            bias: z(),
+            bias_sum: z(),
+            bias_count: 0,
+            bias_remaining: bias_steps,
             cfg,
         })
     }
@@ -281,6 +304,26 @@ impl Controller {
     /// Whether a collision is in progress.
     pub fn is_active(&self) -> bool {
         self.detector.is_active()
+    }
+    /// Starts a bias capture of `bias_window` seconds (nothing if the window is 0): detection
+    /// is off meanwhile, and the mean residual over the window is subtracted afterwards. Call
+    /// it when the arm is at rest and free, e.g. after a pause.
+    pub fn capture_bias(&mut self) {
+        self.bias_sum.fill(0.0);
+        self.bias_count = 0;
+        self.bias_remaining = (self.cfg.bias_window / self.cfg.dt).round() as u64;
+    }
+    /// The bias subtracted from the residual in use (N·m).
+    pub fn bias(&self) -> &[f64] {
+        &self.bias
+    }
+    /// Whether a bias capture is in progress.
+    pub fn is_capturing_bias(&self) -> bool {
+        self.bias_remaining > 0
+    }
+    /// Whether some residual is above its contact level (a flag only; see DetectorConfig).
+    pub fn is_contact(&self) -> bool {
+        self.detector.is_contact()
     }
     /// Whether a stop (or a reflex's hold) is latched: the arm holds the position it had when
     /// the reaction engaged until [`Controller::resume`] or [`Controller::reset`].
@@ -342,6 +385,8 @@ impl Controller {
         self.needs_start = false;
         self.hold_set = false;
         self.latched = false;
+        self.bias.fill(0.0);
+        self.capture_bias();
         Ok(())
     }
 
@@ -502,13 +547,39 @@ impl Controller {
             ResidualKind::Momentum => self.residual.copy_from_slice(&self.r_mom),
             ResidualKind::Error => self.residual.copy_from_slice(&self.r_err),
         }
-        let active = self.detector.update_unchecked(&self.residual);
+        let active = if self.bias_remaining > 0 {
+            // Bias capture: accumulate the raw residual, detection held off (the detector
+            // still counts the tick, so its clock stays the controller's).
+            for i in 0..n {
+                self.bias_sum[i] += self.residual[i];
+            }
+            self.bias_count += 1;
+            self.bias_remaining -= 1;
+            if self.bias_remaining == 0 {
+                for i in 0..n {
+                    self.bias[i] = self.bias_sum[i] / self.bias_count as f64;
+                }
+            }
+            for i in 0..n {
+                self.residual[i] -= self.bias[i];
+            }
+            self.v.fill(0.0);
+            self.detector.update_unchecked(&self.v)
+        } else {
+            for i in 0..n {
+                self.residual[i] -= self.bias[i];
+            }
+            self.detector
+                .update_scaled_unchecked(&self.residual, Some(qd))
+        };
         if active && !was_active {
             self.hold_set = false;
             if solved_loop {
                 // Engage with the consistent estimate from the first reacting tick.
                 Self::solve_loop(arm, ws, q, &self.cfg.reaction, &mut self.r_err);
-                self.residual.copy_from_slice(&self.r_err);
+                for i in 0..n {
+                    self.residual[i] = self.r_err[i] - self.bias[i];
+                }
             }
         }
 

@@ -7,6 +7,11 @@
 //! k), re-evaluated every tick of the contact and kept while no joint is above threshold: the
 //! error residual leaks into higher joints during the closed-loop transient (it equals
 //! tau_ext only at rest), so the isolation settles as the contact does.
+//!
+//! Two options that peers use (issue 7): a lower **contact level** that only flags (a light
+//! touch the robot may tolerate) below the **collision** threshold that reacts; and
+//! **velocity-scaled** levels, `level_i + gain_i·|qd_i|`, because model errors (friction,
+//! inertia) grow with speed, so a fixed threshold is either blind at rest or noisy in motion.
 
 use crate::error::{
     Error, Result, check_non_negative, check_positive, check_positive_scalar, expand_per_joint,
@@ -21,6 +26,10 @@ pub struct DetectorConfig {
     pub release: Vec<f64>,
     /// Optional threshold on ‖r‖ and its release level (N·m).
     pub norm_threshold: Option<(f64, f64)>,
+    /// Optional per-joint contact level (N·m), `0 < contact ≤ threshold`: flags only.
+    pub contact: Option<Vec<f64>>,
+    /// Optional per-joint velocity scaling of every level (N·m·s/rad, ≥ 0).
+    pub velocity_gain: Option<Vec<f64>>,
 }
 
 impl DetectorConfig {
@@ -71,7 +80,35 @@ impl DetectorConfig {
             threshold,
             release,
             norm_threshold,
+            contact: None,
+            velocity_gain: None,
         })
+    }
+
+    /// Adds the contact level (one value or one per joint, `0 < contact ≤ threshold`).
+    pub fn with_contact_level(mut self, contact: &[f64]) -> Result<Self> {
+        let n = self.threshold.len();
+        let c = expand_per_joint("contact_threshold", contact, n)?;
+        check_positive("contact_threshold", &c)?;
+        if let Some(i) = (0..n).find(|&i| c[i] > self.threshold[i]) {
+            return Err(Error::Invalid {
+                arg: "contact_threshold",
+                reason: format!(
+                    "contact_threshold[{i}] = {:?} must not exceed threshold[{i}] = {:?}",
+                    c[i], self.threshold[i]
+                ),
+            });
+        }
+        self.contact = Some(c);
+        Ok(self)
+    }
+
+    /// Adds velocity scaling: every level of joint i becomes `level_i + gain_i·|qd_i|`.
+    pub fn with_velocity_gain(mut self, gain: &[f64]) -> Result<Self> {
+        let g = expand_per_joint("threshold_velocity_gain", gain, self.threshold.len())?;
+        check_non_negative("threshold_velocity_gain", &g)?;
+        self.velocity_gain = Some(g);
+        Ok(self)
     }
 }
 
@@ -86,6 +123,7 @@ pub struct CollisionDetector {
     onset_step: Option<u64>,
     release_step: Option<u64>,
     detections: u64,
+    contact: bool,
 }
 
 impl CollisionDetector {
@@ -101,6 +139,7 @@ impl CollisionDetector {
             onset_step: None,
             release_step: None,
             detections: 0,
+            contact: false,
         })
     }
 
@@ -111,6 +150,11 @@ impl CollisionDetector {
     /// Whether a collision is in progress.
     pub fn is_active(&self) -> bool {
         self.active
+    }
+    /// Whether some residual is above its contact level (or a collision is in progress).
+    /// Without a contact level this is `is_active`.
+    pub fn is_contact(&self) -> bool {
+        self.contact
     }
     /// The isolated link of the current (or last) collision.
     pub fn link(&self) -> Option<usize> {
@@ -146,6 +190,7 @@ impl CollisionDetector {
         self.onset_step = None;
         self.release_step = None;
         self.detections = 0;
+        self.contact = false;
     }
 
     /// Replaces the thresholds (e.g. after a calibration run); the state is kept.
@@ -167,19 +212,37 @@ impl CollisionDetector {
         Ok(self.update_unchecked(r))
     }
 
-    /// The hot-path update (r has the right length and is finite).
+    /// The hot-path update (r has the right length and is finite), fixed levels.
     #[inline]
     pub fn update_unchecked(&mut self, r: &[f64]) -> bool {
+        self.update_scaled_unchecked(r, None)
+    }
+
+    /// Validated update with the joint velocities that scale the levels (rad/s).
+    pub fn update_with_velocity(&mut self, r: &[f64], qd: &[f64]) -> Result<bool> {
+        crate::error::check_vec("r", r, self.cfg.threshold.len())?;
+        crate::error::check_vec("qd", qd, self.cfg.threshold.len())?;
+        Ok(self.update_scaled_unchecked(r, Some(qd)))
+    }
+
+    /// The hot-path update; `qd` (rad/s) scales the levels when a velocity gain is set.
+    #[inline]
+    pub fn update_scaled_unchecked(&mut self, r: &[f64], qd: Option<&[f64]>) -> bool {
+        let cfg = &self.cfg;
+        let extra = |i: usize| match (&cfg.velocity_gain, qd) {
+            (Some(g), Some(v)) => g[i] * v[i].abs(),
+            _ => 0.0,
+        };
         let highest_above = (0..r.len())
             .rev()
-            .find(|&i| r[i].abs() > self.cfg.threshold[i]);
-        let norm = if self.cfg.norm_threshold.is_some() {
+            .find(|&i| r[i].abs() > cfg.threshold[i] + extra(i));
+        let norm = if cfg.norm_threshold.is_some() {
             r.iter().map(|v| v * v).sum::<f64>().sqrt()
         } else {
             0.0
         };
         if !self.active {
-            let by_norm = self.cfg.norm_threshold.is_some_and(|(t, _)| norm > t);
+            let by_norm = cfg.norm_threshold.is_some_and(|(t, _)| norm > t);
             if highest_above.is_some() || by_norm {
                 self.active = true;
                 self.detections += 1;
@@ -188,11 +251,11 @@ impl CollisionDetector {
                 self.link = highest_above.or_else(|| {
                     (0..r.len())
                         .rev()
-                        .find(|&i| r[i].abs() > self.cfg.release[i])
+                        .find(|&i| r[i].abs() > cfg.release[i] + extra(i))
                         .or_else(|| {
                             (0..r.len()).max_by(|&a, &b| {
-                                let ra = r[a].abs() / self.cfg.threshold[a];
-                                let rb = r[b].abs() / self.cfg.threshold[b];
+                                let ra = r[a].abs() / cfg.threshold[a];
+                                let rb = r[b].abs() / cfg.threshold[b];
                                 ra.total_cmp(&rb)
                             })
                         })
@@ -202,13 +265,18 @@ impl CollisionDetector {
             if highest_above.is_some() {
                 self.link = highest_above;
             }
-            let below = (0..r.len()).all(|i| r[i].abs() < self.cfg.release[i])
-                && self.cfg.norm_threshold.is_none_or(|(_, rel)| norm < rel);
+            let below = (0..r.len()).all(|i| r[i].abs() < cfg.release[i] + extra(i))
+                && cfg.norm_threshold.is_none_or(|(_, rel)| norm < rel);
             if below {
                 self.active = false;
                 self.release_step = Some(self.steps);
             }
         }
+        self.contact = self.active
+            || cfg
+                .contact
+                .as_ref()
+                .is_some_and(|c| (0..r.len()).any(|i| r[i].abs() > c[i] + extra(i)));
         self.steps += 1;
         self.active
     }

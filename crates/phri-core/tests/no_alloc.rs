@@ -42,7 +42,12 @@ fn allocations_during(
 ) -> usize {
     let n = arm.n();
     let mut cfg = ControllerConfig::paper(arm, residual, &[0.3]).unwrap();
-    cfg.detector = DetectorConfig::try_new(n, &[0.3], Some(&[0.15]), None).unwrap();
+    // With every detector option on (contact level, velocity scaling, bias capture).
+    cfg.detector = DetectorConfig::try_new(n, &[0.3], Some(&[0.15]), None)
+        .and_then(|d| d.with_contact_level(&[0.1]))
+        .and_then(|d| d.with_velocity_gain(&[0.05]))
+        .unwrap();
+    cfg.bias_window = 0.05;
     cfg.reaction = reaction;
     cfg.estimator = EstimatorConfig::try_new(method, 10.0, 1e-3, 0.5, None).unwrap();
     let mut ctl = Controller::try_new(arm, cfg).unwrap();

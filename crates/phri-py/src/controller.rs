@@ -61,7 +61,8 @@ impl PyController {
         threshold = None, release = None, norm_threshold = None, norm_release = None,
         reaction = "none".to_owned(), kc = None, stiffness = None, damping = None, reflex_gain = None,
         reflex_duration = 0.05, torque_limit = None, estimator = "adaptive".to_owned(), estimator_gain = 10.0,
-        min_force = 0.5, initial_distance = None, error_kd = false
+        min_force = 0.5, initial_distance = None, error_kd = false, contact_threshold = None,
+        threshold_velocity_gain = None, bias_window = 0.0
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -87,6 +88,9 @@ impl PyController {
         #[pyo3(from_py_with = crate::conv::args::min_force)] min_force: f64,
         #[pyo3(from_py_with = crate::conv::args::initial_distance)] initial_distance: Option<f64>,
         #[pyo3(from_py_with = crate::conv::args::error_kd)] error_kd: bool,
+        contact_threshold: Option<&Bound<'_, PyAny>>,
+        threshold_velocity_gain: Option<&Bound<'_, PyAny>>,
+        #[pyo3(from_py_with = crate::conv::args::bias_window)] bias_window: f64,
     ) -> PyResult<Self> {
         let a = &arm.inner;
         let n = a.n();
@@ -110,6 +114,18 @@ impl PyController {
             norm_threshold.map(|t| (t, norm_release)),
         )
         .py()?;
+        let detector = match contact_threshold {
+            Some(c) => detector
+                .with_contact_level(&read_per_joint(c, "contact_threshold", n)?)
+                .py()?,
+            None => detector,
+        };
+        let detector = match threshold_velocity_gain {
+            Some(g) => detector
+                .with_velocity_gain(&read_per_joint(g, "threshold_velocity_gain", n)?)
+                .py()?,
+            None => detector,
+        };
         let reaction = match reaction.as_str() {
             "none" => Reaction::None,
             "stop" => Reaction::Stop,
@@ -177,6 +193,7 @@ impl PyController {
                 initial_distance,
             )
             .py()?,
+            bias_window,
         };
         let inner = Controller::try_new(a, cfg).py()?;
         Ok(Self {
@@ -197,6 +214,27 @@ impl PyController {
     /// Clears a latched stop: the nominal reference is tracked again from the next tick.
     fn resume(&mut self) {
         self.inner.resume()
+    }
+
+    /// Starts a bias capture of `bias_window` s (arm at rest, free): detection is off meanwhile
+    /// and the mean residual over the window is subtracted afterwards.
+    fn capture_bias(&mut self) {
+        self.inner.capture_bias()
+    }
+    /// The bias subtracted from the residual in use (N·m).
+    #[getter]
+    fn bias<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec_out(py, self.inner.bias())
+    }
+    /// Whether a bias capture is in progress.
+    #[getter]
+    fn capturing_bias(&self) -> bool {
+        self.inner.is_capturing_bias()
+    }
+    /// Whether some residual is above its contact level (flag only) or a collision is on.
+    #[getter]
+    fn contact(&self) -> bool {
+        self.inner.is_contact()
     }
 
     /// A fixed reference q_d (rad) with velocity and acceleration (default 0).
@@ -540,6 +578,7 @@ pub fn simulate<'py>(
     d.set_item("tau_ext", array2(py, log.tau_ext, t, n)?)?;
     d.set_item("q_ref", array2(py, log.q_ref, t, n)?)?;
     d.set_item("active", PyArray1::from_vec(py, log.active))?;
+    d.set_item("contact", PyArray1::from_vec(py, log.contact))?;
     d.set_item("link", PyArray1::from_vec(py, log.link))?;
     d.set_item("est_force", array2(py, log.est_force, t, 2)?)?;
     d.set_item(

@@ -312,6 +312,7 @@ pub mod args {
         estimator_gain: read_scalar("estimator_gain") -> f64;
         reflex_duration: read_scalar("reflex_duration") -> f64;
         t_on: read_scalar("t_on") -> f64;
+        bias_window: read_scalar("bias_window") -> f64;
         method: read_str("method") -> String;
         residual: read_str("residual") -> String;
         reaction: read_str("reaction") -> String;

@@ -79,3 +79,35 @@ fn hysteresis_and_detection_time() {
     assert!(det.update(&[0.8, 0.8]).unwrap(), "‖r‖ = 1.13 > 1");
     assert_eq!(det.link(), Some(1));
 }
+
+/// The contact level flags without a collision; velocity scaling raises every level by
+/// gain·|qd|, so the same residual is a collision at rest and nothing at speed.
+#[test]
+fn contact_level_and_velocity_scaling() {
+    let cfg = DetectorConfig::try_new(2, &[1.0, 0.5], None, None)
+        .and_then(|c| c.with_contact_level(&[0.4, 0.2]))
+        .and_then(|c| c.with_velocity_gain(&[0.5, 0.25]))
+        .unwrap();
+    let mut det = CollisionDetector::try_new(cfg, 1e-3).unwrap();
+    assert!(!det.update_with_velocity(&[0.6, 0.0], &[0.0, 0.0]).unwrap());
+    assert!(det.is_contact());
+    assert!(det.update_with_velocity(&[1.2, 0.0], &[0.0, 0.0]).unwrap());
+    assert_eq!(det.link(), Some(0));
+    det.reset();
+    // At 2 rad/s on joint 0 the levels are 2.0 (collision) and 1.4 (contact).
+    assert!(!det.update_with_velocity(&[1.2, 0.0], &[2.0, 0.0]).unwrap());
+    assert!(!det.is_contact());
+    assert!(det.update_with_velocity(&[2.1, 0.0], &[2.0, 0.0]).unwrap());
+    assert!(
+        DetectorConfig::try_new(2, &[1.0], None, None)
+            .unwrap()
+            .with_contact_level(&[1.5])
+            .is_err()
+    );
+    assert!(
+        DetectorConfig::try_new(2, &[1.0], None, None)
+            .unwrap()
+            .with_velocity_gain(&[-1.0])
+            .is_err()
+    );
+}
