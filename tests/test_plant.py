@@ -349,3 +349,31 @@ def test_a_failed_step_leaves_the_state_unchanged(magnitude):
     assert np.array_equal(plant.q, q) and np.array_equal(plant.qd, qd) and plant.time == t
     plant.step([1.0, 1.0])  # and it goes on from there
     assert plant.time == pytest.approx(2 * DT, rel=1e-12)
+
+
+def test_semi_implicit_euler_is_first_order_and_named(worst):
+    """The "euler" integrator converges to the RK4 solution at first order in dt, and keeps
+    the energy of a free arm bounded (symplectic: no secular drift over 2 s)."""
+    arm = phri.PlanarArm.default()
+    q0, qd0 = [0.3, 0.6], [1.0, -2.0]
+    ref = phri.Plant(arm, 1e-4)
+    ref.set_state(q0, qd0)
+    ref.run(np.zeros((5000, 2)))
+    gaps = []
+    for dt in (1e-3, 5e-4):
+        p = phri.Plant(arm, dt, integrator="euler")
+        assert p.integrator == "euler"
+        p.set_state(q0, qd0)
+        p.run(np.zeros((round(0.5 / dt), 2)))
+        gaps.append(np.abs(p.q - ref.q).max())
+    order = math.log2(gaps[0] / gaps[1])
+    worst("euler: observed order", abs(order - 1.0))
+    assert 0.8 < order < 1.2, gaps
+    p = phri.Plant(arm, 1e-3, integrator="euler")
+    p.set_state(q0, qd0)
+    e0 = arm.kinetic_energy(q0, qd0)
+    q, qd = p.run(np.zeros((2000, 2)))
+    energy = np.array([arm.kinetic_energy(a, b) for a, b in zip(q, qd, strict=True)])
+    assert np.abs(energy / e0 - 1).max() < 0.02
+    with pytest.raises(phri.PhriError, match=r"^integrator: expected \"rk4\" or \"euler\""):
+        phri.Plant(arm, 1e-3, integrator="rk5")

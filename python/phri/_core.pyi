@@ -196,8 +196,12 @@ class Plant:
     (m) along a link, its point moving with the link (J(q)ᵀF re-evaluated at every RK4 stage).
     Starts at rest at q = 0."""
 
-    def __new__(cls, arm: PlanarArm, dt: float = 0.001) -> Plant:
-        """A plant for ``arm`` (copied) stepping ``dt`` seconds (> 0) per call."""
+    def __new__(
+        cls, arm: PlanarArm, dt: float = 0.001, integrator: Literal["rk4", "euler"] = ...
+    ) -> Plant:
+        """A plant for ``arm`` (copied) stepping ``dt`` seconds (> 0) per call, by classical
+        RK4 (default) or semi-implicit Euler ("euler": one dynamics evaluation per period,
+        first order; for fast sweeps)."""
 
     def set_state(self, q: _Vector, qd: _Vector) -> None:
         """Sets the state (q in rad, qd in rad/s), resets the clock and the external torque."""
@@ -235,6 +239,10 @@ class Plant:
     @property
     def time(self) -> float:
         """Simulated time since the last ``set_state`` (or construction), s."""
+
+    @property
+    def integrator(self) -> Literal["rk4", "euler"]:
+        """The integration scheme."""
 
     @property
     def dt(self) -> float:

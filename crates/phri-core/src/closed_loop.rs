@@ -9,6 +9,7 @@ use crate::contact::ContactEstimate;
 use crate::controller::Controller;
 use crate::error::{Error, Result, check_finite};
 use crate::plant::{Plant, PointForce};
+use crate::small::copy_into;
 
 /// The contact force applied to the plant during the run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -169,10 +170,10 @@ pub fn run_closed_loop(
     let mut tau = vec![0.0; n];
     for k in 0..steps {
         let t = t0 + k as f64 * dt;
-        q.copy_from_slice(plant.q());
-        qd.copy_from_slice(plant.qd());
+        copy_into(&mut q, plant.q());
+        copy_into(&mut qd, plant.qd());
         ctl.step_unchecked(&q, &qd);
-        tau.copy_from_slice(ctl.torque());
+        copy_into(&mut tau, ctl.torque());
         let force = match contact {
             ContactInput::None => None,
             ContactInput::Window { force, t_on, t_off } => {

@@ -17,6 +17,7 @@ use crate::detect::{CollisionDetector, DetectorConfig};
 use crate::dynamics::Workspace;
 use crate::error::{Error, Result, check_non_negative, check_positive, check_positive_scalar};
 use crate::observer::{ObserverCore, error_residual_into};
+use crate::small::{copy_into, zero};
 
 /// Which residual drives detection, estimation and the reaction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -309,7 +310,7 @@ impl Controller {
     /// is off meanwhile, and the mean residual over the window is subtracted afterwards. Call
     /// it when the arm is at rest and free, e.g. after a pause.
     pub fn capture_bias(&mut self) {
-        self.bias_sum.fill(0.0);
+        zero(&mut self.bias_sum);
         self.bias_count = 0;
         self.bias_remaining = (self.cfg.bias_window / self.cfg.dt).round() as u64;
     }
@@ -377,15 +378,15 @@ impl Controller {
         self.detector.reset();
         self.estimator.reset();
         self.estimate = ContactEstimate::NONE;
-        self.r_mom.fill(0.0);
-        self.r_err.fill(0.0);
-        self.residual.fill(0.0);
-        self.tau.fill(0.0);
+        zero(&mut self.r_mom);
+        zero(&mut self.r_err);
+        zero(&mut self.residual);
+        zero(&mut self.tau);
         self.steps = 0;
         self.needs_start = false;
         self.hold_set = false;
         self.latched = false;
-        self.bias.fill(0.0);
+        zero(&mut self.bias);
         self.capture_bias();
         Ok(())
     }
@@ -404,7 +405,7 @@ impl Controller {
         if let Some(v) = qdd_d {
             self.arm.check_state("qdd_d", v)?;
         }
-        self.q_d.copy_from_slice(q_d);
+        copy_into(&mut self.q_d, q_d);
         match qd_d {
             Some(v) => self.qd_d.copy_from_slice(v),
             None => self.qd_d.fill(0.0),
@@ -486,7 +487,7 @@ impl Controller {
         self.arm.check_state("q", q)?;
         self.arm.check_state("qd", qd)?;
         self.arm.check_state("tau_applied", tau_applied)?;
-        self.tau.copy_from_slice(tau_applied);
+        copy_into(&mut self.tau, tau_applied);
         self.step_unchecked(q, qd);
         Ok(&self.tau)
     }
@@ -515,7 +516,7 @@ impl Controller {
             self.observer
                 .update_from_terms(&self.p, &self.beta, &self.tau);
         }
-        self.r_mom.copy_from_slice(self.observer.residual());
+        copy_into(&mut self.r_mom, self.observer.residual());
 
         // 2. Error residual with respect to the nominal reference.
         let kd_term = if self.cfg.error_kd {
@@ -563,7 +564,7 @@ impl Controller {
             for i in 0..n {
                 self.residual[i] -= self.bias[i];
             }
-            self.v.fill(0.0);
+            zero(&mut self.v);
             self.detector.update_unchecked(&self.v)
         } else {
             for i in 0..n {
@@ -593,9 +594,9 @@ impl Controller {
         };
 
         // 5. Control: the reference in use and the law.
-        self.q_ref.copy_from_slice(&self.q_d);
-        self.qd_ref.copy_from_slice(&self.qd_d);
-        self.qdd_ref.copy_from_slice(&self.qdd_d);
+        copy_into(&mut self.q_ref, &self.q_d);
+        copy_into(&mut self.qd_ref, &self.qd_d);
+        copy_into(&mut self.qdd_ref, &self.qdd_d);
         let mut law_done = false;
         if active && matches!(self.cfg.reaction, Reaction::Stop | Reaction::Reflex { .. }) {
             self.latched = true;
@@ -610,12 +611,12 @@ impl Controller {
                 }
                 Reaction::Stop => {
                     if !self.hold_set {
-                        self.hold.copy_from_slice(q);
+                        copy_into(&mut self.hold, q);
                         self.hold_set = true;
                     }
-                    self.q_ref.copy_from_slice(&self.hold);
-                    self.qd_ref.fill(0.0);
-                    self.qdd_ref.fill(0.0);
+                    copy_into(&mut self.q_ref, &self.hold);
+                    zero(&mut self.qd_ref);
+                    zero(&mut self.qdd_ref);
                 }
                 Reaction::Impedance { stiffness, damping } => {
                     impedance_law(
@@ -648,12 +649,12 @@ impl Controller {
                         law_done = true;
                     } else {
                         if !self.hold_set {
-                            self.hold.copy_from_slice(q);
+                            copy_into(&mut self.hold, q);
                             self.hold_set = true;
                         }
-                        self.q_ref.copy_from_slice(&self.hold);
-                        self.qd_ref.fill(0.0);
-                        self.qdd_ref.fill(0.0);
+                        copy_into(&mut self.q_ref, &self.hold);
+                        zero(&mut self.qd_ref);
+                        zero(&mut self.qdd_ref);
                     }
                 }
             }

@@ -15,6 +15,7 @@
 
 use crate::arm::PlanarArm;
 use crate::error::{Error, Result, check_finite};
+use crate::small::copy_into;
 
 /// Scratch buffers sized for one arm, reused by every hot-path routine (no per-step allocation).
 /// `Default` is an empty placeholder (no allocation) for moving a workspace out of a struct.
@@ -129,10 +130,35 @@ pub mod closed_form2 {
     }
 }
 
+/// For n = 2: `(D_01, cos q1, sin q1)` from the absolute angles in `ws` (no trigonometry: the
+/// relative angle's cosine and sine follow from those of the absolute ones).
+#[inline(always)]
+fn two_link_terms(arm: &PlanarArm, ws: &Workspace) -> (f64, f64, f64) {
+    let d01 = arm.lengths()[0] * arm.g_coef[1];
+    match (&ws.cos[..], &ws.sin[..]) {
+        (&[c0, c1], &[s0, s1]) => (d01, c0 * c1 + s0 * s1, s1 * c0 - c1 * s0),
+        // Callers check n == 2; a mismatched workspace is a bug, not a panic in production.
+        _ => {
+            debug_assert!(false, "two_link_terms on {} links", ws.cos.len());
+            (d01, 1.0, 0.0)
+        }
+    }
+}
+
 impl PlanarArm {
     /// `out = M(q) x` in O(n), from the kinematics in `ws`.
     #[inline]
     pub fn mass_times(&self, ws: &mut Workspace, x: &[f64], out: &mut [f64]) {
+        if self.n() == 2 {
+            // The same absolute-angle formulas, unrolled (the 1 kHz path of the default robot).
+            let (d01, cq1, _) = two_link_terms(self, ws);
+            let (w0, w1) = (x[0], x[0] + x[1]);
+            let y1 = d01 * cq1 * w0 + self.diag[1] * w1;
+            let y0 = self.diag[0] * w0 + d01 * cq1 * w1;
+            out[0] = y0 + y1;
+            out[1] = y1;
+            return;
+        }
         let Workspace {
             cos,
             sin,
@@ -143,7 +169,7 @@ impl PlanarArm {
             z2,
             ..
         } = ws;
-        w.copy_from_slice(x);
+        copy_into(w, x);
         prefix_sum(w);
         for a in 0..self.n() {
             y1[a] = cos[a] * w[a];
@@ -167,6 +193,17 @@ impl PlanarArm {
         c_qd: &mut [f64],
         ct_qd: &mut [f64],
     ) {
+        if self.n() == 2 {
+            let (d01, _, sq1) = two_link_terms(self, ws);
+            let (w0, w1) = (qd[0], qd[0] + qd[1]);
+            let k = d01 * sq1;
+            let v1 = k * w0 * w0;
+            c_qd[0] = v1 - k * w1 * w1;
+            c_qd[1] = v1;
+            ct_qd[0] = 0.0;
+            ct_qd[1] = -k * w0 * w1;
+            return;
+        }
         let Workspace {
             cos,
             sin,
@@ -178,7 +215,7 @@ impl PlanarArm {
             ..
         } = ws;
         let n = self.n();
-        w.copy_from_slice(qd);
+        copy_into(w, qd);
         prefix_sum(w); // absolute angular velocities θ̇
         // (C^θ θ̇)_a = Σ_b D_ab sin(θ_a − θ_b) θ̇_b² = s_a Σ D c θ̇² − c_a Σ D s θ̇².
         for a in 0..n {
@@ -235,7 +272,7 @@ impl PlanarArm {
     pub fn coriolis_matrix_general_into(&self, ws: &mut Workspace, qd: &[f64], out: &mut [f64]) {
         let n = self.n();
         let (l, gc) = (self.lengths(), &self.g_coef);
-        ws.w.copy_from_slice(qd);
+        copy_into(&mut ws.w, qd);
         prefix_sum(&mut ws.w);
         for a in 0..n {
             out[a * n + a] = 0.0;
@@ -253,16 +290,17 @@ impl PlanarArm {
     /// Explicit `M(q)` (row-major): the closed form for n = 2, the general path otherwise.
     pub fn mass_matrix_into(&self, q: &[f64], ws: &mut Workspace, out: &mut [f64]) {
         if self.n() == 2 {
-            out.copy_from_slice(&closed_form2::mass_matrix(self, q));
+            copy_into(out, &closed_form2::mass_matrix(self, q));
         } else {
             self.update_kinematics(q, ws);
             self.mass_matrix_general_into(ws, out);
         }
     }
 
-    /// Solves `M(q) x = b` in place (`b` becomes x), with the kinematics in `ws` current.
+    /// Solves `M(q) x = b` in place (`b` becomes x), with the kinematics of `q` current in `ws`.
     /// Cholesky for n > 2 (M is SPD), the explicit inverse for n ≤ 2.
     pub fn solve_mass_in_place(&self, q: &[f64], ws: &mut Workspace, b: &mut [f64]) -> Result<()> {
+        debug_assert_eq!(q.len(), self.n());
         let n = self.n();
         match n {
             1 => {
@@ -270,7 +308,10 @@ impl PlanarArm {
                 Ok(())
             }
             2 => {
-                let m = closed_form2::mass_matrix(self, q);
+                let (d01, cq1, _) = two_link_terms(self, ws);
+                let m11 = self.diag[1];
+                let m01 = m11 + d01 * cq1;
+                let m = [self.diag[0] + m11 + 2.0 * d01 * cq1, m01, m01, m11];
                 let det = m[0] * m[3] - m[1] * m[2];
                 if !(det > 0.0) {
                     return Err(Error::Singular {

@@ -20,6 +20,7 @@ mod error;
 mod kinematics;
 mod observer;
 mod plant;
+mod small;
 
 pub use arm::PlanarArm;
 pub use closed_loop::{ClosedLoopLog, ContactInput, run_closed_loop};
@@ -40,4 +41,4 @@ pub use error::{
 pub use observer::{
     MomentumObserver, ObserverCore, error_residual, error_residual_into, replay_observer,
 };
-pub use plant::{Plant, PointForce};
+pub use plant::{Integrator, Plant, PointForce};

@@ -12,6 +12,7 @@
 use crate::arm::PlanarArm;
 use crate::dynamics::Workspace;
 use crate::error::{Error, Result, check_positive, check_positive_scalar, expand_per_joint};
+use crate::small::{copy_into, zero};
 
 /// The observer's state and arithmetic, without kinematics of its own: the controller feeds it
 /// the kinematics it has already computed for the tick, so sin/cos are evaluated once.
@@ -82,10 +83,10 @@ impl ObserverCore {
     /// Starts at (q, qd) with the kinematics of q in `ws`: `p_0 = M(q) qd`, integral and r cleared.
     pub fn reset(&mut self, arm: &PlanarArm, ws: &mut Workspace, qd: &[f64]) {
         self.momentum_and_beta(arm, ws, qd);
-        self.p0.copy_from_slice(&self.p);
-        self.beta_prev.copy_from_slice(&self.beta);
-        self.integral.fill(0.0);
-        self.r.fill(0.0);
+        copy_into(&mut self.p0, &self.p);
+        copy_into(&mut self.beta_prev, &self.beta);
+        zero(&mut self.integral);
+        zero(&mut self.r);
         self.initialized = true;
     }
 
@@ -101,8 +102,8 @@ impl ObserverCore {
     /// and `beta = C(q, qd)ᵀ qd − g(q)`.
     #[inline]
     pub fn update_from_terms(&mut self, p: &[f64], beta: &[f64], tau: &[f64]) {
-        self.p.copy_from_slice(p);
-        self.beta.copy_from_slice(beta);
+        copy_into(&mut self.p, p);
+        copy_into(&mut self.beta, beta);
         self.integrate(tau);
     }
 
@@ -218,7 +219,7 @@ pub fn replay_observer(
         let row = k * n..(k + 1) * n;
         arm.update_kinematics(&q[row.clone()], &mut ws);
         obs.update(arm, &mut ws, &qd[row.clone()], &tau[(k - 1) * n..k * n]);
-        out[row].copy_from_slice(obs.residual());
+        copy_into(&mut out[row], obs.residual());
     }
     Ok(out)
 }

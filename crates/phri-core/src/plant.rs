@@ -2,10 +2,15 @@
 //! the commanded torque held constant over the period (zero-order hold) and an optional
 //! prescribed external force (base frame, N) at a point on a link. The force's point moves with
 //! the link: its joint torque `J(q, link, d)[:2]ᵀ F` is re-evaluated at every RK4 stage.
+//!
+//! A cheaper [`Integrator::SemiImplicitEuler`] (one dynamics evaluation per period instead of
+//! four; first order, symplectic) is available for large sweeps where the plant's own accuracy
+//! matters less than speed, and for comparing with other codes that step that way.
 
 use crate::arm::PlanarArm;
 use crate::dynamics::Workspace;
 use crate::error::{Error, Result, check_finite, check_positive_scalar};
+use crate::small::{copy_into, zero};
 
 /// A force applied at a fixed distance along a link (SPEC §1 frames).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,11 +36,43 @@ impl PointForce {
     }
 }
 
+/// How the plant advances one period.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Integrator {
+    /// Classical fourth-order Runge–Kutta (default): four dynamics evaluations per period.
+    #[default]
+    Rk4,
+    /// `qd ← qd + h qdd(q, qd)`, then `q ← q + h qd`: one evaluation, first order, symplectic.
+    SemiImplicitEuler,
+}
+
+impl Integrator {
+    /// Parses "rk4" or "euler".
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "rk4" => Ok(Self::Rk4),
+            "euler" => Ok(Self::SemiImplicitEuler),
+            other => Err(Error::Invalid {
+                arg: "integrator",
+                reason: format!("expected \"rk4\" or \"euler\", got {other:?}"),
+            }),
+        }
+    }
+    /// The name `parse` accepts.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Rk4 => "rk4",
+            Self::SemiImplicitEuler => "euler",
+        }
+    }
+}
+
 /// The exact-model plant. Owns its state and all scratch buffers.
 #[derive(Debug, Clone)]
 pub struct Plant {
     arm: PlanarArm,
     dt: f64,
+    integrator: Integrator,
     q: Vec<f64>,
     qd: Vec<f64>,
     time: f64,
@@ -54,12 +91,18 @@ pub struct Plant {
 impl Plant {
     /// A plant for `arm` stepping `dt` seconds per call, starting at rest at `q = 0`.
     pub fn try_new(arm: &PlanarArm, dt: f64) -> Result<Self> {
+        Self::with_integrator(arm, dt, Integrator::Rk4)
+    }
+
+    /// A plant with a chosen integrator.
+    pub fn with_integrator(arm: &PlanarArm, dt: f64, integrator: Integrator) -> Result<Self> {
         check_positive_scalar("dt", dt)?;
         let n = arm.n();
         let z = || vec![0.0; n];
         Ok(Self {
             arm: arm.clone(),
             dt,
+            integrator,
             q: z(),
             qd: z(),
             time: 0.0,
@@ -82,6 +125,10 @@ impl Plant {
     pub fn dt(&self) -> f64 {
         self.dt
     }
+    /// The integrator.
+    pub fn integrator(&self) -> Integrator {
+        self.integrator
+    }
     /// Joint positions (rad).
     pub fn q(&self) -> &[f64] {
         &self.q
@@ -103,10 +150,10 @@ impl Plant {
     pub fn set_state(&mut self, q: &[f64], qd: &[f64]) -> Result<()> {
         self.arm.check_state("q", q)?;
         self.arm.check_state("qd", qd)?;
-        self.q.copy_from_slice(q);
-        self.qd.copy_from_slice(qd);
+        copy_into(&mut self.q, q);
+        copy_into(&mut self.qd, qd);
         self.time = 0.0;
-        self.tau_ext.fill(0.0);
+        zero(&mut self.tau_ext);
         Ok(())
     }
 
@@ -132,6 +179,26 @@ impl Plant {
     pub fn step_unchecked(&mut self, tau: &[f64], force: Option<&PointForce>) -> Result<()> {
         let n = self.arm.n();
         let h = self.dt;
+        if self.integrator == Integrator::SemiImplicitEuler {
+            copy_into(&mut self.q_stage, &self.q);
+            copy_into(&mut self.qd_stage, &self.qd);
+            self.derivative(tau, force, 0)?;
+            let mut ok = true;
+            for i in 0..n {
+                let v = self.qd[i] + h * self.kv[0][i];
+                let x = self.q[i] + h * v;
+                ok &= v.is_finite() && x.is_finite();
+                self.qd_stage[i] = v;
+                self.q_stage[i] = x;
+            }
+            if !ok {
+                return Err(non_finite_state());
+            }
+            std::mem::swap(&mut self.q, &mut self.q_stage);
+            std::mem::swap(&mut self.qd, &mut self.qd_stage);
+            self.time += h;
+            return Ok(());
+        }
         // Stage s evaluates the derivative at (q + a_s h kq_{s-1}, qd + a_s h kv_{s-1}).
         const A: [f64; 4] = [0.0, 0.5, 0.5, 1.0];
         for s in 0..4 {
@@ -176,21 +243,21 @@ impl Plant {
         {
             return Err(non_finite_state());
         }
-        self.tau_total.copy_from_slice(tau);
+        copy_into(&mut self.tau_total, tau);
         if let Some(f) = force {
             self.arm.update_kinematics(&self.q_stage, &mut self.ws);
             let p = self.arm.point_from_kinematics(&self.ws, f.link, f.distance);
             if s == 0 {
-                self.tau_ext.fill(0.0);
+                zero(&mut self.tau_ext);
                 self.arm
                     .add_point_force_torque(&self.ws, f.link, p, f.force, &mut self.tau_ext);
             }
             self.arm
                 .add_point_force_torque(&self.ws, f.link, p, f.force, &mut self.tau_total);
         } else if s == 0 {
-            self.tau_ext.fill(0.0);
+            zero(&mut self.tau_ext);
         }
-        self.kq[s][..n].copy_from_slice(&self.qd_stage);
+        copy_into(&mut self.kq[s][..n], &self.qd_stage);
         self.arm.forward_dynamics_into(
             &self.q_stage,
             &self.qd_stage,

@@ -314,6 +314,7 @@ pub mod args {
         t_on: read_scalar("t_on") -> f64;
         bias_window: read_scalar("bias_window") -> f64;
         method: read_str("method") -> String;
+        integrator: read_str("integrator") -> String;
         residual: read_str("residual") -> String;
         reaction: read_str("reaction") -> String;
         estimator: read_str("estimator") -> String;

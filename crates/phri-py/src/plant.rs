@@ -1,7 +1,7 @@
 //! `phri.Plant`: the exact-model RK4 plant.
 
 use numpy::{PyArray1, PyArray2};
-use phri_core::{Plant, PointForce};
+use phri_core::{Integrator, Plant, PointForce};
 use pyo3::prelude::*;
 
 use crate::arm::PyPlanarArm;
@@ -58,12 +58,14 @@ type StateLogs<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 #[pymethods]
 impl PyPlant {
     #[new]
-    #[pyo3(signature = (arm, dt = 0.001))]
+    #[pyo3(signature = (arm, dt = 0.001, integrator = "rk4".to_owned()))]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
+        #[pyo3(from_py_with = crate::conv::args::integrator)] integrator: String,
     ) -> PyResult<Self> {
-        let inner = Plant::try_new(&arm.inner, dt).py()?;
+        let integrator = Integrator::parse(&integrator).py()?;
+        let inner = Plant::with_integrator(&arm.inner, dt, integrator).py()?;
         let n = arm.inner.n();
         Ok(Self {
             inner,
@@ -156,6 +158,11 @@ impl PyPlant {
     #[getter]
     fn time(&self) -> f64 {
         self.inner.time()
+    }
+    /// "rk4" (default) or "euler" (semi-implicit, one evaluation per period).
+    #[getter]
+    fn integrator(&self) -> &'static str {
+        self.inner.integrator().name()
     }
     /// Integration period (s).
     #[getter]
