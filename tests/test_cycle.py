@@ -186,6 +186,21 @@ def test_stop_reaction_latches_until_resume():
     hold = log["q_ref"][k]
     assert not log["active"][-1] and ctl.latched  # released, still stopped
     np.testing.assert_allclose(log["q_ref"][k:], np.tile(hold, (1500 - k, 1)))
+    # A second contact during the latched hold does not move the held position.
+    t = plant.time  # the window is in plant time, which runs on without reset
+    again = phri.simulate(
+        ctl,
+        plant,
+        1500,
+        force=normal_push(25.0),
+        link=1,
+        distance=0.3,
+        t_on=t + 0.1,
+        t_off=t + 0.3,
+        reset=False,
+    )
+    assert again["active"].any() and not again["active"][-1]
+    np.testing.assert_array_equal(again["q_ref"], np.tile(hold, (1500, 1)))
     ctl.resume()
     assert not ctl.latched
     phri.simulate(ctl, plant, 1500, reset=False)
@@ -303,3 +318,54 @@ def test_bias_capture_removes_a_static_model_offset():
     assert np.abs(est - true).max() < 0.1 * np.abs(true).max()
     assert np.abs(raw["r_momentum"][-1] - raw["tau_ext"][-1]).max() > 0.5
     assert not fixed["active"][:1000].any() and fixed["active"][-1]
+
+
+def test_state_row_matches_the_getters():
+    arm = phri.PlanarArm.default()
+    ctl, plant = holding(arm, Q_D, residual="momentum", threshold=[0.5, 0.2])
+    phri.simulate(ctl, plant, 400, force=normal_push(6.0), link=1, distance=0.3, t_on=0.1)
+    row = dict(zip(ctl.state_layout, ctl.state_row(), strict=True))
+    e = ctl.estimate
+    assert len(row) == 3 * 2 + 13
+    np.testing.assert_array_equal(
+        [row["r_momentum[0]"], row["r_momentum[1]"]], ctl.momentum_residual
+    )
+    np.testing.assert_array_equal([row["r_error[0]"], row["r_error[1]"]], ctl.error_residual)
+    np.testing.assert_array_equal([row["reference[0]"], row["reference[1]"]], ctl.reference)
+    assert row["active"] == 1.0 and row["link"] == 1.0 == row["est_link"]
+    assert row["contact"] == 1.0
+    np.testing.assert_array_equal([row["est_force[0]"], row["est_force[1]"]], e.force)
+    np.testing.assert_array_equal([row["est_point[0]"], row["est_point[1]"]], e.point)
+    assert (row["est_distance"], row["est_moment"], row["est_normal_force"]) == (
+        e.distance,
+        e.moment,
+        e.normal_force,
+    )
+    assert phri.Controller.estimate_reasons()[int(row["est_status"])] == e.reason
+    assert row["est_valid"] == float(e.valid)
+
+
+def test_step_scalars_with_the_applied_torque_feeds_the_observer():
+    arm = phri.PlanarArm.default()
+    a = phri.Controller(arm, residual="momentum")
+    b = phri.Controller(arm, residual="momentum")
+    q, qd = np.array([0.1, 0.5]), np.array([0.2, -0.1])
+    for k in range(5):
+        applied = [1.0 + k, -0.5]
+        ta = a.step(q, qd, tau_applied=applied)
+        tb = b.step_scalars(*q, *qd, *applied)
+        assert tuple(ta) == tb
+    np.testing.assert_array_equal(a.momentum_residual, b.momentum_residual)
+    with pytest.raises(phri.ShapeError, match=r"^step_scalars: expected 4 values .* or 6"):
+        b.step_scalars(1.0, 2.0, 3.0)
+
+
+def test_an_infinite_torque_limit_leaves_that_joint_unlimited():
+    arm = phri.PlanarArm.default()
+    ct = phri.ComputedTorque(arm, 500.0, 50.0, torque_limit=[np.inf, 1.0])
+    tau = ct.torque([0.0, 0.0], [0.0, 0.0], [1.0, 1.0])
+    assert abs(tau[0]) > 100 and abs(tau[1]) == 1.0
+    phri.Controller(arm, torque_limit=[np.inf, 40.0])
+    for bad in (np.nan, -np.inf, 0.0):
+        with pytest.raises(phri.PhriError, match=r"^torque_limit\[0\]"):
+            phri.Controller(arm, torque_limit=[bad, 40.0])

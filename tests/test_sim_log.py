@@ -139,3 +139,16 @@ def test_zip_without_npy_members(tmp_path):
         zf.writestr("hello.txt", "hi")
     with pytest.raises(phri.PhriError, match=r"plainzip.npz"):
         sim.load(bad)
+
+
+def test_simulated_log_round_trips_with_unlimited_torques(tmp_path):
+    """A real run of a 3-link arm (no motor limit: inf in the scenario metadata) saves and
+    loads back identical, and its scenario rebuilds from the file."""
+    sc = sim.Scenario.from_dict(
+        {"robot": {"lengths": [0.3, 0.3, 0.2], "masses": [3.0, 2.0, 1.0]}, "duration": 0.3}
+    )
+    log = sim.run(sc, progress=False)
+    back = sim.load(log.save(tmp_path / "three"))
+    assert back == log
+    assert back.meta["scenario"]["controller"]["torque_limit"] == float("inf")
+    assert sim.Scenario.from_dict(back.meta["scenario"]) == sc

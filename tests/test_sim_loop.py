@@ -17,6 +17,9 @@ if not hasattr(phri, "Controller"):  # pragma: no cover - only while the core is
     pytest.skip("phri.Controller is not available", allow_module_level=True)
 
 
+REACTIONS = ("none", "stop", "reflex")
+
+
 def hold_window(log: sim.Log, settle: float = 0.5) -> slice:
     """Ticks of the steady hold: hand phase "hold", after `settle` s."""
     hold = np.nonzero(log.hand_phase == sim.PHASES.index("hold"))[0]
@@ -55,9 +58,13 @@ def test_held_contact_force_sensor_matches_the_residuals(worst):
     assert np.all(np.abs(fn - 10.0) < 0.5), (fn.min(), fn.max())
     assert np.all(np.abs(log.contact_distance[w] - 0.35) < 3e-3)
     np.testing.assert_allclose(log.hand_spring_force[w], fn, rtol=5e-3)
-    # The released arm returns (no friction) and the contact ends.
+    # The released arm returns (no friction) and the contact ends. The default duration
+    # leaves 1.5 s after the wrist is back: ~7 joint-1 time constants (ζ ω_n = 5 s⁻¹).
     assert log.contact_link[-1] == -1
-    assert np.abs(log.q_true[-1] - log.q_d[-1]).max() < 5e-3
+    assert log.hand_phase[-1] == sim.PHASES.index("done")
+    back = np.abs(log.q_true[-1] - log.q_d[-1]).max()
+    worst("held contact |q - q_d| at the end, after release (rad)", back)
+    assert back < 1e-4
 
 
 def test_same_scenario_twice_gives_bit_identical_logs(tmp_path):
@@ -71,6 +78,26 @@ def test_same_scenario_twice_gives_bit_identical_logs(tmp_path):
     assert c != a  # the seed drives the jitter and the torque noise
     path = a.save(tmp_path / "held")
     assert sim.load(path) == a
+
+
+@pytest.mark.parametrize("case", ["held paper-like", "obstacle spring", "obstacle fixed box"])
+def test_fast_path_is_bit_identical_to_pymunks_public_api(case):
+    """The loop drives pymunk through its cffi binding and reads the contacts with its C
+    arbiter iterator; the public API path (property writes, post_solve callback) gives the
+    same log, bit for bit."""
+    if case == "held paper-like":
+        sc = sim.held_contact(sensors="paper", friction="lugre", duration=1.5)
+    else:
+        sc = sim.obstacle_collision(reaction="stop", duration=2.3)
+        if case == "obstacle fixed box":
+            box = replace(sc.obstacles[0], shape="box", size=(0.08, 0.08), mount="fixed")
+            sc = replace(sc, obstacles=(box,))
+    fast = sim.Simulation(sc)
+    public = sim.Simulation(sc, fast=False)
+    assert fast.force_sensor.batch and not public.force_sensor.batch
+    a, b = fast.run(progress=False), public.run(progress=False)
+    assert (a.contact_link >= 0).any()
+    assert a == b
 
 
 def test_log_contains_every_signal():
@@ -141,24 +168,81 @@ def test_reference_callable_and_arrays_match_the_scenario():
 
 
 def test_obstacle_collision_is_sensed_detected_and_reacted_to(worst):
-    none = sim.run(sim.obstacle_collision(reaction="none"), progress=False)
-    stop = sim.run(sim.obstacle_collision(reaction="stop"), progress=False)
-    for log in (none, stop):
+    """A moving arm (joint 0 at ~0.4 rad/s) runs into a spring-mounted lower arm; no reaction
+    against the latched "stop" and the "reflex".
+
+    The first contact is an impact: pymunk stops the relative motion of the link and the 2 kg
+    obstacle within one substep, an impulse of ~0.47 N·s inside one 1 ms period (~470 N mean
+    over it). The residual can only see it at the next tick (detection 1 ms later), so no
+    reaction can change the impact itself: the runs are bit-identical up to the detection tick
+    and share the peak. What a reaction changes is everything after it, and that is what is
+    asserted: the impulse delivered after the impact tick (without a reaction the arm keeps
+    driving towards its goal: ~170 N·s, with stop ~0.3 N·s), the quasi-static (clamping)
+    force at the end (~77 N against ~0 N) and the time spent pressing harder than 1 N
+    (~2.4 s against ~40 ms).
+    """
+    dt = 1e-3
+    logs = {r: sim.run(sim.obstacle_collision(reaction=r), progress=False) for r in REACTIONS}
+    for reaction, log in logs.items():
         touching = log.contact_link >= 0
         assert touching.any()
         first = int(np.argmax(touching))
         assert set(log.contact_link[touching]) == {1}
         assert {log.meta["parts"][p]["region"] for p in log.contact_part[touching]} == {"lower_arm"}
         assert log.detected[first:].any() and not log.detected[:first].any()
-        delay = (int(np.argmax(log.detected)) - first) * log.meta["dt"]
-        reaction = log.meta["scenario"]["controller"]["reaction"]
+        delay = (int(np.argmax(log.detected)) - first) * dt
         worst(f"obstacle collision detection delay, reaction {reaction} (s)", delay)
-        assert delay < 0.05
-    f_none = np.abs(none.contact_normal_force).max()
-    f_stop = np.abs(stop.contact_normal_force).max()
-    worst("obstacle collision peak force, no reaction (N)", f_none)
-    worst("obstacle collision peak force, stop (N)", f_stop)
-    assert f_stop < 0.5 * f_none
+        assert delay <= 0.002
+    none = logs["none"]
+    f_none = none.contact_normal_force
+    first = int(np.argmax(none.contact_link >= 0))
+    det = int(np.argmax(none.detected))
+    after_none = f_none[first + 1 :].sum() * dt
+    end_none = f_none[-500:].mean()
+    worst("obstacle collision impact peak (N)", f_none.max())
+    worst("obstacle collision impulse after the impact, no reaction (N·s)", after_none)
+    worst("obstacle collision mean force over the last 0.5 s, no reaction (N)", end_none)
+    assert int(np.argmax(f_none)) == first  # the peak is the impact tick
+    assert after_none > 50.0 and end_none > 20.0  # the arm keeps clamping the body
+    for reaction in ("stop", "reflex"):
+        log = logs[reaction]
+        f = log.contact_normal_force
+        # Causality: nothing differs before the reaction engages.
+        assert log.q_true[: det + 1].tobytes() == none.q_true[: det + 1].tobytes()
+        assert log.tau_cmd[:det].tobytes() == none.tau_cmd[:det].tobytes()
+        assert f.max() == f_none.max()
+        after = f[first + 1 :].sum() * dt
+        end = np.abs(f[-500:]).mean()
+        pressing = np.count_nonzero(np.abs(f) > 1.0) * dt
+        worst(f"obstacle collision impulse after the impact, {reaction} (N·s)", after)
+        worst(f"obstacle collision mean force over the last 0.5 s, {reaction} (N)", end)
+        worst(f"obstacle collision time above 1 N, {reaction} (s)", pressing)
+        assert after < 0.02 * after_none, (after, after_none)
+        assert end < 0.5, end
+        assert pressing < 0.1, pressing
+        # Latched: the hold outlives the detection, away from the nominal goal.
+        assert not log.detected[-1]
+        onset = int(np.nonzero(log.detected[1:] & ~log.detected[:-1])[0][-1]) + 1
+        held = log.q_ref[onset + 100 :]
+        assert np.all(held == held[0]) and abs(held[0, 0] - log.q_d[-1, 0]) > 0.3
+    # The impact impulse is the perfectly inelastic one (pymunk's elasticity is 0): the reduced
+    # mass of the arm at the point (along the link normal) and the obstacle, times the normal
+    # approach speed at the start of the impact tick.
+    arm = phri.PlanarArm.default()
+    q, qd = none.q_true[first], none.qd_true[first]
+    dist, lat = none.contact_distance[first], none.contact_lateral[first]
+    theta = q.sum()
+    x_k = np.array([math.cos(theta), math.sin(theta)])
+    normal = np.array([-x_k[1], x_k[0]])
+    # The point sits `lat` off the link axis: its velocity adds ω × (lat y_k) = −lat ω x_k.
+    jac = np.asarray(arm.point_jacobian(q, 1, dist))[:2] - lat * np.outer(x_k, np.ones(2))
+    m_arm = 1.0 / (normal @ jac @ np.linalg.solve(arm.mass_matrix(q), jac.T @ normal))
+    m_obstacle = none.meta["scenario"]["obstacles"][0]["mass"]
+    expected = m_arm * m_obstacle / (m_arm + m_obstacle) * abs(normal @ jac @ qd)
+    worst(
+        "obstacle impact impulse vs inelastic prediction (rel)", f_none[first] * dt / expected - 1
+    )
+    assert f_none[first] * dt == pytest.approx(expected, rel=0.02)
     assert none.obstacle_displacement.shape == (none.time.size, 1, 2)
 
 
@@ -190,9 +274,11 @@ def test_profile_reports_the_time_split(worst):
         s = sim.Simulation(sim.free_motion(3.0, substeps=substeps))
         s.run(progress=False, profile=True)
         t = s.timing
-        assert t is not None and t["total"] >= t["physics"] + t["controller"]
+        assert t is not None
+        assert t["total"] >= t["physics"] + t["controller"] + t["readout"] and t["glue"] > 0
+        assert t["ticks"] == 3000 and t["real_time_factor"] == pytest.approx(3.0 / t["total"])
         worst(f"real-time factor, free motion, {substeps} substeps", t["real_time_factor"])
-        for part in ("physics", "controller", "glue"):
+        for part in ("physics", "controller", "readout", "glue"):
             worst(f"us per tick {part}, {substeps} substeps", 1e6 * t[part] / t["ticks"])
 
 
@@ -213,30 +299,69 @@ def test_calibrated_thresholds_give_no_false_detections(residual, gain, worst):
     check = sim.free_motion(60.0, trajectory="validation", seed=2, threshold=tuple(thr), **kw)
     log = sim.run(check, progress=False)
     r = log.r_momentum if residual == "momentum" else log.r_error
-    worst(
-        f"validation peak |r| / threshold {residual} K_I={gain:g}", float(np.max(np.abs(r) / thr))
-    )
-    assert sim.count_detections(log) == 0
+    margin = float(np.max(np.abs(r) / thr))
+    worst(f"validation peak |r| / threshold {residual} K_I={gain:g}", margin)
+    for j, v in enumerate(r.std(axis=0)):
+        worst(f"validation std r {residual} K_I={gain:g} joint {j} (N·m)", v)
+    assert np.abs(log.tau_friction).max() > 0.5  # the paper-like friction is on
+    assert sim.count_detections(log) == 0 and not log.detected.any()
+    assert margin < 1.0
 
 
 def test_sensor_quality_table(worst):
+    """Residual noise at the SPEC §7 pose without contact: 7 sensor sets × K_I = 200, 50."""
     rows = sim.sensor_quality_table(duration=2.0, settle=0.5)
     table = {(r["sensors"], r["observer_gain"]): r for r in rows}
-    assert len(rows) == 12
+    assert len(rows) == 14 and len(table) == 14
     for (name, gain), r in table.items():
         for j in range(2):
             worst(f"hold std r_momentum {name} K_I={gain:g} joint {j} (N·m)", r["momentum_std"][j])
             worst(f"hold std r_error {name} K_I={gain:g} joint {j} (N·m)", r["error_std"][j])
-    ideal, x4, x1 = (table[(k, 200.0)]["momentum_std"][0] for k in ("ideal", "x4 TL50", "x1 TL50"))
-    assert ideal < 0.01 * x4 < x4 < x1
-    for name in ("x4 TL50", "x1 TL50", "x4 LPF20"):
-        assert table[(name, 50.0)]["momentum_std"][0] < table[(name, 200.0)]["momentum_std"][0]
-        assert table[(name, 200.0)]["error_std"][0] < table[(name, 200.0)]["momentum_std"][0]
+    std = {k: np.array(r["momentum_std"]) for k, r in table.items()}
+    # A still arm with exact sensors: both residuals exactly 0 (no friction, no contact).
+    assert table[("ideal", 200.0)]["momentum_peak"] == [0.0, 0.0]
+    assert table[("ideal", 200.0)]["error_peak"] == [0.0, 0.0]
+    # Coarser counts and a wider velocity bandwidth are noisier; jitter adds noise.
+    for gain in (200.0, 50.0):
+        assert np.all(std[("x4 TL50", gain)] < std[("x1 TL50", gain)])
+        assert np.all(std[("x4 TL50", gain)] < std[("x4 TL100", gain)])
+        assert np.all(std[("x4 LPF20", gain)] < std[("x4 LPF50", gain)])
+        assert np.all(std[("x4 TL50", gain)] < std[("paper", gain)])
+    for name in ("x4 TL50", "paper", "x1 TL50", "x4 TL100", "x4 LPF20", "x4 LPF50"):
+        # SPEC §3: the observer's noise scales with K_I (4x gain: 3-4.5x noise here) ...
+        ratio = std[(name, 200.0)] / std[(name, 50.0)]
+        assert np.all((ratio > 3.0) & (ratio < 4.5)), (name, ratio)
+        # ... and the error residual (no velocity, no torque signal) is far quieter.
+        err = np.array(table[(name, 200.0)]["error_std"])
+        assert np.all(err < 0.1 * std[(name, 50.0)]), (name, err)
+        np.testing.assert_array_equal(err, table[(name, 50.0)]["error_std"])  # K_I-free
+    # The 50 Hz tracking loop is ~2x quieter than a 50 Hz low-passed difference (SPEC §7).
+    assert np.all(std[("x4 LPF50", 200.0)] > 1.5 * std[("x4 TL50", 200.0)])
+    text = sim.format_quality_table(rows)
+    assert text.count("\n") == 15 and "| x1 TL50 | 50 |" in text
+
+
+def test_sensor_quality_in_free_motion():
+    """The same figures while tracking the calibration sinusoid: the ideal residual is the
+    ~0.003 N·m plant floor; quantization noise dominates with the ×4 encoder."""
+    x4 = sim.sensor_preset("x4")
+    rows = sim.sensor_quality_table(
+        duration=2.0,
+        settle=0.5,
+        trajectory="calibration",
+        variants=[("ideal", sim.sensor_preset("ideal")), ("x4 TL50", x4)],
+    )
+    peak = {(r["sensors"], r["observer_gain"]): np.array(r["momentum_peak"]) for r in rows}
+    assert np.all(peak[("ideal", 200.0)] < 0.005) and np.all(peak[("ideal", 50.0)] < 0.005)
+    assert np.all(peak[("x4 TL50", 200.0)] > 100 * peak[("ideal", 200.0)])
+    assert np.all(peak[("x4 TL50", 50.0)] < 0.5 * peak[("x4 TL50", 200.0)])
 
 
 def test_progress_bar_and_bad_dt_are_handled(capsys):
     sim.Simulation(sim.free_motion(0.05)).run(progress=True)
     assert "free_motion" in capsys.readouterr().err
+    sim.Simulation(sim.free_motion(1.0)).run()  # short: no bar by default
+    assert capsys.readouterr().err == ""
     with pytest.raises(phri.PhriError, match=r"dt"):
         sim.Scenario(dt=0.0).validate()
     assert math.isfinite(sim.free_motion(0.01).ticks)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import math
+import sys
 
 import numpy as np
 import phri
@@ -98,6 +99,11 @@ mount = "fixed"
         ("controller.kp", [500.0, 100.0, 3.0], "controller.kp"),
         ("controller.residual", "energy", "controller.residual"),
         ("controller.reaction", "dance", "controller.reaction"),
+        ("controller.reflex_duration", 0.0, "controller.reflex_duration"),
+        ("controller.reflex_gain", [1.0, -1.0], r"controller.reflex_gain\[1\]"),
+        ("controller.stiffness", -2.0, "controller.stiffness"),
+        ("controller.norm_release", 1.0, "controller.norm_release"),  # without norm_threshold
+        ("controller.torque_limit", [250.0, math.nan], r"controller.torque_limit\[1\]"),
         ("controller.observer_gain", 0.0, "controller.observer_gain"),
         ("controller.threshold", -1.0, "controller.threshold"),
         ("sensors.decoding", 3, "sensors.decoding"),
@@ -172,18 +178,67 @@ def test_custom_robot_defaults_and_n():
     assert com == (0.15, 0.15, 0.1)
     np.testing.assert_allclose(inertias, [3 * 0.09 / 12, 2 * 0.09 / 12, 0.04 / 12])
     assert sc.trajectory.hold_position(3) == (0.0, 0.0, 0.0)
-    with pytest.raises(phri.PhriError, match=r"hand.distance"):
+    assert sc.controller.kp == 100.0 and sc.sensors.torque_limit == 100.0  # given: kept
+    # Per-joint defaults follow the arm: nothing needs spelling out for n != 2, so the first
+    # error reported is the real one.
+    with pytest.raises(phri.PhriError, match=r"^hand.distance"):
         sim.Scenario.from_dict(
             {
                 "robot": {"lengths": [0.3, 0.3, 0.2], "masses": [3.0, 2.0, 1.0]},
-                "friction": {"model": "none"},
-                "controller": {"torque_limit": 100.0},
-                "sensors": {"torque_limit": 100.0},
                 "hand": {"link": 2, "distance": 0.25},
             }
         )
     with pytest.raises(phri.PhriError, match=r"robot.masses"):
         sim.Scenario.from_dict({"robot": {"lengths": [0.3, 0.3]}}).robot.parameters()
+
+
+def test_per_joint_defaults_for_any_n():
+    """None = the SPEC §7 values: exactly the paper's on the default robot; joint 0's and joint
+    1's pattern on any other arm; the paper's motor limits only on the paper's robot."""
+    default = sim.Scenario()
+    assert default.controller.kp == (500.0, 100.0) and default.controller.kd == (50.0, 10.0)
+    assert default.controller.torque_limit == (250.0, 40.0)
+    assert default.sensors.torque_limit == (250.0, 40.0)
+    assert default.friction.viscous == (0.5, 0.1) and default.friction.coulomb == (0.5, 0.2)
+    three = sim.Scenario(robot=sim.RobotConfig(lengths=(0.3, 0.3, 0.2), masses=(3.0, 2.0, 1.0)))
+    assert three.controller.kp == (500.0, 100.0, 100.0)
+    assert three.controller.kd == (50.0, 10.0, 10.0)
+    assert three.friction.coulomb == (0.5, 0.2, 0.2)
+    assert three.controller.torque_limit == math.inf == three.sensors.torque_limit
+    assert "torque_limit" not in three.controller.kwargs()  # no limit for phri.Controller
+    one = sim.Scenario(robot=sim.RobotConfig(lengths=(0.5,), masses=(2.0,)))
+    assert one.controller.kp == (500.0,) and one.friction.viscous == (0.5,)
+    # Round trips keep the filled-in values; a mixed limit passes inf as the largest float.
+    assert sim.Scenario.from_dict(three.to_dict()) == three
+    mixed = sim.ControllerConfig(torque_limit=(250.0, math.inf)).kwargs()["torque_limit"]
+    assert mixed.tolist() == [250.0, sys.float_info.max]
+    # Changing the robot after the fact keeps the old values, and says so.
+    with pytest.raises(phri.PhriError, match=r"must be a scalar or have 3 entries, got 2"):
+        default.replace(robot=three.robot).validate()
+
+
+def test_three_link_held_contact_matches_the_force_sensor():
+    """The whole loop on a 3-link arm with every per-joint default: a 5 N push on the last link;
+    in the hold the momentum residual equals J_cᵀF (ideal sensors, no friction)."""
+    sc = sim.Scenario.from_dict(
+        {
+            "name": "three links",
+            "duration": 2.2,
+            "robot": {"lengths": [0.3, 0.3, 0.2], "masses": [3.0, 2.0, 1.0]},
+            "friction": {"model": "none"},
+            "sensors": {"ideal": True},
+            "controller": {"residual": "momentum", "threshold": [3.0, 1.5, 0.5]},
+            "trajectory": {"kind": "hold", "position": [0.3, 0.5, 0.4]},
+            "hand": {"link": 2, "distance": 0.15, "force": 5.0, "t_start": 0.2, "hold_time": 1.0},
+        }
+    )
+    log = sim.run(sc, progress=False)
+    hold = np.nonzero(log.hand_phase == sim.PHASES.index("hold"))[0][300:]
+    tau = log.contact_tau[hold]
+    assert np.all(log.contact_link[hold] == 2) and np.all(log.detected_link[hold] == 2)
+    np.testing.assert_allclose(log.contact_normal_force[hold], 5.0, rtol=0.05)
+    err = np.abs(log.r_momentum[hold] - tau).max(axis=0) / np.abs(tau).min(axis=0)
+    assert np.all(err < 0.005), err
 
 
 def test_factories_are_valid_and_as_specified():

@@ -175,6 +175,49 @@ def test_force_sensor_with_contact_friction_keeps_the_exact_wrench():
     np.testing.assert_allclose(reading.tau, manual, rtol=1e-6, atol=1e-9)
 
 
+def test_batch_and_callback_readings_are_bit_identical_with_two_contact_points():
+    """A fixed box lying flat on link 1 touches it along a face: two contact points per
+    substep. The batch reader (pymunk's C arbiter iterator) and the post_solve callback give
+    the same readings to the bit; the point is the middle of the face contact."""
+    arm = phri.PlanarArm.default()
+    q = np.array([0.0, 0.6])
+    x_k = np.array([math.cos(0.6), math.sin(0.6)])
+    y_k = np.array([-x_k[1], x_k[0]])
+    # Centred at 0.25 m on the +y face, overlapping it by 0.5 mm.
+    centre = arm.joint_positions(q)[1] + 0.25 * x_k + (0.02 + 0.025 - 5e-4) * y_k
+    readings, counts = [], []
+    for batch in (True, False):
+        world = sim.World(arm, substeps=5)
+        sensor = sim.ForceSensor(world, batch=batch)
+        assert sensor.batch is batch
+        sim.BodyObstacle(
+            world,
+            sensor,
+            name="torso",
+            region="chest",
+            position=centre,
+            shape="box",
+            size=(0.1, 0.05),
+            angle=0.6,
+            mount="fixed",
+        )
+        world.set_state(q, [0.0, 0.0])
+        rows = []
+        for _ in range(20):
+            world.step([0.0, 0.0])
+            if batch:
+                counts.append(sensor._ints.arr[2])  # contact count of the last substep
+            r = sensor.read(world.state()[0])
+            rows.append([r.link, r.distance, r.lateral, *r.force, r.normal_force, r.pairs, *r.tau])
+        readings.append(np.array(rows))
+    assert set(counts) == {2}
+    assert readings[0].tobytes() == readings[1].tobytes()
+    link, dist, lat = readings[0][0, :3]
+    assert link == 1 and dist == pytest.approx(0.25, abs=1e-6)
+    assert lat == pytest.approx(0.02, abs=5e-4)  # on the face (half the link width)
+    assert np.all(readings[0][:, 5] > 0.0)  # pushing the link away from the box
+
+
 def test_force_sensor_reports_nothing_without_contact():
     arm = phri.PlanarArm.default()
     world = sim.World(arm)

@@ -252,6 +252,14 @@ def test_lugre_is_stable_at_reversals_and_bounded():
     assert np.all(peak < [0.6 + 0.5 * 4 + 0.3, 0.24 + 0.1 * 12 + 0.3]), peak
 
 
+def test_lugre_pair_fast_path_is_bit_identical():
+    rng = np.random.default_rng(5)
+    a, b = (sim.LuGre(2, inertia=(2.07, 0.16)) for _ in range(2))
+    for v in [*rng.normal(0.0, 0.05, size=(2000, 2)).tolist(), [0.0, 0.0], [0.0, 1e-9]]:
+        assert list(a.torques_pair(v[0], v[1], 1e-4)) == b.torques(v, 1e-4)
+    assert a.bristle_state == b.bristle_state
+
+
 def test_viscous_coulomb_and_none():
     fr = sim.ViscousCoulomb(2, viscous=(0.5, 0.1), coulomb=(0.5, 0.2))
     tf = fr.torques([1.0, -2.0], 1e-4)

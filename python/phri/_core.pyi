@@ -596,7 +596,22 @@ class Controller:
 
     def step_scalars(self, *values: float) -> tuple[float, ...]:
         """The fast path for plain floats: ``step_scalars(q_0, …, q_{n−1}, qd_0, …, qd_{n−1})``
-        returns the torque as a tuple of n floats."""
+        returns the torque as a tuple of n floats; n more values after qd are the torque the
+        motors applied over the last period (as ``tau_applied`` of ``step``)."""
+
+    def state_row(self) -> tuple[float, ...]:
+        """Everything a loop records after a step, in one call, laid out as ``state_layout``:
+        r_momentum (n), r_error (n), active, link (−1: none), reference (n), contact, est_link
+        (−1), est_force (2), est_normal_force, est_distance, est_point (2), est_moment,
+        est_valid, est_status (an index into ``estimate_reasons()``)."""
+
+    @property
+    def state_layout(self) -> list[str]:
+        """The names of ``state_row``'s entries (per-joint ones as ``name[i]``)."""
+
+    @staticmethod
+    def estimate_reasons() -> list[str]:
+        """The estimate's reason texts, indexed by ``state_row``'s est_status code."""
 
     @property
     def n(self) -> int:

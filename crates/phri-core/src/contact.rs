@@ -48,6 +48,20 @@ pub enum EstimateStatus {
 }
 
 impl EstimateStatus {
+    /// Every status, in the order of [`EstimateStatus::code`].
+    pub const ALL: [Self; 7] = [
+        Self::Ok,
+        Self::Clamped,
+        Self::NoContact,
+        Self::TorqueOnly,
+        Self::Singular,
+        Self::Tangential,
+        Self::BelowMinForce,
+    ];
+    /// A small stable integer for logs (the index in [`EstimateStatus::ALL`]).
+    pub fn code(self) -> u8 {
+        self as u8
+    }
     /// Whether force and point are estimates that can be used.
     pub fn is_valid(self) -> bool {
         matches!(self, Self::Ok | Self::Clamped)

@@ -24,7 +24,7 @@ pub fn torque_limit_config(limit: Option<&[f64]>, n: usize) -> Result<Option<Vec
         None => Ok(None),
         Some(l) => {
             let l = expand_per_joint("torque_limit", l, n)?;
-            check_positive("torque_limit", &l)?;
+            crate::error::check_positive_limit("torque_limit", &l)?;
             Ok(Some(l))
         }
     }

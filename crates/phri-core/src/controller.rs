@@ -153,7 +153,7 @@ impl ControllerConfig {
         len("threshold", &self.detector.threshold)?;
         if let Some(l) = &self.torque_limit {
             len("torque_limit", l)?;
-            check_positive("torque_limit", l)?;
+            crate::error::check_positive_limit("torque_limit", l)?;
         }
         if (self.estimator.dt - self.dt).abs() > 1e-15 * self.dt {
             return Err(Error::Invalid {
@@ -574,7 +574,11 @@ impl Controller {
                 .update_scaled_unchecked(&self.residual, Some(qd))
         };
         if active && !was_active {
-            self.hold_set = false;
+            // A latched stop keeps the position it first held; a new contact during the hold
+            // must not move it to wherever the arm has been pushed.
+            if !self.latched {
+                self.hold_set = false;
+            }
             if solved_loop {
                 // Engage with the consistent estimate from the first reacting tick.
                 Self::solve_loop(arm, ws, q, &self.cfg.reaction, &mut self.r_err);

@@ -166,6 +166,31 @@ pub fn check_positive(arg: &'static str, values: &[f64]) -> Result<()> {
     }
 }
 
+/// Checks that every element is `> 0`, allowing `+inf` (a limit that never binds). NaN and
+/// `−inf` are refused.
+pub fn check_positive_limit(arg: &'static str, values: &[f64]) -> Result<()> {
+    let at = |i: usize| {
+        if values.len() == 1 {
+            Arg::new(arg)
+        } else {
+            Arg::at(arg, i)
+        }
+    };
+    if let Some(i) = values.iter().position(|v| v.is_nan()) {
+        return Err(Error::NotFinite {
+            arg: at(i),
+            value: values[i],
+        });
+    }
+    match values.iter().position(|&v| !(v > 0.0)) {
+        None => Ok(()),
+        Some(i) => Err(Error::NotPositive {
+            arg: at(i),
+            value: values[i],
+        }),
+    }
+}
+
 /// Checks that every element is finite and `>= 0`.
 pub fn check_non_negative(arg: &'static str, values: &[f64]) -> Result<()> {
     check_finite(arg, values)?;

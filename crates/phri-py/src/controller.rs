@@ -3,8 +3,8 @@
 
 use numpy::{PyArray1, PyArrayMethods};
 use phri_core::{
-    ContactInput, Controller, ControllerConfig, DetectorConfig, EstimatorConfig, EstimatorMethod,
-    PointForce, Reaction, ResidualKind, Trajectory,
+    ContactInput, Controller, ControllerConfig, DetectorConfig, EstimateStatus, EstimatorConfig,
+    EstimatorMethod, PointForce, Reaction, ResidualKind, Trajectory,
 };
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -51,6 +51,8 @@ pub struct PyController {
     q: Vec<f64>,
     qd: Vec<f64>,
     extra: Vec<f64>,
+    /// `state_row`'s buffer (3n + 13 values), reused.
+    row: Vec<f64>,
 }
 
 #[pymethods]
@@ -201,6 +203,7 @@ impl PyController {
             q: vec![0.0; n],
             qd: vec![0.0; n],
             extra: vec![0.0; n],
+            row: Vec::with_capacity(3 * n + 13),
         })
     }
 
@@ -333,10 +336,12 @@ impl PyController {
         values: &Bound<'py, PyTuple>,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let n = self.q.len();
-        if values.len() != 2 * n {
+        let with_applied = values.len() == 3 * n;
+        if values.len() != 2 * n && !with_applied {
             return Err(ShapeError::new_err(format!(
-                "step_scalars: expected {} values (q then qd), got {}",
+                "step_scalars: expected {} values (q then qd) or {} (q, qd, tau_applied), got {}",
                 2 * n,
+                3 * n,
                 values.len()
             )));
         }
@@ -344,14 +349,86 @@ impl PyController {
             let x: f64 = v.extract().map_err(|_| {
                 PhriError::new_err(format!("step_scalars: value {i} is not a number"))
             })?;
-            if i < n {
-                self.q[i] = x;
-            } else {
-                self.qd[i - n] = x;
+            match i / n {
+                0 => self.q[i] = x,
+                1 => self.qd[i - n] = x,
+                _ => self.extra[i - 2 * n] = x,
             }
         }
-        let tau = self.inner.step(&self.q, &self.qd).py()?;
+        let tau = if with_applied {
+            self.inner.step_with_applied(&self.q, &self.qd, &self.extra)
+        } else {
+            self.inner.step(&self.q, &self.qd)
+        }
+        .py()?;
         PyTuple::new(py, tau.iter().copied())
+    }
+
+    /// Everything a loop records after a step, in one call (getters cost ~0.1 µs each): a tuple
+    /// of floats laid out as `state_layout` names them — r_momentum (n), r_error (n), active,
+    /// link (−1: none), reference (n), contact, est_link (−1), est_force (2), est_normal_force,
+    /// est_distance, est_point (2), est_moment, est_valid, est_status (an index into
+    /// `estimate_reasons`).
+    fn state_row<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let c = &self.inner;
+        let e = c.estimate();
+        let flag = |b: bool| if b { 1.0 } else { 0.0 };
+        let link = |l: Option<usize>| l.map_or(-1.0, |v| v as f64);
+        let head = c
+            .momentum_residual()
+            .iter()
+            .chain(c.error_residual())
+            .copied()
+            .chain([flag(c.is_active()), link(c.link())])
+            .chain(c.reference().iter().copied());
+        let tail = [
+            flag(c.is_contact()),
+            link(e.link),
+            e.force[0],
+            e.force[1],
+            e.normal_force,
+            e.distance,
+            e.point[0],
+            e.point[1],
+            e.moment,
+            flag(e.is_valid()),
+            f64::from(e.status.code()),
+        ];
+        self.row.clear();
+        self.row.extend(head.chain(tail));
+        PyTuple::new(py, &self.row)
+    }
+    /// The names of `state_row`'s entries (per-joint ones as name[i]).
+    #[getter]
+    fn state_layout(&self) -> Vec<String> {
+        let n = self.inner.arm().n();
+        let joints = |name: &'static str| (0..n).map(move |i| format!("{name}[{i}]"));
+        joints("r_momentum")
+            .chain(joints("r_error"))
+            .chain(["active".into(), "link".into()])
+            .chain(joints("reference"))
+            .chain(
+                [
+                    "contact",
+                    "est_link",
+                    "est_force[0]",
+                    "est_force[1]",
+                    "est_normal_force",
+                    "est_distance",
+                    "est_point[0]",
+                    "est_point[1]",
+                    "est_moment",
+                    "est_valid",
+                    "est_status",
+                ]
+                .map(String::from),
+            )
+            .collect()
+    }
+    /// The estimate's reason texts, indexed by `state_row`'s est_status code.
+    #[staticmethod]
+    fn estimate_reasons() -> Vec<&'static str> {
+        EstimateStatus::ALL.iter().map(|s| s.reason()).collect()
     }
 
     /// Number of links.

@@ -21,6 +21,7 @@ from .human import (
     HumanScene,
     approach_line,
     deflected_pose,
+    touch_coordinate,
 )
 from .log import Log, load, save
 from .loop import (
@@ -30,6 +31,7 @@ from .loop import (
     calibrate_thresholds,
     controller_state,
     count_detections,
+    format_quality_table,
     run,
     sensor_quality_table,
 )
@@ -105,6 +107,7 @@ __all__ = [
     "count_detections",
     "default_bristle_deflection",
     "deflected_pose",
+    "format_quality_table",
     "free_motion",
     "friction_preset",
     "held_contact",
@@ -116,4 +119,5 @@ __all__ = [
     "sensor_preset",
     "sensor_quality_table",
     "sinusoid",
+    "touch_coordinate",
 ]

@@ -244,6 +244,40 @@ class LuGre(FrictionModel):
             z_all[k] = z_new
         return out
 
+    def torques_pair(self, v0: float, v1: float, h: float) -> tuple[float, float]:
+        """`torques([v0, v1], h)` for a two-joint model without the lists (the substep loop's
+        fast path; the same arithmetic, so bit-identical)."""
+        (fc0, dfs0, s00, s10, s20), (fc1, dfs1, s01, s11, s21) = self._params
+        inv_vs = 1.0 / self.stribeck_velocity
+        inv_h = 1.0 / h
+        exp = math.exp
+        z = self._z
+        za = z[0]
+        g = fc0 + dfs0 * exp(-((v0 * inv_vs) ** 2))
+        if v0 != 0.0 and g > 0.0:
+            a = s00 * abs(v0) / g
+            z_ss = g / s00 if v0 > 0.0 else -g / s00
+            zn = z_ss + (za - z_ss) * exp(-a * h)
+        elif g > 0.0:
+            zn = za
+        else:
+            zn = 0.0
+        f0 = s00 * zn + s10 * (zn - za) * inv_h + s20 * v0
+        z[0] = zn
+        za = z[1]
+        g = fc1 + dfs1 * exp(-((v1 * inv_vs) ** 2))
+        if v1 != 0.0 and g > 0.0:
+            a = s01 * abs(v1) / g
+            z_ss = g / s01 if v1 > 0.0 else -g / s01
+            zn = z_ss + (za - z_ss) * exp(-a * h)
+        elif g > 0.0:
+            zn = za
+        else:
+            zn = 0.0
+        f1 = s01 * zn + s11 * (zn - za) * inv_h + s21 * v1
+        z[1] = zn
+        return f0, f1
+
     def describe(self) -> dict:
         """The parameters as a JSON-ready dict."""
         return {

@@ -25,7 +25,7 @@ import pymunk
 from phri import PhriError
 
 from .sensors import ForceSensor
-from .world import CT_HUMAN, HUMAN_GROUP, World
+from .world import CT_HUMAN, HUMAN_GROUP, World, _lib
 
 __all__ = [
     "PHASES",
@@ -157,7 +157,7 @@ def deflected_pose(
     distance: float,
     force: float,
     *,
-    kp: float | Sequence[float] = (500.0, 100.0),
+    kp: float | Sequence[float] | None = None,
     kc: float | Sequence[float] = 0.0,
     side: int = 1,
     iterations: int = 60,
@@ -168,10 +168,13 @@ def deflected_pose(
 
     Use it to place a hand's approach line for the deflected pose (the joint-1 stiffness of the
     default arm is only ~16 N·m/rad: 15 N deflect q1 by ~0.3 rad). Solved by damped fixed-point
-    iteration on the arm's own dynamics (Rust).
+    iteration on the arm's own dynamics (Rust). `kp` (s⁻²) defaults to (500, 100, 100, …),
+    `kc` (1/(kg·m²)) to 0 (no reaction).
     """
     n = int(arm.n)
     q_ref = np.asarray(q_d, dtype=np.float64)
+    if kp is None:
+        kp = (500.0,) + (100.0,) * (n - 1)
     kp_v = np.broadcast_to(np.asarray(kp, dtype=np.float64), (n,))
     kc_v = np.broadcast_to(np.asarray(kc, dtype=np.float64), (n,))
     q = q_ref.copy()
@@ -319,6 +322,7 @@ class Hand:
             joint = pymunk.GrooveJoint(wrist, hand, (-reach, 0.0), (reach, 0.0), (0.0, 0.0))
             space.add(joint)
         self.wrist_body, self.hand_body, self.shape, self.spring = wrist, hand, shape, spring
+        self._ptrs = (wrist._body, hand._body) if world._fast else None
         self.part = HumanPart(name, self.region, hand, shape)
         world.human_parts.append(self.part)
         if sensor is not None:
@@ -332,8 +336,13 @@ class Hand:
 
     def spring_force(self) -> float:
         """The spring–damper force pushing the hand towards the link (N): k (L0 − ℓ) − c ℓ̇."""
-        wp, hp = self.wrist_body.position, self.hand_body.position
-        wv, hv = self.wrist_body.velocity, self.hand_body.velocity
+        if self._ptrs is not None:  # pymunk's cffi binding: same values, 4x cheaper
+            w_ptr, h_ptr = self._ptrs
+            get_p, get_v = _lib.cpBodyGetPosition, _lib.cpBodyGetVelocity
+            wp, hp, wv, hv = get_p(w_ptr), get_p(h_ptr), get_v(w_ptr), get_v(h_ptr)
+        else:
+            wp, hp = self.wrist_body.position, self.hand_body.position
+            wv, hv = self.wrist_body.velocity, self.hand_body.velocity
         dx, dy = hp.x - wp.x, hp.y - wp.y
         length = math.hypot(dx, dy)
         rate = (dx * (hv.x - wv.x) + dy * (hv.y - wv.y)) / length if length > 0.0 else 0.0
@@ -370,10 +379,16 @@ class Hand:
             if self._xw <= self._xw0 + 1e-12:
                 phase, v = 4, 0.0
         self.phase = phase
-        wx, wy = self._point(self._xw, self._slide)
-        self.wrist_body.position = (wx, wy)
-        (ux, uy), (tx, ty) = self._u, self._t
-        self.wrist_body.velocity = (v * ux + v_slide * tx, v * uy + v_slide * ty)
+        (px, py), (ux, uy), (tx, ty) = self._p0, self._u, self._t
+        x, slide = self._xw, self._slide
+        position = (px + x * ux + slide * tx, py + x * uy + slide * ty)
+        velocity = (v * ux + v_slide * tx, v * uy + v_slide * ty)
+        if self._ptrs is not None:
+            _lib.cpBodySetPosition(self._ptrs[0], position)
+            _lib.cpBodySetVelocity(self._ptrs[0], velocity)
+        else:
+            self.wrist_body.position = position
+            self.wrist_body.velocity = velocity
         self._xw += v * dt
         self._slide += v_slide * dt
 
@@ -384,7 +399,10 @@ class Hand:
 
     def state(self) -> list[float]:
         """[wrist x, wrist y, hand x, hand y (m), spring force (N), phase index]."""
-        wp, hp = self.wrist_body.position, self.hand_body.position
+        if self._ptrs is not None:
+            wp, hp = _lib.cpBodyGetPosition(self._ptrs[0]), _lib.cpBodyGetPosition(self._ptrs[1])
+        else:
+            wp, hp = self.wrist_body.position, self.hand_body.position
         return [wp.x, wp.y, hp.x, hp.y, self._last_force, float(self.phase)]
 
     def describe(self) -> dict:
@@ -447,8 +465,12 @@ class BodyObstacle:
         friction = _pos(f"{label}.friction", friction, zero_ok=True)
         space = world.space
         if mount == "fixed":
-            body = space.static_body
-            offset = (pos[0], pos[1])
+            # A static body of its own (not the space's): the force sensor tells parts apart
+            # by their body.
+            body = pymunk.Body(body_type=pymunk.Body.STATIC)
+            body.position = (pos[0], pos[1])
+            body.angle = float(angle)
+            offset = (0.0, 0.0)
         else:
             if shape == "circle":
                 moment = pymunk.moment_for_circle(self.mass, 0.0, _pos(f"{label}.radius", radius))
@@ -466,23 +488,17 @@ class BodyObstacle:
             extent = float(radius)
         else:
             w, h = (_pos(f"{label}.size", v) for v in size)
-            c, s = math.cos(angle), math.sin(angle)
             corners = [(-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2), (-w / 2, h / 2)]
-            if mount == "fixed":  # static shape: vertices in world coordinates
-                verts = [(offset[0] + c * x - s * y, offset[1] + s * x + c * y) for x, y in corners]
-                shp = pymunk.Poly(body, verts)
-            else:
-                shp = pymunk.Poly(body, corners)
+            shp = pymunk.Poly(body, corners)
             extent = 0.5 * math.hypot(w, h)
         shp.filter = pymunk.ShapeFilter(group=HUMAN_GROUP)
         shp.collision_type = CT_HUMAN
         shp.friction = friction
-        items: list = [shp]
+        items: list = [body, shp]
         if mount == "spring":
             arm_len = 0.2  # spring length (m): long enough that small motions stay linear
             static = space.static_body
             items += [
-                body,
                 pymunk.DampedSpring(
                     static,
                     body,

@@ -10,7 +10,7 @@ Each control period i (t = i·dt):
 
 The loop body is plain Python floats and lists on purpose: it is benchmarked (targets: ≥ 60×
 real time at 1 substep, ≥ 25× at 10 on the default scenario). `Simulation.run(profile=True)`
-splits the wall time into physics, controller and glue.
+splits the wall time into physics, the Rust step, its state read-out and glue.
 
 Also here: the standard run-level helpers `calibrate_thresholds` (SPEC §7: 1.25 × the peak
 residual of a free-motion run), `count_detections` and `sensor_quality_table`.
@@ -32,7 +32,7 @@ import phri
 from phri import PhriError
 
 from .friction import FrictionModel, LuGre, NoFriction, ViscousCoulomb
-from .human import BodyObstacle, Hand, HumanScene, deflected_pose
+from .human import BodyObstacle, Hand, HumanScene
 from .log import Log
 from .scenario import (
     EXPERIMENT_POSE,
@@ -42,6 +42,7 @@ from .scenario import (
     SensorConfig,
     TrajectoryConfig,
     WorldConfig,
+    free_motion,
     friction_preset,
     sensor_preset,
 )
@@ -63,6 +64,7 @@ __all__ = [
     "calibrate_thresholds",
     "controller_state",
     "count_detections",
+    "format_quality_table",
     "run",
     "sensor_quality_table",
 ]
@@ -232,7 +234,29 @@ class _ControllerPort:
 
     def state(self, reasons: dict[str, int]) -> list[float]:
         """The controller's state after the step (see `controller_state`)."""
-        return controller_state(self.ctl, reasons)
+        return self._state(reasons)
+
+    def _state(self, reasons: dict[str, int]) -> list[float]:
+        row_of = getattr(self.ctl, "state_row", None)
+        if row_of is None:
+            self._state = lambda reasons: controller_state(self.ctl, reasons)
+            return self._state(reasons)
+        # phri.Controller: the whole state in one call (each getter costs ~0.1 µs), laid out
+        # as `_controller_layout` apart from the contact flag, which the log does not keep.
+        n = (len(self.ctl.state_layout) - 13) // 3
+        texts = type(self.ctl).estimate_reasons()
+        cut = 3 * n + 2
+
+        def fast(reasons: dict[str, int]) -> list[float]:
+            row = row_of()
+            text = texts[int(row[-1])]
+            code = reasons.get(text)
+            if code is None:
+                code = reasons[text] = len(reasons)
+            return [*row[:cut], *row[cut + 1 : -1], float(code)]
+
+        self._state = fast
+        return fast(reasons)
 
 
 # ================================================================================ simulation
@@ -309,25 +333,7 @@ class Simulation:
         h = self.scenario.hand
         if h is None:
             return None
-        pose = h.pose
-        if pose is None:
-            f = (
-                h.pose_force
-                if h.pose_force is not None
-                else (h.force if h.mode == "force" else 0.0)
-            )
-            pose = tuple(
-                deflected_pose(
-                    self.arm,
-                    self._q_d[0],
-                    h.link,
-                    h.distance,
-                    f,
-                    kp=self.scenario.controller.kp,
-                    kc=h.pose_kc,
-                    side=h.side,
-                ).tolist()
-            )
+        pose = h.line_pose(self.arm, self._q_d[0], self.scenario.controller.kp)
         self.hand_pose = pose
         return Hand(
             self.world,
@@ -405,10 +411,14 @@ class Simulation:
         """Runs the scenario from t = 0 once and returns the log.
 
         Args:
-            progress: show a tqdm bar; None = only for runs longer than 5 s (simulated).
+            progress: show a tqdm bar (on stderr); None = for runs longer than 5 s simulated,
+                and only once the run has taken 2 s of wall time.
             reference: override the scenario's trajectory: a callable t (s) → (q_d, qd_d, qdd_d)
                 or a tuple of three (ticks, n) arrays.
-            profile: measure the wall-time split into `self.timing` (adds ~0.3 µs per tick).
+            profile: measure the wall-time split into `self.timing` (s): "physics" (the
+                substeps: pymunk, joint friction, force-sensor reads), "controller" (the Rust
+                step), "readout" (reading the controller's state for the log, Rust getters),
+                "glue" (everything else: sensors, hand script, log rows); adds ~0.4 µs per tick.
         """
         n, dt, ticks = self.n, self.dt, self.ticks
         world, ctl, sensors, human, fsensor = (
@@ -458,7 +468,7 @@ class Simulation:
         has_human = human.width > 0
         human_update, human_state = human.update, human.state
         perf = time.perf_counter
-        t_phys = t_ctl = 0.0
+        t_phys = t_ctl = t_read = 0.0
         t_begin = perf()
 
         show = (self.scenario.duration > 5.0) if progress is None else progress
@@ -466,8 +476,14 @@ class Simulation:
         if show:
             from tqdm import tqdm
 
+            # Automatic bars appear only once the run has taken 2 s of wall time.
             bar = tqdm(
-                total=ticks, unit="tick", unit_scale=True, leave=False, desc=self.scenario.name
+                total=ticks,
+                unit="tick",
+                unit_scale=True,
+                leave=False,
+                desc=self.scenario.name,
+                delay=2.0 if progress is None else 0.0,
             )
         chunk = 1000
         for start in range(0, ticks, chunk):
@@ -484,8 +500,10 @@ class Simulation:
                 if profile:
                     t0 = perf()
                     tau_cmd = step_ctl(qm, qdm)
+                    t1 = perf()
                     c_state = read_ctl(reasons)
-                    t_ctl += perf() - t0
+                    t_read += perf() - t1
+                    t_ctl += t1 - t0
                 else:
                     tau_cmd = step_ctl(qm, qdm)
                     c_state = read_ctl(reasons)
@@ -519,7 +537,8 @@ class Simulation:
                 "total": total,
                 "physics": t_phys,
                 "controller": t_ctl,
-                "glue": total - t_phys - t_ctl,
+                "readout": t_read,
+                "glue": total - t_phys - t_ctl - t_read,
                 "ticks": float(ticks),
                 "real_time_factor": ticks * dt / total,
             }
@@ -606,7 +625,13 @@ def calibrate_thresholds(
         hand=None,
         obstacles=(),
         controller=replace(
-            scenario.controller, reaction="none", threshold=1e9, release=None, kc=None
+            scenario.controller,
+            reaction="none",
+            threshold=1e9,
+            release=None,
+            norm_threshold=None,
+            norm_release=None,
+            kc=None,
         ),
     )
     sim = Simulation(
@@ -629,28 +654,44 @@ def sensor_quality_table(
     friction: str | FrictionConfig = "none",
     substeps: int = 10,
     pose: Sequence[float] = EXPERIMENT_POSE,
+    trajectory: str | TrajectoryConfig | None = None,
     seed: int = 0,
     progress: bool | None = False,
 ) -> list[dict]:
-    """Residual noise while the arm holds `pose` without contact, per sensor set and K_I.
+    """Residual noise without contact, per sensor set and observer gain K_I.
 
-    One hold run of `duration` (s) per (variant, gain); the std of each residual over
-    [settle, duration] (N·m). Default variants: ideal; ×4 with the 50 Hz tracking loop; ×1 with
-    it; ×4 with a 100 Hz tracking loop; ×4 with 20 Hz and 50 Hz low-pass differences. Returns rows
-    `{"sensors", "observer_gain", "momentum_std" (n,), "error_std" (n,), "momentum_peak" (n,),
-    "error_peak" (n,)}`. No plotting.
+    One run of `duration` (s) per (variant, gain): the arm holds `pose` (rad), or, with
+    `trajectory` ("calibration", "validation" or a `TrajectoryConfig`), tracks that free motion.
+    Over [settle, duration] the std and the peak of each residual (N·m, per joint): with no
+    contact both residuals would be 0 on a perfect plant, so this is their noise (plus the
+    ~0.003 N·m plant floor and, with friction, the friction torque).
+
+    Default variants: "ideal"; "x4 TL50" (×4 decoding, 50 Hz tracking loop: the SPEC §7
+    sensors); "paper" (the same with 0.5 count of encoder jitter, SPEC §7 paper-like);
+    "x1 TL50" (×1 decoding); "x4 TL100" (a 100 Hz tracking loop); "x4 LPF20" and
+    "x4 LPF50" (20 Hz and 50 Hz low-passed backward differences). Returns rows
+    `{"sensors", "observer_gain", "momentum_std", "error_std", "momentum_peak", "error_peak"}`
+    (lists of n floats, N·m). The error residual M K_P (q − q_d) does not depend on K_I. No
+    plotting.
     """
     if variants is None:
         x4 = sensor_preset("x4")
         variants = [
             ("ideal", sensor_preset("ideal")),
             ("x4 TL50", x4),
+            ("paper", sensor_preset("paper")),
             ("x1 TL50", sensor_preset("x1")),
             ("x4 TL100", replace(x4, velocity_hz=100.0)),
             ("x4 LPF20", replace(x4, velocity="lowpass", velocity_hz=20.0)),
             ("x4 LPF50", replace(x4, velocity="lowpass", velocity_hz=50.0)),
         ]
     fric = friction_preset(friction) if isinstance(friction, str) else friction
+    if trajectory is None:
+        traj = TrajectoryConfig(kind="hold", position=tuple(pose))
+    elif isinstance(trajectory, str):
+        traj = free_motion(trajectory=trajectory).trajectory
+    else:
+        traj = trajectory
     rows = []
     for name, sens in variants:
         for gain in gains:
@@ -662,7 +703,7 @@ def sensor_quality_table(
                 friction=fric,
                 sensors=sens,
                 controller=ControllerConfig(residual="momentum", observer_gain=gain, threshold=1e9),
-                trajectory=TrajectoryConfig(kind="hold", position=tuple(pose)),
+                trajectory=traj,
             )
             log = Simulation(sc).run(progress=progress)
             k0 = round(settle / sc.dt)
@@ -678,3 +719,24 @@ def sensor_quality_table(
                 }
             )
     return rows
+
+
+def format_quality_table(rows: Sequence[dict], *, digits: int = 3) -> str:
+    """The rows of `sensor_quality_table` as a Markdown table (N·m, `digits` significant)."""
+
+    def cell(v: Sequence[float]) -> str:
+        return " / ".join(f"{x:.{digits}g}" for x in v)
+
+    n = len(rows[0]["momentum_std"]) if rows else 0
+    joints = " / ".join(f"j{j}" for j in range(n))
+    lines = [
+        f"| sensors | K_I (1/s) | r_momentum std ({joints}) | r_momentum peak | "
+        f"r_error std ({joints}) | r_error peak |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['sensors']} | {r['observer_gain']:g} | {cell(r['momentum_std'])} | "
+            f"{cell(r['momentum_peak'])} | {cell(r['error_std'])} | {cell(r['error_peak'])} |"
+        )
+    return "\n".join(lines)

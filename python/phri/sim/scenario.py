@@ -32,6 +32,7 @@ import phri
 from phri import PhriError
 
 __all__ = [
+    "PAPER_TORQUE_LIMIT",
     "ControllerConfig",
     "FrictionConfig",
     "HandConfig",
@@ -44,6 +45,7 @@ __all__ = [
     "free_motion",
     "friction_preset",
     "held_contact",
+    "joint_pattern",
     "min_jerk",
     "obstacle_collision",
     "sensor_preset",
@@ -345,6 +347,64 @@ class HandConfig:
     name: str = "hand"
     region: str = "hand"
 
+    def line_pose(
+        self, arm: phri.PlanarArm, q_start: Sequence[float], kp: ScalarOrVec | None = None
+    ) -> Vec:
+        """The pose (rad) the approach line is placed for: `pose` when given, else the static
+        pose of an arm holding `q_start` (rad) with gains `kp` (s⁻²) under `pose_force`
+        (`phri.sim.human.deflected_pose`)."""
+        if self.pose is not None:
+            return tuple(float(v) for v in self.pose)
+        from .human import deflected_pose
+
+        if self.pose_force is not None:
+            f = self.pose_force
+        else:
+            f = self.force if self.mode == "force" else 0.0
+        q = deflected_pose(
+            arm, q_start, self.link, self.distance, f, kp=kp, kc=self.pose_kc, side=self.side
+        )
+        return tuple(float(v) for v in q)
+
+    def script_times(
+        self,
+        arm: phri.PlanarArm,
+        q_start: Sequence[float],
+        kp: ScalarOrVec | None = None,
+        link_width: float = 0.04,
+    ) -> dict[str, float]:
+        """Predicted times (s from t = 0) of the script for an arm starting at `q_start` (rad):
+        "touch" (first contact), "hold" (the wrist reaches its goal), "release" and "done" (the
+        wrist is back at its start). Kinematic: the force servo of the hold may shift the
+        release by a few ms."""
+        from .human import touch_coordinate
+
+        pose = self.line_pose(arm, q_start, kp)
+        *_, x_touch = touch_coordinate(
+            arm,
+            pose,
+            q_start,
+            self.link,
+            self.distance,
+            side=self.side,
+            link_width=link_width,
+            radius=self.radius,
+        )
+        x_wrist0 = x_touch - self.gap - self.rest_length
+        if self.mode == "depth":
+            goal = x_touch + self.depth - self.rest_length
+        else:
+            goal = self.force / self.stiffness - self.rest_length
+        travel = max(goal - x_wrist0, 0.0)
+        hold = self.t_start + travel / self.approach_speed
+        release = hold + self.hold_time
+        return {
+            "touch": self.t_start + self.gap / self.approach_speed,
+            "hold": hold,
+            "release": release,
+            "done": release + travel / self.release_speed,
+        }
+
 
 @dataclass(frozen=True)
 class ObstacleConfig:
@@ -369,7 +429,12 @@ class ObstacleConfig:
 @dataclass(frozen=True)
 class Scenario:
     """One simulated run: duration (s), control period dt (s), seed of every random draw, and
-    the parts above. `initial_q` / `initial_qd` (rad, rad/s) default to the reference at t = 0."""
+    the parts above. `initial_q` / `initial_qd` (rad, rad/s) default to the reference at t = 0.
+
+    Per-joint settings left at None (controller kp, kd, torque_limit; friction viscous,
+    coulomb; sensors torque_limit) are filled in at construction for this scenario's robot, any
+    number of joints (see `joint_pattern`); the default robot gets exactly the SPEC §7 values.
+    `replace(robot=...)` keeps the values already filled in (validation then names them)."""
 
     name: str = "custom"
     duration: float = 5.0
@@ -723,9 +788,7 @@ def _validate(s: Scenario) -> None:
         if c.norm_threshold is None:
             raise PhriError("controller.norm_release: given without controller.norm_threshold")
         _nonneg("controller.norm_release", c.norm_release)
-    _choice(
-        "controller.reaction", c.reaction, ("none", "stop", "strategy", "impedance", "reflex")
-    )
+    _choice("controller.reaction", c.reaction, ("none", "stop", "strategy", "impedance", "reflex"))
     _per_joint("controller.kc", c.kc, n, _nonneg)
     _per_joint("controller.stiffness", c.stiffness, n, _nonneg)
     _per_joint("controller.damping", c.damping, n, _nonneg)
@@ -940,16 +1003,20 @@ def held_contact(
     threshold: ScalarOrVec | None = None,
     hold_time: float = 2.5,
     duration: float | None = None,
+    settle: float = 1.5,
     seed: int = 0,
 ) -> Scenario:
     """Experiment 1 of SPEC §8: the arm holds q_d = (0, 0.6) and the hand presses `force` (N)
     normal to `link` at `distance` (m), the line placed for the deflected pose; hold for
-    `hold_time` (s), then release. `duration` defaults to the script's length plus 1 s."""
+    `hold_time` (s), then release. `duration` (s) defaults to the end of the script (the
+    wrist back at its start, `HandConfig.script_times`) plus `settle` (s) for the released
+    arm to return: its joint-1 loop (K_P 100 s⁻², K_D 10 s⁻¹) settles to 1 % in ~0.9 s."""
     hand = HandConfig(
         link=link, distance=distance, mode="force", force=force, hold_time=hold_time, t_start=0.3
     )
     if duration is None:
-        duration = hand.t_start + 1.5 + hold_time + 1.0
+        times = hand.script_times(RobotConfig().build(), EXPERIMENT_POSE)
+        duration = round(times["done"] + settle, 3)
     return Scenario(
         name="held_contact",
         duration=duration,

@@ -15,7 +15,7 @@ both give bit-identical trajectories (tested).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,15 +44,32 @@ ARM_GROUP = 1
 HUMAN_GROUP = 2
 
 try:  # pymunk's cffi binding; present in pymunk 7.x, private, so guarded.
+    from pymunk._chipmunk import ffi as _ffi
     from pymunk._chipmunk import lib as _lib
 
     _FAST = all(
         hasattr(_lib, name)
-        for name in ("cpBodySetTorque", "cpBodyGetAngularVelocity", "cpBodyGetAngle", "cpSpaceStep")
+        for name in (
+            "cpBodySetTorque",
+            "cpBodyGetAngularVelocity",
+            "cpBodyGetAngle",
+            "cpBodyGetPosition",
+            "cpBodyGetVelocity",
+            "cpBodySetPosition",
+            "cpBodySetVelocity",
+            "cpSpaceStep",
+        )
+    )
+    #: The C iterator that copies every arbiter's impulse and points into flat buffers
+    #: (`pymunk.batch`), read by the force sensor after each substep instead of a Python
+    #: post_solve callback per contact (0.4 µs instead of ~8 µs per substep, measured).
+    _BATCH = _FAST and all(
+        hasattr(_lib, name)
+        for name in ("cpSpaceEachCachedArbiter", "pmSpaceArbiterIteratorFuncBatched")
     )
 except ImportError:  # pragma: no cover - depends on the pymunk build
-    _lib = None
-    _FAST = False
+    _ffi = _lib = None
+    _FAST = _BATCH = False
 
 
 def _scales(name: str, value: float | Sequence[float], n: int) -> tuple[float, ...]:
@@ -154,6 +171,8 @@ class World:
         self.link_of_shape: dict[pymunk.Shape, int] = {}
         #: Human parts registered by `phri.sim.human` (hand, obstacles), in order.
         self.human_parts: list = []
+        #: Called after every physics substep when set (the force sensor's batch read).
+        self.after_substep: Callable[[], None] | None = None
         half_w = 0.5 * self.link_width
         prev: pymunk.Body = space.static_body
         prev_anchor = (0.0, 0.0)
@@ -255,22 +274,35 @@ class World:
         """Advances the physics by one control period with joint torques `tau` (N·m, held).
 
         Before every substep: joint friction from the true joint velocities, then body torques
-        tau_k − tau_{k+1} (net of friction). Returns the mean friction torque of each joint over
-        the period (N·m, the torque the friction exerted *against* the motion).
+        tau_k − tau_{k+1} (net of friction); after every substep `after_substep` (if set).
+        Returns the mean friction torque of each joint over the period (N·m, the torque the
+        friction exerted *against* the motion).
         """
         n = self.n
         h = self.h
         last = n - 1
         set_t, get_w, step, ptrs, sp = self._io
+        after = self.after_substep
         if self.friction.is_none:
             # Friction-free: the body torques are the same in every substep.
             body_t = [tau[k] - tau[k + 1] for k in range(last)]
             body_t.append(tau[last])
             pairs = list(zip(ptrs, body_t, strict=True))
-            for _ in range(self.substeps):
-                for p, t in pairs:
-                    set_t(p, t)
-                step(sp, h)
+            if n == 2:
+                (p0, t0), (p1, t1) = pairs
+                for _ in range(self.substeps):
+                    set_t(p0, t0)
+                    set_t(p1, t1)
+                    step(sp, h)
+                    if after is not None:
+                        after()
+            else:
+                for _ in range(self.substeps):
+                    for p, t in pairs:
+                        set_t(p, t)
+                    step(sp, h)
+                    if after is not None:
+                        after()
             self.time += self.dt
             return [0.0] * n
         fric = self.friction.torques
@@ -282,6 +314,30 @@ class World:
                 set_t(p0, tau[0] - tf)
                 acc[0] += tf
                 step(sp, h)
+                if after is not None:
+                    after()
+        elif n == 2 and self._fast:
+            p0, p1 = ptrs
+            tau0, tau1 = tau[0], tau[1]
+            pair = getattr(self.friction, "torques_pair", None)
+            if pair is None:
+
+                def pair(v0: float, v1: float, h: float) -> list[float]:
+                    return fric([v0, v1], h)
+
+            a0 = a1 = 0.0
+            for _ in range(self.substeps):
+                w0 = get_w(p0)
+                f0, f1 = pair(w0, get_w(p1) - w0, h)
+                net1 = tau1 - f1
+                set_t(p1, net1)
+                set_t(p0, (tau0 - f0) - net1)
+                a0 += f0
+                a1 += f1
+                step(sp, h)
+                if after is not None:
+                    after()
+            acc = [a0, a1]
         else:
             joints = range(last, -1, -1)
             for _ in range(self.substeps):
@@ -297,6 +353,8 @@ class World:
                     net_next = net
                     acc[k] += f
                 step(sp, h)
+                if after is not None:
+                    after()
         self.time += self.dt
         inv = 1.0 / self.substeps
         return [a * inv for a in acc]
