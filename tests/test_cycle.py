@@ -369,3 +369,44 @@ def test_an_infinite_torque_limit_leaves_that_joint_unlimited():
     for bad in (np.nan, -np.inf, 0.0):
         with pytest.raises(phri.PhriError, match=r"^torque_limit\[0\]"):
             phri.Controller(arm, torque_limit=[bad, 40.0])
+
+
+@pytest.mark.parametrize(
+    ("residual", "kc", "limit"), [("error", 5.0, 3.5), ("momentum", 3.0, 1.25)]
+)
+def test_reaction_engages_once_and_returns_after_release(worst, residual, kc, limit):
+    """A 10 N push held until the arm has settled, then released: one detection (no toggling
+    between the solved estimate and the raw residual), and back within 1 mrad of q_d within
+    `limit` s. The momentum bound is the joint-0 computed-torque mode (ζ = 0.5, decay 5 /s:
+    1.155 · 0.3 · e^(−5t) < 1e-3 needs ~1.17 s), not the issue's 1 s; the error-based
+    reaction's solved loop has the slow ~1.1 s mode the issue allows 3.5 s for."""
+    arm = phri.PlanarArm.default()
+    ctl, plant = holding(
+        arm,
+        Q_D,
+        residual=residual,
+        reaction="strategy",
+        kc=kc,
+        threshold=[1.4, 0.32],
+        release=[0.7, 0.16],
+        kp=KP,
+        kd=KD,
+    )
+    hold = 7.0 if residual == "error" else 4.0
+    steps = int((0.2 + hold + 5.0) / 1e-3)
+    log = phri.simulate(
+        ctl,
+        plant,
+        steps,
+        force=normal_push(10.0),
+        link=1,
+        distance=0.3,
+        t_on=0.2,
+        t_off=0.2 + hold,
+    )
+    assert ctl.detections == 1
+    k_off = int((0.2 + hold) / 1e-3)
+    far = np.nonzero(np.abs(log["q"][k_off:] - Q_D).max(axis=1) >= 1e-3)[0]
+    back = (far[-1] + 1) * 1e-3 if far.size else 0.0
+    worst(f"python: return to 1 mrad after release, {residual} (s)", back)
+    assert 0.5 < back < limit

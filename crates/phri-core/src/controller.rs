@@ -224,6 +224,11 @@ pub struct Controller {
     /// falls below release, until `reset` or `resume`. Resuming on release would drive the arm
     /// straight back into whatever it hit.
     latched: bool,
+    /// Detection held off after a solved-loop release until the raw residual is below release.
+    rearm_pending: bool,
+    /// Whether the solved estimate has been above release since the reaction engaged.
+    release_armed: bool,
+    r_raw: Vec<f64>,
     // bias capture
     bias: Vec<f64>,
     bias_sum: Vec<f64>,
@@ -271,6 +276,9 @@ impl Controller {
             needs_start: true,
             hold_set: false,
             latched: false,
+            rearm_pending: false,
+            release_armed: false,
+            r_raw: z(),
             bias: z(),
             bias_sum: z(),
             bias_count: 0,
@@ -540,6 +548,7 @@ impl Controller {
             && self.cfg.residual == ResidualKind::Error;
         let was_active = self.detector.is_active();
         if solved_loop && was_active {
+            copy_into(&mut self.r_raw, &self.r_err);
             Self::solve_loop(arm, ws, q, &self.cfg.reaction, &mut self.r_err);
         }
 
@@ -570,10 +579,42 @@ impl Controller {
             for i in 0..n {
                 self.residual[i] -= self.bias[i];
             }
-            self.detector
-                .update_scaled_unchecked(&self.residual, Some(qd))
+            let release = &self.detector.config().release;
+            let engaged_solved = solved_loop && was_active;
+            if engaged_solved
+                && !self.release_armed
+                && (0..n).any(|i| self.residual[i].abs() >= release[i])
+            {
+                self.release_armed = true;
+            }
+            // After the solved error-residual reaction releases, the raw residual
+            // M K_P (q − q_d) still holds the deflection the reaction itself caused, (I + M K_C)
+            // times its solved estimate, and would re-trigger at once (measured: ~190 toggles
+            // per press). Detection re-arms once the raw residual is below release.
+            if self.rearm_pending && (0..n).all(|i| self.residual[i].abs() < release[i]) {
+                self.rearm_pending = false;
+            }
+            if self.rearm_pending {
+                zero(&mut self.v);
+                self.detector.update_unchecked(&self.v)
+            } else if engaged_solved && !self.release_armed {
+                // At engagement the arm has not yet yielded, so the solved estimate starts
+                // near raw/(1 + M K_C), below release: until it has risen above release, the
+                // release is tested on the raw residual, which is above it while pushed.
+                for i in 0..n {
+                    self.v[i] = self.r_raw[i] - self.bias[i];
+                }
+                self.detector.update_scaled_unchecked(&self.v, Some(qd))
+            } else {
+                self.detector
+                    .update_scaled_unchecked(&self.residual, Some(qd))
+            }
         };
+        if engaged_solved_release(solved_loop, was_active, active) {
+            self.rearm_pending = true;
+        }
         if active && !was_active {
+            self.release_armed = false;
             // A latched stop keeps the position it first held; a new contact during the hold
             // must not move it to wherever the arm has been pushed.
             if !self.latched {
@@ -698,4 +739,10 @@ impl Controller {
             debug_assert!(solved.is_ok());
         }
     }
+}
+
+/// The solved error-residual reaction has just released.
+#[inline]
+fn engaged_solved_release(solved_loop: bool, was_active: bool, active: bool) -> bool {
+    solved_loop && was_active && !active
 }

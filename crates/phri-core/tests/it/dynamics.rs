@@ -111,7 +111,11 @@ proptest! {
         let mut c = vec![0.0; 4];
         arm.coriolis_matrix_general_into(&mut ws, &qd, &mut c);
         let cf = closed_form2::coriolis_matrix(&arm, &q, &qd);
-        prop_assert!(rel_err(&c, &cf, 1e-300) < 1e-12, "{c:?} vs {cf:?}");
+        // Relative to the size of the terms (m1 l0 c1 |qd|), not of the entries: near
+        // sin q1 = 0 the entries vanish while the absolute-angle path sums terms of that size.
+        let c_scale = arm.masses()[1] * arm.lengths()[0] * arm.com()[1]
+            * (qd[0].abs() + qd[1].abs()).max(1e-300);
+        prop_assert!(rel_err(&c, &cf, c_scale) < 1e-12, "{c:?} vs {cf:?}");
         let mut g = vec![0.0; 2];
         arm.gravity_into(&ws, &mut g);
         let gf = closed_form2::gravity_torque(&arm, &q);
