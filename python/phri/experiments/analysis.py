@@ -16,8 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import phri
-from phri import PhriError
-from phri import sim
+from phri import PhriError, sim
 
 from .setups import ResidualSpec, Setup, residual_specs
 
@@ -39,6 +38,8 @@ __all__ = [
 THRESHOLD_FACTOR = 1.25
 #: The release level (hysteresis) as a fraction of the threshold.
 RELEASE_FRACTION = 0.5
+#: Start-up of a run that begins in motion, left out of the false-detection count (s).
+STARTUP = 0.5
 
 
 # ===================================================================================== residuals
@@ -84,7 +85,9 @@ class Detection:
     def count(self, start: int = 0, stop: int | None = None) -> int:
         """Detections that started in ticks [start, stop)."""
         o = self.onsets
-        return int(np.count_nonzero((o >= start) & (o < (len(self.active) if stop is None else stop))))
+        return int(
+            np.count_nonzero((o >= start) & (o < (len(self.active) if stop is None else stop)))
+        )
 
     def first_after(self, tick: int) -> int | None:
         """The first detection onset at or after `tick` (a tick index), or None."""
@@ -122,6 +125,8 @@ class ContactTrack:
         force: (T, 2) base-frame force (N); zero while no contact is being estimated.
         normal_force: (T,) force along the link normal y_k (N).
         distance: (T,) contact point distance along the link (m); NaN while not estimated.
+        point: (T, 2) the estimated contact point in the base frame (m); NaN while not
+            estimated.
         moment: (T,) moment about the point the estimate is computed at (N·m): the estimated
             point (adaptive) or the joint of the link (direct).
         valid: (T,) bool.
@@ -131,6 +136,7 @@ class ContactTrack:
     force: np.ndarray
     normal_force: np.ndarray
     distance: np.ndarray
+    point: np.ndarray
     moment: np.ndarray
     valid: np.ndarray
 
@@ -159,6 +165,7 @@ def estimate_contact(
     force = np.zeros((t, 2))
     normal = np.zeros(t)
     dist = np.full(t, np.nan)
+    point = np.full((t, 2), np.nan)
     moment = np.zeros(t)
     valid = np.zeros(t, dtype=bool)
     update = est.update
@@ -172,9 +179,10 @@ def estimate_contact(
         force[k] = e.force
         normal[k] = e.normal_force
         dist[k] = e.distance
+        point[k] = e.point
         moment[k] = e.moment
         valid[k] = e.valid
-    return ContactTrack(method, force, normal, dist, moment, valid)
+    return ContactTrack(method, force, normal, dist, point, moment, valid)
 
 
 # ======================================================================================= windows
@@ -184,7 +192,7 @@ class PressWindows:
 
     Attributes:
         onset: first tick with the hand touching the arm.
-        contact_end: one past the last tick of that contact.
+        contact_end: one past the last tick the hand touched the arm.
         hold_start, hold_end: the hand's hold phase [hold_start, hold_end).
         settled: `hold_start` + the settle time (the steady part of the hold starts here).
         end: start of the last 100 ms of the hold.
@@ -228,8 +236,7 @@ def press_windows(log: sim.Log, *, settle: float = 0.5, final: float = 0.1) -> P
     if hold.size == 0:
         raise PhriError("log: the hand never reached its hold phase")
     hold_start, hold_end = int(hold[0]), int(hold[-1]) + 1
-    after = np.flatnonzero(~touching[hold_end:])
-    contact_end = hold_end + int(after[0]) if after.size else len(touching)
+    contact_end = int(np.flatnonzero(touching)[-1]) + 1
     settled = min(hold_start + round(settle / dt), hold_end - 1)
     end = max(hold_end - round(final / dt), settled)
     rel = np.flatnonzero(phase >= sim.PHASES.index("release"))
@@ -240,21 +247,25 @@ def press_windows(log: sim.Log, *, settle: float = 0.5, final: float = 0.1) -> P
 # =================================================================================== calibration
 @dataclass
 class Calibration:
-    """Detection thresholds of one setup (SPEC §7): per residual key, `THRESHOLD_FACTOR` × the
-    largest |residual| per joint (N·m) over a free-motion run of `duration` (s)."""
+    """Detection thresholds of one setup (SPEC §7, see `calibrate`): per residual key (N·m, per
+    joint); `log` is the free-motion run of `duration` (s); `set_by_hold[key]` says per joint
+    whether the static hold, not the free motion, set the threshold."""
 
     setup: Setup
     duration: float
     observer_gains: tuple[float, ...]
     thresholds: dict[str, np.ndarray]
     log: sim.Log
+    set_by_hold: dict[str, np.ndarray]
 
     def release(self, key: str) -> np.ndarray:
         """The release levels for residual `key` (N·m)."""
         return RELEASE_FRACTION * self.thresholds[key]
 
 
-def _free_run(setup: Setup, duration: float, trajectory: str, seed: int) -> sim.Log:
+def _free_run(
+    setup: Setup, duration: float, trajectory: str | sim.TrajectoryConfig, seed: int, name: str
+) -> sim.Log:
     sc = sim.free_motion(
         duration,
         sensors=setup.sensors,
@@ -264,25 +275,48 @@ def _free_run(setup: Setup, duration: float, trajectory: str, seed: int) -> sim.
         seed=seed,
         threshold=1e9,
     )
-    return sim.run(sc.replace(name=f"{trajectory} {setup.name}"), progress=False)
+    return sim.run(sc.replace(name=f"{name} {setup.name}"), progress=False)
+
+
+#: The static part of the calibration: the arm holding the experiment pose, no contact.
+HOLD_TRAJECTORY = sim.TrajectoryConfig(kind="hold", position=(0.0, 0.6))
 
 
 def calibrate(
     setup: Setup,
     *,
-    duration: float = 20.0,
+    duration: float = 60.0,
+    hold_duration: float = 5.0,
     observer_gains: Sequence[float] = (200.0, 50.0),
     seed: int = 0,
 ) -> Calibration:
-    """Calibrates the thresholds of every residual of `setup` from ONE free-motion run of
-    `duration` (s) on the calibration trajectory (`phri.sim.free_motion`); the momentum
-    residuals are replayed on it. Same rule as `phri.sim.calibrate_thresholds`."""
-    log = _free_run(setup, duration, "calibration", seed)
+    """Calibrates the thresholds of every residual of `setup`: `THRESHOLD_FACTOR` × the largest
+    |residual| per joint over a free-motion run of `duration` (s) on the calibration trajectory
+    (`phri.sim.free_motion`, the SPEC §7 rule of `phri.sim.calibrate_thresholds`) and over a
+    static hold of `hold_duration` (s) at the experiment pose without contact (as the
+    feasibility study did: at rest a quantized joint toggles between two counts, and the
+    velocity pulses of those toggles are larger than anything the moving arm shows). The
+    momentum residuals are replayed on the same two runs. The first `STARTUP` s of each run are
+    left out: the free motion starts moving, and the velocity estimate needs a few ticks to
+    settle (with the low-pass velocity the K_I = 200 residual reaches ~135 N·m there)."""
+    log = _free_run(setup, duration, "calibration", seed, "calibration")
+    hold = _free_run(setup, hold_duration, HOLD_TRAJECTORY, seed, "calibration hold")
     arm = sim.RobotConfig().build()
     specs = residual_specs(tuple(observer_gains))
-    res = replay_residuals(arm, log, specs)
-    thr = {k: THRESHOLD_FACTOR * np.max(np.abs(r), axis=0) for k, r in res.items()}
-    return Calibration(setup, float(duration), tuple(float(g) for g in observer_gains), thr, log)
+    skip = round(STARTUP / float(log.meta["dt"]))
+    peaks = [
+        {k: np.max(np.abs(r[skip:]), axis=0) for k, r in replay_residuals(arm, run, specs).items()}
+        for run in (log, hold)
+    ]
+    thr = {k: THRESHOLD_FACTOR * np.maximum(peaks[0][k], peaks[1][k]) for k in peaks[0]}
+    return Calibration(
+        setup,
+        float(duration),
+        tuple(float(g) for g in observer_gains),
+        thr,
+        log,
+        {k: peaks[1][k] >= peaks[0][k] for k in peaks[0]},
+    )
 
 
 @dataclass
@@ -297,19 +331,22 @@ class Validation:
     log: sim.Log
 
 
-def validate(calibration: Calibration, *, duration: float = 20.0, seed: int = 1) -> Validation:
+def validate(calibration: Calibration, *, duration: float = 60.0, seed: int = 1) -> Validation:
     """Counts detections (all false: there is no contact) of each residual over a free-motion
-    run on the validation trajectory; `peak_ratio` is max|r| / threshold per joint."""
+    run on the validation trajectory, after its first `STARTUP` s (the run starts in motion and
+    the velocity estimate and observer need a few ticks to settle); `peak_ratio` is max|r| /
+    threshold per joint over the same part."""
     setup = calibration.setup
-    log = _free_run(setup, duration, "validation", seed)
+    log = _free_run(setup, duration, "validation", seed, "validation")
     arm = sim.RobotConfig().build()
     res = replay_residuals(arm, log, residual_specs(calibration.observer_gains))
+    skip = round(STARTUP / float(log.meta["dt"]))
     false: dict[str, int] = {}
     ratio: dict[str, np.ndarray] = {}
     for k, r in res.items():
         thr = calibration.thresholds[k]
-        false[k] = detect(r, thr, calibration.release(k)).count()
-        ratio[k] = np.max(np.abs(r), axis=0) / thr
+        false[k] = detect(r, thr, calibration.release(k)).count(skip)
+        ratio[k] = np.max(np.abs(r[skip:]), axis=0) / thr
     return Validation(setup, float(duration), false, ratio, log)
 
 

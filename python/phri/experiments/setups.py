@@ -41,12 +41,14 @@ class Setup:
         label: a one-line description for people.
         sensors: the `phri.sim.SensorConfig`.
         friction: the `phri.sim.FrictionConfig`.
+        short: a few words for table rows and axis ticks.
     """
 
     name: str
     label: str
     sensors: SensorConfig
     friction: FrictionConfig
+    short: str = ""
 
 
 def _setups() -> dict[str, Setup]:
@@ -54,21 +56,39 @@ def _setups() -> dict[str, Setup]:
     none = friction_preset("none")
     return {
         "clean": Setup(
-            "clean", "clean: no friction, ×4 encoder, 50 Hz tracking loop, no jitter", x4, none
+            "clean",
+            "clean: no friction, ×4 encoder, 50 Hz tracking loop, no jitter",
+            x4,
+            none,
+            "×4, tracking loop (clean)",
         ),
         "paper": Setup(
             "paper",
             "paper-like: LuGre stiction, ×4 encoder with 0.5-count jitter, 50 Hz tracking loop",
             sensor_preset("paper"),
             friction_preset("lugre"),
+            "paper-like (stiction, jitter)",
         ),
-        "ideal": Setup("ideal", "ideal sensors (exact q, qd), no friction", sensor_preset("ideal"), none),
-        "x1": Setup("x1", "×1 decoding (2π/19,200), 50 Hz tracking loop, no friction", sensor_preset("x1"), none),
+        "ideal": Setup(
+            "ideal",
+            "ideal sensors (exact q, qd), no friction",
+            sensor_preset("ideal"),
+            none,
+            "ideal",
+        ),
+        "x1": Setup(
+            "x1",
+            "×1 decoding (2π/19,200), 50 Hz tracking loop, no friction",
+            sensor_preset("x1"),
+            none,
+            "×1, tracking loop",
+        ),
         "lpf50": Setup(
             "lpf50",
             "×4 encoder, 50 Hz low-pass of the backward difference, no friction",
             replace(x4, velocity="lowpass", velocity_hz=50.0),
             none,
+            "×4, 50 Hz low-pass",
         ),
     }
 
@@ -109,7 +129,9 @@ class ResidualSpec:
         return f"momentum K_I={self.gain:g}"
 
 
-def residual_specs(observer_gains: tuple[float, ...] = (PAPER_GAIN, 50.0)) -> tuple[ResidualSpec, ...]:
+def residual_specs(
+    observer_gains: tuple[float, ...] = (PAPER_GAIN, 50.0),
+) -> tuple[ResidualSpec, ...]:
     """The error-based residual and one momentum observer per gain K_I (1/s), in that order."""
     specs = [ResidualSpec("error", "error")]
     for g in observer_gains:

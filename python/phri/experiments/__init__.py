@@ -1,0 +1,67 @@
+"""The paper's experiments in the simulated world (SPEC §8, §11), as functions returning results.
+
+No plotting here (figures: `phri.plots`; the report: `phri.report`). Importing this module
+imports the simulated world (pymunk).
+"""
+
+from .analysis import (
+    Calibration,
+    ContactTrack,
+    Detection,
+    PressWindows,
+    Validation,
+    calibrate,
+    detect,
+    estimate_contact,
+    press_windows,
+    replay_residuals,
+    validate,
+)
+from .claims import FIGURES, Check, Claim, evaluate_claims
+from .exp1 import Experiment1Result, analyse_experiment_1, experiment_1, experiment_1_scenario
+from .exp2 import (
+    Experiment2Result,
+    analyse_experiment_2,
+    experiment_2,
+    experiment_2_scenario,
+    reaction_gain,
+)
+from .reproduce import Reproduction, reproduce, sensitivity_rows, stage_count
+from .setups import PAPER_GAIN, SETUPS, ResidualSpec, Setup, residual_specs, setup
+
+__all__ = [
+    "FIGURES",
+    "PAPER_GAIN",
+    "SETUPS",
+    "Calibration",
+    "Check",
+    "Claim",
+    "ContactTrack",
+    "Detection",
+    "Experiment1Result",
+    "Experiment2Result",
+    "PressWindows",
+    "Reproduction",
+    "ResidualSpec",
+    "Setup",
+    "Validation",
+    "analyse_experiment_1",
+    "analyse_experiment_2",
+    "calibrate",
+    "detect",
+    "estimate_contact",
+    "evaluate_claims",
+    "experiment_1",
+    "experiment_1_scenario",
+    "experiment_2",
+    "experiment_2_scenario",
+    "press_windows",
+    "reaction_gain",
+    "replay_residuals",
+    "reproduce",
+    "residual_specs",
+    "sensitivity_rows",
+    "setup",
+    "stage_count",
+    "validate",
+]

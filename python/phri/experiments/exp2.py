@@ -1,0 +1,401 @@
+"""Experiment 2 of the paper (§5.2, SPEC §8): the same press (~10 N) with the reaction strategy
+on (SPEC §5: after a detection the arm tracks q_r = q_d + K_P⁻¹ K_C tau_ext_hat). Shown: the
+joint position errors (paper Fig. 13), the estimated force (Fig. 14), direct vs adaptive contact
+point and moment (Figs. 10, 15), and the measured compliance against the assigned one,
+`(M K_P)⁻¹ (I + M K_C)`.
+
+Here the residual acts on the run (it drives the reaction), so each residual needs its own world
+run; the contact estimates are re-run offline on that run's residual and detected link.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+import phri
+from phri import PhriError, sim
+
+from .analysis import (
+    RELEASE_FRACTION,
+    Calibration,
+    ContactTrack,
+    PressWindows,
+    calibrate,
+    estimate_contact,
+    press_windows,
+)
+from .exp1 import _corr, _experiment_meta, _setup_of, check_press
+from .setups import PAPER_GAIN, Setup, residual_specs
+from .setups import setup as get_setup
+
+__all__ = [
+    "RETURN_TOLERANCE",
+    "Experiment2Result",
+    "analyse_experiment_2",
+    "assigned_deflection",
+    "experiment_2",
+    "experiment_2_scenario",
+    "reaction_gain",
+]
+
+#: "Back at q_d": every joint within this of the reference (rad).
+RETURN_TOLERANCE = 1e-3
+#: The error-residual reaction gain K_C of the paper (SPEC §7).
+ERROR_KC = 5.0
+#: Simulated time kept after the hold so that the arm can return (s).
+TAIL = 5.0
+
+
+def reaction_gain(residual: str, observer_gain: float = PAPER_GAIN, dt: float = 0.001) -> float:
+    """The default K_C of the reaction (SPEC §7): 5 with the error residual; with the momentum
+    residual the `phri.Controller` default, 80 % of its discrete stability bound at K_I =
+    `observer_gain` (1/s) and period `dt` (s)."""
+    if residual == "error":
+        return ERROR_KC
+    if residual != "momentum":
+        raise PhriError(f"residual: expected 'error' or 'momentum', got {residual!r}")
+    ctl = phri.Controller(
+        phri.PlanarArm.default(),
+        dt=dt,
+        residual="momentum",
+        observer_gain=observer_gain,
+        reaction="strategy",
+    )
+    return float(ctl.kc[0])
+
+
+def experiment_2_scenario(
+    setup: str | Setup = "clean",
+    *,
+    residual: str = "error",
+    observer_gain: float = PAPER_GAIN,
+    kc: float | None = None,
+    threshold: Sequence[float],
+    force: float = 10.0,
+    distance: float = 0.30,
+    hold_time: float = 8.0,
+    seed: int = 0,
+) -> sim.Scenario:
+    """The world of Experiment 2: a `force` (N) press at `distance` (m) on the second link held
+    for `hold_time` (s), the controller reacting with `residual` ("error" or "momentum" at
+    K_I = `observer_gain`, 1/s), gain `kc` (None: `reaction_gain`), detection `threshold`
+    (N·m, release at half). The hand's line is normal to the link at the mid-deflection pose
+    (halfway between the deflection without and with the reaction), so the contact slides little
+    on the link whichever way the arm yields."""
+    st = get_setup(setup)
+    arm = phri.PlanarArm.default()
+    check_press(force, distance, float(arm.lengths[1]))
+    if kc is None:
+        kc = reaction_gain(residual, observer_gain)
+    if not (math.isfinite(kc) and kc >= 0.0):
+        raise PhriError(f"kc: must be finite and ≥ 0, got {kc}")
+    thr = np.asarray(threshold, dtype=np.float64)
+    base = sim.held_contact(
+        force=force,
+        distance=distance,
+        sensors=st.sensors,
+        friction=st.friction,
+        residual=residual,
+        observer_gain=observer_gain,
+        reaction="strategy",
+        kc=float(kc),
+        threshold=tuple(thr.tolist()),
+        hold_time=hold_time,
+        duration=0.3 + 2.0 + hold_time + TAIL,
+        seed=seed,
+    )
+    assert base.hand is not None
+    q_d = np.asarray(base.trajectory.hold_position(2), dtype=np.float64)
+    kp = base.controller.kp
+    poses = [
+        sim.deflected_pose(arm, q_d, 1, distance, force, kp=kp, kc=k) for k in (0.0, float(kc))
+    ]
+    mid = tuple((0.5 * (poses[0] + poses[1])).tolist())
+    # (The controller tests the error-based reaction's release on the raw residual until its
+    # solved estimate has risen above release, so one press is one detection.)
+    release = RELEASE_FRACTION * thr
+    return base.replace(
+        name=f"experiment2 {st.name} {residual}",
+        controller=replace(base.controller, release=tuple(release.tolist())),
+        hand=replace(base.hand, pose=mid),
+    ).validate()
+
+
+@dataclass
+class Experiment2Result:
+    """Everything one Experiment 2 run produced (no figures: see `phri.plots`).
+
+    Attributes:
+        setup: the sensor/friction configuration.
+        residual: "error" or "momentum" (the residual that drives the reaction).
+        observer_gain: K_I (1/s) of the momentum observer.
+        kc: the reaction gain K_C in use.
+        log: the world run.
+        thresholds: the detection thresholds of the reacting residual (N·m).
+        windows: tick indices of the press.
+        estimate_residual: the (T, n) tau_ext estimate the reaction used (N·m).
+        estimates: {"adaptive": ContactTrack, "direct": ContactTrack} on that residual.
+        assigned_smooth: (T, n) the deflection the reaction assigns to the measured J_cᵀF,
+            (M K_P)⁻¹ (I + M K_C) tau_ext (rad), with tau_ext averaged over 100 ms (the measured
+            force chatters when the reaction shakes the arm); NaN without contact.
+        metrics: the claim 5 numbers, JSON-ready (see `_metrics`).
+    """
+
+    setup: Setup
+    residual: str
+    observer_gain: float
+    kc: float
+    log: sim.Log
+    thresholds: np.ndarray
+    windows: PressWindows
+    estimate_residual: np.ndarray
+    estimates: dict[str, ContactTrack]
+    assigned_smooth: np.ndarray
+    metrics: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def label(self) -> str:
+        """Legend text, e.g. "error-based, K_C=5"."""
+        if self.residual == "error":
+            return f"error-based reaction, K_C={self.kc:.3g}"
+        return f"momentum K_I={self.observer_gain:g} reaction, K_C={self.kc:.3g}"
+
+    @property
+    def time(self) -> np.ndarray:
+        """Tick times (s)."""
+        return np.asarray(self.log.time)
+
+
+def experiment_2(
+    setup: str | Setup = "clean",
+    *,
+    residual: str = "error",
+    observer_gain: float = PAPER_GAIN,
+    kc: float | None = None,
+    force: float = 10.0,
+    distance: float = 0.30,
+    hold_time: float = 8.0,
+    calibration: Calibration | None = None,
+    calibration_duration: float = 20.0,
+    estimator_gain: float = 10.0,
+    min_force: float = 0.5,
+    seed: int = 0,
+) -> Experiment2Result:
+    """Runs Experiment 2 in `setup` with the reaction driven by `residual` and analyses it.
+
+    Args:
+        setup: a `Setup` or its name. residual: "error" or "momentum".
+        observer_gain: K_I (1/s) of the momentum observer. kc: reaction gain (None: SPEC §7).
+        force: the press (N). distance: its point on the second link (m).
+        hold_time: how long the hand holds (s).
+        calibration: thresholds of this setup (None: calibrate, `calibration_duration` s).
+        estimator_gain: k_a (1/s) of the offline adaptive estimate. min_force: F_min (N).
+        seed: seed of the sensor noise.
+    """
+    st = get_setup(setup)
+    if residual not in ("error", "momentum"):
+        raise PhriError(f"residual: expected 'error' or 'momentum', got {residual!r}")
+    key = "error" if residual == "error" else residual_specs((observer_gain,))[1].key
+    if calibration is None or key not in calibration.thresholds:
+        calibration = calibrate(
+            st, duration=calibration_duration, observer_gains=(observer_gain,), seed=seed
+        )
+    thr = calibration.thresholds[key]
+    if kc is None:
+        kc = reaction_gain(residual, observer_gain)
+    sc = experiment_2_scenario(
+        st,
+        residual=residual,
+        observer_gain=observer_gain,
+        kc=kc,
+        threshold=thr.tolist(),
+        force=force,
+        distance=distance,
+        hold_time=hold_time,
+        seed=seed,
+    )
+    log = sim.run(sc, progress=False)
+    meta = {
+        "experiment": 2,
+        "setup": st.name,
+        "residual": residual,
+        "observer_gain": float(observer_gain),
+        "kc": float(kc),
+        "force": float(force),
+        "distance": float(distance),
+        "thresholds": {key: thr.tolist()},
+        "estimator_gain": float(estimator_gain),
+        "min_force": float(min_force),
+    }
+    log = sim.Log(log.signals, {**log.meta, "phri_experiment": meta})
+    return analyse_experiment_2(log, setup=st)
+
+
+def analyse_experiment_2(log: sim.Log, *, setup: Setup | None = None) -> Experiment2Result:
+    """Rebuilds an `Experiment2Result` from a run's log (settings from
+    `log.meta["phri_experiment"]`)."""
+    meta = _experiment_meta(log, 2)
+    st = setup if setup is not None else _setup_of(meta)
+    arm = sim.Scenario.from_dict(log.meta["scenario"]).robot.build()
+    residual = str(meta["residual"])
+    r = np.asarray(log.r_error if residual == "error" else log.r_momentum, dtype=np.float64)
+    link = np.where(np.asarray(log.detected, dtype=bool), np.asarray(log.detected_link), -1)
+    dt = float(log.meta["dt"])
+    estimates = {
+        m: estimate_contact(
+            arm,
+            log.q_meas,
+            r,
+            link,
+            method=m,
+            gain=float(meta["estimator_gain"]),
+            dt=dt,
+            min_force=float(meta["min_force"]),
+        )
+        for m in ("adaptive", "direct")
+    }
+    (thr,) = (np.asarray(v, dtype=np.float64) for v in meta["thresholds"].values())
+    kp = np.broadcast_to(
+        np.asarray(sim.Scenario.from_dict(log.meta["scenario"]).controller.kp, dtype=np.float64),
+        (arm.n,),
+    )
+    tau = _moving_mean(np.asarray(log.contact_tau, dtype=np.float64), round(0.1 / dt))
+    assigned = np.full_like(tau, np.nan)
+    touching = np.flatnonzero(np.asarray(log.contact_link) >= 0)
+    if touching.size:
+        assigned[touching] = assigned_deflection(
+            arm, np.asarray(log.q_true)[touching], tau[touching], kp, float(meta["kc"])
+        )
+    result = Experiment2Result(
+        st,
+        residual,
+        float(meta["observer_gain"]),
+        float(meta["kc"]),
+        log,
+        thr,
+        press_windows(log),
+        r,
+        estimates,
+        assigned,
+    )
+    result.metrics = _metrics(result, arm)
+    return result
+
+
+def assigned_deflection(
+    arm: phri.PlanarArm, q: np.ndarray, tau_ext: np.ndarray, kp: np.ndarray, kc: float
+) -> np.ndarray:
+    """The static deflection q − q_d (rad) the reaction assigns (SPEC §5):
+    (M(q) K_P)⁻¹ (I + M(q) K_C) tau_ext, for tau_ext (N·m) at pose q (rad), gains K_P (1/s²,
+    per joint) and a uniform K_C. Rows of (T, n) inputs are done one by one."""
+    q = np.asarray(q, dtype=np.float64)
+    tau_ext = np.asarray(tau_ext, dtype=np.float64)
+    if q.ndim == 2:
+        return np.array(
+            [assigned_deflection(arm, a, b, kp, kc) for a, b in zip(q, tau_ext, strict=True)]
+        )
+    m = np.asarray(arm.mass_matrix(q), dtype=np.float64)
+    return np.linalg.solve(m * np.asarray(kp)[None, :], tau_ext + kc * (m @ tau_ext))
+
+
+def _moving_mean(x: np.ndarray, width: int) -> np.ndarray:
+    """Centred moving mean over `width` rows of a (T, n) array (edges use the rows available)."""
+    width = max(1, int(width))
+    c = np.cumsum(np.vstack([np.zeros((1, x.shape[1])), x]), axis=0)
+    t = x.shape[0]
+    lo = np.clip(np.arange(t) - width // 2, 0, t)
+    hi = np.clip(np.arange(t) + (width - width // 2), 0, t)
+    return (c[hi] - c[lo]) / (hi - lo)[:, None]
+
+
+def _point(arm: phri.PlanarArm, q: np.ndarray, link: int, distance: float) -> np.ndarray:
+    """Base-frame position (m) of the point at `distance` (m) on `link` at pose `q` (rad)."""
+    joints = np.asarray(arm.joint_positions(q), dtype=np.float64)
+    a, b = joints[link], joints[link + 1]
+    return a + (distance / float(arm.lengths[link])) * (b - a)
+
+
+def _metrics(res: Experiment2Result, arm: phri.PlanarArm) -> dict[str, Any]:
+    """Claim 5 numbers.
+
+    * ``deflection_rad``: q − q_d, mean of the last 100 ms of the hold (per joint, rad).
+    * ``predicted_rad``: (M K_P)⁻¹ (I + M K_C) tau_ext with the measured J_cᵀF and M at the
+      deflected pose; ``ratio_pct``: 100 × deflection / predicted.
+    * ``ratio_incl_friction_pct``: the same with tau_ext + the joint friction torque (what
+      any residual sees at rest).
+    * ``yield_cos``: cosine between the contact point's displacement from its pre-contact
+      position and the measured force.
+    * ``return_time_s``: from the end of the contact until every joint stays within
+      RETURN_TOLERANCE of q_d (inf: never); ``final_offset_mrad``: |q − q_d| at the end.
+    * ``detections``: detections during the run; ``engaged``: whether the reaction engaged.
+    * ``force_n``, ``force_std_n``: mean and std of the measured |F| over the steady hold (N).
+    """
+    log, w = res.log, res.windows
+    dt = float(log.meta["dt"])
+    fin = w.final
+    link = int(log.meta["hand"]["link"])
+    q = np.asarray(log.q_true[fin]).mean(axis=0)
+    q_d = np.asarray(log.q_d[fin]).mean(axis=0)
+    tau = np.asarray(log.contact_tau[fin]).mean(axis=0)
+    tau_f = np.asarray(log.tau_friction[fin]).mean(axis=0)
+    sc = sim.Scenario.from_dict(log.meta["scenario"])
+    kp = np.broadcast_to(np.asarray(sc.controller.kp, dtype=np.float64), q.shape)
+    kc = res.kc
+    dq = q - q_d
+    pred = assigned_deflection(arm, q, tau, kp, kc)
+    pred_f = assigned_deflection(arm, q, tau + tau_f, kp, kc)
+    d_true = float(np.mean(log.contact_distance[fin]))
+    f = np.asarray(log.contact_force[fin]).mean(axis=0)
+    disp = _point(arm, q, link, d_true) - _point(arm, q_d, link, d_true)
+    cos = float(disp @ f / (np.linalg.norm(disp) * np.linalg.norm(f)))
+    err = np.abs(np.asarray(log.q_true) - np.asarray(log.q_d)).max(axis=1)
+    tail = err[w.contact_end :]
+    outside = np.flatnonzero(tail > RETURN_TOLERANCE)
+    if tail.size == 0 or (outside.size and outside[-1] == tail.size - 1):
+        ret = math.inf
+    else:
+        ret = (0 if outside.size == 0 else int(outside[-1]) + 1) * dt
+    n_end = max(1, round(0.1 / dt))
+    final = np.abs(np.asarray(log.q_true[-n_end:]) - np.asarray(log.q_d[-n_end:])).mean(axis=0)
+    detected = np.asarray(log.detected, dtype=bool)
+    onsets = np.flatnonzero(detected & ~np.concatenate(([False], detected[:-1])))
+    f_meas = np.hypot(log.contact_force[:, 0], log.contact_force[:, 1])
+    hold = w.hold
+    est_f = res.estimates["adaptive"].force_magnitude
+    peak = float(f_meas[hold].max())
+    first = onsets[onsets >= w.onset]
+    ad, di = res.estimates["adaptive"], res.estimates["direct"]
+    d_meas = np.where(np.asarray(log.contact_link) >= 0, log.contact_distance, np.nan)
+    return {
+        "setup": res.setup.name,
+        "residual": res.residual,
+        "observer_gain": res.observer_gain,
+        "kc": kc,
+        "label": res.label,
+        "threshold_nm": res.thresholds.tolist(),
+        "force_n": float(f_meas[hold].mean()),
+        "force_std_n": float(f_meas[hold].std()),
+        "true_distance_m": d_true,
+        "deflection_rad": dq.tolist(),
+        "predicted_rad": pred.tolist(),
+        "ratio_pct": (100.0 * dq / pred).tolist(),
+        "ratio_incl_friction_pct": (100.0 * dq / pred_f).tolist(),
+        "friction_torque_nm": tau_f.tolist(),
+        "yield_cos": cos,
+        "return_time_s": ret,
+        "final_offset_mrad": (1000.0 * final).tolist(),
+        "detections": len(onsets),
+        "engaged": bool(first.size),
+        "detection_delay_ms": float(1000.0 * (first[0] - w.onset) * dt) if first.size else None,
+        "force_rmse_pct": float(100.0 * np.sqrt(np.mean((est_f[hold] - f_meas[hold]) ** 2)) / peak),
+        "force_corr": _corr(est_f[w.contact], f_meas[w.contact]),
+        "point_adaptive_end_offset_cm": float(100.0 * np.mean(ad.distance[fin] - d_meas[fin])),
+        "point_direct_end_offset_cm": float(100.0 * np.mean(di.distance[fin] - d_meas[fin])),
+        "point_direct_std_cm": float(100.0 * np.nanstd(di.distance[hold])),
+        "point_adaptive_std_cm": float(100.0 * np.nanstd(ad.distance[hold])),
+    }

@@ -1,0 +1,205 @@
+"""`reproduce()`: both experiments of the paper in the two SPEC configurations, the sensitivity
+runs and the claims table, as one results object (written to disk by `phri.report`).
+
+Runs (full / quick): per setup one calibration (60 s / 10 s free motion plus a 5 s / 2 s static
+hold); a validation free-motion run (60 s / 10 s) for clean and paper-like; Experiment 1 (15 N,
+2.5 s hold) in clean, paper-like and the sensitivity setups (ideal, ×1, low-pass); Experiment 2
+(10 N, 8 s hold) with the error-based and the momentum (K_I = 200) reaction in clean and
+paper-like. The calibration trajectory repeats every 10 s, so the quick calibration already
+covers all of it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .analysis import Calibration, Validation, calibrate, validate
+from .claims import Claim, evaluate_claims
+from .exp1 import Experiment1Result, experiment_1
+from .exp2 import Experiment2Result, experiment_2
+from .setups import PAPER_GAIN, SETUPS, setup
+
+__all__ = [
+    "MAIN_SETUPS",
+    "SENSITIVITY_SETUPS",
+    "Reproduction",
+    "reproduce",
+    "sensitivity_rows",
+]
+
+#: The two configurations of the acceptance (SPEC §7).
+MAIN_SETUPS = ("clean", "paper")
+#: The rows of the sensitivity table, in order.
+SENSITIVITY_SETUPS = ("ideal", "clean", "x1", "lpf50", "paper")
+
+
+@dataclass
+class Reproduction:
+    """Everything `reproduce()` computed.
+
+    Attributes:
+        quick: whether the shortened runs were used.
+        calibrations, validations: per setup name.
+        experiment1: per setup name.
+        experiment2: per "setup/residual" ("clean/error", "clean/momentum", ...).
+        sensitivity: rows of the sensitivity table (see `sensitivity_rows`).
+        claims: the claims table (`phri.experiments.claims`).
+        timing: wall time per stage and in total (s).
+    """
+
+    quick: bool
+    calibrations: dict[str, Calibration]
+    validations: dict[str, Validation]
+    experiment1: dict[str, Experiment1Result]
+    experiment2: dict[str, Experiment2Result]
+    sensitivity: list[dict[str, Any]] = field(default_factory=list)
+    claims: list[Claim] = field(default_factory=list)
+    timing: dict[str, float] = field(default_factory=dict)
+
+    def metrics(self) -> dict[str, Any]:
+        """Every number of the run as a JSON-ready dict (inf and NaN as None)."""
+        out = {
+            "quick": self.quick,
+            "thresholds_nm": {
+                k: {r: v.tolist() for r, v in c.thresholds.items()}
+                for k, c in self.calibrations.items()
+            },
+            "validation": {
+                k: {
+                    "duration_s": v.duration,
+                    "false_detections": v.false_detections,
+                    "peak_over_threshold": {r: x.tolist() for r, x in v.peak_ratio.items()},
+                }
+                for k, v in self.validations.items()
+            },
+            "experiment1": {k: r.metrics for k, r in self.experiment1.items()},
+            "experiment2": {k: r.metrics for k, r in self.experiment2.items()},
+            "sensitivity": self.sensitivity,
+            "claims": [c.to_dict() for c in self.claims],
+            "timing_s": self.timing,
+        }
+        return _jsonable(out)
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    return x
+
+
+def sensitivity_rows(results: dict[str, Experiment1Result]) -> list[dict[str, Any]]:
+    """One row per (setup, residual) of the claims 1–4 figures of Experiment 1: hold std per
+    joint (N·m), hold-std ratio error/this, correlation with the error residual, force RMSE
+    (% of peak), adaptive point offset at the end and max from 1 s (cm), moment at the adaptive
+    point (% of |F|·l) and the detection delay (ms); ``detected`` is False when the residual
+    never crossed its threshold (no force or point estimate then)."""
+    rows = []
+    for name in SENSITIVITY_SETUPS:
+        res = results.get(name)
+        if res is None:
+            continue
+        for key, m in res.metrics["residuals"].items():
+            rows.append(
+                {
+                    "setup": name,
+                    "setup_label": res.setup.short or res.setup.label,
+                    "residual": key,
+                    "residual_label": m["label"],
+                    "hold_std_nm": m["hold_std_nm"],
+                    "std_ratio_error": m.get("std_ratio_error"),
+                    "corr_with_error": m.get("corr_with_error"),
+                    "force_rmse_pct": m["force_rmse_pct"],
+                    "point_end_offset_cm": m["point_adaptive_end_offset_cm"],
+                    "point_max_offset_cm": m["point_adaptive_max_offset_cm"],
+                    "moment_end_pct": m["moment_adaptive_end_pct"],
+                    "detection_delay_ms": m["detection_delay_ms"],
+                    "detected": m["detection_delay_ms"] is not None,
+                }
+            )
+    return rows
+
+
+def reproduce(
+    *,
+    quick: bool = False,
+    seed: int = 0,
+    progress: Callable[[str], None] | None = None,
+) -> Reproduction:
+    """Runs everything the report needs (see the module docstring) and evaluates the claims.
+
+    `progress(stage)` is called before each stage (e.g. to advance a progress bar); there are
+    `stage_count(quick)` stages."""
+    cal_s, hold_s, val_s = (10.0, 2.0, 10.0) if quick else (60.0, 5.0, 60.0)
+    sens = SENSITIVITY_SETUPS
+    t0 = time.perf_counter()
+    timing: dict[str, float] = {}
+
+    def stage(name: str) -> None:
+        if progress is not None:
+            progress(name)
+
+    calibrations: dict[str, Calibration] = {}
+    for name in sens:
+        stage(f"calibration {name}")
+        t = time.perf_counter()
+        calibrations[name] = calibrate(
+            setup(name),
+            duration=cal_s,
+            hold_duration=hold_s,
+            observer_gains=(PAPER_GAIN, 50.0),
+            seed=seed,
+        )
+        timing[f"calibration {name}"] = time.perf_counter() - t
+    validations: dict[str, Validation] = {}
+    for name in MAIN_SETUPS:
+        stage(f"validation {name}")
+        t = time.perf_counter()
+        validations[name] = validate(calibrations[name], duration=val_s, seed=seed + 1)
+        timing[f"validation {name}"] = time.perf_counter() - t
+    exp1: dict[str, Experiment1Result] = {}
+    for name in sens:
+        stage(f"experiment 1 {name}")
+        t = time.perf_counter()
+        exp1[name] = experiment_1(name, calibration=calibrations[name], seed=seed)
+        timing[f"experiment 1 {name}"] = time.perf_counter() - t
+    exp2: dict[str, Experiment2Result] = {}
+    for name in MAIN_SETUPS:
+        for residual in ("error", "momentum"):
+            stage(f"experiment 2 {name} {residual}")
+            t = time.perf_counter()
+            exp2[f"{name}/{residual}"] = experiment_2(
+                name, residual=residual, calibration=calibrations[name], seed=seed
+            )
+            timing[f"experiment 2 {name} {residual}"] = time.perf_counter() - t
+    rep = Reproduction(quick, calibrations, validations, exp1, exp2)
+    rep.sensitivity = sensitivity_rows(exp1)
+    rep.claims = evaluate_claims(rep)
+    timing["total"] = time.perf_counter() - t0
+    rep.timing = timing
+    return rep
+
+
+def stage_count(quick: bool = False) -> int:
+    """How many times `reproduce` calls its `progress` callback."""
+    del quick
+    return len(SENSITIVITY_SETUPS) * 2 + len(MAIN_SETUPS) * 3
+
+
+assert set(SENSITIVITY_SETUPS) <= set(SETUPS)

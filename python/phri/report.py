@@ -1,0 +1,525 @@
+"""The reproduction report: `report.md`, a self-contained `report.html` (figures embedded as
+base64), `metrics.json`, the figures and the raw `.npz` logs, written from a
+`phri.experiments.Reproduction`.
+
+Layout of the output directory::
+
+    report.md  report.html  metrics.json
+    figures/   fig05_joint1_torque.png … fig15_exp2_moment.png, fig_sensitivity.png,
+               fig_detection.png, animation_experiment1.gif
+    logs/      experiment1_<setup>.npz, experiment2_<setup>_<residual>.npz (phri.sim format;
+               `phri plot LOG.npz` redraws a log's figures)
+
+The report is built once as a list of blocks (headings, paragraphs, tables, images) and
+rendered to both Markdown and HTML, so the two cannot disagree.
+"""
+
+from __future__ import annotations
+
+import base64
+import datetime as _dt
+import html
+import json
+import math
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from phri import PhriError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from phri.experiments import Check, Claim, Reproduction
+
+__all__ = ["ensure_writable", "render_html", "render_markdown", "report_blocks", "write_report"]
+
+
+# ========================================================================================= blocks
+@dataclass
+class Heading:
+    text: str
+    level: int = 2
+
+
+@dataclass
+class Paragraph:
+    text: str
+
+
+@dataclass
+class Bullets:
+    items: list[str]
+
+
+@dataclass
+class Table:
+    header: list[str]
+    rows: list[list[str]]
+
+
+@dataclass
+class Image:
+    path: str  # relative to the report
+    caption: str
+
+
+Block = Heading | Paragraph | Bullets | Table | Image
+
+
+# ====================================================================================== formatting
+def fmt(v: Any, digits: int = 3) -> str:
+    """A number for people: `digits` significant digits, "—" for None, "∞" for inf."""
+    if v is None:
+        return "—"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, (list, tuple)):
+        return " / ".join(fmt(x, digits) for x in v)
+    if isinstance(v, (int, float)):
+        x = float(v)
+        if math.isnan(x):
+            return "n/a"
+        if math.isinf(x):
+            return "∞" if x > 0 else "−∞"
+        if x == 0.0:
+            return "0"
+        if abs(x) >= 10**digits or abs(x) < 1e-3:
+            return f"{x:.{digits - 1}e}"
+        return f"{x:.{digits}g}"
+    return str(v)
+
+
+def _check_text(c: Check) -> str:
+    unit = f" {c.unit}" if c.unit else ""
+    limit = "" if c.limit is None else f" (limit {c.op} {fmt(c.limit)})"
+    mark = {True: " ✓", False: " ✗", None: ""}[c.holds]
+    return f"{c.name}: {fmt(c.value)}{unit}{limit}{mark}"
+
+
+def _verdict(claim: Claim) -> str:
+    limited = [c for c in claim.checks if c.holds is not None]
+    ok = sum(1 for c in limited if c.holds)
+    if claim.holds:
+        return f"holds ({ok}/{len(limited)} checks)"
+    return f"**does not hold** ({ok}/{len(limited)} checks)"
+
+
+# ===================================================================================== the report
+def report_blocks(rep: Reproduction, figures: dict[str, Path], out: Path) -> list[Block]:
+    """The report as blocks; `figures` maps figure ids to files under `out`."""
+    from phri import __version__
+    from phri.experiments import FIGURES
+
+    def rel(fid: str) -> str | None:
+        p = figures.get(fid)
+        return None if p is None else os.path.relpath(p, out)
+
+    blocks: list[Block] = [
+        Heading(
+            "phri — reproduction of “Contact Estimation in Robot Interaction” "
+            "(D'Ippolito, Alonge, Cucco, 2014)",
+            1,
+        ),
+        Paragraph(
+            "Both experiments of the paper (§5) rerun in phri's simulated world (pymunk arm, "
+            "scripted hand, quantized encoder, joint friction), on the SPEC §7 robot with the "
+            "paper's gains (K_P = 500/100 s⁻², K_D = 50/10 s⁻¹), torque limits (250/40 N·m) and "
+            "encoder (19,200 ppr). The estimators see only the sensors; the force sensor is "
+            "ground truth. Joints and links are numbered as in the paper (1, 2) in the text and "
+            "figures; the code counts from 0."
+        ),
+        Bullets(
+            [
+                f"generated {_dt.datetime.now().isoformat(timespec='seconds')} by "
+                f"`phri reproduce{' --quick' if rep.quick else ''}` (phri {__version__}); "
+                f"simulation and analysis {rep.timing.get('total', float('nan')):.1f} s wall time",
+                "clean: no joint friction, ×4 decoding, 50 Hz tracking-loop velocity, no jitter",
+                "paper-like: LuGre friction with stiction + 0.5 count of encoder jitter, "
+                "otherwise as clean",
+                "residuals: error-based M K_P (q − q_d) (paper eq. 7, K_P term only), momentum "
+                "observer at K_I = 200 s⁻¹ (the paper's) and K_I = 50 s⁻¹",
+                "Experiment 1: 15 N press near the tip of link 2 (0.30 m of 0.40 m), 2.5 s hold, "
+                "no reaction; Experiment 2: 10 N press, 8 s hold, reaction strategy with "
+                "K_C = 5 (error residual) or 80 % of the stability bound (momentum, K_C = 3.16)",
+            ]
+            + (
+                ["**quick mode**: shorter calibration and validation runs (10 s instead of 60 s)"]
+                if rep.quick
+                else []
+            )
+        ),
+        Heading("Claims", 2),
+        Paragraph(
+            "Each claim of SPEC §11, the figures it rests on, the numbers checked against the "
+            "acceptance limits (✓ holds, ✗ does not), and where this reproduction disagrees "
+            "with the paper. Every measured number, including the ones only reported, is in the "
+            "detail sections below and in metrics.json."
+        ),
+    ]
+    rows = []
+    for c in rep.claims:
+        figs = ", ".join(FIGURES.get(f, (f,))[0] for f in c.figures)
+        measured = "<br>".join(_check_text(x) for x in c.checks if x.limit is not None)
+        rows.append([c.key, c.statement, figs, measured, _verdict(c), c.paper])
+    blocks.append(
+        Table(["#", "claim", "figures", "measured (limit)", "verdict", "vs the paper"], rows)
+    )
+    failed = [(c, x) for c in rep.claims for x in c.failed]
+    if failed:
+        blocks.append(Heading("Where the acceptance limits are not met", 3))
+        blocks.append(
+            Bullets(
+                [f"claim {c.key}: {_check_text(x)}" for c, x in failed]
+                + [n for c in rep.claims if not c.holds for n in c.notes]
+            )
+        )
+
+    for c in rep.claims:
+        blocks.append(Heading(f"Claim {c.key}: {c.statement}", 3))
+        blocks.append(
+            Table(
+                ["measured", "value", "limit", "holds"],
+                [
+                    [
+                        x.name,
+                        f"{fmt(x.value)} {x.unit}".strip(),
+                        "—" if x.limit is None else f"{x.op} {fmt(x.limit)}",
+                        {True: "✓", False: "✗", None: "reported"}[x.holds],
+                    ]
+                    for x in c.checks
+                ],
+            )
+        )
+        blocks.append(Paragraph(f"**vs the paper.** {c.paper}"))
+        if c.notes:
+            blocks.append(Bullets(c.notes))
+        for fid in c.figures:
+            path = rel(fid)
+            if path is not None:
+                number, what = FIGURES.get(fid, ("", fid))
+                blocks.append(Image(path, f"{number}: {what}"))
+
+    blocks += _experiment2_section(rep)
+    blocks += _sensitivity_section(rep, rel("fig_sensitivity"))
+    blocks += _thresholds_section(rep)
+    if "animation_experiment1" in figures:
+        blocks.append(Heading("Animation", 2))
+        blocks.append(
+            Image(
+                os.path.relpath(figures["animation_experiment1"], out),
+                "Experiment 1, paper-like: arm, hand, true contact point and force (black, "
+                "dashed) and the adaptive estimate from the error residual",
+            )
+        )
+    blocks += _method_section(rep)
+    return blocks
+
+
+def _experiment2_section(rep: Reproduction) -> list[Block]:
+    rows = []
+    for key, r in rep.experiment2.items():
+        m = r.metrics
+        rows.append(
+            [
+                key,
+                fmt(m["kc"]),
+                fmt(m["force_n"]) + " ± " + fmt(m["force_std_n"], 2),
+                fmt(m["deflection_rad"]),
+                fmt(m["predicted_rad"]),
+                fmt(m["ratio_pct"]),
+                fmt(m["ratio_incl_friction_pct"]),
+                fmt(m["yield_cos"], 4),
+                fmt(m["return_time_s"]),
+                fmt(m["final_offset_mrad"]),
+                str(m["detections"]),
+            ]
+        )
+    return [
+        Heading("Experiment 2 in numbers", 2),
+        Paragraph(
+            "Deflection q − q_d (rad, joints 1 / 2) at the end of the hold (100 ms mean) against "
+            "the assigned (M K_P)⁻¹ (I + M K_C) J_cᵀF; the same with the joint friction torque "
+            "added to J_cᵀF (what a residual sees at rest); the cosine between the contact "
+            "point's displacement and the force; the time from the end of the contact until "
+            "every joint stays within 1 mrad of q_d; the offset at the end of the run; and the "
+            "number of detections (more than one: the reaction toggled)."
+        ),
+        Table(
+            [
+                "run",
+                "K_C",
+                "|F| in hold (N)",
+                "deflection (rad)",
+                "assigned (rad)",
+                "ratio (%)",
+                "ratio incl. friction (%)",
+                "yield cos",
+                "return (s)",
+                "final offset (mrad)",
+                "detections",
+            ],
+            rows,
+        ),
+    ]
+
+
+def _sensitivity_section(rep: Reproduction, fig: str | None) -> list[Block]:
+    rows = []
+    for r in rep.sensitivity:
+        det = r["detected"]
+        rows.append(
+            [
+                r["setup_label"],
+                r["residual_label"],
+                fmt(r["hold_std_nm"]),
+                fmt(r["std_ratio_error"]) if r["residual"] != "error" else "1",
+                fmt(r["corr_with_error"]) if r["residual"] != "error" else "1",
+                fmt(r["force_rmse_pct"]) if det else "not detected",
+                fmt(r["point_end_offset_cm"]) if det else "—",
+                fmt(r["point_max_offset_cm"]) if det else "—",
+                fmt(r["moment_end_pct"]) if det else "—",
+                fmt(r["detection_delay_ms"]),
+            ]
+        )
+    out: list[Block] = [
+        Heading("Sensitivity: what sensor quality buys", 2),
+        Paragraph(
+            "Experiment 1 (15 N) per sensor set, each with its own calibrated thresholds: hold "
+            "std (N·m, joints 1 / 2), hold-std ratio error / this residual, correlation with the "
+            "error residual over the contact, force RMSE over the hold (% of the peak), adaptive "
+            "point − sensor at the end of the hold and its max from 1 s after the touch (cm), "
+            "moment at the adaptive point at the end (% of |F|·l) and the detection delay (ms). "
+            "A residual whose threshold is above the contact torque never detects the press and "
+            "gives no estimate."
+        ),
+        Table(
+            [
+                "sensors",
+                "residual",
+                "hold std (N·m)",
+                "std ratio err/this",
+                "corr with err",
+                "force RMSE (%)",
+                "point end (cm)",
+                "point max (cm)",
+                "moment (%)",
+                "delay (ms)",
+            ],
+            rows,
+        ),
+    ]
+    if fig is not None:
+        out.append(Image(fig, "Sensitivity of the claims 1–4 figures to the sensors and K_I"))
+    return out
+
+
+def _thresholds_section(rep: Reproduction) -> list[Block]:
+    rows = []
+    for name, cal in rep.calibrations.items():
+        for key, thr in cal.thresholds.items():
+            rows.append(
+                [
+                    name,
+                    key,
+                    fmt(thr.tolist()),
+                    "hold" if cal.set_by_hold[key].any() else "free motion",
+                ]
+            )
+    return [
+        Heading("Calibrated detection thresholds", 2),
+        Paragraph(
+            "SPEC §7: 1.25 × the largest |residual| per joint (N·m, joints 1 / 2) over a "
+            f"{fmt(next(iter(rep.calibrations.values())).duration)} s free-motion run "
+            "(sinusoids, peak speeds 2.5 and 3.5 rad/s) and a static hold at the experiment "
+            "pose, leaving out the first 0.5 s of each run; release at half the threshold."
+        ),
+        Table(["setup", "residual", "threshold (N·m)", "set by"], rows),
+    ]
+
+
+def _method_section(rep: Reproduction) -> list[Block]:
+    return [
+        Heading("How the numbers are measured", 2),
+        Bullets(
+            [
+                "Experiment 1 uses ONE world run per setup for every residual: without a "
+                "reaction the computed-torque law uses no residual, so the momentum observers "
+                "are replayed offline (phri.replay_observer) over the logged measured q, qd and "
+                "the applied torque. The replay at K_I = 200 equals the controller's own "
+                "observer in the same run bit for bit (checked by the tests). Detection "
+                "(phri.CollisionDetector) and contact estimation (phri.ContactEstimator, "
+                "adaptive and direct, k_a = 10 s⁻¹, F_min = 0.5 N) are re-run offline on each "
+                "residual, as the controller runs them: only while a collision is detected, "
+                "the adaptive point restarting mid-link at each new detection.",
+                "Experiment 2 needs one run per reacting residual (the residual drives the "
+                "reaction). The hand's line is normal to link 2 at the mid-deflection pose.",
+                "Windows: the steady hold is the hand's hold phase from 0.5 s after its start; "
+                "'end of hold' is its last 100 ms; the contact runs from the first to the last "
+                "tick the force sensor reports a touch. Force errors compare |F̂| with the "
+                "sensor's |F| and are in % of the peak |F| over the steady hold; moments are in "
+                "% of |F|·l with l = 0.40 m (link 2).",
+                "Error-residual reaction: the solved estimate (I + M K_C)⁻¹ M K_P (q − q_d) "
+                "starts near the raw residual divided by 1 + K_C λ_max(M) (the arm has not "
+                "yielded yet), so phri.Controller tests the release on the raw residual until "
+                "the solved estimate has risen above release, and after a release re-arms "
+                "detection once the raw residual is below it: one press, one detection.",
+                "False detections are counted on a second free-motion run (other frequencies, "
+                "phases and jitter seed) after its first 0.5 s, and in Experiment 1 before the "
+                "first touch.",
+            ]
+        ),
+    ]
+
+
+# ===================================================================================== renderers
+def _md_cell(s: str) -> str:
+    return s.replace("|", "\\|").replace("\n", " ")
+
+
+def render_markdown(blocks: Sequence[Block]) -> str:
+    """The blocks as GitHub-flavoured Markdown."""
+    out: list[str] = []
+    for b in blocks:
+        if isinstance(b, Heading):
+            out.append("#" * b.level + " " + b.text)
+        elif isinstance(b, Paragraph):
+            out.append(b.text)
+        elif isinstance(b, Bullets):
+            out.append("\n".join(f"- {i}" for i in b.items))
+        elif isinstance(b, Table):
+            lines = ["| " + " | ".join(_md_cell(h) for h in b.header) + " |"]
+            lines.append("|" + "|".join("---" for _ in b.header) + "|")
+            lines += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in b.rows]
+            out.append("\n".join(lines))
+        elif isinstance(b, Image):
+            out.append(f"![{b.caption}]({b.path})\n\n*{b.caption}*")
+    return "\n\n".join(out) + "\n"
+
+
+def _inline_html(s: str) -> str:
+    """Escapes text, keeping the `**bold**`, `` `code` `` and `<br>` of the Markdown."""
+    parts = s.split("<br>")
+    rendered = []
+    for part in parts:
+        t = html.escape(part)
+        while t.count("**") >= 2:
+            t = t.replace("**", "<strong>", 1).replace("**", "</strong>", 1)
+        while t.count("`") >= 2:
+            t = t.replace("`", "<code>", 1).replace("`", "</code>", 1)
+        rendered.append(t)
+    return "<br>".join(rendered)
+
+
+_CSS = """
+body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; max-width: 1250px;
+       margin: 2em auto; padding: 0 1em; color: #222; line-height: 1.45; }
+table { border-collapse: collapse; margin: 1em 0; font-size: 0.88em; }
+th, td { border: 1px solid #ccc; padding: 0.3em 0.5em; vertical-align: top; text-align: left; }
+th { background: #f2f2f2; }
+figure { margin: 1.5em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
+figcaption { font-style: italic; color: #555; }
+code { background: #f5f5f5; padding: 0 0.2em; }
+"""
+
+
+def render_html(blocks: Sequence[Block], base: Path) -> str:
+    """The blocks as one self-contained HTML page: images under `base` embedded as base64."""
+    out = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        "<title>phri reproduction report</title>",
+        f"<style>{_CSS}</style></head><body>",
+    ]
+    for b in blocks:
+        if isinstance(b, Heading):
+            out.append(f"<h{b.level}>{_inline_html(b.text)}</h{b.level}>")
+        elif isinstance(b, Paragraph):
+            out.append(f"<p>{_inline_html(b.text)}</p>")
+        elif isinstance(b, Bullets):
+            out.append("<ul>" + "".join(f"<li>{_inline_html(i)}</li>" for i in b.items) + "</ul>")
+        elif isinstance(b, Table):
+            head = "".join(f"<th>{_inline_html(h)}</th>" for h in b.header)
+            body = "".join(
+                "<tr>" + "".join(f"<td>{_inline_html(c)}</td>" for c in row) + "</tr>"
+                for row in b.rows
+            )
+            out.append(f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>")
+        elif isinstance(b, Image):
+            path = base / b.path
+            mime = "image/gif" if path.suffix == ".gif" else "image/png"
+            data = base64.b64encode(path.read_bytes()).decode("ascii")
+            out.append(
+                f'<figure><img src="data:{mime};base64,{data}" alt="{html.escape(b.caption)}">'
+                f"<figcaption>{html.escape(b.caption)}</figcaption></figure>"
+            )
+    out.append("</body></html>")
+    return "\n".join(out) + "\n"
+
+
+# ======================================================================================== writing
+def ensure_writable(out: str | os.PathLike) -> Path:
+    """Creates `out` (and parents) and checks a file can be written in it; raises PhriError
+    with one clear line otherwise. Returns the path."""
+    p = Path(out)
+    if p.exists() and not p.is_dir():
+        raise PhriError(f"{p}: --out must be a directory, and this is a file")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        probe = p / ".phri-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise PhriError(f"{p}: cannot write there ({exc.strerror or exc})") from exc
+    return p
+
+
+def write_report(
+    rep: Reproduction,
+    out: str | os.PathLike,
+    *,
+    animation: bool = True,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Path]:
+    """Writes everything of `rep` into `out` (see the module docstring). `progress(stage)` is
+    called before each stage. Returns {name: path} of every file written."""
+    from phri import plots
+
+    base = ensure_writable(out)
+    figs_dir = base / "figures"
+    logs_dir = base / "logs"
+    logs_dir.mkdir(exist_ok=True)
+
+    def stage(name: str) -> None:
+        if progress is not None:
+            progress(name)
+
+    written: dict[str, Path] = {}
+    stage("logs")
+    for name, r in rep.experiment1.items():
+        written[f"log experiment1 {name}"] = r.log.save(logs_dir / f"experiment1_{name}.npz")
+    for key, r in rep.experiment2.items():
+        setup, residual = key.split("/")
+        written[f"log experiment2 {key}"] = r.log.save(
+            logs_dir / f"experiment2_{setup}_{residual}.npz"
+        )
+    stage("figures")
+    figures = plots.reproduction_figures(rep, figs_dir, animation=animation)
+    written.update(figures)
+    stage("report")
+    blocks = report_blocks(rep, figures, base)
+    md = base / "report.md"
+    md.write_text(render_markdown(blocks), encoding="utf-8")
+    page = base / "report.html"
+    page.write_text(render_html(blocks, base), encoding="utf-8")
+    metrics = rep.metrics()
+    metrics["files"] = [
+        *sorted(os.path.relpath(p, base) for p in written.values()),
+        "report.md",
+        "report.html",
+        "metrics.json",
+    ]
+    mj = base / "metrics.json"
+    mj.write_text(json.dumps(metrics, indent=1, allow_nan=False) + "\n", encoding="utf-8")
+    written.update({"report.md": md, "report.html": page, "metrics.json": mj})
+    return written
