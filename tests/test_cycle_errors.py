@@ -136,6 +136,8 @@ def test_wrong_length_is_a_shape_error_naming_the_argument(name, arg):
 @pytest.mark.parametrize(("name", "arg"), VECTOR_ARGS, ids=[f"{n}:{a}" for n, a in VECTOR_ARGS])
 @pytest.mark.parametrize("bad", [math.nan, math.inf])
 def test_non_finite_is_a_domain_error_naming_the_argument(name, arg, bad):
+    if arg == "torque_limit" and bad == math.inf:
+        pytest.skip("an infinite torque limit is allowed: that joint is unlimited")
     with pytest.raises(phri.DomainError, match=rf"^{arg}"):
         call(name, **{arg: [0.1, bad]})
 
