@@ -410,3 +410,22 @@ def test_reaction_engages_once_and_returns_after_release(worst, residual, kc, li
     back = (far[-1] + 1) * 1e-3 if far.size else 0.0
     worst(f"python: return to 1 mrad after release, {residual} (s)", back)
     assert 0.5 < back < limit
+
+
+def test_assigned_deflection_is_the_spec_compliance():
+    arm = phri.PlanarArm.default()
+    rng = np.random.default_rng(7)
+    q = rng.normal(size=(5, 2))
+    tau = rng.normal(size=(5, 2))
+    out = phri.assigned_deflection(arm, q, tau, KP, 3.0)
+    for k in range(5):
+        m = arm.mass_matrix(q[k])
+        expected = np.linalg.solve(m @ np.diag(KP), (np.eye(2) + 3.0 * m) @ tau[k])
+        np.testing.assert_allclose(out[k], expected, rtol=1e-12)
+        np.testing.assert_allclose(phri.assigned_deflection(arm, q[k], tau[k], KP, 3.0), out[k])
+    plain = phri.assigned_deflection(arm, q[0], tau[0], KP)
+    np.testing.assert_allclose(plain, np.linalg.solve(arm.mass_matrix(q[0]) @ np.diag(KP), tau[0]))
+    with pytest.raises(phri.PhriError, match=r"^kp"):
+        phri.assigned_deflection(arm, q[0], tau[0], 0.0)
+    with pytest.raises(phri.ShapeError, match=r"^tau_ext: expected 5 rows"):
+        phri.assigned_deflection(arm, q, tau[:3], KP)

@@ -31,6 +31,7 @@ __all__ = [
     "SingularityError",
     "StabilityError",
     "__version__",
+    "assigned_deflection",
     "error_residual",
     "max_stable_kc",
     "replay_observer",
@@ -419,6 +420,14 @@ def max_stable_kc(arm: PlanarArm, observer_gain: _Gains | None = None, dt: float
     """The largest uniform K_C for which the momentum-residual reaction is stable (SPEC §5):
     ``(2/(max K_I · dt) − 1) / max_q λ_max(M(q))``; ``observer_gain`` default 200 1/s.
     SPEC §7 uses 80 % of it."""
+
+def assigned_deflection(
+    arm: PlanarArm, q: ArrayLike, tau_ext: ArrayLike, kp: _Gains, kc: _Gains | None = None
+) -> _FloatArray:
+    """The static deflection q − q_d (rad) the reaction strategy assigns (SPEC §5):
+    ``(M(q) K_P)⁻¹ (I + M(q) K_C) tau_ext`` for a contact torque ``tau_ext`` (N·m) at pose ``q``
+    (rad); ``kp`` (1/s²) and ``kc`` per joint (None: 0, computed torque's own compliance).
+    ``q`` and ``tau_ext`` may be (n,) or (T, n): one deflection per row."""
 
 # ---------------------------------------------------------------------------------------------
 # Contact force and point (SPEC §6)

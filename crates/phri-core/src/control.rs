@@ -370,3 +370,31 @@ impl JointImpedance {
         Ok(&self.tau)
     }
 }
+
+/// The static deflection `q − q_d` (rad) the reaction strategy assigns under a contact torque
+/// `tau_ext` (N·m) at pose `q` (SPEC §5): `(M K_P)⁻¹ (I + M K_C) tau_ext`, computed as
+/// `K_P⁻¹ (M⁻¹ tau_ext + K_C tau_ext)`. `kp` (1/s²) and `kc` per joint (one value or n);
+/// `kc = 0` is plain computed torque's compliance `(M K_P)⁻¹ tau_ext`.
+pub fn assigned_deflection(
+    arm: &PlanarArm,
+    q: &[f64],
+    tau_ext: &[f64],
+    kp: &[f64],
+    kc: &[f64],
+) -> Result<Vec<f64>> {
+    let n = arm.n();
+    arm.check_state("q", q)?;
+    arm.check_state("tau_ext", tau_ext)?;
+    let kp = expand_per_joint("kp", kp, n)?;
+    check_positive("kp", &kp)?;
+    let kc = expand_per_joint("kc", kc, n)?;
+    crate::error::check_non_negative("kc", &kc)?;
+    let mut ws = Workspace::new(arm);
+    let mut x = tau_ext.to_vec();
+    arm.update_kinematics(q, &mut ws);
+    arm.solve_mass_in_place(q, &mut ws, &mut x)?;
+    for i in 0..n {
+        x[i] = (x[i] + kc[i] * tau_ext[i]) / kp[i];
+    }
+    Ok(x)
+}

@@ -28,8 +28,8 @@ pub use contact::{
     ContactEstimate, ContactEstimator, EstimateStatus, EstimatorConfig, EstimatorMethod,
 };
 pub use control::{
-    ComputedTorque, JointImpedance, check_momentum_reaction_stability, computed_torque_law,
-    impedance_law, max_eig_mass_kc, saturate, solve_reaction_estimate,
+    ComputedTorque, JointImpedance, assigned_deflection, check_momentum_reaction_stability,
+    computed_torque_law, impedance_law, max_eig_mass_kc, saturate, solve_reaction_estimate,
 };
 pub use controller::{Controller, ControllerConfig, Reaction, ResidualKind, Trajectory};
 pub use detect::{CollisionDetector, DetectorConfig};

@@ -5,7 +5,7 @@ use phri_core::{ComputedTorque, JointImpedance};
 use pyo3::prelude::*;
 
 use crate::arm::PyPlanarArm;
-use crate::conv::{read_per_joint, read_vec_into, vec_out};
+use crate::conv::{mat_out, read_per_joint, read_vec_into, vec_out};
 use crate::errors::IntoPyResult;
 
 fn opt_per_joint(
@@ -161,4 +161,57 @@ pub fn max_stable_kc(
     let k_max = gain.iter().fold(0.0f64, |a, &b| a.max(b));
     let lam = phri_core::max_eig_mass_kc(&arm.inner, &vec![1.0; n]);
     Ok(((2.0 / (k_max * dt) - 1.0) / lam).max(0.0))
+}
+
+/// The static deflection q − q_d (rad) the reaction strategy assigns (SPEC §5):
+/// `(M(q) K_P)⁻¹ (I + M(q) K_C) tau_ext` for a contact torque `tau_ext` (N·m) at pose `q` (rad);
+/// `kp` (1/s²) and `kc` per joint; `kc=0` is computed torque's own compliance. `q` and
+/// `tau_ext` may be (n,) or (T, n) (one deflection per row).
+#[pyfunction]
+#[pyo3(signature = (arm, q, tau_ext, kp, kc = None))]
+pub fn assigned_deflection<'py>(
+    py: Python<'py>,
+    #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
+    q: &Bound<'py, PyAny>,
+    tau_ext: &Bound<'py, PyAny>,
+    kp: &Bound<'py, PyAny>,
+    kc: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let n = arm.inner.n();
+    let kp = read_per_joint(kp, "kp", n)?;
+    let kc = match kc {
+        Some(k) => read_per_joint(k, "kc", n)?,
+        None => vec![0.0; n],
+    };
+    let two_d = q
+        .getattr("ndim")
+        .and_then(|d| d.extract::<usize>())
+        .unwrap_or(1)
+        == 2;
+    if two_d {
+        let (qs, rows) = crate::conv::read_rows(q, "q", n)?;
+        let (taus, rows_t) = crate::conv::read_rows(tau_ext, "tau_ext", n)?;
+        if rows_t != rows {
+            return Err(crate::errors::ShapeError::new_err(format!(
+                "tau_ext: expected {rows} rows like q, got {rows_t}"
+            )));
+        }
+        let mut out = Vec::with_capacity(rows * n);
+        for r in 0..rows {
+            let row = phri_core::assigned_deflection(
+                &arm.inner,
+                &qs[r * n..(r + 1) * n],
+                &taus[r * n..(r + 1) * n],
+                &kp,
+                &kc,
+            )
+            .py()?;
+            out.extend_from_slice(&row);
+        }
+        return Ok(mat_out(py, out, rows, n)?.into_any());
+    }
+    let q = crate::conv::read_vec(q, "q")?;
+    let tau = crate::conv::read_vec(tau_ext, "tau_ext")?;
+    let x = phri_core::assigned_deflection(&arm.inner, &q, &tau, &kp, &kc).py()?;
+    Ok(vec_out(py, &x).into_any())
 }

@@ -20,7 +20,7 @@ mod _core {
     #[pymodule_export]
     use super::contact::{PyContactEstimate, PyContactEstimator};
     #[pymodule_export]
-    use super::control::{PyComputedTorque, PyJointImpedance, max_stable_kc};
+    use super::control::{PyComputedTorque, PyJointImpedance, assigned_deflection, max_stable_kc};
     #[pymodule_export]
     use super::controller::{PyController, simulate};
     #[pymodule_export]

@@ -292,15 +292,8 @@ def assigned_deflection(
 ) -> np.ndarray:
     """The static deflection q − q_d (rad) the reaction assigns (SPEC §5):
     (M(q) K_P)⁻¹ (I + M(q) K_C) tau_ext, for tau_ext (N·m) at pose q (rad), gains K_P (1/s²,
-    per joint) and a uniform K_C. Rows of (T, n) inputs are done one by one."""
-    q = np.asarray(q, dtype=np.float64)
-    tau_ext = np.asarray(tau_ext, dtype=np.float64)
-    if q.ndim == 2:
-        return np.array(
-            [assigned_deflection(arm, a, b, kp, kc) for a, b in zip(q, tau_ext, strict=True)]
-        )
-    m = np.asarray(arm.mass_matrix(q), dtype=np.float64)
-    return np.linalg.solve(m * np.asarray(kp)[None, :], tau_ext + kc * (m @ tau_ext))
+    per joint) and a uniform K_C; (T, n) inputs give one row each (phri.assigned_deflection)."""
+    return phri.assigned_deflection(arm, q, tau_ext, kp, kc)
 
 
 def _moving_mean(x: np.ndarray, width: int) -> np.ndarray:

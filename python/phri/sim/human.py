@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import pymunk
 
+import phri
 from phri import PhriError
 
 from .sensors import ForceSensor
@@ -181,9 +182,7 @@ def deflected_pose(
     for _ in range(int(iterations)):
         _, u, _ = approach_line(arm, q, link, distance, side=side)
         tau = np.asarray(arm.contact_torque(q, link, distance, force * u), dtype=np.float64)
-        m = np.asarray(arm.mass_matrix(q), dtype=np.float64)
-        shaped = tau + m @ (kc_v * tau)
-        q_new = q_ref + np.linalg.solve(m * kp_v[None, :], shaped)
+        q_new = q_ref + phri.assigned_deflection(arm, q, tau, kp_v, kc_v)
         q = 0.5 * (q + q_new)
     return q
 
