@@ -236,9 +236,9 @@ impl Recording {
 }
 
 /// The paper's controller (K_P, K_D, K_I = 200, adaptive estimator) with the momentum residual,
-/// no reaction, a 0.5 N·m threshold; torque limits only on the 2-link robot.
+/// no reaction, a 0.2 N·m threshold; torque limits only on the 2-link robot.
 fn controller_config(arm: &PlanarArm) -> ControllerConfig {
-    let mut cfg = ControllerConfig::paper(arm, ResidualKind::Momentum, &[0.5]).unwrap();
+    let mut cfg = ControllerConfig::paper(arm, ResidualKind::Momentum, &[0.2]).unwrap();
     if arm.n() != 2 {
         cfg.torque_limit = None;
     }
@@ -254,9 +254,12 @@ fn record(n: usize) -> Recording {
         let force = PointForce::try_new(&arm, 1, 0.3, [10.0 * th.sin(), -10.0 * th.cos()]);
         (arm, q_d, force.unwrap())
     } else {
+        // A 10 N push normal to the last link at 60 % of its length.
         let Case { arm, q, .. } = case(n);
         let d = 0.6 * arm.lengths()[n - 1];
-        let force = PointForce::try_new(&arm, n as i64 - 1, d, [3.0, -8.0]).unwrap();
+        let th: f64 = q.iter().sum();
+        let f = [10.0 * th.sin(), -10.0 * th.cos()];
+        let force = PointForce::try_new(&arm, n as i64 - 1, d, f).unwrap();
         (arm, q, force)
     };
     let cfg = controller_config(&arm);

@@ -346,6 +346,20 @@ impl PlanarArm {
         qdd: &mut [f64],
     ) -> Result<()> {
         self.update_kinematics(q, ws);
+        self.forward_dynamics_with_kinematics(q, qd, tau, ws, scratch, qdd)
+    }
+
+    /// [`PlanarArm::forward_dynamics_into`] with the kinematics of `q` already in `ws` (the
+    /// plant's RK stages, which need them for the contact force too, evaluate them once).
+    pub fn forward_dynamics_with_kinematics(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        ws: &mut Workspace,
+        scratch: &mut [f64],
+        qdd: &mut [f64],
+    ) -> Result<()> {
         // qdd ← C qd (ct into scratch, unused here), then rhs = tau − C qd − g.
         self.coriolis_products(ws, qd, qdd, scratch);
         self.gravity_into(ws, scratch);

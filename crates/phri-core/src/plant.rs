@@ -244,8 +244,9 @@ impl Plant {
             return Err(non_finite_state());
         }
         copy_into(&mut self.tau_total, tau);
+        // Once per stage: the contact force and the dynamics share the kinematics.
+        self.arm.update_kinematics(&self.q_stage, &mut self.ws);
         if let Some(f) = force {
-            self.arm.update_kinematics(&self.q_stage, &mut self.ws);
             let p = self.arm.point_from_kinematics(&self.ws, f.link, f.distance);
             if s == 0 {
                 zero(&mut self.tau_ext);
@@ -258,7 +259,7 @@ impl Plant {
             zero(&mut self.tau_ext);
         }
         copy_into(&mut self.kq[s][..n], &self.qd_stage);
-        self.arm.forward_dynamics_into(
+        self.arm.forward_dynamics_with_kinematics(
             &self.q_stage,
             &self.qd_stage,
             &self.tau_total,
