@@ -29,6 +29,46 @@ impl PlanarArm {
         }
     }
 
+    /// The kinematics of `q + dq` from those of `q` (`base_cos`, `base_sin`: its
+    /// absolute angles' cosines and sines), rotating each absolute angle by its small
+    /// increment with a Taylor series instead of calling `sin_cos`: an RK4 stage moves the
+    /// angles by `a·h·θ̇` (~1e-3 rad at 1 kHz), and for |δ| ≤ 0.01 the series' truncation error
+    /// is below 1e-20, far under rounding. Larger increments fall back to `sin_cos`.
+    pub fn update_kinematics_from(
+        &self,
+        q: &[f64],
+        base_cos: &[f64],
+        base_sin: &[f64],
+        dq: &[f64],
+        ws: &mut Workspace,
+    ) {
+        let n = self.n();
+        debug_assert!(q.len() == n && dq.len() == n && base_cos.len() == n);
+        let (mut theta, mut delta) = (0.0, 0.0);
+        let (mut x, mut y) = (0.0, 0.0);
+        ws.origins[0] = [0.0, 0.0];
+        let lengths = self.lengths();
+        for a in 0..n {
+            theta += q[a];
+            delta += dq[a];
+            let (s, c) = if delta.abs() <= 0.01 {
+                let d2 = delta * delta;
+                // sin δ and cos δ − 1 to the δ⁷ and δ⁶ terms.
+                let sd = delta * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
+                let cm1 = -d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0));
+                let (s0, c0) = (base_sin[a], base_cos[a]);
+                (s0 + (s0 * cm1 + c0 * sd), c0 + (c0 * cm1 - s0 * sd))
+            } else {
+                (theta + delta).sin_cos()
+            };
+            ws.cos[a] = c;
+            ws.sin[a] = s;
+            x += lengths[a] * c;
+            y += lengths[a] * s;
+            ws.origins[a + 1] = [x, y];
+        }
+    }
+
     /// Base-frame position of the point at `distance` along link `link`, from the kinematics in `ws`.
     #[inline]
     pub fn point_from_kinematics(&self, ws: &Workspace, link: usize, distance: f64) -> [f64; 2] {

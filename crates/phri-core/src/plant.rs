@@ -84,6 +84,10 @@ pub struct Plant {
     kv: [Vec<f64>; 4],
     tau_total: Vec<f64>,
     scratch: Vec<f64>,
+    // The first stage's absolute-angle cosines and sines, and a later stage's increment.
+    base_cos: Vec<f64>,
+    base_sin: Vec<f64>,
+    dq_stage: Vec<f64>,
     /// Joint torque of the external force at the start of the last step (N·m).
     tau_ext: Vec<f64>,
 }
@@ -113,6 +117,9 @@ impl Plant {
             kv: [z(), z(), z(), z()],
             tau_total: z(),
             scratch: z(),
+            base_cos: z(),
+            base_sin: z(),
+            dq_stage: z(),
             tau_ext: z(),
         })
     }
@@ -208,7 +215,8 @@ impl Plant {
                 } else {
                     (self.kq[s - 1][i], self.kv[s - 1][i])
                 };
-                self.q_stage[i] = self.q[i] + A[s] * h * dq;
+                self.dq_stage[i] = A[s] * h * dq;
+                self.q_stage[i] = self.q[i] + self.dq_stage[i];
                 self.qd_stage[i] = self.qd[i] + A[s] * h * dv;
             }
             self.derivative(tau, force, s)?;
@@ -244,8 +252,21 @@ impl Plant {
             return Err(non_finite_state());
         }
         copy_into(&mut self.tau_total, tau);
-        // Once per stage: the contact force and the dynamics share the kinematics.
-        self.arm.update_kinematics(&self.q_stage, &mut self.ws);
+        // Once per stage: the contact force and the dynamics share the kinematics. Later RK4
+        // stages rotate the first stage's angles by their small increment (no trigonometry).
+        if s == 0 || self.integrator == Integrator::SemiImplicitEuler {
+            self.arm.update_kinematics(&self.q_stage, &mut self.ws);
+            copy_into(&mut self.base_cos, &self.ws.cos);
+            copy_into(&mut self.base_sin, &self.ws.sin);
+        } else {
+            self.arm.update_kinematics_from(
+                &self.q,
+                &self.base_cos,
+                &self.base_sin,
+                &self.dq_stage,
+                &mut self.ws,
+            );
+        }
         if let Some(f) = force {
             let p = self.arm.point_from_kinematics(&self.ws, f.link, f.distance);
             if s == 0 {

@@ -143,3 +143,37 @@ fn default_robot_numbers() {
     assert!((m[0] - m00).abs() < 1e-14);
     assert!((m[3] - (i1 + m1 * c1 * c1)).abs() < 1e-14);
 }
+
+/// The rotated kinematics RK4 stages use agree with direct `sin_cos` to rounding, for small
+/// increments (series) and large ones (fallback).
+#[test]
+fn rotated_kinematics_match_direct() {
+    let arm = PlanarArm::uniform_rods(&[0.5, 0.4, 0.3, 0.2], &[4.0, 3.0, 2.0, 1.0], 0.0).unwrap();
+    let q = [0.3, -1.2, 2.5, 0.7];
+    let abs_angle = |q: &[f64], a: usize| q[..=a].iter().sum::<f64>();
+    let (c0, s0): (Vec<f64>, Vec<f64>) = (0..4)
+        .map(|a| (abs_angle(&q, a).cos(), abs_angle(&q, a).sin()))
+        .unzip();
+    for dq in [
+        [1e-3, -2e-3, 5e-4, 3e-3],
+        [4e-3, 4e-3, -2e-3, 1e-4],
+        [0.2, -0.5, 0.05, 1.0],
+    ] {
+        let qs: Vec<f64> = q.iter().zip(&dq).map(|(a, b)| a + b).collect();
+        let mut rotated = Workspace::new(&arm);
+        arm.update_kinematics_from(&q, &c0, &s0, &dq, &mut rotated);
+        for a in 0..4 {
+            let th = abs_angle(&qs, a);
+            // (cos, sin) of link a's absolute angle: a unit step along the link.
+            let o = arm.point_from_kinematics(&rotated, a, 0.0);
+            let p = arm.point_from_kinematics(&rotated, a, 1.0);
+            let (c, s) = (p[0] - o[0], p[1] - o[1]);
+            assert!(
+                (c - th.cos()).abs() < 4e-16 && (s - th.sin()).abs() < 4e-16,
+                "{dq:?} link {a}: ({c}, {s}) vs ({}, {})",
+                th.cos(),
+                th.sin()
+            );
+        }
+    }
+}
