@@ -112,6 +112,7 @@ def test_log_contains_every_signal():
         "qd_meas": (ticks, 2),
         "q_d": (ticks, 2),
         "q_ref": (ticks, 2),
+        "contact": (ticks,),
         "tau_cmd": (ticks, 2),
         "tau_applied": (ticks, 2),
         "tau_friction": (ticks, 2),
@@ -365,3 +366,16 @@ def test_progress_bar_and_bad_dt_are_handled(capsys):
     with pytest.raises(phri.PhriError, match=r"dt"):
         sim.Scenario(dt=0.0).validate()
     assert math.isfinite(sim.free_motion(0.01).ticks)
+
+
+def test_detector_options_reach_the_controller_and_the_contact_flag_is_logged():
+    """A contact level below the collision threshold: the log's `contact` flag rises during the
+    press while `detected` stays off; the options pass through ControllerConfig."""
+    sc = sim.held_contact(force=5.0, duration=1.5, residual="error", threshold=(50.0, 20.0))
+    sc = replace(sc, controller=replace(sc.controller, contact_threshold=(0.5, 0.2)))
+    log = sim.run(sc, progress=False)
+    hold = log.hand_phase == sim.PHASES.index("hold")
+    assert log.contact[hold].all() and not log.detected.any()
+    assert not log.contact[: int(np.argmax(log.contact_link >= 0))].any()
+    with pytest.raises(phri.PhriError, match=r"controller.contact_threshold"):
+        replace(sc, controller=replace(sc.controller, contact_threshold=(0.5, -1.0))).validate()

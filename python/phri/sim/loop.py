@@ -133,6 +133,7 @@ def _controller_layout(n: int) -> list[tuple[str, int, Any]]:
         ("detected", 1, bool),
         ("detected_link", 1, np.int64),
         ("q_ref", n, np.float64),
+        ("contact", 1, bool),
         ("est_link", 1, np.int64),
         ("est_force", 2, np.float64),
         ("est_normal_force", 1, np.float64),
@@ -161,6 +162,7 @@ def controller_state(ctl: Any, reasons: dict[str, int]) -> list[float]:
         1.0 if ctl.active else 0.0,
         -1.0 if link is None else float(link),
         *ctl.reference.tolist(),
+        1.0 if getattr(ctl, "contact", ctl.active) else 0.0,
     ]
     if est is None:
         out += [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
@@ -242,10 +244,8 @@ class _ControllerPort:
             self._state = lambda reasons: controller_state(self.ctl, reasons)
             return self._state(reasons)
         # phri.Controller: the whole state in one call (each getter costs ~0.1 µs), laid out
-        # as `_controller_layout` apart from the contact flag, which the log does not keep.
-        n = (len(self.ctl.state_layout) - 13) // 3
+        # as `_controller_layout` but for the reason, a fixed status code mapped here.
         texts = type(self.ctl).estimate_reasons()
-        cut = 3 * n + 2
 
         def fast(reasons: dict[str, int]) -> list[float]:
             row = row_of()
@@ -253,7 +253,7 @@ class _ControllerPort:
             code = reasons.get(text)
             if code is None:
                 code = reasons[text] = len(reasons)
-            return [*row[:cut], *row[cut + 1 : -1], float(code)]
+            return [*row[:-1], float(code)]
 
         self._state = fast
         return fast(reasons)

@@ -215,7 +215,11 @@ class ControllerConfig:
     `release` (N·m, per joint) and optionally `norm_threshold` / `norm_release` (N·m, on ‖r‖);
     `torque_limit` (N·m; `inf` = no limit); contact estimator `estimator` ("adaptive" or
     "direct"), `estimator_gain` k_a (s⁻¹), `min_force` (N), `initial_distance` (m);
-    `error_kd` adds the K_D term to the error residual.
+    `error_kd` adds the K_D term to the error residual. Detector options: `contact_threshold`
+    (N·m, per joint, ≤ threshold: a lower level that only flags, logged as `contact`),
+    `threshold_velocity_gain` (N·m·s/rad, per joint: every level of joint i becomes
+    level_i + gain_i·|qd_i|), `bias_window` (s: the residual's mean over this window after the
+    start, detection off meanwhile, is subtracted afterwards; 0 = off).
 
     `reaction` after a detection: "none"; "stop" (latched: holds the position of the detection
     until `phri.Controller.resume()`); "strategy" (the paper's, q_r = q_d + K_P⁻¹ K_C τ̂ with
@@ -249,6 +253,9 @@ class ControllerConfig:
     min_force: float = 0.5
     initial_distance: float | None = None
     error_kd: bool = False
+    contact_threshold: ScalarOrVec | None = None
+    threshold_velocity_gain: ScalarOrVec | None = None
+    bias_window: float = 0.0
 
     def kwargs(self) -> dict[str, Any]:
         """Keyword arguments for `phri.Controller` (None entries left to its defaults).
@@ -793,6 +800,9 @@ def _validate(s: Scenario) -> None:
     _per_joint("controller.stiffness", c.stiffness, n, _nonneg)
     _per_joint("controller.damping", c.damping, n, _nonneg)
     _per_joint("controller.reflex_gain", c.reflex_gain, n, _nonneg)
+    _per_joint("controller.contact_threshold", c.contact_threshold, n, _positive)
+    _per_joint("controller.threshold_velocity_gain", c.threshold_velocity_gain, n, _nonneg)
+    _nonneg("controller.bias_window", c.bias_window)
     _positive("controller.reflex_duration", c.reflex_duration)
     _per_joint("controller.torque_limit", c.torque_limit, n, _limit)
     _choice("controller.estimator", c.estimator, ("adaptive", "direct"))

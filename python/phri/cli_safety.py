@@ -1,0 +1,477 @@
+"""The safety subcommands of the `phri` command line: `phri collide` and `phri sweep`.
+
+    phri collide [--case hand|clamping] [--part P] [--speed V] [--reaction R,...] [--out DIR]
+    phri sweep --n N --out FILE.csv [--workers W | --scheduler tcp://HOST:8786] [--resume]
+    phri sweep --summarize FILE.csv [--report DIR]
+
+`phri.cli` calls `register(subparsers)` when this module exists; `python -m phri.cli_safety`
+runs these subcommands alone. Errors are one line on stderr with exit status 2 (bad input or a
+failed run); an interrupted sweep exits with 130 after keeping every finished row.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+__all__ = ["main", "register"]
+
+
+def _number(*, positive: bool = False, nonneg: bool = False) -> Any:
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+        if positive and v <= 0.0:
+            raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+        if nonneg and v < 0.0:
+            raise argparse.ArgumentTypeError(f"must be ≥ 0, got {text}")
+        return v
+
+    return parse
+
+
+def _count(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be ≥ 1, got {v}")
+    return v
+
+
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be ≥ 0, got {v}")
+    return v
+
+
+COLLIDE_HELP = """\
+A moving arm (the default robot, SPEC §7) runs into a body part; the same run is repeated with
+every reaction, and each is measured and judged against the ISO/TS 15066 limits of the part's
+body region (quasi-static / transient force).
+
+Cases:
+  hand      (default) a free hand hit by the second link (link 1) at 0.5 m/s, 0.15 m from the
+            elbow; the arm's task carries on 0.15 m past the hand.
+  clamping  a hand backed by a wall, met by the first link at 0.1 m/s; the task goes 3 cm
+            into it, rests 1 s and retreats.
+Options below change the chosen case.
+
+Columns: detection delay after the first contact (ms), whether the isolated link is the one
+touched, peak force, peak force after the first 20 ms (what a reaction can change: the very
+first peak is over before any controller acts), mean force in contact, force at the end of
+the task's dwell (hold) and at the end of the run (final), impulse, time in contact, deepest
+reach into the part, time until the part is free for good, ISO verdict. Forces in N.
+"""
+
+COLLIDE_EXAMPLES = """\
+examples:
+  phri collide                                   # the hand case, every reaction
+  phri collide --case clamping --out clamp       # clamping; logs, force plot and JSON in clamp/
+  phri collide --part chest --speed 0.25 --reaction none,strategy
+  phri collide --limits my_limits.json           # your own limit table (see phri/data/)
+"""
+
+SWEEP_HELP = """\
+Monte Carlo evaluation: N randomized runs, each drawn from its own seed (collisions with a
+body part, hand presses, free motion; link, point, force level, approach speed, body region,
+sensor noise, joint friction, model mismatch). Runs in parallel on the local cores, or on a
+Dask cluster with --scheduler. Every finished run is appended to FILE.csv at once (one row
+per run; the settings go to FILE.csv.meta.json), so an interrupted sweep keeps its rows:
+rerun the same command with --resume to run only the missing ones.
+
+Detection thresholds are calibrated first for every sensor/friction setting (SPEC §7: 1.25 ×
+the peak residual of a free-motion run, over the extremes of the model mismatch; a few
+seconds) and stored with the settings.
+
+At the end (or with --summarize FILE.csv) a summary is printed: detection delay distribution,
+false alarms per hour of free motion, force and contact-point estimation errors, isolation
+accuracy, ISO/TS 15066 pass rate per reaction and the ROC of detection over threshold scale.
+--report DIR also writes summary.json, summary.txt, roc.png and detection_delay.png.
+"""
+
+SWEEP_EXAMPLES = """\
+examples:
+  phri sweep --n 1000 --out sweep.csv --report sweep-report        # all local cores
+  phri sweep --n 1000 --out sweep.csv --resume                     # after Ctrl-C
+  phri sweep --n 200 --out s.csv --scheduler tcp://10.0.0.5:8786   # on a Dask cluster
+  phri sweep --summarize sweep.csv --report sweep-report           # report of a finished file
+"""
+
+
+def _detector_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group(
+        "detector options (phri.Controller)",
+        "A lower contact level that only flags, thresholds that grow with joint\n"
+        "speed, and a bias captured at rest after the start.",
+    )
+    g.add_argument(
+        "--contact-threshold",
+        type=_number(positive=True),
+        nargs=2,
+        metavar=("C0", "C1"),
+        help="flag-only contact level per joint (N·m, below the detection threshold)",
+    )
+    g.add_argument(
+        "--velocity-gain",
+        type=_number(nonneg=True),
+        nargs=2,
+        metavar=("G0", "G1"),
+        help="thresholds grow by G_i·|qd_i| (N·m·s/rad)",
+    )
+    g.add_argument(
+        "--bias-window",
+        type=_number(nonneg=True),
+        metavar="S",
+        help="average the residual over the first S seconds and subtract it (0: off)",
+    )
+
+
+def _detector(args: argparse.Namespace) -> tuple[tuple[str, Any], ...]:
+    out: list[tuple[str, Any]] = []
+    if args.contact_threshold is not None:
+        out.append(("contact_threshold", tuple(args.contact_threshold)))
+    if args.velocity_gain is not None:
+        out.append(("threshold_velocity_gain", tuple(args.velocity_gain)))
+    if args.bias_window is not None:
+        out.append(("bias_window", float(args.bias_window)))
+    return tuple(out)
+
+
+def register(subparsers: Any) -> None:
+    """Adds the `collide` and `sweep` subcommands to an argparse subparsers object."""
+    from phri.collisions import BODY_PARTS, REACTIONS
+
+    fmt = argparse.RawDescriptionHelpFormatter
+    cp = subparsers.add_parser(
+        "collide",
+        help="run one collision with every reaction and judge it against ISO/TS 15066",
+        description=COLLIDE_HELP,
+        epilog=COLLIDE_EXAMPLES,
+        formatter_class=fmt,
+    )
+    cp.add_argument(
+        "--case", choices=("hand", "clamping"), default="hand", help="the case (default: hand)"
+    )
+    cp.add_argument("--part", choices=sorted(BODY_PARTS), help="body part hit")
+    cp.add_argument("--link", type=int, choices=(0, 1), help="link that hits it (0 or 1)")
+    cp.add_argument(
+        "--distance", type=_number(positive=True), metavar="M", help="point on the link (m)"
+    )
+    cp.add_argument(
+        "--speed", type=_number(positive=True), metavar="M/S", help="approach speed (m/s)"
+    )
+    cp.add_argument(
+        "--depth",
+        type=_number(positive=True),
+        metavar="M",
+        help="how far the task goes past the part's surface (m)",
+    )
+    cp.add_argument("--elbow", type=_number(), metavar="RAD", help="q_1 during the motion (rad)")
+    cp.add_argument(
+        "--clamped",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="a wall behind the part (--no-clamped: free)",
+    )
+    cp.add_argument(
+        "--reaction",
+        default="all",
+        metavar="R[,R…]",
+        help=f"reactions to compare: all, or some of {', '.join(REACTIONS)} (default: all)",
+    )
+    cp.add_argument(
+        "--residual", choices=("momentum", "error"), help="residual (default: momentum)"
+    )
+    cp.add_argument(
+        "--threshold",
+        type=_number(positive=True),
+        nargs=2,
+        metavar=("T0", "T1"),
+        help="detection thresholds per joint (N·m; default 2.0 0.5)",
+    )
+    cp.add_argument(
+        "--sensors", choices=("ideal", "x4", "x1", "paper"), help="sensor preset (default ideal)"
+    )
+    cp.add_argument(
+        "--friction", choices=("none", "lugre", "viscous_coulomb"), help="joint friction"
+    )
+    cp.add_argument("--seed", type=_seed, help="seed of the sensor noise")
+    cp.add_argument("--limits", metavar="FILE", help="limit table (JSON) instead of ISO/TS 15066")
+    cp.add_argument(
+        "--out",
+        metavar="DIR",
+        help="write the logs (.npz), metrics.json and forces.png to DIR",
+    )
+    _detector_options(cp)
+    cp.set_defaults(func=cmd_collide)
+
+    sp = subparsers.add_parser(
+        "sweep",
+        help="Monte Carlo sweep of randomized runs (local cores or a Dask cluster)",
+        description=SWEEP_HELP,
+        epilog=SWEEP_EXAMPLES,
+        formatter_class=fmt,
+    )
+    sp.add_argument("--n", type=_count, default=None, metavar="N", help="runs (default 1000)")
+    sp.add_argument("--out", metavar="FILE.csv", help="results table (CSV, one row per run)")
+    sp.add_argument(
+        "--workers",
+        type=_count,
+        metavar="W",
+        help=f"local worker processes (default: every core, {os.cpu_count()})",
+    )
+    sp.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on this Dask scheduler (tcp://host:8786) instead of local processes",
+    )
+    sp.add_argument(
+        "--resume", action="store_true", help="keep the rows in FILE and run the missing ones"
+    )
+    sp.add_argument("--overwrite", action="store_true", help="start over if FILE exists")
+    sp.add_argument("--seed", type=_seed, default=None, help="base seed (default 0)")
+    sp.add_argument(
+        "--quick", action="store_true", help="shorter runs (smoke tests, memory checks)"
+    )
+    sp.add_argument(
+        "--residual", choices=("momentum", "error"), default=None, help="default: momentum"
+    )
+    sp.add_argument("--keep-logs", metavar="DIR", help="also save every run's log (.npz) in DIR")
+    sp.add_argument("--report", metavar="DIR", help="write summary.json/.txt and the plots to DIR")
+    sp.add_argument(
+        "--summarize",
+        metavar="FILE.csv",
+        help="only summarize an existing results file (no runs)",
+    )
+    sp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _detector_options(sp)
+    sp.set_defaults(func=cmd_sweep)
+
+
+# ===================================================================================== collide
+def _reactions(text: str) -> list[str]:
+    from phri import PhriError
+    from phri.collisions import REACTIONS
+
+    if text.strip() == "all":
+        return list(REACTIONS)
+    out = [r.strip() for r in text.split(",") if r.strip()]
+    bad = [r for r in out if r not in REACTIONS]
+    if bad or not out:
+        raise PhriError(f"--reaction: unknown {bad or text!r}; expected all or {list(REACTIONS)}")
+    return out
+
+
+def cmd_collide(args: argparse.Namespace) -> int:
+    """`phri collide`: see COLLIDE_HELP."""
+    return _guard("collide", _collide, args)
+
+
+def _collide(args: argparse.Namespace) -> int:
+    from phri import collisions as col
+    from phri.safety import load_limits
+
+    limits = load_limits(args.limits)
+    base = col.hand_collision() if args.case == "hand" else col.clamping()
+    changes: dict[str, Any] = {}
+    for opt, name in (
+        ("part", "part"),
+        ("link", "link"),
+        ("distance", "distance_m"),
+        ("speed", "speed_m_s"),
+        ("depth", "depth_m"),
+        ("elbow", "elbow_rad"),
+        ("clamped", "clamped"),
+        ("residual", "residual"),
+        ("sensors", "sensors"),
+        ("friction", "friction"),
+        ("seed", "seed"),
+    ):
+        v = getattr(args, opt)
+        if v is not None:
+            changes[name] = v
+    if args.threshold is not None:
+        changes["threshold"] = tuple(args.threshold)
+    if _detector(args):
+        changes["detector"] = _detector(args)
+    case = dataclasses.replace(base, **changes)
+    reactions = _reactions(args.reaction)
+    col.build_case(case, limits=limits)  # a bad case fails here, before any run
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    bar = _bar(len(reactions), "collide", True)
+    results = []
+    try:
+        for r in reactions:
+            bar.set_postfix_str(r)
+            results.append(col.run_case(case.with_reaction(r), limits=limits, keep_log=bool(out)))
+            bar.update(1)
+    finally:
+        bar.close()
+    b = results[0].built
+    print(
+        f"phri collide: {case.part} ({'clamped' if case.clamped else 'free'}, "
+        f"{b.stiffness_n_per_m / 1000:.1f} N/mm) hit by link {case.link} at "
+        f"{case.distance_m:.3f} m, {case.speed_m_s:.2f} m/s; residual {case.residual}, "
+        f"thresholds {', '.join(f'{t:g}' for t in case.threshold)} N·m"
+    )
+    print(col.format_comparison(results))
+    if out is not None:
+        metrics = {
+            "case": case.as_dict(),
+            "limits": str(limits.path),
+            "runs": {res.case.reaction: res.metrics for res in results},
+        }
+        (out / "metrics.json").write_text(
+            json.dumps(metrics, indent=1, default=float) + "\n", encoding="utf-8"
+        )
+        for res in results:
+            if res.log is not None:
+                res.log.save(out / f"collide_{res.case.reaction}.npz")
+        plot = col.plot_comparison(results, out / "forces.png", limits=limits)
+        print(f"wrote {out}/metrics.json, {plot.name} and {len(results)} logs")
+    return 0
+
+
+# ======================================================================================= sweep
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """`phri sweep`: see SWEEP_HELP."""
+    return _guard("sweep", _sweep, args)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from phri import PhriError
+    from phri import sweep as sw
+
+    if args.summarize:
+        summary = sw.summarize(args.summarize)
+        print(sw.format_summary(summary))
+        if args.report:
+            paths = sw.write_report(summary, args.report)
+            print(f"wrote {', '.join(str(p) for p in paths)}")
+        return 0
+    if not args.out:
+        raise PhriError("--out: the results file is required (e.g. --out sweep.csv)")
+    if args.resume and args.overwrite:
+        raise PhriError("--resume and --overwrite: choose one")
+    if Path(args.out).exists() and not (args.resume or args.overwrite):
+        raise PhriError(
+            f"{args.out}: exists; use --resume to continue it or --overwrite to start over"
+        )
+    if args.resume:
+        stored = sw.stored_spec(args.out)
+        if _detector(args):
+            raise PhriError("detector options: a resumed sweep keeps the settings it started with")
+        for opt in ("seed", "quick", "residual"):
+            v = getattr(args, opt)
+            if v not in (None, False) and v != getattr(stored, opt):
+                raise PhriError(
+                    f"--{opt}: {args.out} was started with {opt} = {getattr(stored, opt)!r}; "
+                    f"resume with the same settings (or leave the option out)"
+                )
+        spec = sw.SweepSpec.from_dict({**stored.to_dict(), "n": args.n or stored.n})
+    else:
+        spec = sw.SweepSpec(
+            n=args.n or 1000,
+            seed=args.seed or 0,
+            quick=args.quick,
+            residual=args.residual or "momentum",
+            detector=_detector(args),
+        ).validate()
+    where = (
+        f"Dask at {args.scheduler}"
+        if args.scheduler
+        else f"{args.workers or os.cpu_count()} local processes"
+    )
+    print(f"phri sweep: {spec.n} runs → {args.out} on {where}", file=sys.stderr)
+    res = sw.run_sweep(
+        spec,
+        args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        resume=args.resume,
+        overwrite=args.overwrite,
+        log_dir=args.keep_logs,
+        progress=not args.no_progress,
+    )
+    rate = res.ran / res.wall_s if res.wall_s > 0 else math.nan
+    print(
+        f"phri sweep: {res.ran} runs in {res.wall_s:.1f} s ({rate:.1f} runs/s)"
+        + (f", {res.skipped} kept from before" if res.skipped else "")
+        + (f", {res.errors} failed (status=error rows)" if res.errors else "")
+        + f"; {res.done} of {res.total} rows in {res.path}"
+    )
+    if res.interrupted:
+        print(
+            f"phri sweep: interrupted; {res.done} finished rows kept in {res.path}; run the "
+            f"same command with --resume to finish",
+            file=sys.stderr,
+        )
+        return 130
+    summary = sw.summarize(res.path)
+    print(sw.format_summary(summary))
+    if args.report:
+        paths = sw.write_report(summary, args.report)
+        print(f"wrote {', '.join(str(p) for p in paths)}")
+    return 0
+
+
+# ==================================================================================== helpers
+def _bar(total: int, desc: str, show: bool) -> Any:
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="run", file=sys.stderr, leave=False, disable=not show)
+
+
+def _guard(name: str, fn: Any, args: argparse.Namespace) -> int:
+    """Runs a subcommand; every expected failure is one line on stderr, exit status 2."""
+    from phri import PhriError
+
+    try:
+        return int(fn(args))
+    except (PhriError, OSError, ValueError) as exc:
+        print(f"phri {name}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"phri {name}: interrupted", file=sys.stderr)
+        return 130
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """`python -m phri.cli_safety collide|sweep …`: these subcommands without the rest of the
+    `phri` command line. Returns the exit status."""
+    parser = _Parser(prog="phri", description="phri safety subcommands: collide, sweep")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    register(sub)
+    args = parser.parse_args(argv)
+    if getattr(args, "func", None) is None:
+        parser.print_help(sys.stderr)
+        return 2
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,197 @@
+"""phri.collisions: collision scenarios, their metrics, and the reactions compared (issue 7).
+
+The acceptance figures: a free hand hit by the second link at 0.5 m/s is detected within
+10 ms and isolated on link 1; without a reaction the arm pushes it past the hand's 140 N
+quasi-static limit, with the paper's reaction or the reflex the peak stays below it; in the
+clamping case "stop" keeps pressing while the paper's reaction and the reflex let go.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import phri
+import pytest
+from phri import PhriError
+from phri import collisions as col
+
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+
+
+@pytest.fixture(scope="module")
+def hand_runs() -> dict[str, col.CaseResult]:
+    return {r.case.reaction: r for r in col.compare_reactions(col.hand_collision())}
+
+
+@pytest.fixture(scope="module")
+def clamp_runs() -> dict[str, col.CaseResult]:
+    reactions = ("none", "stop", "strategy", "reflex")
+    return {r.case.reaction: r for r in col.compare_reactions(col.clamping(), reactions)}
+
+
+def test_hand_at_half_a_metre_per_second_is_detected_fast_on_the_right_link(hand_runs) -> None:
+    for reaction, r in hand_runs.items():
+        m = r.metrics
+        assert m["contact"] and m["true_link"] == 1, reaction
+        assert m["detected"] and m["detection_delay_ms"] <= 10.0, (reaction, m)
+        assert m["isolation_correct"], (reaction, m["isolated_link"])
+        assert m["false_alarms"] == 0
+        assert m["impact_speed_m_s"] == pytest.approx(0.5, rel=0.1)
+
+
+def test_paper_reaction_and_reflex_stay_below_the_hand_limit_where_no_reaction_does_not(
+    hand_runs,
+) -> None:
+    limit = phri.safety.default_limits()["hand"].quasi_static_force_n
+    assert hand_runs["none"].metrics["peak_force_n"] > limit
+    assert not hand_runs["none"].metrics["iso_passed"]
+    for reaction in ("strategy", "reflex"):
+        m = hand_runs[reaction].metrics
+        assert m["peak_force_n"] < limit, (reaction, m["peak_force_n"])
+        assert m["iso_passed"]
+        assert m["impulse_ns"] < 0.5 * hand_runs["none"].metrics["impulse_ns"]
+
+
+def test_clamping_stop_keeps_pressing_strategy_and_reflex_release(clamp_runs) -> None:
+    none, stop = clamp_runs["none"].metrics, clamp_runs["stop"].metrics
+    assert none["hold_force_n"] > 30.0  # the task presses through its dwell
+    # stop: latched at the detection; still pressing at the end of the run (after the task
+    # would have retreated), never free
+    assert stop["final_force_n"] > 1.0 and math.isnan(stop["time_to_separation_s"])
+    for reaction in ("strategy", "reflex"):
+        m = clamp_runs[reaction].metrics
+        assert m["final_force_n"] == 0.0, reaction
+        assert math.isfinite(m["time_to_separation_s"]), reaction
+    assert clamp_runs["reflex"].metrics["time_to_separation_s"] < 0.1
+    assert clamp_runs["strategy"].metrics["hold_force_n"] < 0.5 * none["hold_force_n"]
+
+
+def test_reference_meets_the_part_at_the_requested_speed() -> None:
+    case = col.hand_collision(speed_m_s=0.3, distance_m=0.25)
+    b = col.build_case(case)
+    q_d, qd_d, _ = b.reference
+    k = round(b.t_contact_s / 1e-3)
+    arm = phri.PlanarArm.default()
+    jac = arm.point_jacobian(q_d[k], 1, 0.25)[:2]
+    theta = q_d[k].sum()
+    normal = np.array([-np.sin(theta), np.cos(theta)])
+    assert abs(normal @ jac @ qd_d[k]) == pytest.approx(0.3, rel=2e-3)
+    assert b.stiffness_n_per_m == pytest.approx(1 / (1 / 75_000 + 1 / 3_000))
+    assert col.build_case(replace(case, clamped=True)).stiffness_n_per_m == 75_000.0
+
+
+@pytest.mark.parametrize(
+    ("changes", "match"),
+    [
+        ({"part": "knee"}, "unknown body part"),
+        ({"reaction": "dodge"}, "reaction"),
+        ({"link": 2}, "links 0 and 1"),
+        ({"distance_m": 0.45}, "distance_m"),
+        ({"speed_m_s": 0.0}, "speed_m_s"),
+        (
+            {"part": "chest", "link": 0, "distance_m": 0.45, "elbow_rad": 1.5, "runup_rad": 0.2},
+            "overlaps",
+        ),
+    ],
+)
+def test_bad_cases_are_refused_by_name(changes, match) -> None:
+    with pytest.raises(PhriError, match=match):
+        col.build_case(col.hand_collision(**changes))
+
+
+def _fake_log(force: np.ndarray, detected: np.ndarray, link: int = 1):
+    from phri.sim import Log, free_motion
+
+    t = force.size
+    contact_link = np.where(force > 0, link, -1)
+    signals = {
+        "time": np.arange(t) * 1e-3,
+        "contact_normal_force": force,
+        "contact_link": contact_link,
+        "contact_distance": np.full(t, 0.2),
+        "detected": detected,
+        "detected_link": np.where(detected, link, -1),
+        "q_true": np.tile([0.0, 0.6], (t, 1)),
+        "qd_true": np.tile([1.0, 0.0], (t, 1)),
+    }
+    return Log(signals, {"dt": 1e-3, "scenario": free_motion(1.0).to_dict()})
+
+
+def test_metrics_of_a_known_force_history() -> None:
+    f = np.zeros(1000)
+    f[100:300] = 50.0  # 0.2 s at 50 N from t = 0.1 s
+    det = np.zeros(1000, bool)
+    det[20:25] = True  # a false alarm before the contact
+    det[104:400] = True  # detected 4 ms after the first contact
+    m = col.collision_metrics(_fake_log(f, det), region="hand")
+    assert m["first_contact_s"] == pytest.approx(0.1)
+    assert m["detection_delay_ms"] == pytest.approx(4.0)
+    assert m["false_alarms"] == 1 and m["free_time_s"] == pytest.approx(0.095)
+    assert m["isolation_correct"] and m["true_link"] == 1
+    assert m["peak_force_n"] == 50.0 and m["mean_force_n"] == 50.0
+    assert m["impulse_ns"] == pytest.approx(10.0)
+    assert m["contact_duration_s"] == pytest.approx(0.2)
+    assert m["time_to_separation_s"] == pytest.approx(0.2)
+    assert m["final_force_n"] == 0.0 and m["iso_passed"]
+    assert m["impact_speed_m_s"] == pytest.approx(0.5 * np.cos(0.6) + 0.2)
+
+
+def test_metrics_without_contact_count_every_detection_as_false_alarm() -> None:
+    det = np.zeros(500, bool)
+    det[50:60] = det[200:210] = True
+    m = col.collision_metrics(_fake_log(np.zeros(500), det), region="chest")
+    assert not m["contact"] and m["false_alarms"] == 2 and m["free_time_s"] == 0.5
+    assert math.isnan(m["detection_delay_ms"]) and m["iso_passed"]
+
+
+def test_contact_level_flag_is_recorded_when_the_controller_has_it() -> None:
+    try:
+        phri.Controller(phri.PlanarArm.default(), contact_threshold=0.2)
+    except TypeError:
+        pytest.skip("this phri.Controller has no contact_threshold")
+    case = col.hand_collision(
+        reaction="stop", detector=(("contact_threshold", (0.5, 0.1)),), dwell_s=0.2
+    )
+    m = col.run_case(case).metrics
+    assert m["contact_flag_delay_ms"] <= m["detection_delay_ms"]
+
+
+def test_cli_collide_writes_metrics_logs_and_plot(tmp_path, capsys) -> None:
+    from phri.cli_safety import main
+
+    out = tmp_path / "c"
+    assert main(["collide", "--reaction", "none,reflex", "--speed", "0.3", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "reflex" in text and "ISO/TS 15066 limits for hand" in text
+    data = json.loads((out / "metrics.json").read_text())
+    assert set(data["runs"]) == {"none", "reflex"} and data["case"]["speed_m_s"] == 0.3
+    assert (out / "forces.png").stat().st_size > 0 and (out / "collide_none.npz").exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["collide", "--reaction", "dodge"], "phri collide: error: --reaction"),
+        (["collide", "--limits", "/nonexistent.json"], "phri collide: error: /nonexistent.json"),
+        (["collide", "--case", "clamping", "--distance", "0.9"], "phri collide: error: distance"),
+    ],
+)
+def test_cli_collide_errors_are_one_line(argv, match, capsys) -> None:
+    from phri.cli_safety import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(match), err
+
+
+def test_cli_help_has_examples(capsys) -> None:
+    from phri.cli_safety import main
+
+    for cmd in ("collide", "sweep"):
+        with pytest.raises(SystemExit) as info:
+            main([cmd, "--help"])
+        assert info.value.code == 0
+        assert "examples:" in capsys.readouterr().out
