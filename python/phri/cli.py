@@ -15,12 +15,13 @@ import argparse
 import importlib
 import importlib.util
 import json
-import math
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+from phri._cliargs import number
 
 __all__ = ["build_parser", "main"]
 
@@ -34,26 +35,6 @@ class UsageError(Exception):
 
 
 # ========================================================================================= parser
-def _float(name: str, *, positive: bool = False, nonneg: bool = False):
-    """An argparse type: a finite float, optionally > 0 or ≥ 0 (`name` for the parser's
-    metavar; argparse prefixes the option to the message)."""
-
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-        if not math.isfinite(v):
-            raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-        if positive and v <= 0.0:
-            raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
-        if nonneg and v < 0.0:
-            raise argparse.ArgumentTypeError(f"must be ≥ 0, got {text}")
-        return v
-
-    return parse
-
-
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors (usage is shown by --help, not on every error)."""
 
@@ -133,14 +114,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ep.add_argument(
         "--observer-gain",
-        type=_float("--observer-gain", positive=True),
+        type=number(positive=True),
         default=None,
         metavar="K_I",
         help="momentum observer gain (1/s; default 200, and 50 in Experiment 1)",
     )
     ep.add_argument(
         "--contact-distance",
-        type=_float("--contact-distance", positive=True),
+        type=number(positive=True),
         default=0.30,
         metavar="D",
         help=(
@@ -150,27 +131,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ep.add_argument(
         "--force",
-        type=_float("--force", positive=True),
+        type=number(positive=True),
         default=None,
         metavar="F",
         help="the press, N (default: 15 for 1, 10 for 2)",
     )
     ep.add_argument(
         "--hold",
-        type=_float("--hold", positive=True),
+        type=number(positive=True),
         default=None,
         metavar="S",
         help="how long the hand holds, s (default: 2.5 for 1, 8 for 2)",
     )
     ep.add_argument(
         "--kc",
-        type=_float("--kc", nonneg=True),
+        type=number(nonneg=True),
         default=None,
         help="Experiment 2: reaction gain K_C (default: 5 error, 80%% of the bound momentum)",
     )
     ep.add_argument(
         "--calibration",
-        type=_float("--calibration", positive=True),
+        type=number(positive=True),
         default=60.0,
         metavar="S",
         help="free-motion calibration run, s (default %(default)s)",

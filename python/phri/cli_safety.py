@@ -21,24 +21,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from phri._cliargs import number
+
 __all__ = ["main", "register"]
-
-
-def _number(*, positive: bool = False, nonneg: bool = False) -> Any:
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-        if not math.isfinite(v):
-            raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-        if positive and v <= 0.0:
-            raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
-        if nonneg and v < 0.0:
-            raise argparse.ArgumentTypeError(f"must be ≥ 0, got {text}")
-        return v
-
-    return parse
 
 
 def _count(text: str) -> int:
@@ -123,21 +108,21 @@ def _detector_options(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--contact-threshold",
-        type=_number(positive=True),
+        type=number(positive=True),
         nargs=2,
         metavar=("C0", "C1"),
         help="flag-only contact level per joint (N·m, below the detection threshold)",
     )
     g.add_argument(
         "--velocity-gain",
-        type=_number(nonneg=True),
+        type=number(nonneg=True),
         nargs=2,
         metavar=("G0", "G1"),
         help="thresholds grow by G_i·|qd_i| (N·m·s/rad)",
     )
     g.add_argument(
         "--bias-window",
-        type=_number(nonneg=True),
+        type=number(nonneg=True),
         metavar="S",
         help="average the residual over the first S seconds and subtract it (0: off)",
     )
@@ -172,18 +157,18 @@ def register(subparsers: Any) -> None:
     cp.add_argument("--part", choices=sorted(BODY_PARTS), help="body part hit")
     cp.add_argument("--link", type=int, choices=(0, 1), help="link that hits it (0 or 1)")
     cp.add_argument(
-        "--distance", type=_number(positive=True), metavar="M", help="point on the link (m)"
+        "--distance", type=number(positive=True), metavar="M", help="point on the link (m)"
     )
     cp.add_argument(
-        "--speed", type=_number(positive=True), metavar="M/S", help="approach speed (m/s)"
+        "--speed", type=number(positive=True), metavar="M/S", help="approach speed (m/s)"
     )
     cp.add_argument(
         "--depth",
-        type=_number(positive=True),
+        type=number(positive=True),
         metavar="M",
         help="how far the task goes past the part's surface (m)",
     )
-    cp.add_argument("--elbow", type=_number(), metavar="RAD", help="q_1 during the motion (rad)")
+    cp.add_argument("--elbow", type=number(), metavar="RAD", help="q_1 during the motion (rad)")
     cp.add_argument(
         "--clamped",
         action=argparse.BooleanOptionalAction,
@@ -201,7 +186,7 @@ def register(subparsers: Any) -> None:
     )
     cp.add_argument(
         "--threshold",
-        type=_number(positive=True),
+        type=number(positive=True),
         nargs=2,
         metavar=("T0", "T1"),
         help="detection thresholds per joint (N·m; default 2.0 0.5)",
