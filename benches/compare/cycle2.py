@@ -19,6 +19,7 @@ import math
 
 import numpy as np
 
+from .general import NumpyCycle
 from .scenario import CycleParams
 
 SINGULAR_COS = 1e-6
@@ -169,7 +170,7 @@ class PythonCycle:
         ]
 
 
-class NumpyCycle2:
+class NumpyCycle2(NumpyCycle):
     """The cycle in pure NumPy, as a NumPy user writes it for 2 links: small arrays, ``@``,
     ``np.linalg.solve`` for the 2×2 contact system, ``np.clip`` for the saturation."""
 
@@ -227,39 +228,6 @@ class NumpyCycle2:
         self.force = np.zeros(2)
         self.dist = 0.0
         self.moment = 0.0
-
-    def step(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        c, s, mass, c_qd, ct_qd, g, origins = self.terms(q, qd)
-        beta = ct_qd - g
-        if self.steps > 0:
-            self.integral += self.dt * (self.tau + self.r) + 0.5 * self.dt * (self.beta_prev + beta)
-            self.r = self.k_i * (mass @ qd - self.p0 - self.integral)
-        self.beta_prev = beta
-        r = self.r
-        self.r_err = mass @ (self.kp * (q - self.q_d))
-        above = np.nonzero(np.abs(r) > self.threshold)[0]
-        if not self.active:
-            if above.size:
-                self.active = True
-                self.link = int(above[-1])
-        else:
-            if above.size:
-                self.link = int(above[-1])
-            if np.all(np.abs(r) < self.threshold):
-                self.active = False
-        if self.active:
-            self.estimate(c, s, origins, r)
-        else:
-            self.last_link = -1
-            self.force = np.zeros(2)
-            self.dist = self.moment = 0.0
-        v = self.qdd_d + self.kd * (self.qd_d - qd) + self.kp * (self.q_d - q)
-        tau = mass @ v + c_qd + g
-        if self.limit is not None:
-            tau = np.clip(tau, -self.limit, self.limit)
-        self.tau = tau
-        self.steps += 1
-        return tau
 
     def estimate(self, c: np.ndarray, s: np.ndarray, origins: np.ndarray, r: np.ndarray) -> None:
         k = self.link
