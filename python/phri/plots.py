@@ -101,6 +101,49 @@ def _window(ax: Axes, t: np.ndarray, w: Any, before: float = 0.3, after: float =
     ax.set_xlim(max(t[0], t[w.onset] - before), min(t[-1], t[w.contact_end - 1] + after))
 
 
+#: Figs. 11–12 name the methods by the paper's equations.
+_EQUATION_LABELS = {
+    ("direct", "point"): "direct (eq. 18)",
+    ("adaptive", "point"): "adaptive (eqs. 20–21)",
+    ("direct", "moment"): "direct: moment at joint 2",
+    ("adaptive", "moment"): "adaptive: moment at the point",
+}
+
+
+def _direct_vs_adaptive(
+    ax, r, estimates, what: str, *, link_length: float, title: str, bottom: bool, labels
+) -> None:
+    """One panel of Figs. 10–12, 15: the direct and the adaptive estimate of the contact point
+    (`what` = "point", m along link 2, with the force sensor's dashed) or of the moment (N·m,
+    with the adaptive target 0 dashed). `labels` maps (method, what) to a legend entry (None:
+    the method's name)."""
+    t = r.time
+    _shade_hold(ax, t, r.windows)
+    for method in ("direct", "adaptive"):
+        track = estimates[method]
+        y = track.distance if what == "point" else track.moment
+        ax.plot(
+            t,
+            y,
+            color=COLORS[method],
+            lw=0.8 if method == "direct" else 1.4,
+            label=method if labels is None else labels[(method, what)],
+        )
+    if what == "point":
+        ax.plot(t, _sensor_distance(r.log), label="true (force sensor)", **TRUE_STYLE)
+        ax.set_ylim(0.0, link_length)
+        ax.set_ylabel("point along link 2 (m)")
+    else:
+        ax.axhline(0.0, label="zero (adaptive target)", **TRUE_STYLE)
+        ax.set_ylabel("moment (N·m)")
+    _window(ax, t, r.windows)
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    if bottom:
+        ax.set_xlabel("time (s)")
+    _legend(ax, loc="lower right")
+
+
 def _setup_title(name: str) -> str:
     return SETUP_TITLES.get(name, name)
 
@@ -250,37 +293,16 @@ def experiment1_figures(
         fig, axes = _figure(len(keys), len(res), height=2.7, sharex="col")
         for i, key in enumerate(keys):
             for ax, (name, r) in zip(axes[i], res, strict=True):
-                t = r.time
-                _shade_hold(ax, t, r.windows)
-                for method in ("direct", "adaptive"):
-                    track = r.estimates[key][method]
-                    y = track.distance if what == "point" else track.moment
-                    label = {
-                        ("direct", "point"): "direct (eq. 18)",
-                        ("adaptive", "point"): "adaptive (eqs. 20–21)",
-                        ("direct", "moment"): "direct: moment at joint 2",
-                        ("adaptive", "moment"): "adaptive: moment at the point",
-                    }[(method, what)]
-                    ax.plot(
-                        t,
-                        y,
-                        color=COLORS[method],
-                        lw=0.8 if method == "direct" else 1.4,
-                        label=label,
-                    )
-                if what == "point":
-                    ax.plot(t, _sensor_distance(r.log), label="true (force sensor)", **TRUE_STYLE)
-                    ax.set_ylim(0.0, r.link_length)
-                    ax.set_ylabel("point along link 2 (m)")
-                else:
-                    ax.axhline(0.0, label="zero (adaptive target)", **TRUE_STYLE)
-                    ax.set_ylabel("moment (N·m)")
-                _window(ax, t, r.windows)
-                ax.set_title(f"{_setup_title(name)} — {r.spec(key).label}", fontsize=9)
-                ax.grid(alpha=0.3)
-                if i == len(keys) - 1:
-                    ax.set_xlabel("time (s)")
-                _legend(ax, loc="lower right")
+                _direct_vs_adaptive(
+                    ax,
+                    r,
+                    r.estimates[key],
+                    what,
+                    link_length=r.link_length,
+                    title=f"{_setup_title(name)} — {r.spec(key).label}",
+                    bottom=i == len(keys) - 1,
+                    labels=_EQUATION_LABELS,
+                )
         _title(
             fig,
             number,
@@ -407,31 +429,16 @@ def experiment2_figures(
                 if r is None:
                     ax.set_visible(False)
                     continue
-                t = r.time
-                _shade_hold(ax, t, r.windows)
-                for method in ("direct", "adaptive"):
-                    track = r.estimates[method]
-                    y = track.distance if what == "point" else track.moment
-                    ax.plot(
-                        t,
-                        y,
-                        color=COLORS[method],
-                        lw=0.8 if method == "direct" else 1.4,
-                        label=method,
-                    )
-                if what == "point":
-                    ax.plot(t, _sensor_distance(r.log), label="true (force sensor)", **TRUE_STYLE)
-                    ax.set_ylim(0.0, float(sim_link_length(r.log)))
-                    ax.set_ylabel("point along link 2 (m)")
-                else:
-                    ax.axhline(0.0, label="zero (adaptive target)", **TRUE_STYLE)
-                    ax.set_ylabel("moment (N·m)")
-                _window(ax, t, r.windows)
-                ax.set_title(f"{_setup_title(name)} — {r.label}", fontsize=9)
-                ax.grid(alpha=0.3)
-                if i == len(reactions) - 1:
-                    ax.set_xlabel("time (s)")
-                _legend(ax, loc="lower right")
+                _direct_vs_adaptive(
+                    ax,
+                    r,
+                    r.estimates,
+                    what,
+                    link_length=float(sim_link_length(r.log)),
+                    title=f"{_setup_title(name)} — {r.label}",
+                    bottom=i == len(reactions) - 1,
+                    labels=None,
+                )
         _title(
             fig,
             number,
