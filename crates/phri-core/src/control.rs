@@ -194,12 +194,59 @@ pub struct ComputedTorque {
     kp: Vec<f64>,
     kd: Vec<f64>,
     limit: Option<Vec<f64>>,
+    terms: LawTerms,
+}
+
+/// The scratch a stand-alone control law needs, and the model terms both laws start from.
+#[derive(Debug, Clone)]
+struct LawTerms {
     ws: Workspace,
     c_qd: Vec<f64>,
     ct_qd: Vec<f64>,
     g: Vec<f64>,
     v: Vec<f64>,
     tau: Vec<f64>,
+}
+
+impl LawTerms {
+    fn new(arm: &PlanarArm) -> Self {
+        let z = || vec![0.0; arm.n()];
+        Self {
+            ws: Workspace::new(arm),
+            c_qd: z(),
+            ct_qd: z(),
+            g: z(),
+            v: z(),
+            tau: z(),
+        }
+    }
+
+    /// Validates the state, the reference and any `extra` law inputs (length n, finite, in that
+    /// order) and computes the kinematics, C(q, qd) qd and g(q) at the state.
+    fn prepare(
+        &mut self,
+        arm: &PlanarArm,
+        q: &[f64],
+        qd: &[f64],
+        q_d: &[f64],
+        qd_d: &[f64],
+        qdd_d: &[f64],
+        extra: &[(&'static str, &[f64])],
+    ) -> Result<()> {
+        let n = arm.n();
+        check_vec("q", q, n)?;
+        check_vec("qd", qd, n)?;
+        check_vec("q_d", q_d, n)?;
+        check_vec("qd_d", qd_d, n)?;
+        check_vec("qdd_d", qdd_d, n)?;
+        for (name, v) in extra {
+            check_vec(name, v, n)?;
+        }
+        arm.update_kinematics(q, &mut self.ws);
+        arm.coriolis_products(&mut self.ws, qd, &mut self.c_qd, &mut self.ct_qd);
+        arm.gravity_into(&self.ws, &mut self.g);
+        Ok(())
+    }
 }
 
 impl ComputedTorque {
@@ -217,18 +264,12 @@ impl ComputedTorque {
         let kd = expand_per_joint("kd", kd, n)?;
         check_positive("kd", &kd)?;
         let limit = torque_limit_config(torque_limit, n)?;
-        let z = || vec![0.0; n];
         Ok(Self {
             arm: arm.clone(),
             kp,
             kd,
             limit,
-            ws: Workspace::new(arm),
-            c_qd: z(),
-            ct_qd: z(),
-            g: z(),
-            v: z(),
-            tau: z(),
+            terms: LawTerms::new(arm),
         })
     }
 
@@ -241,33 +282,14 @@ impl ComputedTorque {
         qd_d: &[f64],
         qdd_d: &[f64],
     ) -> Result<&[f64]> {
-        let n = self.arm.n();
-        check_vec("q", q, n)?;
-        check_vec("qd", qd, n)?;
-        check_vec("q_d", q_d, n)?;
-        check_vec("qd_d", qd_d, n)?;
-        check_vec("qdd_d", qdd_d, n)?;
-        self.arm.update_kinematics(q, &mut self.ws);
-        self.arm
-            .coriolis_products(&mut self.ws, qd, &mut self.c_qd, &mut self.ct_qd);
-        self.arm.gravity_into(&self.ws, &mut self.g);
+        let t = &mut self.terms;
+        t.prepare(&self.arm, q, qd, q_d, qd_d, qdd_d, &[])?;
         computed_torque_law(
-            &self.arm,
-            &mut self.ws,
-            q,
-            qd,
-            q_d,
-            qd_d,
-            qdd_d,
-            &self.kp,
-            &self.kd,
-            &self.c_qd,
-            &self.g,
-            &mut self.v,
-            &mut self.tau,
+            &self.arm, &mut t.ws, q, qd, q_d, qd_d, qdd_d, &self.kp, &self.kd, &t.c_qd, &t.g,
+            &mut t.v, &mut t.tau,
         );
-        saturate(&mut self.tau, self.limit.as_deref());
-        Ok(&self.tau)
+        saturate(&mut t.tau, self.limit.as_deref());
+        Ok(&t.tau)
     }
 }
 
@@ -279,12 +301,7 @@ pub struct JointImpedance {
     damping: Vec<f64>,
     inertia: Option<Vec<f64>>,
     limit: Option<Vec<f64>>,
-    ws: Workspace,
-    c_qd: Vec<f64>,
-    ct_qd: Vec<f64>,
-    g: Vec<f64>,
-    v: Vec<f64>,
-    tau: Vec<f64>,
+    terms: LawTerms,
 }
 
 impl JointImpedance {
@@ -311,19 +328,13 @@ impl JointImpedance {
             None => None,
         };
         let limit = torque_limit_config(torque_limit, n)?;
-        let z = || vec![0.0; n];
         Ok(Self {
             arm: arm.clone(),
             stiffness,
             damping,
             inertia,
             limit,
-            ws: Workspace::new(arm),
-            c_qd: z(),
-            ct_qd: z(),
-            g: z(),
-            v: z(),
-            tau: z(),
+            terms: LawTerms::new(arm),
         })
     }
 
@@ -338,20 +349,19 @@ impl JointImpedance {
         qdd_d: &[f64],
         tau_ext_hat: &[f64],
     ) -> Result<&[f64]> {
-        let n = self.arm.n();
-        check_vec("q", q, n)?;
-        check_vec("qd", qd, n)?;
-        check_vec("q_d", q_d, n)?;
-        check_vec("qd_d", qd_d, n)?;
-        check_vec("qdd_d", qdd_d, n)?;
-        check_vec("tau_ext_hat", tau_ext_hat, n)?;
-        self.arm.update_kinematics(q, &mut self.ws);
-        self.arm
-            .coriolis_products(&mut self.ws, qd, &mut self.c_qd, &mut self.ct_qd);
-        self.arm.gravity_into(&self.ws, &mut self.g);
+        let t = &mut self.terms;
+        t.prepare(
+            &self.arm,
+            q,
+            qd,
+            q_d,
+            qd_d,
+            qdd_d,
+            &[("tau_ext_hat", tau_ext_hat)],
+        )?;
         impedance_law(
             &self.arm,
-            &mut self.ws,
+            &mut t.ws,
             q,
             qd,
             q_d,
@@ -361,13 +371,13 @@ impl JointImpedance {
             &self.damping,
             self.inertia.as_deref(),
             tau_ext_hat,
-            &self.c_qd,
-            &self.g,
-            &mut self.v,
-            &mut self.tau,
+            &t.c_qd,
+            &t.g,
+            &mut t.v,
+            &mut t.tau,
         );
-        saturate(&mut self.tau, self.limit.as_deref());
-        Ok(&self.tau)
+        saturate(&mut t.tau, self.limit.as_deref());
+        Ok(&t.tau)
     }
 }
 
