@@ -557,9 +557,10 @@ impl Controller {
             ResidualKind::Momentum => self.residual.copy_from_slice(&self.r_mom),
             ResidualKind::Error => self.residual.copy_from_slice(&self.r_err),
         }
-        let active = if self.bias_remaining > 0 {
-            // Bias capture: accumulate the raw residual, detection held off (the detector
-            // still counts the tick, so its clock stays the controller's).
+        let capturing = self.bias_remaining > 0;
+        if capturing {
+            // Bias capture: accumulate the raw residual, detection held off below (the
+            // detector still counts the tick, so its clock stays the controller's).
             for i in 0..n {
                 self.bias_sum[i] += self.residual[i];
             }
@@ -570,17 +571,13 @@ impl Controller {
                     self.bias[i] = self.bias_sum[i] / self.bias_count as f64;
                 }
             }
-            for i in 0..n {
-                self.residual[i] -= self.bias[i];
-            }
-            zero(&mut self.v);
-            self.detector.update_unchecked(&self.v)
-        } else {
-            for i in 0..n {
-                self.residual[i] -= self.bias[i];
-            }
+        }
+        for i in 0..n {
+            self.residual[i] -= self.bias[i];
+        }
+        let engaged_solved = solved_loop && was_active;
+        if !capturing {
             let release = &self.detector.config().release;
-            let engaged_solved = solved_loop && was_active;
             if engaged_solved
                 && !self.release_armed
                 && (0..n).any(|i| self.residual[i].abs() >= release[i])
@@ -594,23 +591,24 @@ impl Controller {
             if self.rearm_pending && (0..n).all(|i| self.residual[i].abs() < release[i]) {
                 self.rearm_pending = false;
             }
-            if self.rearm_pending {
-                zero(&mut self.v);
-                self.detector.update_unchecked(&self.v)
-            } else if engaged_solved && !self.release_armed {
-                // At engagement the arm has not yet yielded, so the solved estimate starts
-                // near raw/(1 + M K_C), below release: until it has risen above release, the
-                // release is tested on the raw residual, which is above it while pushed.
-                for i in 0..n {
-                    self.v[i] = self.r_raw[i] - self.bias[i];
-                }
-                self.detector.update_scaled_unchecked(&self.v, Some(qd))
-            } else {
-                self.detector
-                    .update_scaled_unchecked(&self.residual, Some(qd))
+        }
+        let active = if capturing || self.rearm_pending {
+            zero(&mut self.v);
+            self.detector.update_unchecked(&self.v)
+        } else if engaged_solved && !self.release_armed {
+            // At engagement the arm has not yet yielded, so the solved estimate starts near
+            // raw/(1 + M K_C), below release: until it has risen above release, the release
+            // is tested on the raw residual, which is above it while pushed.
+            for i in 0..n {
+                self.v[i] = self.r_raw[i] - self.bias[i];
             }
+            self.detector.update_scaled_unchecked(&self.v, Some(qd))
+        } else {
+            self.detector
+                .update_scaled_unchecked(&self.residual, Some(qd))
         };
-        if engaged_solved_release(solved_loop, was_active, active) {
+        if engaged_solved && !active {
+            // The solved error-residual reaction has just released.
             self.rearm_pending = true;
         }
         if active && !was_active {
@@ -739,10 +737,4 @@ impl Controller {
             debug_assert!(solved.is_ok());
         }
     }
-}
-
-/// The solved error-residual reaction has just released.
-#[inline]
-fn engaged_solved_release(solved_loop: bool, was_active: bool, active: bool) -> bool {
-    solved_loop && was_active && !active
 }
