@@ -62,39 +62,19 @@ pub fn read_vec_into(obj: &Bound<'_, PyAny>, name: &'static str, out: &mut [f64]
         }
         return Ok(());
     }
-    if let Ok(list) = obj.cast::<PyList>() {
-        if list.len() != n {
-            return Err(len_err(name, n, list.len()));
-        }
-        let mut tmp = [0.0f64; 64];
+    let items = if let Ok(list) = obj.cast::<PyList>() {
+        Some((list.len(), copy_numbers(list.iter(), out)))
+    } else if let Ok(tuple) = obj.cast::<PyTuple>() {
+        Some((tuple.len(), copy_numbers(tuple.iter(), out)))
+    } else {
+        None
+    };
+    match items {
+        Some((got, _)) if got != n => return Err(len_err(name, n, got)),
+        Some((_, true)) => return Ok(()),
         // A non-number item (e.g. a nested list) falls through to the numpy path, which
         // reports the shape or the type precisely.
-        if n <= tmp.len()
-            && list
-                .iter()
-                .enumerate()
-                .all(|(i, item)| item.extract::<f64>().map(|v| tmp[i] = v).is_ok())
-        {
-            out.copy_from_slice(&tmp[..n]);
-            return Ok(());
-        }
-    }
-    if let Ok(tuple) = obj.cast::<PyTuple>() {
-        if tuple.len() != n {
-            return Err(len_err(name, n, tuple.len()));
-        }
-        let mut tmp = [0.0f64; 64];
-        // A non-number item (e.g. a nested list) falls through to the numpy path, which
-        // reports the shape or the type precisely.
-        if n <= tmp.len()
-            && tuple
-                .iter()
-                .enumerate()
-                .all(|(i, item)| item.extract::<f64>().map(|v| tmp[i] = v).is_ok())
-        {
-            out.copy_from_slice(&tmp[..n]);
-            return Ok(());
-        }
+        _ => {}
     }
     let v = read_vec(obj, name)?;
     if v.len() != n {
@@ -102,6 +82,26 @@ pub fn read_vec_into(obj: &Bound<'_, PyAny>, name: &'static str, out: &mut [f64]
     }
     out.copy_from_slice(&v);
     Ok(())
+}
+
+/// Copies the items of a list or tuple into `out` if there are `out.len()` of them (at most 64)
+/// and every one is a number; `out` is untouched otherwise. Allocation-free.
+fn copy_numbers<'py>(
+    items: impl ExactSizeIterator<Item = Bound<'py, PyAny>>,
+    out: &mut [f64],
+) -> bool {
+    let n = out.len();
+    let mut tmp = [0.0f64; 64];
+    if items.len() != n || n > tmp.len() {
+        return false;
+    }
+    let all_numbers = items
+        .enumerate()
+        .all(|(i, item)| item.extract::<f64>().map(|v| tmp[i] = v).is_ok());
+    if all_numbers {
+        out.copy_from_slice(&tmp[..n]);
+    }
+    all_numbers
 }
 
 fn len_err(name: &str, expected: usize, got: usize) -> PyErr {
