@@ -248,11 +248,9 @@ impl PyController {
         qd_d: Option<&Bound<'_, PyAny>>,
         qdd_d: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<()> {
-        let n = self.inner.arm().n();
         let q_d = read_vec(q_d, "q_d")?;
         let qd_d = qd_d.map(|v| read_vec(v, "qd_d")).transpose()?;
         let qdd_d = qdd_d.map(|v| read_vec(v, "qdd_d")).transpose()?;
-        let _ = n;
         self.inner
             .set_reference(&q_d, qd_d.as_deref(), qdd_d.as_deref())
             .py()
