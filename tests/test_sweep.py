@@ -231,6 +231,9 @@ def test_memory_stays_flat_over_200_runs(tmp_path) -> None:
             samples.append((rows, total / 2**20))
             time.sleep(0.1)
 
+    # The pytest process already holds whatever earlier tests loaded (module-scoped results,
+    # matplotlib, dask): the sweep's own footprint is the workers plus what it adds to that.
+    baseline = me.memory_info().rss / 2**20
     thread = threading.Thread(target=watch, daemon=True)
     thread.start()
     try:
@@ -243,7 +246,7 @@ def test_memory_stays_flat_over_200_runs(tmp_path) -> None:
     late = [m for r, m in samples if r >= 140]
     assert early and late
     assert max(late) < max(early) + 30.0, (max(early), max(late))
-    assert max(m for _, m in samples) < 500.0
+    assert max(m for _, m in samples) - baseline < 500.0, (baseline, max(m for _, m in samples))
 
 
 def test_summary_and_report(local_csv, tmp_path) -> None:
