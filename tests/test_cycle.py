@@ -429,3 +429,26 @@ def test_assigned_deflection_is_the_spec_compliance():
         phri.assigned_deflection(arm, q[0], tau[0], 0.0)
     with pytest.raises(phri.ShapeError, match=r"^tau_ext: expected 5 rows"):
         phri.assigned_deflection(arm, q, tau[:3], KP)
+
+
+@pytest.mark.parametrize(
+    ("residual", "reaction"),
+    [("error", "strategy"), ("momentum", "strategy"), ("error", "impedance"), ("momentum", "reflex")],
+)
+def test_settings_round_trip_and_defaults(residual, reaction):
+    """`settings` lists every setting in use; building from it gives the same controller, and
+    the defaults are the documented ones (paper gains, K_C rule, 0.7-critical damping)."""
+    arm = phri.PlanarArm.default()
+    ctl = phri.Controller(arm, residual=residual, reaction=reaction, threshold=2.0)
+    s = ctl.settings
+    assert s["kp"] == [500.0, 100.0] and s["kd"] == [50.0, 10.0]
+    assert s["observer_gain"] == [200.0, 200.0] and s["dt"] == 0.001
+    assert s["torque_limit"] is None and s["estimator"] == "adaptive"
+    if reaction == "strategy":
+        expected = 5.0 if residual == "error" else 0.8 * phri.max_stable_kc(arm, 200.0, 0.001)
+        np.testing.assert_allclose(s["kc"], [expected, expected], rtol=1e-15)
+    if reaction == "impedance":
+        m0 = arm.mass_matrix([0.0, 0.0])
+        np.testing.assert_allclose(s["damping"], 2 * 0.7 * np.sqrt(2.0 * np.diag(m0)), rtol=1e-15)
+    again = phri.Controller(arm, **{k: v for k, v in s.items() if v is not None})
+    assert again.settings == s

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "PAPER_TORQUE_LIMIT",
     "CollisionDetector",
     "ComputedTorque",
     "ContactEstimate",
@@ -65,6 +66,9 @@ _Log: TypeAlias = ArrayLike
 # ---------------------------------------------------------------------------------------------
 # Exceptions: every bad input raises PhriError or a subclass; messages name the argument
 # ---------------------------------------------------------------------------------------------
+
+#: The paper's motor limits (N·m) of the two-joint default robot: joint 0, joint 1.
+PAPER_TORQUE_LIMIT: tuple[float, float]
 
 class PhriError(ValueError):
     """Every bad input to phri raises this (a ValueError); the message names the argument."""
@@ -198,7 +202,7 @@ class Plant:
     Starts at rest at q = 0."""
 
     def __new__(
-        cls, arm: PlanarArm, dt: float = 0.001, integrator: Literal["rk4", "euler"] = ...
+        cls, arm: PlanarArm, dt: float = ..., integrator: Literal["rk4", "euler"] = ...
     ) -> Plant:
         """A plant for ``arm`` (copied) stepping ``dt`` seconds (> 0) per call, by classical
         RK4 (default) or semi-implicit Euler ("euler": one dynamics evaluation per period,
@@ -264,7 +268,7 @@ class MomentumObserver:
     first-order lag of time constant 1/K_I. ``gain`` K_I (1/s, > 0) per joint or one value;
     ``dt`` (s, > 0). Call ``reset`` at the first sample, then ``update`` every period."""
 
-    def __new__(cls, arm: PlanarArm, gain: _Gains, dt: float = 0.001) -> MomentumObserver: ...
+    def __new__(cls, arm: PlanarArm, gain: _Gains, dt: float = ...) -> MomentumObserver: ...
     def reset(self, q: _Vector, qd: _Vector) -> None:
         """Starts at (q, qd): p_0 = M(q) qd, integral and r cleared."""
 
@@ -298,7 +302,7 @@ def error_residual(
     K_P-only form. ``kp`` (1/s²), ``kd`` (1/s)."""
 
 def replay_observer(
-    arm: PlanarArm, q: _Log, qd: _Log, tau: _Log, gain: _Gains, dt: float = 0.001
+    arm: PlanarArm, q: _Log, qd: _Log, tau: _Log, gain: _Gains, dt: float = ...
 ) -> _FloatArray:
     """Runs the momentum observer over a whole log: ``q`` (rad), ``qd`` (rad/s), ``tau`` (N·m)
     of shape (T, n), ``tau[k]`` applied from sample k to k+1. Returns r, shape (T, n), r[0] = 0."""
@@ -321,7 +325,7 @@ class CollisionDetector:
         *,
         norm_threshold: float | None = None,
         norm_release: float | None = None,
-        dt: float = 0.001,
+        dt: float = ...,
     ) -> CollisionDetector: ...
     def update(self, r: _Vector) -> bool:
         """One update with the residual r (N·m); returns whether a collision is in progress."""
@@ -416,7 +420,7 @@ class JointImpedance:
     ) -> _FloatArray:
         """The saturated torque (N·m), shape (n,); ``tau_ext_hat`` the contact-torque estimate."""
 
-def max_stable_kc(arm: PlanarArm, observer_gain: _Gains | None = None, dt: float = 0.001) -> float:
+def max_stable_kc(arm: PlanarArm, observer_gain: _Gains | None = None, dt: float = ...) -> float:
     """The largest uniform K_C for which the momentum-residual reaction is stable (SPEC §5):
     ``(2/(max K_I · dt) − 1) / max_q λ_max(M(q))``; ``observer_gain`` default 200 1/s.
     SPEC §7 uses 80 % of it."""
@@ -490,9 +494,9 @@ class ContactEstimator:
         cls,
         arm: PlanarArm,
         method: Literal["adaptive", "direct"] = ...,
-        gain: float = 10.0,
-        dt: float = 0.001,
-        min_force: float = 0.5,
+        gain: float = ...,
+        dt: float = ...,
+        min_force: float = ...,
         initial_distance: float | None = None,
     ) -> ContactEstimator: ...
     def update(self, q: _Vector, r: _Vector, link: int | None) -> ContactEstimate:
@@ -540,7 +544,7 @@ class Controller:
         cls,
         arm: PlanarArm,
         *,
-        dt: float = 0.001,
+        dt: float = ...,
         kp: _Gains | None = None,
         kd: _Gains | None = None,
         residual: Literal["error", "momentum"] = ...,
@@ -554,11 +558,11 @@ class Controller:
         stiffness: _Gains | None = None,
         damping: _Gains | None = None,
         reflex_gain: _Gains | None = None,
-        reflex_duration: float = 0.05,
+        reflex_duration: float = ...,
         torque_limit: _Gains | None = None,
         estimator: Literal["adaptive", "direct"] = ...,
-        estimator_gain: float = 10.0,
-        min_force: float = 0.5,
+        estimator_gain: float = ...,
+        min_force: float = ...,
         initial_distance: float | None = None,
         error_kd: bool = False,
         contact_threshold: _Gains | None = None,
@@ -637,6 +641,12 @@ class Controller:
     @property
     def reaction(self) -> str:
         """The reaction's name."""
+
+    @property
+    def settings(self) -> dict[str, Any]:
+        """Every setting in use, defaults filled in, keyed by the constructor's keyword names
+        (per-joint values as lists; `torque_limit` None when unlimited):
+        `Controller(arm, **settings)` builds an identical controller."""
 
     @property
     def kc(self) -> list[float] | None:

@@ -140,12 +140,11 @@ pub fn check_momentum_reaction_stability(
     if value < 2.0 {
         return Ok(());
     }
-    let lam_m = max_eig_mass_kc(arm, &vec![1.0; arm.n()]);
-    let max_stable = ((2.0 / (k_max * dt) - 1.0) / lam_m).max(0.0);
+    let max_stable = crate::defaults::max_stable_kc(arm, observer_gain, dt);
     Err(Error::UnstableReaction {
         value,
         max_stable_kc: max_stable,
-        recommended_kc: 0.8 * max_stable,
+        recommended_kc: crate::defaults::MOMENTUM_REACTION_KC_FRACTION * max_stable,
     })
 }
 

@@ -100,35 +100,20 @@ pub struct ControllerConfig {
 }
 
 impl ControllerConfig {
-    /// The paper's settings for `arm` (SPEC §7) with the given residual and threshold, no
-    /// reaction: K_P = 500, K_D = 50 on joint 0 and 100, 10 on the others, K_I = 200, torque
-    /// limits 250 N·m on joint 0 and 40 N·m on the others, adaptive estimator with k_a = 10.
+    /// The paper's settings for `arm` with the given residual and threshold, no reaction:
+    /// every default of [`crate::defaults`], plus the paper's motor limits
+    /// ([`crate::defaults::TORQUE_LIMIT`]).
     pub fn paper(arm: &PlanarArm, residual: ResidualKind, threshold: &[f64]) -> Result<Self> {
-        let n = arm.n();
-        let per = |first: f64, rest: f64| {
-            (0..n)
-                .map(|i| if i == 0 { first } else { rest })
-                .collect::<Vec<_>>()
-        };
-        Ok(Self {
-            dt: 1e-3,
-            kp: per(500.0, 100.0),
-            kd: per(50.0, 10.0),
-            residual,
-            observer_gain: vec![200.0; n],
-            error_kd: false,
-            detector: DetectorConfig::try_new(n, threshold, None, None)?,
-            reaction: Reaction::None,
-            torque_limit: Some(per(250.0, 40.0)),
-            estimator: EstimatorConfig::try_new(
-                crate::contact::EstimatorMethod::Adaptive,
-                10.0,
-                1e-3,
-                0.5,
-                None,
-            )?,
-            bias_window: 0.0,
-        })
+        crate::defaults::ControllerOptions {
+            residual: Some(residual),
+            threshold: Some(threshold.to_vec()),
+            torque_limit: Some(crate::defaults::paper_pattern(
+                arm.n(),
+                crate::defaults::TORQUE_LIMIT,
+            )),
+            ..Default::default()
+        }
+        .resolve(arm)
     }
 
     /// Checks every field against `arm` (lengths, signs, the reaction's stability).

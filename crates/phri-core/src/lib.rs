@@ -14,6 +14,7 @@ mod closed_loop;
 mod contact;
 mod control;
 mod controller;
+pub mod defaults;
 mod detect;
 mod dynamics;
 mod error;

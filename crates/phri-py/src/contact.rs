@@ -102,7 +102,7 @@ pub struct PyContactEstimator {
 #[pymethods]
 impl PyContactEstimator {
     #[new]
-    #[pyo3(signature = (arm, method = "adaptive".to_owned(), gain = 10.0, dt = 0.001, min_force = 0.5, initial_distance = None))]
+    #[pyo3(signature = (arm, method = "adaptive".to_owned(), gain = phri_core::defaults::ESTIMATOR_GAIN, dt = phri_core::defaults::DT, min_force = phri_core::defaults::MIN_FORCE, initial_distance = None))]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         #[pyo3(from_py_with = crate::conv::args::method)] method: String,

@@ -145,7 +145,7 @@ impl PyJointImpedance {
 /// The largest uniform K_C for which the momentum-residual reaction is stable (SPEC §5):
 /// `(2/(max K_I · dt) − 1) / max_q λ_max(M(q))`. SPEC §7 uses 80 % of it.
 #[pyfunction]
-#[pyo3(signature = (arm, observer_gain = None, dt = 0.001))]
+#[pyo3(signature = (arm, observer_gain = None, dt = phri_core::defaults::DT))]
 pub fn max_stable_kc(
     #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
     observer_gain: Option<&Bound<'_, PyAny>>,
@@ -154,13 +154,11 @@ pub fn max_stable_kc(
     let n = arm.inner.n();
     let gain = match observer_gain {
         Some(g) => read_per_joint(g, "observer_gain", n)?,
-        None => vec![200.0; n],
+        None => vec![phri_core::defaults::OBSERVER_GAIN; n],
     };
     phri_core::check_positive("observer_gain", &gain).py()?;
     phri_core::check_positive_scalar("dt", dt).py()?;
-    let k_max = gain.iter().fold(0.0f64, |a, &b| a.max(b));
-    let lam = phri_core::max_eig_mass_kc(&arm.inner, &vec![1.0; n]);
-    Ok(((2.0 / (k_max * dt) - 1.0) / lam).max(0.0))
+    Ok(phri_core::defaults::max_stable_kc(&arm.inner, &gain, dt))
 }
 
 /// The static deflection q − q_d (rad) the reaction strategy assigns (SPEC §5):

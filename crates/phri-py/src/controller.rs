@@ -2,9 +2,10 @@
 //! the exact plant).
 
 use numpy::{PyArray1, PyArrayMethods};
+use phri_core::defaults::{ControllerOptions, ReactionKind};
 use phri_core::{
-    ContactInput, Controller, ControllerConfig, DetectorConfig, EstimateStatus, EstimatorConfig,
-    EstimatorMethod, PointForce, Reaction, ResidualKind, Trajectory,
+    ContactInput, Controller, DetectorConfig, EstimateStatus, EstimatorMethod, PointForce,
+    Reaction, ResidualKind, Trajectory,
 };
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -25,11 +26,6 @@ fn per_joint_or(
         Some(o) => read_per_joint(o, name, n),
         None => Ok(default()),
     }
-}
-
-/// The paper's pattern: `first` on joint 0, `rest` on the others.
-fn paper_pattern(n: usize, first: f64, rest: f64) -> Vec<f64> {
-    (0..n).map(|i| if i == 0 { first } else { rest }).collect()
 }
 
 /// The whole 1 kHz cycle (SPEC §3–§6) in one Rust call per tick: both residuals → detection
@@ -59,11 +55,11 @@ pub struct PyController {
 impl PyController {
     #[new]
     #[pyo3(signature = (
-        arm, *, dt = 0.001, kp = None, kd = None, residual = "error".to_owned(), observer_gain = None,
+        arm, *, dt = phri_core::defaults::DT, kp = None, kd = None, residual = "error".to_owned(), observer_gain = None,
         threshold = None, release = None, norm_threshold = None, norm_release = None,
         reaction = "none".to_owned(), kc = None, stiffness = None, damping = None, reflex_gain = None,
-        reflex_duration = 0.05, torque_limit = None, estimator = "adaptive".to_owned(), estimator_gain = 10.0,
-        min_force = 0.5, initial_distance = None, error_kd = false, contact_threshold = None,
+        reflex_duration = phri_core::defaults::REFLEX_DURATION, torque_limit = None, estimator = "adaptive".to_owned(), estimator_gain = phri_core::defaults::ESTIMATOR_GAIN,
+        min_force = phri_core::defaults::MIN_FORCE, initial_distance = None, error_kd = false, contact_threshold = None,
         threshold_velocity_gain = None, bias_window = 0.0
     ))]
     #[allow(clippy::too_many_arguments)]
@@ -96,107 +92,41 @@ impl PyController {
     ) -> PyResult<Self> {
         let a = &arm.inner;
         let n = a.n();
-        phri_core::check_positive_scalar("dt", dt).py()?;
-        let residual = ResidualKind::parse(&residual).py()?;
-        let observer_gain = per_joint_or(observer_gain, "observer_gain", n, || vec![200.0; n])?;
-        phri_core::check_positive("observer_gain", &observer_gain).py()?;
-        let threshold = per_joint_or(threshold, "threshold", n, || vec![1.0; n])?;
-        let release = release
-            .map(|r| read_per_joint(r, "release", n))
-            .transpose()?;
-        if norm_release.is_some() && norm_threshold.is_none() {
-            return Err(PhriError::new_err(
-                "norm_release: given without norm_threshold",
-            ));
-        }
-        let detector = DetectorConfig::try_new(
-            n,
-            &threshold,
-            release.as_deref(),
-            norm_threshold.map(|t| (t, norm_release)),
-        )
-        .py()?;
-        let detector = match contact_threshold {
-            Some(c) => detector
-                .with_contact_level(&read_per_joint(c, "contact_threshold", n)?)
-                .py()?,
-            None => detector,
+        let joints = |o: Option<&Bound<'_, PyAny>>, name: &'static str| {
+            o.map(|v| read_per_joint(v, name, n)).transpose()
         };
-        let detector = match threshold_velocity_gain {
-            Some(g) => detector
-                .with_velocity_gain(&read_per_joint(g, "threshold_velocity_gain", n)?)
-                .py()?,
-            None => detector,
+        let estimator = EstimatorMethod::parse(&estimator).map_err(|_| {
+            PhriError::new_err(format!(
+                "estimator: expected \"direct\" or \"adaptive\", got {estimator:?}"
+            ))
+        })?;
+        let options = ControllerOptions {
+            dt: Some(dt),
+            kp: joints(kp, "kp")?,
+            kd: joints(kd, "kd")?,
+            residual: Some(ResidualKind::parse(&residual).py()?),
+            observer_gain: joints(observer_gain, "observer_gain")?,
+            threshold: joints(threshold, "threshold")?,
+            release: joints(release, "release")?,
+            norm_threshold,
+            norm_release,
+            contact_threshold: joints(contact_threshold, "contact_threshold")?,
+            threshold_velocity_gain: joints(threshold_velocity_gain, "threshold_velocity_gain")?,
+            reaction: Some(ReactionKind::parse(&reaction).py()?),
+            kc: joints(kc, "kc")?,
+            stiffness: joints(stiffness, "stiffness")?,
+            damping: joints(damping, "damping")?,
+            reflex_gain: joints(reflex_gain, "reflex_gain")?,
+            reflex_duration: Some(reflex_duration),
+            torque_limit: joints(torque_limit, "torque_limit")?,
+            estimator: Some(estimator),
+            estimator_gain: Some(estimator_gain),
+            min_force: Some(min_force),
+            initial_distance,
+            error_kd: Some(error_kd),
+            bias_window: Some(bias_window),
         };
-        let reaction = match reaction.as_str() {
-            "none" => Reaction::None,
-            "stop" => Reaction::Stop,
-            "strategy" => {
-                let kc = match kc {
-                    Some(k) => read_per_joint(k, "kc", n)?,
-                    None => match residual {
-                        ResidualKind::Error => vec![5.0; n],
-                        ResidualKind::Momentum => {
-                            let k_max = observer_gain.iter().fold(0.0f64, |x, &y| x.max(y));
-                            let lam = phri_core::max_eig_mass_kc(a, &vec![1.0; n]);
-                            vec![0.8 * ((2.0 / (k_max * dt) - 1.0) / lam).max(0.0); n]
-                        }
-                    },
-                };
-                Reaction::Strategy { kc }
-            }
-            "impedance" => {
-                let stiffness = per_joint_or(stiffness, "stiffness", n, || vec![2.0; n])?;
-                phri_core::check_non_negative("stiffness", &stiffness).py()?;
-                let damping = match damping {
-                    Some(d) => read_per_joint(d, "damping", n)?,
-                    None => {
-                        // 0.7 of critical damping on each joint's own inertia at the straight arm.
-                        let m0 = a.mass_matrix(&vec![0.0; n]).py()?;
-                        (0..n)
-                            .map(|i| (2.0 * 0.7 * (stiffness[i] * m0[i * n + i]).sqrt()).max(1e-3))
-                            .collect()
-                    }
-                };
-                Reaction::Impedance { stiffness, damping }
-            }
-            "reflex" => Reaction::Reflex {
-                gain: per_joint_or(reflex_gain, "reflex_gain", n, || vec![1.0; n])?,
-                duration: reflex_duration,
-            },
-            other => {
-                return Err(PhriError::new_err(format!(
-                    "reaction: expected \"none\", \"stop\", \"strategy\", \"impedance\" or \"reflex\", got {other:?}"
-                )));
-            }
-        };
-        let torque_limit = torque_limit
-            .map(|l| read_per_joint(l, "torque_limit", n))
-            .transpose()?;
-        let cfg = ControllerConfig {
-            dt,
-            kp: per_joint_or(kp, "kp", n, || paper_pattern(n, 500.0, 100.0))?,
-            kd: per_joint_or(kd, "kd", n, || paper_pattern(n, 50.0, 10.0))?,
-            residual,
-            observer_gain,
-            error_kd,
-            detector,
-            reaction,
-            torque_limit,
-            estimator: EstimatorConfig::try_new(
-                EstimatorMethod::parse(&estimator).map_err(|_| {
-                    PhriError::new_err(format!(
-                        "estimator: expected \"direct\" or \"adaptive\", got {estimator:?}"
-                    ))
-                })?,
-                estimator_gain,
-                dt,
-                min_force,
-                initial_distance,
-            )
-            .py()?,
-            bias_window,
-        };
+        let cfg = options.resolve(a).py()?;
         let inner = Controller::try_new(a, cfg).py()?;
         Ok(Self {
             inner,
@@ -450,13 +380,53 @@ impl PyController {
     /// The reaction's name.
     #[getter]
     fn reaction(&self) -> &'static str {
-        match self.inner.config().reaction {
-            Reaction::None => "none",
-            Reaction::Stop => "stop",
-            Reaction::Strategy { .. } => "strategy",
-            Reaction::Impedance { .. } => "impedance",
-            Reaction::Reflex { .. } => "reflex",
+        ReactionKind::of(&self.inner.config().reaction).name()
+    }
+    /// Every setting in use, defaults filled in, as a dict of the constructor's keyword names
+    /// (per-joint values as lists; `torque_limit` None when unlimited). `Controller(arm,
+    /// **settings)` builds an identical controller.
+    #[getter]
+    fn settings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.inner.config();
+        let d = PyDict::new(py);
+        d.set_item("dt", c.dt)?;
+        d.set_item("kp", c.kp.clone())?;
+        d.set_item("kd", c.kd.clone())?;
+        d.set_item("residual", self.residual_kind())?;
+        d.set_item("observer_gain", c.observer_gain.clone())?;
+        d.set_item("error_kd", c.error_kd)?;
+        d.set_item("threshold", c.detector.threshold.clone())?;
+        d.set_item("release", c.detector.release.clone())?;
+        d.set_item("norm_threshold", c.detector.norm_threshold.map(|t| t.0))?;
+        d.set_item("norm_release", c.detector.norm_threshold.map(|t| t.1))?;
+        d.set_item("contact_threshold", c.detector.contact.clone())?;
+        d.set_item("threshold_velocity_gain", c.detector.velocity_gain.clone())?;
+        d.set_item("reaction", self.reaction())?;
+        match &c.reaction {
+            Reaction::None | Reaction::Stop => {}
+            Reaction::Strategy { kc } => d.set_item("kc", kc.clone())?,
+            Reaction::Impedance { stiffness, damping } => {
+                d.set_item("stiffness", stiffness.clone())?;
+                d.set_item("damping", damping.clone())?;
+            }
+            Reaction::Reflex { gain, duration } => {
+                d.set_item("reflex_gain", gain.clone())?;
+                d.set_item("reflex_duration", *duration)?;
+            }
         }
+        d.set_item("torque_limit", c.torque_limit.clone())?;
+        d.set_item(
+            "estimator",
+            match c.estimator.method {
+                EstimatorMethod::Direct => "direct",
+                EstimatorMethod::Adaptive => "adaptive",
+            },
+        )?;
+        d.set_item("estimator_gain", c.estimator.gain)?;
+        d.set_item("min_force", c.estimator.min_force)?;
+        d.set_item("initial_distance", c.estimator.initial_distance)?;
+        d.set_item("bias_window", c.bias_window)?;
+        Ok(d)
     }
     /// The reaction gain K_C in use (None unless reaction="strategy").
     #[getter]

@@ -35,7 +35,7 @@ impl PyCollisionDetector {
 #[pymethods]
 impl PyCollisionDetector {
     #[new]
-    #[pyo3(signature = (threshold, release = None, *, norm_threshold = None, norm_release = None, dt = 0.001))]
+    #[pyo3(signature = (threshold, release = None, *, norm_threshold = None, norm_release = None, dt = phri_core::defaults::DT))]
     fn new(
         threshold: &Bound<'_, PyAny>,
         release: Option<&Bound<'_, PyAny>>,

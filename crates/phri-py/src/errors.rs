@@ -7,31 +7,31 @@ use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 
 create_exception!(
-    _core,
+    phri,
     PhriError,
     PyValueError,
     "Every bad input to phri raises this (a ValueError); the message names the argument."
 );
 create_exception!(
-    _core,
+    phri,
     ShapeError,
     PhriError,
     "An argument has the wrong length or shape."
 );
 create_exception!(
-    _core,
+    phri,
     DomainError,
     PhriError,
     "A value is NaN/inf, not positive, or outside its allowed range (including link indices)."
 );
 create_exception!(
-    _core,
+    phri,
     StabilityError,
     PhriError,
     "A configuration (e.g. reaction gains with the momentum residual) would be unstable."
 );
 create_exception!(
-    _core,
+    phri,
     SingularityError,
     PhriError,
     "A matrix that must be invertible is singular."

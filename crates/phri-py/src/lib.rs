@@ -36,6 +36,9 @@ mod _core {
     fn init(m: &pyo3::Bound<'_, pyo3::types::PyModule>) -> pyo3::PyResult<()> {
         use pyo3::types::PyModuleMethods;
         m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+        // The paper's motor limits (N·m) of the two-joint default robot.
+        let (first, rest) = phri_core::defaults::TORQUE_LIMIT;
+        m.add("PAPER_TORQUE_LIMIT", (first, rest))?;
         Ok(())
     }
 }

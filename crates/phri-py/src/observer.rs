@@ -19,7 +19,7 @@ pub struct PyMomentumObserver {
 #[pymethods]
 impl PyMomentumObserver {
     #[new]
-    #[pyo3(signature = (arm, gain, dt = 0.001))]
+    #[pyo3(signature = (arm, gain, dt = phri_core::defaults::DT))]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         gain: &Bound<'_, PyAny>,
@@ -107,7 +107,7 @@ pub fn error_residual<'py>(
 /// Runs the momentum observer over a whole log: `q`, `qd`, `tau` of shape (T, n), `tau[k]` the
 /// torque applied from sample k to k+1. Returns r, shape (T, n), r[0] = 0.
 #[pyfunction]
-#[pyo3(signature = (arm, q, qd, tau, gain, dt = 0.001))]
+#[pyo3(signature = (arm, q, qd, tau, gain, dt = phri_core::defaults::DT))]
 pub fn replay_observer<'py>(
     py: Python<'py>,
     #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
