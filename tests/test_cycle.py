@@ -433,7 +433,12 @@ def test_assigned_deflection_is_the_spec_compliance():
 
 @pytest.mark.parametrize(
     ("residual", "reaction"),
-    [("error", "strategy"), ("momentum", "strategy"), ("error", "impedance"), ("momentum", "reflex")],
+    [
+        ("error", "strategy"),
+        ("momentum", "strategy"),
+        ("error", "impedance"),
+        ("momentum", "reflex"),
+    ],
 )
 def test_settings_round_trip_and_defaults(residual, reaction):
     """`settings` lists every setting in use; building from it gives the same controller, and
