@@ -18,6 +18,8 @@ pub mod defaults;
 mod detect;
 mod dynamics;
 mod error;
+mod friction;
+mod identify;
 mod kinematics;
 mod observer;
 mod plant;
@@ -38,6 +40,13 @@ pub use dynamics::{Workspace, closed_form2};
 pub use error::{
     Arg, Error, Result, check_finite, check_len, check_link, check_non_negative, check_positive,
     check_positive_scalar, check_vec, expand_per_joint,
+};
+pub use friction::{DEFAULT_SMOOTHING_VELOCITY, JointFriction};
+pub use identify::{
+    BaseParameters, DEFAULT_BASE_FREQUENCY, DEFAULT_CANDIDATES, DEFAULT_CUTOFF_HZ,
+    DEFAULT_FILTER_ORDER, DEFAULT_HARMONICS, DEFAULT_MIN_SPEED, FourierConfig, FourierTrajectory,
+    Identification, IdentifyOptions, TorqueSignal, VelocitySource, arm_from_base, base_parameters,
+    fourier_trajectory, identify, zero_phase_velocity,
 };
 pub use observer::{
     MomentumObserver, ObserverCore, error_residual, error_residual_into, replay_observer,

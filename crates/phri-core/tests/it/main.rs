@@ -5,5 +5,6 @@ mod contact;
 mod controller;
 mod detect;
 mod dynamics;
+mod identify;
 mod observer;
 mod plant;
