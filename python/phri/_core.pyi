@@ -23,6 +23,9 @@ __all__ = [
     "ContactEstimator",
     "Controller",
     "DomainError",
+    "FourierTrajectory",
+    "Identification",
+    "JointFriction",
     "JointImpedance",
     "MomentumObserver",
     "PhriError",
@@ -33,10 +36,14 @@ __all__ = [
     "StabilityError",
     "__version__",
     "assigned_deflection",
+    "base_parameters",
     "error_residual",
+    "fourier_trajectory",
+    "identify",
     "max_stable_kc",
     "replay_observer",
     "simulate",
+    "zero_phase_velocity",
 ]
 
 __version__: str
@@ -753,3 +760,276 @@ def simulate(
     ``t_on ≤ t < t_off`` (s); or ``forces`` (T, 2), one row per tick. With ``reset`` the
     controller starts over at the plant's state; with ``record=False`` only the final states
     are kept (the bare loop, for benchmarks)."""
+
+# ---------------------------------------------------------------------------------------------
+# Joint friction and identification from free motion (docs/identification.md)
+# ---------------------------------------------------------------------------------------------
+
+@final
+class JointFriction:
+    """Joint friction as a static map of the joint velocity qd (rad/s), per joint i:
+    ``tau_f = b qd + [F_c + (F_s − F_c) exp(−(qd / v_st)²)] tanh(qd / v_s)`` (N·m): the torque
+    the friction takes from the motor (the joint receives tau − tau_f), with the sign of qd.
+
+    viscous: b (N·m·s/rad, ≥ 0). coulomb: F_c (N·m, ≥ 0). static: F_s (N·m, ≥ F_c) and
+    stribeck_velocity: v_st (rad/s, > 0), both or neither (the Stribeck term). smoothing_velocity:
+    v_s (rad/s, > 0; None is ``DEFAULT_SMOOTHING_VELOCITY``): tanh instead of sign, so that a
+    noisy velocity at rest does not flip the Coulomb torque. Each one value (every joint) or
+    one per joint; ``n`` (the number of joints) is their length, required when all are single
+    values. Immutable; compares equal by parameters; pickles."""
+
+    DEFAULT_SMOOTHING_VELOCITY: ClassVar[float]
+    """v_s used when none is given (rad/s): 0.02, 4× the rest noise of the paper-like
+    velocity estimate."""
+
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+    def __new__(
+        cls,
+        *,
+        viscous: _Gains,
+        coulomb: _Gains,
+        static: _Gains | None = None,
+        stribeck_velocity: _Gains | None = None,
+        smoothing_velocity: _Gains | None = None,
+        n: int | None = None,
+    ) -> JointFriction: ...
+    @staticmethod
+    def none(n: int) -> JointFriction:
+        """No friction on ``n`` joints."""
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+
+    @property
+    def viscous(self) -> _FloatArray:
+        """Viscous coefficients b (N·m·s/rad), shape (n,)."""
+
+    @property
+    def coulomb(self) -> _FloatArray:
+        """Coulomb levels F_c (N·m), shape (n,)."""
+
+    @property
+    def static(self) -> _FloatArray | None:
+        """Static levels F_s (N·m), or None without the Stribeck term."""
+
+    @property
+    def stribeck_velocity(self) -> _FloatArray | None:
+        """Stribeck velocities v_st (rad/s), or None without the Stribeck term."""
+
+    @property
+    def smoothing_velocity(self) -> _FloatArray:
+        """Smoothing velocities v_s (rad/s), shape (n,)."""
+
+    def torque(self, qd: _Vector | _Log) -> _FloatArray:
+        """The friction torque (N·m) for velocities ``qd`` (rad/s) of shape (n,) or (T, n)."""
+
+    def __eq__(self, value: object, /) -> bool:
+        """Equal parameters."""
+
+    def __reduce__(self) -> tuple[Any, tuple[()]]:
+        """Pickling: rebuilt from its parameters."""
+
+@final
+class Identification:
+    """The result of `identify`. Parameters are dicts in a fixed order: ``diag[a]`` =
+    I_a + m_a c_a² + l_a² Σ_{k>a} m_k (kg·m²) and ``G[a]`` = m_a c_a + l_a Σ_{k>a} m_k (kg·m)
+    (no G[0] in a horizontal plane); ``viscous[i]`` (N·m·s/rad), ``coulomb[i]`` (N·m) and,
+    with a Stribeck velocity, ``static[i]`` (N·m)."""
+
+    @property
+    def arm(self) -> PlanarArm:
+        """One physical arm with the identified dynamics: the lengths and gravity of the model,
+        the ``masses`` given to `identify`, or the model's scaled by `mass_scale`."""
+
+    @property
+    def mass_scale(self) -> float:
+        """The factor on the model's masses in `arm`: 1 when they give a physical arm (centres
+        of mass on their links, positive inertias) as they are."""
+
+    @property
+    def friction(self) -> JointFriction:
+        """The identified friction, with the smoothing (and Stribeck) velocity of the fit;
+        estimates below their bound (0, or F_c for F_s) are clamped and listed in `warnings`."""
+
+    @property
+    def base_parameters(self) -> dict[str, float]:
+        """The identified base parameters."""
+
+    @property
+    def base_standard_errors(self) -> dict[str, float]:
+        """Their standard errors: σ √diag((WᵀW)⁻¹) of the weighted regression."""
+
+    @property
+    def friction_parameters(self) -> dict[str, float]:
+        """The least-squares friction estimates, before clamping."""
+
+    @property
+    def friction_standard_errors(self) -> dict[str, float]:
+        """Their standard errors."""
+
+    @property
+    def condition_number(self) -> float:
+        """Condition number of the weighted regressor with unit-norm columns (1 is ideal)."""
+
+    @property
+    def residual_rms(self) -> _FloatArray:
+        """RMS of the filtered torque residual per joint over the rows used (N·m), shape (n,)."""
+
+    @property
+    def rows(self) -> list[int]:
+        """Rows of the regression per joint."""
+
+    @property
+    def dt(self) -> float:
+        """Period of the grid the log was filtered on (s)."""
+
+    @property
+    def samples(self) -> int:
+        """Samples of that grid."""
+
+    @property
+    def resampled(self) -> bool:
+        """Whether irregular timestamps were resampled onto a uniform grid."""
+
+    @property
+    def decimation(self) -> int:
+        """Row spacing of the regression (samples)."""
+
+    @property
+    def warnings(self) -> list[str]:
+        """Things to know about the result (clamped estimates, scaled masses)."""
+
+def identify(
+    arm: PlanarArm,
+    t: _Vector,
+    q: _Log,
+    qd: _Log | None,
+    tau: _Log,
+    *,
+    torque: Literal["held", "sampled"],
+    velocity: Literal["position", "measured"] = ...,
+    cutoff_hz: float = ...,
+    filter_order: int = ...,
+    smoothing_velocity: _Gains | None = None,
+    stribeck_velocity: _Gains | None = None,
+    min_speed: float = ...,
+    decimation: int | None = None,
+    masses: _Vector | None = None,
+) -> Identification:
+    """Identifies the base parameters and the joint friction from a log of free motion (no
+    contact): ``t`` (s, shape (T,), strictly increasing; irregular stamps are resampled), ``q``
+    (rad), ``qd`` (rad/s; used only with ``velocity="measured"``), ``tau`` (N·m), each (T, n).
+    The lengths and gravity of ``arm`` are taken as known.
+
+    torque: "held" (``tau[k]`` applied from t[k] to t[k+1]: a commanded torque, as phri's loop
+    and simulation log it) or "sampled" (a measured torque at t[k]); no default, since a wrong
+    choice shifts the torque by half a period. velocity: "position" (default; the zero-phase
+    derivative of q: no estimator lag) or "measured" (the logged qd, filtered). cutoff_hz
+    (default 10) and filter_order (4): the zero-phase Butterworth low-pass.
+    smoothing_velocity (rad/s): v_s of the identified friction (None:
+    `JointFriction.DEFAULT_SMOOTHING_VELOCITY`). stribeck_velocity (rad/s): identify the static
+    levels too, at this fixed v_st. min_speed (rad/s, default 0.1): a joint's samples slower
+    than this are left out (stiction and pre-sliding). decimation: the row spacing (None: the
+    Nyquist spacing of the cut-off).
+    masses (kg): the masses of the rebuilt `Identification.arm`, exactly."""
+
+def base_parameters(arm: PlanarArm) -> dict[str, float]:
+    """The base parameters of ``arm`` (what `identify` estimates): ``diag[a]`` (kg·m²) for every
+    link and ``G[a]`` (kg·m) for every link but link 0 in a horizontal plane."""
+
+def zero_phase_velocity(
+    t: _Vector, q: _Log, *, cutoff_hz: float = ..., filter_order: int = ...
+) -> _FloatArray:
+    """The joint velocity `identify` uses by default (rad/s, shape (T, n)): the central
+    difference of the zero-phase low-pass of ``q`` (rad, (T, n)) sampled at ``t`` (s). No
+    estimator lag, but non-causal (a sudden change shows ~1/cutoff_hz early): for offline
+    replays."""
+
+@final
+class FourierTrajectory:
+    """An exciting trajectory (`fourier_trajectory`): per joint
+    ``qd_i = Σ_k a_ik cos(2πkft) + b_ik sin(2πkft)``, k = 1..H, and its integral and
+    derivative, at rest at both ends."""
+
+    @property
+    def t(self) -> _FloatArray:
+        """Sample times (s), shape (T,), from 0 to `duration`."""
+
+    @property
+    def q(self) -> _FloatArray:
+        """Positions (rad), shape (T, n)."""
+
+    @property
+    def qd(self) -> _FloatArray:
+        """Velocities (rad/s), shape (T, n)."""
+
+    @property
+    def qdd(self) -> _FloatArray:
+        """Accelerations (rad/s²), shape (T, n)."""
+
+    @property
+    def offset(self) -> _FloatArray:
+        """q_i0 (rad), shape (n,)."""
+
+    @property
+    def cos_coefficients(self) -> _FloatArray:
+        """a_ik (rad/s), shape (n, H)."""
+
+    @property
+    def sin_coefficients(self) -> _FloatArray:
+        """b_ik (rad/s), shape (n, H)."""
+
+    @property
+    def base_frequency(self) -> float:
+        """f (Hz)."""
+
+    @property
+    def harmonics(self) -> int:
+        """H."""
+
+    @property
+    def periods(self) -> int:
+        """Number of periods."""
+
+    @property
+    def dt(self) -> float:
+        """Sample period (s)."""
+
+    @property
+    def duration(self) -> float:
+        """periods / f (s): the time of the last sample."""
+
+    @property
+    def condition_number(self) -> float:
+        """Condition number of the column-scaled identification regressor on the trajectory."""
+
+    @property
+    def candidate(self) -> int:
+        """The draw (0-based) that was kept."""
+
+    def sample(self, t: float | _Vector) -> tuple[_FloatArray, _FloatArray, _FloatArray]:
+        """q, qd, qdd at time(s) ``t`` (s): shape (n,) each for a number, (T, n) for (T,)."""
+
+def fourier_trajectory(
+    arm: PlanarArm,
+    *,
+    position_limits: tuple[_Gains, _Gains],
+    velocity_limits: _Gains,
+    acceleration_limits: _Gains,
+    base_frequency: float = ...,
+    harmonics: int = ...,
+    periods: int = 1,
+    dt: float = ...,
+    candidates: int = ...,
+    seed: int = 0,
+) -> FourierTrajectory:
+    """An exciting trajectory for identifying ``arm`` (Swevers et al. 1997): a Fourier series
+    of ``harmonics`` (default 5) of ``base_frequency`` (Hz, default 0.1) per joint over
+    ``periods`` periods sampled every ``dt`` (s); at rest with zero acceleration at both ends;
+    within ``position_limits`` = (lower, upper) (rad), ``velocity_limits`` (rad/s) and
+    ``acceleration_limits`` (rad/s²), each one value or one per joint; the draw with the lowest
+    regressor condition number among ``candidates`` (default 20) seeded by ``seed``. Follow it
+    in the simulation with ``Simulation(scenario).run(reference=(tr.q, tr.qd, tr.qdd))`` and
+    ``initial_q=tr.q[0]``, ``duration = len(tr.t) · dt``."""

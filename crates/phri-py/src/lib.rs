@@ -8,6 +8,8 @@ mod controller;
 mod conv;
 mod detect;
 mod errors;
+mod friction;
+mod identify;
 mod observer;
 mod plant;
 
@@ -27,6 +29,13 @@ mod _core {
     use super::detect::PyCollisionDetector;
     #[pymodule_export]
     use super::errors::{DomainError, PhriError, ShapeError, SingularityError, StabilityError};
+    #[pymodule_export]
+    use super::friction::PyJointFriction;
+    #[pymodule_export]
+    use super::identify::{
+        PyFourierTrajectory, PyIdentification, base_parameters, fourier_trajectory, identify,
+        zero_phase_velocity,
+    };
     #[pymodule_export]
     use super::observer::{PyMomentumObserver, error_residual, replay_observer};
     #[pymodule_export]
