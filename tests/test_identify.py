@@ -147,6 +147,14 @@ def test_exact_log_gives_the_arms_base_parameters():
     for k, v in r.base_parameters.items():
         assert v == pytest.approx(truth[k], rel=2e-3), k
     assert all(abs(v) < 5e-3 for v in r.friction_parameters.values())
+    # Friction-free: estimates below 0 are clamped in the model and reported.
+    for k, v in r.friction_parameters.items():
+        i = int(k[-2])
+        model = (r.friction.viscous if k.startswith("viscous") else r.friction.coulomb)[i]
+        assert model == max(v, 0.0)
+        assert (v < 0) == any(
+            w.startswith(f"{k} = ") and "below its bound 0" in w for w in r.warnings
+        )
     assert r.arm.n == 2 and r.friction.n == 2 and not r.resampled
     assert r.decimation == 50 and r.dt == pytest.approx(1e-3)
     assert "Identification(diag[0]=" in repr(r)

@@ -18,14 +18,17 @@
 //! 3. the friction regressor is evaluated on the filtered velocity and filtered once more with
 //!    the same low-pass (*parallel filtering*): the torque's friction part is discontinuous at
 //!    every velocity reversal and is filtered once, so its regressor must be too (filtering the
-//!    velocity alone biased the Coulomb levels by 20–30 % in tests);
+//!    velocity alone biased the Coulomb levels by 10–30 %, depending on the cut-off, in tests);
 //! 4. rows are taken every `1 / (2 f_c)` seconds (the filtered signals have nothing above f_c,
 //!    so closer rows are correlated copies that would make the standard errors too small),
 //!    skipping the filter's start-up at both ends and, per joint, the samples slower than
 //!    `min_speed`, where stiction and pre-sliding make friction a state, not a function of the
 //!    velocity;
 //! 5. weighted least squares (each joint's rows weighted by the inverse of its residual RMS from
-//!    an ordinary first pass), solved by SVD of the column-scaled regressor.
+//!    an ordinary first pass), solved by SVD of the column-scaled regressor;
+//! 6. one physical arm with the identified base parameters: the masses are not identifiable (the
+//!    dynamics depend on diag and G only), so the model's masses are kept, scaled by a common
+//!    factor when they admit no arm with centres of mass on the links and positive inertias.
 
 mod excitation;
 mod filter;
@@ -737,6 +740,31 @@ pub fn identify(
             ),
         });
     }
+    if let Some(vst) = &stribeck {
+        // The static level acts only near the Stribeck velocity: its regressor
+        // exp(−(v/v_st)²) tanh(v/v_s) is ≥ 1e-3 only for |v| < ~2.6 v_st. Without rows there its
+        // column is numerically non-zero but meaningless.
+        let col = rigid + 2 * n;
+        for i in 0..n {
+            let near = joint_of_row
+                .iter()
+                .enumerate()
+                .filter(|&(k, &j)| j == i && data[k * p + col + i].abs() >= 1e-3)
+                .count();
+            if near < 10 {
+                return Err(Error::Invalid {
+                    arg: "stribeck_velocity",
+                    reason: format!(
+                        "static[{i}] is not excited: only {near} rows of joint {i} have a speed \
+                         between min_speed = {} and ~2.6 v_st = {:.4} rad/s, where the Stribeck \
+                         term acts (at least 10 needed)",
+                        opts.min_speed,
+                        2.6 * vst[i]
+                    ),
+                });
+            }
+        }
+    }
     let a = DMatrix::from_row_slice(m, p, &data);
     let b = DVector::from_vec(target);
 
@@ -783,7 +811,7 @@ pub fn identify(
         let v = friction_values[k];
         if v < lower {
             warnings.push(format!(
-                "{} = {v:.4e} ± {:.1e} is below {lower:.4e}; the friction model uses {lower:.4e}",
+                "{} = {v:.4e} ± {:.1e} is below its bound {lower}; the friction model uses {lower}",
                 names[rigid + k],
                 friction_std[k]
             ));
@@ -800,6 +828,15 @@ pub fn identify(
     let mut friction = JointFriction::try_new(n, &viscous, &coulomb, &smoothing)?;
     if let (Some(fs), Some(vst)) = (&static_level, &stribeck) {
         friction = friction.with_stribeck(fs, vst)?;
+    }
+    for (k, name) in names.iter().enumerate() {
+        if sol.std[k] > sol.x[k].abs() {
+            warnings.push(format!(
+                "{name} = {:.4e} ± {:.1e}: not determined by this log (its standard error \
+                 exceeds its value)",
+                sol.x[k], sol.std[k]
+            ));
+        }
     }
     let (identified, mass_scale) = match &opts.masses {
         Some(m) => physical_arm(arm, &base.values, m, true)?,

@@ -270,6 +270,16 @@ fn identifies_the_static_level_at_a_fixed_stribeck_velocity() {
     assert!(max_rel_err(fs, &[0.8, 0.3]) < 0.02, "{fs:?}");
     assert!(max_rel_err(r.friction.coulomb(), &[0.5, 0.2]) < 0.02);
     assert_eq!(r.friction.stribeck_velocity().unwrap(), [0.3, 0.3]);
+    // A Stribeck velocity far below min_speed leaves the static level unexcited: refused.
+    opts.stribeck_velocity = Some(vec![0.01]);
+    opts.min_speed = 0.1;
+    let e = identify(&truth, &t, &q, Some(&qd), &tau, &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("stribeck_velocity: static[0] is not excited"),
+        "{e}"
+    );
 }
 
 /// The physical arm: exact for the true masses; refused with the link named when the given
