@@ -413,3 +413,30 @@ fn refuses_bad_logs_and_options() {
             .starts_with("torque: expected \"held\" or \"sampled\"")
     );
 }
+
+/// A single link (a pendulum in gravity): diag_0 and G_0, and its friction.
+#[test]
+fn identifies_a_pendulum() {
+    let truth = PlanarArm::try_new(&[0.6], &[2.0], &[0.35], &[0.07], 9.81).unwrap();
+    let friction = JointFriction::try_new(1, &[0.3], &[0.4], &[0.02]).unwrap();
+    let (t, q, qd, tau) = free_motion_log(&truth, &friction, &trajectory(1, 3), 10);
+    let model = PlanarArm::uniform_rods(&[0.6], &[1.5], 9.81).unwrap();
+    let r = identify(
+        &model,
+        &t,
+        &q,
+        Some(&qd),
+        &tau,
+        &IdentifyOptions::new(TorqueSignal::Held),
+    )
+    .unwrap();
+    assert_eq!(r.base.names, ["diag[0]", "G[0]"]);
+    assert!(max_rel_err(&r.base.values, &base_parameters(&truth).values) < 5e-4);
+    assert!(max_rel_err(r.friction.viscous(), &[0.3]) < 2e-3);
+    assert!(max_rel_err(r.friction.coulomb(), &[0.4]) < 2e-3);
+    // With the model's 1.5 kg, c = G/m = 0.467 m and I = diag − m c² = −0.012 kg·m²: no arm.
+    // The mass is scaled up until the inertia is positive, and the dynamics are unchanged.
+    assert!(r.mass_scale > 1.0, "{}", r.mass_scale);
+    assert!(r.arm.inertias()[0] > 0.0);
+    assert!(max_rel_err(&base_parameters(&r.arm).values, &r.base.values) < 1e-12);
+}
