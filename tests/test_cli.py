@@ -3,10 +3,8 @@ the experiment and plot commands write their files, `import phri` stays light.""
 
 from __future__ import annotations
 
-import importlib.machinery
 import subprocess
 import sys
-import types
 
 import numpy as np
 import pytest
@@ -75,7 +73,7 @@ def test_bad_log_file_is_one_line_and_exit_1(capsys, tmp_path):
 def test_installed_command_prints_no_traceback(tmp_path):
     """Through a real process: the error line, exit status 2, nothing else on stderr."""
     proc = subprocess.run(
-        [sys.executable, "-m", "phri.cli", "experiment", "1", "--contact-distance", "0.45"],
+        [sys.executable, "-m", "phri", "experiment", "1", "--contact-distance", "0.45"],
         capture_output=True,
         text=True,
         cwd=tmp_path,
@@ -102,21 +100,14 @@ def test_no_command_prints_help_and_fails(capsys):
     assert "reproduce" in err
 
 
-def test_safety_commands_register_when_present(monkeypatch):
-    """A later module `phri.cli_safety` adds its subcommands through register(subparsers)."""
-    seen = []
-    fake = types.ModuleType("phri.cli_safety")
-    fake.__spec__ = importlib.machinery.ModuleSpec("phri.cli_safety", None)
-
-    def register(sub):
-        seen.append(sub)
-        sub.add_parser("collide", help="a safety command")
-
-    fake.register = register
-    monkeypatch.setitem(sys.modules, "phri.cli_safety", fake)
+def test_every_command_is_registered():
+    """One parser for the experiment and the safety commands."""
     parser = cli.build_parser()
-    assert seen
-    assert parser.parse_args(["collide"]).command == "collide"
+    for command in ("reproduce", "experiment", "plot", "collide", "sweep"):
+        args = [command, "1"] if command == "experiment" else [command]
+        if command == "plot":
+            args += ["x.npz", "--out", "o"]
+        assert parser.parse_args(args).command == command
 
 
 def test_import_phri_is_light():

@@ -11,7 +11,8 @@ from dataclasses import replace
 import numpy as np
 import phri
 import pytest
-from phri import sim
+from phri import report, sim
+from phri.experiments import sensor_quality_table
 
 if not hasattr(phri, "Controller"):  # pragma: no cover - only while the core is being built
     pytest.skip("phri.Controller is not available", allow_module_level=True)
@@ -293,7 +294,7 @@ def test_calibrated_thresholds_give_no_false_detections(residual, gain, worst):
     detections."""
     kw = dict(sensors="paper", friction="lugre", residual=residual, observer_gain=gain)
     calib = sim.free_motion(60.0, trajectory="calibration", seed=1, **kw)
-    thr = sim.calibrate_thresholds(calib)
+    thr = sim.calibrate_thresholds(calib).threshold
     for j, v in enumerate(thr):
         worst(f"calibrated threshold {residual} K_I={gain:g} joint {j} (N·m)", v)
     assert np.all(np.isfinite(thr)) and np.all(thr > 0)
@@ -311,7 +312,7 @@ def test_calibrated_thresholds_give_no_false_detections(residual, gain, worst):
 
 def test_sensor_quality_table(worst):
     """Residual noise at the SPEC §7 pose without contact: 7 sensor sets × K_I = 200, 50."""
-    rows = sim.sensor_quality_table(duration=2.0, settle=0.5)
+    rows = sensor_quality_table(duration=2.0, settle=0.5)
     table = {(r["sensors"], r["observer_gain"]): r for r in rows}
     assert len(rows) == 14 and len(table) == 14
     for (name, gain), r in table.items():
@@ -338,7 +339,7 @@ def test_sensor_quality_table(worst):
         np.testing.assert_array_equal(err, table[(name, 50.0)]["error_std"])  # K_I-free
     # The 50 Hz tracking loop is ~2x quieter than a 50 Hz low-passed difference (SPEC §7).
     assert np.all(std[("x4 LPF50", 200.0)] > 1.5 * std[("x4 TL50", 200.0)])
-    text = sim.format_quality_table(rows)
+    text = report.format_quality_table(rows)
     assert text.count("\n") == 15 and "| x1 TL50 | 50 |" in text
 
 
@@ -346,7 +347,7 @@ def test_sensor_quality_in_free_motion():
     """The same figures while tracking the calibration sinusoid: the ideal residual is the
     ~0.003 N·m plant floor; quantization noise dominates with the ×4 encoder."""
     x4 = sim.sensor_preset("x4")
-    rows = sim.sensor_quality_table(
+    rows = sensor_quality_table(
         duration=2.0,
         settle=0.5,
         trajectory="calibration",

@@ -281,7 +281,7 @@ def test_deflected_pose_is_the_static_equilibrium():
     kp = np.array([500.0, 100.0])
     q_d = np.array([0.0, 0.6])
     q = sim.deflected_pose(arm, q_d, 1, 0.3, 15.0, kp=kp)
-    _, u, _ = sim.approach_line(arm, q, 1, 0.3)
+    _, u, _ = sim.approach_line(arm, q, 1, 0.3, link_width=0.04)
     tau = arm.contact_torque(q, 1, 0.3, 15.0 * u)
     np.testing.assert_allclose(arm.mass_matrix(q) @ (kp * (q - q_d)), tau, atol=1e-9)
     assert 0.2 < q_d[1] - q[1] < 0.4  # SPEC §8: ~0.3 rad at 15 N

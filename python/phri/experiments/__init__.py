@@ -1,8 +1,10 @@
 """The paper's experiments in the simulated world (SPEC §8, §11), as functions returning results.
 
-No plotting here (figures: `phri.plots`; the report: `phri.report`). Importing this module
+No plotting here (figures and the report: `phri.report`). Importing this module
 imports the simulated world (pymunk).
 """
+
+from phri.sim import replay_residuals
 
 from .analysis import (
     Calibration,
@@ -14,7 +16,6 @@ from .analysis import (
     detect,
     estimate_contact,
     press_windows,
-    replay_residuals,
     validate,
 )
 from .claims import FIGURES, Check, Claim, evaluate_claims
@@ -27,6 +28,8 @@ from .exp2 import (
     reaction_gain,
 )
 from .reproduce import Reproduction, reproduce, sensitivity_rows, stage_count
+from .saved import analyse_log
+from .sensor_quality import sensor_quality_table
 from .setups import PAPER_GAIN, SETUPS, ResidualSpec, Setup, residual_specs, setup
 
 __all__ = [
@@ -47,6 +50,7 @@ __all__ = [
     "Validation",
     "analyse_experiment_1",
     "analyse_experiment_2",
+    "analyse_log",
     "calibrate",
     "detect",
     "estimate_contact",
@@ -61,6 +65,7 @@ __all__ = [
     "reproduce",
     "residual_specs",
     "sensitivity_rows",
+    "sensor_quality_table",
     "setup",
     "stage_count",
     "validate",

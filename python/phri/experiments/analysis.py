@@ -10,7 +10,7 @@ control law does not depend on any residual, so one world run serves every resid
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,7 +18,7 @@ import numpy as np
 import phri
 from phri import PhriError, sim
 
-from .setups import ResidualSpec, Setup, residual_specs
+from .setups import PAPER_GAIN, Setup, residual_specs
 
 __all__ = [
     "Calibration",
@@ -30,38 +30,15 @@ __all__ = [
     "detect",
     "estimate_contact",
     "press_windows",
-    "replay_residuals",
     "validate",
 ]
 
-#: SPEC §7: a threshold is this factor times the largest |residual| of a free-motion run.
+#: A threshold is this factor times the largest |residual| without contact (page "calibration").
 THRESHOLD_FACTOR = 1.25
 #: The release level (hysteresis) as a fraction of the threshold.
 RELEASE_FRACTION = 0.5
 #: Start-up of a run that begins in motion, left out of the false-detection count (s).
 STARTUP = 0.5
-
-
-# ===================================================================================== residuals
-def replay_residuals(
-    arm: phri.PlanarArm, log: sim.Log, specs: Sequence[ResidualSpec]
-) -> dict[str, np.ndarray]:
-    """Every residual of `specs` for a logged run, (T, n) in N·m, keyed by `ResidualSpec.key`.
-
-    "error": the controller's own error residual (`log.r_error`, computed in Rust each tick from
-    the measured q and the tracked reference). "momentum": `phri.replay_observer` over the
-    measured q, qd and the applied torque (tau[k] acts from tick k to k + 1), dt from the log.
-    """
-    dt = float(log.meta["dt"])
-    out: dict[str, np.ndarray] = {}
-    for s in specs:
-        if s.kind == "error":
-            out[s.key] = np.asarray(log.r_error, dtype=np.float64)
-        else:
-            out[s.key] = np.asarray(
-                phri.replay_observer(arm, log.q_meas, log.qd_meas, log.tau_applied, s.gain, dt)
-            )
-    return out
 
 
 # ===================================================================================== detection
@@ -278,57 +255,63 @@ def _free_run(
     return sim.run(sc.replace(name=f"{name} {setup.name}"), progress=False)
 
 
-#: The static part of the calibration: the arm holding the experiment pose, no contact.
-HOLD_TRAJECTORY = sim.TrajectoryConfig(kind="hold", position=(0.0, 0.6))
-
-
 def calibrate(
     setup: Setup,
     *,
     duration: float = 60.0,
     hold_duration: float = 5.0,
-    observer_gains: Sequence[float] = (200.0, 50.0),
+    observer_gains: Sequence[float] = (PAPER_GAIN, 50.0),
     seed: int = 0,
 ) -> Calibration:
-    """Calibrates the thresholds of every residual of `setup`: `THRESHOLD_FACTOR` × the largest
-    |residual| per joint over a free-motion run of `duration` (s) on the calibration trajectory
-    (`phri.sim.free_motion`, the SPEC §7 rule of `phri.sim.calibrate_thresholds`) and over a
-    static hold of `hold_duration` (s) at the experiment pose without contact (as the
-    feasibility study did: at rest a quantized joint toggles between two counts, and the
+    """Calibrates the thresholds of every residual of `setup` with `phri.sim.calibrate_thresholds`
+    (documentation page "calibration"): `THRESHOLD_FACTOR` × the largest |residual| per joint
+    over a free-motion run of `duration` (s) on the calibration trajectory
+    (`phri.sim.free_motion`) and over a static hold of `hold_duration` (s) at the experiment
+    pose without contact (at rest a quantized joint toggles between two counts, and the
     velocity pulses of those toggles are larger than anything the moving arm shows). The
     momentum residuals are replayed on the same two runs. The first `STARTUP` s of each run are
     left out: the free motion starts moving, and the velocity estimate needs a few ticks to
     settle (with the low-pass velocity the K_I = 200 residual reaches ~135 N·m there)."""
-    log = _free_run(setup, duration, "calibration", seed, "calibration")
-    hold = _free_run(setup, hold_duration, HOLD_TRAJECTORY, seed, "calibration hold")
-    arm = sim.RobotConfig().build()
-    specs = residual_specs(tuple(observer_gains))
-    skip = round(STARTUP / float(log.meta["dt"]))
-    peaks = [
-        {k: np.max(np.abs(r[skip:]), axis=0) for k, r in replay_residuals(arm, run, specs).items()}
-        for run in (log, hold)
-    ]
-    thr = {k: THRESHOLD_FACTOR * np.maximum(peaks[0][k], peaks[1][k]) for k in peaks[0]}
+    free = sim.free_motion(
+        duration,
+        sensors=setup.sensors,
+        friction=setup.friction,
+        residual="error",
+        trajectory="calibration",
+        seed=seed,
+        threshold=1e9,
+    ).replace(name=f"calibration {setup.name}")
+    cal = sim.calibrate_thresholds(
+        free,
+        factor=THRESHOLD_FACTOR,
+        residuals=residual_specs(tuple(observer_gains)),
+        hold_poses=[sim.EXPERIMENT_POSE],
+        hold_duration=hold_duration,
+        skip=STARTUP,
+    )
+    moving, hold = cal.peaks
     return Calibration(
         setup,
         float(duration),
         tuple(float(g) for g in observer_gains),
-        thr,
-        log,
-        {k: peaks[1][k] >= peaks[0][k] for k in peaks[0]},
+        cal.thresholds,
+        cal.log,
+        {k: hold[k] >= moving[k] for k in moving},
     )
 
 
 @dataclass
 class Validation:
     """False detections of every residual at `calibration`'s thresholds over a free-motion run
-    on a different trajectory and jitter seed (`duration` s)."""
+    on a different trajectory and jitter seed (`duration` s); `residuals` holds each residual
+    of that run, (T, n) in N·m, keyed like the thresholds."""
 
     setup: Setup
     duration: float
     false_detections: dict[str, int]
     peak_ratio: dict[str, np.ndarray]
     log: sim.Log
+    residuals: dict[str, np.ndarray]
 
 
 def validate(calibration: Calibration, *, duration: float = 60.0, seed: int = 1) -> Validation:
@@ -339,7 +322,7 @@ def validate(calibration: Calibration, *, duration: float = 60.0, seed: int = 1)
     setup = calibration.setup
     log = _free_run(setup, duration, "validation", seed, "validation")
     arm = sim.RobotConfig().build()
-    res = replay_residuals(arm, log, residual_specs(calibration.observer_gains))
+    res = sim.replay_residuals(arm, log, residual_specs(calibration.observer_gains))
     skip = round(STARTUP / float(log.meta["dt"]))
     false: dict[str, int] = {}
     ratio: dict[str, np.ndarray] = {}
@@ -347,13 +330,4 @@ def validate(calibration: Calibration, *, duration: float = 60.0, seed: int = 1)
         thr = calibration.thresholds[k]
         false[k] = detect(r, thr, calibration.release(k)).count(skip)
         ratio[k] = np.max(np.abs(r[skip:]), axis=0) / thr
-    return Validation(setup, float(duration), false, ratio, log)
-
-
-# ======================================================================================= helpers
-def thresholds_from_meta(meta: Mapping, key: str) -> np.ndarray:
-    """The per-joint threshold array stored under meta["phri_experiment"]["thresholds"][key]."""
-    try:
-        return np.asarray(meta["phri_experiment"]["thresholds"][key], dtype=np.float64)
-    except (KeyError, TypeError):
-        raise PhriError(f"log: no stored threshold for residual {key!r}") from None
+    return Validation(setup, float(duration), false, ratio, log, res)

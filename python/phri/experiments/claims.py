@@ -15,7 +15,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["FIGURES", "Check", "Claim", "evaluate_claims"]
 
-#: Figure id → (paper figure, what it shows). `phri.plots` writes `<id>.png`.
+#: Figure id → (paper figure, what it shows). `phri.report` writes `<id>.png`.
 FIGURES: dict[str, tuple[str, str]] = {
     "fig05_joint1_torque": (
         "Fig. 5",

@@ -5,7 +5,7 @@ estimated vs measured force (Fig. 7), adaptive contact point vs the force sensor
 moment at the estimated point (Fig. 9), direct vs adaptive point and moment (Figs. 11–12).
 
 One world run serves every residual: without a reaction the control law uses no residual, so
-the momentum observers are replayed over the logged sensors (`analysis.replay_residuals`), and
+the momentum observers are replayed over the logged sensors (`phri.sim.replay_residuals`), and
 detection and contact estimation are re-run offline on each residual with phri's Rust code.
 """
 
@@ -20,6 +20,7 @@ import numpy as np
 
 import phri
 from phri import PhriError, sim
+from phri.sim import replay_residuals
 
 from .analysis import (
     RELEASE_FRACTION,
@@ -31,7 +32,6 @@ from .analysis import (
     detect,
     estimate_contact,
     press_windows,
-    replay_residuals,
 )
 from .setups import PAPER_GAIN, ResidualSpec, Setup, residual_specs
 from .setups import setup as get_setup
@@ -95,7 +95,7 @@ def experiment_1_scenario(
 
 @dataclass
 class Experiment1Result:
-    """Everything Experiment 1 produced (no figures: see `phri.plots`).
+    """Everything Experiment 1 produced (no figures: see `phri.report`).
 
     Attributes:
         setup: the sensor/friction configuration.
@@ -151,7 +151,7 @@ def experiment_1(
     observer_gains: Sequence[float] = (PAPER_GAIN, 50.0),
     residuals: Sequence[str] | None = None,
     calibration: Calibration | None = None,
-    calibration_duration: float = 20.0,
+    calibration_duration: float = 60.0,
     estimator_gain: float = 10.0,
     min_force: float = 0.5,
     seed: int = 0,
@@ -163,7 +163,8 @@ def experiment_1(
         force: the hand's press (N). distance: where it presses on the second link (m).
         hold_time: how long the hand holds the press (s).
         observer_gains: the momentum observers compared with the error residual (K_I, 1/s).
-        residuals: keys to keep (e.g. ["error"]); None keeps all.
+        residuals: residuals to keep, by key ("momentum50") or kind ("error", "momentum");
+            None keeps all.
         calibration: thresholds of this setup; None calibrates (`calibration_duration` s).
         estimator_gain: adaptive gain k_a (1/s). min_force: the estimator's F_min (N).
         seed: seed of the sensor noise.
@@ -186,7 +187,7 @@ def experiment_1(
     log = sim.run(sc, progress=False)
     specs = residual_specs(tuple(observer_gains))
     if residuals is not None:
-        specs = tuple(s for s in specs if s.key in residuals)
+        specs = tuple(s for s in specs if s.key in residuals or s.kind in residuals)
     meta = {
         "experiment": 1,
         "setup": st.name,

@@ -128,7 +128,7 @@ def experiment_2_scenario(
 
 @dataclass
 class Experiment2Result:
-    """Everything one Experiment 2 run produced (no figures: see `phri.plots`).
+    """Everything one Experiment 2 run produced (no figures: see `phri.report`).
 
     Attributes:
         setup: the sensor/friction configuration.
@@ -181,7 +181,7 @@ def experiment_2(
     distance: float = 0.30,
     hold_time: float = 8.0,
     calibration: Calibration | None = None,
-    calibration_duration: float = 20.0,
+    calibration_duration: float = 60.0,
     estimator_gain: float = 10.0,
     min_force: float = 0.5,
     seed: int = 0,

@@ -11,13 +11,12 @@ covers all of it.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
+from phri.io import jsonable
 
 from .analysis import Calibration, Validation, calibrate, validate
 from .claims import Claim, evaluate_claims
@@ -84,24 +83,9 @@ class Reproduction:
             "claims": [c.to_dict() for c in self.claims],
             "timing_s": self.timing,
         }
-        return _jsonable(out)
+        return jsonable(out)
 
 
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        v = float(x)
-        return v if math.isfinite(v) else None
-    return x
 
 
 def sensitivity_rows(results: dict[str, Experiment1Result]) -> list[dict[str, Any]]:

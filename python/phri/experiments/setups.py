@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from phri import PhriError
-from phri.sim import FrictionConfig, SensorConfig, friction_preset, sensor_preset
+from phri.sim import FrictionConfig, ResidualSpec, SensorConfig, friction_preset, sensor_preset
 
 __all__ = [
     "PAPER_GAIN",
@@ -107,26 +107,6 @@ def setup(name: str | Setup) -> Setup:
         raise PhriError(f"setup: unknown setup {name!r}; expected one of {list(SETUPS)}") from None
 
 
-@dataclass(frozen=True)
-class ResidualSpec:
-    """One estimate of tau_ext.
-
-    Attributes:
-        key: identifier in results and metrics ("error", "momentum200", "momentum50", ...).
-        kind: "error" (M K_P (q − q_ref), paper eq. 7) or "momentum" (paper eqs. 3–5).
-        gain: the observer gain K_I (1/s) for "momentum", None for "error".
-    """
-
-    key: str
-    kind: str
-    gain: float | None = None
-
-    @property
-    def label(self) -> str:
-        """Legend text, e.g. "momentum K_I=200"."""
-        if self.kind == "error":
-            return "error-based (K_P)"
-        return f"momentum K_I={self.gain:g}"
 
 
 def residual_specs(

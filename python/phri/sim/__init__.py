@@ -1,8 +1,12 @@
-"""phri.sim: the simulated world (SPEC §8) in which phri's controller is exercised.
+"""phri.sim: the simulated world in which phri's controller is exercised (documentation page
+"simulation").
 
-The pymunk plant (`World`), joint friction (`LuGre`, ...), sensors (`Encoder`, `TrackingLoop`,
-`Motor`, `ForceSensor`), the human (`Hand`, `BodyObstacle`), scenarios as data (`Scenario` and
-the factories), the 1 kHz loop (`Simulation`, `run`) and its `Log`.
+Scenarios as data (`Scenario` and its parts in `config`; named settings and the standard
+scenarios in `presets`), the pymunk plant (`World`, through the one adapter `chipmunk`), joint
+friction (`LuGre`, ...), sensors (`Encoder`, `TrackingLoop`, `Motor`, `ForceSensor`), the human
+(`Hand`, `BodyObstacle`), the arm's geometry from the core (`geometry`), the 1 kHz loop
+(`Simulation`, `run`) and its `Log` (`phri.io`), and the threshold calibration
+(`calibrate_thresholds`).
 
 This subpackage imports pymunk; `import phri` alone does not import it.
 
@@ -11,31 +15,17 @@ This subpackage imports pymunk; `import phri` alone does not import it.
     log.r_momentum[-1], log.contact_tau[-1]
 """
 
-from .friction import FrictionModel, LuGre, NoFriction, ViscousCoulomb, default_bristle_deflection
-from .human import (
-    PHASES,
-    REGIONS,
-    BodyObstacle,
-    Hand,
-    HumanPart,
-    HumanScene,
-    approach_line,
-    deflected_pose,
-    touch_coordinate,
-)
-from .log import Log, load, save
-from .loop import (
-    Simulation,
-    build_friction,
-    build_sensors,
+from phri.io import Log, load, save
+
+from .calibration import (
+    ResidualSpec,
+    ThresholdCalibration,
     calibrate_thresholds,
-    controller_state,
     count_detections,
-    format_quality_table,
-    run,
-    sensor_quality_table,
+    replay_residuals,
 )
-from .scenario import (
+from .config import (
+    EXPERIMENT_POSE,
     ControllerConfig,
     FrictionConfig,
     HandConfig,
@@ -45,18 +35,24 @@ from .scenario import (
     SensorConfig,
     TrajectoryConfig,
     WorldConfig,
+)
+from .force_sensor import ContactReading, ForceSensor
+from .friction import FrictionModel, LuGre, NoFriction, ViscousCoulomb, default_bristle_deflection
+from .geometry import approach_line, deflected_pose, touch_coordinate
+from .human import PHASES, REGIONS, BodyObstacle, Hand, HumanPart, HumanScene
+from .loop import Simulation, build_friction, build_sensors, run
+from .presets import (
+    FRICTION_PRESETS,
+    SENSOR_PRESETS,
+    TRAJECTORIES,
     free_motion,
     friction_preset,
     held_contact,
-    min_jerk,
     obstacle_collision,
     sensor_preset,
-    sinusoid,
 )
 from .sensors import (
-    ContactReading,
     Encoder,
-    ForceSensor,
     LowPassDifference,
     Motor,
     SensorSet,
@@ -64,11 +60,16 @@ from .sensors import (
     TrueVelocity,
     VelocityEstimator,
 )
+from .trajectories import min_jerk, sinusoid
 from .world import ModelMismatch, World
 
 __all__ = [
+    "EXPERIMENT_POSE",
+    "FRICTION_PRESETS",
     "PHASES",
     "REGIONS",
+    "SENSOR_PRESETS",
+    "TRAJECTORIES",
     "BodyObstacle",
     "ContactReading",
     "ControllerConfig",
@@ -87,11 +88,13 @@ __all__ = [
     "Motor",
     "NoFriction",
     "ObstacleConfig",
+    "ResidualSpec",
     "RobotConfig",
     "Scenario",
     "SensorConfig",
     "SensorSet",
     "Simulation",
+    "ThresholdCalibration",
     "TrackingLoop",
     "TrajectoryConfig",
     "TrueVelocity",
@@ -103,21 +106,19 @@ __all__ = [
     "build_friction",
     "build_sensors",
     "calibrate_thresholds",
-    "controller_state",
     "count_detections",
     "default_bristle_deflection",
     "deflected_pose",
-    "format_quality_table",
     "free_motion",
     "friction_preset",
     "held_contact",
     "load",
     "min_jerk",
     "obstacle_collision",
+    "replay_residuals",
     "run",
     "save",
     "sensor_preset",
-    "sensor_quality_table",
     "sinusoid",
     "touch_coordinate",
 ]

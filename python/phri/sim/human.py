@@ -22,10 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 import pymunk
 
-import phri
 from phri import PhriError
 
-from .sensors import ForceSensor
+from .force_sensor import ForceSensor
+from .geometry import touch_coordinate
 from .world import CT_HUMAN, HUMAN_GROUP, World, _lib
 
 __all__ = [
@@ -35,9 +35,6 @@ __all__ = [
     "Hand",
     "HumanPart",
     "HumanScene",
-    "approach_line",
-    "deflected_pose",
-    "touch_coordinate",
 ]
 
 #: Body regions a part may carry: the ISO/TS 15066 body model, plus coarse "head" and "torso".
@@ -90,101 +87,6 @@ class HumanPart:
     shape: pymunk.Shape
 
 
-# ----------------------------------------------------------------------------- geometry
-def approach_line(
-    arm,
-    pose: Sequence[float],
-    link: int,
-    distance: float,
-    *,
-    side: int = 1,
-    link_width: float = 0.04,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The line along which a hand reaches the point at `distance` (m) on `link` at `pose` (rad).
-
-    Returns `(surface, u, t)`: the surface point (base frame, m) on the `side` (+1: the +y_k side
-    of the link, −1: the −y_k side), the unit approach direction `u` (towards the link, = −side·y_k)
-    and the unit link direction `t` (= x_k) for sliding.
-    """
-    q = np.asarray(pose, dtype=np.float64)
-    theta = float(np.cumsum(q)[link])
-    x_k = np.array([math.cos(theta), math.sin(theta)])
-    y_k = np.array([-x_k[1], x_k[0]])
-    origin = np.asarray(arm.joint_positions(q), dtype=np.float64)[link]
-    surface = origin + distance * x_k + side * 0.5 * link_width * y_k
-    return surface, -side * y_k, x_k
-
-
-def touch_coordinate(
-    arm,
-    pose: Sequence[float],
-    start_pose: Sequence[float],
-    link: int,
-    distance: float,
-    *,
-    side: int = 1,
-    link_width: float = 0.04,
-    radius: float = 0.025,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """The line of a hand of `radius` (m) placed for `pose` (rad), and where on it the hand
-    first touches the link when the arm is at `start_pose` (rad).
-
-    Returns `(p0, u, t, x_touch)`: the line's origin p0 (the hand centre touching the link at
-    `pose`, base frame, m), the unit approach direction u and link direction t (see
-    `approach_line`), and the line coordinate x_touch (m along u from p0) of the first touch at
-    `start_pose`. The arm deflects under the push, so the line may be placed for another pose
-    than the start; x_touch < 0 when the start pose is nearer the hand.
-    """
-    surface, u, t_dir = approach_line(arm, pose, link, distance, side=side, link_width=link_width)
-    p0 = surface - radius * u
-    start = np.asarray(start_pose, dtype=np.float64)
-    theta0 = float(np.cumsum(start)[link])
-    y0 = np.array([-math.sin(theta0), math.cos(theta0)])
-    o0 = np.asarray(arm.joint_positions(start), dtype=np.float64)[link]
-    cos_in = float(u @ y0)
-    if abs(cos_in) < 0.2:
-        raise PhriError(
-            "hand.pose: the approach line is almost parallel to the link at the "
-            "start pose (more than 78° of deflection)"
-        )
-    clear = side * (0.5 * link_width + radius)
-    return p0, u, t_dir, float((clear - (p0 - o0) @ y0) / cos_in)
-
-
-def deflected_pose(
-    arm,
-    q_d: Sequence[float],
-    link: int,
-    distance: float,
-    force: float,
-    *,
-    kp: float | Sequence[float] | None = None,
-    kc: float | Sequence[float] = 0.0,
-    side: int = 1,
-    iterations: int = 60,
-) -> np.ndarray:
-    """The static pose (rad) of a computed-torque arm holding `q_d` while a force of `force` (N)
-    pushes the point at `distance` on `link`, normal to the link at that pose (SPEC §5):
-    q − q_d = (M(q) K_P)⁻¹ (I + M(q) K_C) J_c(q)ᵀ F. Friction is ignored.
-
-    Use it to place a hand's approach line for the deflected pose (the joint-1 stiffness of the
-    default arm is only ~16 N·m/rad: 15 N deflect q1 by ~0.3 rad). Solved by damped fixed-point
-    iteration on the arm's own dynamics (Rust). `kp` (s⁻²) defaults to (500, 100, 100, …),
-    `kc` (1/(kg·m²)) to 0 (no reaction).
-    """
-    n = int(arm.n)
-    q_ref = np.asarray(q_d, dtype=np.float64)
-    if kp is None:
-        kp = (500.0,) + (100.0,) * (n - 1)
-    kp_v = np.broadcast_to(np.asarray(kp, dtype=np.float64), (n,))
-    kc_v = np.broadcast_to(np.asarray(kc, dtype=np.float64), (n,))
-    q = q_ref.copy()
-    for _ in range(int(iterations)):
-        _, u, _ = approach_line(arm, q, link, distance, side=side)
-        tau = np.asarray(arm.contact_torque(q, link, distance, force * u), dtype=np.float64)
-        q_new = q_ref + phri.assigned_deflection(arm, q, tau, kp_v, kc_v)
-        q = 0.5 * (q + q_new)
-    return q
 
 
 # ---------------------------------------------------------------------------------- hand

@@ -22,7 +22,6 @@ import math
 import struct
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -30,25 +29,14 @@ import pymunk
 
 import phri
 from phri import PhriError
+from phri.io import Log
 
+from .config import FrictionConfig, Scenario, SensorConfig, TrajectoryConfig
+from .force_sensor import ForceSensor
 from .friction import FrictionModel, LuGre, NoFriction, ViscousCoulomb
 from .human import BodyObstacle, Hand, HumanScene
-from .log import Log
-from .scenario import (
-    EXPERIMENT_POSE,
-    ControllerConfig,
-    FrictionConfig,
-    Scenario,
-    SensorConfig,
-    TrajectoryConfig,
-    WorldConfig,
-    free_motion,
-    friction_preset,
-    sensor_preset,
-)
 from .sensors import (
     Encoder,
-    ForceSensor,
     LowPassDifference,
     Motor,
     SensorSet,
@@ -57,17 +45,7 @@ from .sensors import (
 )
 from .world import ModelMismatch, World
 
-__all__ = [
-    "Simulation",
-    "build_friction",
-    "build_sensors",
-    "calibrate_thresholds",
-    "controller_state",
-    "count_detections",
-    "format_quality_table",
-    "run",
-    "sensor_quality_table",
-]
+__all__ = ["Simulation", "build_friction", "build_sensors", "run"]
 
 Reference = Callable[[float], tuple[Sequence[float], Sequence[float], Sequence[float]]]
 
@@ -595,148 +573,3 @@ class Simulation:
 def run(scenario: Scenario, *, progress: bool | None = None, controller: Any = None) -> Log:
     """Builds a `Simulation` for `scenario`, runs it once and returns the `Log`."""
     return Simulation(scenario, controller=controller).run(progress=progress)
-
-
-# ================================================================================ helpers
-def count_detections(log: Log) -> int:
-    """Number of detections in a log: rising edges of `detected` (including one at tick 0)."""
-    d = np.asarray(log["detected"], dtype=bool)
-    if d.size == 0:
-        return 0
-    return int(d[0]) + int(np.count_nonzero(d[1:] & ~d[:-1]))
-
-
-def calibrate_thresholds(
-    scenario: Scenario,
-    *,
-    factor: float = 1.25,
-    progress: bool | None = False,
-    controller_factory: Any = None,
-) -> np.ndarray:
-    """SPEC §7 threshold calibration: `factor` × the peak |residual| per joint (N·m) over one
-    free-motion run of the same configuration (the human removed, no reaction, detection
-    disabled). The residual is the one the scenario's controller uses.
-
-    `controller_factory(arm, scenario)` may build a stand-in controller (tests only).
-    """
-    if not (math.isfinite(factor) and factor > 0.0):
-        raise PhriError(f"factor: must be finite and > 0, got {factor}")
-    free = scenario.replace(
-        hand=None,
-        obstacles=(),
-        controller=replace(
-            scenario.controller,
-            reaction="none",
-            threshold=1e9,
-            release=None,
-            norm_threshold=None,
-            norm_release=None,
-            kc=None,
-        ),
-    )
-    sim = Simulation(
-        free,
-        controller=(
-            controller_factory(free.robot.build(), free) if controller_factory is not None else None
-        ),
-    )
-    log = sim.run(progress=progress)
-    r = log.r_momentum if free.controller.residual == "momentum" else log.r_error
-    return factor * np.max(np.abs(r), axis=0)
-
-
-def sensor_quality_table(
-    *,
-    duration: float = 3.0,
-    settle: float = 1.0,
-    gains: Sequence[float] = (200.0, 50.0),
-    variants: Sequence[tuple[str, SensorConfig]] | None = None,
-    friction: str | FrictionConfig = "none",
-    substeps: int = 10,
-    pose: Sequence[float] = EXPERIMENT_POSE,
-    trajectory: str | TrajectoryConfig | None = None,
-    seed: int = 0,
-    progress: bool | None = False,
-) -> list[dict]:
-    """Residual noise without contact, per sensor set and observer gain K_I.
-
-    One run of `duration` (s) per (variant, gain): the arm holds `pose` (rad), or, with
-    `trajectory` ("calibration", "validation" or a `TrajectoryConfig`), tracks that free motion.
-    Over [settle, duration] the std and the peak of each residual (N·m, per joint): with no
-    contact both residuals would be 0 on a perfect plant, so this is their noise (plus the
-    ~0.003 N·m plant floor and, with friction, the friction torque).
-
-    Default variants: "ideal"; "x4 TL50" (×4 decoding, 50 Hz tracking loop: the SPEC §7
-    sensors); "paper" (the same with 0.5 count of encoder jitter, SPEC §7 paper-like);
-    "x1 TL50" (×1 decoding); "x4 TL100" (a 100 Hz tracking loop); "x4 LPF20" and
-    "x4 LPF50" (20 Hz and 50 Hz low-passed backward differences). Returns rows
-    `{"sensors", "observer_gain", "momentum_std", "error_std", "momentum_peak", "error_peak"}`
-    (lists of n floats, N·m). The error residual M K_P (q − q_d) does not depend on K_I. No
-    plotting.
-    """
-    if variants is None:
-        x4 = sensor_preset("x4")
-        variants = [
-            ("ideal", sensor_preset("ideal")),
-            ("x4 TL50", x4),
-            ("paper", sensor_preset("paper")),
-            ("x1 TL50", sensor_preset("x1")),
-            ("x4 TL100", replace(x4, velocity_hz=100.0)),
-            ("x4 LPF20", replace(x4, velocity="lowpass", velocity_hz=20.0)),
-            ("x4 LPF50", replace(x4, velocity="lowpass", velocity_hz=50.0)),
-        ]
-    fric = friction_preset(friction) if isinstance(friction, str) else friction
-    if trajectory is None:
-        traj = TrajectoryConfig(kind="hold", position=tuple(pose))
-    elif isinstance(trajectory, str):
-        traj = free_motion(trajectory=trajectory).trajectory
-    else:
-        traj = trajectory
-    rows = []
-    for name, sens in variants:
-        for gain in gains:
-            sc = Scenario(
-                name=f"quality {name} K_I={gain}",
-                duration=duration,
-                seed=seed,
-                world=WorldConfig(substeps=substeps),
-                friction=fric,
-                sensors=sens,
-                controller=ControllerConfig(residual="momentum", observer_gain=gain, threshold=1e9),
-                trajectory=traj,
-            )
-            log = Simulation(sc).run(progress=progress)
-            k0 = round(settle / sc.dt)
-            rm, re = log.r_momentum[k0:], log.r_error[k0:]
-            rows.append(
-                {
-                    "sensors": name,
-                    "observer_gain": float(gain),
-                    "momentum_std": rm.std(axis=0).tolist(),
-                    "error_std": re.std(axis=0).tolist(),
-                    "momentum_peak": np.abs(rm).max(axis=0).tolist(),
-                    "error_peak": np.abs(re).max(axis=0).tolist(),
-                }
-            )
-    return rows
-
-
-def format_quality_table(rows: Sequence[dict], *, digits: int = 3) -> str:
-    """The rows of `sensor_quality_table` as a Markdown table (N·m, `digits` significant)."""
-
-    def cell(v: Sequence[float]) -> str:
-        return " / ".join(f"{x:.{digits}g}" for x in v)
-
-    n = len(rows[0]["momentum_std"]) if rows else 0
-    joints = " / ".join(f"j{j}" for j in range(n))
-    lines = [
-        f"| sensors | K_I (1/s) | r_momentum std ({joints}) | r_momentum peak | "
-        f"r_error std ({joints}) | r_error peak |",
-        "|---|---:|---:|---:|---:|---:|",
-    ]
-    for r in rows:
-        lines.append(
-            f"| {r['sensors']} | {r['observer_gain']:g} | {cell(r['momentum_std'])} | "
-            f"{cell(r['momentum_peak'])} | {cell(r['error_std'])} | {cell(r['error_peak'])} |"
-        )
-    return "\n".join(lines)

@@ -16,78 +16,44 @@ rendered to both Markdown and HTML, so the two cannot disagree.
 
 from __future__ import annotations
 
-import base64
 import datetime as _dt
-import html
 import json
-import math
 import os
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from phri import PhriError
 
-if TYPE_CHECKING:  # pragma: no cover
-    from phri.experiments import Check, Claim, Reproduction
+from .document import (
+    Block,
+    Bullets,
+    Heading,
+    Image,
+    Paragraph,
+    Table,
+    render_html,
+    render_markdown,
+)
+from .experiment_figures import reproduction_figures, result_figures
+from .text import fmt
 
-__all__ = ["ensure_writable", "render_html", "render_markdown", "report_blocks", "write_report"]
+if TYPE_CHECKING:  # pragma: no cover
+    from phri.experiments import (
+        Check,
+        Claim,
+        Experiment1Result,
+        Experiment2Result,
+        Reproduction,
+    )
+
+__all__ = ["ensure_writable", "report_blocks", "write_experiment", "write_report"]
 
 
 # ========================================================================================= blocks
-@dataclass
-class Heading:
-    text: str
-    level: int = 2
-
-
-@dataclass
-class Paragraph:
-    text: str
-
-
-@dataclass
-class Bullets:
-    items: list[str]
-
-
-@dataclass
-class Table:
-    header: list[str]
-    rows: list[list[str]]
-
-
-@dataclass
-class Image:
-    path: str  # relative to the report
-    caption: str
-
-
-Block = Heading | Paragraph | Bullets | Table | Image
 
 
 # ====================================================================================== formatting
-def fmt(v: Any, digits: int = 3) -> str:
-    """A number for people: `digits` significant digits, "—" for None, "∞" for inf."""
-    if v is None:
-        return "—"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, (list, tuple)):
-        return " / ".join(fmt(x, digits) for x in v)
-    if isinstance(v, (int, float)):
-        x = float(v)
-        if math.isnan(x):
-            return "n/a"
-        if math.isinf(x):
-            return "∞" if x > 0 else "−∞"
-        if x == 0.0:
-            return "0"
-        if abs(x) >= 10**digits or abs(x) < 1e-3:
-            return f"{x:.{digits - 1}e}"
-        return f"{x:.{digits}g}"
-    return str(v)
 
 
 def _check_text(c: Check) -> str:
@@ -373,88 +339,6 @@ def _method_section(rep: Reproduction) -> list[Block]:
 
 
 # ===================================================================================== renderers
-def _md_cell(s: str) -> str:
-    return s.replace("|", "\\|").replace("\n", " ")
-
-
-def render_markdown(blocks: Sequence[Block]) -> str:
-    """The blocks as GitHub-flavoured Markdown."""
-    out: list[str] = []
-    for b in blocks:
-        if isinstance(b, Heading):
-            out.append("#" * b.level + " " + b.text)
-        elif isinstance(b, Paragraph):
-            out.append(b.text)
-        elif isinstance(b, Bullets):
-            out.append("\n".join(f"- {i}" for i in b.items))
-        elif isinstance(b, Table):
-            lines = ["| " + " | ".join(_md_cell(h) for h in b.header) + " |"]
-            lines.append("|" + "|".join("---" for _ in b.header) + "|")
-            lines += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in b.rows]
-            out.append("\n".join(lines))
-        elif isinstance(b, Image):
-            out.append(f"![{b.caption}]({b.path})\n\n*{b.caption}*")
-    return "\n\n".join(out) + "\n"
-
-
-def _inline_html(s: str) -> str:
-    """Escapes text, keeping the `**bold**`, `` `code` `` and `<br>` of the Markdown."""
-    parts = s.split("<br>")
-    rendered = []
-    for part in parts:
-        t = html.escape(part)
-        while t.count("**") >= 2:
-            t = t.replace("**", "<strong>", 1).replace("**", "</strong>", 1)
-        while t.count("`") >= 2:
-            t = t.replace("`", "<code>", 1).replace("`", "</code>", 1)
-        rendered.append(t)
-    return "<br>".join(rendered)
-
-
-_CSS = """
-body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; max-width: 1250px;
-       margin: 2em auto; padding: 0 1em; color: #222; line-height: 1.45; }
-table { border-collapse: collapse; margin: 1em 0; font-size: 0.88em; }
-th, td { border: 1px solid #ccc; padding: 0.3em 0.5em; vertical-align: top; text-align: left; }
-th { background: #f2f2f2; }
-figure { margin: 1.5em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
-figcaption { font-style: italic; color: #555; }
-code { background: #f5f5f5; padding: 0 0.2em; }
-"""
-
-
-def render_html(blocks: Sequence[Block], base: Path) -> str:
-    """The blocks as one self-contained HTML page: images under `base` embedded as base64."""
-    out = [
-        "<!DOCTYPE html>",
-        '<html lang="en"><head><meta charset="utf-8">',
-        "<title>phri reproduction report</title>",
-        f"<style>{_CSS}</style></head><body>",
-    ]
-    for b in blocks:
-        if isinstance(b, Heading):
-            out.append(f"<h{b.level}>{_inline_html(b.text)}</h{b.level}>")
-        elif isinstance(b, Paragraph):
-            out.append(f"<p>{_inline_html(b.text)}</p>")
-        elif isinstance(b, Bullets):
-            out.append("<ul>" + "".join(f"<li>{_inline_html(i)}</li>" for i in b.items) + "</ul>")
-        elif isinstance(b, Table):
-            head = "".join(f"<th>{_inline_html(h)}</th>" for h in b.header)
-            body = "".join(
-                "<tr>" + "".join(f"<td>{_inline_html(c)}</td>" for c in row) + "</tr>"
-                for row in b.rows
-            )
-            out.append(f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>")
-        elif isinstance(b, Image):
-            path = base / b.path
-            mime = "image/gif" if path.suffix == ".gif" else "image/png"
-            data = base64.b64encode(path.read_bytes()).decode("ascii")
-            out.append(
-                f'<figure><img src="data:{mime};base64,{data}" alt="{html.escape(b.caption)}">'
-                f"<figcaption>{html.escape(b.caption)}</figcaption></figure>"
-            )
-    out.append("</body></html>")
-    return "\n".join(out) + "\n"
 
 
 # ======================================================================================== writing
@@ -483,7 +367,6 @@ def write_report(
 ) -> dict[str, Path]:
     """Writes everything of `rep` into `out` (see the module docstring). `progress(stage)` is
     called before each stage. Returns {name: path} of every file written."""
-    from phri import plots
 
     base = ensure_writable(out)
     figs_dir = base / "figures"
@@ -504,7 +387,7 @@ def write_report(
             logs_dir / f"experiment2_{setup}_{residual}.npz"
         )
     stage("figures")
-    figures = plots.reproduction_figures(rep, figs_dir, animation=animation)
+    figures = reproduction_figures(rep, figs_dir, animation=animation)
     written.update(figures)
     stage("report")
     blocks = report_blocks(rep, figures, base)
@@ -523,3 +406,27 @@ def write_report(
     mj.write_text(json.dumps(metrics, indent=1, allow_nan=False) + "\n", encoding="utf-8")
     written.update({"report.md": md, "report.html": page, "metrics.json": mj})
     return written
+
+
+def write_experiment(
+    result: Experiment1Result | Experiment2Result, out: str | os.PathLike
+) -> dict[str, Path]:
+    """Writes one experiment's log (``experiment1_<setup>.npz`` or
+    ``experiment2_<setup>_<residual>.npz``), its paper figures and ``metrics.json`` into
+    `out`. Returns {"log": path, figure id: path, ..., "metrics.json": path}."""
+    from phri.experiments import Experiment1Result
+    from phri.io import jsonable
+
+    base = ensure_writable(out)
+    setup = result.setup.name
+    if isinstance(result, Experiment1Result):
+        stem, name = f"experiment1_{setup}", setup
+    else:
+        stem, name = f"experiment2_{setup}_{result.residual}", f"{setup}/{result.residual}"
+    written: dict[str, Path] = {"log": result.log.save(base / f"{stem}.npz")}
+    written.update(result_figures(result, base, name=name))
+    metrics = base / "metrics.json"
+    metrics.write_text(json.dumps(jsonable(result.metrics), indent=1) + "\n", encoding="utf-8")
+    written["metrics.json"] = metrics
+    return written
+

@@ -4,9 +4,8 @@
     phri sweep --n N --out FILE.csv [--workers W | --scheduler tcp://HOST:8786] [--resume]
     phri sweep --summarize FILE.csv [--report DIR]
 
-`phri.cli` calls `register(subparsers)` when this module exists; `python -m phri.cli_safety`
-runs these subcommands alone. Errors are one line on stderr with exit status 2 (bad input or a
-failed run); an interrupted sweep exits with 130 after keeping every finished row.
+Errors are one line on stderr with exit status 2 (bad input or a failed run); an interrupted
+sweep exits with 130 after keeping every finished row.
 """
 
 from __future__ import annotations
@@ -17,33 +16,12 @@ import json
 import math
 import os
 import sys
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from phri._cliargs import number
+from .args import bar, count, number, seed
 
-__all__ = ["main", "register"]
-
-
-def _count(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be ≥ 1, got {v}")
-    return v
-
-
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be ≥ 0, got {v}")
-    return v
+__all__ = ["register"]
 
 
 COLLIDE_HELP = """\
@@ -141,7 +119,7 @@ def _detector(args: argparse.Namespace) -> tuple[tuple[str, Any], ...]:
 
 def register(subparsers: Any) -> None:
     """Adds the `collide` and `sweep` subcommands to an argparse subparsers object."""
-    from phri.collisions import BODY_PARTS, REACTIONS
+    from phri.safety.collisions import BODY_PARTS, REACTIONS
 
     fmt = argparse.RawDescriptionHelpFormatter
     cp = subparsers.add_parser(
@@ -197,7 +175,7 @@ def register(subparsers: Any) -> None:
     cp.add_argument(
         "--friction", choices=("none", "lugre", "viscous_coulomb"), help="joint friction"
     )
-    cp.add_argument("--seed", type=_seed, help="seed of the sensor noise")
+    cp.add_argument("--seed", type=seed, help="seed of the sensor noise")
     cp.add_argument("--limits", metavar="FILE", help="limit table (JSON) instead of ISO/TS 15066")
     cp.add_argument(
         "--out",
@@ -214,11 +192,11 @@ def register(subparsers: Any) -> None:
         epilog=SWEEP_EXAMPLES,
         formatter_class=fmt,
     )
-    sp.add_argument("--n", type=_count, default=None, metavar="N", help="runs (default 1000)")
+    sp.add_argument("--n", type=count, default=None, metavar="N", help="runs (default 1000)")
     sp.add_argument("--out", metavar="FILE.csv", help="results table (CSV, one row per run)")
     sp.add_argument(
         "--workers",
-        type=_count,
+        type=count,
         metavar="W",
         help=f"local worker processes (default: every core, {os.cpu_count()})",
     )
@@ -231,7 +209,7 @@ def register(subparsers: Any) -> None:
         "--resume", action="store_true", help="keep the rows in FILE and run the missing ones"
     )
     sp.add_argument("--overwrite", action="store_true", help="start over if FILE exists")
-    sp.add_argument("--seed", type=_seed, default=None, help="base seed (default 0)")
+    sp.add_argument("--seed", type=seed, default=None, help="base seed (default 0)")
     sp.add_argument(
         "--quick", action="store_true", help="shorter runs (smoke tests, memory checks)"
     )
@@ -253,7 +231,7 @@ def register(subparsers: Any) -> None:
 # ===================================================================================== collide
 def _reactions(text: str) -> list[str]:
     from phri import PhriError
-    from phri.collisions import REACTIONS
+    from phri.safety.collisions import REACTIONS
 
     if text.strip() == "all":
         return list(REACTIONS)
@@ -270,7 +248,8 @@ def cmd_collide(args: argparse.Namespace) -> int:
 
 
 def _collide(args: argparse.Namespace) -> int:
-    from phri import collisions as col
+    from phri import report
+    from phri.safety import collisions as col
     from phri.safety import load_limits
 
     limits = load_limits(args.limits)
@@ -302,15 +281,15 @@ def _collide(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-    bar = _bar(len(reactions), "collide", True)
+    progress = bar(len(reactions), "collide", unit="run")
     results = []
     try:
         for r in reactions:
-            bar.set_postfix_str(r)
+            progress.set_postfix_str(r)
             results.append(col.run_case(case.with_reaction(r), limits=limits, keep_log=bool(out)))
-            bar.update(1)
+            progress.update(1)
     finally:
-        bar.close()
+        progress.close()
     b = results[0].built
     print(
         f"phri collide: {case.part} ({'clamped' if case.clamped else 'free'}, "
@@ -318,7 +297,7 @@ def _collide(args: argparse.Namespace) -> int:
         f"{case.distance_m:.3f} m, {case.speed_m_s:.2f} m/s; residual {case.residual}, "
         f"thresholds {', '.join(f'{t:g}' for t in case.threshold)} N·m"
     )
-    print(col.format_comparison(results))
+    print(report.format_comparison(results))
     if out is not None:
         metrics = {
             "case": case.as_dict(),
@@ -331,7 +310,7 @@ def _collide(args: argparse.Namespace) -> int:
         for res in results:
             if res.log is not None:
                 res.log.save(out / f"collide_{res.case.reaction}.npz")
-        plot = col.plot_comparison(results, out / "forces.png", limits=limits)
+        plot = report.collision_force_figure(results, out / "forces.png", limits=limits)
         print(f"wrote {out}/metrics.json, {plot.name} and {len(results)} logs")
     return 0
 
@@ -343,14 +322,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from phri import PhriError
-    from phri import sweep as sw
+    from phri import PhriError, report
+    from phri.safety import sweep as sw
 
     if args.summarize:
         summary = sw.summarize(args.summarize)
-        print(sw.format_summary(summary))
+        print(report.format_summary(summary))
         if args.report:
-            paths = sw.write_report(summary, args.report)
+            paths = report.write_sweep_report(summary, args.report)
             print(f"wrote {', '.join(str(p) for p in paths)}")
         return 0
     if not args.out:
@@ -412,20 +391,14 @@ def _sweep(args: argparse.Namespace) -> int:
         )
         return 130
     summary = sw.summarize(res.path)
-    print(sw.format_summary(summary))
+    print(report.format_summary(summary))
     if args.report:
-        paths = sw.write_report(summary, args.report)
+        paths = report.write_sweep_report(summary, args.report)
         print(f"wrote {', '.join(str(p) for p in paths)}")
     return 0
 
 
 # ==================================================================================== helpers
-def _bar(total: int, desc: str, show: bool) -> Any:
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=desc, unit="run", file=sys.stderr, leave=False, disable=not show)
-
-
 def _guard(name: str, fn: Any, args: argparse.Namespace) -> int:
     """Runs a subcommand; every expected failure is one line on stderr, exit status 2."""
     from phri import PhriError
@@ -438,25 +411,3 @@ def _guard(name: str, fn: Any, args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print(f"phri {name}: interrupted", file=sys.stderr)
         return 130
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """`python -m phri.cli_safety collide|sweep …`: these subcommands without the rest of the
-    `phri` command line. Returns the exit status."""
-    parser = _Parser(prog="phri", description="phri safety subcommands: collide, sweep")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    register(sub)
-    args = parser.parse_args(argv)
-    if getattr(args, "func", None) is None:
-        parser.print_help(sys.stderr)
-        return 2
-    return int(args.func(args))
-
-
-if __name__ == "__main__":
-    sys.exit(main())

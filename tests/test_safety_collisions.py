@@ -1,4 +1,4 @@
-"""phri.collisions: collision scenarios, their metrics, and the reactions compared (issue 7).
+"""phri.safety.collisions: collision scenarios, their metrics, and the reactions compared.
 
 The acceptance figures: a free hand hit by the second link at 0.5 m/s is detected within
 10 ms and isolated on link 1; without a reaction the arm pushes it past the hand's 140 N
@@ -16,7 +16,7 @@ import numpy as np
 import phri
 import pytest
 from phri import PhriError
-from phri import collisions as col
+from phri.safety import collisions as col
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
@@ -160,7 +160,7 @@ def test_contact_level_flag_is_recorded_when_the_controller_has_it() -> None:
 
 
 def test_cli_collide_writes_metrics_logs_and_plot(tmp_path, capsys) -> None:
-    from phri.cli_safety import main
+    from phri.cli import main
 
     out = tmp_path / "c"
     assert main(["collide", "--reaction", "none,reflex", "--speed", "0.3", "--out", str(out)]) == 0
@@ -180,7 +180,7 @@ def test_cli_collide_writes_metrics_logs_and_plot(tmp_path, capsys) -> None:
     ],
 )
 def test_cli_collide_errors_are_one_line(argv, match, capsys) -> None:
-    from phri.cli_safety import main
+    from phri.cli import main
 
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -188,7 +188,7 @@ def test_cli_collide_errors_are_one_line(argv, match, capsys) -> None:
 
 
 def test_cli_help_has_examples(capsys) -> None:
-    from phri.cli_safety import main
+    from phri.cli import main
 
     for cmd in ("collide", "sweep"):
         with pytest.raises(SystemExit) as info:

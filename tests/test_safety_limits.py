@@ -146,7 +146,7 @@ def test_judge_rejects_mismatched_inputs() -> None:
 
 def test_import_phri_imports_no_pymunk_matplotlib_or_dask() -> None:
     code = (
-        "import sys, phri, phri.safety, phri.collisions, phri.sweep, phri.cli_safety; "
+        "import sys, phri, phri.safety, phri.safety.collisions, phri.safety.sweep, phri.cli; "
         "bad = {'pymunk', 'matplotlib', 'dask', 'distributed'} & set(sys.modules); "
         "assert not bad, bad"
     )

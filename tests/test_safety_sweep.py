@@ -1,4 +1,4 @@
-"""phri.sweep: seeded Monte Carlo runs in parallel (local processes and a local Dask cluster
+"""phri.safety.sweep: seeded Monte Carlo runs in parallel (local processes and a local Dask cluster
 of two workers give identical rows), streamed to CSV, interrupted and resumed, and summarized.
 
 Short runs (`quick=True`) and fixed thresholds keep this file to well under a minute.
@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from phri import PhriError
-from phri import sweep as sw
+from phri import PhriError, report
+from phri.safety import sweep as sw
 
 SPEC = sw.SweepSpec(n=8, seed=3, quick=True)
 #: Fixed thresholds (N·m) instead of the calibration, to keep the tests short.
@@ -99,7 +99,7 @@ def test_dask_cluster_of_two_workers_gives_the_same_rows(local_csv, tmp_path) ->
 _SCRIPT = textwrap.dedent(
     """
     import json, sys
-    from phri import sweep as sw
+    from phri.safety import sweep as sw
     if __name__ == "__main__":
         spec = sw.SweepSpec.from_dict(json.loads(sys.argv[1]))
         res = sw.run_sweep(spec, sys.argv[2], workers=int(sys.argv[3]),
@@ -264,9 +264,9 @@ def test_summary_and_report(local_csv, tmp_path) -> None:
     roc = s["roc"]
     assert len(roc["scale"]) == len(roc["detection_rate"]) == len(roc["false_alarm_rate"])
     assert all(np.diff(roc["detection_rate"]) <= 0)  # higher thresholds detect less
-    text = sw.format_summary(s)
+    text = report.format_summary(s)
     assert "false alarms in free motion" in text and "ISO/TS 15066 pass rate" in text
-    paths = sw.write_report(s, tmp_path / "rep")
+    paths = report.write_sweep_report(s, tmp_path / "rep")
     assert {p.name for p in paths} == {
         "summary.json",
         "summary.txt",
@@ -276,7 +276,7 @@ def test_summary_and_report(local_csv, tmp_path) -> None:
 
 
 def test_cli_sweep_runs_resumes_and_summarizes(tmp_path, capsys) -> None:
-    from phri.cli_safety import main
+    from phri.cli import main
 
     out = tmp_path / "cli.csv"
     argv = ["sweep", "--n", "3", "--out", str(out), "--quick", "--workers", "2", "--no-progress"]

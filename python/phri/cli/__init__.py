@@ -1,0 +1,72 @@
+"""The `phri` command line.
+
+    phri reproduce [--out DIR] [--quick]          the paper's two experiments and the report
+    phri experiment 1|2 [--setup …] [--residual …] one experiment, plotted
+    phri plot LOG.npz --out DIR                   the figures of a saved run
+    phri collide [--case hand|clamping] …         one collision with every reaction, ISO/TS 15066
+    phri sweep --n N --out FILE.csv …             a Monte Carlo sweep (local cores or Dask)
+
+The command line only parses, calls the library (`phri.experiments`, `phri.safety`,
+`phri.report`) and prints. Errors are one line on stderr (``phri: error: …``) with exit status
+2 for bad input and 1 for a failure while running; progress bars go to stderr.
+`python -m phri` runs the same `main`.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from .args import Parser, UsageError
+
+__all__ = ["build_parser", "main"]
+
+
+def build_parser() -> Parser:
+    """The `phri` argument parser with every subcommand."""
+    import argparse
+
+    from . import experiments, safety
+
+    parser = Parser(
+        prog="phri",
+        description=(
+            "Sensorless contact estimation for a planar robot arm, after D'Ippolito, Alonge and "
+            "Cucco (2014). The main job: `phri reproduce` reruns the paper's two experiments in "
+            "the simulated world and writes figures, a claims report and the raw logs."
+        ),
+        epilog=(
+            "Start with: phri reproduce --out results   (under 2 minutes), "
+            "then open results/report.html"
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    experiments.register(sub)
+    safety.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs the command line; returns the exit status (0 ok, 1 failure, 2 bad input)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "func", None) is None:
+        parser.print_help(sys.stderr)
+        return 2
+    from phri import PhriError
+
+    try:
+        return int(args.func(args))
+    except UsageError as exc:
+        print(f"phri: error: {exc}", file=sys.stderr)
+        return 2
+    except PhriError as exc:
+        print(f"phri: error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f"phri: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("phri: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,274 @@
+"""The experiment subcommands: `phri reproduce`, `phri experiment 1|2` and `phri plot LOG`.
+
+Defaults not given on the command line are the library's (`phri.experiments`): the help texts
+quote them from the functions' signatures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from .args import UsageError, bar, number, seed
+
+__all__ = ["register"]
+
+
+def _default(fn: Callable[..., Any], name: str) -> Any:
+    """The default of parameter `name` of `fn` (help texts quote it; nothing restates it)."""
+    return inspect.signature(fn).parameters[name].default
+
+
+def register(sub: Any) -> None:
+    """Adds the `reproduce`, `experiment` and `plot` subcommands to an argparse subparsers
+    object."""
+    import phri
+    from phri import experiments as ex
+
+    link_length = float(phri.PlanarArm.default().lengths[1])
+    e1, e2 = ex.experiment_1, ex.experiment_2
+
+    rp = sub.add_parser(
+        "reproduce",
+        help="rerun both experiments of the paper and write the report (the main job)",
+        description=(
+            "Reruns Experiment 1 (15 N press, arm holding, every residual) and Experiment 2 "
+            "(10 N press with the reaction strategy) in the clean and paper-like setups, plus "
+            "the sensitivity runs, and writes into DIR: report.md, report.html (self-contained), "
+            "metrics.json, figures/ (one PNG per paper figure 5–15, a sensitivity and a detection "
+            "figure, an animation) and logs/ (.npz, readable by `phri plot`)."
+        ),
+    )
+    rp.add_argument(
+        "--out",
+        default="phri-results",
+        metavar="DIR",
+        help="output directory (default: %(default)s)",
+    )
+    rp.add_argument(
+        "--quick",
+        action="store_true",
+        help="shorter calibration and validation runs (10 s instead of 60 s; ~20 s in all)",
+    )
+    rp.add_argument("--no-animation", action="store_true", help="skip the GIF of Experiment 1")
+    rp.set_defaults(func=_cmd_reproduce)
+
+    ep = sub.add_parser(
+        "experiment",
+        help="run Experiment 1 or 2 once and plot it",
+        description=(
+            "Experiment 1: the arm holds q_d = (0, 0.6) rad, the hand presses near the tip of "
+            "link 2; compares the residuals, the force and the contact point. Experiment 2: the "
+            "same press with the reaction strategy driven by --residual. Thresholds are "
+            "calibrated first (see the calibration page of the documentation). Writes the log "
+            "(.npz), the figures and metrics.json."
+        ),
+    )
+    ep.add_argument("number", metavar="1|2", help="which experiment (1: estimation, 2: reaction)")
+    ep.add_argument(
+        "--out", default=None, metavar="DIR", help="output directory (default: phri-experiment<N>)"
+    )
+    ep.add_argument(
+        "--setup",
+        default=None,
+        choices=list(ex.SETUPS),
+        help=(
+            f"sensors and friction (default: {_default(e1, 'setup')} for 1, "
+            f"{_default(e2, 'setup')} for 2)"
+        ),
+    )
+    ep.add_argument(
+        "--residual",
+        choices=("error", "momentum"),
+        default=None,
+        help="Experiment 1: only this residual (default: both, the momentum observer at every "
+        "gain); Experiment 2: the residual that drives the reaction "
+        f"(default: {_default(e2, 'residual')})",
+    )
+    gains = " and ".join(f"{g:g}" for g in _default(e1, "observer_gains"))
+    ep.add_argument(
+        "--observer-gain",
+        type=number(positive=True),
+        default=None,
+        metavar="K_I",
+        help=f"momentum observer gain (1/s; default {gains} in Experiment 1, "
+        f"{_default(e2, 'observer_gain'):g} in Experiment 2)",
+    )
+    ep.add_argument(
+        "--contact-distance",
+        type=number(positive=True),
+        default=None,
+        metavar="D",
+        help=(
+            f"where the hand presses on link 2, m from joint 2 (0 < D ≤ {link_length:g}; "
+            f"default {_default(e1, 'distance'):g})"
+        ),
+    )
+    ep.add_argument(
+        "--force",
+        type=number(positive=True),
+        default=None,
+        metavar="F",
+        help=f"the press, N (default: {_default(e1, 'force'):g} for 1, "
+        f"{_default(e2, 'force'):g} for 2)",
+    )
+    ep.add_argument(
+        "--hold",
+        type=number(positive=True),
+        default=None,
+        metavar="S",
+        help=f"how long the hand holds, s (default: {_default(e1, 'hold_time'):g} for 1, "
+        f"{_default(e2, 'hold_time'):g} for 2)",
+    )
+    ep.add_argument(
+        "--kc",
+        type=number(nonneg=True),
+        default=None,
+        help="Experiment 2: reaction gain K_C (default: the controller's, 5 with the error "
+        "residual, 80%% of the stability bound with the momentum residual)",
+    )
+    ep.add_argument(
+        "--calibration",
+        type=number(positive=True),
+        default=None,
+        metavar="S",
+        help=f"free-motion calibration run, s (default {_default(e1, 'calibration_duration'):g})",
+    )
+    ep.add_argument(
+        "--seed",
+        type=seed,
+        default=None,
+        help=f"seed of the sensor noise (default {_default(e1, 'seed')})",
+    )
+    ep.set_defaults(func=_cmd_experiment, link_length=link_length)
+
+    pp = sub.add_parser(
+        "plot",
+        help="draw the figures of a saved log",
+        description=(
+            "Draws the figures of a log written by `phri reproduce` or `phri experiment` "
+            "(analysed from the log: the paper figures of its experiment) or any other "
+            "phri.sim log (residuals, contact estimate, joint errors)."
+        ),
+    )
+    pp.add_argument("log", metavar="LOG.npz", help="a log file (.npz)")
+    pp.add_argument("--out", required=True, metavar="DIR", help="output directory for the PNGs")
+    pp.set_defaults(func=_cmd_plot)
+
+
+# ======================================================================================= commands
+def _writable(out: str) -> Path:
+    from phri import PhriError
+    from phri.report import ensure_writable
+
+    try:
+        return ensure_writable(out)
+    except PhriError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    out = _writable(args.out)
+    from phri import experiments, report
+
+    t0 = time.perf_counter()
+    progress = bar(experiments.stage_count(args.quick) + 3, "reproduce")
+
+    def advance(stage: str) -> None:
+        progress.set_postfix_str(stage)
+        progress.update(1)
+
+    try:
+        rep = experiments.reproduce(quick=args.quick, progress=advance)
+        report.write_report(rep, out, animation=not args.no_animation, progress=advance)
+    finally:
+        progress.close()
+    wall = time.perf_counter() - t0
+    print(
+        f"phri reproduce{' --quick' if args.quick else ''}: {wall:.1f} s; wrote "
+        f"{out}/report.html, report.md, metrics.json, figures/, logs/"
+    )
+    for c in rep.claims:
+        state = "holds" if c.holds else "DOES NOT HOLD"
+        failed = "; ".join(
+            f"{x.name} = {report.fmt(x.value)}{' ' + x.unit if x.unit else ''} "
+            f"(limit {x.op} {report.fmt(x.limit)})"
+            for x in c.failed
+        )
+        print(f"  claim {c.key}: {state}" + (f": {failed}" if failed else ""))
+    return 0
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    number = args.number.strip()
+    if number not in ("1", "2"):
+        raise UsageError(f"experiment: unknown experiment {args.number!r}; expected 1 or 2")
+    if args.contact_distance is not None and not 0.0 < args.contact_distance <= args.link_length:
+        raise UsageError(
+            f"--contact-distance: {args.contact_distance} m is beyond link 2 "
+            f"(0 < D ≤ {args.link_length:g} m)"
+        )
+    if args.force is not None and args.force > 100.0:
+        raise UsageError(
+            f"--force: {args.force} N is more than the 100 N a hand press is modelled for"
+        )
+    if number == "1" and args.kc is not None:
+        raise UsageError("--kc: only Experiment 2 reacts (no reaction gain in Experiment 1)")
+    out = _writable(args.out or f"phri-experiment{number}")
+    from phri import experiments, report
+
+    given = {
+        "setup": args.setup,
+        "force": args.force,
+        "distance": args.contact_distance,
+        "hold_time": args.hold,
+        "calibration_duration": args.calibration,
+        "seed": args.seed,
+    }
+    if number == "1":
+        given["observer_gains"] = None if args.observer_gain is None else (args.observer_gain,)
+        given["residuals"] = None if args.residual is None else [args.residual]
+        run: Callable[..., Any] = experiments.experiment_1
+    else:
+        given.update(residual=args.residual, observer_gain=args.observer_gain, kc=args.kc)
+        run = experiments.experiment_2
+    progress = bar(2, f"experiment {number}")
+    try:
+        progress.set_postfix_str("calibration and world run")
+        res = run(**{k: v for k, v in given.items() if v is not None})
+        progress.update(1)
+        progress.set_postfix_str("figures")
+        written = report.write_experiment(res, out)
+        progress.update(1)
+    finally:
+        progress.close()
+    figures = [p for k, p in written.items() if k.startswith("fig")]
+    print(
+        f"phri experiment {number} ({res.setup.name}): wrote {written['log']}, "
+        f"{len(figures)} figures and metrics.json to {out}"
+    )
+    print(report.experiment_summary(res))
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    path = Path(args.log)
+    if not path.is_file():
+        raise UsageError(f"{path}: no such log file")
+    out = _writable(args.out)
+    from phri import experiments, io, report
+
+    log = io.load(path)
+    result = experiments.analyse_log(log)
+    if result is None:
+        figs = report.log_figures(log, out, stem=path.stem)
+    else:
+        figs = report.result_figures(result, out, name=path.stem)
+    print(f"phri plot: wrote {len(figs)} figures to {out}")
+    for p in figs.values():
+        print(f"  {p}")
+    return 0

@@ -1,0 +1,55 @@
+"""The report layer: figures, texts and report files drawn from the results of
+`phri.experiments`, `phri.safety` and saved `phri.sim` logs. Nothing here simulates or
+re-analyses: a result carries everything its figures need.
+
+Modules: `style` (what every figure shares), `experiment_figures` (paper Figs. 5–15, the
+sensitivity and detection figures), `animation` (Experiment 1 as a GIF), `log_figures` (any
+saved run), `safety` (collision forces, the sweep report), `text` (tables and numbers as text),
+`document` (Markdown and HTML from one list of blocks) and `reproduction` (the main job's
+report.md, report.html and metrics.json).
+
+Importing this package imports matplotlib (the Agg canvas, never pyplot).
+"""
+
+from .animation import animate_experiment_1
+from .experiment_figures import (
+    detection_figure,
+    experiment1_figures,
+    experiment2_figures,
+    reproduction_figures,
+    result_figures,
+    sensitivity_figure,
+)
+from .log_figures import log_figures
+from .reproduction import ensure_writable, report_blocks, write_experiment, write_report
+from .safety import collision_force_figure, sweep_figures, write_sweep_report
+from .text import (
+    experiment_summary,
+    fmt,
+    format_comparison,
+    format_quality_table,
+    format_summary,
+)
+
+__all__ = [
+    "animate_experiment_1",
+    "collision_force_figure",
+    "detection_figure",
+    "ensure_writable",
+    "experiment1_figures",
+    "experiment2_figures",
+    "experiment_summary",
+    "fmt",
+    "format_comparison",
+    "format_quality_table",
+    "format_summary",
+    "log_figures",
+    "report_blocks",
+    "reproduction_figures",
+    "result_figures",
+    "sensitivity_figure",
+    "sweep_figures",
+    "write_experiment",
+    "write_report",
+    "write_sweep_report",
+]

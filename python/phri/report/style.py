@@ -1,0 +1,143 @@
+"""What every figure of the report shares: colours, the line for the true value, the paper's
+joint names, and the small helpers that make, title, annotate and save a figure.
+
+Figures are drawn on the non-interactive Agg canvas without pyplot, so no global matplotlib
+state is touched. Conventions: time in s, torques in N·m, forces in N, distances in m or cm as
+labelled; the true value (force sensor, J_cᵀF) is a black dashed line; the paper's joint and
+link numbers (1, 2) are used in titles, the code's (0, 1) in parentheses.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from phri import PhriError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from phri.io import Log
+
+__all__ = [
+    "COLORS",
+    "DPI",
+    "JOINT_NAMES",
+    "ORDER",
+    "SETUP_TITLES",
+    "TRUE_STYLE",
+    "color",
+    "figure",
+    "legend",
+    "measured_force",
+    "ordered",
+    "out_dir",
+    "save",
+    "sensor_distance",
+    "setup_title",
+    "shade_hold",
+    "title",
+    "window",
+]
+
+
+#: One colour per residual / reaction, the same in every figure.
+COLORS = {
+    "error": "#1f77b4",
+    "momentum200": "#d62728",
+    "momentum50": "#2ca02c",
+    "momentum": "#d62728",
+    "true": "black",
+    "direct": "#9467bd",
+    "adaptive": "#ff7f0e",
+}
+
+
+#: Draw order: the noisiest first so the others stay visible.
+ORDER = ("momentum200", "momentum50", "error")
+
+
+TRUE_STYLE = {"color": "black", "linestyle": "--", "linewidth": 1.6}
+
+
+DPI = 110
+
+
+JOINT_NAMES = ("joint 1 (code joint 0)", "joint 2 (code joint 1)")
+
+
+SETUP_TITLES = {
+    "clean": "clean (no friction, ×4 encoder)",
+    "paper": "paper-like (LuGre stiction, jitter)",
+    "ideal": "ideal sensors",
+    "x1": "×1 decoding",
+    "lpf50": "50 Hz low-pass velocity",
+}
+
+
+def figure(rows: int, cols: int, *, width: float = 5.6, height: float = 3.3, **kw: Any):
+    fig = Figure(figsize=(width * cols, height * rows), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, cols, squeeze=False, **kw)
+    return fig, axes
+
+
+def save(fig: Figure, out: Path, name: str) -> Path:
+    path = out / f"{name}.png"
+    try:
+        fig.savefig(path, dpi=DPI)
+    except OSError as exc:
+        raise PhriError(f"{path}: cannot write the figure ({exc})") from exc
+    return path
+
+
+def out_dir(out: str | os.PathLike) -> Path:
+    p = Path(out)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise PhriError(f"{p}: cannot create the output directory ({exc})") from exc
+    return p
+
+
+def title(fig: Figure, number: str, text: str) -> None:
+    fig.suptitle(f"{number} — {text}" if number else text, fontsize=12, fontweight="bold")
+
+
+def shade_hold(ax: Axes, t: np.ndarray, w: Any) -> None:
+    ax.axvspan(t[w.hold_start], t[w.hold_end - 1], color="0.92", zorder=0, label="hand holds")
+
+
+def window(ax: Axes, t: np.ndarray, w: Any, before: float = 0.3, after: float = 0.4) -> None:
+    ax.set_xlim(max(t[0], t[w.onset] - before), min(t[-1], t[w.contact_end - 1] + after))
+
+
+def setup_title(name: str) -> str:
+    return SETUP_TITLES.get(name, name)
+
+
+def legend(ax: Axes, **kw: Any) -> None:
+    ax.legend(fontsize=8, loc=kw.pop("loc", "best"), framealpha=0.85, **kw)
+
+
+def measured_force(log: Log) -> np.ndarray:
+    f = np.hypot(log.contact_force[:, 0], log.contact_force[:, 1])
+    return f
+
+
+def sensor_distance(log: Log) -> np.ndarray:
+    return np.where(np.asarray(log.contact_link) >= 0, log.contact_distance, np.nan)
+
+
+def ordered(keys: Sequence[str]) -> list[str]:
+    known = [k for k in ORDER if k in keys]
+    return known + [k for k in keys if k not in known]
+
+
+def color(key: str) -> str:
+    return COLORS.get(key, "#8c564b")

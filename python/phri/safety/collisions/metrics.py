@@ -1,0 +1,215 @@
+"""What a collision run measures (`collision_metrics`): detection, isolation, forces, impulse,
+penetration, separation and the ISO/TS 15066 verdict, from its `phri.sim` log."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+import phri
+from phri.safety.limits import DEFAULT_TRANSIENT_WINDOW_S, LimitTable, default_limits
+
+if TYPE_CHECKING:  # phri.sim imports pymunk: only when a run is made
+    from phri.sim import Log
+
+__all__ = ["CONTACT_FORCE_N", "collision_metrics"]
+
+
+#: A tick counts as contact when the force sensor reads more than this (N).
+CONTACT_FORCE_N = 0.1
+
+
+def _penetration(
+    arm: phri.PlanarArm,
+    q: np.ndarray,
+    link_width: float,
+    centre: Sequence[float],
+    radius: float,
+) -> np.ndarray:
+    """Per tick, how deep the arm's links reach into a circle of `radius` (m) at `centre` (m):
+    radius − distance from the centre to the nearest link box (m; negative: clear). `q` (T, n)
+    in rad; the links are boxes `link_width` (m) thick."""
+    from phri.sim.geometry import link_frames
+
+    origins, angles = link_frames(arm, q)
+    c, s = np.cos(angles), np.sin(angles)
+    lengths = np.asarray(arm.lengths)
+    best = np.full(angles.shape[0], -np.inf)
+    half = 0.5 * link_width
+    for k in range(angles.shape[1]):
+        rx, ry = centre[0] - origins[:, k, 0], centre[1] - origins[:, k, 1]
+        x = rx * c[:, k] + ry * s[:, k]
+        y = -rx * s[:, k] + ry * c[:, k]
+        dx = np.maximum(np.maximum(-x, x - lengths[k]), 0.0)
+        dy = np.maximum(np.abs(y) - half, 0.0)
+        outside = np.hypot(dx, dy)
+        inside = np.minimum(np.minimum(half - np.abs(y), x), lengths[k] - x)
+        dist = np.where((dx > 0.0) | (dy > 0.0), outside, -inside)
+        best = np.maximum(best, radius - dist)
+    return best
+
+
+def _hold_force(log: Log, t_end: float, window_s: float = 0.3) -> float:
+    """Mean contact force (N) over the `window_s` (s) before `t_end` (s): the force the task
+    still applies at the end of its dwell."""
+
+    dt = float(log.meta["dt"])
+    f = np.asarray(log.contact_normal_force, dtype=np.float64)
+    end = min(round(t_end / dt), f.size)
+    start = max(end - round(window_s / dt), 0)
+    return float(f[start:end].mean()) if end > start else math.nan
+
+
+def _onsets(flags: np.ndarray) -> np.ndarray:
+    f = np.asarray(flags, dtype=bool)
+    if f.size == 0:
+        return np.array([], dtype=int)
+    rising = np.concatenate(([f[0]], f[1:] & ~f[:-1]))
+    return np.flatnonzero(rising)
+
+
+def collision_metrics(
+    log: Log,
+    *,
+    region: str,
+    clamped: bool = False,
+    limits: LimitTable | None = None,
+    centre: Sequence[float] | None = None,
+    radius_m: float | None = None,
+    post_window_s: float = 0.02,
+    separation_gap_s: float = 0.02,
+    guard_s: float = 0.005,
+    transient_window_s: float = DEFAULT_TRANSIENT_WINDOW_S,
+) -> dict[str, Any]:
+    """The metrics of one collision run from its phri.sim `Log`.
+
+    A tick is in contact when the force sensor reads more than `CONTACT_FORCE_N`; the first
+    such tick is the first true contact (k0). Returned keys (NaN where not applicable):
+
+    - ``contact`` (bool), ``true_link`` (the highest link touched between k0 and the
+      detection, −1 without contact), ``first_contact_s``;
+    - ``detected`` (a detection at or after k0), ``detection_delay_ms`` (from k0; the
+      earliest possible is 1 ms: the controller sees a tick's contact at the next tick),
+      ``isolated_link`` (the controller's link at the detection tick, SPEC §4) and
+      ``isolation_correct``. The controller updates the link while the collision lasts; at
+      the first tick only the joint whose threshold the contact torque crosses first may be
+      above it (a contact on link 1 near the elbow loads joint 0 with the longer lever);
+    - ``false_alarms``: detections that started more than `guard_s` before k0 (all of them
+      without contact), ``free_time_s`` (time before k0 − guard, or the whole run);
+    - ``impact_speed_m_s``: normal speed of the contact point at k0 (true state);
+    - forces (N): ``peak_force_n``, ``peak_force_after_n`` (after the first `post_window_s`
+      of contact: what a reaction can change), ``mean_force_n`` (over contact ticks),
+      ``final_force_n`` (mean of the last 0.1 s); ``impulse_ns`` (N·s), ``contact_duration_s``;
+    - ``max_penetration_m``: deepest reach of the arm into the part's undeformed (rest) shape,
+      i.e. the part's compression (needs `centre` and `radius_m`, else NaN);
+    - ``time_to_separation_s``: from k0 to the end of the last contact, the part free from
+      then on (NaN if it is still touched within the last `separation_gap_s` of the run);
+    - ``iso_*``: `phri.safety.LimitTable.judge` against `region` (``clamped``: quasi-static
+      limit throughout).
+    """
+    from phri.sim.geometry import normal_velocity
+
+    dt = float(log.meta["dt"])
+    f = np.asarray(log.contact_normal_force, dtype=np.float64)
+    clink = np.asarray(log.contact_link)
+    contact = (clink >= 0) & (f > CONTACT_FORCE_N)
+    det = np.asarray(log.detected, dtype=bool)
+    dlink = np.asarray(log.detected_link)
+    onsets = _onsets(det)
+    ticks = f.size
+    nan = math.nan
+    out: dict[str, Any] = {"region": region, "clamped": bool(clamped)}
+    if not contact.any():
+        out.update(
+            contact=False,
+            true_link=-1,
+            first_contact_s=nan,
+            detected=False,
+            detection_delay_ms=nan,
+            isolated_link=-1,
+            isolation_correct=False,
+            false_alarms=int(onsets.size),
+            free_time_s=ticks * dt,
+            impact_speed_m_s=nan,
+            peak_force_n=0.0,
+            peak_force_after_n=0.0,
+            mean_force_n=0.0,
+            final_force_n=0.0,
+            impulse_ns=0.0,
+            contact_duration_s=0.0,
+            max_penetration_m=nan,
+            time_to_separation_s=nan,
+            _k0=-1,
+        )
+    else:
+        k0 = int(np.argmax(contact))
+        guard = round(guard_s / dt)
+        early = onsets[onsets < k0 - guard]
+        after = onsets[onsets >= k0 - guard]
+        # A detection latched since before the contact (no new onset) is a false alarm, not a
+        # detection of this contact.
+        k_det = int(after[0]) if after.size else -1
+        window = clink[k0 : (k_det if k_det >= k0 else k0) + 1]
+        true_link = int(window.max())
+        iso = int(dlink[k_det]) if k_det >= 0 else -1
+        link = int(clink[k0])
+        d = float(log.contact_distance[k0])
+        q, qd = log.q_true[k0], log.qd_true[k0]
+        arm = _arm(log)
+        length = float(arm.lengths[link])
+        speed = abs(normal_velocity(arm, q, qd, link, min(max(d, 0.0), length)))
+        in_f = f[contact]
+        post = round(post_window_s / dt)
+        gap = max(round(separation_gap_s / dt), 1)
+        sep = _separation(contact, k0, gap)
+        out.update(
+            contact=True,
+            true_link=true_link,
+            first_contact_s=k0 * dt,
+            detected=k_det >= 0,
+            detection_delay_ms=round((k_det - k0) * dt * 1e3, 9) if k_det >= 0 else nan,
+            isolated_link=iso,
+            isolation_correct=bool(k_det >= 0 and iso == true_link),
+            false_alarms=int(early.size),
+            free_time_s=max(k0 - guard, 0) * dt,
+            impact_speed_m_s=speed,
+            peak_force_n=float(in_f.max()),
+            peak_force_after_n=float(np.where(contact, f, 0.0)[k0 + post :].max(initial=0.0)),
+            mean_force_n=float(in_f.mean()),
+            final_force_n=float(np.where(contact, f, 0.0)[-max(round(0.1 / dt), 1) :].mean()),
+            impulse_ns=float(in_f.sum() * dt),
+            contact_duration_s=float(contact.sum() * dt),
+            time_to_separation_s=(sep - k0) * dt if sep >= 0 else nan,
+            _k0=k0,
+        )
+        if centre is not None and radius_m is not None:
+            meta_s = log.meta.get("scenario", {})
+            width = float(meta_s.get("world", {}).get("link_width", 0.04))
+            pen = _penetration(arm, log.q_true, width, centre, radius_m)
+            out["max_penetration_m"] = float(max(pen.max(), 0.0))
+        else:
+            out["max_penetration_m"] = nan
+    judged = (limits or default_limits()).judge(
+        f, contact, dt, region, clamped=clamped, transient_window_s=transient_window_s
+    )
+    out.update(judged.as_dict())
+    return out
+
+
+def _arm(log: Log) -> phri.PlanarArm:
+    """The model of the arm a log's scenario ran (the controller's, without mismatch)."""
+    from phri.sim import Scenario
+
+    return Scenario.from_dict(log.meta["scenario"]).robot.build()
+
+
+def _separation(contact: np.ndarray, k0: int, gap: int) -> int:
+    """The tick after the last contact, if the run then stays free for at least `gap` ticks
+    (to its end); −1 if the part is still touched within the last `gap` ticks."""
+    last = int(np.flatnonzero(contact)[-1])
+    if contact.size - (last + 1) < gap:
+        return -1
+    return last + 1

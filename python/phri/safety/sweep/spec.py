@@ -1,0 +1,119 @@
+"""What a Monte Carlo sweep draws from: `SweepSpec`, its validation and its plain-data form."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from phri import PhriError
+from phri.safety.collisions import BODY_PARTS, REACTIONS
+
+__all__ = ["SweepSpec"]
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """What a sweep draws from. Ranges are (low, high), drawn uniformly.
+
+    Attributes:
+        n: number of runs (indices 0 … n−1).
+        seed: base seed; run i uses SeedSequence((seed, i)).
+        kinds: (kind, probability) of "collision", "press", "free".
+        reactions: reactions drawn for every run (`phri.safety.collisions.REACTIONS`).
+        parts: body parts of the collisions (`phri.safety.collisions.BODY_PARTS`).
+        speed_m_s: approach speed of a collision (m/s).
+        depth_m: how far a collision's task goes into the part (m): its force level.
+        clamp_probability: chance a collision's part is backed by a wall.
+        press_force_n: force of a press (N).
+        sensors, friction: presets drawn per run (phri.sim names).
+        mismatch: relative model mismatch of each simulated link's mass, inertia and centre of
+            mass, drawn in [1 − mismatch, 1 + mismatch].
+        residual: "momentum" or "error".
+        threshold_factor: the SPEC §7 calibration factor.
+        detector: extra `phri.Controller` detector settings for every run, as (name, value)
+            pairs: ``contact_threshold`` (N·m, the flag-only level), ``threshold_velocity_gain``
+            (N·m·s/rad), ``bias_window`` (s).
+        quick: shorter runs (for smoke tests and memory checks).
+    """
+
+    n: int = 1000
+    seed: int = 0
+    kinds: tuple[tuple[str, float], ...] = (("collision", 0.6), ("press", 0.25), ("free", 0.15))
+    reactions: tuple[str, ...] = ("none", "stop", "impedance", "strategy", "reflex")
+    parts: tuple[str, ...] = ("hand", "lower_arm", "chest", "head")
+    speed_m_s: tuple[float, float] = (0.1, 0.5)
+    depth_m: tuple[float, float] = (0.02, 0.1)
+    clamp_probability: float = 0.25
+    press_force_n: tuple[float, float] = (5.0, 20.0)
+    sensors: tuple[str, ...] = ("ideal", "x4", "paper")
+    friction: tuple[str, ...] = ("none", "lugre")
+    mismatch: float = 0.05
+    residual: str = "momentum"
+    threshold_factor: float = 1.25
+    detector: tuple[tuple[str, Any], ...] = ()
+    quick: bool = False
+
+    def validate(self) -> SweepSpec:
+        """Checks every field; raises `phri.PhriError` naming the first bad one. Returns self."""
+        if not isinstance(self.n, int) or self.n < 1:
+            raise PhriError(f"n: must be an integer ≥ 1, got {self.n!r}")
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise PhriError(f"seed: must be an integer ≥ 0, got {self.seed!r}")
+        names = [k for k, _ in self.kinds]
+        for k, p in self.kinds:
+            if k not in ("collision", "press", "free"):
+                raise PhriError(f"kinds: unknown kind {k!r}; expected collision, press or free")
+            if not (math.isfinite(p) and p >= 0.0):
+                raise PhriError(f"kinds: probability of {k} must be ≥ 0, got {p}")
+        if len(set(names)) != len(names) or sum(p for _, p in self.kinds) <= 0.0:
+            raise PhriError(f"kinds: need distinct kinds with a positive total, got {self.kinds}")
+        for r in self.reactions:
+            if r not in REACTIONS:
+                raise PhriError(f"reactions: unknown reaction {r!r}; expected {list(REACTIONS)}")
+        for p in self.parts:
+            if p not in BODY_PARTS:
+                raise PhriError(f"parts: unknown body part {p!r}; expected {list(BODY_PARTS)}")
+        if not self.reactions or not self.parts or not self.sensors or not self.friction:
+            raise PhriError("reactions, parts, sensors, friction: each needs at least one entry")
+        for name in ("speed_m_s", "depth_m", "press_force_n"):
+            lo, hi = getattr(self, name)
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi):
+                raise PhriError(f"{name}: need 0 < low ≤ high, got {(lo, hi)}")
+        if not 0.0 <= self.clamp_probability <= 1.0:
+            raise PhriError(f"clamp_probability: must be in [0, 1], got {self.clamp_probability}")
+        for s in self.sensors:
+            if s not in ("ideal", "x4", "x1", "paper"):
+                raise PhriError(f"sensors: unknown preset {s!r}; expected ideal, x4, x1, paper")
+        for f in self.friction:
+            if f not in ("none", "lugre", "viscous_coulomb"):
+                raise PhriError(f"friction: unknown preset {f!r}")
+        if not (math.isfinite(self.mismatch) and 0.0 <= self.mismatch < 0.5):
+            raise PhriError(f"mismatch: must be in [0, 0.5), got {self.mismatch}")
+        if self.residual not in ("momentum", "error"):
+            raise PhriError(f"residual: must be 'momentum' or 'error', got {self.residual!r}")
+        if not (math.isfinite(self.threshold_factor) and self.threshold_factor > 0.0):
+            raise PhriError(f"threshold_factor: must be > 0, got {self.threshold_factor}")
+        for pair in self.detector:
+            if len(pair) != 2 or not isinstance(pair[0], str):
+                raise PhriError(f"detector: expected (name, value) pairs, got {pair!r}")
+        return self
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (tuples as lists)."""
+        return json.loads(json.dumps(dataclasses.asdict(self)))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> SweepSpec:
+        """The spec of `to_dict` (lists back to tuples); unknown keys raise PhriError."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        extra = sorted(set(data) - names)
+        if extra:
+            raise PhriError(f"sweep settings: unknown field(s) {extra}")
+
+        def tup(v: Any) -> Any:
+            return tuple(tup(x) for x in v) if isinstance(v, list) else v
+
+        return cls(**{k: tup(v) for k, v in data.items()}).validate()

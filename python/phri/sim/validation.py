@@ -1,0 +1,259 @@
+"""Validation of a scenario's fields: every value of the configuration checked once, before a
+run, with `phri.PhriError` naming the field (``hand.distance: must be in [0, 0.4], got 0.5``).
+The world built from a validated scenario does not check its arguments again."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+from phri import PhriError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .config import HandConfig, ObstacleConfig, ScalarOrVec, Scenario, Vec
+
+__all__ = ["validate"]
+
+
+def _finite(path: str, v: float) -> None:
+    if not math.isfinite(v):
+        raise PhriError(f"{path}: must be finite, got {v}")
+
+
+def _positive(path: str, v: float) -> None:
+    if not (math.isfinite(v) and v > 0.0):
+        raise PhriError(f"{path}: must be finite and > 0, got {v}")
+
+
+def _limit(path: str, v: float) -> None:
+    """A torque limit: > 0, `inf` meaning no limit."""
+    if math.isnan(v) or v <= 0.0:
+        raise PhriError(f"{path}: must be > 0 (inf = no limit), got {v}")
+
+
+def _nonneg(path: str, v: float) -> None:
+    if not (math.isfinite(v) and v >= 0.0):
+        raise PhriError(f"{path}: must be finite and ≥ 0, got {v}")
+
+
+def _choice(path: str, v: str, options: Sequence[str]) -> None:
+    if v not in options:
+        raise PhriError(f"{path}: must be one of {list(options)}, got {v!r}")
+
+
+def _vec(path: str, v: Vec, n: int) -> None:
+    if len(v) != n:
+        raise PhriError(f"{path}: must have {n} entries (one per joint), got {len(v)}")
+    for i, x in enumerate(v):
+        _finite(f"{path}[{i}]", x)
+
+
+def _per_joint(path: str, v: ScalarOrVec | None, n: int, check) -> None:
+    """A scalar or length-n value whose every entry passes `check(path, x)`."""
+    if v is None:
+        return
+    if isinstance(v, tuple):
+        if len(v) != n:
+            raise PhriError(f"{path}: must be a scalar or have {n} entries, got {len(v)}")
+        for i, x in enumerate(v):
+            check(f"{path}[{i}]", x)
+    else:
+        check(path, v)
+
+
+def validate(s: Scenario) -> None:
+    """Checks every field of `s`; raises `phri.PhriError` naming the first bad one."""
+    _positive("dt", s.dt)
+    _positive("duration", s.duration)
+    if s.duration < s.dt:
+        raise PhriError(
+            f"duration: must be at least one control period ({s.dt} s), got {s.duration}"
+        )
+    if s.seed < 0:
+        raise PhriError(f"seed: must be ≥ 0, got {s.seed}")
+    lengths, masses, com, inertias = s.robot.parameters()
+    n = len(lengths)
+    if n < 1:
+        raise PhriError("robot.lengths: the arm needs at least one link")
+    for name, vals in (("robot.masses", masses), ("robot.com", com), ("robot.inertias", inertias)):
+        if len(vals) != n:
+            raise PhriError(f"{name}: must have {n} entries (one per link), got {len(vals)}")
+    for i in range(n):
+        _positive(f"robot.lengths[{i}]", lengths[i])
+        _positive(f"robot.masses[{i}]", masses[i])
+        _positive(f"robot.inertias[{i}]", inertias[i])
+        if not (math.isfinite(com[i]) and 0.0 <= com[i] <= lengths[i]):
+            raise PhriError(f"robot.com[{i}]: must be in [0, {lengths[i]}], got {com[i]}")
+    _finite("robot.gravity", s.robot.gravity)
+
+    w = s.world
+    if w.substeps < 1:
+        raise PhriError(f"world.substeps: must be ≥ 1, got {w.substeps}")
+    if w.iterations < 1:
+        raise PhriError(f"world.iterations: must be ≥ 1, got {w.iterations}")
+    _positive("world.link_width", w.link_width)
+    _nonneg("world.collision_slop", w.collision_slop)
+    for name in ("mismatch_mass", "mismatch_inertia", "mismatch_com"):
+        _per_joint(f"world.{name}", getattr(w, name), n, _positive)
+    scale_c = w.mismatch_com if isinstance(w.mismatch_com, tuple) else (w.mismatch_com,) * n
+    for i in range(n):
+        if com[i] * scale_c[i] > lengths[i]:
+            raise PhriError(
+                f"world.mismatch_com[{i}]: moves the centre of mass off the link "
+                f"({com[i] * scale_c[i]} m > {lengths[i]} m)"
+            )
+
+    f = s.friction
+    _choice("friction.model", f.model, ("lugre", "viscous_coulomb", "none"))
+    if f.model != "none":
+        _per_joint("friction.viscous", f.viscous, n, _nonneg)
+        _per_joint("friction.coulomb", f.coulomb, n, _nonneg)
+        if not (math.isfinite(f.static_ratio) and f.static_ratio >= 1.0):
+            raise PhriError(f"friction.static_ratio: must be finite and ≥ 1, got {f.static_ratio}")
+        _positive("friction.stribeck_velocity", f.stribeck_velocity)
+        _nonneg("friction.damping_ratio", f.damping_ratio)
+        _per_joint("friction.stiffness", f.stiffness, n, _positive)
+        _per_joint("friction.damping", f.damping, n, _nonneg)
+        if f.bristle_deflection is not None:
+            _positive("friction.bristle_deflection", f.bristle_deflection)
+        _positive("friction.smoothing_velocity", f.smoothing_velocity)
+
+    se = s.sensors
+    if not se.ideal:
+        if se.decoding not in (1, 2, 4):
+            raise PhriError(f"sensors.decoding: must be 1, 2 or 4, got {se.decoding}")
+        if se.encoder_ppr < 1:
+            raise PhriError(f"sensors.encoder_ppr: must be ≥ 1, got {se.encoder_ppr}")
+        _nonneg("sensors.jitter_counts", se.jitter_counts)
+        _choice("sensors.velocity", se.velocity, ("tracking", "lowpass", "true"))
+        _positive("sensors.velocity_hz", se.velocity_hz)
+        if se.velocity_hz >= 0.5 / s.dt:
+            raise PhriError(
+                f"sensors.velocity_hz: must be below the Nyquist frequency "
+                f"{0.5 / s.dt} Hz, got {se.velocity_hz}"
+            )
+        _positive("sensors.velocity_damping", se.velocity_damping)
+    _per_joint("sensors.torque_limit", se.torque_limit, n, _limit)
+    _per_joint("sensors.torque_noise", se.torque_noise, n, _nonneg)
+
+    c = s.controller
+    _per_joint("controller.kp", c.kp, n, _positive)
+    _per_joint("controller.kd", c.kd, n, _positive)
+    _choice("controller.residual", c.residual, ("error", "momentum"))
+    _per_joint("controller.observer_gain", c.observer_gain, n, _positive)
+    _per_joint("controller.threshold", c.threshold, n, _positive)
+    _per_joint("controller.release", c.release, n, _nonneg)
+    if c.norm_threshold is not None:
+        _positive("controller.norm_threshold", c.norm_threshold)
+    if c.norm_release is not None:
+        if c.norm_threshold is None:
+            raise PhriError("controller.norm_release: given without controller.norm_threshold")
+        _nonneg("controller.norm_release", c.norm_release)
+    _choice("controller.reaction", c.reaction, ("none", "stop", "strategy", "impedance", "reflex"))
+    _per_joint("controller.kc", c.kc, n, _nonneg)
+    _per_joint("controller.stiffness", c.stiffness, n, _nonneg)
+    _per_joint("controller.damping", c.damping, n, _nonneg)
+    _per_joint("controller.reflex_gain", c.reflex_gain, n, _nonneg)
+    _per_joint("controller.contact_threshold", c.contact_threshold, n, _positive)
+    _per_joint("controller.threshold_velocity_gain", c.threshold_velocity_gain, n, _nonneg)
+    _nonneg("controller.bias_window", c.bias_window)
+    _positive("controller.reflex_duration", c.reflex_duration)
+    _per_joint("controller.torque_limit", c.torque_limit, n, _limit)
+    _choice("controller.estimator", c.estimator, ("adaptive", "direct"))
+    _positive("controller.estimator_gain", c.estimator_gain)
+    _nonneg("controller.min_force", c.min_force)
+    if c.initial_distance is not None:
+        _nonneg("controller.initial_distance", c.initial_distance)
+
+    tr = s.trajectory
+    _choice("trajectory.kind", tr.kind, ("hold", "sinusoid", "move"))
+    for name in ("position", "goal", "offset", "amplitude", "omega", "phase"):
+        v = getattr(tr, name)
+        if v is not None:
+            _vec(f"trajectory.{name}", v, n)
+    if tr.omega is not None:
+        for i, x in enumerate(tr.omega):
+            _nonneg(f"trajectory.omega[{i}]", x)
+    if tr.kind == "sinusoid" and (tr.offset is None or tr.amplitude is None or tr.omega is None):
+        raise PhriError("trajectory: a sinusoid needs offset, amplitude and omega")
+    if tr.kind == "move" and tr.goal is None:
+        raise PhriError("trajectory.goal: required for a move")
+    _nonneg("trajectory.t_start", tr.t_start)
+    _positive("trajectory.move_duration", tr.move_duration)
+    if s.initial_q is not None:
+        _vec("initial_q", s.initial_q, n)
+    if s.initial_qd is not None:
+        _vec("initial_qd", s.initial_qd, n)
+
+    if s.hand is not None:
+        _validate_hand(s.hand, lengths, s.world.link_width)
+    names = [s.hand.name] if s.hand is not None else []
+    for i, ob in enumerate(s.obstacles):
+        _validate_obstacle(f"obstacles[{i}]", ob)
+        names.append(ob.name)
+    if len(set(names)) != len(names):
+        raise PhriError(f"obstacles: every human part needs a unique name, got {names}")
+
+
+def _validate_hand(h: HandConfig, lengths: Vec, link_width: float) -> None:
+    from .human import REGIONS
+
+    n = len(lengths)
+    if not 0 <= h.link < n:
+        raise PhriError(f"hand.link: unknown link {h.link}; the arm has links 0 to {n - 1}")
+    ln = lengths[h.link]
+    if not (math.isfinite(h.distance) and 0.0 <= h.distance <= ln):
+        raise PhriError(f"hand.distance: must be in [0, {ln}], got {h.distance}")
+    if h.side not in (1, -1):
+        raise PhriError(f"hand.side: must be 1 or -1, got {h.side}")
+    if h.pose is not None:
+        _vec("hand.pose", h.pose, n)
+    if h.pose_force is not None:
+        _nonneg("hand.pose_force", h.pose_force)
+    _per_joint("hand.pose_kc", h.pose_kc, n, _nonneg)
+    _choice("hand.mode", h.mode, ("force", "depth"))
+    for name in ("force", "gap", "t_start", "hold_time", "friction", "damping"):
+        _nonneg(f"hand.{name}", getattr(h, name))
+    for name in (
+        "approach_speed",
+        "slide_speed",
+        "release_speed",
+        "force_gain",
+        "mass",
+        "radius",
+        "stiffness",
+        "rest_length",
+    ):
+        _positive(f"hand.{name}", getattr(h, name))
+    _finite("hand.depth", h.depth)
+    _finite("hand.slide_distance", h.slide_distance)
+    if h.region not in REGIONS:
+        raise PhriError(
+            f"hand.region: unknown body region {h.region!r}; expected one of {list(REGIONS)}"
+        )
+    _positive("world.link_width", link_width)
+
+
+def _validate_obstacle(path: str, ob: ObstacleConfig) -> None:
+    from .human import REGIONS
+
+    if ob.region not in REGIONS:
+        raise PhriError(
+            f"{path}.region: unknown body region {ob.region!r}; expected one of {list(REGIONS)}"
+        )
+    _vec(f"{path}.position", ob.position, 2)
+    _choice(f"{path}.shape", ob.shape, ("circle", "box"))
+    _choice(f"{path}.mount", ob.mount, ("spring", "fixed"))
+    if ob.shape == "circle":
+        _positive(f"{path}.radius", ob.radius)
+    else:
+        if len(ob.size) != 2:
+            raise PhriError(f"{path}.size: must be (width, height), got {ob.size}")
+        for i, v in enumerate(ob.size):
+            _positive(f"{path}.size[{i}]", v)
+    _finite(f"{path}.angle", ob.angle)
+    _positive(f"{path}.mass", ob.mass)
+    _positive(f"{path}.stiffness", ob.stiffness)
+    _nonneg(f"{path}.damping", ob.damping)
+    _nonneg(f"{path}.friction", ob.friction)
