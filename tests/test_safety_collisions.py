@@ -114,6 +114,7 @@ def _fake_log(force: np.ndarray, detected: np.ndarray, link: int = 1):
         "contact_distance": np.full(t, 0.2),
         "detected": detected,
         "detected_link": np.where(detected, link, -1),
+        "contact": detected,
         "q_true": np.tile([0.0, 0.6], (t, 1)),
         "qd_true": np.tile([1.0, 0.0], (t, 1)),
     }
@@ -147,13 +148,9 @@ def test_metrics_without_contact_count_every_detection_as_false_alarm() -> None:
     assert math.isnan(m["detection_delay_ms"]) and m["iso_passed"]
 
 
-def test_contact_level_flag_is_recorded_when_the_controller_has_it() -> None:
-    try:
-        phri.Controller(phri.PlanarArm.default(), contact_threshold=0.2)
-    except TypeError:
-        pytest.skip("this phri.Controller has no contact_threshold")
+def test_contact_level_flag_rises_no_later_than_the_detection() -> None:
     case = col.hand_collision(
-        reaction="stop", detector=(("contact_threshold", (0.5, 0.1)),), dwell_s=0.2
+        reaction="stop", controller=(("contact_threshold", (0.5, 0.1)),), dwell_s=0.2
     )
     m = col.run_case(case).metrics
     assert m["contact_flag_delay_ms"] <= m["detection_delay_ms"]

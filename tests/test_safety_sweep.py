@@ -206,6 +206,8 @@ def test_bad_specs_are_refused_by_name() -> None:
         ({"speed_m_s": (0.5, 0.1)}, "speed_m_s"),
         ({"kinds": (("walk", 1.0),)}, "kinds"),
         ({"mismatch": 0.7}, "mismatch"),
+        ({"sensors": ("perfect",)}, "sensors"),
+        ({"controller": (("contact_level", 0.5),)}, "controller: unknown setting 'contact_level'"),
     ):
         with pytest.raises(PhriError, match=match):
             sw.SweepSpec(**changes).validate()

@@ -6,6 +6,7 @@ Measured figures are recorded with the `worst` fixture: `pytest --report-errors`
 from __future__ import annotations
 
 import math
+import types
 from dataclasses import replace
 
 import numpy as np
@@ -13,6 +14,7 @@ import phri
 import pytest
 from phri import report, sim
 from phri.experiments import sensor_quality_table
+from pymunk_reference import PostSolveSensor, public_step
 
 if not hasattr(phri, "Controller"):  # pragma: no cover - only while the core is being built
     pytest.skip("phri.Controller is not available", allow_module_level=True)
@@ -82,10 +84,11 @@ def test_same_scenario_twice_gives_bit_identical_logs(tmp_path):
 
 
 @pytest.mark.parametrize("case", ["held paper-like", "obstacle spring", "obstacle fixed box"])
-def test_fast_path_is_bit_identical_to_pymunks_public_api(case):
-    """The loop drives pymunk through its cffi binding and reads the contacts with its C
-    arbiter iterator; the public API path (property writes, post_solve callback) gives the
-    same log, bit for bit."""
+def test_the_loop_is_bit_identical_with_pymunks_public_api(case):
+    """The loop drives pymunk through its C binding and reads the contacts with its C arbiter
+    iterator; with the world stepped and the contacts read through pymunk's public API instead
+    (property writes, Space.step, a post_solve callback: tests/pymunk_reference.py) the log is
+    the same, bit for bit."""
     if case == "held paper-like":
         sc = sim.held_contact(sensors="paper", friction="lugre", duration=1.5)
     else:
@@ -93,10 +96,12 @@ def test_fast_path_is_bit_identical_to_pymunks_public_api(case):
         if case == "obstacle fixed box":
             box = replace(sc.obstacles[0], shape="box", size=(0.08, 0.08), mount="fixed")
             sc = replace(sc, obstacles=(box,))
-    fast = sim.Simulation(sc)
-    public = sim.Simulation(sc, fast=False)
-    assert fast.force_sensor.batch and not public.force_sensor.batch
-    a, b = fast.run(progress=False), public.run(progress=False)
+    direct = sim.Simulation(sc)
+    public = sim.Simulation(sc)
+    public.force_sensor = PostSolveSensor(public.world)
+    public.force_sensor.adopt()
+    public.world.step = types.MethodType(public_step, public.world)
+    a, b = direct.run(progress=False), public.run(progress=False)
     assert (a.contact_link >= 0).any()
     assert a == b
 

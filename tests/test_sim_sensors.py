@@ -9,6 +9,7 @@ import numpy as np
 import phri
 import pytest
 from phri import sim
+from pymunk_reference import PostSolveSensor
 
 DT = 1e-3
 
@@ -25,10 +26,11 @@ def test_encoder_quantum_and_rounding():
     none = sim.Encoder(2, decoding=0)
     none.prepare(1)
     assert none.measure(0, [0.123, -4.5]) == [0.123, -4.5]
+    # The sensors trust a validated scenario: bad settings are refused there, by field name.
     with pytest.raises(phri.PhriError, match=r"sensors.decoding"):
-        sim.Encoder(2, decoding=3)
+        sim.Scenario(sensors=sim.SensorConfig(decoding=3)).validate()
     with pytest.raises(phri.PhriError, match=r"sensors.jitter_counts"):
-        sim.Encoder(2, jitter_counts=-1.0)
+        sim.Scenario(sensors=sim.SensorConfig(jitter_counts=-1.0)).validate()
 
 
 def test_encoder_jitter_is_seeded_and_sized():
@@ -105,7 +107,7 @@ def test_motor_saturates_and_adds_seeded_noise():
     np.testing.assert_allclose(a.std(axis=0), [1.0, 0.1], rtol=0.1)
     assert sim.Motor(2, limits=None).apply(0, [1e6, -1e6]) == [1e6, -1e6]
     with pytest.raises(phri.PhriError, match=r"sensors.torque_limit"):
-        sim.Motor(2, limits=(250.0, 0.0))
+        sim.Scenario(sensors=sim.SensorConfig(torque_limit=(250.0, 0.0))).validate()
 
 
 # ------------------------------------------------------------------------------- force sensor
@@ -175,10 +177,11 @@ def test_force_sensor_with_contact_friction_keeps_the_exact_wrench():
     np.testing.assert_allclose(reading.tau, manual, rtol=1e-6, atol=1e-9)
 
 
-def test_batch_and_callback_readings_are_bit_identical_with_two_contact_points():
+def test_force_sensor_is_bit_identical_to_a_post_solve_reference_with_two_contact_points():
     """A fixed box lying flat on link 1 touches it along a face: two contact points per
-    substep. The batch reader (pymunk's C arbiter iterator) and the post_solve callback give
-    the same readings to the bit; the point is the middle of the face contact."""
+    substep. The force sensor (pymunk's C arbiter iterator, the core's Jacobian) and a reference
+    from a post_solve callback and Python kinematics give the same readings to the bit; the
+    point is the middle of the face contact."""
     arm = phri.PlanarArm.default()
     q = np.array([0.0, 0.6])
     x_k = np.array([math.cos(0.6), math.sin(0.6)])
@@ -186,10 +189,9 @@ def test_batch_and_callback_readings_are_bit_identical_with_two_contact_points()
     # Centred at 0.25 m on the +y face, overlapping it by 0.5 mm.
     centre = arm.joint_positions(q)[1] + 0.25 * x_k + (0.02 + 0.025 - 5e-4) * y_k
     readings, counts = [], []
-    for batch in (True, False):
+    for reference in (False, True):
         world = sim.World(arm, substeps=5)
-        sensor = sim.ForceSensor(world, batch=batch)
-        assert sensor.batch is batch
+        sensor = sim.ForceSensor(world)
         sim.BodyObstacle(
             world,
             sensor,
@@ -201,21 +203,23 @@ def test_batch_and_callback_readings_are_bit_identical_with_two_contact_points()
             angle=0.6,
             mount="fixed",
         )
+        if reference:
+            sensor = PostSolveSensor(world)
+            sensor.adopt()
         world.set_state(q, [0.0, 0.0])
         rows = []
         for _ in range(20):
             world.step([0.0, 0.0])
-            if batch:
-                counts.append(sensor._ints.arr[2])  # contact count of the last substep
-            r = sensor.read(world.state()[0])
-            rows.append([r.link, r.distance, r.lateral, *r.force, r.normal_force, r.pairs, *r.tau])
+            if not reference:
+                counts.append(sensor.last_contact_count)
+            rows.append(sensor.collect(world.state()[0]))
         readings.append(np.array(rows))
     assert set(counts) == {2}
     assert readings[0].tobytes() == readings[1].tobytes()
     link, dist, lat = readings[0][0, :3]
     assert link == 1 and dist == pytest.approx(0.25, abs=1e-6)
     assert lat == pytest.approx(0.02, abs=5e-4)  # on the face (half the link width)
-    assert np.all(readings[0][:, 5] > 0.0)  # pushing the link away from the box
+    assert np.all(readings[0][:, 7] > 0.0)  # pushing the link away from the box
 
 
 def test_force_sensor_reports_nothing_without_contact():
@@ -266,14 +270,15 @@ def test_hand_depth_mode_slide_and_validation():
     theta = 0.6
     along = moved @ [math.cos(theta), math.sin(theta)]
     assert along == pytest.approx(0.05, abs=1e-6)
-    with pytest.raises(phri.PhriError, match=r"hand.distance"):
-        sim.Hand(world, None, link=1, distance=0.5, pose=[0.0, 0.6])
-    with pytest.raises(phri.PhriError, match=r"hand.link"):
-        sim.Hand(world, None, link=2, distance=0.1, pose=[0.0, 0.6])
-    with pytest.raises(phri.PhriError, match=r"hand.region"):
-        sim.Hand(world, None, link=1, distance=0.1, pose=[0.0, 0.6], region="elbow_pit")
-    with pytest.raises(phri.PhriError, match=r"hand.stiffness"):
-        sim.Hand(world, None, link=1, distance=0.1, pose=[0.0, 0.6], stiffness=-5.0)
+    # The hand trusts a validated scenario: bad settings are refused there, by field name.
+    for changes, match in (
+        ({"distance": 0.5}, r"hand.distance"),
+        ({"link": 2}, r"hand.link"),
+        ({"region": "elbow_pit"}, r"hand.region"),
+        ({"stiffness": -5.0}, r"hand.stiffness"),
+    ):
+        with pytest.raises(phri.PhriError, match=match):
+            sim.Scenario(hand=sim.HandConfig(**changes)).validate()
 
 
 def test_deflected_pose_is_the_static_equilibrium():
@@ -311,7 +316,10 @@ def test_obstacle_mounts_and_regions():
     dx, _ = ob.displacement()
     assert abs(dx) < 0.01  # the spring mount pulls it back
     assert fixed.displacement() == (0.0, 0.0)
-    with pytest.raises(phri.PhriError, match=r"obstacles\[x\].mass"):
-        sim.BodyObstacle(world, sensor, name="x", region="chest", position=(1, 1), mass=0.0)
-    with pytest.raises(phri.PhriError, match=r"obstacles\[x\].region"):
-        sim.BodyObstacle(world, sensor, name="x", region="belly", position=(1, 1))
+    # Obstacles trust a validated scenario: bad settings are refused there, by field name.
+    for changes, match in (
+        ({"mass": 0.0}, r"obstacles\[0\].mass"),
+        ({"region": "belly"}, r"obstacles\[0\].region"),
+    ):
+        with pytest.raises(phri.PhriError, match=match):
+            sim.Scenario(obstacles=(sim.ObstacleConfig(**changes),)).validate()

@@ -15,6 +15,7 @@ import phri
 import pytest
 from phri import sim
 from phri.sim.world import ARM_GROUP, CT_LINK
+from pymunk_reference import public_step
 
 
 def three_link_arm(gravity: float = 0.0) -> phri.PlanarArm:
@@ -123,18 +124,18 @@ def test_bodies_carry_model_parameters_and_mismatch():
     assert world.joint_gap() < 1e-12  # joints stay at the link ends with a shifted COM
 
 
-def test_world_rejects_bad_settings():
-    arm = phri.PlanarArm.default()
-    with pytest.raises(phri.PhriError, match=r"world.substeps"):
-        sim.World(arm, substeps=0)
-    with pytest.raises(phri.PhriError, match=r"world.dt"):
-        sim.World(arm, dt=-1e-3)
-    with pytest.raises(phri.PhriError, match=r"world.mismatch.com"):
-        sim.World(arm, mismatch=sim.ModelMismatch(com=3.0))
-    with pytest.raises(phri.PhriError, match=r"world.mismatch.mass"):
-        sim.World(arm, mismatch=sim.ModelMismatch(mass=(1.0, -1.0)))
-    with pytest.raises(phri.PhriError, match=r"friction"):
-        sim.World(arm, friction=sim.NoFriction(3))
+def test_bad_world_settings_are_refused_by_the_scenario():
+    """The world trusts a validated scenario: its settings are checked there, by field name."""
+    for changes, match in (
+        ({"world": sim.WorldConfig(substeps=0)}, r"world.substeps"),
+        ({"dt": -1e-3}, r"^dt"),
+        ({"world": sim.WorldConfig(mismatch_com=3.0)}, r"world.mismatch_com\[0\]"),
+        ({"world": sim.WorldConfig(mismatch_mass=(1.0, -1.0))}, r"world.mismatch_mass\[1\]"),
+        ({"friction": sim.FrictionConfig(coulomb=(0.5, -0.2))}, r"friction.coulomb\[1\]"),
+        ({"friction": sim.FrictionConfig(viscous=(0.5,))}, r"friction.viscous"),
+    ):
+        with pytest.raises(phri.PhriError, match=match):
+            sim.Scenario(**changes).validate()
 
 
 def test_links_never_collide_with_each_other():
@@ -252,35 +253,31 @@ def test_lugre_is_stable_at_reversals_and_bounded():
     assert np.all(peak < [0.6 + 0.5 * 4 + 0.3, 0.24 + 0.1 * 12 + 0.3]), peak
 
 
-def test_lugre_pair_fast_path_is_bit_identical():
-    rng = np.random.default_rng(5)
-    a, b = (sim.LuGre(2, inertia=(2.07, 0.16)) for _ in range(2))
-    for v in [*rng.normal(0.0, 0.05, size=(2000, 2)).tolist(), [0.0, 0.0], [0.0, 1e-9]]:
-        assert list(a.torques_pair(v[0], v[1], 1e-4)) == b.torques(v, 1e-4)
-    assert a.bristle_state == b.bristle_state
-
-
 def test_viscous_coulomb_and_none():
     fr = sim.ViscousCoulomb(2, viscous=(0.5, 0.1), coulomb=(0.5, 0.2))
     tf = fr.torques([1.0, -2.0], 1e-4)
     assert tf[0] == pytest.approx(0.5 + 0.5 * math.tanh(100.0))
     assert tf[1] == pytest.approx(-0.2 - 0.2 * math.tanh(200.0))
     assert sim.NoFriction(2).torques([1.0, 1.0], 1e-4) == [0.0, 0.0]
-    with pytest.raises(phri.PhriError, match=r"friction.coulomb"):
-        sim.LuGre(2, coulomb=(0.5, -0.2))
-    with pytest.raises(phri.PhriError, match=r"friction.viscous"):
-        sim.ViscousCoulomb(2, viscous=(0.5,))
 
 
-def test_public_api_path_is_bit_identical_to_the_fast_path():
-    arm = phri.PlanarArm.default()
+@pytest.mark.parametrize("friction", ["none", "lugre"])
+@pytest.mark.parametrize("arm", ["two", "three"])
+def test_world_step_is_bit_identical_to_pymunks_public_api(friction, arm):
+    """The world drives pymunk through its C binding (`phri.sim.chipmunk`); a reference written
+    with pymunk's public API (body properties, Space.step) gives the same trajectory, bit for
+    bit, with and without joint friction, on two and three links."""
+    model = phri.PlanarArm.default() if arm == "two" else three_link_arm()
+    n = int(model.n)
     results = []
-    for fast in (True, False):
-        world = sim.World(arm, substeps=5, friction=sim.LuGre(2, inertia=(2.07, 0.16)), fast=fast)
-        world.set_state([0.1, 0.5], [0.5, -0.5])
+    for step in (sim.World.step, public_step):
+        fr = sim.LuGre(n, inertia=[1.0] * n) if friction == "lugre" else sim.NoFriction(n)
+        world = sim.World(model, substeps=5, friction=fr)
+        world.set_state([0.1, 0.5, -0.2][:n], [0.5, -0.5, 0.3][:n])
         trace = []
         for i in range(400):
             q, qd = world.state()
-            trace.append(world.step([3.0 * math.sin(0.02 * i), 0.4]) + q + qd)
+            tau = [3.0 * math.sin(0.02 * i), 0.4, -0.1][:n]
+            trace.append(step(world, tau) + q + qd)
         results.append(np.array(trace))
     assert results[0].tobytes() == results[1].tobytes()

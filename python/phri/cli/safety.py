@@ -25,9 +25,9 @@ __all__ = ["register"]
 
 
 COLLIDE_HELP = """\
-A moving arm (the default robot, SPEC §7) runs into a body part; the same run is repeated with
-every reaction, and each is measured and judged against the ISO/TS 15066 limits of the part's
-body region (quasi-static / transient force).
+A moving arm (the default robot: two links, 0.5 m and 0.4 m) runs into a body part; the same
+run is repeated with every reaction, and each is measured and judged against the ISO/TS 15066
+limits of the part's body region (quasi-static / transient force).
 
 Cases:
   hand      (default) a free hand hit by the second link (link 1) at 0.5 m/s, 0.15 m from the
@@ -59,9 +59,9 @@ Dask cluster with --scheduler. Every finished run is appended to FILE.csv at onc
 per run; the settings go to FILE.csv.meta.json), so an interrupted sweep keeps its rows:
 rerun the same command with --resume to run only the missing ones.
 
-Detection thresholds are calibrated first for every sensor/friction setting (SPEC §7: 1.25 ×
-the peak residual of a free-motion run, over the extremes of the model mismatch; a few
-seconds) and stored with the settings.
+Detection thresholds are calibrated first for every sensor/friction setting (1.25 × the peak
+residual of a free-motion run and of static holds, over the extremes of the model mismatch;
+a few seconds) and stored with the settings.
 
 At the end (or with --summarize FILE.csv) a summary is printed: detection delay distribution,
 false alarms per hour of free motion, force and contact-point estimation errors, isolation
@@ -107,6 +107,7 @@ def _detector_options(p: argparse.ArgumentParser) -> None:
 
 
 def _detector(args: argparse.Namespace) -> tuple[tuple[str, Any], ...]:
+    """The detector options given, as (`phri.sim.ControllerConfig` field, value) pairs."""
     out: list[tuple[str, Any]] = []
     if args.contact_threshold is not None:
         out.append(("contact_threshold", tuple(args.contact_threshold)))
@@ -119,7 +120,9 @@ def _detector(args: argparse.Namespace) -> tuple[tuple[str, Any], ...]:
 
 def register(subparsers: Any) -> None:
     """Adds the `collide` and `sweep` subcommands to an argparse subparsers object."""
-    from phri.safety.collisions import BODY_PARTS, REACTIONS
+    from phri.safety.collisions import BODY_PARTS, REACTIONS, CollisionCase
+    from phri.safety.sweep import SweepSpec
+    from phri.sim import FRICTION_PRESETS, SENSOR_PRESETS
 
     fmt = argparse.RawDescriptionHelpFormatter
     cp = subparsers.add_parser(
@@ -160,20 +163,28 @@ def register(subparsers: Any) -> None:
         help=f"reactions to compare: all, or some of {', '.join(REACTIONS)} (default: all)",
     )
     cp.add_argument(
-        "--residual", choices=("momentum", "error"), help="residual (default: momentum)"
+        "--residual",
+        choices=("momentum", "error"),
+        help=f"residual (default: {CollisionCase.residual})",
     )
     cp.add_argument(
         "--threshold",
         type=number(positive=True),
         nargs=2,
         metavar=("T0", "T1"),
-        help="detection thresholds per joint (N·m; default 2.0 0.5)",
+        help="detection thresholds per joint (N·m; default "
+        + " ".join(f"{t:g}" for t in CollisionCase.threshold)
+        + ")",
     )
     cp.add_argument(
-        "--sensors", choices=("ideal", "x4", "x1", "paper"), help="sensor preset (default ideal)"
+        "--sensors",
+        choices=list(SENSOR_PRESETS),
+        help=f"sensor preset (default {CollisionCase.sensors})",
     )
     cp.add_argument(
-        "--friction", choices=("none", "lugre", "viscous_coulomb"), help="joint friction"
+        "--friction",
+        choices=list(FRICTION_PRESETS),
+        help=f"joint friction (default {CollisionCase.friction})",
     )
     cp.add_argument("--seed", type=seed, help="seed of the sensor noise")
     cp.add_argument("--limits", metavar="FILE", help="limit table (JSON) instead of ISO/TS 15066")
@@ -192,7 +203,9 @@ def register(subparsers: Any) -> None:
         epilog=SWEEP_EXAMPLES,
         formatter_class=fmt,
     )
-    sp.add_argument("--n", type=count, default=None, metavar="N", help="runs (default 1000)")
+    sp.add_argument(
+        "--n", type=count, default=None, metavar="N", help=f"runs (default {SweepSpec.n})"
+    )
     sp.add_argument("--out", metavar="FILE.csv", help="results table (CSV, one row per run)")
     sp.add_argument(
         "--workers",
@@ -209,12 +222,15 @@ def register(subparsers: Any) -> None:
         "--resume", action="store_true", help="keep the rows in FILE and run the missing ones"
     )
     sp.add_argument("--overwrite", action="store_true", help="start over if FILE exists")
-    sp.add_argument("--seed", type=seed, default=None, help="base seed (default 0)")
+    sp.add_argument("--seed", type=seed, default=None, help=f"base seed (default {SweepSpec.seed})")
     sp.add_argument(
         "--quick", action="store_true", help="shorter runs (smoke tests, memory checks)"
     )
     sp.add_argument(
-        "--residual", choices=("momentum", "error"), default=None, help="default: momentum"
+        "--residual",
+        choices=("momentum", "error"),
+        default=None,
+        help=f"residual (default: {SweepSpec.residual})",
     )
     sp.add_argument("--keep-logs", metavar="DIR", help="also save every run's log (.npz) in DIR")
     sp.add_argument("--report", metavar="DIR", help="write summary.json/.txt and the plots to DIR")
@@ -274,7 +290,7 @@ def _collide(args: argparse.Namespace) -> int:
     if args.threshold is not None:
         changes["threshold"] = tuple(args.threshold)
     if _detector(args):
-        changes["detector"] = _detector(args)
+        changes["controller"] = base.controller + _detector(args)
     case = dataclasses.replace(base, **changes)
     reactions = _reactions(args.reaction)
     col.build_case(case, limits=limits)  # a bad case fails here, before any run
@@ -353,12 +369,11 @@ def _sweep(args: argparse.Namespace) -> int:
                 )
         spec = sw.SweepSpec.from_dict({**stored.to_dict(), "n": args.n or stored.n})
     else:
+        given = {"n": args.n, "seed": args.seed, "residual": args.residual}
         spec = sw.SweepSpec(
-            n=args.n or 1000,
-            seed=args.seed or 0,
+            **{k: v for k, v in given.items() if v is not None},
             quick=args.quick,
-            residual=args.residual or "momentum",
-            detector=_detector(args),
+            controller=_detector(args),
         ).validate()
     where = (
         f"Dask at {args.scheduler}"

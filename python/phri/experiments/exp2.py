@@ -29,7 +29,7 @@ from .analysis import (
     estimate_contact,
     press_windows,
 )
-from .exp1 import _corr, _experiment_meta, _setup_of, check_press
+from .exp1 import _corr, _experiment_meta, _link_length, _setup_of, check_press
 from .setups import PAPER_GAIN, Setup, residual_specs
 from .setups import setup as get_setup
 
@@ -45,24 +45,20 @@ __all__ = [
 
 #: "Back at q_d": every joint within this of the reference (rad).
 RETURN_TOLERANCE = 1e-3
-#: The error-residual reaction gain K_C of the paper (SPEC §7).
-ERROR_KC = 5.0
 #: Simulated time kept after the hold so that the arm can return (s).
 TAIL = 5.0
 
 
 def reaction_gain(residual: str, observer_gain: float = PAPER_GAIN, dt: float = 0.001) -> float:
-    """The default K_C of the reaction (SPEC §7): 5 with the error residual; with the momentum
-    residual the `phri.Controller` default, 80 % of its discrete stability bound at K_I =
-    `observer_gain` (1/s) and period `dt` (s)."""
-    if residual == "error":
-        return ERROR_KC
-    if residual != "momentum":
+    """The `phri.Controller`'s default reaction gain K_C (documentation page "reaction"): 5
+    with the error residual; with the momentum residual 80 % of the discrete stability bound
+    at K_I = `observer_gain` (1/s) and period `dt` (s)."""
+    if residual not in ("error", "momentum"):
         raise PhriError(f"residual: expected 'error' or 'momentum', got {residual!r}")
     ctl = phri.Controller(
         phri.PlanarArm.default(),
         dt=dt,
-        residual="momentum",
+        residual=residual,
         observer_gain=observer_gain,
         reaction="strategy",
     )
@@ -169,6 +165,11 @@ class Experiment2Result:
     def time(self) -> np.ndarray:
         """Tick times (s)."""
         return np.asarray(self.log.time)
+
+    @property
+    def link_length(self) -> float:
+        """Length of the pressed link (m)."""
+        return _link_length(self.log)
 
 
 def experiment_2(

@@ -86,8 +86,6 @@ class Reproduction:
         return jsonable(out)
 
 
-
-
 def sensitivity_rows(results: dict[str, Experiment1Result]) -> list[dict[str, Any]]:
     """One row per (setup, residual) of the claims 1–4 figures of Experiment 1: hold std per
     joint (N·m), hold-std ratio error/this, correlation with the error residual, force RMSE

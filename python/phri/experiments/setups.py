@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+import phri
 from phri import PhriError
 from phri.sim import FrictionConfig, ResidualSpec, SensorConfig, friction_preset, sensor_preset
 
@@ -28,8 +29,9 @@ __all__ = [
     "setup",
 ]
 
-#: The paper's observer gain K_I (1/s): its τ = 0.005 s read as the observer time constant.
-PAPER_GAIN = 200.0
+#: The paper's observer gain K_I (1/s), its τ = 0.005 s read as the observer time constant:
+#: the controller's default (`phri.Controller(arm).settings["observer_gain"]`).
+PAPER_GAIN = float(phri.Controller(phri.PlanarArm.default()).settings["observer_gain"][0])
 
 
 @dataclass(frozen=True)
@@ -105,8 +107,6 @@ def setup(name: str | Setup) -> Setup:
         return SETUPS[name]
     except KeyError:
         raise PhriError(f"setup: unknown setup {name!r}; expected one of {list(SETUPS)}") from None
-
-
 
 
 def residual_specs(

@@ -35,7 +35,6 @@ from .style import (
 
 if TYPE_CHECKING:  # pragma: no cover
     from phri.experiments import Experiment1Result, Experiment2Result, Reproduction
-    from phri.io import Log
 
 __all__ = [
     "detection_figure",
@@ -352,7 +351,7 @@ def experiment2_figures(
                     r,
                     r.estimates,
                     what,
-                    link_length=float(sim_link_length(r.log)),
+                    link_length=r.link_length,
                     title=f"{setup_title(name)} — {r.label}",
                     bottom=i == len(reactions) - 1,
                     labels=None,
@@ -364,12 +363,6 @@ def experiment2_figures(
         )
         paths[fid] = save(fig, out_p, fid)
     return paths
-
-
-def sim_link_length(log: Log) -> float:
-    """Length (m) of the link the hand presses in `log`."""
-    lengths = log.meta["scenario"].get("robot", {}).get("lengths") or [0.5, 0.4]
-    return float(lengths[int(log.meta["hand"]["link"])])
 
 
 def sensitivity_figure(rows: Sequence[Mapping[str, Any]], out: str | os.PathLike) -> Path:

@@ -429,4 +429,3 @@ def write_experiment(
     metrics.write_text(json.dumps(jsonable(result.metrics), indent=1) + "\n", encoding="utf-8")
     written["metrics.json"] = metrics
     return written
-

@@ -220,4 +220,3 @@ def experiment_summary(result: Experiment1Result | Experiment2Result) -> str:
             f"{fmt(r['detection_delay_ms'])} ms"
         )
     return "\n".join(lines)
-

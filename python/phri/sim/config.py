@@ -25,6 +25,7 @@ import numpy as np
 
 import phri
 from phri import PhriError
+from phri._core import PAPER_TORQUE_LIMIT
 
 from .parsing import build, drop_none
 from .trajectories import min_jerk, sinusoid
@@ -32,7 +33,9 @@ from .validation import validate
 
 __all__ = [
     "EXPERIMENT_POSE",
-    "PAPER_TORQUE_LIMIT",
+    "FRICTION_COULOMB",
+    "FRICTION_VISCOUS",
+    "REGIONS",
     "ControllerConfig",
     "FrictionConfig",
     "HandConfig",
@@ -42,7 +45,8 @@ __all__ = [
     "SensorConfig",
     "TrajectoryConfig",
     "WorldConfig",
-    "joint_pattern",
+    "paper_coulomb",
+    "paper_viscous",
 ]
 
 Vec = tuple[float, ...]
@@ -51,8 +55,41 @@ Vec = tuple[float, ...]
 ScalarOrVec = float | tuple[float, ...]
 
 
-#: The SPEC §7 experiment pose (rad) for the two-link default robot.
+#: The experiment pose (rad) of the two-link default robot: q_d of both experiments, and the
+#: default hold position; cos q1 ≈ 0.83 keeps the one-link contact estimate well conditioned.
 EXPERIMENT_POSE = (0.0, 0.6)
+
+#: The paper-like joint friction of the simulated world (documentation page "simulation"):
+#: viscous (N·m·s/rad) and Coulomb (N·m) levels on joint 0 and on every further joint.
+FRICTION_VISCOUS = (0.5, 0.1)
+FRICTION_COULOMB = (0.5, 0.2)
+
+#: Body regions a human part may carry: the ISO/TS 15066 body model, plus coarse "head" and
+#: "torso".
+REGIONS = (
+    "skull_forehead",
+    "face",
+    "neck",
+    "back_shoulders",
+    "chest",
+    "abdomen",
+    "pelvis",
+    "upper_arm",
+    "lower_arm",
+    "hand",
+    "thigh",
+    "lower_leg",
+    "head",
+    "torso",
+)
+
+#: The controller's options that take a name, and the names it knows (`phri.Controller`).
+RESIDUALS = ("error", "momentum")
+REACTIONS = ("none", "stop", "strategy", "impedance", "reflex")
+ESTIMATORS = ("adaptive", "direct")
+#: The joint-friction models and the velocity estimators of the simulated world.
+FRICTION_MODELS = ("lugre", "viscous_coulomb", "none")
+VELOCITY_ESTIMATORS = ("tracking", "lowpass", "true")
 
 
 @dataclass(frozen=True)
@@ -182,39 +219,39 @@ class ControllerConfig:
 
     `reaction` after a detection: "none"; "stop" (latched: holds the position of the detection
     until `phri.Controller.resume()`); "strategy" (the paper's, q_r = q_d + K_P⁻¹ K_C τ̂ with
-    `kc` K_C in 1/(kg·m²), SPEC §5; default 5 with the error residual, 80 % of the stability
-    bound with the momentum residual); "impedance" (`stiffness`
-    N·m/rad, `damping` N·m·s/rad); "reflex" (τ = g + `reflex_gain` · r for `reflex_duration` s,
-    then a latched hold).
+    `kc` K_C in 1/(kg·m²); documentation page "reaction"); "impedance" (`stiffness` N·m/rad,
+    `damping` N·m·s/rad); "reflex" (τ = g + `reflex_gain` · r for `reflex_duration` s, then a
+    latched hold).
 
-    `kp`, `kd` and `torque_limit` left at None are filled in by `Scenario` for its robot: kp
-    (500, 100, 100, …) s⁻² and kd (50, 10, 10, …) s⁻¹ (the paper's values on joints 0 and 1,
-    joint 1's on further joints, as `phri.Controller` does); torque_limit the paper's (250, 40)
-    N·m on the default robot, no limit on any other robot."""
+    Every field left at None takes `phri.Controller`'s own default (`Controller.settings` lists
+    them; the core owns them). `kp`, `kd` and `torque_limit` are filled in by `Scenario` for its
+    robot, so that a scenario reads as concrete gains: kp and kd as the controller resolves them
+    for that arm, torque_limit the paper's motor limits (`phri._core.PAPER_TORQUE_LIMIT`) on the
+    default robot and no limit on any other robot."""
 
     kp: ScalarOrVec | None = None
     kd: ScalarOrVec | None = None
-    residual: str = "error"
-    observer_gain: ScalarOrVec = 200.0
+    residual: str | None = None
+    observer_gain: ScalarOrVec | None = None
     threshold: ScalarOrVec | None = None
     release: ScalarOrVec | None = None
     norm_threshold: float | None = None
     norm_release: float | None = None
-    reaction: str = "none"
+    reaction: str | None = None
     kc: ScalarOrVec | None = None
     stiffness: ScalarOrVec | None = None
     damping: ScalarOrVec | None = None
     reflex_gain: ScalarOrVec | None = None
-    reflex_duration: float = 0.05
+    reflex_duration: float | None = None
     torque_limit: ScalarOrVec | None = None
-    estimator: str = "adaptive"
-    estimator_gain: float = 10.0
-    min_force: float = 0.5
+    estimator: str | None = None
+    estimator_gain: float | None = None
+    min_force: float | None = None
     initial_distance: float | None = None
-    error_kd: bool = False
+    error_kd: bool | None = None
     contact_threshold: ScalarOrVec | None = None
     threshold_velocity_gain: ScalarOrVec | None = None
-    bias_window: float = 0.0
+    bias_window: float | None = None
 
     def kwargs(self) -> dict[str, Any]:
         """Keyword arguments for `phri.Controller` (None entries left to its defaults).
@@ -337,7 +374,7 @@ class HandConfig:
         arm: phri.PlanarArm,
         q_start: Sequence[float],
         kp: ScalarOrVec | None = None,
-        link_width: float = 0.04,
+        link_width: float = WorldConfig.link_width,
     ) -> dict[str, float]:
         """Predicted times (s from t = 0) of the script for an arm starting at `q_start` (rad):
         "touch" (first contact), "hold" (the wrist reaches its goal), "release" and "done" (the
@@ -423,6 +460,7 @@ class Scenario:
         # `validate` to report.
         try:
             n = len(self.robot.parameters()[0])
+            arm = self.robot.build()
         except (PhriError, TypeError, AttributeError):
             return
         for name, cfg in (
@@ -432,7 +470,7 @@ class Scenario:
         ):
             changes = {
                 key: value
-                for key, value in _joint_defaults(name, n, self.robot).items()
+                for key, value in _joint_defaults(name, n, self.robot, arm).items()
                 if getattr(cfg, key, 0.0) is None
             }
             if changes and dataclasses.is_dataclass(cfg):
@@ -487,29 +525,40 @@ class Scenario:
         return self
 
 
-#: The paper's motor limits (N·m) of the default robot (SPEC §7).
-PAPER_TORQUE_LIMIT = (250.0, 40.0)
-
-
-def joint_pattern(first: float, rest: float, n: int) -> Vec:
-    """`first` on joint 0 and `rest` on every further joint: how the SPEC §7 two-joint values
-    extend to an arm of `n` joints (the rule `phri.Controller` uses for its own kp, kd)."""
+def _first_then_rest(first: float, rest: float, n: int) -> Vec:
+    """`first` on joint 0 and `rest` on every further joint."""
     return (float(first),) + (float(rest),) * max(n - 1, 0)
 
 
-def _joint_defaults(section: str, n: int, robot: RobotConfig) -> dict[str, Any]:
-    """The per-joint defaults of `section` ("controller", "friction", "sensors") for `n` joints.
-    Torque limits (N·m): the paper's on the default robot, none (inf) on any other robot."""
+def paper_viscous(n: int) -> Vec:
+    """The paper-like viscous joint friction (N·m·s/rad) for `n` joints: `FRICTION_VISCOUS`,
+    joint 0's value on joint 0 and joint 1's on every further joint."""
+    return _first_then_rest(*FRICTION_VISCOUS, n)
+
+
+def paper_coulomb(n: int) -> Vec:
+    """The paper-like Coulomb joint friction (N·m) for `n` joints (see `paper_viscous`)."""
+    return _first_then_rest(*FRICTION_COULOMB, n)
+
+
+def _joint_defaults(
+    section: str, n: int, robot: RobotConfig, arm: phri.PlanarArm
+) -> dict[str, Any]:
+    """The per-joint defaults of `section` ("controller", "friction", "sensors") for `n` joints:
+    the controller's kp and kd as `phri.Controller` resolves them for this arm (the core owns
+    them), the paper-like friction, and the torque limits — the paper's
+    (`phri._core.PAPER_TORQUE_LIMIT`) on the default robot, none (inf) on any other robot."""
     default_robot = robot.lengths is None and robot.masses is None
     limit = PAPER_TORQUE_LIMIT if default_robot and n == 2 else math.inf
     if section == "controller":
+        settings = phri.Controller(arm).settings
         return {
-            "kp": joint_pattern(500.0, 100.0, n),
-            "kd": joint_pattern(50.0, 10.0, n),
+            "kp": tuple(settings["kp"]),
+            "kd": tuple(settings["kd"]),
             "torque_limit": limit,
         }
     if section == "friction":
-        return {"viscous": joint_pattern(0.5, 0.1, n), "coulomb": joint_pattern(0.5, 0.2, n)}
+        return {"viscous": paper_viscous(n), "coulomb": paper_coulomb(n)}
     if section == "sensors":
         return {"torque_limit": limit}
     raise ValueError(section)  # pragma: no cover

@@ -13,7 +13,9 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from phri import PhriError
+from .config import FrictionConfig as F
+from .config import SensorConfig as S
+from .config import paper_coulomb, paper_viscous
 
 __all__ = [
     "FrictionModel",
@@ -30,33 +32,20 @@ def default_bristle_deflection() -> float:
     The bristle deflection at breakaway; stiffer bristles than this are not seen by the encoder
     anyway, and softer ones would let a stuck joint creep visibly.
     """
-    return 2.0 * math.pi / 76_800.0 / 4.0
+    return 2.0 * math.pi / (S.encoder_ppr * S.decoding) / 4.0
 
 
-def _per_joint(
-    name: str, value: float | Sequence[float], n: int, *, positive: bool = False
-) -> list[float]:
-    """Broadcasts a scalar or per-joint parameter and checks it is finite and ≥ 0 (or > 0)."""
+def _per_joint(value: float | Sequence[float], n: int) -> list[float]:
+    """A scalar or per-joint parameter as one float per joint."""
     if isinstance(value, (int, float)):
-        vals = [float(value)] * n
-    else:
-        vals = [float(v) for v in value]
-    if len(vals) != n:
-        raise PhriError(f"{name}: must be a scalar or have {n} entries, got {len(vals)}")
-    for v in vals:
-        if not math.isfinite(v) or v < 0.0 or (positive and v == 0.0):
-            bound = "> 0" if positive else "≥ 0"
-            raise PhriError(f"{name}: every entry must be finite and {bound}, got {vals}")
-    return vals
+        return [float(value)] * n
+    return [float(v) for v in value]
 
 
 class FrictionModel:
     """Interface: `torques(qd, h)` returns the friction torque of each joint (N·m, opposing the
     motion, so the joint receives tau − friction) for joint velocities `qd` (rad/s) held over a
     substep of `h` seconds, and advances any internal state over that substep."""
-
-    #: True for the ideal model; the world then skips the per-substep velocity reads.
-    is_none: bool = False
 
     def __init__(self, n: int) -> None:
         self.n = int(n)
@@ -75,8 +64,6 @@ class FrictionModel:
 
 class NoFriction(FrictionModel):
     """No joint friction (ideal runs)."""
-
-    is_none = True
 
     def torques(self, qd: list[float], h: float) -> list[float]:
         """Zero torque on every joint (N·m)."""
@@ -99,17 +86,13 @@ class ViscousCoulomb(FrictionModel):
         self,
         n: int,
         *,
-        viscous: float | Sequence[float] = (0.5, 0.1),
-        coulomb: float | Sequence[float] = (0.5, 0.2),
-        smoothing_velocity: float = 0.01,
+        viscous: float | Sequence[float] | None = None,
+        coulomb: float | Sequence[float] | None = None,
+        smoothing_velocity: float = F.smoothing_velocity,
     ) -> None:
         super().__init__(n)
-        self.viscous = _per_joint("friction.viscous", viscous, n)
-        self.coulomb = _per_joint("friction.coulomb", coulomb, n)
-        if not (math.isfinite(smoothing_velocity) and smoothing_velocity > 0.0):
-            raise PhriError(
-                f"friction.smoothing_velocity: must be finite and > 0, got {smoothing_velocity}"
-            )
+        self.viscous = _per_joint(paper_viscous(n) if viscous is None else viscous, n)
+        self.coulomb = _per_joint(paper_coulomb(n) if coulomb is None else coulomb, n)
         self.smoothing_velocity = float(smoothing_velocity)
         self._coef = list(zip(self.viscous, self.coulomb, strict=True))
 
@@ -139,7 +122,7 @@ class LuGre(FrictionModel):
     The bristle state z is integrated **exactly** over each substep with v held (ż is linear in
     z), so it is stable for any substep; the damping term uses the substep's mean ż = Δz / h.
     σ1 defaults to 10 % of critical for the bristle spring on the joint's inertia: the critical
-    value spiked ~2 N·m at every velocity reversal (4x Coulomb, notes/claims-feasibility.md).
+    value spiked ~2.3 N·m at every velocity reversal (4× Coulomb, measured).
 
     Args:
         n: number of joints.
@@ -156,25 +139,19 @@ class LuGre(FrictionModel):
         self,
         n: int,
         *,
-        viscous: float | Sequence[float] = (0.5, 0.1),
-        coulomb: float | Sequence[float] = (0.5, 0.2),
-        static_ratio: float = 1.2,
-        stribeck_velocity: float = 0.01,
+        viscous: float | Sequence[float] | None = None,
+        coulomb: float | Sequence[float] | None = None,
+        static_ratio: float = F.static_ratio,
+        stribeck_velocity: float = F.stribeck_velocity,
         stiffness: float | Sequence[float] | None = None,
         bristle_deflection: float | None = None,
         damping: float | Sequence[float] | None = None,
-        damping_ratio: float = 0.1,
+        damping_ratio: float = F.damping_ratio,
         inertia: float | Sequence[float] = 1.0,
     ) -> None:
         super().__init__(n)
-        self.viscous = _per_joint("friction.viscous", viscous, n)
-        self.coulomb = _per_joint("friction.coulomb", coulomb, n)
-        if not (math.isfinite(static_ratio) and static_ratio >= 1.0):
-            raise PhriError(f"friction.static_ratio: must be finite and ≥ 1, got {static_ratio}")
-        if not (math.isfinite(stribeck_velocity) and stribeck_velocity > 0.0):
-            raise PhriError(
-                f"friction.stribeck_velocity: must be finite and > 0, got {stribeck_velocity}"
-            )
+        self.viscous = _per_joint(paper_viscous(n) if viscous is None else viscous, n)
+        self.coulomb = _per_joint(paper_coulomb(n) if coulomb is None else coulomb, n)
         self.static_ratio = float(static_ratio)
         self.stribeck_velocity = float(stribeck_velocity)
         self.static = [self.static_ratio * fc for fc in self.coulomb]
@@ -184,22 +161,16 @@ class LuGre(FrictionModel):
                 if bristle_deflection is None
                 else float(bristle_deflection)
             )
-            if not (math.isfinite(defl) and defl > 0.0):
-                raise PhriError(f"friction.bristle_deflection: must be finite and > 0, got {defl}")
             # A joint without Coulomb friction gets a nominal stiffness: z stays 0 there anyway.
             stiffness = [fs / defl if fs > 0.0 else 1.0 for fs in self.static]
-        self.stiffness = _per_joint("friction.stiffness", stiffness, n, positive=True)
+        self.stiffness = _per_joint(stiffness, n)
         if damping is None:
-            if not (math.isfinite(damping_ratio) and damping_ratio >= 0.0):
-                raise PhriError(
-                    f"friction.damping_ratio: must be finite and ≥ 0, got {damping_ratio}"
-                )
-            inertias = _per_joint("friction.inertia", inertia, n, positive=True)
+            inertias = _per_joint(inertia, n)
             damping = [
                 2.0 * damping_ratio * math.sqrt(s0 * j)
                 for s0, j in zip(self.stiffness, inertias, strict=True)
             ]
-        self.damping = _per_joint("friction.damping", damping, n)
+        self.damping = _per_joint(damping, n)
         self._z = [0.0] * n
         self._params = list(
             zip(
@@ -243,40 +214,6 @@ class LuGre(FrictionModel):
             out.append(s0 * z_new + s1 * (z_new - z) * inv_h + s2 * v)
             z_all[k] = z_new
         return out
-
-    def torques_pair(self, v0: float, v1: float, h: float) -> tuple[float, float]:
-        """`torques([v0, v1], h)` for a two-joint model without the lists (the substep loop's
-        fast path; the same arithmetic, so bit-identical)."""
-        (fc0, dfs0, s00, s10, s20), (fc1, dfs1, s01, s11, s21) = self._params
-        inv_vs = 1.0 / self.stribeck_velocity
-        inv_h = 1.0 / h
-        exp = math.exp
-        z = self._z
-        za = z[0]
-        g = fc0 + dfs0 * exp(-((v0 * inv_vs) ** 2))
-        if v0 != 0.0 and g > 0.0:
-            a = s00 * abs(v0) / g
-            z_ss = g / s00 if v0 > 0.0 else -g / s00
-            zn = z_ss + (za - z_ss) * exp(-a * h)
-        elif g > 0.0:
-            zn = za
-        else:
-            zn = 0.0
-        f0 = s00 * zn + s10 * (zn - za) * inv_h + s20 * v0
-        z[0] = zn
-        za = z[1]
-        g = fc1 + dfs1 * exp(-((v1 * inv_vs) ** 2))
-        if v1 != 0.0 and g > 0.0:
-            a = s01 * abs(v1) / g
-            z_ss = g / s01 if v1 > 0.0 else -g / s01
-            zn = z_ss + (za - z_ss) * exp(-a * h)
-        elif g > 0.0:
-            zn = za
-        else:
-            zn = 0.0
-        f1 = s01 * zn + s11 * (zn - za) * inv_h + s21 * v1
-        z[1] = zn
-        return f0, f1
 
     def describe(self) -> dict:
         """The parameters as a JSON-ready dict."""

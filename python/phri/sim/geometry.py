@@ -91,9 +91,7 @@ def wrench_torque(
     link, at any points, has one such wrench; F in N (base frame), μ in N·m."""
     jac = arm.point_jacobian(np.asarray(q, dtype=np.float64), link, 0.0).tolist()
     vx, vy = jac[0], jac[1]
-    return [
-        moment + vy[i] * fy + vx[i] * fx if i <= link else 0.0 for i in range(len(vx))
-    ]
+    return [moment + vy[i] * fy + vx[i] * fx if i <= link else 0.0 for i in range(len(vx))]
 
 
 # =================================================================================== a hand's line

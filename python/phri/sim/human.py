@@ -22,11 +22,13 @@ from dataclasses import dataclass
 import numpy as np
 import pymunk
 
-from phri import PhriError
-
+from . import chipmunk
+from .config import REGIONS
+from .config import HandConfig as H
+from .config import ObstacleConfig as O
 from .force_sensor import ForceSensor
 from .geometry import touch_coordinate
-from .world import CT_HUMAN, HUMAN_GROUP, World, _lib
+from .world import CT_HUMAN, HUMAN_GROUP, World
 
 __all__ = [
     "PHASES",
@@ -37,39 +39,9 @@ __all__ = [
     "HumanScene",
 ]
 
-#: Body regions a part may carry: the ISO/TS 15066 body model, plus coarse "head" and "torso".
-REGIONS = (
-    "skull_forehead",
-    "face",
-    "neck",
-    "back_shoulders",
-    "chest",
-    "abdomen",
-    "pelvis",
-    "upper_arm",
-    "lower_arm",
-    "hand",
-    "thigh",
-    "lower_leg",
-    "head",
-    "torso",
-)
 
 #: Hand script phases, in order; the log stores the index.
 PHASES = ("wait", "press", "hold", "release", "done")
-
-
-def _pos(name: str, v: float, *, zero_ok: bool = False) -> float:
-    v = float(v)
-    if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not zero_ok):
-        raise PhriError(f"{name}: must be finite and {'≥' if zero_ok else '>'} 0, got {v}")
-    return v
-
-
-def _region(name: str, region: str) -> str:
-    if region not in REGIONS:
-        raise PhriError(f"{name}: unknown body region {region!r}; expected one of {REGIONS}")
-    return region
 
 
 def _gravity_free(body: pymunk.Body, gravity, damping: float, dt: float) -> None:
@@ -85,8 +57,6 @@ class HumanPart:
     region: str
     body: pymunk.Body
     shape: pymunk.Shape
-
-
 
 
 # ---------------------------------------------------------------------------------- hand
@@ -114,73 +84,55 @@ class Hand:
         world: World,
         sensor: ForceSensor | None,
         *,
-        link: int,
-        distance: float,
+        link: int = H.link,
+        distance: float = H.distance,
         pose: Sequence[float],
         start_pose: Sequence[float] | None = None,
-        side: int = 1,
-        mode: str = "force",
-        force: float = 10.0,
-        depth: float = 0.02,
-        gap: float = 0.03,
-        t_start: float = 0.5,
-        approach_speed: float = 0.1,
-        hold_time: float = 2.0,
-        slide_distance: float = 0.0,
-        slide_speed: float = 0.02,
-        release_speed: float = 0.1,
-        force_gain: float = 0.02,
-        mass: float = 0.5,
-        radius: float = 0.025,
-        friction: float = 0.0,
-        stiffness: float = 1000.0,
-        damping: float = 20.0,
-        rest_length: float = 0.1,
-        groove: bool = True,
-        name: str = "hand",
-        region: str = "hand",
+        side: int = H.side,
+        mode: str = H.mode,
+        force: float = H.force,
+        depth: float = H.depth,
+        gap: float = H.gap,
+        t_start: float = H.t_start,
+        approach_speed: float = H.approach_speed,
+        hold_time: float = H.hold_time,
+        slide_distance: float = H.slide_distance,
+        slide_speed: float = H.slide_speed,
+        release_speed: float = H.release_speed,
+        force_gain: float = H.force_gain,
+        mass: float = H.mass,
+        radius: float = H.radius,
+        friction: float = H.friction,
+        stiffness: float = H.stiffness,
+        damping: float = H.damping,
+        rest_length: float = H.rest_length,
+        groove: bool = H.groove,
+        name: str = H.name,
+        region: str = H.region,
     ) -> None:
-        n = world.n
-        if int(link) != link or not 0 <= link < n:
-            raise PhriError(f"hand.link: must be an integer in [0, {n - 1}], got {link}")
-        ln = world.lengths[int(link)]
-        if not (math.isfinite(distance) and 0.0 <= distance <= ln):
-            raise PhriError(f"hand.distance: must be in [0, {ln}], got {distance}")
-        if side not in (1, -1):
-            raise PhriError(f"hand.side: must be +1 or -1, got {side}")
-        if mode not in ("force", "depth"):
-            raise PhriError(f"hand.mode: must be 'force' or 'depth', got {mode!r}")
         pose_arr = np.asarray(pose, dtype=np.float64)
-        if pose_arr.shape != (n,) or not np.all(np.isfinite(pose_arr)):
-            raise PhriError(f"hand.pose: must be {n} finite joint angles, got {list(pose)}")
         self.world = world
         self.link, self.distance, self.side, self.mode = int(link), float(distance), side, mode
-        self.force = _pos("hand.force", force, zero_ok=True)
+        self.force = float(force)
         self.depth = float(depth)
-        if not math.isfinite(self.depth):
-            raise PhriError(f"hand.depth: must be finite, got {depth}")
-        self.gap = _pos("hand.gap", gap, zero_ok=True)
-        self.t_start = _pos("hand.t_start", t_start, zero_ok=True)
-        self.approach_speed = _pos("hand.approach_speed", approach_speed)
-        self.hold_time = _pos("hand.hold_time", hold_time, zero_ok=True)
+        self.gap = float(gap)
+        self.t_start = float(t_start)
+        self.approach_speed = float(approach_speed)
+        self.hold_time = float(hold_time)
         self.slide_distance = float(slide_distance)
-        if not math.isfinite(self.slide_distance):
-            raise PhriError(f"hand.slide_distance: must be finite, got {slide_distance}")
-        self.slide_speed = _pos("hand.slide_speed", slide_speed)
-        self.release_speed = _pos("hand.release_speed", release_speed)
-        self.force_gain = _pos("hand.force_gain", force_gain)
-        self.mass = _pos("hand.mass", mass)
-        self.radius = _pos("hand.radius", radius)
-        self.friction = _pos("hand.friction", friction, zero_ok=True)
-        self.stiffness = _pos("hand.stiffness", stiffness)
-        self.damping = _pos("hand.damping", damping, zero_ok=True)
-        self.rest_length = _pos("hand.rest_length", rest_length)
-        self.region = _region("hand.region", region)
+        self.slide_speed = float(slide_speed)
+        self.release_speed = float(release_speed)
+        self.force_gain = float(force_gain)
+        self.mass = float(mass)
+        self.radius = float(radius)
+        self.friction = float(friction)
+        self.stiffness = float(stiffness)
+        self.damping = float(damping)
+        self.rest_length = float(rest_length)
+        self.region = region
         self.name = name
 
         start = pose_arr if start_pose is None else np.asarray(start_pose, dtype=np.float64)
-        if start.shape != (n,) or not np.all(np.isfinite(start)):
-            raise PhriError(f"hand.start_pose: must be {n} finite joint angles, got {start}")
         p0, u, t_dir, self._x_touch = touch_coordinate(
             world.arm,
             pose_arr,
@@ -223,7 +175,7 @@ class Hand:
             joint = pymunk.GrooveJoint(wrist, hand, (-reach, 0.0), (reach, 0.0), (0.0, 0.0))
             space.add(joint)
         self.wrist_body, self.hand_body, self.shape, self.spring = wrist, hand, shape, spring
-        self._ptrs = (wrist._body, hand._body) if world._fast else None
+        self._handles = (chipmunk.body_handle(wrist), chipmunk.body_handle(hand))
         self.part = HumanPart(name, self.region, hand, shape)
         world.human_parts.append(self.part)
         if sensor is not None:
@@ -237,13 +189,9 @@ class Hand:
 
     def spring_force(self) -> float:
         """The spring–damper force pushing the hand towards the link (N): k (L0 − ℓ) − c ℓ̇."""
-        if self._ptrs is not None:  # pymunk's cffi binding: same values, 4x cheaper
-            w_ptr, h_ptr = self._ptrs
-            get_p, get_v = _lib.cpBodyGetPosition, _lib.cpBodyGetVelocity
-            wp, hp, wv, hv = get_p(w_ptr), get_p(h_ptr), get_v(w_ptr), get_v(h_ptr)
-        else:
-            wp, hp = self.wrist_body.position, self.hand_body.position
-            wv, hv = self.wrist_body.velocity, self.hand_body.velocity
+        w_ptr, h_ptr = self._handles
+        get_p, get_v = chipmunk.position, chipmunk.velocity
+        wp, hp, wv, hv = get_p(w_ptr), get_p(h_ptr), get_v(w_ptr), get_v(h_ptr)
         dx, dy = hp.x - wp.x, hp.y - wp.y
         length = math.hypot(dx, dy)
         rate = (dx * (hv.x - wv.x) + dy * (hv.y - wv.y)) / length if length > 0.0 else 0.0
@@ -284,12 +232,8 @@ class Hand:
         x, slide = self._xw, self._slide
         position = (px + x * ux + slide * tx, py + x * uy + slide * ty)
         velocity = (v * ux + v_slide * tx, v * uy + v_slide * ty)
-        if self._ptrs is not None:
-            _lib.cpBodySetPosition(self._ptrs[0], position)
-            _lib.cpBodySetVelocity(self._ptrs[0], velocity)
-        else:
-            self.wrist_body.position = position
-            self.wrist_body.velocity = velocity
+        chipmunk.set_position(self._handles[0], position)
+        chipmunk.set_velocity(self._handles[0], velocity)
         self._xw += v * dt
         self._slide += v_slide * dt
 
@@ -300,10 +244,7 @@ class Hand:
 
     def state(self) -> list[float]:
         """[wrist x, wrist y, hand x, hand y (m), spring force (N), phase index]."""
-        if self._ptrs is not None:
-            wp, hp = _lib.cpBodyGetPosition(self._ptrs[0]), _lib.cpBodyGetPosition(self._ptrs[1])
-        else:
-            wp, hp = self.wrist_body.position, self.hand_body.position
+        wp, hp = chipmunk.position(self._handles[0]), chipmunk.position(self._handles[1])
         return [wp.x, wp.y, hp.x, hp.y, self._last_force, float(self.phase)]
 
     def describe(self) -> dict:
@@ -337,33 +278,28 @@ class BodyObstacle:
         world: World,
         sensor: ForceSensor | None,
         *,
-        name: str,
-        region: str,
-        position: Sequence[float],
-        shape: str = "circle",
-        radius: float = 0.05,
-        size: Sequence[float] = (0.1, 0.1),
-        angle: float = 0.0,
-        mass: float = 5.0,
-        stiffness: float = 5000.0,
-        damping: float = 50.0,
-        mount: str = "spring",
-        friction: float = 0.0,
+        name: str = O.name,
+        region: str = O.region,
+        position: Sequence[float] = O.position,
+        shape: str = O.shape,
+        radius: float = O.radius,
+        size: Sequence[float] = O.size,
+        angle: float = O.angle,
+        mass: float = O.mass,
+        stiffness: float = O.stiffness,
+        damping: float = O.damping,
+        mount: str = O.mount,
+        friction: float = O.friction,
     ) -> None:
-        label = f"obstacles[{name}]"
-        self.region = _region(f"{label}.region", region)
+        self.region = region
         pos = [float(v) for v in position]
-        if len(pos) != 2 or not all(math.isfinite(v) for v in pos):
-            raise PhriError(f"{label}.position: must be 2 finite numbers (m), got {position}")
-        if shape not in ("circle", "box"):
-            raise PhriError(f"{label}.shape: must be 'circle' or 'box', got {shape!r}")
-        if mount not in ("spring", "fixed"):
-            raise PhriError(f"{label}.mount: must be 'spring' or 'fixed', got {mount!r}")
         self.name, self.mount, self.rest_position = name, mount, (pos[0], pos[1])
-        self.mass = _pos(f"{label}.mass", mass)
-        self.stiffness = _pos(f"{label}.stiffness", stiffness)
-        self.damping = _pos(f"{label}.damping", damping, zero_ok=True)
-        friction = _pos(f"{label}.friction", friction, zero_ok=True)
+        self.mass = float(mass)
+        self.stiffness = float(stiffness)
+        self.damping = float(damping)
+        friction = float(friction)
+        radius = float(radius)
+        w, h = (float(v) for v in size)
         space = world.space
         if mount == "fixed":
             # A static body of its own (not the space's): the force sensor tells parts apart
@@ -374,9 +310,8 @@ class BodyObstacle:
             offset = (0.0, 0.0)
         else:
             if shape == "circle":
-                moment = pymunk.moment_for_circle(self.mass, 0.0, _pos(f"{label}.radius", radius))
+                moment = pymunk.moment_for_circle(self.mass, 0.0, radius)
             else:
-                w, h = (_pos(f"{label}.size", v) for v in size)
                 moment = pymunk.moment_for_box(self.mass, (w, h))
             body = pymunk.Body(self.mass, moment)
             body.position = (pos[0], pos[1])
@@ -385,10 +320,9 @@ class BodyObstacle:
                 body.velocity_func = _gravity_free
             offset = (0.0, 0.0)
         if shape == "circle":
-            shp: pymunk.Shape = pymunk.Circle(body, _pos(f"{label}.radius", radius), offset)
-            extent = float(radius)
+            shp: pymunk.Shape = pymunk.Circle(body, radius, offset)
+            extent = radius
         else:
-            w, h = (_pos(f"{label}.size", v) for v in size)
             corners = [(-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2), (-w / 2, h / 2)]
             shp = pymunk.Poly(body, corners)
             extent = 0.5 * math.hypot(w, h)
@@ -444,9 +378,6 @@ class HumanScene:
     def __init__(self, hand: Hand | None = None, obstacles: Sequence[BodyObstacle] = ()) -> None:
         self.hand = hand
         self.obstacles = list(obstacles)
-        names = [p.part.name for p in self.parts_owners()]
-        if len(set(names)) != len(names):
-            raise PhriError(f"obstacles: part names must be unique, got {names}")
         self.width = (6 if hand is not None else 0) + 2 * len(self.obstacles)
 
     def parts_owners(self) -> list:

@@ -8,12 +8,9 @@ Each control period i (t = i·dt):
      friction re-applied before each; the force sensor closes the period;
   5. one row of the preallocated log buffer is written (a single list assignment).
 
-The loop body is plain Python floats and lists on purpose: it is benchmarked (targets: ≥ 60×
-real time at 1 substep, ≥ 25× at 10 on the default scenario). `Simulation.run(profile=True)`
-splits the wall time into physics, the Rust step, its state read-out and glue.
-
-Also here: the standard run-level helpers `calibrate_thresholds` (SPEC §7: 1.25 × the peak
-residual of a free-motion run), `count_detections` and `sensor_quality_table`.
+The loop body is plain Python floats and lists on purpose (one numpy call costs ~1 µs); its
+speed is measured by ``python -m benches.world_bench``. `Simulation.run(profile=True)` splits
+the wall time into physics, the Rust step, its state read-out and glue.
 """
 
 from __future__ import annotations
@@ -246,10 +243,9 @@ class Simulation:
         scenario: what to simulate (validated here).
         controller: use this controller instead of building `phri.Controller` from the
             scenario (must offer the same interface; the package itself always uses phri's).
-        fast: use pymunk's cffi binding in the substep loop (bit-identical, ~3x faster).
     """
 
-    def __init__(self, scenario: Scenario, *, controller: Any = None, fast: bool = True) -> None:
+    def __init__(self, scenario: Scenario, *, controller: Any = None) -> None:
         scenario.validate()
         self.scenario = scenario
         s = scenario
@@ -273,7 +269,6 @@ class Simulation:
             collision_slop=w.collision_slop,
             mismatch=ModelMismatch(w.mismatch_mass, w.mismatch_inertia, w.mismatch_com),
             friction=build_friction(s.friction, n, inertia),
-            fast=fast,
         )
         self.force_sensor = ForceSensor(self.world)
         self.human = HumanScene(
@@ -549,7 +544,7 @@ class Simulation:
             "scenario": s.to_dict(),
             "n": self.n,
             "dt": self.dt,
-            "residual": s.controller.residual,
+            "residual": getattr(self.controller, "residual_kind", s.controller.residual),
             "parts": [{"name": p.name, "region": p.region} for p in self.world.human_parts],
             "est_reasons": [k for k, _ in sorted(reasons.items(), key=lambda kv: kv[1])],
             "hand_phases": ["wait", "press", "hold", "release", "done"],

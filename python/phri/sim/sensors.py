@@ -1,17 +1,17 @@
-"""What the controller can know about the simulated arm, and the ground-truth force sensor.
+"""What the controller can know about the simulated arm.
 
 * `Encoder`: quantized joint positions (counts of 2π / (ppr · decoding)), optionally with
-  Gaussian jitter in counts before rounding (a converter's last-bit toggling, SPEC §7).
+  Gaussian jitter in counts before rounding (a converter's last-bit toggling).
 * Velocity estimators on the quantized position: `TrackingLoop` (type-II loop like a
   resolver-to-digital converter, the default), `LowPassDifference` (first-order low-pass of the
   backward difference), `TrueVelocity` (ideal).
 * `Motor`: torque saturation at the motor limits, optional seeded torque noise.
-* `ForceSensor`: the true contact force on the arm from the collision arbiters (post_solve,
-  summed over the substeps of a control period), the contact point, the human part touched and
-  the joint torque J_cᵀF (through the arm's point Jacobian: the robot math lives in Rust).
 
-Everything per tick works on plain Python floats (one numpy op costs ~1 µs); random numbers are
-drawn once per run from seeded numpy Generators, so runs are bit-for-bit repeatable.
+The ground truth, the force sensor, is `phri.sim.force_sensor`. Everything per tick works on
+plain Python floats (one numpy op costs ~1 µs); random numbers are drawn once per run from
+seeded numpy Generators, so runs are bit-for-bit repeatable. The defaults are
+`phri.sim.SensorConfig`'s; the classes are built by `phri.sim.Simulation` from a validated
+scenario and do not check their arguments again.
 """
 
 from __future__ import annotations
@@ -23,7 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from phri import PhriError
+from phri._core import PAPER_TORQUE_LIMIT
+
+from .config import SensorConfig as S
 
 __all__ = [
     "Encoder",
@@ -36,31 +38,14 @@ __all__ = [
 ]
 
 
-def _check_pos(name: str, value: float) -> float:
-    v = float(value)
-    if not (math.isfinite(v) and v > 0.0):
-        raise PhriError(f"{name}: must be finite and > 0, got {value}")
-    return v
-
-
-def _per_joint(
-    name: str, value: float | Sequence[float] | None, n: int, *, allow_inf: bool
-) -> list[float]:
-    """Broadcasts a scalar or per-joint value; entries must be ≥ 0 (finite unless allow_inf)."""
-    if value is None:
-        return [math.inf] * n
-    vals = [float(value)] * n if np.isscalar(value) else [float(v) for v in value]  # type: ignore[union-attr]
-    if len(vals) != n:
-        raise PhriError(f"{name}: must be a scalar or have {n} entries, got {len(vals)}")
-    for v in vals:
-        if math.isnan(v) or v < 0.0 or (not allow_inf and math.isinf(v)):
-            raise PhriError(
-                f"{name}: every entry must be {'' if allow_inf else 'finite and '}≥ 0, got {vals}"
-            )
-    return vals
-
-
 # --------------------------------------------------------------------------------- encoder
+def _per_joint(value: float | Sequence[float], n: int) -> list[float]:
+    """A scalar or per-joint value as one float per joint."""
+    if np.isscalar(value):
+        return [float(value)] * n  # type: ignore[arg-type]
+    return [float(v) for v in value]  # type: ignore[union-attr]
+
+
 class Encoder:
     """Quantized joint position: round(q / quantum + jitter) · quantum.
 
@@ -76,17 +61,11 @@ class Encoder:
         self,
         n: int,
         *,
-        ppr: int = 19_200,
-        decoding: int = 4,
-        jitter_counts: float = 0.0,
+        ppr: int = S.encoder_ppr,
+        decoding: int = S.decoding,
+        jitter_counts: float = S.jitter_counts,
         rng: np.random.Generator | None = None,
     ) -> None:
-        if decoding not in (0, 1, 2, 4):
-            raise PhriError(f"sensors.decoding: must be 0 (none), 1, 2 or 4, got {decoding}")
-        if decoding and (int(ppr) != ppr or ppr < 1):
-            raise PhriError(f"sensors.encoder_ppr: must be an integer ≥ 1, got {ppr}")
-        if not (math.isfinite(jitter_counts) and jitter_counts >= 0.0):
-            raise PhriError(f"sensors.jitter_counts: must be finite and ≥ 0, got {jitter_counts}")
         self.n = int(n)
         self.ppr = int(ppr)
         self.decoding = int(decoding)
@@ -123,7 +102,7 @@ class VelocityEstimator:
 
     def __init__(self, n: int, dt: float) -> None:
         self.n = int(n)
-        self.dt = _check_pos("sensors.dt", dt)
+        self.dt = float(dt)
 
     def reset(self, q: list[float], qd: list[float]) -> None:
         """Initializes the estimator at positions `q` (rad) and velocities `qd` (rad/s)."""
@@ -160,11 +139,16 @@ class TrackingLoop(VelocityEstimator):
     """
 
     def __init__(
-        self, n: int, dt: float, *, bandwidth_hz: float = 50.0, damping: float = 0.707
+        self,
+        n: int,
+        dt: float,
+        *,
+        bandwidth_hz: float = S.velocity_hz,
+        damping: float = S.velocity_damping,
     ) -> None:
         super().__init__(n, dt)
-        self.bandwidth_hz = _check_pos("sensors.velocity_hz", bandwidth_hz)
-        self.damping = _check_pos("sensors.velocity_damping", damping)
+        self.bandwidth_hz = float(bandwidth_hz)
+        self.damping = float(damping)
         wn = 2.0 * math.pi * self.bandwidth_hz
         root = cmath.sqrt(self.damping**2 - 1.0)
         z1 = cmath.exp((-self.damping + root) * wn * self.dt)
@@ -203,9 +187,9 @@ class LowPassDifference(VelocityEstimator):
     The discrete pole is matched to the continuous one: α = exp(−2π f_c dt).
     """
 
-    def __init__(self, n: int, dt: float, *, cutoff_hz: float = 50.0) -> None:
+    def __init__(self, n: int, dt: float, *, cutoff_hz: float = S.velocity_hz) -> None:
         super().__init__(n, dt)
-        self.cutoff_hz = _check_pos("sensors.velocity_hz", cutoff_hz)
+        self.cutoff_hz = float(cutoff_hz)
         self._alpha = math.exp(-2.0 * math.pi * self.cutoff_hz * self.dt)
         self._prev = [0.0] * self.n
         self._v = [0.0] * self.n
@@ -244,15 +228,13 @@ class Motor:
         self,
         n: int,
         *,
-        limits: float | Sequence[float] | None = (250.0, 40.0),
-        noise_std: float | Sequence[float] = 0.0,
+        limits: float | Sequence[float] | None = PAPER_TORQUE_LIMIT,
+        noise_std: float | Sequence[float] = S.torque_noise,
         rng: np.random.Generator | None = None,
     ) -> None:
         self.n = int(n)
-        self.limits = _per_joint("sensors.torque_limit", limits, n, allow_inf=True)
-        if any(v == 0.0 for v in self.limits):
-            raise PhriError(f"sensors.torque_limit: every entry must be > 0, got {self.limits}")
-        self.noise_std = _per_joint("sensors.torque_noise", noise_std, n, allow_inf=False)
+        self.limits = _per_joint(math.inf if limits is None else limits, n)
+        self.noise_std = _per_joint(noise_std, n)
         self._rng = rng if rng is not None else np.random.default_rng(0)
         self._noise: list[list[float]] | None = None
         self._lim = list(zip([-v for v in self.limits], self.limits, strict=True))

@@ -37,8 +37,15 @@ def _nonneg(path: str, v: float) -> None:
         raise PhriError(f"{path}: must be finite and ≥ 0, got {v}")
 
 
-def _choice(path: str, v: str, options: Sequence[str]) -> None:
-    if v not in options:
+def _optional(check, path: str, v: float | None) -> None:
+    """`check(path, v)` unless `v` is None (the controller's own default)."""
+    if v is not None:
+        check(path, v)
+
+
+def _choice(path: str, v: str | None, options: Sequence[str]) -> None:
+    """`v` is one of `options`, or None (the default)."""
+    if v is not None and v not in options:
         raise PhriError(f"{path}: must be one of {list(options)}, got {v!r}")
 
 
@@ -64,6 +71,8 @@ def _per_joint(path: str, v: ScalarOrVec | None, n: int, check) -> None:
 
 def validate(s: Scenario) -> None:
     """Checks every field of `s`; raises `phri.PhriError` naming the first bad one."""
+    from .config import ESTIMATORS, FRICTION_MODELS, REACTIONS, RESIDUALS, VELOCITY_ESTIMATORS
+
     _positive("dt", s.dt)
     _positive("duration", s.duration)
     if s.duration < s.dt:
@@ -105,7 +114,7 @@ def validate(s: Scenario) -> None:
             )
 
     f = s.friction
-    _choice("friction.model", f.model, ("lugre", "viscous_coulomb", "none"))
+    _choice("friction.model", f.model, FRICTION_MODELS)
     if f.model != "none":
         _per_joint("friction.viscous", f.viscous, n, _nonneg)
         _per_joint("friction.coulomb", f.coulomb, n, _nonneg)
@@ -126,7 +135,7 @@ def validate(s: Scenario) -> None:
         if se.encoder_ppr < 1:
             raise PhriError(f"sensors.encoder_ppr: must be ≥ 1, got {se.encoder_ppr}")
         _nonneg("sensors.jitter_counts", se.jitter_counts)
-        _choice("sensors.velocity", se.velocity, ("tracking", "lowpass", "true"))
+        _choice("sensors.velocity", se.velocity, VELOCITY_ESTIMATORS)
         _positive("sensors.velocity_hz", se.velocity_hz)
         if se.velocity_hz >= 0.5 / s.dt:
             raise PhriError(
@@ -140,7 +149,7 @@ def validate(s: Scenario) -> None:
     c = s.controller
     _per_joint("controller.kp", c.kp, n, _positive)
     _per_joint("controller.kd", c.kd, n, _positive)
-    _choice("controller.residual", c.residual, ("error", "momentum"))
+    _choice("controller.residual", c.residual, RESIDUALS)
     _per_joint("controller.observer_gain", c.observer_gain, n, _positive)
     _per_joint("controller.threshold", c.threshold, n, _positive)
     _per_joint("controller.release", c.release, n, _nonneg)
@@ -150,21 +159,20 @@ def validate(s: Scenario) -> None:
         if c.norm_threshold is None:
             raise PhriError("controller.norm_release: given without controller.norm_threshold")
         _nonneg("controller.norm_release", c.norm_release)
-    _choice("controller.reaction", c.reaction, ("none", "stop", "strategy", "impedance", "reflex"))
+    _choice("controller.reaction", c.reaction, REACTIONS)
     _per_joint("controller.kc", c.kc, n, _nonneg)
     _per_joint("controller.stiffness", c.stiffness, n, _nonneg)
     _per_joint("controller.damping", c.damping, n, _nonneg)
     _per_joint("controller.reflex_gain", c.reflex_gain, n, _nonneg)
     _per_joint("controller.contact_threshold", c.contact_threshold, n, _positive)
     _per_joint("controller.threshold_velocity_gain", c.threshold_velocity_gain, n, _nonneg)
-    _nonneg("controller.bias_window", c.bias_window)
-    _positive("controller.reflex_duration", c.reflex_duration)
+    _optional(_nonneg, "controller.bias_window", c.bias_window)
+    _optional(_positive, "controller.reflex_duration", c.reflex_duration)
     _per_joint("controller.torque_limit", c.torque_limit, n, _limit)
-    _choice("controller.estimator", c.estimator, ("adaptive", "direct"))
-    _positive("controller.estimator_gain", c.estimator_gain)
-    _nonneg("controller.min_force", c.min_force)
-    if c.initial_distance is not None:
-        _nonneg("controller.initial_distance", c.initial_distance)
+    _choice("controller.estimator", c.estimator, ESTIMATORS)
+    _optional(_positive, "controller.estimator_gain", c.estimator_gain)
+    _optional(_nonneg, "controller.min_force", c.min_force)
+    _optional(_nonneg, "controller.initial_distance", c.initial_distance)
 
     tr = s.trajectory
     _choice("trajectory.kind", tr.kind, ("hold", "sinusoid", "move"))
@@ -197,7 +205,7 @@ def validate(s: Scenario) -> None:
 
 
 def _validate_hand(h: HandConfig, lengths: Vec, link_width: float) -> None:
-    from .human import REGIONS
+    from .config import REGIONS
 
     n = len(lengths)
     if not 0 <= h.link < n:
@@ -236,7 +244,7 @@ def _validate_hand(h: HandConfig, lengths: Vec, link_width: float) -> None:
 
 
 def _validate_obstacle(path: str, ob: ObstacleConfig) -> None:
-    from .human import REGIONS
+    from .config import REGIONS
 
     if ob.region not in REGIONS:
         raise PhriError(

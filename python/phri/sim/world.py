@@ -1,15 +1,13 @@
-"""The arm as pymunk bodies: the "real world" plant of the simulation (SPEC §8).
+"""The arm as pymunk bodies: the "real world" plant of the simulation.
 
 One dynamic body per link, positioned at the link's centre of mass, carrying the link's mass and
 its inertia about the centre of mass; pivot joints at the base and between links; joint torques
 applied as equal and opposite body torques before **every** substep (Chipmunk zeroes body torques
-after each step). Links never collide with each other (one shape-filter group).
+after each step). Links never collide with each other (one shape-filter group). The per-substep
+calls go through `phri.sim.chipmunk`, the one adapter to pymunk's C library.
 
-The per-substep loop runs through pymunk's cffi binding directly (`pymunk._chipmunk.lib` on the
-raw body and space pointers): the public property and `Space.step` wrappers cost 3-4x the
-physics itself (measured: 0.7 µs per torque write and 1.8 µs per step through the wrappers,
-0.15 µs and 0.65 µs direct). The public API is the fallback when those internals are missing;
-both give bit-identical trajectories (tested).
+A `World` is built by `phri.sim.Simulation` from a validated `Scenario` (`phri.sim.validation`)
+and does not check its arguments again.
 """
 
 from __future__ import annotations
@@ -23,7 +21,10 @@ import pymunk
 
 from phri import PhriError
 
+from . import chipmunk
+from .config import WorldConfig
 from .friction import FrictionModel, NoFriction
+from .geometry import link_angles
 
 __all__ = [
     "ARM_GROUP",
@@ -43,44 +44,12 @@ ARM_GROUP = 1
 #: Shape-filter group of the human parts (the hand does not collide with the torso).
 HUMAN_GROUP = 2
 
-try:  # pymunk's cffi binding; present in pymunk 7.x, private, so guarded.
-    from pymunk._chipmunk import ffi as _ffi
-    from pymunk._chipmunk import lib as _lib
 
-    _FAST = all(
-        hasattr(_lib, name)
-        for name in (
-            "cpBodySetTorque",
-            "cpBodyGetAngularVelocity",
-            "cpBodyGetAngle",
-            "cpBodyGetPosition",
-            "cpBodyGetVelocity",
-            "cpBodySetPosition",
-            "cpBodySetVelocity",
-            "cpSpaceStep",
-        )
-    )
-    #: The C iterator that copies every arbiter's impulse and points into flat buffers
-    #: (`pymunk.batch`), read by the force sensor after each substep instead of a Python
-    #: post_solve callback per contact (0.4 µs instead of ~8 µs per substep, measured).
-    _BATCH = _FAST and all(
-        hasattr(_lib, name)
-        for name in ("cpSpaceEachCachedArbiter", "pmSpaceArbiterIteratorFuncBatched")
-    )
-except ImportError:  # pragma: no cover - depends on the pymunk build
-    _ffi = _lib = None
-    _FAST = _BATCH = False
-
-
-def _scales(name: str, value: float | Sequence[float], n: int) -> tuple[float, ...]:
-    """Broadcasts a scalar or per-link scale factor and checks it is finite and positive."""
-    vals = [float(value)] * n if np.isscalar(value) else [float(v) for v in value]  # type: ignore[union-attr]
-    if len(vals) != n:
-        raise PhriError(f"{name}: must have one entry per link ({n}), got {len(vals)}")
-    for v in vals:
-        if not math.isfinite(v) or v <= 0.0:
-            raise PhriError(f"{name}: every scale must be finite and > 0, got {vals}")
-    return tuple(vals)
+def _scales(value: float | Sequence[float], n: int) -> tuple[float, ...]:
+    """A scalar or per-link scale factor as one factor per link."""
+    if np.isscalar(value):
+        return (float(value),) * n  # type: ignore[arg-type]
+    return tuple(float(v) for v in value)  # type: ignore[union-attr]
 
 
 @dataclass(frozen=True)
@@ -98,7 +67,7 @@ class ModelMismatch:
 
 
 class World:
-    """The simulated arm (SPEC §8): pymunk bodies built from a `phri.PlanarArm`.
+    """The simulated arm: pymunk bodies built from a `phri.PlanarArm`.
 
     Args:
         arm: the nominal model; the world copies its parameters (and applies `mismatch`).
@@ -109,7 +78,8 @@ class World:
         mismatch: optional model mismatch (the controller keeps the nominal model).
         friction: joint friction applied as joint torques in every substep.
         collision_slop: allowed overlap (m); pymunk's default 0.1 would be 10 cm in SI units.
-        fast: use pymunk's cffi binding in the substep loop when available.
+
+    The defaults are `phri.sim.WorldConfig`'s.
     """
 
     def __init__(
@@ -117,22 +87,13 @@ class World:
         arm,
         *,
         dt: float = 0.001,
-        substeps: int = 10,
-        iterations: int = 10,
-        link_width: float = 0.04,
+        substeps: int = WorldConfig.substeps,
+        iterations: int = WorldConfig.iterations,
+        link_width: float = WorldConfig.link_width,
         mismatch: ModelMismatch | None = None,
         friction: FrictionModel | None = None,
-        collision_slop: float = 1e-4,
-        fast: bool = True,
+        collision_slop: float = WorldConfig.collision_slop,
     ) -> None:
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise PhriError(f"world.dt: must be finite and > 0, got {dt}")
-        if int(substeps) != substeps or substeps < 1:
-            raise PhriError(f"world.substeps: must be an integer ≥ 1, got {substeps}")
-        if int(iterations) != iterations or iterations < 1:
-            raise PhriError(f"world.iterations: must be an integer ≥ 1, got {iterations}")
-        if not (math.isfinite(link_width) and link_width > 0.0):
-            raise PhriError(f"world.link_width: must be finite and > 0, got {link_width}")
         self.arm = arm
         self.n: int = int(arm.n)
         self.dt = float(dt)
@@ -143,21 +104,12 @@ class World:
         mm = mismatch or ModelMismatch()
         self.mismatch = mm
         lengths = [float(v) for v in arm.lengths]
-        s_m = _scales("world.mismatch.mass", mm.mass, n)
-        s_i = _scales("world.mismatch.inertia", mm.inertia, n)
-        s_c = _scales("world.mismatch.com", mm.com, n)
+        s_m, s_i, s_c = (_scales(v, n) for v in (mm.mass, mm.inertia, mm.com))
         self.lengths = tuple(lengths)
         self.masses = tuple(float(m) * s for m, s in zip(arm.masses, s_m, strict=True))
         self.inertias = tuple(float(i) * s for i, s in zip(arm.inertias, s_i, strict=True))
         self.com = tuple(float(c) * s for c, s in zip(arm.com, s_c, strict=True))
-        for k, (c, ln) in enumerate(zip(self.com, lengths, strict=True)):
-            if not 0.0 <= c <= ln:
-                raise PhriError(
-                    f"world.mismatch.com: link {k} centre of mass {c} m is off the link [0, {ln}]"
-                )
         self.friction: FrictionModel = friction if friction is not None else NoFriction(n)
-        if self.friction.n != n:
-            raise PhriError(f"friction: model is for {self.friction.n} joints, arm has {n}")
 
         space = pymunk.Space()
         space.iterations = int(iterations)
@@ -167,7 +119,7 @@ class World:
         self.bodies: list[pymunk.Body] = []
         self.shapes: list[pymunk.Poly] = []
         self.joints: list[pymunk.PivotJoint] = []
-        #: Link index of each link shape (the force sensor looks contacts up here).
+        #: Link index of each link shape.
         self.link_of_shape: dict[pymunk.Shape, int] = {}
         #: Human parts registered by `phri.sim.human` (hand, obstacles), in order.
         self.human_parts: list = []
@@ -194,27 +146,17 @@ class World:
             self.joints.append(joint)
             self.link_of_shape[shape] = k
             prev, prev_anchor = body, (ln - c, 0.0)
-        self._fast = bool(fast and _FAST)
-        # (set torque, get angular velocity, step, body handles, space handle) for the loop.
-        if self._fast:
-            self._ptrs = [b._body for b in self.bodies]
-            self._space_ptr = space._space
-            self._io = (
-                _lib.cpBodySetTorque,
-                _lib.cpBodyGetAngularVelocity,
-                _lib.cpSpaceStep,
-                self._ptrs,
-                self._space_ptr,
-            )
-        else:
-            self._io = (_set_torque, _get_angular_velocity, _space_step, self.bodies, space)
+        #: The C handles of the link bodies and of the space (`phri.sim.chipmunk`).
+        self.handles = [chipmunk.body_handle(b) for b in self.bodies]
+        self.space_handle = chipmunk.space_handle(space)
         self.time = 0.0
         self.set_state([0.0] * n, [0.0] * n)
 
     # ----------------------------------------------------------------------------- state I/O
     def set_state(self, q: Sequence[float], qd: Sequence[float]) -> None:
         """Places every link consistently with joint positions `q` (rad) and velocities `qd`
-        (rad/s); resets the friction state. Uses the arm's kinematics (Rust) for the points."""
+        (rad/s); resets the friction state. The points and velocities come from the arm's
+        kinematics (Rust), the link angles from `phri.sim.geometry`."""
         q_arr = np.asarray(q, dtype=np.float64)
         qd_arr = np.asarray(qd, dtype=np.float64)
         if q_arr.shape != (self.n,) or qd_arr.shape != (self.n,):
@@ -223,8 +165,8 @@ class World:
             )
         if not (np.all(np.isfinite(q_arr)) and np.all(np.isfinite(qd_arr))):
             raise PhriError("state: q and qd must be finite")
-        theta = np.cumsum(q_arr)
-        omega = np.cumsum(qd_arr)
+        theta = link_angles(q_arr)
+        omega = link_angles(qd_arr)
         joints = np.asarray(self.arm.joint_positions(q_arr), dtype=np.float64)
         for k, body in enumerate(self.bodies):
             x_axis = np.array([math.cos(theta[k]), math.sin(theta[k])])
@@ -244,19 +186,12 @@ class World:
         q: list[float] = []
         qd: list[float] = []
         pa = pw = 0.0
-        if self._fast:
-            get_a, get_w = _lib.cpBodyGetAngle, _lib.cpBodyGetAngularVelocity
-            for p in self._ptrs:
-                a, w = get_a(p), get_w(p)
-                q.append(a - pa)
-                qd.append(w - pw)
-                pa, pw = a, w
-        else:
-            for b in self.bodies:
-                a, w = b.angle, b.angular_velocity
-                q.append(a - pa)
-                qd.append(w - pw)
-                pa, pw = a, w
+        get_a, get_w = chipmunk.angle, chipmunk.angular_velocity
+        for p in self.handles:
+            a, w = get_a(p), get_w(p)
+            q.append(a - pa)
+            qd.append(w - pw)
+            pa, pw = a, w
         return q, qd
 
     def joint_gap(self) -> float:
@@ -274,99 +209,32 @@ class World:
         """Advances the physics by one control period with joint torques `tau` (N·m, held).
 
         Before every substep: joint friction from the true joint velocities, then body torques
-        tau_k − tau_{k+1} (net of friction); after every substep `after_substep` (if set).
-        Returns the mean friction torque of each joint over the period (N·m, the torque the
-        friction exerted *against* the motion).
+        tau_k − tau_{k+1} net of friction (the torque of joint k+1 reacts on link k); after
+        every substep `after_substep` (if set). Returns the mean friction torque of each joint
+        over the period (N·m, the torque the friction exerted *against* the motion).
         """
-        n = self.n
-        h = self.h
-        last = n - 1
-        set_t, get_w, step, ptrs, sp = self._io
+        n, h = self.n, self.h
+        handles, space = self.handles, self.space_handle
+        set_t, get_w, advance = chipmunk.set_torque, chipmunk.angular_velocity, chipmunk.space_step
+        friction = self.friction.torques
         after = self.after_substep
-        if self.friction.is_none:
-            # Friction-free: the body torques are the same in every substep.
-            body_t = [tau[k] - tau[k + 1] for k in range(last)]
-            body_t.append(tau[last])
-            pairs = list(zip(ptrs, body_t, strict=True))
-            if n == 2:
-                (p0, t0), (p1, t1) = pairs
-                for _ in range(self.substeps):
-                    set_t(p0, t0)
-                    set_t(p1, t1)
-                    step(sp, h)
-                    if after is not None:
-                        after()
-            else:
-                for _ in range(self.substeps):
-                    for p, t in pairs:
-                        set_t(p, t)
-                    step(sp, h)
-                    if after is not None:
-                        after()
-            self.time += self.dt
-            return [0.0] * n
-        fric = self.friction.torques
+        joints = range(n - 1, -1, -1)
         acc = [0.0] * n
-        if n == 1:
-            p0 = ptrs[0]
-            for _ in range(self.substeps):
-                tf = fric([get_w(p0)], h)[0]
-                set_t(p0, tau[0] - tf)
-                acc[0] += tf
-                step(sp, h)
-                if after is not None:
-                    after()
-        elif n == 2 and self._fast:
-            p0, p1 = ptrs
-            tau0, tau1 = tau[0], tau[1]
-            pair = getattr(self.friction, "torques_pair", None)
-            if pair is None:
-
-                def pair(v0: float, v1: float, h: float) -> list[float]:
-                    return fric([v0, v1], h)
-
-            a0 = a1 = 0.0
-            for _ in range(self.substeps):
-                w0 = get_w(p0)
-                f0, f1 = pair(w0, get_w(p1) - w0, h)
-                net1 = tau1 - f1
-                set_t(p1, net1)
-                set_t(p0, (tau0 - f0) - net1)
-                a0 += f0
-                a1 += f1
-                step(sp, h)
-                if after is not None:
-                    after()
-            acc = [a0, a1]
-        else:
-            joints = range(last, -1, -1)
-            for _ in range(self.substeps):
-                w = [get_w(p) for p in ptrs]
-                # Joint velocities from the absolute angular velocities.
-                qd = [w[0]] + [w[k] - w[k - 1] for k in range(1, n)]
-                tf = fric(qd, h)
-                net_next = 0.0
-                for k in joints:
-                    f = tf[k]
-                    net = tau[k] - f
-                    set_t(ptrs[k], net - net_next)
-                    net_next = net
-                    acc[k] += f
-                step(sp, h)
-                if after is not None:
-                    after()
+        for _ in range(self.substeps):
+            w = [get_w(p) for p in handles]
+            # Joint velocities from the absolute angular velocities.
+            qd = [w[0]] + [w[k] - w[k - 1] for k in range(1, n)]
+            tf = friction(qd, h)
+            net_next = 0.0
+            for k in joints:
+                f = tf[k]
+                net = tau[k] - f
+                set_t(handles[k], net - net_next)
+                net_next = net
+                acc[k] += f
+            advance(space, h)
+            if after is not None:
+                after()
         self.time += self.dt
         inv = 1.0 / self.substeps
         return [a * inv for a in acc]
-
-
-def _set_torque(body: pymunk.Body, t: float) -> None:
-    body.torque = t
-
-
-def _get_angular_velocity(body: pymunk.Body) -> float:
-    return body.angular_velocity
-
-
-def _space_step(space: pymunk.Space, h: float) -> None:
-    space.step(h)

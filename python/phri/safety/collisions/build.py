@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+import phri
 from phri import PhriError
 from phri.safety.limits import LimitTable, default_limits
 
@@ -64,7 +65,7 @@ def _check_case(c: CollisionCase) -> BodyPart:
         raise PhriError(f"reaction: must be one of {list(REACTIONS)}, got {c.reaction!r}")
     if c.link not in (0, 1):
         raise PhriError(f"link: the default robot has links 0 and 1, got {c.link}")
-    length = (0.5, 0.4)[c.link]
+    length = float(phri.PlanarArm.default().lengths[c.link])
     if not (math.isfinite(c.distance_m) and 0.0 < c.distance_m <= length):
         raise PhriError(
             f"distance_m: must be in (0, {length}] m on link {c.link}, got {c.distance_m}"

@@ -83,9 +83,9 @@ class CollisionCase:
         reaction: one of `REACTIONS`.
         residual: "momentum" or "error".
         threshold: detection thresholds (N·m, per joint).
-        controller: other `phri.sim.ControllerConfig` fields, as (name, value) pairs.
-        detector: extra `phri.Controller` keyword settings not in ControllerConfig (e.g.
-            ``contact_threshold``), as (name, value) pairs.
+        controller: other `phri.sim.ControllerConfig` fields, as (name, value) pairs (e.g. the
+            detector options ``contact_threshold``, ``threshold_velocity_gain``,
+            ``bias_window``).
         sensors, friction: phri.sim preset names ("ideal", "x4", "x1", "paper"; "none",
             "lugre", "viscous_coulomb").
         mismatch_mass, mismatch_inertia, mismatch_com: the simulated arm's parameters over the
@@ -111,7 +111,6 @@ class CollisionCase:
     residual: str = "momentum"
     threshold: tuple[float, ...] = (2.0, 0.5)
     controller: tuple[tuple[str, Any], ...] = ()
-    detector: tuple[tuple[str, Any], ...] = ()
     sensors: str = "ideal"
     friction: str = "none"
     mismatch_mass: tuple[float, ...] = (1.0, 1.0)
@@ -128,7 +127,6 @@ class CollisionCase:
         """The case as a flat JSON-ready dict (pairs become dicts)."""
         d = asdict(self)
         d["controller"] = dict(self.controller)
-        d["detector"] = dict(self.detector)
         return d
 
 

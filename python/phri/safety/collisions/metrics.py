@@ -13,7 +13,7 @@ import phri
 from phri.safety.limits import DEFAULT_TRANSIENT_WINDOW_S, LimitTable, default_limits
 
 if TYPE_CHECKING:  # phri.sim imports pymunk: only when a run is made
-    from phri.sim import Log
+    from phri.sim import Log, Scenario
 
 __all__ = ["CONTACT_FORCE_N", "collision_metrics"]
 
@@ -107,6 +107,8 @@ def collision_metrics(
       i.e. the part's compression (needs `centre` and `radius_m`, else NaN);
     - ``time_to_separation_s``: from k0 to the end of the last contact, the part free from
       then on (NaN if it is still touched within the last `separation_gap_s` of the run);
+    - ``contact_flag_delay_ms``: from k0 to the controller's `contact` flag (its lower,
+      flag-only level when one is set, else the detection itself);
     - ``iso_*``: `phri.safety.LimitTable.judge` against `region` (``clamped``: quasi-static
       limit throughout).
     """
@@ -142,7 +144,7 @@ def collision_metrics(
             contact_duration_s=0.0,
             max_penetration_m=nan,
             time_to_separation_s=nan,
-            _k0=-1,
+            contact_flag_delay_ms=nan,
         )
     else:
         k0 = int(np.argmax(contact))
@@ -158,7 +160,7 @@ def collision_metrics(
         link = int(clink[k0])
         d = float(log.contact_distance[k0])
         q, qd = log.q_true[k0], log.qd_true[k0]
-        arm = _arm(log)
+        arm = _scenario(log).robot.build()
         length = float(arm.lengths[link])
         speed = abs(normal_velocity(arm, q, qd, link, min(max(d, 0.0), length)))
         in_f = f[contact]
@@ -183,11 +185,10 @@ def collision_metrics(
             impulse_ns=float(in_f.sum() * dt),
             contact_duration_s=float(contact.sum() * dt),
             time_to_separation_s=(sep - k0) * dt if sep >= 0 else nan,
-            _k0=k0,
+            contact_flag_delay_ms=_flag_delay_ms(log, k0, dt),
         )
         if centre is not None and radius_m is not None:
-            meta_s = log.meta.get("scenario", {})
-            width = float(meta_s.get("world", {}).get("link_width", 0.04))
+            width = _scenario(log).world.link_width
             pen = _penetration(arm, log.q_true, width, centre, radius_m)
             out["max_penetration_m"] = float(max(pen.max(), 0.0))
         else:
@@ -199,11 +200,18 @@ def collision_metrics(
     return out
 
 
-def _arm(log: Log) -> phri.PlanarArm:
-    """The model of the arm a log's scenario ran (the controller's, without mismatch)."""
+def _scenario(log: Log) -> Scenario:
+    """The scenario a log ran (its robot is the controller's model, without mismatch)."""
     from phri.sim import Scenario
 
-    return Scenario.from_dict(log.meta["scenario"]).robot.build()
+    return Scenario.from_dict(log.meta["scenario"])
+
+
+def _flag_delay_ms(log: Log, k0: int, dt: float) -> float:
+    """From the first true contact (tick k0) to the first tick at or after it with the
+    controller's `contact` flag up (ms; NaN if it never rises)."""
+    onset = np.flatnonzero(np.asarray(log.contact, dtype=bool)[k0:])
+    return round(float(onset[0]) * 1e3 * dt, 9) if onset.size else math.nan
 
 
 def _separation(contact: np.ndarray, k0: int, gap: int) -> int:

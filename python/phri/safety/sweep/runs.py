@@ -93,7 +93,7 @@ def _simulate(spec: SweepSpec, s: dict[str, Any], thr: Sequence[float]) -> tuple
             mismatch_mass=_mismatch(s, "mass"),
             mismatch_inertia=_mismatch(s, "inertia"),
             mismatch_com=_mismatch(s, "com"),
-            detector=tuple(spec.detector),
+            controller=tuple(spec.controller),
             seed=s["run_seed"],
         )
         res = col.run_case(case, keep_log=True)
@@ -132,17 +132,12 @@ def _simulate(spec: SweepSpec, s: dict[str, Any], thr: Sequence[float]) -> tuple
             threshold=thr_t,
         )
         sc = sc.replace(controller=replace(sc.controller, reaction=s["reaction"]))
-    sc = sc.replace(world=replace(sc.world, **world)).validate()
-    ctl = None
-    if spec.detector:
-        import phri
-
-        ctl = phri.Controller(
-            sc.robot.build(), dt=sc.dt, **sc.controller.kwargs(), **dict(spec.detector)
-        )
-    log = sim.Simulation(sc, controller=ctl).run(progress=False)
+    sc = sc.replace(
+        world=replace(sc.world, **world),
+        controller=replace(sc.controller, **dict(spec.controller)),
+    ).validate()
+    log = sim.Simulation(sc).run(progress=False)
     metrics = col.collision_metrics(log, region="hand", clamped=False, limits=default_limits())
-    metrics.pop("_k0", None)
     metrics["duration_s"] = sc.duration
     k0 = _first_contact(log)
     metrics.update(_ratios(log, spec.residual, thr_t, k0))

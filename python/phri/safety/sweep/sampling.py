@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+import phri
 from phri.safety.collisions import BODY_PARTS
 
 from .spec import SweepSpec
@@ -17,6 +18,7 @@ __all__ = ["sample"]
 def sample(spec: SweepSpec, index: int) -> dict[str, Any]:
     """The scenario parameters of run `index` (a dict of `ROW_FIELDS` inputs), drawn from
     SeedSequence((spec.seed, index)): the same (spec, index) always gives the same draw."""
+    lengths = [float(v) for v in phri.PlanarArm.default().lengths]
     rng = np.random.default_rng(np.random.SeedSequence((spec.seed, index)))
     kinds = [k for k, _ in spec.kinds]
     probs = np.array([p for _, p in spec.kinds], dtype=np.float64)
@@ -52,7 +54,7 @@ def sample(spec: SweepSpec, index: int) -> dict[str, Any]:
     if kind == "collision":
         part = spec.parts[int(u[0] * len(spec.parts)) % len(spec.parts)]
         link = int(u[1] < 0.5)
-        length = (0.5, 0.4)[link]
+        length = lengths[link]
         s.update(
             part=part,
             region=BODY_PARTS[part].region,
@@ -72,7 +74,7 @@ def sample(spec: SweepSpec, index: int) -> dict[str, Any]:
             part="hand",
             region="hand",
             link=1,
-            distance_m=float(0.4 * (0.3 + 0.6 * u[3])),
+            distance_m=float(lengths[1] * (0.3 + 0.6 * u[3])),
             elbow_rad=0.6,
             press_force_n=float(lo + (hi - lo) * u[5]),
         )

@@ -32,18 +32,19 @@ class SweepSpec:
         mismatch: relative model mismatch of each simulated link's mass, inertia and centre of
             mass, drawn in [1 − mismatch, 1 + mismatch].
         residual: "momentum" or "error".
-        threshold_factor: the SPEC §7 calibration factor.
-        detector: extra `phri.Controller` detector settings for every run, as (name, value)
-            pairs: ``contact_threshold`` (N·m, the flag-only level), ``threshold_velocity_gain``
-            (N·m·s/rad), ``bias_window`` (s).
+        threshold_factor: the calibration's factor on the peak residual (documentation page
+            "calibration").
+        controller: `phri.sim.ControllerConfig` fields set on every run, as (name, value)
+            pairs, e.g. the detector options ``contact_threshold`` (N·m, the flag-only level),
+            ``threshold_velocity_gain`` (N·m·s/rad), ``bias_window`` (s).
         quick: shorter runs (for smoke tests and memory checks).
     """
 
     n: int = 1000
     seed: int = 0
     kinds: tuple[tuple[str, float], ...] = (("collision", 0.6), ("press", 0.25), ("free", 0.15))
-    reactions: tuple[str, ...] = ("none", "stop", "impedance", "strategy", "reflex")
-    parts: tuple[str, ...] = ("hand", "lower_arm", "chest", "head")
+    reactions: tuple[str, ...] = REACTIONS
+    parts: tuple[str, ...] = tuple(BODY_PARTS)
     speed_m_s: tuple[float, float] = (0.1, 0.5)
     depth_m: tuple[float, float] = (0.02, 0.1)
     clamp_probability: float = 0.25
@@ -53,7 +54,7 @@ class SweepSpec:
     mismatch: float = 0.05
     residual: str = "momentum"
     threshold_factor: float = 1.25
-    detector: tuple[tuple[str, Any], ...] = ()
+    controller: tuple[tuple[str, Any], ...] = ()
     quick: bool = False
 
     def validate(self) -> SweepSpec:
@@ -84,21 +85,29 @@ class SweepSpec:
                 raise PhriError(f"{name}: need 0 < low ≤ high, got {(lo, hi)}")
         if not 0.0 <= self.clamp_probability <= 1.0:
             raise PhriError(f"clamp_probability: must be in [0, 1], got {self.clamp_probability}")
-        for s in self.sensors:
-            if s not in ("ideal", "x4", "x1", "paper"):
-                raise PhriError(f"sensors: unknown preset {s!r}; expected ideal, x4, x1, paper")
-        for f in self.friction:
-            if f not in ("none", "lugre", "viscous_coulomb"):
-                raise PhriError(f"friction: unknown preset {f!r}")
+        from phri.sim import FRICTION_PRESETS, SENSOR_PRESETS, ControllerConfig
+
+        for name, chosen, registry in (
+            ("sensors", self.sensors, SENSOR_PRESETS),
+            ("friction", self.friction, FRICTION_PRESETS),
+        ):
+            for v in chosen:
+                if v not in registry:
+                    raise PhriError(
+                        f"{name}: unknown preset {v!r}; expected one of {list(registry)}"
+                    )
         if not (math.isfinite(self.mismatch) and 0.0 <= self.mismatch < 0.5):
             raise PhriError(f"mismatch: must be in [0, 0.5), got {self.mismatch}")
         if self.residual not in ("momentum", "error"):
             raise PhriError(f"residual: must be 'momentum' or 'error', got {self.residual!r}")
         if not (math.isfinite(self.threshold_factor) and self.threshold_factor > 0.0):
             raise PhriError(f"threshold_factor: must be > 0, got {self.threshold_factor}")
-        for pair in self.detector:
+        names = [f.name for f in dataclasses.fields(ControllerConfig)]
+        for pair in self.controller:
             if len(pair) != 2 or not isinstance(pair[0], str):
-                raise PhriError(f"detector: expected (name, value) pairs, got {pair!r}")
+                raise PhriError(f"controller: expected (name, value) pairs, got {pair!r}")
+            if pair[0] not in names:
+                raise PhriError(f"controller: unknown setting {pair[0]!r}; expected one of {names}")
         return self
 
     def to_dict(self) -> dict[str, Any]:
