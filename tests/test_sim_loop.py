@@ -322,12 +322,14 @@ def test_sensor_quality_table(worst):
     assert len(rows) == 14 and len(table) == 14
     for (name, gain), r in table.items():
         for j in range(2):
-            worst(f"hold std r_momentum {name} K_I={gain:g} joint {j} (N·m)", r["momentum_std"][j])
-            worst(f"hold std r_error {name} K_I={gain:g} joint {j} (N·m)", r["error_std"][j])
-    std = {k: np.array(r["momentum_std"]) for k, r in table.items()}
+            worst(
+                f"hold std r_momentum {name} K_I={gain:g} joint {j} (N·m)", r["momentum_std_nm"][j]
+            )
+            worst(f"hold std r_error {name} K_I={gain:g} joint {j} (N·m)", r["error_std_nm"][j])
+    std = {k: np.array(r["momentum_std_nm"]) for k, r in table.items()}
     # A still arm with exact sensors: both residuals exactly 0 (no friction, no contact).
-    assert table[("ideal", 200.0)]["momentum_peak"] == [0.0, 0.0]
-    assert table[("ideal", 200.0)]["error_peak"] == [0.0, 0.0]
+    assert table[("ideal", 200.0)]["momentum_peak_nm"] == [0.0, 0.0]
+    assert table[("ideal", 200.0)]["error_peak_nm"] == [0.0, 0.0]
     # Coarser counts and a wider velocity bandwidth are noisier; jitter adds noise.
     for gain in (200.0, 50.0):
         assert np.all(std[("x4 TL50", gain)] < std[("x1 TL50", gain)])
@@ -339,9 +341,9 @@ def test_sensor_quality_table(worst):
         ratio = std[(name, 200.0)] / std[(name, 50.0)]
         assert np.all((ratio > 3.0) & (ratio < 4.5)), (name, ratio)
         # ... and the error residual (no velocity, no torque signal) is far quieter.
-        err = np.array(table[(name, 200.0)]["error_std"])
+        err = np.array(table[(name, 200.0)]["error_std_nm"])
         assert np.all(err < 0.1 * std[(name, 50.0)]), (name, err)
-        np.testing.assert_array_equal(err, table[(name, 50.0)]["error_std"])  # K_I-free
+        np.testing.assert_array_equal(err, table[(name, 50.0)]["error_std_nm"])  # K_I-free
     # The 50 Hz tracking loop is ~2x quieter than a 50 Hz low-passed difference (SPEC §7).
     assert np.all(std[("x4 LPF50", 200.0)] > 1.5 * std[("x4 TL50", 200.0)])
     text = report.format_quality_table(rows)
@@ -358,7 +360,7 @@ def test_sensor_quality_in_free_motion():
         trajectory="calibration",
         variants=[("ideal", sim.sensor_preset("ideal")), ("x4 TL50", x4)],
     )
-    peak = {(r["sensors"], r["observer_gain"]): np.array(r["momentum_peak"]) for r in rows}
+    peak = {(r["sensors"], r["observer_gain"]): np.array(r["momentum_peak_nm"]) for r in rows}
     assert np.all(peak[("ideal", 200.0)] < 0.005) and np.all(peak[("ideal", 50.0)] < 0.005)
     assert np.all(peak[("x4 TL50", 200.0)] > 100 * peak[("ideal", 200.0)])
     assert np.all(peak[("x4 TL50", 50.0)] < 0.5 * peak[("x4 TL50", 200.0)])

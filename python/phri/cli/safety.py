@@ -173,7 +173,7 @@ def register(subparsers: Any) -> None:
         nargs=2,
         metavar=("T0", "T1"),
         help="detection thresholds per joint (N·m; default "
-        + " ".join(f"{t:g}" for t in CollisionCase.threshold)
+        + " ".join(f"{t:g}" for t in CollisionCase.threshold_nm)
         + ")",
     )
     cp.add_argument(
@@ -288,7 +288,7 @@ def _collide(args: argparse.Namespace) -> int:
         if v is not None:
             changes[name] = v
     if args.threshold is not None:
-        changes["threshold"] = tuple(args.threshold)
+        changes["threshold_nm"] = tuple(args.threshold)
     if _detector(args):
         changes["controller"] = base.controller + _detector(args)
     case = dataclasses.replace(base, **changes)
@@ -311,7 +311,7 @@ def _collide(args: argparse.Namespace) -> int:
         f"phri collide: {case.part} ({'clamped' if case.clamped else 'free'}, "
         f"{b.stiffness_n_per_m / 1000:.1f} N/mm) hit by link {case.link} at "
         f"{case.distance_m:.3f} m, {case.speed_m_s:.2f} m/s; residual {case.residual}, "
-        f"thresholds {', '.join(f'{t:g}' for t in case.threshold)} N·m"
+        f"thresholds {', '.join(f'{t:g}' for t in case.threshold_nm)} N·m"
     )
     print(report.format_comparison(results))
     if out is not None:

@@ -225,11 +225,11 @@ def press_windows(log: sim.Log, *, settle: float = 0.5, final: float = 0.1) -> P
 @dataclass
 class Calibration:
     """Detection thresholds of one setup (SPEC §7, see `calibrate`): per residual key (N·m, per
-    joint); `log` is the free-motion run of `duration` (s); `set_by_hold[key]` says per joint
+    joint); `log` is the free-motion run of `duration_s` (s); `set_by_hold[key]` says per joint
     whether the static hold, not the free motion, set the threshold."""
 
     setup: Setup
-    duration: float
+    duration_s: float
     observer_gains: tuple[float, ...]
     thresholds: dict[str, np.ndarray]
     log: sim.Log
@@ -303,11 +303,11 @@ def calibrate(
 @dataclass
 class Validation:
     """False detections of every residual at `calibration`'s thresholds over a free-motion run
-    on a different trajectory and jitter seed (`duration` s); `residuals` holds each residual
+    on a different trajectory and jitter seed (`duration_s` s); `residuals` holds each residual
     of that run, (T, n) in N·m, keyed like the thresholds."""
 
     setup: Setup
-    duration: float
+    duration_s: float
     false_detections: dict[str, int]
     peak_ratio: dict[str, np.ndarray]
     log: sim.Log

@@ -412,7 +412,7 @@ def _detection(rep: Reproduction) -> Claim:
         for key in ("error", "momentum200", "momentum50"):
             checks.append(
                 Check(
-                    f"false detections, {v.duration:g} s free motion (validation "
+                    f"false detections, {v.duration_s:g} s free motion (validation "
                     f"trajectory), {LABEL[key]} ({s})",
                     float(v.false_detections[key]),
                     0.0 if setup == "paper" else None,

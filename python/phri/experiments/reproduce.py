@@ -71,7 +71,7 @@ class Reproduction:
             },
             "validation": {
                 k: {
-                    "duration_s": v.duration,
+                    "duration_s": v.duration_s,
                     "false_detections": v.false_detections,
                     "peak_over_threshold": {r: x.tolist() for r, x in v.peak_ratio.items()},
                 }

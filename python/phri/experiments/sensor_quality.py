@@ -52,7 +52,8 @@ def sensor_quality_table(
     sensors); "paper" (the same with 0.5 count of encoder jitter: the paper-like sensors);
     "x1 TL50" (×1 decoding); "x4 TL100" (a 100 Hz tracking loop); "x4 LPF20" and
     "x4 LPF50" (20 Hz and 50 Hz low-passed backward differences). Returns rows
-    `{"sensors", "observer_gain", "momentum_std", "error_std", "momentum_peak", "error_peak"}`
+    `{"sensors", "observer_gain", "momentum_std_nm", "error_std_nm", "momentum_peak_nm",
+    "error_peak_nm"}`
     (lists of n floats, N·m). The error residual M K_P (q − q_d) does not depend on K_I.
     """
     if variants is None:
@@ -93,10 +94,10 @@ def sensor_quality_table(
                 {
                     "sensors": name,
                     "observer_gain": float(gain),
-                    "momentum_std": rm.std(axis=0).tolist(),
-                    "error_std": re.std(axis=0).tolist(),
-                    "momentum_peak": np.abs(rm).max(axis=0).tolist(),
-                    "error_peak": np.abs(re).max(axis=0).tolist(),
+                    "momentum_std_nm": rm.std(axis=0).tolist(),
+                    "error_std_nm": re.std(axis=0).tolist(),
+                    "momentum_peak_nm": np.abs(rm).max(axis=0).tolist(),
+                    "error_peak_nm": np.abs(re).max(axis=0).tolist(),
                 }
             )
     return rows

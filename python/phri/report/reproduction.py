@@ -296,7 +296,7 @@ def _thresholds_section(rep: Reproduction) -> list[Block]:
         Heading("Calibrated detection thresholds", 2),
         Paragraph(
             "SPEC §7: 1.25 × the largest |residual| per joint (N·m, joints 1 / 2) over a "
-            f"{fmt(next(iter(rep.calibrations.values())).duration)} s free-motion run "
+            f"{fmt(next(iter(rep.calibrations.values())).duration_s)} s free-motion run "
             "(sinusoids, peak speeds 2.5 and 3.5 rad/s) and a static hold at the experiment "
             "pose, leaving out the first 0.5 s of each run; release at half the threshold."
         ),

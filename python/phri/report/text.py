@@ -178,7 +178,7 @@ def format_quality_table(rows: Sequence[dict], *, digits: int = 3) -> str:
     def cell(v: Sequence[float]) -> str:
         return " / ".join(f"{x:.{digits}g}" for x in v)
 
-    n = len(rows[0]["momentum_std"]) if rows else 0
+    n = len(rows[0]["momentum_std_nm"]) if rows else 0
     joints = " / ".join(f"j{j}" for j in range(n))
     lines = [
         f"| sensors | K_I (1/s) | r_momentum std ({joints}) | r_momentum peak | "
@@ -187,8 +187,9 @@ def format_quality_table(rows: Sequence[dict], *, digits: int = 3) -> str:
     ]
     for r in rows:
         lines.append(
-            f"| {r['sensors']} | {r['observer_gain']:g} | {cell(r['momentum_std'])} | "
-            f"{cell(r['momentum_peak'])} | {cell(r['error_std'])} | {cell(r['error_peak'])} |"
+            f"| {r['sensors']} | {r['observer_gain']:g} | {cell(r['momentum_std_nm'])} | "
+            f"{cell(r['momentum_peak_nm'])} | {cell(r['error_std_nm'])} | "
+            f"{cell(r['error_peak_nm'])} |"
         )
     return "\n".join(lines)
 

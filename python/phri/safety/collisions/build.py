@@ -41,7 +41,7 @@ class BuiltCase:
         reference: (q_d, qd_d, qdd_d), each (ticks, 2) (rad, rad/s, rad/s²).
         t_contact_s: when the reference reaches the undeformed surface (s).
         stiffness_n_per_m: the part's mount stiffness (N/m).
-        centre, radius_m: the part's rest centre (m, base frame) and radius (m).
+        centre_m, radius_m: the part's rest centre (m, base frame) and radius (m).
         lever_m: the point's normal speed per unit joint-0 speed at the contact pose (m/rad).
         t_retreat_s: when the reference leaves its goal (s; the end of the run without
             retreat).
@@ -52,7 +52,7 @@ class BuiltCase:
     reference: tuple[np.ndarray, np.ndarray, np.ndarray]
     t_contact_s: float
     stiffness_n_per_m: float
-    centre: tuple[float, float]
+    centre_m: tuple[float, float]
     radius_m: float
     lever_m: float
     t_retreat_s: float
@@ -156,7 +156,7 @@ def build_case(case: CollisionCase, *, limits: LimitTable | None = None) -> Buil
     ctl = sim.ControllerConfig(
         residual=case.residual,
         reaction=case.reaction,
-        threshold=tuple(float(v) for v in case.threshold),
+        threshold=tuple(float(v) for v in case.threshold_nm),
     )
     if case.controller:
         ctl = replace(ctl, **dict(case.controller))
@@ -191,7 +191,7 @@ def build_case(case: CollisionCase, *, limits: LimitTable | None = None) -> Buil
         reference=(q_d, qd_d, qdd_d),
         t_contact_s=t_contact,
         stiffness_n_per_m=k,
-        centre=(float(centre[0]), float(centre[1])),
+        centre_m=(float(centre[0]), float(centre[1])),
         radius_m=part.radius_m,
         lever_m=abs(lever),
         t_retreat_s=t_back,

@@ -82,7 +82,7 @@ class CollisionCase:
     Controller and world:
         reaction: one of `REACTIONS`.
         residual: "momentum" or "error".
-        threshold: detection thresholds (N·m, per joint).
+        threshold_nm: detection thresholds (N·m, per joint).
         controller: other `phri.sim.ControllerConfig` fields, as (name, value) pairs (e.g. the
             detector options ``contact_threshold``, ``threshold_velocity_gain``,
             ``bias_window``).
@@ -109,7 +109,7 @@ class CollisionCase:
     t_start_s: float = 0.2
     reaction: str = "none"
     residual: str = "momentum"
-    threshold: tuple[float, ...] = (2.0, 0.5)
+    threshold_nm: tuple[float, ...] = (2.0, 0.5)
     controller: tuple[tuple[str, Any], ...] = ()
     sensors: str = "ideal"
     friction: str = "none"

@@ -44,7 +44,7 @@ def run_case(
         region=BODY_PARTS[case.part].region,
         clamped=case.clamped,
         limits=limits,
-        centre=built.centre,
+        centre=built.centre_m,
         radius_m=built.radius_m,
     )
     metrics["stiffness_n_per_m"] = built.stiffness_n_per_m

@@ -87,7 +87,7 @@ def _simulate(spec: SweepSpec, s: dict[str, Any], thr: Sequence[float]) -> tuple
             dwell_s=d["dwell"],
             reaction=s["reaction"],
             residual=spec.residual,
-            threshold=thr_t,
+            threshold_nm=thr_t,
             sensors=s["sensors"],
             friction=s["friction"],
             mismatch_mass=_mismatch(s, "mass"),
