@@ -1,0 +1,58 @@
+site_name: phri
+site_description: >-
+  Sensorless collision detection, contact force and point estimation, and reaction for planar
+  robot arms, with a pymunk simulation of the arm and a person touching it.
+docs_dir: docs
+site_dir: site
+strict: true
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - Install: install.md
+  - The math:
+      - Conventions: conventions.md
+      - Dynamics: dynamics.md
+      - Residuals: residuals.md
+      - Detection and isolation: detection.md
+      - Reaction: reaction.md
+      - Contact estimation: contact-estimation.md
+      - Identification: identification.md
+      - Where phri departs from the paper: paper-differences.md
+  - The simulated world:
+      - World and sensors: simulation.md
+      - Threshold calibration: calibration.md
+  - For maintainers:
+      - Design decisions: design-notes.md
+      - Core architecture: core-architecture.md
+      - Performance: performance.md
+      - Embedding from C: embedding-c.md
+  - API reference: api.md
+markdown_extensions:
+  - admonition
+  - attr_list
+  - footnotes
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+  - pymdownx.details
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [python]
+          options:
+            docstring_style: google
+            show_source: false
+            show_root_heading: true
+            show_root_full_path: true
+            members_order: source
+            heading_level: 3
+            merge_init_into_class: true
+            filters: ["!^_"]
