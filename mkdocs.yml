@@ -5,6 +5,11 @@ site_description: >-
 docs_dir: docs
 site_dir: site
 strict: true
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
 theme:
   name: material
   features:
