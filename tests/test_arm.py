@@ -1,4 +1,5 @@
-"""`phri.PlanarArm` through the Python API, against formulas written out here (SPEC §1, §2, §7).
+"""`phri.PlanarArm` through the Python API, against formulas written out here (docs/conventions.md,
+docs/dynamics.md).
 
 Each check compares phri with something computed independently in the test: finite differences,
 the Jacobian-sum definition of M, the Christoffel symbols of M, the n = 2 closed form, or the
@@ -242,12 +243,12 @@ def test_forward_dynamics_inverts_inverse_dynamics(worst, case):
 
 
 # ---------------------------------------------------------------------------------------------
-# n = 2: the SPEC §2 closed form, written out again here
+# n = 2: the closed form of docs/dynamics.md, written out again here
 # ---------------------------------------------------------------------------------------------
 
 
 def closed_form_two_link(p: dict, q, qd):
-    """SPEC §2 (0-based): returns M, C, g for a 2-link arm with parameters p."""
+    """docs/dynamics.md (0-based): returns M, C, g for a 2-link arm with parameters p."""
     l0 = p["lengths"][0]
     m0, m1 = p["masses"]
     c0, c1 = p["com"]
@@ -377,7 +378,8 @@ def test_upward_push_on_the_tip_turns_every_joint_positively(arm, fy):
 
 
 def test_default_is_the_spec_robot():
-    """SPEC §7: uniform rods l = (0.5, 0.4) m, m = (8, 3) kg, c = l/2, I = m l²/12, g0 = 0."""
+    """The default robot (docs/conventions.md): uniform rods l = (0.5, 0.4) m, m = (8, 3) kg, c =
+    l/2, I = m l²/12, g0 = 0."""
     arm = phri.PlanarArm.default()
     l = np.array([0.5, 0.4])
     m = np.array([8.0, 3.0])

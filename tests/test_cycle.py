@@ -1,4 +1,5 @@
-"""The 1 kHz path through the Python bindings, on the exact plant (issue 3, SPEC §3–§6).
+"""The 1 kHz path through the Python bindings, on the exact plant (docs/residuals.md to
+docs/contact-estimation.md).
 
 Every check compares against an independent formula computed here with numpy from the model's
 matrices (mass matrix, Jacobian), never against a stored output.
@@ -85,7 +86,7 @@ def test_observer_is_quiet_in_free_motion(worst):
 
 def test_error_residual_equals_tau_ext_at_rest_and_has_the_corrected_sign(worst):
     """Static push under computed torque: M K_P (q − q_d) = tau_ext to 1e-6 (relative), and a
-    push that makes q exceed q_d gives a positive estimate (SPEC §9)."""
+    push that makes q exceed q_d gives a positive estimate (docs/paper-differences.md)."""
     arm = phri.PlanarArm.default()
     ctl, plant = holding(arm, Q_D, residual="error", kp=KP, kd=KD)
     log = phri.simulate(ctl, plant, 6000, force=normal_push(10.0), link=1, distance=0.3)
@@ -235,7 +236,7 @@ def test_step_and_step_scalars_agree():
 
 
 # ---------------------------------------------------------------------------------------------
-# Detector options (issue 7): contact level, velocity-scaled levels, bias capture
+# Detector options: contact level, velocity-scaled levels, bias capture
 # ---------------------------------------------------------------------------------------------
 
 

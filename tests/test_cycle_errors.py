@@ -1,4 +1,4 @@
-"""Bad input to the 1 kHz path (issue 3): every constructor and update refuses wrong shapes,
+"""Bad input to the 1 kHz path: every constructor and update refuses wrong shapes,
 NaN/inf, non-positive gains or dt, release above threshold and bad link indices with a
 PhriError naming the argument, and leaves the object's state unchanged. A fuzz test throws
 junk at every argument and accepts only success or a PhriError.

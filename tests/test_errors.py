@@ -1,5 +1,6 @@
 """Bad input: every public function and method refuses it with a `phri.PhriError` (a ValueError)
-whose subclass says what kind of mistake it is and whose message names the argument (SPEC §10):
+whose subclass says what kind of mistake it is and whose message names the argument
+(docs/conventions.md):
 
 - `ShapeError`: a wrong length or shape (`q: expected 2 values, got 3`);
 - `DomainError`: NaN/inf, a value that must be positive, outside its range, a bad link index;

@@ -1,4 +1,5 @@
-"""Contact force and point from an exact tau_ext (SPEC §6), through the Python binding.
+"""Contact force and point from an exact tau_ext (docs/contact-estimation.md), through the Python
+binding.
 
 tau_ext is built here from the arm's own point Jacobian (J[:2]ᵀ F); the estimator must invert
 it. Hypothesis draws arms, states, links, points and forces; ill-conditioned draws are skipped

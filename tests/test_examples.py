@@ -28,4 +28,3 @@ def test_example_runs(script, tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert proc.stdout.strip(), "an example prints what it shows"
     assert "Traceback" not in proc.stderr
-

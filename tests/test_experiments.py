@@ -1,4 +1,4 @@
-"""The paper's experiments in the simulated world (acceptance of the reproduce issue).
+"""The paper's experiments in the simulated world (the claims of docs/index.md).
 
 One quick reproduction (`phri.experiments.reproduce(quick=True)`, ~10 s) is shared by the
 module; every acceptance number is checked against the limit the issue states. Two limits are
@@ -107,8 +107,8 @@ def test_claim3_adaptive_point_converges_clean(rep, worst, key):
 @pytest.mark.xfail(
     strict=True,
     reason="measured 3.24 cm (limit 3 cm): with the K_I=200 observer's noise in this world "
-    "(hold std 3.1 N·m on joint 1, the study's 2.2) the adaptive law's μ/F_n is biased by "
-    "~2.5 cm; reported in the claims table",
+    "(hold std 3.1 N·m on joint 1, 2.2 when the limit was set) the adaptive law's μ/F_n is "
+    "biased by ~2.5 cm; reported in the claims table",
 )
 def test_claim3_kI200_within_3cm_clean(rep):
     assert r1(rep, "clean", "momentum200")["point_adaptive_max_offset_cm"] <= 3.0

@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from strategies import arm_states, arms, forces, points_on_link, vectors
 
-DT = 1e-3  # s, the control period of SPEC §7
+DT = 1e-3  # s, the default control period
 
 
 def energies(arm: phri.PlanarArm, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -33,7 +33,7 @@ def rod_arm(lengths, masses, gravity=0.0) -> phri.PlanarArm:
 
 ENERGY_CASES = {
     # name: (arm, q0, qd0)
-    "horizontal 2 links (SPEC §7 robot)": (phri.PlanarArm.default(), [0.1, 0.6], [1.5, -2.0]),
+    "horizontal 2 links (the default robot)": (phri.PlanarArm.default(), [0.1, 0.6], [1.5, -2.0]),
     "horizontal 3 links": (rod_arm([0.4, 0.3, 0.2], [4.0, 2.0, 1.0]), [0, 0.5, -0.4], [1, -1, 2]),
     "horizontal 5 links": (
         phri.PlanarArm(

@@ -22,9 +22,9 @@ import pytest
 from phri import PhriError, report
 from phri.safety import sweep as sw
 
-SPEC = sw.SweepSpec(n=8, seed=3, quick=True)
+SWEEP = sw.SweepSpec(n=8, seed=3, quick=True)
 #: Fixed thresholds (N·m) instead of the calibration, to keep the tests short.
-THR = {f"{s}/{f}": [6.0, 2.0] for s in SPEC.sensors for f in SPEC.friction}
+THR = {f"{s}/{f}": [6.0, 2.0] for s in SWEEP.sensors for f in SWEEP.friction}
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
@@ -38,14 +38,14 @@ def _lines(path: Path) -> list[str]:
 @pytest.fixture(scope="module")
 def local_csv(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("local") / "local.csv"
-    res = sw.run_sweep(SPEC, path, workers=2, thresholds=THR)
-    assert res.done == SPEC.n and res.ran == SPEC.n and not res.interrupted
+    res = sw.run_sweep(SWEEP, path, workers=2, thresholds=THR)
+    assert res.done == SWEEP.n and res.ran == SWEEP.n and not res.interrupted
     return path
 
 
 def test_samples_depend_only_on_spec_and_index() -> None:
-    a = [sw.sample(SPEC, i) for i in range(20)]
-    b = [sw.sample(SPEC, i) for i in reversed(range(20))][::-1]
+    a = [sw.sample(SWEEP, i) for i in range(20)]
+    b = [sw.sample(SWEEP, i) for i in reversed(range(20))][::-1]
     assert a == b
     assert len({s["run_seed"] for s in a}) == 20
     assert {s["kind"] for s in a} == {"collision", "press", "free"}
@@ -59,15 +59,15 @@ def test_samples_depend_only_on_spec_and_index() -> None:
 
 def test_rows_are_complete_and_survive_the_file(local_csv) -> None:
     rows = list(sw.read_rows(local_csv))
-    assert sorted(r["index"] for r in rows) == list(range(SPEC.n))
+    assert sorted(r["index"] for r in rows) == list(range(SWEEP.n))
     assert all(r["status"] == "ok" for r in rows), [r["error"] for r in rows]
-    direct = sw.run_index(2, SPEC.to_dict(), THR)
+    direct = sw.run_index(2, SWEEP.to_dict(), THR)
     stored = next(r for r in rows if r["index"] == 2)
     for k in sw.ROW_FIELDS:
         a, b = direct[k], stored[k]
         assert a == b or (isinstance(a, float) and np.isnan(a) and np.isnan(b)), k
     meta = json.loads(local_csv.with_name(local_csv.name + ".meta.json").read_text())
-    assert meta["thresholds"] == THR and meta["spec"]["n"] == SPEC.n
+    assert meta["thresholds"] == THR and meta["spec"]["n"] == SWEEP.n
 
 
 def test_dask_cluster_of_two_workers_gives_the_same_rows(local_csv, tmp_path) -> None:
@@ -82,11 +82,11 @@ def test_dask_cluster_of_two_workers_gives_the_same_rows(local_csv, tmp_path) ->
         ) as cluster,
         distributed.Client(cluster) as client,
     ):
-        res = sw.run_sweep(SPEC, tmp_path / "dask.csv", scheduler=client, thresholds=THR)
-        assert res.done == SPEC.n
+        res = sw.run_sweep(SWEEP, tmp_path / "dask.csv", scheduler=client, thresholds=THR)
+        assert res.done == SWEEP.n
         # an address works as well as a client (first 3 runs)
         res3 = sw.run_sweep(
-            sw.SweepSpec.from_dict({**SPEC.to_dict(), "n": 3}),
+            sw.SweepSpec.from_dict({**SWEEP.to_dict(), "n": 3}),
             tmp_path / "dask3.csv",
             scheduler=cluster.scheduler_address,
             thresholds=THR,
@@ -113,7 +113,7 @@ _SCRIPT = textwrap.dedent(
 def _start(tmp_path: Path, out: Path, workers: int) -> subprocess.Popen:
     script = tmp_path / "run_sweep.py"
     script.write_text(_SCRIPT)
-    args = [json.dumps(SPEC.to_dict()), str(out), str(workers), json.dumps(THR)]
+    args = [json.dumps(SWEEP.to_dict()), str(out), str(workers), json.dumps(THR)]
     return subprocess.Popen(
         [sys.executable, str(script), *args],
         stdout=subprocess.PIPE,
@@ -144,10 +144,10 @@ def test_ctrl_c_keeps_finished_rows_and_resume_runs_only_the_missing(local_csv, 
     assert proc.returncode == 130, (stdout, stderr)
     assert "Traceback" not in stderr, stderr
     kept = _lines(out)
-    assert 2 <= len(kept) < SPEC.n
+    assert 2 <= len(kept) < SWEEP.n
     assert set(kept) <= set(_lines(local_csv))  # finished rows are complete and correct
-    res = sw.run_sweep(SPEC, out, workers=2, resume=True)
-    assert res.skipped == len(kept) and res.ran == SPEC.n - len(kept)
+    res = sw.run_sweep(SWEEP, out, workers=2, resume=True)
+    assert res.skipped == len(kept) and res.ran == SWEEP.n - len(kept)
     assert _lines(out) == _lines(local_csv)
 
 
@@ -176,16 +176,16 @@ def test_a_partial_last_line_is_dropped_on_resume(local_csv, tmp_path) -> None:
         local_csv.with_name(local_csv.name + ".meta.json"), out.with_name("crash.csv.meta.json")
     )
     assert sum(1 for _ in sw.read_rows(out)) == 3
-    res = sw.run_sweep(SPEC, out, workers=2, resume=True)
-    assert res.skipped == 3 and res.ran == SPEC.n - 3
+    res = sw.run_sweep(SWEEP, out, workers=2, resume=True)
+    assert res.skipped == 3 and res.ran == SWEEP.n - 3
     assert _lines(out) == _lines(local_csv)
 
 
 def test_resume_and_overwrite_rules(local_csv, tmp_path) -> None:
     with pytest.raises(PhriError, match="exists; use --resume"):
-        sw.run_sweep(SPEC, local_csv, thresholds=THR)
+        sw.run_sweep(SWEEP, local_csv, thresholds=THR)
     with pytest.raises(PhriError, match="nothing to resume"):
-        sw.run_sweep(SPEC, tmp_path / "none.csv", resume=True)
+        sw.run_sweep(SWEEP, tmp_path / "none.csv", resume=True)
     out = tmp_path / "other.csv"
     shutil.copy(local_csv, out)
     shutil.copy(
@@ -194,7 +194,7 @@ def test_resume_and_overwrite_rules(local_csv, tmp_path) -> None:
     with pytest.raises(PhriError, match="other settings"):
         sw.run_sweep(sw.SweepSpec(n=8, seed=99, quick=True), out, resume=True)
     # resuming a finished file with a larger n runs only the new indices
-    res = sw.run_sweep(sw.SweepSpec.from_dict({**SPEC.to_dict(), "n": 10}), out, resume=True)
+    res = sw.run_sweep(sw.SweepSpec.from_dict({**SWEEP.to_dict(), "n": 10}), out, resume=True)
     assert res.skipped == 8 and res.ran == 2 and res.done == 10
 
 
@@ -253,7 +253,7 @@ def test_memory_stays_flat_over_200_runs(tmp_path) -> None:
 
 def test_summary_and_report(local_csv, tmp_path) -> None:
     s = sw.summarize(local_csv)
-    assert s["runs"]["total"] == SPEC.n
+    assert s["runs"]["total"] == SWEEP.n
     assert set(s) >= {
         "detection_delay_ms",
         "false_alarms",

@@ -1,4 +1,4 @@
-"""The 1 kHz loop with phri's Rust controller in the simulated world (acceptance of issue 4).
+"""The 1 kHz loop with phri's Rust controller in the simulated world (docs/simulation.md).
 
 Measured figures are recorded with the `worst` fixture: `pytest --report-errors` prints them.
 """
@@ -294,9 +294,9 @@ def test_profile_reports_the_time_split(worst):
     "residual, gain", [("momentum", 200.0), ("momentum", 50.0), ("error", 200.0)]
 )
 def test_calibrated_thresholds_give_no_false_detections(residual, gain, worst):
-    """SPEC §7: thresholds = 1.25 × the peak |residual| of a 60 s free-motion calibration run;
-    then a different 60 s trajectory with quantization, jitter and LuGre friction: zero false
-    detections."""
+    """docs/calibration.md: thresholds = 1.25 × the peak |residual| of a 60 s free-motion
+    calibration run; then a different 60 s trajectory with quantization, jitter and LuGre friction:
+    zero false detections."""
     kw = dict(sensors="paper", friction="lugre", residual=residual, observer_gain=gain)
     calib = sim.free_motion(60.0, trajectory="calibration", seed=1, **kw)
     thr = sim.calibrate_thresholds(calib).threshold
@@ -316,7 +316,7 @@ def test_calibrated_thresholds_give_no_false_detections(residual, gain, worst):
 
 
 def test_sensor_quality_table(worst):
-    """Residual noise at the SPEC §7 pose without contact: 7 sensor sets × K_I = 200, 50."""
+    """Residual noise at the experiment pose without contact: 7 sensor sets × K_I = 200, 50."""
     rows = sensor_quality_table(duration=2.0, settle=0.5)
     table = {(r["sensors"], r["observer_gain"]): r for r in rows}
     assert len(rows) == 14 and len(table) == 14
@@ -337,14 +337,15 @@ def test_sensor_quality_table(worst):
         assert np.all(std[("x4 LPF20", gain)] < std[("x4 LPF50", gain)])
         assert np.all(std[("x4 TL50", gain)] < std[("paper", gain)])
     for name in ("x4 TL50", "paper", "x1 TL50", "x4 TL100", "x4 LPF20", "x4 LPF50"):
-        # SPEC §3: the observer's noise scales with K_I (4x gain: 3-4.5x noise here) ...
+        # docs/residuals.md: the observer's noise scales with K_I (4x gain: 3-4.5x noise here) ...
         ratio = std[(name, 200.0)] / std[(name, 50.0)]
         assert np.all((ratio > 3.0) & (ratio < 4.5)), (name, ratio)
         # ... and the error residual (no velocity, no torque signal) is far quieter.
         err = np.array(table[(name, 200.0)]["error_std_nm"])
         assert np.all(err < 0.1 * std[(name, 50.0)]), (name, err)
         np.testing.assert_array_equal(err, table[(name, 50.0)]["error_std_nm"])  # K_I-free
-    # The 50 Hz tracking loop is ~2x quieter than a 50 Hz low-passed difference (SPEC §7).
+    # The 50 Hz tracking loop is ~2x quieter than a 50 Hz low-passed difference
+    # (docs/simulation.md).
     assert np.all(std[("x4 LPF50", 200.0)] > 1.5 * std[("x4 TL50", 200.0)])
     text = report.format_quality_table(rows)
     assert text.count("\n") == 15 and "| x1 TL50 | 50 |" in text

@@ -193,8 +193,9 @@ def test_custom_robot_defaults_and_n():
 
 
 def test_per_joint_defaults_for_any_n():
-    """None = the SPEC §7 values: exactly the paper's on the default robot; joint 0's and joint
-    1's pattern on any other arm; the paper's motor limits only on the paper's robot."""
+    """None = the defaults of docs/conventions.md: exactly the paper's on the default robot; joint
+    0's and joint 1's pattern on any other arm; the paper's motor limits only on the paper's robot.
+    """
     default = sim.Scenario()
     assert default.controller.kp == (500.0, 100.0) and default.controller.kd == (50.0, 10.0)
     assert default.controller.torque_limit == (250.0, 40.0)

@@ -289,7 +289,7 @@ def test_deflected_pose_is_the_static_equilibrium():
     _, u, _ = sim.approach_line(arm, q, 1, 0.3, link_width=0.04)
     tau = arm.contact_torque(q, 1, 0.3, 15.0 * u)
     np.testing.assert_allclose(arm.mass_matrix(q) @ (kp * (q - q_d)), tau, atol=1e-9)
-    assert 0.2 < q_d[1] - q[1] < 0.4  # SPEC §8: ~0.3 rad at 15 N
+    assert 0.2 < q_d[1] - q[1] < 0.4  # docs/simulation.md: ~0.3 rad at 15 N
 
 
 def test_obstacle_mounts_and_regions():

@@ -32,8 +32,8 @@ def one_link_arm(gravity: float = 0.0) -> phri.PlanarArm:
 
 # ------------------------------------------------------------------- stand-in control (test only)
 class NumpyObserver:
-    """Momentum observer (SPEC §3, trapezoid on β) from the arm's M, C, g: a reference that does
-    not depend on phri.Controller."""
+    """Momentum observer (docs/residuals.md, trapezoid on β) from the arm's M, C, g: a reference
+    that does not depend on phri.Controller."""
 
     def __init__(self, arm, gain: float, dt: float, q, qd) -> None:
         self.arm, self.k, self.dt = arm, gain, dt

@@ -3,8 +3,8 @@
 Checked against the built module by ``python -m mypy.stubtest phri._core``: keep every name,
 parameter name, default and kind (property, staticmethod) as the binding declares it.
 
-Conventions (SPEC §1): SI units (m, kg, s, N, N·m, rad); links and joints indexed from 0;
-base frame with gravity along −y; a point Jacobian has rows (vx, vy, omega_z).
+Conventions (docs/conventions.md): SI units (m, kg, s, N, N·m, rad); links and joints indexed from
+0; base frame with gravity along −y; a point Jacobian has rows (vx, vy, omega_z).
 
 Layout: type aliases; exceptions; the model (`PlanarArm`); the plant (`Plant`); residuals;
 detection; control laws; contact estimation; the 1 kHz controller and its closed-loop batch.
@@ -87,13 +87,13 @@ class SingularityError(PhriError):
     """A matrix that must be invertible is singular."""
 
 # ---------------------------------------------------------------------------------------------
-# The model (SPEC §2): M(q) qdd + C(q, qd) qd + g(q) = tau + tau_ext
+# The model (docs/dynamics.md): M(q) qdd + C(q, qd) qd + g(q) = tau + tau_ext
 # ---------------------------------------------------------------------------------------------
 
 @final
 class PlanarArm:
-    """A planar serial arm of n revolute joints about z (SPEC §2). Immutable; compares equal to
-    an arm with the same parameters; pickles by its parameters; not hashable."""
+    """A planar serial arm of n revolute joints about z (docs/dynamics.md). Immutable; compares
+    equal to an arm with the same parameters; pickles by its parameters; not hashable."""
 
     __hash__: ClassVar[None]  # type: ignore[assignment]
 
@@ -115,8 +115,8 @@ class PlanarArm:
 
     @staticmethod
     def default() -> PlanarArm:
-        """The SPEC §7 robot: uniform rods l = (0.5, 0.4) m, m = (8, 3) kg, c = l/2,
-        I = m l²/12, horizontal plane (g0 = 0)."""
+        """The default robot of the experiments (docs/conventions.md): uniform rods l = (0.5, 0.4)
+        m, m = (8, 3) kg, c = l/2, I = m l²/12, horizontal plane (g0 = 0)."""
 
     @staticmethod
     def uniform_rods(lengths: _Vector, masses: _Vector, gravity: float | None = None) -> PlanarArm:
@@ -259,14 +259,14 @@ class Plant:
         (n,), N·m (zeros after a step without force and after ``set_state``)."""
 
 # ---------------------------------------------------------------------------------------------
-# Residuals (SPEC §3): estimates of tau_ext
+# Residuals (docs/residuals.md): estimates of tau_ext
 # ---------------------------------------------------------------------------------------------
 
 @final
 class MomentumObserver:
-    """The momentum observer (SPEC §3, trapezoid discretization): r follows tau_ext through a
-    first-order lag of time constant 1/K_I. ``gain`` K_I (1/s, > 0) per joint or one value;
-    ``dt`` (s, > 0). Call ``reset`` at the first sample, then ``update`` every period."""
+    """The momentum observer (docs/residuals.md, trapezoid discretization): r follows tau_ext
+    through a first-order lag of time constant 1/K_I. ``gain`` K_I (1/s, > 0) per joint or one
+    value; ``dt`` (s, > 0). Call ``reset`` at the first sample, then ``update`` every period."""
 
     def __new__(cls, arm: PlanarArm, gain: _Gains, dt: float = ...) -> MomentumObserver: ...
     def reset(self, q: _Vector, qd: _Vector) -> None:
@@ -297,9 +297,9 @@ def error_residual(
     kp: _Gains,
     kd: _Gains | None = None,
 ) -> _FloatArray:
-    """The error-based estimate ``M(q)[K_P (q − q_ref) + K_D (qd − qd_ref)]`` (N·m), SPEC §3 with
-    the sign of §9 (a push that makes q exceed q_ref is positive); ``kd=None`` is the paper's
-    K_P-only form. ``kp`` (1/s²), ``kd`` (1/s)."""
+    """The error-based estimate ``M(q)[K_P (q − q_ref) + K_D (qd − qd_ref)]`` (N·m),
+    docs/residuals.md, with the sign of docs/paper-differences.md (a push that makes q exceed
+    q_ref is positive); ``kd=None`` is the paper's K_P-only form. ``kp`` (1/s²), ``kd`` (1/s)."""
 
 def replay_observer(
     arm: PlanarArm, q: _Log, qd: _Log, tau: _Log, gain: _Gains, dt: float = ...
@@ -308,13 +308,13 @@ def replay_observer(
     of shape (T, n), ``tau[k]`` applied from sample k to k+1. Returns r, shape (T, n), r[0] = 0."""
 
 # ---------------------------------------------------------------------------------------------
-# Detection and isolation (SPEC §4)
+# Detection and isolation (docs/detection.md)
 # ---------------------------------------------------------------------------------------------
 
 @final
 class CollisionDetector:
-    """Threshold detection with hysteresis and isolation (SPEC §4): a collision starts when
-    some |r_i| exceeds ``threshold`` (or ‖r‖ exceeds ``norm_threshold``) and ends when every
+    """Threshold detection with hysteresis and isolation (docs/detection.md): a collision starts
+    when some |r_i| exceeds ``threshold`` (or ‖r‖ exceeds ``norm_threshold``) and ends when every
     |r_i| is below ``release`` (default: the threshold). The isolated link is the highest joint
     above its threshold. Settings in N·m, one value or one per joint; ``dt`` (s)."""
 
@@ -374,7 +374,7 @@ class CollisionDetector:
         """The period (s)."""
 
 # ---------------------------------------------------------------------------------------------
-# Control laws (SPEC §5)
+# Control laws (docs/reaction.md)
 # ---------------------------------------------------------------------------------------------
 
 @final
@@ -397,9 +397,10 @@ class ComputedTorque:
 
 @final
 class JointImpedance:
-    """Joint impedance (SPEC §5): the closed loop behaves as ``M_d ë + B_d ė + K_d e = −tau_ext``,
-    e = q_d − q. ``stiffness`` K_d (N·m/rad, ≥ 0), ``damping`` B_d (N·m·s/rad, > 0), ``inertia``
-    M_d (diagonal, kg·m²) or None for M_d = M(q) (then the estimate cancels: PD + feed-forward)."""
+    """Joint impedance (docs/reaction.md): the closed loop behaves as ``M_d ë + B_d ė + K_d e =
+    −tau_ext``, e = q_d − q. ``stiffness`` K_d (N·m/rad, ≥ 0), ``damping`` B_d (N·m·s/rad, > 0),
+    ``inertia`` M_d (diagonal, kg·m²) or None for M_d = M(q) (then the estimate cancels: PD +
+    feed-forward)."""
 
     def __new__(
         cls,
@@ -421,20 +422,20 @@ class JointImpedance:
         """The saturated torque (N·m), shape (n,); ``tau_ext_hat`` the contact-torque estimate."""
 
 def max_stable_kc(arm: PlanarArm, observer_gain: _Gains | None = None, dt: float = ...) -> float:
-    """The largest uniform K_C for which the momentum-residual reaction is stable (SPEC §5):
-    ``(2/(max K_I · dt) − 1) / max_q λ_max(M(q))``; ``observer_gain`` default 200 1/s.
-    SPEC §7 uses 80 % of it."""
+    """The largest uniform K_C for which the momentum-residual reaction is stable
+    (docs/reaction.md): ``(2/(max K_I · dt) − 1) / max_q λ_max(M(q))``; ``observer_gain`` default
+    200 1/s. The controller's default K_C is 80 % of it."""
 
 def assigned_deflection(
     arm: PlanarArm, q: ArrayLike, tau_ext: ArrayLike, kp: _Gains, kc: _Gains | None = None
 ) -> _FloatArray:
-    """The static deflection q − q_d (rad) the reaction strategy assigns (SPEC §5):
+    """The static deflection q − q_d (rad) the reaction strategy assigns (docs/reaction.md):
     ``(M(q) K_P)⁻¹ (I + M(q) K_C) tau_ext`` for a contact torque ``tau_ext`` (N·m) at pose ``q``
     (rad); ``kp`` (1/s²) and ``kc`` per joint (None: 0, computed torque's own compliance).
     ``q`` and ``tau_ext`` may be (n,) or (T, n): one deflection per row."""
 
 # ---------------------------------------------------------------------------------------------
-# Contact force and point (SPEC §6)
+# Contact force and point (docs/contact-estimation.md)
 # ---------------------------------------------------------------------------------------------
 
 @final
@@ -485,8 +486,8 @@ class ContactEstimate:
 
 @final
 class ContactEstimator:
-    """Contact force and point from a residual (SPEC §6): k ≥ 2 any direction, k = 1 normal
-    force, k = 0 torque only (flagged). ``method`` "adaptive" (eqs. 22–23) or "direct";
+    """Contact force and point from a residual (docs/contact-estimation.md): k ≥ 2 any direction, k
+    = 1 normal force, k = 0 torque only (flagged). ``method`` "adaptive" (eqs. 22–23) or "direct";
     ``gain`` k_a (1/s); ``dt`` (s); ``min_force`` (N): below it the point is held;
     ``initial_distance`` (m): the adaptive point's start on a new contact (None: mid-link)."""
 
@@ -520,16 +521,17 @@ class ContactEstimator:
 
 @final
 class Controller:
-    """The whole cycle (SPEC §3–§6) in one Rust call per tick: both residuals → detection and
-    isolation → contact estimation → nominal or reaction control → saturated torque.
+    """The whole cycle (docs/residuals.md to docs/contact-estimation.md) in one Rust call per tick:
+    both residuals → detection and isolation → contact estimation → nominal or reaction control →
+    saturated torque.
 
-    Keyword settings (per-joint ones take one value or one per joint): ``dt`` (s); ``kp``
-    (1/s², default 500 on joint 0 and 100 elsewhere), ``kd`` (1/s, 50 and 10); ``residual``
-    "error" (eq. 7) or "momentum"; ``observer_gain`` K_I (1/s, 200); ``threshold``, ``release``
-    (N·m; calibrate them, SPEC §7); ``norm_threshold``, ``norm_release``; ``reaction`` "none",
-    "stop" (latched hold, see ``resume``), "strategy" (the paper's, with ``kc``: default 5 with
-    the error residual, 80 % of the stability bound with the momentum residual), "impedance"
-    (``stiffness`` N·m/rad, ``damping`` N·m·s/rad) or "reflex" (``tau = g + reflex_gain · r`` for
+    Keyword settings (per-joint ones take one value or one per joint): ``dt`` (s); ``kp`` (1/s²,
+    default 500 on joint 0 and 100 elsewhere), ``kd`` (1/s, 50 and 10); ``residual`` "error" (eq. 7)
+    or "momentum"; ``observer_gain`` K_I (1/s, 200); ``threshold``, ``release`` (N·m; calibrate
+    them, docs/calibration.md); ``norm_threshold``, ``norm_release``; ``reaction`` "none", "stop"
+    (latched hold, see ``resume``), "strategy" (the paper's, with ``kc``: default 5 with the error
+    residual, 80 % of the stability bound with the momentum residual), "impedance" (``stiffness``
+    N·m/rad, ``damping`` N·m·s/rad) or "reflex" (``tau = g + reflex_gain · r`` for
     ``reflex_duration`` s, then a latched hold); ``torque_limit`` (N·m, None = unlimited);
     ``estimator`` "adaptive" or "direct", ``estimator_gain`` k_a (1/s), ``min_force`` (N),
     ``initial_distance`` (m); ``error_kd`` adds the K_D term to the error residual.

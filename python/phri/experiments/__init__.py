@@ -1,4 +1,5 @@
-"""The paper's experiments in the simulated world (SPEC §8, §11), as functions returning results.
+"""The paper's experiments in the simulated world (docs/simulation.md), as functions returning
+results.
 
 No plotting here (figures and the report: `phri.report`). Importing this module
 imports the simulated world (pymunk).

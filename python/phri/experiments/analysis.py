@@ -33,7 +33,7 @@ __all__ = [
     "validate",
 ]
 
-#: A threshold is this factor times the largest |residual| without contact (page "calibration").
+#: A threshold is this factor times the largest |residual| without contact (docs/calibration.md).
 THRESHOLD_FACTOR = 1.25
 #: The release level (hysteresis) as a fraction of the threshold.
 RELEASE_FRACTION = 0.5
@@ -44,7 +44,7 @@ STARTUP = 0.5
 # ===================================================================================== detection
 @dataclass
 class Detection:
-    """Offline detection on one residual (SPEC §4) with `phri.CollisionDetector`.
+    """Offline detection on one residual (docs/detection.md) with `phri.CollisionDetector`.
 
     Attributes:
         threshold, release: per-joint levels (N·m).
@@ -95,7 +95,8 @@ def detect(r: np.ndarray, threshold: np.ndarray, release: np.ndarray | None = No
 # ============================================================================ contact estimation
 @dataclass
 class ContactTrack:
-    """The contact estimate of every tick (SPEC §6), from `phri.ContactEstimator`.
+    """The contact estimate of every tick (docs/contact-estimation.md), from
+    `phri.ContactEstimator`.
 
     Attributes:
         method: "adaptive" or "direct".
@@ -224,9 +225,9 @@ def press_windows(log: sim.Log, *, settle: float = 0.5, final: float = 0.1) -> P
 # =================================================================================== calibration
 @dataclass
 class Calibration:
-    """Detection thresholds of one setup (SPEC §7, see `calibrate`): per residual key (N·m, per
-    joint); `log` is the free-motion run of `duration_s` (s); `set_by_hold[key]` says per joint
-    whether the static hold, not the free motion, set the threshold."""
+    """Detection thresholds of one setup (docs/calibration.md, see `calibrate`): per residual key
+    (N·m, per joint); `log` is the free-motion run of `duration_s` (s); `set_by_hold[key]` says per
+    joint whether the static hold, not the free motion, set the threshold."""
 
     setup: Setup
     duration_s: float
@@ -264,7 +265,7 @@ def calibrate(
     seed: int = 0,
 ) -> Calibration:
     """Calibrates the thresholds of every residual of `setup` with `phri.sim.calibrate_thresholds`
-    (documentation page "calibration"): `THRESHOLD_FACTOR` × the largest |residual| per joint
+    (docs/calibration.md): `THRESHOLD_FACTOR` × the largest |residual| per joint
     over a free-motion run of `duration` (s) on the calibration trajectory
     (`phri.sim.free_motion`) and over a static hold of `hold_duration` (s) at the experiment
     pose without contact (at rest a quantized joint toggles between two counts, and the

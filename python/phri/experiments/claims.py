@@ -1,6 +1,6 @@
-"""The claims table: each claim of SPEC §11, the figures it rests on, the measured numbers checked
-against the acceptance limits of the reproduce issue, and where the reproduction disagrees with
-the paper. Pure bookkeeping over the results of `reproduce()`; no simulation here.
+"""The claims table: each claim of the paper (docs/index.md), the figures it rests on, the measured
+numbers checked against their acceptance limits, and where the reproduction disagrees with the
+paper. Pure bookkeeping over the results of `reproduce()`; no simulation here.
 """
 
 from __future__ import annotations
@@ -86,7 +86,7 @@ class Claim:
     """One row of the claims table.
 
     Attributes:
-        key: "1" … "5" (SPEC §11) or "detection".
+        key: "1" … "5" (the paper's claims, docs/index.md) or "detection".
         statement: the claim as the paper makes it.
         figures: figure ids (see `FIGURES`).
         checks: the measured numbers.
@@ -140,8 +140,8 @@ def _per_joint(name: str, values: Sequence[float] | None, **kw: Any) -> list[Che
 
 
 def evaluate_claims(rep: Reproduction) -> list[Claim]:
-    """The claims table of a `Reproduction` (SPEC §11 and the acceptance of the reproduce
-    issue; limits as stated there)."""
+    """The claims table of a `Reproduction` (the paper's claims and their acceptance
+    limits, docs/index.md)."""
     return [_claim1(rep), _claim2(rep), _claim3(rep), _claim4(rep), _claim5(rep), _detection(rep)]
 
 
@@ -280,7 +280,7 @@ def _claim3(rep: Reproduction) -> Claim:
         ["fig08_point", "fig11_point_direct_adaptive"],
         checks,
         "Partly disagrees: the paper attributes the constant error to the error-based method; "
-        "here the friction offset affects every residual alike (the study found the same), "
+        "here the friction offset affects every residual alike, "
         "because at rest any residual sees the friction torque.",
         notes,
     )
@@ -397,9 +397,10 @@ def _claim5(rep: Reproduction) -> Claim:
         "the arm returns to its pre-contact motion after release (Figs. 13–15).",
         ["fig13_exp2_joint_errors", "fig14_exp2_force", "fig10_exp2_point", "fig15_exp2_moment"],
         checks,
-        "Agrees in the clean setup once eq. 10's sign is corrected (SPEC §9: q_r = q_d + "
-        "K_P⁻¹ K_C tau_c makes the arm yield, the printed minus makes it stiffer). With joint "
-        "friction it does not return exactly: a constant offset of several mrad remains.",
+        "Agrees in the clean setup once eq. 10's sign is corrected (docs/paper-differences.md: "
+        "q_r = q_d + K_P⁻¹ K_C tau_c makes the arm yield, the printed minus makes it stiffer). "
+        "With joint friction it does not return exactly: a constant offset of several mrad "
+        "remains.",
         notes,
     )
 
@@ -477,11 +478,11 @@ def _detection(rep: Reproduction) -> Claim:
     )
     return Claim(
         "detection",
-        "At calibrated thresholds (SPEC §7) no false detection in free motion; the delay from "
-        "first contact to detection is reported per residual.",
+        "At calibrated thresholds (docs/calibration.md) no false detection in free motion; the "
+        "delay from first contact to detection is reported per residual.",
         ["fig_detection"],
         checks,
-        "The paper gives no detection figures; SPEC §7's rule (1.25 × the free-motion peak) is "
-        "this package's.",
+        "The paper gives no detection figures; the threshold rule (1.25 × the peak without "
+        "contact, docs/calibration.md) is this package's.",
         notes,
     )

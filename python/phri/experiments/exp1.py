@@ -1,8 +1,8 @@
-"""Experiment 1 of the paper (§5.1, SPEC §8): the arm holds q_d = (0, 0.6) rad with computed
-torque and no reaction; the hand presses ~15 N normal to the second link near its tip, at a
+"""Experiment 1 of the paper (§5.1; docs/simulation.md): the arm holds q_d = (0, 0.6) rad with
+computed torque and no reaction; the hand presses ~15 N normal to the second link near its tip, at a
 point the estimators do not know. Compared: momentum vs error-based residuals (paper Figs. 5–6),
-estimated vs measured force (Fig. 7), adaptive contact point vs the force sensor's (Fig. 8),
-moment at the estimated point (Fig. 9), direct vs adaptive point and moment (Figs. 11–12).
+estimated vs measured force (Fig. 7), adaptive contact point vs the force sensor's (Fig. 8), moment
+at the estimated point (Fig. 9), direct vs adaptive point and moment (Figs. 11–12).
 
 One world run serves every residual: without a reaction the control law uses no residual, so
 the momentum observers are replayed over the logged sensors (`phri.sim.replay_residuals`), and

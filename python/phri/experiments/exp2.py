@@ -1,8 +1,8 @@
-"""Experiment 2 of the paper (§5.2, SPEC §8): the same press (~10 N) with the reaction strategy
-on (SPEC §5: after a detection the arm tracks q_r = q_d + K_P⁻¹ K_C tau_ext_hat). Shown: the
-joint position errors (paper Fig. 13), the estimated force (Fig. 14), direct vs adaptive contact
-point and moment (Figs. 10, 15), and the measured compliance against the assigned one,
-`(M K_P)⁻¹ (I + M K_C)`.
+"""Experiment 2 of the paper (§5.2; docs/simulation.md): the same press (~10 N) with the reaction
+strategy on (docs/reaction.md: after a detection the arm tracks q_r = q_d + K_P⁻¹ K_C tau_ext_hat).
+Shown: the joint position errors (paper Fig. 13), the estimated force (Fig. 14), direct vs adaptive
+contact point and moment (Figs. 10, 15), and the measured compliance against the assigned one, `(M
+K_P)⁻¹ (I + M K_C)`.
 
 Here the residual acts on the run (it drives the reaction), so each residual needs its own world
 run; the contact estimates are re-run offline on that run's residual and detected link.
@@ -50,7 +50,7 @@ TAIL = 5.0
 
 
 def reaction_gain(residual: str, observer_gain: float = PAPER_GAIN, dt: float = 0.001) -> float:
-    """The `phri.Controller`'s default reaction gain K_C (documentation page "reaction"): 5
+    """The `phri.Controller`'s default reaction gain K_C (docs/reaction.md): 5
     with the error residual; with the momentum residual 80 % of the discrete stability bound
     at K_I = `observer_gain` (1/s) and period `dt` (s)."""
     if residual not in ("error", "momentum"):
@@ -190,13 +190,12 @@ def experiment_2(
     """Runs Experiment 2 in `setup` with the reaction driven by `residual` and analyses it.
 
     Args:
-        setup: a `Setup` or its name. residual: "error" or "momentum".
-        observer_gain: K_I (1/s) of the momentum observer. kc: reaction gain (None: SPEC §7).
-        force: the press (N). distance: its point on the second link (m).
-        hold_time: how long the hand holds (s).
+        setup: a `Setup` or its name. residual: "error" or "momentum". observer_gain: K_I (1/s) of
+        the momentum observer. kc: reaction gain (None: the controller's default). force: the press
+        (N). distance: its point on the second link (m). hold_time: how long the hand holds (s).
         calibration: thresholds of this setup (None: calibrate, `calibration_duration` s).
-        estimator_gain: k_a (1/s) of the offline adaptive estimate. min_force: F_min (N).
-        seed: seed of the sensor noise.
+        estimator_gain: k_a (1/s) of the offline adaptive estimate. min_force: F_min (N). seed: seed
+        of the sensor noise.
     """
     st = get_setup(setup)
     if residual not in ("error", "momentum"):
@@ -291,7 +290,7 @@ def analyse_experiment_2(log: sim.Log, *, setup: Setup | None = None) -> Experim
 def assigned_deflection(
     arm: phri.PlanarArm, q: np.ndarray, tau_ext: np.ndarray, kp: np.ndarray, kc: float
 ) -> np.ndarray:
-    """The static deflection q − q_d (rad) the reaction assigns (SPEC §5):
+    """The static deflection q − q_d (rad) the reaction assigns (docs/reaction.md):
     (M(q) K_P)⁻¹ (I + M(q) K_C) tau_ext, for tau_ext (N·m) at pose q (rad), gains K_P (1/s²,
     per joint) and a uniform K_C; (T, n) inputs give one row each (phri.assigned_deflection)."""
     return phri.assigned_deflection(arm, q, tau_ext, kp, kc)

@@ -1,4 +1,4 @@
-"""`reproduce()`: both experiments of the paper in the two SPEC configurations, the sensitivity
+"""`reproduce()`: both experiments of the paper in the clean and paper-like setups, the sensitivity
 runs and the claims table, as one results object (written to disk by `phri.report`).
 
 Runs (full / quick): per setup one calibration (60 s / 10 s free motion plus a 5 s / 2 s static
@@ -32,7 +32,7 @@ __all__ = [
     "sensitivity_rows",
 ]
 
-#: The two configurations of the acceptance (SPEC §7).
+#: The two setups the claims are judged in (clean and paper-like).
 MAIN_SETUPS = ("clean", "paper")
 #: The rows of the sensitivity table, in order.
 SENSITIVITY_SETUPS = ("ideal", "clean", "x1", "lpf50", "paper")

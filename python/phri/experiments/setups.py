@@ -1,6 +1,7 @@
 """The configurations the experiments run in: sensor and friction settings, and the residuals.
 
-A `Setup` names one sensor set and one joint-friction model of the simulated world (SPEC §7):
+A `Setup` names one sensor set and one joint-friction model of the simulated world
+(docs/simulation.md):
 
 * ``clean``: no joint friction, 19,200 ppr encoder decoded ×4, 50 Hz tracking-loop velocity,
   no jitter;

@@ -42,7 +42,7 @@ class Log:
     """Signals of a run (arrays with the tick on axis 0) plus metadata.
 
     Signals are reachable as attributes (`log.q_true`) or items (`log["q_true"]`). Units follow
-    SPEC §1 (s, rad, rad/s, N·m, N, m); `log.meta["signals"]` lists the names in order.
+    docs/conventions.md (s, rad, rad/s, N·m, N, m); `log.meta["signals"]` lists the names in order.
     """
 
     def __init__(

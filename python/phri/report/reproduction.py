@@ -81,6 +81,11 @@ def report_blocks(rep: Reproduction, figures: dict[str, Path], out: Path) -> lis
         p = figures.get(fid)
         return None if p is None else os.path.relpath(p, out)
 
+    from phri import Controller, PlanarArm
+    from phri._core import PAPER_TORQUE_LIMIT
+    from phri.sim import SensorConfig
+
+    settings = Controller(PlanarArm.default()).settings
     blocks: list[Block] = [
         Heading(
             "phri — reproduction of “Contact Estimation in Robot Interaction” "
@@ -89,11 +94,13 @@ def report_blocks(rep: Reproduction, figures: dict[str, Path], out: Path) -> lis
         ),
         Paragraph(
             "Both experiments of the paper (§5) rerun in phri's simulated world (pymunk arm, "
-            "scripted hand, quantized encoder, joint friction), on the SPEC §7 robot with the "
-            "paper's gains (K_P = 500/100 s⁻², K_D = 50/10 s⁻¹), torque limits (250/40 N·m) and "
-            "encoder (19,200 ppr). The estimators see only the sensors; the force sensor is "
-            "ground truth. Joints and links are numbered as in the paper (1, 2) in the text and "
-            "figures; the code counts from 0."
+            "scripted hand, quantized encoder, joint friction), on the default robot (two links, "
+            "0.5 m and 0.4 m, 8 kg and 3 kg) with the paper's gains "
+            f"(K_P = {_slashed(settings['kp'])} s⁻², K_D = {_slashed(settings['kd'])} s⁻¹), "
+            f"torque limits ({_slashed(PAPER_TORQUE_LIMIT)} N·m) and encoder "
+            f"({SensorConfig.encoder_ppr:,} ppr). The estimators see only the sensors; the force "
+            "sensor is ground truth. Joints and links are numbered as in the paper (1, 2) in the "
+            "text and figures; the code counts from 0."
         ),
         Bullets(
             [
@@ -117,7 +124,7 @@ def report_blocks(rep: Reproduction, figures: dict[str, Path], out: Path) -> lis
         ),
         Heading("Claims", 2),
         Paragraph(
-            "Each claim of SPEC §11, the figures it rests on, the numbers checked against the "
+            "Each claim of the paper, the figures it rests on, the numbers checked against the "
             "acceptance limits (✓ holds, ✗ does not), and where this reproduction disagrees "
             "with the paper. Every measured number, including the ones only reported, is in the "
             "detail sections below and in metrics.json."
@@ -180,6 +187,11 @@ def report_blocks(rep: Reproduction, figures: dict[str, Path], out: Path) -> lis
         )
     blocks += _method_section(rep)
     return blocks
+
+
+def _slashed(values) -> str:
+    """Per-joint values as the report writes them: 500/100."""
+    return "/".join(f"{v:g}" for v in values)
 
 
 def _experiment2_section(rep: Reproduction) -> list[Block]:
@@ -295,7 +307,7 @@ def _thresholds_section(rep: Reproduction) -> list[Block]:
     return [
         Heading("Calibrated detection thresholds", 2),
         Paragraph(
-            "SPEC §7: 1.25 × the largest |residual| per joint (N·m, joints 1 / 2) over a "
+            "1.25 × the largest |residual| per joint (N·m, joints 1 / 2) over a "
             f"{fmt(next(iter(rep.calibrations.values())).duration_s)} s free-motion run "
             "(sinusoids, peak speeds 2.5 and 3.5 rad/s) and a static hold at the experiment "
             "pose, leaving out the first 0.5 s of each run; release at half the threshold."

@@ -1,5 +1,4 @@
-"""phri.sim: the simulated world in which phri's controller is exercised (documentation page
-"simulation").
+"""phri.sim: the simulated world in which phri's controller is exercised (docs/simulation.md).
 
 Scenarios as data (`Scenario` and its parts in `config`; named settings and the standard
 scenarios in `presets`), the pymunk plant (`World`, through the one adapter `chipmunk`), joint

@@ -1,12 +1,11 @@
 """Residuals of recorded runs and the detection thresholds calibrated from them.
 
-`calibrate_thresholds` is the package's one threshold calibration (documentation page
-"calibration"): `factor` × the largest |residual| per joint over runs without contact — a
-free-motion run of the scenario and, optionally, static holds at given poses — each run
-optionally repeated at uniform model-mismatch scales, the first `skip` seconds of every run
-left out. Every caller states its options: `phri.experiments.calibrate` (the paper's
-experiments), `phri.safety.sweep.calibrate` (the Monte Carlo sweep), or the defaults (one
-free-motion run of the scenario as it is).
+`calibrate_thresholds` is the package's one threshold calibration (docs/calibration.md): `factor` ×
+the largest |residual| per joint over runs without contact — a free-motion run of the scenario and,
+optionally, static holds at given poses — each run optionally repeated at uniform model-mismatch
+scales, the first `skip` seconds of every run left out. Every caller states its options:
+`phri.experiments.calibrate` (the paper's experiments), `phri.safety.sweep.calibrate` (the Monte
+Carlo sweep), or the defaults (one free-motion run of the scenario as it is).
 
 `ResidualSpec` names one estimate of tau_ext and `replay_residuals` reads or replays it from a
 log: the controller's own residuals are logged every tick, and a momentum observer at any other

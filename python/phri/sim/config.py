@@ -59,7 +59,7 @@ ScalarOrVec = float | tuple[float, ...]
 #: default hold position; cos q1 ≈ 0.83 keeps the one-link contact estimate well conditioned.
 EXPERIMENT_POSE = (0.0, 0.6)
 
-#: The paper-like joint friction of the simulated world (documentation page "simulation"):
+#: The paper-like joint friction of the simulated world (docs/simulation.md):
 #: viscous (N·m·s/rad) and Coulomb (N·m) levels on joint 0 and on every further joint.
 FRICTION_VISCOUS = (0.5, 0.1)
 FRICTION_COULOMB = (0.5, 0.2)
@@ -94,9 +94,10 @@ VELOCITY_ESTIMATORS = ("tracking", "lowpass", "true")
 
 @dataclass(frozen=True)
 class RobotConfig:
-    """The arm (SPEC §2). All None: the §7 default robot. Otherwise `lengths` (m) and `masses`
-    (kg) are required; `com` (m from the joint) defaults to l/2 and `inertias` (kg·m², about the
-    centre of mass) to uniform rods, m l²/12. `gravity` (m/s², along −y)."""
+    """The arm (docs/dynamics.md). All None: the default robot (`phri.PlanarArm.default()`).
+    Otherwise `lengths` (m) and `masses` (kg) are required; `com` (m from the joint) defaults to l/2
+    and `inertias` (kg·m², about the centre of mass) to uniform rods, m l²/12. `gravity` (m/s²,
+    along −y)."""
 
     lengths: Vec | None = None
     masses: Vec | None = None
@@ -165,7 +166,7 @@ class FrictionConfig:
     Coulomb; stribeck_velocity (rad/s); bristle stiffness (N·m/rad) and damping (N·m·s/rad)
     default to F_s / bristle_deflection and damping_ratio × critical at the starting pose.
 
-    `viscous` and `coulomb` left at None take the SPEC §7 values, (0.5, 0.1) N·m·s/rad and
+    `viscous` and `coulomb` left at None take the paper-like values, (0.5, 0.1) N·m·s/rad and
     (0.5, 0.2) N·m on the two-link arm: joint 0 the first value, every further joint the second
     (filled in by `Scenario` for its robot)."""
 
@@ -219,7 +220,7 @@ class ControllerConfig:
 
     `reaction` after a detection: "none"; "stop" (latched: holds the position of the detection
     until `phri.Controller.resume()`); "strategy" (the paper's, q_r = q_d + K_P⁻¹ K_C τ̂ with
-    `kc` K_C in 1/(kg·m²); documentation page "reaction"); "impedance" (`stiffness` N·m/rad,
+    `kc` K_C in 1/(kg·m²); docs/reaction.md); "impedance" (`stiffness` N·m/rad,
     `damping` N·m·s/rad); "reflex" (τ = g + `reflex_gain` · r for `reflex_duration` s, then a
     latched hold).
 
@@ -277,7 +278,7 @@ class ControllerConfig:
 @dataclass(frozen=True)
 class TrajectoryConfig:
     """The desired joint motion q_d(t). `kind`:
-    "hold": constant `position` (rad; default the SPEC experiment pose (0, 0.6) for two joints);
+    "hold": constant `position` (rad; default the experiment pose (0, 0.6) for two joints);
     "sinusoid": `offset` + `amplitude` sin(`omega` t + `phase`) (rad, rad, rad/s, rad);
     "move": minimum jerk from `position` to `goal` (rad) starting at `t_start` (s), lasting
     `move_duration` (s)."""
@@ -436,7 +437,7 @@ class Scenario:
 
     Per-joint settings left at None (controller kp, kd, torque_limit; friction viscous,
     coulomb; sensors torque_limit) are filled in at construction for this scenario's robot, any
-    number of joints (see `joint_pattern`); the default robot gets exactly the SPEC §7 values.
+    number of joints; the default robot gets exactly the paper's values (docs/conventions.md).
     `replace(robot=...)` keeps the values already filled in (validation then names them)."""
 
     name: str = "custom"

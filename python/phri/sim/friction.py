@@ -1,8 +1,9 @@
 """Joint friction of the simulated arm, applied as joint torques in every physics substep.
 
 The controller never sees these models: friction shows up in every residual, as on a real arm.
-`LuGre` is the default for paper-like runs (SPEC §7): it has stiction, so the "small constant
-error caused by friction" of the paper can appear; a smooth tanh model has no friction at rest.
+`LuGre` is the default for paper-like runs (docs/simulation.md): it has stiction, so the "small
+constant error caused by friction" of the paper can appear; a smooth tanh model has no friction at
+rest.
 
 The models run inside the substep loop, so they use plain Python floats over joints (a numpy op
 on a 2-element array costs ~1 µs, more than a pymunk substep).

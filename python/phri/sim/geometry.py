@@ -163,7 +163,7 @@ def deflected_pose(
 ) -> np.ndarray:
     """The static pose (rad) of a computed-torque arm holding `q_d` while a force of `force` (N)
     pushes the point at `distance` on `link`, normal to the link at that pose (the reaction's
-    static deflection, documentation page "reaction"):
+    static deflection, docs/reaction.md):
     q − q_d = (M(q) K_P)⁻¹ (I + M(q) K_C) J_c(q)ᵀ F. Friction is ignored.
 
     Use it to place a hand's approach line for the deflected pose (the joint-1 stiffness of the

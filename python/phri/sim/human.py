@@ -1,4 +1,5 @@
-"""The human in the simulated world (SPEC §8): a scripted hand and compliant body obstacles.
+"""The human in the simulated world (docs/simulation.md): a scripted hand and compliant body
+obstacles.
 
 * `Hand`: a dynamic circle pulled through a spring–damper (`DampedSpring`) by a kinematic wrist
   that follows a script along a line normal to a chosen link at a chosen point: wait, press (to a

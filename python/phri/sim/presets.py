@@ -146,11 +146,11 @@ def held_contact(
     settle: float = 1.5,
     seed: int = 0,
 ) -> Scenario:
-    """Experiment 1 of SPEC §8: the arm holds q_d = (0, 0.6) and the hand presses `force` (N)
-    normal to `link` at `distance` (m), the line placed for the deflected pose; hold for
-    `hold_time` (s), then release. `duration` (s) defaults to the end of the script (the
-    wrist back at its start, `HandConfig.script_times`) plus `settle` (s) for the released
-    arm to return: its joint-1 loop (K_P 100 s⁻², K_D 10 s⁻¹) settles to 1 % in ~0.9 s."""
+    """Experiment 1 of the paper (docs/simulation.md): the arm holds q_d = (0, 0.6) and the hand
+    presses `force` (N) normal to `link` at `distance` (m), the line placed for the deflected pose;
+    hold for `hold_time` (s), then release. `duration` (s) defaults to the end of the script (the
+    wrist back at its start, `HandConfig.script_times`) plus `settle` (s) for the released arm to
+    return: its joint-1 loop (K_P 100 s⁻², K_D 10 s⁻¹) settles to 1 % in ~0.9 s."""
     hand = HandConfig(
         link=link, distance=distance, mode="force", force=force, hold_time=hold_time, t_start=0.3
     )

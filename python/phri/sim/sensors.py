@@ -134,8 +134,10 @@ class TrackingLoop(VelocityEstimator):
     derivative of the position, with no lag on a ramp (type II).
 
     Args:
-        n, dt: joints, control period (s).
-        bandwidth_hz: f_n (Hz), ω_n = 2π f_n. damping: ζ.
+        n: number of joints.
+        dt: control period (s).
+        bandwidth_hz: f_n (Hz), ω_n = 2π f_n.
+        damping: ζ.
     """
 
     def __init__(
@@ -219,7 +221,8 @@ class Motor:
     """The torque the motors deliver: (commanded + noise) saturated at ±limit (N·m).
 
     Args:
-        n: joints. limits: per-joint limit (N·m) or None (no saturation).
+        n: number of joints.
+        limits: per-joint limit (N·m) or None (no saturation).
         noise_std: per-joint std of Gaussian torque noise (N·m); 0 = none.
         rng: seeded generator for the noise.
     """

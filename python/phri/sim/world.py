@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pymunk
 
+import phri
 from phri import PhriError
 
 from . import chipmunk
@@ -84,7 +85,7 @@ class World:
 
     def __init__(
         self,
-        arm,
+        arm: phri.PlanarArm,
         *,
         dt: float = 0.001,
         substeps: int = WorldConfig.substeps,

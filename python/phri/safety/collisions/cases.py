@@ -60,7 +60,7 @@ BODY_PARTS: dict[str, BodyPart] = {
 
 @dataclass(frozen=True)
 class CollisionCase:
-    """One collision run on the default robot (SPEC §7: two links, 0.5 m and 0.4 m).
+    """One collision run on the default robot (two links, 0.5 m and 0.4 m).
 
     Geometry and motion:
         part: a key of `BODY_PARTS`.
@@ -70,7 +70,7 @@ class CollisionCase:
         depth_m: how far past the part's undeformed surface the reference goes (m).
         runup_rad: joint-0 travel before the contact (rad); None: 0.4 rad, lengthened until
             the reference's peak joint-0 acceleration is at most `max_acceleration_rad_s2`
-            (rad/s²; default 8, that of the SPEC calibration trajectory). A faster start makes
+            (rad/s²; default 8, that of the calibration trajectory). A faster start makes
             the velocity estimate of quantized encoders lag, and the residual with it: false
             alarms that the calibrated thresholds were never meant to cover.
         clamped: a rigid wall behind the part (see `BodyPart.stiffness`).

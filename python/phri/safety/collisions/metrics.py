@@ -93,7 +93,7 @@ def collision_metrics(
       detection, −1 without contact), ``first_contact_s``;
     - ``detected`` (a detection at or after k0), ``detection_delay_ms`` (from k0; the
       earliest possible is 1 ms: the controller sees a tick's contact at the next tick),
-      ``isolated_link`` (the controller's link at the detection tick, SPEC §4) and
+      ``isolated_link`` (the controller's link at the detection tick, docs/detection.md) and
       ``isolation_correct``. The controller updates the link while the collision lasts; at
       the first tick only the joint whose threshold the contact torque crosses first may be
       above it (a contact on link 1 near the elbow loads joint 0 with the longer lever);

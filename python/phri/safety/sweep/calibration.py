@@ -28,7 +28,7 @@ CALIBRATION_HOLDS = (-1.2, -0.9, -0.6, 0.4, 0.7, 1.0)
 
 def calibrate(spec: SweepSpec, *, progress: bool = False) -> dict[str, list[float]]:
     """The detection thresholds (N·m, per joint) for every sensors/friction pair of `spec`, by
-    `phri.sim.calibrate_thresholds` (documentation page "calibration"):
+    `phri.sim.calibrate_thresholds` (docs/calibration.md):
     `spec.threshold_factor` × the peak |residual| of a 5 s free-motion run on the calibration
     trajectory and of 2 s static holds at the elbow angles `CALIBRATION_HOLDS` (a quantized
     encoder makes the computed-torque loop dither at rest: a noise the moving trajectory does

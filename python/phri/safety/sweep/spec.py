@@ -32,8 +32,7 @@ class SweepSpec:
         mismatch: relative model mismatch of each simulated link's mass, inertia and centre of
             mass, drawn in [1 − mismatch, 1 + mismatch].
         residual: "momentum" or "error".
-        threshold_factor: the calibration's factor on the peak residual (documentation page
-            "calibration").
+        threshold_factor: the calibration's factor on the peak residual (docs/calibration.md).
         controller: `phri.sim.ControllerConfig` fields set on every run, as (name, value)
             pairs, e.g. the detector options ``contact_threshold`` (N·m, the flag-only level),
             ``threshold_velocity_gain`` (N·m·s/rad), ``bias_window`` (s).

@@ -41,7 +41,8 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
     - ``isolation_accuracy``: detected contacts whose isolated link (at the detection tick)
       is the touched one, overall and per touched link;
     - ``force_error_pct``, ``point_error_cm``: estimation errors of the presses (also per
-      sensor preset: the momentum residual's noise grows with the velocity noise, SPEC §3);
+      sensor preset: the momentum residual's noise grows with the velocity noise,
+      docs/residuals.md);
     - ``iso_pass_rate``: per reaction, over collisions with contact (and free/clamped);
     - ``roc``: threshold scale s (× the calibrated thresholds), detection rate within 50 ms of
       contact and false-alarm rate (runs whose free part would alarm), per s.
