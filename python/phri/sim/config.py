@@ -35,7 +35,6 @@ __all__ = [
     "EXPERIMENT_POSE",
     "FRICTION_COULOMB",
     "FRICTION_VISCOUS",
-    "REGIONS",
     "ControllerConfig",
     "FrictionConfig",
     "HandConfig",
@@ -63,33 +62,6 @@ EXPERIMENT_POSE = (0.0, 0.6)
 #: viscous (N·m·s/rad) and Coulomb (N·m) levels on joint 0 and on every further joint.
 FRICTION_VISCOUS = (0.5, 0.1)
 FRICTION_COULOMB = (0.5, 0.2)
-
-#: Body regions a human part may carry: the ISO/TS 15066 body model, plus coarse "head" and
-#: "torso".
-REGIONS = (
-    "skull_forehead",
-    "face",
-    "neck",
-    "back_shoulders",
-    "chest",
-    "abdomen",
-    "pelvis",
-    "upper_arm",
-    "lower_arm",
-    "hand",
-    "thigh",
-    "lower_leg",
-    "head",
-    "torso",
-)
-
-#: The controller's options that take a name, and the names it knows (`phri.Controller`).
-RESIDUALS = ("error", "momentum")
-REACTIONS = ("none", "stop", "strategy", "impedance", "reflex")
-ESTIMATORS = ("adaptive", "direct")
-#: The joint-friction models and the velocity estimators of the simulated world.
-FRICTION_MODELS = ("lugre", "viscous_coulomb", "none")
-VELOCITY_ESTIMATORS = ("tracking", "lowpass", "true")
 
 
 @dataclass(frozen=True)

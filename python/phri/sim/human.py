@@ -24,11 +24,11 @@ import numpy as np
 import pymunk
 
 from . import chipmunk
-from .config import REGIONS
 from .config import HandConfig as H
 from .config import ObstacleConfig as O
 from .force_sensor import ForceSensor
 from .geometry import touch_coordinate
+from .validation import REGIONS
 from .world import CT_HUMAN, HUMAN_GROUP, World
 
 __all__ = [

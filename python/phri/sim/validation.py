@@ -13,7 +13,43 @@ from phri import PhriError
 if TYPE_CHECKING:  # pragma: no cover
     from .config import HandConfig, ObstacleConfig, ScalarOrVec, Scenario, Vec
 
-__all__ = ["validate"]
+__all__ = [
+    "ESTIMATORS",
+    "FRICTION_MODELS",
+    "REACTIONS",
+    "REGIONS",
+    "RESIDUALS",
+    "VELOCITY_ESTIMATORS",
+    "validate",
+]
+
+# The names the configuration accepts.
+#: Body regions a human part may carry: the ISO/TS 15066 body model, plus coarse "head" and
+#: "torso".
+REGIONS = (
+    "skull_forehead",
+    "face",
+    "neck",
+    "back_shoulders",
+    "chest",
+    "abdomen",
+    "pelvis",
+    "upper_arm",
+    "lower_arm",
+    "hand",
+    "thigh",
+    "lower_leg",
+    "head",
+    "torso",
+)
+
+#: The controller's options that take a name, and the names it knows (`phri.Controller`).
+RESIDUALS = ("error", "momentum")
+REACTIONS = ("none", "stop", "strategy", "impedance", "reflex")
+ESTIMATORS = ("adaptive", "direct")
+#: The joint-friction models and the velocity estimators of the simulated world.
+FRICTION_MODELS = ("lugre", "viscous_coulomb", "none")
+VELOCITY_ESTIMATORS = ("tracking", "lowpass", "true")
 
 
 def _finite(path: str, v: float) -> None:
@@ -71,8 +107,6 @@ def _per_joint(path: str, v: ScalarOrVec | None, n: int, check) -> None:
 
 def validate(s: Scenario) -> None:
     """Checks every field of `s`; raises `phri.PhriError` naming the first bad one."""
-    from .config import ESTIMATORS, FRICTION_MODELS, REACTIONS, RESIDUALS, VELOCITY_ESTIMATORS
-
     _positive("dt", s.dt)
     _positive("duration", s.duration)
     if s.duration < s.dt:
@@ -205,8 +239,6 @@ def validate(s: Scenario) -> None:
 
 
 def _validate_hand(h: HandConfig, lengths: Vec, link_width: float) -> None:
-    from .config import REGIONS
-
     n = len(lengths)
     if not 0 <= h.link < n:
         raise PhriError(f"hand.link: unknown link {h.link}; the arm has links 0 to {n - 1}")
@@ -244,8 +276,6 @@ def _validate_hand(h: HandConfig, lengths: Vec, link_width: float) -> None:
 
 
 def _validate_obstacle(path: str, ob: ObstacleConfig) -> None:
-    from .config import REGIONS
-
     if ob.region not in REGIONS:
         raise PhriError(
             f"{path}.region: unknown body region {ob.region!r}; expected one of {list(REGIONS)}"
