@@ -46,6 +46,7 @@ import time
 from dataclasses import replace
 
 from phri import sim
+from phri.sim import chipmunk
 
 SCENARIOS = {
     "default": lambda: sim.Scenario(name="default"),
@@ -74,7 +75,7 @@ def time_plain(sc: sim.Scenario) -> tuple[float, float]:
 def time_split(sc: sim.Scenario) -> dict[str, float]:
     """µs per tick of each part, from one instrumented run."""
     s = sim.Simulation(sc)
-    set_t, get_w, step, ptrs, sp = s.world._io
+    step = chipmunk.space_step  # the world's one call into pymunk's step
     engine = [0.0]
     perf = time.perf_counter
 
@@ -83,8 +84,11 @@ def time_split(sc: sim.Scenario) -> dict[str, float]:
         step(space, h)
         engine[0] += perf() - t0
 
-    s.world._io = (set_t, get_w, timed_step, ptrs, sp)
-    s.run(progress=False, profile=True)
+    chipmunk.space_step = timed_step
+    try:
+        s.run(progress=False, profile=True)
+    finally:
+        chipmunk.space_step = step
     t = s.timing
     assert t is not None
     per = 1e6 / t["ticks"]

@@ -1,4 +1,5 @@
-"""The run log (phri.sim.log): save + load is identity; damaged files raise PhriError."""
+"""The run log (phri.io, format tag "phri.sim.log"): save + load is identity; damaged files raise
+PhriError."""
 
 from __future__ import annotations
 

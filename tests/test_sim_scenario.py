@@ -1,4 +1,5 @@
-"""Scenarios as data (phri.sim.scenario): parsing, validation, factories."""
+"""Scenarios as data (phri.sim.config, parsing, validation, presets): parsing, validation,
+factories."""
 
 from __future__ import annotations
 
