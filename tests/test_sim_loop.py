@@ -1,4 +1,4 @@
-"""The 1 kHz loop with phri's Rust controller in the simulated world (acceptance of issue 4).
+"""The 1 kHz loop with phri's Rust controller in the simulated world (docs/simulation.md).
 
 Measured figures are recorded with the `worst` fixture: `pytest --report-errors` prints them.
 """
@@ -6,12 +6,15 @@ Measured figures are recorded with the `worst` fixture: `pytest --report-errors`
 from __future__ import annotations
 
 import math
+import types
 from dataclasses import replace
 
 import numpy as np
 import phri
 import pytest
-from phri import sim
+from phri import report, sim
+from phri.experiments import sensor_quality_table
+from pymunk_reference import PostSolveSensor, public_step
 
 if not hasattr(phri, "Controller"):  # pragma: no cover - only while the core is being built
     pytest.skip("phri.Controller is not available", allow_module_level=True)
@@ -81,10 +84,11 @@ def test_same_scenario_twice_gives_bit_identical_logs(tmp_path):
 
 
 @pytest.mark.parametrize("case", ["held paper-like", "obstacle spring", "obstacle fixed box"])
-def test_fast_path_is_bit_identical_to_pymunks_public_api(case):
-    """The loop drives pymunk through its cffi binding and reads the contacts with its C
-    arbiter iterator; the public API path (property writes, post_solve callback) gives the
-    same log, bit for bit."""
+def test_the_loop_is_bit_identical_with_pymunks_public_api(case):
+    """The loop drives pymunk through its C binding and reads the contacts with its C arbiter
+    iterator; with the world stepped and the contacts read through pymunk's public API instead
+    (property writes, Space.step, a post_solve callback: tests/pymunk_reference.py) the log is
+    the same, bit for bit."""
     if case == "held paper-like":
         sc = sim.held_contact(sensors="paper", friction="lugre", duration=1.5)
     else:
@@ -92,10 +96,12 @@ def test_fast_path_is_bit_identical_to_pymunks_public_api(case):
         if case == "obstacle fixed box":
             box = replace(sc.obstacles[0], shape="box", size=(0.08, 0.08), mount="fixed")
             sc = replace(sc, obstacles=(box,))
-    fast = sim.Simulation(sc)
-    public = sim.Simulation(sc, fast=False)
-    assert fast.force_sensor.batch and not public.force_sensor.batch
-    a, b = fast.run(progress=False), public.run(progress=False)
+    direct = sim.Simulation(sc)
+    public = sim.Simulation(sc)
+    public.force_sensor = PostSolveSensor(public.world)
+    public.force_sensor.adopt()
+    public.world.step = types.MethodType(public_step, public.world)
+    a, b = direct.run(progress=False), public.run(progress=False)
     assert (a.contact_link >= 0).any()
     assert a == b
 
@@ -288,12 +294,12 @@ def test_profile_reports_the_time_split(worst):
     "residual, gain", [("momentum", 200.0), ("momentum", 50.0), ("error", 200.0)]
 )
 def test_calibrated_thresholds_give_no_false_detections(residual, gain, worst):
-    """SPEC §7: thresholds = 1.25 × the peak |residual| of a 60 s free-motion calibration run;
-    then a different 60 s trajectory with quantization, jitter and LuGre friction: zero false
-    detections."""
+    """docs/calibration.md: thresholds = 1.25 × the peak |residual| of a 60 s free-motion
+    calibration run; then a different 60 s trajectory with quantization, jitter and LuGre friction:
+    zero false detections."""
     kw = dict(sensors="paper", friction="lugre", residual=residual, observer_gain=gain)
     calib = sim.free_motion(60.0, trajectory="calibration", seed=1, **kw)
-    thr = sim.calibrate_thresholds(calib)
+    thr = sim.calibrate_thresholds(calib).threshold
     for j, v in enumerate(thr):
         worst(f"calibrated threshold {residual} K_I={gain:g} joint {j} (N·m)", v)
     assert np.all(np.isfinite(thr)) and np.all(thr > 0)
@@ -310,18 +316,20 @@ def test_calibrated_thresholds_give_no_false_detections(residual, gain, worst):
 
 
 def test_sensor_quality_table(worst):
-    """Residual noise at the SPEC §7 pose without contact: 7 sensor sets × K_I = 200, 50."""
-    rows = sim.sensor_quality_table(duration=2.0, settle=0.5)
+    """Residual noise at the experiment pose without contact: 7 sensor sets × K_I = 200, 50."""
+    rows = sensor_quality_table(duration=2.0, settle=0.5)
     table = {(r["sensors"], r["observer_gain"]): r for r in rows}
     assert len(rows) == 14 and len(table) == 14
     for (name, gain), r in table.items():
         for j in range(2):
-            worst(f"hold std r_momentum {name} K_I={gain:g} joint {j} (N·m)", r["momentum_std"][j])
-            worst(f"hold std r_error {name} K_I={gain:g} joint {j} (N·m)", r["error_std"][j])
-    std = {k: np.array(r["momentum_std"]) for k, r in table.items()}
+            worst(
+                f"hold std r_momentum {name} K_I={gain:g} joint {j} (N·m)", r["momentum_std_nm"][j]
+            )
+            worst(f"hold std r_error {name} K_I={gain:g} joint {j} (N·m)", r["error_std_nm"][j])
+    std = {k: np.array(r["momentum_std_nm"]) for k, r in table.items()}
     # A still arm with exact sensors: both residuals exactly 0 (no friction, no contact).
-    assert table[("ideal", 200.0)]["momentum_peak"] == [0.0, 0.0]
-    assert table[("ideal", 200.0)]["error_peak"] == [0.0, 0.0]
+    assert table[("ideal", 200.0)]["momentum_peak_nm"] == [0.0, 0.0]
+    assert table[("ideal", 200.0)]["error_peak_nm"] == [0.0, 0.0]
     # Coarser counts and a wider velocity bandwidth are noisier; jitter adds noise.
     for gain in (200.0, 50.0):
         assert np.all(std[("x4 TL50", gain)] < std[("x1 TL50", gain)])
@@ -329,16 +337,17 @@ def test_sensor_quality_table(worst):
         assert np.all(std[("x4 LPF20", gain)] < std[("x4 LPF50", gain)])
         assert np.all(std[("x4 TL50", gain)] < std[("paper", gain)])
     for name in ("x4 TL50", "paper", "x1 TL50", "x4 TL100", "x4 LPF20", "x4 LPF50"):
-        # SPEC §3: the observer's noise scales with K_I (4x gain: 3-4.5x noise here) ...
+        # docs/residuals.md: the observer's noise scales with K_I (4x gain: 3-4.5x noise here) ...
         ratio = std[(name, 200.0)] / std[(name, 50.0)]
         assert np.all((ratio > 3.0) & (ratio < 4.5)), (name, ratio)
         # ... and the error residual (no velocity, no torque signal) is far quieter.
-        err = np.array(table[(name, 200.0)]["error_std"])
+        err = np.array(table[(name, 200.0)]["error_std_nm"])
         assert np.all(err < 0.1 * std[(name, 50.0)]), (name, err)
-        np.testing.assert_array_equal(err, table[(name, 50.0)]["error_std"])  # K_I-free
-    # The 50 Hz tracking loop is ~2x quieter than a 50 Hz low-passed difference (SPEC §7).
+        np.testing.assert_array_equal(err, table[(name, 50.0)]["error_std_nm"])  # K_I-free
+    # The 50 Hz tracking loop is ~2x quieter than a 50 Hz low-passed difference
+    # (docs/simulation.md).
     assert np.all(std[("x4 LPF50", 200.0)] > 1.5 * std[("x4 TL50", 200.0)])
-    text = sim.format_quality_table(rows)
+    text = report.format_quality_table(rows)
     assert text.count("\n") == 15 and "| x1 TL50 | 50 |" in text
 
 
@@ -346,13 +355,13 @@ def test_sensor_quality_in_free_motion():
     """The same figures while tracking the calibration sinusoid: the ideal residual is the
     ~0.003 N·m plant floor; quantization noise dominates with the ×4 encoder."""
     x4 = sim.sensor_preset("x4")
-    rows = sim.sensor_quality_table(
+    rows = sensor_quality_table(
         duration=2.0,
         settle=0.5,
         trajectory="calibration",
         variants=[("ideal", sim.sensor_preset("ideal")), ("x4 TL50", x4)],
     )
-    peak = {(r["sensors"], r["observer_gain"]): np.array(r["momentum_peak"]) for r in rows}
+    peak = {(r["sensors"], r["observer_gain"]): np.array(r["momentum_peak_nm"]) for r in rows}
     assert np.all(peak[("ideal", 200.0)] < 0.005) and np.all(peak[("ideal", 50.0)] < 0.005)
     assert np.all(peak[("x4 TL50", 200.0)] > 100 * peak[("ideal", 200.0)])
     assert np.all(peak[("x4 TL50", 50.0)] < 0.5 * peak[("x4 TL50", 200.0)])

@@ -1,4 +1,4 @@
-"""`reproduce()`: both experiments of the paper in the two SPEC configurations, the sensitivity
+"""`reproduce()`: both experiments of the paper in the clean and paper-like setups, the sensitivity
 runs and the claims table, as one results object (written to disk by `phri.report`).
 
 Runs (full / quick): per setup one calibration (60 s / 10 s free motion plus a 5 s / 2 s static
@@ -11,13 +11,12 @@ covers all of it.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
+from phri.io import jsonable
 
 from .analysis import Calibration, Validation, calibrate, validate
 from .claims import Claim, evaluate_claims
@@ -33,7 +32,7 @@ __all__ = [
     "sensitivity_rows",
 ]
 
-#: The two configurations of the acceptance (SPEC §7).
+#: The two setups the claims are judged in (clean and paper-like).
 MAIN_SETUPS = ("clean", "paper")
 #: The rows of the sensitivity table, in order.
 SENSITIVITY_SETUPS = ("ideal", "clean", "x1", "lpf50", "paper")
@@ -72,7 +71,7 @@ class Reproduction:
             },
             "validation": {
                 k: {
-                    "duration_s": v.duration,
+                    "duration_s": v.duration_s,
                     "false_detections": v.false_detections,
                     "peak_over_threshold": {r: x.tolist() for r, x in v.peak_ratio.items()},
                 }
@@ -84,24 +83,7 @@ class Reproduction:
             "claims": [c.to_dict() for c in self.claims],
             "timing_s": self.timing,
         }
-        return _jsonable(out)
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        v = float(x)
-        return v if math.isfinite(v) else None
-    return x
+        return jsonable(out)
 
 
 def sensitivity_rows(results: dict[str, Experiment1Result]) -> list[dict[str, Any]]:

@@ -1,6 +1,7 @@
 """The configurations the experiments run in: sensor and friction settings, and the residuals.
 
-A `Setup` names one sensor set and one joint-friction model of the simulated world (SPEC §7):
+A `Setup` names one sensor set and one joint-friction model of the simulated world
+(docs/simulation.md):
 
 * ``clean``: no joint friction, 19,200 ppr encoder decoded ×4, 50 Hz tracking-loop velocity,
   no jitter;
@@ -16,8 +17,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+import phri
 from phri import PhriError
-from phri.sim import FrictionConfig, SensorConfig, friction_preset, sensor_preset
+from phri.sim import FrictionConfig, ResidualSpec, SensorConfig, friction_preset, sensor_preset
 
 __all__ = [
     "PAPER_GAIN",
@@ -28,8 +30,9 @@ __all__ = [
     "setup",
 ]
 
-#: The paper's observer gain K_I (1/s): its τ = 0.005 s read as the observer time constant.
-PAPER_GAIN = 200.0
+#: The paper's observer gain K_I (1/s), its τ = 0.005 s read as the observer time constant:
+#: the controller's default (`phri.Controller(arm).settings["observer_gain"]`).
+PAPER_GAIN = float(phri.Controller(phri.PlanarArm.default()).settings["observer_gain"][0])
 
 
 @dataclass(frozen=True)
@@ -105,28 +108,6 @@ def setup(name: str | Setup) -> Setup:
         return SETUPS[name]
     except KeyError:
         raise PhriError(f"setup: unknown setup {name!r}; expected one of {list(SETUPS)}") from None
-
-
-@dataclass(frozen=True)
-class ResidualSpec:
-    """One estimate of tau_ext.
-
-    Attributes:
-        key: identifier in results and metrics ("error", "momentum200", "momentum50", ...).
-        kind: "error" (M K_P (q − q_ref), paper eq. 7) or "momentum" (paper eqs. 3–5).
-        gain: the observer gain K_I (1/s) for "momentum", None for "error".
-    """
-
-    key: str
-    kind: str
-    gain: float | None = None
-
-    @property
-    def label(self) -> str:
-        """Legend text, e.g. "momentum K_I=200"."""
-        if self.kind == "error":
-            return "error-based (K_P)"
-        return f"momentum K_I={self.gain:g}"
 
 
 def residual_specs(
