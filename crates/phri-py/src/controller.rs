@@ -264,19 +264,24 @@ impl PyController {
         values: &Bound<'py, PyTuple>,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let n = self.q.len();
-        let with_applied = values.len() == 3 * n;
-        if values.len() != 2 * n && !with_applied {
+        // Under the stable ABI every tuple access is a call into the interpreter: the length
+        // is read once and the items are borrowed (no reference-count traffic).
+        let len = values.len();
+        let with_applied = len == 3 * n;
+        if len != 2 * n && !with_applied {
             return Err(ShapeError::new_err(format!(
-                "step_scalars: expected {} values (q then qd) or {} (q, qd, tau_applied), got {}",
+                "step_scalars: expected {} values (q then qd) or {} (q, qd, tau_applied), got {len}",
                 2 * n,
                 3 * n,
-                values.len()
             )));
         }
-        for (i, v) in values.iter().enumerate() {
-            let x: f64 = v.extract().map_err(|_| {
-                PhriError::new_err(format!("step_scalars: value {i} is not a number"))
-            })?;
+        for i in 0..len {
+            let x: f64 = values
+                .get_borrowed_item(i)
+                .and_then(|v| v.extract())
+                .map_err(|_| {
+                    PhriError::new_err(format!("step_scalars: value {i} is not a number"))
+                })?;
             match i / n {
                 0 => self.q[i] = x,
                 1 => self.qd[i - n] = x,
@@ -289,7 +294,13 @@ impl PyController {
             self.inner.step(&self.q, &self.qd)
         }
         .py()?;
-        PyTuple::new(py, tau.iter().copied())
+        // Fixed-size tuples for the common arms: pyo3 builds them without the generic
+        // iterator checks of `PyTuple::new`, which the stable ABI makes relatively costly.
+        Ok(match *tau {
+            [a, b] => (a, b).into_pyobject(py)?,
+            [a, b, c] => (a, b, c).into_pyobject(py)?,
+            _ => PyTuple::new(py, tau.iter().copied())?,
+        })
     }
 
     /// Everything a loop records after a step, in one call (getters cost ~0.1 µs each): a tuple

@@ -110,6 +110,11 @@ fn len_err(name: &str, expected: usize, got: usize) -> PyErr {
 
 /// Reads a vector of any length (a scalar is a length-1 vector).
 pub fn read_vec(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<Vec<f64>> {
+    // A 1-D float64 array is read directly: `numpy.asarray` would return it unchanged, after
+    // two calls into numpy from here.
+    if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
+        return Ok(arr.readonly().as_array().to_vec());
+    }
     if obj.is_instance_of::<PyFloat>() || obj.is_instance_of::<PyInt>() {
         return Ok(vec![
             obj.extract::<f64>().map_err(|_| not_numeric(name, obj))?,
