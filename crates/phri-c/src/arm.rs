@@ -1,0 +1,202 @@
+//! `PhriArm`: the planar arm model and its validated dynamics queries. The queries allocate
+//! their scratch space (they are for set-up and analysis, not for the 1 kHz loop, which the
+//! controller runs without allocating); an arm handle is never modified after creation, so it
+//! may be queried from several threads at once.
+
+use phri_core::PlanarArm;
+
+use crate::abi::{
+    Header, Object, Output, PhriStatus, check_count, check_n, create, destroy, input, place,
+    with_ref,
+};
+
+/// An opaque arm handle (see `phri_arm_new`).
+#[repr(C)]
+pub struct PhriArm {
+    header: Header,
+    pub(crate) inner: PlanarArm,
+}
+
+impl Object for PhriArm {
+    const TAG: u64 = u64::from_le_bytes(*b"phriARM1");
+    const NAME: &'static str = "PhriArm";
+}
+
+impl PhriArm {
+    fn new(inner: PlanarArm) -> Self {
+        Self {
+            header: Header::new::<Self>(),
+            inner,
+        }
+    }
+}
+
+/// Creates an arm of `n` links from per-link parameters, each an array of `n` values:
+/// `lengths` (m, > 0), `masses` (kg, > 0), `com` (m, distance of the centre of mass from the
+/// joint along the link, in [0, l]), `inertias` (kg·m² about the centre of mass, > 0), and
+/// `gravity` (m/s², along −y of the base frame; 0 for a horizontal arm). Stores it in `*out`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_arm_new(
+    lengths: *const f64,
+    masses: *const f64,
+    com: *const f64,
+    inertias: *const f64,
+    n: usize,
+    gravity: f64,
+    out: *mut *mut PhriArm,
+) -> PhriStatus {
+    unsafe {
+        create(out, || {
+            check_count("n", n)?;
+            let arm = PlanarArm::try_new(
+                input(lengths, n, "lengths")?,
+                input(masses, n, "masses")?,
+                input(com, n, "com")?,
+                input(inertias, n, "inertias")?,
+                gravity,
+            )?;
+            Ok(PhriArm::new(arm))
+        })
+    }
+}
+
+/// Creates an arm of `n` uniform rods (centre of mass mid-link, I = m l²/12) from `lengths`
+/// (m) and `masses` (kg), each of `n` values, with `gravity` (m/s², along −y).
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_arm_new_uniform_rods(
+    lengths: *const f64,
+    masses: *const f64,
+    n: usize,
+    gravity: f64,
+    out: *mut *mut PhriArm,
+) -> PhriStatus {
+    unsafe {
+        create(out, || {
+            check_count("n", n)?;
+            let arm = PlanarArm::uniform_rods(
+                input(lengths, n, "lengths")?,
+                input(masses, n, "masses")?,
+                gravity,
+            )?;
+            Ok(PhriArm::new(arm))
+        })
+    }
+}
+
+/// Creates phri's default robot: two uniform rods, l = (0.5, 0.4) m, m = (8, 3) kg, in the
+/// horizontal plane.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_arm_new_default(out: *mut *mut PhriArm) -> PhriStatus {
+    unsafe { create(out, || Ok(PhriArm::new(PlanarArm::default_robot()))) }
+}
+
+/// Destroys the arm in `*arm` and sets `*arm` to NULL (NULL: nothing). Controllers, plants,
+/// observers and estimators made from it keep their own copy and stay valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_arm_destroy(arm: *mut *mut PhriArm) {
+    unsafe { destroy(arm) }
+}
+
+/// The number of links.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_arm_n(arm: *const PhriArm, n: *mut usize) -> PhriStatus {
+    unsafe {
+        with_ref(arm, |a| {
+            *place(n, "n")? = a.inner.n();
+            Ok(())
+        })
+    }
+}
+
+/// The mass matrix M(q) (kg·m²) at `q` (rad, `n` values), row-major into `m` (`m_len` = n·n
+/// values).
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_arm_mass_matrix(
+    arm: *const PhriArm,
+    q: *const f64,
+    n: usize,
+    m: *mut f64,
+    m_len: usize,
+) -> PhriStatus {
+    unsafe {
+        with_ref(arm, |a| {
+            let a = &a.inner;
+            check_n("n", n, a.n())?;
+            check_n("m_len", m_len, n * n)?;
+            let q = input(q, n, "q")?;
+            let out = Output::new(m, m_len, "m")?;
+            out.write(&a.mass_matrix(q)?);
+            Ok(())
+        })
+    }
+}
+
+/// The gravity torque g(q) (N·m, `n` values) at `q` (rad, `n` values) into `g`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_arm_gravity_torque(
+    arm: *const PhriArm,
+    q: *const f64,
+    n: usize,
+    g: *mut f64,
+) -> PhriStatus {
+    unsafe {
+        with_ref(arm, |a| {
+            let a = &a.inner;
+            check_n("n", n, a.n())?;
+            let q = input(q, n, "q")?;
+            let out = Output::new(g, n, "g")?;
+            out.write(&a.gravity_torque(q)?);
+            Ok(())
+        })
+    }
+}
+
+/// Positions (m, base frame) of the base, every joint and the tip at `q` (rad, `n` values):
+/// n + 1 rows of (x, y) into `xy` (`xy_len` = 2(n + 1) values).
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_arm_joint_positions(
+    arm: *const PhriArm,
+    q: *const f64,
+    n: usize,
+    xy: *mut f64,
+    xy_len: usize,
+) -> PhriStatus {
+    unsafe {
+        with_ref(arm, |a| {
+            let a = &a.inner;
+            check_n("n", n, a.n())?;
+            check_n("xy_len", xy_len, 2 * (n + 1))?;
+            let q = input(q, n, "q")?;
+            let out = Output::new(xy, xy_len, "xy")?;
+            let rows = a.joint_positions(q)?;
+            out.write(rows.as_flattened());
+            Ok(())
+        })
+    }
+}
+
+/// The point Jacobian (rows v_x, v_y, ω_z; columns above `link` are zero) of the point at
+/// `distance` (m) along `link` at `q` (rad, `n` values): 3 × n row-major into `jac`
+/// (`jac_len` = 3n values).
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_arm_point_jacobian(
+    arm: *const PhriArm,
+    q: *const f64,
+    n: usize,
+    link: i64,
+    distance: f64,
+    jac: *mut f64,
+    jac_len: usize,
+) -> PhriStatus {
+    unsafe {
+        with_ref(arm, |a| {
+            let a = &a.inner;
+            check_n("n", n, a.n())?;
+            check_n("jac_len", jac_len, 3 * n)?;
+            let q = input(q, n, "q")?;
+            let out = Output::new(jac, jac_len, "jac")?;
+            out.write(&a.point_jacobian(q, link, distance)?);
+            Ok(())
+        })
+    }
+}

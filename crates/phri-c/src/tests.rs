@@ -1,0 +1,673 @@
+//! The C entry points called from Rust: settings reach the core as given, every refusal has its
+//! status and message and changes nothing, handles are type-checked and cleared on destroy.
+
+use std::ffi::CStr;
+use std::ptr::{null, null_mut};
+
+use phri_core::defaults::{ControllerOptions, ReactionKind};
+use phri_core::{
+    Controller, EstimateStatus, EstimatorMethod, PlanarArm, Plant, PointForce, ResidualKind,
+};
+
+use crate::*;
+
+fn message() -> String {
+    // SAFETY: the library's message buffer is NUL-terminated.
+    unsafe { CStr::from_ptr(phri_last_error_message()) }
+        .to_str()
+        .unwrap()
+        .to_owned()
+}
+
+fn default_arm() -> *mut PhriArm {
+    let mut arm = null_mut();
+    assert_eq!(
+        unsafe { arm::phri_arm_new_default(&mut arm) },
+        PhriStatus::Ok
+    );
+    arm
+}
+
+fn controller(arm: *const PhriArm, o: &PhriControllerOptions) -> *mut PhriController {
+    let mut c = null_mut();
+    let s = unsafe { controller::phri_controller_new(arm, o, &mut c) };
+    assert_eq!(s, PhriStatus::Ok, "{}", message());
+    c
+}
+
+fn joints(v: &[f64]) -> PhriPerJoint {
+    PhriPerJoint {
+        values: v.as_ptr(),
+        len: v.len(),
+    }
+}
+
+/// A change to the default settings.
+type Edit<'a> = Box<dyn Fn(&mut PhriControllerOptions) + 'a>;
+
+fn scalar(v: f64) -> PhriScalar {
+    PhriScalar { given: 1, value: v }
+}
+
+#[test]
+fn every_setting_reaches_the_core() {
+    let arm = default_arm();
+    let a = unsafe { &(*arm).inner };
+    let (kp, kd, ki) = ([400.0, 90.0], [40.0], [150.0, 120.0]);
+    let (thr, rel, contact, vel) = ([0.4, 0.3], [0.2], [0.1], [0.05, 0.01]);
+    let (stiff, damp, limit) = ([3.0], [1.5, 0.5], [100.0, 30.0]);
+    // Each case sets a different reaction (their parameters are exclusive).
+    let mut cases: Vec<(PhriControllerOptions, ControllerOptions)> = Vec::new();
+    let mut o = phri_controller_options_default();
+    o.dt = scalar(2e-3);
+    o.kp = joints(&kp);
+    o.kd = joints(&kd);
+    o.residual = PhriResidual::Momentum as i32;
+    o.observer_gain = joints(&ki);
+    o.threshold = joints(&thr);
+    o.release = joints(&rel);
+    o.norm_threshold = scalar(0.5);
+    o.norm_release = scalar(0.25);
+    o.contact_threshold = joints(&contact);
+    o.threshold_velocity_gain = joints(&vel);
+    o.reaction = PhriReaction::Impedance as i32;
+    o.stiffness = joints(&stiff);
+    o.damping = joints(&damp);
+    o.torque_limit = joints(&limit);
+    o.estimator = PhriEstimatorMethod::Direct as i32;
+    o.estimator_gain = scalar(7.0);
+    o.min_force = scalar(0.3);
+    o.initial_distance = scalar(0.2);
+    o.error_kd = PhriSwitch::On as i32;
+    o.bias_window = scalar(0.01);
+    let core = ControllerOptions {
+        dt: Some(2e-3),
+        kp: Some(kp.to_vec()),
+        kd: Some(kd.to_vec()),
+        residual: Some(ResidualKind::Momentum),
+        observer_gain: Some(ki.to_vec()),
+        threshold: Some(thr.to_vec()),
+        release: Some(rel.to_vec()),
+        norm_threshold: Some(0.5),
+        norm_release: Some(0.25),
+        contact_threshold: Some(contact.to_vec()),
+        threshold_velocity_gain: Some(vel.to_vec()),
+        reaction: Some(ReactionKind::Impedance),
+        stiffness: Some(stiff.to_vec()),
+        damping: Some(damp.to_vec()),
+        torque_limit: Some(limit.to_vec()),
+        estimator: Some(EstimatorMethod::Direct),
+        estimator_gain: Some(7.0),
+        min_force: Some(0.3),
+        initial_distance: Some(0.2),
+        error_kd: Some(true),
+        bias_window: Some(0.01),
+        ..Default::default()
+    };
+    cases.push((o, core));
+    let kc = [0.05];
+    let mut o = phri_controller_options_default();
+    o.residual = PhriResidual::Momentum as i32;
+    o.reaction = PhriReaction::Strategy as i32;
+    o.kc = joints(&kc);
+    cases.push((
+        o,
+        ControllerOptions {
+            residual: Some(ResidualKind::Momentum),
+            reaction: Some(ReactionKind::Strategy),
+            kc: Some(kc.to_vec()),
+            ..Default::default()
+        },
+    ));
+    let gain = [0.5, 0.7];
+    let mut o = phri_controller_options_default();
+    o.reaction = PhriReaction::Reflex as i32;
+    o.reflex_gain = joints(&gain);
+    o.reflex_duration = scalar(0.02);
+    o.residual = PhriResidual::Error as i32;
+    o.estimator = PhriEstimatorMethod::Adaptive as i32;
+    o.error_kd = PhriSwitch::Off as i32;
+    cases.push((
+        o,
+        ControllerOptions {
+            reaction: Some(ReactionKind::Reflex),
+            reflex_gain: Some(gain.to_vec()),
+            reflex_duration: Some(0.02),
+            residual: Some(ResidualKind::Error),
+            estimator: Some(EstimatorMethod::Adaptive),
+            error_kd: Some(false),
+            ..Default::default()
+        },
+    ));
+    for (reaction, kind) in [
+        (PhriReaction::None, ReactionKind::None),
+        (PhriReaction::Stop, ReactionKind::Stop),
+        (PhriReaction::Default, ReactionKind::None),
+    ] {
+        let mut o = phri_controller_options_default();
+        o.reaction = reaction as i32;
+        cases.push((
+            o,
+            ControllerOptions {
+                reaction: Some(kind),
+                ..Default::default()
+            },
+        ));
+    }
+    for (o, core) in &cases {
+        let c = controller(arm, o);
+        let expected = core.resolve(a).unwrap();
+        assert_eq!(unsafe { (*c).inner.config() }, &expected);
+        let mut c = c;
+        unsafe { controller::phri_controller_destroy(&mut c) };
+        assert!(c.is_null());
+    }
+    // NULL options: every default.
+    let mut c = null_mut();
+    assert_eq!(
+        unsafe { controller::phri_controller_new(arm, null(), &mut c) },
+        PhriStatus::Ok
+    );
+    let defaults = ControllerOptions::default().resolve(a).unwrap();
+    assert_eq!(unsafe { (*c).inner.config() }, &defaults);
+    unsafe { controller::phri_controller_destroy(&mut c) };
+    let mut arm = arm;
+    unsafe { arm::phri_arm_destroy(&mut arm) };
+}
+
+#[test]
+fn refused_settings_name_the_setting() {
+    let arm = default_arm();
+    let cases: Vec<(Edit<'_>, PhriStatus, &str)> = vec![
+        (
+            Box::new(|o| o.residual = 3),
+            PhriStatus::Invalid,
+            "residual: expected PHRI_RESIDUAL_DEFAULT (0)",
+        ),
+        (
+            Box::new(|o| o.reaction = -1),
+            PhriStatus::Invalid,
+            "reaction: expected a PhriReaction",
+        ),
+        (
+            Box::new(|o| o.error_kd = 7),
+            PhriStatus::Invalid,
+            "error_kd: expected PHRI_SWITCH_DEFAULT",
+        ),
+        (
+            Box::new(|o| o.estimator = 9),
+            PhriStatus::Invalid,
+            "estimator: expected",
+        ),
+        (
+            Box::new(|o| o.dt = scalar(f64::NAN)),
+            PhriStatus::Domain,
+            "dt: must be finite, got NaN",
+        ),
+        (
+            Box::new(|o| o.dt = scalar(-1e-3)),
+            PhriStatus::Domain,
+            "dt: must be > 0",
+        ),
+        (
+            Box::new(|o| {
+                o.kp = PhriPerJoint {
+                    values: [1.0f64; 3].as_ptr(),
+                    len: 3,
+                }
+            }),
+            PhriStatus::Shape,
+            "kp: expected 1 value (every joint) or 2 values (one per joint), got 3",
+        ),
+        (
+            // A huge length is refused before the pointer is read.
+            Box::new(|o| {
+                o.threshold = PhriPerJoint {
+                    values: std::ptr::dangling::<f64>(),
+                    len: usize::MAX,
+                }
+            }),
+            PhriStatus::Shape,
+            "threshold: expected 1 value",
+        ),
+        (
+            Box::new(|o| {
+                o.kd = PhriPerJoint {
+                    values: null(),
+                    len: 1,
+                }
+            }),
+            PhriStatus::NullPointer,
+            "kd: must not be NULL",
+        ),
+        (
+            Box::new(|o| {
+                o.residual = PhriResidual::Momentum as i32;
+                o.reaction = PhriReaction::Strategy as i32;
+                o.kc = PhriPerJoint {
+                    values: [50.0f64].as_ptr(),
+                    len: 1,
+                };
+            }),
+            PhriStatus::Unstable,
+            "kc: the reaction strategy with the momentum residual is unstable",
+        ),
+        (
+            Box::new(|o| o.norm_release = scalar(0.1)),
+            PhriStatus::Invalid,
+            "norm_release: given without norm_threshold",
+        ),
+    ];
+    for (edit, status, start) in cases {
+        let mut o = phri_controller_options_default();
+        edit(&mut o);
+        let mut c = null_mut();
+        let s = unsafe { controller::phri_controller_new(arm, &o, &mut c) };
+        assert_eq!(s, status, "{}", message());
+        assert!(message().starts_with(start), "{:?} vs {start:?}", message());
+        assert!(c.is_null(), "a refused create leaves *out unchanged");
+    }
+    let mut arm = arm;
+    unsafe { arm::phri_arm_destroy(&mut arm) };
+}
+
+#[test]
+fn a_refused_step_changes_nothing() {
+    let arm = default_arm();
+    let mut o = phri_controller_options_default();
+    o.residual = PhriResidual::Momentum as i32;
+    let c = controller(arm, &o);
+    let (q, qd) = ([0.1, 0.6], [0.0, 0.0]);
+    let mut tau = [7.0, 7.0];
+    let step = |q: *const f64, qd: *const f64, n: usize, tau: *mut f64| unsafe {
+        controller::phri_controller_step(c, q, qd, n, tau)
+    };
+    assert_eq!(
+        step(q.as_ptr(), qd.as_ptr(), 3, tau.as_mut_ptr()),
+        PhriStatus::Shape
+    );
+    assert_eq!(message(), "n: expected 2 values, got 3");
+    assert_eq!(
+        step(null(), qd.as_ptr(), 2, tau.as_mut_ptr()),
+        PhriStatus::NullPointer
+    );
+    assert_eq!(message(), "q: must not be NULL");
+    assert_eq!(
+        step(q.as_ptr(), qd.as_ptr(), 2, null_mut()),
+        PhriStatus::NullPointer
+    );
+    assert_eq!(message(), "tau: must not be NULL");
+    let bytes = [0u8; 24];
+    let misaligned = unsafe { bytes.as_ptr().add(1) }.cast::<f64>();
+    assert_eq!(
+        step(q.as_ptr(), misaligned, 2, tau.as_mut_ptr()),
+        PhriStatus::NullPointer
+    );
+    assert_eq!(message(), "qd: pointer is not suitably aligned");
+    let bad = [0.1, f64::NAN];
+    assert_eq!(
+        step(bad.as_ptr(), qd.as_ptr(), 2, tau.as_mut_ptr()),
+        PhriStatus::Domain
+    );
+    assert_eq!(message(), "q[1]: must be finite, got NaN");
+    let inf = [f64::INFINITY, 0.0];
+    assert_eq!(
+        step(q.as_ptr(), inf.as_ptr(), 2, tau.as_mut_ptr()),
+        PhriStatus::Domain
+    );
+    assert_eq!(tau, [7.0, 7.0], "the output is untouched");
+    let mut det = unsafe { std::mem::zeroed::<PhriDetection>() };
+    assert_eq!(
+        unsafe { controller::phri_controller_detection(c, &mut det) },
+        PhriStatus::Ok
+    );
+    assert_eq!(det.steps, 0, "no refused step ran");
+    // A good step writes the torque; the input and output may be the same buffer.
+    let mut buf = [0.1, 0.6];
+    assert_eq!(
+        step(buf.as_ptr(), qd.as_ptr(), 2, buf.as_mut_ptr()),
+        PhriStatus::Ok
+    );
+    let mut reference = Controller::try_new(
+        unsafe { &(*arm).inner },
+        ControllerOptions {
+            residual: Some(ResidualKind::Momentum),
+            ..Default::default()
+        }
+        .resolve(unsafe { &(*arm).inner })
+        .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(buf, reference.step(&q, &qd).unwrap());
+    let mut c = c;
+    let mut arm = arm;
+    unsafe {
+        controller::phri_controller_destroy(&mut c);
+        arm::phri_arm_destroy(&mut arm);
+    }
+}
+
+#[test]
+fn handles_are_type_checked_and_cleared() {
+    let arm = default_arm();
+    let mut plant = null_mut();
+    assert_eq!(
+        unsafe { plant::phri_plant_new(arm, 1e-3, 0, &mut plant) },
+        PhriStatus::Ok
+    );
+    // A plant passed as a controller, an arm as a plant: refused, not misread.
+    let mut n = 0usize;
+    let s = unsafe { controller::phri_controller_n(plant.cast(), &mut n) };
+    assert_eq!(s, PhriStatus::BadHandle);
+    assert!(message().starts_with("PhriController: not a live PhriController handle"));
+    let s = unsafe { plant::phri_plant_time(arm.cast(), &mut 0.0) };
+    assert_eq!(s, PhriStatus::BadHandle);
+    assert_eq!(
+        unsafe { controller::phri_controller_n(null(), &mut n) },
+        PhriStatus::NullPointer
+    );
+    assert_eq!(message(), "PhriController: must not be NULL");
+    // Destroying with the wrong type does nothing; with the right one, clears the pointer.
+    let mut wrong: *mut PhriController = plant.cast();
+    unsafe { controller::phri_controller_destroy(&mut wrong) };
+    assert!(!wrong.is_null());
+    let mut t = -1.0;
+    assert_eq!(
+        unsafe { plant::phri_plant_time(plant, &mut t) },
+        PhriStatus::Ok
+    );
+    assert_eq!(t, 0.0);
+    unsafe { plant::phri_plant_destroy(&mut plant) };
+    assert!(plant.is_null());
+    unsafe { plant::phri_plant_destroy(&mut plant) }; // NULL: nothing
+    unsafe { plant::phri_plant_destroy(null_mut()) };
+    assert_eq!(
+        unsafe { plant::phri_plant_time(plant, &mut t) },
+        PhriStatus::NullPointer
+    );
+    let mut arm = arm;
+    unsafe { arm::phri_arm_destroy(&mut arm) };
+}
+
+#[test]
+fn the_arm_queries_match_the_core() {
+    let (l, m, com, inertia) = ([0.5, 0.4, 0.3], [8.0, 3.0, 1.0], [0.2, 0.2, 0.1], [0.1; 3]);
+    let mut arm = null_mut();
+    let s = unsafe {
+        arm::phri_arm_new(
+            l.as_ptr(),
+            m.as_ptr(),
+            com.as_ptr(),
+            inertia.as_ptr(),
+            3,
+            9.81,
+            &mut arm,
+        )
+    };
+    assert_eq!(s, PhriStatus::Ok);
+    let core = PlanarArm::try_new(&l, &m, &com, &inertia, 9.81).unwrap();
+    let q = [0.3, -0.7, 1.1];
+    let mut mm = [0.0; 9];
+    assert_eq!(
+        unsafe { arm::phri_arm_mass_matrix(arm, q.as_ptr(), 3, mm.as_mut_ptr(), 9) },
+        PhriStatus::Ok
+    );
+    assert_eq!(mm.to_vec(), core.mass_matrix(&q).unwrap());
+    assert_eq!(
+        unsafe { arm::phri_arm_mass_matrix(arm, q.as_ptr(), 3, mm.as_mut_ptr(), 4) },
+        PhriStatus::Shape
+    );
+    assert_eq!(message(), "m_len: expected 9 values, got 4");
+    let mut g = [0.0; 3];
+    assert_eq!(
+        unsafe { arm::phri_arm_gravity_torque(arm, q.as_ptr(), 3, g.as_mut_ptr()) },
+        PhriStatus::Ok
+    );
+    assert_eq!(g.to_vec(), core.gravity_torque(&q).unwrap());
+    let mut xy = [0.0; 8];
+    assert_eq!(
+        unsafe { arm::phri_arm_joint_positions(arm, q.as_ptr(), 3, xy.as_mut_ptr(), 8) },
+        PhriStatus::Ok
+    );
+    assert_eq!(
+        xy.to_vec(),
+        core.joint_positions(&q).unwrap().as_flattened()
+    );
+    let mut jac = [0.0; 9];
+    assert_eq!(
+        unsafe { arm::phri_arm_point_jacobian(arm, q.as_ptr(), 3, 1, 0.25, jac.as_mut_ptr(), 9) },
+        PhriStatus::Ok
+    );
+    assert_eq!(jac.to_vec(), core.point_jacobian(&q, 1, 0.25).unwrap());
+    assert_eq!(
+        unsafe { arm::phri_arm_point_jacobian(arm, q.as_ptr(), 3, 3, 0.1, jac.as_mut_ptr(), 9) },
+        PhriStatus::Domain
+    );
+    assert_eq!(message(), "link: expected a link index in 0..=2, got 3");
+    // Creation: bad parameters, NULL arrays, a huge n.
+    let mut other = null_mut();
+    let bad_m = [8.0, -3.0, 1.0];
+    let s = unsafe {
+        arm::phri_arm_new(
+            l.as_ptr(),
+            bad_m.as_ptr(),
+            com.as_ptr(),
+            inertia.as_ptr(),
+            3,
+            0.0,
+            &mut other,
+        )
+    };
+    assert_eq!(s, PhriStatus::Domain);
+    assert_eq!(message(), "masses[1]: must be > 0, got -3.0");
+    let s = unsafe { arm::phri_arm_new_uniform_rods(l.as_ptr(), m.as_ptr(), 0, 0.0, &mut other) };
+    assert_eq!(s, PhriStatus::Shape);
+    let s = unsafe {
+        arm::phri_arm_new_uniform_rods(l.as_ptr(), m.as_ptr(), usize::MAX, 0.0, &mut other)
+    };
+    assert_eq!(s, PhriStatus::Shape);
+    assert_eq!(
+        message(),
+        "n: expected at most 4096 values, got 18446744073709551615"
+    );
+    let s = unsafe { arm::phri_arm_new_uniform_rods(l.as_ptr(), null(), 3, 0.0, &mut other) };
+    assert_eq!(s, PhriStatus::NullPointer);
+    assert!(other.is_null());
+    unsafe { arm::phri_arm_destroy(&mut arm) };
+}
+
+#[test]
+fn plant_observer_and_estimator_match_the_core() {
+    let arm = default_arm();
+    let a = unsafe { &(*arm).inner };
+    let mut plant = null_mut();
+    assert_eq!(
+        unsafe { plant::phri_plant_new(arm, 1e-3, PhriIntegrator::Rk4 as i32, &mut plant) },
+        PhriStatus::Ok
+    );
+    let mut core_plant = Plant::try_new(a, 1e-3).unwrap();
+    let (q0, qd0) = ([0.0, 0.6], [0.1, -0.2]);
+    unsafe { plant::phri_plant_set_state(plant, q0.as_ptr(), qd0.as_ptr(), 2) };
+    core_plant.set_state(&q0, &qd0).unwrap();
+    let f = PhriPointForce {
+        link: 1,
+        distance: 0.3,
+        force: [3.0, -4.0],
+    };
+    let pf = PointForce::try_new(a, 1, 0.3, [3.0, -4.0]).unwrap();
+    let mut obs = null_mut();
+    assert_eq!(
+        unsafe { observer::phri_observer_new(arm, PhriPerJoint::NONE, 1e-3, &mut obs) },
+        PhriStatus::Ok
+    );
+    let mut core_obs = phri_core::MomentumObserver::try_new(a, &[200.0], 1e-3).unwrap();
+    let mut est = null_mut();
+    assert_eq!(
+        unsafe { estimator::phri_estimator_new(arm, null(), &mut est) },
+        PhriStatus::Ok
+    );
+    let base = ControllerOptions::default().resolve(a).unwrap().estimator;
+    let mut core_est = phri_core::ContactEstimator::try_new(a, base).unwrap();
+    let tau = [1.0, -0.5];
+    let (mut q, mut qd, mut r) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+    let mut e = unsafe { std::mem::zeroed::<PhriEstimate>() };
+    for k in 0..200 {
+        unsafe { plant::phri_plant_state(plant, q.as_mut_ptr(), qd.as_mut_ptr(), 2) };
+        assert_eq!(
+            (q.as_slice(), qd.as_slice()),
+            (core_plant.q(), core_plant.qd())
+        );
+        let s = unsafe {
+            observer::phri_observer_update(
+                obs,
+                q.as_ptr(),
+                qd.as_ptr(),
+                tau.as_ptr(),
+                2,
+                r.as_mut_ptr(),
+            )
+        };
+        assert_eq!(s, PhriStatus::Ok);
+        assert_eq!(r, core_obs.update(&q, &qd, &tau).unwrap());
+        let s =
+            unsafe { estimator::phri_estimator_update(est, q.as_ptr(), r.as_ptr(), 2, 1, &mut e) };
+        assert_eq!(s, PhriStatus::Ok);
+        assert_eq!(
+            e,
+            PhriEstimate::from(&core_est.update(&q, &r, Some(1)).unwrap())
+        );
+        let force = (k >= 50).then_some(&f);
+        let s = unsafe {
+            plant::phri_plant_step(
+                plant,
+                tau.as_ptr(),
+                2,
+                force.map_or(null(), |f| f as *const _),
+            )
+        };
+        assert_eq!(s, PhriStatus::Ok);
+        core_plant.step(&tau, (k >= 50).then_some(&pf)).unwrap();
+    }
+    assert_eq!(e.valid, 1, "the push is estimated");
+    let mut ext = [0.0; 2];
+    unsafe { plant::phri_plant_external_torque(plant, ext.as_mut_ptr(), 2) };
+    assert_eq!(ext.as_slice(), core_plant.external_torque());
+    // A bad force is refused and the state unchanged.
+    let bad = PhriPointForce {
+        link: 1,
+        distance: 0.5,
+        force: [1.0, 0.0],
+    };
+    let s = unsafe { plant::phri_plant_step(plant, tau.as_ptr(), 2, &bad) };
+    assert_eq!(s, PhriStatus::Domain);
+    assert_eq!(message(), "distance: must be in [0.0, 0.4], got 0.5");
+    let mut t = 0.0;
+    unsafe { plant::phri_plant_time(plant, &mut t) };
+    assert_eq!(t, core_plant.time());
+    let s = unsafe { estimator::phri_estimator_update(est, q.as_ptr(), r.as_ptr(), 2, 2, &mut e) };
+    assert_eq!(s, PhriStatus::Domain);
+    let mut opts = phri_estimator_options_default();
+    opts.method = PhriEstimatorMethod::Adaptive as i32;
+    opts.gain = scalar(5000.0);
+    let mut other = null_mut();
+    let s = unsafe { estimator::phri_estimator_new(arm, &opts, &mut other) };
+    assert_eq!(s, PhriStatus::Invalid);
+    assert!(
+        message().starts_with("gain: gain·dt = 5.0 must be < 2"),
+        "{}",
+        message()
+    );
+    let s = unsafe { plant::phri_plant_new(arm, 1e-3, 3, &mut null_mut()) };
+    assert_eq!(s, PhriStatus::Invalid);
+    let mut arm = arm;
+    unsafe {
+        plant::phri_plant_destroy(&mut plant);
+        observer::phri_observer_destroy(&mut obs);
+        estimator::phri_estimator_destroy(&mut est);
+        arm::phri_arm_destroy(&mut arm);
+    }
+}
+
+#[test]
+fn c_enums_match_the_core() {
+    // PhriEstimateStatus follows the core's stable codes.
+    let c = [
+        (EstimateStatus::Ok, PhriEstimateStatus::Ok),
+        (EstimateStatus::Clamped, PhriEstimateStatus::Clamped),
+        (EstimateStatus::NoContact, PhriEstimateStatus::NoContact),
+        (EstimateStatus::TorqueOnly, PhriEstimateStatus::TorqueOnly),
+        (EstimateStatus::Singular, PhriEstimateStatus::Singular),
+        (EstimateStatus::Tangential, PhriEstimateStatus::Tangential),
+        (
+            EstimateStatus::BelowMinForce,
+            PhriEstimateStatus::BelowMinForce,
+        ),
+    ];
+    assert_eq!(c.len(), EstimateStatus::ALL.len());
+    for (core, cval) in c {
+        assert_eq!(PhriEstimateStatus::code(core), cval as i32);
+        let reason = unsafe { CStr::from_ptr(phri_estimate_status_reason(cval as i32)) };
+        assert_eq!(reason.to_str().unwrap(), core.reason());
+    }
+    assert_eq!(
+        unsafe { CStr::from_ptr(phri_estimate_status_reason(7)) }.to_bytes(),
+        b""
+    );
+    for (i, name) in PhriStatus::NAMES.iter().enumerate() {
+        let got = unsafe { CStr::from_ptr(phri_status_name(i as i32)) };
+        assert_eq!(got.to_bytes_with_nul(), name.as_bytes());
+    }
+    assert_eq!(PhriStatus::Internal as usize + 1, PhriStatus::NAMES.len());
+    assert_eq!(
+        unsafe { CStr::from_ptr(phri_status_name(-1)) }.to_bytes(),
+        b""
+    );
+    let v = unsafe { CStr::from_ptr(phri_version()) };
+    assert_eq!(v.to_str().unwrap(), env!("CARGO_PKG_VERSION"));
+}
+
+#[test]
+fn a_long_message_is_truncated_at_a_character() {
+    // The stability message is long; a message never overruns its buffer.
+    let arm = default_arm();
+    let mut o = phri_controller_options_default();
+    let kc = [1e6];
+    o.residual = PhriResidual::Momentum as i32;
+    o.reaction = PhriReaction::Strategy as i32;
+    o.kc = joints(&kc);
+    let s = unsafe { controller::phri_controller_new(arm, &o, &mut null_mut()) };
+    assert_eq!(s, PhriStatus::Unstable);
+    let m = message();
+    assert!(
+        m.len() < 512 && m.contains("largest stable uniform K_C"),
+        "{m}"
+    );
+    let mut arm = arm;
+    unsafe { arm::phri_arm_destroy(&mut arm) };
+}
+
+#[test]
+fn a_panic_is_caught_and_disables_the_handle() {
+    let arm = default_arm();
+    let c = controller(arm, &phri_controller_options_default());
+    let s = unsafe {
+        crate::abi::with_mut(c, |_| -> Result<(), crate::abi::Failure> {
+            panic!("injected")
+        })
+    };
+    assert_eq!(s, PhriStatus::Internal);
+    assert!(message().starts_with("internal error in phri"));
+    let (q, mut tau) = ([0.0; 2], [0.0; 2]);
+    let s =
+        unsafe { controller::phri_controller_step(c, q.as_ptr(), q.as_ptr(), 2, tau.as_mut_ptr()) };
+    assert_eq!(s, PhriStatus::BadHandle);
+    assert!(message().starts_with("PhriController: disabled by an earlier internal error"));
+    // A disabled handle is still destroyed normally.
+    let mut c = c;
+    let mut arm = arm;
+    unsafe {
+        controller::phri_controller_destroy(&mut c);
+        arm::phri_arm_destroy(&mut arm);
+    }
+    assert!(c.is_null());
+}
