@@ -367,6 +367,10 @@ enum PhriStatus phri_arm_point_jacobian(const PhriArm *arm,
                                         double *jac,
                                         size_t jac_len);
 
+// The paper's motor limits (N·m) for an arm of `n` links, into `out` (`n` values): the value
+// of joint 0 on joint 0 and that of joint 1 on every further joint. For `torque_limit`.
+enum PhriStatus phri_paper_torque_limit(size_t n, double *out);
+
 // Every setting at its default (all fields zero).
 struct PhriControllerOptions phri_controller_options_default(void);
 
@@ -404,7 +408,11 @@ enum PhriStatus phri_controller_set_reference(PhriController *controller,
 // One control tick with the measured q (rad) and qd (rad/s), each of `n` values; writes the
 // saturated torque (N·m, `n` values) to `tau`. The observer integrates the torque this
 // controller commanded at the previous tick. Refused (nothing changes) on a NULL pointer, a
-// wrong `n` or a non-finite value. Allocation-free, lock-free, bounded time.
+// wrong `n` or a non-finite value. A state that is finite but far outside the model's range
+// (say |qd| = 1e200) makes the result overflow: the call then returns `PHRI_STATUS_DOMAIN`
+// and writes nothing, and every further step or reading is refused until
+// `phri_controller_reset`, so that an overflowed controller never commands a torque.
+// Allocation-free, lock-free, bounded time.
 enum PhriStatus phri_controller_step(PhriController *controller,
                                      const double *q,
                                      const double *qd,
@@ -450,11 +458,16 @@ enum PhriStatus phri_estimator_new(const PhriArm *arm,
 // Destroys the estimator in `*estimator` and sets `*estimator` to NULL (NULL: nothing).
 void phri_estimator_destroy(PhriEstimator **estimator);
 
+// The number of links (the length of every state array).
+enum PhriStatus phri_estimator_n(const PhriEstimator *estimator, size_t *n);
+
 // Forgets the contact: the next update starts the adaptive point afresh.
 enum PhriStatus phri_estimator_reset(PhriEstimator *estimator);
 
 // One update from the state q (rad) and a residual r (N·m), each of `n` values, and the
-// colliding link (−1: no contact); writes the estimate to `out`. Allocation-free.
+// colliding link (−1: no contact); writes the estimate to `out`. An estimate that is not
+// finite (a residual far outside the model's range) returns `PHRI_STATUS_DOMAIN`, and the
+// estimator refuses further updates until `phri_estimator_reset`. Allocation-free.
 enum PhriStatus phri_estimator_update(PhriEstimator *estimator,
                                       const double *q,
                                       const double *r,
@@ -472,6 +485,9 @@ enum PhriStatus phri_observer_new(const PhriArm *arm,
 // Destroys the observer in `*observer` and sets `*observer` to NULL (NULL: nothing).
 void phri_observer_destroy(PhriObserver **observer);
 
+// The number of links (the length of every state array).
+enum PhriStatus phri_observer_n(const PhriObserver *observer, size_t *n);
+
 // Starts the observer at the state q (rad), qd (rad/s), each of `n` values: r = 0.
 enum PhriStatus phri_observer_reset(PhriObserver *observer,
                                     const double *q,
@@ -481,7 +497,9 @@ enum PhriStatus phri_observer_reset(PhriObserver *observer,
 // One update with the new measurement q (rad), qd (rad/s) and `tau` (N·m), the torque
 // applied over the period that just ended, each of `n` values; writes the residual r (N·m,
 // `n` values) to `r` unless it is NULL. An observer never reset is started at this state
-// (r = 0). Allocation-free.
+// (r = 0). A residual that is not finite (a state far outside the model's range) returns
+// `PHRI_STATUS_DOMAIN`, and the observer refuses further use until `phri_observer_reset`.
+// Allocation-free.
 enum PhriStatus phri_observer_update(PhriObserver *observer,
                                      const double *q,
                                      const double *qd,
@@ -498,6 +516,9 @@ enum PhriStatus phri_plant_new(const PhriArm *arm, double dt, int32_t integrator
 
 // Destroys the plant in `*plant` and sets `*plant` to NULL (NULL: nothing).
 void phri_plant_destroy(PhriPlant **plant);
+
+// The number of links (the length of every state array).
+enum PhriStatus phri_plant_n(const PhriPlant *plant, size_t *n);
 
 // Sets the state q (rad), qd (rad/s), each of `n` values, and resets the plant's clock.
 enum PhriStatus phri_plant_set_state(PhriPlant *plant, const double *q, const double *qd, size_t n);

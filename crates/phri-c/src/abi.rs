@@ -71,6 +71,22 @@ pub(crate) enum Failure {
         expected: &'static str,
         got: i64,
     },
+    /// A step whose result is not finite: the measured state was far outside the model's
+    /// range (finite, but so large that the dynamics overflow). The object is then unusable
+    /// until it is reset.
+    Diverged {
+        what: &'static str,
+        object: &'static str,
+        reset: &'static str,
+    },
+    /// A query whose result is not finite: the model's parameters or the state are so large
+    /// (finite, but far outside a physical range) that the arithmetic overflows.
+    Overflow { what: &'static str },
+    /// A call on an object whose last step diverged, before it was reset.
+    NeedsReset {
+        object: &'static str,
+        reset: &'static str,
+    },
     /// An array length above [`crate::PHRI_MAX_LINKS`].
     TooLong { arg: &'static str, got: usize },
     /// A panic caught at the boundary.
@@ -100,7 +116,8 @@ impl Failure {
             },
             Self::Null(_) | Self::Misaligned(_) => PhriStatus::NullPointer,
             Self::BadHandle(_) | Self::Disabled(_) => PhriStatus::BadHandle,
-            Self::BadEnum { .. } => PhriStatus::Invalid,
+            Self::BadEnum { .. } | Self::NeedsReset { .. } => PhriStatus::Invalid,
+            Self::Diverged { .. } | Self::Overflow { .. } => PhriStatus::Domain,
             Self::TooLong { .. } => PhriStatus::Shape,
             Self::Panic => PhriStatus::Internal,
         }
@@ -124,6 +141,25 @@ impl fmt::Display for Failure {
             Self::BadEnum { arg, expected, got } => {
                 write!(f, "{arg}: expected {expected}, got {got}")
             }
+            Self::Diverged {
+                what,
+                object,
+                reset,
+            } => write!(
+                f,
+                "{what}: not finite: the measured state is far outside the model's range; \
+                 the {object} must be reset ({reset}) before it is used again"
+            ),
+            Self::Overflow { what } => write!(
+                f,
+                "{what}: not finite: the model's parameters or the state are far outside a \
+                 physical range"
+            ),
+            Self::NeedsReset { object, reset } => write!(
+                f,
+                "{object}: its last step diverged (a state far outside the model's range); \
+                 call {reset} first"
+            ),
             Self::TooLong { arg, got } => write!(
                 f,
                 "{arg}: expected at most {} values, got {got}",
@@ -413,6 +449,19 @@ impl Output {
     }
 }
 
+impl Output {
+    /// Like [`Output::write`], but a result that is not finite is refused (nothing written):
+    /// nothing non-finite is ever reported as a success.
+    pub(crate) fn write_finite(self, src: &[f64], what: &'static str) -> Result<(), Failure> {
+        if all_finite(src) {
+            self.write(src);
+            Ok(())
+        } else {
+            Err(Failure::Overflow { what })
+        }
+    }
+}
+
 /// An optional output array (NULL: not wanted).
 ///
 /// # Safety
@@ -449,6 +498,11 @@ pub(crate) unsafe fn read<T: Copy>(p: *const T, arg: &'static str) -> Result<T, 
     // SAFETY: non-null, aligned and initialized by the contract above; `T` is a plain C type
     // whose fields accept every bit pattern (integers, doubles, pointers).
     Ok(unsafe { p.read() })
+}
+
+/// Whether every value is finite.
+pub(crate) fn all_finite(values: &[f64]) -> bool {
+    values.iter().all(|v| v.is_finite())
 }
 
 /// Checks an array length given by the caller against the largest arm the ABI accepts.

@@ -125,8 +125,7 @@ pub unsafe extern "C" fn phri_arm_mass_matrix(
             check_n("m_len", m_len, n * n)?;
             let q = input(q, n, "q")?;
             let out = Output::new(m, m_len, "m")?;
-            out.write(&a.mass_matrix(q)?);
-            Ok(())
+            out.write_finite(&a.mass_matrix(q)?, "m")
         })
     }
 }
@@ -145,8 +144,7 @@ pub unsafe extern "C" fn phri_arm_gravity_torque(
             check_n("n", n, a.n())?;
             let q = input(q, n, "q")?;
             let out = Output::new(g, n, "g")?;
-            out.write(&a.gravity_torque(q)?);
-            Ok(())
+            out.write_finite(&a.gravity_torque(q)?, "g")
         })
     }
 }
@@ -169,8 +167,7 @@ pub unsafe extern "C" fn phri_arm_joint_positions(
             let q = input(q, n, "q")?;
             let out = Output::new(xy, xy_len, "xy")?;
             let rows = a.joint_positions(q)?;
-            out.write(rows.as_flattened());
-            Ok(())
+            out.write_finite(rows.as_flattened(), "xy")
         })
     }
 }
@@ -195,8 +192,7 @@ pub unsafe extern "C" fn phri_arm_point_jacobian(
             check_n("jac_len", jac_len, 3 * n)?;
             let q = input(q, n, "q")?;
             let out = Output::new(jac, jac_len, "jac")?;
-            out.write(&a.point_jacobian(q, link, distance)?);
-            Ok(())
+            out.write_finite(&a.point_jacobian(q, link, distance)?, "jac")
         })
     }
 }

@@ -1,12 +1,12 @@
 //! `PhriController`: the whole 1 kHz cycle (residuals, detection and isolation, contact
 //! estimation, nominal or reaction control, saturation) in one call per tick.
 
-use phri_core::defaults::{ControllerOptions, ReactionKind};
+use phri_core::defaults::{ControllerOptions, ReactionKind, TORQUE_LIMIT, paper_pattern};
 use phri_core::{Controller, EstimatorMethod, ResidualKind};
 
 use crate::abi::{
-    Failure, Header, Object, Output, PhriStatus, check_n, create, destroy, get, input,
-    optional_input, place, read, with_mut, with_ref,
+    Failure, Header, Object, Output, PhriStatus, all_finite, check_count, check_n, create, destroy,
+    get, input, optional_input, place, read, with_mut, with_ref,
 };
 use crate::arm::PhriArm;
 use crate::types::{PhriDetection, PhriEstimate, PhriPerJoint, PhriScalar, PhriSignal, decode};
@@ -162,12 +162,63 @@ impl PhriControllerOptions {
 pub struct PhriController {
     header: Header,
     n: usize,
+    /// Set when a step's result was not finite (a measured state far outside the model's
+    /// range); cleared by a reset. Meanwhile steps and readings are refused: a controller whose
+    /// state is not finite must not command a torque.
+    diverged: bool,
     pub(crate) inner: Controller,
+}
+
+impl PhriController {
+    const RESET: &'static str = "phri_controller_reset";
+
+    fn usable(&self) -> Result<&Controller, Failure> {
+        if self.diverged {
+            Err(Failure::NeedsReset {
+                object: Self::NAME,
+                reset: Self::RESET,
+            })
+        } else {
+            Ok(&self.inner)
+        }
+    }
+
+    /// After a step: the torque, or the divergence (which disables stepping until a reset).
+    fn checked_torque(&mut self) -> Result<&[f64], Failure> {
+        let c = &self.inner;
+        let e = c.estimate();
+        let finite = all_finite(c.torque())
+            && all_finite(c.momentum_residual())
+            && all_finite(c.error_residual())
+            && all_finite(&[e.force[0], e.force[1], e.normal_force, e.distance, e.moment]);
+        if finite {
+            Ok(c.torque())
+        } else {
+            self.diverged = true;
+            Err(Failure::Diverged {
+                what: "tau",
+                object: "controller",
+                reset: Self::RESET,
+            })
+        }
+    }
 }
 
 impl Object for PhriController {
     const TAG: u64 = u64::from_le_bytes(*b"phriCTL1");
     const NAME: &'static str = "PhriController";
+}
+
+/// The paper's motor limits (N·m) for an arm of `n` links, into `out` (`n` values): the value
+/// of joint 0 on joint 0 and that of joint 1 on every further joint. For `torque_limit`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_paper_torque_limit(n: usize, out: *mut f64) -> PhriStatus {
+    crate::abi::guard(|| {
+        check_count("n", n)?;
+        let out = unsafe { Output::new(out, n, "out")? };
+        out.write(&paper_pattern(n, TORQUE_LIMIT));
+        Ok(())
+    })
 }
 
 /// Every setting at its default (all fields zero).
@@ -200,6 +251,7 @@ pub unsafe extern "C" fn phri_controller_new(
             Ok(PhriController {
                 header: Header::new::<PhriController>(),
                 n: arm.n(),
+                diverged: false,
                 inner: Controller::try_new(arm, cfg)?,
             })
         })
@@ -239,7 +291,9 @@ pub unsafe extern "C" fn phri_controller_reset(
         with_mut(controller, |c| {
             check_n("n", n, c.n)?;
             let (q, qd) = (input(q, n, "q")?, input(qd, n, "qd")?);
-            Ok(c.inner.reset(q, qd)?)
+            c.inner.reset(q, qd)?;
+            c.diverged = false;
+            Ok(())
         })
     }
 }
@@ -268,7 +322,11 @@ pub unsafe extern "C" fn phri_controller_set_reference(
 /// One control tick with the measured q (rad) and qd (rad/s), each of `n` values; writes the
 /// saturated torque (N·m, `n` values) to `tau`. The observer integrates the torque this
 /// controller commanded at the previous tick. Refused (nothing changes) on a NULL pointer, a
-/// wrong `n` or a non-finite value. Allocation-free, lock-free, bounded time.
+/// wrong `n` or a non-finite value. A state that is finite but far outside the model's range
+/// (say |qd| = 1e200) makes the result overflow: the call then returns `PHRI_STATUS_DOMAIN`
+/// and writes nothing, and every further step or reading is refused until
+/// `phri_controller_reset`, so that an overflowed controller never commands a torque.
+/// Allocation-free, lock-free, bounded time.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn phri_controller_step(
     controller: *mut PhriController,
@@ -282,7 +340,9 @@ pub unsafe extern "C" fn phri_controller_step(
             check_n("n", n, c.n)?;
             let (q, qd) = (input(q, n, "q")?, input(qd, n, "qd")?);
             let out = Output::new(tau, n, "tau")?;
-            out.write(c.inner.step(q, qd)?);
+            c.usable()?;
+            c.inner.step(q, qd)?;
+            out.write(c.checked_torque()?);
             Ok(())
         })
     }
@@ -305,7 +365,9 @@ pub unsafe extern "C" fn phri_controller_step_with_applied(
             let (q, qd) = (input(q, n, "q")?, input(qd, n, "qd")?);
             let applied = input(tau_applied, n, "tau_applied")?;
             let out = Output::new(tau, n, "tau")?;
-            out.write(c.inner.step_with_applied(q, qd, applied)?);
+            c.usable()?;
+            c.inner.step_with_applied(q, qd, applied)?;
+            out.write(c.checked_torque()?);
             Ok(())
         })
     }
@@ -334,7 +396,7 @@ pub unsafe extern "C" fn phri_controller_signal(
     unsafe {
         with_ref(controller, |c| {
             check_n("n", n, c.n)?;
-            let ctl = &c.inner;
+            let ctl = c.usable()?;
             let values = match signal {
                 s if s == PhriSignal::MomentumResidual as i32 => ctl.momentum_residual(),
                 s if s == PhriSignal::ErrorResidual as i32 => ctl.error_residual(),
@@ -395,7 +457,7 @@ pub unsafe extern "C" fn phri_controller_estimate(
 ) -> PhriStatus {
     unsafe {
         with_ref(controller, |c| {
-            *place(out, "out")? = PhriEstimate::from(c.inner.estimate());
+            *place(out, "out")? = PhriEstimate::from(c.usable()?.estimate());
             Ok(())
         })
     }

@@ -3,8 +3,8 @@
 use phri_core::MomentumObserver;
 
 use crate::abi::{
-    Header, Object, Output, PhriStatus, check_n, create, destroy, get, optional_output, with_mut,
-    with_ref,
+    Failure, Header, Object, Output, PhriStatus, all_finite, check_n, create, destroy, get,
+    optional_output, with_mut, with_ref,
 };
 use crate::arm::PhriArm;
 use crate::types::PhriPerJoint;
@@ -14,7 +14,24 @@ use crate::types::PhriPerJoint;
 pub struct PhriObserver {
     header: Header,
     n: usize,
+    /// Set when an update's residual was not finite; cleared by a reset.
+    diverged: bool,
     inner: MomentumObserver,
+}
+
+impl PhriObserver {
+    const RESET: &'static str = "phri_observer_reset";
+
+    fn usable(&self) -> Result<&MomentumObserver, Failure> {
+        if self.diverged {
+            Err(Failure::NeedsReset {
+                object: Self::NAME,
+                reset: Self::RESET,
+            })
+        } else {
+            Ok(&self.inner)
+        }
+    }
 }
 
 impl Object for PhriObserver {
@@ -46,6 +63,7 @@ pub unsafe extern "C" fn phri_observer_new(
             Ok(PhriObserver {
                 header: Header::new::<PhriObserver>(),
                 n: arm.n(),
+                diverged: false,
                 inner: MomentumObserver::try_new(arm, &gain, dt)?,
             })
         })
@@ -56,6 +74,20 @@ pub unsafe extern "C" fn phri_observer_new(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn phri_observer_destroy(observer: *mut *mut PhriObserver) {
     unsafe { destroy(observer) }
+}
+
+/// The number of links (the length of every state array).
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_observer_n(
+    observer: *const PhriObserver,
+    n: *mut usize,
+) -> PhriStatus {
+    unsafe {
+        with_ref(observer, |x| {
+            *crate::abi::place(n, "n")? = x.n;
+            Ok(())
+        })
+    }
 }
 
 /// Starts the observer at the state q (rad), qd (rad/s), each of `n` values: r = 0.
@@ -73,7 +105,9 @@ pub unsafe extern "C" fn phri_observer_reset(
                 crate::abi::input(q, n, "q")?,
                 crate::abi::input(qd, n, "qd")?,
             );
-            Ok(o.inner.reset(q, qd)?)
+            o.inner.reset(q, qd)?;
+            o.diverged = false;
+            Ok(())
         })
     }
 }
@@ -81,7 +115,9 @@ pub unsafe extern "C" fn phri_observer_reset(
 /// One update with the new measurement q (rad), qd (rad/s) and `tau` (N·m), the torque
 /// applied over the period that just ended, each of `n` values; writes the residual r (N·m,
 /// `n` values) to `r` unless it is NULL. An observer never reset is started at this state
-/// (r = 0). Allocation-free.
+/// (r = 0). A residual that is not finite (a state far outside the model's range) returns
+/// `PHRI_STATUS_DOMAIN`, and the observer refuses further use until `phri_observer_reset`.
+/// Allocation-free.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn phri_observer_update(
     observer: *mut PhriObserver,
@@ -98,7 +134,16 @@ pub unsafe extern "C" fn phri_observer_update(
             let qd = crate::abi::input(qd, n, "qd")?;
             let tau = crate::abi::input(tau, n, "tau")?;
             let out = optional_output(r, n, "r")?;
+            o.usable()?;
             let res = o.inner.update(q, qd, tau)?;
+            if !all_finite(res) {
+                o.diverged = true;
+                return Err(Failure::Diverged {
+                    what: "r",
+                    object: "observer",
+                    reset: PhriObserver::RESET,
+                });
+            }
             if let Some(out) = out {
                 out.write(res);
             }
@@ -117,7 +162,7 @@ pub unsafe extern "C" fn phri_observer_residual(
     unsafe {
         with_ref(observer, |o| {
             check_n("n", n, o.n)?;
-            Output::new(r, n, "r")?.write(o.inner.residual());
+            Output::new(r, n, "r")?.write(o.usable()?.residual());
             Ok(())
         })
     }

@@ -58,6 +58,17 @@ pub unsafe extern "C" fn phri_plant_destroy(plant: *mut *mut PhriPlant) {
     unsafe { destroy(plant) }
 }
 
+/// The number of links (the length of every state array).
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_plant_n(plant: *const PhriPlant, n: *mut usize) -> PhriStatus {
+    unsafe {
+        with_ref(plant, |x| {
+            *crate::abi::place(n, "n")? = x.n;
+            Ok(())
+        })
+    }
+}
+
 /// Sets the state q (rad), qd (rad/s), each of `n` values, and resets the plant's clock.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn phri_plant_set_state(
@@ -141,8 +152,7 @@ pub unsafe extern "C" fn phri_plant_external_torque(
     unsafe {
         with_ref(plant, |p| {
             check_n("n", n, p.n)?;
-            Output::new(out, n, "out")?.write(p.inner.external_torque());
-            Ok(())
+            Output::new(out, n, "out")?.write_finite(p.inner.external_torque(), "out")
         })
     }
 }

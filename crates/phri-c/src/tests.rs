@@ -671,3 +671,75 @@ fn a_panic_is_caught_and_disables_the_handle() {
     }
     assert!(c.is_null());
 }
+
+#[test]
+fn an_overflowing_state_never_commands_a_torque() {
+    // Finite but absurd: the dynamics overflow. The step is refused, and so is every later
+    // step until a reset.
+    let arm = default_arm();
+    let mut o = phri_controller_options_default();
+    o.residual = PhriResidual::Momentum as i32;
+    let c = controller(arm, &o);
+    let (q, huge, calm) = ([0.0, 0.6], [1e200, 0.0], [0.0, 0.0]);
+    let mut tau = [7.0; 2];
+    let step = |qd: &[f64; 2], tau: &mut [f64; 2]| unsafe {
+        controller::phri_controller_step(c, q.as_ptr(), qd.as_ptr(), 2, tau.as_mut_ptr())
+    };
+    assert_eq!(step(&huge, &mut tau), PhriStatus::Domain);
+    assert!(message().starts_with("tau: not finite"), "{}", message());
+    assert_eq!(tau, [7.0; 2], "nothing is written");
+    assert_eq!(step(&calm, &mut tau), PhriStatus::Invalid);
+    assert!(
+        message().contains("call phri_controller_reset first"),
+        "{}",
+        message()
+    );
+    let mut r = [0.0; 2];
+    let s = unsafe { controller::phri_controller_signal(c, 0, r.as_mut_ptr(), 2) };
+    assert_eq!(s, PhriStatus::Invalid);
+    assert_eq!(
+        unsafe { controller::phri_controller_reset(c, q.as_ptr(), calm.as_ptr(), 2) },
+        PhriStatus::Ok
+    );
+    assert_eq!(step(&calm, &mut tau), PhriStatus::Ok);
+    assert!(tau.iter().all(|t| t.is_finite()));
+    // The observer and the estimator alike.
+    let mut obs = null_mut();
+    unsafe { observer::phri_observer_new(arm, PhriPerJoint::NONE, 1e-3, &mut obs) };
+    let tau0 = [0.0; 2];
+    let update = |qd: &[f64; 2], r: &mut [f64; 2]| unsafe {
+        observer::phri_observer_update(
+            obs,
+            q.as_ptr(),
+            qd.as_ptr(),
+            tau0.as_ptr(),
+            2,
+            r.as_mut_ptr(),
+        )
+    };
+    assert_eq!(update(&calm, &mut r), PhriStatus::Ok);
+    assert_eq!(update(&huge, &mut r), PhriStatus::Domain);
+    assert_eq!(update(&calm, &mut r), PhriStatus::Invalid);
+    unsafe { observer::phri_observer_reset(obs, q.as_ptr(), calm.as_ptr(), 2) };
+    assert_eq!(update(&calm, &mut r), PhriStatus::Ok);
+    let mut est = null_mut();
+    unsafe { estimator::phri_estimator_new(arm, null(), &mut est) };
+    let mut e = unsafe { std::mem::zeroed::<PhriEstimate>() };
+    let big = [f64::MAX, -f64::MAX];
+    let s =
+        unsafe { estimator::phri_estimator_update(est, q.as_ptr(), big.as_ptr(), 2, 1, &mut e) };
+    assert_eq!(s, PhriStatus::Domain, "{}", message());
+    let ok = [1.0, 0.5];
+    let s = unsafe { estimator::phri_estimator_update(est, q.as_ptr(), ok.as_ptr(), 2, 1, &mut e) };
+    assert_eq!(s, PhriStatus::Invalid);
+    unsafe { estimator::phri_estimator_reset(est) };
+    let s = unsafe { estimator::phri_estimator_update(est, q.as_ptr(), ok.as_ptr(), 2, 1, &mut e) };
+    assert_eq!(s, PhriStatus::Ok);
+    let (mut c, mut arm) = (c, arm);
+    unsafe {
+        controller::phri_controller_destroy(&mut c);
+        observer::phri_observer_destroy(&mut obs);
+        estimator::phri_estimator_destroy(&mut est);
+        arm::phri_arm_destroy(&mut arm);
+    }
+}

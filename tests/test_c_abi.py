@@ -1,0 +1,158 @@
+"""The C and C++ examples (examples/c), compiled against the C ABI (crates/phri-c), give the
+same closed loop as the Python API with the same settings, to 1e-12.
+
+Builds the static library with cargo and the examples with the system's C and C++ compilers;
+without them the tests are skipped, unless PHRI_REQUIRE_C_ABI=1 (as in CI), when that is a
+failure.
+"""
+
+import math
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import phri
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+TOLERANCE = 1e-12
+
+
+def _tools():
+    tools = {name: shutil.which(name) for name in ("cargo", "cc", "c++")}
+    missing = [name for name, path in tools.items() if path is None]
+    if missing:
+        message = f"needs {', '.join(missing)} on PATH"
+        if os.environ.get("PHRI_REQUIRE_C_ABI") == "1":
+            pytest.fail(message)
+        pytest.skip(message)
+    return tools
+
+
+@pytest.fixture(scope="module")
+def examples(tmp_path_factory):
+    """The compiled examples: {"c": path, "cpp": path}."""
+    tools = _tools()
+    subprocess.run(
+        [tools["cargo"], "build", "--release", "-p", "phri-c", "--quiet"], cwd=ROOT, check=True
+    )
+    target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    if not target.is_absolute():
+        target = ROOT / target
+    lib = target / "release" / "libphri_c.a"
+    include = ROOT / "crates" / "phri-c" / "include"
+    out = tmp_path_factory.mktemp("c_examples")
+    src = ROOT / "examples" / "c"
+    built = {"c": out / "hold_push", "cpp": out / "strategy_push"}
+    common = ["-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", f"-I{include}"]
+    libs = [str(lib), "-lm", "-lpthread", "-ldl"]
+    subprocess.run(
+        [tools["cc"], "-std=c99", *common, str(src / "hold_push.c"), *libs, "-o", built["c"]],
+        check=True,
+    )
+    subprocess.run(
+        [
+            tools["c++"],
+            "-std=c++17",
+            *common,
+            str(src / "strategy_push.cpp"),
+            *libs,
+            "-o",
+            built["cpp"],
+        ],
+        check=True,
+    )
+    return built
+
+
+def _run_csv(exe):
+    out = subprocess.run([exe, "--csv"], check=True, capture_output=True, text=True).stdout
+    header, *rows = out.strip().splitlines()
+    data = np.array([[float(x) for x in row.split(",")] for row in rows])
+    return dict(zip(header.split(","), data.T, strict=True))
+
+
+def _max_difference(c, expected):
+    """The largest |C − Python| over every column, and the column it is in."""
+    worst = max(expected, key=lambda k: np.max(np.abs(c[k] - expected[k])))
+    return float(np.max(np.abs(c[worst] - expected[worst]))), worst
+
+
+def test_c_example_matches_python(examples):
+    c = _run_csv(examples["c"])
+    arm = phri.PlanarArm.default()
+    ctl = phri.Controller(arm, dt=1e-3, residual="momentum", threshold=0.2)
+    ctl.set_reference([0.0, 0.6])
+    plant = phri.Plant(arm, dt=1e-3, integrator="rk4")
+    plant.set_state([0.0, 0.6], [0.0, 0.0])
+    theta = 0.6  # normal to link 1 at the held pose, as the example builds it
+    push = [10.0 * math.sin(theta), -10.0 * math.cos(theta)]
+    log = phri.simulate(ctl, plant, 2000, force=push, link=1, distance=0.3, t_on=0.5)
+    expected = {
+        "t": log["time"],
+        "tau0": log["tau"][:, 0],
+        "tau1": log["tau"][:, 1],
+        "r0": log["r_momentum"][:, 0],
+        "r1": log["r_momentum"][:, 1],
+        "active": log["active"].astype(float),
+        "link": log["link"].astype(float),
+        "fx": log["est_force"][:, 0],
+        "fy": log["est_force"][:, 1],
+        "distance": log["est_distance"],
+        "valid": log["est_valid"].astype(float),
+    }
+    assert set(c) == set(expected)
+    diff, column = _max_difference(c, expected)
+    assert diff <= TOLERANCE, f"{column}: C and Python differ by {diff}"
+    # The run is the one the example describes: detected on link 1 just after the push.
+    first = int(np.argmax(c["active"] > 0))
+    assert c["t"][first] == pytest.approx(0.501) and c["link"][-1] == 1.0
+    assert c["valid"][-1] == 1.0
+
+
+def test_cpp_example_matches_python(examples):
+    c = _run_csv(examples["cpp"])
+    arm = phri.PlanarArm.uniform_rods([0.5, 0.4, 0.3], [8.0, 3.0, 1.5], gravity=9.81)
+    first, rest = phri._core.PAPER_TORQUE_LIMIT
+    ctl = phri.Controller(
+        arm,
+        dt=1e-3,
+        residual="momentum",
+        threshold=0.5,
+        reaction="strategy",
+        torque_limit=[first, rest, rest],
+    )
+    q0 = [0.2, 0.6, -0.4]
+    ctl.set_reference(q0)
+    plant = phri.Plant(arm, dt=1e-3, integrator="rk4")
+    plant.set_state(q0, [0.0, 0.0, 0.0])
+    log = phri.simulate(
+        ctl, plant, 3000, force=[6.0, -8.0], link=2, distance=0.2, t_on=0.5, t_off=1.5
+    )
+    expected = {"t": log["time"]}
+    for name, key in (("tau", "tau"), ("r", "r_momentum"), ("qref", "q_ref")):
+        for i in range(3):
+            expected[f"{name}{i}"] = log[key][:, i]
+    expected |= {
+        "active": log["active"].astype(float),
+        "link": log["link"].astype(float),
+        "fx": log["est_force"][:, 0],
+        "fy": log["est_force"][:, 1],
+        "distance": log["est_distance"],
+        "valid": log["est_valid"].astype(float),
+    }
+    assert set(c) == set(expected)
+    diff, column = _max_difference(c, expected)
+    assert diff <= TOLERANCE, f"{column}: C++ and Python differ by {diff}"
+    # The reaction engaged on link 2 and moved the reference while the hand pushed.
+    assert c["link"][1000] == 2.0
+    assert np.max(np.abs(c["qref2"] - q0[2])) > 0.01
+
+
+def test_examples_print_their_summary(examples):
+    out = subprocess.run([examples["c"]], check=True, capture_output=True, text=True).stdout
+    assert "detected at t = 0.501 s on link 1" in out
+    out = subprocess.run([examples["cpp"]], check=True, capture_output=True, text=True).stdout
+    assert "detected at t = 0.501 s" in out
