@@ -368,19 +368,26 @@ pub(crate) unsafe fn with_mut<T: Object>(
     p: *mut T,
     f: impl FnOnce(&mut T) -> Result<(), Failure>,
 ) -> PhriStatus {
-    guard(|| {
+    // One `catch_unwind` for the whole call (the hot path pays for one): a panic after the
+    // handle check disables the handle.
+    let mut checked = false;
+    let result = catch_unwind(AssertUnwindSafe(|| {
         unsafe { check_handle(p)? };
+        checked = true;
         // SAFETY: a live object of type `T` (checked), used by this call alone (the contract).
-        let obj = unsafe { &mut *p };
-        match catch_unwind(AssertUnwindSafe(|| f(obj))) {
-            Ok(r) => r,
-            Err(_) => {
-                // SAFETY: the borrow of the object ended with the unwinding closure.
+        f(unsafe { &mut *p })
+    }));
+    match result {
+        Ok(Ok(())) => PhriStatus::Ok,
+        Ok(Err(e)) => record(&e),
+        Err(_) => {
+            if checked {
+                // SAFETY: checked live above; the borrow of the object ended with the unwinding.
                 unsafe { (*p.cast::<Header>()).disabled = true };
-                Err(Failure::Panic)
             }
+            record(&Failure::Panic)
         }
-    })
+    }
 }
 
 /// Checks a pointer for NULL and alignment.
@@ -443,9 +450,13 @@ impl Output {
     /// input view has been used, so an output that aliases an input is well-defined.
     pub(crate) fn write(self, src: &[f64]) {
         assert_eq!(src.len(), self.len, "output length");
-        // SAFETY: `p` was checked non-null and aligned and holds `len` writable doubles (the
-        // constructor's contract); `src` is phri's own memory, disjoint from the caller's.
-        unsafe { std::ptr::copy_nonoverlapping(src.as_ptr(), self.p, self.len) };
+        // Element by element: for the few values of a state vector this is cheaper than a
+        // call to memcpy.
+        for (i, &v) in src.iter().enumerate() {
+            // SAFETY: `p` was checked non-null and aligned and holds `len` writable doubles
+            // (the constructor's contract), and i < len.
+            unsafe { self.p.add(i).write(v) };
+        }
     }
 }
 
@@ -501,6 +512,7 @@ pub(crate) unsafe fn read<T: Copy>(p: *const T, arg: &'static str) -> Result<T, 
 }
 
 /// Whether every value is finite.
+#[inline]
 pub(crate) fn all_finite(values: &[f64]) -> bool {
     values.iter().all(|v| v.is_finite())
 }

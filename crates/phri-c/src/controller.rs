@@ -184,12 +184,13 @@ impl PhriController {
     }
 
     /// After a step: the torque, or the divergence (which disables stepping until a reset).
+    /// Checked here: what the step hands out or acts on (the torque, the residual in use, the
+    /// estimate); the readings check the other signals when they are read.
     fn checked_torque(&mut self) -> Result<&[f64], Failure> {
         let c = &self.inner;
         let e = c.estimate();
         let finite = all_finite(c.torque())
-            && all_finite(c.momentum_residual())
-            && all_finite(c.error_residual())
+            && all_finite(c.residual())
             && all_finite(&[e.force[0], e.force[1], e.normal_force, e.distance, e.moment]);
         if finite {
             Ok(c.torque())
@@ -414,8 +415,7 @@ pub unsafe extern "C" fn phri_controller_signal(
                     });
                 }
             };
-            Output::new(out, n, "out")?.write(values);
-            Ok(())
+            Output::new(out, n, "out")?.write_finite(values, "out")
         })
     }
 }

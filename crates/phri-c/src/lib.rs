@@ -46,6 +46,8 @@ pub mod plant;
 pub mod types;
 
 #[cfg(test)]
+mod no_alloc;
+#[cfg(test)]
 mod tests;
 
 use std::ffi::{CStr, c_char};

@@ -1,20 +1,16 @@
 //! The C ABI's step path allocates nothing: a counting global allocator around thousands of
 //! ticks through the C entry points (controller step with detection, estimation and each
 //! reaction engaged, plant step with a force, observer and estimator updates, and refused
-//! calls with their error messages) must see zero allocations on the thread that makes them
-//! (the test harness's own threads are not counted). Its own test binary, since the allocator
-//! is global.
-
-// A counting allocator needs `unsafe impl GlobalAlloc`, and the C entry points are
-// `unsafe extern "C"`.
-#![allow(unsafe_code)]
+//! calls with their error messages) must see zero allocations on the thread that makes them.
+//! The counting allocator is the unit-test binary's global allocator; it counts only on the
+//! thread of this test, so the other tests and the harness's threads do not disturb it.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::ptr::{null, null_mut};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use phri_c::*;
+use crate::*;
 
 struct Counting;
 
