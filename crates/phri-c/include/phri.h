@@ -7,7 +7,8 @@
  * The contract of every function:
  * - A fallible function returns a PhriStatus: PHRI_STATUS_OK (0), or an error code, with a
  *   message naming the argument in phri_last_error_message() (per thread). A refused call
- *   changes nothing.
+ *   changes nothing (one exception: a step whose result overflows, which then requires a
+ *   reset; see phri_controller_step).
  * - Arrays are passed as a pointer and a length; lengths are checked against the model
  *   before anything is read, and pointers for NULL and alignment. A pointer to memory that is
  *   not what its length says, or to a destroyed object, cannot be detected: it is the

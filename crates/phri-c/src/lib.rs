@@ -8,7 +8,8 @@
 //! The contract of every entry point, stated once here and in the header:
 //! - Every fallible call returns a `PhriStatus` (`PHRI_STATUS_OK` = 0) and on failure leaves a
 //!   message naming the argument in a per-thread buffer (`phri_last_error_message`). A refused
-//!   call changes nothing.
+//!   call changes nothing, with one exception: a step whose result overflows (a finite but
+//!   absurd state) has run, and its object then refuses to step until it is reset.
 //! - Pointers are checked for NULL (and alignment) and array lengths against the model before
 //!   any memory is read; a length that does not describe the caller's buffer, or a pointer to
 //!   freed memory, cannot be detected and is the caller's error.
