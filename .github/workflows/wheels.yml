@@ -74,9 +74,11 @@ jobs:
           pattern: wheel-*
           path: dist
           merge-multiple: true
-      - name: install the wheel (no build: --only-binary)
+      - name: install the wheel built above (never a build, never another index's phri)
         shell: bash
-        run: python -m pip install --only-binary phri --find-links dist phri "pytest>=8" "hypothesis>=6.100"
+        run: |
+          python -m pip install --no-index --no-deps --find-links dist phri
+          python -m pip install phri "pytest>=8" "hypothesis>=6.100"   # its dependencies
       - name: the quick job and the pure-API tests, from the installed wheel
         shell: bash
         run: |
