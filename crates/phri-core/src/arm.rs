@@ -5,11 +5,23 @@
 //! `D_ab = Σ_{k ≥ max(a,b)} m_k λ_ka λ_kb` (`λ_ka = l_a` for a < k, `c_k` for a = k). It has the
 //! structure `D_ab = l_min(a,b) G_max(a,b)` off the diagonal, with `G_a = m_a c_a + l_a Σ_{k>a} m_k`
 //! (the same `G` as in the gravity torque), which is what makes every product with `M` or `C`
-//! O(n) and the explicit matrices O(n²) (see `dynamics.rs`).
+//! O(n) and the explicit matrices O(n²) (see `model/planar.rs` and `docs/dynamics.md`).
+//!
+//! The arm picks, once, the compiled specialisation for its number of links (`specialise.rs`);
+//! everything built from an arm (workspace, controller, plant, observer) takes the same one.
 
 use crate::error::{Error, Result, check_len, check_positive};
+use crate::model::planar::PlanarModel;
+use crate::specialise::{for_size, specialised_enum};
 
-/// A planar serial chain of `n` revolute joints (SPEC §2). Immutable once built.
+type PlanarModelOf<D> = PlanarModel<D>;
+specialised_enum! {
+    /// The arm's model, compiled for its number of links.
+    #[derive(Debug, Clone, PartialEq)]
+    pub(crate) enum SizedModel of PlanarModelOf
+}
+
+/// A planar serial chain of `n` revolute joints (`docs/dynamics.md`). Immutable once built.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanarArm {
     lengths: Vec<f64>,
@@ -17,10 +29,8 @@ pub struct PlanarArm {
     com: Vec<f64>,
     inertias: Vec<f64>,
     gravity: f64,
-    /// `G_a = m_a c_a + l_a Σ_{k>a} m_k` (kg·m).
-    pub(crate) g_coef: Vec<f64>,
-    /// `M^θ_aa = I_a + m_a c_a² + l_a² Σ_{k>a} m_k` (kg·m²).
-    pub(crate) diag: Vec<f64>,
+    /// The same parameters in the specialisation for `n` links, with the derived constants.
+    pub(crate) model: SizedModel,
 }
 
 impl PlanarArm {
@@ -62,23 +72,16 @@ impl PlanarArm {
                 value: gravity,
             });
         }
-        let mut g_coef = vec![0.0; n];
-        let mut diag = vec![0.0; n];
-        let mut outboard_mass = 0.0;
-        for a in (0..n).rev() {
-            g_coef[a] = masses[a] * com[a] + lengths[a] * outboard_mass;
-            diag[a] =
-                inertias[a] + masses[a] * com[a] * com[a] + lengths[a] * lengths[a] * outboard_mass;
-            outboard_mass += masses[a];
-        }
+        let model = for_size!(n, SizedModel, dim => {
+            PlanarModel::new(dim, lengths, masses, com, inertias, gravity)
+        });
         Ok(Self {
             lengths: lengths.to_vec(),
             masses: masses.to_vec(),
             com: com.to_vec(),
             inertias: inertias.to_vec(),
             gravity,
-            g_coef,
-            diag,
+            model,
         })
     }
 
@@ -94,7 +97,7 @@ impl PlanarArm {
         Self::try_new(lengths, masses, &com, &inertias, gravity)
     }
 
-    /// The SPEC §7 robot: two uniform rods, l = (0.5, 0.4) m, m = (8, 3) kg, horizontal plane.
+    /// The paper's robot (`docs/simulation.md`): two uniform rods, l = (0.5, 0.4) m, m = (8, 3) kg, horizontal plane.
     pub fn default_robot() -> Self {
         Self::uniform_rods(&[0.5, 0.4], &[8.0, 3.0], 0.0).expect("the default robot is valid")
     }

@@ -1,4 +1,5 @@
-//! Contact force and contact point from a residual (SPEC §6, paper §4).
+//! Contact force and contact point from a residual (`docs/contact-estimation.md`, the paper's
+//! Section 4).
 //!
 //! The contact on link k is written as a planar wrench `(Fx, Fy, mu_z)` at a point P at distance
 //! `d_P` on link k; its joint torques are `tau_i = ((P − o_i) × F)_z + mu_z` for `i ≤ k`. With the
@@ -20,8 +21,9 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::arm::PlanarArm;
-use crate::dynamics::Workspace;
+use crate::dynamics::{Workspace, with_model};
 use crate::error::{Error, Result, check_non_negative, check_positive_scalar};
+use crate::model::Model;
 
 /// `|l_0 cos q_1| / l_0` below this is singular for the k = 1 model.
 const SINGULAR_COS: f64 = 1e-6;
@@ -186,12 +188,11 @@ impl EstimatorConfig {
     }
 }
 
-/// The estimator state (the adaptive point). Allocation-free.
+/// The estimator's state (the adaptive point; nothing per joint) and its arithmetic over any
+/// [`Model`]. Allocation-free.
 #[derive(Debug, Clone)]
-pub struct ContactEstimator {
-    arm: PlanarArm,
+pub(crate) struct ContactState {
     cfg: EstimatorConfig,
-    ws: Workspace,
     d_hat: f64,
     last_link: Option<usize>,
     estimate: ContactEstimate,
@@ -203,13 +204,9 @@ struct Wrench {
     moment: f64,
 }
 
-impl ContactEstimator {
-    /// The arm model this estimator was built for.
-    pub fn arm(&self) -> &PlanarArm {
-        &self.arm
-    }
-    pub fn try_new(arm: &PlanarArm, cfg: EstimatorConfig) -> Result<Self> {
-        // Re-validate (the struct's fields are public).
+impl ContactState {
+    /// Validates `cfg` (its fields are public) and starts with no contact.
+    pub(crate) fn try_new(cfg: EstimatorConfig) -> Result<Self> {
         let cfg = EstimatorConfig::try_new(
             cfg.method,
             cfg.gain,
@@ -218,56 +215,33 @@ impl ContactEstimator {
             cfg.initial_distance,
         )?;
         Ok(Self {
-            arm: arm.clone(),
             cfg,
-            ws: Workspace::new(arm),
             d_hat: 0.0,
             last_link: None,
             estimate: ContactEstimate::NONE,
         })
     }
 
-    /// The settings.
-    pub fn config(&self) -> &EstimatorConfig {
-        &self.cfg
-    }
-    /// The last estimate.
-    pub fn estimate(&self) -> &ContactEstimate {
-        &self.estimate
-    }
     /// Forgets the contact: the next update starts the adaptive point afresh.
-    pub fn reset(&mut self) {
+    #[inline]
+    pub(crate) fn reset(&mut self) {
         self.last_link = None;
         self.estimate = ContactEstimate::NONE;
     }
 
-    /// Validated update from the state q, a residual r (N·m) and the colliding link (None: no
-    /// contact).
-    pub fn update(&mut self, q: &[f64], r: &[f64], link: Option<i64>) -> Result<ContactEstimate> {
-        self.arm.check_state("q", q)?;
-        self.arm.check_state("r", r)?;
-        let link = match link {
-            Some(l) => Some(crate::error::check_link("link", l, self.arm.n())?),
-            None => None,
-        };
-        let mut ws = std::mem::take(&mut self.ws);
-        self.arm.update_kinematics(q, &mut ws);
-        let e = self.update_with_kinematics(&ws, r, link);
-        self.ws = ws;
-        Ok(e)
-    }
-
-    fn initial_distance(&self, k: usize) -> f64 {
-        let l = self.arm.lengths()[k];
+    fn initial_distance<M: Model>(&self, model: &M, k: usize) -> f64 {
+        let l = model.link_length(k);
         self.cfg
             .initial_distance
             .map_or(0.5 * l, |d| d.clamp(0.0, l))
     }
 
-    /// The hot-path update with the kinematics of q in `ws` (r finite, link < n).
-    pub fn update_with_kinematics(
+    /// The update with the kinematics of q in `ws` (r finite, link < n).
+    #[inline]
+    pub(crate) fn update<M: Model>(
         &mut self,
-        ws: &Workspace,
+        model: &M,
+        ws: &M::Workspace,
         r: &[f64],
         link: Option<usize>,
     ) -> ContactEstimate {
@@ -276,11 +250,11 @@ impl ContactEstimator {
             return self.estimate;
         };
         if self.last_link != Some(k) {
-            self.d_hat = self.initial_distance(k);
+            self.d_hat = self.initial_distance(model, k);
             self.last_link = Some(k);
         }
-        let l = self.arm.lengths()[k];
-        let (c, s) = (ws.cos[k], ws.sin[k]);
+        let l = model.link_length(k);
+        let [c, s] = model.link_axis(ws, k);
         let d_p = match self.cfg.method {
             EstimatorMethod::Adaptive => self.d_hat,
             EstimatorMethod::Direct => 0.0,
@@ -290,7 +264,7 @@ impl ContactEstimator {
             force: [0.0; 2],
             normal_force: 0.0,
             distance: self.d_hat,
-            point: self.arm.point_from_kinematics(ws, k, self.d_hat),
+            point: model.point_on_link(ws, k, self.d_hat),
             moment: 0.0,
             status: EstimateStatus::Ok,
         };
@@ -300,8 +274,8 @@ impl ContactEstimator {
                 est.status = EstimateStatus::TorqueOnly;
                 None
             }
-            1 => self.wrench_normal_model(ws, d_p, r),
-            _ => self.wrench_least_squares(ws, k, d_p, r),
+            1 => Self::wrench_normal_model(model, ws, d_p, r),
+            _ => Self::wrench_least_squares(model, ws, k, d_p, r),
         };
         let Some(w) = wrench else {
             if est.status == EstimateStatus::Ok {
@@ -333,18 +307,24 @@ impl ContactEstimator {
             self.d_hat = clamped;
         }
         est.distance = self.d_hat;
-        est.point = self.arm.point_from_kinematics(ws, k, self.d_hat);
+        est.point = model.point_on_link(ws, k, self.d_hat);
         self.estimate = est;
         est
     }
 
     /// k = 1 with `F = F_n y_1`: `r_0 = a_0 F_n + mu`, `r_1 = a_1 F_n + mu`, `a_i = (P − o_i)·x_1`.
-    fn wrench_normal_model(&self, ws: &Workspace, d_p: f64, r: &[f64]) -> Option<Wrench> {
-        let (c, s) = (ws.cos[1], ws.sin[1]);
-        let o1 = ws.origins[1];
+    #[inline]
+    fn wrench_normal_model<M: Model>(
+        model: &M,
+        ws: &M::Workspace,
+        d_p: f64,
+        r: &[f64],
+    ) -> Option<Wrench> {
+        let [c, s] = model.link_axis(ws, 1);
+        let o1 = model.joint_origin(ws, 1);
         // (o_1 − o_0)·x_1 = l_0 cos q_1.
         let det = o1[0] * c + o1[1] * s;
-        if det.abs() < SINGULAR_COS * self.arm.lengths()[0] {
+        if det.abs() < SINGULAR_COS * model.link_length(0) {
             return None;
         }
         let f_n = (r[0] - r[1]) / det;
@@ -360,19 +340,19 @@ impl ContactEstimator {
     /// line, so that the k = 1 path of the update stays compact (measured: inlined, it slows the
     /// 2-link estimator update by ~40 %).
     #[inline(never)]
-    fn wrench_least_squares(
-        &self,
-        ws: &Workspace,
+    fn wrench_least_squares<M: Model>(
+        model: &M,
+        ws: &M::Workspace,
         k: usize,
         d_p: f64,
         r: &[f64],
     ) -> Option<Wrench> {
-        let p = self.arm.point_from_kinematics(ws, k, d_p);
-        let scale: f64 = self.arm.lengths()[..=k].iter().sum();
+        let p = model.point_on_link(ws, k, d_p);
+        let scale: f64 = (0..=k).map(|i| model.link_length(i)).sum();
         let mut normal = Matrix3::<f64>::zeros();
         let mut rhs = Vector3::<f64>::zeros();
         for i in 0..=k {
-            let o = ws.origins[i];
+            let o = model.joint_origin(ws, i);
             let row = Vector3::new(-(p[1] - o[1]), p[0] - o[0], scale);
             normal += row * row.transpose();
             rhs += row * r[i];
@@ -386,6 +366,69 @@ impl ContactEstimator {
             force: [gamma[0], gamma[1]],
             moment: gamma[2] * scale,
         })
+    }
+}
+
+/// Contact force and point from a residual, with its own model (a stand-alone estimator; the
+/// controller runs the same code on the kinematics of its tick). Allocation-free.
+#[derive(Debug, Clone)]
+pub struct ContactEstimator {
+    arm: PlanarArm,
+    ws: Workspace,
+    state: ContactState,
+}
+
+impl ContactEstimator {
+    /// The arm model this estimator was built for.
+    pub fn arm(&self) -> &PlanarArm {
+        &self.arm
+    }
+    pub fn try_new(arm: &PlanarArm, cfg: EstimatorConfig) -> Result<Self> {
+        Ok(Self {
+            arm: arm.clone(),
+            ws: Workspace::new(arm),
+            state: ContactState::try_new(cfg)?,
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &EstimatorConfig {
+        &self.state.cfg
+    }
+    /// The last estimate.
+    pub fn estimate(&self) -> &ContactEstimate {
+        &self.state.estimate
+    }
+    /// Forgets the contact: the next update starts the adaptive point afresh.
+    pub fn reset(&mut self) {
+        self.state.reset();
+    }
+
+    /// Validated update from the state q, a residual r (N·m) and the colliding link (None: no
+    /// contact).
+    pub fn update(&mut self, q: &[f64], r: &[f64], link: Option<i64>) -> Result<ContactEstimate> {
+        self.arm.check_state("q", q)?;
+        self.arm.check_state("r", r)?;
+        let link = match link {
+            Some(l) => Some(crate::error::check_link("link", l, self.arm.n())?),
+            None => None,
+        };
+        let state = &mut self.state;
+        Ok(with_model!(self.arm, &mut self.ws.inner, (m, w) => {
+            m.update_kinematics(q, w);
+            state.update(m, w, r, link)
+        }))
+    }
+
+    /// The hot-path update with the kinematics of q in `ws` (r finite, link < n).
+    pub fn update_with_kinematics(
+        &mut self,
+        ws: &Workspace,
+        r: &[f64],
+        link: Option<usize>,
+    ) -> ContactEstimate {
+        let state = &mut self.state;
+        with_model!(self.arm, &ws.inner, (m, w) => state.update(m, w, r, link))
     }
 }
 

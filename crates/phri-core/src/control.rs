@@ -1,12 +1,17 @@
-//! Control laws (SPEC §5): computed torque, joint impedance, torque saturation, and the pieces
-//! of the paper's reaction strategy (its exact solution with the error residual, and the
-//! stability bound with the momentum residual).
+//! Control laws (`docs/reaction.md`): computed torque, joint impedance, torque saturation, and
+//! the pieces of the paper's reaction strategy (its exact solution with the error residual, and
+//! the stability bound with the momentum residual).
+//!
+//! The laws are written once over any [`Model`] (`*_terms`); the `pub` functions taking a
+//! [`PlanarArm`] and a [`Workspace`] run them on the arm's specialisation.
 
 use nalgebra::{DMatrix, SymmetricEigen};
 
 use crate::arm::PlanarArm;
-use crate::dynamics::{Workspace, closed_form2};
+use crate::dim::Dim;
+use crate::dynamics::{Workspace, with_model};
 use crate::error::{Error, Result, check_positive, check_vec, expand_per_joint};
+use crate::model::Model;
 
 /// Clamps each torque to `±limit_i`.
 #[inline]
@@ -32,7 +37,37 @@ pub fn torque_limit_config(limit: Option<&[f64]>, n: usize) -> Result<Option<Vec
 
 /// `out = M(q)[qdd_ref + K_D (qd_ref − qd) + K_P (q_ref − q)] + C qd + g` (eq. 6), with the
 /// kinematics of q in `ws` and `C qd`, `g` already computed. `v` is an n-vector of scratch.
-#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(crate) fn computed_torque_terms<M: Model>(
+    model: &M,
+    ws: &mut M::Workspace,
+    q: &[f64],
+    qd: &[f64],
+    q_ref: &[f64],
+    qd_ref: &[f64],
+    qdd_ref: &[f64],
+    kp: &[f64],
+    kd: &[f64],
+    c_qd: &[f64],
+    g: &[f64],
+    v: &mut [f64],
+    out: &mut [f64],
+) {
+    let n = model.dim().n();
+    let (q, qd, q_ref, qd_ref, qdd_ref) =
+        (&q[..n], &qd[..n], &q_ref[..n], &qd_ref[..n], &qdd_ref[..n]);
+    let (kp, kd, c_qd, g, v) = (&kp[..n], &kd[..n], &c_qd[..n], &g[..n], &mut v[..n]);
+    for i in 0..n {
+        v[i] = qdd_ref[i] + kd[i] * (qd_ref[i] - qd[i]) + kp[i] * (q_ref[i] - q[i]);
+    }
+    let out = &mut out[..n];
+    model.mass_times(ws, v, out);
+    for i in 0..n {
+        out[i] += c_qd[i] + g[i];
+    }
+}
+
+/// [`computed_torque_terms`] on the arm's specialisation.
 #[inline]
 pub fn computed_torque_law(
     arm: &PlanarArm,
@@ -49,19 +84,65 @@ pub fn computed_torque_law(
     v: &mut [f64],
     out: &mut [f64],
 ) {
-    for i in 0..q.len() {
-        v[i] = qdd_ref[i] + kd[i] * (qd_ref[i] - qd[i]) + kp[i] * (q_ref[i] - q[i]);
-    }
-    arm.mass_times(ws, v, out);
-    for i in 0..q.len() {
-        out[i] += c_qd[i] + g[i];
+    with_model!(arm, &mut ws.inner, (m, w) => {
+        computed_torque_terms(m, w, q, qd, q_ref, qd_ref, qdd_ref, kp, kd, c_qd, g, v, out)
+    })
+}
+
+/// Joint impedance (`docs/reaction.md`): the closed loop behaves as
+/// `M_d ë + B_d ė + K_d e = −tau_ext`, e = q_d − q. `inertia = None` is `M_d = M(q)`, where
+/// the estimate cancels (PD + feed-forward); a diagonal `M_d` uses the estimate `tau_ext_hat`
+/// as force feedback.
+#[inline]
+pub(crate) fn impedance_terms<M: Model>(
+    model: &M,
+    ws: &mut M::Workspace,
+    q: &[f64],
+    qd: &[f64],
+    q_d: &[f64],
+    qd_d: &[f64],
+    qdd_d: &[f64],
+    stiffness: &[f64],
+    damping: &[f64],
+    inertia: Option<&[f64]>,
+    tau_ext_hat: &[f64],
+    c_qd: &[f64],
+    g: &[f64],
+    v: &mut [f64],
+    out: &mut [f64],
+) {
+    let n = model.dim().n();
+    let (q, qd, q_d, qd_d, qdd_d) = (&q[..n], &qd[..n], &q_d[..n], &qd_d[..n], &qdd_d[..n]);
+    let (stiffness, damping, tau_ext_hat) = (&stiffness[..n], &damping[..n], &tau_ext_hat[..n]);
+    let (c_qd, g, v, out) = (&c_qd[..n], &g[..n], &mut v[..n], &mut out[..n]);
+    match inertia {
+        None => {
+            model.mass_times(ws, qdd_d, out);
+            for i in 0..n {
+                out[i] += c_qd[i]
+                    + g[i]
+                    + damping[i] * (qd_d[i] - qd[i])
+                    + stiffness[i] * (q_d[i] - q[i]);
+            }
+        }
+        Some(md) => {
+            let md = &md[..n];
+            for i in 0..n {
+                v[i] = qdd_d[i]
+                    + (damping[i] * (qd_d[i] - qd[i])
+                        + stiffness[i] * (q_d[i] - q[i])
+                        + tau_ext_hat[i])
+                        / md[i];
+            }
+            model.mass_times(ws, v, out);
+            for i in 0..n {
+                out[i] += c_qd[i] + g[i] - tau_ext_hat[i];
+            }
+        }
     }
 }
 
-/// Joint impedance (SPEC §5): the closed loop behaves as `M_d ë + B_d ė + K_d e = −tau_ext`,
-/// e = q_d − q. `inertia = None` is `M_d = M(q)`, where the estimate cancels (PD + feed-forward);
-/// a diagonal `M_d` uses the estimate `tau_ext_hat` as force feedback.
-#[allow(clippy::too_many_arguments)]
+/// [`impedance_terms`] on the arm's specialisation.
 #[inline]
 pub fn impedance_law(
     arm: &PlanarArm,
@@ -80,31 +161,9 @@ pub fn impedance_law(
     v: &mut [f64],
     out: &mut [f64],
 ) {
-    let n = q.len();
-    match inertia {
-        None => {
-            arm.mass_times(ws, qdd_d, out);
-            for i in 0..n {
-                out[i] += c_qd[i]
-                    + g[i]
-                    + damping[i] * (qd_d[i] - qd[i])
-                    + stiffness[i] * (q_d[i] - q[i]);
-            }
-        }
-        Some(md) => {
-            for i in 0..n {
-                v[i] = qdd_d[i]
-                    + (damping[i] * (qd_d[i] - qd[i])
-                        + stiffness[i] * (q_d[i] - q[i])
-                        + tau_ext_hat[i])
-                        / md[i];
-            }
-            arm.mass_times(ws, v, out);
-            for i in 0..n {
-                out[i] += c_qd[i] + g[i] - tau_ext_hat[i];
-            }
-        }
-    }
+    with_model!(arm, &mut ws.inner, (m, w) => impedance_terms(
+        m, w, q, qd, q_d, qd_d, qdd_d, stiffness, damping, inertia, tau_ext_hat, c_qd, g, v, out,
+    ))
 }
 
 /// `max_q λ_max(M(q) K_C)`. It is attained at the straight arm, q = 0: in absolute angles
@@ -125,7 +184,7 @@ pub fn max_eig_mass_kc(arm: &PlanarArm, kc: &[f64]) -> f64 {
     SymmetricEigen::new(a).eigenvalues.max()
 }
 
-/// Checks the linearized stability of the momentum-residual reaction, SPEC §5:
+/// Checks the linearized stability of the momentum-residual reaction (`docs/reaction.md`):
 /// `max_i(k_i) dt (1 + max_q λ_max(M(q) K_C)) < 2`. On failure the error states the bound, the
 /// largest stable uniform K_C, and 80 % of it.
 pub fn check_momentum_reaction_stability(
@@ -148,10 +207,30 @@ pub fn check_momentum_reaction_stability(
     })
 }
 
-/// The exact solution of the error-residual reaction's algebraic loop (SPEC §5):
+/// The exact solution of the error-residual reaction's algebraic loop (`docs/reaction.md`):
 /// `tau_ext_hat = (I + M K_C)⁻¹ raw` with `raw = M K_P (q − q_d)`. Since
 /// `I + M K_C = (K_C⁻¹ + M) K_C` and `K_C⁻¹ + M` is SPD, this is an SPD solve; `raw` becomes
 /// the result. The kinematics of q must be in `ws`.
+#[inline]
+pub(crate) fn reaction_estimate_terms<M: Model>(
+    model: &M,
+    ws: &mut M::Workspace,
+    q: &[f64],
+    kc: &[f64],
+    raw: &mut [f64],
+) -> Result<()> {
+    let n = model.dim().n();
+    let (kc, raw) = (&kc[..n], &mut raw[..n]);
+    model
+        .solve_mass_plus_inverse(q, ws, kc, raw)
+        .map_err(|_| Error::Singular { what: "reaction" })?;
+    for i in 0..n {
+        raw[i] /= kc[i];
+    }
+    Ok(())
+}
+
+/// [`reaction_estimate_terms`] on the arm's specialisation.
 pub fn solve_reaction_estimate(
     arm: &PlanarArm,
     ws: &mut Workspace,
@@ -159,31 +238,7 @@ pub fn solve_reaction_estimate(
     kc: &[f64],
     raw: &mut [f64],
 ) -> Result<()> {
-    let n = arm.n();
-    if n == 2 {
-        let m = closed_form2::mass_matrix(arm, q);
-        let (a, b, d) = (m[0] + 1.0 / kc[0], m[1], m[3] + 1.0 / kc[1]);
-        let det = a * d - b * b;
-        if !(det > 0.0) {
-            return Err(Error::Singular { what: "reaction" });
-        }
-        let (r0, r1) = (raw[0], raw[1]);
-        raw[0] = (d * r0 - b * r1) / det / kc[0];
-        raw[1] = (a * r1 - b * r0) / det / kc[1];
-        return Ok(());
-    }
-    let mut mat = std::mem::take(&mut ws.mat);
-    arm.mass_matrix_general_into(ws, &mut mat);
-    for i in 0..n {
-        mat[i * n + i] += 1.0 / kc[i];
-    }
-    let res = crate::dynamics::cholesky_solve_in_place(&mut mat, n, raw);
-    ws.mat = mat;
-    res.map_err(|()| Error::Singular { what: "reaction" })?;
-    for i in 0..n {
-        raw[i] /= kc[i];
-    }
-    Ok(())
+    with_model!(arm, &mut ws.inner, (m, w) => reaction_estimate_terms(m, w, q, kc, raw))
 }
 
 /// Computed-torque control (eq. 6) with optional torque limits, as a stand-alone object.
@@ -221,7 +276,7 @@ impl LawTerms {
     }
 
     /// Validates the state, the reference and any `extra` law inputs (length n, finite, in that
-    /// order) and computes the kinematics, C(q, qd) qd and g(q) at the state.
+    /// order).
     fn prepare(
         &mut self,
         arm: &PlanarArm,
@@ -241,11 +296,22 @@ impl LawTerms {
         for (name, v) in extra {
             check_vec(name, v, n)?;
         }
-        arm.update_kinematics(q, &mut self.ws);
-        arm.coriolis_products(&mut self.ws, qd, &mut self.c_qd, &mut self.ct_qd);
-        arm.gravity_into(&self.ws, &mut self.g);
         Ok(())
     }
+}
+
+/// Runs `$law` after the kinematics, `C qd` and `g` at the state, on the arm's specialisation
+/// (one dispatch per call); `$m`, `$w` and `$t` name the model, its workspace and the terms.
+macro_rules! with_terms {
+    ($arm:expr, $terms:expr, $q:expr, $qd:expr, ($m:ident, $w:ident, $t:ident) => $law:expr) => {{
+        let $t = &mut $terms;
+        with_model!($arm, &mut $t.ws.inner, ($m, $w) => {
+            $m.update_kinematics($q, $w);
+            $m.coriolis_products($w, $qd, &mut $t.c_qd, &mut $t.ct_qd);
+            $m.gravity($w, &mut $t.g);
+            $law
+        })
+    }};
 }
 
 impl ComputedTorque {
@@ -281,18 +347,19 @@ impl ComputedTorque {
         qd_d: &[f64],
         qdd_d: &[f64],
     ) -> Result<&[f64]> {
+        self.terms
+            .prepare(&self.arm, q, qd, q_d, qd_d, qdd_d, &[])?;
+        let (kp, kd) = (&self.kp, &self.kd);
+        with_terms!(self.arm, self.terms, q, qd, (m, w, t) => computed_torque_terms(
+            m, w, q, qd, q_d, qd_d, qdd_d, kp, kd, &t.c_qd, &t.g, &mut t.v, &mut t.tau,
+        ));
         let t = &mut self.terms;
-        t.prepare(&self.arm, q, qd, q_d, qd_d, qdd_d, &[])?;
-        computed_torque_law(
-            &self.arm, &mut t.ws, q, qd, q_d, qd_d, qdd_d, &self.kp, &self.kd, &t.c_qd, &t.g,
-            &mut t.v, &mut t.tau,
-        );
         saturate(&mut t.tau, self.limit.as_deref());
         Ok(&t.tau)
     }
 }
 
-/// Joint impedance control (SPEC §5) as a stand-alone object.
+/// Joint impedance control (`docs/reaction.md`) as a stand-alone object.
 #[derive(Debug, Clone)]
 pub struct JointImpedance {
     arm: PlanarArm,
@@ -348,8 +415,7 @@ impl JointImpedance {
         qdd_d: &[f64],
         tau_ext_hat: &[f64],
     ) -> Result<&[f64]> {
-        let t = &mut self.terms;
-        t.prepare(
+        self.terms.prepare(
             &self.arm,
             q,
             qd,
@@ -358,30 +424,20 @@ impl JointImpedance {
             qdd_d,
             &[("tau_ext_hat", tau_ext_hat)],
         )?;
-        impedance_law(
-            &self.arm,
-            &mut t.ws,
-            q,
-            qd,
-            q_d,
-            qd_d,
-            qdd_d,
-            &self.stiffness,
-            &self.damping,
-            self.inertia.as_deref(),
-            tau_ext_hat,
-            &t.c_qd,
-            &t.g,
-            &mut t.v,
-            &mut t.tau,
-        );
+        let (stiffness, damping, inertia) =
+            (&self.stiffness, &self.damping, self.inertia.as_deref());
+        with_terms!(self.arm, self.terms, q, qd, (m, w, t) => impedance_terms(
+            m, w, q, qd, q_d, qd_d, qdd_d, stiffness, damping, inertia, tau_ext_hat, &t.c_qd,
+            &t.g, &mut t.v, &mut t.tau,
+        ));
+        let t = &mut self.terms;
         saturate(&mut t.tau, self.limit.as_deref());
         Ok(&t.tau)
     }
 }
 
 /// The static deflection `q − q_d` (rad) the reaction strategy assigns under a contact torque
-/// `tau_ext` (N·m) at pose `q` (SPEC §5): `(M K_P)⁻¹ (I + M K_C) tau_ext`, computed as
+/// `tau_ext` (N·m) at pose `q` (`docs/reaction.md`): `(M K_P)⁻¹ (I + M K_C) tau_ext`, computed as
 /// `K_P⁻¹ (M⁻¹ tau_ext + K_C tau_ext)`. `kp` (1/s²) and `kc` per joint (one value or n);
 /// `kc = 0` is plain computed torque's compliance `(M K_P)⁻¹ tau_ext`.
 pub fn assigned_deflection(

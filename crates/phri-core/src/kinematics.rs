@@ -1,32 +1,21 @@
 //! Forward kinematics of the planar chain: absolute angles, joint positions, point Jacobians.
 //!
-//! Frames (SPEC §1): link frame k has its origin at joint k and x_k along the link; a point "at
-//! distance d on link k" is `o_k + d·x_k`. A point Jacobian has rows `(vx, vy, omega_z)`.
+//! Frames (`docs/conventions.md`): link frame k has its origin at joint k and x_k along the
+//! link; a point "at distance d on link k" is `o_k + d·x_k`. A point Jacobian has rows
+//! `(vx, vy, omega_z)`. The formulas are in `model/planar.rs`; these are the arm's slice API.
 
 use crate::arm::PlanarArm;
-use crate::dynamics::Workspace;
+use crate::dynamics::{Workspace, with_model};
 use crate::error::Result;
+use crate::model::Model;
 
 impl PlanarArm {
     /// Computes the cosines and sines of the absolute link angles `theta_a = q_0 + ... + q_a`
     /// and the joint origins into `ws`. Every other hot-path routine reads them from there.
     #[inline]
     pub fn update_kinematics(&self, q: &[f64], ws: &mut Workspace) {
-        let n = self.n();
-        debug_assert_eq!(q.len(), n);
-        let mut theta = 0.0;
-        let (mut x, mut y) = (0.0, 0.0);
-        ws.origins[0] = [0.0, 0.0];
-        let lengths = self.lengths();
-        for a in 0..n {
-            theta += q[a];
-            let (s, c) = theta.sin_cos();
-            ws.cos[a] = c;
-            ws.sin[a] = s;
-            x += lengths[a] * c;
-            y += lengths[a] * s;
-            ws.origins[a + 1] = [x, y];
-        }
+        debug_assert_eq!(q.len(), self.n());
+        with_model!(self, &mut ws.inner, (m, w) => m.update_kinematics(q, w))
     }
 
     /// The kinematics of `q + dq` from those of `q` (`base_cos`, `base_sin`: its
@@ -42,41 +31,16 @@ impl PlanarArm {
         dq: &[f64],
         ws: &mut Workspace,
     ) {
-        let n = self.n();
-        debug_assert!(q.len() == n && dq.len() == n && base_cos.len() == n);
-        let (mut theta, mut delta) = (0.0, 0.0);
-        let (mut x, mut y) = (0.0, 0.0);
-        ws.origins[0] = [0.0, 0.0];
-        let lengths = self.lengths();
-        for a in 0..n {
-            theta += q[a];
-            delta += dq[a];
-            let (s, c) = if delta.abs() <= 0.01 {
-                let d2 = delta * delta;
-                // sin δ and cos δ − 1 to the δ⁷ and δ⁶ terms.
-                let sd = delta * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
-                let cm1 = -d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0));
-                let (s0, c0) = (base_sin[a], base_cos[a]);
-                (s0 + (s0 * cm1 + c0 * sd), c0 + (c0 * cm1 - s0 * sd))
-            } else {
-                (theta + delta).sin_cos()
-            };
-            ws.cos[a] = c;
-            ws.sin[a] = s;
-            x += lengths[a] * c;
-            y += lengths[a] * s;
-            ws.origins[a + 1] = [x, y];
-        }
+        debug_assert!(q.len() == self.n() && dq.len() == self.n() && base_cos.len() == self.n());
+        with_model!(self, &mut ws.inner, (m, w) => {
+            m.update_kinematics_rotated(q, base_cos, base_sin, dq, w)
+        })
     }
 
     /// Base-frame position of the point at `distance` along link `link`, from the kinematics in `ws`.
     #[inline]
     pub fn point_from_kinematics(&self, ws: &Workspace, link: usize, distance: f64) -> [f64; 2] {
-        let o = ws.origins[link];
-        [
-            o[0] + distance * ws.cos[link],
-            o[1] + distance * ws.sin[link],
-        ]
+        with_model!(self, &ws.inner, (m, w) => m.point_on_link(w, link, distance))
     }
 
     /// Joint torques produced by a base-frame force `force` applied at `point` on link `link`:
@@ -90,11 +54,7 @@ impl PlanarArm {
         force: [f64; 2],
         out: &mut [f64],
     ) {
-        for (i, o) in ws.origins[..=link].iter().enumerate() {
-            let rx = point[0] - o[0];
-            let ry = point[1] - o[1];
-            out[i] += rx * force[1] - ry * force[0];
-        }
+        with_model!(self, &ws.inner, (m, w) => m.add_point_force_torque(w, link, point, force, out))
     }
 
     /// Positions of the base, every joint and the tip: `n + 1` rows of `(x, y)` in m.
@@ -102,7 +62,11 @@ impl PlanarArm {
         self.check_state("q", q)?;
         let mut ws = Workspace::new(self);
         self.update_kinematics(q, &mut ws);
-        Ok(ws.origins.clone())
+        Ok(with_model!(self, &ws.inner, (m, w) => {
+            let mut points: Vec<[f64; 2]> = (0..self.n()).map(|i| m.joint_origin(w, i)).collect();
+            points.push(w.tip);
+            points
+        }))
     }
 
     /// The 3×n point Jacobian (rows vx, vy, omega_z) of the point at `distance` on `link`, as a
@@ -115,12 +79,14 @@ impl PlanarArm {
         self.update_kinematics(q, &mut ws);
         let p = self.point_from_kinematics(&ws, k, distance);
         let mut jac = vec![0.0; 3 * n];
-        for i in 0..=k {
-            let o = ws.origins[i];
-            jac[i] = -(p[1] - o[1]);
-            jac[n + i] = p[0] - o[0];
-            jac[2 * n + i] = 1.0;
-        }
+        with_model!(self, &ws.inner, (m, w) => {
+            for i in 0..=k {
+                let o = m.joint_origin(w, i);
+                jac[i] = -(p[1] - o[1]);
+                jac[n + i] = p[0] - o[0];
+                jac[2 * n + i] = 1.0;
+            }
+        });
         Ok(jac)
     }
 

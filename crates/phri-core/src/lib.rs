@@ -16,12 +16,15 @@ mod control;
 mod controller;
 pub mod defaults;
 mod detect;
+mod dim;
 mod dynamics;
 mod error;
 mod kinematics;
+mod model;
 mod observer;
 mod plant;
 mod small;
+mod specialise;
 
 pub use arm::PlanarArm;
 pub use closed_loop::{ClosedLoopLog, ContactInput, run_closed_loop};

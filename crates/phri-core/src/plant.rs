@@ -1,4 +1,5 @@
-//! An exact-model plant: classical RK4 integration of SPEC eq. 1 over one control period, with
+//! An exact-model plant: classical RK4 integration of the equations of motion
+//! (`docs/dynamics.md`) over one control period, with
 //! the commanded torque held constant over the period (zero-order hold) and an optional
 //! prescribed external force (base frame, N) at a point on a link. The force's point moves with
 //! the link: its joint torque `J(q, link, d)[:2]ᵀ F` is re-evaluated at every RK4 stage.
@@ -7,12 +8,15 @@
 //! four; first order, symplectic) is available for large sweeps where the plant's own accuracy
 //! matters less than speed, and for comparing with other codes that step that way.
 
-use crate::arm::PlanarArm;
-use crate::dynamics::Workspace;
+use crate::arm::{PlanarArm, SizedModel};
+use crate::dim::Dim;
+use crate::dynamics::forward_dynamics;
 use crate::error::{Error, Result, check_finite, check_positive_scalar};
-use crate::small::{copy_into, zero};
+use crate::model::Model;
+use crate::model::planar::PlanarModel;
+use crate::specialise::{each_size, map_size, specialised_enum};
 
-/// A force applied at a fixed distance along a link (SPEC §1 frames).
+/// A force applied at a fixed distance along a link (frames of `docs/conventions.md`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PointForce {
     /// 0-based link index.
@@ -67,29 +71,239 @@ impl Integrator {
     }
 }
 
+/// The plant for one model: state, both workspaces and the stage buffers.
+#[derive(Debug, Clone)]
+pub(crate) struct PlantCore<M: Model> {
+    model: M,
+    dt: f64,
+    integrator: Integrator,
+    q: Vector<M>,
+    qd: Vector<M>,
+    time: f64,
+    /// The kinematics of the first stage (the start of the period), which later RK4 stages
+    /// rotate by their small increment.
+    base: M::Workspace,
+    /// The kinematics of a later stage.
+    ws: M::Workspace,
+    // Stage buffers: positions, velocities and their derivatives.
+    q_stage: Vector<M>,
+    qd_stage: Vector<M>,
+    dq_stage: Vector<M>,
+    kq: [Vector<M>; 4],
+    kv: [Vector<M>; 4],
+    tau_total: Vector<M>,
+    scratch: Vector<M>,
+    /// Joint torque of the external force at the start of the last step (N·m).
+    tau_ext: Vector<M>,
+}
+
+/// A vector of one value per joint of `M`.
+pub(crate) type Vector<M> = <<M as Model>::Dim as Dim>::Vector;
+
+impl<M: Model> PlantCore<M> {
+    pub(crate) fn new(model: M, dt: f64, integrator: Integrator) -> Self {
+        let dim = model.dim();
+        let z = || dim.vector();
+        Self {
+            dt,
+            integrator,
+            q: z(),
+            qd: z(),
+            time: 0.0,
+            base: model.workspace(),
+            ws: model.workspace(),
+            q_stage: z(),
+            qd_stage: z(),
+            dq_stage: z(),
+            kq: [z(), z(), z(), z()],
+            kv: [z(), z(), z(), z()],
+            tau_total: z(),
+            scratch: z(),
+            tau_ext: z(),
+            model,
+        }
+    }
+
+    #[inline(always)]
+    pub(crate) fn q(&self) -> &[f64] {
+        self.q.as_ref()
+    }
+    #[inline(always)]
+    pub(crate) fn qd(&self) -> &[f64] {
+        self.qd.as_ref()
+    }
+    #[inline(always)]
+    pub(crate) fn external_torque(&self) -> &[f64] {
+        self.tau_ext.as_ref()
+    }
+
+    fn set_state(&mut self, q: &[f64], qd: &[f64]) {
+        self.q.as_mut().copy_from_slice(q);
+        self.qd.as_mut().copy_from_slice(qd);
+        self.time = 0.0;
+        self.tau_ext.as_mut().fill(0.0);
+    }
+
+    /// One period with torque `tau` (length n, finite) and an optional force (link < n).
+    /// Refuses a non-finite result, leaving the state as it was.
+    #[inline]
+    pub(crate) fn step_unchecked(&mut self, tau: &[f64], force: Option<&PointForce>) -> Result<()> {
+        let n = self.model.dim().n();
+        let h = self.dt;
+        if self.integrator == Integrator::SemiImplicitEuler {
+            self.q_stage.as_mut().copy_from_slice(self.q.as_ref());
+            self.qd_stage.as_mut().copy_from_slice(self.qd.as_ref());
+            self.derivative(tau, force, 0)?;
+            let (q, qd) = (&self.q.as_ref()[..n], &self.qd.as_ref()[..n]);
+            let kv0 = &self.kv[0].as_ref()[..n];
+            let (q_stage, qd_stage) = (
+                &mut self.q_stage.as_mut()[..n],
+                &mut self.qd_stage.as_mut()[..n],
+            );
+            let mut ok = true;
+            for i in 0..n {
+                let v = qd[i] + h * kv0[i];
+                let x = q[i] + h * v;
+                ok &= v.is_finite() && x.is_finite();
+                qd_stage[i] = v;
+                q_stage[i] = x;
+            }
+            if !ok {
+                return Err(non_finite_state());
+            }
+            std::mem::swap(&mut self.q, &mut self.q_stage);
+            std::mem::swap(&mut self.qd, &mut self.qd_stage);
+            self.time += h;
+            return Ok(());
+        }
+        // Stage s evaluates the derivative at (q + a_s h kq_{s-1}, qd + a_s h kv_{s-1}).
+        const A: [f64; 4] = [0.0, 0.5, 0.5, 1.0];
+        for s in 0..4 {
+            {
+                let (q, qd) = (&self.q.as_ref()[..n], &self.qd.as_ref()[..n]);
+                let dq_stage = &mut self.dq_stage.as_mut()[..n];
+                let q_stage = &mut self.q_stage.as_mut()[..n];
+                let qd_stage = &mut self.qd_stage.as_mut()[..n];
+                for i in 0..n {
+                    let (dq, dv) = if s == 0 {
+                        (0.0, 0.0)
+                    } else {
+                        (self.kq[s - 1].as_ref()[i], self.kv[s - 1].as_ref()[i])
+                    };
+                    dq_stage[i] = A[s] * h * dq;
+                    q_stage[i] = q[i] + dq_stage[i];
+                    qd_stage[i] = qd[i] + A[s] * h * dv;
+                }
+            }
+            self.derivative(tau, force, s)?;
+        }
+        let mut next_ok = true;
+        {
+            let (q, qd) = (&self.q.as_ref()[..n], &self.qd.as_ref()[..n]);
+            let [kq0, kq1, kq2, kq3] = &self.kq;
+            let [kv0, kv1, kv2, kv3] = &self.kv;
+            let (kq0, kq1, kq2, kq3) = (
+                &kq0.as_ref()[..n],
+                &kq1.as_ref()[..n],
+                &kq2.as_ref()[..n],
+                &kq3.as_ref()[..n],
+            );
+            let (kv0, kv1, kv2, kv3) = (
+                &kv0.as_ref()[..n],
+                &kv1.as_ref()[..n],
+                &kv2.as_ref()[..n],
+                &kv3.as_ref()[..n],
+            );
+            let q_stage = &mut self.q_stage.as_mut()[..n];
+            let qd_stage = &mut self.qd_stage.as_mut()[..n];
+            for i in 0..n {
+                let dq = (kq0[i] + 2.0 * kq1[i] + 2.0 * kq2[i] + kq3[i]) / 6.0;
+                let dv = (kv0[i] + 2.0 * kv1[i] + 2.0 * kv2[i] + kv3[i]) / 6.0;
+                let (qn, vn) = (q[i] + h * dq, qd[i] + h * dv);
+                next_ok &= qn.is_finite() && vn.is_finite();
+                q_stage[i] = qn;
+                qd_stage[i] = vn;
+            }
+        }
+        if !next_ok {
+            return Err(non_finite_state());
+        }
+        std::mem::swap(&mut self.q, &mut self.q_stage);
+        std::mem::swap(&mut self.qd, &mut self.qd_stage);
+        self.time += h;
+        Ok(())
+    }
+
+    /// Stage derivative at (q_stage, qd_stage) into kq[s], kv[s].
+    #[inline]
+    fn derivative(&mut self, tau: &[f64], force: Option<&PointForce>, s: usize) -> Result<()> {
+        let n = self.model.dim().n();
+        // An intermediate RK stage can overflow before the final state does; say why (the
+        // input), rather than letting the mass matrix of an infinite state report singular.
+        if !(self.q_stage.as_ref().iter().all(|v| v.is_finite())
+            && self.qd_stage.as_ref().iter().all(|v| v.is_finite()))
+        {
+            return Err(non_finite_state());
+        }
+        let Self {
+            model,
+            q,
+            base,
+            ws,
+            q_stage,
+            qd_stage,
+            dq_stage,
+            kq,
+            kv,
+            tau_total,
+            scratch,
+            tau_ext,
+            ..
+        } = self;
+        tau_total.as_mut().copy_from_slice(&tau[..n]);
+        // Once per stage: the contact force and the dynamics share the kinematics. Later RK4
+        // stages rotate the first stage's angles by their small increment (no trigonometry).
+        let ws = if s == 0 {
+            model.update_kinematics(q_stage.as_ref(), base);
+            base
+        } else {
+            model.update_kinematics_near(q.as_ref(), base, dq_stage.as_ref(), ws);
+            ws
+        };
+        if let Some(f) = force {
+            let p = model.point_on_link(ws, f.link, f.distance);
+            if s == 0 {
+                tau_ext.as_mut().fill(0.0);
+                model.add_point_force_torque(ws, f.link, p, f.force, tau_ext.as_mut());
+            }
+            model.add_point_force_torque(ws, f.link, p, f.force, tau_total.as_mut());
+        } else if s == 0 {
+            tau_ext.as_mut().fill(0.0);
+        }
+        kq[s].as_mut().copy_from_slice(qd_stage.as_ref());
+        forward_dynamics(
+            &*model,
+            q_stage.as_ref(),
+            qd_stage.as_ref(),
+            tau_total.as_ref(),
+            ws,
+            scratch.as_mut(),
+            kv[s].as_mut(),
+        )
+    }
+}
+
+type PlantOf<D> = PlantCore<PlanarModel<D>>;
+specialised_enum! {
+    #[derive(Debug, Clone)]
+    pub(crate) enum SizedPlant of PlantOf
+}
+
 /// The exact-model plant. Owns its state and all scratch buffers.
 #[derive(Debug, Clone)]
 pub struct Plant {
     arm: PlanarArm,
-    dt: f64,
-    integrator: Integrator,
-    q: Vec<f64>,
-    qd: Vec<f64>,
-    time: f64,
-    ws: Workspace,
-    // RK4 stage buffers: positions, velocities and their derivatives.
-    q_stage: Vec<f64>,
-    qd_stage: Vec<f64>,
-    kq: [Vec<f64>; 4],
-    kv: [Vec<f64>; 4],
-    tau_total: Vec<f64>,
-    scratch: Vec<f64>,
-    // The first stage's absolute-angle cosines and sines, and a later stage's increment.
-    base_cos: Vec<f64>,
-    base_sin: Vec<f64>,
-    dq_stage: Vec<f64>,
-    /// Joint torque of the external force at the start of the last step (N·m).
-    tau_ext: Vec<f64>,
+    pub(crate) core: SizedPlant,
 }
 
 impl Plant {
@@ -101,26 +315,11 @@ impl Plant {
     /// A plant with a chosen integrator.
     pub fn with_integrator(arm: &PlanarArm, dt: f64, integrator: Integrator) -> Result<Self> {
         check_positive_scalar("dt", dt)?;
-        let n = arm.n();
-        let z = || vec![0.0; n];
         Ok(Self {
             arm: arm.clone(),
-            dt,
-            integrator,
-            q: z(),
-            qd: z(),
-            time: 0.0,
-            ws: Workspace::new(arm),
-            q_stage: z(),
-            qd_stage: z(),
-            kq: [z(), z(), z(), z()],
-            kv: [z(), z(), z(), z()],
-            tau_total: z(),
-            scratch: z(),
-            base_cos: z(),
-            base_sin: z(),
-            dq_stage: z(),
-            tau_ext: z(),
+            core: map_size!(&arm.model, SizedModel => SizedPlant, m => {
+                PlantCore::new(m.clone(), dt, integrator)
+            }),
         })
     }
 
@@ -130,37 +329,34 @@ impl Plant {
     }
     /// Integration period (s).
     pub fn dt(&self) -> f64 {
-        self.dt
+        each_size!(&self.core, SizedPlant, p => p.dt)
     }
     /// The integrator.
     pub fn integrator(&self) -> Integrator {
-        self.integrator
+        each_size!(&self.core, SizedPlant, p => p.integrator)
     }
     /// Joint positions (rad).
     pub fn q(&self) -> &[f64] {
-        &self.q
+        each_size!(&self.core, SizedPlant, p => p.q())
     }
     /// Joint velocities (rad/s).
     pub fn qd(&self) -> &[f64] {
-        &self.qd
+        each_size!(&self.core, SizedPlant, p => p.qd())
     }
     /// Simulated time since the last `set_state` (s).
     pub fn time(&self) -> f64 {
-        self.time
+        each_size!(&self.core, SizedPlant, p => p.time)
     }
     /// Joint torque the external force produced at the start of the last step (N·m).
     pub fn external_torque(&self) -> &[f64] {
-        &self.tau_ext
+        each_size!(&self.core, SizedPlant, p => p.external_torque())
     }
 
     /// Sets the state and resets the clock. Validated; the state is unchanged on error.
     pub fn set_state(&mut self, q: &[f64], qd: &[f64]) -> Result<()> {
         self.arm.check_state("q", q)?;
         self.arm.check_state("qd", qd)?;
-        copy_into(&mut self.q, q);
-        copy_into(&mut self.qd, qd);
-        self.time = 0.0;
-        zero(&mut self.tau_ext);
+        each_size!(&mut self.core, SizedPlant, p => p.set_state(q, qd));
         Ok(())
     }
 
@@ -184,110 +380,7 @@ impl Plant {
     /// Like [`Plant::step`] without validating `tau` (the closed-loop batch, whose torques
     /// come from the controller, calls this). Still refuses a non-finite result.
     pub fn step_unchecked(&mut self, tau: &[f64], force: Option<&PointForce>) -> Result<()> {
-        let n = self.arm.n();
-        let h = self.dt;
-        if self.integrator == Integrator::SemiImplicitEuler {
-            copy_into(&mut self.q_stage, &self.q);
-            copy_into(&mut self.qd_stage, &self.qd);
-            self.derivative(tau, force, 0)?;
-            let mut ok = true;
-            for i in 0..n {
-                let v = self.qd[i] + h * self.kv[0][i];
-                let x = self.q[i] + h * v;
-                ok &= v.is_finite() && x.is_finite();
-                self.qd_stage[i] = v;
-                self.q_stage[i] = x;
-            }
-            if !ok {
-                return Err(non_finite_state());
-            }
-            std::mem::swap(&mut self.q, &mut self.q_stage);
-            std::mem::swap(&mut self.qd, &mut self.qd_stage);
-            self.time += h;
-            return Ok(());
-        }
-        // Stage s evaluates the derivative at (q + a_s h kq_{s-1}, qd + a_s h kv_{s-1}).
-        const A: [f64; 4] = [0.0, 0.5, 0.5, 1.0];
-        for s in 0..4 {
-            for i in 0..n {
-                let (dq, dv) = if s == 0 {
-                    (0.0, 0.0)
-                } else {
-                    (self.kq[s - 1][i], self.kv[s - 1][i])
-                };
-                self.dq_stage[i] = A[s] * h * dq;
-                self.q_stage[i] = self.q[i] + self.dq_stage[i];
-                self.qd_stage[i] = self.qd[i] + A[s] * h * dv;
-            }
-            self.derivative(tau, force, s)?;
-        }
-        let mut next_ok = true;
-        for i in 0..n {
-            let dq =
-                (self.kq[0][i] + 2.0 * self.kq[1][i] + 2.0 * self.kq[2][i] + self.kq[3][i]) / 6.0;
-            let dv =
-                (self.kv[0][i] + 2.0 * self.kv[1][i] + 2.0 * self.kv[2][i] + self.kv[3][i]) / 6.0;
-            let (qn, vn) = (self.q[i] + h * dq, self.qd[i] + h * dv);
-            next_ok &= qn.is_finite() && vn.is_finite();
-            self.q_stage[i] = qn;
-            self.qd_stage[i] = vn;
-        }
-        if !next_ok {
-            return Err(non_finite_state());
-        }
-        std::mem::swap(&mut self.q, &mut self.q_stage);
-        std::mem::swap(&mut self.qd, &mut self.qd_stage);
-        self.time += h;
-        Ok(())
-    }
-
-    /// Stage derivative at (q_stage, qd_stage) into kq[s], kv[s].
-    fn derivative(&mut self, tau: &[f64], force: Option<&PointForce>, s: usize) -> Result<()> {
-        let n = self.arm.n();
-        // An intermediate RK stage can overflow before the final state does; say why (the
-        // input), rather than letting the mass matrix of an infinite state report singular.
-        if !(self.q_stage.iter().all(|v| v.is_finite())
-            && self.qd_stage.iter().all(|v| v.is_finite()))
-        {
-            return Err(non_finite_state());
-        }
-        copy_into(&mut self.tau_total, tau);
-        // Once per stage: the contact force and the dynamics share the kinematics. Later RK4
-        // stages rotate the first stage's angles by their small increment (no trigonometry).
-        if s == 0 || self.integrator == Integrator::SemiImplicitEuler {
-            self.arm.update_kinematics(&self.q_stage, &mut self.ws);
-            copy_into(&mut self.base_cos, &self.ws.cos);
-            copy_into(&mut self.base_sin, &self.ws.sin);
-        } else {
-            self.arm.update_kinematics_from(
-                &self.q,
-                &self.base_cos,
-                &self.base_sin,
-                &self.dq_stage,
-                &mut self.ws,
-            );
-        }
-        if let Some(f) = force {
-            let p = self.arm.point_from_kinematics(&self.ws, f.link, f.distance);
-            if s == 0 {
-                zero(&mut self.tau_ext);
-                self.arm
-                    .add_point_force_torque(&self.ws, f.link, p, f.force, &mut self.tau_ext);
-            }
-            self.arm
-                .add_point_force_torque(&self.ws, f.link, p, f.force, &mut self.tau_total);
-        } else if s == 0 {
-            zero(&mut self.tau_ext);
-        }
-        copy_into(&mut self.kq[s][..n], &self.qd_stage);
-        self.arm.forward_dynamics_with_kinematics(
-            &self.q_stage,
-            &self.qd_stage,
-            &self.tau_total,
-            &mut self.ws,
-            &mut self.scratch,
-            &mut self.kv[s],
-        )
+        each_size!(&mut self.core, SizedPlant, p => p.step_unchecked(tau, force))
     }
 
     /// Runs a whole torque sequence: `tau` is T×n row-major (torque over period k), `forces`
@@ -324,18 +417,20 @@ impl Plant {
         };
         let mut q_log = Vec::with_capacity((steps + 1) * n);
         let mut qd_log = Vec::with_capacity((steps + 1) * n);
-        q_log.extend_from_slice(&self.q);
-        qd_log.extend_from_slice(&self.qd);
-        for k in 0..steps {
-            let pf = point.map(|(f, link, distance)| PointForce {
-                link,
-                distance,
-                force: [f[2 * k], f[2 * k + 1]],
-            });
-            self.step_unchecked(&tau[k * n..(k + 1) * n], pf.as_ref())?;
-            q_log.extend_from_slice(&self.q);
-            qd_log.extend_from_slice(&self.qd);
-        }
+        each_size!(&mut self.core, SizedPlant, p => {
+            q_log.extend_from_slice(p.q());
+            qd_log.extend_from_slice(p.qd());
+            for k in 0..steps {
+                let pf = point.map(|(f, link, distance)| PointForce {
+                    link,
+                    distance,
+                    force: [f[2 * k], f[2 * k + 1]],
+                });
+                p.step_unchecked(&tau[k * n..(k + 1) * n], pf.as_ref())?;
+                q_log.extend_from_slice(p.q());
+                qd_log.extend_from_slice(p.qd());
+            }
+        });
         Ok((q_log, qd_log))
     }
 }

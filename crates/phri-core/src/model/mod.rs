@@ -1,0 +1,110 @@
+//! The model interface: everything the residuals, the detector, the contact estimator, the
+//! control laws and the plant need of the arm, and nothing else.
+//!
+//! A [`Model`] evaluates the configuration-dependent quantities once per sample into its
+//! [`Model::Workspace`] ([`Model::update_kinematics`]) and then answers the products the 1 kHz
+//! path is built from — `M(q)·x`, `C(q, q̇)·q̇` and `C(q, q̇)ᵀ·q̇`, `g(q)`, solves with `M(q)`
+//! (and `M(q) + K⁻¹`, the reaction's loop) — and the planar kinematics the contact
+//! estimator and the contact force need: joint origins, link axes and lengths, from which a
+//! point's contact Jacobian `J_P[:2]` follows (`J_P[:2]ᵀ F` is
+//! [`Model::add_point_force_torque`]). No user of the trait sees how the model computes them,
+//! so a model of another kind (say with joint friction or a different parameterisation) can be
+//! added by implementing this trait, without touching the estimators. `docs/core-architecture.md`
+//! describes how.
+//!
+//! The one implementation is the rigid planar chain, [`planar::PlanarModel`].
+
+pub(crate) mod linalg;
+pub(crate) mod planar;
+
+use crate::dim::Dim;
+use crate::error::Result;
+
+/// A rigid-body model of a planar serial arm with `dim().n()` revolute joints.
+///
+/// Conventions (see `docs/conventions.md`): SI units, 0-based joints and links, base frame with
+/// gravity along −y, link `k` from joint `k` along its axis. Every slice argument has length
+/// `n` (checked by the caller; the hot path does not re-check). The products read the kinematics
+/// of the last [`Model::update_kinematics`] on the same workspace; they allocate nothing.
+pub(crate) trait Model: Clone + std::fmt::Debug + Send + Sync {
+    /// The number of joints, as a type.
+    type Dim: Dim;
+    /// The per-configuration quantities (kinematics) and the scratch of the products.
+    type Workspace: Clone + std::fmt::Debug + Send + Sync;
+
+    /// The number of joints.
+    fn dim(&self) -> Self::Dim;
+    /// A workspace for this model (allocates for [`crate::dim::Dynamic`] only).
+    fn workspace(&self) -> Self::Workspace;
+
+    // --- kinematics ------------------------------------------------------------------------
+    /// Evaluates the kinematics of `q` (rad) into `ws`.
+    fn update_kinematics(&self, q: &[f64], ws: &mut Self::Workspace);
+    /// The kinematics of `q + dq` into `ws`, given those of `q` in `base`. A model may
+    /// use the small increment to avoid trigonometry (the plant's Runge–Kutta stages); it must
+    /// agree with `update_kinematics(q + dq)` to rounding.
+    fn update_kinematics_near(
+        &self,
+        q: &[f64],
+        base: &Self::Workspace,
+        dq: &[f64],
+        ws: &mut Self::Workspace,
+    );
+    /// Base-frame position of joint `joint` (m).
+    fn joint_origin(&self, ws: &Self::Workspace, joint: usize) -> [f64; 2];
+    /// Unit vector along link `link` in the base frame.
+    fn link_axis(&self, ws: &Self::Workspace, link: usize) -> [f64; 2];
+    /// Length of link `link` (m).
+    fn link_length(&self, link: usize) -> f64;
+
+    /// Base-frame position of the point at `distance` (m) along link `link`.
+    #[inline(always)]
+    fn point_on_link(&self, ws: &Self::Workspace, link: usize, distance: f64) -> [f64; 2] {
+        let o = self.joint_origin(ws, link);
+        let x = self.link_axis(ws, link);
+        [o[0] + distance * x[0], o[1] + distance * x[1]]
+    }
+
+    /// Adds `J_P[:2]ᵀ force` into `out`: the joint torques (N·m) of a base-frame force (N) at
+    /// `point` on link `link`, `((point − o_i) × force)_z` for `i ≤ link`.
+    #[inline(always)]
+    fn add_point_force_torque(
+        &self,
+        ws: &Self::Workspace,
+        link: usize,
+        point: [f64; 2],
+        force: [f64; 2],
+        out: &mut [f64],
+    ) {
+        for (i, t) in out[..=link].iter_mut().enumerate() {
+            let o = self.joint_origin(ws, i);
+            let (rx, ry) = (point[0] - o[0], point[1] - o[1]);
+            *t += rx * force[1] - ry * force[0];
+        }
+    }
+
+    // --- dynamics --------------------------------------------------------------------------
+    /// `out = M(q) x`.
+    fn mass_times(&self, ws: &mut Self::Workspace, x: &[f64], out: &mut [f64]);
+    /// `c_qd = C(q, q̇) q̇` and `ct_qd = C(q, q̇)ᵀ q̇` (N·m).
+    fn coriolis_products(
+        &self,
+        ws: &mut Self::Workspace,
+        qd: &[f64],
+        c_qd: &mut [f64],
+        ct_qd: &mut [f64],
+    );
+    /// `out = g(q)` (N·m).
+    fn gravity(&self, ws: &Self::Workspace, out: &mut [f64]);
+    /// Solves `M(q) x = b` in place (`b` becomes x), `q` the configuration of the kinematics.
+    fn solve_mass(&self, q: &[f64], ws: &mut Self::Workspace, b: &mut [f64]) -> Result<()>;
+    /// Solves `(M(q) + K⁻¹) x = b` in place for a diagonal `K = diag(k)`, `k > 0` (the
+    /// reaction's algebraic loop).
+    fn solve_mass_plus_inverse(
+        &self,
+        q: &[f64],
+        ws: &mut Self::Workspace,
+        k: &[f64],
+        b: &mut [f64],
+    ) -> Result<()>;
+}
