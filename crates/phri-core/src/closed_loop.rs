@@ -3,13 +3,15 @@
 //! Tick k (t = k·dt): the controller reads the plant's exact state, commands a torque, and the
 //! plant integrates one period under that torque and the contact force of period k. This is
 //! what benchmarks and property tests hammer, so the loop itself allocates nothing (the log is
-//! sized up front).
+//! sized up front) and runs the code compiled for the arm's size, chosen once per call.
 
 use crate::contact::ContactEstimate;
-use crate::controller::Controller;
+use crate::controller::{Controller, ControllerCore, SizedController};
+use crate::dim::Dim;
 use crate::error::{Error, Result, check_finite};
-use crate::plant::{Plant, PointForce};
-use crate::small::copy_into;
+use crate::model::Model;
+use crate::plant::{Plant, PlantCore, PointForce, SizedPlant};
+use crate::specialise::{each_size_pair, size_mismatch};
 
 /// The contact force applied to the plant during the run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -162,18 +164,38 @@ pub fn run_closed_loop(
     }
     let n = ctl.arm().n();
     let mut log = ClosedLoopLog::with_capacity(n, if record { steps } else { 0 });
+    each_size_pair!(
+        (&mut ctl.core, &mut plant.core),
+        (SizedController, SizedPlant),
+        (c, p) => run_loop(c, p, steps, contact, record, &mut log)?,
+        else size_mismatch("plant", n)
+    );
+    Ok(log)
+}
+
+/// The loop itself, for one model: no allocation per tick (the log is sized up front).
+fn run_loop<M: Model>(
+    ctl: &mut ControllerCore<M>,
+    plant: &mut PlantCore<M>,
+    steps: usize,
+    contact: ContactInput<'_>,
+    record: bool,
+    log: &mut ClosedLoopLog,
+) -> Result<()> {
+    let dt = plant.dt();
     let t0 = plant.time();
-    // The plant's state is moved through a fixed buffer so the controller can read it while
+    let dim = ctl.model.dim();
+    // The plant's state is moved through fixed buffers so the controller can read it while
     // the plant is borrowed mutably below.
-    let mut q = vec![0.0; n];
-    let mut qd = vec![0.0; n];
-    let mut tau = vec![0.0; n];
+    let mut q = dim.vector();
+    let mut qd = dim.vector();
+    let mut tau = dim.vector();
     for k in 0..steps {
         let t = t0 + k as f64 * dt;
-        copy_into(&mut q, plant.q());
-        copy_into(&mut qd, plant.qd());
-        ctl.step_unchecked(&q, &qd);
-        copy_into(&mut tau, ctl.torque());
+        q.as_mut().copy_from_slice(plant.q());
+        qd.as_mut().copy_from_slice(plant.qd());
+        ctl.step(q.as_ref(), qd.as_ref());
+        tau.as_mut().copy_from_slice(ctl.torque());
         let force = match contact {
             ContactInput::None => None,
             ContactInput::Window { force, t_on, t_off } => {
@@ -189,22 +211,28 @@ pub fn run_closed_loop(
                 force: [forces[2 * k], forces[2 * k + 1]],
             }),
         };
-        plant.step_unchecked(&tau, force.as_ref())?;
+        plant.step_unchecked(tau.as_ref(), force.as_ref())?;
         if record {
             log.time.push(t);
-            log.q.extend_from_slice(&q);
-            log.qd.extend_from_slice(&qd);
-            log.tau.extend_from_slice(&tau);
+            log.q.extend_from_slice(q.as_ref());
+            log.qd.extend_from_slice(qd.as_ref());
+            log.tau.extend_from_slice(tau.as_ref());
             log.r_momentum.extend_from_slice(ctl.momentum_residual());
             log.r_error.extend_from_slice(ctl.error_residual());
             log.tau_ext.extend_from_slice(plant.external_torque());
-            log.q_ref.extend_from_slice(ctl.reference());
-            log.active.push(ctl.is_active());
-            log.contact.push(ctl.is_contact());
-            log.link.push(ctl.link().map_or(-1, |l| l as i64));
-            log.push_estimate(ctl.estimate());
+            log.q_ref.extend_from_slice(ctl.tracked());
+            let detector = &ctl.gate.detector;
+            log.active.push(detector.is_active());
+            log.contact.push(detector.is_contact());
+            let link = if detector.is_active() {
+                detector.link()
+            } else {
+                None
+            };
+            log.link.push(link.map_or(-1, |l| l as i64));
+            log.push_estimate(&ctl.estimate);
             log.steps += 1;
         }
     }
-    Ok(log)
+    Ok(())
 }

@@ -1,4 +1,4 @@
-//! Collision detection and isolation (SPEC §4).
+//! Collision detection and isolation (`docs/detection.md`).
 //!
 //! A collision starts when `|r_i| > threshold_i` for some joint (or, optionally, `‖r‖ > norm
 //! threshold`). It ends when every `|r_i| < release_i` (and the norm is below its release), so a
@@ -8,11 +8,12 @@
 //! error residual leaks into higher joints during the closed-loop transient (it equals
 //! tau_ext only at rest), so the isolation settles as the contact does.
 //!
-//! Two options that peers use (issue 7): a lower **contact level** that only flags (a light
+//! Two options common in practice: a lower **contact level** that only flags (a light
 //! touch the robot may tolerate) below the **collision** threshold that reacts; and
 //! **velocity-scaled** levels, `level_i + gain_i·|qd_i|`, because model errors (friction,
 //! inertia) grow with speed, so a fixed threshold is either blind at rest or noisy in motion.
 
+use crate::dim::{Dim, Dynamic};
 use crate::error::{
     Error, Result, check_non_negative, check_positive, check_positive_scalar, expand_per_joint,
 };
@@ -228,14 +229,26 @@ impl CollisionDetector {
     /// The hot-path update; `qd` (rad/s) scales the levels when a velocity gain is set.
     #[inline]
     pub fn update_scaled_unchecked(&mut self, r: &[f64], qd: Option<&[f64]>) -> bool {
+        self.update_sized(Dynamic(r.len()), r, qd)
+    }
+
+    /// [`CollisionDetector::update_scaled_unchecked`] for residuals of `dim` joints: with a
+    /// fixed `dim` the loops over the joints compile to straight-line code.
+    #[inline]
+    pub(crate) fn update_sized<D: Dim>(&mut self, dim: D, r: &[f64], qd: Option<&[f64]>) -> bool {
+        let n = dim.n();
+        let r = &r[..n];
         let cfg = &self.cfg;
-        let extra = |i: usize| match (&cfg.velocity_gain, qd) {
-            (Some(g), Some(v)) => g[i] * v[i].abs(),
-            _ => 0.0,
+        let (threshold, release) = (&cfg.threshold[..n], &cfg.release[..n]);
+        let scaling = match (&cfg.velocity_gain, qd) {
+            (Some(g), Some(v)) => Some((&g[..n], &v[..n])),
+            _ => None,
         };
-        let highest_above = (0..r.len())
-            .rev()
-            .find(|&i| r[i].abs() > cfg.threshold[i] + extra(i));
+        let extra = |i: usize| match scaling {
+            Some((g, v)) => g[i] * v[i].abs(),
+            None => 0.0,
+        };
+        let highest_above = (0..n).rev().find(|&i| r[i].abs() > threshold[i] + extra(i));
         let norm = if cfg.norm_threshold.is_some() {
             r.iter().map(|v| v * v).sum::<f64>().sqrt()
         } else {
@@ -249,13 +262,13 @@ impl CollisionDetector {
                 self.onset_step = Some(self.steps);
                 // With only the norm over its threshold, isolate on the release levels.
                 self.link = highest_above.or_else(|| {
-                    (0..r.len())
+                    (0..n)
                         .rev()
-                        .find(|&i| r[i].abs() > cfg.release[i] + extra(i))
+                        .find(|&i| r[i].abs() > release[i] + extra(i))
                         .or_else(|| {
-                            (0..r.len()).max_by(|&a, &b| {
-                                let ra = r[a].abs() / cfg.threshold[a];
-                                let rb = r[b].abs() / cfg.threshold[b];
+                            (0..n).max_by(|&a, &b| {
+                                let ra = r[a].abs() / threshold[a];
+                                let rb = r[b].abs() / threshold[b];
                                 ra.total_cmp(&rb)
                             })
                         })
@@ -265,7 +278,7 @@ impl CollisionDetector {
             if highest_above.is_some() {
                 self.link = highest_above;
             }
-            let below = (0..r.len()).all(|i| r[i].abs() < cfg.release[i] + extra(i))
+            let below = (0..n).all(|i| r[i].abs() < release[i] + extra(i))
                 && cfg.norm_threshold.is_none_or(|(_, rel)| norm < rel);
             if below {
                 self.active = false;
@@ -276,7 +289,7 @@ impl CollisionDetector {
             || cfg
                 .contact
                 .as_ref()
-                .is_some_and(|c| (0..r.len()).any(|i| r[i].abs() > c[i] + extra(i)));
+                .is_some_and(|c| (0..n).any(|i| r[i].abs() > c[i] + extra(i)));
         self.steps += 1;
         self.active
     }

@@ -23,7 +23,6 @@ mod kinematics;
 mod model;
 mod observer;
 mod plant;
-mod small;
 mod specialise;
 
 pub use arm::PlanarArm;

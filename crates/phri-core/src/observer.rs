@@ -81,7 +81,6 @@ impl<D: Dim> Momentum<D> {
     /// Starts from terms the caller computed at the first sample: `p = M(q) qd`,
     /// `beta = C(q, qd)ᵀ qd − g(q)`.
     #[inline]
-    #[allow(dead_code)]
     pub(crate) fn reset_from_terms(&mut self, p: &[f64], beta: &[f64]) {
         let n = self.dim.n();
         self.p0.as_mut().copy_from_slice(&p[..n]);

@@ -124,6 +124,12 @@ impl<M: Model> PlantCore<M> {
         }
     }
 
+    pub(crate) fn dt(&self) -> f64 {
+        self.dt
+    }
+    pub(crate) fn time(&self) -> f64 {
+        self.time
+    }
     #[inline(always)]
     pub(crate) fn q(&self) -> &[f64] {
         self.q.as_ref()

@@ -1,0 +1,161 @@
+//! The controller's settings: which residual, which reaction, the reference it generates, and
+//! [`ControllerConfig`], every setting of the cycle with its validation.
+
+use crate::arm::PlanarArm;
+use crate::contact::EstimatorConfig;
+use crate::control::check_momentum_reaction_stability;
+use crate::detect::DetectorConfig;
+use crate::error::{Error, Result, check_non_negative, check_positive, check_positive_scalar};
+
+/// Which residual drives detection, estimation and the reaction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ResidualKind {
+    /// The momentum observer (`docs/residuals.md`): valid under any controller.
+    Momentum,
+    /// The error-based residual `M K_P (q − q_d)` (eq. 7, with the sign of `docs/conventions.md`):
+    /// valid under computed torque.
+    Error,
+}
+
+impl ResidualKind {
+    /// Parses "momentum" or "error".
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "momentum" => Ok(Self::Momentum),
+            "error" => Ok(Self::Error),
+            other => Err(Error::Invalid {
+                arg: "residual",
+                reason: format!("expected \"momentum\" or \"error\", got {other:?}"),
+            }),
+        }
+    }
+}
+
+/// What the controller does while a collision is detected.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Reaction {
+    /// Keep tracking q_d.
+    None,
+    /// Hold the position at detection (zero velocity) until release.
+    Stop,
+    /// The paper's strategy (eqs. 10–11, sign of `docs/conventions.md`): track `q_r = q_d + K_P⁻¹ K_C tau_ext_hat`.
+    Strategy { kc: Vec<f64> },
+    /// Switch to joint impedance around q_d with this stiffness (N·m/rad) and damping (N·m·s/rad).
+    Impedance {
+        stiffness: Vec<f64>,
+        damping: Vec<f64>,
+    },
+    /// Torque reflex `tau = g + K_R r` for `duration` s, then hold where it ended.
+    Reflex { gain: Vec<f64>, duration: f64 },
+}
+
+/// A reference the controller generates itself, sampled at its own clock (t = steps · dt).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Trajectory {
+    /// The reference last given to `set_reference`.
+    Fixed,
+    /// `q_d = offset + amplitude sin(2π f t + phase)` per joint (rad, rad, Hz, rad).
+    Sinusoid {
+        offset: Vec<f64>,
+        amplitude: Vec<f64>,
+        frequency: Vec<f64>,
+        phase: Vec<f64>,
+    },
+}
+
+/// Every setting of the cycle. Build with [`ControllerConfig::try_new`] (validated) or start from
+/// [`ControllerConfig::paper`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerConfig {
+    /// Control period (s).
+    pub dt: f64,
+    /// Computed-torque gains (1/s², 1/s), per joint.
+    pub kp: Vec<f64>,
+    pub kd: Vec<f64>,
+    pub residual: ResidualKind,
+    /// Observer gains K_I (1/s), per joint.
+    pub observer_gain: Vec<f64>,
+    /// Include the K_D term in the error residual (default off, `docs/residuals.md`).
+    pub error_kd: bool,
+    pub detector: DetectorConfig,
+    pub reaction: Reaction,
+    /// Motor limits (N·m), per joint.
+    pub torque_limit: Option<Vec<f64>>,
+    pub estimator: EstimatorConfig,
+    /// Bias capture (s, ≥ 0; 0 = off): after `reset` (or `capture_bias`) the residual in use is
+    /// averaged over this window with detection off, and that bias is subtracted afterwards
+    /// (a model or friction offset measured at rest, before any contact).
+    pub bias_window: f64,
+}
+
+impl ControllerConfig {
+    /// The paper's settings for `arm` with the given residual and threshold, no reaction:
+    /// every default of [`crate::defaults`], plus the paper's motor limits
+    /// ([`crate::defaults::TORQUE_LIMIT`]).
+    pub fn paper(arm: &PlanarArm, residual: ResidualKind, threshold: &[f64]) -> Result<Self> {
+        crate::defaults::ControllerOptions {
+            residual: Some(residual),
+            threshold: Some(threshold.to_vec()),
+            torque_limit: Some(crate::defaults::paper_pattern(
+                arm.n(),
+                crate::defaults::TORQUE_LIMIT,
+            )),
+            ..Default::default()
+        }
+        .resolve(arm)
+    }
+
+    /// Checks every field against `arm` (lengths, signs, the reaction's stability).
+    pub fn validate(&self, arm: &PlanarArm) -> Result<()> {
+        let n = arm.n();
+        check_positive_scalar("dt", self.dt)?;
+        if !(self.bias_window.is_finite() && self.bias_window >= 0.0) {
+            return Err(Error::OutOfRange {
+                arg: crate::error::Arg::new("bias_window"),
+                value: self.bias_window,
+                min: 0.0,
+                max: f64::INFINITY,
+            });
+        }
+        let len = |arg: &'static str, v: &[f64]| crate::error::check_len(arg, v, n);
+        len("kp", &self.kp)?;
+        check_positive("kp", &self.kp)?;
+        len("kd", &self.kd)?;
+        check_positive("kd", &self.kd)?;
+        len("observer_gain", &self.observer_gain)?;
+        check_positive("observer_gain", &self.observer_gain)?;
+        len("threshold", &self.detector.threshold)?;
+        if let Some(l) = &self.torque_limit {
+            len("torque_limit", l)?;
+            crate::error::check_positive_limit("torque_limit", l)?;
+        }
+        if (self.estimator.dt - self.dt).abs() > 1e-15 * self.dt {
+            return Err(Error::Invalid {
+                arg: "estimator.dt",
+                reason: format!("must equal dt = {:?}, got {:?}", self.dt, self.estimator.dt),
+            });
+        }
+        match &self.reaction {
+            Reaction::None | Reaction::Stop => {}
+            Reaction::Strategy { kc } => {
+                len("kc", kc)?;
+                check_positive("kc", kc)?;
+                if self.residual == ResidualKind::Momentum {
+                    check_momentum_reaction_stability(arm, &self.observer_gain, self.dt, kc)?;
+                }
+            }
+            Reaction::Impedance { stiffness, damping } => {
+                len("stiffness", stiffness)?;
+                check_non_negative("stiffness", stiffness)?;
+                len("damping", damping)?;
+                check_positive("damping", damping)?;
+            }
+            Reaction::Reflex { gain, duration } => {
+                len("reflex_gain", gain)?;
+                check_non_negative("reflex_gain", gain)?;
+                check_positive_scalar("reflex_duration", *duration)?;
+            }
+        }
+        Ok(())
+    }
+}

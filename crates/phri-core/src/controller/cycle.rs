@@ -1,0 +1,181 @@
+//! One controller tick, stage by stage, for one model:
+//! reference → kinematics → residuals → detection gate → estimate → reaction → saturation.
+
+use super::config::{ControllerConfig, ResidualKind};
+use super::gate::{BiasCapture, DetectionGate};
+use super::reaction::ReactionStage;
+use super::reference::Reference;
+use super::residuals::Residuals;
+use super::saturation::Saturation;
+use super::terms::Terms;
+use crate::contact::{ContactEstimate, ContactState};
+use crate::detect::CollisionDetector;
+use crate::dim::Dim;
+use crate::error::Result;
+use crate::model::Model;
+use crate::observer::Momentum;
+
+/// The controller's state for one model: each stage owns its own.
+#[derive(Debug, Clone)]
+pub(crate) struct ControllerCore<M: Model> {
+    pub(crate) model: M,
+    dt: f64,
+    residual_kind: ResidualKind,
+    /// The reaction strategy on the error residual: its algebraic loop is solved exactly.
+    solved_loop: bool,
+    pub(crate) reference: Reference<M::Dim>,
+    terms: Terms<M>,
+    pub(crate) residuals: Residuals<M::Dim>,
+    pub(crate) gate: DetectionGate<M::Dim>,
+    estimator: ContactState,
+    pub(crate) estimate: ContactEstimate,
+    pub(crate) reaction: ReactionStage<M::Dim>,
+    saturation: Saturation<M::Dim>,
+    pub(crate) steps: u64,
+}
+
+impl<M: Model> ControllerCore<M> {
+    /// The stages for `cfg` (validated against the arm), in the order their checks run.
+    pub(crate) fn try_new(model: M, cfg: &ControllerConfig) -> Result<Self> {
+        let dim = model.dim();
+        let observer = Momentum::try_new(dim, &cfg.observer_gain, cfg.dt)?;
+        let detector = CollisionDetector::try_new(cfg.detector.clone(), cfg.dt)?;
+        let estimator = ContactState::try_new(cfg.estimator)?;
+        let solved_loop = matches!(cfg.reaction, super::config::Reaction::Strategy { .. })
+            && cfg.residual == ResidualKind::Error;
+        Ok(Self {
+            dt: cfg.dt,
+            residual_kind: cfg.residual,
+            solved_loop,
+            reference: Reference::new(dim),
+            terms: Terms::new(&model),
+            residuals: Residuals::new(observer, dim, cfg.error_kd),
+            gate: DetectionGate::new(
+                dim,
+                detector,
+                BiasCapture::new(dim, cfg.bias_window, cfg.dt),
+            ),
+            estimator,
+            estimate: ContactEstimate::NONE,
+            reaction: ReactionStage::new(dim, &cfg.reaction, &cfg.kp, &cfg.kd),
+            saturation: Saturation::new(dim, cfg.torque_limit.as_deref()),
+            steps: 0,
+            model,
+        })
+    }
+
+    pub(crate) fn momentum_residual(&self) -> &[f64] {
+        self.residuals.momentum.as_ref()
+    }
+    pub(crate) fn error_residual(&self) -> &[f64] {
+        self.residuals.error.as_ref()
+    }
+    pub(crate) fn residual(&self) -> &[f64] {
+        self.gate.residual.as_ref()
+    }
+    #[inline(always)]
+    pub(crate) fn torque(&self) -> &[f64] {
+        self.reaction.tau.as_ref()
+    }
+    pub(crate) fn bias(&self) -> &[f64] {
+        self.gate.bias.bias.as_ref()
+    }
+    pub(crate) fn tracked(&self) -> &[f64] {
+        self.reaction.tracked.q.as_ref()
+    }
+    pub(crate) fn desired(&self) -> &[f64] {
+        self.reference.nominal.q.as_ref()
+    }
+    /// The torque the observer integrates at the next tick (N·m).
+    pub(crate) fn set_applied(&mut self, tau: &[f64]) {
+        self.reaction.tau.as_mut().copy_from_slice(tau);
+    }
+
+    /// Starts over at the measured state (q, qd) (checked by the caller).
+    pub(crate) fn reset(&mut self, q: &[f64], qd: &[f64]) {
+        self.terms.evaluate(&self.model, q, qd);
+        self.residuals.reset(&self.terms);
+        self.gate.reset();
+        self.estimator.reset();
+        self.estimate = ContactEstimate::NONE;
+        self.reaction.reset();
+        self.steps = 0;
+    }
+
+    /// One tick with the measured (q, qd) (length n, finite). The observer integrates the
+    /// torque in `reaction.tau`: the one commanded at the previous tick, or the one applied.
+    #[inline]
+    pub(crate) fn step(&mut self, q: &[f64], qd: &[f64]) {
+        let n = self.model.dim().n();
+        let (q, qd) = (&q[..n], &qd[..n]);
+        let model = &self.model;
+        self.reference.sample(self.steps, self.dt);
+        self.terms.evaluate(model, q, qd);
+
+        // Residuals: both, every tick.
+        self.residuals
+            .update_momentum(&self.terms, self.reaction.tau.as_ref(), self.steps);
+        let (kp, kd) = self.reaction.gains();
+        self.residuals.update_error(
+            model,
+            &mut self.terms,
+            q,
+            qd,
+            &self.reference.nominal,
+            kp,
+            kd,
+        );
+        let engaged_solved = self.solved_loop && self.gate.detector.is_active();
+        if engaged_solved {
+            let kc = self.reaction.kc().unwrap_or(&[]);
+            self.residuals.solve_engaged(model, &mut self.terms, q, kc);
+        }
+
+        // Detection on the residual in use.
+        let selected = match self.residual_kind {
+            ResidualKind::Momentum => self.residuals.momentum.as_ref(),
+            ResidualKind::Error => self.residuals.error.as_ref(),
+        };
+        let gate = self
+            .gate
+            .update(selected, self.residuals.raw.as_ref(), qd, engaged_solved);
+        if gate.onset {
+            if self.solved_loop {
+                // Engage with the consistent estimate from the first reacting tick.
+                let kc = self.reaction.kc().unwrap_or(&[]);
+                self.residuals.solve(model, &mut self.terms, q, kc);
+                self.gate.replace_residual(self.residuals.error.as_ref());
+            }
+            self.reaction.on_onset();
+        }
+
+        // Contact estimate while a collision is in progress.
+        self.estimate = if gate.active {
+            self.estimator.update(
+                model,
+                &self.terms.ws,
+                self.gate.residual.as_ref(),
+                self.gate.detector.link(),
+            )
+        } else {
+            self.estimator.reset();
+            ContactEstimate::NONE
+        };
+
+        // Reaction and saturation.
+        let onset = self.gate.detector.onset_step().unwrap_or(self.steps);
+        let since_onset = self.steps.saturating_sub(onset) as f64 * self.dt;
+        self.reaction.command(
+            model,
+            &mut self.terms,
+            q,
+            qd,
+            &self.reference.nominal,
+            self.gate.residual.as_ref(),
+            gate.active,
+            since_onset,
+        );
+        self.saturation.apply(self.reaction.tau.as_mut());
+        self.steps += 1;
+    }
+}

@@ -1,0 +1,237 @@
+//! The reaction stage: the reference the arm tracks and the torque law, nominal or reacting,
+//! with the latch of a protective stop.
+//!
+//! A stop, and the hold after a reflex, is latched: it keeps the position of the arm when the
+//! reaction engaged until `resume` or `reset`, even if the residual falls below release (resuming
+//! then would drive the arm straight back into whatever it hit) and even if a new contact starts
+//! meanwhile (which must not move the hold to wherever the arm has been pushed).
+
+use super::config::Reaction;
+use super::reference::Setpoint;
+use super::terms::Terms;
+use crate::control::{computed_torque_terms, impedance_terms};
+use crate::dim::Dim;
+use crate::model::Model;
+
+/// The reaction with its per-joint parameters.
+#[derive(Debug, Clone)]
+enum Law<D: Dim> {
+    /// Keep tracking q_d.
+    None,
+    /// Hold the position at detection.
+    Stop,
+    /// Track `q_d + K_P⁻¹ K_C r`.
+    Strategy {
+        kc: D::Vector,
+        kc_over_kp: D::Vector,
+    },
+    /// Joint impedance around q_d.
+    Impedance {
+        stiffness: D::Vector,
+        damping: D::Vector,
+    },
+    /// `tau = g + K_R r` for `duration` s, then hold.
+    Reflex { gain: D::Vector, duration: f64 },
+}
+
+/// The position held by a stop (rad).
+#[derive(Debug, Clone)]
+struct Hold<D: Dim> {
+    position: D::Vector,
+    set: bool,
+}
+
+impl<D: Dim> Hold<D> {
+    /// Tracks the held position (taken from `q` the first time) at rest.
+    #[inline]
+    fn track(&mut self, q: &[f64], tracked: &mut Setpoint<D>) {
+        if !self.set {
+            self.position.as_mut().copy_from_slice(q);
+            self.set = true;
+        }
+        tracked.hold_at(self.position.as_ref());
+    }
+}
+
+/// The control law of the tick and the torque it commands.
+#[derive(Debug, Clone)]
+pub(crate) struct ReactionStage<D: Dim> {
+    dim: D,
+    law: Law<D>,
+    kp: D::Vector,
+    kd: D::Vector,
+    latched: bool,
+    hold: Hold<D>,
+    /// The reference tracked this tick: q_d, or the reaction's.
+    pub(crate) tracked: Setpoint<D>,
+    /// The commanded torque (N·m); saturated by the next stage.
+    pub(crate) tau: D::Vector,
+    v: D::Vector,
+}
+
+impl<D: Dim> ReactionStage<D> {
+    /// `reaction`, `kp`, `kd` of length n (validated).
+    pub(crate) fn new(dim: D, reaction: &Reaction, kp: &[f64], kd: &[f64]) -> Self {
+        let law = match reaction {
+            Reaction::None => Law::None,
+            Reaction::Stop => Law::Stop,
+            Reaction::Strategy { kc } => {
+                let mut kc_over_kp = dim.vector();
+                for (r, (c, p)) in kc_over_kp.as_mut().iter_mut().zip(kc.iter().zip(kp)) {
+                    *r = c / p;
+                }
+                Law::Strategy {
+                    kc: dim.vector_from(kc),
+                    kc_over_kp,
+                }
+            }
+            Reaction::Impedance { stiffness, damping } => Law::Impedance {
+                stiffness: dim.vector_from(stiffness),
+                damping: dim.vector_from(damping),
+            },
+            Reaction::Reflex { gain, duration } => Law::Reflex {
+                gain: dim.vector_from(gain),
+                duration: *duration,
+            },
+        };
+        Self {
+            dim,
+            law,
+            kp: dim.vector_from(kp),
+            kd: dim.vector_from(kd),
+            latched: false,
+            hold: Hold {
+                position: dim.vector(),
+                set: false,
+            },
+            tracked: Setpoint::zeros(dim),
+            tau: dim.vector(),
+            v: dim.vector(),
+        }
+    }
+
+    /// K_P and K_D (1/s², 1/s).
+    #[inline(always)]
+    pub(crate) fn gains(&self) -> (&[f64], &[f64]) {
+        (self.kp.as_ref(), self.kd.as_ref())
+    }
+    /// K_C of the reaction strategy.
+    #[inline(always)]
+    pub(crate) fn kc(&self) -> Option<&[f64]> {
+        match &self.law {
+            Law::Strategy { kc, .. } => Some(kc.as_ref()),
+            _ => None,
+        }
+    }
+    pub(crate) fn is_latched(&self) -> bool {
+        self.latched
+    }
+    /// Clears a latched stop.
+    pub(crate) fn resume(&mut self) {
+        self.latched = false;
+        self.hold.set = false;
+    }
+    /// No latch, no hold, zero torque.
+    pub(crate) fn reset(&mut self) {
+        self.tau.as_mut().fill(0.0);
+        self.hold.set = false;
+        self.latched = false;
+    }
+    /// A collision was detected at this tick: a hold not latched is taken afresh.
+    #[inline]
+    pub(crate) fn on_onset(&mut self) {
+        if !self.latched {
+            self.hold.set = false;
+        }
+    }
+
+    /// The torque of this tick into `tau`: `residual` is the contact-torque estimate in use,
+    /// `since_onset` the time since the collision was detected (s).
+    #[inline(always)]
+    pub(crate) fn command<M: Model<Dim = D>>(
+        &mut self,
+        model: &M,
+        terms: &mut Terms<M>,
+        q: &[f64],
+        qd: &[f64],
+        nominal: &Setpoint<D>,
+        residual: &[f64],
+        active: bool,
+        since_onset: f64,
+    ) {
+        let n = self.dim.n();
+        self.tracked.copy_from(nominal);
+        if active && matches!(self.law, Law::Stop | Law::Reflex { .. }) {
+            self.latched = true;
+        }
+        let mut law_done = false;
+        if active || self.latched {
+            match &self.law {
+                Law::None => {}
+                Law::Strategy { kc_over_kp, .. } => {
+                    let (q_d, k, r) = (
+                        &nominal.q.as_ref()[..n],
+                        &kc_over_kp.as_ref()[..n],
+                        &residual[..n],
+                    );
+                    let q_ref = &mut self.tracked.q.as_mut()[..n];
+                    for i in 0..n {
+                        q_ref[i] = q_d[i] + k[i] * r[i];
+                    }
+                }
+                Law::Stop => self.hold.track(q, &mut self.tracked),
+                Law::Impedance { stiffness, damping } => {
+                    impedance_terms(
+                        model,
+                        &mut terms.ws,
+                        q,
+                        qd,
+                        nominal.q.as_ref(),
+                        nominal.qd.as_ref(),
+                        nominal.qdd.as_ref(),
+                        stiffness.as_ref(),
+                        damping.as_ref(),
+                        None,
+                        residual,
+                        terms.c_qd.as_ref(),
+                        terms.g.as_ref(),
+                        self.v.as_mut(),
+                        self.tau.as_mut(),
+                    );
+                    law_done = true;
+                }
+                Law::Reflex { gain, duration } => {
+                    if active && since_onset < *duration {
+                        let (g, k, r) =
+                            (&terms.g.as_ref()[..n], &gain.as_ref()[..n], &residual[..n]);
+                        let tau = &mut self.tau.as_mut()[..n];
+                        for i in 0..n {
+                            tau[i] = g[i] + k[i] * r[i];
+                        }
+                        law_done = true;
+                    } else {
+                        self.hold.track(q, &mut self.tracked);
+                    }
+                }
+            }
+        }
+        if !law_done {
+            let t = &self.tracked;
+            computed_torque_terms(
+                model,
+                &mut terms.ws,
+                q,
+                qd,
+                t.q.as_ref(),
+                t.qd.as_ref(),
+                t.qdd.as_ref(),
+                self.kp.as_ref(),
+                self.kd.as_ref(),
+                terms.c_qd.as_ref(),
+                terms.g.as_ref(),
+                self.v.as_mut(),
+                self.tau.as_mut(),
+            );
+        }
+    }
+}
