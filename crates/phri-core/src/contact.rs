@@ -18,7 +18,7 @@
 //! estimated point to zero (`ḋ̂ = k_a (d − d̂)` for a still contact). d̂ is held while `|F| <
 //! min_force` and kept on the link.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Matrix3;
 
 use crate::arm::PlanarArm;
 use crate::dynamics::{Workspace, with_model};
@@ -349,24 +349,76 @@ impl ContactState {
     ) -> Option<Wrench> {
         let p = model.point_on_link(ws, k, d_p);
         let scale: f64 = (0..=k).map(|i| model.link_length(i)).sum();
-        let mut normal = Matrix3::<f64>::zeros();
-        let mut rhs = Vector3::<f64>::zeros();
+        // The normal matrix Σ rowᵀ row (symmetric: its lower triangle) and Σ rowᵀ r_i.
+        let (mut n00, mut n10, mut n11, mut n20, mut n21, mut n22) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let mut rhs = [0.0; 3];
         for i in 0..=k {
             let o = model.joint_origin(ws, i);
-            let row = Vector3::new(-(p[1] - o[1]), p[0] - o[0], scale);
-            normal += row * row.transpose();
-            rhs += row * r[i];
+            let row = [-(p[1] - o[1]), p[0] - o[0], scale];
+            n00 += row[0] * row[0];
+            n10 += row[1] * row[0];
+            n11 += row[1] * row[1];
+            n20 += row[2] * row[0];
+            n21 += row[2] * row[1];
+            n22 += row[2] * row[2];
+            for (s, x) in rhs.iter_mut().zip(row) {
+                *s += x * r[i];
+            }
         }
-        let (lmin, lmax) = sym3_eig_min_max(&normal);
-        if !(lmax > 0.0) || lmin <= SINGULAR_EIG_RATIO * lmax {
+        let normal = Matrix3::new(n00, n10, n20, n10, n11, n21, n20, n21, n22);
+        if !well_conditioned(&normal) {
             return None;
         }
-        let gamma = normal.cholesky()?.solve(&rhs);
+        let gamma = cholesky3_solve(&normal, rhs)?;
         Some(Wrench {
             force: [gamma[0], gamma[1]],
             moment: gamma[2] * scale,
         })
     }
+}
+
+/// Whether the symmetric positive semi-definite `a` has `λ_min > SINGULAR_EIG_RATIO · λ_max`.
+/// The eigenvalues cost an `acos` and two `cos`, so a sufficient condition decides first:
+/// `λ_max ≤ tr a` and `λ_mid λ_max ≤ (tr a / 2)²`, so `λ_min ≥ 4 det a / (tr a)²`, and
+/// `4 det a > 2 SINGULAR_EIG_RATIO (tr a)³` implies the test with a factor 2 to spare for
+/// rounding. Only configurations near the singular ones take the closed-form eigenvalues, which
+/// decide exactly as before.
+#[inline]
+fn well_conditioned(a: &Matrix3<f64>) -> bool {
+    let tr = a[(0, 0)] + a[(1, 1)] + a[(2, 2)];
+    let det = a[(0, 0)] * (a[(1, 1)] * a[(2, 2)] - a[(1, 2)] * a[(2, 1)])
+        - a[(0, 1)] * (a[(1, 0)] * a[(2, 2)] - a[(1, 2)] * a[(2, 0)])
+        + a[(0, 2)] * (a[(1, 0)] * a[(2, 1)] - a[(1, 1)] * a[(2, 0)]);
+    if tr > 0.0 && 4.0 * det > 2.0 * SINGULAR_EIG_RATIO * tr * tr * tr {
+        return true;
+    }
+    let (lmin, lmax) = sym3_eig_min_max(a);
+    lmax > 0.0 && lmin > SINGULAR_EIG_RATIO * lmax
+}
+
+/// Solves `a x = b` for a symmetric positive definite 3×3 `a` (its lower triangle is read) by
+/// Cholesky, `None` if `a` is not positive definite. The operations of nalgebra's
+/// `Cholesky::new` and `solve` (column-wise factorisation, forward then transposed
+/// substitution), in the same order, so the result is the same to the last bit; written out
+/// because the generic version costs more than the rest of the estimate.
+#[inline]
+fn cholesky3_solve(a: &Matrix3<f64>, b: [f64; 3]) -> Option<[f64; 3]> {
+    let pivot = |d: f64| (d > 0.0).then(|| d.sqrt());
+    let l00 = pivot(a[(0, 0)])?;
+    let (l10, l20) = (a[(1, 0)] / l00, a[(2, 0)] / l00);
+    let l11 = pivot(a[(1, 1)] - l10 * l10)?;
+    let l21 = (a[(2, 1)] - l10 * l20) / l11;
+    let l22 = pivot(a[(2, 2)] - l20 * l20 - l21 * l21)?;
+    // L y = b
+    let y0 = b[0] / l00;
+    let (b1, b2) = (b[1] - y0 * l10, b[2] - y0 * l20);
+    let y1 = b1 / l11;
+    let y2 = (b2 - y1 * l21) / l22;
+    // Lᵀ x = y
+    let x2 = y2 / l22;
+    let x1 = (y1 - l21 * x2) / l11;
+    let x0 = (y0 - (l10 * x1 + l20 * x2)) / l00;
+    Some([x0, x1, x2])
 }
 
 /// Contact force and point from a residual, with its own model (a stand-alone estimator; the
@@ -492,5 +544,41 @@ mod eig_tests {
             );
         }
         assert_eq!(sym3_eig_min_max(&(2.0 * Matrix3::identity())), (2.0, 2.0));
+    }
+
+    /// The written-out Cholesky solve is nalgebra's, bit for bit; the conditioning pre-test
+    /// never accepts a matrix the eigenvalue test rejects.
+    #[test]
+    fn cholesky3_and_conditioning_match_nalgebra() {
+        let mut seed = 0x0bad_cafe_1234_5678u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut near_singular = 0;
+        for case in 0..20000 {
+            let m = Matrix3::from_fn(|_, _| next());
+            let mut a = m * m.transpose();
+            if case % 2 == 0 {
+                let v = Vector3::new(next(), next(), next());
+                let eps = 10f64.powi(-((case % 28) as i32));
+                a = v * v.transpose() + m.column(0) * m.column(0).transpose() + eps * a;
+            }
+            let b = [next(), next(), next()];
+            let ours = cholesky3_solve(&a, b);
+            let theirs = a.cholesky().map(|c| c.solve(&Vector3::from(b)));
+            match (ours, theirs) {
+                (Some(x), Some(y)) => assert_eq!(x, [y[0], y[1], y[2]], "case {case}"),
+                (None, None) => {}
+                other => panic!("case {case}: {other:?}"),
+            }
+            let (lo, hi) = sym3_eig_min_max(&a);
+            let exact = hi > 0.0 && lo > SINGULAR_EIG_RATIO * hi;
+            assert_eq!(well_conditioned(&a), exact, "case {case}: {lo} {hi}");
+            near_singular += usize::from(!exact);
+        }
+        assert!(near_singular > 100, "the singular side is exercised ({near_singular})");
     }
 }

@@ -328,6 +328,83 @@ impl<D: Dim> PlanarModel<D> {
         }
         ws.tip = [x, y];
     }
+
+    /// [`Model::mass_times`] for n ≠ 2.
+    #[inline]
+    fn mass_times_general(&self, ws: &mut PlanarWorkspace<D>, x: &[f64], out: &mut [f64]) {
+        let n = self.n();
+        let (x, out) = (&x[..n], &mut out[..n]);
+        let diag = self.diag();
+        let Scratch {
+            cos,
+            sin,
+            w,
+            y1,
+            y2,
+            z1,
+            z2,
+        } = ws.scratch(n);
+        w.copy_from_slice(x);
+        prefix_sum(w);
+        for a in 0..n {
+            y1[a] = cos[a] * w[a];
+            y2[a] = sin[a] * w[a];
+        }
+        d_offdiag_mul(self.lengths(), self.g_coef(), y1, z1);
+        d_offdiag_mul(self.lengths(), self.g_coef(), y2, z2);
+        for a in 0..n {
+            out[a] = diag[a] * w[a] + cos[a] * z1[a] + sin[a] * z2[a];
+        }
+        suffix_sum(out);
+    }
+
+    /// [`Model::coriolis_products`] for n ≠ 2.
+    #[inline]
+    fn coriolis_products_general(
+        &self,
+        ws: &mut PlanarWorkspace<D>,
+        qd: &[f64],
+        c_qd: &mut [f64],
+        ct_qd: &mut [f64],
+    ) {
+        let n = self.n();
+        let (qd, c_qd, ct_qd) = (&qd[..n], &mut c_qd[..n], &mut ct_qd[..n]);
+        let (l, gc) = (self.lengths(), self.g_coef());
+        let Scratch {
+            cos,
+            sin,
+            w,
+            y1,
+            y2,
+            z1,
+            z2,
+        } = ws.scratch(n);
+        w.copy_from_slice(qd);
+        prefix_sum(w); // absolute angular velocities θ̇
+        // (C^θ θ̇)_a = Σ_b D_ab sin(θ_a − θ_b) θ̇_b² = s_a Σ D c θ̇² − c_a Σ D s θ̇².
+        for a in 0..n {
+            let w2 = w[a] * w[a];
+            y1[a] = cos[a] * w2;
+            y2[a] = sin[a] * w2;
+        }
+        d_offdiag_mul(l, gc, y1, z1);
+        d_offdiag_mul(l, gc, y2, z2);
+        for a in 0..n {
+            c_qd[a] = sin[a] * z1[a] - cos[a] * z2[a];
+        }
+        suffix_sum(c_qd);
+        // (C^θᵀ θ̇)_b = θ̇_b Σ_a D_ab sin(θ_a − θ_b) θ̇_a = θ̇_b (c_b Σ D s θ̇ − s_b Σ D c θ̇).
+        for a in 0..n {
+            y1[a] = sin[a] * w[a];
+            y2[a] = cos[a] * w[a];
+        }
+        d_offdiag_mul(l, gc, y1, z1);
+        d_offdiag_mul(l, gc, y2, z2);
+        for b in 0..n {
+            ct_qd[b] = w[b] * (cos[b] * z1[b] - sin[b] * z2[b]);
+        }
+        suffix_sum(ct_qd);
+    }
 }
 
 impl<D: Dim> Model for PlanarModel<D> {
@@ -389,7 +466,7 @@ impl<D: Dim> Model for PlanarModel<D> {
     }
 
     /// `out = M(q) x` in O(n).
-    #[inline]
+    #[inline(always)]
     fn mass_times(&self, ws: &mut PlanarWorkspace<D>, x: &[f64], out: &mut [f64]) {
         let n = self.n();
         let (x, out) = (&x[..n], &mut out[..n]);
@@ -405,32 +482,12 @@ impl<D: Dim> Model for PlanarModel<D> {
             out[1] = y1;
             return;
         }
-        let Scratch {
-            cos,
-            sin,
-            w,
-            y1,
-            y2,
-            z1,
-            z2,
-        } = ws.scratch(n);
-        w.copy_from_slice(x);
-        prefix_sum(w);
-        for a in 0..n {
-            y1[a] = cos[a] * w[a];
-            y2[a] = sin[a] * w[a];
-        }
-        d_offdiag_mul(self.lengths(), self.g_coef(), y1, z1);
-        d_offdiag_mul(self.lengths(), self.g_coef(), y2, z2);
-        for a in 0..n {
-            out[a] = diag[a] * w[a] + cos[a] * z1[a] + sin[a] * z2[a];
-        }
-        suffix_sum(out);
+        self.mass_times_general(ws, x, out);
     }
 
     /// `C q̇` (what computed torque cancels) and `Cᵀ q̇` (what the momentum observer
     /// integrates), both O(n).
-    #[inline]
+    #[inline(always)]
     fn coriolis_products(
         &self,
         ws: &mut PlanarWorkspace<D>,
@@ -451,45 +508,11 @@ impl<D: Dim> Model for PlanarModel<D> {
             ct_qd[1] = -k * w0 * w1;
             return;
         }
-        let (l, gc) = (self.lengths(), self.g_coef());
-        let Scratch {
-            cos,
-            sin,
-            w,
-            y1,
-            y2,
-            z1,
-            z2,
-        } = ws.scratch(n);
-        w.copy_from_slice(qd);
-        prefix_sum(w); // absolute angular velocities θ̇
-        // (C^θ θ̇)_a = Σ_b D_ab sin(θ_a − θ_b) θ̇_b² = s_a Σ D c θ̇² − c_a Σ D s θ̇².
-        for a in 0..n {
-            let w2 = w[a] * w[a];
-            y1[a] = cos[a] * w2;
-            y2[a] = sin[a] * w2;
-        }
-        d_offdiag_mul(l, gc, y1, z1);
-        d_offdiag_mul(l, gc, y2, z2);
-        for a in 0..n {
-            c_qd[a] = sin[a] * z1[a] - cos[a] * z2[a];
-        }
-        suffix_sum(c_qd);
-        // (C^θᵀ θ̇)_b = θ̇_b Σ_a D_ab sin(θ_a − θ_b) θ̇_a = θ̇_b (c_b Σ D s θ̇ − s_b Σ D c θ̇).
-        for a in 0..n {
-            y1[a] = sin[a] * w[a];
-            y2[a] = cos[a] * w[a];
-        }
-        d_offdiag_mul(l, gc, y1, z1);
-        d_offdiag_mul(l, gc, y2, z2);
-        for b in 0..n {
-            ct_qd[b] = w[b] * (cos[b] * z1[b] - sin[b] * z2[b]);
-        }
-        suffix_sum(ct_qd);
+        self.coriolis_products_general(ws, qd, c_qd, ct_qd);
     }
 
     /// `out = g(q)` in O(n).
-    #[inline]
+    #[inline(always)]
     fn gravity(&self, ws: &PlanarWorkspace<D>, out: &mut [f64]) {
         let n = self.n();
         let (cos, gc, out) = (&ws.cos.as_ref()[..n], self.g_coef(), &mut out[..n]);
@@ -501,7 +524,7 @@ impl<D: Dim> Model for PlanarModel<D> {
     }
 
     /// Cholesky for n > 2 (M is SPD), the explicit inverse for n ≤ 2.
-    #[inline]
+    #[inline(always)]
     fn solve_mass(&self, _q: &[f64], ws: &mut PlanarWorkspace<D>, b: &mut [f64]) -> Result<()> {
         let n = self.n();
         let diag = self.diag();
