@@ -27,9 +27,10 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use phri_benches::NativeCycle2;
 use phri_core::{
-    ContactEstimator, ContactInput, Controller, ControllerConfig, MomentumObserver, ObserverCore,
-    PlanarArm, Plant, PointForce, ResidualKind, Workspace, run_closed_loop,
+    ContactEstimator, ContactInput, Controller, ControllerConfig, Integrator, MomentumObserver,
+    ObserverCore, PlanarArm, Plant, PointForce, ResidualKind, Workspace, run_closed_loop,
 };
 
 /// SplitMix64: a tiny deterministic generator (no dependency, same numbers on every machine).
@@ -215,23 +216,6 @@ impl Recording {
         ctl.reset(self.row(&self.q, 0), self.row(&self.qd, 0))
             .unwrap();
         ctl
-    }
-
-    /// A plant at the recording's first state.
-    fn plant(&self) -> Plant {
-        let mut plant = Plant::try_new(&self.arm, self.cfg.dt).unwrap();
-        plant
-            .set_state(self.row(&self.q, 0), self.row(&self.qd, 0))
-            .unwrap();
-        plant
-    }
-
-    fn contact(&self) -> ContactInput<'static> {
-        ContactInput::Window {
-            force: self.force,
-            t_on: 0.0,
-            t_off: f64::INFINITY,
-        }
     }
 }
 
@@ -438,28 +422,102 @@ fn controller_cycle(c: &mut Criterion) {
     group.finish();
 }
 
+/// `steps` rows of the recording's constant push, for a force table (`ContactInput::Table`, what
+/// `phri.simulate(forces=...)` passes, and what the C reference reads).
+fn push_table(rec: &Recording, steps: usize) -> Vec<f64> {
+    rec.force.force.repeat(steps)
+}
+
 fn closed_loop(c: &mut Criterion) {
     let mut group = c.benchmark_group("closed_loop");
     for n in SIZES {
         let rec = record(n);
-        // One controller tick and one RK4 plant step with the push, per iteration: `iters`
-        // consecutive ticks of `run_closed_loop` (no log) in one call, so its per-call set-up
-        // (checks, three n-vectors) is amortized. The push holds the arm still in contact.
-        let mut ctl = rec.controller();
-        let mut plant = rec.plant();
-        group.bench_with_input(BenchmarkId::new("cycle_plus_plant", n), &n, |b, _| {
+        for integrator in [Integrator::Rk4, Integrator::SemiImplicitEuler] {
+            if n != 2 && integrator != Integrator::Rk4 {
+                continue;
+            }
+            // One controller tick and one plant step with the push, per iteration: `iters`
+            // consecutive ticks of `run_closed_loop` (no log) in one call, so its per-call
+            // set-up (checks, three n-vectors) is amortized. The push holds the arm still in
+            // contact.
+            let mut ctl = rec.controller();
+            let mut plant = Plant::with_integrator(&rec.arm, rec.cfg.dt, integrator).unwrap();
+            plant
+                .set_state(rec.row(&rec.q, 0), rec.row(&rec.qd, 0))
+                .unwrap();
+            let id = match integrator {
+                Integrator::Rk4 => "cycle_plus_plant",
+                Integrator::SemiImplicitEuler => "cycle_plus_euler_plant",
+            };
+            group.bench_with_input(BenchmarkId::new(id, n), &n, |b, _| {
+                b.iter_custom(|iters| {
+                    let forces = push_table(&rec, iters as usize);
+                    let contact = ContactInput::Table {
+                        link: rec.force.link,
+                        distance: rec.force.distance,
+                        forces: &forces,
+                    };
+                    let start = std::time::Instant::now();
+                    let log = run_closed_loop(
+                        &mut ctl,
+                        &mut plant,
+                        black_box(iters as usize),
+                        contact,
+                        false,
+                        false,
+                    );
+                    let elapsed = start.elapsed();
+                    black_box(log.unwrap());
+                    elapsed
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+/// The native limit: the same two-link cycle and closed loops in plain C at -O3
+/// (`benches/native/cycle2.c`), on the same recording and push as `controller_cycle/*/2` and
+/// `closed_loop/*/2`, so that each phri figure has its C counterpart in the same run.
+fn native_limit(c: &mut Criterion) {
+    let mut group = c.benchmark_group("native_limit");
+    let rec = record(2);
+    let q_d = [rec.q_d[0], rec.q_d[1]];
+    let mut cycle = NativeCycle2::new(&rec.arm, &rec.cfg, q_d).unwrap();
+    let row2 = |v: &[f64], k: usize| [v[2 * k], v[2 * k + 1]];
+    cycle.reset(row2(&rec.q, 0), row2(&rec.qd, 0));
+    let mut k = 0;
+    group.bench_function(BenchmarkId::new("c_cycle", 2), |b| {
+        b.iter(|| {
+            if k == RECORD_STEPS {
+                k = 0;
+                cycle.reset(row2(&rec.q, 0), row2(&rec.qd, 0));
+            }
+            let tau = cycle.step(black_box(&row2(&rec.q, k)), black_box(&row2(&rec.qd, k)));
+            k += 1;
+            tau[0]
+        })
+    });
+    for (id, euler) in [
+        ("c_cycle_plus_plant", false),
+        ("c_cycle_plus_euler_plant", true),
+    ] {
+        let mut c_loop = NativeCycle2::new(&rec.arm, &rec.cfg, q_d).unwrap();
+        let mut x = [rec.q[0], rec.q[1], rec.qd[0], rec.qd[1]];
+        group.bench_function(BenchmarkId::new(id, 2), |b| {
             b.iter_custom(|iters| {
+                let forces = push_table(&rec, iters as usize);
                 let start = std::time::Instant::now();
-                let log = run_closed_loop(
-                    &mut ctl,
-                    &mut plant,
-                    black_box(iters as usize),
-                    rec.contact(),
-                    false,
-                    false,
+                let done = c_loop.closed_loop(
+                    &mut x,
+                    black_box(&forces),
+                    1,
+                    rec.force.distance,
+                    euler,
+                    None,
                 );
                 let elapsed = start.elapsed();
-                black_box(log.unwrap());
+                assert_eq!(done, iters as usize);
                 elapsed
             })
         });
@@ -478,6 +536,6 @@ criterion_group! {
     name = benches;
     config = config();
     targets = mass_matrix, coriolis, gravity, mass_times, plant_step, observer, estimator,
-        controller_cycle, closed_loop
+        controller_cycle, closed_loop, native_limit
 }
 criterion_main!(benches);

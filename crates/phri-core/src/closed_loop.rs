@@ -7,7 +7,6 @@
 
 use crate::contact::ContactEstimate;
 use crate::controller::{Controller, ControllerCore, SizedController};
-use crate::dim::Dim;
 use crate::error::{Error, Result, check_finite};
 use crate::model::Model;
 use crate::plant::{Plant, PlantCore, PointForce, SizedPlant};
@@ -184,18 +183,11 @@ fn run_loop<M: Model>(
 ) -> Result<()> {
     let dt = plant.dt();
     let t0 = plant.time();
-    let dim = ctl.model.dim();
-    // The plant's state is moved through fixed buffers so the controller can read it while
-    // the plant is borrowed mutably below.
-    let mut q = dim.vector();
-    let mut qd = dim.vector();
-    let mut tau = dim.vector();
     for k in 0..steps {
         let t = t0 + k as f64 * dt;
-        q.as_mut().copy_from_slice(plant.q());
-        qd.as_mut().copy_from_slice(plant.qd());
-        ctl.step(q.as_ref(), qd.as_ref());
-        tau.as_mut().copy_from_slice(ctl.torque());
+        // The controller reads the plant's state in place; the plant then integrates the
+        // controller's torque (no copies between them).
+        ctl.step(plant.q(), plant.qd());
         let force = match contact {
             ContactInput::None => None,
             ContactInput::Window { force, t_on, t_off } => {
@@ -211,15 +203,15 @@ fn run_loop<M: Model>(
                 force: [forces[2 * k], forces[2 * k + 1]],
             }),
         };
-        plant.step_unchecked(tau.as_ref(), force.as_ref())?;
         if record {
+            // The state the controller saw and what it did (the log of a run that fails below
+            // is dropped with the error).
             log.time.push(t);
-            log.q.extend_from_slice(q.as_ref());
-            log.qd.extend_from_slice(qd.as_ref());
-            log.tau.extend_from_slice(tau.as_ref());
+            log.q.extend_from_slice(plant.q());
+            log.qd.extend_from_slice(plant.qd());
+            log.tau.extend_from_slice(ctl.torque());
             log.r_momentum.extend_from_slice(ctl.momentum_residual());
             log.r_error.extend_from_slice(ctl.error_residual());
-            log.tau_ext.extend_from_slice(plant.external_torque());
             log.q_ref.extend_from_slice(ctl.tracked());
             let detector = &ctl.gate.detector;
             log.active.push(detector.is_active());
@@ -230,8 +222,13 @@ fn run_loop<M: Model>(
                 None
             };
             log.link.push(link.map_or(-1, |l| l as i64));
-            log.push_estimate(&ctl.estimate);
+            log.push_estimate(ctl.estimate());
             log.steps += 1;
+        }
+        // The plant's first stage is at the state the controller has just seen.
+        plant.step_from(ctl.torque(), force.as_ref(), Some(ctl.kinematics()))?;
+        if record {
+            log.tau_ext.extend_from_slice(plant.external_torque());
         }
     }
     Ok(())

@@ -236,6 +236,12 @@ impl ContactState {
             .map_or(0.5 * l, |d| d.clamp(0.0, l))
     }
 
+    /// The last estimate.
+    #[inline(always)]
+    pub(crate) fn estimate(&self) -> &ContactEstimate {
+        &self.estimate
+    }
+
     /// The update with the kinematics of q in `ws` (r finite, link < n).
     #[inline]
     pub(crate) fn update<M: Model>(
@@ -510,7 +516,7 @@ fn sym3_eig_min_max(a: &Matrix3<f64>) -> (f64, f64) {
 #[cfg(test)]
 mod eig_tests {
     use super::*;
-    use nalgebra::SymmetricEigen;
+    use nalgebra::{SymmetricEigen, Vector3};
 
     #[test]
     fn closed_form_eigenvalues_match_nalgebra() {
@@ -563,7 +569,7 @@ mod eig_tests {
             let mut a = m * m.transpose();
             if case % 2 == 0 {
                 let v = Vector3::new(next(), next(), next());
-                let eps = 10f64.powi(-((case % 28) as i32));
+                let eps = 10f64.powi(-(case % 28));
                 a = v * v.transpose() + m.column(0) * m.column(0).transpose() + eps * a;
             }
             let b = [next(), next(), next()];
@@ -579,6 +585,9 @@ mod eig_tests {
             assert_eq!(well_conditioned(&a), exact, "case {case}: {lo} {hi}");
             near_singular += usize::from(!exact);
         }
-        assert!(near_singular > 100, "the singular side is exercised ({near_singular})");
+        assert!(
+            near_singular > 100,
+            "the singular side is exercised ({near_singular})"
+        );
     }
 }

@@ -234,7 +234,7 @@ impl CollisionDetector {
 
     /// [`CollisionDetector::update_scaled_unchecked`] for residuals of `dim` joints: with a
     /// fixed `dim` the loops over the joints compile to straight-line code.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn update_sized<D: Dim>(&mut self, dim: D, r: &[f64], qd: Option<&[f64]>) -> bool {
         let n = dim.n();
         let r = &r[..n];

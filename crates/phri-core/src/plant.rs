@@ -12,8 +12,8 @@ use crate::arm::{PlanarArm, SizedModel};
 use crate::dim::Dim;
 use crate::dynamics::forward_dynamics;
 use crate::error::{Error, Result, check_finite, check_positive_scalar};
-use crate::model::Model;
 use crate::model::planar::PlanarModel;
+use crate::model::{Model, Vector};
 use crate::specialise::{each_size, map_size, specialised_enum};
 
 /// A force applied at a fixed distance along a link (frames of `docs/conventions.md`).
@@ -97,9 +97,6 @@ pub(crate) struct PlantCore<M: Model> {
     tau_ext: Vector<M>,
 }
 
-/// A vector of one value per joint of `M`.
-pub(crate) type Vector<M> = <<M as Model>::Dim as Dim>::Vector;
-
 impl<M: Model> PlantCore<M> {
     pub(crate) fn new(model: M, dt: f64, integrator: Integrator) -> Self {
         let dim = model.dim();
@@ -154,12 +151,23 @@ impl<M: Model> PlantCore<M> {
     /// Refuses a non-finite result, leaving the state as it was.
     #[inline]
     pub(crate) fn step_unchecked(&mut self, tau: &[f64], force: Option<&PointForce>) -> Result<()> {
+        self.step_from(tau, force, None)
+    }
+
+    /// [`PlantCore::step_unchecked`] given, in `start`, the kinematics of the current state
+    /// (which the controller of a closed loop has just evaluated): the first stage, which is
+    /// at that state, then reuses them instead of evaluating them again.
+    #[inline]
+    pub(crate) fn step_from(
+        &mut self,
+        tau: &[f64],
+        force: Option<&PointForce>,
+        start: Option<&M::Workspace>,
+    ) -> Result<()> {
         let n = self.model.dim().n();
         let h = self.dt;
         if self.integrator == Integrator::SemiImplicitEuler {
-            self.q_stage.as_mut().copy_from_slice(self.q.as_ref());
-            self.qd_stage.as_mut().copy_from_slice(self.qd.as_ref());
-            self.derivative(tau, force, 0)?;
+            self.derivative_body(tau, force, 0, start, true)?;
             let (q, qd) = (&self.q.as_ref()[..n], &self.qd.as_ref()[..n]);
             let kv0 = &self.kv[0].as_ref()[..n];
             let (q_stage, qd_stage) = (
@@ -201,7 +209,7 @@ impl<M: Model> PlantCore<M> {
                     qd_stage[i] = qd[i] + A[s] * h * dv;
                 }
             }
-            self.derivative(tau, force, s)?;
+            self.derivative(tau, force, s, start)?;
         }
         let mut next_ok = true;
         {
@@ -240,20 +248,36 @@ impl<M: Model> PlantCore<M> {
         Ok(())
     }
 
-    /// Stage derivative at (q_stage, qd_stage) into kq[s], kv[s].
-    #[inline]
-    fn derivative(&mut self, tau: &[f64], force: Option<&PointForce>, s: usize) -> Result<()> {
+    /// Stage derivative at (q_stage, qd_stage) into kq[s], kv[s]; `start`: the kinematics of
+    /// the first stage when the caller has them. One out-of-line copy for the four RK4 stages
+    /// (measured: inlined four times, the RK4 step is ~10 % slower).
+    #[inline(never)]
+    fn derivative(
+        &mut self,
+        tau: &[f64],
+        force: Option<&PointForce>,
+        s: usize,
+        start: Option<&M::Workspace>,
+    ) -> Result<()> {
+        self.derivative_body(tau, force, s, start, false)
+    }
+
+    /// [`PlantCore::derivative`], inlined into the Euler step (its only evaluation);
+    /// `at_state`: evaluate at (q, qd) itself rather than at the stage buffers.
+    #[inline(always)]
+    fn derivative_body(
+        &mut self,
+        tau: &[f64],
+        force: Option<&PointForce>,
+        s: usize,
+        start: Option<&M::Workspace>,
+        at_state: bool,
+    ) -> Result<()> {
         let n = self.model.dim().n();
-        // An intermediate RK stage can overflow before the final state does; say why (the
-        // input), rather than letting the mass matrix of an infinite state report singular.
-        if !(self.q_stage.as_ref().iter().all(|v| v.is_finite())
-            && self.qd_stage.as_ref().iter().all(|v| v.is_finite()))
-        {
-            return Err(non_finite_state());
-        }
         let Self {
             model,
             q,
+            qd,
             base,
             ws,
             q_stage,
@@ -266,11 +290,25 @@ impl<M: Model> PlantCore<M> {
             tau_ext,
             ..
         } = self;
+        let (q_stage, qd_stage) = if at_state {
+            (q.as_ref(), qd.as_ref())
+        } else {
+            (q_stage.as_ref(), qd_stage.as_ref())
+        };
+        // An intermediate RK stage can overflow before the final state does; say why (the
+        // input), rather than letting the mass matrix of an infinite state report singular.
+        if !(q_stage.iter().all(|v| v.is_finite()) && qd_stage.iter().all(|v| v.is_finite())) {
+            return Err(non_finite_state());
+        }
         tau_total.as_mut().copy_from_slice(&tau[..n]);
         // Once per stage: the contact force and the dynamics share the kinematics. Later RK4
         // stages rotate the first stage's angles by their small increment (no trigonometry).
         let ws = if s == 0 {
-            model.update_kinematics(q_stage.as_ref(), base);
+            // The first stage is at the state itself (q + 0·h·k: the same angles to the bit).
+            match start {
+                Some(kinematics) => model.copy_kinematics(kinematics, base),
+                None => model.update_kinematics(q_stage, base),
+            }
             base
         } else {
             model.update_kinematics_near(q.as_ref(), base, dq_stage.as_ref(), ws);
@@ -286,11 +324,11 @@ impl<M: Model> PlantCore<M> {
         } else if s == 0 {
             tau_ext.as_mut().fill(0.0);
         }
-        kq[s].as_mut().copy_from_slice(qd_stage.as_ref());
+        kq[s].as_mut().copy_from_slice(qd_stage);
         forward_dynamics(
             &*model,
-            q_stage.as_ref(),
-            qd_stage.as_ref(),
+            q_stage,
+            qd_stage,
             tau_total.as_ref(),
             ws,
             scratch.as_mut(),

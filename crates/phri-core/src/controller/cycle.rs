@@ -27,8 +27,8 @@ pub(crate) struct ControllerCore<M: Model> {
     terms: Terms<M>,
     pub(crate) residuals: Residuals<M::Dim>,
     pub(crate) gate: DetectionGate<M::Dim>,
-    estimator: ContactState,
-    pub(crate) estimate: ContactEstimate,
+    /// The contact estimate (of the last step; none while no collision is in progress).
+    pub(crate) estimator: ContactState,
     pub(crate) reaction: ReactionStage<M::Dim>,
     saturation: Saturation<M::Dim>,
     pub(crate) steps: u64,
@@ -56,7 +56,6 @@ impl<M: Model> ControllerCore<M> {
                 BiasCapture::new(dim, cfg.bias_window, cfg.dt),
             ),
             estimator,
-            estimate: ContactEstimate::NONE,
             reaction: ReactionStage::new(dim, &cfg.reaction, &cfg.kp, &cfg.kd),
             saturation: Saturation::new(dim, cfg.torque_limit.as_deref()),
             steps: 0,
@@ -64,6 +63,16 @@ impl<M: Model> ControllerCore<M> {
         })
     }
 
+    /// The kinematics of the last step's q.
+    #[inline(always)]
+    pub(crate) fn kinematics(&self) -> &M::Workspace {
+        &self.terms.ws
+    }
+    /// The contact estimate of the last step.
+    #[inline(always)]
+    pub(crate) fn estimate(&self) -> &ContactEstimate {
+        self.estimator.estimate()
+    }
     pub(crate) fn momentum_residual(&self) -> &[f64] {
         self.residuals.momentum.as_ref()
     }
@@ -97,7 +106,6 @@ impl<M: Model> ControllerCore<M> {
         self.residuals.reset(&self.terms);
         self.gate.reset();
         self.estimator.reset();
-        self.estimate = ContactEstimate::NONE;
         self.reaction.reset();
         self.steps = 0;
     }
@@ -150,17 +158,16 @@ impl<M: Model> ControllerCore<M> {
         }
 
         // Contact estimate while a collision is in progress.
-        self.estimate = if gate.active {
+        if gate.active {
             self.estimator.update(
                 model,
                 &self.terms.ws,
                 self.gate.residual.as_ref(),
                 self.gate.detector.link(),
-            )
+            );
         } else {
             self.estimator.reset();
-            ContactEstimate::NONE
-        };
+        }
 
         // Reaction and saturation.
         let onset = self.gate.detector.onset_step().unwrap_or(self.steps);

@@ -152,19 +152,22 @@ impl<D: Dim> DetectionGate<D> {
                 self.rearm_pending = false;
             }
         }
+        // What the detector sees: nothing while held off, the raw residual until the solved
+        // estimate has risen above release, else the residual in use.
         let v = &mut self.v.as_mut()[..n];
-        let active = if capturing || self.rearm_pending {
+        let (seen, velocity): (&[f64], Option<&[f64]>) = if capturing || self.rearm_pending {
             v.fill(0.0);
-            self.detector.update_sized(self.dim, v, None)
+            (v, None)
         } else if engaged_solved && !self.release_armed {
             let raw = &raw[..n];
             for i in 0..n {
                 v[i] = raw[i] - bias[i];
             }
-            self.detector.update_sized(self.dim, v, Some(qd))
+            (v, Some(qd))
         } else {
-            self.detector.update_sized(self.dim, residual, Some(qd))
+            (residual, Some(qd))
         };
+        let active = self.detector.update_sized(self.dim, seen, velocity);
         if engaged_solved && !active {
             // The solved error-residual reaction has just released.
             self.rearm_pending = true;

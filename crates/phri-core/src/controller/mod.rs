@@ -138,7 +138,7 @@ impl Controller {
     }
     /// The contact estimate of the last step.
     pub fn estimate(&self) -> &ContactEstimate {
-        core!(&self, c => &c.estimate)
+        core!(&self, c => c.estimate())
     }
     /// The position reference tracked in the last step (rad).
     pub fn reference(&self) -> &[f64] {

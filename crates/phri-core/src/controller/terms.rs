@@ -2,8 +2,7 @@
 //! tick and shared by the residuals, the estimator and the control laws.
 
 use crate::dim::Dim;
-use crate::model::Model;
-use crate::plant::Vector;
+use crate::model::{Model, Vector};
 
 /// Kinematics and `M q̇`, `C q̇`, `Cᵀ q̇`, `g` at the measured state.
 #[derive(Debug, Clone)]

@@ -20,6 +20,9 @@ pub(crate) mod planar;
 use crate::dim::Dim;
 use crate::error::Result;
 
+/// A vector of one value per joint of the model `M`.
+pub(crate) type Vector<M> = <<M as Model>::Dim as Dim>::Vector;
+
 /// A rigid-body model of a planar serial arm with `dim().n()` revolute joints.
 ///
 /// Conventions (see `docs/conventions.md`): SI units, 0-based joints and links, base frame with
@@ -50,6 +53,8 @@ pub(crate) trait Model: Clone + std::fmt::Debug + Send + Sync {
         dq: &[f64],
         ws: &mut Self::Workspace,
     );
+    /// Copies the kinematics (not the scratch) of `from` into `to`.
+    fn copy_kinematics(&self, from: &Self::Workspace, to: &mut Self::Workspace);
     /// Base-frame position of joint `joint` (m).
     fn joint_origin(&self, ws: &Self::Workspace, joint: usize) -> [f64; 2];
     /// Unit vector along link `link` in the base frame.

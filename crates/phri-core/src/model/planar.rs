@@ -115,6 +115,13 @@ impl TwoLink {
     }
 }
 
+// The Taylor coefficients of the rotated kinematics.
+const SIXTH: f64 = 1.0 / 6.0;
+const TWENTIETH: f64 = 1.0 / 20.0;
+const FORTY_SECOND: f64 = 1.0 / 42.0;
+const TWELFTH: f64 = 1.0 / 12.0;
+const THIRTIETH: f64 = 1.0 / 30.0;
+
 /// `z_a = Σ_{b≠a} D_ab y_b` in O(n), using `D_ab = l_min(a,b) G_max(a,b)`.
 #[inline(always)]
 fn d_offdiag_mul(lengths: &[f64], g_coef: &[f64], y: &[f64], z: &mut [f64]) {
@@ -313,9 +320,11 @@ impl<D: Dim> PlanarModel<D> {
             delta += dq[a];
             let (s, c) = if delta.abs() <= 0.01 {
                 let d2 = delta * delta;
-                // sin δ and cos δ − 1 to the δ⁷ and δ⁶ terms.
-                let sd = delta * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
-                let cm1 = -d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0));
+                // sin δ and cos δ − 1 to the δ⁷ and δ⁶ terms, multiplying by the reciprocals
+                // (six divisions cost more than the `sin_cos` the series replaces).
+                let sd =
+                    delta * (1.0 - d2 * SIXTH * (1.0 - d2 * TWENTIETH * (1.0 - d2 * FORTY_SECOND)));
+                let cm1 = -d2 * 0.5 * (1.0 - d2 * TWELFTH * (1.0 - d2 * THIRTIETH));
                 let (s0, c0) = (base_sin[a], base_cos[a]);
                 (s0 + (s0 * cm1 + c0 * sd), c0 + (c0 * cm1 - s0 * sd))
             } else {
@@ -450,6 +459,14 @@ impl<D: Dim> Model for PlanarModel<D> {
         ws: &mut PlanarWorkspace<D>,
     ) {
         self.update_kinematics_rotated(q, base.cos.as_ref(), base.sin.as_ref(), dq, ws);
+    }
+
+    #[inline(always)]
+    fn copy_kinematics(&self, from: &PlanarWorkspace<D>, to: &mut PlanarWorkspace<D>) {
+        to.cos.as_mut().copy_from_slice(from.cos.as_ref());
+        to.sin.as_mut().copy_from_slice(from.sin.as_ref());
+        to.origins.as_mut().copy_from_slice(from.origins.as_ref());
+        to.tip = from.tip;
     }
 
     #[inline(always)]
