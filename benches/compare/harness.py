@@ -23,11 +23,12 @@ from typing import Any
 import numpy as np
 import phri
 
-from . import cycle2, general
+from . import cycle2, general, native
 from .scenario import DT, Scenario, make_scenario, reference_rows
 
 SIZES = (2, 3, 7, 20, 50)
 TOLERANCE = 1e-9
+NATIVE_TOLERANCE = 1e-15  # the C reference is the same algorithm: it must agree to rounding
 WARM_CALLS = 50  # untimed calls before each timed batch
 CHEAP_NS = 5000.0  # per-call implementations below this warm their whole batch first
 
@@ -333,6 +334,81 @@ def numba_batches(sc: Scenario, steps: int) -> list[Batch]:
     ]
 
 
+NATIVE_STEP = "native limit: C extension step(4 floats) -> tuple"
+NATIVE_RK4 = "native limit: C closed loop (cycle + RK4 plant in one call)"
+NATIVE_EULER = "native limit: C closed loop (cycle + Euler plant in one call)"
+
+
+def native_per_call(sc: Scenario, nat: native.Native) -> PerCall:
+    q, qd = sc.states()
+    first = (*q[0].tolist(), *qd[0].tolist())
+    return PerCall(
+        NATIVE_STEP,
+        nat.step,
+        _floats(q, qd),
+        lambda: nat.reset(*first),
+        nat.outputs,
+        "the thinnest hand-written extension around the C cycle (vectorcall)",
+    )
+
+
+def native_batches(sc: Scenario, nat: native.Native, steps: int) -> list[Batch]:
+    reps = -(-steps // sc.steps)
+    forces = np.ascontiguousarray(np.tile(sc.forces, (reps, 1))[:steps])
+    x0 = np.array([*sc.params.q_d, 0.0, 0.0])
+    q, qd = sc.states()
+    first = (*q[0].tolist(), *qd[0].tolist())
+
+    def loop(euler: bool) -> Callable[[], int]:
+        def go() -> int:
+            return nat.closed_loop(x0, forces, sc.link, sc.distance, euler)
+
+        return go
+
+    def replay() -> int:
+        nat.reset(*first)
+        nat.replay(q, qd)
+        return len(q)
+
+    return [
+        Batch(NATIVE_RK4, loop(False), "plain C -O3 (benches/native): phri's algorithm by hand"),
+        Batch(NATIVE_EULER, loop(True), "the same with the semi-implicit Euler plant"),
+        Batch(
+            "native limit: C replay (cycle only, whole log in one call)",
+            replay,
+            "the cycle's native cost",
+        ),
+    ]
+
+
+def check_native(sc: Scenario, nat: native.Native) -> dict[str, float]:
+    """The C reference against phri's recorded run: the cycle's outputs, and q of both closed
+    loops, to NATIVE_TOLERANCE."""
+    q, qd = sc.states()
+    out = np.zeros((len(q), native.OUT))
+    nat.reset(*q[0].tolist(), *qd[0].tolist())
+    nat.replay(q, qd, out)
+    tol = NATIVE_TOLERANCE
+    errs = {"native replay": check_rows("native replay", out, reference_rows(sc.log), tol)}
+    x0 = np.array([*sc.params.q_d, 0.0, 0.0])
+    for name, integrator in (("rk4", None), ("euler", "euler")):
+        log = phri.simulate(
+            sc.params.controller(),
+            sc.plant(integrator),
+            sc.steps,
+            forces=sc.forces,
+            link=sc.link,
+            distance=sc.distance,
+        )
+        q_log = np.zeros((sc.steps, 2))
+        done = nat.closed_loop(x0, sc.forces, sc.link, sc.distance, integrator is not None, q_log)
+        if done != sc.steps:
+            raise AssertionError(f"native {name} closed loop stopped at tick {done}")
+        key = f"native closed loop {name} (q)"
+        errs[key] = check_rows(key, q_log, log["q"], tol)
+    return errs
+
+
 # ================================================================================== checking
 def check_rows(name: str, rows: np.ndarray, ref: np.ndarray, tol: float = TOLERANCE) -> float:
     """Max of |a − b| / (1 + |b|) over every output and tick; raises if above `tol`."""
@@ -443,8 +519,17 @@ def cycle_section(settings: Settings, log: Callable[[str], None]) -> dict[str, A
         per_call.append(pinocchio_per_call(sc))
     else:
         skipped["Pinocchio"] = "not installed (pip install pin)"
+    try:
+        nat = native.Native(sc.params)
+    except native.NativeUnavailable as exc:
+        skipped["native limit (C)"] = str(exc)
+    else:
+        per_call.append(native_per_call(sc, nat))
+        batches += native_batches(sc, nat, settings.batch_steps)
+        errors.update(check_native(sc, nat))
     for impl in per_call:
-        errors[impl.name] = check_rows(impl.name, impl.replay(), ref)
+        tol = NATIVE_TOLERANCE if impl.name == NATIVE_STEP else TOLERANCE
+        errors[impl.name] = check_rows(impl.name, impl.replay(), ref, tol)
     log(f"checked {len(errors)} implementations against phri (worst {max(errors.values()):.1e})")
     floor = PerCall(
         "(floor: the same Python loop calling a no-op function)",
@@ -490,6 +575,27 @@ def cycle_section(settings: Settings, log: Callable[[str], None]) -> dict[str, A
         "rows": rows,
         "skipped": skipped,
         "checks": errors,
+        "ratios": target_ratios(rows),
+    }
+
+
+def target_ratios(rows: list[dict[str, Any]]) -> dict[str, float]:
+    """The ratios the core is held to, from one run's medians (missing rows: NaN)."""
+    ns = {r["name"]: r["ns"] for r in rows}
+
+    def ratio(a: str, b: str) -> float:
+        return ns.get(a, math.nan) / ns.get(b, math.nan)
+
+    simulate = "phri batch: simulate(record=False)"
+    return {
+        "step_scalars / C extension step": ratio(
+            "phri per call: step_scalars(4 floats) -> tuple", NATIVE_STEP
+        ),
+        "simulate RK4 / numba closed loop RK4": ratio(
+            simulate, "numba @njit closed loop (cycle + RK4 plant in one call)"
+        ),
+        "simulate RK4 / C closed loop RK4": ratio(simulate, NATIVE_RK4),
+        "simulate Euler / C closed loop Euler": ratio(f"{simulate}, Euler plant", NATIVE_EULER),
     }
 
 
@@ -619,6 +725,8 @@ def markdown(results: dict[str, Any]) -> str:
         lines.append(f"| {r['name']} | {_fmt_ns(r['ns'])} | {r['ratio']:.2f} | {r['note']} |")
     for name, why in cyc["skipped"].items():
         lines.append(f"| {name} | – | – | {why} |")
+    lines += ["", "| ratio (medians of this run) | value |", "|---|---:|"]
+    lines += [f"| {k} | {v:.2f} |" for k, v in cyc["ratios"].items()]
     sca = results["scaling"]
     lines += [
         "",

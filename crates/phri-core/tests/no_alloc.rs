@@ -1,32 +1,47 @@
 //! The per-step path allocates nothing after construction: a counting global allocator around
 //! thousands of controller and plant steps (with detection, estimation and each reaction
-//! engaged) must see zero allocations. Its own test binary, since the allocator is global.
+//! engaged) must see zero allocations, for every size compiled on its own (1 to 8 links) and
+//! for the heap-sized code of longer arms, with both plant integrators; and a closed-loop run
+//! allocates the same whatever its length. Its own test binary, since the allocator is global.
 
 // A counting allocator needs `unsafe impl GlobalAlloc`; this test binary is the only unsafe code.
 #![allow(unsafe_code)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use phri_core::{
-    Controller, ControllerConfig, DetectorConfig, EstimatorConfig, EstimatorMethod, PlanarArm,
-    Plant, PointForce, Reaction, ResidualKind, Trajectory,
+    ContactInput, Controller, ControllerConfig, DetectorConfig, EstimatorConfig, EstimatorMethod,
+    Integrator, PlanarArm, Plant, PointForce, Reaction, ResidualKind, Trajectory, run_closed_loop,
 };
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    /// Allocations made by this thread (the test harness runs tests on threads of their own,
+    /// so a count per thread sees only the test's own allocations).
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    // `try_with`: allocations while a thread's locals are torn down are not a test's.
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -34,12 +49,13 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn allocations_during(
+/// A controller with every detector option on, `reaction` and `method`, following a sinusoid.
+fn controller(
     arm: &PlanarArm,
     residual: ResidualKind,
     reaction: Reaction,
     method: EstimatorMethod,
-) -> usize {
+) -> Controller {
     let n = arm.n();
     let mut cfg = ControllerConfig::paper(arm, residual, &[0.3]).unwrap();
     // With every detector option on (contact level, velocity scaling, bias capture).
@@ -50,6 +66,7 @@ fn allocations_during(
     cfg.bias_window = 0.05;
     cfg.reaction = reaction;
     cfg.estimator = EstimatorConfig::try_new(method, 10.0, 1e-3, 0.5, None).unwrap();
+    cfg.error_kd = true;
     let mut ctl = Controller::try_new(arm, cfg).unwrap();
     ctl.set_trajectory(Trajectory::Sinusoid {
         offset: vec![0.4; n],
@@ -58,7 +75,19 @@ fn allocations_during(
         phase: vec![0.0; n],
     })
     .unwrap();
-    let mut plant = Plant::try_new(arm, 1e-3).unwrap();
+    ctl
+}
+
+fn allocations_during(
+    arm: &PlanarArm,
+    residual: ResidualKind,
+    reaction: Reaction,
+    method: EstimatorMethod,
+    integrator: Integrator,
+) -> usize {
+    let n = arm.n();
+    let mut ctl = controller(arm, residual, reaction, method);
+    let mut plant = Plant::with_integrator(arm, 1e-3, integrator).unwrap();
     let q0 = vec![0.4; n];
     plant.set_state(&q0, &vec![0.0; n]).unwrap();
     ctl.reset(&q0, &vec![0.0; n]).unwrap();
@@ -67,7 +96,7 @@ fn allocations_during(
     let mut q = vec![0.0; n];
     let mut qd = vec![0.0; n];
     let mut tau = vec![0.0; n];
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     let mut engaged = 0;
     for k in 0..3000 {
         q.copy_from_slice(plant.q());
@@ -78,7 +107,7 @@ fn allocations_during(
         let f = (500..1500).contains(&k).then_some(&force);
         plant.step(&tau, f).unwrap();
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = allocations();
     assert!(
         engaged > 300,
         "the contact should be detected ({engaged} ticks)"
@@ -86,26 +115,57 @@ fn allocations_during(
     after - before
 }
 
+/// Allocations of one `run_closed_loop` call of `steps` ticks without a log.
+fn allocations_of_run(arm: &PlanarArm, integrator: Integrator, steps: usize) -> usize {
+    let n = arm.n();
+    let mut ctl = controller(
+        arm,
+        ResidualKind::Momentum,
+        Reaction::Stop,
+        EstimatorMethod::Adaptive,
+    );
+    let mut plant = Plant::with_integrator(arm, 1e-3, integrator).unwrap();
+    plant.set_state(&vec![0.4; n], &vec![0.0; n]).unwrap();
+    let force =
+        PointForce::try_new(arm, (n - 1) as i64, 0.5 * arm.lengths()[n - 1], [0.0, 6.0]).unwrap();
+    let contact = ContactInput::Window {
+        force,
+        t_on: 0.1,
+        t_off: f64::INFINITY,
+    };
+    let before = allocations();
+    run_closed_loop(&mut ctl, &mut plant, steps, contact, true, false).unwrap();
+    allocations() - before
+}
+
+/// Arms of every specialised size (1 to 8 links) and two of the heap-sized code (9, 12).
+fn arms() -> Vec<PlanarArm> {
+    let mut arms = vec![PlanarArm::default_robot()];
+    for n in [1, 3, 4, 5, 6, 7, 8, 9, 12] {
+        let lengths: Vec<f64> = (0..n).map(|i| 0.5 - 0.3 * i as f64 / n as f64).collect();
+        let masses: Vec<f64> = (0..n).map(|i| 8.0 - 6.0 * i as f64 / n as f64).collect();
+        arms.push(PlanarArm::uniform_rods(&lengths, &masses, 9.81).unwrap());
+    }
+    arms
+}
+
 #[test]
 fn the_cycle_allocates_nothing() {
     // The counter sees allocations at all (else the test below could not fail).
-    let c0 = ALLOCATIONS.load(Ordering::SeqCst);
+    let c0 = allocations();
     std::hint::black_box(vec![1.0f64; 16]);
-    assert!(ALLOCATIONS.load(Ordering::SeqCst) > c0);
+    assert!(allocations() > c0);
 
-    let arms = [
-        PlanarArm::default_robot(),
-        PlanarArm::uniform_rods(&[0.5, 0.4, 0.3], &[8.0, 3.0, 1.0], 9.81).unwrap(),
-        PlanarArm::uniform_rods(&[0.3; 7], &[2.0; 7], 9.81).unwrap(),
-    ];
-    for arm in &arms {
+    for arm in &arms() {
         let n = arm.n();
+        // Half the largest stable K_C of the momentum reaction for this arm.
+        let kc = 0.5 * phri_core::defaults::max_stable_kc(arm, &[200.0], 1e-3);
         let reactions = [
             (ResidualKind::Momentum, Reaction::None),
             (ResidualKind::Error, Reaction::Strategy { kc: vec![5.0; n] }),
             (
                 ResidualKind::Momentum,
-                Reaction::Strategy { kc: vec![0.1; n] },
+                Reaction::Strategy { kc: vec![kc; n] },
             ),
             (ResidualKind::Momentum, Reaction::Stop),
             (
@@ -125,12 +185,27 @@ fn the_cycle_allocates_nothing() {
         ];
         for (residual, reaction) in reactions {
             for method in [EstimatorMethod::Adaptive, EstimatorMethod::Direct] {
-                let count = allocations_during(arm, residual, reaction.clone(), method);
-                assert_eq!(
-                    count, 0,
-                    "n = {n}, {residual:?}, {reaction:?}, {method:?}: {count} allocations"
-                );
+                for integrator in [Integrator::Rk4, Integrator::SemiImplicitEuler] {
+                    let count =
+                        allocations_during(arm, residual, reaction.clone(), method, integrator);
+                    assert_eq!(
+                        count, 0,
+                        "n = {n}, {residual:?}, {reaction:?}, {method:?}, {integrator:?}: \
+                         {count} allocations"
+                    );
+                }
             }
+        }
+    }
+}
+
+#[test]
+fn a_closed_loop_run_allocates_the_same_whatever_its_length() {
+    for arm in &arms() {
+        for integrator in [Integrator::Rk4, Integrator::SemiImplicitEuler] {
+            let short = allocations_of_run(arm, integrator, 10);
+            let long = allocations_of_run(arm, integrator, 2000);
+            assert_eq!(short, long, "n = {}, {integrator:?}", arm.n());
         }
     }
 }
