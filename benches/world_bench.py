@@ -1,4 +1,4 @@
-"""Wall time of the simulated world's 1 kHz loop (issue 4): `phri.sim.Simulation.run`.
+"""Wall time of the simulated world's 1 kHz loop `phri.sim.Simulation.run`.
 
 Run from the repository root::
 
@@ -26,7 +26,7 @@ scenarios are timed round-robin within each repeat so that a busy machine slows 
 
 Scenarios:
 
-- ``default``: ``sim.Scenario()`` with every default: the arm holds the SPEC §7 pose (0, 0.6)
+- ``default``: ``sim.Scenario()`` with every default: the arm holds the paper's experiment pose (0, 0.6)
   with LuGre joint friction and a ×4 encoder with the 50 Hz tracking loop, no human;
 - ``free motion``: ``sim.free_motion()``: the sinusoid of the first acceptance line, ideal
   sensors, no friction;

@@ -1,4 +1,4 @@
-//! Criterion benchmarks of phri-core: the dynamics terms and the plant (n = 2, the SPEC §7
+//! Criterion benchmarks of phri-core: the dynamics terms and the plant (n = 2, the paper's
 //! robot, and n = 7, a seeded 7-link arm under gravity), and the 1 kHz path: one momentum-observer
 //! update, one contact-estimator update, one full controller cycle, and one closed-loop cycle
 //! with the plant step.
@@ -15,8 +15,8 @@
 //! [`ControllerConfig::paper`] with the momentum residual and no reaction, the exact plant, a
 //! constant push on the last link from t = 0), replayed state by state: every branch is the one
 //! a real contact takes (collision detected on the last link, estimate valid). At the end of
-//! the recording the replay starts over with a `reset` (once per 1000 steps). n = 2 is the SPEC
-//! §7 robot at the experiment pose (0, 0.6); n = 3, 7, 20, 50 are seeded arms of uniform rods
+//! the recording the replay starts over with a `reset` (once per 1000 steps). n = 2 is the
+//! paper's robot at the experiment pose (0, 0.6); n = 3, 7, 20, 50 are seeded arms of uniform rods
 //! under gravity, without torque limits.
 //!
 //! Inputs are drawn from a fixed-seed generator, so every run measures the same numbers.
@@ -231,7 +231,7 @@ fn controller_config(arm: &PlanarArm) -> ControllerConfig {
 
 fn record(n: usize) -> Recording {
     let (arm, q_d, force) = if n == 2 {
-        // SPEC §7 robot and pose, a 10 N push normal to link 1 at 0.3 m.
+        // The paper's robot and pose, a 10 N push normal to link 1 at 0.3 m.
         let arm = PlanarArm::default_robot();
         let q_d = vec![0.0, 0.6];
         let th: f64 = 0.6;

@@ -128,7 +128,7 @@ def _push(params: CycleParams, link: int, steps: int, rng: np.random.Generator) 
 
 
 def make_scenario(n: int, steps: int = 1000, seed: int = SEED) -> Scenario:
-    """n = 2: the SPEC §7 robot at the experiment pose (0, 0.6) with the paper's gains and torque
+    """n = 2: the paper's robot at its experiment pose (0, 0.6) with the paper's gains and torque
     limits, the push at 0.3 m on link 1. n > 2: a seeded arm of uniform rods under gravity
     (lengths 0.1–0.5 m, masses 0.5–8 kg), a curled pose, no torque limits, the push at 60 % of
     the last link. Threshold 0.2 N·m on every joint."""

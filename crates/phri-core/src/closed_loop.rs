@@ -46,7 +46,7 @@ pub struct ClosedLoopLog {
     /// Momentum and error residuals, steps × n.
     pub r_momentum: Vec<f64>,
     pub r_error: Vec<f64>,
-    /// True contact torque J[:2]ᵀ F at the start of each period, steps × n.
+    /// True contact torque `J[:2]ᵀ F` at the start of each period, steps × n.
     pub tau_ext: Vec<f64>,
     /// The reference tracked, steps × n.
     pub q_ref: Vec<f64>,

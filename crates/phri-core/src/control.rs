@@ -67,7 +67,8 @@ pub(crate) fn computed_torque_terms<M: Model>(
     }
 }
 
-/// [`computed_torque_terms`] on the arm's specialisation.
+/// `out = M(q)[qdd_ref + K_D (qd_ref − qd) + K_P (q_ref − q)] + C qd + g` (eq. 6), with the
+/// kinematics of q in `ws` and `C qd`, `g` already computed. `v` is an n-vector of scratch.
 #[inline]
 pub fn computed_torque_law(
     arm: &PlanarArm,
@@ -142,7 +143,10 @@ pub(crate) fn impedance_terms<M: Model>(
     }
 }
 
-/// [`impedance_terms`] on the arm's specialisation.
+/// Joint impedance (`docs/reaction.md`): the closed loop behaves as
+/// `M_d ë + B_d ė + K_d e = −tau_ext`, e = q_d − q. `inertia = None` is `M_d = M(q)`, where
+/// the estimate cancels (PD + feed-forward); a diagonal `M_d` uses the estimate `tau_ext_hat`
+/// as force feedback.
 #[inline]
 pub fn impedance_law(
     arm: &PlanarArm,
@@ -230,7 +234,9 @@ pub(crate) fn reaction_estimate_terms<M: Model>(
     Ok(())
 }
 
-/// [`reaction_estimate_terms`] on the arm's specialisation.
+/// The exact solution of the error-residual reaction's algebraic loop (`docs/reaction.md`):
+/// `tau_ext_hat = (I + M K_C)⁻¹ raw` with `raw = M K_P (q − q_d)`, an SPD solve with
+/// `K_C⁻¹ + M`; `raw` becomes the result. The kinematics of q must be in `ws`.
 pub fn solve_reaction_estimate(
     arm: &PlanarArm,
     ws: &mut Workspace,

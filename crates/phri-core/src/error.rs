@@ -79,7 +79,7 @@ pub enum Error {
     #[error("{arg}: {reason}")]
     Invalid { arg: &'static str, reason: String },
     /// The momentum-residual reaction strategy would make the discrete loop unstable
-    /// (SPEC §5: `K_I dt (1 + λ_max(M K_C)) < 2` over the workspace).
+    /// (`docs/reaction.md`: `K_I dt (1 + λ_max(M K_C)) < 2` over the workspace).
     #[error(
         "kc: the reaction strategy with the momentum residual is unstable: \
          max(K_I) dt (1 + max_q λ_max(M(q) K_C)) = {value:.4} must be < 2; \

@@ -1,13 +1,21 @@
 //! phri-core: the math of phri, in pure Rust.
 //!
-//! Planar-arm dynamics (SPEC §2), an exact-model plant, and the 1 kHz path: residuals (§3),
-//! detection and isolation (§4), control and reaction (§5), contact force and point estimation
-//! (§6), and the whole cycle in one call ([`Controller`]). Knows nothing of Python; the binding
-//! crate `phri-py` wraps this surface.
+//! Planar-arm dynamics (`docs/dynamics.md`), an exact-model plant, and the 1 kHz path:
+//! residuals (`docs/residuals.md`), detection and isolation (`docs/detection.md`), control and
+//! reaction (`docs/reaction.md`), contact force and point estimation
+//! (`docs/contact-estimation.md`), and the whole cycle in one call ([`Controller`]). Knows
+//! nothing of Python; the binding crate `phri-py` wraps this surface.
 //!
-//! Conventions (SPEC §1): SI units, 0-based link and joint indices, base frame with gravity
-//! along −y, row-major matrices in flat slices. The `*_into`/`*_unchecked` routines are the
-//! allocation-free hot path; the others validate their inputs and return [`Result`].
+//! Conventions (`docs/conventions.md`): SI units, 0-based link and joint indices, base frame
+//! with gravity along −y, row-major matrices in flat slices. The `*_into`/`*_unchecked`
+//! routines are the allocation-free hot path; the others validate their inputs and return
+//! [`Result`].
+//!
+//! Layout (`docs/core-architecture.md`): the model (`model/`: the `Model` trait the
+//! estimators use, and the planar chain's kernels) is written once over the number of joints
+//! (`dim.rs`) and compiled for 1 to 8 links and for any length (`specialise.rs`); each public
+//! type holds the specialisation its arm chose and dispatches once per call. The controller's
+//! tick is a sequence of stages in `controller/`.
 
 mod arm;
 mod closed_loop;

@@ -248,7 +248,7 @@ impl<M: Model> PlantCore<M> {
         Ok(())
     }
 
-    /// Stage derivative at (q_stage, qd_stage) into kq[s], kv[s]; `start`: the kinematics of
+    /// Stage derivative at (q_stage, qd_stage) into `kq[s]`, `kv[s]`; `start`: the kinematics of
     /// the first stage when the caller has them. One out-of-line copy for the four RK4 stages
     /// (measured: inlined four times, the RK4 step is ~10 % slower).
     #[inline(never)]

@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use crate::conv::{mat_out, read_link, read_scalar, read_vec, vec_out};
 use crate::errors::IntoPyResult;
 
-/// A planar serial arm of n revolute joints (SPEC §2). SI units; link indices are 0-based.
+/// A planar serial arm of n revolute joints (`docs/dynamics.md`). SI units; link indices are 0-based.
 #[pyclass(name = "PlanarArm", module = "phri._core", frozen)]
 #[derive(Clone)]
 pub struct PyPlanarArm {
@@ -49,7 +49,7 @@ impl PyPlanarArm {
         Ok(Self { inner })
     }
 
-    /// The SPEC §7 robot: uniform rods l = (0.5, 0.4) m, m = (8, 3) kg, horizontal plane.
+    /// The paper's robot (`docs/simulation.md`): uniform rods l = (0.5, 0.4) m, m = (8, 3) kg, horizontal plane.
     #[staticmethod]
     fn default() -> Self {
         Self {

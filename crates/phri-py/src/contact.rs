@@ -8,7 +8,7 @@ use crate::arm::PyPlanarArm;
 use crate::conv::{read_link, read_vec_into, vec_out};
 use crate::errors::IntoPyResult;
 
-/// One step's contact estimate (SPEC §6). Every number is finite; `valid` says whether force
+/// One step's contact estimate (`docs/contact-estimation.md`). Every number is finite; `valid` says whether force
 /// and point can be used and `reason` why not.
 #[pyclass(name = "ContactEstimate", module = "phri._core", frozen)]
 #[derive(Clone)]
@@ -89,7 +89,7 @@ impl PyContactEstimate {
     }
 }
 
-/// Contact force and point from a residual (SPEC §6). `method`: "adaptive" (eqs. 22–23) or
+/// Contact force and point from a residual (`docs/contact-estimation.md`). `method`: "adaptive" (eqs. 22–23) or
 /// "direct"; `gain` k_a (1/s); `dt` (s); `min_force` (N): below it the point is held;
 /// `initial_distance` (m): the adaptive point's start on a new contact (None: mid-link).
 #[pyclass(name = "ContactEstimator", module = "phri._core")]

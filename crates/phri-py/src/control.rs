@@ -75,7 +75,7 @@ impl PyComputedTorque {
     }
 }
 
-/// Joint impedance (SPEC §5): the closed loop behaves as `M_d ë + B_d ė + K_d e = −tau_ext`,
+/// Joint impedance (`docs/reaction.md`): the closed loop behaves as `M_d ë + B_d ė + K_d e = −tau_ext`,
 /// e = q_d − q. `stiffness` K_d (N·m/rad, ≥ 0), `damping` B_d (N·m·s/rad, > 0), `inertia` M_d
 /// (diagonal, kg·m²) or None for M_d = M(q) (then the estimate cancels: PD + feed-forward).
 #[pyclass(name = "JointImpedance", module = "phri._core")]
@@ -142,8 +142,8 @@ impl PyJointImpedance {
     }
 }
 
-/// The largest uniform K_C for which the momentum-residual reaction is stable (SPEC §5):
-/// `(2/(max K_I · dt) − 1) / max_q λ_max(M(q))`. SPEC §7 uses 80 % of it.
+/// The largest uniform K_C for which the momentum-residual reaction is stable (`docs/reaction.md`):
+/// `(2/(max K_I · dt) − 1) / max_q λ_max(M(q))`. The default K_C is 80 % of it.
 #[pyfunction]
 #[pyo3(signature = (arm, observer_gain = None, dt = phri_core::defaults::DT))]
 pub fn max_stable_kc(
@@ -161,7 +161,7 @@ pub fn max_stable_kc(
     Ok(phri_core::defaults::max_stable_kc(&arm.inner, &gain, dt))
 }
 
-/// The static deflection q − q_d (rad) the reaction strategy assigns (SPEC §5):
+/// The static deflection q − q_d (rad) the reaction strategy assigns (`docs/reaction.md`):
 /// `(M(q) K_P)⁻¹ (I + M(q) K_C) tau_ext` for a contact torque `tau_ext` (N·m) at pose `q` (rad);
 /// `kp` (1/s²) and `kc` per joint; `kc=0` is computed torque's own compliance. `q` and
 /// `tau_ext` may be (n,) or (T, n) (one deflection per row).

@@ -28,13 +28,13 @@ fn per_joint_or(
     }
 }
 
-/// The whole 1 kHz cycle (SPEC §3–§6) in one Rust call per tick: both residuals → detection
+/// The whole 1 kHz cycle (`docs/residuals.md` to `docs/contact-estimation.md`) in one Rust call per tick: both residuals → detection
 /// and isolation → contact estimation → nominal or reaction control → saturated torque.
 ///
 /// Keyword settings (per-joint ones take one value or one per joint):
 /// `dt` (s); `kp` (1/s², default 500 on joint 0 and 100 elsewhere), `kd` (1/s, 50 and 10);
 /// `residual` "error" (eq. 7) or "momentum"; `observer_gain` K_I (1/s, 200);
-/// `threshold`, `release` (N·m; calibrate them: SPEC §7); `norm_threshold`, `norm_release`;
+/// `threshold`, `release` (N·m; calibrate them: `docs/calibration.md`); `norm_threshold`, `norm_release`;
 /// `reaction` "none", "stop", "strategy" (the paper's, with `kc`: default 5 with the error
 /// residual, 80 % of the stability bound with the momentum residual), "impedance"
 /// (`stiffness` N·m/rad, `damping` N·m·s/rad) or "reflex" (`reflex_gain`, `reflex_duration` s);

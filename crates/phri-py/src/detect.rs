@@ -6,7 +6,7 @@ use pyo3::prelude::*;
 use crate::conv::{read_vec, read_vec_into};
 use crate::errors::{IntoPyResult, PhriError};
 
-/// Threshold detection with hysteresis and isolation (SPEC §4). `threshold`, `release` (N·m):
+/// Threshold detection with hysteresis and isolation (`docs/detection.md`). `threshold`, `release` (N·m):
 /// one value (every joint) or one per joint; `release=None` is the threshold (no hysteresis).
 /// With scalar settings the number of joints is taken from the first residual.
 #[pyclass(name = "CollisionDetector", module = "phri._core")]

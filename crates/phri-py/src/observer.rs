@@ -8,7 +8,7 @@ use crate::arm::PyPlanarArm;
 use crate::conv::{mat_out, read_per_joint, read_rows, read_vec, read_vec_into, vec_out};
 use crate::errors::IntoPyResult;
 
-/// The momentum observer (SPEC §3): r → tau_ext through a first-order lag of time constant
+/// The momentum observer (`docs/residuals.md`): r → tau_ext through a first-order lag of time constant
 /// 1/gain. `gain` K_I (1/s): one value or one per joint; `dt` (s).
 #[pyclass(name = "MomentumObserver", module = "phri._core")]
 pub struct PyMomentumObserver {
@@ -75,7 +75,7 @@ impl PyMomentumObserver {
     }
 }
 
-/// `M(q) [K_P (q − q_ref) + K_D (qd − qd_ref)]` (N·m), SPEC §3 with the sign of §9; `kd=None` is
+/// `M(q) [K_P (q − q_ref) + K_D (qd − qd_ref)]` (N·m), `docs/residuals.md`, with the sign of `docs/conventions.md`; `kd=None` is
 /// the paper's K_P-only form. Gains: one value or one per joint.
 #[pyfunction]
 #[pyo3(signature = (arm, q, qd, q_ref, qd_ref, kp, kd = None))]

@@ -63,7 +63,8 @@ pub enum Trajectory {
     },
 }
 
-/// Every setting of the cycle. Build with [`ControllerConfig::try_new`] (validated) or start from
+/// Every setting of the cycle. Build with [`crate::defaults::ControllerOptions::resolve`]
+/// (validated, defaults filled in) or start from
 /// [`ControllerConfig::paper`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerConfig {

@@ -8,10 +8,10 @@
 //! allocated in the constructor: the step allocates nothing.
 //!
 //! The tick is a sequence of stages, each in its own module and owning its state:
-//! [`reference`] (the nominal q_d) → [`terms`] (kinematics and dynamics terms) → [`residuals`]
-//! (momentum observer, error residual and its solved loop) → [`gate`] (bias capture, re-arming,
-//! the detector) → the contact estimate → [`reaction`] (latch, hold, the torque law) →
-//! [`saturation`]. [`cycle`] runs them for one model; [`Controller`] holds the cycle compiled
+//! [`reference`](mod@reference) (the nominal q_d) → [`terms`] (kinematics and dynamics
+//! terms) → [`residuals`] (momentum observer, error residual and its solved loop) → [`gate`]
+//! (bias capture, re-arming, the detector) → the contact estimate → [`reaction`] (latch, hold,
+//! the torque law) → [`saturation`]. [`cycle`] runs them for one model; [`Controller`] holds the cycle compiled
 //! for the arm's number of links.
 
 mod config;

@@ -84,7 +84,7 @@ impl<D: Dim> PlanarWorkspace<D> {
     }
 }
 
-/// The parameters of a two-link arm the SPEC-form closed forms are written in.
+/// The parameters of a two-link arm, in which the textbook closed forms are written.
 pub(crate) struct TwoLink {
     pub l0: f64,
     pub m0: f64,

@@ -1,4 +1,4 @@
-//! Contact force and point from exact contact torques (SPEC §6).
+//! Contact force and point from exact contact torques (`docs/contact-estimation.md`).
 
 use crate::common::*;
 use phri_core::{ContactEstimator, EstimateStatus, EstimatorConfig, EstimatorMethod, PlanarArm};

@@ -1,4 +1,4 @@
-//! The whole cycle and the reaction strategy on the exact plant (SPEC §5).
+//! The whole cycle and the reaction strategy on the exact plant (`docs/reaction.md`).
 
 use crate::common::*;
 use nalgebra::{DMatrix, DVector};
@@ -6,7 +6,7 @@ use phri_core::{Controller, ControllerConfig, Error, PlanarArm, Reaction, Residu
 
 const Q_D: [f64; 2] = [0.0, 0.6];
 
-/// The force pushing +y of link 1 at the SPEC §7 pose (normal to the link), N.
+/// The force pushing +y of link 1 at the paper's experiment pose (`docs/simulation.md`) (normal to the link), N.
 fn normal_push(f: f64) -> [f64; 2] {
     [-(0.6f64).sin() * f, (0.6f64).cos() * f]
 }
@@ -41,7 +41,7 @@ fn reaction_run(residual: ResidualKind, kc: Option<f64>, hold_s: f64, tail_s: f6
         Some(kc) => Reaction::Strategy { kc: vec![kc; 2] },
         None => Reaction::None,
     };
-    // Thresholds of the order a calibration gives (SPEC §7; notes: 1.37 / 0.31 N·m), release at
+    // Thresholds of the order a calibration gives (`docs/calibration.md`: 1.37 / 0.31 N·m), release at
     // half: the error-residual reaction releases when its solved estimate decays below them.
     let mut ctl = holding_controller(&arm, residual, &[1.4, 0.32], reaction, &Q_D);
     let (t_on, t_off) = (0.2, 0.2 + hold_s);
@@ -155,7 +155,7 @@ fn momentum_reaction_beyond_the_bound_is_refused() {
             recommended_kc,
         } => {
             assert!(*value >= 2.0);
-            // (2/(K_I dt) − 1)/λ_max(M(0)) with λ_max = 2.2766 (SPEC §7: 80 % is 3.16).
+            // (2/(K_I dt) − 1)/λ_max(M(0)) with λ_max = 2.2766 (`docs/reaction.md`: 80 % is 3.16).
             assert!(
                 (max_stable_kc - 9.0 / 2.2766).abs() < 2e-3,
                 "{max_stable_kc}"

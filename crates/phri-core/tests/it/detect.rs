@@ -1,4 +1,4 @@
-//! Detection and isolation (SPEC §4).
+//! Detection and isolation (`docs/detection.md`).
 
 use crate::common::*;
 use phri_core::{CollisionDetector, DetectorConfig, PlanarArm, Reaction, ResidualKind};

@@ -1,4 +1,4 @@
-//! Properties of the rigid-body model (SPEC §2), each against an independent formula.
+//! Properties of the rigid-body model (`docs/dynamics.md`), each against an independent formula.
 
 use crate::common::*;
 use nalgebra::{DMatrix, SymmetricEigen};
@@ -123,7 +123,7 @@ proptest! {
     }
 }
 
-/// SPEC §2 written out for the default robot at one state, as a sanity anchor for the signs.
+/// The closed form of `docs/dynamics.md` written out for the default robot at one state, as a sanity anchor for the signs.
 #[test]
 fn default_robot_numbers() {
     let arm = PlanarArm::default_robot();

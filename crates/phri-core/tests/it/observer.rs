@@ -1,4 +1,4 @@
-//! The momentum observer and the error residual on the exact plant (SPEC §3).
+//! The momentum observer and the error residual on the exact plant (`docs/residuals.md`).
 
 use crate::common::*;
 use phri_core::{
@@ -186,7 +186,7 @@ fn error_residual_equals_tau_ext_at_rest() {
     assert!(err < 1e-6, "relative error {err:e}: {r:?} vs {tau_ext:?}");
 }
 
-/// SPEC §9: a push that makes q exceed q_d gives a positive tau_ext and a positive residual.
+/// The sign convention (`docs/conventions.md`): a push that makes q exceed q_d gives a positive tau_ext and a positive residual.
 #[test]
 fn error_residual_sign() {
     let arm = PlanarArm::default_robot();
