@@ -26,8 +26,8 @@ scenarios are timed round-robin within each repeat so that a busy machine slows 
 
 Scenarios:
 
-- ``default``: ``sim.Scenario()`` with every default: the arm holds the paper's experiment pose (0, 0.6)
-  with LuGre joint friction and a ×4 encoder with the 50 Hz tracking loop, no human;
+- ``default``: ``sim.Scenario()`` with every default: the arm holds the paper's experiment pose
+  (0, 0.6) with LuGre joint friction and a ×4 encoder with the 50 Hz tracking loop, no human;
 - ``free motion``: ``sim.free_motion()``: the sinusoid of the first acceptance line, ideal
   sensors, no friction;
 - ``held contact``: ``sim.held_contact(sensors="paper", friction="lugre")``: experiment 1 with

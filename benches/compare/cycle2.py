@@ -5,7 +5,8 @@ docstring), carry no input validation and know only the settings of the benchmar
 residual, no reaction, adaptive estimator, fixed reference).
 
 Per tick, like phri: absolute angles θ0 = q0, θ1 = q0 + q1 and their sin/cos (cos q1, sin q1
-by the angle-difference identities); the closed forms of `docs/dynamics.md` for M, C qd, Cᵀ qd and g;
+by the angle-difference identities); the closed forms of `docs/dynamics.md` for M, C qd, Cᵀ qd
+and g;
 the observer `I += dt (tau_prev + r) + dt (β_prev + β)/2`, `r = K_I (p − p0 − I)`; the error
 residual `M K_P (q − q_d)`; detection (highest joint over its threshold, release at the
 threshold); on link 1 the normal-force model `F_n = (r0 − r1) / (l0 cos q1)`, the moment at the

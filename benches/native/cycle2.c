@@ -80,7 +80,8 @@ static inline void kinematics_rotated(const phri_c_params *p, double q0, double 
         delta += dd[a];
         if (fabs(delta) <= 0.01) {
             double d2 = delta * delta;
-            double sd = delta * (1.0 - d2 * (1.0 / 6.0) * (1.0 - d2 * (1.0 / 20.0) * (1.0 - d2 * (1.0 / 42.0))));
+            double sd =
+                delta * (1.0 - d2 * (1.0 / 6.0) * (1.0 - d2 * (1.0 / 20.0) * (1.0 - d2 * (1.0 / 42.0))));
             double cm1 = -d2 * 0.5 * (1.0 - d2 * (1.0 / 12.0) * (1.0 - d2 * (1.0 / 30.0)));
             double s0 = bs[a], c0 = bc[a];
             s[a] = s0 + (s0 * cm1 + c0 * sd);
