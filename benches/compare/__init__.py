@@ -25,7 +25,11 @@ Implementations (rows of the table):
   and without the recorded log;
 - plain Python floats, pure NumPy, numba ``@njit`` (per step with arrays, per step with
   scalars, and whole loops inside one jitted call), Pinocchio (``pin``; the dynamics terms,
-  with NumPy glue for the rest).
+  with NumPy glue for the rest);
+- the native limit (:mod:`benches.compare.native`): phri's algorithm written by hand in plain C
+  (``benches/native/``), built here at -O3 — the cycle over the recorded states and both closed
+  loops in one C call each, and the thinnest CPython extension around it per call. It must
+  agree with phri to 1e-15.
 
 **The NumPy, plain-Python, numba and Pinocchio cycles in this package are reference
 implementations for benchmarking only**: they exist to be compared against phri, not to be
