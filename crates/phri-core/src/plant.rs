@@ -317,14 +317,22 @@ impl<M: Model> PlantCore<M> {
         if let Some(f) = force {
             let p = model.point_on_link(ws, f.link, f.distance);
             if s == 0 {
-                tau_ext.as_mut().fill(0.0);
-                model.add_point_force_torque(ws, f.link, p, f.force, tau_ext.as_mut());
+                // The contact torque at the start of the period, reported and applied.
+                let ext = tau_ext.as_mut();
+                ext.fill(0.0);
+                model.add_point_force_torque(ws, f.link, p, f.force, ext);
+                for (t, e) in tau_total.as_mut().iter_mut().zip(&*ext) {
+                    *t += e;
+                }
+            } else {
+                model.add_point_force_torque(ws, f.link, p, f.force, tau_total.as_mut());
             }
-            model.add_point_force_torque(ws, f.link, p, f.force, tau_total.as_mut());
         } else if s == 0 {
             tau_ext.as_mut().fill(0.0);
         }
-        kq[s].as_mut().copy_from_slice(qd_stage);
+        if !at_state {
+            kq[s].as_mut().copy_from_slice(qd_stage);
+        }
         forward_dynamics(
             &*model,
             q_stage,

@@ -74,7 +74,7 @@ impl<M: Model> ControllerCore<M> {
         self.estimator.estimate()
     }
     pub(crate) fn momentum_residual(&self) -> &[f64] {
-        self.residuals.momentum.as_ref()
+        self.residuals.momentum()
     }
     pub(crate) fn error_residual(&self) -> &[f64] {
         self.residuals.error.as_ref()
@@ -141,7 +141,7 @@ impl<M: Model> ControllerCore<M> {
 
         // Detection on the residual in use.
         let selected = match self.residual_kind {
-            ResidualKind::Momentum => self.residuals.momentum.as_ref(),
+            ResidualKind::Momentum => self.residuals.momentum(),
             ResidualKind::Error => self.residuals.error.as_ref(),
         };
         let gate = self

@@ -129,16 +129,16 @@ impl<D: Dim> DetectionGate<D> {
     ) -> Gate {
         let n = self.dim.n();
         let was_active = self.detector.is_active();
-        let residual = &mut self.residual.as_mut()[..n];
-        residual.copy_from_slice(&selected[..n]);
+        let selected = &selected[..n];
         let capturing = self.bias.capturing();
         if capturing {
             // The detector still counts the tick below, so its clock stays the controller's.
-            self.bias.accumulate(residual);
+            self.bias.accumulate(selected);
         }
         let bias = &self.bias.bias.as_ref()[..n];
+        let residual = &mut self.residual.as_mut()[..n];
         for i in 0..n {
-            residual[i] -= bias[i];
+            residual[i] = selected[i] - bias[i];
         }
         if !capturing {
             let release = &self.detector.config().release[..n];

@@ -18,8 +18,6 @@ pub(crate) struct Residuals<D: Dim> {
     needs_start: bool,
     /// Include the K_D term in the error residual.
     error_kd: bool,
-    /// The momentum residual.
-    pub(crate) momentum: D::Vector,
     /// The error residual `M K_P (q − q_d)`, or its solved form while the reaction acts on it.
     pub(crate) error: D::Vector,
     /// The error residual before the solve, while it is solved.
@@ -29,13 +27,18 @@ pub(crate) struct Residuals<D: Dim> {
 }
 
 impl<D: Dim> Residuals<D> {
+    /// The momentum residual (N·m) of the last sample.
+    #[inline(always)]
+    pub(crate) fn momentum(&self) -> &[f64] {
+        self.observer.residual()
+    }
+
     pub(crate) fn new(observer: Momentum<D>, dim: D, error_kd: bool) -> Self {
         Self {
             dim,
             observer,
             needs_start: true,
             error_kd,
-            momentum: dim.vector(),
             error: dim.vector(),
             raw: dim.vector(),
             beta: dim.vector(),
@@ -60,7 +63,6 @@ impl<D: Dim> Residuals<D> {
         self.observer
             .reset_from_terms(terms.p.as_ref(), self.beta.as_ref());
         self.needs_start = false;
-        self.momentum.as_mut().fill(0.0);
         self.error.as_mut().fill(0.0);
     }
 
@@ -84,9 +86,6 @@ impl<D: Dim> Residuals<D> {
             self.observer
                 .update_from_terms(terms.p.as_ref(), self.beta.as_ref(), tau);
         }
-        self.momentum
-            .as_mut()
-            .copy_from_slice(self.observer.residual());
     }
 
     /// The error residual with respect to the nominal reference.
