@@ -265,12 +265,13 @@ impl ContactState {
             EstimatorMethod::Adaptive => self.d_hat,
             EstimatorMethod::Direct => 0.0,
         };
+        // The point is filled in below, once the distance is known.
         let mut est = ContactEstimate {
             link: Some(k),
             force: [0.0; 2],
             normal_force: 0.0,
             distance: self.d_hat,
-            point: model.point_on_link(ws, k, self.d_hat),
+            point: [0.0; 2],
             moment: 0.0,
             status: EstimateStatus::Ok,
         };
@@ -287,6 +288,7 @@ impl ContactState {
             if est.status == EstimateStatus::Ok {
                 est.status = EstimateStatus::Singular;
             }
+            est.point = model.point_on_link(ws, k, self.d_hat);
             self.estimate = est;
             return est;
         };
