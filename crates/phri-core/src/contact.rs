@@ -1,4 +1,5 @@
-//! Contact force and contact point from a residual (SPEC §6, paper §4).
+//! Contact force and contact point from a residual (`docs/contact-estimation.md`, the paper's
+//! Section 4).
 //!
 //! The contact on link k is written as a planar wrench `(Fx, Fy, mu_z)` at a point P at distance
 //! `d_P` on link k; its joint torques are `tau_i = ((P − o_i) × F)_z + mu_z` for `i ≤ k`. With the
@@ -17,11 +18,12 @@
 //! estimated point to zero (`ḋ̂ = k_a (d − d̂)` for a still contact). d̂ is held while `|F| <
 //! min_force` and kept on the link.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Matrix3;
 
 use crate::arm::PlanarArm;
-use crate::dynamics::Workspace;
+use crate::dynamics::{Workspace, with_model};
 use crate::error::{Error, Result, check_non_negative, check_positive_scalar};
+use crate::model::Model;
 
 /// `|l_0 cos q_1| / l_0` below this is singular for the k = 1 model.
 const SINGULAR_COS: f64 = 1e-6;
@@ -186,12 +188,11 @@ impl EstimatorConfig {
     }
 }
 
-/// The estimator state (the adaptive point). Allocation-free.
+/// The estimator's state (the adaptive point; nothing per joint) and its arithmetic over any
+/// [`Model`]. Allocation-free.
 #[derive(Debug, Clone)]
-pub struct ContactEstimator {
-    arm: PlanarArm,
+pub(crate) struct ContactState {
     cfg: EstimatorConfig,
-    ws: Workspace,
     d_hat: f64,
     last_link: Option<usize>,
     estimate: ContactEstimate,
@@ -203,13 +204,9 @@ struct Wrench {
     moment: f64,
 }
 
-impl ContactEstimator {
-    /// The arm model this estimator was built for.
-    pub fn arm(&self) -> &PlanarArm {
-        &self.arm
-    }
-    pub fn try_new(arm: &PlanarArm, cfg: EstimatorConfig) -> Result<Self> {
-        // Re-validate (the struct's fields are public).
+impl ContactState {
+    /// Validates `cfg` (its fields are public) and starts with no contact.
+    pub(crate) fn try_new(cfg: EstimatorConfig) -> Result<Self> {
         let cfg = EstimatorConfig::try_new(
             cfg.method,
             cfg.gain,
@@ -218,56 +215,39 @@ impl ContactEstimator {
             cfg.initial_distance,
         )?;
         Ok(Self {
-            arm: arm.clone(),
             cfg,
-            ws: Workspace::new(arm),
             d_hat: 0.0,
             last_link: None,
             estimate: ContactEstimate::NONE,
         })
     }
 
-    /// The settings.
-    pub fn config(&self) -> &EstimatorConfig {
-        &self.cfg
-    }
-    /// The last estimate.
-    pub fn estimate(&self) -> &ContactEstimate {
-        &self.estimate
-    }
     /// Forgets the contact: the next update starts the adaptive point afresh.
-    pub fn reset(&mut self) {
+    #[inline]
+    pub(crate) fn reset(&mut self) {
         self.last_link = None;
         self.estimate = ContactEstimate::NONE;
     }
 
-    /// Validated update from the state q, a residual r (N·m) and the colliding link (None: no
-    /// contact).
-    pub fn update(&mut self, q: &[f64], r: &[f64], link: Option<i64>) -> Result<ContactEstimate> {
-        self.arm.check_state("q", q)?;
-        self.arm.check_state("r", r)?;
-        let link = match link {
-            Some(l) => Some(crate::error::check_link("link", l, self.arm.n())?),
-            None => None,
-        };
-        let mut ws = std::mem::take(&mut self.ws);
-        self.arm.update_kinematics(q, &mut ws);
-        let e = self.update_with_kinematics(&ws, r, link);
-        self.ws = ws;
-        Ok(e)
-    }
-
-    fn initial_distance(&self, k: usize) -> f64 {
-        let l = self.arm.lengths()[k];
+    fn initial_distance<M: Model>(&self, model: &M, k: usize) -> f64 {
+        let l = model.link_length(k);
         self.cfg
             .initial_distance
             .map_or(0.5 * l, |d| d.clamp(0.0, l))
     }
 
-    /// The hot-path update with the kinematics of q in `ws` (r finite, link < n).
-    pub fn update_with_kinematics(
+    /// The last estimate.
+    #[inline(always)]
+    pub(crate) fn estimate(&self) -> &ContactEstimate {
+        &self.estimate
+    }
+
+    /// The update with the kinematics of q in `ws` (r finite, link < n).
+    #[inline]
+    pub(crate) fn update<M: Model>(
         &mut self,
-        ws: &Workspace,
+        model: &M,
+        ws: &M::Workspace,
         r: &[f64],
         link: Option<usize>,
     ) -> ContactEstimate {
@@ -276,21 +256,22 @@ impl ContactEstimator {
             return self.estimate;
         };
         if self.last_link != Some(k) {
-            self.d_hat = self.initial_distance(k);
+            self.d_hat = self.initial_distance(model, k);
             self.last_link = Some(k);
         }
-        let l = self.arm.lengths()[k];
-        let (c, s) = (ws.cos[k], ws.sin[k]);
+        let l = model.link_length(k);
+        let [c, s] = model.link_axis(ws, k);
         let d_p = match self.cfg.method {
             EstimatorMethod::Adaptive => self.d_hat,
             EstimatorMethod::Direct => 0.0,
         };
+        // The point is filled in below, once the distance is known.
         let mut est = ContactEstimate {
             link: Some(k),
             force: [0.0; 2],
             normal_force: 0.0,
             distance: self.d_hat,
-            point: self.arm.point_from_kinematics(ws, k, self.d_hat),
+            point: [0.0; 2],
             moment: 0.0,
             status: EstimateStatus::Ok,
         };
@@ -300,13 +281,14 @@ impl ContactEstimator {
                 est.status = EstimateStatus::TorqueOnly;
                 None
             }
-            1 => self.wrench_normal_model(ws, d_p, r),
-            _ => self.wrench_least_squares(ws, k, d_p, r),
+            1 => Self::wrench_normal_model(model, ws, d_p, r),
+            _ => Self::wrench_least_squares(model, ws, k, d_p, r),
         };
         let Some(w) = wrench else {
             if est.status == EstimateStatus::Ok {
                 est.status = EstimateStatus::Singular;
             }
+            est.point = model.point_on_link(ws, k, self.d_hat);
             self.estimate = est;
             return est;
         };
@@ -333,18 +315,24 @@ impl ContactEstimator {
             self.d_hat = clamped;
         }
         est.distance = self.d_hat;
-        est.point = self.arm.point_from_kinematics(ws, k, self.d_hat);
+        est.point = model.point_on_link(ws, k, self.d_hat);
         self.estimate = est;
         est
     }
 
     /// k = 1 with `F = F_n y_1`: `r_0 = a_0 F_n + mu`, `r_1 = a_1 F_n + mu`, `a_i = (P − o_i)·x_1`.
-    fn wrench_normal_model(&self, ws: &Workspace, d_p: f64, r: &[f64]) -> Option<Wrench> {
-        let (c, s) = (ws.cos[1], ws.sin[1]);
-        let o1 = ws.origins[1];
+    #[inline]
+    fn wrench_normal_model<M: Model>(
+        model: &M,
+        ws: &M::Workspace,
+        d_p: f64,
+        r: &[f64],
+    ) -> Option<Wrench> {
+        let [c, s] = model.link_axis(ws, 1);
+        let o1 = model.joint_origin(ws, 1);
         // (o_1 − o_0)·x_1 = l_0 cos q_1.
         let det = o1[0] * c + o1[1] * s;
-        if det.abs() < SINGULAR_COS * self.arm.lengths()[0] {
+        if det.abs() < SINGULAR_COS * model.link_length(0) {
             return None;
         }
         let f_n = (r[0] - r[1]) / det;
@@ -360,32 +348,147 @@ impl ContactEstimator {
     /// line, so that the k = 1 path of the update stays compact (measured: inlined, it slows the
     /// 2-link estimator update by ~40 %).
     #[inline(never)]
-    fn wrench_least_squares(
-        &self,
-        ws: &Workspace,
+    fn wrench_least_squares<M: Model>(
+        model: &M,
+        ws: &M::Workspace,
         k: usize,
         d_p: f64,
         r: &[f64],
     ) -> Option<Wrench> {
-        let p = self.arm.point_from_kinematics(ws, k, d_p);
-        let scale: f64 = self.arm.lengths()[..=k].iter().sum();
-        let mut normal = Matrix3::<f64>::zeros();
-        let mut rhs = Vector3::<f64>::zeros();
+        let p = model.point_on_link(ws, k, d_p);
+        let scale: f64 = (0..=k).map(|i| model.link_length(i)).sum();
+        // The normal matrix Σ rowᵀ row (symmetric: its lower triangle) and Σ rowᵀ r_i.
+        let (mut n00, mut n10, mut n11, mut n20, mut n21, mut n22) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let mut rhs = [0.0; 3];
         for i in 0..=k {
-            let o = ws.origins[i];
-            let row = Vector3::new(-(p[1] - o[1]), p[0] - o[0], scale);
-            normal += row * row.transpose();
-            rhs += row * r[i];
+            let o = model.joint_origin(ws, i);
+            let row = [-(p[1] - o[1]), p[0] - o[0], scale];
+            n00 += row[0] * row[0];
+            n10 += row[1] * row[0];
+            n11 += row[1] * row[1];
+            n20 += row[2] * row[0];
+            n21 += row[2] * row[1];
+            n22 += row[2] * row[2];
+            for (s, x) in rhs.iter_mut().zip(row) {
+                *s += x * r[i];
+            }
         }
-        let (lmin, lmax) = sym3_eig_min_max(&normal);
-        if !(lmax > 0.0) || lmin <= SINGULAR_EIG_RATIO * lmax {
+        let normal = Matrix3::new(n00, n10, n20, n10, n11, n21, n20, n21, n22);
+        if !well_conditioned(&normal) {
             return None;
         }
-        let gamma = normal.cholesky()?.solve(&rhs);
+        let gamma = cholesky3_solve(&normal, rhs)?;
         Some(Wrench {
             force: [gamma[0], gamma[1]],
             moment: gamma[2] * scale,
         })
+    }
+}
+
+/// Whether the symmetric positive semi-definite `a` has `λ_min > SINGULAR_EIG_RATIO · λ_max`.
+/// The eigenvalues cost an `acos` and two `cos`, so a sufficient condition decides first:
+/// `λ_max ≤ tr a` and `λ_mid λ_max ≤ (tr a / 2)²`, so `λ_min ≥ 4 det a / (tr a)²`, and
+/// `4 det a > 2 SINGULAR_EIG_RATIO (tr a)³` implies the test with a factor 2 to spare for
+/// rounding. Only configurations near the singular ones take the closed-form eigenvalues, which
+/// decide exactly as before.
+#[inline]
+fn well_conditioned(a: &Matrix3<f64>) -> bool {
+    let tr = a[(0, 0)] + a[(1, 1)] + a[(2, 2)];
+    let det = a[(0, 0)] * (a[(1, 1)] * a[(2, 2)] - a[(1, 2)] * a[(2, 1)])
+        - a[(0, 1)] * (a[(1, 0)] * a[(2, 2)] - a[(1, 2)] * a[(2, 0)])
+        + a[(0, 2)] * (a[(1, 0)] * a[(2, 1)] - a[(1, 1)] * a[(2, 0)]);
+    if tr > 0.0 && 4.0 * det > 2.0 * SINGULAR_EIG_RATIO * tr * tr * tr {
+        return true;
+    }
+    let (lmin, lmax) = sym3_eig_min_max(a);
+    lmax > 0.0 && lmin > SINGULAR_EIG_RATIO * lmax
+}
+
+/// Solves `a x = b` for a symmetric positive definite 3×3 `a` (its lower triangle is read) by
+/// Cholesky, `None` if `a` is not positive definite. The operations of nalgebra's
+/// `Cholesky::new` and `solve` (column-wise factorisation, forward then transposed
+/// substitution), in the same order, so the result is the same to the last bit; written out
+/// because the generic version costs more than the rest of the estimate.
+#[inline]
+fn cholesky3_solve(a: &Matrix3<f64>, b: [f64; 3]) -> Option<[f64; 3]> {
+    let pivot = |d: f64| (d > 0.0).then(|| d.sqrt());
+    let l00 = pivot(a[(0, 0)])?;
+    let (l10, l20) = (a[(1, 0)] / l00, a[(2, 0)] / l00);
+    let l11 = pivot(a[(1, 1)] - l10 * l10)?;
+    let l21 = (a[(2, 1)] - l10 * l20) / l11;
+    let l22 = pivot(a[(2, 2)] - l20 * l20 - l21 * l21)?;
+    // L y = b
+    let y0 = b[0] / l00;
+    let (b1, b2) = (b[1] - y0 * l10, b[2] - y0 * l20);
+    let y1 = b1 / l11;
+    let y2 = (b2 - y1 * l21) / l22;
+    // Lᵀ x = y
+    let x2 = y2 / l22;
+    let x1 = (y1 - l21 * x2) / l11;
+    let x0 = (y0 - (l10 * x1 + l20 * x2)) / l00;
+    Some([x0, x1, x2])
+}
+
+/// Contact force and point from a residual, with its own model (a stand-alone estimator; the
+/// controller runs the same code on the kinematics of its tick). Allocation-free.
+#[derive(Debug, Clone)]
+pub struct ContactEstimator {
+    arm: PlanarArm,
+    ws: Workspace,
+    state: ContactState,
+}
+
+impl ContactEstimator {
+    /// The arm model this estimator was built for.
+    pub fn arm(&self) -> &PlanarArm {
+        &self.arm
+    }
+    pub fn try_new(arm: &PlanarArm, cfg: EstimatorConfig) -> Result<Self> {
+        Ok(Self {
+            arm: arm.clone(),
+            ws: Workspace::new(arm),
+            state: ContactState::try_new(cfg)?,
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &EstimatorConfig {
+        &self.state.cfg
+    }
+    /// The last estimate.
+    pub fn estimate(&self) -> &ContactEstimate {
+        &self.state.estimate
+    }
+    /// Forgets the contact: the next update starts the adaptive point afresh.
+    pub fn reset(&mut self) {
+        self.state.reset();
+    }
+
+    /// Validated update from the state q, a residual r (N·m) and the colliding link (None: no
+    /// contact).
+    pub fn update(&mut self, q: &[f64], r: &[f64], link: Option<i64>) -> Result<ContactEstimate> {
+        self.arm.check_state("q", q)?;
+        self.arm.check_state("r", r)?;
+        let link = match link {
+            Some(l) => Some(crate::error::check_link("link", l, self.arm.n())?),
+            None => None,
+        };
+        let state = &mut self.state;
+        Ok(with_model!(self.arm, &mut self.ws.inner, (m, w) => {
+            m.update_kinematics(q, w);
+            state.update(m, w, r, link)
+        }))
+    }
+
+    /// The hot-path update with the kinematics of q in `ws` (r finite, link < n).
+    pub fn update_with_kinematics(
+        &mut self,
+        ws: &Workspace,
+        r: &[f64],
+        link: Option<usize>,
+    ) -> ContactEstimate {
+        let state = &mut self.state;
+        with_model!(self.arm, &ws.inner, (m, w) => state.update(m, w, r, link))
     }
 }
 
@@ -415,7 +518,7 @@ fn sym3_eig_min_max(a: &Matrix3<f64>) -> (f64, f64) {
 #[cfg(test)]
 mod eig_tests {
     use super::*;
-    use nalgebra::SymmetricEigen;
+    use nalgebra::{SymmetricEigen, Vector3};
 
     #[test]
     fn closed_form_eigenvalues_match_nalgebra() {
@@ -449,5 +552,44 @@ mod eig_tests {
             );
         }
         assert_eq!(sym3_eig_min_max(&(2.0 * Matrix3::identity())), (2.0, 2.0));
+    }
+
+    /// The written-out Cholesky solve is nalgebra's, bit for bit; the conditioning pre-test
+    /// never accepts a matrix the eigenvalue test rejects.
+    #[test]
+    fn cholesky3_and_conditioning_match_nalgebra() {
+        let mut seed = 0x0bad_cafe_1234_5678u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut near_singular = 0;
+        for case in 0..20000 {
+            let m = Matrix3::from_fn(|_, _| next());
+            let mut a = m * m.transpose();
+            if case % 2 == 0 {
+                let v = Vector3::new(next(), next(), next());
+                let eps = 10f64.powi(-(case % 28));
+                a = v * v.transpose() + m.column(0) * m.column(0).transpose() + eps * a;
+            }
+            let b = [next(), next(), next()];
+            let ours = cholesky3_solve(&a, b);
+            let theirs = a.cholesky().map(|c| c.solve(&Vector3::from(b)));
+            match (ours, theirs) {
+                (Some(x), Some(y)) => assert_eq!(x, [y[0], y[1], y[2]], "case {case}"),
+                (None, None) => {}
+                other => panic!("case {case}: {other:?}"),
+            }
+            let (lo, hi) = sym3_eig_min_max(&a);
+            let exact = hi > 0.0 && lo > SINGULAR_EIG_RATIO * hi;
+            assert_eq!(well_conditioned(&a), exact, "case {case}: {lo} {hi}");
+            near_singular += usize::from(!exact);
+        }
+        assert!(
+            near_singular > 100,
+            "the singular side is exercised ({near_singular})"
+        );
     }
 }
