@@ -178,7 +178,8 @@ def test_non_finite_scalar(call, arg, bad):
 def test_non_finite_in_a_log(arg):
     log = np.zeros((3, 2)) if arg == "tau" else np.ones((3, 2))
     log[2, 1] = math.nan
-    with pytest.raises(phri.DomainError, match=rf"^{arg}\[\d+\]: must be finite, got NaN$"):
+    # The message names the row and the column of the T×m log.
+    with pytest.raises(phri.DomainError, match=rf"^{arg}\[2, 1\]: must be finite, got NaN$"):
         invoke("Plant.run", **{arg: log})
 
 
@@ -460,7 +461,10 @@ def test_a_torque_too_large_for_dt_is_refused_naming_tau(call, magnitude):
     tau = row if call == "Plant.step" else np.tile(row, (3, 1))
     with pytest.raises(phri.PhriError) as info:
         invoke(call, tau=tau)
-    assert str(info.value).startswith("tau: "), str(info.value)
+    # Plant.run names the row too: tau[0]: ...
+    assert str(info.value).startswith("tau: " if call == "Plant.step" else "tau[0]: "), str(
+        info.value
+    )
 
 
 # ---------------------------------------------------------------------------------------------

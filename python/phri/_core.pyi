@@ -16,6 +16,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "MAX_BUFFER_BYTES",
+    "MAX_LINKS",
     "PAPER_TORQUE_LIMIT",
     "CollisionDetector",
     "ComputedTorque",
@@ -76,6 +78,14 @@ _Log: TypeAlias = ArrayLike
 
 #: The paper's motor limits (N·m) of the two-joint default robot: joint 0, joint 1.
 PAPER_TORQUE_LIMIT: tuple[float, float]
+
+#: The most links an arm may have (docs/errors.md): larger arms raise `DomainError`.
+MAX_LINKS: int
+
+#: The largest buffer (bytes) allocated for a count the caller gives (a `simulate` log, a
+#: `Plant.run` log, a sampled trajectory): larger requests raise `DomainError` before anything
+#: is allocated.
+MAX_BUFFER_BYTES: int
 
 class PhriError(ValueError):
     """Every bad input to phri raises this (a ValueError); the message names the argument."""
@@ -487,7 +497,14 @@ class ContactEstimate:
     def status(
         self,
     ) -> Literal[
-        "ok", "clamped", "no_contact", "torque_only", "singular", "tangential", "below_min_force"
+        "ok",
+        "clamped",
+        "no_contact",
+        "torque_only",
+        "singular",
+        "tangential",
+        "below_min_force",
+        "non_finite",
     ]:
         """The status as a short code."""
 

@@ -152,7 +152,7 @@ static void check_estimate(const PhriEstimate *e, size_t n, const char *what) {
   all_finite(v, sizeof v / sizeof v[0], what);
   if (e->link < -1 || e->link >= (int64_t)n) fail(what, "link out of range");
   if (e->valid != 0 && e->valid != 1) fail(what, "valid not 0/1");
-  if (e->status < 0 || e->status > PHRI_ESTIMATE_STATUS_BELOW_MIN_FORCE)
+  if (e->status < 0 || e->status > PHRI_ESTIMATE_STATUS_NON_FINITE)
     fail(what, "estimate status out of range");
 }
 
@@ -359,11 +359,9 @@ static void one_call(Bytes *b) {
         all_finite(tau, n, "step torque");
       }
       if (had && phri_controller_detection(c, &after) == PHRI_STATUS_OK) {
-        /* A step refused for its arguments changes nothing; one whose result overflowed ran
-         * (and the controller now refuses to step until it is reset). */
-        const int diverged = s == PHRI_STATUS_DOMAIN &&
-                             strncmp(phri_last_error_message(), "tau: not finite", 15) == 0;
-        unsigned long long expect = before.steps + (s == PHRI_STATUS_OK || diverged);
+        /* A refused step changes nothing; one that ran (even into the fault hold of a state
+         * that overflows) advanced the clock by one. */
+        unsigned long long expect = before.steps + (s == PHRI_STATUS_OK);
         if (after.steps != expect) fail("step", "a refused step changed the controller");
         if (after.link < -1 || after.link >= (int64_t)n) fail("detection", "link out of range");
         if (!isfinite(after.time) || !isfinite(after.detection_time))

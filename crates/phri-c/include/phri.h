@@ -36,8 +36,9 @@ typedef struct PhriObserver PhriObserver;
 typedef struct PhriEstimator PhriEstimator;
 
 // The largest number of links (and so the longest array) the C ABI accepts when it creates an
-// arm: a guard against a garbage length, whose array could not be read.
-#define PHRI_MAX_LINKS 4096
+// arm: the core's limit (`phri_core::MAX_LINKS`), checked before an array is read, so that a
+// garbage length is refused without touching memory.
+#define PHRI_MAX_LINKS 1000
 
 // The result of every fallible call. `PHRI_STATUS_OK` is 0; every other value is an error,
 // and `phri_last_error_message()` then says which argument and why.
@@ -151,6 +152,9 @@ typedef enum PhriEstimateStatus {
   PHRI_ESTIMATE_STATUS_TANGENTIAL = 5,
   // The force is below `min_force`: the point is held.
   PHRI_ESTIMATE_STATUS_BELOW_MIN_FORCE = 6,
+  // An intermediate of the update was not finite (an input far outside the model's
+  // range): nothing is estimated, every number is zero.
+  PHRI_ESTIMATE_STATUS_NON_FINITE = 7,
 } PhriEstimateStatus;
 
 // A scalar setting. `given` 0: the default (`value` is not read); otherwise `value` is used.
@@ -409,10 +413,11 @@ enum PhriStatus phri_controller_set_reference(PhriController *controller,
 // One control tick with the measured q (rad) and qd (rad/s), each of `n` values; writes the
 // saturated torque (N·m, `n` values) to `tau`. The observer integrates the torque this
 // controller commanded at the previous tick. Refused (nothing changes) on a NULL pointer, a
-// wrong `n` or a non-finite value. A state that is finite but far outside the model's range
-// (say |qd| = 1e200) makes the result overflow: the call then returns `PHRI_STATUS_DOMAIN`
-// and writes nothing, and every further step or reading is refused until
-// `phri_controller_reset`, so that an overflowed controller never commands a torque.
+// wrong `n` or a non-finite value. The torque written is always finite: a state that is
+// finite but so far outside the model's range that an intermediate overflows (say |qd| =
+// 1e200) gives the fault hold (gravity compensation clamped to the limits, no feedback), the
+// estimate's status `PHRI_ESTIMATE_STATUS_NON_FINITE`, residual signals that are refused when
+// read (`PHRI_STATUS_DOMAIN`), and an observer that starts afresh at the next finite sample.
 // Allocation-free, lock-free, bounded time.
 enum PhriStatus phri_controller_step(PhriController *controller,
                                      const double *q,
@@ -466,9 +471,10 @@ enum PhriStatus phri_estimator_n(const PhriEstimator *estimator, size_t *n);
 enum PhriStatus phri_estimator_reset(PhriEstimator *estimator);
 
 // One update from the state q (rad) and a residual r (N·m), each of `n` values, and the
-// colliding link (−1: no contact); writes the estimate to `out`. An estimate that is not
-// finite (a residual far outside the model's range) returns `PHRI_STATUS_DOMAIN`, and the
-// estimator refuses further updates until `phri_estimator_reset`. Allocation-free.
+// colliding link (−1: no contact); writes the estimate to `out`. Its numbers are always
+// finite: a residual finite but so far outside the model's range that the estimate would
+// overflow gives the status `PHRI_ESTIMATE_STATUS_NON_FINITE` (zeros, not valid) and the
+// adaptive point is forgotten. Allocation-free.
 enum PhriStatus phri_estimator_update(PhriEstimator *estimator,
                                       const double *q,
                                       const double *r,
@@ -498,9 +504,9 @@ enum PhriStatus phri_observer_reset(PhriObserver *observer,
 // One update with the new measurement q (rad), qd (rad/s) and `tau` (N·m), the torque
 // applied over the period that just ended, each of `n` values; writes the residual r (N·m,
 // `n` values) to `r` unless it is NULL. An observer never reset is started at this state
-// (r = 0). A residual that is not finite (a state far outside the model's range) returns
-// `PHRI_STATUS_DOMAIN`, and the observer refuses further use until `phri_observer_reset`.
-// Allocation-free.
+// (r = 0). A state finite but so far outside the model's range that the residual would
+// overflow (say |qd| = 1e200) returns `PHRI_STATUS_DOMAIN` and changes nothing (the core
+// refuses it). Allocation-free.
 enum PhriStatus phri_observer_update(PhriObserver *observer,
                                      const double *q,
                                      const double *qd,

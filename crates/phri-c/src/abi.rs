@@ -71,22 +71,9 @@ pub(crate) enum Failure {
         expected: &'static str,
         got: i64,
     },
-    /// A step whose result is not finite: the measured state was far outside the model's
-    /// range (finite, but so large that the dynamics overflow). The object is then unusable
-    /// until it is reset.
-    Diverged {
-        what: &'static str,
-        object: &'static str,
-        reset: &'static str,
-    },
     /// A query whose result is not finite: the model's parameters or the state are so large
     /// (finite, but far outside a physical range) that the arithmetic overflows.
     Overflow { what: &'static str },
-    /// A call on an object whose last step diverged, before it was reset.
-    NeedsReset {
-        object: &'static str,
-        reset: &'static str,
-    },
     /// An array length above [`crate::PHRI_MAX_LINKS`].
     TooLong { arg: &'static str, got: usize },
     /// A panic caught at the boundary.
@@ -107,17 +94,21 @@ impl Failure {
                     PhriStatus::Shape
                 }
                 Error::NotFinite { .. }
+                | Error::NotFiniteAt { .. }
                 | Error::NotPositive { .. }
                 | Error::OutOfRange { .. }
-                | Error::LinkOutOfRange { .. } => PhriStatus::Domain,
+                | Error::LinkOutOfRange { .. }
+                | Error::Overflow { .. }
+                | Error::Row { .. }
+                | Error::TooLarge { .. } => PhriStatus::Domain,
                 Error::UnstableReaction { .. } => PhriStatus::Unstable,
                 Error::Singular { .. } => PhriStatus::Singular,
                 _ => PhriStatus::Invalid,
             },
             Self::Null(_) | Self::Misaligned(_) => PhriStatus::NullPointer,
             Self::BadHandle(_) | Self::Disabled(_) => PhriStatus::BadHandle,
-            Self::BadEnum { .. } | Self::NeedsReset { .. } => PhriStatus::Invalid,
-            Self::Diverged { .. } | Self::Overflow { .. } => PhriStatus::Domain,
+            Self::BadEnum { .. } => PhriStatus::Invalid,
+            Self::Overflow { .. } => PhriStatus::Domain,
             Self::TooLong { .. } => PhriStatus::Shape,
             Self::Panic => PhriStatus::Internal,
         }
@@ -141,24 +132,10 @@ impl fmt::Display for Failure {
             Self::BadEnum { arg, expected, got } => {
                 write!(f, "{arg}: expected {expected}, got {got}")
             }
-            Self::Diverged {
-                what,
-                object,
-                reset,
-            } => write!(
-                f,
-                "{what}: not finite: the measured state is far outside the model's range; \
-                 the {object} must be reset ({reset}) before it is used again"
-            ),
             Self::Overflow { what } => write!(
                 f,
                 "{what}: not finite: the model's parameters or the state are far outside a \
                  physical range"
-            ),
-            Self::NeedsReset { object, reset } => write!(
-                f,
-                "{object}: its last step diverged (a state far outside the model's range); \
-                 call {reset} first"
             ),
             Self::TooLong { arg, got } => write!(
                 f,

@@ -5,8 +5,8 @@ use phri_core::defaults::{ControllerOptions, ReactionKind, TORQUE_LIMIT, paper_p
 use phri_core::{Controller, EstimatorMethod, ResidualKind};
 
 use crate::abi::{
-    Failure, Header, Object, Output, PhriStatus, all_finite, check_count, check_n, create, destroy,
-    get, input, optional_input, place, read, with_mut, with_ref,
+    Failure, Header, Object, Output, PhriStatus, check_count, check_n, create, destroy, get, input,
+    optional_input, place, read, with_mut, with_ref,
 };
 use crate::arm::PhriArm;
 use crate::types::{PhriDetection, PhriEstimate, PhriPerJoint, PhriScalar, PhriSignal, decode};
@@ -162,47 +162,7 @@ impl PhriControllerOptions {
 pub struct PhriController {
     header: Header,
     n: usize,
-    /// Set when a step's result was not finite (a measured state far outside the model's
-    /// range); cleared by a reset. Meanwhile steps and readings are refused: a controller whose
-    /// state is not finite must not command a torque.
-    diverged: bool,
     pub(crate) inner: Controller,
-}
-
-impl PhriController {
-    const RESET: &'static str = "phri_controller_reset";
-
-    fn usable(&self) -> Result<&Controller, Failure> {
-        if self.diverged {
-            Err(Failure::NeedsReset {
-                object: Self::NAME,
-                reset: Self::RESET,
-            })
-        } else {
-            Ok(&self.inner)
-        }
-    }
-
-    /// After a step: the torque, or the divergence (which disables stepping until a reset).
-    /// Checked here: what the step hands out or acts on (the torque, the residual in use, the
-    /// estimate); the readings check the other signals when they are read.
-    fn checked_torque(&mut self) -> Result<&[f64], Failure> {
-        let c = &self.inner;
-        let e = c.estimate();
-        let finite = all_finite(c.torque())
-            && all_finite(c.residual())
-            && all_finite(&[e.force[0], e.force[1], e.normal_force, e.distance, e.moment]);
-        if finite {
-            Ok(c.torque())
-        } else {
-            self.diverged = true;
-            Err(Failure::Diverged {
-                what: "tau",
-                object: "controller",
-                reset: Self::RESET,
-            })
-        }
-    }
 }
 
 impl Object for PhriController {
@@ -252,7 +212,6 @@ pub unsafe extern "C" fn phri_controller_new(
             Ok(PhriController {
                 header: Header::new::<PhriController>(),
                 n: arm.n(),
-                diverged: false,
                 inner: Controller::try_new(arm, cfg)?,
             })
         })
@@ -293,7 +252,6 @@ pub unsafe extern "C" fn phri_controller_reset(
             check_n("n", n, c.n)?;
             let (q, qd) = (input(q, n, "q")?, input(qd, n, "qd")?);
             c.inner.reset(q, qd)?;
-            c.diverged = false;
             Ok(())
         })
     }
@@ -323,10 +281,11 @@ pub unsafe extern "C" fn phri_controller_set_reference(
 /// One control tick with the measured q (rad) and qd (rad/s), each of `n` values; writes the
 /// saturated torque (N·m, `n` values) to `tau`. The observer integrates the torque this
 /// controller commanded at the previous tick. Refused (nothing changes) on a NULL pointer, a
-/// wrong `n` or a non-finite value. A state that is finite but far outside the model's range
-/// (say |qd| = 1e200) makes the result overflow: the call then returns `PHRI_STATUS_DOMAIN`
-/// and writes nothing, and every further step or reading is refused until
-/// `phri_controller_reset`, so that an overflowed controller never commands a torque.
+/// wrong `n` or a non-finite value. The torque written is always finite: a state that is
+/// finite but so far outside the model's range that an intermediate overflows (say |qd| =
+/// 1e200) gives the fault hold (gravity compensation clamped to the limits, no feedback), the
+/// estimate's status `PHRI_ESTIMATE_STATUS_NON_FINITE`, residual signals that are refused when
+/// read (`PHRI_STATUS_DOMAIN`), and an observer that starts afresh at the next finite sample.
 /// Allocation-free, lock-free, bounded time.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn phri_controller_step(
@@ -341,9 +300,7 @@ pub unsafe extern "C" fn phri_controller_step(
             check_n("n", n, c.n)?;
             let (q, qd) = (input(q, n, "q")?, input(qd, n, "qd")?);
             let out = Output::new(tau, n, "tau")?;
-            c.usable()?;
-            c.inner.step(q, qd)?;
-            out.write(c.checked_torque()?);
+            out.write(c.inner.step(q, qd)?);
             Ok(())
         })
     }
@@ -366,9 +323,7 @@ pub unsafe extern "C" fn phri_controller_step_with_applied(
             let (q, qd) = (input(q, n, "q")?, input(qd, n, "qd")?);
             let applied = input(tau_applied, n, "tau_applied")?;
             let out = Output::new(tau, n, "tau")?;
-            c.usable()?;
-            c.inner.step_with_applied(q, qd, applied)?;
-            out.write(c.checked_torque()?);
+            out.write(c.inner.step_with_applied(q, qd, applied)?);
             Ok(())
         })
     }
@@ -397,7 +352,7 @@ pub unsafe extern "C" fn phri_controller_signal(
     unsafe {
         with_ref(controller, |c| {
             check_n("n", n, c.n)?;
-            let ctl = c.usable()?;
+            let ctl = &c.inner;
             let values = match signal {
                 s if s == PhriSignal::MomentumResidual as i32 => ctl.momentum_residual(),
                 s if s == PhriSignal::ErrorResidual as i32 => ctl.error_residual(),
@@ -457,7 +412,7 @@ pub unsafe extern "C" fn phri_controller_estimate(
 ) -> PhriStatus {
     unsafe {
         with_ref(controller, |c| {
-            *place(out, "out")? = PhriEstimate::from(c.usable()?.estimate());
+            *place(out, "out")? = PhriEstimate::from(c.inner.estimate());
             Ok(())
         })
     }

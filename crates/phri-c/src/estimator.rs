@@ -5,8 +5,8 @@ use phri_core::defaults::ControllerOptions;
 use phri_core::{ContactEstimator, EstimatorConfig, EstimatorMethod};
 
 use crate::abi::{
-    Failure, Header, Object, PhriStatus, all_finite, check_n, create, destroy, get, input, place,
-    read, with_mut, with_ref,
+    Header, Object, PhriStatus, check_n, create, destroy, get, input, place, read, with_mut,
+    with_ref,
 };
 use crate::arm::PhriArm;
 use crate::types::{PhriEstimate, PhriScalar, decode};
@@ -43,8 +43,6 @@ impl PhriEstimatorOptions {
 pub struct PhriEstimator {
     header: Header,
     n: usize,
-    /// Set when an update's estimate was not finite; cleared by a reset.
-    diverged: bool,
     inner: ContactEstimator,
 }
 
@@ -94,7 +92,6 @@ pub unsafe extern "C" fn phri_estimator_new(
             Ok(PhriEstimator {
                 header: Header::new::<PhriEstimator>(),
                 n: arm.n(),
-                diverged: false,
                 inner: ContactEstimator::try_new(arm, cfg)?,
             })
         })
@@ -127,16 +124,16 @@ pub unsafe extern "C" fn phri_estimator_reset(estimator: *mut PhriEstimator) -> 
     unsafe {
         with_mut(estimator, |e| {
             e.inner.reset();
-            e.diverged = false;
             Ok(())
         })
     }
 }
 
 /// One update from the state q (rad) and a residual r (N·m), each of `n` values, and the
-/// colliding link (−1: no contact); writes the estimate to `out`. An estimate that is not
-/// finite (a residual far outside the model's range) returns `PHRI_STATUS_DOMAIN`, and the
-/// estimator refuses further updates until `phri_estimator_reset`. Allocation-free.
+/// colliding link (−1: no contact); writes the estimate to `out`. Its numbers are always
+/// finite: a residual finite but so far outside the model's range that the estimate would
+/// overflow gives the status `PHRI_ESTIMATE_STATUS_NON_FINITE` (zeros, not valid) and the
+/// adaptive point is forgotten. Allocation-free.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn phri_estimator_update(
     estimator: *mut PhriEstimator,
@@ -151,31 +148,8 @@ pub unsafe extern "C" fn phri_estimator_update(
             check_n("n", n, e.n)?;
             let (q, r) = (input(q, n, "q")?, input(r, n, "r")?);
             let out = place(out, "out")?;
-            if e.diverged {
-                return Err(Failure::NeedsReset {
-                    object: PhriEstimator::NAME,
-                    reset: "phri_estimator_reset",
-                });
-            }
             let link = (link != -1).then_some(link);
             let est = e.inner.update(q, r, link)?;
-            let numbers = [
-                est.force[0],
-                est.force[1],
-                est.normal_force,
-                est.distance,
-                est.point[0],
-                est.point[1],
-                est.moment,
-            ];
-            if !all_finite(&numbers) {
-                e.diverged = true;
-                return Err(Failure::Diverged {
-                    what: "estimate",
-                    object: "estimator",
-                    reset: "phri_estimator_reset",
-                });
-            }
             *out = PhriEstimate::from(&est);
             Ok(())
         })

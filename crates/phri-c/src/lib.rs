@@ -63,8 +63,10 @@ pub use plant::*;
 pub use types::*;
 
 /// The largest number of links (and so the longest array) the C ABI accepts when it creates an
-/// arm: a guard against a garbage length, whose array could not be read.
-pub const PHRI_MAX_LINKS: usize = 4096;
+/// arm: the core's limit (`phri_core::MAX_LINKS`), checked before an array is read, so that a
+/// garbage length is refused without touching memory.
+pub const PHRI_MAX_LINKS: usize = 1000;
+const _: () = assert!(PHRI_MAX_LINKS == phri_core::MAX_LINKS);
 
 /// The version of the phri-core this library was built from, e.g. "0.1.0" (static storage).
 #[unsafe(no_mangle)]

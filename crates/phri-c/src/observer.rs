@@ -3,8 +3,8 @@
 use phri_core::MomentumObserver;
 
 use crate::abi::{
-    Failure, Header, Object, Output, PhriStatus, all_finite, check_n, create, destroy, get,
-    optional_output, with_mut, with_ref,
+    Header, Object, Output, PhriStatus, check_n, create, destroy, get, optional_output, with_mut,
+    with_ref,
 };
 use crate::arm::PhriArm;
 use crate::types::PhriPerJoint;
@@ -14,24 +14,7 @@ use crate::types::PhriPerJoint;
 pub struct PhriObserver {
     header: Header,
     n: usize,
-    /// Set when an update's residual was not finite; cleared by a reset.
-    diverged: bool,
     inner: MomentumObserver,
-}
-
-impl PhriObserver {
-    const RESET: &'static str = "phri_observer_reset";
-
-    fn usable(&self) -> Result<&MomentumObserver, Failure> {
-        if self.diverged {
-            Err(Failure::NeedsReset {
-                object: Self::NAME,
-                reset: Self::RESET,
-            })
-        } else {
-            Ok(&self.inner)
-        }
-    }
 }
 
 impl Object for PhriObserver {
@@ -63,7 +46,6 @@ pub unsafe extern "C" fn phri_observer_new(
             Ok(PhriObserver {
                 header: Header::new::<PhriObserver>(),
                 n: arm.n(),
-                diverged: false,
                 inner: MomentumObserver::try_new(arm, &gain, dt)?,
             })
         })
@@ -106,7 +88,6 @@ pub unsafe extern "C" fn phri_observer_reset(
                 crate::abi::input(qd, n, "qd")?,
             );
             o.inner.reset(q, qd)?;
-            o.diverged = false;
             Ok(())
         })
     }
@@ -115,9 +96,9 @@ pub unsafe extern "C" fn phri_observer_reset(
 /// One update with the new measurement q (rad), qd (rad/s) and `tau` (N·m), the torque
 /// applied over the period that just ended, each of `n` values; writes the residual r (N·m,
 /// `n` values) to `r` unless it is NULL. An observer never reset is started at this state
-/// (r = 0). A residual that is not finite (a state far outside the model's range) returns
-/// `PHRI_STATUS_DOMAIN`, and the observer refuses further use until `phri_observer_reset`.
-/// Allocation-free.
+/// (r = 0). A state finite but so far outside the model's range that the residual would
+/// overflow (say |qd| = 1e200) returns `PHRI_STATUS_DOMAIN` and changes nothing (the core
+/// refuses it). Allocation-free.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn phri_observer_update(
     observer: *mut PhriObserver,
@@ -134,16 +115,7 @@ pub unsafe extern "C" fn phri_observer_update(
             let qd = crate::abi::input(qd, n, "qd")?;
             let tau = crate::abi::input(tau, n, "tau")?;
             let out = optional_output(r, n, "r")?;
-            o.usable()?;
             let res = o.inner.update(q, qd, tau)?;
-            if !all_finite(res) {
-                o.diverged = true;
-                return Err(Failure::Diverged {
-                    what: "r",
-                    object: "observer",
-                    reset: PhriObserver::RESET,
-                });
-            }
             if let Some(out) = out {
                 out.write(res);
             }
@@ -162,7 +134,7 @@ pub unsafe extern "C" fn phri_observer_residual(
     unsafe {
         with_ref(observer, |o| {
             check_n("n", n, o.n)?;
-            Output::new(r, n, "r")?.write(o.usable()?.residual());
+            Output::new(r, n, "r")?.write(o.inner.residual());
             Ok(())
         })
     }

@@ -468,7 +468,7 @@ fn the_arm_queries_match_the_core() {
     assert_eq!(s, PhriStatus::Shape);
     assert_eq!(
         message(),
-        "n: expected at most 4096 values, got 18446744073709551615"
+        "n: expected at most 1000 values, got 18446744073709551615"
     );
     let s = unsafe { arm::phri_arm_new_uniform_rods(l.as_ptr(), null(), 3, 0.0, &mut other) };
     assert_eq!(s, PhriStatus::NullPointer);
@@ -602,6 +602,7 @@ fn c_enums_match_the_core() {
             EstimateStatus::BelowMinForce,
             PhriEstimateStatus::BelowMinForce,
         ),
+        (EstimateStatus::NonFinite, PhriEstimateStatus::NonFinite),
     ];
     assert_eq!(c.len(), EstimateStatus::ALL.len());
     for (core, cval) in c {
@@ -610,7 +611,7 @@ fn c_enums_match_the_core() {
         assert_eq!(reason.to_str().unwrap(), core.reason());
     }
     assert_eq!(
-        unsafe { CStr::from_ptr(phri_estimate_status_reason(7)) }.to_bytes(),
+        unsafe { CStr::from_ptr(phri_estimate_status_reason(8)) }.to_bytes(),
         b""
     );
     for (i, name) in PhriStatus::NAMES.iter().enumerate() {
@@ -674,8 +675,9 @@ fn a_panic_is_caught_and_disables_the_handle() {
 
 #[test]
 fn an_overflowing_state_never_commands_a_torque() {
-    // Finite but absurd: the dynamics overflow. The step is refused, and so is every later
-    // step until a reset.
+    // Finite but absurd: the dynamics overflow. The core's fault hold: the step succeeds with a
+    // finite torque (g(q) clamped, zero here: no gravity), the estimate says non-finite, the
+    // residuals are refused when read, and the next finite sample restarts the observer.
     let arm = default_arm();
     let mut o = phri_controller_options_default();
     o.residual = PhriResidual::Momentum as i32;
@@ -685,25 +687,32 @@ fn an_overflowing_state_never_commands_a_torque() {
     let step = |qd: &[f64; 2], tau: &mut [f64; 2]| unsafe {
         controller::phri_controller_step(c, q.as_ptr(), qd.as_ptr(), 2, tau.as_mut_ptr())
     };
-    assert_eq!(step(&huge, &mut tau), PhriStatus::Domain);
-    assert!(message().starts_with("tau: not finite"), "{}", message());
-    assert_eq!(tau, [7.0; 2], "nothing is written");
-    assert_eq!(step(&calm, &mut tau), PhriStatus::Invalid);
-    assert!(
-        message().contains("call phri_controller_reset first"),
-        "{}",
-        message()
+    assert_eq!(step(&calm, &mut tau), PhriStatus::Ok);
+    assert_eq!(step(&huge, &mut tau), PhriStatus::Ok, "{}", message());
+    assert_eq!(
+        tau, [0.0; 2],
+        "the fault hold: g(q) = 0 on a horizontal arm"
     );
+    let mut e = unsafe { std::mem::zeroed::<PhriEstimate>() };
+    assert_eq!(
+        unsafe { controller::phri_controller_estimate(c, &mut e) },
+        PhriStatus::Ok
+    );
+    assert_eq!(e.status, PhriEstimateStatus::NonFinite as i32);
+    assert_eq!(e.valid, 0);
     let mut r = [0.0; 2];
     let s = unsafe { controller::phri_controller_signal(c, 0, r.as_mut_ptr(), 2) };
-    assert_eq!(s, PhriStatus::Invalid);
     assert_eq!(
-        unsafe { controller::phri_controller_reset(c, q.as_ptr(), calm.as_ptr(), 2) },
-        PhriStatus::Ok
+        s,
+        PhriStatus::Domain,
+        "a non-finite residual is never handed out"
     );
     assert_eq!(step(&calm, &mut tau), PhriStatus::Ok);
     assert!(tau.iter().all(|t| t.is_finite()));
-    // The observer and the estimator alike.
+    let s = unsafe { controller::phri_controller_signal(c, 0, r.as_mut_ptr(), 2) };
+    assert_eq!(s, PhriStatus::Ok);
+    assert_eq!(r, [0.0; 2], "the observer restarted at the finite sample");
+    // The observer refuses an overflowing update and keeps its state.
     let mut obs = null_mut();
     unsafe { observer::phri_observer_new(arm, PhriPerJoint::NONE, 1e-3, &mut obs) };
     let tau0 = [0.0; 2];
@@ -718,23 +727,24 @@ fn an_overflowing_state_never_commands_a_torque() {
         )
     };
     assert_eq!(update(&calm, &mut r), PhriStatus::Ok);
+    let before = r;
     assert_eq!(update(&huge, &mut r), PhriStatus::Domain);
-    assert_eq!(update(&calm, &mut r), PhriStatus::Invalid);
-    unsafe { observer::phri_observer_reset(obs, q.as_ptr(), calm.as_ptr(), 2) };
+    assert!(message().starts_with("qd: too large"), "{}", message());
+    assert_eq!(r, before, "nothing is written");
     assert_eq!(update(&calm, &mut r), PhriStatus::Ok);
+    // The estimator reports a non-finite status, with finite numbers, and carries on.
     let mut est = null_mut();
     unsafe { estimator::phri_estimator_new(arm, null(), &mut est) };
-    let mut e = unsafe { std::mem::zeroed::<PhriEstimate>() };
     let big = [f64::MAX, -f64::MAX];
     let s =
         unsafe { estimator::phri_estimator_update(est, q.as_ptr(), big.as_ptr(), 2, 1, &mut e) };
-    assert_eq!(s, PhriStatus::Domain, "{}", message());
+    assert_eq!(s, PhriStatus::Ok, "{}", message());
+    assert_eq!(e.status, PhriEstimateStatus::NonFinite as i32);
+    assert_eq!(e.valid, 0);
     let ok = [1.0, 0.5];
     let s = unsafe { estimator::phri_estimator_update(est, q.as_ptr(), ok.as_ptr(), 2, 1, &mut e) };
-    assert_eq!(s, PhriStatus::Invalid);
-    unsafe { estimator::phri_estimator_reset(est) };
-    let s = unsafe { estimator::phri_estimator_update(est, q.as_ptr(), ok.as_ptr(), 2, 1, &mut e) };
     assert_eq!(s, PhriStatus::Ok);
+    assert!(e.status != PhriEstimateStatus::NonFinite as i32);
     let (mut c, mut arm) = (c, arm);
     unsafe {
         controller::phri_controller_destroy(&mut c);

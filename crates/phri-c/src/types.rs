@@ -170,6 +170,9 @@ pub enum PhriEstimateStatus {
     Tangential = 5,
     /// The force is below `min_force`: the point is held.
     BelowMinForce = 6,
+    /// An intermediate of the update was not finite (an input far outside the model's
+    /// range): nothing is estimated, every number is zero.
+    NonFinite = 7,
 }
 
 impl PhriEstimateStatus {

@@ -49,6 +49,7 @@ impl PlanarArm {
         if n == 0 {
             return Err(Error::Empty { arg: "lengths" });
         }
+        crate::error::check_links("lengths", n)?;
         check_positive("lengths", lengths)?;
         check_len("masses", masses, n)?;
         check_positive("masses", masses)?;
@@ -72,6 +73,7 @@ impl PlanarArm {
                 value: gravity,
             });
         }
+        check_model_finite(lengths, masses, com, inertias, gravity)?;
         let model = for_size!(n, SizedModel, dim => {
             PlanarModel::new(dim, lengths, masses, com, inertias, gravity)
         });
@@ -87,13 +89,36 @@ impl PlanarArm {
 
     /// An arm of uniform rods: `com = l/2`, `I = m l²/12`.
     pub fn uniform_rods(lengths: &[f64], masses: &[f64], gravity: f64) -> Result<Self> {
+        if lengths.is_empty() {
+            return Err(Error::Empty { arg: "lengths" });
+        }
+        crate::error::check_links("lengths", lengths.len())?;
+        check_positive("lengths", lengths)?;
         check_len("masses", masses, lengths.len())?;
+        check_positive("masses", masses)?;
         let com: Vec<f64> = lengths.iter().map(|l| l / 2.0).collect();
         let inertias: Vec<f64> = lengths
             .iter()
             .zip(masses)
             .map(|(l, m)| m * l * l / 12.0)
             .collect();
+        // A rod's inertia is derived: say which given value makes it overflow or vanish.
+        if let Some(i) = inertias.iter().position(|&v| !(v.is_finite() && v > 0.0)) {
+            let (l, m) = (lengths[i], masses[i]);
+            let arg = if (l * l).is_finite() && l * l > 0.0 {
+                "masses"
+            } else {
+                "lengths"
+            };
+            return Err(Error::Invalid {
+                arg,
+                reason: format!(
+                    "the uniform rod {i} (l = {l:?} m, m = {m:?} kg) has the inertia m l²/12 = \
+                     {:?} kg·m², not a positive finite number",
+                    inertias[i]
+                ),
+            });
+        }
         Self::try_new(lengths, masses, &com, &inertias, gravity)
     }
 
@@ -153,6 +178,42 @@ impl PlanarArm {
         }
         Ok(k)
     }
+}
+
+/// Refuses parameters that are finite but so large that the model's constants overflow: a
+/// bound on every entry of M(q) (`Σ_a M^θ_aa + 2 Σ_{a<b} l_a G_b`, `docs/dynamics.md`) and the
+/// largest gravity torque (`g Σ_a G_a`) must be finite.
+fn check_model_finite(
+    lengths: &[f64],
+    masses: &[f64],
+    com: &[f64],
+    inertias: &[f64],
+    gravity: f64,
+) -> Result<()> {
+    let n = lengths.len();
+    let (mut tail, mut bound, mut g_sum) = (0.0, 0.0, 0.0);
+    let mut g_coef = vec![0.0; n];
+    for a in (0..n).rev() {
+        g_coef[a] = masses[a] * com[a] + lengths[a] * tail;
+        bound += inertias[a] + masses[a] * com[a] * com[a] + lengths[a] * lengths[a] * tail;
+        g_sum += g_coef[a];
+        tail += masses[a];
+    }
+    let mut prefix = 0.0;
+    for b in 0..n {
+        bound += 2.0 * prefix * g_coef[b];
+        prefix += lengths[b];
+    }
+    crate::error::check_overflow(
+        "the arm's mass matrix",
+        &[bound, g_sum * gravity, tail, prefix],
+        &[
+            ("lengths", lengths),
+            ("masses", masses),
+            ("inertias", inertias),
+            ("gravity", &[gravity]),
+        ],
+    )
 }
 
 impl Default for PlanarArm {

@@ -7,7 +7,7 @@
 
 use crate::contact::ContactEstimate;
 use crate::controller::{Controller, ControllerCore, SizedController};
-use crate::error::{Error, Result, check_finite};
+use crate::error::{Error, Result, check_finite, try_capacity};
 use crate::model::Model;
 use crate::plant::{Plant, PlantCore, PointForce, SizedPlant};
 use crate::specialise::{each_size_pair, size_mismatch};
@@ -64,28 +64,51 @@ pub struct ClosedLoopLog {
 }
 
 impl ClosedLoopLog {
-    fn with_capacity(n: usize, steps: usize) -> Self {
-        let v = |w: usize| Vec::with_capacity(steps * w);
-        Self {
+    /// Bytes one recorded tick of an `n`-link run takes in the log.
+    pub const fn bytes_per_tick(n: usize) -> usize {
+        // time, 7 n-vectors, est_force (2), 3 estimate scalars; link; 3 flags.
+        8 * (6 + 7 * n) + 8 + 3
+    }
+
+    /// An empty log with room for `steps` ticks, refused (before anything is allocated) above
+    /// [`crate::MAX_BUFFER_BYTES`] in all, or when the allocator cannot serve it.
+    fn with_capacity(n: usize, steps: usize) -> Result<Self> {
+        let per_tick = Self::bytes_per_tick(n);
+        match steps.checked_mul(per_tick) {
+            Some(total) if total <= crate::error::MAX_BUFFER_BYTES => {}
+            total => {
+                return Err(Error::TooLarge {
+                    arg: "steps",
+                    reason: format!(
+                        "{steps} recorded ticks need {} bytes of log ({per_tick} per tick), the \
+                         limit is {} bytes; record fewer ticks per call, or pass record=False",
+                        total.map_or_else(|| "more than 2^64".to_owned(), |t| t.to_string()),
+                        crate::error::MAX_BUFFER_BYTES
+                    ),
+                });
+            }
+        }
+        let v = |w: usize| try_capacity::<f64>("steps", "the log", steps * w);
+        Ok(Self {
             n,
             steps: 0,
-            time: v(1),
-            q: v(n),
-            qd: v(n),
-            tau: v(n),
-            r_momentum: v(n),
-            r_error: v(n),
-            tau_ext: v(n),
-            q_ref: v(n),
-            active: Vec::with_capacity(steps),
-            contact: Vec::with_capacity(steps),
-            link: Vec::with_capacity(steps),
-            est_force: v(2),
-            est_normal_force: v(1),
-            est_distance: v(1),
-            est_moment: v(1),
-            est_valid: Vec::with_capacity(steps),
-        }
+            time: v(1)?,
+            q: v(n)?,
+            qd: v(n)?,
+            tau: v(n)?,
+            r_momentum: v(n)?,
+            r_error: v(n)?,
+            tau_ext: v(n)?,
+            q_ref: v(n)?,
+            active: try_capacity("steps", "the log", steps)?,
+            contact: try_capacity("steps", "the log", steps)?,
+            link: try_capacity("steps", "the log", steps)?,
+            est_force: v(2)?,
+            est_normal_force: v(1)?,
+            est_distance: v(1)?,
+            est_moment: v(1)?,
+            est_valid: try_capacity("steps", "the log", steps)?,
+        })
     }
 
     fn push_estimate(&mut self, e: &ContactEstimate) {
@@ -97,9 +120,13 @@ impl ClosedLoopLog {
     }
 }
 
+/// How often (ticks) [`run_closed_loop_interruptible`] asks its caller whether to stop.
+pub const INTERRUPT_CHECK_TICKS: usize = 4096;
+
 /// Runs `steps` ticks. With `reset`, the controller first starts over at the plant's state.
 /// The controller's and the plant's periods must be equal. With `record = false` only the
-/// final state is kept (for benchmarks of the bare loop).
+/// final state is kept (for benchmarks of the bare loop). A run that fails (bad input, a log
+/// too large, a plant state that overflows) changes neither the controller nor the plant.
 pub fn run_closed_loop(
     ctl: &mut Controller,
     plant: &mut Plant,
@@ -107,6 +134,22 @@ pub fn run_closed_loop(
     contact: ContactInput<'_>,
     reset: bool,
     record: bool,
+) -> Result<ClosedLoopLog> {
+    run_closed_loop_interruptible(ctl, plant, steps, contact, reset, record, &mut || false)
+}
+
+/// [`run_closed_loop`] that calls `stop` every [`INTERRUPT_CHECK_TICKS`] ticks and, when it
+/// returns true, ends with [`Error::Interrupted`]: the controller and the plant are then at the
+/// last completed tick (the log is dropped). Any other error leaves both as they were before
+/// the call.
+pub fn run_closed_loop_interruptible(
+    ctl: &mut Controller,
+    plant: &mut Plant,
+    steps: usize,
+    contact: ContactInput<'_>,
+    reset: bool,
+    record: bool,
+    stop: &mut dyn FnMut() -> bool,
 ) -> Result<ClosedLoopLog> {
     let dt = ctl.config().dt;
     if (plant.dt() - dt).abs() > 1e-12 * dt {
@@ -154,22 +197,55 @@ pub fn run_closed_loop(
                     got: forces.len(),
                 });
             }
-            check_finite("forces", forces)?;
+            crate::error::check_finite_rows("forces", forces, 2)?;
         }
     }
+    let n = ctl.arm().n();
+    let mut log = ClosedLoopLog::with_capacity(n, if record { steps } else { 0 })?;
+    // What a failed run restores (taken once per call: the loop itself allocates nothing).
+    let saved = (ctl.core.clone(), plant.core.clone());
     if reset {
         let (q, qd) = (plant.q().to_vec(), plant.qd().to_vec());
         ctl.reset(&q, &qd)?;
     }
-    let n = ctl.arm().n();
-    let mut log = ClosedLoopLog::with_capacity(n, if record { steps } else { 0 });
-    each_size_pair!(
+    let outcome = each_size_pair!(
         (&mut ctl.core, &mut plant.core),
         (SizedController, SizedPlant),
-        (c, p) => run_loop(c, p, steps, contact, record, &mut log)?,
+        (c, p) => run_loop(c, p, steps, contact, record, &mut log, stop),
         else size_mismatch("plant", n)
     );
-    Ok(log)
+    match outcome {
+        Ok(()) => Ok(log),
+        Err(e @ Error::Interrupted { .. }) => Err(e),
+        Err(e) => {
+            (ctl.core, plant.core) = saved;
+            Err(e)
+        }
+    }
+}
+
+/// The error of a tick after which the plant's state is no longer finite, naming what was
+/// applied over that period: the force row, the force, or the controller's torque.
+fn diverged(k: usize, contact: &ContactInput<'_>, force_on: bool, dt: f64) -> Error {
+    let tail = format!(
+        "the plant state became non-finite over this period (too large for dt = {dt:?} s); \
+         the controller and the plant are left as they were before the call"
+    );
+    match contact {
+        ContactInput::Table { .. } => Error::Row {
+            arg: "forces",
+            row: k,
+            reason: tail,
+        },
+        ContactInput::Window { .. } if force_on => Error::Invalid {
+            arg: "force",
+            reason: format!("at tick {k} {tail}"),
+        },
+        _ => Error::Invalid {
+            arg: "tau",
+            reason: format!("the controller's torque at tick {k}: {tail}"),
+        },
+    }
 }
 
 /// The loop itself, for one model: no allocation per tick (the log is sized up front).
@@ -180,10 +256,14 @@ fn run_loop<M: Model>(
     contact: ContactInput<'_>,
     record: bool,
     log: &mut ClosedLoopLog,
+    stop: &mut dyn FnMut() -> bool,
 ) -> Result<()> {
     let dt = plant.dt();
     let t0 = plant.time();
     for k in 0..steps {
+        if k % INTERRUPT_CHECK_TICKS == 0 && k > 0 && stop() {
+            return Err(Error::Interrupted { completed: k });
+        }
         let t = t0 + k as f64 * dt;
         // The controller reads the plant's state in place; the plant then integrates the
         // controller's torque (no copies between them).
@@ -226,7 +306,12 @@ fn run_loop<M: Model>(
             log.steps += 1;
         }
         // The plant's first stage is at the state the controller has just seen.
-        plant.step_from(ctl.torque(), force.as_ref(), Some(ctl.kinematics()))?;
+        plant
+            .step_from(ctl.torque(), force.as_ref(), Some(ctl.kinematics()))
+            .map_err(|e| match e {
+                Error::Invalid { arg: "tau", .. } => diverged(k, &contact, force.is_some(), dt),
+                other => other,
+            })?;
         if record {
             log.tau_ext.extend_from_slice(plant.external_torque());
         }

@@ -47,11 +47,14 @@ pub enum EstimateStatus {
     Tangential,
     /// `|F| < min_force`: the point is held.
     BelowMinForce,
+    /// An intermediate of the tick was not finite (an input finite but far outside the
+    /// model's range, say |qd| = 1e200): nothing is estimated, the numbers are zero.
+    NonFinite,
 }
 
 impl EstimateStatus {
     /// Every status, in the order of [`EstimateStatus::code`].
-    pub const ALL: [Self; 7] = [
+    pub const ALL: [Self; 8] = [
         Self::Ok,
         Self::Clamped,
         Self::NoContact,
@@ -59,6 +62,7 @@ impl EstimateStatus {
         Self::Singular,
         Self::Tangential,
         Self::BelowMinForce,
+        Self::NonFinite,
     ];
     /// A small stable integer for logs (the index in [`EstimateStatus::ALL`]).
     pub fn code(self) -> u8 {
@@ -78,6 +82,7 @@ impl EstimateStatus {
             Self::Singular => "singular configuration: force or point not observable",
             Self::Tangential => "force along the link: point not observable, held",
             Self::BelowMinForce => "force below min_force: point held",
+            Self::NonFinite => "non-finite intermediate (input far outside the model's range)",
         }
     }
 }
@@ -117,6 +122,11 @@ impl ContactEstimate {
     pub fn is_valid(&self) -> bool {
         self.status.is_valid()
     }
+    /// The estimate of a tick whose intermediates were not finite: zeros, not valid.
+    pub const NON_FINITE: Self = Self {
+        status: EstimateStatus::NonFinite,
+        ..Self::NONE
+    };
 }
 
 /// Direct or adaptive contact-point estimation.
@@ -229,6 +239,15 @@ impl ContactState {
         self.estimate = ContactEstimate::NONE;
     }
 
+    /// A tick whose inputs were not finite: the contact is forgotten and the estimate is
+    /// [`ContactEstimate::NON_FINITE`].
+    #[inline]
+    pub(crate) fn fault(&mut self) -> ContactEstimate {
+        self.last_link = None;
+        self.estimate = ContactEstimate::NON_FINITE;
+        self.estimate
+    }
+
     fn initial_distance<M: Model>(&self, model: &M, k: usize) -> f64 {
         let l = model.link_length(k);
         self.cfg
@@ -289,13 +308,22 @@ impl ContactState {
                 est.status = EstimateStatus::Singular;
             }
             est.point = model.point_on_link(ws, k, self.d_hat);
+            if !crate::error::all_finite(&[est.moment, est.point[0], est.point[1]]) {
+                return self.fault();
+            }
             self.estimate = est;
             return est;
         };
+        // A residual far outside the model's range can overflow the solve: nothing is
+        // committed from it (the adaptive point keeps its value).
+        if !crate::error::all_finite(&[w.force[0], w.force[1], w.moment]) {
+            return self.fault();
+        }
         est.force = w.force;
         est.moment = w.moment;
         est.normal_force = -w.force[0] * s + w.force[1] * c;
-        // Forces are far from overflow: a plain square root, several times cheaper than hypot.
+        // A plain square root, several times cheaper than hypot: a |F| that overflows (a
+        // residual far outside the model's range) reads as tangential, never as valid.
         let f_abs = (w.force[0] * w.force[0] + w.force[1] * w.force[1]).sqrt();
         if f_abs < self.cfg.min_force || f_abs == 0.0 {
             est.status = EstimateStatus::BelowMinForce;
@@ -308,6 +336,9 @@ impl ContactState {
                 }
                 EstimatorMethod::Direct => d_p + w.moment / est.normal_force,
             };
+            if !target.is_finite() {
+                return self.fault();
+            }
             let clamped = target.clamp(0.0, l);
             if clamped != target {
                 est.status = EstimateStatus::Clamped;
@@ -316,6 +347,9 @@ impl ContactState {
         }
         est.distance = self.d_hat;
         est.point = model.point_on_link(ws, k, self.d_hat);
+        if !crate::error::all_finite(&[est.normal_force, est.point[0], est.point[1]]) {
+            return self.fault();
+        }
         self.estimate = est;
         est
     }

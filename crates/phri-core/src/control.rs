@@ -10,7 +10,9 @@ use nalgebra::{DMatrix, SymmetricEigen};
 use crate::arm::PlanarArm;
 use crate::dim::Dim;
 use crate::dynamics::{Workspace, with_model};
-use crate::error::{Error, Result, check_positive, check_vec, expand_per_joint};
+use crate::error::{
+    Error, Result, check_overflow_of_state, check_positive, check_vec, expand_per_joint,
+};
 use crate::model::Model;
 
 /// Clamps each torque to `±limit_i`.
@@ -360,6 +362,20 @@ impl ComputedTorque {
             m, w, q, qd, q_d, qd_d, qdd_d, kp, kd, &t.c_qd, &t.g, &mut t.v, &mut t.tau,
         ));
         let t = &mut self.terms;
+        // Before the saturation, which would clamp an overflow to the limit. The angles enter
+        // linearly too (K_P (q_d − q)), so they are blamed like any input.
+        check_overflow_of_state(
+            "tau",
+            &t.tau,
+            &[],
+            &[
+                ("q", q),
+                ("q_d", q_d),
+                ("qd", qd),
+                ("qd_d", qd_d),
+                ("qdd_d", qdd_d),
+            ],
+        )?;
         saturate(&mut t.tau, self.limit.as_deref());
         Ok(&t.tau)
     }
@@ -437,6 +453,19 @@ impl JointImpedance {
             &t.g, &mut t.v, &mut t.tau,
         ));
         let t = &mut self.terms;
+        check_overflow_of_state(
+            "tau",
+            &t.tau,
+            &[],
+            &[
+                ("q", q),
+                ("q_d", q_d),
+                ("qd", qd),
+                ("qd_d", qd_d),
+                ("qdd_d", qdd_d),
+                ("tau_ext_hat", tau_ext_hat),
+            ],
+        )?;
         saturate(&mut t.tau, self.limit.as_deref());
         Ok(&t.tau)
     }
@@ -467,5 +496,11 @@ pub fn assigned_deflection(
     for i in 0..n {
         x[i] = (x[i] + kc[i] * tau_ext[i]) / kp[i];
     }
+    check_overflow_of_state(
+        "the deflection",
+        &x,
+        &[("q", q)],
+        &[("tau_ext", tau_ext), ("kc", &kc), ("kp", &kp)],
+    )?;
     Ok(x)
 }

@@ -191,6 +191,7 @@ impl ControllerOptions {
         let observer_gain =
             per_joint("observer_gain", &self.observer_gain, vec![OBSERVER_GAIN; n])?;
         check_positive("observer_gain", &observer_gain)?;
+        crate::observer::check_observer_gain("observer_gain", &observer_gain, dt)?;
         if self.norm_release.is_some() && self.norm_threshold.is_none() {
             return Err(Error::Invalid {
                 arg: "norm_release",

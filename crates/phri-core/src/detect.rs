@@ -207,6 +207,13 @@ impl CollisionDetector {
         Ok(())
     }
 
+    /// A tick the detector does not see (its input was not finite): the state is kept and
+    /// only the clock advances, so that update k stays at time k·dt.
+    #[inline]
+    pub(crate) fn skip(&mut self) {
+        self.steps += 1;
+    }
+
     /// Validated update; returns whether a collision is in progress after it.
     pub fn update(&mut self, r: &[f64]) -> Result<bool> {
         crate::error::check_vec("r", r, self.cfg.threshold.len())?;

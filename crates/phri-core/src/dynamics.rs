@@ -8,7 +8,7 @@
 
 use crate::arm::{PlanarArm, SizedModel};
 use crate::dim::Dynamic;
-use crate::error::{Result, check_finite};
+use crate::error::{Result, check_overflow_of_state};
 use crate::model::Model;
 use crate::model::planar::PlanarWorkspace;
 use crate::specialise::{each_size, map_size, specialised_enum};
@@ -200,6 +200,7 @@ impl PlanarArm {
         let mut ws = Workspace::new(self);
         let mut out = vec![0.0; self.n() * self.n()];
         self.mass_matrix_into(q, &mut ws, &mut out);
+        check_overflow_of_state("M(q)", &out, &[("q", q)], &[])?;
         Ok(out)
     }
 
@@ -207,26 +208,32 @@ impl PlanarArm {
     pub fn coriolis_matrix(&self, q: &[f64], qd: &[f64]) -> Result<Vec<f64>> {
         self.check_state("q", q)?;
         self.check_state("qd", qd)?;
-        if self.n() == 2 {
-            return Ok(closed_form2::coriolis_matrix(self, q, qd).to_vec());
-        }
-        let mut ws = Workspace::new(self);
-        self.update_kinematics(q, &mut ws);
-        let mut out = vec![0.0; self.n() * self.n()];
-        self.coriolis_matrix_general_into(&mut ws, qd, &mut out);
+        let out = if self.n() == 2 {
+            closed_form2::coriolis_matrix(self, q, qd).to_vec()
+        } else {
+            let mut ws = Workspace::new(self);
+            self.update_kinematics(q, &mut ws);
+            let mut out = vec![0.0; self.n() * self.n()];
+            self.coriolis_matrix_general_into(&mut ws, qd, &mut out);
+            out
+        };
+        check_overflow_of_state("C(q, qd)", &out, &[("q", q)], &[("qd", qd)])?;
         Ok(out)
     }
 
     /// `g(q) = ∂U/∂q` (N·m).
     pub fn gravity_torque(&self, q: &[f64]) -> Result<Vec<f64>> {
         self.check_state("q", q)?;
-        if self.n() == 2 {
-            return Ok(closed_form2::gravity_torque(self, q).to_vec());
-        }
-        let mut ws = Workspace::new(self);
-        self.update_kinematics(q, &mut ws);
-        let mut out = vec![0.0; self.n()];
-        self.gravity_into(&ws, &mut out);
+        let out = if self.n() == 2 {
+            closed_form2::gravity_torque(self, q).to_vec()
+        } else {
+            let mut ws = Workspace::new(self);
+            self.update_kinematics(q, &mut ws);
+            let mut out = vec![0.0; self.n()];
+            self.gravity_into(&ws, &mut out);
+            out
+        };
+        check_overflow_of_state("g(q)", &out, &[("q", q)], &[])?;
         Ok(out)
     }
 
@@ -248,6 +255,7 @@ impl PlanarArm {
         for i in 0..n {
             tau[i] += c_qd[i] + g[i];
         }
+        check_overflow_of_state("tau", &tau, &[("q", q)], &[("qd", qd), ("qdd", qdd)])?;
         Ok(tau)
     }
 
@@ -260,8 +268,15 @@ impl PlanarArm {
         let mut ws = Workspace::new(self);
         let mut scratch = vec![0.0; n];
         let mut qdd = vec![0.0; n];
+        // Absolute angles that overflow make M(q) not finite: say so, rather than "singular".
+        check_overflow_of_state(
+            "the absolute link angles",
+            &[q.iter().sum()],
+            &[("q", q)],
+            &[],
+        )?;
         self.forward_dynamics_into(q, qd, tau, &mut ws, &mut scratch, &mut qdd)?;
-        check_finite("qdd", &qdd)?;
+        check_overflow_of_state("qdd", &qdd, &[("q", q)], &[("qd", qd), ("tau", tau)])?;
         Ok(qdd)
     }
 
@@ -273,7 +288,9 @@ impl PlanarArm {
         self.update_kinematics(q, &mut ws);
         let mut p = vec![0.0; self.n()];
         self.mass_times(&mut ws, qd, &mut p);
-        Ok(0.5 * p.iter().zip(qd).map(|(a, b)| a * b).sum::<f64>())
+        let energy = 0.5 * p.iter().zip(qd).map(|(a, b)| a * b).sum::<f64>();
+        check_overflow_of_state("the kinetic energy", &[energy], &[("q", q)], &[("qd", qd)])?;
+        Ok(energy)
     }
 
     /// Potential energy `U = Σ m_k g0 y_com,k` (J), zero at y = 0.
@@ -286,6 +303,7 @@ impl PlanarArm {
             let y = self.point_from_kinematics(&ws, k, self.com()[k])[1];
             u += self.masses()[k] * self.gravity() * y;
         }
+        check_overflow_of_state("the potential energy", &[u], &[("q", q)], &[])?;
         Ok(u)
     }
 }

@@ -93,10 +93,153 @@ pub enum Error {
     /// A matrix that must be invertible (e.g. the mass matrix in forward dynamics) is not.
     #[error("{what}: matrix is singular or not positive definite")]
     Singular { what: &'static str },
+    /// A finite input so large that the result is not finite: `arg` is the input of largest
+    /// magnitude among those the result depends on.
+    #[error("{arg}: too large: {what} overflows (|{arg}| up to {magnitude:e})")]
+    Overflow {
+        arg: &'static str,
+        what: &'static str,
+        magnitude: f64,
+    },
+    /// One row of a T×m argument (a torque or force log) is refused: `reason` says why.
+    #[error("{arg}[{row}]: {reason}")]
+    Row {
+        arg: &'static str,
+        row: usize,
+        reason: String,
+    },
+    /// NaN or infinity in a T×m argument, at (row, column).
+    #[error("{arg}[{row}, {col}]: must be finite, got {value:?}")]
+    NotFiniteAt {
+        arg: &'static str,
+        row: usize,
+        col: usize,
+        value: f64,
+    },
+    /// A long run stopped by its caller (a signal) after `completed` ticks: the state is that
+    /// of the last completed tick.
+    #[error("interrupted after {completed} ticks")]
+    Interrupted { completed: usize },
+    /// A size above its documented cap, or a buffer that cannot be allocated: `reason` states
+    /// the size asked and the limit.
+    #[error("{arg}: {reason}")]
+    TooLarge { arg: &'static str, reason: String },
 }
 
 /// Result alias used across the crate.
 pub type Result<T> = std::result::Result<T, Error>;
+
+/// The most links an arm may have (`docs/errors.md`): the explicit mass matrix and its
+/// Cholesky factor (n² values) live in every workspace, and the reaction's stability bound is
+/// an n×n eigenvalue problem; 1000 links keep both at 8 MB and about a second.
+pub const MAX_LINKS: usize = 1000;
+
+/// The largest buffer (bytes) the core allocates for a count given by the caller (the log of a
+/// closed-loop run or of `Plant::run`, a sampled trajectory): 4 GiB. Larger requests are
+/// refused before anything is allocated; a request below it that the allocator cannot serve is
+/// refused too (fallible allocation), never an abort.
+pub const MAX_BUFFER_BYTES: usize = if (usize::MAX as u64) < (1u64 << 32) {
+    usize::MAX
+} else {
+    (1u64 << 32) as usize
+};
+
+/// Whether every element is finite: one branch-free pass (`x − x` is 0 for a finite x and NaN
+/// otherwise, and NaN survives the sum).
+#[inline(always)]
+#[allow(clippy::eq_op)] // `x - x` is the test itself
+pub fn all_finite(values: &[f64]) -> bool {
+    values.iter().fold(0.0, |acc, &x| acc + (x - x)) == 0.0
+}
+
+/// `Ok` when `out` is finite; otherwise [`Error::Overflow`] blaming the input of largest
+/// magnitude among `inputs` (what a finite but absurd argument makes overflow).
+pub fn check_overflow(
+    what: &'static str,
+    out: &[f64],
+    inputs: &[(&'static str, &[f64])],
+) -> Result<()> {
+    check_overflow_of_state(what, out, &[], inputs)
+}
+
+/// [`check_overflow`] for a result that also depends on joint angles `angles` (q, q_d, ...):
+/// an angle enters only through sines and cosines of the absolute link angles, so it is blamed
+/// only when the sum of the angles itself overflows; otherwise the largest of `inputs` is.
+pub fn check_overflow_of_state(
+    what: &'static str,
+    out: &[f64],
+    angles: &[(&'static str, &[f64])],
+    inputs: &[(&'static str, &[f64])],
+) -> Result<()> {
+    if all_finite(out) {
+        return Ok(());
+    }
+    let magnitude = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let overflowing_angles = angles
+        .iter()
+        .find(|(_, v)| !v.iter().map(|x| x.abs()).sum::<f64>().is_finite());
+    let largest = |list: &[(&'static str, &[f64])]| {
+        list.iter().map(|(name, v)| (*name, magnitude(v))).fold(
+            None,
+            |best: Option<(&'static str, f64)>, cur| match best {
+                Some(b) if b.1 >= cur.1 => Some(b),
+                _ => Some(cur),
+            },
+        )
+    };
+    let (arg, mag) = overflowing_angles
+        .map(|(name, v)| (*name, magnitude(v)))
+        .or_else(|| largest(inputs))
+        .or_else(|| largest(angles))
+        .unwrap_or(("input", 0.0));
+    Err(Error::Overflow {
+        arg,
+        what,
+        magnitude: mag,
+    })
+}
+
+/// Checks a number of links (or joints) against [`MAX_LINKS`].
+pub fn check_links(arg: &'static str, n: usize) -> Result<()> {
+    if n <= MAX_LINKS {
+        Ok(())
+    } else {
+        Err(Error::TooLarge {
+            arg,
+            reason: format!("{n} links asked, the limit is {MAX_LINKS}"),
+        })
+    }
+}
+
+/// A zeroed buffer of `len` values of `T`, refused (not aborted) when it is larger than
+/// [`MAX_BUFFER_BYTES`] or the allocator cannot serve it. `what` says what it is for.
+pub fn try_buffer<T: Clone + Default>(arg: &'static str, what: &str, len: usize) -> Result<Vec<T>> {
+    let mut v = try_capacity(arg, what, len)?;
+    v.resize(len, T::default());
+    Ok(v)
+}
+
+/// An empty vector with room for `len` values of `T` (see [`try_buffer`]).
+pub fn try_capacity<T>(arg: &'static str, what: &str, len: usize) -> Result<Vec<T>> {
+    let bytes = len.checked_mul(std::mem::size_of::<T>().max(1));
+    match bytes {
+        Some(b) if b <= MAX_BUFFER_BYTES => {
+            let mut v = Vec::new();
+            v.try_reserve_exact(len).map_err(|_| Error::TooLarge {
+                arg,
+                reason: format!("{what}: {b} bytes asked, which cannot be allocated"),
+            })?;
+            Ok(v)
+        }
+        _ => Err(Error::TooLarge {
+            arg,
+            reason: format!(
+                "{what}: {} bytes asked, the limit is {MAX_BUFFER_BYTES} bytes",
+                bytes.map_or_else(|| format!("more than {}", usize::MAX), |b| b.to_string())
+            ),
+        }),
+    }
+}
 
 /// Checks that `values` has exactly `expected` elements.
 pub fn check_len(arg: &'static str, values: &[f64], expected: usize) -> Result<()> {
@@ -121,6 +264,19 @@ pub fn check_finite(arg: &'static str, values: &[f64]) -> Result<()> {
             } else {
                 Arg::at(arg, i)
             },
+            value: values[i],
+        }),
+    }
+}
+
+/// Checks that every element of a row-major T×`cols` array is finite, naming (row, column).
+pub fn check_finite_rows(arg: &'static str, values: &[f64], cols: usize) -> Result<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(Error::NotFiniteAt {
+            arg,
+            row: i / cols.max(1),
+            col: i % cols.max(1),
             value: values[i],
         }),
     }

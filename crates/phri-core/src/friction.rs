@@ -89,11 +89,21 @@ impl JointFriction {
         if n == 0 {
             return Err(Error::Empty { arg: "n" });
         }
+        crate::error::check_links("n", n)?;
         let viscous = per_joint("viscous", viscous, n, check_non_negative)?;
         let coulomb = per_joint("coulomb", coulomb, n, check_non_negative)?;
         let smoothing_velocity =
             per_joint("smoothing_velocity", smoothing_velocity, n, check_positive)?;
-        let inv_smoothing = smoothing_velocity.iter().map(|v| 1.0 / v).collect();
+        let inv_smoothing: Vec<f64> = smoothing_velocity.iter().map(|v| 1.0 / v).collect();
+        if let Some(i) = inv_smoothing.iter().position(|v| !v.is_finite()) {
+            return Err(Error::Invalid {
+                arg: "smoothing_velocity",
+                reason: format!(
+                    "{:?} rad/s is too small: its inverse overflows",
+                    smoothing_velocity[i]
+                ),
+            });
+        }
         Ok(Self {
             viscous,
             coulomb,
@@ -134,6 +144,12 @@ impl JointFriction {
         }
         let vst = per_joint("stribeck_velocity", stribeck_velocity, n, check_positive)?;
         self.inv_stribeck = vst.iter().map(|v| 1.0 / v).collect();
+        if let Some(i) = self.inv_stribeck.iter().position(|v| !v.is_finite()) {
+            return Err(Error::Invalid {
+                arg: "stribeck_velocity",
+                reason: format!("{:?} rad/s is too small: its inverse overflows", vst[i]),
+            });
+        }
         self.stribeck = Some((fs, vst));
         Ok(self)
     }
@@ -197,6 +213,7 @@ impl JointFriction {
         crate::error::check_vec("qd", qd, self.n())?;
         let mut out = vec![0.0; self.n()];
         self.torque_into(qd, &mut out);
+        crate::error::check_overflow("the friction torque", &out, &[("qd", qd)])?;
         Ok(out)
     }
 
@@ -209,11 +226,12 @@ impl JointFriction {
                 reason: format!("expected a T×{n} array, got {} values", qd.len()),
             });
         }
-        crate::error::check_finite("qd", qd)?;
-        let mut out = vec![0.0; qd.len()];
+        crate::error::check_finite_rows("qd", qd, n)?;
+        let mut out = crate::error::try_buffer("qd", "the friction torques", qd.len())?;
         for (v, o) in qd.chunks_exact(n).zip(out.chunks_exact_mut(n)) {
             self.torque_into(v, o);
         }
+        crate::error::check_overflow("the friction torque", &out, &[("qd", qd)])?;
         Ok(out)
     }
 }

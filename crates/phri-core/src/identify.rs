@@ -427,6 +427,15 @@ fn time_grid(t: &[f64]) -> Result<(Grid, bool)> {
         });
     }
     let span = t[t.len() - 1] - t[0];
+    if !(span.is_finite() && median > 0.0) {
+        return Err(Error::Invalid {
+            arg: "t",
+            reason: format!(
+                "the samples span {span:?} s with a median period of {median:?} s: not a \
+                 usable time grid"
+            ),
+        });
+    }
     let uniform_h = span / (t.len() - 1) as f64;
     let uniform = steps[0] >= uniform_h * (1.0 - 1e-6) && largest <= uniform_h * (1.0 + 1e-6);
     if uniform {
@@ -476,20 +485,19 @@ pub fn zero_phase_velocity(
     let (grid, resampled) = time_grid(t)?;
     check_cutoff(cutoff_hz, grid)?;
     let lp = LowPass::butterworth(filter_order, cutoff_hz, 1.0 / grid.h);
-    if !resampled {
-        return Ok(filter::derivative_columns(
-            &lp.filtfilt_columns(q, n),
+    let v = if !resampled {
+        filter::derivative_columns(&lp.filtfilt_columns(q, n), n, grid.h)
+    } else {
+        let v = filter::derivative_columns(
+            &lp.filtfilt_columns(&filter::interpolate(t, q, n, grid), n),
             n,
             grid.h,
-        ));
-    }
-    let v = filter::derivative_columns(
-        &lp.filtfilt_columns(&filter::interpolate(t, q, n, grid), n),
-        n,
-        grid.h,
-    );
-    let grid_t: Vec<f64> = (0..grid.len).map(|j| grid.t0 + j as f64 * grid.h).collect();
-    Ok(filter::interpolate_at(&grid_t, &v, n, t))
+        );
+        let grid_t: Vec<f64> = (0..grid.len).map(|j| grid.t0 + j as f64 * grid.h).collect();
+        filter::interpolate_at(&grid_t, &v, n, t)
+    };
+    crate::error::check_overflow("the velocity", &v, &[("q", q)])?;
+    Ok(v)
 }
 
 fn check_filter(cutoff_hz: f64, filter_order: usize) -> Result<()> {

@@ -62,11 +62,18 @@ impl PlanarArm {
         self.check_state("q", q)?;
         let mut ws = Workspace::new(self);
         self.update_kinematics(q, &mut ws);
-        Ok(with_model!(self, &ws.inner, (m, w) => {
+        let points = with_model!(self, &ws.inner, (m, w) => {
             let mut points: Vec<[f64; 2]> = (0..self.n()).map(|i| m.joint_origin(w, i)).collect();
             points.push(w.tip);
             points
-        }))
+        });
+        crate::error::check_overflow_of_state(
+            "the joint positions",
+            points.as_flattened(),
+            &[("q", q)],
+            &[],
+        )?;
+        Ok(points)
     }
 
     /// The 3×n point Jacobian (rows vx, vy, omega_z) of the point at `distance` on `link`, as a
@@ -87,6 +94,7 @@ impl PlanarArm {
                 jac[2 * n + i] = 1.0;
             }
         });
+        crate::error::check_overflow_of_state("the point Jacobian", &jac, &[("q", q)], &[])?;
         Ok(jac)
     }
 
@@ -107,6 +115,12 @@ impl PlanarArm {
         let p = self.point_from_kinematics(&ws, k, distance);
         let mut tau = vec![0.0; self.n()];
         self.add_point_force_torque(&ws, k, p, force, &mut tau);
+        crate::error::check_overflow_of_state(
+            "the contact torque",
+            &tau,
+            &[("q", q)],
+            &[("force", &force)],
+        )?;
         Ok(tau)
     }
 }

@@ -36,7 +36,10 @@ mod plant;
 mod specialise;
 
 pub use arm::PlanarArm;
-pub use closed_loop::{ClosedLoopLog, ContactInput, run_closed_loop};
+pub use closed_loop::{
+    ClosedLoopLog, ContactInput, INTERRUPT_CHECK_TICKS, run_closed_loop,
+    run_closed_loop_interruptible,
+};
 pub use contact::{
     ContactEstimate, ContactEstimator, EstimateStatus, EstimatorConfig, EstimatorMethod,
 };
@@ -48,8 +51,10 @@ pub use controller::{Controller, ControllerConfig, Reaction, ResidualKind, Traje
 pub use detect::{CollisionDetector, DetectorConfig};
 pub use dynamics::{Workspace, closed_form2};
 pub use error::{
-    Arg, Error, Result, check_finite, check_len, check_link, check_non_negative, check_positive,
-    check_positive_scalar, check_vec, expand_per_joint,
+    Arg, Error, MAX_BUFFER_BYTES, MAX_LINKS, Result, all_finite, check_finite, check_finite_rows,
+    check_len, check_link, check_links, check_non_negative, check_overflow,
+    check_overflow_of_state, check_positive, check_positive_scalar, check_vec, expand_per_joint,
+    try_buffer, try_capacity,
 };
 pub use friction::{DEFAULT_SMOOTHING_VELOCITY, JointFriction};
 pub use identify::{
@@ -59,6 +64,7 @@ pub use identify::{
     fourier_trajectory, identify, zero_phase_velocity,
 };
 pub use observer::{
-    MomentumObserver, ObserverCore, error_residual, error_residual_into, replay_observer,
+    MomentumObserver, ObserverCore, check_observer_gain, error_residual, error_residual_into,
+    replay_observer,
 };
 pub use plant::{Integrator, Plant, PointForce};

@@ -13,7 +13,9 @@
 use crate::arm::{PlanarArm, SizedModel};
 use crate::dim::Dim;
 use crate::dynamics::{SizedWorkspace, Workspace, with_model};
-use crate::error::{Error, Result, check_positive, check_positive_scalar, expand_per_joint};
+use crate::error::{
+    Error, Result, all_finite, check_positive, check_positive_scalar, expand_per_joint,
+};
 use crate::model::Model;
 use crate::model::planar::{PlanarModel, PlanarWorkspace};
 use crate::specialise::{each_size, each_size_triple, map_size, size_mismatch, specialised_enum};
@@ -61,6 +63,7 @@ impl<D: Dim> Momentum<D> {
         let gain = expand_per_joint("gain", gain, dim.n())?;
         check_positive("gain", &gain)?;
         check_positive_scalar("dt", dt)?;
+        check_observer_gain("gain", &gain, dt)?;
         Ok(Self::new(dim, &gain, dt))
     }
 
@@ -136,6 +139,53 @@ impl<D: Dim> Momentum<D> {
         self.start();
     }
 
+    /// [`Momentum::reset`] refusing (changing nothing) when the terms at (q, qd) are not
+    /// finite; `q` is for the message.
+    pub(crate) fn try_reset<M: Model<Dim = D>>(
+        &mut self,
+        model: &M,
+        ws: &mut M::Workspace,
+        q: &[f64],
+        qd: &[f64],
+    ) -> Result<()> {
+        self.own_terms(model, ws, qd);
+        let finite = all_finite(self.p.as_ref()) && all_finite(self.beta.as_ref());
+        overflow_unless(finite, "the momentum M(q) qd", q, &[("qd", qd)])?;
+        self.p0.as_mut().copy_from_slice(self.p.as_ref());
+        self.beta_prev.as_mut().copy_from_slice(self.beta.as_ref());
+        self.start();
+        Ok(())
+    }
+
+    /// [`Momentum::update`] refusing (changing nothing) when the new residual is not finite;
+    /// `q` is for the message. `saved` holds the state while the update is tried.
+    pub(crate) fn try_update<M: Model<Dim = D>>(
+        &mut self,
+        model: &M,
+        ws: &mut M::Workspace,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        saved: &mut [D::Vector; 3],
+    ) -> Result<()> {
+        saved[0].as_mut().copy_from_slice(self.integral.as_ref());
+        saved[1].as_mut().copy_from_slice(self.r.as_ref());
+        saved[2].as_mut().copy_from_slice(self.beta_prev.as_ref());
+        self.update(model, ws, qd, tau);
+        let finite = all_finite(self.r.as_ref()) && all_finite(self.integral.as_ref());
+        if !finite {
+            self.integral.as_mut().copy_from_slice(saved[0].as_ref());
+            self.r.as_mut().copy_from_slice(saved[1].as_ref());
+            self.beta_prev.as_mut().copy_from_slice(saved[2].as_ref());
+        }
+        overflow_unless(
+            finite,
+            "the momentum residual",
+            q,
+            &[("qd", qd), ("tau", tau)],
+        )
+    }
+
     /// One update with the kinematics of the new q in `ws`, the new qd and `tau`.
     #[inline]
     pub(crate) fn update<M: Model<Dim = D>>(
@@ -158,6 +208,45 @@ impl<D: Dim> Momentum<D> {
             self.beta.as_ref(),
             tau,
         );
+    }
+}
+
+/// `Ok` if `finite`, else the overflow of `what` blamed on the largest input (q as an angle).
+fn overflow_unless(
+    finite: bool,
+    what: &'static str,
+    q: &[f64],
+    inputs: &[(&'static str, &[f64])],
+) -> Result<()> {
+    if finite {
+        return Ok(());
+    }
+    crate::error::check_overflow_of_state(what, &[f64::NAN], &[("q", q)], inputs)
+}
+
+/// Refuses `K_I dt ≥ 2` on any joint: the discrete observer's pole `1 − K_I dt` is then on or
+/// outside the unit circle and the residual diverges instead of tracking `tau_ext`
+/// (`docs/residuals.md`). `arg` names the gain as the caller knows it (`gain`,
+/// `observer_gain`).
+pub fn check_observer_gain(arg: &'static str, gain: &[f64], dt: f64) -> Result<()> {
+    match gain.iter().position(|&k| !(k * dt < 2.0)) {
+        None => Ok(()),
+        Some(i) => {
+            let joint = if gain.iter().all(|&k| k == gain[i]) {
+                String::new()
+            } else {
+                format!(" on joint {i}")
+            };
+            Err(Error::Invalid {
+                arg,
+                reason: format!(
+                    "K_I·dt = {:?}{joint} must be < 2 for the discrete observer to be stable \
+                     (K_I < {:?} 1/s at dt = {dt:?} s)",
+                    gain[i] * dt,
+                    2.0 / dt
+                ),
+            })
+        }
     }
 }
 
@@ -262,6 +351,8 @@ struct ObserverUnit<D: Dim> {
     model: PlanarModel<D>,
     ws: PlanarWorkspace<D>,
     state: Momentum<D>,
+    /// The state kept while an update is tried (restored when it overflows).
+    saved: [D::Vector; 3],
 }
 
 type ObserverUnitOf<D> = ObserverUnit<D>;
@@ -287,6 +378,7 @@ impl MomentumObserver {
                 model: m.clone(),
                 ws: m.workspace(),
                 state: Momentum::try_new(m.dim(), gain, dt)?,
+                saved: [m.dim().vector(), m.dim().vector(), m.dim().vector()],
             }),
         })
     }
@@ -313,27 +405,27 @@ impl MomentumObserver {
         self.arm.check_state("qd", qd)?;
         each_size!(&mut self.unit, SizedObserver, u => {
             u.model.update_kinematics(q, &mut u.ws);
-            u.state.reset(&u.model, &mut u.ws, qd);
-        });
-        Ok(())
+            u.state.try_reset(&u.model, &mut u.ws, q, qd)
+        })
     }
 
     /// One update with the new measurement (q, qd) and `tau`, the torque applied over the
-    /// period that just ended (N·m). Returns r (N·m). Validated; on error nothing changes.
+    /// period that just ended (N·m). Returns r (N·m). Validated; on error (including a
+    /// finite state so large that the residual overflows) nothing changes.
     /// If the observer was never reset, this call resets it at (q, qd) and returns r = 0.
     pub fn update(&mut self, q: &[f64], qd: &[f64], tau: &[f64]) -> Result<&[f64]> {
         self.arm.check_state("q", q)?;
         self.arm.check_state("qd", qd)?;
         self.arm.check_state("tau", tau)?;
-        Ok(each_size!(&mut self.unit, SizedObserver, u => {
+        each_size!(&mut self.unit, SizedObserver, u => {
             u.model.update_kinematics(q, &mut u.ws);
             if u.state.is_initialized() {
-                u.state.update(&u.model, &mut u.ws, qd, tau);
+                u.state.try_update(&u.model, &mut u.ws, q, qd, tau, &mut u.saved)?;
             } else {
-                u.state.reset(&u.model, &mut u.ws, qd);
+                u.state.try_reset(&u.model, &mut u.ws, q, qd)?;
             }
-            u.state.residual()
-        }))
+            Ok(u.state.residual())
+        })
     }
 }
 
@@ -368,8 +460,14 @@ pub fn replay_observer(
     crate::error::check_finite("q", q)?;
     crate::error::check_finite("qd", qd)?;
     crate::error::check_finite("tau", tau)?;
-    let mut out = vec![0.0; q.len()];
+    let mut out = crate::error::try_buffer("q", "the residual log", q.len())?;
     each_size!(&arm.model, SizedModel, m => replay(m, q, qd, tau, gain, dt, &mut out))?;
+    crate::error::check_overflow_of_state(
+        "the momentum residual",
+        &out,
+        &[("q", q)],
+        &[("qd", qd), ("tau", tau)],
+    )?;
     Ok(out)
 }
 
@@ -484,5 +582,18 @@ pub fn error_residual(
         &mut scratch,
         &mut out,
     );
+    crate::error::check_overflow_of_state(
+        "the error residual",
+        &out,
+        &[],
+        &[
+            ("q", q),
+            ("q_ref", q_ref),
+            ("qd", qd),
+            ("qd_ref", qd_ref),
+            ("kp", &kp),
+            ("kd", kd.as_deref().unwrap_or(&[])),
+        ],
+    )?;
     Ok(out)
 }

@@ -11,7 +11,7 @@
 use crate::arm::{PlanarArm, SizedModel};
 use crate::dim::Dim;
 use crate::dynamics::forward_dynamics;
-use crate::error::{Error, Result, check_finite, check_positive_scalar};
+use crate::error::{Error, Result, check_finite, check_positive_scalar, try_capacity};
 use crate::model::planar::PlanarModel;
 use crate::model::{Model, Vector};
 use crate::specialise::{each_size, map_size, specialised_enum};
@@ -437,7 +437,9 @@ impl Plant {
 
     /// Runs a whole torque sequence: `tau` is T×n row-major (torque over period k), `forces`
     /// optionally T×2 row-major (base-frame force over period k, at `link`/`distance`).
-    /// Returns `(q, qd)` as (T+1)×n row-major logs, row 0 the initial state.
+    /// Returns `(q, qd)` as (T+1)×n row-major logs, row 0 the initial state. Everything is
+    /// validated first; a row whose period makes the state overflow is refused by its index,
+    /// and a refused call leaves the plant as it was.
     pub fn run(
         &mut self,
         tau: &[f64],
@@ -451,7 +453,7 @@ impl Plant {
             });
         }
         let steps = tau.len() / n;
-        check_finite("tau", tau)?;
+        crate::error::check_finite_rows("tau", tau, n)?;
         let point = match forces {
             Some((f, link, d)) => {
                 let k = self.arm.check_point(link, d)?;
@@ -462,27 +464,53 @@ impl Plant {
                         got: f.len(),
                     });
                 }
-                check_finite("forces", f)?;
+                crate::error::check_finite_rows("forces", f, 2)?;
                 Some((f, k, d))
             }
             None => None,
         };
-        let mut q_log = Vec::with_capacity((steps + 1) * n);
-        let mut qd_log = Vec::with_capacity((steps + 1) * n);
-        each_size!(&mut self.core, SizedPlant, p => {
+        let rows = (steps + 1).checked_mul(n).ok_or_else(|| Error::TooLarge {
+            arg: "tau",
+            reason: format!("{steps} rows: the state logs would overflow"),
+        })?;
+        let mut q_log = try_capacity::<f64>("tau", "the q log", rows)?;
+        let mut qd_log = try_capacity::<f64>("tau", "the qd log", rows)?;
+        let saved = self.core.clone();
+        let outcome = each_size!(&mut self.core, SizedPlant, p => {
             q_log.extend_from_slice(p.q());
             qd_log.extend_from_slice(p.qd());
+            let mut result = Ok(());
             for k in 0..steps {
                 let pf = point.map(|(f, link, distance)| PointForce {
                     link,
                     distance,
                     force: [f[2 * k], f[2 * k + 1]],
                 });
-                p.step_unchecked(&tau[k * n..(k + 1) * n], pf.as_ref())?;
+                let row = &tau[k * n..(k + 1) * n];
+                if p.step_unchecked(row, pf.as_ref()).is_err() {
+                    // The larger of the two over this period is the one to blame.
+                    let peak = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                    let by_force = pf.is_some_and(|f| peak(&f.force) > peak(row));
+                    result = Err(Error::Row {
+                        arg: if by_force { "forces" } else { "tau" },
+                        row: k,
+                        reason: format!(
+                            "the plant state became non-finite over this period (torque or \
+                             force too large for dt = {:?} s); the plant is left as it was",
+                            p.dt()
+                        ),
+                    });
+                    break;
+                }
                 q_log.extend_from_slice(p.q());
                 qd_log.extend_from_slice(p.qd());
             }
+            result
         });
+        if let Err(e) = outcome {
+            self.core = saved;
+            return Err(e);
+        }
         Ok((q_log, qd_log))
     }
 }

@@ -3,6 +3,7 @@
 use numpy::{PyArray1, PyArray2};
 use phri_core::PlanarArm;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::conv::{mat_out, read_link, read_scalar, read_vec, vec_out};
 use crate::errors::IntoPyResult;
@@ -27,54 +28,66 @@ impl PyPlanarArm {
     /// lengths (m), masses (kg), com (m from the joint along the link), inertias (kg·m² about
     /// the centre of mass), each of length n; gravity (m/s², along −y; 0 = horizontal plane).
     #[new]
-    #[pyo3(signature = (lengths, masses, com, inertias, gravity = None))]
+    #[pyo3(signature = (lengths, masses, com, inertias, gravity = None, **kwargs))]
     fn new(
         lengths: &Bound<'_, PyAny>,
         masses: &Bound<'_, PyAny>,
         com: &Bound<'_, PyAny>,
         inertias: &Bound<'_, PyAny>,
         gravity: Option<&Bound<'_, PyAny>>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let inner = PlanarArm::try_new(
-            &read_vec(lengths, "lengths")?,
-            &read_vec(masses, "masses")?,
-            &read_vec(com, "com")?,
-            &read_vec(inertias, "inertias")?,
-            gravity
-                .map(|g| read_scalar(g, "gravity"))
-                .transpose()?
-                .unwrap_or(0.0),
-        )
-        .py()?;
-        Ok(Self { inner })
+        crate::entry::guard("PlanarArm", || {
+            crate::entry::reject_unknown(kwargs, "PlanarArm", None)?;
+            let inner = PlanarArm::try_new(
+                &read_vec(lengths, "lengths")?,
+                &read_vec(masses, "masses")?,
+                &read_vec(com, "com")?,
+                &read_vec(inertias, "inertias")?,
+                gravity
+                    .map(|g| read_scalar(g, "gravity"))
+                    .transpose()?
+                    .unwrap_or(0.0),
+            )
+            .py()?;
+            Ok(Self { inner })
+        })
     }
 
     /// The paper's robot (`docs/simulation.md`): uniform rods l = (0.5, 0.4) m, m = (8, 3) kg, horizontal plane.
     #[staticmethod]
-    fn default() -> Self {
-        Self {
-            inner: PlanarArm::default_robot(),
-        }
+    #[pyo3(signature = (**kwargs))]
+    fn default(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        crate::entry::guard("PlanarArm.default", || {
+            crate::entry::reject_unknown(kwargs, "PlanarArm", Some("default"))?;
+            Ok(Self {
+                inner: PlanarArm::default_robot(),
+            })
+        })
     }
 
     /// Uniform rods: com = l/2, I = m l²/12.
     #[staticmethod]
-    #[pyo3(signature = (lengths, masses, gravity = None))]
+    #[pyo3(signature = (lengths, masses, gravity = None, **kwargs))]
     fn uniform_rods(
         lengths: &Bound<'_, PyAny>,
         masses: &Bound<'_, PyAny>,
         gravity: Option<&Bound<'_, PyAny>>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let inner = PlanarArm::uniform_rods(
-            &read_vec(lengths, "lengths")?,
-            &read_vec(masses, "masses")?,
-            gravity
-                .map(|g| read_scalar(g, "gravity"))
-                .transpose()?
-                .unwrap_or(0.0),
-        )
-        .py()?;
-        Ok(Self { inner })
+        crate::entry::guard("PlanarArm.uniform_rods", || {
+            crate::entry::reject_unknown(kwargs, "PlanarArm", Some("uniform_rods"))?;
+            let inner = PlanarArm::uniform_rods(
+                &read_vec(lengths, "lengths")?,
+                &read_vec(masses, "masses")?,
+                gravity
+                    .map(|g| read_scalar(g, "gravity"))
+                    .transpose()?
+                    .unwrap_or(0.0),
+            )
+            .py()?;
+            Ok(Self { inner })
+        })
     }
 
     /// Number of links (= joints).
@@ -109,110 +122,146 @@ impl PyPlanarArm {
     }
 
     /// M(q), shape (n, n), kg·m².
+    #[pyo3(signature = (q, **kwargs))]
     fn mass_matrix<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let q = self.vec1(q, "q")?;
-        let n = self.inner.n();
-        mat_out(py, self.inner.mass_matrix(&q).py()?, n, n)
+        crate::entry::guard("PlanarArm.mass_matrix", || {
+            crate::entry::reject_unknown(kwargs, "PlanarArm", Some("mass_matrix"))?;
+            let q = self.vec1(q, "q")?;
+            let n = self.inner.n();
+            mat_out(py, self.inner.mass_matrix(&q).py()?, n, n)
+        })
     }
 
     /// C(q, qd) in the Christoffel form (Ṁ = C + Cᵀ), shape (n, n), kg·m²/s.
+    #[pyo3(signature = (q, qd, **kwargs))]
     fn coriolis_matrix<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let (q, qd) = (self.vec1(q, "q")?, self.vec1(qd, "qd")?);
-        let n = self.inner.n();
-        mat_out(py, self.inner.coriolis_matrix(&q, &qd).py()?, n, n)
+        crate::entry::guard("PlanarArm.coriolis_matrix", || {
+            crate::entry::reject_unknown(kwargs, "PlanarArm", Some("coriolis_matrix"))?;
+            let (q, qd) = (self.vec1(q, "q")?, self.vec1(qd, "qd")?);
+            let n = self.inner.n();
+            mat_out(py, self.inner.coriolis_matrix(&q, &qd).py()?, n, n)
+        })
     }
 
     /// g(q) = ∂U/∂q, shape (n,), N·m.
+    #[pyo3(signature = (q, **kwargs))]
     fn gravity_torque<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let q = self.vec1(q, "q")?;
-        Ok(vec_out(py, &self.inner.gravity_torque(&q).py()?))
+        crate::entry::guard("PlanarArm.gravity_torque", || {
+            crate::entry::reject_unknown(kwargs, "PlanarArm", Some("gravity_torque"))?;
+            let q = self.vec1(q, "q")?;
+            Ok(vec_out(py, &self.inner.gravity_torque(&q).py()?))
+        })
     }
 
     /// tau = M qdd + C qd + g, shape (n,), N·m.
+    #[pyo3(signature = (q, qd, qdd, **kwargs))]
     fn inverse_dynamics<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         qdd: &Bound<'py, PyAny>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let (q, qd, qdd) = (
-            self.vec1(q, "q")?,
-            self.vec1(qd, "qd")?,
-            self.vec1(qdd, "qdd")?,
-        );
-        Ok(vec_out(
-            py,
-            &self.inner.inverse_dynamics(&q, &qd, &qdd).py()?,
-        ))
+        crate::entry::guard("PlanarArm.inverse_dynamics", || {
+            crate::entry::reject_unknown(kwargs, "PlanarArm", Some("inverse_dynamics"))?;
+            let (q, qd, qdd) = (
+                self.vec1(q, "q")?,
+                self.vec1(qd, "qd")?,
+                self.vec1(qdd, "qdd")?,
+            );
+            Ok(vec_out(
+                py,
+                &self.inner.inverse_dynamics(&q, &qd, &qdd).py()?,
+            ))
+        })
     }
 
     /// qdd = M⁻¹ (tau − C qd − g), shape (n,), rad/s².
+    #[pyo3(signature = (q, qd, tau, **kwargs))]
     fn forward_dynamics<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let (q, qd, tau) = (
-            self.vec1(q, "q")?,
-            self.vec1(qd, "qd")?,
-            self.vec1(tau, "tau")?,
-        );
-        Ok(vec_out(
-            py,
-            &self.inner.forward_dynamics(&q, &qd, &tau).py()?,
-        ))
+        crate::entry::guard("PlanarArm.forward_dynamics", || {
+            crate::entry::reject_unknown(kwargs, "PlanarArm", Some("forward_dynamics"))?;
+            let (q, qd, tau) = (
+                self.vec1(q, "q")?,
+                self.vec1(qd, "qd")?,
+                self.vec1(tau, "tau")?,
+            );
+            Ok(vec_out(
+                py,
+                &self.inner.forward_dynamics(&q, &qd, &tau).py()?,
+            ))
+        })
     }
 
     /// Positions of the base, each joint and the tip, shape (n + 1, 2), m.
+    #[pyo3(signature = (q, **kwargs))]
     fn joint_positions<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let q = self.vec1(q, "q")?;
-        let pts = self.inner.joint_positions(&q).py()?;
-        let rows = pts.len();
-        mat_out(py, pts.into_iter().flatten().collect(), rows, 2)
+        crate::entry::guard("PlanarArm.joint_positions", || {
+            crate::entry::reject_unknown(kwargs, "PlanarArm", Some("joint_positions"))?;
+            let q = self.vec1(q, "q")?;
+            let pts = self.inner.joint_positions(&q).py()?;
+            let rows = pts.len();
+            mat_out(py, pts.into_iter().flatten().collect(), rows, 2)
+        })
     }
 
     /// Jacobian of the point at `distance` (m) on `link`, shape (3, n), rows (vx, vy, omega_z).
+    #[pyo3(signature = (q, link, distance, **kwargs))]
     fn point_jacobian<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         link: &Bound<'py, PyAny>,
         distance: &Bound<'py, PyAny>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let q = self.vec1(q, "q")?;
-        let (link, d) = (
-            read_link(link, "link", self.inner.n())?,
-            read_scalar(distance, "distance")?,
-        );
-        mat_out(
-            py,
-            self.inner.point_jacobian(&q, link, d).py()?,
-            3,
-            self.inner.n(),
-        )
+        crate::entry::guard("PlanarArm.point_jacobian", || {
+            crate::entry::reject_unknown(kwargs, "PlanarArm", Some("point_jacobian"))?;
+            let q = self.vec1(q, "q")?;
+            let (link, d) = (
+                read_link(link, "link", self.inner.n())?,
+                read_scalar(distance, "distance")?,
+            );
+            mat_out(
+                py,
+                self.inner.point_jacobian(&q, link, d).py()?,
+                3,
+                self.inner.n(),
+            )
+        })
     }
 
     /// Joint torques J[:2]ᵀ F (N·m) of a base-frame force F (N) at `distance` (m) on `link`.
+    #[pyo3(signature = (q, link, distance, force, **kwargs))]
     fn contact_torque<'py>(
         &self,
         py: Python<'py>,
@@ -220,30 +269,51 @@ impl PyPlanarArm {
         link: &Bound<'py, PyAny>,
         distance: &Bound<'py, PyAny>,
         force: &Bound<'py, PyAny>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let q = self.vec1(q, "q")?;
-        let (link, d) = (
-            read_link(link, "link", self.inner.n())?,
-            read_scalar(distance, "distance")?,
-        );
-        let mut f = [0.0; 2];
-        crate::conv::read_vec_into(force, "force", &mut f)?;
-        Ok(vec_out(
-            py,
-            &self.inner.contact_torque(&q, link, d, f).py()?,
-        ))
+        crate::entry::guard("PlanarArm.contact_torque", || {
+            crate::entry::reject_unknown(kwargs, "PlanarArm", Some("contact_torque"))?;
+            let q = self.vec1(q, "q")?;
+            let (link, d) = (
+                read_link(link, "link", self.inner.n())?,
+                read_scalar(distance, "distance")?,
+            );
+            let mut f = [0.0; 2];
+            crate::conv::read_vec_into(force, "force", &mut f)?;
+            Ok(vec_out(
+                py,
+                &self.inner.contact_torque(&q, link, d, f).py()?,
+            ))
+        })
     }
 
     /// Kinetic energy ½ qdᵀ M qd (J).
-    fn kinetic_energy(&self, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>) -> PyResult<f64> {
-        let (q, qd) = (self.vec1(q, "q")?, self.vec1(qd, "qd")?);
-        self.inner.kinetic_energy(&q, &qd).py()
+    #[pyo3(signature = (q, qd, **kwargs))]
+    fn kinetic_energy(
+        &self,
+        q: &Bound<'_, PyAny>,
+        qd: &Bound<'_, PyAny>,
+        kwargs: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<f64> {
+        crate::entry::guard("PlanarArm.kinetic_energy", || {
+            crate::entry::reject_unknown(kwargs, "PlanarArm", Some("kinetic_energy"))?;
+            let (q, qd) = (self.vec1(q, "q")?, self.vec1(qd, "qd")?);
+            self.inner.kinetic_energy(&q, &qd).py()
+        })
     }
 
     /// Potential energy Σ m_k g0 y_com,k (J).
-    fn potential_energy(&self, q: &Bound<'_, PyAny>) -> PyResult<f64> {
-        let q = self.vec1(q, "q")?;
-        self.inner.potential_energy(&q).py()
+    #[pyo3(signature = (q, **kwargs))]
+    fn potential_energy(
+        &self,
+        q: &Bound<'_, PyAny>,
+        kwargs: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<f64> {
+        crate::entry::guard("PlanarArm.potential_energy", || {
+            crate::entry::reject_unknown(kwargs, "PlanarArm", Some("potential_energy"))?;
+            let q = self.vec1(q, "q")?;
+            self.inner.potential_energy(&q).py()
+        })
     }
 
     fn __repr__(&self) -> String {

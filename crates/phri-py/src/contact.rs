@@ -3,6 +3,7 @@
 use numpy::PyArray1;
 use phri_core::{ContactEstimate, ContactEstimator, EstimatorConfig, EstimatorMethod};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::arm::PyPlanarArm;
 use crate::conv::{read_link, read_vec_into, vec_out};
@@ -60,7 +61,7 @@ impl PyContactEstimate {
         self.inner.status.reason()
     }
     /// The status as a short code: ok, clamped, no_contact, torque_only, singular, tangential,
-    /// below_min_force.
+    /// below_min_force, non_finite.
     #[getter]
     fn status(&self) -> &'static str {
         use phri_core::EstimateStatus as S;
@@ -72,6 +73,7 @@ impl PyContactEstimate {
             S::Singular => "singular",
             S::Tangential => "tangential",
             S::BelowMinForce => "below_min_force",
+            S::NonFinite => "non_finite",
         }
     }
     fn __repr__(&self) -> String {
@@ -102,7 +104,7 @@ pub struct PyContactEstimator {
 #[pymethods]
 impl PyContactEstimator {
     #[new]
-    #[pyo3(signature = (arm, method = "adaptive".to_owned(), gain = phri_core::defaults::ESTIMATOR_GAIN, dt = phri_core::defaults::DT, min_force = phri_core::defaults::MIN_FORCE, initial_distance = None))]
+    #[pyo3(signature = (arm, method = "adaptive".to_owned(), gain = phri_core::defaults::ESTIMATOR_GAIN, dt = phri_core::defaults::DT, min_force = phri_core::defaults::MIN_FORCE, initial_distance = None, **kwargs))]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         #[pyo3(from_py_with = crate::conv::args::method)] method: String,
@@ -110,44 +112,57 @@ impl PyContactEstimator {
         #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
         #[pyo3(from_py_with = crate::conv::args::min_force)] min_force: f64,
         #[pyo3(from_py_with = crate::conv::args::initial_distance)] initial_distance: Option<f64>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let cfg = EstimatorConfig::try_new(
-            EstimatorMethod::parse(&method).py()?,
-            gain,
-            dt,
-            min_force,
-            initial_distance,
-        )
-        .py()?;
-        let n = arm.inner.n();
-        Ok(Self {
-            inner: ContactEstimator::try_new(&arm.inner, cfg).py()?,
-            q: vec![0.0; n],
-            r: vec![0.0; n],
+        crate::entry::guard("ContactEstimator", || {
+            crate::entry::reject_unknown(kwargs, "ContactEstimator", None)?;
+            let cfg = EstimatorConfig::try_new(
+                EstimatorMethod::parse(&method).py()?,
+                gain,
+                dt,
+                min_force,
+                initial_distance,
+            )
+            .py()?;
+            let n = arm.inner.n();
+            Ok(Self {
+                inner: ContactEstimator::try_new(&arm.inner, cfg).py()?,
+                q: vec![0.0; n],
+                r: vec![0.0; n],
+            })
         })
     }
 
     /// One update from the state q (rad), a residual r (N·m) and the colliding link (None: no
     /// contact, which also restarts the adaptive point).
-    #[pyo3(signature = (q, r, link))]
+    #[pyo3(signature = (q, r, link, **kwargs))]
     fn update(
         &mut self,
         q: &Bound<'_, PyAny>,
         r: &Bound<'_, PyAny>,
         link: Option<&Bound<'_, PyAny>>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<PyContactEstimate> {
-        read_vec_into(q, "q", &mut self.q)?;
-        read_vec_into(r, "r", &mut self.r)?;
-        let link = link
-            .map(|l| read_link(l, "link", self.inner.arm().n()))
-            .transpose()?;
-        let inner = self.inner.update(&self.q, &self.r, link).py()?;
-        Ok(PyContactEstimate { inner })
+        crate::entry::guard("ContactEstimator.update", || {
+            crate::entry::reject_unknown(kwargs, "ContactEstimator", Some("update"))?;
+            read_vec_into(q, "q", &mut self.q)?;
+            read_vec_into(r, "r", &mut self.r)?;
+            let link = link
+                .map(|l| read_link(l, "link", self.inner.arm().n()))
+                .transpose()?;
+            let inner = self.inner.update(&self.q, &self.r, link).py()?;
+            Ok(PyContactEstimate { inner })
+        })
     }
 
     /// Forgets the contact.
-    fn reset(&mut self) {
-        self.inner.reset();
+    #[pyo3(signature = (**kwargs))]
+    fn reset(&mut self, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+        crate::entry::guard("ContactEstimator.reset", || {
+            crate::entry::reject_unknown(kwargs, "ContactEstimator", Some("reset"))?;
+            self.inner.reset();
+            Ok(())
+        })
     }
 
     /// The last estimate.

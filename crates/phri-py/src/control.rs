@@ -3,6 +3,7 @@
 use numpy::PyArray1;
 use phri_core::{ComputedTorque, JointImpedance};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::arm::PyPlanarArm;
 use crate::conv::{mat_out, read_per_joint, read_vec_into, vec_out};
@@ -27,26 +28,30 @@ pub struct PyComputedTorque {
 #[pymethods]
 impl PyComputedTorque {
     #[new]
-    #[pyo3(signature = (arm, kp, kd, torque_limit = None))]
+    #[pyo3(signature = (arm, kp, kd, torque_limit = None, **kwargs))]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         kp: &Bound<'_, PyAny>,
         kd: &Bound<'_, PyAny>,
         torque_limit: Option<&Bound<'_, PyAny>>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let n = arm.inner.n();
-        let kp = read_per_joint(kp, "kp", n)?;
-        let kd = read_per_joint(kd, "kd", n)?;
-        let limit = opt_per_joint(torque_limit, "torque_limit", n)?;
-        let inner = ComputedTorque::try_new(&arm.inner, &kp, &kd, limit.as_deref()).py()?;
-        Ok(Self {
-            inner,
-            buf: std::array::from_fn(|_| vec![0.0; n]),
+        crate::entry::guard("ComputedTorque", || {
+            crate::entry::reject_unknown(kwargs, "ComputedTorque", None)?;
+            let n = arm.inner.n();
+            let kp = read_per_joint(kp, "kp", n)?;
+            let kd = read_per_joint(kd, "kd", n)?;
+            let limit = opt_per_joint(torque_limit, "torque_limit", n)?;
+            let inner = ComputedTorque::try_new(&arm.inner, &kp, &kd, limit.as_deref()).py()?;
+            Ok(Self {
+                inner,
+                buf: std::array::from_fn(|_| vec![0.0; n]),
+            })
         })
     }
 
     /// The saturated torque (N·m), shape (n,).
-    #[pyo3(signature = (q, qd, q_d, qd_d = None, qdd_d = None))]
+    #[pyo3(signature = (q, qd, q_d, qd_d = None, qdd_d = None, **kwargs))]
     fn torque<'py>(
         &mut self,
         py: Python<'py>,
@@ -55,23 +60,27 @@ impl PyComputedTorque {
         q_d: &Bound<'py, PyAny>,
         qd_d: Option<&Bound<'py, PyAny>>,
         qdd_d: Option<&Bound<'py, PyAny>>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let [bq, bqd, bq_d, bqd_d, bqdd_d] = &mut self.buf;
-        read_vec_into(q, "q", bq)?;
-        read_vec_into(qd, "qd", bqd)?;
-        read_vec_into(q_d, "q_d", bq_d)?;
-        match qd_d {
-            Some(v) => read_vec_into(v, "qd_d", bqd_d)?,
-            None => bqd_d.fill(0.0),
-        }
-        match qdd_d {
-            Some(v) => read_vec_into(v, "qdd_d", bqdd_d)?,
-            None => bqdd_d.fill(0.0),
-        }
-        Ok(vec_out(
-            py,
-            self.inner.torque(bq, bqd, bq_d, bqd_d, bqdd_d).py()?,
-        ))
+        crate::entry::guard("ComputedTorque.torque", || {
+            crate::entry::reject_unknown(kwargs, "ComputedTorque", Some("torque"))?;
+            let [bq, bqd, bq_d, bqd_d, bqdd_d] = &mut self.buf;
+            read_vec_into(q, "q", bq)?;
+            read_vec_into(qd, "qd", bqd)?;
+            read_vec_into(q_d, "q_d", bq_d)?;
+            match qd_d {
+                Some(v) => read_vec_into(v, "qd_d", bqd_d)?,
+                None => bqd_d.fill(0.0),
+            }
+            match qdd_d {
+                Some(v) => read_vec_into(v, "qdd_d", bqdd_d)?,
+                None => bqdd_d.fill(0.0),
+            }
+            Ok(vec_out(
+                py,
+                self.inner.torque(bq, bqd, bq_d, bqd_d, bqdd_d).py()?,
+            ))
+        })
     }
 }
 
@@ -87,29 +96,33 @@ pub struct PyJointImpedance {
 #[pymethods]
 impl PyJointImpedance {
     #[new]
-    #[pyo3(signature = (arm, stiffness, damping, inertia = None, torque_limit = None))]
+    #[pyo3(signature = (arm, stiffness, damping, inertia = None, torque_limit = None, **kwargs))]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         stiffness: &Bound<'_, PyAny>,
         damping: &Bound<'_, PyAny>,
         inertia: Option<&Bound<'_, PyAny>>,
         torque_limit: Option<&Bound<'_, PyAny>>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let n = arm.inner.n();
-        let k = read_per_joint(stiffness, "stiffness", n)?;
-        let b = read_per_joint(damping, "damping", n)?;
-        let m = opt_per_joint(inertia, "inertia", n)?;
-        let limit = opt_per_joint(torque_limit, "torque_limit", n)?;
-        let inner =
-            JointImpedance::try_new(&arm.inner, &k, &b, m.as_deref(), limit.as_deref()).py()?;
-        Ok(Self {
-            inner,
-            buf: std::array::from_fn(|_| vec![0.0; n]),
+        crate::entry::guard("JointImpedance", || {
+            crate::entry::reject_unknown(kwargs, "JointImpedance", None)?;
+            let n = arm.inner.n();
+            let k = read_per_joint(stiffness, "stiffness", n)?;
+            let b = read_per_joint(damping, "damping", n)?;
+            let m = opt_per_joint(inertia, "inertia", n)?;
+            let limit = opt_per_joint(torque_limit, "torque_limit", n)?;
+            let inner =
+                JointImpedance::try_new(&arm.inner, &k, &b, m.as_deref(), limit.as_deref()).py()?;
+            Ok(Self {
+                inner,
+                buf: std::array::from_fn(|_| vec![0.0; n]),
+            })
         })
     }
 
     /// The saturated torque (N·m), shape (n,); `tau_ext_hat` the contact-torque estimate (N·m).
-    #[pyo3(signature = (q, qd, q_d, qd_d = None, qdd_d = None, tau_ext_hat = None))]
+    #[pyo3(signature = (q, qd, q_d, qd_d = None, qdd_d = None, tau_ext_hat = None, **kwargs))]
     #[allow(clippy::too_many_arguments)]
     fn torque<'py>(
         &mut self,
@@ -120,45 +133,61 @@ impl PyJointImpedance {
         qd_d: Option<&Bound<'py, PyAny>>,
         qdd_d: Option<&Bound<'py, PyAny>>,
         tau_ext_hat: Option<&Bound<'py, PyAny>>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let [bq, bqd, bq_d, bqd_d, bqdd_d, bth] = &mut self.buf;
-        read_vec_into(q, "q", bq)?;
-        read_vec_into(qd, "qd", bqd)?;
-        read_vec_into(q_d, "q_d", bq_d)?;
-        for (obj, name, buf) in [
-            (qd_d, "qd_d", &mut *bqd_d),
-            (qdd_d, "qdd_d", &mut *bqdd_d),
-            (tau_ext_hat, "tau_ext_hat", &mut *bth),
-        ] {
-            match obj {
-                Some(v) => read_vec_into(v, name, buf)?,
-                None => buf.fill(0.0),
+        crate::entry::guard("JointImpedance.torque", || {
+            crate::entry::reject_unknown(kwargs, "JointImpedance", Some("torque"))?;
+            let [bq, bqd, bq_d, bqd_d, bqdd_d, bth] = &mut self.buf;
+            read_vec_into(q, "q", bq)?;
+            read_vec_into(qd, "qd", bqd)?;
+            read_vec_into(q_d, "q_d", bq_d)?;
+            for (obj, name, buf) in [
+                (qd_d, "qd_d", &mut *bqd_d),
+                (qdd_d, "qdd_d", &mut *bqdd_d),
+                (tau_ext_hat, "tau_ext_hat", &mut *bth),
+            ] {
+                match obj {
+                    Some(v) => read_vec_into(v, name, buf)?,
+                    None => buf.fill(0.0),
+                }
             }
-        }
-        Ok(vec_out(
-            py,
-            self.inner.torque(bq, bqd, bq_d, bqd_d, bqdd_d, bth).py()?,
-        ))
+            Ok(vec_out(
+                py,
+                self.inner.torque(bq, bqd, bq_d, bqd_d, bqdd_d, bth).py()?,
+            ))
+        })
     }
 }
 
 /// The largest uniform K_C for which the momentum-residual reaction is stable (`docs/reaction.md`):
 /// `(2/(max K_I · dt) − 1) / max_q λ_max(M(q))`. The default K_C is 80 % of it.
 #[pyfunction]
-#[pyo3(signature = (arm, observer_gain = None, dt = phri_core::defaults::DT))]
+#[pyo3(signature = (arm, observer_gain = None, dt = phri_core::defaults::DT, **kwargs))]
 pub fn max_stable_kc(
     #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
     observer_gain: Option<&Bound<'_, PyAny>>,
     #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
+    kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<f64> {
-    let n = arm.inner.n();
-    let gain = match observer_gain {
-        Some(g) => read_per_joint(g, "observer_gain", n)?,
-        None => vec![phri_core::defaults::OBSERVER_GAIN; n],
-    };
-    phri_core::check_positive("observer_gain", &gain).py()?;
-    phri_core::check_positive_scalar("dt", dt).py()?;
-    Ok(phri_core::defaults::max_stable_kc(&arm.inner, &gain, dt))
+    crate::entry::guard("max_stable_kc", || {
+        crate::entry::reject_unknown(kwargs, "max_stable_kc", None)?;
+        let n = arm.inner.n();
+        let gain = match observer_gain {
+            Some(g) => read_per_joint(g, "observer_gain", n)?,
+            None => vec![phri_core::defaults::OBSERVER_GAIN; n],
+        };
+        phri_core::check_positive("observer_gain", &gain).py()?;
+        phri_core::check_positive_scalar("dt", dt).py()?;
+        phri_core::check_observer_gain("observer_gain", &gain, dt).py()?;
+        let kc = phri_core::defaults::max_stable_kc(&arm.inner, &gain, dt);
+        // The bound grows as 1/dt: a dt far below any real period overflows it.
+        if !kc.is_finite() {
+            return Err(crate::errors::DomainError::new_err(format!(
+                "dt: {dt:?} s is too small: the stable K_C bound, which grows as 1/dt, overflows"
+            )));
+        }
+        Ok(kc)
+    })
 }
 
 /// The static deflection q − q_d (rad) the reaction strategy assigns (`docs/reaction.md`):
@@ -166,7 +195,7 @@ pub fn max_stable_kc(
 /// `kp` (1/s²) and `kc` per joint; `kc=0` is computed torque's own compliance. `q` and
 /// `tau_ext` may be (n,) or (T, n) (one deflection per row).
 #[pyfunction]
-#[pyo3(signature = (arm, q, tau_ext, kp, kc = None))]
+#[pyo3(signature = (arm, q, tau_ext, kp, kc = None, **kwargs))]
 pub fn assigned_deflection<'py>(
     py: Python<'py>,
     #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
@@ -174,42 +203,46 @@ pub fn assigned_deflection<'py>(
     tau_ext: &Bound<'py, PyAny>,
     kp: &Bound<'py, PyAny>,
     kc: Option<&Bound<'py, PyAny>>,
+    kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let n = arm.inner.n();
-    let kp = read_per_joint(kp, "kp", n)?;
-    let kc = match kc {
-        Some(k) => read_per_joint(k, "kc", n)?,
-        None => vec![0.0; n],
-    };
-    let two_d = q
-        .getattr("ndim")
-        .and_then(|d| d.extract::<usize>())
-        .unwrap_or(1)
-        == 2;
-    if two_d {
-        let (qs, rows) = crate::conv::read_rows(q, "q", n)?;
-        let (taus, rows_t) = crate::conv::read_rows(tau_ext, "tau_ext", n)?;
-        if rows_t != rows {
-            return Err(crate::errors::ShapeError::new_err(format!(
-                "tau_ext: expected {rows} rows like q, got {rows_t}"
-            )));
+    crate::entry::guard("assigned_deflection", || {
+        crate::entry::reject_unknown(kwargs, "assigned_deflection", None)?;
+        let n = arm.inner.n();
+        let kp = read_per_joint(kp, "kp", n)?;
+        let kc = match kc {
+            Some(k) => read_per_joint(k, "kc", n)?,
+            None => vec![0.0; n],
+        };
+        let two_d = q
+            .getattr("ndim")
+            .and_then(|d| d.extract::<usize>())
+            .unwrap_or(1)
+            == 2;
+        if two_d {
+            let (qs, rows) = crate::conv::read_rows(q, "q", n)?;
+            let (taus, rows_t) = crate::conv::read_rows(tau_ext, "tau_ext", n)?;
+            if rows_t != rows {
+                return Err(crate::errors::ShapeError::new_err(format!(
+                    "tau_ext: expected {rows} rows like q, got {rows_t}"
+                )));
+            }
+            let mut out = Vec::with_capacity(rows * n);
+            for r in 0..rows {
+                let row = phri_core::assigned_deflection(
+                    &arm.inner,
+                    &qs[r * n..(r + 1) * n],
+                    &taus[r * n..(r + 1) * n],
+                    &kp,
+                    &kc,
+                )
+                .py()?;
+                out.extend_from_slice(&row);
+            }
+            return Ok(mat_out(py, out, rows, n)?.into_any());
         }
-        let mut out = Vec::with_capacity(rows * n);
-        for r in 0..rows {
-            let row = phri_core::assigned_deflection(
-                &arm.inner,
-                &qs[r * n..(r + 1) * n],
-                &taus[r * n..(r + 1) * n],
-                &kp,
-                &kc,
-            )
-            .py()?;
-            out.extend_from_slice(&row);
-        }
-        return Ok(mat_out(py, out, rows, n)?.into_any());
-    }
-    let q = crate::conv::read_vec(q, "q")?;
-    let tau = crate::conv::read_vec(tau_ext, "tau_ext")?;
-    let x = phri_core::assigned_deflection(&arm.inner, &q, &tau, &kp, &kc).py()?;
-    Ok(vec_out(py, &x).into_any())
+        let q = crate::conv::read_vec(q, "q")?;
+        let tau = crate::conv::read_vec(tau_ext, "tau_ext")?;
+        let x = phri_core::assigned_deflection(&arm.inner, &q, &tau, &kp, &kc).py()?;
+        Ok(vec_out(py, &x).into_any())
+    })
 }

@@ -13,6 +13,7 @@ use pyo3::types::{PyDict, PyTuple};
 use crate::arm::PyPlanarArm;
 use crate::contact::PyContactEstimate;
 use crate::conv::{read_link, read_per_joint, read_rows, read_vec, read_vec_into, vec_out};
+use crate::entry::{borrow, borrow_mut};
 use crate::errors::{IntoPyResult, PhriError, ShapeError};
 use crate::plant::PyPlant;
 
@@ -60,8 +61,7 @@ impl PyController {
         reaction = "none".to_owned(), kc = None, stiffness = None, damping = None, reflex_gain = None,
         reflex_duration = phri_core::defaults::REFLEX_DURATION, torque_limit = None, estimator = "adaptive".to_owned(), estimator_gain = phri_core::defaults::ESTIMATOR_GAIN,
         min_force = phri_core::defaults::MIN_FORCE, initial_distance = None, error_kd = false, contact_threshold = None,
-        threshold_velocity_gain = None, bias_window = 0.0
-    ))]
+        threshold_velocity_gain = None, bias_window = 0.0, **kwargs))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
@@ -89,217 +89,282 @@ impl PyController {
         contact_threshold: Option<&Bound<'_, PyAny>>,
         threshold_velocity_gain: Option<&Bound<'_, PyAny>>,
         #[pyo3(from_py_with = crate::conv::args::bias_window)] bias_window: f64,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let a = &arm.inner;
-        let n = a.n();
-        let joints = |o: Option<&Bound<'_, PyAny>>, name: &'static str| {
-            o.map(|v| read_per_joint(v, name, n)).transpose()
-        };
-        let estimator = EstimatorMethod::parse(&estimator).map_err(|_| {
-            PhriError::new_err(format!(
-                "estimator: expected \"direct\" or \"adaptive\", got {estimator:?}"
-            ))
-        })?;
-        let options = ControllerOptions {
-            dt: Some(dt),
-            kp: joints(kp, "kp")?,
-            kd: joints(kd, "kd")?,
-            residual: Some(ResidualKind::parse(&residual).py()?),
-            observer_gain: joints(observer_gain, "observer_gain")?,
-            threshold: joints(threshold, "threshold")?,
-            release: joints(release, "release")?,
-            norm_threshold,
-            norm_release,
-            contact_threshold: joints(contact_threshold, "contact_threshold")?,
-            threshold_velocity_gain: joints(threshold_velocity_gain, "threshold_velocity_gain")?,
-            reaction: Some(ReactionKind::parse(&reaction).py()?),
-            kc: joints(kc, "kc")?,
-            stiffness: joints(stiffness, "stiffness")?,
-            damping: joints(damping, "damping")?,
-            reflex_gain: joints(reflex_gain, "reflex_gain")?,
-            reflex_duration: Some(reflex_duration),
-            torque_limit: joints(torque_limit, "torque_limit")?,
-            estimator: Some(estimator),
-            estimator_gain: Some(estimator_gain),
-            min_force: Some(min_force),
-            initial_distance,
-            error_kd: Some(error_kd),
-            bias_window: Some(bias_window),
-        };
-        let cfg = options.resolve(a).py()?;
-        let inner = Controller::try_new(a, cfg).py()?;
-        Ok(Self {
-            inner,
-            q: vec![0.0; n],
-            qd: vec![0.0; n],
-            extra: vec![0.0; n],
-            row: Vec::with_capacity(3 * n + 13),
+        crate::entry::guard("Controller", || {
+            crate::entry::reject_unknown(kwargs, "Controller", None)?;
+            let a = &arm.inner;
+            let n = a.n();
+            let joints = |o: Option<&Bound<'_, PyAny>>, name: &'static str| {
+                o.map(|v| read_per_joint(v, name, n)).transpose()
+            };
+            let estimator = EstimatorMethod::parse(&estimator).map_err(|_| {
+                PhriError::new_err(format!(
+                    "estimator: expected \"direct\" or \"adaptive\", got {estimator:?}"
+                ))
+            })?;
+            let options = ControllerOptions {
+                dt: Some(dt),
+                kp: joints(kp, "kp")?,
+                kd: joints(kd, "kd")?,
+                residual: Some(ResidualKind::parse(&residual).py()?),
+                observer_gain: joints(observer_gain, "observer_gain")?,
+                threshold: joints(threshold, "threshold")?,
+                release: joints(release, "release")?,
+                norm_threshold,
+                norm_release,
+                contact_threshold: joints(contact_threshold, "contact_threshold")?,
+                threshold_velocity_gain: joints(
+                    threshold_velocity_gain,
+                    "threshold_velocity_gain",
+                )?,
+                reaction: Some(ReactionKind::parse(&reaction).py()?),
+                kc: joints(kc, "kc")?,
+                stiffness: joints(stiffness, "stiffness")?,
+                damping: joints(damping, "damping")?,
+                reflex_gain: joints(reflex_gain, "reflex_gain")?,
+                reflex_duration: Some(reflex_duration),
+                torque_limit: joints(torque_limit, "torque_limit")?,
+                estimator: Some(estimator),
+                estimator_gain: Some(estimator_gain),
+                min_force: Some(min_force),
+                initial_distance,
+                error_kd: Some(error_kd),
+                bias_window: Some(bias_window),
+            };
+            let cfg = options.resolve(a).py()?;
+            let inner = Controller::try_new(a, cfg).py()?;
+            Ok(Self {
+                inner,
+                q: vec![0.0; n],
+                qd: vec![0.0; n],
+                extra: vec![0.0; n],
+                row: Vec::with_capacity(3 * n + 13),
+            })
         })
     }
 
     /// Starts over at the measured state: observer (p_0), detector, estimator, clock.
-    fn reset(&mut self, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>) -> PyResult<()> {
-        read_vec_into(q, "q", &mut self.q)?;
-        read_vec_into(qd, "qd", &mut self.qd)?;
-        self.inner.reset(&self.q, &self.qd).py()
+    #[pyo3(signature = (q, qd, **kwargs))]
+    fn reset(
+        slf: &Bound<'_, Self>,
+        q: &Bound<'_, PyAny>,
+        qd: &Bound<'_, PyAny>,
+        kwargs: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<()> {
+        crate::entry::guard("Controller.reset", || {
+            crate::entry::reject_unknown(kwargs, "Controller", Some("reset"))?;
+            let mut this = borrow_mut(slf, "Controller")?;
+            let this = &mut *this;
+            read_vec_into(q, "q", &mut this.q)?;
+            read_vec_into(qd, "qd", &mut this.qd)?;
+            this.inner.reset(&this.q, &this.qd).py()
+        })
     }
 
     /// Clears a latched stop: the nominal reference is tracked again from the next tick.
-    fn resume(&mut self) {
-        self.inner.resume()
+    #[pyo3(signature = (**kwargs))]
+    fn resume(slf: &Bound<'_, Self>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+        crate::entry::guard("Controller.resume", || {
+            crate::entry::reject_unknown(kwargs, "Controller", Some("resume"))?;
+            let mut this = borrow_mut(slf, "Controller")?;
+            let this = &mut *this;
+            this.inner.resume();
+            Ok(())
+        })
     }
 
     /// Starts a bias capture of `bias_window` s (arm at rest, free): detection is off meanwhile
     /// and the mean residual over the window is subtracted afterwards.
-    fn capture_bias(&mut self) {
-        self.inner.capture_bias()
+    #[pyo3(signature = (**kwargs))]
+    fn capture_bias(slf: &Bound<'_, Self>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+        crate::entry::guard("Controller.capture_bias", || {
+            crate::entry::reject_unknown(kwargs, "Controller", Some("capture_bias"))?;
+            let mut this = borrow_mut(slf, "Controller")?;
+            let this = &mut *this;
+            this.inner.capture_bias();
+            Ok(())
+        })
     }
     /// The bias subtracted from the residual in use (N·m).
     #[getter]
-    fn bias<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vec_out(py, self.inner.bias())
+    fn bias<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let this = borrow(slf, "Controller")?;
+        Ok(vec_out(py, this.inner.bias()))
     }
     /// Whether a bias capture is in progress.
     #[getter]
-    fn capturing_bias(&self) -> bool {
-        self.inner.is_capturing_bias()
+    fn capturing_bias(slf: &Bound<'_, Self>) -> PyResult<bool> {
+        let this = borrow(slf, "Controller")?;
+        Ok(this.inner.is_capturing_bias())
     }
     /// Whether some residual is above its contact level (flag only) or a collision is on.
     #[getter]
-    fn contact(&self) -> bool {
-        self.inner.is_contact()
+    fn contact(slf: &Bound<'_, Self>) -> PyResult<bool> {
+        let this = borrow(slf, "Controller")?;
+        Ok(this.inner.is_contact())
     }
 
     /// A fixed reference q_d (rad) with velocity and acceleration (default 0).
-    #[pyo3(signature = (q_d, qd_d = None, qdd_d = None))]
+    #[pyo3(signature = (q_d, qd_d = None, qdd_d = None, **kwargs))]
     fn set_reference(
-        &mut self,
+        slf: &Bound<'_, Self>,
         q_d: &Bound<'_, PyAny>,
         qd_d: Option<&Bound<'_, PyAny>>,
         qdd_d: Option<&Bound<'_, PyAny>>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<()> {
-        let q_d = read_vec(q_d, "q_d")?;
-        let qd_d = qd_d.map(|v| read_vec(v, "qd_d")).transpose()?;
-        let qdd_d = qdd_d.map(|v| read_vec(v, "qdd_d")).transpose()?;
-        self.inner
-            .set_reference(&q_d, qd_d.as_deref(), qdd_d.as_deref())
-            .py()
+        crate::entry::guard("Controller.set_reference", || {
+            crate::entry::reject_unknown(kwargs, "Controller", Some("set_reference"))?;
+            let mut this = borrow_mut(slf, "Controller")?;
+            let this = &mut *this;
+            let q_d = read_vec(q_d, "q_d")?;
+            let qd_d = qd_d.map(|v| read_vec(v, "qd_d")).transpose()?;
+            let qdd_d = qdd_d.map(|v| read_vec(v, "qdd_d")).transpose()?;
+            this.inner
+                .set_reference(&q_d, qd_d.as_deref(), qdd_d.as_deref())
+                .py()
+        })
     }
 
     /// The controller generates `q_d = offset + amplitude sin(2π frequency t + phase)` itself
     /// (rad, rad, Hz, rad; per joint), sampled at its clock t = steps · dt.
-    #[pyo3(signature = (offset, amplitude, frequency, phase = None))]
+    #[pyo3(signature = (offset, amplitude, frequency, phase = None, **kwargs))]
     fn set_sinusoid(
-        &mut self,
+        slf: &Bound<'_, Self>,
         offset: &Bound<'_, PyAny>,
         amplitude: &Bound<'_, PyAny>,
         frequency: &Bound<'_, PyAny>,
         phase: Option<&Bound<'_, PyAny>>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<()> {
-        let n = self.inner.arm().n();
-        let traj = Trajectory::Sinusoid {
-            offset: read_per_joint(offset, "offset", n)?,
-            amplitude: read_per_joint(amplitude, "amplitude", n)?,
-            frequency: read_per_joint(frequency, "frequency", n)?,
-            phase: per_joint_or(phase, "phase", n, || vec![0.0; n])?,
-        };
-        self.inner.set_trajectory(traj).py()
+        crate::entry::guard("Controller.set_sinusoid", || {
+            crate::entry::reject_unknown(kwargs, "Controller", Some("set_sinusoid"))?;
+            let mut this = borrow_mut(slf, "Controller")?;
+            let this = &mut *this;
+            let n = this.inner.arm().n();
+            let traj = Trajectory::Sinusoid {
+                offset: read_per_joint(offset, "offset", n)?,
+                amplitude: read_per_joint(amplitude, "amplitude", n)?,
+                frequency: read_per_joint(frequency, "frequency", n)?,
+                phase: per_joint_or(phase, "phase", n, || vec![0.0; n])?,
+            };
+            this.inner.set_trajectory(traj).py()
+        })
     }
 
     /// Replaces the detection thresholds (N·m), e.g. after a calibration run.
-    #[pyo3(signature = (threshold, release = None, norm_threshold = None, norm_release = None))]
+    #[pyo3(signature = (threshold, release = None, norm_threshold = None, norm_release = None, **kwargs))]
     fn set_thresholds(
-        &mut self,
+        slf: &Bound<'_, Self>,
         threshold: &Bound<'_, PyAny>,
         release: Option<&Bound<'_, PyAny>>,
         #[pyo3(from_py_with = crate::conv::args::norm_threshold)] norm_threshold: Option<f64>,
         #[pyo3(from_py_with = crate::conv::args::norm_release)] norm_release: Option<f64>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<()> {
-        let n = self.inner.arm().n();
-        let t = read_per_joint(threshold, "threshold", n)?;
-        let r = release
-            .map(|r| read_per_joint(r, "release", n))
-            .transpose()?;
-        let cfg = DetectorConfig::try_new(
-            n,
-            &t,
-            r.as_deref(),
-            norm_threshold.map(|x| (x, norm_release)),
-        )
-        .py()?;
-        self.inner.set_detector(cfg).py()
+        crate::entry::guard("Controller.set_thresholds", || {
+            crate::entry::reject_unknown(kwargs, "Controller", Some("set_thresholds"))?;
+            let mut this = borrow_mut(slf, "Controller")?;
+            let this = &mut *this;
+            let n = this.inner.arm().n();
+            let t = read_per_joint(threshold, "threshold", n)?;
+            let r = release
+                .map(|r| read_per_joint(r, "release", n))
+                .transpose()?;
+            let cfg = DetectorConfig::try_new(
+                n,
+                &t,
+                r.as_deref(),
+                norm_threshold.map(|x| (x, norm_release)),
+            )
+            .py()?;
+            this.inner.set_detector(cfg).py()
+        })
     }
 
     /// One tick with the measured q (rad), qd (rad/s); returns the saturated torque (N·m).
     /// The observer integrates the torque commanded at the previous tick; pass `tau_applied`
     /// when the motors delivered something else.
-    #[pyo3(signature = (q, qd, tau_applied = None))]
+    #[pyo3(signature = (q, qd, tau_applied = None, **kwargs))]
     fn step<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         tau_applied: Option<&Bound<'py, PyAny>>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        read_vec_into(q, "q", &mut self.q)?;
-        read_vec_into(qd, "qd", &mut self.qd)?;
-        let tau = match tau_applied {
-            None => self.inner.step(&self.q, &self.qd).py()?,
-            Some(t) => {
-                read_vec_into(t, "tau_applied", &mut self.extra)?;
-                self.inner
-                    .step_with_applied(&self.q, &self.qd, &self.extra)
-                    .py()?
-            }
-        };
-        Ok(vec_out(py, tau))
+        crate::entry::guard("Controller.step", || {
+            crate::entry::reject_unknown(kwargs, "Controller", Some("step"))?;
+            let mut this = borrow_mut(slf, "Controller")?;
+            let this = &mut *this;
+            read_vec_into(q, "q", &mut this.q)?;
+            read_vec_into(qd, "qd", &mut this.qd)?;
+            let tau = match tau_applied {
+                None => this.inner.step(&this.q, &this.qd).py()?,
+                Some(t) => {
+                    read_vec_into(t, "tau_applied", &mut this.extra)?;
+                    this.inner
+                        .step_with_applied(&this.q, &this.qd, &this.extra)
+                        .py()?
+                }
+            };
+            Ok(vec_out(py, tau))
+        })
     }
 
     /// The fast path for plain floats: `step_scalars(q_0, …, q_{n−1}, qd_0, …, qd_{n−1})`
     /// returns the torque as a tuple of n floats.
-    #[pyo3(signature = (*values))]
+    #[pyo3(signature = (*values, **kwargs))]
     fn step_scalars<'py>(
-        &mut self,
+        slf: &Bound<'_, Self>,
         py: Python<'py>,
         values: &Bound<'py, PyTuple>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let n = self.q.len();
-        // Under the stable ABI every tuple access is a call into the interpreter: the length
-        // is read once and the items are borrowed (no reference-count traffic).
-        let len = values.len();
-        let with_applied = len == 3 * n;
-        if len != 2 * n && !with_applied {
-            return Err(ShapeError::new_err(format!(
-                "step_scalars: expected {} values (q then qd) or {} (q, qd, tau_applied), got {len}",
-                2 * n,
-                3 * n,
-            )));
-        }
-        for i in 0..len {
-            let x: f64 = values
-                .get_borrowed_item(i)
-                .and_then(|v| v.extract())
-                .map_err(|_| {
-                    PhriError::new_err(format!("step_scalars: value {i} is not a number"))
-                })?;
-            match i / n {
-                0 => self.q[i] = x,
-                1 => self.qd[i - n] = x,
-                _ => self.extra[i - 2 * n] = x,
+        crate::entry::guard("Controller.step_scalars", || {
+            crate::entry::reject_unknown(kwargs, "Controller", Some("step_scalars"))?;
+            let mut this = borrow_mut(slf, "Controller")?;
+            let this = &mut *this;
+            let n = this.q.len();
+            // Under the stable ABI every tuple access is a call into the interpreter: the length
+            // is read once and the items are borrowed (no reference-count traffic).
+            let len = values.len();
+            let with_applied = len == 3 * n;
+            if len != 2 * n && !with_applied {
+                return Err(ShapeError::new_err(format!(
+                    "step_scalars: expected {} values (q then qd) or {} (q, qd, tau_applied), got {len}",
+                    2 * n,
+                    3 * n,
+                )));
             }
-        }
-        let tau = if with_applied {
-            self.inner.step_with_applied(&self.q, &self.qd, &self.extra)
-        } else {
-            self.inner.step(&self.q, &self.qd)
-        }
-        .py()?;
-        // Fixed-size tuples for the common arms: pyo3 builds them without the generic
-        // iterator checks of `PyTuple::new`, which the stable ABI makes relatively costly.
-        Ok(match *tau {
-            [a, b] => (a, b).into_pyobject(py)?,
-            [a, b, c] => (a, b, c).into_pyobject(py)?,
-            _ => PyTuple::new(py, tau.iter().copied())?,
+            for i in 0..len {
+                let x: f64 = values
+                    .get_borrowed_item(i)
+                    .and_then(|v| v.extract())
+                    .map_err(|_| {
+                        PhriError::new_err(format!("step_scalars: value {i} is not a number"))
+                    })?;
+                match i / n {
+                    0 => this.q[i] = x,
+                    1 => this.qd[i - n] = x,
+                    _ => this.extra[i - 2 * n] = x,
+                }
+            }
+            let tau = if with_applied {
+                this.inner.step_with_applied(&this.q, &this.qd, &this.extra)
+            } else {
+                this.inner.step(&this.q, &this.qd)
+            }
+            .py()?;
+            // Fixed-size tuples for the common arms: pyo3 builds them without the generic
+            // iterator checks of `PyTuple::new`, which the stable ABI makes relatively costly.
+            Ok(match *tau {
+                [a, b] => (a, b).into_pyobject(py)?,
+                [a, b, c] => (a, b, c).into_pyobject(py)?,
+                _ => PyTuple::new(py, tau.iter().copied())?,
+            })
         })
     }
 
@@ -308,102 +373,121 @@ impl PyController {
     /// link (−1: none), reference (n), contact, est_link (−1), est_force (2), est_normal_force,
     /// est_distance, est_point (2), est_moment, est_valid, est_status (an index into
     /// `estimate_reasons`).
-    fn state_row<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        let c = &self.inner;
-        let e = c.estimate();
-        let flag = |b: bool| if b { 1.0 } else { 0.0 };
-        let link = |l: Option<usize>| l.map_or(-1.0, |v| v as f64);
-        let head = c
-            .momentum_residual()
-            .iter()
-            .chain(c.error_residual())
-            .copied()
-            .chain([flag(c.is_active()), link(c.link())])
-            .chain(c.reference().iter().copied());
-        let tail = [
-            flag(c.is_contact()),
-            link(e.link),
-            e.force[0],
-            e.force[1],
-            e.normal_force,
-            e.distance,
-            e.point[0],
-            e.point[1],
-            e.moment,
-            flag(e.is_valid()),
-            f64::from(e.status.code()),
-        ];
-        self.row.clear();
-        self.row.extend(head.chain(tail));
-        PyTuple::new(py, &self.row)
+    #[pyo3(signature = (**kwargs))]
+    fn state_row<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+        kwargs: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        crate::entry::guard("Controller.state_row", || {
+            crate::entry::reject_unknown(kwargs, "Controller", Some("state_row"))?;
+            let mut this = borrow_mut(slf, "Controller")?;
+            let this = &mut *this;
+            let c = &this.inner;
+            let e = c.estimate();
+            let flag = |b: bool| if b { 1.0 } else { 0.0 };
+            let link = |l: Option<usize>| l.map_or(-1.0, |v| v as f64);
+            let head = c
+                .momentum_residual()
+                .iter()
+                .chain(c.error_residual())
+                .copied()
+                .chain([flag(c.is_active()), link(c.link())])
+                .chain(c.reference().iter().copied());
+            let tail = [
+                flag(c.is_contact()),
+                link(e.link),
+                e.force[0],
+                e.force[1],
+                e.normal_force,
+                e.distance,
+                e.point[0],
+                e.point[1],
+                e.moment,
+                flag(e.is_valid()),
+                f64::from(e.status.code()),
+            ];
+            this.row.clear();
+            this.row.extend(head.chain(tail));
+            PyTuple::new(py, &this.row)
+        })
     }
     /// The names of `state_row`'s entries (per-joint ones as name[i]).
     #[getter]
-    fn state_layout(&self) -> Vec<String> {
-        let n = self.inner.arm().n();
-        let joints = |name: &'static str| (0..n).map(move |i| format!("{name}[{i}]"));
-        joints("r_momentum")
-            .chain(joints("r_error"))
-            .chain(["active".into(), "link".into()])
-            .chain(joints("reference"))
-            .chain(
-                [
-                    "contact",
-                    "est_link",
-                    "est_force[0]",
-                    "est_force[1]",
-                    "est_normal_force",
-                    "est_distance",
-                    "est_point[0]",
-                    "est_point[1]",
-                    "est_moment",
-                    "est_valid",
-                    "est_status",
-                ]
-                .map(String::from),
-            )
-            .collect()
+    fn state_layout(slf: &Bound<'_, Self>) -> PyResult<Vec<String>> {
+        let this = borrow(slf, "Controller")?;
+        Ok({
+            let n = this.inner.arm().n();
+            let joints = |name: &'static str| (0..n).map(move |i| format!("{name}[{i}]"));
+            joints("r_momentum")
+                .chain(joints("r_error"))
+                .chain(["active".into(), "link".into()])
+                .chain(joints("reference"))
+                .chain(
+                    [
+                        "contact",
+                        "est_link",
+                        "est_force[0]",
+                        "est_force[1]",
+                        "est_normal_force",
+                        "est_distance",
+                        "est_point[0]",
+                        "est_point[1]",
+                        "est_moment",
+                        "est_valid",
+                        "est_status",
+                    ]
+                    .map(String::from),
+                )
+                .collect()
+        })
     }
     /// The estimate's reason texts, indexed by `state_row`'s est_status code.
     #[staticmethod]
-    fn estimate_reasons() -> Vec<&'static str> {
-        EstimateStatus::ALL.iter().map(|s| s.reason()).collect()
+    #[pyo3(signature = (**kwargs))]
+    fn estimate_reasons(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<&'static str>> {
+        crate::entry::guard("Controller.estimate_reasons", || {
+            crate::entry::reject_unknown(kwargs, "Controller", Some("estimate_reasons"))?;
+            Ok(EstimateStatus::ALL.iter().map(|s| s.reason()).collect())
+        })
     }
 
     /// Number of links.
     #[getter]
-    fn n(&self) -> usize {
-        self.inner.arm().n()
+    fn n(slf: &Bound<'_, Self>) -> PyResult<usize> {
+        let this = borrow(slf, "Controller")?;
+        Ok(this.inner.arm().n())
     }
     /// The period (s).
     #[getter]
-    fn dt(&self) -> f64 {
-        self.inner.config().dt
+    fn dt(slf: &Bound<'_, Self>) -> PyResult<f64> {
+        let this = borrow(slf, "Controller")?;
+        Ok(this.inner.config().dt)
     }
     /// "error" or "momentum".
     #[getter]
-    fn residual_kind(&self) -> &'static str {
-        match self.inner.config().residual {
-            ResidualKind::Error => "error",
-            ResidualKind::Momentum => "momentum",
-        }
+    fn residual_kind(slf: &Bound<'_, Self>) -> PyResult<&'static str> {
+        let this = borrow(slf, "Controller")?;
+        Ok(residual_name(this.inner.config().residual))
     }
     /// The reaction's name.
     #[getter]
-    fn reaction(&self) -> &'static str {
-        ReactionKind::of(&self.inner.config().reaction).name()
+    fn reaction(slf: &Bound<'_, Self>) -> PyResult<&'static str> {
+        let this = borrow(slf, "Controller")?;
+        Ok(ReactionKind::of(&this.inner.config().reaction).name())
     }
     /// Every setting in use, defaults filled in, as a dict of the constructor's keyword names
     /// (per-joint values as lists; `torque_limit` None when unlimited). `Controller(arm,
     /// **settings)` builds an identical controller.
     #[getter]
-    fn settings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let c = self.inner.config();
+    fn settings<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let this = borrow(slf, "Controller")?;
+        let c = this.inner.config();
         let d = PyDict::new(py);
         d.set_item("dt", c.dt)?;
         d.set_item("kp", c.kp.clone())?;
         d.set_item("kd", c.kd.clone())?;
-        d.set_item("residual", self.residual_kind())?;
+        d.set_item("residual", residual_name(c.residual))?;
         d.set_item("observer_gain", c.observer_gain.clone())?;
         d.set_item("error_kd", c.error_kd)?;
         d.set_item("threshold", c.detector.threshold.clone())?;
@@ -412,7 +496,7 @@ impl PyController {
         d.set_item("norm_release", c.detector.norm_threshold.map(|t| t.1))?;
         d.set_item("contact_threshold", c.detector.contact.clone())?;
         d.set_item("threshold_velocity_gain", c.detector.velocity_gain.clone())?;
-        d.set_item("reaction", self.reaction())?;
+        d.set_item("reaction", ReactionKind::of(&c.reaction).name())?;
         match &c.reaction {
             Reaction::None | Reaction::Stop => {}
             Reaction::Strategy { kc } => d.set_item("kc", kc.clone())?,
@@ -441,94 +525,134 @@ impl PyController {
     }
     /// The reaction gain K_C in use (None unless reaction="strategy").
     #[getter]
-    fn kc(&self) -> Option<Vec<f64>> {
-        match &self.inner.config().reaction {
-            Reaction::Strategy { kc } => Some(kc.clone()),
-            _ => None,
-        }
+    fn kc(slf: &Bound<'_, Self>) -> PyResult<Option<Vec<f64>>> {
+        let this = borrow(slf, "Controller")?;
+        Ok({
+            match &this.inner.config().reaction {
+                Reaction::Strategy { kc } => Some(kc.clone()),
+                _ => None,
+            }
+        })
     }
     /// Per-joint thresholds and release levels (N·m).
     #[getter]
-    fn threshold(&self) -> Vec<f64> {
-        self.inner.config().detector.threshold.clone()
+    fn threshold(slf: &Bound<'_, Self>) -> PyResult<Vec<f64>> {
+        let this = borrow(slf, "Controller")?;
+        Ok(this.inner.config().detector.threshold.clone())
     }
     #[getter]
-    fn release(&self) -> Vec<f64> {
-        self.inner.config().detector.release.clone()
+    fn release(slf: &Bound<'_, Self>) -> PyResult<Vec<f64>> {
+        let this = borrow(slf, "Controller")?;
+        Ok(this.inner.config().detector.release.clone())
     }
     /// Momentum residual of the last step (N·m).
     #[getter]
-    fn momentum_residual<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vec_out(py, self.inner.momentum_residual())
+    fn momentum_residual<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let this = borrow(slf, "Controller")?;
+        Ok(vec_out(py, this.inner.momentum_residual()))
     }
     /// Error-based estimate of the last step (N·m): M K_P (q − q_d), or its exact solution
     /// (I + M K_C)⁻¹ M K_P (q − q_d) while the error-residual reaction is engaged.
     #[getter]
-    fn error_residual<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vec_out(py, self.inner.error_residual())
+    fn error_residual<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let this = borrow(slf, "Controller")?;
+        Ok(vec_out(py, this.inner.error_residual()))
     }
     /// The residual in use (N·m).
     #[getter]
-    fn residual<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vec_out(py, self.inner.residual())
+    fn residual<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let this = borrow(slf, "Controller")?;
+        Ok(vec_out(py, this.inner.residual()))
     }
     /// The last commanded (saturated) torque (N·m).
     #[getter]
-    fn torque<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vec_out(py, self.inner.torque())
+    fn torque<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let this = borrow(slf, "Controller")?;
+        Ok(vec_out(py, this.inner.torque()))
     }
     /// Whether a collision is in progress.
     #[getter]
-    fn active(&self) -> bool {
-        self.inner.is_active()
+    fn active(slf: &Bound<'_, Self>) -> PyResult<bool> {
+        let this = borrow(slf, "Controller")?;
+        Ok(this.inner.is_active())
     }
     /// Whether a "stop" (or the hold after a "reflex") is latched: the arm keeps the position
     /// it had when the reaction engaged until `resume()` or `reset()`.
     #[getter]
-    fn latched(&self) -> bool {
-        self.inner.is_latched()
+    fn latched(slf: &Bound<'_, Self>) -> PyResult<bool> {
+        let this = borrow(slf, "Controller")?;
+        Ok(this.inner.is_latched())
     }
     /// The isolated link of the current collision (None when none).
     #[getter]
-    fn link(&self) -> Option<usize> {
-        self.inner.link()
+    fn link(slf: &Bound<'_, Self>) -> PyResult<Option<usize>> {
+        let this = borrow(slf, "Controller")?;
+        Ok(this.inner.link())
     }
     /// Time (s, controller clock) at which the current/last collision was detected.
     #[getter]
-    fn detection_time(&self) -> Option<f64> {
-        self.inner.detector().detection_time()
+    fn detection_time(slf: &Bound<'_, Self>) -> PyResult<Option<f64>> {
+        let this = borrow(slf, "Controller")?;
+        Ok(this.inner.detector().detection_time())
     }
     /// Collisions detected since reset.
     #[getter]
-    fn detections(&self) -> u64 {
-        self.inner.detector().detections()
+    fn detections(slf: &Bound<'_, Self>) -> PyResult<u64> {
+        let this = borrow(slf, "Controller")?;
+        Ok(this.inner.detector().detections())
     }
     /// The contact estimate of the last step.
     #[getter]
-    fn estimate(&self) -> PyContactEstimate {
-        PyContactEstimate {
-            inner: *self.inner.estimate(),
-        }
+    fn estimate(slf: &Bound<'_, Self>) -> PyResult<PyContactEstimate> {
+        let this = borrow(slf, "Controller")?;
+        Ok({
+            PyContactEstimate {
+                inner: *this.inner.estimate(),
+            }
+        })
     }
     /// The position reference tracked in the last step (rad): q_d, or the reaction's q_r.
     #[getter]
-    fn reference<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vec_out(py, self.inner.reference())
+    fn reference<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let this = borrow(slf, "Controller")?;
+        Ok(vec_out(py, this.inner.reference()))
     }
     /// The nominal reference q_d of the last step (rad).
     #[getter]
-    fn desired<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vec_out(py, self.inner.desired())
+    fn desired<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let this = borrow(slf, "Controller")?;
+        Ok(vec_out(py, this.inner.desired()))
     }
     /// Time of the last step (s): step k is at k·dt.
     #[getter]
-    fn time(&self) -> f64 {
-        self.inner.time()
+    fn time(slf: &Bound<'_, Self>) -> PyResult<f64> {
+        let this = borrow(slf, "Controller")?;
+        Ok(this.inner.time())
     }
     /// Steps since reset.
     #[getter]
-    fn steps(&self) -> u64 {
-        self.inner.steps()
+    fn steps(slf: &Bound<'_, Self>) -> PyResult<u64> {
+        let this = borrow(slf, "Controller")?;
+        Ok(this.inner.steps())
+    }
+}
+
+fn residual_name(kind: ResidualKind) -> &'static str {
+    match kind {
+        ResidualKind::Error => "error",
+        ResidualKind::Momentum => "momentum",
     }
 }
 
@@ -551,7 +675,7 @@ fn array2<'py>(
 /// With `reset`, the controller starts over at the plant's state. With `record=False` only the
 /// final states are kept (an empty log), which is how the bare loop is benchmarked.
 #[pyfunction]
-#[pyo3(signature = (controller, plant, steps, *, force = None, link = None, distance = None, t_on = 0.0, t_off = None, forces = None, reset = true, record = true))]
+#[pyo3(signature = (controller, plant, steps, *, force = None, link = None, distance = None, t_on = 0.0, t_off = None, forces = None, reset = true, record = true, **kwargs))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -569,80 +693,84 @@ pub fn simulate<'py>(
     forces: Option<&Bound<'py, PyAny>>,
     #[pyo3(from_py_with = crate::conv::args::reset)] reset: bool,
     #[pyo3(from_py_with = crate::conv::args::record)] record: bool,
+    kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let link = link
-        .map(|l| read_link(l, "link", plant.inner().arm().n()))
-        .transpose()?;
-    let table;
-    let contact = match (force, forces) {
-        (None, None) => {
-            if link.is_some() || distance.is_some() {
-                return Err(PhriError::new_err(
-                    "force: link/distance given without force or forces",
-                ));
+    crate::entry::guard("simulate", || {
+        crate::entry::reject_unknown(kwargs, "simulate", None)?;
+        let link = link
+            .map(|l| read_link(l, "link", plant.inner().arm().n()))
+            .transpose()?;
+        let table;
+        let contact = match (force, forces) {
+            (None, None) => {
+                if link.is_some() || distance.is_some() {
+                    return Err(PhriError::new_err(
+                        "force: link/distance given without force or forces",
+                    ));
+                }
+                ContactInput::None
             }
-            ContactInput::None
-        }
-        (Some(_), Some(_)) => {
-            return Err(PhriError::new_err("force: give force or forces, not both"));
-        }
-        (Some(f), None) => {
-            let (Some(l), Some(d)) = (link, distance) else {
-                return Err(PhriError::new_err("force: needs link and distance"));
-            };
-            let mut fv = [0.0; 2];
-            read_vec_into(f, "force", &mut fv)?;
-            let pf = PointForce::try_new(plant.inner().arm(), l, d, fv).py()?;
-            ContactInput::Window {
-                force: pf,
-                t_on,
-                t_off: t_off.unwrap_or(f64::INFINITY),
+            (Some(_), Some(_)) => {
+                return Err(PhriError::new_err("force: give force or forces, not both"));
             }
-        }
-        (None, Some(f)) => {
-            let (Some(l), Some(d)) = (link, distance) else {
-                return Err(PhriError::new_err("forces: needs link and distance"));
-            };
-            let k = plant.inner().arm().check_point(l, d).py()?;
-            let (fv, rows) = read_rows(f, "forces", 2)?;
-            if rows != steps {
-                return Err(ShapeError::new_err(format!(
-                    "forces: expected {steps} rows, got {rows}"
-                )));
+            (Some(f), None) => {
+                let (Some(l), Some(d)) = (link, distance) else {
+                    return Err(PhriError::new_err("force: needs link and distance"));
+                };
+                let mut fv = [0.0; 2];
+                read_vec_into(f, "force", &mut fv)?;
+                let pf = PointForce::try_new(plant.inner().arm(), l, d, fv).py()?;
+                ContactInput::Window {
+                    force: pf,
+                    t_on,
+                    t_off: t_off.unwrap_or(f64::INFINITY),
+                }
             }
-            table = fv;
-            ContactInput::Table {
-                link: k,
-                distance: d,
-                forces: &table,
+            (None, Some(f)) => {
+                let (Some(l), Some(d)) = (link, distance) else {
+                    return Err(PhriError::new_err("forces: needs link and distance"));
+                };
+                let k = plant.inner().arm().check_point(l, d).py()?;
+                let (fv, rows) = read_rows(f, "forces", 2)?;
+                if rows != steps {
+                    return Err(ShapeError::new_err(format!(
+                        "forces: expected {steps} rows, got {rows}"
+                    )));
+                }
+                table = fv;
+                ContactInput::Table {
+                    link: k,
+                    distance: d,
+                    forces: &table,
+                }
             }
-        }
-    };
-    let ctl = &mut controller.inner;
-    let pl = plant.inner_mut();
-    let log = py
-        .detach(|| phri_core::run_closed_loop(ctl, pl, steps, contact, reset, record))
-        .py()?;
-    let (t, n) = (log.steps, log.n);
-    let d = PyDict::new(py);
-    d.set_item("time", PyArray1::from_vec(py, log.time))?;
-    d.set_item("q", array2(py, log.q, t, n)?)?;
-    d.set_item("qd", array2(py, log.qd, t, n)?)?;
-    d.set_item("tau", array2(py, log.tau, t, n)?)?;
-    d.set_item("r_momentum", array2(py, log.r_momentum, t, n)?)?;
-    d.set_item("r_error", array2(py, log.r_error, t, n)?)?;
-    d.set_item("tau_ext", array2(py, log.tau_ext, t, n)?)?;
-    d.set_item("q_ref", array2(py, log.q_ref, t, n)?)?;
-    d.set_item("active", PyArray1::from_vec(py, log.active))?;
-    d.set_item("contact", PyArray1::from_vec(py, log.contact))?;
-    d.set_item("link", PyArray1::from_vec(py, log.link))?;
-    d.set_item("est_force", array2(py, log.est_force, t, 2)?)?;
-    d.set_item(
-        "est_normal_force",
-        PyArray1::from_vec(py, log.est_normal_force),
-    )?;
-    d.set_item("est_distance", PyArray1::from_vec(py, log.est_distance))?;
-    d.set_item("est_moment", PyArray1::from_vec(py, log.est_moment))?;
-    d.set_item("est_valid", PyArray1::from_vec(py, log.est_valid))?;
-    Ok(d)
+        };
+        let ctl = &mut controller.inner;
+        let pl = plant.inner_mut();
+        let log = crate::entry::interruptible(py, |stop| {
+            phri_core::run_closed_loop_interruptible(ctl, pl, steps, contact, reset, record, stop)
+        })?;
+        let (t, n) = (log.steps, log.n);
+        let d = PyDict::new(py);
+        d.set_item("time", PyArray1::from_vec(py, log.time))?;
+        d.set_item("q", array2(py, log.q, t, n)?)?;
+        d.set_item("qd", array2(py, log.qd, t, n)?)?;
+        d.set_item("tau", array2(py, log.tau, t, n)?)?;
+        d.set_item("r_momentum", array2(py, log.r_momentum, t, n)?)?;
+        d.set_item("r_error", array2(py, log.r_error, t, n)?)?;
+        d.set_item("tau_ext", array2(py, log.tau_ext, t, n)?)?;
+        d.set_item("q_ref", array2(py, log.q_ref, t, n)?)?;
+        d.set_item("active", PyArray1::from_vec(py, log.active))?;
+        d.set_item("contact", PyArray1::from_vec(py, log.contact))?;
+        d.set_item("link", PyArray1::from_vec(py, log.link))?;
+        d.set_item("est_force", array2(py, log.est_force, t, 2)?)?;
+        d.set_item(
+            "est_normal_force",
+            PyArray1::from_vec(py, log.est_normal_force),
+        )?;
+        d.set_item("est_distance", PyArray1::from_vec(py, log.est_distance))?;
+        d.set_item("est_moment", PyArray1::from_vec(py, log.est_moment))?;
+        d.set_item("est_valid", PyArray1::from_vec(py, log.est_valid))?;
+        Ok(d)
+    })
 }

@@ -350,7 +350,7 @@ pub mod args {
                 ))
             })?
             .try_borrow_mut()
-            .map_err(|_| PhriError::new_err("controller: is in use elsewhere"))
+            .map_err(|_| crate::entry::busy("controller"))
     }
     pub fn plant<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRefMut<'py, crate::plant::PyPlant>> {
         obj.cast::<crate::plant::PyPlant>()
@@ -361,6 +361,6 @@ pub mod args {
                 ))
             })?
             .try_borrow_mut()
-            .map_err(|_| PhriError::new_err("plant: is in use elsewhere"))
+            .map_err(|_| crate::entry::busy("plant"))
     }
 }

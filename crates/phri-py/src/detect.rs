@@ -2,6 +2,7 @@
 
 use phri_core::{CollisionDetector, DetectorConfig};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::conv::{read_vec, read_vec_into};
 use crate::errors::{IntoPyResult, PhriError};
@@ -35,62 +36,85 @@ impl PyCollisionDetector {
 #[pymethods]
 impl PyCollisionDetector {
     #[new]
-    #[pyo3(signature = (threshold, release = None, *, norm_threshold = None, norm_release = None, dt = phri_core::defaults::DT))]
+    #[pyo3(signature = (threshold, release = None, *, norm_threshold = None, norm_release = None, dt = phri_core::defaults::DT, **kwargs))]
     fn new(
         threshold: &Bound<'_, PyAny>,
         release: Option<&Bound<'_, PyAny>>,
         #[pyo3(from_py_with = crate::conv::args::norm_threshold)] norm_threshold: Option<f64>,
         #[pyo3(from_py_with = crate::conv::args::norm_release)] norm_release: Option<f64>,
         #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let threshold = read_vec(threshold, "threshold")?;
-        let release = release.map(|r| read_vec(r, "release")).transpose()?;
-        if norm_release.is_some() && norm_threshold.is_none() {
-            return Err(PhriError::new_err(
-                "norm_release: given without norm_threshold",
-            ));
-        }
-        let norm = norm_threshold.map(|t| (t, norm_release));
-        // Validate now (with the widest n the settings allow) so that bad settings fail here.
-        let n = threshold.len().max(release.as_ref().map_or(1, |r| r.len()));
-        DetectorConfig::try_new(n, &threshold, release.as_deref(), norm).py()?;
-        let mut det = Self {
-            threshold,
-            release,
-            norm,
-            dt,
-            inner: None,
-            buf: Vec::new(),
-        };
-        phri_core::check_positive_scalar("dt", dt).py()?;
-        if n > 1 {
-            det.build(n)?;
-        }
-        Ok(det)
+        crate::entry::guard("CollisionDetector", || {
+            crate::entry::reject_unknown(kwargs, "CollisionDetector", None)?;
+            let threshold = read_vec(threshold, "threshold")?;
+            let release = release.map(|r| read_vec(r, "release")).transpose()?;
+            if norm_release.is_some() && norm_threshold.is_none() {
+                return Err(PhriError::new_err(
+                    "norm_release: given without norm_threshold",
+                ));
+            }
+            let norm = norm_threshold.map(|t| (t, norm_release));
+            // Validate now (with the widest n the settings allow) so that bad settings fail here.
+            let n = threshold.len().max(release.as_ref().map_or(1, |r| r.len()));
+            DetectorConfig::try_new(n, &threshold, release.as_deref(), norm).py()?;
+            let mut det = Self {
+                threshold,
+                release,
+                norm,
+                dt,
+                inner: None,
+                buf: Vec::new(),
+            };
+            phri_core::check_positive_scalar("dt", dt).py()?;
+            if n > 1 {
+                det.build(n)?;
+            }
+            Ok(det)
+        })
     }
 
     /// One update with the residual r (N·m); returns whether a collision is in progress.
-    fn update(&mut self, r: &Bound<'_, PyAny>) -> PyResult<bool> {
-        let n = match &self.inner {
-            Some(_) => self.buf.len(),
-            None => read_vec(r, "r")?.len(),
-        };
-        self.build(n)?;
-        let mut buf = std::mem::take(&mut self.buf);
-        let res = read_vec_into(r, "r", &mut buf);
-        let out = match res {
-            Ok(()) => self.inner.as_mut().expect("built").update(&buf).py(),
-            Err(e) => Err(e),
-        };
-        self.buf = buf;
-        out
+    #[pyo3(signature = (r, **kwargs))]
+    fn update(
+        &mut self,
+        r: &Bound<'_, PyAny>,
+        kwargs: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<bool> {
+        crate::entry::guard("CollisionDetector.update", || {
+            crate::entry::reject_unknown(kwargs, "CollisionDetector", Some("update"))?;
+            let n = match &self.inner {
+                Some(_) => self.buf.len(),
+                None => read_vec(r, "r")?.len(),
+            };
+            // The first residual fixes the number of joints for good: it must have some.
+            if n == 0 {
+                return Err(crate::errors::ShapeError::new_err(
+                    "r: expected at least 1 value (one per joint), got 0",
+                ));
+            }
+            self.build(n)?;
+            let mut buf = std::mem::take(&mut self.buf);
+            let res = read_vec_into(r, "r", &mut buf);
+            let out = match res {
+                Ok(()) => self.inner.as_mut().expect("built").update(&buf).py(),
+                Err(e) => Err(e),
+            };
+            self.buf = buf;
+            out
+        })
     }
 
     /// Clears the state.
-    fn reset(&mut self) {
-        if let Some(d) = self.inner.as_mut() {
-            d.reset();
-        }
+    #[pyo3(signature = (**kwargs))]
+    fn reset(&mut self, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+        crate::entry::guard("CollisionDetector.reset", || {
+            crate::entry::reject_unknown(kwargs, "CollisionDetector", Some("reset"))?;
+            if let Some(d) = self.inner.as_mut() {
+                d.reset();
+            }
+            Ok(())
+        })
     }
 
     /// Whether a collision is in progress.

@@ -22,7 +22,8 @@ create_exception!(
     phri,
     DomainError,
     PhriError,
-    "A value is NaN/inf, not positive, or outside its allowed range (including link indices)."
+    "A value is NaN/inf, not positive, or outside its allowed range (including link indices \
+     and sizes), or so large that a result overflows."
 );
 create_exception!(
     phri,
@@ -45,9 +46,13 @@ pub fn to_py_err(e: Error) -> PyErr {
             ShapeError::new_err(msg)
         }
         Error::NotFinite { .. }
+        | Error::NotFiniteAt { .. }
         | Error::NotPositive { .. }
         | Error::OutOfRange { .. }
-        | Error::LinkOutOfRange { .. } => DomainError::new_err(msg),
+        | Error::LinkOutOfRange { .. }
+        | Error::Overflow { .. }
+        | Error::Row { .. }
+        | Error::TooLarge { .. } => DomainError::new_err(msg),
         Error::UnstableReaction { .. } => StabilityError::new_err(msg),
         Error::Singular { .. } => SingularityError::new_err(msg),
         _ => PhriError::new_err(msg),

@@ -40,8 +40,7 @@ impl PyJointFriction {
     #[new]
     #[pyo3(signature = (
         *, viscous, coulomb, r#static = None, stribeck_velocity = None,
-        smoothing_velocity = None, n = None
-    ))]
+        smoothing_velocity = None, n = None, **kwargs))]
     fn new(
         viscous: &Bound<'_, PyAny>,
         coulomb: &Bound<'_, PyAny>,
@@ -49,46 +48,50 @@ impl PyJointFriction {
         stribeck_velocity: Option<&Bound<'_, PyAny>>,
         smoothing_velocity: Option<&Bound<'_, PyAny>>,
         n: Option<&Bound<'_, PyAny>>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let viscous = read_vec(viscous, "viscous")?;
-        let coulomb = read_vec(coulomb, "coulomb")?;
-        let smoothing = match smoothing_velocity {
-            Some(v) => read_vec(v, "smoothing_velocity")?,
-            None => vec![phri_core::DEFAULT_SMOOTHING_VELOCITY],
-        };
-        let fs = r#static.map(|v| read_vec(v, "static")).transpose()?;
-        let vst = stribeck_velocity
-            .map(|v| read_vec(v, "stribeck_velocity"))
-            .transpose()?;
-        let n = n.map(|v| crate::conv::read_count(v, "n")).transpose()?;
-        let mut params = vec![
-            ("viscous", viscous.as_slice()),
-            ("coulomb", coulomb.as_slice()),
-            ("smoothing_velocity", smoothing.as_slice()),
-        ];
-        if let Some(fs) = &fs {
-            params.push(("static", fs));
-        }
-        if let Some(v) = &vst {
-            params.push(("stribeck_velocity", v));
-        }
-        let n = joints_of(n, &params)?;
-        let mut inner = JointFriction::try_new(n, &viscous, &coulomb, &smoothing).py()?;
-        match (fs, vst) {
-            (Some(fs), Some(vst)) => inner = inner.with_stribeck(&fs, &vst).py()?,
-            (None, None) => {}
-            (Some(_), None) => {
-                return Err(PhriError::new_err(
-                    "stribeck_velocity: required with static (the Stribeck term needs both)",
-                ));
+        crate::entry::guard("JointFriction", || {
+            crate::entry::reject_unknown(kwargs, "JointFriction", None)?;
+            let viscous = read_vec(viscous, "viscous")?;
+            let coulomb = read_vec(coulomb, "coulomb")?;
+            let smoothing = match smoothing_velocity {
+                Some(v) => read_vec(v, "smoothing_velocity")?,
+                None => vec![phri_core::DEFAULT_SMOOTHING_VELOCITY],
+            };
+            let fs = r#static.map(|v| read_vec(v, "static")).transpose()?;
+            let vst = stribeck_velocity
+                .map(|v| read_vec(v, "stribeck_velocity"))
+                .transpose()?;
+            let n = n.map(|v| crate::conv::read_count(v, "n")).transpose()?;
+            let mut params = vec![
+                ("viscous", viscous.as_slice()),
+                ("coulomb", coulomb.as_slice()),
+                ("smoothing_velocity", smoothing.as_slice()),
+            ];
+            if let Some(fs) = &fs {
+                params.push(("static", fs));
             }
-            (None, Some(_)) => {
-                return Err(PhriError::new_err(
-                    "static: required with stribeck_velocity (the Stribeck term needs both)",
-                ));
+            if let Some(v) = &vst {
+                params.push(("stribeck_velocity", v));
             }
-        }
-        Ok(Self { inner })
+            let n = joints_of(n, &params)?;
+            let mut inner = JointFriction::try_new(n, &viscous, &coulomb, &smoothing).py()?;
+            match (fs, vst) {
+                (Some(fs), Some(vst)) => inner = inner.with_stribeck(&fs, &vst).py()?,
+                (None, None) => {}
+                (Some(_), None) => {
+                    return Err(PhriError::new_err(
+                        "stribeck_velocity: required with static (the Stribeck term needs both)",
+                    ));
+                }
+                (None, Some(_)) => {
+                    return Err(PhriError::new_err(
+                        "static: required with stribeck_velocity (the Stribeck term needs both)",
+                    ));
+                }
+            }
+            Ok(Self { inner })
+        })
     }
 
     /// The smoothing velocity v_s (rad/s) used when none is given.
@@ -97,10 +100,14 @@ impl PyJointFriction {
 
     /// No friction on `n` joints.
     #[staticmethod]
-    fn none(n: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let n = crate::conv::read_count(n, "n")?;
-        Ok(Self {
-            inner: JointFriction::none(n).py()?,
+    #[pyo3(signature = (n, **kwargs))]
+    fn none(n: &Bound<'_, PyAny>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        crate::entry::guard("JointFriction.none", || {
+            crate::entry::reject_unknown(kwargs, "JointFriction", Some("none"))?;
+            let n = crate::conv::read_count(n, "n")?;
+            Ok(Self {
+                inner: JointFriction::none(n).py()?,
+            })
         })
     }
 
@@ -137,32 +144,41 @@ impl PyJointFriction {
 
     /// The friction torque (N·m) for joint velocities `qd` (rad/s): shape (n,) or (T, n), the
     /// same shape back.
-    fn torque<'py>(&self, py: Python<'py>, qd: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-        let n = self.inner.n();
-        let ndim: usize = PyModule::import(py, "numpy")?
-            .getattr("ndim")?
-            .call1((qd,))
-            .and_then(|v| v.extract())
-            .map_err(|_| {
-                PhriError::new_err(format!(
-                    "qd: expected an array of numbers, got {}",
-                    type_name(qd)
-                ))
-            })?;
-        match ndim {
-            2 => {
-                let (v, rows) = read_rows(qd, "qd", n)?;
-                let out = self.inner.torque_rows(&v).py()?;
-                Ok(mat_out(py, out, rows, n)?.into_any())
+    #[pyo3(signature = (qd, **kwargs))]
+    fn torque<'py>(
+        &self,
+        py: Python<'py>,
+        qd: &Bound<'py, PyAny>,
+        kwargs: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        crate::entry::guard("JointFriction.torque", || {
+            crate::entry::reject_unknown(kwargs, "JointFriction", Some("torque"))?;
+            let n = self.inner.n();
+            let ndim: usize = PyModule::import(py, "numpy")?
+                .getattr("ndim")?
+                .call1((qd,))
+                .and_then(|v| v.extract())
+                .map_err(|_| {
+                    PhriError::new_err(format!(
+                        "qd: expected an array of numbers, got {}",
+                        type_name(qd)
+                    ))
+                })?;
+            match ndim {
+                2 => {
+                    let (v, rows) = read_rows(qd, "qd", n)?;
+                    let out = self.inner.torque_rows(&v).py()?;
+                    Ok(mat_out(py, out, rows, n)?.into_any())
+                }
+                0 | 1 => {
+                    let v = read_vec(qd, "qd")?;
+                    Ok(vec_out(py, &self.inner.torque(&v).py()?).into_any())
+                }
+                d => Err(ShapeError::new_err(format!(
+                    "qd: expected shape ({n},) or (T, {n}), got a {d}-D array"
+                ))),
             }
-            0 | 1 => {
-                let v = read_vec(qd, "qd")?;
-                Ok(vec_out(py, &self.inner.torque(&v).py()?).into_any())
-            }
-            d => Err(ShapeError::new_err(format!(
-                "qd: expected shape ({n},) or (T, {n}), got a {d}-D array"
-            ))),
-        }
+        })
     }
 
     fn __repr__(&self) -> String {

@@ -145,8 +145,7 @@ impl PyIdentification {
     arm, t, q, qd, tau, *, torque, velocity = "position".to_owned(),
     cutoff_hz = phri_core::DEFAULT_CUTOFF_HZ, filter_order = phri_core::DEFAULT_FILTER_ORDER,
     smoothing_velocity = None, stribeck_velocity = None,
-    min_speed = phri_core::DEFAULT_MIN_SPEED, decimation = None, masses = None
-))]
+    min_speed = phri_core::DEFAULT_MIN_SPEED, decimation = None, masses = None, **kwargs))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify(
     py: Python<'_>,
@@ -164,55 +163,59 @@ pub fn identify(
     #[pyo3(from_py_with = arg_min_speed)] min_speed: f64,
     decimation: Option<&Bound<'_, PyAny>>,
     masses: Option<&Bound<'_, PyAny>>,
+    kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PyIdentification> {
-    let model = arm.inner.clone();
-    let n = model.n();
-    let t = read_vec(t, "t")?;
-    let (q, rows) = read_rows(q, "q", n)?;
-    let (tau, tau_rows) = read_rows(tau, "tau", n)?;
-    let qd = match qd {
-        Some(v) if !v.is_none() => Some(read_rows(v, "qd", n)?),
-        _ => None,
-    };
-    for (name, r) in [("q", rows), ("tau", tau_rows)]
-        .into_iter()
-        .chain(qd.as_ref().map(|(_, r)| ("qd", *r)))
-    {
-        if r != t.len() {
-            return Err(ShapeError::new_err(format!(
-                "{name}: expected {} rows (the length of t), got {r}",
-                t.len()
-            )));
+    crate::entry::guard("identify", || {
+        crate::entry::reject_unknown(kwargs, "identify", None)?;
+        let model = arm.inner.clone();
+        let n = model.n();
+        let t = read_vec(t, "t")?;
+        let (q, rows) = read_rows(q, "q", n)?;
+        let (tau, tau_rows) = read_rows(tau, "tau", n)?;
+        let qd = match qd {
+            Some(v) if !v.is_none() => Some(read_rows(v, "qd", n)?),
+            _ => None,
+        };
+        for (name, r) in [("q", rows), ("tau", tau_rows)]
+            .into_iter()
+            .chain(qd.as_ref().map(|(_, r)| ("qd", *r)))
+        {
+            if r != t.len() {
+                return Err(ShapeError::new_err(format!(
+                    "{name}: expected {} rows (the length of t), got {r}",
+                    t.len()
+                )));
+            }
         }
-    }
-    let mut opts = IdentifyOptions::new(TorqueSignal::from_name(&torque).py()?);
-    opts.velocity = VelocitySource::from_name(&velocity).py()?;
-    opts.cutoff_hz = cutoff_hz;
-    opts.filter_order = filter_order;
-    if let Some(v) = smoothing_velocity {
-        opts.smoothing_velocity = read_per_joint(v, "smoothing_velocity", n)?;
-    }
-    opts.stribeck_velocity = stribeck_velocity
-        .map(|v| read_per_joint(v, "stribeck_velocity", n))
-        .transpose()?;
-    opts.min_speed = min_speed;
-    opts.decimation = decimation
-        .map(|v| read_count(v, "decimation"))
-        .transpose()?;
-    opts.masses = masses.map(|v| read_vec(v, "masses")).transpose()?;
-    let result = py
-        .detach(|| {
-            phri_core::identify(
-                &model,
-                &t,
-                &q,
-                qd.as_ref().map(|(v, _)| v.as_slice()),
-                &tau,
-                &opts,
-            )
-        })
-        .py()?;
-    Ok(PyIdentification { inner: result })
+        let mut opts = IdentifyOptions::new(TorqueSignal::from_name(&torque).py()?);
+        opts.velocity = VelocitySource::from_name(&velocity).py()?;
+        opts.cutoff_hz = cutoff_hz;
+        opts.filter_order = filter_order;
+        if let Some(v) = smoothing_velocity {
+            opts.smoothing_velocity = read_per_joint(v, "smoothing_velocity", n)?;
+        }
+        opts.stribeck_velocity = stribeck_velocity
+            .map(|v| read_per_joint(v, "stribeck_velocity", n))
+            .transpose()?;
+        opts.min_speed = min_speed;
+        opts.decimation = decimation
+            .map(|v| read_count(v, "decimation"))
+            .transpose()?;
+        opts.masses = masses.map(|v| read_vec(v, "masses")).transpose()?;
+        let result = py
+            .detach(|| {
+                phri_core::identify(
+                    &model,
+                    &t,
+                    &q,
+                    qd.as_ref().map(|(v, _)| v.as_slice()),
+                    &tau,
+                    &opts,
+                )
+            })
+            .py()?;
+        Ok(PyIdentification { inner: result })
+    })
 }
 
 fn arg_torque(obj: &Bound<'_, PyAny>) -> PyResult<String> {
@@ -251,53 +254,62 @@ fn arg_seed(obj: &Bound<'_, PyAny>) -> PyResult<usize> {
 /// at the times `t`. No estimator lag, but non-causal (a sudden change shows ~1/`cutoff_hz` s
 /// early): for replaying logs offline, e.g. `replay_observer(arm, q, v, tau, gain)`.
 #[pyfunction]
-#[pyo3(signature = (t, q, *, cutoff_hz = phri_core::DEFAULT_CUTOFF_HZ, filter_order = phri_core::DEFAULT_FILTER_ORDER))]
+#[pyo3(signature = (t, q, *, cutoff_hz = phri_core::DEFAULT_CUTOFF_HZ, filter_order = phri_core::DEFAULT_FILTER_ORDER, **kwargs))]
 pub fn zero_phase_velocity<'py>(
     py: Python<'py>,
     t: &Bound<'py, PyAny>,
     q: &Bound<'py, PyAny>,
     #[pyo3(from_py_with = arg_cutoff)] cutoff_hz: f64,
     #[pyo3(from_py_with = arg_filter_order)] filter_order: usize,
+    kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let t = read_vec(t, "t")?;
-    let shape: Vec<usize> = PyModule::import(py, "numpy")?
-        .getattr("shape")?
-        .call1((q,))
-        .and_then(|s| s.extract())
-        .map_err(|_| {
-            PhriError::new_err(format!(
-                "q: expected an array of numbers, got {}",
-                type_name(q)
-            ))
-        })?;
-    let [_, n] = shape[..] else {
-        return Err(ShapeError::new_err(format!(
-            "q: expected an array of shape (T, n), got shape {shape:?}"
-        )));
-    };
-    let (q, rows) = read_rows(q, "q", n)?;
-    if rows != t.len() {
-        return Err(ShapeError::new_err(format!(
-            "q: expected {} rows (the length of t), got {rows}",
-            t.len()
-        )));
-    }
-    let v = py
-        .detach(|| phri_core::zero_phase_velocity(&t, &q, n, cutoff_hz, filter_order))
-        .py()?;
-    mat_out(py, v, rows, n)
+    crate::entry::guard("zero_phase_velocity", || {
+        crate::entry::reject_unknown(kwargs, "zero_phase_velocity", None)?;
+        let t = read_vec(t, "t")?;
+        let shape: Vec<usize> = PyModule::import(py, "numpy")?
+            .getattr("shape")?
+            .call1((q,))
+            .and_then(|s| s.extract())
+            .map_err(|_| {
+                PhriError::new_err(format!(
+                    "q: expected an array of numbers, got {}",
+                    type_name(q)
+                ))
+            })?;
+        let [_, n] = shape[..] else {
+            return Err(ShapeError::new_err(format!(
+                "q: expected an array of shape (T, n), got shape {shape:?}"
+            )));
+        };
+        let (q, rows) = read_rows(q, "q", n)?;
+        if rows != t.len() {
+            return Err(ShapeError::new_err(format!(
+                "q: expected {} rows (the length of t), got {rows}",
+                t.len()
+            )));
+        }
+        let v = py
+            .detach(|| phri_core::zero_phase_velocity(&t, &q, n, cutoff_hz, filter_order))
+            .py()?;
+        mat_out(py, v, rows, n)
+    })
 }
 
 /// The base parameters of `arm`, the quantities `phri.identify` estimates:
 /// `{"diag[a]": I_a + m_a c_a² + l_a² Σ_{k>a} m_k (kg·m²), "G[a]": m_a c_a + l_a Σ_{k>a} m_k
 /// (kg·m)}`, without G[0] in a horizontal plane (gravity 0), where it has no effect.
 #[pyfunction]
+#[pyo3(signature = (arm, **kwargs))]
 pub fn base_parameters<'py>(
     py: Python<'py>,
     #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
+    kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let b = phri_core::base_parameters(&arm.inner);
-    named(py, &b.names, &b.values)
+    crate::entry::guard("base_parameters", || {
+        crate::entry::reject_unknown(kwargs, "base_parameters", None)?;
+        let b = phri_core::base_parameters(&arm.inner);
+        named(py, &b.names, &b.values)
+    })
 }
 
 /// An exciting trajectory for identification: a finite Fourier series per joint, within the
@@ -387,34 +399,39 @@ impl PyFourierTrajectory {
 
     /// q (rad), qd (rad/s), qdd (rad/s²) at time(s) `t` (s): shape (n,) each for a number,
     /// (T, n) for an array of shape (T,).
+    #[pyo3(signature = (t, **kwargs))]
     fn sample<'py>(
         &self,
         py: Python<'py>,
         t: &Bound<'py, PyAny>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let r = &self.inner;
-        let n = r.n;
-        let scalar = t.extract::<f64>().is_ok() && !t.hasattr("__len__")?;
-        let times = read_vec(t, "t")?;
-        phri_core::check_finite("t", &times).py()?;
-        let m = times.len();
-        let (mut q, mut qd, mut qdd) = (vec![0.0; m * n], vec![0.0; m * n], vec![0.0; m * n]);
-        for (j, &tj) in times.iter().enumerate() {
-            let s = j * n..(j + 1) * n;
-            r.sample_into(tj, &mut q[s.clone()], &mut qd[s.clone()], &mut qdd[s]);
-        }
-        if scalar {
-            return Ok((
-                vec_out(py, &q).into_any(),
-                vec_out(py, &qd).into_any(),
-                vec_out(py, &qdd).into_any(),
-            ));
-        }
-        Ok((
-            mat_out(py, q, m, n)?.into_any(),
-            mat_out(py, qd, m, n)?.into_any(),
-            mat_out(py, qdd, m, n)?.into_any(),
-        ))
+        crate::entry::guard("FourierTrajectory.sample", || {
+            crate::entry::reject_unknown(kwargs, "FourierTrajectory", Some("sample"))?;
+            let r = &self.inner;
+            let n = r.n;
+            let scalar = t.extract::<f64>().is_ok() && !t.hasattr("__len__")?;
+            let times = read_vec(t, "t")?;
+            phri_core::check_finite("t", &times).py()?;
+            let m = times.len();
+            let (mut q, mut qd, mut qdd) = (vec![0.0; m * n], vec![0.0; m * n], vec![0.0; m * n]);
+            for (j, &tj) in times.iter().enumerate() {
+                let s = j * n..(j + 1) * n;
+                r.sample_into(tj, &mut q[s.clone()], &mut qd[s.clone()], &mut qdd[s]);
+            }
+            if scalar {
+                return Ok((
+                    vec_out(py, &q).into_any(),
+                    vec_out(py, &qd).into_any(),
+                    vec_out(py, &qdd).into_any(),
+                ));
+            }
+            Ok((
+                mat_out(py, q, m, n)?.into_any(),
+                mat_out(py, qd, m, n)?.into_any(),
+                mat_out(py, qdd, m, n)?.into_any(),
+            ))
+        })
     }
 
     fn __repr__(&self) -> String {
@@ -453,8 +470,7 @@ fn read_limits(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<(Vec<f64>, Vec<f64>
 #[pyo3(signature = (
     arm, *, position_limits, velocity_limits, acceleration_limits,
     base_frequency = phri_core::DEFAULT_BASE_FREQUENCY, harmonics = phri_core::DEFAULT_HARMONICS,
-    periods = 1, dt = phri_core::defaults::DT, candidates = phri_core::DEFAULT_CANDIDATES, seed = 0
-))]
+    periods = 1, dt = phri_core::defaults::DT, candidates = phri_core::DEFAULT_CANDIDATES, seed = 0, **kwargs))]
 #[allow(clippy::too_many_arguments)]
 pub fn fourier_trajectory(
     py: Python<'_>,
@@ -468,24 +484,28 @@ pub fn fourier_trajectory(
     #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
     #[pyo3(from_py_with = arg_candidates)] candidates: usize,
     #[pyo3(from_py_with = arg_seed)] seed: usize,
+    kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PyFourierTrajectory> {
-    let model = arm.inner.clone();
-    let n = model.n();
-    let (lower, upper) = read_limits(position_limits, n)?;
-    let mut cfg = FourierConfig::new(
-        &lower,
-        &upper,
-        &read_per_joint(velocity_limits, "velocity_limits", n)?,
-        &read_per_joint(acceleration_limits, "acceleration_limits", n)?,
-    );
-    cfg.base_frequency = base_frequency;
-    cfg.harmonics = harmonics;
-    cfg.periods = periods;
-    cfg.dt = dt;
-    cfg.candidates = candidates;
-    cfg.seed = seed as u64;
-    let inner = py
-        .detach(|| phri_core::fourier_trajectory(&model, &cfg))
-        .py()?;
-    Ok(PyFourierTrajectory { inner })
+    crate::entry::guard("fourier_trajectory", || {
+        crate::entry::reject_unknown(kwargs, "fourier_trajectory", None)?;
+        let model = arm.inner.clone();
+        let n = model.n();
+        let (lower, upper) = read_limits(position_limits, n)?;
+        let mut cfg = FourierConfig::new(
+            &lower,
+            &upper,
+            &read_per_joint(velocity_limits, "velocity_limits", n)?,
+            &read_per_joint(acceleration_limits, "acceleration_limits", n)?,
+        );
+        cfg.base_frequency = base_frequency;
+        cfg.harmonics = harmonics;
+        cfg.periods = periods;
+        cfg.dt = dt;
+        cfg.candidates = candidates;
+        cfg.seed = seed as u64;
+        let inner = py
+            .detach(|| phri_core::fourier_trajectory(&model, &cfg))
+            .py()?;
+        Ok(PyFourierTrajectory { inner })
+    })
 }

@@ -1,5 +1,7 @@
 //! The extension module `phri._core`: thin wrappers around `phri-core`, one file per core
-//! module. All validation happens in the core; this crate converts arguments and maps errors.
+//! module. All validation happens in the core; this crate converts arguments and maps errors,
+//! and every entry runs through `entry.rs` (panics caught, unknown keywords refused, an object
+//! in use by another thread reported), so only `phri.PhriError` leaves it.
 
 mod arm;
 mod contact;
@@ -7,6 +9,7 @@ mod control;
 mod controller;
 mod conv;
 mod detect;
+mod entry;
 mod errors;
 mod friction;
 mod identify;
@@ -48,6 +51,9 @@ mod _core {
         // The paper's motor limits (N·m) of the two-joint default robot.
         let (first, rest) = phri_core::defaults::TORQUE_LIMIT;
         m.add("PAPER_TORQUE_LIMIT", (first, rest))?;
+        // The size caps (docs/errors.md).
+        m.add("MAX_LINKS", phri_core::MAX_LINKS)?;
+        m.add("MAX_BUFFER_BYTES", phri_core::MAX_BUFFER_BYTES)?;
         Ok(())
     }
 }

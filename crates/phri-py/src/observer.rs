@@ -3,6 +3,7 @@
 use numpy::{PyArray1, PyArray2};
 use phri_core::MomentumObserver;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::arm::PyPlanarArm;
 use crate::conv::{mat_out, read_per_joint, read_rows, read_vec, read_vec_into, vec_out};
@@ -19,43 +20,61 @@ pub struct PyMomentumObserver {
 #[pymethods]
 impl PyMomentumObserver {
     #[new]
-    #[pyo3(signature = (arm, gain, dt = phri_core::defaults::DT))]
+    #[pyo3(signature = (arm, gain, dt = phri_core::defaults::DT, **kwargs))]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         gain: &Bound<'_, PyAny>,
         #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let n = arm.inner.n();
-        let gain = read_per_joint(gain, "gain", n)?;
-        let inner = MomentumObserver::try_new(&arm.inner, &gain, dt).py()?;
-        Ok(Self {
-            inner,
-            buf: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+        crate::entry::guard("MomentumObserver", || {
+            crate::entry::reject_unknown(kwargs, "MomentumObserver", None)?;
+            let n = arm.inner.n();
+            let gain = read_per_joint(gain, "gain", n)?;
+            let inner = MomentumObserver::try_new(&arm.inner, &gain, dt).py()?;
+            Ok(Self {
+                inner,
+                buf: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            })
         })
     }
 
     /// Starts at (q, qd): p_0 = M(q) qd, integral and r cleared.
-    fn reset(&mut self, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>) -> PyResult<()> {
-        let [bq, bqd, _] = &mut self.buf;
-        read_vec_into(q, "q", bq)?;
-        read_vec_into(qd, "qd", bqd)?;
-        self.inner.reset(bq, bqd).py()
+    #[pyo3(signature = (q, qd, **kwargs))]
+    fn reset(
+        &mut self,
+        q: &Bound<'_, PyAny>,
+        qd: &Bound<'_, PyAny>,
+        kwargs: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<()> {
+        crate::entry::guard("MomentumObserver.reset", || {
+            crate::entry::reject_unknown(kwargs, "MomentumObserver", Some("reset"))?;
+            let [bq, bqd, _] = &mut self.buf;
+            read_vec_into(q, "q", bq)?;
+            read_vec_into(qd, "qd", bqd)?;
+            self.inner.reset(bq, bqd).py()
+        })
     }
 
     /// One update with the new (q, qd) and `tau`, the torque applied over the period that
     /// just ended (N·m). Returns r (N·m), shape (n,).
+    #[pyo3(signature = (q, qd, tau, **kwargs))]
     fn update<'py>(
         &mut self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let [bq, bqd, btau] = &mut self.buf;
-        read_vec_into(q, "q", bq)?;
-        read_vec_into(qd, "qd", bqd)?;
-        read_vec_into(tau, "tau", btau)?;
-        Ok(vec_out(py, self.inner.update(bq, bqd, btau).py()?))
+        crate::entry::guard("MomentumObserver.update", || {
+            crate::entry::reject_unknown(kwargs, "MomentumObserver", Some("update"))?;
+            let [bq, bqd, btau] = &mut self.buf;
+            read_vec_into(q, "q", bq)?;
+            read_vec_into(qd, "qd", bqd)?;
+            read_vec_into(tau, "tau", btau)?;
+            Ok(vec_out(py, self.inner.update(bq, bqd, btau).py()?))
+        })
     }
 
     /// The current residual r (N·m).
@@ -78,7 +97,7 @@ impl PyMomentumObserver {
 /// `M(q) [K_P (q − q_ref) + K_D (qd − qd_ref)]` (N·m), `docs/residuals.md`, with the sign of `docs/conventions.md`; `kd=None` is
 /// the paper's K_P-only form. Gains: one value or one per joint.
 #[pyfunction]
-#[pyo3(signature = (arm, q, qd, q_ref, qd_ref, kp, kd = None))]
+#[pyo3(signature = (arm, q, qd, q_ref, qd_ref, kp, kd = None, **kwargs))]
 #[allow(clippy::too_many_arguments)]
 pub fn error_residual<'py>(
     py: Python<'py>,
@@ -89,25 +108,29 @@ pub fn error_residual<'py>(
     qd_ref: &Bound<'py, PyAny>,
     kp: &Bound<'py, PyAny>,
     kd: Option<&Bound<'py, PyAny>>,
+    kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let kd = kd.map(|k| read_vec(k, "kd")).transpose()?;
-    let r = phri_core::error_residual(
-        &arm.inner,
-        &read_vec(q, "q")?,
-        &read_vec(qd, "qd")?,
-        &read_vec(q_ref, "q_ref")?,
-        &read_vec(qd_ref, "qd_ref")?,
-        &read_vec(kp, "kp")?,
-        kd.as_deref(),
-    )
-    .py()?;
-    Ok(vec_out(py, &r))
+    crate::entry::guard("error_residual", || {
+        crate::entry::reject_unknown(kwargs, "error_residual", None)?;
+        let kd = kd.map(|k| read_vec(k, "kd")).transpose()?;
+        let r = phri_core::error_residual(
+            &arm.inner,
+            &read_vec(q, "q")?,
+            &read_vec(qd, "qd")?,
+            &read_vec(q_ref, "q_ref")?,
+            &read_vec(qd_ref, "qd_ref")?,
+            &read_vec(kp, "kp")?,
+            kd.as_deref(),
+        )
+        .py()?;
+        Ok(vec_out(py, &r))
+    })
 }
 
 /// Runs the momentum observer over a whole log: `q`, `qd`, `tau` of shape (T, n), `tau[k]` the
 /// torque applied from sample k to k+1. Returns r, shape (T, n), r[0] = 0.
 #[pyfunction]
-#[pyo3(signature = (arm, q, qd, tau, gain, dt = phri_core::defaults::DT))]
+#[pyo3(signature = (arm, q, qd, tau, gain, dt = phri_core::defaults::DT, **kwargs))]
 pub fn replay_observer<'py>(
     py: Python<'py>,
     #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
@@ -116,15 +139,19 @@ pub fn replay_observer<'py>(
     tau: &Bound<'py, PyAny>,
     gain: &Bound<'py, PyAny>,
     #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
+    kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let n = arm.inner.n();
-    let (q, t) = read_rows(q, "q", n)?;
-    let (qd, _) = read_rows(qd, "qd", n)?;
-    let (tau, _) = read_rows(tau, "tau", n)?;
-    let gain = read_per_joint(gain, "gain", n)?;
-    let model = arm.inner.clone();
-    let r = py
-        .detach(|| phri_core::replay_observer(&model, &q, &qd, &tau, &gain, dt))
-        .py()?;
-    mat_out(py, r, t, n)
+    crate::entry::guard("replay_observer", || {
+        crate::entry::reject_unknown(kwargs, "replay_observer", None)?;
+        let n = arm.inner.n();
+        let (q, t) = read_rows(q, "q", n)?;
+        let (qd, _) = read_rows(qd, "qd", n)?;
+        let (tau, _) = read_rows(tau, "tau", n)?;
+        let gain = read_per_joint(gain, "gain", n)?;
+        let model = arm.inner.clone();
+        let r = py
+            .detach(|| phri_core::replay_observer(&model, &q, &qd, &tau, &gain, dt))
+            .py()?;
+        mat_out(py, r, t, n)
+    })
 }

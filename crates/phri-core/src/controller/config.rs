@@ -125,6 +125,7 @@ impl ControllerConfig {
         check_positive("kd", &self.kd)?;
         len("observer_gain", &self.observer_gain)?;
         check_positive("observer_gain", &self.observer_gain)?;
+        crate::observer::check_observer_gain("observer_gain", &self.observer_gain, self.dt)?;
         len("threshold", &self.detector.threshold)?;
         if let Some(l) = &self.torque_limit {
             len("torque_limit", l)?;

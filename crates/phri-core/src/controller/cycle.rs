@@ -138,6 +138,15 @@ impl<M: Model> ControllerCore<M> {
             let kc = self.reaction.kc().unwrap_or(&[]);
             self.residuals.solve_engaged(model, &mut self.terms, q, kc);
         }
+        if !self.residuals.finite(engaged_solved) {
+            let selected = match self.residual_kind {
+                ResidualKind::Momentum => self.residuals.momentum(),
+                ResidualKind::Error => self.residuals.error.as_ref(),
+            };
+            self.gate.skip(selected);
+            self.fault();
+            return;
+        }
 
         // Detection on the residual in use.
         let selected = match self.residual_kind {
@@ -182,7 +191,29 @@ impl<M: Model> ControllerCore<M> {
             gate.active,
             since_onset,
         );
+        if !crate::error::all_finite(&self.reaction.tau.as_ref()[..self.model.dim().n()]) {
+            self.fault();
+            return;
+        }
         self.saturation.apply(self.reaction.tau.as_mut());
+        self.steps += 1;
+    }
+
+    /// The end of a tick one of whose intermediates was not finite (the measured state, the
+    /// reference or the applied torque is finite but far outside the model's range): the
+    /// estimate is [`ContactEstimate::NON_FINITE`], the observer starts afresh at the next
+    /// sample, and the torque is the fault hold: gravity compensation `g(q)` clamped to the
+    /// motor limits (zero where `g(q)` is not finite either), with no feedback term. It feeds
+    /// no energy from a state that cannot be trusted into the arm, keeps it from falling, and
+    /// stays within the limits (`docs/errors.md`). The detector's and the reaction's state
+    /// (an active collision, a latched stop) are kept.
+    #[cold]
+    #[inline(never)]
+    fn fault(&mut self) {
+        self.residuals.restart();
+        self.estimator.fault();
+        self.saturation
+            .hold(self.terms.g.as_ref(), self.reaction.tau.as_mut());
         self.steps += 1;
     }
 }

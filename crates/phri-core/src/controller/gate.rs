@@ -179,6 +179,15 @@ impl<D: Dim> DetectionGate<D> {
         Gate { active, onset }
     }
 
+    /// A tick whose residuals were not finite: the detector and the bias capture do not see it
+    /// (their state is kept, the detector's clock advances); the residual in use becomes
+    /// `selected` minus the bias, as it is (not finite).
+    #[inline]
+    pub(crate) fn skip(&mut self, selected: &[f64]) {
+        self.detector.skip();
+        self.replace_residual(selected);
+    }
+
     /// Replaces the residual in use by `r` minus the bias (the solved estimate at engagement).
     #[inline]
     pub(crate) fn replace_residual(&mut self, r: &[f64]) {

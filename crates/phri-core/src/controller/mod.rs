@@ -29,7 +29,7 @@ pub(crate) use cycle::ControllerCore;
 use crate::arm::{PlanarArm, SizedModel};
 use crate::contact::ContactEstimate;
 use crate::detect::{CollisionDetector, DetectorConfig};
-use crate::error::Result;
+use crate::error::{Arg, Error, Result};
 use crate::model::planar::PlanarModel;
 use crate::specialise::{each_size, map_size, specialised_enum};
 
@@ -199,6 +199,36 @@ impl Controller {
                 ("phase", phase),
             ] {
                 self.arm.check_state(arg, v)?;
+            }
+            // Sampled at the controller's period: above the Nyquist frequency the reference
+            // aliases (and a huge frequency overflows its derivatives).
+            let nyquist = 0.5 / self.cfg.dt;
+            for (i, &f) in frequency.iter().enumerate() {
+                if f.abs() > nyquist {
+                    return Err(Error::OutOfRange {
+                        arg: Arg::at("frequency", i),
+                        value: f,
+                        min: -nyquist,
+                        max: nyquist,
+                    });
+                }
+                let w = 2.0 * std::f64::consts::PI * f;
+                let (a, o) = (amplitude[i], offset[i]);
+                let peak = [o.abs() + a.abs(), a * w, a * w * w];
+                if !crate::error::all_finite(&peak) {
+                    // The position overflows with the larger of the two; its derivatives
+                    // (finite frequency) only with the amplitude.
+                    let position_ok = (o.abs() + a.abs()).is_finite();
+                    return Err(Error::Overflow {
+                        arg: if position_ok || a.abs() >= o.abs() {
+                            "amplitude"
+                        } else {
+                            "offset"
+                        },
+                        what: "the reference or its derivatives",
+                        magnitude: a.abs().max(o.abs()),
+                    });
+                }
             }
         }
         core!(&mut self, c => c.reference.set_trajectory(trajectory));

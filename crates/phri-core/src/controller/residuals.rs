@@ -88,6 +88,22 @@ impl<D: Dim> Residuals<D> {
         }
     }
 
+    /// Whether both residuals (and the raw error residual while it is solved) are finite.
+    #[inline(always)]
+    pub(crate) fn finite(&self, solved: bool) -> bool {
+        let n = self.dim.n();
+        crate::error::all_finite(&self.observer.residual()[..n])
+            && crate::error::all_finite(&self.error.as_ref()[..n])
+            && (!solved || crate::error::all_finite(&self.raw.as_ref()[..n]))
+    }
+
+    /// After a tick whose residuals were not finite: the observer starts afresh at the next
+    /// sample (r = 0 there), since its integral no longer describes the motion.
+    #[inline]
+    pub(crate) fn restart(&mut self) {
+        self.needs_start = true;
+    }
+
     /// The error residual with respect to the nominal reference.
     #[inline(always)]
     pub(crate) fn update_error<M: Model<Dim = D>>(

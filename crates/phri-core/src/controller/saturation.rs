@@ -17,6 +17,17 @@ impl<D: Dim> Saturation<D> {
         }
     }
 
+    /// The fault hold: `g(q)` clamped to the limits, zero where `g` itself is not finite.
+    #[inline]
+    pub(crate) fn hold(&self, g: &[f64], tau: &mut [f64]) {
+        let n = self.dim.n();
+        let (g, out) = (&g[..n], &mut tau[..n]);
+        for i in 0..n {
+            out[i] = if g[i].is_finite() { g[i] } else { 0.0 };
+        }
+        self.apply(out);
+    }
+
     /// Clamps each torque to `±limit_i`.
     #[inline(always)]
     pub(crate) fn apply(&self, tau: &mut [f64]) {

@@ -29,6 +29,10 @@ pub const DEFAULT_BASE_FREQUENCY: f64 = 0.1;
 pub const DEFAULT_HARMONICS: usize = 5;
 /// Default number of seeded draws to choose from.
 pub const DEFAULT_CANDIDATES: usize = 20;
+/// The most harmonics and draws a trajectory may ask for (`docs/errors.md`): each draw ranks a
+/// regressor of ~40 samples per period of the highest harmonic.
+pub const MAX_HARMONICS: usize = 1000;
+pub const MAX_CANDIDATES: usize = 10_000;
 
 /// Settings of [`fourier_trajectory`]. Limits are one value (every joint) or one per joint.
 #[derive(Debug, Clone, PartialEq)]
@@ -202,7 +206,43 @@ fn check_config(n: usize, cfg: &FourierConfig) -> Result<[Vec<f64>; 4]> {
             value: 0.0,
         });
     }
+    for (arg, value, limit) in [
+        ("harmonics", cfg.harmonics, MAX_HARMONICS),
+        ("candidates", cfg.candidates, MAX_CANDIDATES),
+    ] {
+        if value > limit {
+            return Err(Error::TooLarge {
+                arg,
+                reason: format!("{value} asked, the limit is {limit}"),
+            });
+        }
+    }
     let per_period = 1.0 / (cfg.base_frequency * cfg.dt);
+    if !(per_period.is_finite() && per_period >= 1.0) {
+        return Err(Error::Invalid {
+            arg: "base_frequency",
+            reason: format!(
+                "the period 1/f = {:?} s holds {per_period:?} samples of dt = {:?} s; it must \
+                 hold a finite whole number of them",
+                1.0 / cfg.base_frequency,
+                cfg.dt
+            ),
+        });
+    }
+    // The samples (t, q, qd, qdd) of every period, before anything is allocated.
+    let samples = cfg.periods as f64 * per_period.round() + 1.0;
+    let bytes = samples * (1 + 3 * n) as f64 * 8.0;
+    if !(bytes <= crate::error::MAX_BUFFER_BYTES as f64) {
+        return Err(Error::TooLarge {
+            arg: "periods",
+            reason: format!(
+                "{} periods of {} samples need {bytes:e} bytes, the limit is {} bytes",
+                cfg.periods,
+                per_period.round(),
+                crate::error::MAX_BUFFER_BYTES
+            ),
+        });
+    }
     if (per_period - per_period.round()).abs() > 1e-6 * per_period {
         return Err(Error::Invalid {
             arg: "base_frequency",

@@ -8,3 +8,4 @@ mod dynamics;
 mod identify;
 mod observer;
 mod plant;
+mod reliability;
