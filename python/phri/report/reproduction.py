@@ -19,6 +19,7 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import os
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -362,9 +363,9 @@ def ensure_writable(out: str | os.PathLike) -> Path:
         raise PhriError(f"{p}: --out must be a directory, and this is a file")
     try:
         p.mkdir(parents=True, exist_ok=True)
-        probe = p / ".phri-write-test"
-        probe.write_bytes(b"")
-        probe.unlink()
+        # An anonymous temporary file: no name a user's file could have is touched.
+        with tempfile.TemporaryFile(dir=p):
+            pass
     except OSError as exc:
         raise PhriError(f"{p}: cannot write there ({exc.strerror or exc})") from exc
     return p

@@ -18,29 +18,38 @@ calibrated for its sensors and friction (`calibrate`, computed once per sweep an
 the results; the rule is in the documentation's calibration page).
 
 Modules: `spec` (what is drawn), `sampling` (one run's draw), `calibration` (the thresholds),
-`runs` (one run simulated into a row), `store` (the CSV table and its settings file),
-`execution` (`run_sweep` on local processes or a Dask cluster, with resume) and `summary`
-(`summarize`: distributions and rates). Text and figures of a summary are in `phri.report`.
+`runs` (one run simulated into a row), `store` (the SQLite database: one table of runs keyed by
+index, the spec and thresholds beside it, one transaction per run, one writer, an integrity
+check on open), `execution` (`run_sweep` on local processes or a Dask cluster, with resume),
+`flat` (`export`: CSV and Parquet files) and `summary` (`summarize`: distributions and rates).
+Text and figures of a summary are in `phri.report`.
 """
 
 from .calibration import CALIBRATION_HOLDS, calibrate
-from .execution import SweepResult, run_sweep
+from .execution import SweepResult, check_controller, run_sweep
+from .flat import export
 from .runs import run_index
 from .sampling import sample
-from .spec import SweepSpec
-from .store import ROW_FIELDS, read_rows, stored_spec
+from .spec import MAX_RUNS, SweepSpec
+from .store import ROW_FIELDS, Store, count_rows, read_rows, stored_spec, stored_thresholds
 from .summary import summarize
 
 __all__ = [
     "CALIBRATION_HOLDS",
+    "MAX_RUNS",
     "ROW_FIELDS",
+    "Store",
     "SweepResult",
     "SweepSpec",
     "calibrate",
+    "check_controller",
+    "count_rows",
+    "export",
     "read_rows",
     "run_index",
     "run_sweep",
     "sample",
     "stored_spec",
+    "stored_thresholds",
     "summarize",
 ]

@@ -1,24 +1,27 @@
-"""Running a sweep: local processes or a Dask cluster, rows streamed to the results file.
+"""Running a sweep: local processes or a Dask cluster, every finished run committed to the
+sweep's database (`store.Store`) in its own transaction.
 
-At most a few runs per worker are in flight, and each finished row is appended to the CSV file
-at once (flushed), so memory stays flat however large N is. An interrupted sweep (Ctrl-C, a
-killed worker or a killed sweep) keeps every finished row; `resume=True` runs only the missing
-indices. A worker that dies is replaced and its run retried. Local workers are started with the
-"spawn" method (no fork of a process with threads): a script that calls `run_sweep` must guard
-its top level with ``if __name__ == "__main__":``.
+At most a few runs per worker are in flight, and each finished row is committed at once, so
+memory stays flat however large N is. An interrupted sweep (Ctrl-C, a killed worker, a killed
+sweep) keeps every committed row; `resume=True` runs only the missing indices. A worker that
+dies is replaced and its run retried; a worker whose parent dies (the sweep killed with
+``kill -9``) exits by itself within a second (it watches the parent). Local workers are
+started with the "spawn" method (no fork of a process with threads): a script that calls
+`run_sweep` must guard its top level with ``if __name__ == "__main__":``.
 """
 
 from __future__ import annotations
 
+import collections
 import concurrent.futures as cf
 import contextlib
-import csv
 import dataclasses
 import multiprocessing
 import os
 import signal
+import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -28,15 +31,7 @@ from phri import PhriError
 from .calibration import _bar, calibrate
 from .runs import run_index
 from .spec import SweepSpec
-from .store import (
-    ROW_FIELDS,
-    _done_indices,
-    _meta_path,
-    _read_meta,
-    _repair,
-    format_row,
-    write_meta,
-)
+from .store import Store
 
 __all__ = ["SweepResult", "run_sweep"]
 
@@ -46,9 +41,9 @@ class SweepResult:
     """What `run_sweep` did.
 
     Attributes:
-        path: the results file.
-        total: runs in the sweep; done: rows in the file now; ran: rows written by this call;
-        skipped: rows already there (resume).
+        path: the sweep database.
+        total: runs in the sweep; done: rows in the database now; ran: rows written by this
+        call; skipped: rows already there (resume).
         errors: rows with status "error" written by this call.
         interrupted: whether the call was interrupted (Ctrl-C) before the end.
         wall_s: wall time of the runs (s).
@@ -66,26 +61,42 @@ class SweepResult:
     thresholds: dict[str, list[float]] = field(default_factory=dict)
 
 
+def _exit_with_parent() -> None:
+    """Waits (in a daemon thread) for the parent process to end, then ends this worker: a sweep
+    killed with ``kill -9`` cannot shut its pool down, and its workers would run on, orphaned."""
+    parent = multiprocessing.parent_process()
+    if parent is None:  # pragma: no cover - not a multiprocessing child
+        return
+    from multiprocessing.connection import wait
+
+    def watch() -> None:
+        wait([parent.sentinel])
+        os._exit(1)
+
+    threading.Thread(target=watch, name="phri-parent-watch", daemon=True).start()
+
+
 def _worker_init() -> None:
     # Ctrl-C goes to the whole process group: the parent handles it and keeps every finished
     # row; workers finish or drop their current run quietly.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _exit_with_parent()
 
 
 def _local_rows(
-    indices: list[int],
+    indices: Iterable[int],
     args: tuple,
     workers: int,
     max_restarts: int = 3,
 ) -> Iterator[dict[str, Any]]:
     """Rows of `indices` from a local process pool, in completion order. A dead worker (the
     pool breaks) is replaced and the unfinished runs retried, up to `max_restarts` times."""
-    remaining = list(indices)
+    source = iter(indices)
+    retry: collections.deque[int] = collections.deque()  # in flight when a worker died
     restarts = 0
     ctx = multiprocessing.get_context("spawn")
-    while remaining:
-        todo = iter(list(remaining))
-        finished: set[int] = set()
+    while True:
+        todo = _chain(retry, source)  # what a dead pool left in `retry` comes first
         inflight: dict[cf.Future, int] = {}
         ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
         try:
@@ -96,25 +107,36 @@ def _local_rows(
             while inflight:
                 done, _ = cf.wait(inflight, return_when=cf.FIRST_COMPLETED)
                 for fut in done:
-                    i = inflight.pop(fut)
-                    row = fut.result()  # BrokenProcessPool if a worker died
-                    finished.add(i)
+                    row = fut.result()  # BrokenProcessPool if a worker died: still in flight
+                    del inflight[fut]
                     yield row
                     nxt = next(todo, None)
                     if nxt is not None:
                         inflight[ex.submit(run_index, nxt, *args)] = nxt
-            remaining = []
+            return
         except cf.process.BrokenProcessPool:
-            remaining = [i for i in remaining if i not in finished]
+            retry.extendleft(sorted(inflight.values(), reverse=True))
             restarts += 1
             if restarts > max_restarts:
                 raise PhriError(
                     f"sweep: worker processes died {restarts} times; the finished rows are "
-                    f"kept, {len(remaining)} runs are missing (run again with --resume; a "
-                    f"script calling run_sweep needs an `if __name__ == '__main__':` guard)"
+                    f"kept (run again with --resume; a script calling run_sweep needs an "
+                    f"`if __name__ == '__main__':` guard)"
                 ) from None
         finally:
             ex.shutdown(wait=False, cancel_futures=True)
+
+
+def _chain(retry: collections.deque[int], rest: Iterator[int]) -> Iterator[int]:
+    """The runs to retry first (the deque may grow while this is consumed), then `rest`."""
+    while True:
+        if retry:
+            yield retry.popleft()
+            continue
+        nxt = next(rest, None)
+        if nxt is None:
+            return
+        yield nxt
 
 
 def _connect(scheduler: Any) -> tuple[Any, bool]:
@@ -129,11 +151,12 @@ def _connect(scheduler: Any) -> tuple[Any, bool]:
         return scheduler, False
     try:
         return distributed.Client(scheduler, timeout=10), True
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise PhriError(f"scheduler: cannot connect to {scheduler!r} ({exc})") from exc
+    except Exception as exc:  # distributed raises many kinds (OSError, TypeError for tls://…)
+        why = " ".join(str(exc).split()) or type(exc).__name__
+        raise PhriError(f"scheduler: cannot connect to {scheduler!r} ({why})") from None
 
 
-def _dask_rows(indices: list[int], args: tuple, client: Any) -> Iterator[dict[str, Any]]:
+def _dask_rows(indices: Iterable[int], args: tuple, client: Any) -> Iterator[dict[str, Any]]:
     """Rows of `indices` from a Dask distributed cluster, in completion order. Dask reruns a
     run whose worker died (up to 3 times)."""
     import distributed
@@ -170,35 +193,38 @@ def run_sweep(
     log_dir: str | os.PathLike | None = None,
     progress: bool = False,
     thresholds: dict[str, list[float]] | None = None,
+    announce: Callable[[SweepSpec], None] | None = None,
 ) -> SweepResult:
-    """Runs the sweep `spec` and streams its rows into the CSV file `path`.
+    """Runs the sweep `spec` and commits its rows, one transaction each, to the SQLite
+    database `path` (`store.Store`; the spec and the thresholds are stored in it too).
 
     Args:
         spec: what to draw (`SweepSpec`).
-        path: the results table (CSV, one row per run, `ROW_FIELDS`); its settings go to
-            ``<path>.meta.json``.
+        path: the sweep database (e.g. "sweep.db").
         workers: local processes (default: every core); ignored with `scheduler`.
         scheduler: a Dask scheduler address ("tcp://host:8786") or a `distributed.Client`.
         resume: keep the rows already in `path` and run only the missing indices; the sweep's
-            settings are read from the meta file (`spec` may only raise n).
-        overwrite: start over when `path` exists.
+            settings are read from the database (`spec` may only raise n).
+        overwrite: start over when `path` exists (only a phri sweep database is replaced).
         log_dir: also save every run's phri.sim log there (run<index>.npz).
         progress: a tqdm bar on stderr.
         thresholds: detection thresholds per "sensors/friction" (default: `calibrate`).
+        announce: called with the sweep's spec once everything is checked, before the runs.
 
-    Ctrl-C stops the sweep after writing every finished row; the result says `interrupted`
-    and the file can be resumed.
+    Everything is checked before a file is written: the spec, an existing file (refused
+    unless resumed or overwritten), the scheduler, and the controller settings against the
+    thresholds. A second sweep writing to the same file is refused (the first keeps running).
+    Ctrl-C stops the sweep with every finished row committed; the result says `interrupted`
+    and the database can be resumed.
     """
     spec = spec.validate()
     p = Path(path)
-    meta_p = _meta_path(p)
-    done: set[int] = set()
+    store: Store | None = None
     if resume:
-        if not p.exists() or not meta_p.exists():
-            raise PhriError(f"{p}: nothing to resume (the results or {meta_p.name} is missing)")
-        meta = _read_meta(meta_p)
-        stored = SweepSpec.from_dict(meta["spec"])
+        store = Store.resume(p)
+        stored = store.spec
         if replace(stored, n=spec.n) != spec:
+            store.close()
             diff = [
                 f.name
                 for f in dataclasses.fields(SweepSpec)
@@ -208,75 +234,89 @@ def run_sweep(
                 f"{p}: was started with other settings ({', '.join(diff)}); resume with the "
                 f"same settings, or write to another file"
             )
-        spec = replace(stored, n=max(spec.n, stored.n))
-        thresholds = meta["thresholds"]
-        _repair(p)
-        done = _done_indices(p)
+        thresholds = store.thresholds
     elif p.exists() and not overwrite:
         raise PhriError(f"{p}: exists; use --resume to continue it or --overwrite to start over")
-    client, own_client = _connect(scheduler) if scheduler is not None else (None, False)
     try:
-        return _run(spec, p, meta_p, done, resume, thresholds, workers, client, log_dir, progress)
+        client, own_client = _connect(scheduler) if scheduler is not None else (None, False)
+        try:
+            if store is None:
+                if thresholds is None:
+                    thresholds = calibrate(spec, progress=progress)
+                check_controller(spec, thresholds)
+                store = Store.create(p, spec, thresholds, overwrite=overwrite)
+            elif spec.n > store.spec.n:
+                store.set_n(spec.n)
+            if announce is not None:
+                announce(store.spec)
+            return _run(store, workers, client, log_dir, progress)
+        finally:
+            if own_client:
+                client.close()
     finally:
-        if own_client:
-            client.close()
+        if store is not None:
+            store.close()
+
+
+def check_controller(spec: SweepSpec, thresholds: dict[str, list[float]]) -> None:
+    """Builds the controller of every sensors/friction pair once (the calibrated thresholds with
+    `spec.controller`), so that a setting the thresholds make invalid (a contact level above a
+    threshold, say) fails here, naming the setting, instead of in every run."""
+    import phri
+    from phri.sim import ControllerConfig
+
+    arm = phri.PlanarArm.default()
+    for key, thr in thresholds.items():
+        cfg = replace(
+            ControllerConfig(residual=spec.residual, threshold=tuple(thr)), **dict(spec.controller)
+        )
+        try:
+            phri.Controller(arm, **cfg.kwargs())
+        except phri.PhriError as exc:
+            raise type(exc)(f"{exc} (with the thresholds calibrated for {key})") from None
 
 
 def _run(
-    spec: SweepSpec,
-    p: Path,
-    meta_p: Path,
-    done: set[int],
-    resume: bool,
-    thresholds: dict[str, list[float]] | None,
+    store: Store,
     workers: int | None,
     client: Any,
     log_dir: str | os.PathLike | None,
     progress: bool,
 ) -> SweepResult:
-    if thresholds is None:
-        thresholds = calibrate(spec, progress=progress)
+    spec, thresholds = store.spec, store.thresholds
     if log_dir is not None:
         Path(log_dir).mkdir(parents=True, exist_ok=True)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    write_meta(meta_p, spec, thresholds)
-    todo = [i for i in range(spec.n) if i not in done]
+    skipped = store.done()
+    todo = store.missing()
     args = (spec.to_dict(), thresholds, None if log_dir is None else str(log_dir))
-    mode = "a" if resume else "w"
     ran = errors = 0
     interrupted = False
     t0 = time.perf_counter()
-    bar = _bar(spec.n, "sweep", progress, initial=len(done))
-    with p.open(mode, newline="", encoding="utf-8") as fh:
-        writer = csv.writer(fh, lineterminator="\n")
-        if mode == "w" or fh.tell() == 0:
-            writer.writerow(ROW_FIELDS)
-            fh.flush()
-        if client is not None:
-            rows = _dask_rows(todo, args, client)
-        else:
-            rows = _local_rows(todo, args, workers or os.cpu_count() or 1)
-        try:
-            for row in rows:
-                writer.writerow(format_row(row))
-                fh.flush()
-                ran += 1
-                errors += row["status"] != "ok"
-                if bar is not None:
-                    bar.update(1)
-        except KeyboardInterrupt:
-            interrupted = True
-        finally:
-            with contextlib.suppress(Exception):
-                rows.close()  # type: ignore[attr-defined]
+    bar = _bar(spec.n, "sweep", progress, initial=skipped)
+    if client is not None:
+        rows = _dask_rows(todo, args, client)
+    else:
+        rows = _local_rows(todo, args, workers or os.cpu_count() or 1)
+    try:
+        for row in rows:
+            store.add(row)
+            ran += 1
+            errors += row["status"] != "ok"
             if bar is not None:
-                bar.close()
+                bar.update(1)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        with contextlib.suppress(Exception):
+            rows.close()  # type: ignore[attr-defined]
+        if bar is not None:
+            bar.close()
     return SweepResult(
-        path=p,
+        path=store.path,
         total=spec.n,
-        done=len(done) + ran,
+        done=store.done(),
         ran=ran,
-        skipped=len(done),
+        skipped=skipped,
         errors=errors,
         interrupted=interrupted,
         wall_s=time.perf_counter() - t0,

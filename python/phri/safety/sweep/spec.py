@@ -11,7 +11,11 @@ from typing import Any
 from phri import PhriError
 from phri.safety.collisions import BODY_PARTS, REACTIONS
 
-__all__ = ["SweepSpec"]
+__all__ = ["MAX_RUNS", "SweepSpec"]
+
+#: The most runs one sweep may have (docs/errors.md): 10 million rows are a few GB of results
+#: and, at the quick runs' ~5 runs/s per core, weeks of computing.
+MAX_RUNS = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -58,10 +62,14 @@ class SweepSpec:
 
     def validate(self) -> SweepSpec:
         """Checks every field; raises `phri.PhriError` naming the first bad one. Returns self."""
-        if not isinstance(self.n, int) or self.n < 1:
-            raise PhriError(f"n: must be an integer ≥ 1, got {self.n!r}")
-        if not isinstance(self.seed, int) or self.seed < 0:
-            raise PhriError(f"seed: must be an integer ≥ 0, got {self.seed!r}")
+        if not isinstance(self.n, int) or isinstance(self.n, bool) or not 1 <= self.n <= MAX_RUNS:
+            raise PhriError(f"n: must be an integer in [1, {MAX_RUNS}], got {self.n!r}")
+        if (
+            not isinstance(self.seed, int)
+            or isinstance(self.seed, bool)
+            or not (0 <= self.seed < 2**63)
+        ):
+            raise PhriError(f"seed: must be an integer in [0, 2**63), got {self.seed!r}")
         names = [k for k, _ in self.kinds]
         for k, p in self.kinds:
             if k not in ("collision", "press", "free"):
@@ -116,6 +124,8 @@ class SweepSpec:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> SweepSpec:
         """The spec of `to_dict` (lists back to tuples); unknown keys raise PhriError."""
+        if not isinstance(data, dict):
+            raise PhriError(f"sweep settings: expected an object, got {type(data).__name__}")
         names = {f.name for f in dataclasses.fields(cls)}
         extra = sorted(set(data) - names)
         if extra:
@@ -124,4 +134,9 @@ class SweepSpec:
         def tup(v: Any) -> Any:
             return tuple(tup(x) for x in v) if isinstance(v, list) else v
 
-        return cls(**{k: tup(v) for k, v in data.items()}).validate()
+        try:
+            return cls(**{k: tup(v) for k, v in data.items()}).validate()
+        except (TypeError, ValueError, RecursionError) as exc:
+            if isinstance(exc, PhriError):
+                raise
+            raise PhriError(f"sweep settings: a field has the wrong type ({exc})") from None

@@ -1,11 +1,38 @@
-"""The results table of a sweep on disk: one CSV row per run (`ROW_FIELDS`) and the sweep's
-settings in ``<file>.meta.json`` beside it."""
+"""The results store of a sweep: one SQLite database file (the standard library's `sqlite3`).
+
+Layout (schema version `SCHEMA_VERSION`, docs/errors.md):
+
+- ``meta(key TEXT PRIMARY KEY, value TEXT)``: ``format`` = "phri.sweep", ``format_version``,
+  ``spec`` (the `SweepSpec` as JSON), ``thresholds`` (JSON: the detection thresholds per
+  "sensors/friction"), ``columns`` (JSON: `ROW_FIELDS`);
+- ``runs``: one row per finished run, keyed by its index (``"index" INTEGER PRIMARY KEY``),
+  one typed column per entry of `ROW_FIELDS` (REAL columns store NaN as NULL).
+
+Guarantees:
+
+- **Transactions.** Each finished run is committed in its own transaction (WAL journal,
+  ``synchronous = NORMAL``): a run is in the file completely or not at all, and a committed run
+  survives a crash or a ``kill -9`` of the sweep (a power cut may lose the last commits, never
+  corrupt the file).
+- **One writer.** A writer holds an exclusive lock (an OS advisory lock on ``<file>.lock``,
+  released by the OS when the process ends however it ends); a second writer is refused with a
+  message naming the file, and the first keeps running. Readers (`read_rows`, `summarize`,
+  `export`) need no lock.
+- **Integrity on open.** A file that is not SQLite, is another application's database, has
+  another schema, fails SQLite's ``quick_check`` or holds rows outside the sweep (an index
+  outside 0 … n−1, an unknown status, a text field over `MAX_TEXT`) is refused with
+  `phri.PhriError`, never appended to.
+- **Resume.** The missing indices are computed by a query, in chunks (memory flat for any n).
+"""
 
 from __future__ import annotations
 
-import csv
+import contextlib
 import json
+import math
 import os
+import sqlite3
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -14,13 +41,28 @@ from phri import PhriError
 
 from .spec import SweepSpec
 
-__all__ = ["ROW_FIELDS", "read_rows", "stored_spec"]
+__all__ = [
+    "MAX_TEXT",
+    "ROW_FIELDS",
+    "SCHEMA_VERSION",
+    "STATUSES",
+    "Store",
+    "read_rows",
+    "stored_spec",
+    "stored_thresholds",
+]
 
-_META_FORMAT = "phri.sweep"
-
-
-_META_VERSION = 1
-
+_FORMAT = "phri.sweep"
+#: Version of the database layout (``PRAGMA user_version``).
+SCHEMA_VERSION = 1
+#: ``PRAGMA application_id`` of a phri sweep database ("phri" in ASCII).
+_APPLICATION_ID = int.from_bytes(b"phri", "big")
+#: The statuses a run may have.
+STATUSES = ("ok", "error")
+#: The longest text a row may hold (characters; an error message is cut to it).
+MAX_TEXT = 2000
+#: Runs per chunk of the resume query.
+_CHUNK = 50_000
 
 #: Columns of the results table, in order.
 ROW_FIELDS = (
@@ -81,119 +123,461 @@ ROW_FIELDS = (
     "peak_ratio_contact",
 )
 
-
-_INT = {
-    "index",
-    "link",
-    "run_seed",
-    "true_link",
-    "isolated_link",
-    "false_alarms",
-}
-
-
-_BOOL = {
-    "clamped",
-    "contact",
-    "detected",
-    "isolation_correct",
-    "iso_passed",
-}
-
-
+_INT = {"index", "link", "run_seed", "true_link", "isolated_link", "false_alarms"}
+_BOOL = {"clamped", "contact", "detected", "isolation_correct", "iso_passed"}
 _STR = {"status", "error", "kind", "reaction", "part", "region", "sensors", "friction"}
 
 
-def _format(key: str, v: Any) -> str:
-    if key in _BOOL:
-        return "1" if v else "0"
-    if key in _INT:
-        return str(int(v))
-    if key in _STR:
-        return str(v)
-    return repr(float(v))
+def _kind(name: str) -> str:
+    if name in _BOOL:
+        return "bool"
+    if name in _INT:
+        return "int"
+    if name in _STR:
+        return "str"
+    return "float"
 
 
-def format_row(row: dict[str, Any]) -> list[str]:
-    """A row as the CSV cells of `ROW_FIELDS`, each in its column's text form."""
-    return [_format(k, row[k]) for k in ROW_FIELDS]
+def _column_sql(name: str) -> str:
+    q = f'"{name}"'
+    kind = _kind(name)
+    if name == "index":
+        return f"{q} INTEGER PRIMARY KEY CHECK ({q} >= 0)"
+    if kind == "bool":
+        return f"{q} INTEGER NOT NULL CHECK ({q} IN (0, 1))"
+    if kind == "int":
+        return f"{q} INTEGER NOT NULL CHECK (typeof({q}) = 'integer')"
+    if kind == "str":
+        check = f"length({q}) <= {MAX_TEXT}"
+        if name == "status":
+            check += f" AND {q} IN ({', '.join(repr(s) for s in STATUSES)})"
+        return f"{q} TEXT NOT NULL CHECK ({check})"
+    return f"{q} REAL CHECK ({q} IS NULL OR typeof({q}) = 'real')"
 
 
-def _parse(key: str, text: str) -> Any:
-    if key in _BOOL:
-        return text == "1"
-    if key in _INT:
-        return int(text)
-    if key in _STR:
-        return text
-    return float(text)
+_SCHEMA = (
+    "CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)",
+    "CREATE TABLE runs (" + ", ".join(_column_sql(c) for c in ROW_FIELDS) + ")",
+)
+_INSERT = (
+    "INSERT INTO runs ("
+    + ", ".join(f'"{c}"' for c in ROW_FIELDS)
+    + ") VALUES ("
+    + ", ".join("?" for _ in ROW_FIELDS)
+    + ') ON CONFLICT("index") DO NOTHING'
+)
 
 
-def _meta_path(path: Path) -> Path:
-    return path.with_name(path.name + ".meta.json")
+def _to_sql(name: str, v: Any) -> Any:
+    kind = _kind(name)
+    if kind == "bool":
+        return 1 if v else 0
+    if kind == "int":
+        return int(v)
+    if kind == "str":
+        return str(v)[:MAX_TEXT]
+    x = float(v)
+    return None if math.isnan(x) else x
 
 
-def write_meta(path: Path, spec: SweepSpec, thresholds: dict[str, list[float]]) -> None:
-    """Writes the settings file of a sweep: its spec, the thresholds and the columns."""
-    meta = {
-        "format": _META_FORMAT,
-        "format_version": _META_VERSION,
-        "spec": spec.to_dict(),
-        "thresholds": thresholds,
-        "columns": list(ROW_FIELDS),
-    }
-    path.write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+def _from_sql(name: str, v: Any) -> Any:
+    kind = _kind(name)
+    if kind == "bool":
+        return bool(v)
+    if kind == "float":
+        return math.nan if v is None else float(v)
+    return v
 
 
-def _repair(path: Path) -> None:
-    """Drops a partial last line (a sweep killed while writing it)."""
-    with path.open("rb+") as fh:
-        data = fh.read()
-        if data and not data.endswith(b"\n"):
-            fh.truncate(data.rfind(b"\n") + 1)
+def _refuse(path: Path, why: str) -> PhriError:
+    return PhriError(f"{path}: {why}")
+
+
+def _is_sqlite(path: Path) -> bool:
+    try:
+        with path.open("rb") as fh:
+            return fh.read(16) == b"SQLite format 3\x00"
+    except OSError:
+        return False
+
+
+def _connect(path: Path, *, readonly: bool) -> sqlite3.Connection:
+    uri = f"file:{path.resolve().as_posix()}{'?mode=ro' if readonly else ''}"
+    try:
+        conn = sqlite3.connect(uri, uri=True, timeout=10.0, isolation_level=None)
+    except sqlite3.Error as exc:
+        raise _refuse(path, f"cannot open the sweep database ({exc})") from exc
+    return conn
+
+
+def _check(conn: sqlite3.Connection, path: Path) -> dict[str, Any]:
+    """The integrity check on open (module docs); returns the meta entries, decoded."""
+    try:
+        app, version = (
+            conn.execute("PRAGMA application_id").fetchone()[0],
+            conn.execute("PRAGMA user_version").fetchone()[0],
+        )
+        if app != _APPLICATION_ID:
+            raise _refuse(path, "not a phri sweep database (another application's SQLite file)")
+        if version != SCHEMA_VERSION:
+            raise _refuse(
+                path,
+                f"sweep database of schema version {version}; this phri reads version "
+                f"{SCHEMA_VERSION}",
+            )
+        state = conn.execute("PRAGMA quick_check").fetchone()[0]
+        if state != "ok":
+            raise _refuse(path, f"the sweep database is corrupt ({state})")
+        columns = [r[1] for r in conn.execute("PRAGMA table_info(runs)")]
+        if tuple(columns) != ROW_FIELDS:
+            raise _refuse(path, "the runs table does not have the columns of a phri sweep")
+        meta = dict(conn.execute("SELECT key, value FROM meta").fetchall())
+    except sqlite3.DatabaseError as exc:
+        raise _refuse(path, f"the sweep database is corrupt ({exc})") from exc
+    try:
+        decoded = {
+            "format": meta["format"],
+            "format_version": int(meta["format_version"]),
+            "spec": SweepSpec.from_dict(json.loads(meta["spec"])),
+            "thresholds": json.loads(meta["thresholds"]),
+            "columns": json.loads(meta["columns"]),
+        }
+    except KeyError as exc:
+        raise _refuse(path, f"the sweep settings lack the entry {exc.args[0]!r}") from None
+    except (ValueError, TypeError, RecursionError) as exc:
+        raise _refuse(path, f"the sweep settings are not valid ({exc})") from None
+    except PhriError as exc:
+        raise _refuse(path, f"the stored sweep settings are not valid ({exc})") from None
+    if decoded["format"] != _FORMAT or decoded["columns"] != list(ROW_FIELDS):
+        raise _refuse(path, "not a phri sweep database (format tag or columns)")
+    _check_thresholds(path, decoded["thresholds"], decoded["spec"])
+    n = decoded["spec"].n
+    try:
+        bad = conn.execute(
+            'SELECT COUNT(*) FROM runs WHERE "index" < 0 OR "index" >= ? OR status NOT IN '
+            f"({', '.join('?' for _ in STATUSES)})",
+            (n, *STATUSES),
+        ).fetchone()[0]
+        long = conn.execute(
+            "SELECT COUNT(*) FROM runs WHERE "
+            + " OR ".join(f'length("{c}") > {MAX_TEXT}' for c in sorted(_STR)),
+        ).fetchone()[0]
+    except sqlite3.DatabaseError as exc:
+        raise _refuse(path, f"the sweep database is corrupt ({exc})") from exc
+    if bad:
+        raise _refuse(path, f"{bad} rows have an index outside 0…{n - 1} or an unknown status")
+    if long:
+        raise _refuse(path, f"{long} rows hold a text field over {MAX_TEXT} characters")
+    return decoded
+
+
+def _check_thresholds(path: Path, thresholds: Any, spec: SweepSpec) -> None:
+    keys = {f"{s}/{f}" for s in spec.sensors for f in spec.friction}
+    ok = isinstance(thresholds, dict) and set(thresholds) == keys
+    ok = ok and all(
+        isinstance(v, list)
+        and len(v) == 2
+        and all(isinstance(x, (int, float)) and math.isfinite(x) and x > 0 for x in v)
+        for v in thresholds.values()
+    )
+    if not ok:
+        raise _refuse(path, "the stored thresholds do not match the sweep's sensors and friction")
+
+
+def _open_read(path: str | os.PathLike) -> tuple[sqlite3.Connection, dict[str, Any], Path]:
+    p = Path(path)
+    if not p.is_file():
+        raise _refuse(p, "no such sweep database")
+    if not _is_sqlite(p):
+        raise _refuse(p, "not a phri sweep database (not an SQLite file)")
+    conn = _connect(p, readonly=True)
+    try:
+        meta = _check(conn, p)
+    except BaseException:
+        conn.close()
+        raise
+    return conn, meta, p
+
+
+class _Lock:
+    """The writer's lock: an OS advisory lock on ``<file>.lock`` (POSIX ``flock``, Windows
+    ``msvcrt.locking``), taken without waiting and released by the OS with the process. The
+    lock file is removed by the writer that holds it when it closes; a lock taken on a file
+    that was removed meanwhile is retried, so two writers never hold two different files."""
+
+    def __init__(self, db: Path) -> None:
+        self.db = db
+        self.path = db.with_name(db.name + ".lock")
+        self.fh: Any = None
+
+    def acquire(self) -> None:
+        for _ in range(100):
+            try:
+                fh = self.path.open("a+b")
+            except OSError as exc:
+                raise PhriError(
+                    f"{self.path}: cannot create the lock file ({exc.strerror or exc})"
+                ) from exc
+            try:
+                _lock_file(fh)
+            except OSError:
+                fh.close()
+                raise PhriError(
+                    f"{self.db}: another sweep is writing to it (its lock {self.path.name} is "
+                    f"held); wait for it to finish, or write to another file"
+                ) from None
+            try:
+                same = os.fstat(fh.fileno()).st_ino == os.stat(self.path).st_ino
+            except OSError:
+                same = False  # removed between the open and the lock: take the new one
+            if same or sys.platform == "win32":
+                self.fh = fh
+                return
+            fh.close()
+        raise PhriError(f"{self.path}: the lock file keeps changing; is another sweep starting?")
+
+    def release(self) -> None:
+        if self.fh is None:
+            return
+        if sys.platform != "win32":
+            with contextlib.suppress(OSError):
+                self.path.unlink()
+        with contextlib.suppress(OSError):
+            self.fh.close()
+        self.fh = None
+
+
+def _lock_file(fh: Any) -> None:
+    """An exclusive lock on an open file, without waiting (OSError when another holds it)."""
+    if sys.platform == "win32":  # pragma: no cover - exercised on Windows only
+        import msvcrt
+
+        msvcrt.locking(fh.fileno(), msvcrt.LK_NBLCK, 1)
+    else:
+        import fcntl
+
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+
+class Store:
+    """A sweep database opened for writing: the lock held, the integrity checked.
+
+    Use `Store.create` (a new file, or one replaced with ``overwrite``) or `Store.resume` (an
+    existing one), then `add` each finished row, and `close` (or a ``with`` block).
+    """
+
+    def __init__(self, path: Path, conn: sqlite3.Connection, lock: _Lock, meta: dict) -> None:
+        self.path = path
+        self._conn = conn
+        self._lock = lock
+        self.spec: SweepSpec = meta["spec"]
+        self.thresholds: dict[str, list[float]] = meta["thresholds"]
+
+    # ------------------------------------------------------------------ opening
+    @classmethod
+    def create(
+        cls,
+        path: str | os.PathLike,
+        spec: SweepSpec,
+        thresholds: dict[str, list[float]],
+        *,
+        overwrite: bool = False,
+    ) -> Store:
+        """A new database at `path` holding `spec` and `thresholds`. An existing file is
+        refused, or with `overwrite` replaced if it is a phri sweep database (another file is
+        never touched)."""
+        p = Path(path)
+        lock = _Lock(p)
+        lock.acquire()
+        try:
+            if p.exists():
+                if not overwrite:
+                    raise _refuse(
+                        p, "exists; use --resume to continue it or --overwrite to start over"
+                    )
+                cls._check_replaceable(p)
+                for extra in (p, p.with_name(p.name + "-wal"), p.with_name(p.name + "-shm")):
+                    with contextlib.suppress(FileNotFoundError):
+                        extra.unlink()
+            conn = _connect(p, readonly=False)
+            try:
+                conn.execute("PRAGMA journal_mode = WAL")
+                conn.execute("PRAGMA synchronous = NORMAL")
+                conn.execute("BEGIN")
+                conn.execute(f"PRAGMA application_id = {_APPLICATION_ID}")
+                conn.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+                for stmt in _SCHEMA:
+                    conn.execute(stmt)
+                conn.executemany(
+                    "INSERT INTO meta (key, value) VALUES (?, ?)",
+                    [
+                        ("format", _FORMAT),
+                        ("format_version", str(SCHEMA_VERSION)),
+                        ("spec", json.dumps(spec.to_dict())),
+                        ("thresholds", json.dumps(thresholds)),
+                        ("columns", json.dumps(list(ROW_FIELDS))),
+                    ],
+                )
+                conn.execute("COMMIT")
+                meta = _check(conn, p)
+            except BaseException:
+                conn.close()
+                raise
+            return cls(p, conn, lock, meta)
+        except BaseException:
+            lock.release()
+            raise
+
+    @staticmethod
+    def _check_replaceable(p: Path) -> None:
+        if not _is_sqlite(p):
+            raise _refuse(p, "not a phri sweep database; refusing to overwrite it")
+        conn = _connect(p, readonly=True)
+        try:
+            app = conn.execute("PRAGMA application_id").fetchone()[0]
+        except sqlite3.DatabaseError:
+            app = None  # a corrupt phri file cannot say: its header was SQLite's
+        finally:
+            conn.close()
+        if app not in (_APPLICATION_ID, None):
+            raise _refuse(p, "not a phri sweep database; refusing to overwrite it")
+
+    @classmethod
+    def resume(cls, path: str | os.PathLike) -> Store:
+        """The database at `path` opened for more rows (its integrity checked first)."""
+        p = Path(path)
+        if not p.exists():
+            raise _refuse(p, "nothing to resume (no such sweep database)")
+        lock = _Lock(p)
+        lock.acquire()
+        try:
+            if not _is_sqlite(p):
+                raise _refuse(p, "not a phri sweep database (not an SQLite file)")
+            conn = _connect(p, readonly=False)
+            try:
+                meta = _check(conn, p)  # before anything is written to the file
+                conn.execute("PRAGMA journal_mode = WAL")
+                conn.execute("PRAGMA synchronous = NORMAL")
+            except BaseException:
+                conn.close()
+                raise
+            return cls(p, conn, lock, meta)
+        except BaseException:
+            lock.release()
+            raise
+
+    # ------------------------------------------------------------------ writing
+    def set_n(self, n: int) -> None:
+        """Raises the sweep's number of runs to `n` (a resume that asks for more)."""
+        if n < self.spec.n:
+            raise _refuse(self.path, f"n: cannot lower the number of runs from {self.spec.n}")
+        spec = SweepSpec.from_dict({**self.spec.to_dict(), "n": n})
+        with self._transaction():
+            self._conn.execute(
+                "UPDATE meta SET value = ? WHERE key = 'spec'", (json.dumps(spec.to_dict()),)
+            )
+        self.spec = spec
+
+    def add(self, row: dict[str, Any]) -> None:
+        """Commits one finished run (its own transaction). A row whose index is already
+        stored is ignored (runs are deterministic: it is the same row)."""
+        index = row.get("index")
+        if not isinstance(index, int) or not 0 <= index < self.spec.n:
+            raise _refuse(self.path, f"index: run {index!r} is outside 0…{self.spec.n - 1}")
+        if row.get("status") not in STATUSES:
+            raise _refuse(self.path, f"status: {row.get('status')!r} is not one of {STATUSES}")
+        values = [_to_sql(k, row[k]) for k in ROW_FIELDS]
+        with self._transaction():
+            self._conn.execute(_INSERT, values)
+
+    @contextlib.contextmanager
+    def _transaction(self) -> Iterator[None]:
+        try:
+            self._conn.execute("BEGIN IMMEDIATE")
+            try:
+                yield
+            except BaseException:
+                self._conn.execute("ROLLBACK")
+                raise
+            self._conn.execute("COMMIT")
+        except sqlite3.Error as exc:
+            raise _refuse(self.path, f"cannot write the sweep database ({exc})") from exc
+
+    # ------------------------------------------------------------------ reading
+    def done(self) -> int:
+        """Runs stored."""
+        return int(self._conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
+
+    def missing(self) -> Iterator[int]:
+        """The indices 0 … n−1 not stored yet, ascending, queried chunk by chunk."""
+        n = self.spec.n
+        for start in range(0, n, _CHUNK):
+            stop = min(start + _CHUNK, n)
+            stored = {
+                r[0]
+                for r in self._conn.execute(
+                    'SELECT "index" FROM runs WHERE "index" >= ? AND "index" < ?', (start, stop)
+                )
+            }
+            yield from (i for i in range(start, stop) if i not in stored)
+
+    def close(self) -> None:
+        """Closes the database and releases the lock. At rest the database is one file: the
+        WAL is checkpointed into it and the journal set back to a rollback journal (unless a
+        reader has it open; the next writer sets WAL again)."""
+        try:
+            with contextlib.suppress(sqlite3.Error):
+                self._conn.execute("PRAGMA busy_timeout = 100")
+                self._conn.execute("PRAGMA journal_mode = DELETE")
+            with contextlib.suppress(sqlite3.Error):
+                self._conn.close()
+        finally:
+            self._lock.release()
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 def read_rows(path: str | os.PathLike) -> Iterator[dict[str, Any]]:
-    """The rows of a results file, parsed (floats, ints, bools, strings), one at a time.
-    Malformed lines (e.g. a partial last line) are skipped."""
-    p = Path(path)
+    """The rows of a sweep database in index order, parsed (floats with NaN, ints, bools,
+    strings), one at a time; the file's integrity is checked first."""
+    conn, _, p = _open_read(path)
+    columns = ", ".join(f'"{c}"' for c in ROW_FIELDS)
     try:
-        fh = p.open(newline="", encoding="utf-8")
-    except OSError as exc:
-        raise PhriError(f"{p}: cannot read the results ({exc.strerror or exc})") from exc
-    with fh:
-        reader = csv.reader(fh)
-        header = next(reader, None)
-        if header is None:
-            return
-        if tuple(header) != ROW_FIELDS:
-            raise PhriError(f"{p}: not a phri sweep results file (unexpected columns)")
-        for rec in reader:
-            if len(rec) != len(ROW_FIELDS):
-                continue
-            try:
-                yield {k: _parse(k, v) for k, v in zip(ROW_FIELDS, rec, strict=True)}
-            except ValueError:
-                continue
-
-
-def _done_indices(path: Path) -> set[int]:
-    done: set[int] = set()
-    for row in read_rows(path):
-        done.add(int(row["index"]))
-    return done
+        cur = conn.execute(f'SELECT {columns} FROM runs ORDER BY "index"')
+        while True:
+            batch = cur.fetchmany(1000)
+            if not batch:
+                break
+            for rec in batch:
+                yield {k: _from_sql(k, v) for k, v in zip(ROW_FIELDS, rec, strict=True)}
+    except sqlite3.DatabaseError as exc:
+        raise _refuse(p, f"the sweep database is corrupt ({exc})") from exc
+    finally:
+        conn.close()
 
 
 def stored_spec(path: str | os.PathLike) -> SweepSpec:
-    """The settings a results file was made with (from ``<path>.meta.json``)."""
-    return SweepSpec.from_dict(_read_meta(_meta_path(Path(path)))["spec"])
+    """The settings a sweep database was made with."""
+    conn, meta, _ = _open_read(path)
+    conn.close()
+    return meta["spec"]
 
 
-def _read_meta(path: Path) -> dict[str, Any]:
+def stored_thresholds(path: str | os.PathLike) -> dict[str, list[float]]:
+    """The detection thresholds a sweep database was run with, per "sensors/friction"."""
+    conn, meta, _ = _open_read(path)
+    conn.close()
+    return meta["thresholds"]
+
+
+def count_rows(path: str | os.PathLike) -> int:
+    """Runs stored in a sweep database (its integrity checked first)."""
+    conn, _, _ = _open_read(path)
     try:
-        meta = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise PhriError(f"{path}: cannot read the sweep settings ({exc})") from exc
-    if not isinstance(meta, dict) or meta.get("format") != _META_FORMAT:
-        raise PhriError(f"{path}: not a phri sweep settings file")
-    return meta
+        return int(conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
+    finally:
+        conn.close()

@@ -1,4 +1,4 @@
-"""The report of a sweep's results file: distributions and rates (plain data, no figures)."""
+"""The report of a sweep database: distributions and rates (plain data, no figures)."""
 
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ def _stats(x: np.ndarray) -> dict[str, float]:
 
 
 def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = None) -> dict:
-    """The report of a results file (JSON-ready dict):
+    """The report of a sweep database (JSON-ready dict):
 
     - ``runs``: rows per kind and status;
     - ``detection_delay_ms``: distribution (n, mean, p50, p90, p99, max) for collisions and
