@@ -35,10 +35,10 @@ def assert_one_error_line(err: str, *words: str) -> None:
     [
         (["experiment", "3"], ["unknown experiment", "'3'"]),
         (["experiment", "one"], ["unknown experiment"]),
-        (["experiment", "1", "--force", "-3"], ["--force", "> 0"]),
+        (["experiment", "1", "--force", "-3"], ["--force", "(0, 100] N"]),
         (["experiment", "1", "--force", "abc"], ["--force", "number"]),
-        (["experiment", "2", "--force", "500"], ["--force", "100 N"]),
-        (["experiment", "1", "--contact-distance", "0.5"], ["--contact-distance", "beyond link 2"]),
+        (["experiment", "2", "--force", "500"], ["--force", "100] N"]),
+        (["experiment", "1", "--contact-distance", "0.5"], ["--contact-distance", "(0, 0.4] m"]),
         (["experiment", "1", "--contact-distance", "-0.1"], ["--contact-distance"]),
         (["experiment", "1", "--residual", "both"], ["--residual"]),
         (["experiment", "1", "--kc", "3"], ["--kc"]),
@@ -62,11 +62,11 @@ def test_unwritable_out_is_refused_before_running(capsys, tmp_path):
         assert_one_error_line(err, str(blocker))
 
 
-def test_bad_log_file_is_one_line_and_exit_1(capsys, tmp_path):
+def test_bad_log_file_is_one_line_and_exit_2(capsys, tmp_path):
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"this is not a zip file")
     code, _, err = run_main(capsys, "plot", str(bad), "--out", str(tmp_path / "o"))
-    assert code == 1
+    assert code == 2
     assert_one_error_line(err, "bad.npz")
 
 

@@ -173,7 +173,7 @@ def test_cli_collide_writes_metrics_logs_and_plot(tmp_path, capsys) -> None:
     [
         (["collide", "--reaction", "dodge"], "phri collide: error: --reaction"),
         (["collide", "--limits", "/nonexistent.json"], "phri collide: error: /nonexistent.json"),
-        (["collide", "--case", "clamping", "--distance", "0.9"], "phri collide: error: distance"),
+        (["collide", "--distance", "0.45"], "phri collide: error: --distance"),
     ],
 )
 def test_cli_collide_errors_are_one_line(argv, match, capsys) -> None:

@@ -6,6 +6,8 @@ The pymunk simulation is in :mod:`phri.sim` and is not imported here.
 """
 
 from phri._core import (
+    MAX_BUFFER_BYTES,
+    MAX_LINKS,
     CollisionDetector,
     ComputedTorque,
     ContactEstimate,
@@ -36,6 +38,8 @@ from phri._core import (
 )
 
 __all__ = [
+    "MAX_BUFFER_BYTES",
+    "MAX_LINKS",
     "CollisionDetector",
     "ComputedTorque",
     "ContactEstimate",

@@ -13,9 +13,31 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from .args import UsageError, bar, number, seed
+from .args import UsageError, bar, blame, output_dir, probe_writable, real, seed
 
 __all__ = ["register"]
+
+
+#: The ranges of the experiment options (SI units; docs/errors.md lists them).
+MAX_FORCE_N = 100.0
+MAX_HOLD_S = 60.0
+MAX_CALIBRATION_S = 600.0
+MAX_KC = 100.0
+
+#: Library fields → the experiment option that sets them (for errors found after parsing).
+EXPERIMENT_OPTIONS = {
+    "observer_gain": "--observer-gain",
+    "observer_gains": "--observer-gain",
+    "gain": "--observer-gain",
+    "kc": "--kc",
+    "force": "--force",
+    "distance": "--contact-distance",
+    "hold_time": "--hold",
+    "calibration_duration": "--calibration",
+    "seed": "--seed",
+    "setup": "--setup",
+    "residual": "--residual",
+}
 
 
 def _default(fn: Callable[..., Any], name: str) -> Any:
@@ -46,6 +68,7 @@ def register(sub: Any) -> None:
     rp.add_argument(
         "--out",
         default="phri-results",
+        type=output_dir,
         metavar="DIR",
         help="output directory (default: %(default)s)",
     )
@@ -70,7 +93,11 @@ def register(sub: Any) -> None:
     )
     ep.add_argument("number", metavar="1|2", help="which experiment (1: estimation, 2: reaction)")
     ep.add_argument(
-        "--out", default=None, metavar="DIR", help="output directory (default: phri-experiment<N>)"
+        "--out",
+        default=None,
+        type=output_dir,
+        metavar="DIR",
+        help="output directory (default: phri-experiment<N>)",
     )
     ep.add_argument(
         "--setup",
@@ -90,17 +117,19 @@ def register(sub: Any) -> None:
         f"(default: {_default(e2, 'residual')})",
     )
     gains = " and ".join(f"{g:g}" for g in _default(e1, "observer_gains"))
+    # The discrete observer is stable for K_I·dt < 2 (docs/residuals.md).
+    max_gain = 2.0 / float(phri.Controller(phri.PlanarArm.default()).settings["dt"])
     ep.add_argument(
         "--observer-gain",
-        type=number(positive=True),
+        type=real(0.0, max_gain, lo_open=True, hi_open=True, unit="1/s"),
         default=None,
         metavar="K_I",
-        help=f"momentum observer gain (1/s; default {gains} in Experiment 1, "
-        f"{_default(e2, 'observer_gain'):g} in Experiment 2)",
+        help=f"momentum observer gain (1/s, below 2/dt = {max_gain:g}; default {gains} in "
+        f"Experiment 1, {_default(e2, 'observer_gain'):g} in Experiment 2)",
     )
     ep.add_argument(
         "--contact-distance",
-        type=number(positive=True),
+        type=real(0.0, link_length, lo_open=True, unit="m"),
         default=None,
         metavar="D",
         help=(
@@ -110,33 +139,35 @@ def register(sub: Any) -> None:
     )
     ep.add_argument(
         "--force",
-        type=number(positive=True),
+        type=real(0.0, MAX_FORCE_N, lo_open=True, unit="N"),
         default=None,
         metavar="F",
-        help=f"the press, N (default: {_default(e1, 'force'):g} for 1, "
-        f"{_default(e2, 'force'):g} for 2)",
+        help=f"the press, N (at most {MAX_FORCE_N:g}, what a hand press is modelled for; "
+        f"default: {_default(e1, 'force'):g} for 1, {_default(e2, 'force'):g} for 2)",
     )
     ep.add_argument(
         "--hold",
-        type=number(positive=True),
+        type=real(0.0, MAX_HOLD_S, lo_open=True, unit="s"),
         default=None,
         metavar="S",
-        help=f"how long the hand holds, s (default: {_default(e1, 'hold_time'):g} for 1, "
-        f"{_default(e2, 'hold_time'):g} for 2)",
+        help=f"how long the hand holds, s (at most {MAX_HOLD_S:g}; default: "
+        f"{_default(e1, 'hold_time'):g} for 1, {_default(e2, 'hold_time'):g} for 2)",
     )
     ep.add_argument(
         "--kc",
-        type=number(nonneg=True),
+        type=real(0.0, MAX_KC, lo_open=True, unit="1/(kg·m²)"),
         default=None,
-        help="Experiment 2: reaction gain K_C (default: the controller's, 5 with the error "
-        "residual, 80%% of the stability bound with the momentum residual)",
+        help=f"Experiment 2: reaction gain K_C (at most {MAX_KC:g}; default: the "
+        "controller's, 5 with the error residual, 80%% of the stability bound with the "
+        "momentum residual)",
     )
     ep.add_argument(
         "--calibration",
-        type=number(positive=True),
+        type=real(0.0, MAX_CALIBRATION_S, lo_open=True, unit="s"),
         default=None,
         metavar="S",
-        help=f"free-motion calibration run, s (default {_default(e1, 'calibration_duration'):g})",
+        help=f"free-motion calibration run, s (at most {MAX_CALIBRATION_S:g}; default "
+        f"{_default(e1, 'calibration_duration'):g})",
     )
     ep.add_argument(
         "--seed",
@@ -156,23 +187,19 @@ def register(sub: Any) -> None:
         ),
     )
     pp.add_argument("log", metavar="LOG.npz", help="a log file (.npz)")
-    pp.add_argument("--out", required=True, metavar="DIR", help="output directory for the PNGs")
+    pp.add_argument(
+        "--out",
+        required=True,
+        type=output_dir,
+        metavar="DIR",
+        help="output directory for the PNGs",
+    )
     pp.set_defaults(func=_cmd_plot)
 
 
 # ======================================================================================= commands
-def _writable(out: str) -> Path:
-    from phri import PhriError
-    from phri.report import ensure_writable
-
-    try:
-        return ensure_writable(out)
-    except PhriError as exc:
-        raise UsageError(str(exc)) from None
-
-
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    out = _writable(args.out)
+    out = probe_writable(args.out)
     from phri import experiments, report
 
     t0 = time.perf_counter()
@@ -207,19 +234,10 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     number = args.number.strip()
     if number not in ("1", "2"):
         raise UsageError(f"experiment: unknown experiment {args.number!r}; expected 1 or 2")
-    if args.contact_distance is not None and not 0.0 < args.contact_distance <= args.link_length:
-        raise UsageError(
-            f"--contact-distance: {args.contact_distance} m is beyond link 2 "
-            f"(0 < D ≤ {args.link_length:g} m)"
-        )
-    if args.force is not None and args.force > 100.0:
-        raise UsageError(
-            f"--force: {args.force} N is more than the 100 N a hand press is modelled for"
-        )
     if number == "1" and args.kc is not None:
         raise UsageError("--kc: only Experiment 2 reacts (no reaction gain in Experiment 1)")
-    out = _writable(args.out or f"phri-experiment{number}")
-    from phri import experiments, report
+    out = probe_writable(args.out or f"phri-experiment{number}")
+    from phri import PhriError, experiments, report
 
     given = {
         "setup": args.setup,
@@ -239,7 +257,14 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     progress = bar(2, f"experiment {number}")
     try:
         progress.set_postfix_str("calibration and world run")
-        res = run(**{k: v for k, v in given.items() if v is not None})
+        try:
+            res = run(**{k: v for k, v in given.items() if v is not None})
+        except PhriError as exc:
+            # A value the library refuses (it depends on other settings): name the option.
+            blamed = blame(" ".join(str(exc).split()), EXPERIMENT_OPTIONS)
+            if blamed is None:
+                raise
+            raise UsageError(blamed) from None
         progress.update(1)
         progress.set_postfix_str("figures")
         written = report.write_experiment(res, out)
@@ -259,10 +284,13 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     path = Path(args.log)
     if not path.is_file():
         raise UsageError(f"{path}: no such log file")
-    out = _writable(args.out)
-    from phri import experiments, io, report
+    out = probe_writable(args.out)
+    from phri import PhriError, experiments, io, report
 
-    log = io.load(path)
+    try:
+        log = io.load(path)
+    except PhriError as exc:
+        raise UsageError(str(exc)) from None
     result = experiments.analyse_log(log)
     if result is None:
         figs = report.log_figures(log, out, stem=path.stem)

@@ -1,11 +1,13 @@
 """The safety subcommands of the `phri` command line: `phri collide` and `phri sweep`.
 
     phri collide [--case hand|clamping] [--part P] [--speed V] [--reaction R,...] [--out DIR]
-    phri sweep --n N --out FILE.csv [--workers W | --scheduler tcp://HOST:8786] [--resume]
-    phri sweep --summarize FILE.csv [--report DIR]
+    phri sweep --n N --out FILE.db [--workers W | --scheduler tcp://HOST:8786] [--resume]
+    phri sweep --summarize FILE.db [--report DIR]
+    phri sweep export FILE.db --to runs.csv|runs.parquet
 
-Errors are one line on stderr with exit status 2 (bad input or a failed run); an interrupted
-sweep exits with 130 after keeping every finished row.
+Every option's range is checked while parsing; bad input is one line on stderr naming the
+option, exit status 2, nothing written. A sweep whose every run failed exits with 1; an
+interrupted sweep exits with 130 after committing every finished row.
 """
 
 from __future__ import annotations
@@ -19,7 +21,16 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .args import bar, count, number, seed
+from .args import (
+    UsageError,
+    bar,
+    blame,
+    output_dir,
+    probe_writable,
+    real,
+    seed,
+    whole,
+)
 
 __all__ = ["register"]
 
@@ -55,15 +66,18 @@ SWEEP_HELP = """\
 Monte Carlo evaluation: N randomized runs, each drawn from its own seed (collisions with a
 body part, hand presses, free motion; link, point, force level, approach speed, body region,
 sensor noise, joint friction, model mismatch). Runs in parallel on the local cores, or on a
-Dask cluster with --scheduler. Every finished run is appended to FILE.csv at once (one row
-per run; the settings go to FILE.csv.meta.json), so an interrupted sweep keeps its rows:
-rerun the same command with --resume to run only the missing ones.
+Dask cluster with --scheduler. Every finished run is committed at once to FILE.db, an SQLite
+database (one row per run, in its own transaction; the settings and thresholds are stored in
+it too), so an interrupted or killed sweep keeps its rows: rerun the same command with
+--resume to run only the missing ones. One sweep writes to a file at a time (a second is
+refused). `phri sweep export FILE.db --to runs.csv` (or .parquet) writes a flat file for
+pandas or polars.
 
 Detection thresholds are calibrated first for every sensor/friction setting (1.25 × the peak
 residual of a free-motion run and of static holds, over the extremes of the model mismatch;
 a few seconds) and stored with the settings.
 
-At the end (or with --summarize FILE.csv) a summary is printed: detection delay distribution,
+At the end (or with --summarize FILE.db) a summary is printed: detection delay distribution,
 false alarms per hour of free motion, force and contact-point estimation errors, isolation
 accuracy, ISO/TS 15066 pass rate per reaction and the ROC of detection over threshold scale.
 --report DIR also writes summary.json, summary.txt, roc.png and detection_delay.png.
@@ -71,11 +85,51 @@ accuracy, ISO/TS 15066 pass rate per reaction and the ROC of detection over thre
 
 SWEEP_EXAMPLES = """\
 examples:
-  phri sweep --n 1000 --out sweep.csv --report sweep-report        # all local cores
-  phri sweep --n 1000 --out sweep.csv --resume                     # after Ctrl-C
-  phri sweep --n 200 --out s.csv --scheduler tcp://10.0.0.5:8786   # on a Dask cluster
-  phri sweep --summarize sweep.csv --report sweep-report           # report of a finished file
+  phri sweep --n 1000 --out sweep.db --report sweep-report         # all local cores
+  phri sweep --n 1000 --out sweep.db --resume                      # after Ctrl-C
+  phri sweep --n 200 --out s.db --scheduler tcp://10.0.0.5:8786    # on a Dask cluster
+  phri sweep --summarize sweep.db --report sweep-report            # report of a finished file
+  phri sweep export sweep.db --to runs.parquet                     # for pandas / polars
 """
+
+#: The ranges of the options (SI units; docs/errors.md lists them).
+SPEED_M_S = (0.01, 2.0)
+DEPTH_M = 0.3
+THRESHOLD_NM = 1000.0
+VELOCITY_GAIN = 1000.0
+BIAS_WINDOW_S = 2.0
+MAX_WORKERS = 1024
+
+#: Library fields → the collide option that sets them (for errors found after parsing).
+COLLIDE_OPTIONS = {
+    "part": "--part",
+    "link": "--link",
+    "distance_m": "--distance",
+    "speed_m_s": "--speed",
+    "depth_m": "--depth",
+    "elbow_rad": "--elbow",
+    "runup_rad": "--elbow",
+    "residual": "--residual",
+    "threshold": "--threshold",
+    "threshold_nm": "--threshold",
+    "release": "--threshold",
+    "contact_threshold": "--contact-threshold",
+    "threshold_velocity_gain": "--velocity-gain",
+    "bias_window": "--bias-window",
+    "seed": "--seed",
+    "reaction": "--reaction",
+}
+
+#: Library fields → the sweep option that sets them.
+SWEEP_OPTIONS = {
+    "n": "--n",
+    "seed": "--seed",
+    "residual": "--residual",
+    "scheduler": "--scheduler",
+    "contact_threshold": "--contact-threshold",
+    "threshold_velocity_gain": "--velocity-gain",
+    "bias_window": "--bias-window",
+}
 
 
 def _detector_options(p: argparse.ArgumentParser) -> None:
@@ -86,23 +140,24 @@ def _detector_options(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--contact-threshold",
-        type=number(positive=True),
+        type=real(0.0, THRESHOLD_NM, lo_open=True, unit="N·m"),
         nargs=2,
         metavar=("C0", "C1"),
         help="flag-only contact level per joint (N·m, below the detection threshold)",
     )
     g.add_argument(
         "--velocity-gain",
-        type=number(nonneg=True),
+        type=real(0.0, VELOCITY_GAIN, unit="N·m·s/rad"),
         nargs=2,
         metavar=("G0", "G1"),
         help="thresholds grow by G_i·|qd_i| (N·m·s/rad)",
     )
     g.add_argument(
         "--bias-window",
-        type=number(nonneg=True),
+        type=real(0.0, BIAS_WINDOW_S, unit="s"),
         metavar="S",
-        help="average the residual over the first S seconds and subtract it (0: off)",
+        help=f"average the residual over the first S seconds and subtract it (0: off; ≤ "
+        f"{BIAS_WINDOW_S:g})",
     )
 
 
@@ -120,8 +175,9 @@ def _detector(args: argparse.Namespace) -> tuple[tuple[str, Any], ...]:
 
 def register(subparsers: Any) -> None:
     """Adds the `collide` and `sweep` subcommands to an argparse subparsers object."""
+    import phri
     from phri.safety.collisions import BODY_PARTS, REACTIONS, CollisionCase
-    from phri.safety.sweep import SweepSpec
+    from phri.safety.sweep import MAX_RUNS, SweepSpec
     from phri.sim import FRICTION_PRESETS, SENSOR_PRESETS
 
     fmt = argparse.RawDescriptionHelpFormatter
@@ -137,19 +193,31 @@ def register(subparsers: Any) -> None:
     )
     cp.add_argument("--part", choices=sorted(BODY_PARTS), help="body part hit")
     cp.add_argument("--link", type=int, choices=(0, 1), help="link that hits it (0 or 1)")
+    longest = float(max(phri.PlanarArm.default().lengths))
     cp.add_argument(
-        "--distance", type=number(positive=True), metavar="M", help="point on the link (m)"
+        "--distance",
+        type=real(0.0, longest, lo_open=True, unit="m"),
+        metavar="M",
+        help="point on the link (m, at most the link's length)",
     )
     cp.add_argument(
-        "--speed", type=number(positive=True), metavar="M/S", help="approach speed (m/s)"
+        "--speed",
+        type=real(*SPEED_M_S, unit="m/s"),
+        metavar="M/S",
+        help=f"approach speed (m/s, {SPEED_M_S[0]:g} to {SPEED_M_S[1]:g})",
     )
     cp.add_argument(
         "--depth",
-        type=number(positive=True),
+        type=real(0.0, DEPTH_M, lo_open=True, unit="m"),
         metavar="M",
-        help="how far the task goes past the part's surface (m)",
+        help=f"how far the task goes past the part's surface (m, at most {DEPTH_M:g})",
     )
-    cp.add_argument("--elbow", type=number(), metavar="RAD", help="q_1 during the motion (rad)")
+    cp.add_argument(
+        "--elbow",
+        type=real(-math.pi, math.pi, unit="rad"),
+        metavar="RAD",
+        help="q_1 during the motion (rad, in [-π, π], away from ±π/2)",
+    )
     cp.add_argument(
         "--clamped",
         action=argparse.BooleanOptionalAction,
@@ -169,7 +237,7 @@ def register(subparsers: Any) -> None:
     )
     cp.add_argument(
         "--threshold",
-        type=number(positive=True),
+        type=real(0.0, THRESHOLD_NM, lo_open=True, unit="N·m"),
         nargs=2,
         metavar=("T0", "T1"),
         help="detection thresholds per joint (N·m; default "
@@ -190,6 +258,7 @@ def register(subparsers: Any) -> None:
     cp.add_argument("--limits", metavar="FILE", help="limit table (JSON) instead of ISO/TS 15066")
     cp.add_argument(
         "--out",
+        type=output_dir,
         metavar="DIR",
         help="write the logs (.npz), metrics.json and forces.png to DIR",
     )
@@ -204,17 +273,27 @@ def register(subparsers: Any) -> None:
         formatter_class=fmt,
     )
     sp.add_argument(
-        "--n", type=count, default=None, metavar="N", help=f"runs (default {SweepSpec.n})"
+        "--n",
+        type=whole(1, MAX_RUNS),
+        default=None,
+        metavar="N",
+        help=f"runs (default {SweepSpec.n}, at most {MAX_RUNS})",
     )
-    sp.add_argument("--out", metavar="FILE.csv", help="results table (CSV, one row per run)")
+    sp.add_argument(
+        "--out",
+        type=_db_path,
+        metavar="FILE.db",
+        help="the sweep database (SQLite, one row per run)",
+    )
     sp.add_argument(
         "--workers",
-        type=count,
+        type=whole(1, MAX_WORKERS),
         metavar="W",
         help=f"local worker processes (default: every core, {os.cpu_count()})",
     )
     sp.add_argument(
         "--scheduler",
+        type=_scheduler,
         metavar="ADDRESS",
         help="run on this Dask scheduler (tcp://host:8786) instead of local processes",
     )
@@ -232,16 +311,71 @@ def register(subparsers: Any) -> None:
         default=None,
         help=f"residual (default: {SweepSpec.residual})",
     )
-    sp.add_argument("--keep-logs", metavar="DIR", help="also save every run's log (.npz) in DIR")
-    sp.add_argument("--report", metavar="DIR", help="write summary.json/.txt and the plots to DIR")
+    sp.add_argument(
+        "--keep-logs",
+        type=output_dir,
+        metavar="DIR",
+        help="also save every run's log (.npz) in DIR",
+    )
+    sp.add_argument(
+        "--report",
+        type=output_dir,
+        metavar="DIR",
+        help="write summary.json/.txt and the plots to DIR",
+    )
     sp.add_argument(
         "--summarize",
-        metavar="FILE.csv",
-        help="only summarize an existing results file (no runs)",
+        type=_db_path,
+        metavar="FILE.db",
+        help="only summarize an existing sweep database (no runs)",
     )
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
     _detector_options(sp)
     sp.set_defaults(func=cmd_sweep)
+    sub = sp.add_subparsers(dest="sweep_command", metavar="{export}", parser_class=type(sp))
+    ep = sub.add_parser(
+        "export",
+        help="write a sweep database's rows to a CSV or Parquet file",
+        description=(
+            "Writes every row of a sweep database, in index order, to a flat file for pandas, "
+            "polars or a spreadsheet: .csv (floats in their shortest exact form, bools 0/1) or "
+            ".parquet (typed columns; needs pyarrow: pip install 'phri[sweep]')."
+        ),
+    )
+    ep.add_argument("db", type=_db_path, metavar="FILE.db", help="the sweep database")
+    ep.add_argument(
+        "--to",
+        required=True,
+        type=_export_path,
+        metavar="FILE",
+        help="the file to write: runs.csv or runs.parquet",
+    )
+    ep.set_defaults(func=cmd_sweep_export)
+
+
+def _db_path(text: str) -> str:
+    """An argparse type: a sweep database path (not empty, not a directory)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must be a file path, got an empty string")
+    if Path(text).is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a directory, not a database file")
+    return text
+
+
+def _export_path(text: str) -> str:
+    p = Path(_db_path(text))
+    if p.suffix.lower() not in (".csv", ".parquet"):
+        raise argparse.ArgumentTypeError(f"must end in .csv or .parquet, got {text!r}")
+    return text
+
+
+def _scheduler(text: str) -> str:
+    """An argparse type: a Dask scheduler address, scheme://host:port."""
+    scheme, sep, rest = text.partition("://")
+    host, colon, port = rest.rpartition(":")
+    if not (sep and scheme and host and colon and port.isdigit() and 0 < int(port) < 65536):
+        raise argparse.ArgumentTypeError(f"expected an address like tcp://host:8786, got {text!r}")
+    return text
 
 
 # ===================================================================================== collide
@@ -258,9 +392,20 @@ def _reactions(text: str) -> list[str]:
     return out
 
 
+def _check_case(case: Any, limits: Any) -> None:
+    """Builds `case` and its controller (what a run does first), so that a bad setting fails
+    before any run, any progress bar and any file."""
+    import phri
+    from phri.safety import collisions as col
+
+    built = col.build_case(case, limits=limits)
+    scenario = built.scenario
+    phri.Controller(scenario.robot.build(), **scenario.controller.kwargs())
+
+
 def cmd_collide(args: argparse.Namespace) -> int:
     """`phri collide`: see COLLIDE_HELP."""
-    return _guard("collide", _collide, args)
+    return _guard("collide", _collide, args, COLLIDE_OPTIONS)
 
 
 def _collide(args: argparse.Namespace) -> int:
@@ -293,8 +438,10 @@ def _collide(args: argparse.Namespace) -> int:
         changes["controller"] = base.controller + _detector(args)
     case = dataclasses.replace(base, **changes)
     reactions = _reactions(args.reaction)
-    col.build_case(case, limits=limits)  # a bad case fails here, before any run
-    out = Path(args.out) if args.out else None
+    # A bad case fails here, before any run and before anything is written.
+    for r in reactions:
+        _check_case(case.with_reaction(r), limits)
+    out = probe_writable(args.out) if args.out else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     progress = bar(len(reactions), "collide", unit="run")
@@ -334,13 +481,28 @@ def _collide(args: argparse.Namespace) -> int:
 # ======================================================================================= sweep
 def cmd_sweep(args: argparse.Namespace) -> int:
     """`phri sweep`: see SWEEP_HELP."""
-    return _guard("sweep", _sweep, args)
+    return _guard("sweep", _sweep, args, SWEEP_OPTIONS)
+
+
+def cmd_sweep_export(args: argparse.Namespace) -> int:
+    """`phri sweep export DB --to FILE`."""
+    from phri.safety import sweep as sw
+
+    def run(args: argparse.Namespace) -> int:
+        n = sw.count_rows(args.db)
+        out = sw.export(args.db, args.to)
+        print(f"phri sweep export: {n} rows of {args.db} → {out}")
+        return 0
+
+    return _guard("sweep export", run, args, {})
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from phri import PhriError, report
+    from phri import report
     from phri.safety import sweep as sw
 
+    if args.report:
+        probe_writable(args.report, "--report")
     if args.summarize:
         summary = sw.summarize(args.summarize)
         print(report.format_summary(summary))
@@ -349,24 +511,31 @@ def _sweep(args: argparse.Namespace) -> int:
             print(f"wrote {', '.join(str(p) for p in paths)}")
         return 0
     if not args.out:
-        raise PhriError("--out: the results file is required (e.g. --out sweep.csv)")
+        raise UsageError("--out: the sweep database is required (e.g. --out sweep.db)")
     if args.resume and args.overwrite:
-        raise PhriError("--resume and --overwrite: choose one")
+        raise UsageError("--resume and --overwrite: choose one")
     if Path(args.out).exists() and not (args.resume or args.overwrite):
-        raise PhriError(
-            f"{args.out}: exists; use --resume to continue it or --overwrite to start over"
+        raise UsageError(
+            f"--out: {args.out} exists; use --resume to continue it or --overwrite to start over"
         )
+    probe_writable(Path(args.out).parent, "--out")
+    if args.keep_logs:
+        probe_writable(args.keep_logs, "--keep-logs")
     if args.resume:
         stored = sw.stored_spec(args.out)
         if _detector(args):
-            raise PhriError("detector options: a resumed sweep keeps the settings it started with")
+            raise UsageError("detector options: a resumed sweep keeps the settings it started with")
         for opt in ("seed", "quick", "residual"):
             v = getattr(args, opt)
             if v not in (None, False) and v != getattr(stored, opt):
-                raise PhriError(
+                raise UsageError(
                     f"--{opt}: {args.out} was started with {opt} = {getattr(stored, opt)!r}; "
                     f"resume with the same settings (or leave the option out)"
                 )
+        if args.n is not None and args.n < stored.n:
+            raise UsageError(
+                f"--n: {args.out} was started with n = {stored.n}; a resume can only raise it"
+            )
         spec = sw.SweepSpec.from_dict({**stored.to_dict(), "n": args.n or stored.n})
     else:
         given = {"n": args.n, "seed": args.seed, "residual": args.residual}
@@ -380,7 +549,10 @@ def _sweep(args: argparse.Namespace) -> int:
         if args.scheduler
         else f"{args.workers or os.cpu_count()} local processes"
     )
-    print(f"phri sweep: {spec.n} runs → {args.out} on {where}", file=sys.stderr)
+
+    def announce(spec: Any) -> None:
+        print(f"phri sweep: {spec.n} runs → {args.out} on {where}", file=sys.stderr)
+
     res = sw.run_sweep(
         spec,
         args.out,
@@ -390,6 +562,7 @@ def _sweep(args: argparse.Namespace) -> int:
         overwrite=args.overwrite,
         log_dir=args.keep_logs,
         progress=not args.no_progress,
+        announce=announce,
     )
     rate = res.ran / res.wall_s if res.wall_s > 0 else math.nan
     print(
@@ -405,6 +578,13 @@ def _sweep(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 130
+    if res.ran > 0 and res.errors == res.ran:
+        first = next(r for r in sw.read_rows(res.path) if r["status"] != "ok")
+        print(
+            f"phri sweep: error: every run of this call failed; the first: {first['error']}",
+            file=sys.stderr,
+        )
+        return 1
     summary = sw.summarize(res.path)
     print(report.format_summary(summary))
     if args.report:
@@ -414,14 +594,20 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 # ==================================================================================== helpers
-def _guard(name: str, fn: Any, args: argparse.Namespace) -> int:
-    """Runs a subcommand; every expected failure is one line on stderr, exit status 2."""
+def _guard(name: str, fn: Any, args: argparse.Namespace, options: dict[str, str]) -> int:
+    """Runs a subcommand; every expected failure is one line on stderr: exit status 2 for bad
+    input (a library error is blamed on the option that set the field it names), 1 for a
+    failure while running, 130 for Ctrl-C."""
     from phri import PhriError
 
     try:
         return int(fn(args))
-    except (PhriError, OSError, ValueError) as exc:
+    except UsageError as exc:
         print(f"phri {name}: error: {exc}", file=sys.stderr)
+        return 2
+    except (PhriError, OSError, ValueError) as exc:
+        text = " ".join(str(exc).split())
+        print(f"phri {name}: error: {blame(text, options) or text}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"phri {name}: interrupted", file=sys.stderr)

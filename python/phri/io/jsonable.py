@@ -1,13 +1,23 @@
-"""Results as JSON: numpy arrays and scalars as lists and numbers, inf and NaN as null."""
+"""Results as JSON: numpy arrays and scalars as lists and numbers, inf and NaN as null; and
+JSON read from a user's file with every failure a `phri.PhriError` naming the file."""
 
 from __future__ import annotations
 
+import json
 import math
+import os
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["jsonable"]
+from phri import PhriError
+
+__all__ = ["MAX_JSON_BYTES", "MAX_JSON_DEPTH", "jsonable", "nesting", "read_json"]
+
+#: The largest JSON file `read_json` reads (bytes) and its deepest nesting.
+MAX_JSON_BYTES = 16 << 20
+MAX_JSON_DEPTH = 32
 
 
 def jsonable(x: Any) -> Any:
@@ -27,3 +37,64 @@ def jsonable(x: Any) -> Any:
         v = float(x)
         return v if math.isfinite(v) else None
     return x
+
+
+def nesting(text: str) -> int:
+    """The deepest nesting of brackets in JSON text, outside string literals (so that deep
+    nesting can be refused before a recursive parser sees it)."""
+    deepest = depth = 0
+    in_string = escaped = False
+    for ch in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                in_string = False
+        elif ch == '"':
+            in_string = True
+        elif ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth -= 1
+    return deepest
+
+
+def read_json(path: str | os.PathLike, what: str) -> Any:
+    """The JSON data in the file at `path` (`what` names it in messages: "the limits file").
+    A missing or unreadable file, one over `MAX_JSON_BYTES`, text that is not UTF-8, nesting
+    deeper than `MAX_JSON_DEPTH`, an integer too large for a float, or invalid JSON raises
+    `phri.PhriError` naming the file."""
+    p = Path(path)
+    try:
+        size = p.stat().st_size
+        if size > MAX_JSON_BYTES:
+            raise PhriError(f"{p}: {what} is {size} bytes, more than {MAX_JSON_BYTES}")
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise PhriError(f"{p}: cannot read {what} ({exc.strerror or exc})") from exc
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise PhriError(
+            f"{p}: {what} is not UTF-8 text (byte {exc.start}: {raw[exc.start : exc.start + 1]!r})"
+        ) from None
+    depth = nesting(text)
+    if depth > MAX_JSON_DEPTH:
+        raise PhriError(f"{p}: {what} is nested {depth} deep, more than {MAX_JSON_DEPTH}")
+
+    def number(token: str) -> float | int:
+        # An integer beyond a float's range is refused here rather than overflowing later.
+        value = int(token)
+        if abs(value) > 2**1023:
+            raise PhriError(f"{p}: {what} holds the integer {token[:20]}…, too large")
+        return value
+
+    try:
+        return json.loads(text, parse_int=number)
+    except PhriError:
+        raise
+    except (json.JSONDecodeError, RecursionError, ValueError) as exc:
+        raise PhriError(f"{p}: invalid JSON in {what} ({exc})") from None

@@ -5,14 +5,21 @@ dict (the scenario as a dict, parameters, versions). `save` writes a single `.np
 under its name plus a `__meta__` entry holding the metadata as a JSON string, so the file loads
 without pickle. `load` checks the file thoroughly: a missing, corrupt or truncated file, a bad
 metadata entry, a missing or unexpected signal, or an inconsistent length raises `phri.PhriError`
-naming the file and the problem.
+naming the file and the entry. It reads the zip directory and each member's npy header first and
+refuses, before decompressing anything, a member that is not an npy array of numbers, a header
+whose size does not match the directory's uncompressed size (a deflate bomb or a forged
+header), a log larger than `MAX_LOG_BYTES`, metadata larger than `MAX_META_BYTES` or nested
+deeper than `MAX_META_DEPTH`, metadata of the wrong type (dt, n, the experiment's settings) and
+per-joint signals whose shape is not (ticks, n).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import zipfile
+import zlib
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
@@ -20,13 +27,49 @@ from typing import Any
 import numpy as np
 
 from phri import PhriError
+from phri._core import MAX_LINKS
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "Log", "load", "save"]
+__all__ = [
+    "FORMAT",
+    "FORMAT_VERSION",
+    "MAX_LOG_BYTES",
+    "MAX_META_BYTES",
+    "MAX_META_DEPTH",
+    "Log",
+    "load",
+    "save",
+]
 
 #: Format tag and version stored in the metadata of every file.
 FORMAT = "phri.sim.log"
 FORMAT_VERSION = 1
 _META_KEY = "__meta__"
+
+#: The largest log `load` reads (bytes of decompressed arrays): an hour at 1 kHz of a two-link
+#: run's ~100 columns is ~3 GB; longer runs are saved in parts.
+MAX_LOG_BYTES = 1 << 32
+#: The largest metadata entry (bytes of JSON) and its deepest nesting.
+MAX_META_BYTES = 16 << 20
+MAX_META_DEPTH = 32
+#: The most entries a log file may have.
+MAX_ENTRIES = 4096
+#: Signals with one column per joint: shape (ticks, n) when present.
+PER_JOINT = (
+    "q_true",
+    "qd_true",
+    "q_meas",
+    "qd_meas",
+    "q_d",
+    "q_ref",
+    "tau_cmd",
+    "tau_applied",
+    "tau_friction",
+    "contact_tau",
+    "r_momentum",
+    "r_error",
+)
+#: dtype kinds a signal may have: bool, integers, floats.
+_KINDS = "biuf"
 
 
 def _jsonable(meta: Mapping[str, Any]) -> dict:
@@ -143,50 +186,50 @@ def save(log: Log, path: str | os.PathLike, *, compress: bool = True) -> Path:
 
 
 def load(path: str | os.PathLike) -> Log:
-    """Reads and checks a log file; every problem is a `phri.PhriError` naming the file."""
+    """Reads and checks a log file; every problem is a `phri.PhriError` naming the file and,
+    where there is one, the entry (module docs)."""
     p = Path(path)
     if not p.is_file():
         raise PhriError(f"{p}: no such log file")
     try:
-        with np.load(p, allow_pickle=False) as npz:
-            keys = list(npz.files)
-            if _META_KEY not in keys:
-                raise PhriError(f"{p}: missing the {_META_KEY!r} metadata entry")
-            meta_arr = npz[_META_KEY]
-            if meta_arr.dtype.kind != "U" or meta_arr.ndim != 0:
-                raise PhriError(f"{p}: the {_META_KEY!r} entry is not a JSON string")
-            try:
-                meta = json.loads(str(meta_arr))
-            except json.JSONDecodeError as exc:
-                raise PhriError(f"{p}: the metadata is not valid JSON ({exc})") from exc
-            if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-                raise PhriError(f"{p}: not a {FORMAT} file (format tag missing or wrong)")
-            if meta.get("format_version") != FORMAT_VERSION:
-                raise PhriError(
-                    f"{p}: format version {meta.get('format_version')!r} is not "
-                    f"supported (expected {FORMAT_VERSION})"
-                )
-            names = meta.get("signals")
-            ticks = meta.get("ticks")
-            if not isinstance(names, list) or not isinstance(ticks, int):
-                raise PhriError(f"{p}: the metadata lacks the 'signals' list or 'ticks' count")
-            missing = [k for k in names if k not in keys]
+        with zipfile.ZipFile(p) as zf:
+            headers = _directory(p, zf)
+            meta = _read_meta(p, zf, headers)
+            names, ticks = _check_meta(p, meta)
+            missing = [k for k in names if k not in headers]
             if missing:
                 raise PhriError(f"{p}: missing signal(s) {missing}")
-            extra = [k for k in keys if k != _META_KEY and k not in names]
+            extra = [k for k in headers if k != _META_KEY and k not in names]
             if extra:
                 raise PhriError(f"{p}: unexpected entries {extra}")
-            signals = {}
+            total = 0
             for k in names:
-                arr = npz[k]
-                if arr.ndim == 0 or arr.shape[0] != ticks:
+                shape, dtype, _ = headers[k]
+                if dtype.kind not in _KINDS:
                     raise PhriError(
-                        f"{p}: signal {k!r} has shape {arr.shape}, expected {ticks} ticks on axis 0"
+                        f"{p}: entry {k!r}: dtype {dtype} is not numbers (bool, int or float)"
                     )
-                signals[k] = arr
+                if not shape or shape[0] != ticks:
+                    raise PhriError(
+                        f"{p}: signal {k!r} has shape {shape}, expected {ticks} ticks on axis 0"
+                    )
+                total += math.prod(shape) * dtype.itemsize
+            if total > MAX_LOG_BYTES:
+                raise PhriError(
+                    f"{p}: the signals hold {total} bytes, more than the {MAX_LOG_BYTES} a log "
+                    f"may have"
+                )
+            n = meta.get("n")
+            for k in PER_JOINT:
+                if k in headers and isinstance(n, int) and headers[k][0] != (ticks, n):
+                    raise PhriError(
+                        f"{p}: entry {k!r}: shape {headers[k][0]}, expected ({ticks}, {n}) "
+                        f"(ticks, n)"
+                    )
+            signals = {k: _read_array(p, zf, k) for k in names}
     except PhriError:
         raise
-    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+    except (OSError, EOFError, zipfile.BadZipFile, zipfile.LargeZipFile) as exc:
         raise PhriError(
             f"{p}: corrupt or truncated log file ({type(exc).__name__}: {exc})"
         ) from exc
@@ -201,3 +244,192 @@ def load(path: str | os.PathLike) -> Log:
     if log.meta != meta:
         raise PhriError(f"{p}: the metadata does not round-trip (edited by hand?)")
     return log
+
+
+def _directory(p: Path, zf: zipfile.ZipFile) -> dict[str, tuple[tuple[int, ...], np.dtype, int]]:
+    """{entry: (shape, dtype, header length)} of every member, from the zip directory and the
+    npy headers alone (nothing is decompressed beyond a header)."""
+    infos = zf.infolist()
+    if len(infos) > MAX_ENTRIES:
+        raise PhriError(f"{p}: {len(infos)} entries, more than the {MAX_ENTRIES} a log may have")
+    out: dict[str, tuple[tuple[int, ...], np.dtype, int]] = {}
+    for info in infos:
+        if not info.filename.endswith(".npy") or info.is_dir():
+            raise PhriError(f"{p}: entry {info.filename!r} is not an npy array")
+        name = info.filename[: -len(".npy")]
+        try:
+            with zf.open(info) as fh:
+                version = np.lib.format.read_magic(fh)
+                read_header = {
+                    (1, 0): np.lib.format.read_array_header_1_0,
+                    (2, 0): np.lib.format.read_array_header_2_0,
+                }.get(version)
+                if read_header is None:
+                    raise PhriError(f"{p}: entry {name!r}: npy format {version} is not read")
+                shape, _, dtype = read_header(fh, max_header_size=10_000)
+                header = fh.tell()
+        except PhriError:
+            raise
+        except Exception as exc:  # numpy raises ValueError, SyntaxError, ... on a bad header
+            raise PhriError(
+                f"{p}: entry {name!r}: not a readable npy array ({type(exc).__name__}: {exc})"
+            ) from None
+        if dtype.hasobject:
+            raise PhriError(f"{p}: entry {name!r}: holds Python objects (pickle), refused")
+        if any(d < 0 for d in shape):
+            raise PhriError(f"{p}: entry {name!r}: negative dimension in shape {shape}")
+        size = math.prod(shape) * dtype.itemsize
+        if header + size != info.file_size:
+            raise PhriError(
+                f"{p}: entry {name!r}: its header says {size} bytes of data "
+                f"({shape}, {dtype}), the zip directory {info.file_size - header}"
+            )
+        out[name] = (tuple(int(d) for d in shape), dtype, header)
+    return out
+
+
+def _read_array(p: Path, zf: zipfile.ZipFile, name: str) -> np.ndarray:
+    try:
+        with zf.open(name + ".npy") as fh:
+            return np.lib.format.read_array(fh, allow_pickle=False)
+    except (ValueError, OSError, EOFError, zlib.error, zipfile.BadZipFile) as exc:
+        raise PhriError(
+            f"{p}: entry {name!r}: corrupt data ({type(exc).__name__}: {exc})"
+        ) from None
+
+
+def _nesting(text: str) -> int:
+    """The deepest nesting of brackets in JSON text, outside string literals."""
+    deepest = depth = 0
+    in_string = escaped = False
+    for ch in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                in_string = False
+        elif ch == '"':
+            in_string = True
+        elif ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth -= 1
+    return deepest
+
+
+def _read_meta(p: Path, zf: zipfile.ZipFile, headers: dict) -> dict:
+    if _META_KEY not in headers:
+        raise PhriError(f"{p}: missing the {_META_KEY!r} metadata entry")
+    shape, dtype, _ = headers[_META_KEY]
+    if dtype.kind != "U" or shape != ():
+        raise PhriError(f"{p}: entry {_META_KEY!r}: not a JSON string")
+    if dtype.itemsize > MAX_META_BYTES:
+        raise PhriError(
+            f"{p}: entry {_META_KEY!r}: {dtype.itemsize} bytes, more than {MAX_META_BYTES}"
+        )
+    text = str(_read_array(p, zf, _META_KEY))
+    # Deep nesting is refused before the parser sees it (json recurses once per level).
+    depth = _nesting(text)
+    if depth > MAX_META_DEPTH:
+        raise PhriError(
+            f"{p}: entry {_META_KEY!r}: nested {depth} deep, more than {MAX_META_DEPTH}"
+        )
+    try:
+        meta = json.loads(text)
+    except (json.JSONDecodeError, RecursionError, ValueError) as exc:
+        raise PhriError(f"{p}: the metadata is not valid JSON ({exc})") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise PhriError(f"{p}: not a {FORMAT} file (format tag missing or wrong)")
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise PhriError(
+            f"{p}: format version {meta.get('format_version')!r} is not "
+            f"supported (expected {FORMAT_VERSION})"
+        )
+    return meta
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _numbers(v: Any) -> bool:
+    return isinstance(v, list) and all(_is_number(x) for x in v)
+
+
+#: The settings an experiment's log carries ("phri_experiment"), and what each must be.
+_EXPERIMENT_FIELDS: dict[int, dict[str, Any]] = {
+    1: {
+        "setup": str,
+        "force": _is_number,
+        "distance": _is_number,
+        "observer_gains": _numbers,
+        "residuals": list,
+        "thresholds": dict,
+        "estimator_gain": _is_number,
+        "min_force": _is_number,
+    },
+    2: {
+        "setup": str,
+        "residual": str,
+        "observer_gain": _is_number,
+        "kc": _is_number,
+        "force": _is_number,
+        "distance": _is_number,
+        "thresholds": dict,
+        "estimator_gain": _is_number,
+        "min_force": _is_number,
+    },
+}
+
+
+def _check_meta(p: Path, meta: dict) -> tuple[list[str], int]:
+    """The signal names and the tick count, after checking the types of the metadata the
+    readers use."""
+    names = meta.get("signals")
+    ticks = meta.get("ticks")
+    if not isinstance(names, list) or not all(isinstance(k, str) for k in names):
+        raise PhriError(f"{p}: metadata 'signals': expected a list of names")
+    if not _is_int(ticks) or ticks < 0:
+        raise PhriError(f"{p}: metadata 'ticks': expected a count ≥ 0, got {ticks!r}")
+    if len(set(names)) != len(names):
+        raise PhriError(f"{p}: metadata 'signals': names repeat")
+    if "dt" in meta and not (_is_number(meta["dt"]) and meta["dt"] > 0):
+        raise PhriError(f"{p}: metadata 'dt': expected a period > 0 (s), got {meta['dt']!r}")
+    if "n" in meta and not (_is_int(meta["n"]) and 1 <= meta["n"] <= MAX_LINKS):
+        raise PhriError(
+            f"{p}: metadata 'n': expected a number of links in [1, {MAX_LINKS}], got {meta['n']!r}"
+        )
+    for key in ("scenario", "world", "hand", "friction", "sensors"):
+        if meta.get(key) is not None and not isinstance(meta[key], dict):
+            raise PhriError(f"{p}: metadata {key!r}: expected an object")
+    for key in ("residual",):
+        if key in meta and meta[key] is not None and not isinstance(meta[key], str):
+            raise PhriError(f"{p}: metadata {key!r}: expected a string")
+    for key in ("est_reasons", "hand_phases", "parts"):
+        if key in meta and not isinstance(meta[key], list):
+            raise PhriError(f"{p}: metadata {key!r}: expected a list")
+    exp = meta.get("phri_experiment")
+    if exp is not None:
+        number = exp.get("experiment") if isinstance(exp, dict) else None
+        if number not in _EXPERIMENT_FIELDS:
+            raise PhriError(
+                f"{p}: metadata 'phri_experiment': expected an object with experiment 1 or 2"
+            )
+        for key, kind in _EXPERIMENT_FIELDS[number].items():
+            value = exp.get(key)
+            ok = isinstance(value, kind) if isinstance(kind, type) else kind(value)
+            if not ok:
+                raise PhriError(
+                    f"{p}: metadata 'phri_experiment.{key}': missing or of the wrong type "
+                    f"({value!r})"
+                )
+        if "dt" not in meta or "n" not in meta:
+            raise PhriError(f"{p}: an experiment log needs the metadata 'dt' and 'n'")
+    return names, ticks

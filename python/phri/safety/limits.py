@@ -155,9 +155,9 @@ class LimitTable:
         if not isinstance(aliases, dict):
             raise PhriError(f"{where}: 'aliases' must be an object of name → region")
         for name, target in aliases.items():
-            if target not in self.regions:
+            if not isinstance(target, str) or target not in self.regions:
                 raise PhriError(
-                    f"{where}: aliases.{name}: unknown region {target!r}; "
+                    f"{where}: aliases.{name}: unknown region {_short(target)}; "
                     f"expected one of {sorted(self.regions)}"
                 )
         self.aliases: dict[str, str] = dict(aliases)
@@ -247,22 +247,31 @@ def transient_mask(contact: np.ndarray, dt: float, window_s: float, gap_s: float
     return out & c
 
 
+def _short(value: Any) -> str:
+    """`repr(value)`, cut to 60 characters (a value from a user's file may be huge)."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _number(where: str, key: str, value: Any, *, required: bool, positive: bool = True) -> Any:
     if value is None:
         if required:
             raise PhriError(f"{where}: {key}: required")
         return None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise PhriError(f"{where}: {key}: expected a number, got {value!r}")
-    v = float(value)
+        raise PhriError(f"{where}: {key}: expected a number, got {_short(value)}")
+    try:
+        v = float(value)
+    except OverflowError:
+        raise PhriError(f"{where}: {key}: too large, got {_short(value)}") from None
     if not math.isfinite(v) or (positive and v <= 0.0):
-        raise PhriError(f"{where}: {key}: must be finite and > 0, got {value!r}")
+        raise PhriError(f"{where}: {key}: must be finite and > 0, got {_short(value)}")
     return v
 
 
 def _region(where: str, key: str, value: Any) -> RegionLimits:
     if not isinstance(value, dict):
-        raise PhriError(f"{where}: regions.{key}: expected an object, got {value!r}")
+        raise PhriError(f"{where}: regions.{key}: expected an object, got {_short(value)}")
     path = f"regions.{key}"
     known = {
         "name",
@@ -287,6 +296,11 @@ def _region(where: str, key: str, value: Any) -> RegionLimits:
             f"{where}: {path}: give transient_multiplier or transient_force_n, not both"
         )
     transient = tf if tf is not None else (qs * mult if mult is not None else None)
+    if transient is not None and not math.isfinite(transient):
+        raise PhriError(
+            f"{where}: {path}: quasi_static_force_n × transient_multiplier overflows "
+            f"({qs!r} × {mult!r})"
+        )
     mass = _number(
         where, f"{path}.effective_mass_kg", value.get("effective_mass_kg"), required=False
     )
@@ -312,16 +326,10 @@ def load_limits(path: str | os.PathLike | None = None) -> LimitTable:
     file and the field."""
     if path is None:
         return default_limits()
+    from phri.io import read_json
+
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise PhriError(f"{p}: cannot read the limits file ({exc.strerror or exc})") from exc
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise PhriError(f"{p}: invalid JSON ({exc})") from exc
-    return LimitTable(data, path=p)
+    return LimitTable(read_json(p, "the limits file"), path=p)
 
 
 _DEFAULT: LimitTable | None = None

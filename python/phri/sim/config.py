@@ -50,6 +50,9 @@ __all__ = [
 
 Vec = tuple[float, ...]
 
+#: The largest scenario file `Scenario.from_toml` reads (bytes).
+MAX_SCENARIO_BYTES = 1 << 20
+
 
 ScalarOrVec = float | tuple[float, ...]
 
@@ -433,6 +436,8 @@ class Scenario:
         # `validate` to report.
         try:
             n = len(self.robot.parameters()[0])
+            if not 1 <= n <= phri.MAX_LINKS:
+                return  # nothing is built for an arm that size; `validate` says why
             arm = self.robot.build()
         except (PhriError, TypeError, AttributeError):
             return
@@ -463,20 +468,35 @@ class Scenario:
         """A scenario from a TOML file path, or from TOML text (when `source` is a str that
         contains a newline or '=')."""
         if isinstance(source, str) and ("\n" in source or "=" in source):
+            where = "scenario"
             try:
                 data = tomllib.loads(source)
-            except tomllib.TOMLDecodeError as exc:
-                raise PhriError(f"scenario: invalid TOML ({exc})") from exc
+            except (tomllib.TOMLDecodeError, RecursionError) as exc:
+                raise PhriError(f"scenario: invalid TOML ({exc or 'nested too deep'})") from None
         else:
             path = Path(source)
+            where = str(path)
             try:
-                with path.open("rb") as fh:
-                    data = tomllib.load(fh)
+                if path.stat().st_size > MAX_SCENARIO_BYTES:
+                    raise PhriError(
+                        f"{path}: the scenario is larger than {MAX_SCENARIO_BYTES} bytes"
+                    )
+                text = path.read_bytes().decode("utf-8")
+                data = tomllib.loads(text)
             except OSError as exc:
                 raise PhriError(f"{path}: cannot read the scenario ({exc})") from exc
-            except tomllib.TOMLDecodeError as exc:
-                raise PhriError(f"{path}: invalid TOML ({exc})") from exc
-        return cls.from_dict(data)
+            except UnicodeDecodeError as exc:
+                raise PhriError(
+                    f"{path}: the scenario is not UTF-8 text (byte {exc.start})"
+                ) from None
+            except (tomllib.TOMLDecodeError, RecursionError) as exc:
+                raise PhriError(f"{path}: invalid TOML ({exc or 'nested too deep'})") from None
+        try:
+            return cls.from_dict(data)
+        except PhriError as exc:
+            if where == "scenario":
+                raise
+            raise PhriError(f"{where}: {exc}") from None
 
     def to_dict(self) -> dict[str, Any]:
         """The scenario as a plain dict (JSON/TOML-ready; None entries dropped)."""
@@ -489,7 +509,12 @@ class Scenario:
     @property
     def ticks(self) -> int:
         """Number of control periods of the run."""
-        return round(self.duration / self.dt)
+        ticks = self.duration / self.dt if self.dt > 0 else math.inf
+        if not (math.isfinite(ticks) and ticks <= 2**62):
+            raise PhriError(
+                f"duration: {self.duration} s at dt = {self.dt} s is not a number of periods"
+            )
+        return round(ticks)
 
     # ------------------------------------------------------------------- validation
     def validate(self) -> Scenario:

@@ -1,18 +1,35 @@
 """Typed, frozen dataclasses from TOML/JSON-like data: each value converted to its field's
 annotated type, unknown keys and wrong types refused with `phri.PhriError` naming the field
-(``hand.distance: expected a number, got 'far'``)."""
+(``hand.distance: expected a number, got 'far'``).
+
+Before anything is built from them, every number must be NaN-free with a magnitude of at most
+`MAX_MAGNITUDE` (±inf passes, for the limits where it means "none"; each field's own range is
+checked by `phri.sim.validation`), every integer at most `MAX_INT`, every list at most
+`MAX_ENTRIES` long and every string at most `MAX_STRING` characters."""
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from collections.abc import Mapping
 from typing import Any
 
 from phri import PhriError
+from phri._core import MAX_LINKS
 
-__all__ = ["build", "drop_none"]
+__all__ = ["MAX_ENTRIES", "MAX_INT", "MAX_MAGNITUDE", "MAX_STRING", "build", "drop_none"]
+
+#: The largest finite magnitude of a number in a scenario (far beyond any physical value, far
+#: below where products of two of them overflow).
+MAX_MAGNITUDE = 1e12
+#: The largest integer (seeds, counts).
+MAX_INT = 2**63 - 1
+#: The longest list (one entry per link, or per obstacle).
+MAX_ENTRIES = MAX_LINKS
+#: The longest string (names).
+MAX_STRING = 200
 
 
 def _type_name(tp: Any) -> str:
@@ -21,6 +38,11 @@ def _type_name(tp: Any) -> str:
 
 def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _short(v: Any) -> str:
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _convert(path: str, value: Any, tp: Any) -> Any:
@@ -48,11 +70,13 @@ def _convert(path: str, value: Any, tp: Any) -> Any:
         if len(args) == 1:
             return _convert(path, value, args[0])
         expected = " or ".join(_describe(a) for a in args)
-        raise PhriError(f"{path}: expected {expected}, got {value!r}")
+        raise PhriError(f"{path}: expected {expected}, got {_short(value)}")
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, (list, tuple)):
-            raise PhriError(f"{path}: expected a list, got {value!r}")
+            raise PhriError(f"{path}: expected a list, got {_short(value)}")
+        if len(value) > MAX_ENTRIES:
+            raise PhriError(f"{path}: at most {MAX_ENTRIES} entries, got {len(value)}")
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_convert(f"{path}[{i}]", v, args[0]) for i, v in enumerate(value))
         if len(value) != len(args):
@@ -64,25 +88,41 @@ def _convert(path: str, value: Any, tp: Any) -> Any:
         if isinstance(value, tp):
             return value
         if not isinstance(value, Mapping):
-            raise PhriError(f"{path}: expected a table of {_type_name(tp)} fields, got {value!r}")
+            raise PhriError(
+                f"{path}: expected a table of {_type_name(tp)} fields, got {_short(value)}"
+            )
         return build(tp, value, path)
     if tp is float:
         if not _is_number(value):
-            raise PhriError(f"{path}: expected a number, got {value!r}")
-        return float(value)
+            raise PhriError(f"{path}: expected a number, got {_short(value)}")
+        try:
+            x = float(value)
+        except OverflowError:
+            raise PhriError(f"{path}: too large, got {_short(value)}") from None
+        if math.isnan(x) or (math.isfinite(x) and abs(x) > MAX_MAGNITUDE):
+            raise PhriError(
+                f"{path}: must be a number of magnitude at most {MAX_MAGNITUDE:g}, got {x!r}"
+            )
+        return x
     if tp is int:
         if isinstance(value, float) and value.is_integer():
-            return int(value)
+            value = int(value)
         if not isinstance(value, int) or isinstance(value, bool):
-            raise PhriError(f"{path}: expected an integer, got {value!r}")
+            raise PhriError(f"{path}: expected an integer, got {_short(value)}")
+        if abs(value) > MAX_INT:
+            raise PhriError(
+                f"{path}: an integer of magnitude at most 2**63 - 1, got {_short(value)}"
+            )
         return value
     if tp is bool:
         if not isinstance(value, bool):
-            raise PhriError(f"{path}: expected true or false, got {value!r}")
+            raise PhriError(f"{path}: expected true or false, got {_short(value)}")
         return value
     if tp is str:
         if not isinstance(value, str):
-            raise PhriError(f"{path}: expected a string, got {value!r}")
+            raise PhriError(f"{path}: expected a string, got {_short(value)}")
+        if len(value) > MAX_STRING:
+            raise PhriError(f"{path}: at most {MAX_STRING} characters, got {len(value)}")
         return value
     raise PhriError(f"{path}: unsupported field type {tp!r}")  # pragma: no cover
 
@@ -98,7 +138,7 @@ def _describe(tp: Any) -> str:
 def build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
     """Builds dataclass `cls` from `data`, converting each field; unknown keys raise."""
     if not isinstance(data, Mapping):
-        raise PhriError(f"{prefix or 'scenario'}: expected a table, got {data!r}")
+        raise PhriError(f"{prefix or 'scenario'}: expected a table, got {_short(data)}")
     hints = typing.get_type_hints(cls)
     names = [f.name for f in dataclasses.fields(cls)]
     kwargs = {}

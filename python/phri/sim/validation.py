@@ -1,6 +1,11 @@
 """Validation of a scenario's fields: every value of the configuration checked once, before a
 run, with `phri.PhriError` naming the field (``hand.distance: must be in [0, 0.4], got 0.5``).
-The world built from a validated scenario does not check its arguments again."""
+The world built from a validated scenario does not check its arguments again.
+
+Besides each field's own range, the sizes that cost memory or time are capped (docs/errors.md):
+`DT_RANGE` (s), at most `MAX_TICKS` control periods, `MAX_SUBSTEPS` physics substeps and
+`MAX_ITERATIONS` solver iterations per period, `MAX_LINKS` links, `MAX_OBSTACLES` obstacles,
+seeds below 2**63."""
 
 from __future__ import annotations
 
@@ -9,13 +14,19 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from phri import PhriError
+from phri._core import MAX_LINKS
 
 if TYPE_CHECKING:  # pragma: no cover
     from .config import HandConfig, ObstacleConfig, ScalarOrVec, Scenario, Vec
 
 __all__ = [
+    "DT_RANGE",
     "ESTIMATORS",
     "FRICTION_MODELS",
+    "MAX_ITERATIONS",
+    "MAX_OBSTACLES",
+    "MAX_SUBSTEPS",
+    "MAX_TICKS",
     "REACTIONS",
     "REGIONS",
     "RESIDUALS",
@@ -50,6 +61,17 @@ ESTIMATORS = ("adaptive", "direct")
 #: The joint-friction models and the velocity estimators of the simulated world.
 FRICTION_MODELS = ("lugre", "viscous_coulomb", "none")
 VELOCITY_ESTIMATORS = ("tracking", "lowpass", "true")
+
+#: The control period's range (s): 10 µs to 50 ms.
+DT_RANGE = (1e-5, 0.05)
+#: The most control periods of a run: 5 million (83 min at 1 kHz; the log of a two-link run is
+#: then ~3 GB).
+MAX_TICKS = 5_000_000
+#: The most physics substeps and solver iterations per period.
+MAX_SUBSTEPS = 1000
+MAX_ITERATIONS = 1000
+#: The most obstacles (body parts) of a scenario.
+MAX_OBSTACLES = 100
 
 
 def _finite(path: str, v: float) -> None:
@@ -108,17 +130,26 @@ def _per_joint(path: str, v: ScalarOrVec | None, n: int, check) -> None:
 def validate(s: Scenario) -> None:
     """Checks every field of `s`; raises `phri.PhriError` naming the first bad one."""
     _positive("dt", s.dt)
+    if not DT_RANGE[0] <= s.dt <= DT_RANGE[1]:
+        raise PhriError(f"dt: must be in [{DT_RANGE[0]:g}, {DT_RANGE[1]:g}] s, got {s.dt}")
     _positive("duration", s.duration)
     if s.duration < s.dt:
         raise PhriError(
             f"duration: must be at least one control period ({s.dt} s), got {s.duration}"
         )
-    if s.seed < 0:
-        raise PhriError(f"seed: must be ≥ 0, got {s.seed}")
+    if s.duration / s.dt > MAX_TICKS:
+        raise PhriError(
+            f"duration: at most {MAX_TICKS} control periods ({MAX_TICKS * s.dt:g} s at dt = "
+            f"{s.dt} s), got {s.duration}"
+        )
+    if not 0 <= s.seed < 2**63:
+        raise PhriError(f"seed: must be in [0, 2**63), got {s.seed}")
     lengths, masses, com, inertias = s.robot.parameters()
     n = len(lengths)
     if n < 1:
         raise PhriError("robot.lengths: the arm needs at least one link")
+    if n > MAX_LINKS:
+        raise PhriError(f"robot.lengths: at most {MAX_LINKS} links, got {n}")
     for name, vals in (("robot.masses", masses), ("robot.com", com), ("robot.inertias", inertias)):
         if len(vals) != n:
             raise PhriError(f"{name}: must have {n} entries (one per link), got {len(vals)}")
@@ -131,10 +162,10 @@ def validate(s: Scenario) -> None:
     _finite("robot.gravity", s.robot.gravity)
 
     w = s.world
-    if w.substeps < 1:
-        raise PhriError(f"world.substeps: must be ≥ 1, got {w.substeps}")
-    if w.iterations < 1:
-        raise PhriError(f"world.iterations: must be ≥ 1, got {w.iterations}")
+    if not 1 <= w.substeps <= MAX_SUBSTEPS:
+        raise PhriError(f"world.substeps: must be in [1, {MAX_SUBSTEPS}], got {w.substeps}")
+    if not 1 <= w.iterations <= MAX_ITERATIONS:
+        raise PhriError(f"world.iterations: must be in [1, {MAX_ITERATIONS}], got {w.iterations}")
     _positive("world.link_width", w.link_width)
     _nonneg("world.collision_slop", w.collision_slop)
     for name in ("mismatch_mass", "mismatch_inertia", "mismatch_com"):
@@ -231,6 +262,8 @@ def validate(s: Scenario) -> None:
     if s.hand is not None:
         _validate_hand(s.hand, lengths, s.world.link_width)
     names = [s.hand.name] if s.hand is not None else []
+    if len(s.obstacles) > MAX_OBSTACLES:
+        raise PhriError(f"obstacles: at most {MAX_OBSTACLES}, got {len(s.obstacles)}")
     for i, ob in enumerate(s.obstacles):
         _validate_obstacle(f"obstacles[{i}]", ob)
         names.append(ob.name)

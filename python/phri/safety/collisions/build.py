@@ -118,7 +118,15 @@ def build_case(case: CollisionCase, *, limits: LimitTable | None = None) -> Buil
         return s_c, move, 5.7735 * travel / move**2
 
     runup = case.runup_rad if case.runup_rad is not None else 0.4
-    s_c, move, accel = profile(runup)
+    try:
+        s_c, move, accel = profile(runup)
+    except (ZeroDivisionError, OverflowError):
+        move = math.nan
+    if not (math.isfinite(move) and move > 0.0):
+        raise PhriError(
+            f"speed_m_s: {case.speed_m_s} m/s with depth_m = {case.depth_m} m gives no usable "
+            f"motion (its duration is {move} s)"
+        )
     while case.runup_rad is None and accel > case.max_acceleration_rad_s2 and runup < 3.0:
         runup = min(1.25 * runup, 3.0)
         s_c, move, accel = profile(runup)
