@@ -29,8 +29,6 @@ def public_step(world: sim.World, tau: Sequence[float]) -> list[float]:
             net_next = net
             acc[k] += tf[k]
         world.space.step(h)
-        if world.after_substep is not None:
-            world.after_substep()
     world.time += world.dt
     inv = 1.0 / world.substeps
     return [a * inv for a in acc]
@@ -54,9 +52,8 @@ class PostSolveSensor:
         self._part_of[shape] = int(part_index)
 
     def adopt(self) -> None:
-        """Takes over from the package's sensor: its per-substep reader stops, every human part
-        of the world is registered here."""
-        self.world.after_substep = None
+        """Registers every human part of the world here (the package's sensor reads only when
+        the world itself steps, not through `public_step`)."""
         for i, part in enumerate(self.world.human_parts):
             self.register(part.shape, i)
 

@@ -6,15 +6,14 @@ Measured figures are recorded with the `worst` fixture: `pytest --report-errors`
 from __future__ import annotations
 
 import math
-import types
 from dataclasses import replace
 
 import numpy as np
 import phri
 import pytest
+from legacy_world import legacy_run
 from phri import report, sim
 from phri.experiments import sensor_quality_table
-from pymunk_reference import PostSolveSensor, public_step
 
 if not hasattr(phri, "Controller"):  # pragma: no cover - only while the core is being built
     pytest.skip("phri.Controller is not available", allow_module_level=True)
@@ -85,10 +84,10 @@ def test_same_scenario_twice_gives_bit_identical_logs(tmp_path):
 
 @pytest.mark.parametrize("case", ["held paper-like", "obstacle spring", "obstacle fixed box"])
 def test_the_loop_is_bit_identical_with_pymunks_public_api(case):
-    """The loop drives pymunk through its C binding and reads the contacts with its C arbiter
-    iterator; with the world stepped and the contacts read through pymunk's public API instead
-    (property writes, Space.step, a post_solve callback: tests/pymunk_reference.py) the log is
-    the same, bit for bit."""
+    """The loop runs in Rust and drives pymunk's C library by address; the same loop in Python
+    with pymunk's public API (property writes, Space.step, a post_solve callback:
+    tests/legacy_world.py) gives the same physics and sensor readings bit for bit, and the
+    force sensor's geometry within rounding (its sums are associated differently)."""
     if case == "held paper-like":
         sc = sim.held_contact(sensors="paper", friction="lugre", duration=1.5)
     else:
@@ -96,14 +95,15 @@ def test_the_loop_is_bit_identical_with_pymunks_public_api(case):
         if case == "obstacle fixed box":
             box = replace(sc.obstacles[0], shape="box", size=(0.08, 0.08), mount="fixed")
             sc = replace(sc, obstacles=(box,))
-    direct = sim.Simulation(sc)
-    public = sim.Simulation(sc)
-    public.force_sensor = PostSolveSensor(public.world)
-    public.force_sensor.adopt()
-    public.world.step = types.MethodType(public_step, public.world)
-    a, b = direct.run(progress=False), public.run(progress=False)
+    a, b = sim.run(sc, progress=False), legacy_run(sc)
     assert (a.contact_link >= 0).any()
-    assert a == b
+    for name, old in b.items():
+        if name == "est_reason_text":
+            assert (np.array(a.meta["est_reasons"])[a.est_reason] == old).all()
+        elif name in ("contact_distance", "contact_lateral", "contact_point", "contact_tau"):
+            np.testing.assert_allclose(getattr(a, name), old, rtol=1e-14, atol=1e-15, err_msg=name)
+        else:
+            np.testing.assert_array_equal(getattr(a, name), old, err_msg=name)
 
 
 def test_log_contains_every_signal():
@@ -282,10 +282,12 @@ def test_profile_reports_the_time_split(worst):
         s.run(progress=False, profile=True)
         t = s.timing
         assert t is not None
-        assert t["total"] >= t["physics"] + t["controller"] + t["readout"] and t["glue"] > 0
+        assert t["total"] >= t["world"] > 0 and t["python"] == pytest.approx(
+            t["total"] - t["world"]
+        )
         assert t["ticks"] == 3000 and t["real_time_factor"] == pytest.approx(3.0 / t["total"])
         worst(f"real-time factor, free motion, {substeps} substeps", t["real_time_factor"])
-        for part in ("physics", "controller", "readout", "glue"):
+        for part in ("world", "python"):
             worst(f"us per tick {part}, {substeps} substeps", 1e6 * t[part] / t["ticks"])
 
 

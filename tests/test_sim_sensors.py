@@ -70,7 +70,9 @@ def test_tracking_loop_follows_a_ramp_without_lag():
         v = tl.update([0.7 * i * DT, 1.0 - 2.0 * i * DT], [0.0, 0.0])
     np.testing.assert_allclose(v, [0.7, -2.0], rtol=1e-9)
     # θ̂ is the loop's prediction of the next sample.
-    np.testing.assert_allclose(tl._th, [0.7 * 400 * DT, 1.0 - 2.0 * 400 * DT], atol=1e-12)
+    np.testing.assert_allclose(
+        tl.native.state[0], [0.7 * 400 * DT, 1.0 - 2.0 * 400 * DT], atol=1e-12
+    )
 
 
 def test_lowpass_difference():
@@ -179,9 +181,9 @@ def test_force_sensor_with_contact_friction_keeps_the_exact_wrench():
 
 def test_force_sensor_is_bit_identical_to_a_post_solve_reference_with_two_contact_points():
     """A fixed box lying flat on link 1 touches it along a face: two contact points per
-    substep. The force sensor (pymunk's C arbiter iterator, the core's Jacobian) and a reference
-    from a post_solve callback and Python kinematics give the same readings to the bit; the
-    point is the middle of the face contact."""
+    substep. The force sensor (Chipmunk's arbiters read in Rust, the core's kinematics) and a
+    reference from a post_solve callback and Python kinematics give the same readings to
+    rounding (the sums are associated differently); the point is the middle of the face contact."""
     arm = phri.PlanarArm.default()
     q = np.array([0.0, 0.6])
     x_k = np.array([math.cos(0.6), math.sin(0.6)])
@@ -215,7 +217,7 @@ def test_force_sensor_is_bit_identical_to_a_post_solve_reference_with_two_contac
             rows.append(sensor.collect(world.state()[0]))
         readings.append(np.array(rows))
     assert set(counts) == {2}
-    assert readings[0].tobytes() == readings[1].tobytes()
+    np.testing.assert_allclose(readings[0], readings[1], rtol=1e-14, atol=1e-15)
     link, dist, lat = readings[0][0, :3]
     assert link == 1 and dist == pytest.approx(0.25, abs=1e-6)
     assert lat == pytest.approx(0.02, abs=5e-4)  # on the face (half the link width)

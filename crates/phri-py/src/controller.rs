@@ -51,6 +51,13 @@ pub struct PyController {
     row: Vec<f64>,
 }
 
+impl PyController {
+    /// The core controller, for the simulated world's tick (`crate::world`).
+    pub(crate) fn core_mut(&mut self) -> &mut Controller {
+        &mut self.inner
+    }
+}
+
 #[pymethods]
 impl PyController {
     #[new]
@@ -298,32 +305,7 @@ impl PyController {
     /// est_distance, est_point (2), est_moment, est_valid, est_status (an index into
     /// `estimate_reasons`).
     fn state_row<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        let c = &self.inner;
-        let e = c.estimate();
-        let flag = |b: bool| if b { 1.0 } else { 0.0 };
-        let link = |l: Option<usize>| l.map_or(-1.0, |v| v as f64);
-        let head = c
-            .momentum_residual()
-            .iter()
-            .chain(c.error_residual())
-            .copied()
-            .chain([flag(c.is_active()), link(c.link())])
-            .chain(c.reference().iter().copied());
-        let tail = [
-            flag(c.is_contact()),
-            link(e.link),
-            e.force[0],
-            e.force[1],
-            e.normal_force,
-            e.distance,
-            e.point[0],
-            e.point[1],
-            e.moment,
-            flag(e.is_valid()),
-            f64::from(e.status.code()),
-        ];
-        self.row.clear();
-        self.row.extend(head.chain(tail));
+        crate::world::state_row(&self.inner, &mut self.row);
         PyTuple::new(py, &self.row)
     }
     /// The names of `state_row`'s entries (per-joint ones as name[i]).

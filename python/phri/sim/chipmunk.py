@@ -28,6 +28,7 @@ except ImportError as exc:  # pragma: no cover - depends on the installed pymunk
 
 __all__ = [
     "ArbiterReader",
+    "address",
     "angle",
     "angular_velocity",
     "body_handle",
@@ -38,6 +39,7 @@ __all__ = [
     "space_handle",
     "space_step",
     "velocity",
+    "world_functions",
 ]
 
 #: Body accessors on a handle (`body_handle`): plain floats or (x, y) structs with .x, .y.
@@ -60,6 +62,28 @@ def body_handle(body: pymunk.Body) -> Any:
 def space_handle(space: pymunk.Space) -> Any:
     """The C handle of a pymunk space, for `space_step` and `ArbiterReader`."""
     return space._space
+
+
+def address(handle: Any) -> int:
+    """The address of a C handle (`body_handle`, `space_handle`) as an int, for the world's
+    Rust tick (`phri._core._SimWorld`)."""
+    return int(ffi.cast("uintptr_t", handle))
+
+
+def world_functions(names: list[tuple[str, str]]) -> list[int]:
+    """The addresses of the Chipmunk functions the world's Rust tick calls, given as (name,
+    C type) pairs (`phri._core._SimWorld.function_names()`). Each function's C type in pymunk's
+    binding must be exactly the declared one: the Rust side calls them by address."""
+    out = []
+    for name, ctype in names:
+        fn = getattr(lib, name, None)
+        got = None if fn is None else ffi.getctype(ffi.typeof(fn))
+        if got != ctype:
+            raise ImportError(
+                f"phri.sim: pymunk {pymunk.version}'s {name} is {got}, expected {ctype}"
+            )
+        out.append(int(ffi.cast("uintptr_t", ffi.addressof(lib, name))))
+    return out
 
 
 class ArbiterReader:

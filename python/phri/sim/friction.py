@@ -5,14 +5,16 @@ The controller never sees these models: friction shows up in every residual, as 
 constant error caused by friction" of the paper can appear; a smooth tanh model has no friction at
 rest.
 
-The models run inside the substep loop, so they use plain Python floats over joints (a numpy op
-on a 2-element array costs ~1 µs, more than a pymunk substep).
+The classes hold the parameters; the formulas run in Rust (`phri-world`'s `Friction`, through
+`native`), inside the world's substep loop and for `torques` alike.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+
+from phri import _core
 
 from .config import FrictionConfig as F
 from .config import SensorConfig as S
@@ -50,13 +52,17 @@ class FrictionModel:
 
     def __init__(self, n: int) -> None:
         self.n = int(n)
+        #: The model in Rust (`phri._core._SimFriction`): the world runs a copy of it.
+        self.native = _core._SimFriction.none(self.n)
 
     def torques(self, qd: list[float], h: float) -> list[float]:
-        """Friction torques (N·m) for joint velocities `qd` (rad/s) over a substep `h` (s)."""
-        raise NotImplementedError
+        """Friction torques (N·m) for joint velocities `qd` (rad/s) over a substep `h` (s);
+        advances the model's own state (not that of a world running a copy)."""
+        return self.native.torques(qd, h)
 
     def reset(self) -> None:
         """Clears the internal state (no-op for memoryless models)."""
+        self.native.reset()
 
     def describe(self) -> dict:
         """The parameters as a JSON-ready dict (for the log metadata)."""
@@ -65,10 +71,6 @@ class FrictionModel:
 
 class NoFriction(FrictionModel):
     """No joint friction (ideal runs)."""
-
-    def torques(self, qd: list[float], h: float) -> list[float]:
-        """Zero torque on every joint (N·m)."""
-        return [0.0] * self.n
 
 
 class ViscousCoulomb(FrictionModel):
@@ -95,13 +97,9 @@ class ViscousCoulomb(FrictionModel):
         self.viscous = _per_joint(paper_viscous(n) if viscous is None else viscous, n)
         self.coulomb = _per_joint(paper_coulomb(n) if coulomb is None else coulomb, n)
         self.smoothing_velocity = float(smoothing_velocity)
-        self._coef = list(zip(self.viscous, self.coulomb, strict=True))
-
-    def torques(self, qd: list[float], h: float) -> list[float]:
-        """Friction torques (N·m); memoryless, `h` unused."""
-        inv = 1.0 / self.smoothing_velocity
-        tanh = math.tanh
-        return [b * v + fc * tanh(v * inv) for (b, fc), v in zip(self._coef, qd, strict=True)]
+        self.native = _core._SimFriction.viscous_coulomb(
+            self.viscous, self.coulomb, self.smoothing_velocity
+        )
 
     def describe(self) -> dict:
         """The parameters as a JSON-ready dict."""
@@ -172,49 +170,19 @@ class LuGre(FrictionModel):
                 for s0, j in zip(self.stiffness, inertias, strict=True)
             ]
         self.damping = _per_joint(damping, n)
-        self._z = [0.0] * n
-        self._params = list(
-            zip(
-                self.coulomb,
-                [fs - fc for fs, fc in zip(self.static, self.coulomb, strict=True)],
-                self.stiffness,
-                self.damping,
-                self.viscous,
-                strict=True,
-            )
+        self.native = _core._SimFriction.lugre(
+            self.coulomb,
+            [fs - fc for fs, fc in zip(self.static, self.coulomb, strict=True)],
+            self.stiffness,
+            self.damping,
+            self.viscous,
+            self.stribeck_velocity,
         )
-
-    def reset(self) -> None:
-        """Relaxes every bristle (z = 0)."""
-        self._z = [0.0] * self.n
 
     @property
     def bristle_state(self) -> list[float]:
         """The bristle deflections z (rad), one per joint."""
-        return list(self._z)
-
-    def torques(self, qd: list[float], h: float) -> list[float]:
-        """Friction torques (N·m) over the substep; advances z exactly with v held."""
-        inv_vs = 1.0 / self.stribeck_velocity
-        inv_h = 1.0 / h
-        exp = math.exp
-        z_all = self._z
-        out = []
-        for k, (fc, dfs, s0, s1, s2) in enumerate(self._params):
-            v = qd[k]
-            z = z_all[k]
-            g = fc + dfs * exp(-((v * inv_vs) ** 2))
-            if v != 0.0 and g > 0.0:
-                a = s0 * abs(v) / g  # relaxation rate of z (1/s)
-                z_ss = g / s0 if v > 0.0 else -g / s0
-                z_new = z_ss + (z - z_ss) * exp(-a * h)
-            elif g > 0.0:
-                z_new = z
-            else:
-                z_new = 0.0
-            out.append(s0 * z_new + s1 * (z_new - z) * inv_h + s2 * v)
-            z_all[k] = z_new
-        return out
+        return self.native.bristle_state
 
     def describe(self) -> dict:
         """The parameters as a JSON-ready dict."""

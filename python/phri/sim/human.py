@@ -243,6 +243,12 @@ class Hand:
         v = self.force_gain * (self.force - f_s)
         return min(self.approach_speed, max(-self.release_speed, v))
 
+    @property
+    def script_state(self) -> tuple[float, float]:
+        """(the spring force at the last `update` (N), the phase index): what the loop logs of
+        the script besides the bodies' positions."""
+        return self._last_force, float(self.phase)
+
     def state(self) -> list[float]:
         """[wrist x, wrist y, hand x, hand y (m), spring force (N), phase index]."""
         wp, hp = chipmunk.position(self._handles[0]), chipmunk.position(self._handles[1])

@@ -1,22 +1,24 @@
-"""The 1 kHz loop: sensors → `phri.Controller.step` (Rust) → motors → physics, every signal logged.
+"""The 1 kHz loop: sensors → `phri.Controller.step` → motors → physics, every signal logged.
 
 Each control period i (t = i·dt):
-  1. encoder and velocity estimate from the true state at t;
-  2. the reference for t, then `tau_cmd = ctl.step(q_meas, qd_meas)` (the whole cycle in Rust);
-  3. the motors deliver `tau_applied` (saturation, optional noise);
-  4. the hand script sets the wrist for the period; the physics runs its substeps with joint
-     friction re-applied before each; the force sensor closes the period;
-  5. one row of the preallocated log buffer is written (a single list assignment).
+  1. the hand script sets the wrist for the period (Python, only with a hand); the reference
+     for t when it comes from Python;
+  2. encoder and velocity estimate from the true state at t;
+  3. `tau_cmd = ctl.step(q_meas, qd_meas)` (the whole cycle);
+  4. the motors deliver `tau_applied` (saturation, optional noise);
+  5. the physics runs its substeps with joint friction re-applied before each; the force sensor
+     closes the period;
+  6. one row of the log is written.
 
-The loop body is plain Python floats and lists on purpose (one numpy call costs ~1 µs); its
-speed is measured by ``python -m benches.world_bench``. `Simulation.run(profile=True)` splits
-the wall time into physics, the Rust step, its state read-out and glue.
+Steps 2–6 are one Rust call (`phri._core._SimWorld.run`, the crate `phri-world`), and with a
+`phri.Controller` and nothing to do in Python per tick the Rust loop runs a thousand ticks per
+call. A controller of another type is called from Python between `sense` and `act`. The speed
+is measured by ``python benches/world_bench.py``.
 """
 
 from __future__ import annotations
 
 import math
-import struct
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -25,9 +27,10 @@ import numpy as np
 import pymunk
 
 import phri
-from phri import PhriError
+from phri import PhriError, _core
 from phri.io import Log
 
+from . import chipmunk
 from .config import FrictionConfig, Scenario, SensorConfig, TrajectoryConfig
 from .force_sensor import ForceSensor
 from .friction import FrictionModel, LuGre, NoFriction, ViscousCoulomb
@@ -293,6 +296,7 @@ class Simulation:
                 for o in s.obstacles
             ],
         )
+        self._track_human()
         self.sensors = build_sensors(s.sensors, n, s.dt, s.seed)
         self.controller = (
             controller
@@ -362,16 +366,25 @@ class Simulation:
             ("contact_pairs", 1, np.int64),
             ("contact_tau", n, np.float64),
         ]
+        # The world tracks the bodies' positions; the loop adds the hand script's values.
         if self.human.hand is not None:
-            cols += [
-                ("hand_wrist", 2, np.float64),
-                ("hand_position", 2, np.float64),
-                ("hand_spring_force", 1, np.float64),
-                ("hand_phase", 1, np.int64),
-            ]
+            cols += [("hand_wrist", 2, np.float64), ("hand_position", 2, np.float64)]
         if self.human.obstacles:
             cols += [("obstacle_displacement", 2 * len(self.human.obstacles), np.float64)]
+        if self.human.hand is not None:
+            cols += [("hand_spring_force", 1, np.float64), ("hand_phase", 1, np.int64)]
         return cols
+
+    def _track_human(self) -> None:
+        """Has the world log the hand's wrist and centre and each obstacle's displacement."""
+        engine = self.world.engine
+        hand = self.human.hand
+        if hand is not None:
+            for body in (hand.wrist_body, hand.hand_body):
+                engine.track(chipmunk.address(chipmunk.body_handle(body)), 0.0, 0.0)
+        for ob in self.human.obstacles:
+            x, y = ob.rest_position  # a fixed part stays there: 0 displacement
+            engine.track(chipmunk.address(chipmunk.body_handle(ob.body)), x, y)
 
     # --------------------------------------------------------------------------- run
     def run(
@@ -388,19 +401,12 @@ class Simulation:
                 and only once the run has taken 2 s of wall time.
             reference: override the scenario's trajectory: a callable t (s) → (q_d, qd_d, qdd_d)
                 or a tuple of three (ticks, n) arrays.
-            profile: measure the wall-time split into `self.timing` (s): "physics" (the
-                substeps: pymunk, joint friction, force-sensor reads), "controller" (the Rust
-                step), "readout" (reading the controller's state for the log, Rust getters),
-                "glue" (everything else: sensors, hand script, log rows); adds ~0.4 µs per tick.
+            profile: measure the wall-time split into `self.timing` (s): "world" (inside the
+                Rust tick: sensors, controller, motors, physics, force sensor, log row) and
+                "python" (the rest: the hand script, a Python reference or controller).
         """
         n, dt, ticks = self.n, self.dt, self.ticks
-        world, ctl, sensors, human, fsensor = (
-            self.world,
-            self.controller,
-            self.sensors,
-            self.human,
-            self.force_sensor,
-        )
+        world, ctl, sensors, hand = self.world, self.controller, self.sensors, self.human.hand
         q_d, qd_d, qdd_d = self._q_d, self._qd_d, self._qdd_d
         ref_fn: Reference | None = None
         if callable(reference):
@@ -412,36 +418,34 @@ class Simulation:
         constant = ref_fn is None and self.scenario.trajectory.kind == "hold" and reference is None
 
         layout = self._layout()
-        width = sum(w for _, w, _ in layout)
-        buf = np.empty((ticks, width), dtype=np.float64)
-        # One struct write per tick into the preallocated buffer (3x cheaper than buf[i] = row).
-        pack_row = struct.Struct(f"{width}d").pack_into
-        row_bytes = 8 * width
         q_d_log = np.empty((ticks, n)) if ref_fn is not None else q_d
         reasons: dict[str, int] = {}
 
         world.set_state(self.q0, self.qd0)
-        q, qd = world.state()
         sensors.prepare(ticks)
-        sensors.reset(q, qd)
+        engine = world.engine
+        extra = 2 if hand is not None else 0
+        _, qd, qm0 = engine.start(
+            ticks, sensors.encoder.native, sensors.velocity.native, sensors.motor.native, extra
+        )
         port = _ControllerPort(ctl)
-        port.reset(sensors.encoder.measure(0, q), qd)
+        port.reset(qm0, qd)
         per_tick_ref = ref_fn is None and not constant
         if constant:
             port.set_reference(q_d[0], qd_d[0], qdd_d[0])
         elif reference is None and self.scenario.trajectory.kind == "sinusoid":
             # The controller samples the sinusoid on its own clock: no per-tick reference call.
             per_tick_ref = not port.set_sinusoid(self.scenario.trajectory, n)
+        native = isinstance(ctl, _core.Controller)
+        if native:
+            reasons = {text: code for code, text in enumerate(_core.Controller.estimate_reasons())}
+        per_tick = not native or hand is not None or ref_fn is not None or per_tick_ref
 
-        measure, vel_update = sensors.encoder.measure, sensors.velocity.update
-        motor = sensors.motor.apply
+        run_ticks, sense, act = engine.run, engine.sense, engine.act
         step_ctl, read_ctl, set_ref = port.step, port.state, port.set_reference
-        world_step, world_state = world.step, world.state
-        collect = fsensor.collect
-        has_human = human.width > 0
-        human_update, human_state = human.update, human.state
+        hand_update = hand.update if hand is not None else None
         perf = time.perf_counter
-        t_phys = t_ctl = t_read = 0.0
+        t_engine = 0.0
         t_begin = perf()
 
         show = (self.scenario.duration > 5.0) if progress is None else progress
@@ -460,65 +464,58 @@ class Simulation:
             )
         chunk = 1000
         for start in range(0, ticks, chunk):
-            for i in range(start, min(start + chunk, ticks)):
-                t = i * dt
-                qm = measure(i, q)
-                qdm = vel_update(qm, qd)
-                if ref_fn is not None:
-                    r0, r1, r2 = ref_fn(t)
-                    q_d_log[i] = r0
-                    set_ref(r0, r1, r2)
-                elif per_tick_ref:
-                    set_ref(q_d[i], qd_d[i], qdd_d[i])
-                if profile:
-                    t0 = perf()
-                    tau_cmd = step_ctl(qm, qdm)
-                    t1 = perf()
-                    c_state = read_ctl(reasons)
-                    t_read += perf() - t1
-                    t_ctl += t1 - t0
-                else:
-                    tau_cmd = step_ctl(qm, qdm)
-                    c_state = read_ctl(reasons)
-                tau_app = motor(i, tau_cmd)
-                if has_human:
-                    human_update(t, dt)
-                if profile:
-                    t0 = perf()
-                    tau_f = world_step(tau_app)
-                    t_phys += perf() - t0
-                else:
-                    tau_f = world_step(tau_app)
-                q_next, qd_next = world_state()
-                row = q + qd + qm + qdm + tau_cmd + tau_app + tau_f + c_state + collect(q_next)
-                if has_human:
-                    row += human_state()
-                pack_row(buf, i * row_bytes, *row)
-                q, qd = q_next, qd_next
-            if not math.isfinite(sum(q) + sum(qd)):
+            stop = min(start + chunk, ticks)
+            if not per_tick:
+                t0 = perf()
+                run_ticks(ctl, stop)
+                t_engine += perf() - t0
+            else:
+                for i in range(start, stop):
+                    t = i * dt
+                    if ref_fn is not None:
+                        r0, r1, r2 = ref_fn(t)
+                        q_d_log[i] = r0
+                        set_ref(r0, r1, r2)
+                    elif per_tick_ref:
+                        set_ref(q_d[i], qd_d[i], qdd_d[i])
+                    tail: tuple[float, ...] = ()
+                    if hand_update is not None:
+                        hand_update(t, dt)
+                        tail = hand.script_state
+                    if native:
+                        if profile:
+                            t0 = perf()
+                            run_ticks(ctl, i + 1, *tail)
+                            t_engine += perf() - t0
+                        else:
+                            run_ticks(ctl, i + 1, *tail)
+                    else:
+                        qm, qdm = sense()
+                        act(step_ctl(qm, qdm), read_ctl(reasons), *tail)
+                    if not engine.finite:
+                        break
+            if not engine.finite:
                 raise PhriError(
                     f"simulation: the physics diverged before t = "
-                    f"{min(start + chunk, ticks) * dt:.3f} s (non-finite state)"
+                    f"{min(engine.tick + 1, ticks) * dt:.3f} s (non-finite state)"
                 )
             if bar is not None:
-                bar.update(min(start + chunk, ticks) - start)
+                bar.update(stop - start)
         if bar is not None:
             bar.close()
         total = perf() - t_begin
         self.timing = (
             {
                 "total": total,
-                "physics": t_phys,
-                "controller": t_ctl,
-                "readout": t_read,
-                "glue": total - t_phys - t_ctl - t_read,
+                "world": t_engine,
+                "python": total - t_engine,
                 "ticks": float(ticks),
                 "real_time_factor": ticks * dt / total,
             }
             if profile
             else None
         )
-        return self._make_log(buf, layout, q_d_log, reasons)
+        return self._make_log(engine.log(), layout, q_d_log, reasons)
 
     def _make_log(
         self, buf: np.ndarray, layout: list, q_d: np.ndarray, reasons: dict[str, int]

@@ -7,9 +7,10 @@
   backward difference), `TrueVelocity` (ideal).
 * `Motor`: torque saturation at the motor limits, optional seeded torque noise.
 
-The ground truth, the force sensor, is `phri.sim.force_sensor`. Everything per tick works on
-plain Python floats (one numpy op costs ~1 µs); random numbers are drawn once per run from
-seeded numpy Generators, so runs are bit-for-bit repeatable. The defaults are
+The ground truth, the force sensor, is `phri.sim.force_sensor`. The classes hold the parameters
+and draw the random numbers, once per run from seeded numpy Generators, so runs are bit-for-bit
+repeatable; the per-tick formulas run in Rust (`phri-world`, through each class's `native`),
+inside the world's tick and for `measure`, `update` and `apply` alike. The defaults are
 `phri.sim.SensorConfig`'s; the classes are built by `phri.sim.Simulation` from a validated
 scenario and do not check their arguments again.
 """
@@ -23,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from phri import _core
 from phri._core import PAPER_TORQUE_LIMIT
 
 from .config import SensorConfig as S
@@ -73,27 +75,20 @@ class Encoder:
         self.quantum = 2.0 * math.pi / (self.ppr * self.decoding) if self.decoding else 0.0
         self.jitter_counts = float(jitter_counts)
         self._rng = rng if rng is not None else np.random.default_rng(0)
-        self._jitter: list[list[float]] | None = None
+        #: The encoder in Rust (`phri._core._SimEncoder`).
+        self.native = _core._SimEncoder(self.n, self.quantum)
 
     def prepare(self, ticks: int) -> None:
         """Draws the jitter for a run of `ticks` control periods (one block: deterministic)."""
         if self.jitter_counts > 0.0 and self.decoding:
-            draws = self._rng.normal(0.0, self.jitter_counts, size=(ticks, self.n))
-            self._jitter = draws.tolist()
+            self.native.set_jitter(self._rng.normal(0.0, self.jitter_counts, size=(ticks, self.n)))
         else:
-            self._jitter = None
+            self.native.set_jitter(None)
 
     def measure(self, i: int, q: list[float]) -> list[float]:
-        """The encoder reading (rad) at tick `i` of true positions `q` (rad)."""
-        quantum = self.quantum
-        if not quantum:
-            return list(q)
-        inv = 1.0 / quantum
-        floor = math.floor
-        if self._jitter is None:
-            return [floor(x * inv + 0.5) * quantum for x in q]
-        jit = self._jitter[i]
-        return [floor(x * inv + j + 0.5) * quantum for x, j in zip(q, jit, strict=True)]
+        """The encoder reading (rad) at tick `i` of true positions `q` (rad):
+        floor(q / quantum + jitter + ½) · quantum."""
+        return self.native.measure(i, q)
 
 
 # ------------------------------------------------------------------------------- velocity
@@ -103,13 +98,16 @@ class VelocityEstimator:
     def __init__(self, n: int, dt: float) -> None:
         self.n = int(n)
         self.dt = float(dt)
+        #: The estimator in Rust (`phri._core._SimVelocity`).
+        self.native = _core._SimVelocity.true_velocity(self.n)
 
     def reset(self, q: list[float], qd: list[float]) -> None:
         """Initializes the estimator at positions `q` (rad) and velocities `qd` (rad/s)."""
+        self.native.reset(q, qd)
 
     def update(self, q_meas: list[float], qd_true: list[float]) -> list[float]:
         """The velocity estimate (rad/s) from this tick's measured positions."""
-        raise NotImplementedError
+        return self.native.update(q_meas, qd_true)
 
     def describe(self) -> dict:
         """The parameters as a JSON-ready dict."""
@@ -118,10 +116,6 @@ class VelocityEstimator:
 
 class TrueVelocity(VelocityEstimator):
     """The ideal velocity sensor: returns the true joint velocities."""
-
-    def update(self, q_meas: list[float], qd_true: list[float]) -> list[float]:
-        """The true velocity (rad/s)."""
-        return list(qd_true)
 
 
 class TrackingLoop(VelocityEstimator):
@@ -159,24 +153,7 @@ class TrackingLoop(VelocityEstimator):
         # Closed loop of the update above: trace = 2 − a·dt − b, det = 1 − b.
         self._b = 1.0 - det
         self._a = (2.0 - self._b - trace) / self.dt
-        self._th = [0.0] * self.n
-        self._w = [0.0] * self.n
-
-    def reset(self, q: list[float], qd: list[float]) -> None:
-        """Starts locked on `q` (rad) at velocity `qd` (rad/s)."""
-        self._th = [float(x) for x in q]
-        self._w = [float(x) for x in qd]
-
-    def update(self, q_meas: list[float], qd_true: list[float]) -> list[float]:
-        """One loop update; returns ω̂ (rad/s)."""
-        a, b, dt = self._a, self._b, self.dt
-        th, w = self._th, self._w
-        for k, qm in enumerate(q_meas):
-            e = qm - th[k]
-            wk = w[k] + a * e
-            w[k] = wk
-            th[k] += dt * wk + b * e
-        return list(w)
+        self.native = _core._SimVelocity.tracking(self.n, self._a, self._b, self.dt)
 
     def describe(self) -> dict:
         """The parameters as a JSON-ready dict."""
@@ -193,23 +170,7 @@ class LowPassDifference(VelocityEstimator):
         super().__init__(n, dt)
         self.cutoff_hz = float(cutoff_hz)
         self._alpha = math.exp(-2.0 * math.pi * self.cutoff_hz * self.dt)
-        self._prev = [0.0] * self.n
-        self._v = [0.0] * self.n
-
-    def reset(self, q: list[float], qd: list[float]) -> None:
-        """Starts at measured positions `q` (rad) with the filter at `qd` (rad/s)."""
-        self._prev = [float(x) for x in q]
-        self._v = [float(x) for x in qd]
-
-    def update(self, q_meas: list[float], qd_true: list[float]) -> list[float]:
-        """One filter update; returns the filtered velocity (rad/s)."""
-        al = self._alpha
-        gain = (1.0 - al) / self.dt
-        prev, v = self._prev, self._v
-        for k, qm in enumerate(q_meas):
-            v[k] = al * v[k] + gain * (qm - prev[k])
-            prev[k] = qm
-        return list(v)
+        self.native = _core._SimVelocity.lowpass(self.n, self._alpha, self.dt)
 
     def describe(self) -> dict:
         """The parameters as a JSON-ready dict."""
@@ -239,26 +200,21 @@ class Motor:
         self.limits = _per_joint(math.inf if limits is None else limits, n)
         self.noise_std = _per_joint(noise_std, n)
         self._rng = rng if rng is not None else np.random.default_rng(0)
-        self._noise: list[list[float]] | None = None
-        self._lim = list(zip([-v for v in self.limits], self.limits, strict=True))
+        #: The motors in Rust (`phri._core._SimMotor`).
+        self.native = _core._SimMotor(self.limits)
 
     def prepare(self, ticks: int) -> None:
         """Draws the torque noise of a run of `ticks` control periods."""
         if any(s > 0.0 for s in self.noise_std):
-            self._noise = (
-                self._rng.standard_normal(size=(ticks, self.n)) * np.asarray(self.noise_std)
-            ).tolist()
+            noise = self._rng.standard_normal(size=(ticks, self.n)) * np.asarray(self.noise_std)
+            self.native.set_noise(noise)
         else:
-            self._noise = None
+            self.native.set_noise(None)
 
     def apply(self, i: int, tau_cmd: list[float]) -> list[float]:
-        """The delivered torque (N·m) at tick `i` for the commanded `tau_cmd` (N·m)."""
-        if self._noise is not None:
-            tau_cmd = [t + e for t, e in zip(tau_cmd, self._noise[i], strict=True)]
-        return [
-            lo if t < lo else hi if t > hi else t
-            for t, (lo, hi) in zip(tau_cmd, self._lim, strict=True)
-        ]
+        """The delivered torque (N·m) at tick `i` for the commanded `tau_cmd` (N·m):
+        (commanded + noise) clipped to ±limit."""
+        return self.native.apply(i, tau_cmd)
 
 
 # ------------------------------------------------------------------------------ sensor set

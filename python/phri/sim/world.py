@@ -3,8 +3,12 @@
 One dynamic body per link, positioned at the link's centre of mass, carrying the link's mass and
 its inertia about the centre of mass; pivot joints at the base and between links; joint torques
 applied as equal and opposite body torques before **every** substep (Chipmunk zeroes body torques
-after each step). Links never collide with each other (one shape-filter group). The per-substep
-calls go through `phri.sim.chipmunk`, the one adapter to pymunk's C library.
+after each step). Links never collide with each other (one shape-filter group).
+
+The scene is built here with pymunk's public API; every period is then stepped in Rust
+(`phri._core._SimWorld`, the crate `phri-world`), which calls pymunk's C library directly by the
+addresses `phri.sim.chipmunk` hands it: the substeps with joint friction, the force sensor's
+reads, and (from `phri.sim.Simulation`) the sensors, the controller and the log row.
 
 A `World` is built by `phri.sim.Simulation` from a validated `Scenario` (`phri.sim.validation`)
 and does not check its arguments again.
@@ -13,14 +17,14 @@ and does not check its arguments again.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pymunk
 
 import phri
-from phri import PhriError
+from phri import PhriError, _core
 
 from . import chipmunk
 from .config import WorldConfig
@@ -124,8 +128,6 @@ class World:
         self.link_of_shape: dict[pymunk.Shape, int] = {}
         #: Human parts registered by `phri.sim.human` (hand, obstacles), in order.
         self.human_parts: list = []
-        #: Called after every physics substep when set (the force sensor's batch read).
-        self.after_substep: Callable[[], None] | None = None
         half_w = 0.5 * self.link_width
         prev: pymunk.Body = space.static_body
         prev_anchor = (0.0, 0.0)
@@ -150,6 +152,19 @@ class World:
         #: The C handles of the link bodies and of the space (`phri.sim.chipmunk`).
         self.handles = [chipmunk.body_handle(b) for b in self.bodies]
         self.space_handle = chipmunk.space_handle(space)
+        #: The Rust side of the world: substeps, friction, force sensor, sensors, log rows. It
+        #: runs its own copy of `friction` (the model's state lives there).
+        self.engine = _core._SimWorld(
+            chipmunk.world_functions(_core._SimWorld.function_names()),
+            chipmunk.address(self.space_handle),
+            [chipmunk.address(p) for p in self.handles],
+            arm,
+            list(self.com),
+            self.dt,
+            self.substeps,
+            self.friction.native,
+            [space, *self.bodies],
+        )
         self.time = 0.0
         self.set_state([0.0] * n, [0.0] * n)
 
@@ -181,19 +196,17 @@ class World:
             body.force = (0.0, 0.0)
             body.torque = 0.0
         self.friction.reset()
+        self.engine.reset_friction()
 
     def state(self) -> tuple[list[float], list[float]]:
         """True joint positions (rad) and velocities (rad/s) as lists: q_k = θ_k − θ_{k−1}."""
-        q: list[float] = []
-        qd: list[float] = []
-        pa = pw = 0.0
-        get_a, get_w = chipmunk.angle, chipmunk.angular_velocity
-        for p in self.handles:
-            a, w = get_a(p), get_w(p)
-            q.append(a - pa)
-            qd.append(w - pw)
-            pa, pw = a, w
-        return q, qd
+        return self.engine.state()
+
+    @property
+    def bristle_state(self) -> list[float]:
+        """The joint friction's bristle deflections (rad) in the running world (LuGre only,
+        else empty)."""
+        return self.engine.bristle_state
 
     def joint_gap(self) -> float:
         """Largest distance between the two anchors of any pivot joint (m): constraint error."""
@@ -211,31 +224,10 @@ class World:
 
         Before every substep: joint friction from the true joint velocities, then body torques
         tau_k − tau_{k+1} net of friction (the torque of joint k+1 reacts on link k); after
-        every substep `after_substep` (if set). Returns the mean friction torque of each joint
-        over the period (N·m, the torque the friction exerted *against* the motion).
+        every substep the force sensor reads the contacts (once a human part is registered).
+        Returns the mean friction torque of each joint over the period (N·m, the torque the
+        friction exerted *against* the motion). All of it in one Rust call.
         """
-        n, h = self.n, self.h
-        handles, space = self.handles, self.space_handle
-        set_t, get_w, advance = chipmunk.set_torque, chipmunk.angular_velocity, chipmunk.space_step
-        friction = self.friction.torques
-        after = self.after_substep
-        joints = range(n - 1, -1, -1)
-        acc = [0.0] * n
-        for _ in range(self.substeps):
-            w = [get_w(p) for p in handles]
-            # Joint velocities from the absolute angular velocities.
-            qd = [w[0]] + [w[k] - w[k - 1] for k in range(1, n)]
-            tf = friction(qd, h)
-            net_next = 0.0
-            for k in joints:
-                f = tf[k]
-                net = tau[k] - f
-                set_t(handles[k], net - net_next)
-                net_next = net
-                acc[k] += f
-            advance(space, h)
-            if after is not None:
-                after()
+        out = self.engine.step(tau)
         self.time += self.dt
-        inv = 1.0 / self.substeps
-        return [a * inv for a in acc]
+        return out

@@ -1,0 +1,578 @@
+//! The simulated world's per-tick glue (`phri-world`) for `phri.sim`: joint friction, encoder,
+//! velocity estimate, motors, and the world around pymunk's Chipmunk space. Private classes
+//! (`phri._core._Sim*`): `phri.sim` builds them from a validated scenario.
+
+use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use phri_world::chipmunk::{Chipmunk, FUNCTIONS};
+use phri_world::{Encoder, Friction, LuGre, Motor, Velocity, World, controller_row};
+use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+
+use crate::conv::{read_vec, read_vec_into};
+use crate::errors::{IntoPyResult, PhriError, ShapeError};
+
+fn check_len(name: &str, v: &[f64], n: usize) -> PyResult<()> {
+    if v.len() == n {
+        Ok(())
+    } else {
+        Err(ShapeError::new_err(format!(
+            "{name}: expected {n} values, got {}",
+            v.len()
+        )))
+    }
+}
+
+/// A `ticks × n` float64 array as one row-major block, or empty for None.
+fn read_block(
+    block: Option<PyReadonlyArray2<'_, f64>>,
+    name: &str,
+    n: usize,
+) -> PyResult<Vec<f64>> {
+    let Some(block) = block else {
+        return Ok(Vec::new());
+    };
+    if block.shape()[1] != n {
+        return Err(ShapeError::new_err(format!(
+            "{name}: expected {n} columns, got {}",
+            block.shape()[1]
+        )));
+    }
+    Ok(block.as_array().iter().copied().collect())
+}
+
+/// Joint friction of the simulated arm (`phri.sim.friction` builds it).
+#[pyclass(name = "_SimFriction", module = "phri._core")]
+#[derive(Clone)]
+pub struct PySimFriction {
+    inner: Friction,
+    n: usize,
+}
+
+#[pymethods]
+impl PySimFriction {
+    /// No friction on `n` joints.
+    #[staticmethod]
+    fn none(n: usize) -> Self {
+        Self {
+            inner: Friction::None,
+            n,
+        }
+    }
+
+    /// b·v + F_c·tanh(v / v_ε): `viscous` b (N·m·s/rad) and `coulomb` F_c (N·m) per joint.
+    #[staticmethod]
+    fn viscous_coulomb(
+        viscous: &Bound<'_, PyAny>,
+        coulomb: &Bound<'_, PyAny>,
+        smoothing_velocity: f64,
+    ) -> PyResult<Self> {
+        let viscous = read_vec(viscous, "viscous")?;
+        let n = viscous.len();
+        let coulomb = read_vec(coulomb, "coulomb")?;
+        check_len("coulomb", &coulomb, n)?;
+        Ok(Self {
+            inner: Friction::ViscousCoulomb {
+                viscous,
+                coulomb,
+                smoothing_velocity,
+            },
+            n,
+        })
+    }
+
+    /// LuGre per joint: F_c, F_s − F_c, σ0, σ1, σ2 (one value per joint each) and v_s.
+    #[staticmethod]
+    fn lugre(
+        coulomb: &Bound<'_, PyAny>,
+        stiction: &Bound<'_, PyAny>,
+        stiffness: &Bound<'_, PyAny>,
+        damping: &Bound<'_, PyAny>,
+        viscous: &Bound<'_, PyAny>,
+        stribeck_velocity: f64,
+    ) -> PyResult<Self> {
+        let coulomb = read_vec(coulomb, "coulomb")?;
+        let n = coulomb.len();
+        let read = |obj, name: &'static str| -> PyResult<Vec<f64>> {
+            let v = read_vec(obj, name)?;
+            check_len(name, &v, n)?;
+            Ok(v)
+        };
+        let (stiction, stiffness) = (read(stiction, "stiction")?, read(stiffness, "stiffness")?);
+        let (damping, viscous) = (read(damping, "damping")?, read(viscous, "viscous")?);
+        Ok(Self {
+            inner: Friction::LuGre(LuGre {
+                coulomb,
+                stiction,
+                stiffness,
+                damping,
+                viscous,
+                stribeck_velocity,
+                z: vec![0.0; n],
+            }),
+            n,
+        })
+    }
+
+    /// Friction torques (N·m) for joint velocities `qd` (rad/s) over a substep `h` (s);
+    /// advances the state.
+    fn torques(&mut self, qd: &Bound<'_, PyAny>, h: f64) -> PyResult<Vec<f64>> {
+        let mut v = vec![0.0; self.n];
+        read_vec_into(qd, "qd", &mut v)?;
+        let mut out = vec![0.0; self.n];
+        self.inner.torques(&v, h, &mut out);
+        Ok(out)
+    }
+
+    /// Relaxes every bristle.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// The bristle deflections z (rad) of a LuGre model, else empty.
+    #[getter]
+    fn bristle_state(&self) -> Vec<f64> {
+        self.inner.bristle_state().to_vec()
+    }
+}
+
+/// The encoder: quantum (rad, 0 = none) and the run's jitter in counts.
+#[pyclass(name = "_SimEncoder", module = "phri._core")]
+#[derive(Clone)]
+pub struct PySimEncoder {
+    inner: Encoder,
+    n: usize,
+}
+
+#[pymethods]
+impl PySimEncoder {
+    #[new]
+    fn new(n: usize, quantum: f64) -> Self {
+        Self {
+            inner: Encoder {
+                quantum,
+                jitter: Vec::new(),
+            },
+            n,
+        }
+    }
+
+    /// The jitter (counts) of a run, `ticks × n`, or None.
+    #[pyo3(signature = (jitter = None))]
+    fn set_jitter(&mut self, jitter: Option<PyReadonlyArray2<'_, f64>>) -> PyResult<()> {
+        self.inner.jitter = read_block(jitter, "jitter", self.n)?;
+        Ok(())
+    }
+
+    /// The reading (rad) at tick `tick` of true positions `q` (rad).
+    fn measure(&self, tick: usize, q: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+        let mut v = vec![0.0; self.n];
+        read_vec_into(q, "q", &mut v)?;
+        let mut out = vec![0.0; self.n];
+        self.inner.measure(tick, &v, &mut out).py()?;
+        Ok(out)
+    }
+}
+
+/// A velocity estimate: the true velocity, a tracking loop or a low-passed difference.
+#[pyclass(name = "_SimVelocity", module = "phri._core")]
+#[derive(Clone)]
+pub struct PySimVelocity {
+    inner: Velocity,
+    n: usize,
+}
+
+#[pymethods]
+impl PySimVelocity {
+    /// The ideal sensor on `n` joints.
+    #[staticmethod]
+    fn true_velocity(n: usize) -> Self {
+        Self {
+            inner: Velocity::True,
+            n,
+        }
+    }
+
+    /// A type-II tracking loop with gains `a`, `b` and period `dt` (s).
+    #[staticmethod]
+    fn tracking(n: usize, a: f64, b: f64, dt: f64) -> Self {
+        Self {
+            inner: Velocity::Tracking {
+                a,
+                b,
+                dt,
+                theta: vec![0.0; n],
+                omega: vec![0.0; n],
+            },
+            n,
+        }
+    }
+
+    /// A first-order low-pass of pole `alpha` of the backward difference, period `dt` (s).
+    #[staticmethod]
+    fn lowpass(n: usize, alpha: f64, dt: f64) -> Self {
+        Self {
+            inner: Velocity::LowPass {
+                alpha,
+                dt,
+                previous: vec![0.0; n],
+                velocity: vec![0.0; n],
+            },
+            n,
+        }
+    }
+
+    /// Starts at measured positions `q` (rad) and velocities `qd` (rad/s).
+    fn reset(&mut self, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>) -> PyResult<()> {
+        let (mut a, mut b) = (vec![0.0; self.n], vec![0.0; self.n]);
+        read_vec_into(q, "q", &mut a)?;
+        read_vec_into(qd, "qd", &mut b)?;
+        self.inner.reset(&a, &b);
+        Ok(())
+    }
+
+    /// The internal state: (θ̂ rad, ω̂ rad/s) of a tracking loop, (last position rad, filtered
+    /// velocity rad/s) of a low-pass; empty for the ideal sensor.
+    #[getter]
+    fn state(&self) -> (Vec<f64>, Vec<f64>) {
+        match &self.inner {
+            Velocity::True => (Vec::new(), Vec::new()),
+            Velocity::Tracking { theta, omega, .. } => (theta.clone(), omega.clone()),
+            Velocity::LowPass {
+                previous, velocity, ..
+            } => (previous.clone(), velocity.clone()),
+        }
+    }
+
+    /// One update from measured positions `q_meas` (rad); returns the estimate (rad/s).
+    fn update(
+        &mut self,
+        q_meas: &Bound<'_, PyAny>,
+        qd_true: &Bound<'_, PyAny>,
+    ) -> PyResult<Vec<f64>> {
+        let (mut a, mut b) = (vec![0.0; self.n], vec![0.0; self.n]);
+        read_vec_into(q_meas, "q_meas", &mut a)?;
+        read_vec_into(qd_true, "qd_true", &mut b)?;
+        let mut out = vec![0.0; self.n];
+        self.inner.update(&a, &b, &mut out);
+        Ok(out)
+    }
+}
+
+/// The motors: limits (N·m, inf = none) and the run's torque noise (N·m).
+#[pyclass(name = "_SimMotor", module = "phri._core")]
+#[derive(Clone)]
+pub struct PySimMotor {
+    inner: Motor,
+    n: usize,
+}
+
+#[pymethods]
+impl PySimMotor {
+    #[new]
+    fn new(limits: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let limits = read_vec(limits, "limits")?;
+        Ok(Self {
+            n: limits.len(),
+            inner: Motor {
+                limits,
+                noise: Vec::new(),
+            },
+        })
+    }
+
+    /// The torque noise (N·m) of a run, `ticks × n`, or None.
+    #[pyo3(signature = (noise = None))]
+    fn set_noise(&mut self, noise: Option<PyReadonlyArray2<'_, f64>>) -> PyResult<()> {
+        self.inner.noise = read_block(noise, "noise", self.n)?;
+        Ok(())
+    }
+
+    /// The delivered torque (N·m) at tick `tick` for the commanded `tau` (N·m).
+    fn apply(&self, tick: usize, tau: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+        let mut v = vec![0.0; self.n];
+        read_vec_into(tau, "tau", &mut v)?;
+        let mut out = vec![0.0; self.n];
+        self.inner.apply(tick, &v, &mut out).py()?;
+        Ok(out)
+    }
+}
+
+/// The world around a pymunk space: `phri.sim.World` builds it from its bodies. `keep` holds
+/// the Python objects (space, bodies) whose C structures the world uses.
+#[pyclass(name = "_SimWorld", module = "phri._core", unsendable)]
+pub struct PySimWorld {
+    inner: World<Chipmunk>,
+    keep: Vec<Py<PyAny>>,
+    n: usize,
+    extra: usize,
+    log: Vec<f64>,
+    ticks: usize,
+    width: usize,
+    buf: [Vec<f64>; 2],
+}
+
+impl PySimWorld {
+    /// Checks the coming tick and writes the caller's `extra` values at the end of its row;
+    /// returns the tick and the width of the world's part of the row.
+    fn begin_row(&mut self, extra: &[f64]) -> PyResult<(usize, usize)> {
+        let i = self.inner.tick_index();
+        if i >= self.ticks {
+            return Err(PhriError::new_err(format!(
+                "tick: the run has {} ticks, all done",
+                self.ticks
+            )));
+        }
+        if extra.len() != self.extra {
+            return Err(ShapeError::new_err(format!(
+                "extra: expected {} values, got {}",
+                self.extra,
+                extra.len()
+            )));
+        }
+        let w = self.width;
+        let engine = w - self.extra;
+        self.log[i * w + engine..(i + 1) * w].copy_from_slice(extra);
+        Ok((i, engine))
+    }
+}
+
+fn read_extra(extra: &Bound<'_, PyTuple>) -> PyResult<[f64; 8]> {
+    let mut out = [0.0; 8];
+    if extra.len() > out.len() {
+        return Err(ShapeError::new_err("extra: at most 8 values"));
+    }
+    for (o, v) in out.iter_mut().zip(extra.iter()) {
+        *o = v.extract()?;
+    }
+    Ok(out)
+}
+
+#[pymethods]
+impl PySimWorld {
+    /// The world of the space at address `space` with link bodies at `links` (in link order),
+    /// the Chipmunk functions at `functions` (addresses in the order of `function_names()`,
+    /// whose C types `phri.sim.chipmunk` checked), `arm` the nominal model, `com` the world's
+    /// centre-of-mass distances (m), `dt` (s), `substeps`, `friction`. `keep`: the Python
+    /// objects owning the space and bodies, held as long as this world lives.
+    #[new]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        functions: Vec<usize>,
+        space: usize,
+        links: Vec<usize>,
+        #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, crate::arm::PyPlanarArm>,
+        com: Vec<f64>,
+        dt: f64,
+        substeps: usize,
+        friction: PyRef<'_, PySimFriction>,
+        keep: Vec<Py<PyAny>>,
+    ) -> PyResult<Self> {
+        let n = arm.inner.n();
+        if links.len() != n || com.len() != n || friction.n != n || substeps == 0 {
+            return Err(ShapeError::new_err(format!(
+                "world: expected {n} links, centres of mass and friction joints, substeps ≥ 1"
+            )));
+        }
+        // SAFETY: `phri.sim.chipmunk.world_handles` reads the addresses from pymunk's cffi
+        // module, checking each function's C type against `function_names()`; `space` and
+        // `links` are the C structures of the pymunk objects in `keep`, which this world
+        // holds, and the class is unsendable (used on the creating thread only).
+        #[allow(unsafe_code)]
+        let physics = unsafe { Chipmunk::new(&functions, space, &links) }
+            .ok_or_else(|| PhriError::new_err("world: null or missing Chipmunk addresses"))?;
+        let world = World::new(
+            physics,
+            arm.inner.clone(),
+            com,
+            dt,
+            substeps,
+            friction.inner.clone(),
+        );
+        Ok(Self {
+            inner: world,
+            keep,
+            n,
+            extra: 0,
+            log: Vec::new(),
+            ticks: 0,
+            width: 0,
+            buf: [vec![0.0; n], vec![0.0; n]],
+        })
+    }
+
+    /// The Chipmunk functions `__new__` takes, with the C type each must have (cffi's spelling).
+    #[staticmethod]
+    fn function_names() -> Vec<(&'static str, &'static str)> {
+        FUNCTIONS.to_vec()
+    }
+
+    /// Holds one more Python object (a human part) as long as the world lives.
+    fn keep_alive(&mut self, obj: Py<PyAny>) {
+        self.keep.push(obj);
+    }
+
+    /// Registers the body at address `body` as human part `part` for the force sensor.
+    fn register_part(&mut self, body: usize, part: i64) {
+        self.inner.sensor.register(body, part);
+    }
+
+    /// Logs the position (m) of the body at address `body` minus (`x`, `y`) every period.
+    fn track(&mut self, body: usize, x: f64, y: f64) {
+        self.inner.track(body, [x, y]);
+    }
+
+    /// The true joint positions (rad) and velocities (rad/s).
+    fn state(&self) -> (Vec<f64>, Vec<f64>) {
+        let (mut q, mut qd) = (vec![0.0; self.n], vec![0.0; self.n]);
+        self.inner.read_state(&mut q, &mut qd);
+        (q, qd)
+    }
+
+    /// One control period with joint torques `tau` (N·m); returns the mean friction (N·m).
+    fn step(&mut self, tau: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+        read_vec_into(tau, "tau", &mut self.buf[0])?;
+        let mut out = vec![0.0; self.n];
+        self.inner.step(&self.buf[0], &mut out);
+        Ok(out)
+    }
+
+    /// Ends the force sensor's period at true positions `q` (rad): 10 fields and J_cᵀF.
+    fn collect(&mut self, q: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+        read_vec_into(q, "q", &mut self.buf[1])?;
+        let mut out = vec![0.0; phri_world::CONTACT_FIELDS + self.n];
+        let q = std::mem::take(&mut self.buf[1]);
+        self.inner.collect(&q, &mut out);
+        self.buf[1] = q;
+        Ok(out)
+    }
+
+    /// Contact points of the first cached contact pair at the last substep (for tests).
+    #[getter]
+    fn last_contact_count(&self) -> i32 {
+        self.inner.sensor.last_contact_count()
+    }
+
+    /// Relaxes the friction state.
+    fn reset_friction(&mut self) {
+        self.inner.friction.reset();
+    }
+
+    /// The friction's bristle deflections (rad; LuGre only, else empty).
+    #[getter]
+    fn bristle_state(&self) -> Vec<f64> {
+        self.inner.friction.bristle_state().to_vec()
+    }
+
+    /// Width of the world's part of a log row.
+    #[getter]
+    fn row_width(&self) -> usize {
+        self.inner.row_width()
+    }
+
+    /// Starts a run of `ticks` periods with these sensors (random sequences prepared) and
+    /// `extra` further values per row that the caller passes each tick. Returns (q, qd,
+    /// q_meas) at t = 0 for the controller's reset.
+    fn start(
+        &mut self,
+        ticks: usize,
+        encoder: PyRef<'_, PySimEncoder>,
+        velocity: PyRef<'_, PySimVelocity>,
+        motor: PyRef<'_, PySimMotor>,
+        extra: usize,
+    ) -> PyResult<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+        if encoder.n != self.n || velocity.n != self.n || motor.n != self.n || extra > 8 {
+            return Err(ShapeError::new_err(format!(
+                "sensors: expected {} joints and at most 8 extra values",
+                self.n
+            )));
+        }
+        self.inner.set_sensors(
+            encoder.inner.clone(),
+            velocity.inner.clone(),
+            motor.inner.clone(),
+        );
+        self.extra = extra;
+        self.ticks = ticks;
+        self.width = self.inner.row_width() + extra;
+        self.log = vec![0.0; ticks * self.width];
+        let (q, qd, qm) = self.inner.start().py()?;
+        Ok((q.to_vec(), qd.to_vec(), qm.to_vec()))
+    }
+
+    /// This tick's readings (q_meas rad, qd_meas rad/s) for a controller outside Rust.
+    fn sense(&mut self) -> PyResult<(Vec<f64>, Vec<f64>)> {
+        let (qm, qdm) = self.inner.sense().py()?;
+        Ok((qm.to_vec(), qdm.to_vec()))
+    }
+
+    /// The rest of the tick after a controller outside Rust commanded `tau_cmd` (N·m):
+    /// `state` is its row (3n + 13 values), `extra` the caller's values.
+    #[pyo3(signature = (tau_cmd, state, *extra))]
+    fn act(
+        &mut self,
+        tau_cmd: &Bound<'_, PyAny>,
+        state: Vec<f64>,
+        extra: &Bound<'_, PyTuple>,
+    ) -> PyResult<()> {
+        read_vec_into(tau_cmd, "tau_cmd", &mut self.buf[0])?;
+        check_len("state", &state, phri_world::controller_width(self.n))?;
+        let values = read_extra(extra)?;
+        let tau = std::mem::take(&mut self.buf[0]);
+        let (i, engine) = self.begin_row(&values[..extra.len()])?;
+        let w = self.width;
+        let row = &mut self.log[i * w..i * w + engine];
+        let res = self.inner.act(&tau, |out| out.copy_from_slice(&state), row);
+        self.buf[0] = tau;
+        res.py()
+    }
+
+    /// Ticks with `controller` (a `phri.Controller`) until tick `stop` (exclusive), each row
+    /// ending with `extra`. Stops early, without an error, when the state turns non-finite.
+    #[pyo3(signature = (controller, stop, *extra))]
+    fn run(
+        &mut self,
+        #[pyo3(from_py_with = crate::conv::args::controller)] mut controller: PyRefMut<
+            '_,
+            crate::controller::PyController,
+        >,
+        stop: usize,
+        extra: &Bound<'_, PyTuple>,
+    ) -> PyResult<()> {
+        let values = read_extra(extra)?;
+        let ctl = controller.core_mut();
+        while self.inner.tick_index() < stop.min(self.ticks) {
+            let (i, engine) = self.begin_row(&values[..extra.len()])?;
+            let w = self.width;
+            let row = &mut self.log[i * w..i * w + engine];
+            self.inner.tick(ctl, row).py()?;
+            if !self.inner.is_finite() {
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    /// The index of the coming tick.
+    #[getter]
+    fn tick(&self) -> usize {
+        self.inner.tick_index()
+    }
+
+    /// True while the true state is finite.
+    #[getter]
+    fn finite(&self) -> bool {
+        self.inner.is_finite()
+    }
+
+    /// The run's log rows so far, `(ticks, width)` (a copy).
+    fn log<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let arr = numpy::PyArray1::from_slice(py, &self.log);
+        arr.reshape([self.ticks, self.width])
+    }
+}
+
+/// `controller_row` for the binding's `Controller.state_row`.
+pub fn state_row(c: &phri_core::Controller, out: &mut Vec<f64>) {
+    out.resize(phri_world::controller_width(c.arm().n()), 0.0);
+    controller_row(c, out);
+}
