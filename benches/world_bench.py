@@ -1,4 +1,4 @@
-"""Wall time of the simulated world's 1 kHz loop (issue 4): `phri.sim.Simulation.run`.
+"""Wall time of the simulated world's 1 kHz loop against its physics engine's floor.
 
 Run from the repository root::
 
@@ -7,32 +7,26 @@ Run from the repository root::
     python benches/world_bench.py --json out.json
 
 For each scenario and substep count (physics steps per 1 ms control period) it reports the wall
-time per simulated second (ms/s), the real-time factor (simulated s per wall s; targets ≥ 60× at
-1 substep and ≥ 25× at 10), the same from the process's CPU time (on a shared machine the wall
-time also counts the time spent waiting for a core), and the split of one tick (µs) into:
+and CPU time of `phri.sim.Simulation.run` per simulated second, and the **floor**: the same
+pymunk space (the scenario's scene, built by `Simulation`, from the same initial state) stepped
+`substeps` times per tick with nothing else — a Python loop calling pymunk's C step
+(``cpSpaceStep``) directly, the cheapest way Python can drive it. The **ratio** run / floor is
+what the world adds to the physics (target ≤ 2.5× at 10 substeps). Every figure is the median
+over the repeats; within each repeat the scenarios and their floors are timed round-robin, so a
+busy machine slows them alike, and each ratio is taken within one repeat.
 
-- pymunk: the C physics step itself (``cpSpaceStep``), timed per substep;
-- substep Python: the rest of the substep loop (joint friction, torque writes, force-sensor
-  batch reads after each substep);
-- Rust step: ``phri.Controller.step_scalars`` (the whole cycle: residuals, detection,
-  estimation, control law);
-- Rust read-out: reading the controller's state for the log (residuals, reference, estimate);
-- glue: everything else in Python (encoder, velocity loop, motors, hand script, J_cᵀF, log row).
-
-The real-time factor comes from runs without instrumentation; the split from separate runs with
-it (``Simulation.run(profile=True)`` plus a timer around each ``cpSpaceStep``; the timers add
-~0.1 µs per call, charged to the part they wrap). Every figure is the median over the repeats;
-scenarios are timed round-robin within each repeat so that a busy machine slows them alike.
+The floor's scene is the run's at t = 0: without torques the arm drifts and the hand's wrist
+stays put, so in the held-contact floor the hand never touches the arm; the contact the real
+run has makes its physics a little dearer than this floor.
 
 Scenarios:
 
-- ``default``: ``sim.Scenario()`` with every default: the arm holds the SPEC §7 pose (0, 0.6)
-  with LuGre joint friction and a ×4 encoder with the 50 Hz tracking loop, no human;
-- ``free motion``: ``sim.free_motion()``: the sinusoid of the first acceptance line, ideal
-  sensors, no friction;
-- ``held contact``: ``sim.held_contact(sensors="paper", friction="lugre")``: experiment 1 with
-  the paper-like sensors and friction, the hand pressing 10 N (the heaviest path: hand script,
-  contact every substep).
+- ``default``: ``sim.Scenario()`` with every default: the arm holds the experiment pose
+  (0, 0.6) with LuGre joint friction and a ×4 encoder with the 50 Hz tracking loop, no human;
+- ``free motion``: ``sim.free_motion()``: the calibration sinusoid, ideal sensors, no friction;
+- ``held contact``: ``sim.held_contact(sensors="paper", friction="lugre")``: Experiment 1 with
+  the paper-like sensors and LuGre friction, the hand pressing (the heaviest path: the hand
+  script in Python every tick, contact in every substep).
 """
 
 from __future__ import annotations
@@ -46,14 +40,15 @@ import time
 from dataclasses import replace
 
 from phri import sim
-from phri.sim import chipmunk
+from pymunk._chipmunk import lib
 
 SCENARIOS = {
     "default": lambda: sim.Scenario(name="default"),
     "free motion": lambda: sim.free_motion(),
     "held contact": lambda: sim.held_contact(sensors="paper", friction="lugre"),
 }
-TARGETS = {1: 60.0, 10: 25.0}
+#: Largest run / floor ratio aimed at, per substep count.
+TARGETS = {10: 2.5}
 
 
 def scenario(name: str, substeps: int, duration: float) -> sim.Scenario:
@@ -62,44 +57,26 @@ def scenario(name: str, substeps: int, duration: float) -> sim.Scenario:
     return replace(sc, duration=duration, world=replace(sc.world, substeps=substeps))
 
 
-def time_plain(sc: sim.Scenario) -> tuple[float, float]:
-    """Wall and CPU time (s) of one uninstrumented run (the Simulation is built outside the
-    timers). On a shared machine the CPU time is the cost of the code alone; the wall time
-    also counts the time the process waited for a core."""
+def time_run(sc: sim.Scenario) -> tuple[float, float]:
+    """Wall and CPU time (s) of one run (the Simulation is built outside the timers)."""
     s = sim.Simulation(sc)
     c0, t0 = time.process_time(), time.perf_counter()
     s.run(progress=False)
     return time.perf_counter() - t0, time.process_time() - c0
 
 
-def time_split(sc: sim.Scenario) -> dict[str, float]:
-    """µs per tick of each part, from one instrumented run."""
+def time_floor(sc: sim.Scenario) -> tuple[float, float]:
+    """Wall and CPU time (s) of the scenario's pymunk space alone: stepped `substeps` times per
+    tick for the run's ticks, from the run's initial state, nothing else."""
     s = sim.Simulation(sc)
-    step = chipmunk.space_step  # the world's one call into pymunk's step
-    engine = [0.0]
-    perf = time.perf_counter
-
-    def timed_step(space, h):
-        t0 = perf()
-        step(space, h)
-        engine[0] += perf() - t0
-
-    chipmunk.space_step = timed_step
-    try:
-        s.run(progress=False, profile=True)
-    finally:
-        chipmunk.space_step = step
-    t = s.timing
-    assert t is not None
-    per = 1e6 / t["ticks"]
-    return {
-        "pymunk": engine[0] * per,
-        "substep Python": (t["physics"] - engine[0]) * per,
-        "Rust step": t["controller"] * per,
-        "Rust read-out": t["readout"] * per,
-        "glue": t["glue"] * per,
-        "total (instrumented)": t["total"] * per,
-    }
+    s.world.set_state(s.q0, s.qd0)
+    step, space = lib.cpSpaceStep, s.world.space._space
+    sub, h = s.world.substeps, s.world.h
+    c0, t0 = time.process_time(), time.perf_counter()
+    for _ in range(s.ticks):
+        for _ in range(sub):
+            step(space, h)
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -112,49 +89,57 @@ def main(argv: list[str] | None = None) -> int:
     duration, repeats = (2.0, 2) if args.quick else (args.duration, args.repeats)
 
     cases = [(name, sub) for name in SCENARIOS for sub in (1, 10)]
-    plain: dict[tuple[str, int], list[tuple[float, float]]] = {c: [] for c in cases}
-    split: dict[tuple[str, int], list[dict[str, float]]] = {c: [] for c in cases}
+    samples: dict[tuple[str, int], list[dict[str, float]]] = {c: [] for c in cases}
     for case in cases:  # warm-up (imports, first-call costs)
-        time_plain(scenario(*case, duration=0.2))
+        time_run(scenario(*case, duration=0.2))
     for _ in range(repeats):
         for case in cases:
             sc = scenario(*case, duration=duration)
-            plain[case].append(time_plain(sc))
-            split[case].append(time_split(sc))
+            wall, cpu = time_run(sc)
+            f_wall, f_cpu = time_floor(sc)
+            samples[case].append(
+                {"wall": wall, "cpu": cpu, "floor_wall": f_wall, "floor_cpu": f_cpu}
+            )
 
-    parts = list(split[cases[0]][0])
     rows = []
     for name, sub in cases:
-        wall = statistics.median(w for w, _ in plain[(name, sub)])
-        cpu = statistics.median(c for _, c in plain[(name, sub)])
-        row = {
-            "scenario": name,
-            "substeps": sub,
-            "wall_ms_per_sim_s": 1e3 * wall / duration,
-            "cpu_ms_per_sim_s": 1e3 * cpu / duration,
-            "real_time_factor": duration / wall,
-            "real_time_factor_cpu": duration / cpu,
-            "target": TARGETS[sub],
-            "split_us_per_tick": {
-                p: statistics.median(d[p] for d in split[(name, sub)]) for p in parts
-            },
-        }
-        rows.append(row)
+        s = samples[(name, sub)]
 
-    head = (
-        "| scenario | substeps | wall ms per sim. s | real-time × (target) | CPU ms per sim. s "
-        "| real-time × by CPU | " + " | ".join(parts)
+        def med(key: str, s=s) -> float:
+            return statistics.median(d[key] for d in s)
+
+        ticks = duration * 1000.0
+        rows.append(
+            {
+                "scenario": name,
+                "substeps": sub,
+                "us_per_tick": 1e6 * med("wall") / ticks,
+                "floor_us_per_tick": 1e6 * med("floor_wall") / ticks,
+                "ratio": statistics.median(d["wall"] / d["floor_wall"] for d in s),
+                "cpu_us_per_tick": 1e6 * med("cpu") / ticks,
+                "floor_cpu_us_per_tick": 1e6 * med("floor_cpu") / ticks,
+                "ratio_cpu": statistics.median(d["cpu"] / d["floor_cpu"] for d in s),
+                "real_time_factor": duration / med("wall"),
+                "target_ratio": TARGETS.get(sub),
+            }
+        )
+
+    print(f"phri.sim loop vs its pymunk floor, {duration:g} s simulated, median of {repeats}")
+    print(
+        "| scenario | substeps | run µs/tick | floor µs/tick | run / floor (target) "
+        "| CPU run µs/tick | CPU floor µs/tick | CPU run / floor | real-time × |"
     )
-    print(f"phri.sim loop, {duration:g} s simulated, median of {repeats}; split in µs per tick")
-    print(head + " |")
-    print("|---|---|" + "---:|" * (4 + len(parts)))
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
-        ok = "ok" if r["real_time_factor"] >= r["target"] else "below"
-        cells = " | ".join(f"{r['split_us_per_tick'][p]:.1f}" for p in parts)
+        target = r["target_ratio"]
+        verdict = (
+            "" if target is None else f" (≤ {target:g}, {'ok' if r['ratio'] <= target else 'over'})"
+        )
         print(
-            f"| {r['scenario']} | {r['substeps']} | {r['wall_ms_per_sim_s']:.1f} | "
-            f"{r['real_time_factor']:.0f}× (≥ {r['target']:.0f}, {ok}) | "
-            f"{r['cpu_ms_per_sim_s']:.1f} | {r['real_time_factor_cpu']:.0f}× | {cells} |"
+            f"| {r['scenario']} | {r['substeps']} | {r['us_per_tick']:.1f} | "
+            f"{r['floor_us_per_tick']:.1f} | {r['ratio']:.2f}×{verdict} | "
+            f"{r['cpu_us_per_tick']:.1f} | {r['floor_cpu_us_per_tick']:.1f} | "
+            f"{r['ratio_cpu']:.2f}× | {r['real_time_factor']:.0f}× |"
         )
     if args.json:
         meta = {"python": sys.version.split()[0], "machine": platform.machine()}

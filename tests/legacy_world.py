@@ -137,8 +137,9 @@ class Sensors:
 
 
 # ==================================================================================== loop
-def legacy_run(scenario: sim.Scenario) -> dict[str, np.ndarray]:
-    """Runs `scenario` through the old Python loop; the signals by their log names."""
+def legacy_run(scenario: sim.Scenario, reference: tuple | None = None) -> dict[str, np.ndarray]:
+    """Runs `scenario` through the old Python loop; the signals by their log names.
+    `reference`: (q_d, qd_d, qdd_d) arrays of (ticks, n) replacing the scenario's trajectory."""
     s = sim.Simulation(scenario)
     world, ctl, n, dt, ticks = s.world, s.controller, s.n, s.dt, s.ticks
     friction = friction_of(world.friction)
@@ -178,8 +179,11 @@ def legacy_run(scenario: sim.Scenario) -> dict[str, np.ndarray]:
     sens.reset(sens.measure(0, q), qd)
     ctl.reset(np.array(sens.measure(0, q)), np.array(qd))
     traj = scenario.trajectory
-    per_tick = traj.kind not in ("hold", "sinusoid")
-    if traj.kind == "hold":
+    q_d, qd_d, qdd_d = reference if reference is not None else (s._q_d, s._qd_d, s._qdd_d)
+    per_tick = reference is not None or traj.kind not in ("hold", "sinusoid")
+    if per_tick:
+        pass
+    elif traj.kind == "hold":
         ctl.set_reference(s._q_d[0], s._qd_d[0], s._qdd_d[0])
     elif traj.kind == "sinusoid":
         zeros = (0.0,) * n
@@ -194,7 +198,7 @@ def legacy_run(scenario: sim.Scenario) -> dict[str, np.ndarray]:
     for i in range(ticks):
         t = i * dt
         if per_tick:
-            ctl.set_reference(s._q_d[i], s._qd_d[i], s._qdd_d[i])
+            ctl.set_reference(q_d[i], qd_d[i], qdd_d[i])
         qm = sens.measure(i, q)
         qdm = sens.velocity(qm, qd)
         tau_cmd = list(ctl.step_scalars(*qm, *qdm))
