@@ -309,6 +309,9 @@ pub struct PySimWorld {
     ticks: usize,
     width: usize,
     buf: [Vec<f64>; 2],
+    /// The reference (q_d, qd_d, qdd_d), `ticks × n` row-major each, set before every tick of
+    /// `run`; empty when the controller has its own.
+    reference: [Vec<f64>; 3],
 }
 
 impl PySimWorld {
@@ -397,6 +400,7 @@ impl PySimWorld {
             ticks: 0,
             width: 0,
             buf: [vec![0.0; n], vec![0.0; n]],
+            reference: [Vec::new(), Vec::new(), Vec::new()],
         })
     }
 
@@ -499,6 +503,30 @@ impl PySimWorld {
         Ok((q.to_vec(), qd.to_vec(), qm.to_vec()))
     }
 
+    /// The reference `run` sets before every tick: (q_d rad, qd_d rad/s, qdd_d rad/s²), each
+    /// `(ticks, n)`; None: the controller's own (a fixed reference or a sinusoid).
+    #[pyo3(signature = (q_d = None, qd_d = None, qdd_d = None))]
+    fn set_reference(
+        &mut self,
+        q_d: Option<PyReadonlyArray2<'_, f64>>,
+        qd_d: Option<PyReadonlyArray2<'_, f64>>,
+        qdd_d: Option<PyReadonlyArray2<'_, f64>>,
+    ) -> PyResult<()> {
+        let n = self.n;
+        let blocks = [
+            read_block(q_d, "q_d", n)?,
+            read_block(qd_d, "qd_d", n)?,
+            read_block(qdd_d, "qdd_d", n)?,
+        ];
+        if blocks.iter().any(|b| b.len() != blocks[0].len()) {
+            return Err(ShapeError::new_err(
+                "reference: q_d, qd_d and qdd_d must have the same shape",
+            ));
+        }
+        self.reference = blocks;
+        Ok(())
+    }
+
     /// This tick's readings (q_meas rad, qd_meas rad/s) for a controller outside Rust.
     fn sense(&mut self) -> PyResult<(Vec<f64>, Vec<f64>)> {
         let (qm, qdm) = self.inner.sense().py()?;
@@ -542,6 +570,21 @@ impl PySimWorld {
         let ctl = controller.core_mut();
         while self.inner.tick_index() < stop.min(self.ticks) {
             let (i, engine) = self.begin_row(&values[..extra.len()])?;
+            let n = self.n;
+            if !self.reference[0].is_empty() {
+                let [q, qd, qdd] = &self.reference;
+                let rows = i * n..(i + 1) * n;
+                match (q.get(rows.clone()), qd.get(rows.clone()), qdd.get(rows)) {
+                    (Some(q), Some(qd), Some(qdd)) => {
+                        ctl.set_reference(q, Some(qd), Some(qdd)).py()?;
+                    }
+                    _ => {
+                        return Err(ShapeError::new_err(format!(
+                            "reference: no row for tick {i}"
+                        )));
+                    }
+                }
+            }
             let w = self.width;
             let row = &mut self.log[i * w..i * w + engine];
             self.inner.tick(ctl, row).py()?;

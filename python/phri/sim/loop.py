@@ -437,8 +437,14 @@ class Simulation:
             # The controller samples the sinusoid on its own clock: no per-tick reference call.
             per_tick_ref = not port.set_sinusoid(self.scenario.trajectory, n)
         native = isinstance(ctl, _core.Controller)
+        engine.set_reference(None, None, None)
         if native:
             reasons = {text: code for code, text in enumerate(_core.Controller.estimate_reasons())}
+            if per_tick_ref:  # the world sets the reference arrays' rows itself
+                engine.set_reference(
+                    *(np.ascontiguousarray(a, dtype=np.float64) for a in (q_d, qd_d, qdd_d))
+                )
+                per_tick_ref = False
         per_tick = not native or hand is not None or ref_fn is not None or per_tick_ref
 
         run_ticks, sense, act = engine.run, engine.sense, engine.act
