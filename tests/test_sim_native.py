@@ -1,0 +1,69 @@
+"""The Rust side of the simulated world (`phri._core._Sim*`, docs/simulation.md): what it refuses
+instead of crashing, and the C-type check that guards its calls into pymunk's library."""
+
+from __future__ import annotations
+
+import numpy as np
+import phri
+import pytest
+from phri import _core, sim
+from phri.sim import chipmunk
+
+
+def test_a_function_with_another_c_type_is_refused():
+    names = _core._SimWorld.function_names()
+    assert len(chipmunk.world_functions(names)) == len(names)
+    with pytest.raises(ImportError, match="cpSpaceStep"):
+        chipmunk.world_functions([("cpSpaceStep", "void(*)(struct cpSpace *, int)")])
+    with pytest.raises(ImportError, match="cpNoSuchFunction"):
+        chipmunk.world_functions([("cpNoSuchFunction", "void(*)(void)")])
+
+
+def test_null_or_missing_addresses_and_wrong_sizes_are_refused():
+    arm = phri.PlanarArm.default()
+    fns = chipmunk.world_functions(_core._SimWorld.function_names())
+    friction = _core._SimFriction.none(2)
+    with pytest.raises(phri.PhriError, match="null or missing"):
+        _core._SimWorld(fns, 0, [1, 2], arm, [0.25, 0.2], 1e-3, 10, friction, [])
+    with pytest.raises(phri.PhriError, match="null or missing"):
+        _core._SimWorld(fns[:-1], 1, [1, 2], arm, [0.25, 0.2], 1e-3, 10, friction, [])
+    with pytest.raises(phri.ShapeError):
+        _core._SimWorld(fns, 1, [1], arm, [0.25, 0.2], 1e-3, 10, friction, [])
+    with pytest.raises(phri.ShapeError):
+        _core._SimWorld(fns, 1, [1, 2], arm, [0.25, 0.2], 1e-3, 0, friction, [])
+
+
+def test_a_run_refuses_ticks_it_was_not_prepared_for():
+    s = sim.Simulation(sim.free_motion(0.01))
+    log = s.run(progress=False)
+    assert log.q_true.shape == (10, 2)
+    engine = s.world.engine
+    engine.run(s.controller, 11)  # nothing left to run: a no-op
+    assert engine.tick == 10
+    with pytest.raises(phri.PhriError, match="all done"):
+        engine.act([0.0, 0.0], [0.0] * (3 * 2 + 13))
+    enc = sim.Encoder(2, jitter_counts=0.5)
+    enc.prepare(3)
+    assert len(enc.measure(2, [0.1, 0.2])) == 2
+    with pytest.raises(phri.PhriError, match="tick 3"):
+        enc.measure(3, [0.1, 0.2])
+    with pytest.raises(phri.ShapeError):
+        enc.native.set_jitter(np.zeros((3, 5)))
+    with pytest.raises(phri.ShapeError):
+        enc.measure(0, [0.1])
+
+
+def test_the_world_keeps_the_pymunk_objects_alive():
+    """The Rust world holds the space and bodies it points into: dropping every other
+    reference and running again is safe."""
+    import gc
+
+    s = sim.Simulation(sim.held_contact(duration=0.3))
+    world = s.world
+    engine = world.engine
+    del s.world, world
+    gc.collect()
+    s.world = type("Stub", (), {})()  # the Simulation's own reference is gone
+    q, qd = engine.state()
+    assert len(q) == 2 and all(np.isfinite(q + qd))
+    engine.step([0.0, 0.0])
