@@ -1,6 +1,6 @@
-"""The world computed in Rust (`phri-world`, docs/simulation.md) against the world as it was
-computed in Python (`tests/legacy_world.py`: every formula in Python, pymunk through its public
-API, the contacts from a post_solve callback) on the standard scenarios: free motion, a held
+"""The world computed in Rust (`phri-world`, docs/simulation.md) against the same world computed
+in Python (`tests/python_world.py`: every formula in Python, pymunk through its public API, the
+contacts from a post_solve callback) on the standard scenarios: free motion, a held
 contact, a collision and a clamping, all with the paper-like sensors and LuGre friction.
 
 The tolerance of each quantity is 1 % of its seed-to-seed spread in the Python world: how much
@@ -17,9 +17,9 @@ import math
 
 import numpy as np
 import pytest
-from legacy_world import friction_of, legacy_run
 from phri import PlanarArm, sim
 from phri.safety.collisions import build_case, clamping
+from python_world import friction_of, run_in_python
 
 
 def _scenario(name: str, seed: int) -> tuple[sim.Scenario, tuple | None]:
@@ -69,7 +69,7 @@ def test_the_rust_world_reproduces_the_python_world(case, worst):
     runs = []
     for seed in (0, 1):
         sc, ref = _scenario(case, seed)
-        runs.append(_summaries(legacy_run(sc, ref)))
+        runs.append(_summaries(run_in_python(sc, ref)))
     sc, ref = _scenario(case, 0)
     new = _summaries(sim.Simulation(sc).run(progress=False, reference=ref))
     old, other = runs
@@ -86,7 +86,7 @@ def test_the_rust_world_reproduces_the_python_world(case, worst):
 def test_stiction_breakaway_and_stick_slip_are_the_python_worlds():
     """One joint under a slowly rising torque: LuGre holds it below breakaway, it breaks away
     at F_s and, with the torque then held between F_c and F_s, sticks and slips. The Rust world
-    and the Python substep loop (the same pymunk scene, the old LuGre in Python) give the same
+    and the Python substep loop (the same pymunk scene, LuGre in Python) give the same
     joint trajectory, breakaway tick and stick–slip pattern, bit for bit (deterministic: no
     random sequence, so no seed spread; the tolerance is 0)."""
     arm = PlanarArm.uniform_rods([0.5], [4.0], gravity=0.0)

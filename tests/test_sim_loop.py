@@ -11,9 +11,9 @@ from dataclasses import replace
 import numpy as np
 import phri
 import pytest
-from legacy_world import legacy_run
 from phri import report, sim
 from phri.experiments import sensor_quality_table
+from python_world import run_in_python
 
 if not hasattr(phri, "Controller"):  # pragma: no cover - only while the core is being built
     pytest.skip("phri.Controller is not available", allow_module_level=True)
@@ -86,7 +86,7 @@ def test_same_scenario_twice_gives_bit_identical_logs(tmp_path):
 def test_the_loop_is_bit_identical_with_pymunks_public_api(case):
     """The loop runs in Rust and drives pymunk's C library by address; the same loop in Python
     with pymunk's public API (property writes, Space.step, a post_solve callback:
-    tests/legacy_world.py) gives the same physics and sensor readings bit for bit, and the
+    tests/python_world.py) gives the same physics and sensor readings bit for bit, and the
     force sensor's geometry within rounding (its sums are associated differently)."""
     if case == "held paper-like":
         sc = sim.held_contact(sensors="paper", friction="lugre", duration=1.5)
@@ -95,7 +95,7 @@ def test_the_loop_is_bit_identical_with_pymunks_public_api(case):
         if case == "obstacle fixed box":
             box = replace(sc.obstacles[0], shape="box", size=(0.08, 0.08), mount="fixed")
             sc = replace(sc, obstacles=(box,))
-    a, b = sim.run(sc, progress=False), legacy_run(sc)
+    a, b = sim.run(sc, progress=False), run_in_python(sc)
     assert (a.contact_link >= 0).any()
     for name, old in b.items():
         if name == "est_reason_text":

@@ -1,10 +1,10 @@
-"""The simulated world's loop as it ran before its per-tick work moved to Rust: every formula in
-plain Python (LuGre and viscous–Coulomb friction, the encoder, the velocity estimators, the
-motors), pymunk stepped through its public API (body properties, `Space.step`) and the contacts
-read with a post_solve callback (`pymunk_reference.PostSolveSensor`). It is the oracle of
-`test_sim_equivalence.py`: the package's world must reproduce it.
+"""The simulated world's loop with every formula in plain Python (LuGre and viscous–Coulomb
+friction, the encoder, the velocity estimators, the motors), pymunk stepped through its public
+API (body properties, `Space.step`) and the contacts read with a post_solve callback
+(`pymunk_reference.PostSolveSensor`): an independent implementation of what the package computes
+in Rust, and the oracle of `test_sim_equivalence.py` and `test_sim_loop.py`.
 
-`legacy_run(scenario)` builds the scene with `phri.sim.Simulation` (bodies, joints, the hand and
+`run_in_python(scenario)` builds the scene with `phri.sim.Simulation` (bodies, joints, the hand and
 the obstacles, the controller) and runs this loop on it, returning the log's signals by name.
 """
 
@@ -56,7 +56,7 @@ def _lugre(model: sim.LuGre):
 
 
 def friction_of(model: sim.FrictionModel):
-    """The old Python torques(qd, h) of the world's friction model."""
+    """torques(qd, h) of the world's friction model, in Python."""
     if isinstance(model, sim.LuGre):
         return _lugre(model)
     if isinstance(model, sim.ViscousCoulomb):
@@ -70,7 +70,7 @@ def friction_of(model: sim.FrictionModel):
 
 # ================================================================================= sensors
 class Sensors:
-    """The old per-tick sensor formulas, with the random sequences the scenario's seed gives."""
+    """The per-tick sensor formulas in Python, with the random sequences the seed gives."""
 
     def __init__(self, s: sim.SensorSet, n: int, dt: float, ticks: int, seed: int) -> None:
         enc_seed, motor_seed = np.random.SeedSequence(seed).spawn(2)
@@ -137,8 +137,8 @@ class Sensors:
 
 
 # ==================================================================================== loop
-def legacy_run(scenario: sim.Scenario, reference: tuple | None = None) -> dict[str, np.ndarray]:
-    """Runs `scenario` through the old Python loop; the signals by their log names.
+def run_in_python(scenario: sim.Scenario, reference: tuple | None = None) -> dict[str, np.ndarray]:
+    """Runs `scenario` through the Python loop; the signals by their log names.
     `reference`: (q_d, qd_d, qdd_d) arrays of (ticks, n) replacing the scenario's trajectory."""
     s = sim.Simulation(scenario)
     world, ctl, n, dt, ticks = s.world, s.controller, s.n, s.dt, s.ticks
