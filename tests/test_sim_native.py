@@ -67,3 +67,20 @@ def test_the_world_keeps_the_pymunk_objects_alive():
     q, qd = engine.state()
     assert len(q) == 2 and all(np.isfinite(q + qd))
     engine.step([0.0, 0.0])
+
+
+def test_trajectory_kinematics_are_the_cores_row_by_row():
+    """`geometry.link_frames` (one Rust call for a whole trajectory) equals the core's
+    `joint_positions` and the angles summed in its order, row by row, bit for bit."""
+    from phri.sim import geometry
+
+    arm = phri.PlanarArm.uniform_rods([0.3, 0.2, 0.1], [1.0, 1.0, 1.0], 9.81)
+    q = np.random.default_rng(2).normal(size=(500, 3)) * 3.0
+    origins, angles = geometry.link_frames(arm, q)
+    assert origins.shape == (500, 4, 2) and angles.shape == (500, 3)
+    assert np.array_equal(origins, np.array([arm.joint_positions(row) for row in q]))
+    assert np.array_equal(angles, np.array([geometry.link_angles(row) for row in q]))
+    with pytest.raises(phri.ShapeError, match="columns"):
+        _core._sim_joint_positions(arm, np.zeros((4, 2)))
+    with pytest.raises(phri.PhriError):
+        _core._sim_joint_positions(arm, np.full((2, 3), np.nan))

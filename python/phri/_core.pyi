@@ -40,6 +40,7 @@ __all__ = [
     "_SimVelocity",
     "_SimWorld",
     "__version__",
+    "_sim_joint_positions",
     "assigned_deflection",
     "base_parameters",
     "error_residual",
@@ -1150,3 +1151,7 @@ class _SimWorld:
     @property
     def finite(self) -> bool: ...
     def log(self) -> NDArray[np.float64]: ...
+
+def _sim_joint_positions(arm: PlanarArm, q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The joint positions (base, joints, tip; m) at each row of a (T, n) trajectory q (rad):
+    (T, n + 1, 2)."""

@@ -42,7 +42,9 @@ mod _core {
     #[pymodule_export]
     use super::plant::PyPlant;
     #[pymodule_export]
-    use super::world::{PySimEncoder, PySimFriction, PySimMotor, PySimVelocity, PySimWorld};
+    use super::world::{
+        PySimEncoder, PySimFriction, PySimMotor, PySimVelocity, PySimWorld, sim_joint_positions,
+    };
 
     #[pymodule_init]
     fn init(m: &pyo3::Bound<'_, pyo3::types::PyModule>) -> pyo3::PyResult<()> {

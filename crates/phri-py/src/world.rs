@@ -2,7 +2,7 @@
 //! velocity estimate, motors, and the world around pymunk's Chipmunk space. Private classes
 //! (`phri._core._Sim*`): `phri.sim` builds them from a validated scenario.
 
-use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use phri_world::chipmunk::{Chipmunk, FUNCTIONS};
 use phri_world::{Encoder, Friction, LuGre, Motor, Velocity, World, controller_row};
 use pyo3::prelude::*;
@@ -612,6 +612,35 @@ impl PySimWorld {
         let arr = numpy::PyArray1::from_slice(py, &self.log);
         arr.reshape([self.ticks, self.width])
     }
+}
+
+/// The joint positions (base, every joint, the tip; m) of `arm` at each row of `q`, a `(T, n)`
+/// trajectory (rad): `(T, n + 1, 2)`, each row the core's `joint_positions`.
+#[pyfunction(name = "_sim_joint_positions")]
+pub fn sim_joint_positions<'py>(
+    py: Python<'py>,
+    #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'py, crate::arm::PyPlanarArm>,
+    q: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Bound<'py, PyArray3<f64>>> {
+    let n = arm.inner.n();
+    let (ticks, cols) = (q.shape()[0], q.shape()[1]);
+    if cols != n {
+        return Err(ShapeError::new_err(format!(
+            "q: expected {n} columns, got {cols}"
+        )));
+    }
+    let view = q.as_array();
+    let mut row = vec![0.0; n];
+    let mut out = Vec::with_capacity(ticks * (n + 1) * 2);
+    for r in view.rows() {
+        for (x, v) in row.iter_mut().zip(r.iter()) {
+            *x = *v;
+        }
+        for p in arm.inner.joint_positions(&row).py()? {
+            out.extend_from_slice(&p);
+        }
+    }
+    numpy::PyArray1::from_vec(py, out).reshape([ticks, n + 1, 2])
 }
 
 /// `controller_row` for the binding's `Controller.state_row`.

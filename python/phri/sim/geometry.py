@@ -19,7 +19,7 @@ from collections.abc import Sequence
 import numpy as np
 
 import phri
-from phri import PhriError
+from phri import PhriError, _core
 
 __all__ = [
     "approach_line",
@@ -66,10 +66,9 @@ def link_frame(
 def link_frames(arm: phri.PlanarArm, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """For a (T, n) trajectory of joint angles (rad): the joint positions (T, n + 1, 2) in m
     (base, joints, tip) and the absolute link angles (T, n) in rad."""
-    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
-    origins = np.array([arm.joint_positions(row) for row in q])
-    angles = np.array([link_angles(row) for row in q])
-    return origins, angles
+    q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=np.float64)))
+    # One core call for the whole trajectory; the angles summed in the core's order.
+    return _core._sim_joint_positions(arm, q), np.cumsum(q, axis=1)
 
 
 def normal_velocity(
