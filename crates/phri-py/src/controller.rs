@@ -28,13 +28,13 @@ fn per_joint_or(
     }
 }
 
-/// The whole 1 kHz cycle (SPEC §3–§6) in one Rust call per tick: both residuals → detection
+/// The whole 1 kHz cycle (`docs/residuals.md` to `docs/contact-estimation.md`) in one Rust call per tick: both residuals → detection
 /// and isolation → contact estimation → nominal or reaction control → saturated torque.
 ///
 /// Keyword settings (per-joint ones take one value or one per joint):
 /// `dt` (s); `kp` (1/s², default 500 on joint 0 and 100 elsewhere), `kd` (1/s, 50 and 10);
 /// `residual` "error" (eq. 7) or "momentum"; `observer_gain` K_I (1/s, 200);
-/// `threshold`, `release` (N·m; calibrate them: SPEC §7); `norm_threshold`, `norm_release`;
+/// `threshold`, `release` (N·m; calibrate them: `docs/calibration.md`); `norm_threshold`, `norm_release`;
 /// `reaction` "none", "stop", "strategy" (the paper's, with `kc`: default 5 with the error
 /// residual, 80 % of the stability bound with the momentum residual), "impedance"
 /// (`stiffness` N·m/rad, `damping` N·m·s/rad) or "reflex" (`reflex_gain`, `reflex_duration` s);
@@ -271,19 +271,24 @@ impl PyController {
         values: &Bound<'py, PyTuple>,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let n = self.q.len();
-        let with_applied = values.len() == 3 * n;
-        if values.len() != 2 * n && !with_applied {
+        // Under the stable ABI every tuple access is a call into the interpreter: the length
+        // is read once and the items are borrowed (no reference-count traffic).
+        let len = values.len();
+        let with_applied = len == 3 * n;
+        if len != 2 * n && !with_applied {
             return Err(ShapeError::new_err(format!(
-                "step_scalars: expected {} values (q then qd) or {} (q, qd, tau_applied), got {}",
+                "step_scalars: expected {} values (q then qd) or {} (q, qd, tau_applied), got {len}",
                 2 * n,
                 3 * n,
-                values.len()
             )));
         }
-        for (i, v) in values.iter().enumerate() {
-            let x: f64 = v.extract().map_err(|_| {
-                PhriError::new_err(format!("step_scalars: value {i} is not a number"))
-            })?;
+        for i in 0..len {
+            let x: f64 = values
+                .get_borrowed_item(i)
+                .and_then(|v| v.extract())
+                .map_err(|_| {
+                    PhriError::new_err(format!("step_scalars: value {i} is not a number"))
+                })?;
             match i / n {
                 0 => self.q[i] = x,
                 1 => self.qd[i - n] = x,
@@ -296,7 +301,13 @@ impl PyController {
             self.inner.step(&self.q, &self.qd)
         }
         .py()?;
-        PyTuple::new(py, tau.iter().copied())
+        // Fixed-size tuples for the common arms: pyo3 builds them without the generic
+        // iterator checks of `PyTuple::new`, which the stable ABI makes relatively costly.
+        Ok(match *tau {
+            [a, b] => (a, b).into_pyobject(py)?,
+            [a, b, c] => (a, b, c).into_pyobject(py)?,
+            _ => PyTuple::new(py, tau.iter().copied())?,
+        })
     }
 
     /// Everything a loop records after a step, in one call (getters cost ~0.1 µs each): a tuple
