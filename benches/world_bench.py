@@ -57,12 +57,27 @@ def scenario(name: str, substeps: int, duration: float) -> sim.Scenario:
     return replace(sc, duration=duration, world=replace(sc.world, substeps=substeps))
 
 
-def time_run(sc: sim.Scenario) -> tuple[float, float]:
+def time_plain(sc: sim.Scenario) -> tuple[float, float]:
     """Wall and CPU time (s) of one run (the Simulation is built outside the timers)."""
     s = sim.Simulation(sc)
     c0, t0 = time.process_time(), time.perf_counter()
     s.run(progress=False)
     return time.perf_counter() - t0, time.process_time() - c0
+
+
+def time_split(sc: sim.Scenario) -> dict[str, float]:
+    """µs per tick of one run with `profile=True`: inside the world's Rust calls, the Python
+    around them, and the scenario's pymunk floor (`time_floor`) for comparison."""
+    s = sim.Simulation(sc)
+    s.run(progress=False, profile=True)
+    t = s.timing
+    assert t is not None
+    per = 1e6 / t["ticks"]
+    return {
+        "world (Rust)": t["world"] * per,
+        "python": t["python"] * per,
+        "pymunk floor": time_floor(sc)[0] * per,
+    }
 
 
 def time_floor(sc: sim.Scenario) -> tuple[float, float]:
@@ -91,11 +106,11 @@ def main(argv: list[str] | None = None) -> int:
     cases = [(name, sub) for name in SCENARIOS for sub in (1, 10)]
     samples: dict[tuple[str, int], list[dict[str, float]]] = {c: [] for c in cases}
     for case in cases:  # warm-up (imports, first-call costs)
-        time_run(scenario(*case, duration=0.2))
+        time_plain(scenario(*case, duration=0.2))
     for _ in range(repeats):
         for case in cases:
             sc = scenario(*case, duration=duration)
-            wall, cpu = time_run(sc)
+            wall, cpu = time_plain(sc)
             f_wall, f_cpu = time_floor(sc)
             samples[case].append(
                 {"wall": wall, "cpu": cpu, "floor_wall": f_wall, "floor_cpu": f_cpu}
