@@ -1,7 +1,7 @@
 //! [`Physics`] on a Chipmunk space (pymunk 7's Munk2D) through the C functions of the library
 //! pymunk has loaded, called by address.
 //!
-//! This is the one place of the workspace with `unsafe` code: the addresses of the functions,
+//! This is the crate's one module with `unsafe` code: the addresses of the functions,
 //! of the space and of the link bodies come from Python (`phri.sim.chipmunk`, which reads them
 //! from pymunk's cffi module and checks each function's C signature against the one declared
 //! here), and whoever builds a [`Chipmunk`] promises that they stay valid for its lifetime.
