@@ -224,7 +224,10 @@ def test_inverse_dynamics_equals_the_explicit_matrices(worst, case):
     tau = arm.inverse_dynamics(q, qd, qdd)
     M, C, g = arm.mass_matrix(q), arm.coriolis_matrix(q, qd), arm.gravity_torque(q)
     expected = M @ qdd + C @ qd + g
-    scale = max_abs(M @ qdd, C @ qd, g, np.ones(1) * 1e-9)
+    # C qd is a sum of terms of size ~|M| |qd|², which cancel exactly when the links are
+    # aligned or folded (sin(θ_a − θ_b) = 0): scale by the terms, not by their sum.
+    coriolis_scale = max_abs(M) * float(np.sum(np.abs(qd))) ** 2
+    scale = max(max_abs(M @ qdd, g, np.ones(1) * 1e-9), coriolis_scale)
     err = rel_err(tau, expected, scale)
     assert worst("inverse_dynamics vs M qdd + C qd + g (rel)", err) <= 1e-12
 
