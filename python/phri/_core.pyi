@@ -36,7 +36,13 @@ __all__ = [
     "ShapeError",
     "SingularityError",
     "StabilityError",
+    "_SimEncoder",
+    "_SimFriction",
+    "_SimMotor",
+    "_SimVelocity",
+    "_SimWorld",
     "__version__",
+    "_sim_joint_positions",
     "assigned_deflection",
     "base_parameters",
     "error_residual",
@@ -1052,3 +1058,117 @@ def fourier_trajectory(
     regressor condition number among ``candidates`` (default 20) seeded by ``seed``. Follow it
     in the simulation with ``Simulation(scenario).run(reference=(tr.q, tr.qd, tr.qdd))`` and
     ``initial_q=tr.q[0]``, ``duration = len(tr.t) · dt``."""
+
+# --- the simulated world's per-tick glue (crates/phri-world), private: built by phri.sim ----
+@final
+class _SimFriction:
+    """Joint friction of the simulated arm (``phri.sim.friction`` builds it)."""
+
+    @staticmethod
+    def none(n: int) -> _SimFriction: ...
+    @staticmethod
+    def viscous_coulomb(
+        viscous: _Vector, coulomb: _Vector, smoothing_velocity: float
+    ) -> _SimFriction: ...
+    @staticmethod
+    def lugre(
+        coulomb: _Vector,
+        stiction: _Vector,
+        stiffness: _Vector,
+        damping: _Vector,
+        viscous: _Vector,
+        stribeck_velocity: float,
+    ) -> _SimFriction: ...
+    def torques(self, qd: _Vector, h: float) -> list[float]: ...
+    def reset(self) -> None: ...
+    @property
+    def bristle_state(self) -> list[float]: ...
+
+@final
+class _SimEncoder:
+    """The encoder: quantum (rad, 0 = none) and the run's jitter (counts)."""
+
+    def __new__(cls, n: int, quantum: float) -> _SimEncoder: ...
+    def set_jitter(self, jitter: NDArray[np.float64] | None = None) -> None: ...
+    def measure(self, tick: int, q: _Vector) -> list[float]: ...
+
+@final
+class _SimVelocity:
+    """A velocity estimate: the true velocity, a tracking loop or a low-passed difference."""
+
+    @staticmethod
+    def true_velocity(n: int) -> _SimVelocity: ...
+    @staticmethod
+    def tracking(n: int, a: float, b: float, dt: float) -> _SimVelocity: ...
+    @staticmethod
+    def lowpass(n: int, alpha: float, dt: float) -> _SimVelocity: ...
+    def reset(self, q: _Vector, qd: _Vector) -> None: ...
+    @property
+    def state(self) -> tuple[list[float], list[float]]: ...
+    def update(self, q_meas: _Vector, qd_true: _Vector) -> list[float]: ...
+
+@final
+class _SimMotor:
+    """The motors: limits (N·m, inf = none) and the run's torque noise (N·m)."""
+
+    def __new__(cls, limits: _Vector) -> _SimMotor: ...
+    def set_noise(self, noise: NDArray[np.float64] | None = None) -> None: ...
+    def apply(self, tick: int, tau: _Vector) -> list[float]: ...
+
+@final
+class _SimWorld:
+    """The world around a pymunk space (``phri.sim.World`` builds it)."""
+
+    def __new__(
+        cls,
+        functions: list[int],
+        space: int,
+        links: list[int],
+        arm: PlanarArm,
+        com: list[float],
+        dt: float,
+        substeps: int,
+        friction: _SimFriction,
+        keep: list[object],
+    ) -> _SimWorld: ...
+    @staticmethod
+    def function_names() -> list[tuple[str, str]]: ...
+    def keep_alive(self, obj: object) -> None: ...
+    def register_part(self, body: int, part: int) -> None: ...
+    def track(self, body: int, x: float, y: float) -> None: ...
+    def state(self) -> tuple[list[float], list[float]]: ...
+    def step(self, tau: _Vector) -> list[float]: ...
+    def collect(self, q: _Vector) -> list[float]: ...
+    @property
+    def last_contact_count(self) -> int: ...
+    def reset_friction(self) -> None: ...
+    @property
+    def bristle_state(self) -> list[float]: ...
+    @property
+    def row_width(self) -> int: ...
+    def start(
+        self,
+        ticks: int,
+        encoder: _SimEncoder,
+        velocity: _SimVelocity,
+        motor: _SimMotor,
+        extra: int,
+    ) -> tuple[list[float], list[float], list[float]]: ...
+    def set_reference(
+        self,
+        q_d: NDArray[np.float64] | None = None,
+        qd_d: NDArray[np.float64] | None = None,
+        qdd_d: NDArray[np.float64] | None = None,
+    ) -> None: ...
+    def sense(self) -> tuple[list[float], list[float]]: ...
+    def act(self, tau_cmd: _Vector, state: list[float], *extra: float) -> None: ...
+    def run(self, controller: Controller, stop: int, *extra: float) -> None: ...
+    @property
+    def tick(self) -> int: ...
+    @property
+    def finite(self) -> bool: ...
+    def log(self) -> NDArray[np.float64]: ...
+
+def _sim_joint_positions(arm: PlanarArm, q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The joint positions (base, joints, tip; m) at each row of a (T, n) trajectory q (rad):
+    (T, n + 1, 2)."""

@@ -52,6 +52,13 @@ pub struct PyController {
     row: Vec<f64>,
 }
 
+impl PyController {
+    /// The core controller, for the simulated world's tick (`crate::world`).
+    pub(crate) fn core_mut(&mut self) -> &mut Controller {
+        &mut self.inner
+    }
+}
+
 #[pymethods]
 impl PyController {
     #[new]
@@ -383,32 +390,7 @@ impl PyController {
             crate::entry::reject_unknown(kwargs, "Controller", Some("state_row"))?;
             let mut this = borrow_mut(slf, "Controller")?;
             let this = &mut *this;
-            let c = &this.inner;
-            let e = c.estimate();
-            let flag = |b: bool| if b { 1.0 } else { 0.0 };
-            let link = |l: Option<usize>| l.map_or(-1.0, |v| v as f64);
-            let head = c
-                .momentum_residual()
-                .iter()
-                .chain(c.error_residual())
-                .copied()
-                .chain([flag(c.is_active()), link(c.link())])
-                .chain(c.reference().iter().copied());
-            let tail = [
-                flag(c.is_contact()),
-                link(e.link),
-                e.force[0],
-                e.force[1],
-                e.normal_force,
-                e.distance,
-                e.point[0],
-                e.point[1],
-                e.moment,
-                flag(e.is_valid()),
-                f64::from(e.status.code()),
-            ];
-            this.row.clear();
-            this.row.extend(head.chain(tail));
+            crate::world::state_row(&this.inner, &mut this.row);
             PyTuple::new(py, &this.row)
         })
     }
