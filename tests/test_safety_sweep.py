@@ -214,18 +214,31 @@ def test_kill_9_mid_run_then_resume_gives_exactly_the_uninterrupted_rows(local_d
 
 
 def test_a_second_writer_is_refused_and_the_first_keeps_running(local_db, tmp_path) -> None:
+    # Long enough that the first is still running while the second starts (its imports take
+    # about a second): the first is stopped with Ctrl-C once the second has been refused.
+    spec = sw.SweepSpec(n=400, seed=3, quick=True)
     out = tmp_path / "busy.db"
-    first = _start(tmp_path, out, workers=1)
+    first = _start(tmp_path, out, workers=1, spec=spec)
     _wait_rows(out, 1, first)
-    second = _start(tmp_path, out, workers=1, resume=True)
+    second = _start(tmp_path, out, workers=1, spec=spec, resume=True)
     _, err = second.communicate(timeout=60)
     assert second.returncode == 2, err
     assert "another sweep is writing to it" in err and "busy.db" in err, err
     with pytest.raises(PhriError, match="another sweep is writing to it"):
-        sw.run_sweep(SWEEP, out, resume=True)
+        sw.run_sweep(spec, out, resume=True, thresholds=THR)
+    assert first.poll() is None, "the first sweep ended before the second was refused"
+    seen = _count(out)
+    _wait_rows(out, seen + 1, first)  # and it keeps committing rows
+    os.killpg(first.pid, signal.SIGINT)
     stdout, stderr = first.communicate(timeout=120)
-    assert first.returncode == 0, (stdout, stderr)
-    assert _same(_rows(out), _rows(local_db))
+    assert first.returncode == 130, (stdout, stderr)
+    rows = _rows(out)
+    assert len(rows) == len({r["index"] for r in rows}) >= seen + 1
+    # A run's draw depends on the seed and its index only (not n): the rows the first sweep
+    # committed are those of the uninterrupted eight-run sweep, bit for bit.
+    ours = {r["index"]: r for r in rows}
+    common = [r for r in _rows(local_db) if r["index"] in ours]
+    assert common and _same([ours[r["index"]] for r in common], common)
 
 
 def test_a_killed_worker_is_replaced_and_its_run_retried(local_db, tmp_path) -> None:

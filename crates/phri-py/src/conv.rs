@@ -104,6 +104,20 @@ fn copy_numbers<'py>(
     all_numbers
 }
 
+/// Copies an array of any size into a new buffer, refused with a `DomainError` naming the
+/// argument (not aborted) when it is larger than `MAX_BUFFER_BYTES` or cannot be allocated: a
+/// strided view of a few bytes may claim 10^12 elements.
+fn copy_all<'a>(
+    name: &'static str,
+    len: usize,
+    values: impl Iterator<Item = &'a f64>,
+) -> PyResult<Vec<f64>> {
+    let mut v = phri_core::try_capacity::<f64>(name, "a copy of the input", len)
+        .map_err(crate::errors::to_py_err)?;
+    v.extend(values.copied());
+    Ok(v)
+}
+
 fn len_err(name: &str, expected: usize, got: usize) -> PyErr {
     ShapeError::new_err(format!("{name}: expected {expected} values, got {got}"))
 }
@@ -113,7 +127,8 @@ pub fn read_vec(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<Vec<f64>
     // A 1-D float64 array is read directly: `numpy.asarray` would return it unchanged, after
     // two calls into numpy from here.
     if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
-        return Ok(arr.readonly().as_array().to_vec());
+        let ro = arr.readonly();
+        return copy_all(name, ro.len(), ro.as_array().iter());
     }
     if obj.is_instance_of::<PyFloat>() || obj.is_instance_of::<PyInt>() {
         return Ok(vec![
@@ -128,7 +143,8 @@ pub fn read_vec(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<Vec<f64>
             let a = arr
                 .cast::<PyArray1<f64>>()
                 .map_err(|_| not_numeric(name, obj))?;
-            Ok(a.readonly().as_array().to_vec())
+            let ro = a.readonly();
+            copy_all(name, ro.len(), ro.as_array().iter())
         }
         _ => {
             let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
@@ -163,10 +179,7 @@ pub fn read_rows(
         .cast::<PyArray2<f64>>()
         .map_err(|_| not_numeric(name, obj))?;
     let ro = a.readonly();
-    let data: Vec<f64> = match ro.as_slice() {
-        Ok(s) => s.to_vec(),
-        Err(_) => ro.as_array().iter().copied().collect(),
-    };
+    let data = copy_all(name, ro.len(), ro.as_array().iter())?;
     Ok((data, shape[0]))
 }
 
