@@ -31,6 +31,7 @@ nav:
   - The simulated world:
       - World and sensors: simulation.md
       - Threshold calibration: calibration.md
+  - Errors, limits and guarantees: errors.md
   - For maintainers:
       - Design decisions: design-notes.md
       - Core architecture: core-architecture.md
