@@ -273,15 +273,30 @@ class Plant:
 class MomentumObserver:
     """The momentum observer (docs/residuals.md, trapezoid discretization): r follows tau_ext
     through a first-order lag of time constant 1/K_I. ``gain`` K_I (1/s, > 0) per joint or one
-    value; ``dt`` (s, > 0). Call ``reset`` at the first sample, then ``update`` every period."""
+    value; ``dt`` (s, > 0). ``torque`` "held" (the torque of a period: a command, the default) or
+    "sampled" (the value of a measured torque at each sample); ``friction`` a JointFriction
+    subtracted from the torque. Call ``reset`` at the first sample, then ``update`` every
+    period."""
 
-    def __new__(cls, arm: PlanarArm, gain: _Gains, dt: float = ...) -> MomentumObserver: ...
-    def reset(self, q: _Vector, qd: _Vector) -> None:
-        """Starts at (q, qd): p_0 = M(q) qd, integral and r cleared."""
+    def __new__(
+        cls,
+        arm: PlanarArm,
+        gain: _Gains,
+        dt: float = ...,
+        *,
+        torque: Literal["held", "sampled"] | None = None,
+        friction: JointFriction | None = None,
+    ) -> MomentumObserver: ...
+    def reset(self, q: _Vector, qd: _Vector, tau: _Vector | None = None) -> None:
+        """Starts at (q, qd): p_0 = M(q) qd, integral and r cleared. ``tau`` (N·m): the torque
+        sample at (q, qd), required with torque="sampled"."""
 
-    def update(self, q: _Vector, qd: _Vector, tau: _Vector) -> _FloatArray:
-        """One update with the new (q, qd) and ``tau``, the torque applied over the period that
-        just ended (N·m). Returns r (N·m), shape (n,)."""
+    def update(
+        self, q: _Vector, qd: _Vector, tau: _Vector, dt: float | None = None
+    ) -> _FloatArray:
+        """One update with the new (q, qd) and ``tau`` (N·m): held, the torque applied over the
+        period that just ended; sampled, the torque at (q, qd). ``dt`` (s): the period since the
+        last sample (default: the observer's). Returns r (N·m), shape (n,)."""
 
     @property
     def residual(self) -> _FloatArray:
@@ -295,6 +310,14 @@ class MomentumObserver:
     def dt(self) -> float:
         """The period (s)."""
 
+    @property
+    def torque(self) -> Literal["held", "sampled"]:
+        """What a torque sample means to this observer."""
+
+    @property
+    def friction(self) -> JointFriction | None:
+        """The friction model subtracted from the torque (None: none)."""
+
 def error_residual(
     arm: PlanarArm,
     q: _Vector,
@@ -303,16 +326,31 @@ def error_residual(
     qd_ref: _Vector,
     kp: _Gains,
     kd: _Gains | None = None,
+    *,
+    friction: JointFriction | None = None,
 ) -> _FloatArray:
     """The error-based estimate ``M(q)[K_P (q − q_ref) + K_D (qd − qd_ref)]`` (N·m),
     docs/residuals.md, with the sign of docs/paper-differences.md (a push that makes q exceed
-    q_ref is positive); ``kd=None`` is the paper's K_P-only form. ``kp`` (1/s²), ``kd`` (1/s)."""
+    q_ref is positive); ``kd=None`` is the paper's K_P-only form. ``kp`` (1/s²), ``kd`` (1/s).
+    ``friction``: the friction a computed-torque loop did not compensate, added as tau_f(qd)."""
 
 def replay_observer(
-    arm: PlanarArm, q: _Log, qd: _Log, tau: _Log, gain: _Gains, dt: float = ...
+    arm: PlanarArm,
+    q: _Log,
+    qd: _Log,
+    tau: _Log,
+    gain: _Gains,
+    dt: float | None = None,
+    *,
+    time: _Vector | None = None,
+    torque: Literal["held", "sampled"] | None = None,
+    friction: JointFriction | None = None,
 ) -> _FloatArray:
     """Runs the momentum observer over a whole log: ``q`` (rad), ``qd`` (rad/s), ``tau`` (N·m)
-    of shape (T, n), ``tau[k]`` applied from sample k to k+1. Returns r, shape (T, n), r[0] = 0."""
+    of shape (T, n). ``torque`` "held" (default): ``tau[k]`` applied from sample k to k+1;
+    "sampled": the torque at sample k. Samples ``dt`` s apart (default 1 ms) or at the times
+    ``time`` (s, shape (T,), strictly increasing). ``friction`` is subtracted from the torque.
+    Returns r, shape (T, n), r[0] = 0."""
 
 # ---------------------------------------------------------------------------------------------
 # Detection and isolation (docs/detection.md)
@@ -547,7 +585,12 @@ class Controller:
     (``contact``); ``threshold_velocity_gain`` (N·m·s/rad, ≥ 0) scales every level of joint i to
     ``level_i + gain_i·|qd_i|``; ``bias_window`` (s, ≥ 0, 0 = off): after construction or
     ``reset`` (or ``capture_bias``) the residual in use is averaged over the window with
-    detection off, and that bias is subtracted afterwards."""
+    detection off, and that bias is subtracted afterwards.
+
+    ``friction`` (a JointFriction, default None): the joint friction the model knows. The
+    observer subtracts it from the applied torque and the computed-torque law adds it to its
+    feed-forward, so that the error residual sees the contact torque alone (docs/residuals.md).
+    """
 
     def __new__(
         cls,
@@ -577,6 +620,7 @@ class Controller:
         contact_threshold: _Gains | None = None,
         threshold_velocity_gain: _Gains | None = None,
         bias_window: float = 0.0,
+        friction: JointFriction | None = None,
     ) -> Controller: ...
     def reset(self, q: _Vector, qd: _Vector) -> None:
         """Starts over at the measured state: observer (p_0), detector, estimator, clock."""

@@ -153,6 +153,8 @@ impl PhriControllerOptions {
                 "PHRI_SWITCH_DEFAULT (0), PHRI_SWITCH_OFF (1) or PHRI_SWITCH_ON (2)",
             )?,
             bias_window: self.bias_window.get(),
+            // The C ABI has no friction model (yet).
+            friction: None,
         })
     }
 }

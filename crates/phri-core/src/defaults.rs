@@ -12,6 +12,7 @@ use crate::control::max_eig_mass_kc;
 use crate::controller::{ControllerConfig, Reaction, ResidualKind};
 use crate::detect::DetectorConfig;
 use crate::error::{Error, Result, check_positive, check_positive_scalar};
+use crate::friction::JointFriction;
 
 /// Control period (s): 1 kHz.
 pub const DT: f64 = 1e-3;
@@ -46,6 +47,11 @@ pub const REFLEX_DURATION: f64 = 0.05;
 pub const ESTIMATOR_GAIN: f64 = 10.0;
 /// Below this contact force (N) the estimated point is held.
 pub const MIN_FORCE: f64 = 0.5;
+/// Smoothing velocity v_s (rad/s) of a joint friction model (`friction.rs`): 4× the rest-noise
+/// std of the paper-like velocity estimate (0.005 rad/s), so that noise at rest moves the
+/// Coulomb term by ~±F_c/4 instead of ±F_c, while a joint moving at 0.06 rad/s already sees
+/// 99.5 % of F_c.
+pub const FRICTION_SMOOTHING_VELOCITY: f64 = 0.02;
 
 /// `first` on joint 0 and `rest` on every further joint.
 pub fn paper_pattern(n: usize, (first, rest): (f64, f64)) -> Vec<f64> {
@@ -174,6 +180,8 @@ pub struct ControllerOptions {
     pub initial_distance: Option<f64>,
     pub error_kd: Option<bool>,
     pub bias_window: Option<f64>,
+    /// `None`: no friction model.
+    pub friction: Option<JointFriction>,
 }
 
 impl ControllerOptions {
@@ -277,6 +285,7 @@ impl ControllerOptions {
                 self.initial_distance,
             )?,
             bias_window: self.bias_window.unwrap_or(0.0),
+            friction: self.friction.clone(),
         };
         cfg.validate(arm)?;
         Ok(cfg)

@@ -27,10 +27,8 @@
 
 use crate::error::{Arg, Error, Result, check_non_negative, check_positive, expand_per_joint};
 
-/// Default smoothing velocity v_s (rad/s): 4× the rest-noise std of the paper-like velocity
-/// estimate (0.005 rad/s), so that noise at rest moves the Coulomb term by ~±F_c/4 instead of
-/// ±F_c, while a joint moving at 0.06 rad/s already sees 99.5 % of F_c.
-pub const DEFAULT_SMOOTHING_VELOCITY: f64 = 0.02;
+/// Default smoothing velocity v_s (rad/s): [`crate::defaults::FRICTION_SMOOTHING_VELOCITY`].
+pub const DEFAULT_SMOOTHING_VELOCITY: f64 = crate::defaults::FRICTION_SMOOTHING_VELOCITY;
 
 /// The regressor of one joint's friction at velocity `v`: `[φ_v, φ_c, φ_s]`, so that
 /// `tau_f = b φ_v + F_c φ_c + F_s φ_s`. `inv_smoothing = 1 / v_s`; `inv_stribeck = 1 / v_st`, or

@@ -44,6 +44,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::arm::PlanarArm;
 use crate::error::{Arg, Error, Result, check_finite, check_positive, expand_per_joint};
 use crate::friction::JointFriction;
+use crate::signal::TorqueSignal;
 use filter::{Grid, LowPass};
 use regressor::Layout;
 
@@ -58,37 +59,6 @@ pub const DEFAULT_FILTER_ORDER: usize = 4;
 pub const DEFAULT_MIN_SPEED: f64 = 0.1;
 /// A regressor whose column-scaled condition number exceeds this is rank deficient.
 const MAX_CONDITION: f64 = 1e10;
-
-/// What a logged torque sample means.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TorqueSignal {
-    /// `tau[k]` was applied from `t[k]` to `t[k+1]` (a commanded torque in a digital loop; the
-    /// convention of phri's own loop, plant, simulation log and `replay_observer`).
-    Held,
-    /// `tau[k]` is the value at `t[k]` of a continuous signal (a measured torque).
-    Sampled,
-}
-
-impl TorqueSignal {
-    /// `"held"` or `"sampled"`.
-    pub fn from_name(name: &str) -> Result<Self> {
-        match name {
-            "held" => Ok(Self::Held),
-            "sampled" => Ok(Self::Sampled),
-            other => Err(Error::Invalid {
-                arg: "torque",
-                reason: format!("expected \"held\" or \"sampled\", got {other:?}"),
-            }),
-        }
-    }
-    /// The name accepted by [`TorqueSignal::from_name`].
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Held => "held",
-            Self::Sampled => "sampled",
-        }
-    }
-}
 
 /// Where the identification takes the joint velocity from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -33,6 +33,7 @@ mod kinematics;
 mod model;
 mod observer;
 mod plant;
+mod signal;
 mod specialise;
 
 pub use arm::PlanarArm;
@@ -55,10 +56,12 @@ pub use friction::{DEFAULT_SMOOTHING_VELOCITY, JointFriction};
 pub use identify::{
     BaseParameters, DEFAULT_BASE_FREQUENCY, DEFAULT_CANDIDATES, DEFAULT_CUTOFF_HZ,
     DEFAULT_FILTER_ORDER, DEFAULT_HARMONICS, DEFAULT_MIN_SPEED, FourierConfig, FourierTrajectory,
-    Identification, IdentifyOptions, TorqueSignal, VelocitySource, arm_from_base, base_parameters,
+    Identification, IdentifyOptions, VelocitySource, arm_from_base, base_parameters,
     fourier_trajectory, identify, zero_phase_velocity,
 };
 pub use observer::{
-    MomentumObserver, ObserverCore, error_residual, error_residual_into, replay_observer,
+    MomentumObserver, ObserverCore, ObserverOptions, Sampling, error_residual, error_residual_into,
+    error_residual_with, replay_observer, replay_observer_with,
 };
 pub use plant::{Integrator, Plant, PointForce};
+pub use signal::TorqueSignal;

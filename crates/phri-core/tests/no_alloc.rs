@@ -12,7 +12,9 @@ use std::cell::Cell;
 
 use phri_core::{
     ContactInput, Controller, ControllerConfig, DetectorConfig, EstimatorConfig, EstimatorMethod,
-    Integrator, PlanarArm, Plant, PointForce, Reaction, ResidualKind, Trajectory, run_closed_loop,
+    Integrator, JointFriction, MomentumObserver, ObserverOptions, PlanarArm, Plant, PointForce,
+    Reaction, ResidualKind, TorqueSignal, Trajectory, Workspace, error_residual_into,
+    run_closed_loop,
 };
 
 struct Counting;
@@ -49,12 +51,14 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// A controller with every detector option on, `reaction` and `method`, following a sinusoid.
+/// A controller with every detector option on, `reaction`, `method` and `friction`, following
+/// a sinusoid.
 fn controller(
     arm: &PlanarArm,
     residual: ResidualKind,
     reaction: Reaction,
     method: EstimatorMethod,
+    friction: Option<JointFriction>,
 ) -> Controller {
     let n = arm.n();
     let mut cfg = ControllerConfig::paper(arm, residual, &[0.3]).unwrap();
@@ -67,6 +71,7 @@ fn controller(
     cfg.reaction = reaction;
     cfg.estimator = EstimatorConfig::try_new(method, 10.0, 1e-3, 0.5, None).unwrap();
     cfg.error_kd = true;
+    cfg.friction = friction;
     let mut ctl = Controller::try_new(arm, cfg).unwrap();
     ctl.set_trajectory(Trajectory::Sinusoid {
         offset: vec![0.4; n],
@@ -84,9 +89,10 @@ fn allocations_during(
     reaction: Reaction,
     method: EstimatorMethod,
     integrator: Integrator,
+    friction: Option<JointFriction>,
 ) -> usize {
     let n = arm.n();
-    let mut ctl = controller(arm, residual, reaction, method);
+    let mut ctl = controller(arm, residual, reaction, method, friction);
     let mut plant = Plant::with_integrator(arm, 1e-3, integrator).unwrap();
     let q0 = vec![0.4; n];
     plant.set_state(&q0, &vec![0.0; n]).unwrap();
@@ -123,6 +129,7 @@ fn allocations_of_run(arm: &PlanarArm, integrator: Integrator, steps: usize) -> 
         ResidualKind::Momentum,
         Reaction::Stop,
         EstimatorMethod::Adaptive,
+        None,
     );
     let mut plant = Plant::with_integrator(arm, 1e-3, integrator).unwrap();
     plant.set_state(&vec![0.4; n], &vec![0.0; n]).unwrap();
@@ -186,8 +193,14 @@ fn the_cycle_allocates_nothing() {
         for (residual, reaction) in reactions {
             for method in [EstimatorMethod::Adaptive, EstimatorMethod::Direct] {
                 for integrator in [Integrator::Rk4, Integrator::SemiImplicitEuler] {
-                    let count =
-                        allocations_during(arm, residual, reaction.clone(), method, integrator);
+                    let count = allocations_during(
+                        arm,
+                        residual,
+                        reaction.clone(),
+                        method,
+                        integrator,
+                        None,
+                    );
                     assert_eq!(
                         count, 0,
                         "n = {n}, {residual:?}, {reaction:?}, {method:?}, {integrator:?}: \
@@ -207,5 +220,87 @@ fn a_closed_loop_run_allocates_the_same_whatever_its_length() {
             let long = allocations_of_run(arm, integrator, 2000);
             assert_eq!(short, long, "n = {}, {integrator:?}", arm.n());
         }
+    }
+}
+
+/// Joint friction with the Stribeck term on `n` joints.
+fn friction(n: usize) -> JointFriction {
+    JointFriction::try_new(n, &[0.3], &[0.4], &[0.02])
+        .and_then(|f| f.with_stribeck(&[0.5], &[0.05]))
+        .unwrap()
+}
+
+#[test]
+fn friction_and_the_torque_conventions_allocate_nothing() {
+    for arm in &arms() {
+        let n = arm.n();
+        // The controller with a friction model (observer and computed-torque feed-forward).
+        for (residual, reaction) in [
+            (ResidualKind::Momentum, Reaction::None),
+            (ResidualKind::Error, Reaction::Strategy { kc: vec![5.0; n] }),
+            (ResidualKind::Momentum, Reaction::Stop),
+        ] {
+            let count = allocations_during(
+                arm,
+                residual,
+                reaction.clone(),
+                EstimatorMethod::Adaptive,
+                Integrator::Rk4,
+                Some(friction(n)),
+            );
+            assert_eq!(
+                count, 0,
+                "n = {n}, {residual:?}, {reaction:?}: {count} allocations"
+            );
+        }
+        // The observer alone, both torque conventions, friction, irregular periods.
+        for torque in [TorqueSignal::Held, TorqueSignal::Sampled] {
+            let options = ObserverOptions {
+                torque,
+                friction: Some(friction(n)),
+            };
+            let mut obs = MomentumObserver::try_with_options(arm, &[50.0], 1e-3, options).unwrap();
+            let (mut q, mut qd, mut tau) = (vec![0.3; n], vec![0.0; n], vec![0.1; n]);
+            obs.reset_with_torque(&q, &qd, &tau).unwrap();
+            let before = allocations();
+            for k in 0..3000 {
+                let s = k as f64 * 1e-3;
+                q.iter_mut().for_each(|x| *x = 0.3 + 0.2 * s.sin());
+                qd.iter_mut().for_each(|x| *x = 0.2 * s.cos());
+                tau.iter_mut().for_each(|x| *x = 0.1 * (2.0 * s).cos());
+                let dt = 1e-3 * (1.0 + 0.3 * (k % 3) as f64);
+                std::hint::black_box(obs.update_dt(&q, &qd, &tau, dt).unwrap());
+            }
+            let count = allocations() - before;
+            assert_eq!(
+                count, 0,
+                "n = {n}, observer {torque:?}: {count} allocations"
+            );
+        }
+        // The error residual with friction.
+        let f = friction(n);
+        let mut ws = Workspace::new(arm);
+        let (q, qd, q_ref, kp) = (vec![0.3; n], vec![0.2; n], vec![0.25; n], vec![100.0; n]);
+        let (mut scratch, mut out) = (vec![0.0; n], vec![0.0; n]);
+        arm.update_kinematics(&q, &mut ws);
+        let before = allocations();
+        for _ in 0..1000 {
+            error_residual_into(
+                arm,
+                &mut ws,
+                &q,
+                &qd,
+                &q_ref,
+                &qd,
+                &kp,
+                None,
+                Some(&f),
+                &mut scratch,
+                &mut out,
+            );
+            std::hint::black_box(&out);
+        }
+        let count = allocations() - before;
+        assert_eq!(count, 0, "n = {n}, error residual: {count} allocations");
     }
 }

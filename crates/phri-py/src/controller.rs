@@ -40,7 +40,8 @@ fn per_joint_or(
 /// (`stiffness` N·m/rad, `damping` N·m·s/rad) or "reflex" (`reflex_gain`, `reflex_duration` s);
 /// `torque_limit` (N·m, None = unlimited); `estimator` "adaptive" or "direct",
 /// `estimator_gain` k_a (1/s), `min_force` (N), `initial_distance` (m); `error_kd` adds the
-/// K_D term to the error residual.
+/// K_D term to the error residual; `friction` (a `phri.JointFriction`) is subtracted from the
+/// torque in the observer and compensated in the computed-torque feed-forward.
 #[pyclass(name = "Controller", module = "phri._core")]
 pub struct PyController {
     inner: Controller,
@@ -60,7 +61,7 @@ impl PyController {
         reaction = "none".to_owned(), kc = None, stiffness = None, damping = None, reflex_gain = None,
         reflex_duration = phri_core::defaults::REFLEX_DURATION, torque_limit = None, estimator = "adaptive".to_owned(), estimator_gain = phri_core::defaults::ESTIMATOR_GAIN,
         min_force = phri_core::defaults::MIN_FORCE, initial_distance = None, error_kd = false, contact_threshold = None,
-        threshold_velocity_gain = None, bias_window = 0.0
+        threshold_velocity_gain = None, bias_window = 0.0, friction = None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -89,6 +90,7 @@ impl PyController {
         contact_threshold: Option<&Bound<'_, PyAny>>,
         threshold_velocity_gain: Option<&Bound<'_, PyAny>>,
         #[pyo3(from_py_with = crate::conv::args::bias_window)] bias_window: f64,
+        friction: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let a = &arm.inner;
         let n = a.n();
@@ -125,6 +127,7 @@ impl PyController {
             initial_distance,
             error_kd: Some(error_kd),
             bias_window: Some(bias_window),
+            friction: crate::observer::read_friction(friction)?,
         };
         let cfg = options.resolve(a).py()?;
         let inner = Controller::try_new(a, cfg).py()?;
@@ -437,6 +440,12 @@ impl PyController {
         d.set_item("min_force", c.estimator.min_force)?;
         d.set_item("initial_distance", c.estimator.initial_distance)?;
         d.set_item("bias_window", c.bias_window)?;
+        d.set_item(
+            "friction",
+            c.friction
+                .clone()
+                .map(|f| crate::friction::PyJointFriction { inner: f }),
+        )?;
         Ok(d)
     }
     /// The reaction gain K_C in use (None unless reaction="strategy").

@@ -1,15 +1,46 @@
 //! `phri.MomentumObserver`, `phri.error_residual`, `phri.replay_observer`.
 
 use numpy::{PyArray1, PyArray2};
-use phri_core::MomentumObserver;
+use phri_core::{JointFriction, MomentumObserver, ObserverOptions, Sampling, TorqueSignal};
 use pyo3::prelude::*;
 
 use crate::arm::PyPlanarArm;
-use crate::conv::{mat_out, read_per_joint, read_rows, read_vec, read_vec_into, vec_out};
-use crate::errors::IntoPyResult;
+use crate::conv::{
+    mat_out, read_per_joint, read_rows, read_scalar, read_str, read_vec, read_vec_into, type_name,
+    vec_out,
+};
+use crate::errors::{IntoPyResult, PhriError, ShapeError};
+use crate::friction::PyJointFriction;
 
-/// The momentum observer (`docs/residuals.md`): r → tau_ext through a first-order lag of time constant
-/// 1/gain. `gain` K_I (1/s): one value or one per joint; `dt` (s).
+/// A `friction=` argument: a `phri.JointFriction` or None.
+pub(crate) fn read_friction(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<JointFriction>> {
+    match obj {
+        None => Ok(None),
+        Some(o) if o.is_none() => Ok(None),
+        Some(o) => o
+            .cast::<PyJointFriction>()
+            .map(|f| Some(f.get().inner.clone()))
+            .map_err(|_| {
+                PhriError::new_err(format!(
+                    "friction: expected a phri.JointFriction or None, got {}",
+                    type_name(o)
+                ))
+            }),
+    }
+}
+
+/// A `torque=` argument: "held" or "sampled".
+fn read_torque(obj: Option<&Bound<'_, PyAny>>) -> PyResult<TorqueSignal> {
+    match obj {
+        None => Ok(TorqueSignal::Held),
+        Some(o) => TorqueSignal::from_name(&read_str(o, "torque")?).py(),
+    }
+}
+
+/// The momentum observer (`docs/residuals.md`): r → tau_ext through a first-order lag of time
+/// constant 1/gain. `gain` K_I (1/s): one value or one per joint; `dt` (s); `torque` "held"
+/// (the torque of a period, a command) or "sampled" (a measured torque); `friction` a
+/// `phri.JointFriction` subtracted from the torque.
 #[pyclass(name = "MomentumObserver", module = "phri._core")]
 pub struct PyMomentumObserver {
     inner: MomentumObserver,
@@ -19,43 +50,69 @@ pub struct PyMomentumObserver {
 #[pymethods]
 impl PyMomentumObserver {
     #[new]
-    #[pyo3(signature = (arm, gain, dt = phri_core::defaults::DT))]
+    #[pyo3(signature = (arm, gain, dt = phri_core::defaults::DT, *, torque = None, friction = None))]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         gain: &Bound<'_, PyAny>,
         #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
+        torque: Option<&Bound<'_, PyAny>>,
+        friction: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let n = arm.inner.n();
         let gain = read_per_joint(gain, "gain", n)?;
-        let inner = MomentumObserver::try_new(&arm.inner, &gain, dt).py()?;
+        let options = ObserverOptions {
+            torque: read_torque(torque)?,
+            friction: read_friction(friction)?,
+        };
+        let inner = MomentumObserver::try_with_options(&arm.inner, &gain, dt, options).py()?;
         Ok(Self {
             inner,
             buf: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
         })
     }
 
-    /// Starts at (q, qd): p_0 = M(q) qd, integral and r cleared.
-    fn reset(&mut self, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>) -> PyResult<()> {
-        let [bq, bqd, _] = &mut self.buf;
+    /// Starts at (q, qd): p_0 = M(q) qd, integral and r cleared. `tau`: the torque sample at
+    /// (q, qd), required with torque="sampled".
+    #[pyo3(signature = (q, qd, tau = None))]
+    fn reset(
+        &mut self,
+        q: &Bound<'_, PyAny>,
+        qd: &Bound<'_, PyAny>,
+        tau: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let [bq, bqd, btau] = &mut self.buf;
         read_vec_into(q, "q", bq)?;
         read_vec_into(qd, "qd", bqd)?;
-        self.inner.reset(bq, bqd).py()
+        match tau {
+            Some(t) if !t.is_none() => {
+                read_vec_into(t, "tau", btau)?;
+                self.inner.reset_with_torque(bq, bqd, btau).py()
+            }
+            _ => self.inner.reset(bq, bqd).py(),
+        }
     }
 
-    /// One update with the new (q, qd) and `tau`, the torque applied over the period that
-    /// just ended (N·m). Returns r (N·m), shape (n,).
+    /// One update with the new (q, qd) and `tau` (N·m): held, the torque applied over the
+    /// period that just ended; sampled, the torque at (q, qd). `dt` (s): this period (default:
+    /// the observer's). Returns r (N·m), shape (n,).
+    #[pyo3(signature = (q, qd, tau, dt = None))]
     fn update<'py>(
         &mut self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
+        dt: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let dt = match dt {
+            Some(d) if !d.is_none() => read_scalar(d, "dt")?,
+            _ => self.inner.dt(),
+        };
         let [bq, bqd, btau] = &mut self.buf;
         read_vec_into(q, "q", bq)?;
         read_vec_into(qd, "qd", bqd)?;
         read_vec_into(tau, "tau", btau)?;
-        Ok(vec_out(py, self.inner.update(bq, bqd, btau).py()?))
+        Ok(vec_out(py, self.inner.update_dt(bq, bqd, btau, dt).py()?))
     }
 
     /// The current residual r (N·m).
@@ -73,12 +130,26 @@ impl PyMomentumObserver {
     fn dt(&self) -> f64 {
         self.inner.dt()
     }
+    /// "held" or "sampled".
+    #[getter]
+    fn torque(&self) -> &'static str {
+        self.inner.torque_signal().name()
+    }
+    /// The friction model subtracted from the torque (None: none).
+    #[getter]
+    fn friction(&self) -> Option<PyJointFriction> {
+        self.inner
+            .friction()
+            .map(|f| PyJointFriction { inner: f.clone() })
+    }
 }
 
-/// `M(q) [K_P (q − q_ref) + K_D (qd − qd_ref)]` (N·m), `docs/residuals.md`, with the sign of `docs/conventions.md`; `kd=None` is
-/// the paper's K_P-only form. Gains: one value or one per joint.
+/// `M(q) [K_P (q − q_ref) + K_D (qd − qd_ref)]` (N·m), `docs/residuals.md`, with the sign of
+/// `docs/conventions.md`; `kd=None` is the paper's K_P-only form. Gains: one value or one per
+/// joint. `friction`: the friction the computed-torque loop did not compensate, added as
+/// `tau_f(qd)`.
 #[pyfunction]
-#[pyo3(signature = (arm, q, qd, q_ref, qd_ref, kp, kd = None))]
+#[pyo3(signature = (arm, q, qd, q_ref, qd_ref, kp, kd = None, *, friction = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn error_residual<'py>(
     py: Python<'py>,
@@ -89,9 +160,11 @@ pub fn error_residual<'py>(
     qd_ref: &Bound<'py, PyAny>,
     kp: &Bound<'py, PyAny>,
     kd: Option<&Bound<'py, PyAny>>,
+    friction: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let kd = kd.map(|k| read_vec(k, "kd")).transpose()?;
-    let r = phri_core::error_residual(
+    let friction = read_friction(friction)?;
+    let r = phri_core::error_residual_with(
         &arm.inner,
         &read_vec(q, "q")?,
         &read_vec(qd, "qd")?,
@@ -99,15 +172,19 @@ pub fn error_residual<'py>(
         &read_vec(qd_ref, "qd_ref")?,
         &read_vec(kp, "kp")?,
         kd.as_deref(),
+        friction.as_ref(),
     )
     .py()?;
     Ok(vec_out(py, &r))
 }
 
-/// Runs the momentum observer over a whole log: `q`, `qd`, `tau` of shape (T, n), `tau[k]` the
-/// torque applied from sample k to k+1. Returns r, shape (T, n), r[0] = 0.
+/// Runs the momentum observer over a whole log: `q`, `qd`, `tau` of shape (T, n). `torque`
+/// "held": `tau[k]` applied from sample k to k+1; "sampled": the torque at sample k. Samples
+/// `dt` s apart, or at the times `time` (s, shape (T,), strictly increasing). `friction` is
+/// subtracted from the torque. Returns r, shape (T, n), r[0] = 0.
 #[pyfunction]
-#[pyo3(signature = (arm, q, qd, tau, gain, dt = phri_core::defaults::DT))]
+#[pyo3(signature = (arm, q, qd, tau, gain, dt = None, *, time = None, torque = None, friction = None))]
+#[allow(clippy::too_many_arguments)]
 pub fn replay_observer<'py>(
     py: Python<'py>,
     #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
@@ -115,16 +192,50 @@ pub fn replay_observer<'py>(
     qd: &Bound<'py, PyAny>,
     tau: &Bound<'py, PyAny>,
     gain: &Bound<'py, PyAny>,
-    #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
+    dt: Option<&Bound<'py, PyAny>>,
+    time: Option<&Bound<'py, PyAny>>,
+    torque: Option<&Bound<'py, PyAny>>,
+    friction: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let n = arm.inner.n();
+    let dt = match dt {
+        Some(d) if !d.is_none() => Some(read_scalar(d, "dt")?),
+        _ => None,
+    };
+    let time = match time {
+        Some(t) if !t.is_none() => Some(read_vec(t, "time")?),
+        _ => None,
+    };
+    if dt.is_some() && time.is_some() {
+        return Err(PhriError::new_err(
+            "dt: give dt (a fixed period) or time (one time stamp per sample), not both",
+        ));
+    }
     let (q, t) = read_rows(q, "q", n)?;
     let (qd, _) = read_rows(qd, "qd", n)?;
     let (tau, _) = read_rows(tau, "tau", n)?;
+    if let Some(stamps) = &time
+        && stamps.len() != t
+    {
+        return Err(ShapeError::new_err(format!(
+            "time: expected {t} values (the rows of q), got {}",
+            stamps.len()
+        )));
+    }
     let gain = read_per_joint(gain, "gain", n)?;
+    let options = ObserverOptions {
+        torque: read_torque(torque)?,
+        friction: read_friction(friction)?,
+    };
     let model = arm.inner.clone();
     let r = py
-        .detach(|| phri_core::replay_observer(&model, &q, &qd, &tau, &gain, dt))
+        .detach(|| {
+            let sampling = match &time {
+                Some(stamps) => Sampling::Times(stamps),
+                None => Sampling::Period(dt.unwrap_or(phri_core::defaults::DT)),
+            };
+            phri_core::replay_observer_with(&model, &q, &qd, &tau, &gain, sampling, &options)
+        })
         .py()?;
     mat_out(py, r, t, n)
 }

@@ -6,6 +6,7 @@ use crate::contact::EstimatorConfig;
 use crate::control::check_momentum_reaction_stability;
 use crate::detect::DetectorConfig;
 use crate::error::{Error, Result, check_non_negative, check_positive, check_positive_scalar};
+use crate::friction::JointFriction;
 
 /// Which residual drives detection, estimation and the reaction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -87,6 +88,10 @@ pub struct ControllerConfig {
     /// averaged over this window with detection off, and that bias is subtracted afterwards
     /// (a model or friction offset measured at rest, before any contact).
     pub bias_window: f64,
+    /// The joint friction the model knows (`None`: none). The observer subtracts it from the
+    /// applied torque, and the computed-torque law adds it to its feed-forward, so that the
+    /// error residual sees the contact torque alone (`docs/residuals.md`).
+    pub friction: Option<JointFriction>,
 }
 
 impl ControllerConfig {
@@ -130,6 +135,7 @@ impl ControllerConfig {
             len("torque_limit", l)?;
             crate::error::check_positive_limit("torque_limit", l)?;
         }
+        crate::observer::check_friction(self.friction.as_ref(), n)?;
         if (self.estimator.dt - self.dt).abs() > 1e-15 * self.dt {
             return Err(Error::Invalid {
                 arg: "estimator.dt",

@@ -13,7 +13,8 @@ use crate::detect::CollisionDetector;
 use crate::dim::Dim;
 use crate::error::Result;
 use crate::model::Model;
-use crate::observer::Momentum;
+use crate::observer::{Momentum, ObserverOptions};
+use crate::signal::TorqueSignal;
 
 /// The controller's state for one model: each stage owns its own.
 #[derive(Debug, Clone)]
@@ -38,7 +39,15 @@ impl<M: Model> ControllerCore<M> {
     /// The stages for `cfg` (validated against the arm), in the order their checks run.
     pub(crate) fn try_new(model: M, cfg: &ControllerConfig) -> Result<Self> {
         let dim = model.dim();
-        let observer = Momentum::try_new(dim, &cfg.observer_gain, cfg.dt)?;
+        let observer = Momentum::try_with(
+            dim,
+            &cfg.observer_gain,
+            cfg.dt,
+            ObserverOptions {
+                torque: TorqueSignal::Held,
+                friction: cfg.friction.clone(),
+            },
+        )?;
         let detector = CollisionDetector::try_new(cfg.detector.clone(), cfg.dt)?;
         let estimator = ContactState::try_new(cfg.estimator)?;
         let solved_loop = matches!(cfg.reaction, super::config::Reaction::Strategy { .. })
@@ -56,7 +65,13 @@ impl<M: Model> ControllerCore<M> {
                 BiasCapture::new(dim, cfg.bias_window, cfg.dt),
             ),
             estimator,
-            reaction: ReactionStage::new(dim, &cfg.reaction, &cfg.kp, &cfg.kd),
+            reaction: ReactionStage::new(
+                dim,
+                &cfg.reaction,
+                &cfg.kp,
+                &cfg.kd,
+                cfg.friction.clone(),
+            ),
             saturation: Saturation::new(dim, cfg.torque_limit.as_deref()),
             steps: 0,
             model,
@@ -103,7 +118,7 @@ impl<M: Model> ControllerCore<M> {
     /// Starts over at the measured state (q, qd) (checked by the caller).
     pub(crate) fn reset(&mut self, q: &[f64], qd: &[f64]) {
         self.terms.evaluate(&self.model, q, qd);
-        self.residuals.reset(&self.terms);
+        self.residuals.reset(&self.terms, qd);
         self.gate.reset();
         self.estimator.reset();
         self.reaction.reset();
@@ -122,7 +137,7 @@ impl<M: Model> ControllerCore<M> {
 
         // Residuals: both, every tick.
         self.residuals
-            .update_momentum(&self.terms, self.reaction.tau.as_ref(), self.steps);
+            .update_momentum(&self.terms, qd, self.reaction.tau.as_ref(), self.steps);
         let (kp, kd) = self.reaction.gains();
         self.residuals.update_error(
             model,

@@ -11,6 +11,7 @@ use super::reference::Setpoint;
 use super::terms::Terms;
 use crate::control::{computed_torque_terms, impedance_terms};
 use crate::dim::Dim;
+use crate::friction::JointFriction;
 use crate::model::Model;
 
 /// The reaction with its per-joint parameters.
@@ -67,11 +68,19 @@ pub(crate) struct ReactionStage<D: Dim> {
     /// The commanded torque (N·m); saturated by the next stage.
     pub(crate) tau: D::Vector,
     v: D::Vector,
+    /// The friction the computed-torque law compensates in its feed-forward.
+    friction: Option<JointFriction>,
 }
 
 impl<D: Dim> ReactionStage<D> {
-    /// `reaction`, `kp`, `kd` of length n (validated).
-    pub(crate) fn new(dim: D, reaction: &Reaction, kp: &[f64], kd: &[f64]) -> Self {
+    /// `reaction`, `kp`, `kd` of length n and `friction` of n joints (validated).
+    pub(crate) fn new(
+        dim: D,
+        reaction: &Reaction,
+        kp: &[f64],
+        kd: &[f64],
+        friction: Option<JointFriction>,
+    ) -> Self {
         let law = match reaction {
             Reaction::None => Law::None,
             Reaction::Stop => Law::Stop,
@@ -107,6 +116,7 @@ impl<D: Dim> ReactionStage<D> {
             tracked: Setpoint::zeros(dim),
             tau: dim.vector(),
             v: dim.vector(),
+            friction,
         }
     }
 
@@ -232,6 +242,16 @@ impl<D: Dim> ReactionStage<D> {
                 self.v.as_mut(),
                 self.tau.as_mut(),
             );
+            // Friction compensation: the feed-forward also supplies what the friction takes,
+            // so that the tracking error is driven by the contact alone.
+            if let Some(f) = &self.friction {
+                let v = &mut self.v.as_mut()[..n];
+                f.torque_into(&qd[..n], v);
+                let tau = &mut self.tau.as_mut()[..n];
+                for i in 0..n {
+                    tau[i] += v[i];
+                }
+            }
         }
     }
 }

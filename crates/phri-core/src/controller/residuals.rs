@@ -57,34 +57,36 @@ impl<D: Dim> Residuals<D> {
         }
     }
 
-    /// Starts the observer at the sample of `terms`, both residuals zero.
-    pub(crate) fn reset<M: Model<Dim = D>>(&mut self, terms: &Terms<M>) {
+    /// Starts the observer at the sample of `terms` (velocity `qd`), both residuals zero.
+    pub(crate) fn reset<M: Model<Dim = D>>(&mut self, terms: &Terms<M>, qd: &[f64]) {
         self.beta(terms);
         self.observer
-            .reset_from_terms(terms.p.as_ref(), self.beta.as_ref());
+            .reset_from_terms(terms.p.as_ref(), self.beta.as_ref(), qd);
         self.needs_start = false;
         self.error.as_mut().fill(0.0);
     }
 
-    /// The momentum residual at the sample of `terms`; `tau` is the torque applied over the
-    /// period that just ended. On the first tick after construction the observer starts here
-    /// (r = 0); on the first tick after a reset it has started at this sample already.
+    /// The momentum residual at the sample of `terms` (velocity `qd`); `tau` is the torque
+    /// applied over the period that just ended. On the first tick after construction the
+    /// observer starts here (r = 0); on the first tick after a reset it has started at this
+    /// sample already.
     #[inline(always)]
     pub(crate) fn update_momentum<M: Model<Dim = D>>(
         &mut self,
         terms: &Terms<M>,
+        qd: &[f64],
         tau: &[f64],
         steps: u64,
     ) {
         if self.needs_start {
             self.beta(terms);
             self.observer
-                .reset_from_terms(terms.p.as_ref(), self.beta.as_ref());
+                .reset_from_terms(terms.p.as_ref(), self.beta.as_ref(), qd);
             self.needs_start = false;
         } else if steps > 0 {
             self.beta(terms);
             self.observer
-                .update_from_terms(terms.p.as_ref(), self.beta.as_ref(), tau);
+                .update_from_terms(terms.p.as_ref(), self.beta.as_ref(), qd, tau);
         }
     }
 

@@ -7,4 +7,5 @@ mod detect;
 mod dynamics;
 mod identify;
 mod observer;
+mod observer_conventions;
 mod plant;
