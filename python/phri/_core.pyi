@@ -41,6 +41,7 @@ __all__ = [
     "fourier_trajectory",
     "identify",
     "max_stable_kc",
+    "replay_contact",
     "replay_observer",
     "simulate",
     "zero_phase_velocity",
@@ -351,6 +352,35 @@ def replay_observer(
     "sampled": the torque at sample k. Samples ``dt`` s apart (default 1 ms) or at the times
     ``time`` (s, shape (T,), strictly increasing). ``friction`` is subtracted from the torque.
     Returns r, shape (T, n), r[0] = 0."""
+
+def replay_contact(
+    arm: PlanarArm,
+    q: _Log,
+    r: _Log,
+    *,
+    threshold: _Gains,
+    release: _Gains | None = None,
+    norm_threshold: float | None = None,
+    norm_release: float | None = None,
+    contact_threshold: _Gains | None = None,
+    threshold_velocity_gain: _Gains | None = None,
+    qd: _Log | None = None,
+    dt: float = ...,
+    estimator: Literal["adaptive", "direct"] = ...,
+    estimator_gain: float = ...,
+    min_force: float = ...,
+    initial_distance: float | None = None,
+) -> dict[str, _FloatArray]:
+    """Runs the detector and the contact estimator over a log, as the controller does each tick
+    (docs/detection.md, docs/contact-estimation.md): ``q`` (rad) and ``r`` (N·m, the residual
+    with any bias removed) of shape (T, n); ``qd`` (rad/s, (T, n)) with
+    ``threshold_velocity_gain``. Detector settings as ``Controller``'s (N·m); the estimator
+    ``estimator``, ``estimator_gain`` k_a (1/s), ``min_force`` (N), ``initial_distance`` (m) at
+    the period ``dt`` (s).
+
+    Returns arrays: active, contact (T,) bool; link (T,) int (−1: none); est_force (T, 2) N;
+    est_normal_force (N), est_distance (m), est_moment (N·m), each (T,); est_point (T, 2) m;
+    est_valid (T,) bool; est_status (T,) int, an index into ``Controller.estimate_reasons()``."""
 
 # ---------------------------------------------------------------------------------------------
 # Detection and isolation (docs/detection.md)

@@ -33,6 +33,7 @@ mod kinematics;
 mod model;
 mod observer;
 mod plant;
+mod replay;
 mod signal;
 mod specialise;
 
@@ -64,4 +65,5 @@ pub use observer::{
     error_residual_with, replay_observer, replay_observer_with,
 };
 pub use plant::{Integrator, Plant, PointForce};
+pub use replay::{ContactReplay, replay_contact};
 pub use signal::TorqueSignal;

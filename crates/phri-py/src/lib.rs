@@ -12,6 +12,7 @@ mod friction;
 mod identify;
 mod observer;
 mod plant;
+mod replay;
 
 use pyo3::prelude::*;
 
@@ -40,6 +41,8 @@ mod _core {
     use super::observer::{PyMomentumObserver, error_residual, replay_observer};
     #[pymodule_export]
     use super::plant::PyPlant;
+    #[pymodule_export]
+    use super::replay::replay_contact;
 
     #[pymodule_init]
     fn init(m: &pyo3::Bound<'_, pyo3::types::PyModule>) -> pyo3::PyResult<()> {

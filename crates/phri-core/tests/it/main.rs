@@ -9,3 +9,4 @@ mod identify;
 mod observer;
 mod observer_conventions;
 mod plant;
+mod replay;
