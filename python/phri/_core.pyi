@@ -292,9 +292,7 @@ class MomentumObserver:
         """Starts at (q, qd): p_0 = M(q) qd, integral and r cleared. ``tau`` (N·m): the torque
         sample at (q, qd), required with torque="sampled"."""
 
-    def update(
-        self, q: _Vector, qd: _Vector, tau: _Vector, dt: float | None = None
-    ) -> _FloatArray:
+    def update(self, q: _Vector, qd: _Vector, tau: _Vector, dt: float | None = None) -> _FloatArray:
         """One update with the new (q, qd) and ``tau`` (N·m): held, the torque applied over the
         period that just ended; sampled, the torque at (q, qd). ``dt`` (s): the period since the
         last sample (default: the observer's). Returns r (N·m), shape (n,)."""

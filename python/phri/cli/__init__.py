@@ -5,10 +5,13 @@
     phri plot LOG.npz --out DIR                   the figures of a saved run
     phri collide [--case hand|clamping] …         one collision with every reaction, ISO/TS 15066
     phri sweep --n N --out FILE.csv …             a Monte Carlo sweep (local cores or Dask)
+    phri analyze LOG --robot ROBOT [--identify]   a recorded log: detections, estimates, report
+    phri sim export SCENARIO --to PATH            a simulated run as CSV, Parquet or a ROS 2 bag
 
 The command line only parses, calls the library (`phri.experiments`, `phri.safety`,
-`phri.report`) and prints. Errors are one line on stderr (``phri: error: …``) with exit status
-2 for bad input and 1 for a failure while running; progress bars go to stderr.
+`phri.report`, `phri.analysis`, `phri.io`) and prints. Errors are one line on stderr
+(``phri: error: …``) with exit status 2 for bad input and 1 for a failure while running;
+progress bars go to stderr.
 `python -m phri` runs the same `main`.
 """
 
@@ -26,7 +29,7 @@ def build_parser() -> Parser:
     """The `phri` argument parser with every subcommand."""
     import argparse
 
-    from . import experiments, safety
+    from . import analyze, experiments, safety, sim_export
 
     parser = Parser(
         prog="phri",
@@ -44,6 +47,8 @@ def build_parser() -> Parser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     experiments.register(sub)
     safety.register(sub)
+    analyze.register(sub)
+    sim_export.register(sub)
     return parser
 
 

@@ -1,7 +1,49 @@
-"""File formats: the log of a simulated run (`Log`, `save`, `load`: one `.npz` with the
-signals and their JSON metadata) and results as JSON (`jsonable`)."""
+"""File formats.
 
+* The log of a simulated run (`Log`, `save`, `load`: one `.npz` with the signals and their JSON
+  metadata) and results as JSON (`jsonable`).
+* Recorded robot runs: every reader returns one validated `RobotLog` (t, q, qd, tau, the torque
+  convention, optionally the measured contact force and the true contact). `read_csv` and
+  `read_parquet` map columns with a `ColumnMap` (names or indices, units, motor currents,
+  joint order); `read_bag` reads ROS 1 and ROS 2 bags (sqlite3 or MCAP) by joint name;
+  `read_log` picks the reader from the path. `write_csv`, `write_parquet`, `write_bag` write a
+  `RobotLog` (`RobotLog.from_sim` turns a simulated run into one).
+* Robots: `load_robot` reads a URDF (a chain of parallel revolute joints) or phri's TOML robot
+  description into a `PlanarRobot` (the arm and how the log's joints map to it).
+
+Parquet and bags need the `io` extra (``pip install 'phri[io]'``: pyarrow, rosbags).
+"""
+
+from .columns import ColumnMap
 from .jsonable import jsonable
 from .log import FORMAT, FORMAT_VERSION, Log, load, save
+from .readers import read_log, write_log
+from .robot import PlanarRobot, load_robot, robot_from_toml
+from .robot_log import TORQUE_SIGNALS, RobotLog
+from .rosbag import read_bag, write_bag
+from .tables import read_csv, read_parquet, write_csv, write_parquet
+from .urdf import robot_from_urdf
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "Log", "jsonable", "load", "save"]
+__all__ = [
+    "FORMAT",
+    "FORMAT_VERSION",
+    "TORQUE_SIGNALS",
+    "ColumnMap",
+    "Log",
+    "PlanarRobot",
+    "RobotLog",
+    "jsonable",
+    "load",
+    "load_robot",
+    "read_bag",
+    "read_csv",
+    "read_log",
+    "read_parquet",
+    "robot_from_toml",
+    "robot_from_urdf",
+    "save",
+    "write_bag",
+    "write_csv",
+    "write_log",
+    "write_parquet",
+]

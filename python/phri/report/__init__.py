@@ -4,13 +4,14 @@ re-analyses: a result carries everything its figures need.
 
 Modules: `style` (what every figure shares), `experiment_figures` (paper Figs. 5–15, the
 sensitivity and detection figures), `animation` (Experiment 1 as a GIF), `log_figures` (any
-saved run), `safety` (collision forces, the sweep report), `text` (tables and numbers as text),
-`document` (Markdown and HTML from one list of blocks) and `reproduction` (the main job's
-report.md, report.html and metrics.json).
+saved run), `analysis` (the report of `phri analyze`), `safety` (collision forces, the sweep
+report), `text` (tables and numbers as text), `document` (Markdown and HTML from one list of
+blocks) and `reproduction` (the main job's report.md, report.html and metrics.json).
 
 Importing this package imports matplotlib (the Agg canvas, never pyplot).
 """
 
+from .analysis import analysis_figures, write_analysis_report
 from .animation import animate_experiment_1
 from .experiment_figures import (
     detection_figure,
@@ -32,6 +33,7 @@ from .text import (
 )
 
 __all__ = [
+    "analysis_figures",
     "animate_experiment_1",
     "collision_force_figure",
     "detection_figure",
@@ -49,6 +51,7 @@ __all__ = [
     "result_figures",
     "sensitivity_figure",
     "sweep_figures",
+    "write_analysis_report",
     "write_experiment",
     "write_report",
     "write_sweep_report",

@@ -17,10 +17,12 @@ This subpackage imports pymunk; `import phri` alone does not import it.
 from phri.io import Log, load, save
 
 from .calibration import (
+    THRESHOLD_FACTOR,
     ResidualSpec,
     ThresholdCalibration,
     calibrate_thresholds,
     count_detections,
+    peak_thresholds,
     replay_residuals,
 )
 from .config import (
@@ -68,6 +70,7 @@ __all__ = [
     "PHASES",
     "REGIONS",
     "SENSOR_PRESETS",
+    "THRESHOLD_FACTOR",
     "TRAJECTORIES",
     "BodyObstacle",
     "ContactReading",
@@ -114,6 +117,7 @@ __all__ = [
     "load",
     "min_jerk",
     "obstacle_collision",
+    "peak_thresholds",
     "replay_residuals",
     "run",
     "save",

@@ -28,12 +28,25 @@ from .config import Scenario, TrajectoryConfig
 from .loop import run
 
 __all__ = [
+    "THRESHOLD_FACTOR",
     "ResidualSpec",
     "ThresholdCalibration",
     "calibrate_thresholds",
     "count_detections",
+    "peak_thresholds",
     "replay_residuals",
 ]
+
+#: The calibration rule's margin over the largest residual seen without contact.
+THRESHOLD_FACTOR = 1.25
+
+
+def peak_thresholds(peaks: Sequence[np.ndarray], factor: float = THRESHOLD_FACTOR) -> np.ndarray:
+    """The calibration rule (docs/calibration.md): `factor` × the largest of `peaks` per joint
+    (N·m), where each entry of `peaks` is the largest |r_i| of one contact-free run."""
+    if not (math.isfinite(factor) and factor > 0.0):
+        raise PhriError(f"factor: must be finite and > 0, got {factor}")
+    return factor * np.max(np.asarray(peaks, dtype=np.float64), axis=0)
 
 
 @dataclass(frozen=True)
@@ -128,7 +141,7 @@ class ThresholdCalibration:
 def calibrate_thresholds(
     scenario: Scenario,
     *,
-    factor: float = 1.25,
+    factor: float = THRESHOLD_FACTOR,
     residuals: Sequence[ResidualSpec] | None = None,
     hold_poses: Sequence[Sequence[float]] = (),
     hold_duration: float | None = None,
@@ -205,5 +218,5 @@ def calibrate_thresholds(
         residual = replay_residuals(arm, log, specs)
         peaks.append({k: np.max(np.abs(r[k0:]), axis=0) for k, r in residual.items()})
     assert first is not None
-    thresholds = {k: factor * np.max([p[k] for p in peaks], axis=0) for k in peaks[0]}
+    thresholds = {k: peak_thresholds([p[k] for p in peaks], factor) for k in peaks[0]}
     return ThresholdCalibration(thresholds, peaks, [name for name, _ in runs], first, factor)

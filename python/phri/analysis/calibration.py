@@ -1,0 +1,176 @@
+"""Threshold calibration from a recorded log: a contact-free window, its bias, the package's
+one threshold rule (`phri.sim.peak_thresholds`, docs/calibration.md), and the false alarms on
+the rest of the contact-free data.
+
+The window is the user's, or else chosen: when the log knows its contacts (a force sensor or
+the simulation's truth), the first contact-free stretch before any contact (the part of it
+`margin` s from the contact left out), or its first half when the whole log is contact-free;
+without that knowledge, the first `fraction` of the log, which must then be free motion.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from phri import PhriError
+
+__all__ = [
+    "CONTACT_MARGIN",
+    "FREE_FRACTION",
+    "LogCalibration",
+    "calibrate_window",
+    "choose_window",
+    "contact_free",
+]
+
+#: Samples closer than this (s) to a known contact count as neither contact-free nor contact.
+CONTACT_MARGIN = 0.5
+#: Without knowledge of the contacts, the calibration window is this first part of the log.
+FREE_FRACTION = 0.5
+
+
+def contact_free(
+    t: np.ndarray, contact: np.ndarray | None, margin: float = CONTACT_MARGIN
+) -> np.ndarray | None:
+    """(T,) bool: the samples at least `margin` s from any known contact; None without
+    knowledge of the contacts."""
+    if contact is None:
+        return None
+    contact = np.asarray(contact, dtype=bool)
+    if not contact.any():
+        return np.ones(len(t), dtype=bool)
+    times = t[contact]
+    # Distance in time to the nearest contact sample.
+    k = np.searchsorted(times, t)
+    before = np.abs(t - times[np.clip(k - 1, 0, len(times) - 1)])
+    after = np.abs(times[np.clip(k, 0, len(times) - 1)] - t)
+    return (np.minimum(before, after) >= margin) & ~contact
+
+
+def choose_window(
+    t: np.ndarray,
+    contact: np.ndarray | None,
+    window: tuple[float, float] | None = None,
+    *,
+    margin: float = CONTACT_MARGIN,
+    fraction: float = FREE_FRACTION,
+) -> tuple[tuple[float, float], str]:
+    """The calibration window (start, end) in s and how it was chosen (a sentence for the
+    report). A given window must lie in the log and, when the contacts are known, hold none."""
+    t0, t1 = float(t[0]), float(t[-1])
+    free = contact_free(t, contact, margin)
+    if window is not None:
+        start, end = (float(v) for v in window)
+        if not (math.isfinite(start) and math.isfinite(end) and start < end):
+            raise PhriError(f"calibration window: expected start < end (s), got {window}")
+        if start < t0 or end > t1 + 1e-12:
+            raise PhriError(
+                f"calibration window: [{start:g}, {end:g}] s is not inside the log "
+                f"[{t0:g}, {t1:g}] s"
+            )
+        if contact is not None:
+            inside = (t >= start) & (t < end)
+            if np.asarray(contact, dtype=bool)[inside].any():
+                first = float(t[inside & np.asarray(contact, dtype=bool)][0])
+                raise PhriError(
+                    f"calibration window: [{start:g}, {end:g}] s holds a contact (at {first:g} s)"
+                )
+        return (start, end), f"given: {start:g}–{end:g} s"
+    if free is None:
+        end = t0 + fraction * (t1 - t0)
+        return (t0, end), (
+            f"the first {fraction:.0%} of the log ({t0:g}–{end:g} s), assumed free of contact "
+            "(the log does not say where its contacts are)"
+        )
+    if free.all():
+        end = t0 + 0.5 * (t1 - t0)
+        return (t0, end), (
+            f"the first half of the log ({t0:g}–{end:g} s): the log has no contact; the other "
+            "half measures the false alarms"
+        )
+    # The first contact-free stretch.
+    start_k = int(np.argmax(free))
+    if not free[start_k]:
+        raise PhriError("calibration window: the log has no contact-free stretch")
+    stop = np.flatnonzero(~free[start_k:])
+    end_k = start_k + (int(stop[0]) if len(stop) else len(free) - start_k) - 1
+    start, end = float(t[start_k]), float(t[end_k])
+    if end - start < 0.5:
+        raise PhriError(
+            f"calibration window: the first contact-free stretch ({start:g}–{end:g} s, at least "
+            f"{margin:g} s from any contact) is shorter than 0.5 s; give a window"
+        )
+    return (start, end), (
+        f"the first contact-free stretch ({start:g}–{end:g} s, at least {margin:g} s from any "
+        "known contact)"
+    )
+
+
+@dataclass
+class LogCalibration:
+    """Thresholds calibrated on a window of one residual, and their false alarms.
+
+    Attributes:
+        window: (start, end) s.
+        bias: the residual's mean over the window (N·m, per joint), subtracted before detection.
+        peaks: the largest |r − bias| per joint over the window (N·m).
+        thresholds, release: the detection levels (N·m, per joint).
+        evaluated: seconds of contact-free data outside the window the false alarms are counted
+            on (0 when there are none).
+        above_rate: the fraction of those samples with some |r_i − bias_i| above its threshold.
+        false_detections: detections (onsets) in those samples.
+    """
+
+    window: tuple[float, float]
+    bias: np.ndarray
+    peaks: np.ndarray
+    thresholds: np.ndarray
+    release: np.ndarray
+    factor: float
+    evaluated: float = 0.0
+    above_rate: float = math.nan
+    false_detections: int = 0
+
+    @property
+    def false_detections_per_minute(self) -> float:
+        return 60.0 * self.false_detections / self.evaluated if self.evaluated > 0 else math.nan
+
+
+def calibrate_window(
+    t: np.ndarray,
+    r: np.ndarray,
+    window: tuple[float, float],
+    *,
+    factor: float,
+    release_fraction: float,
+    skip: float = 0.0,
+) -> LogCalibration:
+    """Bias and thresholds of residual `r` (T, n) over `window` (s), the first `skip` s of
+    the window left out (a velocity estimate settling): bias = the window's mean, thresholds by
+    the package's rule on |r − bias| (`phri.sim.peak_thresholds`)."""
+    from phri.sim import peak_thresholds
+
+    start, end = window
+    inside = (t >= start + skip) & (t < end)
+    if inside.sum() < 10:
+        raise PhriError(
+            f"calibration window: {start + skip:g}–{end:g} s has {int(inside.sum())} samples "
+            "(at least 10 are needed)"
+        )
+    bias = r[inside].mean(axis=0)
+    peaks = np.abs(r[inside] - bias).max(axis=0)
+    thr = peak_thresholds([peaks], factor)
+    # A joint whose residual is identically zero in the window (e.g. a replay without motion)
+    # would get a zero threshold, which no detector accepts.
+    thr = np.maximum(thr, 1e-9)
+    return LogCalibration(
+        window=(float(start), float(end)),
+        bias=bias,
+        peaks=peaks,
+        thresholds=thr,
+        release=release_fraction * thr,
+        factor=factor,
+    )

@@ -1,0 +1,49 @@
+"""The sample log shipped with the package (`phri analyze sample`), and how it was made.
+
+The sample is a simulated lab run of the default robot with paper-like sensors (×4 encoder of
+19,200 lines with jitter, a 50 Hz tracking-loop velocity) and LuGre joint friction: the arm
+holds q = (0, 0.6) rad; from 1.5 s a hand approaches, presses link 2 (code link 1) at 0.35 m
+with 10 N for 1.5 s, and withdraws. Written as CSV with phri's columns and 9 significant
+digits, gzipped. `sample_scenario` is the run; `write_sample` rewrites the file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from importlib import resources
+from pathlib import Path
+
+__all__ = ["SAMPLE_LOG", "SAMPLE_ROBOT", "sample_paths", "sample_scenario", "write_sample"]
+
+#: The file names of the sample log and its robot in `phri/data`.
+SAMPLE_LOG = "sample_log.csv.gz"
+SAMPLE_ROBOT = "sample_robot.toml"
+
+
+def sample_paths() -> tuple[Path, Path]:
+    """(log, robot): the shipped sample log and the TOML description of its robot."""
+    data = resources.files("phri") / "data"
+    return Path(str(data / SAMPLE_LOG)), Path(str(data / SAMPLE_ROBOT))
+
+
+def sample_scenario():  # -> phri.sim.Scenario
+    """The simulated run behind the sample log."""
+    import phri
+    from phri import sim
+
+    scenario = sim.held_contact(
+        force=10.0, sensors="paper", friction="lugre", hold_time=1.5, seed=1
+    )
+    hand = dataclasses.replace(scenario.hand, t_start=1.5)
+    done = hand.script_times(phri.PlanarArm.default(), sim.EXPERIMENT_POSE)["done"]
+    return scenario.replace(hand=hand, duration=round(done + 1.0, 3), name="sample")
+
+
+def write_sample(path: str | os.PathLike) -> Path:
+    """Runs `sample_scenario` and writes its log as the sample CSV to `path`."""
+    from phri import sim
+    from phri.io import RobotLog, write_csv
+
+    log = RobotLog.from_sim(sim.run(sample_scenario()), source="sample")
+    return write_csv(log, path, digits=9)

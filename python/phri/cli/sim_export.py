@@ -1,0 +1,124 @@
+"""`phri sim export SCENARIO --to PATH`: a simulated run written as a robot log (CSV, Parquet
+or a ROS 2 bag), so that every analysis example runs without a robot. Uses only `phri.sim`'s
+public API (`sim.run`) and `phri.io`'s writers."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+from .args import UsageError
+
+__all__ = ["PRESETS", "register"]
+
+#: Scenario names accepted instead of a TOML file, with what they are.
+PRESETS = {
+    "free-motion": "free motion along the calibration trajectory, 5 s (phri.sim.free_motion)",
+    "held-contact": "the arm holds, a hand presses link 2 (phri.sim.held_contact)",
+    "obstacle": "the arm moves into a spring-mounted obstacle (phri.sim.obstacle_collision)",
+    "sample": "the run of phri's sample log (phri.analysis.sample)",
+}
+
+
+def _digits(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if not 1 <= v <= 17:
+        raise argparse.ArgumentTypeError(f"must be from 1 to 17, got {v}")
+    return v
+
+
+def register(sub: Any) -> None:
+    """Adds `sim export`."""
+    sp = sub.add_parser("sim", help="the simulated world: export a run as a robot log")
+    ssub = sp.add_subparsers(dest="sim_command", metavar="COMMAND", parser_class=type(sp))
+    ep = ssub.add_parser(
+        "export",
+        help="run a scenario and write its log as CSV, Parquet or a ROS 2 bag",
+        description=(
+            "Runs SCENARIO (a scenario TOML file, or one of: "
+            + "; ".join(f"{k}: {v}" for k, v in PRESETS.items())
+            + ") and writes what a robot would log — time, measured q and qd, the applied "
+            "(held) torque, the force sensor's contact force, the true contact — to PATH: "
+            ".csv (or .csv.gz), .parquet, or a ROS 2 bag directory (a path without a suffix)."
+        ),
+    )
+    ep.add_argument("scenario", metavar="SCENARIO", help="a scenario .toml or a preset name")
+    ep.add_argument("--to", required=True, metavar="PATH", help="the log to write")
+    ep.add_argument(
+        "--storage",
+        choices=("sqlite3", "mcap"),
+        default="sqlite3",
+        help="ROS 2 bag storage (default: %(default)s)",
+    )
+    ep.add_argument(
+        "--digits",
+        type=_digits,
+        default=None,
+        help="CSV: significant digits (1–17; default: every float in full, exact)",
+    )
+    ep.set_defaults(func=_cmd_export)
+    sp.set_defaults(func=lambda args: _missing(sp))
+
+
+def _missing(parser: Any) -> int:
+    raise UsageError("sim: expected a command (export); see phri sim --help")
+
+
+def _scenario(name: str) -> Any:
+    from phri import PhriError, sim
+
+    if name in PRESETS:
+        if name == "sample":
+            from phri.analysis.sample import sample_scenario
+
+            return sample_scenario()
+        return {
+            "free-motion": sim.free_motion,
+            "held-contact": sim.held_contact,
+            "obstacle": sim.obstacle_collision,
+        }[name]()
+    path = Path(name)
+    if path.suffix != ".toml":
+        raise UsageError(f"{name}: expected a scenario .toml file or one of {', '.join(PRESETS)}")
+    if not path.is_file():
+        raise UsageError(f"{path}: no such scenario file")
+    try:
+        return sim.Scenario.from_toml(path)
+    except PhriError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from phri import PhriError, io, sim
+
+    scenario = _scenario(args.scenario)
+    target = Path(args.to)
+    try:
+        kind = io.readers.log_format(target) if target.suffix else "bag"
+    except PhriError as exc:
+        raise UsageError(str(exc)) from None
+    if args.digits is not None and kind != "csv":
+        raise UsageError("--digits: only for CSV")
+    if target.exists():
+        raise UsageError(f"{target}: already exists")
+    if not target.parent.is_dir():
+        raise UsageError(f"{target.parent}: no such directory")
+    t0 = time.perf_counter()
+    log = io.RobotLog.from_sim(sim.run(scenario), source=scenario.name)
+    if kind == "csv":
+        io.write_csv(log, target, digits=args.digits)
+    elif kind == "parquet":
+        io.write_parquet(log, target)
+    else:
+        io.write_bag(log, target, storage=args.storage)
+    print(
+        f"phri sim export: {scenario.name}, {len(log)} samples of {log.n} joints "
+        f"({log.duration:.3f} s), torque {log.torque}; wrote {target} in "
+        f"{time.perf_counter() - t0:.1f} s"
+    )
+    return 0

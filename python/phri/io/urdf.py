@@ -1,0 +1,359 @@
+"""A planar arm from a URDF file (read with the standard library's XML parser).
+
+What phri can model, and therefore what is accepted: one chain of revolute (or continuous)
+joints from the root link, all turning about parallel axes, each moving link with an
+``<inertial>``. Links attached by fixed joints are merged into the moving link they hang from
+(their masses and inertias combined); the last moving link ends at its farthest fixed child
+frame (a tool or tip frame), which must exist. Everything else is refused with the reason: a
+prismatic, floating or planar joint, a mimic joint, non-parallel axes, a branch (two moving
+chains from one link), a moving link without mass, a centre of mass off the line between its
+joints (phri's arm keeps it on that line).
+
+Geometry: the plane is the one normal to the first joint's axis; every joint turning the other
+way round gets the sign −1, and the joints' zero angles in the URDF become offsets (the
+returned `PlanarRobot` maps a log's angles to phri's). Gravity is along the base frame's −z:
+with vertical axes the arm moves in a horizontal plane (no gravity in the model); with
+horizontal axes in a vertical plane (phri's −y is down); other orientations are refused.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+import phri
+from phri import PhriError
+
+from .robot import PlanarRobot
+
+__all__ = ["COM_TOLERANCE", "robot_from_urdf"]
+
+#: How far (m) a centre of mass may be off the line between its link's joints.
+COM_TOLERANCE = 2e-3
+_PARALLEL = 1e-6
+
+
+@dataclass
+class _Inertial:
+    mass: float
+    xyz: np.ndarray
+    rpy: np.ndarray
+    tensor: np.ndarray
+
+
+@dataclass
+class _Joint:
+    name: str
+    kind: str
+    parent: str
+    child: str
+    xyz: np.ndarray
+    rpy: np.ndarray
+    axis: np.ndarray
+    mimic: bool
+
+
+def _rpy(r: float, p: float, y: float) -> np.ndarray:
+    """The rotation of URDF roll-pitch-yaw angles (fixed axes x, y, z)."""
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(r),
+        math.sin(r),
+        math.cos(p),
+        math.sin(p),
+        math.cos(y),
+        math.sin(y),
+    )
+    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def _vector(el: ET.Element | None, attr: str, default: tuple[float, ...], where: str) -> np.ndarray:
+    if el is None or el.get(attr) is None:
+        return np.array(default, dtype=np.float64)
+    text = el.get(attr, "")
+    try:
+        v = np.array([float(x) for x in text.split()], dtype=np.float64)
+    except ValueError:
+        raise PhriError(f"{where}: {attr}={text!r} is not a list of numbers") from None
+    if v.shape != (len(default),) or not np.all(np.isfinite(v)):
+        raise PhriError(f"{where}: {attr}={text!r} must be {len(default)} finite numbers")
+    return v
+
+
+def _number(el: ET.Element, attr: str, where: str) -> float:
+    text = el.get(attr)
+    try:
+        v = float(text) if text is not None else math.nan
+    except ValueError:
+        v = math.nan
+    if not math.isfinite(v):
+        raise PhriError(f"{where}: {attr}={text!r} must be a finite number")
+    return v
+
+
+def _parse(path: Path) -> tuple[dict[str, _Inertial | None], list[_Joint]]:
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise PhriError(f"{path}: not valid XML ({exc})") from None
+    except OSError as exc:
+        raise PhriError(f"{path}: cannot read the URDF ({exc})") from None
+    if root.tag != "robot":
+        raise PhriError(f"{path}: not a URDF (the root element is <{root.tag}>, not <robot>)")
+    links: dict[str, _Inertial | None] = {}
+    for el in root.findall("link"):
+        name = el.get("name")
+        if not name:
+            raise PhriError(f"{path}: a <link> without a name")
+        where = f"{path}: link {name!r}"
+        inertial = el.find("inertial")
+        if inertial is None:
+            links[name] = None
+            continue
+        mass_el, tensor_el = inertial.find("mass"), inertial.find("inertia")
+        if mass_el is None or tensor_el is None:
+            raise PhriError(f"{where}: <inertial> needs <mass> and <inertia>")
+        origin = inertial.find("origin")
+        t = {k: _number(tensor_el, k, where) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+        tensor = np.array(
+            [
+                [t["ixx"], t["ixy"], t["ixz"]],
+                [t["ixy"], t["iyy"], t["iyz"]],
+                [t["ixz"], t["iyz"], t["izz"]],
+            ]
+        )
+        links[name] = _Inertial(
+            mass=_number(mass_el, "value", where),
+            xyz=_vector(origin, "xyz", (0.0, 0.0, 0.0), where),
+            rpy=_vector(origin, "rpy", (0.0, 0.0, 0.0), where),
+            tensor=tensor,
+        )
+    joints = []
+    for el in root.findall("joint"):
+        name = el.get("name") or "?"
+        where = f"{path}: joint {name!r}"
+        parent, child = el.find("parent"), el.find("child")
+        if parent is None or child is None or not parent.get("link") or not child.get("link"):
+            raise PhriError(f"{where}: needs <parent link=…> and <child link=…>")
+        origin = el.find("origin")
+        axis = _vector(el.find("axis"), "xyz", (1.0, 0.0, 0.0), where)
+        if not np.linalg.norm(axis) > 0.0:
+            raise PhriError(f"{where}: the axis is zero")
+        joints.append(
+            _Joint(
+                name=name,
+                kind=el.get("type", ""),
+                parent=parent.get("link", ""),
+                child=child.get("link", ""),
+                xyz=_vector(origin, "xyz", (0.0, 0.0, 0.0), where),
+                rpy=_vector(origin, "rpy", (0.0, 0.0, 0.0), where),
+                axis=axis / np.linalg.norm(axis),
+                mimic=el.find("mimic") is not None,
+            )
+        )
+    for j in joints:
+        for link in (j.parent, j.child):
+            if link not in links:
+                raise PhriError(
+                    f"{path}: joint {j.name!r} refers to link {link!r}, which is not defined"
+                )
+    return links, joints
+
+
+def robot_from_urdf(
+    path: str | os.PathLike, *, gravity: float = 9.81, com_tolerance: float = COM_TOLERANCE
+) -> PlanarRobot:
+    """The planar arm of a URDF (see the module for what is accepted). `gravity` (m/s²) acts
+    along the base frame's −z; `com_tolerance` (m) is how far a centre of mass may be off the
+    line between its link's joints."""
+    p = Path(path)
+    if not (math.isfinite(gravity) and gravity >= 0.0):
+        raise PhriError(f"gravity: must be finite and ≥ 0, got {gravity}")
+    links, joints = _parse(p)
+    src = str(p)
+    for j in joints:
+        if j.kind in ("prismatic", "floating", "planar"):
+            raise PhriError(
+                f"{src}: joint {j.name!r} is {j.kind}: phri models revolute joints only"
+            )
+        if j.kind not in ("revolute", "continuous", "fixed"):
+            raise PhriError(f"{src}: joint {j.name!r} has an unknown type {j.kind!r}")
+        if j.mimic and j.kind != "fixed":
+            raise PhriError(
+                f"{src}: joint {j.name!r} mimics another joint: coupled joints are not modelled"
+            )
+    children: dict[str, list[_Joint]] = {name: [] for name in links}
+    parent_of: dict[str, _Joint] = {}
+    for j in joints:
+        if j.child in parent_of:
+            raise PhriError(f"{src}: link {j.child!r} is the child of two joints")
+        parent_of[j.child] = j
+        children[j.parent].append(j)
+    roots = [name for name in links if name not in parent_of]
+    if len(roots) != 1:
+        raise PhriError(f"{src}: expected one root link, found {len(roots)}: {roots}")
+    root = roots[0]
+
+    # Moving joints below each link (a cycle would recurse forever: there is none, since every
+    # link has at most one parent and there is one root reached from every link).
+    moving_below: dict[str, int] = {}
+
+    def count(link: str) -> int:
+        total = 0
+        for j in children[link]:
+            total += (j.kind != "fixed") + count(j.child)
+        moving_below[link] = total
+        return total
+
+    count(root)
+    if moving_below[root] == 0:
+        raise PhriError(f"{src}: no revolute joint: nothing moves")
+
+    # Poses at zero angles, in the root frame.
+    rot: dict[str, np.ndarray] = {root: np.eye(3)}
+    pos: dict[str, np.ndarray] = {root: np.zeros(3)}
+    order = [root]
+    for link in order:
+        for j in children[link]:
+            rot[j.child] = rot[link] @ _rpy(*j.rpy)
+            pos[j.child] = pos[link] + rot[link] @ j.xyz
+            order.append(j.child)
+
+    # The chain: from the root, the one child joint with motion at or below it.
+    chain: list[_Joint] = []
+    link = root
+    while moving_below[link] > 0:
+        branches = [j for j in children[link] if j.kind != "fixed" or moving_below[j.child] > 0]
+        if len(branches) > 1:
+            raise PhriError(
+                f"{src}: link {link!r} branches into {', '.join(repr(b.name) for b in branches)}: "
+                "phri models one chain"
+            )
+        j = branches[0]
+        if j.kind != "fixed":
+            chain.append(j)
+        link = j.child
+
+    # Axes: parallel to the first, sign per joint.
+    axes = [rot[j.child] @ j.axis for j in chain]
+    a = axes[0]
+    signs = []
+    for j, ax in zip(chain, axes, strict=True):
+        if np.linalg.norm(np.cross(ax, a)) > _PARALLEL:
+            angle = math.degrees(math.acos(max(-1.0, min(1.0, abs(float(ax @ a))))))
+            raise PhriError(
+                f"{src}: joint {j.name!r} turns about an axis {angle:.2f}° from joint "
+                f"{chain[0].name!r}'s: a planar arm needs parallel axes"
+            )
+        signs.append(1.0 if ax @ a > 0 else -1.0)
+
+    # The plane's basis and gravity in it.
+    up = np.array([0.0, 0.0, 1.0])
+    vertical = abs(float(a @ up))
+    if vertical > 1.0 - _PARALLEL:
+        g = 0.0
+        x = np.array([1.0, 0.0, 0.0])
+        e1 = x - (x @ a) * a
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(a, e1)
+        plane = "horizontal"
+    elif vertical < _PARALLEL:
+        g = gravity
+        e2 = up
+        e1 = np.cross(e2, a)
+        plane = "vertical"
+    else:
+        tilt = math.degrees(math.acos(vertical))
+        raise PhriError(
+            f"{src}: the joint axes are {tilt:.1f}° from the vertical: gravity would act partly "
+            "along them (phri's arm moves in a horizontal or a vertical plane)"
+        )
+
+    def planar(v: np.ndarray) -> np.ndarray:
+        return np.array([float(v @ e1), float(v @ e2)])
+
+    # Bodies: each moving link with what hangs from it by fixed joints.
+    def body(start: str) -> list[str]:
+        out, stack = [], [start]
+        while stack:
+            name = stack.pop()
+            out.append(name)
+            stack += [j.child for j in children[name] if j.kind == "fixed"]
+        return out
+
+    bodies = [body(j.child) for j in chain]
+    joint_pos = [pos[j.child] for j in chain]
+    last = chain[-1]
+    tips = [name for name in bodies[-1] if name != last.child]
+    if not tips:
+        raise PhriError(
+            f"{src}: the last link {last.child!r} has no tip: add a fixed child frame (a tool "
+            "or tip link) at its end"
+        )
+    tip = max(tips, key=lambda name: float(np.linalg.norm(planar(pos[name] - joint_pos[-1]))))
+    ends = [*joint_pos[1:], pos[tip]]
+
+    lengths, com, inertias, masses, phis = [], [], [], [], []
+    for k, (j, members) in enumerate(zip(chain, bodies, strict=True)):
+        d = planar(ends[k] - joint_pos[k])
+        length = float(np.hypot(*d))
+        end_name = chain[k + 1].name if k + 1 < len(chain) else f"the tip {tip!r}"
+        if length < 1e-9:
+            raise PhriError(
+                f"{src}: joint {j.name!r} and {end_name} coincide in the plane: link "
+                f"{j.child!r} has no length"
+            )
+        u = d / length
+        parts = [(links[m], m) for m in members if links[m] is not None]
+        if not parts or sum(i.mass for i, _ in parts) <= 0.0:
+            raise PhriError(
+                f"{src}: link {j.child!r} has no <inertial> with a mass: the dynamics need its "
+                "mass and inertia"
+            )
+        mass = sum(i.mass for i, _ in parts)
+        centres = [pos[m] + rot[m] @ i.xyz for i, m in parts]
+        c3 = sum(i.mass * c for (i, _), c in zip(parts, centres, strict=True)) / mass
+        inertia = 0.0
+        for (i, m), c in zip(parts, centres, strict=True):
+            r = rot[m] @ _rpy(*i.rpy)
+            inertia += float(a @ (r @ i.tensor @ r.T) @ a)
+            inertia += i.mass * float(np.sum(planar(c - c3) ** 2))
+        c2 = planar(c3 - joint_pos[k])
+        along = float(c2 @ u)
+        across = abs(float(u[0] * c2[1] - u[1] * c2[0]))
+        if across > com_tolerance:
+            raise PhriError(
+                f"{src}: the centre of mass of link {j.child!r} is {across * 100:.2f} cm off the "
+                f"line from joint {j.name!r} to {end_name} (at most {com_tolerance * 100:g} cm: "
+                "phri's planar model puts it on that line)"
+            )
+        lengths.append(length)
+        com.append(along)
+        inertias.append(inertia)
+        masses.append(mass)
+        phis.append(math.atan2(d[1], d[0]))
+    offsets = [phis[0]] + [
+        math.remainder(phis[k] - phis[k - 1], 2 * math.pi) for k in range(1, len(phis))
+    ]
+    try:
+        arm = phri.PlanarArm(lengths, masses, com, inertias, gravity=g)
+    except PhriError as exc:
+        raise PhriError(f"{src}: the URDF gives no valid planar arm ({exc})") from None
+    return PlanarRobot(
+        arm=arm,
+        joint_names=tuple(j.name for j in chain),
+        signs=tuple(signs),
+        offsets=tuple(offsets),
+        source=src,
+        notes=(
+            f"{len(chain)} revolute joints about parallel axes ({plane} plane, gravity "
+            f"{g:g} m/s² in it); tip frame {tip!r}",
+        ),
+    )
