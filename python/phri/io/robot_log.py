@@ -136,7 +136,7 @@ class RobotLog:
             direction = "goes backwards" if steps_t[k - 1] < 0 else "repeats"
             raise PhriError(
                 f"{src}: time ({self._label('t')}) {direction} at row {k}: "
-                f"{t[k]!r} s after {t[k - 1]!r} s (it must strictly increase)"
+                f"{float(t[k])!r} s after {float(t[k - 1])!r} s (it must strictly increase)"
             )
         if self.torque is not None and self.torque not in TORQUE_SIGNALS:
             raise PhriError(f'{src}: torque: expected "held" or "sampled", got {self.torque!r}')
