@@ -17,10 +17,11 @@ from .calibration import (
     choose_window,
     contact_free,
 )
-from .run import VELOCITIES, AnalysisResult, Detection, ResidualRun, analyze
+from .run import DEFAULT_GAIN, VELOCITIES, AnalysisResult, Detection, ResidualRun, analyze
 
 __all__ = [
     "CONTACT_MARGIN",
+    "DEFAULT_GAIN",
     "FREE_FRACTION",
     "VELOCITIES",
     "AnalysisResult",

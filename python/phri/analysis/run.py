@@ -31,7 +31,15 @@ from .calibration import (
     contact_free,
 )
 
-__all__ = ["VELOCITIES", "AnalysisResult", "Detection", "ResidualRun", "analyze"]
+__all__ = ["DEFAULT_GAIN", "VELOCITIES", "AnalysisResult", "Detection", "ResidualRun", "analyze"]
+
+#: The observer gain K_I (1/s) of an analysis. Offline, with the zero-phase velocity, the
+#: observer's residual is left with the velocity estimate's error times K_I M: on the simulated
+#: arm with paper-like sensors, after identification, 0.26 / 0.05 N·m RMS at the controller's
+#: 200 1/s and 0.10 / 0.02 at 50 1/s, where the nominal model gives 1.3 / 0.37 at both. 50 1/s
+#: (a 20 ms time constant) keeps what identification buys (13–18× less residual instead of
+#: 5–9×) at the price of a 15 ms later detection.
+DEFAULT_GAIN = 50.0
 
 #: Where the observer takes the joint velocity from: the zero-phase derivative of q
 #: (`phri.zero_phase_velocity`: no lag, non-causal) or the log's own velocity.
@@ -285,7 +293,7 @@ def analyze(
             detect with them (the nominal model's residual is kept for the comparison).
         window: the contact-free calibration window (start, end) in s; default: chosen
             (`phri.analysis.choose_window`).
-        gain: the observer gain K_I (1/s); default: the controller's (`phri.Controller`).
+        gain: the observer gain K_I (1/s); default `DEFAULT_GAIN`.
         velocity: "zero-phase" (default: `phri.zero_phase_velocity` of q, no lag, offline) or
             "logged" (the log's qd, as an online observer would have it).
         torque: "held" or "sampled" when the log does not say (overrides it when it does).
@@ -317,7 +325,9 @@ def analyze(
     if not (0.0 < release_fraction <= 1.0):
         raise PhriError(f"release_fraction: must be in (0, 1], got {release_fraction}")
     defaults = phri.Controller(arm).settings
-    k_i = np.asarray(defaults["observer_gain"] if gain is None else gain, dtype=np.float64)
+    k_i = np.asarray(DEFAULT_GAIN if gain is None else gain, dtype=np.float64)
+    if not (k_i.ndim == 0 and math.isfinite(float(k_i)) and float(k_i) > 0.0):
+        raise PhriError(f"gain: must be one finite number > 0 (1/s), got {gain!r}")
     estimator = {
         "estimator": defaults["estimator"],
         "estimator_gain": defaults["estimator_gain"],
@@ -404,7 +414,7 @@ def analyze(
     settings = {
         "torque": convention,
         "velocity": velocity,
-        "observer_gain": k_i.tolist() if k_i.ndim else float(k_i),
+        "observer_gain": float(k_i),
         "identify": identify,
         "factor": factor,
         "release_fraction": release_fraction,

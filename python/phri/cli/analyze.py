@@ -44,6 +44,7 @@ def _names(text: str) -> tuple[str, ...]:
 
 def register(sub: Any) -> None:
     """Adds the `analyze` subcommand."""
+    from phri.analysis import DEFAULT_GAIN
     ap = sub.add_parser(
         "analyze",
         help="analyse a recorded log: detections, estimates, calibration, a report",
@@ -91,7 +92,7 @@ def register(sub: Any) -> None:
         type=number(positive=True),
         default=None,
         metavar="K_I",
-        help="observer gain, 1/s (> 0; default: the controller's)",
+        help=f"observer gain, 1/s (> 0; default {DEFAULT_GAIN:g})",
     )
     ap.add_argument(
         "--velocity",
