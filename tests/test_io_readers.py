@@ -17,7 +17,7 @@ def robot_log(steps: int = 200, *, force: bool = True) -> io.RobotLog:
     """A small log with every signal, values that need all 17 digits."""
     rng = np.random.default_rng(0)
     t = np.arange(steps) * 1e-3 + 0.1234567890123
-    q = np.cumsum(rng.normal(0, 1e-3, (steps, N)), axis=0) + [0.1, 0.7]
+    q = np.cumsum(rng.normal(0, 1e-3, (steps, N)), axis=0) + np.array([0.1, 0.7])
     link = np.where((t > t[steps // 4]) & (t < t[steps // 2]), 1, -1)
     return io.RobotLog(
         t=t,
@@ -110,7 +110,8 @@ def test_a_bag_without_joint_states_is_refused(tmp_path):
         w.write(c, 1, store.serialize_cdr(string(data="hi"), string.__msgtype__))
     with pytest.raises(
         PhriError,
-        match=r"chatter: no sensor_msgs/JointState topic \(topics: /chatter \[std_msgs/msg/String\]\)",
+        match=r"chatter: no sensor_msgs/JointState topic "
+        r"\(topics: /chatter \[std_msgs/msg/String\]\)",
     ):
         io.read_log(path)
 

@@ -45,6 +45,7 @@ def _names(text: str) -> tuple[str, ...]:
 def register(sub: Any) -> None:
     """Adds the `analyze` subcommand."""
     from phri.analysis import DEFAULT_GAIN
+
     ap = sub.add_parser(
         "analyze",
         help="analyse a recorded log: detections, estimates, calibration, a report",
