@@ -211,3 +211,31 @@ def test_a_refused_update_changes_nothing():
     with pytest.raises(phri.PhriError):
         obs.update([0.1, 0.2], [0.0, 0.0], [1.0, 2.0], dt=0.0)
     assert np.array_equal(obs.residual, before)
+
+
+def test_a_scenario_passes_a_friction_model_to_the_controller(worst):
+    """`sim.ControllerConfig(friction=…)` (here the world's own viscous + Coulomb friction, as
+    `phri.identify` would return it): both residuals in free motion drop by ≥ 20×; the config
+    survives the scenario's dict form and is validated like any field."""
+    from phri import sim
+
+    world = phri.JointFriction(viscous=[0.5, 0.1], coulomb=[0.5, 0.2], smoothing_velocity=0.01)
+    base = sim.free_motion(2.0, sensors="ideal", friction="viscous_coulomb")
+    model = sim.ControllerFriction.from_joint_friction(world)
+    with_model = base.replace(
+        controller=sim.ControllerConfig(residual="momentum", threshold=1e9, friction=model)
+    )
+    plain = base.replace(controller=sim.ControllerConfig(residual="momentum", threshold=1e9))
+    logs = {k: sim.run(s) for k, s in (("model", with_model), ("plain", plain))}
+    settled = slice(500, None)
+    for key in ("r_momentum", "r_error"):
+        a = np.abs(logs["model"][key][settled]).max(axis=0)
+        b = np.abs(logs["plain"][key][settled]).max(axis=0)
+        worst(f"controller friction model: {key} with / without", float(np.max(a / b)))
+        assert np.all(a * 20 < b), (key, a, b)
+    assert sim.Scenario.from_dict(with_model.to_dict()).controller.friction == model
+    bad = base.replace(
+        controller=sim.ControllerConfig(friction=sim.ControllerFriction(viscous=(-1.0, 0.0)))
+    )
+    with pytest.raises(phri.PhriError, match=r"^controller.friction.viscous\[0\]: must be in"):
+        bad.validate()

@@ -28,6 +28,7 @@ from .calibration import (
 from .config import (
     EXPERIMENT_POSE,
     ControllerConfig,
+    ControllerFriction,
     FrictionConfig,
     HandConfig,
     ObstacleConfig,
@@ -75,6 +76,7 @@ __all__ = [
     "BodyObstacle",
     "ContactReading",
     "ControllerConfig",
+    "ControllerFriction",
     "Encoder",
     "ForceSensor",
     "FrictionConfig",

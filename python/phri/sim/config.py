@@ -36,6 +36,7 @@ __all__ = [
     "FRICTION_COULOMB",
     "FRICTION_VISCOUS",
     "ControllerConfig",
+    "ControllerFriction",
     "FrictionConfig",
     "HandConfig",
     "ObstacleConfig",
@@ -178,6 +179,46 @@ class SensorConfig:
 
 
 @dataclass(frozen=True)
+class ControllerFriction:
+    """The joint friction the controller's model knows (`phri.JointFriction`): `viscous`
+    (N·m·s/rad) and `coulomb` (N·m), scalars or one per joint; optionally the Stribeck term,
+    `static` (N·m) with `stribeck_velocity` (rad/s); `smoothing_velocity` (rad/s; None: the
+    package's default). The observer subtracts it from the torque and the computed-torque law
+    compensates it (docs/residuals.md). `from_joint_friction` takes an identified one
+    (`phri.identify(...).friction`)."""
+
+    viscous: ScalarOrVec = 0.0
+    coulomb: ScalarOrVec = 0.0
+    static: ScalarOrVec | None = None
+    stribeck_velocity: ScalarOrVec | None = None
+    smoothing_velocity: ScalarOrVec | None = None
+
+    @classmethod
+    def from_joint_friction(cls, friction: phri.JointFriction) -> ControllerFriction:
+        """The config of a `phri.JointFriction` (e.g. an identified one)."""
+
+        def vec(v: Any) -> Vec | None:
+            return None if v is None else tuple(float(x) for x in v)
+
+        return cls(
+            viscous=vec(friction.viscous) or 0.0,
+            coulomb=vec(friction.coulomb) or 0.0,
+            static=vec(friction.static),
+            stribeck_velocity=vec(friction.stribeck_velocity),
+            smoothing_velocity=vec(friction.smoothing_velocity),
+        )
+
+    def build(self, n: int) -> phri.JointFriction:
+        """The `phri.JointFriction` for `n` joints (validated by the core)."""
+        kwargs: dict[str, Any] = {"n": n}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if v is not None:
+                kwargs[f.name] = list(v) if isinstance(v, tuple) else v
+        return phri.JointFriction(**kwargs)
+
+
+@dataclass(frozen=True)
 class ControllerConfig:
     """Options of `phri.Controller` (the whole 1 kHz cycle in Rust). None = the controller's own
     default. Gains: kp (s⁻²), kd (s⁻¹), observer_gain K_I (s⁻¹); detection `threshold` and
@@ -194,7 +235,8 @@ class ControllerConfig:
     until `phri.Controller.resume()`); "strategy" (the paper's, q_r = q_d + K_P⁻¹ K_C τ̂ with
     `kc` K_C in 1/(kg·m²); docs/reaction.md); "impedance" (`stiffness` N·m/rad,
     `damping` N·m·s/rad); "reflex" (τ = g + `reflex_gain` · r for `reflex_duration` s, then a
-    latched hold).
+    latched hold). `friction` (a `ControllerFriction`, e.g. an identified one): the joint
+    friction the controller's model knows.
 
     Every field left at None takes `phri.Controller`'s own default (`Controller.settings` lists
     them; the core owns them). `kp`, `kd` and `torque_limit` are filled in by `Scenario` for its
@@ -225,9 +267,11 @@ class ControllerConfig:
     contact_threshold: ScalarOrVec | None = None
     threshold_velocity_gain: ScalarOrVec | None = None
     bias_window: float | None = None
+    friction: ControllerFriction | None = None
 
-    def kwargs(self) -> dict[str, Any]:
-        """Keyword arguments for `phri.Controller` (None entries left to its defaults).
+    def kwargs(self, n: int | None = None) -> dict[str, Any]:
+        """Keyword arguments for `phri.Controller` (None entries left to its defaults) of an
+        arm of `n` joints (needed with a friction model).
 
         An infinite torque limit (no limit) is passed as the largest float, which the Rust
         controller accepts; a limit that is infinite on every joint is left out (none)."""
@@ -235,6 +279,11 @@ class ControllerConfig:
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
             if v is None:
+                continue
+            if f.name == "friction":
+                if n is None:
+                    raise PhriError("controller.friction: the number of joints is needed")
+                out[f.name] = v.build(n)
                 continue
             if f.name == "torque_limit":
                 lim = np.broadcast_to(np.asarray(v, dtype=np.float64), np.shape(v))

@@ -297,7 +297,7 @@ class Simulation:
         self.controller = (
             controller
             if controller is not None
-            else phri.Controller(self.arm, dt=s.dt, **s.controller.kwargs())
+            else phri.Controller(self.arm, dt=s.dt, **s.controller.kwargs(n))
         )
         #: Wall-time split of the last `run(profile=True)` (s), else None.
         self.timing: dict[str, float] | None = None

@@ -204,6 +204,11 @@ def validate(s: Scenario) -> None:
     _optional(_positive, "controller.reflex_duration", c.reflex_duration)
     _per_joint("controller.torque_limit", c.torque_limit, n, _limit)
     _choice("controller.estimator", c.estimator, ESTIMATORS)
+    if c.friction is not None:
+        try:
+            c.friction.build(n)
+        except PhriError as exc:
+            raise PhriError(f"controller.friction.{exc}") from None
     _optional(_positive, "controller.estimator_gain", c.estimator_gain)
     _optional(_nonneg, "controller.min_force", c.min_force)
     _optional(_nonneg, "controller.initial_distance", c.initial_distance)
