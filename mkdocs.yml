@@ -19,6 +19,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - Install: install.md
+  - Real robot data: real-data.md
   - The math:
       - Conventions: conventions.md
       - Dynamics: dynamics.md

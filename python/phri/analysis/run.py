@@ -49,6 +49,9 @@ VELOCITIES = ("zero-phase", "logged")
 SETTLE = 0.5
 #: A detection this long (s) after a contact ends still belongs to it (the release lags).
 RELEASE_LAG = 0.3
+#: A detection this long (s) before a contact starts belongs to it: the zero-phase velocity
+#: shows a sudden change up to ~1/cutoff (0.1 s at 10 Hz) early.
+EARLY = 0.1
 
 
 @dataclass
@@ -394,7 +397,7 @@ def analyze(
         f = np.hypot(run.replay["est_force"][a:b, 0], run.replay["est_force"][a:b, 1])
         overlap = None
         if contact is not None:
-            lo, hi = t[a] - RELEASE_LAG, t[b - 1]
+            lo, hi = t[a] - RELEASE_LAG, t[b - 1] + EARLY
             overlap = bool(np.any(contact[(t >= lo) & (t <= hi)]))
         links = run.replay["link"][a:b]
         detections.append(
@@ -468,7 +471,7 @@ def _truth(log: RobotLog, run: ResidualRun, detections: list[Detection]) -> dict
     onsets = np.array([d.start for d in detections])
     for a, b in _edges(contact):
         t0, t1 = float(t[a]), float(t[b - 1])
-        hits = onsets[(onsets >= t0 - RELEASE_LAG) & (onsets <= t1)]
+        hits = onsets[(onsets >= t0 - EARLY) & (onsets <= t1)]
         link = int(log.contact_link[a]) if log.contact_link is not None else None
         contacts.append(
             {

@@ -1,10 +1,12 @@
 """The sample log shipped with the package (`phri analyze sample`), and how it was made.
 
 The sample is a simulated lab run of the default robot with paper-like sensors (×4 encoder of
-19,200 lines with jitter, a 50 Hz tracking-loop velocity) and LuGre joint friction: the arm
-holds q = (0, 0.6) rad; from 1.5 s a hand approaches, presses link 2 (code link 1) at 0.35 m
-with 10 N for 1.5 s, and withdraws. Written as CSV with phri's columns and 9 significant
-digits, gzipped. `sample_scenario` is the run; `write_sample` rewrites the file.
+19,200 lines with jitter, a 50 Hz tracking-loop velocity) and no joint friction (with friction,
+thresholds calibrated on the arm at rest do not cover the friction of the arm creeping back
+after the release: docs/real-data.md shows what to do about it): the arm holds
+q = (0, 0.6) rad; from 3 s a hand approaches, presses link 2 (code link 1) at 0.35 m with
+10 N for 1.5 s, and withdraws; 2 s of holding follow. Written as CSV with phri's columns and 9
+significant digits, gzipped. `sample_scenario` is the run; `write_sample` rewrites the file.
 """
 
 from __future__ import annotations
@@ -32,12 +34,10 @@ def sample_scenario():  # -> phri.sim.Scenario
     import phri
     from phri import sim
 
-    scenario = sim.held_contact(
-        force=10.0, sensors="paper", friction="lugre", hold_time=1.5, seed=1
-    )
-    hand = dataclasses.replace(scenario.hand, t_start=1.5)
+    scenario = sim.held_contact(force=10.0, sensors="paper", friction="none", hold_time=1.5, seed=1)
+    hand = dataclasses.replace(scenario.hand, t_start=3.0)
     done = hand.script_times(phri.PlanarArm.default(), sim.EXPERIMENT_POSE)["done"]
-    return scenario.replace(hand=hand, duration=round(done + 1.0, 3), name="sample")
+    return scenario.replace(hand=hand, duration=round(done + 2.0, 3), name="sample")
 
 
 def write_sample(path: str | os.PathLike) -> Path:
