@@ -146,7 +146,7 @@ def _inputs(args: argparse.Namespace) -> tuple[Any, Any]:
         robot = io.load_robot(robot_path, gravity=args.gravity)
         columns = io.ColumnMap.parse(args.columns) if args.columns else None
         joints = args.joints or (robot.joint_names or None)
-        kind = io.readers.log_format(log_path)
+        kind = io.log_format(log_path)
         if not log_path.exists():
             raise PhriError(f"{log_path}: no such log file")
         log = io.read_log(

@@ -99,7 +99,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     scenario = _scenario(args.scenario)
     target = Path(args.to)
     try:
-        kind = io.readers.log_format(target) if target.suffix else "bag"
+        kind = io.log_format(target) if target.suffix else "bag"
     except PhriError as exc:
         raise UsageError(str(exc)) from None
     if args.digits is not None and kind != "csv":

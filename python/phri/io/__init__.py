@@ -17,7 +17,7 @@ Parquet and bags need the `io` extra (``pip install 'phri[io]'``: pyarrow, rosba
 from .columns import ColumnMap
 from .jsonable import jsonable
 from .log import FORMAT, FORMAT_VERSION, Log, load, save
-from .readers import read_log, write_log
+from .readers import log_format, read_log, write_log
 from .robot import PlanarRobot, load_robot, robot_from_toml
 from .robot_log import TORQUE_SIGNALS, RobotLog
 from .rosbag import read_bag, write_bag
@@ -35,6 +35,7 @@ __all__ = [
     "jsonable",
     "load",
     "load_robot",
+    "log_format",
     "read_bag",
     "read_csv",
     "read_log",

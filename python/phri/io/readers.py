@@ -19,7 +19,8 @@ __all__ = ["log_format", "read_log", "write_log"]
 
 
 def log_format(path: str | os.PathLike) -> str:
-    """ "csv", "parquet" or "bag" for a log path (a directory is a ROS 2 bag)."""
+    """The format of a log path: "csv", "parquet" or "bag" (a directory, or a ``.db3`` or
+    ``.mcap`` file in one, is a ROS 2 bag; ``.bag`` a ROS 1 bag)."""
     p = Path(path)
     name = p.name.lower()
     if name.endswith((".csv", ".csv.gz")):
@@ -64,9 +65,9 @@ def read_log(
 
 
 def write_log(log: RobotLog, path: str | os.PathLike, *, storage: str | None = None) -> Path:
-    """Writes `log` in the format of `path` (CSV, Parquet, or a ROS 2 bag directory for a path
-    without a suffix or ending in ``.bag``... see `log_format`); `storage` ("sqlite3" or
-    "mcap") for a bag."""
+    """Writes `log` in the format of `path`: ``.csv`` or ``.csv.gz``, ``.parquet`` or ``.pq``, or
+    a ROS 2 bag directory for a name without a suffix; `storage` ("sqlite3" or "mcap") for a
+    bag."""
     p = Path(path)
     name = p.name.lower()
     if name.endswith((".csv", ".csv.gz")):
