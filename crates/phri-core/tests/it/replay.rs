@@ -40,7 +40,7 @@ fn replay_refuses_mismatched_input() {
     let arm = phri_core::PlanarArm::default_robot();
     let cfg = phri_core::ControllerConfig::paper(&arm, ResidualKind::Momentum, &[1.0]).unwrap();
     let mut det = CollisionDetector::try_new(cfg.detector.clone(), cfg.dt).unwrap();
-    let mut est = ContactEstimator::try_new(&arm, cfg.estimator).unwrap();
+    let est = ContactEstimator::try_new(&arm, cfg.estimator).unwrap();
     let q = vec![0.0; 10];
     let err = |r: &[f64]| {
         replay_contact(&arm, &mut det.clone(), &mut est.clone(), &q, r, None)
