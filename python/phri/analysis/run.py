@@ -400,11 +400,12 @@ def analyze(
             lo, hi = t[a] - RELEASE_LAG, t[b - 1] + EARLY
             overlap = bool(np.any(contact[(t >= lo) & (t <= hi)]))
         links = run.replay["link"][a:b]
+        links = links[links >= 0]
         detections.append(
             Detection(
                 start=float(t[a]),
                 end=float(t[b - 1]),
-                link=int(np.bincount(links[links >= 0]).argmax()),
+                link=int(np.bincount(links).argmax()) if len(links) else -1,
                 peak=np.abs(run.residual[a:b]).max(axis=0),
                 force=float(np.median(f[valid])) if valid.any() else math.nan,
                 distance=float(np.median(run.replay["est_distance"][a:b][valid]))
