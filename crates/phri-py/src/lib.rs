@@ -13,6 +13,7 @@ mod identify;
 mod observer;
 mod plant;
 mod replay;
+mod world;
 
 use pyo3::prelude::*;
 
@@ -43,6 +44,10 @@ mod _core {
     use super::plant::PyPlant;
     #[pymodule_export]
     use super::replay::replay_contact;
+    #[pymodule_export]
+    use super::world::{
+        PySimEncoder, PySimFriction, PySimMotor, PySimVelocity, PySimWorld, sim_joint_positions,
+    };
 
     #[pymodule_init]
     fn init(m: &pyo3::Bound<'_, pyo3::types::PyModule>) -> pyo3::PyResult<()> {
