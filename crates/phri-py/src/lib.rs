@@ -12,6 +12,7 @@ mod friction;
 mod identify;
 mod observer;
 mod plant;
+mod replay;
 mod world;
 
 use pyo3::prelude::*;
@@ -41,6 +42,8 @@ mod _core {
     use super::observer::{PyMomentumObserver, error_residual, replay_observer};
     #[pymodule_export]
     use super::plant::PyPlant;
+    #[pymodule_export]
+    use super::replay::replay_contact;
     #[pymodule_export]
     use super::world::{
         PySimEncoder, PySimFriction, PySimMotor, PySimVelocity, PySimWorld, sim_joint_positions,

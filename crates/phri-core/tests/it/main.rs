@@ -7,4 +7,6 @@ mod detect;
 mod dynamics;
 mod identify;
 mod observer;
+mod observer_conventions;
 mod plant;
+mod replay;
