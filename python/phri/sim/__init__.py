@@ -17,15 +17,18 @@ This subpackage imports pymunk; `import phri` alone does not import it.
 from phri.io import Log, load, save
 
 from .calibration import (
+    THRESHOLD_FACTOR,
     ResidualSpec,
     ThresholdCalibration,
     calibrate_thresholds,
     count_detections,
+    peak_thresholds,
     replay_residuals,
 )
 from .config import (
     EXPERIMENT_POSE,
     ControllerConfig,
+    ControllerFriction,
     FrictionConfig,
     HandConfig,
     ObstacleConfig,
@@ -68,10 +71,12 @@ __all__ = [
     "PHASES",
     "REGIONS",
     "SENSOR_PRESETS",
+    "THRESHOLD_FACTOR",
     "TRAJECTORIES",
     "BodyObstacle",
     "ContactReading",
     "ControllerConfig",
+    "ControllerFriction",
     "Encoder",
     "ForceSensor",
     "FrictionConfig",
@@ -114,6 +119,7 @@ __all__ = [
     "load",
     "min_jerk",
     "obstacle_collision",
+    "peak_thresholds",
     "replay_residuals",
     "run",
     "save",

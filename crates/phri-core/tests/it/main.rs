@@ -7,5 +7,7 @@ mod detect;
 mod dynamics;
 mod identify;
 mod observer;
+mod observer_conventions;
 mod plant;
 mod reliability;
+mod replay;
