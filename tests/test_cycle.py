@@ -361,6 +361,46 @@ def test_step_scalars_with_the_applied_torque_feeds_the_observer():
         b.step_scalars(1.0, 2.0, 3.0)
 
 
+@pytest.mark.parametrize("n", [1, 2, 3, 7])
+def test_step_scalars_equals_step_for_every_split_of_its_values(n):
+    """The first four values take a different path from the rest: every arm size splits them
+    differently (n = 1 with the applied torque uses three slots, n = 3 spills over)."""
+    arm = phri.PlanarArm.uniform_rods([0.3] * n, [2.0] * n)
+    rng = np.random.default_rng(n)
+    for applied in (False, True):
+        a = phri.Controller(arm, residual="momentum")
+        b = phri.Controller(arm, residual="momentum")
+        for _ in range(5):
+            q, qd, tau = rng.normal(size=n), rng.normal(size=n), rng.normal(size=n)
+            if applied:
+                ta, tb = a.step(q, qd, tau_applied=tau), b.step_scalars(*q, *qd, *tau)
+            else:
+                ta, tb = a.step(q, qd), b.step_scalars(*q, *qd)
+            assert tuple(ta) == tb
+        np.testing.assert_array_equal(a.momentum_residual, b.momentum_residual)
+
+
+@pytest.mark.parametrize(
+    ("values", "error", "message"),
+    [
+        ((), phri.ShapeError, "got 0"),
+        ((1.0, None, 0.0, 0.0), phri.PhriError, "value 1 is not a number"),
+        ((None, None, None, None, 0.0), phri.PhriError, "value 0 is not a number"),
+        ((0.0, 0.0, 0.0, "x"), phri.PhriError, "value 3 is not a number"),
+        ((0.0, 0.0, 0.0, 0.0, 0.0, "x"), phri.PhriError, "value 5 is not a number"),
+        ((0.0,) * 7, phri.ShapeError, "got 7"),
+    ],
+)
+def test_step_scalars_refuses_bad_values_and_changes_nothing(values, error, message):
+    ctl = phri.Controller(phri.PlanarArm.default(), residual="momentum")
+    ctl.step_scalars(0.1, 0.2, 0.0, 0.0)
+    before = ctl.momentum_residual.copy(), ctl.time
+    with pytest.raises(error, match=message):
+        ctl.step_scalars(*values)
+    np.testing.assert_array_equal(ctl.momentum_residual, before[0])
+    assert ctl.time == before[1]
+
+
 def test_an_infinite_torque_limit_leaves_that_joint_unlimited():
     arm = phri.PlanarArm.default()
     ct = phri.ComputedTorque(arm, 500.0, 50.0, torque_limit=[np.inf, 1.0])

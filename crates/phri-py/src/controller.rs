@@ -266,17 +266,38 @@ impl PyController {
     }
 
     /// The fast path for plain floats: `step_scalars(q_0, …, q_{n−1}, qd_0, …, qd_{n−1})`
-    /// returns the torque as a tuple of n floats.
-    #[pyo3(signature = (*values))]
+    /// returns the torque as a tuple of n floats; with n more values, the applied torque
+    /// (`step_with_applied`).
+    ///
+    /// The first four values arrive in named positional-only slots and only the rest in a
+    /// tuple: a variadic signature makes pyo3 build a tuple of every argument on each call,
+    /// which was a third of the whole call for two links. To Python the signature is
+    /// `(*values)`.
+    #[pyo3(
+        signature = (v0=None, v1=None, v2=None, v3=None, /, *more),
+        text_signature = "($self, *values)"
+    )]
     fn step_scalars<'py>(
         &mut self,
         py: Python<'py>,
-        values: &Bound<'py, PyTuple>,
+        v0: Option<&Bound<'py, PyAny>>,
+        v1: Option<&Bound<'py, PyAny>>,
+        v2: Option<&Bound<'py, PyAny>>,
+        v3: Option<&Bound<'py, PyAny>>,
+        more: &Bound<'py, PyTuple>,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let n = self.q.len();
+        let slots = [v0, v1, v2, v3];
+        let in_slots = slots.iter().take_while(|v| v.is_some()).count();
+        // An explicit None cannot be told from an omitted slot, except before a given value.
+        if slots[in_slots..].iter().any(Option::is_some) || (in_slots < 4 && !more.is_empty()) {
+            return Err(PhriError::new_err(format!(
+                "step_scalars: value {in_slots} is not a number"
+            )));
+        }
         // Under the stable ABI every tuple access is a call into the interpreter: the length
         // is read once and the items are borrowed (no reference-count traffic).
-        let len = values.len();
+        let len = in_slots + more.len();
         let with_applied = len == 3 * n;
         if len != 2 * n && !with_applied {
             return Err(ShapeError::new_err(format!(
@@ -285,13 +306,17 @@ impl PyController {
                 3 * n,
             )));
         }
+        let not_a_number =
+            |i: usize| PhriError::new_err(format!("step_scalars: value {i} is not a number"));
         for i in 0..len {
-            let x: f64 = values
-                .get_borrowed_item(i)
-                .and_then(|v| v.extract())
-                .map_err(|_| {
-                    PhriError::new_err(format!("step_scalars: value {i} is not a number"))
-                })?;
+            let x: f64 = if i < in_slots {
+                slots[i].map_or(Err(()), |v| v.extract().map_err(|_| ()))
+            } else {
+                more.get_borrowed_item(i - in_slots)
+                    .and_then(|v| v.extract())
+                    .map_err(|_| ())
+            }
+            .map_err(|()| not_a_number(i))?;
             match i / n {
                 0 => self.q[i] = x,
                 1 => self.qd[i - n] = x,
