@@ -120,6 +120,27 @@ def test_an_unreachable_scheduler_is_one_line(capsys, tmp_path):
     one_line(err, "--scheduler")
 
 
+@pytest.mark.parametrize(
+    ("argv", "option"),
+    [
+        (["--gain", "1e308"], "--gain"),
+        (["--gain", "5000"], "--gain"),
+        (["--gain", "-1"], "--gain"),
+        (["--window", "0:1e308"], "--window"),
+        (["--out", ""], "--out"),
+    ],
+)
+def test_analyze_bad_options_are_one_line_and_leave_no_directory(
+    capsys, tmp_path, monkeypatch, argv, option
+):
+    monkeypatch.chdir(tmp_path)
+    out = ["--out", str(tmp_path / "an")] if "--out" not in argv else []
+    code, _, err = run_main(capsys, "analyze", "sample", *argv, *out)
+    assert code == 2, err
+    one_line(err, option)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_collide_with_a_bias_window_runs(capsys, tmp_path):
     out = tmp_path / "c"
     code, _, err = run_main(

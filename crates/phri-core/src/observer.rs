@@ -699,6 +699,14 @@ pub fn replay_observer_with(
     each_size!(&arm.model, SizedModel, m => {
         replay(m, q, qd, tau, gain, sampling, options, &mut out)
     })?;
+    if let Sampling::Times(t) = sampling
+        && !all_finite(&out)
+    {
+        // A residual that diverged over irregular samples: blame the gain when a step was too
+        // long for it (the bound a fixed period checks at construction).
+        let longest = t.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+        check_observer_gain("gain", &expand_per_joint("gain", gain, n)?, longest)?;
+    }
     crate::error::check_overflow_of_state(
         "the momentum residual",
         &out,

@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .args import UsageError, number
+from .args import UsageError, blame, number, output_dir, probe_writable
 
 __all__ = ["register"]
 
@@ -121,6 +121,7 @@ def register(sub: Any) -> None:
     ap.add_argument(
         "--out",
         default="phri-analysis",
+        type=output_dir,
         metavar="DIR",
         help="output directory (default: %(default)s)",
     )
@@ -168,11 +169,9 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     from phri.report import ensure_writable
 
     t0 = time.perf_counter()
+    # Checked without creating anything: bad input leaves no directory behind.
+    probe_writable(args.out)
     log, robot = _inputs(args)
-    try:
-        out = ensure_writable(args.out)
-    except PhriError as exc:
-        raise UsageError(str(exc)) from None
     from phri.analysis import analyze
 
     try:
@@ -186,9 +185,18 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
             torque=args.torque,
         )
     except PhriError as exc:
-        raise UsageError(str(exc)) from None
+        # A gain the log's sampling cannot take (K_I·dt ≥ 2), a window outside the log: name
+        # the option.
+        message = str(exc)
+        if message.startswith("calibration window:") and args.window is not None:
+            message = f"--window: {message}"
+        raise UsageError(blame(message, {"gain": "--gain"}) or message) from None
     from phri.report import write_analysis_report
 
+    try:
+        out = ensure_writable(args.out)
+    except PhriError as exc:
+        raise UsageError(str(exc)) from None
     write_analysis_report(res, out)
     wall = time.perf_counter() - t0
     run = res.run

@@ -69,7 +69,13 @@ def real(
 ) -> Callable[[str], float]:
     """An argparse type: a finite float in the interval from `lo` to `hi` (None: unbounded;
     `lo_open`/`hi_open` exclude the end). argparse prefixes the option's name to the message."""
-    where = _interval(lo, hi, lo_open, hi_open) + (f" {unit}" if unit else "")
+    if lo is not None and hi is None:  # one end: say it as a bound ("must be > 0")
+        where = f"{'>' if lo_open else '≥'} {lo:g}"
+    elif hi is not None and lo is None:
+        where = f"{'<' if hi_open else '≤'} {hi:g}"
+    else:
+        where = "in " + _interval(lo, hi, lo_open, hi_open)
+    where += f" {unit}" if unit else ""
 
     def parse(text: str) -> float:
         try:
@@ -81,7 +87,7 @@ def real(
         below = lo is not None and (v <= lo if lo_open else v < lo)
         above = hi is not None and (v >= hi if hi_open else v > hi)
         if below or above:
-            raise argparse.ArgumentTypeError(f"must be in {where}, got {text}")
+            raise argparse.ArgumentTypeError(f"must be {where}, got {text}")
         return v
 
     parse.__name__ = "number"  # argparse names the type in "invalid <name> value" messages
