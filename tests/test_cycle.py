@@ -8,6 +8,7 @@ matrices (mass matrix, Jacobian), never against a stored output.
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 import phri
@@ -385,7 +386,8 @@ def test_step_scalars_equals_step_for_every_split_of_its_values(n):
     [
         ((), phri.ShapeError, "got 0"),
         ((1.0, None, 0.0, 0.0), phri.PhriError, "value 1 is not a number"),
-        ((None, None, None, None, 0.0), phri.PhriError, "value 0 is not a number"),
+        ((None, 0.0, 0.0, 0.0), phri.PhriError, "value 0 is not a number"),
+        ((None, None, None, None, 0.0), phri.ShapeError, "got 5"),
         ((0.0, 0.0, 0.0, "x"), phri.PhriError, "value 3 is not a number"),
         ((0.0, 0.0, 0.0, 0.0, 0.0, "x"), phri.PhriError, "value 5 is not a number"),
         ((0.0,) * 7, phri.ShapeError, "got 7"),
@@ -399,6 +401,23 @@ def test_step_scalars_refuses_bad_values_and_changes_nothing(values, error, mess
         ctl.step_scalars(*values)
     np.testing.assert_array_equal(ctl.momentum_residual, before[0])
     assert ctl.time == before[1]
+
+
+def test_step_scalars_refuses_a_controller_busy_in_simulate_on_another_thread():
+    arm = phri.PlanarArm.default()
+    ctl = phri.Controller(arm, residual="momentum")
+    plant = phri.Plant(arm, dt=1e-3)
+    worker = threading.Thread(target=phri.simulate, args=(ctl, plant, 3_000_000))
+    worker.start()
+    refused = None
+    while worker.is_alive() and refused is None:
+        try:
+            ctl.step_scalars(0.0, 0.0, 0.0, 0.0)
+        except phri.PhriError as e:
+            refused = e
+    worker.join()
+    assert refused is not None, "simulate finished before a concurrent call was tried"
+    assert "busy" in str(refused)
 
 
 def test_an_infinite_torque_limit_leaves_that_joint_unlimited():

@@ -146,16 +146,29 @@ def plant_point_force(draw, gravity=None):
 @given(plant_point_force())
 def test_force_balanced_by_minus_jacobian_transpose_keeps_the_arm_at_rest(worst, case):
     """The plant applies exactly J[:2]ᵀ F: with tau = g(q) − J[:2]ᵀ F the arm does not move
-    (200 periods, |q − q0| and |qd| within 1e-12)."""
+    over 200 periods beyond what rounding leaves. The torques cancel to a few ulps of the
+    larger of |g| and |J[:2]ᵀ F|; that residue over the smallest eigenvalue of M is the
+    acceleration rounding can leave, and the bounds are 16 ulps of it integrated over the run
+    (3e-15 rad and 3e-14 rad/s for the default arm at 10 N; a wrong sign or transpose leaves
+    errors of order 1e-2)."""
     arm, q, link, distance, force = case
     jt_f = arm.contact_torque(q, link, distance, force)
-    tau = arm.gravity_torque(q) - jt_f
+    g = arm.gravity_torque(q)
+    tau = g - jt_f
     plant = phri.Plant(arm, DT)
     plant.set_state(q, np.zeros(arm.n))
     steps = 200
     qs, qds = plant.run(np.tile(tau, (steps, 1)), np.tile(force, (steps, 1)), link, distance)
-    assert worst("balanced force: |q - q0| (rad)", np.max(np.abs(qs - q))) <= 1e-12
-    assert worst("balanced force: |qd| (rad/s)", np.max(np.abs(qds))) <= 1e-12
+    duration = steps * DT
+    torque = max(float(np.max(np.abs(g))), float(np.max(np.abs(jt_f))), 1e-9)
+    accel = (
+        64 * np.finfo(float).eps * torque / float(np.min(np.linalg.eigvalsh(arm.mass_matrix(q))))
+    )
+    q_err, qd_err = np.max(np.abs(qs - q)), np.max(np.abs(qds))
+    worst("balanced force: |q - q0| / rounding bound", q_err / (accel * duration**2 / 2))
+    worst("balanced force: |qd| / rounding bound", qd_err / (accel * duration))
+    assert q_err <= accel * duration**2 / 2
+    assert qd_err <= accel * duration
     scale = max(float(np.max(np.abs(force))), 1e-9) * float(np.sum(arm.lengths))
     err = np.max(np.abs(plant.external_torque - jt_f)) / scale
     assert worst("balanced force: external_torque vs J'F (rel)", err) <= 1e-12

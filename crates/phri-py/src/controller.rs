@@ -57,6 +57,51 @@ impl PyController {
     pub(crate) fn core_mut(&mut self) -> &mut Controller {
         &mut self.inner
     }
+
+    /// `step_scalars` once its `len` arguments are in hand (`crate::fastcall` reads them):
+    /// `value(i)` is argument i as a float, None when it is not a number. The torque as a tuple
+    /// of n floats. Nothing changes when the call is refused.
+    pub(crate) fn step_values<'py>(
+        &mut self,
+        py: Python<'py>,
+        len: usize,
+        value: impl Fn(usize) -> Option<f64>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let n = self.q.len();
+        let with_applied = len == 3 * n;
+        if len != 2 * n && !with_applied {
+            return Err(ShapeError::new_err(format!(
+                "step_scalars: expected {} values (q then qd) or {} (q, qd, tau_applied), got {len}",
+                2 * n,
+                3 * n,
+            )));
+        }
+        // The values land in the binding's buffers, which only the step reads: a refused call
+        // leaves the controller as it was.
+        for i in 0..len {
+            let x = value(i).ok_or_else(|| {
+                PhriError::new_err(format!("step_scalars: value {i} is not a number"))
+            })?;
+            match i / n {
+                0 => self.q[i] = x,
+                1 => self.qd[i - n] = x,
+                _ => self.extra[i - 2 * n] = x,
+            }
+        }
+        let tau = if with_applied {
+            self.inner.step_with_applied(&self.q, &self.qd, &self.extra)
+        } else {
+            self.inner.step(&self.q, &self.qd)
+        }
+        .py()?;
+        // Fixed-size tuples for the common arms: pyo3 builds them without the generic
+        // iterator checks of `PyTuple::new`, which the stable ABI makes relatively costly.
+        Ok(match *tau {
+            [a, b] => (a, b).into_pyobject(py)?,
+            [a, b, c] => (a, b, c).into_pyobject(py)?,
+            _ => PyTuple::new(py, tau.iter().copied())?,
+        })
+    }
 }
 
 #[pymethods]
@@ -263,79 +308,6 @@ impl PyController {
             }
         };
         Ok(vec_out(py, tau))
-    }
-
-    /// The fast path for plain floats: `step_scalars(q_0, …, q_{n−1}, qd_0, …, qd_{n−1})`
-    /// returns the torque as a tuple of n floats; with n more values, the applied torque
-    /// (`step_with_applied`).
-    ///
-    /// The first four values arrive in named positional-only slots and only the rest in a
-    /// tuple: a variadic signature makes pyo3 build a tuple of every argument on each call,
-    /// which was a third of the whole call for two links. To Python the signature is
-    /// `(*values)`.
-    #[pyo3(
-        signature = (v0=None, v1=None, v2=None, v3=None, /, *more),
-        text_signature = "($self, *values)"
-    )]
-    fn step_scalars<'py>(
-        &mut self,
-        py: Python<'py>,
-        v0: Option<&Bound<'py, PyAny>>,
-        v1: Option<&Bound<'py, PyAny>>,
-        v2: Option<&Bound<'py, PyAny>>,
-        v3: Option<&Bound<'py, PyAny>>,
-        more: &Bound<'py, PyTuple>,
-    ) -> PyResult<Bound<'py, PyTuple>> {
-        let n = self.q.len();
-        let slots = [v0, v1, v2, v3];
-        let in_slots = slots.iter().take_while(|v| v.is_some()).count();
-        // An explicit None cannot be told from an omitted slot, except before a given value.
-        if slots[in_slots..].iter().any(Option::is_some) || (in_slots < 4 && !more.is_empty()) {
-            return Err(PhriError::new_err(format!(
-                "step_scalars: value {in_slots} is not a number"
-            )));
-        }
-        // Under the stable ABI every tuple access is a call into the interpreter: the length
-        // is read once and the items are borrowed (no reference-count traffic).
-        let len = in_slots + more.len();
-        let with_applied = len == 3 * n;
-        if len != 2 * n && !with_applied {
-            return Err(ShapeError::new_err(format!(
-                "step_scalars: expected {} values (q then qd) or {} (q, qd, tau_applied), got {len}",
-                2 * n,
-                3 * n,
-            )));
-        }
-        let not_a_number =
-            |i: usize| PhriError::new_err(format!("step_scalars: value {i} is not a number"));
-        for i in 0..len {
-            let x: f64 = if i < in_slots {
-                slots[i].map_or(Err(()), |v| v.extract().map_err(|_| ()))
-            } else {
-                more.get_borrowed_item(i - in_slots)
-                    .and_then(|v| v.extract())
-                    .map_err(|_| ())
-            }
-            .map_err(|()| not_a_number(i))?;
-            match i / n {
-                0 => self.q[i] = x,
-                1 => self.qd[i - n] = x,
-                _ => self.extra[i - 2 * n] = x,
-            }
-        }
-        let tau = if with_applied {
-            self.inner.step_with_applied(&self.q, &self.qd, &self.extra)
-        } else {
-            self.inner.step(&self.q, &self.qd)
-        }
-        .py()?;
-        // Fixed-size tuples for the common arms: pyo3 builds them without the generic
-        // iterator checks of `PyTuple::new`, which the stable ABI makes relatively costly.
-        Ok(match *tau {
-            [a, b] => (a, b).into_pyobject(py)?,
-            [a, b, c] => (a, b, c).into_pyobject(py)?,
-            _ => PyTuple::new(py, tau.iter().copied())?,
-        })
     }
 
     /// Everything a loop records after a step, in one call (getters cost ~0.1 µs each): a tuple

@@ -8,6 +8,7 @@ mod controller;
 mod conv;
 mod detect;
 mod errors;
+mod fastcall;
 mod friction;
 mod identify;
 mod observer;
@@ -56,6 +57,7 @@ mod _core {
         // The paper's motor limits (N·m) of the two-joint default robot.
         let (first, rest) = phri_core::defaults::TORQUE_LIMIT;
         m.add("PAPER_TORQUE_LIMIT", (first, rest))?;
+        super::fastcall::install(m.py())?;
         Ok(())
     }
 }

@@ -1,0 +1,100 @@
+//! `Controller.step_scalars`, the per-tick call from a Python loop, as a raw vectorcall
+//! method: CPython hands it the argument array directly.
+//!
+//! Declared through `#[pymethods]`, the method paid for pyo3's general call layer on every
+//! tick: the argument parser (slots, keywords, the tuple of a variadic signature), the type
+//! check of `self` and the bookkeeping of the attached thread, ~30 ns of a ~120 ns two-link
+//! call, where the hand-written C extension of the benchmarks pays none of it. Here the
+//! interpreter's method descriptor checks the type of `self` and refuses keywords before the
+//! call; what is left is reading the floats, the borrow of the controller (which still refuses
+//! a concurrent call) and the panic guard. Everything else is `PyController::step_values`,
+//! safe Rust.
+#![allow(unsafe_code)]
+
+use std::ffi::{CStr, c_char};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::ptr;
+
+use pyo3::ffi;
+use pyo3::prelude::*;
+use pyo3::types::PyType;
+use pyo3::{Borrowed, PyTypeInfo};
+
+use crate::controller::PyController;
+use crate::errors::PhriError;
+
+/// The docstring, with the signature `inspect.signature` reads (`(*values)`).
+const DOC: &CStr = c"step_scalars($self, /, *values)
+--
+
+The fast path for plain floats: `step_scalars(q_0, …, q_{n−1}, qd_0, …, qd_{n−1})` returns the
+torque as a tuple of n floats; with n more values (the torque actually applied, N·m) it is
+`step(q, qd, tau_applied=…)`.";
+
+/// The method's body, called by CPython as `METH_FASTCALL`.
+///
+/// # Safety
+/// Called only by the interpreter through the descriptor `install` creates: the thread is
+/// attached, `slf` is a `phri.Controller` (the descriptor checks it) and `args` holds `nargs`
+/// valid borrowed references.
+unsafe extern "C" fn step_scalars(
+    slf: *mut ffi::PyObject,
+    args: *mut *mut ffi::PyObject,
+    nargs: ffi::Py_ssize_t,
+) -> *mut ffi::PyObject {
+    // SAFETY: CPython calls a method on an attached thread.
+    let py = unsafe { Python::assume_attached() };
+    let outcome = catch_unwind(AssertUnwindSafe(|| {
+        // SAFETY: the descriptor has checked the type of `slf`, a borrowed reference that
+        // outlives the call.
+        let ctl = unsafe { Borrowed::from_ptr(py, slf).cast_unchecked::<PyController>() };
+        let mut ctl = ctl.try_borrow_mut().map_err(|_| {
+            PhriError::new_err(
+                "step_scalars: the controller is busy in another call (simulate in another thread?)",
+            )
+        })?;
+        let args: &[*mut ffi::PyObject] = match usize::try_from(nargs) {
+            // SAFETY: CPython passes `nargs` valid pointers (and may pass a null one for none).
+            Ok(len) if len > 0 => unsafe { std::slice::from_raw_parts(args, len) },
+            _ => &[],
+        };
+        ctl.step_values(py, args.len(), |i| {
+            // SAFETY: each entry is a borrowed reference valid for the call.
+            let v = unsafe { Borrowed::from_ptr(py, args[i]) };
+            v.extract::<f64>().ok()
+        })
+    }));
+    match outcome {
+        Ok(Ok(tuple)) => tuple.into_ptr(),
+        Ok(Err(err)) => {
+            err.restore(py);
+            ptr::null_mut()
+        }
+        Err(_) => {
+            PhriError::new_err("step_scalars: internal error (a Rust panic); please report it")
+                .restore(py);
+            ptr::null_mut()
+        }
+    }
+}
+
+/// Adds `step_scalars` to the `Controller` class (at module initialisation, once).
+pub(crate) fn install(py: Python<'_>) -> PyResult<()> {
+    let class: Bound<'_, PyType> = PyController::type_object(py);
+    // The descriptor keeps a pointer to its definition for as long as the class lives: the
+    // definition is leaked, once per import of the extension.
+    let def = Box::leak(Box::new(ffi::PyMethodDef {
+        ml_name: c"step_scalars".as_ptr(),
+        ml_meth: ffi::PyMethodDefPointer {
+            PyCFunctionFast: step_scalars,
+        },
+        ml_flags: ffi::METH_FASTCALL,
+        ml_doc: DOC.as_ptr() as *const c_char,
+    }));
+    // SAFETY: `class` is a live type object and `def` a valid definition that is never freed.
+    let descr = unsafe {
+        let raw = ffi::PyDescr_NewMethod(class.as_ptr().cast::<ffi::PyTypeObject>(), def);
+        Bound::from_owned_ptr_or_err(py, raw)?
+    };
+    class.setattr("step_scalars", descr)
+}
