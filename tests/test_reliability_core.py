@@ -309,6 +309,7 @@ def test_collision_detector_refuses_an_empty_residual_and_keeps_its_size_open():
         (lambda: phri.ContactEstimator(A, methd="direct"), ("methd", "ContactEstimator")),
         (lambda: controller().step([0, 0], [0, 0], tau=[0, 0]), ("tau", "step")),
         (lambda: phri.max_stable_kc(A, gain=50.0), ("gain", "max_stable_kc")),
+        (lambda: controller().step_scalars(0.0, 0.0, 0.0, 0.0, q=1), ("q", "step_scalars")),
     ],
 )
 def test_unknown_keyword_arguments_are_a_phri_error_naming_them(call, words):

@@ -127,7 +127,7 @@ pub fn borrow_mut<'py, T: PyClass<Frozen = pyo3::pyclass::boolean_struct::False>
 /// The error of a `Controller` or `Plant` that another thread is using.
 pub fn busy(what: &str) -> PyErr {
     PhriError::new_err(format!(
-        "{what}: in use by another thread (phri.simulate or Plant.run is running with it, the \
+        "{what}: busy, in use by another thread (phri.simulate or Plant.run is running with it, the \
          GIL released); wait until that call returns, or give each thread its own {what}"
     ))
 }

@@ -11,6 +11,7 @@ mod conv;
 mod detect;
 mod entry;
 mod errors;
+mod fastcall;
 mod friction;
 mod identify;
 mod observer;
@@ -62,6 +63,7 @@ mod _core {
         // The size caps (docs/errors.md).
         m.add("MAX_LINKS", phri_core::MAX_LINKS)?;
         m.add("MAX_BUFFER_BYTES", phri_core::MAX_BUFFER_BYTES)?;
+        super::fastcall::install(m.py())?;
         Ok(())
     }
 }
