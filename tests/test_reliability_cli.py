@@ -11,7 +11,7 @@ import re
 from pathlib import Path
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 from phri import cli
 
@@ -218,7 +218,6 @@ def _value() -> st.SearchStrategy[str]:
 
 
 @pytest.mark.parametrize(("command", "option", "arity"), FUZZ_CASES)
-@settings(max_examples=40)
 @given(data=st.data())
 def test_every_numeric_option_parses_to_a_finite_value_in_range_or_is_one_line_exit_2(
     command, option, arity, data
