@@ -186,13 +186,14 @@ def _descendants(pid: int) -> list:
         return []
 
 
-def test_kill_9_mid_run_then_resume_gives_exactly_the_uninterrupted_rows(local_db, tmp_path):
+def test_kill_9_mid_run_then_resume_gives_exactly_the_uninterrupted_rows(tmp_path):
     """A sweep killed with SIGKILL keeps every committed row; its workers exit by themselves
     (no orphan 10 s later); --resume then gives exactly n unique rows, identical to an
-    uninterrupted sweep."""
+    uninterrupted sweep. Forty runs, so that the kill lands mid-run."""
     psutil = pytest.importorskip("psutil")
+    spec = sw.SweepSpec(n=40, seed=3, quick=True)
     out = tmp_path / "killed.db"
-    proc = _start(tmp_path, out, workers=2)
+    proc = _start(tmp_path, out, workers=2, spec=spec)
     _wait_rows(out, 3, proc)
     children = _descendants(proc.pid)
     assert children, "the sweep has worker processes"
@@ -205,12 +206,14 @@ def test_kill_9_mid_run_then_resume_gives_exactly_the_uninterrupted_rows(local_d
         alive = [c for c in alive if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
     assert not alive, f"orphans 10 s after the parent died: {[c.cmdline() for c in alive]}"
     kept = _rows(out)  # the file was left mid-run: it still opens, its rows are whole
-    assert 3 <= len(kept) <= SWEEP.n
-    res = sw.run_sweep(SWEEP, out, workers=2, resume=True)
-    assert res.skipped == len(kept) and res.done == SWEEP.n
+    assert 3 <= len(kept) < spec.n, "the kill did not land mid-run"
+    res = sw.run_sweep(spec, out, workers=2, resume=True)
+    assert res.skipped == len(kept) and res.ran == spec.n - len(kept) and res.done == spec.n
     rows = _rows(out)
-    assert [r["index"] for r in rows] == list(range(SWEEP.n))  # n unique rows
-    assert _same(rows, _rows(local_db))
+    assert [r["index"] for r in rows] == list(range(spec.n))  # n unique rows
+    reference = sw.run_sweep(spec, tmp_path / "whole.db", workers=2, thresholds=THR)
+    assert reference.done == spec.n and not reference.interrupted
+    assert _same(rows, _rows(tmp_path / "whole.db"))
 
 
 def test_a_second_writer_is_refused_and_the_first_keeps_running(local_db, tmp_path) -> None:
