@@ -428,10 +428,18 @@ class JointImpedance:
     ) -> _FloatArray:
         """The saturated torque (N·m), shape (n,); ``tau_ext_hat`` the contact-torque estimate."""
 
-def max_stable_kc(arm: PlanarArm, observer_gain: _Gains | None = None, dt: float = ...) -> float:
+def max_stable_kc(
+    arm: PlanarArm,
+    observer_gain: _Gains | None = None,
+    dt: float = ...,
+    reaction_filter: float = 0.0,
+) -> float:
     """The largest uniform K_C for which the momentum-residual reaction is stable
-    (docs/reaction.md): ``(2/(max K_I · dt) − 1) / max_q λ_max(M(q))``; ``observer_gain`` default
-    200 1/s. The controller's default K_C is 80 % of it."""
+    (docs/reaction.md): without a reaction filter (``reaction_filter`` = 0, 1/s)
+    ``(2/κ − 1) / max_q λ_max(M(q))`` with κ = max K_I · dt; with one,
+    ``(2 − κ)(2 − a) / (a κ max_q λ_max(M(q)))``, a = 1 − exp(−reaction_filter · dt);
+    ``observer_gain`` default 200 1/s. The controller's default K_C is the paper's 5, or 80 % of
+    this bound when that is lower."""
 
 def assigned_deflection(
     arm: PlanarArm, q: ArrayLike, tau_ext: ArrayLike, kp: _Gains, kc: _Gains | None = None
@@ -496,7 +504,9 @@ class ContactEstimator:
     """Contact force and point from a residual (docs/contact-estimation.md): k ≥ 2 any direction, k
     = 1 normal force, k = 0 torque only (flagged). ``method`` "adaptive" (eqs. 22–23) or "direct";
     ``gain`` k_a (1/s); ``dt`` (s); ``min_force`` (N): below it the point is held;
-    ``initial_distance`` (m): the adaptive point's start on a new contact (None: mid-link)."""
+    ``initial_distance`` (m): the adaptive point's start on a new contact (None: mid-link);
+    ``law``: the adaptive update, "ratio" (the paper's eq. 23, μ/F_n) or "normalised" (μ/F̄_n with
+    the normal force low-passed at k_a: unbiased under residual noise)."""
 
     def __new__(
         cls,
@@ -506,6 +516,7 @@ class ContactEstimator:
         dt: float = ...,
         min_force: float = ...,
         initial_distance: float | None = None,
+        law: Literal["ratio", "normalised"] = ...,
     ) -> ContactEstimator: ...
     def update(self, q: _Vector, r: _Vector, link: int | None) -> ContactEstimate:
         """One update from the state q (rad), a residual r (N·m) and the colliding link (None:
@@ -536,12 +547,17 @@ class Controller:
     default 500 on joint 0 and 100 elsewhere), ``kd`` (1/s, 50 and 10); ``residual`` "error" (eq. 7)
     or "momentum"; ``observer_gain`` K_I (1/s, 200); ``threshold``, ``release`` (N·m; calibrate
     them, docs/calibration.md); ``norm_threshold``, ``norm_release``; ``reaction`` "none", "stop"
-    (latched hold, see ``resume``), "strategy" (the paper's, with ``kc``: default 5 with the error
-    residual, 80 % of the stability bound with the momentum residual), "impedance" (``stiffness``
-    N·m/rad, ``damping`` N·m·s/rad) or "reflex" (``tau = g + reflex_gain · r`` for
-    ``reflex_duration`` s, then a latched hold); ``torque_limit`` (N·m, None = unlimited);
-    ``estimator`` "adaptive" or "direct", ``estimator_gain`` k_a (1/s), ``min_force`` (N),
-    ``initial_distance`` (m); ``error_kd`` adds the K_D term to the error residual.
+    (latched hold, see ``resume``), "strategy" (the paper's, with ``kc``: default 5, or 80 % of
+    the stability bound with the momentum residual when that is lower), "impedance"
+    (``stiffness`` N·m/rad, ``damping`` N·m·s/rad) or "reflex" (``tau = g + reflex_gain · r`` for
+    ``reflex_duration`` s, then a latched hold); ``reaction_filter`` (1/s, default 20, 0 = none):
+    the bandwidth of the strategy's estimate (docs/reaction.md: the momentum residual is
+    low-passed before the reaction acts on it; the error-based estimate under its reaction adds
+    the damping force with a velocity low-passed at it); ``torque_limit`` (N·m, None =
+    unlimited); ``estimator`` "adaptive" or "direct", ``estimator_law`` "ratio" (the paper's
+    eq. 23) or "normalised" (docs/contact-estimation.md), ``estimator_gain`` k_a (1/s),
+    ``min_force`` (N), ``initial_distance`` (m); ``error_kd`` adds the K_D term to the error
+    residual.
 
     Detector options: ``contact_threshold`` (N·m, ≤ threshold) a lower level that only flags
     (``contact``); ``threshold_velocity_gain`` (N·m·s/rad, ≥ 0) scales every level of joint i to
@@ -577,6 +593,8 @@ class Controller:
         contact_threshold: _Gains | None = None,
         threshold_velocity_gain: _Gains | None = None,
         bias_window: float = 0.0,
+        reaction_filter: float = ...,
+        estimator_law: Literal["ratio", "normalised"] = ...,
     ) -> Controller: ...
     def reset(self, q: _Vector, qd: _Vector) -> None:
         """Starts over at the measured state: observer (p_0), detector, estimator, clock."""
@@ -675,8 +693,14 @@ class Controller:
 
     @property
     def error_residual(self) -> _FloatArray:
-        """Error-based estimate of the last step (N·m): M K_P (q − q_d), or its exact solution
-        (I + M K_C)⁻¹ M K_P (q − q_d) while the error-residual reaction is engaged."""
+        """Error-based estimate of the last step (N·m): M K_P (q − q_d), or while the
+        error-residual reaction is engaged its exact solution (I + M K_C)⁻¹ M K_P (q − q_d)
+        plus, with a reaction filter, the damping force M K_D (q̇_f − q̇_d)."""
+
+    @property
+    def reaction_estimate(self) -> _FloatArray | None:
+        """The low-passed estimate τ̄ (N·m) the momentum-residual reaction strategy acts on
+        (``reaction_filter``); None for every other configuration."""
 
     @property
     def residual(self) -> _FloatArray:

@@ -153,6 +153,9 @@ impl PhriControllerOptions {
                 "PHRI_SWITCH_DEFAULT (0), PHRI_SWITCH_OFF (1) or PHRI_SWITCH_ON (2)",
             )?,
             bias_window: self.bias_window.get(),
+            // Not exposed in the C ABI: the core's defaults.
+            reaction_filter: None,
+            estimator_law: None,
         })
     }
 }

@@ -244,8 +244,9 @@ fn refused_settings_name_the_setting() {
             Box::new(|o| {
                 o.residual = PhriResidual::Momentum as i32;
                 o.reaction = PhriReaction::Strategy as i32;
+                // Unstable even with the default reaction filter (largest stable K_C ~395).
                 o.kc = PhriPerJoint {
-                    values: [50.0f64].as_ptr(),
+                    values: [5000.0f64].as_ptr(),
                     len: 1,
                 };
             }),

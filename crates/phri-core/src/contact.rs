@@ -17,6 +17,11 @@
 //! P = the current estimate d̂, then `d̂ += dt k_a mu_z / F_y_link`, which drives the moment at the
 //! estimated point to zero (`ḋ̂ = k_a (d − d̂)` for a still contact). d̂ is held while `|F| <
 //! min_force` and kept on the link.
+//!
+//! The adaptive update has two laws ([`AdaptiveLaw`]): the paper's ratio `mu_z / F_y` (eq. 23),
+//! and a normalised law `mu_z / F̄_y` that divides by a low-passed normal force. With noise on
+//! `F_y` the ratio is biased (`E[1/F] ≠ 1/E[F]`); `mu_z` is linear in the residual, so the
+//! normalised law's fixed point is the true point (`docs/contact-estimation.md`).
 
 use nalgebra::Matrix3;
 
@@ -140,10 +145,45 @@ impl EstimatorMethod {
     }
 }
 
+/// The update law of the adaptive point (`docs/contact-estimation.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AdaptiveLaw {
+    /// The paper's eq. 23: `d̂ += dt k_a mu_z / F_y`.
+    #[default]
+    Ratio,
+    /// `d̂ += dt k_a mu_z / F̄_y` with `F̄_y += dt k_a (F_y − F̄_y)`, the normal force low-passed
+    /// at the same rate (from 0 at each new contact); the point is held while `|F̄_y| <
+    /// min_force`. Unbiased under zero-mean noise on the residual.
+    Normalised,
+}
+
+impl AdaptiveLaw {
+    /// Parses "ratio" or "normalised".
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "ratio" => Ok(Self::Ratio),
+            "normalised" => Ok(Self::Normalised),
+            other => Err(Error::Invalid {
+                arg: "law",
+                reason: format!("expected \"ratio\" or \"normalised\", got {other:?}"),
+            }),
+        }
+    }
+    /// The law's name ("ratio" or "normalised").
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Ratio => "ratio",
+            Self::Normalised => "normalised",
+        }
+    }
+}
+
 /// Estimator settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EstimatorConfig {
     pub method: EstimatorMethod,
+    /// The adaptive point's update law (the paper's ratio by default).
+    pub law: AdaptiveLaw,
     /// Adaptation gain k_a (1/s), > 0.
     pub gain: f64,
     /// Period (s), > 0.
@@ -180,11 +220,22 @@ impl EstimatorConfig {
         }
         Ok(Self {
             method,
+            law: AdaptiveLaw::Ratio,
             gain,
             dt,
             min_force,
             initial_distance,
         })
+    }
+
+    /// The same settings with the adaptive update law `law`. Both laws share the stability
+    /// condition `gain·dt < 2` checked by [`EstimatorConfig::try_new`]: for a still contact
+    /// the ratio law's error obeys `e_k = (1 − gain·dt) e_{k−1}`; the normalised law's
+    /// `e_k = (1 − gain·dt F_y/F̄_y) e_{k−1}` with the filter `F̄_y` itself converging iff
+    /// `gain·dt < 2`, so that `F_y/F̄_y → 1` (`docs/contact-estimation.md` has the noisy case).
+    pub fn with_law(mut self, law: AdaptiveLaw) -> Self {
+        self.law = law;
+        self
     }
 }
 
@@ -194,6 +245,8 @@ impl EstimatorConfig {
 pub(crate) struct ContactState {
     cfg: EstimatorConfig,
     d_hat: f64,
+    /// The low-passed normal force of the normalised law (N).
+    f_bar: f64,
     last_link: Option<usize>,
     estimate: ContactEstimate,
 }
@@ -213,10 +266,12 @@ impl ContactState {
             cfg.dt,
             cfg.min_force,
             cfg.initial_distance,
-        )?;
+        )?
+        .with_law(cfg.law);
         Ok(Self {
             cfg,
             d_hat: 0.0,
+            f_bar: 0.0,
             last_link: None,
             estimate: ContactEstimate::NONE,
         })
@@ -257,6 +312,7 @@ impl ContactState {
         };
         if self.last_link != Some(k) {
             self.d_hat = self.initial_distance(model, k);
+            self.f_bar = 0.0;
             self.last_link = Some(k);
         }
         let l = model.link_length(k);
@@ -297,15 +353,28 @@ impl ContactState {
         est.normal_force = -w.force[0] * s + w.force[1] * c;
         // Forces are far from overflow: a plain square root, several times cheaper than hypot.
         let f_abs = (w.force[0] * w.force[0] + w.force[1] * w.force[1]).sqrt();
-        if f_abs < self.cfg.min_force || f_abs == 0.0 {
+        let rate = self.cfg.dt * self.cfg.gain;
+        let normalised =
+            self.cfg.method == EstimatorMethod::Adaptive && self.cfg.law == AdaptiveLaw::Normalised;
+        if normalised {
+            self.f_bar += rate * (est.normal_force - self.f_bar);
+        }
+        // The force that scales the update: the normal force, or its low-passed value.
+        let divisor = if normalised {
+            self.f_bar
+        } else {
+            est.normal_force
+        };
+        if f_abs < self.cfg.min_force
+            || f_abs == 0.0
+            || (normalised && divisor.abs() < self.cfg.min_force)
+        {
             est.status = EstimateStatus::BelowMinForce;
         } else if est.normal_force.abs() <= 1e-9 * f_abs {
             est.status = EstimateStatus::Tangential;
         } else {
             let target = match self.cfg.method {
-                EstimatorMethod::Adaptive => {
-                    self.d_hat + self.cfg.dt * self.cfg.gain * w.moment / est.normal_force
-                }
+                EstimatorMethod::Adaptive => self.d_hat + rate * w.moment / divisor,
                 EstimatorMethod::Direct => d_p + w.moment / est.normal_force,
             };
             let clamped = target.clamp(0.0, l);

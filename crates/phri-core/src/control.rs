@@ -189,21 +189,25 @@ pub fn max_eig_mass_kc(arm: &PlanarArm, kc: &[f64]) -> f64 {
 }
 
 /// Checks the linearized stability of the momentum-residual reaction (`docs/reaction.md`):
-/// `max_i(k_i) dt (1 + max_q λ_max(M(q) K_C)) < 2`. On failure the error states the bound, the
-/// largest stable uniform K_C, and 80 % of it.
+/// with κ = max_i(k_i) dt, the filter coefficient a of `reaction_filter` (1/s; a = 1 without a
+/// filter, [`crate::defaults::reaction_filter_coefficient`]) and λ = max_q λ_max(M(q) K_C),
+/// `κ (1 + a λ / (2 − a)) < 2`; without a filter this is `κ (1 + λ) < 2`. On failure the
+/// error states the value, the largest stable uniform K_C, and 80 % of it.
 pub fn check_momentum_reaction_stability(
     arm: &PlanarArm,
     observer_gain: &[f64],
     dt: f64,
+    reaction_filter: f64,
     kc: &[f64],
 ) -> Result<()> {
     let k_max = observer_gain.iter().fold(0.0f64, |a, &b| a.max(b));
     let lam = max_eig_mass_kc(arm, kc);
-    let value = k_max * dt * (1.0 + lam);
+    let a = crate::defaults::reaction_filter_coefficient(reaction_filter, dt);
+    let value = k_max * dt * (1.0 + a * lam / (2.0 - a));
     if value < 2.0 {
         return Ok(());
     }
-    let max_stable = crate::defaults::max_stable_kc(arm, observer_gain, dt);
+    let max_stable = crate::defaults::max_stable_kc(arm, observer_gain, dt, reaction_filter);
     Err(Error::UnstableReaction {
         value,
         max_stable_kc: max_stable,

@@ -7,7 +7,7 @@
 //! restates them. Derivations are in `docs/control.md`.
 
 use crate::arm::PlanarArm;
-use crate::contact::{EstimatorConfig, EstimatorMethod};
+use crate::contact::{AdaptiveLaw, EstimatorConfig, EstimatorMethod};
 use crate::control::max_eig_mass_kc;
 use crate::controller::{ControllerConfig, Reaction, ResidualKind};
 use crate::detect::DetectorConfig;
@@ -26,11 +26,21 @@ pub const OBSERVER_GAIN: f64 = 200.0;
 /// Detection threshold (N·m) when none is given. Calibrate it for a real setup: this value
 /// only makes a controller usable out of the box on the exact model.
 pub const THRESHOLD: f64 = 1.0;
-/// Reaction gain K_C (1/(kg·m²)) with the error residual (the paper's).
+/// Reaction gain K_C (1/(kg·m²)): the paper's, with either residual when the momentum
+/// reaction's stability allows it.
 pub const ERROR_REACTION_KC: f64 = 5.0;
-/// With the momentum residual, K_C defaults to this fraction of the largest stable uniform
-/// K_C ([`max_stable_kc`]).
+/// With the momentum residual, K_C defaults to the paper's [`ERROR_REACTION_KC`] or to this
+/// fraction of the largest stable uniform K_C ([`max_stable_kc`]), whichever is smaller.
 pub const MOMENTUM_REACTION_KC_FRACTION: f64 = 0.8;
+/// Bandwidth of the reaction strategy's estimate (1/s; `docs/reaction.md`): the momentum
+/// residual is low-passed at this cut-off before the reaction acts on it, and the damping
+/// force added to the error-based estimate under its reaction uses a velocity low-passed at
+/// it. A velocity estimate that lags the commanded acceleration makes the observer read a step
+/// of the reaction's own torque as an external torque of the opposite sign (0.19 of the step
+/// after 1 ms, 0.42 after 4 ms with a 50 Hz tracking loop), which released and re-engaged the
+/// unfiltered reaction at every tick of a press; at 20 1/s the reaction's torque rises over
+/// 50 ms, slowly against that lag, and the stability bound admits the paper's K_C.
+pub const REACTION_FILTER: f64 = 20.0;
 /// Joint-impedance reaction: stiffness (N·m/rad) on every joint.
 pub const IMPEDANCE_STIFFNESS: f64 = 2.0;
 /// Joint-impedance reaction: damping as a fraction of critical on each joint's own inertia at
@@ -52,14 +62,33 @@ pub fn paper_pattern(n: usize, (first, rest): (f64, f64)) -> Vec<f64> {
     (0..n).map(|i| if i == 0 { first } else { rest }).collect()
 }
 
+/// The coefficient a of the reaction filter at `reaction_filter` (1/s) and period `dt` (s):
+/// `τ̄_k = τ̄_{k−1} + a (u_k − τ̄_{k−1})` with `a = 1 − exp(−reaction_filter · dt)`, the exact
+/// discretization of a first-order low-pass for an input held over the period; 1 (no filter)
+/// when `reaction_filter` is 0.
+pub fn reaction_filter_coefficient(reaction_filter: f64, dt: f64) -> f64 {
+    if reaction_filter > 0.0 {
+        -(-reaction_filter * dt).exp_m1()
+    } else {
+        1.0
+    }
+}
+
 /// The largest uniform K_C for which the momentum-residual reaction is stable at period `dt`
-/// with observer gains `observer_gain` (1/s): `(2/(max K_I · dt) − 1) / max_q λ_max(M(q))`,
-/// zero when the observer alone is at its limit. The maximum over q is at the straight arm
-/// (`control.rs`).
-pub fn max_stable_kc(arm: &PlanarArm, observer_gain: &[f64], dt: f64) -> f64 {
+/// with observer gains `observer_gain` (1/s) and the reaction filter `reaction_filter` (1/s,
+/// 0 = none): with κ = max K_I · dt and a the filter coefficient,
+/// `(2 − κ)(2 − a) / (a κ max_q λ_max(M(q)))` (`docs/reaction.md`); without a filter
+/// `(2/κ − 1) / max_q λ_max(M(q))`. Zero when the observer alone is at its limit. The maximum
+/// over q is at the straight arm (`control.rs`).
+pub fn max_stable_kc(arm: &PlanarArm, observer_gain: &[f64], dt: f64, reaction_filter: f64) -> f64 {
     let k_max = observer_gain.iter().fold(0.0f64, |a, &b| a.max(b));
     let lam = max_eig_mass_kc(arm, &vec![1.0; arm.n()]);
-    ((2.0 / (k_max * dt) - 1.0) / lam).max(0.0)
+    let kappa = k_max * dt;
+    let a = reaction_filter_coefficient(reaction_filter, dt);
+    if a == 1.0 {
+        return ((2.0 / kappa - 1.0) / lam).max(0.0);
+    }
+    ((2.0 - kappa) * (2.0 - a) / (a * kappa * lam)).max(0.0)
 }
 
 /// The default reaction gain K_C for `residual` (see [`ERROR_REACTION_KC`] and
@@ -69,12 +98,15 @@ pub fn reaction_kc(
     residual: ResidualKind,
     observer_gain: &[f64],
     dt: f64,
+    reaction_filter: f64,
 ) -> Vec<f64> {
     let n = arm.n();
     match residual {
         ResidualKind::Error => vec![ERROR_REACTION_KC; n],
         ResidualKind::Momentum => {
-            vec![MOMENTUM_REACTION_KC_FRACTION * max_stable_kc(arm, observer_gain, dt); n]
+            let bound = MOMENTUM_REACTION_KC_FRACTION
+                * max_stable_kc(arm, observer_gain, dt, reaction_filter);
+            vec![ERROR_REACTION_KC.min(bound); n]
         }
     }
 }
@@ -169,11 +201,15 @@ pub struct ControllerOptions {
     /// `None`: no motor limit (the controller does not saturate).
     pub torque_limit: Option<Vec<f64>>,
     pub estimator: Option<EstimatorMethod>,
+    /// `None`: the paper's ratio law ([`AdaptiveLaw::Ratio`]).
+    pub estimator_law: Option<AdaptiveLaw>,
     pub estimator_gain: Option<f64>,
     pub min_force: Option<f64>,
     pub initial_distance: Option<f64>,
     pub error_kd: Option<bool>,
     pub bias_window: Option<f64>,
+    /// `None`: [`REACTION_FILTER`]; 0: no filter.
+    pub reaction_filter: Option<f64>,
 }
 
 impl ControllerOptions {
@@ -210,6 +246,8 @@ impl ControllerOptions {
         if let Some(g) = &self.threshold_velocity_gain {
             detector = detector.with_velocity_gain(g)?;
         }
+        let reaction_filter = self.reaction_filter.unwrap_or(REACTION_FILTER);
+        crate::error::check_non_negative("reaction_filter", &[reaction_filter])?;
         let reaction = match self.reaction.unwrap_or(ReactionKind::None) {
             ReactionKind::None => Reaction::None,
             ReactionKind::Stop => Reaction::Stop,
@@ -217,7 +255,7 @@ impl ControllerOptions {
                 kc: per_joint(
                     "kc",
                     &self.kc,
-                    reaction_kc(arm, residual, &observer_gain, dt),
+                    reaction_kc(arm, residual, &observer_gain, dt, reaction_filter),
                 )?,
             },
             ReactionKind::Impedance => {
@@ -275,8 +313,10 @@ impl ControllerOptions {
                 dt,
                 min_force,
                 self.initial_distance,
-            )?,
+            )?
+            .with_law(self.estimator_law.unwrap_or_default()),
             bias_window: self.bias_window.unwrap_or(0.0),
+            reaction_filter,
         };
         cfg.validate(arm)?;
         Ok(cfg)

@@ -79,10 +79,12 @@ pub enum Error {
     #[error("{arg}: {reason}")]
     Invalid { arg: &'static str, reason: String },
     /// The momentum-residual reaction strategy would make the discrete loop unstable
-    /// (`docs/reaction.md`: `K_I dt (1 + λ_max(M K_C)) < 2` over the workspace).
+    /// (`docs/reaction.md`: `K_I dt (1 + a λ_max(M K_C) / (2 − a)) < 2` over the workspace, a
+    /// the reaction filter's coefficient, 1 without a filter).
     #[error(
         "kc: the reaction strategy with the momentum residual is unstable: \
-         max(K_I) dt (1 + max_q λ_max(M(q) K_C)) = {value:.4} must be < 2; \
+         max(K_I) dt (1 + a max_q λ_max(M(q) K_C) / (2 − a)) = {value:.4} must be < 2 \
+         (a: the reaction filter's coefficient, 1 without a filter); \
          the largest stable uniform K_C is {max_stable_kc:.4} (80 % of it: {recommended_kc:.4})"
     )]
     UnstableReaction {

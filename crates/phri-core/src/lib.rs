@@ -38,7 +38,8 @@ mod specialise;
 pub use arm::PlanarArm;
 pub use closed_loop::{ClosedLoopLog, ContactInput, run_closed_loop};
 pub use contact::{
-    ContactEstimate, ContactEstimator, EstimateStatus, EstimatorConfig, EstimatorMethod,
+    AdaptiveLaw, ContactEstimate, ContactEstimator, EstimateStatus, EstimatorConfig,
+    EstimatorMethod,
 };
 pub use control::{
     ComputedTorque, JointImpedance, assigned_deflection, check_momentum_reaction_stability,

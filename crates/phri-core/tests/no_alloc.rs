@@ -11,8 +11,9 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use phri_core::{
-    ContactInput, Controller, ControllerConfig, DetectorConfig, EstimatorConfig, EstimatorMethod,
-    Integrator, PlanarArm, Plant, PointForce, Reaction, ResidualKind, Trajectory, run_closed_loop,
+    AdaptiveLaw, ContactInput, Controller, ControllerConfig, DetectorConfig, EstimatorConfig,
+    EstimatorMethod, Integrator, PlanarArm, Plant, PointForce, Reaction, ResidualKind, Trajectory,
+    run_closed_loop,
 };
 
 struct Counting;
@@ -55,6 +56,7 @@ fn controller(
     residual: ResidualKind,
     reaction: Reaction,
     method: EstimatorMethod,
+    law: AdaptiveLaw,
 ) -> Controller {
     let n = arm.n();
     let mut cfg = ControllerConfig::paper(arm, residual, &[0.3]).unwrap();
@@ -64,9 +66,14 @@ fn controller(
         .and_then(|d| d.with_velocity_gain(&[0.05]))
         .unwrap();
     cfg.bias_window = 0.05;
+    // The error residual's strategy without the K_D term: its reported estimate then adds the
+    // damping force (the reaction filter's default is on).
+    cfg.error_kd =
+        !(residual == ResidualKind::Error && matches!(reaction, Reaction::Strategy { .. }));
     cfg.reaction = reaction;
-    cfg.estimator = EstimatorConfig::try_new(method, 10.0, 1e-3, 0.5, None).unwrap();
-    cfg.error_kd = true;
+    cfg.estimator = EstimatorConfig::try_new(method, 10.0, 1e-3, 0.5, None)
+        .unwrap()
+        .with_law(law);
     let mut ctl = Controller::try_new(arm, cfg).unwrap();
     ctl.set_trajectory(Trajectory::Sinusoid {
         offset: vec![0.4; n],
@@ -83,10 +90,11 @@ fn allocations_during(
     residual: ResidualKind,
     reaction: Reaction,
     method: EstimatorMethod,
+    law: AdaptiveLaw,
     integrator: Integrator,
 ) -> usize {
     let n = arm.n();
-    let mut ctl = controller(arm, residual, reaction, method);
+    let mut ctl = controller(arm, residual, reaction, method, law);
     let mut plant = Plant::with_integrator(arm, 1e-3, integrator).unwrap();
     let q0 = vec![0.4; n];
     plant.set_state(&q0, &vec![0.0; n]).unwrap();
@@ -123,6 +131,7 @@ fn allocations_of_run(arm: &PlanarArm, integrator: Integrator, steps: usize) -> 
         ResidualKind::Momentum,
         Reaction::Stop,
         EstimatorMethod::Adaptive,
+        AdaptiveLaw::Ratio,
     );
     let mut plant = Plant::with_integrator(arm, 1e-3, integrator).unwrap();
     plant.set_state(&vec![0.4; n], &vec![0.0; n]).unwrap();
@@ -159,7 +168,8 @@ fn the_cycle_allocates_nothing() {
     for arm in &arms() {
         let n = arm.n();
         // Half the largest stable K_C of the momentum reaction for this arm.
-        let kc = 0.5 * phri_core::defaults::max_stable_kc(arm, &[200.0], 1e-3);
+        // (Without a reaction filter: the filter's default admits a larger one.)
+        let kc = 0.5 * phri_core::defaults::max_stable_kc(arm, &[200.0], 1e-3, 0.0);
         let reactions = [
             (ResidualKind::Momentum, Reaction::None),
             (ResidualKind::Error, Reaction::Strategy { kc: vec![5.0; n] }),
@@ -184,14 +194,24 @@ fn the_cycle_allocates_nothing() {
             ),
         ];
         for (residual, reaction) in reactions {
-            for method in [EstimatorMethod::Adaptive, EstimatorMethod::Direct] {
+            for (method, law) in [
+                (EstimatorMethod::Adaptive, AdaptiveLaw::Ratio),
+                (EstimatorMethod::Adaptive, AdaptiveLaw::Normalised),
+                (EstimatorMethod::Direct, AdaptiveLaw::Ratio),
+            ] {
                 for integrator in [Integrator::Rk4, Integrator::SemiImplicitEuler] {
-                    let count =
-                        allocations_during(arm, residual, reaction.clone(), method, integrator);
+                    let count = allocations_during(
+                        arm,
+                        residual,
+                        reaction.clone(),
+                        method,
+                        law,
+                        integrator,
+                    );
                     assert_eq!(
                         count, 0,
-                        "n = {n}, {residual:?}, {reaction:?}, {method:?}, {integrator:?}: \
-                         {count} allocations"
+                        "n = {n}, {residual:?}, {reaction:?}, {method:?}, {law:?}, \
+                         {integrator:?}: {count} allocations"
                     );
                 }
             }

@@ -1,7 +1,7 @@
 //! `phri.ContactEstimator` and `phri.ContactEstimate`.
 
 use numpy::PyArray1;
-use phri_core::{ContactEstimate, ContactEstimator, EstimatorConfig, EstimatorMethod};
+use phri_core::{AdaptiveLaw, ContactEstimate, ContactEstimator, EstimatorConfig, EstimatorMethod};
 use pyo3::prelude::*;
 
 use crate::arm::PyPlanarArm;
@@ -91,7 +91,9 @@ impl PyContactEstimate {
 
 /// Contact force and point from a residual (`docs/contact-estimation.md`). `method`: "adaptive" (eqs. 22–23) or
 /// "direct"; `gain` k_a (1/s); `dt` (s); `min_force` (N): below it the point is held;
-/// `initial_distance` (m): the adaptive point's start on a new contact (None: mid-link).
+/// `initial_distance` (m): the adaptive point's start on a new contact (None: mid-link); `law`:
+/// the adaptive update, "ratio" (the paper's eq. 23, μ/F_n) or "normalised" (μ/F̄_n with the
+/// normal force low-passed at k_a: unbiased under residual noise).
 #[pyclass(name = "ContactEstimator", module = "phri._core")]
 pub struct PyContactEstimator {
     inner: ContactEstimator,
@@ -102,7 +104,7 @@ pub struct PyContactEstimator {
 #[pymethods]
 impl PyContactEstimator {
     #[new]
-    #[pyo3(signature = (arm, method = "adaptive".to_owned(), gain = phri_core::defaults::ESTIMATOR_GAIN, dt = phri_core::defaults::DT, min_force = phri_core::defaults::MIN_FORCE, initial_distance = None))]
+    #[pyo3(signature = (arm, method = "adaptive".to_owned(), gain = phri_core::defaults::ESTIMATOR_GAIN, dt = phri_core::defaults::DT, min_force = phri_core::defaults::MIN_FORCE, initial_distance = None, law = "ratio".to_owned()))]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         #[pyo3(from_py_with = crate::conv::args::method)] method: String,
@@ -110,6 +112,7 @@ impl PyContactEstimator {
         #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
         #[pyo3(from_py_with = crate::conv::args::min_force)] min_force: f64,
         #[pyo3(from_py_with = crate::conv::args::initial_distance)] initial_distance: Option<f64>,
+        #[pyo3(from_py_with = crate::conv::args::law)] law: String,
     ) -> PyResult<Self> {
         let cfg = EstimatorConfig::try_new(
             EstimatorMethod::parse(&method).py()?,
@@ -118,7 +121,8 @@ impl PyContactEstimator {
             min_force,
             initial_distance,
         )
-        .py()?;
+        .py()?
+        .with_law(AdaptiveLaw::parse(&law).py()?);
         let n = arm.inner.n();
         Ok(Self {
             inner: ContactEstimator::try_new(&arm.inner, cfg).py()?,

@@ -143,13 +143,16 @@ impl PyJointImpedance {
 }
 
 /// The largest uniform K_C for which the momentum-residual reaction is stable (`docs/reaction.md`):
-/// `(2/(max K_I · dt) − 1) / max_q λ_max(M(q))`. The default K_C is 80 % of it.
+/// without a reaction filter (`reaction_filter` = 0, 1/s) `(2/κ − 1) / max_q λ_max(M(q))` with
+/// κ = max K_I · dt; with one, `(2 − κ)(2 − a) / (a κ max_q λ_max(M(q)))`, a the filter's
+/// coefficient. The default K_C is the paper's 5, or 80 % of this when that is lower.
 #[pyfunction]
-#[pyo3(signature = (arm, observer_gain = None, dt = phri_core::defaults::DT))]
+#[pyo3(signature = (arm, observer_gain = None, dt = phri_core::defaults::DT, reaction_filter = 0.0))]
 pub fn max_stable_kc(
     #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
     observer_gain: Option<&Bound<'_, PyAny>>,
     #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
+    #[pyo3(from_py_with = crate::conv::args::reaction_filter)] reaction_filter: f64,
 ) -> PyResult<f64> {
     let n = arm.inner.n();
     let gain = match observer_gain {
@@ -158,7 +161,13 @@ pub fn max_stable_kc(
     };
     phri_core::check_positive("observer_gain", &gain).py()?;
     phri_core::check_positive_scalar("dt", dt).py()?;
-    Ok(phri_core::defaults::max_stable_kc(&arm.inner, &gain, dt))
+    phri_core::check_non_negative("reaction_filter", &[reaction_filter]).py()?;
+    Ok(phri_core::defaults::max_stable_kc(
+        &arm.inner,
+        &gain,
+        dt,
+        reaction_filter,
+    ))
 }
 
 /// The static deflection q − q_d (rad) the reaction strategy assigns (`docs/reaction.md`):

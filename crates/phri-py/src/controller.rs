@@ -4,8 +4,8 @@
 use numpy::{PyArray1, PyArrayMethods};
 use phri_core::defaults::{ControllerOptions, ReactionKind};
 use phri_core::{
-    ContactInput, Controller, DetectorConfig, EstimateStatus, EstimatorMethod, PointForce,
-    Reaction, ResidualKind, Trajectory,
+    AdaptiveLaw, ContactInput, Controller, DetectorConfig, EstimateStatus, EstimatorMethod,
+    PointForce, Reaction, ResidualKind, Trajectory,
 };
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -35,12 +35,13 @@ fn per_joint_or(
 /// `dt` (s); `kp` (1/s², default 500 on joint 0 and 100 elsewhere), `kd` (1/s, 50 and 10);
 /// `residual` "error" (eq. 7) or "momentum"; `observer_gain` K_I (1/s, 200);
 /// `threshold`, `release` (N·m; calibrate them: `docs/calibration.md`); `norm_threshold`, `norm_release`;
-/// `reaction` "none", "stop", "strategy" (the paper's, with `kc`: default 5 with the error
-/// residual, 80 % of the stability bound with the momentum residual), "impedance"
+/// `reaction` "none", "stop", "strategy" (the paper's, with `kc`: default 5, or 80 % of the
+/// stability bound with the momentum residual when that is lower), "impedance"
 /// (`stiffness` N·m/rad, `damping` N·m·s/rad) or "reflex" (`reflex_gain`, `reflex_duration` s);
+/// `reaction_filter` (1/s, default 20, 0 = none): the bandwidth of the strategy's estimate;
 /// `torque_limit` (N·m, None = unlimited); `estimator` "adaptive" or "direct",
-/// `estimator_gain` k_a (1/s), `min_force` (N), `initial_distance` (m); `error_kd` adds the
-/// K_D term to the error residual.
+/// `estimator_law` "ratio" (the paper's eq. 23) or "normalised", `estimator_gain` k_a (1/s),
+/// `min_force` (N), `initial_distance` (m); `error_kd` adds the K_D term to the error residual.
 #[pyclass(name = "Controller", module = "phri._core")]
 pub struct PyController {
     inner: Controller,
@@ -60,7 +61,8 @@ impl PyController {
         reaction = "none".to_owned(), kc = None, stiffness = None, damping = None, reflex_gain = None,
         reflex_duration = phri_core::defaults::REFLEX_DURATION, torque_limit = None, estimator = "adaptive".to_owned(), estimator_gain = phri_core::defaults::ESTIMATOR_GAIN,
         min_force = phri_core::defaults::MIN_FORCE, initial_distance = None, error_kd = false, contact_threshold = None,
-        threshold_velocity_gain = None, bias_window = 0.0
+        threshold_velocity_gain = None, bias_window = 0.0,
+        reaction_filter = phri_core::defaults::REACTION_FILTER, estimator_law = "ratio".to_owned()
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -89,6 +91,8 @@ impl PyController {
         contact_threshold: Option<&Bound<'_, PyAny>>,
         threshold_velocity_gain: Option<&Bound<'_, PyAny>>,
         #[pyo3(from_py_with = crate::conv::args::bias_window)] bias_window: f64,
+        #[pyo3(from_py_with = crate::conv::args::reaction_filter)] reaction_filter: f64,
+        #[pyo3(from_py_with = crate::conv::args::estimator_law)] estimator_law: String,
     ) -> PyResult<Self> {
         let a = &arm.inner;
         let n = a.n();
@@ -125,6 +129,12 @@ impl PyController {
             initial_distance,
             error_kd: Some(error_kd),
             bias_window: Some(bias_window),
+            reaction_filter: Some(reaction_filter),
+            estimator_law: Some(AdaptiveLaw::parse(&estimator_law).map_err(|_| {
+                PhriError::new_err(format!(
+                    "estimator_law: expected \"ratio\" or \"normalised\", got {estimator_law:?}"
+                ))
+            })?),
         };
         let cfg = options.resolve(a).py()?;
         let inner = Controller::try_new(a, cfg).py()?;
@@ -437,6 +447,8 @@ impl PyController {
         d.set_item("min_force", c.estimator.min_force)?;
         d.set_item("initial_distance", c.estimator.initial_distance)?;
         d.set_item("bias_window", c.bias_window)?;
+        d.set_item("reaction_filter", c.reaction_filter)?;
+        d.set_item("estimator_law", c.estimator.law.name())?;
         Ok(d)
     }
     /// The reaction gain K_C in use (None unless reaction="strategy").
@@ -466,6 +478,12 @@ impl PyController {
     #[getter]
     fn error_residual<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, self.inner.error_residual())
+    }
+    /// The low-passed estimate τ̄ (N·m) the momentum-residual reaction strategy acts on
+    /// (`reaction_filter`); None for every other configuration.
+    #[getter]
+    fn reaction_estimate<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner.reaction_estimate().map(|v| vec_out(py, v))
     }
     /// The residual in use (N·m).
     #[getter]

@@ -318,11 +318,14 @@ pub mod args {
         reflex_duration: read_scalar("reflex_duration") -> f64;
         t_on: read_scalar("t_on") -> f64;
         bias_window: read_scalar("bias_window") -> f64;
+        reaction_filter: read_scalar("reaction_filter") -> f64;
         method: read_str("method") -> String;
         integrator: read_str("integrator") -> String;
         residual: read_str("residual") -> String;
         reaction: read_str("reaction") -> String;
         estimator: read_str("estimator") -> String;
+        estimator_law: read_str("estimator_law") -> String;
+        law: read_str("law") -> String;
         error_kd: read_bool("error_kd") -> bool;
         reset: read_bool("reset") -> bool;
         record: read_bool("record") -> bool;

@@ -87,6 +87,12 @@ pub struct ControllerConfig {
     /// averaged over this window with detection off, and that bias is subtracted afterwards
     /// (a model or friction offset measured at rest, before any contact).
     pub bias_window: f64,
+    /// Bandwidth of the reaction strategy's estimate (1/s, ≥ 0; 0 = none; `docs/reaction.md`).
+    /// With the momentum residual the reaction tracks `q_d + K_P⁻¹ K_C τ̄` with τ̄ the residual
+    /// low-passed at this cut-off (engaged: towards r, released: back to 0); with the error
+    /// residual the damping force `M K_D (q̇ − q̇_d)` is added to the estimate it reports, its
+    /// velocity low-passed at this cut-off.
+    pub reaction_filter: f64,
 }
 
 impl ControllerConfig {
@@ -118,6 +124,14 @@ impl ControllerConfig {
                 max: f64::INFINITY,
             });
         }
+        if !(self.reaction_filter.is_finite() && self.reaction_filter >= 0.0) {
+            return Err(Error::OutOfRange {
+                arg: crate::error::Arg::new("reaction_filter"),
+                value: self.reaction_filter,
+                min: 0.0,
+                max: f64::INFINITY,
+            });
+        }
         let len = |arg: &'static str, v: &[f64]| crate::error::check_len(arg, v, n);
         len("kp", &self.kp)?;
         check_positive("kp", &self.kp)?;
@@ -142,7 +156,13 @@ impl ControllerConfig {
                 len("kc", kc)?;
                 check_positive("kc", kc)?;
                 if self.residual == ResidualKind::Momentum {
-                    check_momentum_reaction_stability(arm, &self.observer_gain, self.dt, kc)?;
+                    check_momentum_reaction_stability(
+                        arm,
+                        &self.observer_gain,
+                        self.dt,
+                        self.reaction_filter,
+                        kc,
+                    )?;
                 }
             }
             Reaction::Impedance { stiffness, damping } => {

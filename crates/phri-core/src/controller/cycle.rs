@@ -31,6 +31,8 @@ pub(crate) struct ControllerCore<M: Model> {
     pub(crate) estimator: ContactState,
     pub(crate) reaction: ReactionStage<M::Dim>,
     saturation: Saturation<M::Dim>,
+    /// What the contact estimator reads when it is not the gate's residual (N·m).
+    contact_input: <M::Dim as Dim>::Vector,
     pub(crate) steps: u64,
 }
 
@@ -41,23 +43,30 @@ impl<M: Model> ControllerCore<M> {
         let observer = Momentum::try_new(dim, &cfg.observer_gain, cfg.dt)?;
         let detector = CollisionDetector::try_new(cfg.detector.clone(), cfg.dt)?;
         let estimator = ContactState::try_new(cfg.estimator)?;
-        let solved_loop = matches!(cfg.reaction, super::config::Reaction::Strategy { .. })
-            && cfg.residual == ResidualKind::Error;
+        let strategy = matches!(cfg.reaction, super::config::Reaction::Strategy { .. });
+        let solved_loop = strategy && cfg.residual == ResidualKind::Error;
+        let filter = (strategy && cfg.reaction_filter > 0.0)
+            .then(|| crate::defaults::reaction_filter_coefficient(cfg.reaction_filter, cfg.dt));
+        let momentum_filter = filter.filter(|_| cfg.residual == ResidualKind::Momentum);
+        let damping_filter = filter.filter(|_| solved_loop);
         Ok(Self {
             dt: cfg.dt,
             residual_kind: cfg.residual,
             solved_loop,
             reference: Reference::new(dim),
             terms: Terms::new(&model),
-            residuals: Residuals::new(observer, dim, cfg.error_kd),
+            residuals: Residuals::new(observer, dim, cfg.error_kd, damping_filter),
             gate: DetectionGate::new(
                 dim,
                 detector,
                 BiasCapture::new(dim, cfg.bias_window, cfg.dt),
+                // The minimum engagement: three time constants of the filter.
+                momentum_filter.map(|a| (a, (3.0 / (cfg.reaction_filter * cfg.dt)).ceil() as u64)),
             ),
             estimator,
-            reaction: ReactionStage::new(dim, &cfg.reaction, &cfg.kp, &cfg.kd),
+            reaction: ReactionStage::new(dim, &cfg.reaction, &cfg.kp, &cfg.kd, momentum_filter),
             saturation: Saturation::new(dim, cfg.torque_limit.as_deref()),
+            contact_input: dim.vector(),
             steps: 0,
             model,
         })
@@ -77,7 +86,12 @@ impl<M: Model> ControllerCore<M> {
         self.residuals.momentum()
     }
     pub(crate) fn error_residual(&self) -> &[f64] {
-        self.residuals.error.as_ref()
+        self.residuals.reported.as_ref()
+    }
+    pub(crate) fn reaction_estimate(&self) -> Option<&[f64]> {
+        self.reaction
+            .filters_estimate()
+            .then(|| self.reaction.estimate.as_ref())
     }
     pub(crate) fn residual(&self) -> &[f64] {
         self.gate.residual.as_ref()
@@ -103,7 +117,7 @@ impl<M: Model> ControllerCore<M> {
     /// Starts over at the measured state (q, qd) (checked by the caller).
     pub(crate) fn reset(&mut self, q: &[f64], qd: &[f64]) {
         self.terms.evaluate(&self.model, q, qd);
-        self.residuals.reset(&self.terms);
+        self.residuals.reset(&self.terms, qd);
         self.gate.reset();
         self.estimator.reset();
         self.reaction.reset();
@@ -139,11 +153,15 @@ impl<M: Model> ControllerCore<M> {
             self.residuals.solve_engaged(model, &mut self.terms, q, kc);
         }
 
-        // Detection on the residual in use.
+        // Detection on the residual in use. A filtered strategy's estimate τ̄ follows the
+        // residual while the collision detected at the previous tick is in progress.
         let selected = match self.residual_kind {
             ResidualKind::Momentum => self.residuals.momentum(),
             ResidualKind::Error => self.residuals.error.as_ref(),
         };
+        let was_active = self.gate.detector.is_active();
+        self.reaction
+            .update_estimate(selected, self.gate.bias.bias.as_ref(), was_active);
         let gate = self
             .gate
             .update(selected, self.residuals.raw.as_ref(), qd, engaged_solved);
@@ -157,12 +175,39 @@ impl<M: Model> ControllerCore<M> {
             self.reaction.on_onset();
         }
 
+        // The estimate the controller reports and estimates the contact from: the low-passed
+        // residual of a filtered strategy, or the error residual with the damping force under
+        // its solved reaction.
+        let engaged = self.solved_loop && gate.active;
+        self.residuals.report(
+            model,
+            &mut self.terms,
+            &self.reference.nominal,
+            self.reaction.gains().1,
+            engaged,
+        );
+        let contact_input: &[f64] = if self.reaction.filters_estimate() {
+            self.reaction.estimate.as_ref()
+        } else if engaged && self.residuals.adds_damping() {
+            let (r, d) = (
+                &self.gate.residual.as_ref()[..n],
+                &self.residuals.damping.as_ref()[..n],
+            );
+            let out = &mut self.contact_input.as_mut()[..n];
+            for i in 0..n {
+                out[i] = r[i] + d[i];
+            }
+            self.contact_input.as_ref()
+        } else {
+            self.gate.residual.as_ref()
+        };
+
         // Contact estimate while a collision is in progress.
         if gate.active {
             self.estimator.update(
                 model,
                 &self.terms.ws,
-                self.gate.residual.as_ref(),
+                contact_input,
                 self.gate.detector.link(),
             );
         } else {

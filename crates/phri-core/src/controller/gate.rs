@@ -9,6 +9,20 @@
 //! the raw residual: at engagement the arm has not yielded yet, so the solved estimate starts
 //! near `raw / (1 + M K_C)`, below release, while the raw one is above it as long as the arm is
 //! pushed. `docs/detection.md` and `docs/reaction.md` give the measurements.
+//!
+//! While the momentum-residual strategy acts on its low-passed estimate (a reaction filter),
+//! its engagement is decided on the residual low-passed at the same cut-off, r̃: the residual's
+//! noise under contact (with a quantized encoder it exceeds half the threshold) and the
+//! transient of the reaction's own torque through a lagging velocity estimate cross the release
+//! level many times per press (measured: 139 engagements in one press). The onset stays on the
+//! residual itself (fast); once engaged, the engagement is held for three time constants of the
+//! filter (r̃ then holds 95 % of a step of the residual) and then released once r̃ has stayed
+//! below half the release level on every joint for as long (the yield of the reaction itself
+//! lowers the force of a push that keeps pushing, and a light touch between the hand's impact
+//! and its press is one contact); after a release, until r̃ is below a quarter of the release
+//! level, a new collision is detected on r̃ crossing the threshold (a contact that still
+//! pushes), not on a peak of the residual (hysteresis on the estimate). `docs/reaction.md` has the mechanism and
+//! the numbers.
 
 use crate::detect::CollisionDetector;
 use crate::dim::Dim;
@@ -92,11 +106,28 @@ pub(crate) struct DetectionGate<D: Dim> {
     rearm_pending: bool,
     /// Whether the solved estimate has been above release since the reaction engaged.
     release_armed: bool,
+    /// The filtered strategy's engagement logic: the coefficient of r̃'s low-pass and the
+    /// minimum engagement (ticks); None without a filtered strategy.
+    smoothing: Option<(f64, u64)>,
+    /// r̃, the residual in use minus the bias, low-passed (N·m).
+    pub(crate) smooth: D::Vector,
+    /// After a filtered release, until r̃ is below a quarter of the release level: detection
+    /// on r̃.
+    smooth_rearm_pending: bool,
+    /// The detector's step since which r̃ has been below half the release level (engaged).
+    below_since: Option<u64>,
     v: D::Vector,
 }
 
 impl<D: Dim> DetectionGate<D> {
-    pub(crate) fn new(dim: D, detector: CollisionDetector, bias: BiasCapture<D>) -> Self {
+    /// `smoothing`: the filter coefficient and the minimum engagement (ticks) of a filtered
+    /// strategy, or None.
+    pub(crate) fn new(
+        dim: D,
+        detector: CollisionDetector,
+        bias: BiasCapture<D>,
+        smoothing: Option<(f64, u64)>,
+    ) -> Self {
         Self {
             dim,
             detector,
@@ -104,6 +135,10 @@ impl<D: Dim> DetectionGate<D> {
             residual: dim.vector(),
             rearm_pending: false,
             release_armed: false,
+            smoothing,
+            smooth: dim.vector(),
+            smooth_rearm_pending: false,
+            below_since: None,
             v: dim.vector(),
         }
     }
@@ -112,6 +147,11 @@ impl<D: Dim> DetectionGate<D> {
     pub(crate) fn reset(&mut self) {
         self.detector.reset();
         self.residual.as_mut().fill(0.0);
+        self.smooth.as_mut().fill(0.0);
+        self.smooth_rearm_pending = false;
+        self.below_since = None;
+        self.rearm_pending = false;
+        self.release_armed = false;
         self.bias.clear();
         self.bias.start();
     }
@@ -140,6 +180,22 @@ impl<D: Dim> DetectionGate<D> {
         for i in 0..n {
             residual[i] = selected[i] - bias[i];
         }
+        // The filtered strategy's r̃, its re-arming, and whether its minimum engagement holds.
+        let mut hold = false;
+        if let Some((a, min_steps)) = self.smoothing.filter(|_| !capturing) {
+            let smooth = &mut self.smooth.as_mut()[..n];
+            for i in 0..n {
+                smooth[i] += a * (residual[i] - smooth[i]);
+            }
+            let release = &self.detector.config().release[..n];
+            if self.smooth_rearm_pending && (0..n).all(|i| smooth[i].abs() < 0.25 * release[i]) {
+                self.smooth_rearm_pending = false;
+            }
+            if was_active {
+                let onset = self.detector.onset_step().unwrap_or(0);
+                hold = self.detector.steps().saturating_sub(onset) < min_steps;
+            }
+        }
         if !capturing {
             let release = &self.detector.config().release[..n];
             if engaged_solved
@@ -152,11 +208,56 @@ impl<D: Dim> DetectionGate<D> {
                 self.rearm_pending = false;
             }
         }
-        // What the detector sees: nothing while held off, the raw residual until the solved
-        // estimate has risen above release, else the residual in use.
+        // What the detector sees: nothing while held off; with a filtered strategy r̃ or the
+        // release levels (above); the raw residual until the solved estimate has risen above
+        // release; else the residual in use.
         let v = &mut self.v.as_mut()[..n];
+        let filtered = self.smoothing.is_some();
         let (seen, velocity): (&[f64], Option<&[f64]>) = if capturing || self.rearm_pending {
             v.fill(0.0);
+            (v, None)
+        } else if filtered && was_active && !hold {
+            // Engaged after the minimum engagement: released once r̃ has been below half the
+            // (velocity-scaled) release level on every joint for the minimum engagement, else r̃
+            // with each component raised to at least the release level (kept; the link
+            // isolated on r̃).
+            let cfg = self.detector.config();
+            let smooth = &self.smooth.as_ref()[..n];
+            let level = |i: usize| {
+                cfg.release[i]
+                    + cfg
+                        .velocity_gain
+                        .as_ref()
+                        .map_or(0.0, |g| g[i] * qd[i].abs())
+            };
+            let below = (0..n).all(|i| smooth[i].abs() < 0.5 * level(i));
+            let now = self.detector.steps();
+            if !below {
+                self.below_since = None;
+            } else if self.below_since.is_none() {
+                self.below_since = Some(now);
+            }
+            let min_steps = self.smoothing.map_or(0, |(_, m)| m);
+            if below && now - self.below_since.unwrap_or(now) >= min_steps {
+                v.fill(0.0);
+            } else {
+                for i in 0..n {
+                    v[i] = if smooth[i].abs() < level(i) {
+                        level(i)
+                    } else {
+                        smooth[i]
+                    };
+                }
+            }
+            (v, Some(qd))
+        } else if filtered && self.smooth_rearm_pending {
+            // Released and not yet re-armed: detected again only if r̃ itself crosses the
+            // threshold (a contact still pushing), not on a peak of the residual.
+            (&self.smooth.as_ref()[..n], Some(qd))
+        } else if filtered && was_active {
+            // Exactly the release levels, unscaled: not below release, not above threshold,
+            // so the collision and its isolated link are kept.
+            v.copy_from_slice(&self.detector.config().release[..n]);
             (v, None)
         } else if engaged_solved && !self.release_armed {
             let raw = &raw[..n];
@@ -172,9 +273,15 @@ impl<D: Dim> DetectionGate<D> {
             // The solved error-residual reaction has just released.
             self.rearm_pending = true;
         }
+        if filtered && was_active && !active {
+            // The filtered strategy has just released.
+            self.smooth_rearm_pending = true;
+        }
         let onset = active && !was_active;
         if onset {
             self.release_armed = false;
+            self.smooth_rearm_pending = false;
+            self.below_since = None;
         }
         Gate { active, onset }
     }

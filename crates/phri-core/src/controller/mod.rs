@@ -84,9 +84,15 @@ impl Controller {
         core!(&self, c => c.momentum_residual())
     }
     /// The error-based estimate (N·m) after the last step: `M K_P (q − q_d)`, or while the
-    /// error-residual reaction is engaged its exact solution `(I + M K_C)⁻¹ M K_P (q − q_d)`.
+    /// error-residual reaction is engaged its exact solution `(I + M K_C)⁻¹ M K_P (q − q_d)`
+    /// plus, with a reaction filter, the damping force `M K_D (q̇_f − q̇_d)` (`docs/reaction.md`).
     pub fn error_residual(&self) -> &[f64] {
         core!(&self, c => c.error_residual())
+    }
+    /// The low-passed estimate τ̄ (N·m) the momentum-residual reaction strategy acts on, with a
+    /// reaction filter (`docs/reaction.md`); None for every other configuration.
+    pub fn reaction_estimate(&self) -> Option<&[f64]> {
+        core!(&self, c => c.reaction_estimate())
     }
     /// The residual in use (N·m).
     pub fn residual(&self) -> &[f64] {

@@ -1,6 +1,11 @@
 //! The reaction stage: the reference the arm tracks and the torque law, nominal or reacting,
 //! with the latch of a protective stop.
 //!
+//! With the momentum residual the reaction strategy acts on its estimate low-passed
+//! (`reaction_filter`, `docs/reaction.md`): τ̄ follows the residual while a collision is in
+//! progress and decays back to zero after the release, so that the reference moves smoothly
+//! both ways.
+//!
 //! A stop, and the hold after a reflex, is latched: it keeps the position of the arm when the
 //! reaction engaged until `resume` or `reset`, even if the residual falls below release (resuming
 //! then would drive the arm straight back into whatever it hit) and even if a new contact starts
@@ -20,7 +25,7 @@ enum Law<D: Dim> {
     None,
     /// Hold the position at detection.
     Stop,
-    /// Track `q_d + K_P⁻¹ K_C r`.
+    /// Track `q_d + K_P⁻¹ K_C r` (r: the residual in use, or its low-passed τ̄).
     Strategy {
         kc: D::Vector,
         kc_over_kp: D::Vector,
@@ -66,12 +71,24 @@ pub(crate) struct ReactionStage<D: Dim> {
     pub(crate) tracked: Setpoint<D>,
     /// The commanded torque (N·m); saturated by the next stage.
     pub(crate) tau: D::Vector,
+    /// The strategy's low-passed estimate τ̄ (N·m), when it filters its estimate.
+    pub(crate) estimate: D::Vector,
+    /// The filter coefficient of τ̄ (`defaults::reaction_filter_coefficient`), or None when
+    /// the strategy acts on the residual itself.
+    filter: Option<f64>,
     v: D::Vector,
 }
 
 impl<D: Dim> ReactionStage<D> {
-    /// `reaction`, `kp`, `kd` of length n (validated).
-    pub(crate) fn new(dim: D, reaction: &Reaction, kp: &[f64], kd: &[f64]) -> Self {
+    /// `reaction`, `kp`, `kd` of length n (validated); `filter` is the coefficient of the
+    /// strategy's low-pass on its estimate (None: it acts on the residual itself).
+    pub(crate) fn new(
+        dim: D,
+        reaction: &Reaction,
+        kp: &[f64],
+        kd: &[f64],
+        filter: Option<f64>,
+    ) -> Self {
         let law = match reaction {
             Reaction::None => Law::None,
             Reaction::Stop => Law::Stop,
@@ -106,7 +123,31 @@ impl<D: Dim> ReactionStage<D> {
             },
             tracked: Setpoint::zeros(dim),
             tau: dim.vector(),
+            estimate: dim.vector(),
+            filter: filter.filter(|_| matches!(reaction, Reaction::Strategy { .. })),
             v: dim.vector(),
+        }
+    }
+
+    /// Whether the strategy acts on its low-passed estimate τ̄ (read it in `estimate`).
+    #[inline(always)]
+    pub(crate) fn filters_estimate(&self) -> bool {
+        self.filter.is_some()
+    }
+
+    /// Advances τ̄ by one tick towards `residual − bias` while `engaged` (a collision in
+    /// progress at the previous tick), towards zero otherwise (nothing when the strategy does
+    /// not filter its estimate).
+    #[inline(always)]
+    pub(crate) fn update_estimate(&mut self, residual: &[f64], bias: &[f64], engaged: bool) {
+        let Some(a) = self.filter else {
+            return;
+        };
+        let n = self.dim.n();
+        let (r, b, e) = (&residual[..n], &bias[..n], &mut self.estimate.as_mut()[..n]);
+        for i in 0..n {
+            let target = if engaged { r[i] - b[i] } else { 0.0 };
+            e[i] += a * (target - e[i]);
         }
     }
 
@@ -131,9 +172,10 @@ impl<D: Dim> ReactionStage<D> {
         self.latched = false;
         self.hold.set = false;
     }
-    /// No latch, no hold, zero torque.
+    /// No latch, no hold, zero torque, τ̄ zero.
     pub(crate) fn reset(&mut self) {
         self.tau.as_mut().fill(0.0);
+        self.estimate.as_mut().fill(0.0);
         self.hold.set = false;
         self.latched = false;
     }
@@ -165,14 +207,21 @@ impl<D: Dim> ReactionStage<D> {
             self.latched = true;
         }
         let mut law_done = false;
-        if active || self.latched {
+        // The filtered strategy keeps shifting the reference after the release, while τ̄
+        // decays (τ̄ = 0 leaves q_d exactly).
+        if active || self.latched || self.filter.is_some() {
             match &self.law {
                 Law::None => {}
                 Law::Strategy { kc_over_kp, .. } => {
+                    let source = if self.filter.is_some() {
+                        self.estimate.as_ref()
+                    } else {
+                        residual
+                    };
                     let (q_d, k, r) = (
                         &nominal.q.as_ref()[..n],
                         &kc_over_kp.as_ref()[..n],
-                        &residual[..n],
+                        &source[..n],
                     );
                     let q_ref = &mut self.tracked.q.as_mut()[..n];
                     for i in 0..n {

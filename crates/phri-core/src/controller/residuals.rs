@@ -1,6 +1,14 @@
 //! The residuals stage: the momentum observer and the error-based residual, both every tick
 //! (a log can show both), and the error residual's solved loop while the reaction strategy
 //! acts on it.
+//!
+//! Under that reaction the arm's stiffness is divided by `I + M K_C` while its damping stays
+//! `M K_D`, so it yields on a slow mode (~1 s on the default arm) and the damping force, not
+//! the spring, carries part of the contact torque for seconds: the solved estimate
+//! `(I + M K_C)⁻¹ M K_P (q − q_d)` is exact at rest only. The estimate the controller reports
+//! (and estimates the contact from) adds `M K_D (q̇_f − q̇_d)`, q̇_f the measured velocity
+//! low-passed at the reaction filter's cut-off; the reaction itself keeps the solved estimate,
+//! so the damping it sees is unchanged (`docs/reaction.md`).
 
 use super::reference::Setpoint;
 use super::terms::Terms;
@@ -22,6 +30,17 @@ pub(crate) struct Residuals<D: Dim> {
     pub(crate) error: D::Vector,
     /// The error residual before the solve, while it is solved.
     pub(crate) raw: D::Vector,
+    /// The error-based estimate reported: `error`, plus the damping force while the solved
+    /// reaction is engaged (when `damping_filter` is set).
+    pub(crate) reported: D::Vector,
+    /// The coefficient of the velocity low-pass of the damping force, or None: no damping
+    /// force (no solved reaction, no reaction filter, or the K_D term already in the residual).
+    damping_filter: Option<f64>,
+    /// The low-passed measured velocity (rad/s), and whether it has started.
+    velocity: D::Vector,
+    velocity_started: bool,
+    /// `M K_D (q̇_f − q̇_d)` (N·m) of the last engaged tick.
+    pub(crate) damping: D::Vector,
     beta: D::Vector,
     v: D::Vector,
 }
@@ -33,7 +52,14 @@ impl<D: Dim> Residuals<D> {
         self.observer.residual()
     }
 
-    pub(crate) fn new(observer: Momentum<D>, dim: D, error_kd: bool) -> Self {
+    /// `damping_filter`: the coefficient of the damping force's velocity low-pass (None: no
+    /// damping force); ignored with `error_kd`, whose residual has the K_D term already.
+    pub(crate) fn new(
+        observer: Momentum<D>,
+        dim: D,
+        error_kd: bool,
+        damping_filter: Option<f64>,
+    ) -> Self {
         Self {
             dim,
             observer,
@@ -41,8 +67,74 @@ impl<D: Dim> Residuals<D> {
             error_kd,
             error: dim.vector(),
             raw: dim.vector(),
+            reported: dim.vector(),
+            damping_filter: damping_filter.filter(|_| !error_kd),
+            velocity: dim.vector(),
+            velocity_started: false,
+            damping: dim.vector(),
             beta: dim.vector(),
             v: dim.vector(),
+        }
+    }
+
+    /// Whether the damping force is added to the reported estimate while engaged.
+    #[inline(always)]
+    pub(crate) fn adds_damping(&self) -> bool {
+        self.damping_filter.is_some()
+    }
+
+    /// Advances the velocity low-pass of the damping force (`start`: set it to `qd`).
+    #[inline(always)]
+    fn update_velocity(&mut self, qd: &[f64], start: bool) {
+        let Some(a) = self.damping_filter else {
+            return;
+        };
+        let n = self.dim.n();
+        let (qd, v) = (&qd[..n], &mut self.velocity.as_mut()[..n]);
+        for i in 0..n {
+            v[i] = if start {
+                qd[i]
+            } else {
+                v[i] + a * (qd[i] - v[i])
+            };
+        }
+        self.velocity_started = true;
+    }
+
+    /// The estimate reported this tick: `error`, plus `M K_D (q̇_f − q̇_d)` while the solved
+    /// reaction is `engaged` (the damping force, `damping`).
+    #[inline(always)]
+    pub(crate) fn report<M: Model<Dim = D>>(
+        &mut self,
+        model: &M,
+        terms: &mut Terms<M>,
+        nominal: &Setpoint<D>,
+        kd: &[f64],
+        engaged: bool,
+    ) {
+        let n = self.dim.n();
+        self.reported.as_mut().copy_from_slice(self.error.as_ref());
+        if !(engaged && self.damping_filter.is_some()) {
+            return;
+        }
+        {
+            let (vf, qd_d, kd) = (
+                &self.velocity.as_ref()[..n],
+                &nominal.qd.as_ref()[..n],
+                &kd[..n],
+            );
+            let x = &mut self.v.as_mut()[..n];
+            for i in 0..n {
+                x[i] = kd[i] * (vf[i] - qd_d[i]);
+            }
+        }
+        model.mass_times(&mut terms.ws, self.v.as_ref(), self.damping.as_mut());
+        let (d, out) = (
+            &self.damping.as_ref()[..n],
+            &mut self.reported.as_mut()[..n],
+        );
+        for i in 0..n {
+            out[i] += d[i];
         }
     }
 
@@ -57,13 +149,16 @@ impl<D: Dim> Residuals<D> {
         }
     }
 
-    /// Starts the observer at the sample of `terms`, both residuals zero.
-    pub(crate) fn reset<M: Model<Dim = D>>(&mut self, terms: &Terms<M>) {
+    /// Starts the observer at the sample of `terms` (measured velocity `qd`), both residuals
+    /// zero.
+    pub(crate) fn reset<M: Model<Dim = D>>(&mut self, terms: &Terms<M>, qd: &[f64]) {
         self.beta(terms);
         self.observer
             .reset_from_terms(terms.p.as_ref(), self.beta.as_ref());
         self.needs_start = false;
         self.error.as_mut().fill(0.0);
+        self.reported.as_mut().fill(0.0);
+        self.update_velocity(qd, true);
     }
 
     /// The momentum residual at the sample of `terms`; `tau` is the torque applied over the
@@ -100,6 +195,7 @@ impl<D: Dim> Residuals<D> {
         kp: &[f64],
         kd: &[f64],
     ) {
+        self.update_velocity(qd, !self.velocity_started);
         let kd = self.error_kd.then_some(kd);
         error_residual_terms(
             model,

@@ -146,6 +146,8 @@ fn momentum_reaction_has_the_assigned_compliance_and_returns() {
 fn momentum_reaction_beyond_the_bound_is_refused() {
     let arm = PlanarArm::default_robot();
     let mut cfg = ControllerConfig::paper(&arm, ResidualKind::Momentum, &[1.0]).unwrap();
+    // Without the reaction filter: the bound K_I dt (1 + λ_max(M K_C)) < 2.
+    cfg.reaction_filter = 0.0;
     cfg.reaction = Reaction::Strategy { kc: vec![5.0; 2] };
     let err = Controller::try_new(&arm, cfg.clone()).unwrap_err();
     match &err {
@@ -170,7 +172,74 @@ fn momentum_reaction_beyond_the_bound_is_refused() {
         "{msg}"
     );
     cfg.reaction = Reaction::Strategy { kc: vec![3.16; 2] };
+    assert!(Controller::try_new(&arm, cfg.clone()).is_ok());
+
+    // With the default filter (20 1/s) the paper's K_C = 5 is stable, the bound is
+    // (2 − κ)(2 − a)/(a κ λ_max(M(0))), and the default K_C is the paper's.
+    cfg.reaction_filter = phri_core::defaults::REACTION_FILTER;
+    cfg.reaction = Reaction::Strategy { kc: vec![5.0; 2] };
+    assert!(Controller::try_new(&arm, cfg.clone()).is_ok());
+    let a = phri_core::defaults::reaction_filter_coefficient(20.0, 1e-3);
+    let expected = (2.0 - 0.2) * (2.0 - a) / (a * 0.2 * 2.2766);
+    let bound = phri_core::defaults::max_stable_kc(&arm, &[200.0], 1e-3, 20.0);
+    assert!(
+        (bound / expected - 1.0).abs() < 1e-4,
+        "{bound} vs {expected}"
+    );
+    cfg.reaction = Reaction::Strategy {
+        kc: vec![1.01 * bound; 2],
+    };
+    assert!(matches!(
+        Controller::try_new(&arm, cfg.clone()),
+        Err(Error::UnstableReaction { .. })
+    ));
+    cfg.reaction = Reaction::Strategy {
+        kc: vec![0.99 * bound; 2],
+    };
     assert!(Controller::try_new(&arm, cfg).is_ok());
+    let defaults = phri_core::defaults::ControllerOptions {
+        residual: Some(ResidualKind::Momentum),
+        reaction: Some(phri_core::defaults::ReactionKind::Strategy),
+        ..Default::default()
+    }
+    .resolve(&arm)
+    .unwrap();
+    assert_eq!(defaults.reaction, Reaction::Strategy { kc: vec![5.0; 2] });
+}
+
+/// The filtered loop's bound is exact: per eigenvalue λ of M K_C the rigid-contact loop
+/// (`docs/reaction.md`) iterates [r, τ̄] with [[1 − κ, −κλ], [a(1 − κ), 1 − a − aκλ]], whose
+/// spectral radius crosses 1 at λ = (2 − κ)(2 − a)/(aκ).
+#[test]
+fn filtered_reaction_bound_is_where_the_loop_turns_unstable() {
+    for (kappa, a) in [
+        (0.2, 0.0198),
+        (0.2, 0.5),
+        (0.05, 0.1),
+        (1.5, 0.9),
+        (0.2, 1.0),
+    ] {
+        let edge = (2.0 - kappa) * (2.0 - a) / (a * kappa);
+        for (scale, stable) in [(0.98, true), (1.02, false)] {
+            let lam = scale * edge;
+            let m = nalgebra::Matrix2::new(
+                1.0 - kappa,
+                -kappa * lam,
+                a * (1.0 - kappa),
+                1.0 - a - a * kappa * lam,
+            );
+            let radius = m
+                .complex_eigenvalues()
+                .iter()
+                .map(|z| z.norm())
+                .fold(0.0, f64::max);
+            assert_eq!(
+                radius < 1.0,
+                stable,
+                "κ {kappa}, a {a}, λ {lam}: ρ = {radius}"
+            );
+        }
+    }
 }
 
 /// The straight arm maximizes λ_max(M K_C) over the workspace (the bound the check relies on).
@@ -281,4 +350,62 @@ fn closed_loop_is_deterministic() {
         )
     };
     assert_eq!(run(), run());
+}
+
+/// Detections of a momentum-reaction press whose controller sees the velocity through a
+/// type-II tracking loop at 50 Hz (a lag, as from an encoder's velocity estimator), on the
+/// exact plant: a 10 N push normal to link 1 ramping in over 0.3 s, held 2 s, ramping out.
+fn lagged_velocity_press(reaction_filter: f64, kc: f64) -> usize {
+    let arm = PlanarArm::default_robot();
+    let mut cfg = ControllerConfig::paper(&arm, ResidualKind::Momentum, &[1.4, 0.32]).unwrap();
+    cfg.detector =
+        phri_core::DetectorConfig::try_new(2, &[1.4, 0.32], Some(&[0.7, 0.16]), None).unwrap();
+    cfg.torque_limit = None;
+    cfg.reaction_filter = reaction_filter;
+    cfg.reaction = Reaction::Strategy { kc: vec![kc; 2] };
+    let mut ctl = Controller::try_new(&arm, cfg).unwrap();
+    ctl.set_reference(&Q_D, None, None).unwrap();
+    let dt = 1e-3;
+    let mut plant = phri_core::Plant::try_new(&arm, dt).unwrap();
+    plant.set_state(&Q_D, &[0.0, 0.0]).unwrap();
+    ctl.reset(&Q_D, &[0.0, 0.0]).unwrap();
+    // The tracking loop: e = q − θ̂; ω̂ += dt ω² e; θ̂ += dt (ω̂ + 2ζω e); the velocity is ω̂.
+    let (w, z) = (2.0 * std::f64::consts::PI * 50.0, 0.707);
+    let (mut theta, mut omega) = (Q_D, [0.0; 2]);
+    let (mut detections, mut was_active) = (0, false);
+    for k in 0..3500 {
+        let t = k as f64 * dt;
+        let level = (((t - 0.2) / 0.3).clamp(0.0, 1.0)).min(((2.8 - t) / 0.3).clamp(0.0, 1.0));
+        let q = plant.q().to_vec();
+        for i in 0..2 {
+            let e = q[i] - theta[i];
+            omega[i] += dt * w * w * e;
+            theta[i] += dt * (omega[i] + 2.0 * z * w * e);
+        }
+        let tau = ctl.step(&q, &omega).unwrap().to_vec();
+        if ctl.is_active() && !was_active {
+            detections += 1;
+        }
+        was_active = ctl.is_active();
+        let f = normal_push(10.0 * level);
+        let push = phri_core::PointForce::try_new(&arm, 1, 0.3, f).unwrap();
+        plant.step(&tau, Some(&push)).unwrap();
+    }
+    detections
+}
+
+/// The reaction changes the residual that triggers it: through a lagging velocity estimate the
+/// observer reads a step of the reaction's own torque as an external torque of the opposite
+/// sign, and the unfiltered reaction releases and re-engages through the press. With the
+/// reaction filter (and the engagement decided on the low-passed residual) one press is one
+/// engagement, at the paper's K_C.
+#[test]
+fn filtered_momentum_reaction_engages_once_per_press() {
+    let unfiltered = lagged_velocity_press(0.0, 3.16);
+    assert!(
+        unfiltered >= 2,
+        "the unfiltered reaction releases and re-engages: {unfiltered}"
+    );
+    let filtered = lagged_velocity_press(phri_core::defaults::REACTION_FILTER, 5.0);
+    assert_eq!(filtered, 1, "one engagement per press");
 }
