@@ -39,6 +39,19 @@ THRESHOLD_FACTOR = 1.25
 RELEASE_FRACTION = 0.5
 #: Start-up of a run that begins in motion, left out of the false-detection count (s).
 STARTUP = 0.5
+#: The calibration's runs draw their noise from `seed + CALIBRATION_SEED_OFFSET`, the validation
+#: run from `seed + 1` and the experiments from `seed`: three independent draws.
+CALIBRATION_SEED_OFFSET = 1000
+#: The static holds of the calibration (rad): spread over the workspace, none at the experiment
+#: pose (0, 0.6), so that the pre-contact hold of the experiments is data the calibration never
+#: saw (at rest a quantized joint toggles between two counts, in a pattern set by where the pose
+#: falls between counts).
+CALIBRATION_POSES: tuple[tuple[float, float], ...] = (
+    (0.3, 0.9),
+    (-0.4, 1.4),
+    (0.7, 0.35),
+    (-0.8, 2.0),
+)
 
 
 # ===================================================================================== detection
@@ -227,7 +240,8 @@ def press_windows(log: sim.Log, *, settle: float = 0.5, final: float = 0.1) -> P
 class Calibration:
     """Detection thresholds of one setup (docs/calibration.md, see `calibrate`): per residual key
     (N·m, per joint); `log` is the free-motion run of `duration_s` (s); `set_by_hold[key]` says per
-    joint whether the static hold, not the free motion, set the threshold."""
+    joint whether a static hold, not the free motion, set the threshold; `seed` is the noise seed
+    of the calibration's runs, `hold_poses` (rad) and `hold_duration_s` (s) its static holds."""
 
     setup: Setup
     duration_s: float
@@ -235,6 +249,9 @@ class Calibration:
     thresholds: dict[str, np.ndarray]
     log: sim.Log
     set_by_hold: dict[str, np.ndarray]
+    seed: int = 0
+    hold_poses: tuple[tuple[float, ...], ...] = ()
+    hold_duration_s: float = 0.0
 
     def release(self, key: str) -> np.ndarray:
         """The release levels for residual `key` (N·m)."""
@@ -263,41 +280,51 @@ def calibrate(
     hold_duration: float = 5.0,
     observer_gains: Sequence[float] = (PAPER_GAIN, 50.0),
     seed: int = 0,
+    hold_poses: Sequence[Sequence[float]] = CALIBRATION_POSES,
 ) -> Calibration:
     """Calibrates the thresholds of every residual of `setup` with `phri.sim.calibrate_thresholds`
-    (docs/calibration.md): `THRESHOLD_FACTOR` × the largest |residual| per joint
-    over a free-motion run of `duration` (s) on the calibration trajectory
-    (`phri.sim.free_motion`) and over a static hold of `hold_duration` (s) at the experiment
-    pose without contact (at rest a quantized joint toggles between two counts, and the
-    velocity pulses of those toggles are larger than anything the moving arm shows). The
-    momentum residuals are replayed on the same two runs. The first `STARTUP` s of each run are
-    left out: the free motion starts moving, and the velocity estimate needs a few ticks to
-    settle (with the low-pass velocity the K_I = 200 residual reaches ~135 N·m there)."""
+    (docs/calibration.md): `THRESHOLD_FACTOR` × the largest |residual| per joint over a
+    free-motion run of `duration` (s) on the calibration trajectory (`phri.sim.free_motion`) and
+    over static holds of `hold_duration` (s) at `hold_poses` (rad; by default
+    `CALIBRATION_POSES`, none at the experiment pose) without contact (at rest a quantized joint
+    toggles between two counts, and the velocity pulses of those toggles are larger than
+    anything the moving arm shows). Every run draws its noise from
+    `seed + CALIBRATION_SEED_OFFSET`, independent of the experiments' (`seed`) and the
+    validation's (`seed + 1`). The momentum residuals are replayed on the same runs. The first
+    `STARTUP` s of each run are left out: the free motion starts moving, and the velocity
+    estimate needs a few ticks to settle (with the low-pass velocity the K_I = 200 residual
+    reaches ~135 N·m there)."""
     free = sim.free_motion(
         duration,
         sensors=setup.sensors,
         friction=setup.friction,
         residual="error",
         trajectory="calibration",
-        seed=seed,
+        seed=seed + CALIBRATION_SEED_OFFSET,
         threshold=1e9,
     ).replace(name=f"calibration {setup.name}")
     cal = sim.calibrate_thresholds(
         free,
         factor=THRESHOLD_FACTOR,
         residuals=residual_specs(tuple(observer_gains)),
-        hold_poses=[sim.EXPERIMENT_POSE],
+        hold_poses=[tuple(float(v) for v in p) for p in hold_poses],
         hold_duration=hold_duration,
         skip=STARTUP,
+        mismatch=(),
     )
-    moving, hold = cal.peaks
+    moving, *holds = cal.peaks
     return Calibration(
         setup,
         float(duration),
         tuple(float(g) for g in observer_gains),
         cal.thresholds,
         cal.log,
-        {k: hold[k] >= moving[k] for k in moving},
+        {k: np.max([h[k] for h in holds], axis=0) >= moving[k] for k in moving}
+        if holds
+        else {k: np.zeros_like(v, dtype=bool) for k, v in moving.items()},
+        seed + CALIBRATION_SEED_OFFSET,
+        tuple(tuple(float(v) for v in p) for p in hold_poses),
+        float(hold_duration),
     )
 
 

@@ -183,7 +183,8 @@ class ControllerConfig:
     default. Gains: kp (s⁻²), kd (s⁻¹), observer_gain K_I (s⁻¹); detection `threshold` and
     `release` (N·m, per joint) and optionally `norm_threshold` / `norm_release` (N·m, on ‖r‖);
     `torque_limit` (N·m; `inf` = no limit); contact estimator `estimator` ("adaptive" or
-    "direct"), `estimator_gain` k_a (s⁻¹), `min_force` (N), `initial_distance` (m);
+    "direct"), `estimator_law` ("ratio": the paper's eq. 23, or "normalised"), `estimator_gain`
+    k_a (s⁻¹), `min_force` (N), `initial_distance` (m);
     `error_kd` adds the K_D term to the error residual. Detector options: `contact_threshold`
     (N·m, per joint, ≤ threshold: a lower level that only flags, logged as `contact`),
     `threshold_velocity_gain` (N·m·s/rad, per joint: every level of joint i becomes
@@ -192,7 +193,8 @@ class ControllerConfig:
 
     `reaction` after a detection: "none"; "stop" (latched: holds the position of the detection
     until `phri.Controller.resume()`); "strategy" (the paper's, q_r = q_d + K_P⁻¹ K_C τ̂ with
-    `kc` K_C in 1/(kg·m²); docs/reaction.md); "impedance" (`stiffness` N·m/rad,
+    `kc` K_C in 1/(kg·m²) and `reaction_filter` the bandwidth of its estimate in s⁻¹, 0 = none;
+    docs/reaction.md); "impedance" (`stiffness` N·m/rad,
     `damping` N·m·s/rad); "reflex" (τ = g + `reflex_gain` · r for `reflex_duration` s, then a
     latched hold).
 
@@ -225,6 +227,8 @@ class ControllerConfig:
     contact_threshold: ScalarOrVec | None = None
     threshold_velocity_gain: ScalarOrVec | None = None
     bias_window: float | None = None
+    reaction_filter: float | None = None
+    estimator_law: str | None = None
 
     def kwargs(self) -> dict[str, Any]:
         """Keyword arguments for `phri.Controller` (None entries left to its defaults).

@@ -47,6 +47,7 @@ REGIONS = (
 RESIDUALS = ("error", "momentum")
 REACTIONS = ("none", "stop", "strategy", "impedance", "reflex")
 ESTIMATORS = ("adaptive", "direct")
+ESTIMATOR_LAWS = ("ratio", "normalised")
 #: The joint-friction models and the velocity estimators of the simulated world.
 FRICTION_MODELS = ("lugre", "viscous_coulomb", "none")
 VELOCITY_ESTIMATORS = ("tracking", "lowpass", "true")
@@ -204,6 +205,8 @@ def validate(s: Scenario) -> None:
     _optional(_positive, "controller.reflex_duration", c.reflex_duration)
     _per_joint("controller.torque_limit", c.torque_limit, n, _limit)
     _choice("controller.estimator", c.estimator, ESTIMATORS)
+    _choice("controller.estimator_law", c.estimator_law, ESTIMATOR_LAWS)
+    _optional(_nonneg, "controller.reaction_filter", c.reaction_filter)
     _optional(_positive, "controller.estimator_gain", c.estimator_gain)
     _optional(_nonneg, "controller.min_force", c.min_force)
     _optional(_nonneg, "controller.initial_distance", c.initial_distance)
