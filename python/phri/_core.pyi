@@ -34,13 +34,20 @@ __all__ = [
     "ShapeError",
     "SingularityError",
     "StabilityError",
+    "_SimEncoder",
+    "_SimFriction",
+    "_SimMotor",
+    "_SimVelocity",
+    "_SimWorld",
     "__version__",
+    "_sim_joint_positions",
     "assigned_deflection",
     "base_parameters",
     "error_residual",
     "fourier_trajectory",
     "identify",
     "max_stable_kc",
+    "replay_contact",
     "replay_observer",
     "simulate",
     "zero_phase_velocity",
@@ -273,15 +280,28 @@ class Plant:
 class MomentumObserver:
     """The momentum observer (docs/residuals.md, trapezoid discretization): r follows tau_ext
     through a first-order lag of time constant 1/K_I. ``gain`` K_I (1/s, > 0) per joint or one
-    value; ``dt`` (s, > 0). Call ``reset`` at the first sample, then ``update`` every period."""
+    value; ``dt`` (s, > 0). ``torque`` "held" (the torque of a period: a command, the default) or
+    "sampled" (the value of a measured torque at each sample); ``friction`` a JointFriction
+    subtracted from the torque. Call ``reset`` at the first sample, then ``update`` every
+    period."""
 
-    def __new__(cls, arm: PlanarArm, gain: _Gains, dt: float = ...) -> MomentumObserver: ...
-    def reset(self, q: _Vector, qd: _Vector) -> None:
-        """Starts at (q, qd): p_0 = M(q) qd, integral and r cleared."""
+    def __new__(
+        cls,
+        arm: PlanarArm,
+        gain: _Gains,
+        dt: float = ...,
+        *,
+        torque: Literal["held", "sampled"] | None = None,
+        friction: JointFriction | None = None,
+    ) -> MomentumObserver: ...
+    def reset(self, q: _Vector, qd: _Vector, tau: _Vector | None = None) -> None:
+        """Starts at (q, qd): p_0 = M(q) qd, integral and r cleared. ``tau`` (N·m): the torque
+        sample at (q, qd), required with torque="sampled"."""
 
-    def update(self, q: _Vector, qd: _Vector, tau: _Vector) -> _FloatArray:
-        """One update with the new (q, qd) and ``tau``, the torque applied over the period that
-        just ended (N·m). Returns r (N·m), shape (n,)."""
+    def update(self, q: _Vector, qd: _Vector, tau: _Vector, dt: float | None = None) -> _FloatArray:
+        """One update with the new (q, qd) and ``tau`` (N·m): held, the torque applied over the
+        period that just ended; sampled, the torque at (q, qd). ``dt`` (s): the period since the
+        last sample (default: the observer's). Returns r (N·m), shape (n,)."""
 
     @property
     def residual(self) -> _FloatArray:
@@ -295,6 +315,14 @@ class MomentumObserver:
     def dt(self) -> float:
         """The period (s)."""
 
+    @property
+    def torque(self) -> Literal["held", "sampled"]:
+        """What a torque sample means to this observer."""
+
+    @property
+    def friction(self) -> JointFriction | None:
+        """The friction model subtracted from the torque (None: none)."""
+
 def error_residual(
     arm: PlanarArm,
     q: _Vector,
@@ -303,16 +331,60 @@ def error_residual(
     qd_ref: _Vector,
     kp: _Gains,
     kd: _Gains | None = None,
+    *,
+    friction: JointFriction | None = None,
 ) -> _FloatArray:
     """The error-based estimate ``M(q)[K_P (q − q_ref) + K_D (qd − qd_ref)]`` (N·m),
     docs/residuals.md, with the sign of docs/paper-differences.md (a push that makes q exceed
-    q_ref is positive); ``kd=None`` is the paper's K_P-only form. ``kp`` (1/s²), ``kd`` (1/s)."""
+    q_ref is positive); ``kd=None`` is the paper's K_P-only form. ``kp`` (1/s²), ``kd`` (1/s).
+    ``friction``: the friction a computed-torque loop did not compensate, added as tau_f(qd)."""
 
 def replay_observer(
-    arm: PlanarArm, q: _Log, qd: _Log, tau: _Log, gain: _Gains, dt: float = ...
+    arm: PlanarArm,
+    q: _Log,
+    qd: _Log,
+    tau: _Log,
+    gain: _Gains,
+    dt: float | None = None,
+    *,
+    time: _Vector | None = None,
+    torque: Literal["held", "sampled"] | None = None,
+    friction: JointFriction | None = None,
 ) -> _FloatArray:
     """Runs the momentum observer over a whole log: ``q`` (rad), ``qd`` (rad/s), ``tau`` (N·m)
-    of shape (T, n), ``tau[k]`` applied from sample k to k+1. Returns r, shape (T, n), r[0] = 0."""
+    of shape (T, n). ``torque`` "held" (default): ``tau[k]`` applied from sample k to k+1;
+    "sampled": the torque at sample k. Samples ``dt`` s apart (default 1 ms) or at the times
+    ``time`` (s, shape (T,), strictly increasing). ``friction`` is subtracted from the torque.
+    Returns r, shape (T, n), r[0] = 0."""
+
+def replay_contact(
+    arm: PlanarArm,
+    q: _Log,
+    r: _Log,
+    *,
+    threshold: _Gains,
+    release: _Gains | None = None,
+    norm_threshold: float | None = None,
+    norm_release: float | None = None,
+    contact_threshold: _Gains | None = None,
+    threshold_velocity_gain: _Gains | None = None,
+    qd: _Log | None = None,
+    dt: float = ...,
+    estimator: Literal["adaptive", "direct"] = ...,
+    estimator_gain: float = ...,
+    min_force: float = ...,
+    initial_distance: float | None = None,
+) -> dict[str, _FloatArray]:
+    """Runs the detector and the contact estimator over a log, as the controller does each tick
+    (docs/detection.md, docs/contact-estimation.md): ``q`` (rad) and ``r`` (N·m, the residual
+    with any bias removed) of shape (T, n); ``qd`` (rad/s, (T, n)) with
+    ``threshold_velocity_gain``. Detector settings as ``Controller``'s (N·m); the estimator
+    ``estimator``, ``estimator_gain`` k_a (1/s), ``min_force`` (N), ``initial_distance`` (m) at
+    the period ``dt`` (s).
+
+    Returns arrays: active, contact (T,) bool; link (T,) int (−1: none); est_force (T, 2) N;
+    est_normal_force (N), est_distance (m), est_moment (N·m), each (T,); est_point (T, 2) m;
+    est_valid (T,) bool; est_status (T,) int, an index into ``Controller.estimate_reasons()``."""
 
 # ---------------------------------------------------------------------------------------------
 # Detection and isolation (docs/detection.md)
@@ -563,7 +635,12 @@ class Controller:
     (``contact``); ``threshold_velocity_gain`` (N·m·s/rad, ≥ 0) scales every level of joint i to
     ``level_i + gain_i·|qd_i|``; ``bias_window`` (s, ≥ 0, 0 = off): after construction or
     ``reset`` (or ``capture_bias``) the residual in use is averaged over the window with
-    detection off, and that bias is subtracted afterwards."""
+    detection off, and that bias is subtracted afterwards.
+
+    ``friction`` (a JointFriction, default None): the joint friction the model knows. The
+    observer subtracts it from the applied torque and the computed-torque law adds it to its
+    feed-forward, so that the error residual sees the contact torque alone (docs/residuals.md).
+    """
 
     def __new__(
         cls,
@@ -593,6 +670,7 @@ class Controller:
         contact_threshold: _Gains | None = None,
         threshold_velocity_gain: _Gains | None = None,
         bias_window: float = 0.0,
+        friction: JointFriction | None = None,
         reaction_filter: float = ...,
         estimator_law: Literal["ratio", "normalised"] = ...,
     ) -> Controller: ...
@@ -1059,3 +1137,117 @@ def fourier_trajectory(
     regressor condition number among ``candidates`` (default 20) seeded by ``seed``. Follow it
     in the simulation with ``Simulation(scenario).run(reference=(tr.q, tr.qd, tr.qdd))`` and
     ``initial_q=tr.q[0]``, ``duration = len(tr.t) · dt``."""
+
+# --- the simulated world's per-tick glue (crates/phri-world), private: built by phri.sim ----
+@final
+class _SimFriction:
+    """Joint friction of the simulated arm (``phri.sim.friction`` builds it)."""
+
+    @staticmethod
+    def none(n: int) -> _SimFriction: ...
+    @staticmethod
+    def viscous_coulomb(
+        viscous: _Vector, coulomb: _Vector, smoothing_velocity: float
+    ) -> _SimFriction: ...
+    @staticmethod
+    def lugre(
+        coulomb: _Vector,
+        stiction: _Vector,
+        stiffness: _Vector,
+        damping: _Vector,
+        viscous: _Vector,
+        stribeck_velocity: float,
+    ) -> _SimFriction: ...
+    def torques(self, qd: _Vector, h: float) -> list[float]: ...
+    def reset(self) -> None: ...
+    @property
+    def bristle_state(self) -> list[float]: ...
+
+@final
+class _SimEncoder:
+    """The encoder: quantum (rad, 0 = none) and the run's jitter (counts)."""
+
+    def __new__(cls, n: int, quantum: float) -> _SimEncoder: ...
+    def set_jitter(self, jitter: NDArray[np.float64] | None = None) -> None: ...
+    def measure(self, tick: int, q: _Vector) -> list[float]: ...
+
+@final
+class _SimVelocity:
+    """A velocity estimate: the true velocity, a tracking loop or a low-passed difference."""
+
+    @staticmethod
+    def true_velocity(n: int) -> _SimVelocity: ...
+    @staticmethod
+    def tracking(n: int, a: float, b: float, dt: float) -> _SimVelocity: ...
+    @staticmethod
+    def lowpass(n: int, alpha: float, dt: float) -> _SimVelocity: ...
+    def reset(self, q: _Vector, qd: _Vector) -> None: ...
+    @property
+    def state(self) -> tuple[list[float], list[float]]: ...
+    def update(self, q_meas: _Vector, qd_true: _Vector) -> list[float]: ...
+
+@final
+class _SimMotor:
+    """The motors: limits (N·m, inf = none) and the run's torque noise (N·m)."""
+
+    def __new__(cls, limits: _Vector) -> _SimMotor: ...
+    def set_noise(self, noise: NDArray[np.float64] | None = None) -> None: ...
+    def apply(self, tick: int, tau: _Vector) -> list[float]: ...
+
+@final
+class _SimWorld:
+    """The world around a pymunk space (``phri.sim.World`` builds it)."""
+
+    def __new__(
+        cls,
+        functions: list[int],
+        space: int,
+        links: list[int],
+        arm: PlanarArm,
+        com: list[float],
+        dt: float,
+        substeps: int,
+        friction: _SimFriction,
+        keep: list[object],
+    ) -> _SimWorld: ...
+    @staticmethod
+    def function_names() -> list[tuple[str, str]]: ...
+    def keep_alive(self, obj: object) -> None: ...
+    def register_part(self, body: int, part: int) -> None: ...
+    def track(self, body: int, x: float, y: float) -> None: ...
+    def state(self) -> tuple[list[float], list[float]]: ...
+    def step(self, tau: _Vector) -> list[float]: ...
+    def collect(self, q: _Vector) -> list[float]: ...
+    @property
+    def last_contact_count(self) -> int: ...
+    def reset_friction(self) -> None: ...
+    @property
+    def bristle_state(self) -> list[float]: ...
+    @property
+    def row_width(self) -> int: ...
+    def start(
+        self,
+        ticks: int,
+        encoder: _SimEncoder,
+        velocity: _SimVelocity,
+        motor: _SimMotor,
+        extra: int,
+    ) -> tuple[list[float], list[float], list[float]]: ...
+    def set_reference(
+        self,
+        q_d: NDArray[np.float64] | None = None,
+        qd_d: NDArray[np.float64] | None = None,
+        qdd_d: NDArray[np.float64] | None = None,
+    ) -> None: ...
+    def sense(self) -> tuple[list[float], list[float]]: ...
+    def act(self, tau_cmd: _Vector, state: list[float], *extra: float) -> None: ...
+    def run(self, controller: Controller, stop: int, *extra: float) -> None: ...
+    @property
+    def tick(self) -> int: ...
+    @property
+    def finite(self) -> bool: ...
+    def log(self) -> NDArray[np.float64]: ...
+
+def _sim_joint_positions(arm: PlanarArm, q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The joint positions (base, joints, tip; m) at each row of a (T, n) trajectory q (rad):
+    (T, n + 1, 2)."""

@@ -156,6 +156,8 @@ impl PhriControllerOptions {
             // Not exposed in the C ABI: the core's defaults.
             reaction_filter: None,
             estimator_law: None,
+            // The C ABI has no friction model (yet).
+            friction: None,
         })
     }
 }

@@ -41,7 +41,9 @@ fn per_joint_or(
 /// `reaction_filter` (1/s, default 20, 0 = none): the bandwidth of the strategy's estimate;
 /// `torque_limit` (N·m, None = unlimited); `estimator` "adaptive" or "direct",
 /// `estimator_law` "ratio" (the paper's eq. 23) or "normalised", `estimator_gain` k_a (1/s),
-/// `min_force` (N), `initial_distance` (m); `error_kd` adds the K_D term to the error residual.
+/// `min_force` (N), `initial_distance` (m); `error_kd` adds the K_D term to the error residual;
+/// `friction` (a `phri.JointFriction`) is subtracted from the torque in the observer and
+/// compensated in the computed-torque feed-forward.
 #[pyclass(name = "Controller", module = "phri._core")]
 pub struct PyController {
     inner: Controller,
@@ -50,6 +52,13 @@ pub struct PyController {
     extra: Vec<f64>,
     /// `state_row`'s buffer (3n + 13 values), reused.
     row: Vec<f64>,
+}
+
+impl PyController {
+    /// The core controller, for the simulated world's tick (`crate::world`).
+    pub(crate) fn core_mut(&mut self) -> &mut Controller {
+        &mut self.inner
+    }
 }
 
 #[pymethods]
@@ -61,7 +70,7 @@ impl PyController {
         reaction = "none".to_owned(), kc = None, stiffness = None, damping = None, reflex_gain = None,
         reflex_duration = phri_core::defaults::REFLEX_DURATION, torque_limit = None, estimator = "adaptive".to_owned(), estimator_gain = phri_core::defaults::ESTIMATOR_GAIN,
         min_force = phri_core::defaults::MIN_FORCE, initial_distance = None, error_kd = false, contact_threshold = None,
-        threshold_velocity_gain = None, bias_window = 0.0,
+        threshold_velocity_gain = None, bias_window = 0.0, friction = None,
         reaction_filter = phri_core::defaults::REACTION_FILTER, estimator_law = "ratio".to_owned()
     ))]
     #[allow(clippy::too_many_arguments)]
@@ -91,6 +100,7 @@ impl PyController {
         contact_threshold: Option<&Bound<'_, PyAny>>,
         threshold_velocity_gain: Option<&Bound<'_, PyAny>>,
         #[pyo3(from_py_with = crate::conv::args::bias_window)] bias_window: f64,
+        friction: Option<&Bound<'_, PyAny>>,
         #[pyo3(from_py_with = crate::conv::args::reaction_filter)] reaction_filter: f64,
         #[pyo3(from_py_with = crate::conv::args::estimator_law)] estimator_law: String,
     ) -> PyResult<Self> {
@@ -135,6 +145,7 @@ impl PyController {
                     "estimator_law: expected \"ratio\" or \"normalised\", got {estimator_law:?}"
                 ))
             })?),
+            friction: crate::observer::read_friction(friction)?,
         };
         let cfg = options.resolve(a).py()?;
         let inner = Controller::try_new(a, cfg).py()?;
@@ -319,32 +330,7 @@ impl PyController {
     /// est_distance, est_point (2), est_moment, est_valid, est_status (an index into
     /// `estimate_reasons`).
     fn state_row<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        let c = &self.inner;
-        let e = c.estimate();
-        let flag = |b: bool| if b { 1.0 } else { 0.0 };
-        let link = |l: Option<usize>| l.map_or(-1.0, |v| v as f64);
-        let head = c
-            .momentum_residual()
-            .iter()
-            .chain(c.error_residual())
-            .copied()
-            .chain([flag(c.is_active()), link(c.link())])
-            .chain(c.reference().iter().copied());
-        let tail = [
-            flag(c.is_contact()),
-            link(e.link),
-            e.force[0],
-            e.force[1],
-            e.normal_force,
-            e.distance,
-            e.point[0],
-            e.point[1],
-            e.moment,
-            flag(e.is_valid()),
-            f64::from(e.status.code()),
-        ];
-        self.row.clear();
-        self.row.extend(head.chain(tail));
+        crate::world::state_row(&self.inner, &mut self.row);
         PyTuple::new(py, &self.row)
     }
     /// The names of `state_row`'s entries (per-joint ones as name[i]).
@@ -449,6 +435,12 @@ impl PyController {
         d.set_item("bias_window", c.bias_window)?;
         d.set_item("reaction_filter", c.reaction_filter)?;
         d.set_item("estimator_law", c.estimator.law.name())?;
+        d.set_item(
+            "friction",
+            c.friction
+                .clone()
+                .map(|f| crate::friction::PyJointFriction { inner: f }),
+        )?;
         Ok(d)
     }
     /// The reaction gain K_C in use (None unless reaction="strategy").

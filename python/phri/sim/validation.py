@@ -207,6 +207,11 @@ def validate(s: Scenario) -> None:
     _choice("controller.estimator", c.estimator, ESTIMATORS)
     _choice("controller.estimator_law", c.estimator_law, ESTIMATOR_LAWS)
     _optional(_nonneg, "controller.reaction_filter", c.reaction_filter)
+    if c.friction is not None:
+        try:
+            c.friction.build(n)
+        except PhriError as exc:
+            raise PhriError(f"controller.friction.{exc}") from None
     _optional(_positive, "controller.estimator_gain", c.estimator_gain)
     _optional(_nonneg, "controller.min_force", c.min_force)
     _optional(_nonneg, "controller.initial_distance", c.initial_distance)

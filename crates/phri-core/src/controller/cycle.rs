@@ -13,7 +13,8 @@ use crate::detect::CollisionDetector;
 use crate::dim::Dim;
 use crate::error::Result;
 use crate::model::Model;
-use crate::observer::Momentum;
+use crate::observer::{Momentum, ObserverOptions};
+use crate::signal::TorqueSignal;
 
 /// The controller's state for one model: each stage owns its own.
 #[derive(Debug, Clone)]
@@ -40,7 +41,15 @@ impl<M: Model> ControllerCore<M> {
     /// The stages for `cfg` (validated against the arm), in the order their checks run.
     pub(crate) fn try_new(model: M, cfg: &ControllerConfig) -> Result<Self> {
         let dim = model.dim();
-        let observer = Momentum::try_new(dim, &cfg.observer_gain, cfg.dt)?;
+        let observer = Momentum::try_with(
+            dim,
+            &cfg.observer_gain,
+            cfg.dt,
+            ObserverOptions {
+                torque: TorqueSignal::Held,
+                friction: cfg.friction.clone(),
+            },
+        )?;
         let detector = CollisionDetector::try_new(cfg.detector.clone(), cfg.dt)?;
         let estimator = ContactState::try_new(cfg.estimator)?;
         let strategy = matches!(cfg.reaction, super::config::Reaction::Strategy { .. });
@@ -64,7 +73,14 @@ impl<M: Model> ControllerCore<M> {
                 momentum_filter.map(|a| (a, (3.0 / (cfg.reaction_filter * cfg.dt)).ceil() as u64)),
             ),
             estimator,
-            reaction: ReactionStage::new(dim, &cfg.reaction, &cfg.kp, &cfg.kd, momentum_filter),
+            reaction: ReactionStage::new(
+                dim,
+                &cfg.reaction,
+                &cfg.kp,
+                &cfg.kd,
+                cfg.friction.clone(),
+                momentum_filter,
+            ),
             saturation: Saturation::new(dim, cfg.torque_limit.as_deref()),
             contact_input: dim.vector(),
             steps: 0,
@@ -136,7 +152,7 @@ impl<M: Model> ControllerCore<M> {
 
         // Residuals: both, every tick.
         self.residuals
-            .update_momentum(&self.terms, self.reaction.tau.as_ref(), self.steps);
+            .update_momentum(&self.terms, qd, self.reaction.tau.as_ref(), self.steps);
         let (kp, kd) = self.reaction.gains();
         self.residuals.update_error(
             model,

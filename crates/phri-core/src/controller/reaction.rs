@@ -16,6 +16,7 @@ use super::reference::Setpoint;
 use super::terms::Terms;
 use crate::control::{computed_torque_terms, impedance_terms};
 use crate::dim::Dim;
+use crate::friction::JointFriction;
 use crate::model::Model;
 
 /// The reaction with its per-joint parameters.
@@ -77,16 +78,20 @@ pub(crate) struct ReactionStage<D: Dim> {
     /// the strategy acts on the residual itself.
     filter: Option<f64>,
     v: D::Vector,
+    /// The friction the computed-torque law compensates in its feed-forward.
+    friction: Option<JointFriction>,
 }
 
 impl<D: Dim> ReactionStage<D> {
-    /// `reaction`, `kp`, `kd` of length n (validated); `filter` is the coefficient of the
-    /// strategy's low-pass on its estimate (None: it acts on the residual itself).
+    /// `reaction`, `kp`, `kd` of length n and `friction` of n joints (validated); `filter` is
+    /// the coefficient of the strategy's low-pass on its estimate (None: it acts on the
+    /// residual itself).
     pub(crate) fn new(
         dim: D,
         reaction: &Reaction,
         kp: &[f64],
         kd: &[f64],
+        friction: Option<JointFriction>,
         filter: Option<f64>,
     ) -> Self {
         let law = match reaction {
@@ -126,6 +131,7 @@ impl<D: Dim> ReactionStage<D> {
             estimate: dim.vector(),
             filter: filter.filter(|_| matches!(reaction, Reaction::Strategy { .. })),
             v: dim.vector(),
+            friction,
         }
     }
 
@@ -281,6 +287,16 @@ impl<D: Dim> ReactionStage<D> {
                 self.v.as_mut(),
                 self.tau.as_mut(),
             );
+            // Friction compensation: the feed-forward also supplies what the friction takes,
+            // so that the tracking error is driven by the contact alone.
+            if let Some(f) = &self.friction {
+                let v = &mut self.v.as_mut()[..n];
+                f.torque_into(&qd[..n], v);
+                let tau = &mut self.tau.as_mut()[..n];
+                for i in 0..n {
+                    tau[i] += v[i];
+                }
+            }
         }
     }
 }
