@@ -513,6 +513,15 @@ def max_stable_kc(
     ``observer_gain`` default 200 1/s. The controller's default K_C is the paper's 5, or 80 % of
     this bound when that is lower."""
 
+def replay_reaction_estimate(
+    residual: ArrayLike, detected: ArrayLike, reaction_filter: float, dt: float = ...
+) -> _FloatArray:
+    """The estimate τ̄ (N·m, (T, n)) a momentum-residual reaction strategy with a reaction filter
+    acted on, recomputed from a log (docs/reaction.md): ``residual`` (T, n) the momentum residual
+    (N·m, bias removed), ``detected`` (T,) whether a collision was in progress after each tick,
+    ``reaction_filter`` (1/s, > 0), ``dt`` (s). τ̄ starts at zero and follows the residual of tick
+    k while a collision was in progress after tick k − 1, as in the controller."""
+
 def assigned_deflection(
     arm: PlanarArm, q: ArrayLike, tau_ext: ArrayLike, kp: _Gains, kc: _Gains | None = None
 ) -> _FloatArray:

@@ -47,7 +47,9 @@ pub use control::{
     ComputedTorque, JointImpedance, assigned_deflection, check_momentum_reaction_stability,
     computed_torque_law, impedance_law, max_eig_mass_kc, saturate, solve_reaction_estimate,
 };
-pub use controller::{Controller, ControllerConfig, Reaction, ResidualKind, Trajectory};
+pub use controller::{
+    Controller, ControllerConfig, Reaction, ResidualKind, Trajectory, replay_reaction_estimate,
+};
 pub use detect::{CollisionDetector, DetectorConfig};
 pub use dynamics::{Workspace, closed_form2};
 pub use error::{

@@ -222,3 +222,40 @@ pub fn assigned_deflection<'py>(
     let x = phri_core::assigned_deflection(&arm.inner, &q, &tau, &kp, &kc).py()?;
     Ok(vec_out(py, &x).into_any())
 }
+
+/// The estimate τ̄ (N·m, (T, n)) that a momentum-residual reaction strategy with a reaction
+/// filter acted on, recomputed from a log (`docs/reaction.md`): `residual` (T, n) the momentum
+/// residual (N·m, bias removed), `detected` (T,) whether a collision was in progress after each
+/// tick, `reaction_filter` (1/s, > 0) and `dt` (s). τ̄ starts at zero and follows the residual
+/// of tick k while a collision was in progress after tick k − 1, as in the controller.
+#[pyfunction]
+#[pyo3(signature = (residual, detected, reaction_filter, dt = phri_core::defaults::DT))]
+pub fn replay_reaction_estimate<'py>(
+    py: Python<'py>,
+    residual: &Bound<'py, PyAny>,
+    detected: &Bound<'py, PyAny>,
+    reaction_filter: f64,
+    dt: f64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let n = residual
+        .getattr("shape")
+        .and_then(|s| s.extract::<(usize, usize)>())
+        .map_err(|_| {
+            crate::errors::ShapeError::new_err("residual: expected a (T, n) array".to_owned())
+        })?
+        .1;
+    let (r, rows) = crate::conv::read_rows(residual, "residual", n)?;
+    let det: Vec<bool> = crate::conv::read_vec(detected, "detected")?
+        .iter()
+        .map(|&v| v != 0.0)
+        .collect();
+    if det.len() != rows {
+        return Err(crate::errors::ShapeError::new_err(format!(
+            "detected: expected {rows} values like residual's rows, got {}",
+            det.len()
+        )));
+    }
+    let mut out = vec![0.0; rows * n];
+    phri_core::replay_reaction_estimate(n, &r, &det, reaction_filter, dt, &mut out).py()?;
+    Ok(mat_out(py, out, rows, n)?.into_any())
+}

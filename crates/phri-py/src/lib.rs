@@ -24,7 +24,10 @@ mod _core {
     #[pymodule_export]
     use super::contact::{PyContactEstimate, PyContactEstimator};
     #[pymodule_export]
-    use super::control::{PyComputedTorque, PyJointImpedance, assigned_deflection, max_stable_kc};
+    use super::control::{
+        PyComputedTorque, PyJointImpedance, assigned_deflection, max_stable_kc,
+        replay_reaction_estimate,
+    };
     #[pymodule_export]
     use super::controller::{PyController, simulate};
     #[pymodule_export]

@@ -31,11 +31,22 @@ from .exp2 import (
 from .reproduce import Reproduction, reproduce, sensitivity_rows, stage_count
 from .saved import analyse_log
 from .sensor_quality import sensor_quality_table
-from .setups import PAPER_GAIN, SETUPS, ResidualSpec, Setup, residual_specs, setup
+from .setups import (
+    MATCHED_GAIN,
+    PAPER_GAIN,
+    REPORT_GAINS,
+    SETUPS,
+    ResidualSpec,
+    Setup,
+    residual_specs,
+    setup,
+)
 
 __all__ = [
     "FIGURES",
+    "MATCHED_GAIN",
     "PAPER_GAIN",
+    "REPORT_GAINS",
     "SETUPS",
     "Calibration",
     "Check",

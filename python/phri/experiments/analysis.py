@@ -147,11 +147,14 @@ def estimate_contact(
     gain: float = 10.0,
     dt: float = 0.001,
     min_force: float = 0.5,
+    law: str = "ratio",
 ) -> ContactTrack:
     """Runs `phri.ContactEstimator` over a log: measured `q` (T, n) in rad, residual `r` (T, n)
     in N·m, and the colliding `link` (T,) per tick (−1: no contact; the adaptive point restarts
-    at each new contact, as in the controller). `gain` k_a (1/s), `dt` (s), `min_force` (N)."""
-    est = phri.ContactEstimator(arm, method=method, gain=gain, dt=dt, min_force=min_force)
+    at each new contact, as in the controller). `gain` k_a (1/s), `dt` (s), `min_force` (N);
+    `law` the adaptive point's update, "ratio" (the paper's eq. 23) or "normalised"
+    (docs/contact-estimation.md)."""
+    est = phri.ContactEstimator(arm, method=method, gain=gain, dt=dt, min_force=min_force, law=law)
     t = q.shape[0]
     force = np.zeros((t, 2))
     normal = np.zeros(t)

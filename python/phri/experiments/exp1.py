@@ -33,13 +33,21 @@ from .analysis import (
     estimate_contact,
     press_windows,
 )
-from .setups import PAPER_GAIN, ResidualSpec, Setup, residual_specs
+from .setups import REPORT_GAINS, ResidualSpec, Setup, residual_specs
 from .setups import setup as get_setup
 
 __all__ = ["Experiment1Result", "analyse_experiment_1", "experiment_1", "experiment_1_scenario"]
 
 #: Claim 3 is judged from this long after the first touch (s).
 CONVERGENCE_DELAY = 1.0
+#: The contact estimates compared, by name: (method, adaptive law). "adaptive" is the paper's
+#: eqs. 22–23 (the ratio law μ/F_n), "normalised" the adaptive point with μ divided by the
+#: low-passed normal force (docs/contact-estimation.md), "direct" the point μ_0/F_n.
+ESTIMATES: dict[str, tuple[str, str]] = {
+    "adaptive": ("adaptive", "ratio"),
+    "normalised": ("adaptive", "normalised"),
+    "direct": ("direct", "ratio"),
+}
 
 
 def check_press(force: float, distance: float, link_length: float) -> None:
@@ -148,7 +156,7 @@ def experiment_1(
     force: float = 15.0,
     distance: float = 0.30,
     hold_time: float = 2.5,
-    observer_gains: Sequence[float] = (PAPER_GAIN, 50.0),
+    observer_gains: Sequence[float] = REPORT_GAINS,
     residuals: Sequence[str] | None = None,
     calibration: Calibration | None = None,
     calibration_duration: float = 60.0,
@@ -223,17 +231,18 @@ def analyse_experiment_1(log: sim.Log, *, setup: Setup | None = None) -> Experim
         det = detect(residuals[s.key], thresholds[s.key])
         detections[s.key] = det
         estimates[s.key] = {
-            m: estimate_contact(
+            name: estimate_contact(
                 arm,
                 log.q_meas,
                 residuals[s.key],
                 det.link,
-                method=m,
+                method=method,
                 gain=float(meta["estimator_gain"]),
                 dt=dt,
                 min_force=float(meta["min_force"]),
+                law=law,
             )
-            for m in ("adaptive", "direct")
+            for name, (method, law) in ESTIMATES.items()
         }
     result = Experiment1Result(
         st, log, specs, thresholds, windows, residuals, detections, estimates
@@ -246,17 +255,26 @@ def analyse_experiment_1(log: sim.Log, *, setup: Setup | None = None) -> Experim
 def _metrics(res: Experiment1Result, arm: phri.PlanarArm) -> dict[str, Any]:
     """Claims 1–4 and detection, per residual key.
 
-    * ``hold_std_nm``: std of the residual over the steady hold (N·m, per joint).
-    * ``std_ratio_error``: hold std of the error residual / this residual's (per joint).
+    * ``hold_std_nm``: std of the residual over the steady hold (N·m, per joint): from
+      `press_windows`' settle time (0.5 s) after the hand reaches its hold force to the end of
+      the hold, so that the error residual's closed-loop transient (~0.4 s at 10 rad/s) is not
+      counted as noise.
+    * ``std_ratio_error``: hold std of the error residual / this residual's (per joint);
+      ``std_ratio_error_whole_hold`` the same over the whole hold phase (transients included).
+    * ``error_std_ratio_error``: std of the error residual's error r − J_cᵀF (the measured
+      contact torque) / this residual's, over the steady hold (per joint): accuracy, not only
+      smoothness.
     * ``corr_with_error``: correlation with the error residual over the contact (per joint).
     * ``force_rmse_pct``, ``force_bias_pct``: |F| estimate − measured |F| over the steady hold,
       RMS and mean, % of the peak measured |F| over the hold.
     * ``point_end_offset_cm``: adaptive point − the force sensor's point, mean of the last
       100 ms of the hold (signed, cm); ``point_max_offset_cm``: max |adaptive − sensor| from 1 s
       after the first touch to the end of the hold (cm; inf if not estimated somewhere there).
-    * ``point_direct_*``: the same for the direct method; ``point_*_std_cm`` over the hold.
-    * ``moment_adaptive_end_pct``, ``moment_direct_end_pct``: |mean moment| over the last
-      100 ms at the adaptive point / at the joint (direct), % of |F|·l (l: link length).
+    * ``point_normalised_*``, ``point_direct_*``: the same for the normalised adaptive law and
+      the direct method (`ESTIMATES`); ``point_*_std_cm`` over the hold.
+    * ``moment_adaptive_end_pct``, ``moment_normalised_end_pct``, ``moment_direct_end_pct``:
+      |mean moment| over the last 100 ms at the adaptive point / at the joint (direct), % of
+      |F|·l (l: link length).
     * ``detection_delay_ms``: first detection after the first touch (ms; None if never);
       ``false_before_contact``: detections before the first touch;
       ``detections_after_contact``: detections that start after the hand has left (the arm
@@ -282,23 +300,29 @@ def _metrics(res: Experiment1Result, arm: phri.PlanarArm) -> dict[str, Any]:
         "residuals": {},
     }
     r_err = res.residuals.get("error")
+    tau_c = np.asarray(log.contact_tau, dtype=np.float64)
     for s in res.specs:
         r = res.residuals[s.key]
         det = res.detections[s.key]
-        ad, di = res.estimates[s.key]["adaptive"], res.estimates[s.key]["direct"]
+        ad = res.estimates[s.key]["adaptive"]
         m: dict[str, Any] = {"label": s.label, "threshold_nm": res.thresholds[s.key].tolist()}
         m["hold_std_nm"] = r[hold].std(axis=0).tolist()
         if r_err is not None:
             std_e = r_err[hold].std(axis=0)
             std_s = r[hold].std(axis=0)
             m["std_ratio_error"] = _ratio(std_e, std_s)
+            whole = slice(w.hold_start, w.hold_end)
+            m["std_ratio_error_whole_hold"] = _ratio(r_err[whole].std(axis=0), r[whole].std(axis=0))
+            m["error_std_ratio_error"] = _ratio(
+                (r_err[hold] - tau_c[hold]).std(axis=0), (r[hold] - tau_c[hold]).std(axis=0)
+            )
             m["corr_with_error"] = [
                 _corr(r[w.contact, j], r_err[w.contact, j]) for j in range(r.shape[1])
             ]
         err_f = ad.force_magnitude[hold] - f_meas[hold]
         m["force_rmse_pct"] = float(100.0 * np.sqrt(np.mean(err_f**2)) / peak)
         m["force_bias_pct"] = float(100.0 * np.mean(err_f) / peak)
-        for name, track in (("adaptive", ad), ("direct", di)):
+        for name, track in res.estimates[s.key].items():
             off = track.distance - d_meas
             m[f"point_{name}_end_offset_cm"] = float(100.0 * np.mean(off[fin]))
             win = off[conv]

@@ -40,6 +40,7 @@ __all__ = [
     "assigned_deflection",
     "experiment_2",
     "experiment_2_scenario",
+    "reaction_estimate",
     "reaction_gain",
 ]
 
@@ -134,11 +135,16 @@ class Experiment2Result:
         log: the world run.
         thresholds: the detection thresholds of the reacting residual (N·m).
         windows: tick indices of the press.
-        estimate_residual: the (T, n) tau_ext estimate the reaction used (N·m).
-        estimates: {"adaptive": ContactTrack, "direct": ContactTrack} on that residual.
+        estimate_residual: the (T, n) tau_ext estimate the reaction used (N·m): the error
+            residual as the controller reports it, or the momentum residual low-passed by the
+            reaction filter (`reaction_estimate`).
+        estimates: {"adaptive": ContactTrack, "direct": ContactTrack} on that estimate.
         assigned_smooth: (T, n) the deflection the reaction assigns to the measured J_cᵀF,
             (M K_P)⁻¹ (I + M K_C) tau_ext (rad), with tau_ext averaged over 100 ms (the measured
             force chatters when the reaction shakes the arm); NaN without contact.
+        raw_estimate: the adaptive estimate on the residual itself (the momentum residual
+            before the reaction filter; the same track as ``estimates["adaptive"]`` for the
+            error residual).
         metrics: the claim 5 numbers, JSON-ready (see `_metrics`).
     """
 
@@ -152,6 +158,7 @@ class Experiment2Result:
     estimate_residual: np.ndarray
     estimates: dict[str, ContactTrack]
     assigned_smooth: np.ndarray
+    raw_estimate: ContactTrack
     metrics: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -220,8 +227,11 @@ def experiment_2(
         seed=seed,
     )
     log = sim.run(sc, progress=False)
+    arm = sc.robot.build()
+    settings = phri.Controller(arm, dt=sc.dt, **sc.controller.kwargs(arm.n)).settings
     meta = {
         "experiment": 2,
+        "reaction_filter": float(settings["reaction_filter"]),
         "setup": st.name,
         "residual": residual,
         "observer_gain": float(observer_gain),
@@ -243,22 +253,27 @@ def analyse_experiment_2(log: sim.Log, *, setup: Setup | None = None) -> Experim
     st = setup if setup is not None else _setup_of(meta)
     arm = sim.Scenario.from_dict(log.meta["scenario"]).robot.build()
     residual = str(meta["residual"])
-    r = np.asarray(log.r_error if residual == "error" else log.r_momentum, dtype=np.float64)
-    link = np.where(np.asarray(log.detected, dtype=bool), np.asarray(log.detected_link), -1)
+    detected = np.asarray(log.detected, dtype=bool)
+    raw = np.asarray(log.r_error if residual == "error" else log.r_momentum, dtype=np.float64)
+    link = np.where(detected, np.asarray(log.detected_link), -1)
     dt = float(log.meta["dt"])
-    estimates = {
-        m: estimate_contact(
+    r = reaction_estimate(raw, detected, residual, float(meta["reaction_filter"]), dt)
+
+    def track(x: np.ndarray, method: str) -> ContactTrack:
+        return estimate_contact(
             arm,
             log.q_meas,
-            r,
+            x,
             link,
-            method=m,
+            method=method,
             gain=float(meta["estimator_gain"]),
             dt=dt,
             min_force=float(meta["min_force"]),
         )
-        for m in ("adaptive", "direct")
-    }
+
+    estimates = {m: track(r, m) for m in ("adaptive", "direct")}
+    # The adaptive estimate on the residual itself (the same as above for the error residual).
+    raw_track = estimates["adaptive"] if r is raw else track(raw, "adaptive")
     (thr,) = (np.asarray(v, dtype=np.float64) for v in meta["thresholds"].values())
     kp = np.broadcast_to(
         np.asarray(sim.Scenario.from_dict(log.meta["scenario"]).controller.kp, dtype=np.float64),
@@ -282,9 +297,29 @@ def analyse_experiment_2(log: sim.Log, *, setup: Setup | None = None) -> Experim
         r,
         estimates,
         assigned,
+        raw_track,
     )
     result.metrics = _metrics(result, arm)
     return result
+
+
+def reaction_estimate(
+    residual_values: np.ndarray,
+    detected: np.ndarray,
+    residual: str,
+    reaction_filter: float,
+    dt: float,
+) -> np.ndarray:
+    """The tau_ext estimate (T, n) the reaction acted on, from a log (docs/reaction.md): with the
+    momentum residual and a reaction filter (`reaction_filter` > 0, 1/s) the residual low-passed
+    while a collision is in progress, τ̄ (`phri._core.replay_reaction_estimate`); else
+    `residual_values` itself (the logged error residual is the controller's estimate, damping
+    force included)."""
+    if residual == "momentum" and reaction_filter > 0.0:
+        return np.asarray(
+            phri._core.replay_reaction_estimate(residual_values, detected, reaction_filter, dt)
+        )
+    return residual_values
 
 
 def assigned_deflection(
@@ -294,6 +329,13 @@ def assigned_deflection(
     (M(q) K_P)⁻¹ (I + M(q) K_C) tau_ext, for tau_ext (N·m) at pose q (rad), gains K_P (1/s²,
     per joint) and a uniform K_C; (T, n) inputs give one row each (phri.assigned_deflection)."""
     return phri.assigned_deflection(arm, q, tau_ext, kp, kc)
+
+
+def _rmse_pct(est: np.ndarray, meas: np.ndarray, mask: np.ndarray, peak: float) -> float:
+    """RMS of est − meas over `mask`, % of `peak` (NaN over an empty mask)."""
+    if not mask.any():
+        return math.nan
+    return float(100.0 * np.sqrt(np.mean((est[mask] - meas[mask]) ** 2)) / peak)
 
 
 def _moving_mean(x: np.ndarray, width: int) -> np.ndarray:
@@ -325,8 +367,19 @@ def _metrics(res: Experiment2Result, arm: phri.PlanarArm) -> dict[str, Any]:
       position and the measured force.
     * ``return_time_s``: from the end of the contact until every joint stays within
       RETURN_TOLERANCE of q_d (inf: never); ``final_offset_mrad``: |q − q_d| at the end.
-    * ``detections``: detections during the run; ``engaged``: whether the reaction engaged.
-    * ``force_n``, ``force_std_n``: mean and std of the measured |F| over the steady hold (N).
+    * ``detections``: detections during the run (one press: the engagements per press);
+      ``hold_detections``: those that start inside the steady hold; ``engaged``: whether the
+      reaction engaged.
+    * ``force_n``, ``force_std_n``: mean and std of the measured |F| over the steady hold (N);
+      the std is the force ripple the reaction leaves.
+    * ``force_rmse_reaction_pct``, ``force_corr_reaction`` (paper Fig. 14): the adaptive
+      estimate's |F| on the estimate the reaction acted on against the force sensor's |F|, RMS
+      error in % of the peak measured |F| over the steady hold and correlation, over every tick
+      of the contact with the reaction engaged (the instants both are defined at; the same
+      tick, no shift). ``force_rmse_residual_pct`` the RMS error of the estimate on the
+      residual itself (the momentum residual before the reaction filter).
+    * ``force_rmse_pct``, ``force_corr``: the RMS error over the steady hold and the
+      correlation over the contact, of the same estimate.
     """
     log, w = res.log, res.windows
     dt = float(log.meta["dt"])
@@ -362,6 +415,8 @@ def _metrics(res: Experiment2Result, arm: phri.PlanarArm) -> dict[str, Any]:
     est_f = res.estimates["adaptive"].force_magnitude
     peak = float(f_meas[hold].max())
     first = onsets[onsets >= w.onset]
+    reacting = detected & (np.asarray(log.contact_link) >= 0)
+    raw_f = res.raw_estimate.force_magnitude
     ad, di = res.estimates["adaptive"], res.estimates["direct"]
     d_meas = np.where(np.asarray(log.contact_link) >= 0, log.contact_distance, np.nan)
     return {
@@ -383,6 +438,13 @@ def _metrics(res: Experiment2Result, arm: phri.PlanarArm) -> dict[str, Any]:
         "return_time_s": ret,
         "final_offset_mrad": (1000.0 * final).tolist(),
         "detections": len(onsets),
+        "hold_detections": int(np.count_nonzero((onsets >= w.settled) & (onsets < w.hold_end))),
+        "reaction_filter": float(log.meta["phri_experiment"]["reaction_filter"]),
+        "force_rmse_reaction_pct": _rmse_pct(est_f, f_meas, reacting, peak),
+        "force_corr_reaction": _corr(est_f[reacting], f_meas[reacting])
+        if reacting.any()
+        else math.nan,
+        "force_rmse_residual_pct": _rmse_pct(raw_f, f_meas, reacting, peak),
         "engaged": bool(first.size),
         "detection_delay_ms": float(1000.0 * (first[0] - w.onset) * dt) if first.size else None,
         "force_rmse_pct": float(100.0 * np.sqrt(np.mean((est_f[hold] - f_meas[hold]) ** 2)) / peak),

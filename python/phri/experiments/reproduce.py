@@ -22,7 +22,7 @@ from .analysis import Calibration, Validation, calibrate, validate
 from .claims import Claim, evaluate_claims
 from .exp1 import Experiment1Result, experiment_1
 from .exp2 import Experiment2Result, experiment_2
-from .setups import PAPER_GAIN, SETUPS, setup
+from .setups import REPORT_GAINS, SETUPS, setup
 
 __all__ = [
     "MAIN_SETUPS",
@@ -67,6 +67,16 @@ class Reproduction:
             "quick": self.quick,
             "thresholds_nm": {
                 k: {r: v.tolist() for r, v in c.thresholds.items()}
+                for k, c in self.calibrations.items()
+            },
+            "calibration": {
+                k: {
+                    "seed": c.seed,
+                    "duration_s": c.duration_s,
+                    "trajectory": "calibration",
+                    "hold_poses_rad": [list(p) for p in c.hold_poses],
+                    "hold_duration_s": c.hold_duration_s,
+                }
                 for k, c in self.calibrations.items()
             },
             "validation": {
@@ -145,7 +155,7 @@ def reproduce(
             setup(name),
             duration=cal_s,
             hold_duration=hold_s,
-            observer_gains=(PAPER_GAIN, 50.0),
+            observer_gains=REPORT_GAINS,
             seed=seed,
         )
         timing[f"calibration {name}"] = time.perf_counter() - t
@@ -159,7 +169,9 @@ def reproduce(
     for name in sens:
         stage(f"experiment 1 {name}")
         t = time.perf_counter()
-        exp1[name] = experiment_1(name, calibration=calibrations[name], seed=seed)
+        exp1[name] = experiment_1(
+            name, calibration=calibrations[name], observer_gains=REPORT_GAINS, seed=seed
+        )
         timing[f"experiment 1 {name}"] = time.perf_counter() - t
     exp2: dict[str, Experiment2Result] = {}
     for name in MAIN_SETUPS:

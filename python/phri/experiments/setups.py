@@ -22,7 +22,9 @@ from phri import PhriError
 from phri.sim import FrictionConfig, ResidualSpec, SensorConfig, friction_preset, sensor_preset
 
 __all__ = [
+    "MATCHED_GAIN",
     "PAPER_GAIN",
+    "REPORT_GAINS",
     "SETUPS",
     "ResidualSpec",
     "Setup",
@@ -33,6 +35,14 @@ __all__ = [
 #: The paper's observer gain K_I (1/s), its τ = 0.005 s read as the observer time constant:
 #: the controller's default (`phri.Controller(arm).settings["observer_gain"]`).
 PAPER_GAIN = float(phri.Controller(phri.PlanarArm.default()).settings["observer_gain"][0])
+#: The observer gain K_I (1/s) matched to the error residual's bandwidth: under computed torque
+#: the error residual is tau_ext filtered by K_P/(s² + K_D s + K_P), 10 rad/s on joint 2
+#: (K_P = 100, K_D = 10) and 10 rad/s on joint 1 (500, 50: a pole pair at 10 and 40 rad/s);
+#: the observer is the first-order K_I/(s + K_I). At equal bandwidth the two compare as
+#: estimators, not as filters.
+MATCHED_GAIN = 10.0
+#: The momentum observers of the reproduction: the paper's, a 4× slower one, the matched one.
+REPORT_GAINS = (PAPER_GAIN, 50.0, MATCHED_GAIN)
 
 
 @dataclass(frozen=True)

@@ -51,6 +51,7 @@ COLORS = {
     "error": "#1f77b4",
     "momentum200": "#d62728",
     "momentum50": "#2ca02c",
+    "momentum10": "#8c564b",
     "momentum": "#d62728",
     "true": "black",
     "direct": "#9467bd",
@@ -59,7 +60,7 @@ COLORS = {
 
 
 #: Draw order: the noisiest first so the others stay visible.
-ORDER = ("momentum200", "momentum50", "error")
+ORDER = ("momentum200", "momentum50", "momentum10", "error")
 
 
 TRUE_STYLE = {"color": "black", "linestyle": "--", "linewidth": 1.6}

@@ -25,6 +25,7 @@ mod terms;
 
 pub use config::{ControllerConfig, Reaction, ResidualKind, Trajectory};
 pub(crate) use cycle::ControllerCore;
+pub use reaction::replay_reaction_estimate;
 
 use crate::arm::{PlanarArm, SizedModel};
 use crate::contact::ContactEstimate;

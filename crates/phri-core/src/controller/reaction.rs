@@ -150,11 +150,13 @@ impl<D: Dim> ReactionStage<D> {
             return;
         };
         let n = self.dim.n();
-        let (r, b, e) = (&residual[..n], &bias[..n], &mut self.estimate.as_mut()[..n]);
-        for i in 0..n {
-            let target = if engaged { r[i] - b[i] } else { 0.0 };
-            e[i] += a * (target - e[i]);
-        }
+        estimate_step(
+            a,
+            &residual[..n],
+            &bias[..n],
+            engaged,
+            &mut self.estimate.as_mut()[..n],
+        );
     }
 
     /// K_P and K_D (1/s², 1/s).
@@ -299,4 +301,60 @@ impl<D: Dim> ReactionStage<D> {
             }
         }
     }
+}
+
+/// One tick of the reaction filter's estimate τ̄ (`estimate`, N·m): towards `residual − bias`
+/// while `engaged`, towards zero otherwise, with coefficient `a`
+/// ([`crate::defaults::reaction_filter_coefficient`]).
+#[inline(always)]
+fn estimate_step(a: f64, residual: &[f64], bias: &[f64], engaged: bool, estimate: &mut [f64]) {
+    for i in 0..estimate.len() {
+        let target = if engaged { residual[i] - bias[i] } else { 0.0 };
+        estimate[i] += a * (target - estimate[i]);
+    }
+}
+
+/// The estimate τ̄ (N·m) a momentum-residual reaction strategy with a reaction filter acted on,
+/// recomputed from a log: `residual` (T·n values, row-major, N·m, bias already removed) and
+/// `detected` (T, whether a collision was in progress after each tick), the filter's cut-off
+/// `reaction_filter` (1/s, > 0) and the period `dt` (s). τ̄ starts at zero and follows the
+/// residual at tick k while a collision was in progress after tick k − 1, exactly as the
+/// controller's reaction stage does. `out` has T·n values.
+pub fn replay_reaction_estimate(
+    n: usize,
+    residual: &[f64],
+    detected: &[bool],
+    reaction_filter: f64,
+    dt: f64,
+    out: &mut [f64],
+) -> crate::error::Result<()> {
+    crate::error::check_positive_scalar("reaction_filter", reaction_filter)?;
+    crate::error::check_positive_scalar("dt", dt)?;
+    let t = detected.len();
+    if n == 0 || residual.len() != t * n || out.len() != t * n {
+        return Err(crate::error::Error::Invalid {
+            arg: "residual",
+            reason: format!(
+                "expected {t} rows of {n} values (and as many out), got {} and {}",
+                residual.len(),
+                out.len()
+            ),
+        });
+    }
+    let a = crate::defaults::reaction_filter_coefficient(reaction_filter, dt);
+    let zero = vec![0.0; n];
+    let mut state = vec![0.0; n];
+    let mut was_active = false;
+    for k in 0..t {
+        estimate_step(
+            a,
+            &residual[k * n..(k + 1) * n],
+            &zero,
+            was_active,
+            &mut state,
+        );
+        out[k * n..(k + 1) * n].copy_from_slice(&state);
+        was_active = detected[k];
+    }
+    Ok(())
 }
