@@ -26,6 +26,7 @@ from .exp2 import (
     analyse_experiment_2,
     experiment_2,
     experiment_2_scenario,
+    reaction_estimate,
     reaction_gain,
 )
 from .reproduce import Reproduction, reproduce, sensitivity_rows, stage_count
@@ -72,6 +73,7 @@ __all__ = [
     "experiment_2",
     "experiment_2_scenario",
     "press_windows",
+    "reaction_estimate",
     "reaction_gain",
     "replay_residuals",
     "reproduce",

@@ -1,7 +1,9 @@
 //! Contact force and point from exact contact torques (`docs/contact-estimation.md`).
 
 use crate::common::*;
-use phri_core::{ContactEstimator, EstimateStatus, EstimatorConfig, EstimatorMethod, PlanarArm};
+use phri_core::{
+    AdaptiveLaw, ContactEstimator, EstimateStatus, EstimatorConfig, EstimatorMethod, PlanarArm,
+};
 use proptest::prelude::*;
 
 fn estimator(arm: &PlanarArm, method: EstimatorMethod, min_force: f64) -> ContactEstimator {
@@ -175,4 +177,85 @@ fn rejects_bad_input() {
     assert!(EstimatorConfig::try_new(EstimatorMethod::Adaptive, 10.0, -1e-3, 0.5, None).is_err());
     assert!(EstimatorConfig::try_new(EstimatorMethod::Adaptive, 10.0, 1e-3, -0.5, None).is_err());
     assert!(EstimatorConfig::try_new(EstimatorMethod::Adaptive, 3000.0, 1e-3, 0.5, None).is_err());
+}
+
+/// Zero-mean Gaussian noise, deterministic (an LCG and Box–Muller).
+struct Noise(u64);
+impl Noise {
+    fn uniform(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn gaussian(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
+
+/// The mean adaptive point (m) over the last 10 s of 20 s of a 15 N normal push at 0.30 m on
+/// link 2, the residual carrying white noise along `sigma` (N·m per joint, one draw per tick
+/// for both joints: the K_I = 200 observer's noise in the simulated world is correlated 0.997
+/// between the joints, it is M δq̇ of one velocity error).
+fn mean_point_under_noise(law: AdaptiveLaw, sigma: [f64; 2]) -> f64 {
+    let arm = PlanarArm::default_robot();
+    let q = [0.0, 0.6];
+    let (_, y) = link_axes(&q, 1);
+    let tau = arm
+        .contact_torque(&q, 1, 0.30, [15.0 * y[0], 15.0 * y[1]])
+        .unwrap();
+    let cfg = EstimatorConfig::try_new(EstimatorMethod::Adaptive, 10.0, 1e-3, 0.5, None)
+        .unwrap()
+        .with_law(law);
+    let mut est = ContactEstimator::try_new(&arm, cfg).unwrap();
+    let mut noise = Noise(7);
+    let (mut sum, mut count) = (0.0, 0);
+    for k in 0..20_000 {
+        let n = noise.gaussian();
+        let r = [tau[0] + sigma[0] * n, tau[1] + sigma[1] * n];
+        let e = est.update(&q, &r, Some(1)).unwrap();
+        if k >= 10_000 {
+            sum += e.distance;
+            count += 1;
+        }
+    }
+    sum / count as f64
+}
+
+/// With noise on the residual the paper's ratio law μ/F_n is biased (E[1/F] ≠ 1/E[F]); the
+/// normalised law μ/F̄_n, with μ linear in the residual, is not. Noise of 3.0 and 0.6 N·m (the
+/// K_I = 200 observer's hold std in the clean setup) on a 15 N push.
+#[test]
+fn normalised_law_is_unbiased_under_residual_noise() {
+    let ratio = mean_point_under_noise(AdaptiveLaw::Ratio, [3.0, 0.6]);
+    let normalised = mean_point_under_noise(AdaptiveLaw::Normalised, [3.0, 0.6]);
+    assert!(
+        ratio - 0.30 > 0.03,
+        "the ratio law is biased: {ratio}"
+    );
+    assert!(
+        (normalised - 0.30).abs() < 0.002,
+        "the normalised law is not: {normalised}"
+    );
+    // Without noise both laws converge to the true point.
+    for law in [AdaptiveLaw::Ratio, AdaptiveLaw::Normalised] {
+        let d = mean_point_under_noise(law, [0.0, 0.0]);
+        assert!((d - 0.30).abs() < 1e-9, "{law:?}: {d}");
+    }
+}
+
+/// Both laws share the stability condition gain·dt < 2, checked at construction.
+#[test]
+fn normalised_law_shares_the_stability_check() {
+    for law in [AdaptiveLaw::Ratio, AdaptiveLaw::Normalised] {
+        assert!(
+            EstimatorConfig::try_new(EstimatorMethod::Adaptive, 2500.0, 1e-3, 0.5, None)
+                .map(|c| c.with_law(law))
+                .is_err()
+        );
+        assert_eq!(AdaptiveLaw::parse(law.name()).unwrap(), law);
+    }
+    assert!(AdaptiveLaw::parse("gradient").is_err());
 }
