@@ -82,8 +82,14 @@ def test_claims_table_has_a_row_per_claim_and_the_disagreements(out):
     assert keys == ["1", "2", "3", "4", "5", "detection"]
     # where this reproduction disagrees with the paper, plainly
     assert "friction offset affects every residual alike" in md
-    assert "does not hold" in md
-    assert "Where the acceptance limits are not met" in md
+    failed = [c for c in json.loads((out / "metrics.json").read_text())["claims"] if not c["holds"]]
+    if failed:
+        assert "does not hold" in md
+        assert "Where the acceptance limits are not met" in md
+    else:
+        assert "Every acceptance limit of the claims table is met." in md
+        assert "does not hold" not in md
+    assert "Fig. 14 RMSE" in md and "matched" in md
     assert "Sensitivity: what sensor quality buys" in md
     for label in ("ideal", "×1, tracking loop", "×4, 50 Hz low-pass", "paper-like"):
         assert label in md, label

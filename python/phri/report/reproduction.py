@@ -111,10 +111,23 @@ def report_blocks(rep: Reproduction, figures: dict[str, Path], out: Path) -> lis
                 "paper-like: LuGre friction with stiction + 0.5 count of encoder jitter, "
                 "otherwise as clean",
                 "residuals: error-based M K_P (q − q_d) (paper eq. 7, K_P term only), momentum "
-                "observer at K_I = 200 s⁻¹ (the paper's) and K_I = 50 s⁻¹",
+                "observer at K_I = 200 s⁻¹ (the paper's), K_I = 50 s⁻¹ and K_I = 10 s⁻¹ (matched "
+                "to the error residual's closed-loop bandwidth)",
                 "Experiment 1: 15 N press near the tip of link 2 (0.30 m of 0.40 m), 2.5 s hold, "
                 "no reaction; Experiment 2: 10 N press, 8 s hold, reaction strategy with "
-                "K_C = 5 (error residual) or 80 % of the stability bound (momentum, K_C = 3.16)",
+                + ", ".join(
+                    f"K_C = {fmt(r.kc)} ({r.residual} residual"
+                    + (
+                        f", reaction filter {fmt(r.metrics['reaction_filter'])} s⁻¹)"
+                        if r.residual == "momentum" and r.metrics["reaction_filter"] > 0
+                        else ")"
+                    )
+                    for k, r in rep.experiment2.items()
+                    if k.startswith("clean/")
+                ),
+                "contact point: the adaptive point with the paper's ratio law (eq. 23) and with "
+                "the normalised law (docs/contact-estimation.md), which the claims table "
+                "recommends and judges claim 3 on",
             ]
             + (
                 ["**quick mode**: shorter calibration and validation runs (10 s instead of 60 s)"]
@@ -139,7 +152,9 @@ def report_blocks(rep: Reproduction, figures: dict[str, Path], out: Path) -> lis
         Table(["#", "claim", "figures", "measured (limit)", "verdict", "vs the paper"], rows)
     )
     failed = [(c, x) for c in rep.claims for x in c.failed]
-    if failed:
+    if not failed:
+        blocks.append(Paragraph("Every acceptance limit of the claims table is met."))
+    else:
         blocks.append(Heading("Where the acceptance limits are not met", 3))
         blocks.append(
             Bullets(
@@ -211,6 +226,7 @@ def _experiment2_section(rep: Reproduction) -> list[Block]:
                 fmt(m["return_time_s"]),
                 fmt(m["final_offset_mrad"]),
                 str(m["detections"]),
+                fmt(m["force_rmse_reaction_pct"]) + " / " + fmt(m["force_corr_reaction"], 3),
             ]
         )
     return [
@@ -220,8 +236,12 @@ def _experiment2_section(rep: Reproduction) -> list[Block]:
             "the assigned (M K_P)⁻¹ (I + M K_C) J_cᵀF; the same with the joint friction torque "
             "added to J_cᵀF (what a residual sees at rest); the cosine between the contact "
             "point's displacement and the force; the time from the end of the contact until "
-            "every joint stays within 1 mrad of q_d; the offset at the end of the run; and the "
-            "number of detections (more than one: the reaction toggled)."
+            "every joint stays within 1 mrad of q_d; the offset at the end of the run; the "
+            "number of detections (more than one: the reaction toggled); and, paper Fig. 14, the "
+            "RMS error (% of the hold's peak) and correlation of the estimated |F| against the "
+            "force sensor's, over every tick in contact with the reaction engaged, the estimate "
+            "being the one the reaction acts on (the momentum residual low-passed by the "
+            "reaction filter; the error-based estimate with the damping force)."
         ),
         Table(
             [
@@ -236,6 +256,7 @@ def _experiment2_section(rep: Reproduction) -> list[Block]:
                 "return (s)",
                 "final offset (mrad)",
                 "detections",
+                "Fig. 14 RMSE (%) / corr",
             ],
             rows,
         ),
@@ -309,8 +330,10 @@ def _thresholds_section(rep: Reproduction) -> list[Block]:
         Paragraph(
             "1.25 × the largest |residual| per joint (N·m, joints 1 / 2) over a "
             f"{fmt(next(iter(rep.calibrations.values())).duration_s)} s free-motion run "
-            "(sinusoids, peak speeds 2.5 and 3.5 rad/s) and a static hold at the experiment "
-            "pose, leaving out the first 0.5 s of each run; release at half the threshold."
+            "(sinusoids, peak speeds 2.5 and 3.5 rad/s) and static holds at four poses away from "
+            "the experiment pose, on a noise seed of their own (docs/calibration.md: false "
+            "alarms are judged only on data the calibration never saw), leaving out the first "
+            "0.5 s of each run; release at half the threshold."
         ),
         Table(["setup", "residual", "threshold (N·m)", "set by"], rows),
     ]
@@ -332,6 +355,10 @@ def _method_section(rep: Reproduction) -> list[Block]:
                 "the adaptive point restarting mid-link at each new detection.",
                 "Experiment 2 needs one run per reacting residual (the residual drives the "
                 "reaction). The hand's line is normal to link 2 at the mid-deflection pose.",
+                "Claim 1's matched row: the K_I = 10 observer has the error residual's "
+                "bandwidth (K_P/(s² + K_D s + K_P), ~10 rad/s), so the two compare as "
+                "estimators; 'std of r − J_cᵀF' is the accuracy against the measured contact "
+                "torque, over the steady hold.",
                 "Windows: the steady hold is the hand's hold phase from 0.5 s after its start; "
                 "'end of hold' is its last 100 ms; the contact runs from the first to the last "
                 "tick the force sensor reports a touch. Force errors compare |F̂| with the "
