@@ -146,10 +146,12 @@ def test_momentum_reaction_beyond_the_bound_is_refused_with_the_bound():
     arm = phri.PlanarArm.default()
     bound = phri.max_stable_kc(arm, 200.0, 1e-3)
     np.testing.assert_allclose(bound, 9.0 / np.linalg.eigvalsh(arm.mass_matrix([0, 0])).max())
+    # The reaction acting on the residual itself (no reaction filter, docs/reaction.md).
+    unfiltered = {"residual": "momentum", "reaction": "strategy", "reaction_filter": 0.0}
     with pytest.raises(phri.StabilityError, match=r"kc: .*largest stable uniform K_C is") as e:
-        phri.Controller(arm, residual="momentum", reaction="strategy", kc=5.0, observer_gain=200.0)
+        phri.Controller(arm, kc=5.0, observer_gain=200.0, **unfiltered)
     assert f"{bound:.4f}" in str(e.value)
-    ctl = phri.Controller(arm, residual="momentum", reaction="strategy")
+    ctl = phri.Controller(arm, **unfiltered)
     np.testing.assert_allclose(ctl.kc, [0.8 * bound] * 2)
 
 
@@ -451,7 +453,9 @@ def test_settings_round_trip_and_defaults(residual, reaction):
     assert s["observer_gain"] == [200.0, 200.0] and s["dt"] == 0.001
     assert s["torque_limit"] is None and s["estimator"] == "adaptive"
     if reaction == "strategy":
-        expected = 5.0 if residual == "error" else 0.8 * phri.max_stable_kc(arm, 200.0, 0.001)
+        # The paper's K_C, or 80 % of the (reaction-filtered) momentum bound where that is lower.
+        bound = phri.max_stable_kc(arm, 200.0, 0.001, s["reaction_filter"])
+        expected = 5.0 if residual == "error" else min(5.0, 0.8 * bound)
         np.testing.assert_allclose(s["kc"], [expected, expected], rtol=1e-15)
     if reaction == "impedance":
         m0 = arm.mass_matrix([0.0, 0.0])

@@ -363,3 +363,43 @@ def test_unknown_setup_and_residual_are_refused():
         experiments.setup("nope")
     with pytest.raises(PhriError, match="residual"):
         experiments.experiment_2("clean", residual="nope")
+
+
+# ================================================================================== robustness
+def test_robustness_covers_every_case_and_metric(rep):
+    for setup in ("clean", "paper"):
+        res = rep.robustness[setup]
+        cases = {r["case"] for r in res.rows}
+        assert cases == {c.name for c in experiments.CASES}
+        for r in res.rows:
+            assert r["false_alarms_per_hour"] >= 0.0
+            if r["detection_delay_ms"] is not None:
+                assert all(
+                    math.isfinite(r[k]) for k in ("force_rmse_pct", "point_max_cm", "point_end_cm")
+                )
+        # The breaks follow from the rows: the first case (smallest |value|) that breaks.
+        for family, per in res.breaks.items():
+            for key, first in per.items():
+                rows = [r for r in res.rows if r["family"] == family and r["residual"] == key]
+                broken = sorted((r for r in rows if r["breaks"]), key=lambda r: abs(r["value"]))
+                assert first == (broken[0]["label"] if broken else None)
+    assert "robustness" in rep.metrics()
+
+
+def test_robustness_nominal_case_is_experiment_1(rep):
+    """The +0 % mismatch case is Experiment 1 itself: the same world, seed and thresholds."""
+    for setup in ("clean", "paper"):
+        nominal = [r for r in rep.robustness[setup].rows if r["case"] == "mismatch +0%"]
+        for r in nominal:
+            m = r1(rep, setup, r["residual"])
+            assert r["detection_delay_ms"] == m["detection_delay_ms"]
+            assert r["force_rmse_pct"] == m["force_rmse_pct"]
+            assert r["point_max_cm"] == m["point_normalised_max_offset_cm"]
+
+
+def test_robustness_hand_friction_gives_its_tangential_force(rep):
+    """The sliding hand with friction μ pushes with a tangential force of μ × the normal one
+    (its rotation is locked: a free circle would roll and leave none)."""
+    for r in rep.robustness["clean"].rows:
+        if r["family"] == "hand friction":
+            assert r["tangential_ratio"] == pytest.approx(r["value"], abs=0.03), r

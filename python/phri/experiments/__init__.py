@@ -30,6 +30,7 @@ from .exp2 import (
     reaction_gain,
 )
 from .reproduce import Reproduction, reproduce, sensitivity_rows, stage_count
+from .robustness import CASES, RobustnessCase, RobustnessResult, robustness
 from .saved import analyse_log
 from .sensor_quality import sensor_quality_table
 from .setups import (
@@ -44,6 +45,7 @@ from .setups import (
 )
 
 __all__ = [
+    "CASES",
     "FIGURES",
     "MATCHED_GAIN",
     "PAPER_GAIN",
@@ -59,6 +61,8 @@ __all__ = [
     "PressWindows",
     "Reproduction",
     "ResidualSpec",
+    "RobustnessCase",
+    "RobustnessResult",
     "Setup",
     "Validation",
     "analyse_experiment_1",
@@ -78,6 +82,7 @@ __all__ = [
     "replay_residuals",
     "reproduce",
     "residual_specs",
+    "robustness",
     "sensitivity_rows",
     "sensor_quality_table",
     "setup",

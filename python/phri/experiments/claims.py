@@ -42,6 +42,10 @@ FIGURES: dict[str, tuple[str, str]] = {
     "fig15_exp2_moment": ("Fig. 15", "Experiment 2: moment, direct vs adaptive"),
     "fig_sensitivity": ("—", "Sensitivity: claims 1–4 figures per sensor set and K_I"),
     "fig_detection": ("—", "Detection: residuals against the calibrated thresholds"),
+    "fig_robustness": (
+        "—",
+        "Robustness: model mismatch and a sliding hand with friction, per residual",
+    ),
 }
 
 

@@ -5,7 +5,9 @@ Runs (full / quick): per setup one calibration (60 s / 10 s free motion plus a 5
 hold); a validation free-motion run (60 s / 10 s) for clean and paper-like; Experiment 1 (15 N,
 2.5 s hold) in clean, paper-like and the sensitivity setups (ideal, ×1, low-pass); Experiment 2
 (10 N, 8 s hold) with the error-based and the momentum (K_I = 200) reaction in clean and
-paper-like. The calibration trajectory repeats every 10 s, so the quick calibration already
+paper-like; the robustness cases (`phri.experiments.robustness`: model mismatch, a sliding hand
+with surface friction) in clean and paper-like, each with a validation run as long as the
+setup's. The calibration trajectory repeats every 10 s, so the quick calibration already
 covers all of it.
 """
 
@@ -22,6 +24,7 @@ from .analysis import Calibration, Validation, calibrate, validate
 from .claims import Claim, evaluate_claims
 from .exp1 import Experiment1Result, experiment_1
 from .exp2 import Experiment2Result, experiment_2
+from .robustness import RobustnessResult, robustness
 from .setups import REPORT_GAINS, SETUPS, setup
 
 __all__ = [
@@ -48,6 +51,7 @@ class Reproduction:
         experiment1: per setup name.
         experiment2: per "setup/residual" ("clean/error", "clean/momentum", ...).
         sensitivity: rows of the sensitivity table (see `sensitivity_rows`).
+        robustness: per main setup, the robustness runs (`phri.experiments.robustness`).
         claims: the claims table (`phri.experiments.claims`).
         timing: wall time per stage and in total (s).
     """
@@ -58,6 +62,7 @@ class Reproduction:
     experiment1: dict[str, Experiment1Result]
     experiment2: dict[str, Experiment2Result]
     sensitivity: list[dict[str, Any]] = field(default_factory=list)
+    robustness: dict[str, RobustnessResult] = field(default_factory=dict)
     claims: list[Claim] = field(default_factory=list)
     timing: dict[str, float] = field(default_factory=dict)
 
@@ -90,6 +95,7 @@ class Reproduction:
             "experiment1": {k: r.metrics for k, r in self.experiment1.items()},
             "experiment2": {k: r.metrics for k, r in self.experiment2.items()},
             "sensitivity": self.sensitivity,
+            "robustness": {k: r.metrics() for k, r in self.robustness.items()},
             "claims": [c.to_dict() for c in self.claims],
             "timing_s": self.timing,
         }
@@ -182,7 +188,13 @@ def reproduce(
                 name, residual=residual, calibration=calibrations[name], seed=seed
             )
             timing[f"experiment 2 {name} {residual}"] = time.perf_counter() - t
-    rep = Reproduction(quick, calibrations, validations, exp1, exp2)
+    robust: dict[str, RobustnessResult] = {}
+    for name in MAIN_SETUPS:
+        stage(f"robustness {name}")
+        t = time.perf_counter()
+        robust[name] = robustness(calibrations[name], validation_s=val_s, seed=seed)
+        timing[f"robustness {name}"] = time.perf_counter() - t
+    rep = Reproduction(quick, calibrations, validations, exp1, exp2, robustness=robust)
     rep.sensitivity = sensitivity_rows(exp1)
     rep.claims = evaluate_claims(rep)
     timing["total"] = time.perf_counter() - t0
@@ -193,7 +205,7 @@ def reproduce(
 def stage_count(quick: bool = False) -> int:
     """How many times `reproduce` calls its `progress` callback."""
     del quick
-    return len(SENSITIVITY_SETUPS) * 2 + len(MAIN_SETUPS) * 3
+    return len(SENSITIVITY_SETUPS) * 2 + len(MAIN_SETUPS) * 4
 
 
 assert set(SENSITIVITY_SETUPS) <= set(SETUPS)

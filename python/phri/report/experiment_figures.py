@@ -15,6 +15,7 @@ import numpy as np
 from phri import PhriError
 
 from .animation import animate_experiment_1
+from .robustness_figure import robustness_figure
 from .style import (
     COLORS,
     JOINT_NAMES,
@@ -487,6 +488,8 @@ def reproduction_figures(
     tick()
     paths["fig_sensitivity"] = sensitivity_figure(rep.sensitivity, out)
     paths["fig_detection"] = detection_figure(rep, out)
+    if rep.robustness:
+        paths["fig_robustness"] = robustness_figure(rep.robustness, out)
     tick()
     if animation and "paper" in rep.experiment1:
         paths["animation_experiment1"] = animate_experiment_1(

@@ -190,6 +190,7 @@ def report_blocks(rep: Reproduction, figures: dict[str, Path], out: Path) -> lis
 
     blocks += _experiment2_section(rep)
     blocks += _sensitivity_section(rep, rel("fig_sensitivity"))
+    blocks += _robustness_section(rep, rel("fig_robustness"))
     blocks += _thresholds_section(rep)
     if "animation_experiment1" in figures:
         blocks.append(Heading("Animation", 2))
@@ -310,6 +311,76 @@ def _sensitivity_section(rep: Reproduction, fig: str | None) -> list[Block]:
     ]
     if fig is not None:
         out.append(Image(fig, "Sensitivity of the claims 1–4 figures to the sensors and K_I"))
+    return out
+
+
+def _robustness_section(rep: Reproduction, fig: str | None) -> list[Block]:
+    from phri.experiments.robustness import BREAK_FORCE_RMSE_PCT, BREAK_POINT_CM
+
+    if not rep.robustness:
+        return []
+    out: list[Block] = [
+        Heading("Robustness: where the world breaks the estimators' assumptions", 2),
+        Paragraph(
+            "The Experiment 1 press (15 N, no reaction) with the thresholds calibrated on the "
+            "nominal model, in worlds the calibration never saw: the simulated arm's masses, "
+            "inertias and centres of mass all scaled by 1 + m while the controller keeps the "
+            "nominal model, and a hand with surface friction μ sliding 6 cm along the link "
+            "during the hold (a moving contact; while it slides the tangential force reaches "
+            "μ × the normal force, which the two-link estimator's normal-force premise leaves "
+            "out). Per residual: the detection delay; false alarms per hour of free motion on "
+            "the validation trajectory in the same perturbed world; the force RMSE over the "
+            "steady hold (% of the peak); the normalised-law adaptive point's max error from "
+            "1 s after the touch (and the paper's law's). A method breaks in a case when it "
+            f"raises a false alarm, never detects, or its force RMSE exceeds "
+            f"{fmt(BREAK_FORCE_RMSE_PCT)} % or its point error {fmt(BREAK_POINT_CM)} cm. "
+            "A 3-link arm with contact on the last link is not among the cases."
+        ),
+    ]
+    for setup, res in rep.robustness.items():
+        rows = [
+            [
+                r["label"],
+                r["residual"],
+                fmt(r["detection_delay_ms"]),
+                fmt(r["false_alarms_per_hour"]),
+                fmt(r["force_rmse_pct"]),
+                fmt(r["point_max_cm"]),
+                fmt(r["point_paper_law_max_cm"]),
+                fmt(r["tangential_ratio"], 2),
+                "✗" if r["breaks"] else "✓",
+            ]
+            for r in res.rows
+        ]
+        out.append(Heading({"clean": "clean", "paper": "paper-like"}.get(setup, setup), 3))
+        out.append(
+            Table(
+                [
+                    "case",
+                    "residual",
+                    "delay (ms)",
+                    "false alarms / h",
+                    "force RMSE (%)",
+                    "point max (cm)",
+                    "paper's law (cm)",
+                    "max F_t/F_n",
+                    "holds",
+                ],
+                rows,
+            )
+        )
+        out.append(
+            Bullets(
+                [
+                    f"{family}, {key}: "
+                    + ("holds in every case" if first is None else f"breaks first at {first}")
+                    for family, per in res.breaks.items()
+                    for key, first in per.items()
+                ]
+            )
+        )
+    if fig is not None:
+        out.append(Image(fig, "Robustness per residual: mismatch and sliding hand"))
     return out
 
 

@@ -158,7 +158,15 @@ class Hand:
         wrist = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         wrist.angle = math.atan2(self._u[1], self._u[0])  # local x = approach direction
         wrist.position = self._point(self._xw, 0.0)
-        hand = pymunk.Body(self.mass, pymunk.moment_for_circle(self.mass, 0.0, self.radius))
+        # A hand with surface friction does not roll along the link like a free wheel (which
+        # would leave no tangential force): its rotation is locked. Without friction the contact
+        # force passes through the centre and the rotation does not matter.
+        moment = (
+            math.inf
+            if self.friction > 0.0
+            else pymunk.moment_for_circle(self.mass, 0.0, self.radius)
+        )
+        hand = pymunk.Body(self.mass, moment)
         hand.position = self._point(self._xh0, 0.0)
         if world.arm.gravity != 0.0:
             hand.velocity_func = _gravity_free

@@ -1,0 +1,238 @@
+"""Robustness of the reproduction: the same Experiment 1 press where the world breaks the
+estimators' assumptions (docs/contact-estimation.md, docs/calibration.md).
+
+Cases (`CASES`): a model mismatch — the simulated arm's masses, inertias and centres of mass all
+scaled by 1 + m for m = 0, ±5, ±10, ±20 % while the controller keeps the nominal model — and a hand
+with surface friction sliding along the link during the hold (a moving contact; the tangential
+force reaches `friction` × the normal force while it slides, which the k = 1 estimator's
+normal-force premise does not know). Each case runs in the paper-like setup with the thresholds
+calibrated on the nominal model (the calibration never sees the mismatch), and is measured per
+residual: detection delay, false alarms per hour of free motion on the validation trajectory,
+force error and point error (both adaptive laws). A 3-link arm with contact on the last link is
+not among the cases.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from phri import sim
+
+from .analysis import STARTUP, Calibration, detect
+from .exp1 import analyse_experiment_1, experiment_1_scenario
+from .setups import residual_specs
+
+__all__ = [
+    "BREAK_FORCE_RMSE_PCT",
+    "BREAK_POINT_CM",
+    "CASES",
+    "RobustnessCase",
+    "RobustnessResult",
+    "robustness",
+]
+
+#: A method "breaks" in a case when it raises a false alarm in free motion, never detects the
+#: press, its force RMSE over the hold exceeds this (% of the peak) ...
+BREAK_FORCE_RMSE_PCT = 15.0
+#: ... or its adaptive point (normalised law) is further than this from the sensor's at some tick
+#: from 1 s after the touch to the end of the hold (cm; claim 3's paper-like limit).
+BREAK_POINT_CM = 5.0
+
+
+@dataclass(frozen=True)
+class RobustnessCase:
+    """One perturbed world: `family` ("mismatch" or "hand friction"), the value swept
+    (`value`: the mismatch m, or the hand's friction coefficient), a label, the world's mismatch
+    factor (1 + m on mass, inertia and centre of mass) and the hand's friction and slide (m)."""
+
+    name: str
+    family: str
+    value: float
+    label: str
+    mismatch: float = 1.0
+    hand_friction: float = 0.0
+    slide: float = 0.0
+
+
+def _cases() -> tuple[RobustnessCase, ...]:
+    out = [
+        RobustnessCase(f"mismatch {m:+.0%}", "mismatch", m, f"{m:+.0%}", mismatch=1.0 + m)
+        for m in (-0.20, -0.10, -0.05, 0.0, 0.05, 0.10, 0.20)
+    ]
+    out += [
+        RobustnessCase(
+            f"hand friction {mu:g}, sliding 6 cm",
+            "hand friction",
+            mu,
+            f"μ = {mu:g}, sliding",
+            hand_friction=mu,
+            slide=-0.06,
+        )
+        for mu in (0.0, 0.25, 0.5)
+    ]
+    return tuple(out)
+
+
+#: The cases of `robustness()`, in report order.
+CASES = _cases()
+
+
+@dataclass
+class RobustnessResult:
+    """The robustness runs: `rows` (one per case and residual, JSON-ready; see `robustness`),
+    `breaks` (per family and residual, the first case in which the method breaks, or None), the
+    validation duration (s) and the setup."""
+
+    setup: str
+    validation_s: float
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    breaks: dict[str, dict[str, str | None]] = field(default_factory=dict)
+
+    def metrics(self) -> dict[str, Any]:
+        """JSON-ready."""
+        return {
+            "setup": self.setup,
+            "validation_s": self.validation_s,
+            "break_force_rmse_pct": BREAK_FORCE_RMSE_PCT,
+            "break_point_cm": BREAK_POINT_CM,
+            "rows": self.rows,
+            "breaks": self.breaks,
+        }
+
+
+def _with_case(sc: sim.Scenario, case: RobustnessCase) -> sim.Scenario:
+    world = replace(
+        sc.world,
+        mismatch_mass=case.mismatch,
+        mismatch_inertia=case.mismatch,
+        mismatch_com=case.mismatch,
+    )
+    out = sc.replace(world=world, name=f"{sc.name} {case.name}")
+    if sc.hand is not None and (case.hand_friction or case.slide):
+        out = out.replace(
+            hand=replace(sc.hand, friction=case.hand_friction, slide_distance=case.slide)
+        )
+    return out.validate()
+
+
+def _false_alarms_per_hour(
+    calibration: Calibration,
+    case: RobustnessCase,
+    duration: float,
+    seed: int,
+    residuals: Sequence[str],
+) -> dict[str, float]:
+    st = calibration.setup
+    sc = sim.free_motion(
+        duration,
+        sensors=st.sensors,
+        friction=st.friction,
+        residual="error",
+        trajectory="validation",
+        seed=seed,
+        threshold=1e9,
+    ).replace(name=f"robustness validation {st.name}")
+    log = sim.run(_with_case(sc, case), progress=False)
+    arm = sim.Scenario.from_dict(log.meta["scenario"]).robot.build()
+    specs = tuple(s for s in residual_specs(calibration.observer_gains) if s.key in residuals)
+    res = sim.replay_residuals(arm, log, specs)
+    skip = round(STARTUP / float(log.meta["dt"]))
+    hours = (duration - STARTUP) / 3600.0
+    return {
+        k: detect(r, calibration.thresholds[k], calibration.release(k)).count(skip) / hours
+        for k, r in res.items()
+    }
+
+
+def robustness(
+    calibration: Calibration,
+    *,
+    cases: Sequence[RobustnessCase] = CASES,
+    residuals: Sequence[str] = ("error", "momentum200", "momentum50"),
+    validation_s: float = 60.0,
+    seed: int = 0,
+) -> RobustnessResult:
+    """Runs every case (`CASES`) with the thresholds of `calibration` (calibrated on the nominal
+    model) and measures, per residual key of `residuals`:
+
+    * ``detection_delay_ms``: first detection after the first touch (None: never detected).
+    * ``false_alarms_per_hour``: detections over `validation_s` (s) of free motion on the
+      validation trajectory (noise seed `seed` + 1) in the perturbed world, after its first 0.5 s.
+    * ``force_rmse_pct``: |F̂| − |F| over the steady hold, RMS in % of the peak |F|.
+    * ``point_max_cm``, ``point_end_cm``: the normalised-law adaptive point against the force
+      sensor's point, max |error| from 1 s after the touch to the end of the hold and the signed
+      mean error over its last 100 ms (cm); ``point_paper_law_max_cm`` the same max for the
+      paper's ratio law.
+    * ``tangential_ratio``: max |F_t| / |F_n| of the measured force over the hold (the share the
+      normal-force premise leaves out).
+    * ``breaks``: whether the method breaks in this case (`BREAK_FORCE_RMSE_PCT`,
+      `BREAK_POINT_CM`, any false alarm, or no detection).
+    """
+    out = RobustnessResult(calibration.setup.name, float(validation_s))
+    gains = calibration.observer_gains
+    for case in cases:
+        sc = _with_case(
+            experiment_1_scenario(
+                calibration.setup, threshold=calibration.thresholds["error"].tolist(), seed=seed
+            ),
+            case,
+        )
+        log = sim.run(sc, progress=False)
+        meta = {
+            "experiment": 1,
+            "setup": calibration.setup.name,
+            "force": 15.0,
+            "distance": 0.30,
+            "observer_gains": list(gains),
+            "residuals": [s.key for s in residual_specs(gains) if s.key in residuals],
+            "thresholds": {k: v.tolist() for k, v in calibration.thresholds.items()},
+            "estimator_gain": 10.0,
+            "min_force": 0.5,
+        }
+        res = analyse_experiment_1(
+            sim.Log(log.signals, {**log.meta, "phri_experiment": meta}), setup=calibration.setup
+        )
+        false = _false_alarms_per_hour(calibration, case, validation_s, seed + 1, residuals)
+        hold = res.windows.hold
+        f = np.asarray(log.contact_force, dtype=np.float64)[hold]
+        fn = np.asarray(log.contact_normal_force, dtype=np.float64)[hold]
+        ft = np.sqrt(np.maximum(np.einsum("ij,ij->i", f, f) - fn**2, 0.0))
+        tangential = float(np.max(ft / np.maximum(np.abs(fn), 1e-9)))
+        for key in residuals:
+            m = res.metrics["residuals"][key]
+            delay = m["detection_delay_ms"]
+            row = {
+                "case": case.name,
+                "family": case.family,
+                "value": case.value,
+                "label": case.label,
+                "residual": key,
+                "detection_delay_ms": delay,
+                "false_alarms_per_hour": false[key],
+                "force_rmse_pct": m["force_rmse_pct"] if delay is not None else None,
+                "point_max_cm": m["point_normalised_max_offset_cm"] if delay is not None else None,
+                "point_end_cm": m["point_normalised_end_offset_cm"] if delay is not None else None,
+                "point_paper_law_max_cm": (
+                    m["point_adaptive_max_offset_cm"] if delay is not None else None
+                ),
+                "tangential_ratio": tangential,
+            }
+            row["breaks"] = bool(
+                delay is None
+                or false[key] > 0.0
+                or not (row["force_rmse_pct"] <= BREAK_FORCE_RMSE_PCT)
+                or not (row["point_max_cm"] <= BREAK_POINT_CM)
+            )
+            out.rows.append(row)
+    for family in dict.fromkeys(c.family for c in cases):
+        out.breaks[family] = {}
+        for key in residuals:
+            rows = [r for r in out.rows if r["family"] == family and r["residual"] == key]
+            rows.sort(key=lambda r: (abs(r["value"]), r["value"]))
+            first = next((r for r in rows if r["breaks"]), None)
+            out.breaks[family][key] = None if first is None else first["label"]
+    return out
