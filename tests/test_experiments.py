@@ -382,7 +382,11 @@ def test_robustness_covers_every_case_and_metric(rep):
             for key, first in per.items():
                 rows = [r for r in res.rows if r["family"] == family and r["residual"] == key]
                 broken = sorted((r for r in rows if r["breaks"]), key=lambda r: abs(r["value"]))
-                assert first == (broken[0]["label"] if broken else None)
+                if broken:
+                    assert first.startswith(broken[0]["label"]), (first, broken[0])
+                    assert all(reason in first for reason in broken[0]["reasons"])
+                else:
+                    assert first is None
     assert "robustness" in rep.metrics()
 
 

@@ -170,7 +170,10 @@ def robustness(
     * ``tangential_ratio``: max |F_t| / |F_n| of the measured force over the hold (the share the
       normal-force premise leaves out).
     * ``breaks``: whether the method breaks in this case (`BREAK_FORCE_RMSE_PCT`,
-      `BREAK_POINT_CM`, any false alarm, or no detection).
+      `BREAK_POINT_CM`, any false alarm, or no detection), ``reasons`` which of them.
+
+    `breaks` of the result holds, per family and residual, the case of smallest |value| in which
+    the method breaks, with the reasons (None: it holds in every case).
     """
     out = RobustnessResult(calibration.setup.name, float(validation_s))
     gains = calibration.observer_gains
@@ -221,12 +224,18 @@ def robustness(
                 ),
                 "tangential_ratio": tangential,
             }
-            row["breaks"] = bool(
-                delay is None
-                or false[key] > 0.0
-                or not (row["force_rmse_pct"] <= BREAK_FORCE_RMSE_PCT)
-                or not (row["point_max_cm"] <= BREAK_POINT_CM)
-            )
+            reasons = []
+            if delay is None:
+                reasons.append("never detected")
+            else:
+                if not row["force_rmse_pct"] <= BREAK_FORCE_RMSE_PCT:
+                    reasons.append(f"force RMSE {row['force_rmse_pct']:.1f} %")
+                if not row["point_max_cm"] <= BREAK_POINT_CM:
+                    reasons.append(f"point error {row['point_max_cm']:.1f} cm")
+            if false[key] > 0.0:
+                reasons.append(f"{false[key]:.0f} false alarms/h")
+            row["reasons"] = reasons
+            row["breaks"] = bool(reasons)
             out.rows.append(row)
     for family in dict.fromkeys(c.family for c in cases):
         out.breaks[family] = {}
@@ -234,5 +243,7 @@ def robustness(
             rows = [r for r in out.rows if r["family"] == family and r["residual"] == key]
             rows.sort(key=lambda r: (abs(r["value"]), r["value"]))
             first = next((r for r in rows if r["breaks"]), None)
-            out.breaks[family][key] = None if first is None else first["label"]
+            out.breaks[family][key] = (
+                None if first is None else f"{first['label']} ({', '.join(first['reasons'])})"
+            )
     return out

@@ -348,7 +348,7 @@ def _robustness_section(rep: Reproduction, fig: str | None) -> list[Block]:
                 fmt(r["point_max_cm"]),
                 fmt(r["point_paper_law_max_cm"]),
                 fmt(r["tangential_ratio"], 2),
-                "✗" if r["breaks"] else "✓",
+                "✗ " + ", ".join(r["reasons"]) if r["breaks"] else "✓",
             ]
             for r in res.rows
         ]
@@ -374,6 +374,11 @@ def _robustness_section(rep: Reproduction, fig: str | None) -> list[Block]:
                 [
                     f"{family}, {key}: "
                     + ("holds in every case" if first is None else f"breaks first at {first}")
+                    + (
+                        " — already in the nominal world"
+                        if first is not None and first.startswith("+0%")
+                        else ""
+                    )
                     for family, per in res.breaks.items()
                     for key, first in per.items()
                 ]

@@ -51,6 +51,11 @@ def robustness_figure(results: dict[str, RobustnessResult], out: str | os.PathLi
                 if log:
                     ax.set_yscale("log")
                 ax.grid(alpha=0.3)
+        for row, (metric, _, log) in enumerate(METRICS):
+            if log and not any((r[metric] or 0.0) > 0.0 for r in rows):
+                axes[row, col].text(
+                    0.5, 0.5, "none", transform=axes[row, col].transAxes, ha="center"
+                )
         axes[0, col].set_title(f"{family}, {setup_title(setup)}", fontsize=9)
         axes[-1, col].set_xlabel(
             "mismatch of mass, inertia, COM (%)" if family == "mismatch" else "hand friction μ"
