@@ -59,6 +59,51 @@ impl PyController {
     pub(crate) fn core_mut(&mut self) -> &mut Controller {
         &mut self.inner
     }
+
+    /// `step_scalars` once its `len` arguments are in hand (`crate::fastcall` reads them):
+    /// `value(i)` is argument i as a float, None when it is not a number. The torque as a tuple
+    /// of n floats. Nothing changes when the call is refused.
+    pub(crate) fn step_values<'py>(
+        &mut self,
+        py: Python<'py>,
+        len: usize,
+        value: impl Fn(usize) -> Option<f64>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let n = self.q.len();
+        let with_applied = len == 3 * n;
+        if len != 2 * n && !with_applied {
+            return Err(ShapeError::new_err(format!(
+                "step_scalars: expected {} values (q then qd) or {} (q, qd, tau_applied), got {len}",
+                2 * n,
+                3 * n,
+            )));
+        }
+        // The values land in the binding's buffers, which only the step reads: a refused call
+        // leaves the controller as it was.
+        for i in 0..len {
+            let x = value(i).ok_or_else(|| {
+                PhriError::new_err(format!("step_scalars: value {i} is not a number"))
+            })?;
+            match i / n {
+                0 => self.q[i] = x,
+                1 => self.qd[i - n] = x,
+                _ => self.extra[i - 2 * n] = x,
+            }
+        }
+        let tau = if with_applied {
+            self.inner.step_with_applied(&self.q, &self.qd, &self.extra)
+        } else {
+            self.inner.step(&self.q, &self.qd)
+        }
+        .py()?;
+        // Fixed-size tuples for the common arms: pyo3 builds them without the generic
+        // iterator checks of `PyTuple::new`, which the stable ABI makes relatively costly.
+        Ok(match *tau {
+            [a, b] => (a, b).into_pyobject(py)?,
+            [a, b, c] => (a, b, c).into_pyobject(py)?,
+            _ => PyTuple::new(py, tau.iter().copied())?,
+        })
+    }
 }
 
 #[pymethods]
@@ -274,54 +319,6 @@ impl PyController {
             }
         };
         Ok(vec_out(py, tau))
-    }
-
-    /// The fast path for plain floats: `step_scalars(q_0, …, q_{n−1}, qd_0, …, qd_{n−1})`
-    /// returns the torque as a tuple of n floats.
-    #[pyo3(signature = (*values))]
-    fn step_scalars<'py>(
-        &mut self,
-        py: Python<'py>,
-        values: &Bound<'py, PyTuple>,
-    ) -> PyResult<Bound<'py, PyTuple>> {
-        let n = self.q.len();
-        // Under the stable ABI every tuple access is a call into the interpreter: the length
-        // is read once and the items are borrowed (no reference-count traffic).
-        let len = values.len();
-        let with_applied = len == 3 * n;
-        if len != 2 * n && !with_applied {
-            return Err(ShapeError::new_err(format!(
-                "step_scalars: expected {} values (q then qd) or {} (q, qd, tau_applied), got {len}",
-                2 * n,
-                3 * n,
-            )));
-        }
-        for i in 0..len {
-            let x: f64 = values
-                .get_borrowed_item(i)
-                .and_then(|v| v.extract())
-                .map_err(|_| {
-                    PhriError::new_err(format!("step_scalars: value {i} is not a number"))
-                })?;
-            match i / n {
-                0 => self.q[i] = x,
-                1 => self.qd[i - n] = x,
-                _ => self.extra[i - 2 * n] = x,
-            }
-        }
-        let tau = if with_applied {
-            self.inner.step_with_applied(&self.q, &self.qd, &self.extra)
-        } else {
-            self.inner.step(&self.q, &self.qd)
-        }
-        .py()?;
-        // Fixed-size tuples for the common arms: pyo3 builds them without the generic
-        // iterator checks of `PyTuple::new`, which the stable ABI makes relatively costly.
-        Ok(match *tau {
-            [a, b] => (a, b).into_pyobject(py)?,
-            [a, b, c] => (a, b, c).into_pyobject(py)?,
-            _ => PyTuple::new(py, tau.iter().copied())?,
-        })
     }
 
     /// Everything a loop records after a step, in one call (getters cost ~0.1 µs each): a tuple
