@@ -231,10 +231,7 @@ fn mean_point_under_noise(law: AdaptiveLaw, sigma: [f64; 2]) -> f64 {
 fn normalised_law_is_unbiased_under_residual_noise() {
     let ratio = mean_point_under_noise(AdaptiveLaw::Ratio, [3.0, 0.6]);
     let normalised = mean_point_under_noise(AdaptiveLaw::Normalised, [3.0, 0.6]);
-    assert!(
-        ratio - 0.30 > 0.03,
-        "the ratio law is biased: {ratio}"
-    );
+    assert!(ratio - 0.30 > 0.03, "the ratio law is biased: {ratio}");
     assert!(
         (normalised - 0.30).abs() < 0.002,
         "the normalised law is not: {normalised}"
