@@ -49,6 +49,7 @@ __all__ = [
     "max_stable_kc",
     "replay_contact",
     "replay_observer",
+    "replay_reaction_estimate",
     "simulate",
     "zero_phase_velocity",
 ]
