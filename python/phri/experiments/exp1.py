@@ -168,13 +168,16 @@ def experiment_1(
 
     Args:
         setup: a `Setup` or its name ("paper", "clean", "ideal", "x1", "lpf50").
-        force: the hand's press (N). distance: where it presses on the second link (m).
+        force: the hand's press (N).
+        distance: where it presses on the second link (m).
         hold_time: how long the hand holds the press (s).
         observer_gains: the momentum observers compared with the error residual (K_I, 1/s).
         residuals: residuals to keep, by key ("momentum50") or kind ("error", "momentum");
             None keeps all.
         calibration: thresholds of this setup; None calibrates (`calibration_duration` s).
-        estimator_gain: adaptive gain k_a (1/s). min_force: the estimator's F_min (N).
+        calibration_duration: free-motion length of that calibration (s).
+        estimator_gain: adaptive gain k_a (1/s).
+        min_force: the estimator's F_min (N).
         seed: seed of the sensor noise.
     """
     st = get_setup(setup)

@@ -197,12 +197,18 @@ def experiment_2(
     """Runs Experiment 2 in `setup` with the reaction driven by `residual` and analyses it.
 
     Args:
-        setup: a `Setup` or its name. residual: "error" or "momentum". observer_gain: K_I (1/s) of
-        the momentum observer. kc: reaction gain (None: the controller's default). force: the press
-        (N). distance: its point on the second link (m). hold_time: how long the hand holds (s).
+        setup: a `Setup` or its name.
+        residual: "error" or "momentum".
+        observer_gain: K_I (1/s) of the momentum observer.
+        kc: reaction gain (None: the controller's default).
+        force: the press (N).
+        distance: its point on the second link (m).
+        hold_time: how long the hand holds (s).
         calibration: thresholds of this setup (None: calibrate, `calibration_duration` s).
-        estimator_gain: k_a (1/s) of the offline adaptive estimate. min_force: F_min (N). seed: seed
-        of the sensor noise.
+        calibration_duration: free-motion length of that calibration (s).
+        estimator_gain: k_a (1/s) of the offline adaptive estimate.
+        min_force: F_min (N).
+        seed: seed of the sensor noise.
     """
     st = get_setup(setup)
     if residual not in ("error", "momentum"):
