@@ -405,5 +405,22 @@ def test_robustness_hand_friction_gives_its_tangential_force(rep):
     """The sliding hand with friction μ pushes with a tangential force of μ × the normal one
     (its rotation is locked: a free circle would roll and leave none)."""
     for r in rep.robustness["clean"].rows:
-        if r["family"] == "hand friction":
+        if r["family"] in ("hand friction", "3-link arm"):
             assert r["tangential_ratio"] == pytest.approx(r["value"], abs=0.03), r
+
+
+def test_robustness_k_at_least_2_estimates_the_tangential_force(rep):
+    """μ = 0.5, sliding (clean): the two-link estimator (normal-force premise) reads the
+    tangential force as a shift of the point; on the last link of a 3-link arm (k = 2) the full
+    force vector is estimated and the point holds."""
+    rows = rep.robustness["clean"].rows
+
+    def point(family, key):
+        (r,) = [
+            x for x in rows if x["family"] == family and x["value"] == 0.5 and x["residual"] == key
+        ]
+        return r["point_max_cm"]
+
+    for key in ("error", "momentum50"):
+        assert point("hand friction", key) > 4.0
+        assert point("3-link arm", key) < 2.0

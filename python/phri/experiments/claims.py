@@ -368,8 +368,10 @@ def _claim3(rep: Reproduction) -> Claim:
         "For a two-link arm with a normal force these numbers test less than they seem: with the "
         "paper's law d̂ is exactly an exponential average (rate k_a) of the direct estimate "
         "μ_0/F_n, because the moment at d̂ is F_n·(d_direct − d̂). Convergence here means the "
-        "direct estimate is unbiased over the hold; a moving contact or a 3-link arm with a "
-        "tangential force would judge the adaptive method where it differs (not run here).",
+        "direct estimate is unbiased over the hold. The robustness section judges the point "
+        "where the premises fail: a sliding hand with surface friction on the 2-link arm "
+        "(the normal-force premise reads the tangential force as a shift of the point) and on "
+        "the last link of a 3-link arm (k = 2: the full force vector is estimated).",
     )
     return Claim(
         "3",

@@ -8,12 +8,16 @@ force reaches `friction` × the normal force while it slides, which the k = 1 es
 normal-force premise does not know). Each case runs in the paper-like setup with the thresholds
 calibrated on the nominal model (the calibration never sees the mismatch), and is measured per
 residual: detection delay, false alarms per hour of free motion on the validation trajectory,
-force error and point error (both adaptive laws). A 3-link arm with contact on the last link is
-not among the cases.
+force error and point error (both adaptive laws). A 3-link arm with the press on its last link
+(`THREE_LINKS`; k = 2: the general least squares of eq. 17 estimates the full force vector,
+tangential part included) runs the sliding-hand cases too, with thresholds calibrated for it the
+same way (`calibrate_three_links`).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -22,7 +26,7 @@ import numpy as np
 
 from phri import sim
 
-from .analysis import STARTUP, Calibration, detect
+from .analysis import CALIBRATION_SEED_OFFSET, STARTUP, THRESHOLD_FACTOR, Calibration, detect
 from .exp1 import analyse_experiment_1, experiment_1_scenario
 from .setups import residual_specs
 
@@ -30,10 +34,37 @@ __all__ = [
     "BREAK_FORCE_RMSE_PCT",
     "BREAK_POINT_CM",
     "CASES",
+    "THREE_LINKS",
     "RobustnessCase",
     "RobustnessResult",
+    "calibrate_three_links",
     "robustness",
 ]
+
+#: The 3-link arm of the robustness cases: the default arm's two links and a third of 0.3 m,
+#: 1.5 kg (uniform rods past the default's); it holds `THREE_LINK_POSE` and the hand presses
+#: its last link at `THREE_LINK_DISTANCE` (m).
+THREE_LINKS = sim.RobotConfig(lengths=(0.5, 0.4, 0.3), masses=(8.0, 3.0, 1.5))
+THREE_LINK_POSE = (0.0, 0.6, 0.6)
+THREE_LINK_DISTANCE = 0.20
+#: Its calibration and validation trajectories (rad, rad/s) and calibration holds (rad).
+_THREE_LINK_TRAJECTORIES = {
+    "calibration": sim.TrajectoryConfig(
+        kind="sinusoid",
+        offset=(0.0, 1.2, 0.5),
+        amplitude=(0.8, 0.7, 0.6),
+        omega=(math.pi, 1.6 * math.pi, 1.3 * math.pi),
+        phase=(0.0, 0.0, 0.0),
+    ),
+    "validation": sim.TrajectoryConfig(
+        kind="sinusoid",
+        offset=(0.0, 1.2, 0.5),
+        amplitude=(0.8, 0.7, 0.6),
+        omega=(0.95 * math.pi, 1.35 * math.pi, 1.15 * math.pi),
+        phase=(0.3, 1.1, 2.0),
+    ),
+}
+_THREE_LINK_HOLDS = ((0.3, 0.9, 0.4), (-0.4, 1.4, -0.5), (0.7, 0.35, 1.0))
 
 #: A method "breaks" in a case when it raises a false alarm in free motion, never detects the
 #: press, its force RMSE over the hold exceeds this (% of the peak) ...
@@ -56,6 +87,7 @@ class RobustnessCase:
     mismatch: float = 1.0
     hand_friction: float = 0.0
     slide: float = 0.0
+    links: int = 2
 
 
 def _cases() -> tuple[RobustnessCase, ...]:
@@ -73,6 +105,18 @@ def _cases() -> tuple[RobustnessCase, ...]:
             slide=-0.06,
         )
         for mu in (0.0, 0.25, 0.5)
+    ]
+    out += [
+        RobustnessCase(
+            f"3-link arm, last link, hand friction {mu:g}, sliding 6 cm",
+            "3-link arm",
+            mu,
+            f"3 links, μ = {mu:g}, sliding",
+            hand_friction=mu,
+            slide=-0.06,
+            links=3,
+        )
+        for mu in (0.0, 0.5)
     ]
     return tuple(out)
 
@@ -119,6 +163,109 @@ def _with_case(sc: sim.Scenario, case: RobustnessCase) -> sim.Scenario:
     return out.validate()
 
 
+def _free_motion(
+    setup_sensors: Any, setup_friction: Any, duration: float, trajectory: str, seed: int, links: int
+) -> sim.Scenario:
+    sc = sim.free_motion(
+        duration,
+        sensors=setup_sensors,
+        friction=setup_friction,
+        residual="error",
+        trajectory=trajectory,
+        seed=seed,
+        threshold=1e9,
+    )
+    if links == 3:
+        sc = _three_link_sensors(
+            sc.replace(robot=THREE_LINKS, trajectory=_THREE_LINK_TRAJECTORIES[trajectory])
+        )
+    return sc
+
+
+def _three_link_sensors(sc: sim.Scenario) -> sim.Scenario:
+    """`sc` (a default-arm scenario) with every per-joint setting of two joints — gains, motor
+    limits, joint friction — extended to the third joint with the second joint's value (the
+    paper's pattern: joint 0, then every further joint)."""
+
+    def extend(section: Any) -> Any:
+        changes = {
+            f.name: (*v, v[-1])
+            for f in dataclasses.fields(section)
+            if isinstance(v := getattr(section, f.name), tuple) and len(v) == 2
+        }
+        return replace(section, **changes) if changes else section
+
+    return sc.replace(
+        sensors=extend(sc.sensors), controller=extend(sc.controller), friction=extend(sc.friction)
+    )
+
+
+def calibrate_three_links(
+    calibration: Calibration, *, duration: float, hold_duration: float, seed: int = 0
+) -> Calibration:
+    """Thresholds for `THREE_LINKS` in the setup of `calibration`, calibrated as
+    `phri.experiments.calibrate` does for the default arm (`phri.sim.calibrate_thresholds`, the
+    same factor, skip and noise seed, on 3-joint calibration trajectory and holds)."""
+    st = calibration.setup
+    free = _free_motion(
+        st.sensors, st.friction, duration, "calibration", seed + CALIBRATION_SEED_OFFSET, 3
+    ).replace(name=f"calibration 3 links {st.name}")
+    cal = sim.calibrate_thresholds(
+        free,
+        factor=THRESHOLD_FACTOR,
+        residuals=residual_specs(calibration.observer_gains),
+        hold_poses=[list(p) for p in _THREE_LINK_HOLDS],
+        hold_duration=hold_duration,
+        skip=STARTUP,
+        mismatch=(),
+    )
+    moving, *holds = cal.peaks
+    return Calibration(
+        st,
+        float(duration),
+        calibration.observer_gains,
+        cal.thresholds,
+        cal.log,
+        {k: np.max([h[k] for h in holds], axis=0) >= moving[k] for k in moving},
+        seed + CALIBRATION_SEED_OFFSET,
+        _THREE_LINK_HOLDS,
+        float(hold_duration),
+    )
+
+
+def _three_link_press(calibration: Calibration, seed: int) -> sim.Scenario:
+    """The Experiment 1 press (15 N, no reaction) on the last link of `THREE_LINKS`."""
+    st = calibration.setup
+    arm = THREE_LINKS.build()
+    thr = calibration.thresholds["error"]
+    sc = sim.held_contact(
+        force=15.0,
+        sensors=st.sensors,
+        friction=st.friction,
+        residual="error",
+        hold_time=2.5,
+        seed=seed,
+    )
+    assert sc.hand is not None
+    hand = replace(sc.hand, link=2, distance=THREE_LINK_DISTANCE)
+    times = hand.script_times(arm, THREE_LINK_POSE)
+    sc = _three_link_sensors(sc)
+    return sc.replace(
+        name=f"experiment1 3 links {st.name}",
+        hand=hand,
+        robot=THREE_LINKS,
+        trajectory=sim.TrajectoryConfig(kind="hold", position=THREE_LINK_POSE),
+        duration=round(times["done"] + 1.5, 3),
+        controller=replace(
+            sc.controller,
+            threshold=tuple(thr.tolist()),
+            release=tuple((0.5 * thr).tolist()),
+            estimator_gain=10.0,
+            min_force=0.5,
+        ),
+    ).validate()
+
+
 def _false_alarms_per_hour(
     calibration: Calibration,
     case: RobustnessCase,
@@ -127,15 +274,9 @@ def _false_alarms_per_hour(
     residuals: Sequence[str],
 ) -> dict[str, float]:
     st = calibration.setup
-    sc = sim.free_motion(
-        duration,
-        sensors=st.sensors,
-        friction=st.friction,
-        residual="error",
-        trajectory="validation",
-        seed=seed,
-        threshold=1e9,
-    ).replace(name=f"robustness validation {st.name}")
+    sc = _free_motion(st.sensors, st.friction, duration, "validation", seed, case.links).replace(
+        name=f"robustness validation {st.name}"
+    )
     log = sim.run(_with_case(sc, case), progress=False)
     arm = sim.Scenario.from_dict(log.meta["scenario"]).robot.build()
     specs = tuple(s for s in residual_specs(calibration.observer_gains) if s.key in residuals)
@@ -177,29 +318,42 @@ def robustness(
     """
     out = RobustnessResult(calibration.setup.name, float(validation_s))
     gains = calibration.observer_gains
+    three: Calibration | None = None
     for case in cases:
-        sc = _with_case(
-            experiment_1_scenario(
-                calibration.setup, threshold=calibration.thresholds["error"].tolist(), seed=seed
-            ),
-            case,
-        )
+        cal = calibration
+        if case.links == 3:
+            if three is None:
+                three = calibrate_three_links(
+                    calibration,
+                    duration=calibration.duration_s,
+                    hold_duration=calibration.hold_duration_s,
+                    seed=seed,
+                )
+            cal = three
+            sc = _with_case(_three_link_press(cal, seed), case)
+        else:
+            sc = _with_case(
+                experiment_1_scenario(
+                    calibration.setup, threshold=calibration.thresholds["error"].tolist(), seed=seed
+                ),
+                case,
+            )
         log = sim.run(sc, progress=False)
         meta = {
             "experiment": 1,
             "setup": calibration.setup.name,
             "force": 15.0,
-            "distance": 0.30,
+            "distance": THREE_LINK_DISTANCE if case.links == 3 else 0.30,
             "observer_gains": list(gains),
             "residuals": [s.key for s in residual_specs(gains) if s.key in residuals],
-            "thresholds": {k: v.tolist() for k, v in calibration.thresholds.items()},
+            "thresholds": {k: v.tolist() for k, v in cal.thresholds.items()},
             "estimator_gain": 10.0,
             "min_force": 0.5,
         }
         res = analyse_experiment_1(
             sim.Log(log.signals, {**log.meta, "phri_experiment": meta}), setup=calibration.setup
         )
-        false = _false_alarms_per_hour(calibration, case, validation_s, seed + 1, residuals)
+        false = _false_alarms_per_hour(cal, case, validation_s, seed + 1, residuals)
         hold = res.windows.hold
         f = np.asarray(log.contact_force, dtype=np.float64)[hold]
         fn = np.asarray(log.contact_normal_force, dtype=np.float64)[hold]

@@ -334,7 +334,9 @@ def _robustness_section(rep: Reproduction, fig: str | None) -> list[Block]:
             "1 s after the touch (and the paper's law's). A method breaks in a case when it "
             f"raises a false alarm, never detects, or its force RMSE exceeds "
             f"{fmt(BREAK_FORCE_RMSE_PCT)} % or its point error {fmt(BREAK_POINT_CM)} cm. "
-            "A 3-link arm with contact on the last link is not among the cases."
+            "The 3-link cases press the last link of a 3-link arm (0.5, 0.4, 0.3 m; its own "
+            "calibrated thresholds): k = 2, the general least squares of eq. 17 estimates the "
+            "full force vector, tangential part included."
         ),
     ]
     for setup, res in rep.robustness.items():

@@ -34,7 +34,7 @@ def robustness_figure(results: dict[str, RobustnessResult], out: str | os.PathLi
         for setup, res in results.items()
         for family in dict.fromkeys(r["family"] for r in res.rows)
     ]
-    fig, axes = figure(len(METRICS), len(columns), width=4.2, height=2.5)
+    fig, axes = figure(len(METRICS), len(columns), width=3.4, height=2.4)
     for col, (setup, family) in enumerate(columns):
         res = results[setup]
         rows = [r for r in res.rows if r["family"] == family]
@@ -58,7 +58,9 @@ def robustness_figure(results: dict[str, RobustnessResult], out: str | os.PathLi
                 )
         axes[0, col].set_title(f"{family}, {setup_title(setup)}", fontsize=9)
         axes[-1, col].set_xlabel(
-            "mismatch of mass, inertia, COM (%)" if family == "mismatch" else "hand friction μ"
+            "mismatch of mass, inertia, COM (%)"
+            if family == "mismatch"
+            else "hand friction μ (sliding)"
         )
         legend(axes[0, col], loc="upper right")
     title(
