@@ -333,9 +333,11 @@ def test_experiment_logs_round_trip_through_npz(rep, tmp_path):
     path = res.log.save(tmp_path / "e1.npz")
     again = experiments.analyse_experiment_1(sim.load(path))
     assert again.metrics == res.metrics
-    res2 = rep.experiment2["clean/error"]
-    path2 = res2.log.save(tmp_path / "e2.npz")
-    assert experiments.analyse_experiment_2(sim.load(path2)).metrics == res2.metrics
+    for key in ("clean/error", "paper/momentum"):
+        res2 = rep.experiment2[key]
+        path2 = res2.log.save(tmp_path / "e2.npz")
+        # The momentum reaction's τ̄ is recomputed from the log and its reaction_filter.
+        assert experiments.analyse_experiment_2(sim.load(path2)).metrics == res2.metrics, key
 
 
 def test_analyse_refuses_a_log_of_another_kind(rep, tmp_path):

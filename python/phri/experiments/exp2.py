@@ -51,9 +51,9 @@ TAIL = 5.0
 
 
 def reaction_gain(residual: str, observer_gain: float = PAPER_GAIN, dt: float = 0.001) -> float:
-    """The `phri.Controller`'s default reaction gain K_C (docs/reaction.md): 5
-    with the error residual; with the momentum residual 80 % of the discrete stability bound
-    at K_I = `observer_gain` (1/s) and period `dt` (s)."""
+    """The `phri.Controller`'s default reaction gain K_C (docs/reaction.md): the paper's 5, or
+    with the momentum residual 80 % of the discrete stability bound at K_I = `observer_gain`
+    (1/s), period `dt` (s) and the default reaction filter where that is lower."""
     if residual not in ("error", "momentum"):
         raise PhriError(f"residual: expected 'error' or 'momentum', got {residual!r}")
     ctl = phri.Controller(
