@@ -14,14 +14,15 @@
 //! its engagement is decided on the residual low-passed at the same cut-off, r̃: the residual's
 //! noise under contact (with a quantized encoder it exceeds half the threshold) and the
 //! transient of the reaction's own torque through a lagging velocity estimate cross the release
-//! level many times per press (measured: 139 engagements in one press). The onset stays on the
-//! residual itself (fast); once engaged, the engagement is held for three time constants of the
-//! filter (r̃ then holds 95 % of a step of the residual) and then released once r̃ has stayed
-//! below half the release level on every joint for as long (the yield of the reaction itself
-//! lowers the force of a push that keeps pushing, and a light touch between the hand's impact
-//! and its press is one contact); after a release, until r̃ is below a quarter of the release
-//! level, a new collision is detected on r̃ crossing the threshold (a contact that still
-//! pushes), not on a peak of the residual (hysteresis on the estimate). `docs/reaction.md` has the mechanism and
+//! level many times per press (measured in `phri reproduce` without the filter: 117
+//! engagements in one clean press, 262 paper-like). The onset stays on the residual itself
+//! (fast); once engaged, the engagement is held for three time constants of the filter (r̃ then
+//! holds 95 % of a step of the residual) and then released once r̃ has stayed below half the
+//! release level on every joint for as long (the yield of the reaction itself lowers the force
+//! of a push that keeps pushing, and a light touch between the hand's impact and its press is
+//! one contact); after a release, until r̃ is below a quarter of the release level, a new
+//! collision is detected on r̃ crossing the threshold (a contact that still pushes), not on a
+//! peak of the residual (hysteresis on the estimate). `docs/reaction.md` has the mechanism and
 //! the numbers.
 
 use crate::detect::CollisionDetector;
