@@ -11,10 +11,10 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use phri_core::{
-    ContactInput, Controller, ControllerConfig, DetectorConfig, EstimatorConfig, EstimatorMethod,
-    Integrator, JointFriction, MomentumObserver, ObserverOptions, PlanarArm, Plant, PointForce,
-    Reaction, ResidualKind, TorqueSignal, Trajectory, Workspace, error_residual_into,
-    run_closed_loop,
+    AdaptiveLaw, ContactInput, Controller, ControllerConfig, DetectorConfig, EstimatorConfig,
+    EstimatorMethod, Integrator, JointFriction, MomentumObserver, ObserverOptions, PlanarArm,
+    Plant, PointForce, Reaction, ResidualKind, TorqueSignal, Trajectory, Workspace,
+    error_residual_into, run_closed_loop,
 };
 
 struct Counting;
@@ -58,6 +58,7 @@ fn controller(
     residual: ResidualKind,
     reaction: Reaction,
     method: EstimatorMethod,
+    law: AdaptiveLaw,
     friction: Option<JointFriction>,
 ) -> Controller {
     let n = arm.n();
@@ -68,8 +69,14 @@ fn controller(
         .and_then(|d| d.with_velocity_gain(&[0.05]))
         .unwrap();
     cfg.bias_window = 0.05;
+    // The error residual's strategy without the K_D term: its reported estimate then adds the
+    // damping force (the reaction filter's default is on).
+    cfg.error_kd =
+        !(residual == ResidualKind::Error && matches!(reaction, Reaction::Strategy { .. }));
     cfg.reaction = reaction;
-    cfg.estimator = EstimatorConfig::try_new(method, 10.0, 1e-3, 0.5, None).unwrap();
+    cfg.estimator = EstimatorConfig::try_new(method, 10.0, 1e-3, 0.5, None)
+        .unwrap()
+        .with_law(law);
     cfg.error_kd = true;
     cfg.friction = friction;
     let mut ctl = Controller::try_new(arm, cfg).unwrap();
@@ -88,11 +95,12 @@ fn allocations_during(
     residual: ResidualKind,
     reaction: Reaction,
     method: EstimatorMethod,
+    law: AdaptiveLaw,
     integrator: Integrator,
     friction: Option<JointFriction>,
 ) -> usize {
     let n = arm.n();
-    let mut ctl = controller(arm, residual, reaction, method, friction);
+    let mut ctl = controller(arm, residual, reaction, method, law, friction);
     let mut plant = Plant::with_integrator(arm, 1e-3, integrator).unwrap();
     let q0 = vec![0.4; n];
     plant.set_state(&q0, &vec![0.0; n]).unwrap();
@@ -129,6 +137,7 @@ fn allocations_of_run(arm: &PlanarArm, integrator: Integrator, steps: usize) -> 
         ResidualKind::Momentum,
         Reaction::Stop,
         EstimatorMethod::Adaptive,
+        AdaptiveLaw::Ratio,
         None,
     );
     let mut plant = Plant::with_integrator(arm, 1e-3, integrator).unwrap();
@@ -166,7 +175,8 @@ fn the_cycle_allocates_nothing() {
     for arm in &arms() {
         let n = arm.n();
         // Half the largest stable K_C of the momentum reaction for this arm.
-        let kc = 0.5 * phri_core::defaults::max_stable_kc(arm, &[200.0], 1e-3);
+        // (Without a reaction filter: the filter's default admits a larger one.)
+        let kc = 0.5 * phri_core::defaults::max_stable_kc(arm, &[200.0], 1e-3, 0.0);
         let reactions = [
             (ResidualKind::Momentum, Reaction::None),
             (ResidualKind::Error, Reaction::Strategy { kc: vec![5.0; n] }),
@@ -191,20 +201,25 @@ fn the_cycle_allocates_nothing() {
             ),
         ];
         for (residual, reaction) in reactions {
-            for method in [EstimatorMethod::Adaptive, EstimatorMethod::Direct] {
+            for (method, law) in [
+                (EstimatorMethod::Adaptive, AdaptiveLaw::Ratio),
+                (EstimatorMethod::Adaptive, AdaptiveLaw::Normalised),
+                (EstimatorMethod::Direct, AdaptiveLaw::Ratio),
+            ] {
                 for integrator in [Integrator::Rk4, Integrator::SemiImplicitEuler] {
                     let count = allocations_during(
                         arm,
                         residual,
                         reaction.clone(),
                         method,
+                        law,
                         integrator,
                         None,
                     );
                     assert_eq!(
                         count, 0,
-                        "n = {n}, {residual:?}, {reaction:?}, {method:?}, {integrator:?}: \
-                         {count} allocations"
+                        "n = {n}, {residual:?}, {reaction:?}, {method:?}, {law:?}, \
+                         {integrator:?}: {count} allocations"
                     );
                 }
             }
@@ -245,6 +260,7 @@ fn friction_and_the_torque_conventions_allocate_nothing() {
                 residual,
                 reaction.clone(),
                 EstimatorMethod::Adaptive,
+                AdaptiveLaw::Ratio,
                 Integrator::Rk4,
                 Some(friction(n)),
             );

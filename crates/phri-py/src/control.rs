@@ -143,13 +143,16 @@ impl PyJointImpedance {
 }
 
 /// The largest uniform K_C for which the momentum-residual reaction is stable (`docs/reaction.md`):
-/// `(2/(max K_I · dt) − 1) / max_q λ_max(M(q))`. The default K_C is 80 % of it.
+/// without a reaction filter (`reaction_filter` = 0, 1/s) `(2/κ − 1) / max_q λ_max(M(q))` with
+/// κ = max K_I · dt; with one, `(2 − κ)(2 − a) / (a κ max_q λ_max(M(q)))`, a the filter's
+/// coefficient. The default K_C is the paper's 5, or 80 % of this when that is lower.
 #[pyfunction]
-#[pyo3(signature = (arm, observer_gain = None, dt = phri_core::defaults::DT))]
+#[pyo3(signature = (arm, observer_gain = None, dt = phri_core::defaults::DT, reaction_filter = 0.0))]
 pub fn max_stable_kc(
     #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
     observer_gain: Option<&Bound<'_, PyAny>>,
     #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
+    #[pyo3(from_py_with = crate::conv::args::reaction_filter)] reaction_filter: f64,
 ) -> PyResult<f64> {
     let n = arm.inner.n();
     let gain = match observer_gain {
@@ -158,7 +161,13 @@ pub fn max_stable_kc(
     };
     phri_core::check_positive("observer_gain", &gain).py()?;
     phri_core::check_positive_scalar("dt", dt).py()?;
-    Ok(phri_core::defaults::max_stable_kc(&arm.inner, &gain, dt))
+    phri_core::check_non_negative("reaction_filter", &[reaction_filter]).py()?;
+    Ok(phri_core::defaults::max_stable_kc(
+        &arm.inner,
+        &gain,
+        dt,
+        reaction_filter,
+    ))
 }
 
 /// The static deflection q − q_d (rad) the reaction strategy assigns (`docs/reaction.md`):
@@ -212,4 +221,41 @@ pub fn assigned_deflection<'py>(
     let tau = crate::conv::read_vec(tau_ext, "tau_ext")?;
     let x = phri_core::assigned_deflection(&arm.inner, &q, &tau, &kp, &kc).py()?;
     Ok(vec_out(py, &x).into_any())
+}
+
+/// The estimate τ̄ (N·m, (T, n)) that a momentum-residual reaction strategy with a reaction
+/// filter acted on, recomputed from a log (`docs/reaction.md`): `residual` (T, n) the momentum
+/// residual (N·m, bias removed), `detected` (T,) whether a collision was in progress after each
+/// tick, `reaction_filter` (1/s, > 0) and `dt` (s). τ̄ starts at zero and follows the residual
+/// of tick k while a collision was in progress after tick k − 1, as in the controller.
+#[pyfunction]
+#[pyo3(signature = (residual, detected, reaction_filter, dt = phri_core::defaults::DT))]
+pub fn replay_reaction_estimate<'py>(
+    py: Python<'py>,
+    residual: &Bound<'py, PyAny>,
+    detected: &Bound<'py, PyAny>,
+    reaction_filter: f64,
+    dt: f64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let n = residual
+        .getattr("shape")
+        .and_then(|s| s.extract::<(usize, usize)>())
+        .map_err(|_| {
+            crate::errors::ShapeError::new_err("residual: expected a (T, n) array".to_owned())
+        })?
+        .1;
+    let (r, rows) = crate::conv::read_rows(residual, "residual", n)?;
+    let det: Vec<bool> = crate::conv::read_vec(detected, "detected")?
+        .iter()
+        .map(|&v| v != 0.0)
+        .collect();
+    if det.len() != rows {
+        return Err(crate::errors::ShapeError::new_err(format!(
+            "detected: expected {rows} values like residual's rows, got {}",
+            det.len()
+        )));
+    }
+    let mut out = vec![0.0; rows * n];
+    phri_core::replay_reaction_estimate(n, &r, &det, reaction_filter, dt, &mut out).py()?;
+    Ok(mat_out(py, out, rows, n)?.into_any())
 }

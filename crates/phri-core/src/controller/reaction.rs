@@ -1,6 +1,11 @@
 //! The reaction stage: the reference the arm tracks and the torque law, nominal or reacting,
 //! with the latch of a protective stop.
 //!
+//! With the momentum residual the reaction strategy acts on its estimate low-passed
+//! (`reaction_filter`, `docs/reaction.md`): τ̄ follows the residual while a collision is in
+//! progress and decays back to zero after the release, so that the reference moves smoothly
+//! both ways.
+//!
 //! A stop, and the hold after a reflex, is latched: it keeps the position of the arm when the
 //! reaction engaged until `resume` or `reset`, even if the residual falls below release (resuming
 //! then would drive the arm straight back into whatever it hit) and even if a new contact starts
@@ -21,7 +26,7 @@ enum Law<D: Dim> {
     None,
     /// Hold the position at detection.
     Stop,
-    /// Track `q_d + K_P⁻¹ K_C r`.
+    /// Track `q_d + K_P⁻¹ K_C r` (r: the residual in use, or its low-passed τ̄).
     Strategy {
         kc: D::Vector,
         kc_over_kp: D::Vector,
@@ -67,19 +72,27 @@ pub(crate) struct ReactionStage<D: Dim> {
     pub(crate) tracked: Setpoint<D>,
     /// The commanded torque (N·m); saturated by the next stage.
     pub(crate) tau: D::Vector,
+    /// The strategy's low-passed estimate τ̄ (N·m), when it filters its estimate.
+    pub(crate) estimate: D::Vector,
+    /// The filter coefficient of τ̄ (`defaults::reaction_filter_coefficient`), or None when
+    /// the strategy acts on the residual itself.
+    filter: Option<f64>,
     v: D::Vector,
     /// The friction the computed-torque law compensates in its feed-forward.
     friction: Option<JointFriction>,
 }
 
 impl<D: Dim> ReactionStage<D> {
-    /// `reaction`, `kp`, `kd` of length n and `friction` of n joints (validated).
+    /// `reaction`, `kp`, `kd` of length n and `friction` of n joints (validated); `filter` is
+    /// the coefficient of the strategy's low-pass on its estimate (None: it acts on the
+    /// residual itself).
     pub(crate) fn new(
         dim: D,
         reaction: &Reaction,
         kp: &[f64],
         kd: &[f64],
         friction: Option<JointFriction>,
+        filter: Option<f64>,
     ) -> Self {
         let law = match reaction {
             Reaction::None => Law::None,
@@ -115,9 +128,35 @@ impl<D: Dim> ReactionStage<D> {
             },
             tracked: Setpoint::zeros(dim),
             tau: dim.vector(),
+            estimate: dim.vector(),
+            filter: filter.filter(|_| matches!(reaction, Reaction::Strategy { .. })),
             v: dim.vector(),
             friction,
         }
+    }
+
+    /// Whether the strategy acts on its low-passed estimate τ̄ (read it in `estimate`).
+    #[inline(always)]
+    pub(crate) fn filters_estimate(&self) -> bool {
+        self.filter.is_some()
+    }
+
+    /// Advances τ̄ by one tick towards `residual − bias` while `engaged` (a collision in
+    /// progress at the previous tick), towards zero otherwise (nothing when the strategy does
+    /// not filter its estimate).
+    #[inline(always)]
+    pub(crate) fn update_estimate(&mut self, residual: &[f64], bias: &[f64], engaged: bool) {
+        let Some(a) = self.filter else {
+            return;
+        };
+        let n = self.dim.n();
+        estimate_step(
+            a,
+            &residual[..n],
+            &bias[..n],
+            engaged,
+            &mut self.estimate.as_mut()[..n],
+        );
     }
 
     /// K_P and K_D (1/s², 1/s).
@@ -141,9 +180,10 @@ impl<D: Dim> ReactionStage<D> {
         self.latched = false;
         self.hold.set = false;
     }
-    /// No latch, no hold, zero torque.
+    /// No latch, no hold, zero torque, τ̄ zero.
     pub(crate) fn reset(&mut self) {
         self.tau.as_mut().fill(0.0);
+        self.estimate.as_mut().fill(0.0);
         self.hold.set = false;
         self.latched = false;
     }
@@ -175,14 +215,21 @@ impl<D: Dim> ReactionStage<D> {
             self.latched = true;
         }
         let mut law_done = false;
-        if active || self.latched {
+        // The filtered strategy keeps shifting the reference after the release, while τ̄
+        // decays (τ̄ = 0 leaves q_d exactly).
+        if active || self.latched || self.filter.is_some() {
             match &self.law {
                 Law::None => {}
                 Law::Strategy { kc_over_kp, .. } => {
+                    let source = if self.filter.is_some() {
+                        self.estimate.as_ref()
+                    } else {
+                        residual
+                    };
                     let (q_d, k, r) = (
                         &nominal.q.as_ref()[..n],
                         &kc_over_kp.as_ref()[..n],
-                        &residual[..n],
+                        &source[..n],
                     );
                     let q_ref = &mut self.tracked.q.as_mut()[..n];
                     for i in 0..n {
@@ -254,4 +301,60 @@ impl<D: Dim> ReactionStage<D> {
             }
         }
     }
+}
+
+/// One tick of the reaction filter's estimate τ̄ (`estimate`, N·m): towards `residual − bias`
+/// while `engaged`, towards zero otherwise, with coefficient `a`
+/// ([`crate::defaults::reaction_filter_coefficient`]).
+#[inline(always)]
+fn estimate_step(a: f64, residual: &[f64], bias: &[f64], engaged: bool, estimate: &mut [f64]) {
+    for i in 0..estimate.len() {
+        let target = if engaged { residual[i] - bias[i] } else { 0.0 };
+        estimate[i] += a * (target - estimate[i]);
+    }
+}
+
+/// The estimate τ̄ (N·m) a momentum-residual reaction strategy with a reaction filter acted on,
+/// recomputed from a log: `residual` (T·n values, row-major, N·m, bias already removed) and
+/// `detected` (T, whether a collision was in progress after each tick), the filter's cut-off
+/// `reaction_filter` (1/s, > 0) and the period `dt` (s). τ̄ starts at zero and follows the
+/// residual at tick k while a collision was in progress after tick k − 1, exactly as the
+/// controller's reaction stage does. `out` has T·n values.
+pub fn replay_reaction_estimate(
+    n: usize,
+    residual: &[f64],
+    detected: &[bool],
+    reaction_filter: f64,
+    dt: f64,
+    out: &mut [f64],
+) -> crate::error::Result<()> {
+    crate::error::check_positive_scalar("reaction_filter", reaction_filter)?;
+    crate::error::check_positive_scalar("dt", dt)?;
+    let t = detected.len();
+    if n == 0 || residual.len() != t * n || out.len() != t * n {
+        return Err(crate::error::Error::Invalid {
+            arg: "residual",
+            reason: format!(
+                "expected {t} rows of {n} values (and as many out), got {} and {}",
+                residual.len(),
+                out.len()
+            ),
+        });
+    }
+    let a = crate::defaults::reaction_filter_coefficient(reaction_filter, dt);
+    let zero = vec![0.0; n];
+    let mut state = vec![0.0; n];
+    let mut was_active = false;
+    for k in 0..t {
+        estimate_step(
+            a,
+            &residual[k * n..(k + 1) * n],
+            &zero,
+            was_active,
+            &mut state,
+        );
+        out[k * n..(k + 1) * n].copy_from_slice(&state);
+        was_active = detected[k];
+    }
+    Ok(())
 }
