@@ -1,7 +1,7 @@
 //! `phri.ContactEstimator` and `phri.ContactEstimate`.
 
 use numpy::PyArray1;
-use phri_core::{ContactEstimate, ContactEstimator, EstimatorConfig, EstimatorMethod};
+use phri_core::{AdaptiveLaw, ContactEstimate, ContactEstimator, EstimatorConfig, EstimatorMethod};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -93,7 +93,9 @@ impl PyContactEstimate {
 
 /// Contact force and point from a residual (`docs/contact-estimation.md`). `method`: "adaptive" (eqs. 22–23) or
 /// "direct"; `gain` k_a (1/s); `dt` (s); `min_force` (N): below it the point is held;
-/// `initial_distance` (m): the adaptive point's start on a new contact (None: mid-link).
+/// `initial_distance` (m): the adaptive point's start on a new contact (None: mid-link); `law`:
+/// the adaptive update, "ratio" (the paper's eq. 23, μ/F_n) or "normalised" (μ/F̄_n with the
+/// normal force low-passed at k_a: unbiased under residual noise).
 #[pyclass(name = "ContactEstimator", module = "phri._core")]
 pub struct PyContactEstimator {
     inner: ContactEstimator,
@@ -104,7 +106,7 @@ pub struct PyContactEstimator {
 #[pymethods]
 impl PyContactEstimator {
     #[new]
-    #[pyo3(signature = (arm, method = "adaptive".to_owned(), gain = phri_core::defaults::ESTIMATOR_GAIN, dt = phri_core::defaults::DT, min_force = phri_core::defaults::MIN_FORCE, initial_distance = None, **kwargs))]
+    #[pyo3(signature = (arm, method = "adaptive".to_owned(), gain = phri_core::defaults::ESTIMATOR_GAIN, dt = phri_core::defaults::DT, min_force = phri_core::defaults::MIN_FORCE, initial_distance = None, law = "ratio".to_owned(), **kwargs))]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         #[pyo3(from_py_with = crate::conv::args::method)] method: String,
@@ -112,6 +114,7 @@ impl PyContactEstimator {
         #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
         #[pyo3(from_py_with = crate::conv::args::min_force)] min_force: f64,
         #[pyo3(from_py_with = crate::conv::args::initial_distance)] initial_distance: Option<f64>,
+        #[pyo3(from_py_with = crate::conv::args::law)] law: String,
         kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         crate::entry::guard("ContactEstimator", || {
@@ -123,7 +126,8 @@ impl PyContactEstimator {
                 min_force,
                 initial_distance,
             )
-            .py()?;
+            .py()?
+            .with_law(AdaptiveLaw::parse(&law).py()?);
             let n = arm.inner.n();
             Ok(Self {
                 inner: ContactEstimator::try_new(&arm.inner, cfg).py()?,

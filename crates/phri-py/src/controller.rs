@@ -4,8 +4,8 @@
 use numpy::{PyArray1, PyArrayMethods};
 use phri_core::defaults::{ControllerOptions, ReactionKind};
 use phri_core::{
-    ContactInput, Controller, DetectorConfig, EstimateStatus, EstimatorMethod, PointForce,
-    Reaction, ResidualKind, Trajectory,
+    AdaptiveLaw, ContactInput, Controller, DetectorConfig, EstimateStatus, EstimatorMethod,
+    PointForce, Reaction, ResidualKind, Trajectory,
 };
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -36,13 +36,15 @@ fn per_joint_or(
 /// `dt` (s); `kp` (1/s², default 500 on joint 0 and 100 elsewhere), `kd` (1/s, 50 and 10);
 /// `residual` "error" (eq. 7) or "momentum"; `observer_gain` K_I (1/s, 200);
 /// `threshold`, `release` (N·m; calibrate them: `docs/calibration.md`); `norm_threshold`, `norm_release`;
-/// `reaction` "none", "stop", "strategy" (the paper's, with `kc`: default 5 with the error
-/// residual, 80 % of the stability bound with the momentum residual), "impedance"
+/// `reaction` "none", "stop", "strategy" (the paper's, with `kc`: default 5, or 80 % of the
+/// stability bound with the momentum residual when that is lower), "impedance"
 /// (`stiffness` N·m/rad, `damping` N·m·s/rad) or "reflex" (`reflex_gain`, `reflex_duration` s);
+/// `reaction_filter` (1/s, default 20, 0 = none): the bandwidth of the strategy's estimate;
 /// `torque_limit` (N·m, None = unlimited); `estimator` "adaptive" or "direct",
-/// `estimator_gain` k_a (1/s), `min_force` (N), `initial_distance` (m); `error_kd` adds the
-/// K_D term to the error residual; `friction` (a `phri.JointFriction`) is subtracted from the
-/// torque in the observer and compensated in the computed-torque feed-forward.
+/// `estimator_law` "ratio" (the paper's eq. 23) or "normalised", `estimator_gain` k_a (1/s),
+/// `min_force` (N), `initial_distance` (m); `error_kd` adds the K_D term to the error residual;
+/// `friction` (a `phri.JointFriction`) is subtracted from the torque in the observer and
+/// compensated in the computed-torque feed-forward.
 #[pyclass(name = "Controller", module = "phri._core")]
 pub struct PyController {
     inner: Controller,
@@ -114,7 +116,10 @@ impl PyController {
         reaction = "none".to_owned(), kc = None, stiffness = None, damping = None, reflex_gain = None,
         reflex_duration = phri_core::defaults::REFLEX_DURATION, torque_limit = None, estimator = "adaptive".to_owned(), estimator_gain = phri_core::defaults::ESTIMATOR_GAIN,
         min_force = phri_core::defaults::MIN_FORCE, initial_distance = None, error_kd = false, contact_threshold = None,
-        threshold_velocity_gain = None, bias_window = 0.0, friction = None, **kwargs))]
+        threshold_velocity_gain = None, bias_window = 0.0, friction = None,
+        reaction_filter = phri_core::defaults::REACTION_FILTER, estimator_law = "ratio".to_owned(),
+        **kwargs
+    ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
@@ -143,6 +148,8 @@ impl PyController {
         threshold_velocity_gain: Option<&Bound<'_, PyAny>>,
         #[pyo3(from_py_with = crate::conv::args::bias_window)] bias_window: f64,
         friction: Option<&Bound<'_, PyAny>>,
+        #[pyo3(from_py_with = crate::conv::args::reaction_filter)] reaction_filter: f64,
+        #[pyo3(from_py_with = crate::conv::args::estimator_law)] estimator_law: String,
         kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         crate::entry::guard("Controller", || {
@@ -185,6 +192,12 @@ impl PyController {
                 initial_distance,
                 error_kd: Some(error_kd),
                 bias_window: Some(bias_window),
+                reaction_filter: Some(reaction_filter),
+                estimator_law: Some(AdaptiveLaw::parse(&estimator_law).map_err(|_| {
+                    PhriError::new_err(format!(
+                        "estimator_law: expected \"ratio\" or \"normalised\", got {estimator_law:?}"
+                    ))
+                })?),
                 friction: crate::observer::read_friction(friction)?,
             };
             let cfg = options.resolve(a).py()?;
@@ -497,6 +510,8 @@ impl PyController {
         d.set_item("min_force", c.estimator.min_force)?;
         d.set_item("initial_distance", c.estimator.initial_distance)?;
         d.set_item("bias_window", c.bias_window)?;
+        d.set_item("reaction_filter", c.reaction_filter)?;
+        d.set_item("estimator_law", c.estimator.law.name())?;
         d.set_item(
             "friction",
             c.friction
@@ -545,6 +560,16 @@ impl PyController {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let this = borrow(slf, "Controller")?;
         Ok(vec_out(py, this.inner.error_residual()))
+    }
+    /// The low-passed estimate τ̄ (N·m) the momentum-residual reaction strategy acts on
+    /// (`reaction_filter`); None for every other configuration.
+    #[getter]
+    fn reaction_estimate<'py>(
+        slf: &Bound<'_, Self>,
+        py: Python<'py>,
+    ) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
+        let this = borrow(slf, "Controller")?;
+        Ok(this.inner.reaction_estimate().map(|v| vec_out(py, v)))
     }
     /// The residual in use (N·m).
     #[getter]

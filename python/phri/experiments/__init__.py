@@ -26,16 +26,30 @@ from .exp2 import (
     analyse_experiment_2,
     experiment_2,
     experiment_2_scenario,
+    reaction_estimate,
     reaction_gain,
 )
 from .reproduce import Reproduction, reproduce, sensitivity_rows, stage_count
+from .robustness import CASES, RobustnessCase, RobustnessResult, robustness
 from .saved import analyse_log
 from .sensor_quality import sensor_quality_table
-from .setups import PAPER_GAIN, SETUPS, ResidualSpec, Setup, residual_specs, setup
+from .setups import (
+    MATCHED_GAIN,
+    PAPER_GAIN,
+    REPORT_GAINS,
+    SETUPS,
+    ResidualSpec,
+    Setup,
+    residual_specs,
+    setup,
+)
 
 __all__ = [
+    "CASES",
     "FIGURES",
+    "MATCHED_GAIN",
     "PAPER_GAIN",
+    "REPORT_GAINS",
     "SETUPS",
     "Calibration",
     "Check",
@@ -47,6 +61,8 @@ __all__ = [
     "PressWindows",
     "Reproduction",
     "ResidualSpec",
+    "RobustnessCase",
+    "RobustnessResult",
     "Setup",
     "Validation",
     "analyse_experiment_1",
@@ -61,10 +77,12 @@ __all__ = [
     "experiment_2",
     "experiment_2_scenario",
     "press_windows",
+    "reaction_estimate",
     "reaction_gain",
     "replay_residuals",
     "reproduce",
     "residual_specs",
+    "robustness",
     "sensitivity_rows",
     "sensor_quality_table",
     "setup",

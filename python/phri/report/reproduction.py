@@ -112,10 +112,23 @@ def report_blocks(rep: Reproduction, figures: dict[str, Path], out: Path) -> lis
                 "paper-like: LuGre friction with stiction + 0.5 count of encoder jitter, "
                 "otherwise as clean",
                 "residuals: error-based M K_P (q − q_d) (paper eq. 7, K_P term only), momentum "
-                "observer at K_I = 200 s⁻¹ (the paper's) and K_I = 50 s⁻¹",
+                "observer at K_I = 200 s⁻¹ (the paper's), K_I = 50 s⁻¹ and K_I = 10 s⁻¹ (matched "
+                "to the error residual's closed-loop bandwidth)",
                 "Experiment 1: 15 N press near the tip of link 2 (0.30 m of 0.40 m), 2.5 s hold, "
                 "no reaction; Experiment 2: 10 N press, 8 s hold, reaction strategy with "
-                "K_C = 5 (error residual) or 80 % of the stability bound (momentum, K_C = 3.16)",
+                + ", ".join(
+                    f"K_C = {fmt(r.kc)} ({r.residual} residual"
+                    + (
+                        f", reaction filter {fmt(r.metrics['reaction_filter'])} s⁻¹)"
+                        if r.residual == "momentum" and r.metrics["reaction_filter"] > 0
+                        else ")"
+                    )
+                    for k, r in rep.experiment2.items()
+                    if k.startswith("clean/")
+                ),
+                "contact point: the adaptive point with the paper's ratio law (eq. 23) and with "
+                "the normalised law (docs/contact-estimation.md), which the claims table "
+                "recommends and judges claim 3 on",
             ]
             + (
                 ["**quick mode**: shorter calibration and validation runs (10 s instead of 60 s)"]
@@ -140,7 +153,9 @@ def report_blocks(rep: Reproduction, figures: dict[str, Path], out: Path) -> lis
         Table(["#", "claim", "figures", "measured (limit)", "verdict", "vs the paper"], rows)
     )
     failed = [(c, x) for c in rep.claims for x in c.failed]
-    if failed:
+    if not failed:
+        blocks.append(Paragraph("Every acceptance limit of the claims table is met."))
+    else:
         blocks.append(Heading("Where the acceptance limits are not met", 3))
         blocks.append(
             Bullets(
@@ -176,6 +191,7 @@ def report_blocks(rep: Reproduction, figures: dict[str, Path], out: Path) -> lis
 
     blocks += _experiment2_section(rep)
     blocks += _sensitivity_section(rep, rel("fig_sensitivity"))
+    blocks += _robustness_section(rep, rel("fig_robustness"))
     blocks += _thresholds_section(rep)
     if "animation_experiment1" in figures:
         blocks.append(Heading("Animation", 2))
@@ -212,6 +228,7 @@ def _experiment2_section(rep: Reproduction) -> list[Block]:
                 fmt(m["return_time_s"]),
                 fmt(m["final_offset_mrad"]),
                 str(m["detections"]),
+                fmt(m["force_rmse_reaction_pct"]) + " / " + fmt(m["force_corr_reaction"], 3),
             ]
         )
     return [
@@ -221,8 +238,12 @@ def _experiment2_section(rep: Reproduction) -> list[Block]:
             "the assigned (M K_P)⁻¹ (I + M K_C) J_cᵀF; the same with the joint friction torque "
             "added to J_cᵀF (what a residual sees at rest); the cosine between the contact "
             "point's displacement and the force; the time from the end of the contact until "
-            "every joint stays within 1 mrad of q_d; the offset at the end of the run; and the "
-            "number of detections (more than one: the reaction toggled)."
+            "every joint stays within 1 mrad of q_d; the offset at the end of the run; the "
+            "number of detections (more than one: the reaction toggled); and, paper Fig. 14, the "
+            "RMS error (% of the hold's peak) and correlation of the estimated |F| against the "
+            "force sensor's, over every tick in contact with the reaction engaged, the estimate "
+            "being the one the reaction acts on (the momentum residual low-passed by the "
+            "reaction filter; the error-based estimate with the damping force)."
         ),
         Table(
             [
@@ -237,6 +258,7 @@ def _experiment2_section(rep: Reproduction) -> list[Block]:
                 "return (s)",
                 "final offset (mrad)",
                 "detections",
+                "Fig. 14 RMSE (%) / corr",
             ],
             rows,
         ),
@@ -293,6 +315,83 @@ def _sensitivity_section(rep: Reproduction, fig: str | None) -> list[Block]:
     return out
 
 
+def _robustness_section(rep: Reproduction, fig: str | None) -> list[Block]:
+    from phri.experiments.robustness import BREAK_FORCE_RMSE_PCT, BREAK_POINT_CM
+
+    if not rep.robustness:
+        return []
+    out: list[Block] = [
+        Heading("Robustness: where the world breaks the estimators' assumptions", 2),
+        Paragraph(
+            "The Experiment 1 press (15 N, no reaction) with the thresholds calibrated on the "
+            "nominal model, in worlds the calibration never saw: the simulated arm's masses, "
+            "inertias and centres of mass all scaled by 1 + m while the controller keeps the "
+            "nominal model, and a hand with surface friction μ sliding 6 cm along the link "
+            "during the hold (a moving contact; while it slides the tangential force reaches "
+            "μ × the normal force, which the two-link estimator's normal-force premise leaves "
+            "out). Per residual: the detection delay; false alarms per hour of free motion on "
+            "the validation trajectory in the same perturbed world; the force RMSE over the "
+            "steady hold (% of the peak); the normalised-law adaptive point's max error from "
+            "1 s after the touch (and the paper's law's). A method breaks in a case when it "
+            f"raises a false alarm, never detects, or its force RMSE exceeds "
+            f"{fmt(BREAK_FORCE_RMSE_PCT)} % or its point error {fmt(BREAK_POINT_CM)} cm. "
+            "The 3-link cases press the last link of a 3-link arm (0.5, 0.4, 0.3 m; its own "
+            "calibrated thresholds): k = 2, the general least squares of eq. 17 estimates the "
+            "full force vector, tangential part included."
+        ),
+    ]
+    for setup, res in rep.robustness.items():
+        rows = [
+            [
+                r["label"],
+                r["residual"],
+                fmt(r["detection_delay_ms"]),
+                fmt(r["false_alarms_per_hour"]),
+                fmt(r["force_rmse_pct"]),
+                fmt(r["point_max_cm"]),
+                fmt(r["point_paper_law_max_cm"]),
+                fmt(r["tangential_ratio"], 2),
+                "✗ " + ", ".join(r["reasons"]) if r["breaks"] else "✓",
+            ]
+            for r in res.rows
+        ]
+        out.append(Heading({"clean": "clean", "paper": "paper-like"}.get(setup, setup), 3))
+        out.append(
+            Table(
+                [
+                    "case",
+                    "residual",
+                    "delay (ms)",
+                    "false alarms / h",
+                    "force RMSE (%)",
+                    "point max (cm)",
+                    "paper's law (cm)",
+                    "max F_t/F_n",
+                    "holds",
+                ],
+                rows,
+            )
+        )
+        out.append(
+            Bullets(
+                [
+                    f"{family}, {key}: "
+                    + ("holds in every case" if first is None else f"breaks first at {first}")
+                    + (
+                        " — already in the nominal world"
+                        if first is not None and first.startswith("+0%")
+                        else ""
+                    )
+                    for family, per in res.breaks.items()
+                    for key, first in per.items()
+                ]
+            )
+        )
+    if fig is not None:
+        out.append(Image(fig, "Robustness per residual: mismatch and sliding hand"))
+    return out
+
+
 def _thresholds_section(rep: Reproduction) -> list[Block]:
     rows = []
     for name, cal in rep.calibrations.items():
@@ -310,8 +409,10 @@ def _thresholds_section(rep: Reproduction) -> list[Block]:
         Paragraph(
             "1.25 × the largest |residual| per joint (N·m, joints 1 / 2) over a "
             f"{fmt(next(iter(rep.calibrations.values())).duration_s)} s free-motion run "
-            "(sinusoids, peak speeds 2.5 and 3.5 rad/s) and a static hold at the experiment "
-            "pose, leaving out the first 0.5 s of each run; release at half the threshold."
+            "(sinusoids, peak speeds 2.5 and 3.5 rad/s) and static holds at four poses away from "
+            "the experiment pose, on a noise seed of their own (docs/calibration.md: false "
+            "alarms are judged only on data the calibration never saw), leaving out the first "
+            "0.5 s of each run; release at half the threshold."
         ),
         Table(["setup", "residual", "threshold (N·m)", "set by"], rows),
     ]
@@ -333,6 +434,10 @@ def _method_section(rep: Reproduction) -> list[Block]:
                 "the adaptive point restarting mid-link at each new detection.",
                 "Experiment 2 needs one run per reacting residual (the residual drives the "
                 "reaction). The hand's line is normal to link 2 at the mid-deflection pose.",
+                "Claim 1's matched row: the K_I = 10 observer has the error residual's "
+                "bandwidth (K_P/(s² + K_D s + K_P), ~10 rad/s), so the two compare as "
+                "estimators; 'std of r − J_cᵀF' is the accuracy against the measured contact "
+                "torque, over the steady hold.",
                 "Windows: the steady hold is the hand's hold phase from 0.5 s after its start; "
                 "'end of hold' is its last 100 ms; the contact runs from the first to the last "
                 "tick the force sensor reports a touch. Force errors compare |F̂| with the "
