@@ -3,6 +3,7 @@
 use numpy::{PyArray1, PyArray2};
 use phri_core::{JointFriction, MomentumObserver, ObserverOptions, Sampling, TorqueSignal};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::arm::PyPlanarArm;
 use crate::conv::{
@@ -50,52 +51,60 @@ pub struct PyMomentumObserver {
 #[pymethods]
 impl PyMomentumObserver {
     #[new]
-    #[pyo3(signature = (arm, gain, dt = phri_core::defaults::DT, *, torque = None, friction = None))]
+    #[pyo3(signature = (arm, gain, dt = phri_core::defaults::DT, *, torque = None, friction = None, **kwargs))]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         gain: &Bound<'_, PyAny>,
         #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
         torque: Option<&Bound<'_, PyAny>>,
         friction: Option<&Bound<'_, PyAny>>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let n = arm.inner.n();
-        let gain = read_per_joint(gain, "gain", n)?;
-        let options = ObserverOptions {
-            torque: read_torque(torque)?,
-            friction: read_friction(friction)?,
-        };
-        let inner = MomentumObserver::try_with_options(&arm.inner, &gain, dt, options).py()?;
-        Ok(Self {
-            inner,
-            buf: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+        crate::entry::guard("MomentumObserver", || {
+            crate::entry::reject_unknown(kwargs, "MomentumObserver", None)?;
+            let n = arm.inner.n();
+            let gain = read_per_joint(gain, "gain", n)?;
+            let options = ObserverOptions {
+                torque: read_torque(torque)?,
+                friction: read_friction(friction)?,
+            };
+            let inner = MomentumObserver::try_with_options(&arm.inner, &gain, dt, options).py()?;
+            Ok(Self {
+                inner,
+                buf: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            })
         })
     }
 
     /// Starts at (q, qd): p_0 = M(q) qd, integral and r cleared. `tau`: the torque sample at
     /// (q, qd), required with torque="sampled".
-    #[pyo3(signature = (q, qd, tau = None))]
+    #[pyo3(signature = (q, qd, tau = None, **kwargs))]
     fn reset(
         &mut self,
         q: &Bound<'_, PyAny>,
         qd: &Bound<'_, PyAny>,
         tau: Option<&Bound<'_, PyAny>>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<()> {
-        let [bq, bqd, btau] = &mut self.buf;
-        read_vec_into(q, "q", bq)?;
-        read_vec_into(qd, "qd", bqd)?;
-        match tau {
-            Some(t) if !t.is_none() => {
-                read_vec_into(t, "tau", btau)?;
-                self.inner.reset_with_torque(bq, bqd, btau).py()
+        crate::entry::guard("MomentumObserver.reset", || {
+            crate::entry::reject_unknown(kwargs, "MomentumObserver", Some("reset"))?;
+            let [bq, bqd, btau] = &mut self.buf;
+            read_vec_into(q, "q", bq)?;
+            read_vec_into(qd, "qd", bqd)?;
+            match tau {
+                Some(t) if !t.is_none() => {
+                    read_vec_into(t, "tau", btau)?;
+                    self.inner.reset_with_torque(bq, bqd, btau).py()
+                }
+                _ => self.inner.reset(bq, bqd).py(),
             }
-            _ => self.inner.reset(bq, bqd).py(),
-        }
+        })
     }
 
     /// One update with the new (q, qd) and `tau` (N·m): held, the torque applied over the
     /// period that just ended; sampled, the torque at (q, qd). `dt` (s): this period (default:
     /// the observer's). Returns r (N·m), shape (n,).
-    #[pyo3(signature = (q, qd, tau, dt = None))]
+    #[pyo3(signature = (q, qd, tau, dt = None, **kwargs))]
     fn update<'py>(
         &mut self,
         py: Python<'py>,
@@ -103,16 +112,20 @@ impl PyMomentumObserver {
         qd: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
         dt: Option<&Bound<'py, PyAny>>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let dt = match dt {
-            Some(d) if !d.is_none() => read_scalar(d, "dt")?,
-            _ => self.inner.dt(),
-        };
-        let [bq, bqd, btau] = &mut self.buf;
-        read_vec_into(q, "q", bq)?;
-        read_vec_into(qd, "qd", bqd)?;
-        read_vec_into(tau, "tau", btau)?;
-        Ok(vec_out(py, self.inner.update_dt(bq, bqd, btau, dt).py()?))
+        crate::entry::guard("MomentumObserver.update", || {
+            crate::entry::reject_unknown(kwargs, "MomentumObserver", Some("update"))?;
+            let dt = match dt {
+                Some(d) if !d.is_none() => read_scalar(d, "dt")?,
+                _ => self.inner.dt(),
+            };
+            let [bq, bqd, btau] = &mut self.buf;
+            read_vec_into(q, "q", bq)?;
+            read_vec_into(qd, "qd", bqd)?;
+            read_vec_into(tau, "tau", btau)?;
+            Ok(vec_out(py, self.inner.update_dt(bq, bqd, btau, dt).py()?))
+        })
     }
 
     /// The current residual r (N·m).
@@ -149,7 +162,7 @@ impl PyMomentumObserver {
 /// joint. `friction`: the friction the computed-torque loop did not compensate, added as
 /// `tau_f(qd)`.
 #[pyfunction]
-#[pyo3(signature = (arm, q, qd, q_ref, qd_ref, kp, kd = None, *, friction = None))]
+#[pyo3(signature = (arm, q, qd, q_ref, qd_ref, kp, kd = None, *, friction = None, **kwargs))]
 #[allow(clippy::too_many_arguments)]
 pub fn error_residual<'py>(
     py: Python<'py>,
@@ -161,21 +174,25 @@ pub fn error_residual<'py>(
     kp: &Bound<'py, PyAny>,
     kd: Option<&Bound<'py, PyAny>>,
     friction: Option<&Bound<'py, PyAny>>,
+    kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let kd = kd.map(|k| read_vec(k, "kd")).transpose()?;
-    let friction = read_friction(friction)?;
-    let r = phri_core::error_residual_with(
-        &arm.inner,
-        &read_vec(q, "q")?,
-        &read_vec(qd, "qd")?,
-        &read_vec(q_ref, "q_ref")?,
-        &read_vec(qd_ref, "qd_ref")?,
-        &read_vec(kp, "kp")?,
-        kd.as_deref(),
-        friction.as_ref(),
-    )
-    .py()?;
-    Ok(vec_out(py, &r))
+    crate::entry::guard("error_residual", || {
+        crate::entry::reject_unknown(kwargs, "error_residual", None)?;
+        let kd = kd.map(|k| read_vec(k, "kd")).transpose()?;
+        let friction = read_friction(friction)?;
+        let r = phri_core::error_residual_with(
+            &arm.inner,
+            &read_vec(q, "q")?,
+            &read_vec(qd, "qd")?,
+            &read_vec(q_ref, "q_ref")?,
+            &read_vec(qd_ref, "qd_ref")?,
+            &read_vec(kp, "kp")?,
+            kd.as_deref(),
+            friction.as_ref(),
+        )
+        .py()?;
+        Ok(vec_out(py, &r))
+    })
 }
 
 /// Runs the momentum observer over a whole log: `q`, `qd`, `tau` of shape (T, n). `torque`
@@ -183,7 +200,7 @@ pub fn error_residual<'py>(
 /// `dt` s apart, or at the times `time` (s, shape (T,), strictly increasing). `friction` is
 /// subtracted from the torque. Returns r, shape (T, n), r[0] = 0.
 #[pyfunction]
-#[pyo3(signature = (arm, q, qd, tau, gain, dt = None, *, time = None, torque = None, friction = None))]
+#[pyo3(signature = (arm, q, qd, tau, gain, dt = None, *, time = None, torque = None, friction = None, **kwargs))]
 #[allow(clippy::too_many_arguments)]
 pub fn replay_observer<'py>(
     py: Python<'py>,
@@ -196,46 +213,50 @@ pub fn replay_observer<'py>(
     time: Option<&Bound<'py, PyAny>>,
     torque: Option<&Bound<'py, PyAny>>,
     friction: Option<&Bound<'py, PyAny>>,
+    kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let n = arm.inner.n();
-    let dt = match dt {
-        Some(d) if !d.is_none() => Some(read_scalar(d, "dt")?),
-        _ => None,
-    };
-    let time = match time {
-        Some(t) if !t.is_none() => Some(read_vec(t, "time")?),
-        _ => None,
-    };
-    if dt.is_some() && time.is_some() {
-        return Err(PhriError::new_err(
-            "dt: give dt (a fixed period) or time (one time stamp per sample), not both",
-        ));
-    }
-    let (q, t) = read_rows(q, "q", n)?;
-    let (qd, _) = read_rows(qd, "qd", n)?;
-    let (tau, _) = read_rows(tau, "tau", n)?;
-    if let Some(stamps) = &time
-        && stamps.len() != t
-    {
-        return Err(ShapeError::new_err(format!(
-            "time: expected {t} values (the rows of q), got {}",
-            stamps.len()
-        )));
-    }
-    let gain = read_per_joint(gain, "gain", n)?;
-    let options = ObserverOptions {
-        torque: read_torque(torque)?,
-        friction: read_friction(friction)?,
-    };
-    let model = arm.inner.clone();
-    let r = py
-        .detach(|| {
-            let sampling = match &time {
-                Some(stamps) => Sampling::Times(stamps),
-                None => Sampling::Period(dt.unwrap_or(phri_core::defaults::DT)),
-            };
-            phri_core::replay_observer_with(&model, &q, &qd, &tau, &gain, sampling, &options)
-        })
-        .py()?;
-    mat_out(py, r, t, n)
+    crate::entry::guard("replay_observer", || {
+        crate::entry::reject_unknown(kwargs, "replay_observer", None)?;
+        let n = arm.inner.n();
+        let dt = match dt {
+            Some(d) if !d.is_none() => Some(read_scalar(d, "dt")?),
+            _ => None,
+        };
+        let time = match time {
+            Some(t) if !t.is_none() => Some(read_vec(t, "time")?),
+            _ => None,
+        };
+        if dt.is_some() && time.is_some() {
+            return Err(PhriError::new_err(
+                "dt: give dt (a fixed period) or time (one time stamp per sample), not both",
+            ));
+        }
+        let (q, t) = read_rows(q, "q", n)?;
+        let (qd, _) = read_rows(qd, "qd", n)?;
+        let (tau, _) = read_rows(tau, "tau", n)?;
+        if let Some(stamps) = &time
+            && stamps.len() != t
+        {
+            return Err(ShapeError::new_err(format!(
+                "time: expected {t} values (the rows of q), got {}",
+                stamps.len()
+            )));
+        }
+        let gain = read_per_joint(gain, "gain", n)?;
+        let options = ObserverOptions {
+            torque: read_torque(torque)?,
+            friction: read_friction(friction)?,
+        };
+        let model = arm.inner.clone();
+        let r = py
+            .detach(|| {
+                let sampling = match &time {
+                    Some(stamps) => Sampling::Times(stamps),
+                    None => Sampling::Period(dt.unwrap_or(phri_core::defaults::DT)),
+                };
+                phri_core::replay_observer_with(&model, &q, &qd, &tau, &gain, sampling, &options)
+            })
+            .py()?;
+        mat_out(py, r, t, n)
+    })
 }

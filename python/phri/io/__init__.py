@@ -1,7 +1,7 @@
 """File formats.
 
 * The log of a simulated run (`Log`, `save`, `load`: one `.npz` with the signals and their JSON
-  metadata) and results as JSON (`jsonable`).
+  metadata), results as JSON (`jsonable`) and JSON read from a user's file (`read_json`).
 * Recorded robot runs: every reader returns one validated `RobotLog` (t, q, qd, tau, the torque
   convention, optionally the measured contact force and the true contact). `read_csv` and
   `read_parquet` map columns with a `ColumnMap` (names or indices, units, motor currents,
@@ -15,7 +15,7 @@ Parquet and bags need the `io` extra (``pip install 'phri[io]'``: pyarrow, rosba
 """
 
 from .columns import ColumnMap
-from .jsonable import jsonable
+from .jsonable import jsonable, read_json
 from .log import FORMAT, FORMAT_VERSION, Log, load, save
 from .readers import log_format, read_log, write_log
 from .robot import PlanarRobot, load_robot, robot_from_toml
@@ -38,6 +38,7 @@ __all__ = [
     "log_format",
     "read_bag",
     "read_csv",
+    "read_json",
     "read_log",
     "read_parquet",
     "robot_from_toml",
