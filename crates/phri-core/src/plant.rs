@@ -295,11 +295,6 @@ impl<M: Model> PlantCore<M> {
         } else {
             (q_stage.as_ref(), qd_stage.as_ref())
         };
-        // An intermediate RK stage can overflow before the final state does; say why (the
-        // input), rather than letting the mass matrix of an infinite state report singular.
-        if !(q_stage.iter().all(|v| v.is_finite()) && qd_stage.iter().all(|v| v.is_finite())) {
-            return Err(non_finite_state());
-        }
         tau_total.as_mut().copy_from_slice(&tau[..n]);
         // Once per stage: the contact force and the dynamics share the kinematics. Later RK4
         // stages rotate the first stage's angles by their small increment (no trigonometry).
@@ -333,7 +328,7 @@ impl<M: Model> PlantCore<M> {
         if !at_state {
             kq[s].as_mut().copy_from_slice(qd_stage);
         }
-        forward_dynamics(
+        let result = forward_dynamics(
             &*model,
             q_stage,
             qd_stage,
@@ -341,7 +336,18 @@ impl<M: Model> PlantCore<M> {
             ws,
             scratch.as_mut(),
             kv[s].as_mut(),
-        )
+        );
+        // An intermediate RK stage can overflow before the final state does (the state itself
+        // is always finite). Such a stage either makes the mass matrix of its infinite angles
+        // look singular, refused here as the overflow it is, or gives a non-finite derivative
+        // that the final state's check refuses: no test of the stage on the path of a normal
+        // step.
+        if result.is_err()
+            && !(q_stage.iter().all(|v| v.is_finite()) && qd_stage.iter().all(|v| v.is_finite()))
+        {
+            return Err(non_finite_state());
+        }
+        result
     }
 }
 
