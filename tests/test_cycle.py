@@ -521,3 +521,36 @@ def test_settings_round_trip_and_defaults(residual, reaction):
         np.testing.assert_allclose(s["damping"], 2 * 0.7 * np.sqrt(2.0 * np.diag(m0)), rtol=1e-15)
     again = phri.Controller(arm, **{k: v for k, v in s.items() if v is not None})
     assert again.settings == s
+
+
+@pytest.mark.parametrize("mismatched", [False, True])
+def test_simulate_equals_stepping_the_controller_and_the_plant_by_hand(mismatched):
+    """`simulate` reuses the controller's kinematics for the plant's first RK stage only when
+    both arms have the same links: with a mismatched model (other lengths) the plant still
+    applies the force at its own contact point. Either way the loop equals the two stepped by
+    hand, bit for bit."""
+    plant_arm = phri.PlanarArm.default()
+    ctl_arm = phri.PlanarArm.uniform_rods([0.7, 0.2], [8.0, 3.0]) if mismatched else plant_arm
+    force, link, distance, steps = [2.0, 10.0], 1, 0.1, 50
+
+    def fresh():
+        ctl = phri.Controller(ctl_arm, residual="momentum", threshold=1e9)
+        ctl.set_reference([0.3, 0.6])
+        plant = phri.Plant(plant_arm, 1e-3)
+        plant.set_state([0.3, 0.6], [0.0, 0.0])
+        return ctl, plant
+
+    ctl, plant = fresh()
+    log = phri.simulate(ctl, plant, steps, force=force, link=link, distance=distance)
+    ctl2, plant2 = fresh()
+    np.testing.assert_array_equal(
+        log["tau_ext"][0], plant_arm.contact_torque([0.3, 0.6], link, distance, force)
+    )
+    ctl2.reset(plant2.q, plant2.qd)
+    for k in range(steps):
+        tau = ctl2.step(plant2.q, plant2.qd)
+        np.testing.assert_array_equal(log["tau"][k], tau)
+        plant2.step(tau, force, link, distance)
+        np.testing.assert_array_equal(log["tau_ext"][k], plant2.external_torque)
+    np.testing.assert_array_equal(plant.q, plant2.q)
+    np.testing.assert_array_equal(plant.qd, plant2.qd)

@@ -208,10 +208,15 @@ pub fn run_closed_loop_interruptible(
         let (q, qd) = (plant.q().to_vec(), plant.qd().to_vec());
         ctl.reset(&q, &qd)?;
     }
+    // The plant's first RK stage reuses the kinematics the controller has just computed at
+    // the same q only when both describe the same links: the joint origins depend on the
+    // lengths, and a controller with a mismatched model (a robustness study) must not move
+    // the plant's contact point.
+    let share_kinematics = ctl.arm().lengths() == plant.arm().lengths();
     let outcome = each_size_pair!(
         (&mut ctl.core, &mut plant.core),
         (SizedController, SizedPlant),
-        (c, p) => run_loop(c, p, steps, contact, record, &mut log, stop),
+        (c, p) => run_loop(c, p, steps, contact, record, &mut log, stop, share_kinematics),
         else size_mismatch("plant", n)
     );
     match outcome {
@@ -257,6 +262,7 @@ fn run_loop<M: Model>(
     record: bool,
     log: &mut ClosedLoopLog,
     stop: &mut dyn FnMut() -> bool,
+    share_kinematics: bool,
 ) -> Result<()> {
     let dt = plant.dt();
     let t0 = plant.time();
@@ -305,9 +311,14 @@ fn run_loop<M: Model>(
             log.push_estimate(ctl.estimate());
             log.steps += 1;
         }
-        // The plant's first stage is at the state the controller has just seen.
+        // The plant's first stage is at the state the controller has just seen (its
+        // kinematics reused when the two arms have the same links).
         plant
-            .step_from(ctl.torque(), force.as_ref(), Some(ctl.kinematics()))
+            .step_from(
+                ctl.torque(),
+                force.as_ref(),
+                share_kinematics.then(|| ctl.kinematics()),
+            )
             .map_err(|e| match e {
                 Error::Invalid { arg: "tau", .. } => diverged(k, &contact, force.is_some(), dt),
                 other => other,
