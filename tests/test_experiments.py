@@ -377,8 +377,20 @@ def test_robustness_covers_every_case_and_metric(rep):
             assert r["false_alarms_per_hour"] >= 0.0
             if r["detection_delay_ms"] is not None:
                 assert all(
-                    math.isfinite(r[k]) for k in ("force_rmse_pct", "point_max_cm", "point_end_cm")
+                    math.isfinite(r[k])
+                    for k in (
+                        "force_error_pct",
+                        "force_vector_error_pct",
+                        "force_normal_error_pct",
+                        "point_max_cm",
+                        "point_end_cm",
+                    )
                 )
+                # The 3-link arm's last link (k = 2) is judged on the full vector, link 2 of
+                # the two-link arm (k = 1, normal force only) on the normal component.
+                want = "vector" if r["family"] == "3-link arm" else "normal"
+                assert r["force_compared"] == want
+                assert r["force_error_pct"] == r[f"force_{want}_error_pct"]
         # The breaks follow from the rows: the first case (smallest |value|) that breaks.
         for family, per in res.breaks.items():
             for key, first in per.items():
@@ -399,7 +411,7 @@ def test_robustness_nominal_case_is_experiment_1(rep):
         for r in nominal:
             m = r1(rep, setup, r["residual"])
             assert r["detection_delay_ms"] == m["detection_delay_ms"]
-            assert r["force_rmse_pct"] == m["force_rmse_pct"]
+            assert r["force_magnitude_rmse_pct"] == pytest.approx(m["force_rmse_pct"], rel=1e-12)
             assert r["point_max_cm"] == m["point_normalised_max_offset_cm"]
 
 
@@ -426,3 +438,21 @@ def test_robustness_k_at_least_2_estimates_the_tangential_force(rep):
     for key in ("error", "momentum50"):
         assert point("hand friction", key) > 4.0
         assert point("3-link arm", key) < 2.0
+
+
+def test_robustness_force_vector_error_shows_the_tangential_force(rep):
+    """μ = 0.5, sliding (clean), error residual: on the two-link arm the normal-force estimate
+    leaves out μ F_n, so the vector error is at least the tangential share (~μ/√(1 + μ²) of the
+    peak, 45 %); on the 3-link arm's last link the full vector is estimated (a few %)."""
+    rows = rep.robustness["clean"].rows
+
+    def row(family):
+        (r,) = [
+            x
+            for x in rows
+            if x["family"] == family and x["value"] == 0.5 and x["residual"] == "error"
+        ]
+        return r
+
+    assert row("hand friction")["force_vector_error_pct"] > 35.0
+    assert row("3-link arm")["force_vector_error_pct"] < 5.0

@@ -115,3 +115,130 @@ def test_logs_are_in_the_world_format(out):
     log = sim.load(out / "logs" / "experiment1_paper.npz")
     assert log.meta["phri_experiment"]["experiment"] == 1
     assert {"q_meas", "qd_meas", "tau_applied", "contact_force"} <= set(log.names)
+
+
+# ================================================================ robustness, from its saved logs
+#: The recomputed robustness numbers agree with metrics.json to this (relative and absolute; the
+#: same float64 arithmetic on the same saved signals, so the agreement is to rounding).
+RECOMPUTE_TOL = 1e-9
+
+
+def _recompute_press(press, validation):
+    """The robustness metrics of one case from its two saved logs, per residual, with the
+    package's replay functions (residuals, detector, estimator, windows) and the metric
+    definitions of the report's text written out here."""
+    from phri.experiments import detect, estimate_contact, press_windows, residual_specs
+
+    pe, pm = press.meta["phri_experiment"], press.meta["phri_robustness"]
+    arm = sim.Scenario.from_dict(press.meta["scenario"]).robot.build()
+    dt = float(press.meta["dt"])
+    specs = [s for s in residual_specs(tuple(pe["observer_gains"])) if s.key in pm["residuals"]]
+    res = sim.replay_residuals(arm, press, specs)
+    w = press_windows(press, settle=pm["windows"]["settle_s"], final=pm["windows"]["end_s"])
+    hold = w.hold
+    link = int(press.meta["hand"]["link"])
+    theta = np.cumsum(press.q_true, axis=1)[hold, link]
+    normal = np.stack([-np.sin(theta), np.cos(theta)], axis=1)
+    f = press.contact_force[hold]
+    peak = np.max(np.linalg.norm(f, axis=1))
+    d_meas = np.where(press.contact_link >= 0, press.contact_distance, np.nan)
+    conv = slice(w.onset + round(pm["windows"]["point_from_touch_s"] / dt), w.hold_end)
+
+    vm = validation.meta["phri_robustness"]
+    vspecs = [s for s in residual_specs(tuple(vm["observer_gains"])) if s.key in vm["residuals"]]
+    varm = sim.Scenario.from_dict(validation.meta["scenario"]).robot.build()
+    vres = sim.replay_residuals(varm, validation, vspecs)
+    skip = round(vm["startup_s"] / float(validation.meta["dt"]))
+    hours = (vm["duration_s"] - vm["startup_s"]) / 3600.0
+
+    out = {}
+    for s in specs:
+        det = detect(res[s.key], np.asarray(pe["thresholds"][s.key]))
+        first = det.first_after(w.onset)
+        false = (
+            detect(
+                vres[s.key], np.asarray(vm["thresholds"][s.key]), np.asarray(vm["release"][s.key])
+            ).count(skip)
+            / hours
+        )
+        m = {"false_alarms_per_hour": false}
+        m["detection_delay_ms"] = None if first is None else 1000.0 * (first - w.onset) * dt
+        if first is not None:
+            track = {
+                law: estimate_contact(
+                    arm,
+                    press.q_meas,
+                    res[s.key],
+                    det.link,
+                    method="adaptive",
+                    gain=pe["estimator_gain"],
+                    dt=dt,
+                    min_force=pe["min_force"],
+                    law=law,
+                )
+                for law in ("ratio", "normalised")
+            }
+            e = track["ratio"].force[hold] - f
+            m["force_vector_error_pct"] = 100 * np.sqrt(np.mean(np.sum(e**2, axis=1))) / peak
+            m["force_normal_error_pct"] = (
+                100 * np.sqrt(np.mean(np.sum(e * normal, axis=1) ** 2)) / peak
+            )
+            m["force_error_pct"] = m[f"force_{pm['force_compared']}_error_pct"]
+            off = track["normalised"].distance - d_meas
+            m["point_max_cm"] = 100 * np.max(np.abs(off[conv]))
+        out[s.key] = m
+    return out
+
+
+def test_robustness_logs_are_saved_small_and_complete(out):
+    m = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+    for setup, res in m["robustness"].items():
+        stems = {r["press_log"] for r in res["rows"]} | {r["validation_log"] for r in res["rows"]}
+        for stem in stems:
+            path = out / "logs" / "robustness" / setup / f"{stem}.npz"
+            assert f"logs/robustness/{setup}/{stem}.npz" in m["files"]
+            log = sim.load(path)
+            meta = log.meta["phri_robustness"]
+            assert meta["role"] == ("press" if stem.startswith("press") else "validation")
+            assert {"nominal_arm", "true_arm", "mismatch", "residuals"} <= set(meta)
+            # The true arm is the nominal one scaled by the mismatch.
+            factor = meta["case"]["mismatch"]
+            np.testing.assert_allclose(
+                meta["true_arm"]["masses"], np.multiply(meta["nominal_arm"]["masses"], factor)
+            )
+            for name in log.names:
+                if log[name].dtype.kind == "f":
+                    assert log[name].dtype == np.float64, (path, name)
+            # Quick mode: 10 s of validation and ~7–9 s presses, a few hundred kB to ~1 MB.
+            assert path.stat().st_size < 1.5e6, (path, path.stat().st_size)
+
+
+def test_robustness_table_recomputes_from_the_saved_logs(out, worst):
+    """Every number of the robustness table (delay, false alarms per hour, force error, point
+    error) recomputed from the saved logs alone agrees with metrics.json."""
+    m = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+    checked = 0
+    for setup, res in m["robustness"].items():
+        logs = out / "logs" / "robustness" / setup
+        cache = {}
+        for row in res["rows"]:
+            key = (row["press_log"], row["validation_log"])
+            if key not in cache:
+                cache[key] = _recompute_press(
+                    sim.load(logs / f"{key[0]}.npz"), sim.load(logs / f"{key[1]}.npz")
+                )
+            got = cache[key][row["residual"]]
+            for metric, value in got.items():
+                want = row[metric]
+                if value is None or want is None:
+                    assert value is want is None, (setup, row["case"], metric, value, want)
+                    continue
+                worst(f"robustness recompute |Δ| {metric}", abs(value - want))
+                assert value == pytest.approx(want, rel=RECOMPUTE_TOL, abs=RECOMPUTE_TOL), (
+                    setup,
+                    row["case"],
+                    row["residual"],
+                    metric,
+                )
+                checked += 1
+    assert checked > 100

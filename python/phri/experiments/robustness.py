@@ -8,15 +8,18 @@ force reaches `friction` × the normal force while it slides, which the k = 1 es
 normal-force premise does not know). Each case runs in the paper-like setup with the thresholds
 calibrated on the nominal model (the calibration never sees the mismatch), and is measured per
 residual: detection delay, false alarms per hour of free motion on the validation trajectory,
-force error and point error (both adaptive laws). A 3-link arm with the press on its last link
-(`THREE_LINKS`; k = 2: the general least squares of eq. 17 estimates the full force vector,
-tangential part included) runs the sliding-hand cases too, with thresholds calibrated for it the
-same way (`calibrate_three_links`).
+force error (the base-frame vector where the estimator estimates it, k ≥ 2; the normal component
+where it estimates only that, k = 1) and point error (both adaptive laws). A 3-link arm with the
+press on its last link (`THREE_LINKS`; k = 2: the general least squares of eq. 17 estimates the
+full force vector, tangential part included) runs the sliding-hand cases too, with thresholds
+calibrated for it the same way (`calibrate_three_links`). Every run is kept as a log
+(`RobustnessResult.logs`) from which `analyse_robustness_case` recomputes its rows.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -26,18 +29,30 @@ import numpy as np
 
 from phri import sim
 
-from .analysis import CALIBRATION_SEED_OFFSET, STARTUP, THRESHOLD_FACTOR, Calibration, detect
-from .exp1 import analyse_experiment_1, experiment_1_scenario
+from .analysis import (
+    CALIBRATION_SEED_OFFSET,
+    STARTUP,
+    THRESHOLD_FACTOR,
+    Calibration,
+    detect,
+    press_windows,
+)
+from .exp1 import CONVERGENCE_DELAY, analyse_experiment_1, experiment_1_scenario
 from .setups import residual_specs
 
 __all__ = [
     "BREAK_FORCE_RMSE_PCT",
     "BREAK_POINT_CM",
     "CASES",
+    "PRESS_SIGNALS",
     "THREE_LINKS",
+    "VALIDATION_SIGNALS",
     "RobustnessCase",
     "RobustnessResult",
+    "analyse_robustness_case",
     "calibrate_three_links",
+    "false_alarms_per_hour",
+    "force_errors",
     "robustness",
 ]
 
@@ -67,7 +82,8 @@ _THREE_LINK_TRAJECTORIES = {
 _THREE_LINK_HOLDS = ((0.3, 0.9, 0.4), (-0.4, 1.4, -0.5), (0.7, 0.35, 1.0))
 
 #: A method "breaks" in a case when it raises a false alarm in free motion, never detects the
-#: press, its force RMSE over the hold exceeds this (% of the peak) ...
+#: press, its force error over the steady hold (``force_error_pct``, see `robustness`) exceeds
+#: this (% of the peak measured |F|) ...
 BREAK_FORCE_RMSE_PCT = 15.0
 #: ... or its adaptive point (normalised law) is further than this from the sensor's at some tick
 #: from 1 s after the touch to the end of the hold (cm; claim 3's paper-like limit).
@@ -88,11 +104,25 @@ class RobustnessCase:
     hand_friction: float = 0.0
     slide: float = 0.0
     links: int = 2
+    slug: str = ""
+
+    @property
+    def validation_slug(self) -> str:
+        """The stem of this case's validation log: the free motion depends only on the arm and
+        the mismatch (no hand), so cases that share both share one validation run."""
+        return f"validation_{self.links}links_mismatch{round(100.0 * (self.mismatch - 1.0)):+d}"
 
 
 def _cases() -> tuple[RobustnessCase, ...]:
     out = [
-        RobustnessCase(f"mismatch {m:+.0%}", "mismatch", m, f"{m:+.0%}", mismatch=1.0 + m)
+        RobustnessCase(
+            f"mismatch {m:+.0%}",
+            "mismatch",
+            m,
+            f"{m:+.0%}",
+            mismatch=1.0 + m,
+            slug=f"press_mismatch{round(100.0 * m):+d}",
+        )
         for m in (-0.20, -0.10, -0.05, 0.0, 0.05, 0.10, 0.20)
     ]
     out += [
@@ -103,6 +133,7 @@ def _cases() -> tuple[RobustnessCase, ...]:
             f"μ = {mu:g}, sliding",
             hand_friction=mu,
             slide=-0.06,
+            slug=f"press_hand_mu{mu:g}",
         )
         for mu in (0.0, 0.25, 0.5)
     ]
@@ -115,6 +146,7 @@ def _cases() -> tuple[RobustnessCase, ...]:
             hand_friction=mu,
             slide=-0.06,
             links=3,
+            slug=f"press_3links_mu{mu:g}",
         )
         for mu in (0.0, 0.5)
     ]
@@ -129,12 +161,15 @@ CASES = _cases()
 class RobustnessResult:
     """The robustness runs: `rows` (one per case and residual, JSON-ready; see `robustness`),
     `breaks` (per family and residual, the first case in which the method breaks, or None), the
-    validation duration (s) and the setup."""
+    validation duration (s), the setup, and `logs`: every run by file stem (a case's
+    ``press_log``, e.g. "press_mismatch-5", and ``validation_log``, shared by the cases of one
+    arm and mismatch), from which `analyse_robustness_case` recomputes its rows."""
 
     setup: str
     validation_s: float
     rows: list[dict[str, Any]] = field(default_factory=list)
     breaks: dict[str, dict[str, str | None]] = field(default_factory=dict)
+    logs: dict[str, sim.Log] = field(default_factory=dict)
 
     def metrics(self) -> dict[str, Any]:
         """JSON-ready."""
@@ -266,27 +301,202 @@ def _three_link_press(calibration: Calibration, seed: int) -> sim.Scenario:
     ).validate()
 
 
-def _false_alarms_per_hour(
+#: The signals a validation log keeps: what the replayed residuals and their detection read
+#: (the measured q and qd, the applied torque and the controller's error residual), float64 and
+#: undecimated. The rest of a free-motion run (time and the tracked reference follow from
+#: ``meta["dt"]`` and the scenario's trajectory; ground truth; the idle estimator and force
+#: sensor) is left out to keep the file small.
+VALIDATION_SIGNALS = ("q_meas", "qd_meas", "tau_applied", "r_error")
+#: The signals a press log keeps: the above, the tracked reference, the true joint angles (the
+#: link normal of the force comparison), the hand's phase (the windows) and the force sensor
+#: (link, distance, base-frame point and force, normal force, J_cᵀF). The controller's own
+#: estimate, the commanded torque and the other ground truth are left out.
+PRESS_SIGNALS = (
+    "time",
+    "hand_phase",
+    "q_true",
+    "q_ref",
+    *VALIDATION_SIGNALS,
+    "contact_link",
+    "contact_distance",
+    "contact_point",
+    "contact_force",
+    "contact_normal_force",
+    "contact_tau",
+)
+
+
+def _arm_parameters(robot: sim.RobotConfig, mismatch: float) -> dict[str, dict[str, list[float]]]:
+    """The controller's nominal arm and the simulated (true) one of a mismatch factor."""
+    arm = robot.build()
+    world = sim.World(arm, mismatch=sim.ModelMismatch(mismatch, mismatch, mismatch))
+    nominal = {
+        "lengths": list(arm.lengths),
+        "masses": list(arm.masses),
+        "inertias": list(arm.inertias),
+        "com": list(arm.com),
+    }
+    true = {
+        "lengths": list(arm.lengths),
+        "masses": list(world.masses),
+        "inertias": list(world.inertias),
+        "com": list(world.com),
+    }
+    return {"nominal_arm": nominal, "true_arm": true}
+
+
+#: The windows the press metrics use (s): the steady hold starts ``settle_s`` after the hand
+#: reaches its hold force, "end of hold" is its last ``end_s``, the point's max error is taken
+#: from ``point_from_touch_s`` after the first touch to the end of the hold.
+_WINDOWS = {
+    "settle_s": inspect.signature(press_windows).parameters["settle"].default,
+    "end_s": inspect.signature(press_windows).parameters["final"].default,
+    "point_from_touch_s": CONVERGENCE_DELAY,
+}
+
+
+def _case_meta(case: RobustnessCase, setup: str) -> dict[str, Any]:
+    return {
+        "case": dataclasses.asdict(case),
+        "setup": setup,
+        "mismatch": {"mass": case.mismatch, "inertia": case.mismatch, "com": case.mismatch},
+    }
+
+
+def _validation_log(
     calibration: Calibration,
     case: RobustnessCase,
     duration: float,
     seed: int,
     residuals: Sequence[str],
-) -> dict[str, float]:
+) -> sim.Log:
+    """The free motion of `case`'s world on the validation trajectory, as a log that carries
+    what `false_alarms_per_hour` needs (`VALIDATION_SIGNALS` and ``meta["phri_robustness"]``)."""
     st = calibration.setup
     sc = _free_motion(st.sensors, st.friction, duration, "validation", seed, case.links).replace(
         name=f"robustness validation {st.name}"
     )
-    log = sim.run(_with_case(sc, case), progress=False)
-    arm = sim.Scenario.from_dict(log.meta["scenario"]).robot.build()
-    specs = tuple(s for s in residual_specs(calibration.observer_gains) if s.key in residuals)
-    res = sim.replay_residuals(arm, log, specs)
-    skip = round(STARTUP / float(log.meta["dt"]))
-    hours = (duration - STARTUP) / 3600.0
+    sc = _with_case(sc, case)
+    log = sim.run(sc, progress=False)
+    keys = [s.key for s in residual_specs(calibration.observer_gains) if s.key in residuals]
+    meta = {
+        **_case_meta(case, st.name),
+        "role": "validation",
+        "duration_s": float(duration),
+        "startup_s": STARTUP,
+        "observer_gains": list(calibration.observer_gains),
+        "residuals": keys,
+        "thresholds": {k: calibration.thresholds[k].tolist() for k in keys},
+        "release": {k: calibration.release(k).tolist() for k in keys},
+        **_arm_parameters(sc.robot, case.mismatch),
+    }
+    return sim.Log({k: log[k] for k in VALIDATION_SIGNALS}, {**log.meta, "phri_robustness": meta})
+
+
+def false_alarms_per_hour(validation: sim.Log) -> dict[str, float]:
+    """Per residual key: detections over a validation log's free motion after its first
+    ``startup_s`` (0.5 s), per hour of the counted time. The residuals are replayed from the log
+    (`phri.sim.replay_residuals`) and detected with the thresholds and release levels of
+    ``meta["phri_robustness"]``."""
+    vm = validation.meta["phri_robustness"]
+    arm = sim.Scenario.from_dict(validation.meta["scenario"]).robot.build()
+    gains = tuple(float(g) for g in vm["observer_gains"])
+    specs = tuple(s for s in residual_specs(gains) if s.key in vm["residuals"])
+    res = sim.replay_residuals(arm, validation, specs)
+    dt = float(validation.meta["dt"])
+    skip = round(float(vm["startup_s"]) / dt)
+    hours = (float(vm["duration_s"]) - float(vm["startup_s"])) / 3600.0
     return {
-        k: detect(r, calibration.thresholds[k], calibration.release(k)).count(skip) / hours
+        k: detect(
+            r,
+            np.asarray(vm["thresholds"][k], dtype=np.float64),
+            np.asarray(vm["release"][k], dtype=np.float64),
+        ).count(skip)
+        / hours
         for k, r in res.items()
     }
+
+
+def force_errors(log: sim.Log, force: np.ndarray, window: slice) -> dict[str, float]:
+    """The contact force estimate `force` ((T, 2), base frame, N) against the force sensor's
+    over `window`, each in % of the peak measured |F| over the window:
+
+    * ``force_vector_error_pct``: RMS of |F̂ − F| (the full vector);
+    * ``force_normal_error_pct``: RMS of (F̂ − F)·y_k, y_k the pressed link's normal (from the
+      true joint angles): the part a normal-force estimator (k = 1) estimates;
+    * ``force_magnitude_rmse_pct``: RMS of |F̂| − |F|.
+    """
+    link = int(log.meta["hand"]["link"])
+    arm = sim.Scenario.from_dict(log.meta["scenario"]).robot.build()
+    _, angles = sim.geometry.link_frames(arm, np.asarray(log.q_true, dtype=np.float64)[window])
+    y = np.stack([-np.sin(angles[:, link]), np.cos(angles[:, link])], axis=1)
+    f = np.asarray(log.contact_force, dtype=np.float64)[window]
+    e = np.asarray(force, dtype=np.float64)[window] - f
+    peak = float(np.max(np.hypot(f[:, 0], f[:, 1])))
+
+    def pct(x: np.ndarray) -> float:
+        return float(100.0 * np.sqrt(np.mean(x**2)) / peak)
+
+    mag = np.hypot(*np.asarray(force, dtype=np.float64)[window].T) - np.hypot(f[:, 0], f[:, 1])
+    return {
+        "force_vector_error_pct": pct(np.hypot(e[:, 0], e[:, 1])),
+        "force_normal_error_pct": pct(np.einsum("ij,ij->i", e, y)),
+        "force_magnitude_rmse_pct": pct(mag),
+    }
+
+
+def analyse_robustness_case(press: sim.Log, validation: sim.Log) -> list[dict[str, Any]]:
+    """The rows of one robustness case (one per residual; see `robustness`), recomputed from its
+    two logs alone: the press (an Experiment 1 log, `analyse_experiment_1`, plus
+    ``meta["phri_robustness"]``) and the free motion of the same world (`false_alarms_per_hour`)."""
+    pm = press.meta["phri_robustness"]
+    case = pm["case"]
+    res = analyse_experiment_1(press)
+    false = false_alarms_per_hour(validation)
+    hold = res.windows.hold
+    f = np.asarray(press.contact_force, dtype=np.float64)[hold]
+    fn = np.asarray(press.contact_normal_force, dtype=np.float64)[hold]
+    ft = np.sqrt(np.maximum(np.einsum("ij,ij->i", f, f) - fn**2, 0.0))
+    tangential = float(np.max(ft / np.maximum(np.abs(fn), 1e-9)))
+    compared = pm["force_compared"]
+    rows = []
+    for key in pm["residuals"]:
+        m = res.metrics["residuals"][key]
+        delay = m["detection_delay_ms"]
+        detected = delay is not None
+        errors = force_errors(press, res.estimates[key]["adaptive"].force, hold)
+        row: dict[str, Any] = {
+            "case": case["name"],
+            "family": case["family"],
+            "value": case["value"],
+            "label": case["label"],
+            "residual": key,
+            "press_log": case["slug"],
+            "validation_log": pm["validation_log"],
+            "detection_delay_ms": delay,
+            "false_alarms_per_hour": false[key],
+            "force_compared": compared,
+            "force_error_pct": (errors[f"force_{compared}_error_pct"] if detected else None),
+            **{k: (v if detected else None) for k, v in errors.items()},
+            "point_max_cm": m["point_normalised_max_offset_cm"] if detected else None,
+            "point_end_cm": m["point_normalised_end_offset_cm"] if detected else None,
+            "point_paper_law_max_cm": m["point_adaptive_max_offset_cm"] if detected else None,
+            "tangential_ratio": tangential,
+        }
+        reasons = []
+        if not detected:
+            reasons.append("never detected")
+        else:
+            if not row["force_error_pct"] <= BREAK_FORCE_RMSE_PCT:
+                reasons.append(f"force error {row['force_error_pct']:.1f} % ({compared})")
+            if not row["point_max_cm"] <= BREAK_POINT_CM:
+                reasons.append(f"point error {row['point_max_cm']:.1f} cm")
+        if false[key] > 0.0:
+            reasons.append(f"{false[key]:.0f} false alarms/h")
+        row["reasons"] = reasons
+        row["breaks"] = bool(reasons)
+        rows.append(row)
+    return rows
 
 
 def robustness(
@@ -298,26 +508,35 @@ def robustness(
     seed: int = 0,
 ) -> RobustnessResult:
     """Runs every case (`CASES`) with the thresholds of `calibration` (calibrated on the nominal
-    model) and measures, per residual key of `residuals`:
+    model) and measures, per residual key of `residuals` (`analyse_robustness_case`, from the
+    logs kept in `RobustnessResult.logs`):
 
     * ``detection_delay_ms``: first detection after the first touch (None: never detected).
     * ``false_alarms_per_hour``: detections over `validation_s` (s) of free motion on the
       validation trajectory (noise seed `seed` + 1) in the perturbed world, after its first 0.5 s.
-    * ``force_rmse_pct``: |F̂| − |F| over the steady hold, RMS in % of the peak |F|.
+    * ``force_error_pct``: the adaptive estimate of the force against the force sensor's over the
+      steady hold (0.5 s after the hand reaches its hold force to the end of the hold), RMS in %
+      of the peak measured |F| there: of the base-frame vector F̂ − F when the pressed link has
+      k ≥ 2 (the estimator estimates the full vector), of its component along the link normal
+      y_k when k = 1 (the estimator estimates the normal force only); ``force_compared`` says
+      which ("vector" or "normal"). `force_errors` gives all three (vector, normal, |F̂| − |F|)
+      for every case.
     * ``point_max_cm``, ``point_end_cm``: the normalised-law adaptive point against the force
       sensor's point, max |error| from 1 s after the touch to the end of the hold and the signed
       mean error over its last 100 ms (cm); ``point_paper_law_max_cm`` the same max for the
       paper's ratio law.
     * ``tangential_ratio``: max |F_t| / |F_n| of the measured force over the hold (the share the
       normal-force premise leaves out).
-    * ``breaks``: whether the method breaks in this case (`BREAK_FORCE_RMSE_PCT`,
-      `BREAK_POINT_CM`, any false alarm, or no detection), ``reasons`` which of them.
+    * ``breaks``: whether the method breaks in this case (`BREAK_FORCE_RMSE_PCT` on
+      ``force_error_pct``, `BREAK_POINT_CM`, any false alarm, or no detection), ``reasons``
+      which of them.
 
     `breaks` of the result holds, per family and residual, the case of smallest |value| in which
     the method breaks, with the reasons (None: it holds in every case).
     """
     out = RobustnessResult(calibration.setup.name, float(validation_s))
     gains = calibration.observer_gains
+    keys = [s.key for s in residual_specs(gains) if s.key in residuals]
     three: Calibration | None = None
     for case in cases:
         cal = calibration
@@ -338,59 +557,38 @@ def robustness(
                 ),
                 case,
             )
+        if case.validation_slug not in out.logs:
+            out.logs[case.validation_slug] = _validation_log(
+                cal, case, validation_s, seed + 1, residuals
+            )
         log = sim.run(sc, progress=False)
+        assert sc.hand is not None
         meta = {
             "experiment": 1,
             "setup": calibration.setup.name,
             "force": 15.0,
-            "distance": THREE_LINK_DISTANCE if case.links == 3 else 0.30,
+            "distance": sc.hand.distance,
             "observer_gains": list(gains),
-            "residuals": [s.key for s in residual_specs(gains) if s.key in residuals],
+            "residuals": keys,
             "thresholds": {k: v.tolist() for k, v in cal.thresholds.items()},
             "estimator_gain": 10.0,
             "min_force": 0.5,
         }
-        res = analyse_experiment_1(
-            sim.Log(log.signals, {**log.meta, "phri_experiment": meta}), setup=calibration.setup
+        robust = {
+            **_case_meta(case, calibration.setup.name),
+            "role": "press",
+            "residuals": keys,
+            "validation_log": case.validation_slug,
+            "force_compared": "vector" if sc.hand.link >= 2 else "normal",
+            "windows": _WINDOWS,
+            **_arm_parameters(sc.robot, case.mismatch),
+        }
+        press = sim.Log(
+            {k: log[k] for k in PRESS_SIGNALS},
+            {**log.meta, "phri_experiment": meta, "phri_robustness": robust},
         )
-        false = _false_alarms_per_hour(cal, case, validation_s, seed + 1, residuals)
-        hold = res.windows.hold
-        f = np.asarray(log.contact_force, dtype=np.float64)[hold]
-        fn = np.asarray(log.contact_normal_force, dtype=np.float64)[hold]
-        ft = np.sqrt(np.maximum(np.einsum("ij,ij->i", f, f) - fn**2, 0.0))
-        tangential = float(np.max(ft / np.maximum(np.abs(fn), 1e-9)))
-        for key in residuals:
-            m = res.metrics["residuals"][key]
-            delay = m["detection_delay_ms"]
-            row = {
-                "case": case.name,
-                "family": case.family,
-                "value": case.value,
-                "label": case.label,
-                "residual": key,
-                "detection_delay_ms": delay,
-                "false_alarms_per_hour": false[key],
-                "force_rmse_pct": m["force_rmse_pct"] if delay is not None else None,
-                "point_max_cm": m["point_normalised_max_offset_cm"] if delay is not None else None,
-                "point_end_cm": m["point_normalised_end_offset_cm"] if delay is not None else None,
-                "point_paper_law_max_cm": (
-                    m["point_adaptive_max_offset_cm"] if delay is not None else None
-                ),
-                "tangential_ratio": tangential,
-            }
-            reasons = []
-            if delay is None:
-                reasons.append("never detected")
-            else:
-                if not row["force_rmse_pct"] <= BREAK_FORCE_RMSE_PCT:
-                    reasons.append(f"force RMSE {row['force_rmse_pct']:.1f} %")
-                if not row["point_max_cm"] <= BREAK_POINT_CM:
-                    reasons.append(f"point error {row['point_max_cm']:.1f} cm")
-            if false[key] > 0.0:
-                reasons.append(f"{false[key]:.0f} false alarms/h")
-            row["reasons"] = reasons
-            row["breaks"] = bool(reasons)
-            out.rows.append(row)
+        out.logs[case.slug] = press
+        out.rows += analyse_robustness_case(press, out.logs[case.validation_slug])
     for family in dict.fromkeys(c.family for c in cases):
         out.breaks[family] = {}
         for key in residuals:

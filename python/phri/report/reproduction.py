@@ -9,6 +9,9 @@ Layout of the output directory::
                fig_detection.png, animation_experiment1.gif
     logs/      experiment1_<setup>.npz, experiment2_<setup>_<residual>.npz (phri.sim format;
                `phri plot LOG.npz` redraws a log's figures)
+    logs/robustness/<setup>/  press_<case>.npz and validation_<arm>_<mismatch>.npz: every
+               robustness run, with the signals its metrics are computed from
+               (`phri.experiments.robustness.analyse_robustness_case` recomputes the rows)
 
 The report is built once as a list of blocks (headings, paragraphs, tables, images) and
 rendered to both Markdown and HTML, so the two cannot disagree.
@@ -328,15 +331,36 @@ def _robustness_section(rep: Reproduction, fig: str | None) -> list[Block]:
             "nominal model, and a hand with surface friction μ sliding 6 cm along the link "
             "during the hold (a moving contact; while it slides the tangential force reaches "
             "μ × the normal force, which the two-link estimator's normal-force premise leaves "
-            "out). Per residual: the detection delay; false alarms per hour of free motion on "
-            "the validation trajectory in the same perturbed world; the force RMSE over the "
-            "steady hold (% of the peak); the normalised-law adaptive point's max error from "
-            "1 s after the touch (and the paper's law's). A method breaks in a case when it "
-            f"raises a false alarm, never detects, or its force RMSE exceeds "
-            f"{fmt(BREAK_FORCE_RMSE_PCT)} % or its point error {fmt(BREAK_POINT_CM)} cm. "
-            "The 3-link cases press the last link of a 3-link arm (0.5, 0.4, 0.3 m; its own "
-            "calibrated thresholds): k = 2, the general least squares of eq. 17 estimates the "
-            "full force vector, tangential part included."
+            "out). The 3-link cases press the last link of a 3-link arm (0.5, 0.4, 0.3 m; its "
+            "own calibrated thresholds): k = 2, the general least squares of eq. 17 estimates "
+            "the full force vector, tangential part included."
+        ),
+        Bullets(
+            [
+                "delay: first detection after the first tick the force sensor reports a touch "
+                "(ms);",
+                "false alarms / h: detections in the validation free motion of the same "
+                "perturbed world (no hand; the controller's nominal model; noise seed of its "
+                "own) after its first 0.5 s, per hour of the counted time;",
+                "force error: the adaptive estimate of the force against the force sensor's, "
+                "RMS over the steady hold (from 0.5 s after the hand reaches its hold force to "
+                "the end of the hold), in % of the peak measured |F| there. Compared (column "
+                "'compared'): the base-frame vector F̂ − F where the estimator estimates the full "
+                "vector (k ≥ 2: the 3-link arm's last link); only the component along the link "
+                "normal y_k where it estimates the normal force (k = 1: link 2 of the two-link "
+                "arm). 'vector error' is the base-frame vector error in every case: on the "
+                "two-link arm it includes the tangential force the estimator cannot see;",
+                "point max: the normalised-law adaptive point against the force sensor's point "
+                "(distance along the link), max |error| from 1 s after the touch to the end of "
+                "the hold (cm); the paper's law beside it;",
+                f"a method breaks in a case when it raises a false alarm, never detects, or its "
+                f"force error exceeds {fmt(BREAK_FORCE_RMSE_PCT)} % or its point error "
+                f"{fmt(BREAK_POINT_CM)} cm;",
+                "every run is saved under logs/robustness/<setup>/ (press_<case>.npz, "
+                "validation_<arm>_<mismatch>.npz, float64, undecimated, with the thresholds, "
+                "release levels, gains, windows, the mismatch and the nominal and true arm "
+                "parameters in the metadata); the rows are recomputed from them alone.",
+            ]
         ),
     ]
     for setup, res in rep.robustness.items():
@@ -346,7 +370,9 @@ def _robustness_section(rep: Reproduction, fig: str | None) -> list[Block]:
                 r["residual"],
                 fmt(r["detection_delay_ms"]),
                 fmt(r["false_alarms_per_hour"]),
-                fmt(r["force_rmse_pct"]),
+                fmt(r["force_error_pct"]),
+                r["force_compared"],
+                fmt(r["force_vector_error_pct"]),
                 fmt(r["point_max_cm"]),
                 fmt(r["point_paper_law_max_cm"]),
                 fmt(r["tangential_ratio"], 2),
@@ -362,7 +388,9 @@ def _robustness_section(rep: Reproduction, fig: str | None) -> list[Block]:
                     "residual",
                     "delay (ms)",
                     "false alarms / h",
-                    "force RMSE (%)",
+                    "force error (%)",
+                    "compared",
+                    "vector error (%)",
                     "point max (cm)",
                     "paper's law (cm)",
                     "max F_t/F_n",
@@ -503,6 +531,11 @@ def write_report(
         written[f"log experiment2 {key}"] = r.log.save(
             logs_dir / f"experiment2_{setup}_{residual}.npz"
         )
+    for setup, res in rep.robustness.items():
+        robust_dir = logs_dir / "robustness" / setup
+        robust_dir.mkdir(parents=True, exist_ok=True)
+        for stem, log in res.logs.items():
+            written[f"log robustness {setup} {stem}"] = log.save(robust_dir / f"{stem}.npz")
     stage("figures")
     figures = reproduction_figures(rep, figs_dir, animation=animation)
     written.update(figures)

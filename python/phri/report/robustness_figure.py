@@ -20,7 +20,7 @@ __all__ = ["robustness_figure"]
 METRICS = (
     ("detection_delay_ms", "detection delay (ms)", False),
     ("false_alarms_per_hour", "false alarms per hour", True),
-    ("force_rmse_pct", "force RMSE (% of peak)", False),
+    ("force_error_pct", "force error (% of peak)", False),
     ("point_max_cm", "max |point error| (cm)", False),
 )
 
