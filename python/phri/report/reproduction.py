@@ -467,9 +467,10 @@ def _method_section(rep: Reproduction) -> list[Block]:
                 "torque, over the steady hold.",
                 "Windows: the steady hold is the hand's hold phase from 0.5 s after its start; "
                 "'end of hold' is its last 100 ms; the contact runs from the first to the last "
-                "tick the force sensor reports a touch. Force errors compare |F̂| with the "
-                "sensor's |F| and are in % of the peak |F| over the steady hold; moments are in "
-                "% of |F|·l with l = 0.40 m (link 2).",
+                "tick the force sensor reports a touch. Force errors of Experiment 1 compare |F̂| "
+                "with the sensor's |F| and are in % of the peak |F| over the steady hold (the "
+                "robustness table compares the vector or the normal component: see its "
+                "section); moments are in % of |F|·l with l = 0.40 m (link 2).",
                 "Error-residual reaction: the solved estimate (I + M K_C)⁻¹ M K_P (q − q_d) "
                 "starts near the raw residual divided by 1 + K_C λ_max(M) (the arm has not "
                 "yielded yet), so phri.Controller tests the release on the raw residual until "
