@@ -30,7 +30,13 @@ from .exp2 import (
     reaction_gain,
 )
 from .reproduce import Reproduction, reproduce, sensitivity_rows, stage_count
-from .robustness import CASES, RobustnessCase, RobustnessResult, robustness
+from .robustness import (
+    CASES,
+    RobustnessCase,
+    RobustnessResult,
+    analyse_robustness_case,
+    robustness,
+)
 from .saved import analyse_log
 from .sensor_quality import sensor_quality_table
 from .setups import (
@@ -68,6 +74,7 @@ __all__ = [
     "analyse_experiment_1",
     "analyse_experiment_2",
     "analyse_log",
+    "analyse_robustness_case",
     "calibrate",
     "detect",
     "estimate_contact",
