@@ -456,3 +456,14 @@ def test_robustness_force_vector_error_shows_the_tangential_force(rep):
 
     assert row("hand friction")["force_vector_error_pct"] > 35.0
     assert row("3-link arm")["force_vector_error_pct"] < 5.0
+
+
+def test_robustness_force_is_the_same_for_both_adaptive_laws(rep):
+    """The force the robustness table judges is the ratio law's; the normalised law changes
+    only the point, so its force is the same (k = 1 and k = 2)."""
+    for stem in ("press_hand_mu0.5", "press_3links_mu0.5"):
+        res = experiments.analyse_experiment_1(rep.robustness["clean"].logs[stem])
+        for key, est in res.estimates.items():
+            np.testing.assert_allclose(
+                est["normalised"].force, est["adaptive"].force, rtol=0, atol=1e-9, err_msg=key
+            )

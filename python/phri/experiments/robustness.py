@@ -514,13 +514,13 @@ def robustness(
     * ``detection_delay_ms``: first detection after the first touch (None: never detected).
     * ``false_alarms_per_hour``: detections over `validation_s` (s) of free motion on the
       validation trajectory (noise seed `seed` + 1) in the perturbed world, after its first 0.5 s.
-    * ``force_error_pct``: the adaptive estimate of the force against the force sensor's over the
-      steady hold (0.5 s after the hand reaches its hold force to the end of the hold), RMS in %
-      of the peak measured |F| there: of the base-frame vector F̂ − F when the pressed link has
-      k ≥ 2 (the estimator estimates the full vector), of its component along the link normal
-      y_k when k = 1 (the estimator estimates the normal force only); ``force_compared`` says
-      which ("vector" or "normal"). `force_errors` gives all three (vector, normal, |F̂| − |F|)
-      for every case.
+    * ``force_error_pct``: the adaptive estimate of the force (the same for both laws)
+      against the force sensor's over the steady hold (0.5 s after the hand reaches its hold
+      force to the end of the hold), RMS in % of the peak measured |F| there: of the
+      base-frame vector F̂ − F when the pressed link has k ≥ 2 (the estimator estimates the
+      full vector), of its component along the link normal y_k when k = 1 (the estimator
+      estimates the normal force only); ``force_compared`` says which ("vector" or "normal").
+      `force_errors` gives all three (vector, normal, |F̂| − |F|) for every case.
     * ``point_max_cm``, ``point_end_cm``: the normalised-law adaptive point against the force
       sensor's point, max |error| from 1 s after the touch to the end of the hold and the signed
       mean error over its last 100 ms (cm); ``point_paper_law_max_cm`` the same max for the
@@ -581,6 +581,12 @@ def robustness(
             "validation_log": case.validation_slug,
             "force_compared": "vector" if sc.hand.link >= 2 else "normal",
             "windows": _WINDOWS,
+            "estimates": {
+                "force": "adaptive, ratio law (the force is the same for both laws)",
+                "point": "adaptive, normalised law",
+                "point_paper_law": "adaptive, ratio law",
+            },
+            "break": {"force_error_pct": BREAK_FORCE_RMSE_PCT, "point_cm": BREAK_POINT_CM},
             **_arm_parameters(sc.robot, case.mismatch),
         }
         press = sim.Log(

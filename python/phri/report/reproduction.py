@@ -342,7 +342,8 @@ def _robustness_section(rep: Reproduction, fig: str | None) -> list[Block]:
                 "false alarms / h: detections in the validation free motion of the same "
                 "perturbed world (no hand; the controller's nominal model; noise seed of its "
                 "own) after its first 0.5 s, per hour of the counted time;",
-                "force error: the adaptive estimate of the force against the force sensor's, "
+                "force error: the adaptive estimate of the force (the same for both laws) against "
+                "the force sensor's, "
                 "RMS over the steady hold (from 0.5 s after the hand reaches its hold force to "
                 "the end of the hold), in % of the peak measured |F| there. Compared (column "
                 "'compared'): the base-frame vector F̂ − F where the estimator estimates the full "
