@@ -206,6 +206,14 @@ def test_robustness_logs_are_saved_small_and_complete(out):
             np.testing.assert_allclose(
                 meta["true_arm"]["masses"], np.multiply(meta["nominal_arm"]["masses"], factor)
             )
+            # The error residual follows from the saved signals and the nominal model:
+            # M(q) K_P (q − q_ref), q measured (checked every 50th tick).
+            sc = sim.Scenario.from_dict(log.meta["scenario"])
+            arm, kp = sc.robot.build(), np.asarray(sc.controller.kp)
+            for k in range(0, len(log), 50):
+                q = log.q_meas[k]
+                r = np.asarray(arm.mass_matrix(q)) @ (kp * (q - log.q_ref[k]))
+                np.testing.assert_allclose(r, log.r_error[k], rtol=0, atol=1e-9)
             for name in log.names:
                 if log[name].dtype.kind == "f":
                     assert log[name].dtype == np.float64, (path, name)

@@ -302,20 +302,19 @@ def _three_link_press(calibration: Calibration, seed: int) -> sim.Scenario:
 
 
 #: The signals a validation log keeps: what the replayed residuals and their detection read
-#: (the measured q and qd, the applied torque and the controller's error residual), float64 and
-#: undecimated. The rest of a free-motion run (time and the tracked reference follow from
-#: ``meta["dt"]`` and the scenario's trajectory; ground truth; the idle estimator and force
-#: sensor) is left out to keep the file small.
-VALIDATION_SIGNALS = ("q_meas", "qd_meas", "tau_applied", "r_error")
-#: The signals a press log keeps: the above, the tracked reference, the true joint angles (the
-#: link normal of the force comparison), the hand's phase (the windows) and the force sensor
-#: (link, distance, base-frame point and force, normal force, J_cᵀF). The controller's own
-#: estimate, the commanded torque and the other ground truth are left out.
+#: (the measured q and qd, the applied torque and the controller's error residual) and the
+#: tracked reference (an error residual recomputed from the model needs it), float64 and
+#: undecimated. The rest of a free-motion run (the time, k·``meta["dt"]``; ground truth; the
+#: idle estimator and force sensor) is left out to keep the file small.
+VALIDATION_SIGNALS = ("q_meas", "qd_meas", "tau_applied", "q_ref", "r_error")
+#: The signals a press log keeps: the above, the time, the true joint angles (the link normal of
+#: the force comparison), the hand's phase (the windows) and the force sensor (link, distance,
+#: base-frame point and force, normal force, J_cᵀF). The controller's own estimate, the
+#: commanded torque and the other ground truth are left out.
 PRESS_SIGNALS = (
     "time",
     "hand_phase",
     "q_true",
-    "q_ref",
     *VALIDATION_SIGNALS,
     "contact_link",
     "contact_distance",
