@@ -22,7 +22,8 @@ use crate::arm::{PlanarArm, SizedModel};
 use crate::dim::Dim;
 use crate::dynamics::{SizedWorkspace, Workspace, with_model};
 use crate::error::{
-    Error, Result, check_finite, check_positive, check_positive_scalar, expand_per_joint,
+    Error, Result, all_finite, check_finite, check_positive, check_positive_scalar,
+    expand_per_joint,
 };
 use crate::friction::JointFriction;
 use crate::model::Model;
@@ -186,10 +187,12 @@ impl<D: Dim> Momentum<D> {
         }
     }
 
-    /// Validated construction (the checks and messages of [`ObserverCore::try_new`]): held
-    /// torque, no friction.
+    /// Validated construction (the checks and messages of [`ObserverCore::try_new`], including
+    /// the stability bound `K_I·dt < 2`): held torque, no friction.
     pub(crate) fn try_new(dim: D, gain: &[f64], dt: f64) -> Result<Self> {
-        Self::try_with(dim, gain, dt, ObserverOptions::default())
+        let obs = Self::try_with(dim, gain, dt, ObserverOptions::default())?;
+        check_observer_gain("gain", obs.gain(), dt)?;
+        Ok(obs)
     }
 
     /// Validated construction with `options` (the friction checked against `dim`).
@@ -299,6 +302,58 @@ impl<D: Dim> Momentum<D> {
         self.state.start(self.p.as_ref(), self.beta.as_ref(), tau);
     }
 
+    /// [`Momentum::reset`] refusing (changing nothing) when the terms at (q, qd) are not
+    /// finite; `q` is for the message.
+    pub(crate) fn try_reset<M: Model<Dim = D>>(
+        &mut self,
+        model: &M,
+        ws: &mut M::Workspace,
+        q: &[f64],
+        qd: &[f64],
+        tau: Option<&[f64]>,
+    ) -> Result<()> {
+        self.own_terms(model, ws, qd);
+        let finite = all_finite(self.p.as_ref()) && all_finite(self.beta.as_ref());
+        overflow_unless(finite, "the momentum M(q) qd", q, &[("qd", qd)])?;
+        self.state.start(self.p.as_ref(), self.beta.as_ref(), tau);
+        Ok(())
+    }
+
+    /// [`Momentum::update`] refusing (changing nothing) when the new residual is not finite;
+    /// `q` is for the message. `saved` holds the state while the update is tried.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn try_update<M: Model<Dim = D>>(
+        &mut self,
+        model: &M,
+        ws: &mut M::Workspace,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        dt: f64,
+        saved: &mut [D::Vector; 4],
+    ) -> Result<()> {
+        let st = &self.state;
+        saved[0].as_mut().copy_from_slice(st.integral.as_ref());
+        saved[1].as_mut().copy_from_slice(st.r.as_ref());
+        saved[2].as_mut().copy_from_slice(st.beta_prev.as_ref());
+        saved[3].as_mut().copy_from_slice(st.tau_prev.as_ref());
+        self.update(model, ws, qd, tau, dt);
+        let st = &mut self.state;
+        let finite = all_finite(st.r.as_ref()) && all_finite(st.integral.as_ref());
+        if !finite {
+            st.integral.as_mut().copy_from_slice(saved[0].as_ref());
+            st.r.as_mut().copy_from_slice(saved[1].as_ref());
+            st.beta_prev.as_mut().copy_from_slice(saved[2].as_ref());
+            st.tau_prev.as_mut().copy_from_slice(saved[3].as_ref());
+        }
+        overflow_unless(
+            finite,
+            "the momentum residual",
+            q,
+            &[("qd", qd), ("tau", tau)],
+        )
+    }
+
     /// One update with the kinematics of the new q in `ws`, the new qd, `tau` (held: the torque
     /// of the period that ended; sampled: the sample at the new q) over a period of `dt` s.
     #[inline]
@@ -313,6 +368,45 @@ impl<D: Dim> Momentum<D> {
         self.own_terms(model, ws, qd);
         self.state
             .advance(self.p.as_ref(), self.beta.as_ref(), tau, dt);
+    }
+}
+
+/// `Ok` if `finite`, else the overflow of `what` blamed on the largest input (q as an angle).
+fn overflow_unless(
+    finite: bool,
+    what: &'static str,
+    q: &[f64],
+    inputs: &[(&'static str, &[f64])],
+) -> Result<()> {
+    if finite {
+        return Ok(());
+    }
+    crate::error::check_overflow_of_state(what, &[f64::NAN], &[("q", q)], inputs)
+}
+
+/// Refuses `K_I dt ≥ 2` on any joint: the discrete observer's pole `1 − K_I dt` is then on or
+/// outside the unit circle and the residual diverges instead of tracking `tau_ext`
+/// (`docs/residuals.md`). `arg` names the gain as the caller knows it (`gain`,
+/// `observer_gain`).
+pub fn check_observer_gain(arg: &'static str, gain: &[f64], dt: f64) -> Result<()> {
+    match gain.iter().position(|&k| !(k * dt < 2.0)) {
+        None => Ok(()),
+        Some(i) => {
+            let joint = if gain.iter().all(|&k| k == gain[i]) {
+                String::new()
+            } else {
+                format!(" on joint {i}")
+            };
+            Err(Error::Invalid {
+                arg,
+                reason: format!(
+                    "K_I·dt = {:?}{joint} must be < 2 for the discrete observer to be stable \
+                     (K_I < {:?} 1/s at dt = {dt:?} s)",
+                    gain[i] * dt,
+                    2.0 / dt
+                ),
+            })
+        }
     }
 }
 
@@ -394,6 +488,8 @@ struct ObserverUnit<D: Dim> {
     model: PlanarModel<D>,
     ws: PlanarWorkspace<D>,
     state: Momentum<D>,
+    /// The state kept while an update is tried (restored when it overflows).
+    saved: [D::Vector; 4],
 }
 
 type ObserverUnitOf<D> = ObserverUnit<D>;
@@ -425,14 +521,17 @@ impl MomentumObserver {
         dt: f64,
         options: ObserverOptions,
     ) -> Result<Self> {
-        Ok(Self {
+        let obs = Self {
             arm: arm.clone(),
             unit: map_size!(&arm.model, SizedModel => SizedObserver, m => ObserverUnit {
                 model: m.clone(),
                 ws: m.workspace(),
                 state: Momentum::try_with(m.dim(), gain, dt, options.clone())?,
+                saved: [m.dim().vector(), m.dim().vector(), m.dim().vector(), m.dim().vector()],
             }),
-        })
+        };
+        check_observer_gain("gain", obs.gain(), dt)?;
+        Ok(obs)
     }
     /// The observer gains K_I (1/s).
     pub fn gain(&self) -> &[f64] {
@@ -486,16 +585,15 @@ impl MomentumObserver {
         self.arm.check_state("qd", qd)?;
         each_size!(&mut self.unit, SizedObserver, u => {
             u.model.update_kinematics(q, &mut u.ws);
-            u.state.reset(&u.model, &mut u.ws, qd, tau);
-        });
-        Ok(())
+            u.state.try_reset(&u.model, &mut u.ws, q, qd, tau)
+        })
     }
 
     /// One update with the new measurement (q, qd) and `tau` (N·m): with a held torque the
     /// torque applied over the period that just ended, with a sampled one the torque sample at
-    /// (q, qd). The period is the observer's `dt`. Returns r (N·m). Validated; on error nothing
-    /// changes. If the observer was never reset, this call resets it at (q, qd) (and `tau`)
-    /// and returns r = 0.
+    /// (q, qd). The period is the observer's `dt`. Returns r (N·m). Validated; on error
+    /// (including a finite state so large that the residual overflows) nothing changes. If the
+    /// observer was never reset, this call resets it at (q, qd) (and `tau`) and returns r = 0.
     pub fn update(&mut self, q: &[f64], qd: &[f64], tau: &[f64]) -> Result<&[f64]> {
         let dt = self.dt();
         self.update_dt(q, qd, tau, dt)
@@ -508,15 +606,15 @@ impl MomentumObserver {
         self.arm.check_state("qd", qd)?;
         self.arm.check_state("tau", tau)?;
         check_positive_scalar("dt", dt)?;
-        Ok(each_size!(&mut self.unit, SizedObserver, u => {
+        each_size!(&mut self.unit, SizedObserver, u => {
             u.model.update_kinematics(q, &mut u.ws);
             if u.state.is_initialized() {
-                u.state.update(&u.model, &mut u.ws, qd, tau, dt);
+                u.state.try_update(&u.model, &mut u.ws, q, qd, tau, dt, &mut u.saved)?;
             } else {
-                u.state.reset(&u.model, &mut u.ws, qd, Some(tau));
+                u.state.try_reset(&u.model, &mut u.ws, q, qd, Some(tau))?;
             }
-            u.state.residual()
-        }))
+            Ok(u.state.residual())
+        })
     }
 }
 
@@ -565,12 +663,16 @@ pub fn replay_observer_with(
 ) -> Result<Vec<f64>> {
     let n = arm.n();
     // Validates the gains and the period first (the order of the checks is part of the API).
-    let dt = match sampling {
-        Sampling::Period(dt) => dt,
-        // Every step has its own period; this one is never used.
-        Sampling::Times(_) => 1.0,
-    };
-    ObserverCore::try_new(arm, gain, dt)?;
+    match sampling {
+        Sampling::Period(dt) => {
+            ObserverCore::try_new(arm, gain, dt)?;
+        }
+        // An irregular log is not refused for a long gap (K_I·dt ≥ 2 over one step): a
+        // residual that diverges is refused below.
+        Sampling::Times(_) => {
+            check_positive("gain", &expand_per_joint("gain", gain, n)?)?;
+        }
+    }
     options.check(n)?;
     if q.len() % n != 0 || q.is_empty() {
         return Err(Error::Invalid {
@@ -593,10 +695,24 @@ pub fn replay_observer_with(
     check_finite("q", q)?;
     check_finite("qd", qd)?;
     check_finite("tau", tau)?;
-    let mut out = vec![0.0; q.len()];
+    let mut out = crate::error::try_buffer("q", "the residual log", q.len())?;
     each_size!(&arm.model, SizedModel, m => {
         replay(m, q, qd, tau, gain, sampling, options, &mut out)
     })?;
+    if let Sampling::Times(t) = sampling
+        && !all_finite(&out)
+    {
+        // A residual that diverged over irregular samples: blame the gain when a step was too
+        // long for it (the bound a fixed period checks at construction).
+        let longest = t.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+        check_observer_gain("gain", &expand_per_joint("gain", gain, n)?, longest)?;
+    }
+    crate::error::check_overflow_of_state(
+        "the momentum residual",
+        &out,
+        &[("q", q)],
+        &[("qd", qd), ("tau", tau)],
+    )?;
     Ok(out)
 }
 
@@ -782,5 +898,18 @@ pub fn error_residual_with(
         &mut scratch,
         &mut out,
     );
+    crate::error::check_overflow_of_state(
+        "the error residual",
+        &out,
+        &[],
+        &[
+            ("q", q),
+            ("q_ref", q_ref),
+            ("qd", qd),
+            ("qd_ref", qd_ref),
+            ("kp", &kp),
+            ("kd", kd.as_deref().unwrap_or(&[])),
+        ],
+    )?;
     Ok(out)
 }

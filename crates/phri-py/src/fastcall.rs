@@ -31,16 +31,19 @@ The fast path for plain floats: `step_scalars(q_0, …, q_{n−1}, qd_0, …, qd
 torque as a tuple of n floats; with n more values (the torque actually applied, N·m) it is
 `step(q, qd, tau_applied=…)`.";
 
-/// The method's body, called by CPython as `METH_FASTCALL`.
+/// The method's body, called by CPython as `METH_FASTCALL | METH_KEYWORDS` (so that a keyword
+/// is refused with `PhriError`, as by every other entry, not with the interpreter's
+/// `TypeError`).
 ///
 /// # Safety
 /// Called only by the interpreter through the descriptor `install` creates: the thread is
-/// attached, `slf` is a `phri.Controller` (the descriptor checks it) and `args` holds `nargs`
-/// valid borrowed references.
+/// attached, `slf` is a `phri.Controller` (the descriptor checks it), `args` holds `nargs`
+/// valid borrowed references and `kwnames` is null or a tuple of the keyword names.
 unsafe extern "C" fn step_scalars(
     slf: *mut ffi::PyObject,
-    args: *mut *mut ffi::PyObject,
+    args: *const *mut ffi::PyObject,
     nargs: ffi::Py_ssize_t,
+    kwnames: *mut ffi::PyObject,
 ) -> *mut ffi::PyObject {
     // SAFETY: CPython calls a method on an attached thread.
     let py = unsafe { Python::assume_attached() };
@@ -48,11 +51,25 @@ unsafe extern "C" fn step_scalars(
         // SAFETY: the descriptor has checked the type of `slf`, a borrowed reference that
         // outlives the call.
         let ctl = unsafe { Borrowed::from_ptr(py, slf).cast_unchecked::<PyController>() };
-        let mut ctl = ctl.try_borrow_mut().map_err(|_| {
-            PhriError::new_err(
-                "step_scalars: the controller is busy in another call (simulate in another thread?)",
-            )
-        })?;
+        if !kwnames.is_null() {
+            // SAFETY: a non-null `kwnames` is a tuple of strings, borrowed for the call.
+            let names = unsafe { Borrowed::from_ptr(py, kwnames) };
+            let shown: Vec<String> = names
+                .try_iter()
+                .map(|it| {
+                    it.filter_map(|k| k.ok().map(|k| format!("{:?}", k.to_string())))
+                        .collect()
+                })
+                .unwrap_or_default();
+            let shown = shown.join(", ");
+            return Err(PhriError::new_err(format!(
+                "{shown}: unknown keyword argument to Controller.step_scalars; it takes no \
+                 keyword arguments"
+            )));
+        }
+        let mut ctl = ctl
+            .try_borrow_mut()
+            .map_err(|_| crate::entry::busy("Controller"))?;
         let args: &[*mut ffi::PyObject] = match usize::try_from(nargs) {
             // SAFETY: CPython passes `nargs` valid pointers (and may pass a null one for none).
             Ok(len) if len > 0 => unsafe { std::slice::from_raw_parts(args, len) },
@@ -86,9 +103,9 @@ pub(crate) fn install(py: Python<'_>) -> PyResult<()> {
     let def = Box::leak(Box::new(ffi::PyMethodDef {
         ml_name: c"step_scalars".as_ptr(),
         ml_meth: ffi::PyMethodDefPointer {
-            PyCFunctionFast: step_scalars,
+            PyCFunctionFastWithKeywords: step_scalars,
         },
-        ml_flags: ffi::METH_FASTCALL,
+        ml_flags: ffi::METH_FASTCALL | ffi::METH_KEYWORDS,
         ml_doc: DOC.as_ptr() as *const c_char,
     }));
     // SAFETY: `class` is a live type object and `def` a valid definition that is never freed.

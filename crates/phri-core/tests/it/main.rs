@@ -9,4 +9,5 @@ mod identify;
 mod observer;
 mod observer_conventions;
 mod plant;
+mod reliability;
 mod replay;
