@@ -412,10 +412,16 @@ def test_memory_stays_flat_over_200_runs(tmp_path) -> None:
     stop = threading.Event()
     out = tmp_path / "mem.db"
 
+    # Processes an earlier test left running under pytest (a Dask cluster, a pool being torn
+    # down) are not the sweep's: only the children that appear during the run are counted.
+    before = {c.pid for c in me.children(recursive=True)}
+
     def watch() -> None:
         while not stop.is_set():
             total = me.memory_info().rss
             for c in me.children(recursive=True):
+                if c.pid in before:
+                    continue
                 try:
                     total += c.memory_info().rss
                 except psutil.Error:
