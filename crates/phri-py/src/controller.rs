@@ -1,7 +1,7 @@
 //! `phri.Controller` (the whole 1 kHz cycle in one call) and `phri.simulate` (closed loop with
 //! the exact plant).
 
-use numpy::{PyArray1, PyArrayMethods};
+use numpy::PyArray1;
 use phri_core::defaults::{ControllerOptions, ReactionKind};
 use phri_core::{
     AdaptiveLaw, ContactInput, Controller, DetectorConfig, EstimateStatus, EstimatorMethod,
@@ -12,7 +12,9 @@ use pyo3::types::{PyDict, PyTuple};
 
 use crate::arm::PyPlanarArm;
 use crate::contact::PyContactEstimate;
-use crate::conv::{read_link, read_per_joint, read_rows, read_vec, read_vec_into, vec_out};
+use crate::conv::{
+    mat_out, read_link, read_per_joint, read_rows, read_vec, read_vec_into, vec_out,
+};
 use crate::entry::{borrow, borrow_mut};
 use crate::errors::{IntoPyResult, PhriError, ShapeError};
 use crate::plant::PyPlant;
@@ -663,15 +665,6 @@ fn residual_name(kind: ResidualKind) -> &'static str {
     }
 }
 
-fn array2<'py>(
-    py: Python<'py>,
-    v: Vec<f64>,
-    rows: usize,
-    cols: usize,
-) -> PyResult<Bound<'py, PyAny>> {
-    Ok(PyArray1::from_vec(py, v).reshape([rows, cols])?.into_any())
-}
-
 /// Runs `controller` in closed loop with the exact `plant` for `steps` ticks (both with the
 /// same dt) and returns every signal as arrays: time (T,), q, qd, tau, r_momentum, r_error,
 /// tau_ext (true J[:2]ᵀF), q_ref (T, n), active (T,) bool, link (T,) int (−1: none),
@@ -760,17 +753,17 @@ pub fn simulate<'py>(
         let (t, n) = (log.steps, log.n);
         let d = PyDict::new(py);
         d.set_item("time", PyArray1::from_vec(py, log.time))?;
-        d.set_item("q", array2(py, log.q, t, n)?)?;
-        d.set_item("qd", array2(py, log.qd, t, n)?)?;
-        d.set_item("tau", array2(py, log.tau, t, n)?)?;
-        d.set_item("r_momentum", array2(py, log.r_momentum, t, n)?)?;
-        d.set_item("r_error", array2(py, log.r_error, t, n)?)?;
-        d.set_item("tau_ext", array2(py, log.tau_ext, t, n)?)?;
-        d.set_item("q_ref", array2(py, log.q_ref, t, n)?)?;
+        d.set_item("q", mat_out(py, log.q, t, n)?)?;
+        d.set_item("qd", mat_out(py, log.qd, t, n)?)?;
+        d.set_item("tau", mat_out(py, log.tau, t, n)?)?;
+        d.set_item("r_momentum", mat_out(py, log.r_momentum, t, n)?)?;
+        d.set_item("r_error", mat_out(py, log.r_error, t, n)?)?;
+        d.set_item("tau_ext", mat_out(py, log.tau_ext, t, n)?)?;
+        d.set_item("q_ref", mat_out(py, log.q_ref, t, n)?)?;
         d.set_item("active", PyArray1::from_vec(py, log.active))?;
         d.set_item("contact", PyArray1::from_vec(py, log.contact))?;
         d.set_item("link", PyArray1::from_vec(py, log.link))?;
-        d.set_item("est_force", array2(py, log.est_force, t, 2)?)?;
+        d.set_item("est_force", mat_out(py, log.est_force, t, 2)?)?;
         d.set_item(
             "est_normal_force",
             PyArray1::from_vec(py, log.est_normal_force),

@@ -1,6 +1,6 @@
 //! `phri.replay_contact`: detection, isolation and the contact estimate over a whole log.
 
-use numpy::{PyArray1, PyArrayMethods};
+use numpy::PyArray1;
 use phri_core::{
     CollisionDetector, ContactEstimator, DetectorConfig, EstimateStatus, EstimatorConfig,
     EstimatorMethod,
@@ -9,17 +9,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arm::PyPlanarArm;
-use crate::conv::{read_per_joint, read_rows};
+use crate::conv::{mat_out, read_per_joint, read_rows};
 use crate::errors::{IntoPyResult, PhriError, ShapeError};
-
-fn array2<'py>(
-    py: Python<'py>,
-    v: Vec<f64>,
-    rows: usize,
-    cols: usize,
-) -> PyResult<Bound<'py, PyAny>> {
-    Ok(PyArray1::from_vec(py, v).reshape([rows, cols])?.into_any())
-}
 
 /// Runs the detector and the contact estimator over a log (`docs/detection.md`,
 /// `docs/contact-estimation.md`), as the controller does each tick: `q` (rad) and `r` (N·m,
@@ -138,10 +129,10 @@ pub fn replay_contact<'py>(
         d.set_item("active", PyArray1::from_vec(py, rep.active))?;
         d.set_item("contact", PyArray1::from_vec(py, rep.contact))?;
         d.set_item("link", PyArray1::from_vec(py, rep.link))?;
-        d.set_item("est_force", array2(py, rep.force, steps, 2)?)?;
+        d.set_item("est_force", mat_out(py, rep.force, steps, 2)?)?;
         d.set_item("est_normal_force", PyArray1::from_vec(py, rep.normal_force))?;
         d.set_item("est_distance", PyArray1::from_vec(py, rep.distance))?;
-        d.set_item("est_point", array2(py, rep.point, steps, 2)?)?;
+        d.set_item("est_point", mat_out(py, rep.point, steps, 2)?)?;
         d.set_item("est_moment", PyArray1::from_vec(py, rep.moment))?;
         d.set_item("est_valid", PyArray1::from_vec(py, rep.valid))?;
         let status: Vec<i64> = rep.status.iter().map(|&c| i64::from(c)).collect();

@@ -29,6 +29,8 @@ import numpy as np
 from phri import PhriError
 from phri._core import MAX_LINKS
 
+from .jsonable import nesting
+
 __all__ = [
     "FORMAT",
     "FORMAT_VERSION",
@@ -298,28 +300,6 @@ def _read_array(p: Path, zf: zipfile.ZipFile, name: str) -> np.ndarray:
         ) from None
 
 
-def _nesting(text: str) -> int:
-    """The deepest nesting of brackets in JSON text, outside string literals."""
-    deepest = depth = 0
-    in_string = escaped = False
-    for ch in text:
-        if in_string:
-            if escaped:
-                escaped = False
-            elif ch == "\\":
-                escaped = True
-            elif ch == '"':
-                in_string = False
-        elif ch == '"':
-            in_string = True
-        elif ch in "[{":
-            depth += 1
-            deepest = max(deepest, depth)
-        elif ch in "]}":
-            depth -= 1
-    return deepest
-
-
 def _read_meta(p: Path, zf: zipfile.ZipFile, headers: dict) -> dict:
     if _META_KEY not in headers:
         raise PhriError(f"{p}: missing the {_META_KEY!r} metadata entry")
@@ -332,7 +312,7 @@ def _read_meta(p: Path, zf: zipfile.ZipFile, headers: dict) -> dict:
         )
     text = str(_read_array(p, zf, _META_KEY))
     # Deep nesting is refused before the parser sees it (json recurses once per level).
-    depth = _nesting(text)
+    depth = nesting(text)
     if depth > MAX_META_DEPTH:
         raise PhriError(
             f"{p}: entry {_META_KEY!r}: nested {depth} deep, more than {MAX_META_DEPTH}"
