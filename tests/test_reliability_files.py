@@ -85,6 +85,8 @@ def test_bit_flips_in_compressed_data_name_the_file(tmp_path):
     assert failures > 30
 
 
+# The first file has a duplicate member on purpose (zipfile warns when writing it).
+@pytest.mark.filterwarnings("ignore:Duplicate name:UserWarning")
 def test_npy_header_of_a_huge_shape_is_refused_before_reading(tmp_path):
     arrays = arrays_of(small_log().save(tmp_path / "src.npz"))
     bad = tmp_path / "huge_header.npz"
