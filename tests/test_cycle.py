@@ -440,8 +440,8 @@ def test_reaction_engages_once_and_returns_after_release(worst, residual, kc, li
     """A 10 N push held until the arm has settled, then released: one detection (no toggling
     between the solved estimate and the raw residual), and back within 1 mrad of q_d within
     `limit` s. The momentum bound is the joint-0 computed-torque mode (ζ = 0.5, decay 5 /s:
-    1.155 · 0.3 · e^(−5t) < 1e-3 needs ~1.17 s), not the issue's 1 s; the error-based
-    reaction's solved loop has the slow ~1.1 s mode the issue allows 3.5 s for."""
+    1.155 · 0.3 · e^(−5t) < 1e-3 needs ~1.17 s), not 1 s; the error-based reaction's solved
+    loop has a slow ~1.1 s mode, hence its 3.5 s."""
     arm = phri.PlanarArm.default()
     ctl, plant = holding(
         arm,

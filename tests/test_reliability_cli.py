@@ -34,7 +34,7 @@ def one_line(err: str, *words: str) -> str:
     return lines[0]
 
 
-# The option and a bad value, for every case the issue lists and their variants.
+# The option and a bad value: out of range, overflowing, subnormal, malformed, and variants.
 BAD = [
     (["experiment", "1", "--hold", "1e308"], "--hold"),
     (["experiment", "1", "--hold", "0"], "--hold"),

@@ -135,9 +135,9 @@ fn momentum_reaction_has_the_assigned_compliance_and_returns() {
     );
     assert!(r.cos_yield > 0.99, "cos = {}", r.cos_yield);
     // Bound from the computed-torque loop of joint 1 (K_P = 100, K_D = 10: ζ = 0.5, decay 5/s):
-    // from a ~0.3 rad deflection, 1.155 · 0.3 · e^{−5t} < 1 mrad needs t ≈ 1.17 s, so the
-    // issue's 1 s is out of reach for this push; the measured figure is asserted against the
-    // loop's own bound instead (see the issue note).
+    // from a ~0.3 rad deflection, 1.155 · 0.3 · e^{−5t} < 1 mrad needs t ≈ 1.17 s, so a 1 s
+    // return is out of reach for this push; the return is asserted against the loop's own
+    // bound.
     let t = r.return_time.expect("returns to q_d");
     assert!(t <= 1.25, "back within 1 mrad after {t} s");
 }
