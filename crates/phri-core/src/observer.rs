@@ -145,6 +145,26 @@ fn subtract_friction(
     }
 }
 
+/// The `beta` the observer integrates: `beta − tau_f(qd)` (written into `out`, with `f` as
+/// scratch) when there is a friction model, `beta` itself otherwise.
+#[inline(always)]
+fn net_beta<'a>(
+    friction: Option<&JointFriction>,
+    n: usize,
+    qd: &[f64],
+    beta: &'a [f64],
+    f: &mut [f64],
+    out: &'a mut [f64],
+) -> &'a [f64] {
+    match friction {
+        Some(fr) => {
+            subtract_friction(fr, n, qd, beta, f, out);
+            out
+        }
+        None => beta,
+    }
+}
+
 /// The observer's state and arithmetic for `D` joints, without kinematics of its own: the
 /// controller feeds it the terms it has already computed for the tick.
 #[derive(Debug, Clone)]
@@ -233,20 +253,15 @@ impl<D: Dim> Momentum<D> {
     /// `beta = C(q, qd)ᵀ qd − g(q)` (the friction at `qd` is subtracted here). Held torque.
     #[inline]
     pub(crate) fn reset_from_terms(&mut self, p: &[f64], beta: &[f64], qd: &[f64]) {
-        match &self.friction {
-            Some(fr) => {
-                subtract_friction(
-                    fr,
-                    self.dim.n(),
-                    qd,
-                    beta,
-                    self.f.as_mut(),
-                    self.beta.as_mut(),
-                );
-                self.state.start(p, self.beta.as_ref(), None);
-            }
-            None => self.state.start(p, beta, None),
-        }
+        let beta = net_beta(
+            self.friction.as_ref(),
+            self.dim.n(),
+            qd,
+            beta,
+            self.f.as_mut(),
+            self.beta.as_mut(),
+        );
+        self.state.start(p, beta, None);
     }
 
     /// One update from terms the caller computed for the new sample (`p`, `beta` and `qd` as in
@@ -254,20 +269,15 @@ impl<D: Dim> Momentum<D> {
     /// ended (held), over the observer's period.
     #[inline]
     pub(crate) fn update_from_terms(&mut self, p: &[f64], beta: &[f64], qd: &[f64], tau: &[f64]) {
-        match &self.friction {
-            Some(fr) => {
-                subtract_friction(
-                    fr,
-                    self.dim.n(),
-                    qd,
-                    beta,
-                    self.f.as_mut(),
-                    self.beta.as_mut(),
-                );
-                self.state.advance(p, self.beta.as_ref(), tau, self.dt);
-            }
-            None => self.state.advance(p, beta, tau, self.dt),
-        }
+        let beta = net_beta(
+            self.friction.as_ref(),
+            self.dim.n(),
+            qd,
+            beta,
+            self.f.as_mut(),
+            self.beta.as_mut(),
+        );
+        self.state.advance(p, beta, tau, self.dt);
     }
 
     /// `p = M qd` and `beta = Cᵀ qd − g − tau_f(qd)` into the scratch, with the kinematics of
