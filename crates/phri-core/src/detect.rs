@@ -256,13 +256,10 @@ impl CollisionDetector {
             None => 0.0,
         };
         let highest_above = (0..n).rev().find(|&i| r[i].abs() > threshold[i] + extra(i));
-        let norm = if cfg.norm_threshold.is_some() {
-            r.iter().map(|v| v * v).sum::<f64>().sqrt()
-        } else {
-            0.0
-        };
+        // Evaluated only where a norm threshold is set (the square root is not free).
+        let norm = || r.iter().map(|v| v * v).sum::<f64>().sqrt();
         if !self.active {
-            let by_norm = cfg.norm_threshold.is_some_and(|(t, _)| norm > t);
+            let by_norm = cfg.norm_threshold.is_some_and(|(t, _)| norm() > t);
             if highest_above.is_some() || by_norm {
                 self.active = true;
                 self.detections += 1;
@@ -286,7 +283,7 @@ impl CollisionDetector {
                 self.link = highest_above;
             }
             let below = (0..n).all(|i| r[i].abs() < release[i] + extra(i))
-                && cfg.norm_threshold.is_none_or(|(_, rel)| norm < rel);
+                && cfg.norm_threshold.is_none_or(|(_, rel)| norm() < rel);
             if below {
                 self.active = false;
                 self.release_step = Some(self.steps);

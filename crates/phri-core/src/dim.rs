@@ -29,6 +29,16 @@ pub(crate) trait Dim: Copy + Debug + PartialEq + Send + Sync + 'static {
     /// A matrix of zeros.
     fn matrix(self) -> Self::Matrix;
 
+    /// Runs `f` on two n-vectors of scratch that live for the call only: local arrays for a
+    /// fixed size, which the optimiser keeps in registers (an intermediate written element by
+    /// element and read back as a whole never goes through memory), or `bufs` for a dynamic
+    /// size (no allocation).
+    fn with_scratch<R>(
+        self,
+        bufs: (&mut Self::Vector, &mut Self::Vector),
+        f: impl FnOnce(&mut [f64], &mut [f64]) -> R,
+    ) -> R;
+
     /// A vector holding `values` (of length `n`).
     fn vector_from(self, values: &[f64]) -> Self::Vector {
         let mut v = self.vector();
@@ -80,6 +90,15 @@ impl<const N: usize> Dim for Fixed<N> {
     fn matrix(self) -> SquareMatrix<N> {
         SquareMatrix([[0.0; N]; N])
     }
+    #[inline(always)]
+    fn with_scratch<R>(
+        self,
+        _bufs: (&mut [f64; N], &mut [f64; N]),
+        f: impl FnOnce(&mut [f64], &mut [f64]) -> R,
+    ) -> R {
+        let (mut a, mut b) = ([0.0; N], [0.0; N]);
+        f(&mut a, &mut b)
+    }
 }
 
 /// Any number of joints, chosen at run time (heap vectors).
@@ -103,5 +122,13 @@ impl Dim for Dynamic {
     }
     fn matrix(self) -> Vec<f64> {
         vec![0.0; self.0 * self.0]
+    }
+    #[inline(always)]
+    fn with_scratch<R>(
+        self,
+        bufs: (&mut Vec<f64>, &mut Vec<f64>),
+        f: impl FnOnce(&mut [f64], &mut [f64]) -> R,
+    ) -> R {
+        f(bufs.0, bufs.1)
     }
 }

@@ -44,7 +44,8 @@ impl PlanarArm {
     }
 
     /// Joint torques produced by a base-frame force `force` applied at `point` on link `link`:
-    /// `tau_i = ((point − o_i) × force)_z` for `i ≤ link`, 0 above (`J_P[:2]ᵀ F`). Adds into `out`.
+    /// `tau_i = ((point − o_i) × force)_z` for `i ≤ link`, 0 above (`J_P[:2]ᵀ F`). Adds into `out`
+    /// (n entries; those above `link` are left as they are).
     #[inline]
     pub fn add_point_force_torque(
         &self,

@@ -295,7 +295,6 @@ impl<M: Model> PlantCore<M> {
         } else {
             (q_stage.as_ref(), qd_stage.as_ref())
         };
-        tau_total.as_mut().copy_from_slice(&tau[..n]);
         // Once per stage: the contact force and the dynamics share the kinematics. Later RK4
         // stages rotate the first stage's angles by their small increment (no trigonometry).
         let ws = if s == 0 {
@@ -309,33 +308,33 @@ impl<M: Model> PlantCore<M> {
             model.update_kinematics_near(q.as_ref(), base, dq_stage.as_ref(), ws);
             ws
         };
-        if let Some(f) = force {
-            let p = model.point_on_link(ws, f.link, f.distance);
-            if s == 0 {
-                // The contact torque at the start of the period, reported and applied.
-                let ext = tau_ext.as_mut();
-                ext.fill(0.0);
-                model.add_point_force_torque(ws, f.link, p, f.force, ext);
-                for (t, e) in tau_total.as_mut().iter_mut().zip(&*ext) {
-                    *t += e;
-                }
-            } else {
-                model.add_point_force_torque(ws, f.link, p, f.force, tau_total.as_mut());
-            }
-        } else if s == 0 {
-            tau_ext.as_mut().fill(0.0);
-        }
         if !at_state {
             kq[s].as_mut().copy_from_slice(qd_stage);
         }
-        let result = forward_dynamics(
-            &*model,
-            q_stage,
-            qd_stage,
-            tau_total.as_ref(),
-            ws,
-            scratch.as_mut(),
-            kv[s].as_mut(),
+        let kv = kv[s].as_mut();
+        let result = model.dim().with_scratch(
+            (tau_total, scratch),
+            #[inline(always)]
+            |tau_total, scratch| {
+                tau_total.copy_from_slice(&tau[..n]);
+                if let Some(f) = force {
+                    let p = model.point_on_link(ws, f.link, f.distance);
+                    if s == 0 {
+                        // The contact torque at the start of the period, reported and applied.
+                        let ext = tau_ext.as_mut();
+                        ext.fill(0.0);
+                        model.add_point_force_torque(ws, f.link, p, f.force, ext);
+                        for (t, e) in tau_total.iter_mut().zip(&*ext) {
+                            *t += e;
+                        }
+                    } else {
+                        model.add_point_force_torque(ws, f.link, p, f.force, tau_total);
+                    }
+                } else if s == 0 {
+                    tau_ext.as_mut().fill(0.0);
+                }
+                forward_dynamics(&*model, q_stage, qd_stage, tau_total, ws, scratch, kv)
+            },
         );
         // An intermediate RK stage can overflow before the final state does (the state itself
         // is always finite). Such a stage either makes the mass matrix of its infinite angles

@@ -188,9 +188,10 @@ impl<D: Dim> Residuals<D> {
     #[inline(always)]
     pub(crate) fn finite(&self, solved: bool) -> bool {
         let n = self.dim.n();
+        // `&` rather than `&&`: one branch for the whole test (this is on every tick's path).
         crate::error::all_finite(&self.observer.residual()[..n])
-            && crate::error::all_finite(&self.error.as_ref()[..n])
-            && (!solved || crate::error::all_finite(&self.raw.as_ref()[..n]))
+            & crate::error::all_finite(&self.error.as_ref()[..n])
+            & (!solved || crate::error::all_finite(&self.raw.as_ref()[..n]))
     }
 
     /// After a tick whose residuals were not finite: the observer starts afresh at the next

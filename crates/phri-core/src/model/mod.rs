@@ -81,10 +81,15 @@ pub(crate) trait Model: Clone + std::fmt::Debug + Send + Sync {
         force: [f64; 2],
         out: &mut [f64],
     ) {
-        for (i, t) in out[..=link].iter_mut().enumerate() {
+        // Over all n joints with a select rather than up to `link` only: for a fixed n every
+        // index is then a constant, so a caller's local `out` (the plant's stage torque) stays
+        // in registers instead of going through memory.
+        let n = self.dim().n();
+        for (i, t) in out[..n].iter_mut().enumerate() {
             let o = self.joint_origin(ws, i);
             let (rx, ry) = (point[0] - o[0], point[1] - o[1]);
-            *t += rx * force[1] - ry * force[0];
+            let with_force = *t + (rx * force[1] - ry * force[0]);
+            *t = if i <= link { with_force } else { *t };
         }
     }
 
