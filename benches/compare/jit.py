@@ -132,7 +132,7 @@ def _cycle(P, S, q0, q1, qd0, qd1):
                 S[_FY] = 0.0
                 S[_MOM] = 0.0
             else:
-                f_n = (r0 - r1) / det
+                f_n = (r0 - r1) * (1.0 / det)
                 mu = r1 - S[_DHAT] * f_n
                 fx = -f_n * s1
                 fy = f_n * c1
@@ -222,8 +222,8 @@ def _qdd(P, q0, q1, v0, v1, tau0, tau1, link, dist, fx, fy):
         e0 += px * fy - py * fx
         if link == 1:
             e1 += (px - o1x) * fy - (py - o1y) * fx
-    det = m00 * m11 - m01 * m01
-    return (m11 * e0 - m01 * e1) / det, (m00 * e1 - m01 * e0) / det
+    inv_det = 1.0 / (m00 * m11 - m01 * m01)
+    return (m11 * e0 - m01 * e1) * inv_det, (m00 * e1 - m01 * e0) * inv_det
 
 
 @njit(cache=False)
@@ -231,6 +231,7 @@ def closed_loop(P, S, x, forces, link, dist, out_q):
     """`len(forces)` ticks of the cycle with an RK4 plant (state x = q0, q1, qd0, qd1), the push
     `forces[k]` at `dist` on `link`; q per tick into `out_q` (T, 2)."""
     dt = P[_DT]
+    dt_sixth = dt / 6.0
     q0, q1, v0, v1 = x[0], x[1], x[2], x[3]
     reset(P, S, q0, q1, v0, v1)
     for k in range(forces.shape[0]):
@@ -255,10 +256,10 @@ def closed_loop(P, S, x, forces, link, dist, out_q):
             sq1 += wt * kq1
             sv0 += wt * kv0
             sv1 += wt * kv1
-        q0 += dt * sq0 / 6.0
-        q1 += dt * sq1 / 6.0
-        v0 += dt * sv0 / 6.0
-        v1 += dt * sv1 / 6.0
+        q0 += dt_sixth * sq0
+        q1 += dt_sixth * sq1
+        v0 += dt_sixth * sv0
+        v1 += dt_sixth * sv1
     x[0], x[1], x[2], x[3] = q0, q1, v0, v1
 
 

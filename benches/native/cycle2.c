@@ -185,7 +185,7 @@ static inline void estimate(const phri_c_params *p, phri_c_state *s, const kin2 
         s->est_valid = 0;
         return;
     }
-    double f_n = (r[0] - r[1]) / det;
+    double f_n = (r[0] - r[1]) * (1.0 / det);
     double moment = r[1] - d_p * f_n;
     double fx = -f_n * sn, fy = f_n * c;
     s->est_force[0] = fx;
@@ -340,8 +340,9 @@ static inline int plant_qdd(const phri_c_params *p, const kin2 *k, double v0, do
     double det = m00 * m11 - m01 * m01;
     if (!(det > 0.0))
         return -1;
-    qdd[0] = (m11 * b0 - m01 * b1) / det;
-    qdd[1] = (m00 * b1 - m01 * b0) / det;
+    double inv_det = 1.0 / det;
+    qdd[0] = (m11 * b0 - m01 * b1) * inv_det;
+    qdd[1] = (m00 * b1 - m01 * b0) * inv_det;
     return 0;
 }
 
@@ -385,11 +386,12 @@ static inline int plant_rk4(const phri_c_params *p, double x[4], const kin2 *sta
             return -1;
     }
     double n[4];
+    const double h_sixth = h / 6.0;
     for (int i = 0; i < 2; i++) {
-        double dq = (kq[0][i] + 2.0 * kq[1][i] + 2.0 * kq[2][i] + kq[3][i]) / 6.0;
-        double dv = (kv[0][i] + 2.0 * kv[1][i] + 2.0 * kv[2][i] + kv[3][i]) / 6.0;
-        n[i] = x[i] + h * dq;
-        n[2 + i] = x[2 + i] + h * dv;
+        double dq = kq[0][i] + 2.0 * kq[1][i] + 2.0 * kq[2][i] + kq[3][i];
+        double dv = kv[0][i] + 2.0 * kv[1][i] + 2.0 * kv[2][i] + kv[3][i];
+        n[i] = x[i] + h_sixth * dq;
+        n[2 + i] = x[2 + i] + h_sixth * dv;
     }
     if (!finite4(n[0], n[1], n[2], n[3]))
         return -1;

@@ -408,7 +408,8 @@ impl ContactState {
             if !target.is_finite() {
                 return self.fault();
             }
-            let clamped = target.clamp(0.0, l);
+            // `max`/`min` rather than `clamp`, which checks its bounds (a branch to a panic).
+            let clamped = target.max(0.0).min(l);
             if clamped != target {
                 est.status = EstimateStatus::Clamped;
             }
@@ -438,7 +439,8 @@ impl ContactState {
         if det.abs() < SINGULAR_COS * model.link_length(0) {
             return None;
         }
-        let f_n = (r[0] - r[1]) / det;
+        // The reciprocal of the configuration's term is ready before the residual is.
+        let f_n = (r[0] - r[1]) * (1.0 / det);
         let moment = r[1] - d_p * f_n;
         Some(Wrench {
             force: [-f_n * s, f_n * c],

@@ -212,6 +212,9 @@ impl<M: Model> PlantCore<M> {
             self.derivative(tau, force, s, start)?;
         }
         let mut next_ok = true;
+        // h/6 once (a multiplication in the update instead of a division, on the path from
+        // the last stage to the next tick).
+        let h_sixth = h / 6.0;
         {
             let (q, qd) = (&self.q.as_ref()[..n], &self.qd.as_ref()[..n]);
             let [kq0, kq1, kq2, kq3] = &self.kq;
@@ -231,9 +234,9 @@ impl<M: Model> PlantCore<M> {
             let q_stage = &mut self.q_stage.as_mut()[..n];
             let qd_stage = &mut self.qd_stage.as_mut()[..n];
             for i in 0..n {
-                let dq = (kq0[i] + 2.0 * kq1[i] + 2.0 * kq2[i] + kq3[i]) / 6.0;
-                let dv = (kv0[i] + 2.0 * kv1[i] + 2.0 * kv2[i] + kv3[i]) / 6.0;
-                let (qn, vn) = (q[i] + h * dq, qd[i] + h * dv);
+                let dq = kq0[i] + 2.0 * kq1[i] + 2.0 * kq2[i] + kq3[i];
+                let dv = kv0[i] + 2.0 * kv1[i] + 2.0 * kv2[i] + kv3[i];
+                let (qn, vn) = (q[i] + h_sixth * dq, qd[i] + h_sixth * dv);
                 next_ok &= qn.is_finite() && vn.is_finite();
                 q_stage[i] = qn;
                 qd_stage[i] = vn;

@@ -562,9 +562,12 @@ impl<D: Dim> Model for PlanarModel<D> {
                 if !(det > 0.0) {
                     return Err(singular);
                 }
+                // The reciprocal depends on the configuration only, so it is computed while
+                // the right-hand side is: one multiplication, not a division, then follows it.
+                let inv_det = 1.0 / det;
                 let (b0, b1) = (b[0], b[1]);
-                b[0] = (m[3] * b0 - m[1] * b1) / det;
-                b[1] = (m[0] * b1 - m[2] * b0) / det;
+                b[0] = (m[3] * b0 - m[1] * b1) * inv_det;
+                b[1] = (m[0] * b1 - m[2] * b0) * inv_det;
                 Ok(())
             }
             _ => {
