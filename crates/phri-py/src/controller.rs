@@ -15,8 +15,8 @@ use crate::contact::PyContactEstimate;
 use crate::conv::{
     mat_out, read_link, read_per_joint, read_rows, read_vec, read_vec_into, vec_out,
 };
-use crate::entry::{borrow, borrow_mut};
 use crate::errors::{IntoPyResult, PhriError, ShapeError};
+use crate::exclusive::{Exclusive, Guard};
 use crate::plant::PyPlant;
 
 fn per_joint_or(
@@ -47,8 +47,15 @@ fn per_joint_or(
 /// `min_force` (N), `initial_distance` (m); `error_kd` adds the K_D term to the error residual;
 /// `friction` (a `phri.JointFriction`) is subtracted from the torque in the observer and
 /// compensated in the computed-torque feed-forward.
-#[pyclass(name = "Controller", module = "phri._core")]
+#[pyclass(name = "Controller", module = "phri._core", frozen)]
 pub struct PyController {
+    /// Everything, behind one busy flag (`crate::exclusive`: cheaper than pyo3's borrow flag
+    /// on a call as short as a tick).
+    state: Exclusive<ControllerState>,
+}
+
+/// The controller and the binding's buffers for its arguments.
+pub(crate) struct ControllerState {
     inner: Controller,
     q: Vec<f64>,
     qd: Vec<f64>,
@@ -57,7 +64,17 @@ pub struct PyController {
     row: Vec<f64>,
 }
 
-impl PyController {
+/// The controller for this call alone, or the "busy" error (another thread is running
+/// `phri.simulate` with it, or the call re-entered through Python).
+#[inline(always)]
+pub(crate) fn lock<'a>(slf: &'a Bound<'_, PyController>) -> PyResult<Guard<'a, ControllerState>> {
+    slf.get()
+        .state
+        .lock(slf.py())
+        .ok_or_else(|| crate::entry::busy("Controller"))
+}
+
+impl ControllerState {
     /// The core controller, for the simulated world's tick (`crate::world`).
     pub(crate) fn core_mut(&mut self) -> &mut Controller {
         &mut self.inner
@@ -83,19 +100,27 @@ impl PyController {
         }
         // The values land in the binding's buffers, which only the step reads: a refused call
         // leaves the controller as it was.
-        for i in 0..len {
+        let targets = self
+            .q
+            .iter_mut()
+            .chain(self.qd.iter_mut())
+            .chain(self.extra.iter_mut());
+        let mut finite = true;
+        for (i, slot) in targets.take(len).enumerate() {
             let x = value(i).ok_or_else(|| {
                 PhriError::new_err(format!("step_scalars: value {i} is not a number"))
             })?;
-            match i / n {
-                0 => self.q[i] = x,
-                1 => self.qd[i - n] = x,
-                _ => self.extra[i - 2 * n] = x,
-            }
+            finite &= x.is_finite();
+            *slot = x;
         }
         let tau = if with_applied {
             self.inner.step_with_applied(&self.q, &self.qd, &self.extra)
+        } else if finite {
+            // The values are checked as they are read: the lengths are right by construction.
+            self.inner.step_unchecked(&self.q, &self.qd);
+            Ok(self.inner.torque())
         } else {
+            // The core's checks name the entry that is not finite.
             self.inner.step(&self.q, &self.qd)
         }
         .py()?;
@@ -205,11 +230,13 @@ impl PyController {
             let cfg = options.resolve(a).py()?;
             let inner = Controller::try_new(a, cfg).py()?;
             Ok(Self {
-                inner,
-                q: vec![0.0; n],
-                qd: vec![0.0; n],
-                extra: vec![0.0; n],
-                row: Vec::with_capacity(3 * n + 13),
+                state: Exclusive::new(ControllerState {
+                    inner,
+                    q: vec![0.0; n],
+                    qd: vec![0.0; n],
+                    extra: vec![0.0; n],
+                    row: Vec::with_capacity(3 * n + 13),
+                }),
             })
         })
     }
@@ -224,7 +251,7 @@ impl PyController {
     ) -> PyResult<()> {
         crate::entry::guard("Controller.reset", || {
             crate::entry::reject_unknown(kwargs, "Controller", Some("reset"))?;
-            let mut this = borrow_mut(slf, "Controller")?;
+            let mut this = lock(slf)?;
             let this = &mut *this;
             read_vec_into(q, "q", &mut this.q)?;
             read_vec_into(qd, "qd", &mut this.qd)?;
@@ -237,7 +264,7 @@ impl PyController {
     fn resume(slf: &Bound<'_, Self>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
         crate::entry::guard("Controller.resume", || {
             crate::entry::reject_unknown(kwargs, "Controller", Some("resume"))?;
-            let mut this = borrow_mut(slf, "Controller")?;
+            let mut this = lock(slf)?;
             let this = &mut *this;
             this.inner.resume();
             Ok(())
@@ -250,7 +277,7 @@ impl PyController {
     fn capture_bias(slf: &Bound<'_, Self>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
         crate::entry::guard("Controller.capture_bias", || {
             crate::entry::reject_unknown(kwargs, "Controller", Some("capture_bias"))?;
-            let mut this = borrow_mut(slf, "Controller")?;
+            let mut this = lock(slf)?;
             let this = &mut *this;
             this.inner.capture_bias();
             Ok(())
@@ -259,19 +286,19 @@ impl PyController {
     /// The bias subtracted from the residual in use (N·m).
     #[getter]
     fn bias<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(vec_out(py, this.inner.bias()))
     }
     /// Whether a bias capture is in progress.
     #[getter]
     fn capturing_bias(slf: &Bound<'_, Self>) -> PyResult<bool> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(this.inner.is_capturing_bias())
     }
     /// Whether some residual is above its contact level (flag only) or a collision is on.
     #[getter]
     fn contact(slf: &Bound<'_, Self>) -> PyResult<bool> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(this.inner.is_contact())
     }
 
@@ -286,7 +313,7 @@ impl PyController {
     ) -> PyResult<()> {
         crate::entry::guard("Controller.set_reference", || {
             crate::entry::reject_unknown(kwargs, "Controller", Some("set_reference"))?;
-            let mut this = borrow_mut(slf, "Controller")?;
+            let mut this = lock(slf)?;
             let this = &mut *this;
             let q_d = read_vec(q_d, "q_d")?;
             let qd_d = qd_d.map(|v| read_vec(v, "qd_d")).transpose()?;
@@ -310,7 +337,7 @@ impl PyController {
     ) -> PyResult<()> {
         crate::entry::guard("Controller.set_sinusoid", || {
             crate::entry::reject_unknown(kwargs, "Controller", Some("set_sinusoid"))?;
-            let mut this = borrow_mut(slf, "Controller")?;
+            let mut this = lock(slf)?;
             let this = &mut *this;
             let n = this.inner.arm().n();
             let traj = Trajectory::Sinusoid {
@@ -335,7 +362,7 @@ impl PyController {
     ) -> PyResult<()> {
         crate::entry::guard("Controller.set_thresholds", || {
             crate::entry::reject_unknown(kwargs, "Controller", Some("set_thresholds"))?;
-            let mut this = borrow_mut(slf, "Controller")?;
+            let mut this = lock(slf)?;
             let this = &mut *this;
             let n = this.inner.arm().n();
             let t = read_per_joint(threshold, "threshold", n)?;
@@ -367,7 +394,7 @@ impl PyController {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         crate::entry::guard("Controller.step", || {
             crate::entry::reject_unknown(kwargs, "Controller", Some("step"))?;
-            let mut this = borrow_mut(slf, "Controller")?;
+            let mut this = lock(slf)?;
             let this = &mut *this;
             read_vec_into(q, "q", &mut this.q)?;
             read_vec_into(qd, "qd", &mut this.qd)?;
@@ -397,7 +424,7 @@ impl PyController {
     ) -> PyResult<Bound<'py, PyTuple>> {
         crate::entry::guard("Controller.state_row", || {
             crate::entry::reject_unknown(kwargs, "Controller", Some("state_row"))?;
-            let mut this = borrow_mut(slf, "Controller")?;
+            let mut this = lock(slf)?;
             let this = &mut *this;
             crate::world::state_row(&this.inner, &mut this.row);
             PyTuple::new(py, &this.row)
@@ -406,7 +433,7 @@ impl PyController {
     /// The names of `state_row`'s entries (per-joint ones as name[i]).
     #[getter]
     fn state_layout(slf: &Bound<'_, Self>) -> PyResult<Vec<String>> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok({
             let n = this.inner.arm().n();
             let joints = |name: &'static str| (0..n).map(move |i| format!("{name}[{i}]"));
@@ -446,25 +473,25 @@ impl PyController {
     /// Number of links.
     #[getter]
     fn n(slf: &Bound<'_, Self>) -> PyResult<usize> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(this.inner.arm().n())
     }
     /// The period (s).
     #[getter]
     fn dt(slf: &Bound<'_, Self>) -> PyResult<f64> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(this.inner.config().dt)
     }
     /// "error" or "momentum".
     #[getter]
     fn residual_kind(slf: &Bound<'_, Self>) -> PyResult<&'static str> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(residual_name(this.inner.config().residual))
     }
     /// The reaction's name.
     #[getter]
     fn reaction(slf: &Bound<'_, Self>) -> PyResult<&'static str> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(ReactionKind::of(&this.inner.config().reaction).name())
     }
     /// Every setting in use, defaults filled in, as a dict of the constructor's keyword names
@@ -472,7 +499,7 @@ impl PyController {
     /// **settings)` builds an identical controller.
     #[getter]
     fn settings<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         let c = this.inner.config();
         let d = PyDict::new(py);
         d.set_item("dt", c.dt)?;
@@ -525,7 +552,7 @@ impl PyController {
     /// The reaction gain K_C in use (None unless reaction="strategy").
     #[getter]
     fn kc(slf: &Bound<'_, Self>) -> PyResult<Option<Vec<f64>>> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok({
             match &this.inner.config().reaction {
                 Reaction::Strategy { kc } => Some(kc.clone()),
@@ -536,12 +563,12 @@ impl PyController {
     /// Per-joint thresholds and release levels (N·m).
     #[getter]
     fn threshold(slf: &Bound<'_, Self>) -> PyResult<Vec<f64>> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(this.inner.config().detector.threshold.clone())
     }
     #[getter]
     fn release(slf: &Bound<'_, Self>) -> PyResult<Vec<f64>> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(this.inner.config().detector.release.clone())
     }
     /// Momentum residual of the last step (N·m).
@@ -550,7 +577,7 @@ impl PyController {
         slf: &Bound<'_, Self>,
         py: Python<'py>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(vec_out(py, this.inner.momentum_residual()))
     }
     /// Error-based estimate of the last step (N·m): M K_P (q − q_d), or its exact solution
@@ -560,7 +587,7 @@ impl PyController {
         slf: &Bound<'_, Self>,
         py: Python<'py>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(vec_out(py, this.inner.error_residual()))
     }
     /// The low-passed estimate τ̄ (N·m) the momentum-residual reaction strategy acts on
@@ -570,7 +597,7 @@ impl PyController {
         slf: &Bound<'_, Self>,
         py: Python<'py>,
     ) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(this.inner.reaction_estimate().map(|v| vec_out(py, v)))
     }
     /// The residual in use (N·m).
@@ -579,50 +606,50 @@ impl PyController {
         slf: &Bound<'_, Self>,
         py: Python<'py>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(vec_out(py, this.inner.residual()))
     }
     /// The last commanded (saturated) torque (N·m).
     #[getter]
     fn torque<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(vec_out(py, this.inner.torque()))
     }
     /// Whether a collision is in progress.
     #[getter]
     fn active(slf: &Bound<'_, Self>) -> PyResult<bool> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(this.inner.is_active())
     }
     /// Whether a "stop" (or the hold after a "reflex") is latched: the arm keeps the position
     /// it had when the reaction engaged until `resume()` or `reset()`.
     #[getter]
     fn latched(slf: &Bound<'_, Self>) -> PyResult<bool> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(this.inner.is_latched())
     }
     /// The isolated link of the current collision (None when none).
     #[getter]
     fn link(slf: &Bound<'_, Self>) -> PyResult<Option<usize>> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(this.inner.link())
     }
     /// Time (s, controller clock) at which the current/last collision was detected.
     #[getter]
     fn detection_time(slf: &Bound<'_, Self>) -> PyResult<Option<f64>> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(this.inner.detector().detection_time())
     }
     /// Collisions detected since reset.
     #[getter]
     fn detections(slf: &Bound<'_, Self>) -> PyResult<u64> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(this.inner.detector().detections())
     }
     /// The contact estimate of the last step.
     #[getter]
     fn estimate(slf: &Bound<'_, Self>) -> PyResult<PyContactEstimate> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok({
             PyContactEstimate {
                 inner: *this.inner.estimate(),
@@ -635,25 +662,25 @@ impl PyController {
         slf: &Bound<'_, Self>,
         py: Python<'py>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(vec_out(py, this.inner.reference()))
     }
     /// The nominal reference q_d of the last step (rad).
     #[getter]
     fn desired<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(vec_out(py, this.inner.desired()))
     }
     /// Time of the last step (s): step k is at k·dt.
     #[getter]
     fn time(slf: &Bound<'_, Self>) -> PyResult<f64> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(this.inner.time())
     }
     /// Steps since reset.
     #[getter]
     fn steps(slf: &Bound<'_, Self>) -> PyResult<u64> {
-        let this = borrow(slf, "Controller")?;
+        let this = lock(slf)?;
         Ok(this.inner.steps())
     }
 }
@@ -679,10 +706,7 @@ fn residual_name(kind: ResidualKind) -> &'static str {
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
-    #[pyo3(from_py_with = crate::conv::args::controller)] mut controller: PyRefMut<
-        '_,
-        PyController,
-    >,
+    #[pyo3(from_py_with = crate::conv::args::controller)] controller: Bound<'py, PyController>,
     #[pyo3(from_py_with = crate::conv::args::plant)] mut plant: PyRefMut<'_, PyPlant>,
     #[pyo3(from_py_with = crate::conv::args::steps)] steps: usize,
     force: Option<&Bound<'py, PyAny>>,
@@ -697,6 +721,7 @@ pub fn simulate<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     crate::entry::guard("simulate", || {
         crate::entry::reject_unknown(kwargs, "simulate", None)?;
+        let mut controller = lock(&controller)?;
         let link = link
             .map(|l| read_link(l, "link", plant.inner().arm().n()))
             .transpose()?;

@@ -357,16 +357,16 @@ pub mod args {
     }
     pub fn controller<'py>(
         obj: &Bound<'py, PyAny>,
-    ) -> PyResult<PyRefMut<'py, crate::controller::PyController>> {
+    ) -> PyResult<Bound<'py, crate::controller::PyController>> {
+        // Taken for the call with `controller::lock` (it refuses a controller in use).
         obj.cast::<crate::controller::PyController>()
+            .cloned()
             .map_err(|_| {
                 PhriError::new_err(format!(
                     "controller: expected a phri.Controller, got {}",
                     type_name(obj)
                 ))
-            })?
-            .try_borrow_mut()
-            .map_err(|_| crate::entry::busy("controller"))
+            })
     }
     pub fn plant<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRefMut<'py, crate::plant::PyPlant>> {
         obj.cast::<crate::plant::PyPlant>()

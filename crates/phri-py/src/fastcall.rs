@@ -51,6 +51,7 @@ unsafe extern "C" fn step_scalars(
         // SAFETY: the descriptor has checked the type of `slf`, a borrowed reference that
         // outlives the call.
         let ctl = unsafe { Borrowed::from_ptr(py, slf).cast_unchecked::<PyController>() };
+        let ctl: &Bound<'_, PyController> = &ctl;
         if !kwnames.is_null() {
             // SAFETY: a non-null `kwnames` is a tuple of strings, borrowed for the call.
             let names = unsafe { Borrowed::from_ptr(py, kwnames) };
@@ -67,9 +68,7 @@ unsafe extern "C" fn step_scalars(
                  keyword arguments"
             )));
         }
-        let mut ctl = ctl
-            .try_borrow_mut()
-            .map_err(|_| crate::entry::busy("Controller"))?;
+        let mut ctl = crate::controller::lock(ctl)?;
         let args: &[*mut ffi::PyObject] = match usize::try_from(nargs) {
             // SAFETY: CPython passes `nargs` valid pointers (and may pass a null one for none).
             Ok(len) if len > 0 => unsafe { std::slice::from_raw_parts(args, len) },

@@ -11,6 +11,7 @@ mod conv;
 mod detect;
 mod entry;
 mod errors;
+mod exclusive;
 mod fastcall;
 mod friction;
 mod identify;

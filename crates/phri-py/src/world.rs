@@ -559,7 +559,7 @@ impl PySimWorld {
     #[pyo3(signature = (controller, stop, *extra))]
     fn run(
         &mut self,
-        #[pyo3(from_py_with = crate::conv::args::controller)] mut controller: PyRefMut<
+        #[pyo3(from_py_with = crate::conv::args::controller)] controller: Bound<
             '_,
             crate::controller::PyController,
         >,
@@ -567,6 +567,7 @@ impl PySimWorld {
         extra: &Bound<'_, PyTuple>,
     ) -> PyResult<()> {
         let values = read_extra(extra)?;
+        let mut controller = crate::controller::lock(&controller)?;
         let ctl = controller.core_mut();
         while self.inner.tick_index() < stop.min(self.ticks) {
             let (i, engine) = self.begin_row(&values[..extra.len()])?;
