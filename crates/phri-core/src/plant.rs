@@ -178,7 +178,7 @@ impl<M: Model> PlantCore<M> {
             for i in 0..n {
                 let v = qd[i] + h * kv0[i];
                 let x = q[i] + h * v;
-                ok &= v.is_finite() && x.is_finite();
+                ok &= v.is_finite() & x.is_finite();
                 qd_stage[i] = v;
                 q_stage[i] = x;
             }
@@ -237,7 +237,7 @@ impl<M: Model> PlantCore<M> {
                 let dq = kq0[i] + 2.0 * kq1[i] + 2.0 * kq2[i] + kq3[i];
                 let dv = kv0[i] + 2.0 * kv1[i] + 2.0 * kv2[i] + kv3[i];
                 let (qn, vn) = (q[i] + h_sixth * dq, qd[i] + h_sixth * dv);
-                next_ok &= qn.is_finite() && vn.is_finite();
+                next_ok &= qn.is_finite() & vn.is_finite();
                 q_stage[i] = qn;
                 qd_stage[i] = vn;
             }
@@ -323,11 +323,12 @@ impl<M: Model> PlantCore<M> {
                 if let Some(f) = force {
                     let p = model.point_on_link(ws, f.link, f.distance);
                     if s == 0 {
-                        // The contact torque at the start of the period, reported and applied.
-                        let ext = tau_ext.as_mut();
-                        ext.fill(0.0);
-                        model.add_point_force_torque(ws, f.link, p, f.force, ext);
-                        for (t, e) in tau_total.iter_mut().zip(&*ext) {
+                        // The contact torque at the start of the period, reported and applied
+                        // (built in the local scratch, which the dynamics reuse after).
+                        scratch.fill(0.0);
+                        model.add_point_force_torque(ws, f.link, p, f.force, scratch);
+                        tau_ext.as_mut().copy_from_slice(scratch);
+                        for (t, e) in tau_total.iter_mut().zip(&*scratch) {
                             *t += e;
                         }
                     } else {
