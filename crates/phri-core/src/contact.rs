@@ -510,27 +510,28 @@ fn well_conditioned(a: &Matrix3<f64>) -> bool {
 }
 
 /// Solves `a x = b` for a symmetric positive definite 3×3 `a` (its lower triangle is read) by
-/// Cholesky, `None` if `a` is not positive definite. The operations of nalgebra's
-/// `Cholesky::new` and `solve` (column-wise factorisation, forward then transposed
-/// substitution), in the same order, so the result is the same to the last bit; written out
-/// because the generic version costs more than the rest of the estimate.
+/// Cholesky, `None` if `a` is not positive definite: nalgebra's `Cholesky::new` and `solve`
+/// (column-wise factorisation, forward then transposed substitution) written out, because the
+/// generic version costs more than the rest of the estimate, with each pivot's reciprocal taken
+/// once: the six divisions by the pivots, each waiting for the one before, become three
+/// divisions and multiplications (the same to rounding; ~6 ns of a 7-link tick).
 #[inline]
 fn cholesky3_solve(a: &Matrix3<f64>, b: [f64; 3]) -> Option<[f64; 3]> {
-    let pivot = |d: f64| (d > 0.0).then(|| d.sqrt());
-    let l00 = pivot(a[(0, 0)])?;
-    let (l10, l20) = (a[(1, 0)] / l00, a[(2, 0)] / l00);
-    let l11 = pivot(a[(1, 1)] - l10 * l10)?;
-    let l21 = (a[(2, 1)] - l10 * l20) / l11;
-    let l22 = pivot(a[(2, 2)] - l20 * l20 - l21 * l21)?;
+    let pivot = |d: f64| (d > 0.0).then(|| 1.0 / d.sqrt());
+    let i00 = pivot(a[(0, 0)])?;
+    let (l10, l20) = (a[(1, 0)] * i00, a[(2, 0)] * i00);
+    let i11 = pivot(a[(1, 1)] - l10 * l10)?;
+    let l21 = (a[(2, 1)] - l10 * l20) * i11;
+    let i22 = pivot(a[(2, 2)] - l20 * l20 - l21 * l21)?;
     // L y = b
-    let y0 = b[0] / l00;
+    let y0 = b[0] * i00;
     let (b1, b2) = (b[1] - y0 * l10, b[2] - y0 * l20);
-    let y1 = b1 / l11;
-    let y2 = (b2 - y1 * l21) / l22;
+    let y1 = b1 * i11;
+    let y2 = (b2 - y1 * l21) * i22;
     // Lᵀ x = y
-    let x2 = y2 / l22;
-    let x1 = (y1 - l21 * x2) / l11;
-    let x0 = (y0 - (l10 * x1 + l20 * x2)) / l00;
+    let x2 = y2 * i22;
+    let x1 = (y1 - l21 * x2) * i11;
+    let x0 = (y0 - (l10 * x1 + l20 * x2)) * i00;
     Some([x0, x1, x2])
 }
 
@@ -659,8 +660,10 @@ mod eig_tests {
         assert_eq!(sym3_eig_min_max(&(2.0 * Matrix3::identity())), (2.0, 2.0));
     }
 
-    /// The written-out Cholesky solve is nalgebra's, bit for bit; the conditioning pre-test
-    /// never accepts a matrix the eigenvalue test rejects.
+    /// The written-out Cholesky solve agrees with nalgebra's to the rounding a backward-stable
+    /// solve allows (16 ε times the condition number; 1.25 ε at worst here) on every matrix the
+    /// estimator solves with; the conditioning pre-test never accepts a matrix the eigenvalue
+    /// test rejects.
     #[test]
     fn cholesky3_and_conditioning_match_nalgebra() {
         let mut seed = 0x0bad_cafe_1234_5678u64;
@@ -680,15 +683,16 @@ mod eig_tests {
                 a = v * v.transpose() + m.column(0) * m.column(0).transpose() + eps * a;
             }
             let b = [next(), next(), next()];
-            let ours = cholesky3_solve(&a, b);
-            let theirs = a.cholesky().map(|c| c.solve(&Vector3::from(b)));
-            match (ours, theirs) {
-                (Some(x), Some(y)) => assert_eq!(x, [y[0], y[1], y[2]], "case {case}"),
-                (None, None) => {}
-                other => panic!("case {case}: {other:?}"),
-            }
             let (lo, hi) = sym3_eig_min_max(&a);
             let exact = hi > 0.0 && lo > SINGULAR_EIG_RATIO * hi;
+            if exact {
+                // The estimator solves only with well-conditioned matrices (checked first).
+                let x = cholesky3_solve(&a, b).unwrap_or_else(|| panic!("case {case}: refused"));
+                let y = a.cholesky().unwrap().solve(&Vector3::from(b));
+                let err = (Vector3::from(x) - y).norm();
+                let bound = 16.0 * f64::EPSILON * (hi / lo) * y.norm();
+                assert!(err <= bound, "case {case}: {err:e} > {bound:e}");
+            }
             assert_eq!(well_conditioned(&a), exact, "case {case}: {lo} {hi}");
             near_singular += usize::from(!exact);
         }

@@ -339,7 +339,7 @@ impl<D: Dim> PlanarModel<D> {
     }
 
     /// [`Model::mass_times`] for n ≠ 2.
-    #[inline]
+    #[inline(always)]
     fn mass_times_general(&self, ws: &mut PlanarWorkspace<D>, x: &[f64], out: &mut [f64]) {
         let n = self.n();
         let (x, out) = (&x[..n], &mut out[..n]);
