@@ -122,6 +122,20 @@ fn len_err(name: &str, expected: usize, got: usize) -> PyErr {
     ShapeError::new_err(format!("{name}: expected {expected} values, got {got}"))
 }
 
+/// The values of a short list or tuple whose items are all exactly `float`, else None.
+fn plain_floats(obj: &Bound<'_, PyAny>) -> Option<Vec<f64>> {
+    // Longer sequences are rarer and go through numpy's own conversion.
+    const MAX: usize = 64;
+    let value = |x: Bound<'_, PyAny>| x.cast_exact::<PyFloat>().ok().map(|f| f.value());
+    if let Ok(list) = obj.cast::<PyList>() {
+        (list.len() <= MAX).then(|| list.iter().map(value).collect())?
+    } else if let Ok(tuple) = obj.cast::<PyTuple>() {
+        (tuple.len() <= MAX).then(|| tuple.iter().map(value).collect())?
+    } else {
+        None
+    }
+}
+
 /// Reads a vector of any length (a scalar is a length-1 vector).
 pub fn read_vec(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<Vec<f64>> {
     // A 1-D float64 array is read directly: `numpy.asarray` would return it unchanged, after
@@ -134,6 +148,12 @@ pub fn read_vec(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<Vec<f64>
         return Ok(vec![
             obj.extract::<f64>().map_err(|_| not_numeric(name, obj))?,
         ]);
+    }
+    // A list or tuple of plain floats is read directly (each value is the float numpy would
+    // make of it); two calls into numpy cost ~2 µs, most of building a two-link arm. Anything
+    // else goes through numpy, which decides what it means.
+    if let Some(v) = plain_floats(obj) {
+        return Ok(v);
     }
     let arr = as_f64_array(obj, name)?;
     let ndim: usize = arr.getattr("ndim")?.extract()?;
@@ -179,7 +199,12 @@ pub fn read_rows(
         .cast::<PyArray2<f64>>()
         .map_err(|_| not_numeric(name, obj))?;
     let ro = a.readonly();
-    let data = copy_all(name, ro.len(), ro.as_array().iter())?;
+    let data = match ro.as_slice() {
+        // A C-contiguous array (the usual case) in one copy rather than element by element
+        // (~1 ns per value, as much as a tick per row of a force table).
+        Ok(values) => copy_all(name, values.len(), values.iter())?,
+        Err(_) => copy_all(name, ro.len(), ro.as_array().iter())?,
+    };
     Ok((data, shape[0]))
 }
 
