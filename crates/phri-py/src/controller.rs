@@ -13,7 +13,7 @@ use pyo3::types::{PyDict, PyTuple};
 use crate::arm::PyPlanarArm;
 use crate::contact::PyContactEstimate;
 use crate::conv::{
-    mat_out, read_link, read_per_joint, read_rows, read_vec, read_vec_into, vec_out,
+    mat_out, read_link, read_per_joint, read_rows_into, read_vec, read_vec_into, vec_out,
 };
 use crate::errors::{IntoPyResult, PhriError, ShapeError};
 use crate::exclusive::{Exclusive, Guard};
@@ -62,7 +62,13 @@ pub(crate) struct ControllerState {
     extra: Vec<f64>,
     /// `state_row`'s buffer (3n + 13 values), reused.
     row: Vec<f64>,
+    /// `simulate`'s copy of a force table, reused between calls up to `KEEP_FORCES` values.
+    forces: Vec<f64>,
 }
+
+/// The largest force table (values) whose buffer a controller keeps for the next `simulate`
+/// (1 MiB: 65,536 ticks); a longer one is freed after its run.
+const KEEP_FORCES: usize = 1 << 17;
 
 /// The controller for this call alone, or the "busy" error (another thread is running
 /// `phri.simulate` with it, or the call re-entered through Python).
@@ -236,6 +242,7 @@ impl PyController {
                     qd: vec![0.0; n],
                     extra: vec![0.0; n],
                     row: Vec::with_capacity(3 * n + 13),
+                    forces: Vec::new(),
                 }),
             })
         })
@@ -722,10 +729,10 @@ pub fn simulate<'py>(
     crate::entry::guard("simulate", || {
         crate::entry::reject_unknown(kwargs, "simulate", None)?;
         let mut controller = lock(&controller)?;
+        let state = &mut *controller;
         let link = link
             .map(|l| read_link(l, "link", plant.inner().arm().n()))
             .transpose()?;
-        let table;
         let contact = match (force, forces) {
             (None, None) => {
                 if link.is_some() || distance.is_some() {
@@ -756,25 +763,29 @@ pub fn simulate<'py>(
                     return Err(PhriError::new_err("forces: needs link and distance"));
                 };
                 let k = plant.inner().arm().check_point(l, d).py()?;
-                let (fv, rows) = read_rows(f, "forces", 2)?;
+                let rows = read_rows_into(f, "forces", 2, &mut state.forces)?;
                 if rows != steps {
+                    state.forces = Vec::new();
                     return Err(ShapeError::new_err(format!(
                         "forces: expected {steps} rows, got {rows}"
                     )));
                 }
-                table = fv;
                 ContactInput::Table {
                     link: k,
                     distance: d,
-                    forces: &table,
+                    forces: &state.forces,
                 }
             }
         };
-        let ctl = &mut controller.inner;
+        let ctl = &mut state.inner;
         let pl = plant.inner_mut();
         let log = crate::entry::interruptible(py, |stop| {
             phri_core::run_closed_loop_interruptible(ctl, pl, steps, contact, reset, record, stop)
-        })?;
+        });
+        if state.forces.capacity() > KEEP_FORCES {
+            state.forces = Vec::new();
+        }
+        let log = log?;
         let (t, n) = (log.steps, log.n);
         let d = PyDict::new(py);
         d.set_item("time", PyArray1::from_vec(py, log.time))?;

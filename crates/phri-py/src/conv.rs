@@ -188,6 +188,21 @@ pub fn read_rows(
     name: &'static str,
     cols: usize,
 ) -> PyResult<(Vec<f64>, usize)> {
+    let mut data = Vec::new();
+    let rows = read_rows_into(obj, name, cols, &mut data)?;
+    Ok((data, rows))
+}
+
+/// [`read_rows`] into `buf`, whose allocation is reused when it is large enough (a caller
+/// that reads a table per call need not fault in fresh pages each time). Returns T; `buf` is
+/// left empty on error.
+pub fn read_rows_into(
+    obj: &Bound<'_, PyAny>,
+    name: &'static str,
+    cols: usize,
+    buf: &mut Vec<f64>,
+) -> PyResult<usize> {
+    buf.clear();
     let arr = as_f64_array(obj, name)?;
     let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
     if shape.len() != 2 || shape[1] != cols {
@@ -199,13 +214,17 @@ pub fn read_rows(
         .cast::<PyArray2<f64>>()
         .map_err(|_| not_numeric(name, obj))?;
     let ro = a.readonly();
-    let data = match ro.as_slice() {
+    if buf.capacity() < ro.len() {
+        *buf = phri_core::try_capacity::<f64>(name, "a copy of the input", ro.len())
+            .map_err(crate::errors::to_py_err)?;
+    }
+    match ro.as_slice() {
         // A C-contiguous array (the usual case) in one copy rather than element by element
         // (~1 ns per value, as much as a tick per row of a force table).
-        Ok(values) => copy_all(name, values.len(), values.iter())?,
-        Err(_) => copy_all(name, ro.len(), ro.as_array().iter())?,
-    };
-    Ok((data, shape[0]))
+        Ok(values) => buf.extend_from_slice(values),
+        Err(_) => buf.extend(ro.as_array().iter().copied()),
+    }
+    Ok(shape[0])
 }
 
 /// A 1-D numpy array from a slice.

@@ -6,9 +6,9 @@
 //! check of `self` and the bookkeeping of the attached thread, ~30 ns of a ~120 ns two-link
 //! call, where the hand-written C extension of the benchmarks pays none of it. Here the
 //! interpreter's method descriptor checks the type of `self` and refuses keywords before the
-//! call; what is left is reading the floats, the borrow of the controller (which still refuses
-//! a concurrent call) and the panic guard. Everything else is `PyController::step_values`,
-//! safe Rust.
+//! call; what is left is reading the floats, taking the controller (`controller::lock`, which
+//! still refuses a concurrent call) and the panic guard. Everything else is
+//! `ControllerState::step_values`, safe Rust.
 #![allow(unsafe_code)]
 
 use std::ffi::{CStr, c_char};
