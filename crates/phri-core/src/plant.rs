@@ -178,7 +178,7 @@ impl<M: Model> PlantCore<M> {
             for i in 0..n {
                 let v = qd[i] + h * kv0[i];
                 let x = q[i] + h * v;
-                ok &= v.is_finite() && x.is_finite();
+                ok &= v.is_finite() & x.is_finite();
                 qd_stage[i] = v;
                 q_stage[i] = x;
             }
@@ -212,6 +212,9 @@ impl<M: Model> PlantCore<M> {
             self.derivative(tau, force, s, start)?;
         }
         let mut next_ok = true;
+        // h/6 once (a multiplication in the update instead of a division, on the path from
+        // the last stage to the next tick).
+        let h_sixth = h / 6.0;
         {
             let (q, qd) = (&self.q.as_ref()[..n], &self.qd.as_ref()[..n]);
             let [kq0, kq1, kq2, kq3] = &self.kq;
@@ -231,10 +234,10 @@ impl<M: Model> PlantCore<M> {
             let q_stage = &mut self.q_stage.as_mut()[..n];
             let qd_stage = &mut self.qd_stage.as_mut()[..n];
             for i in 0..n {
-                let dq = (kq0[i] + 2.0 * kq1[i] + 2.0 * kq2[i] + kq3[i]) / 6.0;
-                let dv = (kv0[i] + 2.0 * kv1[i] + 2.0 * kv2[i] + kv3[i]) / 6.0;
-                let (qn, vn) = (q[i] + h * dq, qd[i] + h * dv);
-                next_ok &= qn.is_finite() && vn.is_finite();
+                let dq = kq0[i] + 2.0 * kq1[i] + 2.0 * kq2[i] + kq3[i];
+                let dv = kv0[i] + 2.0 * kv1[i] + 2.0 * kv2[i] + kv3[i];
+                let (qn, vn) = (q[i] + h_sixth * dq, qd[i] + h_sixth * dv);
+                next_ok &= qn.is_finite() & vn.is_finite();
                 q_stage[i] = qn;
                 qd_stage[i] = vn;
             }
@@ -295,7 +298,6 @@ impl<M: Model> PlantCore<M> {
         } else {
             (q_stage.as_ref(), qd_stage.as_ref())
         };
-        tau_total.as_mut().copy_from_slice(&tau[..n]);
         // Once per stage: the contact force and the dynamics share the kinematics. Later RK4
         // stages rotate the first stage's angles by their small increment (no trigonometry).
         let ws = if s == 0 {
@@ -309,33 +311,34 @@ impl<M: Model> PlantCore<M> {
             model.update_kinematics_near(q.as_ref(), base, dq_stage.as_ref(), ws);
             ws
         };
-        if let Some(f) = force {
-            let p = model.point_on_link(ws, f.link, f.distance);
-            if s == 0 {
-                // The contact torque at the start of the period, reported and applied.
-                let ext = tau_ext.as_mut();
-                ext.fill(0.0);
-                model.add_point_force_torque(ws, f.link, p, f.force, ext);
-                for (t, e) in tau_total.as_mut().iter_mut().zip(&*ext) {
-                    *t += e;
-                }
-            } else {
-                model.add_point_force_torque(ws, f.link, p, f.force, tau_total.as_mut());
-            }
-        } else if s == 0 {
-            tau_ext.as_mut().fill(0.0);
-        }
         if !at_state {
             kq[s].as_mut().copy_from_slice(qd_stage);
         }
-        let result = forward_dynamics(
-            &*model,
-            q_stage,
-            qd_stage,
-            tau_total.as_ref(),
-            ws,
-            scratch.as_mut(),
-            kv[s].as_mut(),
+        let kv = kv[s].as_mut();
+        let result = model.dim().with_scratch(
+            (tau_total, scratch),
+            #[inline(always)]
+            |tau_total, scratch| {
+                tau_total.copy_from_slice(&tau[..n]);
+                if let Some(f) = force {
+                    let p = model.point_on_link(ws, f.link, f.distance);
+                    if s == 0 {
+                        // The contact torque at the start of the period, reported and applied
+                        // (built in the local scratch, which the dynamics reuse after).
+                        scratch.fill(0.0);
+                        model.add_point_force_torque(ws, f.link, p, f.force, scratch);
+                        tau_ext.as_mut().copy_from_slice(scratch);
+                        for (t, e) in tau_total.iter_mut().zip(&*scratch) {
+                            *t += e;
+                        }
+                    } else {
+                        model.add_point_force_torque(ws, f.link, p, f.force, tau_total);
+                    }
+                } else if s == 0 {
+                    tau_ext.as_mut().fill(0.0);
+                }
+                forward_dynamics(&*model, q_stage, qd_stage, tau_total, ws, scratch, kv)
+            },
         );
         // An intermediate RK stage can overflow before the final state does (the state itself
         // is always finite). Such a stage either makes the mass matrix of its infinite angles

@@ -122,6 +122,20 @@ fn len_err(name: &str, expected: usize, got: usize) -> PyErr {
     ShapeError::new_err(format!("{name}: expected {expected} values, got {got}"))
 }
 
+/// The values of a short list or tuple whose items are all exactly `float`, else None.
+fn plain_floats(obj: &Bound<'_, PyAny>) -> Option<Vec<f64>> {
+    // Longer sequences are rarer and go through numpy's own conversion.
+    const MAX: usize = 64;
+    let value = |x: Bound<'_, PyAny>| x.cast_exact::<PyFloat>().ok().map(|f| f.value());
+    if let Ok(list) = obj.cast::<PyList>() {
+        (list.len() <= MAX).then(|| list.iter().map(value).collect())?
+    } else if let Ok(tuple) = obj.cast::<PyTuple>() {
+        (tuple.len() <= MAX).then(|| tuple.iter().map(value).collect())?
+    } else {
+        None
+    }
+}
+
 /// Reads a vector of any length (a scalar is a length-1 vector).
 pub fn read_vec(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<Vec<f64>> {
     // A 1-D float64 array is read directly: `numpy.asarray` would return it unchanged, after
@@ -134,6 +148,12 @@ pub fn read_vec(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<Vec<f64>
         return Ok(vec![
             obj.extract::<f64>().map_err(|_| not_numeric(name, obj))?,
         ]);
+    }
+    // A list or tuple of plain floats is read directly (each value is the float numpy would
+    // make of it); two calls into numpy cost ~2 µs, most of building a two-link arm. Anything
+    // else goes through numpy, which decides what it means.
+    if let Some(v) = plain_floats(obj) {
+        return Ok(v);
     }
     let arr = as_f64_array(obj, name)?;
     let ndim: usize = arr.getattr("ndim")?.extract()?;
@@ -168,6 +188,21 @@ pub fn read_rows(
     name: &'static str,
     cols: usize,
 ) -> PyResult<(Vec<f64>, usize)> {
+    let mut data = Vec::new();
+    let rows = read_rows_into(obj, name, cols, &mut data)?;
+    Ok((data, rows))
+}
+
+/// [`read_rows`] into `buf`, whose allocation is reused when it is large enough (a caller
+/// that reads a table per call need not fault in fresh pages each time). Returns T; `buf` is
+/// left empty on error.
+pub fn read_rows_into(
+    obj: &Bound<'_, PyAny>,
+    name: &'static str,
+    cols: usize,
+    buf: &mut Vec<f64>,
+) -> PyResult<usize> {
+    buf.clear();
     let arr = as_f64_array(obj, name)?;
     let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
     if shape.len() != 2 || shape[1] != cols {
@@ -179,8 +214,17 @@ pub fn read_rows(
         .cast::<PyArray2<f64>>()
         .map_err(|_| not_numeric(name, obj))?;
     let ro = a.readonly();
-    let data = copy_all(name, ro.len(), ro.as_array().iter())?;
-    Ok((data, shape[0]))
+    if buf.capacity() < ro.len() {
+        *buf = phri_core::try_capacity::<f64>(name, "a copy of the input", ro.len())
+            .map_err(crate::errors::to_py_err)?;
+    }
+    match ro.as_slice() {
+        // A C-contiguous array (the usual case) in one copy rather than element by element
+        // (~1 ns per value, as much as a tick per row of a force table).
+        Ok(values) => buf.extend_from_slice(values),
+        Err(_) => buf.extend(ro.as_array().iter().copied()),
+    }
+    Ok(shape[0])
 }
 
 /// A 1-D numpy array from a slice.
@@ -357,16 +401,16 @@ pub mod args {
     }
     pub fn controller<'py>(
         obj: &Bound<'py, PyAny>,
-    ) -> PyResult<PyRefMut<'py, crate::controller::PyController>> {
+    ) -> PyResult<Bound<'py, crate::controller::PyController>> {
+        // Taken for the call with `controller::lock` (it refuses a controller in use).
         obj.cast::<crate::controller::PyController>()
+            .cloned()
             .map_err(|_| {
                 PhriError::new_err(format!(
                     "controller: expected a phri.Controller, got {}",
                     type_name(obj)
                 ))
-            })?
-            .try_borrow_mut()
-            .map_err(|_| crate::entry::busy("controller"))
+            })
     }
     pub fn plant<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRefMut<'py, crate::plant::PyPlant>> {
         obj.cast::<crate::plant::PyPlant>()

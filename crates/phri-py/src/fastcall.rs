@@ -6,9 +6,9 @@
 //! check of `self` and the bookkeeping of the attached thread, ~30 ns of a ~120 ns two-link
 //! call, where the hand-written C extension of the benchmarks pays none of it. Here the
 //! interpreter's method descriptor checks the type of `self` and refuses keywords before the
-//! call; what is left is reading the floats, the borrow of the controller (which still refuses
-//! a concurrent call) and the panic guard. Everything else is `PyController::step_values`,
-//! safe Rust.
+//! call; what is left is reading the floats, taking the controller (`controller::lock`, which
+//! still refuses a concurrent call) and the panic guard. Everything else is
+//! `ControllerState::step_values`, safe Rust.
 #![allow(unsafe_code)]
 
 use std::ffi::{CStr, c_char};
@@ -51,6 +51,7 @@ unsafe extern "C" fn step_scalars(
         // SAFETY: the descriptor has checked the type of `slf`, a borrowed reference that
         // outlives the call.
         let ctl = unsafe { Borrowed::from_ptr(py, slf).cast_unchecked::<PyController>() };
+        let ctl: &Bound<'_, PyController> = &ctl;
         if !kwnames.is_null() {
             // SAFETY: a non-null `kwnames` is a tuple of strings, borrowed for the call.
             let names = unsafe { Borrowed::from_ptr(py, kwnames) };
@@ -67,9 +68,7 @@ unsafe extern "C" fn step_scalars(
                  keyword arguments"
             )));
         }
-        let mut ctl = ctl
-            .try_borrow_mut()
-            .map_err(|_| crate::entry::busy("Controller"))?;
+        let mut ctl = crate::controller::lock(ctl)?;
         let args: &[*mut ffi::PyObject] = match usize::try_from(nargs) {
             // SAFETY: CPython passes `nargs` valid pointers (and may pass a null one for none).
             Ok(len) if len > 0 => unsafe { std::slice::from_raw_parts(args, len) },
