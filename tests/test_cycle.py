@@ -422,6 +422,30 @@ def test_step_scalars_refuses_a_controller_busy_in_simulate_on_another_thread():
     assert "busy" in str(refused)
 
 
+def test_a_controller_reentered_while_it_reads_its_arguments_is_busy_and_stays_usable():
+    # `step` holds the controller while it reads q; an argument whose conversion calls back
+    # into the same controller must be refused, not see it half-updated, and the controller
+    # must work normally afterwards (the busy flag released).
+    arm = phri.PlanarArm.default()
+    ctl = phri.Controller(arm, residual="momentum")
+    twin = phri.Controller(arm, residual="momentum")
+    refused = []
+
+    class Reentrant:
+        def __float__(self):
+            try:
+                ctl.step_scalars(0.0, 0.0, 0.0, 0.0)
+            except phri.PhriError as e:
+                refused.append(str(e))
+            return 0.1
+
+    tau = ctl.step([Reentrant(), 0.2], [0.0, 0.0])
+    assert len(refused) == 1 and "busy" in refused[0]
+    np.testing.assert_array_equal(tau, twin.step([0.1, 0.2], [0.0, 0.0]))
+    assert ctl.step_scalars(0.1, 0.2, 0.0, 0.0) == twin.step_scalars(0.1, 0.2, 0.0, 0.0)
+    assert ctl.steps == twin.steps == 2
+
+
 def test_an_infinite_torque_limit_leaves_that_joint_unlimited():
     arm = phri.PlanarArm.default()
     ct = phri.ComputedTorque(arm, 500.0, 50.0, torque_limit=[np.inf, 1.0])
