@@ -287,9 +287,14 @@ def test_two_links_match_the_closed_form(worst, params, state, qdd):
     tau_scale = M_scale * (max_abs(qdd) + max_abs(qd) ** 2) + max_abs(g) + 1e-300
     checks["inverse_dynamics"] = (arm.inverse_dynamics(q, qd, qdd), tau, tau_scale)
     checks["forward_dynamics"] = (arm.forward_dynamics(q, qd, tau), qdd, max(max_abs(qdd), 1.0))
+    # Solving M qdd = tau amplifies the rounding of tau (computed here in floating point) by up
+    # to the condition number of M: an arm with a light inner link and a heavy, long outer one
+    # has cond(M) ~ 1e4 near q1 = 0, where any solver is off by ~1e-12 (1.25 eps cond(M) at
+    # worst on such arms, with the explicit inverse or with its reciprocal alike).
+    bounds = {"forward_dynamics": max(1e-12, 8 * np.finfo(float).eps * np.linalg.cond(M))}
     for name, (actual, expected, scale) in checks.items():
         err = rel_err(actual, expected, scale)
-        assert worst(f"n=2 closed form: {name} (rel)", err) <= 1e-12, name
+        assert worst(f"n=2 closed form: {name} (rel)", err) <= bounds.get(name, 1e-12), name
 
 
 # ---------------------------------------------------------------------------------------------
