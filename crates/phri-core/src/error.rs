@@ -273,19 +273,6 @@ pub fn check_finite(arg: &'static str, values: &[f64]) -> Result<()> {
 
 /// Checks that every element of a row-major T×`cols` array is finite, naming (row, column).
 pub fn check_finite_rows(arg: &'static str, values: &[f64], cols: usize) -> Result<()> {
-    // A branch-free pass first, in eight independent lanes (a table of forces has a row per
-    // tick: one chain of additions would cost ~4 cycles a value); the search for the entry to
-    // name only when there is one.
-    #[allow(clippy::eq_op)] // `x - x` is the test itself
-    let lanes = values.chunks(8).fold([0.0f64; 8], |mut lanes, chunk| {
-        for (lane, &x) in lanes.iter_mut().zip(chunk) {
-            *lane += x - x;
-        }
-        lanes
-    });
-    if all_finite(&lanes) {
-        return Ok(());
-    }
     match values.iter().position(|v| !v.is_finite()) {
         None => Ok(()),
         Some(i) => Err(Error::NotFiniteAt {
