@@ -5,7 +5,8 @@
 //! read, or a scalar (a length-1 vector). Errors are `ShapeError`/`PhriError` naming the
 //! argument: `q: expected 2 values, got 3`.
 
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::ndarray::Dimension;
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyFloat, PyInt, PyList, PyTuple};
 
@@ -104,17 +105,36 @@ fn copy_numbers<'py>(
     all_numbers
 }
 
-/// Copies an array of any size into a new buffer, refused with a `DomainError` naming the
-/// argument (not aborted) when it is larger than `MAX_BUFFER_BYTES` or cannot be allocated: a
-/// strided view of a few bytes may claim 10^12 elements.
-fn copy_all<'a>(
+/// Copies a numpy array of any size into `buf`, whose allocation is reused when it is large
+/// enough (a caller that reads a table per call need not fault in fresh pages each time): one
+/// pass over the memory when the array is contiguous (element by element through ndarray's
+/// iterator costs ~1 ns a value). Refused with a `DomainError` naming the argument (not
+/// aborted) when it is larger than `MAX_BUFFER_BYTES` or cannot be allocated: a strided view of
+/// a few bytes may claim 10^12 elements. `buf` is left empty on error.
+fn copy_array_into<D: Dimension>(
     name: &'static str,
-    len: usize,
-    values: impl Iterator<Item = &'a f64>,
+    ro: &PyReadonlyArray<'_, f64, D>,
+    buf: &mut Vec<f64>,
+) -> PyResult<()> {
+    buf.clear();
+    if buf.capacity() < ro.len() {
+        *buf = phri_core::try_capacity::<f64>(name, "a copy of the input", ro.len())
+            .map_err(crate::errors::to_py_err)?;
+    }
+    match ro.as_slice() {
+        Ok(values) => buf.extend_from_slice(values),
+        Err(_) => buf.extend(ro.as_array().iter().copied()),
+    }
+    Ok(())
+}
+
+/// [`copy_array_into`] a new buffer.
+fn copy_array<D: Dimension>(
+    name: &'static str,
+    ro: &PyReadonlyArray<'_, f64, D>,
 ) -> PyResult<Vec<f64>> {
-    let mut v = phri_core::try_capacity::<f64>(name, "a copy of the input", len)
-        .map_err(crate::errors::to_py_err)?;
-    v.extend(values.copied());
+    let mut v = Vec::new();
+    copy_array_into(name, ro, &mut v)?;
     Ok(v)
 }
 
@@ -122,15 +142,20 @@ fn len_err(name: &str, expected: usize, got: usize) -> PyErr {
     ShapeError::new_err(format!("{name}: expected {expected} values, got {got}"))
 }
 
-/// The values of a short list or tuple whose items are all exactly `float`, else None.
-fn plain_floats(obj: &Bound<'_, PyAny>) -> Option<Vec<f64>> {
-    // Longer sequences are rarer and go through numpy's own conversion.
-    const MAX: usize = 64;
-    let value = |x: Bound<'_, PyAny>| x.cast_exact::<PyFloat>().ok().map(|f| f.value());
+/// The values of a list or tuple of at most 64 numbers, read as `read_vec_into` reads them
+/// (`copy_numbers`); None for anything else, which numpy then converts.
+fn small_sequence(obj: &Bound<'_, PyAny>) -> Option<Vec<f64>> {
+    fn read<'py>(items: impl ExactSizeIterator<Item = Bound<'py, PyAny>>) -> Option<Vec<f64>> {
+        if items.len() > 64 {
+            return None;
+        }
+        let mut v = vec![0.0; items.len()];
+        copy_numbers(items, &mut v).then_some(v)
+    }
     if let Ok(list) = obj.cast::<PyList>() {
-        (list.len() <= MAX).then(|| list.iter().map(value).collect())?
+        read(list.iter())
     } else if let Ok(tuple) = obj.cast::<PyTuple>() {
-        (tuple.len() <= MAX).then(|| tuple.iter().map(value).collect())?
+        read(tuple.iter())
     } else {
         None
     }
@@ -142,17 +167,17 @@ pub fn read_vec(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<Vec<f64>
     // two calls into numpy from here.
     if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
         let ro = arr.readonly();
-        return copy_all(name, ro.len(), ro.as_array().iter());
+        return copy_array(name, &ro);
     }
     if obj.is_instance_of::<PyFloat>() || obj.is_instance_of::<PyInt>() {
         return Ok(vec![
             obj.extract::<f64>().map_err(|_| not_numeric(name, obj))?,
         ]);
     }
-    // A list or tuple of plain floats is read directly (each value is the float numpy would
-    // make of it); two calls into numpy cost ~2 µs, most of building a two-link arm. Anything
-    // else goes through numpy, which decides what it means.
-    if let Some(v) = plain_floats(obj) {
+    // A short list or tuple of numbers is read directly, as `read_vec_into` reads it: two calls
+    // into numpy cost ~2 µs, most of building a two-link arm. Anything else goes through
+    // numpy, which decides what it means.
+    if let Some(v) = small_sequence(obj) {
         return Ok(v);
     }
     let arr = as_f64_array(obj, name)?;
@@ -164,7 +189,7 @@ pub fn read_vec(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<Vec<f64>
                 .cast::<PyArray1<f64>>()
                 .map_err(|_| not_numeric(name, obj))?;
             let ro = a.readonly();
-            copy_all(name, ro.len(), ro.as_array().iter())
+            copy_array(name, &ro)
         }
         _ => {
             let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
@@ -193,9 +218,8 @@ pub fn read_rows(
     Ok((data, rows))
 }
 
-/// [`read_rows`] into `buf`, whose allocation is reused when it is large enough (a caller
-/// that reads a table per call need not fault in fresh pages each time). Returns T; `buf` is
-/// left empty on error.
+/// [`read_rows`] into `buf`, whose allocation is reused when it is large enough
+/// ([`copy_array_into`]). Returns T; `buf` is left empty on error.
 pub fn read_rows_into(
     obj: &Bound<'_, PyAny>,
     name: &'static str,
@@ -213,17 +237,7 @@ pub fn read_rows_into(
     let a = arr
         .cast::<PyArray2<f64>>()
         .map_err(|_| not_numeric(name, obj))?;
-    let ro = a.readonly();
-    if buf.capacity() < ro.len() {
-        *buf = phri_core::try_capacity::<f64>(name, "a copy of the input", ro.len())
-            .map_err(crate::errors::to_py_err)?;
-    }
-    match ro.as_slice() {
-        // A C-contiguous array (the usual case) in one copy rather than element by element
-        // (~1 ns per value, as much as a tick per row of a force table).
-        Ok(values) => buf.extend_from_slice(values),
-        Err(_) => buf.extend(ro.as_array().iter().copied()),
-    }
+    copy_array_into(name, &a.readonly(), buf)?;
     Ok(shape[0])
 }
 
