@@ -6,8 +6,10 @@ The pymunk simulation is in :mod:`phri.sim` and is not imported here.
 """
 
 from phri._core import (
+    BRAKE_RATE,
     MAX_BUFFER_BYTES,
     MAX_LINKS,
+    RECOMMENDED_REACTION,
     CollisionDetector,
     ComputedTorque,
     ContactEstimate,
@@ -32,6 +34,7 @@ from phri._core import (
     fourier_trajectory,
     identify,
     max_stable_kc,
+    reaction_stability,
     replay_contact,
     replay_observer,
     simulate,
@@ -39,8 +42,10 @@ from phri._core import (
 )
 
 __all__ = [
+    "BRAKE_RATE",
     "MAX_BUFFER_BYTES",
     "MAX_LINKS",
+    "RECOMMENDED_REACTION",
     "CollisionDetector",
     "ComputedTorque",
     "ContactEstimate",
@@ -65,6 +70,7 @@ __all__ = [
     "fourier_trajectory",
     "identify",
     "max_stable_kc",
+    "reaction_stability",
     "replay_contact",
     "replay_observer",
     "simulate",

@@ -18,7 +18,9 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = [
     "MAX_BUFFER_BYTES",
     "MAX_LINKS",
+    "BRAKE_RATE",
     "PAPER_TORQUE_LIMIT",
+    "RECOMMENDED_REACTION",
     "CollisionDetector",
     "ComputedTorque",
     "ContactEstimate",
@@ -49,6 +51,7 @@ __all__ = [
     "fourier_trajectory",
     "identify",
     "max_stable_kc",
+    "reaction_stability",
     "replay_contact",
     "replay_observer",
     "replay_reaction_estimate",
@@ -86,6 +89,12 @@ _Log: TypeAlias = ArrayLike
 
 #: The paper's motor limits (N·m) of the two-joint default robot: joint 0, joint 1.
 PAPER_TORQUE_LIMIT: tuple[float, float]
+
+#: The reaction phri recommends (docs/reaction.md): "brake".
+RECOMMENDED_REACTION: str
+
+#: The brake reaction's default rate (1/s).
+BRAKE_RATE: float
 
 #: The most links an arm may have (docs/errors.md): larger arms raise `DomainError`.
 MAX_LINKS: int
@@ -511,6 +520,26 @@ class JointImpedance:
     ) -> _FloatArray:
         """The saturated torque (N·m), shape (n,); ``tau_ext_hat`` the contact-torque estimate."""
 
+def reaction_stability(
+    controller: Controller,
+    q: _Vector,
+    link: int,
+    distance: float,
+    stiffness: float,
+    damping: float,
+    normal: _Force | None = None,
+) -> dict[str, Any]:
+    """The linearised stability of the loop ``controller`` closes, with its reaction engaged, on
+    its arm resting at ``q`` (rad) against a contact spring-damper: ``stiffness`` (N/m) and
+    ``damping`` (N·s/m) along the unit ``normal`` (base frame; default: perpendicular to the
+    link at ``q``) at ``distance`` (m) from joint ``link`` (docs/reaction.md). Returns a dict:
+    ``spectral_radius`` (per period; < 1 stable), ``gain_margin`` (the factor on the reaction's
+    gain at which the loop turns unstable; ``inf`` when none up to 10⁴ does; < 1 for an unstable
+    loop: the largest stable factor), ``gain_margin_db`` (20 log10 of it) and ``neutral_modes``
+    (rest positions the law does not hold, left out of the radius). The gain scaled is K_C
+    (strategy), K_R (reflex), the brake rate, the impedance's stiffness and damping, or K_P and
+    K_D ("none", "stop")."""
+
 def max_stable_kc(
     arm: PlanarArm,
     observer_gain: _Gains | None = None,
@@ -648,8 +677,10 @@ class Controller:
     them, docs/calibration.md); ``norm_threshold``, ``norm_release``; ``reaction`` "none", "stop"
     (latched hold, see ``resume``), "strategy" (the paper's, with ``kc``: default 5, or 80 % of
     the stability bound with the momentum residual when that is lower), "impedance"
-    (``stiffness`` N·m/rad, ``damping`` N·m·s/rad) or "reflex" (``tau = g + reflex_gain · r`` for
-    ``reflex_duration`` s, then a latched hold); ``reaction_filter`` (1/s, default 20, 0 = none):
+    (``stiffness`` N·m/rad, ``damping`` N·m·s/rad), "reflex" (``tau = g + reflex_gain · r`` for
+    ``reflex_duration`` s, then a latched hold) or "brake" (``tau = g − brake_rate · M q̇``,
+    ``brake_rate`` 1/s, default 50: damping only, latched until ``resume``; the recommended
+    reaction, stable with any passive contact, docs/reaction.md); ``reaction_filter`` (1/s, default 20, 0 = none):
     the bandwidth of the strategy's estimate (docs/reaction.md: the momentum residual is
     low-passed before the reaction acts on it; the error-based estimate under its reaction adds
     the damping force with a velocity low-passed at it); ``torque_limit`` (N·m, None =
@@ -682,7 +713,7 @@ class Controller:
         release: _Gains | None = None,
         norm_threshold: float | None = None,
         norm_release: float | None = None,
-        reaction: Literal["none", "stop", "strategy", "impedance", "reflex"] = ...,
+        reaction: Literal["none", "stop", "strategy", "impedance", "reflex", "brake"] = ...,
         kc: _Gains | None = None,
         stiffness: _Gains | None = None,
         damping: _Gains | None = None,
@@ -700,6 +731,7 @@ class Controller:
         friction: JointFriction | None = None,
         reaction_filter: float = ...,
         estimator_law: Literal["ratio", "normalised"] = ...,
+        brake_rate: float = ...,
     ) -> Controller: ...
     def reset(self, q: _Vector, qd: _Vector) -> None:
         """Starts over at the measured state: observer (p_0), detector, estimator, clock."""

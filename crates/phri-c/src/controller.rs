@@ -135,6 +135,7 @@ impl PhriControllerOptions {
             damping: joints("damping", self.damping)?,
             reflex_gain: joints("reflex_gain", self.reflex_gain)?,
             reflex_duration: self.reflex_duration.get(),
+            brake_rate: None,
             torque_limit: joints("torque_limit", self.torque_limit)?,
             estimator: decode(
                 "estimator",

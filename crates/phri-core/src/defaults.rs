@@ -53,6 +53,15 @@ pub const IMPEDANCE_MIN_DAMPING: f64 = 1e-3;
 pub const REFLEX_GAIN: f64 = 1.0;
 /// Torque-reflex duration (s) before the latched hold.
 pub const REFLEX_DURATION: f64 = 0.05;
+/// Brake reaction: the rate (1/s) at which the braking law `tau = g − rate · M q̇` takes the
+/// arm's velocity out (its time constant 1/rate). Against a contact the law is a damper at the
+/// contact point of `rate` times the arm's effective mass there: 50 1/s stops the default arm
+/// within ~20 ms (a 0.5 m/s impact coasts ~10 mm) and keeps the sampled damping far from its
+/// discrete limit `rate · dt < 2` (32 dB of gain margin at 1 kHz; `docs/reaction.md`).
+pub const BRAKE_RATE: f64 = 100.0;
+/// The reaction phri recommends (`docs/reaction.md`): it never holds a body part, is stable
+/// with any passive contact at every pose, and measured best in the collision benchmark.
+pub const RECOMMENDED_REACTION: ReactionKind = ReactionKind::Brake;
 /// Adaptive contact-point gain k_a (1/s).
 pub const ESTIMATOR_GAIN: f64 = 10.0;
 /// Below this contact force (N) the estimated point is held.
@@ -62,6 +71,23 @@ pub const MIN_FORCE: f64 = 0.5;
 /// Coulomb term by ~±F_c/4 instead of ±F_c, while a joint moving at 0.06 rad/s already sees
 /// 99.5 % of F_c.
 pub const FRICTION_SMOOTHING_VELOCITY: f64 = 0.02;
+
+/// Checks the brake's rate against its discrete limit: the sampled damping
+/// `q̇_{k+1} ≈ (1 − rate · dt) q̇_k` of the free arm diverges at `rate · dt ≥ 2`.
+pub fn check_brake_rate(rate: f64, dt: f64) -> Result<()> {
+    if rate * dt >= 2.0 {
+        return Err(Error::Invalid {
+            arg: "brake_rate",
+            reason: format!(
+                "brake_rate·dt = {:?} must be < 2 for the sampled braking to be stable \
+                 (brake_rate < {:?} 1/s at dt = {dt:?} s)",
+                rate * dt,
+                2.0 / dt
+            ),
+        });
+    }
+    Ok(())
+}
 
 /// `first` on joint 0 and `rest` on every further joint.
 pub fn paper_pattern(n: usize, (first, rest): (f64, f64)) -> Vec<f64> {
@@ -140,11 +166,13 @@ pub enum ReactionKind {
     Strategy,
     Impedance,
     Reflex,
+    Brake,
 }
 
 impl ReactionKind {
     /// The names, in the order the error message lists them.
-    pub const NAMES: [&'static str; 5] = ["none", "stop", "strategy", "impedance", "reflex"];
+    pub const NAMES: [&'static str; 6] =
+        ["none", "stop", "strategy", "impedance", "reflex", "brake"];
 
     /// Parses one of [`ReactionKind::NAMES`].
     pub fn parse(s: &str) -> Result<Self> {
@@ -154,11 +182,12 @@ impl ReactionKind {
             "strategy" => Self::Strategy,
             "impedance" => Self::Impedance,
             "reflex" => Self::Reflex,
+            "brake" => Self::Brake,
             other => {
                 return Err(Error::Invalid {
                     arg: "reaction",
                     reason: format!(
-                        "expected \"none\", \"stop\", \"strategy\", \"impedance\" or \"reflex\", got {other:?}"
+                        "expected \"none\", \"stop\", \"strategy\", \"impedance\", \"reflex\" or \"brake\", got {other:?}"
                     ),
                 });
             }
@@ -178,6 +207,7 @@ impl ReactionKind {
             Reaction::Strategy { .. } => Self::Strategy,
             Reaction::Impedance { .. } => Self::Impedance,
             Reaction::Reflex { .. } => Self::Reflex,
+            Reaction::Brake { .. } => Self::Brake,
         }
     }
 }
@@ -204,6 +234,8 @@ pub struct ControllerOptions {
     pub damping: Option<Vec<f64>>,
     pub reflex_gain: Option<Vec<f64>>,
     pub reflex_duration: Option<f64>,
+    /// `None`: [`BRAKE_RATE`].
+    pub brake_rate: Option<f64>,
     /// `None`: no motor limit (the controller does not saturate).
     pub torque_limit: Option<Vec<f64>>,
     pub estimator: Option<EstimatorMethod>,
@@ -280,6 +312,9 @@ impl ControllerOptions {
             ReactionKind::Reflex => Reaction::Reflex {
                 gain: per_joint("reflex_gain", &self.reflex_gain, vec![REFLEX_GAIN; n])?,
                 duration: self.reflex_duration.unwrap_or(REFLEX_DURATION),
+            },
+            ReactionKind::Brake => Reaction::Brake {
+                rate: self.brake_rate.unwrap_or(BRAKE_RATE),
             },
         };
         let torque_limit = self

@@ -36,6 +36,7 @@ mod plant;
 mod replay;
 mod signal;
 mod specialise;
+mod stability;
 
 pub use arm::PlanarArm;
 pub use closed_loop::{
@@ -75,3 +76,4 @@ pub use observer::{
 pub use plant::{Integrator, Plant, PointForce};
 pub use replay::{ContactReplay, replay_contact};
 pub use signal::TorqueSignal;
+pub use stability::{ContactSpring, LoopStability, MARGIN_SEARCH_LIMIT, reaction_stability};

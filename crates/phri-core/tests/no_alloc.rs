@@ -199,6 +199,8 @@ fn the_cycle_allocates_nothing() {
                     duration: 0.05,
                 },
             ),
+            (ResidualKind::Momentum, Reaction::Brake { rate: 100.0 }),
+            (ResidualKind::Error, Reaction::Brake { rate: 100.0 }),
         ];
         for (residual, reaction) in reactions {
             for (method, law) in [

@@ -40,7 +40,9 @@ fn per_joint_or(
 /// `threshold`, `release` (N·m; calibrate them: `docs/calibration.md`); `norm_threshold`, `norm_release`;
 /// `reaction` "none", "stop", "strategy" (the paper's, with `kc`: default 5, or 80 % of the
 /// stability bound with the momentum residual when that is lower), "impedance"
-/// (`stiffness` N·m/rad, `damping` N·m·s/rad) or "reflex" (`reflex_gain`, `reflex_duration` s);
+/// (`stiffness` N·m/rad, `damping` N·m·s/rad), "reflex" (`reflex_gain`, `reflex_duration` s) or
+/// "brake" (τ = g − `brake_rate` · M q̇, 1/s, default 50: the recommended reaction, stable with
+/// any passive contact; latched like a stop, `docs/reaction.md`);
 /// `reaction_filter` (1/s, default 20, 0 = none): the bandwidth of the strategy's estimate;
 /// `torque_limit` (N·m, None = unlimited); `estimator` "adaptive" or "direct",
 /// `estimator_law` "ratio" (the paper's eq. 23) or "normalised", `estimator_gain` k_a (1/s),
@@ -151,7 +153,7 @@ impl PyController {
         min_force = phri_core::defaults::MIN_FORCE, initial_distance = None, error_kd = false, contact_threshold = None,
         threshold_velocity_gain = None, bias_window = 0.0, friction = None,
         reaction_filter = phri_core::defaults::REACTION_FILTER, estimator_law = "ratio".to_owned(),
-        **kwargs
+        brake_rate = phri_core::defaults::BRAKE_RATE, **kwargs
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -183,6 +185,7 @@ impl PyController {
         friction: Option<&Bound<'_, PyAny>>,
         #[pyo3(from_py_with = crate::conv::args::reaction_filter)] reaction_filter: f64,
         #[pyo3(from_py_with = crate::conv::args::estimator_law)] estimator_law: String,
+        #[pyo3(from_py_with = crate::conv::args::brake_rate)] brake_rate: f64,
         kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         crate::entry::guard("Controller", || {
@@ -218,6 +221,7 @@ impl PyController {
                 damping: joints(damping, "damping")?,
                 reflex_gain: joints(reflex_gain, "reflex_gain")?,
                 reflex_duration: Some(reflex_duration),
+                brake_rate: Some(brake_rate),
                 torque_limit: joints(torque_limit, "torque_limit")?,
                 estimator: Some(estimator),
                 estimator_gain: Some(estimator_gain),
@@ -533,6 +537,7 @@ impl PyController {
                 d.set_item("reflex_gain", gain.clone())?;
                 d.set_item("reflex_duration", *duration)?;
             }
+            Reaction::Brake { rate } => d.set_item("brake_rate", *rate)?,
         }
         d.set_item("torque_limit", c.torque_limit.clone())?;
         d.set_item(
@@ -807,6 +812,70 @@ pub fn simulate<'py>(
         d.set_item("est_distance", PyArray1::from_vec(py, log.est_distance))?;
         d.set_item("est_moment", PyArray1::from_vec(py, log.est_moment))?;
         d.set_item("est_valid", PyArray1::from_vec(py, log.est_valid))?;
+        Ok(d)
+    })
+}
+
+/// The linearised stability of the loop `controller` closes, with its reaction engaged, on its
+/// arm resting at `q` (rad) against a contact spring-damper: `stiffness` (N/m) and `damping`
+/// (N·s/m) along the unit `normal` (base frame; default: perpendicular to the link at `q`) at
+/// `distance` (m) from joint `link` (`docs/reaction.md`). Returns a dict: `spectral_radius`
+/// (per period; < 1 stable), `gain_margin` (the factor on the reaction's gain at which the loop
+/// turns unstable; `inf` when none up to 10⁴ does; < 1 for an unstable loop: the largest stable
+/// factor), `gain_margin_db` (20 log10 of it) and `neutral_modes` (rest positions the law does
+/// not hold, left out of the radius). The gain scaled is K_C (strategy), K_R (reflex), the
+/// brake rate, the impedance's stiffness and damping, or K_P and K_D ("none", "stop").
+#[pyfunction]
+#[pyo3(signature = (controller, q, link, distance, stiffness, damping, normal = None, **kwargs))]
+#[allow(clippy::too_many_arguments)]
+pub fn reaction_stability<'py>(
+    py: Python<'py>,
+    controller: &Bound<'_, PyController>,
+    q: &Bound<'_, PyAny>,
+    link: &Bound<'_, PyAny>,
+    distance: &Bound<'_, PyAny>,
+    stiffness: &Bound<'_, PyAny>,
+    damping: &Bound<'_, PyAny>,
+    normal: Option<&Bound<'_, PyAny>>,
+    kwargs: Option<&Bound<'_, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    crate::entry::guard("reaction_stability", || {
+        crate::entry::reject_unknown(kwargs, "reaction_stability", None)?;
+        let (arm, cfg) = {
+            let this = lock(controller)?;
+            (this.inner.arm().clone(), this.inner.config().clone())
+        };
+        let n = arm.n();
+        let mut qv = vec![0.0; n];
+        crate::conv::read_vec_into(q, "q", &mut qv)?;
+        let link = crate::conv::read_link(link, "link", n)?;
+        let distance = crate::conv::read_scalar(distance, "distance")?;
+        let stiffness = crate::conv::read_scalar(stiffness, "stiffness")?;
+        let damping = crate::conv::read_scalar(damping, "damping")?;
+        let normal = match normal {
+            Some(v) => {
+                let mut out = [0.0; 2];
+                crate::conv::read_vec_into(v, "normal", &mut out)?;
+                out
+            }
+            None => {
+                let angle: f64 = qv[..=(link as usize).min(n - 1)].iter().sum();
+                [-angle.sin(), angle.cos()]
+            }
+        };
+        let contact = phri_core::ContactSpring {
+            link: link as usize,
+            distance,
+            normal,
+            stiffness,
+            damping,
+        };
+        let verdict = phri_core::reaction_stability(&arm, &cfg, &qv, &contact).py()?;
+        let d = PyDict::new(py);
+        d.set_item("spectral_radius", verdict.spectral_radius)?;
+        d.set_item("gain_margin", verdict.gain_margin)?;
+        d.set_item("gain_margin_db", 20.0 * verdict.gain_margin.log10())?;
+        d.set_item("neutral_modes", verdict.neutral_modes)?;
         Ok(d)
     })
 }

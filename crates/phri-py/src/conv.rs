@@ -387,6 +387,7 @@ pub mod args {
         min_force: read_scalar("min_force") -> f64;
         estimator_gain: read_scalar("estimator_gain") -> f64;
         reflex_duration: read_scalar("reflex_duration") -> f64;
+        brake_rate: read_scalar("brake_rate") -> f64;
         t_on: read_scalar("t_on") -> f64;
         bias_window: read_scalar("bias_window") -> f64;
         reaction_filter: read_scalar("reaction_filter") -> f64;

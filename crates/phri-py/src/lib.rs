@@ -34,7 +34,7 @@ mod _core {
         replay_reaction_estimate,
     };
     #[pymodule_export]
-    use super::controller::{PyController, simulate};
+    use super::controller::{PyController, reaction_stability, simulate};
     #[pymodule_export]
     use super::detect::PyCollisionDetector;
     #[pymodule_export]
@@ -64,6 +64,12 @@ mod _core {
         // The paper's motor limits (N·m) of the two-joint default robot.
         let (first, rest) = phri_core::defaults::TORQUE_LIMIT;
         m.add("PAPER_TORQUE_LIMIT", (first, rest))?;
+        // The reaction phri recommends (docs/reaction.md) and the brake's default rate (1/s).
+        m.add(
+            "RECOMMENDED_REACTION",
+            phri_core::defaults::RECOMMENDED_REACTION.name(),
+        )?;
+        m.add("BRAKE_RATE", phri_core::defaults::BRAKE_RATE)?;
         // The size caps (docs/errors.md).
         m.add("MAX_LINKS", phri_core::MAX_LINKS)?;
         m.add("MAX_BUFFER_BYTES", phri_core::MAX_BUFFER_BYTES)?;

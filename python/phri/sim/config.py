@@ -240,7 +240,8 @@ class ControllerConfig:
     `kc` K_C in 1/(kg·m²) and `reaction_filter` the bandwidth of its estimate in s⁻¹, 0 = none;
     docs/reaction.md); "impedance" (`stiffness` N·m/rad,
     `damping` N·m·s/rad); "reflex" (τ = g + `reflex_gain` · r for `reflex_duration` s, then a
-    latched hold). `friction` (a `ControllerFriction`, e.g. an identified one): the joint
+    latched hold); "brake" (τ = g − `brake_rate` · M q̇, 1/s: damping only, latched; the
+    recommended reaction, docs/reaction.md). `friction` (a `ControllerFriction`, e.g. an identified one): the joint
     friction the controller's model knows.
 
     Every field left at None takes `phri.Controller`'s own default (`Controller.settings` lists
@@ -273,6 +274,7 @@ class ControllerConfig:
     threshold_velocity_gain: ScalarOrVec | None = None
     bias_window: float | None = None
     reaction_filter: float | None = None
+    brake_rate: float | None = None
     estimator_law: str | None = None
     friction: ControllerFriction | None = None
 

@@ -56,7 +56,7 @@ REGIONS = (
 
 #: The controller's options that take a name, and the names it knows (`phri.Controller`).
 RESIDUALS = ("error", "momentum")
-REACTIONS = ("none", "stop", "strategy", "impedance", "reflex")
+REACTIONS = ("none", "stop", "strategy", "impedance", "reflex", "brake")
 ESTIMATORS = ("adaptive", "direct")
 ESTIMATOR_LAWS = ("ratio", "normalised")
 #: The joint-friction models and the velocity estimators of the simulated world.
@@ -238,6 +238,7 @@ def validate(s: Scenario) -> None:
     _choice("controller.estimator", c.estimator, ESTIMATORS)
     _choice("controller.estimator_law", c.estimator_law, ESTIMATOR_LAWS)
     _optional(_nonneg, "controller.reaction_filter", c.reaction_filter)
+    _optional(_positive, "controller.brake_rate", c.brake_rate)
     if c.friction is not None:
         try:
             c.friction.build(n)

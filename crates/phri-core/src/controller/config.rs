@@ -48,6 +48,10 @@ pub enum Reaction {
     },
     /// Torque reflex `tau = g + K_R r` for `duration` s, then hold where it ended.
     Reflex { gain: Vec<f64>, duration: f64 },
+    /// Brake and yield: `tau = g(q) − rate · M(q) q̇` (rate in 1/s), latched like a stop. The
+    /// law injects damping only: no position is held, so a clamped body part pushes the arm
+    /// away, and the loop with any passive contact dissipates (`docs/reaction.md`).
+    Brake { rate: f64 },
 }
 
 /// A reference the controller generates itself, sampled at its own clock (t = steps · dt).
@@ -182,6 +186,10 @@ impl ControllerConfig {
                 len("reflex_gain", gain)?;
                 check_non_negative("reflex_gain", gain)?;
                 check_positive_scalar("reflex_duration", *duration)?;
+            }
+            Reaction::Brake { rate } => {
+                check_positive_scalar("brake_rate", *rate)?;
+                crate::defaults::check_brake_rate(*rate, self.dt)?;
             }
         }
         Ok(())

@@ -38,6 +38,8 @@ enum Law<D: Dim> {
     },
     /// `tau = g + K_R r` for `duration` s, then hold.
     Reflex { gain: D::Vector, duration: f64 },
+    /// `tau = g − rate · M q̇` (`rate` on every joint), latched.
+    Brake { rate: D::Vector },
 }
 
 /// The position held by a stop (rad).
@@ -78,6 +80,9 @@ pub(crate) struct ReactionStage<D: Dim> {
     /// the strategy acts on the residual itself.
     filter: Option<f64>,
     v: D::Vector,
+    /// Zeros: the brake's reference velocity, acceleration and stiffness, and its Coriolis term
+    /// (the braking law leaves the Coriolis torque to the arm: it does no work).
+    zeros: D::Vector,
     /// The friction the computed-torque law compensates in its feed-forward.
     friction: Option<JointFriction>,
 }
@@ -115,6 +120,11 @@ impl<D: Dim> ReactionStage<D> {
                 gain: dim.vector_from(gain),
                 duration: *duration,
             },
+            Reaction::Brake { rate } => {
+                let mut v = dim.vector();
+                v.as_mut().fill(*rate);
+                Law::Brake { rate: v }
+            }
         };
         Self {
             dim,
@@ -131,6 +141,7 @@ impl<D: Dim> ReactionStage<D> {
             estimate: dim.vector(),
             filter: filter.filter(|_| matches!(reaction, Reaction::Strategy { .. })),
             v: dim.vector(),
+            zeros: dim.vector(),
             friction,
         }
     }
@@ -211,7 +222,7 @@ impl<D: Dim> ReactionStage<D> {
     ) {
         let n = self.dim.n();
         self.tracked.copy_from(nominal);
-        if active && matches!(self.law, Law::Stop | Law::Reflex { .. }) {
+        if active && matches!(self.law, Law::Stop | Law::Reflex { .. } | Law::Brake { .. }) {
             self.latched = true;
         }
         let mut law_done = false;
@@ -251,6 +262,28 @@ impl<D: Dim> ReactionStage<D> {
                         None,
                         residual,
                         terms.c_qd.as_ref(),
+                        terms.g.as_ref(),
+                        self.v.as_mut(),
+                        self.tau.as_mut(),
+                    );
+                    law_done = true;
+                }
+                Law::Brake { rate } => {
+                    // τ = M (0 + rate (0 − q̇) + 0) + 0 + g: the computed-torque law with a zero
+                    // reference velocity and no stiffness, without the Coriolis term, so that
+                    // q̇ᵀ τ_feedback = −rate q̇ᵀ M q̇ ≤ 0: the law only takes energy out.
+                    let z = self.zeros.as_ref();
+                    computed_torque_terms(
+                        model,
+                        &mut terms.ws,
+                        q,
+                        qd,
+                        q,
+                        z,
+                        z,
+                        z,
+                        rate.as_ref(),
+                        z,
                         terms.g.as_ref(),
                         self.v.as_mut(),
                         self.tau.as_mut(),

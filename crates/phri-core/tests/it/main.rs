@@ -11,3 +11,4 @@ mod observer_conventions;
 mod plant;
 mod reliability;
 mod replay;
+mod stability;

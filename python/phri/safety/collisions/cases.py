@@ -13,7 +13,7 @@ __all__ = ["BODY_PARTS", "REACTIONS", "BodyPart", "CollisionCase", "clamping", "
 
 
 #: The reactions compared, in the order of the tables.
-REACTIONS = ("none", "stop", "impedance", "strategy", "reflex")
+REACTIONS = ("none", "stop", "impedance", "strategy", "reflex", "brake")
 
 
 @dataclass(frozen=True)
