@@ -7,9 +7,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
-
 import phri
+import pytest
 
 ARM = phri.PlanarArm.default()
 Q_STAR = np.array([0.0, 0.6])

@@ -16,9 +16,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "BRAKE_RATE",
     "MAX_BUFFER_BYTES",
     "MAX_LINKS",
-    "BRAKE_RATE",
     "PAPER_TORQUE_LIMIT",
     "RECOMMENDED_REACTION",
     "CollisionDetector",
@@ -675,19 +675,18 @@ class Controller:
     default 500 on joint 0 and 100 elsewhere), ``kd`` (1/s, 50 and 10); ``residual`` "error" (eq. 7)
     or "momentum"; ``observer_gain`` K_I (1/s, 200); ``threshold``, ``release`` (N·m; calibrate
     them, docs/calibration.md); ``norm_threshold``, ``norm_release``; ``reaction`` "none", "stop"
-    (latched hold, see ``resume``), "strategy" (the paper's, with ``kc``: default 5, or 80 % of
-    the stability bound with the momentum residual when that is lower), "impedance"
-    (``stiffness`` N·m/rad, ``damping`` N·m·s/rad), "reflex" (``tau = g + reflex_gain · r`` for
-    ``reflex_duration`` s, then a latched hold) or "brake" (``tau = g − brake_rate · M q̇``,
-    ``brake_rate`` 1/s, default 50: damping only, latched until ``resume``; the recommended
-    reaction, stable with any passive contact, docs/reaction.md); ``reaction_filter`` (1/s, default 20, 0 = none):
-    the bandwidth of the strategy's estimate (docs/reaction.md: the momentum residual is
-    low-passed before the reaction acts on it; the error-based estimate under its reaction adds
-    the damping force with a velocity low-passed at it); ``torque_limit`` (N·m, None =
-    unlimited); ``estimator`` "adaptive" or "direct", ``estimator_law`` "ratio" (the paper's
-    eq. 23) or "normalised" (docs/contact-estimation.md), ``estimator_gain`` k_a (1/s),
-    ``min_force`` (N), ``initial_distance`` (m); ``error_kd`` adds the K_D term to the error
-    residual.
+    (latched hold, see ``resume``), "strategy" (the paper's, with ``kc``: default 5, or 80 % of the
+    stability bound with the momentum residual when that is lower), "impedance" (``stiffness``
+    N·m/rad, ``damping`` N·m·s/rad), "reflex" (``tau = g + reflex_gain · r`` for ``reflex_duration``
+    s, then a latched hold) or "brake" (``tau = g − brake_rate · M q̇``, ``brake_rate`` 1/s, default
+    100: damping only, latched until ``resume``; the recommended reaction, stable with any passive
+    contact, docs/reaction.md); ``reaction_filter`` (1/s, default 20, 0 = none): the bandwidth of
+    the strategy's estimate (docs/reaction.md: the momentum residual is low-passed before the
+    reaction acts on it; the error-based estimate under its reaction adds the damping force with a
+    velocity low-passed at it); ``torque_limit`` (N·m, None = unlimited); ``estimator`` "adaptive"
+    or "direct", ``estimator_law`` "ratio" (the paper's eq. 23) or "normalised"
+    (docs/contact-estimation.md), ``estimator_gain`` k_a (1/s), ``min_force`` (N),
+    ``initial_distance`` (m); ``error_kd`` adds the K_D term to the error residual.
 
     Detector options: ``contact_threshold`` (N·m, ≤ threshold) a lower level that only flags
     (``contact``); ``threshold_velocity_gain`` (N·m·s/rad, ≥ 0) scales every level of joint i to

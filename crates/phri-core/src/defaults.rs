@@ -55,9 +55,11 @@ pub const REFLEX_GAIN: f64 = 1.0;
 pub const REFLEX_DURATION: f64 = 0.05;
 /// Brake reaction: the rate (1/s) at which the braking law `tau = g − rate · M q̇` takes the
 /// arm's velocity out (its time constant 1/rate). Against a contact the law is a damper at the
-/// contact point of `rate` times the arm's effective mass there: 50 1/s stops the default arm
-/// within ~20 ms (a 0.5 m/s impact coasts ~10 mm) and keeps the sampled damping far from its
-/// discrete limit `rate · dt < 2` (32 dB of gain margin at 1 kHz; `docs/reaction.md`).
+/// contact point of `rate` times the arm's effective mass there. 100 1/s stops the default arm
+/// within ~10 ms (a 0.5 m/s impact coasts ~5 mm): measured in the collision benchmark, 50 1/s
+/// let the arm keep compressing a clamped chest or forearm after the first 20 ms, 100 1/s
+/// did not. It keeps the sampled damping far from its discrete limit `rate · dt < 2` (26 dB
+/// of gain margin at 1 kHz; `docs/reaction.md`).
 pub const BRAKE_RATE: f64 = 100.0;
 /// The reaction phri recommends (`docs/reaction.md`): it never holds a body part, is stable
 /// with any passive contact at every pose, and measured best in the collision benchmark.

@@ -41,7 +41,7 @@ fn per_joint_or(
 /// `reaction` "none", "stop", "strategy" (the paper's, with `kc`: default 5, or 80 % of the
 /// stability bound with the momentum residual when that is lower), "impedance"
 /// (`stiffness` N·m/rad, `damping` N·m·s/rad), "reflex" (`reflex_gain`, `reflex_duration` s) or
-/// "brake" (τ = g − `brake_rate` · M q̇, 1/s, default 50: the recommended reaction, stable with
+/// "brake" (τ = g − `brake_rate` · M q̇, 1/s, default 100: the recommended reaction, stable with
 /// any passive contact; latched like a stop, `docs/reaction.md`);
 /// `reaction_filter` (1/s, default 20, 0 = none): the bandwidth of the strategy's estimate;
 /// `torque_limit` (N·m, None = unlimited); `estimator` "adaptive" or "direct",

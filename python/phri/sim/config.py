@@ -241,8 +241,8 @@ class ControllerConfig:
     docs/reaction.md); "impedance" (`stiffness` N·m/rad,
     `damping` N·m·s/rad); "reflex" (τ = g + `reflex_gain` · r for `reflex_duration` s, then a
     latched hold); "brake" (τ = g − `brake_rate` · M q̇, 1/s: damping only, latched; the
-    recommended reaction, docs/reaction.md). `friction` (a `ControllerFriction`, e.g. an identified one): the joint
-    friction the controller's model knows.
+    recommended reaction, docs/reaction.md). `friction` (a `ControllerFriction`, e.g. an
+    identified one): the joint friction the controller's model knows.
 
     Every field left at None takes `phri.Controller`'s own default (`Controller.settings` lists
     them; the core owns them). `kp`, `kd` and `torque_limit` are filled in by `Scenario` for its

@@ -213,9 +213,7 @@ def collision_metrics(
             contacts=contact_count(contact, dt),
             first_impact_n=float(np.where(contact, f, 0.0)[k0 : k0 + post].max(initial=0.0)),
             peak_force_late_n=float(
-                np.where(contact, f, 0.0)[k0 + round(QUASI_STATIC_AFTER_S / dt) :].max(
-                    initial=0.0
-                )
+                np.where(contact, f, 0.0)[k0 + round(QUASI_STATIC_AFTER_S / dt) :].max(initial=0.0)
             ),
         )
         if centre is not None and radius_m is not None:
