@@ -192,3 +192,62 @@ def test_cli_help_has_examples(capsys) -> None:
             main([cmd, "--help"])
         assert info.value.code == 0
         assert "examples:" in capsys.readouterr().out
+
+
+def test_recommended_reaction_lets_a_clamped_hand_go_with_one_contact() -> None:
+    """`phri collide --case clamping`: the recommended reaction stays within the hand's 140 N and
+    below no reaction, touches the hand once and leaves it free."""
+    runs = {
+        r.case.reaction: r.metrics
+        for r in col.compare_reactions(col.clamping(), ("none", col.RECOMMENDED_REACTION))
+    }
+    none, rec = runs["none"], runs[col.RECOMMENDED_REACTION]
+    limit = phri.safety.default_limits()["hand"].quasi_static_force_n
+    assert rec["peak_force_n"] <= limit < none["peak_force_n"]
+    assert rec["peak_force_after_n"] < none["peak_force_after_n"]
+    assert rec["contacts"] == 1
+    assert rec["final_force_n"] == 0.0 and rec["time_to_separation_s"] < 0.1
+
+
+def test_contact_count_separates_bounces_by_the_gap() -> None:
+    dt = 1e-3
+    c = np.zeros(100, dtype=bool)
+    c[10:20] = c[22:30] = True  # a 2 ms gap: the same contact
+    assert col.contact_count(c, dt) == 1
+    c[40:50] = True  # after 10 ms free: a second contact
+    assert col.contact_count(c, dt) == 2
+    assert col.contact_count(np.zeros(5, dtype=bool), dt) == 0
+
+
+def test_benchmark_judges_each_reaction_against_no_reaction() -> None:
+    """A small grid of the benchmark: the recommended reaction passes, makes one contact per
+    collision and never exceeds "none"; "none" keeps pressing the clamped hand and fails."""
+    rows = col.collision_benchmark(
+        parts=("hand",), speeds=(0.25,), reactions=("none", "strategy", col.RECOMMENDED_REACTION)
+    )
+    assert len(rows) == 6
+    by = {(r["reaction"], r["clamped_case"]): r for r in rows}
+    for clamped in (False, True):
+        rec = by[(col.RECOMMENDED_REACTION, clamped)]
+        assert rec["benchmark_pass"] and not rec["worse_than_none"], rec
+        assert rec["contacts"] == 1
+        assert not by[("none", clamped)]["benchmark_pass"]
+        # The passive impact: the speed limit by the ISO/TS 15066 energy model.
+        lim = phri.safety.default_limits()["hand"]
+        assert rec["permissible_speed_m_s"] == pytest.approx(
+            lim.permissible_speed(rec["robot_mass_kg"]), rel=1e-12
+        )
+        assert rec["robot_mass_kg"] > 0.0
+    # The paper's strategy hammers the clamped hand.
+    assert by[("strategy", True)]["contacts"] > 1
+    summary = col.benchmark_summary(rows)
+    assert summary[f"{col.RECOMMENDED_REACTION}_clamped"]["pass_rate"] == 1.0
+    assert summary["none_clamped"]["pass_rate"] == 0.0
+
+
+def test_cli_benchmark_refuses_options_of_one_case(capsys) -> None:
+    from phri.cli import main
+
+    assert main(["collide", "--benchmark", "--part", "hand"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--part" in err[0]

@@ -414,7 +414,7 @@ def replay_contact(
 class CollisionDetector:
     """Threshold detection with hysteresis and isolation (docs/detection.md): a collision starts
     when some |r_i| exceeds ``threshold`` (or ‖r‖ exceeds ``norm_threshold``) and ends when every
-    |r_i| is below ``release`` (default: the threshold). The isolated link is the highest joint
+    |r_i| is below ``release`` (default: half the threshold). The isolated link is the highest joint
     above its threshold. Settings in N·m, one value or one per joint; ``dt`` (s)."""
 
     def __new__(

@@ -14,6 +14,8 @@ use crate::detect::DetectorConfig;
 use crate::error::{Error, Result, check_positive, check_positive_scalar};
 use crate::friction::JointFriction;
 
+pub use crate::detect::RELEASE_FRACTION;
+
 /// Control period (s): 1 kHz.
 pub const DT: f64 = 1e-3;
 /// Computed-torque position gain K_P (1/s²) on joint 0 and on every further joint.

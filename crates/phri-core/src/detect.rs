@@ -18,6 +18,12 @@ use crate::error::{
     Error, Result, check_non_negative, check_positive, check_positive_scalar, expand_per_joint,
 };
 
+/// The release level, as a fraction of the threshold, when none is given: hysteresis by
+/// default. Without it a press whose residual rides on the threshold toggled the detection a
+/// median of 23 times (and up to 185) in a sweep; at half the threshold, noise of up to half the
+/// threshold's size cannot end a collision, and one press is one detection.
+pub const RELEASE_FRACTION: f64 = 0.5;
+
 /// Detector settings, validated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DetectorConfig {
@@ -34,8 +40,9 @@ pub struct DetectorConfig {
 }
 
 impl DetectorConfig {
-    /// `threshold`/`release`: one value or one per joint; `release = None` is the threshold
-    /// itself (no hysteresis). `norm = Some((threshold, release))` adds the paper's ‖r‖ test.
+    /// `threshold`/`release`: one value or one per joint; `release = None` is
+    /// [`RELEASE_FRACTION`] of the threshold. `norm = Some((threshold, release))` adds the
+    /// paper's ‖r‖ test (its release likewise defaults to that fraction of its threshold).
     pub fn try_new(
         n: usize,
         threshold: &[f64],
@@ -59,12 +66,12 @@ impl DetectorConfig {
                 }
                 r
             }
-            None => threshold.clone(),
+            None => threshold.iter().map(|t| RELEASE_FRACTION * t).collect(),
         };
         let norm_threshold = match norm {
             Some((t, r)) => {
                 check_positive_scalar("norm_threshold", t)?;
-                let r = r.unwrap_or(t);
+                let r = r.unwrap_or(RELEASE_FRACTION * t);
                 if !(r.is_finite() && (0.0..=t).contains(&r)) {
                     return Err(Error::OutOfRange {
                         arg: crate::error::Arg::new("norm_release"),

@@ -262,6 +262,13 @@ def register(subparsers: Any) -> None:
         metavar="DIR",
         help="write the logs (.npz), metrics.json and forces.png to DIR",
     )
+    cp.add_argument(
+        "--benchmark",
+        action="store_true",
+        help="run the collision benchmark instead of one case: every body part × speeds "
+        "0.1, 0.25, 0.5, 1 m/s × free and clamped × the reactions; pass rates, re-impacts, "
+        "forces against no reaction, and the first impact's speed limit per part",
+    )
     _detector_options(cp)
     cp.set_defaults(func=cmd_collide)
 
@@ -414,6 +421,8 @@ def _collide(args: argparse.Namespace) -> int:
     from phri.safety import load_limits
 
     limits = load_limits(args.limits)
+    if args.benchmark:
+        return _benchmark(args, limits)
     base = col.hand_collision() if args.case == "hand" else col.clamping()
     changes: dict[str, Any] = {}
     for opt, name in (
@@ -475,6 +484,65 @@ def _collide(args: argparse.Namespace) -> int:
                 res.log.save(out / f"collide_{res.case.reaction}.npz")
         plot = report.collision_force_figure(results, out / "forces.png", limits=limits)
         print(f"wrote {out}/metrics.json, {plot.name} and {len(results)} logs")
+    return 0
+
+
+def _benchmark(args: argparse.Namespace, limits: Any) -> int:
+    """`phri collide --benchmark`: the grid of `phri.safety.collisions.collision_benchmark`."""
+    from phri import PhriError, report
+    from phri.safety import collisions as col
+
+    for opt in ("part", "link", "distance", "speed", "depth", "elbow", "clamped", "seed"):
+        if getattr(args, opt) is not None:
+            raise PhriError(f"--{opt}: not with --benchmark (the benchmark runs its own grid)")
+    if args.case != "hand" or _detector(args) or args.friction is not None:
+        raise PhriError("--case: not with --benchmark (it runs the free and the clamped cases)")
+    reactions = _reactions(args.reaction)
+    residual = args.residual or col.CollisionCase.residual
+    sensors = args.sensors or col.CollisionCase.sensors
+    out = probe_writable(args.out) if args.out else None
+    n_cases = len(col.BODY_PARTS) * len(col.BENCHMARK_SPEEDS_M_S) * 2
+    runs = n_cases * len({"none", *reactions})
+    progress = bar(runs, "benchmark", unit="run")
+    try:
+        rows = col.collision_benchmark(
+            reactions=reactions,
+            residual=residual,
+            sensors=sensors,
+            threshold_nm=args.threshold,
+            limits=limits,
+            progress=progress.update,
+        )
+    finally:
+        progress.close()
+    summary = col.benchmark_summary(rows)
+    print(
+        f"phri collide --benchmark: {n_cases} cases ({len(col.BODY_PARTS)} parts × "
+        f"{len(col.BENCHMARK_SPEEDS_M_S)} speeds × free/clamped), residual {residual}, "
+        f"sensors {sensors}; recommended reaction: {col.RECOMMENDED_REACTION}"
+    )
+    print(report.format_benchmark(summary))
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        doc = {"summary": summary, "rows": rows, "limits": str(limits.path)}
+        (out / "benchmark.json").write_text(
+            json.dumps(doc, indent=1, default=float) + "\n", encoding="utf-8"
+        )
+        plot = report.benchmark_figure(rows, out / "benchmark.png")
+        # The paper's strategy on the momentum residual: its stable K_C against tissue.
+        import phri
+        from phri.safety.stability import stable_gain_region
+
+        strategy = phri.Controller(
+            phri.PlanarArm.default(), residual="momentum", reaction="strategy"
+        )
+        region = stable_gain_region(strategy, gain=float(strategy.kc[0]))
+        kc_plot = report.stable_gain_figure(region, out / "stable_kc.png")
+        doc["stable_kc"] = region
+        (out / "benchmark.json").write_text(
+            json.dumps(doc, indent=1, default=float) + "\n", encoding="utf-8"
+        )
+        print(f"wrote {out}/benchmark.json, {plot.name} and {kc_plot.name}")
     return 0
 
 

@@ -23,7 +23,14 @@ from .experiment_figures import (
 )
 from .log_figures import log_figures
 from .reproduction import ensure_writable, report_blocks, write_experiment, write_report
-from .safety import collision_force_figure, sweep_figures, write_sweep_report
+from .safety import (
+    benchmark_figure,
+    collision_force_figure,
+    format_benchmark,
+    stable_gain_figure,
+    sweep_figures,
+    write_sweep_report,
+)
 from .text import (
     experiment_summary,
     fmt,
@@ -35,6 +42,7 @@ from .text import (
 __all__ = [
     "analysis_figures",
     "animate_experiment_1",
+    "benchmark_figure",
     "collision_force_figure",
     "detection_figure",
     "ensure_writable",
@@ -42,6 +50,7 @@ __all__ = [
     "experiment2_figures",
     "experiment_summary",
     "fmt",
+    "format_benchmark",
     "format_comparison",
     "format_quality_table",
     "format_summary",
@@ -50,6 +59,7 @@ __all__ = [
     "reproduction_figures",
     "result_figures",
     "sensitivity_figure",
+    "stable_gain_figure",
     "sweep_figures",
     "write_analysis_report",
     "write_experiment",

@@ -23,7 +23,14 @@ from .text import format_summary
 if TYPE_CHECKING:  # pragma: no cover
     from phri.safety.collisions import CaseResult
 
-__all__ = ["collision_force_figure", "sweep_figures", "write_sweep_report"]
+__all__ = [
+    "benchmark_figure",
+    "collision_force_figure",
+    "format_benchmark",
+    "stable_gain_figure",
+    "sweep_figures",
+    "write_sweep_report",
+]
 
 
 def _new_figure(width: float, height: float, **subplots) -> tuple[Figure, object]:
@@ -146,3 +153,94 @@ def write_sweep_report(
     if figures:
         paths += sweep_figures(summary, out)
     return paths
+
+
+def format_benchmark(summary: dict) -> str:
+    """The collision benchmark's summary (`phri.safety.collisions.benchmark_summary`) as a
+    fixed-width table: per reaction, free and clamped, the pass rate, the cases worse than
+    "none" after the first 20 ms, the most separate contacts with one part, and the median
+    peak force after the first 20 ms (N)."""
+    reactions = list(dict.fromkeys(k.rsplit("_", 1)[0] for k in summary))
+    head = (
+        f"{'reaction':>10}  {'pass free':>9}  {'pass clamped':>12}  {'worse than none':>15}  "
+        f"{'contacts (max)':>14}  {'peak>20ms free / clamped N':>26}"
+    )
+    lines = [head]
+    for r in reactions:
+        free, clamp = summary.get(f"{r}_free"), summary.get(f"{r}_clamped")
+
+        def rate(s: dict | None) -> str:
+            return f"{100 * s['pass_rate']:.0f} % ({s['cases']})" if s else "-"
+
+        worse = sum(s["worse_than_none"] for s in (free, clamp) if s)
+        contacts = max(s["max_contacts"] for s in (free, clamp) if s)
+        peaks = " / ".join(f"{s['median_peak_after_n']:.0f}" if s else "-" for s in (free, clamp))
+        lines.append(
+            f"{r:>10}  {rate(free):>9}  {rate(clamp):>12}  {worse:>15}  {contacts:>14}  {peaks:>26}"
+        )
+    return "\n".join(lines)
+
+
+def benchmark_figure(rows: Sequence[dict], path: str | os.PathLike) -> Path:
+    """Two panels from the benchmark's rows: the pass rate per reaction (free and clamped side
+    by side), and per case the peak force after the first 20 ms of every reaction against
+    "none"'s (N; the diagonal is "as much as no reaction"). Writes a PNG to `path`."""
+    reactions = list(dict.fromkeys(r["reaction"] for r in rows))
+    fig, (ax, ax2) = _new_figure(12, 4.6, nrows=1, ncols=2)
+    x = np.arange(len(reactions))
+    for j, (clamp, label) in enumerate(((False, "free"), (True, "clamped"))):
+        rates = []
+        for r in reactions:
+            sel = [w for w in rows if w["reaction"] == r and w["clamped_case"] == clamp]
+            rates.append(100.0 * sum(w["benchmark_pass"] for w in sel) / len(sel) if sel else 0)
+        ax.bar(x + (j - 0.5) * 0.38, rates, width=0.38, label=label)
+    ax.set_xticks(x, reactions)
+    ax.set_ylabel("cases passed (%)")
+    ax.set_ylim(0, 105)
+    ax.set_title("pass rate (force after 20 ms, and after 0.5 s)")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8)
+    ax.grid(True, axis="y", alpha=0.3)
+    none = {
+        (w["part"], w["speed_m_s"], w["clamped_case"]): w["peak_force_after_n"]
+        for w in rows
+        if w["reaction"] == "none"
+    }
+    top = 1.0
+    for r in reactions:
+        if r == "none":
+            continue
+        pts = [
+            (none[(w["part"], w["speed_m_s"], w["clamped_case"])], w["peak_force_after_n"])
+            for w in rows
+            if w["reaction"] == r and (w["part"], w["speed_m_s"], w["clamped_case"]) in none
+        ]
+        if pts:
+            a = np.asarray(pts)
+            top = max(top, float(a.max()))
+            ax2.plot(a[:, 0], a[:, 1], "o", ms=4, label=r)
+    ax2.plot([0, top], [0, top], "k--", lw=0.8, label='as much as "none"')
+    ax2.set_xlabel('peak force after 20 ms with "none" (N)')
+    ax2.set_ylabel("peak force after 20 ms with the reaction (N)")
+    ax2.set_title("what each reaction does after the impact")
+    ax2.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8)
+    ax2.grid(True, alpha=0.3)
+    return _write(fig, Path(path))
+
+
+def stable_gain_figure(region: dict, path: str | os.PathLike, *, label: str = "K_C") -> Path:
+    """The largest stable reaction gain against contact stiffness, one line per damping ratio,
+    from `phri.safety.stability.stable_gain_region`, with the controller's own gain dashed.
+    Writes a PNG to `path` and returns it."""
+    fig, ax = _new_figure(6.5, 4.2)
+    ks = np.asarray(region["stiffness_n_per_mm"])
+    for zeta, row in zip(region["damping_ratios"], region["stable_gain"], strict=True):
+        ax.plot(ks, row, "o-", ms=3, label=f"ζ = {zeta:g}")
+    ax.axhline(region["gain"], color="k", ls="--", lw=0.8, label=f"{label} = {region['gain']:g}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("contact stiffness (N/mm)")
+    ax.set_ylabel(f"largest stable {label}")
+    ax.set_title("stable below the lines (worst pose and point)")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    return _write(fig, Path(path))

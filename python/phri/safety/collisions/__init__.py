@@ -40,23 +40,37 @@ Modules: `cases` (what a case is, the named cases), `build` (a case made a scena
 says ms.
 """
 
+from .benchmark import (
+    BENCHMARK_SPEEDS_M_S,
+    RECOMMENDED_REACTION,
+    YIELDING_REACTIONS,
+    benchmark_summary,
+    collision_benchmark,
+)
 from .build import BuiltCase, build_case
 from .cases import BODY_PARTS, REACTIONS, BodyPart, CollisionCase, clamping, hand_collision
-from .metrics import CONTACT_FORCE_N, collision_metrics
+from .metrics import CONTACT_FORCE_N, REIMPACT_GAP_S, collision_metrics, contact_count
 from .run import CaseResult, compare_reactions, run_case
 
 __all__ = [
+    "BENCHMARK_SPEEDS_M_S",
     "BODY_PARTS",
     "CONTACT_FORCE_N",
     "REACTIONS",
+    "RECOMMENDED_REACTION",
+    "REIMPACT_GAP_S",
+    "YIELDING_REACTIONS",
     "BodyPart",
     "BuiltCase",
     "CaseResult",
     "CollisionCase",
+    "benchmark_summary",
     "build_case",
     "clamping",
+    "collision_benchmark",
     "collision_metrics",
     "compare_reactions",
+    "contact_count",
     "hand_collision",
     "run_case",
 ]

@@ -34,6 +34,7 @@ import numpy as np
 
 import phri
 from phri.safety.limits import LimitTable, default_limits
+from phri.safety.stability import robot_mass
 
 from .build import build_case
 from .cases import BODY_PARTS, REACTIONS, clamping, hand_collision
@@ -56,17 +57,6 @@ RECOMMENDED_REACTION: str = phri._core.RECOMMENDED_REACTION
 YIELDING_REACTIONS = ("impedance", "strategy", "reflex", "brake")
 #: The margin (N) by which a reaction's force must exceed "none"'s to count as worse.
 WORSE_MARGIN_N = 1.0
-
-
-def _robot_mass(arm: phri.PlanarArm, q: Sequence[float], link: int, distance: float) -> float:
-    """The arm's effective mass (kg) at the point along the link's normal at pose `q`."""
-    from phri.sim.geometry import link_frame
-
-    _, _, y_k = link_frame(arm, q, link)
-    jac = np.asarray(arm.point_jacobian(np.asarray(q, dtype=np.float64), link, distance))
-    jn = y_k @ jac[:2]
-    minv = np.linalg.inv(np.asarray(arm.mass_matrix(np.asarray(q, dtype=np.float64))))
-    return float(1.0 / (jn @ minv @ jn))
 
 
 def _first_impact(row: dict[str, Any], limits: LimitTable, region: str) -> dict[str, Any]:
@@ -106,6 +96,7 @@ def collision_benchmark(
     reactions: Iterable[str] = REACTIONS,
     residual: str = "momentum",
     sensors: str = "ideal",
+    threshold_nm: Sequence[float] | None = None,
     limits: LimitTable | None = None,
     progress: Callable[[int], Any] | None = None,
 ) -> list[dict[str, Any]]:
@@ -116,6 +107,9 @@ def collision_benchmark(
             (False) and clamped (True) to run; reactions: the reactions compared ("none" is run
             in any case, as the reference of ``worse_than_none``).
         residual, sensors: the controller's residual and the phri.sim sensor preset.
+        threshold_nm: detection thresholds (N·m per joint); None: the cases' own with ideal
+            sensors, else calibrated for the sensors as a sweep calibrates them
+            (`phri.safety.sweep.calibrate`: 1.25 × the peak residual of free motion and holds).
         limits: the limit table (default: ISO/TS 15066).
         progress: called with 1 after every run (e.g. a tqdm bar's ``update``).
 
@@ -123,13 +117,22 @@ def collision_benchmark(
     """
     limits = limits or default_limits()
     reactions = tuple(reactions)
+    parts, speeds, clamped = tuple(parts), tuple(speeds), tuple(clamped)
+    extra: dict[str, Any] = {"residual": residual, "sensors": sensors}
+    if threshold_nm is not None:
+        extra["threshold_nm"] = tuple(float(t) for t in threshold_nm)
+    elif sensors != "ideal":
+        from phri.safety.sweep import SweepSpec, calibrate
+
+        spec = SweepSpec(sensors=(sensors,), friction=("none",), residual=residual)
+        extra["threshold_nm"] = tuple(calibrate(spec)[f"{sensors}/none"])
     compared = ("none", *(r for r in reactions if r != "none"))
     cases = []
     for part in parts:
         for speed in speeds:
             for clamp in clamped:
                 base = clamping if clamp else hand_collision
-                case = base(part=part, speed_m_s=float(speed), residual=residual, sensors=sensors)
+                case = base(part=part, speed_m_s=float(speed), **extra)
                 build_case(case.with_reaction(compared[0]), limits=limits)  # refuses a bad case
                 cases.append(case)
     for r in compared:
@@ -145,7 +148,7 @@ def collision_benchmark(
             row = {"part": case.part, "speed_m_s": case.speed_m_s, "reaction": r}
             row["clamped_case"] = case.clamped
             row.update(res.metrics)
-            row["robot_mass_kg"] = _robot_mass(
+            row["robot_mass_kg"] = robot_mass(
                 arm, (0.0, case.elbow_rad), case.link, case.distance_m
             )
             row.update(_first_impact(row, limits, region))
