@@ -217,6 +217,12 @@ def test_contact_count_separates_bounces_by_the_gap() -> None:
     c[40:50] = True  # after 10 ms free: a second contact
     assert col.contact_count(c, dt) == 2
     assert col.contact_count(np.zeros(5, dtype=bool), dt) == 0
+    # With forces: a light touch after the impact (a part resting on a stopped arm) is no impact.
+    f = np.where(c, 30.0, 0.0)
+    f[40:50] = 0.5
+    assert col.contact_count(c, dt, f) == 1
+    f[45] = col.REIMPACT_FORCE_N
+    assert col.contact_count(c, dt, f) == 2
 
 
 def test_benchmark_judges_each_reaction_against_no_reaction() -> None:

@@ -533,10 +533,9 @@ def _benchmark(args: argparse.Namespace, limits: Any) -> int:
         import phri
         from phri.safety.stability import stable_gain_region
 
-        strategy = phri.Controller(
-            phri.PlanarArm.default(), residual="momentum", reaction="strategy"
-        )
-        region = stable_gain_region(strategy, gain=float(strategy.kc[0]))
+        arm = phri.PlanarArm.default()
+        strategy = phri.Controller(arm, residual="momentum", reaction="strategy")
+        region = stable_gain_region(strategy, arm, gain=float(strategy.kc[0]))
         kc_plot = report.stable_gain_figure(region, out / "stable_kc.png")
         doc["stable_kc"] = region
         (out / "benchmark.json").write_text(

@@ -157,7 +157,8 @@ def write_sweep_report(
 
 def format_benchmark(summary: dict) -> str:
     """The collision benchmark's summary (`phri.safety.collisions.benchmark_summary`) as a
-    fixed-width table: per reaction, free and clamped, the pass rate, the cases worse than
+    fixed-width table: per reaction, free and clamped, the pass rate (over the cases where the
+    arm met the part, their count in parentheses), the cases worse than
     "none" after the first 20 ms, the most separate contacts with one part, and the median
     peak force after the first 20 ms (N)."""
     reactions = list(dict.fromkeys(k.rsplit("_", 1)[0] for k in summary))
@@ -170,7 +171,10 @@ def format_benchmark(summary: dict) -> str:
         free, clamp = summary.get(f"{r}_free"), summary.get(f"{r}_clamped")
 
         def rate(s: dict | None) -> str:
-            return f"{100 * s['pass_rate']:.0f} % ({s['cases']})" if s else "-"
+            if not s:
+                return "-"
+            met = s["cases"] - s.get("no_contact", 0)
+            return f"{100 * s['pass_rate']:.0f} % ({met})"
 
         worse = sum(s["worse_than_none"] for s in (free, clamp) if s)
         contacts = max(s["max_contacts"] for s in (free, clamp) if s)
@@ -191,10 +195,14 @@ def benchmark_figure(rows: Sequence[dict], path: str | os.PathLike) -> Path:
     for j, (clamp, label) in enumerate(((False, "free"), (True, "clamped"))):
         rates = []
         for r in reactions:
-            sel = [w for w in rows if w["reaction"] == r and w["clamped_case"] == clamp]
+            sel = [
+                w
+                for w in rows
+                if w["reaction"] == r and w["clamped_case"] == clamp and w["contact"]
+            ]
             rates.append(100.0 * sum(w["benchmark_pass"] for w in sel) / len(sel) if sel else 0)
         ax.bar(x + (j - 0.5) * 0.38, rates, width=0.38, label=label)
-    ax.set_xticks(x, reactions)
+    ax.set_xticks(x, reactions, rotation=20)
     ax.set_ylabel("cases passed (%)")
     ax.set_ylim(0, 105)
     ax.set_title("pass rate (force after 20 ms, and after 0.5 s)")

@@ -39,6 +39,7 @@ def robot_mass(arm: phri.PlanarArm, q: Sequence[float], link: int, distance: flo
 
 def stable_gain_region(
     controller: phri.Controller,
+    arm: phri.PlanarArm,
     *,
     gain: float,
     stiffness_n_per_mm: Iterable[float] = (1, 2, 5, 10, 25, 50, 75, 100, 150),
@@ -48,9 +49,9 @@ def stable_gain_region(
 ) -> dict[str, Any]:
     """The largest stable reaction gain against each contact: `gain` (the controller's own value
     of the gain `phri.reaction_stability` scales, e.g. its K_C) times the smallest gain margin
-    over `elbows` × `points`. Returns ``{"stiffness_n_per_mm": [...], "damping_ratios": [...],
-    "stable_gain": [[per stiffness] per damping ratio], "gain": gain}``."""
-    arm = controller.arm
+    over `elbows` × `points`; `arm` is the controller's. Returns ``{"stiffness_n_per_mm":
+    [...], "damping_ratios": [...], "stable_gain": [[per stiffness] per damping ratio],
+    "gain": gain}``."""
     ks = [float(k) for k in stiffness_n_per_mm]
     zetas = [float(z) for z in damping_ratios]
     table = []

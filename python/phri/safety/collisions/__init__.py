@@ -5,9 +5,11 @@ the point at `distance_m` on `link` meets a body part (`BODY_PARTS`: hand, lower
 head) at `speed_m_s` along the link's normal, and the reference carries on `depth_m` past the
 part's undeformed surface (the arm "wants" to go through). `clamped` backs the part by a wall.
 `reaction` is the controller's reaction: "none", "stop", "impedance" (joint impedance with low
-stiffness), "strategy" (the paper's) or "reflex" (τ = g + K_R r for a short phase, then a
-latched hold). `build_case` makes it a `phri.sim` scenario, `run_case` simulates and measures
-it (`collision_metrics`), `compare_reactions` runs one case with every reaction.
+stiffness), "strategy" (the paper's), "reflex" (τ = g + K_R r for a short phase, then a
+latched hold) or "brake" (τ = g − k_B M q̇, the recommended reaction). `build_case` makes it a
+`phri.sim` scenario, `run_case` simulates and measures it (`collision_metrics`),
+`compare_reactions` runs one case with every reaction, and `collision_benchmark` runs the grid
+of body parts × speeds × free and clamped × reactions (`benchmark`).
 
 **The body-part model.** phri.sim's obstacle is one rigid shape of mass m on a spring–damper
 mount. A rigid contact transfers the momentum μ·v (μ the reduced mass of arm and part) within one
@@ -30,14 +32,16 @@ Jacobian: a few N/mm on link 0, well under 1 N/mm on link 1) compared with clamp
 times the penetration at detection: the stop keeps pressing with that force (a few N with the
 momentum residual, ~15 N with the slower error residual) for as long as it is latched. The
 strategy and the impedance keep tracking q_d with more compliance: a clamp deep inside q_d
-stays pressed, with less force, and is let go when the task retreats (`retreat=True`); in a
-stiff clamp the strategy may alternate between yielding and pressing as its estimate crosses
-the release level. The reflex pushes the arm back along the contact force and then holds clear.
+stays pressed and is let go only when the task retreats (`retreat=True`); in a stiff clamp
+they alternate between yielding and pressing (re-impacts, ~8 Hz), and the strategy's loop is
+unstable against the tissue's spring (docs/reaction.md). The reflex pushes the arm back along
+the contact force and then holds clear. The brake stops the arm within ~10 ms and lets the part
+push it away: one contact, and the part is free.
 
 Modules: `cases` (what a case is, the named cases), `build` (a case made a scenario), `run`
-(simulation), `metrics` (what is measured). The comparison table and the force plot are in
-`phri.report`. Units: m, m/s, s, N, N·s, kg, N/m; times in the metrics are s unless the name
-says ms.
+(simulation), `metrics` (what is measured), `benchmark` (the grid and its verdicts). The
+comparison table and the force plot are in `phri.report`. Units: m, m/s, s, N, N·s, kg,
+N/m; times in the metrics are s unless the name says ms.
 """
 
 from .benchmark import (
@@ -49,7 +53,13 @@ from .benchmark import (
 )
 from .build import BuiltCase, build_case
 from .cases import BODY_PARTS, REACTIONS, BodyPart, CollisionCase, clamping, hand_collision
-from .metrics import CONTACT_FORCE_N, REIMPACT_GAP_S, collision_metrics, contact_count
+from .metrics import (
+    CONTACT_FORCE_N,
+    REIMPACT_FORCE_N,
+    REIMPACT_GAP_S,
+    collision_metrics,
+    contact_count,
+)
 from .run import CaseResult, compare_reactions, run_case
 
 __all__ = [
@@ -58,6 +68,7 @@ __all__ = [
     "CONTACT_FORCE_N",
     "REACTIONS",
     "RECOMMENDED_REACTION",
+    "REIMPACT_FORCE_N",
     "REIMPACT_GAP_S",
     "YIELDING_REACTIONS",
     "BodyPart",

@@ -164,8 +164,10 @@ def collision_benchmark(
 
 
 def benchmark_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Per reaction and per free/clamped: cases, pass rate, cases worse than "none", the most
-    contacts with one part, and the median peak force after the first 20 ms (N)."""
+    """Per reaction and per free/clamped: cases, the pass rate over the cases where the arm met
+    the part, the cases where it did not (a false alarm stopped it before: ``no_contact``),
+    cases worse than "none", the most contacts with one part, and the median peak force after
+    the first 20 ms (N)."""
     out: dict[str, Any] = {}
     for r in dict.fromkeys(row["reaction"] for row in rows):
         for clamp in (False, True):
@@ -173,9 +175,11 @@ def benchmark_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
             if not sel:
                 continue
             key = f"{r}_{'clamped' if clamp else 'free'}"
+            met = [x for x in sel if x["contact"]]
             out[key] = {
                 "cases": len(sel),
-                "pass_rate": sum(x["benchmark_pass"] for x in sel) / len(sel),
+                "no_contact": len(sel) - len(met),
+                "pass_rate": sum(x["benchmark_pass"] for x in met) / len(met) if met else 0.0,
                 "worse_than_none": sum(x["worse_than_none"] for x in sel),
                 "max_contacts": max(x["contacts"] for x in sel),
                 "median_peak_after_n": float(np.median([x["peak_force_after_n"] for x in sel])),

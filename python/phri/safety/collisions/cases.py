@@ -133,8 +133,8 @@ class CollisionCase:
 def hand_collision(**changes: Any) -> CollisionCase:
     """The acceptance case: a free hand hit at 0.5 m/s by the second link (link 1), 0.15 m from
     the elbow, the reference going 0.15 m on. With no reaction the arm keeps pushing the hand
-    (until joint 1 saturates): ~210 N; every reaction stays below the hand's 140 N. `changes`
-    override `CollisionCase` fields."""
+    (until joint 1 saturates): ~210 N; every reaction stays below the hand's 140 N (the brake
+    and the stop at 25 N, the impact itself). `changes` override `CollisionCase` fields."""
     return replace(CollisionCase(), **changes)
 
 
@@ -142,10 +142,12 @@ def clamping(**changes: Any) -> CollisionCase:
     """The clamping case: a hand against a wall (rigid behind the hand's 75 N/mm), met by the
     first link 0.3 m from the base at 0.1 m/s (a slow, quasi-static clamp); the task goes 3 cm
     into it, rests 1 s (`dwell_s`) and retreats. Measured (momentum residual, detection after
-    4 ms): without a reaction the arm presses ~146 N through the dwell; "stop" holds ~2 N
-    until it is resumed (after the task has retreated: the hand stays pinched); the strategy
-    yields (~39 N) and lets go with the task; the reflex backs off within ~30 ms. `changes`
-    override `CollisionCase` fields."""
+    4 ms; peak force): without a reaction 153 N, pressing ~146 N through the dwell; "stop"
+    70 N, then holds ~2 N until it is resumed (after the task has retreated: the hand stays
+    pinched); the impedance 159 N and the paper's strategy 185 N, both hammering the hand until
+    the task retreats (they yield, the residual falls below release, they press again); the
+    reflex 76 N and the brake (recommended) 59 N, one contact each, the hand free after 30 and
+    55 ms. `changes` override `CollisionCase` fields."""
     base = CollisionCase(
         part="hand",
         link=0,

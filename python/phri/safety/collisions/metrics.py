@@ -15,7 +15,13 @@ from phri.safety.limits import DEFAULT_TRANSIENT_WINDOW_S, LimitTable, default_l
 if TYPE_CHECKING:  # phri.sim imports pymunk: only when a run is made
     from phri.sim import Log, Scenario
 
-__all__ = ["CONTACT_FORCE_N", "REIMPACT_GAP_S", "collision_metrics", "contact_count"]
+__all__ = [
+    "CONTACT_FORCE_N",
+    "REIMPACT_FORCE_N",
+    "REIMPACT_GAP_S",
+    "collision_metrics",
+    "contact_count",
+]
 
 
 #: A tick counts as contact when the force sensor reads more than this (N).
@@ -23,20 +29,38 @@ CONTACT_FORCE_N = 0.1
 #: Two contacts separated by at least this long without contact (s) are separate contacts (a
 #: re-impact): the shortest bounce of the arm against a part lasts several ticks.
 REIMPACT_GAP_S = 0.005
+#: A separate contact counts as an impact only if its force reaches this (N): a part resting
+#: against a stopped arm flickers in and out of contact at 0.1–1 N with noisy sensors (the
+#: arm's jitter), which is no impact; a reaction that hammers a part does so at tens of N.
+REIMPACT_FORCE_N = 5.0
 #: From this long after the first contact (s) the quasi-static limit applies to what follows
 #: (the ISO/TS 15066 transient phase, `phri.safety.limits.DEFAULT_TRANSIENT_WINDOW_S`).
 QUASI_STATIC_AFTER_S = DEFAULT_TRANSIENT_WINDOW_S
 
 
-def contact_count(contact: np.ndarray, dt: float, gap_s: float = REIMPACT_GAP_S) -> int:
-    """The number of separate contacts in a contact-flag history: runs of contact ticks
-    separated by at least `gap_s` (s) without contact (0 without contact)."""
+def contact_count(
+    contact: np.ndarray,
+    dt: float,
+    force: np.ndarray | None = None,
+    *,
+    gap_s: float = REIMPACT_GAP_S,
+    min_force_n: float = REIMPACT_FORCE_N,
+) -> int:
+    """The number of separate impacts in a contact history: runs of contact ticks separated by
+    at least `gap_s` (s) without contact whose peak `force` (N, per tick) reaches
+    `min_force_n` — the first contact always counts (0 without contact; without `force` every
+    run counts)."""
     c = np.asarray(contact, dtype=bool)
     idx = np.flatnonzero(c)
     if idx.size == 0:
         return 0
     gap = max(round(gap_s / dt), 1)
-    return int(1 + np.count_nonzero(np.diff(idx) > gap))
+    new = np.concatenate(([True], np.diff(idx) > gap))
+    if force is None:
+        return int(np.count_nonzero(new))
+    starts = np.flatnonzero(new)
+    peaks = np.maximum.reduceat(np.asarray(force, dtype=np.float64)[idx], starts)
+    return int(1 + np.count_nonzero(peaks[1:] >= min_force_n))
 
 
 def _penetration(
@@ -120,7 +144,8 @@ def collision_metrics(
     - forces (N): ``peak_force_n``, ``peak_force_after_n`` (after the first `post_window_s`
       of contact: what a reaction can change), ``mean_force_n`` (over contact ticks),
       ``final_force_n`` (mean of the last 0.1 s); ``impulse_ns`` (N·s), ``contact_duration_s``;
-    - ``contacts``: separate contacts (`contact_count`: 1 is one collision, more are re-impacts);
+    - ``contacts``: separate impacts (`contact_count`: 1 is one collision, more are
+      re-impacts of at least `REIMPACT_FORCE_N`);
       ``first_impact_n``: the peak of the first `post_window_s` of contact (the passive impact,
       over before a reaction acts); ``peak_force_late_n``: the peak from
       `QUASI_STATIC_AFTER_S` after the first contact on (what the quasi-static limit judges);
@@ -210,7 +235,7 @@ def collision_metrics(
             contact_duration_s=float(contact.sum() * dt),
             time_to_separation_s=(sep - k0) * dt if sep >= 0 else nan,
             contact_flag_delay_ms=_flag_delay_ms(log, k0, dt),
-            contacts=contact_count(contact, dt),
+            contacts=contact_count(contact, dt, f),
             first_impact_n=float(np.where(contact, f, 0.0)[k0 : k0 + post].max(initial=0.0)),
             peak_force_late_n=float(
                 np.where(contact, f, 0.0)[k0 + round(QUASI_STATIC_AFTER_S / dt) :].max(initial=0.0)
