@@ -120,6 +120,12 @@ def format_summary(summary: dict) -> str:
             )
         else:
             lines.append(f"detection delay, {kind}: no detected contacts")
+    for kind, st in s.get("onsets_per_contact", {}).items():
+        if st.get("n", 0):
+            lines.append(
+                f"detections per {kind}: median {st['p50']:.0f}, p90 {st['p90']:.0f}, "
+                f"max {st['max']:.0f} ({st['n']} detected contacts; 1 = no toggling)"
+            )
     fa = s["false_alarms"]
     lines.append(
         f"false alarms in free motion: {fa['count']} in {fa['free_hours'] * 60:.1f} min "

@@ -145,7 +145,8 @@ def collision_metrics(
       of contact: what a reaction can change), ``mean_force_n`` (over contact ticks),
       ``final_force_n`` (mean of the last 0.1 s); ``impulse_ns`` (N·s), ``contact_duration_s``;
     - ``contacts``: separate impacts (`contact_count`: 1 is one collision, more are
-      re-impacts of at least `REIMPACT_FORCE_N`);
+      re-impacts of at least `REIMPACT_FORCE_N`); ``onsets``: detections that started from
+      the contact on (1 is one detection per contact; more: it toggled);
       ``first_impact_n``: the peak of the first `post_window_s` of contact (the passive impact,
       over before a reaction acts); ``peak_force_late_n``: the peak from
       `QUASI_STATIC_AFTER_S` after the first contact on (what the quasi-static limit judges);
@@ -192,6 +193,7 @@ def collision_metrics(
             time_to_separation_s=nan,
             contact_flag_delay_ms=nan,
             contacts=0,
+            onsets=0,
             first_impact_n=0.0,
             peak_force_late_n=0.0,
         )
@@ -236,6 +238,7 @@ def collision_metrics(
             time_to_separation_s=(sep - k0) * dt if sep >= 0 else nan,
             contact_flag_delay_ms=_flag_delay_ms(log, k0, dt),
             contacts=contact_count(contact, dt, f),
+            onsets=int(after.size),
             first_impact_n=float(np.where(contact, f, 0.0)[k0 : k0 + post].max(initial=0.0)),
             peak_force_late_n=float(
                 np.where(contact, f, 0.0)[k0 + round(QUASI_STATIC_AFTER_S / dt) :].max(initial=0.0)

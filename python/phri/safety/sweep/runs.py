@@ -53,6 +53,8 @@ def run_index(
         true_link=-1,
         isolated_link=-1,
         false_alarms=0,
+        contacts=0,
+        onsets=0,
     )
     try:
         metrics, log = _simulate(spec, s, thr)

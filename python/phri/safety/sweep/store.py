@@ -54,7 +54,7 @@ __all__ = [
 
 _FORMAT = "phri.sweep"
 #: Version of the database layout (``PRAGMA user_version``).
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 #: ``PRAGMA application_id`` of a phri sweep database ("phri" in ASCII).
 _APPLICATION_ID = int.from_bytes(b"phri", "big")
 #: The statuses a run may have.
@@ -121,9 +121,20 @@ ROW_FIELDS = (
     "point_error_cm",
     "peak_ratio_free",
     "peak_ratio_contact",
+    "contacts",
+    "onsets",
 )
 
-_INT = {"index", "link", "run_seed", "true_link", "isolated_link", "false_alarms"}
+_INT = {
+    "index",
+    "link",
+    "run_seed",
+    "true_link",
+    "isolated_link",
+    "false_alarms",
+    "contacts",
+    "onsets",
+}
 _BOOL = {"clamped", "contact", "detected", "isolation_correct", "iso_passed"}
 _STR = {"status", "error", "kind", "reaction", "part", "region", "sensors", "friction"}
 

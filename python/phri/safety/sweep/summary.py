@@ -43,6 +43,8 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
     - ``force_error_pct``, ``point_error_cm``: estimation errors of the presses (also per
       sensor preset: the momentum residual's noise grows with the velocity noise,
       docs/residuals.md);
+    - ``onsets_per_contact``: per kind (collision, press), the distribution of detections that
+      started during one contact (1: one detection per press), over detected contacts;
     - ``iso_pass_rate``: per reaction, over collisions with contact (and free/clamped);
     - ``roc``: threshold scale s (× the calibrated thresholds), detection rate within 50 ms of
       contact and false-alarm rate (runs whose free part would alarm), per s.
@@ -66,6 +68,7 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
         "peak_ratio_contact",
         "peak_force_n",
         "sensors",
+        "onsets",
     )
     cols: dict[str, list] = {k: [] for k in keys}
     for row in read_rows(path):
@@ -99,6 +102,14 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
             st["histogram"] = {"edges_ms": edges.tolist(), "counts": hist.tolist()}
         delays[kind] = st
     out["detection_delay_ms"] = delays
+    out["onsets_per_contact"] = {
+        kind: _stats(
+            a["onsets"][
+                ok & (a["kind"] == kind) & a["contact"].astype(bool) & a["detected"].astype(bool)
+            ].astype(float)
+        )
+        for kind in ("collision", "press")
+    }
     fa = int(a["false_alarms"][ok].astype(int).sum())
     hours = float(np.nansum(a["free_time_s"][ok].astype(float)) / 3600.0)
     out["false_alarms"] = {
