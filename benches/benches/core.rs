@@ -220,9 +220,13 @@ impl Recording {
 }
 
 /// The paper's controller (K_P, K_D, K_I = 200, adaptive estimator) with the momentum residual,
-/// no reaction, a 0.2 N·m threshold; torque limits only on the 2-link robot.
+/// no reaction, a 0.2 N·m threshold released at the threshold at once (what the C reference
+/// implements); torque limits only on the 2-link robot.
 fn controller_config(arm: &PlanarArm) -> ControllerConfig {
     let mut cfg = ControllerConfig::paper(arm, ResidualKind::Momentum, &[0.2]).unwrap();
+    cfg.detector = phri_core::DetectorConfig::try_new(arm.n(), &[0.2], Some(&[0.2]), None)
+        .and_then(|d| d.with_release_delay(0.0))
+        .unwrap();
     if arm.n() != 2 {
         cfg.torque_limit = None;
     }

@@ -196,7 +196,7 @@ class Native:
         q.kd[:] = p.kd
         q.observer_gain[:] = p.observer_gain
         q.threshold[:] = p.threshold
-        q.release[:] = p.threshold  # phri's default release: the threshold itself
+        q.release[:] = p.threshold  # the scenario's phri controller releases at the threshold
         q.torque_limit[:] = p.torque_limit if p.torque_limit is not None else (np.inf, np.inf)
         q.q_d[:] = p.q_d
         q.estimator_gain = p.estimator_gain

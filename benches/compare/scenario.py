@@ -60,6 +60,9 @@ class CycleParams:
             residual="momentum",
             observer_gain=list(self.observer_gain),
             threshold=list(self.threshold),
+            # The references release at the threshold at once (no hysteresis, no delay).
+            release=list(self.threshold),
+            release_delay=0.0,
             reaction="none",
             torque_limit=None if self.torque_limit is None else list(self.torque_limit),
             estimator="adaptive",

@@ -227,7 +227,11 @@ mod tests {
     /// The paper's robot at (0, 0.6) pushed on link 1 with a seeded noisy force for 0.1–0.6 s.
     fn scenario() -> (PlanarArm, ControllerConfig, [f64; 2], Vec<f64>) {
         let arm = PlanarArm::default_robot();
-        let cfg = ControllerConfig::paper(&arm, ResidualKind::Momentum, &[0.2]).unwrap();
+        let mut cfg = ControllerConfig::paper(&arm, ResidualKind::Momentum, &[0.2]).unwrap();
+        // The references release at the threshold at once (no hysteresis, no release delay).
+        cfg.detector = phri_core::DetectorConfig::try_new(2, &[0.2], Some(&[0.2]), None)
+            .and_then(|d| d.with_release_delay(0.0))
+            .unwrap();
         let q_d = [0.0, 0.6];
         let mut seed = 0x5eed_u64;
         let mut noise = || {

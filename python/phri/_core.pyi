@@ -414,8 +414,9 @@ def replay_contact(
 class CollisionDetector:
     """Threshold detection with hysteresis and isolation (docs/detection.md): a collision starts
     when some |r_i| exceeds ``threshold`` (or ‖r‖ exceeds ``norm_threshold``) and ends when every
-    |r_i| is below ``release`` (default: half the threshold). The isolated link is the highest joint
-    above its threshold. Settings in N·m, one value or one per joint; ``dt`` (s)."""
+    |r_i| has stayed below ``release`` (default: half the threshold) for ``release_delay`` s
+    (default 0.05). The isolated link is the highest joint above its threshold. Settings in N·m,
+    one value or one per joint; ``dt`` (s)."""
 
     def __new__(
         cls,
@@ -425,6 +426,7 @@ class CollisionDetector:
         norm_threshold: float | None = None,
         norm_release: float | None = None,
         dt: float = ...,
+        release_delay: float = ...,
     ) -> CollisionDetector: ...
     def update(self, r: _Vector) -> bool:
         """One update with the residual r (N·m); returns whether a collision is in progress."""
@@ -674,19 +676,21 @@ class Controller:
     Keyword settings (per-joint ones take one value or one per joint): ``dt`` (s); ``kp`` (1/s²,
     default 500 on joint 0 and 100 elsewhere), ``kd`` (1/s, 50 and 10); ``residual`` "error" (eq. 7)
     or "momentum"; ``observer_gain`` K_I (1/s, 200); ``threshold``, ``release`` (N·m; calibrate
-    them, docs/calibration.md); ``norm_threshold``, ``norm_release``; ``reaction`` "none", "stop"
-    (latched hold, see ``resume``), "strategy" (the paper's, with ``kc``: default 5, or 80 % of the
-    stability bound with the momentum residual when that is lower), "impedance" (``stiffness``
-    N·m/rad, ``damping`` N·m·s/rad), "reflex" (``tau = g + reflex_gain · r`` for ``reflex_duration``
-    s, then a latched hold) or "brake" (``tau = g − brake_rate · M q̇``, ``brake_rate`` 1/s, default
-    100: damping only, latched until ``resume``; the recommended reaction, stable with any passive
-    contact, docs/reaction.md); ``reaction_filter`` (1/s, default 20, 0 = none): the bandwidth of
-    the strategy's estimate (docs/reaction.md: the momentum residual is low-passed before the
-    reaction acts on it; the error-based estimate under its reaction adds the damping force with a
-    velocity low-passed at it); ``torque_limit`` (N·m, None = unlimited); ``estimator`` "adaptive"
-    or "direct", ``estimator_law`` "ratio" (the paper's eq. 23) or "normalised"
-    (docs/contact-estimation.md), ``estimator_gain`` k_a (1/s), ``min_force`` (N),
-    ``initial_distance`` (m); ``error_kd`` adds the K_D term to the error residual.
+    them, docs/calibration.md; release default half the threshold); ``release_delay`` (s, default
+    0.05: how long every residual stays below release before a collision ends); ``norm_threshold``,
+    ``norm_release``; ``reaction`` "none", "stop" (latched hold, see ``resume``), "strategy" (the
+    paper's, with ``kc``: default 5, or 80 % of the stability bound with the momentum residual when
+    that is lower), "impedance" (``stiffness`` N·m/rad, ``damping`` N·m·s/rad), "reflex" (``tau = g
+    + reflex_gain · r`` for ``reflex_duration`` s, then a latched hold) or "brake" (``tau = g −
+    brake_rate · M q̇``, ``brake_rate`` 1/s, default 100: damping only, latched until ``resume``;
+    the recommended reaction, stable with any passive contact, docs/reaction.md);
+    ``reaction_filter`` (1/s, default 20, 0 = none): the bandwidth of the strategy's estimate
+    (docs/reaction.md: the momentum residual is low-passed before the reaction acts on it; the
+    error-based estimate under its reaction adds the damping force with a velocity low-passed at
+    it); ``torque_limit`` (N·m, None = unlimited); ``estimator`` "adaptive" or "direct",
+    ``estimator_law`` "ratio" (the paper's eq. 23) or "normalised" (docs/contact-estimation.md),
+    ``estimator_gain`` k_a (1/s), ``min_force`` (N), ``initial_distance`` (m); ``error_kd`` adds the
+    K_D term to the error residual.
 
     Detector options: ``contact_threshold`` (N·m, ≤ threshold) a lower level that only flags
     (``contact``); ``threshold_velocity_gain`` (N·m·s/rad, ≥ 0) scales every level of joint i to
@@ -731,6 +735,7 @@ class Controller:
         reaction_filter: float = ...,
         estimator_law: Literal["ratio", "normalised"] = ...,
         brake_rate: float = ...,
+        release_delay: float = ...,
     ) -> Controller: ...
     def reset(self, q: _Vector, qd: _Vector) -> None:
         """Starts over at the measured state: observer (p_0), detector, estimator, clock."""

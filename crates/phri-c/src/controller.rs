@@ -113,6 +113,7 @@ impl PhriControllerOptions {
             release: joints("release", self.release)?,
             norm_threshold: self.norm_threshold.get(),
             norm_release: self.norm_release.get(),
+            release_delay: None,
             contact_threshold: joints("contact_threshold", self.contact_threshold)?,
             threshold_velocity_gain: joints(
                 "threshold_velocity_gain",

@@ -14,7 +14,7 @@ use crate::detect::DetectorConfig;
 use crate::error::{Error, Result, check_positive, check_positive_scalar};
 use crate::friction::JointFriction;
 
-pub use crate::detect::RELEASE_FRACTION;
+pub use crate::detect::{RELEASE_DELAY, RELEASE_FRACTION};
 
 /// Control period (s): 1 kHz.
 pub const DT: f64 = 1e-3;
@@ -230,6 +230,8 @@ pub struct ControllerOptions {
     pub release: Option<Vec<f64>>,
     pub norm_threshold: Option<f64>,
     pub norm_release: Option<f64>,
+    /// `None`: [`RELEASE_DELAY`].
+    pub release_delay: Option<f64>,
     pub contact_threshold: Option<Vec<f64>>,
     pub threshold_velocity_gain: Option<Vec<f64>>,
     pub reaction: Option<ReactionKind>,
@@ -290,6 +292,9 @@ impl ControllerOptions {
         }
         if let Some(g) = &self.threshold_velocity_gain {
             detector = detector.with_velocity_gain(g)?;
+        }
+        if let Some(d) = self.release_delay {
+            detector = detector.with_release_delay(d)?;
         }
         let reaction_filter = self.reaction_filter.unwrap_or(REACTION_FILTER);
         crate::error::check_non_negative("reaction_filter", &[reaction_filter])?;

@@ -1,8 +1,9 @@
 //! Collision detection and isolation (`docs/detection.md`).
 //!
 //! A collision starts when `|r_i| > threshold_i` for some joint (or, optionally, `‖r‖ > norm
-//! threshold`). It ends when every `|r_i| < release_i` (and the norm is below its release), so a
-//! release below the threshold gives hysteresis. The colliding link is the **highest** joint
+//! threshold`). It ends when every `|r_i| < release_i` (and the norm is below its release) for
+//! `release_delay` s in a row: a release below the threshold gives hysteresis in level, the
+//! release time in time (both on by default: half the threshold, 50 ms). The colliding link is the **highest** joint
 //! whose residual is above its threshold (a force on link k produces no torque at joints above
 //! k), re-evaluated every tick of the contact and kept while no joint is above threshold: the
 //! error residual leaks into higher joints during the closed-loop transient (it equals
@@ -24,6 +25,14 @@ use crate::error::{
 /// threshold's size cannot end a collision, and one press is one detection.
 pub const RELEASE_FRACTION: f64 = 0.5;
 
+/// How long (s) every residual must stay below its release level before a collision ends, by
+/// default: a press whose residual is as noisy as its threshold (a quantized encoder, the
+/// momentum observer's velocity) dips below half of it for a few ticks at a time, which ended
+/// and restarted the detection a median of 9 times per press with paper-like sensors. The
+/// residual's noise decorrelates within a few milliseconds (1/K_I = 5 ms), so 50 ms below
+/// release is a contact that has ended, not a dip.
+pub const RELEASE_DELAY: f64 = 0.05;
+
 /// Detector settings, validated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DetectorConfig {
@@ -37,6 +46,9 @@ pub struct DetectorConfig {
     pub contact: Option<Vec<f64>>,
     /// Optional per-joint velocity scaling of every level (N·m·s/rad, ≥ 0).
     pub velocity_gain: Option<Vec<f64>>,
+    /// How long every residual must stay below its release level for a collision to end (s,
+    /// ≥ 0; 0: the first update below ends it). Default [`RELEASE_DELAY`].
+    pub release_delay: f64,
 }
 
 impl DetectorConfig {
@@ -90,7 +102,22 @@ impl DetectorConfig {
             norm_threshold,
             contact: None,
             velocity_gain: None,
+            release_delay: RELEASE_DELAY,
         })
+    }
+
+    /// Sets how long every residual must stay below release for a collision to end (s, ≥ 0).
+    pub fn with_release_delay(mut self, seconds: f64) -> Result<Self> {
+        if !(seconds.is_finite() && (0.0..=60.0).contains(&seconds)) {
+            return Err(Error::OutOfRange {
+                arg: crate::error::Arg::new("release_delay"),
+                value: seconds,
+                min: 0.0,
+                max: 60.0,
+            });
+        }
+        self.release_delay = seconds;
+        Ok(self)
     }
 
     /// Adds the contact level (one value or one per joint, `0 < contact ≤ threshold`).
@@ -132,12 +159,17 @@ pub struct CollisionDetector {
     release_step: Option<u64>,
     detections: u64,
     contact: bool,
+    /// Consecutive updates with every residual below release during a collision.
+    below: u64,
+    /// Updates below release that end a collision (at least 1).
+    release_updates: u64,
 }
 
 impl CollisionDetector {
     /// A detector for residual vectors of `cfg.threshold.len()` joints, updated every `dt` s.
     pub fn try_new(cfg: DetectorConfig, dt: f64) -> Result<Self> {
         check_positive_scalar("dt", dt)?;
+        let release_updates = Self::release_updates(&cfg, dt);
         Ok(Self {
             cfg,
             dt,
@@ -148,7 +180,14 @@ impl CollisionDetector {
             release_step: None,
             detections: 0,
             contact: false,
+            below: 0,
+            release_updates,
         })
+    }
+
+    /// The updates below release that end a collision: `release_delay / dt`, at least 1.
+    fn release_updates(cfg: &DetectorConfig, dt: f64) -> u64 {
+        ((cfg.release_delay / dt).round() as u64).max(1)
     }
 
     /// The settings.
@@ -199,6 +238,7 @@ impl CollisionDetector {
         self.release_step = None;
         self.detections = 0;
         self.contact = false;
+        self.below = 0;
     }
 
     /// Replaces the thresholds (e.g. after a calibration run); the state is kept.
@@ -210,6 +250,7 @@ impl CollisionDetector {
                 got: cfg.threshold.len(),
             });
         }
+        self.release_updates = Self::release_updates(&cfg, self.dt);
         self.cfg = cfg;
         Ok(())
     }
@@ -269,6 +310,7 @@ impl CollisionDetector {
             let by_norm = cfg.norm_threshold.is_some_and(|(t, _)| norm() > t);
             if highest_above.is_some() || by_norm {
                 self.active = true;
+                self.below = 0;
                 self.detections += 1;
                 self.onset_step = Some(self.steps);
                 // With only the norm over its threshold, isolate on the release levels.
@@ -291,8 +333,10 @@ impl CollisionDetector {
             }
             let below = (0..n).all(|i| r[i].abs() < release[i] + extra(i))
                 && cfg.norm_threshold.is_none_or(|(_, rel)| norm() < rel);
-            if below {
+            self.below = if below { self.below + 1 } else { 0 };
+            if self.below >= self.release_updates {
                 self.active = false;
+                self.below = 0;
                 self.release_step = Some(self.steps);
             }
         }

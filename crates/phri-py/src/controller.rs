@@ -37,7 +37,9 @@ fn per_joint_or(
 /// Keyword settings (per-joint ones take one value or one per joint):
 /// `dt` (s); `kp` (1/s², default 500 on joint 0 and 100 elsewhere), `kd` (1/s, 50 and 10);
 /// `residual` "error" (eq. 7) or "momentum"; `observer_gain` K_I (1/s, 200);
-/// `threshold`, `release` (N·m; calibrate them: `docs/calibration.md`); `norm_threshold`, `norm_release`;
+/// `threshold`, `release` (N·m; calibrate them: `docs/calibration.md`; release default half the
+/// threshold); `norm_threshold`, `norm_release`; `release_delay` (s, default 0.05: how long every
+/// residual stays below release before a collision ends);
 /// `reaction` "none", "stop", "strategy" (the paper's, with `kc`: default 5, or 80 % of the
 /// stability bound with the momentum residual when that is lower), "impedance"
 /// (`stiffness` N·m/rad, `damping` N·m·s/rad), "reflex" (`reflex_gain`, `reflex_duration` s) or
@@ -153,7 +155,8 @@ impl PyController {
         min_force = phri_core::defaults::MIN_FORCE, initial_distance = None, error_kd = false, contact_threshold = None,
         threshold_velocity_gain = None, bias_window = 0.0, friction = None,
         reaction_filter = phri_core::defaults::REACTION_FILTER, estimator_law = "ratio".to_owned(),
-        brake_rate = phri_core::defaults::BRAKE_RATE, **kwargs
+        brake_rate = phri_core::defaults::BRAKE_RATE, release_delay = phri_core::defaults::RELEASE_DELAY,
+        **kwargs
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -186,6 +189,7 @@ impl PyController {
         #[pyo3(from_py_with = crate::conv::args::reaction_filter)] reaction_filter: f64,
         #[pyo3(from_py_with = crate::conv::args::estimator_law)] estimator_law: String,
         #[pyo3(from_py_with = crate::conv::args::brake_rate)] brake_rate: f64,
+        #[pyo3(from_py_with = crate::conv::args::release_delay)] release_delay: f64,
         kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         crate::entry::guard("Controller", || {
@@ -210,6 +214,7 @@ impl PyController {
                 release: joints(release, "release")?,
                 norm_threshold,
                 norm_release,
+                release_delay: Some(release_delay),
                 contact_threshold: joints(contact_threshold, "contact_threshold")?,
                 threshold_velocity_gain: joints(
                     threshold_velocity_gain,
@@ -380,12 +385,14 @@ impl PyController {
             let r = release
                 .map(|r| read_per_joint(r, "release", n))
                 .transpose()?;
+            let delay = this.inner.config().detector.release_delay;
             let cfg = DetectorConfig::try_new(
                 n,
                 &t,
                 r.as_deref(),
                 norm_threshold.map(|x| (x, norm_release)),
             )
+            .and_then(|c| c.with_release_delay(delay))
             .py()?;
             this.inner.set_detector(cfg).py()
         })
@@ -523,6 +530,7 @@ impl PyController {
         d.set_item("release", c.detector.release.clone())?;
         d.set_item("norm_threshold", c.detector.norm_threshold.map(|t| t.0))?;
         d.set_item("norm_release", c.detector.norm_threshold.map(|t| t.1))?;
+        d.set_item("release_delay", c.detector.release_delay)?;
         d.set_item("contact_threshold", c.detector.contact.clone())?;
         d.set_item("threshold_velocity_gain", c.detector.velocity_gain.clone())?;
         d.set_item("reaction", ReactionKind::of(&c.reaction).name())?;

@@ -388,6 +388,7 @@ pub mod args {
         estimator_gain: read_scalar("estimator_gain") -> f64;
         reflex_duration: read_scalar("reflex_duration") -> f64;
         brake_rate: read_scalar("brake_rate") -> f64;
+        release_delay: read_scalar("release_delay") -> f64;
         t_on: read_scalar("t_on") -> f64;
         bias_window: read_scalar("bias_window") -> f64;
         reaction_filter: read_scalar("reaction_filter") -> f64;

@@ -8,13 +8,15 @@ use crate::conv::{read_vec, read_vec_into};
 use crate::errors::{IntoPyResult, PhriError};
 
 /// Threshold detection with hysteresis and isolation (`docs/detection.md`). `threshold`, `release` (N·m):
-/// one value (every joint) or one per joint; `release=None` is the threshold (no hysteresis).
+/// one value (every joint) or one per joint; `release=None` is half the threshold;
+/// `release_delay` (s): how long every residual stays below release before a collision ends.
 /// With scalar settings the number of joints is taken from the first residual.
 #[pyclass(name = "CollisionDetector", module = "phri._core")]
 pub struct PyCollisionDetector {
     threshold: Vec<f64>,
     release: Option<Vec<f64>>,
     norm: Option<(f64, Option<f64>)>,
+    release_delay: f64,
     dt: f64,
     inner: Option<CollisionDetector>,
     buf: Vec<f64>,
@@ -25,6 +27,7 @@ impl PyCollisionDetector {
         if self.inner.is_none() {
             let cfg =
                 DetectorConfig::try_new(n, &self.threshold, self.release.as_deref(), self.norm)
+                    .and_then(|c| c.with_release_delay(self.release_delay))
                     .py()?;
             self.inner = Some(CollisionDetector::try_new(cfg, self.dt).py()?);
             self.buf = vec![0.0; n];
@@ -36,13 +39,15 @@ impl PyCollisionDetector {
 #[pymethods]
 impl PyCollisionDetector {
     #[new]
-    #[pyo3(signature = (threshold, release = None, *, norm_threshold = None, norm_release = None, dt = phri_core::defaults::DT, **kwargs))]
+    #[pyo3(signature = (threshold, release = None, *, norm_threshold = None, norm_release = None, dt = phri_core::defaults::DT, release_delay = phri_core::defaults::RELEASE_DELAY, **kwargs))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         threshold: &Bound<'_, PyAny>,
         release: Option<&Bound<'_, PyAny>>,
         #[pyo3(from_py_with = crate::conv::args::norm_threshold)] norm_threshold: Option<f64>,
         #[pyo3(from_py_with = crate::conv::args::norm_release)] norm_release: Option<f64>,
         #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
+        #[pyo3(from_py_with = crate::conv::args::release_delay)] release_delay: f64,
         kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         crate::entry::guard("CollisionDetector", || {
@@ -57,11 +62,14 @@ impl PyCollisionDetector {
             let norm = norm_threshold.map(|t| (t, norm_release));
             // Validate now (with the widest n the settings allow) so that bad settings fail here.
             let n = threshold.len().max(release.as_ref().map_or(1, |r| r.len()));
-            DetectorConfig::try_new(n, &threshold, release.as_deref(), norm).py()?;
+            DetectorConfig::try_new(n, &threshold, release.as_deref(), norm)
+                .and_then(|c| c.with_release_delay(release_delay))
+                .py()?;
             let mut det = Self {
                 threshold,
                 release,
                 norm,
+                release_delay,
                 dt,
                 inner: None,
                 buf: Vec::new(),

@@ -235,6 +235,8 @@ class ControllerConfig:
     level_i + gain_i·|qd_i|), `bias_window` (s: the residual's mean over this window after the
     start, detection off meanwhile, is subtracted afterwards; 0 = off).
 
+    `release_delay` (s): how long every residual stays below release before a collision ends.
+
     `reaction` after a detection: "none"; "stop" (latched: holds the position of the detection
     until `phri.Controller.resume()`); "strategy" (the paper's, q_r = q_d + K_P⁻¹ K_C τ̂ with
     `kc` K_C in 1/(kg·m²) and `reaction_filter` the bandwidth of its estimate in s⁻¹, 0 = none;
@@ -275,6 +277,7 @@ class ControllerConfig:
     bias_window: float | None = None
     reaction_filter: float | None = None
     brake_rate: float | None = None
+    release_delay: float | None = None
     estimator_law: str | None = None
     friction: ControllerFriction | None = None
 

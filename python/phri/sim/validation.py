@@ -239,6 +239,7 @@ def validate(s: Scenario) -> None:
     _choice("controller.estimator_law", c.estimator_law, ESTIMATOR_LAWS)
     _optional(_nonneg, "controller.reaction_filter", c.reaction_filter)
     _optional(_positive, "controller.brake_rate", c.brake_rate)
+    _optional(_nonneg, "controller.release_delay", c.release_delay)
     if c.friction is not None:
         try:
             c.friction.build(n)

@@ -43,9 +43,48 @@ fn isolates_the_right_link_on_a_5_link_arm() {
     }
 }
 
+/// By default the release is half the threshold and must hold for `RELEASE_DELAY`: a dip of
+/// the residual below release shorter than that keeps the collision (one detection).
+#[test]
+fn a_dip_below_release_shorter_than_the_delay_keeps_the_collision() {
+    let dt = 1e-3;
+    let cfg = DetectorConfig::try_new(2, &[1.0], None, None).unwrap();
+    assert_eq!(cfg.release, vec![0.5, 0.5]);
+    let ticks = (phri_core::defaults::RELEASE_DELAY / dt).round() as usize;
+    let mut det = CollisionDetector::try_new(cfg, dt).unwrap();
+    assert!(det.update(&[1.2, 0.0]).unwrap());
+    for _ in 0..ticks - 1 {
+        assert!(
+            det.update(&[0.3, 0.0]).unwrap(),
+            "below release for less than the delay"
+        );
+    }
+    assert!(
+        det.update(&[0.8, 0.0]).unwrap(),
+        "above release again: the count restarts"
+    );
+    for _ in 0..ticks - 1 {
+        assert!(det.update(&[0.3, 0.0]).unwrap());
+    }
+    assert!(
+        !det.update(&[0.3, 0.0]).unwrap(),
+        "released after the delay below release"
+    );
+    assert_eq!(det.detections(), 1);
+    assert!(
+        DetectorConfig::try_new(2, &[1.0], None, None)
+            .unwrap()
+            .with_release_delay(f64::NAN)
+            .is_err()
+    );
+}
+
 #[test]
 fn hysteresis_and_detection_time() {
-    let cfg = DetectorConfig::try_new(2, &[1.0], Some(&[0.5]), None).unwrap();
+    let cfg = DetectorConfig::try_new(2, &[1.0], Some(&[0.5]), None)
+        .unwrap()
+        .with_release_delay(0.0)
+        .unwrap();
     let mut det = CollisionDetector::try_new(cfg, 1e-3).unwrap();
     assert!(!det.update(&[0.9, 0.0]).unwrap());
     assert!(det.update(&[1.1, 0.0]).unwrap());

@@ -51,7 +51,10 @@ fn the_free_servo_matches_the_sampled_double_integrator() {
     let expected = (0..2)
         .map(|i| sampled_pd_radius(cfg.kp[i], cfg.kd[i], cfg.dt))
         .fold(0.0, f64::max);
-    assert!((v.spectral_radius - expected).abs() < 1e-9, "{v:?} vs {expected}");
+    assert!(
+        (v.spectral_radius - expected).abs() < 1e-9,
+        "{v:?} vs {expected}"
+    );
     assert_eq!(v.neutral_modes, 0);
     // The margin is the factor at which the scaled servo's closed-form radius reaches 1.
     let g = v.gain_margin;
@@ -70,10 +73,16 @@ fn the_free_brake_decays_at_its_rate_and_its_margin_is_the_sampling_limit() {
     let rate = phri_core::defaults::BRAKE_RATE;
     let v = reaction_stability(&arm, &cfg, &[0.0, 0.6], &no_contact()).unwrap();
     // v' = (1 − rate·dt) v on every joint; every position is a rest position.
-    assert!((v.spectral_radius - (1.0 - rate * cfg.dt)).abs() < 1e-9, "{v:?}");
+    assert!(
+        (v.spectral_radius - (1.0 - rate * cfg.dt)).abs() < 1e-9,
+        "{v:?}"
+    );
     assert_eq!(v.neutral_modes, 2);
     let limit = 2.0 / (rate * cfg.dt);
-    assert!((v.gain_margin - limit).abs() < 1e-4 * limit, "{v:?} vs {limit}");
+    assert!(
+        (v.gain_margin - limit).abs() < 1e-4 * limit,
+        "{v:?} vs {limit}"
+    );
 }
 
 #[test]
