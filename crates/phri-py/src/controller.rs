@@ -250,7 +250,7 @@ impl PyController {
                     q: vec![0.0; n],
                     qd: vec![0.0; n],
                     extra: vec![0.0; n],
-                    row: Vec::with_capacity(3 * n + 13),
+                    row: Vec::with_capacity(phri_world::controller_width(n)),
                     forces: Vec::new(),
                 }),
             })
@@ -430,8 +430,8 @@ impl PyController {
     }
 
     /// Everything a loop records after a step, in one call (getters cost ~0.1 µs each): a tuple
-    /// of floats laid out as `state_layout` names them — r_momentum (n), r_error (n), active,
-    /// link (−1: none), reference (n), contact, est_link (−1), est_force (2), est_normal_force,
+    /// of floats laid out as `state_layout` names them — r_momentum (n), r_error (n), r_reaction
+    /// (n: the estimate the reaction acts on), active, link (−1: none), reference (n), contact, est_link (−1), est_force (2), est_normal_force,
     /// est_distance, est_point (2), est_moment, est_valid, est_status (an index into
     /// `estimate_reasons`).
     #[pyo3(signature = (**kwargs))]
@@ -457,6 +457,7 @@ impl PyController {
             let joints = |name: &'static str| (0..n).map(move |i| format!("{name}[{i}]"));
             joints("r_momentum")
                 .chain(joints("r_error"))
+                .chain(joints("r_reaction"))
                 .chain(["active".into(), "link".into()])
                 .chain(joints("reference"))
                 .chain(

@@ -520,6 +520,29 @@ def _claim5(rep: Reproduction) -> Claim:
                     m["force_corr_reaction"],
                 )
             )
+            checks.append(
+                Check(
+                    f"lag of the reported estimate behind the force sensor (Fig. 14), {name}",
+                    m["lag_reported_ms"],
+                    unit="ms",
+                )
+            )
+            if res_key == "error":
+                checks.append(
+                    Check(
+                        f"force RMSE of the estimate the reaction acts on (solved, no damping "
+                        f"force), {name}",
+                        m["force_rmse_acted_pct"],
+                        unit="% of peak",
+                    )
+                )
+                checks.append(
+                    Check(
+                        f"lag of the estimate the reaction acts on behind the force sensor, {name}",
+                        m["lag_acted_ms"],
+                        unit="ms",
+                    )
+                )
         e = rep.experiment2[f"{setup}/error"].metrics
         mo = rep.experiment2[f"{setup}/momentum"].metrics
         ratio = mo["force_std_n"] / e["force_std_n"] if e["force_std_n"] > 0 else math.inf
@@ -549,11 +572,16 @@ def _claim5(rep: Reproduction) -> Claim:
     )
     notes.append(
         "Fig. 14 compares, at the same ticks, the force sensor's |F| with the adaptive estimate "
-        "on the estimate the reaction acts on: the low-passed momentum residual, or the "
-        "error-based estimate with the damping force M K_D (q̇ − q̇_d) added (under the reaction "
-        "the arm yields on a slow mode and the damping carries part of the contact torque; the "
-        "solved estimate alone is exact at rest only). The window is every tick in contact "
-        "with the reaction engaged; the RMSE is in % of the hold's peak force."
+        "on the estimate the controller reports: the low-passed momentum residual τ̄ (which is "
+        "also what the momentum reaction acts on), or the error-based estimate with the "
+        "damping force M K_D (q̇_f − q̇_d) added (under the reaction the arm yields on a slow "
+        "mode and the damping carries part of the contact torque). The error-based reaction "
+        "itself acts on the solved estimate without the damping force, drawn dashed and "
+        "measured on its own line: it is exact at rest only. The window is every tick in "
+        "contact with the reaction engaged; the RMSE is in % of the hold's peak force. The "
+        "lag is measured on the press's rise into the hold (after the touch's impact), from "
+        "the force sensor crossing half the hold's force to the estimate crossing it: an RMSE "
+        "over the steady hold does not see it."
     )
     e = rep.experiment2["clean/error"].metrics
     if not math.isfinite(e["return_time_s"]) or e["return_time_s"] > 3.5:

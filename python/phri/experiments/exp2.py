@@ -135,10 +135,14 @@ class Experiment2Result:
         log: the world run.
         thresholds: the detection thresholds of the reacting residual (N·m).
         windows: tick indices of the press.
-        estimate_residual: the (T, n) tau_ext estimate the reaction used (N·m): the error
-            residual as the controller reports it, or the momentum residual low-passed by the
-            reaction filter (`reaction_estimate`).
+        estimate_residual: the (T, n) tau_ext estimate the controller reports (N·m): the
+            error-based estimate with the damping force under its reaction, or the momentum
+            residual low-passed by the reaction filter (`reaction_estimate`).
         estimates: {"adaptive": ContactTrack, "direct": ContactTrack} on that estimate.
+        acted_estimate: the adaptive estimate on the tau_ext estimate the reaction acted on
+            (the log's ``r_reaction``: the solved error-based estimate, without the damping
+            force, or τ̄ itself; the same track as ``estimates["adaptive"]`` where the two
+            are one, or where the log predates ``r_reaction``).
         assigned_smooth: (T, n) the deflection the reaction assigns to the measured J_cᵀF,
             (M K_P)⁻¹ (I + M K_C) tau_ext (rad), with tau_ext averaged over 100 ms (the measured
             force chatters when the reaction shakes the arm); NaN without contact.
@@ -159,6 +163,7 @@ class Experiment2Result:
     estimates: dict[str, ContactTrack]
     assigned_smooth: np.ndarray
     raw_estimate: ContactTrack
+    acted_estimate: ContactTrack | None = None
     metrics: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -280,6 +285,10 @@ def analyse_experiment_2(log: sim.Log, *, setup: Setup | None = None) -> Experim
     estimates = {m: track(r, m) for m in ("adaptive", "direct")}
     # The adaptive estimate on the residual itself (the same as above for the error residual).
     raw_track = estimates["adaptive"] if r is raw else track(raw, "adaptive")
+    # The estimate the reaction acted on, as the controller logged it (logs before it: none).
+    acted_track = estimates["adaptive"]
+    if "r_reaction" in log and residual == "error":
+        acted_track = track(np.asarray(log.r_reaction, dtype=np.float64), "adaptive")
     (thr,) = (np.asarray(v, dtype=np.float64) for v in meta["thresholds"].values())
     kp = np.broadcast_to(
         np.asarray(sim.Scenario.from_dict(log.meta["scenario"]).controller.kp, dtype=np.float64),
@@ -304,6 +313,7 @@ def analyse_experiment_2(log: sim.Log, *, setup: Setup | None = None) -> Experim
         estimates,
         assigned,
         raw_track,
+        acted_track,
     )
     result.metrics = _metrics(result, arm)
     return result
@@ -335,6 +345,26 @@ def assigned_deflection(
     (M(q) K_P)⁻¹ (I + M(q) K_C) tau_ext, for tau_ext (N·m) at pose q (rad), gains K_P (1/s²,
     per joint) and a uniform K_C; (T, n) inputs give one row each (phri.assigned_deflection)."""
     return phri.assigned_deflection(arm, q, tau_ext, kp, kc)
+
+
+def lag_ms(est: np.ndarray, meas: np.ndarray, settled: int, level: float, dt: float) -> float:
+    """How long (ms) the estimated |F| `est` lags the measured |F| `meas` on the rise into the
+    hold of a press: each signal's last upward crossing of `level` (N; half the hold's force)
+    before the tick `settled` (the steady hold; the touch's impact spike before the ramp does
+    not count), the estimate's minus the sensor's. NaN if either is below `level` at
+    `settled` or never below it before."""
+
+    def rise(x: np.ndarray) -> int | None:
+        head = np.nan_to_num(np.asarray(x[: settled + 1], dtype=np.float64), nan=-np.inf)
+        if head.size == 0 or head[-1] < level:
+            return None
+        below = np.flatnonzero(head < level)
+        return int(below[-1]) + 1 if below.size else None
+
+    t_m, t_e = rise(meas), rise(est)
+    if t_m is None or t_e is None:
+        return math.nan
+    return float((t_e - t_m) * dt * 1e3)
 
 
 def _rmse_pct(est: np.ndarray, meas: np.ndarray, mask: np.ndarray, peak: float) -> float:
@@ -386,6 +416,13 @@ def _metrics(res: Experiment2Result, arm: phri.PlanarArm) -> dict[str, Any]:
       residual itself (the momentum residual before the reaction filter).
     * ``force_rmse_pct``, ``force_corr``: the RMS error over the steady hold and the
       correlation over the contact, of the same estimate.
+    * ``force_rmse_acted_pct``, ``force_corr_acted``: the same as the ``_reaction`` pair on the
+      estimate the reaction acted on (the solved error-based estimate, without the damping
+      force; for the momentum residual the same estimate).
+    * ``lag_reported_ms``, ``lag_acted_ms``, ``lag_residual_ms``: how long the adaptive estimate
+      on the reported estimate, on the acted-on one and on the residual itself lags the force
+      sensor on the press's rise into the hold (`lag_ms`: half the hold's force crossed by the
+      sensor, then by the estimate).
     """
     log, w = res.log, res.windows
     dt = float(log.meta["dt"])
@@ -423,6 +460,9 @@ def _metrics(res: Experiment2Result, arm: phri.PlanarArm) -> dict[str, Any]:
     first = onsets[onsets >= w.onset]
     reacting = detected & (np.asarray(log.contact_link) >= 0)
     raw_f = res.raw_estimate.force_magnitude
+    acted = res.acted_estimate if res.acted_estimate is not None else res.estimates["adaptive"]
+    acted_f = acted.force_magnitude
+    half = 0.5 * float(f_meas[hold].mean())
     ad, di = res.estimates["adaptive"], res.estimates["direct"]
     d_meas = np.where(np.asarray(log.contact_link) >= 0, log.contact_distance, np.nan)
     return {
@@ -451,6 +491,13 @@ def _metrics(res: Experiment2Result, arm: phri.PlanarArm) -> dict[str, Any]:
         if reacting.any()
         else math.nan,
         "force_rmse_residual_pct": _rmse_pct(raw_f, f_meas, reacting, peak),
+        "force_rmse_acted_pct": _rmse_pct(acted_f, f_meas, reacting, peak),
+        "force_corr_acted": _corr(acted_f[reacting], f_meas[reacting])
+        if reacting.any()
+        else math.nan,
+        "lag_reported_ms": lag_ms(est_f, f_meas, w.settled, half, dt),
+        "lag_acted_ms": lag_ms(acted_f, f_meas, w.settled, half, dt),
+        "lag_residual_ms": lag_ms(raw_f, f_meas, w.settled, half, dt),
         "engaged": bool(first.size),
         "detection_delay_ms": float(1000.0 * (first[0] - w.onset) * dt) if first.size else None,
         "force_rmse_pct": float(100.0 * np.sqrt(np.mean((est_f[hold] - f_meas[hold]) ** 2)) / peak),

@@ -313,14 +313,39 @@ def experiment2_figures(
                 continue
             f_meas = measured_force(r.log)
             shade_hold(ax, r.time, r.windows)
+            m = r.metrics
+            if residual == "error":
+                reported = (
+                    "reported (solved + damping force), "
+                    f"lag {m.get('lag_reported_ms', float('nan')):.0f} ms"
+                )
+            else:  # the momentum reaction acts on the estimate the controller reports
+                reported = (
+                    "reported = acted on (τ̄, low-passed residual), "
+                    f"lag {m.get('lag_reported_ms', float('nan')):.0f} ms"
+                )
             ax.plot(
                 r.time,
                 r.estimates["adaptive"].force_magnitude,
                 color=color(residual),
                 lw=1.0,
                 alpha=0.85,
-                label="estimated (the reacting residual)",
+                label=reported,
             )
+            acted = r.acted_estimate
+            if residual == "error" and acted is not None and acted is not r.estimates["adaptive"]:
+                ax.plot(
+                    r.time,
+                    acted.force_magnitude,
+                    color=color(residual),
+                    lw=1.0,
+                    ls="--",
+                    alpha=0.85,
+                    label=(
+                        "acted on by the reaction (solved), "
+                        f"lag {m.get('lag_acted_ms', float('nan')):.0f} ms"
+                    ),
+                )
             ax.plot(r.time, f_meas, label="measured (force sensor)", **TRUE_STYLE)
             ax.set_ylim(0.0, 2.2 * float(np.median(f_meas[r.windows.hold])))
             window(ax, r.time, r.windows)

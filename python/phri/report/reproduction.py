@@ -244,9 +244,11 @@ def _experiment2_section(rep: Reproduction) -> list[Block]:
             "every joint stays within 1 mrad of q_d; the offset at the end of the run; the "
             "number of detections (more than one: the reaction toggled); and, paper Fig. 14, the "
             "RMS error (% of the hold's peak) and correlation of the estimated |F| against the "
-            "force sensor's, over every tick in contact with the reaction engaged, the estimate "
-            "being the one the reaction acts on (the momentum residual low-passed by the "
-            "reaction filter; the error-based estimate with the damping force)."
+            "force sensor's, over every tick in contact with the reaction engaged, on the "
+            "estimate the controller reports (the momentum residual low-passed by the reaction "
+            "filter, which the momentum reaction acts on; the error-based estimate with the "
+            "damping force, while the error-based reaction acts on the solved estimate without "
+            "it: see the claims table for that one and for each estimate's lag)."
         ),
         Table(
             [

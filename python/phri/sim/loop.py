@@ -108,6 +108,7 @@ def _controller_layout(n: int) -> list[tuple[str, int, Any]]:
     return [
         ("r_momentum", n, np.float64),
         ("r_error", n, np.float64),
+        ("r_reaction", n, np.float64),
         ("detected", 1, bool),
         ("detected_link", 1, np.int64),
         ("q_ref", n, np.float64),
@@ -128,15 +129,20 @@ def controller_state(ctl: Any, reasons: dict[str, int]) -> list[float]:
     (layout `_controller_layout`).
 
     With `_ControllerPort` this is the ONE place that knows the controller's attribute names:
-    momentum_residual, error_residual, active, link, reference, estimate(.link .force
-    .normal_force .distance .point .moment .valid .reason). Reason strings are coded through
-    `reasons` (grown here).
+    momentum_residual, error_residual, reaction_estimate (or residual: the estimate the
+    reaction acts on; the error residual where neither exists), active, link, reference,
+    estimate(.link .force .normal_force .distance .point .moment .valid .reason). Reason strings
+    are coded through `reasons` (grown here).
     """
     est = ctl.estimate
     link = ctl.link
+    reacting = getattr(ctl, "reaction_estimate", None)
+    if reacting is None:
+        reacting = getattr(ctl, "residual", ctl.error_residual)
     out = [
         *ctl.momentum_residual.tolist(),
         *ctl.error_residual.tolist(),
+        *np.asarray(reacting, dtype=np.float64).tolist(),
         1.0 if ctl.active else 0.0,
         -1.0 if link is None else float(link),
         *ctl.reference.tolist(),

@@ -57,7 +57,16 @@ impl<M: Model> ControllerCore<M> {
         let filter = (strategy && cfg.reaction_filter > 0.0)
             .then(|| crate::defaults::reaction_filter_coefficient(cfg.reaction_filter, cfg.dt));
         let momentum_filter = filter.filter(|_| cfg.residual == ResidualKind::Momentum);
-        let damping_filter = filter.filter(|_| solved_loop);
+        // The damping force of the error-based report under its reaction is always added; its
+        // velocity low-pass takes the reaction filter's cut-off, or the default one where the
+        // reaction filter is off (the two are separate settings of separate estimates).
+        let damping_cutoff = if cfg.reaction_filter > 0.0 {
+            cfg.reaction_filter
+        } else {
+            crate::defaults::REACTION_FILTER
+        };
+        let damping_filter = solved_loop
+            .then(|| crate::defaults::reaction_filter_coefficient(damping_cutoff, cfg.dt));
         Ok(Self {
             dt: cfg.dt,
             residual_kind: cfg.residual,
