@@ -60,18 +60,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return 2
     from phri import PhriError
+    from phri._files import bounded
+
+    def say(exc: BaseException) -> None:
+        print(f"phri: error: {bounded(' '.join(str(exc).split()))}", file=sys.stderr)
 
     try:
         return int(args.func(args))
     except UsageError as exc:
-        print(f"phri: error: {exc}", file=sys.stderr)
+        say(exc)
         return 2
     except PhriError as exc:
-        print(f"phri: error: {exc}", file=sys.stderr)
+        say(exc)
         return 1
     except OSError as exc:
-        print(f"phri: error: {exc}", file=sys.stderr)
+        say(exc)
         return 1
+    except MemoryError:
+        print("phri: error: out of memory (the input is too large)", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("phri: interrupted", file=sys.stderr)
         return 130

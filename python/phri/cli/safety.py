@@ -350,6 +350,7 @@ def register(subparsers: Any) -> None:
         metavar="FILE",
         help="the file to write: runs.csv or runs.parquet",
     )
+    ep.add_argument("--overwrite", action="store_true", help="replace FILE if it exists")
     ep.set_defaults(func=cmd_sweep_export)
 
 
@@ -490,7 +491,7 @@ def cmd_sweep_export(args: argparse.Namespace) -> int:
 
     def run(args: argparse.Namespace) -> int:
         n = sw.count_rows(args.db)
-        out = sw.export(args.db, args.to)
+        out = sw.export(args.db, args.to, overwrite=args.overwrite)
         print(f"phri sweep export: {n} rows of {args.db} → {out}")
         return 0
 
@@ -514,6 +515,8 @@ def _sweep(args: argparse.Namespace) -> int:
         raise UsageError("--out: the sweep database is required (e.g. --out sweep.db)")
     if args.resume and args.overwrite:
         raise UsageError("--resume and --overwrite: choose one")
+    if os.path.lexists(args.out) and not Path(args.out).is_file():
+        raise UsageError(f"--out: {args.out} is not a regular file, so not a sweep database")
     if Path(args.out).exists() and not (args.resume or args.overwrite):
         raise UsageError(
             f"--out: {args.out} exists; use --resume to continue it or --overwrite to start over"
@@ -599,6 +602,7 @@ def _guard(name: str, fn: Any, args: argparse.Namespace, options: dict[str, str]
     input (a library error is blamed on the option that set the field it names), 1 for a
     failure while running, 130 for Ctrl-C."""
     from phri import PhriError
+    from phri._files import bounded
 
     try:
         return int(fn(args))
@@ -607,7 +611,10 @@ def _guard(name: str, fn: Any, args: argparse.Namespace, options: dict[str, str]
         return 2
     except (PhriError, OSError, ValueError) as exc:
         text = " ".join(str(exc).split())
-        print(f"phri {name}: error: {blame(text, options) or text}", file=sys.stderr)
+        print(f"phri {name}: error: {bounded(blame(text, options) or text)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"phri {name}: error: out of memory (the input is too large)", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"phri {name}: interrupted", file=sys.stderr)

@@ -102,6 +102,11 @@ def _cmd_export(args: argparse.Namespace) -> int:
         kind = io.log_format(target) if target.suffix else "bag"
     except PhriError as exc:
         raise UsageError(str(exc)) from None
+    if kind == "bag" and target.suffix:
+        raise UsageError(
+            f"--to: {target}: a ROS 2 bag is written to a directory name without a suffix "
+            f"(e.g. {target.with_suffix('')}), which phri reads back as a bag"
+        )
     if args.digits is not None and kind != "csv":
         raise UsageError("--digits: only for CSV")
     if target.exists():
@@ -111,9 +116,9 @@ def _cmd_export(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     log = io.RobotLog.from_sim(sim.run(scenario), source=scenario.name)
     if kind == "csv":
-        io.write_csv(log, target, digits=args.digits)
+        io.write_csv(log, target, digits=args.digits, overwrite=False)
     elif kind == "parquet":
-        io.write_parquet(log, target)
+        io.write_parquet(log, target, overwrite=False)
     else:
         io.write_bag(log, target, storage=args.storage)
     print(

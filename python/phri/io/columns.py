@@ -13,7 +13,6 @@ a TOML file with the same keys.
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -22,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from phri import PhriError
+from phri._files import read_toml
 
 from .robot_log import TORQUE_SIGNALS
 
@@ -40,7 +40,8 @@ _NUMBERS = ("torque_constant", "gear_ratio")
 def _column(text: str) -> Column:
     """A column given on the command line: digits are an index, anything else a name."""
     text = text.strip()
-    return int(text) if text.isdigit() else text
+    # ASCII digits only: str.isdigit also accepts superscripts and other digit characters
+    return int(text) if text.isascii() and text.isdigit() and len(text) < 20 else text
 
 
 @dataclass(frozen=True)
@@ -111,10 +112,14 @@ class ColumnMap:
     def from_dict(cls, data: Mapping[str, Any], *, origin: str = "columns") -> ColumnMap:
         """A map from a dict (TOML-like); unknown keys and wrong types raise PhriError."""
         names = {f.name for f in fields(cls)}
+        if not isinstance(data, Mapping):
+            raise PhriError(f"{origin}: expected a table of column keys, got {_brief(data)}")
         kwargs: dict[str, Any] = {}
         for key, value in data.items():
             if key not in names:
-                raise PhriError(f"{origin}: unknown key {key!r} (expected one of {sorted(names)})")
+                raise PhriError(
+                    f"{origin}: unknown key {_brief(key)} (expected one of {sorted(names)})"
+                )
             kwargs[key] = _convert(origin, key, value)
         return cls(**kwargs)
 
@@ -125,14 +130,10 @@ class ColumnMap:
         text = spec.strip()
         if text.endswith(".toml") and "=" not in text:
             path = Path(text)
-            try:
-                with path.open("rb") as fh:
-                    data = tomllib.load(fh)
-            except OSError as exc:
-                raise PhriError(f"{path}: cannot read the column map ({exc})") from None
-            except tomllib.TOMLDecodeError as exc:
-                raise PhriError(f"{path}: invalid TOML ({exc})") from None
-            return cls.from_dict(data.get("columns", data), origin=str(path))
+            data = read_toml(path, "column map")  # regular file, size cap, UTF-8, nesting
+            table = data.get("columns", data)
+            origin = f"{path}: columns" if "columns" in data else str(path)
+            return cls.from_dict(table, origin=origin)
         data: dict[str, Any] = {}
         for item in text.split():
             key, sep, value = item.partition("=")
@@ -197,6 +198,16 @@ class ColumnMap:
                 out[key] = [find(c, key)]
             elif key in index:
                 out[key] = [index[key]]
+        used: dict[int, str] = {}
+        for key, cols in out.items():
+            for j, i in enumerate(cols):
+                what = key if len(cols) == 1 else f"{key}[{j}]"
+                if i in used:
+                    raise PhriError(
+                        f"{source}: column {header[i]!r} is mapped twice ({used[i]} and {what}); "
+                        "each signal needs its own column"
+                    )
+                used[i] = what
         return out
 
     def scale(self, name: str, n: int) -> np.ndarray | float:
@@ -235,13 +246,18 @@ def _shown(header: Sequence[str], limit: int = 12) -> str:
     return cols + (f", … ({len(header)} in all)" if len(header) > limit else "")
 
 
+def _brief(v: Any) -> str:
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _convert(origin: str, key: str, value: Any) -> Any:
     """One value of a map (a string from the command line, or TOML data) to its field type."""
     where = f"{origin}.{key}"
     if key in _PER_JOINT or key == "force":
         items = value.split(",") if isinstance(value, str) else value
         if not isinstance(items, (list, tuple)) or not items:
-            raise PhriError(f"{where}: expected a list of columns, got {value!r}")
+            raise PhriError(f"{where}: expected a list of columns, got {_brief(value)}")
         out = []
         for c in items:
             if isinstance(c, str):
@@ -249,7 +265,7 @@ def _convert(origin: str, key: str, value: Any) -> Any:
             elif isinstance(c, int) and not isinstance(c, bool):
                 out.append(c)
             else:
-                raise PhriError(f"{where}: expected column names or indices, got {c!r}")
+                raise PhriError(f"{where}: expected column names or indices, got {_brief(c)}")
         return tuple(out)
     if key in _NUMBERS:
         items = value.split(",") if isinstance(value, str) else value
@@ -257,19 +273,19 @@ def _convert(origin: str, key: str, value: Any) -> Any:
             items = [items]
         try:
             return tuple(float(x) for x in items)
-        except (TypeError, ValueError):
-            raise PhriError(f"{where}: expected numbers, got {value!r}") from None
+        except (TypeError, ValueError, OverflowError):
+            raise PhriError(f"{where}: expected numbers, got {_brief(value)}") from None
     if key in ("t", "contact_link", "contact_distance"):
         if isinstance(value, str):
             return _column(value)
         if isinstance(value, int) and not isinstance(value, bool):
             return value
-        raise PhriError(f"{where}: expected a column name or index, got {value!r}")
+        raise PhriError(f"{where}: expected a column name or index, got {_brief(value)}")
     if key == "joints":
         items = value.split(",") if isinstance(value, str) else value
         if not isinstance(items, (list, tuple)):
-            raise PhriError(f"{where}: expected a list of names, got {value!r}")
+            raise PhriError(f"{where}: expected a list of names, got {_brief(value)}")
         return tuple(str(x).strip() for x in items)
     if not isinstance(value, str):
-        raise PhriError(f"{where}: expected a string, got {value!r}")
+        raise PhriError(f"{where}: expected a string, got {_brief(value)}")
     return value

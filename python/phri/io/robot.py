@@ -10,7 +10,6 @@ sign only).
 from __future__ import annotations
 
 import os
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -18,6 +17,7 @@ import numpy as np
 
 import phri
 from phri import PhriError
+from phri._files import read_toml
 
 from .robot_log import RobotLog
 
@@ -100,13 +100,7 @@ def robot_from_toml(path: str | os.PathLike) -> PlanarRobot:
     from phri.sim.parsing import build
 
     p = Path(path)
-    try:
-        with p.open("rb") as fh:
-            data = tomllib.load(fh)
-    except OSError as exc:
-        raise PhriError(f"{p}: cannot read the robot ({exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise PhriError(f"{p}: invalid TOML ({exc})") from None
+    data = read_toml(p, "robot description")  # size cap, UTF-8, nesting, long numbers
     if "robot" not in data:
         raise PhriError(f"{p}: no [robot] table")
     try:
@@ -114,6 +108,8 @@ def robot_from_toml(path: str | os.PathLike) -> PlanarRobot:
         arm = cfg.build()
     except PhriError as exc:
         raise PhriError(f"{p}: {exc}") from None
+    except RecursionError:
+        raise PhriError(f"{p}: robot: nested too deep") from None
     return PlanarRobot(arm=arm, source=str(p))
 
 

@@ -16,9 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from phri import PhriError
+from phri import DomainError, PhriError
 
-__all__ = ["TORQUE_SIGNALS", "RobotLog"]
+__all__ = ["MAX_TIME", "TORQUE_SIGNALS", "RobotLog"]
+
+#: The largest magnitude of a sample time (s): about 31,700 years, far beyond any recording,
+#: small enough that every duration and period derived from the times stays finite.
+MAX_TIME = 1e12
 
 #: What a torque sample can mean (docs/residuals.md): applied over the period that follows it
 #: (a command) or the value of a continuous signal at its instant (a measurement).
@@ -137,6 +141,11 @@ class RobotLog:
             raise PhriError(
                 f"{src}: time ({self._label('t')}) {direction} at row {k}: "
                 f"{float(t[k])!r} s after {float(t[k - 1])!r} s (it must strictly increase)"
+            )
+        if not np.isfinite(t[-1] - t[0]) or max(abs(t[0]), abs(t[-1])) > MAX_TIME:
+            raise DomainError(
+                f"{src}: time ({self._label('t')}) spans {float(t[0]):.6g} to {float(t[-1]):.6g} "
+                f"s; times must be within ±{MAX_TIME:g} s (is the time unit right?)"
             )
         if self.torque is not None and self.torque not in TORQUE_SIGNALS:
             raise PhriError(f'{src}: torque: expected "held" or "sampled", got {self.torque!r}')

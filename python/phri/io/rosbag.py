@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from phri import PhriError
+from phri._files import atomic_dir
 
 from .robot_log import RobotLog
 
@@ -238,7 +239,10 @@ def write_bag(
     t_ns = np.round((log.t - log.t[0]) * 1e9).astype(np.int64)
     qd = log.qd if log.qd is not None else None
     try:
-        with rosbag2.Writer(p, version=9, storage_plugin=plugins[storage]) as writer:
+        with (
+            atomic_dir(p) as tmp,
+            rosbag2.Writer(tmp, version=9, storage_plugin=plugins[storage]) as writer,
+        ):
             if log.torque is not None:
                 writer.set_custom_data(_TORQUE_KEY, log.torque)
             js = writer.add_connection(JOINT_TOPIC, joint_state.__msgtype__, typestore=store)

@@ -15,7 +15,6 @@ import dataclasses
 import math
 import os
 import sys
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -26,6 +25,7 @@ import numpy as np
 import phri
 from phri import PhriError
 from phri._core import PAPER_TORQUE_LIMIT
+from phri._files import parse_toml, read_toml
 
 from .parsing import build, drop_none
 from .trajectories import min_jerk, sinusoid
@@ -522,28 +522,11 @@ class Scenario:
         contains a newline or '=')."""
         if isinstance(source, str) and ("\n" in source or "=" in source):
             where = "scenario"
-            try:
-                data = tomllib.loads(source)
-            except (tomllib.TOMLDecodeError, RecursionError) as exc:
-                raise PhriError(f"scenario: invalid TOML ({exc or 'nested too deep'})") from None
+            data = parse_toml(source, where)
         else:
             path = Path(source)
             where = str(path)
-            try:
-                if path.stat().st_size > MAX_SCENARIO_BYTES:
-                    raise PhriError(
-                        f"{path}: the scenario is larger than {MAX_SCENARIO_BYTES} bytes"
-                    )
-                text = path.read_bytes().decode("utf-8")
-                data = tomllib.loads(text)
-            except OSError as exc:
-                raise PhriError(f"{path}: cannot read the scenario ({exc})") from exc
-            except UnicodeDecodeError as exc:
-                raise PhriError(
-                    f"{path}: the scenario is not UTF-8 text (byte {exc.start})"
-                ) from None
-            except (tomllib.TOMLDecodeError, RecursionError) as exc:
-                raise PhriError(f"{path}: invalid TOML ({exc or 'nested too deep'})") from None
+            data = read_toml(path, "scenario", MAX_SCENARIO_BYTES)
         try:
             return cls.from_dict(data)
         except PhriError as exc:

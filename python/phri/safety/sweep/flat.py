@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from phri import PhriError
+from phri._files import atomic_file, same_file
 
 from .store import ROW_FIELDS, _kind, read_rows
 
@@ -21,34 +22,42 @@ FORMATS = (".csv", ".parquet")
 _BATCH = 10_000
 
 
-def export(db: str | os.PathLike, to: str | os.PathLike) -> Path:
+def export(db: str | os.PathLike, to: str | os.PathLike, *, overwrite: bool = False) -> Path:
     """Writes every row of the sweep database `db` to `to`, a ``.csv`` or ``.parquet`` file
     (chosen by its suffix), with the columns of `ROW_FIELDS`. CSV: floats in their shortest
     round-trip form (``nan``, ``inf`` as such), bools as 0/1. Parquet: int64, bool, string and
-    float64 columns (NaN kept). The file is written beside `to` and renamed into place, so a
-    failed export leaves no partial file. Returns the path written."""
+    float64 columns (NaN kept). An existing `to` is refused unless `overwrite` (and `to` may
+    never be the database itself or one of its files). The file is written under a temporary
+    name beside `to`, synced and renamed into place, so a failed or interrupted export leaves
+    no partial file. Returns the path written."""
     out = Path(to)
     suffix = out.suffix.lower()
     if suffix not in FORMATS:
         raise PhriError(f"{out}: --to must end in .csv or .parquet, got {out.suffix or 'none'!r}")
     if out.exists() and out.is_dir():
         raise PhriError(f"{out}: is a directory")
+    dbp = Path(db)
+    companions = [dbp.with_name(dbp.name + x) for x in ("", "-wal", "-shm", "-journal", ".lock")]
+    if any(same_file(out, c) for c in companions) or any(
+        out.absolute() == c.absolute() for c in companions
+    ):
+        raise PhriError(f"{out}: --to names the sweep database {dbp} itself; nothing written")
+    if os.path.lexists(out) and not overwrite:
+        raise PhriError(f"{out}: already exists; use --overwrite to replace it")
     if suffix == ".parquet":
         _pyarrow()  # a clear message before anything is read or written
-    tmp = out.with_name(f".{out.name}.partial")
     rows = read_rows(db)  # checks the database before anything is written
     first = next(rows, None)
     try:
-        if suffix == ".csv":
-            _write_csv(tmp, first, rows)
-        else:
-            _write_parquet(tmp, first, rows)
-        os.replace(tmp, out)
+        with atomic_file(out, overwrite=overwrite) as tmp:
+            if suffix == ".csv":
+                _write_csv(tmp, first, rows)
+            else:
+                _write_parquet(tmp, first, rows)
     except OSError as exc:
         raise PhriError(f"{out}: cannot write the export ({exc.strerror or exc})") from exc
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    except MemoryError:
+        raise PhriError(f"{out}: out of memory while writing the export") from None
     return out
 
 

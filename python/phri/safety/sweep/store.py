@@ -32,12 +32,15 @@ import json
 import math
 import os
 import sqlite3
+import stat
 import sys
+import urllib.parse
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 from phri import PhriError
+from phri._files import atomic_file, bounded
 
 from .spec import SweepSpec
 
@@ -61,6 +64,8 @@ _APPLICATION_ID = int.from_bytes(b"phri", "big")
 STATUSES = ("ok", "error")
 #: The longest text a row may hold (characters; an error message is cut to it).
 MAX_TEXT = 2000
+#: Seconds a connection waits for another's lock before reporting the file as locked.
+_connect_timeout = 10.0
 #: Runs per chunk of the resume query.
 _CHUNK = 50_000
 
@@ -194,6 +199,10 @@ def _refuse(path: Path, why: str) -> PhriError:
 
 
 def _is_sqlite(path: Path) -> bool:
+    """Whether `path` is a regular file starting with SQLite's header (a FIFO, a device or a
+    directory is not opened at all, so that nothing blocks on it)."""
+    if not _regular(path):
+        return False
     try:
         with path.open("rb") as fh:
             return fh.read(16) == b"SQLite format 3\x00"
@@ -201,13 +210,58 @@ def _is_sqlite(path: Path) -> bool:
         return False
 
 
-def _connect(path: Path, *, readonly: bool) -> sqlite3.Connection:
-    uri = f"file:{path.resolve().as_posix()}{'?mode=ro' if readonly else ''}"
+def _regular(path: Path) -> bool:
     try:
-        conn = sqlite3.connect(uri, uri=True, timeout=10.0, isolation_level=None)
+        return stat.S_ISREG(os.stat(path).st_mode)
+    except OSError:
+        return False
+
+
+def _uri(path: Path, readonly: bool) -> str:
+    """The SQLite URI of `path`, every character SQLite's URI parser treats specially (``?``,
+    ``#``, ``%``) percent-encoded, so that the file opened is the file named."""
+    name = urllib.parse.quote(path.resolve().as_posix(), safe="/")
+    return f"file:{name}{'?mode=ro' if readonly else ''}"
+
+
+def _busy(exc: sqlite3.Error) -> bool:
+    """Whether an SQLite error says the file is locked by another connection (not damaged)."""
+    return any(w in str(exc).lower() for w in ("locked", "busy"))
+
+
+def _db_error(path: Path, exc: sqlite3.Error, doing: str = "read") -> PhriError:
+    """An SQLite error as a refusal naming the file: a lock held by another process, a file
+    that cannot be written, or damage."""
+    if _busy(exc):
+        return _refuse(path, f"the sweep database is locked by another process ({exc}); try again")
+    text = str(exc).lower()
+    if "readonly" in text or "read-only" in text or "unable to open" in text:
+        return _refuse(path, f"cannot {doing} the sweep database ({exc})")
+    return _refuse(path, f"the sweep database is corrupt ({exc})")
+
+
+def _connect(path: Path, *, readonly: bool) -> sqlite3.Connection:
+    try:
+        conn = sqlite3.connect(
+            _uri(path, readonly), uri=True, timeout=_connect_timeout, isolation_level=None
+        )
     except sqlite3.Error as exc:
         raise _refuse(path, f"cannot open the sweep database ({exc})") from exc
     return conn
+
+
+def _expected_schema() -> list[tuple[Any, ...]]:
+    """The schema objects (``sqlite_master`` rows) of a fresh sweep database."""
+    mem = sqlite3.connect(":memory:")
+    try:
+        for stmt in _SCHEMA:
+            mem.execute(stmt)
+        return mem.execute(_MASTER).fetchall()
+    finally:
+        mem.close()
+
+
+_MASTER = "SELECT type, name, tbl_name, sql FROM sqlite_master ORDER BY type, name"
 
 
 def _check(conn: sqlite3.Connection, path: Path) -> dict[str, Any]:
@@ -231,9 +285,10 @@ def _check(conn: sqlite3.Connection, path: Path) -> dict[str, Any]:
         columns = [r[1] for r in conn.execute("PRAGMA table_info(runs)")]
         if tuple(columns) != ROW_FIELDS:
             raise _refuse(path, "the runs table does not have the columns of a phri sweep")
+        _check_schema(path, conn.execute(_MASTER).fetchall())
         meta = dict(conn.execute("SELECT key, value FROM meta").fetchall())
     except sqlite3.DatabaseError as exc:
-        raise _refuse(path, f"the sweep database is corrupt ({exc})") from exc
+        raise _db_error(path, exc) from exc
     try:
         decoded = {
             "format": meta["format"],
@@ -263,12 +318,34 @@ def _check(conn: sqlite3.Connection, path: Path) -> dict[str, Any]:
             + " OR ".join(f'length("{c}") > {MAX_TEXT}' for c in sorted(_STR)),
         ).fetchone()[0]
     except sqlite3.DatabaseError as exc:
-        raise _refuse(path, f"the sweep database is corrupt ({exc})") from exc
+        raise _db_error(path, exc) from exc
     if bad:
         raise _refuse(path, f"{bad} rows have an index outside 0…{n - 1} or an unknown status")
     if long:
         raise _refuse(path, f"{long} rows hold a text field over {MAX_TEXT} characters")
     return decoded
+
+
+def _check_schema(path: Path, found: list[tuple[Any, ...]]) -> None:
+    """The whole schema must be phri's, statement for statement: a table without its CHECK
+    constraints, or a trigger, view or index phri did not create, is refused."""
+    expected = _expected_schema()
+    if found == expected:
+        return
+    extra = [f"{t} {n!r}" for t, n, *_ in found if (t, n) not in {(e[0], e[1]) for e in expected}]
+    if extra:
+        raise _refuse(
+            path,
+            "not a phri sweep database: it holds "
+            + bounded(", ".join(extra), 200)
+            + " that phri did not create",
+        )
+    changed = [f"{e[0]} {e[1]!r}" for e in expected if e not in found] or ["its tables"]
+    raise _refuse(
+        path,
+        f"not a phri sweep database: the definition of {', '.join(changed)} is not phri's "
+        "(missing, or its columns, types or CHECK constraints differ)",
+    )
 
 
 def _check_thresholds(path: Path, thresholds: Any, spec: SweepSpec) -> None:
@@ -286,6 +363,8 @@ def _check_thresholds(path: Path, thresholds: Any, spec: SweepSpec) -> None:
 
 def _open_read(path: str | os.PathLike) -> tuple[sqlite3.Connection, dict[str, Any], Path]:
     p = Path(path)
+    if os.path.lexists(p) and not _regular(p):
+        raise _refuse(p, "not a regular file, so not a sweep database")
     if not p.is_file():
         raise _refuse(p, "no such sweep database")
     if not _is_sqlite(p):
@@ -387,39 +466,53 @@ class Store:
         refused, or with `overwrite` replaced if it is a phri sweep database (another file is
         never touched)."""
         p = Path(path)
+        if os.path.lexists(p) and not _regular(p):
+            raise _refuse(p, "not a regular file; refusing to write a sweep database there")
         lock = _Lock(p)
         lock.acquire()
         try:
-            if p.exists():
+            if os.path.lexists(p):
                 if not overwrite:
                     raise _refuse(
                         p, "exists; use --resume to continue it or --overwrite to start over"
                     )
                 cls._check_replaceable(p)
-                for extra in (p, p.with_name(p.name + "-wal"), p.with_name(p.name + "-shm")):
+            # built under a temporary name and renamed into place: an interruption leaves the
+            # old file (or none), never a half-made database under the name
+            with atomic_file(p, overwrite=overwrite) as tmp:
+                conn = _connect(tmp, readonly=False)
+                try:
+                    conn.execute("BEGIN")
+                    conn.execute(f"PRAGMA application_id = {_APPLICATION_ID}")
+                    conn.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+                    for stmt in _SCHEMA:
+                        conn.execute(stmt)
+                    conn.executemany(
+                        "INSERT INTO meta (key, value) VALUES (?, ?)",
+                        [
+                            ("format", _FORMAT),
+                            ("format_version", str(SCHEMA_VERSION)),
+                            ("spec", json.dumps(spec.to_dict())),
+                            ("thresholds", json.dumps(thresholds)),
+                            ("columns", json.dumps(list(ROW_FIELDS))),
+                        ],
+                    )
+                    conn.execute("COMMIT")
+                except sqlite3.Error as exc:
+                    raise _refuse(p, f"cannot create the sweep database ({exc})") from exc
+                finally:
+                    conn.close()
+                for extra in (p.with_name(p.name + "-wal"), p.with_name(p.name + "-shm")):
                     with contextlib.suppress(FileNotFoundError):
-                        extra.unlink()
+                        extra.unlink()  # the old file's journal must not apply to the new one
             conn = _connect(p, readonly=False)
             try:
                 conn.execute("PRAGMA journal_mode = WAL")
                 conn.execute("PRAGMA synchronous = NORMAL")
-                conn.execute("BEGIN")
-                conn.execute(f"PRAGMA application_id = {_APPLICATION_ID}")
-                conn.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
-                for stmt in _SCHEMA:
-                    conn.execute(stmt)
-                conn.executemany(
-                    "INSERT INTO meta (key, value) VALUES (?, ?)",
-                    [
-                        ("format", _FORMAT),
-                        ("format_version", str(SCHEMA_VERSION)),
-                        ("spec", json.dumps(spec.to_dict())),
-                        ("thresholds", json.dumps(thresholds)),
-                        ("columns", json.dumps(list(ROW_FIELDS))),
-                    ],
-                )
-                conn.execute("COMMIT")
                 meta = _check(conn, p)
+            except sqlite3.Error as exc:
+                conn.close()
+                raise _db_error(p, exc, "write") from exc
             except BaseException:
                 conn.close()
                 raise
@@ -448,6 +541,8 @@ class Store:
         p = Path(path)
         if not p.exists():
             raise _refuse(p, "nothing to resume (no such sweep database)")
+        if not _regular(p):
+            raise _refuse(p, "not a regular file, so not a sweep database")
         lock = _Lock(p)
         lock.acquire()
         try:
@@ -458,6 +553,11 @@ class Store:
                 meta = _check(conn, p)  # before anything is written to the file
                 conn.execute("PRAGMA journal_mode = WAL")
                 conn.execute("PRAGMA synchronous = NORMAL")
+                conn.execute("BEGIN IMMEDIATE")  # can it be written at all (read-only, locked)?
+                conn.execute("ROLLBACK")
+            except sqlite3.Error as exc:
+                conn.close()
+                raise _db_error(p, exc, "write") from exc
             except BaseException:
                 conn.close()
                 raise
@@ -501,7 +601,7 @@ class Store:
                 raise
             self._conn.execute("COMMIT")
         except sqlite3.Error as exc:
-            raise _refuse(self.path, f"cannot write the sweep database ({exc})") from exc
+            raise _db_error(self.path, exc, "write") from exc
 
     # ------------------------------------------------------------------ reading
     def done(self) -> int:
@@ -555,7 +655,7 @@ def read_rows(path: str | os.PathLike) -> Iterator[dict[str, Any]]:
             for rec in batch:
                 yield {k: _from_sql(k, v) for k, v in zip(ROW_FIELDS, rec, strict=True)}
     except sqlite3.DatabaseError as exc:
-        raise _refuse(p, f"the sweep database is corrupt ({exc})") from exc
+        raise _db_error(p, exc) from exc
     finally:
         conn.close()
 
