@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from phri import PhriError
+from phri import DomainError, PhriError
 from phri._files import read_toml
 
 from .robot_log import TORQUE_SIGNALS
@@ -219,7 +219,16 @@ class ColumnMap:
         if name == "current":
             kt = _per_joint(self.torque_constant or (1.0,), n, "torque_constant")
             gear = _per_joint(self.gear_ratio or (1.0,), n, "gear_ratio")
-            return kt * gear
+            with np.errstate(over="ignore", under="ignore"):
+                factor = kt * gear
+            bad = ~np.isfinite(factor) | (factor == 0.0)
+            if bad.any():
+                j = int(np.argmax(bad))
+                raise DomainError(
+                    f"columns.torque_constant · gear_ratio: {kt[j]!r} · {gear[j]!r} for joint "
+                    f"{j} is not a finite non-zero factor"
+                )
+            return factor
         return 1.0
 
 

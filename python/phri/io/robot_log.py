@@ -134,6 +134,13 @@ class RobotLog:
                     f"{src}: {self._label(name, j)} is {kind} at {_rows(rows)}: drop or fill "
                     "those rows before the analysis"
                 )
+        big = np.abs(t) > MAX_TIME
+        if big.any():
+            k = int(np.argmax(big))
+            raise DomainError(
+                f"{src}: time ({self._label('t')}) is {float(t[k]):.6g} s at row {k}; times "
+                f"must be within ±{MAX_TIME:g} s (is the time unit right?)"
+            )
         steps_t = np.diff(t)
         if np.any(steps_t <= 0.0):
             k = int(np.argmax(steps_t <= 0.0)) + 1
@@ -141,11 +148,6 @@ class RobotLog:
             raise PhriError(
                 f"{src}: time ({self._label('t')}) {direction} at row {k}: "
                 f"{float(t[k])!r} s after {float(t[k - 1])!r} s (it must strictly increase)"
-            )
-        if not np.isfinite(t[-1] - t[0]) or max(abs(t[0]), abs(t[-1])) > MAX_TIME:
-            raise DomainError(
-                f"{src}: time ({self._label('t')}) spans {float(t[0]):.6g} to {float(t[-1]):.6g} "
-                f"s; times must be within ±{MAX_TIME:g} s (is the time unit right?)"
             )
         if self.torque is not None and self.torque not in TORQUE_SIGNALS:
             raise PhriError(f'{src}: torque: expected "held" or "sampled", got {self.torque!r}')

@@ -1,0 +1,393 @@
+"""Robot logs, column maps and robot files from crafted input: every refusal a PhriError naming
+the file and the column, field or line; size caps before memory is spent; exports that leave
+either nothing or a complete file, never a user's file replaced."""
+
+from __future__ import annotations
+
+import gzip
+import os
+import threading
+from pathlib import Path
+
+import numpy as np
+import phri
+import pytest
+from phri import io
+from phri.cli import main
+from phri.io import tables
+
+N = 2
+
+
+def robot_log(steps: int = 200) -> io.RobotLog:
+    rng = np.random.default_rng(0)
+    return io.RobotLog(
+        t=np.arange(steps) * 1e-3,
+        q=rng.normal(0, 0.1, (steps, N)),
+        qd=rng.normal(0, 0.1, (steps, N)),
+        tau=rng.normal(0, 2.0, (steps, N)),
+        torque="held",
+    )
+
+
+def refused(call, *words: str, cls: type = phri.PhriError) -> str:
+    with pytest.raises(cls) as info:
+        call()
+    message = str(info.value)
+    for w in words:
+        assert w in message, message
+    assert len(message) < 1000, len(message)
+    return message
+
+
+def run_main(capsys, *argv: str) -> tuple[int, str]:
+    code = main(list(argv))
+    err = capsys.readouterr().err
+    return code, err
+
+
+# ------------------------------------------------------------------------------ sim export
+@pytest.fixture
+def quick_export(monkeypatch):
+    """`phri sim export` with the simulation replaced by a small fixed log (the export path is
+    what is tested); `during` runs while the 'simulation' computes."""
+    from phri import sim
+
+    hooks: dict = {"during": lambda: None}
+
+    def fake_run(scenario):
+        hooks["during"]()
+        return None
+
+    monkeypatch.setattr(sim, "run", fake_run)
+    monkeypatch.setattr(
+        io.RobotLog, "from_sim", classmethod(lambda cls, log, source="": robot_log(3000))
+    )
+    return hooks
+
+
+@pytest.mark.parametrize("name", ["run.csv", "run.csv.gz", "run.parquet"])
+def test_sim_export_keeps_a_file_created_during_the_run(tmp_path, capsys, quick_export, name):
+    target = tmp_path / name
+    quick_export["during"] = lambda: target.write_bytes(b"users data")
+    code, err = run_main(capsys, "sim", "export", "held-contact", "--to", str(target))
+    assert code != 0 and name in err and len(err.strip().splitlines()) == 1, err
+    assert target.read_bytes() == b"users data"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name]
+
+
+def test_sim_export_of_a_bag_keeps_a_directory_created_during_the_run(
+    tmp_path, capsys, quick_export
+):
+    target = tmp_path / "bag"
+    quick_export["during"] = lambda: (target.mkdir(), (target / "mine.txt").write_text("x"))
+    code, err = run_main(capsys, "sim", "export", "held-contact", "--to", str(target))
+    assert code != 0 and "bag" in err
+    assert sorted(p.name for p in target.iterdir()) == ["mine.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bag"]
+
+
+@pytest.mark.parametrize("name", ["run.csv", "run.csv.gz", "run.parquet", "bag"])
+@pytest.mark.parametrize("fault", [OSError(27, "File too large"), KeyboardInterrupt()])
+def test_a_failed_or_interrupted_export_leaves_no_file(
+    tmp_path, capsys, quick_export, monkeypatch, name, fault
+):
+    if name.endswith((".csv", ".gz")):
+        real = tables._format_rows
+
+        def failing(*a, **k):
+            for k_, row in enumerate(real(*a, **k)):
+                if k_ == 2000:
+                    raise fault
+                yield row
+
+        monkeypatch.setattr(tables, "_format_rows", failing)
+    elif name.endswith(".parquet"):
+        import pyarrow.parquet as pq
+
+        def failing_write(table, where, **k):
+            Path(where).write_bytes(b"PAR1 half")
+            raise fault
+
+        monkeypatch.setattr(pq, "write_table", failing_write)
+    else:
+        from rosbags import rosbag2
+
+        real_write = rosbag2.Writer.write
+        count = {"n": 0}
+
+        def failing_bag(self, *a, **k):
+            count["n"] += 1
+            if count["n"] == 2000:
+                raise fault
+            return real_write(self, *a, **k)
+
+        monkeypatch.setattr(rosbag2.Writer, "write", failing_bag)
+    target = tmp_path / name
+    code, err = run_main(capsys, "sim", "export", "held-contact", "--to", str(target))
+    assert code == (130 if isinstance(fault, KeyboardInterrupt) else 1), err
+    assert len(err.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("name", ["run.bag", "run.db3", "run.mcap"])
+def test_sim_export_refuses_a_bag_name_it_could_not_read_back(tmp_path, capsys, name):
+    code, err = run_main(capsys, "sim", "export", "held-contact", "--to", str(tmp_path / name))
+    assert code == 2 and name in err and "without a suffix" in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_write_csv_replaces_atomically_and_leaves_no_temporary(tmp_path):
+    target = tmp_path / "run.csv"
+    target.write_text("old\n")
+    io.write_csv(robot_log(), target)
+    back = io.read_csv(target)
+    assert len(back) == 200 and np.array_equal(back.q, robot_log().q)
+    assert [p.name for p in tmp_path.iterdir()] == ["run.csv"]
+    refused(lambda: io.write_csv(robot_log(), target, overwrite=False), "run.csv", "exists")
+    assert io.read_csv(target).n == 2
+
+
+# ---------------------------------------------------------------------------------- parquet
+def write_table(path: Path, columns: dict, meta: dict | None = None) -> Path:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.table(columns)
+    if meta is not None:
+        table = table.replace_schema_metadata(meta)
+    pq.write_table(table, path)
+    return path
+
+
+def plain_columns(steps: int = 50) -> dict:
+    rng = np.random.default_rng(1)
+    out = {f"{p}{i}": rng.normal(size=steps) for p in ("q", "tau") for i in range(N)}
+    return out
+
+
+@pytest.mark.parametrize("unit", ["s", "ms", "us", "ns"])
+def test_parquet_timestamp_and_duration_time_columns_are_read_in_seconds(tmp_path, unit):
+    import pyarrow as pa
+
+    ticks = {"s": 1, "ms": 10**3, "us": 10**6, "ns": 10**9}[unit]
+    seconds = np.arange(50) * 0.4 if unit != "s" else np.arange(50) * 2.0
+    raw = np.round(seconds * ticks).astype(np.int64) + 1_700_000_000 * ticks
+    for kind in (pa.timestamp(unit), pa.duration(unit)):
+        cols = {"t": pa.array(raw, type=kind), **plain_columns()}
+        log = io.read_parquet(write_table(tmp_path / f"{unit}.parquet", cols), torque="held")
+        assert np.allclose(log.t, seconds - seconds[0], rtol=0, atol=1e-9)
+        assert log.t[1] == pytest.approx(seconds[1])
+
+
+def test_parquet_dates_strings_and_timestamps_elsewhere_are_refused_by_column(tmp_path):
+    import datetime
+
+    import pyarrow as pa
+
+    cols = {"t": pa.array([datetime.date(2020, 1, d + 1) for d in range(20)]), **plain_columns(20)}
+    p = write_table(tmp_path / "date.parquet", cols)
+    refused(lambda: io.read_parquet(p, torque="held"), "date.parquet", "column 't'", "date32")
+    cols = {"t": np.arange(20.0), **plain_columns(20)}
+    cols["q1"] = pa.array(np.arange(20), type=pa.timestamp("ns"))
+    p = write_table(tmp_path / "q.parquet", cols)
+    refused(lambda: io.read_parquet(p, torque="held"), "q.parquet", "column 'q1'", "timestamp")
+    cols = {"t": pa.array(np.arange(20), type=pa.timestamp("ms")), **plain_columns(20)}
+    p = write_table(tmp_path / "unit.parquet", cols)
+    cmap = io.ColumnMap(time_unit="ms")
+    refused(lambda: io.read_parquet(p, cmap, torque="held"), "unit.parquet", "time_unit")
+
+
+def test_parquet_schema_metadata_that_is_not_utf8_names_the_file(tmp_path):
+    cols = {"t": np.arange(20.0), **plain_columns(20)}
+    p = write_table(tmp_path / "meta.parquet", cols, {b"phri.torque": b"\xff\xfe"})
+    refused(lambda: io.read_parquet(p), "meta.parquet", "phri.torque", "UTF-8")
+    p = write_table(tmp_path / "key.parquet", cols, {b"phri.\xff": b"held"})
+    refused(lambda: io.read_parquet(p), "key.parquet", "UTF-8")
+    other = write_table(tmp_path / "other.parquet", cols, {b"\xff": b"\xfe"})
+    assert len(io.read_parquet(other, torque="held")) == 20  # not phri's: ignored
+
+
+# ------------------------------------------------------------------------------- column map
+@pytest.mark.parametrize(
+    ("spec", "column"),
+    [("q=q0,q0", "'q0'"), ("tau=tau0,tau0", "'tau0'"), ("t=q0", "'q0'"), ("q=2,q1", "'q1'")],
+)
+def test_a_column_mapped_twice_is_refused(tmp_path, spec, column):
+    p = io.write_csv(robot_log(), tmp_path / "run.csv")
+    message = refused(lambda: io.read_csv(p, io.ColumnMap.parse(spec)), "run.csv", column)
+    assert "twice" in message
+
+
+def test_column_map_parse_odd_input(tmp_path):
+    refused(
+        lambda: io.read_csv(
+            io.write_csv(robot_log(), tmp_path / "a.csv"), io.ColumnMap.parse("q=²,³")
+        ),
+        "'²'",
+    )
+    deep = tmp_path / "deep.toml"
+    deep.write_text("columns = " + "{a = " * 5000 + "1" + "}" * 5000 + "\n")
+    refused(lambda: io.ColumnMap.parse(str(deep)), "deep.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(b'q = ["\xff"]\n')
+    refused(lambda: io.ColumnMap.parse(str(bad)), "bad.toml", "UTF-8")
+    five = tmp_path / "five.toml"
+    five.write_text("columns = 5\n")
+    refused(lambda: io.ColumnMap.parse(str(five)), "five.toml", "columns", "table")
+    listed = tmp_path / "list.toml"
+    listed.write_text("columns = [1, 2]\n")
+    refused(lambda: io.ColumnMap.parse(str(listed)), "list.toml", "columns")
+    huge = tmp_path / "huge.toml"
+    huge.write_text(f"gear_ratio = {'9' * 400}\ncurrent = 'a,b'\ntorque_constant = 1\n")
+    refused(lambda: io.ColumnMap.parse(str(huge)), "huge.toml", "gear_ratio")
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs")
+def test_a_fifo_as_the_column_map_is_refused_without_blocking(tmp_path):
+    fifo = tmp_path / "map.toml"
+    os.mkfifo(fifo)
+    out: list = []
+
+    def parse():
+        try:
+            io.ColumnMap.parse(str(fifo))
+        except phri.PhriError as exc:
+            out.append(str(exc))
+
+    t = threading.Thread(target=parse, daemon=True)
+    t.start()
+    t.join(30)
+    if t.is_alive():
+        with open(fifo, "wb"):
+            pass
+        pytest.fail("reading a FIFO column map blocked")
+    assert out and "map.toml" in out[0] and "regular file" in out[0]
+
+
+# ------------------------------------------------------------------------------ CSV caps
+def test_csv_line_longer_than_the_cap_is_refused_by_line(tmp_path, monkeypatch):
+    monkeypatch.setattr(tables, "MAX_LINE_CHARS", 1000)
+    p = tmp_path / "long.csv"
+    p.write_text("t,q0,tau0\n0,0,0\n1," + "9" * 5000 + ",0\n")
+    refused(lambda: io.read_csv(p), "long.csv", "line 3", "1000", cls=phri.DomainError)
+
+
+def test_a_csv_header_wider_than_the_cap_is_refused_before_the_body(tmp_path, monkeypatch):
+    monkeypatch.setattr(tables, "MAX_COLUMNS", 50)
+    p = tmp_path / "wide.csv"
+    p.write_text(",".join(f"c{i}" for i in range(51)) + "\n" + ",".join("0" * 51) + "\n")
+    refused(lambda: io.read_csv(p), "wide.csv", "51 columns", "50", cls=phri.DomainError)
+
+
+def test_a_small_gzip_of_many_rows_is_refused_by_the_row_cap(tmp_path, monkeypatch):
+    monkeypatch.setattr(tables, "MAX_ROWS", 100_000)
+    p = tmp_path / "bomb.csv.gz"
+    with gzip.open(p, "wt") as fh:
+        fh.write("t,q0,tau0\n")
+        for k in range(200_000):
+            fh.write(f"{k},0,0\n")
+    assert p.stat().st_size < 1_000_000
+    refused(lambda: io.read_csv(p), "bomb.csv.gz", "100000", cls=phri.DomainError)
+
+
+def test_csv_text_above_the_byte_cap_is_refused(tmp_path, monkeypatch):
+    monkeypatch.setattr(tables, "MAX_CSV_BYTES", 10_000)
+    p = tmp_path / "big.csv"
+    p.write_text("t,q0,tau0\n" + "".join(f"{k},0.25,0.5\n" for k in range(2000)))
+    refused(lambda: io.read_csv(p), "big.csv", "10000 bytes", cls=phri.DomainError)
+
+
+def test_the_real_caps_are_what_the_docs_say():
+    assert tables.MAX_CSV_BYTES == 1 << 30
+    assert tables.MAX_LINE_CHARS == 1 << 20
+    assert tables.MAX_COLUMNS == 10_000
+    assert tables.MAX_ROWS == 5_000_000
+    assert tables.MAX_CELLS == 100_000_000
+
+
+def test_csv_read_in_chunks_gives_the_same_numbers(tmp_path):
+    log = robot_log(150_000)
+    back = io.read_csv(io.write_csv(log, tmp_path / "many.csv"))
+    assert np.array_equal(back.q, log.q) and np.array_equal(back.t, log.t)
+
+
+def test_a_memory_error_while_reading_is_a_domain_error(tmp_path, monkeypatch):
+    p = io.write_csv(robot_log(), tmp_path / "run.csv")
+
+    def oom(*a, **k):
+        raise MemoryError
+
+    monkeypatch.setattr(tables, "_csv_body", oom)
+    refused(lambda: io.read_csv(p), "run.csv", "memory", cls=phri.DomainError)
+
+
+# ------------------------------------------------------------------------ units and times
+def test_current_scaling_that_overflows_blames_the_column_and_the_factor(tmp_path):
+    log = robot_log()
+    p = tmp_path / "cur.csv"
+    io.write_csv(log, p)
+    with np.errstate(all="raise"):  # and no numpy warning on the way
+        cmap = io.ColumnMap.parse("current=tau0,tau1 torque_constant=1e200 gear_ratio=1e200")
+        message = refused(lambda: io.read_csv(p, cmap), cls=phri.DomainError)
+        assert "torque_constant" in message and "gear_ratio" in message, message
+        cmap = io.ColumnMap.parse("current=tau0,tau1 torque_constant=1e200 gear_ratio=1e108")
+        message = refused(lambda: io.read_csv(p, cmap), "cur.csv", "'tau", cls=phri.DomainError)
+    assert "torque_constant" in message and "overflows" in message
+
+
+def sample_robot() -> Path:
+    from importlib.resources import files
+
+    return Path(str(files("phri") / "data" / "sample_robot.toml"))
+
+
+def test_a_time_span_that_overflows_is_refused(tmp_path, capsys):
+    p = tmp_path / "span.csv"
+    p.write_text("t,q0,q1,tau0,tau1\n-1.7e308,0,0,0,0\n1.7e308,0,0,0,0\n")
+    with np.errstate(all="raise"):
+        message = refused(
+            lambda: io.read_csv(p, torque="held"), "span.csv", "'t'", cls=phri.DomainError
+        )
+    assert "1e+12" in message
+    out = tmp_path / "out"
+    code, err = run_main(
+        capsys,
+        "analyze",
+        str(p),
+        "--robot",
+        str(sample_robot()),
+        "--torque",
+        "held",
+        "--out",
+        str(out),
+    )
+    assert code in (1, 2) and len(err.strip().splitlines()) == 1 and "span.csv" in err, err
+    assert len(err) < 400
+    assert not out.exists()
+
+
+# ------------------------------------------------------------------------------ TOML robot
+def robot_toml(tmp_path: Path, text: str | bytes, name: str = "robot.toml") -> Path:
+    p = tmp_path / name
+    p.write_bytes(text if isinstance(text, bytes) else text.encode())
+    return p
+
+
+def test_toml_robot_has_the_scenario_parsers_guards(tmp_path):
+    deep = robot_toml(tmp_path, "[robot]\nmasses = " + "[" * 5000 + "]" * 5000 + "\n", "d.toml")
+    refused(lambda: io.load_robot(deep), "d.toml")
+    bad = robot_toml(tmp_path, b'[robot]\nname = "\xff"\n', "u.toml")
+    refused(lambda: io.load_robot(bad), "u.toml", "UTF-8")
+    long = robot_toml(tmp_path, f"[robot]\ngravity = {'9' * 5000}\n", "n.toml")
+    refused(lambda: io.load_robot(long), "n.toml", "robot.gravity", "line 2")
+    big = robot_toml(tmp_path, "[robot]\n" + "# pad\n" * 200_000, "big.toml")
+    refused(lambda: io.load_robot(big), "big.toml", str(1 << 20))
+
+
+def test_scenario_with_a_5000_digit_duration_names_the_field(tmp_path):
+    from phri import sim
+
+    p = robot_toml(tmp_path, f"duration = {'1' * 5000}\n", "scenario.toml")
+    refused(lambda: sim.Scenario.from_toml(p), "scenario.toml", "duration")
+    refused(lambda: sim.Scenario.from_toml(f"duration = {'1' * 5000}\n"), "duration")
