@@ -391,3 +391,99 @@ def test_scenario_with_a_5000_digit_duration_names_the_field(tmp_path):
     p = robot_toml(tmp_path, f"duration = {'1' * 5000}\n", "scenario.toml")
     refused(lambda: sim.Scenario.from_toml(p), "scenario.toml", "duration")
     refused(lambda: sim.Scenario.from_toml(f"duration = {'1' * 5000}\n"), "duration")
+
+
+# ------------------------------------------------------------------------------------ bags
+def small_bag(tmp_path: Path, storage: str = "sqlite3") -> Path:
+    return io.write_bag(robot_log(50), tmp_path / "bag", storage=storage, joints=["ja", "jb"])
+
+
+def db3_of(bag: Path) -> Path:
+    return next(bag.glob("*.db3"))
+
+
+def test_a_joint_listed_twice_in_a_message_is_refused(tmp_path):
+    import sqlite3
+
+    bag = small_bag(tmp_path)
+    conn = sqlite3.connect(db3_of(bag))
+    conn.execute("UPDATE messages SET data = CAST(replace(CAST(data AS TEXT), 'jb', 'ja') AS BLOB)")
+    conn.commit()
+    conn.close()
+    message = refused(lambda: io.read_bag(bag), "bag", "message 0", "'ja'", "twice")
+    assert "/joint_states" in message
+
+
+def test_joints_given_twice_are_refused(tmp_path):
+    bag = small_bag(tmp_path)
+    refused(lambda: io.read_bag(bag, joints=["ja", "ja"]), "joints", "'ja'", "twice")
+    refused(lambda: io.write_bag(robot_log(), tmp_path / "b2", joints=["j", "j"]), "joints", "'j'")
+    assert not (tmp_path / "b2").exists()
+
+
+@pytest.mark.parametrize(
+    "data",
+    [b"", b"\x00\x01\x00\x00" + b"\xff\xff\xff\x7f" * 8, b"\x00\x01\x00\x00\x01\x00\x00\x00"],
+    ids=["empty", "huge-sequence", "truncated"],
+)
+def test_a_damaged_message_names_the_bag(tmp_path, data):
+    import sqlite3
+
+    bag = small_bag(tmp_path)
+    conn = sqlite3.connect(db3_of(bag))
+    conn.execute("UPDATE messages SET data = ? WHERE id = 7", (data,))
+    conn.commit()
+    conn.close()
+    message = refused(lambda: io.read_bag(bag), str(bag), "cannot read the bag")
+    assert "Error" in message  # the kind of failure is stated
+
+
+def test_a_damaged_mcap_chunk_names_the_bag(tmp_path):
+    bag = small_bag(tmp_path, "mcap")
+    f = next(bag.glob("*.mcap"))
+    data = bytearray(f.read_bytes())
+    for k in range(len(data) // 3, len(data) // 3 + 64):
+        data[k] ^= 0x5A
+    f.write_bytes(bytes(data))
+    refused(lambda: io.read_bag(bag), str(bag))
+
+
+def test_a_message_of_another_definition_names_the_bag(tmp_path, monkeypatch):
+    from rosbags import highlevel
+
+    bag = small_bag(tmp_path)
+    monkeypatch.setattr(highlevel.AnyReader, "deserialize", lambda self, raw, t: object())
+    message = refused(lambda: io.read_bag(bag), str(bag), "AttributeError")
+    assert len(message) < 600
+
+
+def test_a_corrupt_ros1_bz2_chunk_names_the_bag(tmp_path):
+    from phri.io.rosbag import JOINT_TOPIC
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC)
+    js = store.types["sensor_msgs/msg/JointState"]
+    header = store.types["std_msgs/msg/Header"]
+    time_t = store.types["builtin_interfaces/msg/Time"]
+    path = tmp_path / "run.bag"
+    writer = Writer(path)
+    writer.set_compression(Writer.CompressionFormat.BZ2)
+    with writer:
+        con = writer.add_connection(JOINT_TOPIC, js.__msgtype__, typestore=store)
+        for k in range(2000):
+            msg = js(
+                header=header(seq=k, stamp=time_t(sec=0, nanosec=k * 1000 + 1), frame_id="b"),
+                name=["ja", "jb"],
+                position=np.array([0.1 * k, 0.2]),
+                velocity=np.array([0.0, 0.0]),
+                effort=np.array([1.0, 2.0]),
+            )
+            writer.write(con, k * 1000 + 1, store.serialize_ros1(msg, js.__msgtype__))
+    assert len(io.read_bag(path, torque="held")) == 2000
+    data = bytearray(path.read_bytes())
+    start = data.index(b"BZh")
+    for k in range(start + 200, start + 260):
+        data[k] ^= 0xFF
+    path.write_bytes(bytes(data))
+    refused(lambda: io.read_bag(path, torque="held"), "run.bag", "cannot read the bag")

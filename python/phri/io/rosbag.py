@@ -10,6 +10,7 @@ the bag received it (``stamp="receive"``).
 
 from __future__ import annotations
 
+import contextlib
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -17,10 +18,11 @@ from typing import Any
 
 import numpy as np
 
-from phri import PhriError
-from phri._files import atomic_dir
+from phri import DomainError, PhriError
+from phri._files import atomic_dir, bounded
 
 from .robot_log import RobotLog
+from .tables import MAX_ROWS
 
 __all__ = ["JOINT_STATE", "WRENCH", "read_bag", "write_bag"]
 
@@ -89,87 +91,128 @@ def read_bag(
         raise PhriError(f'stamp: expected "header" or "receive", got {stamp!r}')
     if not p.exists():
         raise PhriError(f"{source}: no such bag")
+    if joints is not None:
+        joints = [str(j) for j in joints]
+        twice = sorted({j for j in joints if joints.count(j) > 1})
+        if twice:
+            raise PhriError(f"joints: {bounded(repr(twice), 200)} given twice")
     store = typesys.get_typestore(typesys.Stores.ROS2_HUMBLE)
     try:
         reader = highlevel.AnyReader([p], default_typestore=store)
         reader.open()
+    except MemoryError:
+        raise DomainError(f"{source}: out of memory opening the bag") from None
     except Exception as exc:  # rosbags raises its own AnyReaderError, ReaderError, ...
-        raise PhriError(f"{source}: cannot read the bag ({exc})") from None
+        raise PhriError(f"{source}: cannot read the bag ({_why(exc)})") from None
     try:
-        conns = reader.connections
-        states = [c for c in conns if c.msgtype in JOINT_STATE]
-        listing = ", ".join(f"{c.topic} [{c.msgtype}]" for c in conns) or "none"
-        if topic is not None:
-            states = [c for c in states if c.topic == topic]
-            if not states:
-                raise PhriError(
-                    f"{source}: no sensor_msgs/JointState topic {topic!r} (topics: {listing})"
-                )
-        if not states:
-            raise PhriError(f"{source}: no sensor_msgs/JointState topic (topics: {listing})")
-        names = {c.topic for c in states}
-        if len(names) > 1:
-            raise PhriError(
-                f"{source}: several JointState topics ({', '.join(sorted(names))}): choose one "
-                "with topic="
-            )
-        state_topic = states[0].topic
-        t_ns: list[int] = []
-        rows: dict[str, list[np.ndarray]] = {"q": [], "qd": [], "tau": []}
-        order: list[str] | None = list(joints) if joints is not None else None
-        has_velocity = True
-        for k, (con, received, raw) in enumerate(reader.messages(connections=states)):
-            msg = reader.deserialize(raw, con.msgtype)
-            msg_names = [str(s) for s in msg.name]
-            if order is None:
-                order = msg_names
-            where = {name: i for i, name in enumerate(msg_names)}
-            missing = [j for j in order if j not in where]
-            if missing:
-                raise PhriError(
-                    f"{source}: topic {state_topic}, message {k}: no joint {missing[0]!r} "
-                    f"(it lists {msg_names})"
-                )
-            idx = [where[j] for j in order]
-            pos, vel, eff = (
-                np.asarray(a, dtype=np.float64) for a in (msg.position, msg.velocity, msg.effort)
-            )
-            for field, a in (("position", pos), ("effort", eff)):
-                if len(a) != len(msg_names):
-                    raise PhriError(
-                        f"{source}: topic {state_topic}, message {k}: {len(a)} {field} values "
-                        f"for {len(msg_names)} joints"
-                    )
-            if len(vel) != len(msg_names):
-                has_velocity = False
-            t_ns.append(_stamp(msg, received, stamp))
-            rows["q"].append(pos[idx])
-            rows["tau"].append(eff[idx])
-            rows["qd"].append(vel[idx] if len(vel) == len(msg_names) else np.zeros(len(idx)))
-        if not t_ns:
-            raise PhriError(f"{source}: topic {state_topic} has no messages")
-        if stamp == "header" and not any(t_ns):
-            raise PhriError(
-                f"{source}: topic {state_topic}: every header stamp is zero; read it with "
-                'stamp="receive" (the bag\'s time)'
-            )
-        force = None
-        if force_topic is not None:
-            wrenches = [c for c in conns if c.topic == force_topic]
-            if not wrenches or wrenches[0].msgtype not in WRENCH:
-                raise PhriError(
-                    f"{source}: no geometry_msgs/WrenchStamped topic {force_topic!r} "
-                    f"(topics: {listing})"
-                )
-            w_t, w_f = [], []
-            for con, received, raw in reader.messages(connections=wrenches):
-                msg = reader.deserialize(raw, con.msgtype)
-                w_t.append(_stamp(msg, received, stamp))
-                w_f.append((float(msg.wrench.force.x), float(msg.wrench.force.y)))
-            force = _latest(np.asarray(t_ns), np.asarray(w_t), np.asarray(w_f))
-        custom = _custom(reader)
+        return _read_open(reader, source, joints, topic, force_topic, torque, stamp)
+    except PhriError:
+        raise
+    except MemoryError:
+        raise DomainError(f"{source}: out of memory reading the bag") from None
+    except Exception as exc:  # a damaged chunk, a bad CRC, a message of another definition
+        raise PhriError(f"{source}: cannot read the bag ({_why(exc)})") from None
     finally:
-        reader.close()
+        with contextlib.suppress(Exception):
+            reader.close()
+
+
+def _why(exc: BaseException) -> str:
+    return bounded(f"{type(exc).__name__}: {exc}", 300)
+
+
+def _read_open(
+    reader: Any,
+    source: str,
+    joints: Sequence[str] | None,
+    topic: str | None,
+    force_topic: str | None,
+    torque: str | None,
+    stamp: str,
+) -> RobotLog:
+    """`read_bag` once the bag is open (every failure of rosbags is wrapped by the caller)."""
+    conns = reader.connections
+    states = [c for c in conns if c.msgtype in JOINT_STATE]
+    listing = ", ".join(f"{c.topic} [{c.msgtype}]" for c in conns) or "none"
+    if topic is not None:
+        states = [c for c in states if c.topic == topic]
+        if not states:
+            raise PhriError(
+                f"{source}: no sensor_msgs/JointState topic {topic!r} (topics: {listing})"
+            )
+    if not states:
+        raise PhriError(f"{source}: no sensor_msgs/JointState topic (topics: {listing})")
+    names = {c.topic for c in states}
+    if len(names) > 1:
+        raise PhriError(
+            f"{source}: several JointState topics ({', '.join(sorted(names))}): choose one "
+            "with topic="
+        )
+    state_topic = states[0].topic
+    t_ns: list[int] = []
+    rows: dict[str, list[np.ndarray]] = {"q": [], "qd": [], "tau": []}
+    order: list[str] | None = list(joints) if joints is not None else None
+    has_velocity = True
+    for k, (con, received, raw) in enumerate(reader.messages(connections=states)):
+        msg = reader.deserialize(raw, con.msgtype)
+        msg_names = [str(s) for s in msg.name]
+        if order is None:
+            order = msg_names
+        where = {name: i for i, name in enumerate(msg_names)}
+        if len(where) != len(msg_names):
+            twice = sorted({j for j in msg_names if msg_names.count(j) > 1})
+            raise PhriError(
+                f"{source}: topic {state_topic}, message {k}: joint "
+                f"{bounded(repr(twice), 200)} listed twice"
+            )
+        if k >= MAX_ROWS:
+            raise DomainError(
+                f"{source}: topic {state_topic} has more than {MAX_ROWS} messages (the cap)"
+            )
+        missing = [j for j in order if j not in where]
+        if missing:
+            raise PhriError(
+                f"{source}: topic {state_topic}, message {k}: no joint {missing[0]!r} "
+                f"(it lists {msg_names})"
+            )
+        idx = [where[j] for j in order]
+        pos, vel, eff = (
+            np.asarray(a, dtype=np.float64) for a in (msg.position, msg.velocity, msg.effort)
+        )
+        for field, a in (("position", pos), ("effort", eff)):
+            if len(a) != len(msg_names):
+                raise PhriError(
+                    f"{source}: topic {state_topic}, message {k}: {len(a)} {field} values "
+                    f"for {len(msg_names)} joints"
+                )
+        if len(vel) != len(msg_names):
+            has_velocity = False
+        t_ns.append(_stamp(msg, received, stamp))
+        rows["q"].append(pos[idx])
+        rows["tau"].append(eff[idx])
+        rows["qd"].append(vel[idx] if len(vel) == len(msg_names) else np.zeros(len(idx)))
+    if not t_ns:
+        raise PhriError(f"{source}: topic {state_topic} has no messages")
+    if stamp == "header" and not any(t_ns):
+        raise PhriError(
+            f"{source}: topic {state_topic}: every header stamp is zero; read it with "
+            'stamp="receive" (the bag\'s time)'
+        )
+    force = None
+    if force_topic is not None:
+        wrenches = [c for c in conns if c.topic == force_topic]
+        if not wrenches or wrenches[0].msgtype not in WRENCH:
+            raise PhriError(
+                f"{source}: no geometry_msgs/WrenchStamped topic {force_topic!r} "
+                f"(topics: {listing})"
+            )
+        w_t, w_f = [], []
+        for con, received, raw in reader.messages(connections=wrenches):
+            msg = reader.deserialize(raw, con.msgtype)
+            w_t.append(_stamp(msg, received, stamp))
+            w_f.append((float(msg.wrench.force.x), float(msg.wrench.force.y)))
+        force = _latest(np.asarray(t_ns), np.asarray(w_t), np.asarray(w_f))
+    custom = _custom(reader)
     t = (np.asarray(t_ns, dtype=np.int64) - t_ns[0]) * 1e-9
     stated = torque or custom.get(_TORQUE_KEY)
     cols = {
@@ -229,6 +272,9 @@ def write_bag(
     names = list(joints or log.joint_names or [f"joint{i}" for i in range(log.n)])
     if len(names) != log.n:
         raise PhriError(f"joints: {len(names)} names for {log.n} joints")
+    twice = sorted({j for j in names if names.count(j) > 1})
+    if twice:
+        raise PhriError(f"joints: {bounded(repr(twice), 200)} given twice")
     store = typesys.get_typestore(typesys.Stores.ROS2_HUMBLE)
     joint_state = store.types["sensor_msgs/msg/JointState"]
     header = store.types["std_msgs/msg/Header"]
