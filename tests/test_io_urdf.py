@@ -21,7 +21,8 @@ def _link(
     if mass is None:
         return f'<link name="{name}"/>'
     x, y, z = com
-    diag = {k: (inertia if k[1] == axis else 0.01) for k in ("ixx", "iyy", "izz")}
+    # a slender body along x: `inertia` about y and z, little about x (a physical tensor)
+    diag = {"ixx": min(0.01, abs(inertia)), "iyy": inertia, "izz": inertia}
     return (
         f'<link name="{name}"><inertial><origin xyz="{x} {y} {z}" rpy="0 0 0"/>'
         f'<mass value="{mass}"/><inertia ixx="{diag["ixx"]}" ixy="0" ixz="0" '

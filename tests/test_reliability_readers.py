@@ -487,3 +487,130 @@ def test_a_corrupt_ros1_bz2_chunk_names_the_bag(tmp_path):
         data[k] ^= 0xFF
     path.write_bytes(bytes(data))
     refused(lambda: io.read_bag(path, torque="held"), "run.bag", "cannot read the bag")
+
+
+# ------------------------------------------------------------------------------------ URDF
+def inertial(mass: float = 1.0, izz: float = 0.02, ixx: float = 0.001, iyy: float = 0.02) -> str:
+    return (
+        f'<inertial><origin xyz="0.1 0 0"/><mass value="{mass}"/><inertia ixx="{ixx}" ixy="0" '
+        f'ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/></inertial>'
+    )
+
+
+def joint(name: str, parent: str, child: str, kind: str = "revolute", x: float = 0.2) -> str:
+    return (
+        f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+        f'<origin xyz="{x} 0 0"/><axis xyz="0 0 1"/></joint>'
+    )
+
+
+def chain_urdf(moving: int, fixed: int = 0, extra: str = "", link_extra: str = "") -> str:
+    """A base, `moving` links on revolute joints, then `fixed` frames on fixed joints (the
+    last one the tip)."""
+    parts = ['<link name="base"/>']
+    for k in range(moving):
+        parts.append(f'<link name="l{k}">{inertial()}</link>')
+        parts.append(
+            joint(f"j{k}", "base" if k == 0 else f"l{k - 1}", f"l{k}", x=0 if k == 0 else 0.2)
+        )
+    last = f"l{moving - 1}"
+    for k in range(max(fixed, 1)):
+        parts.append(f'<link name="f{k}"/>')
+        parts.append(
+            joint(
+                f"fj{k}", last if k == 0 else f"f{k - 1}", f"f{k}", "fixed", 0.2 if k == 0 else 0.0
+            )
+        )
+    return f'<?xml version="1.0"?><robot name="r">{"".join(parts)}{link_extra}{extra}</robot>'
+
+
+def urdf(tmp_path: Path, text: str, name: str = "arm.urdf") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_a_valid_chain_loads(tmp_path):
+    robot = io.load_robot(urdf(tmp_path, chain_urdf(3)))
+    assert robot.n == 3 and list(robot.arm.masses) == [1.0, 1.0, 1.0]
+
+
+@pytest.mark.parametrize(
+    ("extra", "words"),
+    [
+        (
+            '<link name="c0"/><link name="c1"/>'
+            + joint("cj0", "c0", "c1")
+            + joint("cj1", "c1", "c0"),
+            ["'c0'", "cycle"],
+        ),
+        (joint("self", "l1", "l1"), ["'self'", "itself"]),
+        (f'<link name="l1">{inertial(mass=100)}</link>', ["'l1'", "twice"]),
+        (joint("j1", "f0", "extra") + '<link name="extra"/>', ["'j1'", "twice"]),
+    ],
+    ids=["cycle", "self-loop", "link-twice", "joint-twice"],
+)
+def test_urdf_graph_defects_are_refused(tmp_path, extra, words):
+    p = urdf(tmp_path, chain_urdf(2, extra=extra))
+    refused(lambda: io.load_robot(p), "arm.urdf", *words)
+
+
+@pytest.mark.parametrize(
+    ("tensor", "words"),
+    [
+        (dict(izz=-0.02), ["positive semi-definite"]),
+        (dict(ixx=0.02, iyy=0.02, izz=0.02, ixy=0.05), ["positive semi-definite"]),
+        (dict(ixx=0.001, iyy=0.001, izz=0.02), ["triangle inequality"]),
+        (dict(mass=-1.0), ["negative"]),
+    ],
+)
+def test_unphysical_inertia_is_refused_also_in_a_merged_fixed_part(tmp_path, tensor, words):
+    ixy = tensor.pop("ixy", 0)
+    body = inertial(**tensor).replace('ixy="0"', f'ixy="{ixy}"')
+    for text in (
+        chain_urdf(2).replace(
+            f'<link name="l1">{inertial()}</link>', f'<link name="l1">{body}</link>'
+        ),
+        chain_urdf(2).replace('<link name="f0"/>', f'<link name="f0">{body}</link>'),
+    ):
+        name = "l1" if '<link name="f0"/>' in text else "f0"
+        p = urdf(tmp_path, text)
+        refused(lambda p=p: io.load_robot(p), "arm.urdf", f"link '{name}'", *words)
+
+
+@pytest.mark.parametrize(("moving", "fixed"), [(1000, 1), (2, 1200), (1000, 1200)])
+def test_long_chains_within_the_caps_load_without_recursion(tmp_path, moving, fixed):
+    robot = io.load_robot(urdf(tmp_path, chain_urdf(moving, fixed)))
+    assert robot.n == moving
+
+
+def test_a_chain_above_the_link_cap_is_a_domain_error_not_a_recursion_error(tmp_path):
+    p = urdf(tmp_path, chain_urdf(1001))
+    refused(lambda: io.load_robot(p), "arm.urdf", "1000", cls=phri.DomainError)
+
+
+def test_a_million_unattached_links_give_one_short_message(tmp_path):
+    def extra(k: int) -> str:
+        return "".join(f'<link name="u{i}"/>' for i in range(k))
+
+    p = urdf(tmp_path, chain_urdf(2, link_extra=extra(10**6)))
+    message = refused(lambda: io.load_robot(p), "arm.urdf", "bytes", cls=phri.DomainError)
+    assert len(message) < 400
+    p = urdf(tmp_path, chain_urdf(2, link_extra=extra(10_001)))
+    message = refused(lambda: io.load_robot(p), "arm.urdf", "links", "10000", cls=phri.DomainError)
+    assert len(message) < 400
+    p = urdf(tmp_path, chain_urdf(2, link_extra=extra(5000)))
+    message = refused(lambda: io.load_robot(p), "arm.urdf", "root link", "5001", "more characters")
+    assert len(message) < 600
+
+
+def test_cli_analyze_prints_one_bounded_line_for_a_huge_urdf_message(tmp_path, capsys):
+    p = urdf(
+        tmp_path, chain_urdf(2, link_extra="".join(f'<link name="u{k}"/>' for k in range(5000)))
+    )
+    log = io.write_csv(robot_log(), tmp_path / "run.csv")
+    code, err = run_main(
+        capsys, "analyze", str(log), "--robot", str(p), "--out", str(tmp_path / "o")
+    )
+    assert code in (1, 2) and len(err.strip().splitlines()) == 1 and "arm.urdf" in err, err
+    assert len(err) < 600

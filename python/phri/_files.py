@@ -19,7 +19,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from phri import PhriError
+from phri import DomainError, PhriError
 
 __all__ = [
     "MAX_TOML_BYTES",
@@ -155,14 +155,14 @@ def read_bytes(path: str | os.PathLike, what: str, limit: int) -> bytes:
     if not stat.S_ISREG(st.st_mode):
         raise PhriError(f"{p}: the {what} is not a regular file")
     if st.st_size > limit:
-        raise PhriError(f"{p}: the {what} is larger than {limit} bytes ({st.st_size})")
+        raise DomainError(f"{p}: the {what} is larger than {limit} bytes ({st.st_size})")
     try:
         with p.open("rb") as fh:
             data = fh.read(limit + 1)
     except OSError as exc:
         raise PhriError(f"{p}: cannot read the {what} ({exc.strerror or exc})") from None
     if len(data) > limit:
-        raise PhriError(f"{p}: the {what} is larger than {limit} bytes")
+        raise DomainError(f"{p}: the {what} is larger than {limit} bytes")
     return data
 
 

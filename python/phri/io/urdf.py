@@ -27,12 +27,17 @@ from pathlib import Path
 import numpy as np
 
 import phri
-from phri import PhriError
+from phri import DomainError, PhriError
+from phri._files import bounded, read_bytes
 
 from .robot import PlanarRobot
 
-__all__ = ["COM_TOLERANCE", "robot_from_urdf"]
+__all__ = ["COM_TOLERANCE", "MAX_URDF_BYTES", "MAX_URDF_LINKS", "robot_from_urdf"]
 
+#: The largest URDF file read, and the most links (or joints) it may define: the arm's links
+#: are capped by `phri.MAX_LINKS`; fixed frames merged into them count here.
+MAX_URDF_BYTES = 16 << 20
+MAX_URDF_LINKS = 10_000
 #: How far (m) a centre of mass may be off the line between its link's joints.
 COM_TOLERANCE = 2e-3
 _PARALLEL = 1e-6
@@ -99,20 +104,29 @@ def _number(el: ET.Element, attr: str, where: str) -> float:
 
 
 def _parse(path: Path) -> tuple[dict[str, _Inertial | None], list[_Joint]]:
+    data = read_bytes(path, "URDF", MAX_URDF_BYTES)
     try:
-        root = ET.parse(path).getroot()
+        root = ET.fromstring(data)
     except ET.ParseError as exc:
-        raise PhriError(f"{path}: not valid XML ({exc})") from None
-    except OSError as exc:
-        raise PhriError(f"{path}: cannot read the URDF ({exc})") from None
+        raise PhriError(f"{path}: not valid XML ({bounded(str(exc), 200)})") from None
+    except (RecursionError, MemoryError):
+        raise PhriError(f"{path}: the XML is nested too deep or too large") from None
     if root.tag != "robot":
-        raise PhriError(f"{path}: not a URDF (the root element is <{root.tag}>, not <robot>)")
+        raise PhriError(
+            f"{path}: not a URDF (the root element is <{bounded(str(root.tag), 80)}>, not <robot>)"
+        )
+    link_els, joint_els = root.findall("link"), root.findall("joint")
+    for what, els in (("links", link_els), ("joints", joint_els)):
+        if len(els) > MAX_URDF_LINKS:
+            raise DomainError(f"{path}: {len(els)} {what}, more than the cap {MAX_URDF_LINKS}")
     links: dict[str, _Inertial | None] = {}
-    for el in root.findall("link"):
+    for el in link_els:
         name = el.get("name")
         if not name:
             raise PhriError(f"{path}: a <link> without a name")
-        where = f"{path}: link {name!r}"
+        where = f"{path}: link {_name(name)}"
+        if name in links:
+            raise PhriError(f"{where} is defined twice (link names must be unique)")
         inertial = el.find("inertial")
         if inertial is None:
             links[name] = None
@@ -129,16 +143,24 @@ def _parse(path: Path) -> tuple[dict[str, _Inertial | None], list[_Joint]]:
                 [t["ixz"], t["iyz"], t["izz"]],
             ]
         )
+        mass = _number(mass_el, "value", where)
+        if mass < 0.0:
+            raise PhriError(f"{where}: mass value={mass!r} is negative")
+        _check_tensor(tensor, where)
         links[name] = _Inertial(
-            mass=_number(mass_el, "value", where),
+            mass=mass,
             xyz=_vector(origin, "xyz", (0.0, 0.0, 0.0), where),
             rpy=_vector(origin, "rpy", (0.0, 0.0, 0.0), where),
             tensor=tensor,
         )
     joints = []
-    for el in root.findall("joint"):
+    seen: set[str] = set()
+    for el in joint_els:
         name = el.get("name") or "?"
-        where = f"{path}: joint {name!r}"
+        where = f"{path}: joint {_name(name)}"
+        if name in seen:
+            raise PhriError(f"{where} is defined twice (joint names must be unique)")
+        seen.add(name)
         parent, child = el.find("parent"), el.find("child")
         if parent is None or child is None or not parent.get("link") or not child.get("link"):
             raise PhriError(f"{where}: needs <parent link=…> and <child link=…>")
@@ -162,9 +184,38 @@ def _parse(path: Path) -> tuple[dict[str, _Inertial | None], list[_Joint]]:
         for link in (j.parent, j.child):
             if link not in links:
                 raise PhriError(
-                    f"{path}: joint {j.name!r} refers to link {link!r}, which is not defined"
+                    f"{path}: joint {_name(j.name)} refers to link {_name(link)}, which is not "
+                    "defined"
                 )
+        if j.parent == j.child:
+            raise PhriError(f"{path}: joint {_name(j.name)} joins link {_name(j.child)} to itself")
     return links, joints
+
+
+def _name(name: str) -> str:
+    return bounded(repr(name), 80)
+
+
+def _check_tensor(tensor: np.ndarray, where: str) -> None:
+    """A physical inertia tensor: symmetric positive semi-definite, its principal moments
+    satisfying the triangle inequality (each at most the sum of the other two)."""
+    scale = float(np.max(np.abs(tensor)))
+    if scale == 0.0:
+        return  # a point mass
+    if not np.isfinite(scale) or scale > 1e12:
+        raise PhriError(f"{where}: <inertia> values must be of magnitude at most 1e12")
+    moments = np.linalg.eigvalsh(tensor)
+    tol = 1e-9 * scale
+    if moments[0] < -tol:
+        raise PhriError(
+            f"{where}: <inertia> is not positive semi-definite (principal moments "
+            f"{', '.join(f'{m:.6g}' for m in moments)} kg·m²)"
+        )
+    if moments[2] > moments[0] + moments[1] + tol:
+        raise PhriError(
+            f"{where}: <inertia> breaks the triangle inequality (principal moment "
+            f"{moments[2]:.6g} > {moments[0]:.6g} + {moments[1]:.6g} kg·m²): no body has it"
+        )
 
 
 def robot_from_urdf(
@@ -198,25 +249,12 @@ def robot_from_urdf(
         children[j.parent].append(j)
     roots = [name for name in links if name not in parent_of]
     if len(roots) != 1:
-        raise PhriError(f"{src}: expected one root link, found {len(roots)}: {roots}")
+        shown = bounded(", ".join(repr(r) for r in roots), 300)
+        raise PhriError(f"{src}: expected one root link, found {len(roots)}: {shown}")
     root = roots[0]
 
-    # Moving joints below each link (a cycle would recurse forever: there is none, since every
-    # link has at most one parent and there is one root reached from every link).
-    moving_below: dict[str, int] = {}
-
-    def count(link: str) -> int:
-        total = 0
-        for j in children[link]:
-            total += (j.kind != "fixed") + count(j.child)
-        moving_below[link] = total
-        return total
-
-    count(root)
-    if moving_below[root] == 0:
-        raise PhriError(f"{src}: no revolute joint: nothing moves")
-
-    # Poses at zero angles, in the root frame.
+    # Poses at zero angles, in the root frame, breadth first (no recursion: chains of any
+    # length within the caps).
     rot: dict[str, np.ndarray] = {root: np.eye(3)}
     pos: dict[str, np.ndarray] = {root: np.zeros(3)}
     order = [root]
@@ -225,6 +263,22 @@ def robot_from_urdf(
             rot[j.child] = rot[link] @ _rpy(*j.rpy)
             pos[j.child] = pos[link] + rot[link] @ j.xyz
             order.append(j.child)
+    if len(order) != len(links):
+        # every link has at most one parent, so a link the root does not reach is on a cycle
+        cut = [name for name in links if name not in rot]
+        raise PhriError(
+            f"{src}: links {bounded(', '.join(repr(c) for c in cut), 300)} are not reached from "
+            f"the root {root!r}: their joints form a cycle"
+        )
+
+    # Moving joints below each link, leaves first.
+    moving_below: dict[str, int] = {}
+    for link in reversed(order):
+        moving_below[link] = sum(
+            (j.kind != "fixed") + moving_below[j.child] for j in children[link]
+        )
+    if moving_below[root] == 0:
+        raise PhriError(f"{src}: no revolute joint: nothing moves")
 
     # The chain: from the root, the one child joint with motion at or below it.
     chain: list[_Joint] = []
@@ -344,8 +398,8 @@ def robot_from_urdf(
     ]
     try:
         arm = phri.PlanarArm(lengths, masses, com, inertias, gravity=g)
-    except PhriError as exc:
-        raise PhriError(f"{src}: the URDF gives no valid planar arm ({exc})") from None
+    except PhriError as exc:  # keeps the class (a DomainError for a size above its cap)
+        raise type(exc)(f"{src}: the URDF gives no valid planar arm ({exc})") from None
     return PlanarRobot(
         arm=arm,
         joint_names=tuple(j.name for j in chain),
