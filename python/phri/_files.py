@@ -211,3 +211,26 @@ def read_toml(path: str | os.PathLike, what: str, limit: int = MAX_TOML_BYTES) -
     except UnicodeDecodeError as exc:
         raise PhriError(f"{path}: the {what} is not UTF-8 text (byte {exc.start})") from None
     return parse_toml(text, str(path))
+
+
+def write_text(path: str | os.PathLike, text: str) -> Path:
+    """`text` written to `path` as UTF-8 through `atomic_file` (replacing an existing file of
+    phri's own output, never leaving a partial one); OSError as a PhriError naming the file."""
+    p = Path(path)
+    try:
+        with atomic_file(p) as tmp:
+            tmp.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise PhriError(f"{p}: cannot write ({exc.strerror or exc})") from None
+    return p
+
+
+def save_figure(fig: object, path: str | os.PathLike, **kwargs: object) -> Path:
+    """A matplotlib figure saved to `path` through `atomic_file` (the format from the suffix)."""
+    p = Path(path)
+    try:
+        with atomic_file(p) as tmp:
+            fig.savefig(tmp, **kwargs)  # type: ignore[attr-defined]
+    except OSError as exc:
+        raise PhriError(f"{p}: cannot write the figure ({exc.strerror or exc})") from None
+    return p

@@ -468,9 +468,9 @@ def _collide(args: argparse.Namespace) -> int:
             "limits": str(limits.path),
             "runs": {res.case.reaction: res.metrics for res in results},
         }
-        (out / "metrics.json").write_text(
-            json.dumps(metrics, indent=1, default=float) + "\n", encoding="utf-8"
-        )
+        from phri._files import write_text
+
+        write_text(out / "metrics.json", json.dumps(metrics, indent=1, default=float) + "\n")
         for res in results:
             if res.log is not None:
                 res.log.save(out / f"collide_{res.case.reaction}.npz")

@@ -26,8 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from phri import PhriError
+from phri import DomainError, PhriError
 from phri._core import MAX_LINKS
+from phri._files import atomic_file
 
 from .jsonable import nesting
 
@@ -181,9 +182,10 @@ def save(log: Log, path: str | os.PathLike, *, compress: bool = True) -> Path:
     arrays[_META_KEY] = np.array(meta_text)
     writer = np.savez_compressed if compress else np.savez
     try:
-        writer(p, **arrays)
+        with atomic_file(p) as tmp, tmp.open("wb") as fh:
+            writer(fh, **arrays)
     except OSError as exc:
-        raise PhriError(f"{p}: cannot write the log ({exc})") from exc
+        raise PhriError(f"{p}: cannot write the log ({exc.strerror or exc})") from exc
     return p
 
 
@@ -231,6 +233,11 @@ def load(path: str | os.PathLike) -> Log:
             signals = {k: _read_array(p, zf, k) for k in names}
     except PhriError:
         raise
+    except MemoryError:
+        raise DomainError(
+            f"{p}: out of memory reading the log (its signals need more than this process may "
+            "allocate)"
+        ) from None
     except (OSError, EOFError, zipfile.BadZipFile, zipfile.LargeZipFile) as exc:
         raise PhriError(
             f"{p}: corrupt or truncated log file ({type(exc).__name__}: {exc})"

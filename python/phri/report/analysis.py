@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from phri import PhriError
+from phri._files import write_text
 
 from .document import Block, Bullets, Heading, Image, Paragraph, Table, render_html, render_markdown
 from .style import COLORS, TRUE_STYLE, figure, legend, out_dir, save, title
@@ -306,14 +306,9 @@ def write_analysis_report(res: AnalysisResult, out: str | os.PathLike) -> dict[s
     figures = analysis_figures(res, out_p / "figures")
     blocks = analysis_blocks(res, figures, out_p)
     written = {f"figure:{k}": v for k, v in figures.items()}
-    try:
-        (out_p / "report.md").write_text(render_markdown(blocks), encoding="utf-8")
-        (out_p / "report.html").write_text(render_html(blocks, out_p), encoding="utf-8")
-        (out_p / "metrics.json").write_text(
-            json.dumps(res.metrics(), indent=2, allow_nan=False) + "\n", encoding="utf-8"
-        )
-    except OSError as exc:
-        raise PhriError(f"{out_p}: cannot write the report ({exc})") from None
+    write_text(out_p / "report.md", render_markdown(blocks))
+    write_text(out_p / "report.html", render_html(blocks, out_p))
+    write_text(out_p / "metrics.json", json.dumps(res.metrics(), indent=2, allow_nan=False) + "\n")
     written.update(
         report_md=out_p / "report.md",
         report_html=out_p / "report.html",

@@ -11,6 +11,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from phri import PhriError
+from phri._files import atomic_file
 
 from .style import TRUE_STYLE, color, setup_title
 
@@ -110,9 +111,15 @@ def animate_experiment_1(
         )
     p_out = Path(path)
     try:
-        images[0].save(
-            p_out, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0
-        )
+        with atomic_file(p_out) as tmp:
+            images[0].save(
+                tmp,
+                format="GIF",
+                save_all=True,
+                append_images=images[1:],
+                duration=round(1000 / fps),
+                loop=0,
+            )
     except OSError as exc:
         raise PhriError(f"{p_out}: cannot write the animation ({exc})") from exc
     return p_out

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from phri import PhriError
+from phri._files import write_text
 
 from .document import (
     Block,
@@ -545,9 +546,9 @@ def write_report(
     stage("report")
     blocks = report_blocks(rep, figures, base)
     md = base / "report.md"
-    md.write_text(render_markdown(blocks), encoding="utf-8")
+    write_text(md, render_markdown(blocks))
     page = base / "report.html"
-    page.write_text(render_html(blocks, base), encoding="utf-8")
+    write_text(page, render_html(blocks, base))
     metrics = rep.metrics()
     metrics["files"] = [
         *sorted(os.path.relpath(p, base) for p in written.values()),
@@ -556,7 +557,7 @@ def write_report(
         "metrics.json",
     ]
     mj = base / "metrics.json"
-    mj.write_text(json.dumps(metrics, indent=1, allow_nan=False) + "\n", encoding="utf-8")
+    write_text(mj, json.dumps(metrics, indent=1, allow_nan=False) + "\n")
     written.update({"report.md": md, "report.html": page, "metrics.json": mj})
     return written
 
@@ -579,6 +580,6 @@ def write_experiment(
     written: dict[str, Path] = {"log": result.log.save(base / f"{stem}.npz")}
     written.update(result_figures(result, base, name=name))
     metrics = base / "metrics.json"
-    metrics.write_text(json.dumps(jsonable(result.metrics), indent=1) + "\n", encoding="utf-8")
+    write_text(metrics, json.dumps(jsonable(result.metrics), indent=1) + "\n")
     written["metrics.json"] = metrics
     return written

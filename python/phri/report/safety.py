@@ -16,6 +16,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from phri import PhriError
+from phri._files import save_figure, write_text
 from phri.safety.limits import LimitTable, default_limits
 
 from .text import format_summary
@@ -35,11 +36,7 @@ def _new_figure(width: float, height: float, **subplots) -> tuple[Figure, object
 def _write(fig: Figure, path: Path, dpi: int = 120) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    try:
-        fig.savefig(path, dpi=dpi)
-    except OSError as exc:
-        raise PhriError(f"{path}: cannot write the figure ({exc})") from exc
-    return path
+    return save_figure(fig, path, dpi=dpi)
 
 
 def collision_force_figure(
@@ -141,8 +138,8 @@ def write_sweep_report(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / "summary.json", out / "summary.txt"]
-    paths[0].write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-    paths[1].write_text(format_summary(summary) + "\n", encoding="utf-8")
+    write_text(paths[0], json.dumps(summary, indent=2) + "\n")
+    write_text(paths[1], format_summary(summary) + "\n")
     if figures:
         paths += sweep_figures(summary, out)
     return paths

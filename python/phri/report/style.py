@@ -20,6 +20,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from phri import PhriError
+from phri._files import save_figure
 
 if TYPE_CHECKING:  # pragma: no cover
     from phri.io import Log
@@ -90,11 +91,7 @@ def figure(rows: int, cols: int, *, width: float = 5.6, height: float = 3.3, **k
 
 def save(fig: Figure, out: Path, name: str) -> Path:
     path = out / f"{name}.png"
-    try:
-        fig.savefig(path, dpi=DPI)
-    except OSError as exc:
-        raise PhriError(f"{path}: cannot write the figure ({exc})") from exc
-    return path
+    return save_figure(fig, path, dpi=DPI)
 
 
 def out_dir(out: str | os.PathLike) -> Path:

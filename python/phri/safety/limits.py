@@ -310,13 +310,18 @@ def _region(where: str, key: str, value: Any) -> RegionLimits:
         value.get("spring_constant_n_per_mm"),
         required=False,
     )
+    stiffness = None if k_mm is None else 1000.0 * k_mm
+    if stiffness is not None and not math.isfinite(stiffness):
+        raise PhriError(
+            f"{where}: {path}.spring_constant_n_per_mm: too large: {k_mm!r} N/mm overflows in N/m"
+        )
     return RegionLimits(
         region=key,
         name=str(value.get("name", key)),
         quasi_static_force_n=qs,
         transient_force_n=transient,
         effective_mass_kg=mass,
-        stiffness_n_per_m=None if k_mm is None else 1000.0 * k_mm,
+        stiffness_n_per_m=stiffness,
     )
 
 
