@@ -614,3 +614,72 @@ def test_cli_analyze_prints_one_bounded_line_for_a_huge_urdf_message(tmp_path, c
     )
     assert code in (1, 2) and len(err.strip().splitlines()) == 1 and "arm.urdf" in err, err
     assert len(err) < 600
+
+
+# ------------------------------------------------------------------ phri plot, crafted logs
+@pytest.fixture(scope="module")
+def experiment_log(tmp_path_factory) -> Path:
+    """A short Experiment 1 log (calibration 1 s, hold 0.5 s)."""
+    from phri import experiments
+
+    res = experiments.experiment_1(hold_time=0.5, calibration_duration=1.0)
+    return res.log.save(tmp_path_factory.mktemp("exp") / "experiment1.npz")
+
+
+def crafted(experiment_log: Path, out: Path, edit) -> Path:
+    import copy
+
+    from phri import sim
+
+    log = io.load(experiment_log)
+    meta = copy.deepcopy(log.meta)
+    edit(meta)
+    for k in ("format", "format_version", "signals", "ticks", "versions"):
+        meta.pop(k, None)
+    return sim.Log(dict(log.signals), meta).save(out)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("edit", "words"),
+    [
+        (
+            lambda m: m["phri_experiment"]["thresholds"].pop("momentum50"),
+            ["phri_experiment.thresholds", "'momentum50'"],
+        ),
+        (
+            lambda m: m["phri_experiment"]["thresholds"].update(error=[1.0]),
+            ["phri_experiment.thresholds.error"],
+        ),
+        (lambda m: m["hand"].update(link=9), ["hand.link", "9"]),
+        (lambda m: m["scenario"]["hand"].update(link=9), ["scenario.hand.link", "9"]),
+    ],
+    ids=["no-threshold", "short-threshold", "hand-link", "scenario-hand-link"],
+)
+def test_plot_of_an_inconsistent_experiment_log_is_one_line(
+    tmp_path, capsys, experiment_log, edit, words
+):
+    bad = crafted(experiment_log, tmp_path / "bad.npz", edit)
+    before = bad.read_bytes()
+    refused(lambda: io.load(bad), "bad.npz", *words)
+    code, err = run_main(capsys, "plot", str(bad), "--out", str(tmp_path / "figs"))
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "bad.npz" in err, err
+    for w in words:
+        assert w in err
+    assert not (tmp_path / "figs").exists()
+    assert bad.read_bytes() == before
+
+
+@pytest.mark.slow
+def test_plot_backstop_names_the_file_for_what_the_checks_do_not_foresee(
+    tmp_path, capsys, experiment_log, monkeypatch
+):
+    from phri import experiments
+
+    def broken(log):
+        raise IndexError("index 9 is out of bounds for axis 1 with size 3")
+
+    monkeypatch.setattr(experiments, "analyse_log", broken)
+    code, err = run_main(capsys, "plot", str(experiment_log), "--out", str(tmp_path / "f"))
+    assert code == 2 and "experiment1.npz" in err and "IndexError" in err, err
+    assert len(err.strip().splitlines()) == 1

@@ -291,11 +291,20 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         log = io.load(path)
     except PhriError as exc:
         raise UsageError(str(exc)) from None
-    result = experiments.analyse_log(log)
-    if result is None:
-        figs = report.log_figures(log, out, stem=path.stem)
-    else:
-        figs = report.result_figures(result, out, name=path.stem)
+    try:
+        result = experiments.analyse_log(log)
+        if result is None:
+            figs = report.log_figures(log, out, stem=path.stem)
+        else:
+            figs = report.result_figures(result, out, name=path.stem)
+    except PhriError as exc:
+        text = str(exc)
+        raise UsageError(text if text.startswith(str(path)) else f"{path}: {text}") from None
+    except (KeyError, IndexError, TypeError, AttributeError, ValueError) as exc:
+        # what the metadata checks of io.load do not foresee: still one line naming the file
+        raise UsageError(
+            f"{path}: the log's contents are inconsistent ({type(exc).__name__}: {exc})"
+        ) from None
     print(f"phri plot: wrote {len(figs)} figures to {out}")
     for p in figs.values():
         print(f"  {p}")

@@ -419,4 +419,44 @@ def _check_meta(p: Path, meta: dict) -> tuple[list[str], int]:
                 )
         if "dt" not in meta or "n" not in meta:
             raise PhriError(f"{p}: an experiment log needs the metadata 'dt' and 'n'")
+        _check_thresholds(p, exp, number, meta["n"])
+    n = meta.get("n")
+    for where, hand in (
+        ("hand", meta.get("hand")),
+        ("scenario.hand", _get(meta, "scenario", "hand")),
+    ):
+        link = hand.get("link") if isinstance(hand, dict) else None
+        if link is not None and _is_int(n) and not (_is_int(link) and 0 <= link < n):
+            raise PhriError(
+                f"{p}: metadata '{where}.link': expected a link in 0…{n - 1}, got {link!r}"
+            )
     return names, ticks
+
+
+def _get(meta: dict, *keys: str) -> Any:
+    for k in keys:
+        meta = meta.get(k) if isinstance(meta, dict) else None
+    return meta
+
+
+def _check_thresholds(p: Path, exp: dict, number: int, n: int) -> None:
+    """An experiment's thresholds: one entry per residual it analyses (experiment 1: each of
+    `residuals`; experiment 2: exactly one), each n numbers > 0."""
+    thresholds = exp["thresholds"]
+    if number == 1:
+        missing = [k for k in exp["residuals"] if k not in thresholds]
+        if missing:
+            raise PhriError(
+                f"{p}: metadata 'phri_experiment.thresholds': no entry for the residual "
+                f"{missing[0]!r} (it has {sorted(thresholds)[:8]})"
+            )
+    elif len(thresholds) != 1:
+        raise PhriError(
+            f"{p}: metadata 'phri_experiment.thresholds': expected one entry, got {len(thresholds)}"
+        )
+    for key, v in thresholds.items():
+        if not (_numbers(v) and len(v) == n and all(x > 0 for x in v)):
+            raise PhriError(
+                f"{p}: metadata 'phri_experiment.thresholds.{key}': expected {n} numbers > 0, "
+                f"got {str(v)[:80]}"
+            )
