@@ -683,3 +683,34 @@ def test_plot_backstop_names_the_file_for_what_the_checks_do_not_foresee(
     code, err = run_main(capsys, "plot", str(experiment_log), "--out", str(tmp_path / "f"))
     assert code == 2 and "experiment1.npz" in err and "IndexError" in err, err
     assert len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.slow
+def test_plot_draws_a_robustness_validation_log(tmp_path, capsys, experiment_log):
+    """`phri reproduce` writes validation logs without a time signal; plot draws them (the
+    residuals replayed against the thresholds), and refuses a broken one in one line."""
+    from phri import sim
+
+    src = io.load(experiment_log)
+    keys = ["error", "momentum200"]
+    exp = src.meta["phri_experiment"]
+    vm = {
+        "role": "validation",
+        "duration_s": len(src) * src.meta["dt"],
+        "startup_s": 0.5,
+        "observer_gains": [200.0],
+        "residuals": keys,
+        "thresholds": {k: exp["thresholds"][k] for k in keys},
+        "release": {k: [0.5 * x for x in exp["thresholds"][k]] for k in keys},
+    }
+    signals = {k: src[k] for k in ("q_meas", "qd_meas", "tau_applied", "q_ref", "r_error")}
+    meta = {"dt": src.meta["dt"], "n": src.meta["n"], "scenario": src.meta["scenario"]}
+    good = sim.Log(signals, {**meta, "phri_robustness": vm}).save(tmp_path / "validation_a.npz")
+    code, err = run_main(capsys, "plot", str(good), "--out", str(tmp_path / "figs"))
+    assert code == 0, err
+    assert [p.name for p in (tmp_path / "figs").iterdir()] == ["validation_a_validation.png"]
+    broken = {**vm, "thresholds": {"error": exp["thresholds"]["error"]}}
+    bad = sim.Log(signals, {**meta, "phri_robustness": broken}).save(tmp_path / "validation_b.npz")
+    code, err = run_main(capsys, "plot", str(bad), "--out", str(tmp_path / "figs2"))
+    assert code == 2 and "validation_b.npz" in err and "'momentum200'" in err, err
+    assert len(err.strip().splitlines()) == 1

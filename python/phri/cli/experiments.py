@@ -293,7 +293,14 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     try:
         result = experiments.analyse_log(log)
-        if result is None:
+        robustness = log.meta.get("phri_robustness")
+        if (
+            result is None
+            and isinstance(robustness, dict)
+            and robustness.get("role") == "validation"
+        ):
+            figs = report.validation_figures(log, out, stem=path.stem)
+        elif result is None:
             figs = report.log_figures(log, out, stem=path.stem)
         else:
             figs = report.result_figures(result, out, name=path.stem)

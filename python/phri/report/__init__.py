@@ -21,7 +21,7 @@ from .experiment_figures import (
     result_figures,
     sensitivity_figure,
 )
-from .log_figures import log_figures
+from .log_figures import log_figures, validation_figures
 from .reproduction import ensure_writable, report_blocks, write_experiment, write_report
 from .safety import collision_force_figure, sweep_figures, write_sweep_report
 from .text import (
@@ -51,6 +51,7 @@ __all__ = [
     "result_figures",
     "sensitivity_figure",
     "sweep_figures",
+    "validation_figures",
     "write_analysis_report",
     "write_experiment",
     "write_report",

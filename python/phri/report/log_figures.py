@@ -26,7 +26,7 @@ from .style import (
 if TYPE_CHECKING:  # pragma: no cover
     from phri.io import Log
 
-__all__ = ["log_figures"]
+__all__ = ["log_figures", "validation_figures"]
 
 
 def log_figures(log: Log, out: str | os.PathLike, *, stem: str = "log") -> dict[str, Path]:
@@ -106,3 +106,60 @@ def log_figures(log: Log, out: str | os.PathLike, *, stem: str = "log") -> dict[
     title(fig, "", f"{stem}: joint position errors")
     paths[f"{stem}_joint_errors"] = save(fig, out_p, f"{stem}_joint_errors")
     return paths
+
+
+def validation_figures(log: Log, out: str | os.PathLike, *, stem: str = "log") -> dict[str, Path]:
+    """The figure of a robustness validation log (`phri reproduce`'s ``validation_*.npz``: free
+    motion, no time signal, the thresholds in ``meta["phri_robustness"]``): per joint, each
+    residual replayed from the log against its detection threshold, with the false alarms
+    counted after the start-up. Returns {figure id: path}."""
+    from phri import sim
+    from phri.experiments.analysis import detect
+    from phri.experiments.setups import residual_specs
+
+    vm = log.meta.get("phri_robustness")
+    if not isinstance(vm, dict) or vm.get("role") != "validation":
+        raise PhriError(f"{stem}: not a robustness validation log")
+    try:
+        arm = sim.Scenario.from_dict(log.meta["scenario"]).robot.build()
+        gains = tuple(float(g) for g in vm["observer_gains"])
+        specs = tuple(s for s in residual_specs(gains) if s.key in vm["residuals"])
+        residuals = sim.replay_residuals(arm, log, specs)
+        thresholds = {k: np.asarray(vm["thresholds"][k], dtype=np.float64) for k in residuals}
+        release = {k: np.asarray(vm["release"][k], dtype=np.float64) for k in residuals}
+        dt = float(log.meta["dt"])
+        skip = round(float(vm["startup_s"]) / dt)
+    except KeyError as exc:
+        raise PhriError(
+            f"{stem}: metadata 'phri_robustness' lacks the entry {exc.args[0]!r}"
+        ) from None
+    n = int(arm.n)
+    for k, thr in thresholds.items():
+        if thr.shape != (n,) or release[k].shape != (n,):
+            raise PhriError(
+                f"{stem}: metadata 'phri_robustness.thresholds.{k}': expected {n} values"
+            )
+    out_p = out_dir(out)
+    ticks = next(iter(residuals.values())).shape[0] if residuals else 0
+    t = np.arange(ticks) * dt
+    fig, axes = figure(n, 1, width=9.0, height=2.6, sharex="col")
+    alarms = []
+    for key, r in residuals.items():
+        det = detect(r, thresholds[key], release[key])
+        alarms.append(f"{key} {det.count(skip)}")
+        for j in range(n):
+            ax = axes[j, 0]
+            (line,) = ax.plot(t, r[:, j], lw=0.8, label=key)
+            ax.axhline(thresholds[key][j], color=line.get_color(), ls="--", lw=0.8)
+            ax.axhline(-thresholds[key][j], color=line.get_color(), ls="--", lw=0.8)
+    for j in range(n):
+        ax = axes[j, 0]
+        ax.axvspan(0.0, skip * dt, color="0.92", zorder=0)
+        ax.set_ylabel(f"joint {j + 1} (code {j}) (N·m)")
+        ax.grid(alpha=0.3)
+        legend(ax, loc="lower left")
+    axes[-1, 0].set_xlabel("time (s); grey: start-up, not counted; dashed: ± threshold")
+    title(
+        fig, "", f"{stem}: free-motion residuals vs thresholds\nfalse alarms: {', '.join(alarms)}"
+    )
+    return {f"{stem}_validation": save(fig, out_p, f"{stem}_validation")}
