@@ -113,6 +113,7 @@ fn allocations_during(
     let (mut q, mut qd, mut tau, mut r) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let mut bad = vec![0.0; n];
     bad[0] = f64::NAN;
+    let huge = vec![1e308; n];
     let mut det = PhriDetection {
         active: 0,
         link: 0,
@@ -193,6 +194,11 @@ fn allocations_during(
             };
             assert_eq!(
                 phri_plant_step(plant, tau.as_ptr(), n, &off_link),
+                PhriStatus::Domain
+            );
+            // A finite torque whose step overflows: refused as a domain error, no allocation.
+            assert_eq!(
+                phri_plant_step(plant, huge.as_ptr(), n, null()),
                 PhriStatus::Domain
             );
         }

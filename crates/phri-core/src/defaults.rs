@@ -257,6 +257,21 @@ impl ControllerOptions {
         }
         let reaction_filter = self.reaction_filter.unwrap_or(REACTION_FILTER);
         crate::error::check_non_negative("reaction_filter", &[reaction_filter])?;
+        // The settings of the other reactions are checked too when given: a NaN is never
+        // accepted, whether or not this reaction reads it.
+        if let Some(d) = self.reflex_duration {
+            check_positive_scalar("reflex_duration", d)?;
+        }
+        for (arg, v) in [
+            ("kc", &self.kc),
+            ("stiffness", &self.stiffness),
+            ("damping", &self.damping),
+            ("reflex_gain", &self.reflex_gain),
+        ] {
+            if let Some(v) = v {
+                crate::error::check_finite(arg, v)?;
+            }
+        }
         let reaction = match self.reaction.unwrap_or(ReactionKind::None) {
             ReactionKind::None => Reaction::None,
             ReactionKind::Stop => Reaction::Stop,

@@ -616,6 +616,8 @@ impl MomentumObserver {
         self.arm.check_state("qd", qd)?;
         self.arm.check_state("tau", tau)?;
         check_positive_scalar("dt", dt)?;
+        // The same bound as at construction, for this period: K_I·dt ≥ 2 would diverge.
+        check_observer_gain("dt", self.gain(), dt)?;
         each_size!(&mut self.unit, SizedObserver, u => {
             u.model.update_kinematics(q, &mut u.ws);
             if u.state.is_initialized() {

@@ -183,7 +183,7 @@ impl<M: Model> PlantCore<M> {
                 q_stage[i] = x;
             }
             if !ok {
-                return Err(non_finite_state());
+                return Err(non_finite_state(tau, force));
             }
             std::mem::swap(&mut self.q, &mut self.q_stage);
             std::mem::swap(&mut self.qd, &mut self.qd_stage);
@@ -243,7 +243,7 @@ impl<M: Model> PlantCore<M> {
             }
         }
         if !next_ok {
-            return Err(non_finite_state());
+            return Err(non_finite_state(tau, force));
         }
         std::mem::swap(&mut self.q, &mut self.q_stage);
         std::mem::swap(&mut self.qd, &mut self.qd_stage);
@@ -348,7 +348,7 @@ impl<M: Model> PlantCore<M> {
         if result.is_err()
             && !(q_stage.iter().all(|v| v.is_finite()) && qd_stage.iter().all(|v| v.is_finite()))
         {
-            return Err(non_finite_state());
+            return Err(non_finite_state(tau, force));
         }
         result
     }
@@ -524,9 +524,17 @@ impl Plant {
     }
 }
 
-fn non_finite_state() -> Error {
-    Error::Invalid {
-        arg: "tau",
-        reason: "the plant state became non-finite (torque or force too large for dt)".into(),
+/// A step whose state became non-finite: an overflow blamed on the larger of the torque and
+/// the force (no allocation: a refused call in a real-time loop costs no more than a good one).
+#[cold]
+fn non_finite_state(tau: &[f64], force: Option<&PointForce>) -> Error {
+    let largest = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let t = largest(tau);
+    let f = force.map_or(0.0, |p| largest(&p.force));
+    let (arg, magnitude) = if f > t { ("force", f) } else { ("tau", t) };
+    Error::Overflow {
+        arg,
+        what: "the plant state over one step",
+        magnitude,
     }
 }

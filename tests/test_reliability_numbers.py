@@ -1,0 +1,159 @@
+"""Numbers that are finite but too large for what they feed: an observer period beyond the
+K_I·dt < 2 bound, a plant step whose state overflows, settings of a reaction that is not the
+one chosen, a spring constant whose unit conversion overflows, a log whose arrays do not fit in
+memory. Each is refused with the class and the name of the culprit; a refused call changes
+nothing."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import phri
+import pytest
+
+A = phri.PlanarArm.default()
+
+
+def raises(cls: type[BaseException], call, *words: str) -> str:
+    with pytest.raises(BaseException) as info:
+        call()
+    assert type(info.value) is cls, f"{type(info.value).__name__}: {info.value}"
+    message = str(info.value)
+    for w in words:
+        assert w in message, message
+    return message
+
+
+# ----------------------------------------------------------------- the observer's own period
+@pytest.mark.parametrize("dt", [0.01, 0.02, 0.051, 1.0, 1e308])
+def test_an_update_period_beyond_the_bound_is_refused_naming_dt(dt):
+    obs = phri.MomentumObserver(A, 200.0)
+    obs.reset([0.1, 0.2], [0.0, 0.0])
+    r0 = obs.update([0.1, 0.2], [0.0, 0.0], [1.0, -1.0])
+    message = raises(
+        phri.PhriError, lambda: obs.update([0.1, 0.2], [0.0, 0.0], [1.0, -1.0], dt=dt), "dt"
+    )
+    assert message.startswith("dt:") and "K_I·dt" in message and "tau" not in message
+    # refused: nothing changed, the next good update continues from the same state
+    again = phri.MomentumObserver(A, 200.0)
+    again.reset([0.1, 0.2], [0.0, 0.0])
+    again.update([0.1, 0.2], [0.0, 0.0], [1.0, -1.0])
+    assert np.array_equal(r0, again.residual)
+    assert np.array_equal(
+        obs.update([0.1, 0.2], [0.0, 0.0], [1.0, -1.0]),
+        again.update([0.1, 0.2], [0.0, 0.0], [1.0, -1.0]),
+    )
+
+
+def test_a_hundred_long_updates_can_no_longer_diverge():
+    obs = phri.MomentumObserver(A, 200.0)
+    obs.reset([0.0, 0.0], [0.0, 0.0])
+    refused = 0
+    for _ in range(100):
+        try:
+            r = obs.update([0.1, 0.2], [0.0, 0.0], [1.0, -1.0], dt=0.02)
+        except phri.PhriError:
+            refused += 1
+        else:
+            assert np.all(np.abs(r) < 1e3)
+    assert refused == 100
+    for _ in range(100):  # at a period within the bound it tracks the torque
+        r = obs.update([0.1, 0.2], [0.0, 0.0], [1.0, -1.0], dt=0.009)
+    assert np.all(np.isfinite(r)) and np.all(np.abs(r) < 100.0)
+
+
+def test_updates_just_inside_the_bound_are_accepted():
+    obs = phri.MomentumObserver(A, 200.0)
+    obs.reset([0.0, 0.0], [0.0, 0.0])
+    for _ in range(200):
+        r = obs.update([0.0, 0.0], [0.0, 0.0], [1.0, -1.0], dt=0.0099)
+    assert np.all(np.isfinite(r))
+
+
+def test_the_replay_over_a_51_ms_gap_stays_right():
+    t = np.concatenate([np.arange(0, 0.5, 1e-3), 0.551 + np.arange(0, 0.5, 1e-3)])
+    q = np.zeros((len(t), 2))
+    r = phri.replay_observer(A, q, q, np.zeros_like(q), 200.0, time=t)
+    assert np.all(np.isfinite(r)) and np.abs(r).max() < 1e-9
+
+
+# ------------------------------------------------------------------------------ the plant
+@pytest.mark.parametrize("tau", [[1e308, 1e308], [1e200, -1e200], [1e300, 0.0]])
+def test_a_plant_step_that_overflows_is_a_domain_error_naming_tau(tau):
+    plant = phri.Plant(A, 1e-3)
+    plant.set_state([0.1, 0.2], [0.3, 0.4])
+    q, qd, t = plant.q, plant.qd, plant.time
+    message = raises(phri.DomainError, lambda: plant.step(tau), "tau", "overflows")
+    assert message.startswith("tau:")
+    assert np.array_equal(plant.q, q) and np.array_equal(plant.qd, qd) and plant.time == t
+
+
+@pytest.mark.parametrize("force", [[1e308, 1e308], [0.0, 1e300], [-1e200, 0.0]])
+def test_a_plant_step_with_an_overflowing_force_blames_the_force(force):
+    plant = phri.Plant(A, 1e-3)
+    plant.set_state([0.1, 0.2], [0.0, 0.0])
+    q = plant.q
+    message = raises(
+        phri.DomainError,
+        lambda: plant.step([1.0, 1.0], force=force, link=1, distance=0.1),
+        "force",
+        "overflows",
+    )
+    assert message.startswith("force:")
+    assert np.array_equal(plant.q, q)
+
+
+# ------------------------------------------------------------------- settings of other kinds
+@pytest.mark.parametrize("reaction", ["none", "stop", "strategy", "impedance"])
+@pytest.mark.parametrize("value", [math.nan, math.inf, -1.0, 0.0])
+def test_reflex_duration_is_checked_whatever_the_reaction(reaction, value):
+    raises(
+        phri.DomainError,
+        lambda: phri.Controller(A, reaction=reaction, reflex_duration=value),
+        "reflex_duration",
+    )
+
+
+@pytest.mark.parametrize("name", ["kc", "stiffness", "damping", "reflex_gain"])
+def test_a_nan_setting_of_another_reaction_is_refused(name):
+    raises(phri.DomainError, lambda: phri.Controller(A, reaction="none", **{name: math.nan}), name)
+
+
+def test_a_spring_constant_that_overflows_in_n_per_m_is_refused(tmp_path):
+    from phri.safety import load_limits
+
+    data = json.loads((Path(phri.__file__).parent / "data" / "iso_ts_15066.json").read_text())
+    region = next(k for k, v in data["regions"].items() if "spring_constant_n_per_mm" in v)
+    data["regions"][region]["spring_constant_n_per_mm"] = 1e308
+    p = tmp_path / "limits.json"
+    p.write_text(json.dumps(data))
+    raises(
+        phri.PhriError,
+        lambda: load_limits(p),
+        "limits.json",
+        f"regions.{region}.spring_constant_n_per_mm",
+        "overflows",
+    )
+
+
+# ----------------------------------------------------------------------- out of memory
+def test_a_log_that_does_not_fit_in_memory_is_a_domain_error(tmp_path, monkeypatch, capsys):
+    from phri import io, sim
+    from phri.cli import main
+    from phri.io import log as log_module
+
+    signals = {"time": np.arange(100) * 1e-3, "q_true": np.zeros((100, 2))}
+    path = sim.Log(signals, {"dt": 1e-3, "n": 2}).save(tmp_path / "run.npz")
+
+    def no_memory(*a, **k):
+        raise MemoryError
+
+    monkeypatch.setattr(log_module, "_read_array", no_memory)
+    raises(phri.DomainError, lambda: io.load(path), "run.npz", "out of memory")
+    code = main(["plot", str(path), "--out", str(tmp_path / "figs")])
+    err = capsys.readouterr().err
+    assert code == 2 and "run.npz" in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "figs").exists()
