@@ -714,3 +714,15 @@ def test_plot_draws_a_robustness_validation_log(tmp_path, capsys, experiment_log
     code, err = run_main(capsys, "plot", str(bad), "--out", str(tmp_path / "figs2"))
     assert code == 2 and "validation_b.npz" in err and "'momentum200'" in err, err
     assert len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("name", ["bag?x", "runs#1", "p%41"])
+def test_an_sqlite3_bag_path_the_bag_library_would_misread_is_refused(tmp_path, name):
+    target = tmp_path / name
+    refused(lambda: io.write_bag(robot_log(), target), name, "sqlite3", "mcap")
+    assert list(tmp_path.iterdir()) == []
+    mcap = io.write_bag(robot_log(), target, storage="mcap")
+    assert len(io.read_bag(mcap)) == 200
+    good = io.write_bag(robot_log(), tmp_path / "plain")
+    moved = good.rename(tmp_path / (name + "_moved"))
+    refused(lambda: io.read_bag(moved), name, "sqlite3")

@@ -99,13 +99,15 @@ def _cmd_export(args: argparse.Namespace) -> int:
     scenario = _scenario(args.scenario)
     target = Path(args.to)
     try:
-        kind = io.log_format(target) if target.suffix else "bag"
+        # the rule of io.write_log: a name without a dot is a bag directory
+        kind = io.log_format(target) if "." in target.name else "bag"
     except PhriError as exc:
         raise UsageError(str(exc)) from None
-    if kind == "bag" and target.suffix:
+    if kind == "bag" and "." in target.name:
+        example = target.with_name(target.name.split(".")[0] or "bag")
         raise UsageError(
             f"--to: {target}: a ROS 2 bag is written to a directory name without a suffix "
-            f"(e.g. {target.with_suffix('')}), which phri reads back as a bag"
+            f"(e.g. {example}), which phri reads back as a bag"
         )
     if args.digits is not None and kind != "csv":
         raise UsageError("--digits: only for CSV")

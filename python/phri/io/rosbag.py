@@ -91,6 +91,8 @@ def read_bag(
         raise PhriError(f'stamp: expected "header" or "receive", got {stamp!r}')
     if not p.exists():
         raise PhriError(f"{source}: no such bag")
+    if p.is_dir() and any(p.glob("*.db3")):
+        _check_uri_safe(p.absolute(), "read")
     if joints is not None:
         joints = [str(j) for j in joints]
         twice = sorted({j for j in joints if joints.count(j) > 1})
@@ -115,6 +117,20 @@ def read_bag(
     finally:
         with contextlib.suppress(Exception):
             reader.close()
+
+
+#: Characters SQLite's URI syntax gives a meaning to: rosbags opens a bag's .db3 as
+#: ``file:<path>`` without escaping them, so such a path would open another file.
+_URI_CHARACTERS = "?#%"
+
+
+def _check_uri_safe(path: Path, doing: str) -> None:
+    bad = sorted({c for c in str(path) if c in _URI_CHARACTERS})
+    if bad:
+        raise PhriError(
+            f"{path}: cannot {doing} an sqlite3 bag whose path contains {' '.join(bad)} (the "
+            "bag library would open another file); rename it, or use --storage mcap"
+        )
 
 
 def _why(exc: BaseException) -> str:
@@ -269,6 +285,8 @@ def write_bag(
         raise PhriError(f'storage: expected "sqlite3" or "mcap", got {storage!r}')
     if p.exists():
         raise PhriError(f"{p}: already exists (a ROS 2 bag is a new directory)")
+    if storage == "sqlite3":
+        _check_uri_safe(p.absolute(), "write")
     names = list(joints or log.joint_names or [f"joint{i}" for i in range(log.n)])
     if len(names) != log.n:
         raise PhriError(f"joints: {len(names)} names for {log.n} joints")
