@@ -157,3 +157,66 @@ def test_a_log_that_does_not_fit_in_memory_is_a_domain_error(tmp_path, monkeypat
     err = capsys.readouterr().err
     assert code == 2 and "run.npz" in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / "figs").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs POSIX resource limits")
+def test_a_real_deflate_bomb_under_an_address_space_cap_is_one_refusal(tmp_path):
+    """A log honestly 3 GiB of zeros inside (below the 4 GiB cap, its sizes consistent, 3 MB
+    compressed), read by a process that may allocate 2 GiB: a DomainError from the API and
+    one line from `phri plot`, no MemoryError traceback."""
+    import subprocess
+    import sys
+    import zipfile
+
+    from phri import sim
+
+    ticks = (3 << 30) // 24  # time (8 bytes) and q_true (16 bytes) per tick
+    meta_src = sim.Log({"time": np.zeros(2), "q_true": np.zeros((2, 2))}, {"dt": 1e-3, "n": 2})
+    small = meta_src.save(tmp_path / "small.npz")
+    with np.load(small, allow_pickle=False) as npz:
+        meta = json.loads(str(npz["__meta__"]))
+    meta["ticks"] = ticks
+    bomb = tmp_path / "bomb.npz"
+    with zipfile.ZipFile(bomb, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+        for name, shape in (("time", (ticks,)), ("q_true", (ticks, 2))):
+            header = np.lib.format.header_data_from_array_1_0(np.zeros(1))
+            header["shape"] = shape
+            with zf.open(f"{name}.npy", "w", force_zip64=True) as fh:
+                np.lib.format.write_array_header_1_0(fh, header)
+                chunk = bytes(64 << 20)
+                left = int(np.prod(shape)) * 8
+                while left:
+                    fh.write(chunk[: min(left, len(chunk))])
+                    left -= min(left, len(chunk))
+        import io as _io
+
+        buf = _io.BytesIO()
+        np.save(buf, np.array(json.dumps(meta)))
+        zf.writestr("__meta__.npy", buf.getvalue())
+    script = (
+        "import resource, sys\n"
+        "resource.setrlimit(resource.RLIMIT_AS, (2 << 30, 2 << 30))\n"
+        "import phri\n"
+        "from phri import io\n"
+        "from phri.cli import main\n"
+        "try:\n"
+        "    io.load(sys.argv[1])\n"
+        "except phri.DomainError as exc:\n"
+        "    print('API', type(exc).__name__, exc)\n"
+        "sys.exit(main(['plot', sys.argv[1], '--out', sys.argv[2]]))\n"
+    )
+    env = {**__import__("os").environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    out = subprocess.run(
+        [sys.executable, "-c", script, str(bomb), str(tmp_path / "figs")],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+    )
+    assert "Traceback" not in out.stderr, out.stderr
+    assert out.stdout.startswith("API DomainError") and "bomb.npz" in out.stdout, out.stdout
+    assert out.returncode == 2, (out.returncode, out.stderr)
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "bomb.npz" in lines[0] and "memory" in lines[0], lines
+    assert not (tmp_path / "figs").exists()
