@@ -114,6 +114,7 @@ MAX_COLUMNS = 10_000
 MAX_ROWS = 5_000_000
 MAX_CELLS = 100_000_000
 _CHUNK_ROWS = 65_536
+_CHUNK_CELLS = 1 << 22  # 32 MiB of float64 per chunk, whatever the width
 
 
 def _lines(fh: IO[str], source: str, first_line: int = 1) -> Iterator[str]:
@@ -167,11 +168,12 @@ def _csv_body(path: Path, skip: int, width: int, source: str) -> np.ndarray:
     reported with its line. Rows are converted in chunks (memory: 8 bytes per cell), and the
     row and cell caps are checked as they come."""
     max_rows = min(MAX_ROWS, MAX_CELLS // max(width, 1))
+    chunk_rows = max(1, min(_CHUNK_ROWS, _CHUNK_CELLS // max(width, 1)))
     with _open_text(path) as fh:
         for _ in range(skip):
             fh.readline(MAX_LINE_CHARS + 1)
         chunks: list[np.ndarray] = []
-        chunk = np.empty((_CHUNK_ROWS, width))
+        chunk = np.empty((chunk_rows, width))
         filled = 0
         total = 0
         reader = csv.reader(_lines(fh, source, skip + 1))
@@ -198,9 +200,9 @@ def _csv_body(path: Path, skip: int, width: int, source: str) -> np.ndarray:
                 ) from None
             filled += 1
             total += 1
-            if filled == _CHUNK_ROWS:
+            if filled == chunk_rows:
                 chunks.append(chunk)
-                chunk = np.empty((_CHUNK_ROWS, width))
+                chunk = np.empty((chunk_rows, width))
                 filled = 0
     if total == 0:
         raise PhriError(f"{source}: no data rows after the header")
