@@ -264,3 +264,79 @@ def test_an_interrupted_creation_leaves_the_old_database(tmp_path, monkeypatch):
         sw.Store.create(db, SPEC, THR, overwrite=True)
     assert db.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.db"]
+
+
+# ---------------------------------------------------------------------------- atomic writes
+def test_atomic_file_replaces_or_keeps_and_cleans_up(tmp_path):
+    from phri._files import atomic_file
+
+    target = tmp_path / "out.txt"
+    target.write_text("old")
+    with atomic_file(target) as tmp:
+        assert tmp.parent == tmp_path and tmp.name.startswith(".out.txt.") and tmp != target
+        tmp.write_text("new")
+        assert target.read_text() == "old"  # nothing under the name until the block ends
+    assert target.read_text() == "new"
+    for fault in (OSError(28, "No space left on device"), KeyboardInterrupt()):
+        with pytest.raises(type(fault)), atomic_file(target) as tmp:
+            tmp.write_text("half")
+            raise fault
+        assert target.read_text() == "new"
+        assert [p.name for p in tmp_path.iterdir()] == ["out.txt"]
+
+
+def test_atomic_file_without_overwrite_keeps_a_file_that_appears_meanwhile(tmp_path):
+    from phri._files import atomic_file
+
+    target = tmp_path / "thesis.csv"
+    target.write_text("mine")
+
+    def write_over():
+        with atomic_file(target, overwrite=False) as tmp:
+            tmp.write_text("phri's")
+
+    refused(write_over, "thesis.csv", "exists")  # there before: refused at once
+    assert target.read_text() == "mine"
+    target.unlink()
+
+    def raced():
+        with atomic_file(target, overwrite=False) as tmp:
+            tmp.write_text("phri's")
+            target.write_text("mine")  # created while phri was writing
+
+    refused(raced, "thesis.csv", "appeared")
+    assert target.read_text() == "mine"
+    assert [p.name for p in tmp_path.iterdir()] == ["thesis.csv"]
+
+
+def test_kill_9_during_a_write_leaves_the_old_file(tmp_path):
+    import signal
+    import subprocess
+    import time
+
+    target = tmp_path / "run.csv"
+    target.write_text("old log\n")
+    script = (
+        "import sys, numpy as np\n"
+        "from phri import io\n"
+        "n = 2_000_000\n"
+        "z = np.zeros((n, 2))\n"
+        "log = io.RobotLog(t=np.arange(n) * 1e-3, q=z, tau=z, qd=None)\n"
+        "print('writing', flush=True)\n"
+        "io.write_csv(log, sys.argv[1])\n"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script, str(target)], stdout=subprocess.PIPE, text=True
+    )
+    assert proc.stdout.readline().strip() == "writing"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:  # until the temporary file has some of the log in it
+        partial = [p for p in tmp_path.iterdir() if p.name.startswith(".run.csv.")]
+        if partial and partial[0].stat().st_size > 100_000:
+            break
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(30)
+    assert target.read_text() == "old log\n"
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert left[-1] == "run.csv" and all(n.startswith(".run.csv.") for n in left[:-1]), left
