@@ -1,4 +1,5 @@
-"""Atomic output files and directories: what every writer of phri uses.
+"""What phri's writers and readers of files share: atomic outputs, capped inputs, bounded
+messages.
 
 An output is written under a fresh temporary name in its own directory (never a name a user's
 file could have: `tempfile` picks an unused one), flushed to disk (``fsync``) and renamed into
@@ -7,6 +8,9 @@ file or the new one, never a partial file under the output's name; a failed writ
 temporary file. With ``overwrite=False`` the rename refuses a file that appeared meanwhile
 (``link`` + ``unlink``: the target is never replaced), so a user's file created while a long
 run was computing is kept.
+
+Readers take their bytes with `read_bytes` (a regular file only, so a FIFO never blocks, and
+a size cap) and TOML with `read_toml`; `bounded` cuts a message that quotes a user's data.
 """
 
 from __future__ import annotations
