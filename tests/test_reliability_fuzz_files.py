@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import phri
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from phri import io
 from phri.cli import build_parser, main
@@ -42,10 +42,12 @@ def check_log(log: io.RobotLog) -> None:
         if a is not None:
             assert np.all(np.isfinite(a))
     assert math.isfinite(log.duration) and math.isfinite(log.period)
+    event("read: a valid log")
 
 
 def refusal(exc: BaseException, name: str) -> None:
     assert isinstance(exc, phri.PhriError), f"{type(exc).__name__}: {exc}"
+    event(f"refused: {type(exc).__name__}")
     text = str(exc)
     assert len(text) < MAX_MESSAGE, len(text)
     # the file, or (for a column map given as text) the map's own field
@@ -72,22 +74,30 @@ headers = st.one_of(
 
 @st.composite
 def csv_documents(draw) -> bytes:
-    header = draw(headers)
-    width = draw(st.one_of(st.just(len(header)), st.integers(0, len(header) + 2)))
-    rows = draw(st.integers(0, 12))
+    """A third clean logs (valid), a third clean logs with a few cells changed, a third
+    anything: headers, widths and cells of every kind."""
+    mode = draw(st.sampled_from(["clean", "mutated", "wild"]))
+    header = ["t", "q0", "q1", "tau0", "tau1"] if mode != "wild" else draw(headers)
+    width = len(header) if mode != "wild" else draw(st.integers(0, len(header) + 2))
+    rows = draw(st.integers(2, 12)) if mode != "wild" else draw(st.integers(0, 12))
     lines = []
     if draw(st.booleans()):
         lines.append(draw(st.sampled_from(["# torque: held", "# torque: x", "#", "# joints: a,a"])))
     lines.append(",".join(header))
-    ordered = draw(st.booleans())
+    ordered = mode != "wild" or draw(st.booleans())
     for k in range(rows):
-        row = [draw(cells) for _ in range(width)]
+        if mode == "wild":
+            row = [draw(cells) for _ in range(width)]
+        else:
+            row = [repr(draw(st.floats(-10, 10))) for _ in range(width)]
+            if mode == "mutated" and draw(st.integers(0, 3)) == 0:
+                row[draw(st.integers(0, width - 1))] = draw(cells)
         if ordered and row:
             row[0] = repr(k * 1e-3)
         lines.append(",".join(row))
     text = "\n".join(lines) + draw(st.sampled_from(["", "\n", "\r\n", "\n\n"]))
     data = text.encode("utf-8")
-    if draw(st.booleans()):  # bytes that are not UTF-8, or a cut in the middle
+    if mode == "wild" and draw(st.booleans()):  # bytes that are not UTF-8, a cut in the middle
         cut = draw(st.integers(0, len(data)))
         data = data[:cut] + draw(st.sampled_from([b"", b"\xff", b"\x00", b'"']))
     return data
@@ -133,20 +143,20 @@ def parquet_tables(draw):
 
     import pyarrow as pa
 
-    rows = draw(st.integers(0, 8))
-    names = draw(
-        st.one_of(
-            st.just(["t", "q0", "tau0"]), st.lists(st.sampled_from(NAMES), min_size=1, max_size=5)
-        )
+    clean = draw(st.booleans())
+    rows = draw(st.integers(2 if clean else 0, 8))
+    names = (
+        ["t", "q0", "tau0"]
+        if clean
+        else draw(st.lists(st.sampled_from(NAMES), min_size=1, max_size=5))
     )
     kinds = st.sampled_from(["f8", "i8", "bool", "ts", "dur", "date", "str", "null"])
     cols = {}
     for k, name in enumerate(names):
-        kind = draw(kinds) if draw(st.booleans()) else "f8"
-        values = draw(
-            st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=rows, max_size=rows)
-        )
-        if k == 0 and draw(st.booleans()):
+        kind = draw(kinds) if draw(st.integers(0, 3)) == 0 else "f8"
+        wild = st.floats(allow_nan=True, allow_infinity=True)
+        values = draw(st.lists(st.floats(-10, 10) if clean else wild, min_size=rows, max_size=rows))
+        if k == 0 and (clean or draw(st.booleans())):
             values = [i * 1e-3 for i in range(rows)]
         ints = [int(v) if math.isfinite(v) and abs(v) < 1e15 else 0 for v in values]
         if kind == "f8":
@@ -207,15 +217,23 @@ numbers = st.one_of(
 
 @st.composite
 def urdf_documents(draw) -> str:
-    moving = draw(st.integers(0, 4))
+    """Chains of up to four moving links: half of them clean (valid), half with any of the
+    names, numbers, joint kinds, axes and the tip frame changed."""
+    clean = draw(st.booleans())
+
+    def pick(good, bad):
+        """`good` in a clean document, else sometimes a draw from `bad`."""
+        return good if clean or draw(st.integers(0, 3)) else draw(bad)
+
+    moving = draw(st.integers(1 if clean else 0, 4))
     links = ['<link name="base"/>']
     joints = []
     names = ["base"]
-    for k in range(moving + draw(st.integers(0, 2))):
-        name = draw(st.sampled_from([f"l{k}", f"l{k}", "l0", "base", ""]))
-        if draw(st.integers(0, 3)):
+    for k in range(moving + (0 if clean else draw(st.integers(0, 2)))):
+        name = pick(f"l{k}", st.sampled_from(["l0", "base", ""]))
+        if clean or draw(st.integers(0, 3)):
             t = {
-                a: draw(numbers) if draw(st.integers(0, 4)) == 0 else v
+                a: pick(v, numbers)
                 for a, v in (
                     ("ixx", "0.001"),
                     ("iyy", "0.02"),
@@ -225,7 +243,7 @@ def urdf_documents(draw) -> str:
                     ("iyz", "0"),
                 )
             }
-            mass = draw(numbers) if draw(st.integers(0, 3)) == 0 else "1.0"
+            mass = pick(draw(st.sampled_from(["1.0", "0.5", "3"])), numbers)
             inertial = (
                 f'<inertial><origin xyz="0.1 0 0"/><mass value="{mass}"/><inertia '
                 + " ".join(f'{a}="{v}"' for a, v in t.items())
@@ -234,19 +252,23 @@ def urdf_documents(draw) -> str:
         else:
             inertial = ""
         links.append(f'<link name="{name}">{inertial}</link>')
-        parent = draw(st.sampled_from(names)) if draw(st.integers(0, 3)) == 0 else names[-1]
-        kind = draw(
-            st.sampled_from(["revolute", "revolute", "continuous", "fixed", "prismatic", "?"])
+        parent = pick(names[-1], st.sampled_from(names))
+        kind = pick(
+            draw(st.sampled_from(["revolute", "continuous"])),
+            st.sampled_from(["fixed", "prismatic", "?"]),
         )
-        axis = draw(st.sampled_from(["0 0 1", "0 0 1", "0 0 -1", "0 1 0", "1 0 0", "0 0 0", "a"]))
-        x = draw(numbers) if draw(st.integers(0, 4)) == 0 else "0.3"
+        axis = pick(
+            draw(st.sampled_from(["0 0 1", "0 0 -1"])),
+            st.sampled_from(["0 1 0", "1 0 0", "0 0 0", "a"]),
+        )
+        x = pick("0" if k == 0 else "0.3", numbers)
         joints.append(
-            f'<joint name="{draw(st.sampled_from([f"j{k}", f"j{k}", "j0"]))}" type="{kind}">'
+            f'<joint name="{pick(f"j{k}", st.just("j0"))}" type="{kind}">'
             f'<parent link="{parent}"/><child link="{name}"/><origin xyz="{x} 0 0"/>'
             f'<axis xyz="{axis}"/></joint>'
         )
         names.append(name)
-    if draw(st.booleans()):
+    if clean or draw(st.booleans()):
         links.append('<link name="tip"/>')
         joints.append(
             f'<joint name="tipj" type="fixed"><parent link="{names[-1]}"/><child link="tip"/>'
@@ -254,7 +276,7 @@ def urdf_documents(draw) -> str:
         )
     body = "".join(links + joints)
     doc = f'<?xml version="1.0"?><robot name="r">{body}</robot>'
-    if draw(st.integers(0, 5)) == 0:
+    if not clean and draw(st.integers(0, 5)) == 0:
         doc = doc[: draw(st.integers(0, len(doc)))]
     return doc
 
@@ -274,14 +296,16 @@ def test_generated_urdf_gives_a_valid_arm_or_one_phri_error_naming_the_file(doc)
                 v = np.asarray(getattr(arm, k))
                 assert np.all(np.isfinite(v)) and np.all(v > 0), (k, v)
             assert np.all(np.isfinite(arm.com))
+            event("read: a valid arm")
 
 
 # ------------------------------------------------------------------------------------- TOML
 toml_values = st.recursive(
     st.one_of(
-        st.floats(allow_nan=True, allow_infinity=True).map(lambda x: repr(x).replace("inf", "inf")),
+        st.floats(allow_nan=True, allow_infinity=True).map(repr),
         st.integers(-(10**30), 10**30).map(str),
-        st.sampled_from(["true", '"x"', '"q0,q1"', "1" * 5000, "[]", "{}", "nan", "-inf"]),
+        st.sampled_from(["true", '"x"', '"q0,q1"', "[]", "{}", "nan", "-inf"]),
+        st.integers(4300, 6000).map(lambda k: "1" * k),  # too long for int()
     ),
     lambda inner: st.one_of(
         st.lists(inner, max_size=3).map(lambda v: "[" + ", ".join(v) + "]"),
@@ -310,13 +334,24 @@ MAP_KEYS = [
 ]
 
 
+#: Documents a generator starts from (then changes, or not): a valid robot, a valid map.
+CLEAN_TOML = {
+    "robot": {"lengths": "[0.5, 0.4]", "masses": "[8.0, 3.0]", "gravity": "9.81"},
+    None: {"q": '"q0,q1"', "tau": '["tau0", "tau1"]', "angles": '"deg"'},
+}
+
+
 @st.composite
 def toml_documents(draw, table: str | None, keys: list[str]) -> bytes:
-    lines = [f"[{table}]"] if table and draw(st.integers(0, 5)) else []
-    for key in draw(st.lists(st.sampled_from(keys), max_size=5, unique=True)):
-        lines.append(f"{key} = {draw(toml_values)}")
+    clean = draw(st.booleans())
+    lines = [f"[{table}]"] if table and (clean or draw(st.integers(0, 5))) else []
+    entries = dict(CLEAN_TOML[table]) if clean else {}
+    for key in draw(st.lists(st.sampled_from(keys), max_size=2 if clean else 5, unique=True)):
+        if not clean or draw(st.integers(0, 2)) == 0:
+            entries[key] = draw(toml_values)
+    lines += [f"{key} = {value}" for key, value in entries.items()]
     data = ("\n".join(lines) + "\n").encode()
-    if draw(st.integers(0, 6)) == 0:
+    if not clean and draw(st.integers(0, 6)) == 0:
         data += draw(st.sampled_from([b"\xff", b"[[", b"x = ", b"[" * 3000]))
     return data
 
@@ -332,6 +367,7 @@ def test_generated_toml_robot_gives_an_arm_or_one_phri_error_naming_the_file(doc
             refusal(exc, "robot.toml")
         else:
             assert np.all(np.isfinite(robot.arm.masses))
+            event("read: a valid arm")
 
 
 @given(doc=toml_documents(None, MAP_KEYS))
@@ -343,6 +379,8 @@ def test_generated_toml_column_map_parses_or_is_one_phri_error_naming_the_file(d
             io.ColumnMap.parse(str(p))
         except Exception as exc:
             refusal(exc, "map.toml")
+        else:
+            event("read: a valid map")
 
 
 # ------------------------------------------------------------------------ CLI: analyze, sim
