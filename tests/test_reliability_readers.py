@@ -726,3 +726,16 @@ def test_an_sqlite3_bag_path_the_bag_library_would_misread_is_refused(tmp_path, 
     good = io.write_bag(robot_log(), tmp_path / "plain")
     moved = good.rename(tmp_path / (name + "_moved"))
     refused(lambda: io.read_bag(moved), name, "sqlite3")
+
+
+def test_parquet_timestamps_with_nulls_or_a_huge_span_are_refused_by_column(tmp_path):
+    import pyarrow as pa
+
+    for name, values in (
+        ("nulls.parquet", [0, None, 2000]),
+        ("span.parquet", [-(2**63) + 1, 0, 2**63 - 1]),
+    ):
+        cols = {"t": pa.array(values, type=pa.timestamp("ms")), "q0": np.zeros(3)}
+        cols["tau0"] = np.zeros(3)
+        p = write_table(tmp_path / name, cols)
+        refused(lambda p=p: io.read_parquet(p, torque="held"), name, "column 't'")

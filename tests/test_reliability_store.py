@@ -340,3 +340,20 @@ def test_kill_9_during_a_write_leaves_the_old_file(tmp_path):
     assert target.read_text() == "old log\n"
     left = sorted(p.name for p in tmp_path.iterdir())
     assert left[-1] == "run.csv" and all(n.startswith(".run.csv.") for n in left[:-1]), left
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX modes")
+def test_atomic_outputs_have_the_mode_of_a_new_file_or_of_the_file_replaced(tmp_path):
+    from phri._files import write_text
+
+    old = os.umask(0o027)
+    try:
+        fresh = write_text(tmp_path / "fresh.txt", "x")
+        assert stat.S_IMODE(os.stat(fresh).st_mode) == 0o640
+        kept = tmp_path / "kept.txt"
+        kept.write_text("old")
+        kept.chmod(0o604)
+        write_text(kept, "new")
+        assert stat.S_IMODE(os.stat(kept).st_mode) == 0o604 and kept.read_text() == "new"
+    finally:
+        os.umask(old)

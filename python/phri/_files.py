@@ -68,6 +68,20 @@ def _fsync_dir(path: Path) -> None:
         _fsync(path)
 
 
+def _new_file_mode() -> int:
+    """0666 less the process's umask (read without changing it where the system says it)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return 0o666 & ~int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def _exists(target: Path) -> PhriError:
     return PhriError(f"{target}: already exists (it appeared while phri was writing); kept it")
 
@@ -89,8 +103,19 @@ def atomic_file(target: str | os.PathLike, *, overwrite: bool = True) -> Iterato
         )
     except OSError as exc:
         raise PhriError(f"{out}: cannot write in {parent} ({exc.strerror or exc})") from None
-    os.close(fd)
     tmp = Path(name)
+    try:
+        # mkstemp makes the file private (0600): give it the mode a new file of this process
+        # would have, or the mode of the file it replaces
+        try:
+            mode = stat.S_IMODE(os.stat(out).st_mode) if overwrite else None
+        except OSError:
+            mode = None
+        os.fchmod(fd, _new_file_mode() if mode is None else mode)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
     try:
         yield tmp
         _fsync(tmp)

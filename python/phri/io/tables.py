@@ -370,9 +370,23 @@ def _parquet_column(col: Any) -> np.ndarray:
 
     tp = col.type
     if pa.types.is_timestamp(tp) or pa.types.is_duration(tp):
-        ticks = np.asarray(col.cast(pa.int64()).to_numpy(zero_copy_only=False), dtype=np.int64)
+        ints = col.cast(pa.int64())
+        missing = np.asarray(ints.is_null().to_numpy(zero_copy_only=False), dtype=bool)
+        ticks = np.asarray(ints.fill_null(0).to_numpy(zero_copy_only=False), dtype=np.int64)
         per = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}[tp.unit]
-        return (ticks - ticks[0]).astype(np.float64) * per if len(ticks) else ticks * per
+        out = np.full(len(ticks), np.nan)
+        present = np.flatnonzero(~missing)
+        if present.size:
+            first = int(ticks[present[0]])
+            # differences of exact integers, as Python integers where int64 could overflow
+            span = max(
+                abs(int(ticks[present].max()) - first), abs(int(ticks[present].min()) - first)
+            )
+            if span < 2**62:
+                out[present] = (ticks[present] - first).astype(np.float64) * per
+            else:
+                out[present] = [float(int(v) - first) * per for v in ticks[present]]
+        return out  # a null stays NaN, which the log's validation names
     return np.asarray(col.to_numpy(zero_copy_only=False), dtype=np.float64)
 
 
