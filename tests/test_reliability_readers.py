@@ -739,3 +739,18 @@ def test_parquet_timestamps_with_nulls_or_a_huge_span_are_refused_by_column(tmp_
         cols["tau0"] = np.zeros(3)
         p = write_table(tmp_path / name, cols)
         refused(lambda p=p: io.read_parquet(p, torque="held"), name, "column 't'")
+
+
+@pytest.mark.parametrize(
+    "prolog",
+    [
+        '<!DOCTYPE r [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">]>',
+        '<!DOCTYPE r [<!ENTITY x SYSTEM "file:///etc/passwd">]>',
+        '<!DOCTYPE robot SYSTEM "http://example.invalid/robot.dtd">',
+    ],
+    ids=["entity-expansion", "external-entity", "external-dtd"],
+)
+def test_a_urdf_with_a_document_type_is_refused(tmp_path, prolog):
+    text = chain_urdf(2).replace('<?xml version="1.0"?>', f'<?xml version="1.0"?>{prolog}')
+    p = urdf(tmp_path, text.replace('name="r"', 'name="&b;"') if "&a;" in prolog else text)
+    refused(lambda: io.load_robot(p), "arm.urdf", "DOCTYPE")

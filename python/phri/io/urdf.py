@@ -105,6 +105,10 @@ def _number(el: ET.Element, attr: str, where: str) -> float:
 
 def _parse(path: Path) -> tuple[dict[str, _Inertial | None], list[_Joint]]:
     data = read_bytes(path, "URDF", MAX_URDF_BYTES)
+    if b"<!DOCTYPE" in data or b"<!ENTITY" in data:
+        # a URDF needs no document type: refusing it refuses entity expansion and external
+        # entities whatever the XML parser would do with them
+        raise PhriError(f"{path}: a URDF with a <!DOCTYPE> or <!ENTITY> declaration is refused")
     try:
         root = ET.fromstring(data)
     except ET.ParseError as exc:
