@@ -754,3 +754,30 @@ def test_a_urdf_with_a_document_type_is_refused(tmp_path, prolog):
     text = chain_urdf(2).replace('<?xml version="1.0"?>', f'<?xml version="1.0"?>{prolog}')
     p = urdf(tmp_path, text.replace('name="r"', 'name="&b;"') if "&a;" in prolog else text)
     refused(lambda: io.load_robot(p), "arm.urdf", "DOCTYPE")
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs")
+def test_a_fifo_as_a_bag_or_in_one_is_refused_without_blocking(tmp_path):
+    fifo = tmp_path / "run.bag"
+    os.mkfifo(fifo)
+    bag = small_bag(tmp_path)
+    db3 = db3_of(bag)
+    db3.unlink()
+    os.mkfifo(db3)
+    for path, name in ((fifo, "run.bag"), (bag, db3.name)):
+        out: list = []
+
+        def read(path=path, out=out):
+            try:
+                io.read_bag(path, torque="held")
+            except phri.PhriError as exc:
+                out.append(str(exc))
+
+        t = threading.Thread(target=read, daemon=True)
+        t.start()
+        t.join(30)
+        if t.is_alive():
+            with open(path if path == fifo else db3, "wb"):
+                pass
+            pytest.fail(f"reading {name} blocked")
+        assert out and name in out[0] and "regular file" in out[0], out

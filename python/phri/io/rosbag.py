@@ -91,6 +91,11 @@ def read_bag(
         raise PhriError(f'stamp: expected "header" or "receive", got {stamp!r}')
     if not p.exists():
         raise PhriError(f"{source}: no such bag")
+    # a FIFO or a device (the bag, or a file in its directory) would block the reader
+    members = list(p.iterdir()) if p.is_dir() else [p]
+    odd = [m for m in members if not (m.is_file() or m.is_dir())]
+    if odd:
+        raise PhriError(f"{odd[0]}: not a regular file; refusing to read it as a bag")
     if p.is_dir() and any(p.glob("*.db3")):
         _check_uri_safe(p.absolute(), "read")
     if joints is not None:
