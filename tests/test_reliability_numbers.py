@@ -220,3 +220,30 @@ def test_a_real_deflate_bomb_under_an_address_space_cap_is_one_refusal(tmp_path)
     lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "bomb.npz" in lines[0] and "memory" in lines[0], lines
     assert not (tmp_path / "figs").exists()
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "mkfifo"), reason="needs FIFOs")
+def test_a_fifo_as_the_limits_file_is_refused_without_blocking(tmp_path):
+    import os
+    import threading
+
+    from phri.safety import load_limits
+
+    fifo = tmp_path / "limits.json"
+    os.mkfifo(fifo)
+    out: list = []
+
+    def read():
+        try:
+            load_limits(fifo)
+        except phri.PhriError as exc:
+            out.append(str(exc))
+
+    t = threading.Thread(target=read, daemon=True)
+    t.start()
+    t.join(30)
+    if t.is_alive():
+        with open(fifo, "wb"):
+            pass
+        pytest.fail("reading a FIFO limits file blocked")
+    assert out and "limits.json" in out[0] and "regular file" in out[0]

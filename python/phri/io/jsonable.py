@@ -68,6 +68,8 @@ def read_json(path: str | os.PathLike, what: str) -> Any:
     deeper than `MAX_JSON_DEPTH`, an integer too large for a float, or invalid JSON raises
     `phri.PhriError` naming the file."""
     p = Path(path)
+    if p.exists() and not p.is_file():  # a FIFO or a device would block the read
+        raise PhriError(f"{p}: {what} is not a regular file")
     try:
         size = p.stat().st_size
         if size > MAX_JSON_BYTES:
