@@ -326,6 +326,8 @@ def read_parquet(
             data[name] = _parquet_column(table.column(name))
         except (TypeError, ValueError) as exc:
             raise PhriError(f"{source}: column {name!r} is not numeric ({exc})") from None
+        except MemoryError:
+            raise DomainError(f"{source}: out of memory reading column {name!r}") from None
     return _build(data, cols, header, cmap, meta, source, torque)
 
 
