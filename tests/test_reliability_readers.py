@@ -781,3 +781,35 @@ def test_a_fifo_as_a_bag_or_in_one_is_refused_without_blocking(tmp_path):
                 pass
             pytest.fail(f"reading {name} blocked")
         assert out and name in out[0] and "regular file" in out[0], out
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs POSIX resource limits")
+@pytest.mark.parametrize("name", ["run.csv", "run.csv.gz", "run.parquet"])
+def test_a_real_file_size_limit_during_sim_export_leaves_no_file(tmp_path, name):
+    import subprocess
+    import sys
+
+    script = (
+        "import resource, sys\n"
+        "import numpy as np\n"
+        "from phri import io, sim\n"
+        "from phri.cli import main\n"
+        "n = 200_000\n"
+        "rng = np.random.default_rng(0)\n"
+        "x = rng.normal(size=(n, 2))\n"
+        "log = io.RobotLog(t=np.arange(n) * 1e-3, q=x, qd=x, tau=x, torque='held')\n"
+        "sim.run = lambda scenario: None\n"
+        "io.RobotLog.from_sim = classmethod(lambda cls, l, source='': log)\n"
+        "resource.setrlimit(resource.RLIMIT_FSIZE, (1 << 20, 1 << 20))\n"
+        "sys.exit(main(['sim', 'export', 'held-contact', '--to', sys.argv[1]]))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", script, str(tmp_path / name)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 1, (out.returncode, out.stderr)
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and name in lines[0] and "Traceback" not in out.stderr, lines
+    assert list(tmp_path.iterdir()) == []
