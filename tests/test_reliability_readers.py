@@ -813,3 +813,46 @@ def test_a_real_file_size_limit_during_sim_export_leaves_no_file(tmp_path, name)
     lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and name in lines[0] and "Traceback" not in out.stderr, lines
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs POSIX signals")
+def test_ctrl_c_while_sim_export_writes_exits_130_and_leaves_no_file(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = (
+        "import sys\n"
+        "import numpy as np\n"
+        "from phri import io, sim\n"
+        "from phri.cli import main\n"
+        "n = 3_000_000\n"
+        "x = np.random.default_rng(0).normal(size=(n, 2))\n"
+        "log = io.RobotLog(t=np.arange(n) * 1e-3, q=x, qd=x, tau=x, torque='held')\n"
+        "sim.run = lambda scenario: None\n"
+        "io.RobotLog.from_sim = classmethod(lambda cls, l, source='': log)\n"
+        "print('ready', flush=True)\n"
+        "sys.exit(main(['sim', 'export', 'held-contact', '--to', sys.argv[1]]))\n"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script, str(tmp_path / "run.csv")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert proc.stdout.readline().strip() == "ready"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        partial = [p for p in tmp_path.iterdir() if p.name.startswith(".run.csv.")]
+        if partial and partial[0].stat().st_size > 3_000_000:
+            break
+        time.sleep(0.01)
+    else:
+        proc.kill()
+        pytest.fail("the export never started writing")
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, (proc.returncode, err)
+    assert "Traceback" not in err and "interrupted" in err
+    assert list(tmp_path.iterdir()) == []
