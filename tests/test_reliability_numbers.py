@@ -247,3 +247,32 @@ def test_a_fifo_as_the_limits_file_is_refused_without_blocking(tmp_path):
             pass
         pytest.fail("reading a FIFO limits file blocked")
     assert out and "limits.json" in out[0] and "regular file" in out[0]
+
+
+def test_simulate_that_diverges_names_the_force_row_and_rolls_back():
+    """The closed loop recognises its plant's overflow and names what was applied over that
+    period (here the row of the force table), leaving both objects as they were."""
+    c = phri.Controller(A)
+    c.reset([0.1, 0.2], [0.0, 0.0])
+    p = phri.Plant(A)
+    p.set_state([0.1, 0.2], [0.0, 0.0])
+    forces = np.zeros((200, 2))
+    forces[150] = [1e300, 1e300]
+    message = raises(
+        phri.DomainError,
+        lambda: phri.simulate(c, p, 200, forces=forces, link=1, distance=0.2, reset=False),
+        "forces[150]",
+        "non-finite",
+    )
+    assert "left as they were" in message
+    assert c.steps == 0 and p.time == 0.0
+    np.testing.assert_array_equal(p.q, [0.1, 0.2])
+    message = raises(
+        phri.DomainError,
+        lambda: phri.simulate(
+            c, p, 200, force=[1e300, 1e300], link=1, distance=0.2, t_on=0.1, reset=False
+        ),
+        "force",
+        "non-finite",
+    )
+    assert c.steps == 0 and p.time == 0.0

@@ -99,6 +99,7 @@ impl Failure {
                 | Error::OutOfRange { .. }
                 | Error::LinkOutOfRange { .. }
                 | Error::Overflow { .. }
+                | Error::Diverged { .. }
                 | Error::Row { .. }
                 | Error::TooLarge { .. } => PhriStatus::Domain,
                 Error::UnstableReaction { .. } => PhriStatus::Unstable,

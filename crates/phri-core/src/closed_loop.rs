@@ -242,11 +242,11 @@ fn diverged(k: usize, contact: &ContactInput<'_>, force_on: bool, dt: f64) -> Er
             row: k,
             reason: tail,
         },
-        ContactInput::Window { .. } if force_on => Error::Invalid {
+        ContactInput::Window { .. } if force_on => Error::Diverged {
             arg: "force",
             reason: format!("at tick {k} {tail}"),
         },
-        _ => Error::Invalid {
+        _ => Error::Diverged {
             arg: "tau",
             reason: format!("the controller's torque at tick {k}: {tail}"),
         },
@@ -320,7 +320,10 @@ fn run_loop<M: Model>(
                 share_kinematics.then(|| ctl.kinematics()),
             )
             .map_err(|e| match e {
-                Error::Invalid { arg: "tau", .. } => diverged(k, &contact, force.is_some(), dt),
+                Error::Overflow {
+                    what: crate::plant::STEP_OVERFLOW,
+                    ..
+                } => diverged(k, &contact, force.is_some(), dt),
                 other => other,
             })?;
         if record {

@@ -103,6 +103,10 @@ pub enum Error {
         what: &'static str,
         magnitude: f64,
     },
+    /// A run whose state became non-finite over one period although every input was finite:
+    /// `arg` is what was applied over it (the force, the controller's torque).
+    #[error("{arg}: {reason}")]
+    Diverged { arg: &'static str, reason: String },
     /// One row of a T×m argument (a torque or force log) is refused: `reason` says why.
     #[error("{arg}[{row}]: {reason}")]
     Row {

@@ -534,7 +534,11 @@ fn non_finite_state(tau: &[f64], force: Option<&PointForce>) -> Error {
     let (arg, magnitude) = if f > t { ("force", f) } else { ("tau", t) };
     Error::Overflow {
         arg,
-        what: "the plant state over one step",
+        what: STEP_OVERFLOW,
         magnitude,
     }
 }
+
+/// What a step whose state became non-finite reports as overflowing (the closed loop
+/// recognises its plant's refusal by it).
+pub(crate) const STEP_OVERFLOW: &str = "the plant state over one step";

@@ -51,6 +51,7 @@ pub fn to_py_err(e: Error) -> PyErr {
         | Error::OutOfRange { .. }
         | Error::LinkOutOfRange { .. }
         | Error::Overflow { .. }
+        | Error::Diverged { .. }
         | Error::Row { .. }
         | Error::TooLarge { .. } => DomainError::new_err(msg),
         Error::UnstableReaction { .. } => StabilityError::new_err(msg),
