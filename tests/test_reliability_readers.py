@@ -856,3 +856,11 @@ def test_ctrl_c_while_sim_export_writes_exits_130_and_leaves_no_file(tmp_path):
     assert proc.returncode == 130, (proc.returncode, err)
     assert "Traceback" not in err and "interrupted" in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_huge_option_value_is_echoed_in_one_bounded_line(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["analyze", "x.csv", "--gain", "9" * 100_000 + "x"])
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and len(err.strip().splitlines()) == 1 and "--gain" in err
+    assert len(err) < 700 and "more characters" in err

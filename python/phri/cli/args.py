@@ -48,7 +48,10 @@ class Parser(argparse.ArgumentParser):
     """argparse with one-line errors (usage is shown by --help, not on every error)."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        from phri._files import bounded
+
+        text = bounded(" ".join(message.split()))
+        self.exit(2, f"{self.prog}: error: {text} (see {self.prog} --help)\n")
 
 
 def _interval(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:

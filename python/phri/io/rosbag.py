@@ -154,7 +154,7 @@ def _read_open(
     """`read_bag` once the bag is open (every failure of rosbags is wrapped by the caller)."""
     conns = reader.connections
     states = [c for c in conns if c.msgtype in JOINT_STATE]
-    listing = ", ".join(f"{c.topic} [{c.msgtype}]" for c in conns) or "none"
+    listing = bounded(", ".join(f"{c.topic} [{c.msgtype}]" for c in conns), 300) or "none"
     if topic is not None:
         states = [c for c in states if c.topic == topic]
         if not states:
