@@ -864,3 +864,16 @@ def test_a_huge_option_value_is_echoed_in_one_bounded_line(capsys):
     err = capsys.readouterr().err
     assert info.value.code == 2 and len(err.strip().splitlines()) == 1 and "--gain" in err
     assert len(err) < 700 and "more characters" in err
+
+
+def test_the_real_line_and_column_caps_refuse_before_holding_the_text(tmp_path):
+    long = tmp_path / "long.csv"
+    long.write_text("t,q0,tau0\n0,0,0\n1," + "9" * (tables.MAX_LINE_CHARS + 10) + ",0\n")
+    refused(lambda: io.read_csv(long), "long.csv", "line 3", cls=phri.DomainError)
+    wide = tmp_path / "wide.csv"
+    n = tables.MAX_COLUMNS + 1
+    wide.write_text(",".join(f"c{i}" for i in range(n)) + "\n" + ",".join("0" * n) + "\n")
+    refused(lambda: io.read_csv(wide), "wide.csv", f"{n} columns", cls=phri.DomainError)
+    gz = tmp_path / "huge_header.csv.gz"
+    gz.write_bytes(gzip.compress(b"t," + b"q" * (3 << 20) + b"\n0,0\n"))
+    refused(lambda: io.read_csv(gz), "huge_header.csv.gz", "line 1", cls=phri.DomainError)
