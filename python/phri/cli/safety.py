@@ -357,6 +357,7 @@ def register(subparsers: Any) -> None:
         metavar="FILE",
         help="the file to write: runs.csv or runs.parquet",
     )
+    ep.add_argument("--overwrite", action="store_true", help="replace FILE if it exists")
     ep.set_defaults(func=cmd_sweep_export)
 
 
@@ -476,9 +477,9 @@ def _collide(args: argparse.Namespace) -> int:
             "limits": str(limits.path),
             "runs": {res.case.reaction: res.metrics for res in results},
         }
-        (out / "metrics.json").write_text(
-            json.dumps(metrics, indent=1, default=float) + "\n", encoding="utf-8"
-        )
+        from phri._files import write_text
+
+        write_text(out / "metrics.json", json.dumps(metrics, indent=1, default=float) + "\n")
         for res in results:
             if res.log is not None:
                 res.log.save(out / f"collide_{res.case.reaction}.npz")
@@ -557,7 +558,7 @@ def cmd_sweep_export(args: argparse.Namespace) -> int:
 
     def run(args: argparse.Namespace) -> int:
         n = sw.count_rows(args.db)
-        out = sw.export(args.db, args.to)
+        out = sw.export(args.db, args.to, overwrite=args.overwrite)
         print(f"phri sweep export: {n} rows of {args.db} → {out}")
         return 0
 
@@ -581,6 +582,8 @@ def _sweep(args: argparse.Namespace) -> int:
         raise UsageError("--out: the sweep database is required (e.g. --out sweep.db)")
     if args.resume and args.overwrite:
         raise UsageError("--resume and --overwrite: choose one")
+    if os.path.lexists(args.out) and not Path(args.out).is_file():
+        raise UsageError(f"--out: {args.out} is not a regular file, so not a sweep database")
     if Path(args.out).exists() and not (args.resume or args.overwrite):
         raise UsageError(
             f"--out: {args.out} exists; use --resume to continue it or --overwrite to start over"
@@ -666,6 +669,7 @@ def _guard(name: str, fn: Any, args: argparse.Namespace, options: dict[str, str]
     input (a library error is blamed on the option that set the field it names), 1 for a
     failure while running, 130 for Ctrl-C."""
     from phri import PhriError
+    from phri._files import bounded
 
     try:
         return int(fn(args))
@@ -674,7 +678,10 @@ def _guard(name: str, fn: Any, args: argparse.Namespace, options: dict[str, str]
         return 2
     except (PhriError, OSError, ValueError) as exc:
         text = " ".join(str(exc).split())
-        print(f"phri {name}: error: {blame(text, options) or text}", file=sys.stderr)
+        print(f"phri {name}: error: {bounded(blame(text, options) or text)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"phri {name}: error: out of memory (the input is too large)", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"phri {name}: interrupted", file=sys.stderr)

@@ -26,8 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from phri import PhriError
+from phri import DomainError, PhriError
 from phri._core import MAX_LINKS
+from phri._files import atomic_file
 
 from .jsonable import nesting
 
@@ -181,9 +182,10 @@ def save(log: Log, path: str | os.PathLike, *, compress: bool = True) -> Path:
     arrays[_META_KEY] = np.array(meta_text)
     writer = np.savez_compressed if compress else np.savez
     try:
-        writer(p, **arrays)
+        with atomic_file(p) as tmp, tmp.open("wb") as fh:
+            writer(fh, **arrays)
     except OSError as exc:
-        raise PhriError(f"{p}: cannot write the log ({exc})") from exc
+        raise PhriError(f"{p}: cannot write the log ({exc.strerror or exc})") from exc
     return p
 
 
@@ -231,6 +233,11 @@ def load(path: str | os.PathLike) -> Log:
             signals = {k: _read_array(p, zf, k) for k in names}
     except PhriError:
         raise
+    except MemoryError:
+        raise DomainError(
+            f"{p}: out of memory reading the log (its signals need more than this process may "
+            "allocate)"
+        ) from None
     except (OSError, EOFError, zipfile.BadZipFile, zipfile.LargeZipFile) as exc:
         raise PhriError(
             f"{p}: corrupt or truncated log file ({type(exc).__name__}: {exc})"
@@ -412,4 +419,44 @@ def _check_meta(p: Path, meta: dict) -> tuple[list[str], int]:
                 )
         if "dt" not in meta or "n" not in meta:
             raise PhriError(f"{p}: an experiment log needs the metadata 'dt' and 'n'")
+        _check_thresholds(p, exp, number, meta["n"])
+    n = meta.get("n")
+    for where, hand in (
+        ("hand", meta.get("hand")),
+        ("scenario.hand", _get(meta, "scenario", "hand")),
+    ):
+        link = hand.get("link") if isinstance(hand, dict) else None
+        if link is not None and _is_int(n) and not (_is_int(link) and 0 <= link < n):
+            raise PhriError(
+                f"{p}: metadata '{where}.link': expected a link in 0…{n - 1}, got {link!r}"
+            )
     return names, ticks
+
+
+def _get(meta: dict, *keys: str) -> Any:
+    for k in keys:
+        meta = meta.get(k) if isinstance(meta, dict) else None
+    return meta
+
+
+def _check_thresholds(p: Path, exp: dict, number: int, n: int) -> None:
+    """An experiment's thresholds: one entry per residual it analyses (experiment 1: each of
+    `residuals`; experiment 2: exactly one), each n numbers > 0."""
+    thresholds = exp["thresholds"]
+    if number == 1:
+        missing = [k for k in exp["residuals"] if k not in thresholds]
+        if missing:
+            raise PhriError(
+                f"{p}: metadata 'phri_experiment.thresholds': no entry for the residual "
+                f"{missing[0]!r} (it has {sorted(thresholds)[:8]})"
+            )
+    elif len(thresholds) != 1:
+        raise PhriError(
+            f"{p}: metadata 'phri_experiment.thresholds': expected one entry, got {len(thresholds)}"
+        )
+    for key, v in thresholds.items():
+        if not (_numbers(v) and len(v) == n and all(x > 0 for x in v)):
+            raise PhriError(
+                f"{p}: metadata 'phri_experiment.thresholds.{key}': expected {n} numbers > 0, "
+                f"got {str(v)[:80]}"
+            )

@@ -16,9 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from phri import PhriError
+from phri import DomainError, PhriError
 
-__all__ = ["TORQUE_SIGNALS", "RobotLog"]
+__all__ = ["MAX_TIME", "TORQUE_SIGNALS", "RobotLog"]
+
+#: The largest magnitude of a sample time (s): about 31,700 years, far beyond any recording,
+#: small enough that every duration and period derived from the times stays finite.
+MAX_TIME = 1e12
 
 #: What a torque sample can mean (docs/residuals.md): applied over the period that follows it
 #: (a command) or the value of a continuous signal at its instant (a measurement).
@@ -130,6 +134,13 @@ class RobotLog:
                     f"{src}: {self._label(name, j)} is {kind} at {_rows(rows)}: drop or fill "
                     "those rows before the analysis"
                 )
+        big = np.abs(t) > MAX_TIME
+        if big.any():
+            k = int(np.argmax(big))
+            raise DomainError(
+                f"{src}: time ({self._label('t')}) is {float(t[k]):.6g} s at row {k}; times "
+                f"must be within ±{MAX_TIME:g} s (is the time unit right?)"
+            )
         steps_t = np.diff(t)
         if np.any(steps_t <= 0.0):
             k = int(np.argmax(steps_t <= 0.0)) + 1

@@ -21,7 +21,7 @@ from .experiment_figures import (
     result_figures,
     sensitivity_figure,
 )
-from .log_figures import log_figures
+from .log_figures import log_figures, validation_figures
 from .reproduction import ensure_writable, report_blocks, write_experiment, write_report
 from .safety import (
     benchmark_figure,
@@ -61,6 +61,7 @@ __all__ = [
     "sensitivity_figure",
     "stable_gain_figure",
     "sweep_figures",
+    "validation_figures",
     "write_analysis_report",
     "write_experiment",
     "write_report",
