@@ -20,6 +20,7 @@ nav:
   - Getting started: getting-started.md
   - Install: install.md
   - Real robot data: real-data.md
+  - From C and C++: embedding-c.md
   - The math:
       - Conventions: conventions.md
       - Dynamics: dynamics.md
@@ -37,7 +38,6 @@ nav:
       - Design decisions: design-notes.md
       - Core architecture: core-architecture.md
       - Performance: performance.md
-      - Embedding from C: embedding-c.md
   - API reference: api.md
 markdown_extensions:
   - admonition

@@ -1,5 +1,6 @@
 """The C and C++ examples (examples/c), compiled against the C ABI (crates/phri-c), give the
-same closed loop as the Python API with the same settings, to 1e-12.
+same closed loop as the Python API with the same settings, to 1e-12: hold_push.c,
+strategy_push.cpp, and the ros2_control-style controller class of ros2_control_style.cpp.
 
 Builds the static library with cargo and the examples with the system's C and C++ compilers;
 without them the tests are skipped, unless PHRI_REQUIRE_C_ABI=1 (as in CI), when that is a
@@ -45,25 +46,22 @@ def examples(tmp_path_factory):
     include = ROOT / "crates" / "phri-c" / "include"
     out = tmp_path_factory.mktemp("c_examples")
     src = ROOT / "examples" / "c"
-    built = {"c": out / "hold_push", "cpp": out / "strategy_push"}
+    built = {
+        "c": out / "hold_push",
+        "cpp": out / "strategy_push",
+        "ros2_control": out / "ros2_control_style",
+    }
     common = ["-O2", "-Wall", "-Wextra", "-Werror", "-pedantic", f"-I{include}"]
     libs = [str(lib), "-lm", "-lpthread", "-ldl"]
     subprocess.run(
         [tools["cc"], "-std=c99", *common, str(src / "hold_push.c"), *libs, "-o", built["c"]],
         check=True,
     )
-    subprocess.run(
-        [
-            tools["c++"],
-            "-std=c++17",
-            *common,
-            str(src / "strategy_push.cpp"),
-            *libs,
-            "-o",
-            built["cpp"],
-        ],
-        check=True,
-    )
+    for name, source in (("cpp", "strategy_push.cpp"), ("ros2_control", "ros2_control_style.cpp")):
+        subprocess.run(
+            [tools["c++"], "-std=c++17", *common, str(src / source), *libs, "-o", built[name]],
+            check=True,
+        )
     return built
 
 
@@ -80,16 +78,21 @@ def _max_difference(c, expected):
     return float(np.max(np.abs(c[worst] - expected[worst]))), worst
 
 
-def test_c_example_matches_python(examples):
-    c = _run_csv(examples["c"])
+def _hold_push_log():
+    """The Python run of hold_push.c's loop (and of the ros2_control-style controller's)."""
     arm = phri.PlanarArm.default()
     ctl = phri.Controller(arm, dt=1e-3, residual="momentum", threshold=0.2)
     ctl.set_reference([0.0, 0.6])
     plant = phri.Plant(arm, dt=1e-3, integrator="rk4")
     plant.set_state([0.0, 0.6], [0.0, 0.0])
-    theta = 0.6  # normal to link 1 at the held pose, as the example builds it
+    theta = 0.6  # normal to link 1 at the held pose, as the examples build it
     push = [10.0 * math.sin(theta), -10.0 * math.cos(theta)]
-    log = phri.simulate(ctl, plant, 2000, force=push, link=1, distance=0.3, t_on=0.5)
+    return phri.simulate(ctl, plant, 2000, force=push, link=1, distance=0.3, t_on=0.5)
+
+
+def test_c_example_matches_python(examples):
+    c = _run_csv(examples["c"])
+    log = _hold_push_log()
     expected = {
         "t": log["time"],
         "tau0": log["tau"][:, 0],
@@ -110,6 +113,29 @@ def test_c_example_matches_python(examples):
     first = int(np.argmax(c["active"] > 0))
     assert c["t"][first] == pytest.approx(0.501) and c["link"][-1] == 1.0
     assert c["valid"][-1] == 1.0
+
+
+def test_ros2_control_style_controller_matches_python(examples):
+    """The controller_interface-shaped class, driven through its life cycle and loaned
+    interfaces, commands the torques of the Python loop with the same settings."""
+    c = _run_csv(examples["ros2_control"])
+    log = _hold_push_log()
+    expected = {
+        "t": log["time"],
+        "tau0": log["tau"][:, 0],
+        "tau1": log["tau"][:, 1],
+        "active": log["active"].astype(float),
+        "link": log["link"].astype(float),
+    }
+    assert set(c) == set(expected)
+    diff, column = _max_difference(c, expected)
+    assert diff <= TOLERANCE, f"{column}: the controller and Python differ by {diff}"
+    assert np.max(np.abs(c["tau0"])) > 1.0  # the hold pushes back: the comparison has content
+    out = subprocess.run(
+        [examples["ros2_control"]], check=True, capture_output=True, text=True
+    ).stdout
+    assert "claimed joint0/position, joint0/velocity" in out
+    assert "detected at t = 0.501 s on link 1" in out
 
 
 def test_cpp_example_matches_python(examples):

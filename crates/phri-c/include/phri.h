@@ -40,6 +40,17 @@ typedef struct PhriEstimator PhriEstimator;
 // garbage length is refused without touching memory.
 #define PHRI_MAX_LINKS 1000
 
+// The version of the library a program is compiled against, as `#if`-testable macros in the
+// header: `PHRI_VERSION_MAJOR`.`PHRI_VERSION_MINOR`.`PHRI_VERSION_PATCH`. The version of the
+// library it runs with is `phri_version()`; a test keeps these equal to the crate version.
+#define PHRI_VERSION_MAJOR 0
+
+// The minor version of the header (see `PHRI_VERSION_MAJOR`).
+#define PHRI_VERSION_MINOR 1
+
+// The patch version of the header (see `PHRI_VERSION_MAJOR`).
+#define PHRI_VERSION_PATCH 0
+
 // The result of every fallible call. `PHRI_STATUS_OK` is 0; every other value is an error,
 // and `phri_last_error_message()` then says which argument and why.
 typedef enum PhriStatus {

@@ -68,6 +68,15 @@ pub use types::*;
 pub const PHRI_MAX_LINKS: usize = 1000;
 const _: () = assert!(PHRI_MAX_LINKS == phri_core::MAX_LINKS);
 
+/// The version of the library a program is compiled against, as `#if`-testable macros in the
+/// header: `PHRI_VERSION_MAJOR`.`PHRI_VERSION_MINOR`.`PHRI_VERSION_PATCH`. The version of the
+/// library it runs with is `phri_version()`; a test keeps these equal to the crate version.
+pub const PHRI_VERSION_MAJOR: u32 = 0;
+/// The minor version of the header (see `PHRI_VERSION_MAJOR`).
+pub const PHRI_VERSION_MINOR: u32 = 1;
+/// The patch version of the header (see `PHRI_VERSION_MAJOR`).
+pub const PHRI_VERSION_PATCH: u32 = 0;
+
 /// The version of the phri-core this library was built from, e.g. "0.1.0" (static storage).
 #[unsafe(no_mangle)]
 pub extern "C" fn phri_version() -> *const c_char {

@@ -754,3 +754,14 @@ fn an_overflowing_state_never_commands_a_torque() {
         arm::phri_arm_destroy(&mut arm);
     }
 }
+
+#[test]
+fn version_macros_are_the_crate_version() {
+    let part = |s: &str| s.parse::<u32>().unwrap();
+    assert_eq!(PHRI_VERSION_MAJOR, part(env!("CARGO_PKG_VERSION_MAJOR")));
+    assert_eq!(PHRI_VERSION_MINOR, part(env!("CARGO_PKG_VERSION_MINOR")));
+    assert_eq!(PHRI_VERSION_PATCH, part(env!("CARGO_PKG_VERSION_PATCH")));
+    let runtime = unsafe { CStr::from_ptr(phri_version()) }.to_str().unwrap();
+    let macros = format!("{PHRI_VERSION_MAJOR}.{PHRI_VERSION_MINOR}.{PHRI_VERSION_PATCH}");
+    assert_eq!(runtime, macros);
+}
