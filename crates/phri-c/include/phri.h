@@ -30,6 +30,7 @@
 
 /* Opaque handles. */
 typedef struct PhriArm PhriArm;
+typedef struct PhriArmWorkspace PhriArmWorkspace;
 typedef struct PhriController PhriController;
 typedef struct PhriPlant PhriPlant;
 typedef struct PhriObserver PhriObserver;
@@ -382,6 +383,49 @@ enum PhriStatus phri_arm_point_jacobian(const PhriArm *arm,
                                         double distance,
                                         double *jac,
                                         size_t jac_len);
+
+// Creates the scratch space of the arm queries for arms of `arm`'s size, so that the `_with`
+// queries (`phri_arm_mass_matrix_with`, ...) allocate nothing: create it at set-up, use it from
+// one thread at a time (one per thread), destroy it with `phri_arm_workspace_destroy`. It
+// serves every arm with the same number of links.
+enum PhriStatus phri_arm_workspace_new(const PhriArm *arm, PhriArmWorkspace **out);
+
+// Destroys the workspace in `*ws` and sets `*ws` to NULL (NULL: nothing).
+void phri_arm_workspace_destroy(PhriArmWorkspace **ws);
+
+// `phri_arm_mass_matrix` with the caller's workspace `ws` (made for an arm of this size):
+// the same checks and numbers, no allocation.
+enum PhriStatus phri_arm_mass_matrix_with(const PhriArm *arm,
+                                          PhriArmWorkspace *ws,
+                                          const double *q,
+                                          size_t n,
+                                          double *m,
+                                          size_t m_len);
+
+// `phri_arm_gravity_torque` with the caller's workspace `ws`: no allocation.
+enum PhriStatus phri_arm_gravity_torque_with(const PhriArm *arm,
+                                             PhriArmWorkspace *ws,
+                                             const double *q,
+                                             size_t n,
+                                             double *g);
+
+// `phri_arm_joint_positions` with the caller's workspace `ws`: no allocation.
+enum PhriStatus phri_arm_joint_positions_with(const PhriArm *arm,
+                                              PhriArmWorkspace *ws,
+                                              const double *q,
+                                              size_t n,
+                                              double *xy,
+                                              size_t xy_len);
+
+// `phri_arm_point_jacobian` with the caller's workspace `ws`: no allocation.
+enum PhriStatus phri_arm_point_jacobian_with(const PhriArm *arm,
+                                             PhriArmWorkspace *ws,
+                                             const double *q,
+                                             size_t n,
+                                             int64_t link,
+                                             double distance,
+                                             double *jac,
+                                             size_t jac_len);
 
 // The paper's motor limits (N·m) for an arm of `n` links, into `out` (`n` values): the value
 // of joint 0 on joint 0 and that of joint 1 on every further joint. For `torque_limit`.

@@ -1,13 +1,14 @@
-//! `PhriArm`: the planar arm model and its validated dynamics queries. The queries allocate
-//! their scratch space (they are for set-up and analysis, not for the 1 kHz loop, which the
-//! controller runs without allocating); an arm handle is never modified after creation, so it
-//! may be queried from several threads at once.
+//! `PhriArm`: the planar arm model and its validated dynamics queries. The plain queries
+//! allocate their scratch space (for set-up and analysis); the `_with` forms take a
+//! caller-owned `PhriArmWorkspace`, made once, and allocate nothing (for a real-time thread).
+//! An arm handle is never modified after creation, so it may be queried from several threads
+//! at once (with one workspace per thread for the `_with` forms).
 
-use phri_core::PlanarArm;
+use phri_core::{PlanarArm, Workspace};
 
 use crate::abi::{
-    Header, Object, Output, PhriStatus, check_count, check_n, create, destroy, input, place,
-    with_ref,
+    Failure, Header, Object, Output, PhriStatus, check_count, check_n, create, destroy, get, input,
+    place, with_mut, with_ref,
 };
 
 /// An opaque arm handle (see `phri_arm_new`).
@@ -193,6 +194,160 @@ pub unsafe extern "C" fn phri_arm_point_jacobian(
             let q = input(q, n, "q")?;
             let out = Output::new(jac, jac_len, "jac")?;
             out.write_finite(&a.point_jacobian(q, link, distance)?, "jac")
+        })
+    }
+}
+
+/// An opaque workspace for the arm queries of one arm size (see `phri_arm_workspace_new`).
+#[repr(C)]
+pub struct PhriArmWorkspace {
+    header: Header,
+    ws: Workspace,
+    /// Results are computed here and copied out only when they are valid, so that a refused
+    /// query writes nothing: n·n values, the largest result (at least 3n and 2(n + 1)).
+    scratch: Vec<f64>,
+}
+
+impl Object for PhriArmWorkspace {
+    const TAG: u64 = u64::from_le_bytes(*b"phriAWS1");
+    const NAME: &'static str = "PhriArmWorkspace";
+}
+
+impl PhriArmWorkspace {
+    /// The workspace's scratch and core workspace for `arm`, refused when it was made for an
+    /// arm of another size.
+    fn parts(
+        &mut self,
+        arm: &PlanarArm,
+        len: usize,
+    ) -> Result<(&mut Workspace, &mut [f64]), Failure> {
+        arm.check_workspace(&self.ws)?;
+        Ok((&mut self.ws, &mut self.scratch[..len]))
+    }
+}
+
+/// Creates the scratch space of the arm queries for arms of `arm`'s size, so that the `_with`
+/// queries (`phri_arm_mass_matrix_with`, ...) allocate nothing: create it at set-up, use it from
+/// one thread at a time (one per thread), destroy it with `phri_arm_workspace_destroy`. It
+/// serves every arm with the same number of links.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_arm_workspace_new(
+    arm: *const PhriArm,
+    out: *mut *mut PhriArmWorkspace,
+) -> PhriStatus {
+    unsafe {
+        create(out, || {
+            let a = &get(arm)?.inner;
+            let n = a.n();
+            let len = (n * n).max(3 * n).max(2 * (n + 1));
+            Ok(PhriArmWorkspace {
+                header: Header::new::<PhriArmWorkspace>(),
+                ws: Workspace::new(a),
+                scratch: phri_core::try_buffer("arm", "the workspace", len)?,
+            })
+        })
+    }
+}
+
+/// Destroys the workspace in `*ws` and sets `*ws` to NULL (NULL: nothing).
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_arm_workspace_destroy(ws: *mut *mut PhriArmWorkspace) {
+    unsafe { destroy(ws) }
+}
+
+/// `phri_arm_mass_matrix` with the caller's workspace `ws` (made for an arm of this size):
+/// the same checks and numbers, no allocation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_arm_mass_matrix_with(
+    arm: *const PhriArm,
+    ws: *mut PhriArmWorkspace,
+    q: *const f64,
+    n: usize,
+    m: *mut f64,
+    m_len: usize,
+) -> PhriStatus {
+    unsafe {
+        with_mut(ws, |w| {
+            let a = &get(arm)?.inner;
+            check_n("n", n, a.n())?;
+            check_n("m_len", m_len, n * n)?;
+            let q = input(q, n, "q")?;
+            let out = Output::new(m, m_len, "m")?;
+            let (ws, buf) = w.parts(a, m_len)?;
+            a.mass_matrix_with(q, ws, buf)?;
+            out.write_finite(buf, "m")
+        })
+    }
+}
+
+/// `phri_arm_gravity_torque` with the caller's workspace `ws`: no allocation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_arm_gravity_torque_with(
+    arm: *const PhriArm,
+    ws: *mut PhriArmWorkspace,
+    q: *const f64,
+    n: usize,
+    g: *mut f64,
+) -> PhriStatus {
+    unsafe {
+        with_mut(ws, |w| {
+            let a = &get(arm)?.inner;
+            check_n("n", n, a.n())?;
+            let q = input(q, n, "q")?;
+            let out = Output::new(g, n, "g")?;
+            let (ws, buf) = w.parts(a, n)?;
+            a.gravity_torque_with(q, ws, buf)?;
+            out.write_finite(buf, "g")
+        })
+    }
+}
+
+/// `phri_arm_joint_positions` with the caller's workspace `ws`: no allocation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_arm_joint_positions_with(
+    arm: *const PhriArm,
+    ws: *mut PhriArmWorkspace,
+    q: *const f64,
+    n: usize,
+    xy: *mut f64,
+    xy_len: usize,
+) -> PhriStatus {
+    unsafe {
+        with_mut(ws, |w| {
+            let a = &get(arm)?.inner;
+            check_n("n", n, a.n())?;
+            check_n("xy_len", xy_len, 2 * (n + 1))?;
+            let q = input(q, n, "q")?;
+            let out = Output::new(xy, xy_len, "xy")?;
+            let (ws, buf) = w.parts(a, xy_len)?;
+            a.joint_positions_with(q, ws, buf)?;
+            out.write_finite(buf, "xy")
+        })
+    }
+}
+
+/// `phri_arm_point_jacobian` with the caller's workspace `ws`: no allocation.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_arm_point_jacobian_with(
+    arm: *const PhriArm,
+    ws: *mut PhriArmWorkspace,
+    q: *const f64,
+    n: usize,
+    link: i64,
+    distance: f64,
+    jac: *mut f64,
+    jac_len: usize,
+) -> PhriStatus {
+    unsafe {
+        with_mut(ws, |w| {
+            let a = &get(arm)?.inner;
+            check_n("n", n, a.n())?;
+            check_n("jac_len", jac_len, 3 * n)?;
+            let q = input(q, n, "q")?;
+            let out = Output::new(jac, jac_len, "jac")?;
+            let (ws, buf) = w.parts(a, jac_len)?;
+            a.point_jacobian_with(q, link, distance, ws, buf)?;
+            out.write_finite(buf, "jac")
         })
     }
 }

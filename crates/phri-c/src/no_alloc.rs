@@ -277,6 +277,68 @@ fn the_c_step_path_allocates_nothing() {
             assert_eq!(count, 0, "n = {n}, {name}: {count} allocations");
         }
     }
+    // The arm queries through a workspace made beforehand, refused calls included.
+    for (arm, n) in [(arms[0], 2), (arms[1], 3)] {
+        let mut ws = null_mut();
+        unsafe { ok(phri_arm_workspace_new(arm, &mut ws)) };
+        let (mut mm, mut g, mut xy, mut jac) = ([0.0; 9], [0.0; 3], [0.0; 8], [0.0; 9]);
+        let bad = [f64::NAN; 3];
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        for k in 0..1000 {
+            let q = [0.001 * k as f64, 0.6, -0.4];
+            unsafe {
+                let qp = q.as_ptr();
+                ok(phri_arm_mass_matrix_with(
+                    arm,
+                    ws,
+                    qp,
+                    n,
+                    mm.as_mut_ptr(),
+                    n * n,
+                ));
+                ok(phri_arm_gravity_torque_with(arm, ws, qp, n, g.as_mut_ptr()));
+                let xy_len = 2 * (n + 1);
+                ok(phri_arm_joint_positions_with(
+                    arm,
+                    ws,
+                    qp,
+                    n,
+                    xy.as_mut_ptr(),
+                    xy_len,
+                ));
+                ok(phri_arm_point_jacobian_with(
+                    arm,
+                    ws,
+                    qp,
+                    n,
+                    1,
+                    0.2,
+                    jac.as_mut_ptr(),
+                    3 * n,
+                ));
+                let s = phri_arm_gravity_torque_with(arm, ws, bad.as_ptr(), n, g.as_mut_ptr());
+                assert_eq!(s, PhriStatus::Domain);
+            }
+        }
+        let count = ALLOCATIONS.load(Ordering::SeqCst) - before;
+        assert_eq!(
+            count, 0,
+            "n = {n}, arm queries with a workspace: {count} allocations"
+        );
+        // The plain queries allocate (else the count above could not tell the two apart).
+        let q = [0.1, 0.6, -0.4];
+        unsafe {
+            ok(phri_arm_mass_matrix(
+                arm,
+                q.as_ptr(),
+                n,
+                mm.as_mut_ptr(),
+                n * n,
+            ))
+        };
+        assert!(ALLOCATIONS.load(Ordering::SeqCst) > before);
+        unsafe { phri_arm_workspace_destroy(&mut ws) };
+    }
     unsafe {
         phri_arm_destroy(&mut arms[0]);
         phri_arm_destroy(&mut arms[1]);

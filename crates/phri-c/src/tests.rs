@@ -765,3 +765,108 @@ fn version_macros_are_the_crate_version() {
     let macros = format!("{PHRI_VERSION_MAJOR}.{PHRI_VERSION_MINOR}.{PHRI_VERSION_PATCH}");
     assert_eq!(runtime, macros);
 }
+
+/// The four arm queries through `ws` into fresh buffers: (M, g, joint positions, Jacobian of
+/// the point 0.25 m along link 1).
+fn queries_with(
+    arm: *const PhriArm,
+    ws: *mut PhriArmWorkspace,
+    q: &[f64],
+) -> [(PhriStatus, Vec<f64>); 4] {
+    let n = q.len();
+    let (mut mm, mut g, mut xy, mut jac) = (
+        vec![0.0; n * n],
+        vec![0.0; n],
+        vec![0.0; 2 * (n + 1)],
+        vec![0.0; 3 * n],
+    );
+    unsafe {
+        let qp = q.as_ptr();
+        let s = [
+            arm::phri_arm_mass_matrix_with(arm, ws, qp, n, mm.as_mut_ptr(), n * n),
+            arm::phri_arm_gravity_torque_with(arm, ws, qp, n, g.as_mut_ptr()),
+            arm::phri_arm_joint_positions_with(arm, ws, qp, n, xy.as_mut_ptr(), xy.len()),
+            arm::phri_arm_point_jacobian_with(arm, ws, qp, n, 1, 0.25, jac.as_mut_ptr(), 3 * n),
+        ];
+        [(s[0], mm), (s[1], g), (s[2], xy), (s[3], jac)]
+    }
+}
+
+#[test]
+fn the_workspace_queries_are_the_allocating_ones() {
+    let l3 = [0.5, 0.4, 0.3];
+    let m3 = [8.0, 3.0, 1.0];
+    let mut arms = [null_mut(); 2];
+    unsafe {
+        assert_eq!(arm::phri_arm_new_default(&mut arms[0]), PhriStatus::Ok);
+        let s = arm::phri_arm_new_uniform_rods(l3.as_ptr(), m3.as_ptr(), 3, 9.81, &mut arms[1]);
+        assert_eq!(s, PhriStatus::Ok);
+    }
+    let mut workspaces = [null_mut(); 2];
+    for (arm, ws) in arms.iter().zip(workspaces.iter_mut()) {
+        assert_eq!(
+            unsafe { arm::phri_arm_workspace_new(*arm, ws) },
+            PhriStatus::Ok
+        );
+    }
+    // Bit for bit the core's allocating queries, over several states through the same
+    // workspace (nothing of one call leaks into the next).
+    for (k, (arm, ws)) in arms.iter().zip(workspaces).enumerate() {
+        let core = unsafe { &(**arm).inner };
+        let n = core.n();
+        for step in 0..5 {
+            let q: Vec<f64> = (0..n)
+                .map(|i| 0.3 * step as f64 - 0.7 * i as f64 + 0.1)
+                .collect();
+            let [(s0, mm), (s1, g), (s2, xy), (s3, jac)] = queries_with(*arm, ws, &q);
+            assert_eq!(
+                [s0, s1, s2, s3],
+                [PhriStatus::Ok; 4],
+                "arm {k}: {}",
+                message()
+            );
+            assert_eq!(mm, core.mass_matrix(&q).unwrap());
+            assert_eq!(g, core.gravity_torque(&q).unwrap());
+            assert_eq!(xy, core.joint_positions(&q).unwrap().as_flattened());
+            assert_eq!(jac, core.point_jacobian(&q, 1, 0.25).unwrap());
+            assert!(g.iter().any(|&x| x != 0.0) || core.gravity() == 0.0);
+        }
+    }
+    // A workspace of another size is refused by name, and a refused call writes nothing.
+    let q = [0.1, 0.2];
+    let mut mm = [7.0; 4];
+    let s = unsafe {
+        arm::phri_arm_mass_matrix_with(arms[0], workspaces[1], q.as_ptr(), 2, mm.as_mut_ptr(), 4)
+    };
+    assert_eq!(s, PhriStatus::Shape);
+    assert_eq!(message(), "workspace: expected 2 values, got 3");
+    assert_eq!(mm, [7.0; 4]);
+    let nan = [f64::NAN, 0.2];
+    let s = unsafe {
+        arm::phri_arm_mass_matrix_with(arms[0], workspaces[0], nan.as_ptr(), 2, mm.as_mut_ptr(), 4)
+    };
+    assert_eq!(s, PhriStatus::Domain);
+    assert_eq!(mm, [7.0; 4]);
+    // Handles are type-checked both ways.
+    let s = unsafe {
+        arm::phri_arm_gravity_torque_with(arms[0], arms[0].cast(), q.as_ptr(), 2, mm.as_mut_ptr())
+    };
+    assert_eq!(s, PhriStatus::BadHandle);
+    let s = unsafe {
+        arm::phri_arm_gravity_torque_with(
+            workspaces[0].cast(),
+            workspaces[0],
+            q.as_ptr(),
+            2,
+            mm.as_mut_ptr(),
+        )
+    };
+    assert_eq!(s, PhriStatus::BadHandle);
+    for ws in workspaces.iter_mut() {
+        unsafe { arm::phri_arm_workspace_destroy(ws) };
+        assert!(ws.is_null());
+    }
+    for arm in arms.iter_mut() {
+        unsafe { arm::phri_arm_destroy(arm) };
+    }
+}

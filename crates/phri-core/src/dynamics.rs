@@ -8,7 +8,7 @@
 
 use crate::arm::{PlanarArm, SizedModel};
 use crate::dim::Dynamic;
-use crate::error::{Result, check_overflow_of_state};
+use crate::error::{Error, Result, check_len, check_overflow_of_state};
 use crate::model::Model;
 use crate::model::planar::PlanarWorkspace;
 use crate::specialise::{each_size, map_size, specialised_enum};
@@ -197,11 +197,33 @@ impl PlanarArm {
     /// `M(q)`, row-major n×n (kg·m²).
     pub fn mass_matrix(&self, q: &[f64]) -> Result<Vec<f64>> {
         self.check_state("q", q)?;
-        let mut ws = Workspace::new(self);
         let mut out = vec![0.0; self.n() * self.n()];
-        self.mass_matrix_into(q, &mut ws, &mut out);
-        check_overflow_of_state("M(q)", &out, &[("q", q)], &[])?;
+        self.mass_matrix_with(q, &mut Workspace::new(self), &mut out)?;
         Ok(out)
+    }
+
+    /// [`PlanarArm::mass_matrix`] into `out` (n·n values) with the caller's workspace `ws`: the
+    /// same checks and numbers, no allocation (the form for a real-time thread). `out` is
+    /// written even when the result overflows (the error says so).
+    pub fn mass_matrix_with(&self, q: &[f64], ws: &mut Workspace, out: &mut [f64]) -> Result<()> {
+        self.check_state("q", q)?;
+        self.check_workspace(ws)?;
+        check_len("out", out, self.n() * self.n())?;
+        self.mass_matrix_into(q, ws, out);
+        check_overflow_of_state("M(q)", out, &[("q", q)], &[])
+    }
+
+    /// `Ok` when `ws` was made for an arm of this one's size ([`Workspace::new`]).
+    pub fn check_workspace(&self, ws: &Workspace) -> Result<()> {
+        if ws.n() == self.n() {
+            Ok(())
+        } else {
+            Err(Error::Length {
+                arg: "workspace",
+                expected: self.n(),
+                got: ws.n(),
+            })
+        }
     }
 
     /// `C(q, qd)` in the Christoffel form, row-major n×n (kg·m²/s).
@@ -224,17 +246,29 @@ impl PlanarArm {
     /// `g(q) = ∂U/∂q` (N·m).
     pub fn gravity_torque(&self, q: &[f64]) -> Result<Vec<f64>> {
         self.check_state("q", q)?;
-        let out = if self.n() == 2 {
-            closed_form2::gravity_torque(self, q).to_vec()
-        } else {
-            let mut ws = Workspace::new(self);
-            self.update_kinematics(q, &mut ws);
-            let mut out = vec![0.0; self.n()];
-            self.gravity_into(&ws, &mut out);
-            out
-        };
-        check_overflow_of_state("g(q)", &out, &[("q", q)], &[])?;
+        let mut out = vec![0.0; self.n()];
+        self.gravity_torque_with(q, &mut Workspace::new(self), &mut out)?;
         Ok(out)
+    }
+
+    /// [`PlanarArm::gravity_torque`] into `out` (n values) with the caller's workspace: the same
+    /// checks and numbers, no allocation.
+    pub fn gravity_torque_with(
+        &self,
+        q: &[f64],
+        ws: &mut Workspace,
+        out: &mut [f64],
+    ) -> Result<()> {
+        self.check_state("q", q)?;
+        self.check_workspace(ws)?;
+        check_len("out", out, self.n())?;
+        if self.n() == 2 {
+            out.copy_from_slice(&closed_form2::gravity_torque(self, q));
+        } else {
+            self.update_kinematics(q, ws);
+            self.gravity_into(ws, out);
+        }
+        check_overflow_of_state("g(q)", out, &[("q", q)], &[])
     }
 
     /// `tau = M qdd + C qd + g` (N·m).

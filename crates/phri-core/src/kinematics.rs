@@ -6,7 +6,7 @@
 
 use crate::arm::PlanarArm;
 use crate::dynamics::{Workspace, with_model};
-use crate::error::Result;
+use crate::error::{Result, check_len, check_overflow_of_state};
 use crate::model::Model;
 
 impl PlanarArm {
@@ -61,42 +61,71 @@ impl PlanarArm {
     /// Positions of the base, every joint and the tip: `n + 1` rows of `(x, y)` in m.
     pub fn joint_positions(&self, q: &[f64]) -> Result<Vec<[f64; 2]>> {
         self.check_state("q", q)?;
-        let mut ws = Workspace::new(self);
-        self.update_kinematics(q, &mut ws);
-        let points = with_model!(self, &ws.inner, (m, w) => {
-            let mut points: Vec<[f64; 2]> = (0..self.n()).map(|i| m.joint_origin(w, i)).collect();
-            points.push(w.tip);
-            points
-        });
-        crate::error::check_overflow_of_state(
-            "the joint positions",
-            points.as_flattened(),
-            &[("q", q)],
-            &[],
-        )?;
+        let mut points = vec![[0.0; 2]; self.n() + 1];
+        self.joint_positions_with(q, &mut Workspace::new(self), points.as_flattened_mut())?;
         Ok(points)
+    }
+
+    /// [`PlanarArm::joint_positions`] into `out` (`2(n + 1)` values, rows `(x, y)`) with the
+    /// caller's workspace: the same checks and numbers, no allocation. `out` is written even
+    /// when the result overflows (the error says so).
+    pub fn joint_positions_with(
+        &self,
+        q: &[f64],
+        ws: &mut Workspace,
+        out: &mut [f64],
+    ) -> Result<()> {
+        self.check_state("q", q)?;
+        self.check_workspace(ws)?;
+        let n = self.n();
+        check_len("out", out, 2 * (n + 1))?;
+        self.update_kinematics(q, ws);
+        with_model!(self, &ws.inner, (m, w) => {
+            for i in 0..n {
+                out[2 * i..2 * i + 2].copy_from_slice(&m.joint_origin(w, i));
+            }
+            out[2 * n..].copy_from_slice(&w.tip);
+        });
+        check_overflow_of_state("the joint positions", out, &[("q", q)], &[])
     }
 
     /// The 3×n point Jacobian (rows vx, vy, omega_z) of the point at `distance` on `link`, as a
     /// row-major `3 * n` array. Columns above `link` are zero.
     pub fn point_jacobian(&self, q: &[f64], link: i64, distance: f64) -> Result<Vec<f64>> {
         self.check_state("q", q)?;
+        self.check_point(link, distance)?;
+        let mut jac = vec![0.0; 3 * self.n()];
+        self.point_jacobian_with(q, link, distance, &mut Workspace::new(self), &mut jac)?;
+        Ok(jac)
+    }
+
+    /// [`PlanarArm::point_jacobian`] into `out` (`3n` values, row-major) with the caller's
+    /// workspace: the same checks and numbers, no allocation.
+    pub fn point_jacobian_with(
+        &self,
+        q: &[f64],
+        link: i64,
+        distance: f64,
+        ws: &mut Workspace,
+        out: &mut [f64],
+    ) -> Result<()> {
+        self.check_state("q", q)?;
         let k = self.check_point(link, distance)?;
+        self.check_workspace(ws)?;
         let n = self.n();
-        let mut ws = Workspace::new(self);
-        self.update_kinematics(q, &mut ws);
-        let p = self.point_from_kinematics(&ws, k, distance);
-        let mut jac = vec![0.0; 3 * n];
+        check_len("out", out, 3 * n)?;
+        self.update_kinematics(q, ws);
+        let p = self.point_from_kinematics(ws, k, distance);
+        out.fill(0.0);
         with_model!(self, &ws.inner, (m, w) => {
             for i in 0..=k {
                 let o = m.joint_origin(w, i);
-                jac[i] = -(p[1] - o[1]);
-                jac[n + i] = p[0] - o[0];
-                jac[2 * n + i] = 1.0;
+                out[i] = -(p[1] - o[1]);
+                out[n + i] = p[0] - o[0];
+                out[2 * n + i] = 1.0;
             }
         });
-        crate::error::check_overflow_of_state("the point Jacobian", &jac, &[("q", q)], &[])?;
-        Ok(jac)
+        check_overflow_of_state("the point Jacobian", out, &[("q", q)], &[])
     }
 
     /// `J(q, link, distance)[:2]ᵀ F`: the joint torques a base-frame force F (N) at the point
