@@ -94,6 +94,19 @@ def test_help_is_there_for_a_newcomer(capsys):
     assert code == 0 and "--contact-distance" in out and "--residual" in out
 
 
+def test_version_is_the_package_version(capsys):
+    import phri
+
+    code, out, _ = run_main(capsys, "--version")
+    assert code == 0
+    assert out.strip() == f"phri {phri.__version__}"
+    assert phri.__version__.count(".") == 2  # MAJOR.MINOR.PATCH, from Cargo via maturin
+    proc = subprocess.run(
+        [sys.executable, "-m", "phri", "--version"], capture_output=True, text=True, timeout=60
+    )
+    assert proc.returncode == 0 and proc.stdout.strip() == f"phri {phri.__version__}"
+
+
 def test_no_command_prints_help_and_fails(capsys):
     code, _, err = run_main(capsys)
     assert code == 2

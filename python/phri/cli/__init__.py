@@ -1,10 +1,11 @@
 """The `phri` command line.
 
+    phri --version                                the version (phri.__version__)
     phri reproduce [--out DIR] [--quick]          the paper's two experiments and the report
     phri experiment 1|2 [--setup …] [--residual …] one experiment, plotted
     phri plot LOG.npz --out DIR                   the figures of a saved run
     phri collide [--case hand|clamping] …         one collision with every reaction, ISO/TS 15066
-    phri sweep --n N --out FILE.csv …             a Monte Carlo sweep (local cores or Dask)
+    phri sweep --n N --out FILE.db …              a Monte Carlo sweep (local cores or Dask)
     phri analyze LOG --robot ROBOT [--identify]   a recorded log: detections, estimates, report
     phri sim export SCENARIO --to PATH            a simulated run as CSV, Parquet or a ROS 2 bag
 
@@ -43,6 +44,11 @@ def build_parser() -> Parser:
             "then open results/report.html"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    from phri import __version__
+
+    parser.add_argument(
+        "--version", action="version", version=f"phri {__version__}", help="print the version"
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     experiments.register(sub)
