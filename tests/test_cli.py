@@ -44,6 +44,8 @@ def assert_one_error_line(err: str, *words: str) -> None:
         (["experiment", "1", "--kc", "3"], ["--kc"]),
         (["frobnicate"], ["frobnicate"]),
         (["plot", "missing.npz", "--out", "x"], ["missing.npz", "no such log file"]),
+        (["sweep", "--n", "2", "--out", "sweep.csv"], ["--out", "SQLite", "sweep.db"]),
+        (["sweep", "--n", "2", "--out", "runs.Parquet"], ["--out", "SQLite", "runs.db"]),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path, monkeypatch, argv, words):

@@ -281,7 +281,7 @@ def register(subparsers: Any) -> None:
     )
     sp.add_argument(
         "--out",
-        type=_db_path,
+        type=_sweep_out,
         metavar="FILE.db",
         help="the sweep database (SQLite, one row per run)",
     )
@@ -359,6 +359,19 @@ def _db_path(text: str) -> str:
         raise argparse.ArgumentTypeError("must be a file path, got an empty string")
     if Path(text).is_dir():
         raise argparse.ArgumentTypeError(f"{text} is a directory, not a database file")
+    return text
+
+
+def _sweep_out(text: str) -> str:
+    """An argparse type: the database a sweep writes, refused under a flat file's name (the
+    store is SQLite; `phri sweep export` writes CSV or Parquet)."""
+    p = Path(_db_path(text))
+    if p.suffix.lower() in (".csv", ".parquet"):
+        raise argparse.ArgumentTypeError(
+            f"the sweep writes an SQLite database, not {p.suffix.lower()[1:].upper()}: "
+            f"name it e.g. {p.with_suffix('.db')} and write {text} with "
+            f"`phri sweep export {p.with_suffix('.db')} --to {text}`"
+        )
     return text
 
 
