@@ -4,7 +4,7 @@ The sample is a simulated lab run of the default robot with paper-like sensors (
 19,200 lines with jitter, a 50 Hz tracking-loop velocity) and no joint friction (with friction,
 thresholds calibrated on the arm at rest do not cover the friction of the arm creeping back
 after the release: docs/real-data.md shows what to do about it): the arm holds
-q = (0, 0.6) rad; from 3 s a hand approaches, presses link 2 (code link 1) at 0.35 m with
+q = (0, 0.6) rad; from 3 s a hand approaches, presses link 1 at 0.35 m with
 10 N for 1.5 s, and withdraws; 2 s of holding follow. Written as CSV with phri's columns and 9
 significant digits, gzipped. `sample_scenario` is the run; `write_sample` rewrites the file.
 """

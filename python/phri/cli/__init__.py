@@ -40,8 +40,7 @@ def build_parser() -> Parser:
             "the simulated world and writes figures, a claims report and the raw logs."
         ),
         epilog=(
-            "Start with: phri reproduce --out results   (under 2 minutes), "
-            "then open results/report.html"
+            "Start with: phri reproduce --out results   (~30 s), then open results/report.html"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

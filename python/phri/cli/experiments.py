@@ -85,7 +85,8 @@ def register(sub: Any) -> None:
         help="run Experiment 1 or 2 once and plot it",
         description=(
             "Experiment 1: the arm holds q_d = (0, 0.6) rad, the hand presses near the tip of "
-            "link 2; compares the residuals, the force and the contact point. Experiment 2: the "
+            "link 1 (links numbered from 0); compares the residuals, the force and the contact "
+            "point. Experiment 2: the "
             "same press with the reaction strategy driven by --residual. Thresholds are "
             "calibrated first (see the calibration page of the documentation). Writes the log "
             "(.npz), the figures and metrics.json."
@@ -133,7 +134,7 @@ def register(sub: Any) -> None:
         default=None,
         metavar="D",
         help=(
-            f"where the hand presses on link 2, m from joint 2 (0 < D ≤ {link_length:g}; "
+            f"where the hand presses on link 1, m from joint 1 (0 < D ≤ {link_length:g}; "
             f"default {_default(e1, 'distance'):g})"
         ),
     )

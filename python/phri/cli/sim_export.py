@@ -16,7 +16,7 @@ __all__ = ["PRESETS", "register"]
 #: Scenario names accepted instead of a TOML file, with what they are.
 PRESETS = {
     "free-motion": "free motion along the calibration trajectory, 5 s (phri.sim.free_motion)",
-    "held-contact": "the arm holds, a hand presses link 2 (phri.sim.held_contact)",
+    "held-contact": "the arm holds, a hand presses link 1 (phri.sim.held_contact)",
     "obstacle": "the arm moves into a spring-mounted obstacle (phri.sim.obstacle_collision)",
     "sample": "the run of phri's sample log (phri.analysis.sample)",
 }
