@@ -201,3 +201,35 @@ def test_plot_any_sim_log(capsys, tmp_path):
         "plain_residuals.png",
     ]
     assert np.all([p.stat().st_size > 10_000 for p in pngs])
+
+
+@pytest.mark.parametrize(("target", "module"), [("run.parquet", "pyarrow"), ("run_bag", "rosbags")])
+def test_sim_export_names_the_missing_extra_before_running(
+    capsys, tmp_path, monkeypatch, target, module
+):
+    """Without the io extra's library, `sim export` refuses the output in one line that names
+    --to, the library and how to install it, before it runs the scenario; nothing is written."""
+    import time
+
+    monkeypatch.setitem(sys.modules, module, None)  # `import module` now fails, as if absent
+    t0 = time.perf_counter()
+    code, _, err = run_main(capsys, "sim", "export", "held-contact", "--to", str(tmp_path / target))
+    assert code == 2
+    assert_one_error_line(err, "--to", module, "io extra", ".[io]")
+    assert time.perf_counter() - t0 < 1.0  # refused up front: the run takes seconds
+    assert not (tmp_path / target).exists()
+
+
+def test_an_error_without_a_message_still_says_what_it_was(capsys, monkeypatch):
+    parser = cli.build_parser()
+    args = parser.parse_args(["plot", "x.npz", "--out", "o"])
+
+    def fail(_args):
+        raise OSError()
+
+    args.func = fail
+    monkeypatch.setattr(parser, "parse_args", lambda argv: args)
+    monkeypatch.setattr(cli, "build_parser", lambda: parser)
+    code, _, err = run_main(capsys, "plot", "x.npz", "--out", "o")
+    assert code == 1
+    assert err.strip() == "phri: error: OSError"

@@ -71,11 +71,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as exc:
         print(f"phri: error: {exc}", file=sys.stderr)
         return 2
-    except PhriError as exc:
-        print(f"phri: error: {exc}", file=sys.stderr)
-        return 1
-    except OSError as exc:
-        print(f"phri: error: {exc}", file=sys.stderr)
+    except (PhriError, OSError) as exc:
+        # An exception without a message still says what it was (never a bare "error:").
+        print(f"phri: error: {str(exc) or type(exc).__name__}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("phri: interrupted", file=sys.stderr)

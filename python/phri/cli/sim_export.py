@@ -93,6 +93,25 @@ def _scenario(name: str) -> Any:
         raise UsageError(str(exc)) from None
 
 
+#: The module each output format needs beyond the core, and its name in messages.
+_EXTRA_MODULES = {"parquet": ("pyarrow", "Parquet"), "bag": ("rosbags", "a ROS 2 bag")}
+
+
+def _require_extra(kind: str, target: Path) -> None:
+    """Refuses, before anything runs, an output whose library (the `io` extra) is missing."""
+    import importlib.util
+
+    if kind not in _EXTRA_MODULES:
+        return
+    module, what = _EXTRA_MODULES[kind]
+    if importlib.util.find_spec(module) is None:
+        raise UsageError(
+            f"--to {target}: writing {what} needs {module}, in phri's io extra: "
+            f"pip install '.[io]' from a clone, './phri-….whl[io]' from a wheel "
+            f"(or write .csv, which needs nothing more)"
+        )
+
+
 def _cmd_export(args: argparse.Namespace) -> int:
     from phri import PhriError, io, sim
 
@@ -104,6 +123,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     if args.digits is not None and kind != "csv":
         raise UsageError("--digits: only for CSV")
+    _require_extra(kind, target)
     if target.exists():
         raise UsageError(f"{target}: already exists")
     if not target.parent.is_dir():
