@@ -54,10 +54,15 @@ def analysis_figures(res: AnalysisResult, out: str | os.PathLike) -> dict[str, P
     fig, axes = figure(n, 1, width=9.5, height=2.6, sharex="col")
     for j in range(n):
         ax = axes[j, 0]
-        _shade(ax, t, run.replay["active"], color="#ffd8a8", alpha=0.6, label="detected")
+        # Three kinds of interval, told apart by shape as well as colour: detections shade the
+        # whole height, the true contact is a dark band along the top edge, the calibration
+        # window a blue band along the bottom edge.
+        _shade(ax, t, run.replay["active"], color="#f59f00", alpha=0.3, lw=0, label="detected")
         if contact is not None:
-            _shade(ax, t, contact, color="0.85", alpha=0.5, label="true contact")
-        ax.axvspan(*res.window, color="#d0ebff", alpha=0.5, label="calibration window")
+            _shade(ax, t, contact, ymin=0.93, ymax=1.0, color="#343a40", lw=0, label="true contact")
+        ax.axvspan(
+            *res.window, ymin=0.0, ymax=0.07, color="#339af0", lw=0, label="calibration window"
+        )
         for key, r in res.runs.items():
             ax.plot(
                 t,
@@ -72,7 +77,10 @@ def analysis_figures(res: AnalysisResult, out: str | os.PathLike) -> dict[str, P
         ax.axhline(-thr, color="black", lw=0.8, ls=":")
         ax.set_ylabel(f"joint {j} (N·m)")
         ax.grid(alpha=0.3)
-    legend(axes[0, 0], loc="upper left", ncol=2)
+        lo, hi = ax.get_ylim()  # room for the bands at the edges, clear of the data
+        ax.set_ylim(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo))
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 6), fontsize=8)
     axes[-1, 0].set_xlabel("time (s)")
     title(fig, "", "residual minus its bias, thresholds and detections")
     paths["residuals"] = save(fig, out_p, "residuals")
@@ -101,6 +109,21 @@ def analysis_figures(res: AnalysisResult, out: str | os.PathLike) -> dict[str, P
     ax.set_ylabel("contact point along the link (m)")
     ax.grid(alpha=0.3)
     legend(ax)
+    if not valid.any():
+        # Nothing detected, so nothing estimated: say so rather than leave empty axes.
+        for ax in axes[0]:
+            ax.set_xlim(t[0], t[-1])
+            ax.text(
+                0.5,
+                0.5,
+                "no collision detected:\nno contact estimate",
+                transform=ax.transAxes,
+                ha="center",
+                va="center",
+                fontsize=12,
+                color="0.25",
+                bbox={"facecolor": "white", "edgecolor": "0.7", "boxstyle": "round,pad=0.5"},
+            )
     title(fig, "", f"contact estimate ({res.settings['estimator']['estimator']})")
     paths["contact"] = save(fig, out_p, "contact")
 
@@ -289,7 +312,8 @@ def analysis_blocks(res: AnalysisResult, figures: dict[str, Path], out: Path) ->
     blocks.append(Heading("Figures"))
     captions = {
         "residuals": "Momentum residual minus its bias per joint, ± the calibrated thresholds; "
-        "detections shaded orange, true contacts grey, the calibration window blue.",
+        "detections shaded orange, the true contact a dark band along the top edge, the "
+        "calibration window a blue band along the bottom edge.",
         "contact": "The contact estimate while a collision is detected: force magnitude and "
         "point along the isolated link, with the measured values when the log has them.",
         "identification": "Joint torques on the calibration window: measured, and the inverse "

@@ -19,9 +19,11 @@ from .robustness_figure import robustness_figure
 from .style import (
     COLORS,
     JOINT_NAMES,
+    PAPER_JOINT_NAMES,
     TRUE_STYLE,
     color,
     figure,
+    figure_legend,
     legend,
     measured_force,
     ordered,
@@ -121,14 +123,15 @@ def experiment1_figures(
             ax.plot(t, r.log.contact_tau[:, j], label="true J_cᵀF (force sensor)", **TRUE_STYLE)
             window(ax, t, r.windows)
             ax.set_xlabel("time (s)")
-            ax.set_ylabel(f"tau_ext, {JOINT_NAMES[j]} (N·m)")
+            ax.set_ylabel(f"tau_ext on {JOINT_NAMES[j]} (N·m)")
             ax.set_title(setup_title(name), fontsize=10)
             ax.grid(alpha=0.3)
-            legend(ax, loc="lower left")
+        figure_legend(fig, axes[0, 0])
         title(
             fig,
             number,
-            f"Experiment 1: estimated contact torque on {JOINT_NAMES[j]}, momentum vs error-based",
+            f"Experiment 1: estimated contact torque on {JOINT_NAMES[j]} ({PAPER_JOINT_NAMES[j]}), "
+            "momentum vs error-based",
         )
         paths[fid] = save(fig, out_p, fid)
 

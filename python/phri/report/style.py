@@ -3,8 +3,9 @@ joint names, and the small helpers that make, title, annotate and save a figure.
 
 Figures are drawn on the non-interactive Agg canvas without pyplot, so no global matplotlib
 state is touched. Conventions: time in s, torques in N·m, forces in N, distances in m or cm as
-labelled; the true value (force sensor, J_cᵀF) is a black dashed line; the paper's joint and
-link numbers (1, 2) are used in titles, the code's (0, 1) in parentheses.
+labelled; the true value (force sensor, J_cᵀF) is a black dashed line; joints and links are
+numbered from 0 as in the code, and a title that reproduces a paper figure adds the paper's
+number ("joint 0, the paper's joint 1").
 """
 
 from __future__ import annotations
@@ -29,10 +30,12 @@ __all__ = [
     "DPI",
     "JOINT_NAMES",
     "ORDER",
+    "PAPER_JOINT_NAMES",
     "SETUP_TITLES",
     "TRUE_STYLE",
     "color",
     "figure",
+    "figure_legend",
     "legend",
     "measured_force",
     "ordered",
@@ -69,7 +72,10 @@ TRUE_STYLE = {"color": "black", "linestyle": "--", "linewidth": 1.6}
 DPI = 110
 
 
-JOINT_NAMES = ("joint 1 (code joint 0)", "joint 2 (code joint 1)")
+#: Joints as the code numbers them (from 0), for axis labels; `PAPER_JOINT_NAMES` for titles
+#: that cite a figure of the paper, which numbers them from 1.
+JOINT_NAMES = ("joint 0", "joint 1")
+PAPER_JOINT_NAMES = ("the paper's joint 1", "the paper's joint 2")
 
 
 SETUP_TITLES = {
@@ -124,6 +130,14 @@ def setup_title(name: str) -> str:
 
 def legend(ax: Axes, **kw: Any) -> None:
     ax.legend(fontsize=8, loc=kw.pop("loc", "best"), framealpha=0.85, **kw)
+
+
+def figure_legend(fig: Figure, ax: Axes, *, ncol: int | None = None) -> None:
+    """One legend for the whole figure, below the panels (off the data), from `ax`'s lines."""
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(
+        handles, labels, loc="outside lower center", ncol=ncol or min(len(labels), 6), fontsize=8
+    )
 
 
 def measured_force(log: Log) -> np.ndarray:
