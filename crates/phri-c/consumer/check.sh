@@ -75,6 +75,12 @@ for exe in "$work"/bin/*; do
         *_static) [ -z "$needed" ] || { echo "$exe: links $needed, not libphri.a" >&2; exit 1; } ;;
         *) [ "$needed" = "$soname" ] || { echo "$exe: NEEDED '$needed', not $soname" >&2; exit 1; } ;;
     esac
-    printf '%-28s NEEDED %-16s ' "$(basename "$exe")" "${needed:--}"
+    # The only directory recorded for finding it is the installed one (or none, static).
+    runpath="$(readelf -d "$exe" | sed -n 's/.*(\(RUNPATH\|RPATH\)).*\[\(.*\)\]/\2/p')"
+    case "$exe" in
+        *_static) ;;
+        *) [ "$runpath" = "$lib" ] || { echo "$exe: RUNPATH '$runpath', not $lib" >&2; exit 1; } ;;
+    esac
+    printf '%-26s NEEDED %-15s RUNPATH %s\n    ' "$(basename "$exe")" "${needed:--}" "${runpath:--}"
     "$exe"
 done

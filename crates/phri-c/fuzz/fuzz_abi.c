@@ -315,6 +315,24 @@ static void one_call(Bytes *b) {
       s = check(phri_arm_point_jacobian(a, q, k, (int64_t)(u8(b) % 6) - 1, value(b), o,
                                         u8(b) % 3 ? 3 * n : 4),
                 "jacobian");
+      /* The same through a workspace: made for this arm or for another (of another size),
+       * or a handle of the wrong type in its place. */
+      PhriArmWorkspace *ws = NULL;
+      const PhriArm *wa = u8(b) % 4 ? a : PICK(b, arms, PhriArm);
+      s = check(phri_arm_workspace_new(wa, &ws), "workspace_new");
+      if (s != PHRI_STATUS_OK && ws != NULL) fail("workspace_new", "out written on failure");
+      PhriArmWorkspace *w = u8(b) % 8 ? ws : (PhriArmWorkspace *)(void *)arms[slot];
+      s = check(phri_arm_mass_matrix_with(a, w, q, k, o, want), "mass_matrix_with");
+      if (s == PHRI_STATUS_OK) all_finite(o, n * n, "mass_matrix_with");
+      s = check(phri_arm_gravity_torque_with(a, w, q, k, o), "gravity_with");
+      if (s == PHRI_STATUS_OK) all_finite(o, n, "gravity_with");
+      s = check(phri_arm_joint_positions_with(a, w, q, k, o, u8(b) % 3 ? 2 * (n + 1) : 5),
+                "positions_with");
+      s = check(phri_arm_point_jacobian_with(a, w, q, k, (int64_t)(u8(b) % 6) - 1, value(b), o,
+                                             u8(b) % 3 ? 3 * n : 4),
+                "jacobian_with");
+      phri_arm_workspace_destroy(&ws);
+      if (ws != NULL) fail("workspace_destroy", "pointer not cleared");
       break;
     }
     case 4: case 5: { /* controller */
