@@ -18,8 +18,10 @@
 # sets it at link time).
 #
 # Why a script and not cargo-c itself: `cargo install cargo-c` compiles cargo as a library,
-# with its ~290 dependencies (among them libgit2 and curl from C sources, and OpenSSL's, whose
-# development files it needs), on every clean CI machine; and Debian's packaged cargo-c
+# with its dependencies (among them libgit2 and curl from C sources, and OpenSSL's, whose
+# development files it needs), on every clean CI machine: on a shared 2-core machine 0.10.24
+# (the newest that builds with rustc 1.95; 0.10.26 needs 1.97) had compiled 348 crates and was
+# still building after 30 min (docs/embedding-c.md); and Debian's packaged cargo-c
 # (0.9.14 in bookworm) predates the current manifest format: `cargo cbuild` stops at this
 # workspace's `resolver = "3"`. The script does the same few steps with cargo, install(1) and
 # ln(1) in seconds; it installs the names and layout `cargo cinstall --prefix PREFIX` uses
