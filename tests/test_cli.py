@@ -44,6 +44,8 @@ def assert_one_error_line(err: str, *words: str) -> None:
         (["experiment", "1", "--kc", "3"], ["--kc"]),
         (["frobnicate"], ["frobnicate"]),
         (["plot", "missing.npz", "--out", "x"], ["missing.npz", "no such log file"]),
+        (["sweep", "--n", "2", "--out", "sweep.csv"], ["--out", "SQLite", "sweep.db"]),
+        (["sweep", "--n", "2", "--out", "runs.Parquet"], ["--out", "SQLite", "runs.db"]),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path, monkeypatch, argv, words):
@@ -92,6 +94,19 @@ def test_help_is_there_for_a_newcomer(capsys):
     assert code == 0 and "--quick" in out and "report.html" in out
     code, out, _ = run_main(capsys, "experiment", "--help")
     assert code == 0 and "--contact-distance" in out and "--residual" in out
+
+
+def test_version_is_the_package_version(capsys):
+    import phri
+
+    code, out, _ = run_main(capsys, "--version")
+    assert code == 0
+    assert out.strip() == f"phri {phri.__version__}"
+    assert phri.__version__.count(".") == 2  # MAJOR.MINOR.PATCH, from Cargo via maturin
+    proc = subprocess.run(
+        [sys.executable, "-m", "phri", "--version"], capture_output=True, text=True, timeout=60
+    )
+    assert proc.returncode == 0 and proc.stdout.strip() == f"phri {phri.__version__}"
 
 
 def test_no_command_prints_help_and_fails(capsys):
@@ -186,3 +201,35 @@ def test_plot_any_sim_log(capsys, tmp_path):
         "plain_residuals.png",
     ]
     assert np.all([p.stat().st_size > 10_000 for p in pngs])
+
+
+@pytest.mark.parametrize(("target", "module"), [("run.parquet", "pyarrow"), ("run_bag", "rosbags")])
+def test_sim_export_names_the_missing_extra_before_running(
+    capsys, tmp_path, monkeypatch, target, module
+):
+    """Without the io extra's library, `sim export` refuses the output in one line that names
+    --to, the library and how to install it, before it runs the scenario; nothing is written."""
+    import time
+
+    monkeypatch.setitem(sys.modules, module, None)  # `import module` now fails, as if absent
+    t0 = time.perf_counter()
+    code, _, err = run_main(capsys, "sim", "export", "held-contact", "--to", str(tmp_path / target))
+    assert code == 2
+    assert_one_error_line(err, "--to", module, "io extra", ".[io]")
+    assert time.perf_counter() - t0 < 1.0  # refused up front: the run takes seconds
+    assert not (tmp_path / target).exists()
+
+
+def test_an_error_without_a_message_still_says_what_it_was(capsys, monkeypatch):
+    parser = cli.build_parser()
+    args = parser.parse_args(["plot", "x.npz", "--out", "o"])
+
+    def fail(_args):
+        raise OSError()
+
+    args.func = fail
+    monkeypatch.setattr(parser, "parse_args", lambda argv: args)
+    monkeypatch.setattr(cli, "build_parser", lambda: parser)
+    code, _, err = run_main(capsys, "plot", "x.npz", "--out", "o")
+    assert code == 1
+    assert err.strip() == "phri: error: OSError"

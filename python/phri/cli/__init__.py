@@ -1,10 +1,11 @@
 """The `phri` command line.
 
+    phri --version                                the version (phri.__version__)
     phri reproduce [--out DIR] [--quick]          the paper's two experiments and the report
     phri experiment 1|2 [--setup …] [--residual …] one experiment, plotted
     phri plot LOG.npz --out DIR                   the figures of a saved run
     phri collide [--case hand|clamping] …         one collision with every reaction, ISO/TS 15066
-    phri sweep --n N --out FILE.csv …             a Monte Carlo sweep (local cores or Dask)
+    phri sweep --n N --out FILE.db …              a Monte Carlo sweep (local cores or Dask)
     phri analyze LOG --robot ROBOT [--identify]   a recorded log: detections, estimates, report
     phri sim export SCENARIO --to PATH            a simulated run as CSV, Parquet or a ROS 2 bag
 
@@ -39,10 +40,14 @@ def build_parser() -> Parser:
             "the simulated world and writes figures, a claims report and the raw logs."
         ),
         epilog=(
-            "Start with: phri reproduce --out results   (under 2 minutes), "
-            "then open results/report.html"
+            "Start with: phri reproduce --out results   (~30 s), then open results/report.html"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    from phri import __version__
+
+    parser.add_argument(
+        "--version", action="version", version=f"phri {__version__}", help="print the version"
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     experiments.register(sub)
@@ -63,17 +68,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     from phri._files import bounded
 
     def say(exc: BaseException) -> None:
-        print(f"phri: error: {bounded(' '.join(str(exc).split()))}", file=sys.stderr)
+        # An exception without a message still says what it was (never a bare "error:").
+        text = " ".join(str(exc).split()) or type(exc).__name__
+        print(f"phri: error: {bounded(text)}", file=sys.stderr)
 
     try:
         return int(args.func(args))
     except UsageError as exc:
         say(exc)
         return 2
-    except PhriError as exc:
-        say(exc)
-        return 1
-    except OSError as exc:
+    except (PhriError, OSError) as exc:
         say(exc)
         return 1
     except MemoryError:
