@@ -169,7 +169,8 @@ def test_detector_isolates_each_link_of_a_five_link_arm():
 
 
 def test_collision_detector_hysteresis_and_timing():
-    det = phri.CollisionDetector([1.0, 0.5], release=[0.5, 0.25], dt=0.01)
+    # The level hysteresis alone (no release delay): the first update below release ends it.
+    det = phri.CollisionDetector([1.0, 0.5], release=[0.5, 0.25], dt=0.01, release_delay=0.0)
     seq = [[0.2, 0.1], [1.2, 0.1], [0.7, 0.3], [0.4, 0.1], [0.1, 0.6]]
     active = [det.update(r) for r in seq]
     assert active == [False, True, True, False, True]
@@ -178,6 +179,21 @@ def test_collision_detector_hysteresis_and_timing():
     assert det.release_time == pytest.approx(0.03)
     with pytest.raises(phri.PhriError, match=r"release"):
         phri.CollisionDetector(1.0, release=2.0)
+
+
+def test_collision_detector_defaults_to_half_the_threshold_for_50_ms():
+    """By default a collision ends only after every residual has stayed below half its
+    threshold for 50 ms: a shorter dip keeps it (one detection), a longer one ends it."""
+    dt = 0.001
+    det = phri.CollisionDetector([1.0, 0.5], dt=dt)
+    assert det.release == [0.5, 0.25]
+    below = round(0.05 / dt)
+    seq = [[1.2, 0.0]] + [[0.3, 0.1]] * (below - 1) + [[0.7, 0.0]] + [[0.3, 0.1]] * below
+    active = [det.update(r) for r in seq]
+    assert all(active[: 2 * below]) and not active[-1]
+    assert det.detections == 1
+    with pytest.raises(phri.PhriError, match="release_delay"):
+        phri.CollisionDetector(1.0, release_delay=-1.0)
 
 
 def test_stop_reaction_latches_until_resume():
@@ -330,10 +346,12 @@ def test_state_row_matches_the_getters():
     phri.simulate(ctl, plant, 400, force=normal_push(6.0), link=1, distance=0.3, t_on=0.1)
     row = dict(zip(ctl.state_layout, ctl.state_row(), strict=True))
     e = ctl.estimate
-    assert len(row) == 3 * 2 + 13
+    assert len(row) == 4 * 2 + 13
     np.testing.assert_array_equal(
         [row["r_momentum[0]"], row["r_momentum[1]"]], ctl.momentum_residual
     )
+    # No reaction filter: the estimate a reaction would act on is the residual in use.
+    np.testing.assert_array_equal([row["r_reaction[0]"], row["r_reaction[1]"]], ctl.residual)
     np.testing.assert_array_equal([row["r_error[0]"], row["r_error[1]"]], ctl.error_residual)
     np.testing.assert_array_equal([row["reference[0]"], row["reference[1]"]], ctl.reference)
     assert row["active"] == 1.0 and row["link"] == 1.0 == row["est_link"]

@@ -741,7 +741,8 @@ class Controller:
         """Starts over at the measured state: observer (p_0), detector, estimator, clock."""
 
     def resume(self) -> None:
-        """Clears a latched stop: the nominal reference is tracked again from the next tick."""
+        """Clears a latched reaction (stop, reflex hold, brake, impedance): the nominal reference is
+        tracked again from the next tick."""
 
     def capture_bias(self) -> None:
         """Starts a bias capture of ``bias_window`` s (arm at rest and free)."""
@@ -870,7 +871,8 @@ class Controller:
 
     @property
     def latched(self) -> bool:
-        """Whether a "stop" (or the hold after a "reflex") is latched."""
+        """Whether the reaction is latched (a "stop", the hold after a "reflex", a "brake" or an
+        "impedance" once engaged)."""
 
     @property
     def link(self) -> int | None:

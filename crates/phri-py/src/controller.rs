@@ -275,7 +275,8 @@ impl PyController {
         })
     }
 
-    /// Clears a latched stop: the nominal reference is tracked again from the next tick.
+    /// Clears a latched reaction (stop, reflex hold, brake, impedance): the nominal reference is
+    /// tracked again from the next tick.
     #[pyo3(signature = (**kwargs))]
     fn resume(slf: &Bound<'_, Self>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
         crate::entry::guard("Controller.resume", || {
@@ -642,8 +643,8 @@ impl PyController {
         let this = lock(slf)?;
         Ok(this.inner.is_active())
     }
-    /// Whether a "stop" (or the hold after a "reflex") is latched: the arm keeps the position
-    /// it had when the reaction engaged until `resume()` or `reset()`.
+    /// Whether the reaction is latched (a "stop", the hold after a "reflex", a "brake" or an
+    /// "impedance" once engaged): it keeps acting until `resume()` or `reset()`.
     #[getter]
     fn latched(slf: &Bound<'_, Self>) -> PyResult<bool> {
         let this = lock(slf)?;

@@ -537,24 +537,19 @@ def _benchmark(args: argparse.Namespace, limits: Any) -> int:
     )
     print(report.format_benchmark(summary))
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        doc = {"summary": summary, "rows": rows, "limits": str(limits.path)}
-        (out / "benchmark.json").write_text(
-            json.dumps(doc, indent=1, default=float) + "\n", encoding="utf-8"
-        )
-        plot = report.benchmark_figure(rows, out / "benchmark.png")
-        # The paper's strategy on the momentum residual: its stable K_C against tissue.
         import phri
+        from phri._files import write_text
         from phri.safety.stability import stable_gain_region
 
+        out.mkdir(parents=True, exist_ok=True)
+        plot = report.benchmark_figure(rows, out / "benchmark.png")
+        # The paper's strategy on the momentum residual: its stable K_C against tissue.
         arm = phri.PlanarArm.default()
         strategy = phri.Controller(arm, residual="momentum", reaction="strategy")
         region = stable_gain_region(strategy, arm, gain=float(strategy.kc[0]))
         kc_plot = report.stable_gain_figure(region, out / "stable_kc.png")
-        doc["stable_kc"] = region
-        (out / "benchmark.json").write_text(
-            json.dumps(doc, indent=1, default=float) + "\n", encoding="utf-8"
-        )
+        doc = {"summary": summary, "rows": rows, "limits": str(limits.path), "stable_kc": region}
+        write_text(out / "benchmark.json", json.dumps(doc, indent=1, default=float) + "\n")
         print(f"wrote {out}/benchmark.json, {plot.name} and {kc_plot.name}")
     return 0
 

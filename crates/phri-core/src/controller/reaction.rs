@@ -6,6 +6,11 @@
 //! progress and decays back to zero after the release, so that the reference moves smoothly
 //! both ways.
 //!
+//! The impedance and the brake are latched too: once engaged they stay until `resume` or
+//! `reset`. An impedance that released with the residual switched back to the stiff
+//! computed-torque law, pressed the part again and re-engaged: it hammered a clamped part
+//! 8–37 times in the collision benchmark.
+//!
 //! A stop, and the hold after a reflex, is latched: it keeps the position of the arm when the
 //! reaction engaged until `resume` or `reset`, even if the residual falls below release (resuming
 //! then would drive the arm straight back into whatever it hit) and even if a new contact starts
@@ -222,7 +227,12 @@ impl<D: Dim> ReactionStage<D> {
     ) {
         let n = self.dim.n();
         self.tracked.copy_from(nominal);
-        if active && matches!(self.law, Law::Stop | Law::Reflex { .. } | Law::Brake { .. }) {
+        if active
+            && matches!(
+                self.law,
+                Law::Stop | Law::Reflex { .. } | Law::Brake { .. } | Law::Impedance { .. }
+            )
+        {
             self.latched = true;
         }
         let mut law_done = false;
