@@ -246,6 +246,13 @@ def test_benchmark_judges_each_reaction_against_no_reaction() -> None:
         assert rec["robot_mass_kg"] > 0.0
     # The paper's strategy hammers the clamped hand.
     assert by[("strategy", True)]["contacts"] > 1
+    impacts = col.first_impact_limits(rows)
+    assert set(impacts) == {"hand_free", "hand_clamped"}
+    for clamped in (False, True):
+        none = by[("none", clamped)]
+        e = impacts[f"hand_{'clamped' if clamped else 'free'}"]
+        assert e["permissible_speed_m_s"] == none["permissible_speed_m_s"]
+        assert e["measured_ok_up_to_m_s"] == (0.25 if none["first_impact_ok"] else None)
     summary = col.benchmark_summary(rows)
     assert summary[f"{col.RECOMMENDED_REACTION}_clamped"]["pass_rate"] == 1.0
     assert summary["none_clamped"]["pass_rate"] == 0.0

@@ -536,6 +536,9 @@ def _benchmark(args: argparse.Namespace, limits: Any) -> int:
         f"sensors {sensors}; recommended reaction: {col.RECOMMENDED_REACTION}"
     )
     print(report.format_benchmark(summary))
+    impacts = col.first_impact_limits(rows)
+    print("The passive first impact (no reaction changes it):")
+    print(report.format_first_impacts(impacts))
     if out is not None:
         import phri
         from phri._files import write_text
@@ -548,7 +551,13 @@ def _benchmark(args: argparse.Namespace, limits: Any) -> int:
         strategy = phri.Controller(arm, residual="momentum", reaction="strategy")
         region = stable_gain_region(strategy, arm, gain=float(strategy.kc[0]))
         kc_plot = report.stable_gain_figure(region, out / "stable_kc.png")
-        doc = {"summary": summary, "rows": rows, "limits": str(limits.path), "stable_kc": region}
+        doc = {
+            "summary": summary,
+            "first_impacts": impacts,
+            "rows": rows,
+            "limits": str(limits.path),
+            "stable_kc": region,
+        }
         write_text(out / "benchmark.json", json.dumps(doc, indent=1, default=float) + "\n")
         print(f"wrote {out}/benchmark.json, {plot.name} and {kc_plot.name}")
     return 0

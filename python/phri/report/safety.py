@@ -28,6 +28,7 @@ __all__ = [
     "benchmark_figure",
     "collision_force_figure",
     "format_benchmark",
+    "format_first_impacts",
     "stable_gain_figure",
     "sweep_figures",
     "write_sweep_report",
@@ -178,6 +179,22 @@ def format_benchmark(summary: dict) -> str:
         peaks = " / ".join(f"{s['median_peak_after_n']:.0f}" if s else "-" for s in (free, clamp))
         lines.append(
             f"{r:>10}  {rate(free):>9}  {rate(clamp):>12}  {worse:>15}  {contacts:>14}  {peaks:>26}"
+        )
+    return "\n".join(lines)
+
+
+def format_first_impacts(limits: dict) -> str:
+    """`phri.safety.collisions.first_impact_limits` as a table: per part and case, the arm's
+    effective mass, the computed speed limit of a free impact and the measured one."""
+    lines = [
+        f"{'part':>17}  {'robot mass kg':>13}  {'ISO speed limit m/s':>19}  "
+        f"{'measured within limit up to m/s':>31}"
+    ]
+    for key, e in limits.items():
+        measured = e["measured_ok_up_to_m_s"]
+        lines.append(
+            f"{key:>17}  {e['robot_mass_kg']:>13.2f}  {e['permissible_speed_m_s']:>19.2f}  "
+            f"{'-' if measured is None else f'{measured:g}':>31}"
         )
     return "\n".join(lines)
 

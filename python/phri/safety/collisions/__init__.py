@@ -50,6 +50,7 @@ from .benchmark import (
     YIELDING_REACTIONS,
     benchmark_summary,
     collision_benchmark,
+    first_impact_limits,
 )
 from .build import BuiltCase, build_case
 from .cases import BODY_PARTS, REACTIONS, BodyPart, CollisionCase, clamping, hand_collision
@@ -82,6 +83,7 @@ __all__ = [
     "collision_metrics",
     "compare_reactions",
     "contact_count",
+    "first_impact_limits",
     "hand_collision",
     "run_case",
 ]

@@ -46,6 +46,7 @@ __all__ = [
     "YIELDING_REACTIONS",
     "benchmark_summary",
     "collision_benchmark",
+    "first_impact_limits",
 ]
 
 #: Approach speeds of the grid (m/s).
@@ -161,6 +162,33 @@ def collision_benchmark(
                 per[r].update(_verdict(per[r], none_after))
                 rows.append(per[r])
     return rows
+
+
+def first_impact_limits(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Per body part and free/clamped case (one pose each): the arm's effective mass there, the
+    approach speed up to which a free impact stays within the transient limit by the ISO/TS
+    15066 energy model (computed), and the highest grid speed whose measured first impact (the
+    passive part, with no reaction: "none") stayed within it (measured; None: not even the
+    slowest). The two need not agree: the computed limit is the standard's two-body model (the
+    region's effective mass behind its spring, a free impact), the measured one the simulated
+    part (a light surface on the region's spring in series with its support, or clamped)."""
+    out: dict[str, Any] = {}
+    for w in rows:
+        if w["reaction"] != "none":
+            continue
+        key = f"{w['part']}_{'clamped' if w['clamped_case'] else 'free'}"
+        e = out.setdefault(
+            key,
+            {
+                "robot_mass_kg": w["robot_mass_kg"],
+                "permissible_speed_m_s": w["permissible_speed_m_s"],
+                "measured_ok_up_to_m_s": None,
+            },
+        )
+        if w["first_impact_ok"] and w["contact"]:
+            best = e["measured_ok_up_to_m_s"]
+            e["measured_ok_up_to_m_s"] = max(w["speed_m_s"], best or 0.0)
+    return out
 
 
 def benchmark_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
