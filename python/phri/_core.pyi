@@ -138,14 +138,35 @@ class PlanarArm:
         com: _Vector,
         inertias: _Vector,
         gravity: float | None = None,
+        rotor_inertia: _Vector | None = None,
+        gear_ratio: _Vector | None = None,
     ) -> PlanarArm:
         """Builds an arm from per-link parameters, each of length n ≥ 1.
 
         lengths: link lengths l_k (m, > 0). masses: m_k (kg, > 0). com: distance c_k of the
         centre of mass from joint k along link k (m, in [0, l_k]). inertias: I_k about the
         centre of mass (kg·m², > 0). gravity: g0 (m/s², acting along −y of the base frame;
-        None or 0 for an arm moving in a horizontal plane).
+        None or 0 for an arm moving in a horizontal plane). rotor_inertia: I_r,j of the motor
+        of joint j about its axis (kg·m², ≥ 0; None: zeros). gear_ratio: N_j, signed, non-zero
+        (the rotor turns N_j q̇_j relative to its stator; negative for a reversing gear; None:
+        ones). The motor of joint j ≥ 1 rides on link j − 1 (docs/dynamics.md#the-drives);
+        both None: no drives.
         """
+
+    def with_drives(
+        self, rotor_inertia: _Vector | None = None, gear_ratio: _Vector | None = None
+    ) -> PlanarArm:
+        """The same arm with these motors (both None: the rigid chain without drives)."""
+
+    @property
+    def rotor_inertia(self) -> _FloatArray | None:
+        """Rotor inertias of the joints' motors, shape (n,), kg·m² (a copy); None without
+        drives."""
+
+    @property
+    def gear_ratio(self) -> _FloatArray | None:
+        """Gear ratios of the joints' motors, shape (n,), signed (a copy); None without
+        drives."""
 
     @staticmethod
     def default() -> PlanarArm:

@@ -7,6 +7,11 @@
 //! (the same `G` as in the gravity torque), which is what makes every product with `M` or `C`
 //! O(n) and the explicit matrices O(n²) (see `model/planar.rs` and `docs/dynamics.md`).
 //!
+//! The drives (optional, [`PlanarArm::with_drives`]) add a constant term: the motor of joint j,
+//! of rotor inertia `I_r,j` behind a gear ratio `N_j` and mounted on link j − 1 (joint 0's on
+//! the base), has the kinetic energy `½ I_r,j (θ̇_{j−1} + N_j q̇_j)²`, a constant quadratic form
+//! in θ̇ that adds to `M^θ` only (`docs/dynamics.md#the-drives`).
+//!
 //! The arm picks, once, the compiled specialisation for its number of links (`specialise.rs`);
 //! everything built from an arm (workspace, controller, plant, observer) takes the same one.
 
@@ -21,6 +26,44 @@ specialised_enum! {
     pub(crate) enum SizedModel of PlanarModelOf
 }
 
+/// The motors of an arm, one per joint: the rotor inertia `I_r,j` (kg·m², about the rotor's
+/// axis, parallel to the joint's) and the signed gear ratio `N_j` (the rotor turns `N_j q̇_j`
+/// relative to its stator; negative for a gear that reverses the direction, such as one
+/// external spur stage). The motor of joint j ≥ 1 rides on link j − 1, that of joint 0 on the
+/// base.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Drives {
+    pub rotor_inertia: Vec<f64>,
+    pub gear_ratio: Vec<f64>,
+}
+
+impl Drives {
+    /// The joint-space mass matrix of the rotors alone (row-major n×n, constant):
+    /// `Σ_j I_r,j u_j u_jᵀ` with `u_j = N_j e_j + Σ_{k<j} e_k`.
+    pub fn mass_matrix(&self) -> Vec<f64> {
+        let n = self.rotor_inertia.len();
+        let mut out = vec![0.0; n * n];
+        for j in 0..n {
+            let (ir, g) = (self.rotor_inertia[j], self.gear_ratio[j]);
+            let u = |k: usize| {
+                if k == j {
+                    g
+                } else if k < j {
+                    1.0
+                } else {
+                    0.0
+                }
+            };
+            for a in 0..=j {
+                for b in 0..=j {
+                    out[a * n + b] += ir * u(a) * u(b);
+                }
+            }
+        }
+        out
+    }
+}
+
 /// A planar serial chain of `n` revolute joints (`docs/dynamics.md`). Immutable once built.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanarArm {
@@ -29,6 +72,8 @@ pub struct PlanarArm {
     com: Vec<f64>,
     inertias: Vec<f64>,
     gravity: f64,
+    /// The motors' rotor inertias and gear ratios; `None`: a rigid chain without drives.
+    drives: Option<Drives>,
     /// The same parameters in the specialisation for `n` links, with the derived constants.
     pub(crate) model: SizedModel,
 }
@@ -75,7 +120,7 @@ impl PlanarArm {
         }
         check_model_finite(lengths, masses, com, inertias, gravity)?;
         let model = for_size!(n, SizedModel, dim => {
-            PlanarModel::new(dim, lengths, masses, com, inertias, gravity)
+            PlanarModel::new(dim, lengths, masses, com, inertias, gravity, None)
         });
         Ok(Self {
             lengths: lengths.to_vec(),
@@ -83,8 +128,78 @@ impl PlanarArm {
             com: com.to_vec(),
             inertias: inertias.to_vec(),
             gravity,
+            drives: None,
             model,
         })
+    }
+
+    /// The same arm with motors: `rotor_inertia` (kg·m², ≥ 0, finite; `None`: zeros) and
+    /// `gear_ratio` (signed, non-zero, finite; `None`: ones), each of length n (see
+    /// [`Drives`]). Both `None` gives the arm without drives, whose every result is that of
+    /// [`PlanarArm::try_new`] bit for bit.
+    pub fn with_drives(
+        mut self,
+        rotor_inertia: Option<&[f64]>,
+        gear_ratio: Option<&[f64]>,
+    ) -> Result<Self> {
+        let n = self.n();
+        let drives = match (rotor_inertia, gear_ratio) {
+            (None, None) => None,
+            (ri, gr) => {
+                let ri = match ri {
+                    Some(v) => {
+                        check_len("rotor_inertia", v, n)?;
+                        crate::error::check_non_negative("rotor_inertia", v)?;
+                        v.to_vec()
+                    }
+                    None => vec![0.0; n],
+                };
+                let gr = match gr {
+                    Some(v) => {
+                        check_len("gear_ratio", v, n)?;
+                        crate::error::check_finite("gear_ratio", v)?;
+                        if let Some(i) = v.iter().position(|&g| g == 0.0) {
+                            return Err(Error::Invalid {
+                                arg: "gear_ratio",
+                                reason: format!(
+                                    "gear_ratio[{i}] is 0: a gear ratio is non-zero (negative \
+                                     for a gear that reverses the direction)"
+                                ),
+                            });
+                        }
+                        v.to_vec()
+                    }
+                    None => vec![1.0; n],
+                };
+                let bound: Vec<f64> = ri
+                    .iter()
+                    .zip(&gr)
+                    .map(|(i, g)| i * (g.abs() + 1.0) * (g.abs() + 1.0))
+                    .collect();
+                crate::error::check_overflow(
+                    "the rotors' mass matrix",
+                    &[bound.iter().sum::<f64>()],
+                    &[("rotor_inertia", &ri), ("gear_ratio", &gr)],
+                )?;
+                Some(Drives {
+                    rotor_inertia: ri,
+                    gear_ratio: gr,
+                })
+            }
+        };
+        self.model = for_size!(n, SizedModel, dim => {
+            PlanarModel::new(dim, &self.lengths, &self.masses, &self.com, &self.inertias,
+                self.gravity, drives.as_ref())
+        });
+        self.drives = drives;
+        Ok(self)
+    }
+
+    /// The same arm without its drives (the rigid chain alone).
+    pub fn without_drives(&self) -> Self {
+        self.clone()
+            .with_drives(None, None)
+            .expect("an arm without drives is valid")
     }
 
     /// An arm of uniform rods: `com = l/2`, `I = m l²/12`.
@@ -151,6 +266,19 @@ impl PlanarArm {
     /// Gravity along −y of the base frame (m/s²).
     pub fn gravity(&self) -> f64 {
         self.gravity
+    }
+
+    /// The motors, if the arm has any ([`PlanarArm::with_drives`]).
+    pub fn drives(&self) -> Option<&Drives> {
+        self.drives.as_ref()
+    }
+    /// Rotor inertias (kg·m²), `None` without drives.
+    pub fn rotor_inertia(&self) -> Option<&[f64]> {
+        self.drives.as_ref().map(|d| d.rotor_inertia.as_slice())
+    }
+    /// Gear ratios (signed), `None` without drives.
+    pub fn gear_ratio(&self) -> Option<&[f64]> {
+        self.drives.as_ref().map(|d| d.gear_ratio.as_slice())
     }
 
     /// Checks a state vector against this arm (length n, finite).

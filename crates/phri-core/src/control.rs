@@ -176,18 +176,35 @@ pub fn impedance_law(
 /// `xᵀ M x = wᵀ (diag(I) + D ∘ cos(θ_a − θ_b)) w` with `w = T x` and D ≥ 0 elementwise, so
 /// `xᵀ M(q) x ≤ |x|ᵀ M(0) |x|` for every q (|w| ≤ T|x| elementwise), and likewise with
 /// `K_C^{1/2}` on both sides (K_C diagonal, positive).
+///
+/// The rotors of drives with positive gear ratios add `Σ_j I_r,j (N_j x_j + w_{j−1})²`, whose
+/// coefficients are non-negative too, so the same argument holds. A negative gear ratio breaks
+/// it; then the bound is `λ_max` of the rigid chain at q = 0 plus that of the (constant) rotor
+/// matrix (Weyl's inequality): safe, no longer exact.
 pub fn max_eig_mass_kc(arm: &PlanarArm, kc: &[f64]) -> f64 {
     let n = arm.n();
-    let m0 = arm
-        .mass_matrix(&vec![0.0; n])
-        .expect("zeros are a valid state");
-    let mut a = DMatrix::from_row_slice(n, n, &m0);
-    for i in 0..n {
-        for j in 0..n {
-            a[(i, j)] *= (kc[i] * kc[j]).sqrt();
+    let scaled_max = |m: &[f64]| {
+        let mut a = DMatrix::from_row_slice(n, n, m);
+        for i in 0..n {
+            for j in 0..n {
+                a[(i, j)] *= (kc[i] * kc[j]).sqrt();
+            }
         }
+        SymmetricEigen::new(a).eigenvalues.max()
+    };
+    match arm.drives() {
+        Some(d) if d.gear_ratio.iter().any(|&g| g < 0.0) => {
+            let rigid = arm
+                .without_drives()
+                .mass_matrix(&vec![0.0; n])
+                .expect("zeros are a valid state");
+            scaled_max(&rigid) + scaled_max(&d.mass_matrix())
+        }
+        _ => scaled_max(
+            &arm.mass_matrix(&vec![0.0; n])
+                .expect("zeros are a valid state"),
+        ),
     }
-    SymmetricEigen::new(a).eigenvalues.max()
 }
 
 /// Checks the linearized stability of the momentum-residual reaction (`docs/reaction.md`):

@@ -76,6 +76,14 @@ pub mod closed_form2 {
             c1: c[1],
             i0: i[0],
             i1: i[1],
+            rotor: arm.drives().map(|d| {
+                let (ri, gr) = (&d.rotor_inertia, &d.gear_ratio);
+                [
+                    ri[0] * gr[0] * gr[0] + ri[1],
+                    ri[1] * gr[1],
+                    ri[1] * gr[1] * gr[1],
+                ]
+            }),
         }
     }
 

@@ -38,7 +38,7 @@ mod signal;
 mod specialise;
 mod stability;
 
-pub use arm::PlanarArm;
+pub use arm::{Drives, PlanarArm};
 pub use closed_loop::{
     ClosedLoopLog, ContactInput, INTERRUPT_CHECK_TICKS, run_closed_loop,
     run_closed_loop_interruptible,

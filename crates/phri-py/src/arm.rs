@@ -15,6 +15,25 @@ pub struct PyPlanarArm {
     pub inner: PlanarArm,
 }
 
+/// `arm` with the drives read from the optional Python arguments.
+fn with_drives(
+    arm: PlanarArm,
+    rotor_inertia: Option<&Bound<'_, PyAny>>,
+    gear_ratio: Option<&Bound<'_, PyAny>>,
+) -> PyResult<PlanarArm> {
+    let read = |obj: Option<&Bound<'_, PyAny>>, name: &'static str| -> PyResult<Option<Vec<f64>>> {
+        match obj {
+            Some(o) if !o.is_none() => Ok(Some(read_vec(o, name)?)),
+            _ => Ok(None),
+        }
+    };
+    let (ri, gr) = (
+        read(rotor_inertia, "rotor_inertia")?,
+        read(gear_ratio, "gear_ratio")?,
+    );
+    arm.with_drives(ri.as_deref(), gr.as_deref()).py()
+}
+
 impl PyPlanarArm {
     fn vec1(&self, obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<Vec<f64>> {
         let v = read_vec(obj, name)?;
@@ -26,15 +45,20 @@ impl PyPlanarArm {
 #[pymethods]
 impl PyPlanarArm {
     /// lengths (m), masses (kg), com (m from the joint along the link), inertias (kg·m² about
-    /// the centre of mass), each of length n; gravity (m/s², along −y; 0 = horizontal plane).
+    /// the centre of mass), each of length n; gravity (m/s², along −y; 0 = horizontal plane);
+    /// rotor_inertia (kg·m², ≥ 0) and gear_ratio (signed, non-zero) of the joints' motors,
+    /// each of length n or None (`docs/dynamics.md#the-drives`).
     #[new]
-    #[pyo3(signature = (lengths, masses, com, inertias, gravity = None, **kwargs))]
+    #[pyo3(signature = (lengths, masses, com, inertias, gravity = None, rotor_inertia = None, gear_ratio = None, **kwargs))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         lengths: &Bound<'_, PyAny>,
         masses: &Bound<'_, PyAny>,
         com: &Bound<'_, PyAny>,
         inertias: &Bound<'_, PyAny>,
         gravity: Option<&Bound<'_, PyAny>>,
+        rotor_inertia: Option<&Bound<'_, PyAny>>,
+        gear_ratio: Option<&Bound<'_, PyAny>>,
         kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         crate::entry::guard("PlanarArm", || {
@@ -50,8 +74,35 @@ impl PyPlanarArm {
                     .unwrap_or(0.0),
             )
             .py()?;
+            let inner = with_drives(inner, rotor_inertia, gear_ratio)?;
             Ok(Self { inner })
         })
+    }
+
+    /// The same arm with the motors `rotor_inertia` (kg·m²) and `gear_ratio` (None: no drives).
+    #[pyo3(signature = (rotor_inertia = None, gear_ratio = None, **kwargs))]
+    fn with_drives(
+        &self,
+        rotor_inertia: Option<&Bound<'_, PyAny>>,
+        gear_ratio: Option<&Bound<'_, PyAny>>,
+        kwargs: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        crate::entry::guard("PlanarArm.with_drives", || {
+            crate::entry::reject_unknown(kwargs, "PlanarArm", Some("with_drives"))?;
+            let inner = with_drives(self.inner.clone(), rotor_inertia, gear_ratio)?;
+            Ok(Self { inner })
+        })
+    }
+
+    /// Rotor inertias of the joints' motors (kg·m²), None without drives.
+    #[getter]
+    fn rotor_inertia<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner.rotor_inertia().map(|v| vec_out(py, v))
+    }
+    /// Gear ratios of the joints' motors (signed), None without drives.
+    #[getter]
+    fn gear_ratio<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner.gear_ratio().map(|v| vec_out(py, v))
     }
 
     /// The paper's robot (`docs/simulation.md`): uniform rods l = (0.5, 0.4) m, m = (8, 3) kg, horizontal plane.
@@ -317,8 +368,15 @@ impl PyPlanarArm {
     }
 
     fn __repr__(&self) -> String {
+        let drives = match self.inner.drives() {
+            Some(d) => format!(
+                ", rotor_inertia={:?}, gear_ratio={:?}",
+                d.rotor_inertia, d.gear_ratio
+            ),
+            None => String::new(),
+        };
         format!(
-            "PlanarArm(lengths={:?}, masses={:?}, com={:?}, inertias={:?}, gravity={:?})",
+            "PlanarArm(lengths={:?}, masses={:?}, com={:?}, inertias={:?}, gravity={:?}{drives})",
             self.inner.lengths(),
             self.inner.masses(),
             self.inner.com(),
@@ -344,6 +402,8 @@ impl PyPlanarArm {
             a.com().to_vec(),
             a.inertias().to_vec(),
             a.gravity(),
+            a.rotor_inertia().map(<[f64]>::to_vec),
+            a.gear_ratio().map(<[f64]>::to_vec),
         )
             .into_pyobject(py)?
             .into_any();

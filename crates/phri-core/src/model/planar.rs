@@ -11,6 +11,13 @@
 //! products with D are O(n) because of its `l_min G_max` structure, so `M x`, `C q̇`, `Cᵀ q̇`
 //! and `g` cost O(n) and the explicit matrices O(n²). `docs/dynamics.md` derives all of it.
 //!
+//! The drives (motor rotors behind gears, `arm.rs`) add a **constant** tridiagonal matrix R to
+//! `M^θ`: the rotor of joint j turns at `θ̇_{j−1} + N_j q̇_j = (1 − N_j) θ̇_{j−1} + N_j θ̇_j`, so
+//! `R_jj += I_r,j N_j²`, `R_{j−1,j−1} += I_r,j (1 − N_j)²` and
+//! `R_{j−1,j} = R_{j,j−1} += I_r,j N_j (1 − N_j)`. The diagonal part is folded into
+//! `M^θ_aa`, the off-diagonal part is `coupling`; being constant, R adds no Coriolis term and
+//! no gravity.
+//!
 //! Two joints take the same absolute-angle formulas written out, reading `cos q_1` and
 //! `sin q_1` from the absolute angles (no extra trigonometry); the general code serves every
 //! other size. For a [`Fixed`](crate::dim::Fixed) size the branch on `n` is resolved when the
@@ -38,6 +45,13 @@ pub(crate) struct PlanarModel<D: Dim> {
     diag: D::Vector,
     /// `D_01 = l_0 G_1` (kg·m²; 0 for one link).
     d01: f64,
+    /// The rotors' constant off-diagonal `R_{a,a+1}` of `M^θ` (kg·m²; the last entry 0), used
+    /// only when `coupled`.
+    coupling: D::Vector,
+    /// Whether the arm has drives (otherwise every kernel is the rigid chain's, bit for bit).
+    coupled: bool,
+    /// The rotors' joint-space terms of the two-link closed form `(M00, M01, M11)`.
+    rotor2: Option<[f64; 3]>,
 }
 
 /// The kinematics of one configuration (cosines and sines of the absolute link angles, joint
@@ -93,6 +107,9 @@ pub(crate) struct TwoLink {
     pub c1: f64,
     pub i0: f64,
     pub i1: f64,
+    /// The rotors' constant terms `(M00, M01, M11)`: `I_r,0 N_0² + I_r,1`, `I_r,1 N_1`,
+    /// `I_r,1 N_1²`; `None` without drives.
+    pub rotor: Option<[f64; 3]>,
 }
 
 impl TwoLink {
@@ -107,11 +124,15 @@ impl TwoLink {
             c1,
             i0,
             i1,
+            rotor,
         } = *self;
         let m00 = i0 + i1 + m0 * c0 * c0 + m1 * (l0 * l0 + c1 * c1 + 2.0 * l0 * c1 * cq1);
         let m01 = i1 + m1 * (c1 * c1 + l0 * c1 * cq1);
         let m11 = i1 + m1 * c1 * c1;
-        [m00, m01, m01, m11]
+        match rotor {
+            None => [m00, m01, m01, m11],
+            Some([r00, r01, r11]) => [m00 + r00, m01 + r01, m01 + r01, m11 + r11],
+        }
     }
 }
 
@@ -174,6 +195,7 @@ impl<D: Dim> PlanarModel<D> {
         com: &[f64],
         inertias: &[f64],
         gravity: f64,
+        drives: Option<&crate::arm::Drives>,
     ) -> Self {
         let n = dim.n();
         let mut g_coef = dim.vector();
@@ -187,6 +209,27 @@ impl<D: Dim> PlanarModel<D> {
             outboard_mass += masses[a];
         }
         let d01 = if n >= 2 { lengths[0] * gc[1] } else { 0.0 };
+        let mut coupling = dim.vector();
+        let mut rotor2 = None;
+        if let Some(d) = drives {
+            let (ri, gr) = (&d.rotor_inertia, &d.gear_ratio);
+            let cp = coupling.as_mut();
+            for j in 0..n {
+                let (i, g) = (ri[j], gr[j]);
+                dg[j] += i * g * g;
+                if j >= 1 {
+                    dg[j - 1] += i * (1.0 - g) * (1.0 - g);
+                    cp[j - 1] += i * g * (1.0 - g);
+                }
+            }
+            if n == 2 {
+                rotor2 = Some([
+                    ri[0] * gr[0] * gr[0] + ri[1],
+                    ri[1] * gr[1],
+                    ri[1] * gr[1] * gr[1],
+                ]);
+            }
+        }
         Self {
             dim,
             lengths: dim.vector_from(lengths),
@@ -197,6 +240,9 @@ impl<D: Dim> PlanarModel<D> {
             g_coef,
             diag,
             d01,
+            coupling,
+            coupled: drives.is_some(),
+            rotor2,
         }
     }
 
@@ -233,6 +279,7 @@ impl<D: Dim> PlanarModel<D> {
             c1: c[1],
             i0: i[0],
             i1: i[1],
+            rotor: self.rotor2,
         }
     }
 
@@ -256,6 +303,13 @@ impl<D: Dim> PlanarModel<D> {
                 let v = l[a] * gc[b] * (cos[a] * cos[b] + sin[a] * sin[b]);
                 out[a * n + b] = v;
                 out[b * n + a] = v;
+            }
+        }
+        if self.coupled {
+            let cp = &self.coupling.as_ref()[..n];
+            for a in 0..n.saturating_sub(1) {
+                out[a * n + a + 1] += cp[a];
+                out[(a + 1) * n + a] += cp[a];
             }
         }
         suffix_sum_2d(out, n);
@@ -363,6 +417,13 @@ impl<D: Dim> PlanarModel<D> {
         d_offdiag_mul(self.lengths(), self.g_coef(), y2, z2);
         for a in 0..n {
             out[a] = diag[a] * w[a] + cos[a] * z1[a] + sin[a] * z2[a];
+        }
+        if self.coupled {
+            let cp = &self.coupling.as_ref()[..n];
+            for a in 0..n.saturating_sub(1) {
+                out[a] += cp[a] * w[a + 1];
+                out[a + 1] += cp[a] * w[a];
+            }
         }
         suffix_sum(out);
     }
@@ -491,10 +552,14 @@ impl<D: Dim> Model for PlanarModel<D> {
         if n == 2 {
             // The same absolute-angle formulas, unrolled.
             let (cq1, _) = Self::relative_angle2(ws);
-            let d01 = self.d01;
+            let off = if self.coupled {
+                self.d01 * cq1 + self.coupling.as_ref()[0]
+            } else {
+                self.d01 * cq1
+            };
             let (w0, w1) = (x[0], x[0] + x[1]);
-            let y1 = d01 * cq1 * w0 + diag[1] * w1;
-            let y0 = diag[0] * w0 + d01 * cq1 * w1;
+            let y1 = off * w0 + diag[1] * w1;
+            let y0 = diag[0] * w0 + off * w1;
             out[0] = y0 + y1;
             out[1] = y1;
             return;
@@ -556,8 +621,13 @@ impl<D: Dim> Model for PlanarModel<D> {
             2 => {
                 let (cq1, _) = Self::relative_angle2(ws);
                 let m11 = diag[1];
-                let m01 = m11 + self.d01 * cq1;
-                let m = [diag[0] + m11 + 2.0 * self.d01 * cq1, m01, m01, m11];
+                let off = if self.coupled {
+                    self.d01 * cq1 + self.coupling.as_ref()[0]
+                } else {
+                    self.d01 * cq1
+                };
+                let m01 = m11 + off;
+                let m = [diag[0] + m11 + 2.0 * off, m01, m01, m11];
                 let det = m[0] * m[3] - m[1] * m[2];
                 if !(det > 0.0) {
                     return Err(singular);
