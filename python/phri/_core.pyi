@@ -10,6 +10,7 @@ Layout: type aliases; exceptions; the model (`PlanarArm`); the plant (`Plant`); 
 detection; control laws; contact estimation; the 1 kHz controller and its closed-loop batch.
 """
 
+from collections.abc import Sequence
 from typing import Any, ClassVar, Literal, TypeAlias, final
 
 import numpy as np
@@ -1086,10 +1087,10 @@ class Identification:
 
 def identify(
     arm: PlanarArm,
-    t: _Vector,
-    q: _Log,
-    qd: _Log | None,
-    tau: _Log,
+    t: _Vector | Sequence[_Vector],
+    q: _Log | Sequence[_Log],
+    qd: _Log | Sequence[_Log | None] | None,
+    tau: _Log | Sequence[_Log],
     *,
     torque: Literal["held", "sampled"],
     velocity: Literal["position", "measured"] = ...,
@@ -1100,6 +1101,7 @@ def identify(
     min_speed: float = ...,
     decimation: int | None = None,
     masses: _Vector | None = None,
+    torque_noise: _Gains | None = None,
 ) -> Identification:
     """Identifies the base parameters and the joint friction from a log of free motion (no
     contact): ``t`` (s, shape (T,), strictly increasing; irregular stamps are resampled), ``q``
@@ -1116,11 +1118,24 @@ def identify(
     levels too, at this fixed v_st. min_speed (rad/s, default 0.1): a joint's samples slower
     than this are left out (stiction and pre-sliding). decimation: the row spacing (None: the
     Nyquist spacing of the cut-off).
-    masses (kg): the masses of the rebuilt `Identification.arm`, exactly."""
+    masses (kg): the masses of the rebuilt `Identification.arm`, exactly. torque_noise (N·m,
+    one value or one per joint): each joint's torque noise; its rows are weighted by the
+    inverse (None: by the inverse of its residual RMS in an ordinary first fit).
+
+    Several logs at once (a campaign): ``t``, ``q``, ``tau`` (and ``qd``) lists of one array per
+    log; each log is resampled, filtered and differentiated on its own time grid, and their
+    rows form one regression. An error in one says ``log k:``.
+
+    With an ``arm`` that has drives (`PlanarArm.with_drives`; the gear ratios known, the rotor
+    inertias a starting guess), the rotor inertia of every joint j ≥ 1 whose gear ratio is not
+    1 is a parameter, ``rotor_inertia[j]`` (kg·m²; docs/identification.md#the-drives).
+    A joint that moves faster than min_speed in fewer than 2 % of the samples is refused by
+    name ("the log does not excite joint i")."""
 
 def base_parameters(arm: PlanarArm) -> dict[str, float]:
     """The base parameters of ``arm`` (what `identify` estimates): ``diag[a]`` (kg·m²) for every
-    link and ``G[a]`` (kg·m) for every link but link 0 in a horizontal plane."""
+    link and ``G[a]`` (kg·m) for every link but link 0 in a horizontal plane; with drives, also
+    ``rotor_inertia[j]`` (kg·m²) for every joint j ≥ 1 whose gear ratio is not 1."""
 
 def zero_phase_velocity(
     t: _Vector, q: _Log, *, cutoff_hz: float = ..., filter_order: int = ...

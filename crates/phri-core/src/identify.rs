@@ -115,6 +115,10 @@ pub struct IdentifyOptions {
     /// The masses of the physical arm that is rebuilt (kg), exactly; `None`: those of the model
     /// arm, scaled by a common factor if they give no physical arm.
     pub masses: Option<Vec<f64>>,
+    /// Each joint's torque noise σ_i (N·m; one value or one per joint): the rows of joint i are
+    /// weighted by 1/σ_i. `None`: by the inverse of each joint's residual RMS in an ordinary
+    /// first fit.
+    pub torque_noise: Option<Vec<f64>>,
 }
 
 impl IdentifyOptions {
@@ -130,6 +134,7 @@ impl IdentifyOptions {
             min_speed: DEFAULT_MIN_SPEED,
             decimation: None,
             masses: None,
+            torque_noise: None,
         }
     }
 }
@@ -142,7 +147,9 @@ pub struct BaseParameters {
     pub values: Vec<f64>,
 }
 
-/// `(diag, G)` of every link of `arm`, computed from its public parameters.
+/// `(diag, G)` of every link of `arm`, computed from its public parameters. `diag_a` is the
+/// whole constant diagonal of the mass matrix in absolute angles: with drives it includes the
+/// rotors' `I_r,a N_a² + I_r,a+1 (1 − N_a+1)²` (`model/planar.rs`).
 pub(crate) fn base_of(arm: &PlanarArm) -> (Vec<f64>, Vec<f64>) {
     let (l, m, c, i) = (arm.lengths(), arm.masses(), arm.com(), arm.inertias());
     let n = arm.n();
@@ -153,26 +160,71 @@ pub(crate) fn base_of(arm: &PlanarArm) -> (Vec<f64>, Vec<f64>) {
         diag[a] = i[a] + m[a] * c[a] * c[a] + l[a] * l[a] * outboard;
         outboard += m[a];
     }
+    if let Some(d) = arm.drives() {
+        add_rotor_diag(&d.rotor_inertia, &d.gear_ratio, &mut diag, 1.0);
+    }
     (diag, g)
 }
 
-fn layout_of(arm: &PlanarArm, stribeck: bool) -> Layout {
+/// Adds `sign ×` the rotors' part of the diagonal in absolute angles to `diag`.
+fn add_rotor_diag(rotor: &[f64], ratio: &[f64], diag: &mut [f64], sign: f64) {
+    for j in 0..diag.len() {
+        let (i, g) = (rotor[j], ratio[j]);
+        diag[j] += sign * i * g * g;
+        if j >= 1 {
+            diag[j - 1] += sign * i * (1.0 - g) * (1.0 - g);
+        }
+    }
+}
+
+pub(crate) fn layout_of(arm: &PlanarArm, stribeck: bool) -> Layout {
+    let rotor = match arm.gear_ratio() {
+        Some(gr) => (1..arm.n())
+            .map(|j| (j, gr[j] * (1.0 - gr[j])))
+            .filter(|&(_, k)| k != 0.0)
+            .collect(),
+        None => Vec::new(),
+    };
     Layout {
         n: arm.n(),
         first_g: if arm.gravity() != 0.0 { 0 } else { 1 },
         stribeck,
+        rotor,
     }
 }
 
-/// The identifiable base parameters of `arm` (what [`identify`] estimates for it).
+/// The identifiable base parameters of `arm` (what [`identify`] estimates for it): `diag[a]`,
+/// `G[a]` and, for an arm with drives, `rotor_inertia[j]` of every joint j ≥ 1 whose gear
+/// ratio is not 1.
 pub fn base_parameters(arm: &PlanarArm) -> BaseParameters {
     let layout = layout_of(arm, false);
     let (diag, g) = base_of(arm);
     let mut values = diag;
     values.extend_from_slice(&g[layout.first_g..]);
+    if let Some(ri) = arm.rotor_inertia() {
+        values.extend(layout.rotor.iter().map(|&(j, _)| ri[j]));
+    }
     let mut names = layout.names();
     names.truncate(layout.rigid());
     BaseParameters { names, values }
+}
+
+/// Splits base parameters (as [`base_parameters`] orders them) into the links' own
+/// `[diag, G]` (the rotors' share of diag removed) and the rotor inertias of every joint
+/// (those not in the layout, such as joint 0's, kept from `arm`). `None` for the rotors
+/// without drives.
+fn split_base(arm: &PlanarArm, base: &[f64]) -> (Vec<f64>, Option<Vec<f64>>) {
+    let layout = layout_of(arm, false);
+    let mut links = base[..layout.links()].to_vec();
+    let rotor = arm.drives().map(|d| {
+        let mut ri = d.rotor_inertia.clone();
+        for (k, &(j, _)) in layout.rotor.iter().enumerate() {
+            ri[j] = base[layout.links() + k];
+        }
+        add_rotor_diag(&ri, &d.gear_ratio, &mut links[..arm.n()], -1.0);
+        ri
+    });
+    (links, rotor)
 }
 
 /// One physical arm with the base parameters `base` (as [`base_parameters`] orders them) and
@@ -182,11 +234,30 @@ pub fn base_parameters(arm: &PlanarArm) -> BaseParameters {
 /// exactly the same M, C and g: the masses only choose which one. Refused (naming the link)
 /// when a centre of mass falls off its link or an inertia is not positive.
 pub fn arm_from_base(arm: &PlanarArm, base: &[f64], masses: &[f64]) -> Result<PlanarArm> {
-    let n = arm.n();
     let layout = layout_of(arm, false);
     crate::error::check_vec("base", base, layout.rigid())?;
-    crate::error::check_len("masses", masses, n)?;
+    crate::error::check_len("masses", masses, arm.n())?;
     check_positive("masses", masses)?;
+    let (links, rotor) = split_base(arm, base);
+    if let Some(ri) = &rotor
+        && let Some(j) = ri.iter().position(|&v| v < 0.0)
+    {
+        return Err(Error::Invalid {
+            arg: "base",
+            reason: format!("rotor_inertia[{j}] would be {:.4e} kg·m², not >= 0", ri[j]),
+        });
+    }
+    let rigid = arm_from_link_base(arm, &links, masses)?;
+    match rotor {
+        Some(ri) => rigid.with_drives(Some(&ri), arm.gear_ratio()),
+        None => Ok(rigid),
+    }
+}
+
+/// [`arm_from_base`] from the links' own `[diag, G]` (no rotors), without drives.
+fn arm_from_link_base(arm: &PlanarArm, base: &[f64], masses: &[f64]) -> Result<PlanarArm> {
+    let n = arm.n();
+    let layout = layout_of(arm, false);
     let l = arm.lengths();
     let (mut com, mut inertia) = (vec![0.0; n], vec![0.0; n]);
     let mut outboard = 0.0;
@@ -290,7 +361,7 @@ fn physical_arm(
     if exact {
         return arm_from_base(arm, base, masses).map(|a| (a, 1.0));
     }
-    let (lo, hi) = mass_scale_range(arm, base, masses);
+    let (lo, hi) = mass_scale_range(arm, &split_base(arm, base).0, masses);
     if !(lo < hi) {
         // No scale works: report why the unscaled masses fail.
         arm_from_base(arm, base, masses)?;
@@ -566,52 +637,30 @@ fn least_squares(a: &DMatrix<f64>, b: &DVector<f64>, names: &[String]) -> Result
     Ok(Solution { x, std, condition })
 }
 
-/// Identifies the base parameters and the friction of `arm`'s robot from a log of free motion.
-///
-/// `t` (s, T values, strictly increasing), `q` (rad), `qd` (rad/s; needed only with
-/// [`VelocitySource::Measured`]) and `tau` (N·m, the joint torques, meaning as
-/// `opts.torque` says), each T×n row-major. The lengths and gravity of `arm` are taken as
-/// known; its masses are kept when the physical arm is rebuilt (see [`arm_from_base`]).
-pub fn identify(
+/// One log's rows of the regression and the grid it was filtered on.
+struct LogRows {
+    rows: regressor::Rows,
+    /// The samples the rows were taken from (before the per-joint speed rule).
+    candidates: usize,
+    grid: Grid,
+    resampled: bool,
+    decimation: usize,
+}
+
+/// The pipeline of [`identify`] for one log, up to its rows: the time grid, the filters, the
+/// derivatives and the regressor rows (the options already checked).
+#[allow(clippy::too_many_arguments)]
+fn log_rows(
     arm: &PlanarArm,
-    t: &[f64],
-    q: &[f64],
-    qd: Option<&[f64]>,
-    tau: &[f64],
+    layout: &Layout,
+    log: &LogRef<'_>,
     opts: &IdentifyOptions,
-) -> Result<Identification> {
+    smoothing: &[f64],
+    stribeck: Option<&[f64]>,
+    single: bool,
+) -> Result<LogRows> {
     let n = arm.n();
-    // ---- options
-    check_filter(opts.cutoff_hz, opts.filter_order)?;
-    if !(opts.min_speed.is_finite() && opts.min_speed >= 0.0) {
-        return Err(Error::OutOfRange {
-            arg: Arg::new("min_speed"),
-            value: opts.min_speed,
-            min: 0.0,
-            max: f64::INFINITY,
-        });
-    }
-    let smoothing = expand_per_joint("smoothing_velocity", &opts.smoothing_velocity, n)?;
-    check_positive("smoothing_velocity", &smoothing)?;
-    let stribeck = match &opts.stribeck_velocity {
-        Some(v) => {
-            let v = expand_per_joint("stribeck_velocity", v, n)?;
-            check_positive("stribeck_velocity", &v)?;
-            Some(v)
-        }
-        None => None,
-    };
-    if let Some(m) = &opts.masses {
-        crate::error::check_len("masses", m, n)?;
-        check_positive("masses", m)?;
-    }
-    if opts.decimation == Some(0) {
-        return Err(Error::NotPositive {
-            arg: Arg::new("decimation"),
-            value: 0.0,
-        });
-    }
-    // ---- data
+    let LogRef { t, q, qd, tau } = *log;
     let steps = t.len();
     if steps < 3 {
         return Err(Error::Invalid {
@@ -637,8 +686,6 @@ pub fn identify(
     let (grid, resampled) = time_grid(t)?;
     check_cutoff(opts.cutoff_hz, grid)?;
     let rate = 1.0 / grid.h;
-    let layout = layout_of(arm, stribeck.is_some());
-    let names = layout.names();
     let p = layout.total();
     let trim = (rate / opts.cutoff_hz).ceil() as usize;
     let decimation = opts
@@ -646,7 +693,9 @@ pub fn identify(
         .unwrap_or_else(|| ((0.5 * rate / opts.cutoff_hz).floor() as usize).max(1));
     let usable = grid.len.saturating_sub(2 * trim);
     let samples_used = usable.div_ceil(decimation);
-    if samples_used * n < 2 * p {
+    // One log must carry the whole regression; a log of a campaign only has to yield rows.
+    let needed = if single { 2 * p } else { 1 };
+    if samples_used * n < needed {
         return Err(Error::Invalid {
             arg: "t",
             reason: format!(
@@ -687,13 +736,8 @@ pub fn identify(
     let phi_f = lp.filtfilt_columns(&phi, 3 * n);
 
     // ---- rows
-    let rigid = layout.rigid();
-    let regressor::Rows {
-        data,
-        target,
-        joint: joint_of_row,
-    } = regressor::assemble(
-        &layout,
+    let rows = regressor::assemble(
+        layout,
         arm.lengths(),
         arm.gravity(),
         [&q_f, &v, &acc],
@@ -702,10 +746,158 @@ pub fn identify(
         (trim..grid.len - trim).step_by(decimation),
         opts.min_speed,
     );
+    Ok(LogRows {
+        rows,
+        candidates: samples_used,
+        grid,
+        resampled,
+        decimation,
+    })
+}
+
+/// Identifies the base parameters and the friction of `arm`'s robot from a log of free motion.
+///
+/// `t` (s, T values, strictly increasing), `q` (rad), `qd` (rad/s; needed only with
+/// [`VelocitySource::Measured`]) and `tau` (N·m, the joint torques, meaning as
+/// `opts.torque` says), each T×n row-major. The lengths and gravity of `arm` are taken as
+/// known; its masses are kept when the physical arm is rebuilt (see [`arm_from_base`]).
+pub fn identify(
+    arm: &PlanarArm,
+    t: &[f64],
+    q: &[f64],
+    qd: Option<&[f64]>,
+    tau: &[f64],
+    opts: &IdentifyOptions,
+) -> Result<Identification> {
+    identify_logs(arm, &[LogRef { t, q, qd, tau }], opts)
+}
+
+/// One log of free motion, as [`identify`] takes it.
+#[derive(Debug, Clone, Copy)]
+pub struct LogRef<'a> {
+    pub t: &'a [f64],
+    pub q: &'a [f64],
+    pub qd: Option<&'a [f64]>,
+    pub tau: &'a [f64],
+}
+
+/// Says which log (0-based) an error of a campaign of several logs comes from.
+fn in_log(e: Error, k: usize) -> Error {
+    match e {
+        Error::Invalid { arg, reason } => Error::Invalid {
+            arg,
+            reason: format!("log {k}: {reason}"),
+        },
+        other => Error::Invalid {
+            arg: "logs",
+            reason: format!("log {k}: {other}"),
+        },
+    }
+}
+
+/// [`identify`] over several logs at once: each log is resampled, filtered and differentiated
+/// on its own time grid (its own period, its own filter start-up dropped at both ends), and the
+/// rows of every log form one regression. The result's `dt` and `decimation` are the first
+/// log's, `samples` the total over the logs, `resampled` whether any log was.
+pub fn identify_logs(
+    arm: &PlanarArm,
+    logs: &[LogRef<'_>],
+    opts: &IdentifyOptions,
+) -> Result<Identification> {
+    let n = arm.n();
+    // ---- options
+    check_filter(opts.cutoff_hz, opts.filter_order)?;
+    if !(opts.min_speed.is_finite() && opts.min_speed >= 0.0) {
+        return Err(Error::OutOfRange {
+            arg: Arg::new("min_speed"),
+            value: opts.min_speed,
+            min: 0.0,
+            max: f64::INFINITY,
+        });
+    }
+    let smoothing = expand_per_joint("smoothing_velocity", &opts.smoothing_velocity, n)?;
+    check_positive("smoothing_velocity", &smoothing)?;
+    let stribeck = match &opts.stribeck_velocity {
+        Some(v) => {
+            let v = expand_per_joint("stribeck_velocity", v, n)?;
+            check_positive("stribeck_velocity", &v)?;
+            Some(v)
+        }
+        None => None,
+    };
+    if let Some(m) = &opts.masses {
+        crate::error::check_len("masses", m, n)?;
+        check_positive("masses", m)?;
+    }
+    let torque_noise = match &opts.torque_noise {
+        Some(v) => {
+            let v = expand_per_joint("torque_noise", v, n)?;
+            check_positive("torque_noise", &v)?;
+            Some(v)
+        }
+        None => None,
+    };
+    if opts.decimation == Some(0) {
+        return Err(Error::NotPositive {
+            arg: Arg::new("decimation"),
+            value: 0.0,
+        });
+    }
+    // ---- data: every log's rows, one after the other (each on its own time grid)
+    let layout = layout_of(arm, stribeck.is_some());
+    let names = layout.names();
+    let p = layout.total();
+    let rigid = layout.rigid();
+    if logs.is_empty() {
+        return Err(Error::Invalid {
+            arg: "logs",
+            reason: "expected at least one log".into(),
+        });
+    }
+    let single = logs.len() == 1;
+    let mut per_log = Vec::with_capacity(logs.len());
+    for (k, log) in logs.iter().enumerate() {
+        let r = log_rows(
+            arm,
+            &layout,
+            log,
+            opts,
+            &smoothing,
+            stribeck.as_deref(),
+            single,
+        )
+        .map_err(|e| if single { e } else { in_log(e, k) })?;
+        per_log.push(r);
+    }
+    let (mut data, mut target, mut joint_of_row) = (Vec::new(), Vec::new(), Vec::new());
+    for r in &per_log {
+        data.extend_from_slice(&r.rows.data);
+        target.extend_from_slice(&r.rows.target);
+        joint_of_row.extend_from_slice(&r.rows.joint);
+    }
+    let first = &per_log[0];
+    let (grid, decimation) = (first.grid, first.decimation);
+    let resampled = per_log.iter().any(|r| r.resampled);
+    let samples: usize = per_log.iter().map(|r| r.grid.len).sum();
     let m = target.len();
     let mut rows = vec![0usize; n];
     for &i in &joint_of_row {
         rows[i] += 1;
+    }
+    // A joint that is barely driven leaves its columns (its friction, and whatever only its
+    // motion shows) to a handful of rows: refuse, naming it, rather than fit noise.
+    let candidates: usize = per_log.iter().map(|r| r.candidates).sum();
+    let least = (candidates / 50).max(10);
+    if let Some(i) = (0..n).find(|&i| rows[i] < least) {
+        return Err(Error::Invalid {
+            arg: "q",
+            reason: format!(
+                "the log does not excite joint {i}: it moves faster than min_speed = {} rad/s \
+                 in only {} of {candidates} samples (at least {least}, 2 %, needed); drive \
+                 joint {i} over a range of velocities and accelerations of both signs",
+                opts.min_speed, rows[i]
+            ),
+        });
     }
     if m < 2 * p {
         return Err(Error::Invalid {
@@ -765,7 +957,12 @@ pub fn identify(
             })
             .collect::<Vec<f64>>()
     };
-    let rms0 = per_joint_rms(&first.x);
+    // Each joint's weight: the inverse of its torque noise when given, else of its residual
+    // RMS in the ordinary fit.
+    let rms0 = match &torque_noise {
+        Some(sigma) => sigma.clone(),
+        None => per_joint_rms(&first.x),
+    };
     let floor = rms0.iter().cloned().fold(0.0, f64::max) * 1e-6 + f64::MIN_POSITIVE;
     let mut aw = a.clone();
     let mut bw = b.clone();
@@ -816,9 +1013,20 @@ pub fn identify(
             ));
         }
     }
+    // A rotor inertia below 0 (a joint whose motor is light against the noise) is built as 0.
+    let mut physical_base = base.values.clone();
+    for k in layout.links()..rigid {
+        if physical_base[k] < 0.0 {
+            warnings.push(format!(
+                "{} = {:.4e} ± {:.1e} is below its bound 0; `arm` uses 0",
+                names[k], sol.x[k], sol.std[k]
+            ));
+            physical_base[k] = 0.0;
+        }
+    }
     let (identified, mass_scale) = match &opts.masses {
-        Some(m) => physical_arm(arm, &base.values, m, true)?,
-        None => physical_arm(arm, &base.values, arm.masses(), false)?,
+        Some(m) => physical_arm(arm, &physical_base, m, true)?,
+        None => physical_arm(arm, &physical_base, arm.masses(), false)?,
     };
     if mass_scale != 1.0 {
         warnings.push(format!(
@@ -841,7 +1049,7 @@ pub fn identify(
         residual_rms,
         rows,
         dt: grid.h,
-        samples: grid.len,
+        samples,
         resampled,
         decimation,
         warnings,

@@ -66,8 +66,8 @@ pub use friction::{DEFAULT_SMOOTHING_VELOCITY, JointFriction};
 pub use identify::{
     BaseParameters, DEFAULT_BASE_FREQUENCY, DEFAULT_CANDIDATES, DEFAULT_CUTOFF_HZ,
     DEFAULT_FILTER_ORDER, DEFAULT_HARMONICS, DEFAULT_MIN_SPEED, FourierConfig, FourierTrajectory,
-    Identification, IdentifyOptions, VelocitySource, arm_from_base, base_parameters,
-    fourier_trajectory, identify, zero_phase_velocity,
+    Identification, IdentifyOptions, LogRef, VelocitySource, arm_from_base, base_parameters,
+    fourier_trajectory, identify, identify_logs, zero_phase_velocity,
 };
 pub use observer::{
     MomentumObserver, ObserverCore, ObserverOptions, Sampling, check_observer_gain, error_residual,

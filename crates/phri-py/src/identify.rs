@@ -5,7 +5,7 @@ use phri_core::{
     FourierConfig, FourierTrajectory, Identification, IdentifyOptions, TorqueSignal, VelocitySource,
 };
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList, PyTuple};
 
 use crate::arm::PyPlanarArm;
 use crate::conv::{
@@ -145,15 +145,16 @@ impl PyIdentification {
     arm, t, q, qd, tau, *, torque, velocity = "position".to_owned(),
     cutoff_hz = phri_core::DEFAULT_CUTOFF_HZ, filter_order = phri_core::DEFAULT_FILTER_ORDER,
     smoothing_velocity = None, stribeck_velocity = None,
-    min_speed = phri_core::DEFAULT_MIN_SPEED, decimation = None, masses = None, **kwargs))]
+    min_speed = phri_core::DEFAULT_MIN_SPEED, decimation = None, masses = None,
+    torque_noise = None, **kwargs))]
 #[allow(clippy::too_many_arguments)]
-pub fn identify(
-    py: Python<'_>,
+pub fn identify<'py>(
+    py: Python<'py>,
     #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
-    t: &Bound<'_, PyAny>,
-    q: &Bound<'_, PyAny>,
-    qd: Option<&Bound<'_, PyAny>>,
-    tau: &Bound<'_, PyAny>,
+    t: &Bound<'py, PyAny>,
+    q: &Bound<'py, PyAny>,
+    qd: Option<&Bound<'py, PyAny>>,
+    tau: &Bound<'py, PyAny>,
     #[pyo3(from_py_with = arg_torque)] torque: String,
     #[pyo3(from_py_with = arg_velocity)] velocity: String,
     #[pyo3(from_py_with = arg_cutoff)] cutoff_hz: f64,
@@ -163,29 +164,60 @@ pub fn identify(
     #[pyo3(from_py_with = arg_min_speed)] min_speed: f64,
     decimation: Option<&Bound<'_, PyAny>>,
     masses: Option<&Bound<'_, PyAny>>,
+    torque_noise: Option<&Bound<'_, PyAny>>,
     kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PyIdentification> {
     crate::entry::guard("identify", || {
         crate::entry::reject_unknown(kwargs, "identify", None)?;
         let model = arm.inner.clone();
         let n = model.n();
-        let t = read_vec(t, "t")?;
-        let (q, rows) = read_rows(q, "q", n)?;
-        let (tau, tau_rows) = read_rows(tau, "tau", n)?;
-        let qd = match qd {
-            Some(v) if !v.is_none() => Some(read_rows(v, "qd", n)?),
-            _ => None,
-        };
-        for (name, r) in [("q", rows), ("tau", tau_rows)]
-            .into_iter()
-            .chain(qd.as_ref().map(|(_, r)| ("qd", *r)))
-        {
-            if r != t.len() {
-                return Err(ShapeError::new_err(format!(
-                    "{name}: expected {} rows (the length of t), got {r}",
-                    t.len()
-                )));
+        // A campaign: t, q, tau (and qd) are lists of one array per log.
+        let campaign = (t.cast::<PyList>().is_ok() || t.cast::<PyTuple>().is_ok())
+            && t.len().is_ok_and(|k| k > 0)
+            && t.get_item(0).is_ok_and(|first| first.len().is_ok());
+        let count = if campaign { t.len()? } else { 1 };
+        let ts = log_items(Some(t), "t", count, campaign)?;
+        let qs = log_items(Some(q), "q", count, campaign)?;
+        let qds = log_items(qd, "qd", count, campaign)?;
+        let taus = log_items(Some(tau), "tau", count, campaign)?;
+        type Log = (Vec<f64>, Vec<f64>, Option<Vec<f64>>, Vec<f64>);
+        let mut logs: Vec<Log> = Vec::with_capacity(count);
+        for k in 0..count {
+            let in_log = |e: PyErr| -> PyErr {
+                if campaign {
+                    let py = e.get_type(t.py());
+                    let msg = format!("log {k}: {}", e.value(t.py()));
+                    PyErr::from_type(py, msg)
+                } else {
+                    e
+                }
+            };
+            let need = |v: &Option<Bound<'py, PyAny>>, name: &'static str| {
+                v.clone().ok_or_else(|| {
+                    in_log(ShapeError::new_err(format!(
+                        "{name}: expected an array, got None"
+                    )))
+                })
+            };
+            let tk = read_vec(&need(&ts[k], "t")?, "t").map_err(in_log)?;
+            let (qk, rows) = read_rows(&need(&qs[k], "q")?, "q", n).map_err(in_log)?;
+            let (tauk, tau_rows) = read_rows(&need(&taus[k], "tau")?, "tau", n).map_err(in_log)?;
+            let qdk = match &qds[k] {
+                Some(v) => Some(read_rows(v, "qd", n).map_err(in_log)?),
+                None => None,
+            };
+            for (name, r) in [("q", rows), ("tau", tau_rows)]
+                .into_iter()
+                .chain(qdk.as_ref().map(|(_, r)| ("qd", *r)))
+            {
+                if r != tk.len() {
+                    return Err(in_log(ShapeError::new_err(format!(
+                        "{name}: expected {} rows (the length of t), got {r}",
+                        tk.len()
+                    ))));
+                }
             }
+            logs.push((tk, qk, qdk.map(|(v, _)| v), tauk));
         }
         let mut opts = IdentifyOptions::new(TorqueSignal::from_name(&torque).py()?);
         opts.velocity = VelocitySource::from_name(&velocity).py()?;
@@ -202,20 +234,59 @@ pub fn identify(
             .map(|v| read_count(v, "decimation"))
             .transpose()?;
         opts.masses = masses.map(|v| read_vec(v, "masses")).transpose()?;
+        opts.torque_noise = torque_noise
+            .filter(|v| !v.is_none())
+            .map(|v| read_per_joint(v, "torque_noise", n))
+            .transpose()?;
         let result = py
             .detach(|| {
-                phri_core::identify(
-                    &model,
-                    &t,
-                    &q,
-                    qd.as_ref().map(|(v, _)| v.as_slice()),
-                    &tau,
-                    &opts,
-                )
+                let refs: Vec<phri_core::LogRef<'_>> = logs
+                    .iter()
+                    .map(|(t, q, qd, tau)| phri_core::LogRef {
+                        t,
+                        q,
+                        qd: qd.as_deref(),
+                        tau,
+                    })
+                    .collect();
+                phri_core::identify_logs(&model, &refs, &opts)
             })
             .py()?;
         Ok(PyIdentification { inner: result })
     })
+}
+
+/// The logs' arrays of one argument: the object itself for one log, else its `count` items
+/// (`None` for a missing argument or item).
+fn log_items<'py>(
+    obj: Option<&Bound<'py, PyAny>>,
+    name: &'static str,
+    count: usize,
+    campaign: bool,
+) -> PyResult<Vec<Option<Bound<'py, PyAny>>>> {
+    match obj {
+        None => Ok(vec![None; count]),
+        Some(o) if o.is_none() => Ok(vec![None; count]),
+        Some(o) if !campaign => Ok(vec![Some(o.clone())]),
+        Some(o) => {
+            let k = o.len().map_err(|_| {
+                ShapeError::new_err(format!(
+                    "{name}: expected a list of {count} arrays (one per log, as t)"
+                ))
+            })?;
+            if k != count {
+                return Err(ShapeError::new_err(format!(
+                    "{name}: expected {count} logs (as t), got {k}"
+                )));
+            }
+            (0..k)
+                .map(|i| {
+                    let item = o.get_item(i)?;
+                    Ok(if item.is_none() { None } else { Some(item) })
+                })
+                .collect()
+        }
+    }
 }
 
 fn arg_torque(obj: &Bound<'_, PyAny>) -> PyResult<String> {

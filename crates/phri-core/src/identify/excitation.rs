@@ -19,7 +19,7 @@
 
 use nalgebra::DMatrix;
 
-use super::regressor::{self, Layout};
+use super::regressor;
 use crate::arm::PlanarArm;
 use crate::error::{Arg, Error, Result, check_finite, check_positive, expand_per_joint};
 
@@ -301,11 +301,7 @@ pub fn fourier_trajectory(arm: &PlanarArm, cfg: &FourierConfig) -> Result<Fourie
     let per_period = (1.0 / (cfg.base_frequency * cfg.dt)).round() as usize;
     let steps = cfg.periods * per_period + 1;
     let t: Vec<f64> = (0..steps).map(|j| j as f64 * cfg.dt).collect();
-    let layout = Layout {
-        n,
-        first_g: if arm.gravity() != 0.0 { 0 } else { 1 },
-        stribeck: false,
-    };
+    let layout = super::layout_of(arm, false);
     // Rank the draws on ~40 samples per period of the highest harmonic (one period suffices:
     // the trajectory repeats).
     let stride = (per_period / (40 * h)).max(1);

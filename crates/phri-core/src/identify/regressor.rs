@@ -14,22 +14,38 @@
 //! `diag_a = I_a + m_a c_a² + l_a² Σ_{k>a} m_k` and `G_a = m_a c_a + l_a Σ_{k>a} m_k`. `G_0` only
 //! ever appears in the gravity term (`D_ab` uses `G_max(a,b)` with `a ≠ b`, so max ≥ 1): in a
 //! horizontal plane it has no effect on the dynamics and is left out.
+//!
+//! Drives (`arm.rs`) add the constant tridiagonal `R` to the mass matrix in θ. Its diagonal is
+//! indistinguishable from the links' (it is part of `diag_a`); its off-diagonal
+//! `R_{j−1,j} = I_r,j N_j (1 − N_j)` is not, and with the gear ratios known it gives the rotor
+//! inertia `I_r,j` of every joint j ≥ 1 with `N_j ≠ 1`: one more column, `κ_j α_j` in
+//! `τ^θ_{j−1}` and `κ_j α_{j−1}` in `τ^θ_j` with `κ_j = N_j (1 − N_j)`. Joint 0's rotor turns
+//! with the base, so its inertia only ever adds to `diag_0`.
 
 use crate::friction::basis;
 
-/// Layout of the parameter vector: `[diag_0 … diag_{n−1}, G_first … G_{n−1}]` then the friction
+/// Layout of the parameter vector: `[diag_0 … diag_{n−1}, G_first … G_{n−1}]`, the rotor
+/// inertias `[I_r,j …]` of the joints in `rotor`, then the friction
 /// `[b_0 … b_{n−1}, Fc_0 … Fc_{n−1}]` and, with the Stribeck term, `[Fs_0 … Fs_{n−1}]`.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub(crate) struct Layout {
     pub n: usize,
     /// 0 when G_0 is identifiable (gravity ≠ 0), else 1.
     pub first_g: usize,
     pub stribeck: bool,
+    /// The joints whose rotor inertia is a column, with `κ_j = N_j (1 − N_j)` (none without
+    /// drives).
+    pub rotor: Vec<(usize, f64)>,
 }
 
 impl Layout {
-    pub fn rigid(&self) -> usize {
+    /// The number of base parameters of the rigid body (diag and G), without the rotors.
+    pub fn links(&self) -> usize {
         2 * self.n - self.first_g
+    }
+    /// The rigid-body columns: diag, G and the rotor inertias.
+    pub fn rigid(&self) -> usize {
+        self.links() + self.rotor.len()
     }
     pub fn friction(&self) -> usize {
         self.n * if self.stribeck { 3 } else { 2 }
@@ -46,6 +62,11 @@ impl Layout {
         let n = self.n;
         let mut out: Vec<String> = (0..n).map(|a| format!("diag[{a}]")).collect();
         out.extend((self.first_g..n).map(|a| format!("G[{a}]")));
+        out.extend(
+            self.rotor
+                .iter()
+                .map(|(j, _)| format!("rotor_inertia[{j}]")),
+        );
         out.extend((0..n).map(|i| format!("viscous[{i}]")));
         out.extend((0..n).map(|i| format!("coulomb[{i}]")));
         if self.stribeck {
@@ -99,6 +120,11 @@ pub(crate) fn rigid_rows(
         if a >= layout.first_g {
             row[layout.g_col(a)] += gravity * cos[a];
         }
+    }
+    for (k, &(j, kappa)) in layout.rotor.iter().enumerate() {
+        let c = layout.links() + k;
+        out[(j - 1) * p + c] += kappa * al[j];
+        out[j * p + c] += kappa * al[j - 1];
     }
     // Joint rows: suffix sums over the absolute-angle rows.
     for a in (0..n.saturating_sub(1)).rev() {
@@ -210,11 +236,12 @@ mod tests {
     use super::*;
     use crate::arm::PlanarArm;
 
-    /// The regressor times the arm's base parameters is the arm's inverse dynamics.
+    /// The regressor times the arm's base parameters is the arm's inverse dynamics, with and
+    /// without drives.
     #[test]
     fn reproduces_inverse_dynamics() {
-        for (gravity, first_g) in [(0.0, 1), (9.81, 0)] {
-            let arm = PlanarArm::try_new(
+        for (gravity, geared) in [(0.0, false), (9.81, false), (0.0, true), (9.81, true)] {
+            let mut arm = PlanarArm::try_new(
                 &[0.5, 0.4, 0.3],
                 &[8.0, 3.0, 1.5],
                 &[0.2, 0.15, 0.1],
@@ -222,14 +249,14 @@ mod tests {
                 gravity,
             )
             .unwrap();
-            let layout = Layout {
-                n: 3,
-                first_g,
-                stribeck: false,
-            };
-            let (diag, g) = super::super::base_of(&arm);
-            let mut pi: Vec<f64> = diag.clone();
-            pi.extend_from_slice(&g[first_g..]);
+            if geared {
+                arm = arm
+                    .with_drives(Some(&[1e-4, 8e-5, 3e-5]), Some(&[6.0, -9.0, 50.0]))
+                    .unwrap();
+            }
+            let layout = super::super::layout_of(&arm, false);
+            assert_eq!(layout.rotor.len(), if geared { 2 } else { 0 });
+            let pi = super::super::base_parameters(&arm).values;
             let (q, qd, qdd) = ([0.3, -1.1, 2.0], [0.7, -0.4, 1.9], [-2.0, 3.0, 0.5]);
             let mut scratch = vec![0.0; 12];
             let mut rows = vec![0.0; 3 * layout.rigid()];
