@@ -246,3 +246,31 @@ def test_observer_sees_no_rotor_torque_with_the_geared_model():
     peak_rigid = np.abs(r_rigid).max()
     assert peak_geared < 5e-3, peak_geared
     assert peak_rigid > 10 * peak_geared, (peak_rigid, peak_geared)
+
+
+def test_toml_robot_with_drives(tmp_path):
+    from phri.io.robot import load_robot
+
+    path = tmp_path / "geared.toml"
+    path.write_text(
+        "[robot]\nlengths = [0.3, 0.25]\nmasses = [0.9, 0.6]\ngravity = 9.81\n"
+        "rotor_inertia = [1e-4, 1e-4]\ngear_ratio = [6.0, -6.0]\n"
+    )
+    arm = load_robot(path).arm
+    np.testing.assert_array_equal(arm.rotor_inertia, [1e-4, 1e-4])
+    np.testing.assert_array_equal(arm.gear_ratio, [6.0, -6.0])
+    rigid = phri.PlanarArm.uniform_rods([0.3, 0.25], [0.9, 0.6], gravity=9.81)
+    assert arm == rigid.with_drives([1e-4, 1e-4], [6.0, -6.0])
+    path.write_text(
+        "[robot]\nlengths = [0.3, 0.25]\nmasses = [0.9, 0.6]\ngear_ratio = [6.0, 0.0]\n"
+    )
+    with pytest.raises(phri.PhriError, match=r"geared.toml: gear_ratio: gear_ratio\[1\] is 0"):
+        load_robot(path)
+
+
+def test_the_pymunk_world_refuses_drives():
+    from phri.sim.world import World
+
+    geared = small_arm().with_drives([ROTOR, ROTOR], [RATIO, RATIO])
+    with pytest.raises(phri.PhriError, match=r"^arm: the pymunk world simulates the links only"):
+        World(geared, dt=1e-3)

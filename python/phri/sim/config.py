@@ -73,13 +73,17 @@ class RobotConfig:
     """The arm (docs/dynamics.md). All None: the default robot (`phri.PlanarArm.default()`).
     Otherwise `lengths` (m) and `masses` (kg) are required; `com` (m from the joint) defaults to l/2
     and `inertias` (kg·m², about the centre of mass) to uniform rods, m l²/12. `gravity` (m/s²,
-    along −y)."""
+    along −y). `rotor_inertia` (kg·m²) and `gear_ratio` (signed): the joints' motors, the motor
+    of joint j riding on link j − 1 (docs/dynamics.md#the-drives); None: no drives. The pymunk
+    world simulates links only and refuses a robot with drives (use `phri.Plant`)."""
 
     lengths: Vec | None = None
     masses: Vec | None = None
     com: Vec | None = None
     inertias: Vec | None = None
     gravity: float = 0.0
+    rotor_inertia: Vec | None = None
+    gear_ratio: Vec | None = None
 
     def parameters(self) -> tuple[Vec, Vec, Vec, Vec]:
         """(lengths, masses, com, inertias) with the defaults filled in."""
@@ -117,6 +121,8 @@ class RobotConfig:
             np.array(com),
             np.array(inertias),
             gravity=float(self.gravity),
+            rotor_inertia=None if self.rotor_inertia is None else np.array(self.rotor_inertia),
+            gear_ratio=None if self.gear_ratio is None else np.array(self.gear_ratio),
         )
 
 

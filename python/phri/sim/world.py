@@ -99,6 +99,12 @@ class World:
         friction: FrictionModel | None = None,
         collision_slop: float = WorldConfig.collision_slop,
     ) -> None:
+        if arm.rotor_inertia is not None:
+            # The bodies here are the links; a rotor turning behind a gear is not one of them.
+            raise PhriError(
+                "arm: the pymunk world simulates the links only, not drives (rotor_inertia, "
+                "gear_ratio); simulate a geared arm with phri.Plant"
+            )
         self.arm = arm
         self.n: int = int(arm.n)
         self.dt = float(dt)
