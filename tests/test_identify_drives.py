@@ -153,11 +153,14 @@ def experiment(model: phri.PlanarArm, figures: dict | None = None) -> dict:
     tp, qp, taup = run(reaching_reference(3, 1.5 * count + 1.0), pulses, seed=3)
     rp = residual(ident, tp, qp, taup)
     detected = 0
+    per_joint = np.zeros((2, 2), int)  # [joint] = (detected, pulses)
     for tc_, sigma, joint in pulses:
         window = (tp >= tc_ - 3 * sigma) & (tp <= tc_ + 3 * sigma + 0.15)
-        if (np.abs(rp[window, joint]) > thr[joint]).any():
-            detected += 1
+        hit = bool((np.abs(rp[window, joint]) > thr[joint]).any())
+        detected += hit
+        per_joint[joint] += (hit, 1)
     out = {
+        "per_joint": per_joint,
         "ident": ident,
         "thresholds": thr,
         "false_alarms_per_minute": false / ((len(tf) - 2 * edge) * DT / 60.0),
@@ -216,6 +219,7 @@ if __name__ == "__main__":
         print("  condition", ident.condition_number, "residual rms", ident.residual_rms)
         print("  thresholds", res["thresholds"])
         print("  detection", res["detection"], "false/min", res["false_alarms_per_minute"])
+        print("  per joint (detected, pulses)", res["per_joint"].tolist())
     print("truth", phri.base_parameters(TRUE_ARM))
 
 

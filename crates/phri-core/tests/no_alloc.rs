@@ -162,6 +162,12 @@ fn arms() -> Vec<PlanarArm> {
         let masses: Vec<f64> = (0..n).map(|i| 8.0 - 6.0 * i as f64 / n as f64).collect();
         arms.push(PlanarArm::uniform_rods(&lengths, &masses, 9.81).unwrap());
     }
+    // Drives take the same per-tick path with one more O(n) term.
+    for base in [PlanarArm::default_robot(), arms[2].clone(), arms[9].clone()] {
+        let n = base.n();
+        let (rotor, ratio) = (vec![1e-4; n], vec![-6.0; n]);
+        arms.push(base.with_drives(Some(&rotor), Some(&ratio)).unwrap());
+    }
     arms
 }
 
