@@ -1019,13 +1019,17 @@ class JointFriction:
 class Identification:
     """The result of `identify`. Parameters are dicts in a fixed order: ``diag[a]`` =
     I_a + m_a c_a² + l_a² Σ_{k>a} m_k (kg·m²) and ``G[a]`` = m_a c_a + l_a Σ_{k>a} m_k (kg·m)
-    (no G[0] in a horizontal plane); ``viscous[i]`` (N·m·s/rad), ``coulomb[i]`` (N·m) and,
-    with a Stribeck velocity, ``static[i]`` (N·m)."""
+    (no G[0] in a horizontal plane), with drives the rotors' share of the diagonal included in
+    diag and ``rotor_inertia[j]`` (kg·m²) for every geared joint j ≥ 1;
+    ``viscous[i]`` (N·m·s/rad), ``coulomb[i]`` (N·m) and, with a Stribeck velocity,
+    ``static[i]`` (N·m)."""
 
     @property
     def arm(self) -> PlanarArm:
         """One physical arm with the identified dynamics: the lengths and gravity of the model,
-        the ``masses`` given to `identify`, or the model's scaled by `mass_scale`."""
+        the ``masses`` given to `identify`, or the model's scaled by `mass_scale`; with drives,
+        the model's gear ratios, the identified rotor inertias (a negative estimate built as 0,
+        with a warning) and the model's where the data cannot see them (joint 0)."""
 
     @property
     def mass_scale(self) -> float:

@@ -356,3 +356,31 @@ fn geared_two_link_numbers() {
     let e = rigid.with_drives(None, Some(&[6.0])).unwrap_err();
     assert_eq!(e.to_string(), "gear_ratio: expected 2 values, got 1");
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// `max_eig_mass_kc` bounds λ_max(M(q) K_C) at every q with drives of either sign, and is
+    /// exact (attained at q = 0) when every gear ratio is positive.
+    #[test]
+    fn geared_mass_kc_bound_holds((arm, q, _qd) in geared_arm_and_state(6, false), kc in prop::collection::vec(1.0f64..100.0, 6)) {
+        let n = arm.n();
+        let kc = &kc[..n];
+        let scaled = |m: Vec<f64>| {
+            let mut a = mat(m, n);
+            for i in 0..n {
+                for j in 0..n {
+                    a[(i, j)] *= (kc[i] * kc[j]).sqrt();
+                }
+            }
+            SymmetricEigen::new(a).eigenvalues.max()
+        };
+        let bound = phri_core::max_eig_mass_kc(&arm, kc);
+        let at_q = scaled(arm.mass_matrix(&q).unwrap());
+        prop_assert!(at_q <= bound * (1.0 + 1e-12), "{at_q} > {bound}");
+        if arm.gear_ratio().unwrap().iter().all(|&g| g > 0.0) {
+            let at_zero = scaled(arm.mass_matrix(&vec![0.0; n]).unwrap());
+            prop_assert!((at_zero - bound).abs() <= 1e-12 * bound);
+        }
+    }
+}
