@@ -267,3 +267,26 @@ def test_a_barely_driven_joint_is_refused_by_name(excitation_log):
     q_still[k : k + 40, 1] += 0.02 * np.sin(np.linspace(0, np.pi, 40))
     with pytest.raises(phri.PhriError, match=r"^q: the log does not excite joint 1: it moves"):
         phri.identify(NOMINAL_GEARED, t, q_still, None, tau, torque="held")
+
+
+def test_held_out_logs_are_predicted(excitation_log):
+    t, q, tau = excitation_log
+    third = len(t) // 3
+    ts = [t[:third], t[third : 2 * third], t[2 * third :]]
+    qs = [q[:third], q[third : 2 * third], q[2 * third :]]
+    taus = [tau[:third], tau[third : 2 * third], tau[2 * third :]]
+    geared = phri.identify(NOMINAL_GEARED, ts, qs, None, taus, torque="held", holdout=[2])
+    rigid = phri.identify(NOMINAL_RIGID, ts, qs, None, taus, torque="held", holdout=[2])
+    assert geared.holdout_rms is not None and rigid.holdout_rms is not None
+    # The held-out log is predicted about as well as the fitted ones are fitted...
+    assert (geared.holdout_rms < 2.0 * geared.residual_rms + 1e-3).all(), (
+        geared.holdout_rms,
+        geared.residual_rms,
+    )
+    # ...and the rigid model's missing coupling shows on the elbow.
+    assert rigid.holdout_rms[1] > 2.0 * geared.holdout_rms[1]
+    assert phri.identify(NOMINAL_GEARED, t, q, None, tau, torque="held").holdout_rms is None
+    with pytest.raises(phri.PhriError, match=r"^holdout: log 3 does not exist: there are 3 logs"):
+        phri.identify(NOMINAL_GEARED, ts, qs, None, taus, torque="held", holdout=[3])
+    with pytest.raises(phri.PhriError, match=r"^holdout: every one of the 3 logs is held out"):
+        phri.identify(NOMINAL_GEARED, ts, qs, None, taus, torque="held", holdout=[0, 1, 2])

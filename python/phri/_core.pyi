@@ -1046,6 +1046,11 @@ class Identification:
         """The identified base parameters."""
 
     @property
+    def holdout_rms(self) -> _FloatArray | None:
+        """The torque prediction error per joint on the held-out logs (N·m RMS of the filtered
+        torque over their rows), shape (n,); None without ``holdout``."""
+
+    @property
     def base_standard_errors(self) -> dict[str, float]:
         """Their standard errors: σ √diag((WᵀW)⁻¹) of the weighted regression."""
 
@@ -1106,6 +1111,7 @@ def identify(
     decimation: int | None = None,
     masses: _Vector | None = None,
     torque_noise: _Gains | None = None,
+    holdout: Sequence[int] | None = None,
 ) -> Identification:
     """Identifies the base parameters and the joint friction from a log of free motion (no
     contact): ``t`` (s, shape (T,), strictly increasing; irregular stamps are resampled), ``q``
@@ -1128,7 +1134,8 @@ def identify(
 
     Several logs at once (a campaign): ``t``, ``q``, ``tau`` (and ``qd``) lists of one array per
     log; each log is resampled, filtered and differentiated on its own time grid, and their
-    rows form one regression. An error in one says ``log k:``.
+    rows form one regression. An error in one says ``log k:``. holdout: indices of logs that
+    are not fitted but predicted, their error in `Identification.holdout_rms`.
 
     With an ``arm`` that has drives (`PlanarArm.with_drives`; the gear ratios known, the rotor
     inertias a starting guess), the rotor inertia of every joint j ≥ 1 whose gear ratio is not

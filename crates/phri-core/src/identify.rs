@@ -119,6 +119,9 @@ pub struct IdentifyOptions {
     /// weighted by 1/σ_i. `None`: by the inverse of each joint's residual RMS in an ordinary
     /// first fit.
     pub torque_noise: Option<Vec<f64>>,
+    /// Logs (0-based indices into the campaign) that are not fitted but predicted: their
+    /// prediction error is `Identification::holdout_rms`.
+    pub holdout: Vec<usize>,
 }
 
 impl IdentifyOptions {
@@ -135,6 +138,7 @@ impl IdentifyOptions {
             decimation: None,
             masses: None,
             torque_noise: None,
+            holdout: Vec::new(),
         }
     }
 }
@@ -421,6 +425,9 @@ pub struct Identification {
     pub decimation: usize,
     /// Things the caller should know (clamped estimates).
     pub warnings: Vec<String>,
+    /// With held-out logs ([`IdentifyOptions::holdout`]): the RMS of their torque prediction
+    /// error per joint (N·m, filtered torque, over their rows; NaN for a joint without rows).
+    pub holdout_rms: Option<Vec<f64>>,
 }
 
 fn check_rows(arg: &'static str, v: &[f64], steps: usize, n: usize) -> Result<()> {
@@ -855,6 +862,21 @@ pub fn identify_logs(
         });
     }
     let single = logs.len() == 1;
+    if let Some(&k) = opts.holdout.iter().find(|&&k| k >= logs.len()) {
+        return Err(Error::Invalid {
+            arg: "holdout",
+            reason: format!("log {k} does not exist: there are {} logs", logs.len()),
+        });
+    }
+    if (0..logs.len()).all(|k| opts.holdout.contains(&k)) {
+        return Err(Error::Invalid {
+            arg: "holdout",
+            reason: format!(
+                "every one of the {} logs is held out: none is left to fit",
+                logs.len()
+            ),
+        });
+    }
     let mut per_log = Vec::with_capacity(logs.len());
     for (k, log) in logs.iter().enumerate() {
         let r = log_rows(
@@ -868,6 +890,15 @@ pub fn identify_logs(
         )
         .map_err(|e| if single { e } else { in_log(e, k) })?;
         per_log.push(r);
+    }
+    // The held-out logs are predicted, not fitted.
+    let mut held_out = Vec::new();
+    for (k, r) in std::mem::take(&mut per_log).into_iter().enumerate() {
+        if opts.holdout.contains(&k) {
+            held_out.push(r);
+        } else {
+            per_log.push(r);
+        }
     }
     let (mut data, mut target, mut joint_of_row) = (Vec::new(), Vec::new(), Vec::new());
     for r in &per_log {
@@ -973,6 +1004,28 @@ pub fn identify_logs(
     }
     let sol = least_squares(&aw, &bw, &names)?;
     let residual_rms = per_joint_rms(&sol.x);
+    // The prediction error on the held-out logs, with the same filtering and rows.
+    let holdout_rms = (!held_out.is_empty()).then(|| {
+        let (mut ss, mut count) = (vec![0.0; n], vec![0usize; n]);
+        for r in &held_out {
+            for (k, &i) in r.rows.joint.iter().enumerate() {
+                let row = &r.rows.data[k * p..(k + 1) * p];
+                let pred: f64 = row.iter().zip(&sol.x).map(|(a, b)| a * b).sum();
+                let e = r.rows.target[k] - pred;
+                ss[i] += e * e;
+                count[i] += 1;
+            }
+        }
+        (0..n)
+            .map(|i| {
+                if count[i] > 0 {
+                    (ss[i] / count[i] as f64).sqrt()
+                } else {
+                    f64::NAN
+                }
+            })
+            .collect::<Vec<f64>>()
+    });
 
     // ---- results
     let base = BaseParameters {
@@ -1053,5 +1106,6 @@ pub fn identify_logs(
         resampled,
         decimation,
         warnings,
+        holdout_rms,
     })
 }

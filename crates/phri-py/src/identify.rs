@@ -84,6 +84,12 @@ impl PyIdentification {
     fn residual_rms<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, &self.inner.residual_rms)
     }
+    /// The torque prediction error per joint on the held-out logs (N·m RMS, filtered torque);
+    /// None without held-out logs.
+    #[getter]
+    fn holdout_rms<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner.holdout_rms.as_ref().map(|v| vec_out(py, v))
+    }
     /// Rows of the regression per joint.
     #[getter]
     fn rows(&self) -> Vec<usize> {
@@ -146,7 +152,7 @@ impl PyIdentification {
     cutoff_hz = phri_core::DEFAULT_CUTOFF_HZ, filter_order = phri_core::DEFAULT_FILTER_ORDER,
     smoothing_velocity = None, stribeck_velocity = None,
     min_speed = phri_core::DEFAULT_MIN_SPEED, decimation = None, masses = None,
-    torque_noise = None, **kwargs))]
+    torque_noise = None, holdout = None, **kwargs))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify<'py>(
     py: Python<'py>,
@@ -165,6 +171,7 @@ pub fn identify<'py>(
     decimation: Option<&Bound<'_, PyAny>>,
     masses: Option<&Bound<'_, PyAny>>,
     torque_noise: Option<&Bound<'_, PyAny>>,
+    holdout: Option<&Bound<'_, PyAny>>,
     kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PyIdentification> {
     crate::entry::guard("identify", || {
@@ -238,6 +245,14 @@ pub fn identify<'py>(
             .filter(|v| !v.is_none())
             .map(|v| read_per_joint(v, "torque_noise", n))
             .transpose()?;
+        if let Some(h) = holdout.filter(|h| !h.is_none()) {
+            let k = h.len().map_err(|_| {
+                ShapeError::new_err("holdout: expected a list of log indices".to_owned())
+            })?;
+            opts.holdout = (0..k)
+                .map(|i| read_count(&h.get_item(i)?, "holdout"))
+                .collect::<PyResult<Vec<usize>>>()?;
+        }
         let result = py
             .detach(|| {
                 let refs: Vec<phri_core::LogRef<'_>> = logs
