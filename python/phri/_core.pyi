@@ -10,6 +10,7 @@ Layout: type aliases; exceptions; the model (`PlanarArm`); the plant (`Plant`); 
 detection; control laws; contact estimation; the 1 kHz controller and its closed-loop batch.
 """
 
+from collections.abc import Sequence
 from typing import Any, ClassVar, Literal, TypeAlias, final
 
 import numpy as np
@@ -138,14 +139,35 @@ class PlanarArm:
         com: _Vector,
         inertias: _Vector,
         gravity: float | None = None,
+        rotor_inertia: _Vector | None = None,
+        gear_ratio: _Vector | None = None,
     ) -> PlanarArm:
         """Builds an arm from per-link parameters, each of length n ≥ 1.
 
         lengths: link lengths l_k (m, > 0). masses: m_k (kg, > 0). com: distance c_k of the
         centre of mass from joint k along link k (m, in [0, l_k]). inertias: I_k about the
         centre of mass (kg·m², > 0). gravity: g0 (m/s², acting along −y of the base frame;
-        None or 0 for an arm moving in a horizontal plane).
+        None or 0 for an arm moving in a horizontal plane). rotor_inertia: I_r,j of the motor
+        of joint j about its axis (kg·m², ≥ 0; None: zeros). gear_ratio: N_j, signed, non-zero
+        (the rotor turns N_j q̇_j relative to its stator; negative for a reversing gear; None:
+        ones). The motor of joint j ≥ 1 rides on link j − 1 (docs/dynamics.md#the-drives);
+        both None: no drives.
         """
+
+    def with_drives(
+        self, rotor_inertia: _Vector | None = None, gear_ratio: _Vector | None = None
+    ) -> PlanarArm:
+        """The same arm with these motors (both None: the rigid chain without drives)."""
+
+    @property
+    def rotor_inertia(self) -> _FloatArray | None:
+        """Rotor inertias of the joints' motors, shape (n,), kg·m² (a copy); None without
+        drives."""
+
+    @property
+    def gear_ratio(self) -> _FloatArray | None:
+        """Gear ratios of the joints' motors, shape (n,), signed (a copy); None without
+        drives."""
 
     @staticmethod
     def default() -> PlanarArm:
@@ -1005,13 +1027,17 @@ class JointFriction:
 class Identification:
     """The result of `identify`. Parameters are dicts in a fixed order: ``diag[a]`` =
     I_a + m_a c_a² + l_a² Σ_{k>a} m_k (kg·m²) and ``G[a]`` = m_a c_a + l_a Σ_{k>a} m_k (kg·m)
-    (no G[0] in a horizontal plane); ``viscous[i]`` (N·m·s/rad), ``coulomb[i]`` (N·m) and,
-    with a Stribeck velocity, ``static[i]`` (N·m)."""
+    (no G[0] in a horizontal plane), with drives the rotors' share of the diagonal included in
+    diag and ``rotor_inertia[j]`` (kg·m²) for every geared joint j ≥ 1;
+    ``viscous[i]`` (N·m·s/rad), ``coulomb[i]`` (N·m) and, with a Stribeck velocity,
+    ``static[i]`` (N·m)."""
 
     @property
     def arm(self) -> PlanarArm:
         """One physical arm with the identified dynamics: the lengths and gravity of the model,
-        the ``masses`` given to `identify`, or the model's scaled by `mass_scale`."""
+        the ``masses`` given to `identify`, or the model's scaled by `mass_scale`; with drives,
+        the model's gear ratios, the identified rotor inertias (a negative estimate built as 0,
+        with a warning) and the model's where the data cannot see them (joint 0)."""
 
     @property
     def mass_scale(self) -> float:
@@ -1026,6 +1052,11 @@ class Identification:
     @property
     def base_parameters(self) -> dict[str, float]:
         """The identified base parameters."""
+
+    @property
+    def holdout_rms(self) -> _FloatArray | None:
+        """The torque prediction error per joint on the held-out logs (N·m RMS of the filtered
+        torque over their rows), shape (n,); None without ``holdout``."""
 
     @property
     def base_standard_errors(self) -> dict[str, float]:
@@ -1073,10 +1104,10 @@ class Identification:
 
 def identify(
     arm: PlanarArm,
-    t: _Vector,
-    q: _Log,
-    qd: _Log | None,
-    tau: _Log,
+    t: _Vector | Sequence[_Vector],
+    q: _Log | Sequence[_Log],
+    qd: _Log | Sequence[_Log | None] | None,
+    tau: _Log | Sequence[_Log],
     *,
     torque: Literal["held", "sampled"],
     velocity: Literal["position", "measured"] = ...,
@@ -1087,6 +1118,8 @@ def identify(
     min_speed: float = ...,
     decimation: int | None = None,
     masses: _Vector | None = None,
+    torque_noise: _Gains | None = None,
+    holdout: Sequence[int] | None = None,
 ) -> Identification:
     """Identifies the base parameters and the joint friction from a log of free motion (no
     contact): ``t`` (s, shape (T,), strictly increasing; irregular stamps are resampled), ``q``
@@ -1103,11 +1136,25 @@ def identify(
     levels too, at this fixed v_st. min_speed (rad/s, default 0.1): a joint's samples slower
     than this are left out (stiction and pre-sliding). decimation: the row spacing (None: the
     Nyquist spacing of the cut-off).
-    masses (kg): the masses of the rebuilt `Identification.arm`, exactly."""
+    masses (kg): the masses of the rebuilt `Identification.arm`, exactly. torque_noise (N·m,
+    one value or one per joint): each joint's torque noise; its rows are weighted by the
+    inverse (None: by the inverse of its residual RMS in an ordinary first fit).
+
+    Several logs at once (a campaign): ``t``, ``q``, ``tau`` (and ``qd``) lists of one array per
+    log; each log is resampled, filtered and differentiated on its own time grid, and their
+    rows form one regression. An error in one says ``log k:``. holdout: indices of logs that
+    are not fitted but predicted, their error in `Identification.holdout_rms`.
+
+    With an ``arm`` that has drives (`PlanarArm.with_drives`; the gear ratios known, the rotor
+    inertias a starting guess), the rotor inertia of every joint j ≥ 1 whose gear ratio is not
+    1 is a parameter, ``rotor_inertia[j]`` (kg·m²; docs/identification.md#the-drives).
+    A joint that moves faster than min_speed in fewer than 2 % of the samples is refused by
+    name ("the log does not excite joint i")."""
 
 def base_parameters(arm: PlanarArm) -> dict[str, float]:
     """The base parameters of ``arm`` (what `identify` estimates): ``diag[a]`` (kg·m²) for every
-    link and ``G[a]`` (kg·m) for every link but link 0 in a horizontal plane."""
+    link and ``G[a]`` (kg·m) for every link but link 0 in a horizontal plane; with drives, also
+    ``rotor_inertia[j]`` (kg·m²) for every joint j ≥ 1 whose gear ratio is not 1."""
 
 def zero_phase_velocity(
     t: _Vector, q: _Log, *, cutoff_hz: float = ..., filter_order: int = ...
