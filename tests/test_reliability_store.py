@@ -18,8 +18,8 @@ from phri.cli import main
 from phri.safety import sweep as sw
 from phri.safety.sweep import store as st
 
-SPEC = sw.SweepSpec(n=4, seed=3, quick=True)
-THR = {f"{s}/{f}": [6.0, 2.0] for s in SPEC.sensors for f in SPEC.friction}
+SWEEP_SPEC = sw.SweepSpec(n=4, seed=3, quick=True)
+THR = {f"{s}/{f}": [6.0, 2.0] for s in SWEEP_SPEC.sensors for f in SWEEP_SPEC.friction}
 
 
 def fake_row(index: int, **changes) -> dict:
@@ -34,7 +34,7 @@ def fake_row(index: int, **changes) -> dict:
 
 
 def make_db(path: Path, rows: int = 2) -> Path:
-    with sw.Store.create(path, SPEC, THR) as store:
+    with sw.Store.create(path, SWEEP_SPEC, THR) as store:
         for i in range(rows):
             store.add(fake_row(i))
     return path
@@ -245,7 +245,7 @@ def test_a_fifo_as_the_database_is_refused_without_blocking(tmp_path, capsys, ar
     assert result[0] == 2 and "f.db" in err and len(err.strip().splitlines()) == 1, err
     assert stat.S_ISFIFO(os.stat(fifo).st_mode)
     for direct in (
-        lambda: sw.Store.create(fifo, SPEC, THR, overwrite=True),
+        lambda: sw.Store.create(fifo, SWEEP_SPEC, THR, overwrite=True),
         lambda: sw.Store.resume(fifo),
         lambda: sw.count_rows(fifo),
     ):
@@ -261,7 +261,7 @@ def test_an_interrupted_creation_leaves_the_old_database(tmp_path, monkeypatch):
 
     monkeypatch.setattr(st.json, "dumps", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        sw.Store.create(db, SPEC, THR, overwrite=True)
+        sw.Store.create(db, SWEEP_SPEC, THR, overwrite=True)
     assert db.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.db"]
 
