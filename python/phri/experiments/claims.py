@@ -580,8 +580,8 @@ def _claim5(rep: Reproduction) -> Claim:
         "measured on its own line: it is exact at rest only. The window is every tick in "
         "contact with the reaction engaged; the RMSE is in % of the hold's peak force. The "
         "lag is measured on the press's rise into the hold (after the touch's impact), from "
-        "the force sensor crossing half the hold's force to the estimate crossing it: an RMSE "
-        "over the steady hold does not see it."
+        "the force sensor reaching half the hold's force to the estimate first reaching it: an "
+        "RMSE over the steady hold does not see it."
     )
     e = rep.experiment2["clean/error"].metrics
     if not math.isfinite(e["return_time_s"]) or e["return_time_s"] > 3.5:

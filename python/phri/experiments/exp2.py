@@ -347,24 +347,35 @@ def assigned_deflection(
     return phri.assigned_deflection(arm, q, tau_ext, kp, kc)
 
 
+#: How far (s) an estimate may lead the force sensor in `lag_ms`.
+MAX_LEAD_S = 0.1
+#: The moving mean (s) over which `lag_ms` reads both signals: sensor ripple and residual noise
+#: of a few ms would otherwise decide the crossing.
+LAG_SMOOTHING_S = 0.02
+
+
 def lag_ms(est: np.ndarray, meas: np.ndarray, settled: int, level: float, dt: float) -> float:
     """How long (ms) the estimated |F| `est` lags the measured |F| `meas` on the rise into the
-    hold of a press: each signal's last upward crossing of `level` (N; half the hold's force)
-    before the tick `settled` (the steady hold; the touch's impact spike before the ramp does
-    not count), the estimate's minus the sensor's. NaN if either is below `level` at
-    `settled` or never below it before."""
-
-    def rise(x: np.ndarray) -> int | None:
-        head = np.nan_to_num(np.asarray(x[: settled + 1], dtype=np.float64), nan=-np.inf)
-        if head.size == 0 or head[-1] < level:
-            return None
-        below = np.flatnonzero(head < level)
-        return int(below[-1]) + 1 if below.size else None
-
-    t_m, t_e = rise(meas), rise(est)
-    if t_m is None or t_e is None:
+    hold of a press: from the sensor's last upward crossing of `level` (N; half the hold's
+    force) before the tick `settled` (the touch's impact spike before the ramp does not count)
+    to the estimate's first tick at or above `level` from `MAX_LEAD_S` before that on (a noisy
+    estimate's later dips do not count either), both read through a `LAG_SMOOTHING_S` moving
+    mean. NaN if either never gets there."""
+    width = max(1, round(LAG_SMOOTHING_S / dt))
+    meas = _moving_mean(np.asarray(meas, dtype=np.float64)[:, None], width)[:, 0]
+    est = _moving_mean(np.nan_to_num(np.asarray(est, dtype=np.float64))[:, None], width)[:, 0]
+    head = np.asarray(meas[: settled + 1], dtype=np.float64)
+    if head.size == 0 or head[-1] < level:
         return math.nan
-    return float((t_e - t_m) * dt * 1e3)
+    below = np.flatnonzero(head < level)
+    if below.size == 0:
+        return math.nan
+    t_m = int(below[-1]) + 1
+    start = max(t_m - round(MAX_LEAD_S / dt), 0)
+    above = np.flatnonzero(np.nan_to_num(np.asarray(est[start:]), nan=-np.inf) >= level)
+    if above.size == 0:
+        return math.nan
+    return float((start + int(above[0]) - t_m) * dt * 1e3)
 
 
 def _rmse_pct(est: np.ndarray, meas: np.ndarray, mask: np.ndarray, peak: float) -> float:
@@ -421,8 +432,8 @@ def _metrics(res: Experiment2Result, arm: phri.PlanarArm) -> dict[str, Any]:
       force; for the momentum residual the same estimate).
     * ``lag_reported_ms``, ``lag_acted_ms``, ``lag_residual_ms``: how long the adaptive estimate
       on the reported estimate, on the acted-on one and on the residual itself lags the force
-      sensor on the press's rise into the hold (`lag_ms`: half the hold's force crossed by the
-      sensor, then by the estimate).
+      sensor on the press's rise into the hold (`lag_ms`: half the hold's force reached by the
+      sensor, then by the estimate; negative: the estimate leads).
     """
     log, w = res.log, res.windows
     dt = float(log.meta["dt"])
