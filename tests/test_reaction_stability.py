@@ -9,6 +9,7 @@ import math
 import numpy as np
 import phri
 import pytest
+from phri.safety.stability import robot_mass
 
 ARM = phri.PlanarArm.default()
 Q_STAR = np.array([0.0, 0.6])
@@ -24,11 +25,6 @@ def _point(arm: phri.PlanarArm, q: np.ndarray, link: int, d: float) -> np.ndarra
     joints = np.asarray(arm.joint_positions(q))
     a = float(np.sum(q[: link + 1]))
     return joints[link] + d * np.array([math.cos(a), math.sin(a)])
-
-
-def _robot_mass(arm: phri.PlanarArm, q: np.ndarray, link: int, d: float) -> float:
-    jn = _normal(q, link) @ np.asarray(arm.point_jacobian(q, link, d))[:2]
-    return float(1.0 / (jn @ np.linalg.inv(np.asarray(arm.mass_matrix(q))) @ jn))
 
 
 def _run_contact(
@@ -113,7 +109,7 @@ def test_recommended_reaction_is_stable_with_margin_everywhere() -> None:
                     for link in (0, 1):
                         for frac in (0.4, 1.0):
                             d = frac * float(arm.lengths[link])
-                            m_r = _robot_mass(arm, q, link, d)
+                            m_r = robot_mass(arm, q, link, d)
                             for k in (1e3, 10e3, 75e3, 150e3):
                                 for zeta in (0.0, 0.1, 1.0):
                                     for m in (m_r, 0.05):

@@ -545,7 +545,7 @@ def _benchmark(args: argparse.Namespace, limits: Any) -> int:
         from phri.safety.stability import stable_gain_region
 
         out.mkdir(parents=True, exist_ok=True)
-        plot = report.benchmark_figure(rows, out / "benchmark.png")
+        plot = report.benchmark_figure(rows, summary, out / "benchmark.png")
         # The paper's strategy on the momentum residual: its stable K_C against tissue.
         arm = phri.PlanarArm.default()
         strategy = phri.Controller(arm, residual="momentum", reaction="strategy")

@@ -199,22 +199,16 @@ def format_first_impacts(limits: dict) -> str:
     return "\n".join(lines)
 
 
-def benchmark_figure(rows: Sequence[dict], path: str | os.PathLike) -> Path:
-    """Two panels from the benchmark's rows: the pass rate per reaction (free and clamped side
-    by side), and per case the peak force after the first 20 ms of every reaction against
+def benchmark_figure(rows: Sequence[dict], summary: dict, path: str | os.PathLike) -> Path:
+    """Two panels from the benchmark's rows and their summary
+    (`phri.safety.collisions.benchmark_summary`): the pass rate per reaction (free and clamped
+    side by side), and per case the peak force after the first 20 ms of every reaction against
     "none"'s (N; the diagonal is "as much as no reaction"). Writes a PNG to `path`."""
     reactions = list(dict.fromkeys(r["reaction"] for r in rows))
     fig, (ax, ax2) = _new_figure(12, 4.6, nrows=1, ncols=2)
     x = np.arange(len(reactions))
-    for j, (clamp, label) in enumerate(((False, "free"), (True, "clamped"))):
-        rates = []
-        for r in reactions:
-            sel = [
-                w
-                for w in rows
-                if w["reaction"] == r and w["clamped_case"] == clamp and w["contact"]
-            ]
-            rates.append(100.0 * sum(w["benchmark_pass"] for w in sel) / len(sel) if sel else 0)
+    for j, label in enumerate(("free", "clamped")):
+        rates = [100.0 * summary.get(f"{r}_{label}", {}).get("pass_rate", 0.0) for r in reactions]
         ax.bar(x + (j - 0.5) * 0.38, rates, width=0.38, label=label)
     ax.set_xticks(x, reactions, rotation=20)
     ax.set_ylabel("cases passed (%)")

@@ -144,10 +144,10 @@ def clamping(**changes: Any) -> CollisionCase:
     into it, rests 1 s (`dwell_s`) and retreats. Measured (momentum residual, detection after
     4 ms; peak force): without a reaction 153 N, pressing ~146 N through the dwell; "stop"
     70 N, then holds ~2 N until it is resumed (after the task has retreated: the hand stays
-    pinched); the impedance 159 N and the paper's strategy 185 N, both hammering the hand until
-    the task retreats (they yield, the residual falls below release, they press again); the
-    reflex 76 N and the brake (recommended) 59 N, one contact each, the hand free after 30 and
-    55 ms. `changes` override `CollisionCase` fields."""
+    pinched); the impedance (latched) 94 N, the hand free after 43 ms; the paper's strategy
+    185 N, hammering the hand until the task retreats (it yields, the residual falls below
+    release, it returns to the task and presses again); the reflex 76 N and the brake
+    (recommended) 59 N, one contact each, the hand free after 30 and 55 ms. `changes` override `CollisionCase` fields."""
     base = CollisionCase(
         part="hand",
         link=0,

@@ -218,6 +218,7 @@ def collision_metrics(
         post = round(post_window_s / dt)
         gap = max(round(separation_gap_s / dt), 1)
         sep = _separation(contact, k0, gap)
+        fc = np.where(contact, f, 0.0)  # the sensor's force at contact ticks, 0 elsewhere
         out.update(
             contact=True,
             true_link=true_link,
@@ -230,19 +231,17 @@ def collision_metrics(
             free_time_s=max(k0 - guard, 0) * dt,
             impact_speed_m_s=speed,
             peak_force_n=float(in_f.max()),
-            peak_force_after_n=float(np.where(contact, f, 0.0)[k0 + post :].max(initial=0.0)),
+            peak_force_after_n=float(fc[k0 + post :].max(initial=0.0)),
             mean_force_n=float(in_f.mean()),
-            final_force_n=float(np.where(contact, f, 0.0)[-max(round(0.1 / dt), 1) :].mean()),
+            final_force_n=float(fc[-max(round(0.1 / dt), 1) :].mean()),
             impulse_ns=float(in_f.sum() * dt),
             contact_duration_s=float(contact.sum() * dt),
             time_to_separation_s=(sep - k0) * dt if sep >= 0 else nan,
             contact_flag_delay_ms=_flag_delay_ms(log, k0, dt),
             contacts=contact_count(contact, dt, f),
             onsets=int(after.size),
-            first_impact_n=float(np.where(contact, f, 0.0)[k0 : k0 + post].max(initial=0.0)),
-            peak_force_late_n=float(
-                np.where(contact, f, 0.0)[k0 + round(QUASI_STATIC_AFTER_S / dt) :].max(initial=0.0)
-            ),
+            first_impact_n=float(fc[k0 : k0 + post].max(initial=0.0)),
+            peak_force_late_n=float(fc[k0 + round(QUASI_STATIC_AFTER_S / dt) :].max(initial=0.0)),
         )
         if centre is not None and radius_m is not None:
             width = _scenario(log).world.link_width
