@@ -147,7 +147,8 @@ def clamping(**changes: Any) -> CollisionCase:
     pinched); the impedance (latched) 94 N, the hand free after 43 ms; the paper's strategy
     185 N, hammering the hand until the task retreats (it yields, the residual falls below
     release, it returns to the task and presses again); the reflex 76 N and the brake
-    (recommended) 59 N, one contact each, the hand free after 30 and 55 ms. `changes` override `CollisionCase` fields."""
+    (recommended) 59 N, one contact each, the hand free after 30 and 55 ms. `changes` override
+    `CollisionCase` fields."""
     base = CollisionCase(
         part="hand",
         link=0,
