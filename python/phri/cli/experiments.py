@@ -13,7 +13,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from .args import UsageError, bar, blame, output_dir, probe_writable, real, seed
+from phri._parallel import default_workers
+
+from .args import UsageError, bar, blame, output_dir, probe_writable, real, seed, whole
 
 __all__ = ["register"]
 
@@ -78,6 +80,14 @@ def register(sub: Any) -> None:
         help="shorter calibration and validation runs (10 s instead of 60 s; ~20 s in all)",
     )
     rp.add_argument("--no-animation", action="store_true", help="skip the GIF of Experiment 1")
+    rp.add_argument(
+        "--workers",
+        type=whole(1, 64),
+        default=default_workers(),
+        metavar="W",
+        help="processes for the independent stages and figures (default: the cores, at most 2: "
+        "%(default)s); the results do not depend on it",
+    )
     rp.set_defaults(func=_cmd_reproduce)
 
     ep = sub.add_parser(
@@ -211,8 +221,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         progress.update(1)
 
     try:
-        rep = experiments.reproduce(quick=args.quick, progress=advance)
-        report.write_report(rep, out, animation=not args.no_animation, progress=advance)
+        rep = experiments.reproduce(quick=args.quick, progress=advance, workers=args.workers)
+        report.write_report(
+            rep, out, animation=not args.no_animation, progress=advance, workers=args.workers
+        )
     finally:
         progress.close()
     wall = time.perf_counter() - t0

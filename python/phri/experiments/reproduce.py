@@ -16,8 +16,10 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
+from phri._parallel import JobPool
 from phri.io import jsonable
 
 from .analysis import Calibration, Validation, calibrate, validate
@@ -139,66 +141,77 @@ def reproduce(
     quick: bool = False,
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
+    workers: int = 1,
 ) -> Reproduction:
     """Runs everything the report needs (see the module docstring) and evaluates the claims.
 
-    `progress(stage)` is called before each stage (e.g. to advance a progress bar); there are
-    `stage_count(quick)` stages."""
+    `progress(stage)` is called as each stage finishes (e.g. to advance a progress bar); there
+    are `stage_count(quick)` stages. The stages of one phase are independent (each seeded on its
+    own), so they may run on `workers` processes (`phri reproduce` uses both cores); the results
+    are the same for any number of workers, and 1 runs everything in this process. A script
+    passing ``workers > 1`` must guard its top level with ``if __name__ == "__main__":``."""
     cal_s, hold_s, val_s = (10.0, 2.0, 10.0) if quick else (60.0, 5.0, 60.0)
     sens = SENSITIVITY_SETUPS
     t0 = time.perf_counter()
     timing: dict[str, float] = {}
-
-    def stage(name: str) -> None:
-        if progress is not None:
-            progress(name)
-
-    calibrations: dict[str, Calibration] = {}
-    for name in sens:
-        stage(f"calibration {name}")
-        t = time.perf_counter()
-        calibrations[name] = calibrate(
-            setup(name),
-            duration=cal_s,
-            hold_duration=hold_s,
-            observer_gains=REPORT_GAINS,
-            seed=seed,
+    with JobPool(workers, preload=("phri.experiments",)) as pool:
+        calibrations: dict[str, Calibration] = pool.run(
+            {
+                f"calibration {name}": partial(
+                    calibrate,
+                    setup(name),
+                    duration=cal_s,
+                    hold_duration=hold_s,
+                    observer_gains=REPORT_GAINS,
+                    seed=seed,
+                )
+                for name in sens
+            },
+            timing=timing,
+            progress=progress,
         )
-        timing[f"calibration {name}"] = time.perf_counter() - t
-    validations: dict[str, Validation] = {}
-    for name in MAIN_SETUPS:
-        stage(f"validation {name}")
-        t = time.perf_counter()
-        validations[name] = validate(calibrations[name], duration=val_s, seed=seed + 1)
-        timing[f"validation {name}"] = time.perf_counter() - t
-    exp1: dict[str, Experiment1Result] = {}
-    for name in sens:
-        stage(f"experiment 1 {name}")
-        t = time.perf_counter()
-        exp1[name] = experiment_1(
-            name, calibration=calibrations[name], observer_gains=REPORT_GAINS, seed=seed
-        )
-        timing[f"experiment 1 {name}"] = time.perf_counter() - t
-    exp2: dict[str, Experiment2Result] = {}
-    for name in MAIN_SETUPS:
-        for residual in ("error", "momentum"):
-            stage(f"experiment 2 {name} {residual}")
-            t = time.perf_counter()
-            exp2[f"{name}/{residual}"] = experiment_2(
-                name, residual=residual, calibration=calibrations[name], seed=seed
+        calibrations = {name: calibrations[f"calibration {name}"] for name in sens}
+        # The longest stages first, so the last to finish is a short one.
+        tasks: dict[str, Callable[[], Any]] = {}
+        for name in MAIN_SETUPS:
+            tasks[f"robustness {name}"] = partial(
+                robustness, calibrations[name], validation_s=val_s, seed=seed
             )
-            timing[f"experiment 2 {name} {residual}"] = time.perf_counter() - t
-    robust: dict[str, RobustnessResult] = {}
-    for name in MAIN_SETUPS:
-        stage(f"robustness {name}")
-        t = time.perf_counter()
-        robust[name] = robustness(calibrations[name], validation_s=val_s, seed=seed)
-        timing[f"robustness {name}"] = time.perf_counter() - t
+        for name in MAIN_SETUPS:
+            for residual in ("error", "momentum"):
+                tasks[f"experiment 2 {name} {residual}"] = partial(
+                    experiment_2, name, residual=residual, calibration=calibrations[name], seed=seed
+                )
+        for name in sens:
+            tasks[f"experiment 1 {name}"] = partial(
+                experiment_1,
+                name,
+                calibration=calibrations[name],
+                observer_gains=REPORT_GAINS,
+                seed=seed,
+            )
+        for name in MAIN_SETUPS:
+            tasks[f"validation {name}"] = partial(
+                validate, calibrations[name], duration=val_s, seed=seed + 1
+            )
+        done = pool.run(tasks, timing=timing, progress=progress)
+    validations = {name: done[f"validation {name}"] for name in MAIN_SETUPS}
+    exp1 = {name: done[f"experiment 1 {name}"] for name in sens}
+    exp2 = {
+        f"{name}/{residual}": done[f"experiment 2 {name} {residual}"]
+        for name in MAIN_SETUPS
+        for residual in ("error", "momentum")
+    }
+    robust = {name: done[f"robustness {name}"] for name in MAIN_SETUPS}
     rep = Reproduction(quick, calibrations, validations, exp1, exp2, robustness=robust)
     rep.sensitivity = sensitivity_rows(exp1)
     rep.claims = evaluate_claims(rep)
-    timing["total"] = time.perf_counter() - t0
-    rep.timing = timing
+    stages = [*(f"calibration {n}" for n in sens), *(f"validation {n}" for n in MAIN_SETUPS)]
+    stages += [f"experiment 1 {n}" for n in sens]
+    stages += [f"experiment 2 {k.replace('/', ' ')}" for k in exp2]
+    stages += [f"robustness {n}" for n in MAIN_SETUPS]
+    rep.timing = {name: timing[name] for name in stages}
+    rep.timing["total"] = time.perf_counter() - t0
     return rep
 
 

@@ -6,7 +6,8 @@ figures, and `reproduction_figures` for all of them. Everything is drawn from th
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -498,21 +499,34 @@ def detection_figure(rep: Reproduction, out: str | os.PathLike) -> Path:
     return save(fig, out_p, "fig_detection")
 
 
+#: The setups of the paper figures' two columns (clean | paper-like).
+MAIN_FIGURE_SETUPS = ("clean", "paper")
+
+
 def reproduction_figures(
-    rep: Reproduction, out: str | os.PathLike, *, animation: bool = True, progress: Any = None
+    rep: Reproduction,
+    out: str | os.PathLike,
+    *,
+    animation: bool = True,
+    progress: Any = None,
+    experiment1: Callable[[], dict[str, Path]] | None = None,
 ) -> dict[str, Path]:
     """Every figure of a `Reproduction` into `out`: Figs. 5–15 (clean | paper-like), the
     sensitivity and detection figures and (optionally) the Experiment 1 GIF. `progress()` is
-    called after each group. Returns {figure id: path}."""
+    called after each group. `experiment1`, when given, returns the Experiment 1 figures
+    (`experiment1_figures` of the main setups into `out`) drawn elsewhere, e.g. by another
+    process meanwhile. Returns {figure id: path}."""
 
     def tick() -> None:
         if progress is not None:
             progress()
 
-    main1 = {k: rep.experiment1[k] for k in ("clean", "paper") if k in rep.experiment1}
-    paths = experiment1_figures(main1, out)
+    if experiment1 is None:
+        main1 = {k: rep.experiment1[k] for k in MAIN_FIGURE_SETUPS if k in rep.experiment1}
+        experiment1 = partial(experiment1_figures, main1, out)
+    rest = experiment2_figures(rep.experiment2, out)
     tick()
-    paths.update(experiment2_figures(rep.experiment2, out))
+    paths = {**experiment1(), **rest}
     tick()
     paths["fig_sensitivity"] = sensitivity_figure(rep.sensitivity, out)
     paths["fig_detection"] = detection_figure(rep, out)

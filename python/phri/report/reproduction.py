@@ -24,11 +24,13 @@ import json
 import os
 import tempfile
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from phri import PhriError
 from phri._files import write_text
+from phri._parallel import JobPool
 
 from .document import (
     Block,
@@ -40,7 +42,12 @@ from .document import (
     render_html,
     render_markdown,
 )
-from .experiment_figures import reproduction_figures, result_figures
+from .experiment_figures import (
+    MAIN_FIGURE_SETUPS,
+    experiment1_figures,
+    reproduction_figures,
+    result_figures,
+)
 from .text import fmt
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -509,27 +516,10 @@ def ensure_writable(out: str | os.PathLike) -> Path:
     return p
 
 
-def write_report(
-    rep: Reproduction,
-    out: str | os.PathLike,
-    *,
-    animation: bool = True,
-    progress: Callable[[str], None] | None = None,
-) -> dict[str, Path]:
-    """Writes everything of `rep` into `out` (see the module docstring). `progress(stage)` is
-    called before each stage. Returns {name: path} of every file written."""
-
-    base = ensure_writable(out)
-    figs_dir = base / "figures"
-    logs_dir = base / "logs"
-    logs_dir.mkdir(exist_ok=True)
-
-    def stage(name: str) -> None:
-        if progress is not None:
-            progress(name)
-
-    written: dict[str, Path] = {}
+def _write_logs(rep: Reproduction, logs_dir: Path, stage: Callable[[str], None]) -> dict[str, Path]:
+    """Every log of `rep` as ``.npz`` under `logs_dir`; returns {name: path}."""
     stage("logs")
+    written: dict[str, Path] = {}
     for name, r in rep.experiment1.items():
         written[f"log experiment1 {name}"] = r.log.save(logs_dir / f"experiment1_{name}.npz")
     for key, r in rep.experiment2.items():
@@ -542,8 +532,38 @@ def write_report(
         robust_dir.mkdir(parents=True, exist_ok=True)
         for stem, log in res.logs.items():
             written[f"log robustness {setup} {stem}"] = log.save(robust_dir / f"{stem}.npz")
-    stage("figures")
-    figures = reproduction_figures(rep, figs_dir, animation=animation)
+    return written
+
+
+def write_report(
+    rep: Reproduction,
+    out: str | os.PathLike,
+    *,
+    animation: bool = True,
+    progress: Callable[[str], None] | None = None,
+    workers: int = 1,
+) -> dict[str, Path]:
+    """Writes everything of `rep` into `out` (see the module docstring). `progress(stage)` is
+    called before each stage. With ``workers > 1`` the Experiment 1 figures are drawn in another
+    process while this one writes the logs and the other figures (the same files either way).
+    Returns {name: path} of every file written."""
+
+    base = ensure_writable(out)
+    figs_dir = base / "figures"
+    logs_dir = base / "logs"
+    logs_dir.mkdir(exist_ok=True)
+
+    def stage(name: str) -> None:
+        if progress is not None:
+            progress(name)
+
+    written: dict[str, Path] = {}
+    with JobPool(workers, preload=("phri.report",)) as pool:
+        main1 = {k: rep.experiment1[k] for k in MAIN_FIGURE_SETUPS if k in rep.experiment1}
+        experiment1 = pool.submit(partial(experiment1_figures, main1, figs_dir))
+        written.update(_write_logs(rep, logs_dir, stage))
+        stage("figures")
+        figures = reproduction_figures(rep, figs_dir, animation=animation, experiment1=experiment1)
     written.update(figures)
     stage("report")
     blocks = report_blocks(rep, figures, base)
