@@ -20,6 +20,7 @@ nav:
   - Getting started: getting-started.md
   - Install: install.md
   - Real robot data: real-data.md
+  - ROS bags: ros.md
   - From C and C++: embedding-c.md
   - The math:
       - Conventions: conventions.md

@@ -130,7 +130,7 @@ def test_a_failed_or_interrupted_export_leaves_no_file(
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("name", ["run.bag", "run.db3", "run.mcap"])
+@pytest.mark.parametrize("name", ["run.bag", "run.db3"])
 def test_sim_export_refuses_a_bag_name_it_could_not_read_back(tmp_path, capsys, name):
     code, err = run_main(capsys, "sim", "export", "held-contact", "--to", str(tmp_path / name))
     assert code == 2 and name in err and "without a suffix" in err, err
@@ -442,7 +442,9 @@ def test_a_damaged_mcap_chunk_names_the_bag(tmp_path):
     bag = small_bag(tmp_path, "mcap")
     f = next(bag.glob("*.mcap"))
     data = bytearray(f.read_bytes())
-    for k in range(len(data) // 3, len(data) // 3 + 64):
+    # the middle of the file is inside the chunk of joint states (rosbags' chunks carry no
+    # CRC, so damage elsewhere can go unnoticed)
+    for k in range(len(data) // 2, len(data) // 2 + 64):
         data[k] ^= 0x5A
     f.write_bytes(bytes(data))
     refused(lambda: io.read_bag(bag), str(bag))

@@ -98,9 +98,10 @@ def register(sub: Any) -> None:
     ap.add_argument(
         "--velocity",
         choices=("zero-phase", "logged"),
-        default="zero-phase",
+        default=None,
         help="joint velocity of the observer: the zero-phase derivative of q (no lag, offline) "
-        "or the log's own (default: %(default)s)",
+        "or the log's own (default: zero-phase, or logged for a bag that says its velocity is "
+        "the one its observer used)",
     )
     ap.add_argument(
         "--joints",
@@ -139,12 +140,12 @@ def _inputs(args: argparse.Namespace) -> tuple[Any, Any]:
             log_path, robot_path = sample_paths()
             robot_path = Path(args.robot) if args.robot else robot_path
         else:
-            if args.robot is None:
-                raise UsageError(
-                    "--robot: required (a .urdf or .toml robot) unless LOG is 'sample'"
-                )
-            log_path, robot_path = Path(args.log), Path(args.robot)
-        robot = io.load_robot(robot_path, gravity=args.gravity)
+            log_path = Path(args.log)
+            robot_path = Path(args.robot) if args.robot else None
+        if robot_path is not None:
+            robot = io.load_robot(robot_path, gravity=args.gravity)
+        else:
+            robot = _bag_robot(log_path, args.gravity)
         columns = io.ColumnMap.parse(args.columns) if args.columns else None
         joints = args.joints or (robot.joint_names or None)
         kind = io.log_format(log_path)
@@ -164,6 +165,25 @@ def _inputs(args: argparse.Namespace) -> tuple[Any, Any]:
     return log, robot
 
 
+def _bag_robot(log_path: Path, gravity: float | None) -> Any:
+    """The robot of a bag's /robot_description, for LOG without --robot."""
+    from phri import io
+
+    text = None
+    if log_path.exists() and io.log_format(log_path) == "bag":
+        text = io.read_robot_description(log_path)
+    if text is None:
+        raise UsageError(
+            "--robot: required (a .urdf or .toml robot) unless LOG is 'sample' or a bag with "
+            "a /robot_description"
+        )
+    return io.robot_from_description(text, source=f"{log_path} /robot_description", gravity=gravity)
+
+
+def _pair(value: Any) -> tuple[float, float] | None:
+    return None if value is None else (float(value[0]), float(value[1]))
+
+
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from phri import PhriError
     from phri.report import ensure_writable
@@ -179,9 +199,11 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
             log,
             robot,
             identify=args.identify,
-            window=args.window,
+            # a bag phri wrote says where its free part ends and which velocity its observer
+            # used (phri.io.write_bag)
+            window=args.window or _pair(log.meta.get("contact_free")),
             gain=args.gain,
-            velocity=args.velocity,
+            velocity=args.velocity or log.meta.get("velocity") or "zero-phase",
             torque=args.torque,
         )
     except PhriError as exc:

@@ -32,6 +32,31 @@ def _digits(text: str) -> int:
     return v
 
 
+def _stamp(text: str) -> int:
+    """An argparse type: a time as ns since the Unix epoch, from ISO 8601 or seconds."""
+    import datetime as dt
+    import math
+
+    try:
+        seconds = float(text)
+    except ValueError:
+        try:
+            when = dt.datetime.fromisoformat(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected an ISO 8601 time (2026-01-31T12:00:00Z) or seconds since the epoch, "
+                f"got {text!r}"
+            ) from None
+        if when.tzinfo is None:
+            when = when.replace(tzinfo=dt.UTC)
+        seconds = when.timestamp()
+    if not (math.isfinite(seconds) and 0.0 < seconds < 9.2e9):
+        raise argparse.ArgumentTypeError(
+            f"must be after the Unix epoch (and before 2260), got {text!r}"
+        )
+    return round(seconds * 1e9)
+
+
 def register(sub: Any) -> None:
     """Adds `sim export`."""
     sp = sub.add_parser("sim", help="the simulated world: export a run as a robot log")
@@ -44,7 +69,10 @@ def register(sub: Any) -> None:
             + "; ".join(f"{k}: {v}" for k, v in PRESETS.items())
             + ") and writes what a robot would log — time, measured q and qd, the applied "
             "(held) torque, the force sensor's contact force, the true contact — to PATH: "
-            ".csv (or .csv.gz), .parquet, or a ROS 2 bag directory (a path without a suffix)."
+            ".csv (or .csv.gz), .parquet, a ROS 2 bag directory (a path without a suffix) or a "
+            "single MCAP file (.mcap). A bag also carries the robot's URDF on "
+            "/robot_description, a /tf_static for its base and the wrench in base_link (REP 103 "
+            "axes: docs/ros.md)."
         ),
     )
     ep.add_argument("scenario", metavar="SCENARIO", help="a scenario .toml or a preset name")
@@ -52,8 +80,16 @@ def register(sub: Any) -> None:
     ep.add_argument(
         "--storage",
         choices=("sqlite3", "mcap"),
-        default="sqlite3",
-        help="ROS 2 bag storage (default: %(default)s)",
+        default=None,
+        help="ROS 2 bag directory storage (default: sqlite3; a .mcap path is MCAP)",
+    )
+    ep.add_argument(
+        "--stamp",
+        type=_stamp,
+        default=None,
+        metavar="TIME",
+        help="bag: the time of the first sample, ISO 8601 (2026-01-31T12:00:00Z; without a zone "
+        "UTC) or seconds since the Unix epoch (default: the time of the export)",
     )
     ep.add_argument(
         "--digits",
@@ -122,14 +158,21 @@ def _cmd_export(args: argparse.Namespace) -> int:
         kind = io.log_format(target) if "." in target.name else "bag"
     except PhriError as exc:
         raise UsageError(str(exc)) from None
-    if kind == "bag" and "." in target.name:
+    single = target.suffix.lower() == ".mcap"
+    if single and args.storage == "sqlite3":
+        raise UsageError(
+            f"--storage sqlite3: {target} is an MCAP file; drop the suffix for sqlite3"
+        )
+    if kind == "bag" and "." in target.name and not single:
         example = target.with_name(target.name.split(".")[0] or "bag")
         raise UsageError(
             f"--to: {target}: a ROS 2 bag is written to a directory name without a suffix "
-            f"(e.g. {example}), which phri reads back as a bag"
+            f"(e.g. {example}) or to a single .mcap file, which phri reads back as a bag"
         )
     if args.digits is not None and kind != "csv":
         raise UsageError("--digits: only for CSV")
+    if args.stamp is not None and kind != "bag":
+        raise UsageError("--stamp: only for a ROS 2 bag")
     _require_extra(kind, target)
     if target.exists():
         raise UsageError(f"{target}: already exists")
@@ -142,7 +185,14 @@ def _cmd_export(args: argparse.Namespace) -> int:
     elif kind == "parquet":
         io.write_parquet(log, target, overwrite=False)
     else:
-        io.write_bag(log, target, storage=args.storage)
+        io.write_bag(
+            log,
+            target,
+            storage="mcap" if single else (args.storage or "sqlite3"),
+            arm=scenario.robot.build(),
+            start_ns=args.stamp,
+            observer_velocity=True,
+        )
     print(
         f"phri sim export: {scenario.name}, {len(log)} samples of {log.n} joints "
         f"({log.duration:.3f} s), torque {log.torque}; wrote {target} in "

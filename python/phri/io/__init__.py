@@ -9,7 +9,10 @@
   `read_log` picks the reader from the path. `write_csv`, `write_parquet`, `write_bag` write a
   `RobotLog` (`RobotLog.from_sim` turns a simulated run into one).
 * Robots: `load_robot` reads a URDF (a chain of parallel revolute joints) or phri's TOML robot
-  description into a `PlanarRobot` (the arm and how the log's joints map to it).
+  description into a `PlanarRobot` (the arm and how the log's joints map to it);
+  `robot_from_description` reads URDF text (a bag's ``/robot_description``, see
+  `read_robot_description`), `urdf_text` writes an arm's URDF, `RobotFrames` places a wrench
+  given in a URDF frame (docs/ros.md).
 
 Parquet and bags need the `io` extra (``pip install 'phri[io]'``: pyarrow, rosbags).
 """
@@ -20,9 +23,11 @@ from .log import FORMAT, FORMAT_VERSION, Log, load, save
 from .readers import log_format, read_log, write_log
 from .robot import PlanarRobot, load_robot, robot_from_toml
 from .robot_log import TORQUE_SIGNALS, RobotLog
-from .rosbag import read_bag, write_bag
+from .ros_frames import RobotFrames, robot_from_description
+from .rosbag import read_bag, read_robot_description, write_bag
 from .tables import read_csv, read_parquet, write_csv, write_parquet
 from .urdf import robot_from_urdf
+from .urdf_writer import urdf_text
 
 __all__ = [
     "FORMAT",
@@ -31,6 +36,7 @@ __all__ = [
     "ColumnMap",
     "Log",
     "PlanarRobot",
+    "RobotFrames",
     "RobotLog",
     "jsonable",
     "load",
@@ -41,9 +47,12 @@ __all__ = [
     "read_json",
     "read_log",
     "read_parquet",
+    "read_robot_description",
+    "robot_from_description",
     "robot_from_toml",
     "robot_from_urdf",
     "save",
+    "urdf_text",
     "write_bag",
     "write_csv",
     "write_log",

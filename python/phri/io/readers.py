@@ -1,6 +1,6 @@
 """The reader and writer for a path: CSV (``.csv``, ``.csv.gz``), Parquet (``.parquet``,
 ``.pq``), ROS 1 bag (``.bag``), ROS 2 bag (a directory, or its ``.db3``/``.mcap`` file's
-directory)."""
+directory, or a single ``.mcap`` file)."""
 
 from __future__ import annotations
 
@@ -55,8 +55,8 @@ def read_log(
     if kind == "bag":
         if columns is not None:
             raise PhriError(f"{p}: a column map is for CSV and Parquet logs; a bag has topics")
-        if p.suffix.lower() in (".db3", ".mcap"):
-            p = p.parent
+        if p.suffix.lower() in (".db3", ".mcap") and (p.parent / "metadata.yaml").is_file():
+            p = p.parent  # a storage file of a bag directory: the directory
         return read_bag(p, joints=joints, topic=topic, force_topic=force_topic, torque=torque)
     if topic is not None or force_topic is not None:
         raise PhriError(f"{p}: topics are for bags; a table has columns")

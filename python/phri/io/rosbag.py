@@ -1,37 +1,62 @@
 """Robot logs from ROS bags, and simulated runs as ROS 2 bags, through the `rosbags` library
-(the `io` extra): ROS 1 (``.bag``) and ROS 2 (a bag directory, sqlite3 or MCAP storage).
+(the `io` extra): ROS 1 (``.bag``) and ROS 2 (a bag directory, sqlite3 or MCAP storage, or a
+single ``.mcap`` file).
 
 The joints come from a ``sensor_msgs/JointState`` topic, matched by joint name (each message
 may list its joints in any order, and list others too): position (rad) is q, velocity (rad/s)
-qd, effort (N·m) tau. An optional ``geometry_msgs/WrenchStamped`` topic gives the measured
-contact force (its x and y, N). A sample's time is its header stamp by default, or the time
-the bag received it (``stamp="receive"``).
+qd, effort (N·m) tau. A ``geometry_msgs/WrenchStamped`` topic gives the measured contact force
+(the bag's only one unless one is named), placed by its ``header.frame_id`` with the robot
+description (`phri.io.ros_frames`): in the base frame as it is, in a link or tip frame rotated
+with the kinematics at the sample's joint angles, any other frame refused. The robot
+description is the bag's ``/robot_description`` (``std_msgs/String``, a URDF, as ROS 2 bags
+carry it); without one only ``base_link`` is taken, in the axes of an arm in a vertical plane
+(phri's plane x, y = the frame's x, z; REP 103, docs/ros.md). A sample's time is its header
+stamp by default, or the time the bag received it (``stamp="receive"``), counted from the
+first sample (the absolute start is kept as ``meta["t0_ns"]``).
 """
 
 from __future__ import annotations
 
 import contextlib
+import math
 import os
-from collections.abc import Sequence
+import struct
+import time
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+import phri
 from phri import DomainError, PhriError
 from phri._files import atomic_dir, bounded
 
 from .robot_log import RobotLog
+from .ros_frames import RobotFrames
 from .tables import MAX_ROWS
+from .urdf_writer import BASE_FRAME, urdf_text
 
-__all__ = ["JOINT_STATE", "WRENCH", "read_bag", "write_bag"]
+__all__ = ["JOINT_STATE", "WRENCH", "read_bag", "read_robot_description", "write_bag"]
 
 JOINT_STATE = ("sensor_msgs/msg/JointState", "sensor_msgs/JointState")
 WRENCH = ("geometry_msgs/msg/WrenchStamped", "geometry_msgs/WrenchStamped")
+STRING = ("std_msgs/msg/String", "std_msgs/String")
 #: Where `write_bag` puts the signals.
 JOINT_TOPIC = "/joint_states"
 WRENCH_TOPIC = "/contact_wrench"
+DESCRIPTION_TOPIC = "/robot_description"
+TF_STATIC_TOPIC = "/tf_static"
+#: The fixed frame `write_bag`'s ``/tf_static`` places the arm's base in (at its origin).
+WORLD_FRAME = "world"
 _TORQUE_KEY = "phri.torque"
+#: Custom metadata: the contact-free part before the first contact ("start end", s from the
+#: first sample), and whether the JointState velocity is the one the online observer used.
+_FREE_KEY = "phri.contact_free_s"
+_VELOCITY_KEY = "phri.velocity"
+#: phri's plane x and y in a base frame without a robot description (rows; an arm in a
+#: vertical plane, REP 103: x forward, z up).
+DEFAULT_PLANE = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 
 
 def _rosbags() -> Any:
@@ -54,13 +79,58 @@ def _stamp(msg: Any, received: int, stamp: str) -> int:
     return int(s.sec) * 1_000_000_000 + int(s.nanosec)
 
 
-def _custom(reader: Any) -> dict[str, str]:
-    """A ROS 2 bag's custom metadata (where `write_bag` states the torque convention)."""
+def _custom(reader: Any, path: Path) -> dict[str, str]:
+    """A ROS 2 bag's custom metadata (where `write_bag` states the torque convention): from
+    its metadata.yaml, or for a single MCAP file from the ``rosbag2`` metadata record that
+    rosbag2 (and `write_bag`) put in it."""
     for r in getattr(reader, "readers", ()):
         custom = getattr(getattr(getattr(r, "storage", None), "metadata", None), "custom", None)
         if isinstance(custom, dict):
             return {str(k): str(v) for k, v in custom.items()}
+    if path.is_file() and path.suffix.lower() == ".mcap":
+        return _mcap_custom(path)
     return {}
+
+
+_MCAP_MAGIC = b"\x89MCAP0\r\n"
+_MCAP_METADATA = 0x0C
+_MCAP_FOOTER = 0x02
+
+
+def _mcap_custom(path: Path) -> dict[str, str]:
+    """The ``custom_data`` of the ``rosbag2`` metadata record of an MCAP file ({} without
+    one). Walks the file's top-level records (op, length, body), reading only the metadata."""
+    from ruamel.yaml import YAML
+
+    def text(buf: bytes, at: int) -> tuple[str, int]:
+        (n,) = struct.unpack_from("<I", buf, at)
+        return buf[at + 4 : at + 4 + n].decode("utf-8"), at + 4 + n
+
+    with path.open("rb") as f:
+        if f.read(8) != _MCAP_MAGIC:
+            return {}
+        while True:
+            head = f.read(9)
+            if len(head) < 9:
+                return {}
+            op, length = head[0], struct.unpack("<Q", head[1:])[0]
+            if op == _MCAP_FOOTER:
+                return {}
+            if op != _MCAP_METADATA:
+                f.seek(length, os.SEEK_CUR)
+                continue
+            body = f.read(length)
+            name, at = text(body, 0)
+            if name != "rosbag2":
+                continue
+            (size,) = struct.unpack_from("<I", body, at)
+            at, end, entries = at + 4, at + 4 + size, {}
+            while at < end:
+                key, at = text(body, at)
+                entries[key], at = text(body, at)
+            info = YAML(typ="safe").load(entries.get("serialized_metadata", "")) or {}
+            custom = info.get("custom_data") if isinstance(info, dict) else None
+            return {str(k): str(v) for k, v in (custom or {}).items()}
 
 
 def read_bag(
@@ -79,16 +149,38 @@ def read_bag(
         joints: the joint names, in the arm's order (a URDF robot knows them); default: the
             names of the first message, in its order.
         topic: the JointState topic; default: the bag's only one.
-        force_topic: a WrenchStamped topic with the measured contact force (optional; each
-            joint sample takes the latest wrench at or before it).
+        force_topic: the WrenchStamped topic with the measured contact force; default: the
+            bag's only one (none when it has none). Each joint sample takes the latest wrench
+            at or before it, placed by its frame (see the module).
         torque: "held" or "sampled" (what an effort sample means), when the bag does not say.
         stamp: "header" (the message's header stamp) or "receive" (the bag's time).
     """
-    highlevel, _, typesys = _rosbags()
     p = Path(path)
-    source = str(p)
     if stamp not in ("header", "receive"):
         raise PhriError(f'stamp: expected "header" or "receive", got {stamp!r}')
+    if joints is not None:
+        joints = [str(j) for j in joints]
+        twice = sorted({j for j in joints if joints.count(j) > 1})
+        if twice:
+            raise PhriError(f"joints: {bounded(repr(twice), 200)} given twice")
+    with _opened(p) as reader:
+        return _read_open(reader, p, joints, topic, force_topic, torque, stamp)
+
+
+def read_robot_description(path: str | os.PathLike) -> str | None:
+    """The robot description (URDF text) on a bag's ``/robot_description`` (its last
+    message), or None when the bag has none."""
+    p = Path(path)
+    with _opened(p) as reader:
+        return _description(reader, str(p))
+
+
+@contextlib.contextmanager
+def _opened(p: Path) -> Iterator[Any]:
+    """An open `rosbags` reader of the bag at `p`; every failure of rosbags inside the block
+    becomes a `PhriError` naming the bag."""
+    highlevel, _, typesys = _rosbags()
+    source = str(p)
     if not p.exists():
         raise PhriError(f"{source}: no such bag")
     # a FIFO or a device (the bag, or a file in its directory) would block the reader
@@ -96,13 +188,8 @@ def read_bag(
     odd = [m for m in members if not (m.is_file() or m.is_dir())]
     if odd:
         raise PhriError(f"{odd[0]}: not a regular file; refusing to read it as a bag")
-    if p.is_dir() and any(p.glob("*.db3")):
+    if (p.is_dir() and any(p.glob("*.db3"))) or p.suffix.lower() == ".db3":
         _check_uri_safe(p.absolute(), "read")
-    if joints is not None:
-        joints = [str(j) for j in joints]
-        twice = sorted({j for j in joints if joints.count(j) > 1})
-        if twice:
-            raise PhriError(f"joints: {bounded(repr(twice), 200)} given twice")
     store = typesys.get_typestore(typesys.Stores.ROS2_HUMBLE)
     try:
         reader = highlevel.AnyReader([p], default_typestore=store)
@@ -112,7 +199,7 @@ def read_bag(
     except Exception as exc:  # rosbags raises its own AnyReaderError, ReaderError, ...
         raise PhriError(f"{source}: cannot read the bag ({_why(exc)})") from None
     try:
-        return _read_open(reader, source, joints, topic, force_topic, torque, stamp)
+        yield reader
     except PhriError:
         raise
     except MemoryError:
@@ -122,6 +209,16 @@ def read_bag(
     finally:
         with contextlib.suppress(Exception):
             reader.close()
+
+
+def _description(reader: Any, source: str) -> str | None:
+    cons = [c for c in reader.connections if c.topic == DESCRIPTION_TOPIC and c.msgtype in STRING]
+    text = None
+    if not cons:  # (rosbags reads every topic for an empty list)
+        return None
+    for con, _, raw in reader.messages(connections=cons):
+        text = str(reader.deserialize(raw, con.msgtype).data)
+    return text
 
 
 #: Characters SQLite's URI syntax gives a meaning to: rosbags opens a bag's .db3 as
@@ -144,7 +241,7 @@ def _why(exc: BaseException) -> str:
 
 def _read_open(
     reader: Any,
-    source: str,
+    path: Path,
     joints: Sequence[str] | None,
     topic: str | None,
     force_topic: str | None,
@@ -152,6 +249,7 @@ def _read_open(
     stamp: str,
 ) -> RobotLog:
     """`read_bag` once the bag is open (every failure of rosbags is wrapped by the caller)."""
+    source = str(path)
     conns = reader.connections
     states = [c for c in conns if c.msgtype in JOINT_STATE]
     listing = bounded(", ".join(f"{c.topic} [{c.msgtype}]" for c in conns), 300) or "none"
@@ -219,7 +317,7 @@ def _read_open(
             f"{source}: topic {state_topic}: every header stamp is zero; read it with "
             'stamp="receive" (the bag\'s time)'
         )
-    force = None
+    wrenches = [c for c in conns if c.msgtype in WRENCH]
     if force_topic is not None:
         wrenches = [c for c in conns if c.topic == force_topic]
         if not wrenches or wrenches[0].msgtype not in WRENCH:
@@ -227,14 +325,25 @@ def _read_open(
                 f"{source}: no geometry_msgs/WrenchStamped topic {force_topic!r} "
                 f"(topics: {listing})"
             )
-        w_t, w_f = [], []
-        for con, received, raw in reader.messages(connections=wrenches):
-            msg = reader.deserialize(raw, con.msgtype)
-            w_t.append(_stamp(msg, received, stamp))
-            w_f.append((float(msg.wrench.force.x), float(msg.wrench.force.y)))
-        force = _latest(np.asarray(t_ns), np.asarray(w_t), np.asarray(w_f))
-    custom = _custom(reader)
+    elif len({c.topic for c in wrenches}) > 1:
+        raise PhriError(
+            f"{source}: several WrenchStamped topics "
+            f"({', '.join(sorted({c.topic for c in wrenches}))}): choose one with force_topic="
+        )
+    force = None
+    if wrenches:
+        force_topic = wrenches[0].topic
+        force = _wrench(reader, wrenches, source, force_topic, t_ns, rows["q"], order, stamp)
+    custom = _custom(reader, path)
     t = (np.asarray(t_ns, dtype=np.int64) - t_ns[0]) * 1e-9
+    meta: dict[str, Any] = {"topic": state_topic, "force_topic": force_topic, "t0_ns": t_ns[0]}
+    free = custom.get(_FREE_KEY, "").split()
+    with contextlib.suppress(ValueError):
+        a, b = (float(v) for v in free)
+        if 0.0 <= a < b and math.isfinite(b):
+            meta["contact_free"] = [a, b]
+    if custom.get(_VELOCITY_KEY) == "observer" and has_velocity:
+        meta["velocity"] = "logged"
     stated = torque or custom.get(_TORQUE_KEY)
     cols = {
         "t": [
@@ -244,8 +353,8 @@ def _read_open(
         "qd": [f"{state_topic} velocity[{j}]" for j in order or ()],
         "tau": [f"{state_topic} effort[{j}]" for j in order or ()],
     }
-    if force_topic is not None:
-        cols["force"] = [f"{force_topic} wrench.force.x", f"{force_topic} wrench.force.y"]
+    if force is not None:
+        cols["force"] = [f"{force_topic} wrench.force (plane x)", f"{force_topic} (plane y)"]
     return RobotLog(
         t=t,
         q=np.asarray(rows["q"]),
@@ -256,19 +365,58 @@ def _read_open(
         joint_names=tuple(order or ()),
         source=source,
         columns=cols,
-        meta={"topic": state_topic, "t0_ns": int(t_ns[0])},
+        meta=meta,
     )
 
 
-def _latest(t: np.ndarray, t_w: np.ndarray, f_w: np.ndarray) -> np.ndarray:
-    """For each time of `t`, the wrench of the latest `t_w` at or before it (zeros before the
-    first)."""
-    order = np.argsort(t_w, kind="stable")
-    t_w, f_w = t_w[order], f_w[order]
-    k = np.searchsorted(t_w, t, side="right") - 1
+def _wrench(
+    reader: Any,
+    cons: list[Any],
+    source: str,
+    topic: str,
+    t_ns: list[int],
+    q_rows: list[np.ndarray],
+    joints: Sequence[str] | None,
+    stamp: str,
+) -> np.ndarray:
+    """The force in phri's plane (T, 2) at the joint samples: the latest wrench at or before
+    each, placed by its frame (see the module)."""
+    w_t, w_f, w_frame = [], [], []
+    for con, received, raw in reader.messages(connections=cons):
+        msg = reader.deserialize(raw, con.msgtype)
+        w_t.append(_stamp(msg, received, stamp))
+        f = msg.wrench.force
+        w_f.append((float(f.x), float(f.y), float(f.z)))
+        w_frame.append(str(msg.header.frame_id))
+    t = np.asarray(t_ns)
     out = np.zeros((len(t), 2))
+    if not w_t:
+        return out
+    order = np.argsort(np.asarray(w_t), kind="stable")
+    w_tt = np.asarray(w_t)[order]
+    forces = np.asarray(w_f)[order]
+    frames = np.asarray(w_frame, dtype=object)[order]
+    k = np.searchsorted(w_tt, t, side="right") - 1
     ok = k >= 0
-    out[ok] = f_w[k[ok]]
+    description = _description(reader, source)
+    where = f"{source}: topic {topic}"
+    robot = None
+    if description is not None:
+        robot = RobotFrames(description, source=f"{source} {DESCRIPTION_TOPIC}")
+    q = np.asarray(q_rows)
+    for frame in sorted(set(frames[k[ok]].tolist())):
+        sel = ok.copy()
+        sel[ok] = frames[k[ok]] == frame
+        f3 = forces[k[sel]]
+        if robot is not None:
+            out[sel] = robot.to_plane(frame, f3, q[sel], joints or (), topic=where)
+        elif frame == BASE_FRAME:
+            out[sel] = f3 @ DEFAULT_PLANE.T
+        else:
+            raise PhriError(
+                f"{where}: the wrench is in frame {frame!r}, and the bag has no "
+                f"{DESCRIPTION_TOPIC} to place it; without one phri takes {BASE_FRAME!r} only"
+            )
     return out
 
 
@@ -276,20 +424,39 @@ def write_bag(
     log: RobotLog,
     path: str | os.PathLike,
     *,
-    storage: str = "sqlite3",
+    storage: str | None = None,
     joints: Sequence[str] | None = None,
+    arm: phri.PlanarArm | None = None,
+    start_ns: int | None = None,
+    observer_velocity: bool = False,
 ) -> Path:
-    """Writes `log` as a ROS 2 bag directory (storage "sqlite3" or "mcap"): a JointState per
-    sample on ``/joint_states`` (stamped with the sample time; joints named `joints`, default
-    ``joint0`` …) and, with a measured force, a WrenchStamped on ``/contact_wrench``. The torque
-    convention goes into the bag's custom metadata (``phri.torque``)."""
+    """Writes `log` as a ROS 2 bag: a directory (storage "sqlite3", the default, or "mcap"),
+    or for a path ending in ``.mcap`` a single MCAP file.
+
+    The bag holds a JointState per sample on ``/joint_states`` (joints named `joints`, default
+    the log's or ``joint0`` …) and, with a measured force, a WrenchStamped on
+    ``/contact_wrench`` in the base frame ``base_link`` (phri's plane in REP 103 axes, docs/
+    ros.md); with `arm`, the robot's URDF (`phri.io.urdf_writer`) on ``/robot_description``;
+    always a ``/tf_static`` placing ``base_link`` at the origin of ``world``. Messages are
+    stamped from `start_ns` (ns since the Unix epoch; default the log's own start,
+    ``meta["t0_ns"]``, else the time of writing) plus the sample time. The torque convention
+    goes into the bag's custom metadata (``phri.torque``), and so does, when the log knows its
+    contacts, the contact-free part before the first one (``phri.contact_free_s``: `read_bag`
+    gives it as ``meta["contact_free"]``, the default calibration window of `phri analyze`);
+    `observer_velocity` states that the log's qd is the velocity the online observer used
+    (``phri.velocity``, read as ``meta["velocity"] = "logged"``)."""
     _, rosbag2, typesys = _rosbags()
     p = Path(path)
+    single = p.suffix.lower() == ".mcap"
+    if storage is None:
+        storage = "mcap" if single else "sqlite3"
     plugins = {"sqlite3": rosbag2.StoragePlugin.SQLITE3, "mcap": rosbag2.StoragePlugin.MCAP}
     if storage not in plugins:
         raise PhriError(f'storage: expected "sqlite3" or "mcap", got {storage!r}')
+    if single and storage != "mcap":
+        raise PhriError(f"{p}: a .mcap file is MCAP storage, not {storage}")
     if p.exists():
-        raise PhriError(f"{p}: already exists (a ROS 2 bag is a new directory)")
+        raise PhriError(f"{p}: already exists (a ROS 2 bag is a new file or directory)")
     if storage == "sqlite3":
         _check_uri_safe(p.absolute(), "write")
     names = list(joints or log.joint_names or [f"joint{i}" for i in range(log.n)])
@@ -298,52 +465,119 @@ def write_bag(
     twice = sorted({j for j in names if names.count(j) > 1})
     if twice:
         raise PhriError(f"joints: {bounded(repr(twice), 200)} given twice")
+    if arm is not None and int(arm.n) != log.n:
+        raise PhriError(f"arm: {int(arm.n)} joints for a log of {log.n}")
+    if start_ns is None:
+        known = log.meta.get("t0_ns")
+        start_ns = int(known) if isinstance(known, int) and known > 0 else time.time_ns()
+    t_ns = int(start_ns) + np.round((log.t - log.t[0]) * 1e9).astype(np.int64)
+    if not (0 < int(start_ns) and int(t_ns[-1]) < 2**63):
+        raise PhriError(f"start_ns: must be > 0 ns since the epoch, got {start_ns}")
+    description = urdf_text(arm, joint_names=names) if arm is not None else None
+    plane = (
+        RobotFrames(description, source="urdf_text").plane
+        if description is not None
+        else DEFAULT_PLANE
+    )
     store = typesys.get_typestore(typesys.Stores.ROS2_HUMBLE)
-    joint_state = store.types["sensor_msgs/msg/JointState"]
-    header = store.types["std_msgs/msg/Header"]
-    stamp_t = store.types["builtin_interfaces/msg/Time"]
-    wrench_stamped = store.types["geometry_msgs/msg/WrenchStamped"]
-    wrench = store.types["geometry_msgs/msg/Wrench"]
-    vector = store.types["geometry_msgs/msg/Vector3"]
-    t_ns = np.round((log.t - log.t[0]) * 1e9).astype(np.int64)
+    types = store.types
+    joint_state = types["sensor_msgs/msg/JointState"]
+    header = types["std_msgs/msg/Header"]
+    stamp_t = types["builtin_interfaces/msg/Time"]
+    wrench_stamped = types["geometry_msgs/msg/WrenchStamped"]
+    wrench = types["geometry_msgs/msg/Wrench"]
+    vector = types["geometry_msgs/msg/Vector3"]
+
+    def head(ns: int, frame: str = "") -> Any:
+        return header(
+            stamp=stamp_t(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id=frame
+        )
+
+    force3 = None if log.force is None else np.asarray(log.force) @ plane
     qd = log.qd if log.qd is not None else None
     try:
-        with (
-            atomic_dir(p) as tmp,
-            rosbag2.Writer(tmp, version=9, storage_plugin=plugins[storage]) as writer,
-        ):
-            if log.torque is not None:
-                writer.set_custom_data(_TORQUE_KEY, log.torque)
-            js = writer.add_connection(JOINT_TOPIC, joint_state.__msgtype__, typestore=store)
-            ws = None
-            if log.force is not None:
-                ws = writer.add_connection(
-                    WRENCH_TOPIC, wrench_stamped.__msgtype__, typestore=store
-                )
-            for k, ns in enumerate(t_ns.tolist()):
-                h = header(
-                    stamp=stamp_t(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000),
-                    frame_id="base",
-                )
-                msg = joint_state(
-                    header=h,
-                    name=names,
-                    position=np.ascontiguousarray(log.q[k]),
-                    velocity=np.ascontiguousarray(qd[k]) if qd is not None else np.zeros(0),
-                    effort=np.ascontiguousarray(log.tau[k]),
-                )
-                writer.write(js, ns, store.serialize_cdr(msg, joint_state.__msgtype__))
-                if ws is not None:
-                    fx, fy = (float(v) for v in log.force[k])
-                    w = wrench_stamped(
-                        header=h,
-                        wrench=wrench(
-                            force=vector(x=fx, y=fy, z=0.0), torque=vector(x=0.0, y=0.0, z=0.0)
-                        ),
+        with atomic_dir(p) as tmp:
+            bag = tmp.with_suffix("") if single else tmp
+            with rosbag2.Writer(bag, version=9, storage_plugin=plugins[storage]) as writer:
+                if log.torque is not None:
+                    writer.set_custom_data(_TORQUE_KEY, log.torque)
+                free = _free_part(log)
+                if free is not None:
+                    writer.set_custom_data(_FREE_KEY, f"{free[0]!r} {free[1]!r}")
+                if observer_velocity and log.qd is not None:
+                    writer.set_custom_data(_VELOCITY_KEY, "observer")
+                t0 = int(t_ns[0])
+                _write_static(writer, store, head(t0, WORLD_FRAME), t0, description)
+                js = writer.add_connection(JOINT_TOPIC, joint_state.__msgtype__, typestore=store)
+                ws = None
+                if force3 is not None:
+                    ws = writer.add_connection(
+                        WRENCH_TOPIC, wrench_stamped.__msgtype__, typestore=store
                     )
-                    writer.write(ws, ns, store.serialize_cdr(w, wrench_stamped.__msgtype__))
+                for k, ns in enumerate(t_ns.tolist()):
+                    msg = joint_state(
+                        header=head(ns),
+                        name=names,
+                        position=np.ascontiguousarray(log.q[k]),
+                        velocity=np.ascontiguousarray(qd[k]) if qd is not None else np.zeros(0),
+                        effort=np.ascontiguousarray(log.tau[k]),
+                    )
+                    writer.write(js, ns, store.serialize_cdr(msg, joint_state.__msgtype__))
+                    if ws is not None and force3 is not None:
+                        fx, fy, fz = (float(v) for v in force3[k])
+                        w = wrench_stamped(
+                            header=head(ns, BASE_FRAME),
+                            wrench=wrench(
+                                force=vector(x=fx, y=fy, z=fz),
+                                torque=vector(x=0.0, y=0.0, z=0.0),
+                            ),
+                        )
+                        writer.write(ws, ns, store.serialize_cdr(w, wrench_stamped.__msgtype__))
+            if single:
+                # the one storage file of the directory rosbags wrote becomes the bag
+                (file,) = bag.glob("*.mcap")
+                os.replace(file, tmp)
     except PhriError:
         raise
     except Exception as exc:  # rosbags' WriterError, OSError
         raise PhriError(f"{p}: cannot write the bag ({exc})") from None
     return p
+
+
+def _free_part(log: RobotLog) -> tuple[float, float] | None:
+    """The contact-free part before the log's first contact (s from its first sample), when
+    the log knows its contacts and starts free of them."""
+    contact = log.contact
+    if contact is None or not contact.any() or contact[0]:
+        return None
+    k = int(np.argmax(contact))
+    return 0.0, float(log.t[k] - log.t[0])
+
+
+def _write_static(writer: Any, store: Any, head: Any, ns: int, description: str | None) -> None:
+    """The latched topics at the start of a bag: ``/tf_static`` (the base at the origin of
+    the world frame) and, with one, the robot description."""
+    types = store.types
+    tf_message = types["tf2_msgs/msg/TFMessage"]
+    transform_stamped = types["geometry_msgs/msg/TransformStamped"]
+    transform = types["geometry_msgs/msg/Transform"]
+    vector = types["geometry_msgs/msg/Vector3"]
+    quaternion = types["geometry_msgs/msg/Quaternion"]
+    tf = tf_message(
+        transforms=[
+            transform_stamped(
+                header=head,
+                child_frame_id=BASE_FRAME,
+                transform=transform(
+                    translation=vector(x=0.0, y=0.0, z=0.0),
+                    rotation=quaternion(x=0.0, y=0.0, z=0.0, w=1.0),
+                ),
+            )
+        ]
+    )
+    con = writer.add_connection(TF_STATIC_TOPIC, tf_message.__msgtype__, typestore=store)
+    writer.write(con, ns, store.serialize_cdr(tf, tf_message.__msgtype__))
+    if description is not None:
+        string = types["std_msgs/msg/String"]
+        con = writer.add_connection(DESCRIPTION_TOPIC, string.__msgtype__, typestore=store)
+        writer.write(con, ns, store.serialize_cdr(string(data=description), string.__msgtype__))
