@@ -76,6 +76,18 @@ class Check:
             return False
         return self.value <= self.limit if self.op == "<=" else self.value >= self.limit
 
+    @property
+    def margin(self) -> float | None:
+        """How far the value is inside its limit, as a fraction of the limit (> 0 holds, < 0
+        fails; −inf when not measurable); None when only reported. A limit of 0 counts the
+        margin in the value's own unit."""
+        if self.limit is None:
+            return None
+        if self.value is None or math.isnan(self.value):
+            return -math.inf
+        room = self.limit - self.value if self.op == "<=" else self.value - self.limit
+        return room / abs(self.limit) if self.limit != 0 else room
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready (inf/NaN as None)."""
         d = asdict(self)
@@ -132,6 +144,16 @@ class Claim:
         """The checks that do not hold."""
         return [c for c in self.checks if c.holds is False]
 
+    @property
+    def decisive(self) -> Check | None:
+        """The check that decides the verdict: the one furthest over its limit when some
+        fail, else the one closest to its limit (the smallest `Check.margin`); None without
+        a check with a limit."""
+        judged = [c for c in self.checks if c.margin is not None]
+        if not judged:
+            return None
+        return min(judged, key=lambda c: c.margin if c.margin is not None else math.inf)
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready."""
         return {
@@ -140,6 +162,7 @@ class Claim:
             "figures": self.figures,
             "holds": self.holds,
             "checks": [c.to_dict() for c in self.checks],
+            "decisive": None if self.decisive is None else self.decisive.name,
             "paper": self.paper,
             "notes": self.notes,
         }

@@ -23,7 +23,7 @@ import datetime as _dt
 import json
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -72,8 +72,38 @@ def _verdict(claim: Claim) -> str:
     limited = [c for c in claim.checks if c.holds is not None]
     ok = sum(1 for c in limited if c.holds)
     if claim.holds:
-        return f"holds ({ok}/{len(limited)} checks)"
-    return f"**does not hold** ({ok}/{len(limited)} checks)"
+        return f"✓ holds ({ok} of {len(limited)} checks)"
+    return f"✗ **does not hold** ({ok} of {len(limited)} checks)"
+
+
+def claims_table(claims: Sequence[Claim]) -> list[Block]:
+    """The claims table: one line per claim (its verdict and the decisive number against its
+    limit, `Claim.decisive`), the detail being each claim's own section."""
+    from phri.experiments import FIGURES
+
+    rows = []
+    for c in claims:
+        decisive = c.decisive
+        rows.append(
+            [
+                c.key,
+                c.statement,
+                _verdict(c),
+                "—" if decisive is None else _check_text(decisive),
+                ", ".join(FIGURES.get(f, (f,))[0] for f in c.figures),
+            ]
+        )
+    return [
+        Heading("Claims", 2),
+        Paragraph(
+            "One line per claim of the paper: its verdict (✓ holds when every number checked "
+            "against an acceptance limit is within it, ✗ does not) and the decisive number — "
+            "the one furthest over its limit when the claim fails, else the one closest to its "
+            "limit. Every check of a claim, the numbers only reported, how they compare with "
+            "the paper and the figures are in the claim's section below and in metrics.json."
+        ),
+        Table(["#", "claim", "verdict", "decisive number (limit)", "figures"], rows),
+    ]
 
 
 # ===================================================================================== the report
@@ -140,22 +170,8 @@ def report_blocks(rep: Reproduction, figures: dict[str, Path], out: Path) -> lis
                 else []
             )
         ),
-        Heading("Claims", 2),
-        Paragraph(
-            "Each claim of the paper, the figures it rests on, the numbers checked against the "
-            "acceptance limits (✓ holds, ✗ does not), and where this reproduction disagrees "
-            "with the paper. Every measured number, including the ones only reported, is in the "
-            "detail sections below and in metrics.json."
-        ),
     ]
-    rows = []
-    for c in rep.claims:
-        figs = ", ".join(FIGURES.get(f, (f,))[0] for f in c.figures)
-        measured = "<br>".join(_check_text(x) for x in c.checks if x.limit is not None)
-        rows.append([c.key, c.statement, figs, measured, _verdict(c), c.paper])
-    blocks.append(
-        Table(["#", "claim", "figures", "measured (limit)", "verdict", "vs the paper"], rows)
-    )
+    blocks += claims_table(rep.claims)
     failed = [(c, x) for c in rep.claims for x in c.failed]
     if not failed:
         blocks.append(Paragraph("Every acceptance limit of the claims table is met."))
@@ -170,6 +186,14 @@ def report_blocks(rep: Reproduction, figures: dict[str, Path], out: Path) -> lis
 
     for c in rep.claims:
         blocks.append(Heading(f"Claim {c.key}: {c.statement}", 3))
+        decisive = c.decisive
+        blocks.append(
+            Paragraph(
+                f"**Verdict:** {_verdict(c)}"
+                + ("" if decisive is None else f"; decisive: {_check_text(decisive)}")
+                + "."
+            )
+        )
         blocks.append(
             Table(
                 ["measured", "value", "limit", "holds"],
@@ -184,7 +208,8 @@ def report_blocks(rep: Reproduction, figures: dict[str, Path], out: Path) -> lis
                 ],
             )
         )
-        blocks.append(Paragraph(f"**vs the paper.** {c.paper}"))
+        if c.paper_note:
+            blocks.append(Paragraph(f"**vs the paper.** {c.paper_note}"))
         if c.notes:
             blocks.append(Bullets(c.notes))
         for fid in c.figures:
