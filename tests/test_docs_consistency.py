@@ -1,7 +1,10 @@
 """The timings the README, the documentation and the CLI help quote agree with the one file that
 records them, docs/measurements.toml: every recorded quote is on its page and matches the
-measured value, and the scanned pages quote no timing the file does not list. Also: the docs'
-commands agree with the CLI (the sweep's --out is a database, the extras are all listed)."""
+measured value, the scanned pages quote no timing the file does not list, and every page
+(docs/performance.md, where the benchmark runs are, included) that states a recorded figure
+has that place listed. Each check fails on a copy of the pages with one figure changed. Also:
+the docs' commands agree with the CLI (the sweep's --out is a database, the extras are all
+listed)."""
 
 from __future__ import annotations
 
@@ -27,8 +30,8 @@ TIMING = re.compile(
 )
 
 
-def _load() -> dict:
-    with MEASUREMENTS.open("rb") as f:
+def _load(root: Path = ROOT) -> dict:
+    with (root / "docs" / "measurements.toml").open("rb") as f:
         return tomllib.load(f)
 
 
@@ -69,36 +72,149 @@ def quote_agrees(text: str, values: list[float]) -> str | None:
     return None
 
 
-def test_every_quote_is_on_its_page_and_states_the_value():
-    data = _load()
+def quote_problems(root: Path = ROOT) -> list[str]:
+    """Recorded quotes missing from their page or not stating the measured value."""
+    data = _load(root)
     problems = []
     for m in data["measurement"]:
         assert {"name", "what", "how", "unit", "value", "quotes"} <= set(m), m
         for q in m["quotes"]:
-            page = (ROOT / q["file"]).read_text(encoding="utf-8")
+            page = (root / q["file"]).read_text(encoding="utf-8")
             if q["text"] not in page:
                 problems.append(f"{q['file']}: no {q['text']!r} ({m['name']})")
             why = quote_agrees(q["text"], m["value"])
             if why:
                 problems.append(f"{q['file']}: {why} ({m['name']}: {m['value']} {m['unit']})")
-    assert not problems, "\n".join(problems)
+    return problems
 
 
-def test_scanned_pages_quote_only_recorded_timings():
-    data = _load()
-    recorded: dict[str, list[str]] = {}
+def _listed(data: dict, *, unrelated: bool = False) -> dict[str, list[str]]:
+    """Per page, the texts of its recorded quotes (and of its figures declared unrelated)."""
+    out: dict[str, list[str]] = {}
     for m in data["measurement"]:
         for q in m["quotes"]:
-            recorded.setdefault(q["file"], []).append(q["text"])
+            out.setdefault(q["file"], []).append(q["text"])
+    for u in data.get("unrelated", []) if unrelated else []:
+        out.setdefault(u["file"], []).append(u["text"])
+    return out
+
+
+def scan_problems(root: Path = ROOT) -> list[str]:
+    """Timings on the scanned pages that docs/measurements.toml does not list."""
+    data = _load(root)
+    recorded = _listed(data)
     problems = []
     for name in data["scanned"]:
-        page = (ROOT / name).read_text(encoding="utf-8")
+        page = (root / name).read_text(encoding="utf-8")
         for match in TIMING.finditer(page):
             found = match.group(0).strip()
             if not any(found in text for text in recorded.get(name, [])):
                 line = page.count("\n", 0, match.start()) + 1
                 problems.append(f"{name}:{line}: {found!r} is not in docs/measurements.toml")
+    return problems
+
+
+#: An exact per-call figure (ns or µs, one value or "a / b"), not part of a range.
+EXACT = re.compile(r"(?<![\d.,–~])(\d[\d.,]*(?:\s?/\s?\d[\d.,]*)?)\s?(ns|µs)\b(?!\s?[–-]\s?\d)")
+
+
+def pages(root: Path = ROOT) -> list[str]:
+    """Every page a user reads: the READMEs, docs/*.md, the command line's help."""
+    names = ["README.md", "crates/phri-c/README.md"]
+    names += sorted(str(p.relative_to(root)) for p in (root / "docs").glob("*.md"))
+    names += sorted(str(p.relative_to(root)) for p in (root / "python/phri/cli").glob("*.py"))
+    return [n for n in names if (root / n).is_file()]
+
+
+def coverage_problems(root: Path = ROOT) -> list[str]:
+    """Exact ns/µs figures, on any page, equal to a recorded measurement's value but not in a
+    quote listed for that page (nor declared unrelated there): a page quoting a measured
+    figure must be listed, so that the figure is checked when it is measured again."""
+    data = _load(root)
+    listed = _listed(data, unrelated=True)
+    by_value: dict[tuple[str, tuple[float, ...]], list[str]] = {}
+    for m in data["measurement"]:
+        if m["unit"] in ("ns", "µs"):
+            by_value.setdefault((m["unit"], tuple(m["value"])), []).append(m["name"])
+    problems = []
+    for name in pages(root):
+        page = (root / name).read_text(encoding="utf-8")
+        for match in EXACT.finditer(page):
+            before = page[max(0, match.start() - 6) : match.start()]
+            if "~" in before or before.endswith(("about ", "under ")):
+                continue
+            found = match.group(0).strip()
+            key = (match.group(2), tuple(_numbers(match.group(1))))
+            names = [
+                n
+                for (unit, values), ns in by_value.items()
+                for n in ns
+                if unit == key[0] and quote_agrees(found, list(values)) is None
+            ]
+            if names and not any(found in text for text in listed.get(name, [])):
+                line = page.count("\n", 0, match.start()) + 1
+                problems.append(
+                    f"{name}:{line}: {found!r} is the recorded {'/'.join(names)} but this "
+                    "page is not among its quotes (list it, or under [[unrelated]])"
+                )
+    return problems
+
+
+def test_every_quote_is_on_its_page_and_states_the_value():
+    problems = quote_problems()
     assert not problems, "\n".join(problems)
+
+
+def test_scanned_pages_quote_only_recorded_timings():
+    problems = scan_problems()
+    assert not problems, "\n".join(problems)
+
+
+def test_every_page_stating_a_recorded_figure_is_listed():
+    problems = coverage_problems()
+    assert not problems, "\n".join(problems)
+    listed = {q["file"] for m in _load()["measurement"] for q in m["quotes"]}
+    assert "docs/performance.md" in listed
+
+
+def _copy(tmp_path: Path) -> Path:
+    import shutil
+
+    for name in pages():
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(ROOT / name, tmp_path / name)
+    shutil.copy(MEASUREMENTS, tmp_path / "docs" / "measurements.toml")
+    return tmp_path
+
+
+def _edit(path: Path, old: str, new: str) -> None:
+    text = path.read_text(encoding="utf-8")
+    assert text.count(old) >= 1, old
+    path.write_text(text.replace(old, new, 1), encoding="utf-8")
+
+
+def test_the_checks_fail_when_a_quoted_figure_changes(tmp_path):
+    """On a copy of the pages: each check passes untouched and fails after one edit."""
+    root = _copy(tmp_path)
+    assert not quote_problems(root) and not scan_problems(root)
+    assert not coverage_problems(root)
+    # a figure changed in the benchmark record
+    _edit(root / "docs/performance.md", "`step_scalars` 91 ns", "`step_scalars` 93 ns")
+    assert any("docs/performance.md" in p and "91" in p for p in quote_problems(root))
+    _edit(root / "docs/performance.md", "`step_scalars` 93 ns", "`step_scalars` 91 ns")
+    # a figure changed on a scanned page
+    _edit(root / "README.md", "| 91 ns |", "| 89 ns |")
+    assert any("README.md" in p for p in quote_problems(root) + scan_problems(root))
+    _edit(root / "README.md", "| 89 ns |", "| 91 ns |")
+    # the measurement taken again, the pages not updated
+    toml = root / "docs" / "measurements.toml"
+    _edit(toml, "value = [91]\n", "value = [97]\n")
+    stale = {p.split(":")[0] for p in quote_problems(root)}
+    assert {"README.md", "docs/index.md", "docs/performance.md"} <= stale
+    _edit(toml, "value = [97]\n", "value = [91]\n")
+    # a page that starts quoting a recorded figure without being listed
+    _edit(root / "docs/conventions.md", "\n", "\nOne step costs 253 ns.\n")
+    assert any(p.startswith("docs/conventions.md:") for p in coverage_problems(root))
 
 
 @pytest.mark.parametrize(
