@@ -57,6 +57,7 @@ def test_a_bag_phri_wrote_gives_the_simulations_detections(tmp_path, held_run, n
     first = float(t[np.argmax(run.contact_link >= 0)])
     window = metrics["calibration_window"]
     assert window["start"] == 0.0 and abs(window["end"] - first) < 1e-9
+    assert "the bag's contact-free part" in window["how"]
 
     log = io.read_log(bag)
     # the force topic is found by itself and is the sensor's force, in phri's plane
@@ -207,3 +208,12 @@ def test_a_bad_stamp_is_refused_by_the_cli(tmp_path, text, capsys):
         main(["sim", "export", "held-contact", "--to", str(tmp_path / "x.mcap"), "--stamp", text])
     assert info.value.code == 2
     assert "--stamp" in capsys.readouterr().err
+
+
+def test_analyze_without_robot_needs_a_bag_with_a_description(tmp_path, held_run, capsys):
+    _, run = held_run
+    bag = io.write_bag(io.RobotLog.from_sim(run), tmp_path / "bare")  # no arm: no URDF
+    assert io.read_robot_description(bag) is None
+    assert main(["analyze", str(bag), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--robot" in err and "/robot_description" in err

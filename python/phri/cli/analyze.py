@@ -215,6 +215,15 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         raise UsageError(blame(message, {"gain": "--gain"}) or message) from None
     from phri.report import write_analysis_report
 
+    if args.window is None and log.meta.get("contact_free") is not None:
+        import dataclasses
+
+        res = dataclasses.replace(
+            res,
+            window_how=f"the bag's contact-free part before its first contact "
+            f"({res.window[0]:g}–{res.window[1]:g} s)",
+        )
+
     try:
         out = ensure_writable(args.out)
     except PhriError as exc:

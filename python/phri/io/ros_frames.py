@@ -82,33 +82,32 @@ class RobotFrames:
 
         links, joints = _with_file(text, source, urdf._parse)
         self.source = source
-        parent_of = {j.child: j for j in joints}
-        roots = [name for name in links if name not in parent_of]
+        self._rpy = urdf._rpy
+        self._parent_of = {j.child: j for j in joints}
+        roots = [name for name in links if name not in self._parent_of]
         if len(roots) != 1:
             raise PhriError(f"{source}: expected one root link, found {len(roots)}")
         self.base: str = roots[0]
         self.links: tuple[str, ...] = tuple(links)
         self._paths: dict[str, list[_Step]] = {}
-        for name in links:
-            path: list[_Step] = []
-            link, seen = name, set()
-            while link in parent_of:
-                if link in seen:
-                    raise PhriError(f"{source}: the joints form a cycle at link {link!r}")
-                seen.add(link)
-                j = parent_of[link]
-                norm = float(np.linalg.norm(j.axis))
-                axis = j.axis / norm if norm > 0 else np.array([1.0, 0.0, 0.0])
-                path.append(_Step(j.name, j.kind != "fixed", urdf._rpy(*j.rpy), axis))
-                link = j.parent
-            self._paths[name] = path[::-1]
-        moving = [(name, p[-1]) for name, p in self._paths.items() if p and p[-1].moving]
-        if not moving:
+        # the first moving joint: breadth first from the root
+        children: dict[str, list] = {}
+        for j in joints:
+            children.setdefault(j.parent, []).append(j)
+        first, queue, seen = None, [self.base], {self.base}
+        for link in queue:
+            for j in children.get(link, ()):
+                if j.kind != "fixed":
+                    first = j.child
+                    break
+                if j.child not in seen:
+                    seen.add(j.child)
+                    queue.append(j.child)
+            if first is not None:
+                break
+        if first is None:
             raise PhriError(f"{source}: no moving joint")
-        # the first joint from the root: the moving step nearest the root on any path
-        first = min(moving, key=lambda m: len(self._paths[m[0]]))[0]
-        a = self.rotation(first, {}) @ self._paths[first][-1].axis
-        a = a[0]
+        a = self.rotation(first, {})[0] @ self._path(first)[-1].axis
         up = np.array([0.0, 0.0, 1.0])
         if abs(float(a @ up)) > 1.0 - _PARALLEL:
             x = np.array([1.0, 0.0, 0.0])
@@ -121,14 +120,31 @@ class RobotFrames:
             e1 = np.cross(e2, a)
         self.plane = np.stack([e1, e2])  # (2, 3): phri's x and y in the base frame
 
+    def _path(self, frame: str) -> list[_Step]:
+        """The joints from the base to `frame`, base first (cached)."""
+        if frame not in self._paths:
+            path: list[_Step] = []
+            link, seen = frame, set()
+            while link in self._parent_of:
+                if link in seen:
+                    raise PhriError(f"{self.source}: the joints form a cycle at link {link!r}")
+                seen.add(link)
+                j = self._parent_of[link]
+                norm = float(np.linalg.norm(j.axis))
+                axis = j.axis / norm if norm > 0 else np.array([1.0, 0.0, 0.0])
+                path.append(_Step(j.name, j.kind != "fixed", self._rpy(*j.rpy), axis))
+                link = j.parent
+            self._paths[frame] = path[::-1]
+        return self._paths[frame]
+
     def rotation(self, frame: str, q: Mapping[str, np.ndarray], count: int = 1) -> np.ndarray:
         """The rotation of `frame` in the base, shape (T, 3, 3), at the joint angles `q` (rad,
         each (T,), by joint name; a moving joint not given is at 0)."""
-        if frame not in self._paths:
+        if frame not in self.links:
             raise PhriError(f"{self.source}: no link {frame!r}")
         t = max([count, *(len(v) for v in q.values())])
         r = np.broadcast_to(np.eye(3), (t, 3, 3)).copy()
-        for step in self._paths[frame]:
+        for step in self._path(frame):
             r = r @ step.fixed
             if step.moving:
                 angle = np.asarray(q.get(step.joint, np.zeros(t)), dtype=np.float64)
@@ -146,7 +162,7 @@ class RobotFrames:
     ) -> np.ndarray:
         """`force` (T, 3) given in `frame` at joint angles `q` (T, n) as phri's plane force
         (T, 2) in the base; a frame the description does not name is refused with `topic`."""
-        if frame not in self._paths:
+        if frame not in self.links:
             shown = ", ".join(repr(x) for x in self.links[:12])
             raise PhriError(
                 f"{topic}: the wrench is in frame {frame!r}, which the robot description "
@@ -154,7 +170,7 @@ class RobotFrames:
                 f"the base {self.base!r} or in one of the robot's links"
             )
         angles = {name: q[:, i] for i, name in enumerate(joint_names)}
-        missing = [s.joint for s in self._paths[frame] if s.moving and s.joint not in angles]
+        missing = [s.joint for s in self._path(frame) if s.moving and s.joint not in angles]
         if missing:
             raise PhriError(
                 f"{topic}: frame {frame!r} moves with joint {missing[0]!r}, which the joint "
