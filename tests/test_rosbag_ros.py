@@ -104,8 +104,9 @@ def test_a_vertical_arm_maps_phris_y_to_the_urdfs_z():
     np.testing.assert_allclose(r @ [1, 0, 0], [math.cos(0.3), 0, math.sin(0.3)], atol=1e-15)
 
 
-def _frames_bag(path, arm, q, forces, frame, description=True):
-    """A bag of joint states `q` and wrenches `forces` (T, 3) in `frame`."""
+def _frames_bag(path, arm, q, forces, frame, description=True, urdf=None):
+    """A bag of joint states `q` and wrenches `forces` (T, 3) in `frame`; the description is
+    `urdf` (default `arm`'s)."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -123,7 +124,8 @@ def _frames_bag(path, arm, q, forces, frame, description=True):
         if description:
             s_t = ty["std_msgs/msg/String"]
             c = w.add_connection("/robot_description", s_t.__msgtype__, typestore=store)
-            w.write(c, start, store.serialize_cdr(s_t(data=io.urdf_text(arm)), s_t.__msgtype__))
+            text = urdf or io.urdf_text(arm)
+            w.write(c, start, store.serialize_cdr(s_t(data=text), s_t.__msgtype__))
         js = w.add_connection("/joint_states", js_t.__msgtype__, typestore=store)
         ws = w.add_connection("/ft", ws_t.__msgtype__, typestore=store)
         for k in range(len(q)):
@@ -170,6 +172,29 @@ def test_a_wrench_in_a_link_frame_is_rotated_into_the_base(tmp_path, gravity, fr
         base3[:, :2] = expected
     back = io.read_bag(_frames_bag(tmp_path / "base", arm, q, base3, "base_link"))
     np.testing.assert_allclose(back.force, log.force, rtol=0, atol=1e-12)
+
+
+def test_a_tip_frame_turned_in_the_urdf_turns_the_wrench(tmp_path):
+    """A tip frame whose origin is turned by rpy (0, φ, 0), a turn about +y, is the last link's
+    frame turned by −φ in the plane of joints about −y."""
+    arm = phri.PlanarArm.uniform_rods([0.5, 0.4], [2.0, 1.5], gravity=9.81)
+    phi = 0.7
+    plain = '<origin xyz="0.4 0 0" rpy="0 0 0"/>\n  </joint>\n  <link name="tip"/>'
+    text = io.urdf_text(arm)
+    assert plain in text
+    turned = text.replace(plain, plain.replace('rpy="0 0 0"', f'rpy="0 {phi!r} 0"'))
+    n = 20
+    q = np.column_stack([np.linspace(-1.0, 1.0, n), np.linspace(0.3, 1.2, n)])
+    f = np.random.default_rng(3).normal(size=(n, 3))
+    log = io.read_bag(_frames_bag(tmp_path / "ft", arm, q, f, "tip", urdf=turned))
+    theta = q.sum(axis=1) - phi
+    expected = np.column_stack(
+        [
+            f[:, 0] * np.cos(theta) - f[:, 2] * np.sin(theta),
+            f[:, 0] * np.sin(theta) + f[:, 2] * np.cos(theta),
+        ]
+    )
+    np.testing.assert_allclose(log.force, expected, rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("description", [True, False])
