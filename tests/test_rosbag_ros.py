@@ -78,6 +78,12 @@ def test_the_bag_carries_tf_static_and_the_robot_description(tmp_path, held_run)
         topics = {c.topic: c.msgtype for c in reader.connections}
         assert topics["/tf_static"] == "tf2_msgs/msg/TFMessage"
         assert topics["/robot_description"] == "std_msgs/msg/String"
+        from rosbags.interfaces import QosDurability
+
+        for c in reader.connections:  # latched, as ROS publishes them
+            latched = c.topic in ("/tf_static", "/robot_description")
+            durability = [p.durability for p in c.ext.offered_qos_profiles]
+            assert (durability == [QosDurability.TRANSIENT_LOCAL]) == latched, c.topic
         (con,) = [c for c in reader.connections if c.topic == "/tf_static"]
         ((_, ns, raw),) = list(reader.messages(connections=[con]))
         tf = reader.deserialize(raw, con.msgtype).transforms[0]
@@ -223,6 +229,10 @@ def test_stamps_default_to_the_logs_start_or_the_time_of_writing(tmp_path, held_
     # a log read from a bag keeps its start when written again
     again = io.read_bag(io.write_bag(now, tmp_path / "b.mcap"))
     assert again.meta["t0_ns"] == now.meta["t0_ns"]
+    # one MCAP file, no temporary left beside it, never replaced
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "b.mcap"]
+    with pytest.raises(phri.PhriError, match="already exists"):
+        io.write_bag(log, tmp_path / "b.mcap")
     with pytest.raises(phri.PhriError, match="start_ns"):
         io.write_bag(log, tmp_path / "c", start_ns=-5)
 

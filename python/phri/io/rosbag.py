@@ -20,7 +20,9 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import shutil
 import struct
+import tempfile
 import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -30,7 +32,7 @@ import numpy as np
 
 import phri
 from phri import DomainError, PhriError
-from phri._files import atomic_dir, bounded
+from phri._files import atomic_dir, atomic_file, bounded
 
 from .robot_log import RobotLog
 from .ros_frames import RobotFrames
@@ -495,48 +497,61 @@ def write_bag(
 
     force3 = None if log.force is None else np.asarray(log.force) @ plane
     qd = log.qd if log.qd is not None else None
+
+    def write(bag: Path) -> None:
+        with rosbag2.Writer(bag, version=9, storage_plugin=plugins[storage]) as writer:
+            if log.torque is not None:
+                writer.set_custom_data(_TORQUE_KEY, log.torque)
+            free = _free_part(log)
+            if free is not None:
+                writer.set_custom_data(_FREE_KEY, f"{free[0]!r} {free[1]!r}")
+            if observer_velocity and log.qd is not None:
+                writer.set_custom_data(_VELOCITY_KEY, "observer")
+            t0 = int(t_ns[0])
+            _write_static(writer, store, head(t0, WORLD_FRAME), t0, description)
+            js = writer.add_connection(JOINT_TOPIC, joint_state.__msgtype__, typestore=store)
+            ws = None
+            if force3 is not None:
+                ws = writer.add_connection(
+                    WRENCH_TOPIC, wrench_stamped.__msgtype__, typestore=store
+                )
+            for k, ns in enumerate(t_ns.tolist()):
+                msg = joint_state(
+                    header=head(ns),
+                    name=names,
+                    position=np.ascontiguousarray(log.q[k]),
+                    velocity=np.ascontiguousarray(qd[k]) if qd is not None else np.zeros(0),
+                    effort=np.ascontiguousarray(log.tau[k]),
+                )
+                writer.write(js, ns, store.serialize_cdr(msg, joint_state.__msgtype__))
+                if ws is not None and force3 is not None:
+                    fx, fy, fz = (float(v) for v in force3[k])
+                    w = wrench_stamped(
+                        header=head(ns, BASE_FRAME),
+                        wrench=wrench(
+                            force=vector(x=fx, y=fy, z=fz),
+                            torque=vector(x=0.0, y=0.0, z=0.0),
+                        ),
+                    )
+                    writer.write(ws, ns, store.serialize_cdr(w, wrench_stamped.__msgtype__))
+
     try:
-        with atomic_dir(p) as tmp:
-            bag = tmp.with_suffix("") if single else tmp
-            with rosbag2.Writer(bag, version=9, storage_plugin=plugins[storage]) as writer:
-                if log.torque is not None:
-                    writer.set_custom_data(_TORQUE_KEY, log.torque)
-                free = _free_part(log)
-                if free is not None:
-                    writer.set_custom_data(_FREE_KEY, f"{free[0]!r} {free[1]!r}")
-                if observer_velocity and log.qd is not None:
-                    writer.set_custom_data(_VELOCITY_KEY, "observer")
-                t0 = int(t_ns[0])
-                _write_static(writer, store, head(t0, WORLD_FRAME), t0, description)
-                js = writer.add_connection(JOINT_TOPIC, joint_state.__msgtype__, typestore=store)
-                ws = None
-                if force3 is not None:
-                    ws = writer.add_connection(
-                        WRENCH_TOPIC, wrench_stamped.__msgtype__, typestore=store
-                    )
-                for k, ns in enumerate(t_ns.tolist()):
-                    msg = joint_state(
-                        header=head(ns),
-                        name=names,
-                        position=np.ascontiguousarray(log.q[k]),
-                        velocity=np.ascontiguousarray(qd[k]) if qd is not None else np.zeros(0),
-                        effort=np.ascontiguousarray(log.tau[k]),
-                    )
-                    writer.write(js, ns, store.serialize_cdr(msg, joint_state.__msgtype__))
-                    if ws is not None and force3 is not None:
-                        fx, fy, fz = (float(v) for v in force3[k])
-                        w = wrench_stamped(
-                            header=head(ns, BASE_FRAME),
-                            wrench=wrench(
-                                force=vector(x=fx, y=fy, z=fz),
-                                torque=vector(x=0.0, y=0.0, z=0.0),
-                            ),
-                        )
-                        writer.write(ws, ns, store.serialize_cdr(w, wrench_stamped.__msgtype__))
-            if single:
-                # the one storage file of the directory rosbags wrote becomes the bag
-                (file,) = bag.glob("*.mcap")
-                os.replace(file, tmp)
+        if single:
+            # rosbags writes a directory; its one storage file becomes the bag, renamed into
+            # place by atomic_file (which never replaces a file that appeared meanwhile)
+            with atomic_file(p, overwrite=False) as out:
+                holder = Path(
+                    tempfile.mkdtemp(dir=p.parent, prefix=f".{p.name}.", suffix=".partial")
+                )
+                try:
+                    write(holder / p.stem)
+                    (file,) = (holder / p.stem).glob("*.mcap")
+                    os.replace(file, out)
+                finally:
+                    shutil.rmtree(holder, ignore_errors=True)
+        else:
+            with atomic_dir(p) as tmp:
+                write(tmp)
     except PhriError:
         raise
     except Exception as exc:  # rosbags' WriterError, OSError
@@ -554,10 +569,32 @@ def _free_part(log: RobotLog) -> tuple[float, float] | None:
     return 0.0, float(log.t[k] - log.t[0])
 
 
+def _latched_qos() -> list[Any]:
+    """The QoS of a latched topic (reliable, transient local, the last message kept), as
+    ``/tf_static`` and ``/robot_description`` are published: a player offers them so."""
+    from rosbags import interfaces as i
+
+    zero = i.QosTime(0, 0)
+    return [
+        i.Qos(
+            history=i.QosHistory.KEEP_LAST,
+            depth=1,
+            reliability=i.QosReliability.RELIABLE,
+            durability=i.QosDurability.TRANSIENT_LOCAL,
+            deadline=zero,
+            lifespan=zero,
+            liveliness=i.QosLiveliness.AUTOMATIC,
+            liveliness_lease_duration=zero,
+            avoid_ros_namespace_conventions=False,
+        )
+    ]
+
+
 def _write_static(writer: Any, store: Any, head: Any, ns: int, description: str | None) -> None:
     """The latched topics at the start of a bag: ``/tf_static`` (the base at the origin of
     the world frame) and, with one, the robot description."""
     types = store.types
+    latched = _latched_qos()
     tf_message = types["tf2_msgs/msg/TFMessage"]
     transform_stamped = types["geometry_msgs/msg/TransformStamped"]
     transform = types["geometry_msgs/msg/Transform"]
@@ -575,9 +612,13 @@ def _write_static(writer: Any, store: Any, head: Any, ns: int, description: str 
             )
         ]
     )
-    con = writer.add_connection(TF_STATIC_TOPIC, tf_message.__msgtype__, typestore=store)
+    con = writer.add_connection(
+        TF_STATIC_TOPIC, tf_message.__msgtype__, typestore=store, offered_qos_profiles=latched
+    )
     writer.write(con, ns, store.serialize_cdr(tf, tf_message.__msgtype__))
     if description is not None:
         string = types["std_msgs/msg/String"]
-        con = writer.add_connection(DESCRIPTION_TOPIC, string.__msgtype__, typestore=store)
+        con = writer.add_connection(
+            DESCRIPTION_TOPIC, string.__msgtype__, typestore=store, offered_qos_profiles=latched
+        )
         writer.write(con, ns, store.serialize_cdr(string(data=description), string.__msgtype__))
