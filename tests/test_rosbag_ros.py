@@ -252,3 +252,27 @@ def test_analyze_without_robot_needs_a_bag_with_a_description(tmp_path, held_run
     assert main(["analyze", str(bag), "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--robot" in err and "/robot_description" in err
+
+
+def test_a_robot_given_places_the_frames_of_a_bag_without_a_description(tmp_path):
+    arm = phri.PlanarArm.uniform_rods([0.5, 0.4], [2.0, 1.5], gravity=9.81)
+    n = 10
+    q = np.column_stack([np.linspace(0.0, 1.0, n), np.full(n, 0.5)])
+    f = np.tile([3.0, 0.0, 0.0], (n, 1))  # along the tip frame's x
+    bag = _frames_bag(tmp_path / "ft", arm, q, f, "tip", description=False)
+    with pytest.raises(phri.PhriError, match="'tip'"):
+        io.read_bag(bag)
+    log = io.read_log(bag, robot_description=io.urdf_text(arm))
+    theta = q.sum(axis=1)
+    np.testing.assert_allclose(
+        log.force, 3.0 * np.column_stack([np.cos(theta), np.sin(theta)]), atol=1e-12
+    )
+    # through the CLI: --robot a URDF places the frame
+    from phri.cli import build_parser
+    from phri.cli.analyze import _inputs
+
+    robot = tmp_path / "arm.urdf"
+    robot.write_text(io.urdf_text(arm))
+    args = build_parser().parse_args(["analyze", str(bag), "--robot", str(robot)])
+    cli_log, _ = _inputs(args)
+    np.testing.assert_array_equal(cli_log.force, log.force)

@@ -159,10 +159,21 @@ def _inputs(args: argparse.Namespace) -> tuple[Any, Any]:
             torque=args.torque,
             topic=args.topic,
             force_topic=args.force_topic,
+            robot_description=_urdf(robot_path) if kind == "bag" else None,
         )
     except PhriError as exc:
         raise UsageError(str(exc)) from None
     return log, robot
+
+
+def _urdf(path: Path | None) -> str | None:
+    """The text of a --robot URDF: it places a bag's wrench frames (None for a TOML robot)."""
+    from phri._files import read_bytes
+    from phri.io.urdf import MAX_URDF_BYTES
+
+    if path is None or path.suffix.lower() != ".urdf":
+        return None
+    return read_bytes(path, "URDF", MAX_URDF_BYTES).decode("utf-8", errors="replace")
 
 
 def _bag_robot(log_path: Path, gravity: float | None) -> Any:

@@ -46,9 +46,11 @@ def read_log(
     torque: str | None = None,
     topic: str | None = None,
     force_topic: str | None = None,
+    robot_description: str | None = None,
 ) -> RobotLog:
     """A `RobotLog` from `path`, with the reader its format needs. Tables take `columns` and
-    `n`; bags take `joints` (names in the arm's order), `topic` and `force_topic`. `torque`
+    `n`; bags take `joints` (names in the arm's order), `topic`, `force_topic` and
+    `robot_description` (the URDF text placing the wrench's frame). `torque`
     ("held" or "sampled") when the file does not state it."""
     p = Path(path)
     kind = log_format(p)
@@ -57,7 +59,14 @@ def read_log(
             raise PhriError(f"{p}: a column map is for CSV and Parquet logs; a bag has topics")
         if p.suffix.lower() in (".db3", ".mcap") and (p.parent / "metadata.yaml").is_file():
             p = p.parent  # a storage file of a bag directory: the directory
-        return read_bag(p, joints=joints, topic=topic, force_topic=force_topic, torque=torque)
+        return read_bag(
+            p,
+            joints=joints,
+            topic=topic,
+            force_topic=force_topic,
+            torque=torque,
+            robot_description=robot_description,
+        )
     if topic is not None or force_topic is not None:
         raise PhriError(f"{p}: topics are for bags; a table has columns")
     reader = read_csv if kind == "csv" else read_parquet

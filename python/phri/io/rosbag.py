@@ -8,11 +8,12 @@ qd, effort (N·m) tau. A ``geometry_msgs/WrenchStamped`` topic gives the measure
 (the bag's only one unless one is named), placed by its ``header.frame_id`` with the robot
 description (`phri.io.ros_frames`): in the base frame as it is, in a link or tip frame rotated
 with the kinematics at the sample's joint angles, any other frame refused. The robot
-description is the bag's ``/robot_description`` (``std_msgs/String``, a URDF, as ROS 2 bags
-carry it); without one only ``base_link`` is taken, in the axes of an arm in a vertical plane
-(phri's plane x, y = the frame's x, z; REP 103, docs/ros.md). A sample's time is its header
-stamp by default, or the time the bag received it (``stamp="receive"``), counted from the
-first sample (the absolute start is kept as ``meta["t0_ns"]``).
+description is the one given (``robot_description=``) or the bag's ``/robot_description``
+(``std_msgs/String``, a URDF, as ROS 2 bags carry it); without one only ``base_link`` is
+taken, in the axes of an arm in a vertical plane (phri's plane x, y = the frame's x, z; REP
+103, docs/ros.md). A sample's time is its header stamp by default, or the time the bag
+received it (``stamp="receive"``), counted from the first sample (the absolute start is kept
+as ``meta["t0_ns"]``).
 """
 
 from __future__ import annotations
@@ -143,6 +144,7 @@ def read_bag(
     force_topic: str | None = None,
     torque: str | None = None,
     stamp: str = "header",
+    robot_description: str | None = None,
 ) -> RobotLog:
     """A robot log from a ROS 1 or ROS 2 bag (needs rosbags: ``pip install 'phri[io]'``).
 
@@ -156,6 +158,8 @@ def read_bag(
             at or before it, placed by its frame (see the module).
         torque: "held" or "sampled" (what an effort sample means), when the bag does not say.
         stamp: "header" (the message's header stamp) or "receive" (the bag's time).
+        robot_description: the URDF (text) that places the wrench's frame; default the
+            bag's ``/robot_description``.
     """
     p = Path(path)
     if stamp not in ("header", "receive"):
@@ -166,7 +170,7 @@ def read_bag(
         if twice:
             raise PhriError(f"joints: {bounded(repr(twice), 200)} given twice")
     with _opened(p) as reader:
-        return _read_open(reader, p, joints, topic, force_topic, torque, stamp)
+        return _read_open(reader, p, joints, topic, force_topic, torque, stamp, robot_description)
 
 
 def read_robot_description(path: str | os.PathLike) -> str | None:
@@ -249,6 +253,7 @@ def _read_open(
     force_topic: str | None,
     torque: str | None,
     stamp: str,
+    description: str | None = None,
 ) -> RobotLog:
     """`read_bag` once the bag is open (every failure of rosbags is wrapped by the caller)."""
     source = str(path)
@@ -335,7 +340,9 @@ def _read_open(
     force = None
     if wrenches:
         force_topic = wrenches[0].topic
-        force = _wrench(reader, wrenches, source, force_topic, t_ns, rows["q"], order, stamp)
+        force = _wrench(
+            reader, wrenches, source, force_topic, t_ns, rows["q"], order, stamp, description
+        )
     custom = _custom(reader, path)
     t = (np.asarray(t_ns, dtype=np.int64) - t_ns[0]) * 1e-9
     meta: dict[str, Any] = {"topic": state_topic, "force_topic": force_topic, "t0_ns": t_ns[0]}
@@ -380,6 +387,7 @@ def _wrench(
     q_rows: list[np.ndarray],
     joints: Sequence[str] | None,
     stamp: str,
+    description: str | None,
 ) -> np.ndarray:
     """The force in phri's plane (T, 2) at the joint samples: the latest wrench at or before
     each, placed by its frame (see the module)."""
@@ -400,11 +408,12 @@ def _wrench(
     frames = np.asarray(w_frame, dtype=object)[order]
     k = np.searchsorted(w_tt, t, side="right") - 1
     ok = k >= 0
-    description = _description(reader, source)
     where = f"{source}: topic {topic}"
     robot = None
     if description is not None:
-        robot = RobotFrames(description, source=f"{source} {DESCRIPTION_TOPIC}")
+        robot = RobotFrames(description, source="robot_description")
+    elif (text := _description(reader, source)) is not None:
+        robot = RobotFrames(text, source=f"{source} {DESCRIPTION_TOPIC}")
     q = np.asarray(q_rows)
     for frame in sorted(set(frames[k[ok]].tolist())):
         sel = ok.copy()
