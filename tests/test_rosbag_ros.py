@@ -276,3 +276,22 @@ def test_a_robot_given_places_the_frames_of_a_bag_without_a_description(tmp_path
     args = build_parser().parse_args(["analyze", str(bag), "--robot", str(robot)])
     cli_log, _ = _inputs(args)
     np.testing.assert_array_equal(cli_log.force, log.force)
+
+
+def test_the_round_trip_of_docs_ros_runs_as_written(tmp_path, monkeypatch, held_run, capsys):
+    """docs/ros.md's first shell block, run as written, and the detection it states."""
+    import re
+    import shlex
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parent.parent / "docs" / "ros.md").read_text("utf-8")
+    block = re.search(r"```bash\n(.*?)```", page, re.S).group(1)
+    monkeypatch.chdir(tmp_path)
+    commands = [shlex.split(line) for line in block.splitlines() if line.strip()]
+    assert [c[:2] for c in commands] == [["phri", "sim"], ["phri", "analyze"]]
+    for argv in commands:
+        assert main(argv[1:]) == 0, argv
+    capsys.readouterr()
+    (d,) = json.loads((tmp_path / "rep" / "metrics.json").read_text())["detections"]
+    stated = re.search(r"\((\d\.\d{3}) s, link (\d)", page)
+    assert f"{d['start']:.3f}" == stated.group(1) and d["link"] == int(stated.group(2))
