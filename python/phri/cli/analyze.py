@@ -63,7 +63,8 @@ def register(sub: Any) -> None:
         "--robot",
         metavar="ROBOT",
         default=None,
-        help="the robot: a URDF (.urdf) or phri's TOML robot ([robot] table of a scenario)",
+        help="the robot: a URDF (.urdf) or phri's TOML robot ([robot] table of a scenario); "
+        "default for a bag: its /robot_description",
     )
     ap.add_argument(
         "--columns",
