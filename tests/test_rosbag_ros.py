@@ -204,6 +204,17 @@ def test_a_tip_frame_turned_in_the_urdf_turns_the_wrench(tmp_path):
 
 
 @pytest.mark.parametrize("description", [True, False])
+def test_bags_of_earlier_phri_in_frame_base_read_as_the_plane(tmp_path, description):
+    """Earlier phri labelled its wrench "base" and wrote the plane's x and y as x and y."""
+    arm = phri.PlanarArm.uniform_rods([0.5, 0.4], [2.0, 1.5], gravity=9.81)
+    n = 10
+    q = np.column_stack([np.linspace(-1.0, 1.0, n), np.linspace(0.3, 1.2, n)])
+    f = np.random.default_rng(5).normal(size=(n, 3))
+    log = io.read_bag(_frames_bag(tmp_path / "old", arm, q, f, "base", description))
+    np.testing.assert_array_equal(log.force, f[:, :2])
+
+
+@pytest.mark.parametrize("description", [True, False])
 def test_a_wrench_in_an_unknown_frame_is_refused_by_name(tmp_path, description):
     arm = phri.PlanarArm.uniform_rods([0.5, 0.4], [2.0, 1.5], gravity=9.81)
     q = np.zeros((5, 2))

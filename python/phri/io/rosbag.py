@@ -60,6 +60,9 @@ _VELOCITY_KEY = "phri.velocity"
 #: phri's plane x and y in a base frame without a robot description (rows; an arm in a
 #: vertical plane, REP 103: x forward, z up).
 DEFAULT_PLANE = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+#: The frame bags written by phri before it followed REP 103 label their wrench with: its x and
+#: y are phri's plane x and y (read so, unless the robot description has a link of that name).
+LEGACY_PLANE_FRAME = "base"
 
 
 def _rosbags() -> Any:
@@ -419,7 +422,9 @@ def _wrench(
         sel = ok.copy()
         sel[ok] = frames[k[ok]] == frame
         f3 = forces[k[sel]]
-        if robot is not None:
+        if frame == LEGACY_PLANE_FRAME and (robot is None or frame not in robot.links):
+            out[sel] = f3[:, :2]
+        elif robot is not None:
             out[sel] = robot.to_plane(frame, f3, q[sel], joints or (), topic=where)
         elif frame == BASE_FRAME:
             out[sel] = f3 @ DEFAULT_PLANE.T
