@@ -8,13 +8,32 @@ map, the names phri writes itself are used (`phri sim export`): ``t``, ``q0`` �
 On the command line a map is a string of ``key=value`` items separated by spaces, lists
 separated by commas (``t=time q=j1_pos,j2_pos tau=j1_eff,j2_eff angles=deg``), or the path of
 a TOML file with the same keys.
+
+Logs as they come: after the columns are read, each signal is corrected in this order
+(`ColumnMap.apply`), every step optional:
+
+1. units: ``time_unit``, ``angles`` (q in rad, qd in rad/s), ``torque_constant`` ·
+   ``gear_ratio`` for motor currents (tau in N·m);
+2. ``scale.SIGNAL``: a factor per joint (one value or one per joint; two for ``force``);
+3. ``sign``: +1 or −1 per joint, applied to q, qd and tau (a joint counted the other way);
+4. ``offset``: added to q, rad per joint (a joint whose zero is elsewhere: phri's zero is
+   along the base frame's x axis);
+5. ``shift.SIGNAL``: a whole number of samples s, the value of row k taken from row k + s
+   (``shift.tau=1`` when each row holds the torque commanded at the previous tick); the rows
+   that have no source at either end are dropped;
+6. ``clip.SIGNAL``: limits L (one or one per joint, > 0): the signal clipped to [−L, L] in
+   phri's units (N·m for tau: a command beyond the motors' limits is not what they applied).
+
+SIGNAL is one of q, qd, tau, force. On the command line: ``scale.tau=2,1 sign=1,-1
+offset=-1.5708,0 shift.tau=1 clip.tau=5``; in TOML a table per key (``[columns.shift]
+tau = 1``).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +42,7 @@ import numpy as np
 from phri import DomainError, PhriError
 from phri._files import read_toml
 
-from .robot_log import TORQUE_SIGNALS
+from .robot_log import TORQUE_SIGNALS, RobotLog
 
 __all__ = ["ANGLE_UNITS", "TIME_UNITS", "ColumnMap"]
 
@@ -34,7 +53,10 @@ ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
 
 Column = str | int
 _PER_JOINT = ("q", "qd", "tau", "current")
-_NUMBERS = ("torque_constant", "gear_ratio")
+_NUMBERS = ("torque_constant", "gear_ratio", "offset", "sign")
+#: The per-signal corrections (a table keyed by signal) and the signals they apply to.
+_CORRECTIONS = ("scale", "shift", "clip")
+_CORRECTED = ("q", "qd", "tau", "force")
 
 
 def _column(text: str) -> Column:
@@ -61,6 +83,9 @@ class ColumnMap:
         torque: what a torque sample means, "held" or "sampled" (docs/residuals.md); None:
             what the file says, if anything.
         joints: names of the joints, in order (for the report).
+        scale, sign, offset, shift, clip: the corrections applied after the units, in that
+            order (see the module): scale {signal: factors}, sign ±1 per joint, offset rad per
+            joint, shift {signal: samples}, clip {signal: limits}.
     """
 
     t: Column | None = None
@@ -77,8 +102,14 @@ class ColumnMap:
     angles: str = "rad"
     torque: str | None = None
     joints: tuple[str, ...] = ()
+    scale: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
+    sign: tuple[float, ...] | None = None
+    offset: tuple[float, ...] | None = None
+    shift: Mapping[str, int] = field(default_factory=dict)
+    clip: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        self._check_corrections()
         if self.time_unit not in TIME_UNITS:
             raise PhriError(
                 f"columns.time_unit: expected one of {list(TIME_UNITS)}, got {self.time_unit!r}"
@@ -95,7 +126,7 @@ class ColumnMap:
             raise PhriError("columns.torque_constant: required with current (N·m/A)")
         if self.current is None and (self.torque_constant or self.gear_ratio):
             raise PhriError("columns.torque_constant, gear_ratio: only with current")
-        for name in _NUMBERS:
+        for name in ("torque_constant", "gear_ratio"):
             v = getattr(self, name)
             if v is not None and not all(math.isfinite(x) and x != 0.0 for x in v):
                 raise PhriError(f"columns.{name}: must be finite and non-zero, got {list(v)}")
@@ -107,6 +138,120 @@ class ColumnMap:
                 f"columns: one column per joint in each of {list(lengths)}, got {lengths}"
             )
 
+    def _check_corrections(self) -> None:
+        for key in _CORRECTIONS:
+            table = getattr(self, key)
+            if not isinstance(table, Mapping):
+                raise PhriError(f"columns.{key}: expected a table of signals, got {_brief(table)}")
+            for signal in table:
+                if signal not in _CORRECTED:
+                    raise PhriError(
+                        f"columns.{key}.{signal}: unknown signal (expected one of "
+                        f"{list(_CORRECTED)})"
+                    )
+        for signal, v in self.scale.items():
+            if not v or not all(math.isfinite(x) and x != 0.0 for x in v):
+                raise PhriError(
+                    f"columns.scale.{signal}: factors must be finite and non-zero, got {list(v)}"
+                )
+        for signal, v in self.clip.items():
+            if not v or not all(x > 0.0 for x in v):  # NaN fails too; inf: no limit
+                raise PhriError(f"columns.clip.{signal}: limits must be > 0, got {list(v)}")
+        for signal, k in self.shift.items():
+            if isinstance(k, bool) or not isinstance(k, int) or abs(k) > _MAX_SHIFT:
+                raise PhriError(
+                    f"columns.shift.{signal}: expected a whole number of samples within "
+                    f"±{_MAX_SHIFT}, got {_brief(k)}"
+                )
+        if self.sign is not None and not all(x in (1.0, -1.0) for x in self.sign):
+            raise PhriError(f"columns.sign: expected +1 or −1 per joint, got {list(self.sign)}")
+        if self.offset is not None and not all(math.isfinite(x) for x in self.offset):
+            raise PhriError(f"columns.offset: must be finite (rad), got {list(self.offset)}")
+
+    # ------------------------------------------------------------------------ corrections
+    @property
+    def corrects(self) -> bool:
+        """Whether the map corrects the signals after their units (scale … clip)."""
+        return bool(self.scale or self.shift or self.clip or self.sign is not None or self.offset)
+
+    def apply(self, log: RobotLog) -> RobotLog:
+        """`log` (already in phri's units) with the corrections of the map applied in their
+        order: scale, sign, offset, shift, clip (see the module). Errors name the key."""
+        if not self.corrects:
+            return log
+        n = log.n
+        signals: dict[str, np.ndarray | None] = {s: getattr(log, s) for s in _CORRECTED}
+
+        def width(signal: str) -> int:
+            return 2 if signal == "force" else n
+
+        def present(key: str, signal: str) -> np.ndarray:
+            a = signals[signal]
+            if a is None:
+                raise PhriError(f"{log.source}: columns.{key}.{signal}: the log has no {signal}")
+            return a
+
+        for signal, factors in self.scale.items():
+            f = _per_joint(factors, width(signal), f"scale.{signal}")
+            with np.errstate(over="ignore"):
+                out = present("scale", signal) * f
+            if not np.isfinite(out).all():
+                raise DomainError(f"{log.source}: columns.scale.{signal}: the result overflows")
+            signals[signal] = out
+        if self.sign is not None:
+            s = _per_joint(self.sign, n, "sign")
+            for signal in ("q", "qd", "tau"):
+                if signals[signal] is not None:
+                    signals[signal] = signals[signal] * s
+        if self.offset is not None:
+            signals["q"] = present("offset", "q") + _per_joint(self.offset, n, "offset")
+        rows = slice(None)
+        if self.shift:
+            steps = len(log)
+            lo = max(0, -min(self.shift.values()))
+            hi = steps - max(0, max(self.shift.values()))
+            if hi - lo < 2:
+                raise PhriError(
+                    f"{log.source}: columns.shift: shifts {dict(self.shift)} leave fewer than 2 "
+                    f"of the log's {steps} samples"
+                )
+            for signal, k in self.shift.items():
+                a = present("shift", signal)
+                signals[signal] = a[lo + k : hi + k]
+            for signal in _CORRECTED:
+                a = signals[signal]
+                if a is not None and signal not in self.shift:
+                    signals[signal] = a[lo:hi]
+            rows = slice(lo, hi)
+        for signal, limits in self.clip.items():
+            lim = _per_joint(limits, width(signal), f"clip.{signal}")
+            signals[signal] = np.clip(present("clip", signal), -lim, lim)
+
+        def trimmed(a: np.ndarray | None) -> np.ndarray | None:
+            return None if a is None else a[rows]
+
+        meta = dict(log.meta)
+        meta["corrections"] = self.describe()
+        return replace(
+            log,
+            t=log.t[rows],
+            contact_link=trimmed(log.contact_link),
+            contact_distance=trimmed(log.contact_distance),
+            meta=meta,
+            **signals,
+        )
+
+    def describe(self) -> dict[str, Any]:
+        """The corrections, JSON-ready (what `apply` did, for the report)."""
+        out: dict[str, Any] = {}
+        for key in ("scale", "sign", "offset", "shift", "clip"):
+            v = getattr(self, key)
+            if isinstance(v, Mapping) and v:
+                out[key] = {k: list(x) if isinstance(x, tuple) else x for k, x in v.items()}
+            elif v and not isinstance(v, Mapping):
+                out[key] = list(v)
+        return out
+
     # ------------------------------------------------------------------------- construction
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], *, origin: str = "columns") -> ColumnMap:
@@ -116,12 +261,17 @@ class ColumnMap:
             raise PhriError(f"{origin}: expected a table of column keys, got {_brief(data)}")
         kwargs: dict[str, Any] = {}
         for key, value in data.items():
-            if key not in names:
+            if not isinstance(key, str) or key not in names:
                 raise PhriError(
                     f"{origin}: unknown key {_brief(key)} (expected one of {sorted(names)})"
                 )
             kwargs[key] = _convert(origin, key, value)
-        return cls(**kwargs)
+        try:
+            return cls(**kwargs)
+        except PhriError as exc:
+            if origin == "columns":
+                raise
+            raise PhriError(f"{origin}: {exc}") from None
 
     @classmethod
     def parse(cls, spec: str) -> ColumnMap:
@@ -139,6 +289,18 @@ class ColumnMap:
             key, sep, value = item.partition("=")
             if not sep or not key or not value:
                 raise PhriError(f"columns: expected key=value, got {item!r}")
+            table, dot, signal = key.partition(".")
+            if dot:
+                # scale.tau=… : one entry of a per-signal table
+                if table not in _CORRECTIONS or not signal:
+                    raise PhriError(
+                        f"columns: unknown key {key!r} (KEY.SIGNAL is for {list(_CORRECTIONS)})"
+                    )
+                entries = data.setdefault(table, {})
+                if not isinstance(entries, dict) or signal in entries:
+                    raise PhriError(f"columns: {key!r} given twice")
+                entries[signal] = value
+                continue
             if key in data:
                 raise PhriError(f"columns: {key!r} given twice")
             data[key] = value
@@ -210,7 +372,7 @@ class ColumnMap:
                 used[i] = what
         return out
 
-    def scale(self, name: str, n: int) -> np.ndarray | float:
+    def unit_factor(self, name: str, n: int) -> np.ndarray | float:
         """The factor from the file's unit to phri's (SI, rad) for signal `name`."""
         if name == "t":
             return TIME_UNITS[self.time_unit]
@@ -260,6 +422,22 @@ def _brief(v: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
+#: The largest shift of a signal (samples).
+_MAX_SHIFT = 10_000
+
+
+def _whole(where: str, value: Any) -> int:
+    """A whole number of samples, from the command line's text or TOML."""
+    if isinstance(value, str):
+        text = value.strip()
+        body = text[1:] if text[:1] in "+-" else text
+        if body.isascii() and body.isdigit() and len(body) < 8:
+            return int(text)
+    elif isinstance(value, int) and not isinstance(value, bool):
+        return value
+    raise PhriError(f"{where}: expected a whole number of samples, got {_brief(value)}")
+
+
 def _convert(origin: str, key: str, value: Any) -> Any:
     """One value of a map (a string from the command line, or TOML data) to its field type."""
     where = f"{origin}.{key}"
@@ -276,7 +454,19 @@ def _convert(origin: str, key: str, value: Any) -> Any:
             else:
                 raise PhriError(f"{where}: expected column names or indices, got {_brief(c)}")
         return tuple(out)
-    if key in _NUMBERS:
+    if key in _CORRECTIONS:
+        if not isinstance(value, Mapping):
+            raise PhriError(
+                f"{where}: expected a table of signals ({key}.tau = …), got {_brief(value)}"
+            )
+        out_table: dict[str, Any] = {}
+        for signal, v in value.items():
+            if key == "shift":
+                out_table[str(signal)] = _whole(f"{where}.{signal}", v)
+            else:
+                out_table[str(signal)] = _convert(origin, f"{key}.{signal}", v)
+        return out_table
+    if key in _NUMBERS or key.partition(".")[0] in ("scale", "clip"):
         items = value.split(",") if isinstance(value, str) else value
         if isinstance(items, (int, float)) and not isinstance(items, bool):
             items = [items]

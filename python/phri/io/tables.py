@@ -57,7 +57,9 @@ def _build(
 
     def scaled(name: str) -> np.ndarray:
         raw = data[header[columns["t"][0]]][:, None] if name == "t" else block(name)
-        factor = np.broadcast_to(np.asarray(cmap.scale(name, n), dtype=np.float64), raw.shape[1:])
+        factor = np.broadcast_to(
+            np.asarray(cmap.unit_factor(name, n), dtype=np.float64), raw.shape[1:]
+        )
         with np.errstate(over="ignore", invalid="ignore"):
             out = raw * factor
         over = np.isfinite(raw) & ~np.isfinite(out)
@@ -90,19 +92,22 @@ def _build(
     joint_names = cmap.joints or tuple(
         s.strip() for s in meta.get("joints", "").split(",") if s.strip()
     )
-    return RobotLog(
-        t=signals["t"],
-        q=signals["q"],
-        qd=signals["qd"],
-        tau=signals["tau"],
-        torque=stated,
-        force=signals["force"],
-        contact_link=link,
-        contact_distance=dist,
-        joint_names=joint_names,
-        source=source,
-        columns=names,
-        meta={k: v for k, v in meta.items() if k not in ("torque", "joints")},
+    # The map's corrections (scale, sign, offset, shift, clip) on the validated log.
+    return cmap.apply(
+        RobotLog(
+            t=signals["t"],
+            q=signals["q"],
+            qd=signals["qd"],
+            tau=signals["tau"],
+            torque=stated,
+            force=signals["force"],
+            contact_link=link,
+            contact_distance=dist,
+            joint_names=joint_names,
+            source=source,
+            columns=names,
+            meta={k: v for k, v in meta.items() if k not in ("torque", "joints")},
+        )
     )
 
 
