@@ -220,8 +220,8 @@ def test_bad_logs_are_one_line_and_exit_2(tmp_path, capsys):
         (["--window", "2:1"], "--window: expected START:END with 0 ≤ START < END"),
         ([], "does not say what its torque samples mean"),
         (
-            ["--torque", "held", "--window", "0:9"],
-            "calibration window: [0, 9] s is not inside the log",
+            ["--torque", "held", "--window", "5:9"],
+            "calibration window: [5, 9] s is not inside the log",
         ),
     ]:
         with pytest.raises(SystemExit) if message.startswith("--") else _nothing():

@@ -20,16 +20,26 @@ from phri import PhriError
 __all__ = [
     "CONTACT_MARGIN",
     "FREE_FRACTION",
+    "STEP_DURATION",
+    "STEP_SIGMA",
     "LogCalibration",
     "calibrate_window",
     "choose_window",
     "contact_free",
+    "contact_suspects",
 ]
 
 #: Samples closer than this (s) to a known contact count as neither contact-free nor contact.
 CONTACT_MARGIN = 0.5
 #: Without knowledge of the contacts, the calibration window is this first part of the log.
 FREE_FRACTION = 0.5
+#: A calibration window looks like contact where a joint's residual, through a running median
+#: of `STEP_DURATION` s (which no single-sample spike survives), leaves the window's median by
+#: more than `STEP_SIGMA` times its robust noise (1.4826 × the median absolute deviation).
+#: Gaussian noise over a 10^6-sample window reaches 5σ; free motion's model error keeps the
+#: ratio of peak to robust spread near that (a sinusoid of the motion: ≈ 1.4).
+STEP_SIGMA = 8.0
+STEP_DURATION = 0.02
 
 
 def contact_free(
@@ -66,11 +76,19 @@ def choose_window(
         start, end = (float(v) for v in window)
         if not (math.isfinite(start) and math.isfinite(end) and start < end):
             raise PhriError(f"calibration window: expected start < end (s), got {window}")
-        if start < t0 or end > t1 + 1e-12:
+        if start >= t1 or end <= t0:
             raise PhriError(
                 f"calibration window: [{start:g}, {end:g}] s is not inside the log "
                 f"[{t0:g}, {t1:g}] s"
             )
+        clipped = []
+        if start < t0:
+            clipped.append(f"its start to the log's start {t0:g} s")
+            start = t0
+        if end > t1:
+            # t < end selects the samples: the log's last sample stays in.
+            clipped.append(f"its end to the log's end {t1:g} s")
+            end = math.nextafter(t1, math.inf)
         if contact is not None:
             inside = (t >= start) & (t < end)
             if np.asarray(contact, dtype=bool)[inside].any():
@@ -78,7 +96,10 @@ def choose_window(
                 raise PhriError(
                     f"calibration window: [{start:g}, {end:g}] s holds a contact (at {first:g} s)"
                 )
-        return (start, end), f"given: {start:g}–{end:g} s"
+        given = f"given: {window[0]:g}–{window[1]:g} s"
+        if clipped:
+            given += " (past the log: clipped " + " and ".join(clipped) + ")"
+        return (start, end), given
     if free is None:
         end = t0 + fraction * (t1 - t0)
         return (t0, end), (
@@ -174,3 +195,40 @@ def calibrate_window(
         release=release_fraction * thr,
         factor=factor,
     )
+
+
+def contact_suspects(
+    t: np.ndarray,
+    r: np.ndarray,
+    window: tuple[float, float],
+    *,
+    skip: float = 0.0,
+    joints: tuple[str, ...] = (),
+) -> list[str]:
+    """What looks like contact in the residual `r` (T, n) over `window` (s), the first `skip`
+    s left out: one sentence per joint whose running median leaves the robust noise band (see
+    `STEP_SIGMA`); empty when the window looks free."""
+    start, end = window
+    inside = (t >= start + skip) & (t < end)
+    ts, rs = t[inside], r[inside]
+    if len(ts) < 10:
+        return []
+    period = float(np.median(np.diff(ts)))
+    width = max(1, round(STEP_DURATION / period)) if period > 0 else 1
+    width = min(width, len(ts))
+    out = []
+    for j in range(rs.shape[1]):
+        x = rs[:, j]
+        centre = float(np.median(x))
+        sigma = 1.4826 * float(np.median(np.abs(x - centre)))
+        smooth = np.median(np.lib.stride_tricks.sliding_window_view(x, width), axis=1)
+        dev = np.abs(smooth - centre)
+        k = int(np.argmax(dev))
+        if sigma > 0.0 and dev[k] > STEP_SIGMA * sigma:
+            name = f"joint {j}" + (f" ({joints[j]!r})" if j < len(joints) else "")
+            at = float(ts[k + width // 2])
+            out.append(
+                f"{name}'s residual steps to {float(smooth[k]) - centre:+.3g} N·m at {at:.3f} s, "
+                f"{dev[k] / sigma:.0f}× its noise ({sigma:.2g} N·m)"
+            )
+    return out

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -29,7 +29,12 @@ from .calibration import (
     calibrate_window,
     choose_window,
     contact_free,
+    contact_suspects,
 )
+from .velocity import VELOCITIES, joint_velocity
+
+if TYPE_CHECKING:
+    from phri.io.profile import RobotProfile
 
 __all__ = ["DEFAULT_GAIN", "VELOCITIES", "AnalysisResult", "Detection", "ResidualRun", "analyze"]
 
@@ -41,9 +46,6 @@ __all__ = ["DEFAULT_GAIN", "VELOCITIES", "AnalysisResult", "Detection", "Residua
 #: 5–9×) at the price of a 15 ms later detection.
 DEFAULT_GAIN = 50.0
 
-#: Where the observer takes the joint velocity from: the zero-phase derivative of q
-#: (`phri.zero_phase_velocity`: no lag, non-causal) or the log's own velocity.
-VELOCITIES = ("zero-phase", "logged")
 #: Left out at both ends of every segment (s): the velocity estimate settling, the zero-phase
 #: filter's ends.
 SETTLE = 0.5
@@ -120,6 +122,7 @@ class AnalysisResult:
         runs: the residual of each model ("nominal", and "identified" with `identify`).
         used: the key of the run that drives detection ("identified" when identified).
         detections: the detected collisions of the run used.
+        warnings: what the analysis did although it looked wrong (a forced calibration).
         identification: the `phri.Identification` (None without `identify`), with the fit:
             `fit` = {"t", "measured", "identified", "nominal"} at the identification's rows.
         truth: the comparison with the known contacts (empty when unknown).
@@ -141,6 +144,7 @@ class AnalysisResult:
     fit: dict[str, np.ndarray] = field(default_factory=dict)
     truth: dict[str, Any] = field(default_factory=dict)
     timing: dict[str, float] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def run(self) -> ResidualRun:
@@ -180,6 +184,7 @@ class AnalysisResult:
                 "how": self.window_how,
             },
             "model_used": self.used,
+            "warnings": list(self.warnings),
             "runs": {
                 k: {"residual_rms": r.rms, "calibration": calib(r.calibration)}
                 for k, r in self.runs.items()
@@ -276,7 +281,7 @@ def _false_alarms(
 
 def analyze(
     log: RobotLog,
-    robot: PlanarRobot | phri.PlanarArm,
+    robot: PlanarRobot | phri.PlanarArm | None = None,
     *,
     identify: bool = False,
     window: tuple[float, float] | None = None,
@@ -285,34 +290,58 @@ def analyze(
     torque: str | None = None,
     factor: float | None = None,
     release_fraction: float | None = None,
+    calibrate_on: RobotLog | None = None,
+    force_calibration: bool = False,
+    profile: RobotProfile | None = None,
 ) -> AnalysisResult:
     """Replays, calibrates, detects and estimates on a recorded log (see the module).
 
     Args:
         log: the recorded run (`phri.io.read_log`).
         robot: the robot (`phri.io.load_robot`) or a `phri.PlanarArm` whose joints are the
-            log's as they are.
+            log's as they are; None with a `profile` (the profile's robot).
         identify: identify the model and the friction on the calibration window first, and
             detect with them (the nominal model's residual is kept for the comparison).
-        window: the contact-free calibration window (start, end) in s; default: chosen
-            (`phri.analysis.choose_window`).
-        gain: the observer gain K_I (1/s); default `DEFAULT_GAIN`.
-        velocity: "zero-phase" (default: `phri.zero_phase_velocity` of q, no lag, offline) or
-            "logged" (the log's qd, as an online observer would have it).
+        window: the contact-free calibration window (start, end) in s, of `calibrate_on` when
+            given; default: chosen (`phri.analysis.choose_window`). A window past the log's
+            ends is clipped to them (with a note in `window_how`).
+        gain: the observer gain K_I (1/s); default the profile's, else `DEFAULT_GAIN`.
+        velocity: "zero-phase" (default: `phri.zero_phase_velocity` of q, no lag, offline),
+            "causal" (`causal_velocity`: the simulated controller's tracking loop, what an
+            online observer would have) or "logged" (the log's qd).
         torque: "held" or "sampled" when the log does not say (overrides it when it does).
         factor: the calibration rule's margin (default `phri.sim.THRESHOLD_FACTOR`);
             release_fraction: release = this × threshold (default the experiments').
+        calibrate_on: another log of the same robot to identify and calibrate on (its
+            contact-free window); `log` is then judged as a whole.
+        force_calibration: calibrate even where the window looks like contact (a residual
+            step, `contact_suspects`; a warning in `warnings`) instead of refusing.
+        profile: a robot profile (`phri.io.load_profile`): its model, friction, bias and
+            thresholds are used as they are (no identification, no calibration).
     """
     from phri.experiments.analysis import RELEASE_FRACTION
     from phri.sim import THRESHOLD_FACTOR
 
     timing: dict[str, float] = {}
     clock = time.perf_counter()
+    if profile is not None:
+        if robot is not None:
+            raise PhriError("robot: give a robot or a profile (which holds one), not both")
+        if identify or calibrate_on is not None or window is not None:
+            raise PhriError(
+                "profile: it holds the model and the thresholds; identify, window and "
+                "calibrate_on do not apply"
+            )
+        robot = profile.robot
+    if robot is None:
+        raise PhriError("robot: required (a PlanarRobot, a PlanarArm or a profile)")
     if isinstance(robot, phri.PlanarArm):
         robot = PlanarRobot(arm=robot, source="arm")
     log = robot.adapt(log)
+    cal_log = log if calibrate_on is None else robot.adapt(calibrate_on)
     arm = robot.arm
-    convention = torque or log.torque
+    stated = torque or (profile.torque if profile is not None else None)
+    convention = stated or log.torque
     if convention is None:
         raise PhriError(
             f"{log.source}: the log does not say what its torque samples mean: give torque "
@@ -321,6 +350,7 @@ def analyze(
         )
     if convention not in ("held", "sampled"):
         raise PhriError(f'torque: expected "held" or "sampled", got {convention!r}')
+    cal_convention = stated or cal_log.torque or convention
     if velocity not in VELOCITIES:
         raise PhriError(f"velocity: expected one of {list(VELOCITIES)}, got {velocity!r}")
     factor = THRESHOLD_FACTOR if factor is None else float(factor)
@@ -328,7 +358,9 @@ def analyze(
     if not (0.0 < release_fraction <= 1.0):
         raise PhriError(f"release_fraction: must be in (0, 1], got {release_fraction}")
     defaults = phri.Controller(arm).settings
-    k_i = np.asarray(DEFAULT_GAIN if gain is None else gain, dtype=np.float64)
+    if gain is None:
+        gain = profile.observer_gain if profile is not None else DEFAULT_GAIN
+    k_i = np.asarray(gain, dtype=np.float64)
     if not (k_i.ndim == 0 and math.isfinite(float(k_i)) and float(k_i) > 0.0):
         raise PhriError(f"gain: must be one finite number > 0 (1/s), got {gain!r}")
     estimator = {
@@ -337,38 +369,55 @@ def analyze(
         "min_force": defaults["min_force"],
     }
     t, q, tau = log.t, log.q, log.tau
-    if velocity == "logged":
-        if log.qd is None:
-            raise PhriError(f'{log.source}: velocity="logged" but the log has no velocity')
-        qd = log.qd
-    else:
-        qd = phri.zero_phase_velocity(t, q)
+    qd = joint_velocity(log, velocity)
+    separate = cal_log is not log
+    ct, cq, ctau = cal_log.t, cal_log.q, cal_log.tau
+    cqd = joint_velocity(cal_log, velocity) if separate else qd
     contact = log.contact
-    (start, end), how = choose_window(t, contact, window)
-    inside = (t >= start) & (t < end)
+    warnings: list[str] = []
+    if profile is not None:
+        (start, end) = profile.window
+        how = f"the profile's ({profile.source}): {profile.provenance_line()}"
+    else:
+        (start, end), how = choose_window(ct, cal_log.contact, window)
+        if separate:
+            how = f"on {cal_log.source}: {how}"
     # The analysed span: the velocity estimate settles, the zero-phase filter's ends are poor.
     settle = min(SETTLE, 0.1 * (t[-1] - t[0]))
     span = (t >= t[0] + settle) & (t <= t[-1] - settle)
+    c_settle = min(SETTLE, 0.1 * (ct[-1] - ct[0]))
+    inside = (ct >= start) & (ct < end)
     free = contact_free(t, contact, CONTACT_MARGIN)
-    evaluation = None if free is None else free & ~inside & span
+    if free is None:
+        evaluation = None
+    elif separate or profile is not None:
+        evaluation = free & span
+    else:
+        evaluation = free & ~inside & span
     timing["prepare"] = time.perf_counter() - clock
 
-    models: list[tuple[str, phri.PlanarArm, phri.JointFriction | None]] = [("nominal", arm, None)]
+    if profile is not None:
+        models: list[tuple[str, phri.PlanarArm, phri.JointFriction | None]] = [
+            ("profile", arm, profile.friction)
+        ]
+    else:
+        models = [("nominal", arm, None)]
     ident = None
     fit: dict[str, np.ndarray] = {}
     if identify:
         clock = time.perf_counter()
         ident = phri.identify(
             arm,
-            t[inside],
-            q[inside],
-            None if log.qd is None else log.qd[inside],
-            tau[inside],
-            torque=convention,
+            ct[inside],
+            cq[inside],
+            None if cal_log.qd is None else cal_log.qd[inside],
+            ctau[inside],
+            torque=cal_convention,
         )
         models.append(("identified", ident.arm, ident.friction))
-        fit = _fit(arm, ident, t[inside], q[inside], tau[inside])
+        fit = _fit(arm, ident, ct[inside], cq[inside], ctau[inside])
         timing["identify"] = time.perf_counter() - clock
+    used = models[-1][0]
 
     runs: dict[str, ResidualRun] = {}
     for name, model_arm, friction in models:
@@ -378,18 +427,59 @@ def analyze(
                 model_arm, q, qd, tau, k_i, time=t, torque=convention, friction=friction
             )
         )
-        skip = max(0.0, min(t[0] + settle - start, 0.5 * (end - start)))
-        cal = calibrate_window(
-            t, r, (start, end), factor=factor, release_fraction=release_fraction, skip=skip
-        )
+        if profile is not None:
+            cal = profile.calibration(release_fraction)
+        else:
+            r_cal = r
+            if separate:
+                r_cal = np.asarray(
+                    phri.replay_observer(
+                        model_arm,
+                        cq,
+                        cqd,
+                        ctau,
+                        k_i,
+                        time=ct,
+                        torque=cal_convention,
+                        friction=friction,
+                    )
+                )
+            skip = max(0.0, min(ct[0] + c_settle - start, 0.5 * (end - start)))
+            if name == used and cal_log.contact is None:
+                suspects = contact_suspects(
+                    ct, r_cal, (start, end), skip=skip, joints=robot.joint_names
+                )
+                if suspects:
+                    message = (
+                        f"{cal_log.source}: the calibration window {start:g}–{end:g} s looks "
+                        f"like contact: {'; '.join(suspects)}"
+                    )
+                    if not force_calibration:
+                        raise PhriError(
+                            f"calibration window: {message}; calibrate elsewhere (window=…, or "
+                            "calibrate_on= another log) or force it (force_calibration=True)"
+                        )
+                    warnings.append(message + " (calibrated there anyway: forced)")
+            cal = calibrate_window(
+                ct,
+                r_cal,
+                (start, end),
+                factor=factor,
+                release_fraction=release_fraction,
+                skip=skip,
+            )
         replay = _replay(model_arm, q, r, cal, log.period, estimator, span)
         _false_alarms(cal, t, r, replay["active"], evaluation)
-        rms_mask = evaluation if evaluation is not None and evaluation.any() else inside
+        if evaluation is not None and evaluation.any():
+            rms_mask = evaluation
+        elif separate or profile is not None:
+            rms_mask = span
+        else:
+            rms_mask = inside
         rms = np.sqrt(np.mean((r[rms_mask] - cal.bias) ** 2, axis=0))
         runs[name] = ResidualRun(name, model_arm, friction, r, cal, rms, replay)
         timing[f"replay_{name}"] = time.perf_counter() - clock
 
-    used = "identified" if identify else "nominal"
     run = runs[used]
     detections = []
     for a, b in _edges(run.replay["active"]):
@@ -425,6 +515,8 @@ def analyze(
         "estimator": estimator,
         "analysed_span_s": [float(t[0] + settle), float(t[-1] - settle)],
         "contact_margin_s": CONTACT_MARGIN,
+        "calibrated_on": cal_log.source,
+        "force_calibration": force_calibration,
     }
     return AnalysisResult(
         log=log,
@@ -442,6 +534,7 @@ def analyze(
         fit=fit,
         truth=truth,
         timing=timing,
+        warnings=warnings,
     )
 
 

@@ -18,10 +18,71 @@ import numpy as np
 import phri
 from phri import PhriError
 from phri._files import read_toml
+from phri._parsing import build
 
 from .robot_log import RobotLog
 
-__all__ = ["PlanarRobot", "load_robot", "robot_from_toml"]
+__all__ = ["PlanarRobot", "RobotConfig", "load_robot", "robot_from_toml"]
+
+Vec = tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """The arm (docs/dynamics.md). All None: the default robot (`phri.PlanarArm.default()`).
+    Otherwise `lengths` (m) and `masses` (kg) are required; `com` (m from the joint) defaults to l/2
+    and `inertias` (kg·m², about the centre of mass) to uniform rods, m l²/12. `gravity` (m/s²,
+    along −y). `rotor_inertia` (kg·m²) and `gear_ratio` (signed): the joints' motors, the motor
+    of joint j riding on link j − 1 (docs/dynamics.md#the-drives); None: no drives. The pymunk
+    world simulates links only and refuses a robot with drives (use `phri.Plant`)."""
+
+    lengths: Vec | None = None
+    masses: Vec | None = None
+    com: Vec | None = None
+    inertias: Vec | None = None
+    gravity: float = 0.0
+    rotor_inertia: Vec | None = None
+    gear_ratio: Vec | None = None
+
+    def parameters(self) -> tuple[Vec, Vec, Vec, Vec]:
+        """(lengths, masses, com, inertias) with the defaults filled in."""
+        if self.lengths is None and self.masses is None:
+            d = phri.PlanarArm.default()
+            lengths = tuple(float(v) for v in d.lengths)
+            masses = tuple(float(v) for v in d.masses)
+            com = self.com if self.com is not None else tuple(float(v) for v in d.com)
+            inertias = (
+                self.inertias if self.inertias is not None else tuple(float(v) for v in d.inertias)
+            )
+            return lengths, masses, com, inertias
+        if self.lengths is None or self.masses is None:
+            missing = "robot.lengths" if self.lengths is None else "robot.masses"
+            raise PhriError(f"{missing}: required when the other of lengths/masses is given")
+        com = self.com if self.com is not None else tuple(0.5 * v for v in self.lengths)
+        inertias = (
+            self.inertias
+            if self.inertias is not None
+            else tuple(m * ln**2 / 12.0 for m, ln in zip(self.masses, self.lengths, strict=False))
+        )
+        return self.lengths, self.masses, com, inertias
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return len(self.parameters()[0])
+
+    def build(self) -> phri.PlanarArm:
+        """The `phri.PlanarArm` of this config."""
+        lengths, masses, com, inertias = self.parameters()
+        return phri.PlanarArm(
+            np.array(lengths),
+            np.array(masses),
+            np.array(com),
+            np.array(inertias),
+            gravity=float(self.gravity),
+            rotor_inertia=None if self.rotor_inertia is None else np.array(self.rotor_inertia),
+            gear_ratio=None if self.gear_ratio is None else np.array(self.gear_ratio),
+        )
 
 
 @dataclass(frozen=True)
@@ -96,9 +157,6 @@ def robot_from_toml(path: str | os.PathLike) -> PlanarRobot:
     """The ``[robot]`` table of a TOML file (a scenario file, or a file with only that table),
     read by the scenario parser: lengths (m), masses (kg), com (m), inertias (kg·m²), gravity
     (m/s²); an empty table is the default robot."""
-    from phri.sim.config import RobotConfig
-    from phri.sim.parsing import build
-
     p = Path(path)
     data = read_toml(p, "robot description")  # size cap, UTF-8, nesting, long numbers
     if "robot" not in data:

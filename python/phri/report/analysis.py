@@ -186,12 +186,12 @@ def analysis_blocks(res: AnalysisResult, figures: dict[str, Path], out: Path) ->
                 "over each period, sampled = a measured torque)",
                 f"momentum observer, K_I = {_vec(s['observer_gain'])} 1/s, velocity "
                 f"**{s['velocity']}**"
-                + (
-                    " (the zero-phase derivative of q: no lag, offline; a sudden change shows "
-                    "a few tens of ms early)"
-                    if s["velocity"] == "zero-phase"
-                    else " (the log's own velocity)"
-                ),
+                + {
+                    "zero-phase": " (the zero-phase derivative of q: no lag, offline; a sudden "
+                    "change shows a few tens of ms early)",
+                    "causal": " (the simulated controller's tracking loop on q: what an online "
+                    "observer sees, a few ms late)",
+                }.get(s["velocity"], " (the log's own velocity)"),
                 f"model: **{res.used}**"
                 + (
                     " (identified on the calibration window)"

@@ -26,6 +26,7 @@ import phri
 from phri import PhriError
 from phri._core import PAPER_TORQUE_LIMIT
 from phri._files import parse_toml, read_toml
+from phri.io.robot import RobotConfig
 
 from .parsing import build, drop_none
 from .trajectories import min_jerk, sinusoid
@@ -66,64 +67,6 @@ EXPERIMENT_POSE = (0.0, 0.6)
 #: viscous (N·m·s/rad) and Coulomb (N·m) levels on joint 0 and on every further joint.
 FRICTION_VISCOUS = (0.5, 0.1)
 FRICTION_COULOMB = (0.5, 0.2)
-
-
-@dataclass(frozen=True)
-class RobotConfig:
-    """The arm (docs/dynamics.md). All None: the default robot (`phri.PlanarArm.default()`).
-    Otherwise `lengths` (m) and `masses` (kg) are required; `com` (m from the joint) defaults to l/2
-    and `inertias` (kg·m², about the centre of mass) to uniform rods, m l²/12. `gravity` (m/s²,
-    along −y). `rotor_inertia` (kg·m²) and `gear_ratio` (signed): the joints' motors, the motor
-    of joint j riding on link j − 1 (docs/dynamics.md#the-drives); None: no drives. The pymunk
-    world simulates links only and refuses a robot with drives (use `phri.Plant`)."""
-
-    lengths: Vec | None = None
-    masses: Vec | None = None
-    com: Vec | None = None
-    inertias: Vec | None = None
-    gravity: float = 0.0
-    rotor_inertia: Vec | None = None
-    gear_ratio: Vec | None = None
-
-    def parameters(self) -> tuple[Vec, Vec, Vec, Vec]:
-        """(lengths, masses, com, inertias) with the defaults filled in."""
-        if self.lengths is None and self.masses is None:
-            d = phri.PlanarArm.default()
-            lengths = tuple(float(v) for v in d.lengths)
-            masses = tuple(float(v) for v in d.masses)
-            com = self.com if self.com is not None else tuple(float(v) for v in d.com)
-            inertias = (
-                self.inertias if self.inertias is not None else tuple(float(v) for v in d.inertias)
-            )
-            return lengths, masses, com, inertias
-        if self.lengths is None or self.masses is None:
-            missing = "robot.lengths" if self.lengths is None else "robot.masses"
-            raise PhriError(f"{missing}: required when the other of lengths/masses is given")
-        com = self.com if self.com is not None else tuple(0.5 * v for v in self.lengths)
-        inertias = (
-            self.inertias
-            if self.inertias is not None
-            else tuple(m * ln**2 / 12.0 for m, ln in zip(self.masses, self.lengths, strict=False))
-        )
-        return self.lengths, self.masses, com, inertias
-
-    @property
-    def n(self) -> int:
-        """Number of joints."""
-        return len(self.parameters()[0])
-
-    def build(self) -> phri.PlanarArm:
-        """The `phri.PlanarArm` of this config."""
-        lengths, masses, com, inertias = self.parameters()
-        return phri.PlanarArm(
-            np.array(lengths),
-            np.array(masses),
-            np.array(com),
-            np.array(inertias),
-            gravity=float(self.gravity),
-            rotor_inertia=None if self.rotor_inertia is None else np.array(self.rotor_inertia),
-            gear_ratio=None if self.gear_ratio is None else np.array(self.gear_ratio),
-        )
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ import cmath
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +38,7 @@ __all__ = [
     "TrackingLoop",
     "TrueVelocity",
     "VelocityEstimator",
+    "tracking_gains",
 ]
 
 
@@ -118,6 +120,22 @@ class TrueVelocity(VelocityEstimator):
     """The ideal velocity sensor: returns the true joint velocities."""
 
 
+def tracking_gains(dt: Any, bandwidth_hz: float, damping: float) -> tuple[Any, Any]:
+    """The gains (a, b) of `TrackingLoop`'s update for a step of `dt` s (a number or an array
+    of steps): the two discrete closed-loop poles at e^{s·dt}, s the roots of
+    s² + 2ζω_n s + ω_n², ω_n = 2π `bandwidth_hz`, ζ = `damping`."""
+    wn = 2.0 * math.pi * bandwidth_hz
+    root = cmath.sqrt(damping**2 - 1.0)
+    step = np.asarray(dt, dtype=np.float64)
+    z1 = np.exp((-damping + root) * wn * step)
+    z2 = np.exp((-damping - root) * wn * step)
+    trace, det = (z1 + z2).real, (z1 * z2).real
+    # Closed loop of the update: trace = 2 − a·dt − b, det = 1 − b.
+    b = 1.0 - det
+    a = (2.0 - b - trace) / step
+    return a, b
+
+
 class TrackingLoop(VelocityEstimator):
     """A type-II tracking loop on the measured position, like a resolver-to-digital converter.
 
@@ -145,14 +163,8 @@ class TrackingLoop(VelocityEstimator):
         super().__init__(n, dt)
         self.bandwidth_hz = float(bandwidth_hz)
         self.damping = float(damping)
-        wn = 2.0 * math.pi * self.bandwidth_hz
-        root = cmath.sqrt(self.damping**2 - 1.0)
-        z1 = cmath.exp((-self.damping + root) * wn * self.dt)
-        z2 = cmath.exp((-self.damping - root) * wn * self.dt)
-        trace, det = (z1 + z2).real, (z1 * z2).real
-        # Closed loop of the update above: trace = 2 − a·dt − b, det = 1 − b.
-        self._b = 1.0 - det
-        self._a = (2.0 - self._b - trace) / self.dt
+        a, b = tracking_gains(self.dt, self.bandwidth_hz, self.damping)
+        self._a, self._b = float(a), float(b)
         self.native = _core._SimVelocity.tracking(self.n, self._a, self._b, self.dt)
 
     def describe(self) -> dict:
