@@ -16,8 +16,10 @@ from .calibration import (
     calibrate_window,
     choose_window,
     contact_free,
+    contact_suspects,
 )
 from .run import DEFAULT_GAIN, VELOCITIES, AnalysisResult, Detection, ResidualRun, analyze
+from .velocity import causal_velocity, joint_velocity
 
 __all__ = [
     "CONTACT_MARGIN",
@@ -30,6 +32,9 @@ __all__ = [
     "ResidualRun",
     "analyze",
     "calibrate_window",
+    "causal_velocity",
     "choose_window",
     "contact_free",
+    "contact_suspects",
+    "joint_velocity",
 ]

@@ -15,13 +15,13 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 import phri
 from phri import PhriError
-from phri.io import PlanarRobot, RobotLog
+from phri.io import PlanarRobot, RobotLog, RobotProfile
 
 from .calibration import (
     CONTACT_MARGIN,
@@ -32,9 +32,6 @@ from .calibration import (
     contact_suspects,
 )
 from .velocity import VELOCITIES, joint_velocity
-
-if TYPE_CHECKING:
-    from phri.io.profile import RobotProfile
 
 __all__ = ["DEFAULT_GAIN", "VELOCITIES", "AnalysisResult", "Detection", "ResidualRun", "analyze"]
 
@@ -150,6 +147,45 @@ class AnalysisResult:
     def run(self) -> ResidualRun:
         """The run that drives detection."""
         return self.runs[self.used]
+
+    def profile(self, *, torque_limits: Any = None, date: str | None = None) -> RobotProfile:
+        """A robot profile (`phri.io.RobotProfile`) of what this analysis found: the model
+        and friction of the run used, the log-to-arm map, the calibrated bias, thresholds and
+        release levels with their provenance (the calibration log, window, `date`, phri's
+        version, the model). `torque_limits`: the motors' (N·m, one or one per joint)."""
+        run = self.run
+        cal = run.calibration
+        n = self.robot.n
+        limits = None
+        if torque_limits is not None:
+            limits = np.broadcast_to(np.asarray(torque_limits, dtype=np.float64), (n,))
+        provenance = {
+            "log": self.settings["calibrated_on"],
+            "window": [float(cal.window[0]), float(cal.window[1])],
+            "date": date or "undated",
+            "phri_version": phri.__version__,
+            "model": self.used,
+            "factor": float(cal.factor),
+        }
+        return RobotProfile(
+            robot=PlanarRobot(
+                arm=run.arm,
+                joint_names=self.robot.joint_names,
+                signs=self.robot.signs,
+                offsets=self.robot.offsets,
+                source=self.robot.source,
+            ),
+            friction=run.friction,
+            torque_limits=None if limits is None else tuple(float(x) for x in limits),
+            observer_gain=float(self.settings["observer_gain"]),
+            velocity=self.settings["velocity"],
+            torque=self.settings["torque"],
+            bias=tuple(float(x) for x in cal.bias),
+            thresholds=tuple(float(x) for x in cal.thresholds),
+            release=tuple(float(x) for x in cal.release),
+            provenance=provenance,
+            source="analysis",
+        )
 
     def metrics(self) -> dict[str, Any]:
         """The numbers of the analysis, JSON-ready (`metrics.json`)."""
@@ -286,7 +322,7 @@ def analyze(
     identify: bool = False,
     window: tuple[float, float] | None = None,
     gain: float | None = None,
-    velocity: str = "zero-phase",
+    velocity: str | None = None,
     torque: str | None = None,
     factor: float | None = None,
     release_fraction: float | None = None,
@@ -306,7 +342,8 @@ def analyze(
             given; default: chosen (`phri.analysis.choose_window`). A window past the log's
             ends is clipped to them (with a note in `window_how`).
         gain: the observer gain K_I (1/s); default the profile's, else `DEFAULT_GAIN`.
-        velocity: "zero-phase" (default: `phri.zero_phase_velocity` of q, no lag, offline),
+        velocity: "zero-phase" (default, or the profile's: `phri.zero_phase_velocity` of q,
+            no lag, offline),
             "causal" (`causal_velocity`: the simulated controller's tracking loop, what an
             online observer would have) or "logged" (the log's qd).
         torque: "held" or "sampled" when the log does not say (overrides it when it does).
@@ -351,6 +388,8 @@ def analyze(
     if convention not in ("held", "sampled"):
         raise PhriError(f'torque: expected "held" or "sampled", got {convention!r}')
     cal_convention = stated or cal_log.torque or convention
+    if velocity is None:
+        velocity = profile.velocity if profile is not None else VELOCITIES[0]
     if velocity not in VELOCITIES:
         raise PhriError(f"velocity: expected one of {list(VELOCITIES)}, got {velocity!r}")
     factor = THRESHOLD_FACTOR if factor is None else float(factor)
@@ -359,7 +398,8 @@ def analyze(
         raise PhriError(f"release_fraction: must be in (0, 1], got {release_fraction}")
     defaults = phri.Controller(arm).settings
     if gain is None:
-        gain = profile.observer_gain if profile is not None else DEFAULT_GAIN
+        gain = profile.observer_gain if profile is not None else None
+        gain = DEFAULT_GAIN if gain is None else gain
     k_i = np.asarray(gain, dtype=np.float64)
     if not (k_i.ndim == 0 and math.isfinite(float(k_i)) and float(k_i) > 0.0):
         raise PhriError(f"gain: must be one finite number > 0 (1/s), got {gain!r}")
@@ -428,7 +468,7 @@ def analyze(
             )
         )
         if profile is not None:
-            cal = profile.calibration(release_fraction)
+            cal = _profile_calibration(profile, factor)
         else:
             r_cal = r
             if separate:
@@ -535,6 +575,21 @@ def analyze(
         truth=truth,
         timing=timing,
         warnings=warnings,
+    )
+
+
+def _profile_calibration(profile: RobotProfile, factor: float) -> LogCalibration:
+    """The calibration a profile holds."""
+    if profile.thresholds is None or profile.release is None:
+        raise PhriError(f"{profile.source}: the profile holds no thresholds (detection.thresholds)")
+    n = profile.robot.n
+    return LogCalibration(
+        window=profile.window,
+        bias=np.asarray(profile.bias if profile.bias is not None else (0.0,) * n),
+        peaks=np.full(n, math.nan),
+        thresholds=np.asarray(profile.thresholds),
+        release=np.asarray(profile.release),
+        factor=factor,
     )
 
 

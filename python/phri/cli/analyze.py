@@ -42,9 +42,22 @@ def _names(text: str) -> tuple[str, ...]:
     return names
 
 
+def _numbers(text: str) -> tuple[float, ...]:
+    """An argparse type: comma-separated numbers > 0."""
+    try:
+        values = tuple(float(s) for s in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers, got {text!r}"
+        ) from None
+    if not all(v > 0.0 for v in values):
+        raise argparse.ArgumentTypeError(f"expected numbers > 0, got {text!r}")
+    return values
+
+
 def register(sub: Any) -> None:
     """Adds the `analyze` subcommand."""
-    from phri.analysis import DEFAULT_GAIN
+    from phri.analysis import DEFAULT_GAIN, VELOCITIES
 
     ap = sub.add_parser(
         "analyze",
@@ -97,10 +110,44 @@ def register(sub: Any) -> None:
     )
     ap.add_argument(
         "--velocity",
-        choices=("zero-phase", "logged"),
-        default="zero-phase",
-        help="joint velocity of the observer: the zero-phase derivative of q (no lag, offline) "
-        "or the log's own (default: %(default)s)",
+        choices=VELOCITIES,
+        default=None,
+        help="joint velocity of the observer: the zero-phase derivative of q (no lag, offline; "
+        "the default, or the profile's), causal (the simulated controller's tracking loop on "
+        "q: what an online observer sees) or the log's own",
+    )
+    ap.add_argument(
+        "--calibrate-on",
+        metavar="LOG",
+        default=None,
+        help="identify and calibrate on this other log of the same robot (read like LOG, "
+        "--window applies to it), and judge LOG as a whole",
+    )
+    ap.add_argument(
+        "--force-calibration",
+        action="store_true",
+        help="calibrate even where the calibration window looks like contact (a warning) "
+        "instead of refusing",
+    )
+    ap.add_argument(
+        "--profile",
+        metavar="PATH",
+        default=None,
+        help="a robot profile (TOML, from --save-profile): its model, friction, joint map and "
+        "thresholds judge LOG (no --robot, --identify, --window, --calibrate-on)",
+    )
+    ap.add_argument(
+        "--save-profile",
+        metavar="PATH",
+        default=None,
+        help="write what was identified and calibrated as a robot profile (TOML) to PATH",
+    )
+    ap.add_argument(
+        "--torque-limits",
+        type=_numbers,
+        default=None,
+        metavar="L,…",
+        help="the motors' torque limits for --save-profile, N·m (one or one per joint)",
     )
     ap.add_argument(
         "--joints",
@@ -128,40 +175,71 @@ def register(sub: Any) -> None:
     ap.set_defaults(func=_cmd_analyze)
 
 
-def _inputs(args: argparse.Namespace) -> tuple[Any, Any]:
-    """The log and the robot; every problem is bad input."""
+def _inputs(args: argparse.Namespace) -> tuple[Any, Any, Any, Any]:
+    """The log, the robot (None with a profile), the calibration log (None without
+    --calibrate-on) and the profile (None without --profile); every problem is bad input."""
     from phri import PhriError, io
 
     try:
+        profile = None
+        if args.profile is not None:
+            clash = [
+                name
+                for name, given in (
+                    ("--robot", args.robot is not None),
+                    ("--identify", args.identify),
+                    ("--window", args.window is not None),
+                    ("--calibrate-on", args.calibrate_on is not None),
+                )
+                if given
+            ]
+            if clash:
+                raise UsageError(
+                    f"--profile: holds the model and the thresholds; drop {', '.join(clash)}"
+                )
+            profile = io.load_profile(args.profile)
         if args.log == SAMPLE:
             from phri.analysis.sample import sample_paths
 
             log_path, robot_path = sample_paths()
             robot_path = Path(args.robot) if args.robot else robot_path
         else:
-            if args.robot is None:
+            if args.robot is None and profile is None:
                 raise UsageError(
-                    "--robot: required (a .urdf or .toml robot) unless LOG is 'sample'"
+                    "--robot: required (a .urdf or .toml robot, or --profile) unless LOG is "
+                    "'sample'"
                 )
-            log_path, robot_path = Path(args.log), Path(args.robot)
-        robot = io.load_robot(robot_path, gravity=args.gravity)
+            log_path = Path(args.log)
+            robot_path = None if args.robot is None else Path(args.robot)
+        robot = io.load_robot(robot_path, gravity=args.gravity) if profile is None else None
+        model = profile.robot if profile is not None else robot
         columns = io.ColumnMap.parse(args.columns) if args.columns else None
-        joints = args.joints or (robot.joint_names or None)
-        kind = io.log_format(log_path)
-        if not log_path.exists():
-            raise PhriError(f"{log_path}: no such log file")
-        log = io.read_log(
-            log_path,
-            columns=columns,
-            n=robot.n,
-            joints=joints if kind == "bag" else None,
-            torque=args.torque,
-            topic=args.topic,
-            force_topic=args.force_topic,
-        )
+        joints = args.joints or (model.joint_names or None)
+
+        def read(path: Path) -> Any:
+            kind = io.log_format(path)
+            if not path.exists():
+                raise PhriError(f"{path}: no such log file")
+            return io.read_log(
+                path,
+                columns=columns,
+                n=model.n,
+                joints=joints if kind == "bag" else None,
+                torque=args.torque,
+                topic=args.topic,
+                force_topic=args.force_topic,
+            )
+
+        log = read(log_path)
+        calibration = None
+        if args.calibrate_on is not None:
+            try:
+                calibration = read(Path(args.calibrate_on))
+            except PhriError as exc:
+                raise PhriError(f"--calibrate-on: {exc}") from None
     except PhriError as exc:
         raise UsageError(str(exc)) from None
-    return log, robot
+    return log, (None if profile is not None else robot), calibration, profile
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
@@ -171,7 +249,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     # Checked without creating anything: bad input leaves no directory behind.
     probe_writable(args.out)
-    log, robot = _inputs(args)
+    log, robot, calibration, profile = _inputs(args)
     from phri.analysis import analyze
 
     try:
@@ -183,14 +261,35 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
             gain=args.gain,
             velocity=args.velocity,
             torque=args.torque,
+            calibrate_on=calibration,
+            force_calibration=args.force_calibration,
+            profile=profile,
         )
     except PhriError as exc:
         # A gain the log's sampling cannot take (K_I·dt ≥ 2), a window outside the log: name
         # the option.
         message = str(exc)
+        message = message.replace(
+            "(window=…, or calibrate_on= another log)", "(--window, or --calibrate-on LOG)"
+        ).replace("(force_calibration=True)", "(--force-calibration)")
         if message.startswith("calibration window:") and args.window is not None:
             message = f"--window: {message}"
         raise UsageError(blame(message, {"gain": "--gain"}) or message) from None
+    if args.save_profile is not None:
+        import datetime
+
+        from phri.io import save_profile
+
+        try:
+            saved = save_profile(
+                res.profile(
+                    torque_limits=args.torque_limits,
+                    date=datetime.datetime.now(datetime.UTC).date().isoformat(),
+                ),
+                args.save_profile,
+            )
+        except (PhriError, ValueError) as exc:
+            raise UsageError(f"--save-profile: {exc}") from None
     from phri.report import write_analysis_report
 
     try:
@@ -204,6 +303,8 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         f"phri analyze: {len(log)} samples, {res.used} model; wrote {out}/report.html, "
         f"report.md, metrics.json, figures/ in {wall:.1f} s"
     )
+    for w in res.warnings:
+        print(f"  warning: {w}")
     print(f"  calibration window {res.window[0]:g}–{res.window[1]:g} s: {res.window_how}")
     print("  thresholds " + " / ".join(f"{v:.3g}" for v in run.calibration.thresholds) + " N·m")
     print(f"  {len(res.detections)} detection(s)")
@@ -217,4 +318,6 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
                 f"  {key}: {c.false_detections} false detection(s) and {100 * c.above_rate:.2f} % "
                 f"of samples above threshold in {c.evaluated:.3g} s of contact-free data"
             )
+    if args.save_profile is not None:
+        print(f"  profile written to {saved}")
     return 0

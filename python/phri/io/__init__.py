@@ -9,7 +9,9 @@
   `read_log` picks the reader from the path. `write_csv`, `write_parquet`, `write_bag` write a
   `RobotLog` (`RobotLog.from_sim` turns a simulated run into one).
 * Robots: `load_robot` reads a URDF (a chain of parallel revolute joints) or phri's TOML robot
-  description into a `PlanarRobot` (the arm and how the log's joints map to it).
+  description into a `PlanarRobot` (the arm and how the log's joints map to it);
+  `save_profile` and `load_profile` write and read a `RobotProfile` (the model, friction,
+  limits and calibrated thresholds with their provenance).
 
 Parquet and bags need the `io` extra (``pip install 'phri[io]'``: pyarrow, rosbags).
 """
@@ -17,6 +19,7 @@ Parquet and bags need the `io` extra (``pip install 'phri[io]'``: pyarrow, rosba
 from .columns import ColumnMap
 from .jsonable import jsonable, read_json
 from .log import FORMAT, FORMAT_VERSION, Log, load, save
+from .profile import RobotProfile, load_profile, save_profile
 from .readers import log_format, read_log, write_log
 from .robot import PlanarRobot, load_robot, robot_from_toml
 from .robot_log import TORQUE_SIGNALS, RobotLog
@@ -32,8 +35,10 @@ __all__ = [
     "Log",
     "PlanarRobot",
     "RobotLog",
+    "RobotProfile",
     "jsonable",
     "load",
+    "load_profile",
     "load_robot",
     "log_format",
     "read_bag",
@@ -44,6 +49,7 @@ __all__ = [
     "robot_from_toml",
     "robot_from_urdf",
     "save",
+    "save_profile",
     "write_bag",
     "write_csv",
     "write_log",

@@ -1,0 +1,328 @@
+"""`phri analyze` on logs as they come: a calibration window with contact in it refused (and
+forced), calibration on another log, robot profiles (calibrate on one log, judge another), a
+window past the log's end clipped, and the causal velocity estimate.
+
+The world: a two-link geared arm in the vertical plane (6:1, rotor 1e-4 kg·m²) tracking slow
+sinusoids with a PD on an encoder of 2^14 counts per turn, a 500 Hz loop with the drive's
+torque ripple; torque pulses of 0.5 N·m (Gaussian, σ 80 ms) act on the arm but are not in the
+logged command, as an unknown contact would be. The robot description is the true model, so
+the residual between pulses is the sensors' noise alone.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import phri
+import pytest
+from phri import io
+from phri.analysis import analyze, causal_velocity
+from phri.cli import main
+
+DT = 2e-3
+RATIO, ROTOR = 6.0, 1e-4
+PULSE, SIGMA = 0.5, 0.08
+ARM = phri.PlanarArm([0.3, 0.25], [0.9, 0.6], [0.14, 0.11], [6e-3, 3e-3], gravity=9.81).with_drives(
+    [ROTOR, ROTOR], [RATIO, RATIO]
+)
+ROBOT_TOML = (
+    "[robot]\nlengths = [0.3, 0.25]\nmasses = [0.9, 0.6]\ncom = [0.14, 0.11]\n"
+    "inertias = [6e-3, 3e-3]\ngravity = 9.81\nrotor_inertia = [1e-4, 1e-4]\n"
+    "gear_ratio = [6.0, 6.0]\n"
+)
+#: Pulse times (s) and joints of the pulsed log: three in each half.
+PULSES = ((2.0, 0), (3.5, 1), (5.0, 0), (8.0, 1), (9.5, 0), (11.0, 1))
+
+
+def simulate(duration: float, pulses=(), seed: int = 0) -> io.RobotLog:
+    steps = round(duration / DT)
+    t = np.arange(steps) * DT
+    w = 2 * np.pi * np.array([0.3, 0.45])
+    q_ref = np.array([-1.2, 1.0]) + 0.4 * np.sin(w * t[:, None])
+    qd_ref = 0.4 * w * np.cos(w * t[:, None])
+    qdd_ref = -0.4 * w**2 * np.sin(w * t[:, None])
+    extra = np.zeros((steps, 2))
+    for tc, joint in pulses:
+        extra[:, joint] += PULSE * np.exp(-0.5 * ((t - tc) / SIGMA) ** 2)
+    plant = phri.Plant(ARM, dt=DT)
+    plant.set_state(q_ref[0], qd_ref[0])
+    step = 2 * np.pi / 2**14
+    rng = np.random.default_rng(seed)
+    q_log, tau_log = np.zeros((steps, 2)), np.zeros((steps, 2))
+    q_prev, v = np.round(plant.q / step) * step, np.zeros(2)
+    for k in range(steps):
+        qm = np.round(plant.q / step) * step
+        v += 0.15 * ((qm - q_prev) / DT - v)
+        q_prev = qm
+        tau = ARM.inverse_dynamics(q_ref[k], qd_ref[k], qdd_ref[k])
+        tau = tau + [60.0, 30.0] * (q_ref[k] - qm) + [1.5, 0.6] * (qd_ref[k] - v)
+        q_log[k], tau_log[k] = qm, tau
+        plant.step(tau + rng.normal(0.0, 0.005, 2) + extra[k])
+    return io.RobotLog(t=t, q=q_log, qd=None, tau=tau_log, torque="held", source=f"sim{seed}")
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("logs")
+    free = simulate(12.0, seed=1)
+    pulsed = simulate(12.0, PULSES, seed=2)
+    paths = {"free": d / "free.csv", "pulsed": d / "pulsed.csv", "robot": d / "robot.toml"}
+    io.write_csv(free, paths["free"])
+    io.write_csv(pulsed, paths["pulsed"])
+    paths["robot"].write_text(ROBOT_TOML)
+    return {"free": free, "pulsed": pulsed, "paths": paths, "dir": d}
+
+
+def detected(res, pulses=PULSES) -> int:
+    """How many pulses a detection starts from 5σ before to 2σ after (with thresholds of a
+    few % of the pulse, its rise crosses them about 3σ early)."""
+    onsets = np.array([d.start for d in res.detections])
+    return sum(
+        bool(np.any((onsets > tc - 5 * SIGMA) & (onsets < tc + 2 * SIGMA))) for tc, _ in pulses
+    )
+
+
+def _cli(args, capsys) -> tuple[int, str, str]:
+    code = main([str(a) for a in args])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_a_free_window_is_not_taken_for_contact(logs):
+    res = analyze(logs["free"], ARM)
+    assert res.warnings == []
+    assert "assumed free of contact" in res.window_how
+
+
+def test_pulses_in_the_default_window_are_refused_naming_the_joint(logs):
+    with pytest.raises(phri.PhriError, match=r"looks like contact: joint 0's residual steps"):
+        analyze(logs["pulsed"], ARM)
+
+
+def test_a_forced_calibration_warns_and_its_thresholds_show_the_pulses(logs):
+    forced = analyze(logs["pulsed"], ARM, force_calibration=True)
+    clean = analyze(logs["pulsed"], ARM, calibrate_on=logs["free"])
+    assert len(forced.warnings) == 1 and "looks like contact" in forced.warnings[0]
+    # The pulses (0.5 N·m) inflate the thresholds beyond the clean ones by ≥ 2×.
+    ratio = forced.run.calibration.thresholds / clean.run.calibration.thresholds
+    assert np.all(ratio > 2.0), ratio
+    assert detected(forced) < detected(clean)
+
+
+def test_calibrated_on_another_log_every_pulse_is_found(logs):
+    res = analyze(logs["pulsed"], ARM, calibrate_on=logs["free"])
+    assert res.warnings == []
+    assert res.settings["calibrated_on"] == "sim1"
+    assert res.window_how.startswith("on sim1:")
+    assert detected(res) == len(PULSES)
+    false = [
+        d
+        for d in res.detections
+        if not np.any(np.abs(d.start - np.array(PULSES)[:, 0]) < 5 * SIGMA)
+    ]
+    assert false == []
+
+
+def test_the_command_line_refuses_the_default_window_in_one_line(logs, tmp_path, capsys):
+    p = logs["paths"]
+    code, _, err = _cli(
+        [
+            "analyze",
+            p["pulsed"],
+            "--robot",
+            p["robot"],
+            "--torque",
+            "held",
+            "--out",
+            tmp_path / "a",
+        ],
+        capsys,
+    )
+    assert code == 2 and err.count("\n") == 1
+    assert "looks like contact" in err and "--force-calibration" in err and "--calibrate-on" in err
+    code, out, _ = _cli(
+        [
+            "analyze",
+            p["pulsed"],
+            "--robot",
+            p["robot"],
+            "--torque",
+            "held",
+            "--force-calibration",
+            "--out",
+            tmp_path / "b",
+        ],
+        capsys,
+    )
+    assert code == 0 and "warning: " in out and "looks like contact" in out
+
+
+def test_profile_calibrated_on_one_log_judges_another(logs, tmp_path, capsys):
+    p = logs["paths"]
+    profile = tmp_path / "arm.toml"
+    code, out, err = _cli(
+        [
+            "analyze",
+            p["free"],
+            "--robot",
+            p["robot"],
+            "--torque",
+            "held",
+            "--identify",
+            "--gain",
+            "25",
+            "--save-profile",
+            profile,
+            "--torque-limits",
+            "5,3",
+            "--out",
+            tmp_path / "calib",
+        ],
+        capsys,
+    )
+    assert code == 0, err
+    assert f"profile written to {profile}" in out
+    loaded = io.load_profile(profile)
+    assert loaded.provenance["log"] == str(p["free"])
+    assert loaded.provenance["model"] == "identified"
+    assert loaded.torque_limits == (5.0, 3.0) and loaded.observer_gain == 25.0
+    # The profile's model is the identified one (rotor inertias included), not the TOML's.
+    ident = analyze(logs["free"], ARM, identify=True, gain=25.0).identification
+    np.testing.assert_array_equal(loaded.robot.arm.rotor_inertia, ident.arm.rotor_inertia)
+    np.testing.assert_array_equal(loaded.robot.arm.masses, ident.arm.masses)
+    assert loaded.friction == ident.friction
+    code, out, err = _cli(
+        ["analyze", p["pulsed"], "--profile", profile, "--out", tmp_path / "judge"], capsys
+    )
+    assert code == 0, err
+    # The Python API reads it the same: the thresholds are the profile's, every pulse found.
+    res = analyze(logs["pulsed"], profile=loaded)
+    np.testing.assert_array_equal(res.run.calibration.thresholds, loaded.thresholds)
+    assert res.settings["observer_gain"] == 25.0 and res.used == "profile"
+    assert detected(res) == len(PULSES)
+    assert f"{len(res.detections)} detection(s)" in out
+
+
+def test_profile_round_trip_keeps_every_value(logs, tmp_path):
+    res = analyze(logs["free"], ARM, identify=True)
+    prof = res.profile(torque_limits=4.0, date="2026-01-02")
+    back = io.load_profile(io.save_profile(prof, tmp_path / "p.toml"))
+    arm, got = prof.robot.arm, back.robot.arm
+    for name in ("lengths", "masses", "com", "inertias", "rotor_inertia", "gear_ratio"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(arm, name))
+    assert back.friction == prof.friction
+    assert back.thresholds == prof.thresholds and back.bias == prof.bias
+    assert back.provenance == prof.provenance and back.provenance["date"] == "2026-01-02"
+    assert back.provenance["phri_version"] == phri.__version__
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda s: s.replace('format = "phri-profile"', 'format = "other"'), "profile.format"),
+        (lambda s: s.replace("[joints]", "[joints]\nbogus = 1"), "joints: unknown key 'bogus'"),
+        (lambda s: s.replace("thresholds = [", "thresholds = [-1.0, "), "thresholds has 3"),
+        (lambda s: s.replace("masses = [", "masses = [-1.0, "), "robot: masses"),
+        (lambda s: s.replace('velocity = "zero-phase"', 'velocity = "fast"'), "detection.velocity"),
+    ],
+)
+def test_bad_profiles_name_the_file_and_key(logs, tmp_path, edit, message):
+    prof = analyze(logs["free"], ARM).profile()
+    path = io.save_profile(prof, tmp_path / "p.toml")
+    path.write_text(edit(path.read_text()))
+    with pytest.raises(phri.PhriError, match=message) as info:
+        io.load_profile(path)
+    assert str(path) in str(info.value)
+
+
+def test_a_window_past_the_end_is_clipped_with_a_note(tmp_path, capsys):
+    # The stumble: --window 0.5:10 on a 9.99984 s log.
+    t = np.linspace(0.0, 9.99984, 4000)
+    q = np.column_stack([0.1 * np.sin(t), 0.2 * np.cos(t)])
+    log = io.RobotLog(t=t, q=q, qd=None, tau=np.zeros_like(q), torque="held")
+    path = tmp_path / "short.csv"
+    io.write_csv(log, path)
+    robot = tmp_path / "r.toml"
+    robot.write_text("[robot]\n")
+    code, out, err = _cli(
+        ["analyze", path, "--robot", robot, "--window", "0.5:10", "--out", tmp_path / "o"], capsys
+    )
+    assert code == 0, err
+    assert "clipped its end to the log's end 9.99984 s" in out
+
+
+def test_the_causal_velocity_is_the_simulated_controllers_loop():
+    from phri.sim.sensors import TrackingLoop
+
+    t = np.arange(3000) * 1e-3
+    q = np.column_stack([np.sin(3 * t), np.round(np.cos(5 * t) * 1e3) / 1e3])
+    loop = TrackingLoop(2, 1e-3)
+    v0 = (q[1] - q[0]) / 1e-3
+    loop.reset(list(q[0] + 1e-3 * v0), list(v0))  # the state after the estimator's first sample
+    ref = np.array([loop.update(list(x), [0.0, 0.0]) for x in q[1:]])
+    np.testing.assert_allclose(causal_velocity(t, q)[1:], ref, rtol=0, atol=1e-9)
+
+
+def test_the_causal_velocity_follows_a_ramp_on_irregular_samples_without_lag():
+    # Type II: no lag on a ramp, whatever the step (2–9 ms, as the drives log).
+    rng = np.random.default_rng(0)
+    t = np.cumsum(rng.uniform(2e-3, 9e-3, 2000))
+    q = np.column_stack([0.7 * t, -1.3 * t + 0.2])
+    v = causal_velocity(t, q)
+    np.testing.assert_allclose(v[500:], np.broadcast_to([0.7, -1.3], (1500, 2)), atol=1e-9)
+
+
+def test_the_causal_velocity_lags_where_the_zero_phase_one_does_not():
+    t = np.arange(5000) * 1e-3
+    w = 2 * np.pi * 2.0
+    q = np.column_stack([np.sin(w * t)])
+
+    def lag(v: np.ndarray, tt: np.ndarray) -> float:
+        # v ≈ A cos(w t − φ): least squares on cos and sin, the lag φ / w (s).
+        c, s_ = np.linalg.lstsq(np.column_stack([np.cos(w * tt), np.sin(w * tt)]), v)[0]
+        return float(np.arctan2(s_, c) / w)
+
+    causal = causal_velocity(t, q)[1000:, 0]
+    zero = np.asarray(phri.zero_phase_velocity(t, q))[1000:-1000, 0]
+    # The loop is a 2nd-order low-pass of the derivative, 50 Hz, ζ = 0.707: phase
+    # atan(2ζ x / (1 − x²)), x = ω/ω_n, about 2ζ/ω_n = 4.5 ms of lag.
+    x = 2.0 / 50.0
+    # The discrete loop's ω̂ after sample k is the slope it applies over the next step: half a
+    # step (0.5 ms) ahead of the continuous filter.
+    expected = np.arctan2(2 * 0.707 * x, 1 - x**2) / w - 0.5e-3
+    assert lag(causal, t[1000:]) == pytest.approx(expected, abs=0.1e-3)
+    assert abs(lag(zero, t[1000:-1000])) < 1e-5
+
+
+def test_velocity_causal_on_the_command_line(logs, tmp_path, capsys):
+    p = logs["paths"]
+    code, out, err = _cli(
+        [
+            "analyze",
+            p["pulsed"],
+            "--robot",
+            p["robot"],
+            "--torque",
+            "held",
+            "--velocity",
+            "causal",
+            "--calibrate-on",
+            p["free"],
+            "--out",
+            tmp_path / "c",
+        ],
+        capsys,
+    )
+    assert code == 0, err
+    assert f"{len(PULSES)} detection(s)" in out
+
+
+def test_the_io_package_imports_no_simulator():
+    code = (
+        "import sys, phri.io; bad = [m for m in sys.modules if m.startswith('phri.sim') "
+        "or m == 'pymunk']; print(bad); sys.exit(1 if bad else 0)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout + out.stderr
