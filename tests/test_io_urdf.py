@@ -170,7 +170,6 @@ def test_offsets_signs_and_merged_fixed_links(tmp_path):
             },
             r"link 'upper' branches into 'elbow', 'side': phri models one chain",
         ),
-        ({"joints": {"tip_joint": {"parent": "base"}}}, r"the last link 'fore' has no tip"),
         (
             {"joints": {"shoulder": {"axis": (1, 0, 1)}, "elbow": {"axis": (1, 0, 1)}}},
             r"the joint axes are 45.0° from the vertical",

@@ -3,8 +3,8 @@
 What phri can model, and therefore what is accepted: one chain of revolute (or continuous)
 joints from the root link, all turning about parallel axes, each moving link with an
 ``<inertial>``. Links attached by fixed joints are merged into the moving link they hang from
-(their masses and inertias combined); the last moving link ends at its farthest fixed child
-frame (a tool or tip frame), which must exist. Everything else is refused with the reason: a
+(their masses and inertias combined); the last moving link ends at a fixed child frame or
+where its mass reaches (below). Everything else is refused with the reason: a
 prismatic, floating or planar joint, a mimic joint, non-parallel axes, a branch (two moving
 chains from one link), a moving link without mass, a centre of mass off the line between its
 joints (phri's arm keeps it on that line).
@@ -14,6 +14,15 @@ way round gets the sign −1, and the joints' zero angles in the URDF become off
 returned `PlanarRobot` maps a log's angles to phri's). Gravity is along the base frame's −z:
 with vertical axes the arm moves in a horizontal plane (no gravity in the model); with
 horizontal axes in a vertical plane (phri's −y is down); other orientations are refused.
+
+URDFs as people write them: a ``world`` link named but not defined (Gazebo's, Drake's) is a
+massless root; a fixed joint's axis is ignored (as URDF does: zero is common); massless
+sensor and tool frames are folded like any fixed link. The last link ends at its farthest
+fixed frame on the line through its centre of mass; a tip mass fixed at the last joint (its
+frame there, its mass further out) gives the length. Drives: a ``<transmission>`` with one
+joint and one actuator gives the joint's gear ratio (``<mechanicalReduction>``, motor turns
+per joint turn) and, through phri's extension element ``<phri_rotor_inertia>`` (kg·m², in the
+actuator), its rotor inertia (docs/real-data.md#urdf).
 """
 
 from __future__ import annotations
@@ -21,6 +30,7 @@ from __future__ import annotations
 import math
 import os
 import xml.etree.ElementTree as ET
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,7 +42,7 @@ from phri._files import bounded, read_bytes
 
 from .robot import PlanarRobot
 
-__all__ = ["COM_TOLERANCE", "MAX_URDF_BYTES", "MAX_URDF_LINKS", "robot_from_urdf"]
+__all__ = ["COM_TOLERANCE", "MAX_URDF_BYTES", "MAX_URDF_LINKS", "WORLD", "robot_from_urdf"]
 
 #: The largest URDF file read, and the most links (or joints) it may define: the arm's links
 #: are capped by `phri.MAX_LINKS`; fixed frames merged into them count here.
@@ -41,6 +51,8 @@ MAX_URDF_LINKS = 10_000
 #: How far (m) a centre of mass may be off the line between its link's joints.
 COM_TOLERANCE = 2e-3
 _PARALLEL = 1e-6
+#: The link a URDF may name as a joint's parent without defining it: the world frame.
+WORLD = "world"
 
 
 @dataclass
@@ -103,7 +115,62 @@ def _number(el: ET.Element, attr: str, where: str) -> float:
     return v
 
 
-def _parse(path: Path) -> tuple[dict[str, _Inertial | None], list[_Joint]]:
+def _text_number(el: ET.Element, where: str) -> float:
+    """The number an element holds as its text (``<mechanicalReduction>6</…>``) or as its
+    ``value`` attribute."""
+    text = el.get("value") if el.get("value") is not None else (el.text or "").strip()
+    try:
+        v = float(text) if text else math.nan
+    except ValueError:
+        v = math.nan
+    if not math.isfinite(v):
+        raise PhriError(f"{where}: <{el.tag}> {bounded(repr(text), 60)} must be a finite number")
+    return v
+
+
+def _transmissions(root: ET.Element, path: Path) -> dict[str, tuple[float, float]]:
+    """{joint name: (gear ratio, rotor inertia)} of the ``<transmission>`` elements: the
+    ``<mechanicalReduction>`` (in its ``<actuator>`` or directly under the transmission, the
+    older form; 1 when absent) and phri's extension ``<phri_rotor_inertia>`` (kg·m², the
+    rotor about its axis, in the actuator or the transmission; 0 when absent)."""
+    out: dict[str, tuple[float, float]] = {}
+    for el in root.findall("transmission"):
+        where = f"{path}: transmission {_name(el.get('name') or '?')}"
+        joints = el.findall("joint")
+        actuators = el.findall("actuator")
+        if len(joints) != 1 or len(actuators) > 1:
+            raise PhriError(
+                f"{where}: {len(joints)} joints and {len(actuators)} actuators: phri models one "
+                "motor per joint (a differential or coupled transmission is not modelled)"
+            )
+        joint = joints[0].get("name")
+        if not joint:
+            raise PhriError(f"{where}: <joint> without a name")
+        scopes = [*actuators, el]
+        ratio, rotor = 1.0, 0.0
+        for scope in scopes:
+            r = scope.find("mechanicalReduction")
+            if r is not None:
+                ratio = _text_number(r, where)
+                break
+        for scope in scopes:
+            r = scope.find("phri_rotor_inertia")
+            if r is not None:
+                rotor = _text_number(r, where)
+                break
+        if ratio == 0.0:
+            raise PhriError(f"{where}: mechanicalReduction is 0 (a gear ratio is non-zero)")
+        if rotor < 0.0:
+            raise PhriError(f"{where}: phri_rotor_inertia {rotor!r} is negative (kg·m²)")
+        if joint in out:
+            raise PhriError(f"{where}: joint {_name(joint)} has a second transmission")
+        out[joint] = (ratio, rotor)
+    return out
+
+
+def _parse(
+    path: Path,
+) -> tuple[dict[str, _Inertial | None], list[_Joint], dict[str, tuple[float, float]]]:
     data = read_bytes(path, "URDF", MAX_URDF_BYTES)
     if b"<!DOCTYPE" in data or b"<!ENTITY" in data:
         # a URDF needs no document type: refusing it refuses entity expansion and external
@@ -169,13 +236,18 @@ def _parse(path: Path) -> tuple[dict[str, _Inertial | None], list[_Joint]]:
         if parent is None or child is None or not parent.get("link") or not child.get("link"):
             raise PhriError(f"{where}: needs <parent link=…> and <child link=…>")
         origin = el.find("origin")
-        axis = _vector(el.find("axis"), "xyz", (1.0, 0.0, 0.0), where)
-        if not np.linalg.norm(axis) > 0.0:
-            raise PhriError(f"{where}: the axis is zero")
+        kind = el.get("type", "")
+        if kind == "fixed":
+            # URDF ignores a fixed joint's axis (zero, or anything, is common)
+            axis = np.array([1.0, 0.0, 0.0])
+        else:
+            axis = _vector(el.find("axis"), "xyz", (1.0, 0.0, 0.0), where)
+            if not np.linalg.norm(axis) > 0.0:
+                raise PhriError(f"{where}: the axis is zero")
         joints.append(
             _Joint(
                 name=name,
-                kind=el.get("type", ""),
+                kind=kind,
                 parent=parent.get("link", ""),
                 child=child.get("link", ""),
                 xyz=_vector(origin, "xyz", (0.0, 0.0, 0.0), where),
@@ -184,6 +256,9 @@ def _parse(path: Path) -> tuple[dict[str, _Inertial | None], list[_Joint]]:
                 mimic=el.find("mimic") is not None,
             )
         )
+    if any(j.parent == WORLD for j in joints) and WORLD not in links:
+        # Gazebo and Drake name the world frame without defining it: a massless root
+        links[WORLD] = None
     for j in joints:
         for link in (j.parent, j.child):
             if link not in links:
@@ -193,7 +268,14 @@ def _parse(path: Path) -> tuple[dict[str, _Inertial | None], list[_Joint]]:
                 )
         if j.parent == j.child:
             raise PhriError(f"{path}: joint {_name(j.name)} joins link {_name(j.child)} to itself")
-    return links, joints
+    drives = _transmissions(root, path)
+    names = {j.name: j for j in joints}
+    for joint in drives:
+        if joint not in names:
+            raise PhriError(
+                f"{path}: a transmission drives joint {_name(joint)}, which is not defined"
+            )
+    return links, joints, drives
 
 
 def _name(name: str) -> str:
@@ -222,6 +304,67 @@ def _check_tensor(tensor: np.ndarray, where: str) -> None:
         )
 
 
+def _last_end(
+    src: str,
+    links: dict[str, _Inertial | None],
+    pos: dict[str, np.ndarray],
+    rot: dict[str, np.ndarray],
+    members: list[str],
+    last: _Joint,
+    planar: Callable[[np.ndarray], np.ndarray],
+    com_tolerance: float,
+) -> tuple[str, np.ndarray]:
+    """Where the last link ends (a description, the point): the farthest fixed child frame (a
+    tip, tool or sensor frame) whose line from the last joint passes within `com_tolerance` of
+    the link's centre of mass (else the farthest frame); when every frame is at the joint in
+    the plane, as for a tip mass fixed at the joint (its frame there, its mass further out),
+    the farthest centre of mass projected on the line from the joint through the link's
+    centre of mass. (The length of the last link enters no dynamics: only where its
+    contacts can be.)"""
+    origin = pos[last.child]
+    parts = [(links[m], m) for m in members if links[m] is not None and links[m].mass > 0.0]
+    mass = sum(i.mass for i, _ in parts)
+    centres = [pos[m] + rot[m] @ i.xyz for i, m in parts]
+    c = (
+        planar(sum(i.mass * x for (i, _), x in zip(parts, centres, strict=True)) / mass - origin)
+        if mass > 0.0
+        else np.zeros(2)
+    )
+    frames = sorted(
+        (name for name in members if name != last.child),
+        key=lambda name: -float(np.linalg.norm(planar(pos[name] - origin))),
+    )
+    for name in frames:
+        d = planar(pos[name] - origin)
+        length = float(np.hypot(*d))
+        if length < 1e-9:
+            break
+        across = abs(float(d[0] * c[1] - d[1] * c[0])) / length
+        if across <= com_tolerance and float(c @ d) >= 0.0:
+            return f"the tip {name!r}", pos[name]
+    if frames and float(np.linalg.norm(planar(pos[frames[0]] - origin))) >= 1e-9:
+        # No frame's line passes the centre of mass: the farthest (the check of the centre
+        # of mass refuses it with the distance)
+        return f"the tip {frames[0]!r}", pos[frames[0]]
+    reach = float(np.hypot(*c))
+    if reach < 1e-9:
+        raise PhriError(
+            f"{src}: the last link {last.child!r} has no length: its centre of mass and every "
+            f"frame fixed to it are at joint {last.name!r} in the plane; add a tip frame at its "
+            "end"
+        )
+    u = c / reach
+    points = [(name, pos[name]) for name in frames] + [
+        (m, x) for (_, m), x in zip(parts, centres, strict=True)
+    ]
+    name, far = max(points, key=lambda p: float(planar(p[1] - origin) @ u))
+    length = max(float(planar(far - origin) @ u), reach)
+    # The end: on the line through the centre of mass, as far out as the farthest point.
+    basis = np.array([planar(np.eye(3)[k]) for k in range(3)])  # rows: planar(e_x), …
+    end3 = origin + np.linalg.lstsq(basis.T, length * u, rcond=None)[0]
+    return f"{name!r} projected on the line through the centre of mass ({length:.4g} m)", end3
+
+
 def robot_from_urdf(
     path: str | os.PathLike, *, gravity: float = 9.81, com_tolerance: float = COM_TOLERANCE
 ) -> PlanarRobot:
@@ -231,7 +374,7 @@ def robot_from_urdf(
     p = Path(path)
     if not (math.isfinite(gravity) and gravity >= 0.0):
         raise PhriError(f"gravity: must be finite and ≥ 0, got {gravity}")
-    links, joints = _parse(p)
+    links, joints, drives = _parse(p)
     src = str(p)
     for j in joints:
         if j.kind in ("prismatic", "floating", "planar"):
@@ -349,20 +492,14 @@ def robot_from_urdf(
     bodies = [body(j.child) for j in chain]
     joint_pos = [pos[j.child] for j in chain]
     last = chain[-1]
-    tips = [name for name in bodies[-1] if name != last.child]
-    if not tips:
-        raise PhriError(
-            f"{src}: the last link {last.child!r} has no tip: add a fixed child frame (a tool "
-            "or tip link) at its end"
-        )
-    tip = max(tips, key=lambda name: float(np.linalg.norm(planar(pos[name] - joint_pos[-1]))))
-    ends = [*joint_pos[1:], pos[tip]]
+    tip, end = _last_end(src, links, pos, rot, bodies[-1], last, planar, com_tolerance)
+    ends = [*joint_pos[1:], end]
 
     lengths, com, inertias, masses, phis = [], [], [], [], []
     for k, (j, members) in enumerate(zip(chain, bodies, strict=True)):
         d = planar(ends[k] - joint_pos[k])
         length = float(np.hypot(*d))
-        end_name = chain[k + 1].name if k + 1 < len(chain) else f"the tip {tip!r}"
+        end_name = chain[k + 1].name if k + 1 < len(chain) else tip
         if length < 1e-9:
             raise PhriError(
                 f"{src}: joint {j.name!r} and {end_name} coincide in the plane: link "
@@ -400,8 +537,27 @@ def robot_from_urdf(
     offsets = [phis[0]] + [
         math.remainder(phis[k] - phis[k - 1], 2 * math.pi) for k in range(1, len(phis))
     ]
+    for name in drives:
+        if name not in {j.name for j in chain}:
+            raise PhriError(
+                f"{src}: a transmission drives joint {name!r}, which is not one of the arm's "
+                f"joints ({', '.join(repr(j.name) for j in chain)})"
+            )
+    geared = any(j.name in drives for j in chain)
+    ratios = [drives.get(j.name, (1.0, 0.0))[0] for j in chain]
+    rotors = [drives.get(j.name, (1.0, 0.0))[1] for j in chain]
     try:
-        arm = phri.PlanarArm(lengths, masses, com, inertias, gravity=g)
+        arm = phri.PlanarArm(
+            lengths,
+            masses,
+            com,
+            inertias,
+            gravity=g,
+            # The motor turns N times per turn of its joint in the URDF's sense; in phri's
+            # sense (sign · q) the same N (both senses flip together).
+            rotor_inertia=rotors if geared else None,
+            gear_ratio=ratios if geared else None,
+        )
     except PhriError as exc:  # keeps the class (a DomainError for a size above its cap)
         raise type(exc)(f"{src}: the URDF gives no valid planar arm ({exc})") from None
     return PlanarRobot(
@@ -412,6 +568,6 @@ def robot_from_urdf(
         source=src,
         notes=(
             f"{len(chain)} revolute joints about parallel axes ({plane} plane, gravity "
-            f"{g:g} m/s² in it); tip frame {tip!r}",
+            f"{g:g} m/s² in it); the last link ends at {tip}",
         ),
     )
