@@ -326,3 +326,70 @@ def test_the_io_package_imports_no_simulator():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_the_gain_guidance_is_the_calibrated_thresholds_against_the_contacts_rise(logs):
+    from phri.analysis import GUIDE_GAINS
+
+    res = analyze(logs["free"], ARM, contact_duration=0.1)
+    g = res.gain_guidance
+    assert tuple(g.gains) == GUIDE_GAINS  # 2 ms sampling takes every gain (K_I·dt < 2)
+    # Each gain's thresholds are the analysis' own at that gain.
+    for k in (10.0, 50.0):
+        other = analyze(logs["free"], ARM, gain=k)
+        np.testing.assert_allclose(
+            g.thresholds[list(g.gains).index(k)], other.run.calibration.thresholds
+        )
+    # F_min = threshold / (1 − e^{−K_I T}); the chosen gain minimises the worst joint's.
+    expected = g.thresholds / (1.0 - np.exp(-np.asarray(GUIDE_GAINS) * 0.1))[:, None]
+    np.testing.assert_allclose(g.smallest, expected, rtol=1e-12)
+    assert g.chosen == GUIDE_GAINS[int(np.argmin(expected.max(axis=1)))]
+    # The noise grows with the gain (the velocity estimate's error times K_I M) above a floor
+    # it reaches at the lowest gains (5 and 10 1/s within 1 %).
+    assert np.all(np.diff(g.thresholds[1:, 0]) > 0)
+    assert g.thresholds[0, 0] == pytest.approx(g.thresholds[1, 0], rel=0.02)
+    # A briefer contact needs a gain at least as high.
+    brief = analyze(logs["free"], ARM, contact_duration=0.01).gain_guidance
+    assert brief.chosen >= g.chosen and brief.chosen > GUIDE_GAINS[0]
+
+
+def test_the_command_line_reports_the_gain_guidance(logs, tmp_path, capsys):
+    p = logs["paths"]
+    code, out, err = _cli(
+        [
+            "analyze",
+            p["free"],
+            "--robot",
+            p["robot"],
+            "--torque",
+            "held",
+            "--contact-duration",
+            "0.05",
+            "--out",
+            tmp_path / "g",
+        ],
+        capsys,
+    )
+    assert code == 0, err
+    res = analyze(logs["free"], ARM, contact_duration=0.05)
+    assert f"observer gain for a 0.05 s contact: K_I = {res.gain_guidance.chosen:g} 1/s" in out
+
+
+def test_a_noisy_force_sensor_marks_contact_above_its_noise_only(logs):
+    rng = np.random.default_rng(5)
+    log = logs["pulsed"]
+    t = log.t
+    press = np.zeros(len(t))
+    for tc, _ in PULSES:
+        press += 4.0 * np.exp(-0.5 * ((t - tc) / SIGMA) ** 2)  # N, at the pulses
+    force = np.column_stack([press, np.zeros(len(t))]) + rng.normal(0.0, 0.05, (len(t), 2))
+    noisy = io.RobotLog(t=t, q=log.q, qd=None, tau=log.tau, torque="held", force=force)
+    contact = noisy.contact
+    # The noise (0.05 N per axis) is no contact; every press is, at its peak.
+    assert 0.05 < noisy.force_floor < 1.0
+    assert contact.mean() < 0.2
+    assert all(contact[np.argmin(np.abs(t - tc))] for tc, _ in PULSES)
+    # The window is chosen off the presses: no refusal, every pulse found.
+    res = analyze(noisy, ARM)
+    assert "contact-free stretch" in res.window_how
+    assert detected(res) >= len(PULSES) - 1  # the first stretch ends before the first pulse

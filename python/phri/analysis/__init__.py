@@ -18,6 +18,7 @@ from .calibration import (
     contact_free,
     contact_suspects,
 )
+from .gain import GUIDE_DURATION, GUIDE_GAINS, GainGuidance, gain_guidance
 from .run import DEFAULT_GAIN, VELOCITIES, AnalysisResult, Detection, ResidualRun, analyze
 from .velocity import causal_velocity, joint_velocity
 
@@ -25,9 +26,12 @@ __all__ = [
     "CONTACT_MARGIN",
     "DEFAULT_GAIN",
     "FREE_FRACTION",
+    "GUIDE_DURATION",
+    "GUIDE_GAINS",
     "VELOCITIES",
     "AnalysisResult",
     "Detection",
+    "GainGuidance",
     "LogCalibration",
     "ResidualRun",
     "analyze",
@@ -36,5 +40,6 @@ __all__ = [
     "choose_window",
     "contact_free",
     "contact_suspects",
+    "gain_guidance",
     "joint_velocity",
 ]

@@ -31,6 +31,7 @@ from .calibration import (
     contact_free,
     contact_suspects,
 )
+from .gain import GUIDE_DURATION, GainGuidance, gain_guidance
 from .velocity import VELOCITIES, joint_velocity
 
 __all__ = ["DEFAULT_GAIN", "VELOCITIES", "AnalysisResult", "Detection", "ResidualRun", "analyze"]
@@ -120,6 +121,9 @@ class AnalysisResult:
         used: the key of the run that drives detection ("identified" when identified).
         detections: the detected collisions of the run used.
         warnings: what the analysis did although it looked wrong (a forced calibration).
+        gain_guidance: the observer gain chosen from the calibration window's noise for the
+            smallest contact of `contact_duration` (`phri.analysis.gain_guidance`; None with a
+            profile, which calibrated none).
         identification: the `phri.Identification` (None without `identify`), with the fit:
             `fit` = {"t", "measured", "identified", "nominal"} at the identification's rows.
         truth: the comparison with the known contacts (empty when unknown).
@@ -142,6 +146,7 @@ class AnalysisResult:
     truth: dict[str, Any] = field(default_factory=dict)
     timing: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    gain_guidance: GainGuidance | None = None
 
     @property
     def run(self) -> ResidualRun:
@@ -221,6 +226,7 @@ class AnalysisResult:
             },
             "model_used": self.used,
             "warnings": list(self.warnings),
+            "gain_guidance": None if self.gain_guidance is None else self.gain_guidance.to_dict(),
             "runs": {
                 k: {"residual_rms": r.rms, "calibration": calib(r.calibration)}
                 for k, r in self.runs.items()
@@ -329,6 +335,7 @@ def analyze(
     calibrate_on: RobotLog | None = None,
     force_calibration: bool = False,
     profile: RobotProfile | None = None,
+    contact_duration: float = GUIDE_DURATION,
 ) -> AnalysisResult:
     """Replays, calibrates, detects and estimates on a recorded log (see the module).
 
@@ -355,6 +362,8 @@ def analyze(
             step, `contact_suspects`; a warning in `warnings`) instead of refusing.
         profile: a robot profile (`phri.io.load_profile`): its model, friction, bias and
             thresholds are used as they are (no identification, no calibration).
+        contact_duration: the duration (s) of the smallest contact to detect, which the
+            reported gain guidance is chosen for (`gain_guidance`).
     """
     from phri.experiments.analysis import RELEASE_FRACTION
     from phri.sim import THRESHOLD_FACTOR
@@ -521,6 +530,24 @@ def analyze(
         timing[f"replay_{name}"] = time.perf_counter() - clock
 
     run = runs[used]
+    guidance = None
+    if profile is None:
+        clock = time.perf_counter()
+        guidance = gain_guidance(
+            run.arm,
+            run.friction,
+            ct,
+            cq,
+            cqd,
+            ctau,
+            torque=cal_convention,
+            window=(start, end),
+            skip=max(0.0, min(ct[0] + c_settle - start, 0.5 * (end - start))),
+            factor=factor,
+            release_fraction=release_fraction,
+            duration=contact_duration,
+        )
+        timing["gain_guidance"] = time.perf_counter() - clock
     detections = []
     for a, b in _edges(run.replay["active"]):
         valid = run.replay["est_valid"][a:b]
@@ -575,6 +602,7 @@ def analyze(
         truth=truth,
         timing=timing,
         warnings=warnings,
+        gain_guidance=guidance,
     )
 
 

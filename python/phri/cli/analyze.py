@@ -57,7 +57,7 @@ def _numbers(text: str) -> tuple[float, ...]:
 
 def register(sub: Any) -> None:
     """Adds the `analyze` subcommand."""
-    from phri.analysis import DEFAULT_GAIN, VELOCITIES
+    from phri.analysis import DEFAULT_GAIN, GUIDE_DURATION, VELOCITIES
 
     ap = sub.add_parser(
         "analyze",
@@ -107,6 +107,14 @@ def register(sub: Any) -> None:
         default=None,
         metavar="K_I",
         help=f"observer gain, 1/s (> 0; default {DEFAULT_GAIN:g})",
+    )
+    ap.add_argument(
+        "--contact-duration",
+        type=number(positive=True),
+        default=GUIDE_DURATION,
+        metavar="T",
+        help="the duration of the smallest contact to detect, s: the observer gain reported is "
+        "the one that detects the smallest such contact (default: %(default)g)",
     )
     ap.add_argument(
         "--velocity",
@@ -264,6 +272,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
             calibrate_on=calibration,
             force_calibration=args.force_calibration,
             profile=profile,
+            contact_duration=args.contact_duration,
         )
     except PhriError as exc:
         # A gain the log's sampling cannot take (K_I·dt ≥ 2), a window outside the log: name
@@ -307,6 +316,22 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         print(f"  warning: {w}")
     print(f"  calibration window {res.window[0]:g}–{res.window[1]:g} s: {res.window_how}")
     print("  thresholds " + " / ".join(f"{v:.3g}" for v in run.calibration.thresholds) + " N·m")
+    guide = res.gain_guidance
+    if guide is not None:
+        used = guide.at(res.settings["observer_gain"])
+        print(
+            f"  observer gain for a {guide.duration:g} s contact: K_I = {guide.chosen:g} 1/s "
+            "detects one of "
+            + " / ".join(f"{v:.3g}" for v in guide.at(guide.chosen))
+            + " N·m"
+            + (
+                ""
+                if used is None
+                else f" (at the K_I used, {res.settings['observer_gain']:g}: "
+                + " / ".join(f"{v:.3g}" for v in used)
+                + " N·m)"
+            )
+        )
     print(f"  {len(res.detections)} detection(s)")
     for d in res.detections[:10]:
         truth = {True: "", False: " (no contact there)", None: ""}[d.true_contact]

@@ -10,6 +10,7 @@ mismatched lengths, time that does not strictly increase, NaN or infinite sample
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -18,11 +19,14 @@ import numpy as np
 
 from phri import DomainError, PhriError
 
-__all__ = ["MAX_TIME", "TORQUE_SIGNALS", "RobotLog"]
+__all__ = ["FORCE_NOISE_SIGMA", "MAX_TIME", "TORQUE_SIGNALS", "RobotLog"]
 
 #: The largest magnitude of a sample time (s): about 31,700 years, far beyond any recording,
 #: small enough that every duration and period derived from the times stays finite.
 MAX_TIME = 1e12
+
+#: A measured force counts as contact this many robust deviations above its median (N).
+FORCE_NOISE_SIGMA = 8.0
 
 #: What a torque sample can mean (docs/residuals.md): applied over the period that follows it
 #: (a command) or the value of a continuous signal at its instant (a measurement).
@@ -196,12 +200,27 @@ class RobotLog:
     @property
     def contact(self) -> np.ndarray | None:
         """Whether the arm is in contact at each sample, (T,) bool: from `contact_link` when
-        known, else from a measured force above 1e-9 N; None when the log knows neither."""
+        known, else from a measured force above its noise (`force_floor`); None when the log
+        knows neither."""
         if self.contact_link is not None:
             return np.asarray(self.contact_link) >= 0
         if self.force is not None:
-            return np.hypot(self.force[:, 0], self.force[:, 1]) > 1e-9
+            return np.hypot(self.force[:, 0], self.force[:, 1]) > self.force_floor
         return None
+
+    @property
+    def force_floor(self) -> float:
+        """The force magnitude (N) above which the measured force means contact: the
+        magnitude's median plus `FORCE_NOISE_SIGMA` robust deviations (1.4826 × the median
+        absolute deviation), at least 1e-9 N. A sensor reading exact zeros off contact gets
+        1e-9 N; a noisy one its noise band (the log must be mostly contact-free). NaN without
+        a force."""
+        if self.force is None:
+            return math.nan
+        f = np.hypot(self.force[:, 0], self.force[:, 1])
+        centre = float(np.median(f))
+        spread = 1.4826 * float(np.median(np.abs(f - centre)))
+        return max(1e-9, centre + FORCE_NOISE_SIGMA * spread) if centre > 0.0 else 1e-9
 
     def with_torque(self, torque: str) -> RobotLog:
         """The same log with its torque convention stated ("held" or "sampled")."""
