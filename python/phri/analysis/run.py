@@ -500,15 +500,15 @@ def analyze(
                 )
                 if suspects:
                     message = (
-                        f"{cal_log.source}: the calibration window {start:g}–{end:g} s looks "
-                        f"like contact: {'; '.join(suspects)}"
+                        f"{cal_log.source}, {start:g}–{end:g} s, looks like contact: "
+                        f"{'; '.join(suspects)}"
                     )
                     if not force_calibration:
                         raise PhriError(
                             f"calibration window: {message}; calibrate elsewhere (window=…, or "
                             "calibrate_on= another log) or force it (force_calibration=True)"
                         )
-                    warnings.append(message + " (calibrated there anyway: forced)")
+                    warnings.append(f"calibration window {message} (calibrated there anyway: forced)")
             cal = calibrate_window(
                 ct,
                 r_cal,
