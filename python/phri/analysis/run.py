@@ -508,7 +508,9 @@ def analyze(
                             f"calibration window: {message}; calibrate elsewhere (window=…, or "
                             "calibrate_on= another log) or force it (force_calibration=True)"
                         )
-                    warnings.append(f"calibration window {message} (calibrated there anyway: forced)")
+                    warnings.append(
+                        f"calibration window {message} (calibrated there anyway: forced)"
+                    )
             cal = calibrate_window(
                 ct,
                 r_cal,
