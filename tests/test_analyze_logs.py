@@ -393,3 +393,58 @@ def test_a_noisy_force_sensor_marks_contact_above_its_noise_only(logs):
     res = analyze(noisy, ARM)
     assert "contact-free stretch" in res.window_how
     assert detected(res) >= len(PULSES) - 1  # the first stretch ends before the first pulse
+
+
+def _excitation_log(bang: bool) -> io.RobotLog:
+    """An exciting Fourier motion with the model's torques (2^14-count encoder, 10 mN·m of
+    noise); `bang`: joint 1's torque replaced by ±5 N·m switching at 0.7 Hz, which its motion
+    does not follow (as behind a gear's backlash)."""
+    tr = phri.fourier_trajectory(
+        ARM,
+        position_limits=([-2.2, 0.2], [-0.2, 2.2]),
+        velocity_limits=[4.0, 5.0],
+        acceleration_limits=[40.0, 60.0],
+        base_frequency=0.1,
+        harmonics=5,
+        periods=1,
+        dt=DT,
+        seed=3,
+    )
+    t = np.arange(len(tr.q)) * DT
+    tau = np.array(
+        [ARM.inverse_dynamics(a, b, c) for a, b, c in zip(tr.q, tr.qd, tr.qdd, strict=True)]
+    )
+    rng = np.random.default_rng(0)
+    if bang:
+        tau[:, 1] = 5.0 * np.sign(np.sin(2 * np.pi * 0.7 * t + 0.3))
+    step = 2 * np.pi / 2**14
+    q = np.round(tr.q / step) * step
+    return io.RobotLog(
+        t=t,
+        q=q,
+        qd=None,
+        tau=tau + rng.normal(0, 0.01, tau.shape),
+        torque="held",
+        source="bang.csv" if bang else "smooth.csv",
+    )
+
+
+def test_a_joint_driven_bang_bang_is_refused_by_name_before_the_fit():
+    log = _excitation_log(bang=True)
+    # Without the check, identify refuses with a message about masses the user never gave.
+    with pytest.raises(phri.PhriError, match=r"masses: no arm with masses"):
+        phri.identify(ARM, log.t, log.q, None, log.tau, torque="held")
+    with pytest.raises(
+        phri.PhriError,
+        match=r"bang\.csv: identify: no rigid model fits: joint 1 is driven bang-bang "
+        r"\(-5.02 / \+5.02 N·m in 100% of the samples\) and the residual follows the switching",
+    ) as info:
+        analyze(log, ARM, identify=True, window=(0.0, float(log.t[-1])))
+    assert "joint 0" not in str(info.value)
+
+
+def test_a_smoothly_driven_arm_is_identified():
+    log = _excitation_log(bang=False)
+    res = analyze(log, ARM, identify=True, window=(0.0, float(log.t[-1])))
+    # Its fit explains the torques: the residual RMS is the torque noise (10 mN·m) within 2×.
+    assert np.all(res.identification.residual_rms < 0.02)

@@ -343,6 +343,18 @@ enum PhriStatus phri_arm_new_uniform_rods(const double *lengths,
                                           double gravity,
                                           PhriArm **out);
 
+// Creates in `*out` a copy of `arm` with motors, one per joint (`n` = the arm's links):
+// `rotor_inertia` (kg·m², ≥ 0, the rotor about its axis) and `gear_ratio` (signed, non-zero:
+// the rotor turns `gear_ratio · q̇_j` relative to the link it is mounted on, link j − 1; the
+// base for joint 0), each `n` values or NULL (zeros, ones). Both NULL: the arm as it is, bit
+// for bit. Every model query, observer, controller, plant and estimator made from the new arm
+// includes the rotors' constant term in M.
+enum PhriStatus phri_arm_with_drives(const PhriArm *arm,
+                                     const double *rotor_inertia,
+                                     const double *gear_ratio,
+                                     size_t n,
+                                     PhriArm **out);
+
 // Creates phri's default robot: two uniform rods, l = (0.5, 0.4) m, m = (8, 3) kg, in the
 // horizontal plane.
 enum PhriStatus phri_arm_new_default(PhriArm **out);

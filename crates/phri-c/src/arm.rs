@@ -8,7 +8,7 @@ use phri_core::{PlanarArm, Workspace};
 
 use crate::abi::{
     Failure, Header, Object, Output, PhriStatus, check_count, check_n, create, destroy, get, input,
-    place, with_mut, with_ref,
+    optional_input, place, with_mut, with_ref,
 };
 
 /// An opaque arm handle (see `phri_arm_new`).
@@ -80,6 +80,31 @@ pub unsafe extern "C" fn phri_arm_new_uniform_rods(
                 gravity,
             )?;
             Ok(PhriArm::new(arm))
+        })
+    }
+}
+
+/// Creates in `*out` a copy of `arm` with motors, one per joint (`n` = the arm's links):
+/// `rotor_inertia` (kg·m², ≥ 0, the rotor about its axis) and `gear_ratio` (signed, non-zero:
+/// the rotor turns `gear_ratio · q̇_j` relative to the link it is mounted on, link j − 1; the
+/// base for joint 0), each `n` values or NULL (zeros, ones). Both NULL: the arm as it is, bit
+/// for bit. Every model query, observer, controller, plant and estimator made from the new arm
+/// includes the rotors' constant term in M.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_arm_with_drives(
+    arm: *const PhriArm,
+    rotor_inertia: *const f64,
+    gear_ratio: *const f64,
+    n: usize,
+    out: *mut *mut PhriArm,
+) -> PhriStatus {
+    unsafe {
+        create(out, || {
+            let a = get(arm)?;
+            check_n("n", n, a.inner.n())?;
+            let ri = optional_input(rotor_inertia, n, "rotor_inertia")?;
+            let gr = optional_input(gear_ratio, n, "gear_ratio")?;
+            Ok(PhriArm::new(a.inner.clone().with_drives(ri, gr)?))
         })
     }
 }

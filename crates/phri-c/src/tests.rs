@@ -870,3 +870,72 @@ fn the_workspace_queries_are_the_allocating_ones() {
         unsafe { arm::phri_arm_destroy(arm) };
     }
 }
+
+#[test]
+fn an_arm_with_drives_has_the_rotors_term_in_its_mass_matrix() {
+    let (l, m, com, inertia) = ([0.3, 0.25], [0.9, 0.6], [0.14, 0.11], [6e-3, 3e-3]);
+    let (rotor, ratio) = ([7.5e-5, 1e-4], [6.0, -9.0]);
+    let mut rigid = null_mut();
+    let mut geared = null_mut();
+    let mut same = null_mut();
+    unsafe {
+        let s = arm::phri_arm_new(
+            l.as_ptr(),
+            m.as_ptr(),
+            com.as_ptr(),
+            inertia.as_ptr(),
+            2,
+            9.81,
+            &mut rigid,
+        );
+        assert_eq!(s, PhriStatus::Ok);
+        let s = arm::phri_arm_with_drives(rigid, rotor.as_ptr(), ratio.as_ptr(), 2, &mut geared);
+        assert_eq!(s, PhriStatus::Ok);
+        let s = arm::phri_arm_with_drives(rigid, null(), null(), 2, &mut same);
+        assert_eq!(s, PhriStatus::Ok);
+    }
+    let q = [0.4, -1.1];
+    let (mut m0, mut m1, mut m2) = ([0.0; 4], [0.0; 4], [0.0; 4]);
+    unsafe {
+        assert_eq!(
+            arm::phri_arm_mass_matrix(rigid, q.as_ptr(), 2, m0.as_mut_ptr(), 4),
+            PhriStatus::Ok
+        );
+        assert_eq!(
+            arm::phri_arm_mass_matrix(geared, q.as_ptr(), 2, m1.as_mut_ptr(), 4),
+            PhriStatus::Ok
+        );
+        assert_eq!(
+            arm::phri_arm_mass_matrix(same, q.as_ptr(), 2, m2.as_mut_ptr(), 4),
+            PhriStatus::Ok
+        );
+    }
+    assert_eq!(m2, m0);
+    // The rotors' kinetic energy: joint 0's spins N0 q̇0 on the base; joint 1's rides on link 0
+    // and spins at q̇0 + N1 q̇1: I0 N0² + I1 on (0, 0), I1 N1 off the diagonal, I1 N1² on (1, 1).
+    let expected = [
+        rotor[0] * ratio[0] * ratio[0] + rotor[1],
+        rotor[1] * ratio[1],
+        rotor[1] * ratio[1],
+        rotor[1] * ratio[1] * ratio[1],
+    ];
+    for k in 0..4 {
+        assert!(
+            (m1[k] - m0[k] - expected[k]).abs() < 1e-15,
+            "{k}: {m1:?} {m0:?}"
+        );
+    }
+    let zero = [6.0, 0.0];
+    let mut bad = null_mut();
+    let s = unsafe { arm::phri_arm_with_drives(rigid, rotor.as_ptr(), zero.as_ptr(), 2, &mut bad) };
+    assert_ne!(s, PhriStatus::Ok);
+    assert!(bad.is_null());
+    assert!(message().contains("gear_ratio"), "{}", message());
+    let s = unsafe { arm::phri_arm_with_drives(rigid, rotor.as_ptr(), null(), 3, &mut bad) };
+    assert_eq!(s, PhriStatus::Shape);
+    unsafe {
+        arm::phri_arm_destroy(&mut rigid);
+        arm::phri_arm_destroy(&mut geared);
+        arm::phri_arm_destroy(&mut same);
+    }
+}

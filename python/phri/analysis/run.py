@@ -32,6 +32,7 @@ from .calibration import (
     contact_suspects,
 )
 from .gain import GUIDE_DURATION, GainGuidance, gain_guidance
+from .rigid import check_rigid_fit
 from .velocity import VELOCITIES, joint_velocity
 
 __all__ = ["DEFAULT_GAIN", "VELOCITIES", "AnalysisResult", "Detection", "ResidualRun", "analyze"]
@@ -455,6 +456,14 @@ def analyze(
     fit: dict[str, np.ndarray] = {}
     if identify:
         clock = time.perf_counter()
+        nominal = np.asarray(
+            phri.replay_observer(
+                arm, cq, cqd, ctau, k_i, time=ct, torque=cal_convention, friction=None
+            )
+        )
+        check_rigid_fit(
+            ctau[inside], nominal[inside], source=cal_log.source, joints=robot.joint_names
+        )
         ident = phri.identify(
             arm,
             ct[inside],
