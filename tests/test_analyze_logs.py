@@ -448,3 +448,34 @@ def test_a_smoothly_driven_arm_is_identified():
     res = analyze(log, ARM, identify=True, window=(0.0, float(log.t[-1])))
     # Its fit explains the torques: the residual RMS is the torque noise (10 mN·m) within 2×.
     assert np.all(res.identification.residual_rms < 0.02)
+
+
+def test_the_offset_key_gives_back_a_zero_that_hangs_down(logs, tmp_path):
+    # The drive counts joint 0 from hanging down, phri from the base frame's x axis.
+    hanging = {}
+    for name in ("free", "pulsed"):
+        log = logs[name]
+        path = tmp_path / f"{name}.csv"
+        io.write_csv(
+            io.RobotLog(
+                t=log.t, q=log.q + np.array([np.pi / 2, 0.0]), qd=None, tau=log.tau, torque="held"
+            ),
+            path,
+        )
+        hanging[name] = path
+    base = "t=t q=q0,q1 tau=tau0,tau1"
+    results = {}
+    for key, spec in (("wrong zero", base), ("offset", base + " offset=-1.5707963267948966,0")):
+        cmap = io.ColumnMap.parse(spec)
+        free = io.read_csv(hanging["free"], columns=cmap)
+        pulsed = io.read_csv(hanging["pulsed"], columns=cmap)
+        results[key] = analyze(pulsed, ARM, calibrate_on=free)
+    right = analyze(logs["pulsed"], ARM, calibrate_on=logs["free"])
+    # Gravity a quarter turn off: thresholds of N·m where the pulses are 0.5, nothing found.
+    wrong = results["wrong zero"]
+    assert np.all(wrong.run.calibration.thresholds > 0.5) and detected(wrong) == 0
+    fixed = results["offset"]
+    np.testing.assert_allclose(
+        fixed.run.calibration.thresholds, right.run.calibration.thresholds, rtol=1e-6
+    )
+    assert detected(fixed) == len(PULSES)

@@ -183,29 +183,58 @@ def register(sub: Any) -> None:
     ap.set_defaults(func=_cmd_analyze)
 
 
-def _inputs(args: argparse.Namespace) -> tuple[Any, Any, Any, Any]:
-    """The log, the robot (None with a profile), the calibration log (None without
-    --calibrate-on) and the profile (None without --profile); every problem is bad input."""
+def _profile(args: argparse.Namespace) -> Any:
+    """The --profile, loaded (None without it); the options it excludes refused."""
     from phri import PhriError, io
 
+    if args.profile is None:
+        return None
+    clash = [
+        name
+        for name, given in (
+            ("--robot", args.robot is not None),
+            ("--identify", args.identify),
+            ("--window", args.window is not None),
+            ("--calibrate-on", args.calibrate_on is not None),
+        )
+        if given
+    ]
+    if clash:
+        raise UsageError(f"--profile: holds the model and the thresholds; drop {', '.join(clash)}")
     try:
-        profile = None
-        if args.profile is not None:
-            clash = [
-                name
-                for name, given in (
-                    ("--robot", args.robot is not None),
-                    ("--identify", args.identify),
-                    ("--window", args.window is not None),
-                    ("--calibrate-on", args.calibrate_on is not None),
-                )
-                if given
-            ]
-            if clash:
-                raise UsageError(
-                    f"--profile: holds the model and the thresholds; drop {', '.join(clash)}"
-                )
-            profile = io.load_profile(args.profile)
+        return io.load_profile(args.profile)
+    except PhriError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _read(args: argparse.Namespace, path: Path, robot: Any) -> Any:
+    """A log read with the options of the command line, for `robot`."""
+    from phri import PhriError, io
+
+    columns = io.ColumnMap.parse(args.columns) if args.columns else None
+    joints = args.joints or (robot.joint_names or None)
+    kind = io.log_format(path)
+    if not path.exists():
+        raise PhriError(f"{path}: no such log file")
+    return io.read_log(
+        path,
+        columns=columns,
+        n=robot.n,
+        joints=joints if kind == "bag" else None,
+        torque=args.torque,
+        topic=args.topic,
+        force_topic=args.force_topic,
+    )
+
+
+def _inputs(args: argparse.Namespace, profile: Any = None) -> tuple[Any, Any]:
+    """The log and the robot (the profile's with --profile, loaded here unless given); every
+    problem is bad input."""
+    from phri import PhriError, io
+
+    if profile is None:
+        profile = _profile(args)
+    try:
         if args.log == SAMPLE:
             from phri.analysis.sample import sample_paths
 
@@ -219,35 +248,26 @@ def _inputs(args: argparse.Namespace) -> tuple[Any, Any, Any, Any]:
                 )
             log_path = Path(args.log)
             robot_path = None if args.robot is None else Path(args.robot)
-        robot = io.load_robot(robot_path, gravity=args.gravity) if profile is None else None
-        model = profile.robot if profile is not None else robot
-        columns = io.ColumnMap.parse(args.columns) if args.columns else None
-        joints = args.joints or (model.joint_names or None)
-
-        def read(path: Path) -> Any:
-            kind = io.log_format(path)
-            if not path.exists():
-                raise PhriError(f"{path}: no such log file")
-            return io.read_log(
-                path,
-                columns=columns,
-                n=model.n,
-                joints=joints if kind == "bag" else None,
-                torque=args.torque,
-                topic=args.topic,
-                force_topic=args.force_topic,
-            )
-
-        log = read(log_path)
-        calibration = None
-        if args.calibrate_on is not None:
-            try:
-                calibration = read(Path(args.calibrate_on))
-            except PhriError as exc:
-                raise PhriError(f"--calibrate-on: {exc}") from None
+        if profile is not None:
+            robot = profile.robot
+        else:
+            robot = io.load_robot(robot_path, gravity=args.gravity)
+        log = _read(args, log_path, robot)
     except PhriError as exc:
         raise UsageError(str(exc)) from None
-    return log, (None if profile is not None else robot), calibration, profile
+    return log, robot
+
+
+def _calibration_log(args: argparse.Namespace, robot: Any) -> Any:
+    """The --calibrate-on log (None without it)."""
+    from phri import PhriError
+
+    if args.calibrate_on is None:
+        return None
+    try:
+        return _read(args, Path(args.calibrate_on), robot)
+    except PhriError as exc:
+        raise UsageError(f"--calibrate-on: {exc}") from None
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
@@ -257,13 +277,15 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     # Checked without creating anything: bad input leaves no directory behind.
     probe_writable(args.out)
-    log, robot, calibration, profile = _inputs(args)
+    profile = _profile(args)
+    log, robot = _inputs(args, profile)
+    calibration = _calibration_log(args, robot)
     from phri.analysis import analyze
 
     try:
         res = analyze(
             log,
-            robot,
+            None if profile is not None else robot,
             identify=args.identify,
             window=args.window,
             gain=args.gain,
