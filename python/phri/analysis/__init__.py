@@ -16,20 +16,30 @@ from .calibration import (
     calibrate_window,
     choose_window,
     contact_free,
+    contact_suspects,
 )
+from .gain import GUIDE_DURATION, GUIDE_GAINS, GainGuidance, gain_guidance
 from .run import DEFAULT_GAIN, VELOCITIES, AnalysisResult, Detection, ResidualRun, analyze
+from .velocity import causal_velocity, joint_velocity
 
 __all__ = [
     "CONTACT_MARGIN",
     "DEFAULT_GAIN",
     "FREE_FRACTION",
+    "GUIDE_DURATION",
+    "GUIDE_GAINS",
     "VELOCITIES",
     "AnalysisResult",
     "Detection",
+    "GainGuidance",
     "LogCalibration",
     "ResidualRun",
     "analyze",
     "calibrate_window",
+    "causal_velocity",
     "choose_window",
     "contact_free",
+    "contact_suspects",
+    "gain_guidance",
+    "joint_velocity",
 ]

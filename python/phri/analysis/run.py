@@ -21,7 +21,7 @@ import numpy as np
 
 import phri
 from phri import PhriError
-from phri.io import PlanarRobot, RobotLog
+from phri.io import PlanarRobot, RobotLog, RobotProfile
 
 from .calibration import (
     CONTACT_MARGIN,
@@ -29,7 +29,11 @@ from .calibration import (
     calibrate_window,
     choose_window,
     contact_free,
+    contact_suspects,
 )
+from .gain import GUIDE_DURATION, GainGuidance, gain_guidance
+from .rigid import check_rigid_fit
+from .velocity import VELOCITIES, joint_velocity
 
 __all__ = ["DEFAULT_GAIN", "VELOCITIES", "AnalysisResult", "Detection", "ResidualRun", "analyze"]
 
@@ -41,9 +45,6 @@ __all__ = ["DEFAULT_GAIN", "VELOCITIES", "AnalysisResult", "Detection", "Residua
 #: 5–9×) at the price of a 15 ms later detection.
 DEFAULT_GAIN = 50.0
 
-#: Where the observer takes the joint velocity from: the zero-phase derivative of q
-#: (`phri.zero_phase_velocity`: no lag, non-causal) or the log's own velocity.
-VELOCITIES = ("zero-phase", "logged")
 #: Left out at both ends of every segment (s): the velocity estimate settling, the zero-phase
 #: filter's ends.
 SETTLE = 0.5
@@ -120,6 +121,10 @@ class AnalysisResult:
         runs: the residual of each model ("nominal", and "identified" with `identify`).
         used: the key of the run that drives detection ("identified" when identified).
         detections: the detected collisions of the run used.
+        warnings: what the analysis did although it looked wrong (a forced calibration).
+        gain_guidance: the observer gain chosen from the calibration window's noise for the
+            smallest contact of `contact_duration` (`phri.analysis.gain_guidance`; None with a
+            profile, which calibrated none).
         identification: the `phri.Identification` (None without `identify`), with the fit:
             `fit` = {"t", "measured", "identified", "nominal"} at the identification's rows.
         truth: the comparison with the known contacts (empty when unknown).
@@ -141,11 +146,52 @@ class AnalysisResult:
     fit: dict[str, np.ndarray] = field(default_factory=dict)
     truth: dict[str, Any] = field(default_factory=dict)
     timing: dict[str, float] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    gain_guidance: GainGuidance | None = None
 
     @property
     def run(self) -> ResidualRun:
         """The run that drives detection."""
         return self.runs[self.used]
+
+    def profile(self, *, torque_limits: Any = None, date: str | None = None) -> RobotProfile:
+        """A robot profile (`phri.io.RobotProfile`) of what this analysis found: the model
+        and friction of the run used, the log-to-arm map, the calibrated bias, thresholds and
+        release levels with their provenance (the calibration log, window, `date`, phri's
+        version, the model). `torque_limits`: the motors' (N·m, one or one per joint)."""
+        run = self.run
+        cal = run.calibration
+        n = self.robot.n
+        limits = None
+        if torque_limits is not None:
+            limits = np.broadcast_to(np.asarray(torque_limits, dtype=np.float64), (n,))
+        provenance = {
+            "log": self.settings["calibrated_on"],
+            "window": [float(cal.window[0]), float(cal.window[1])],
+            "date": date or "undated",
+            "phri_version": phri.__version__,
+            "model": self.used,
+            "factor": float(cal.factor),
+        }
+        return RobotProfile(
+            robot=PlanarRobot(
+                arm=run.arm,
+                joint_names=self.robot.joint_names,
+                signs=self.robot.signs,
+                offsets=self.robot.offsets,
+                source=self.robot.source,
+            ),
+            friction=run.friction,
+            torque_limits=None if limits is None else tuple(float(x) for x in limits),
+            observer_gain=float(self.settings["observer_gain"]),
+            velocity=self.settings["velocity"],
+            torque=self.settings["torque"],
+            bias=tuple(float(x) for x in cal.bias),
+            thresholds=tuple(float(x) for x in cal.thresholds),
+            release=tuple(float(x) for x in cal.release),
+            provenance=provenance,
+            source="analysis",
+        )
 
     def metrics(self) -> dict[str, Any]:
         """The numbers of the analysis, JSON-ready (`metrics.json`)."""
@@ -180,6 +226,8 @@ class AnalysisResult:
                 "how": self.window_how,
             },
             "model_used": self.used,
+            "warnings": list(self.warnings),
+            "gain_guidance": None if self.gain_guidance is None else self.gain_guidance.to_dict(),
             "runs": {
                 k: {"residual_rms": r.rms, "calibration": calib(r.calibration)}
                 for k, r in self.runs.items()
@@ -276,43 +324,71 @@ def _false_alarms(
 
 def analyze(
     log: RobotLog,
-    robot: PlanarRobot | phri.PlanarArm,
+    robot: PlanarRobot | phri.PlanarArm | None = None,
     *,
     identify: bool = False,
     window: tuple[float, float] | None = None,
     gain: float | None = None,
-    velocity: str = "zero-phase",
+    velocity: str | None = None,
     torque: str | None = None,
     factor: float | None = None,
     release_fraction: float | None = None,
+    calibrate_on: RobotLog | None = None,
+    force_calibration: bool = False,
+    profile: RobotProfile | None = None,
+    contact_duration: float = GUIDE_DURATION,
 ) -> AnalysisResult:
     """Replays, calibrates, detects and estimates on a recorded log (see the module).
 
     Args:
         log: the recorded run (`phri.io.read_log`).
         robot: the robot (`phri.io.load_robot`) or a `phri.PlanarArm` whose joints are the
-            log's as they are.
+            log's as they are; None with a `profile` (the profile's robot).
         identify: identify the model and the friction on the calibration window first, and
             detect with them (the nominal model's residual is kept for the comparison).
-        window: the contact-free calibration window (start, end) in s; default: chosen
-            (`phri.analysis.choose_window`).
-        gain: the observer gain K_I (1/s); default `DEFAULT_GAIN`.
-        velocity: "zero-phase" (default: `phri.zero_phase_velocity` of q, no lag, offline) or
-            "logged" (the log's qd, as an online observer would have it).
+        window: the contact-free calibration window (start, end) in s, of `calibrate_on` when
+            given; default: chosen (`phri.analysis.choose_window`). A window past the log's
+            ends is clipped to them (with a note in `window_how`).
+        gain: the observer gain K_I (1/s); default the profile's, else `DEFAULT_GAIN`.
+        velocity: "zero-phase" (default, or the profile's: `phri.zero_phase_velocity` of q,
+            no lag, offline),
+            "causal" (`causal_velocity`: the simulated controller's tracking loop, what an
+            online observer would have) or "logged" (the log's qd).
         torque: "held" or "sampled" when the log does not say (overrides it when it does).
         factor: the calibration rule's margin (default `phri.sim.THRESHOLD_FACTOR`);
             release_fraction: release = this × threshold (default the experiments').
+        calibrate_on: another log of the same robot to identify and calibrate on (its
+            contact-free window); `log` is then judged as a whole.
+        force_calibration: calibrate even where the window looks like contact (a residual
+            step, `contact_suspects`; a warning in `warnings`) instead of refusing.
+        profile: a robot profile (`phri.io.load_profile`): its model, friction, bias and
+            thresholds are used as they are (no identification, no calibration).
+        contact_duration: the duration (s) of the smallest contact to detect, which the
+            reported gain guidance is chosen for (`gain_guidance`).
     """
     from phri.experiments.analysis import RELEASE_FRACTION
     from phri.sim import THRESHOLD_FACTOR
 
     timing: dict[str, float] = {}
     clock = time.perf_counter()
+    if profile is not None:
+        if robot is not None:
+            raise PhriError("robot: give a robot or a profile (which holds one), not both")
+        if identify or calibrate_on is not None or window is not None:
+            raise PhriError(
+                "profile: it holds the model and the thresholds; identify, window and "
+                "calibrate_on do not apply"
+            )
+        robot = profile.robot
+    if robot is None:
+        raise PhriError("robot: required (a PlanarRobot, a PlanarArm or a profile)")
     if isinstance(robot, phri.PlanarArm):
         robot = PlanarRobot(arm=robot, source="arm")
     log = robot.adapt(log)
+    cal_log = log if calibrate_on is None else robot.adapt(calibrate_on)
     arm = robot.arm
-    convention = torque or log.torque
+    stated = torque or (profile.torque if profile is not None else None)
+    convention = stated or log.torque
     if convention is None:
         raise PhriError(
             f"{log.source}: the log does not say what its torque samples mean: give torque "
@@ -321,6 +397,9 @@ def analyze(
         )
     if convention not in ("held", "sampled"):
         raise PhriError(f'torque: expected "held" or "sampled", got {convention!r}')
+    cal_convention = stated or cal_log.torque or convention
+    if velocity is None:
+        velocity = profile.velocity if profile is not None else VELOCITIES[0]
     if velocity not in VELOCITIES:
         raise PhriError(f"velocity: expected one of {list(VELOCITIES)}, got {velocity!r}")
     factor = THRESHOLD_FACTOR if factor is None else float(factor)
@@ -328,7 +407,10 @@ def analyze(
     if not (0.0 < release_fraction <= 1.0):
         raise PhriError(f"release_fraction: must be in (0, 1], got {release_fraction}")
     defaults = phri.Controller(arm).settings
-    k_i = np.asarray(DEFAULT_GAIN if gain is None else gain, dtype=np.float64)
+    if gain is None:
+        gain = profile.observer_gain if profile is not None else None
+        gain = DEFAULT_GAIN if gain is None else gain
+    k_i = np.asarray(gain, dtype=np.float64)
     if not (k_i.ndim == 0 and math.isfinite(float(k_i)) and float(k_i) > 0.0):
         raise PhriError(f"gain: must be one finite number > 0 (1/s), got {gain!r}")
     estimator = {
@@ -337,38 +419,63 @@ def analyze(
         "min_force": defaults["min_force"],
     }
     t, q, tau = log.t, log.q, log.tau
-    if velocity == "logged":
-        if log.qd is None:
-            raise PhriError(f'{log.source}: velocity="logged" but the log has no velocity')
-        qd = log.qd
-    else:
-        qd = phri.zero_phase_velocity(t, q)
+    qd = joint_velocity(log, velocity)
+    separate = cal_log is not log
+    ct, cq, ctau = cal_log.t, cal_log.q, cal_log.tau
+    cqd = joint_velocity(cal_log, velocity) if separate else qd
     contact = log.contact
-    (start, end), how = choose_window(t, contact, window)
-    inside = (t >= start) & (t < end)
+    warnings: list[str] = []
+    if profile is not None:
+        (start, end) = profile.window
+        how = f"the profile's ({profile.source}): {profile.provenance_line()}"
+    else:
+        (start, end), how = choose_window(ct, cal_log.contact, window)
+        if separate:
+            how = f"on {cal_log.source}: {how}"
     # The analysed span: the velocity estimate settles, the zero-phase filter's ends are poor.
     settle = min(SETTLE, 0.1 * (t[-1] - t[0]))
     span = (t >= t[0] + settle) & (t <= t[-1] - settle)
+    c_settle = min(SETTLE, 0.1 * (ct[-1] - ct[0]))
+    inside = (ct >= start) & (ct < end)
     free = contact_free(t, contact, CONTACT_MARGIN)
-    evaluation = None if free is None else free & ~inside & span
+    if free is None:
+        evaluation = None
+    elif separate or profile is not None:
+        evaluation = free & span
+    else:
+        evaluation = free & ~inside & span
     timing["prepare"] = time.perf_counter() - clock
 
-    models: list[tuple[str, phri.PlanarArm, phri.JointFriction | None]] = [("nominal", arm, None)]
+    if profile is not None:
+        models: list[tuple[str, phri.PlanarArm, phri.JointFriction | None]] = [
+            ("profile", arm, profile.friction)
+        ]
+    else:
+        models = [("nominal", arm, None)]
     ident = None
     fit: dict[str, np.ndarray] = {}
     if identify:
         clock = time.perf_counter()
+        nominal = np.asarray(
+            phri.replay_observer(
+                arm, cq, cqd, ctau, k_i, time=ct, torque=cal_convention, friction=None
+            )
+        )
+        check_rigid_fit(
+            ctau[inside], nominal[inside], source=cal_log.source, joints=robot.joint_names
+        )
         ident = phri.identify(
             arm,
-            t[inside],
-            q[inside],
-            None if log.qd is None else log.qd[inside],
-            tau[inside],
-            torque=convention,
+            ct[inside],
+            cq[inside],
+            None if cal_log.qd is None else cal_log.qd[inside],
+            ctau[inside],
+            torque=cal_convention,
         )
         models.append(("identified", ident.arm, ident.friction))
-        fit = _fit(arm, ident, t[inside], q[inside], tau[inside])
+        fit = _fit(arm, ident, ct[inside], cq[inside], ctau[inside])
         timing["identify"] = time.perf_counter() - clock
+    used = models[-1][0]
 
     runs: dict[str, ResidualRun] = {}
     for name, model_arm, friction in models:
@@ -378,19 +485,80 @@ def analyze(
                 model_arm, q, qd, tau, k_i, time=t, torque=convention, friction=friction
             )
         )
-        skip = max(0.0, min(t[0] + settle - start, 0.5 * (end - start)))
-        cal = calibrate_window(
-            t, r, (start, end), factor=factor, release_fraction=release_fraction, skip=skip
-        )
+        if profile is not None:
+            cal = _profile_calibration(profile, factor)
+        else:
+            r_cal = r
+            if separate:
+                r_cal = np.asarray(
+                    phri.replay_observer(
+                        model_arm,
+                        cq,
+                        cqd,
+                        ctau,
+                        k_i,
+                        time=ct,
+                        torque=cal_convention,
+                        friction=friction,
+                    )
+                )
+            skip = max(0.0, min(ct[0] + c_settle - start, 0.5 * (end - start)))
+            if name == used and cal_log.contact is None:
+                suspects = contact_suspects(
+                    ct, r_cal, (start, end), skip=skip, joints=robot.joint_names
+                )
+                if suspects:
+                    message = (
+                        f"{cal_log.source}, {start:g}–{end:g} s, looks like contact: "
+                        f"{'; '.join(suspects)}"
+                    )
+                    if not force_calibration:
+                        raise PhriError(
+                            f"calibration window: {message}; calibrate elsewhere (window=…, or "
+                            "calibrate_on= another log) or force it (force_calibration=True)"
+                        )
+                    warnings.append(
+                        f"calibration window {message} (calibrated there anyway: forced)"
+                    )
+            cal = calibrate_window(
+                ct,
+                r_cal,
+                (start, end),
+                factor=factor,
+                release_fraction=release_fraction,
+                skip=skip,
+            )
         replay = _replay(model_arm, q, r, cal, log.period, estimator, span)
         _false_alarms(cal, t, r, replay["active"], evaluation)
-        rms_mask = evaluation if evaluation is not None and evaluation.any() else inside
+        if evaluation is not None and evaluation.any():
+            rms_mask = evaluation
+        elif separate or profile is not None:
+            rms_mask = span
+        else:
+            rms_mask = inside
         rms = np.sqrt(np.mean((r[rms_mask] - cal.bias) ** 2, axis=0))
         runs[name] = ResidualRun(name, model_arm, friction, r, cal, rms, replay)
         timing[f"replay_{name}"] = time.perf_counter() - clock
 
-    used = "identified" if identify else "nominal"
     run = runs[used]
+    guidance = None
+    if profile is None:
+        clock = time.perf_counter()
+        guidance = gain_guidance(
+            run.arm,
+            run.friction,
+            ct,
+            cq,
+            cqd,
+            ctau,
+            torque=cal_convention,
+            window=(start, end),
+            skip=max(0.0, min(ct[0] + c_settle - start, 0.5 * (end - start))),
+            factor=factor,
+            release_fraction=release_fraction,
+            duration=contact_duration,
+        )
+        timing["gain_guidance"] = time.perf_counter() - clock
     detections = []
     for a, b in _edges(run.replay["active"]):
         valid = run.replay["est_valid"][a:b]
@@ -425,6 +593,8 @@ def analyze(
         "estimator": estimator,
         "analysed_span_s": [float(t[0] + settle), float(t[-1] - settle)],
         "contact_margin_s": CONTACT_MARGIN,
+        "calibrated_on": cal_log.source,
+        "force_calibration": force_calibration,
     }
     return AnalysisResult(
         log=log,
@@ -442,6 +612,23 @@ def analyze(
         fit=fit,
         truth=truth,
         timing=timing,
+        warnings=warnings,
+        gain_guidance=guidance,
+    )
+
+
+def _profile_calibration(profile: RobotProfile, factor: float) -> LogCalibration:
+    """The calibration a profile holds."""
+    if profile.thresholds is None or profile.release is None:
+        raise PhriError(f"{profile.source}: the profile holds no thresholds (detection.thresholds)")
+    n = profile.robot.n
+    return LogCalibration(
+        window=profile.window,
+        bias=np.asarray(profile.bias if profile.bias is not None else (0.0,) * n),
+        peaks=np.full(n, math.nan),
+        thresholds=np.asarray(profile.thresholds),
+        release=np.asarray(profile.release),
+        factor=factor,
     )
 
 

@@ -42,9 +42,22 @@ def _names(text: str) -> tuple[str, ...]:
     return names
 
 
+def _numbers(text: str) -> tuple[float, ...]:
+    """An argparse type: comma-separated numbers > 0."""
+    try:
+        values = tuple(float(s) for s in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers, got {text!r}"
+        ) from None
+    if not all(v > 0.0 for v in values):
+        raise argparse.ArgumentTypeError(f"expected numbers > 0, got {text!r}")
+    return values
+
+
 def register(sub: Any) -> None:
     """Adds the `analyze` subcommand."""
-    from phri.analysis import DEFAULT_GAIN
+    from phri.analysis import DEFAULT_GAIN, GUIDE_DURATION, VELOCITIES
 
     ap = sub.add_parser(
         "analyze",
@@ -97,12 +110,54 @@ def register(sub: Any) -> None:
         help=f"observer gain, 1/s (> 0; default {DEFAULT_GAIN:g})",
     )
     ap.add_argument(
+        "--contact-duration",
+        type=number(positive=True),
+        default=GUIDE_DURATION,
+        metavar="T",
+        help="the duration of the smallest contact to detect, s: the observer gain reported is "
+        "the one that detects the smallest such contact (default: %(default)g)",
+    )
+    ap.add_argument(
         "--velocity",
-        choices=("zero-phase", "logged"),
+        choices=VELOCITIES,
         default=None,
-        help="joint velocity of the observer: the zero-phase derivative of q (no lag, offline) "
-        "or the log's own (default: zero-phase, or logged for a bag that says its velocity is "
-        "the one its observer used)",
+        help="joint velocity of the observer: the zero-phase derivative of q (no lag, offline; "
+        "the default, or the profile's), causal (the simulated controller's tracking loop on "
+        "q: what an online observer sees) or the log's own (the default for a bag that says "
+        "its velocity is the one its observer used)",
+    )
+    ap.add_argument(
+        "--calibrate-on",
+        metavar="LOG",
+        default=None,
+        help="identify and calibrate on this other log of the same robot (read like LOG, "
+        "--window applies to it), and judge LOG as a whole",
+    )
+    ap.add_argument(
+        "--force-calibration",
+        action="store_true",
+        help="calibrate even where the calibration window looks like contact (a warning) "
+        "instead of refusing",
+    )
+    ap.add_argument(
+        "--profile",
+        metavar="PATH",
+        default=None,
+        help="a robot profile (TOML, from --save-profile): its model, friction, joint map and "
+        "thresholds judge LOG (no --robot, --identify, --window, --calibrate-on)",
+    )
+    ap.add_argument(
+        "--save-profile",
+        metavar="PATH",
+        default=None,
+        help="write what was identified and calibrated as a robot profile (TOML) to PATH",
+    )
+    ap.add_argument(
+        "--torque-limits",
+        type=_numbers,
+        default=None,
+        metavar="L,…",
+        help="the motors' torque limits for --save-profile, N·m (one or one per joint)",
     )
     ap.add_argument(
         "--joints",
@@ -130,10 +185,59 @@ def register(sub: Any) -> None:
     ap.set_defaults(func=_cmd_analyze)
 
 
-def _inputs(args: argparse.Namespace) -> tuple[Any, Any]:
-    """The log and the robot; every problem is bad input."""
+def _profile(args: argparse.Namespace) -> Any:
+    """The --profile, loaded (None without it); the options it excludes refused."""
     from phri import PhriError, io
 
+    if args.profile is None:
+        return None
+    clash = [
+        name
+        for name, given in (
+            ("--robot", args.robot is not None),
+            ("--identify", args.identify),
+            ("--window", args.window is not None),
+            ("--calibrate-on", args.calibrate_on is not None),
+        )
+        if given
+    ]
+    if clash:
+        raise UsageError(f"--profile: holds the model and the thresholds; drop {', '.join(clash)}")
+    try:
+        return io.load_profile(args.profile)
+    except PhriError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _read(args: argparse.Namespace, path: Path, robot: Any, robot_path: Path | None = None) -> Any:
+    """A log read with the options of the command line, for `robot` (a bag's wrench frames
+    placed by the `robot_path` URDF, if one is given)."""
+    from phri import PhriError, io
+
+    columns = io.ColumnMap.parse(args.columns) if args.columns else None
+    joints = args.joints or (robot.joint_names or None)
+    kind = io.log_format(path)
+    if not path.exists():
+        raise PhriError(f"{path}: no such log file")
+    return io.read_log(
+        path,
+        columns=columns,
+        n=robot.n,
+        joints=joints if kind == "bag" else None,
+        torque=args.torque,
+        topic=args.topic,
+        force_topic=args.force_topic,
+        robot_description=_urdf(robot_path) if kind == "bag" else None,
+    )
+
+
+def _inputs(args: argparse.Namespace, profile: Any = None) -> tuple[Any, Any]:
+    """The log and the robot (the profile's with --profile, loaded here unless given); every
+    problem is bad input."""
+    from phri import PhriError, io
+
+    if profile is None:
+        profile = _profile(args)
     try:
         if args.log == SAMPLE:
             from phri.analysis.sample import sample_paths
@@ -142,26 +246,14 @@ def _inputs(args: argparse.Namespace) -> tuple[Any, Any]:
             robot_path = Path(args.robot) if args.robot else robot_path
         else:
             log_path = Path(args.log)
-            robot_path = Path(args.robot) if args.robot else None
-        if robot_path is not None:
+            robot_path = None if args.robot is None else Path(args.robot)
+        if profile is not None:
+            robot = profile.robot
+        elif robot_path is not None:
             robot = io.load_robot(robot_path, gravity=args.gravity)
         else:
             robot = _bag_robot(log_path, args.gravity)
-        columns = io.ColumnMap.parse(args.columns) if args.columns else None
-        joints = args.joints or (robot.joint_names or None)
-        kind = io.log_format(log_path)
-        if not log_path.exists():
-            raise PhriError(f"{log_path}: no such log file")
-        log = io.read_log(
-            log_path,
-            columns=columns,
-            n=robot.n,
-            joints=joints if kind == "bag" else None,
-            torque=args.torque,
-            topic=args.topic,
-            force_topic=args.force_topic,
-            robot_description=_urdf(robot_path) if kind == "bag" else None,
-        )
+        log = _read(args, log_path, robot, robot_path)
     except PhriError as exc:
         raise UsageError(str(exc)) from None
     return log, robot
@@ -196,6 +288,18 @@ def _pair(value: Any) -> tuple[float, float] | None:
     return None if value is None else (float(value[0]), float(value[1]))
 
 
+def _calibration_log(args: argparse.Namespace, robot: Any) -> Any:
+    """The --calibrate-on log (None without it)."""
+    from phri import PhriError
+
+    if args.calibrate_on is None:
+        return None
+    try:
+        return _read(args, Path(args.calibrate_on), robot)
+    except PhriError as exc:
+        raise UsageError(f"--calibrate-on: {exc}") from None
+
+
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from phri import PhriError
     from phri.report import ensure_writable
@@ -203,28 +307,52 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     # Checked without creating anything: bad input leaves no directory behind.
     probe_writable(args.out)
-    log, robot = _inputs(args)
+    profile = _profile(args)
+    log, robot = _inputs(args, profile)
+    calibration = _calibration_log(args, robot)
     from phri.analysis import analyze
 
     try:
         res = analyze(
             log,
-            robot,
+            None if profile is not None else robot,
             identify=args.identify,
             # a bag phri wrote says where its free part ends and which velocity its observer
             # used (phri.io.write_bag)
             window=args.window or _pair(log.meta.get("contact_free")),
             gain=args.gain,
-            velocity=args.velocity or log.meta.get("velocity") or "zero-phase",
+            velocity=args.velocity or log.meta.get("velocity"),
             torque=args.torque,
+            calibrate_on=calibration,
+            force_calibration=args.force_calibration,
+            profile=profile,
+            contact_duration=args.contact_duration,
         )
     except PhriError as exc:
         # A gain the log's sampling cannot take (K_I·dt ≥ 2), a window outside the log: name
         # the option.
         message = str(exc)
+        message = message.replace(
+            "(window=…, or calibrate_on= another log)", "(--window, or --calibrate-on LOG)"
+        ).replace("(force_calibration=True)", "(--force-calibration)")
         if message.startswith("calibration window:") and args.window is not None:
             message = f"--window: {message}"
         raise UsageError(blame(message, {"gain": "--gain"}) or message) from None
+    if args.save_profile is not None:
+        import datetime
+
+        from phri.io import save_profile
+
+        try:
+            saved = save_profile(
+                res.profile(
+                    torque_limits=args.torque_limits,
+                    date=datetime.datetime.now(datetime.UTC).date().isoformat(),
+                ),
+                args.save_profile,
+            )
+        except (PhriError, ValueError) as exc:
+            raise UsageError(f"--save-profile: {exc}") from None
     from phri.report import write_analysis_report
 
     if args.window is None and log.meta.get("contact_free") is not None:
@@ -247,8 +375,26 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         f"phri analyze: {len(log)} samples, {res.used} model; wrote {out}/report.html, "
         f"report.md, metrics.json, figures/ in {wall:.1f} s"
     )
+    for w in res.warnings:
+        print(f"  warning: {w}")
     print(f"  calibration window {res.window[0]:g}–{res.window[1]:g} s: {res.window_how}")
     print("  thresholds " + " / ".join(f"{v:.3g}" for v in run.calibration.thresholds) + " N·m")
+    guide = res.gain_guidance
+    if guide is not None:
+        used = guide.at(res.settings["observer_gain"])
+        print(
+            f"  observer gain for a {guide.duration:g} s contact: K_I = {guide.chosen:g} 1/s "
+            "detects one of "
+            + " / ".join(f"{v:.3g}" for v in guide.at(guide.chosen))
+            + " N·m"
+            + (
+                ""
+                if used is None
+                else f" (at the K_I used, {res.settings['observer_gain']:g}: "
+                + " / ".join(f"{v:.3g}" for v in used)
+                + " N·m)"
+            )
+        )
     print(f"  {len(res.detections)} detection(s)")
     for d in res.detections[:10]:
         truth = {True: "", False: " (no contact there)", None: ""}[d.true_contact]
@@ -260,4 +406,6 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
                 f"  {key}: {c.false_detections} false detection(s) and {100 * c.above_rate:.2f} % "
                 f"of samples above threshold in {c.evaluated:.3g} s of contact-free data"
             )
+    if args.save_profile is not None:
+        print(f"  profile written to {saved}")
     return 0

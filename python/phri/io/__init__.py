@@ -13,6 +13,8 @@
   `robot_from_description` reads URDF text (a bag's ``/robot_description``, see
   `read_robot_description`), `urdf_text` writes an arm's URDF, `RobotFrames` places a wrench
   given in a URDF frame (docs/ros.md).
+  `save_profile` and `load_profile` write and read a `RobotProfile` (the model, friction,
+  limits and calibrated thresholds with their provenance).
 
 Parquet and bags need the `io` extra (``pip install 'phri[io]'``: pyarrow, rosbags).
 """
@@ -20,6 +22,7 @@ Parquet and bags need the `io` extra (``pip install 'phri[io]'``: pyarrow, rosba
 from .columns import ColumnMap
 from .jsonable import jsonable, read_json
 from .log import FORMAT, FORMAT_VERSION, Log, load, save
+from .profile import RobotProfile, load_profile, save_profile
 from .readers import log_format, read_log, write_log
 from .robot import PlanarRobot, load_robot, robot_from_toml
 from .robot_log import TORQUE_SIGNALS, RobotLog
@@ -38,8 +41,10 @@ __all__ = [
     "PlanarRobot",
     "RobotFrames",
     "RobotLog",
+    "RobotProfile",
     "jsonable",
     "load",
+    "load_profile",
     "load_robot",
     "log_format",
     "read_bag",
@@ -52,6 +57,7 @@ __all__ = [
     "robot_from_toml",
     "robot_from_urdf",
     "save",
+    "save_profile",
     "urdf_text",
     "write_bag",
     "write_csv",
