@@ -203,6 +203,24 @@ def test_a_tip_frame_turned_in_the_urdf_turns_the_wrench(tmp_path):
     np.testing.assert_allclose(log.force, expected, rtol=0, atol=1e-12)
 
 
+def test_a_description_rooted_at_an_undefined_world_link_places_the_frames(tmp_path):
+    """URDFs as people write them weld the base to a "world" link they never define."""
+    arm = phri.PlanarArm.uniform_rods([0.5, 0.4], [2.0, 1.5], gravity=9.81)
+    weld = (
+        '<joint name="base_weld" type="fixed"><parent link="world"/>'
+        '<child link="base_link"/></joint>\n</robot>'
+    )
+    text = io.urdf_text(arm).replace("</robot>", weld)
+    n = 10
+    q = np.column_stack([np.linspace(-1.0, 1.0, n), np.linspace(0.3, 1.2, n)])
+    f = np.random.default_rng(9).normal(size=(n, 3))
+    plain = io.read_bag(_frames_bag(tmp_path / "plain", arm, q, f, "link0"))
+    welded = io.read_bag(_frames_bag(tmp_path / "welded", arm, q, f, "link0", urdf=text))
+    np.testing.assert_allclose(welded.force, plain.force, rtol=0, atol=1e-12)
+    in_world = io.read_bag(_frames_bag(tmp_path / "world", arm, q, f, "world", urdf=text))
+    np.testing.assert_allclose(in_world.force, f[:, [0, 2]], rtol=0, atol=1e-12)
+
+
 @pytest.mark.parametrize("description", [True, False])
 def test_bags_of_earlier_phri_in_frame_base_read_as_the_plane(tmp_path, description):
     """Earlier phri labelled its wrench "base" and wrote the plane's x and y as x and y."""

@@ -80,15 +80,18 @@ class RobotFrames:
     def __init__(self, text: str, *, source: str) -> None:
         from . import urdf
 
-        links, joints = _with_file(text, source, urdf._parse)
+        links, joints, _drives = _with_file(text, source, urdf._parse)
         self.source = source
         self._rpy = urdf._rpy
         self._parent_of = {j.child: j for j in joints}
-        roots = [name for name in links if name not in self._parent_of]
+        # a root the URDF names only as a joint's parent ("world", as people write them) is
+        # a frame like any other
+        named = list(links) + [j.parent for j in joints if j.parent not in links]
+        roots = list(dict.fromkeys(n for n in named if n not in self._parent_of))
         if len(roots) != 1:
             raise PhriError(f"{source}: expected one root link, found {len(roots)}")
         self.base: str = roots[0]
-        self.links: tuple[str, ...] = tuple(links)
+        self.links: tuple[str, ...] = tuple(dict.fromkeys(named))
         self._paths: dict[str, list[_Step]] = {}
         # the first moving joint: breadth first from the root
         children: dict[str, list] = {}
