@@ -14,24 +14,11 @@
 //! **velocity-scaled** levels, `level_i + gain_i·|qd_i|`, because model errors (friction,
 //! inertia) grow with speed, so a fixed threshold is either blind at rest or noisy in motion.
 
-use crate::dim::{Dim, Dynamic};
+use crate::defaults::{RELEASE_DELAY, RELEASE_FRACTION};
 use crate::error::{
     Error, Result, check_non_negative, check_positive, check_positive_scalar, expand_per_joint,
 };
-
-/// The release level, as a fraction of the threshold, when none is given: hysteresis by
-/// default. Without it a press whose residual rides on the threshold toggled the detection a
-/// median of 23 times (and up to 185) in a sweep; at half the threshold, noise of up to half the
-/// threshold's size cannot end a collision, and one press is one detection.
-pub const RELEASE_FRACTION: f64 = 0.5;
-
-/// How long (s) every residual must stay below its release level before a collision ends, by
-/// default: a press whose residual is as noisy as its threshold (a quantized encoder, the
-/// momentum observer's velocity) dips below half of it for a few ticks at a time, which ended
-/// and restarted the detection a median of 9 times per press with paper-like sensors. The
-/// residual's noise decorrelates within a few milliseconds (1/K_I = 5 ms), so 50 ms below
-/// release is a contact that has ended, not a dip.
-pub const RELEASE_DELAY: f64 = 0.05;
+use crate::model::dim::{Dim, Dynamic};
 
 /// Detector settings, validated.
 #[derive(Debug, Clone, PartialEq)]

@@ -25,10 +25,10 @@
 
 use nalgebra::Matrix3;
 
-use crate::arm::PlanarArm;
-use crate::dynamics::{Workspace, with_model};
 use crate::error::{Error, Result, check_non_negative, check_positive_scalar};
 use crate::model::Model;
+use crate::model::arm::PlanarArm;
+use crate::model::dynamics::{Workspace, with_model};
 
 /// `|l_0 cos q_1| / l_0` below this is singular for the k = 1 model.
 const SINGULAR_COS: f64 = 1e-6;

@@ -29,9 +29,9 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::arm::PlanarArm;
 use crate::controller::{ControllerConfig, Reaction, ResidualKind};
 use crate::error::{Error, Result};
+use crate::model::arm::PlanarArm;
 
 /// A contact spring-damper at a point of the arm.
 #[derive(Debug, Clone, PartialEq)]
@@ -252,7 +252,8 @@ fn loop_matrix(lin: &Linearised, cfg: &ControllerConfig, scale: f64) -> DMatrix<
             let kc = diag(kc) * scale;
             let source = match cfg.residual {
                 ResidualKind::Momentum if cfg.reaction_filter > 0.0 => {
-                    let a = crate::defaults::reaction_filter_coefficient(cfg.reaction_filter, dt);
+                    let a =
+                        crate::control::bound::reaction_filter_coefficient(cfg.reaction_filter, dt);
                     filtered = &sf + (&r_use - &sf) * a;
                     filtered.clone()
                 }

@@ -5,15 +5,15 @@
 //! The laws are written once over any [`Model`] (`*_terms`); the `pub` functions taking a
 //! [`PlanarArm`] and a [`Workspace`] run them on the arm's specialisation.
 
-use nalgebra::{DMatrix, SymmetricEigen};
-
-use crate::arm::PlanarArm;
-use crate::dim::Dim;
-use crate::dynamics::{Workspace, with_model};
-use crate::error::{
-    Error, Result, check_overflow_of_state, check_positive, check_vec, expand_per_joint,
-};
+use crate::error::{Result, check_overflow_of_state, check_positive, check_vec, expand_per_joint};
 use crate::model::Model;
+use crate::model::arm::PlanarArm;
+use crate::model::dim::Dim;
+use crate::model::dynamics::{Workspace, with_model};
+
+pub(crate) mod bound;
+
+pub use bound::{check_momentum_reaction_stability, max_eig_mass_kc};
 
 /// Clamps each torque to `±limit_i`.
 #[inline]
@@ -170,104 +170,6 @@ pub fn impedance_law(
     with_model!(arm, &mut ws.inner, (m, w) => impedance_terms(
         m, w, q, qd, q_d, qd_d, qdd_d, stiffness, damping, inertia, tau_ext_hat, c_qd, g, v, out,
     ))
-}
-
-/// `max_q λ_max(M(q) K_C)`. It is attained at the straight arm, q = 0: in absolute angles
-/// `xᵀ M x = wᵀ (diag(I) + D ∘ cos(θ_a − θ_b)) w` with `w = T x` and D ≥ 0 elementwise, so
-/// `xᵀ M(q) x ≤ |x|ᵀ M(0) |x|` for every q (|w| ≤ T|x| elementwise), and likewise with
-/// `K_C^{1/2}` on both sides (K_C diagonal, positive).
-///
-/// The rotors of drives with positive gear ratios add `Σ_j I_r,j (N_j x_j + w_{j−1})²`, whose
-/// coefficients are non-negative too, so the same argument holds. A negative gear ratio breaks
-/// it; then the bound is `λ_max` of the rigid chain at q = 0 plus that of the (constant) rotor
-/// matrix (Weyl's inequality): safe, no longer exact.
-pub fn max_eig_mass_kc(arm: &PlanarArm, kc: &[f64]) -> f64 {
-    let n = arm.n();
-    let scaled_max = |m: &[f64]| {
-        let mut a = DMatrix::from_row_slice(n, n, m);
-        for i in 0..n {
-            for j in 0..n {
-                a[(i, j)] *= (kc[i] * kc[j]).sqrt();
-            }
-        }
-        SymmetricEigen::new(a).eigenvalues.max()
-    };
-    match arm.drives() {
-        Some(d) if d.gear_ratio.iter().any(|&g| g < 0.0) => {
-            let rigid = arm
-                .without_drives()
-                .mass_matrix(&vec![0.0; n])
-                .expect("zeros are a valid state");
-            scaled_max(&rigid) + scaled_max(&d.mass_matrix())
-        }
-        _ => scaled_max(
-            &arm.mass_matrix(&vec![0.0; n])
-                .expect("zeros are a valid state"),
-        ),
-    }
-}
-
-/// Checks the linearized stability of the momentum-residual reaction (`docs/reaction.md`):
-/// with κ = max_i(k_i) dt, the filter coefficient a of `reaction_filter` (1/s; a = 1 without a
-/// filter, [`crate::defaults::reaction_filter_coefficient`]) and λ = max_q λ_max(M(q) K_C),
-/// `κ (1 + a λ / (2 − a)) < 2`; without a filter this is `κ (1 + λ) < 2`. On failure the
-/// error states the value, the largest stable uniform K_C, and 80 % of it.
-pub fn check_momentum_reaction_stability(
-    arm: &PlanarArm,
-    observer_gain: &[f64],
-    dt: f64,
-    reaction_filter: f64,
-    kc: &[f64],
-) -> Result<()> {
-    let k_max = observer_gain.iter().fold(0.0f64, |a, &b| a.max(b));
-    let lam = max_eig_mass_kc(arm, kc);
-    let a = crate::defaults::reaction_filter_coefficient(reaction_filter, dt);
-    let value = k_max * dt * (1.0 + a * lam / (2.0 - a));
-    if value < 2.0 {
-        return Ok(());
-    }
-    let max_stable = crate::defaults::max_stable_kc(arm, observer_gain, dt, reaction_filter);
-    Err(Error::UnstableReaction {
-        value,
-        max_stable_kc: max_stable,
-        recommended_kc: crate::defaults::MOMENTUM_REACTION_KC_FRACTION * max_stable,
-    })
-}
-
-/// The exact solution of the error-residual reaction's algebraic loop (`docs/reaction.md`):
-/// `tau_ext_hat = (I + M K_C)⁻¹ raw` with `raw = M K_P (q − q_d)`. Since
-/// `I + M K_C = (K_C⁻¹ + M) K_C` and `K_C⁻¹ + M` is SPD, this is an SPD solve; `raw` becomes
-/// the result. The kinematics of q must be in `ws`.
-#[inline]
-pub(crate) fn reaction_estimate_terms<M: Model>(
-    model: &M,
-    ws: &mut M::Workspace,
-    q: &[f64],
-    kc: &[f64],
-    raw: &mut [f64],
-) -> Result<()> {
-    let n = model.dim().n();
-    let (kc, raw) = (&kc[..n], &mut raw[..n]);
-    model
-        .solve_mass_plus_inverse(q, ws, kc, raw)
-        .map_err(|_| Error::Singular { what: "reaction" })?;
-    for i in 0..n {
-        raw[i] /= kc[i];
-    }
-    Ok(())
-}
-
-/// The exact solution of the error-residual reaction's algebraic loop (`docs/reaction.md`):
-/// `tau_ext_hat = (I + M K_C)⁻¹ raw` with `raw = M K_P (q − q_d)`, an SPD solve with
-/// `K_C⁻¹ + M`; `raw` becomes the result. The kinematics of q must be in `ws`.
-pub fn solve_reaction_estimate(
-    arm: &PlanarArm,
-    ws: &mut Workspace,
-    q: &[f64],
-    kc: &[f64],
-    raw: &mut [f64],
-) -> Result<()> {
-    with_model!(arm, &mut ws.inner, (m, w) => reaction_estimate_terms(m, w, q, kc, raw))
 }
 
 /// Computed-torque control (eq. 6) with optional torque limits, as a stand-alone object.

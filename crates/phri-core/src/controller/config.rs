@@ -1,12 +1,12 @@
 //! The controller's settings: which residual, which reaction, the reference it generates, and
 //! [`ControllerConfig`], every setting of the cycle with its validation.
 
-use crate::arm::PlanarArm;
-use crate::contact::EstimatorConfig;
-use crate::control::check_momentum_reaction_stability;
-use crate::detect::DetectorConfig;
+use crate::control::bound::check_momentum_reaction_stability;
+use crate::detection::DetectorConfig;
 use crate::error::{Error, Result, check_non_negative, check_positive, check_positive_scalar};
-use crate::friction::JointFriction;
+use crate::estimation::EstimatorConfig;
+use crate::model::arm::PlanarArm;
+use crate::model::friction::JointFriction;
 
 /// Which residual drives detection, estimation and the reaction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -68,7 +68,7 @@ pub enum Trajectory {
     },
 }
 
-/// Every setting of the cycle. Build with [`crate::defaults::ControllerOptions::resolve`]
+/// Every setting of the cycle. Build with [`super::options::ControllerOptions::resolve`]
 /// (validated, defaults filled in) or start from
 /// [`ControllerConfig::paper`].
 #[derive(Debug, Clone, PartialEq)]
@@ -109,10 +109,10 @@ impl ControllerConfig {
     /// every default of [`crate::defaults`], plus the paper's motor limits
     /// ([`crate::defaults::TORQUE_LIMIT`]).
     pub fn paper(arm: &PlanarArm, residual: ResidualKind, threshold: &[f64]) -> Result<Self> {
-        crate::defaults::ControllerOptions {
+        super::options::ControllerOptions {
             residual: Some(residual),
             threshold: Some(threshold.to_vec()),
-            torque_limit: Some(crate::defaults::paper_pattern(
+            torque_limit: Some(super::options::paper_pattern(
                 arm.n(),
                 crate::defaults::TORQUE_LIMIT,
             )),
@@ -148,13 +148,13 @@ impl ControllerConfig {
         check_positive("kd", &self.kd)?;
         len("observer_gain", &self.observer_gain)?;
         check_positive("observer_gain", &self.observer_gain)?;
-        crate::observer::check_observer_gain("observer_gain", &self.observer_gain, self.dt)?;
+        crate::residuals::check_observer_gain("observer_gain", &self.observer_gain, self.dt)?;
         len("threshold", &self.detector.threshold)?;
         if let Some(l) = &self.torque_limit {
             len("torque_limit", l)?;
             crate::error::check_positive_limit("torque_limit", l)?;
         }
-        crate::observer::check_friction(self.friction.as_ref(), n)?;
+        crate::residuals::check_friction(self.friction.as_ref(), n)?;
         if (self.estimator.dt - self.dt).abs() > 1e-15 * self.dt {
             return Err(Error::Invalid {
                 arg: "estimator.dt",
@@ -189,7 +189,7 @@ impl ControllerConfig {
             }
             Reaction::Brake { rate } => {
                 check_positive_scalar("brake_rate", *rate)?;
-                crate::defaults::check_brake_rate(*rate, self.dt)?;
+                super::options::check_brake_rate(*rate, self.dt)?;
             }
         }
         Ok(())

@@ -8,13 +8,13 @@ use super::reference::Reference;
 use super::residuals::Residuals;
 use super::saturation::Saturation;
 use super::terms::Terms;
-use crate::contact::{ContactEstimate, ContactState};
-use crate::detect::CollisionDetector;
-use crate::dim::Dim;
+use crate::detection::CollisionDetector;
 use crate::error::Result;
+use crate::estimation::{ContactEstimate, ContactState};
 use crate::model::Model;
-use crate::observer::{Momentum, ObserverOptions};
-use crate::signal::TorqueSignal;
+use crate::model::dim::Dim;
+use crate::model::signal::TorqueSignal;
+use crate::residuals::{Momentum, ObserverOptions};
 
 /// The controller's state for one model: each stage owns its own.
 #[derive(Debug, Clone)]
@@ -54,8 +54,9 @@ impl<M: Model> ControllerCore<M> {
         let estimator = ContactState::try_new(cfg.estimator)?;
         let strategy = matches!(cfg.reaction, super::config::Reaction::Strategy { .. });
         let solved_loop = strategy && cfg.residual == ResidualKind::Error;
-        let filter = (strategy && cfg.reaction_filter > 0.0)
-            .then(|| crate::defaults::reaction_filter_coefficient(cfg.reaction_filter, cfg.dt));
+        let filter = (strategy && cfg.reaction_filter > 0.0).then(|| {
+            crate::control::bound::reaction_filter_coefficient(cfg.reaction_filter, cfg.dt)
+        });
         let momentum_filter = filter.filter(|_| cfg.residual == ResidualKind::Momentum);
         // The damping force of the error-based report under its reaction is always added; its
         // velocity low-pass takes the reaction filter's cut-off, or the default one where the
@@ -66,7 +67,7 @@ impl<M: Model> ControllerCore<M> {
             crate::defaults::REACTION_FILTER
         };
         let damping_filter = solved_loop
-            .then(|| crate::defaults::reaction_filter_coefficient(damping_cutoff, cfg.dt));
+            .then(|| crate::control::bound::reaction_filter_coefficient(damping_cutoff, cfg.dt));
         Ok(Self {
             dt: cfg.dt,
             residual_kind: cfg.residual,
@@ -178,21 +179,14 @@ impl<M: Model> ControllerCore<M> {
             self.residuals.solve_engaged(model, &mut self.terms, q, kc);
         }
         if !self.residuals.finite(engaged_solved) {
-            let selected = match self.residual_kind {
-                ResidualKind::Momentum => self.residuals.momentum(),
-                ResidualKind::Error => self.residuals.error.as_ref(),
-            };
-            self.gate.skip(selected);
+            self.gate.skip(self.residuals.selected(self.residual_kind));
             self.fault();
             return;
         }
 
         // Detection on the residual in use. A filtered strategy's estimate τ̄ follows the
         // residual while the collision detected at the previous tick is in progress.
-        let selected = match self.residual_kind {
-            ResidualKind::Momentum => self.residuals.momentum(),
-            ResidualKind::Error => self.residuals.error.as_ref(),
-        };
+        let selected = self.residuals.selected(self.residual_kind);
         let was_active = self.gate.detector.is_active();
         self.reaction
             .update_estimate(selected, self.gate.bias.bias.as_ref(), was_active);

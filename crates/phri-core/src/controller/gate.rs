@@ -25,8 +25,8 @@
 //! peak of the residual (hysteresis on the estimate). `docs/reaction.md` has the mechanism and
 //! the numbers.
 
-use crate::detect::CollisionDetector;
-use crate::dim::Dim;
+use crate::detection::CollisionDetector;
+use crate::model::dim::Dim;
 
 /// The bias of the residual in use, measured at rest over a window (s) with detection off.
 #[derive(Debug, Clone)]

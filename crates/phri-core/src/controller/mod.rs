@@ -17,6 +17,7 @@
 mod config;
 mod cycle;
 mod gate;
+mod options;
 mod reaction;
 mod reference;
 mod residuals;
@@ -25,14 +26,17 @@ mod terms;
 
 pub use config::{ControllerConfig, Reaction, ResidualKind, Trajectory};
 pub(crate) use cycle::ControllerCore;
+pub use options::{
+    ControllerOptions, check_brake_rate, impedance_damping, paper_pattern, reaction_kc,
+};
 pub use reaction::replay_reaction_estimate;
 
-use crate::arm::{PlanarArm, SizedModel};
-use crate::contact::ContactEstimate;
-use crate::detect::{CollisionDetector, DetectorConfig};
+use crate::detection::{CollisionDetector, DetectorConfig};
 use crate::error::{Arg, Error, Result};
+use crate::estimation::ContactEstimate;
+use crate::model::arm::{PlanarArm, SizedModel};
 use crate::model::planar::PlanarModel;
-use crate::specialise::{each_size, map_size, specialised_enum};
+use crate::model::specialise::{each_size, map_size, specialised_enum};
 
 type ControllerOf<D> = ControllerCore<PlanarModel<D>>;
 specialised_enum! {

@@ -20,9 +20,9 @@ use super::config::Reaction;
 use super::reference::Setpoint;
 use super::terms::Terms;
 use crate::control::{computed_torque_terms, impedance_terms};
-use crate::dim::Dim;
-use crate::friction::JointFriction;
 use crate::model::Model;
+use crate::model::dim::Dim;
+use crate::model::friction::JointFriction;
 
 /// The reaction with its per-joint parameters.
 #[derive(Debug, Clone)]
@@ -348,7 +348,7 @@ impl<D: Dim> ReactionStage<D> {
 
 /// One tick of the reaction filter's estimate τ̄ (`estimate`, N·m): towards `residual − bias`
 /// while `engaged`, towards zero otherwise, with coefficient `a`
-/// ([`crate::defaults::reaction_filter_coefficient`]).
+/// ([`crate::control::bound::reaction_filter_coefficient`]).
 #[inline(always)]
 fn estimate_step(a: f64, residual: &[f64], bias: &[f64], engaged: bool, estimate: &mut [f64]) {
     for i in 0..estimate.len() {
@@ -384,7 +384,7 @@ pub fn replay_reaction_estimate(
             ),
         });
     }
-    let a = crate::defaults::reaction_filter_coefficient(reaction_filter, dt);
+    let a = crate::control::bound::reaction_filter_coefficient(reaction_filter, dt);
     let zero = vec![0.0; n];
     let mut state = vec![0.0; n];
     let mut was_active = false;

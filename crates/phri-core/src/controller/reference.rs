@@ -2,7 +2,7 @@
 //! controller's own clock.
 
 use super::config::Trajectory;
-use crate::dim::Dim;
+use crate::model::dim::Dim;
 
 /// A position, velocity and acceleration per joint (rad, rad/s, rad/s²).
 #[derive(Debug, Clone)]

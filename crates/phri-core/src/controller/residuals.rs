@@ -10,12 +10,12 @@
 //! low-passed at the reaction filter's cut-off; the reaction itself keeps the solved estimate,
 //! so the damping it sees is unchanged (`docs/reaction.md`).
 
+use super::config::ResidualKind;
 use super::reference::Setpoint;
 use super::terms::Terms;
-use crate::control::reaction_estimate_terms;
-use crate::dim::Dim;
 use crate::model::Model;
-use crate::observer::{Momentum, error_residual_terms};
+use crate::model::dim::Dim;
+use crate::residuals::{Momentum, error_residual_terms, reaction_estimate_terms};
 
 /// Both residuals (N·m) and the observer's state.
 #[derive(Debug, Clone)]
@@ -50,6 +50,16 @@ impl<D: Dim> Residuals<D> {
     #[inline(always)]
     pub(crate) fn momentum(&self) -> &[f64] {
         self.observer.residual()
+    }
+
+    /// The residual `kind` (N·m) of the last sample: the momentum residual, or the error
+    /// residual (its solved form while the reaction acts on it).
+    #[inline(always)]
+    pub(crate) fn selected(&self, kind: ResidualKind) -> &[f64] {
+        match kind {
+            ResidualKind::Momentum => self.momentum(),
+            ResidualKind::Error => self.error.as_ref(),
+        }
     }
 
     /// `damping_filter`: the coefficient of the damping force's velocity low-pass (None: no

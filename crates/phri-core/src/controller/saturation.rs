@@ -1,6 +1,6 @@
 //! The saturation stage: the motors' torque limits.
 
-use crate::dim::Dim;
+use crate::model::dim::Dim;
 
 /// Per-joint limits (N·m), or none.
 #[derive(Debug, Clone)]

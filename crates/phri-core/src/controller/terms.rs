@@ -1,7 +1,7 @@
 //! The kinematics stage: the configuration-dependent terms of one sample, evaluated once per
 //! tick and shared by the residuals, the estimator and the control laws.
 
-use crate::dim::Dim;
+use crate::model::dim::Dim;
 use crate::model::{Model, Vector};
 
 /// Kinematics and `M q̇`, `C q̇`, `Cᵀ q̇`, `g` at the measured state.

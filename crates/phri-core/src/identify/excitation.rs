@@ -20,8 +20,8 @@
 use nalgebra::DMatrix;
 
 use super::regressor;
-use crate::arm::PlanarArm;
 use crate::error::{Arg, Error, Result, check_finite, check_positive, expand_per_joint};
+use crate::model::arm::PlanarArm;
 
 /// Default base frequency f (Hz): a 10 s period.
 pub const DEFAULT_BASE_FREQUENCY: f64 = 0.1;
@@ -80,7 +80,7 @@ impl FourierConfig {
             acceleration_max: acceleration_max.to_vec(),
             candidates: DEFAULT_CANDIDATES,
             seed: 0,
-            smoothing_velocity: crate::friction::DEFAULT_SMOOTHING_VELOCITY,
+            smoothing_velocity: crate::model::friction::DEFAULT_SMOOTHING_VELOCITY,
             min_speed: super::DEFAULT_MIN_SPEED,
         }
     }

@@ -3,8 +3,8 @@
 //!
 //! With the link lengths known, `tau = Y(q, qd, qdd) π`: linear in the base parameters
 //! `diag_a = I_a + m_a c_a² + l_a² Σ_{k>a} m_k` (kg·m²) and `G_a = m_a c_a + l_a Σ_{k>a} m_k`
-//! (kg·m), which are all the dynamics depend on (`arm.rs`), and in the friction coefficients of
-//! [`JointFriction`] for fixed smoothing and Stribeck velocities (`friction.rs`). `G_0` acts only
+//! (kg·m), which are all the dynamics depend on (`model/arm.rs`), and in the friction coefficients of
+//! [`JointFriction`] for fixed smoothing and Stribeck velocities (`model/friction.rs`). `G_0` acts only
 //! through gravity: with `gravity == 0` it is not identifiable and is left out (2n − 1 base
 //! parameters; 2n with gravity). See `regressor.rs` for the regressor.
 //!
@@ -41,10 +41,10 @@ pub use excitation::{
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::arm::PlanarArm;
 use crate::error::{Arg, Error, Result, check_finite, check_positive, expand_per_joint};
-use crate::friction::JointFriction;
-use crate::signal::TorqueSignal;
+use crate::model::arm::PlanarArm;
+use crate::model::friction::JointFriction;
+use crate::model::signal::TorqueSignal;
 use filter::{Grid, LowPass};
 use regressor::Layout;
 
@@ -132,7 +132,7 @@ impl IdentifyOptions {
             velocity: VelocitySource::Position,
             cutoff_hz: DEFAULT_CUTOFF_HZ,
             filter_order: DEFAULT_FILTER_ORDER,
-            smoothing_velocity: vec![crate::friction::DEFAULT_SMOOTHING_VELOCITY],
+            smoothing_velocity: vec![crate::model::friction::DEFAULT_SMOOTHING_VELOCITY],
             stribeck_velocity: None,
             min_speed: DEFAULT_MIN_SPEED,
             decimation: None,

@@ -9,20 +9,20 @@
 //! ```
 //!
 //! (the mass matrix `δ_ab diag_a + D_ab cos(θ_a − θ_b)` with `D_ab = l_min G_max`, its
-//! Christoffel terms and the gravity torque of `dynamics.rs`), and the joint torques are its
+//! Christoffel terms and the gravity torque of `model/dynamics.rs`), and the joint torques are its
 //! suffix sums `tau_i = Σ_{a≥i} τ^θ_a`. With the lengths known this is linear in
 //! `diag_a = I_a + m_a c_a² + l_a² Σ_{k>a} m_k` and `G_a = m_a c_a + l_a Σ_{k>a} m_k`. `G_0` only
 //! ever appears in the gravity term (`D_ab` uses `G_max(a,b)` with `a ≠ b`, so max ≥ 1): in a
 //! horizontal plane it has no effect on the dynamics and is left out.
 //!
-//! Drives (`arm.rs`) add the constant tridiagonal `R` to the mass matrix in θ. Its diagonal is
+//! Drives (`model/arm.rs`) add the constant tridiagonal `R` to the mass matrix in θ. Its diagonal is
 //! indistinguishable from the links' (it is part of `diag_a`); its off-diagonal
 //! `R_{j−1,j} = I_r,j N_j (1 − N_j)` is not, and with the gear ratios known it gives the rotor
 //! inertia `I_r,j` of every joint j ≥ 1 with `N_j ≠ 1`: one more column, `κ_j α_j` in
 //! `τ^θ_{j−1}` and `κ_j α_{j−1}` in `τ^θ_j` with `κ_j = N_j (1 − N_j)`. Joint 0's rotor turns
 //! with the base, so its inertia only ever adds to `diag_0`.
 
-use crate::friction::basis;
+use crate::model::friction::basis;
 
 /// Layout of the parameter vector: `[diag_0 … diag_{n−1}, G_first … G_{n−1}]`, the rotor
 /// inertias `[I_r,j …]` of the joints in `rotor`, then the friction
@@ -234,7 +234,7 @@ pub(crate) fn assemble(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::arm::PlanarArm;
+    use crate::model::arm::PlanarArm;
 
     /// The regressor times the arm's base parameters is the arm's inverse dynamics, with and
     /// without drives.

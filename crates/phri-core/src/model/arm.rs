@@ -17,7 +17,7 @@
 
 use crate::error::{Error, Result, check_len, check_positive};
 use crate::model::planar::PlanarModel;
-use crate::specialise::{for_size, specialised_enum};
+use crate::model::specialise::{for_size, specialised_enum};
 
 type PlanarModelOf<D> = PlanarModel<D>;
 specialised_enum! {

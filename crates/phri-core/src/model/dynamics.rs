@@ -6,12 +6,12 @@
 //! and write into caller buffers, and the validated, allocating forms the binding exposes.
 //! Each call matches once on the arm's size and runs the code compiled for it.
 
-use crate::arm::{PlanarArm, SizedModel};
-use crate::dim::Dynamic;
 use crate::error::{Error, Result, check_len, check_overflow_of_state};
 use crate::model::Model;
+use crate::model::arm::{PlanarArm, SizedModel};
+use crate::model::dim::Dynamic;
 use crate::model::planar::PlanarWorkspace;
-use crate::specialise::{each_size, map_size, specialised_enum};
+use crate::model::specialise::{each_size, map_size, specialised_enum};
 
 type PlanarWorkspaceOf<D> = PlanarWorkspace<D>;
 specialised_enum! {
@@ -51,11 +51,11 @@ impl Workspace {
 /// Runs `$body` with the arm's model `$m` and the workspace `$w` of the same size.
 macro_rules! with_model {
     ($arm:expr, $ws:expr, ($m:ident, $w:ident) => $body:expr) => {
-        $crate::specialise::each_size_pair!(
+        $crate::model::specialise::each_size_pair!(
             (&$arm.model, $ws),
-            ($crate::arm::SizedModel, $crate::dynamics::SizedWorkspace),
+            ($crate::model::arm::SizedModel, $crate::model::dynamics::SizedWorkspace),
             ($m, $w) => $body,
-            else $crate::specialise::size_mismatch("workspace", $arm.n())
+            else $crate::model::specialise::size_mismatch("workspace", $arm.n())
         )
     };
 }
@@ -63,7 +63,7 @@ pub(crate) use with_model;
 
 /// Explicit closed forms for n = 2 (`docs/dynamics.md`), 0-based names.
 pub mod closed_form2 {
-    use crate::arm::PlanarArm;
+    use crate::model::arm::PlanarArm;
     use crate::model::planar::TwoLink;
 
     fn params(arm: &PlanarArm) -> TwoLink {
@@ -361,7 +361,7 @@ pub(crate) fn forward_dynamics<M: Model>(
     scratch: &mut [f64],
     qdd: &mut [f64],
 ) -> Result<()> {
-    use crate::dim::Dim;
+    use crate::model::dim::Dim;
     let n = model.dim().n();
     let (tau, scratch, qdd) = (&tau[..n], &mut scratch[..n], &mut qdd[..n]);
     // qdd ← C qd (ct into scratch, unused here), then rhs = tau − C qd − g.

@@ -4,10 +4,10 @@
 //! link; a point "at distance d on link k" is `o_k + d·x_k`. A point Jacobian has rows
 //! `(vx, vy, omega_z)`. The formulas are in `model/planar.rs`; these are the arm's slice API.
 
-use crate::arm::PlanarArm;
-use crate::dynamics::{Workspace, with_model};
 use crate::error::{Result, check_len, check_overflow_of_state};
 use crate::model::Model;
+use crate::model::arm::PlanarArm;
+use crate::model::dynamics::{Workspace, with_model};
 
 impl PlanarArm {
     /// Computes the cosines and sines of the absolute link angles `theta_a = q_0 + ... + q_a`

@@ -13,12 +13,25 @@
 //! describes how.
 //!
 //! The one implementation is the rigid planar chain, [`planar::PlanarModel`].
+//!
+//! The room of the model, the lowest layer above the errors and the defaults: the number of
+//! joints as a type (`dim.rs`) and the compiled sizes (`specialise.rs`), the chain's kernels
+//! (`planar.rs`, `linalg.rs`), the validated arm (`arm.rs`) with its slice API (`dynamics.rs`,
+//! `kinematics.rs`), joint friction (`friction.rs`) and what a torque sample means
+//! (`signal.rs`). Nothing here uses a layer above.
 
+pub(crate) mod arm;
+pub(crate) mod dim;
+pub(crate) mod dynamics;
+pub(crate) mod friction;
+pub(crate) mod kinematics;
 pub(crate) mod linalg;
 pub(crate) mod planar;
+pub(crate) mod signal;
+pub(crate) mod specialise;
 
-use crate::dim::Dim;
 use crate::error::Result;
+use crate::model::dim::Dim;
 
 /// A vector of one value per joint of the model `M`.
 pub(crate) type Vector<M> = <<M as Model>::Dim as Dim>::Vector;
@@ -37,7 +50,7 @@ pub(crate) trait Model: Clone + std::fmt::Debug + Send + Sync {
 
     /// The number of joints.
     fn dim(&self) -> Self::Dim;
-    /// A workspace for this model (allocates for [`crate::dim::Dynamic`] only).
+    /// A workspace for this model (allocates for [`crate::model::dim::Dynamic`] only).
     fn workspace(&self) -> Self::Workspace;
 
     // --- kinematics ------------------------------------------------------------------------

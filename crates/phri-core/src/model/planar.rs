@@ -20,15 +20,15 @@
 //!
 //! Two joints take the same absolute-angle formulas written out, reading `cos q_1` and
 //! `sin q_1` from the absolute angles (no extra trigonometry); the general code serves every
-//! other size. For a [`Fixed`](crate::dim::Fixed) size the branch on `n` is resolved when the
+//! other size. For a [`Fixed`](crate::model::dim::Fixed) size the branch on `n` is resolved when the
 //! code is compiled.
 
 use super::Model;
 use super::linalg::{
     cholesky_solve_in_place, prefix_sum, suffix_sum, suffix_sum_2d, symmetrize_upper,
 };
-use crate::dim::Dim;
 use crate::error::{Error, Result};
+use crate::model::dim::Dim;
 
 /// The constants of a planar chain of `D` links (SI units).
 #[derive(Debug, Clone, PartialEq)]
@@ -195,7 +195,7 @@ impl<D: Dim> PlanarModel<D> {
         com: &[f64],
         inertias: &[f64],
         gravity: f64,
-        drives: Option<&crate::arm::Drives>,
+        drives: Option<&crate::model::arm::Drives>,
     ) -> Self {
         let n = dim.n();
         let mut g_coef = dim.vector();

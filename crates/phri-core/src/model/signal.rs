@@ -1,5 +1,5 @@
 //! What a torque sample means: the one convention shared by the observer
-//! (`observer.rs`, `docs/residuals.md`) and the identification (`identify.rs`).
+//! (`residuals/momentum.rs`, `docs/residuals.md`) and the identification (`identify/`).
 
 use crate::error::{Error, Result};
 

@@ -8,8 +8,8 @@
 //!
 //! The list of sizes is written in the macros below and nowhere else.
 //!
-//! [`Fixed<N>`]: crate::dim::Fixed
-//! [`Dynamic`]: crate::dim::Dynamic
+//! [`Fixed<N>`]: crate::model::dim::Fixed
+//! [`Dynamic`]: crate::model::dim::Dynamic
 
 /// `enum Name { N1(T<Fixed<1>>), …, N8(T<Fixed<8>>), Dyn(T<Dynamic>) }` for a type alias
 /// `T<D: Dim>`.
@@ -20,15 +20,15 @@ macro_rules! specialised_enum {
         // would add an indirection to every access of the 1 kHz path.
         #[allow(clippy::large_enum_variant)]
         $vis enum $name {
-            N1($alias<$crate::dim::Fixed<1>>),
-            N2($alias<$crate::dim::Fixed<2>>),
-            N3($alias<$crate::dim::Fixed<3>>),
-            N4($alias<$crate::dim::Fixed<4>>),
-            N5($alias<$crate::dim::Fixed<5>>),
-            N6($alias<$crate::dim::Fixed<6>>),
-            N7($alias<$crate::dim::Fixed<7>>),
-            N8($alias<$crate::dim::Fixed<8>>),
-            Dyn($alias<$crate::dim::Dynamic>),
+            N1($alias<$crate::model::dim::Fixed<1>>),
+            N2($alias<$crate::model::dim::Fixed<2>>),
+            N3($alias<$crate::model::dim::Fixed<3>>),
+            N4($alias<$crate::model::dim::Fixed<4>>),
+            N5($alias<$crate::model::dim::Fixed<5>>),
+            N6($alias<$crate::model::dim::Fixed<6>>),
+            N7($alias<$crate::model::dim::Fixed<7>>),
+            N8($alias<$crate::model::dim::Fixed<8>>),
+            Dyn($alias<$crate::model::dim::Dynamic>),
         }
     };
 }
@@ -40,39 +40,39 @@ macro_rules! for_size {
         type Sized_ = $name;
         match $n {
             1 => {
-                let $dim = $crate::dim::Fixed::<1>;
+                let $dim = $crate::model::dim::Fixed::<1>;
                 Sized_::N1($body)
             }
             2 => {
-                let $dim = $crate::dim::Fixed::<2>;
+                let $dim = $crate::model::dim::Fixed::<2>;
                 Sized_::N2($body)
             }
             3 => {
-                let $dim = $crate::dim::Fixed::<3>;
+                let $dim = $crate::model::dim::Fixed::<3>;
                 Sized_::N3($body)
             }
             4 => {
-                let $dim = $crate::dim::Fixed::<4>;
+                let $dim = $crate::model::dim::Fixed::<4>;
                 Sized_::N4($body)
             }
             5 => {
-                let $dim = $crate::dim::Fixed::<5>;
+                let $dim = $crate::model::dim::Fixed::<5>;
                 Sized_::N5($body)
             }
             6 => {
-                let $dim = $crate::dim::Fixed::<6>;
+                let $dim = $crate::model::dim::Fixed::<6>;
                 Sized_::N6($body)
             }
             7 => {
-                let $dim = $crate::dim::Fixed::<7>;
+                let $dim = $crate::model::dim::Fixed::<7>;
                 Sized_::N7($body)
             }
             8 => {
-                let $dim = $crate::dim::Fixed::<8>;
+                let $dim = $crate::model::dim::Fixed::<8>;
                 Sized_::N8($body)
             }
             n => {
-                let $dim = $crate::dim::Dynamic(n);
+                let $dim = $crate::model::dim::Dynamic(n);
                 Sized_::Dyn($body)
             }
         }
@@ -82,7 +82,7 @@ macro_rules! for_size {
 /// Runs `$body` with `$x` bound to the value inside whichever variant `$value` is.
 macro_rules! each_size {
     ($value:expr, $name:path, $x:ident => $body:expr) => {
-        $crate::specialise::each_size!(@arms $value, $name, $x, $body; N1 N2 N3 N4 N5 N6 N7 N8 Dyn)
+        $crate::model::specialise::each_size!(@arms $value, $name, $x, $body; N1 N2 N3 N4 N5 N6 N7 N8 Dyn)
     };
     (@arms $value:expr, $name:path, $x:ident, $body:expr; $($v:ident)*) => {{
         type Sized_ = $name;
@@ -95,7 +95,7 @@ macro_rules! each_size {
 /// Maps each variant of `$from` to the same variant of `$to`.
 macro_rules! map_size {
     ($value:expr, $from:path => $to:path, $x:ident => $body:expr) => {
-        $crate::specialise::map_size!(@arms $value, $from, $to, $x, $body; N1 N2 N3 N4 N5 N6 N7 N8 Dyn)
+        $crate::model::specialise::map_size!(@arms $value, $from, $to, $x, $body; N1 N2 N3 N4 N5 N6 N7 N8 Dyn)
     };
     (@arms $value:expr, $from:path, $to:path, $x:ident, $body:expr; $($v:ident)*) => {{
         type From_ = $from;
@@ -110,7 +110,7 @@ macro_rules! map_size {
 /// mixing an arm with another arm's workspace).
 macro_rules! each_size_pair {
     (($a:expr, $b:expr), ($ea:path, $eb:path), ($x:ident, $y:ident) => $body:expr, else $mismatch:expr) => {
-        $crate::specialise::each_size_pair!(@arms ($a, $b), ($ea, $eb), ($x, $y), $body, $mismatch;
+        $crate::model::specialise::each_size_pair!(@arms ($a, $b), ($ea, $eb), ($x, $y), $body, $mismatch;
             N1 N2 N3 N4 N5 N6 N7 N8 Dyn)
     };
     (@arms ($a:expr, $b:expr), ($ea:path, $eb:path), ($x:ident, $y:ident), $body:expr, $mismatch:expr;
@@ -129,7 +129,7 @@ macro_rules! each_size_pair {
 macro_rules! each_size_triple {
     (($a:expr, $b:expr, $c:expr), ($ea:path, $eb:path, $ec:path), ($x:ident, $y:ident, $z:ident) => $body:expr,
         else $mismatch:expr) => {
-        $crate::specialise::each_size_triple!(@arms ($a, $b, $c), ($ea, $eb, $ec), ($x, $y, $z), $body,
+        $crate::model::specialise::each_size_triple!(@arms ($a, $b, $c), ($ea, $eb, $ec), ($x, $y, $z), $body,
             $mismatch; N1 N2 N3 N4 N5 N6 N7 N8 Dyn)
     };
     (@arms ($a:expr, $b:expr, $c:expr), ($ea:path, $eb:path, $ec:path), ($x:ident, $y:ident, $z:ident),

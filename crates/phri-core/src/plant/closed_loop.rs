@@ -5,12 +5,12 @@
 //! what benchmarks and property tests hammer, so the loop itself allocates nothing (the log is
 //! sized up front) and runs the code compiled for the arm's size, chosen once per call.
 
-use crate::contact::ContactEstimate;
 use crate::controller::{Controller, ControllerCore, SizedController};
 use crate::error::{Error, Result, check_finite, try_capacity};
+use crate::estimation::ContactEstimate;
 use crate::model::Model;
+use crate::model::specialise::{each_size_pair, size_mismatch};
 use crate::plant::{Plant, PlantCore, PointForce, SizedPlant};
-use crate::specialise::{each_size_pair, size_mismatch};
 
 /// The contact force applied to the plant during the run.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -8,13 +8,15 @@
 //! four; first order, symplectic) is available for large sweeps where the plant's own accuracy
 //! matters less than speed, and for comparing with other codes that step that way.
 
-use crate::arm::{PlanarArm, SizedModel};
-use crate::dim::Dim;
-use crate::dynamics::forward_dynamics;
 use crate::error::{Error, Result, check_finite, check_positive_scalar, try_capacity};
+use crate::model::arm::{PlanarArm, SizedModel};
+use crate::model::dim::Dim;
+use crate::model::dynamics::forward_dynamics;
 use crate::model::planar::PlanarModel;
+use crate::model::specialise::{each_size, map_size, specialised_enum};
 use crate::model::{Model, Vector};
-use crate::specialise::{each_size, map_size, specialised_enum};
+
+pub(crate) mod closed_loop;
 
 /// A force applied at a fixed distance along a link (frames of `docs/conventions.md`).
 #[derive(Debug, Clone, Copy, PartialEq)]

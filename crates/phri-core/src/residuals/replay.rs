@@ -1,12 +1,181 @@
-//! Detection, isolation and the contact estimate over a whole recorded residual: the
-//! controller's gate and estimate stages (`controller/cycle.rs`) run on a log, for analysing a
-//! recorded run offline (`docs/detection.md`, `docs/contact-estimation.md`).
+//! Residuals and what follows them over a whole recorded log, for analysing a recorded run
+//! offline: the momentum observer ([`replay_observer`], [`replay_observer_with`]), and the
+//! controller's gate and estimate stages (`controller/cycle.rs`) over a recorded residual
+//! ([`replay_contact`]; `docs/detection.md`, `docs/contact-estimation.md`).
 
-use crate::arm::PlanarArm;
-use crate::contact::{ContactEstimate, ContactEstimator};
-use crate::detect::CollisionDetector;
-use crate::dynamics::Workspace;
-use crate::error::{Error, Result, check_finite};
+use super::momentum::{Momentum, ObserverOptions, check_observer_gain};
+use super::observer::ObserverCore;
+use crate::detection::CollisionDetector;
+use crate::error::{Error, Result, all_finite, check_finite, check_positive, expand_per_joint};
+use crate::estimation::{ContactEstimate, ContactEstimator};
+use crate::model::Model;
+use crate::model::arm::{PlanarArm, SizedModel};
+use crate::model::dim::Dim;
+use crate::model::dynamics::Workspace;
+use crate::model::signal::TorqueSignal;
+use crate::model::specialise::each_size;
+
+/// The sample times of a log: a fixed period or one time stamp per sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Sampling<'a> {
+    /// Every sample `dt` s after the previous one (> 0).
+    Period(f64),
+    /// The time of every sample (s): T values, finite, strictly increasing.
+    Times(&'a [f64]),
+}
+
+/// Runs the observer over a whole log: `q`, `qd`, `tau` are T×n row-major, `tau[k]` the torque
+/// applied from sample k to k+1. Returns r (T×n), `r[0] = 0` (the observer starts at sample 0).
+pub fn replay_observer(
+    arm: &PlanarArm,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+    gain: &[f64],
+    dt: f64,
+) -> Result<Vec<f64>> {
+    replay_observer_with(
+        arm,
+        q,
+        qd,
+        tau,
+        gain,
+        Sampling::Period(dt),
+        &ObserverOptions::default(),
+    )
+}
+
+/// Runs the observer over a whole log (`q`, `qd`, `tau` T×n row-major) sampled as `sampling`
+/// says, with the torque convention and friction of `options`: with a held torque `tau[k]` is
+/// applied from sample k to k+1, with a sampled one it is the torque at sample k. Returns r
+/// (T×n), `r[0] = 0` (the observer starts at sample 0).
+pub fn replay_observer_with(
+    arm: &PlanarArm,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+    gain: &[f64],
+    sampling: Sampling<'_>,
+    options: &ObserverOptions,
+) -> Result<Vec<f64>> {
+    let n = arm.n();
+    // Validates the gains and the period first (the order of the checks is part of the API).
+    match sampling {
+        Sampling::Period(dt) => {
+            ObserverCore::try_new(arm, gain, dt)?;
+        }
+        // An irregular log is not refused for a long gap (K_I·dt ≥ 2 over one step): a
+        // residual that diverges is refused below.
+        Sampling::Times(_) => {
+            check_positive("gain", &expand_per_joint("gain", gain, n)?)?;
+        }
+    }
+    options.check(n)?;
+    if q.len() % n != 0 || q.is_empty() {
+        return Err(Error::Invalid {
+            arg: "q",
+            reason: format!("expected a T×{n} array with T ≥ 1, got {} values", q.len()),
+        });
+    }
+    for (name, v) in [("qd", qd), ("tau", tau)] {
+        if v.len() != q.len() {
+            return Err(Error::Length {
+                arg: name,
+                expected: q.len(),
+                got: v.len(),
+            });
+        }
+    }
+    if let Sampling::Times(t) = sampling {
+        check_times(t, q.len() / n)?;
+    }
+    check_finite("q", q)?;
+    check_finite("qd", qd)?;
+    check_finite("tau", tau)?;
+    let mut out = crate::error::try_buffer("q", "the residual log", q.len())?;
+    each_size!(&arm.model, SizedModel, m => {
+        replay(m, q, qd, tau, gain, sampling, options, &mut out)
+    })?;
+    if let Sampling::Times(t) = sampling
+        && !all_finite(&out)
+    {
+        // A residual that diverged over irregular samples: blame the gain when a step was too
+        // long for it (the bound a fixed period checks at construction).
+        let longest = t.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+        check_observer_gain("gain", &expand_per_joint("gain", gain, n)?, longest)?;
+    }
+    crate::error::check_overflow_of_state(
+        "the momentum residual",
+        &out,
+        &[("q", q)],
+        &[("qd", qd), ("tau", tau)],
+    )?;
+    Ok(out)
+}
+
+/// `time`: `steps` values, finite, strictly increasing.
+fn check_times(t: &[f64], steps: usize) -> Result<()> {
+    if t.len() != steps {
+        return Err(Error::Length {
+            arg: "time",
+            expected: steps,
+            got: t.len(),
+        });
+    }
+    check_finite("time", t)?;
+    if let Some(k) = (1..t.len()).find(|&k| !(t[k] > t[k - 1])) {
+        return Err(Error::Invalid {
+            arg: "time",
+            reason: format!(
+                "must be strictly increasing: time[{k}] = {} after time[{}] = {}",
+                t[k],
+                k - 1,
+                t[k - 1]
+            ),
+        });
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn replay<M: Model>(
+    model: &M,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+    gain: &[f64],
+    sampling: Sampling<'_>,
+    options: &ObserverOptions,
+    out: &mut [f64],
+) -> Result<()> {
+    let n = model.dim().n();
+    let period = match sampling {
+        Sampling::Period(dt) => dt,
+        Sampling::Times(_) => 1.0,
+    };
+    let mut obs = Momentum::try_with(model.dim(), gain, period, options.clone())?;
+    let mut ws = model.workspace();
+    let sampled = options.torque == TorqueSignal::Sampled;
+    model.update_kinematics(&q[..n], &mut ws);
+    obs.reset(model, &mut ws, &qd[..n], Some(&tau[..n]));
+    for k in 1..q.len() / n {
+        let row = k * n..(k + 1) * n;
+        let dt = match sampling {
+            Sampling::Period(dt) => dt,
+            Sampling::Times(t) => t[k] - t[k - 1],
+        };
+        // Held: the torque of the period that ended at sample k; sampled: the sample at k.
+        let tau_k = if sampled {
+            &tau[row.clone()]
+        } else {
+            &tau[(k - 1) * n..k * n]
+        };
+        model.update_kinematics(&q[row.clone()], &mut ws);
+        obs.update(model, &mut ws, &qd[row.clone()], tau_k, dt);
+        out[row].copy_from_slice(obs.residual());
+    }
+    Ok(())
+}
 
 /// Every tick of a replayed detection and estimate (T values per signal; 2-vectors T×2
 /// row-major).
