@@ -101,9 +101,9 @@ def test_python_circle_and_upward_import(layers, tmp_path):
     circles = [p for p in problems if "import circle" in p]
     assert len(circles) == 1 and "(report, sim)" in circles[0]
     assert any("upward import sim → report (sim/loop.py:2)" in p for p in problems)
-    # io → sim is the one named exception: reported on stdout, not refused.
-    assert not any("io → sim" in p for p in problems)
+    # io → sim is an upward arrow like the other: refused, naming where it is.
+    assert any("upward import io → sim (io/__init__.py:4)" in p for p in problems)
 
 
-def test_one_named_exception(layers):
-    assert list(layers.ALLOWED) == [("io", "sim")]
+def test_no_named_exceptions_remain(layers):
+    assert layers.ALLOWED == {}

@@ -41,12 +41,8 @@ FLOORS: tuple[tuple[str, ...], ...] = (
     ("core",),
 )
 
-#: Known upward arrows, each with why it is still there: reported, not refused.
-ALLOWED: dict[tuple[str, str], str] = {
-    # io/robot.py builds a robot file's description with sim.config and sim.parsing; the
-    # robot-file schema is moving below sim, which removes this arrow.
-    ("io", "sim"): "io/robot.py reads a robot file through phri.sim.config and phri.sim.parsing",
-}
+#: Known upward arrows, each with why it is still there: reported, not refused (none today).
+ALLOWED: dict[tuple[str, str], str] = {}
 
 Graph = dict[str, dict[str, str]]  # module -> {imported module: where (file:line)}
 
