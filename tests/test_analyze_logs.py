@@ -395,6 +395,19 @@ def test_a_noisy_force_sensor_marks_contact_above_its_noise_only(logs):
     assert detected(res) >= len(PULSES) - 1  # the first stretch ends before the first pulse
 
 
+@pytest.mark.parametrize("noise", [0.0, 0.05])
+def test_a_log_mostly_in_contact_still_marks_its_contact(logs, noise):
+    """The noise floor is read off the quiet samples, not the median of a log in contact."""
+    rng = np.random.default_rng(6)
+    log = logs["pulsed"]
+    t = log.t
+    held = (t > 0.1 * t[-1]) & (t < 0.9 * t[-1])  # 80 % of the log pressed at 10 N
+    force = np.column_stack([10.0 * held, np.zeros(len(t))])
+    force = force + rng.normal(0.0, noise, (len(t), 2))
+    pressed = io.RobotLog(t=t, q=log.q, qd=None, tau=log.tau, torque="held", force=force)
+    np.testing.assert_array_equal(pressed.contact, held)
+
+
 def _excitation_log(bang: bool) -> io.RobotLog:
     """An exciting Fourier motion with the model's torques (2^14-count encoder, 10 mN·m of
     noise); `bang`: joint 1's torque replaced by ±5 N·m switching at 0.7 Hz, which its motion

@@ -50,14 +50,17 @@ def test_a_bag_phri_wrote_gives_the_simulations_detections(tmp_path, held_run, n
     assert len(onsets) >= 1
     assert len(got) == len(onsets)
     dt = float(np.median(np.diff(t)))
-    for k, d in zip(onsets, got, strict=True):
+    ends = np.flatnonzero(np.diff(np.asarray(run.detected, dtype=np.int8)) == -1)
+    for k, end, d in zip(onsets, ends, got, strict=True):
+        # judged at the recording controller's levels: the same samples, start and release
         assert abs(d["start"] - t[k]) <= dt + 1e-9, (d["start"], t[k])
+        assert abs(d["end"] - t[end]) <= dt + 1e-9, (d["end"], t[end])
         assert d["link"] == int(run.detected_link[k])
-    # the calibration window the bag carried ends at the first true contact
+    assert metrics["settings"]["levels"] == "recorded"
+    assert "recorded the log" in metrics["calibration_window"]["how"]
+    # the bag carries the window where its free part ends: the first true contact
     first = float(t[np.argmax(run.contact_link >= 0)])
-    window = metrics["calibration_window"]
-    assert window["start"] == 0.0 and abs(window["end"] - first) < 1e-9
-    assert "the bag's contact-free part" in window["how"]
+    assert io.read_log(bag).meta["contact_free"] == [0.0, pytest.approx(first, abs=1e-9)]
 
     log = io.read_log(bag)
     # the force topic is found by itself and is the sensor's force, in phri's plane
@@ -322,5 +325,6 @@ def test_the_round_trip_of_docs_ros_runs_as_written(tmp_path, monkeypatch, held_
         assert main(argv[1:]) == 0, argv
     capsys.readouterr()
     (d,) = json.loads((tmp_path / "rep" / "metrics.json").read_text())["detections"]
-    stated = re.search(r"\((\d\.\d{3}) s, link (\d)", page)
-    assert f"{d['start']:.3f}" == stated.group(1) and d["link"] == int(stated.group(2))
+    stated = re.search(r"\((\d\.\d{3})–(\d\.\d{3}) s, link (\d)", page)
+    assert (f"{d['start']:.3f}", f"{d['end']:.3f}") == stated.group(1, 2)
+    assert d["link"] == int(stated.group(3))

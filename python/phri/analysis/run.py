@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -337,6 +338,7 @@ def analyze(
     force_calibration: bool = False,
     profile: RobotProfile | None = None,
     contact_duration: float = GUIDE_DURATION,
+    levels: Mapping[str, Any] | None = None,
 ) -> AnalysisResult:
     """Replays, calibrates, detects and estimates on a recorded log (see the module).
 
@@ -361,6 +363,10 @@ def analyze(
             contact-free window); `log` is then judged as a whole.
         force_calibration: calibrate even where the window looks like contact (a residual
             step, `contact_suspects`; a warning in `warnings`) instead of refusing.
+        levels: the detection levels of the controller that recorded the log (a momentum
+            residual: ``log.meta["detector"]`` of a bag phri wrote, `phri.io.detector_levels`):
+            they judge the log instead of a calibration, their observer gain is the default
+            `gain`, and the false alarms are counted over the whole contact-free part.
         profile: a robot profile (`phri.io.load_profile`): its model, friction, bias and
             thresholds are used as they are (no identification, no calibration).
         contact_duration: the duration (s) of the smallest contact to detect, which the
@@ -407,8 +413,12 @@ def analyze(
     if not (0.0 < release_fraction <= 1.0):
         raise PhriError(f"release_fraction: must be in (0, 1], got {release_fraction}")
     defaults = phri.Controller(arm).settings
+    if levels is not None:
+        levels = _recorded_levels(levels, profile, arm.n)
     if gain is None:
         gain = profile.observer_gain if profile is not None else None
+        if levels is not None:
+            gain = levels["observer_gain"][0]
         gain = DEFAULT_GAIN if gain is None else gain
     k_i = np.asarray(gain, dtype=np.float64)
     if not (k_i.ndim == 0 and math.isfinite(float(k_i)) and float(k_i) > 0.0):
@@ -428,6 +438,13 @@ def analyze(
     if profile is not None:
         (start, end) = profile.window
         how = f"the profile's ({profile.source}): {profile.provenance_line()}"
+    elif levels is not None:
+        # nothing is calibrated; a contact-free window, if there is one, guides the gain
+        try:
+            (start, end), _ = choose_window(ct, cal_log.contact, window)
+        except PhriError:
+            start = end = float(ct[0])
+        how = "none: the levels of the controller that recorded the log (its phri.detector)"
     else:
         (start, end), how = choose_window(ct, cal_log.contact, window)
         if separate:
@@ -440,7 +457,7 @@ def analyze(
     free = contact_free(t, contact, CONTACT_MARGIN)
     if free is None:
         evaluation = None
-    elif separate or profile is not None:
+    elif separate or profile is not None or levels is not None:
         evaluation = free & span
     else:
         evaluation = free & ~inside & span
@@ -487,6 +504,15 @@ def analyze(
         )
         if profile is not None:
             cal = _profile_calibration(profile, factor)
+        elif levels is not None:
+            cal = LogCalibration(
+                window=(start, end),
+                bias=np.zeros(arm.n),
+                peaks=np.full(arm.n, math.nan),
+                thresholds=np.asarray(levels["threshold"]),
+                release=np.asarray(levels["release"]),
+                factor=math.nan,
+            )
         else:
             r_cal = r
             if separate:
@@ -532,7 +558,7 @@ def analyze(
         _false_alarms(cal, t, r, replay["active"], evaluation)
         if evaluation is not None and evaluation.any():
             rms_mask = evaluation
-        elif separate or profile is not None:
+        elif separate or profile is not None or levels is not None:
             rms_mask = span
         else:
             rms_mask = inside
@@ -542,7 +568,7 @@ def analyze(
 
     run = runs[used]
     guidance = None
-    if profile is None:
+    if profile is None and end > start:
         clock = time.perf_counter()
         guidance = gain_guidance(
             run.arm,
@@ -595,6 +621,10 @@ def analyze(
         "contact_margin_s": CONTACT_MARGIN,
         "calibrated_on": cal_log.source,
         "force_calibration": force_calibration,
+        # where the detection levels came from
+        "levels": "profile"
+        if profile is not None
+        else ("recorded" if levels is not None else "calibrated"),
     }
     return AnalysisResult(
         log=log,
@@ -615,6 +645,25 @@ def analyze(
         warnings=warnings,
         gain_guidance=guidance,
     )
+
+
+def _recorded_levels(
+    levels: Mapping[str, Any], profile: RobotProfile | None, n: int
+) -> dict[str, Any]:
+    """`levels` checked for `analyze`: a momentum residual, n joints, one observer gain."""
+    from phri.io import detector_levels
+
+    if profile is not None:
+        raise PhriError("levels: a profile holds its own levels; give one or the other")
+    out = detector_levels(dict(levels), n, "levels")
+    if out["residual"] != "momentum":
+        raise PhriError(
+            f"levels: the recording controller's residual is {out['residual']!r}; the analysis "
+            "replays the momentum observer, so it calibrates instead (give no levels)"
+        )
+    if len(set(out["observer_gain"])) != 1:
+        raise PhriError("levels.observer_gain: differs per joint; the analysis takes one (gain=)")
+    return out
 
 
 def _profile_calibration(profile: RobotProfile, factor: float) -> LogCalibration:

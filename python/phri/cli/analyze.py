@@ -288,6 +288,16 @@ def _pair(value: Any) -> tuple[float, float] | None:
     return None if value is None else (float(value[0]), float(value[1]))
 
 
+def _recorded_levels(args: argparse.Namespace, log: Any) -> Any:
+    """The levels the recording controller judged with (a bag phri wrote carries them), used
+    when nothing asks for a calibration or a profile and they are of a momentum residual."""
+    levels = log.meta.get("detector")
+    asked = (args.window, args.calibrate_on, args.profile)
+    if levels is None or args.identify or any(a is not None for a in asked):
+        return None
+    return levels if levels.get("residual") == "momentum" else None
+
+
 def _calibration_log(args: argparse.Namespace, robot: Any) -> Any:
     """The --calibrate-on log (None without it)."""
     from phri import PhriError
@@ -327,6 +337,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
             force_calibration=args.force_calibration,
             profile=profile,
             contact_duration=args.contact_duration,
+            levels=_recorded_levels(args, log),
         )
     except PhriError as exc:
         # A gain the log's sampling cannot take (K_I·dt ≥ 2), a window outside the log: name
@@ -355,7 +366,8 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
             raise UsageError(f"--save-profile: {exc}") from None
     from phri.report import write_analysis_report
 
-    if args.window is None and log.meta.get("contact_free") is not None:
+    recorded = res.settings.get("levels") == "recorded"
+    if args.window is None and log.meta.get("contact_free") is not None and not recorded:
         import dataclasses
 
         res = dataclasses.replace(
@@ -377,8 +389,12 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     )
     for w in res.warnings:
         print(f"  warning: {w}")
-    print(f"  calibration window {res.window[0]:g}–{res.window[1]:g} s: {res.window_how}")
-    print("  thresholds " + " / ".join(f"{v:.3g}" for v in run.calibration.thresholds) + " N·m")
+    levels = " / ".join(f"{v:.3g}" for v in run.calibration.thresholds) + " N·m"
+    if recorded:
+        print(f"  thresholds {levels}: the recording controller's own (the bag's phri.detector)")
+    else:
+        print(f"  calibration window {res.window[0]:g}–{res.window[1]:g} s: {res.window_how}")
+        print(f"  thresholds {levels}")
     guide = res.gain_guidance
     if guide is not None:
         used = guide.at(res.settings["observer_gain"])

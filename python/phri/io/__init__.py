@@ -27,7 +27,7 @@ from .readers import log_format, read_log, write_log
 from .robot import PlanarRobot, load_robot, robot_from_toml
 from .robot_log import TORQUE_SIGNALS, RobotLog
 from .ros_frames import RobotFrames, robot_from_description
-from .rosbag import read_bag, read_robot_description, write_bag
+from .rosbag import detector_levels, read_bag, read_robot_description, write_bag
 from .tables import read_csv, read_parquet, write_csv, write_parquet
 from .urdf import robot_from_urdf
 from .urdf_writer import urdf_text
@@ -42,6 +42,7 @@ __all__ = [
     "RobotFrames",
     "RobotLog",
     "RobotProfile",
+    "detector_levels",
     "jsonable",
     "load",
     "load_profile",

@@ -210,17 +210,23 @@ class RobotLog:
 
     @property
     def force_floor(self) -> float:
-        """The force magnitude (N) above which the measured force means contact: the
-        magnitude's median plus `FORCE_NOISE_SIGMA` robust deviations (1.4826 × the median
-        absolute deviation), at least 1e-9 N. A sensor reading exact zeros off contact gets
-        1e-9 N; a noisy one its noise band (the log must be mostly contact-free). NaN without
-        a force."""
+        """The force magnitude (N) above which the measured force means contact: the level off
+        contact (the median magnitude of the quietest tenth of the samples) plus
+        `FORCE_NOISE_SIGMA` times the noise (per axis, 1.4826 × the median absolute deviation
+        of the sample-to-sample steps over √2, a contact force being smooth at the sampling
+        rate), at least 1e-9 N. A sensor reading exact zeros off contact gets 1e-9 N; a noisy
+        one its noise band, however much of the log is in contact (a tenth of it free
+        suffices). NaN without a force."""
         if self.force is None:
             return math.nan
         f = np.hypot(self.force[:, 0], self.force[:, 1])
-        centre = float(np.median(f))
-        spread = 1.4826 * float(np.median(np.abs(f - centre)))
-        return max(1e-9, centre + FORCE_NOISE_SIGMA * spread) if centre > 0.0 else 1e-9
+        if len(f) < 2:
+            return 1e-9
+        quiet = f[f <= np.quantile(f, 0.1)]
+        steps = np.diff(self.force, axis=0)
+        mad = np.median(np.abs(steps - np.median(steps, axis=0)), axis=0)
+        sigma = float(np.hypot(*(1.4826 * mad / math.sqrt(2.0))))
+        return max(1e-9, float(np.median(quiet)) + FORCE_NOISE_SIGMA * sigma)
 
     def with_torque(self, torque: str) -> RobotLog:
         """The same log with its torque convention stated ("held" or "sampled")."""
@@ -242,6 +248,8 @@ class RobotLog:
             "scenario": log.meta.get("scenario", {}).get("name"),
             "dt": log.meta.get("dt"),
             "friction": log.meta.get("friction"),
+            # the levels the online detector judged with (phri.sim.loop.detector_levels)
+            "detector": log.meta.get("detector"),
         }
         return cls(
             t=log.time,

@@ -19,6 +19,7 @@ as ``meta["t0_ns"]``).
 from __future__ import annotations
 
 import contextlib
+import json
 import math
 import os
 import shutil
@@ -57,6 +58,8 @@ _TORQUE_KEY = "phri.torque"
 #: first sample), and whether the JointState velocity is the one the online observer used.
 _FREE_KEY = "phri.contact_free_s"
 _VELOCITY_KEY = "phri.velocity"
+#: The levels the recording controller's detector judged with (JSON, `detector_levels`).
+_DETECTOR_KEY = "phri.detector"
 #: phri's plane x and y in a base frame without a robot description (rows; an arm in a
 #: vertical plane, REP 103: x forward, z up).
 DEFAULT_PLANE = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
@@ -356,6 +359,8 @@ def _read_open(
             meta["contact_free"] = [a, b]
     if custom.get(_VELOCITY_KEY) == "observer" and has_velocity:
         meta["velocity"] = "logged"
+    if _DETECTOR_KEY in custom:
+        meta["detector"] = detector_levels(custom[_DETECTOR_KEY], len(order or ()) or None, source)
     stated = torque or custom.get(_TORQUE_KEY)
     cols = {
         "t": [
@@ -521,6 +526,9 @@ def write_bag(
                 writer.set_custom_data(_FREE_KEY, f"{free[0]!r} {free[1]!r}")
             if observer_velocity and log.qd is not None:
                 writer.set_custom_data(_VELOCITY_KEY, "observer")
+            if log.meta.get("detector") is not None:
+                levels = detector_levels(log.meta["detector"], log.n, "log.meta")
+                writer.set_custom_data(_DETECTOR_KEY, json.dumps(levels, allow_nan=False))
             t0 = int(t_ns[0])
             _write_static(writer, store, head(t0, WORLD_FRAME), t0, description)
             js = writer.add_connection(JOINT_TOPIC, joint_state.__msgtype__, typestore=store)
@@ -571,6 +579,43 @@ def write_bag(
     except Exception as exc:  # rosbags' WriterError, OSError
         raise PhriError(f"{p}: cannot write the bag ({exc})") from None
     return p
+
+
+def detector_levels(value: Any, n: int | None, source: str) -> dict[str, Any]:
+    """The recording controller's detection levels (``phri.detector``: JSON text or a mapping
+    with ``residual``, ``observer_gain`` (1/s), ``threshold`` and ``release`` (N·m, one per
+    joint, 0 < release ≤ threshold) and ``release_delay`` (s, ≥ 0)), checked; a PhriError
+    naming `source` and the field otherwise."""
+    where = f"{source}: {_DETECTOR_KEY}"
+    if isinstance(value, str):
+        try:
+            value = json.loads(bounded(value, 4096))
+        except ValueError:
+            raise PhriError(f"{where}: not JSON") from None
+    if not isinstance(value, dict):
+        raise PhriError(f"{where}: expected a JSON object")
+    residual = value.get("residual")
+    if not isinstance(residual, str) or len(residual) > 40:
+        raise PhriError(f"{where}.residual: expected a residual name")
+    out: dict[str, Any] = {"residual": residual}
+    for key in ("observer_gain", "threshold", "release"):
+        v = value.get(key)
+        ok = isinstance(v, list) and v and all(isinstance(x, (int, float)) for x in v)
+        arr = np.asarray(v, dtype=np.float64) if ok else None
+        if arr is None or not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
+            raise PhriError(f"{where}.{key}: expected a list of finite numbers > 0")
+        if n is not None and len(arr) != n:
+            raise PhriError(f"{where}.{key}: {len(arr)} values for {n} joints")
+        out[key] = arr.tolist()
+    if len({len(out[k]) for k in ("observer_gain", "threshold", "release")}) != 1:
+        raise PhriError(f"{where}: observer_gain, threshold and release differ in length")
+    if any(r > t for r, t in zip(out["release"], out["threshold"], strict=True)):
+        raise PhriError(f"{where}.release: above the threshold")
+    delay = value.get("release_delay", 0.0)
+    if not isinstance(delay, (int, float)) or not math.isfinite(delay) or delay < 0.0:
+        raise PhriError(f"{where}.release_delay: expected a finite number >= 0")
+    out["release_delay"] = float(delay)
+    return out
 
 
 def _free_part(log: RobotLog) -> tuple[float, float] | None:

@@ -199,8 +199,14 @@ def analysis_blocks(res: AnalysisResult, figures: dict[str, Path], out: Path) ->
                     else ""
                 ),
                 f"calibration window: {res.window_how}",
-                f"thresholds: {fmt(s['factor'])} × the largest |r − bias| in the window "
-                f"(docs/calibration.md); release {fmt(s['release_fraction'])} × threshold",
+                (
+                    "thresholds and release: the recording controller's own (the bag's "
+                    "phri.detector), not calibrated"
+                    if s.get("levels") == "recorded"
+                    else f"thresholds: {fmt(s['factor'])} × the largest |r − bias| in the "
+                    f"window (docs/calibration.md); release {fmt(s['release_fraction'])} × "
+                    "threshold"
+                ),
                 f"analysed: {fmt(s['analysed_span_s'][0])}–{fmt(s['analysed_span_s'][1])} s "
                 "(the ends are left to the velocity estimate)",
             ]

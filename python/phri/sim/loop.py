@@ -554,6 +554,7 @@ class Simulation:
             "n": self.n,
             "dt": self.dt,
             "residual": getattr(self.controller, "residual_kind", s.controller.residual),
+            "detector": detector_levels(self.controller),
             "parts": [{"name": p.name, "region": p.region} for p in self.world.human_parts],
             "est_reasons": [k for k, _ in sorted(reasons.items(), key=lambda kv: kv[1])],
             "hand_phases": ["wait", "press", "hold", "release", "done"],
@@ -572,6 +573,22 @@ class Simulation:
                 "numpy": np.__version__,
             },
         }
+
+
+def detector_levels(controller: Any) -> dict[str, Any] | None:
+    """What the online detector of `controller` judged with: its residual, the observer gain
+    K_I (1/s) and the per-joint detection and release levels (N·m); None for a controller that
+    is not a `phri.Controller` (a user's own)."""
+    if not isinstance(controller, phri.Controller):
+        return None
+    settings = controller.settings
+    return {
+        "residual": controller.residual_kind,
+        "observer_gain": [float(x) for x in settings["observer_gain"]],
+        "threshold": [float(x) for x in settings["threshold"]],
+        "release": [float(x) for x in settings["release"]],
+        "release_delay": float(settings["release_delay"]),
+    }
 
 
 def run(scenario: Scenario, *, progress: bool | None = None, controller: Any = None) -> Log:
