@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -227,10 +227,6 @@ class RobotLog:
         mad = np.median(np.abs(steps - np.median(steps, axis=0)), axis=0)
         sigma = float(np.hypot(*(1.4826 * mad / math.sqrt(2.0))))
         return max(1e-9, float(np.median(quiet)) + FORCE_NOISE_SIGMA * sigma)
-
-    def with_torque(self, torque: str) -> RobotLog:
-        """The same log with its torque convention stated ("held" or "sampled")."""
-        return replace(self, torque=torque)
 
     def __repr__(self) -> str:
         return (

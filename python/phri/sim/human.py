@@ -395,10 +395,6 @@ class HumanScene:
         self.obstacles = list(obstacles)
         self.width = (6 if hand is not None else 0) + 2 * len(self.obstacles)
 
-    def parts_owners(self) -> list:
-        """The hand (if any) followed by the obstacles."""
-        return ([self.hand] if self.hand is not None else []) + self.obstacles
-
     def update(self, t: float, dt: float) -> None:
         """Advances the hand script to time `t` (s) for the coming period `dt` (s)."""
         if self.hand is not None:
