@@ -312,8 +312,8 @@ def test_collision_detector_refuses_an_empty_residual_and_keeps_its_size_open():
         (lambda: controller().step_scalars(0.0, 0.0, 0.0, 0.0, q=1), ("q", "step_scalars")),
     ],
 )
-def test_unknown_keyword_arguments_are_a_phri_error_naming_them(call, words):
-    raises(phri.PhriError, call, "unknown keyword argument", *words)
+def test_unknown_keyword_arguments_are_a_phri_type_error_naming_them(call, words):
+    raises(phri.PhriTypeError, call, "unknown keyword argument", *words)
 
 
 def test_a_controller_or_plant_in_use_by_another_thread_is_a_phri_error():

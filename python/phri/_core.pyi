@@ -16,8 +16,17 @@ from typing import Any, ClassVar, Literal, TypeAlias, final
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from phri._errors import DomainError as DomainError
+from phri._errors import PhriError as PhriError
+from phri._errors import PhriFileNotFoundError as PhriFileNotFoundError
+from phri._errors import PhriTypeError as PhriTypeError
+from phri._errors import ShapeError as ShapeError
+from phri._errors import SingularityError as SingularityError
+from phri._errors import StabilityError as StabilityError
+
 __all__ = [
     "BRAKE_RATE",
+    "DEFAULTS",
     "MAX_BUFFER_BYTES",
     "MAX_LINKS",
     "PAPER_TORQUE_LIMIT",
@@ -34,6 +43,8 @@ __all__ = [
     "JointImpedance",
     "MomentumObserver",
     "PhriError",
+    "PhriFileNotFoundError",
+    "PhriTypeError",
     "PlanarArm",
     "Plant",
     "ShapeError",
@@ -85,7 +96,7 @@ _Log: TypeAlias = ArrayLike
 """A (T, k) array-like of T rows, one per control period (a 1-D array is refused)."""
 
 # ---------------------------------------------------------------------------------------------
-# Exceptions: every bad input raises PhriError or a subclass; messages name the argument
+# Constants (the exception tree lives in phri._errors, re-exported above)
 # ---------------------------------------------------------------------------------------------
 
 #: The paper's motor limits (N·m) of the two-joint default robot: joint 0, joint 1.
@@ -97,6 +108,12 @@ RECOMMENDED_REACTION: str
 #: The brake reaction's default rate (1/s).
 BRAKE_RATE: float
 
+#: The core's numeric defaults by the keyword that takes them (``dt``, ``estimator_gain``,
+#: ``min_force``, ``reflex_duration``, ``reaction_filter``, ``brake_rate``, ``release_delay``,
+#: ``cutoff_hz``, ``filter_order``, ``min_speed``, ``base_frequency``, ``harmonics``,
+#: ``candidates``): the defaults the signatures show.
+DEFAULTS: dict[str, float | int]
+
 #: The most links an arm may have (docs/errors.md): larger arms raise `DomainError`.
 MAX_LINKS: int
 
@@ -105,22 +122,6 @@ MAX_LINKS: int
 #: is allocated.
 MAX_BUFFER_BYTES: int
 
-class PhriError(ValueError):
-    """Every bad input to phri raises this (a ValueError); the message names the argument."""
-
-class ShapeError(PhriError):
-    """An argument has the wrong length or shape (``q: expected 2 values, got 3``)."""
-
-class DomainError(PhriError):
-    """A value is NaN/inf, not positive, or outside its allowed range (including link indices),
-    e.g. ``masses[1]: must be > 0, got -1.0``."""
-
-class StabilityError(PhriError):
-    """A configuration (e.g. reaction gains with the momentum residual) would be unstable."""
-
-class SingularityError(PhriError):
-    """A matrix that must be invertible is singular."""
-
 # ---------------------------------------------------------------------------------------------
 # The model (docs/dynamics.md): M(q) qdd + C(q, qd) qd + g(q) = tau + tau_ext
 # ---------------------------------------------------------------------------------------------
@@ -128,7 +129,18 @@ class SingularityError(PhriError):
 @final
 class PlanarArm:
     """A planar serial arm of n revolute joints about z (docs/dynamics.md). Immutable; compares
-    equal to an arm with the same parameters; pickles by its parameters; not hashable."""
+    equal to an arm with the same parameters; pickles by its parameters; not hashable.
+
+    Builds an arm from per-link parameters, each of length n ≥ 1.
+
+    lengths: link lengths l_k (m, > 0). masses: m_k (kg, > 0). com: distance c_k of the
+    centre of mass from joint k along link k (m, in [0, l_k]). inertias: I_k about the
+    centre of mass (kg·m², > 0). gravity: g0 (m/s², acting along −y of the base frame;
+    None or 0 for an arm moving in a horizontal plane). rotor_inertia: I_r,j of the motor
+    of joint j about its axis (kg·m², ≥ 0; None: zeros). gear_ratio: N_j, signed, non-zero
+    (the rotor turns N_j q̇_j relative to its stator; negative for a reversing gear; None:
+    ones). The motor of joint j ≥ 1 rides on link j − 1 (docs/dynamics.md#the-drives);
+    both None: no drives."""
 
     __hash__: ClassVar[None]  # type: ignore[assignment]
 
@@ -141,19 +153,7 @@ class PlanarArm:
         gravity: float | None = None,
         rotor_inertia: _Vector | None = None,
         gear_ratio: _Vector | None = None,
-    ) -> PlanarArm:
-        """Builds an arm from per-link parameters, each of length n ≥ 1.
-
-        lengths: link lengths l_k (m, > 0). masses: m_k (kg, > 0). com: distance c_k of the
-        centre of mass from joint k along link k (m, in [0, l_k]). inertias: I_k about the
-        centre of mass (kg·m², > 0). gravity: g0 (m/s², acting along −y of the base frame;
-        None or 0 for an arm moving in a horizontal plane). rotor_inertia: I_r,j of the motor
-        of joint j about its axis (kg·m², ≥ 0; None: zeros). gear_ratio: N_j, signed, non-zero
-        (the rotor turns N_j q̇_j relative to its stator; negative for a reversing gear; None:
-        ones). The motor of joint j ≥ 1 rides on link j − 1 (docs/dynamics.md#the-drives);
-        both None: no drives.
-        """
-
+    ) -> PlanarArm: ...
     def with_drives(
         self, rotor_inertia: _Vector | None = None, gear_ratio: _Vector | None = None
     ) -> PlanarArm:
@@ -238,9 +238,7 @@ class PlanarArm:
     def potential_energy(self, q: _Vector) -> float:
         """U = Σ m_k g0 y_com,k, J (zero at y = 0). q in rad."""
 
-    def __eq__(self, value: object, /) -> bool:
-        """Equal parameters (False for anything that is not a PlanarArm)."""
-
+    def __eq__(self, value: object, /) -> bool: ...  # equal parameters; False for a non-arm
     def __reduce__(
         self,
     ) -> tuple[type[PlanarArm], tuple[list[float], list[float], list[float], list[float], float]]:
@@ -255,15 +253,15 @@ class Plant:
     """The exact model integrated by classical RK4 at a fixed period ``dt`` (s): the torque is
     held over each period, and an optional external force (base frame, N) acts at a distance
     (m) along a link, its point moving with the link (J(q)ᵀF re-evaluated at every RK4 stage).
-    Starts at rest at q = 0."""
+    Starts at rest at q = 0.
+
+    A plant for ``arm`` (copied) stepping ``dt`` seconds (> 0) per call, by classical
+    RK4 (default) or semi-implicit Euler ("euler": one dynamics evaluation per period,
+    first order; for fast sweeps)."""
 
     def __new__(
-        cls, arm: PlanarArm, dt: float = ..., integrator: Literal["rk4", "euler"] = ...
-    ) -> Plant:
-        """A plant for ``arm`` (copied) stepping ``dt`` seconds (> 0) per call, by classical
-        RK4 (default) or semi-implicit Euler ("euler": one dynamics evaluation per period,
-        first order; for fast sweeps)."""
-
+        cls, arm: PlanarArm, dt: float = 0.001, integrator: Literal["rk4", "euler"] = "rk4"
+    ) -> Plant: ...
     def set_state(self, q: _Vector, qd: _Vector) -> None:
         """Sets the state (q in rad, qd in rad/s), resets the clock and the external torque."""
 
@@ -331,7 +329,7 @@ class MomentumObserver:
         cls,
         arm: PlanarArm,
         gain: _Gains,
-        dt: float = ...,
+        dt: float = 0.001,
         *,
         torque: Literal["held", "sampled"] | None = None,
         friction: JointFriction | None = None,
@@ -411,10 +409,10 @@ def replay_contact(
     contact_threshold: _Gains | None = None,
     threshold_velocity_gain: _Gains | None = None,
     qd: _Log | None = None,
-    dt: float = ...,
-    estimator: Literal["adaptive", "direct"] = ...,
-    estimator_gain: float = ...,
-    min_force: float = ...,
+    dt: float = 0.001,
+    estimator: Literal["adaptive", "direct"] = "adaptive",
+    estimator_gain: float = 10.0,
+    min_force: float = 0.5,
     initial_distance: float | None = None,
 ) -> dict[str, _FloatArray]:
     """Runs the detector and the contact estimator over a log, as the controller does each tick
@@ -447,8 +445,8 @@ class CollisionDetector:
         *,
         norm_threshold: float | None = None,
         norm_release: float | None = None,
-        dt: float = ...,
-        release_delay: float = ...,
+        dt: float = 0.001,
+        release_delay: float = 0.05,
     ) -> CollisionDetector: ...
     def update(self, r: _Vector) -> bool:
         """One update with the residual r (N·m); returns whether a collision is in progress."""
@@ -567,7 +565,7 @@ def reaction_stability(
 def max_stable_kc(
     arm: PlanarArm,
     observer_gain: _Gains | None = None,
-    dt: float = ...,
+    dt: float = 0.001,
     reaction_filter: float = 0.0,
 ) -> float:
     """The largest uniform K_C for which the momentum-residual reaction is stable
@@ -578,7 +576,7 @@ def max_stable_kc(
     this bound when that is lower."""
 
 def replay_reaction_estimate(
-    residual: ArrayLike, detected: ArrayLike, reaction_filter: float, dt: float = ...
+    residual: ArrayLike, detected: ArrayLike, reaction_filter: float, dt: float = 0.001
 ) -> _FloatArray:
     """The estimate τ̄ (N·m, (T, n)) a momentum-residual reaction strategy with a reaction filter
     acted on, recomputed from a log (docs/reaction.md): ``residual`` (T, n) the momentum residual
@@ -663,12 +661,12 @@ class ContactEstimator:
     def __new__(
         cls,
         arm: PlanarArm,
-        method: Literal["adaptive", "direct"] = ...,
-        gain: float = ...,
-        dt: float = ...,
-        min_force: float = ...,
+        method: Literal["adaptive", "direct"] = "adaptive",
+        gain: float = 10.0,
+        dt: float = 0.001,
+        min_force: float = 0.5,
         initial_distance: float | None = None,
-        law: Literal["ratio", "normalised"] = ...,
+        law: Literal["ratio", "normalised"] = "ratio",
     ) -> ContactEstimator: ...
     def update(self, q: _Vector, r: _Vector, link: int | None) -> ContactEstimate:
         """One update from the state q (rad), a residual r (N·m) and the colliding link (None:
@@ -729,35 +727,35 @@ class Controller:
         cls,
         arm: PlanarArm,
         *,
-        dt: float = ...,
+        dt: float = 0.001,
         kp: _Gains | None = None,
         kd: _Gains | None = None,
-        residual: Literal["error", "momentum"] = ...,
+        residual: Literal["error", "momentum"] = "error",
         observer_gain: _Gains | None = None,
         threshold: _Gains | None = None,
         release: _Gains | None = None,
         norm_threshold: float | None = None,
         norm_release: float | None = None,
-        reaction: Literal["none", "stop", "strategy", "impedance", "reflex", "brake"] = ...,
+        reaction: Literal["none", "stop", "strategy", "impedance", "reflex", "brake"] = "none",
         kc: _Gains | None = None,
         stiffness: _Gains | None = None,
         damping: _Gains | None = None,
         reflex_gain: _Gains | None = None,
-        reflex_duration: float = ...,
+        reflex_duration: float = 0.05,
         torque_limit: _Gains | None = None,
-        estimator: Literal["adaptive", "direct"] = ...,
-        estimator_gain: float = ...,
-        min_force: float = ...,
+        estimator: Literal["adaptive", "direct"] = "adaptive",
+        estimator_gain: float = 10.0,
+        min_force: float = 0.5,
         initial_distance: float | None = None,
         error_kd: bool = False,
         contact_threshold: _Gains | None = None,
         threshold_velocity_gain: _Gains | None = None,
         bias_window: float = 0.0,
         friction: JointFriction | None = None,
-        reaction_filter: float = ...,
-        estimator_law: Literal["ratio", "normalised"] = ...,
-        brake_rate: float = ...,
-        release_delay: float = ...,
+        reaction_filter: float = 20.0,
+        estimator_law: Literal["ratio", "normalised"] = "ratio",
+        brake_rate: float = 100.0,
+        release_delay: float = 0.05,
     ) -> Controller: ...
     def reset(self, q: _Vector, qd: _Vector) -> None:
         """Starts over at the measured state: observer (p_0), detector, estimator, clock."""
@@ -1017,9 +1015,7 @@ class JointFriction:
     def torque(self, qd: _Vector | _Log) -> _FloatArray:
         """The friction torque (N·m) for velocities ``qd`` (rad/s) of shape (n,) or (T, n)."""
 
-    def __eq__(self, value: object, /) -> bool:
-        """Equal parameters."""
-
+    def __eq__(self, value: object, /) -> bool: ...  # equal parameters
     def __reduce__(self) -> tuple[Any, tuple[()]]:
         """Pickling: rebuilt from its parameters."""
 
@@ -1110,12 +1106,12 @@ def identify(
     tau: _Log | Sequence[_Log],
     *,
     torque: Literal["held", "sampled"],
-    velocity: Literal["position", "measured"] = ...,
-    cutoff_hz: float = ...,
-    filter_order: int = ...,
+    velocity: Literal["position", "measured"] = "position",
+    cutoff_hz: float = 10.0,
+    filter_order: int = 4,
     smoothing_velocity: _Gains | None = None,
     stribeck_velocity: _Gains | None = None,
-    min_speed: float = ...,
+    min_speed: float = 0.1,
     decimation: int | None = None,
     masses: _Vector | None = None,
     torque_noise: _Gains | None = None,
@@ -1157,7 +1153,7 @@ def base_parameters(arm: PlanarArm) -> dict[str, float]:
     ``rotor_inertia[j]`` (kg·m²) for every joint j ≥ 1 whose gear ratio is not 1."""
 
 def zero_phase_velocity(
-    t: _Vector, q: _Log, *, cutoff_hz: float = ..., filter_order: int = ...
+    t: _Vector, q: _Log, *, cutoff_hz: float = 10.0, filter_order: int = 4
 ) -> _FloatArray:
     """The joint velocity `identify` uses by default (rad/s, shape (T, n)): the central
     difference of the zero-phase low-pass of ``q`` (rad, (T, n)) sampled at ``t`` (s). No
@@ -1235,11 +1231,11 @@ def fourier_trajectory(
     position_limits: tuple[_Gains, _Gains],
     velocity_limits: _Gains,
     acceleration_limits: _Gains,
-    base_frequency: float = ...,
-    harmonics: int = ...,
+    base_frequency: float = 0.1,
+    harmonics: int = 5,
     periods: int = 1,
-    dt: float = ...,
-    candidates: int = ...,
+    dt: float = 0.001,
+    candidates: int = 20,
     seed: int = 0,
 ) -> FourierTrajectory:
     """An exciting trajectory for identifying ``arm`` (Swevers et al. 1997): a Fourier series
@@ -1257,11 +1253,13 @@ class _SimFriction:
     """Joint friction of the simulated arm (``phri.sim.friction`` builds it)."""
 
     @staticmethod
-    def none(n: int) -> _SimFriction: ...
+    def none(n: int) -> _SimFriction:
+        """No friction on `n` joints."""
     @staticmethod
     def viscous_coulomb(
         viscous: _Vector, coulomb: _Vector, smoothing_velocity: float
-    ) -> _SimFriction: ...
+    ) -> _SimFriction:
+        """b·v + F_c·tanh(v / v_ε): `viscous` b (N·m·s/rad) and `coulomb` F_c (N·m) per joint."""
     @staticmethod
     def lugre(
         coulomb: _Vector,
@@ -1270,42 +1268,58 @@ class _SimFriction:
         damping: _Vector,
         viscous: _Vector,
         stribeck_velocity: float,
-    ) -> _SimFriction: ...
-    def torques(self, qd: _Vector, h: float) -> list[float]: ...
-    def reset(self) -> None: ...
+    ) -> _SimFriction:
+        """LuGre per joint: F_c, F_s − F_c, σ0, σ1, σ2 (one value per joint each) and v_s."""
+    def torques(self, qd: _Vector, h: float) -> list[float]:
+        """Friction torques (N·m) for joint velocities `qd` (rad/s) over a substep `h` (s);
+        advances the state."""
+    def reset(self) -> None:
+        """Relaxes every bristle."""
     @property
-    def bristle_state(self) -> list[float]: ...
+    def bristle_state(self) -> list[float]:
+        """The bristle deflections z (rad) of a LuGre model, else empty."""
 
 @final
 class _SimEncoder:
     """The encoder: quantum (rad, 0 = none) and the run's jitter (counts)."""
 
     def __new__(cls, n: int, quantum: float) -> _SimEncoder: ...
-    def set_jitter(self, jitter: NDArray[np.float64] | None = None) -> None: ...
-    def measure(self, tick: int, q: _Vector) -> list[float]: ...
+    def set_jitter(self, jitter: NDArray[np.float64] | None = None) -> None:
+        """The jitter (counts) of a run, `ticks × n`, or None."""
+    def measure(self, tick: int, q: _Vector) -> list[float]:
+        """The reading (rad) at tick `tick` of true positions `q` (rad)."""
 
 @final
 class _SimVelocity:
     """A velocity estimate: the true velocity, a tracking loop or a low-passed difference."""
 
     @staticmethod
-    def true_velocity(n: int) -> _SimVelocity: ...
+    def true_velocity(n: int) -> _SimVelocity:
+        """The ideal sensor on `n` joints."""
     @staticmethod
-    def tracking(n: int, a: float, b: float, dt: float) -> _SimVelocity: ...
+    def tracking(n: int, a: float, b: float, dt: float) -> _SimVelocity:
+        """A type-II tracking loop with gains `a`, `b` and period `dt` (s)."""
     @staticmethod
-    def lowpass(n: int, alpha: float, dt: float) -> _SimVelocity: ...
-    def reset(self, q: _Vector, qd: _Vector) -> None: ...
+    def lowpass(n: int, alpha: float, dt: float) -> _SimVelocity:
+        """A first-order low-pass of pole `alpha` of the backward difference, period `dt` (s)."""
+    def reset(self, q: _Vector, qd: _Vector) -> None:
+        """Starts at measured positions `q` (rad) and velocities `qd` (rad/s)."""
     @property
-    def state(self) -> tuple[list[float], list[float]]: ...
-    def update(self, q_meas: _Vector, qd_true: _Vector) -> list[float]: ...
+    def state(self) -> tuple[list[float], list[float]]:
+        """The internal state: (θ̂ rad, ω̂ rad/s) of a tracking loop, (last position rad, filtered
+        velocity rad/s) of a low-pass; empty for the ideal sensor."""
+    def update(self, q_meas: _Vector, qd_true: _Vector) -> list[float]:
+        """One update from measured positions `q_meas` (rad); returns the estimate (rad/s)."""
 
 @final
 class _SimMotor:
     """The motors: limits (N·m, inf = none) and the run's torque noise (N·m)."""
 
     def __new__(cls, limits: _Vector) -> _SimMotor: ...
-    def set_noise(self, noise: NDArray[np.float64] | None = None) -> None: ...
-    def apply(self, tick: int, tau: _Vector) -> list[float]: ...
+    def set_noise(self, noise: NDArray[np.float64] | None = None) -> None:
+        """The torque noise (N·m) of a run, `ticks × n`, or None."""
+    def apply(self, tick: int, tau: _Vector) -> list[float]:
+        """The delivered torque (N·m) at tick `tick` for the commanded `tau` (N·m)."""
 
 @final
 class _SimWorld:
@@ -1324,20 +1338,32 @@ class _SimWorld:
         keep: list[object],
     ) -> _SimWorld: ...
     @staticmethod
-    def function_names() -> list[tuple[str, str]]: ...
-    def keep_alive(self, obj: object) -> None: ...
-    def register_part(self, body: int, part: int) -> None: ...
-    def track(self, body: int, x: float, y: float) -> None: ...
-    def state(self) -> tuple[list[float], list[float]]: ...
-    def step(self, tau: _Vector) -> list[float]: ...
-    def collect(self, q: _Vector) -> list[float]: ...
+    def function_names() -> list[tuple[str, str]]:
+        """The Chipmunk functions `__new__` takes, with the C type each must have (cffi's
+        spelling)."""
+    def keep_alive(self, obj: object) -> None:
+        """Holds one more Python object (a human part) as long as the world lives."""
+    def register_part(self, body: int, part: int) -> None:
+        """Registers the body at address `body` as human part `part` for the force sensor."""
+    def track(self, body: int, x: float, y: float) -> None:
+        """Logs the position (m) of the body at address `body` minus (`x`, `y`) every period."""
+    def state(self) -> tuple[list[float], list[float]]:
+        """The true joint positions (rad) and velocities (rad/s)."""
+    def step(self, tau: _Vector) -> list[float]:
+        """One control period with joint torques `tau` (N·m); returns the mean friction (N·m)."""
+    def collect(self, q: _Vector) -> list[float]:
+        """Ends the force sensor's period at true positions `q` (rad): 10 fields and J_cᵀF."""
     @property
-    def last_contact_count(self) -> int: ...
-    def reset_friction(self) -> None: ...
+    def last_contact_count(self) -> int:
+        """Contact points of the first cached contact pair at the last substep (for tests)."""
+    def reset_friction(self) -> None:
+        """Relaxes the friction state."""
     @property
-    def bristle_state(self) -> list[float]: ...
+    def bristle_state(self) -> list[float]:
+        """The friction's bristle deflections (rad; LuGre only, else empty)."""
     @property
-    def row_width(self) -> int: ...
+    def row_width(self) -> int:
+        """Width of the world's part of a log row."""
     def start(
         self,
         ticks: int,
@@ -1345,21 +1371,34 @@ class _SimWorld:
         velocity: _SimVelocity,
         motor: _SimMotor,
         extra: int,
-    ) -> tuple[list[float], list[float], list[float]]: ...
+    ) -> tuple[list[float], list[float], list[float]]:
+        """Starts a run of `ticks` periods with these sensors (random sequences prepared) and
+        `extra` further values per row that the caller passes each tick. Returns (q, qd,
+        q_meas) at t = 0 for the controller's reset."""
     def set_reference(
         self,
         q_d: NDArray[np.float64] | None = None,
         qd_d: NDArray[np.float64] | None = None,
         qdd_d: NDArray[np.float64] | None = None,
-    ) -> None: ...
-    def sense(self) -> tuple[list[float], list[float]]: ...
-    def act(self, tau_cmd: _Vector, state: list[float], *extra: float) -> None: ...
-    def run(self, controller: Controller, stop: int, *extra: float) -> None: ...
+    ) -> None:
+        """The reference `run` sets before every tick: (q_d rad, qd_d rad/s, qdd_d rad/s²), each
+        `(ticks, n)`; None: the controller's own (a fixed reference or a sinusoid)."""
+    def sense(self) -> tuple[list[float], list[float]]:
+        """This tick's readings (q_meas rad, qd_meas rad/s) for a controller outside Rust."""
+    def act(self, tau_cmd: _Vector, state: list[float], *extra: float) -> None:
+        """The rest of the tick after a controller outside Rust commanded `tau_cmd` (N·m):
+        `state` is its row (3n + 13 values), `extra` the caller's values."""
+    def run(self, controller: Controller, stop: int, *extra: float) -> None:
+        """Ticks with `controller` (a `phri.Controller`) until tick `stop` (exclusive), each row
+        ending with `extra`. Stops early, without an error, when the state turns non-finite."""
     @property
-    def tick(self) -> int: ...
+    def tick(self) -> int:
+        """The index of the coming tick."""
     @property
-    def finite(self) -> bool: ...
-    def log(self) -> NDArray[np.float64]: ...
+    def finite(self) -> bool:
+        """True while the true state is finite."""
+    def log(self) -> NDArray[np.float64]:
+        """The run's log rows so far, `(ticks, width)` (a copy)."""
 
 def _sim_joint_positions(arm: PlanarArm, q: NDArray[np.float64]) -> NDArray[np.float64]:
     """The joint positions (base, joints, tip; m) at each row of a (T, n) trajectory q (rad):

@@ -132,6 +132,54 @@ pub enum Error {
     TooLarge { arg: &'static str, reason: String },
 }
 
+impl Error {
+    /// The argument the error blames (`"q"`, `"masses"`, `"kc"`), without an index; None when
+    /// it blames no argument (a singular matrix, an interruption).
+    pub fn arg(&self) -> Option<&'static str> {
+        match self {
+            Self::Length { arg, .. }
+            | Self::PerJointLength { arg, .. }
+            | Self::Empty { arg }
+            | Self::LinkOutOfRange { arg, .. }
+            | Self::Invalid { arg, .. }
+            | Self::Overflow { arg, .. }
+            | Self::Diverged { arg, .. }
+            | Self::Row { arg, .. }
+            | Self::NotFiniteAt { arg, .. }
+            | Self::TooLarge { arg, .. } => Some(arg),
+            Self::NotFinite { arg, .. }
+            | Self::NotPositive { arg, .. }
+            | Self::OutOfRange { arg, .. } => Some(arg.name),
+            Self::UnstableReaction { .. } => Some("kc"),
+            Self::Singular { .. } | Self::Interrupted { .. } => None,
+        }
+    }
+
+    /// The element of [`Error::arg`] at fault: the index of a vector's entry, or the row of a
+    /// T×m log.
+    pub fn index(&self) -> Option<usize> {
+        match self {
+            Self::NotFinite { arg, .. }
+            | Self::NotPositive { arg, .. }
+            | Self::OutOfRange { arg, .. } => arg.index,
+            Self::Row { row, .. } | Self::NotFiniteAt { row, .. } => Some(*row),
+            _ => None,
+        }
+    }
+
+    /// The offending value, when the error has one (a link index as a float).
+    pub fn value(&self) -> Option<f64> {
+        match self {
+            Self::NotFinite { value, .. }
+            | Self::NotPositive { value, .. }
+            | Self::OutOfRange { value, .. }
+            | Self::NotFiniteAt { value, .. } => Some(*value),
+            Self::LinkOutOfRange { got, .. } => Some(*got as f64),
+            _ => None,
+        }
+    }
+}
+
 /// Result alias used across the crate.
 pub type Result<T> = std::result::Result<T, Error>;
 

@@ -8,7 +8,7 @@ use pyo3::types::PyDict;
 use crate::conv::{mat_out, read_link, read_scalar, read_vec, vec_out};
 use crate::errors::IntoPyResult;
 
-/// A planar serial arm of n revolute joints (`docs/dynamics.md`). SI units; link indices are 0-based.
+#[doc = doc!(PlanarArm)]
 #[pyclass(name = "PlanarArm", module = "phri._core", frozen)]
 #[derive(Clone)]
 pub struct PyPlanarArm {
@@ -79,7 +79,7 @@ impl PyPlanarArm {
         })
     }
 
-    /// The same arm with the motors `rotor_inertia` (kg·m²) and `gear_ratio` (None: no drives).
+    #[doc = doc!(PlanarArm.with_drives)]
     #[pyo3(signature = (rotor_inertia = None, gear_ratio = None, **kwargs))]
     fn with_drives(
         &self,
@@ -94,18 +94,18 @@ impl PyPlanarArm {
         })
     }
 
-    /// Rotor inertias of the joints' motors (kg·m²), None without drives.
+    #[doc = doc!(PlanarArm.rotor_inertia)]
     #[getter]
     fn rotor_inertia<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         self.inner.rotor_inertia().map(|v| vec_out(py, v))
     }
-    /// Gear ratios of the joints' motors (signed), None without drives.
+    #[doc = doc!(PlanarArm.gear_ratio)]
     #[getter]
     fn gear_ratio<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         self.inner.gear_ratio().map(|v| vec_out(py, v))
     }
 
-    /// The paper's robot (`docs/simulation.md`): uniform rods l = (0.5, 0.4) m, m = (8, 3) kg, horizontal plane.
+    #[doc = doc!(PlanarArm.default)]
     #[staticmethod]
     #[pyo3(signature = (**kwargs))]
     fn default(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
@@ -117,7 +117,7 @@ impl PyPlanarArm {
         })
     }
 
-    /// Uniform rods: com = l/2, I = m l²/12.
+    #[doc = doc!(PlanarArm.uniform_rods)]
     #[staticmethod]
     #[pyo3(signature = (lengths, masses, gravity = None, **kwargs))]
     fn uniform_rods(
@@ -141,38 +141,38 @@ impl PyPlanarArm {
         })
     }
 
-    /// Number of links (= joints).
+    #[doc = doc!(PlanarArm.n)]
     #[getter]
     fn n(&self) -> usize {
         self.inner.n()
     }
-    /// Link lengths (m).
+    #[doc = doc!(PlanarArm.lengths)]
     #[getter]
     fn lengths<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, self.inner.lengths())
     }
-    /// Link masses (kg).
+    #[doc = doc!(PlanarArm.masses)]
     #[getter]
     fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, self.inner.masses())
     }
-    /// Centre-of-mass distance along each link from its joint (m).
+    #[doc = doc!(PlanarArm.com)]
     #[getter]
     fn com<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, self.inner.com())
     }
-    /// Inertia of each link about its centre of mass (kg·m²).
+    #[doc = doc!(PlanarArm.inertias)]
     #[getter]
     fn inertias<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, self.inner.inertias())
     }
-    /// Gravity along −y of the base frame (m/s²).
+    #[doc = doc!(PlanarArm.gravity)]
     #[getter]
     fn gravity(&self) -> f64 {
         self.inner.gravity()
     }
 
-    /// M(q), shape (n, n), kg·m².
+    #[doc = doc!(PlanarArm.mass_matrix)]
     #[pyo3(signature = (q, **kwargs))]
     fn mass_matrix<'py>(
         &self,
@@ -188,7 +188,7 @@ impl PyPlanarArm {
         })
     }
 
-    /// C(q, qd) in the Christoffel form (Ṁ = C + Cᵀ), shape (n, n), kg·m²/s.
+    #[doc = doc!(PlanarArm.coriolis_matrix)]
     #[pyo3(signature = (q, qd, **kwargs))]
     fn coriolis_matrix<'py>(
         &self,
@@ -205,7 +205,7 @@ impl PyPlanarArm {
         })
     }
 
-    /// g(q) = ∂U/∂q, shape (n,), N·m.
+    #[doc = doc!(PlanarArm.gravity_torque)]
     #[pyo3(signature = (q, **kwargs))]
     fn gravity_torque<'py>(
         &self,
@@ -220,7 +220,7 @@ impl PyPlanarArm {
         })
     }
 
-    /// tau = M qdd + C qd + g, shape (n,), N·m.
+    #[doc = doc!(PlanarArm.inverse_dynamics)]
     #[pyo3(signature = (q, qd, qdd, **kwargs))]
     fn inverse_dynamics<'py>(
         &self,
@@ -244,7 +244,7 @@ impl PyPlanarArm {
         })
     }
 
-    /// qdd = M⁻¹ (tau − C qd − g), shape (n,), rad/s².
+    #[doc = doc!(PlanarArm.forward_dynamics)]
     #[pyo3(signature = (q, qd, tau, **kwargs))]
     fn forward_dynamics<'py>(
         &self,
@@ -268,7 +268,7 @@ impl PyPlanarArm {
         })
     }
 
-    /// Positions of the base, each joint and the tip, shape (n + 1, 2), m.
+    #[doc = doc!(PlanarArm.joint_positions)]
     #[pyo3(signature = (q, **kwargs))]
     fn joint_positions<'py>(
         &self,
@@ -285,7 +285,7 @@ impl PyPlanarArm {
         })
     }
 
-    /// Jacobian of the point at `distance` (m) on `link`, shape (3, n), rows (vx, vy, omega_z).
+    #[doc = doc!(PlanarArm.point_jacobian)]
     #[pyo3(signature = (q, link, distance, **kwargs))]
     fn point_jacobian<'py>(
         &self,
@@ -311,7 +311,7 @@ impl PyPlanarArm {
         })
     }
 
-    /// Joint torques J[:2]ᵀ F (N·m) of a base-frame force F (N) at `distance` (m) on `link`.
+    #[doc = doc!(PlanarArm.contact_torque)]
     #[pyo3(signature = (q, link, distance, force, **kwargs))]
     fn contact_torque<'py>(
         &self,
@@ -338,7 +338,7 @@ impl PyPlanarArm {
         })
     }
 
-    /// Kinetic energy ½ qdᵀ M qd (J).
+    #[doc = doc!(PlanarArm.kinetic_energy)]
     #[pyo3(signature = (q, qd, **kwargs))]
     fn kinetic_energy(
         &self,
@@ -353,7 +353,7 @@ impl PyPlanarArm {
         })
     }
 
-    /// Potential energy Σ m_k g0 y_com,k (J).
+    #[doc = doc!(PlanarArm.potential_energy)]
     #[pyo3(signature = (q, **kwargs))]
     fn potential_energy(
         &self,
@@ -385,6 +385,7 @@ impl PyPlanarArm {
         )
     }
 
+    /// Equal parameters (False for anything that is not a PlanarArm).
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
         other
             .cast::<PyPlanarArm>()
@@ -392,7 +393,7 @@ impl PyPlanarArm {
             .unwrap_or(false)
     }
 
-    /// Pickling (so arms travel to worker processes): rebuilt from its parameters.
+    #[doc = doc!(PlanarArm.__reduce__)]
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
         let py = slf.py();
         let a = &slf.get().inner;

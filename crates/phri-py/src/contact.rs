@@ -9,8 +9,7 @@ use crate::arm::PyPlanarArm;
 use crate::conv::{read_link, read_vec_into, vec_out};
 use crate::errors::IntoPyResult;
 
-/// One step's contact estimate (`docs/contact-estimation.md`). Every number is finite; `valid` says whether force
-/// and point can be used and `reason` why not.
+#[doc = doc!(ContactEstimate)]
 #[pyclass(name = "ContactEstimate", module = "phri._core", frozen)]
 #[derive(Clone)]
 pub struct PyContactEstimate {
@@ -19,49 +18,47 @@ pub struct PyContactEstimate {
 
 #[pymethods]
 impl PyContactEstimate {
-    /// The link (0-based) the estimate is for, or None (no contact).
+    #[doc = doc!(ContactEstimate.link)]
     #[getter]
     fn link(&self) -> Option<usize> {
         self.inner.link
     }
-    /// Contact force in the base frame (N), shape (2,).
+    #[doc = doc!(ContactEstimate.force)]
     #[getter]
     fn force<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, &self.inner.force)
     }
-    /// Force along the link's normal y_k (N).
+    #[doc = doc!(ContactEstimate.normal_force)]
     #[getter]
     fn normal_force(&self) -> f64 {
         self.inner.normal_force
     }
-    /// Contact point: distance along the link from joint `link` (m).
+    #[doc = doc!(ContactEstimate.distance)]
     #[getter]
     fn distance(&self) -> f64 {
         self.inner.distance
     }
-    /// Contact point in the base frame (m), shape (2,).
+    #[doc = doc!(ContactEstimate.point)]
     #[getter]
     fn point<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, &self.inner.point)
     }
-    /// Moment of the contact wrench about the point it was computed at (N·m): the estimated
-    /// point (adaptive) or joint `link` (direct).
+    #[doc = doc!(ContactEstimate.moment)]
     #[getter]
     fn moment(&self) -> f64 {
         self.inner.moment
     }
-    /// Whether force and point are usable.
+    #[doc = doc!(ContactEstimate.valid)]
     #[getter]
     fn valid(&self) -> bool {
         self.inner.is_valid()
     }
-    /// Why (not) valid, in words.
+    #[doc = doc!(ContactEstimate.reason)]
     #[getter]
     fn reason(&self) -> &'static str {
         self.inner.status.reason()
     }
-    /// The status as a short code: ok, clamped, no_contact, torque_only, singular, tangential,
-    /// below_min_force, non_finite.
+    #[doc = doc!(ContactEstimate.status)]
     #[getter]
     fn status(&self) -> &'static str {
         use phri_core::EstimateStatus as S;
@@ -91,11 +88,7 @@ impl PyContactEstimate {
     }
 }
 
-/// Contact force and point from a residual (`docs/contact-estimation.md`). `method`: "adaptive" (eqs. 22–23) or
-/// "direct"; `gain` k_a (1/s); `dt` (s); `min_force` (N): below it the point is held;
-/// `initial_distance` (m): the adaptive point's start on a new contact (None: mid-link); `law`:
-/// the adaptive update, "ratio" (the paper's eq. 23, μ/F_n) or "normalised" (μ/F̄_n with the
-/// normal force low-passed at k_a: unbiased under residual noise).
+#[doc = doc!(ContactEstimator)]
 #[pyclass(name = "ContactEstimator", module = "phri._core")]
 pub struct PyContactEstimator {
     inner: ContactEstimator,
@@ -107,6 +100,9 @@ pub struct PyContactEstimator {
 impl PyContactEstimator {
     #[new]
     #[pyo3(signature = (arm, method = "adaptive".to_owned(), gain = phri_core::defaults::ESTIMATOR_GAIN, dt = phri_core::defaults::DT, min_force = phri_core::defaults::MIN_FORCE, initial_distance = None, law = "ratio".to_owned(), **kwargs))]
+    #[pyo3(
+        text_signature = "(arm, method=\"adaptive\", gain=10.0, dt=0.001, min_force=0.5, initial_distance=None, law=\"ratio\", **kwargs)"
+    )]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         #[pyo3(from_py_with = crate::conv::args::method)] method: String,
@@ -137,8 +133,7 @@ impl PyContactEstimator {
         })
     }
 
-    /// One update from the state q (rad), a residual r (N·m) and the colliding link (None: no
-    /// contact, which also restarts the adaptive point).
+    #[doc = doc!(ContactEstimator.update)]
     #[pyo3(signature = (q, r, link, **kwargs))]
     fn update(
         &mut self,
@@ -159,7 +154,7 @@ impl PyContactEstimator {
         })
     }
 
-    /// Forgets the contact.
+    #[doc = doc!(ContactEstimator.reset)]
     #[pyo3(signature = (**kwargs))]
     fn reset(&mut self, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
         crate::entry::guard("ContactEstimator.reset", || {
@@ -169,14 +164,14 @@ impl PyContactEstimator {
         })
     }
 
-    /// The last estimate.
+    #[doc = doc!(ContactEstimator.estimate)]
     #[getter]
     fn estimate(&self) -> PyContactEstimate {
         PyContactEstimate {
             inner: *self.inner.estimate(),
         }
     }
-    /// "adaptive" or "direct".
+    #[doc = doc!(ContactEstimator.method)]
     #[getter]
     fn method(&self) -> &'static str {
         match self.inner.config().method {

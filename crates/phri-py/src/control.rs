@@ -17,8 +17,7 @@ fn opt_per_joint(
     obj.map(|o| read_per_joint(o, name, n)).transpose()
 }
 
-/// Computed torque (eq. 6): `tau = M(q)[qdd_d + K_D (qd_d − qd) + K_P (q_d − q)] + C qd + g`,
-/// saturated at `torque_limit` (N·m). `kp` (1/s²) and `kd` (1/s) are acceleration gains.
+#[doc = doc!(ComputedTorque)]
 #[pyclass(name = "ComputedTorque", module = "phri._core")]
 pub struct PyComputedTorque {
     inner: ComputedTorque,
@@ -50,7 +49,7 @@ impl PyComputedTorque {
         })
     }
 
-    /// The saturated torque (N·m), shape (n,).
+    #[doc = doc!(ComputedTorque.torque)]
     #[pyo3(signature = (q, qd, q_d, qd_d = None, qdd_d = None, **kwargs))]
     fn torque<'py>(
         &mut self,
@@ -84,9 +83,7 @@ impl PyComputedTorque {
     }
 }
 
-/// Joint impedance (`docs/reaction.md`): the closed loop behaves as `M_d ë + B_d ė + K_d e = −tau_ext`,
-/// e = q_d − q. `stiffness` K_d (N·m/rad, ≥ 0), `damping` B_d (N·m·s/rad, > 0), `inertia` M_d
-/// (diagonal, kg·m²) or None for M_d = M(q) (then the estimate cancels: PD + feed-forward).
+#[doc = doc!(JointImpedance)]
 #[pyclass(name = "JointImpedance", module = "phri._core")]
 pub struct PyJointImpedance {
     inner: JointImpedance,
@@ -121,7 +118,7 @@ impl PyJointImpedance {
         })
     }
 
-    /// The saturated torque (N·m), shape (n,); `tau_ext_hat` the contact-torque estimate (N·m).
+    #[doc = doc!(JointImpedance.torque)]
     #[pyo3(signature = (q, qd, q_d, qd_d = None, qdd_d = None, tau_ext_hat = None, **kwargs))]
     #[allow(clippy::too_many_arguments)]
     fn torque<'py>(
@@ -159,12 +156,10 @@ impl PyJointImpedance {
     }
 }
 
-/// The largest uniform K_C for which the momentum-residual reaction is stable (`docs/reaction.md`):
-/// without a reaction filter (`reaction_filter` = 0, 1/s) `(2/κ − 1) / max_q λ_max(M(q))` with
-/// κ = max K_I · dt; with one, `(2 − κ)(2 − a) / (a κ max_q λ_max(M(q)))`, a the filter's
-/// coefficient. The default K_C is the paper's 5, or 80 % of this when that is lower.
+#[doc = doc!(max_stable_kc)]
 #[pyfunction]
 #[pyo3(signature = (arm, observer_gain = None, dt = phri_core::defaults::DT, reaction_filter = 0.0, **kwargs))]
+#[pyo3(text_signature = "(arm, observer_gain=None, dt=0.001, reaction_filter=0.0, **kwargs)")]
 pub fn max_stable_kc(
     #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
     observer_gain: Option<&Bound<'_, PyAny>>,
@@ -186,18 +181,18 @@ pub fn max_stable_kc(
         let kc = phri_core::defaults::max_stable_kc(&arm.inner, &gain, dt, reaction_filter);
         // The bound grows as 1/dt: a dt far below any real period overflows it.
         if !kc.is_finite() {
-            return Err(crate::errors::DomainError::new_err(format!(
-                "dt: {dt:?} s is too small: the stable K_C bound, which grows as 1/dt, overflows"
-            )));
+            return Err(crate::errors::domain_error(
+                "dt",
+                format!(
+                    "dt: {dt:?} s is too small: the stable K_C bound, which grows as 1/dt, overflows"
+                ),
+            ));
         }
         Ok(kc)
     })
 }
 
-/// The static deflection q − q_d (rad) the reaction strategy assigns (`docs/reaction.md`):
-/// `(M(q) K_P)⁻¹ (I + M(q) K_C) tau_ext` for a contact torque `tau_ext` (N·m) at pose `q` (rad);
-/// `kp` (1/s²) and `kc` per joint; `kc=0` is computed torque's own compliance. `q` and
-/// `tau_ext` may be (n,) or (T, n) (one deflection per row).
+#[doc = doc!(assigned_deflection)]
 #[pyfunction]
 #[pyo3(signature = (arm, q, tau_ext, kp, kc = None, **kwargs))]
 pub fn assigned_deflection<'py>(
@@ -226,9 +221,10 @@ pub fn assigned_deflection<'py>(
             let (qs, rows) = crate::conv::read_rows(q, "q", n)?;
             let (taus, rows_t) = crate::conv::read_rows(tau_ext, "tau_ext", n)?;
             if rows_t != rows {
-                return Err(crate::errors::ShapeError::new_err(format!(
-                    "tau_ext: expected {rows} rows like q, got {rows_t}"
-                )));
+                return Err(crate::errors::shape_error(
+                    "tau_ext",
+                    format!("tau_ext: expected {rows} rows like q, got {rows_t}"),
+                ));
             }
             let mut out = Vec::with_capacity(rows * n);
             for r in 0..rows {
@@ -251,13 +247,10 @@ pub fn assigned_deflection<'py>(
     })
 }
 
-/// The estimate τ̄ (N·m, (T, n)) that a momentum-residual reaction strategy with a reaction
-/// filter acted on, recomputed from a log (`docs/reaction.md`): `residual` (T, n) the momentum
-/// residual (N·m, bias removed), `detected` (T,) whether a collision was in progress after each
-/// tick, `reaction_filter` (1/s, > 0) and `dt` (s). τ̄ starts at zero and follows the residual
-/// of tick k while a collision was in progress after tick k − 1, as in the controller.
+#[doc = doc!(replay_reaction_estimate)]
 #[pyfunction]
 #[pyo3(signature = (residual, detected, reaction_filter, dt = phri_core::defaults::DT, **kwargs))]
+#[pyo3(text_signature = "(residual, detected, reaction_filter, dt=0.001, **kwargs)")]
 pub fn replay_reaction_estimate<'py>(
     py: Python<'py>,
     residual: &Bound<'py, PyAny>,
@@ -282,10 +275,13 @@ pub fn replay_reaction_estimate<'py>(
             .map(|&v| v != 0.0)
             .collect();
         if det.len() != rows {
-            return Err(crate::errors::ShapeError::new_err(format!(
-                "detected: expected {rows} values like residual's rows, got {}",
-                det.len()
-            )));
+            return Err(crate::errors::shape_error(
+                "detected",
+                format!(
+                    "detected: expected {rows} values like residual's rows, got {}",
+                    det.len()
+                ),
+            ));
         }
         let mut out = vec![0.0; rows * n];
         phri_core::replay_reaction_estimate(n, &r, &det, reaction_filter, dt, &mut out).py()?;

@@ -15,7 +15,7 @@ use crate::contact::PyContactEstimate;
 use crate::conv::{
     mat_out, read_link, read_per_joint, read_rows_into, read_vec, read_vec_into, vec_out,
 };
-use crate::errors::{IntoPyResult, PhriError, ShapeError};
+use crate::errors::{IntoPyResult, PhriError};
 use crate::exclusive::{Exclusive, Guard};
 use crate::plant::PyPlant;
 
@@ -31,26 +31,7 @@ fn per_joint_or(
     }
 }
 
-/// The whole 1 kHz cycle (`docs/residuals.md` to `docs/contact-estimation.md`) in one Rust call per tick: both residuals → detection
-/// and isolation → contact estimation → nominal or reaction control → saturated torque.
-///
-/// Keyword settings (per-joint ones take one value or one per joint):
-/// `dt` (s); `kp` (1/s², default 500 on joint 0 and 100 elsewhere), `kd` (1/s, 50 and 10);
-/// `residual` "error" (eq. 7) or "momentum"; `observer_gain` K_I (1/s, 200);
-/// `threshold`, `release` (N·m; calibrate them: `docs/calibration.md`; release default half the
-/// threshold); `norm_threshold`, `norm_release`; `release_delay` (s, default 0.05: how long every
-/// residual stays below release before a collision ends);
-/// `reaction` "none", "stop", "strategy" (the paper's, with `kc`: default 5, or 80 % of the
-/// stability bound with the momentum residual when that is lower), "impedance"
-/// (`stiffness` N·m/rad, `damping` N·m·s/rad), "reflex" (`reflex_gain`, `reflex_duration` s) or
-/// "brake" (τ = g − `brake_rate` · M q̇, 1/s, default 100: the recommended reaction, stable with
-/// any passive contact; latched like a stop, `docs/reaction.md`);
-/// `reaction_filter` (1/s, default 20, 0 = none): the bandwidth of the strategy's estimate;
-/// `torque_limit` (N·m, None = unlimited); `estimator` "adaptive" or "direct",
-/// `estimator_law` "ratio" (the paper's eq. 23) or "normalised", `estimator_gain` k_a (1/s),
-/// `min_force` (N), `initial_distance` (m); `error_kd` adds the K_D term to the error residual;
-/// `friction` (a `phri.JointFriction`) is subtracted from the torque in the observer and
-/// compensated in the computed-torque feed-forward.
+#[doc = doc!(Controller)]
 #[pyclass(name = "Controller", module = "phri._core", frozen)]
 pub struct PyController {
     /// Everything, behind one busy flag (`crate::exclusive`: cheaper than pyo3's borrow flag
@@ -102,11 +83,14 @@ impl ControllerState {
         let n = self.q.len();
         let with_applied = len == 3 * n;
         if len != 2 * n && !with_applied {
-            return Err(ShapeError::new_err(format!(
-                "step_scalars: expected {} values (q then qd) or {} (q, qd, tau_applied), got {len}",
-                2 * n,
-                3 * n,
-            )));
+            return Err(crate::errors::shape_error(
+                "step_scalars",
+                format!(
+                    "step_scalars: expected {} values (q then qd) or {} (q, qd, tau_applied), got {len}",
+                    2 * n,
+                    3 * n,
+                ),
+            ));
         }
         // The values land in the binding's buffers, which only the step reads: a refused call
         // leaves the controller as it was.
@@ -118,7 +102,10 @@ impl ControllerState {
         let mut finite = true;
         for (i, slot) in targets.take(len).enumerate() {
             let x = value(i).ok_or_else(|| {
-                PhriError::new_err(format!("step_scalars: value {i} is not a number"))
+                crate::errors::arg_error(
+                    "step_scalars",
+                    format!("step_scalars: value {i} is not a number"),
+                )
             })?;
             finite &= x.is_finite();
             *slot = x;
@@ -158,6 +145,9 @@ impl PyController {
         brake_rate = phri_core::defaults::BRAKE_RATE, release_delay = phri_core::defaults::RELEASE_DELAY,
         **kwargs
     ))]
+    #[pyo3(
+        text_signature = "(arm, *, dt=0.001, kp=None, kd=None, residual=\"error\", observer_gain=None, threshold=None, release=None, norm_threshold=None, norm_release=None, reaction=\"none\", kc=None, stiffness=None, damping=None, reflex_gain=None, reflex_duration=0.05, torque_limit=None, estimator=\"adaptive\", estimator_gain=10.0, min_force=0.5, initial_distance=None, error_kd=False, contact_threshold=None, threshold_velocity_gain=None, bias_window=0.0, friction=None, reaction_filter=20.0, estimator_law=\"ratio\", brake_rate=100.0, release_delay=0.05, **kwargs)"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
@@ -200,9 +190,10 @@ impl PyController {
                 o.map(|v| read_per_joint(v, name, n)).transpose()
             };
             let estimator = EstimatorMethod::parse(&estimator).map_err(|_| {
-                PhriError::new_err(format!(
-                    "estimator: expected \"direct\" or \"adaptive\", got {estimator:?}"
-                ))
+                crate::errors::arg_error(
+                    "estimator",
+                    format!("estimator: expected \"direct\" or \"adaptive\", got {estimator:?}"),
+                )
             })?;
             let options = ControllerOptions {
                 dt: Some(dt),
@@ -236,7 +227,7 @@ impl PyController {
                 bias_window: Some(bias_window),
                 reaction_filter: Some(reaction_filter),
                 estimator_law: Some(AdaptiveLaw::parse(&estimator_law).map_err(|_| {
-                    PhriError::new_err(format!(
+                    crate::errors::arg_error("estimator_law", format!(
                         "estimator_law: expected \"ratio\" or \"normalised\", got {estimator_law:?}"
                     ))
                 })?),
@@ -257,7 +248,7 @@ impl PyController {
         })
     }
 
-    /// Starts over at the measured state: observer (p_0), detector, estimator, clock.
+    #[doc = doc!(Controller.reset)]
     #[pyo3(signature = (q, qd, **kwargs))]
     fn reset(
         slf: &Bound<'_, Self>,
@@ -275,8 +266,7 @@ impl PyController {
         })
     }
 
-    /// Clears a latched reaction (stop, reflex hold, brake, impedance): the nominal reference is
-    /// tracked again from the next tick.
+    #[doc = doc!(Controller.resume)]
     #[pyo3(signature = (**kwargs))]
     fn resume(slf: &Bound<'_, Self>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
         crate::entry::guard("Controller.resume", || {
@@ -288,8 +278,7 @@ impl PyController {
         })
     }
 
-    /// Starts a bias capture of `bias_window` s (arm at rest, free): detection is off meanwhile
-    /// and the mean residual over the window is subtracted afterwards.
+    #[doc = doc!(Controller.capture_bias)]
     #[pyo3(signature = (**kwargs))]
     fn capture_bias(slf: &Bound<'_, Self>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
         crate::entry::guard("Controller.capture_bias", || {
@@ -300,26 +289,26 @@ impl PyController {
             Ok(())
         })
     }
-    /// The bias subtracted from the residual in use (N·m).
+    #[doc = doc!(Controller.bias)]
     #[getter]
     fn bias<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let this = lock(slf)?;
         Ok(vec_out(py, this.inner.bias()))
     }
-    /// Whether a bias capture is in progress.
+    #[doc = doc!(Controller.capturing_bias)]
     #[getter]
     fn capturing_bias(slf: &Bound<'_, Self>) -> PyResult<bool> {
         let this = lock(slf)?;
         Ok(this.inner.is_capturing_bias())
     }
-    /// Whether some residual is above its contact level (flag only) or a collision is on.
+    #[doc = doc!(Controller.contact)]
     #[getter]
     fn contact(slf: &Bound<'_, Self>) -> PyResult<bool> {
         let this = lock(slf)?;
         Ok(this.inner.is_contact())
     }
 
-    /// A fixed reference q_d (rad) with velocity and acceleration (default 0).
+    #[doc = doc!(Controller.set_reference)]
     #[pyo3(signature = (q_d, qd_d = None, qdd_d = None, **kwargs))]
     fn set_reference(
         slf: &Bound<'_, Self>,
@@ -341,8 +330,7 @@ impl PyController {
         })
     }
 
-    /// The controller generates `q_d = offset + amplitude sin(2π frequency t + phase)` itself
-    /// (rad, rad, Hz, rad; per joint), sampled at its clock t = steps · dt.
+    #[doc = doc!(Controller.set_sinusoid)]
     #[pyo3(signature = (offset, amplitude, frequency, phase = None, **kwargs))]
     fn set_sinusoid(
         slf: &Bound<'_, Self>,
@@ -367,7 +355,7 @@ impl PyController {
         })
     }
 
-    /// Replaces the detection thresholds (N·m), e.g. after a calibration run.
+    #[doc = doc!(Controller.set_thresholds)]
     #[pyo3(signature = (threshold, release = None, norm_threshold = None, norm_release = None, **kwargs))]
     fn set_thresholds(
         slf: &Bound<'_, Self>,
@@ -399,9 +387,7 @@ impl PyController {
         })
     }
 
-    /// One tick with the measured q (rad), qd (rad/s); returns the saturated torque (N·m).
-    /// The observer integrates the torque commanded at the previous tick; pass `tau_applied`
-    /// when the motors delivered something else.
+    #[doc = doc!(Controller.step)]
     #[pyo3(signature = (q, qd, tau_applied = None, **kwargs))]
     fn step<'py>(
         slf: &Bound<'_, Self>,
@@ -430,11 +416,7 @@ impl PyController {
         })
     }
 
-    /// Everything a loop records after a step, in one call (getters cost ~0.1 µs each): a tuple
-    /// of floats laid out as `state_layout` names them — r_momentum (n), r_error (n), r_reaction
-    /// (n: the estimate the reaction acts on), active, link (−1: none), reference (n), contact, est_link (−1), est_force (2), est_normal_force,
-    /// est_distance, est_point (2), est_moment, est_valid, est_status (an index into
-    /// `estimate_reasons`).
+    #[doc = doc!(Controller.state_row)]
     #[pyo3(signature = (**kwargs))]
     fn state_row<'py>(
         slf: &Bound<'_, Self>,
@@ -449,7 +431,7 @@ impl PyController {
             PyTuple::new(py, &this.row)
         })
     }
-    /// The names of `state_row`'s entries (per-joint ones as name[i]).
+    #[doc = doc!(Controller.state_layout)]
     #[getter]
     fn state_layout(slf: &Bound<'_, Self>) -> PyResult<Vec<String>> {
         let this = lock(slf)?;
@@ -480,7 +462,7 @@ impl PyController {
                 .collect()
         })
     }
-    /// The estimate's reason texts, indexed by `state_row`'s est_status code.
+    #[doc = doc!(Controller.estimate_reasons)]
     #[staticmethod]
     #[pyo3(signature = (**kwargs))]
     fn estimate_reasons(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<&'static str>> {
@@ -490,33 +472,31 @@ impl PyController {
         })
     }
 
-    /// Number of links.
+    #[doc = doc!(Controller.n)]
     #[getter]
     fn n(slf: &Bound<'_, Self>) -> PyResult<usize> {
         let this = lock(slf)?;
         Ok(this.inner.arm().n())
     }
-    /// The period (s).
+    #[doc = doc!(Controller.dt)]
     #[getter]
     fn dt(slf: &Bound<'_, Self>) -> PyResult<f64> {
         let this = lock(slf)?;
         Ok(this.inner.config().dt)
     }
-    /// "error" or "momentum".
+    #[doc = doc!(Controller.residual_kind)]
     #[getter]
     fn residual_kind(slf: &Bound<'_, Self>) -> PyResult<&'static str> {
         let this = lock(slf)?;
         Ok(residual_name(this.inner.config().residual))
     }
-    /// The reaction's name.
+    #[doc = doc!(Controller.reaction)]
     #[getter]
     fn reaction(slf: &Bound<'_, Self>) -> PyResult<&'static str> {
         let this = lock(slf)?;
         Ok(ReactionKind::of(&this.inner.config().reaction).name())
     }
-    /// Every setting in use, defaults filled in, as a dict of the constructor's keyword names
-    /// (per-joint values as lists; `torque_limit` None when unlimited). `Controller(arm,
-    /// **settings)` builds an identical controller.
+    #[doc = doc!(Controller.settings)]
     #[getter]
     fn settings<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let this = lock(slf)?;
@@ -571,7 +551,7 @@ impl PyController {
         )?;
         Ok(d)
     }
-    /// The reaction gain K_C in use (None unless reaction="strategy").
+    #[doc = doc!(Controller.kc)]
     #[getter]
     fn kc(slf: &Bound<'_, Self>) -> PyResult<Option<Vec<f64>>> {
         let this = lock(slf)?;
@@ -582,18 +562,19 @@ impl PyController {
             }
         })
     }
-    /// Per-joint thresholds and release levels (N·m).
+    #[doc = doc!(Controller.threshold)]
     #[getter]
     fn threshold(slf: &Bound<'_, Self>) -> PyResult<Vec<f64>> {
         let this = lock(slf)?;
         Ok(this.inner.config().detector.threshold.clone())
     }
+    #[doc = doc!(Controller.release)]
     #[getter]
     fn release(slf: &Bound<'_, Self>) -> PyResult<Vec<f64>> {
         let this = lock(slf)?;
         Ok(this.inner.config().detector.release.clone())
     }
-    /// Momentum residual of the last step (N·m).
+    #[doc = doc!(Controller.momentum_residual)]
     #[getter]
     fn momentum_residual<'py>(
         slf: &Bound<'_, Self>,
@@ -602,8 +583,7 @@ impl PyController {
         let this = lock(slf)?;
         Ok(vec_out(py, this.inner.momentum_residual()))
     }
-    /// Error-based estimate of the last step (N·m): M K_P (q − q_d), or its exact solution
-    /// (I + M K_C)⁻¹ M K_P (q − q_d) while the error-residual reaction is engaged.
+    #[doc = doc!(Controller.error_residual)]
     #[getter]
     fn error_residual<'py>(
         slf: &Bound<'_, Self>,
@@ -612,8 +592,7 @@ impl PyController {
         let this = lock(slf)?;
         Ok(vec_out(py, this.inner.error_residual()))
     }
-    /// The low-passed estimate τ̄ (N·m) the momentum-residual reaction strategy acts on
-    /// (`reaction_filter`); None for every other configuration.
+    #[doc = doc!(Controller.reaction_estimate)]
     #[getter]
     fn reaction_estimate<'py>(
         slf: &Bound<'_, Self>,
@@ -622,7 +601,7 @@ impl PyController {
         let this = lock(slf)?;
         Ok(this.inner.reaction_estimate().map(|v| vec_out(py, v)))
     }
-    /// The residual in use (N·m).
+    #[doc = doc!(Controller.residual)]
     #[getter]
     fn residual<'py>(
         slf: &Bound<'_, Self>,
@@ -631,44 +610,43 @@ impl PyController {
         let this = lock(slf)?;
         Ok(vec_out(py, this.inner.residual()))
     }
-    /// The last commanded (saturated) torque (N·m).
+    #[doc = doc!(Controller.torque)]
     #[getter]
     fn torque<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let this = lock(slf)?;
         Ok(vec_out(py, this.inner.torque()))
     }
-    /// Whether a collision is in progress.
+    #[doc = doc!(Controller.active)]
     #[getter]
     fn active(slf: &Bound<'_, Self>) -> PyResult<bool> {
         let this = lock(slf)?;
         Ok(this.inner.is_active())
     }
-    /// Whether the reaction is latched (a "stop", the hold after a "reflex", a "brake" or an
-    /// "impedance" once engaged): it keeps acting until `resume()` or `reset()`.
+    #[doc = doc!(Controller.latched)]
     #[getter]
     fn latched(slf: &Bound<'_, Self>) -> PyResult<bool> {
         let this = lock(slf)?;
         Ok(this.inner.is_latched())
     }
-    /// The isolated link of the current collision (None when none).
+    #[doc = doc!(Controller.link)]
     #[getter]
     fn link(slf: &Bound<'_, Self>) -> PyResult<Option<usize>> {
         let this = lock(slf)?;
         Ok(this.inner.link())
     }
-    /// Time (s, controller clock) at which the current/last collision was detected.
+    #[doc = doc!(Controller.detection_time)]
     #[getter]
     fn detection_time(slf: &Bound<'_, Self>) -> PyResult<Option<f64>> {
         let this = lock(slf)?;
         Ok(this.inner.detector().detection_time())
     }
-    /// Collisions detected since reset.
+    #[doc = doc!(Controller.detections)]
     #[getter]
     fn detections(slf: &Bound<'_, Self>) -> PyResult<u64> {
         let this = lock(slf)?;
         Ok(this.inner.detector().detections())
     }
-    /// The contact estimate of the last step.
+    #[doc = doc!(Controller.estimate)]
     #[getter]
     fn estimate(slf: &Bound<'_, Self>) -> PyResult<PyContactEstimate> {
         let this = lock(slf)?;
@@ -678,7 +656,7 @@ impl PyController {
             }
         })
     }
-    /// The position reference tracked in the last step (rad): q_d, or the reaction's q_r.
+    #[doc = doc!(Controller.reference)]
     #[getter]
     fn reference<'py>(
         slf: &Bound<'_, Self>,
@@ -687,19 +665,19 @@ impl PyController {
         let this = lock(slf)?;
         Ok(vec_out(py, this.inner.reference()))
     }
-    /// The nominal reference q_d of the last step (rad).
+    #[doc = doc!(Controller.desired)]
     #[getter]
     fn desired<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let this = lock(slf)?;
         Ok(vec_out(py, this.inner.desired()))
     }
-    /// Time of the last step (s): step k is at k·dt.
+    #[doc = doc!(Controller.time)]
     #[getter]
     fn time(slf: &Bound<'_, Self>) -> PyResult<f64> {
         let this = lock(slf)?;
         Ok(this.inner.time())
     }
-    /// Steps since reset.
+    #[doc = doc!(Controller.steps)]
     #[getter]
     fn steps(slf: &Bound<'_, Self>) -> PyResult<u64> {
         let this = lock(slf)?;
@@ -714,15 +692,7 @@ fn residual_name(kind: ResidualKind) -> &'static str {
     }
 }
 
-/// Runs `controller` in closed loop with the exact `plant` for `steps` ticks (both with the
-/// same dt) and returns every signal as arrays: time (T,), q, qd, tau, r_momentum, r_error,
-/// tau_ext (true J[:2]ᵀF), q_ref (T, n), active (T,) bool, link (T,) int (−1: none),
-/// est_force (T, 2), est_normal_force, est_distance, est_moment (T,), est_valid (T,) bool.
-///
-/// The contact: a constant base-frame `force` (N) at `distance` (m) on `link`, on for
-/// `t_on ≤ t < t_off` (s); or `forces` (T, 2), one row per tick, at `distance` on `link`.
-/// With `reset`, the controller starts over at the plant's state. With `record=False` only the
-/// final states are kept (an empty log), which is how the bare loop is benchmarked.
+#[doc = doc!(simulate)]
 #[pyfunction]
 #[pyo3(signature = (controller, plant, steps, *, force = None, link = None, distance = None, t_on = 0.0, t_off = None, forces = None, reset = true, record = true, **kwargs))]
 #[allow(clippy::too_many_arguments)]
@@ -781,9 +751,10 @@ pub fn simulate<'py>(
                 let rows = read_rows_into(f, "forces", 2, &mut state.forces)?;
                 if rows != steps {
                     state.forces = Vec::new();
-                    return Err(ShapeError::new_err(format!(
-                        "forces: expected {steps} rows, got {rows}"
-                    )));
+                    return Err(crate::errors::shape_error(
+                        "forces",
+                        format!("forces: expected {steps} rows, got {rows}"),
+                    ));
                 }
                 ContactInput::Table {
                     link: k,
@@ -826,15 +797,7 @@ pub fn simulate<'py>(
     })
 }
 
-/// The linearised stability of the loop `controller` closes, with its reaction engaged, on its
-/// arm resting at `q` (rad) against a contact spring-damper: `stiffness` (N/m) and `damping`
-/// (N·s/m) along the unit `normal` (base frame; default: perpendicular to the link at `q`) at
-/// `distance` (m) from joint `link` (`docs/reaction.md`). Returns a dict: `spectral_radius`
-/// (per period; < 1 stable), `gain_margin` (the factor on the reaction's gain at which the loop
-/// turns unstable; `inf` when none up to 10⁴ does; < 1 for an unstable loop: the largest stable
-/// factor), `gain_margin_db` (20 log10 of it) and `neutral_modes` (rest positions the law does
-/// not hold, left out of the radius). The gain scaled is K_C (strategy), K_R (reflex), the
-/// brake rate, the impedance's stiffness and damping, or K_P and K_D ("none", "stop").
+#[doc = doc!(reaction_stability)]
 #[pyfunction]
 #[pyo3(signature = (controller, q, link, distance, stiffness, damping, normal = None, **kwargs))]
 #[allow(clippy::too_many_arguments)]

@@ -10,15 +10,16 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray, PyUntypedArrayM
 use pyo3::prelude::*;
 use pyo3::types::{PyFloat, PyInt, PyList, PyTuple};
 
-use crate::errors::{DomainError, PhriError, ShapeError};
-
 fn not_numeric(name: &str, obj: &Bound<'_, PyAny>) -> PyErr {
     let ty = obj
         .get_type()
         .name()
         .map(|n| n.to_string())
         .unwrap_or_else(|_| "?".into());
-    PhriError::new_err(format!("{name}: expected an array of numbers, got {ty}"))
+    crate::errors::type_error(
+        name,
+        format!("{name}: expected an array of numbers, got {ty}"),
+    )
 }
 
 /// Converts anything array-like into a float64 numpy array via `numpy.asarray`.
@@ -31,9 +32,10 @@ fn as_f64_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py,
         .and_then(|v| v.extract())
         .unwrap_or(false);
     if complex {
-        return Err(PhriError::new_err(format!(
-            "{name}: expected real numbers, got complex values"
-        )));
+        return Err(crate::errors::type_error(
+            name,
+            format!("{name}: expected real numbers, got complex values"),
+        ));
     }
     let arr = np
         .getattr("asarray")?
@@ -139,7 +141,10 @@ fn copy_array<D: Dimension>(
 }
 
 fn len_err(name: &str, expected: usize, got: usize) -> PyErr {
-    ShapeError::new_err(format!("{name}: expected {expected} values, got {got}"))
+    crate::errors::shape_error(
+        name,
+        format!("{name}: expected {expected} values, got {got}"),
+    )
 }
 
 /// The values of a list or tuple of at most 64 numbers, read as `read_vec_into` reads them
@@ -193,9 +198,10 @@ pub fn read_vec(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<Vec<f64>
         }
         _ => {
             let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
-            Err(ShapeError::new_err(format!(
-                "{name}: expected a 1-D array, got shape {shape:?}"
-            )))
+            Err(crate::errors::shape_error(
+                name,
+                format!("{name}: expected a 1-D array, got shape {shape:?}"),
+            ))
         }
     }
 }
@@ -230,9 +236,10 @@ pub fn read_rows_into(
     let arr = as_f64_array(obj, name)?;
     let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
     if shape.len() != 2 || shape[1] != cols {
-        return Err(ShapeError::new_err(format!(
-            "{name}: expected an array of shape (T, {cols}), got shape {shape:?}"
-        )));
+        return Err(crate::errors::shape_error(
+            name,
+            format!("{name}: expected an array of shape (T, {cols}), got shape {shape:?}"),
+        ));
     }
     let a = arr
         .cast::<PyArray2<f64>>()
@@ -260,30 +267,40 @@ pub fn mat_out<'py>(
 /// by the core). An int too large for i64 is out of range, not "not an int".
 pub fn read_link(obj: &Bound<'_, PyAny>, name: &'static str, n: usize) -> PyResult<i64> {
     if obj.is_instance_of::<pyo3::types::PyBool>() {
-        return Err(PhriError::new_err(format!(
-            "{name}: expected an integer link index, got bool"
-        )));
+        return Err(crate::errors::type_error(
+            name,
+            format!("{name}: expected an integer link index, got bool"),
+        ));
     }
     if let Ok(v) = obj.extract::<i64>() {
         return Ok(v);
     }
     if obj.is_instance_of::<PyInt>() {
         let shown = obj.str().map(|s| s.to_string()).unwrap_or_default();
-        return Err(DomainError::new_err(format!(
-            "{name}: expected a link index in 0..={}, got {shown}",
-            n.saturating_sub(1)
-        )));
+        return Err(crate::errors::domain_error(
+            name,
+            format!(
+                "{name}: expected a link index in 0..={}, got {shown}",
+                n.saturating_sub(1)
+            ),
+        ));
     }
-    Err(PhriError::new_err(format!(
-        "{name}: expected an integer link index, got {}",
-        type_name(obj)
-    )))
+    Err(crate::errors::type_error(
+        name,
+        format!(
+            "{name}: expected an integer link index, got {}",
+            type_name(obj)
+        ),
+    ))
 }
 
 /// A finite float scalar.
 pub fn read_scalar(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<f64> {
     obj.extract::<f64>().map_err(|_| {
-        PhriError::new_err(format!("{name}: expected a number, got {}", type_name(obj)))
+        crate::errors::type_error(
+            name,
+            format!("{name}: expected a number, got {}", type_name(obj)),
+        )
     })
 }
 
@@ -308,40 +325,48 @@ pub fn read_opt_scalar(
 /// A string option (e.g. `residual="momentum"`).
 pub fn read_str(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<String> {
     obj.extract::<String>().map_err(|_| {
-        PhriError::new_err(format!("{name}: expected a string, got {}", type_name(obj)))
+        crate::errors::type_error(
+            name,
+            format!("{name}: expected a string, got {}", type_name(obj)),
+        )
     })
 }
 
 /// A bool flag (only `True`/`False`; numpy bools too).
 pub fn read_bool(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<bool> {
     obj.extract::<bool>().map_err(|_| {
-        PhriError::new_err(format!(
-            "{name}: expected True or False, got {}",
-            type_name(obj)
-        ))
+        crate::errors::type_error(
+            name,
+            format!("{name}: expected True or False, got {}", type_name(obj)),
+        )
     })
 }
 
 /// A count `>= 0` (e.g. a number of steps).
 pub fn read_count(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<usize> {
     if obj.is_instance_of::<pyo3::types::PyBool>() {
-        return Err(PhriError::new_err(format!(
-            "{name}: expected an integer, got bool"
-        )));
+        return Err(crate::errors::type_error(
+            name,
+            format!("{name}: expected an integer, got bool"),
+        ));
     }
     match obj.extract::<i64>() {
         Ok(v) if v >= 0 => Ok(v as usize),
-        Ok(v) => Err(DomainError::new_err(format!(
-            "{name}: must be >= 0, got {v}"
-        ))),
-        Err(_) if obj.is_instance_of::<PyInt>() => Err(DomainError::new_err(format!(
-            "{name}: too large, got {}",
-            obj.str().map(|s| s.to_string()).unwrap_or_default()
-        ))),
-        Err(_) => Err(PhriError::new_err(format!(
-            "{name}: expected an integer, got {}",
-            type_name(obj)
-        ))),
+        Ok(v) => Err(crate::errors::domain_error(
+            name,
+            format!("{name}: must be >= 0, got {v}"),
+        )),
+        Err(_) if obj.is_instance_of::<PyInt>() => Err(crate::errors::domain_error(
+            name,
+            format!(
+                "{name}: too large, got {}",
+                obj.str().map(|s| s.to_string()).unwrap_or_default()
+            ),
+        )),
+        Err(_) => Err(crate::errors::type_error(
+            name,
+            format!("{name}: expected an integer, got {}", type_name(obj)),
+        )),
     }
 }
 
@@ -353,10 +378,10 @@ pub fn read_arm<'py>(
     obj.cast::<crate::arm::PyPlanarArm>()
         .map(|a| a.borrow())
         .map_err(|_| {
-            PhriError::new_err(format!(
-                "{name}: expected a phri.PlanarArm, got {}",
-                type_name(obj)
-            ))
+            crate::errors::type_error(
+                name,
+                format!("{name}: expected a phri.PlanarArm, got {}", type_name(obj)),
+            )
         })
 }
 
@@ -422,19 +447,22 @@ pub mod args {
         obj.cast::<crate::controller::PyController>()
             .cloned()
             .map_err(|_| {
-                PhriError::new_err(format!(
-                    "controller: expected a phri.Controller, got {}",
-                    type_name(obj)
-                ))
+                crate::errors::type_error(
+                    "controller",
+                    format!(
+                        "controller: expected a phri.Controller, got {}",
+                        type_name(obj)
+                    ),
+                )
             })
     }
     pub fn plant<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRefMut<'py, crate::plant::PyPlant>> {
         obj.cast::<crate::plant::PyPlant>()
             .map_err(|_| {
-                PhriError::new_err(format!(
-                    "plant: expected a phri.Plant, got {}",
-                    type_name(obj)
-                ))
+                crate::errors::type_error(
+                    "plant",
+                    format!("plant: expected a phri.Plant, got {}", type_name(obj)),
+                )
             })?
             .try_borrow_mut()
             .map_err(|_| crate::entry::busy("plant"))

@@ -7,10 +7,7 @@ use pyo3::types::PyDict;
 use crate::conv::{read_vec, read_vec_into};
 use crate::errors::{IntoPyResult, PhriError};
 
-/// Threshold detection with hysteresis and isolation (`docs/detection.md`). `threshold`, `release` (N·m):
-/// one value (every joint) or one per joint; `release=None` is half the threshold;
-/// `release_delay` (s): how long every residual stays below release before a collision ends.
-/// With scalar settings the number of joints is taken from the first residual.
+#[doc = doc!(CollisionDetector)]
 #[pyclass(name = "CollisionDetector", module = "phri._core")]
 pub struct PyCollisionDetector {
     threshold: Vec<f64>,
@@ -40,6 +37,9 @@ impl PyCollisionDetector {
 impl PyCollisionDetector {
     #[new]
     #[pyo3(signature = (threshold, release = None, *, norm_threshold = None, norm_release = None, dt = phri_core::defaults::DT, release_delay = phri_core::defaults::RELEASE_DELAY, **kwargs))]
+    #[pyo3(
+        text_signature = "(threshold, release=None, *, norm_threshold=None, norm_release=None, dt=0.001, release_delay=0.05, **kwargs)"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn new(
         threshold: &Bound<'_, PyAny>,
@@ -82,7 +82,7 @@ impl PyCollisionDetector {
         })
     }
 
-    /// One update with the residual r (N·m); returns whether a collision is in progress.
+    #[doc = doc!(CollisionDetector.update)]
     #[pyo3(signature = (r, **kwargs))]
     fn update(
         &mut self,
@@ -113,7 +113,7 @@ impl PyCollisionDetector {
         })
     }
 
-    /// Clears the state.
+    #[doc = doc!(CollisionDetector.reset)]
     #[pyo3(signature = (**kwargs))]
     fn reset(&mut self, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
         crate::entry::guard("CollisionDetector.reset", || {
@@ -125,12 +125,12 @@ impl PyCollisionDetector {
         })
     }
 
-    /// Whether a collision is in progress.
+    #[doc = doc!(CollisionDetector.active)]
     #[getter]
     fn active(&self) -> bool {
         self.inner.as_ref().is_some_and(|d| d.is_active())
     }
-    /// The isolated link (0-based) of the current collision, or None.
+    #[doc = doc!(CollisionDetector.link)]
     #[getter]
     fn link(&self) -> Option<usize> {
         self.inner
@@ -138,39 +138,39 @@ impl PyCollisionDetector {
             .filter(|d| d.is_active())
             .and_then(|d| d.link())
     }
-    /// The isolated link of the last collision (kept after release), or None.
+    #[doc = doc!(CollisionDetector.last_link)]
     #[getter]
     fn last_link(&self) -> Option<usize> {
         self.inner.as_ref().and_then(|d| d.link())
     }
-    /// Time (s since reset; update k at k·dt) at which the current/last collision was detected.
+    #[doc = doc!(CollisionDetector.detection_time)]
     #[getter]
     fn detection_time(&self) -> Option<f64> {
         self.inner.as_ref().and_then(|d| d.detection_time())
     }
-    /// Index of the update at which the current/last collision was detected.
+    #[doc = doc!(CollisionDetector.detection_step)]
     #[getter]
     fn detection_step(&self) -> Option<u64> {
         self.inner.as_ref().and_then(|d| d.onset_step())
     }
-    /// Time of the last release (s).
+    #[doc = doc!(CollisionDetector.release_time)]
     #[getter]
     fn release_time(&self) -> Option<f64> {
         self.inner.as_ref().and_then(|d| d.release_time())
     }
-    /// Collisions started since reset.
+    #[doc = doc!(CollisionDetector.detections)]
     #[getter]
     fn detections(&self) -> u64 {
         self.inner.as_ref().map_or(0, |d| d.detections())
     }
-    /// Per-joint thresholds (N·m) as given.
+    #[doc = doc!(CollisionDetector.threshold)]
     #[getter]
     fn threshold(&self) -> Vec<f64> {
         self.inner
             .as_ref()
             .map_or(self.threshold.clone(), |d| d.config().threshold.clone())
     }
-    /// Per-joint release levels (N·m).
+    #[doc = doc!(CollisionDetector.release)]
     #[getter]
     fn release(&self) -> Vec<f64> {
         self.inner.as_ref().map_or_else(
@@ -182,7 +182,7 @@ impl PyCollisionDetector {
             |d| d.config().release.clone(),
         )
     }
-    /// The period (s).
+    #[doc = doc!(CollisionDetector.dt)]
     #[getter]
     fn dt(&self) -> f64 {
         self.dt

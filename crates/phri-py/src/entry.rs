@@ -4,7 +4,7 @@
 //! - [`guard`]: a Rust panic is caught at the boundary and raised as `PhriError` (pyo3 would
 //!   raise its `PanicException`, a `BaseException` an `except ValueError` does not catch);
 //! - [`reject_unknown`]: every entry takes `**kwargs` and refuses any name it does not know
-//!   with a `PhriError` listing the names it takes (pyo3 would raise a `TypeError`);
+//!   with a `PhriTypeError` (a `PhriError` and a `TypeError`) listing the names it takes;
 //! - [`busy`]: the error of an object another thread is using (a `Controller` or `Plant` while
 //!   `phri.simulate` or `Plant.run` runs with them, the GIL released).
 
@@ -62,10 +62,13 @@ pub fn reject_unknown(
     } else {
         format!("it takes {}", names.join(", "))
     };
-    Err(PhriError::new_err(format!(
-        "{}: unknown keyword argument{plural} to {what}; {takes}",
-        quoted.join(", ")
-    )))
+    Err(crate::errors::type_error(
+        &unknown[0],
+        format!(
+            "{}: unknown keyword argument{plural} to {what}; {takes}",
+            quoted.join(", ")
+        ),
+    ))
 }
 
 /// The parameter names of `phri._core.owner[.method]`, read from its text signature.

@@ -1,49 +1,91 @@
-//! The exception tree (`phri.PhriError` and its subclasses) and the mapping from core errors.
-//! The orphan rule forbids `impl From<phri_core::Error> for PyErr` here, so it is a function.
+//! The exception tree (`phri.PhriError` and its subclasses, defined in `phri._errors` so that
+//! the Python package raises the same classes) and the mapping from core errors, which carries
+//! the core's structure into the exception's attributes (`arg`, `index`, `value`). The orphan
+//! rule forbids `impl From<phri_core::Error> for PyErr` here, so it is a function.
 
 use phri_core::Error;
-use pyo3::PyErr;
-use pyo3::create_exception;
-use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use pyo3::{PyErr, PyTypeInfo};
 
-create_exception!(
-    phri,
-    PhriError,
-    PyValueError,
-    "Every bad input to phri raises this (a ValueError); the message names the argument."
-);
-create_exception!(
-    phri,
-    ShapeError,
-    PhriError,
-    "An argument has the wrong length or shape."
-);
-create_exception!(
-    phri,
-    DomainError,
-    PhriError,
-    "A value is NaN/inf, not positive, or outside its allowed range (including link indices \
-     and sizes), or so large that a result overflows."
-);
-create_exception!(
-    phri,
-    StabilityError,
-    PhriError,
-    "A configuration (e.g. reaction gains with the momentum residual) would be unstable."
-);
-create_exception!(
-    phri,
-    SingularityError,
-    PhriError,
-    "A matrix that must be invertible is singular."
-);
+pyo3::import_exception!(phri._errors, PhriError);
+pyo3::import_exception!(phri._errors, ShapeError);
+pyo3::import_exception!(phri._errors, DomainError);
+pyo3::import_exception!(phri._errors, StabilityError);
+pyo3::import_exception!(phri._errors, SingularityError);
+pyo3::import_exception!(phri._errors, PhriTypeError);
+pyo3::import_exception!(phri._errors, PhriFileNotFoundError);
 
-/// Maps a core error onto the exception tree, keeping the core's message.
+/// What an error blames, as the exception's attributes.
+#[derive(Default)]
+pub struct Blame {
+    pub arg: Option<String>,
+    pub index: Option<usize>,
+    pub value: Option<f64>,
+}
+
+impl Blame {
+    pub fn arg(arg: &str) -> Self {
+        Self {
+            arg: Some(arg.to_owned()),
+            ..Self::default()
+        }
+    }
+}
+
+/// An exception of class `E` with `message` and the attributes of `blame`.
+pub fn raise<E: PyTypeInfo>(message: String, blame: Blame) -> PyErr {
+    Python::attach(|py| {
+        let build = || -> PyResult<PyErr> {
+            let kwargs = PyDict::new(py);
+            if let Some(arg) = &blame.arg {
+                kwargs.set_item("arg", arg)?;
+            }
+            if let Some(index) = blame.index {
+                kwargs.set_item("index", index)?;
+            }
+            if let Some(value) = blame.value {
+                kwargs.set_item("value", value)?;
+            }
+            let exc = E::type_object(py).call((message.as_str(),), Some(&kwargs))?;
+            Ok(PyErr::from_value(exc))
+        };
+        build().unwrap_or_else(|e| e)
+    })
+}
+
+/// A `PhriError` blaming `arg`.
+pub fn arg_error(arg: &str, message: String) -> PyErr {
+    raise::<PhriError>(message, Blame::arg(arg))
+}
+
+/// A `PhriTypeError` (also a `TypeError`) blaming `arg`: an argument of the wrong type, or an
+/// unknown keyword.
+pub fn type_error(arg: &str, message: String) -> PyErr {
+    raise::<PhriTypeError>(message, Blame::arg(arg))
+}
+
+/// A `ShapeError` blaming `arg`.
+pub fn shape_error(arg: &str, message: String) -> PyErr {
+    raise::<ShapeError>(message, Blame::arg(arg))
+}
+
+/// A `DomainError` blaming `arg`.
+pub fn domain_error(arg: &str, message: String) -> PyErr {
+    raise::<DomainError>(message, Blame::arg(arg))
+}
+
+/// Maps a core error onto the exception tree, keeping the core's message and its structure.
 pub fn to_py_err(e: Error) -> PyErr {
     let msg = e.to_string();
+    let blame = Blame {
+        arg: e.arg().map(str::to_owned),
+        index: e.index(),
+        value: e.value(),
+    };
     match e {
         Error::Length { .. } | Error::PerJointLength { .. } | Error::Empty { .. } => {
-            ShapeError::new_err(msg)
+            raise::<ShapeError>(msg, blame)
         }
         Error::NotFinite { .. }
         | Error::NotFiniteAt { .. }
@@ -53,10 +95,10 @@ pub fn to_py_err(e: Error) -> PyErr {
         | Error::Overflow { .. }
         | Error::Diverged { .. }
         | Error::Row { .. }
-        | Error::TooLarge { .. } => DomainError::new_err(msg),
-        Error::UnstableReaction { .. } => StabilityError::new_err(msg),
-        Error::Singular { .. } => SingularityError::new_err(msg),
-        _ => PhriError::new_err(msg),
+        | Error::TooLarge { .. } => raise::<DomainError>(msg, blame),
+        Error::UnstableReaction { .. } => raise::<StabilityError>(msg, blame),
+        Error::Singular { .. } => raise::<SingularityError>(msg, blame),
+        _ => raise::<PhriError>(msg, blame),
     }
 }
 

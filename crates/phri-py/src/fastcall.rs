@@ -23,13 +23,19 @@ use pyo3::{Borrowed, PyTypeInfo};
 use crate::controller::PyController;
 use crate::errors::PhriError;
 
-/// The docstring, with the signature `inspect.signature` reads (`(*values)`).
-const DOC: &CStr = c"step_scalars($self, /, *values)
---
-
-The fast path for plain floats: `step_scalars(q_0, …, q_{n−1}, qd_0, …, qd_{n−1})` returns the
-torque as a tuple of n floats; with n more values (the torque actually applied, N·m) it is
-`step(q, qd, tau_applied=…)`.";
+/// The docstring (the stub's, `crate::docs`), after the signature `inspect.signature` reads
+/// (`(*values)`).
+const DOC: &CStr = match CStr::from_bytes_with_nul(
+    concat!(
+        "step_scalars($self, /, *values)\n--\n\n",
+        doc!(Controller.step_scalars),
+        "\0"
+    )
+    .as_bytes(),
+) {
+    Ok(doc) => doc,
+    Err(_) => panic!("the docstring of step_scalars holds a NUL byte"),
+};
 
 /// The method's body, called by CPython as `METH_FASTCALL | METH_KEYWORDS` (so that a keyword
 /// is refused with `PhriError`, as by every other entry, not with the interpreter's
@@ -62,11 +68,16 @@ unsafe extern "C" fn step_scalars(
                         .collect()
                 })
                 .unwrap_or_default();
+            let names_first = shown.first().cloned().unwrap_or_default();
+            let names_first = names_first.trim_matches('"').to_owned();
             let shown = shown.join(", ");
-            return Err(PhriError::new_err(format!(
-                "{shown}: unknown keyword argument to Controller.step_scalars; it takes no \
+            return Err(crate::errors::type_error(
+                names_first.as_str(),
+                format!(
+                    "{shown}: unknown keyword argument to Controller.step_scalars; it takes no \
                  keyword arguments"
-            )));
+                ),
+            ));
         }
         let mut ctl = crate::controller::lock(ctl)?;
         let args: &[*mut ffi::PyObject] = match usize::try_from(nargs) {

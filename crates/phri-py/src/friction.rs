@@ -7,14 +7,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::conv::{mat_out, read_rows, read_vec, type_name, vec_out};
-use crate::errors::{IntoPyResult, PhriError, ShapeError};
+use crate::errors::{IntoPyResult, PhriError};
 
-/// Joint friction as a static map of the joint velocity qd (rad/s), per joint i:
-/// `tau_f = b qd + [F_c + (F_s − F_c) exp(−(qd / v_st)²)] tanh(qd / v_s)` (N·m, the torque
-/// the friction takes from the motor, with the sign of qd). Parameters: one value (every
-/// joint) or one per joint; `n` is the length of the first per-joint one, and must be given
-/// when all are single values.
-/// `smoothing_velocity` None is `JointFriction.DEFAULT_SMOOTHING_VELOCITY`.
+#[doc = doc!(JointFriction)]
 #[pyclass(name = "JointFriction", module = "phri._core", frozen)]
 #[derive(Clone)]
 pub struct PyJointFriction {
@@ -98,7 +93,7 @@ impl PyJointFriction {
     #[classattr]
     const DEFAULT_SMOOTHING_VELOCITY: f64 = phri_core::DEFAULT_SMOOTHING_VELOCITY;
 
-    /// No friction on `n` joints.
+    #[doc = doc!(JointFriction.none)]
     #[staticmethod]
     #[pyo3(signature = (n, **kwargs))]
     fn none(n: &Bound<'_, PyAny>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
@@ -111,39 +106,38 @@ impl PyJointFriction {
         })
     }
 
-    /// Number of joints.
+    #[doc = doc!(JointFriction.n)]
     #[getter]
     fn n(&self) -> usize {
         self.inner.n()
     }
-    /// Viscous coefficients b (N·m·s/rad).
+    #[doc = doc!(JointFriction.viscous)]
     #[getter]
     fn viscous<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, self.inner.viscous())
     }
-    /// Coulomb levels F_c (N·m).
+    #[doc = doc!(JointFriction.coulomb)]
     #[getter]
     fn coulomb<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, self.inner.coulomb())
     }
-    /// Static levels F_s (N·m), or None without the Stribeck term.
+    #[doc = doc!(JointFriction.static)]
     #[getter(r#static)]
     fn static_level<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         self.inner.static_level().map(|v| vec_out(py, v))
     }
-    /// Stribeck velocities v_st (rad/s), or None without the Stribeck term.
+    #[doc = doc!(JointFriction.stribeck_velocity)]
     #[getter]
     fn stribeck_velocity<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         self.inner.stribeck_velocity().map(|v| vec_out(py, v))
     }
-    /// Smoothing velocities v_s (rad/s).
+    #[doc = doc!(JointFriction.smoothing_velocity)]
     #[getter]
     fn smoothing_velocity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, self.inner.smoothing_velocity())
     }
 
-    /// The friction torque (N·m) for joint velocities `qd` (rad/s): shape (n,) or (T, n), the
-    /// same shape back.
+    #[doc = doc!(JointFriction.torque)]
     #[pyo3(signature = (qd, **kwargs))]
     fn torque<'py>(
         &self,
@@ -159,10 +153,10 @@ impl PyJointFriction {
                 .call1((qd,))
                 .and_then(|v| v.extract())
                 .map_err(|_| {
-                    PhriError::new_err(format!(
-                        "qd: expected an array of numbers, got {}",
-                        type_name(qd)
-                    ))
+                    crate::errors::type_error(
+                        "qd",
+                        format!("qd: expected an array of numbers, got {}", type_name(qd)),
+                    )
                 })?;
             match ndim {
                 2 => {
@@ -174,9 +168,10 @@ impl PyJointFriction {
                     let v = read_vec(qd, "qd")?;
                     Ok(vec_out(py, &self.inner.torque(&v).py()?).into_any())
                 }
-                d => Err(ShapeError::new_err(format!(
-                    "qd: expected shape ({n},) or (T, {n}), got a {d}-D array"
-                ))),
+                d => Err(crate::errors::shape_error(
+                    "qd",
+                    format!("qd: expected shape ({n},) or (T, {n}), got a {d}-D array"),
+                )),
             }
         })
     }
@@ -194,6 +189,7 @@ impl PyJointFriction {
         s + &format!(", smoothing_velocity={:?})", f.smoothing_velocity())
     }
 
+    /// Equal parameters.
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
         other
             .cast::<PyJointFriction>()
@@ -201,7 +197,7 @@ impl PyJointFriction {
             .unwrap_or(false)
     }
 
-    /// Pickling: rebuilt from its parameters (keyword-only, hence the `functools.partial`).
+    #[doc = doc!(JointFriction.__reduce__)]
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, ())> {
         let py = slf.py();
         let f = &slf.get().inner;

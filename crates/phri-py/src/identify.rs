@@ -12,7 +12,7 @@ use crate::conv::{
     mat_out, read_count, read_per_joint, read_rows, read_scalar, read_str, read_vec, type_name,
     vec_out,
 };
-use crate::errors::{IntoPyResult, PhriError, ShapeError};
+use crate::errors::{IntoPyResult, ShapeError};
 use crate::friction::PyJointFriction;
 
 fn named<'py>(py: Python<'py>, names: &[String], values: &[f64]) -> PyResult<Bound<'py, PyDict>> {
@@ -23,8 +23,7 @@ fn named<'py>(py: Python<'py>, names: &[String], values: &[f64]) -> PyResult<Bou
     Ok(d)
 }
 
-/// The result of `phri.identify`: base parameters and friction with their standard errors, the
-/// fit's quality, and one physical arm with the identified dynamics.
+#[doc = doc!(Identification)]
 #[pyclass(name = "Identification", module = "phri._core", frozen)]
 pub struct PyIdentification {
     inner: Identification,
@@ -32,90 +31,86 @@ pub struct PyIdentification {
 
 #[pymethods]
 impl PyIdentification {
-    /// One physical arm with the identified base parameters: the `masses` given to `identify`,
-    /// or the model's scaled by `mass_scale` (see docs/identification.md).
+    #[doc = doc!(Identification.arm)]
     #[getter]
     fn arm(&self) -> PyPlanarArm {
         PyPlanarArm {
             inner: self.inner.arm.clone(),
         }
     }
-    /// The common factor applied to the model's masses in `arm` (1 when they give a physical
-    /// arm as they are; the masses are not identifiable).
+    #[doc = doc!(Identification.mass_scale)]
     #[getter]
     fn mass_scale(&self) -> f64 {
         self.inner.mass_scale
     }
-    /// The identified friction (estimates below their physical bound clamped; see `warnings`).
+    #[doc = doc!(Identification.friction)]
     #[getter]
     fn friction(&self) -> PyJointFriction {
         PyJointFriction {
             inner: self.inner.friction.clone(),
         }
     }
-    /// `{"diag[a]": kg·m², "G[a]": kg·m}`: the identified base parameters.
+    #[doc = doc!(Identification.base_parameters)]
     #[getter]
     fn base_parameters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         named(py, &self.inner.base.names, &self.inner.base.values)
     }
-    /// Standard errors of `base_parameters` (same keys and units).
+    #[doc = doc!(Identification.base_standard_errors)]
     #[getter]
     fn base_standard_errors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         named(py, &self.inner.base.names, &self.inner.base_std)
     }
-    /// `{"viscous[i]": N·m·s/rad, "coulomb[i]": N·m, ("static[i]": N·m)}`: the least-squares
-    /// estimates before clamping.
+    #[doc = doc!(Identification.friction_parameters)]
     #[getter]
     fn friction_parameters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         named(py, &self.inner.friction_names, &self.inner.friction_values)
     }
-    /// Standard errors of `friction_parameters`.
+    #[doc = doc!(Identification.friction_standard_errors)]
     #[getter]
     fn friction_standard_errors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         named(py, &self.inner.friction_names, &self.inner.friction_std)
     }
-    /// Condition number of the weighted, column-scaled regressor.
+    #[doc = doc!(Identification.condition_number)]
     #[getter]
     fn condition_number(&self) -> f64 {
         self.inner.condition_number
     }
-    /// RMS of the (filtered) torque residual per joint over the rows used (N·m).
+    #[doc = doc!(Identification.residual_rms)]
     #[getter]
     fn residual_rms<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, &self.inner.residual_rms)
     }
-    /// The torque prediction error per joint on the held-out logs (N·m RMS, filtered torque);
-    /// None without held-out logs.
+    #[doc = doc!(Identification.holdout_rms)]
     #[getter]
     fn holdout_rms<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         self.inner.holdout_rms.as_ref().map(|v| vec_out(py, v))
     }
-    /// Rows of the regression per joint.
+    #[doc = doc!(Identification.rows)]
     #[getter]
     fn rows(&self) -> Vec<usize> {
         self.inner.rows.clone()
     }
-    /// Period of the grid the log was filtered on (s).
+    #[doc = doc!(Identification.dt)]
     #[getter]
     fn dt(&self) -> f64 {
         self.inner.dt
     }
-    /// Samples of that grid.
+    #[doc = doc!(Identification.samples)]
     #[getter]
     fn samples(&self) -> usize {
         self.inner.samples
     }
-    /// Whether irregular timestamps made a resampling necessary.
+    #[doc = doc!(Identification.resampled)]
     #[getter]
     fn resampled(&self) -> bool {
         self.inner.resampled
     }
-    /// The row spacing used (samples).
+    #[doc = doc!(Identification.decimation)]
     #[getter]
     fn decimation(&self) -> usize {
         self.inner.decimation
     }
-    /// Things to know about the result (clamped estimates).
+    #[doc = doc!(Identification.warnings)]
     #[getter]
     fn warnings(&self) -> Vec<String> {
         self.inner.warnings.clone()
@@ -141,11 +136,7 @@ impl PyIdentification {
     }
 }
 
-/// Identifies the base parameters and the joint friction of `arm`'s robot from a log of free
-/// motion (no contact): `t` (s, shape (T,), strictly increasing), `q` (rad), `qd` (rad/s; may
-/// be None unless `velocity="measured"`), `tau` (N·m), each (T, n). `torque` says what a
-/// torque sample is: "held" (applied from t[k] to t[k+1]: a commanded torque, as phri's own
-/// loop and simulation log it) or "sampled" (a measured torque at t[k]).
+#[doc = doc!(identify)]
 #[pyfunction]
 #[pyo3(signature = (
     arm, t, q, qd, tau, *, torque, velocity = "position".to_owned(),
@@ -153,6 +144,9 @@ impl PyIdentification {
     smoothing_velocity = None, stribeck_velocity = None,
     min_speed = phri_core::DEFAULT_MIN_SPEED, decimation = None, masses = None,
     torque_noise = None, holdout = None, **kwargs))]
+#[pyo3(
+    text_signature = "(arm, t, q, qd, tau, *, torque, velocity=\"position\", cutoff_hz=10.0, filter_order=4, smoothing_velocity=None, stribeck_velocity=None, min_speed=0.1, decimation=None, masses=None, torque_noise=None, holdout=None, **kwargs)"
+)]
 #[allow(clippy::too_many_arguments)]
 pub fn identify<'py>(
     py: Python<'py>,
@@ -201,9 +195,10 @@ pub fn identify<'py>(
             };
             let need = |v: &Option<Bound<'py, PyAny>>, name: &'static str| {
                 v.clone().ok_or_else(|| {
-                    in_log(ShapeError::new_err(format!(
-                        "{name}: expected an array, got None"
-                    )))
+                    in_log(crate::errors::shape_error(
+                        name,
+                        format!("{name}: expected an array, got None"),
+                    ))
                 })
             };
             let tk = read_vec(&need(&ts[k], "t")?, "t").map_err(in_log)?;
@@ -218,10 +213,13 @@ pub fn identify<'py>(
                 .chain(qdk.as_ref().map(|(_, r)| ("qd", *r)))
             {
                 if r != tk.len() {
-                    return Err(in_log(ShapeError::new_err(format!(
-                        "{name}: expected {} rows (the length of t), got {r}",
-                        tk.len()
-                    ))));
+                    return Err(in_log(crate::errors::shape_error(
+                        name,
+                        format!(
+                            "{name}: expected {} rows (the length of t), got {r}",
+                            tk.len()
+                        ),
+                    )));
                 }
             }
             logs.push((tk, qk, qdk.map(|(v, _)| v), tauk));
@@ -285,14 +283,16 @@ fn log_items<'py>(
         Some(o) if !campaign => Ok(vec![Some(o.clone())]),
         Some(o) => {
             let k = o.len().map_err(|_| {
-                ShapeError::new_err(format!(
-                    "{name}: expected a list of {count} arrays (one per log, as t)"
-                ))
+                crate::errors::shape_error(
+                    name,
+                    format!("{name}: expected a list of {count} arrays (one per log, as t)"),
+                )
             })?;
             if k != count {
-                return Err(ShapeError::new_err(format!(
-                    "{name}: expected {count} logs (as t), got {k}"
-                )));
+                return Err(crate::errors::shape_error(
+                    name,
+                    format!("{name}: expected {count} logs (as t), got {k}"),
+                ));
             }
             (0..k)
                 .map(|i| {
@@ -335,12 +335,10 @@ fn arg_seed(obj: &Bound<'_, PyAny>) -> PyResult<usize> {
     read_count(obj, "seed")
 }
 
-/// The joint velocity `phri.identify` uses by default (rad/s, shape (T, n)): the central
-/// difference of the zero-phase Butterworth low-pass of `q` (rad, (T, n), sampled at `t` s),
-/// at the times `t`. No estimator lag, but non-causal (a sudden change shows ~1/`cutoff_hz` s
-/// early): for replaying logs offline, e.g. `replay_observer(arm, q, v, tau, gain)`.
+#[doc = doc!(zero_phase_velocity)]
 #[pyfunction]
 #[pyo3(signature = (t, q, *, cutoff_hz = phri_core::DEFAULT_CUTOFF_HZ, filter_order = phri_core::DEFAULT_FILTER_ORDER, **kwargs))]
+#[pyo3(text_signature = "(t, q, *, cutoff_hz=10.0, filter_order=4, **kwargs)")]
 pub fn zero_phase_velocity<'py>(
     py: Python<'py>,
     t: &Bound<'py, PyAny>,
@@ -357,22 +355,23 @@ pub fn zero_phase_velocity<'py>(
             .call1((q,))
             .and_then(|s| s.extract())
             .map_err(|_| {
-                PhriError::new_err(format!(
-                    "q: expected an array of numbers, got {}",
-                    type_name(q)
-                ))
+                crate::errors::type_error(
+                    "q",
+                    format!("q: expected an array of numbers, got {}", type_name(q)),
+                )
             })?;
         let [_, n] = shape[..] else {
-            return Err(ShapeError::new_err(format!(
-                "q: expected an array of shape (T, n), got shape {shape:?}"
-            )));
+            return Err(crate::errors::shape_error(
+                "q",
+                format!("q: expected an array of shape (T, n), got shape {shape:?}"),
+            ));
         };
         let (q, rows) = read_rows(q, "q", n)?;
         if rows != t.len() {
-            return Err(ShapeError::new_err(format!(
-                "q: expected {} rows (the length of t), got {rows}",
-                t.len()
-            )));
+            return Err(crate::errors::shape_error(
+                "q",
+                format!("q: expected {} rows (the length of t), got {rows}", t.len()),
+            ));
         }
         let v = py
             .detach(|| phri_core::zero_phase_velocity(&t, &q, n, cutoff_hz, filter_order))
@@ -381,9 +380,7 @@ pub fn zero_phase_velocity<'py>(
     })
 }
 
-/// The base parameters of `arm`, the quantities `phri.identify` estimates:
-/// `{"diag[a]": I_a + m_a c_a² + l_a² Σ_{k>a} m_k (kg·m²), "G[a]": m_a c_a + l_a Σ_{k>a} m_k
-/// (kg·m)}`, without G[0] in a horizontal plane (gravity 0), where it has no effect.
+#[doc = doc!(base_parameters)]
 #[pyfunction]
 #[pyo3(signature = (arm, **kwargs))]
 pub fn base_parameters<'py>(
@@ -398,8 +395,7 @@ pub fn base_parameters<'py>(
     })
 }
 
-/// An exciting trajectory for identification: a finite Fourier series per joint, within the
-/// joint limits, at rest (zero velocity and acceleration) at both ends.
+#[doc = doc!(FourierTrajectory)]
 #[pyclass(name = "FourierTrajectory", module = "phri._core", frozen)]
 pub struct PyFourierTrajectory {
     inner: FourierTrajectory,
@@ -407,84 +403,83 @@ pub struct PyFourierTrajectory {
 
 #[pymethods]
 impl PyFourierTrajectory {
-    /// Sample times (s), shape (T,), from 0 to `duration`.
+    #[doc = doc!(FourierTrajectory.t)]
     #[getter]
     fn t<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, &self.inner.t)
     }
-    /// Positions (rad), shape (T, n).
+    #[doc = doc!(FourierTrajectory.q)]
     #[getter]
     fn q<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let r = &self.inner;
         mat_out(py, r.q.clone(), r.t.len(), r.n)
     }
-    /// Velocities (rad/s), shape (T, n).
+    #[doc = doc!(FourierTrajectory.qd)]
     #[getter]
     fn qd<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let r = &self.inner;
         mat_out(py, r.qd.clone(), r.t.len(), r.n)
     }
-    /// Accelerations (rad/s²), shape (T, n).
+    #[doc = doc!(FourierTrajectory.qdd)]
     #[getter]
     fn qdd<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let r = &self.inner;
         mat_out(py, r.qdd.clone(), r.t.len(), r.n)
     }
-    /// q_i0 (rad), shape (n,).
+    #[doc = doc!(FourierTrajectory.offset)]
     #[getter]
     fn offset<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, &self.inner.offset)
     }
-    /// a_ik (rad/s), shape (n, H): the cosine coefficients of the velocity.
+    #[doc = doc!(FourierTrajectory.cos_coefficients)]
     #[getter]
     fn cos_coefficients<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let r = &self.inner;
         mat_out(py, r.cos_coef.clone(), r.n, r.harmonics)
     }
-    /// b_ik (rad/s), shape (n, H): the sine coefficients of the velocity.
+    #[doc = doc!(FourierTrajectory.sin_coefficients)]
     #[getter]
     fn sin_coefficients<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let r = &self.inner;
         mat_out(py, r.sin_coef.clone(), r.n, r.harmonics)
     }
-    /// Base frequency f (Hz).
+    #[doc = doc!(FourierTrajectory.base_frequency)]
     #[getter]
     fn base_frequency(&self) -> f64 {
         self.inner.base_frequency
     }
-    /// Number of harmonics H.
+    #[doc = doc!(FourierTrajectory.harmonics)]
     #[getter]
     fn harmonics(&self) -> usize {
         self.inner.harmonics
     }
-    /// Number of periods.
+    #[doc = doc!(FourierTrajectory.periods)]
     #[getter]
     fn periods(&self) -> usize {
         self.inner.periods
     }
-    /// Sample period (s).
+    #[doc = doc!(FourierTrajectory.dt)]
     #[getter]
     fn dt(&self) -> f64 {
         self.inner.dt
     }
-    /// `periods / base_frequency` (s): the time of the last sample.
+    #[doc = doc!(FourierTrajectory.duration)]
     #[getter]
     fn duration(&self) -> f64 {
         self.inner.periods as f64 / self.inner.base_frequency
     }
-    /// Condition number of the column-scaled identification regressor on the trajectory.
+    #[doc = doc!(FourierTrajectory.condition_number)]
     #[getter]
     fn condition_number(&self) -> f64 {
         self.inner.condition_number
     }
-    /// The draw (0-based) that was kept.
+    #[doc = doc!(FourierTrajectory.candidate)]
     #[getter]
     fn candidate(&self) -> usize {
         self.inner.candidate
     }
 
-    /// q (rad), qd (rad/s), qdd (rad/s²) at time(s) `t` (s): shape (n,) each for a number,
-    /// (T, n) for an array of shape (T,).
+    #[doc = doc!(FourierTrajectory.sample)]
     #[pyo3(signature = (t, **kwargs))]
     fn sample<'py>(
         &self,
@@ -533,10 +528,13 @@ impl PyFourierTrajectory {
 /// A (lower, upper) pair of per-joint limits.
 fn read_limits(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<(Vec<f64>, Vec<f64>)> {
     let pair = || {
-        PhriError::new_err(format!(
-            "position_limits: expected (lower, upper), each one value or {n}, got {}",
-            type_name(obj)
-        ))
+        crate::errors::type_error(
+            "position_limits",
+            format!(
+                "position_limits: expected (lower, upper), each one value or {n}, got {}",
+                type_name(obj)
+            ),
+        )
     };
     if obj.len().map_err(|_| pair())? != 2 {
         return Err(pair());
@@ -546,17 +544,15 @@ fn read_limits(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<(Vec<f64>, Vec<f64>
     Ok((lower, upper))
 }
 
-/// An exciting trajectory for `arm` (Swevers et al. 1997): per joint
-/// `qd_i = Σ_k a_ik cos(2πkft) + b_ik sin(2πkft)`, k = 1..`harmonics`, over `periods` periods of
-/// 1/`base_frequency` (Hz) sampled every `dt` (s); at rest at both ends; within
-/// `position_limits` = (lower, upper) (rad), `velocity_limits` (rad/s) and
-/// `acceleration_limits` (rad/s²), each one value or one per joint; the best-conditioned of
-/// `candidates` draws from `seed`.
+#[doc = doc!(fourier_trajectory)]
 #[pyfunction]
 #[pyo3(signature = (
     arm, *, position_limits, velocity_limits, acceleration_limits,
     base_frequency = phri_core::DEFAULT_BASE_FREQUENCY, harmonics = phri_core::DEFAULT_HARMONICS,
     periods = 1, dt = phri_core::defaults::DT, candidates = phri_core::DEFAULT_CANDIDATES, seed = 0, **kwargs))]
+#[pyo3(
+    text_signature = "(arm, *, position_limits, velocity_limits, acceleration_limits, base_frequency=0.1, harmonics=5, periods=1, dt=0.001, candidates=20, seed=0, **kwargs)"
+)]
 #[allow(clippy::too_many_arguments)]
 pub fn fourier_trajectory(
     py: Python<'_>,

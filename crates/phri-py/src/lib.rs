@@ -3,6 +3,9 @@
 //! and every entry runs through `entry.rs` (panics caught, unknown keywords refused, an object
 //! in use by another thread reported), so only `phri.PhriError` leaves it.
 
+#[macro_use]
+mod docs;
+
 mod arm;
 mod contact;
 mod control;
@@ -38,7 +41,10 @@ mod _core {
     #[pymodule_export]
     use super::detect::PyCollisionDetector;
     #[pymodule_export]
-    use super::errors::{DomainError, PhriError, ShapeError, SingularityError, StabilityError};
+    use super::errors::{
+        DomainError, PhriError, PhriFileNotFoundError, PhriTypeError, ShapeError, SingularityError,
+        StabilityError,
+    };
     #[pymodule_export]
     use super::friction::PyJointFriction;
     #[pymodule_export]
@@ -59,7 +65,7 @@ mod _core {
 
     #[pymodule_init]
     fn init(m: &pyo3::Bound<'_, pyo3::types::PyModule>) -> pyo3::PyResult<()> {
-        use pyo3::types::PyModuleMethods;
+        use pyo3::types::{PyDictMethods, PyModuleMethods};
         m.add("__version__", env!("CARGO_PKG_VERSION"))?;
         // The paper's motor limits (N·m) of the two-joint default robot.
         let (first, rest) = phri_core::defaults::TORQUE_LIMIT;
@@ -70,6 +76,23 @@ mod _core {
             phri_core::defaults::RECOMMENDED_REACTION.name(),
         )?;
         m.add("BRAKE_RATE", phri_core::defaults::BRAKE_RATE)?;
+        // The core's numeric defaults, by the keyword that takes them: the literal defaults of
+        // the text signatures are checked against these (tests/test_stub_agreement.py).
+        let defaults = pyo3::types::PyDict::new(m.py());
+        defaults.set_item("dt", phri_core::defaults::DT)?;
+        defaults.set_item("estimator_gain", phri_core::defaults::ESTIMATOR_GAIN)?;
+        defaults.set_item("min_force", phri_core::defaults::MIN_FORCE)?;
+        defaults.set_item("reflex_duration", phri_core::defaults::REFLEX_DURATION)?;
+        defaults.set_item("reaction_filter", phri_core::defaults::REACTION_FILTER)?;
+        defaults.set_item("brake_rate", phri_core::defaults::BRAKE_RATE)?;
+        defaults.set_item("release_delay", phri_core::defaults::RELEASE_DELAY)?;
+        defaults.set_item("cutoff_hz", phri_core::DEFAULT_CUTOFF_HZ)?;
+        defaults.set_item("filter_order", phri_core::DEFAULT_FILTER_ORDER)?;
+        defaults.set_item("min_speed", phri_core::DEFAULT_MIN_SPEED)?;
+        defaults.set_item("base_frequency", phri_core::DEFAULT_BASE_FREQUENCY)?;
+        defaults.set_item("harmonics", phri_core::DEFAULT_HARMONICS)?;
+        defaults.set_item("candidates", phri_core::DEFAULT_CANDIDATES)?;
+        m.add("DEFAULTS", defaults)?;
         // The size caps (docs/errors.md).
         m.add("MAX_LINKS", phri_core::MAX_LINKS)?;
         m.add("MAX_BUFFER_BYTES", phri_core::MAX_BUFFER_BYTES)?;

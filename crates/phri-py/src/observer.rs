@@ -10,7 +10,7 @@ use crate::conv::{
     mat_out, read_per_joint, read_rows, read_scalar, read_str, read_vec, read_vec_into, type_name,
     vec_out,
 };
-use crate::errors::{IntoPyResult, PhriError, ShapeError};
+use crate::errors::{IntoPyResult, PhriError};
 use crate::friction::PyJointFriction;
 
 /// A `friction=` argument: a `phri.JointFriction` or None.
@@ -22,10 +22,13 @@ pub(crate) fn read_friction(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<J
             .cast::<PyJointFriction>()
             .map(|f| Some(f.get().inner.clone()))
             .map_err(|_| {
-                PhriError::new_err(format!(
-                    "friction: expected a phri.JointFriction or None, got {}",
-                    type_name(o)
-                ))
+                crate::errors::type_error(
+                    "friction",
+                    format!(
+                        "friction: expected a phri.JointFriction or None, got {}",
+                        type_name(o)
+                    ),
+                )
             }),
     }
 }
@@ -38,10 +41,7 @@ fn read_torque(obj: Option<&Bound<'_, PyAny>>) -> PyResult<TorqueSignal> {
     }
 }
 
-/// The momentum observer (`docs/residuals.md`): r → tau_ext through a first-order lag of time
-/// constant 1/gain. `gain` K_I (1/s): one value or one per joint; `dt` (s); `torque` "held"
-/// (the torque of a period, a command) or "sampled" (a measured torque); `friction` a
-/// `phri.JointFriction` subtracted from the torque.
+#[doc = doc!(MomentumObserver)]
 #[pyclass(name = "MomentumObserver", module = "phri._core")]
 pub struct PyMomentumObserver {
     inner: MomentumObserver,
@@ -52,6 +52,7 @@ pub struct PyMomentumObserver {
 impl PyMomentumObserver {
     #[new]
     #[pyo3(signature = (arm, gain, dt = phri_core::defaults::DT, *, torque = None, friction = None, **kwargs))]
+    #[pyo3(text_signature = "(arm, gain, dt=0.001, *, torque=None, friction=None, **kwargs)")]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         gain: &Bound<'_, PyAny>,
@@ -76,8 +77,7 @@ impl PyMomentumObserver {
         })
     }
 
-    /// Starts at (q, qd): p_0 = M(q) qd, integral and r cleared. `tau`: the torque sample at
-    /// (q, qd), required with torque="sampled".
+    #[doc = doc!(MomentumObserver.reset)]
     #[pyo3(signature = (q, qd, tau = None, **kwargs))]
     fn reset(
         &mut self,
@@ -101,9 +101,7 @@ impl PyMomentumObserver {
         })
     }
 
-    /// One update with the new (q, qd) and `tau` (N·m): held, the torque applied over the
-    /// period that just ended; sampled, the torque at (q, qd). `dt` (s): this period (default:
-    /// the observer's). Returns r (N·m), shape (n,).
+    #[doc = doc!(MomentumObserver.update)]
     #[pyo3(signature = (q, qd, tau, dt = None, **kwargs))]
     fn update<'py>(
         &mut self,
@@ -128,27 +126,27 @@ impl PyMomentumObserver {
         })
     }
 
-    /// The current residual r (N·m).
+    #[doc = doc!(MomentumObserver.residual)]
     #[getter]
     fn residual<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, self.inner.residual())
     }
-    /// K_I (1/s).
+    #[doc = doc!(MomentumObserver.gain)]
     #[getter]
     fn gain<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, self.inner.gain())
     }
-    /// The period (s).
+    #[doc = doc!(MomentumObserver.dt)]
     #[getter]
     fn dt(&self) -> f64 {
         self.inner.dt()
     }
-    /// "held" or "sampled".
+    #[doc = doc!(MomentumObserver.torque)]
     #[getter]
     fn torque(&self) -> &'static str {
         self.inner.torque_signal().name()
     }
-    /// The friction model subtracted from the torque (None: none).
+    #[doc = doc!(MomentumObserver.friction)]
     #[getter]
     fn friction(&self) -> Option<PyJointFriction> {
         self.inner
@@ -157,10 +155,7 @@ impl PyMomentumObserver {
     }
 }
 
-/// `M(q) [K_P (q − q_ref) + K_D (qd − qd_ref)]` (N·m), `docs/residuals.md`, with the sign of
-/// `docs/conventions.md`; `kd=None` is the paper's K_P-only form. Gains: one value or one per
-/// joint. `friction`: the friction the computed-torque loop did not compensate, added as
-/// `tau_f(qd)`.
+#[doc = doc!(error_residual)]
 #[pyfunction]
 #[pyo3(signature = (arm, q, qd, q_ref, qd_ref, kp, kd = None, *, friction = None, **kwargs))]
 #[allow(clippy::too_many_arguments)]
@@ -195,10 +190,7 @@ pub fn error_residual<'py>(
     })
 }
 
-/// Runs the momentum observer over a whole log: `q`, `qd`, `tau` of shape (T, n). `torque`
-/// "held": `tau[k]` applied from sample k to k+1; "sampled": the torque at sample k. Samples
-/// `dt` s apart, or at the times `time` (s, shape (T,), strictly increasing). `friction` is
-/// subtracted from the torque. Returns r, shape (T, n), r[0] = 0.
+#[doc = doc!(replay_observer)]
 #[pyfunction]
 #[pyo3(signature = (arm, q, qd, tau, gain, dt = None, *, time = None, torque = None, friction = None, **kwargs))]
 #[allow(clippy::too_many_arguments)]
@@ -237,10 +229,13 @@ pub fn replay_observer<'py>(
         if let Some(stamps) = &time
             && stamps.len() != t
         {
-            return Err(ShapeError::new_err(format!(
-                "time: expected {t} values (the rows of q), got {}",
-                stamps.len()
-            )));
+            return Err(crate::errors::shape_error(
+                "time",
+                format!(
+                    "time: expected {t} values (the rows of q), got {}",
+                    stamps.len()
+                ),
+            ));
         }
         let gain = read_per_joint(gain, "gain", n)?;
         let options = ObserverOptions {

@@ -10,8 +10,7 @@ use crate::conv::{mat_out, read_link, read_rows, read_scalar, read_vec_into, vec
 use crate::entry::{borrow, borrow_mut};
 use crate::errors::{IntoPyResult, PhriError};
 
-/// The exact model integrated by RK4 at a fixed period `dt` (s), torque held over each period,
-/// with an optional external force (base frame, N) at a distance (m) along a link.
+#[doc = doc!(Plant)]
 #[pyclass(name = "Plant", module = "phri._core")]
 pub struct PyPlant {
     inner: Plant,
@@ -61,6 +60,7 @@ type StateLogs<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 impl PyPlant {
     #[new]
     #[pyo3(signature = (arm, dt = phri_core::defaults::DT, integrator = "rk4".to_owned(), **kwargs))]
+    #[pyo3(text_signature = "(arm, dt=0.001, integrator=\"rk4\", **kwargs)")]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,
@@ -79,7 +79,7 @@ impl PyPlant {
         })
     }
 
-    /// Sets the state (rad, rad/s) and resets the clock.
+    #[doc = doc!(Plant.set_state)]
     #[pyo3(signature = (q, qd, **kwargs))]
     fn set_state(
         slf: &Bound<'_, Self>,
@@ -99,8 +99,7 @@ impl PyPlant {
         })
     }
 
-    /// Advances one period with torque `tau` (N·m) and optionally a base-frame `force` (N) at
-    /// `distance` (m) on `link`.
+    #[doc = doc!(Plant.step)]
     #[pyo3(signature = (tau, force = None, link = None, distance = None, **kwargs))]
     fn step(
         slf: &Bound<'_, Self>,
@@ -121,8 +120,7 @@ impl PyPlant {
         })
     }
 
-    /// Runs a torque sequence `tau` (T, n) (torque over each period), optionally with base-frame
-    /// `forces` (T, 2) at `distance` on `link`. Returns `(q, qd)`, each (T + 1, n), row 0 = start.
+    #[doc = doc!(Plant.run)]
     #[pyo3(signature = (tau, forces = None, link = None, distance = None, **kwargs))]
     fn run<'py>(
         slf: &Bound<'_, Self>,
@@ -144,9 +142,12 @@ impl PyPlant {
                 (Some(f), Some(l), Some(d)) => {
                     let (fv, rows) = read_rows(f, "forces", 2)?;
                     if rows != steps {
-                        return Err(crate::errors::ShapeError::new_err(format!(
-                            "forces: expected {steps} rows (one per torque row), got {rows}"
-                        )));
+                        return Err(crate::errors::shape_error(
+                            "forces",
+                            format!(
+                                "forces: expected {steps} rows (one per torque row), got {rows}"
+                            ),
+                        ));
                     }
                     Some((
                         fv,
@@ -173,37 +174,37 @@ impl PyPlant {
         })
     }
 
-    /// Joint positions (rad).
+    #[doc = doc!(Plant.q)]
     #[getter]
     fn q<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let this = borrow(slf, "Plant")?;
         Ok(vec_out(py, this.inner.q()))
     }
-    /// Joint velocities (rad/s).
+    #[doc = doc!(Plant.qd)]
     #[getter]
     fn qd<'py>(slf: &Bound<'_, Self>, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let this = borrow(slf, "Plant")?;
         Ok(vec_out(py, this.inner.qd()))
     }
-    /// Time since the last set_state (s).
+    #[doc = doc!(Plant.time)]
     #[getter]
     fn time(slf: &Bound<'_, Self>) -> PyResult<f64> {
         let this = borrow(slf, "Plant")?;
         Ok(this.inner.time())
     }
-    /// "rk4" (default) or "euler" (semi-implicit, one evaluation per period).
+    #[doc = doc!(Plant.integrator)]
     #[getter]
     fn integrator(slf: &Bound<'_, Self>) -> PyResult<&'static str> {
         let this = borrow(slf, "Plant")?;
         Ok(this.inner.integrator().name())
     }
-    /// Integration period (s).
+    #[doc = doc!(Plant.dt)]
     #[getter]
     fn dt(slf: &Bound<'_, Self>) -> PyResult<f64> {
         let this = borrow(slf, "Plant")?;
         Ok(this.inner.dt())
     }
-    /// Joint torque of the external force at the start of the last step (N·m).
+    #[doc = doc!(Plant.external_torque)]
     #[getter]
     fn external_torque<'py>(
         slf: &Bound<'_, Self>,

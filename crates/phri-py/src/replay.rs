@@ -10,18 +10,9 @@ use pyo3::types::PyDict;
 
 use crate::arm::PyPlanarArm;
 use crate::conv::{mat_out, read_per_joint, read_rows};
-use crate::errors::{IntoPyResult, PhriError, ShapeError};
+use crate::errors::{IntoPyResult, PhriError};
 
-/// Runs the detector and the contact estimator over a log (`docs/detection.md`,
-/// `docs/contact-estimation.md`), as the controller does each tick: `q` (rad) and `r` (N·m,
-/// the residual with any bias removed), shape (T, n); `qd` (rad/s, (T, n)) with
-/// `threshold_velocity_gain`. Detector settings as `phri.Controller`'s (N·m, one value or one
-/// per joint); estimator `estimator` "adaptive" or "direct", `estimator_gain` k_a (1/s),
-/// `min_force` (N), `initial_distance` (m), at the period `dt` (s).
-///
-/// Returns a dict of arrays: active, contact (T,) bool; link (T,) int (−1: none); est_force
-/// (T, 2) N; est_normal_force, est_distance (m), est_moment (N·m) (T,); est_point (T, 2) m;
-/// est_valid (T,) bool; est_status (T,) int, an index into `Controller.estimate_reasons()`.
+#[doc = doc!(replay_contact)]
 #[pyfunction]
 #[pyo3(signature = (
     arm, q, r, *, threshold, release = None, norm_threshold = None, norm_release = None,
@@ -30,6 +21,9 @@ use crate::errors::{IntoPyResult, PhriError, ShapeError};
     estimator_gain = phri_core::defaults::ESTIMATOR_GAIN,
     min_force = phri_core::defaults::MIN_FORCE, initial_distance = None, **kwargs
 ))]
+#[pyo3(
+    text_signature = "(arm, q, r, *, threshold, release=None, norm_threshold=None, norm_release=None, contact_threshold=None, threshold_velocity_gain=None, qd=None, dt=0.001, estimator=\"adaptive\", estimator_gain=10.0, min_force=0.5, initial_distance=None, **kwargs)"
+)]
 #[allow(clippy::too_many_arguments)]
 pub fn replay_contact<'py>(
     py: Python<'py>,
@@ -80,9 +74,10 @@ pub fn replay_contact<'py>(
             cfg = cfg.with_velocity_gain(&g).py()?;
         }
         let method = EstimatorMethod::parse(&estimator).map_err(|_| {
-            PhriError::new_err(format!(
-                "estimator: expected \"direct\" or \"adaptive\", got {estimator:?}"
-            ))
+            crate::errors::arg_error(
+                "estimator",
+                format!("estimator: expected \"direct\" or \"adaptive\", got {estimator:?}"),
+            )
         })?;
         // The estimator names its gain `gain`; here it is `estimator_gain`.
         phri_core::check_positive_scalar("estimator_gain", estimator_gain).py()?;
@@ -108,9 +103,10 @@ pub fn replay_contact<'py>(
             .chain(qd.as_ref().map(|(_, k)| ("qd", *k)))
         {
             if rows != steps {
-                return Err(ShapeError::new_err(format!(
-                    "{name}: expected {steps} rows (the rows of q), got {rows}"
-                )));
+                return Err(crate::errors::shape_error(
+                    name,
+                    format!("{name}: expected {steps} rows (the rows of q), got {rows}"),
+                ));
             }
         }
         let rep = py

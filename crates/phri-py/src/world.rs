@@ -15,10 +15,10 @@ fn check_len(name: &str, v: &[f64], n: usize) -> PyResult<()> {
     if v.len() == n {
         Ok(())
     } else {
-        Err(ShapeError::new_err(format!(
-            "{name}: expected {n} values, got {}",
-            v.len()
-        )))
+        Err(crate::errors::shape_error(
+            name,
+            format!("{name}: expected {n} values, got {}", v.len()),
+        ))
     }
 }
 
@@ -32,15 +32,15 @@ fn read_block(
         return Ok(Vec::new());
     };
     if block.shape()[1] != n {
-        return Err(ShapeError::new_err(format!(
-            "{name}: expected {n} columns, got {}",
-            block.shape()[1]
-        )));
+        return Err(crate::errors::shape_error(
+            name,
+            format!("{name}: expected {n} columns, got {}", block.shape()[1]),
+        ));
     }
     Ok(block.as_array().iter().copied().collect())
 }
 
-/// Joint friction of the simulated arm (`phri.sim.friction` builds it).
+#[doc = doc!(_SimFriction)]
 #[pyclass(name = "_SimFriction", module = "phri._core")]
 #[derive(Clone)]
 pub struct PySimFriction {
@@ -50,7 +50,7 @@ pub struct PySimFriction {
 
 #[pymethods]
 impl PySimFriction {
-    /// No friction on `n` joints.
+    #[doc = doc!(_SimFriction.none)]
     #[staticmethod]
     fn none(n: usize) -> Self {
         Self {
@@ -59,7 +59,7 @@ impl PySimFriction {
         }
     }
 
-    /// b·v + F_c·tanh(v / v_ε): `viscous` b (N·m·s/rad) and `coulomb` F_c (N·m) per joint.
+    #[doc = doc!(_SimFriction.viscous_coulomb)]
     #[staticmethod]
     fn viscous_coulomb(
         viscous: &Bound<'_, PyAny>,
@@ -80,7 +80,7 @@ impl PySimFriction {
         })
     }
 
-    /// LuGre per joint: F_c, F_s − F_c, σ0, σ1, σ2 (one value per joint each) and v_s.
+    #[doc = doc!(_SimFriction.lugre)]
     #[staticmethod]
     fn lugre(
         coulomb: &Bound<'_, PyAny>,
@@ -113,8 +113,7 @@ impl PySimFriction {
         })
     }
 
-    /// Friction torques (N·m) for joint velocities `qd` (rad/s) over a substep `h` (s);
-    /// advances the state.
+    #[doc = doc!(_SimFriction.torques)]
     fn torques(&mut self, qd: &Bound<'_, PyAny>, h: f64) -> PyResult<Vec<f64>> {
         let mut v = vec![0.0; self.n];
         read_vec_into(qd, "qd", &mut v)?;
@@ -123,19 +122,19 @@ impl PySimFriction {
         Ok(out)
     }
 
-    /// Relaxes every bristle.
+    #[doc = doc!(_SimFriction.reset)]
     fn reset(&mut self) {
         self.inner.reset();
     }
 
-    /// The bristle deflections z (rad) of a LuGre model, else empty.
+    #[doc = doc!(_SimFriction.bristle_state)]
     #[getter]
     fn bristle_state(&self) -> Vec<f64> {
         self.inner.bristle_state().to_vec()
     }
 }
 
-/// The encoder: quantum (rad, 0 = none) and the run's jitter in counts.
+#[doc = doc!(_SimEncoder)]
 #[pyclass(name = "_SimEncoder", module = "phri._core")]
 #[derive(Clone)]
 pub struct PySimEncoder {
@@ -156,14 +155,14 @@ impl PySimEncoder {
         }
     }
 
-    /// The jitter (counts) of a run, `ticks × n`, or None.
+    #[doc = doc!(_SimEncoder.set_jitter)]
     #[pyo3(signature = (jitter = None))]
     fn set_jitter(&mut self, jitter: Option<PyReadonlyArray2<'_, f64>>) -> PyResult<()> {
         self.inner.jitter = read_block(jitter, "jitter", self.n)?;
         Ok(())
     }
 
-    /// The reading (rad) at tick `tick` of true positions `q` (rad).
+    #[doc = doc!(_SimEncoder.measure)]
     fn measure(&self, tick: usize, q: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
         let mut v = vec![0.0; self.n];
         read_vec_into(q, "q", &mut v)?;
@@ -173,7 +172,7 @@ impl PySimEncoder {
     }
 }
 
-/// A velocity estimate: the true velocity, a tracking loop or a low-passed difference.
+#[doc = doc!(_SimVelocity)]
 #[pyclass(name = "_SimVelocity", module = "phri._core")]
 #[derive(Clone)]
 pub struct PySimVelocity {
@@ -183,7 +182,7 @@ pub struct PySimVelocity {
 
 #[pymethods]
 impl PySimVelocity {
-    /// The ideal sensor on `n` joints.
+    #[doc = doc!(_SimVelocity.true_velocity)]
     #[staticmethod]
     fn true_velocity(n: usize) -> Self {
         Self {
@@ -192,7 +191,7 @@ impl PySimVelocity {
         }
     }
 
-    /// A type-II tracking loop with gains `a`, `b` and period `dt` (s).
+    #[doc = doc!(_SimVelocity.tracking)]
     #[staticmethod]
     fn tracking(n: usize, a: f64, b: f64, dt: f64) -> Self {
         Self {
@@ -207,7 +206,7 @@ impl PySimVelocity {
         }
     }
 
-    /// A first-order low-pass of pole `alpha` of the backward difference, period `dt` (s).
+    #[doc = doc!(_SimVelocity.lowpass)]
     #[staticmethod]
     fn lowpass(n: usize, alpha: f64, dt: f64) -> Self {
         Self {
@@ -221,7 +220,7 @@ impl PySimVelocity {
         }
     }
 
-    /// Starts at measured positions `q` (rad) and velocities `qd` (rad/s).
+    #[doc = doc!(_SimVelocity.reset)]
     fn reset(&mut self, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>) -> PyResult<()> {
         let (mut a, mut b) = (vec![0.0; self.n], vec![0.0; self.n]);
         read_vec_into(q, "q", &mut a)?;
@@ -230,8 +229,7 @@ impl PySimVelocity {
         Ok(())
     }
 
-    /// The internal state: (θ̂ rad, ω̂ rad/s) of a tracking loop, (last position rad, filtered
-    /// velocity rad/s) of a low-pass; empty for the ideal sensor.
+    #[doc = doc!(_SimVelocity.state)]
     #[getter]
     fn state(&self) -> (Vec<f64>, Vec<f64>) {
         match &self.inner {
@@ -243,7 +241,7 @@ impl PySimVelocity {
         }
     }
 
-    /// One update from measured positions `q_meas` (rad); returns the estimate (rad/s).
+    #[doc = doc!(_SimVelocity.update)]
     fn update(
         &mut self,
         q_meas: &Bound<'_, PyAny>,
@@ -258,7 +256,7 @@ impl PySimVelocity {
     }
 }
 
-/// The motors: limits (N·m, inf = none) and the run's torque noise (N·m).
+#[doc = doc!(_SimMotor)]
 #[pyclass(name = "_SimMotor", module = "phri._core")]
 #[derive(Clone)]
 pub struct PySimMotor {
@@ -280,14 +278,14 @@ impl PySimMotor {
         })
     }
 
-    /// The torque noise (N·m) of a run, `ticks × n`, or None.
+    #[doc = doc!(_SimMotor.set_noise)]
     #[pyo3(signature = (noise = None))]
     fn set_noise(&mut self, noise: Option<PyReadonlyArray2<'_, f64>>) -> PyResult<()> {
         self.inner.noise = read_block(noise, "noise", self.n)?;
         Ok(())
     }
 
-    /// The delivered torque (N·m) at tick `tick` for the commanded `tau` (N·m).
+    #[doc = doc!(_SimMotor.apply)]
     fn apply(&self, tick: usize, tau: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
         let mut v = vec![0.0; self.n];
         read_vec_into(tau, "tau", &mut v)?;
@@ -297,8 +295,7 @@ impl PySimMotor {
     }
 }
 
-/// The world around a pymunk space: `phri.sim.World` builds it from its bodies. `keep` holds
-/// the Python objects (space, bodies) whose C structures the world uses.
+#[doc = doc!(_SimWorld)]
 #[pyclass(name = "_SimWorld", module = "phri._core", unsendable)]
 pub struct PySimWorld {
     inner: World<Chipmunk>,
@@ -320,17 +317,16 @@ impl PySimWorld {
     fn begin_row(&mut self, extra: &[f64]) -> PyResult<(usize, usize)> {
         let i = self.inner.tick_index();
         if i >= self.ticks {
-            return Err(PhriError::new_err(format!(
-                "tick: the run has {} ticks, all done",
-                self.ticks
-            )));
+            return Err(crate::errors::arg_error(
+                "tick",
+                format!("tick: the run has {} ticks, all done", self.ticks),
+            ));
         }
         if extra.len() != self.extra {
-            return Err(ShapeError::new_err(format!(
-                "extra: expected {} values, got {}",
-                self.extra,
-                extra.len()
-            )));
+            return Err(crate::errors::shape_error(
+                "extra",
+                format!("extra: expected {} values, got {}", self.extra, extra.len()),
+            ));
         }
         let w = self.width;
         let engine = w - self.extra;
@@ -372,9 +368,12 @@ impl PySimWorld {
     ) -> PyResult<Self> {
         let n = arm.inner.n();
         if links.len() != n || com.len() != n || friction.n != n || substeps == 0 {
-            return Err(ShapeError::new_err(format!(
-                "world: expected {n} links, centres of mass and friction joints, substeps ≥ 1"
-            )));
+            return Err(crate::errors::shape_error(
+                "world",
+                format!(
+                    "world: expected {n} links, centres of mass and friction joints, substeps ≥ 1"
+                ),
+            ));
         }
         // SAFETY: `phri.sim.chipmunk.world_handles` reads the addresses from pymunk's cffi
         // module, checking each function's C type against `function_names()`; `space` and
@@ -404,35 +403,35 @@ impl PySimWorld {
         })
     }
 
-    /// The Chipmunk functions `__new__` takes, with the C type each must have (cffi's spelling).
+    #[doc = doc!(_SimWorld.function_names)]
     #[staticmethod]
     fn function_names() -> Vec<(&'static str, &'static str)> {
         FUNCTIONS.to_vec()
     }
 
-    /// Holds one more Python object (a human part) as long as the world lives.
+    #[doc = doc!(_SimWorld.keep_alive)]
     fn keep_alive(&mut self, obj: Py<PyAny>) {
         self.keep.push(obj);
     }
 
-    /// Registers the body at address `body` as human part `part` for the force sensor.
+    #[doc = doc!(_SimWorld.register_part)]
     fn register_part(&mut self, body: usize, part: i64) {
         self.inner.sensor.register(body, part);
     }
 
-    /// Logs the position (m) of the body at address `body` minus (`x`, `y`) every period.
+    #[doc = doc!(_SimWorld.track)]
     fn track(&mut self, body: usize, x: f64, y: f64) {
         self.inner.track(body, [x, y]);
     }
 
-    /// The true joint positions (rad) and velocities (rad/s).
+    #[doc = doc!(_SimWorld.state)]
     fn state(&self) -> (Vec<f64>, Vec<f64>) {
         let (mut q, mut qd) = (vec![0.0; self.n], vec![0.0; self.n]);
         self.inner.read_state(&mut q, &mut qd);
         (q, qd)
     }
 
-    /// One control period with joint torques `tau` (N·m); returns the mean friction (N·m).
+    #[doc = doc!(_SimWorld.step)]
     fn step(&mut self, tau: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
         read_vec_into(tau, "tau", &mut self.buf[0])?;
         let mut out = vec![0.0; self.n];
@@ -440,7 +439,7 @@ impl PySimWorld {
         Ok(out)
     }
 
-    /// Ends the force sensor's period at true positions `q` (rad): 10 fields and J_cᵀF.
+    #[doc = doc!(_SimWorld.collect)]
     fn collect(&mut self, q: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
         read_vec_into(q, "q", &mut self.buf[1])?;
         let mut out = vec![0.0; phri_world::CONTACT_FIELDS + self.n];
@@ -450,32 +449,30 @@ impl PySimWorld {
         Ok(out)
     }
 
-    /// Contact points of the first cached contact pair at the last substep (for tests).
+    #[doc = doc!(_SimWorld.last_contact_count)]
     #[getter]
     fn last_contact_count(&self) -> i32 {
         self.inner.sensor.last_contact_count()
     }
 
-    /// Relaxes the friction state.
+    #[doc = doc!(_SimWorld.reset_friction)]
     fn reset_friction(&mut self) {
         self.inner.friction.reset();
     }
 
-    /// The friction's bristle deflections (rad; LuGre only, else empty).
+    #[doc = doc!(_SimWorld.bristle_state)]
     #[getter]
     fn bristle_state(&self) -> Vec<f64> {
         self.inner.friction.bristle_state().to_vec()
     }
 
-    /// Width of the world's part of a log row.
+    #[doc = doc!(_SimWorld.row_width)]
     #[getter]
     fn row_width(&self) -> usize {
         self.inner.row_width()
     }
 
-    /// Starts a run of `ticks` periods with these sensors (random sequences prepared) and
-    /// `extra` further values per row that the caller passes each tick. Returns (q, qd,
-    /// q_meas) at t = 0 for the controller's reset.
+    #[doc = doc!(_SimWorld.start)]
     fn start(
         &mut self,
         ticks: usize,
@@ -485,10 +482,13 @@ impl PySimWorld {
         extra: usize,
     ) -> PyResult<(Vec<f64>, Vec<f64>, Vec<f64>)> {
         if encoder.n != self.n || velocity.n != self.n || motor.n != self.n || extra > 8 {
-            return Err(ShapeError::new_err(format!(
-                "sensors: expected {} joints and at most 8 extra values",
-                self.n
-            )));
+            return Err(crate::errors::shape_error(
+                "sensors",
+                format!(
+                    "sensors: expected {} joints and at most 8 extra values",
+                    self.n
+                ),
+            ));
         }
         self.inner.set_sensors(
             encoder.inner.clone(),
@@ -503,8 +503,7 @@ impl PySimWorld {
         Ok((q.to_vec(), qd.to_vec(), qm.to_vec()))
     }
 
-    /// The reference `run` sets before every tick: (q_d rad, qd_d rad/s, qdd_d rad/s²), each
-    /// `(ticks, n)`; None: the controller's own (a fixed reference or a sinusoid).
+    #[doc = doc!(_SimWorld.set_reference)]
     #[pyo3(signature = (q_d = None, qd_d = None, qdd_d = None))]
     fn set_reference(
         &mut self,
@@ -527,14 +526,13 @@ impl PySimWorld {
         Ok(())
     }
 
-    /// This tick's readings (q_meas rad, qd_meas rad/s) for a controller outside Rust.
+    #[doc = doc!(_SimWorld.sense)]
     fn sense(&mut self) -> PyResult<(Vec<f64>, Vec<f64>)> {
         let (qm, qdm) = self.inner.sense().py()?;
         Ok((qm.to_vec(), qdm.to_vec()))
     }
 
-    /// The rest of the tick after a controller outside Rust commanded `tau_cmd` (N·m):
-    /// `state` is its row (3n + 13 values), `extra` the caller's values.
+    #[doc = doc!(_SimWorld.act)]
     #[pyo3(signature = (tau_cmd, state, *extra))]
     fn act(
         &mut self,
@@ -554,8 +552,7 @@ impl PySimWorld {
         res.py()
     }
 
-    /// Ticks with `controller` (a `phri.Controller`) until tick `stop` (exclusive), each row
-    /// ending with `extra`. Stops early, without an error, when the state turns non-finite.
+    #[doc = doc!(_SimWorld.run)]
     #[pyo3(signature = (controller, stop, *extra))]
     fn run(
         &mut self,
@@ -580,9 +577,10 @@ impl PySimWorld {
                         ctl.set_reference(q, Some(qd), Some(qdd)).py()?;
                     }
                     _ => {
-                        return Err(ShapeError::new_err(format!(
-                            "reference: no row for tick {i}"
-                        )));
+                        return Err(crate::errors::shape_error(
+                            "reference",
+                            format!("reference: no row for tick {i}"),
+                        ));
                     }
                 }
             }
@@ -596,27 +594,26 @@ impl PySimWorld {
         Ok(())
     }
 
-    /// The index of the coming tick.
+    #[doc = doc!(_SimWorld.tick)]
     #[getter]
     fn tick(&self) -> usize {
         self.inner.tick_index()
     }
 
-    /// True while the true state is finite.
+    #[doc = doc!(_SimWorld.finite)]
     #[getter]
     fn finite(&self) -> bool {
         self.inner.is_finite()
     }
 
-    /// The run's log rows so far, `(ticks, width)` (a copy).
+    #[doc = doc!(_SimWorld.log)]
     fn log<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let arr = numpy::PyArray1::from_slice(py, &self.log);
         arr.reshape([self.ticks, self.width])
     }
 }
 
-/// The joint positions (base, every joint, the tip; m) of `arm` at each row of `q`, a `(T, n)`
-/// trajectory (rad): `(T, n + 1, 2)`, each row the core's `joint_positions`.
+#[doc = doc!(_sim_joint_positions)]
 #[pyfunction(name = "_sim_joint_positions")]
 pub fn sim_joint_positions<'py>(
     py: Python<'py>,
@@ -626,9 +623,10 @@ pub fn sim_joint_positions<'py>(
     let n = arm.inner.n();
     let (ticks, cols) = (q.shape()[0], q.shape()[1]);
     if cols != n {
-        return Err(ShapeError::new_err(format!(
-            "q: expected {n} columns, got {cols}"
-        )));
+        return Err(crate::errors::shape_error(
+            "q",
+            format!("q: expected {n} columns, got {cols}"),
+        ));
     }
     let view = q.as_array();
     let mut row = vec![0.0; n];
