@@ -23,7 +23,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from phri import DomainError, PhriError
+from phri import DomainError, PhriError, PhriFileNotFoundError
 
 __all__ = [
     "MAX_TOML_BYTES",
@@ -180,18 +180,23 @@ def read_bytes(path: str | os.PathLike, what: str, limit: int) -> bytes:
     try:
         st = os.stat(p)
     except OSError as exc:
-        raise PhriError(f"{p}: cannot read the {what} ({exc.strerror or exc})") from None
+        why = f"{p}: cannot read the {what} ({exc.strerror or exc})"
+        if isinstance(exc, FileNotFoundError):
+            raise PhriFileNotFoundError(why, file=p) from None
+        raise PhriError(why, file=p) from None
     if not stat.S_ISREG(st.st_mode):
-        raise PhriError(f"{p}: the {what} is not a regular file")
+        raise PhriError(f"{p}: the {what} is not a regular file", file=p)
     if st.st_size > limit:
-        raise DomainError(f"{p}: the {what} is larger than {limit} bytes ({st.st_size})")
+        raise DomainError(
+            f"{p}: the {what} is larger than {limit} bytes ({st.st_size})", file=p, value=st.st_size
+        )
     try:
         with p.open("rb") as fh:
             data = fh.read(limit + 1)
     except OSError as exc:
-        raise PhriError(f"{p}: cannot read the {what} ({exc.strerror or exc})") from None
+        raise PhriError(f"{p}: cannot read the {what} ({exc.strerror or exc})", file=p) from None
     if len(data) > limit:
-        raise DomainError(f"{p}: the {what} is larger than {limit} bytes")
+        raise DomainError(f"{p}: the {what} is larger than {limit} bytes", file=p)
     return data
 
 
@@ -238,7 +243,9 @@ def read_toml(path: str | os.PathLike, what: str, limit: int = MAX_TOML_BYTES) -
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise PhriError(f"{path}: the {what} is not UTF-8 text (byte {exc.start})") from None
+        raise PhriError(
+            f"{path}: the {what} is not UTF-8 text (byte {exc.start})", file=path
+        ) from None
     return parse_toml(text, str(path))
 
 

@@ -65,18 +65,22 @@ def choose_window(
     if window is not None:
         start, end = (float(v) for v in window)
         if not (math.isfinite(start) and math.isfinite(end) and start < end):
-            raise PhriError(f"calibration window: expected start < end (s), got {window}")
+            raise PhriError(
+                f"calibration window: expected start < end (s), got {window}", arg="window"
+            )
         if start < t0 or end > t1 + 1e-12:
             raise PhriError(
                 f"calibration window: [{start:g}, {end:g}] s is not inside the log "
-                f"[{t0:g}, {t1:g}] s"
+                f"[{t0:g}, {t1:g}] s",
+                arg="window",
             )
         if contact is not None:
             inside = (t >= start) & (t < end)
             if np.asarray(contact, dtype=bool)[inside].any():
                 first = float(t[inside & np.asarray(contact, dtype=bool)][0])
                 raise PhriError(
-                    f"calibration window: [{start:g}, {end:g}] s holds a contact (at {first:g} s)"
+                    f"calibration window: [{start:g}, {end:g}] s holds a contact (at {first:g} s)",
+                    arg="window",
                 )
         return (start, end), f"given: {start:g}–{end:g} s"
     if free is None:
@@ -94,14 +98,15 @@ def choose_window(
     # The first contact-free stretch.
     start_k = int(np.argmax(free))
     if not free[start_k]:
-        raise PhriError("calibration window: the log has no contact-free stretch")
+        raise PhriError("calibration window: the log has no contact-free stretch", arg="window")
     stop = np.flatnonzero(~free[start_k:])
     end_k = start_k + (int(stop[0]) if len(stop) else len(free) - start_k) - 1
     start, end = float(t[start_k]), float(t[end_k])
     if end - start < 0.5:
         raise PhriError(
             f"calibration window: the first contact-free stretch ({start:g}–{end:g} s, at least "
-            f"{margin:g} s from any contact) is shorter than 0.5 s; give a window"
+            f"{margin:g} s from any contact) is shorter than 0.5 s; give a window",
+            arg="window",
         )
     return (start, end), (
         f"the first contact-free stretch ({start:g}–{end:g} s, at least {margin:g} s from any "
@@ -158,7 +163,8 @@ def calibrate_window(
     if inside.sum() < 10:
         raise PhriError(
             f"calibration window: {start + skip:g}–{end:g} s has {int(inside.sum())} samples "
-            "(at least 10 are needed)"
+            "(at least 10 are needed)",
+            arg="window",
         )
     bias = r[inside].mean(axis=0)
     peaks = np.abs(r[inside] - bias).max(axis=0)

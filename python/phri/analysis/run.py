@@ -320,17 +320,21 @@ def analyze(
             "torque)"
         )
     if convention not in ("held", "sampled"):
-        raise PhriError(f'torque: expected "held" or "sampled", got {convention!r}')
+        raise PhriError(f'torque: expected "held" or "sampled", got {convention!r}', arg="torque")
     if velocity not in VELOCITIES:
-        raise PhriError(f"velocity: expected one of {list(VELOCITIES)}, got {velocity!r}")
+        raise PhriError(
+            f"velocity: expected one of {list(VELOCITIES)}, got {velocity!r}", arg="velocity"
+        )
     factor = THRESHOLD_FACTOR if factor is None else float(factor)
     release_fraction = RELEASE_FRACTION if release_fraction is None else float(release_fraction)
     if not (0.0 < release_fraction <= 1.0):
-        raise PhriError(f"release_fraction: must be in (0, 1], got {release_fraction}")
+        raise PhriError(
+            f"release_fraction: must be in (0, 1], got {release_fraction}", arg="release_fraction"
+        )
     defaults = phri.Controller(arm).settings
     k_i = np.asarray(DEFAULT_GAIN if gain is None else gain, dtype=np.float64)
     if not (k_i.ndim == 0 and math.isfinite(float(k_i)) and float(k_i) > 0.0):
-        raise PhriError(f"gain: must be one finite number > 0 (1/s), got {gain!r}")
+        raise PhriError(f"gain: must be one finite number > 0 (1/s), got {gain!r}", arg="gain")
     estimator = {
         "estimator": defaults["estimator"],
         "estimator_gain": defaults["estimator_gain"],

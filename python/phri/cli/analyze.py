@@ -187,10 +187,8 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     except PhriError as exc:
         # A gain the log's sampling cannot take (K_I·dt ≥ 2), a window outside the log: name
         # the option.
-        message = str(exc)
-        if message.startswith("calibration window:") and args.window is not None:
-            message = f"--window: {message}"
-        raise UsageError(blame(message, {"gain": "--gain"}) or message) from None
+        options = {"gain": "--gain"} | ({"window": "--window"} if args.window is not None else {})
+        raise UsageError(blame(exc, options) or str(exc)) from None
     from phri.report import write_analysis_report
 
     try:

@@ -6,7 +6,7 @@ Every option has a type from here that checks its range while the command line i
 that bad input is one line naming the option (``phri experiment: error: argument --hold: must
 be in (0, 600] s, got 1e+308``) with exit status 2 before anything runs or is written. A value
 the library refuses later (it depends on other settings) is translated back to the option by
-`blame`. New subcommands follow the same pattern (docs/errors.md).
+`blame` from the error's attributes. New subcommands follow the same pattern (docs/errors.md).
 """
 
 from __future__ import annotations
@@ -169,17 +169,26 @@ def probe_writable(out: str | os.PathLike, option: str = "--out") -> Path:
     return p
 
 
-def blame(message: str, options: Mapping[str, str]) -> str | None:
-    """`message` (a library error, "field: …" or "field[i]: …") with its field replaced by the
-    command-line option that set it, from `options` {field: "--option"}; None when the field is
-    not one of them."""
-    head = message.split(":", 1)[0]
-    field = head.split("[", 1)[0].strip()
-    if field not in options:
+def blame(exc: BaseException, options: Mapping[str, str]) -> str | None:
+    """The one-line message of `exc` (a library error) naming the command-line option that set
+    what it blames, from `options` {argument or field: "--option"}; None when it blames none of
+    them. What is blamed comes from the error's attributes (`phri.PhriError.field`, the dotted
+    path of a file or scenario entry, matched whole or by its last part, then `.arg`), never
+    from its text."""
+    message = " ".join(str(exc).split())
+    field = getattr(exc, "field", None)
+    arg = getattr(exc, "arg", None)
+    candidates = [field, field.rsplit(".", 1)[-1] if field else None, arg]
+    key = next((c for c in candidates if c and c in options), None)
+    if key is None:
         return None
-    if head == field:
-        return options[field] + message[len(field) :]
-    return f"{options[field]}: {message}"
+    blamed = field if key != arg else arg
+    index = getattr(exc, "index", None)
+    head = blamed if index is None else f"{blamed}[{index}]"
+    option = options[key]
+    if message.startswith(f"{head}:"):
+        return option + message[len(head) :]
+    return f"{option}: {message}"
 
 
 def bar(total: int, desc: str, *, unit: str = "step", show: bool = True) -> Any:

@@ -262,7 +262,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             res = run(**{k: v for k, v in given.items() if v is not None})
         except PhriError as exc:
             # A value the library refuses (it depends on other settings): name the option.
-            blamed = blame(" ".join(str(exc).split()), EXPERIMENT_OPTIONS)
+            blamed = blame(exc, EXPERIMENT_OPTIONS)
             if blamed is None:
                 raise
             raise UsageError(blamed) from None

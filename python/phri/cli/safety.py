@@ -694,8 +694,8 @@ def _guard(name: str, fn: Any, args: argparse.Namespace, options: dict[str, str]
         print(f"phri {name}: error: {exc}", file=sys.stderr)
         return 2
     except (PhriError, OSError, ValueError) as exc:
-        text = " ".join(str(exc).split())
-        print(f"phri {name}: error: {bounded(blame(text, options) or text)}", file=sys.stderr)
+        text = blame(exc, options) or " ".join(str(exc).split())
+        print(f"phri {name}: error: {bounded(text)}", file=sys.stderr)
         return 2
     except MemoryError:
         print(f"phri {name}: error: out of memory (the input is too large)", file=sys.stderr)

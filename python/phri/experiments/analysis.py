@@ -223,12 +223,14 @@ def press_windows(log: sim.Log, *, settle: float = 0.5, final: float = 0.1) -> P
     dt = float(log.meta["dt"])
     touching = np.asarray(log.contact_link) >= 0
     if not touching.any():
-        raise PhriError("log: the hand never touched the arm (no contact in the force sensor)")
+        raise PhriError(
+            "log: the hand never touched the arm (no contact in the force sensor)", arg="log"
+        )
     onset = int(np.argmax(touching))
     phase = np.asarray(log.hand_phase)
     hold = np.flatnonzero(phase == sim.PHASES.index("hold"))
     if hold.size == 0:
-        raise PhriError("log: the hand never reached its hold phase")
+        raise PhriError("log: the hand never reached its hold phase", arg="log")
     hold_start, hold_end = int(hold[0]), int(hold[-1]) + 1
     contact_end = int(np.flatnonzero(touching)[-1]) + 1
     settled = min(hold_start + round(settle / dt), hold_end - 1)

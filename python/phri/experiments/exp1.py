@@ -53,7 +53,7 @@ ESTIMATES: dict[str, tuple[str, str]] = {
 def check_press(force: float, distance: float, link_length: float) -> None:
     """Raises PhriError unless 0 < force (N) ≤ 100 and 0 < distance (m) ≤ the link length."""
     if not (math.isfinite(force) and 0.0 < force <= 100.0):
-        raise PhriError(f"force: must be a press of 0 to 100 N, got {force} N")
+        raise PhriError(f"force: must be a press of 0 to 100 N, got {force} N", arg="force")
     if not (math.isfinite(distance) and 0.0 < distance <= link_length):
         raise PhriError(
             f"contact distance: must be on the second link, in (0, {link_length:g}] m, "
@@ -362,7 +362,9 @@ def _corr(a: np.ndarray, b: np.ndarray) -> float:
 def _experiment_meta(log: sim.Log, number: int) -> Mapping[str, Any]:
     meta = log.meta.get("phri_experiment")
     if not isinstance(meta, dict) or meta.get("experiment") != number:
-        raise PhriError(f"log: not an Experiment {number} log (no phri_experiment metadata)")
+        raise PhriError(
+            f"log: not an Experiment {number} log (no phri_experiment metadata)", arg="log"
+        )
     return meta
 
 
@@ -373,5 +375,6 @@ def _setup_of(meta: Mapping[str, Any]) -> Setup:
         from .setups import SETUPS
 
         raise PhriError(
-            f"log: unknown setup {meta.get('setup')!r} (expected one of {list(SETUPS)})"
+            f"log: unknown setup {meta.get('setup')!r} (expected one of {list(SETUPS)})",
+            arg="log",
         ) from None

@@ -55,7 +55,9 @@ def reaction_gain(residual: str, observer_gain: float = PAPER_GAIN, dt: float = 
     with the momentum residual 80 % of the discrete stability bound at K_I = `observer_gain`
     (1/s), period `dt` (s) and the default reaction filter where that is lower."""
     if residual not in ("error", "momentum"):
-        raise PhriError(f"residual: expected 'error' or 'momentum', got {residual!r}")
+        raise PhriError(
+            f"residual: expected 'error' or 'momentum', got {residual!r}", arg="residual"
+        )
     ctl = phri.Controller(
         phri.PlanarArm.default(),
         dt=dt,
@@ -90,7 +92,7 @@ def experiment_2_scenario(
     if kc is None:
         kc = reaction_gain(residual, observer_gain)
     if not (math.isfinite(kc) and kc >= 0.0):
-        raise PhriError(f"kc: must be finite and ≥ 0, got {kc}")
+        raise PhriError(f"kc: must be finite and ≥ 0, got {kc}", arg="kc")
     thr = np.asarray(threshold, dtype=np.float64)
     base = sim.held_contact(
         force=force,
@@ -217,7 +219,9 @@ def experiment_2(
     """
     st = get_setup(setup)
     if residual not in ("error", "momentum"):
-        raise PhriError(f"residual: expected 'error' or 'momentum', got {residual!r}")
+        raise PhriError(
+            f"residual: expected 'error' or 'momentum', got {residual!r}", arg="residual"
+        )
     key = "error" if residual == "error" else residual_specs((observer_gain,))[1].key
     if calibration is None or key not in calibration.thresholds:
         calibration = calibrate(

@@ -117,7 +117,9 @@ def setup(name: str | Setup) -> Setup:
     try:
         return SETUPS[name]
     except KeyError:
-        raise PhriError(f"setup: unknown setup {name!r}; expected one of {list(SETUPS)}") from None
+        raise PhriError(
+            f"setup: unknown setup {name!r}; expected one of {list(SETUPS)}", arg="setup"
+        ) from None
 
 
 def residual_specs(
@@ -128,9 +130,9 @@ def residual_specs(
     for g in observer_gains:
         g = float(g)
         if not g > 0.0:
-            raise PhriError(f"observer_gains: every K_I must be > 0, got {g}")
+            raise PhriError(f"observer_gains: every K_I must be > 0, got {g}", arg="observer_gains")
         specs.append(ResidualSpec(f"momentum{g:g}", "momentum", g))
     keys = [s.key for s in specs]
     if len(set(keys)) != len(keys):
-        raise PhriError(f"observer_gains: repeated gain in {observer_gains}")
+        raise PhriError(f"observer_gains: repeated gain in {observer_gains}", arg="observer_gains")
     return tuple(specs)

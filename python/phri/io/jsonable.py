@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from phri import PhriError
+from phri import PhriError, PhriFileNotFoundError
 
 __all__ = ["MAX_JSON_BYTES", "MAX_JSON_DEPTH", "jsonable", "nesting", "read_json"]
 
@@ -75,8 +75,10 @@ def read_json(path: str | os.PathLike, what: str) -> Any:
         if size > MAX_JSON_BYTES:
             raise PhriError(f"{p}: {what} is {size} bytes, more than {MAX_JSON_BYTES}")
         raw = p.read_bytes()
+    except FileNotFoundError as exc:
+        raise PhriFileNotFoundError(f"{p}: cannot read {what} ({exc.strerror})", file=p) from exc
     except OSError as exc:
-        raise PhriError(f"{p}: cannot read {what} ({exc.strerror or exc})") from exc
+        raise PhriError(f"{p}: cannot read {what} ({exc.strerror or exc})", file=p) from exc
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:

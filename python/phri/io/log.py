@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from phri import DomainError, PhriError
+from phri import DomainError, PhriError, PhriFileNotFoundError
 from phri._core import MAX_LINKS
 from phri._files import atomic_file
 
@@ -80,7 +80,7 @@ def _jsonable(meta: Mapping[str, Any]) -> dict:
     try:
         text = json.dumps(meta, allow_nan=True, sort_keys=True)
     except (TypeError, ValueError) as exc:
-        raise PhriError(f"log.meta: must be JSON-serializable ({exc})") from exc
+        raise PhriError(f"log.meta: must be JSON-serializable ({exc})", field="log.meta") from exc
     return json.loads(text)
 
 
@@ -96,14 +96,19 @@ class Log:
     ) -> None:
         sig = {str(k): np.asarray(v) for k, v in signals.items()}
         if _META_KEY in sig:
-            raise PhriError(f"log.signals: {_META_KEY!r} is reserved for the metadata")
+            raise PhriError(
+                f"log.signals: {_META_KEY!r} is reserved for the metadata", field="log.signals"
+            )
         lengths = {k: (v.shape[0] if v.ndim else None) for k, v in sig.items()}
         if any(n is None for n in lengths.values()):
             bad = [k for k, n in lengths.items() if n is None]
-            raise PhriError(f"log.signals: every signal needs a tick axis; scalars: {bad}")
+            raise PhriError(
+                f"log.signals: every signal needs a tick axis; scalars: {bad}", field="log.signals"
+            )
         if len(set(lengths.values())) > 1:
             raise PhriError(
-                f"log.signals: every signal must have the same number of ticks, got {lengths}"
+                f"log.signals: every signal must have the same number of ticks, got {lengths}",
+                field="log.signals",
             )
         self.signals: dict[str, np.ndarray] = sig
         ticks = next(iter(lengths.values())) if lengths else 0
@@ -194,7 +199,8 @@ def load(path: str | os.PathLike) -> Log:
     where there is one, the entry (module docs)."""
     p = Path(path)
     if not p.is_file():
-        raise PhriError(f"{p}: no such log file")
+        missing = PhriError if p.exists() else PhriFileNotFoundError
+        raise missing(f"{p}: no such log file", file=p)
     try:
         with zipfile.ZipFile(p) as zf:
             headers = _directory(p, zf)

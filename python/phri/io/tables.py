@@ -22,7 +22,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from phri import DomainError, PhriError
+from phri import DomainError, PhriError, PhriFileNotFoundError
 from phri._files import atomic_file, bounded
 
 from .columns import ColumnMap
@@ -236,7 +236,8 @@ def read_csv(
     source = str(p)
     cmap = columns or ColumnMap()
     if not p.is_file():
-        raise PhriError(f"{source}: no such log file")
+        missing = PhriError if p.exists() else PhriFileNotFoundError
+        raise missing(f"{source}: no such log file", file=p)
     try:
         with _open_text(p) as fh:
             header, meta, skip = _csv_header(fh, source)
@@ -285,7 +286,8 @@ def read_parquet(
     p = Path(path)
     source = str(p)
     if not p.is_file():
-        raise PhriError(f"{source}: no such log file")
+        missing = PhriError if p.exists() else PhriFileNotFoundError
+        raise missing(f"{source}: no such log file", file=p)
     try:
         pf = pq.ParquetFile(p)
         schema = pf.schema_arrow
@@ -443,7 +445,9 @@ def write_csv(
     interrupted write leaves no partial log); `overwrite` False refuses an existing file, also
     one created while writing."""
     if digits is not None and not (isinstance(digits, int) and 1 <= digits <= 17):
-        raise PhriError(f"digits: expected a whole number from 1 to 17, got {digits!r}")
+        raise PhriError(
+            f"digits: expected a whole number from 1 to 17, got {digits!r}", arg="digits"
+        )
     p = Path(path)
     names, cols = _layout(log)
     ints = {names.index("contact_link")} if "contact_link" in names else set()

@@ -403,7 +403,7 @@ def robot_from_urdf(
     try:
         arm = phri.PlanarArm(lengths, masses, com, inertias, gravity=g)
     except PhriError as exc:  # keeps the class (a DomainError for a size above its cap)
-        raise type(exc)(f"{src}: the URDF gives no valid planar arm ({exc})") from None
+        raise exc.restated(f"{src}: the URDF gives no valid planar arm ({exc})") from None
     return PlanarRobot(
         arm=arm,
         joint_names=tuple(j.name for j in chain),

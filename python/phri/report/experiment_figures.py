@@ -99,7 +99,7 @@ def experiment1_figures(
     setup, e.g. clean | paper-like). Returns {figure id: PNG path}."""
     out_p = out_dir(out)
     if not results:
-        raise PhriError("experiment1_figures: no results to plot")
+        raise PhriError("experiment1_figures: no results to plot", arg="experiment1_figures")
     res = list(results.items())
     paths = {}
     for j, (fid, number) in enumerate(
@@ -261,7 +261,7 @@ def experiment2_figures(
     curve or row per reacting residual). Returns {figure id: PNG path}."""
     out_p = out_dir(out)
     if not results:
-        raise PhriError("experiment2_figures: no results to plot")
+        raise PhriError("experiment2_figures: no results to plot", arg="experiment2_figures")
     setups, reactions = _exp2_grid(results)
     paths = {}
 
@@ -399,7 +399,7 @@ def sensitivity_figure(rows: Sequence[Mapping[str, Any]], out: str | os.PathLike
     joint 1 (log scale), force RMSE, |adaptive point offset| at the end, moment at the point."""
     out_p = out_dir(out)
     if not rows:
-        raise PhriError("sensitivity_figure: no rows")
+        raise PhriError("sensitivity_figure: no rows", arg="sensitivity_figure")
     setups = list(dict.fromkeys(r["setup"] for r in rows))
     keys = ordered(list(dict.fromkeys(r["residual"] for r in rows)))[::-1]
     panels = (

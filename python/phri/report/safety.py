@@ -61,7 +61,7 @@ def collision_force_figure(
 
     with_logs = [r for r in results if r.log is not None]
     if not with_logs:
-        raise PhriError("results: no logs to plot (run with keep_log=True)")
+        raise PhriError("results: no logs to plot (run with keep_log=True)", arg="results")
     limits = limits or default_limits()
     starts = [r.metrics["first_contact_s"] for r in with_logs]
     t0 = min(s for s in starts if math.isfinite(s)) if any(map(math.isfinite, starts)) else 0.0

@@ -88,7 +88,9 @@ class RegionLimits:
         if self.effective_mass_kg is None or self.stiffness_n_per_m is None:
             raise PhriError(f"{self.region}: the table gives no effective mass or spring constant")
         if not (math.isfinite(robot_mass_kg) and robot_mass_kg > 0.0):
-            raise PhriError(f"robot_mass_kg: must be finite and > 0, got {robot_mass_kg}")
+            raise PhriError(
+                f"robot_mass_kg: must be finite and > 0, got {robot_mass_kg}", arg="robot_mass_kg"
+            )
         force = (
             self.transient_force_n
             if transient and self.transient_force_n is not None
@@ -172,7 +174,7 @@ class LimitTable:
         if region in self.aliases:
             return self.aliases[region]
         known = sorted(self.regions) + sorted(self.aliases)
-        raise PhriError(f"region: no limits for {region!r}; the table has {known}")
+        raise PhriError(f"region: no limits for {region!r}; the table has {known}", arg="region")
 
     def __getitem__(self, region: str) -> RegionLimits:
         return self.regions[self.resolve(region)]
@@ -208,7 +210,7 @@ class LimitTable:
         if f.shape != c.shape or f.ndim != 1:
             raise PhriError(f"force, contact: need equal 1-D shapes, got {f.shape} and {c.shape}")
         if not (math.isfinite(dt) and dt > 0.0):
-            raise PhriError(f"dt: must be finite and > 0, got {dt}")
+            raise PhriError(f"dt: must be finite and > 0, got {dt}", arg="dt")
         qs = lim.quasi_static_force_n
         tr = qs if (clamped or lim.transient_force_n is None) else lim.transient_force_n
         transient = transient_mask(c, dt, transient_window_s, gap_s)

@@ -45,7 +45,7 @@ def peak_thresholds(peaks: Sequence[np.ndarray], factor: float = THRESHOLD_FACTO
     """The calibration rule (docs/calibration.md): `factor` × the largest of `peaks` per joint
     (N·m), where each entry of `peaks` is the largest |r_i| of one contact-free run."""
     if not (math.isfinite(factor) and factor > 0.0):
-        raise PhriError(f"factor: must be finite and > 0, got {factor}")
+        raise PhriError(f"factor: must be finite and > 0, got {factor}", arg="factor")
     return factor * np.max(np.asarray(peaks, dtype=np.float64), axis=0)
 
 
@@ -133,7 +133,8 @@ class ThresholdCalibration:
         if len(self.thresholds) != 1:
             raise PhriError(
                 f"calibration: {len(self.thresholds)} residuals were calibrated "
-                f"({list(self.thresholds)}); read `thresholds[key]`"
+                f"({list(self.thresholds)}); read `thresholds[key]`",
+                arg="calibration",
             )
         return next(iter(self.thresholds.values()))
 
@@ -165,9 +166,9 @@ def calibrate_thresholds(
     or replayed from each run's log (`replay_residuals`).
     """
     if not (math.isfinite(factor) and factor > 0.0):
-        raise PhriError(f"factor: must be finite and > 0, got {factor}")
+        raise PhriError(f"factor: must be finite and > 0, got {factor}", arg="factor")
     if not (math.isfinite(skip) and skip >= 0.0):
-        raise PhriError(f"skip: must be finite and ≥ 0, got {skip}")
+        raise PhriError(f"skip: must be finite and ≥ 0, got {skip}", arg="skip")
     free = scenario.replace(
         hand=None,
         obstacles=(),

@@ -543,7 +543,7 @@ class Scenario:
         except PhriError as exc:
             if where == "scenario":
                 raise
-            raise PhriError(f"{where}: {exc}") from None
+            raise exc.in_file(where) from None
 
     def to_dict(self) -> dict[str, Any]:
         """The scenario as a plain dict (JSON/TOML-ready; None entries dropped)."""

@@ -142,7 +142,8 @@ def touch_coordinate(
     if abs(cos_in) < 0.2:
         raise PhriError(
             "hand.pose: the approach line is almost parallel to the link at the "
-            "start pose (more than 78° of deflection)"
+            "start pose (more than 78° of deflection)",
+            field="hand.pose",
         )
     clear = side * (0.5 * link_width + radius)
     return p0, u, t_dir, float((clear - (p0 - o0) @ y0) / cos_in)

@@ -420,7 +420,9 @@ class Simulation:
         elif reference is not None:
             q_d, qd_d, qdd_d = (np.ascontiguousarray(a, dtype=np.float64) for a in reference)
             if not (q_d.shape == qd_d.shape == qdd_d.shape == (ticks, n)):
-                raise PhriError(f"reference: arrays must have shape ({ticks}, {n})")
+                raise PhriError(
+                    f"reference: arrays must have shape ({ticks}, {n})", arg="reference"
+                )
         constant = ref_fn is None and self.scenario.trajectory.kind == "hold" and reference is None
 
         layout = self._layout()
@@ -509,7 +511,8 @@ class Simulation:
             if not engine.finite:
                 raise PhriError(
                     f"simulation: the physics diverged before t = "
-                    f"{min(engine.tick + 1, ticks) * dt:.3f} s (non-finite state)"
+                    f"{min(engine.tick + 1, ticks) * dt:.3f} s (non-finite state)",
+                    arg="simulation",
                 )
             if bar is not None:
                 bar.update(stop - start)

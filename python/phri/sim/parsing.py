@@ -53,7 +53,7 @@ def _convert(path: str, value: Any, tp: Any) -> Any:
         if value is None:
             if len(args) < len(typing.get_args(tp)):
                 return None
-            raise PhriError(f"{path}: must not be empty")
+            raise PhriError(f"{path}: must not be empty", field=path)
         # Pick the member matching the value's kind, so that its own error is the one reported.
         if isinstance(value, (list, tuple)):
             fits = [a for a in args if typing.get_origin(a) is tuple]
@@ -70,17 +70,17 @@ def _convert(path: str, value: Any, tp: Any) -> Any:
         if len(args) == 1:
             return _convert(path, value, args[0])
         expected = " or ".join(_describe(a) for a in args)
-        raise PhriError(f"{path}: expected {expected}, got {_short(value)}")
+        raise PhriError(f"{path}: expected {expected}, got {_short(value)}", field=path)
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, (list, tuple)):
-            raise PhriError(f"{path}: expected a list, got {_short(value)}")
+            raise PhriError(f"{path}: expected a list, got {_short(value)}", field=path)
         if len(value) > MAX_ENTRIES:
-            raise PhriError(f"{path}: at most {MAX_ENTRIES} entries, got {len(value)}")
+            raise PhriError(f"{path}: at most {MAX_ENTRIES} entries, got {len(value)}", field=path)
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_convert(f"{path}[{i}]", v, args[0]) for i, v in enumerate(value))
         if len(value) != len(args):
-            raise PhriError(f"{path}: expected {len(args)} entries, got {len(value)}")
+            raise PhriError(f"{path}: expected {len(args)} entries, got {len(value)}", field=path)
         return tuple(
             _convert(f"{path}[{i}]", v, a) for i, (v, a) in enumerate(zip(value, args, strict=True))
         )
@@ -89,42 +89,47 @@ def _convert(path: str, value: Any, tp: Any) -> Any:
             return value
         if not isinstance(value, Mapping):
             raise PhriError(
-                f"{path}: expected a table of {_type_name(tp)} fields, got {_short(value)}"
+                f"{path}: expected a table of {_type_name(tp)} fields, got {_short(value)}",
+                field=path,
             )
         return build(tp, value, path)
     if tp is float:
         if not _is_number(value):
-            raise PhriError(f"{path}: expected a number, got {_short(value)}")
+            raise PhriError(f"{path}: expected a number, got {_short(value)}", field=path)
         try:
             x = float(value)
         except OverflowError:
-            raise PhriError(f"{path}: too large, got {_short(value)}") from None
+            raise PhriError(f"{path}: too large, got {_short(value)}", field=path) from None
         if math.isnan(x) or (math.isfinite(x) and abs(x) > MAX_MAGNITUDE):
             raise PhriError(
-                f"{path}: must be a number of magnitude at most {MAX_MAGNITUDE:g}, got {x!r}"
+                f"{path}: must be a number of magnitude at most {MAX_MAGNITUDE:g}, got {x!r}",
+                field=path,
             )
         return x
     if tp is int:
         if isinstance(value, float) and value.is_integer():
             value = int(value)
         if not isinstance(value, int) or isinstance(value, bool):
-            raise PhriError(f"{path}: expected an integer, got {_short(value)}")
+            raise PhriError(f"{path}: expected an integer, got {_short(value)}", field=path)
         if abs(value) > MAX_INT:
             raise PhriError(
-                f"{path}: an integer of magnitude at most 2**63 - 1, got {_short(value)}"
+                f"{path}: an integer of magnitude at most 2**63 - 1, got {_short(value)}",
+                field=path,
             )
         return value
     if tp is bool:
         if not isinstance(value, bool):
-            raise PhriError(f"{path}: expected true or false, got {_short(value)}")
+            raise PhriError(f"{path}: expected true or false, got {_short(value)}", field=path)
         return value
     if tp is str:
         if not isinstance(value, str):
-            raise PhriError(f"{path}: expected a string, got {_short(value)}")
+            raise PhriError(f"{path}: expected a string, got {_short(value)}", field=path)
         if len(value) > MAX_STRING:
-            raise PhriError(f"{path}: at most {MAX_STRING} characters, got {len(value)}")
+            raise PhriError(
+                f"{path}: at most {MAX_STRING} characters, got {len(value)}", field=path
+            )
         return value
-    raise PhriError(f"{path}: unsupported field type {tp!r}")  # pragma: no cover
+    raise PhriError(f"{path}: unsupported field type {tp!r}", field=path)  # pragma: no cover
 
 
 def _describe(tp: Any) -> str:
@@ -138,14 +143,17 @@ def _describe(tp: Any) -> str:
 def build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
     """Builds dataclass `cls` from `data`, converting each field; unknown keys raise."""
     if not isinstance(data, Mapping):
-        raise PhriError(f"{prefix or 'scenario'}: expected a table, got {_short(data)}")
+        raise PhriError(
+            f"{prefix or 'scenario'}: expected a table, got {_short(data)}",
+            field=prefix or "scenario",
+        )
     hints = typing.get_type_hints(cls)
     names = [f.name for f in dataclasses.fields(cls)]
     kwargs = {}
     for key, value in data.items():
         path = f"{prefix}.{key}" if prefix else str(key)
         if key not in names:
-            raise PhriError(f"{path}: unknown field (expected one of {names})")
+            raise PhriError(f"{path}: unknown field (expected one of {names})", field=path)
         kwargs[key] = _convert(path, value, hints[key])
     return cls(**kwargs)
 

@@ -77,23 +77,23 @@ MAX_OBSTACLES = 100
 
 def _finite(path: str, v: float) -> None:
     if not math.isfinite(v):
-        raise PhriError(f"{path}: must be finite, got {v}")
+        raise PhriError(f"{path}: must be finite, got {v}", field=path, value=v)
 
 
 def _positive(path: str, v: float) -> None:
     if not (math.isfinite(v) and v > 0.0):
-        raise PhriError(f"{path}: must be finite and > 0, got {v}")
+        raise PhriError(f"{path}: must be finite and > 0, got {v}", field=path, value=v)
 
 
 def _limit(path: str, v: float) -> None:
     """A torque limit: > 0, `inf` meaning no limit."""
     if math.isnan(v) or v <= 0.0:
-        raise PhriError(f"{path}: must be > 0 (inf = no limit), got {v}")
+        raise PhriError(f"{path}: must be > 0 (inf = no limit), got {v}", field=path, value=v)
 
 
 def _nonneg(path: str, v: float) -> None:
     if not (math.isfinite(v) and v >= 0.0):
-        raise PhriError(f"{path}: must be finite and ≥ 0, got {v}")
+        raise PhriError(f"{path}: must be finite and ≥ 0, got {v}", field=path, value=v)
 
 
 def _optional(check, path: str, v: float | None) -> None:
@@ -105,12 +105,12 @@ def _optional(check, path: str, v: float | None) -> None:
 def _choice(path: str, v: str | None, options: Sequence[str]) -> None:
     """`v` is one of `options`, or None (the default)."""
     if v is not None and v not in options:
-        raise PhriError(f"{path}: must be one of {list(options)}, got {v!r}")
+        raise PhriError(f"{path}: must be one of {list(options)}, got {v!r}", field=path, value=v)
 
 
 def _vec(path: str, v: Vec, n: int) -> None:
     if len(v) != n:
-        raise PhriError(f"{path}: must have {n} entries (one per joint), got {len(v)}")
+        raise PhriError(f"{path}: must have {n} entries (one per joint), got {len(v)}", field=path)
     for i, x in enumerate(v):
         _finite(f"{path}[{i}]", x)
 
@@ -121,7 +121,9 @@ def _per_joint(path: str, v: ScalarOrVec | None, n: int, check) -> None:
         return
     if isinstance(v, tuple):
         if len(v) != n:
-            raise PhriError(f"{path}: must be a scalar or have {n} entries, got {len(v)}")
+            raise PhriError(
+                f"{path}: must be a scalar or have {n} entries, got {len(v)}", field=path
+            )
         for i, x in enumerate(v):
             check(f"{path}[{i}]", x)
     else:
@@ -132,41 +134,57 @@ def validate(s: Scenario) -> None:
     """Checks every field of `s`; raises `phri.PhriError` naming the first bad one."""
     _positive("dt", s.dt)
     if not DT_RANGE[0] <= s.dt <= DT_RANGE[1]:
-        raise PhriError(f"dt: must be in [{DT_RANGE[0]:g}, {DT_RANGE[1]:g}] s, got {s.dt}")
+        raise PhriError(
+            f"dt: must be in [{DT_RANGE[0]:g}, {DT_RANGE[1]:g}] s, got {s.dt}", field="dt"
+        )
     _positive("duration", s.duration)
     if s.duration < s.dt:
         raise PhriError(
-            f"duration: must be at least one control period ({s.dt} s), got {s.duration}"
+            f"duration: must be at least one control period ({s.dt} s), got {s.duration}",
+            field="duration",
         )
     if s.duration / s.dt > MAX_TICKS:
         raise PhriError(
             f"duration: at most {MAX_TICKS} control periods ({MAX_TICKS * s.dt:g} s at dt = "
-            f"{s.dt} s), got {s.duration}"
+            f"{s.dt} s), got {s.duration}",
+            field="duration",
         )
     if not 0 <= s.seed < 2**63:
-        raise PhriError(f"seed: must be in [0, 2**63), got {s.seed}")
+        raise PhriError(f"seed: must be in [0, 2**63), got {s.seed}", field="seed")
     lengths, masses, com, inertias = s.robot.parameters()
     n = len(lengths)
     if n < 1:
-        raise PhriError("robot.lengths: the arm needs at least one link")
+        raise PhriError("robot.lengths: the arm needs at least one link", field="robot.lengths")
     if n > MAX_LINKS:
-        raise PhriError(f"robot.lengths: at most {MAX_LINKS} links, got {n}")
+        raise PhriError(f"robot.lengths: at most {MAX_LINKS} links, got {n}", field="robot.lengths")
     for name, vals in (("robot.masses", masses), ("robot.com", com), ("robot.inertias", inertias)):
         if len(vals) != n:
-            raise PhriError(f"{name}: must have {n} entries (one per link), got {len(vals)}")
+            raise PhriError(
+                f"{name}: must have {n} entries (one per link), got {len(vals)}", field=name
+            )
     for i in range(n):
         _positive(f"robot.lengths[{i}]", lengths[i])
         _positive(f"robot.masses[{i}]", masses[i])
         _positive(f"robot.inertias[{i}]", inertias[i])
         if not (math.isfinite(com[i]) and 0.0 <= com[i] <= lengths[i]):
-            raise PhriError(f"robot.com[{i}]: must be in [0, {lengths[i]}], got {com[i]}")
+            raise PhriError(
+                f"robot.com[{i}]: must be in [0, {lengths[i]}], got {com[i]}",
+                field="robot.com",
+                index=i,
+            )
     _finite("robot.gravity", s.robot.gravity)
 
     w = s.world
     if not 1 <= w.substeps <= MAX_SUBSTEPS:
-        raise PhriError(f"world.substeps: must be in [1, {MAX_SUBSTEPS}], got {w.substeps}")
+        raise PhriError(
+            f"world.substeps: must be in [1, {MAX_SUBSTEPS}], got {w.substeps}",
+            field="world.substeps",
+        )
     if not 1 <= w.iterations <= MAX_ITERATIONS:
-        raise PhriError(f"world.iterations: must be in [1, {MAX_ITERATIONS}], got {w.iterations}")
+        raise PhriError(
+            f"world.iterations: must be in [1, {MAX_ITERATIONS}], got {w.iterations}",
+            field="world.iterations",
+        )
     _positive("world.link_width", w.link_width)
     _nonneg("world.collision_slop", w.collision_slop)
     for name in ("mismatch_mass", "mismatch_inertia", "mismatch_com"):
@@ -176,7 +194,9 @@ def validate(s: Scenario) -> None:
         if com[i] * scale_c[i] > lengths[i]:
             raise PhriError(
                 f"world.mismatch_com[{i}]: moves the centre of mass off the link "
-                f"({com[i] * scale_c[i]} m > {lengths[i]} m)"
+                f"({com[i] * scale_c[i]} m > {lengths[i]} m)",
+                field="world.mismatch_com",
+                index=i,
             )
 
     f = s.friction
@@ -185,7 +205,10 @@ def validate(s: Scenario) -> None:
         _per_joint("friction.viscous", f.viscous, n, _nonneg)
         _per_joint("friction.coulomb", f.coulomb, n, _nonneg)
         if not (math.isfinite(f.static_ratio) and f.static_ratio >= 1.0):
-            raise PhriError(f"friction.static_ratio: must be finite and ≥ 1, got {f.static_ratio}")
+            raise PhriError(
+                f"friction.static_ratio: must be finite and ≥ 1, got {f.static_ratio}",
+                field="friction.static_ratio",
+            )
         _positive("friction.stribeck_velocity", f.stribeck_velocity)
         _nonneg("friction.damping_ratio", f.damping_ratio)
         _per_joint("friction.stiffness", f.stiffness, n, _positive)
@@ -197,16 +220,22 @@ def validate(s: Scenario) -> None:
     se = s.sensors
     if not se.ideal:
         if se.decoding not in (1, 2, 4):
-            raise PhriError(f"sensors.decoding: must be 1, 2 or 4, got {se.decoding}")
+            raise PhriError(
+                f"sensors.decoding: must be 1, 2 or 4, got {se.decoding}", field="sensors.decoding"
+            )
         if se.encoder_ppr < 1:
-            raise PhriError(f"sensors.encoder_ppr: must be ≥ 1, got {se.encoder_ppr}")
+            raise PhriError(
+                f"sensors.encoder_ppr: must be ≥ 1, got {se.encoder_ppr}",
+                field="sensors.encoder_ppr",
+            )
         _nonneg("sensors.jitter_counts", se.jitter_counts)
         _choice("sensors.velocity", se.velocity, VELOCITY_ESTIMATORS)
         _positive("sensors.velocity_hz", se.velocity_hz)
         if se.velocity_hz >= 0.5 / s.dt:
             raise PhriError(
                 f"sensors.velocity_hz: must be below the Nyquist frequency "
-                f"{0.5 / s.dt} Hz, got {se.velocity_hz}"
+                f"{0.5 / s.dt} Hz, got {se.velocity_hz}",
+                field="sensors.velocity_hz",
             )
         _positive("sensors.velocity_damping", se.velocity_damping)
     _per_joint("sensors.torque_limit", se.torque_limit, n, _limit)
@@ -223,7 +252,10 @@ def validate(s: Scenario) -> None:
         _positive("controller.norm_threshold", c.norm_threshold)
     if c.norm_release is not None:
         if c.norm_threshold is None:
-            raise PhriError("controller.norm_release: given without controller.norm_threshold")
+            raise PhriError(
+                "controller.norm_release: given without controller.norm_threshold",
+                field="controller.norm_release",
+            )
         _nonneg("controller.norm_release", c.norm_release)
     _choice("controller.reaction", c.reaction, REACTIONS)
     _per_joint("controller.kc", c.kc, n, _nonneg)
@@ -259,9 +291,11 @@ def validate(s: Scenario) -> None:
         for i, x in enumerate(tr.omega):
             _nonneg(f"trajectory.omega[{i}]", x)
     if tr.kind == "sinusoid" and (tr.offset is None or tr.amplitude is None or tr.omega is None):
-        raise PhriError("trajectory: a sinusoid needs offset, amplitude and omega")
+        raise PhriError(
+            "trajectory: a sinusoid needs offset, amplitude and omega", field="trajectory"
+        )
     if tr.kind == "move" and tr.goal is None:
-        raise PhriError("trajectory.goal: required for a move")
+        raise PhriError("trajectory.goal: required for a move", field="trajectory.goal")
     _nonneg("trajectory.t_start", tr.t_start)
     _positive("trajectory.move_duration", tr.move_duration)
     if s.initial_q is not None:
@@ -273,23 +307,31 @@ def validate(s: Scenario) -> None:
         _validate_hand(s.hand, lengths, s.world.link_width)
     names = [s.hand.name] if s.hand is not None else []
     if len(s.obstacles) > MAX_OBSTACLES:
-        raise PhriError(f"obstacles: at most {MAX_OBSTACLES}, got {len(s.obstacles)}")
+        raise PhriError(
+            f"obstacles: at most {MAX_OBSTACLES}, got {len(s.obstacles)}", field="obstacles"
+        )
     for i, ob in enumerate(s.obstacles):
         _validate_obstacle(f"obstacles[{i}]", ob)
         names.append(ob.name)
     if len(set(names)) != len(names):
-        raise PhriError(f"obstacles: every human part needs a unique name, got {names}")
+        raise PhriError(
+            f"obstacles: every human part needs a unique name, got {names}", field="obstacles"
+        )
 
 
 def _validate_hand(h: HandConfig, lengths: Vec, link_width: float) -> None:
     n = len(lengths)
     if not 0 <= h.link < n:
-        raise PhriError(f"hand.link: unknown link {h.link}; the arm has links 0 to {n - 1}")
+        raise PhriError(
+            f"hand.link: unknown link {h.link}; the arm has links 0 to {n - 1}", field="hand.link"
+        )
     ln = lengths[h.link]
     if not (math.isfinite(h.distance) and 0.0 <= h.distance <= ln):
-        raise PhriError(f"hand.distance: must be in [0, {ln}], got {h.distance}")
+        raise PhriError(
+            f"hand.distance: must be in [0, {ln}], got {h.distance}", field="hand.distance"
+        )
     if h.side not in (1, -1):
-        raise PhriError(f"hand.side: must be 1 or -1, got {h.side}")
+        raise PhriError(f"hand.side: must be 1 or -1, got {h.side}", field="hand.side")
     if h.pose is not None:
         _vec("hand.pose", h.pose, n)
     if h.pose_force is not None:
@@ -313,7 +355,8 @@ def _validate_hand(h: HandConfig, lengths: Vec, link_width: float) -> None:
     _finite("hand.slide_distance", h.slide_distance)
     if h.region not in REGIONS:
         raise PhriError(
-            f"hand.region: unknown body region {h.region!r}; expected one of {list(REGIONS)}"
+            f"hand.region: unknown body region {h.region!r}; expected one of {list(REGIONS)}",
+            field="hand.region",
         )
     _positive("world.link_width", link_width)
 
@@ -321,7 +364,8 @@ def _validate_hand(h: HandConfig, lengths: Vec, link_width: float) -> None:
 def _validate_obstacle(path: str, ob: ObstacleConfig) -> None:
     if ob.region not in REGIONS:
         raise PhriError(
-            f"{path}.region: unknown body region {ob.region!r}; expected one of {list(REGIONS)}"
+            f"{path}.region: unknown body region {ob.region!r}; expected one of {list(REGIONS)}",
+            field=f"{path}.region",
         )
     _vec(f"{path}.position", ob.position, 2)
     _choice(f"{path}.shape", ob.shape, ("circle", "box"))
@@ -330,7 +374,9 @@ def _validate_obstacle(path: str, ob: ObstacleConfig) -> None:
         _positive(f"{path}.radius", ob.radius)
     else:
         if len(ob.size) != 2:
-            raise PhriError(f"{path}.size: must be (width, height), got {ob.size}")
+            raise PhriError(
+                f"{path}.size: must be (width, height), got {ob.size}", field=f"{path}.size"
+            )
         for i, v in enumerate(ob.size):
             _positive(f"{path}.size[{i}]", v)
     _finite(f"{path}.angle", ob.angle)

@@ -103,7 +103,8 @@ class World:
             # The bodies here are the links; a rotor turning behind a gear is not one of them.
             raise PhriError(
                 "arm: the pymunk world simulates the links only, not drives (rotor_inertia, "
-                "gear_ratio); simulate a geared arm with phri.Plant"
+                "gear_ratio); simulate a geared arm with phri.Plant",
+                arg="arm",
             )
         self.arm = arm
         self.n: int = int(arm.n)
@@ -183,10 +184,12 @@ class World:
         qd_arr = np.asarray(qd, dtype=np.float64)
         if q_arr.shape != (self.n,) or qd_arr.shape != (self.n,):
             raise PhriError(
-                f"state: q and qd must have shape ({self.n},), got {q_arr.shape} and {qd_arr.shape}"
+                f"state: q and qd must have shape ({self.n},), got {q_arr.shape} and "
+                f"{qd_arr.shape}",
+                arg="state",
             )
         if not (np.all(np.isfinite(q_arr)) and np.all(np.isfinite(qd_arr))):
-            raise PhriError("state: q and qd must be finite")
+            raise PhriError("state: q and qd must be finite", arg="state")
         theta = link_angles(q_arr)
         omega = link_angles(qd_arr)
         joints = np.asarray(self.arm.joint_positions(q_arr), dtype=np.float64)

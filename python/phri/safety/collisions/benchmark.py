@@ -138,7 +138,9 @@ def collision_benchmark(
                 cases.append(case)
     for r in compared:
         if r not in REACTIONS:
-            raise phri.PhriError(f"reactions: unknown reaction {r!r}; expected one of {REACTIONS}")
+            raise phri.PhriError(
+                f"reactions: unknown reaction {r!r}; expected one of {REACTIONS}", arg="reactions"
+            )
     arm = phri.PlanarArm.default()
     rows: list[dict[str, Any]] = []
     for case in cases:

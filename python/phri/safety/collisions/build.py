@@ -60,15 +60,20 @@ class BuiltCase:
 
 def _check_case(c: CollisionCase) -> BodyPart:
     if c.part not in BODY_PARTS:
-        raise PhriError(f"part: unknown body part {c.part!r}; expected one of {list(BODY_PARTS)}")
+        raise PhriError(
+            f"part: unknown body part {c.part!r}; expected one of {list(BODY_PARTS)}", arg="part"
+        )
     if c.reaction not in REACTIONS:
-        raise PhriError(f"reaction: must be one of {list(REACTIONS)}, got {c.reaction!r}")
+        raise PhriError(
+            f"reaction: must be one of {list(REACTIONS)}, got {c.reaction!r}", arg="reaction"
+        )
     if c.link not in (0, 1):
-        raise PhriError(f"link: the default robot has links 0 and 1, got {c.link}")
+        raise PhriError(f"link: the default robot has links 0 and 1, got {c.link}", arg="link")
     length = float(phri.PlanarArm.default().lengths[c.link])
     if not (math.isfinite(c.distance_m) and 0.0 < c.distance_m <= length):
         raise PhriError(
-            f"distance_m: must be in (0, {length}] m on link {c.link}, got {c.distance_m}"
+            f"distance_m: must be in (0, {length}] m on link {c.link}, got {c.distance_m}",
+            arg="distance_m",
         )
     for name in ("speed_m_s", "depth_m", "runup_rad", "max_acceleration_rad_s2"):
         v = getattr(c, name)
@@ -81,7 +86,9 @@ def _check_case(c: CollisionCase) -> BodyPart:
         if not (math.isfinite(v) and v >= 0.0):
             raise PhriError(f"{name}: must be finite and ≥ 0, got {v}")
     if not math.isfinite(c.elbow_rad) or abs(math.cos(c.elbow_rad)) < 0.05:
-        raise PhriError(f"elbow_rad: must be finite and away from ±π/2, got {c.elbow_rad}")
+        raise PhriError(
+            f"elbow_rad: must be finite and away from ±π/2, got {c.elbow_rad}", arg="elbow_rad"
+        )
     return BODY_PARTS[c.part]
 
 
@@ -99,7 +106,8 @@ def build_case(case: CollisionCase, *, limits: LimitTable | None = None) -> Buil
     if abs(lever) < 0.05:
         raise PhriError(
             f"distance_m: joint 0 barely moves the point at {case.distance_m} m on link "
-            f"{case.link} along its normal at elbow {case.elbow_rad} rad"
+            f"{case.link} along its normal at elbow {case.elbow_rad} rad",
+            arg="distance_m",
         )
     side = 1 if lever > 0 else -1
     overshoot = case.depth_m / abs(lever)
@@ -125,7 +133,8 @@ def build_case(case: CollisionCase, *, limits: LimitTable | None = None) -> Buil
     if not (math.isfinite(move) and move > 0.0):
         raise PhriError(
             f"speed_m_s: {case.speed_m_s} m/s with depth_m = {case.depth_m} m gives no usable "
-            f"motion (its duration is {move} s)"
+            f"motion (its duration is {move} s)",
+            arg="speed_m_s",
         )
     while case.runup_rad is None and accel > case.max_acceleration_rad_s2 and runup < 3.0:
         runup = min(1.25 * runup, 3.0)
@@ -191,7 +200,8 @@ def build_case(case: CollisionCase, *, limits: LimitTable | None = None) -> Buil
     if clear[0] > 0.0:
         raise PhriError(
             f"runup_rad: the {case.part} overlaps the arm at the start pose; change "
-            f"runup_rad ({runup:.3f}), elbow_rad ({case.elbow_rad}) or distance_m"
+            f"runup_rad ({runup:.3f}), elbow_rad ({case.elbow_rad}) or distance_m",
+            arg="runup_rad",
         )
     return BuiltCase(
         case=case,

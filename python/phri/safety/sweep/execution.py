@@ -121,7 +121,8 @@ def _local_rows(
                 raise PhriError(
                     f"sweep: worker processes died {restarts} times; the finished rows are "
                     f"kept (run again with --resume; a script calling run_sweep needs an "
-                    f"`if __name__ == '__main__':` guard)"
+                    f"`if __name__ == '__main__':` guard)",
+                    arg="sweep",
                 ) from None
         finally:
             ex.shutdown(wait=False, cancel_futures=True)
@@ -145,7 +146,8 @@ def _connect(scheduler: Any) -> tuple[Any, bool]:
         import distributed
     except ImportError as exc:  # pragma: no cover - depends on the install
         raise PhriError(
-            "scheduler: Dask is not installed; pip install 'phri[sweep]' (dask[distributed])"
+            "scheduler: Dask is not installed; pip install 'phri[sweep]' (dask[distributed])",
+            arg="scheduler",
         ) from exc
     if isinstance(scheduler, distributed.Client):
         return scheduler, False
@@ -153,7 +155,9 @@ def _connect(scheduler: Any) -> tuple[Any, bool]:
         return distributed.Client(scheduler, timeout=10), True
     except Exception as exc:  # distributed raises many kinds (OSError, TypeError for tls://…)
         why = " ".join(str(exc).split()) or type(exc).__name__
-        raise PhriError(f"scheduler: cannot connect to {scheduler!r} ({why})") from None
+        raise PhriError(
+            f"scheduler: cannot connect to {scheduler!r} ({why})", arg="scheduler"
+        ) from None
 
 
 def _dask_rows(indices: Iterable[int], args: tuple, client: Any) -> Iterator[dict[str, Any]]:
@@ -273,7 +277,7 @@ def check_controller(spec: SweepSpec, thresholds: dict[str, list[float]]) -> Non
         try:
             phri.Controller(arm, **cfg.kwargs())
         except phri.PhriError as exc:
-            raise type(exc)(f"{exc} (with the thresholds calibrated for {key})") from None
+            raise exc.restated(f"{exc} (with the thresholds calibrated for {key})") from None
 
 
 def _run(

@@ -63,27 +63,38 @@ class SweepSpec:
     def validate(self) -> SweepSpec:
         """Checks every field; raises `phri.PhriError` naming the first bad one. Returns self."""
         if not isinstance(self.n, int) or isinstance(self.n, bool) or not 1 <= self.n <= MAX_RUNS:
-            raise PhriError(f"n: must be an integer in [1, {MAX_RUNS}], got {self.n!r}")
+            raise PhriError(f"n: must be an integer in [1, {MAX_RUNS}], got {self.n!r}", arg="n")
         if (
             not isinstance(self.seed, int)
             or isinstance(self.seed, bool)
             or not (0 <= self.seed < 2**63)
         ):
-            raise PhriError(f"seed: must be an integer in [0, 2**63), got {self.seed!r}")
+            raise PhriError(
+                f"seed: must be an integer in [0, 2**63), got {self.seed!r}", arg="seed"
+            )
         names = [k for k, _ in self.kinds]
         for k, p in self.kinds:
             if k not in ("collision", "press", "free"):
-                raise PhriError(f"kinds: unknown kind {k!r}; expected collision, press or free")
+                raise PhriError(
+                    f"kinds: unknown kind {k!r}; expected collision, press or free", arg="kinds"
+                )
             if not (math.isfinite(p) and p >= 0.0):
-                raise PhriError(f"kinds: probability of {k} must be ≥ 0, got {p}")
+                raise PhriError(f"kinds: probability of {k} must be ≥ 0, got {p}", arg="kinds")
         if len(set(names)) != len(names) or sum(p for _, p in self.kinds) <= 0.0:
-            raise PhriError(f"kinds: need distinct kinds with a positive total, got {self.kinds}")
+            raise PhriError(
+                f"kinds: need distinct kinds with a positive total, got {self.kinds}", arg="kinds"
+            )
         for r in self.reactions:
             if r not in REACTIONS:
-                raise PhriError(f"reactions: unknown reaction {r!r}; expected {list(REACTIONS)}")
+                raise PhriError(
+                    f"reactions: unknown reaction {r!r}; expected {list(REACTIONS)}",
+                    arg="reactions",
+                )
         for p in self.parts:
             if p not in BODY_PARTS:
-                raise PhriError(f"parts: unknown body part {p!r}; expected {list(BODY_PARTS)}")
+                raise PhriError(
+                    f"parts: unknown body part {p!r}; expected {list(BODY_PARTS)}", arg="parts"
+                )
         if not self.reactions or not self.parts or not self.sensors or not self.friction:
             raise PhriError("reactions, parts, sensors, friction: each needs at least one entry")
         for name in ("speed_m_s", "depth_m", "press_force_n"):
@@ -91,7 +102,10 @@ class SweepSpec:
             if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi):
                 raise PhriError(f"{name}: need 0 < low ≤ high, got {(lo, hi)}")
         if not 0.0 <= self.clamp_probability <= 1.0:
-            raise PhriError(f"clamp_probability: must be in [0, 1], got {self.clamp_probability}")
+            raise PhriError(
+                f"clamp_probability: must be in [0, 1], got {self.clamp_probability}",
+                arg="clamp_probability",
+            )
         from phri.sim import FRICTION_PRESETS, SENSOR_PRESETS, ControllerConfig
 
         for name, chosen, registry in (
@@ -104,17 +118,27 @@ class SweepSpec:
                         f"{name}: unknown preset {v!r}; expected one of {list(registry)}"
                     )
         if not (math.isfinite(self.mismatch) and 0.0 <= self.mismatch < 0.5):
-            raise PhriError(f"mismatch: must be in [0, 0.5), got {self.mismatch}")
+            raise PhriError(f"mismatch: must be in [0, 0.5), got {self.mismatch}", arg="mismatch")
         if self.residual not in ("momentum", "error"):
-            raise PhriError(f"residual: must be 'momentum' or 'error', got {self.residual!r}")
+            raise PhriError(
+                f"residual: must be 'momentum' or 'error', got {self.residual!r}", arg="residual"
+            )
         if not (math.isfinite(self.threshold_factor) and self.threshold_factor > 0.0):
-            raise PhriError(f"threshold_factor: must be > 0, got {self.threshold_factor}")
+            raise PhriError(
+                f"threshold_factor: must be > 0, got {self.threshold_factor}",
+                arg="threshold_factor",
+            )
         names = [f.name for f in dataclasses.fields(ControllerConfig)]
         for pair in self.controller:
             if len(pair) != 2 or not isinstance(pair[0], str):
-                raise PhriError(f"controller: expected (name, value) pairs, got {pair!r}")
+                raise PhriError(
+                    f"controller: expected (name, value) pairs, got {pair!r}", arg="controller"
+                )
             if pair[0] not in names:
-                raise PhriError(f"controller: unknown setting {pair[0]!r}; expected one of {names}")
+                raise PhriError(
+                    f"controller: unknown setting {pair[0]!r}; expected one of {names}",
+                    arg="controller",
+                )
         return self
 
     def to_dict(self) -> dict[str, Any]:
