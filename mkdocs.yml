@@ -38,7 +38,17 @@ nav:
       - Design decisions: design-notes.md
       - Core architecture: core-architecture.md
       - Performance: performance.md
-  - API reference: api.md
+  - API reference:
+      - api/index.md
+      - The model: api/model.md
+      - Controller and detection: api/controller.md
+      - Contact estimation: api/estimation.md
+      - Reaction and stability: api/reaction.md
+      - Errors and limits: api/errors.md
+      - Simulation and experiments: api/simulation.md
+      - Analysis and I/O: api/analysis-io.md
+      - Safety: api/safety.md
+      - Report and command line: api/report-cli.md
 markdown_extensions:
   - admonition
   - attr_list
@@ -48,6 +58,8 @@ markdown_extensions:
       permalink: true
   - pymdownx.superfences
   - pymdownx.details
+hooks:
+  - tools/mkdocs_links.py
 plugins:
   - search
   - mkdocstrings:
@@ -55,11 +67,15 @@ plugins:
         python:
           paths: [python]
           options:
+            # The compiled core is read from its stub (the docstrings' one source), not inspected.
+            allow_inspection: false
+            extensions:
+              - tools/griffe_new_as_init.py:NewAsInit
             docstring_style: google
             show_source: false
             show_root_heading: true
             show_root_full_path: true
             members_order: source
-            heading_level: 3
+            heading_level: 2
             merge_init_into_class: true
             filters: ["!^_"]

@@ -86,7 +86,9 @@ def main(argv: list[str] | None = None) -> int:
     current = OUT.read_text(encoding="utf-8") if OUT.exists() else ""
     if args.check:
         if current != text:
-            print(f"{OUT.relative_to(ROOT)} is stale: run python tools/stub_docs.py", file=sys.stderr)
+            print(
+                f"{OUT.relative_to(ROOT)} is stale: run python tools/stub_docs.py", file=sys.stderr
+            )
             return 1
         return 0
     if current != text:

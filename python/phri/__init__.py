@@ -7,6 +7,7 @@ The pymunk simulation is in :mod:`phri.sim` and is not imported here.
 
 from phri._core import (
     BRAKE_RATE,
+    DEFAULTS,
     MAX_BUFFER_BYTES,
     MAX_LINKS,
     RECOMMENDED_REACTION,
@@ -15,20 +16,13 @@ from phri._core import (
     ContactEstimate,
     ContactEstimator,
     Controller,
-    DomainError,
     FourierTrajectory,
     Identification,
     JointFriction,
     JointImpedance,
     MomentumObserver,
-    PhriError,
-    PhriFileNotFoundError,
-    PhriTypeError,
     PlanarArm,
     Plant,
-    ShapeError,
-    SingularityError,
-    StabilityError,
     __version__,
     assigned_deflection,
     base_parameters,
@@ -42,9 +36,19 @@ from phri._core import (
     simulate,
     zero_phase_velocity,
 )
+from phri._errors import (
+    DomainError,
+    PhriError,
+    PhriFileNotFoundError,
+    PhriTypeError,
+    ShapeError,
+    SingularityError,
+    StabilityError,
+)
 
 __all__ = [
     "BRAKE_RATE",
+    "DEFAULTS",
     "MAX_BUFFER_BYTES",
     "MAX_LINKS",
     "RECOMMENDED_REACTION",

@@ -344,34 +344,60 @@ no contact, which also restarts the adaptive point)."#
 both residuals → detection and isolation → contact estimation → nominal or reaction control →
 saturated torque.
 
-Keyword settings (per-joint ones take one value or one per joint): ``dt`` (s); ``kp`` (1/s²,
-default 500 on joint 0 and 100 elsewhere), ``kd`` (1/s, 50 and 10); ``residual`` "error" (eq. 7)
-or "momentum"; ``observer_gain`` K_I (1/s, 200); ``threshold``, ``release`` (N·m; calibrate
-them, docs/calibration.md; release default half the threshold); ``release_delay`` (s, default
-0.05: how long every residual stays below release before a collision ends); ``norm_threshold``,
-``norm_release``; ``reaction`` "none", "stop" (latched hold, see ``resume``), "strategy" (the
-paper's, with ``kc``: default 5, or 80 % of the stability bound with the momentum residual when
-that is lower), "impedance" (``stiffness`` N·m/rad, ``damping`` N·m·s/rad), "reflex" (``tau = g
-+ reflex_gain · r`` for ``reflex_duration`` s, then a latched hold) or "brake" (``tau = g −
-brake_rate · M q̇``, ``brake_rate`` 1/s, default 100: damping only, latched until ``resume``;
-the recommended reaction, stable with any passive contact, docs/reaction.md);
-``reaction_filter`` (1/s, default 20, 0 = none): the bandwidth of the strategy's estimate
-(docs/reaction.md: the momentum residual is low-passed before the reaction acts on it; the
-error-based estimate under its reaction adds the damping force with a velocity low-passed at
-it); ``torque_limit`` (N·m, None = unlimited); ``estimator`` "adaptive" or "direct",
-``estimator_law`` "ratio" (the paper's eq. 23) or "normalised" (docs/contact-estimation.md),
-``estimator_gain`` k_a (1/s), ``min_force`` (N), ``initial_distance`` (m); ``error_kd`` adds the
-K_D term to the error residual.
+Per-joint settings take one value (every joint) or one per joint. A setting whose default is
+None takes the value named in its line (the recommended one, or none at all).
 
-Detector options: ``contact_threshold`` (N·m, ≤ threshold) a lower level that only flags
-(``contact``); ``threshold_velocity_gain`` (N·m·s/rad, ≥ 0) scales every level of joint i to
-``level_i + gain_i·|qd_i|``; ``bias_window`` (s, ≥ 0, 0 = off): after construction or
-``reset`` (or ``capture_bias``) the residual in use is averaged over the window with
-detection off, and that bias is subtracted afterwards.
-
-``friction`` (a JointFriction, default None): the joint friction the model knows. The
-observer subtracts it from the applied torque and the computed-torque law adds it to its
-feed-forward, so that the error residual sees the contact torque alone (docs/residuals.md)."#
+Args:
+    arm: the robot (copied).
+    dt: the control period (s).
+    kp: the computed-torque stiffness K_P (1/s²); None: 500 on joint 0 and 100 elsewhere.
+    kd: the computed-torque damping K_D (1/s); None: 50 on joint 0 and 10 elsewhere.
+    residual: the residual used for detection, estimation and reaction: "error" (eq. 7) or
+        "momentum".
+    observer_gain: the momentum observer's gain K_I (1/s); None: 200.
+    threshold: the detection level (N·m); calibrate it (docs/calibration.md); None: 1 on
+        every joint, a level that only suits the exact model.
+    release: the level below which a collision ends (N·m); None: half the threshold.
+    norm_threshold: a level on ‖r‖ (N·m) that also starts a collision; None: off.
+    norm_release: the release level on ‖r‖ (N·m); None: half of ``norm_threshold``.
+    reaction: "none", "stop" (latched hold, see ``resume``), "strategy" (the paper's, with
+        ``kc``), "impedance" (``stiffness``, ``damping``), "reflex" (``tau = g + reflex_gain ·
+        r`` for ``reflex_duration`` s, then a latched hold) or "brake" (``tau = g − brake_rate
+        · M q̇``: damping only, latched until ``resume``; the recommended reaction, stable with
+        any passive contact, docs/reaction.md).
+    kc: the strategy's gain K_C; None: the paper's 5, or 80 % of the stability bound with the
+        momentum residual when that is lower.
+    stiffness: the impedance reaction's stiffness (N·m/rad); None: 2.
+    damping: the impedance reaction's damping (N·m·s/rad); None: 0.7 of critical on each
+        joint's own inertia at the straight arm.
+    reflex_gain: the reflex reaction's gain on r; None: 1 (cancels the contact torque).
+    reflex_duration: how long the reflex acts before its hold (s).
+    torque_limit: the motor limits (N·m); None: unlimited.
+    estimator: the contact estimator, "adaptive" or "direct".
+    estimator_gain: the adaptive estimator's gain k_a (1/s).
+    min_force: the smallest force the estimator reports (N).
+    initial_distance: the adaptive estimator's first guess of the contact distance (m, along
+        the link, clamped to it); None: the middle of the link.
+    error_kd: adds the K_D term to the error residual.
+    contact_threshold: a lower level (N·m, ≤ threshold) that only flags ``contact``; None:
+        off.
+    threshold_velocity_gain: scales every level of joint i to ``level_i + gain_i·|qd_i|``
+        (N·m·s/rad, ≥ 0); None: 0.
+    bias_window: after construction, ``reset`` or ``capture_bias``, the residual in use is
+        averaged over this window (s, 0 = off) with detection off, and that bias is
+        subtracted afterwards.
+    friction: the joint friction the model knows (a JointFriction); the observer subtracts
+        it from the applied torque and the computed-torque law adds it to its feed-forward,
+        so that the error residual sees the contact torque alone (docs/residuals.md); None:
+        none.
+    reaction_filter: the bandwidth of the strategy's estimate (1/s, 0 = none): the momentum
+        residual is low-passed before the reaction acts on it; the error-based estimate under
+        its reaction adds the damping force with a velocity low-passed at it
+        (docs/reaction.md).
+    estimator_law: the adaptive law, "ratio" (the paper's eq. 23) or "normalised"
+        (docs/contact-estimation.md).
+    brake_rate: the brake reaction's rate (1/s).
+    release_delay: how long every residual stays below release before a collision ends (s)."#
     };
     (Controller . reset) => {
         r#"Starts over at the measured state: observer (p_0), detector, estimator, clock."#

@@ -107,7 +107,8 @@ def collision_benchmark(
         parts: keys of `BODY_PARTS`; speeds: approach speeds (m/s); clamped: which of free
             (False) and clamped (True) to run; reactions: the reactions compared ("none" is run
             in any case, as the reference of ``worse_than_none``).
-        residual, sensors: the controller's residual and the phri.sim sensor preset.
+        residual: the controller's residual.
+        sensors: the phri.sim sensor preset.
         threshold_nm: detection thresholds (N·m per joint); None: the cases' own with ideal
             sensors, else calibrated for the sensors as a sweep calibrates them
             (`phri.safety.sweep.calibrate`: 1.25 × the peak residual of free motion and holds).
