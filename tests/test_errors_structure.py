@@ -63,6 +63,17 @@ def test_core_errors_carry_the_argument_the_index_and_the_value():
     assert exc.arg == "kc"
 
 
+def test_binding_checks_name_the_argument():
+    exc = _caught(lambda: phri.CollisionDetector(1.0, norm_release=0.5))
+    assert exc.arg == "norm_release"
+    exc = _caught(lambda: phri.JointFriction(viscous=1.0, coulomb=0.5))
+    assert exc.arg == "n"
+    exc = _caught(lambda: phri.Plant(ARM).step([0.0, 0.0], force=[1.0, 0.0]))
+    assert exc.arg == "force"
+    exc = _caught(lambda: phri.CollisionDetector(1.0).update([]))
+    assert (type(exc), exc.arg) == (phri.ShapeError, "r")
+
+
 def test_unknown_keywords_and_wrong_types_are_type_errors_naming_the_argument():
     with pytest.raises(TypeError) as info:
         phri.Controller(ARM, observer_gian=50.0)

@@ -266,7 +266,10 @@ pub fn replay_reaction_estimate<'py>(
             .getattr("shape")
             .and_then(|s| s.extract::<(usize, usize)>())
             .map_err(|_| {
-                crate::errors::ShapeError::new_err("residual: expected a (T, n) array".to_owned())
+                crate::errors::shape_error(
+                    "residual",
+                    "residual: expected a (T, n) array".to_owned(),
+                )
             })?
             .1;
         let (r, rows) = crate::conv::read_rows(residual, "residual", n)?;

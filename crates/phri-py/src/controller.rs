@@ -15,7 +15,7 @@ use crate::contact::PyContactEstimate;
 use crate::conv::{
     mat_out, read_link, read_per_joint, read_rows_into, read_vec, read_vec_into, vec_out,
 };
-use crate::errors::{IntoPyResult, PhriError};
+use crate::errors::IntoPyResult;
 use crate::exclusive::{Exclusive, Guard};
 use crate::plant::PyPlant;
 
@@ -721,18 +721,25 @@ pub fn simulate<'py>(
         let contact = match (force, forces) {
             (None, None) => {
                 if link.is_some() || distance.is_some() {
-                    return Err(PhriError::new_err(
-                        "force: link/distance given without force or forces",
+                    return Err(crate::errors::arg_error(
+                        "force",
+                        "force: link/distance given without force or forces".to_owned(),
                     ));
                 }
                 ContactInput::None
             }
             (Some(_), Some(_)) => {
-                return Err(PhriError::new_err("force: give force or forces, not both"));
+                return Err(crate::errors::arg_error(
+                    "force",
+                    "force: give force or forces, not both".to_owned(),
+                ));
             }
             (Some(f), None) => {
                 let (Some(l), Some(d)) = (link, distance) else {
-                    return Err(PhriError::new_err("force: needs link and distance"));
+                    return Err(crate::errors::arg_error(
+                        "force",
+                        "force: needs link and distance".to_owned(),
+                    ));
                 };
                 let mut fv = [0.0; 2];
                 read_vec_into(f, "force", &mut fv)?;
@@ -745,7 +752,10 @@ pub fn simulate<'py>(
             }
             (None, Some(f)) => {
                 let (Some(l), Some(d)) = (link, distance) else {
-                    return Err(PhriError::new_err("forces: needs link and distance"));
+                    return Err(crate::errors::arg_error(
+                        "forces",
+                        "forces: needs link and distance".to_owned(),
+                    ));
                 };
                 let k = plant.inner().arm().check_point(l, d).py()?;
                 let rows = read_rows_into(f, "forces", 2, &mut state.forces)?;

@@ -5,7 +5,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::conv::{read_vec, read_vec_into};
-use crate::errors::{IntoPyResult, PhriError};
+use crate::errors::IntoPyResult;
 
 #[doc = doc!(CollisionDetector)]
 #[pyclass(name = "CollisionDetector", module = "phri._core")]
@@ -55,8 +55,9 @@ impl PyCollisionDetector {
             let threshold = read_vec(threshold, "threshold")?;
             let release = release.map(|r| read_vec(r, "release")).transpose()?;
             if norm_release.is_some() && norm_threshold.is_none() {
-                return Err(PhriError::new_err(
-                    "norm_release: given without norm_threshold",
+                return Err(crate::errors::arg_error(
+                    "norm_release",
+                    "norm_release: given without norm_threshold".to_owned(),
                 ));
             }
             let norm = norm_threshold.map(|t| (t, norm_release));
@@ -97,8 +98,9 @@ impl PyCollisionDetector {
             };
             // The first residual fixes the number of joints for good: it must have some.
             if n == 0 {
-                return Err(crate::errors::ShapeError::new_err(
-                    "r: expected at least 1 value (one per joint), got 0",
+                return Err(crate::errors::shape_error(
+                    "r",
+                    "r: expected at least 1 value (one per joint), got 0".to_owned(),
                 ));
             }
             self.build(n)?;

@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::conv::{mat_out, read_rows, read_vec, type_name, vec_out};
-use crate::errors::{IntoPyResult, PhriError};
+use crate::errors::IntoPyResult;
 
 #[doc = doc!(JointFriction)]
 #[pyclass(name = "JointFriction", module = "phri._core", frozen)]
@@ -25,8 +25,9 @@ fn joints_of(n: Option<usize>, params: &[(&'static str, &[f64])]) -> PyResult<us
     if let Some((_, v)) = params.iter().find(|(_, v)| v.len() > 1) {
         return Ok(v.len());
     }
-    Err(PhriError::new_err(
-        "n: every parameter is a single value; give n, the number of joints",
+    Err(crate::errors::arg_error(
+        "n",
+        "n: every parameter is a single value; give n, the number of joints".to_owned(),
     ))
 }
 
@@ -75,13 +76,17 @@ impl PyJointFriction {
                 (Some(fs), Some(vst)) => inner = inner.with_stribeck(&fs, &vst).py()?,
                 (None, None) => {}
                 (Some(_), None) => {
-                    return Err(PhriError::new_err(
-                        "stribeck_velocity: required with static (the Stribeck term needs both)",
+                    return Err(crate::errors::arg_error(
+                        "stribeck_velocity",
+                        "stribeck_velocity: required with static (the Stribeck term needs both)"
+                            .to_owned(),
                     ));
                 }
                 (None, Some(_)) => {
-                    return Err(PhriError::new_err(
-                        "static: required with stribeck_velocity (the Stribeck term needs both)",
+                    return Err(crate::errors::arg_error(
+                        "static",
+                        "static: required with stribeck_velocity (the Stribeck term needs both)"
+                            .to_owned(),
                     ));
                 }
             }

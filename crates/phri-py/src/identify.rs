@@ -12,7 +12,7 @@ use crate::conv::{
     mat_out, read_count, read_per_joint, read_rows, read_scalar, read_str, read_vec, type_name,
     vec_out,
 };
-use crate::errors::{IntoPyResult, ShapeError};
+use crate::errors::IntoPyResult;
 use crate::friction::PyJointFriction;
 
 fn named<'py>(py: Python<'py>, names: &[String], values: &[f64]) -> PyResult<Bound<'py, PyDict>> {
@@ -245,7 +245,10 @@ pub fn identify<'py>(
             .transpose()?;
         if let Some(h) = holdout.filter(|h| !h.is_none()) {
             let k = h.len().map_err(|_| {
-                ShapeError::new_err("holdout: expected a list of log indices".to_owned())
+                crate::errors::shape_error(
+                    "holdout",
+                    "holdout: expected a list of log indices".to_owned(),
+                )
             })?;
             opts.holdout = (0..k)
                 .map(|i| read_count(&h.get_item(i)?, "holdout"))

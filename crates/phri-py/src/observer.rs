@@ -10,7 +10,7 @@ use crate::conv::{
     mat_out, read_per_joint, read_rows, read_scalar, read_str, read_vec, read_vec_into, type_name,
     vec_out,
 };
-use crate::errors::{IntoPyResult, PhriError};
+use crate::errors::IntoPyResult;
 use crate::friction::PyJointFriction;
 
 /// A `friction=` argument: a `phri.JointFriction` or None.
@@ -219,8 +219,10 @@ pub fn replay_observer<'py>(
             _ => None,
         };
         if dt.is_some() && time.is_some() {
-            return Err(PhriError::new_err(
-                "dt: give dt (a fixed period) or time (one time stamp per sample), not both",
+            return Err(crate::errors::arg_error(
+                "dt",
+                "dt: give dt (a fixed period) or time (one time stamp per sample), not both"
+                    .to_owned(),
             ));
         }
         let (q, t) = read_rows(q, "q", n)?;

@@ -8,7 +8,7 @@ use pyo3::types::PyDict;
 use crate::arm::PyPlanarArm;
 use crate::conv::{mat_out, read_link, read_rows, read_scalar, read_vec_into, vec_out};
 use crate::entry::{borrow, borrow_mut};
-use crate::errors::{IntoPyResult, PhriError};
+use crate::errors::IntoPyResult;
 
 #[doc = doc!(Plant)]
 #[pyclass(name = "Plant", module = "phri._core")]
@@ -38,8 +38,9 @@ fn point_force(
                 .py()?,
             ))
         }
-        _ => Err(PhriError::new_err(
-            "force: give force, link and distance together (or none of them)",
+        _ => Err(crate::errors::arg_error(
+            "force",
+            "force: give force, link and distance together (or none of them)".to_owned(),
         )),
     }
 }
@@ -156,8 +157,10 @@ impl PyPlant {
                     ))
                 }
                 _ => {
-                    return Err(PhriError::new_err(
-                        "forces: give forces, link and distance together (or none of them)",
+                    return Err(crate::errors::arg_error(
+                        "forces",
+                        "forces: give forces, link and distance together (or none of them)"
+                            .to_owned(),
                     ));
                 }
             };

@@ -10,7 +10,7 @@ use pyo3::types::PyDict;
 
 use crate::arm::PyPlanarArm;
 use crate::conv::{mat_out, read_per_joint, read_rows};
-use crate::errors::{IntoPyResult, PhriError};
+use crate::errors::IntoPyResult;
 
 #[doc = doc!(replay_contact)]
 #[pyfunction]
@@ -56,8 +56,9 @@ pub fn replay_contact<'py>(
         let threshold = read_per_joint(threshold, "threshold", n)?;
         let release = joints(release, "release")?;
         if norm_release.is_some() && norm_threshold.is_none() {
-            return Err(PhriError::new_err(
-                "norm_release: given without norm_threshold",
+            return Err(crate::errors::arg_error(
+                "norm_release",
+                "norm_release: given without norm_threshold".to_owned(),
             ));
         }
         let mut cfg = DetectorConfig::try_new(
@@ -85,10 +86,17 @@ pub fn replay_contact<'py>(
             EstimatorConfig::try_new(method, estimator_gain, dt, min_force, initial_distance)
                 .map_err(|e| {
                     let text = e.to_string();
-                    PhriError::new_err(match text.strip_prefix("gain") {
-                        Some(rest) => format!("estimator_gain{rest}"),
-                        None => text,
-                    })
+                    match e.arg() {
+                        Some("gain") => crate::errors::raise::<crate::errors::DomainError>(
+                            format!("estimator_gain{}", &text["gain".len()..]),
+                            crate::errors::Blame {
+                                arg: Some("estimator_gain".to_owned()),
+                                index: e.index(),
+                                value: e.value(),
+                            },
+                        ),
+                        _ => crate::errors::to_py_err(e),
+                    }
                 })?;
         let mut det = CollisionDetector::try_new(cfg, dt).py()?;
         let mut est = ContactEstimator::try_new(&model, est_cfg).py()?;

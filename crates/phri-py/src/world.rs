@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
 use crate::conv::{read_vec, read_vec_into};
-use crate::errors::{IntoPyResult, PhriError, ShapeError};
+use crate::errors::{IntoPyResult, PhriError};
 
 fn check_len(name: &str, v: &[f64], n: usize) -> PyResult<()> {
     if v.len() == n {
@@ -338,7 +338,10 @@ impl PySimWorld {
 fn read_extra(extra: &Bound<'_, PyTuple>) -> PyResult<[f64; 8]> {
     let mut out = [0.0; 8];
     if extra.len() > out.len() {
-        return Err(ShapeError::new_err("extra: at most 8 values"));
+        return Err(crate::errors::shape_error(
+            "extra",
+            "extra: at most 8 values".to_owned(),
+        ));
     }
     for (o, v) in out.iter_mut().zip(extra.iter()) {
         *o = v.extract()?;
@@ -518,8 +521,9 @@ impl PySimWorld {
             read_block(qdd_d, "qdd_d", n)?,
         ];
         if blocks.iter().any(|b| b.len() != blocks[0].len()) {
-            return Err(ShapeError::new_err(
-                "reference: q_d, qd_d and qdd_d must have the same shape",
+            return Err(crate::errors::shape_error(
+                "reference",
+                "reference: q_d, qd_d and qdd_d must have the same shape".to_owned(),
             ));
         }
         self.reference = blocks;
