@@ -469,4 +469,23 @@ mod tests {
             "link: expected a link index in 0..=1, got 2"
         );
     }
+
+    #[test]
+    fn structure_names_the_argument_the_element_and_the_value() {
+        let e = check_positive("masses", &[1.0, -1.0]).unwrap_err();
+        assert_eq!(
+            (e.arg(), e.index(), e.value()),
+            (Some("masses"), Some(1), Some(-1.0))
+        );
+        let e = check_len("q", &[0.0; 3], 2).unwrap_err();
+        assert_eq!((e.arg(), e.index(), e.value()), (Some("q"), None, None));
+        let e = check_finite_rows("tau", &[0.0, 0.0, 0.0, f64::NAN], 2).unwrap_err();
+        assert_eq!((e.arg(), e.index()), (Some("tau"), Some(1)));
+        let e = check_link("link", 5, 2).unwrap_err();
+        assert_eq!((e.arg(), e.value()), (Some("link"), Some(5.0)));
+        let e = Error::Singular {
+            what: "mass matrix",
+        };
+        assert_eq!((e.arg(), e.index(), e.value()), (None, None, None));
+    }
 }
