@@ -84,7 +84,7 @@ _FloatArray: TypeAlias = NDArray[np.float64]
 _Vector: TypeAlias = ArrayLike
 """A length-n vector: a float64 array (no copy), a list or tuple of numbers, anything
 ``numpy.asarray(x, float64)`` reads as 1-D, or (for n = 1) a scalar. Wrong lengths raise
-`ShapeError`, NaN/inf `DomainError`, anything else that is not numbers `PhriError`."""
+`ShapeError`, NaN/inf `DomainError`, anything else that is not numbers `PhriTypeError`."""
 
 _Force: TypeAlias = ArrayLike
 """A base-frame planar force (Fx, Fy) in N: two numbers."""

@@ -2,8 +2,9 @@
 //!
 //! Accepted wherever a vector is expected: a float64 numpy array (fast path, no copy until
 //! the final `copy_from_slice`), a list or tuple of numbers, any other array-like numpy can
-//! read, or a scalar (a length-1 vector). Errors are `ShapeError`/`PhriError` naming the
-//! argument: `q: expected 2 values, got 3`.
+//! read, or a scalar (a length-1 vector). Errors name the argument in their message and in
+//! their `arg` attribute: `ShapeError` (`q: expected 2 values, got 3`), `DomainError`, or
+//! `PhriTypeError` (also a `TypeError`) for an object of the wrong type.
 
 use numpy::ndarray::Dimension;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray, PyUntypedArrayMethods};
