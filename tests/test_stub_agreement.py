@@ -95,8 +95,18 @@ def test_help_documents_the_constructor():
     text = pydoc.render_doc(phri.PlanarArm, renderer=pydoc.plaintext)
     head = text.split("Methods defined here")[0]
     assert "Builds an arm from per-link parameters" in head
-    assert "Create and return a new object" not in head
+    assert "Create and return a new object" not in text
     assert phri.Controller.release.__doc__
+
+
+@pytest.mark.parametrize("name", ["PlanarArm", "Plant", "Controller", "CollisionDetector"])
+def test_every_constructor_points_to_the_class(name):
+    cls = getattr(phri, name)
+    assert f"Constructs a {name}" in cls.__dict__["__new__"].__doc__
+    # Construction is the class's own: a subtype check and the arguments as before.
+    with pytest.raises(TypeError, match="is not a subtype"):
+        cls.__new__(int)
+    assert isinstance(phri.Plant(phri.PlanarArm.default(), dt=0.002), phri.Plant)
 
 
 def _signatures():

@@ -7,6 +7,7 @@
 mod docs;
 
 mod arm;
+mod constructors;
 mod contact;
 mod control;
 mod controller;
@@ -97,6 +98,7 @@ mod _core {
         m.add("MAX_LINKS", phri_core::MAX_LINKS)?;
         m.add("MAX_BUFFER_BYTES", phri_core::MAX_BUFFER_BYTES)?;
         super::fastcall::install(m.py())?;
+        super::constructors::install(m)?;
         Ok(())
     }
 }
