@@ -132,6 +132,54 @@ pub enum Error {
     TooLarge { arg: &'static str, reason: String },
 }
 
+impl Error {
+    /// The argument the error blames (`"q"`, `"masses"`, `"kc"`), without an index; None when
+    /// it blames no argument (a singular matrix, an interruption).
+    pub fn arg(&self) -> Option<&'static str> {
+        match self {
+            Self::Length { arg, .. }
+            | Self::PerJointLength { arg, .. }
+            | Self::Empty { arg }
+            | Self::LinkOutOfRange { arg, .. }
+            | Self::Invalid { arg, .. }
+            | Self::Overflow { arg, .. }
+            | Self::Diverged { arg, .. }
+            | Self::Row { arg, .. }
+            | Self::NotFiniteAt { arg, .. }
+            | Self::TooLarge { arg, .. } => Some(arg),
+            Self::NotFinite { arg, .. }
+            | Self::NotPositive { arg, .. }
+            | Self::OutOfRange { arg, .. } => Some(arg.name),
+            Self::UnstableReaction { .. } => Some("kc"),
+            Self::Singular { .. } | Self::Interrupted { .. } => None,
+        }
+    }
+
+    /// The element of [`Error::arg`] at fault: the index of a vector's entry, or the row of a
+    /// T×m log.
+    pub fn index(&self) -> Option<usize> {
+        match self {
+            Self::NotFinite { arg, .. }
+            | Self::NotPositive { arg, .. }
+            | Self::OutOfRange { arg, .. } => arg.index,
+            Self::Row { row, .. } | Self::NotFiniteAt { row, .. } => Some(*row),
+            _ => None,
+        }
+    }
+
+    /// The offending value, when the error has one (a link index as a float).
+    pub fn value(&self) -> Option<f64> {
+        match self {
+            Self::NotFinite { value, .. }
+            | Self::NotPositive { value, .. }
+            | Self::OutOfRange { value, .. }
+            | Self::NotFiniteAt { value, .. } => Some(*value),
+            Self::LinkOutOfRange { got, .. } => Some(*got as f64),
+            _ => None,
+        }
+    }
+}
+
 /// Result alias used across the crate.
 pub type Result<T> = std::result::Result<T, Error>;
 
@@ -420,5 +468,24 @@ mod tests {
             check_link("link", 2, 2).unwrap_err().to_string(),
             "link: expected a link index in 0..=1, got 2"
         );
+    }
+
+    #[test]
+    fn structure_names_the_argument_the_element_and_the_value() {
+        let e = check_positive("masses", &[1.0, -1.0]).unwrap_err();
+        assert_eq!(
+            (e.arg(), e.index(), e.value()),
+            (Some("masses"), Some(1), Some(-1.0))
+        );
+        let e = check_len("q", &[0.0; 3], 2).unwrap_err();
+        assert_eq!((e.arg(), e.index(), e.value()), (Some("q"), None, None));
+        let e = check_finite_rows("tau", &[0.0, 0.0, 0.0, f64::NAN], 2).unwrap_err();
+        assert_eq!((e.arg(), e.index()), (Some("tau"), Some(1)));
+        let e = check_link("link", 5, 2).unwrap_err();
+        assert_eq!((e.arg(), e.value()), (Some("link"), Some(5.0)));
+        let e = Error::Singular {
+            what: "mass matrix",
+        };
+        assert_eq!((e.arg(), e.index(), e.value()), (None, None, None));
     }
 }

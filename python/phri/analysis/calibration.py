@@ -75,11 +75,14 @@ def choose_window(
     if window is not None:
         start, end = (float(v) for v in window)
         if not (math.isfinite(start) and math.isfinite(end) and start < end):
-            raise PhriError(f"calibration window: expected start < end (s), got {window}")
+            raise PhriError(
+                f"calibration window: expected start < end (s), got {window}", arg="window"
+            )
         if start >= t1 or end <= t0:
             raise PhriError(
                 f"calibration window: [{start:g}, {end:g}] s is not inside the log "
-                f"[{t0:g}, {t1:g}] s"
+                f"[{t0:g}, {t1:g}] s",
+                arg="window",
             )
         clipped = []
         if start < t0:
@@ -94,7 +97,8 @@ def choose_window(
             if np.asarray(contact, dtype=bool)[inside].any():
                 first = float(t[inside & np.asarray(contact, dtype=bool)][0])
                 raise PhriError(
-                    f"calibration window: [{start:g}, {end:g}] s holds a contact (at {first:g} s)"
+                    f"calibration window: [{start:g}, {end:g}] s holds a contact (at {first:g} s)",
+                    arg="window",
                 )
         given = f"given: {window[0]:g}–{window[1]:g} s"
         if clipped:
@@ -115,14 +119,15 @@ def choose_window(
     # The first contact-free stretch.
     start_k = int(np.argmax(free))
     if not free[start_k]:
-        raise PhriError("calibration window: the log has no contact-free stretch")
+        raise PhriError("calibration window: the log has no contact-free stretch", arg="window")
     stop = np.flatnonzero(~free[start_k:])
     end_k = start_k + (int(stop[0]) if len(stop) else len(free) - start_k) - 1
     start, end = float(t[start_k]), float(t[end_k])
     if end - start < 0.5:
         raise PhriError(
             f"calibration window: the first contact-free stretch ({start:g}–{end:g} s, at least "
-            f"{margin:g} s from any contact) is shorter than 0.5 s; give a window"
+            f"{margin:g} s from any contact) is shorter than 0.5 s; give a window",
+            arg="window",
         )
     return (start, end), (
         f"the first contact-free stretch ({start:g}–{end:g} s, at least {margin:g} s from any "
@@ -179,7 +184,8 @@ def calibrate_window(
     if inside.sum() < 10:
         raise PhriError(
             f"calibration window: {start + skip:g}–{end:g} s has {int(inside.sum())} samples "
-            "(at least 10 are needed)"
+            "(at least 10 are needed)",
+            arg="window",
         )
     bias = r[inside].mean(axis=0)
     peaks = np.abs(r[inside] - bias).max(axis=0)

@@ -342,13 +342,12 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     except PhriError as exc:
         # A gain the log's sampling cannot take (K_I·dt ≥ 2), a window outside the log: name
         # the option.
-        message = str(exc)
+        options = {"gain": "--gain"} | ({"window": "--window"} if args.window is not None else {})
+        message = blame(exc, options) or " ".join(str(exc).split())
         message = message.replace(
             "(window=…, or calibrate_on= another log)", "(--window, or --calibrate-on LOG)"
         ).replace("(force_calibration=True)", "(--force-calibration)")
-        if message.startswith("calibration window:") and args.window is not None:
-            message = f"--window: {message}"
-        raise UsageError(blame(message, {"gain": "--gain"}) or message) from None
+        raise UsageError(message) from None
     if args.save_profile is not None:
         import datetime
 

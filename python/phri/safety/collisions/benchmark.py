@@ -107,7 +107,8 @@ def collision_benchmark(
         parts: keys of `BODY_PARTS`; speeds: approach speeds (m/s); clamped: which of free
             (False) and clamped (True) to run; reactions: the reactions compared ("none" is run
             in any case, as the reference of ``worse_than_none``).
-        residual, sensors: the controller's residual and the phri.sim sensor preset.
+        residual: the controller's residual.
+        sensors: the phri.sim sensor preset.
         threshold_nm: detection thresholds (N·m per joint); None: the cases' own with ideal
             sensors, else calibrated for the sensors as a sweep calibrates them
             (`phri.safety.sweep.calibrate`: 1.25 × the peak residual of free motion and holds).
@@ -138,7 +139,9 @@ def collision_benchmark(
                 cases.append(case)
     for r in compared:
         if r not in REACTIONS:
-            raise phri.PhriError(f"reactions: unknown reaction {r!r}; expected one of {REACTIONS}")
+            raise phri.PhriError(
+                f"reactions: unknown reaction {r!r}; expected one of {REACTIONS}", arg="reactions"
+            )
     arm = phri.PlanarArm.default()
     rows: list[dict[str, Any]] = []
     for case in cases:
