@@ -2,6 +2,7 @@
 
     phri collide [--case hand|clamping] [--part P] [--speed V] [--reaction R,...] [--out DIR]
     phri sweep --n N --out FILE.db [--workers W | --scheduler tcp://HOST:8786] [--resume]
+    phri sweep --preset endurance --out FILE.db [--hours H] [--chunk S] [--sensors ...]
     phri sweep --summarize FILE.db [--report DIR]
     phri sweep export FILE.db --to runs.csv|runs.parquet
 
@@ -81,6 +82,14 @@ At the end (or with --summarize FILE.db) a summary is printed: detection delay d
 false alarms per hour of free motion, force and contact-point estimation errors, isolation
 accuracy, ISO/TS 15066 pass rate per reaction and the ROC of detection over threshold scale.
 --report DIR also writes summary.json, summary.txt, roc.png and detection_delay.png.
+
+--preset endurance: free motion only, for the false-alarm rate: every sensor preset and
+friction model in turn (or those of --sensors/--friction), --hours of simulated motion each
+(default 50), in chunks of --chunk seconds (default 60; one row each, so --resume continues
+at the next chunk) of a varied trajectory (a sum of sinusoids per joint inside the validation
+trajectory's speed and acceleration envelope), no reaction. The summary gives, per setting,
+the false alarms per hour and the exact 95 % Poisson upper bound (0 alarms in T hours:
+2.996 / T).
 """
 
 SWEEP_EXAMPLES = """\
@@ -89,6 +98,7 @@ examples:
   phri sweep --n 1000 --out sweep.db --resume                      # after Ctrl-C
   phri sweep --n 200 --out s.db --scheduler tcp://10.0.0.5:8786    # on a Dask cluster
   phri sweep --summarize sweep.db --report sweep-report            # report of a finished file
+  phri sweep --preset endurance --out fa.db --sensors paper --friction lugre   # 50 h, one setting
   phri sweep export sweep.db --to runs.parquet                     # for pandas / polars
 """
 
@@ -129,6 +139,10 @@ SWEEP_OPTIONS = {
     "contact_threshold": "--contact-threshold",
     "threshold_velocity_gain": "--velocity-gain",
     "bias_window": "--bias-window",
+    "hours": "--hours",
+    "free_s": "--chunk",
+    "sensors": "--sensors",
+    "friction": "--friction",
 }
 
 
@@ -178,6 +192,8 @@ def register(subparsers: Any) -> None:
     import phri
     from phri.safety.collisions import BODY_PARTS, REACTIONS, CollisionCase
     from phri.safety.sweep import MAX_RUNS, SweepSpec
+    from phri.safety.sweep.endurance import CHUNK_S, ENDURANCE_HOURS
+    from phri.safety.sweep.spec import MAX_FREE_S
     from phri.sim import FRICTION_PRESETS, SENSOR_PRESETS
 
     fmt = argparse.RawDescriptionHelpFormatter
@@ -337,6 +353,35 @@ def register(subparsers: Any) -> None:
         help="only summarize an existing sweep database (no runs)",
     )
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sp.add_argument(
+        "--preset",
+        choices=("endurance",),
+        help="endurance: free motion only, hours per sensors/friction setting (see above)",
+    )
+    sp.add_argument(
+        "--hours",
+        type=real(1e-4, 1e5),
+        metavar="H",
+        help=f"--preset endurance: hours of free motion per setting (default {ENDURANCE_HOURS:g})",
+    )
+    sp.add_argument(
+        "--chunk",
+        type=real(0.5, MAX_FREE_S),
+        metavar="S",
+        help=f"--preset endurance: seconds per run (default {CHUNK_S:g})",
+    )
+    sp.add_argument(
+        "--sensors",
+        type=_choices("--sensors", SENSOR_PRESETS),
+        metavar="S[,S...]",
+        help=f"--preset endurance: sensor presets (default all: {','.join(SENSOR_PRESETS)})",
+    )
+    sp.add_argument(
+        "--friction",
+        type=_choices("--friction", FRICTION_PRESETS),
+        metavar="F[,F...]",
+        help=f"--preset endurance: friction models (default all: {','.join(FRICTION_PRESETS)})",
+    )
     _detector_options(sp)
     sp.set_defaults(func=cmd_sweep)
     sub = sp.add_subparsers(dest="sweep_command", metavar="{export}", parser_class=type(sp))
@@ -400,6 +445,24 @@ def _scheduler(text: str) -> str:
 
 
 # ===================================================================================== collide
+def _choices(option: str, known: Any) -> Any:
+    """A parser of a comma-separated list of names from `known`."""
+
+    def parse(text: str) -> tuple[str, ...]:
+        names = tuple(v.strip() for v in text.split(",") if v.strip())
+        bad = [v for v in names if v not in known]
+        if not names or bad:
+            raise argparse.ArgumentTypeError(
+                f"unknown {bad[0]!r}; expected names from {list(known)}"
+                if bad
+                else "expected at least one name"
+            )
+        return tuple(dict.fromkeys(names))
+
+    parse.__name__ = option
+    return parse
+
+
 def _reactions(text: str) -> list[str]:
     from phri import PhriError
     from phri.safety.collisions import REACTIONS
@@ -608,6 +671,17 @@ def _sweep(args: argparse.Namespace) -> int:
     probe_writable(Path(args.out).parent, "--out")
     if args.keep_logs:
         probe_writable(args.keep_logs, "--keep-logs")
+    endurance_only = ("hours", "chunk", "sensors", "friction")
+    if args.preset is None:
+        for opt in endurance_only:
+            if getattr(args, opt) is not None:
+                raise UsageError(f"--{opt}: only with --preset endurance")
+    elif args.n is not None:
+        raise UsageError("--n: the endurance preset sets the runs from --hours and --chunk")
+    elif args.resume and any(getattr(args, o) is not None for o in endurance_only):
+        raise UsageError(
+            "--preset endurance --resume: the sweep keeps the settings it started with"
+        )
     if args.resume:
         stored = sw.stored_spec(args.out)
         if _detector(args):
@@ -624,6 +698,20 @@ def _sweep(args: argparse.Namespace) -> int:
                 f"--n: {args.out} was started with n = {stored.n}; a resume can only raise it"
             )
         spec = sw.SweepSpec.from_dict({**stored.to_dict(), "n": args.n or stored.n})
+    elif args.preset == "endurance":
+        from phri.safety.sweep.endurance import endurance_spec
+
+        given = {
+            "hours": args.hours,
+            "chunk_s": args.chunk,
+            "sensors": args.sensors,
+            "friction": args.friction,
+            "seed": args.seed,
+            "residual": args.residual,
+        }
+        spec = endurance_spec(
+            **{k: v for k, v in given.items() if v is not None}, controller=_detector(args)
+        )
     else:
         given = {"n": args.n, "seed": args.seed, "residual": args.residual}
         spec = sw.SweepSpec(

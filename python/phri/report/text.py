@@ -120,6 +120,29 @@ def format_summary(summary: dict) -> str:
             )
         else:
             lines.append(f"detection delay, {kind}: no detected contacts")
+    dc = s.get("detectability")
+    if dc:
+        for kind in ("collision", "press"):
+            e = dc[kind]
+            parts = [
+                f"{cls} {v['contacts']} ({v['missed']} missed, "
+                + (
+                    f"{100 * v['within_prompt_rate']:.1f} % within {dc['prompt_ms']:g} ms"
+                    if v["contacts"]
+                    else "-"
+                )
+                + (f", median {v['delay_ms']['p50']:.1f} ms" if v["delay_ms"].get("n") else "")
+                + ")"
+                for cls, v in e.items()
+                if isinstance(v, dict)
+            ]
+            extra = f"; {e['through_noise']} detected through noise"
+            if e["unclassified"]:
+                extra += f", {e['unclassified']} not classified"
+            lines.append(
+                f"{kind} contacts by true torque (detectable > {dc['factor']:g}× threshold, "
+                f"marginal > 1×): " + ", ".join(parts) + extra
+            )
     for kind, st in s.get("onsets_per_contact", {}).items():
         if st.get("n", 0):
             lines.append(
@@ -129,8 +152,16 @@ def format_summary(summary: dict) -> str:
     fa = s["false_alarms"]
     lines.append(
         f"false alarms in free motion: {fa['count']} in {fa['free_hours'] * 60:.1f} min "
-        f"({fa['per_hour']:.2f} per hour; {fa['runs_with_false_alarm']} runs)"
+        f"({fa['per_hour']:.2f} per hour, 95 % upper bound {fa['upper_95_per_hour']:.3g} "
+        f"per hour; {fa['runs_with_false_alarm']} runs)"
     )
+    for key, v in fa.get("by_setting", {}).items():
+        peak = v["peak_ratio_free"]
+        lines.append(
+            f"    {key}: {v['count']} in {v['free_hours']:.2f} h ({v['per_hour']:.3g} per hour, "
+            f"95 % upper bound {v['upper_95_per_hour']:.3g}); largest |r|/threshold "
+            + (f"{peak['max']:.2f}" if peak.get("n", 0) else "-")
+        )
     ia = s["isolation_accuracy"]
     if ia["detected"]:
         links = ", ".join(
@@ -159,6 +190,15 @@ def format_summary(summary: dict) -> str:
                     if v.get("n", 0)
                 )
             )
+            for label, sub in (
+                ("detectable presses of ≥ 5 N", st.get("detectable", {})),
+                ("left out (detected through noise)", st.get("through_noise", {})),
+            ):
+                if sub.get("n", 0):
+                    lines.append(
+                        f"    {label}: median {sub['p50']:.2f} {unit}, p90 {sub['p90']:.2f} "
+                        f"{unit}, max {sub['max']:.2f} {unit} ({sub['n']} runs)"
+                    )
     lines.append("ISO/TS 15066 pass rate per reaction (collisions with contact):")
     for reaction, e in s["iso_pass_rate"].items():
         parts = []

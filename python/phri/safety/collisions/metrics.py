@@ -17,10 +17,13 @@ if TYPE_CHECKING:  # phri.sim imports pymunk: only when a run is made
 
 __all__ = [
     "CONTACT_FORCE_N",
+    "DETECTABILITY",
+    "DETECTABLE_FACTOR",
     "REIMPACT_FORCE_N",
     "REIMPACT_GAP_S",
     "collision_metrics",
     "contact_count",
+    "detectability",
 ]
 
 
@@ -33,6 +36,11 @@ REIMPACT_GAP_S = 0.005
 #: against a stopped arm flickers in and out of contact at 0.1–1 N with noisy sensors (the
 #: arm's jitter), which is no impact; a reaction that hammers a part does so at tens of N.
 REIMPACT_FORCE_N = 5.0
+#: A contact is "detectable" when its true joint torque J^T F exceeds this many times the
+#: detection threshold on some joint, "marginal" above 1× (and at most this), "below" else.
+DETECTABLE_FACTOR = 2.0
+#: The detectability classes of a contact (`detectability`), strongest first.
+DETECTABILITY = ("detectable", "marginal", "below")
 #: From this long after the first contact (s) the quasi-static limit applies to what follows
 #: (the ISO/TS 15066 transient phase, `phri.safety.limits.DEFAULT_TRANSIENT_WINDOW_S`).
 QUASI_STATIC_AFTER_S = DEFAULT_TRANSIENT_WINDOW_S
@@ -104,6 +112,22 @@ def _hold_force(log: Log, t_end: float, window_s: float = 0.3) -> float:
     return float(f[start:end].mean()) if end > start else math.nan
 
 
+def detectability(ratio: float) -> str:
+    """The class of a contact whose true torque peaks at `ratio` × the threshold (the largest
+    over joints of |J^T F|_i / threshold_i): "detectable", "marginal" or "below"."""
+    if ratio > DETECTABLE_FACTOR:
+        return "detectable"
+    return "marginal" if ratio > 1.0 else "below"
+
+
+def _threshold(log: Log, n: int) -> np.ndarray | None:
+    """The detection threshold of a run (N·m, per joint), from its scenario; None if unset."""
+    thr = _scenario(log).controller.threshold
+    if thr is None:
+        return None
+    return np.broadcast_to(np.asarray(thr, dtype=np.float64), (n,)).copy()
+
+
 def _onsets(flags: np.ndarray) -> np.ndarray:
     f = np.asarray(flags, dtype=bool)
     if f.size == 0:
@@ -124,6 +148,7 @@ def collision_metrics(
     separation_gap_s: float = 0.02,
     guard_s: float = 0.005,
     transient_window_s: float = DEFAULT_TRANSIENT_WINDOW_S,
+    threshold: Sequence[float] | None = None,
 ) -> dict[str, Any]:
     """The metrics of one collision run from its phri.sim `Log`.
 
@@ -156,6 +181,13 @@ def collision_metrics(
       then on (NaN if it is still touched within the last `separation_gap_s` of the run);
     - ``contact_flag_delay_ms``: from k0 to the controller's `contact` flag (its lower,
       flag-only level when one is set, else the detection itself);
+    - ``torque_ratio``: the largest |J^T F|_i / threshold_i of the true contact torque
+      (``contact_tau``) over the contact, against the run's detection thresholds (or
+      `threshold`, N·m per joint); ``detectability`` its class (`detectability`: "detectable"
+      above `DETECTABLE_FACTOR` × the threshold on some joint, "marginal" above 1×, "below");
+      ``through_noise``: detected although the true torque stayed below the threshold on
+      every joint from k0 to the detection (the residual's noise crossed it, not the contact:
+      its estimates are no measure of the estimator);
     - ``iso_*``: `phri.safety.LimitTable.judge` against `region` (``clamped``: quasi-static
       limit throughout).
     """
@@ -196,6 +228,9 @@ def collision_metrics(
             onsets=0,
             first_impact_n=0.0,
             peak_force_late_n=0.0,
+            torque_ratio=nan,
+            detectability="",
+            through_noise=False,
         )
     else:
         k0 = int(np.argmax(contact))
@@ -211,7 +246,7 @@ def collision_metrics(
         link = int(clink[k0])
         d = float(log.contact_distance[k0])
         q, qd = log.q_true[k0], log.qd_true[k0]
-        arm = _scenario(log).robot.build()
+        arm = _scenario(log).true_arm()
         length = float(arm.lengths[link])
         speed = abs(normal_velocity(arm, q, qd, link, min(max(d, 0.0), length)))
         in_f = f[contact]
@@ -243,6 +278,23 @@ def collision_metrics(
             first_impact_n=float(fc[k0 : k0 + post].max(initial=0.0)),
             peak_force_late_n=float(fc[k0 + round(QUASI_STATIC_AFTER_S / dt) :].max(initial=0.0)),
         )
+        thr = (
+            np.asarray(threshold, dtype=np.float64)
+            if threshold is not None
+            else _threshold(log, int(arm.n))
+        )
+        if thr is not None:
+            tau = np.abs(np.asarray(log.contact_tau, dtype=np.float64)) / thr[None, :]
+            ratio = np.where(contact[:, None], tau, 0.0).max(axis=1)
+            # (a detection in the guard before k0 came before the contact: noise too)
+            upto = ratio[k0 : max(k_det, k0) + 1]
+            out.update(
+                torque_ratio=float(ratio.max()),
+                detectability=detectability(float(ratio.max())),
+                through_noise=bool(k_det >= 0 and upto.max() <= 1.0),
+            )
+        else:
+            out.update(torque_ratio=nan, detectability="", through_noise=False)
         if centre is not None and radius_m is not None:
             width = _scenario(log).world.link_width
             pen = _penetration(arm, log.q_true, width, centre, radius_m)

@@ -9,7 +9,9 @@ machine or order runs them. Three kinds of runs (`SweepSpec.kinds`):
   collision), free or clamped, reaction;
 - ``press``: a hand pressing the second link with a force, no reaction (the paper's
   Experiment 1), for the force and contact-point estimation errors;
-- ``free``: free motion without a person, for false alarms.
+- ``free``: free motion without a person, for false alarms (the validation trajectory, or a
+  varied one per run; the endurance preset, `endurance_spec`, runs only these, hours per
+  sensors/friction setting, and reports the false alarms per hour with an exact Poisson bound).
 
 Every run also draws the sensors ("ideal", "x4", "paper": encoder quantization, jitter),
 joint friction ("none", "lugre") and the model mismatch (mass, inertia and centre of mass of each
@@ -21,17 +23,27 @@ Modules: `spec` (what is drawn), `sampling` (one run's draw), `calibration` (the
 `runs` (one run simulated into a row), `store` (the SQLite database: one table of runs keyed by
 index, the spec and thresholds beside it, one transaction per run, one writer, an integrity
 check on open), `execution` (`run_sweep` on local processes or a Dask cluster, with resume),
-`flat` (`export`: CSV and Parquet files) and `summary` (`summarize`: distributions and rates).
+`flat` (`export`: CSV and Parquet files), `summary` (`summarize`: distributions and rates) and
+`endurance` (the free-motion endurance preset).
 Text and figures of a summary are in `phri.report`.
 """
 
 from .calibration import CALIBRATION_HOLDS, calibrate
+from .endurance import endurance_spec, poisson_upper_bound, varied_reference
 from .execution import SweepResult, check_controller, run_sweep
 from .flat import export
 from .runs import run_index
 from .sampling import sample
 from .spec import MAX_RUNS, SweepSpec
-from .store import ROW_FIELDS, Store, count_rows, read_rows, stored_spec, stored_thresholds
+from .store import (
+    ROW_FIELDS,
+    Store,
+    count_rows,
+    migrate,
+    read_rows,
+    stored_spec,
+    stored_thresholds,
+)
 from .summary import summarize
 
 __all__ = [
@@ -44,7 +56,10 @@ __all__ = [
     "calibrate",
     "check_controller",
     "count_rows",
+    "endurance_spec",
     "export",
+    "migrate",
+    "poisson_upper_bound",
     "read_rows",
     "run_index",
     "run_sweep",
@@ -52,4 +67,5 @@ __all__ = [
     "stored_spec",
     "stored_thresholds",
     "summarize",
+    "varied_reference",
 ]

@@ -55,6 +55,7 @@ def run_index(
         false_alarms=0,
         contacts=0,
         onsets=0,
+        through_noise=False,
     )
     try:
         metrics, log = _simulate(spec, s, thr)
@@ -125,7 +126,7 @@ def _simulate(spec: SweepSpec, s: dict[str, Any], thr: Sequence[float]) -> tuple
         )
     else:
         sc = sim.free_motion(
-            d["free"],
+            d["free"] if spec.free_s is None else spec.free_s,
             sensors=s["sensors"],
             friction=s["friction"],
             residual=spec.residual,
@@ -134,11 +135,27 @@ def _simulate(spec: SweepSpec, s: dict[str, Any], thr: Sequence[float]) -> tuple
             threshold=thr_t,
         )
         sc = sc.replace(controller=replace(sc.controller, reaction=s["reaction"]))
+    reference = None
+    if s["kind"] == "free" and spec.trajectory == "varied":
+        from .endurance import varied_reference
+
+        traj = sc.trajectory
+        reference = varied_reference(
+            s["run_seed"],
+            sc.ticks,
+            sc.dt,
+            offset=traj.offset or (),
+            amplitude=traj.amplitude or (),
+            omega=traj.omega or (),
+        )
+        sc = sc.replace(
+            initial_q=tuple(reference[0][0].tolist()), initial_qd=tuple(reference[1][0].tolist())
+        )
     sc = sc.replace(
         world=replace(sc.world, **world),
         controller=replace(sc.controller, **dict(spec.controller)),
     ).validate()
-    log = sim.Simulation(sc).run(progress=False)
+    log = sim.Simulation(sc).run(progress=False, reference=reference)
     metrics = col.collision_metrics(log, region="hand", clamped=False, limits=default_limits())
     metrics["duration_s"] = sc.duration
     k0 = _first_contact(log)

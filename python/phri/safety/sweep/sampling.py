@@ -81,4 +81,7 @@ def sample(spec: SweepSpec, index: int) -> dict[str, Any]:
         rng.uniform()
     else:
         rng.uniform()
+    if spec.assign == "cycle":  # after every draw: the other fields stay those of "random"
+        pairs = [(a, b) for a in spec.sensors for b in spec.friction]
+        s["sensors"], s["friction"] = pairs[index % len(pairs)]
     return s

@@ -11,11 +11,13 @@ from typing import Any
 from phri import PhriError
 from phri.safety.collisions import BODY_PARTS, REACTIONS
 
-__all__ = ["MAX_RUNS", "SweepSpec"]
+__all__ = ["MAX_FREE_S", "MAX_RUNS", "SweepSpec"]
 
 #: The most runs one sweep may have (docs/errors.md): 10 million rows are a few GB of results
 #: and, at the quick runs' ~5 runs/s per core, weeks of computing.
 MAX_RUNS = 10_000_000
+#: The longest free run (s): its log (~0.6 MB per simulated second) is held in memory.
+MAX_FREE_S = 600.0
 
 
 @dataclass(frozen=True)
@@ -41,6 +43,12 @@ class SweepSpec:
             pairs, e.g. the detector options ``contact_threshold`` (N·m, the flag-only level),
             ``threshold_velocity_gain`` (N·m·s/rad), ``bias_window`` (s).
         quick: shorter runs (for smoke tests and memory checks).
+        free_s: duration of a free run (s); None: the default (3 s, 1.5 s quick).
+        trajectory: the free runs' motion: "validation" (`phri.sim.TRAJECTORIES`) or
+            "varied" (a sum of sinusoids per joint drawn from each run's seed,
+            `endurance.varied_reference`).
+        assign: how a run's sensors/friction pair is chosen: "random" (drawn) or "cycle"
+            (run i takes pair i mod the number of pairs: equal exposure per setting).
     """
 
     n: int = 1000
@@ -59,6 +67,9 @@ class SweepSpec:
     threshold_factor: float = 1.25
     controller: tuple[tuple[str, Any], ...] = ()
     quick: bool = False
+    free_s: float | None = None
+    trajectory: str = "validation"
+    assign: str = "random"
 
     def validate(self) -> SweepSpec:
         """Checks every field; raises `phri.PhriError` naming the first bad one. Returns self."""
@@ -109,6 +120,19 @@ class SweepSpec:
             raise PhriError(f"residual: must be 'momentum' or 'error', got {self.residual!r}")
         if not (math.isfinite(self.threshold_factor) and self.threshold_factor > 0.0):
             raise PhriError(f"threshold_factor: must be > 0, got {self.threshold_factor}")
+        if self.free_s is not None and not (
+            isinstance(self.free_s, (int, float))
+            and not isinstance(self.free_s, bool)
+            and math.isfinite(self.free_s)
+            and 0.0 < self.free_s <= MAX_FREE_S
+        ):
+            raise PhriError(f"free_s: must be in (0, {MAX_FREE_S:g}] s, got {self.free_s!r}")
+        if self.trajectory not in ("validation", "varied"):
+            raise PhriError(
+                f"trajectory: must be 'validation' or 'varied', got {self.trajectory!r}"
+            )
+        if self.assign not in ("random", "cycle"):
+            raise PhriError(f"assign: must be 'random' or 'cycle', got {self.assign!r}")
         names = [f.name for f in dataclasses.fields(ControllerConfig)]
         for pair in self.controller:
             if len(pair) != 2 or not isinstance(pair[0], str):

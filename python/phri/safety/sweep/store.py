@@ -23,6 +23,9 @@ Guarantees:
   outside 0 … n−1, an unknown status, a text field over `MAX_TEXT`) is refused with
   `phri.PhriError`, never appended to.
 - **Resume.** The missing indices are computed by a query, in chunks (memory flat for any n).
+- **Versions.** A database of an older schema is refused on open, naming `migrate`, which
+  upgrades version 2 (before the detectability columns ``torque_ratio``, ``detectability``,
+  ``through_noise``) in place, those columns stored as not measured.
 """
 
 from __future__ import annotations
@@ -50,6 +53,7 @@ __all__ = [
     "SCHEMA_VERSION",
     "STATUSES",
     "Store",
+    "migrate",
     "read_rows",
     "stored_spec",
     "stored_thresholds",
@@ -57,7 +61,9 @@ __all__ = [
 
 _FORMAT = "phri.sweep"
 #: Version of the database layout (``PRAGMA user_version``).
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
+#: The schema versions `migrate` upgrades, with the columns each lacks (appended since).
+_MIGRATABLE = {2: ("torque_ratio", "detectability", "through_noise")}
 #: ``PRAGMA application_id`` of a phri sweep database ("phri" in ASCII).
 _APPLICATION_ID = int.from_bytes(b"phri", "big")
 #: The statuses a run may have.
@@ -128,6 +134,9 @@ ROW_FIELDS = (
     "peak_ratio_contact",
     "contacts",
     "onsets",
+    "torque_ratio",
+    "detectability",
+    "through_noise",
 )
 
 _INT = {
@@ -140,8 +149,18 @@ _INT = {
     "contacts",
     "onsets",
 }
-_BOOL = {"clamped", "contact", "detected", "isolation_correct", "iso_passed"}
-_STR = {"status", "error", "kind", "reaction", "part", "region", "sensors", "friction"}
+_BOOL = {"clamped", "contact", "detected", "isolation_correct", "iso_passed", "through_noise"}
+_STR = {
+    "status",
+    "error",
+    "kind",
+    "reaction",
+    "part",
+    "region",
+    "sensors",
+    "friction",
+    "detectability",
+}
 
 
 def _kind(name: str) -> str:
@@ -171,10 +190,14 @@ def _column_sql(name: str) -> str:
     return f"{q} REAL CHECK ({q} IS NULL OR typeof({q}) = 'real')"
 
 
-_SCHEMA = (
-    "CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)",
-    "CREATE TABLE runs (" + ", ".join(_column_sql(c) for c in ROW_FIELDS) + ")",
-)
+def _schema(fields: tuple[str, ...]) -> tuple[str, ...]:
+    return (
+        "CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)",
+        "CREATE TABLE runs (" + ", ".join(_column_sql(c) for c in fields) + ")",
+    )
+
+
+_SCHEMA = _schema(ROW_FIELDS)
 _INSERT = (
     "INSERT INTO runs ("
     + ", ".join(f'"{c}"' for c in ROW_FIELDS)
@@ -182,6 +205,14 @@ _INSERT = (
     + ", ".join("?" for _ in ROW_FIELDS)
     + ') ON CONFLICT("index") DO NOTHING'
 )
+
+
+def _fields(version: int) -> tuple[str, ...]:
+    """The columns of a database of schema `version` (this one or a migratable one)."""
+    if version == SCHEMA_VERSION:
+        return ROW_FIELDS
+    missing = set(_MIGRATABLE[version])
+    return tuple(c for c in ROW_FIELDS if c not in missing)
 
 
 def _to_sql(name: str, v: Any) -> Any:
@@ -261,11 +292,11 @@ def _connect(path: Path, *, readonly: bool) -> sqlite3.Connection:
     return conn
 
 
-def _expected_schema() -> list[tuple[Any, ...]]:
-    """The schema objects (``sqlite_master`` rows) of a fresh sweep database."""
+def _expected_schema(version: int = SCHEMA_VERSION) -> list[tuple[Any, ...]]:
+    """The schema objects (``sqlite_master`` rows) of a fresh sweep database of `version`."""
     mem = sqlite3.connect(":memory:")
     try:
-        for stmt in _SCHEMA:
+        for stmt in _schema(_fields(version)):
             mem.execute(stmt)
         return mem.execute(_MASTER).fetchall()
     finally:
@@ -275,28 +306,36 @@ def _expected_schema() -> list[tuple[Any, ...]]:
 _MASTER = "SELECT type, name, tbl_name, sql FROM sqlite_master ORDER BY type, name"
 
 
-def _check(conn: sqlite3.Connection, path: Path) -> dict[str, Any]:
-    """The integrity check on open (module docs); returns the meta entries, decoded."""
+def _check(
+    conn: sqlite3.Connection, path: Path, *, version: int = SCHEMA_VERSION
+) -> dict[str, Any]:
+    """The integrity check on open (module docs) of a database of schema `version` (this
+    one, or a migratable one for `migrate`); returns the meta entries, decoded."""
+    fields = _fields(version)
     try:
-        app, version = (
+        app, found = (
             conn.execute("PRAGMA application_id").fetchone()[0],
             conn.execute("PRAGMA user_version").fetchone()[0],
         )
         if app != _APPLICATION_ID:
             raise _refuse(path, "not a phri sweep database (another application's SQLite file)")
-        if version != SCHEMA_VERSION:
+        if found != version:
+            how = (
+                "; upgrade it with `phri sweep --migrate FILE.db` (phri.safety.sweep.migrate)"
+                if found in _MIGRATABLE and version == SCHEMA_VERSION
+                else ""
+            )
             raise _refuse(
                 path,
-                f"sweep database of schema version {version}; this phri reads version "
-                f"{SCHEMA_VERSION}",
+                f"sweep database of schema version {found}; this phri reads version {version}{how}",
             )
         state = conn.execute("PRAGMA quick_check").fetchone()[0]
         if state != "ok":
             raise _refuse(path, f"the sweep database is corrupt ({state})")
         columns = [r[1] for r in conn.execute("PRAGMA table_info(runs)")]
-        if tuple(columns) != ROW_FIELDS:
+        if tuple(columns) != fields:
             raise _refuse(path, "the runs table does not have the columns of a phri sweep")
-        _check_schema(path, conn.execute(_MASTER).fetchall())
+        _check_schema(path, conn.execute(_MASTER).fetchall(), version)
         meta = dict(conn.execute("SELECT key, value FROM meta").fetchall())
     except sqlite3.DatabaseError as exc:
         raise _db_error(path, exc) from exc
@@ -314,7 +353,7 @@ def _check(conn: sqlite3.Connection, path: Path) -> dict[str, Any]:
         raise _refuse(path, f"the sweep settings are not valid ({exc})") from None
     except PhriError as exc:
         raise _refuse(path, f"the stored sweep settings are not valid ({exc})") from None
-    if decoded["format"] != _FORMAT or decoded["columns"] != list(ROW_FIELDS):
+    if decoded["format"] != _FORMAT or decoded["columns"] != list(fields):
         raise _refuse(path, "not a phri sweep database (format tag or columns)")
     _check_thresholds(path, decoded["thresholds"], decoded["spec"])
     n = decoded["spec"].n
@@ -337,10 +376,10 @@ def _check(conn: sqlite3.Connection, path: Path) -> dict[str, Any]:
     return decoded
 
 
-def _check_schema(path: Path, found: list[tuple[Any, ...]]) -> None:
+def _check_schema(path: Path, found: list[tuple[Any, ...]], version: int = SCHEMA_VERSION) -> None:
     """The whole schema must be phri's, statement for statement: a table without its CHECK
     constraints, or a trigger, view or index phri did not create, is refused."""
-    expected = _expected_schema()
+    expected = _expected_schema(version)
     if found == expected:
         return
     extra = [f"{t} {n!r}" for t, n, *_ in found if (t, n) not in {(e[0], e[1]) for e in expected}]
@@ -692,3 +731,61 @@ def count_rows(path: str | os.PathLike) -> int:
         return int(conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
     finally:
         conn.close()
+
+
+#: What `migrate` stores in the columns an older database lacks: not measured.
+_NOT_MEASURED = {"torque_ratio": math.nan, "detectability": "", "through_noise": False}
+
+
+def migrate(path: str | os.PathLike) -> int:
+    """Upgrades a sweep database of an older schema (`_MIGRATABLE`: version 2) to this one in
+    place and returns its rows. The columns the old version lacks are stored as not measured
+    (the detectability columns: NaN, "", false; `summarize` counts such contacts as
+    "unclassified"); every other value is kept exactly. The old file is checked as on open,
+    the new one is written beside it and renamed over it only when complete (an interruption
+    leaves the old file), under the writer's lock. A database already of this version is left
+    as it is."""
+    p = Path(path)
+    if not _is_sqlite(p):
+        raise _refuse(p, "not a phri sweep database (not an SQLite file)")
+    lock = _Lock(p)
+    lock.acquire()
+    try:
+        conn = _connect(p, readonly=True)
+        try:
+            version = conn.execute("PRAGMA user_version").fetchone()[0]
+            if version == SCHEMA_VERSION:
+                _check(conn, p)
+                return int(conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
+            if version not in _MIGRATABLE:
+                raise _refuse(
+                    p, f"sweep database of schema version {version}: phri cannot upgrade it"
+                )
+            meta = _check(conn, p, version=version)
+            old = _fields(version)
+            cols = ", ".join(f'"{c}"' for c in old)
+            tmp = p.with_name(p.name + ".migrating")
+            for stale in (tmp, tmp.with_name(tmp.name + "-wal"), tmp.with_name(tmp.name + "-shm")):
+                with contextlib.suppress(FileNotFoundError):
+                    stale.unlink()
+            new = Store.create(tmp, meta["spec"], meta["thresholds"])
+            rows = 0
+            try:
+                with new._transaction():
+                    cur = conn.execute(f'SELECT {cols} FROM runs ORDER BY "index"')
+                    while batch := cur.fetchmany(1000):
+                        for rec in batch:
+                            row = {k: _from_sql(k, v) for k, v in zip(old, rec, strict=True)}
+                            row.update(_NOT_MEASURED)
+                            new._conn.execute(_INSERT, [_to_sql(k, row[k]) for k in ROW_FIELDS])
+                            rows += 1
+            finally:
+                new.close()
+        except sqlite3.DatabaseError as exc:
+            raise _db_error(p, exc) from exc
+        finally:
+            conn.close()
+        os.replace(tmp, p)
+        return rows
+    finally:
+        lock.release()

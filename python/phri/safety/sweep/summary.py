@@ -10,7 +10,9 @@ from typing import Any
 import numpy as np
 
 from phri import PhriError
+from phri.safety.collisions.metrics import DETECTABILITY, DETECTABLE_FACTOR
 
+from .endurance import poisson_upper_bound
 from .store import read_rows
 
 __all__ = ["summarize"]
@@ -30,6 +32,68 @@ def _stats(x: np.ndarray) -> dict[str, float]:
     }
 
 
+#: The presses whose estimation errors the "detectable" figures take: at least this force (N)
+#: and a true torque above `DETECTABLE_FACTOR` × the threshold.
+DETECTABLE_PRESS_N = 5.0
+#: The delay (ms) within which a detectable contact counts as detected promptly.
+PROMPT_MS = 20.0
+
+
+def _detectability(a: dict[str, np.ndarray], ok: np.ndarray) -> dict[str, Any]:
+    """Per kind (collision, press) and detectability class of the contacts: contacts,
+    detected, missed, detected within `PROMPT_MS`, the delay distribution; and the contacts
+    detected through noise (below the threshold until detected) and those not classified (a
+    database from before the classification, `store.migrate`)."""
+    out: dict[str, Any] = {
+        "factor": DETECTABLE_FACTOR,
+        "prompt_ms": PROMPT_MS,
+    }
+    det_all = a["detected"].astype(bool)
+    delay = a["detection_delay_ms"].astype(float)
+    for kind in ("collision", "press"):
+        sel = ok & (a["kind"] == kind) & a["contact"].astype(bool)
+        entry: dict[str, Any] = {}
+        for cls in DETECTABILITY:
+            c = sel & (a["detectability"] == cls)
+            d = c & det_all
+            prompt = int(np.sum(d & (delay <= PROMPT_MS)))
+            k = int(c.sum())
+            entry[cls] = {
+                "contacts": k,
+                "detected": int(d.sum()),
+                "missed": int((c & ~det_all).sum()),
+                "within_prompt": prompt,
+                "within_prompt_rate": prompt / k if k else math.nan,
+                "delay_ms": _stats(delay[d]),
+            }
+        entry["through_noise"] = int(np.sum(sel & a["through_noise"].astype(bool)))
+        entry["unclassified"] = int(np.sum(sel & (a["detectability"] == "")))
+        out[kind] = entry
+    return out
+
+
+def _false_alarms_by_setting(a: dict[str, np.ndarray], ok: np.ndarray) -> dict[str, Any]:
+    """Per "sensors/friction": false alarms, hours of free motion, the rate and its exact
+    95 % Poisson upper bound, and the largest free-motion residual over its threshold."""
+    out: dict[str, Any] = {}
+    keys = np.char.add(np.char.add(a["sensors"].astype(str), "/"), a["friction"].astype(str))
+    for key in sorted(set(keys[ok].tolist())):
+        sel = ok & (keys == key)
+        count = int(a["false_alarms"][sel].astype(int).sum())
+        hours = float(np.nansum(a["free_time_s"][sel].astype(float)) / 3600.0)
+        ratio = a["peak_ratio_free"][sel].astype(float)
+        ratio = ratio[np.isfinite(ratio)]
+        out[key] = {
+            "runs": int(sel.sum()),
+            "count": count,
+            "free_hours": hours,
+            "per_hour": count / hours if hours > 0 else math.nan,
+            "upper_95_per_hour": poisson_upper_bound(count, hours),
+            "peak_ratio_free": _stats(ratio),
+        }
+    return out
+
+
 def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = None) -> dict:
     """The report of a sweep database (JSON-ready dict):
 
@@ -37,12 +101,19 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
     - ``detection_delay_ms``: distribution (n, mean, p50, p90, p99, max) for collisions and
       presses, with the number of contacts never detected and a histogram;
     - ``false_alarms``: count, hours of free motion (free runs plus the time before contact
-      of the others), per hour;
+      of the others), per hour, its exact 95 % Poisson upper bound
+      (`endurance.poisson_upper_bound`), and the same per "sensors/friction" setting
+      (``by_setting``, with the largest residual over threshold of the free parts);
     - ``isolation_accuracy``: detected contacts whose isolated link (at the detection tick)
       is the touched one, overall and per touched link;
-    - ``force_error_pct``, ``point_error_cm``: estimation errors of the presses (also per
-      sensor preset: the momentum residual's noise grows with the velocity noise,
-      docs/residuals.md);
+    - ``detectability``: per kind and class of the true contact torque against the
+      thresholds (detectable: above 2× on some joint, marginal: above 1×, below), contacts,
+      misses, detections within 20 ms and the delays; the contacts detected through noise
+      and those not classified;
+    - ``force_error_pct``, ``point_error_cm``: estimation errors of the presses, leaving out
+      those detected through noise (also per sensor preset: the momentum residual's noise
+      grows with the velocity noise, docs/residuals.md; ``detectable``: the presses of
+      at least 5 N whose true torque is detectable; ``through_noise``: the ones left out);
     - ``onsets_per_contact``: per kind (collision, press), the distribution of detections that
       started during one contact (1: one detection per press), over detected contacts;
     - ``iso_pass_rate``: per reaction, over collisions with contact (and free/clamped);
@@ -68,7 +139,11 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
         "peak_ratio_contact",
         "peak_force_n",
         "sensors",
+        "friction",
         "onsets",
+        "detectability",
+        "through_noise",
+        "press_force_n",
     )
     cols: dict[str, list] = {k: [] for k in keys}
     for row in read_rows(path):
@@ -117,6 +192,8 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
         "free_hours": hours,
         "per_hour": fa / hours if hours > 0 else math.nan,
         "runs_with_false_alarm": int(np.sum(a["false_alarms"][ok].astype(int) > 0)),
+        "upper_95_per_hour": poisson_upper_bound(fa, hours),
+        "by_setting": _false_alarms_by_setting(a, ok),
     }
     det = ok & a["contact"].astype(bool) & a["detected"].astype(bool)
     correct = int(np.sum(a["isolation_correct"][det].astype(bool)))
@@ -131,13 +208,23 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
         "rate": correct / int(det.sum()) if det.any() else math.nan,
         "per_link": per_link,
     }
-    press = ok & (a["kind"] == "press")
+    out["detectability"] = _detectability(a, ok)
+    noise = a["through_noise"].astype(bool)
+    press_all = ok & (a["kind"] == "press")
+    press = press_all & ~noise  # a press detected through noise measures no estimator
+    strong = (
+        press
+        & (a["detectability"] == "detectable")
+        & (a["press_force_n"].astype(float) >= DETECTABLE_PRESS_N)
+    )
     for key in ("force_error_pct", "point_error_cm"):
         st = _stats(a[key][press].astype(float))
         st["by_sensors"] = {
             str(v): _stats(a[key][press & (a["sensors"] == v)].astype(float))
             for v in sorted(set(a["sensors"][press].tolist()))
         }
+        st["detectable"] = _stats(a[key][strong].astype(float))
+        st["through_noise"] = _stats(a[key][press_all & noise].astype(float))
         out[key] = st
     iso: dict[str, Any] = {}
     coll = ok & (a["kind"] == "collision") & a["contact"].astype(bool)

@@ -1,0 +1,161 @@
+"""Free-motion endurance: hours of contact-free motion per sensors/friction setting, for a
+false-alarm rate with a confidence bound.
+
+`endurance_spec` is a `SweepSpec` of free runs only: each run is one chunk of `chunk_s` seconds
+of a *varied* trajectory (`varied_reference`: a sum of sinusoids per joint drawn from the run's
+seed, inside the speed and acceleration envelope of the validation trajectory, itself inside
+the calibration trajectory's), the
+sensors/friction settings taken in turn (run i has setting i mod the number of settings), no
+reaction (a latched reaction would hide the false alarms after the first). Every chunk is a row
+of the sweep database, committed on its own, so an interrupted endurance run resumes where it
+stopped; the rows are those of any sweep, and `summarize` reports the false alarms per setting
+with the exact Poisson bound (`poisson_upper_bound`).
+
+Each chunk runs in the simulated world's Rust loop (`phri.sim.Simulation` without a human: the
+pymunk arm stepped from Rust with the sweep's joint friction, encoder, velocity estimate and
+motors; the reference rows handed to Rust at once), so no Python runs per tick.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from phri import PhriError
+
+from .spec import SweepSpec
+
+__all__ = [
+    "CHUNK_S",
+    "ENDURANCE_HOURS",
+    "endurance_spec",
+    "poisson_upper_bound",
+    "varied_reference",
+]
+
+#: Simulated free motion per setting the endurance preset aims at (h).
+ENDURANCE_HOURS = 50.0
+#: Length of one endurance chunk, one row of the database (s of simulated motion).
+CHUNK_S = 60.0
+#: Sinusoids summed per joint in a varied trajectory.
+_COMPONENTS = 3
+
+
+def endurance_spec(
+    hours: float = ENDURANCE_HOURS,
+    *,
+    chunk_s: float = CHUNK_S,
+    sensors: Sequence[str] | None = None,
+    friction: Sequence[str] | None = None,
+    seed: int = 0,
+    residual: str = SweepSpec.residual,
+    mismatch: float = SweepSpec.mismatch,
+    controller: tuple[tuple[str, object], ...] = (),
+) -> SweepSpec:
+    """The endurance sweep: at least `hours` (h) of free motion for each sensors/friction pair
+    (default: every sensor preset and every friction model of `phri.sim`), in chunks of
+    `chunk_s` (s). The thresholds are calibrated as for any sweep (`calibrate`)."""
+    from phri.sim import FRICTION_PRESETS, SENSOR_PRESETS
+
+    if not (isinstance(hours, (int, float)) and math.isfinite(hours) and hours > 0):
+        raise PhriError(f"hours: must be a finite number > 0, got {hours!r}")
+    spec = SweepSpec(
+        n=1,
+        seed=seed,
+        kinds=(("free", 1.0),),
+        reactions=("none",),
+        sensors=tuple(sensors) if sensors is not None else tuple(SENSOR_PRESETS),
+        friction=tuple(friction) if friction is not None else tuple(FRICTION_PRESETS),
+        mismatch=mismatch,
+        residual=residual,
+        controller=controller,
+        free_s=float(chunk_s),
+        trajectory="varied",
+        assign="cycle",
+    ).validate()
+    per_setting = max(math.ceil(round(hours * 3600.0 / float(chunk_s), 9)), 1)
+    pairs = len(spec.sensors) * len(spec.friction)
+    return replace(spec, n=pairs * per_setting).validate()
+
+
+def varied_reference(
+    seed: int,
+    ticks: int,
+    dt: float,
+    *,
+    offset: Sequence[float],
+    amplitude: Sequence[float],
+    omega: Sequence[float],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A varied free-motion reference: per joint j, q_j = offset_j + Σ_k a_jk sin(ω_jk t + φ_jk)
+    over `_COMPONENTS` sinusoids, with ω_jk uniform in [0.3, 1] × `omega`_j, phases uniform,
+    and the amplitudes scaled so that the motion stays inside the envelope of the sinusoid
+    (`offset`, `amplitude`, `omega`): Σ_k a_jk ≤ A_j, Σ_k a_jk ω_jk ≤ A_j Ω_j (peak speed) and
+    Σ_k a_jk ω_jk² ≤ A_j Ω_j² (peak acceleration), times an intensity uniform in [0.5, 1].
+    Returns (q_d, qd_d, qdd_d), each (ticks, n) in rad, rad/s, rad/s²; drawn from `seed`
+    alone."""
+    n = len(offset)
+    rng = np.random.default_rng(np.random.SeedSequence((int(seed), 0x5EED)))
+    a_env = np.asarray(amplitude, dtype=np.float64)
+    w_env = np.asarray(omega, dtype=np.float64)
+    w = w_env[:, None] * rng.uniform(0.3, 1.0, size=(n, _COMPONENTS))
+    phase = rng.uniform(0.0, 2.0 * math.pi, size=(n, _COMPONENTS))
+    weight = rng.uniform(0.2, 1.0, size=(n, _COMPONENTS))
+    intensity = rng.uniform(0.5, 1.0, size=n)
+    scale = np.min(
+        np.stack(
+            [
+                a_env / weight.sum(axis=1),
+                a_env * w_env / (weight * w).sum(axis=1),
+                a_env * w_env**2 / (weight * w**2).sum(axis=1),
+            ]
+        ),
+        axis=0,
+    )
+    amp = weight * (scale * intensity)[:, None]
+    t = np.arange(int(ticks), dtype=np.float64)[:, None, None] * float(dt)
+    arg = w[None] * t + phase[None]
+    q = np.asarray(offset, dtype=np.float64)[None, :] + np.sum(amp * np.sin(arg), axis=2)
+    qd = np.sum(amp * w * np.cos(arg), axis=2)
+    qdd = -np.sum(amp * w**2 * np.sin(arg), axis=2)
+    return q, qd, qdd
+
+
+def poisson_upper_bound(events: int, hours: float, confidence: float = 0.95) -> float:
+    """The exact one-sided upper confidence bound (per hour) of a Poisson rate from `events`
+    counted over `hours`: the λ with P(X ≤ events; λ·hours) = 1 − `confidence`, i.e.
+    χ²_confidence(2·events + 2) / (2·hours); for 0 events −ln(1 − confidence) / hours
+    (2.996 / hours at 95 %). NaN without exposure."""
+    if not (isinstance(events, (int, np.integer)) and events >= 0):
+        raise PhriError(f"events: must be a whole number ≥ 0, got {events!r}")
+    if not (math.isfinite(confidence) and 0.0 < confidence < 1.0):
+        raise PhriError(f"confidence: must be in (0, 1), got {confidence}")
+    if not (math.isfinite(hours) and hours > 0.0):
+        return math.nan
+    k = int(events)
+    alpha = 1.0 - confidence
+    if k == 0:
+        return -math.log(alpha) / hours
+    log_fact = np.concatenate([[0.0], np.cumsum(np.log(np.arange(1, k + 1, dtype=np.float64)))])
+    i = np.arange(k + 1, dtype=np.float64)
+
+    def cdf(lam: float) -> float:
+        terms = -lam + i * math.log(lam) - log_fact
+        top = float(terms.max())
+        return float(math.exp(top) * np.sum(np.exp(terms - top)))
+
+    lo, hi = float(k), float(k) + 10.0 * math.sqrt(k + 1.0) + 10.0
+    while cdf(hi) > alpha:  # pragma: no cover - the bracket above holds for every k
+        hi *= 2.0
+    for _ in range(200):  # bisection to the float resolution
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            break
+        if cdf(mid) > alpha:
+            lo = mid
+        else:
+            hi = mid
+    return hi / hours
