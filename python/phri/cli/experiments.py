@@ -80,6 +80,41 @@ def register(sub: Any) -> None:
     rp.add_argument("--no-animation", action="store_true", help="skip the GIF of Experiment 1")
     rp.set_defaults(func=_cmd_reproduce)
 
+    from phri.experiments.robustness import model_error
+
+    mp = sub.add_parser(
+        "robustness",
+        help="model error with and without identification: false alarms, delays, estimates",
+        description=(
+            "The Experiment 1 press and a validation free motion in worlds whose arm differs "
+            "from the nominal model (masses, inertias and centres of mass ×(1 + m), m from −20 % "
+            "to +20 %): first with the nominal model in the controller and the nominal "
+            "thresholds (the failure), then handled as a user would: the model and the joint "
+            "friction identified from 10 s of free motion on that arm, put in the controller, "
+            "the thresholds recalibrated there (phri.experiments.robustness.identified_"
+            "controller). Prints one row per case and residual; --json writes the rows and the "
+            "identified parameters."
+        ),
+    )
+    mp.add_argument(
+        "--setup",
+        choices=("paper", "clean"),
+        default=_default(model_error, "setup"),
+        help="sensor setup (default: %(default)s)",
+    )
+    mp.add_argument(
+        "--quick", action="store_true", help="10 s calibration and validation runs (not 60 s)"
+    )
+    mp.add_argument(
+        "--validation",
+        type=real(1.0, MAX_CALIBRATION_S),
+        metavar="S",
+        help="seconds of validation free motion per case (default 60, 10 with --quick)",
+    )
+    mp.add_argument("--seed", type=seed, default=0, help="noise seed (default 0)")
+    mp.add_argument("--json", metavar="FILE", help="also write the results (JSON) to FILE")
+    mp.set_defaults(func=_cmd_robustness)
+
     ep = sub.add_parser(
         "experiment",
         help="run Experiment 1 or 2 once and plot it",
@@ -228,6 +263,35 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             for x in c.failed
         )
         print(f"  claim {c.key}: {state}" + (f": {failed}" if failed else ""))
+    return 0
+
+
+def _cmd_robustness(args: argparse.Namespace) -> int:
+    import json
+
+    from phri.experiments.robustness import model_error
+    from phri.io import jsonable
+    from phri.report import fmt
+
+    if args.json:
+        probe_writable(Path(args.json).resolve().parent, "--json")
+    t0 = time.perf_counter()
+    res = model_error(args.setup, quick=args.quick, validation_s=args.validation, seed=args.seed)
+    head = ("case", "residual", "delay ms", "false alarms/h", "force err %", "point cm", "")
+    print(f"{head[0]:<26} {head[1]:<12} {head[2]:>9} {head[3]:>15} {head[4]:>12} {head[5]:>9}")
+    for r in res.rows:
+        verdict = "breaks: " + ", ".join(r["reasons"]) if r["breaks"] else "holds"
+        print(
+            f"{r['case']:<26} {r['residual']:<12} {fmt(r['detection_delay_ms']):>9} "
+            f"{fmt(r['false_alarms_per_hour']):>15} {fmt(r['force_error_pct']):>12} "
+            f"{fmt(r['point_max_cm']):>9}  {verdict}"
+        )
+    if args.json:
+        Path(args.json).write_text(json.dumps(jsonable(res.metrics()), indent=1))
+    print(
+        f"phri robustness: {args.setup}, {res.validation_s:g} s of validation per case, "
+        f"{time.perf_counter() - t0:.1f} s" + (f"; wrote {args.json}" if args.json else "")
+    )
     return 0
 
 

@@ -12,7 +12,12 @@ force error (the base-frame vector where the estimator estimates it, k ≥ 2; th
 where it estimates only that, k = 1) and point error (both adaptive laws). A 3-link arm with the
 press on its last link (`THREE_LINKS`; k = 2: the general least squares of eq. 17 estimates the
 full force vector, tangential part included) runs the sliding-hand cases too, with thresholds
-calibrated for it the same way (`calibrate_three_links`). Every run is kept as a log
+calibrated for it the same way (`calibrate_three_links`). The "mismatch, identified" cases
+(`IDENTIFIED_FAMILY`) are the mismatched worlds handled as a user would
+(`identified_controller`): the model and the joint friction identified on the mismatched arm,
+put in the controller (the scenario's ``robot``; the true arm its ``plant``), the thresholds
+recalibrated there; `model_error` runs the mismatch cases without and with it (`phri
+robustness`). Every run is kept as a log
 (`RobustnessResult.logs`) from which `analyse_robustness_case` recomputes its rows.
 """
 
@@ -44,16 +49,22 @@ __all__ = [
     "BREAK_FORCE_RMSE_PCT",
     "BREAK_POINT_CM",
     "CASES",
+    "IDENTIFIED_FAMILY",
+    "IDENTIFY_LIMITS",
     "PRESS_SIGNALS",
     "THREE_LINKS",
     "VALIDATION_SIGNALS",
+    "IdentifiedController",
     "RobustnessCase",
     "RobustnessResult",
     "analyse_robustness_case",
     "calibrate_three_links",
     "false_alarms_per_hour",
     "force_errors",
+    "identified_controller",
+    "model_error",
     "robustness",
+    "true_robot",
 ]
 
 #: The 3-link arm of the robustness cases: the default arm's two links and a third of 0.3 m,
@@ -105,12 +116,15 @@ class RobustnessCase:
     slide: float = 0.0
     links: int = 2
     slug: str = ""
+    identified: bool = False
 
     @property
     def validation_slug(self) -> str:
-        """The stem of this case's validation log: the free motion depends only on the arm and
-        the mismatch (no hand), so cases that share both share one validation run."""
-        return f"validation_{self.links}links_mismatch{round(100.0 * (self.mismatch - 1.0)):+d}"
+        """The stem of this case's validation log: the free motion depends only on the arm,
+        the mismatch and the controller's model (no hand), so cases that share them share one
+        validation run."""
+        stem = f"validation_{self.links}links_mismatch{round(100.0 * (self.mismatch - 1.0)):+d}"
+        return stem + ("_identified" if self.identified else "")
 
 
 def _cases() -> tuple[RobustnessCase, ...]:
@@ -124,6 +138,18 @@ def _cases() -> tuple[RobustnessCase, ...]:
             slug=f"press_mismatch{round(100.0 * m):+d}",
         )
         for m in (-0.20, -0.10, -0.05, 0.0, 0.05, 0.10, 0.20)
+    ]
+    out += [
+        RobustnessCase(
+            f"mismatch {m:+.0%}, identified",
+            IDENTIFIED_FAMILY,
+            m,
+            f"{m:+.0%}, identified",
+            mismatch=1.0 + m,
+            slug=f"press_mismatch{round(100.0 * m):+d}_identified",
+            identified=True,
+        )
+        for m in (-0.20, -0.10, 0.0, 0.10, 0.20)
     ]
     out += [
         RobustnessCase(
@@ -153,8 +179,168 @@ def _cases() -> tuple[RobustnessCase, ...]:
     return tuple(out)
 
 
+#: The family of the cases whose controller runs a model identified on the mismatched arm
+#: (`identified_controller`), recalibrated: the user's remedy for a model error.
+IDENTIFIED_FAMILY = "mismatch, identified"
+
 #: The cases of `robustness()`, in report order.
 CASES = _cases()
+
+#: The exciting trajectory of the identification run (`phri.fourier_trajectory`,
+#: docs/identification.md): joint limits (rad, rad/s, rad/s²), one period of 0.1 Hz.
+IDENTIFY_LIMITS = {
+    "position_limits": ((-1.5, 0.3), (1.5, 2.6)),
+    "velocity_limits": (2.5, 3.5),
+    "acceleration_limits": (15.0, 25.0),
+}
+#: Offset of the identification run's noise seed from the experiments' seed (its own noise).
+IDENTIFY_SEED_OFFSET = 7
+
+
+def true_robot(robot: sim.RobotConfig, mismatch: float | Sequence[float]) -> sim.RobotConfig:
+    """The arm `robot` with every link's mass, inertia and centre-of-mass distance scaled by
+    `mismatch` (one factor, or one per link), as the world scales them (`phri.sim.World`)."""
+    arm = robot.build()
+    world = sim.World(arm, mismatch=sim.ModelMismatch(mismatch, mismatch, mismatch))
+    return sim.RobotConfig(
+        lengths=tuple(float(v) for v in arm.lengths),
+        masses=tuple(world.masses),
+        com=tuple(world.com),
+        inertias=tuple(world.inertias),
+        gravity=float(arm.gravity),
+    )
+
+
+@dataclass
+class IdentifiedController:
+    """The result of `identified_controller`: the true arm (`plant`), the model identified on
+    it (`robot`, with its joint friction `friction`), the `phri.Identification`, the
+    identification run's log and the thresholds recalibrated with the identified model on the
+    true arm (`calibration`)."""
+
+    plant: sim.RobotConfig
+    robot: sim.RobotConfig
+    friction: sim.ControllerFriction
+    identification: Any
+    log: sim.Log
+    calibration: Calibration
+
+    def scenario(self, scenario: sim.Scenario) -> sim.Scenario:
+        """`scenario` on the true arm with the identified model in its controller: ``robot``
+        the identified model, ``plant`` the true arm (no further mismatch factors), the
+        identified friction in the controller."""
+        return scenario.replace(
+            robot=self.robot,
+            plant=self.plant,
+            world=replace(
+                scenario.world, mismatch_mass=1.0, mismatch_inertia=1.0, mismatch_com=1.0
+            ),
+            controller=replace(scenario.controller, friction=self.friction),
+        ).validate()
+
+    def metrics(self) -> dict[str, Any]:
+        """JSON-ready: the identified and true base parameters, friction, fit quality, and the
+        recalibrated thresholds."""
+        import phri
+
+        ident = self.identification
+        return {
+            "identified": dict(ident.base_parameters),
+            "true": dict(phri.base_parameters(self.plant.build())),
+            "viscous": [float(v) for v in ident.friction.viscous],
+            "coulomb": [float(v) for v in ident.friction.coulomb],
+            "condition_number": float(ident.condition_number),
+            "residual_rms": [float(v) for v in ident.residual_rms],
+            "warnings": list(ident.warnings),
+            "thresholds": {k: v.tolist() for k, v in self.calibration.thresholds.items()},
+        }
+
+
+def identified_controller(
+    calibration: Calibration, plant: sim.RobotConfig, *, seed: int = 0
+) -> IdentifiedController:
+    """The identify → calibrate → detect workflow on an arm whose true dynamics (`plant`) the
+    nominal model does not know, as a user runs it on a real robot:
+
+    1. **identify**: the nominal controller (detection off) follows an exciting trajectory
+       (`phri.fourier_trajectory` within `IDENTIFY_LIMITS`, 10 s) on the true arm, with the
+       sensors and joint friction of `calibration`'s setup, and `phri.identify` fits the base
+       parameters and the joint friction to the measured q, qd and the applied torque;
+    2. **calibrate**: the thresholds of every residual of `calibration` recalibrated as it was
+       (`phri.sim.calibrate_thresholds`: the same factor, runs, holds, skip and noise seed),
+       with the identified model and friction in the controller and the true arm simulated;
+    3. **detect**: `IdentifiedController.scenario` puts the identified model in any scenario.
+    """
+    import phri
+
+    st = calibration.setup
+    nominal = sim.RobotConfig().build()
+    tr = phri.fourier_trajectory(nominal, **IDENTIFY_LIMITS, seed=seed)  # type: ignore[arg-type]
+    ticks = len(tr.t)
+    run = sim.free_motion(
+        ticks * tr.dt,
+        sensors=st.sensors,
+        friction=st.friction,
+        residual="error",
+        seed=seed + IDENTIFY_SEED_OFFSET,
+        threshold=1e9,
+    ).replace(
+        name=f"identification {st.name}",
+        plant=plant,
+        initial_q=tuple(float(v) for v in tr.q[0]),
+        initial_qd=(0.0,) * len(tr.q[0]),
+    )
+    log = sim.Simulation(run.validate()).run(progress=False, reference=(tr.q, tr.qd, tr.qdd))
+    ident = phri.identify(
+        nominal, log.time, log.q_meas, log.qd_meas, log.tau_applied, torque="held"
+    )
+    arm = ident.arm
+    robot = sim.RobotConfig(
+        lengths=tuple(float(v) for v in arm.lengths),
+        masses=tuple(float(v) for v in arm.masses),
+        com=tuple(float(v) for v in arm.com),
+        inertias=tuple(float(v) for v in arm.inertias),
+        gravity=float(arm.gravity),
+    )
+    friction = sim.ControllerFriction.from_joint_friction(ident.friction)
+    model = IdentifiedController(plant, robot, friction, ident, log, calibration)
+    free = model.scenario(
+        sim.free_motion(
+            calibration.duration_s,
+            sensors=st.sensors,
+            friction=st.friction,
+            residual="error",
+            trajectory="calibration",
+            seed=calibration.seed,
+            threshold=1e9,
+        ).replace(name=f"calibration identified {st.name}")
+    )
+    cal = sim.calibrate_thresholds(
+        free,
+        factor=THRESHOLD_FACTOR,
+        residuals=residual_specs(calibration.observer_gains),
+        hold_poses=[list(p) for p in calibration.hold_poses],
+        hold_duration=calibration.hold_duration_s,
+        skip=STARTUP,
+    )
+    moving, *holds = cal.peaks
+    model.calibration = Calibration(
+        st,
+        calibration.duration_s,
+        calibration.observer_gains,
+        cal.thresholds,
+        cal.log,
+        {
+            k: np.max([h[k] for h in holds], axis=0) >= moving[k]
+            if holds
+            else np.zeros_like(moving[k], dtype=bool)
+            for k in moving
+        },
+        calibration.seed,
+        calibration.hold_poses,
+        calibration.hold_duration_s,
+    )
+    return model
 
 
 @dataclass
@@ -170,6 +356,7 @@ class RobustnessResult:
     rows: list[dict[str, Any]] = field(default_factory=list)
     breaks: dict[str, dict[str, str | None]] = field(default_factory=dict)
     logs: dict[str, sim.Log] = field(default_factory=dict)
+    identifications: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def metrics(self) -> dict[str, Any]:
         """JSON-ready."""
@@ -180,6 +367,7 @@ class RobustnessResult:
             "break_point_cm": BREAK_POINT_CM,
             "rows": self.rows,
             "breaks": self.breaks,
+            "identifications": self.identifications,
         }
 
 
@@ -368,14 +556,16 @@ def _validation_log(
     duration: float,
     seed: int,
     residuals: Sequence[str],
+    model: IdentifiedController | None = None,
 ) -> sim.Log:
     """The free motion of `case`'s world on the validation trajectory, as a log that carries
-    what `false_alarms_per_hour` needs (`VALIDATION_SIGNALS` and ``meta["phri_robustness"]``)."""
+    what `false_alarms_per_hour` needs (`VALIDATION_SIGNALS` and ``meta["phri_robustness"]``);
+    with `model`, its identified controller on the true arm."""
     st = calibration.setup
     sc = _free_motion(st.sensors, st.friction, duration, "validation", seed, case.links).replace(
         name=f"robustness validation {st.name}"
     )
-    sc = _with_case(sc, case)
+    sc = model.scenario(sc) if model is not None else _with_case(sc, case)
     log = sim.run(sc, progress=False)
     keys = [s.key for s in residual_specs(calibration.observer_gains) if s.key in residuals]
     meta = {
@@ -387,9 +577,20 @@ def _validation_log(
         "residuals": keys,
         "thresholds": {k: calibration.thresholds[k].tolist() for k in keys},
         "release": {k: calibration.release(k).tolist() for k in keys},
-        **_arm_parameters(sc.robot, case.mismatch),
+        **_arm_parameters(sim.RobotConfig() if model else sc.robot, case.mismatch),
+        **({"model_arm": _robot_dict(model.robot)} if model else {}),
     }
     return sim.Log({k: log[k] for k in VALIDATION_SIGNALS}, {**log.meta, "phri_robustness": meta})
+
+
+def _robot_dict(robot: sim.RobotConfig) -> dict[str, list[float]]:
+    lengths, masses, com, inertias = robot.parameters()
+    return {
+        "lengths": list(lengths),
+        "masses": list(masses),
+        "inertias": list(inertias),
+        "com": list(com),
+    }
 
 
 def false_alarms_per_hour(validation: sim.Log) -> dict[str, float]:
@@ -539,7 +740,19 @@ def robustness(
     three: Calibration | None = None
     for case in cases:
         cal = calibration
-        if case.links == 3:
+        model: IdentifiedController | None = None
+        if case.identified:
+            model = identified_controller(
+                calibration, true_robot(sim.RobotConfig(), case.mismatch), seed=seed
+            )
+            cal = model.calibration
+            sc = model.scenario(
+                experiment_1_scenario(
+                    calibration.setup, threshold=cal.thresholds["error"].tolist(), seed=seed
+                ).replace(name=f"experiment1 {calibration.setup.name} {case.name}")
+            )
+            out.identifications[case.slug] = model.metrics()
+        elif case.links == 3:
             if three is None:
                 three = calibrate_three_links(
                     calibration,
@@ -558,7 +771,7 @@ def robustness(
             )
         if case.validation_slug not in out.logs:
             out.logs[case.validation_slug] = _validation_log(
-                cal, case, validation_s, seed + 1, residuals
+                cal, case, validation_s, seed + 1, residuals, model
             )
         log = sim.run(sc, progress=False)
         assert sc.hand is not None
@@ -586,7 +799,8 @@ def robustness(
                 "point_paper_law": "adaptive, ratio law",
             },
             "break": {"force_error_pct": BREAK_FORCE_RMSE_PCT, "point_cm": BREAK_POINT_CM},
-            **_arm_parameters(sc.robot, case.mismatch),
+            **_arm_parameters(sim.RobotConfig() if model else sc.robot, case.mismatch),
+            **({"model_arm": _robot_dict(model.robot)} if model else {}),
         }
         press = sim.Log(
             {k: log[k] for k in PRESS_SIGNALS},
@@ -604,3 +818,29 @@ def robustness(
                 None if first is None else f"{first['label']} ({', '.join(first['reasons'])})"
             )
     return out
+
+
+def model_error(
+    setup: str = "paper",
+    *,
+    quick: bool = False,
+    validation_s: float | None = None,
+    seed: int = 0,
+) -> RobustnessResult:
+    """The model-error cases of `robustness` alone, without and with identification: the
+    setup's thresholds calibrated on the nominal model (`phri.experiments.calibrate`, 60 s of
+    free motion and 5 s holds by default, 10 s and 2 s when `quick`), then every "mismatch"
+    case with the nominal model and every `IDENTIFIED_FAMILY` case (`identified_controller`),
+    the validation free motion `validation_s` long (default `robustness`'s, 10 s when
+    `quick`)."""
+    from .analysis import calibrate
+    from .setups import REPORT_GAINS
+    from .setups import setup as get_setup
+
+    short = {"duration": 10.0, "hold_duration": 2.0} if quick else {}
+    calibration = calibrate(get_setup(setup), observer_gains=REPORT_GAINS, seed=seed, **short)
+    cases = [c for c in CASES if c.family in ("mismatch", IDENTIFIED_FAMILY)]
+    if validation_s is None and quick:
+        validation_s = short["duration"]
+    extra = {} if validation_s is None else {"validation_s": validation_s}
+    return robustness(calibration, cases=cases, seed=seed, **extra)

@@ -337,7 +337,13 @@ def _robustness_section(rep: Reproduction, fig: str | None) -> list[Block]:
             "μ × the normal force, which the two-link estimator's normal-force premise leaves "
             "out). The 3-link cases press the last link of a 3-link arm (0.5, 0.4, 0.3 m; its "
             "own calibrated thresholds): k = 2, the general least squares of eq. 17 estimates "
-            "the full force vector, tangential part included."
+            "the full force vector, tangential part included. The 'identified' cases are the "
+            "same mismatched worlds handled as a user would "
+            "(phri.experiments.robustness.identified_controller): the model and the joint "
+            "friction identified from 10 s of free motion on the mismatched arm (an exciting "
+            "Fourier trajectory, phri.identify), put in the controller, and every threshold "
+            "recalibrated on that arm with the same runs as the nominal calibration; without "
+            "that step the mismatch rows show the failure."
         ),
         Bullets(
             [
@@ -404,6 +410,32 @@ def _robustness_section(rep: Reproduction, fig: str | None) -> list[Block]:
                 rows,
             )
         )
+        if res.identifications:
+            out.append(
+                Table(
+                    [
+                        "identified case",
+                        "diag / G identified",
+                        "true",
+                        "viscous (N·m·s/rad)",
+                        "Coulomb (N·m)",
+                        "condition",
+                        "error thresholds (N·m)",
+                    ],
+                    [
+                        [
+                            slug.removeprefix("press_"),
+                            fmt(list(v["identified"].values()), 4),
+                            fmt(list(v["true"].values()), 4),
+                            fmt(v["viscous"], 3),
+                            fmt(v["coulomb"], 3),
+                            fmt(v["condition_number"], 3),
+                            fmt(v["thresholds"]["error"], 3),
+                        ]
+                        for slug, v in res.identifications.items()
+                    ],
+                )
+            )
         out.append(
             Bullets(
                 [

@@ -1,6 +1,6 @@
-"""The robustness figure of `phri reproduce`: one panel per measure, every case (model mismatch,
-sliding hand, 3-link arm, for each sensor setup) along one axis, the residuals as series, one
-legend (`phri.experiments.robustness`)."""
+"""The robustness figure of `phri reproduce`: one panel per measure, every case (model mismatch
+without and with identification, sliding hand, 3-link arm, for each sensor setup) along one
+axis, the residuals as series, one legend (`phri.experiments.robustness`)."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ _SETUP_SHORT = {"clean": "clean", "paper": "paper-like"}
 
 
 def _case_label(family: str, value: float) -> str:
-    if family == "mismatch":
+    if family.startswith("mismatch"):  # also "mismatch, identified"
         return f"{100.0 * value:+.0f} %" if value else "0 %"
     return f"μ {value:g}"
 
@@ -121,5 +121,10 @@ def robustness_figure(results: dict[str, RobustnessResult], out: str | os.PathLi
     bottom.set_xlabel("case: model mismatch of mass, inertia and COM (%), or hand friction μ")
     handles, labels = top.get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), fontsize=9)
-    title(fig, "", "Robustness of the Experiment 1 press: model mismatch, sliding hand, 3-link arm")
+    title(
+        fig,
+        "",
+        "Robustness of the Experiment 1 press: model mismatch (nominal model, identified model), "
+        "sliding hand, 3-link arm",
+    )
     return save(fig, out_p, "fig_robustness")

@@ -24,14 +24,17 @@ import phri
 from phri import PhriError
 from phri.io import Log
 
-from .config import Scenario, TrajectoryConfig
+from .config import ScalarOrVec, Scenario, TrajectoryConfig, WorldConfig
 from .loop import run
+from .world import ModelMismatch
 
 __all__ = [
     "THRESHOLD_FACTOR",
+    "MismatchScale",
     "ResidualSpec",
     "ThresholdCalibration",
     "calibrate_thresholds",
+    "controller_friction",
     "count_detections",
     "peak_thresholds",
     "replay_residuals",
@@ -74,17 +77,42 @@ class ResidualSpec:
         return f"momentum K_I={self.gain:g}"
 
 
+def controller_friction(log: Log) -> phri.JointFriction | None:
+    """The joint friction the controller's model of a simulated run knew
+    (``controller.friction`` of the scenario in ``log.meta``), or None (none, or not a
+    simulation log)."""
+    data = log.meta.get("scenario")
+    if not isinstance(data, dict):
+        return None
+    sc = Scenario.from_dict(data)
+    f = sc.controller.friction
+    return None if f is None else f.build(sc.robot.n)
+
+
 def replay_residuals(
-    arm: phri.PlanarArm, log: Log, specs: Sequence[ResidualSpec]
+    arm: phri.PlanarArm,
+    log: Log,
+    specs: Sequence[ResidualSpec],
+    *,
+    friction: phri.JointFriction | str | None = "controller",
 ) -> dict[str, np.ndarray]:
     """Every residual of `specs` for a logged run, (T, n) in N·m, keyed by `ResidualSpec.key`.
 
     "error": the controller's own error residual (`log.r_error`, computed in Rust each tick from
     the measured q and the tracked reference). "momentum" with a gain: `phri.replay_observer`
     over the measured q, qd and the applied torque (tau[k] acts from tick k to k + 1), dt from
-    the log; without a gain: the controller's own (`log.r_momentum`).
+    the log, the joint friction `friction` subtracted from the torque (default "controller":
+    the friction the run's controller knew, `controller_friction`, as its own observer does;
+    None: none); without a gain: the controller's own (`log.r_momentum`). `arm` is the model
+    the observer uses (the run's ``robot``, not its ``plant``).
     """
     dt = float(log.meta["dt"])
+    if isinstance(friction, str):
+        if friction != "controller":
+            raise PhriError(
+                f"friction: expected 'controller', None or a JointFriction, got {friction!r}"
+            )
+        friction = controller_friction(log)
     out: dict[str, np.ndarray] = {}
     for s in specs:
         if s.kind == "error":
@@ -93,7 +121,9 @@ def replay_residuals(
             out[s.key] = np.asarray(log.r_momentum, dtype=np.float64)
         else:
             out[s.key] = np.asarray(
-                phri.replay_observer(arm, log.q_meas, log.qd_meas, log.tau_applied, s.gain, dt)
+                phri.replay_observer(
+                    arm, log.q_meas, log.qd_meas, log.tau_applied, s.gain, dt, friction=friction
+                )
             )
     return out
 
@@ -138,6 +168,44 @@ class ThresholdCalibration:
         return next(iter(self.thresholds.values()))
 
 
+#: One entry of `calibrate_thresholds`' `mismatch`: a factor on every link, one per link, or
+#: a `ModelMismatch` (per-link factors of mass, inertia and centre of mass apart).
+MismatchScale = float | Sequence[float] | ModelMismatch
+
+
+def _label(scale: MismatchScale) -> str:
+    if isinstance(scale, ModelMismatch):
+        return f"(mass {scale.mass}, inertia {scale.inertia}, com {scale.com})"
+    if np.isscalar(scale):
+        return f"{float(scale):g}"  # type: ignore[arg-type]
+    return "(" + ", ".join(f"{float(v):g}" for v in scale) + ")"  # type: ignore[union-attr]
+
+
+def _scaled_world(world: WorldConfig, scale: MismatchScale) -> WorldConfig:
+    """`world` with its mismatch factors multiplied by `scale` (per link where either is)."""
+    mm = scale if isinstance(scale, ModelMismatch) else ModelMismatch(scale, scale, scale)
+
+    def times(base: ScalarOrVec, by: float | Sequence[float]) -> ScalarOrVec:
+        try:
+            v = np.asarray(base, dtype=np.float64) * np.asarray(by, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise PhriError(
+                f"mismatch: {scale!r} is not a factor or one factor per link ({exc})"
+            ) from None
+        if v.ndim > 1 or not np.all(np.isfinite(v) & (v > 0)):
+            raise PhriError(
+                f"mismatch: expected finite factors > 0, one or one per link, got {scale!r}"
+            )
+        return float(v) if v.ndim == 0 else tuple(float(x) for x in v)
+
+    return replace(
+        world,
+        mismatch_mass=times(world.mismatch_mass, mm.mass),
+        mismatch_inertia=times(world.mismatch_inertia, mm.inertia),
+        mismatch_com=times(world.mismatch_com, mm.com),
+    )
+
+
 def calibrate_thresholds(
     scenario: Scenario,
     *,
@@ -146,7 +214,7 @@ def calibrate_thresholds(
     hold_poses: Sequence[Sequence[float]] = (),
     hold_duration: float | None = None,
     skip: float = 0.0,
-    mismatch: Sequence[float] = (),
+    mismatch: Sequence[MismatchScale] = (),
     progress: bool | None = False,
 ) -> ThresholdCalibration:
     """Detection thresholds from runs without contact: `factor` × the largest |residual| per
@@ -158,8 +226,11 @@ def calibrate_thresholds(
     toggles between two counts, and the velocity pulses of those toggles can exceed anything
     the moving arm shows. With `mismatch` scales, every run is repeated with the simulated
     arm's masses, inertias and centres of mass scaled by each (the thresholds then cover
-    that model error). The first `skip` seconds of every run are left out (a run that starts in
-    motion needs a few ticks for the velocity estimate to settle).
+    that model error): an entry is one factor for every link, one factor per link, or a
+    `phri.sim.ModelMismatch` (per-link factors of mass, inertia and centre of mass apart), and
+    multiplies the scenario's own mismatch factors (per-link ones are kept, not overwritten).
+    The first `skip` seconds of every run are left out (a run that starts in motion needs a
+    few ticks for the velocity estimate to settle).
 
     `residuals` (default: the controller's own residual, keyed "error" or "momentum") are read
     or replayed from each run's log (`replay_residuals`).
@@ -193,18 +264,11 @@ def calibrate_thresholds(
     ]
     if mismatch:
         runs = [
-            (
-                f"{name} ×{scale:g}",
-                sc.replace(
-                    world=replace(
-                        sc.world, mismatch_mass=scale, mismatch_inertia=scale, mismatch_com=scale
-                    )
-                ),
-            )
+            (f"{name} ×{_label(scale)}", sc.replace(world=_scaled_world(sc.world, scale)))
             for scale in mismatch
             for name, sc in runs
         ]
-    arm = free.robot.build()
+    arm = free.robot.build()  # the controller's model: what the replayed observers use
     peaks: list[dict[str, np.ndarray]] = []
     first: Log | None = None
     for _, sc in runs:

@@ -146,7 +146,8 @@ class FrictionConfig:
     with stiction), "viscous_coulomb" (smooth, no stiction) or "none". Per-joint values are
     scalars or one entry per joint: viscous (N·m·s/rad), coulomb (N·m); static = static_ratio ×
     Coulomb; stribeck_velocity (rad/s); bristle stiffness (N·m/rad) and damping (N·m·s/rad)
-    default to F_s / bristle_deflection and damping_ratio × critical at the starting pose.
+    default to F_s / bristle_deflection and damping_ratio × critical at the starting pose (for
+    the inertia of the scenario's plant, before the world's mismatch factors).
 
     `viscous` and `coulomb` left at None take the paper-like values, (0.5, 0.1) N·m·s/rad and
     (0.5, 0.2) N·m on the two-link arm: joint 0 the first value, every further joint the second
@@ -474,6 +475,11 @@ class Scenario:
     """One simulated run: duration (s), control period dt (s), seed of every random draw, and
     the parts above. `initial_q` / `initial_qd` (rad, rad/s) default to the reference at t = 0.
 
+    `robot` is the controller's model of the arm; `plant` the arm the world simulates (its
+    true dynamics; None: the same as `robot`). A model identified on the true arm goes in
+    `robot` (with its friction in ``controller.friction``) and the true arm in `plant`; the
+    world's mismatch factors scale the plant (`true_arm`).
+
     Per-joint settings left at None (controller kp, kd, torque_limit; friction viscous,
     coulomb; sensors torque_limit) are filled in at construction for this scenario's robot, any
     number of joints; the default robot gets exactly the paper's values (docs/conventions.md).
@@ -484,6 +490,7 @@ class Scenario:
     dt: float = 0.001
     seed: int = 0
     robot: RobotConfig = field(default_factory=RobotConfig)
+    plant: RobotConfig | None = None
     world: WorldConfig = field(default_factory=WorldConfig)
     friction: FrictionConfig = field(default_factory=FrictionConfig)
     sensors: SensorConfig = field(default_factory=SensorConfig)
@@ -552,6 +559,10 @@ class Scenario:
     def replace(self, **changes: Any) -> Scenario:
         """A copy with top-level fields replaced (`dataclasses.replace`)."""
         return replace(self, **changes)
+
+    def true_arm(self) -> phri.PlanarArm:
+        """The arm the world simulates before its mismatch factors: `plant`, or `robot`."""
+        return (self.plant if self.plant is not None else self.robot).build()
 
     @property
     def ticks(self) -> int:

@@ -267,10 +267,12 @@ class Simulation:
         q0 = np.asarray(s.initial_q if s.initial_q is not None else self._q_d[0], np.float64)
         qd0 = np.asarray(s.initial_qd if s.initial_qd is not None else self._qd_d[0], np.float64)
         self.q0, self.qd0 = q0, qd0
-        inertia = np.diag(np.asarray(self.arm.mass_matrix(q0))).tolist()
+        # The world simulates the true arm (`Scenario.plant`); the controller has the model.
+        true_arm = s.true_arm()
+        inertia = np.diag(np.asarray(true_arm.mass_matrix(q0))).tolist()
         w = s.world
         self.world = World(
-            self.arm,
+            true_arm,
             dt=s.dt,
             substeps=w.substeps,
             iterations=w.iterations,

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from phri import PhriError
 from phri._core import MAX_LINKS
@@ -128,6 +128,29 @@ def _per_joint(path: str, v: ScalarOrVec | None, n: int, check) -> None:
         check(path, v)
 
 
+def _robot(prefix: str, robot: Any) -> int:
+    """Checks an arm's parameters (`RobotConfig`), naming the fields `prefix`.…; returns n."""
+    lengths, masses, com, inertias = robot.parameters()
+    n = len(lengths)
+    if n < 1:
+        raise PhriError(f"{prefix}.lengths: the arm needs at least one link")
+    if n > MAX_LINKS:
+        raise PhriError(f"{prefix}.lengths: at most {MAX_LINKS} links, got {n}")
+    for name, vals in (("masses", masses), ("com", com), ("inertias", inertias)):
+        if len(vals) != n:
+            raise PhriError(
+                f"{prefix}.{name}: must have {n} entries (one per link), got {len(vals)}"
+            )
+    for i in range(n):
+        _positive(f"{prefix}.lengths[{i}]", lengths[i])
+        _positive(f"{prefix}.masses[{i}]", masses[i])
+        _positive(f"{prefix}.inertias[{i}]", inertias[i])
+        if not (math.isfinite(com[i]) and 0.0 <= com[i] <= lengths[i]):
+            raise PhriError(f"{prefix}.com[{i}]: must be in [0, {lengths[i]}], got {com[i]}")
+    _finite(f"{prefix}.gravity", robot.gravity)
+    return n
+
+
 def validate(s: Scenario) -> None:
     """Checks every field of `s`; raises `phri.PhriError` naming the first bad one."""
     _positive("dt", s.dt)
@@ -145,22 +168,16 @@ def validate(s: Scenario) -> None:
         )
     if not 0 <= s.seed < 2**63:
         raise PhriError(f"seed: must be in [0, 2**63), got {s.seed}")
-    lengths, masses, com, inertias = s.robot.parameters()
-    n = len(lengths)
-    if n < 1:
-        raise PhriError("robot.lengths: the arm needs at least one link")
-    if n > MAX_LINKS:
-        raise PhriError(f"robot.lengths: at most {MAX_LINKS} links, got {n}")
-    for name, vals in (("robot.masses", masses), ("robot.com", com), ("robot.inertias", inertias)):
-        if len(vals) != n:
-            raise PhriError(f"{name}: must have {n} entries (one per link), got {len(vals)}")
-    for i in range(n):
-        _positive(f"robot.lengths[{i}]", lengths[i])
-        _positive(f"robot.masses[{i}]", masses[i])
-        _positive(f"robot.inertias[{i}]", inertias[i])
-        if not (math.isfinite(com[i]) and 0.0 <= com[i] <= lengths[i]):
-            raise PhriError(f"robot.com[{i}]: must be in [0, {lengths[i]}], got {com[i]}")
-    _finite("robot.gravity", s.robot.gravity)
+    n = _robot("robot", s.robot)
+    if s.plant is not None:
+        if _robot("plant", s.plant) != n:
+            raise PhriError(
+                f"plant.lengths: the simulated arm must have the model's {n} links, got "
+                f"{len(s.plant.parameters()[0])}"
+            )
+        if s.plant.rotor_inertia is not None or s.plant.gear_ratio is not None:
+            raise PhriError("plant.rotor_inertia: the pymunk world simulates the links only")
+    lengths, _, com, _ = (s.plant or s.robot).parameters()
 
     w = s.world
     if not 1 <= w.substeps <= MAX_SUBSTEPS:
