@@ -4,6 +4,7 @@
     phri sweep --n N --out FILE.db [--workers W | --scheduler tcp://HOST:8786] [--resume]
     phri sweep --preset endurance --out FILE.db [--hours H] [--chunk S] [--sensors ...]
     phri sweep --summarize FILE.db [--report DIR]
+    phri sweep --migrate FILE.db
     phri sweep export FILE.db --to runs.csv|runs.parquet
 
 Every option's range is checked while parsing; bad input is one line on stderr naming the
@@ -98,6 +99,7 @@ examples:
   phri sweep --n 1000 --out sweep.db --resume                      # after Ctrl-C
   phri sweep --n 200 --out s.db --scheduler tcp://10.0.0.5:8786    # on a Dask cluster
   phri sweep --summarize sweep.db --report sweep-report            # report of a finished file
+  phri sweep --migrate old.db                                      # an older file, upgraded
   phri sweep --preset endurance --out fa.db --sensors paper --friction lugre   # 50 h, one setting
   phri sweep export sweep.db --to runs.parquet                     # for pandas / polars
 """
@@ -353,6 +355,12 @@ def register(subparsers: Any) -> None:
         help="only summarize an existing sweep database (no runs)",
     )
     sp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sp.add_argument(
+        "--migrate",
+        type=_db_path,
+        metavar="FILE.db",
+        help="upgrade a sweep database of an older schema in place (no runs)",
+    )
     sp.add_argument(
         "--preset",
         choices=("endurance",),
@@ -651,6 +659,10 @@ def _sweep(args: argparse.Namespace) -> int:
 
     if args.report:
         probe_writable(args.report, "--report")
+    if args.migrate:
+        rows = sw.migrate(args.migrate)
+        print(f"phri sweep: {args.migrate} is of the current schema ({rows} rows)")
+        return 0
     if args.summarize:
         summary = sw.summarize(args.summarize)
         print(report.format_summary(summary))
