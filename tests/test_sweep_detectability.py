@@ -113,7 +113,7 @@ def test_an_old_database_is_refused_then_migrated_keeping_every_value(quick_db, 
     path, _ = quick_db
     old = tmp_path / "old.db"
     _downgrade_to_v2(path, old)
-    with pytest.raises(PhriError, match="schema version 2.*--migrate"):
+    with pytest.raises(PhriError, match=r"schema version 2.*--migrate"):
         sw.summarize(old)
     assert main(["sweep", "--summarize", str(old)]) == 2
     assert main(["sweep", "--migrate", str(old)]) == 0
