@@ -200,6 +200,8 @@ OPTIONS = {
         "--n": 1,
         "--workers": 1,
         "--seed": 1,
+        "--hours": 1,
+        "--chunk": 1,
         "--contact-threshold": 2,
         "--velocity-gain": 2,
         "--bias-window": 1,

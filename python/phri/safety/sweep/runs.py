@@ -149,7 +149,9 @@ def _simulate(spec: SweepSpec, s: dict[str, Any], thr: Sequence[float]) -> tuple
             omega=traj.omega or (),
         )
         sc = sc.replace(
-            initial_q=tuple(reference[0][0].tolist()), initial_qd=tuple(reference[1][0].tolist())
+            name=f"free_motion varied (run seed {s['run_seed']}; the log's q_d is the motion)",
+            initial_q=tuple(reference[0][0].tolist()),
+            initial_qd=tuple(reference[1][0].tolist()),
         )
     sc = sc.replace(
         world=replace(sc.world, **world),
