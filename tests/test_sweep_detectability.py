@@ -50,8 +50,11 @@ def test_each_row_is_classified_from_its_own_log(quick_db) -> None:
         touch = (np.asarray(log.contact_link) >= 0) & (
             np.asarray(log.contact_normal_force) > CONTACT_FORCE_N
         )
-        ratio = np.max(np.abs(np.asarray(log.contact_tau))[touch] / thr, axis=1)
-        assert r["torque_ratio"] == pytest.approx(float(ratio.max()), rel=1e-12)
+        # the 10 ms causal mean of the true torque, off-contact ticks as 0, tick by tick
+        tau = np.where(touch[:, None], np.asarray(log.contact_tau), 0.0)
+        mean = np.array([tau[max(k - 9, 0) : k + 1].sum(axis=0) / 10 for k in range(len(tau))])
+        ratio = np.max(np.abs(mean) / thr, axis=1)
+        assert r["torque_ratio"] == pytest.approx(float(ratio.max()), rel=1e-9)
         want = "detectable" if ratio.max() > 2 else "marginal" if ratio.max() > 1 else "below"
         assert r["detectability"] == want
         if r["through_noise"]:
@@ -59,8 +62,7 @@ def test_each_row_is_classified_from_its_own_log(quick_db) -> None:
         if r["detected"] and r["detection_delay_ms"] >= 0:
             k0 = int(np.argmax(touch))
             k_det = k0 + round(r["detection_delay_ms"] / 1e3 / float(log.meta["dt"]))
-            upto = np.max(np.abs(np.asarray(log.contact_tau))[k0 : k_det + 1] / thr, axis=1)
-            assert r["through_noise"] == bool(np.max(upto * touch[k0 : k_det + 1]) <= 1.0)
+            assert r["through_noise"] == bool(ratio[k0 : k_det + 1].max() <= 1.0)
 
 
 def test_summary_counts_per_class_and_leaves_noise_out(quick_db) -> None:

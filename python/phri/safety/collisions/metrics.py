@@ -18,6 +18,7 @@ if TYPE_CHECKING:  # phri.sim imports pymunk: only when a run is made
 __all__ = [
     "CONTACT_FORCE_N",
     "DETECTABILITY",
+    "DETECTABILITY_WINDOW_S",
     "DETECTABLE_FACTOR",
     "REIMPACT_FORCE_N",
     "REIMPACT_GAP_S",
@@ -39,6 +40,10 @@ REIMPACT_FORCE_N = 5.0
 #: A contact is "detectable" when its true joint torque J^T F exceeds this many times the
 #: detection threshold on some joint, "marginal" above 1× (and at most this), "below" else.
 DETECTABLE_FACTOR = 2.0
+#: The true torque is judged over its causal moving mean over this long (s): the residuals
+#: filter it (the momentum observer's time constant 1/K_I is 5 ms at the default gain), so an
+#: impact spike of a tick or two is no torque a residual can show.
+DETECTABILITY_WINDOW_S = 0.01
 #: The detectability classes of a contact (`detectability`), strongest first.
 DETECTABILITY = ("detectable", "marginal", "below")
 #: From this long after the first contact (s) the quasi-static limit applies to what follows
@@ -120,6 +125,17 @@ def detectability(ratio: float) -> str:
     return "marginal" if ratio > 1.0 else "below"
 
 
+def _torque_ratio(tau: np.ndarray, contact: np.ndarray, thr: np.ndarray, window: int) -> np.ndarray:
+    """Per tick, max_i |mean of τ_i over the last `window` ticks| / thr_i, τ the true contact
+    torque (N·m, 0 off contact)."""
+    t = np.where(contact[:, None], np.asarray(tau, dtype=np.float64), 0.0)
+    w = max(int(window), 1)
+    c = np.cumsum(np.vstack([np.zeros((1, t.shape[1])), t]), axis=0)
+    lo = np.maximum(np.arange(1, t.shape[0] + 1) - w, 0)
+    mean = (c[1:] - c[lo]) / w
+    return np.max(np.abs(mean) / thr[None, :], axis=1)
+
+
 def _threshold(log: Log, n: int) -> np.ndarray | None:
     """The detection threshold of a run (N·m, per joint), from its scenario; None if unset."""
     thr = _scenario(log).controller.threshold
@@ -182,9 +198,10 @@ def collision_metrics(
     - ``contact_flag_delay_ms``: from k0 to the controller's `contact` flag (its lower,
       flag-only level when one is set, else the detection itself);
     - ``torque_ratio``: the largest |J^T F|_i / threshold_i of the true contact torque
-      (``contact_tau``) over the contact, against the run's detection thresholds (or
-      `threshold`, N·m per joint); ``detectability`` its class (`detectability`: "detectable"
-      above `DETECTABLE_FACTOR` × the threshold on some joint, "marginal" above 1×, "below");
+      (``contact_tau``, its causal mean over `DETECTABILITY_WINDOW_S`) over the run, against
+      the run's detection thresholds (or `threshold`, N·m per joint); ``detectability`` its
+      class (`detectability`: "detectable" above `DETECTABLE_FACTOR` × the threshold on
+      some joint, "marginal" above 1×, "below");
       ``through_noise``: detected although the true torque stayed below the threshold on
       every joint from k0 to the detection (the residual's noise crossed it, not the contact:
       its estimates are no measure of the estimator);
@@ -284,8 +301,7 @@ def collision_metrics(
             else _threshold(log, int(arm.n))
         )
         if thr is not None:
-            tau = np.abs(np.asarray(log.contact_tau, dtype=np.float64)) / thr[None, :]
-            ratio = np.where(contact[:, None], tau, 0.0).max(axis=1)
+            ratio = _torque_ratio(log.contact_tau, contact, thr, round(DETECTABILITY_WINDOW_S / dt))
             # (a detection in the guard before k0 came before the contact: noise too)
             upto = ratio[k0 : max(k_det, k0) + 1]
             out.update(
