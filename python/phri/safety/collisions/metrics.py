@@ -202,9 +202,9 @@ def collision_metrics(
       the run's detection thresholds (or `threshold`, N·m per joint); ``detectability`` its
       class (`detectability`: "detectable" above `DETECTABLE_FACTOR` × the threshold on
       some joint, "marginal" above 1×, "below");
-      ``through_noise``: detected although the true torque stayed below the threshold on
-      every joint from k0 to the detection (the residual's noise crossed it, not the contact:
-      its estimates are no measure of the estimator);
+      ``through_noise``: detected although the true torque (tick by tick) stayed below the
+      threshold on every joint from k0 to the detection (the residual's noise crossed it,
+      not the contact: its estimates are no measure of the estimator);
     - ``iso_*``: `phri.safety.LimitTable.judge` against `region` (``clamped``: quasi-static
       limit throughout).
     """
@@ -302,8 +302,10 @@ def collision_metrics(
         )
         if thr is not None:
             ratio = _torque_ratio(log.contact_tau, contact, thr, round(DETECTABILITY_WINDOW_S / dt))
-            # (a detection in the guard before k0 came before the contact: noise too)
-            upto = ratio[k0 : max(k_det, k0) + 1]
+            # through noise: before the detection the raw torque never reached the threshold
+            # (the mean lags a step; a detection in the guard before k0 is noise too)
+            raw = _torque_ratio(log.contact_tau, contact, thr, 1)
+            upto = raw[k0 : max(k_det, k0) + 1]
             out.update(
                 torque_ratio=float(ratio.max()),
                 detectability=detectability(float(ratio.max())),
