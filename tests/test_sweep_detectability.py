@@ -63,7 +63,9 @@ def test_each_row_is_classified_from_its_own_log(quick_db) -> None:
             k0 = int(np.argmax(touch))
             k_det = k0 + round(r["detection_delay_ms"] / 1e3 / float(log.meta["dt"]))
             raw = np.max(np.abs(tau[k0 : k_det + 1]) / thr, axis=1)
-            assert r["through_noise"] == bool(raw.max() <= 1.0)
+            assert r["through_noise"] == bool(raw.max() <= 1.0 or ratio.max() <= 1.0)
+        if r["detected"] and r["detectability"] == "below":
+            assert r["through_noise"]
 
 
 def test_summary_counts_per_class_and_leaves_noise_out(quick_db) -> None:

@@ -202,9 +202,10 @@ def collision_metrics(
       the run's detection thresholds (or `threshold`, N·m per joint); ``detectability`` its
       class (`detectability`: "detectable" above `DETECTABLE_FACTOR` × the threshold on
       some joint, "marginal" above 1×, "below");
-      ``through_noise``: detected although the true torque (tick by tick) stayed below the
-      threshold on every joint from k0 to the detection (the residual's noise crossed it,
-      not the contact: its estimates are no measure of the estimator);
+      ``through_noise``: detected although the contact is "below", or although its true
+      torque (tick by tick) stayed below the threshold on every joint from k0 to the
+      detection (the residual's noise crossed it, not the contact: its estimates are no
+      measure of the estimator);
     - ``iso_*``: `phri.safety.LimitTable.judge` against `region` (``clamped``: quasi-static
       limit throughout).
     """
@@ -309,7 +310,7 @@ def collision_metrics(
             out.update(
                 torque_ratio=float(ratio.max()),
                 detectability=detectability(float(ratio.max())),
-                through_noise=bool(k_det >= 0 and upto.max() <= 1.0),
+                through_noise=bool(k_det >= 0 and min(upto.max(), ratio.max()) <= 1.0),
             )
         else:
             out.update(torque_ratio=nan, detectability="", through_noise=False)
