@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from phri import PhriError
 from phri._core import MAX_LINKS
@@ -130,6 +130,38 @@ def _per_joint(path: str, v: ScalarOrVec | None, n: int, check) -> None:
         check(path, v)
 
 
+def _robot(prefix: str, robot: Any) -> int:
+    """Checks an arm's parameters (`RobotConfig`), naming the fields `prefix`.…; returns n."""
+    lengths, masses, com, inertias = robot.parameters()
+    n = len(lengths)
+    if n < 1:
+        raise PhriError(
+            f"{prefix}.lengths: the arm needs at least one link", field=f"{prefix}.lengths"
+        )
+    if n > MAX_LINKS:
+        raise PhriError(
+            f"{prefix}.lengths: at most {MAX_LINKS} links, got {n}", field=f"{prefix}.lengths"
+        )
+    for name, vals in (("masses", masses), ("com", com), ("inertias", inertias)):
+        if len(vals) != n:
+            raise PhriError(
+                f"{prefix}.{name}: must have {n} entries (one per link), got {len(vals)}",
+                field=f"{prefix}.{name}",
+            )
+    for i in range(n):
+        _positive(f"{prefix}.lengths[{i}]", lengths[i])
+        _positive(f"{prefix}.masses[{i}]", masses[i])
+        _positive(f"{prefix}.inertias[{i}]", inertias[i])
+        if not (math.isfinite(com[i]) and 0.0 <= com[i] <= lengths[i]):
+            raise PhriError(
+                f"{prefix}.com[{i}]: must be in [0, {lengths[i]}], got {com[i]}",
+                field=f"{prefix}.com",
+                index=i,
+            )
+    _finite(f"{prefix}.gravity", robot.gravity)
+    return n
+
+
 def validate(s: Scenario) -> None:
     """Checks every field of `s`; raises `phri.PhriError` naming the first bad one."""
     _positive("dt", s.dt)
@@ -151,28 +183,20 @@ def validate(s: Scenario) -> None:
         )
     if not 0 <= s.seed < 2**63:
         raise PhriError(f"seed: must be in [0, 2**63), got {s.seed}", field="seed")
-    lengths, masses, com, inertias = s.robot.parameters()
-    n = len(lengths)
-    if n < 1:
-        raise PhriError("robot.lengths: the arm needs at least one link", field="robot.lengths")
-    if n > MAX_LINKS:
-        raise PhriError(f"robot.lengths: at most {MAX_LINKS} links, got {n}", field="robot.lengths")
-    for name, vals in (("robot.masses", masses), ("robot.com", com), ("robot.inertias", inertias)):
-        if len(vals) != n:
+    n = _robot("robot", s.robot)
+    if s.plant is not None:
+        if _robot("plant", s.plant) != n:
             raise PhriError(
-                f"{name}: must have {n} entries (one per link), got {len(vals)}", field=name
+                f"plant.lengths: the simulated arm must have the model's {n} links, got "
+                f"{len(s.plant.parameters()[0])}",
+                field="plant.lengths",
             )
-    for i in range(n):
-        _positive(f"robot.lengths[{i}]", lengths[i])
-        _positive(f"robot.masses[{i}]", masses[i])
-        _positive(f"robot.inertias[{i}]", inertias[i])
-        if not (math.isfinite(com[i]) and 0.0 <= com[i] <= lengths[i]):
+        if s.plant.rotor_inertia is not None or s.plant.gear_ratio is not None:
             raise PhriError(
-                f"robot.com[{i}]: must be in [0, {lengths[i]}], got {com[i]}",
-                field="robot.com",
-                index=i,
+                "plant.rotor_inertia: the pymunk world simulates the links only",
+                field="plant.rotor_inertia",
             )
-    _finite("robot.gravity", s.robot.gravity)
+    lengths, _, com, _ = (s.plant or s.robot).parameters()
 
     w = s.world
     if not 1 <= w.substeps <= MAX_SUBSTEPS:
