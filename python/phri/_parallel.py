@@ -22,7 +22,7 @@ from typing import Any
 
 from phri import PhriError
 
-__all__ = ["JobPool", "check_workers", "default_workers"]
+__all__ = ["JobPool", "check_workers", "default_workers", "worker_init"]
 
 #: Jobs of a phase are few and large: more workers than cores only adds memory.
 MAX_DEFAULT_WORKERS = 2
@@ -53,7 +53,10 @@ def _exit_with_parent() -> None:
     threading.Thread(target=watch, name="phri-parent-watch", daemon=True).start()
 
 
-def _worker_init() -> None:
+def worker_init() -> None:
+    """A local worker's set-up: Ctrl-C goes to the whole process group, so the parent handles
+    it (and keeps what has finished) while the worker ignores it; the worker exits when its
+    parent dies (a parent killed with ``kill -9`` cannot shut its pool down)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _exit_with_parent()
 
@@ -78,7 +81,7 @@ class JobPool:
             if method == "forkserver":
                 ctx.set_forkserver_preload(list(preload))
             self._executor = cf.ProcessPoolExecutor(
-                max_workers=workers, mp_context=ctx, initializer=_worker_init
+                max_workers=workers, mp_context=ctx, initializer=worker_init
             )
 
     def submit(self, job: Callable[[], Any]) -> Callable[[], Any]:

@@ -18,8 +18,6 @@ import contextlib
 import dataclasses
 import multiprocessing
 import os
-import signal
-import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field, replace
@@ -27,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from phri import PhriError
+from phri._parallel import worker_init
 
 from .calibration import _bar, calibrate
 from .runs import run_index
@@ -61,28 +60,6 @@ class SweepResult:
     thresholds: dict[str, list[float]] = field(default_factory=dict)
 
 
-def _exit_with_parent() -> None:
-    """Waits (in a daemon thread) for the parent process to end, then ends this worker: a sweep
-    killed with ``kill -9`` cannot shut its pool down, and its workers would run on, orphaned."""
-    parent = multiprocessing.parent_process()
-    if parent is None:  # pragma: no cover - not a multiprocessing child
-        return
-    from multiprocessing.connection import wait
-
-    def watch() -> None:
-        wait([parent.sentinel])
-        os._exit(1)
-
-    threading.Thread(target=watch, name="phri-parent-watch", daemon=True).start()
-
-
-def _worker_init() -> None:
-    # Ctrl-C goes to the whole process group: the parent handles it and keeps every finished
-    # row; workers finish or drop their current run quietly.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _exit_with_parent()
-
-
 def _local_rows(
     indices: Iterable[int],
     args: tuple,
@@ -98,7 +75,7 @@ def _local_rows(
     while True:
         todo = _chain(retry, source)  # what a dead pool left in `retry` comes first
         inflight: dict[cf.Future, int] = {}
-        ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+        ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=worker_init)
         try:
             for i in todo:
                 inflight[ex.submit(run_index, i, *args)] = i
