@@ -246,6 +246,13 @@ class PlanarArm:
     ) -> tuple[type[PlanarArm], tuple[list[float], list[float], list[float], list[float], float]]:
         """Pickling: rebuilt from (lengths, masses, com, inertias, gravity)."""
 
+    def __copy__(self) -> PlanarArm:
+        """`copy.copy`: an arm is immutable, so the copy is the object itself."""
+
+    def __deepcopy__(self, memo: Any) -> PlanarArm:
+        """`copy.deepcopy`: an arm is immutable and holds no Python objects, so the copy is the
+        object itself."""
+
 # ---------------------------------------------------------------------------------------------
 # The exact-model plant
 # ---------------------------------------------------------------------------------------------
@@ -313,6 +320,22 @@ class Plant:
     def external_torque(self) -> _FloatArray:
         """Joint torque J[:2]ᵀ F of the external force at the start of the last step, shape
         (n,), N·m (zeros after a step without force and after ``set_state``)."""
+
+    def __reduce__(self) -> tuple[Any, tuple[bytes]]:
+        """Pickling: the whole plant (model, state, clock, external force, integrator scratch) as
+        a snapshot, restored bit for bit: the copy continues exactly as the original would."""
+
+    @classmethod
+    def _from_state(cls, state: bytes) -> Plant:
+        """The plant of a snapshot written by `__reduce__` (a `PhriError` naming `state` for
+        anything else)."""
+
+    def __copy__(self) -> Plant:
+        """An independent copy of the whole plant (nothing is shared)."""
+
+    def __deepcopy__(self, memo: Any) -> Plant:
+        """An independent copy of the whole plant (the same as `__copy__`: it holds no Python
+        objects)."""
 
 # ---------------------------------------------------------------------------------------------
 # Residuals (docs/residuals.md): estimates of tau_ext
@@ -928,6 +951,22 @@ class Controller:
     def steps(self) -> int:
         """Steps since reset."""
 
+    def __reduce__(self) -> tuple[Any, tuple[bytes]]:
+        """Pickling: the whole controller (configuration, model, every stage's state and scratch)
+        as a snapshot, restored bit for bit: the copy continues exactly as the original would."""
+
+    @classmethod
+    def _from_state(cls, state: bytes) -> Controller:
+        """The controller of a snapshot written by `__reduce__` (a `PhriError` naming `state` for
+        anything else)."""
+
+    def __copy__(self) -> Controller:
+        """An independent copy of the whole controller (nothing is shared)."""
+
+    def __deepcopy__(self, memo: Any) -> Controller:
+        """An independent copy of the whole controller (the same as `__copy__`: it holds no Python
+        objects)."""
+
 def simulate(
     controller: Controller,
     plant: Plant,
@@ -1022,6 +1061,13 @@ class JointFriction:
 
     def __reduce__(self) -> tuple[Any, tuple[()]]:
         """Pickling: rebuilt from its parameters."""
+
+    def __copy__(self) -> JointFriction:
+        """`copy.copy`: a friction model is immutable, so the copy is the object itself."""
+
+    def __deepcopy__(self, memo: Any) -> JointFriction:
+        """`copy.deepcopy`: a friction model is immutable and holds no Python objects, so the
+        copy is the object itself."""
 
 @final
 class Identification:

@@ -22,6 +22,7 @@ use crate::model::dim::{Dim, Dynamic};
 
 /// Detector settings, validated.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct DetectorConfig {
     /// Per-joint thresholds (N·m), > 0.
     pub threshold: Vec<f64>,
@@ -136,6 +137,7 @@ impl DetectorConfig {
 
 /// The detector's state machine. Allocation-free.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct CollisionDetector {
     cfg: DetectorConfig,
     dt: f64,

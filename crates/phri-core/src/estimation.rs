@@ -37,6 +37,7 @@ const SINGULAR_EIG_RATIO: f64 = 1e-10;
 
 /// Why an estimate is (not) valid.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum EstimateStatus {
     /// Force and point estimated.
     Ok,
@@ -94,6 +95,7 @@ impl EstimateStatus {
 
 /// One step's estimate. Every number is finite.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ContactEstimate {
     /// The link the estimate is for.
     pub link: Option<usize>,
@@ -136,6 +138,7 @@ impl ContactEstimate {
 
 /// Direct or adaptive contact-point estimation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum EstimatorMethod {
     Direct,
     Adaptive,
@@ -157,6 +160,7 @@ impl EstimatorMethod {
 
 /// The update law of the adaptive point (`docs/contact-estimation.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum AdaptiveLaw {
     /// The paper's eq. 23: `d̂ += dt k_a mu_z / F_y`.
     #[default]
@@ -190,6 +194,7 @@ impl AdaptiveLaw {
 
 /// Estimator settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct EstimatorConfig {
     pub method: EstimatorMethod,
     /// The adaptive point's update law (the paper's ratio by default).
@@ -252,6 +257,7 @@ impl EstimatorConfig {
 /// The estimator's state (the adaptive point; nothing per joint) and its arithmetic over any
 /// [`Model`]. Allocation-free.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct ContactState {
     cfg: EstimatorConfig,
     d_hat: f64,
@@ -538,6 +544,7 @@ fn cholesky3_solve(a: &Matrix3<f64>, b: [f64; 3]) -> Option<[f64; 3]> {
 /// Contact force and point from a residual, with its own model (a stand-alone estimator; the
 /// controller runs the same code on the kinematics of its tick). Allocation-free.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ContactEstimator {
     arm: PlanarArm,
     ws: Workspace,

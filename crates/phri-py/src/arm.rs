@@ -409,4 +409,16 @@ impl PyPlanarArm {
             .into_any();
         Ok((slf.get_type().into_any(), args))
     }
+
+    /// `copy.copy`: an arm is immutable, so the copy is the object itself.
+    fn __copy__(slf: &Bound<'_, Self>) -> Py<Self> {
+        slf.clone().unbind()
+    }
+
+    /// `copy.deepcopy`: an arm is immutable and holds no Python objects, so the copy is the
+    /// object itself.
+    fn __deepcopy__(slf: &Bound<'_, Self>, memo: &Bound<'_, PyAny>) -> Py<Self> {
+        let _ = memo;
+        slf.clone().unbind()
+    }
 }

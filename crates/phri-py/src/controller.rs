@@ -705,6 +705,57 @@ impl PyController {
         let this = lock(slf)?;
         Ok(this.inner.steps())
     }
+
+    /// Pickling: the whole controller (configuration, model, every stage's state and scratch)
+    /// as a snapshot, restored bit for bit: the copy continues exactly as the original would.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, pyo3::types::PyBytes>,))> {
+        let blob = {
+            let this = lock(slf)?;
+            crate::state::encode(crate::state::Kind::Controller, &this.inner).py()?
+        };
+        let from_state = slf.get_type().getattr("_from_state")?;
+        Ok((from_state, (pyo3::types::PyBytes::new(slf.py(), &blob),)))
+    }
+
+    /// The controller of a snapshot written by `__reduce__` (a `PhriError` naming `state` for
+    /// anything else).
+    #[classmethod]
+    fn _from_state(_cls: &Bound<'_, pyo3::types::PyType>, state: &[u8]) -> PyResult<Self> {
+        let inner = crate::state::decode(crate::state::Kind::Controller, state).py()?;
+        Ok(Self::from_core(inner))
+    }
+
+    /// An independent copy of the whole controller (nothing is shared).
+    fn __copy__(slf: &Bound<'_, Self>) -> PyResult<Self> {
+        let this = lock(slf)?;
+        Ok(Self::from_core(this.inner.clone()))
+    }
+
+    /// An independent copy of the whole controller (the same as `__copy__`: it holds no Python
+    /// objects).
+    fn __deepcopy__(slf: &Bound<'_, Self>, memo: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let _ = memo;
+        Self::__copy__(slf)
+    }
+}
+
+impl PyController {
+    /// A Python controller around `inner`, with fresh argument buffers.
+    fn from_core(inner: Controller) -> Self {
+        let n = inner.arm().n();
+        Self {
+            state: Exclusive::new(ControllerState {
+                inner,
+                q: vec![0.0; n],
+                qd: vec![0.0; n],
+                extra: vec![0.0; n],
+                row: Vec::with_capacity(phri_world::controller_width(n)),
+                forces: Vec::new(),
+            }),
+        }
+    }
 }
 
 fn residual_name(kind: ResidualKind) -> &'static str {

@@ -220,4 +220,16 @@ impl PyJointFriction {
             .call((slf.get_type(),), Some(&kw))?;
         Ok((partial, ()))
     }
+
+    /// `copy.copy`: a friction model is immutable, so the copy is the object itself.
+    fn __copy__(slf: &Bound<'_, Self>) -> Py<Self> {
+        slf.clone().unbind()
+    }
+
+    /// `copy.deepcopy`: a friction model is immutable and holds no Python objects, so the
+    /// copy is the object itself.
+    fn __deepcopy__(slf: &Bound<'_, Self>, memo: &Bound<'_, PyAny>) -> Py<Self> {
+        let _ = memo;
+        slf.clone().unbind()
+    }
 }

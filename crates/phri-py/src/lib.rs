@@ -18,6 +18,7 @@ mod identify;
 mod observer;
 mod plant;
 mod replay;
+mod state;
 mod world;
 
 use pyo3::prelude::*;

@@ -212,4 +212,45 @@ impl PyPlant {
         let this = borrow(slf, "Plant")?;
         Ok(vec_out(py, this.inner.external_torque()))
     }
+
+    /// Pickling: the whole plant (model, state, clock, external force, integrator scratch) as
+    /// a snapshot, restored bit for bit: the copy continues exactly as the original would.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, pyo3::types::PyBytes>,))> {
+        let blob = {
+            let this = borrow(slf, "Plant")?;
+            crate::state::encode(crate::state::Kind::Plant, &this.inner).py()?
+        };
+        let from_state = slf.get_type().getattr("_from_state")?;
+        Ok((from_state, (pyo3::types::PyBytes::new(slf.py(), &blob),)))
+    }
+
+    /// The plant of a snapshot written by `__reduce__` (a `PhriError` naming `state` for
+    /// anything else).
+    #[classmethod]
+    fn _from_state(_cls: &Bound<'_, pyo3::types::PyType>, state: &[u8]) -> PyResult<Self> {
+        let inner: Plant = crate::state::decode(crate::state::Kind::Plant, state).py()?;
+        let n = inner.arm().n();
+        Ok(Self {
+            inner,
+            tau: vec![0.0; n],
+        })
+    }
+
+    /// An independent copy of the whole plant (nothing is shared).
+    fn __copy__(slf: &Bound<'_, Self>) -> PyResult<Self> {
+        let this = borrow(slf, "Plant")?;
+        Ok(Self {
+            inner: this.inner.clone(),
+            tau: this.tau.clone(),
+        })
+    }
+
+    /// An independent copy of the whole plant (the same as `__copy__`: it holds no Python
+    /// objects).
+    fn __deepcopy__(slf: &Bound<'_, Self>, memo: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let _ = memo;
+        Self::__copy__(slf)
+    }
 }

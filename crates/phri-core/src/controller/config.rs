@@ -10,6 +10,7 @@ use crate::model::friction::JointFriction;
 
 /// Which residual drives detection, estimation and the reaction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum ResidualKind {
     /// The momentum observer (`docs/residuals.md`): valid under any controller.
     Momentum,
@@ -34,6 +35,7 @@ impl ResidualKind {
 
 /// What the controller does while a collision is detected.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Reaction {
     /// Keep tracking q_d.
     None,
@@ -56,6 +58,7 @@ pub enum Reaction {
 
 /// A reference the controller generates itself, sampled at its own clock (t = steps · dt).
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Trajectory {
     /// The reference last given to `set_reference`.
     Fixed,
@@ -72,6 +75,7 @@ pub enum Trajectory {
 /// (validated, defaults filled in) or start from
 /// [`ControllerConfig::paper`].
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ControllerConfig {
     /// Control period (s).
     pub dt: f64,

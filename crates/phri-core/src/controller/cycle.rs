@@ -18,6 +18,13 @@ use crate::residuals::{Momentum, ObserverOptions};
 
 /// The controller's state for one model: each stage owns its own.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(
+        bound = "<M::Dim as Dim>::Vector: crate::model::Persist, DetectionGate<M::Dim>: crate::model::Persist, M: crate::model::Persist, ReactionStage<M::Dim>: crate::model::Persist, Reference<M::Dim>: crate::model::Persist, Residuals<M::Dim>: crate::model::Persist, Saturation<M::Dim>: crate::model::Persist, Terms<M>: crate::model::Persist"
+    )
+)]
 pub(crate) struct ControllerCore<M: Model> {
     pub(crate) model: M,
     dt: f64,

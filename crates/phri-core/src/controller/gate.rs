@@ -30,6 +30,11 @@ use crate::model::dim::Dim;
 
 /// The bias of the residual in use, measured at rest over a window (s) with detection off.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(bound = "D: crate::model::Persist, D::Vector: crate::model::Persist")
+)]
 pub(crate) struct BiasCapture<D: Dim> {
     dim: D,
     window_steps: u64,
@@ -88,6 +93,7 @@ impl<D: Dim> BiasCapture<D> {
 
 /// What the gate decided this tick.
 #[derive(Debug, Clone, Copy)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct Gate {
     /// A collision is in progress.
     pub(crate) active: bool,
@@ -97,6 +103,13 @@ pub(crate) struct Gate {
 
 /// The detector, the bias capture and the re-arming state.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(
+        bound = "BiasCapture<D>: crate::model::Persist, D: crate::model::Persist, D::Vector: crate::model::Persist"
+    )
+)]
 pub(crate) struct DetectionGate<D: Dim> {
     dim: D,
     pub(crate) detector: CollisionDetector,

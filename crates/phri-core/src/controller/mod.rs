@@ -41,11 +41,13 @@ use crate::model::specialise::{each_size, map_size, specialised_enum};
 type ControllerOf<D> = ControllerCore<PlanarModel<D>>;
 specialised_enum! {
     #[derive(Debug, Clone)]
+    #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
     pub(crate) enum SizedController of ControllerOf
 }
 
 /// The controller: configuration, model, state and scratch.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Controller {
     arm: PlanarArm,
     cfg: ControllerConfig,

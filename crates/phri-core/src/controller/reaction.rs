@@ -26,6 +26,8 @@ use crate::model::friction::JointFriction;
 
 /// The reaction with its per-joint parameters.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(bound = "D::Vector: crate::model::Persist"))]
 enum Law<D: Dim> {
     /// Keep tracking q_d.
     None,
@@ -49,6 +51,8 @@ enum Law<D: Dim> {
 
 /// The position held by a stop (rad).
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(bound = "D::Vector: crate::model::Persist"))]
 struct Hold<D: Dim> {
     position: D::Vector,
     set: bool,
@@ -68,6 +72,13 @@ impl<D: Dim> Hold<D> {
 
 /// The control law of the tick and the torque it commands.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(
+        bound = "D: crate::model::Persist, D::Vector: crate::model::Persist, Hold<D>: crate::model::Persist, Law<D>: crate::model::Persist, Setpoint<D>: crate::model::Persist"
+    )
+)]
 pub(crate) struct ReactionStage<D: Dim> {
     dim: D,
     law: Law<D>,

@@ -6,6 +6,8 @@ use crate::model::dim::Dim;
 
 /// A position, velocity and acceleration per joint (rad, rad/s, rad/s²).
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(bound = "D::Vector: crate::model::Persist"))]
 pub(crate) struct Setpoint<D: Dim> {
     pub(crate) q: D::Vector,
     pub(crate) qd: D::Vector,
@@ -40,6 +42,11 @@ impl<D: Dim> Setpoint<D> {
 
 /// The nominal reference stage: owns the trajectory and the sampled `q_d`.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(bound = "D: crate::model::Persist, Setpoint<D>: crate::model::Persist")
+)]
 pub(crate) struct Reference<D: Dim> {
     dim: D,
     trajectory: Trajectory,

@@ -19,6 +19,13 @@ use crate::residuals::{Momentum, error_residual_terms, reaction_estimate_terms};
 
 /// Both residuals (N·m) and the observer's state.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(
+        bound = "D: crate::model::Persist, D::Vector: crate::model::Persist, Momentum<D>: crate::model::Persist"
+    )
+)]
 pub(crate) struct Residuals<D: Dim> {
     dim: D,
     observer: Momentum<D>,

@@ -4,6 +4,11 @@ use crate::model::dim::Dim;
 
 /// Per-joint limits (N·m), or none.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(bound = "D: crate::model::Persist, Option<D::Vector>: crate::model::Persist")
+)]
 pub(crate) struct Saturation<D: Dim> {
     dim: D,
     limit: Option<D::Vector>,

@@ -6,6 +6,11 @@ use crate::model::{Model, Vector};
 
 /// Kinematics and `M q̇`, `C q̇`, `Cᵀ q̇`, `g` at the measured state.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(bound = "M::Workspace: crate::model::Persist, Vector<M>: crate::model::Persist")
+)]
 pub(crate) struct Terms<M: Model> {
     /// The kinematics of q (and the scratch of the model's products).
     pub(crate) ws: M::Workspace,

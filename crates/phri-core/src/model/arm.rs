@@ -23,6 +23,7 @@ type PlanarModelOf<D> = PlanarModel<D>;
 specialised_enum! {
     /// The arm's model, compiled for its number of links.
     #[derive(Debug, Clone, PartialEq)]
+    #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
     pub(crate) enum SizedModel of PlanarModelOf
 }
 
@@ -32,6 +33,7 @@ specialised_enum! {
 /// external spur stage). The motor of joint j ≥ 1 rides on link j − 1, that of joint 0 on the
 /// base.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Drives {
     pub rotor_inertia: Vec<f64>,
     pub gear_ratio: Vec<f64>,
@@ -66,6 +68,7 @@ impl Drives {
 
 /// A planar serial chain of `n` revolute joints (`docs/dynamics.md`). Immutable once built.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PlanarArm {
     lengths: Vec<f64>,
     masses: Vec<f64>,

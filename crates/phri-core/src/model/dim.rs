@@ -49,10 +49,16 @@ pub(crate) trait Dim: Copy + Debug + PartialEq + Send + Sync + 'static {
 
 /// `N` joints, fixed at compile time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct Fixed<const N: usize>;
 
 /// An `N × N` row-major matrix stored inline.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(bound = "[[f64; N]; N]: crate::model::Persist")
+)]
 pub(crate) struct SquareMatrix<const N: usize>([[f64; N]; N]);
 
 impl<const N: usize> AsRef<[f64]> for SquareMatrix<N> {
@@ -103,6 +109,7 @@ impl<const N: usize> Dim for Fixed<N> {
 
 /// Any number of joints, chosen at run time (heap vectors).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct Dynamic(pub(crate) usize);
 
 impl Dim for Dynamic {

@@ -16,6 +16,7 @@ use crate::model::specialise::{each_size, map_size, specialised_enum};
 type PlanarWorkspaceOf<D> = PlanarWorkspace<D>;
 specialised_enum! {
     #[derive(Debug, Clone)]
+    #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
     pub(crate) enum SizedWorkspace of PlanarWorkspaceOf
 }
 
@@ -23,6 +24,7 @@ specialised_enum! {
 /// the kinematics of the last configuration and the scratch of the products. `Default` is an
 /// empty placeholder (no allocation) for moving a workspace out of a struct.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Workspace {
     pub(crate) inner: SizedWorkspace,
 }

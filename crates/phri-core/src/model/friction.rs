@@ -62,6 +62,7 @@ fn per_joint(
 /// Per-joint viscous + Coulomb (+ Stribeck) friction, smoothed through zero velocity (see the
 /// module docs for the formula). Immutable once built; `Clone` is a few small vectors.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct JointFriction {
     viscous: Vec<f64>,
     coulomb: Vec<f64>,

@@ -33,6 +33,13 @@ pub(crate) mod specialise;
 use crate::error::Result;
 use crate::model::dim::Dim;
 
+/// What a field of a generic state type must be for the type to be serialized (the `serde`
+/// feature): every compiled size satisfies it (serde implements arrays of up to 32 values).
+#[cfg(feature = "serde")]
+pub(crate) trait Persist: serde::Serialize + serde::de::DeserializeOwned {}
+#[cfg(feature = "serde")]
+impl<T: serde::Serialize + serde::de::DeserializeOwned> Persist for T {}
+
 /// A vector of one value per joint of the model `M`.
 pub(crate) type Vector<M> = <<M as Model>::Dim as Dim>::Vector;
 

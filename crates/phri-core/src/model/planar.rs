@@ -32,6 +32,11 @@ use crate::model::dim::Dim;
 
 /// The constants of a planar chain of `D` links (SI units).
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(bound = "D: crate::model::Persist, D::Vector: crate::model::Persist")
+)]
 pub(crate) struct PlanarModel<D: Dim> {
     dim: D,
     lengths: D::Vector,
@@ -57,6 +62,13 @@ pub(crate) struct PlanarModel<D: Dim> {
 /// The kinematics of one configuration (cosines and sines of the absolute link angles, joint
 /// origins) and the scratch of the O(n) products.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(
+        bound = "D::Matrix: crate::model::Persist, D::Points: crate::model::Persist, D::Vector: crate::model::Persist"
+    )
+)]
 pub(crate) struct PlanarWorkspace<D: Dim> {
     pub(crate) cos: D::Vector,
     pub(crate) sin: D::Vector,

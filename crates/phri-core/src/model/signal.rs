@@ -5,6 +5,7 @@ use crate::error::{Error, Result};
 
 /// What a logged torque sample means.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum TorqueSignal {
     /// `tau[k]` was applied from `t[k]` to `t[k+1]` (a commanded torque in a digital loop; the
     /// convention of phri's own loop, plant, simulation log and the observer by default).

@@ -20,6 +20,7 @@ pub(crate) mod closed_loop;
 
 /// A force applied at a fixed distance along a link (frames of `docs/conventions.md`).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PointForce {
     /// 0-based link index.
     pub link: usize,
@@ -44,6 +45,7 @@ impl PointForce {
 
 /// How the plant advances one period.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Integrator {
     /// Classical fourth-order Runge–Kutta (default): four dynamics evaluations per period.
     #[default]
@@ -75,6 +77,13 @@ impl Integrator {
 
 /// The plant for one model: state, both workspaces and the stage buffers.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(
+        bound = "M: crate::model::Persist, M::Workspace: crate::model::Persist, Vector<M>: crate::model::Persist, [Vector<M>; 4]: crate::model::Persist"
+    )
+)]
 pub(crate) struct PlantCore<M: Model> {
     model: M,
     dt: f64,
@@ -359,11 +368,13 @@ impl<M: Model> PlantCore<M> {
 type PlantOf<D> = PlantCore<PlanarModel<D>>;
 specialised_enum! {
     #[derive(Debug, Clone)]
+    #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
     pub(crate) enum SizedPlant of PlantOf
 }
 
 /// The exact-model plant. Owns its state and all scratch buffers.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Plant {
     arm: PlanarArm,
     pub(crate) core: SizedPlant,

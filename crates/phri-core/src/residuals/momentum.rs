@@ -28,6 +28,7 @@ use crate::model::signal::TorqueSignal;
 /// What the observer knows beyond the rigid model: how to read the torque and the joint
 /// friction. The default is a held torque and no friction (phri's own loop).
 #[derive(Debug, Clone, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ObserverOptions {
     /// What a torque sample means (`docs/residuals.md`).
     pub torque: TorqueSignal,
@@ -55,6 +56,11 @@ pub(crate) fn check_friction(friction: Option<&JointFriction>, n: usize) -> Resu
 
 /// The integrated state of the observer for `D` joints.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(bound = "D: crate::model::Persist, D::Vector: crate::model::Persist")
+)]
 struct State<D: Dim> {
     dim: D,
     torque: TorqueSignal,
@@ -162,6 +168,13 @@ fn net_beta<'a>(
 /// The observer's state and arithmetic for `D` joints, without kinematics of its own: the
 /// controller feeds it the terms it has already computed for the tick.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(
+        bound = "D: crate::model::Persist, D::Vector: crate::model::Persist, State<D>: crate::model::Persist"
+    )
+)]
 pub(crate) struct Momentum<D: Dim> {
     dim: D,
     dt: f64,
