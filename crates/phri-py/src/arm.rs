@@ -411,13 +411,12 @@ impl PyPlanarArm {
         Ok((slf.get_type().into_any(), args))
     }
 
-    /// `copy.copy`: an arm is immutable, so the copy is the object itself.
+    #[doc = doc!(PlanarArm.__copy__)]
     fn __copy__(slf: &Bound<'_, Self>) -> Py<Self> {
         slf.clone().unbind()
     }
 
-    /// `copy.deepcopy`: an arm is immutable and holds no Python objects, so the copy is the
-    /// object itself.
+    #[doc = doc!(PlanarArm.__deepcopy__)]
     fn __deepcopy__(slf: &Bound<'_, Self>, memo: &Bound<'_, PyAny>) -> Py<Self> {
         let _ = memo;
         slf.clone().unbind()

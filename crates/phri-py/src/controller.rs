@@ -684,8 +684,7 @@ impl PyController {
         Ok(this.inner.steps())
     }
 
-    /// Pickling: the whole controller (configuration, model, every stage's state and scratch)
-    /// as a snapshot, restored bit for bit: the copy continues exactly as the original would.
+    #[doc = doc!(Controller.__reduce__)]
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
     ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, pyo3::types::PyBytes>,))> {
@@ -697,22 +696,20 @@ impl PyController {
         Ok((from_state, (pyo3::types::PyBytes::new(slf.py(), &blob),)))
     }
 
-    /// The controller of a snapshot written by `__reduce__` (a `PhriError` naming `state` for
-    /// anything else).
+    #[doc = doc!(Controller._from_state)]
     #[classmethod]
     fn _from_state(_cls: &Bound<'_, pyo3::types::PyType>, state: &[u8]) -> PyResult<Self> {
         let inner = crate::state::decode(crate::state::Kind::Controller, state).py()?;
         Ok(Self::from_core(inner))
     }
 
-    /// An independent copy of the whole controller (nothing is shared).
+    #[doc = doc!(Controller.__copy__)]
     fn __copy__(slf: &Bound<'_, Self>) -> PyResult<Self> {
         let this = lock(slf)?;
         Ok(Self::from_core(this.inner.clone()))
     }
 
-    /// An independent copy of the whole controller (the same as `__copy__`: it holds no Python
-    /// objects).
+    #[doc = doc!(Controller.__deepcopy__)]
     fn __deepcopy__(slf: &Bound<'_, Self>, memo: &Bound<'_, PyAny>) -> PyResult<Self> {
         let _ = memo;
         Self::__copy__(slf)

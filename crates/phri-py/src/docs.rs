@@ -95,6 +95,13 @@ above ``link`` are zero. q in rad."#
     (PlanarArm . __reduce__) => {
         r#"Pickling: rebuilt from (lengths, masses, com, inertias, gravity)."#
     };
+    (PlanarArm . __copy__) => {
+        r#"`copy.copy`: an arm is immutable, so the copy is the object itself."#
+    };
+    (PlanarArm . __deepcopy__) => {
+        r#"`copy.deepcopy`: an arm is immutable and holds no Python objects, so the copy is the
+object itself."#
+    };
     (Plant) => {
         r#"The exact model integrated by classical RK4 at a fixed period ``dt`` (s): the torque is
 held over each period, and an optional external force (base frame, N) acts at a distance
@@ -136,6 +143,21 @@ Returns ``(q, qd)``, each (T + 1, n) in rad and rad/s, row 0 the state at the st
     (Plant . external_torque) => {
         r#"Joint torque J[:2]ᵀ F of the external force at the start of the last step, shape
 (n,), N·m (zeros after a step without force and after ``set_state``)."#
+    };
+    (Plant . __reduce__) => {
+        r#"Pickling: the whole plant (model, state, clock, external force, integrator scratch) as
+a snapshot, restored bit for bit: the copy continues exactly as the original would."#
+    };
+    (Plant . _from_state) => {
+        r#"The plant of a snapshot written by `__reduce__` (a `PhriError` naming `state` for
+anything else)."#
+    };
+    (Plant . __copy__) => {
+        r#"An independent copy of the whole plant (nothing is shared)."#
+    };
+    (Plant . __deepcopy__) => {
+        r#"An independent copy of the whole plant (the same as `__copy__`: it holds no Python
+objects)."#
     };
     (MomentumObserver) => {
         r#"The momentum observer (docs/residuals.md, trapezoid discretization): r follows tau_ext
@@ -526,6 +548,21 @@ plus, with a reaction filter, the damping force M K_D (q̇_f − q̇_d)."#
     (Controller . steps) => {
         r#"Steps since reset."#
     };
+    (Controller . __reduce__) => {
+        r#"Pickling: the whole controller (configuration, model, every stage's state and scratch)
+as a snapshot, restored bit for bit: the copy continues exactly as the original would."#
+    };
+    (Controller . _from_state) => {
+        r#"The controller of a snapshot written by `__reduce__` (a `PhriError` naming `state` for
+anything else)."#
+    };
+    (Controller . __copy__) => {
+        r#"An independent copy of the whole controller (nothing is shared)."#
+    };
+    (Controller . __deepcopy__) => {
+        r#"An independent copy of the whole controller (the same as `__copy__`: it holds no Python
+objects)."#
+    };
     (simulate) => {
         r#"Runs ``controller`` in closed loop with the exact ``plant`` for ``steps`` ticks (same dt)
 and returns every signal as arrays: time (T,), q, qd, tau, r_momentum, r_error, tau_ext
@@ -576,6 +613,13 @@ values. Immutable; compares equal by parameters; pickles."#
     };
     (JointFriction . __reduce__) => {
         r#"Pickling: rebuilt from its parameters."#
+    };
+    (JointFriction . __copy__) => {
+        r#"`copy.copy`: a friction model is immutable, so the copy is the object itself."#
+    };
+    (JointFriction . __deepcopy__) => {
+        r#"`copy.deepcopy`: a friction model is immutable and holds no Python objects, so the
+copy is the object itself."#
     };
     (Identification) => {
         r#"The result of `identify`. Parameters are dicts in a fixed order: ``diag[a]`` =

@@ -222,13 +222,12 @@ impl PyJointFriction {
         Ok((partial, ()))
     }
 
-    /// `copy.copy`: a friction model is immutable, so the copy is the object itself.
+    #[doc = doc!(JointFriction.__copy__)]
     fn __copy__(slf: &Bound<'_, Self>) -> Py<Self> {
         slf.clone().unbind()
     }
 
-    /// `copy.deepcopy`: a friction model is immutable and holds no Python objects, so the
-    /// copy is the object itself.
+    #[doc = doc!(JointFriction.__deepcopy__)]
     fn __deepcopy__(slf: &Bound<'_, Self>, memo: &Bound<'_, PyAny>) -> Py<Self> {
         let _ = memo;
         slf.clone().unbind()

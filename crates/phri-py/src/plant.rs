@@ -217,8 +217,7 @@ impl PyPlant {
         Ok(vec_out(py, this.inner.external_torque()))
     }
 
-    /// Pickling: the whole plant (model, state, clock, external force, integrator scratch) as
-    /// a snapshot, restored bit for bit: the copy continues exactly as the original would.
+    #[doc = doc!(Plant.__reduce__)]
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
     ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, pyo3::types::PyBytes>,))> {
@@ -230,8 +229,7 @@ impl PyPlant {
         Ok((from_state, (pyo3::types::PyBytes::new(slf.py(), &blob),)))
     }
 
-    /// The plant of a snapshot written by `__reduce__` (a `PhriError` naming `state` for
-    /// anything else).
+    #[doc = doc!(Plant._from_state)]
     #[classmethod]
     fn _from_state(_cls: &Bound<'_, pyo3::types::PyType>, state: &[u8]) -> PyResult<Self> {
         let inner: Plant = crate::state::decode(crate::state::Kind::Plant, state).py()?;
@@ -242,7 +240,7 @@ impl PyPlant {
         })
     }
 
-    /// An independent copy of the whole plant (nothing is shared).
+    #[doc = doc!(Plant.__copy__)]
     fn __copy__(slf: &Bound<'_, Self>) -> PyResult<Self> {
         let this = borrow(slf, "Plant")?;
         Ok(Self {
@@ -251,8 +249,7 @@ impl PyPlant {
         })
     }
 
-    /// An independent copy of the whole plant (the same as `__copy__`: it holds no Python
-    /// objects).
+    #[doc = doc!(Plant.__deepcopy__)]
     fn __deepcopy__(slf: &Bound<'_, Self>, memo: &Bound<'_, PyAny>) -> PyResult<Self> {
         let _ = memo;
         Self::__copy__(slf)
