@@ -271,7 +271,7 @@ class ColumnMap:
         except PhriError as exc:
             if origin == "columns":
                 raise
-            raise PhriError(f"{origin}: {exc}") from None
+            raise exc.restated(f"{origin}: {exc}") from None
 
     @classmethod
     def parse(cls, spec: str) -> ColumnMap:

@@ -310,7 +310,7 @@ def load_profile(path: str | os.PathLike) -> RobotProfile:
                 **{k: (list(v) if v is not None else None) for k, v in values.items()},  # type: ignore[arg-type]
             )
         except (PhriError, ValueError, TypeError) as exc:
-            raise PhriError(f"{src}: friction: {exc}") from None
+            raise PhriError(f"{src}: friction: {exc}", field="friction", file=src) from None
     det = _section(data, "detection", src)
     keys = ("observer_gain", "velocity", "torque", *_DETECTION_VECTORS, "provenance")
     _known(det, keys, f"{src}: detection")

@@ -165,7 +165,7 @@ def robot_from_toml(path: str | os.PathLike) -> PlanarRobot:
         cfg = build(RobotConfig, data["robot"], "robot")
         arm = cfg.build()
     except PhriError as exc:
-        raise PhriError(f"{p}: {exc}") from None
+        raise exc.in_file(p) from None
     except RecursionError:
         raise PhriError(f"{p}: robot: nested too deep") from None
     return PlanarRobot(arm=arm, source=str(p))

@@ -300,7 +300,8 @@ def validate(s: Scenario) -> None:
         try:
             c.friction.build(n)
         except PhriError as exc:
-            raise PhriError(f"controller.friction.{exc}") from None
+            field = "controller.friction" + (f".{exc.arg}" if exc.arg else "")
+            raise exc.restated(f"controller.friction.{exc}", field=field, arg=None) from None
     _optional(_positive, "controller.estimator_gain", c.estimator_gain)
     _optional(_nonneg, "controller.min_force", c.min_force)
     _optional(_nonneg, "controller.initial_distance", c.initial_distance)
