@@ -98,10 +98,11 @@ impl<M: Model> ControllerCore<M> {
         })
     }
 
-    /// The kinematics of the last step's q.
+    /// The torque of the last step, and the kinematics of its q with the scratch of the
+    /// model's products (which the closed loop's plant uses until the next step).
     #[inline(always)]
-    pub(crate) fn kinematics(&self) -> &M::Workspace {
-        &self.terms.ws
+    pub(crate) fn torque_and_kinematics(&mut self) -> (&[f64], &mut M::Workspace) {
+        (self.reaction.tau.as_ref(), &mut self.terms.ws)
     }
     /// The contact estimate of the last step.
     #[inline(always)]
@@ -243,8 +244,12 @@ impl<M: Model> ControllerCore<M> {
         }
 
         // Reaction and saturation.
-        let onset = self.gate.detector.onset_step().unwrap_or(self.steps);
-        let since_onset = self.steps.saturating_sub(onset) as f64 * self.dt;
+        // The time since the onset (s), which only a reflex reads.
+        let (detector, steps, dt) = (&self.gate.detector, self.steps, self.dt);
+        let since_onset = || {
+            let onset = detector.onset_step().unwrap_or(steps);
+            steps.saturating_sub(onset) as f64 * dt
+        };
         self.reaction.command(
             model,
             &mut self.terms,

@@ -212,7 +212,8 @@ impl<D: Dim> ReactionStage<D> {
     }
 
     /// The torque of this tick into `tau`: `residual` is the contact-torque estimate in use,
-    /// `since_onset` the time since the collision was detected (s).
+    /// `since_onset` gives the time since the collision was detected (s; evaluated only by a
+    /// reflex).
     #[inline(always)]
     pub(crate) fn command<M: Model<Dim = D>>(
         &mut self,
@@ -223,7 +224,7 @@ impl<D: Dim> ReactionStage<D> {
         nominal: &Setpoint<D>,
         residual: &[f64],
         active: bool,
-        since_onset: f64,
+        since_onset: impl FnOnce() -> f64,
     ) {
         let n = self.dim.n();
         self.tracked.copy_from(nominal);
@@ -301,7 +302,7 @@ impl<D: Dim> ReactionStage<D> {
                     law_done = true;
                 }
                 Law::Reflex { gain, duration } => {
-                    if active && since_onset < *duration {
+                    if active && since_onset() < *duration {
                         let (g, k, r) =
                             (&terms.g.as_ref()[..n], &gain.as_ref()[..n], &residual[..n]);
                         let tau = &mut self.tau.as_mut()[..n];

@@ -84,7 +84,7 @@ impl PlanarArm {
             for i in 0..n {
                 out[2 * i..2 * i + 2].copy_from_slice(&m.joint_origin(w, i));
             }
-            out[2 * n..].copy_from_slice(&w.tip);
+            out[2 * n..].copy_from_slice(&m.tip(w));
         });
         check_overflow_of_state("the joint positions", out, &[("q", q)], &[])
     }

@@ -66,8 +66,6 @@ pub(crate) trait Model: Clone + std::fmt::Debug + Send + Sync {
         dq: &[f64],
         ws: &mut Self::Workspace,
     );
-    /// Copies the kinematics (not the scratch) of `from` into `to`.
-    fn copy_kinematics(&self, from: &Self::Workspace, to: &mut Self::Workspace);
     /// Base-frame position of joint `joint` (m).
     fn joint_origin(&self, ws: &Self::Workspace, joint: usize) -> [f64; 2];
     /// Unit vector along link `link` in the base frame.

@@ -62,8 +62,9 @@ pub(crate) struct PlanarWorkspace<D: Dim> {
     pub(crate) sin: D::Vector,
     /// Joint origins `o_0 = 0, …, o_{n−1}` (m).
     pub(crate) origins: D::Points,
-    /// The end of the last link (m).
-    pub(crate) tip: [f64; 2],
+    /// For n = 2: `(cos q_1, sin q_1)` of the relative angle, formed once with the absolute
+    /// angles' cosines and sines (every two-link product reads them).
+    rel2: [f64; 2],
     w: D::Vector,
     y1: D::Vector,
     y2: D::Vector,
@@ -87,7 +88,7 @@ impl<D: Dim> PlanarWorkspace<D> {
             cos,
             sin: dim.vector(),
             origins: dim.points(),
-            tip: [0.0; 2],
+            rel2: [1.0, 0.0],
             w: dim.vector(),
             y1: dim.vector(),
             y2: dim.vector(),
@@ -283,12 +284,33 @@ impl<D: Dim> PlanarModel<D> {
         }
     }
 
-    /// For n = 2: `(cos q1, sin q1)` from the absolute angles in `ws`.
+    /// The end of the last link (m): `o_{n−1} + l_{n−1} x_{n−1}`, from the kinematics in `ws`
+    /// (formed where it is asked for, not on every update).
+    pub(crate) fn tip(&self, ws: &PlanarWorkspace<D>) -> [f64; 2] {
+        let last = self.n() - 1;
+        let (o, l) = (ws.origins.as_ref()[last], self.lengths()[last]);
+        [
+            o[0] + l * ws.cos.as_ref()[last],
+            o[1] + l * ws.sin.as_ref()[last],
+        ]
+    }
+
+    /// For n = 2: `(cos q1, sin q1)` from the absolute angles in `ws`, as the kinematics
+    /// update stored them.
     #[inline(always)]
     fn relative_angle2(ws: &PlanarWorkspace<D>) -> (f64, f64) {
-        let (c, s) = (ws.cos.as_ref(), ws.sin.as_ref());
-        let (c0, c1, s0, s1) = (c[0], c[1], s[0], s[1]);
-        (c0 * c1 + s0 * s1, s1 * c0 - c1 * s0)
+        (ws.rel2[0], ws.rel2[1])
+    }
+
+    /// For n = 2, stores `(cos q1, sin q1)` from the absolute angles just written in `ws`
+    /// (`cos(θ1 − θ0)`, `sin(θ1 − θ0)`); nothing for other sizes.
+    #[inline(always)]
+    fn store_relative_angle2(&self, ws: &mut PlanarWorkspace<D>) {
+        if self.n() == 2 {
+            let (c, s) = (ws.cos.as_ref(), ws.sin.as_ref());
+            let (c0, c1, s0, s1) = (c[0], c[1], s[0], s[1]);
+            ws.rel2 = [c0 * c1 + s0 * s1, s1 * c0 - c1 * s0];
+        }
     }
 
     /// Explicit `M(q)` (row-major n×n) by the general O(n²) path.
@@ -389,7 +411,7 @@ impl<D: Dim> PlanarModel<D> {
             x += lengths[a] * c;
             y += lengths[a] * s;
         }
-        ws.tip = [x, y];
+        self.store_relative_angle2(ws);
     }
 
     /// [`Model::mass_times`] for n ≠ 2.
@@ -508,7 +530,7 @@ impl<D: Dim> Model for PlanarModel<D> {
             x += lengths[a] * c;
             y += lengths[a] * s;
         }
-        ws.tip = [x, y];
+        self.store_relative_angle2(ws);
     }
 
     #[inline]
@@ -520,14 +542,6 @@ impl<D: Dim> Model for PlanarModel<D> {
         ws: &mut PlanarWorkspace<D>,
     ) {
         self.update_kinematics_rotated(q, base.cos.as_ref(), base.sin.as_ref(), dq, ws);
-    }
-
-    #[inline(always)]
-    fn copy_kinematics(&self, from: &PlanarWorkspace<D>, to: &mut PlanarWorkspace<D>) {
-        to.cos.as_mut().copy_from_slice(from.cos.as_ref());
-        to.sin.as_mut().copy_from_slice(from.sin.as_ref());
-        to.origins.as_mut().copy_from_slice(from.origins.as_ref());
-        to.tip = from.tip;
     }
 
     #[inline(always)]

@@ -270,13 +270,15 @@ fn run_loop<M: Model>(
         if k % INTERRUPT_CHECK_TICKS == 0 && k > 0 && stop() {
             return Err(Error::Interrupted { completed: k });
         }
-        let t = t0 + k as f64 * dt;
+        // The tick's time, formed where it is read (a window, the log).
+        let t = || t0 + k as f64 * dt;
         // The controller reads the plant's state in place; the plant then integrates the
         // controller's torque (no copies between them).
         ctl.step(plant.q(), plant.qd());
         let force = match contact {
             ContactInput::None => None,
             ContactInput::Window { force, t_on, t_off } => {
+                let t = t();
                 (t >= t_on && t < t_off).then_some(force)
             }
             ContactInput::Table {
@@ -292,7 +294,7 @@ fn run_loop<M: Model>(
         if record {
             // The state the controller saw and what it did (the log of a run that fails below
             // is dropped with the error).
-            log.time.push(t);
+            log.time.push(t());
             log.q.extend_from_slice(plant.q());
             log.qd.extend_from_slice(plant.qd());
             log.tau.extend_from_slice(ctl.torque());
@@ -312,13 +314,10 @@ fn run_loop<M: Model>(
             log.steps += 1;
         }
         // The plant's first stage is at the state the controller has just seen (its
-        // kinematics reused when the two arms have the same links).
+        // kinematics read in place when the two arms have the same links).
+        let (tau, kinematics) = ctl.torque_and_kinematics();
         plant
-            .step_from(
-                ctl.torque(),
-                force.as_ref(),
-                share_kinematics.then(|| ctl.kinematics()),
-            )
+            .step_from(tau, force.as_ref(), share_kinematics.then_some(kinematics))
             .map_err(|e| match e {
                 Error::Overflow {
                     what: crate::plant::STEP_OVERFLOW,

@@ -157,38 +157,49 @@ impl<M: Model> PlantCore<M> {
     }
 
     /// [`PlantCore::step_unchecked`] given, in `start`, the kinematics of the current state
-    /// (which the controller of a closed loop has just evaluated): the first stage, which is
-    /// at that state, then reuses them instead of evaluating them again.
+    /// (which the controller of a closed loop has just evaluated): the step then reads them
+    /// where they are, as the first stage's and the base the later RK4 stages rotate, instead
+    /// of evaluating or copying them. The products use `start`'s scratch; its kinematics are
+    /// left as they were.
     #[inline]
     pub(crate) fn step_from(
         &mut self,
         tau: &[f64],
         force: Option<&PointForce>,
-        start: Option<&M::Workspace>,
+        mut start: Option<&mut M::Workspace>,
     ) -> Result<()> {
         let n = self.model.dim().n();
         let h = self.dt;
         if self.integrator == Integrator::SemiImplicitEuler {
             self.derivative_body(tau, force, 0, start, true)?;
-            let (q, qd) = (&self.q.as_ref()[..n], &self.qd.as_ref()[..n]);
             let kv0 = &self.kv[0].as_ref()[..n];
-            let (q_stage, qd_stage) = (
-                &mut self.q_stage.as_mut()[..n],
-                &mut self.qd_stage.as_mut()[..n],
+            let (q, qd) = (&mut self.q, &mut self.qd);
+            // The next state in local vectors (registers, for a fixed size), written over the
+            // state only once it is known to be finite.
+            let ok = self.model.dim().with_scratch(
+                (&mut self.q_stage, &mut self.qd_stage),
+                #[inline(always)]
+                |q_next, qd_next| {
+                    let (q, qd) = (&mut q.as_mut()[..n], &mut qd.as_mut()[..n]);
+                    let (q_next, qd_next) = (&mut q_next[..n], &mut qd_next[..n]);
+                    let mut ok = true;
+                    for i in 0..n {
+                        let v = qd[i] + h * kv0[i];
+                        let x = q[i] + h * v;
+                        ok &= v.is_finite() & x.is_finite();
+                        qd_next[i] = v;
+                        q_next[i] = x;
+                    }
+                    if ok {
+                        q.copy_from_slice(q_next);
+                        qd.copy_from_slice(qd_next);
+                    }
+                    ok
+                },
             );
-            let mut ok = true;
-            for i in 0..n {
-                let v = qd[i] + h * kv0[i];
-                let x = q[i] + h * v;
-                ok &= v.is_finite() & x.is_finite();
-                qd_stage[i] = v;
-                q_stage[i] = x;
-            }
             if !ok {
                 return Err(non_finite_state(tau, force));
             }
-            std::mem::swap(&mut self.q, &mut self.q_stage);
-            std::mem::swap(&mut self.qd, &mut self.qd_stage);
             self.time += h;
             return Ok(());
         }
@@ -211,44 +222,53 @@ impl<M: Model> PlantCore<M> {
                     qd_stage[i] = qd[i] + A[s] * h * dv;
                 }
             }
-            self.derivative(tau, force, s, start)?;
+            self.derivative(tau, force, s, start.as_deref_mut())?;
         }
-        let mut next_ok = true;
         // h/6 once (a multiplication in the update instead of a division, on the path from
         // the last stage to the next tick).
         let h_sixth = h / 6.0;
-        {
-            let (q, qd) = (&self.q.as_ref()[..n], &self.qd.as_ref()[..n]);
-            let [kq0, kq1, kq2, kq3] = &self.kq;
-            let [kv0, kv1, kv2, kv3] = &self.kv;
-            let (kq0, kq1, kq2, kq3) = (
-                &kq0.as_ref()[..n],
-                &kq1.as_ref()[..n],
-                &kq2.as_ref()[..n],
-                &kq3.as_ref()[..n],
-            );
-            let (kv0, kv1, kv2, kv3) = (
-                &kv0.as_ref()[..n],
-                &kv1.as_ref()[..n],
-                &kv2.as_ref()[..n],
-                &kv3.as_ref()[..n],
-            );
-            let q_stage = &mut self.q_stage.as_mut()[..n];
-            let qd_stage = &mut self.qd_stage.as_mut()[..n];
-            for i in 0..n {
-                let dq = kq0[i] + 2.0 * kq1[i] + 2.0 * kq2[i] + kq3[i];
-                let dv = kv0[i] + 2.0 * kv1[i] + 2.0 * kv2[i] + kv3[i];
-                let (qn, vn) = (q[i] + h_sixth * dq, qd[i] + h_sixth * dv);
-                next_ok &= qn.is_finite() & vn.is_finite();
-                q_stage[i] = qn;
-                qd_stage[i] = vn;
-            }
-        }
+        let [kq0, kq1, kq2, kq3] = &self.kq;
+        let [kv0, kv1, kv2, kv3] = &self.kv;
+        let (kq0, kq1, kq2, kq3) = (
+            &kq0.as_ref()[..n],
+            &kq1.as_ref()[..n],
+            &kq2.as_ref()[..n],
+            &kq3.as_ref()[..n],
+        );
+        let (kv0, kv1, kv2, kv3) = (
+            &kv0.as_ref()[..n],
+            &kv1.as_ref()[..n],
+            &kv2.as_ref()[..n],
+            &kv3.as_ref()[..n],
+        );
+        let (q, qd) = (&mut self.q, &mut self.qd);
+        // As the Euler step: the next state in local vectors, written over the state once it
+        // is known to be finite.
+        let next_ok = self.model.dim().with_scratch(
+            (&mut self.q_stage, &mut self.qd_stage),
+            #[inline(always)]
+            |q_next, qd_next| {
+                let (q, qd) = (&mut q.as_mut()[..n], &mut qd.as_mut()[..n]);
+                let (q_next, qd_next) = (&mut q_next[..n], &mut qd_next[..n]);
+                let mut ok = true;
+                for i in 0..n {
+                    let dq = kq0[i] + 2.0 * kq1[i] + 2.0 * kq2[i] + kq3[i];
+                    let dv = kv0[i] + 2.0 * kv1[i] + 2.0 * kv2[i] + kv3[i];
+                    let (qn, vn) = (q[i] + h_sixth * dq, qd[i] + h_sixth * dv);
+                    ok &= qn.is_finite() & vn.is_finite();
+                    q_next[i] = qn;
+                    qd_next[i] = vn;
+                }
+                if ok {
+                    q.copy_from_slice(q_next);
+                    qd.copy_from_slice(qd_next);
+                }
+                ok
+            },
+        );
         if !next_ok {
             return Err(non_finite_state(tau, force));
         }
-        std::mem::swap(&mut self.q, &mut self.q_stage);
-        std::mem::swap(&mut self.qd, &mut self.qd_stage);
         self.time += h;
         Ok(())
     }
@@ -262,7 +282,7 @@ impl<M: Model> PlantCore<M> {
         tau: &[f64],
         force: Option<&PointForce>,
         s: usize,
-        start: Option<&M::Workspace>,
+        start: Option<&mut M::Workspace>,
     ) -> Result<()> {
         self.derivative_body(tau, force, s, start, false)
     }
@@ -275,7 +295,7 @@ impl<M: Model> PlantCore<M> {
         tau: &[f64],
         force: Option<&PointForce>,
         s: usize,
-        start: Option<&M::Workspace>,
+        start: Option<&mut M::Workspace>,
         at_state: bool,
     ) -> Result<()> {
         let n = self.model.dim().n();
@@ -302,12 +322,18 @@ impl<M: Model> PlantCore<M> {
         };
         // Once per stage: the contact force and the dynamics share the kinematics. Later RK4
         // stages rotate the first stage's angles by their small increment (no trigonometry).
-        let ws = if s == 0 {
-            // The first stage is at the state itself (q + 0·h·k: the same angles to the bit).
-            match start {
-                Some(kinematics) => model.copy_kinematics(kinematics, base),
-                None => model.update_kinematics(q_stage, base),
+        // The first stage is at the state itself (q + 0·h·k: the same angles to the bit), whose
+        // kinematics are the caller's when it has them.
+        let base = match start {
+            Some(kinematics) => kinematics,
+            None => {
+                if s == 0 {
+                    model.update_kinematics(q_stage, base);
+                }
+                base
             }
+        };
+        let ws = if s == 0 {
             base
         } else {
             model.update_kinematics_near(q.as_ref(), base, dq_stage.as_ref(), ws);
