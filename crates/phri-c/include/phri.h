@@ -35,6 +35,7 @@ typedef struct PhriController PhriController;
 typedef struct PhriPlant PhriPlant;
 typedef struct PhriObserver PhriObserver;
 typedef struct PhriEstimator PhriEstimator;
+typedef struct PhriProfile PhriProfile;
 
 // The largest number of links (and so the longest array) the C ABI accepts when it creates an
 // arm: the core's limit (`phri_core::MAX_LINKS`), checked before an array is read, so that a
@@ -168,6 +169,41 @@ typedef enum PhriEstimateStatus {
   // range): nothing is estimated, every number is zero.
   PHRI_ESTIMATE_STATUS_NON_FINITE = 7,
 } PhriEstimateStatus;
+
+// The per-joint values a profile holds (`phri_profile_values`).
+typedef enum PhriProfileValue {
+  // `joints.signs`: +1 or −1 (−1: the log's joint turns the other way); +1 when not given.
+  PHRI_PROFILE_VALUE_SIGNS = 0,
+  // `joints.offsets` (rad), added to the signed log angle; 0 when not given.
+  PHRI_PROFILE_VALUE_OFFSETS = 1,
+  // `joints.torque_limits` (N·m, may be infinite).
+  PHRI_PROFILE_VALUE_TORQUE_LIMITS = 2,
+  // `detection.bias` (N·m): the residual's offset at rest.
+  PHRI_PROFILE_VALUE_BIAS = 3,
+  // `detection.thresholds` (N·m).
+  PHRI_PROFILE_VALUE_THRESHOLDS = 4,
+  // `detection.release` (N·m).
+  PHRI_PROFILE_VALUE_RELEASE = 5,
+  // `friction.viscous` (N·m·s/rad).
+  PHRI_PROFILE_VALUE_FRICTION_VISCOUS = 6,
+  // `friction.coulomb` (N·m).
+  PHRI_PROFILE_VALUE_FRICTION_COULOMB = 7,
+  // `friction.static` (N·m; with the Stribeck term only).
+  PHRI_PROFILE_VALUE_FRICTION_STATIC = 8,
+  // `friction.stribeck_velocity` (rad/s; with the Stribeck term only).
+  PHRI_PROFILE_VALUE_FRICTION_STRIBECK_VELOCITY = 9,
+  // `friction.smoothing_velocity` (rad/s; its default when the file has friction without
+  // it).
+  PHRI_PROFILE_VALUE_FRICTION_SMOOTHING_VELOCITY = 10,
+} PhriProfileValue;
+
+// The texts a profile holds (`phri_profile_text`).
+typedef enum PhriProfileText {
+  // `detection.velocity`: "zero-phase" (the default), "causal" or "logged".
+  PHRI_PROFILE_TEXT_VELOCITY = 0,
+  // `detection.torque`: "held", "sampled", or "" (each log's own).
+  PHRI_PROFILE_TEXT_TORQUE = 1,
+} PhriProfileText;
 
 // A scalar setting. `given` 0: the default (`value` is not read); otherwise `value` is used.
 typedef struct PhriScalar {
@@ -615,6 +651,58 @@ enum PhriStatus phri_plant_external_torque(const PhriPlant *plant, double *out, 
 
 // Simulated time since the last `phri_plant_set_state` (s).
 enum PhriStatus phri_plant_time(const PhriPlant *plant, double *t);
+
+// Reads and validates the robot profile in the file `path` (a NUL-terminated UTF-8 path) and
+// stores it in `*out`. A refused file (missing, not TOML, an unknown format or version, an
+// unknown key, a value out of range, a per-joint list of the wrong length, release levels
+// above the thresholds) returns its error with a message naming the file and the key, e.g.
+// "robot.toml: joints.torque_limits: has 3 entries for 2 joints". Allocates.
+enum PhriStatus phri_profile_load(const char *path, PhriProfile **out);
+
+// Destroys the profile in `*profile` and sets `*profile` to NULL (NULL: nothing).
+void phri_profile_destroy(PhriProfile **profile);
+
+// The number of joints.
+enum PhriStatus phri_profile_n(const PhriProfile *profile, size_t *n);
+
+// Creates in `*out` the profile's arm (its model with its drives); the caller destroys it
+// with `phri_arm_destroy`.
+enum PhriStatus phri_profile_arm(const PhriProfile *profile, PhriArm **out);
+
+// Copies the per-joint values `which` (a `PhriProfileValue`) into `out` (`n` values, the
+// profile's joints) and sets `*given` to 1; when the profile does not hold them (no torque
+// limits, not calibrated, no friction) sets `*given` to 0 and writes nothing to `out`.
+enum PhriStatus phri_profile_values(const PhriProfile *profile,
+                                    int32_t which,
+                                    double *out,
+                                    size_t n,
+                                    int32_t *given);
+
+// The calibrated observer gain K_I (1/s) into `*gain` with `*given` 1, or `*given` 0 (and
+// `*gain` untouched) when the profile has none.
+enum PhriStatus phri_profile_observer_gain(const PhriProfile *profile,
+                                           double *gain,
+                                           int32_t *given);
+
+// The text `which` (a `PhriProfileText`) into `*out` (NUL-terminated, owned by the profile:
+// valid until it is destroyed).
+enum PhriStatus phri_profile_text(const PhriProfile *profile, int32_t which, const char **out);
+
+// The name of joint `joint` (0-based) into `*out` ("" when the profile names no joints;
+// owned by the profile: valid until it is destroyed).
+enum PhriStatus phri_profile_joint_name(const PhriProfile *profile, size_t joint, const char **out);
+
+// Creates in `*out` a controller for the profile's arm configured from it: `options` (NULL:
+// every default) as `phri_controller_new` takes them, where a setting it leaves at its
+// default takes the profile's (the observer gain, the thresholds with their release levels,
+// the torque limits), the profile's joint friction (subtracted by the observer), and the
+// momentum residual unless `options` chooses a residual (the thresholds of a profile are the
+// momentum observer's). The controller works in the model's joint angles: apply the
+// profile's signs and offsets (`phri_profile_values`) to the measured angles. The profile
+// may be destroyed afterwards. Allocates; call it before the control loop.
+enum PhriStatus phri_profile_controller_new(const PhriProfile *profile,
+                                            const struct PhriControllerOptions *options,
+                                            PhriController **out);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -76,6 +76,8 @@ pub(crate) enum Failure {
     Overflow { what: &'static str },
     /// An array length above [`crate::PHRI_MAX_LINKS`].
     TooLong { arg: &'static str, got: usize },
+    /// A refused robot-profile file: its status and a message naming the file and the key.
+    Profile { status: PhriStatus, message: String },
     /// A panic caught at the boundary.
     Panic,
 }
@@ -87,7 +89,7 @@ impl From<Error> for Failure {
 }
 
 impl Failure {
-    fn status(&self) -> PhriStatus {
+    pub(crate) fn status(&self) -> PhriStatus {
         match self {
             Self::Core(e) => match e {
                 Error::Length { .. } | Error::PerJointLength { .. } | Error::Empty { .. } => {
@@ -111,6 +113,7 @@ impl Failure {
             Self::BadEnum { .. } => PhriStatus::Invalid,
             Self::Overflow { .. } => PhriStatus::Domain,
             Self::TooLong { .. } => PhriStatus::Shape,
+            Self::Profile { status, .. } => *status,
             Self::Panic => PhriStatus::Internal,
         }
     }
@@ -143,6 +146,7 @@ impl fmt::Display for Failure {
                 "{arg}: expected at most {} values, got {got}",
                 crate::PHRI_MAX_LINKS
             ),
+            Self::Profile { message, .. } => f.write_str(message),
             Self::Panic => f.write_str(
                 "internal error in phri (a bug: please report it); the handle is disabled",
             ),

@@ -24,7 +24,7 @@ impl Object for PhriArm {
 }
 
 impl PhriArm {
-    fn new(inner: PlanarArm) -> Self {
+    pub(crate) fn new(inner: PlanarArm) -> Self {
         Self {
             header: Header::new::<Self>(),
             inner,

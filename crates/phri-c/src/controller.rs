@@ -2,7 +2,7 @@
 //! estimation, nominal or reaction control, saturation) in one call per tick.
 
 use phri_core::defaults::{ControllerOptions, ReactionKind, TORQUE_LIMIT, paper_pattern};
-use phri_core::{Controller, EstimatorMethod, ResidualKind};
+use phri_core::{Controller, EstimatorMethod, PlanarArm, ResidualKind};
 
 use crate::abi::{
     Failure, Header, Object, Output, PhriStatus, check_count, check_n, create, destroy, get, input,
@@ -96,7 +96,7 @@ impl PhriControllerOptions {
     ///
     /// # Safety
     /// Every `PhriPerJoint` with `len` > 0 points to `len` readable doubles.
-    unsafe fn to_core(self, n: usize) -> Result<ControllerOptions, Failure> {
+    pub(crate) unsafe fn to_core(self, n: usize) -> Result<ControllerOptions, Failure> {
         let joints = |arg, v: PhriPerJoint| unsafe { v.read(arg, n) };
         Ok(ControllerOptions {
             dt: self.dt.get(),
@@ -177,6 +177,19 @@ impl Object for PhriController {
     const NAME: &'static str = "PhriController";
 }
 
+impl PhriController {
+    /// A controller for `arm` with `options`, the settings it leaves out filled in and the
+    /// whole validated by the core.
+    pub(crate) fn build(arm: &PlanarArm, options: ControllerOptions) -> Result<Self, Failure> {
+        let cfg = options.resolve(arm)?;
+        Ok(Self {
+            header: Header::new::<Self>(),
+            n: arm.n(),
+            inner: Controller::try_new(arm, cfg)?,
+        })
+    }
+}
+
 /// The paper's motor limits (N·m) for an arm of `n` links, into `out` (`n` values): the value
 /// of joint 0 on joint 0 and that of joint 1 on every further joint. For `torque_limit`.
 #[unsafe(no_mangle)]
@@ -215,12 +228,7 @@ pub unsafe extern "C" fn phri_controller_new(
             } else {
                 read(options, "options")?
             };
-            let cfg = opts.to_core(arm.n())?.resolve(arm)?;
-            Ok(PhriController {
-                header: Header::new::<PhriController>(),
-                n: arm.n(),
-                inner: Controller::try_new(arm, cfg)?,
-            })
+            PhriController::build(arm, opts.to_core(arm.n())?)
         })
     }
 }

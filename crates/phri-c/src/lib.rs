@@ -3,7 +3,8 @@
 //!
 //! What it exposes: the arm model (`PhriArm`), the whole 1 kHz cycle (`PhriController`), the
 //! exact-model plant (`PhriPlant`), the momentum observer (`PhriObserver`) and the contact
-//! estimator (`PhriEstimator`), each behind an opaque handle.
+//! estimator (`PhriEstimator`), each behind an opaque handle, and a robot profile read from
+//! its TOML file (`PhriProfile`).
 //!
 //! The contract of every entry point, stated once here and in the header:
 //! - Every fallible call returns a `PhriStatus` (`PHRI_STATUS_OK` = 0) and on failure leaves a
@@ -44,6 +45,7 @@ pub mod controller;
 pub mod estimator;
 pub mod observer;
 pub mod plant;
+pub mod profile;
 pub mod types;
 
 #[cfg(test)]
@@ -60,6 +62,7 @@ pub use controller::*;
 pub use estimator::*;
 pub use observer::*;
 pub use plant::*;
+pub use profile::*;
 pub use types::*;
 
 /// The largest number of links (and so the longest array) the C ABI accepts when it creates an

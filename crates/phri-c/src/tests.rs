@@ -939,3 +939,288 @@ fn an_arm_with_drives_has_the_rotors_term_in_its_mass_matrix() {
         arm::phri_arm_destroy(&mut same);
     }
 }
+
+// ------------------------------------------------------------------------- robot profiles
+/// The profile `tests/data/profile.toml` (written by the Python `save_profile`, see
+/// tests/test_c_profile.py) and the numbers it was written from.
+const PROFILE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/profile.toml");
+
+fn load_profile(path: &str) -> (PhriStatus, *mut PhriProfile) {
+    let c = std::ffi::CString::new(path).unwrap();
+    let mut p = null_mut();
+    let s = unsafe { profile::phri_profile_load(c.as_ptr(), &mut p) };
+    (s, p)
+}
+
+fn profile_values(p: *const PhriProfile, which: PhriProfileValue) -> Option<Vec<f64>> {
+    let mut out = [f64::NAN; 2];
+    let mut given = -1;
+    let s =
+        unsafe { profile::phri_profile_values(p, which as i32, out.as_mut_ptr(), 2, &mut given) };
+    assert_eq!(s, PhriStatus::Ok, "{}", message());
+    (given == 1).then(|| out.to_vec())
+}
+
+#[test]
+fn a_profile_written_by_python_is_read_to_the_last_bit() {
+    let (s, mut p) = load_profile(PROFILE);
+    assert_eq!(s, PhriStatus::Ok, "{}", message());
+    let mut n = 0;
+    assert_eq!(
+        unsafe { profile::phri_profile_n(p, &mut n) },
+        PhriStatus::Ok
+    );
+    assert_eq!(n, 2);
+    use PhriProfileValue as V;
+    let expected: [(V, [f64; 2]); 11] = [
+        (V::Signs, [1.0, -1.0]),
+        (V::Offsets, [-std::f64::consts::FRAC_PI_2, 0.0]),
+        (V::TorqueLimits, [5.0, f64::INFINITY]),
+        (V::Bias, [0.001, -0.002 / 3.0]),
+        (V::Thresholds, [0.21, 0.17]),
+        (V::Release, [0.105, 0.17 / 2.0]),
+        (V::FrictionViscous, [0.03, 0.02]),
+        (V::FrictionCoulomb, [0.06, 0.04]),
+        (V::FrictionStatic, [0.08, 0.05]),
+        (V::FrictionStribeckVelocity, [0.1, 1.0 / 7.0]),
+        (
+            V::FrictionSmoothingVelocity,
+            [phri_core::DEFAULT_SMOOTHING_VELOCITY; 2],
+        ),
+    ];
+    for (which, want) in expected {
+        let got = profile_values(p, which).unwrap();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&got), bits(&want), "{which:?}: {got:?} vs {want:?}");
+    }
+    let (mut gain, mut given) = (0.0, 0);
+    assert_eq!(
+        unsafe { profile::phri_profile_observer_gain(p, &mut gain, &mut given) },
+        PhriStatus::Ok
+    );
+    assert_eq!((gain, given), (25.0, 1));
+    let text = |which: PhriProfileText| {
+        let mut t = null();
+        assert_eq!(
+            unsafe { profile::phri_profile_text(p, which as i32, &mut t) },
+            PhriStatus::Ok
+        );
+        unsafe { CStr::from_ptr(t) }.to_str().unwrap().to_owned()
+    };
+    assert_eq!(text(PhriProfileText::Velocity), "causal");
+    assert_eq!(text(PhriProfileText::Torque), "held");
+    let mut name = null();
+    assert_eq!(
+        unsafe { profile::phri_profile_joint_name(p, 1, &mut name) },
+        PhriStatus::Ok
+    );
+    assert_eq!(unsafe { CStr::from_ptr(name) }.to_str().unwrap(), "elbow");
+    assert_eq!(
+        unsafe { profile::phri_profile_joint_name(p, 2, &mut name) },
+        PhriStatus::Invalid
+    );
+    assert!(message().contains("joint"), "{}", message());
+
+    // The arm: the numbers of the file, the rotors included.
+    let mut arm = null_mut();
+    assert_eq!(
+        unsafe { profile::phri_profile_arm(p, &mut arm) },
+        PhriStatus::Ok
+    );
+    let expected_arm = PlanarArm::try_new(
+        &[0.3, 0.25],
+        &[0.9, 0.6],
+        &[0.1234567890123, 0.11],
+        &[0.0123, 1.0 / 300.0],
+        9.81,
+    )
+    .unwrap()
+    .with_drives(Some(&[3.3e-5, 2.0 / 3.0 * 1e-5]), Some(&[6.0, -6.0]))
+    .unwrap();
+    let a = unsafe { &(*arm).inner };
+    for q in [[0.3, -1.2], [2.0, 0.7]] {
+        assert_eq!(
+            a.mass_matrix(&q).unwrap(),
+            expected_arm.mass_matrix(&q).unwrap()
+        );
+        assert_eq!(
+            a.gravity_torque(&q).unwrap(),
+            expected_arm.gravity_torque(&q).unwrap()
+        );
+    }
+
+    // The controller of the profile: its gain, thresholds, limits and friction, the momentum
+    // residual; a setting the caller gives wins over the profile's.
+    let friction = phri_core::JointFriction::try_new(
+        2,
+        &[0.03, 0.02],
+        &[0.06, 0.04],
+        &[phri_core::DEFAULT_SMOOTHING_VELOCITY],
+    )
+    .unwrap()
+    .with_stribeck(&[0.08, 0.05], &[0.1, 1.0 / 7.0])
+    .unwrap();
+    let core = ControllerOptions {
+        residual: Some(ResidualKind::Momentum),
+        observer_gain: Some(vec![25.0]),
+        threshold: Some(vec![0.21, 0.17]),
+        release: Some(vec![0.105, 0.085]),
+        torque_limit: Some(vec![5.0, f64::INFINITY]),
+        friction: Some(friction),
+        ..Default::default()
+    };
+    let mut c = null_mut();
+    let s = unsafe { profile::phri_profile_controller_new(p, null(), &mut c) };
+    assert_eq!(s, PhriStatus::Ok, "{}", message());
+    assert_eq!(
+        unsafe { (*c).inner.config() },
+        &core.clone().resolve(&expected_arm).unwrap()
+    );
+    unsafe { controller::phri_controller_destroy(&mut c) };
+    let (thr, rel) = ([0.5], [0.25]);
+    let mut o = phri_controller_options_default();
+    o.threshold = joints(&thr);
+    o.release = joints(&rel);
+    o.residual = PhriResidual::Error as i32;
+    let s = unsafe { profile::phri_profile_controller_new(p, &o, &mut c) };
+    assert_eq!(s, PhriStatus::Ok, "{}", message());
+    let mine = ControllerOptions {
+        residual: Some(ResidualKind::Error),
+        threshold: Some(thr.to_vec()),
+        release: Some(rel.to_vec()),
+        ..core
+    };
+    assert_eq!(
+        unsafe { (*c).inner.config() },
+        &mine.resolve(&expected_arm).unwrap()
+    );
+    unsafe {
+        controller::phri_controller_destroy(&mut c);
+        arm::phri_arm_destroy(&mut arm);
+        profile::phri_profile_destroy(&mut p);
+    }
+    assert!(p.is_null());
+}
+
+#[test]
+fn a_refused_profile_names_the_file_and_the_key() {
+    let good = std::fs::read_to_string(PROFILE).unwrap();
+    let dir = std::env::temp_dir().join(format!("phri-profile-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cases: [(&str, &str, &str, PhriStatus); 14] = [
+        (
+            "version = 1",
+            "version = 2",
+            "profile.version",
+            PhriStatus::Invalid,
+        ),
+        (
+            "format = \"phri-profile\"",
+            "format = \"x\"",
+            "profile.format",
+            PhriStatus::Invalid,
+        ),
+        (
+            "[profile]\nformat = \"phri-profile\"\nversion = 1\n",
+            "",
+            "[profile]",
+            PhriStatus::Invalid,
+        ),
+        (
+            "release = [0.105,",
+            "release = [0.5,",
+            "detection.release",
+            PhriStatus::Invalid,
+        ),
+        (
+            "thresholds = [0.21,",
+            "thresholds = [0.0,",
+            "detection.thresholds",
+            PhriStatus::Domain,
+        ),
+        (
+            "bias = [0.001,",
+            "bias = [nan,",
+            "detection.bias",
+            PhriStatus::Domain,
+        ),
+        (
+            "torque_limits = [5.0, inf]",
+            "torque_limits = [5.0]",
+            "joints.torque_limits",
+            PhriStatus::Shape,
+        ),
+        (
+            "signs = [1.0, -1.0]",
+            "signs = [1.0, 2.0]",
+            "joints.signs",
+            PhriStatus::Domain,
+        ),
+        (
+            "masses = [0.9, 0.6]",
+            "masses = [0.9, -0.6]",
+            "robot.masses",
+            PhriStatus::Domain,
+        ),
+        (
+            "com = [0.1234567890123, 0.11]",
+            "com = [0.1234567890123]",
+            "robot.com",
+            PhriStatus::Shape,
+        ),
+        (
+            "static = [0.08, 0.05]\n",
+            "",
+            "friction.static",
+            PhriStatus::Invalid,
+        ),
+        (
+            "velocity = \"causal\"",
+            "velocity = \"fast\"",
+            "detection.velocity",
+            PhriStatus::Invalid,
+        ),
+        (
+            "gravity = 9.81",
+            "gravity = \"down\"",
+            "robot.gravity",
+            PhriStatus::Invalid,
+        ),
+        (
+            "observer_gain = 25.0",
+            "observer_gain = 25.0\nthreshold = 1.0",
+            "threshold",
+            PhriStatus::Invalid,
+        ),
+    ];
+    for (k, (from, to, key, status)) in cases.into_iter().enumerate() {
+        assert!(good.contains(from), "{from}");
+        let path = dir.join(format!("bad{k}.toml"));
+        std::fs::write(&path, good.replacen(from, to, 1)).unwrap();
+        let path = path.to_str().unwrap();
+        let (s, p) = load_profile(path);
+        let m = message();
+        assert_eq!(s, status, "{key}: {m}");
+        assert!(p.is_null());
+        assert!(m.starts_with(path) && m.contains(key), "{key}: {m}");
+    }
+    let missing = dir.join("missing.toml");
+    let (s, p) = load_profile(missing.to_str().unwrap());
+    assert_eq!(s, PhriStatus::Invalid);
+    assert!(
+        p.is_null() && message().contains("no such profile file"),
+        "{}",
+        message()
+    );
+    let mut p = null_mut();
+    let s = unsafe { profile::phri_profile_load(null(), &mut p) };
+    assert_eq!(s, PhriStatus::NullPointer);
+    assert!(message().contains("path"), "{}", message());
+    // A handle of another type is refused.
+    let mut arm = default_arm();
+    let mut n = 0;
+    let s = unsafe { profile::phri_profile_n(arm.cast(), &mut n) };
+    assert_eq!(s, PhriStatus::BadHandle);
+    unsafe { arm::phri_arm_destroy(&mut arm) };
+    std::fs::remove_dir_all(&dir).unwrap();
+}
