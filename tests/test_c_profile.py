@@ -221,3 +221,78 @@ def test_c_and_python_refuse_the_same_files_naming_the_key(lib, tmp_path, edit, 
     message = lib.phri_last_error_message().decode()
     assert status != 0 and h.value is None
     assert str(path) in message and key in message, message
+
+
+def test_c_example_runs_the_controller_python_makes_from_the_profile(lib, tmp_path):
+    """examples/c/profile_hold.c on the fixture: the controller `phri_profile_controller_new`
+    makes is the Python controller with the profile's settings, tick for tick (1e-12)."""
+    cc = shutil.which("cc")
+    if cc is None:
+        if os.environ.get("PHRI_REQUIRE_C_ABI") == "1":
+            pytest.fail("needs cc on PATH")
+        pytest.skip("needs cc on PATH")
+    target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    if not target.is_absolute():
+        target = ROOT / target
+    exe = tmp_path / "profile_hold"
+    subprocess.run(
+        [
+            cc,
+            "-std=c99",
+            "-O2",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-pedantic",
+            f"-I{ROOT / 'crates' / 'phri-c' / 'include'}",
+            str(ROOT / "examples" / "c" / "profile_hold.c"),
+            str(target / "release" / "libphri_c.a"),
+            "-lm",
+            "-lpthread",
+            "-ldl",
+            "-o",
+            str(exe),
+        ],
+        check=True,
+    )
+    out = subprocess.run(
+        [str(exe), str(FIXTURE), "--csv"], check=True, capture_output=True, text=True
+    ).stdout
+    header, *rows = out.strip().splitlines()
+    data = np.array([[float(x) for x in r.split(",")] for r in rows])
+    c = dict(zip(header.split(","), data.T, strict=True))
+
+    p = io.load_profile(FIXTURE)
+    arm = p.robot.arm
+    ctl = phri.Controller(
+        arm,
+        dt=1e-3,
+        residual="momentum",
+        observer_gain=p.observer_gain,
+        threshold=list(p.thresholds),
+        release=list(p.release),
+        torque_limit=list(p.torque_limits),
+        friction=p.friction,
+    )
+    q0 = [0.3] * arm.n
+    ctl.set_reference(q0)
+    plant = phri.Plant(arm, dt=1e-3, integrator="rk4")
+    plant.set_state(q0, [0.0] * arm.n)
+    xy = arm.joint_positions(np.array(q0))
+    d = xy[-1] - xy[-2]
+    length = float(np.hypot(*d))
+    push = [5.0 * d[1] / length, -5.0 * d[0] / length]
+    log = phri.simulate(
+        ctl, plant, 1500, force=push, link=arm.n - 1, distance=0.5 * length, t_on=0.5
+    )
+    expected = {"t": log["time"], "active": log["active"], "link": log["link"]}
+    for j in range(arm.n):
+        expected[f"tau{j}"] = log["tau"][:, j]
+        expected[f"r{j}"] = log["r_momentum"][:, j]
+    assert set(c) == set(expected)
+    for key, want in expected.items():
+        assert np.max(np.abs(c[key] - np.asarray(want, dtype=float))) <= 1e-12, key
+    # The run the example describes: the push is detected soon after it starts and isolated
+    # on the last link by the end.
+    first = int(np.argmax(c["active"] > 0))
+    assert 0.5 < c["t"][first] < 0.52 and c["active"][-1] == 1.0 and c["link"][-1] == arm.n - 1
