@@ -192,7 +192,7 @@ impl Profile {
             let key = e.span().map(|s| key_at(text, s.start)).unwrap_or_default();
             let line = e
                 .span()
-                .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+                .map(|s| text.bytes().take(s.start).filter(|&b| b == b'\n').count() + 1);
             let at = match (key.is_empty(), line) {
                 (false, Some(l)) => format!("{key} (line {l}): "),
                 (true, Some(l)) => format!("line {l}: "),
