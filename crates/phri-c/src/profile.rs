@@ -75,6 +75,16 @@ struct RawFriction {
     smoothing_velocity: Option<Vec<f64>>,
 }
 
+impl RawFriction {
+    fn is_empty(&self) -> bool {
+        self.viscous.is_none()
+            && self.coulomb.is_none()
+            && self.static_level.is_none()
+            && self.stribeck_velocity.is_none()
+            && self.smoothing_velocity.is_none()
+    }
+}
+
 #[derive(Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 struct RawDetection {
@@ -268,7 +278,8 @@ impl Profile {
             check_vector(src, "joints.torque_limits", v, n, true, true)?;
         }
 
-        let friction = match raw.friction {
+        // An empty `[friction]` table is no friction, as in the Python reader.
+        let friction = match raw.friction.filter(|f| !f.is_empty()) {
             None => None,
             Some(f) => Some(build_friction(f, n).map_err(|e| match e {
                 Failure::Core(e) => refuse(status_of(&e), src, format_args!("friction.{e}")),

@@ -1204,6 +1204,19 @@ fn a_refused_profile_names_the_file_and_the_key() {
         assert!(p.is_null());
         assert!(m.starts_with(path) && m.contains(key), "{key}: {m}");
     }
+    // An empty [friction] table is no friction (as in the Python reader).
+    let start = good.find("[friction]").unwrap();
+    let end = good.find("[detection]").unwrap();
+    let path = dir.join("no_friction.toml");
+    std::fs::write(
+        &path,
+        format!("{}[friction]\n\n{}", &good[..start], &good[end..]),
+    )
+    .unwrap();
+    let (s, mut p) = load_profile(path.to_str().unwrap());
+    assert_eq!(s, PhriStatus::Ok, "{}", message());
+    assert_eq!(profile_values(p, PhriProfileValue::FrictionViscous), None);
+    unsafe { profile::phri_profile_destroy(&mut p) };
     let missing = dir.join("missing.toml");
     let (s, p) = load_profile(missing.to_str().unwrap());
     assert_eq!(s, PhriStatus::Invalid);
