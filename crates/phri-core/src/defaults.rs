@@ -9,6 +9,19 @@
 //! package reads these values through the binding (`phri.controller_defaults`) and never
 //! restates them. Derivations are in `docs/control.md`.
 
+/// Disturbance observer on the filtered momentum dynamics (`residuals/dob.rs`): the filter's
+/// bandwidth ω (rad/s) on every joint. Critically damped, its step response reaches 63 % after
+/// 2.15/ω = 5.4 ms, as the momentum observer's does after 5 ms at [`OBSERVER_GAIN`].
+pub const DOB_BANDWIDTH: f64 = 400.0;
+/// Super-twisting momentum observer (`residuals/super_twisting.rs`): K₁ (1/s) on every joint.
+pub const STA_K1: f64 = 400.0;
+/// K₂ (1/s²): `K₁²/4`, the linear part critically damped at ω = K₁/2.
+pub const STA_K2: f64 = STA_K1 * STA_K1 / 4.0;
+/// T₁ (√(N·m/s)) and T₂ (N·m/s): the sliding terms; T₂ bounds the rate of a contact torque
+/// followed in finite time, and moves σ by at most T₂·dt = 0.02 N·m per tick at 1 kHz.
+pub const STA_T1: f64 = 5.0;
+pub const STA_T2: f64 = 20.0;
+
 /// Control period (s): 1 kHz.
 pub const DT: f64 = 1e-3;
 /// Computed-torque position gain K_P (1/s²) on joint 0 and on every further joint.
@@ -75,6 +88,16 @@ pub const FRICTION_SMOOTHING_VELOCITY: f64 = 0.02;
 /// median of 23 times (and up to 185) in a sweep; at half the threshold, noise of up to half the
 /// threshold's size cannot end a collision, and one press is one detection.
 pub const RELEASE_FRACTION: f64 = 0.5;
+
+/// Isolation by consistency (`docs/detection.md`): a joint "carries" the contact when its
+/// residual exceeds this fraction of its threshold (its noise level: the calibrated threshold is
+/// a margin over the largest contact-free residual), and the colliding link is the highest joint
+/// that carries it, all joints beyond it consistent with zero.
+pub const ISOLATION_FRACTION: f64 = 0.5;
+
+/// The isolated link is held this long (s) after the detection and then reported as confirmed:
+/// the transient of the reaction's own torque in the residual (`detection.rs`) is over.
+pub const ISOLATION_CONFIRM_DELAY: f64 = 0.005;
 
 /// How long (s) every residual must stay below its release level before a collision ends, by
 /// default: a press whose residual is as noisy as its threshold (a quantized encoder, the

@@ -3,18 +3,35 @@
 //! A collision starts when `|r_i| > threshold_i` for some joint (or, optionally, `‖r‖ > norm
 //! threshold`). It ends when every `|r_i| < release_i` (and the norm is below its release) for
 //! `release_delay` s in a row: a release below the threshold gives hysteresis in level, the
-//! release time in time (both on by default: half the threshold, 50 ms). The colliding link is the **highest** joint
-//! whose residual is above its threshold (a force on link k produces no torque at joints above
-//! k), re-evaluated every tick of the contact and kept while no joint is above threshold: the
-//! error residual leaks into higher joints during the closed-loop transient (it equals
-//! tau_ext only at rest), so the isolation settles as the contact does.
+//! release time in time (both on by default: half the threshold, 50 ms).
+//!
+//! **Isolation by consistency.** A force on link k gives `tau_ext = J_kᵀ F`: joints beyond k
+//! carry nothing, and on joints 0..k the torque lies in the range of `J_kᵀ` (for a planar chain
+//! the moments of one force about k + 1 points: every torque when k ≤ 2). The colliding link is
+//! therefore the highest joint whose residual is not consistent with zero at its noise level,
+//! `|r_i| > max(isolation_fraction · threshold_i, release_i)` (plus the velocity scaling; the
+//! calibrated threshold is a margin over the largest contact-free residual): every joint beyond
+//! it is within its noise. The onset link is
+//! that test at the detection tick, where the first joint to cross its threshold is usually the
+//! one with the longest lever, not the link touched (a contact on link 1 near the elbow loads
+//! joint 0 most). The link is then held for `confirm_delay` s (5 ms by default) and reported as
+//! **confirmed**; after that it is re-evaluated every tick of the contact and kept while no
+//! joint carries the contact (the error residual leaks into higher joints during the
+//! closed-loop transient, it equals tau_ext only at rest, so the isolation settles as the
+//! contact does). The hold is what confirms: the reaction acts from the onset on, and its own
+//! torque seen through a lagging velocity estimate loads the outer joint for a few ticks.
+//! Measured on a 300-run sweep, re-testing the residual 5 ms after the onset isolated 86 % of
+//! the contacts, requiring a higher joint to carry the contact on every one of those ticks
+//! 93 %, the onset test 99.6 % (`docs/detection.md`).
 //!
 //! Two options common in practice: a lower **contact level** that only flags (a light
 //! touch the robot may tolerate) below the **collision** threshold that reacts; and
 //! **velocity-scaled** levels, `level_i + gain_i·|qd_i|`, because model errors (friction,
 //! inertia) grow with speed, so a fixed threshold is either blind at rest or noisy in motion.
 
-use crate::defaults::{RELEASE_DELAY, RELEASE_FRACTION};
+use crate::defaults::{
+    ISOLATION_CONFIRM_DELAY, ISOLATION_FRACTION, RELEASE_DELAY, RELEASE_FRACTION,
+};
 use crate::error::{
     Error, Result, check_non_negative, check_positive, check_positive_scalar, expand_per_joint,
 };
@@ -36,6 +53,13 @@ pub struct DetectorConfig {
     /// How long every residual must stay below its release level for a collision to end (s,
     /// ≥ 0; 0: the first update below ends it). Default [`RELEASE_DELAY`].
     pub release_delay: f64,
+    /// The noise level of each joint for the isolation, as a fraction of its (velocity-scaled)
+    /// threshold, in (0, 1]: a joint above it carries the contact. Default
+    /// [`ISOLATION_FRACTION`]; 1 isolates on the thresholds themselves.
+    pub isolation_fraction: f64,
+    /// How long after the detection (s, ≥ 0) the isolated link is confirmed. Default
+    /// [`ISOLATION_CONFIRM_DELAY`].
+    pub confirm_delay: f64,
 }
 
 impl DetectorConfig {
@@ -90,7 +114,37 @@ impl DetectorConfig {
             contact: None,
             velocity_gain: None,
             release_delay: RELEASE_DELAY,
+            isolation_fraction: ISOLATION_FRACTION,
+            confirm_delay: ISOLATION_CONFIRM_DELAY,
         })
+    }
+
+    /// Sets the isolation's noise level as a fraction of the threshold, in (0, 1].
+    pub fn with_isolation_fraction(mut self, fraction: f64) -> Result<Self> {
+        if !(fraction.is_finite() && fraction > 0.0 && fraction <= 1.0) {
+            return Err(Error::OutOfRange {
+                arg: crate::error::Arg::new("isolation_fraction"),
+                value: fraction,
+                min: 0.0,
+                max: 1.0,
+            });
+        }
+        self.isolation_fraction = fraction;
+        Ok(self)
+    }
+
+    /// Sets how long after the detection the isolated link is confirmed (s, 0 to 1).
+    pub fn with_confirm_delay(mut self, seconds: f64) -> Result<Self> {
+        if !(seconds.is_finite() && (0.0..=1.0).contains(&seconds)) {
+            return Err(Error::OutOfRange {
+                arg: crate::error::Arg::new("confirm_delay"),
+                value: seconds,
+                min: 0.0,
+                max: 1.0,
+            });
+        }
+        self.confirm_delay = seconds;
+        Ok(self)
     }
 
     /// Sets how long every residual must stay below release for a collision to end (s, ≥ 0).
@@ -141,6 +195,12 @@ pub struct CollisionDetector {
     dt: f64,
     active: bool,
     link: Option<usize>,
+    /// The link isolated at the detection tick.
+    onset_link: Option<usize>,
+    /// The link isolated `confirm_delay` after the detection (None before).
+    confirmed_link: Option<usize>,
+    /// Updates after the onset at which the link is confirmed.
+    confirm_updates: u64,
     steps: u64,
     onset_step: Option<u64>,
     release_step: Option<u64>,
@@ -157,11 +217,15 @@ impl CollisionDetector {
     pub fn try_new(cfg: DetectorConfig, dt: f64) -> Result<Self> {
         check_positive_scalar("dt", dt)?;
         let release_updates = Self::release_updates(&cfg, dt);
+        let confirm_updates = Self::confirm_updates(&cfg, dt);
         Ok(Self {
             cfg,
             dt,
             active: false,
             link: None,
+            onset_link: None,
+            confirmed_link: None,
+            confirm_updates,
             steps: 0,
             onset_step: None,
             release_step: None,
@@ -175,6 +239,11 @@ impl CollisionDetector {
     /// The updates below release that end a collision: `release_delay / dt`, at least 1.
     fn release_updates(cfg: &DetectorConfig, dt: f64) -> u64 {
         ((cfg.release_delay / dt).round() as u64).max(1)
+    }
+
+    /// The updates after the onset at which the link is confirmed: `confirm_delay / dt`.
+    fn confirm_updates(cfg: &DetectorConfig, dt: f64) -> u64 {
+        (cfg.confirm_delay / dt).round() as u64
     }
 
     /// The settings.
@@ -193,6 +262,16 @@ impl CollisionDetector {
     /// The isolated link of the current (or last) collision.
     pub fn link(&self) -> Option<usize> {
         self.link
+    }
+    /// The link isolated at the detection tick of the current (or last) collision.
+    pub fn onset_link(&self) -> Option<usize> {
+        self.onset_link
+    }
+    /// The link confirmed `confirm_delay` after the detection of the current (or last)
+    /// collision (the onset link, held until then); None until then (and for a collision that
+    /// ended earlier).
+    pub fn confirmed_link(&self) -> Option<usize> {
+        self.confirmed_link
     }
     /// Index of the update (0-based since reset) at which the current/last collision was
     /// detected.
@@ -220,6 +299,8 @@ impl CollisionDetector {
     pub fn reset(&mut self) {
         self.active = false;
         self.link = None;
+        self.onset_link = None;
+        self.confirmed_link = None;
         self.steps = 0;
         self.onset_step = None;
         self.release_step = None;
@@ -238,6 +319,7 @@ impl CollisionDetector {
             });
         }
         self.release_updates = Self::release_updates(&cfg, self.dt);
+        self.confirm_updates = Self::confirm_updates(&cfg, self.dt);
         self.cfg = cfg;
         Ok(())
     }
@@ -290,33 +372,49 @@ impl CollisionDetector {
             Some((g, v)) => g[i] * v[i].abs(),
             None => 0.0,
         };
-        let highest_above = (0..n).rev().find(|&i| r[i].abs() > threshold[i] + extra(i));
+        let above = |i: usize| r[i].abs() > threshold[i] + extra(i);
+        let any_above = (0..n).any(above);
+        // The highest joint not consistent with zero at its noise level (module docs).
+        // The level is never below the release level: a value held at the release level (the
+        // gate's "collision kept") carries nothing.
+        let fraction = cfg.isolation_fraction;
+        let carrying = (0..n)
+            .rev()
+            .find(|&i| r[i].abs() > (fraction * threshold[i]).max(release[i]) + extra(i));
         // Evaluated only where a norm threshold is set (the square root is not free).
         let norm = || r.iter().map(|v| v * v).sum::<f64>().sqrt();
         if !self.active {
             let by_norm = cfg.norm_threshold.is_some_and(|(t, _)| norm() > t);
-            if highest_above.is_some() || by_norm {
+            if any_above || by_norm {
                 self.active = true;
                 self.below = 0;
                 self.detections += 1;
                 self.onset_step = Some(self.steps);
-                // With only the norm over its threshold, isolate on the release levels.
-                self.link = highest_above.or_else(|| {
-                    (0..n)
-                        .rev()
-                        .find(|&i| r[i].abs() > release[i] + extra(i))
-                        .or_else(|| {
-                            (0..n).max_by(|&a, &b| {
-                                let ra = r[a].abs() / threshold[a];
-                                let rb = r[b].abs() / threshold[b];
-                                ra.total_cmp(&rb)
-                            })
-                        })
+                // With only the norm over its threshold and no joint above its noise level, the
+                // joint with the largest residual relative to its threshold.
+                self.link = carrying.or_else(|| {
+                    (0..n).max_by(|&a, &b| {
+                        let ra = r[a].abs() / threshold[a];
+                        let rb = r[b].abs() / threshold[b];
+                        ra.total_cmp(&rb)
+                    })
                 });
+                self.onset_link = self.link;
+                self.confirmed_link = None;
+                if self.confirm_updates == 0 {
+                    self.confirmed_link = self.link;
+                }
             }
         } else {
-            if highest_above.is_some() {
-                self.link = highest_above;
+            let since_onset = self.steps - self.onset_step.unwrap_or(self.steps);
+            if self.confirmed_link.is_none() {
+                // Until the confirmation the link is the onset's (module docs).
+                if since_onset >= self.confirm_updates {
+                    self.confirmed_link = self.onset_link;
+                }
+            } else if carrying.is_some() {
+                // After the confirmation the link is re-evaluated every tick of the contact.
+                self.link = carrying;
             }
             let below = (0..n).all(|i| r[i].abs() < release[i] + extra(i))
                 && cfg.norm_threshold.is_none_or(|(_, rel)| norm() < rel);

@@ -656,6 +656,19 @@ impl PyController {
         let this = lock(slf)?;
         Ok(this.inner.link())
     }
+    /// The link isolated at the detection tick of the current/last collision (None before any).
+    #[getter]
+    fn onset_link(slf: &Bound<'_, Self>) -> PyResult<Option<usize>> {
+        let this = lock(slf)?;
+        Ok(this.inner.detector().onset_link())
+    }
+    /// The link confirmed a few ticks after the detection of the current/last collision
+    /// (`docs/detection.md`); None until then.
+    #[getter]
+    fn confirmed_link(slf: &Bound<'_, Self>) -> PyResult<Option<usize>> {
+        let this = lock(slf)?;
+        Ok(this.inner.detector().confirmed_link())
+    }
     /// Time (s, controller clock) at which the current/last collision was detected.
     #[getter]
     fn detection_time(slf: &Bound<'_, Self>) -> PyResult<Option<f64>> {

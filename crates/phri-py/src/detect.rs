@@ -143,6 +143,17 @@ impl PyCollisionDetector {
     fn last_link(&self) -> Option<usize> {
         self.inner.as_ref().and_then(|d| d.link())
     }
+    /// The link isolated at the detection tick of the current/last collision, or None.
+    #[getter]
+    fn onset_link(&self) -> Option<usize> {
+        self.inner.as_ref().and_then(|d| d.onset_link())
+    }
+    /// The link confirmed a few ticks after the detection (`docs/detection.md`), or None
+    /// until then.
+    #[getter]
+    fn confirmed_link(&self) -> Option<usize> {
+        self.inner.as_ref().and_then(|d| d.confirmed_link())
+    }
     /// Time (s since reset; update k at k·dt) at which the current/last collision was detected.
     #[getter]
     fn detection_time(&self) -> Option<f64> {

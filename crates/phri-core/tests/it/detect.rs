@@ -81,24 +81,35 @@ fn a_dip_below_release_shorter_than_the_delay_keeps_the_collision() {
 
 #[test]
 fn hysteresis_and_detection_time() {
+    // Confirmed at once: the link is re-evaluated from the first tick after the onset.
     let cfg = DetectorConfig::try_new(2, &[1.0], Some(&[0.5]), None)
         .unwrap()
         .with_release_delay(0.0)
+        .and_then(|c| c.with_confirm_delay(0.0))
         .unwrap();
     let mut det = CollisionDetector::try_new(cfg, 1e-3).unwrap();
     assert!(!det.update(&[0.9, 0.0]).unwrap());
     assert!(det.update(&[1.1, 0.0]).unwrap());
     assert_eq!(det.link(), Some(0));
+    assert_eq!(det.confirmed_link(), Some(0));
     assert_eq!(det.detection_time(), Some(1e-3));
     assert!(det.update(&[0.7, 1.2]).unwrap(), "still above release");
-    assert_eq!(det.link(), Some(1), "the highest joint above threshold");
-    assert!(det.update(&[1.2, 0.7]).unwrap());
-    assert_eq!(det.link(), Some(0), "re-isolated on the current residual");
-    assert!(det.update(&[0.7, 0.7]).unwrap());
+    assert_eq!(
+        det.link(),
+        Some(1),
+        "the highest joint carrying the contact"
+    );
+    assert!(det.update(&[1.2, 0.3]).unwrap());
     assert_eq!(
         det.link(),
         Some(0),
-        "kept while no joint is above threshold"
+        "re-isolated: joint 1 within its noise level"
+    );
+    assert!(det.update(&[0.5, 0.5]).unwrap());
+    assert_eq!(
+        det.link(),
+        Some(0),
+        "kept while no joint is above its noise level"
     );
     assert!(
         !det.update(&[0.4, 0.4]).unwrap(),
@@ -149,4 +160,48 @@ fn contact_level_and_velocity_scaling() {
             .with_velocity_gain(&[-1.0])
             .is_err()
     );
+}
+
+/// Isolation by consistency: at the detection tick the link is the highest joint above its
+/// noise level (half its threshold by default), not the highest above threshold: a contact on
+/// link 1 near the elbow crosses joint 0's threshold first. The link is held and confirmed 5
+/// ticks later, then re-evaluated.
+#[test]
+fn isolation_by_consistency_and_confirmation() {
+    let cfg = DetectorConfig::try_new(2, &[1.0, 0.4], None, None).unwrap();
+    assert_eq!(
+        cfg.isolation_fraction,
+        phri_core::defaults::ISOLATION_FRACTION
+    );
+    let mut det = CollisionDetector::try_new(cfg.clone(), 1e-3).unwrap();
+    // Joint 0 over its threshold, joint 1 at 0.25 > 0.2 (its noise level) but below 0.4.
+    assert!(det.update(&[1.1, 0.25]).unwrap());
+    assert_eq!(det.onset_link(), Some(1));
+    assert_eq!(det.link(), Some(1));
+    assert_eq!(det.confirmed_link(), None);
+    for _ in 0..4 {
+        det.update(&[1.3, 0.1]).unwrap();
+        assert_eq!(det.confirmed_link(), None);
+        assert_eq!(det.link(), Some(1), "the onset link until the confirmation");
+    }
+    det.update(&[1.3, 0.1]).unwrap();
+    assert_eq!(det.confirmed_link(), Some(1));
+    det.update(&[1.3, 0.1]).unwrap();
+    assert_eq!(det.link(), Some(0), "re-evaluated after the confirmation");
+    assert_eq!(det.confirmed_link(), Some(1), "the confirmed link is kept");
+    // Joint 1 within its noise level at the onset: link 0, whatever joint 1 does next.
+    let mut det = CollisionDetector::try_new(cfg.clone(), 1e-3).unwrap();
+    assert!(det.update(&[1.1, 0.15]).unwrap());
+    assert_eq!(det.onset_link(), Some(0));
+    for _ in 0..5 {
+        det.update(&[1.2, 0.3]).unwrap();
+    }
+    assert_eq!(det.confirmed_link(), Some(0));
+    // Out-of-range settings are refused, naming the option.
+    for f in [0.0, 1.5, f64::NAN] {
+        let e = cfg.clone().with_isolation_fraction(f).unwrap_err();
+        assert!(e.to_string().contains("isolation_fraction"), "{e}");
+    }
+    let e = cfg.clone().with_confirm_delay(-1.0).unwrap_err();
+    assert!(e.to_string().contains("confirm_delay"), "{e}");
 }
