@@ -37,6 +37,7 @@ from phri._core import (
     reaction_stability,
     replay_contact,
     replay_observer,
+    replay_residual,
     simulate,
     zero_phase_velocity,
 )
@@ -73,6 +74,7 @@ __all__ = [
     "reaction_stability",
     "replay_contact",
     "replay_observer",
+    "replay_residual",
     "simulate",
     "zero_phase_velocity",
 ]

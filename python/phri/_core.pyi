@@ -55,6 +55,7 @@ __all__ = [
     "reaction_stability",
     "replay_contact",
     "replay_observer",
+    "replay_residual",
     "replay_reaction_estimate",
     "simulate",
     "zero_phase_velocity",
@@ -399,6 +400,27 @@ def replay_observer(
     ``time`` (s, shape (T,), strictly increasing). ``friction`` is subtracted from the torque.
     Returns r, shape (T, n), r[0] = 0."""
 
+def replay_residual(
+    arm: PlanarArm,
+    kind: Literal["dob", "super_twisting"],
+    q: _Log,
+    qd: _Log,
+    tau: _Log,
+    dt: float | None = None,
+    *,
+    bandwidth: _Gains | None = None,
+    k1: _Gains | None = None,
+    k2: _Gains | None = None,
+    t1: _Gains | None = None,
+    t2: _Gains | None = None,
+    torque: Literal["held", "sampled"] | None = None,
+    friction: JointFriction | None = None,
+) -> _FloatArray:
+    """Replays a residual generator over a whole log (docs/residuals.md): "dob" (the disturbance
+    observer on the filtered momentum dynamics, ``bandwidth`` ω rad/s) or "super_twisting" (the
+    super-twisting momentum observer, gains ``k1``, ``k2``, ``t1``, ``t2``), each gain one value
+    or one per joint; ``torque`` and ``friction`` as in ``replay_observer``. Returns r, (T, n)."""
+
 def replay_contact(
     arm: PlanarArm,
     q: _Log,
@@ -424,7 +446,8 @@ def replay_contact(
     ``estimator``, ``estimator_gain`` k_a (1/s), ``min_force`` (N), ``initial_distance`` (m) at
     the period ``dt`` (s).
 
-    Returns arrays: active, contact (T,) bool; link (T,) int (−1: none); est_force (T, 2) N;
+    Returns arrays: active, contact (T,) bool; link, onset_link, confirmed_link (T,) int (−1:
+    none; the link at the detection tick and the confirmed link); est_force (T, 2) N;
     est_normal_force (N), est_distance (m), est_moment (N·m), each (T,); est_point (T, 2) m;
     est_valid (T,) bool; est_status (T,) int, an index into ``Controller.estimate_reasons()``."""
 
@@ -467,6 +490,14 @@ class CollisionDetector:
     @property
     def last_link(self) -> int | None:
         """The isolated link of the last collision (kept after release), or None."""
+
+    @property
+    def onset_link(self) -> int | None:
+        """The link isolated at the detection tick of the current/last collision, or None."""
+
+    @property
+    def confirmed_link(self) -> int | None:
+        """The link confirmed a few ticks after the detection, or None until then."""
 
     @property
     def detection_time(self) -> float | None:
@@ -899,6 +930,14 @@ class Controller:
     @property
     def link(self) -> int | None:
         """The isolated link of the current collision (None when none)."""
+
+    @property
+    def onset_link(self) -> int | None:
+        """The link isolated at the detection tick of the current/last collision, or None."""
+
+    @property
+    def confirmed_link(self) -> int | None:
+        """The link confirmed a few ticks after the detection, or None until then."""
 
     @property
     def detection_time(self) -> float | None:

@@ -14,6 +14,7 @@ mod errors;
 mod exclusive;
 mod fastcall;
 mod friction;
+mod generators;
 mod identify;
 mod observer;
 mod plant;
@@ -41,6 +42,8 @@ mod _core {
     use super::errors::{DomainError, PhriError, ShapeError, SingularityError, StabilityError};
     #[pymodule_export]
     use super::friction::PyJointFriction;
+    #[pymodule_export]
+    use super::generators::replay_residual;
     #[pymodule_export]
     use super::identify::{
         PyFourierTrajectory, PyIdentification, base_parameters, fourier_trajectory, identify,

@@ -31,7 +31,7 @@ pub(crate) fn read_friction(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<J
 }
 
 /// A `torque=` argument: "held" or "sampled".
-fn read_torque(obj: Option<&Bound<'_, PyAny>>) -> PyResult<TorqueSignal> {
+pub(crate) fn read_torque(obj: Option<&Bound<'_, PyAny>>) -> PyResult<TorqueSignal> {
     match obj {
         None => Ok(TorqueSignal::Held),
         Some(o) => TorqueSignal::from_name(&read_str(o, "torque")?).py(),

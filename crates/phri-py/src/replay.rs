@@ -19,7 +19,8 @@ use crate::errors::{IntoPyResult, PhriError, ShapeError};
 /// per joint); estimator `estimator` "adaptive" or "direct", `estimator_gain` k_a (1/s),
 /// `min_force` (N), `initial_distance` (m), at the period `dt` (s).
 ///
-/// Returns a dict of arrays: active, contact (T,) bool; link (T,) int (−1: none); est_force
+/// Returns a dict of arrays: active, contact (T,) bool; link, onset_link, confirmed_link (T,)
+/// int (−1: none; docs/detection.md); est_force
 /// (T, 2) N; est_normal_force, est_distance (m), est_moment (N·m) (T,); est_point (T, 2) m;
 /// est_valid (T,) bool; est_status (T,) int, an index into `Controller.estimate_reasons()`.
 #[pyfunction]
@@ -129,6 +130,8 @@ pub fn replay_contact<'py>(
         d.set_item("active", PyArray1::from_vec(py, rep.active))?;
         d.set_item("contact", PyArray1::from_vec(py, rep.contact))?;
         d.set_item("link", PyArray1::from_vec(py, rep.link))?;
+        d.set_item("onset_link", PyArray1::from_vec(py, rep.onset_link))?;
+        d.set_item("confirmed_link", PyArray1::from_vec(py, rep.confirmed_link))?;
         d.set_item("est_force", mat_out(py, rep.force, steps, 2)?)?;
         d.set_item("est_normal_force", PyArray1::from_vec(py, rep.normal_force))?;
         d.set_item("est_distance", PyArray1::from_vec(py, rep.distance))?;

@@ -3,8 +3,11 @@
 //! controller's gate and estimate stages (`controller/cycle.rs`) over a recorded residual
 //! ([`replay_contact`]; `docs/detection.md`, `docs/contact-estimation.md`).
 
+use super::dob::Dob;
+use super::drive::{Drive, Generator};
 use super::momentum::{Momentum, ObserverOptions, check_observer_gain};
 use super::observer::ObserverCore;
+use super::super_twisting::{SuperTwisting, SuperTwistingGains};
 use crate::detection::CollisionDetector;
 use crate::error::{Error, Result, all_finite, check_finite, check_positive, expand_per_joint};
 use crate::estimation::{ContactEstimate, ContactEstimator};
@@ -188,6 +191,10 @@ pub struct ContactReplay {
     pub contact: Vec<bool>,
     /// The isolated link (−1: none).
     pub link: Vec<i64>,
+    /// The link isolated at the detection tick and the confirmed link of the collision in
+    /// progress (−1: none, or not yet confirmed; `docs/detection.md`).
+    pub onset_link: Vec<i64>,
+    pub confirmed_link: Vec<i64>,
     /// The estimate (zeros while no collision is in progress): force (N, base frame), normal
     /// force (N), distance along the link (m), point (m, base frame), moment (N·m).
     pub force: Vec<f64>,
@@ -207,6 +214,8 @@ impl ContactReplay {
             active: Vec::with_capacity(steps),
             contact: Vec::with_capacity(steps),
             link: Vec::with_capacity(steps),
+            onset_link: Vec::with_capacity(steps),
+            confirmed_link: Vec::with_capacity(steps),
             force: Vec::with_capacity(2 * steps),
             normal_force: Vec::with_capacity(steps),
             distance: Vec::with_capacity(steps),
@@ -226,6 +235,13 @@ impl ContactReplay {
             None
         };
         self.link.push(link.map_or(-1, |l| l as i64));
+        let (onset, confirmed) = if detector.is_active() {
+            (detector.onset_link(), detector.confirmed_link())
+        } else {
+            (None, None)
+        };
+        self.onset_link.push(onset.map_or(-1, |l| l as i64));
+        self.confirmed_link.push(confirmed.map_or(-1, |l| l as i64));
         self.force.extend_from_slice(&e.force);
         self.normal_force.push(e.normal_force);
         self.distance.push(e.distance);
@@ -314,4 +330,154 @@ pub fn replay_contact(
         out.push(detector, &e);
     }
     Ok(out)
+}
+
+/// A residual generator other than the momentum observer, for [`replay_generator`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum GeneratorSpec {
+    /// The disturbance observer on the filtered momentum dynamics (`dob.rs`): ω (rad/s) per
+    /// joint.
+    Dob { bandwidth: Vec<f64> },
+    /// The super-twisting momentum observer (`super_twisting.rs`).
+    SuperTwisting(SuperTwistingGains),
+}
+
+/// Runs `generator` over a whole log (`q`, `qd`, `tau` T×n row-major, samples `dt` s apart),
+/// with the torque convention and friction of `options` (as [`replay_observer_with`]).
+/// Returns r (T×n), `r[0] = 0`.
+#[allow(clippy::too_many_arguments)]
+pub fn replay_generator(
+    arm: &PlanarArm,
+    generator: &GeneratorSpec,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+    dt: f64,
+    options: &ObserverOptions,
+) -> Result<Vec<f64>> {
+    let n = arm.n();
+    crate::error::check_positive_scalar("dt", dt)?;
+    options.check(n)?;
+    if q.len() % n != 0 || q.is_empty() {
+        return Err(Error::Invalid {
+            arg: "q",
+            reason: format!("expected a T×{n} array with T ≥ 1, got {} values", q.len()),
+        });
+    }
+    for (name, v) in [("qd", qd), ("tau", tau)] {
+        if v.len() != q.len() {
+            return Err(Error::Length {
+                arg: name,
+                expected: q.len(),
+                got: v.len(),
+            });
+        }
+    }
+    check_finite("q", q)?;
+    check_finite("qd", qd)?;
+    check_finite("tau", tau)?;
+    let mut out = crate::error::try_buffer("q", "the residual log", q.len())?;
+    each_size!(&arm.model, SizedModel, m => {
+        match generator {
+            GeneratorSpec::Dob { bandwidth } => {
+                let g = Dob::try_new(m.dim(), bandwidth, dt)?;
+                replay_with(m, g, q, qd, tau, dt, options, &mut out)
+            }
+            GeneratorSpec::SuperTwisting(gains) => {
+                let g = SuperTwistingGains::try_new(
+                    n, &gains.k1, &gains.k2, &gains.t1, &gains.t2, dt,
+                )?;
+                replay_with(m, SuperTwisting::new(m.dim(), &g), q, qd, tau, dt, options, &mut out)
+            }
+        }
+    });
+    crate::error::check_overflow_of_state(
+        "the residual",
+        &out,
+        &[("q", q)],
+        &[("qd", qd), ("tau", tau)],
+    )?;
+    Ok(out)
+}
+
+/// `p = M qd` and `β = Cᵀ qd − g − tau_f(qd)` at a sample whose kinematics are in `ws`.
+#[allow(clippy::too_many_arguments)]
+fn momentum_terms<M: Model>(
+    model: &M,
+    ws: &mut M::Workspace,
+    friction: Option<&crate::model::friction::JointFriction>,
+    qd: &[f64],
+    p: &mut [f64],
+    beta: &mut [f64],
+    c_qd: &mut [f64],
+    g: &mut [f64],
+) {
+    model.mass_times(ws, qd, p);
+    model.coriolis_products(ws, qd, c_qd, beta);
+    model.gravity(ws, g);
+    for (b, g) in beta.iter_mut().zip(g.iter()) {
+        *b -= g;
+    }
+    if let Some(fr) = friction {
+        fr.torque_into(qd, g);
+        for (b, f) in beta.iter_mut().zip(g.iter()) {
+            *b -= f;
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn replay_with<M: Model, G: Generator>(
+    model: &M,
+    mut generator: G,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+    dt: f64,
+    options: &ObserverOptions,
+    out: &mut [f64],
+) {
+    let dim = model.dim();
+    let n = dim.n();
+    let (mut p, mut beta, mut c_qd, mut g) =
+        (dim.vector(), dim.vector(), dim.vector(), dim.vector());
+    let mut drive = Drive::new(dim, options.torque);
+    let friction = options.friction.as_ref();
+    let sampled = options.torque == TorqueSignal::Sampled;
+    let mut ws = model.workspace();
+    model.update_kinematics(&q[..n], &mut ws);
+    momentum_terms(
+        model,
+        &mut ws,
+        friction,
+        &qd[..n],
+        p.as_mut(),
+        beta.as_mut(),
+        c_qd.as_mut(),
+        g.as_mut(),
+    );
+    drive.start(beta.as_ref(), Some(&tau[..n]));
+    generator.start(p.as_ref());
+    for k in 1..q.len() / n {
+        let row = k * n..(k + 1) * n;
+        let tau_k = if sampled {
+            &tau[row.clone()]
+        } else {
+            &tau[(k - 1) * n..k * n]
+        };
+        model.update_kinematics(&q[row.clone()], &mut ws);
+        momentum_terms(
+            model,
+            &mut ws,
+            friction,
+            &qd[row.clone()],
+            p.as_mut(),
+            beta.as_mut(),
+            c_qd.as_mut(),
+            g.as_mut(),
+        );
+        drive.advance(beta.as_ref(), tau_k);
+        generator.advance(p.as_ref(), drive.u.as_ref(), dt);
+        out[row].copy_from_slice(&generator.residual()[..n]);
+    }
 }

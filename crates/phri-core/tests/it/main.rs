@@ -5,6 +5,7 @@ mod contact;
 mod controller;
 mod detect;
 mod dynamics;
+mod generators;
 mod identify;
 mod observer;
 mod observer_conventions;
