@@ -55,8 +55,8 @@ __all__ = [
     "reaction_stability",
     "replay_contact",
     "replay_observer",
-    "replay_residual",
     "replay_reaction_estimate",
+    "replay_residual",
     "simulate",
     "zero_phase_velocity",
 ]

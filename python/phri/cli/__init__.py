@@ -8,6 +8,7 @@
     phri sweep --n N --out FILE.db …              a Monte Carlo sweep (local cores or Dask)
     phri analyze LOG --robot ROBOT [--identify]   a recorded log: detections, estimates, report
     phri sim export SCENARIO --to PATH            a simulated run as CSV, Parquet or a ROS 2 bag
+    phri residuals compare FILE.db --logs DIR     every residual replayed on a sweep's runs
 
 The command line only parses, calls the library (`phri.experiments`, `phri.safety`,
 `phri.report`, `phri.analysis`, `phri.io`) and prints. Errors are one line on stderr
@@ -30,7 +31,7 @@ def build_parser() -> Parser:
     """The `phri` argument parser with every subcommand."""
     import argparse
 
-    from . import analyze, experiments, safety, sim_export
+    from . import analyze, experiments, residuals, safety, sim_export
 
     parser = Parser(
         prog="phri",
@@ -54,6 +55,7 @@ def build_parser() -> Parser:
     safety.register(sub)
     analyze.register(sub)
     sim_export.register(sub)
+    residuals.register(sub)
     return parser
 
 
