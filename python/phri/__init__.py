@@ -33,6 +33,7 @@ from phri._core import (
     reaction_stability,
     replay_contact,
     replay_observer,
+    replay_residual,
     simulate,
     zero_phase_velocity,
 )
@@ -81,6 +82,7 @@ __all__ = [
     "reaction_stability",
     "replay_contact",
     "replay_observer",
+    "replay_residual",
     "simulate",
     "zero_phase_velocity",
 ]

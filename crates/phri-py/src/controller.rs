@@ -634,6 +634,18 @@ impl PyController {
         let this = lock(slf)?;
         Ok(this.inner.link())
     }
+    #[doc = doc!(Controller.onset_link)]
+    #[getter]
+    fn onset_link(slf: &Bound<'_, Self>) -> PyResult<Option<usize>> {
+        let this = lock(slf)?;
+        Ok(this.inner.detector().onset_link())
+    }
+    #[doc = doc!(Controller.confirmed_link)]
+    #[getter]
+    fn confirmed_link(slf: &Bound<'_, Self>) -> PyResult<Option<usize>> {
+        let this = lock(slf)?;
+        Ok(this.inner.detector().confirmed_link())
+    }
     #[doc = doc!(Controller.detection_time)]
     #[getter]
     fn detection_time(slf: &Bound<'_, Self>) -> PyResult<Option<f64>> {

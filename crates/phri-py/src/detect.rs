@@ -145,6 +145,16 @@ impl PyCollisionDetector {
     fn last_link(&self) -> Option<usize> {
         self.inner.as_ref().and_then(|d| d.link())
     }
+    #[doc = doc!(CollisionDetector.onset_link)]
+    #[getter]
+    fn onset_link(&self) -> Option<usize> {
+        self.inner.as_ref().and_then(|d| d.onset_link())
+    }
+    #[doc = doc!(CollisionDetector.confirmed_link)]
+    #[getter]
+    fn confirmed_link(&self) -> Option<usize> {
+        self.inner.as_ref().and_then(|d| d.confirmed_link())
+    }
     #[doc = doc!(CollisionDetector.detection_time)]
     #[getter]
     fn detection_time(&self) -> Option<f64> {

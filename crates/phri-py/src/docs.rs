@@ -204,6 +204,12 @@ of shape (T, n). ``torque`` "held" (default): ``tau[k]`` applied from sample k t
 ``time`` (s, shape (T,), strictly increasing). ``friction`` is subtracted from the torque.
 Returns r, shape (T, n), r[0] = 0."#
     };
+    (replay_residual) => {
+        r#"Replays a residual generator over a whole log (docs/residuals.md): "dob" (the disturbance
+observer on the filtered momentum dynamics, ``bandwidth`` ω rad/s) or "super_twisting" (the
+super-twisting momentum observer, gains ``k1``, ``k2``, ``t1``, ``t2``), each gain one value
+or one per joint; ``torque`` and ``friction`` as in ``replay_observer``. Returns r, (T, n)."#
+    };
     (replay_contact) => {
         r#"Runs the detector and the contact estimator over a log, as the controller does each tick
 (docs/detection.md, docs/contact-estimation.md): ``q`` (rad) and ``r`` (N·m, the residual
@@ -212,7 +218,8 @@ with any bias removed) of shape (T, n); ``qd`` (rad/s, (T, n)) with
 ``estimator``, ``estimator_gain`` k_a (1/s), ``min_force`` (N), ``initial_distance`` (m) at
 the period ``dt`` (s).
 
-Returns arrays: active, contact (T,) bool; link (T,) int (−1: none); est_force (T, 2) N;
+Returns arrays: active, contact (T,) bool; link, onset_link, confirmed_link (T,) int (−1:
+none; the link at the detection tick and the confirmed link); est_force (T, 2) N;
 est_normal_force (N), est_distance (m), est_moment (N·m), each (T,); est_point (T, 2) m;
 est_valid (T,) bool; est_status (T,) int, an index into ``Controller.estimate_reasons()``."#
     };
@@ -237,6 +244,12 @@ one value or one per joint; ``dt`` (s)."#
     };
     (CollisionDetector . last_link) => {
         r#"The isolated link of the last collision (kept after release), or None."#
+    };
+    (CollisionDetector . onset_link) => {
+        r#"The link isolated at the detection tick of the current/last collision, or None."#
+    };
+    (CollisionDetector . confirmed_link) => {
+        r#"The link confirmed a few ticks after the detection, or None until then."#
     };
     (CollisionDetector . detection_time) => {
         r#"Time (s; update k is at k·dt) at which the current/last collision was detected."#
@@ -526,6 +539,12 @@ plus, with a reaction filter, the damping force M K_D (q̇_f − q̇_d)."#
     };
     (Controller . link) => {
         r#"The isolated link of the current collision (None when none)."#
+    };
+    (Controller . onset_link) => {
+        r#"The link isolated at the detection tick of the current/last collision, or None."#
+    };
+    (Controller . confirmed_link) => {
+        r#"The link confirmed a few ticks after the detection, or None until then."#
     };
     (Controller . detection_time) => {
         r#"Time (s, controller clock) at which the current/last collision was detected."#

@@ -18,6 +18,7 @@ mod errors;
 mod exclusive;
 mod fastcall;
 mod friction;
+mod generators;
 mod identify;
 mod observer;
 mod plant;
@@ -49,6 +50,8 @@ mod _core {
     };
     #[pymodule_export]
     use super::friction::PyJointFriction;
+    #[pymodule_export]
+    use super::generators::replay_residual;
     #[pymodule_export]
     use super::identify::{
         PyFourierTrajectory, PyIdentification, base_parameters, fourier_trajectory, identify,

@@ -133,6 +133,8 @@ pub fn replay_contact<'py>(
         d.set_item("active", PyArray1::from_vec(py, rep.active))?;
         d.set_item("contact", PyArray1::from_vec(py, rep.contact))?;
         d.set_item("link", PyArray1::from_vec(py, rep.link))?;
+        d.set_item("onset_link", PyArray1::from_vec(py, rep.onset_link))?;
+        d.set_item("confirmed_link", PyArray1::from_vec(py, rep.confirmed_link))?;
         d.set_item("est_force", mat_out(py, rep.force, steps, 2)?)?;
         d.set_item("est_normal_force", PyArray1::from_vec(py, rep.normal_force))?;
         d.set_item("est_distance", PyArray1::from_vec(py, rep.distance))?;
