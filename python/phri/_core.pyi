@@ -481,8 +481,9 @@ class CollisionDetector:
     """Threshold detection with hysteresis and isolation (docs/detection.md): a collision starts
     when some |r_i| exceeds ``threshold`` (or ‖r‖ exceeds ``norm_threshold``) and ends when every
     |r_i| has stayed below ``release`` (default: half the threshold) for ``release_delay`` s
-    (default 0.05). The isolated link is the highest joint above its threshold. Settings in N·m,
-    one value or one per joint; ``dt`` (s)."""
+    (default 0.05). The isolated link is the highest joint above its noise level (half its
+    threshold), held for 5 ms (``confirmed_link``), then re-evaluated. Settings in N·m, one
+    value or one per joint; ``dt`` (s)."""
 
     def __new__(
         cls,

@@ -227,8 +227,9 @@ est_valid (T,) bool; est_status (T,) int, an index into ``Controller.estimate_re
         r#"Threshold detection with hysteresis and isolation (docs/detection.md): a collision starts
 when some |r_i| exceeds ``threshold`` (or ‖r‖ exceeds ``norm_threshold``) and ends when every
 |r_i| has stayed below ``release`` (default: half the threshold) for ``release_delay`` s
-(default 0.05). The isolated link is the highest joint above its threshold. Settings in N·m,
-one value or one per joint; ``dt`` (s)."#
+(default 0.05). The isolated link is the highest joint above its noise level (half its
+threshold), held for 5 ms (``confirmed_link``), then re-evaluated. Settings in N·m, one
+value or one per joint; ``dt`` (s)."#
     };
     (CollisionDetector . update) => {
         r#"One update with the residual r (N·m); returns whether a collision is in progress."#

@@ -176,9 +176,9 @@ def collision_metrics(
     - ``detected`` (a detection at or after k0), ``detection_delay_ms`` (from k0; the
       earliest possible is 1 ms: the controller sees a tick's contact at the next tick),
       ``isolated_link`` (the controller's link at the detection tick, docs/detection.md) and
-      ``isolation_correct``. The controller updates the link while the collision lasts; at
-      the first tick only the joint whose threshold the contact torque crosses first may be
-      above it (a contact on link 1 near the elbow loads joint 0 with the longer lever);
+      ``isolation_correct``. The link is decided by consistency (the highest joint above its
+      noise level, half its threshold), held for the confirmation delay, then updated while
+      the collision lasts;
     - ``false_alarms``: detections that started more than `guard_s` before k0 (all of them
       without contact), ``free_time_s`` (time before k0 − guard, or the whole run);
     - ``impact_speed_m_s``: normal speed of the contact point at k0 (true state);
