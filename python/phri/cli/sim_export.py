@@ -95,7 +95,8 @@ def register(sub: Any) -> None:
         "--digits",
         type=_digits,
         default=None,
-        help="CSV: significant digits (1–17; default: every float in full, exact)",
+        help="CSV: significant digits of the signals (1–17; the time stays in full; default: "
+        "every float in full, exact)",
     )
     ep.set_defaults(func=_cmd_export)
     sp.set_defaults(func=lambda args: _missing(sp))

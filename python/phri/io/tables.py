@@ -431,12 +431,17 @@ def _metadata(log: RobotLog) -> dict[str, str]:
     return meta
 
 
-def _format_rows(cols: Iterable[np.ndarray], ints: set[int], digits: int | None) -> Iterable[str]:
+def _format_rows(
+    cols: Iterable[np.ndarray], ints: set[int], digits: int | None, full: set[int]
+) -> Iterable[str]:
+    """CSV rows: the columns `ints` as integers, `full` (the time) always in full, the others
+    with `digits` significant digits (None: in full)."""
     arrays = list(cols)
-    fmt = repr if digits is None else (lambda x: f"{x:.{digits}g}")
+    short = repr if digits is None else (lambda x: f"{x:.{digits}g}")
+    fmts = [repr if j in full else short for j in range(len(arrays))]
     for k in range(len(arrays[0])):
         yield ",".join(
-            str(int(a[k])) if j in ints else fmt(float(a[k])) for j, a in enumerate(arrays)
+            str(int(a[k])) if j in ints else fmts[j](float(a[k])) for j, a in enumerate(arrays)
         )
 
 
@@ -446,9 +451,10 @@ def write_csv(
     """Writes `log` as CSV with phri's column names and ``# key: value`` metadata lines (the
     torque convention among them); ``.gz`` compresses. By default every float is written in
     full (the shortest text that reads back to the same float64); `digits` significant digits
-    make a smaller file. The file is written under a temporary name and renamed into place (an
-    interrupted write leaves no partial log); `overwrite` False refuses an existing file, also
-    one created while writing."""
+    for the signals make a smaller file (the time column stays in full, so that the samples
+    keep their order and spacing). The file is written under a temporary name and renamed into
+    place (an interrupted write leaves no partial log); `overwrite` False refuses an existing
+    file, also one created while writing."""
     if digits is not None and not (isinstance(digits, int) and 1 <= digits <= 17):
         raise PhriError(
             f"digits: expected a whole number from 1 to 17, got {digits!r}", arg="digits"
@@ -467,7 +473,7 @@ def write_csv(
             )
             with opener as fh:
                 fh.write("\n".join(lines) + "\n")
-                for row in _format_rows(cols, ints, digits):
+                for row in _format_rows(cols, ints, digits, {names.index("t")}):
                     fh.write(row + "\n")
     except OSError as exc:
         raise PhriError(f"{p}: cannot write the log ({exc.strerror or exc})") from None
