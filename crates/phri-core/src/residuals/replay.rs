@@ -74,21 +74,7 @@ pub fn replay_observer_with(
         }
     }
     options.check(n)?;
-    if q.len() % n != 0 || q.is_empty() {
-        return Err(Error::Invalid {
-            arg: "q",
-            reason: format!("expected a T×{n} array with T ≥ 1, got {} values", q.len()),
-        });
-    }
-    for (name, v) in [("qd", qd), ("tau", tau)] {
-        if v.len() != q.len() {
-            return Err(Error::Length {
-                arg: name,
-                expected: q.len(),
-                got: v.len(),
-            });
-        }
-    }
+    check_log_rows(n, q, qd, tau)?;
     if let Sampling::Times(t) = sampling {
         check_times(t, q.len() / n)?;
     }
@@ -358,21 +344,7 @@ pub fn replay_generator(
     let n = arm.n();
     crate::error::check_positive_scalar("dt", dt)?;
     options.check(n)?;
-    if q.len() % n != 0 || q.is_empty() {
-        return Err(Error::Invalid {
-            arg: "q",
-            reason: format!("expected a T×{n} array with T ≥ 1, got {} values", q.len()),
-        });
-    }
-    for (name, v) in [("qd", qd), ("tau", tau)] {
-        if v.len() != q.len() {
-            return Err(Error::Length {
-                arg: name,
-                expected: q.len(),
-                got: v.len(),
-            });
-        }
-    }
+    check_log_rows(n, q, qd, tau)?;
     check_finite("q", q)?;
     check_finite("qd", qd)?;
     check_finite("tau", tau)?;
@@ -480,4 +452,24 @@ fn replay_with<M: Model, G: Generator>(
         generator.advance(p.as_ref(), drive.u.as_ref(), dt);
         out[row].copy_from_slice(&generator.residual()[..n]);
     }
+}
+
+/// A log of T rows of `n` joints: `q` T×n with T ≥ 1, `qd` and `tau` as long.
+fn check_log_rows(n: usize, q: &[f64], qd: &[f64], tau: &[f64]) -> Result<()> {
+    if q.len() % n != 0 || q.is_empty() {
+        return Err(Error::Invalid {
+            arg: "q",
+            reason: format!("expected a T×{n} array with T ≥ 1, got {} values", q.len()),
+        });
+    }
+    for (name, v) in [("qd", qd), ("tau", tau)] {
+        if v.len() != q.len() {
+            return Err(Error::Length {
+                arg: name,
+                expected: q.len(),
+                got: v.len(),
+            });
+        }
+    }
+    Ok(())
 }
