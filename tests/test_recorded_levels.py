@@ -11,7 +11,7 @@ import phri
 import pytest
 from phri import io, sim
 from phri.analysis import analyze
-from phri.sim.loop import detector_levels as controller_levels
+from phri.sim.loop import controller_levels
 
 GOOD = {
     "residual": "momentum",

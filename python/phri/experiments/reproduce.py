@@ -206,12 +206,8 @@ def reproduce(
     rep = Reproduction(quick, calibrations, validations, exp1, exp2, robustness=robust)
     rep.sensitivity = sensitivity_rows(exp1)
     rep.claims = evaluate_claims(rep)
-    stages = [*(f"calibration {n}" for n in sens), *(f"validation {n}" for n in MAIN_SETUPS)]
-    stages += [f"experiment 1 {n}" for n in sens]
-    stages += [f"experiment 2 {k.replace('/', ' ')}" for k in exp2]
-    stages += [f"robustness {n}" for n in MAIN_SETUPS]
-    rep.timing = {name: timing[name] for name in stages}
-    rep.timing["total"] = time.perf_counter() - t0
+    timing["total"] = time.perf_counter() - t0
+    rep.timing = timing
     return rep
 
 

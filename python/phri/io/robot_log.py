@@ -244,7 +244,7 @@ class RobotLog:
             "scenario": log.meta.get("scenario", {}).get("name"),
             "dt": log.meta.get("dt"),
             "friction": log.meta.get("friction"),
-            # the levels the online detector judged with (phri.sim.loop.detector_levels)
+            # the levels the online detector judged with (phri.sim.loop.controller_levels)
             "detector": log.meta.get("detector"),
         }
         return cls(

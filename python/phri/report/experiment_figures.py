@@ -499,8 +499,12 @@ def detection_figure(rep: Reproduction, out: str | os.PathLike) -> Path:
     return save(fig, out_p, "fig_detection")
 
 
-#: The setups of the paper figures' two columns (clean | paper-like).
-MAIN_FIGURE_SETUPS = ("clean", "paper")
+def main_experiment1(rep: Reproduction) -> dict[str, Any]:
+    """The Experiment 1 results of the paper figures' two columns (the main setups: clean |
+    paper-like)."""
+    from phri.experiments.reproduce import MAIN_SETUPS
+
+    return {k: rep.experiment1[k] for k in MAIN_SETUPS if k in rep.experiment1}
 
 
 def reproduction_figures(
@@ -522,8 +526,7 @@ def reproduction_figures(
             progress()
 
     if experiment1 is None:
-        main1 = {k: rep.experiment1[k] for k in MAIN_FIGURE_SETUPS if k in rep.experiment1}
-        experiment1 = partial(experiment1_figures, main1, out)
+        experiment1 = partial(experiment1_figures, main_experiment1(rep), out)
     rest = experiment2_figures(rep.experiment2, out)
     tick()
     paths = {**experiment1(), **rest}

@@ -43,8 +43,8 @@ from .document import (
     render_markdown,
 )
 from .experiment_figures import (
-    MAIN_FIGURE_SETUPS,
     experiment1_figures,
+    main_experiment1,
     reproduction_figures,
     result_figures,
 )
@@ -616,8 +616,7 @@ def write_report(
 
     written: dict[str, Path] = {}
     with JobPool(workers, preload=("phri.report",)) as pool:
-        main1 = {k: rep.experiment1[k] for k in MAIN_FIGURE_SETUPS if k in rep.experiment1}
-        experiment1 = pool.submit(partial(experiment1_figures, main1, figs_dir))
+        experiment1 = pool.submit(partial(experiment1_figures, main_experiment1(rep), figs_dir))
         written.update(_write_logs(rep, logs_dir, stage))
         stage("figures")
         figures = reproduction_figures(rep, figs_dir, animation=animation, experiment1=experiment1)

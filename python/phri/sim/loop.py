@@ -559,7 +559,7 @@ class Simulation:
             "n": self.n,
             "dt": self.dt,
             "residual": getattr(self.controller, "residual_kind", s.controller.residual),
-            "detector": detector_levels(self.controller),
+            "detector": controller_levels(self.controller),
             "parts": [{"name": p.name, "region": p.region} for p in self.world.human_parts],
             "est_reasons": [k for k, _ in sorted(reasons.items(), key=lambda kv: kv[1])],
             "hand_phases": ["wait", "press", "hold", "release", "done"],
@@ -580,7 +580,7 @@ class Simulation:
         }
 
 
-def detector_levels(controller: Any) -> dict[str, Any] | None:
+def controller_levels(controller: Any) -> dict[str, Any] | None:
     """What the online detector of `controller` judged with: its residual, the observer gain
     K_I (1/s) and the per-joint detection and release levels (N·m); None for a controller that
     is not a `phri.Controller` (a user's own)."""
