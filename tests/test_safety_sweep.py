@@ -51,7 +51,17 @@ def _count(path: Path) -> int:
 
 
 def _same(a: list[dict], b: list[dict]) -> bool:
-    return ex.same_rows(a, b)
+    """Whether two lists of rows are equal, NaN equal to NaN."""
+    if len(a) != len(b):
+        return False
+    for ra, rb in zip(a, b, strict=True):
+        for k in sw.ROW_FIELDS:
+            x, y = ra[k], rb[k]
+            if isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y):
+                continue
+            if x != y:
+                return False
+    return True
 
 
 @pytest.fixture(scope="module")

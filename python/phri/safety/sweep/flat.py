@@ -5,7 +5,6 @@ flat for any number of runs."""
 from __future__ import annotations
 
 import csv
-import math
 import os
 from pathlib import Path
 from typing import Any
@@ -136,17 +135,3 @@ def _write_parquet(path: Path, first: dict | None, rows: Any) -> None:
                 batch = []
         if batch or first is None:
             writer.write_table(pa.Table.from_pylist(batch, schema=schema))
-
-
-def same_rows(a: list[dict[str, Any]], b: list[dict[str, Any]]) -> bool:
-    """Whether two lists of rows are equal, NaN equal to NaN (for round-trip checks)."""
-    if len(a) != len(b):
-        return False
-    for ra, rb in zip(a, b, strict=True):
-        for k in ROW_FIELDS:
-            x, y = ra[k], rb[k]
-            if isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y):
-                continue
-            if x != y:
-                return False
-    return True
