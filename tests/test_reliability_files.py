@@ -133,7 +133,7 @@ def test_deflate_bomb_is_refused_from_the_directory_without_inflating(tmp_path):
 def test_a_log_bigger_than_the_cap_is_refused_by_size(tmp_path):
     arrays = arrays_of(small_log().save(tmp_path / "src.npz"))
     meta = json.loads(str(arrays["__meta__"]))
-    ticks = (io.log.MAX_LOG_BYTES // 16) + 1
+    ticks = (io.MAX_LOG_BYTES // 16) + 1
     meta.update(ticks=ticks, signals=["time", "q_true"])
     bad = tmp_path / "toobig.npz"
     with zipfile.ZipFile(bad, "w") as zf:

@@ -151,6 +151,15 @@ def test_controller_signature():
     assert defaults["kp"] is None  # None: the recommended gains (the docstring says which)
 
 
-@pytest.mark.parametrize("name", ["Controller", "CollisionDetector", "Plant", "simulate"])
+@pytest.mark.parametrize("name", ["Controller", "CollisionDetector", "Plant"])
 def test_public_names_are_the_modules(name):
     assert getattr(phri, name) is getattr(core, name)
+
+
+def test_simulate_wraps_the_binding_with_its_signature():
+    # phri.simulate returns a Log; its arguments and real defaults are the binding's.
+    assert phri.simulate is not core.simulate
+    public, binding = inspect.signature(phri.simulate), inspect.signature(core.simulate)
+    assert list(public.parameters.values()) == list(binding.parameters.values())
+    assert public.parameters["t_on"].default == 0.0
+    assert public.parameters["record"].default is True

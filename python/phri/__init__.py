@@ -2,9 +2,11 @@
 
 The math lives in Rust (``phri._core``); this package re-exports it with a stable surface.
 SI units everywhere (m, kg, s, N, N·m, rad); links and joints are indexed from 0.
-The pymunk simulation is in :mod:`phri.sim` and is not imported here.
+The pymunk simulation is in :mod:`phri.sim` and is not imported here. `simulate` (the core's
+batch loop) and `phri.sim.run` both return a `Log`.
 """
 
+from phri._batch import simulate
 from phri._core import (
     BRAKE_RATE,
     DEFAULTS,
@@ -34,7 +36,6 @@ from phri._core import (
     replay_contact,
     replay_observer,
     replay_residual,
-    simulate,
     zero_phase_velocity,
 )
 from phri._errors import (
@@ -46,6 +47,7 @@ from phri._errors import (
     SingularityError,
     StabilityError,
 )
+from phri._log import Log
 
 __all__ = [
     "BRAKE_RATE",
@@ -63,6 +65,7 @@ __all__ = [
     "Identification",
     "JointFriction",
     "JointImpedance",
+    "Log",
     "MomentumObserver",
     "PhriError",
     "PhriFileNotFoundError",

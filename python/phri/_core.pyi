@@ -1045,16 +1045,8 @@ def simulate(
     reset: bool = True,
     record: bool = True,
 ) -> dict[str, Any]:
-    """Runs ``controller`` in closed loop with the exact ``plant`` for ``steps`` ticks (same dt)
-    and returns every signal as arrays: time (T,), q, qd, tau, r_momentum, r_error, tau_ext
-    (true J[:2]ᵀF), q_ref (T, n), active and contact (T,) bool, link (T,) int (−1: none),
-    est_force (T, 2),
-    est_normal_force, est_distance, est_moment (T,), est_valid (T,) bool.
-
-    The contact: a constant base-frame ``force`` (N) at ``distance`` (m) on ``link``, on for
-    ``t_on ≤ t < t_off`` (s); or ``forces`` (T, 2), one row per tick. With ``reset`` the
-    controller starts over at the plant's state; with ``record=False`` only the final states
-    are kept (the bare loop, for benchmarks)."""
+    """The batch loop's binding: the arguments of `phri.simulate` (which documents them), the
+    signals as a dict of arrays; `phri.simulate` returns them as a `phri.Log`."""
 
 # ---------------------------------------------------------------------------------------------
 # Joint friction and identification from free motion (docs/identification.md)

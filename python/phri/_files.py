@@ -23,13 +23,14 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from phri import DomainError, PhriError, PhriFileNotFoundError
+from phri._errors import DomainError, PhriError, PhriFileNotFoundError
 
 __all__ = [
     "MAX_TOML_BYTES",
     "atomic_dir",
     "atomic_file",
     "bounded",
+    "nesting",
     "parse_toml",
     "read_bytes",
     "read_toml",
@@ -198,6 +199,29 @@ def read_bytes(path: str | os.PathLike, what: str, limit: int) -> bytes:
     if len(data) > limit:
         raise DomainError(f"{p}: the {what} is larger than {limit} bytes", file=p)
     return data
+
+
+def nesting(text: str) -> int:
+    """The deepest nesting of brackets in JSON text, outside string literals (so that deep
+    nesting can be refused before a recursive parser sees it)."""
+    deepest = depth = 0
+    in_string = escaped = False
+    for ch in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                in_string = False
+        elif ch == '"':
+            in_string = True
+        elif ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth -= 1
+    return deepest
 
 
 def parse_toml(text: str, where: str) -> dict:

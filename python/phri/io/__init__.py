@@ -1,7 +1,8 @@
 """File formats.
 
-* The log of a simulated run (`Log`, `save`, `load`: one `.npz` with the signals and their JSON
-  metadata), results as JSON (`jsonable`) and JSON read from a user's file (`read_json`).
+* The log of a run (`Log`, `save`, `load`: one `.npz` with the signals and their JSON
+  metadata; `Log` is `phri.Log`, defined with its format in `phri._log` on the core's floor),
+  results as JSON (`jsonable`) and JSON read from a user's file (`read_json`).
 * Recorded robot runs: every reader returns one validated `RobotLog` (t, q, qd, tau, the torque
   convention, optionally the measured contact force and the true contact). `read_csv` and
   `read_parquet` map columns with a `ColumnMap` (names or indices, units, motor currents,
@@ -19,9 +20,10 @@
 Parquet and bags need the `io` extra (``pip install 'phri[io]'``: pyarrow, rosbags).
 """
 
+from phri._log import FORMAT, FORMAT_VERSION, MAX_LOG_BYTES, Log, load, save
+
 from .columns import ColumnMap
 from .jsonable import jsonable, read_json
-from .log import FORMAT, FORMAT_VERSION, Log, load, save
 from .profile import RobotProfile, load_profile, save_profile
 from .readers import log_format, read_log, write_log
 from .robot import PlanarRobot, load_robot, robot_from_toml
@@ -35,6 +37,7 @@ from .urdf_writer import urdf_text
 __all__ = [
     "FORMAT",
     "FORMAT_VERSION",
+    "MAX_LOG_BYTES",
     "TORQUE_SIGNALS",
     "ColumnMap",
     "Log",

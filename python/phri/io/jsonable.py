@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from phri import PhriError, PhriFileNotFoundError
+from phri._files import nesting
 
 __all__ = ["MAX_JSON_BYTES", "MAX_JSON_DEPTH", "jsonable", "nesting", "read_json"]
 
@@ -37,29 +38,6 @@ def jsonable(x: Any) -> Any:
         v = float(x)
         return v if math.isfinite(v) else None
     return x
-
-
-def nesting(text: str) -> int:
-    """The deepest nesting of brackets in JSON text, outside string literals (so that deep
-    nesting can be refused before a recursive parser sees it)."""
-    deepest = depth = 0
-    in_string = escaped = False
-    for ch in text:
-        if in_string:
-            if escaped:
-                escaped = False
-            elif ch == "\\":
-                escaped = True
-            elif ch == '"':
-                in_string = False
-        elif ch == '"':
-            in_string = True
-        elif ch in "[{":
-            depth += 1
-            deepest = max(deepest, depth)
-        elif ch in "]}":
-            depth -= 1
-    return deepest
 
 
 def read_json(path: str | os.PathLike, what: str) -> Any:

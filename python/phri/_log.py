@@ -1,4 +1,5 @@
-"""The recorded signals of one simulated run, and their `.npz` file format.
+"""The recorded signals of one run (the simulated world's or the batch loop's), and their
+`.npz` file format.
 
 A `Log` holds one numpy array per signal (first axis = control tick) and a JSON-ready metadata
 dict (the scenario as a dict, parameters, versions). `save` writes a single `.npz`: every signal
@@ -15,22 +16,21 @@ per-joint signals whose shape is not (ticks, n).
 
 from __future__ import annotations
 
+import importlib
 import json
 import math
 import os
 import zipfile
 import zlib
-from collections.abc import Iterator, Mapping
+from collections.abc import ItemsView, Iterator, KeysView, Mapping, ValuesView
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from phri import DomainError, PhriError, PhriFileNotFoundError
 from phri._core import MAX_LINKS
-from phri._files import atomic_file
-
-from .jsonable import nesting
+from phri._errors import DomainError, PhriError, PhriFileNotFoundError
+from phri._files import atomic_file, nesting
 
 __all__ = [
     "FORMAT",
@@ -84,11 +84,26 @@ def _jsonable(meta: Mapping[str, Any]) -> dict:
     return json.loads(text)
 
 
+def _optional(package: str, method: str) -> Any:
+    """The installed module `package`, or a `PhriError` naming it (an optional package)."""
+    try:
+        return importlib.import_module(package)
+    except ImportError:
+        raise PhriError(
+            f"Log.{method}: needs {package}, which is not installed (pip install {package}; "
+            "phri does not depend on it)",
+            value=package,
+        ) from None
+
+
 class Log:
     """Signals of a run (arrays with the tick on axis 0) plus metadata.
 
-    Signals are reachable as attributes (`log.q_true`) or items (`log["q_true"]`). Units follow
+    Signals are reachable as attributes (`log.q_true`) or items (`log["q_true"]`, `keys`,
+    `items`, `get` as on a dict; `len` is the number of ticks). Units follow
     docs/conventions.md (s, rad, rad/s, N·m, N, m); `log.meta["signals"]` lists the names in order.
+    `to_dict`, `to_pandas` and `to_polars` convert it. `phri.sim.run` and `phri.simulate` return
+    one.
     """
 
     def __init__(
@@ -145,6 +160,53 @@ class Log:
     def names(self) -> list[str]:
         """Signal names, in recording order."""
         return list(self.signals)
+
+    def keys(self) -> KeysView[str]:
+        """Signal names, as a dict's keys (``log["q"]``, ``for name in log``, ``log.items()``
+        work as on the dict of arrays `phri.simulate` returned before it returned a `Log`)."""
+        return self.signals.keys()
+
+    def values(self) -> ValuesView[np.ndarray]:
+        """The signals' arrays, in recording order."""
+        return self.signals.values()
+
+    def items(self) -> ItemsView[str, np.ndarray]:
+        """(name, array) of every signal, in recording order."""
+        return self.signals.items()
+
+    def get(self, name: str, default: Any = None) -> Any:
+        """The signal `name`, or `default` when the log has none of that name."""
+        return self.signals.get(name, default)
+
+    def to_dict(self) -> dict[str, np.ndarray]:
+        """The signals as a new dict of name → array (the arrays are not copied)."""
+        return dict(self.signals)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """One 1-D array per column, tick on axis 0: a signal of one value per tick keeps its
+        name, a (ticks, m) signal becomes columns ``name_0`` … ``name_{m−1}`` (joints, or the
+        force's x and y), a signal of more axes is flattened after the tick axis the same way."""
+        out: dict[str, np.ndarray] = {}
+        for name, a in self.signals.items():
+            if a.ndim == 1:
+                out[name] = a
+                continue
+            flat = a.reshape(a.shape[0], -1)
+            for j in range(flat.shape[1]):
+                out[f"{name}_{j}"] = flat[:, j]
+        return out
+
+    def to_pandas(self) -> Any:
+        """The signals as a `pandas.DataFrame`, one row per tick, the columns of `columns`.
+        pandas is not a dependency of phri: without it this raises `phri.PhriError`."""
+        pandas = _optional("pandas", "to_pandas")
+        return pandas.DataFrame(self.columns())
+
+    def to_polars(self) -> Any:
+        """The signals as a `polars.DataFrame`, one row per tick, the columns of `columns`.
+        polars is not a dependency of phri: without it this raises `phri.PhriError`."""
+        polars = _optional("polars", "to_polars")
+        return polars.DataFrame(self.columns())
 
     def __eq__(self, other: object) -> bool:
         """Bit-for-bit equality: same metadata, names, dtypes, shapes and bytes."""
