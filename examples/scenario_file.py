@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import phri
-from phri import io, sim
+from phri import calibration, io, replay, sim
 
 TOML = """
 name = "slow press"
@@ -43,8 +43,11 @@ scenario = sim.Scenario.from_toml(TOML)  # unknown keys and bad values raise phr
 
 # Thresholds for both observers from the same configuration without the hand: 1.25 × the
 # largest residual of its free run (documentation page "calibration").
-specs = [sim.ResidualSpec("momentum", "momentum"), sim.ResidualSpec("momentum50", "momentum", 50.0)]
-cal = sim.calibrate_thresholds(scenario, residuals=specs)
+specs = [
+    replay.ResidualSpec("momentum", "momentum"),
+    replay.ResidualSpec("momentum50", "momentum", 50.0),
+]
+cal = calibration.calibrate_thresholds(scenario, residuals=specs)
 for key, thr in cal.thresholds.items():
     print(f"{key:<11} threshold (N·m): {np.round(thr, 3)}")
 scenario = scenario.replace(
@@ -60,7 +63,7 @@ print(f"{path.name}: {len(log)} ticks, {len(log.names)} signals, scenario {name!
 # The controller ran K_I = 200 1/s; replay the quieter K_I = 50 observer over the same sensors
 # and run detection offline on it.
 arm = sim.Scenario.from_dict(log.meta["scenario"]).robot.build()
-quiet = sim.replay_residuals(arm, log, specs[1:])["momentum50"]
+quiet = replay.replay_residuals(arm, log, specs[1:])["momentum50"]
 detector = phri.CollisionDetector(cal.thresholds["momentum50"])
 first = next(k for k, row in enumerate(quiet) if detector.update(row))
 touch = int(np.argmax(log.contact_link >= 0))

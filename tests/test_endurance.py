@@ -10,6 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from phri import PhriError
+from phri.calibration import sweep_thresholds
 from phri.cli import main
 from phri.safety import sweep as sw
 from phri.safety.sweep.endurance import poisson_upper_bound, varied_reference
@@ -102,7 +103,7 @@ def test_the_preset_runs_resumes_exactly_and_reports_the_bound(tmp_path) -> None
         4.0 / 3600.0, chunk_s=1.0, sensors=["ideal", "paper"], friction=["none"], seed=3
     )
     assert spec.n == 8
-    thresholds = sw.calibrate(spec)
+    thresholds = sweep_thresholds(spec)
     whole = tmp_path / "whole.db"
     sw.run_sweep(spec, whole, workers=1, thresholds=thresholds)
     part = tmp_path / "part.db"

@@ -127,13 +127,14 @@ def _recompute_press(press, validation):
     """The robustness metrics of one case from its two saved logs, per residual, with the
     package's replay functions (residuals, detector, estimator, windows) and the metric
     definitions of the report's text written out here."""
-    from phri.experiments import detect, estimate_contact, press_windows, residual_specs
+    from phri.experiments import press_windows
+    from phri.replay import detect, estimate_contact, replay_residuals, residual_specs
 
     pe, pm = press.meta["phri_experiment"], press.meta["phri_robustness"]
     arm = sim.Scenario.from_dict(press.meta["scenario"]).robot.build()
     dt = float(press.meta["dt"])
     specs = [s for s in residual_specs(tuple(pe["observer_gains"])) if s.key in pm["residuals"]]
-    res = sim.replay_residuals(arm, press, specs)
+    res = replay_residuals(arm, press, specs)
     w = press_windows(press, settle=pm["windows"]["settle_s"], final=pm["windows"]["end_s"])
     hold = w.hold
     link = int(press.meta["hand"]["link"])
@@ -147,7 +148,7 @@ def _recompute_press(press, validation):
     vm = validation.meta["phri_robustness"]
     vspecs = [s for s in residual_specs(tuple(vm["observer_gains"])) if s.key in vm["residuals"]]
     varm = sim.Scenario.from_dict(validation.meta["scenario"]).robot.build()
-    vres = sim.replay_residuals(varm, validation, vspecs)
+    vres = replay_residuals(varm, validation, vspecs)
     skip = round(vm["startup_s"] / float(validation.meta["dt"]))
     hours = (vm["duration_s"] - vm["startup_s"]) / 3600.0
 

@@ -10,10 +10,10 @@ from dataclasses import replace
 import numpy as np
 import phri
 import pytest
-from phri import PhriError, sim
-from phri.experiments import analysis
+from phri import PhriError, calibration, sim
+from phri.calibration.simulated import _scaled_world
 from phri.experiments.setups import setup as get_setup
-from phri.sim.calibration import ResidualSpec, _scaled_world
+from phri.replay import ResidualSpec, replay_residuals
 
 rb = importlib.import_module("phri.experiments.robustness")
 
@@ -77,7 +77,7 @@ def test_calibration_mismatch_multiplies_per_link_factors() -> None:
 
 def test_calibration_runs_each_per_link_mismatch() -> None:
     sc = _free(0.3).replace(world=replace(sim.WorldConfig(), mismatch_mass=(0.9, 1.1)))
-    cal = sim.calibrate_thresholds(sc, mismatch=[1.0, (0.8, 1.25)])
+    cal = calibration.calibrate_thresholds(sc, mismatch=[1.0, (0.8, 1.25)])
     assert cal.runs == ["free motion ×1", "free motion ×(0.8, 1.25)"]
     alone = sim.run(
         sc.replace(
@@ -99,16 +99,16 @@ def test_replayed_observers_use_the_controllers_friction() -> None:
     gain = float(phri.Controller(arm).settings["observer_gain"][0])
     spec = [ResidualSpec("replayed", "momentum", gain)]
     own = np.asarray(log.r_momentum)
-    replayed = sim.replay_residuals(arm, log, spec)["replayed"]
+    replayed = replay_residuals(arm, log, spec)["replayed"]
     np.testing.assert_allclose(replayed, own, rtol=0, atol=1e-9)
     # the observer without the friction model sees the friction as an external torque
-    bare = sim.replay_residuals(arm, log, spec, friction=None)["replayed"]
+    bare = replay_residuals(arm, log, spec, friction=None)["replayed"]
     assert np.abs(bare - own).max() > 0.1
 
 
 @pytest.mark.slow
 def test_identify_calibrate_detect_removes_the_false_alarms_of_a_20_percent_mismatch() -> None:
-    cal = analysis.calibrate(get_setup("paper"), duration=10.0, hold_duration=2.0)
+    cal = calibration.calibrate(get_setup("paper"), duration=10.0, hold_duration=2.0)
     plant = rb.true_robot(sim.RobotConfig(), 1.2)
     model = rb.identified_controller(cal, plant)
     true = phri.base_parameters(plant.build())

@@ -11,7 +11,7 @@ from dataclasses import replace
 import numpy as np
 import phri
 import pytest
-from phri import report, sim
+from phri import calibration, replay, report, sim
 from phri.experiments import sensor_quality_table
 from python_world import run_in_python
 
@@ -301,7 +301,7 @@ def test_calibrated_thresholds_give_no_false_detections(residual, gain, worst):
     zero false detections."""
     kw = dict(sensors="paper", friction="lugre", residual=residual, observer_gain=gain)
     calib = sim.free_motion(60.0, trajectory="calibration", seed=1, **kw)
-    thr = sim.calibrate_thresholds(calib).threshold
+    thr = calibration.calibrate_thresholds(calib).threshold
     for j, v in enumerate(thr):
         worst(f"calibrated threshold {residual} K_I={gain:g} joint {j} (N·m)", v)
     assert np.all(np.isfinite(thr)) and np.all(thr > 0)
@@ -313,7 +313,7 @@ def test_calibrated_thresholds_give_no_false_detections(residual, gain, worst):
     for j, v in enumerate(r.std(axis=0)):
         worst(f"validation std r {residual} K_I={gain:g} joint {j} (N·m)", v)
     assert np.abs(log.tau_friction).max() > 0.5  # the paper-like friction is on
-    assert sim.count_detections(log) == 0 and not log.detected.any()
+    assert replay.count_detections(log) == 0 and not log.detected.any()
     assert margin < 1.0
 
 

@@ -11,7 +11,14 @@ Python (``python/phri``): a module is a subpackage or top-level module of ``phri
 (``phri._core`` is ``core``); every import, also inside a function, is an arrow, except those
 under ``if TYPE_CHECKING:``. ``from phri import Name`` resolves ``Name`` through the imports of
 ``phri/__init__.py``. The floors, from the top: cli → report → analysis → experiments, safety →
-sim → io → core; an arrow from a floor to a higher one is refused like a circle.
+calibration → replay → sim → io → core; an arrow from a floor to a higher one is refused like a
+circle. ``calibration`` (every threshold calibration: the rule, through simulated runs, on a
+log's window, per sweep setting) sits below its callers — the log analysis, the experiments and
+the sweep — and above ``replay`` (the residuals it calibrates are read or replayed over the
+runs' logs), which sits above ``sim`` (a simulated run's scenario says what its controller knew).
+The core's floor holds the extension and the modules ``import phri`` loads with it: the errors,
+the file helpers, the `Log` and the batch loop's wrapper (``_errors``, ``_files``, ``_log``,
+``_batch``).
 
 Run from the repository root: ``python tools/check_layers.py`` (exit 0, or 1 naming each circle
 and upward arrow). ``--rust DIR`` and ``--python DIR`` check other trees (the tests use them).
@@ -36,9 +43,11 @@ FLOORS: tuple[tuple[str, ...], ...] = (
     ("report",),
     ("analysis",),
     ("experiments", "safety"),
+    ("calibration",),
+    ("replay",),
     ("sim",),
     ("io",),
-    ("core",),
+    ("core", "_errors", "_files", "_log", "_batch"),
 )
 
 #: Known upward arrows, each with why it is still there: reported, not refused (none today).

@@ -26,8 +26,7 @@ import numpy as np
 
 import phri
 from phri import PhriError
-
-from .calibration import calibrate_window
+from phri.calibration import calibrate_window
 
 __all__ = ["GUIDE_DURATION", "GUIDE_GAINS", "GainGuidance", "gain_guidance"]
 

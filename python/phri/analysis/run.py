@@ -22,16 +22,18 @@ import numpy as np
 
 import phri
 from phri import PhriError
-from phri.io import PlanarRobot, RobotLog, RobotProfile
-
-from .calibration import (
+from phri.calibration import (
     CONTACT_MARGIN,
+    THRESHOLD_FACTOR,
     LogCalibration,
     calibrate_window,
     choose_window,
     contact_free,
     contact_suspects,
 )
+from phri.io import PlanarRobot, RobotLog, RobotProfile
+from phri.replay import RELEASE_FRACTION
+
 from .gain import GUIDE_DURATION, GainGuidance, gain_guidance
 from .rigid import check_rigid_fit
 from .velocity import VELOCITIES, joint_velocity
@@ -349,7 +351,7 @@ def analyze(
         identify: identify the model and the friction on the calibration window first, and
             detect with them (the nominal model's residual is kept for the comparison).
         window: the contact-free calibration window (start, end) in s, of `calibrate_on` when
-            given; default: chosen (`phri.analysis.choose_window`). A window past the log's
+            given; default: chosen (`phri.calibration.choose_window`). A window past the log's
             ends is clipped to them (with a note in `window_how`).
         gain: the observer gain K_I (1/s); default the profile's, else `DEFAULT_GAIN`.
         velocity: "zero-phase" (default, or the profile's: `phri.zero_phase_velocity` of q,
@@ -357,7 +359,7 @@ def analyze(
             "causal" (`causal_velocity`: the simulated controller's tracking loop, what an
             online observer would have) or "logged" (the log's qd).
         torque: "held" or "sampled" when the log does not say (overrides it when it does).
-        factor: the calibration rule's margin (default `phri.sim.THRESHOLD_FACTOR`);
+        factor: the calibration rule's margin (default `phri.calibration.THRESHOLD_FACTOR`);
             release_fraction: release = this × threshold (default the experiments').
         calibrate_on: another log of the same robot to identify and calibrate on (its
             contact-free window); `log` is then judged as a whole.
@@ -372,9 +374,6 @@ def analyze(
         contact_duration: the duration (s) of the smallest contact to detect, which the
             reported gain guidance is chosen for (`gain_guidance`).
     """
-    from phri.experiments.analysis import RELEASE_FRACTION
-    from phri.sim import THRESHOLD_FACTOR
-
     timing: dict[str, float] = {}
     clock = time.perf_counter()
     if profile is not None:

@@ -1,24 +1,12 @@
 """The paper's experiments in the simulated world (docs/simulation.md), as functions returning
 results.
 
-No plotting here (figures and the report: `phri.report`). Importing this module
-imports the simulated world (pymunk).
+No plotting here (figures and the report: `phri.report`). The thresholds are calibrated by
+`phri.calibration` (`calibrate`, `validate`), the residuals, detection and contact estimate
+replayed over the logs by `phri.replay`. Importing this module imports the simulated world
+(pymunk).
 """
 
-from phri.sim import replay_residuals
-
-from .analysis import (
-    Calibration,
-    ContactTrack,
-    Detection,
-    PressWindows,
-    Validation,
-    calibrate,
-    detect,
-    estimate_contact,
-    press_windows,
-    validate,
-)
 from .claims import FIGURES, Check, Claim, evaluate_claims
 from .exp1 import Experiment1Result, analyse_experiment_1, experiment_1, experiment_1_scenario
 from .exp2 import (
@@ -49,6 +37,7 @@ from .setups import (
     residual_specs,
     setup,
 )
+from .windows import PressWindows, press_windows
 
 __all__ = [
     "CASES",
@@ -57,11 +46,8 @@ __all__ = [
     "PAPER_GAIN",
     "REPORT_GAINS",
     "SETUPS",
-    "Calibration",
     "Check",
     "Claim",
-    "ContactTrack",
-    "Detection",
     "Experiment1Result",
     "Experiment2Result",
     "PressWindows",
@@ -70,14 +56,10 @@ __all__ = [
     "RobustnessCase",
     "RobustnessResult",
     "Setup",
-    "Validation",
     "analyse_experiment_1",
     "analyse_experiment_2",
     "analyse_log",
     "analyse_robustness_case",
-    "calibrate",
-    "detect",
-    "estimate_contact",
     "evaluate_claims",
     "experiment_1",
     "experiment_1_scenario",
@@ -86,7 +68,6 @@ __all__ = [
     "press_windows",
     "reaction_estimate",
     "reaction_gain",
-    "replay_residuals",
     "reproduce",
     "residual_specs",
     "robustness",
@@ -94,5 +75,4 @@ __all__ = [
     "sensor_quality_table",
     "setup",
     "stage_count",
-    "validate",
 ]

@@ -5,7 +5,7 @@ estimated vs measured force (Fig. 7), adaptive contact point vs the force sensor
 at the estimated point (Fig. 9), direct vs adaptive point and moment (Figs. 11–12).
 
 One world run serves every residual: without a reaction the control law uses no residual, so
-the momentum observers are replayed over the logged sensors (`phri.sim.replay_residuals`), and
+the momentum observers are replayed over the logged sensors (`phri.replay.replay_residuals`), and
 detection and contact estimation are re-run offline on each residual with phri's Rust code.
 """
 
@@ -20,21 +20,19 @@ import numpy as np
 
 import phri
 from phri import PhriError, sim
-from phri.sim import replay_residuals
-
-from .analysis import (
+from phri.calibration import Calibration, calibrate
+from phri.replay import (
     RELEASE_FRACTION,
-    Calibration,
     ContactTrack,
     Detection,
-    PressWindows,
-    calibrate,
     detect,
     estimate_contact,
-    press_windows,
+    replay_residuals,
 )
+
 from .setups import REPORT_GAINS, ResidualSpec, Setup, residual_specs
 from .setups import setup as get_setup
+from .windows import PressWindows, press_windows
 
 __all__ = ["Experiment1Result", "analyse_experiment_1", "experiment_1", "experiment_1_scenario"]
 

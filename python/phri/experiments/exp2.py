@@ -19,19 +19,13 @@ import numpy as np
 
 import phri
 from phri import PhriError, sim
+from phri.calibration import Calibration, calibrate
+from phri.replay import RELEASE_FRACTION, ContactTrack, estimate_contact
 
-from .analysis import (
-    RELEASE_FRACTION,
-    Calibration,
-    ContactTrack,
-    PressWindows,
-    calibrate,
-    estimate_contact,
-    press_windows,
-)
 from .exp1 import _corr, _experiment_meta, _link_length, _setup_of, check_press
 from .setups import PAPER_GAIN, Setup, residual_specs
 from .setups import setup as get_setup
+from .windows import PressWindows, press_windows
 
 __all__ = [
     "RETURN_TOLERANCE",

@@ -20,9 +20,9 @@ from functools import partial
 from typing import Any
 
 from phri._parallel import JobPool
+from phri.calibration import Calibration, Validation, calibrate, validate
 from phri.io import jsonable
 
-from .analysis import Calibration, Validation, calibrate, validate
 from .claims import Claim, evaluate_claims
 from .exp1 import Experiment1Result, experiment_1
 from .exp2 import Experiment2Result, experiment_2

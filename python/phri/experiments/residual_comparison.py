@@ -1,18 +1,18 @@
 """Every residual generator replayed on the same recorded runs, at thresholds calibrated the
 same way for each (docs/residuals.md, "Comparison").
 
-The runs are a sweep's (`phri sweep --keep-logs DIR`): its free-motion runs and the free part of
-its contact runs for false alarms, its collisions and presses for misses, delays, isolation and
-force error. Each residual is replayed over every logged run from the measured q, q̇ and the
-applied torque (`phri.replay_observer`, `phri.replay_residual`; the error residual is the
-controller's own, as logged). Its thresholds, per sensor/friction setting, are
-`phri.sim.THRESHOLD_FACTOR` × its largest |r_i| over the contact-free part of the runs of even
-index (the calibration half: free-motion runs, and every contact run up to 5 ms before its first
-contact); false alarms are counted over the contact-free part of the runs of odd index (a
-threshold is never tested on the run it was calibrated on). The detector and
-the contact estimate are replayed at those thresholds (`phri.replay_contact`), so that every
-residual sees the same isolation rule and estimator. The runs' reaction acted on the
-controller's own residual: what follows its detection is the same for every residual replayed.
+The runs are a sweep's (`phri sweep --keep-logs DIR`): its free-motion runs and the free part of its
+contact runs for false alarms, its collisions and presses for misses, delays, isolation and force
+error. Each residual is replayed over every logged run from the measured q, q̇ and the applied
+torque (`phri.replay_observer`, `phri.replay_residual`; the error residual is the controller's own,
+as logged; `phri.replay.replay_residuals`). Its thresholds, per sensor/friction setting, are
+`phri.calibration.THRESHOLD_FACTOR` × its largest |r_i| over the contact-free part of the runs of
+even index (the calibration half: free-motion runs, and every contact run up to 5 ms before its
+first contact); false alarms are counted over the contact-free part of the runs of odd index (a
+threshold is never tested on the run it was calibrated on). The detector and the contact estimate
+are replayed at those thresholds (`phri.replay_contact`), so that every residual sees the same
+isolation rule and estimator. The runs' reaction acted on the controller's own residual: what
+follows its detection is the same for every residual replayed.
 """
 
 from __future__ import annotations
@@ -34,7 +34,6 @@ __all__ = [
     "RESIDUALS",
     "ResidualComparison",
     "compare_residuals",
-    "replay_residual_of",
 ]
 
 #: The residuals compared, by name: the error residual, the momentum observer at the
@@ -52,20 +51,6 @@ _SKIP_S = 0.05
 _DETECT_WINDOW_S = 0.2
 #: The ROC's detection window (s), as the sweep's.
 _ROC_WINDOW_S = 0.05
-
-
-def replay_residual_of(name: str, arm: phri.PlanarArm, log: Any) -> np.ndarray:
-    """Residual `name` (one of `RESIDUALS`) of a logged run, (T, n) N·m."""
-    dt = float(log.meta["dt"])
-    if name == "error":
-        return np.asarray(log.r_error, dtype=np.float64)
-    if name == "momentum":
-        return np.asarray(log.r_momentum, dtype=np.float64)
-    if name in ("dob", "super_twisting"):
-        return np.asarray(
-            phri.replay_residual(arm, name, log.q_meas, log.qd_meas, log.tau_applied, dt)
-        )
-    raise PhriError(f"residuals: unknown residual {name!r}; expected one of {list(RESIDUALS)}")
 
 
 @dataclass
@@ -133,10 +118,12 @@ def compare_residuals(
     are in `log_dir` (module docs) and returns the comparison."""
     import time
 
+    from phri.calibration import peak_thresholds
     from phri.io import Log
+    from phri.replay import ResidualSpec, replay_residuals
     from phri.safety.collisions import CONTACT_FORCE_N
     from phri.safety.sweep import read_rows
-    from phri.sim import THRESHOLD_FACTOR, Scenario
+    from phri.sim import Scenario
 
     t_start = time.perf_counter()
     for name in residuals:
@@ -157,6 +144,7 @@ def compare_residuals(
         raise PhriError(
             f"log_dir: no run log of {db} in {log_dir} (run the sweep with --keep-logs)"
         )
+    specs = [ResidualSpec(name, name) for name in residuals]
     arm = None
     # Per run: the setting, the kind, the residuals and what the evaluation needs.
     data = []
@@ -170,7 +158,8 @@ def compare_residuals(
             np.asarray(log.contact_normal_force) > CONTACT_FORCE_N
         )
         k0 = int(np.argmax(contact)) if contact.any() else -1
-        res = {name: replay_residual_of(name, arm, log) for name in residuals}
+        # The controller's own residuals as logged; the others replayed without friction.
+        res = replay_residuals(arm, log, specs, friction=None)
         data.append((r, log, dt, k0, res))
     setting = lambda r: f"{r['sensors']}/{r['friction']}"  # noqa: E731
     thresholds: dict[str, dict[str, list[float]]] = {}
@@ -188,7 +177,7 @@ def compare_residuals(
         # A setting whose calibration half shows no contact-free residual (or only zeros)
         # has no threshold: its runs are left out of the comparison, and a note says so.
         thresholds[name] = {
-            k: (THRESHOLD_FACTOR * v).tolist() for k, v in peaks.items() if np.all(v > 0)
+            k: peak_thresholds([v]).tolist() for k, v in peaks.items() if np.all(v > 0)
         }
     out_rows = []
     roc: dict[str, dict[str, list[float]]] = {}

@@ -33,17 +33,18 @@ from typing import Any
 import numpy as np
 
 from phri import sim
-
-from .analysis import (
+from phri.calibration import (
     CALIBRATION_SEED_OFFSET,
     STARTUP,
     THRESHOLD_FACTOR,
     Calibration,
-    detect,
-    press_windows,
+    calibrate_thresholds,
 )
+from phri.replay import detect, replay_residuals
+
 from .exp1 import CONVERGENCE_DELAY, analyse_experiment_1, experiment_1_scenario
 from .setups import residual_specs
+from .windows import press_windows
 
 __all__ = [
     "BREAK_FORCE_RMSE_PCT",
@@ -267,7 +268,7 @@ def identified_controller(
        sensors and joint friction of `calibration`'s setup, and `phri.identify` fits the base
        parameters and the joint friction to the measured q, qd and the applied torque;
     2. **calibrate**: the thresholds of every residual of `calibration` recalibrated as it was
-       (`phri.sim.calibrate_thresholds`: the same factor, runs, holds, skip and noise seed),
+       (`phri.calibration.calibrate_thresholds`: the same factor, runs, holds, skip and noise seed),
        with the identified model and friction in the controller and the true arm simulated;
     3. **detect**: `IdentifiedController.scenario` puts the identified model in any scenario.
     """
@@ -315,7 +316,7 @@ def identified_controller(
             threshold=1e9,
         ).replace(name=f"calibration identified {st.name}")
     )
-    cal = sim.calibrate_thresholds(
+    cal = calibrate_thresholds(
         free,
         factor=THRESHOLD_FACTOR,
         residuals=residual_specs(calibration.observer_gains),
@@ -427,13 +428,14 @@ def calibrate_three_links(
     calibration: Calibration, *, duration: float, hold_duration: float, seed: int = 0
 ) -> Calibration:
     """Thresholds for `THREE_LINKS` in the setup of `calibration`, calibrated as
-    `phri.experiments.calibrate` does for the default arm (`phri.sim.calibrate_thresholds`, the
-    same factor, skip and noise seed, on 3-joint calibration trajectory and holds)."""
+    `phri.calibration.calibrate` does for the default arm
+    (`phri.calibration.calibrate_thresholds`, the same factor, skip and noise seed, on 3-joint
+    calibration trajectory and holds)."""
     st = calibration.setup
     free = _free_motion(
         st.sensors, st.friction, duration, "calibration", seed + CALIBRATION_SEED_OFFSET, 3
     ).replace(name=f"calibration 3 links {st.name}")
-    cal = sim.calibrate_thresholds(
+    cal = calibrate_thresholds(
         free,
         factor=THRESHOLD_FACTOR,
         residuals=residual_specs(calibration.observer_gains),
@@ -596,13 +598,13 @@ def _robot_dict(robot: sim.RobotConfig) -> dict[str, list[float]]:
 def false_alarms_per_hour(validation: sim.Log) -> dict[str, float]:
     """Per residual key: detections over a validation log's free motion after its first
     ``startup_s`` (0.5 s), per hour of the counted time. The residuals are replayed from the log
-    (`phri.sim.replay_residuals`) and detected with the thresholds and release levels of
+    (`phri.replay.replay_residuals`) and detected with the thresholds and release levels of
     ``meta["phri_robustness"]``."""
     vm = validation.meta["phri_robustness"]
     arm = sim.Scenario.from_dict(validation.meta["scenario"]).robot.build()
     gains = tuple(float(g) for g in vm["observer_gains"])
     specs = tuple(s for s in residual_specs(gains) if s.key in vm["residuals"])
-    res = sim.replay_residuals(arm, validation, specs)
+    res = replay_residuals(arm, validation, specs)
     dt = float(validation.meta["dt"])
     skip = round(float(vm["startup_s"]) / dt)
     hours = (float(vm["duration_s"]) - float(vm["startup_s"])) / 3600.0
@@ -828,12 +830,13 @@ def model_error(
     seed: int = 0,
 ) -> RobustnessResult:
     """The model-error cases of `robustness` alone, without and with identification: the
-    setup's thresholds calibrated on the nominal model (`phri.experiments.calibrate`, 60 s of
+    setup's thresholds calibrated on the nominal model (`phri.calibration.calibrate`, 60 s of
     free motion and 5 s holds by default, 10 s and 2 s when `quick`), then every "mismatch"
     case with the nominal model and every `IDENTIFIED_FAMILY` case (`identified_controller`),
     the validation free motion `validation_s` long (default `robustness`'s, 10 s when
     `quick`)."""
-    from .analysis import calibrate
+    from phri.calibration import calibrate
+
     from .setups import REPORT_GAINS
     from .setups import setup as get_setup
 

@@ -9,17 +9,17 @@ A `Setup` names one sensor set and one joint-friction model of the simulated wor
 * ``ideal``, ``x1``, ``lpf50``: the sensitivity variants (exact sensors; ×1 decoding; a 50 Hz
   first-order low-pass of the backward difference instead of the tracking loop), no friction.
 
-A `ResidualSpec` names one estimate of tau_ext: the error-based residual (paper eq. 7, K_P term
-only) or the momentum observer at a gain K_I (1/s).
+The residuals the experiments compare are `residual_specs` (`phri.replay`): the error-based
+residual (paper eq. 7, K_P term only) and the momentum observer at gains K_I (1/s).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-import phri
 from phri import PhriError
-from phri.sim import FrictionConfig, ResidualSpec, SensorConfig, friction_preset, sensor_preset
+from phri.replay import PAPER_GAIN, ResidualSpec, residual_specs
+from phri.sim import FrictionConfig, SensorConfig, friction_preset, sensor_preset
 
 __all__ = [
     "MATCHED_GAIN",
@@ -32,9 +32,6 @@ __all__ = [
     "setup",
 ]
 
-#: The paper's observer gain K_I (1/s), its τ = 0.005 s read as the observer time constant:
-#: the controller's default (`phri.Controller(arm).settings["observer_gain"]`).
-PAPER_GAIN = float(phri.Controller(phri.PlanarArm.default()).settings["observer_gain"][0])
 #: The observer gain K_I (1/s) matched to the error residual's bandwidth: under computed torque
 #: the error residual is tau_ext filtered by K_P/(s² + K_D s + K_P), 10 rad/s on joint 2
 #: (K_P = 100, K_D = 10) and 10 rad/s on joint 1 (500, 50: a pole pair at 10 and 40 rad/s);
@@ -120,19 +117,3 @@ def setup(name: str | Setup) -> Setup:
         raise PhriError(
             f"setup: unknown setup {name!r}; expected one of {list(SETUPS)}", arg="setup"
         ) from None
-
-
-def residual_specs(
-    observer_gains: tuple[float, ...] = (PAPER_GAIN, 50.0),
-) -> tuple[ResidualSpec, ...]:
-    """The error-based residual and one momentum observer per gain K_I (1/s), in that order."""
-    specs = [ResidualSpec("error", "error")]
-    for g in observer_gains:
-        g = float(g)
-        if not g > 0.0:
-            raise PhriError(f"observer_gains: every K_I must be > 0, got {g}", arg="observer_gains")
-        specs.append(ResidualSpec(f"momentum{g:g}", "momentum", g))
-    keys = [s.key for s in specs]
-    if len(set(keys)) != len(keys):
-        raise PhriError(f"observer_gains: repeated gain in {observer_gains}", arg="observer_gains")
-    return tuple(specs)

@@ -114,8 +114,7 @@ def validation_figures(log: Log, out: str | os.PathLike, *, stem: str = "log") -
     residual replayed from the log against its detection threshold, with the false alarms
     counted after the start-up. Returns {figure id: path}."""
     from phri import sim
-    from phri.experiments.analysis import detect
-    from phri.experiments.setups import residual_specs
+    from phri.replay import detect, replay_residuals, residual_specs
 
     vm = log.meta.get("phri_robustness")
     if not isinstance(vm, dict) or vm.get("role") != "validation":
@@ -124,7 +123,7 @@ def validation_figures(log: Log, out: str | os.PathLike, *, stem: str = "log") -
         arm = sim.Scenario.from_dict(log.meta["scenario"]).robot.build()
         gains = tuple(float(g) for g in vm["observer_gains"])
         specs = tuple(s for s in residual_specs(gains) if s.key in vm["residuals"])
-        residuals = sim.replay_residuals(arm, log, specs)
+        residuals = replay_residuals(arm, log, specs)
         thresholds = {k: np.asarray(vm["thresholds"][k], dtype=np.float64) for k in residuals}
         release = {k: np.asarray(vm["release"][k], dtype=np.float64) for k in residuals}
         dt = float(log.meta["dt"])

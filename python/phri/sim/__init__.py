@@ -4,8 +4,8 @@ Scenarios as data (`Scenario` and its parts in `config`; named settings and the 
 scenarios in `presets`), the pymunk plant (`World`, through the one adapter `chipmunk`), joint
 friction (`LuGre`, ...), sensors (`Encoder`, `TrackingLoop`, `Motor`, `ForceSensor`), the human
 (`Hand`, `BodyObstacle`), the arm's geometry from the core (`geometry`), the 1 kHz loop
-(`Simulation`, `run`) and its `Log` (`phri.io`), and the threshold calibration
-(`calibrate_thresholds`).
+(`Simulation`, `run`) and its `Log` (`phri.Log`). The thresholds calibrated through simulated
+runs are in `phri.calibration`, the residuals replayed over a run's log in `phri.replay`.
 
 This subpackage imports pymunk; `import phri` alone does not import it.
 
@@ -16,15 +16,6 @@ This subpackage imports pymunk; `import phri` alone does not import it.
 
 from phri.io import Log, load, save
 
-from .calibration import (
-    THRESHOLD_FACTOR,
-    ResidualSpec,
-    ThresholdCalibration,
-    calibrate_thresholds,
-    count_detections,
-    peak_thresholds,
-    replay_residuals,
-)
 from .config import (
     EXPERIMENT_POSE,
     ControllerConfig,
@@ -71,7 +62,6 @@ __all__ = [
     "PHASES",
     "REGIONS",
     "SENSOR_PRESETS",
-    "THRESHOLD_FACTOR",
     "TRAJECTORIES",
     "BodyObstacle",
     "ContactReading",
@@ -92,13 +82,11 @@ __all__ = [
     "Motor",
     "NoFriction",
     "ObstacleConfig",
-    "ResidualSpec",
     "RobotConfig",
     "Scenario",
     "SensorConfig",
     "SensorSet",
     "Simulation",
-    "ThresholdCalibration",
     "TrackingLoop",
     "TrajectoryConfig",
     "TrueVelocity",
@@ -109,8 +97,6 @@ __all__ = [
     "approach_line",
     "build_friction",
     "build_sensors",
-    "calibrate_thresholds",
-    "count_detections",
     "default_bristle_deflection",
     "deflected_pose",
     "free_motion",
@@ -119,8 +105,6 @@ __all__ = [
     "load",
     "min_jerk",
     "obstacle_collision",
-    "peak_thresholds",
-    "replay_residuals",
     "run",
     "save",
     "sensor_preset",

@@ -111,7 +111,8 @@ def collision_benchmark(
         sensors: the phri.sim sensor preset.
         threshold_nm: detection thresholds (N·m per joint); None: the cases' own with ideal
             sensors, else calibrated for the sensors as a sweep calibrates them
-            (`phri.safety.sweep.calibrate`: 1.25 × the peak residual of free motion and holds).
+            (`phri.calibration.sweep_thresholds`: 1.25 × the peak residual of free motion and
+            holds).
         limits: the limit table (default: ISO/TS 15066).
         progress: called with 1 after every run (e.g. a tqdm bar's ``update``).
 
@@ -124,7 +125,8 @@ def collision_benchmark(
     if threshold_nm is not None:
         extra["threshold_nm"] = tuple(float(t) for t in threshold_nm)
     elif sensors != "ideal":
-        from phri.safety.sweep import SweepSpec, calibrate
+        from phri.calibration import sweep_thresholds as calibrate
+        from phri.safety.sweep import SweepSpec
 
         spec = SweepSpec(sensors=(sensors,), friction=("none",), residual=residual)
         extra["threshold_nm"] = tuple(calibrate(spec)[f"{sensors}/none"])

@@ -16,19 +16,17 @@ machine or order runs them. Three kinds of runs (`SweepSpec.kinds`):
 Every run also draws the sensors ("ideal", "x4", "paper": encoder quantization, jitter),
 joint friction ("none", "lugre") and the model mismatch (mass, inertia and centre of mass of each
 simulated link within ±`mismatch` of the model). The detection thresholds of a run are
-calibrated for its sensors and friction (`calibrate`, computed once per sweep and stored beside
-the results; the rule is in the documentation's calibration page).
+calibrated for its sensors and friction (`phri.calibration.sweep_thresholds`, computed once per
+sweep and stored beside the results; the rule is in the documentation's calibration page).
 
-Modules: `spec` (what is drawn), `sampling` (one run's draw), `calibration` (the thresholds),
-`runs` (one run simulated into a row), `store` (the SQLite database: one table of runs keyed by
-index, the spec and thresholds beside it, one transaction per run, one writer, an integrity
-check on open), `execution` (`run_sweep` on local processes or a Dask cluster, with resume),
-`flat` (`export`: CSV and Parquet files), `summary` (`summarize`: distributions and rates) and
-`endurance` (the free-motion endurance preset).
+Modules: `spec` (what is drawn), `sampling` (one run's draw), `runs` (one run simulated into a row),
+`store` (the SQLite database: one table of runs keyed by index, the spec and thresholds beside it,
+one transaction per run, one writer, an integrity check on open), `execution` (`run_sweep` on local
+processes or a Dask cluster, with resume), `flat` (`export`: CSV and Parquet files), `summary`
+(`summarize`: distributions and rates) and `endurance` (the free-motion endurance preset).
 Text and figures of a summary are in `phri.report`.
 """
 
-from .calibration import CALIBRATION_HOLDS, calibrate
 from .endurance import endurance_spec, poisson_upper_bound, varied_reference
 from .execution import SweepResult, check_controller, run_sweep
 from .flat import export
@@ -47,13 +45,11 @@ from .store import (
 from .summary import summarize
 
 __all__ = [
-    "CALIBRATION_HOLDS",
     "MAX_RUNS",
     "ROW_FIELDS",
     "Store",
     "SweepResult",
     "SweepSpec",
-    "calibrate",
     "check_controller",
     "count_rows",
     "endurance_spec",

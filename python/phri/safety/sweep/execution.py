@@ -26,8 +26,9 @@ from typing import Any
 
 from phri import PhriError
 from phri._parallel import worker_init
+from phri.calibration.sweep import progress_bar as _bar
+from phri.calibration.sweep import sweep_thresholds as calibrate
 
-from .calibration import _bar, calibrate
 from .runs import run_index
 from .spec import SweepSpec
 from .store import Store

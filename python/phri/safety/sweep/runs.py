@@ -10,7 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from .calibration import _config_key
+from phri.calibration.sweep import setting_key as _config_key
+
 from .sampling import sample
 from .spec import SweepSpec
 from .store import _BOOL, _INT, _STR, ROW_FIELDS

@@ -1,15 +1,10 @@
-"""Residuals of recorded runs and the detection thresholds calibrated from them.
-
-`calibrate_thresholds` is the package's one threshold calibration (docs/calibration.md): `factor` ×
-the largest |residual| per joint over runs without contact — a free-motion run of the scenario and,
-optionally, static holds at given poses — each run optionally repeated at uniform model-mismatch
-scales, the first `skip` seconds of every run left out. Every caller states its options:
-`phri.experiments.calibrate` (the paper's experiments), `phri.safety.sweep.calibrate` (the Monte
-Carlo sweep), or the defaults (one free-motion run of the scenario as it is).
-
-`ResidualSpec` names one estimate of tau_ext and `replay_residuals` reads or replays it from a
-log: the controller's own residuals are logged every tick, and a momentum observer at any other
-gain is replayed over the logged sensors with `phri.replay_observer`.
+"""Detection thresholds calibrated through simulated runs without contact
+(`calibrate_thresholds`, docs/calibration.md): `factor` × the largest |residual| per joint over
+a free-motion run of the scenario and, optionally, static holds at given poses, each run
+optionally repeated at uniform model-mismatch scales, the first `skip` seconds of every run
+left out. Every caller states its options: `phri.calibration.calibrate` (the paper's
+experiments), `phri.calibration.sweep_thresholds` (the Monte Carlo sweep), or the defaults (one
+free-motion run of the scenario as it is).
 """
 
 from __future__ import annotations
@@ -20,120 +15,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-import phri
 from phri import PhriError
 from phri.io import Log
+from phri.replay import ResidualSpec, replay_residuals
+from phri.sim import ModelMismatch, Scenario, TrajectoryConfig, WorldConfig, run
+from phri.sim.config import ScalarOrVec
 
-from .config import ScalarOrVec, Scenario, TrajectoryConfig, WorldConfig
-from .loop import run
-from .world import ModelMismatch
+from .rule import THRESHOLD_FACTOR, peak_thresholds
 
-__all__ = [
-    "THRESHOLD_FACTOR",
-    "MismatchScale",
-    "ResidualSpec",
-    "ThresholdCalibration",
-    "calibrate_thresholds",
-    "controller_friction",
-    "count_detections",
-    "peak_thresholds",
-    "replay_residuals",
-]
-
-#: The calibration rule's margin over the largest residual seen without contact.
-THRESHOLD_FACTOR = 1.25
-
-
-def peak_thresholds(peaks: Sequence[np.ndarray], factor: float = THRESHOLD_FACTOR) -> np.ndarray:
-    """The calibration rule (docs/calibration.md): `factor` × the largest of `peaks` per joint
-    (N·m), where each entry of `peaks` is the largest |r_i| of one contact-free run."""
-    if not (math.isfinite(factor) and factor > 0.0):
-        raise PhriError(f"factor: must be finite and > 0, got {factor}", arg="factor")
-    return factor * np.max(np.asarray(peaks, dtype=np.float64), axis=0)
-
-
-@dataclass(frozen=True)
-class ResidualSpec:
-    """One estimate of tau_ext.
-
-    Attributes:
-        key: identifier in results and metrics ("error", "momentum200", "momentum50", ...).
-        kind: "error" (M K_P (q − q_ref), paper eq. 7) or "momentum" (paper eqs. 3–5).
-        gain: the observer gain K_I (1/s) of a replayed momentum observer; None for "error" and
-            for the controller's own momentum residual (as logged).
-    """
-
-    key: str
-    kind: str
-    gain: float | None = None
-
-    @property
-    def label(self) -> str:
-        """Legend text, e.g. "momentum K_I=200"."""
-        if self.kind == "error":
-            return "error-based (K_P)"
-        if self.gain is None:
-            return "momentum (the controller's K_I)"
-        return f"momentum K_I={self.gain:g}"
-
-
-def controller_friction(log: Log) -> phri.JointFriction | None:
-    """The joint friction the controller's model of a simulated run knew
-    (``controller.friction`` of the scenario in ``log.meta``), or None (none, or not a
-    simulation log)."""
-    data = log.meta.get("scenario")
-    if not isinstance(data, dict):
-        return None
-    sc = Scenario.from_dict(data)
-    f = sc.controller.friction
-    return None if f is None else f.build(sc.robot.n)
-
-
-def replay_residuals(
-    arm: phri.PlanarArm,
-    log: Log,
-    specs: Sequence[ResidualSpec],
-    *,
-    friction: phri.JointFriction | str | None = "controller",
-) -> dict[str, np.ndarray]:
-    """Every residual of `specs` for a logged run, (T, n) in N·m, keyed by `ResidualSpec.key`.
-
-    "error": the controller's own error residual (`log.r_error`, computed in Rust each tick from
-    the measured q and the tracked reference). "momentum" with a gain: `phri.replay_observer`
-    over the measured q, qd and the applied torque (tau[k] acts from tick k to k + 1), dt from
-    the log, the joint friction `friction` subtracted from the torque (default "controller":
-    the friction the run's controller knew, `controller_friction`, as its own observer does;
-    None: none); without a gain: the controller's own (`log.r_momentum`). `arm` is the model
-    the observer uses (the run's ``robot``, not its ``plant``).
-    """
-    dt = float(log.meta["dt"])
-    if isinstance(friction, str):
-        if friction != "controller":
-            raise PhriError(
-                f"friction: expected 'controller', None or a JointFriction, got {friction!r}"
-            )
-        friction = controller_friction(log)
-    out: dict[str, np.ndarray] = {}
-    for s in specs:
-        if s.kind == "error":
-            out[s.key] = np.asarray(log.r_error, dtype=np.float64)
-        elif s.gain is None:
-            out[s.key] = np.asarray(log.r_momentum, dtype=np.float64)
-        else:
-            out[s.key] = np.asarray(
-                phri.replay_observer(
-                    arm, log.q_meas, log.qd_meas, log.tau_applied, s.gain, dt, friction=friction
-                )
-            )
-    return out
-
-
-def count_detections(log: Log) -> int:
-    """Number of detections in a log: rising edges of `detected` (including one at tick 0)."""
-    d = np.asarray(log["detected"], dtype=bool)
-    if d.size == 0:
-        return 0
-    return int(d[0]) + int(np.count_nonzero(d[1:] & ~d[:-1]))
+__all__ = ["MismatchScale", "ThresholdCalibration", "calibrate_thresholds"]
 
 
 @dataclass

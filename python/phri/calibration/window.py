@@ -1,6 +1,6 @@
-"""Threshold calibration from a recorded log: a contact-free window, its bias, the package's
-one threshold rule (`phri.sim.peak_thresholds`, docs/calibration.md), and the false alarms on
-the rest of the contact-free data.
+"""Threshold calibration on a window of a log: a contact-free window, its bias, the package's
+one threshold rule (`peak_thresholds`, docs/calibration.md), and the false alarms on the rest of
+the contact-free data.
 
 The window is the user's, or else chosen: when the log knows its contacts (a force sensor or
 the simulation's truth), the first contact-free stretch before any contact (the part of it
@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from phri import PhriError
+
+from .rule import peak_thresholds
 
 __all__ = [
     "CONTACT_MARGIN",
@@ -176,9 +178,7 @@ def calibrate_window(
 ) -> LogCalibration:
     """Bias and thresholds of residual `r` (T, n) over `window` (s), the first `skip` s of
     the window left out (a velocity estimate settling): bias = the window's mean, thresholds by
-    the package's rule on |r − bias| (`phri.sim.peak_thresholds`)."""
-    from phri.sim import peak_thresholds
-
+    the package's rule on |r − bias| (`peak_thresholds`)."""
     start, end = window
     inside = (t >= start + skip) & (t < end)
     if inside.sum() < 10:
