@@ -141,9 +141,9 @@ def test_a_spring_constant_that_overflows_in_n_per_m_is_refused(tmp_path):
 
 # ----------------------------------------------------------------------- out of memory
 def test_a_log_that_does_not_fit_in_memory_is_a_domain_error(tmp_path, monkeypatch, capsys):
+    from phri import _log as log_module
     from phri import io, sim
     from phri.cli import main
-    from phri.io import log as log_module
 
     signals = {"time": np.arange(100) * 1e-3, "q_true": np.zeros((100, 2))}
     path = sim.Log(signals, {"dt": 1e-3, "n": 2}).save(tmp_path / "run.npz")
