@@ -142,6 +142,15 @@ def test_signatures_show_real_defaults():
     assert checked >= 25
 
 
+@pytest.mark.parametrize("name", stub_docs.SIGNED)
+def test_text_signatures_are_written_from_the_stub(name):
+    # The binding writes no text signature of its own for these: tools/stub_docs.py puts the
+    # stub's parameters ahead of the docstring, where CPython reads them.
+    obj = getattr(core, name)
+    assert obj.__text_signature__ == stub_docs.stub_signatures()[name]
+    assert not obj.__doc__.startswith(name)  # the signature is not left in the docstring
+
+
 def test_controller_signature():
     sig = inspect.signature(phri.Controller)
     defaults = {p.name: p.default for p in sig.parameters.values()}

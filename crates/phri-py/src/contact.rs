@@ -100,9 +100,7 @@ pub struct PyContactEstimator {
 impl PyContactEstimator {
     #[new]
     #[pyo3(signature = (arm, method = "adaptive".to_owned(), gain = phri_core::defaults::ESTIMATOR_GAIN, dt = phri_core::defaults::DT, min_force = phri_core::defaults::MIN_FORCE, initial_distance = None, law = "ratio".to_owned(), **kwargs))]
-    #[pyo3(
-        text_signature = "(arm, method=\"adaptive\", gain=10.0, dt=0.001, min_force=0.5, initial_distance=None, law=\"ratio\", **kwargs)"
-    )]
+    #[pyo3(text_signature = None)]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         #[pyo3(from_py_with = crate::conv::args::method)] method: String,

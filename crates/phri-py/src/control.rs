@@ -159,7 +159,7 @@ impl PyJointImpedance {
 #[doc = doc!(max_stable_kc)]
 #[pyfunction]
 #[pyo3(signature = (arm, observer_gain = None, dt = phri_core::defaults::DT, reaction_filter = 0.0, **kwargs))]
-#[pyo3(text_signature = "(arm, observer_gain=None, dt=0.001, reaction_filter=0.0, **kwargs)")]
+#[pyo3(text_signature = None)]
 pub fn max_stable_kc(
     #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
     observer_gain: Option<&Bound<'_, PyAny>>,
@@ -250,7 +250,7 @@ pub fn assigned_deflection<'py>(
 #[doc = doc!(replay_reaction_estimate)]
 #[pyfunction]
 #[pyo3(signature = (residual, detected, reaction_filter, dt = phri_core::defaults::DT, **kwargs))]
-#[pyo3(text_signature = "(residual, detected, reaction_filter, dt=0.001, **kwargs)")]
+#[pyo3(text_signature = None)]
 pub fn replay_reaction_estimate<'py>(
     py: Python<'py>,
     residual: &Bound<'py, PyAny>,

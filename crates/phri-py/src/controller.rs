@@ -145,9 +145,7 @@ impl PyController {
         brake_rate = phri_core::defaults::BRAKE_RATE, release_delay = phri_core::defaults::RELEASE_DELAY,
         **kwargs
     ))]
-    #[pyo3(
-        text_signature = "(arm, *, dt=0.001, kp=None, kd=None, residual=\"error\", observer_gain=None, threshold=None, release=None, norm_threshold=None, norm_release=None, reaction=\"none\", kc=None, stiffness=None, damping=None, reflex_gain=None, reflex_duration=0.05, torque_limit=None, estimator=\"adaptive\", estimator_gain=10.0, min_force=0.5, initial_distance=None, error_kd=False, contact_threshold=None, threshold_velocity_gain=None, bias_window=0.0, friction=None, reaction_filter=20.0, estimator_law=\"ratio\", brake_rate=100.0, release_delay=0.05, **kwargs)"
-    )]
+    #[pyo3(text_signature = None)]
     #[allow(clippy::too_many_arguments)]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,

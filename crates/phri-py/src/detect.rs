@@ -37,9 +37,7 @@ impl PyCollisionDetector {
 impl PyCollisionDetector {
     #[new]
     #[pyo3(signature = (threshold, release = None, *, norm_threshold = None, norm_release = None, dt = phri_core::defaults::DT, release_delay = phri_core::defaults::RELEASE_DELAY, **kwargs))]
-    #[pyo3(
-        text_signature = "(threshold, release=None, *, norm_threshold=None, norm_release=None, dt=0.001, release_delay=0.05, **kwargs)"
-    )]
+    #[pyo3(text_signature = None)]
     #[allow(clippy::too_many_arguments)]
     fn new(
         threshold: &Bound<'_, PyAny>,

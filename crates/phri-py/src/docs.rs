@@ -103,7 +103,10 @@ above ``link`` are zero. q in rad."#
 object itself."#
     };
     (Plant) => {
-        r#"The exact model integrated by classical RK4 at a fixed period ``dt`` (s): the torque is
+        r#"Plant(arm, dt=0.001, integrator="rk4", **kwargs)
+--
+
+The exact model integrated by classical RK4 at a fixed period ``dt`` (s): the torque is
 held over each period, and an optional external force (base frame, N) acts at a distance
 (m) along a link, its point moving with the link (J(q)ᵀF re-evaluated at every RK4 stage).
 Starts at rest at q = 0.
@@ -160,7 +163,10 @@ anything else)."#
 objects)."#
     };
     (MomentumObserver) => {
-        r#"The momentum observer (docs/residuals.md, trapezoid discretization): r follows tau_ext
+        r#"MomentumObserver(arm, gain, dt=0.001, *, torque=None, friction=None, **kwargs)
+--
+
+The momentum observer (docs/residuals.md, trapezoid discretization): r follows tau_ext
 through a first-order lag of time constant 1/K_I. ``gain`` K_I (1/s, > 0) per joint or one
 value; ``dt`` (s, > 0). ``torque`` "held" (the torque of a period: a command, the default) or
 "sampled" (the value of a measured torque at each sample); ``friction`` a JointFriction
@@ -211,7 +217,10 @@ super-twisting momentum observer, gains ``k1``, ``k2``, ``t1``, ``t2``), each ga
 or one per joint; ``torque`` and ``friction`` as in ``replay_observer``. Returns r, (T, n)."#
     };
     (replay_contact) => {
-        r#"Runs the detector and the contact estimator over a log, as the controller does each tick
+        r#"replay_contact(arm, q, r, *, threshold, release=None, norm_threshold=None, norm_release=None, contact_threshold=None, threshold_velocity_gain=None, qd=None, dt=0.001, estimator="adaptive", estimator_gain=10.0, min_force=0.5, initial_distance=None, **kwargs)
+--
+
+Runs the detector and the contact estimator over a log, as the controller does each tick
 (docs/detection.md, docs/contact-estimation.md): ``q`` (rad) and ``r`` (N·m, the residual
 with any bias removed) of shape (T, n); ``qd`` (rad/s, (T, n)) with
 ``threshold_velocity_gain``. Detector settings as ``Controller``'s (N·m); the estimator
@@ -224,7 +233,10 @@ est_normal_force (N), est_distance (m), est_moment (N·m), each (T,); est_point 
 est_valid (T,) bool; est_status (T,) int, an index into ``Controller.estimate_reasons()``."#
     };
     (CollisionDetector) => {
-        r#"Threshold detection with hysteresis and isolation (docs/detection.md): a collision starts
+        r#"CollisionDetector(threshold, release=None, *, norm_threshold=None, norm_release=None, dt=0.001, release_delay=0.05, **kwargs)
+--
+
+Threshold detection with hysteresis and isolation (docs/detection.md): a collision starts
 when some |r_i| exceeds ``threshold`` (or ‖r‖ exceeds ``norm_threshold``) and ends when every
 |r_i| has stayed below ``release`` (default: half the threshold) for ``release_delay`` s
 (default 0.05). The isolated link is the highest joint above its noise level (half its
@@ -302,7 +314,10 @@ loop: the largest stable factor), ``gain_margin_db`` (20 log10 of it) and ``neut
 K_D ("none", "stop")."#
     };
     (max_stable_kc) => {
-        r#"The largest uniform K_C for which the momentum-residual reaction is stable
+        r#"max_stable_kc(arm, observer_gain=None, dt=0.001, reaction_filter=0.0, **kwargs)
+--
+
+The largest uniform K_C for which the momentum-residual reaction is stable
 (docs/reaction.md): without a reaction filter (``reaction_filter`` = 0, 1/s)
 ``(2/κ − 1) / max_q λ_max(M(q))`` with κ = max K_I · dt; with one,
 ``(2 − κ)(2 − a) / (a κ max_q λ_max(M(q)))``, a = 1 − exp(−reaction_filter · dt);
@@ -310,7 +325,10 @@ K_D ("none", "stop")."#
 this bound when that is lower."#
     };
     (replay_reaction_estimate) => {
-        r#"The estimate τ̄ (N·m, (T, n)) a momentum-residual reaction strategy with a reaction filter
+        r#"replay_reaction_estimate(residual, detected, reaction_filter, dt=0.001, **kwargs)
+--
+
+The estimate τ̄ (N·m, (T, n)) a momentum-residual reaction strategy with a reaction filter
 acted on, recomputed from a log (docs/reaction.md): ``residual`` (T, n) the momentum residual
 (N·m, bias removed), ``detected`` (T,) whether a collision was in progress after each tick,
 ``reaction_filter`` (1/s, > 0), ``dt`` (s). τ̄ starts at zero and follows the residual of tick
@@ -355,7 +373,10 @@ point (adaptive) or joint ``link`` (direct)."#
         r#"The status as a short code."#
     };
     (ContactEstimator) => {
-        r#"Contact force and point from a residual (docs/contact-estimation.md): k ≥ 2 any direction, k
+        r#"ContactEstimator(arm, method="adaptive", gain=10.0, dt=0.001, min_force=0.5, initial_distance=None, law="ratio", **kwargs)
+--
+
+Contact force and point from a residual (docs/contact-estimation.md): k ≥ 2 any direction, k
 = 1 normal force, k = 0 torque only (flagged). ``method`` "adaptive" (eqs. 22–23) or "direct";
 ``gain`` k_a (1/s); ``dt`` (s); ``min_force`` (N): below it the point is held;
 ``initial_distance`` (m): the adaptive point's start on a new contact (None: mid-link);
@@ -376,7 +397,10 @@ no contact, which also restarts the adaptive point)."#
         r#"The method in use."#
     };
     (Controller) => {
-        r#"The whole cycle (docs/residuals.md to docs/contact-estimation.md) in one Rust call per tick:
+        r#"Controller(arm, *, dt=0.001, kp=None, kd=None, residual="error", observer_gain=None, threshold=None, release=None, norm_threshold=None, norm_release=None, reaction="none", kc=None, stiffness=None, damping=None, reflex_gain=None, reflex_duration=0.05, torque_limit=None, estimator="adaptive", estimator_gain=10.0, min_force=0.5, initial_distance=None, error_kd=False, contact_threshold=None, threshold_velocity_gain=None, bias_window=0.0, friction=None, reaction_filter=20.0, estimator_law="ratio", brake_rate=100.0, release_delay=0.05, **kwargs)
+--
+
+The whole cycle (docs/residuals.md to docs/contact-estimation.md) in one Rust call per tick:
 both residuals → detection and isolation → contact estimation → nominal or reaction control →
 saturated torque.
 
@@ -696,7 +720,10 @@ torque over their rows), shape (n,); None without ``holdout``."#
         r#"Things to know about the result (clamped estimates, scaled masses)."#
     };
     (identify) => {
-        r#"Identifies the base parameters and the joint friction from a log of free motion (no
+        r#"identify(arm, t, q, qd, tau, *, torque, velocity="position", cutoff_hz=10.0, filter_order=4, smoothing_velocity=None, stribeck_velocity=None, min_speed=0.1, decimation=None, masses=None, torque_noise=None, holdout=None, **kwargs)
+--
+
+Identifies the base parameters and the joint friction from a log of free motion (no
 contact): ``t`` (s, shape (T,), strictly increasing; irregular stamps are resampled), ``q``
 (rad), ``qd`` (rad/s; used only with ``velocity="measured"``), ``tau`` (N·m), each (T, n).
 The lengths and gravity of ``arm`` are taken as known.
@@ -732,7 +759,10 @@ link and ``G[a]`` (kg·m) for every link but link 0 in a horizontal plane; with 
 ``rotor_inertia[j]`` (kg·m²) for every joint j ≥ 1 whose gear ratio is not 1."#
     };
     (zero_phase_velocity) => {
-        r#"The joint velocity `identify` uses by default (rad/s, shape (T, n)): the central
+        r#"zero_phase_velocity(t, q, *, cutoff_hz=10.0, filter_order=4, **kwargs)
+--
+
+The joint velocity `identify` uses by default (rad/s, shape (T, n)): the central
 difference of the zero-phase low-pass of ``q`` (rad, (T, n)) sampled at ``t`` (s). No
 estimator lag, but non-causal (a sudden change shows ~1/cutoff_hz early): for offline
 replays."#
@@ -788,7 +818,10 @@ derivative, at rest at both ends."#
         r#"q, qd, qdd at time(s) ``t`` (s): shape (n,) each for a number, (T, n) for (T,)."#
     };
     (fourier_trajectory) => {
-        r#"An exciting trajectory for identifying ``arm`` (Swevers et al. 1997): a Fourier series
+        r#"fourier_trajectory(arm, *, position_limits, velocity_limits, acceleration_limits, base_frequency=0.1, harmonics=5, periods=1, dt=0.001, candidates=20, seed=0, **kwargs)
+--
+
+An exciting trajectory for identifying ``arm`` (Swevers et al. 1997): a Fourier series
 of ``harmonics`` (default 5) of ``base_frequency`` (Hz, default 0.1) per joint over
 ``periods`` periods sampled every ``dt`` (s); at rest with zero acceleration at both ends;
 within ``position_limits`` = (lower, upper) (rad), ``velocity_limits`` (rad/s) and

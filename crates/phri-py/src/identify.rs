@@ -144,9 +144,7 @@ impl PyIdentification {
     smoothing_velocity = None, stribeck_velocity = None,
     min_speed = phri_core::DEFAULT_MIN_SPEED, decimation = None, masses = None,
     torque_noise = None, holdout = None, **kwargs))]
-#[pyo3(
-    text_signature = "(arm, t, q, qd, tau, *, torque, velocity=\"position\", cutoff_hz=10.0, filter_order=4, smoothing_velocity=None, stribeck_velocity=None, min_speed=0.1, decimation=None, masses=None, torque_noise=None, holdout=None, **kwargs)"
-)]
+#[pyo3(text_signature = None)]
 #[allow(clippy::too_many_arguments)]
 pub fn identify<'py>(
     py: Python<'py>,
@@ -341,7 +339,7 @@ fn arg_seed(obj: &Bound<'_, PyAny>) -> PyResult<usize> {
 #[doc = doc!(zero_phase_velocity)]
 #[pyfunction]
 #[pyo3(signature = (t, q, *, cutoff_hz = phri_core::DEFAULT_CUTOFF_HZ, filter_order = phri_core::DEFAULT_FILTER_ORDER, **kwargs))]
-#[pyo3(text_signature = "(t, q, *, cutoff_hz=10.0, filter_order=4, **kwargs)")]
+#[pyo3(text_signature = None)]
 pub fn zero_phase_velocity<'py>(
     py: Python<'py>,
     t: &Bound<'py, PyAny>,
@@ -553,9 +551,7 @@ fn read_limits(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<(Vec<f64>, Vec<f64>
     arm, *, position_limits, velocity_limits, acceleration_limits,
     base_frequency = phri_core::DEFAULT_BASE_FREQUENCY, harmonics = phri_core::DEFAULT_HARMONICS,
     periods = 1, dt = phri_core::defaults::DT, candidates = phri_core::DEFAULT_CANDIDATES, seed = 0, **kwargs))]
-#[pyo3(
-    text_signature = "(arm, *, position_limits, velocity_limits, acceleration_limits, base_frequency=0.1, harmonics=5, periods=1, dt=0.001, candidates=20, seed=0, **kwargs)"
-)]
+#[pyo3(text_signature = None)]
 #[allow(clippy::too_many_arguments)]
 pub fn fourier_trajectory(
     py: Python<'_>,

@@ -52,7 +52,7 @@ pub struct PyMomentumObserver {
 impl PyMomentumObserver {
     #[new]
     #[pyo3(signature = (arm, gain, dt = phri_core::defaults::DT, *, torque = None, friction = None, **kwargs))]
-    #[pyo3(text_signature = "(arm, gain, dt=0.001, *, torque=None, friction=None, **kwargs)")]
+    #[pyo3(text_signature = None)]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         gain: &Bound<'_, PyAny>,

@@ -61,7 +61,7 @@ type StateLogs<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 impl PyPlant {
     #[new]
     #[pyo3(signature = (arm, dt = phri_core::defaults::DT, integrator = "rk4".to_owned(), **kwargs))]
-    #[pyo3(text_signature = "(arm, dt=0.001, integrator=\"rk4\", **kwargs)")]
+    #[pyo3(text_signature = None)]
     fn new(
         #[pyo3(from_py_with = crate::conv::args::arm)] arm: PyRef<'_, PyPlanarArm>,
         #[pyo3(from_py_with = crate::conv::args::dt)] dt: f64,

@@ -21,9 +21,7 @@ use crate::errors::IntoPyResult;
     estimator_gain = phri_core::defaults::ESTIMATOR_GAIN,
     min_force = phri_core::defaults::MIN_FORCE, initial_distance = None, **kwargs
 ))]
-#[pyo3(
-    text_signature = "(arm, q, r, *, threshold, release=None, norm_threshold=None, norm_release=None, contact_threshold=None, threshold_velocity_gain=None, qd=None, dt=0.001, estimator=\"adaptive\", estimator_gain=10.0, min_force=0.5, initial_distance=None, **kwargs)"
-)]
+#[pyo3(text_signature = None)]
 #[allow(clippy::too_many_arguments)]
 pub fn replay_contact<'py>(
     py: Python<'py>,
