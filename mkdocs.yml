@@ -47,6 +47,7 @@ nav:
       - Reaction and stability: api/reaction.md
       - Errors and limits: api/errors.md
       - Simulation and experiments: api/simulation.md
+      - Calibration and replay: api/calibration-replay.md
       - Analysis and I/O: api/analysis-io.md
       - Safety: api/safety.md
       - Report and command line: api/report-cli.md
