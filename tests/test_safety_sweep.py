@@ -51,7 +51,17 @@ def _count(path: Path) -> int:
 
 
 def _same(a: list[dict], b: list[dict]) -> bool:
-    return ex.same_rows(a, b)
+    """Whether two lists of rows are equal, NaN equal to NaN."""
+    if len(a) != len(b):
+        return False
+    for ra, rb in zip(a, b, strict=True):
+        for k in sw.ROW_FIELDS:
+            x, y = ra[k], rb[k]
+            if isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y):
+                continue
+            if x != y:
+                return False
+    return True
 
 
 @pytest.fixture(scope="module")
@@ -509,7 +519,6 @@ def test_cli_sweep_whose_every_run_failed_exits_non_zero(tmp_path, capsys, monke
         raise RuntimeError("the physics diverged")
 
     monkeypatch.setattr(runs, "_simulate", failing)
-    monkeypatch.setattr(sw, "calibrate", lambda spec, progress=False: THR)
     monkeypatch.setattr("phri.safety.sweep.execution.calibrate", lambda spec, progress=False: THR)
     # In-process (a scheduler-less run with workers would not see the patch): Dask's client
     # runs tasks in this process when it has no workers... use the synchronous local path.

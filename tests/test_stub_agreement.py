@@ -142,6 +142,15 @@ def test_signatures_show_real_defaults():
     assert checked >= 25
 
 
+@pytest.mark.parametrize("name", stub_docs.SIGNED)
+def test_text_signatures_are_written_from_the_stub(name):
+    # The binding writes no text signature of its own for these: tools/stub_docs.py puts the
+    # stub's parameters ahead of the docstring, where CPython reads them.
+    obj = getattr(core, name)
+    assert obj.__text_signature__ == stub_docs.stub_signatures()[name]
+    assert not obj.__doc__.startswith(name)  # the signature is not left in the docstring
+
+
 def test_controller_signature():
     sig = inspect.signature(phri.Controller)
     defaults = {p.name: p.default for p in sig.parameters.values()}
@@ -151,6 +160,15 @@ def test_controller_signature():
     assert defaults["kp"] is None  # None: the recommended gains (the docstring says which)
 
 
-@pytest.mark.parametrize("name", ["Controller", "CollisionDetector", "Plant", "simulate"])
+@pytest.mark.parametrize("name", ["Controller", "CollisionDetector", "Plant"])
 def test_public_names_are_the_modules(name):
     assert getattr(phri, name) is getattr(core, name)
+
+
+def test_simulate_wraps_the_binding_with_its_signature():
+    # phri.simulate returns a Log; its arguments and real defaults are the binding's.
+    assert phri.simulate is not core.simulate
+    public, binding = inspect.signature(phri.simulate), inspect.signature(core.simulate)
+    assert list(public.parameters.values()) == list(binding.parameters.values())
+    assert public.parameters["t_on"].default == 0.0
+    assert public.parameters["record"].default is True
