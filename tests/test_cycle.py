@@ -346,7 +346,8 @@ def test_state_row_matches_the_getters():
     phri.simulate(ctl, plant, 400, force=normal_push(6.0), link=1, distance=0.3, t_on=0.1)
     row = dict(zip(ctl.state_layout, ctl.state_row(), strict=True))
     e = ctl.estimate
-    assert len(row) == 4 * 2 + 13
+    assert len(row) == 4 * 2 + 14
+    assert row["confirmed_link"] == float(ctl.confirmed_link)
     np.testing.assert_array_equal(
         [row["r_momentum[0]"], row["r_momentum[1]"]], ctl.momentum_residual
     )

@@ -41,7 +41,7 @@ def test_a_run_refuses_ticks_it_was_not_prepared_for():
     engine.run(s.controller, 11)  # nothing left to run: a no-op
     assert engine.tick == 10
     with pytest.raises(phri.PhriError, match="all done"):
-        engine.act([0.0, 0.0], [0.0] * (4 * 2 + 13))
+        engine.act([0.0, 0.0], [0.0] * (4 * 2 + 14))
     enc = sim.Encoder(2, jitter_counts=0.5)
     enc.prepare(3)
     assert len(enc.measure(2, [0.1, 0.2])) == 2

@@ -93,7 +93,7 @@ def _downgrade_to_v2(src, dst) -> None:
     """A version-2 database holding the rows of `src` (a current one), built from the version-2
     layout: the columns before the detectability ones."""
     old = store._fields(2)
-    assert old == store.ROW_FIELDS[:-3]
+    assert old == store.ROW_FIELDS[:-6]
     new = sqlite3.connect(dst)
     new.execute(f"PRAGMA application_id = {store._APPLICATION_ID}")
     new.execute("PRAGMA user_version = 2")

@@ -885,9 +885,9 @@ class Controller:
     def state_row(self) -> tuple[float, ...]:
         """Everything a loop records after a step, in one call, laid out as ``state_layout``:
         r_momentum (n), r_error (n), r_reaction (n: the estimate the reaction acts on), active,
-        link (−1: none), reference (n), contact, est_link (−1), est_force (2),
-        est_normal_force, est_distance, est_point (2), est_moment, est_valid, est_status (an
-        index into ``estimate_reasons()``)."""
+        link (−1: none), confirmed_link (the link confirmed after the detection, −1: none yet),
+        reference (n), contact, est_link (−1), est_force (2), est_normal_force, est_distance,
+        est_point (2), est_moment, est_valid, est_status (an index into ``estimate_reasons()``)."""
 
     @property
     def state_layout(self) -> list[str]:

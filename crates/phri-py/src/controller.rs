@@ -45,7 +45,7 @@ pub(crate) struct ControllerState {
     q: Vec<f64>,
     qd: Vec<f64>,
     extra: Vec<f64>,
-    /// `state_row`'s buffer (3n + 13 values), reused.
+    /// `state_row`'s buffer (4n + 14 values), reused.
     row: Vec<f64>,
     /// `simulate`'s copy of a force table, reused between calls up to `KEEP_FORCES` values.
     forces: Vec<f64>,
@@ -441,7 +441,7 @@ impl PyController {
             joints("r_momentum")
                 .chain(joints("r_error"))
                 .chain(joints("r_reaction"))
-                .chain(["active".into(), "link".into()])
+                .chain(["active".into(), "link".into(), "confirmed_link".into()])
                 .chain(joints("reference"))
                 .chain(
                     [

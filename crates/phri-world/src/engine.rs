@@ -12,14 +12,14 @@ use crate::sensors::{Encoder, Motor, Velocity};
 
 /// Width of the controller's part of a log row for `n` joints (see [`controller_row`]).
 pub const fn controller_width(n: usize) -> usize {
-    4 * n + 13
+    4 * n + 14
 }
 
 /// Everything a loop records from the controller after a step, laid out as the binding's
 /// `Controller.state_layout` names it: r_momentum (n), r_error (n, the error-based estimate as
 /// reported), r_reaction (n, the estimate the reaction acts on: the reaction filter's τ̄, or
 /// the residual in use — the solved one under the error-based strategy), active, link (−1:
-/// none), reference (n), contact, est_link (−1), est_force (2), est_normal_force,
+/// none), confirmed_link (the detector's confirmed link, −1: none yet), reference (n), contact, est_link (−1), est_force (2), est_normal_force,
 /// est_distance, est_point (2), est_moment, est_valid, est_status (the estimate status' code).
 pub fn controller_row(c: &Controller, out: &mut [f64]) {
     let n = c.arm().n();
@@ -32,8 +32,9 @@ pub fn controller_row(c: &Controller, out: &mut [f64]) {
     let m = n; // the offsets below are those of the layout without r_reaction, shifted by n
     out[2 * n + m] = flag(c.is_active());
     out[2 * n + m + 1] = link(c.link());
-    out[2 * n + m + 2..3 * n + m + 2].copy_from_slice(c.reference());
-    out[3 * n + m + 2..3 * n + m + 13].copy_from_slice(&[
+    out[2 * n + m + 2] = link(c.detector().confirmed_link());
+    out[2 * n + m + 3..3 * n + m + 3].copy_from_slice(c.reference());
+    out[3 * n + m + 3..3 * n + m + 14].copy_from_slice(&[
         flag(c.is_contact()),
         link(e.link),
         e.force[0],

@@ -143,6 +143,17 @@ def format_summary(summary: dict) -> str:
                 f"{kind} contacts by true torque (detectable > {dc['factor']:g}× threshold, "
                 f"marginal > 1×): " + ", ".join(parts) + extra
             )
+            strong = e["detectable"]
+            if strong["contacts"] and "by_sensors" in strong:
+                lines.append(
+                    f"    detectable, within {dc['prompt_ms']:g} ms of the first contact / of "
+                    "the tick it became detectable: "
+                    + ", ".join(
+                        f"{k} {100 * v['within_prompt_rate']:.1f} / "
+                        f"{100 * v['within_prompt_of_detectable_rate']:.1f} % of {v['contacts']}"
+                        for k, v in strong["by_sensors"].items()
+                    )
+                )
     for kind, st in s.get("onsets_per_contact", {}).items():
         if st.get("n", 0):
             lines.append(
@@ -172,6 +183,17 @@ def format_summary(summary: dict) -> str:
             f"isolation accuracy at the detection tick: {100 * ia['rate']:.2f} % "
             f"({ia['correct']} of {ia['detected']}; {links})"
         )
+        conf = ia.get("confirmed")
+        if conf is not None:
+            lines.append(
+                "isolation accuracy at the confirmed tick: "
+                + (
+                    f"{100 * conf['rate']:.2f} % ({conf['correct']} of {conf['detected']}; "
+                    f"{conf['detected'] - conf['confirmed']} ended before the confirmation)"
+                    if math.isfinite(conf["rate"])
+                    else "not measured (a database from before the confirmed link)"
+                )
+            )
     else:
         lines.append("isolation accuracy: no detected contacts")
     for key, unit in (("force_error_pct", "%"), ("point_error_cm", "cm")):

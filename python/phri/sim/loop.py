@@ -111,6 +111,7 @@ def _controller_layout(n: int) -> list[tuple[str, int, Any]]:
         ("r_reaction", n, np.float64),
         ("detected", 1, bool),
         ("detected_link", 1, np.int64),
+        ("confirmed_link", 1, np.int64),
         ("q_ref", n, np.float64),
         ("contact", 1, bool),
         ("est_link", 1, np.int64),
@@ -130,12 +131,14 @@ def controller_state(ctl: Any, reasons: dict[str, int]) -> list[float]:
 
     With `_ControllerPort` this is the ONE place that knows the controller's attribute names:
     momentum_residual, error_residual, reaction_estimate (or residual: the estimate the
-    reaction acts on; the error residual where neither exists), active, link, reference,
+    reaction acts on; the error residual where neither exists), active, link, confirmed_link
+    (None where the controller has none), reference,
     estimate(.link .force .normal_force .distance .point .moment .valid .reason). Reason strings
     are coded through `reasons` (grown here).
     """
     est = ctl.estimate
     link = ctl.link
+    confirmed = getattr(ctl, "confirmed_link", None)
     reacting = getattr(ctl, "reaction_estimate", None)
     if reacting is None:
         reacting = getattr(ctl, "residual", ctl.error_residual)
@@ -145,6 +148,7 @@ def controller_state(ctl: Any, reasons: dict[str, int]) -> list[float]:
         *np.asarray(reacting, dtype=np.float64).tolist(),
         1.0 if ctl.active else 0.0,
         -1.0 if link is None else float(link),
+        -1.0 if confirmed is None else float(confirmed),
         *ctl.reference.tolist(),
         1.0 if getattr(ctl, "contact", ctl.active) else 0.0,
     ]

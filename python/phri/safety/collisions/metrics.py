@@ -178,7 +178,9 @@ def collision_metrics(
       ``isolated_link`` (the controller's link at the detection tick, docs/detection.md) and
       ``isolation_correct``. The link is decided by consistency (the highest joint above its
       noise level, half its threshold), held for the confirmation delay, then updated while
-      the collision lasts;
+      the collision lasts; ``isolated_link_confirmed`` (the controller's ``confirmed_link``
+      of that detection, −1 if it ended before the confirmation or the log has no such
+      signal) and ``isolation_confirmed_correct``;
     - ``false_alarms``: detections that started more than `guard_s` before k0 (all of them
       without contact), ``free_time_s`` (time before k0 − guard, or the whole run);
     - ``impact_speed_m_s``: normal speed of the contact point at k0 (true state);
@@ -206,6 +208,12 @@ def collision_metrics(
       torque (tick by tick) stayed below the threshold on every joint from k0 to the
       detection (the residual's noise crossed it, not the contact: its estimates are no
       measure of the estimator);
+      ``detectable_delay_ms``: the detection delay counted from the first tick from k0 on at
+      which the contact is detectable (that causal mean above `DETECTABLE_FACTOR` × the
+      threshold on some joint) instead of from k0 — NaN if it never is or is not detected,
+      negative if the detector fired before (on the way up, at 1× the threshold). A soft part
+      met slowly takes tens to hundreds of ms after the first touch to load a joint that
+      much; the delay from k0 counts that rise, this one counts only the detector;
     - ``iso_*``: `phri.safety.LimitTable.judge` against `region` (``clamped``: quasi-static
       limit throughout).
     """
@@ -230,6 +238,8 @@ def collision_metrics(
             detection_delay_ms=nan,
             isolated_link=-1,
             isolation_correct=False,
+            isolated_link_confirmed=-1,
+            isolation_confirmed_correct=False,
             false_alarms=int(onsets.size),
             free_time_s=ticks * dt,
             impact_speed_m_s=nan,
@@ -249,6 +259,7 @@ def collision_metrics(
             torque_ratio=nan,
             detectability="",
             through_noise=False,
+            detectable_delay_ms=nan,
         )
     else:
         k0 = int(np.argmax(contact))
@@ -261,6 +272,7 @@ def collision_metrics(
         window = clink[k0 : (k_det if k_det >= k0 else k0) + 1]
         true_link = int(window.max())
         iso = int(dlink[k_det]) if k_det >= 0 else -1
+        confirmed = _confirmed_link(log, k_det, onsets)
         link = int(clink[k0])
         d = float(log.contact_distance[k0])
         q, qd = log.q_true[k0], log.qd_true[k0]
@@ -280,6 +292,8 @@ def collision_metrics(
             detection_delay_ms=round((k_det - k0) * dt * 1e3, 9) if k_det >= 0 else nan,
             isolated_link=iso,
             isolation_correct=bool(k_det >= 0 and iso == true_link),
+            isolated_link_confirmed=confirmed,
+            isolation_confirmed_correct=bool(confirmed >= 0 and confirmed == true_link),
             false_alarms=int(early.size),
             free_time_s=max(k0 - guard, 0) * dt,
             impact_speed_m_s=speed,
@@ -307,13 +321,21 @@ def collision_metrics(
             # (the mean lags a step; a detection in the guard before k0 is noise too)
             raw = _torque_ratio(log.contact_tau, contact, thr, 1)
             upto = raw[k0 : max(k_det, k0) + 1]
+            strong = np.flatnonzero(ratio[k0:] > DETECTABLE_FACTOR)
             out.update(
                 torque_ratio=float(ratio.max()),
                 detectability=detectability(float(ratio.max())),
                 through_noise=bool(k_det >= 0 and min(upto.max(), ratio.max()) <= 1.0),
+                detectable_delay_ms=(
+                    round((k_det - k0 - int(strong[0])) * dt * 1e3, 9)
+                    if k_det >= 0 and strong.size
+                    else nan
+                ),
             )
         else:
-            out.update(torque_ratio=nan, detectability="", through_noise=False)
+            out.update(
+                torque_ratio=nan, detectability="", through_noise=False, detectable_delay_ms=nan
+            )
         if centre is not None and radius_m is not None:
             width = _scenario(log).world.link_width
             pen = _penetration(arm, log.q_true, width, centre, radius_m)
@@ -332,6 +354,20 @@ def _scenario(log: Log) -> Scenario:
     from phri.sim import Scenario
 
     return Scenario.from_dict(log.meta["scenario"])
+
+
+def _confirmed_link(log: Log, k_det: int, onsets: np.ndarray) -> int:
+    """The link the controller confirmed for the detection that started at tick `k_det` (its
+    ``confirmed_link`` from that tick until the next onset; −1: not confirmed, e.g. a
+    detection over before the confirmation delay, no detection, or a log without the
+    signal)."""
+    if k_det < 0 or "confirmed_link" not in log:
+        return -1
+    later = onsets[onsets > k_det]
+    end = int(later[0]) if later.size else None
+    held = np.asarray(log.confirmed_link)[k_det:end]
+    held = held[held >= 0]
+    return int(held[0]) if held.size else -1
 
 
 def _flag_delay_ms(log: Log, k0: int, dt: float) -> float:

@@ -52,6 +52,8 @@ def run_index(
         iso_passed=False,
         true_link=-1,
         isolated_link=-1,
+        isolated_link_confirmed=-1,
+        isolation_confirmed_correct=False,
         false_alarms=0,
         contacts=0,
         onsets=0,

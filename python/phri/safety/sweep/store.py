@@ -25,7 +25,9 @@ Guarantees:
 - **Resume.** The missing indices are computed by a query, in chunks (memory flat for any n).
 - **Versions.** A database of an older schema is refused on open, naming `migrate`, which
   upgrades version 2 (before the detectability columns ``torque_ratio``, ``detectability``,
-  ``through_noise``) in place, those columns stored as not measured.
+  ``through_noise``) and version 3 (before ``detectable_delay_ms``,
+  ``isolated_link_confirmed``, ``isolation_confirmed_correct``) in place, the columns the old
+  version lacks stored as not measured.
 """
 
 from __future__ import annotations
@@ -61,9 +63,13 @@ __all__ = [
 
 _FORMAT = "phri.sweep"
 #: Version of the database layout (``PRAGMA user_version``).
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
+#: The columns added in schema version 3 (the detectability of a contact) and 4 (the
+#: isolation at the confirmed tick, the delay from the tick a contact is detectable).
+_ADDED_3 = ("torque_ratio", "detectability", "through_noise")
+_ADDED_4 = ("detectable_delay_ms", "isolated_link_confirmed", "isolation_confirmed_correct")
 #: The schema versions `migrate` upgrades, with the columns each lacks (appended since).
-_MIGRATABLE = {2: ("torque_ratio", "detectability", "through_noise")}
+_MIGRATABLE = {2: _ADDED_3 + _ADDED_4, 3: _ADDED_4}
 #: ``PRAGMA application_id`` of a phri sweep database ("phri" in ASCII).
 _APPLICATION_ID = int.from_bytes(b"phri", "big")
 #: The statuses a run may have.
@@ -137,6 +143,9 @@ ROW_FIELDS = (
     "torque_ratio",
     "detectability",
     "through_noise",
+    "detectable_delay_ms",
+    "isolated_link_confirmed",
+    "isolation_confirmed_correct",
 )
 
 _INT = {
@@ -145,11 +154,20 @@ _INT = {
     "run_seed",
     "true_link",
     "isolated_link",
+    "isolated_link_confirmed",
     "false_alarms",
     "contacts",
     "onsets",
 }
-_BOOL = {"clamped", "contact", "detected", "isolation_correct", "iso_passed", "through_noise"}
+_BOOL = {
+    "clamped",
+    "contact",
+    "detected",
+    "isolation_correct",
+    "isolation_confirmed_correct",
+    "iso_passed",
+    "through_noise",
+}
 _STR = {
     "status",
     "error",
@@ -734,14 +752,23 @@ def count_rows(path: str | os.PathLike) -> int:
 
 
 #: What `migrate` stores in the columns an older database lacks: not measured.
-_NOT_MEASURED = {"torque_ratio": math.nan, "detectability": "", "through_noise": False}
+_NOT_MEASURED = {
+    "torque_ratio": math.nan,
+    "detectability": "",
+    "through_noise": False,
+    "detectable_delay_ms": math.nan,
+    "isolated_link_confirmed": -1,
+    "isolation_confirmed_correct": False,
+}
 
 
 def migrate(path: str | os.PathLike) -> int:
-    """Upgrades a sweep database of an older schema (`_MIGRATABLE`: version 2) to this one in
-    place and returns its rows. The columns the old version lacks are stored as not measured
-    (the detectability columns: NaN, "", false; `summarize` counts such contacts as
-    "unclassified"); every other value is kept exactly. The old file is checked as on open,
+    """Upgrades a sweep database of an older schema (`_MIGRATABLE`: versions 2 and 3) to this
+    one in place and returns its rows. The columns the old version lacks are stored as not
+    measured (the detectability columns: NaN, "", false, `summarize` counts such contacts as
+    "unclassified"; the delay from detectability NaN; the confirmed link −1 and false,
+    `summarize` reports the confirmed isolation as not measured when no row has one); every
+    other value is kept exactly. The old file is checked as on open,
     the new one is written beside it and renamed over it only when complete (an interruption
     leaves the old file), under the writer's lock. A database already of this version is left
     as it is."""
@@ -776,7 +803,7 @@ def migrate(path: str | os.PathLike) -> int:
                     while batch := cur.fetchmany(1000):
                         for rec in batch:
                             row = {k: _from_sql(k, v) for k, v in zip(old, rec, strict=True)}
-                            row.update(_NOT_MEASURED)
+                            row.update({k: _NOT_MEASURED[k] for k in _MIGRATABLE[version]})
                             new._conn.execute(_INSERT, [_to_sql(k, row[k]) for k in ROW_FIELDS])
                             rows += 1
             finally:

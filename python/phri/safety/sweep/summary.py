@@ -39,37 +39,86 @@ DETECTABLE_PRESS_N = 5.0
 PROMPT_MS = 20.0
 
 
+def _class_counts(
+    c: np.ndarray, det_all: np.ndarray, delay: np.ndarray, from_detectable: np.ndarray
+) -> dict[str, Any]:
+    """Contacts `c` (a mask): detected, missed, detected within `PROMPT_MS` of the first
+    contact and of the tick they became detectable, and both delay distributions."""
+    d = c & det_all
+    prompt = int(np.sum(d & (delay <= PROMPT_MS)))
+    # a detection before the contact is detectable (NaN: it never is) is prompt
+    early = d & np.isfinite(from_detectable) & (from_detectable <= PROMPT_MS)
+    k = int(c.sum())
+    return {
+        "contacts": k,
+        "detected": int(d.sum()),
+        "missed": int((c & ~det_all).sum()),
+        "within_prompt": prompt,
+        "within_prompt_rate": prompt / k if k else math.nan,
+        "delay_ms": _stats(delay[d]),
+        "within_prompt_of_detectable": int(early.sum()),
+        "within_prompt_of_detectable_rate": int(early.sum()) / k if k else math.nan,
+        "delay_from_detectable_ms": _stats(from_detectable[d]),
+    }
+
+
 def _detectability(a: dict[str, np.ndarray], ok: np.ndarray) -> dict[str, Any]:
-    """Per kind (collision, press) and detectability class of the contacts: contacts,
-    detected, missed, detected within `PROMPT_MS`, the delay distribution; and the contacts
-    detected through noise (below the threshold until detected) and those not classified (a
-    database from before the classification, `store.migrate`)."""
+    """Per kind (collision, press) and detectability class of the contacts (also per sensor
+    preset, ``by_sensors``): contacts, detected, missed, detected within `PROMPT_MS` of the
+    first contact and the delay distribution, and the same counted from the tick the contact
+    became detectable (``within_prompt_of_detectable``, ``delay_from_detectable_ms``: the row's
+    ``detectable_delay_ms``, defined for the detectable class only); the contacts detected
+    through noise (below the threshold until detected) and those not classified (a database
+    from before the classification, `store.migrate`)."""
     out: dict[str, Any] = {
         "factor": DETECTABLE_FACTOR,
         "prompt_ms": PROMPT_MS,
     }
     det_all = a["detected"].astype(bool)
     delay = a["detection_delay_ms"].astype(float)
+    from_detectable = a["detectable_delay_ms"].astype(float)
     for kind in ("collision", "press"):
         sel = ok & (a["kind"] == kind) & a["contact"].astype(bool)
         entry: dict[str, Any] = {}
         for cls in DETECTABILITY:
             c = sel & (a["detectability"] == cls)
-            d = c & det_all
-            prompt = int(np.sum(d & (delay <= PROMPT_MS)))
-            k = int(c.sum())
-            entry[cls] = {
-                "contacts": k,
-                "detected": int(d.sum()),
-                "missed": int((c & ~det_all).sum()),
-                "within_prompt": prompt,
-                "within_prompt_rate": prompt / k if k else math.nan,
-                "delay_ms": _stats(delay[d]),
+            entry[cls] = _class_counts(c, det_all, delay, from_detectable)
+            entry[cls]["by_sensors"] = {
+                str(v): _class_counts(c & (a["sensors"] == v), det_all, delay, from_detectable)
+                for v in sorted(set(a["sensors"][c].tolist()))
             }
         entry["through_noise"] = int(np.sum(sel & a["through_noise"].astype(bool)))
         entry["unclassified"] = int(np.sum(sel & (a["detectability"] == "")))
         out[kind] = entry
     return out
+
+
+def _confirmed_isolation(a: dict[str, np.ndarray], det: np.ndarray) -> dict[str, Any]:
+    """The isolation at the confirmed tick over the detected contacts `det`: how many were
+    confirmed (a detection over before the confirmation delay is not), right, the rate over
+    every detected contact (an unconfirmed one counts as wrong), per touched link. The rate
+    is NaN ("not measured") when no row has a confirmed link (a database migrated from
+    before the column)."""
+    conf = a["isolated_link_confirmed"].astype(int)
+    right = a["isolation_confirmed_correct"].astype(bool)
+    k = int(det.sum())
+    measured = bool(np.any(conf[det] >= 0))
+    per_link = {}
+    for link in sorted(set(a["true_link"][det].astype(int).tolist())):
+        sel = det & (a["true_link"].astype(int) == link)
+        n_sel, n_ok = int(sel.sum()), int(np.sum(right[sel]))
+        per_link[str(link)] = {
+            "detected": n_sel,
+            "correct": n_ok,
+            "rate": n_ok / n_sel if measured else math.nan,
+        }
+    return {
+        "detected": k,
+        "confirmed": int(np.sum(det & (conf >= 0))),
+        "correct": int(np.sum(right[det])),
+        "rate": int(np.sum(right[det])) / k if k and measured else math.nan,
+        "per_link": per_link,
+    }
 
 
 def _false_alarms_by_setting(a: dict[str, np.ndarray], ok: np.ndarray) -> dict[str, Any]:
@@ -105,11 +154,13 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
       (`endurance.poisson_upper_bound`), and the same per "sensors/friction" setting
       (``by_setting``, with the largest residual over threshold of the free parts);
     - ``isolation_accuracy``: detected contacts whose isolated link (at the detection tick)
-      is the touched one, overall and per touched link;
+      is the touched one, overall and per touched link; ``confirmed``: the same for the link
+      the controller confirmed after the confirmation delay (`_confirmed_isolation`);
     - ``detectability``: per kind and class of the true contact torque against the
       thresholds (detectable: above 2× on some joint, marginal: above 1×, below), contacts,
-      misses, detections within 20 ms and the delays; the contacts detected through noise
-      and those not classified;
+      misses, detections within 20 ms and the delays, counted from the first contact and
+      from the tick the contact became detectable, also per sensor preset; the contacts
+      detected through noise and those not classified;
     - ``force_error_pct``, ``point_error_cm``: estimation errors of the presses, leaving out
       those detected through noise (also per sensor preset: the momentum residual's noise
       grows with the velocity noise, docs/residuals.md; ``detectable``: the presses of
@@ -144,6 +195,9 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
         "detectability",
         "through_noise",
         "press_force_n",
+        "detectable_delay_ms",
+        "isolated_link_confirmed",
+        "isolation_confirmed_correct",
     )
     cols: dict[str, list] = {k: [] for k in keys}
     for row in read_rows(path):
@@ -207,6 +261,7 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
         "correct": correct,
         "rate": correct / int(det.sum()) if det.any() else math.nan,
         "per_link": per_link,
+        "confirmed": _confirmed_isolation(a, det),
     }
     out["detectability"] = _detectability(a, ok)
     noise = a["through_noise"].astype(bool)
