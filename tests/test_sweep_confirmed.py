@@ -165,6 +165,11 @@ def test_summary_reports_the_confirmed_isolation_and_the_delay_from_detectable(q
         )
         per = got["by_sensors"].get("paper", {"contacts": 0})
         assert per["contacts"] == len(strong)
+    for key in ("force_error_pct", "point_error_cm"):
+        strong = s[key]["detectable"]
+        # one friction model in this sweep: its presses are all the detectable ones
+        assert sum(v.get("n", 0) for v in strong["by_friction"].values()) == strong.get("n", 0)
+        assert set(strong["by_friction"]) <= {"none"}
     from phri.report.text import format_summary
 
     text = format_summary(s)

@@ -164,7 +164,8 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
     - ``force_error_pct``, ``point_error_cm``: estimation errors of the presses, leaving out
       those detected through noise (also per sensor preset: the momentum residual's noise
       grows with the velocity noise, docs/residuals.md; ``detectable``: the presses of
-      at least 5 N whose true torque is detectable; ``through_noise``: the ones left out);
+      at least 5 N whose true torque is detectable, with their errors per friction model,
+      ``by_friction``; ``through_noise``: the ones left out);
     - ``onsets_per_contact``: per kind (collision, press), the distribution of detections that
       started during one contact (1: one detection per press), over detected contacts;
     - ``iso_pass_rate``: per reaction, over collisions with contact (and free/clamped);
@@ -279,6 +280,11 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
             for v in sorted(set(a["sensors"][press].tolist()))
         }
         st["detectable"] = _stats(a[key][strong].astype(float))
+        # joint friction the residual cannot see (a sticking joint) dominates these errors
+        st["detectable"]["by_friction"] = {
+            str(v): _stats(a[key][strong & (a["friction"] == v)].astype(float))
+            for v in sorted(set(a["friction"][strong].tolist()))
+        }
         st["through_noise"] = _stats(a[key][press_all & noise].astype(float))
         out[key] = st
     iso: dict[str, Any] = {}
