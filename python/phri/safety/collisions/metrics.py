@@ -211,9 +211,9 @@ def collision_metrics(
       ``detectable_delay_ms``: the detection delay counted from the first tick from k0 on at
       which the contact is detectable (that causal mean above `DETECTABLE_FACTOR` × the
       threshold on some joint) instead of from k0 — NaN if it never is or is not detected,
-      negative if the detector fired before (on the way up, at 1× the threshold). A soft part
-      met slowly takes tens to hundreds of ms after the first touch to load a joint that
-      much; the delay from k0 counts that rise, this one counts only the detector;
+      negative if the detector fired before (on the way up, at 1× the threshold). A torque
+      that builds up as the part is compressed takes tens to hundreds of ms after the first
+      touch to get there; the delay from k0 counts that rise, this one only the detector;
     - ``iso_*``: `phri.safety.LimitTable.judge` against `region` (``clamped``: quasi-static
       limit throughout).
     """
