@@ -219,6 +219,10 @@ def test_a_version_3_database_is_migrated_keeping_every_value(quick_db, tmp_path
         assert b["isolated_link_confirmed"] == -1 and b["isolation_confirmed_correct"] is False
     s = sw.summarize(old)
     assert math.isnan(s["isolation_accuracy"]["confirmed"]["rate"])
+    strong = s["detectability"]["collision"]["detectable"]
+    if strong["detected"]:  # the delay from detectability: not measured, not 0 %
+        assert math.isnan(strong["within_prompt_of_detectable_rate"])
+    assert "within_prompt_of_detectable" not in s["detectability"]["collision"]["marginal"]
     from phri.report.text import format_summary
 
     assert "confirmed tick: not measured" in format_summary(s)

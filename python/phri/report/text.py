@@ -150,7 +150,12 @@ def format_summary(summary: dict) -> str:
                     "the tick it became detectable: "
                     + ", ".join(
                         f"{k} {100 * v['within_prompt_rate']:.1f} / "
-                        f"{100 * v['within_prompt_of_detectable_rate']:.1f} % of {v['contacts']}"
+                        + (
+                            f"{100 * v['within_prompt_of_detectable_rate']:.1f}"
+                            if math.isfinite(v["within_prompt_of_detectable_rate"])
+                            else "-"
+                        )
+                        + f" % of {v['contacts']}"
                         for k, v in strong["by_sensors"].items()
                     )
                 )

@@ -40,26 +40,33 @@ PROMPT_MS = 20.0
 
 
 def _class_counts(
-    c: np.ndarray, det_all: np.ndarray, delay: np.ndarray, from_detectable: np.ndarray
+    c: np.ndarray, det_all: np.ndarray, delay: np.ndarray, from_detectable: np.ndarray | None
 ) -> dict[str, Any]:
     """Contacts `c` (a mask): detected, missed, detected within `PROMPT_MS` of the first
-    contact and of the tick they became detectable, and both delay distributions."""
+    contact and the delays; with `from_detectable` (the detectable class) also within
+    `PROMPT_MS` of the tick they became detectable and those delays."""
     d = c & det_all
     prompt = int(np.sum(d & (delay <= PROMPT_MS)))
-    # a detection before the contact is detectable (NaN: it never is) is prompt
-    early = d & np.isfinite(from_detectable) & (from_detectable <= PROMPT_MS)
     k = int(c.sum())
-    return {
+    out: dict[str, Any] = {
         "contacts": k,
         "detected": int(d.sum()),
         "missed": int((c & ~det_all).sum()),
         "within_prompt": prompt,
         "within_prompt_rate": prompt / k if k else math.nan,
         "delay_ms": _stats(delay[d]),
-        "within_prompt_of_detectable": int(early.sum()),
-        "within_prompt_of_detectable_rate": int(early.sum()) / k if k else math.nan,
-        "delay_from_detectable_ms": _stats(from_detectable[d]),
     }
+    if from_detectable is not None:
+        # a detection before the contact became detectable (a negative delay) is prompt
+        early = int(np.sum(d & np.isfinite(from_detectable) & (from_detectable <= PROMPT_MS)))
+        # NaN: not measured (a database migrated from before the column)
+        measured = k > 0 and (not d.any() or bool(np.isfinite(from_detectable[d]).any()))
+        out.update(
+            within_prompt_of_detectable=early,
+            within_prompt_of_detectable_rate=early / k if measured else math.nan,
+            delay_from_detectable_ms=_stats(from_detectable[d]),
+        )
+    return out
 
 
 def _detectability(a: dict[str, np.ndarray], ok: np.ndarray) -> dict[str, Any]:
@@ -82,9 +89,10 @@ def _detectability(a: dict[str, np.ndarray], ok: np.ndarray) -> dict[str, Any]:
         entry: dict[str, Any] = {}
         for cls in DETECTABILITY:
             c = sel & (a["detectability"] == cls)
-            entry[cls] = _class_counts(c, det_all, delay, from_detectable)
+            start = from_detectable if cls == "detectable" else None
+            entry[cls] = _class_counts(c, det_all, delay, start)
             entry[cls]["by_sensors"] = {
-                str(v): _class_counts(c & (a["sensors"] == v), det_all, delay, from_detectable)
+                str(v): _class_counts(c & (a["sensors"] == v), det_all, delay, start)
                 for v in sorted(set(a["sensors"][c].tolist()))
             }
         entry["through_noise"] = int(np.sum(sel & a["through_noise"].astype(bool)))
