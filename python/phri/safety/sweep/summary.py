@@ -287,12 +287,13 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
             str(v): _stats(a[key][press & (a["sensors"] == v)].astype(float))
             for v in sorted(set(a["sensors"][press].tolist()))
         }
-        st["detectable"] = _stats(a[key][strong].astype(float))
+        detectable: dict[str, Any] = dict(_stats(a[key][strong].astype(float)))
         # joint friction the residual cannot see (a sticking joint) dominates these errors
-        st["detectable"]["by_friction"] = {
+        detectable["by_friction"] = {
             str(v): _stats(a[key][strong & (a["friction"] == v)].astype(float))
             for v in sorted(set(a["friction"][strong].tolist()))
         }
+        st["detectable"] = detectable
         st["through_noise"] = _stats(a[key][press_all & noise].astype(float))
         out[key] = st
     iso: dict[str, Any] = {}
