@@ -143,6 +143,22 @@ def format_summary(summary: dict) -> str:
                 f"{kind} contacts by true torque (detectable > {dc['factor']:g}× threshold, "
                 f"marginal > 1×): " + ", ".join(parts) + extra
             )
+            strong = e["detectable"]
+            if strong["contacts"] and "by_sensors" in strong:
+                lines.append(
+                    f"    detectable, within {dc['prompt_ms']:g} ms of the first contact / of "
+                    "the tick it became detectable: "
+                    + ", ".join(
+                        f"{k} {100 * v['within_prompt_rate']:.1f} / "
+                        + (
+                            f"{100 * v['within_prompt_of_detectable_rate']:.1f}"
+                            if math.isfinite(v["within_prompt_of_detectable_rate"])
+                            else "-"
+                        )
+                        + f" % of {v['contacts']}"
+                        for k, v in strong["by_sensors"].items()
+                    )
+                )
     for kind, st in s.get("onsets_per_contact", {}).items():
         if st.get("n", 0):
             lines.append(
@@ -172,6 +188,17 @@ def format_summary(summary: dict) -> str:
             f"isolation accuracy at the detection tick: {100 * ia['rate']:.2f} % "
             f"({ia['correct']} of {ia['detected']}; {links})"
         )
+        conf = ia.get("confirmed")
+        if conf is not None:
+            lines.append(
+                "isolation accuracy at the confirmed tick: "
+                + (
+                    f"{100 * conf['rate']:.2f} % ({conf['correct']} of {conf['detected']}; "
+                    f"{conf['detected'] - conf['confirmed']} ended before the confirmation)"
+                    if math.isfinite(conf["rate"])
+                    else "not measured (a database from before the confirmed link)"
+                )
+            )
     else:
         lines.append("isolation accuracy: no detected contacts")
     for key, unit in (("force_error_pct", "%"), ("point_error_cm", "cm")):
@@ -198,6 +225,16 @@ def format_summary(summary: dict) -> str:
                     lines.append(
                         f"    {label}: median {sub['p50']:.2f} {unit}, p90 {sub['p90']:.2f} "
                         f"{unit}, max {sub['max']:.2f} {unit} ({sub['n']} runs)"
+                    )
+                by_friction = sub.get("by_friction", {})
+                if by_friction:
+                    lines.append(
+                        "        by joint friction: "
+                        + ", ".join(
+                            f"{k} median {v['p50']:.2f} / p90 {v['p90']:.2f} ({v['n']})"
+                            for k, v in by_friction.items()
+                            if v.get("n", 0)
+                        )
                     )
     lines.append("ISO/TS 15066 pass rate per reaction (collisions with contact):")
     for reaction, e in s["iso_pass_rate"].items():
