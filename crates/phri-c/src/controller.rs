@@ -109,6 +109,13 @@ impl PhriControllerOptions {
                 "PHRI_RESIDUAL_DEFAULT (0), PHRI_RESIDUAL_ERROR (1) or PHRI_RESIDUAL_MOMENTUM (2)",
             )?,
             observer_gain: joints("observer_gain", self.observer_gain)?,
+            // The C ABI selects the momentum or the error residual only: the generators'
+            // gains are never read.
+            bandwidth: None,
+            k1: None,
+            k2: None,
+            t1: None,
+            t2: None,
             threshold: joints("threshold", self.threshold)?,
             release: joints("release", self.release)?,
             norm_threshold: self.norm_threshold.get(),

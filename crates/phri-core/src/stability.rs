@@ -13,7 +13,9 @@
 //!
 //! (the plant's state at sample k; the observer's integral, residual and the torque it
 //! integrates next; the previous sample for the trapezoid of its gravity term; the reaction
-//! filter's estimate) to `s_{k+1} = A s_k`, with the plant's exact discretisation
+//! filter's estimate), with the disturbance observer (`residuals/dob.rs`, linear) the states
+//! `(ξ_{k−1}, v_{k−1}, r_{k−1})` of its filter in place of the observer's, to
+//! `s_{k+1} = A s_k`, with the plant's exact discretisation
 //! `exp([[F, G], [0, 0]] dt)` of `M q̈ = τ − g(q) + τ_ext`, `τ_ext = −Jₙᵀ (k Jₙ δq + c Jₙ δq̇)`.
 //! The loop is stable iff the spectral radius of A is below 1.
 //!
@@ -21,6 +23,12 @@
 //! position a contact leaves them in: A then has eigenvalues exactly 1 whose eigenvectors are
 //! rest positions (velocity, residual and torque zero). Those *neutral* modes are new
 //! equilibria, not growth, and are left out of the spectral radius (and counted).
+//!
+//! The super-twisting observer's correction `T₁ √|e| sgn e + ∫ T₂ sgn e` has no
+//! linearisation at e = 0 (its slope is infinite there): a loop whose law reads that residual
+//! (the reflex) is refused, naming `residual`, rather than given a number the linear test
+//! cannot certify. Under a law that does not read the residual (none, stop, impedance,
+//! brake) no residual is in the loop and the verdict holds whichever one runs beside it.
 //!
 //! Neglected, and why: the Coriolis terms (quadratic in q̇, zero at rest); the geometric
 //! stiffness of the preload (J(q)ᵀ F₀ changing with q: F₀ / link length, small against k);
@@ -84,7 +92,11 @@ impl Blocks {
     const T: usize = 4;
     const P: usize = 5;
     const F: usize = 6;
-    const COUNT: usize = 7;
+    /// The disturbance observer's ξ, v and r.
+    const XI: usize = 7;
+    const DV: usize = 8;
+    const DR: usize = 9;
+    const COUNT: usize = 10;
 
     fn size(self) -> usize {
         Self::COUNT * self.n
@@ -228,8 +240,21 @@ fn loop_matrix(lin: &Linearised, cfg: &ControllerConfig, scale: f64) -> DMatrix<
     let m = &lin.m;
     // The observer (held torque): I_k = I + dt (τ_{k−1} + r_{k−1}) + dt/2 (β_{k−1} + β_k),
     // β = Cᵀq̇ − g ≈ −∂g/∂q δq; r_k = K_I (M δq̇_k − I_k).
-    let integral = &si + (&st + &sr) * dt - &lin.dg * (&sp + &sq) * (0.5 * dt);
+    let drive = &st - &lin.dg * (&sp + &sq) * 0.5;
+    let integral = &si + (&drive + &sr) * dt;
     let r_mom = diag(&cfg.observer_gain) * (m * &sv - &integral);
+    // The disturbance observer on the same drive ū = τ_{k−1} + (β_{k−1} + β_k)/2:
+    // ξ_k = ξ − dt (ω² (ū + r) + 2ζω v), v_k = ξ_k + ω² M δq̇_k, r_k = r + dt v_k.
+    let (sxi, sdv, sdr) = (
+        b.select(Blocks::XI),
+        b.select(Blocks::DV),
+        b.select(Blocks::DR),
+    );
+    let w = diag(&cfg.dob_bandwidth);
+    let w2 = &w * &w;
+    let xi = &sxi - (&w2 * (&drive + &sdr) + &w * &sdv * (2.0 * crate::residuals::DOB_DAMPING)) * dt;
+    let v_dob = &xi + &w2 * m * &sv;
+    let r_dob = &sdr + &v_dob * dt;
     // The error residual M (K_P δq [+ K_D δq̇]).
     let kp = diag(&cfg.kp);
     let kd = diag(&cfg.kd);
@@ -240,6 +265,10 @@ fn loop_matrix(lin: &Linearised, cfg: &ControllerConfig, scale: f64) -> DMatrix<
     let r_use = match cfg.residual {
         ResidualKind::Momentum => r_mom.clone(),
         ResidualKind::Error => r_err.clone(),
+        ResidualKind::Dob => r_dob.clone(),
+        // Refused by `check_linearisable` wherever it would enter the loop; the momentum
+        // residual stands in for a block the loop does not read.
+        ResidualKind::SuperTwisting => r_mom.clone(),
     };
     // τ̄ is a state of the filtered momentum strategy only; elsewhere it stays zero.
     let mut filtered = DMatrix::zeros(n, b.size());
@@ -257,7 +286,9 @@ fn loop_matrix(lin: &Linearised, cfg: &ControllerConfig, scale: f64) -> DMatrix<
                     filtered = &sf + (&r_use - &sf) * a;
                     filtered.clone()
                 }
-                ResidualKind::Momentum => r_use.clone(),
+                ResidualKind::Momentum | ResidualKind::Dob | ResidualKind::SuperTwisting => {
+                    r_use.clone()
+                }
                 // The algebraic loop solved: (I + M K_C)⁻¹ times the raw residual.
                 ResidualKind::Error => {
                     let lhs = DMatrix::identity(n, n) + m * &kc;
@@ -289,16 +320,27 @@ fn loop_matrix(lin: &Linearised, cfg: &ControllerConfig, scale: f64) -> DMatrix<
     a.view_mut((Blocks::P * n, 0), (n, b.size())).copy_from(&sq);
     a.view_mut((Blocks::F * n, 0), (n, b.size()))
         .copy_from(&filtered);
+    a.view_mut((Blocks::XI * n, 0), (n, b.size())).copy_from(&xi);
+    a.view_mut((Blocks::DV * n, 0), (n, b.size()))
+        .copy_from(&v_dob);
+    a.view_mut((Blocks::DR * n, 0), (n, b.size()))
+        .copy_from(&r_dob);
     a
 }
 
 /// The blocks of the state the law's loop runs through: the plant's always, the observer's
-/// when the law acts on the momentum residual, τ̄ when it filters it. The others (the
+/// (or the disturbance observer's) when the law acts on its residual, τ̄ when it filters it. The others (the
 /// observer running beside a law that ignores it) do not feed back into the loop: their
 /// eigenvalues, 0 and 1 − K_I·dt (stable by the observer's own bound), are left out.
 fn loop_blocks(cfg: &ControllerConfig) -> Vec<usize> {
     let mut blocks = vec![Blocks::Q, Blocks::V];
     let momentum = cfg.residual == ResidualKind::Momentum;
+    if cfg.residual == ResidualKind::Dob
+        && matches!(cfg.reaction, Reaction::Strategy { .. } | Reaction::Reflex { .. })
+    {
+        blocks.extend([Blocks::XI, Blocks::DV, Blocks::DR, Blocks::T, Blocks::P]);
+        return blocks;
+    }
     match &cfg.reaction {
         Reaction::Strategy { .. } if momentum => {
             blocks.extend([Blocks::I, Blocks::R, Blocks::T, Blocks::P]);
@@ -378,6 +420,7 @@ pub fn reaction_stability(
     contact: &ContactSpring,
 ) -> Result<LoopStability> {
     check(arm, cfg, q, contact)?;
+    check_linearisable(cfg)?;
     let lin = linearise(arm, cfg, q, contact)?;
     let neutral = neutral_count(&lin, cfg);
     let blocks = loop_blocks(cfg);
@@ -398,6 +441,22 @@ pub fn reaction_stability(
         gain_margin,
         neutral_modes: neutral,
     })
+}
+
+/// Refuses a loop through the super-twisting residual (module docs): its correction has no
+/// linearisation at the origin, so no spectral radius describes that loop.
+fn check_linearisable(cfg: &ControllerConfig) -> Result<()> {
+    let reads_residual = matches!(cfg.reaction, Reaction::Strategy { .. } | Reaction::Reflex { .. });
+    if cfg.residual == ResidualKind::SuperTwisting && reads_residual {
+        return Err(Error::Invalid {
+            arg: "residual",
+            reason: "\"super_twisting\" is nonlinear at rest (√|e| sgn e has no slope at e = 0): \
+                     the linearised loop does not describe a reaction that reads it, and its \
+                     stability is not certified by this test"
+                .into(),
+        });
+    }
+    Ok(())
 }
 
 /// The gain factor at which ρ crosses 1: upwards from 1 when stable, downwards otherwise; a

@@ -143,10 +143,11 @@ impl PyController {
         threshold_velocity_gain = None, bias_window = 0.0, friction = None,
         reaction_filter = phri_core::defaults::REACTION_FILTER, estimator_law = "ratio".to_owned(),
         brake_rate = phri_core::defaults::BRAKE_RATE, release_delay = phri_core::defaults::RELEASE_DELAY,
+        bandwidth = None, k1 = None, k2 = None, t1 = None, t2 = None,
         **kwargs
     ))]
     #[pyo3(
-        text_signature = "(arm, *, dt=0.001, kp=None, kd=None, residual=\"error\", observer_gain=None, threshold=None, release=None, norm_threshold=None, norm_release=None, reaction=\"none\", kc=None, stiffness=None, damping=None, reflex_gain=None, reflex_duration=0.05, torque_limit=None, estimator=\"adaptive\", estimator_gain=10.0, min_force=0.5, initial_distance=None, error_kd=False, contact_threshold=None, threshold_velocity_gain=None, bias_window=0.0, friction=None, reaction_filter=20.0, estimator_law=\"ratio\", brake_rate=100.0, release_delay=0.05, **kwargs)"
+        text_signature = "(arm, *, dt=0.001, kp=None, kd=None, residual=\"error\", observer_gain=None, threshold=None, release=None, norm_threshold=None, norm_release=None, reaction=\"none\", kc=None, stiffness=None, damping=None, reflex_gain=None, reflex_duration=0.05, torque_limit=None, estimator=\"adaptive\", estimator_gain=10.0, min_force=0.5, initial_distance=None, error_kd=False, contact_threshold=None, threshold_velocity_gain=None, bias_window=0.0, friction=None, reaction_filter=20.0, estimator_law=\"ratio\", brake_rate=100.0, release_delay=0.05, bandwidth=None, k1=None, k2=None, t1=None, t2=None, **kwargs)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -180,6 +181,11 @@ impl PyController {
         #[pyo3(from_py_with = crate::conv::args::estimator_law)] estimator_law: String,
         #[pyo3(from_py_with = crate::conv::args::brake_rate)] brake_rate: f64,
         #[pyo3(from_py_with = crate::conv::args::release_delay)] release_delay: f64,
+        bandwidth: Option<&Bound<'_, PyAny>>,
+        k1: Option<&Bound<'_, PyAny>>,
+        k2: Option<&Bound<'_, PyAny>>,
+        t1: Option<&Bound<'_, PyAny>>,
+        t2: Option<&Bound<'_, PyAny>>,
         kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         crate::entry::guard("Controller", || {
@@ -201,6 +207,11 @@ impl PyController {
                 kd: joints(kd, "kd")?,
                 residual: Some(ResidualKind::parse(&residual).py()?),
                 observer_gain: joints(observer_gain, "observer_gain")?,
+                bandwidth: joints(bandwidth, "bandwidth")?,
+                k1: joints(k1, "k1")?,
+                k2: joints(k2, "k2")?,
+                t1: joints(t1, "t1")?,
+                t2: joints(t2, "t2")?,
                 threshold: joints(threshold, "threshold")?,
                 release: joints(release, "release")?,
                 norm_threshold,
@@ -507,6 +518,11 @@ impl PyController {
         d.set_item("kd", c.kd.clone())?;
         d.set_item("residual", residual_name(c.residual))?;
         d.set_item("observer_gain", c.observer_gain.clone())?;
+        d.set_item("bandwidth", c.dob_bandwidth.clone())?;
+        d.set_item("k1", c.super_twisting.k1.clone())?;
+        d.set_item("k2", c.super_twisting.k2.clone())?;
+        d.set_item("t1", c.super_twisting.t1.clone())?;
+        d.set_item("t2", c.super_twisting.t2.clone())?;
         d.set_item("error_kd", c.error_kd)?;
         d.set_item("threshold", c.detector.threshold.clone())?;
         d.set_item("release", c.detector.release.clone())?;
@@ -746,10 +762,7 @@ impl PyController {
 }
 
 fn residual_name(kind: ResidualKind) -> &'static str {
-    match kind {
-        ResidualKind::Error => "error",
-        ResidualKind::Momentum => "momentum",
-    }
+    kind.name()
 }
 
 #[doc = doc!(simulate)]

@@ -299,7 +299,11 @@ gain at which the loop turns unstable; ``inf`` when none up to 10⁴ does; < 1 f
 loop: the largest stable factor), ``gain_margin_db`` (20 log10 of it) and ``neutral_modes``
 (rest positions the law does not hold, left out of the radius). The gain scaled is K_C
 (strategy), K_R (reflex), the brake rate, the impedance's stiffness and damping, or K_P and
-K_D ("none", "stop")."#
+K_D ("none", "stop"). With ``residual="dob"`` the disturbance observer's states are in the
+loop (it is linear: the verdict is exact for the linearised plant); a reflex on
+``residual="super_twisting"`` is refused (a PhriError naming ``residual``): its sliding
+terms have no linearisation at rest, so this test does not certify its stability. Laws that
+do not read the residual get the same verdict whichever residual runs."#
     };
     (max_stable_kc) => {
         r#"The largest uniform K_C for which the momentum-residual reaction is stable
@@ -388,8 +392,11 @@ Args:
     dt: the control period (s).
     kp: the computed-torque stiffness K_P (1/s²); None: 500 on joint 0 and 100 elsewhere.
     kd: the computed-torque damping K_D (1/s); None: 50 on joint 0 and 10 elsewhere.
-    residual: the residual used for detection, estimation and reaction: "error" (eq. 7) or
-        "momentum".
+    residual: the residual used for detection, estimation and reaction: "error" (eq. 7),
+        "momentum", "dob" (the disturbance observer on the filtered momentum dynamics) or
+        "super_twisting" (the super-twisting momentum observer); the last three estimate
+        the external joint torque under any controller, which the contact estimate needs
+        (docs/residuals.md). The reaction "strategy" takes "error" or "momentum" only.
     observer_gain: the momentum observer's gain K_I (1/s); None: 200.
     threshold: the detection level (N·m); calibrate it (docs/calibration.md); None: 1 on
         every joint, a level that only suits the exact model.
@@ -433,7 +440,12 @@ Args:
     estimator_law: the adaptive law, "ratio" (the paper's eq. 23) or "normalised"
         (docs/contact-estimation.md).
     brake_rate: the brake reaction's rate (1/s).
-    release_delay: how long every residual stays below release before a collision ends (s)."#
+    release_delay: how long every residual stays below release before a collision ends (s).
+    bandwidth: the disturbance observer's bandwidth ω (rad/s, ω·dt ≤ 1); None: 400.
+    k1: the super-twisting observer's linear gain K₁ (1/s, K₁·dt < 2); None: 400.
+    k2: its integral gain K₂ (1/s², ≥ 0); None: K₁²/4 at the default K₁, 40,000.
+    t1: its sliding gain T₁ (√(N·m/s), ≥ 0); None: 5.
+    t2: its integral sliding gain T₂ (N·m/s, ≥ 0); None: 20."#
     };
     (Controller . reset) => {
         r#"Starts over at the measured state: observer (p_0), detector, estimator, clock."#

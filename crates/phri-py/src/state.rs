@@ -13,7 +13,7 @@ use serde::de::DeserializeOwned;
 
 const MAGIC: &[u8; 4] = b"phri";
 /// Bumped whenever a serialized type changes shape: an old blob is then refused, not misread.
-const VERSION: u8 = 1;
+const VERSION: u8 = 2;
 const HEADER: usize = MAGIC.len() + 2;
 
 /// What a blob holds (its sixth byte).

@@ -55,7 +55,7 @@ REGIONS = (
 )
 
 #: The controller's options that take a name, and the names it knows (`phri.Controller`).
-RESIDUALS = ("error", "momentum")
+RESIDUALS = ("error", "momentum", "dob", "super_twisting")
 REACTIONS = ("none", "stop", "strategy", "impedance", "reflex", "brake")
 ESTIMATORS = ("adaptive", "direct")
 ESTIMATOR_LAWS = ("ratio", "normalised")

@@ -7,6 +7,7 @@ use crate::error::{Error, Result, check_non_negative, check_positive, check_posi
 use crate::estimation::EstimatorConfig;
 use crate::model::arm::PlanarArm;
 use crate::model::friction::JointFriction;
+use crate::residuals::SuperTwistingGains;
 
 /// Which residual drives detection, estimation and the reaction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -17,20 +18,60 @@ pub enum ResidualKind {
     /// The error-based residual `M K_P (q − q_d)` (eq. 7, with the sign of `docs/conventions.md`):
     /// valid under computed torque.
     Error,
+    /// The disturbance observer on the filtered momentum dynamics (`residuals/dob.rs`): valid
+    /// under any controller, a second-order response to the contact torque.
+    Dob,
+    /// The super-twisting momentum observer (`residuals/super_twisting.rs`): valid under any
+    /// controller; nonlinear.
+    SuperTwisting,
 }
 
 impl ResidualKind {
-    /// Parses "momentum" or "error".
+    /// The names, in the order of the variants.
+    pub const NAMES: [&'static str; 4] = ["momentum", "error", "dob", "super_twisting"];
+
+    /// Parses one of [`ResidualKind::NAMES`].
     pub fn parse(s: &str) -> Result<Self> {
         match s {
             "momentum" => Ok(Self::Momentum),
             "error" => Ok(Self::Error),
+            "dob" => Ok(Self::Dob),
+            "super_twisting" => Ok(Self::SuperTwisting),
             other => Err(Error::Invalid {
                 arg: "residual",
-                reason: format!("expected \"momentum\" or \"error\", got {other:?}"),
+                reason: format!(
+                    "expected \"momentum\", \"error\", \"dob\" or \"super_twisting\", got {other:?}"
+                ),
             }),
         }
     }
+
+    /// The residual's name.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+
+    /// Whether it is one of the generators of `residuals/` other than the momentum observer
+    /// (run by the residual stage only when selected).
+    pub fn is_generator(self) -> bool {
+        matches!(self, Self::Dob | Self::SuperTwisting)
+    }
+}
+
+/// The reaction strategy acts on the momentum or the error residual only: its stability bound
+/// (`control/bound.rs`) and linearised loop (`stability.rs`) are derived for those.
+pub(crate) fn check_strategy_residual(residual: ResidualKind) -> Result<()> {
+    if residual.is_generator() {
+        return Err(Error::Invalid {
+            arg: "residual",
+            reason: format!(
+                "the reaction \"strategy\" acts on the \"momentum\" or \"error\" residual only: \
+                 its stability bound is not derived for {:?}",
+                residual.name()
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// What the controller does while a collision is detected.
@@ -85,6 +126,10 @@ pub struct ControllerConfig {
     pub residual: ResidualKind,
     /// Observer gains K_I (1/s), per joint.
     pub observer_gain: Vec<f64>,
+    /// The disturbance observer's bandwidth ω (rad/s), per joint (read with `residual` "dob").
+    pub dob_bandwidth: Vec<f64>,
+    /// The super-twisting observer's gains, per joint (read with `residual` "super_twisting").
+    pub super_twisting: SuperTwistingGains,
     /// Include the K_D term in the error residual (default off, `docs/residuals.md`).
     pub error_kd: bool,
     pub detector: DetectorConfig,
@@ -153,6 +198,13 @@ impl ControllerConfig {
         len("observer_gain", &self.observer_gain)?;
         check_positive("observer_gain", &self.observer_gain)?;
         crate::residuals::check_observer_gain("observer_gain", &self.observer_gain, self.dt)?;
+        len("bandwidth", &self.dob_bandwidth)?;
+        crate::residuals::check_dob_bandwidth(&self.dob_bandwidth, self.dt)?;
+        let st = &self.super_twisting;
+        for (arg, v) in [("k1", &st.k1), ("k2", &st.k2), ("t1", &st.t1), ("t2", &st.t2)] {
+            len(arg, v)?;
+        }
+        SuperTwistingGains::try_new(n, &st.k1, &st.k2, &st.t1, &st.t2, self.dt)?;
         len("threshold", &self.detector.threshold)?;
         if let Some(l) = &self.torque_limit {
             len("torque_limit", l)?;
@@ -168,6 +220,7 @@ impl ControllerConfig {
         match &self.reaction {
             Reaction::None | Reaction::Stop => {}
             Reaction::Strategy { kc } => {
+                check_strategy_residual(self.residual)?;
                 len("kc", kc)?;
                 check_positive("kc", kc)?;
                 if self.residual == ResidualKind::Momentum {

@@ -5,7 +5,7 @@ use super::config::{ControllerConfig, ResidualKind};
 use super::gate::{BiasCapture, DetectionGate};
 use super::reaction::ReactionStage;
 use super::reference::Reference;
-use super::residuals::Residuals;
+use super::residuals::{Generated, Residuals};
 use super::saturation::Saturation;
 use super::terms::Terms;
 use crate::detection::CollisionDetector;
@@ -57,6 +57,7 @@ impl<M: Model> ControllerCore<M> {
                 friction: cfg.friction.clone(),
             },
         )?;
+        let generator = Generated::try_new(dim, cfg)?;
         let detector = CollisionDetector::try_new(cfg.detector.clone(), cfg.dt)?;
         let estimator = ContactState::try_new(cfg.estimator)?;
         let strategy = matches!(cfg.reaction, super::config::Reaction::Strategy { .. });
@@ -81,7 +82,7 @@ impl<M: Model> ControllerCore<M> {
             solved_loop,
             reference: Reference::new(dim),
             terms: Terms::new(&model),
-            residuals: Residuals::new(observer, dim, cfg.error_kd, damping_filter),
+            residuals: Residuals::new(observer, generator, dim, cfg.error_kd, damping_filter),
             gate: DetectionGate::new(
                 dim,
                 detector,

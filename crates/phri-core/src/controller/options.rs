@@ -6,15 +6,17 @@
 use super::config::{ControllerConfig, Reaction, ResidualKind};
 use crate::control::bound::max_stable_kc;
 use crate::defaults::{
-    BRAKE_RATE, DT, ERROR_REACTION_KC, ESTIMATOR_GAIN, IMPEDANCE_DAMPING_RATIO,
+    BRAKE_RATE, DOB_BANDWIDTH, DT, ERROR_REACTION_KC, ESTIMATOR_GAIN, IMPEDANCE_DAMPING_RATIO,
     IMPEDANCE_MIN_DAMPING, IMPEDANCE_STIFFNESS, KD, KP, MIN_FORCE, MOMENTUM_REACTION_KC_FRACTION,
-    OBSERVER_GAIN, REACTION_FILTER, REFLEX_DURATION, REFLEX_GAIN, ReactionKind, THRESHOLD,
+    OBSERVER_GAIN, REACTION_FILTER, REFLEX_DURATION, REFLEX_GAIN, ReactionKind, STA_K1, STA_K2,
+    STA_T1, STA_T2, THRESHOLD,
 };
 use crate::detection::DetectorConfig;
 use crate::error::{Error, Result, check_positive, check_positive_scalar};
 use crate::estimation::{AdaptiveLaw, EstimatorConfig, EstimatorMethod};
 use crate::model::arm::PlanarArm;
 use crate::model::friction::JointFriction;
+use crate::residuals::SuperTwistingGains;
 
 /// Checks the brake's rate against its discrete limit: the sampled damping
 /// `q̇_{k+1} ≈ (1 − rate · dt) q̇_k` of the free arm diverges at `rate · dt ≥ 2`.
@@ -49,7 +51,11 @@ pub fn reaction_kc(
 ) -> Vec<f64> {
     let n = arm.n();
     match residual {
-        ResidualKind::Error => vec![ERROR_REACTION_KC; n],
+        // The generators take no strategy (`check_strategy_residual`): the paper's value stands
+        // for a configuration that is refused.
+        ResidualKind::Error | ResidualKind::Dob | ResidualKind::SuperTwisting => {
+            vec![ERROR_REACTION_KC; n]
+        }
         ResidualKind::Momentum => {
             let bound = MOMENTUM_REACTION_KC_FRACTION
                 * max_stable_kc(arm, observer_gain, dt, reaction_filter);
@@ -122,6 +128,14 @@ pub struct ControllerOptions {
     pub kd: Option<Vec<f64>>,
     pub residual: Option<ResidualKind>,
     pub observer_gain: Option<Vec<f64>>,
+    /// The disturbance observer's bandwidth ω (rad/s); `None`: [`DOB_BANDWIDTH`].
+    pub bandwidth: Option<Vec<f64>>,
+    /// The super-twisting observer's gains; `None`: [`STA_K1`], [`STA_K2`], [`STA_T1`],
+    /// [`STA_T2`].
+    pub k1: Option<Vec<f64>>,
+    pub k2: Option<Vec<f64>>,
+    pub t1: Option<Vec<f64>>,
+    pub t2: Option<Vec<f64>>,
     pub threshold: Option<Vec<f64>>,
     pub release: Option<Vec<f64>>,
     pub norm_threshold: Option<f64>,
@@ -170,6 +184,16 @@ impl ControllerOptions {
             per_joint("observer_gain", &self.observer_gain, vec![OBSERVER_GAIN; n])?;
         check_positive("observer_gain", &observer_gain)?;
         crate::residuals::check_observer_gain("observer_gain", &observer_gain, dt)?;
+        let dob_bandwidth = per_joint("bandwidth", &self.bandwidth, vec![DOB_BANDWIDTH; n])?;
+        crate::residuals::check_dob_bandwidth(&dob_bandwidth, dt)?;
+        let super_twisting = SuperTwistingGains::try_new(
+            n,
+            &per_joint("k1", &self.k1, vec![STA_K1; n])?,
+            &per_joint("k2", &self.k2, vec![STA_K2; n])?,
+            &per_joint("t1", &self.t1, vec![STA_T1; n])?,
+            &per_joint("t2", &self.t2, vec![STA_T2; n])?,
+            dt,
+        )?;
         if self.norm_release.is_some() && self.norm_threshold.is_none() {
             return Err(Error::Invalid {
                 arg: "norm_release",
@@ -208,6 +232,9 @@ impl ControllerOptions {
             if let Some(v) = v {
                 crate::error::check_finite(arg, v)?;
             }
+        }
+        if self.reaction == Some(ReactionKind::Strategy) {
+            super::config::check_strategy_residual(residual)?;
         }
         let reaction = match self.reaction.unwrap_or(ReactionKind::None) {
             ReactionKind::None => Reaction::None,
@@ -267,6 +294,8 @@ impl ControllerOptions {
             kd: per_joint("kd", &self.kd, paper_pattern(n, KD))?,
             residual,
             observer_gain,
+            dob_bandwidth,
+            super_twisting,
             error_kd: self.error_kd.unwrap_or(false),
             detector,
             reaction,

@@ -1,6 +1,8 @@
 //! The residuals stage: the momentum observer and the error-based residual, both every tick
-//! (a log can show both), and the error residual's solved loop while the reaction strategy
-//! acts on it.
+//! (a log can show both), the disturbance or super-twisting observer when it is the residual
+//! in use (`Generated`: driven by the same momentum and β as the observer, held torque, the
+//! model's friction), and the error residual's solved loop while the reaction strategy acts
+//! on it.
 //!
 //! Under that reaction the arm's stiffness is divided by `I + M K_C` while its damping stays
 //! `M K_D`, so it yields on a slow mode (~1 s on the default arm) and the damping force, not
@@ -13,9 +15,119 @@
 use super::config::ResidualKind;
 use super::reference::Setpoint;
 use super::terms::Terms;
+use crate::error::Result;
 use crate::model::Model;
 use crate::model::dim::Dim;
-use crate::residuals::{Momentum, error_residual_terms, reaction_estimate_terms};
+use crate::model::friction::JointFriction;
+use crate::model::signal::TorqueSignal;
+use crate::residuals::{
+    Dob, Drive, Generator, Momentum, SuperTwisting, error_residual_terms, reaction_estimate_terms,
+};
+
+/// One of the generators other than the momentum observer.
+#[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(bound = "Dob<D>: crate::model::Persist, SuperTwisting<D>: crate::model::Persist")
+)]
+enum GeneratorKind<D: Dim> {
+    Dob(Dob<D>),
+    SuperTwisting(SuperTwisting<D>),
+}
+
+/// The generator in use with its drive (`residuals/drive.rs`: held torque) and the model's
+/// friction, subtracted from β as the momentum observer subtracts it.
+#[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(
+        bound = "D: crate::model::Persist, D::Vector: crate::model::Persist, GeneratorKind<D>: crate::model::Persist, Drive<D>: crate::model::Persist"
+    )
+)]
+pub(crate) struct Generated<D: Dim> {
+    dim: D,
+    dt: f64,
+    kind: GeneratorKind<D>,
+    drive: Drive<D>,
+    friction: Option<JointFriction>,
+    /// β − tau_f(q̇), and the friction torque (scratch).
+    net: D::Vector,
+    f: D::Vector,
+}
+
+impl<D: Dim> Generated<D> {
+    /// The generator `kind` selects with the configured gains (validated by the config); None
+    /// for the momentum and error residuals.
+    pub(crate) fn try_new(
+        dim: D,
+        cfg: &super::config::ControllerConfig,
+    ) -> Result<Option<Self>> {
+        let kind = match cfg.residual {
+            ResidualKind::Momentum | ResidualKind::Error => return Ok(None),
+            ResidualKind::Dob => GeneratorKind::Dob(Dob::try_new(dim, &cfg.dob_bandwidth, cfg.dt)?),
+            ResidualKind::SuperTwisting => {
+                GeneratorKind::SuperTwisting(SuperTwisting::new(dim, &cfg.super_twisting))
+            }
+        };
+        Ok(Some(Self {
+            dim,
+            dt: cfg.dt,
+            kind,
+            drive: Drive::new(dim, TorqueSignal::Held),
+            friction: cfg.friction.clone(),
+            net: dim.vector(),
+            f: dim.vector(),
+        }))
+    }
+
+    /// `net = β − tau_f(q̇)`.
+    #[inline(always)]
+    fn net_beta(&mut self, beta: &[f64], qd: &[f64]) {
+        let n = self.dim.n();
+        let net = &mut self.net.as_mut()[..n];
+        net.copy_from_slice(&beta[..n]);
+        if let Some(fr) = &self.friction {
+            let f = &mut self.f.as_mut()[..n];
+            fr.torque_into(&qd[..n], f);
+            for i in 0..n {
+                net[i] -= f[i];
+            }
+        }
+    }
+
+    /// Starts at a sample with momentum `p`, `β` and velocity `qd`: the residual is zero.
+    fn start(&mut self, p: &[f64], beta: &[f64], qd: &[f64]) {
+        self.net_beta(beta, qd);
+        self.drive.start(self.net.as_ref(), None);
+        match &mut self.kind {
+            GeneratorKind::Dob(g) => g.start(p),
+            GeneratorKind::SuperTwisting(g) => g.start(p),
+        }
+    }
+
+    /// One period that ended at a sample with `p`, `β`, `qd`; `tau` held over it.
+    #[inline(always)]
+    fn advance(&mut self, p: &[f64], beta: &[f64], qd: &[f64], tau: &[f64]) {
+        self.net_beta(beta, qd);
+        self.drive.advance(self.net.as_ref(), tau);
+        let (u, dt) = (self.drive.u.as_ref(), self.dt);
+        match &mut self.kind {
+            GeneratorKind::Dob(g) => g.advance(p, u, dt),
+            GeneratorKind::SuperTwisting(g) => g.advance(p, u, dt),
+        }
+    }
+
+    /// The residual (N·m) of the last sample.
+    #[inline(always)]
+    pub(crate) fn residual(&self) -> &[f64] {
+        match &self.kind {
+            GeneratorKind::Dob(g) => g.residual(),
+            GeneratorKind::SuperTwisting(g) => g.residual(),
+        }
+    }
+}
 
 /// Both residuals (N·m) and the observer's state.
 #[derive(Debug, Clone)]
@@ -23,12 +135,14 @@ use crate::residuals::{Momentum, error_residual_terms, reaction_estimate_terms};
 #[cfg_attr(
     feature = "serde",
     serde(
-        bound = "D: crate::model::Persist, D::Vector: crate::model::Persist, Momentum<D>: crate::model::Persist"
+        bound = "D: crate::model::Persist, D::Vector: crate::model::Persist, Momentum<D>: crate::model::Persist, Generated<D>: crate::model::Persist"
     )
 )]
 pub(crate) struct Residuals<D: Dim> {
     dim: D,
     observer: Momentum<D>,
+    /// The disturbance or super-twisting observer, when it is the residual in use.
+    generator: Option<Generated<D>>,
     /// The observer starts at the first sample after construction.
     needs_start: bool,
     /// Include the K_D term in the error residual.
@@ -59,13 +173,18 @@ impl<D: Dim> Residuals<D> {
         self.observer.residual()
     }
 
-    /// The residual `kind` (N·m) of the last sample: the momentum residual, or the error
-    /// residual (its solved form while the reaction acts on it).
+    /// The residual `kind` (N·m) of the last sample: the momentum residual, the error
+    /// residual (its solved form while the reaction acts on it), or the generator's.
     #[inline(always)]
     pub(crate) fn selected(&self, kind: ResidualKind) -> &[f64] {
         match kind {
             ResidualKind::Momentum => self.momentum(),
             ResidualKind::Error => self.error.as_ref(),
+            // The stage holds the generator its kind selects (`ControllerCore::try_new`).
+            ResidualKind::Dob | ResidualKind::SuperTwisting => self
+                .generator
+                .as_ref()
+                .map_or(self.momentum(), |g| g.residual()),
         }
     }
 
@@ -73,6 +192,7 @@ impl<D: Dim> Residuals<D> {
     /// damping force); ignored with `error_kd`, whose residual has the K_D term already.
     pub(crate) fn new(
         observer: Momentum<D>,
+        generator: Option<Generated<D>>,
         dim: D,
         error_kd: bool,
         damping_filter: Option<f64>,
@@ -80,6 +200,7 @@ impl<D: Dim> Residuals<D> {
         Self {
             dim,
             observer,
+            generator,
             needs_start: true,
             error_kd,
             error: dim.vector(),
@@ -171,6 +292,9 @@ impl<D: Dim> Residuals<D> {
         self.beta(terms);
         self.observer
             .reset_from_terms(terms.p.as_ref(), self.beta.as_ref(), qd);
+        if let Some(g) = &mut self.generator {
+            g.start(terms.p.as_ref(), self.beta.as_ref(), qd);
+        }
         self.needs_start = false;
         self.error.as_mut().fill(0.0);
         self.reported.as_mut().fill(0.0);
@@ -193,15 +317,22 @@ impl<D: Dim> Residuals<D> {
             self.beta(terms);
             self.observer
                 .reset_from_terms(terms.p.as_ref(), self.beta.as_ref(), qd);
+            if let Some(g) = &mut self.generator {
+                g.start(terms.p.as_ref(), self.beta.as_ref(), qd);
+            }
             self.needs_start = false;
         } else if steps > 0 {
             self.beta(terms);
             self.observer
                 .update_from_terms(terms.p.as_ref(), self.beta.as_ref(), qd, tau);
+            if let Some(g) = &mut self.generator {
+                g.advance(terms.p.as_ref(), self.beta.as_ref(), qd, tau);
+            }
         }
     }
 
-    /// Whether both residuals (and the raw error residual while it is solved) are finite.
+    /// Whether both residuals (and the raw error residual while it is solved, and the
+    /// generator's residual in use) are finite.
     #[inline(always)]
     pub(crate) fn finite(&self, solved: bool) -> bool {
         let n = self.dim.n();
@@ -209,10 +340,15 @@ impl<D: Dim> Residuals<D> {
         crate::error::all_finite(&self.observer.residual()[..n])
             & crate::error::all_finite(&self.error.as_ref()[..n])
             & (!solved || crate::error::all_finite(&self.raw.as_ref()[..n]))
+            & self
+                .generator
+                .as_ref()
+                .is_none_or(|g| crate::error::all_finite(&g.residual()[..n]))
     }
 
-    /// After a tick whose residuals were not finite: the observer starts afresh at the next
-    /// sample (r = 0 there), since its integral no longer describes the motion.
+    /// After a tick whose residuals were not finite: the observer (and the generator) start
+    /// afresh at the next sample (r = 0 there), since their state no longer describes the
+    /// motion.
     #[inline]
     pub(crate) fn restart(&mut self) {
         self.needs_start = true;

@@ -15,8 +15,29 @@ use crate::model::dim::Dim;
 /// The damping ratio of the filter: critically damped.
 pub const DOB_DAMPING: f64 = 1.0;
 
+/// Refuses a bandwidth that is not positive, or `ω dt > 1` on a joint (the semi-implicit
+/// discretisation then rings and diverges).
+pub(crate) fn check_dob_bandwidth(omega: &[f64], dt: f64) -> Result<()> {
+    check_positive("bandwidth", omega)?;
+    if let Some(i) = omega.iter().position(|&w| !(w * dt <= 1.0)) {
+        return Err(Error::Invalid {
+            arg: "bandwidth",
+            reason: format!(
+                "ω·dt = {:?} on joint {i} must be ≤ 1 for the discrete filter to be stable",
+                omega[i] * dt
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// The disturbance observer's state for `D` joints. Allocation-free.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(bound = "D: crate::model::Persist, D::Vector: crate::model::Persist")
+)]
 pub(crate) struct Dob<D: Dim> {
     dim: D,
     omega: D::Vector,
@@ -29,16 +50,7 @@ impl<D: Dim> Dob<D> {
     /// `bandwidth`: ω (rad/s) per joint (one value or one per joint), `ω dt ≤ 1`.
     pub(crate) fn try_new(dim: D, bandwidth: &[f64], dt: f64) -> Result<Self> {
         let omega = expand_per_joint("bandwidth", bandwidth, dim.n())?;
-        check_positive("bandwidth", &omega)?;
-        if let Some(i) = omega.iter().position(|&w| !(w * dt <= 1.0)) {
-            return Err(Error::Invalid {
-                arg: "bandwidth",
-                reason: format!(
-                    "ω·dt = {:?} on joint {i} must be ≤ 1 for the discrete filter to be stable",
-                    omega[i] * dt
-                ),
-            });
-        }
+        check_dob_bandwidth(&omega, dt)?;
         Ok(Self {
             dim,
             omega: dim.vector_from(&omega),

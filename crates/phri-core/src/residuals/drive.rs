@@ -7,6 +7,11 @@ use crate::model::signal::TorqueSignal;
 
 /// The previous sample's β and torque, and the period's mean drive `ū` (N·m).
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(bound = "D: crate::model::Persist, D::Vector: crate::model::Persist")
+)]
 pub(crate) struct Drive<D: Dim> {
     dim: D,
     torque: TorqueSignal,

@@ -14,7 +14,9 @@ mod observer;
 mod replay;
 mod super_twisting;
 
+pub(crate) use dob::{Dob, check_dob_bandwidth};
 pub use dob::DOB_DAMPING;
+pub(crate) use drive::{Drive, Generator};
 pub use error_residual::{
     error_residual, error_residual_into, error_residual_with, solve_reaction_estimate,
 };
@@ -26,4 +28,5 @@ pub use replay::{
     ContactReplay, GeneratorSpec, Sampling, replay_contact, replay_generator, replay_observer,
     replay_observer_with,
 };
+pub(crate) use super_twisting::SuperTwisting;
 pub use super_twisting::SuperTwistingGains;

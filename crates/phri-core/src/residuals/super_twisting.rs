@@ -14,6 +14,7 @@ use crate::model::dim::Dim;
 
 /// The super-twisting observer's gains, one value per joint each.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SuperTwistingGains {
     /// K₁ (1/s), > 0, `K₁ dt < 2`.
     pub k1: Vec<f64>,
@@ -50,6 +51,11 @@ impl SuperTwistingGains {
 
 /// The observer's state for `D` joints. Allocation-free.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(bound = "D: crate::model::Persist, D::Vector: crate::model::Persist")
+)]
 pub(crate) struct SuperTwisting<D: Dim> {
     dim: D,
     k1: D::Vector,
