@@ -121,8 +121,9 @@ def test_super_twisting_recovers_a_constant_contact_torque() -> None:
 @pytest.mark.parametrize("residual", ["dob", "super_twisting"])
 def test_closed_loop_press_is_detected_isolated_estimated_and_released(residual) -> None:
     """A 10 N press on link 2 for 0.4 s at a 1 N·m threshold: detected within 20 ms, isolated on
-    link 2 from the confirmed tick (5 ms after the detection) while it lasts, its normal force estimated within 5 % after 0.2 s, released within the release
-    delay + 50 ms after the press ends, and no detection before it."""
+    link 2 from the confirmed tick (5 ms after the detection) while it lasts, its normal force
+    estimated within 5 % after 0.2 s, released within the release delay + 50 ms after the press
+    ends, and no detection before it."""
     ctl, plant = holding(residual, threshold=1.0)
     force = np.array([0.0, -10.0])
     log = run(ctl, plant, 1200, force, LINK, DIST, 0.3, 0.7)
@@ -239,3 +240,61 @@ def test_dob_reflex_stability_is_its_own_loop_and_super_twisting_is_refused() ->
         verdict("super_twisting", "reflex")
     brake = {r: verdict(r, "brake") for r in ("momentum", "dob", "super_twisting")}
     assert brake["dob"] == brake["momentum"] == brake["super_twisting"]
+
+
+def test_dob_reflex_bound_agrees_with_the_nonlinear_loop_on_both_sides() -> None:
+    """At 75 N/mm a reflex on the disturbance observer's residual is stable up to the gain the
+    linearised loop (with the filter's states) gives: at 0.6 of it the contact force's ripple
+    decays over 0.4 s in the nonlinear controller and plant, at 1.6 of it it grows by > 2×."""
+    from test_reaction_stability import ARM, DIST, LINK, _run_contact
+    from test_reaction_stability import Q_STAR as Q
+
+    k = 75e3
+    c = 2 * 0.3 * math.sqrt(k * 0.05)
+
+    def reflex(gain: float) -> phri.Controller:
+        return phri.Controller(
+            ARM,
+            residual="dob",
+            reaction="reflex",
+            reflex_gain=gain,
+            reflex_duration=100.0,
+            threshold=0.5,
+        )
+
+    bound = phri.reaction_stability(reflex(1.0), Q, LINK, DIST, k, c)["gain_margin"]
+    assert 0.01 < bound < 10.0, bound
+    ripple = {}
+    for factor in (0.6, 1.6):
+        ctl = reflex(factor * bound)
+        rho = phri.reaction_stability(ctl, Q, LINK, DIST, k, c)["spectral_radius"]
+        assert (rho < 1.0 + 1e-6) == (factor < 1.0), (factor, rho)
+        force, _ = _run_contact(ctl, k=k, c=c, seconds=1.0, unilateral=False, preload_m=2e-4, q_d=Q)
+        assert ctl.active
+        ripple[factor] = np.std(force[400:600]) / np.std(force[0:200])
+    assert ripple[0.6] < 0.8, ripple
+    assert ripple[1.6] > 2.0, ripple
+
+
+@pytest.mark.parametrize("residual", ["dob", "super_twisting"])
+def test_scenario_selects_the_generator_and_logs_its_residual(residual) -> None:
+    """`[controller] residual` of a scenario: the simulated press is detected, and the residual
+    the run logs (`r_reaction`: the one in use) is the replay of the measured signals and the
+    torque applied, to 1e-9 N·m."""
+    import dataclasses
+
+    from phri import sim
+
+    sc = sim.held_contact(force=15.0, distance=0.2, link=1, hold_time=0.3, settle=0.2, seed=1)
+    data = sc.to_dict()
+    data["controller"]["residual"] = residual
+    sc = sim.Scenario.from_dict(data)
+    assert sc.controller.residual == residual
+    log = sim.Simulation(dataclasses.replace(sc)).run(progress=False)
+    assert log.meta["residual"] == residual
+    assert np.asarray(log.detected).any()
+    arm = sc.robot.build()
+    replay = phri.replay_residual(arm, residual, log.q_meas, log.qd_meas, log.tau_applied, sc.dt)
+    r = np.asarray(log.r_reaction)
+    assert np.abs(r).max() > 1.0
+    np.testing.assert_allclose(replay[1:], r[1:], rtol=0, atol=1e-9)

@@ -252,7 +252,8 @@ fn loop_matrix(lin: &Linearised, cfg: &ControllerConfig, scale: f64) -> DMatrix<
     );
     let w = diag(&cfg.dob_bandwidth);
     let w2 = &w * &w;
-    let xi = &sxi - (&w2 * (&drive + &sdr) + &w * &sdv * (2.0 * crate::residuals::DOB_DAMPING)) * dt;
+    let xi =
+        &sxi - (&w2 * (&drive + &sdr) + &w * &sdv * (2.0 * crate::residuals::DOB_DAMPING)) * dt;
     let v_dob = &xi + &w2 * m * &sv;
     let r_dob = &sdr + &v_dob * dt;
     // The error residual M (K_P δq [+ K_D δq̇]).
@@ -320,7 +321,8 @@ fn loop_matrix(lin: &Linearised, cfg: &ControllerConfig, scale: f64) -> DMatrix<
     a.view_mut((Blocks::P * n, 0), (n, b.size())).copy_from(&sq);
     a.view_mut((Blocks::F * n, 0), (n, b.size()))
         .copy_from(&filtered);
-    a.view_mut((Blocks::XI * n, 0), (n, b.size())).copy_from(&xi);
+    a.view_mut((Blocks::XI * n, 0), (n, b.size()))
+        .copy_from(&xi);
     a.view_mut((Blocks::DV * n, 0), (n, b.size()))
         .copy_from(&v_dob);
     a.view_mut((Blocks::DR * n, 0), (n, b.size()))
@@ -336,7 +338,10 @@ fn loop_blocks(cfg: &ControllerConfig) -> Vec<usize> {
     let mut blocks = vec![Blocks::Q, Blocks::V];
     let momentum = cfg.residual == ResidualKind::Momentum;
     if cfg.residual == ResidualKind::Dob
-        && matches!(cfg.reaction, Reaction::Strategy { .. } | Reaction::Reflex { .. })
+        && matches!(
+            cfg.reaction,
+            Reaction::Strategy { .. } | Reaction::Reflex { .. }
+        )
     {
         blocks.extend([Blocks::XI, Blocks::DV, Blocks::DR, Blocks::T, Blocks::P]);
         return blocks;
@@ -446,7 +451,10 @@ pub fn reaction_stability(
 /// Refuses a loop through the super-twisting residual (module docs): its correction has no
 /// linearisation at the origin, so no spectral radius describes that loop.
 fn check_linearisable(cfg: &ControllerConfig) -> Result<()> {
-    let reads_residual = matches!(cfg.reaction, Reaction::Strategy { .. } | Reaction::Reflex { .. });
+    let reads_residual = matches!(
+        cfg.reaction,
+        Reaction::Strategy { .. } | Reaction::Reflex { .. }
+    );
     if cfg.residual == ResidualKind::SuperTwisting && reads_residual {
         return Err(Error::Invalid {
             arg: "residual",

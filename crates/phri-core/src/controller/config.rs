@@ -201,7 +201,12 @@ impl ControllerConfig {
         len("bandwidth", &self.dob_bandwidth)?;
         crate::residuals::check_dob_bandwidth(&self.dob_bandwidth, self.dt)?;
         let st = &self.super_twisting;
-        for (arg, v) in [("k1", &st.k1), ("k2", &st.k2), ("t1", &st.t1), ("t2", &st.t2)] {
+        for (arg, v) in [
+            ("k1", &st.k1),
+            ("k2", &st.k2),
+            ("t1", &st.t1),
+            ("t2", &st.t2),
+        ] {
             len(arg, v)?;
         }
         SuperTwistingGains::try_new(n, &st.k1, &st.k2, &st.t1, &st.t2, self.dt)?;

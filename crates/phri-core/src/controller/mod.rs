@@ -4,12 +4,14 @@
 //! Per tick, [`Controller::step`] evaluates the kinematics once (sin/cos of the absolute angles),
 //! the O(n) dynamics terms once (`M qd`, `C qd`, `Cᵀ qd`, `g`) and shares them between the
 //! observer and the control law. Both residuals are computed every tick (so a log can show
-//! both); the configured one drives detection, estimation and the reaction. Every buffer is
+//! both), and the disturbance or super-twisting observer too when it is the configured one;
+//! the configured one drives detection, estimation and the reaction. Every buffer is
 //! allocated in the constructor: the step allocates nothing.
 //!
 //! The tick is a sequence of stages, each in its own module and owning its state:
 //! [`reference`](mod@reference) (the nominal q_d) → [`terms`] (kinematics and dynamics
-//! terms) → [`residuals`] (momentum observer, error residual and its solved loop) → [`gate`]
+//! terms) → [`residuals`] (momentum observer, error residual and its solved loop, the
+//! selected generator) → [`gate`]
 //! (bias capture, re-arming, the detector) → the contact estimate → [`reaction`] (latch, hold,
 //! the torque law) → [`saturation`]. [`cycle`] runs them for one model; [`Controller`] holds the cycle compiled
 //! for the arm's number of links.

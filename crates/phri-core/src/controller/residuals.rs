@@ -60,10 +60,7 @@ pub(crate) struct Generated<D: Dim> {
 impl<D: Dim> Generated<D> {
     /// The generator `kind` selects with the configured gains (validated by the config); None
     /// for the momentum and error residuals.
-    pub(crate) fn try_new(
-        dim: D,
-        cfg: &super::config::ControllerConfig,
-    ) -> Result<Option<Self>> {
+    pub(crate) fn try_new(dim: D, cfg: &super::config::ControllerConfig) -> Result<Option<Self>> {
         let kind = match cfg.residual {
             ResidualKind::Momentum | ResidualKind::Error => return Ok(None),
             ResidualKind::Dob => GeneratorKind::Dob(Dob::try_new(dim, &cfg.dob_bandwidth, cfg.dt)?),

@@ -14,8 +14,8 @@ mod observer;
 mod replay;
 mod super_twisting;
 
-pub(crate) use dob::{Dob, check_dob_bandwidth};
 pub use dob::DOB_DAMPING;
+pub(crate) use dob::{Dob, check_dob_bandwidth};
 pub(crate) use drive::{Drive, Generator};
 pub use error_residual::{
     error_residual, error_residual_into, error_residual_with, solve_reaction_estimate,
