@@ -86,7 +86,7 @@ FORCE, LINK, DIST = np.array([4.0, -9.0]), 2, 0.2
 @pytest.mark.parametrize("w", [400.0, 100.0])
 def test_dob_recovers_a_constant_contact_torque_with_its_second_order_response(w) -> None:
     """A constant force from t = 0.2 s: the residual is the discrete critically damped filter of
-    τ_ext within 1 % of max |τ_ext| at every tick, within 0.35·ω·dt + 1 % of the continuous step
+    τ_ext within 0.1 % of max |τ_ext| at every tick, within 0.35·ω·dt + 1 % of the continuous step
     response τ (1 − (1 + ω t) e^{−ωt}) (the discrete step's lag, docs/residuals.md), and equal to
     τ_ext at the end (1e-4 relative)."""
     ctl, plant = holding("dob", bandwidth=w)
@@ -94,7 +94,7 @@ def test_dob_recovers_a_constant_contact_torque_with_its_second_order_response(w
     tau_ext, r = log["tau_ext"], log["r"]
     scale = np.abs(tau_ext).max()
     assert scale > 1.0
-    assert np.abs(r - dob_response(tau_ext, w)).max() < 0.01 * scale
+    assert np.abs(r - dob_response(tau_ext, w)).max() < 1e-3 * scale
     t = (np.arange(len(r)) - 200) * DT
     step = np.where(t > 0, 1.0 - (1.0 + w * t) * np.exp(-w * np.maximum(t, 0.0)), 0.0)
     continuous = step[:, None] * tau_ext[-1]
@@ -103,7 +103,7 @@ def test_dob_recovers_a_constant_contact_torque_with_its_second_order_response(w
 
 
 def test_super_twisting_recovers_a_constant_contact_torque() -> None:
-    """The same press: the residual is the observer's recursion on τ_ext within 2 % of
+    """The same press: the residual is the observer's recursion on τ_ext within 1.5 % of
     max |τ_ext| at every tick, and on the sliding surface its mean over the last 0.3 s equals
     τ_ext within 0.5 % (the sliding term moves σ by T₂·dt = 0.02 N·m a tick)."""
     gains = dict(k1=400.0, k2=40_000.0, t1=5.0, t2=20.0)
@@ -114,13 +114,13 @@ def test_super_twisting_recovers_a_constant_contact_torque() -> None:
     scale = np.abs(tau_ext).max()
     assert scale > 1.0
     expected = sta_response(tau_ext, *gains.values())
-    assert np.abs(r - expected).max() < 0.02 * scale
+    assert np.abs(r - expected).max() < 0.015 * scale
     np.testing.assert_allclose(r[-300:].mean(axis=0), tau_ext[-1], rtol=0, atol=5e-3 * scale)
 
 
 @pytest.mark.parametrize("residual", ["dob", "super_twisting"])
 def test_closed_loop_press_is_detected_isolated_estimated_and_released(residual) -> None:
-    """A 10 N press on link 2 for 0.4 s at a 1 N·m threshold: detected within 20 ms, isolated on
+    """A 10 N press on link 2 for 0.4 s at a 1 N·m threshold: detected within 5 ms, isolated on
     link 2 from the confirmed tick (5 ms after the detection) while it lasts, its normal force
     estimated within 5 % after 0.2 s, released within the release delay + 50 ms after the press
     ends, and no detection before it."""
@@ -130,7 +130,7 @@ def test_closed_loop_press_is_detected_isolated_estimated_and_released(residual)
     active = log["active"]
     on = np.flatnonzero(active)
     assert on.size and not active[:300].any()
-    assert on[0] - 300 <= 20, on[0]
+    assert on[0] - 300 <= 5, on[0]
     pressed = on[(on < 700) & (on > on[0] + 5)]
     assert (log["link"][pressed] == LINK).mean() > 0.99, log["link"][pressed]
     # The force normal to link 2 at q0: the estimate's magnitude.

@@ -207,6 +207,14 @@ fn the_cycle_allocates_nothing() {
             ),
             (ResidualKind::Momentum, Reaction::Brake { rate: 100.0 }),
             (ResidualKind::Error, Reaction::Brake { rate: 100.0 }),
+            (
+                ResidualKind::Dob,
+                Reaction::Reflex {
+                    gain: vec![0.5; n],
+                    duration: 0.05,
+                },
+            ),
+            (ResidualKind::SuperTwisting, Reaction::Brake { rate: 100.0 }),
         ];
         for (residual, reaction) in reactions {
             for (method, law) in [
@@ -262,6 +270,8 @@ fn friction_and_the_torque_conventions_allocate_nothing() {
             (ResidualKind::Momentum, Reaction::None),
             (ResidualKind::Error, Reaction::Strategy { kc: vec![5.0; n] }),
             (ResidualKind::Momentum, Reaction::Stop),
+            (ResidualKind::Dob, Reaction::Stop),
+            (ResidualKind::SuperTwisting, Reaction::None),
         ] {
             let count = allocations_during(
                 arm,
