@@ -3,6 +3,7 @@
 mod common;
 mod contact;
 mod controller;
+mod controller_generators;
 mod detect;
 mod dynamics;
 mod generators;
