@@ -24,7 +24,7 @@ def test_every_generator_the_core_replays_is_a_spec(held):
     arm, log = held
     specs = [replay.ResidualSpec(k, k) for k in replay.RESIDUAL_KINDS]
     res = replay.replay_residuals(arm, log, specs, friction=None)
-    assert list(res) == ["error", "momentum", "dob", "super_twisting"]
+    assert sorted(res) == sorted(phri.RESIDUALS)
     n = int(log.meta["n"])
     assert all(r.shape == (len(log), n) and np.all(np.isfinite(r)) for r in res.values())
     # The controller's own residuals are the logged ones; the others the core's replays.

@@ -31,6 +31,7 @@ __all__ = [
     "MAX_LINKS",
     "PAPER_TORQUE_LIMIT",
     "RECOMMENDED_REACTION",
+    "RESIDUALS",
     "CollisionDetector",
     "ComputedTorque",
     "ContactEstimate",
@@ -114,6 +115,10 @@ BRAKE_RATE: float
 #: ``cutoff_hz``, ``filter_order``, ``min_speed``, ``base_frequency``, ``harmonics``,
 #: ``candidates``): the defaults the signatures show.
 DEFAULTS: dict[str, float | int]
+
+#: The residual generators by the name ``residual=`` takes (docs/residuals.md): the momentum
+#: observer, the error residual, the disturbance observer, the super-twisting observer.
+RESIDUALS: tuple[str, ...]
 
 #: The most links an arm may have (docs/errors.md): larger arms raise `DomainError`.
 MAX_LINKS: int

@@ -101,6 +101,11 @@ mod _core {
         // The size caps (docs/errors.md).
         m.add("MAX_LINKS", phri_core::MAX_LINKS)?;
         m.add("MAX_BUFFER_BYTES", phri_core::MAX_BUFFER_BYTES)?;
+        // The residual names a controller, a scenario and a replay accept.
+        m.add(
+            "RESIDUALS",
+            pyo3::types::PyTuple::new(m.py(), phri_core::ResidualKind::NAMES)?,
+        )?;
         super::fastcall::install(m.py())?;
         super::constructors::install(m)?;
         Ok(())

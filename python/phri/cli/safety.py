@@ -332,7 +332,7 @@ def register(subparsers: Any) -> None:
     )
     sp.add_argument(
         "--residual",
-        choices=("momentum", "error"),
+        choices=phri.RESIDUALS,
         default=None,
         help=f"residual (default: {SweepSpec.residual})",
     )

@@ -38,7 +38,7 @@ __all__ = [
 
 #: The residuals compared, by name: the error residual, the momentum observer at the
 #: controller's gain, the disturbance observer, the super-twisting observer.
-RESIDUALS = ("error", "momentum", "dob", "super_twisting")
+RESIDUALS = phri.RESIDUALS
 
 #: The threshold scales of the ROC (× the calibrated thresholds).
 DEFAULT_SCALES = tuple(float(s) for s in np.round(np.geomspace(0.5, 4.0, 13), 3))

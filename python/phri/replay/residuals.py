@@ -30,10 +30,10 @@ __all__ = [
 #: The paper's observer gain K_I (1/s), its τ = 0.005 s read as the observer time constant:
 #: the controller's default (`phri.Controller(arm).settings["observer_gain"]`).
 PAPER_GAIN = float(phri.Controller(phri.PlanarArm.default()).settings["observer_gain"][0])
-#: Every residual generator a log's residual can come from: the controller's error and
-#: momentum residuals (logged; a momentum observer at another gain is replayed) and the
-#: generators only replayed (the disturbance observer, the super-twisting observer).
-RESIDUAL_KINDS = ("error", "momentum", "dob", "super_twisting")
+#: Every residual generator a log's residual can come from (`phri.RESIDUALS`): the controller's
+#: error and momentum residuals (logged; a momentum observer at another gain is replayed) and
+#: the disturbance and super-twisting observers (replayed at their default gains).
+RESIDUAL_KINDS = phri.RESIDUALS
 
 _LABELS = {
     "error": "error-based (K_P)",

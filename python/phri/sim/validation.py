@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 from phri import PhriError
-from phri._core import MAX_LINKS
+from phri._core import MAX_LINKS, RESIDUALS
 
 if TYPE_CHECKING:  # pragma: no cover
     from .config import HandConfig, ObstacleConfig, ScalarOrVec, Scenario, Vec
@@ -55,7 +55,6 @@ REGIONS = (
 )
 
 #: The controller's options that take a name, and the names it knows (`phri.Controller`).
-RESIDUALS = ("error", "momentum", "dob", "super_twisting")
 REACTIONS = ("none", "stop", "strategy", "impedance", "reflex", "brake")
 ESTIMATORS = ("adaptive", "direct")
 ESTIMATOR_LAWS = ("ratio", "normalised")

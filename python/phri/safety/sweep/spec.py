@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from phri import PhriError
+from phri import RESIDUALS, PhriError
 from phri.safety.collisions import BODY_PARTS, REACTIONS
 
 __all__ = ["MAX_FREE_S", "MAX_RUNS", "SweepSpec"]
@@ -37,7 +37,7 @@ class SweepSpec:
         sensors, friction: presets drawn per run (phri.sim names).
         mismatch: relative model mismatch of each simulated link's mass, inertia and centre of
             mass, drawn in [1 − mismatch, 1 + mismatch].
-        residual: "momentum" or "error".
+        residual: one of `phri.RESIDUALS` (the controller's residual, calibrated as it runs).
         threshold_factor: the calibration's factor on the peak residual (docs/calibration.md).
         controller: `phri.sim.ControllerConfig` fields set on every run, as (name, value)
             pairs, e.g. the detector options ``contact_threshold`` (N·m, the flag-only level),
@@ -130,9 +130,11 @@ class SweepSpec:
                     )
         if not (math.isfinite(self.mismatch) and 0.0 <= self.mismatch < 0.5):
             raise PhriError(f"mismatch: must be in [0, 0.5), got {self.mismatch}", arg="mismatch")
-        if self.residual not in ("momentum", "error"):
+        if self.residual not in RESIDUALS:
             raise PhriError(
-                f"residual: must be 'momentum' or 'error', got {self.residual!r}", arg="residual"
+                f"residual: must be one of {list(RESIDUALS)}, got {self.residual!r}",
+                arg="residual",
+                value=self.residual,
             )
         if not (math.isfinite(self.threshold_factor) and self.threshold_factor > 0.0):
             raise PhriError(
