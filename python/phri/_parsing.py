@@ -10,6 +10,7 @@ checked by `phri.sim.validation`), every integer at most `MAX_INT`, every list a
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import types
 import typing
@@ -43,6 +44,13 @@ def _is_number(v: Any) -> bool:
 def _short(v: Any) -> str:
     text = repr(v)
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+@functools.cache
+def _fields(cls: type) -> tuple[dict[str, Any], list[str]]:
+    """The resolved annotations and the field names of dataclass `cls` (resolving the string
+    annotations is the costly part of building a scenario, and a class's never change)."""
+    return typing.get_type_hints(cls), [f.name for f in dataclasses.fields(cls)]
 
 
 def _convert(path: str, value: Any, tp: Any) -> Any:
@@ -147,8 +155,7 @@ def build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
             f"{prefix or 'scenario'}: expected a table, got {_short(data)}",
             field=prefix or "scenario",
         )
-    hints = typing.get_type_hints(cls)
-    names = [f.name for f in dataclasses.fields(cls)]
+    hints, names = _fields(cls)
     kwargs = {}
     for key, value in data.items():
         path = f"{prefix}.{key}" if prefix else str(key)

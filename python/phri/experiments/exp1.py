@@ -214,10 +214,19 @@ def experiment_1(
     return analyse_experiment_1(log, setup=st)
 
 
-def analyse_experiment_1(log: sim.Log, *, setup: Setup | None = None) -> Experiment1Result:
+def analyse_experiment_1(
+    log: sim.Log, *, setup: Setup | None = None, estimates: Sequence[str] | None = None
+) -> Experiment1Result:
     """Rebuilds an `Experiment1Result` from a run's log (as saved by `phri reproduce`): replays
     the residuals, detects, estimates and measures. The settings are read from
-    `log.meta["phri_experiment"]`."""
+    `log.meta["phri_experiment"]`. `estimates`: the names of `ESTIMATES` to run (default all;
+    the metrics of the others are left out; "adaptive" is always run, the force metrics read
+    it)."""
+    names = list(ESTIMATES) if estimates is None else ["adaptive", *estimates]
+    unknown = [k for k in names if k not in ESTIMATES]
+    if unknown:
+        raise PhriError(f"estimates: unknown {unknown} (known: {list(ESTIMATES)})", arg="estimates")
+    chosen = {k: ESTIMATES[k] for k in dict.fromkeys(names)}
     meta = _experiment_meta(log, 1)
     st = setup if setup is not None else _setup_of(meta)
     arm = sim.Scenario.from_dict(log.meta["scenario"]).robot.build()
@@ -245,7 +254,7 @@ def analyse_experiment_1(log: sim.Log, *, setup: Setup | None = None) -> Experim
                 min_force=float(meta["min_force"]),
                 law=law,
             )
-            for name, (method, law) in ESTIMATES.items()
+            for name, (method, law) in chosen.items()
         }
     result = Experiment1Result(
         st, log, specs, thresholds, windows, residuals, detections, estimates

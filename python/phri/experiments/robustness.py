@@ -651,7 +651,7 @@ def analyse_robustness_case(press: sim.Log, validation: sim.Log) -> list[dict[st
     ``meta["phri_robustness"]``) and the free motion of the same world (`false_alarms_per_hour`)."""
     pm = press.meta["phri_robustness"]
     case = pm["case"]
-    res = analyse_experiment_1(press)
+    res = analyse_experiment_1(press, estimates=("adaptive", "normalised"))
     false = false_alarms_per_hour(validation)
     hold = res.windows.hold
     f = np.asarray(press.contact_force, dtype=np.float64)[hold]

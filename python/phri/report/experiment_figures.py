@@ -44,6 +44,7 @@ __all__ = [
     "detection_figure",
     "experiment1_figures",
     "experiment2_figures",
+    "first_figures",
     "reproduction_figures",
     "result_figures",
     "sensitivity_figure",
@@ -507,43 +508,64 @@ def main_experiment1(rep: Reproduction) -> dict[str, Any]:
     return {k: rep.experiment1[k] for k in MAIN_SETUPS if k in rep.experiment1}
 
 
+def _first_figures(
+    experiment1: Mapping[str, Experiment1Result],
+    sensitivity: Sequence[Mapping[str, Any]],
+    robustness: Mapping[str, Any],
+    out: str | os.PathLike,
+) -> dict[str, Path]:
+    paths = experiment1_figures(experiment1, out)
+    paths["fig_sensitivity"] = sensitivity_figure(sensitivity, out)
+    if robustness:
+        paths["fig_robustness"] = robustness_figure(dict(robustness), out)
+    return paths
+
+
+def first_figures(rep: Reproduction, out: str | os.PathLike) -> Callable[[], dict[str, Path]]:
+    """The half of `reproduction_figures` that reads only the main Experiment 1 results, the
+    sensitivity rows and the robustness rows (Figs. 5–9, 11, 12, the sensitivity and robustness
+    figures), as a job that pickles small enough to be drawn by another process: the robustness
+    results go without their logs, which no figure reads. Its cost is about half the figures'."""
+    from dataclasses import replace
+
+    robust = {k: replace(r, logs={}) for k, r in rep.robustness.items()}
+    return partial(_first_figures, main_experiment1(rep), rep.sensitivity, robust, out)
+
+
 def reproduction_figures(
     rep: Reproduction,
     out: str | os.PathLike,
     *,
     animation: bool = True,
     progress: Any = None,
-    experiment1: Callable[[], dict[str, Path]] | None = None,
+    first: Callable[[], dict[str, Path]] | None = None,
 ) -> dict[str, Path]:
     """Every figure of a `Reproduction` into `out`: Figs. 5–15 (clean | paper-like), the
-    sensitivity and detection figures and (optionally) the Experiment 1 GIF. `progress()` is
-    called after each group. `experiment1`, when given, returns the Experiment 1 figures
-    (`experiment1_figures` of the main setups into `out`) drawn elsewhere, e.g. by another
-    process meanwhile. Returns {figure id: path}."""
+    sensitivity, detection and robustness figures and (optionally) the Experiment 1 GIF.
+    `progress()` is called after each group. `first`, when given, returns the figures of
+    `first_figures` (into `out`) drawn elsewhere, e.g. by another process meanwhile; the rest
+    are drawn here. Returns {figure id: path}."""
 
     def tick() -> None:
         if progress is not None:
             progress()
 
-    if experiment1 is None:
-        experiment1 = partial(experiment1_figures, main_experiment1(rep), out)
+    if first is None:
+        first = first_figures(rep, out)
     rest = experiment2_figures(rep.experiment2, out)
     tick()
-    paths = {**experiment1(), **rest}
-    tick()
-    paths["fig_sensitivity"] = sensitivity_figure(rep.sensitivity, out)
-    paths["fig_detection"] = detection_figure(rep, out)
-    if rep.robustness:
-        paths["fig_robustness"] = robustness_figure(rep.robustness, out)
+    rest["fig_detection"] = detection_figure(rep, out)
     tick()
     if animation and "paper" in rep.experiment1:
-        paths["animation_experiment1"] = animate_experiment_1(
+        rest["animation_experiment1"] = animate_experiment_1(
             rep.experiment1["paper"],
             Path(out) / "animation_experiment1.gif",
             frame_step=0.08 if rep.quick else 0.04,
         )
     tick()
-    return paths
+    paths = first()
+    tick()
+    return {**paths, **rest}
 
 
 def result_figures(

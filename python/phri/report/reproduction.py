@@ -24,7 +24,7 @@ import json
 import os
 import tempfile
 from collections.abc import Callable, Sequence
-from functools import partial
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -42,12 +42,7 @@ from .document import (
     render_html,
     render_markdown,
 )
-from .experiment_figures import (
-    experiment1_figures,
-    main_experiment1,
-    reproduction_figures,
-    result_figures,
-)
+from .experiment_figures import first_figures, reproduction_figures, result_figures
 from .text import fmt
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -573,9 +568,8 @@ def ensure_writable(out: str | os.PathLike) -> Path:
     return p
 
 
-def _write_logs(rep: Reproduction, logs_dir: Path, stage: Callable[[str], None]) -> dict[str, Path]:
+def _write_logs(rep: Reproduction, logs_dir: Path) -> dict[str, Path]:
     """Every log of `rep` as ``.npz`` under `logs_dir`; returns {name: path}."""
-    stage("logs")
     written: dict[str, Path] = {}
     for name, r in rep.experiment1.items():
         written[f"log experiment1 {name}"] = r.log.save(logs_dir / f"experiment1_{name}.npz")
@@ -601,9 +595,10 @@ def write_report(
     workers: int = 1,
 ) -> dict[str, Path]:
     """Writes everything of `rep` into `out` (see the module docstring). `progress(stage)` is
-    called before each stage. With ``workers > 1`` the Experiment 1 figures are drawn in another
-    process while this one writes the logs and the other figures (the same files either way).
-    Returns {name: path} of every file written."""
+    called before each stage. The logs are written on a thread beside the figures; with
+    ``workers > 1`` about half the figures (`first_figures`: Experiment 1, sensitivity,
+    robustness) are drawn in another process while this one draws the rest (the same files
+    either way). Returns {name: path} of every file written."""
 
     base = ensure_writable(out)
     figs_dir = base / "figures"
@@ -615,11 +610,14 @@ def write_report(
             progress(name)
 
     written: dict[str, Path] = {}
-    with JobPool(workers, preload=("phri.report",)) as pool:
-        experiment1 = pool.submit(partial(experiment1_figures, main_experiment1(rep), figs_dir))
-        written.update(_write_logs(rep, logs_dir, stage))
+    stage("logs")
+    # The logs are compressed on a thread (zlib releases the GIL) while this process draws.
+    with JobPool(workers, preload=("phri.report",)) as pool, ThreadPoolExecutor(1) as io:
+        first = pool.submit(first_figures(rep, figs_dir))
+        logs = io.submit(_write_logs, rep, logs_dir)
         stage("figures")
-        figures = reproduction_figures(rep, figs_dir, animation=animation, experiment1=experiment1)
+        figures = reproduction_figures(rep, figs_dir, animation=animation, first=first)
+        written.update(logs.result())
     written.update(figures)
     stage("report")
     blocks = report_blocks(rep, figures, base)

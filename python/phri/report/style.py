@@ -96,7 +96,15 @@ def figure(rows: int, cols: int, *, width: float = 5.6, height: float = 3.3, **k
 
 
 def save(fig: Figure, out: Path, name: str) -> Path:
+    """Saves `fig` as ``out/name.png`` at `DPI`. The figure's layout (constrained) is computed
+    once at that resolution and then fixed, so that `savefig` draws the figure once instead of
+    twice (a layout pass, then the picture); the file is the same."""
     path = out / f"{name}.png"
+    engine = fig.get_layout_engine()
+    if engine is not None and fig.axes:
+        fig.set_dpi(DPI)
+        engine.execute(fig)
+        fig.set_layout_engine(None)
     return save_figure(fig, path, dpi=DPI)
 
 
