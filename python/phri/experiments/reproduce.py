@@ -21,6 +21,7 @@ from typing import Any
 
 from phri._parallel import JobPool
 from phri.io import jsonable
+from phri.sim.loop import reuse_runs
 
 from .analysis import Calibration, Validation, calibrate, validate
 from .claims import Claim, evaluate_claims
@@ -173,9 +174,10 @@ def reproduce(
         calibrations = {name: calibrations[f"calibration {name}"] for name in sens}
         # The longest stages first, so the last to finish is a short one.
         tasks: dict[str, Callable[[], Any]] = {}
-        for name in MAIN_SETUPS:
-            tasks[f"robustness {name}"] = partial(
-                robustness, calibrations[name], validation_s=val_s, seed=seed
+        main = {f"main setup {name}": name for name in MAIN_SETUPS}
+        for task, name in main.items():
+            tasks[task] = partial(
+                _main_setup, name, calibrations[name], validation_s=val_s, seed=seed
             )
         for name in MAIN_SETUPS:
             for residual in ("error", "momentum"):
@@ -183,18 +185,29 @@ def reproduce(
                     experiment_2, name, residual=residual, calibration=calibrations[name], seed=seed
                 )
         for name in sens:
-            tasks[f"experiment 1 {name}"] = partial(
-                experiment_1,
-                name,
-                calibration=calibrations[name],
-                observer_gains=REPORT_GAINS,
-                seed=seed,
-            )
-        for name in MAIN_SETUPS:
-            tasks[f"validation {name}"] = partial(
-                validate, calibrations[name], duration=val_s, seed=seed + 1
-            )
-        done = pool.run(tasks, timing=timing, progress=progress)
+            if name not in MAIN_SETUPS:
+                tasks[f"experiment 1 {name}"] = partial(
+                    experiment_1,
+                    name,
+                    calibration=calibrations[name],
+                    observer_gains=REPORT_GAINS,
+                    seed=seed,
+                )
+
+        def finished(stage: str) -> None:
+            if progress is not None:
+                for sub in _main_stages(main[stage]) if stage in main else [stage]:
+                    progress(sub)
+
+        phase: dict[str, float] = {}
+        done = pool.run(tasks, timing=phase, progress=finished)
+    for stage in tasks:
+        if stage in main:
+            results, times = done.pop(stage)
+            done.update(results)
+            timing.update(times)
+        else:
+            timing[stage] = phase[stage]
     validations = {name: done[f"validation {name}"] for name in MAIN_SETUPS}
     exp1 = {name: done[f"experiment 1 {name}"] for name in sens}
     exp2 = {
@@ -209,6 +222,44 @@ def reproduce(
     timing["total"] = time.perf_counter() - t0
     rep.timing = timing
     return rep
+
+
+def _main_stages(name: str) -> list[str]:
+    return [f"experiment 1 {name}", f"validation {name}", f"robustness {name}"]
+
+
+def _main_setup(
+    name: str, calibration: Calibration, *, validation_s: float, seed: int
+) -> tuple[dict[str, Any], dict[str, float]]:
+    """Experiment 1, the validation run and the robustness cases of main setup `name`, in one
+    process and in that order, with `phri.sim.loop.reuse_runs`: the robustness cases' nominal
+    press and free motion are the first two's runs (the same scenarios), simulated once.
+    Returns the results and the wall time (s) by stage name (`_main_stages`)."""
+    jobs = dict(
+        zip(
+            _main_stages(name),
+            (
+                partial(
+                    experiment_1,
+                    name,
+                    calibration=calibration,
+                    observer_gains=REPORT_GAINS,
+                    seed=seed,
+                ),
+                partial(validate, calibration, duration=validation_s, seed=seed + 1),
+                partial(robustness, calibration, validation_s=validation_s, seed=seed),
+            ),
+            strict=True,
+        )
+    )
+    results: dict[str, Any] = {}
+    times: dict[str, float] = {}
+    with reuse_runs():
+        for stage, job in jobs.items():
+            t = time.perf_counter()
+            results[stage] = job()
+            times[stage] = time.perf_counter() - t
+    return results, times
 
 
 def stage_count(quick: bool = False) -> int:

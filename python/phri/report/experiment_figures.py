@@ -512,24 +512,37 @@ def _first_figures(
     experiment1: Mapping[str, Experiment1Result],
     sensitivity: Sequence[Mapping[str, Any]],
     robustness: Mapping[str, Any],
+    detection: Reproduction,
     out: str | os.PathLike,
 ) -> dict[str, Path]:
     paths = experiment1_figures(experiment1, out)
     paths["fig_sensitivity"] = sensitivity_figure(sensitivity, out)
+    paths["fig_detection"] = detection_figure(detection, out)
     if robustness:
         paths["fig_robustness"] = robustness_figure(dict(robustness), out)
     return paths
 
 
 def first_figures(rep: Reproduction, out: str | os.PathLike) -> Callable[[], dict[str, Path]]:
-    """The half of `reproduction_figures` that reads only the main Experiment 1 results, the
-    sensitivity rows and the robustness rows (Figs. 5–9, 11, 12, the sensitivity and robustness
-    figures), as a job that pickles small enough to be drawn by another process: the robustness
-    results go without their logs, which no figure reads. Its cost is about half the figures'."""
+    """About half of `reproduction_figures` by drawing time (Figs. 5–9, 11, 12, the
+    sensitivity, detection and robustness figures), as a job that reads only what they plot,
+    so that it pickles small enough to be drawn by another process: the main setups'
+    Experiment 1 results, calibrations and validations, the sensitivity rows, and the
+    robustness results without their logs (no figure reads them)."""
     from dataclasses import replace
 
+    from phri.experiments.reproduce import MAIN_SETUPS, Reproduction
+
+    main = main_experiment1(rep)
+    detection = Reproduction(
+        rep.quick,
+        {k: v for k, v in rep.calibrations.items() if k in MAIN_SETUPS},
+        {k: v for k, v in rep.validations.items() if k in MAIN_SETUPS},
+        main,
+        {},
+    )
     robust = {k: replace(r, logs={}) for k, r in rep.robustness.items()}
-    return partial(_first_figures, main_experiment1(rep), rep.sensitivity, robust, out)
+    return partial(_first_figures, main, rep.sensitivity, robust, detection, out)
 
 
 def reproduction_figures(
@@ -553,8 +566,6 @@ def reproduction_figures(
     if first is None:
         first = first_figures(rep, out)
     rest = experiment2_figures(rep.experiment2, out)
-    tick()
-    rest["fig_detection"] = detection_figure(rep, out)
     tick()
     if animation and "paper" in rep.experiment1:
         rest["animation_experiment1"] = animate_experiment_1(

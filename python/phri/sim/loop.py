@@ -18,9 +18,11 @@ is measured by ``python benches/world_bench.py``.
 
 from __future__ import annotations
 
+import contextlib
+import json
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -45,7 +47,7 @@ from .sensors import (
 )
 from .world import ModelMismatch, World
 
-__all__ = ["Simulation", "build_friction", "build_sensors", "run"]
+__all__ = ["Simulation", "build_friction", "build_sensors", "reuse_runs", "run"]
 
 Reference = Callable[[float], tuple[Sequence[float], Sequence[float], Sequence[float]]]
 
@@ -596,6 +598,44 @@ def controller_levels(controller: Any) -> dict[str, Any] | None:
     }
 
 
+#: The runs kept by `reuse_runs` while its block is active, by scenario (without its name).
+_reused: dict[str, Log] | None = None
+
+
+@contextlib.contextmanager
+def reuse_runs() -> Iterator[None]:
+    """Within the block, `run` simulates each scenario once: a scenario equal to one run
+    before in the block but for its ``name`` gets a copy of that run's log, with its own
+    scenario in ``meta["scenario"]``. A run is deterministic (every random sequence is seeded
+    from the scenario, and the name seeds nothing), so the copy is the log a new run would
+    give. For jobs whose stages repeat a run (`phri.experiments.reproduce`: the robustness
+    cases' nominal press is Experiment 1's). Runs with a controller of their own are never
+    reused. A block inside another shares the outer one's runs."""
+    global _reused
+    if _reused is not None:
+        yield
+        return
+    _reused = {}
+    try:
+        yield
+    finally:
+        _reused = None
+
+
+def _run_key(scenario: Scenario) -> str:
+    return json.dumps(scenario.replace(name="").to_dict(), sort_keys=True, allow_nan=True)
+
+
 def run(scenario: Scenario, *, progress: bool | None = None, controller: Any = None) -> Log:
-    """Builds a `Simulation` for `scenario`, runs it once and returns the `Log`."""
-    return Simulation(scenario, controller=controller).run(progress=progress)
+    """Builds a `Simulation` for `scenario`, runs it once and returns the `Log` (or, inside
+    `reuse_runs`, a copy of the log of an earlier run of the same scenario)."""
+    cache = _reused if controller is None else None
+    key = _run_key(scenario.validate()) if cache is not None else ""
+    if cache is not None and key in cache:
+        old = cache[key]
+        signals = {k: v.copy() for k, v in old.signals.items()}
+        return Log(signals, {**old.meta, "scenario": scenario.to_dict()})
+    log = Simulation(scenario, controller=controller).run(progress=progress)
+    if cache is not None:
+        cache[key] = log
+    return log
