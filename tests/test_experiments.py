@@ -467,3 +467,22 @@ def test_robustness_force_is_the_same_for_both_adaptive_laws(rep):
             np.testing.assert_allclose(
                 est["normalised"].force, est["adaptive"].force, rtol=0, atol=1e-9, err_msg=key
             )
+
+
+def test_analysis_with_fewer_estimates_keeps_the_others_metrics(rep):
+    """`analyse_experiment_1(estimates=...)` (the robustness cases run two of the three
+    estimates) gives the same numbers for what it runs and leaves the others out."""
+    from phri.experiments.exp1 import analyse_experiment_1
+
+    full = rep.experiment1["paper"]
+    part = analyse_experiment_1(full.log, estimates=("normalised",))
+    for key, m in part.metrics["residuals"].items():
+        ref = full.metrics["residuals"][key]
+        assert set(part.estimates[key]) == {"adaptive", "normalised"}
+        assert not any(k.startswith(("point_direct", "moment_direct")) for k in m), key
+        assert m == {k: v for k, v in ref.items() if k in m}, key
+        assert len(m) == len(ref) - sum(
+            k.startswith(("point_direct", "moment_direct")) for k in ref
+        ), key
+    with pytest.raises(PhriError, match="estimates"):
+        analyse_experiment_1(full.log, estimates=("sideways",))

@@ -390,3 +390,35 @@ def test_detector_options_reach_the_controller_and_the_contact_flag_is_logged():
     assert not log.contact[: int(np.argmax(log.contact_link >= 0))].any()
     with pytest.raises(phri.PhriError, match=r"controller.contact_threshold"):
         replace(sc, controller=replace(sc.controller, contact_threshold=(0.5, -1.0))).validate()
+
+
+def test_reuse_runs_gives_the_log_of_a_new_run():
+    """Inside `reuse_runs`, a scenario equal but for its name gets a copy of the earlier run's
+    log (the same signals, its own scenario in meta); another seed is simulated anew; outside
+    the block nothing is kept."""
+    sc = sim.held_contact(force=10.0, sensors="paper", duration=1.0, seed=3)
+    fresh = sim.run(sc.replace(name="renamed"), progress=False)
+    calls = []
+    original = sim.Simulation.run
+
+    def counted(self, **kw):
+        calls.append(self.scenario.name)
+        return original(self, **kw)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(sim.Simulation, "run", counted)
+        with sim.loop.reuse_runs():
+            first = sim.run(sc, progress=False)
+            with sim.loop.reuse_runs():  # an inner block shares the outer one's runs
+                again = sim.run(sc.replace(name="renamed"), progress=False)
+            other = sim.run(sc.replace(seed=4), progress=False)
+        after = sim.run(sc, progress=False)
+    assert calls == [sc.name, sc.name, sc.name]  # first, other seed, after the block
+    assert again.meta["scenario"]["name"] == "renamed"
+    assert again.meta == fresh.meta
+    assert set(again.signals) == set(fresh.signals)
+    for k, v in fresh.signals.items():
+        np.testing.assert_array_equal(again.signals[k], v, err_msg=k)
+        assert again.signals[k] is not first.signals[k]  # a copy, not the same arrays
+    assert not np.array_equal(other.q_meas, first.q_meas)  # the seed drives the jitter
+    np.testing.assert_array_equal(after.q_true, first.q_true)
