@@ -250,3 +250,26 @@ def test_robustness_table_recomputes_from_the_saved_logs(out, worst):
                 )
                 checked += 1
     assert checked > 100
+
+
+def test_report_package_loads_figure_modules_on_first_use():
+    """`phri.report`'s text helpers (what `phri sweep` prints) import no matplotlib; a figure
+    function loads its module when first used, and the names are the functions (not the
+    submodule of the same name)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from phri import report; "
+        "print(report.fmt(1.5), 'matplotlib' in sys.modules); "
+        "print(callable(report.log_figures), report.log_figures.__name__, "
+        "'matplotlib' in sys.modules, 'write_report' in dir(report))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.stdout.split() == ["1.5", "False", "True", "log_figures", "True", "True"], (
+        out.stdout + out.stderr
+    )
+    from phri import report
+
+    with pytest.raises(AttributeError, match="no_such_name"):
+        report.no_such_name  # noqa: B018
