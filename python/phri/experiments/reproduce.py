@@ -149,8 +149,10 @@ def reproduce(
     `progress(stage)` is called as each stage finishes (e.g. to advance a progress bar); there
     are `stage_count(quick)` stages. The stages of one phase are independent (each seeded on its
     own), so they may run on `workers` processes (`phri reproduce` uses both cores); the results
-    are the same for any number of workers, and 1 runs everything in this process. A script
-    passing ``workers > 1`` must guard its top level with ``if __name__ == "__main__":``."""
+    are the same for any number of workers, and 1 runs everything in this process. Experiment
+    1, the validation and the robustness cases of a main setup run in one process, which
+    simulates the runs they share once (`_main_setup`). A script passing ``workers > 1`` must
+    guard its top level with ``if __name__ == "__main__":``."""
     cal_s, hold_s, val_s = (10.0, 2.0, 10.0) if quick else (60.0, 5.0, 60.0)
     sens = SENSITIVITY_SETUPS
     t0 = time.perf_counter()
