@@ -2,7 +2,7 @@
 
 Run from the repository root (with phri installed)::
 
-    python benches/jobs.py                     # every job, medians of 3 (~5 min on 2 cores)
+    python benches/jobs.py                     # every job, medians of 3 (~6 min on 2 cores)
     python benches/jobs.py --jobs quick,sweep  # a subset
     python benches/jobs.py --repeat 5 --json out.json
     python benches/jobs.py --jobs quick --workers 1   # the CPU time of the whole job
@@ -21,7 +21,8 @@ job's. On a shared machine CPU time varies less than wall time; the idle wall ti
 W cores is about its CPU time / W when its work spreads evenly.
 
 Targets (2 cores, medians of 3): ``reproduce`` ≤ 20 s, ``quick`` ≤ 10 s, ``sweep`` (1,000 runs
-on 2 workers) ≤ 20 s. Timings on a shared machine are noisy: compare rows of one run.
+on 2 workers) ≤ 20 s, 50 h of endurance free motion ≤ 10 min (``endurance``, 1 h: ≤ 12 s).
+Timings on a shared machine are noisy: compare rows of one run.
 """
 
 from __future__ import annotations
@@ -57,6 +58,25 @@ JOBS: dict[str, Command] = {
         "2",
         "--out",
         str(out / "s.db"),
+    ],
+    # One hour of the endurance preset's free motion in one setting (the 50 h run is 50 times
+    # as much work, in chunks of the same size).
+    "endurance": lambda out: [
+        *PHRI,
+        "sweep",
+        "--preset",
+        "endurance",
+        "--sensors",
+        "paper",
+        "--friction",
+        "lugre",
+        "--hours",
+        "1",
+        "--workers",
+        "2",
+        "--no-progress",
+        "--out",
+        str(out / "e.db"),
     ],
 }
 
