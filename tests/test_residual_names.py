@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import pytest
-
 import phri
+import pytest
 from phri.replay import ResidualSpec
 from phri.safety.sweep import SweepSpec
 from phri.sim import validation
