@@ -374,18 +374,17 @@ impl CollisionDetector {
             Some((g, v)) => g[i] * v[i].abs(),
             None => 0.0,
         };
-        let above = |i: usize| r[i].abs() > threshold[i] + extra(i);
-        let any_above = (0..n).any(above);
         // The highest joint not consistent with zero at its noise level (module docs).
         // The level is never below the release level: a value held at the release level (the
-        // gate's "collision kept") carries nothing.
+        // gate's "collision kept") carries nothing. Formed only where it is read (an onset, a
+        // confirmed collision), over every joint without an early exit: for a fixed size the
+        // scan is straight-line code.
         let fraction = cfg.isolation_fraction;
-        let carrying = (0..n)
-            .rev()
-            .find(|&i| r[i].abs() > (fraction * threshold[i]).max(release[i]) + extra(i));
+        let carrying = || highest_carrying(n, r, threshold, release, fraction, &extra);
         // Evaluated only where a norm threshold is set (the square root is not free).
         let norm = || r.iter().map(|v| v * v).sum::<f64>().sqrt();
         if !self.active {
+            let any_above = (0..n).any(|i| r[i].abs() > threshold[i] + extra(i));
             let by_norm = cfg.norm_threshold.is_some_and(|(t, _)| norm() > t);
             if any_above || by_norm {
                 self.active = true;
@@ -394,7 +393,7 @@ impl CollisionDetector {
                 self.onset_step = Some(self.steps);
                 // With only the norm over its threshold and no joint above its noise level, the
                 // joint with the largest residual relative to its threshold.
-                self.link = carrying.or_else(|| {
+                self.link = carrying().or_else(|| {
                     (0..n).max_by(|&a, &b| {
                         let ra = r[a].abs() / threshold[a];
                         let rb = r[b].abs() / threshold[b];
@@ -414,9 +413,9 @@ impl CollisionDetector {
                 if since_onset >= self.confirm_updates {
                     self.confirmed_link = self.onset_link;
                 }
-            } else if carrying.is_some() {
+            } else if let Some(link) = carrying() {
                 // After the confirmation the link is re-evaluated every tick of the contact.
-                self.link = carrying;
+                self.link = Some(link);
             }
             let below = (0..n).all(|i| r[i].abs() < release[i] + extra(i))
                 && cfg.norm_threshold.is_none_or(|(_, rel)| norm() < rel);
@@ -435,4 +434,25 @@ impl CollisionDetector {
         self.steps += 1;
         self.active
     }
+}
+
+/// The highest joint `i < n` with `|r_i| > max(fraction · threshold_i, release_i) + extra(i)`,
+/// scanning every joint without an early exit (for a fixed `n`, straight-line code).
+#[inline(always)]
+fn highest_carrying(
+    n: usize,
+    r: &[f64],
+    threshold: &[f64],
+    release: &[f64],
+    fraction: f64,
+    extra: &impl Fn(usize) -> f64,
+) -> Option<usize> {
+    let (r, threshold, release) = (&r[..n], &threshold[..n], &release[..n]);
+    let mut highest = None;
+    for i in 0..n {
+        if r[i].abs() > (fraction * threshold[i]).max(release[i]) + extra(i) {
+            highest = Some(i);
+        }
+    }
+    highest
 }
