@@ -181,6 +181,9 @@ impl<D: Dim> DetectionGate<D> {
         qd: &[f64],
         engaged_solved: bool,
     ) -> Gate {
+        if self.smoothing.is_none() && !engaged_solved && !self.rearm_pending {
+            return self.update_plain(selected, qd);
+        }
         let n = self.dim.n();
         let was_active = self.detector.is_active();
         let selected = &selected[..n];
@@ -291,6 +294,40 @@ impl<D: Dim> DetectionGate<D> {
             // The filtered strategy has just released.
             self.smooth_rearm_pending = true;
         }
+        let onset = active && !was_active;
+        if onset {
+            self.release_armed = false;
+            self.smooth_rearm_pending = false;
+            self.below_since = None;
+        }
+        Gate { active, onset }
+    }
+
+    /// [`DetectionGate::update`] without a filtered strategy, outside the solved reaction's
+    /// engagement and re-arming: the detector sees the residual in use (nothing while a bias is
+    /// captured), as in the general update, without its other stages' bookkeeping.
+    #[inline(always)]
+    fn update_plain(&mut self, selected: &[f64], qd: &[f64]) -> Gate {
+        let n = self.dim.n();
+        let was_active = self.detector.is_active();
+        let selected = &selected[..n];
+        let capturing = self.bias.capturing();
+        if capturing {
+            self.bias.accumulate(selected);
+        }
+        let bias = &self.bias.bias.as_ref()[..n];
+        let residual = &mut self.residual.as_mut()[..n];
+        for i in 0..n {
+            residual[i] = selected[i] - bias[i];
+        }
+        let (seen, velocity): (&[f64], Option<&[f64]>) = if capturing {
+            let v = &mut self.v.as_mut()[..n];
+            v.fill(0.0);
+            (v, None)
+        } else {
+            (residual, Some(qd))
+        };
+        let active = self.detector.update_sized(self.dim, seen, velocity);
         let onset = active && !was_active;
         if onset {
             self.release_armed = false;
