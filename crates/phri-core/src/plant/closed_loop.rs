@@ -216,7 +216,11 @@ pub fn run_closed_loop_interruptible(
     let outcome = each_size_pair!(
         (&mut ctl.core, &mut plant.core),
         (SizedController, SizedPlant),
-        (c, p) => run_loop(c, p, steps, contact, record, &mut log, stop, share_kinematics),
+        (c, p) => if record {
+            run_loop::<_, true>(c, p, steps, contact, &mut log, stop, share_kinematics)
+        } else {
+            run_loop::<_, false>(c, p, steps, contact, &mut log, stop, share_kinematics)
+        },
         else size_mismatch("plant", n)
     );
     match outcome {
@@ -253,81 +257,103 @@ fn diverged(k: usize, contact: &ContactInput<'_>, force_on: bool, dt: f64) -> Er
     }
 }
 
-/// The loop itself, for one model: no allocation per tick (the log is sized up front).
-fn run_loop<M: Model>(
+/// The loop itself, for one model, recording every tick or none (`RECORD`, chosen once per
+/// call): no allocation per tick (the log is sized up front). `stop` is asked between runs of
+/// [`INTERRUPT_CHECK_TICKS`] ticks, which themselves test nothing but the plant's refusal.
+fn run_loop<M: Model, const RECORD: bool>(
     ctl: &mut ControllerCore<M>,
     plant: &mut PlantCore<M>,
     steps: usize,
     contact: ContactInput<'_>,
-    record: bool,
     log: &mut ClosedLoopLog,
     stop: &mut dyn FnMut() -> bool,
     share_kinematics: bool,
 ) -> Result<()> {
     let dt = plant.dt();
     let t0 = plant.time();
-    for k in 0..steps {
-        if k % INTERRUPT_CHECK_TICKS == 0 && k > 0 && stop() {
-            return Err(Error::Interrupted { completed: k });
+    let mut start = 0;
+    while start < steps {
+        if start > 0 && stop() {
+            return Err(Error::Interrupted { completed: start });
         }
-        // The tick's time, formed where it is read (a window, the log).
-        let t = || t0 + k as f64 * dt;
-        // The controller reads the plant's state in place; the plant then integrates the
-        // controller's torque (no copies between them).
-        ctl.step(plant.q(), plant.qd());
-        let force = match contact {
-            ContactInput::None => None,
-            ContactInput::Window { force, t_on, t_off } => {
-                let t = t();
-                (t >= t_on && t < t_off).then_some(force)
-            }
-            ContactInput::Table {
-                link,
-                distance,
-                forces,
-            } => Some(PointForce {
-                link,
-                distance,
-                force: [forces[2 * k], forces[2 * k + 1]],
-            }),
+        let end = steps.min(start + INTERRUPT_CHECK_TICKS);
+        for k in start..end {
+            tick::<M, RECORD>(ctl, plant, k, t0, dt, &contact, log, share_kinematics)?;
+        }
+        start = end;
+    }
+    Ok(())
+}
+
+/// Tick `k` of [`run_loop`].
+#[inline(always)]
+fn tick<M: Model, const RECORD: bool>(
+    ctl: &mut ControllerCore<M>,
+    plant: &mut PlantCore<M>,
+    k: usize,
+    t0: f64,
+    dt: f64,
+    contact: &ContactInput<'_>,
+    log: &mut ClosedLoopLog,
+    share_kinematics: bool,
+) -> Result<()> {
+    // The tick's time, formed where it is read (a window, the log).
+    let t = || t0 + k as f64 * dt;
+    // The controller reads the plant's state in place; the plant then integrates the
+    // controller's torque (no copies between them).
+    ctl.step(plant.q(), plant.qd());
+    let force = match *contact {
+        ContactInput::None => None,
+        ContactInput::Window { force, t_on, t_off } => {
+            let t = t();
+            (t >= t_on && t < t_off).then_some(force)
+        }
+        ContactInput::Table {
+            link,
+            distance,
+            forces,
+        } => Some(PointForce {
+            link,
+            distance,
+            force: [forces[2 * k], forces[2 * k + 1]],
+        }),
+    };
+    if RECORD {
+        // The state the controller saw and what it did (the log of a run that fails below
+        // is dropped with the error).
+        log.time.push(t());
+        log.q.extend_from_slice(plant.q());
+        log.qd.extend_from_slice(plant.qd());
+        log.tau.extend_from_slice(ctl.torque());
+        log.r_momentum.extend_from_slice(ctl.momentum_residual());
+        log.r_error.extend_from_slice(ctl.error_residual());
+        log.q_ref.extend_from_slice(ctl.tracked());
+        let detector = &ctl.gate.detector;
+        log.active.push(detector.is_active());
+        log.contact.push(detector.is_contact());
+        let link = if detector.is_active() {
+            detector.link()
+        } else {
+            None
         };
-        if record {
-            // The state the controller saw and what it did (the log of a run that fails below
-            // is dropped with the error).
-            log.time.push(t());
-            log.q.extend_from_slice(plant.q());
-            log.qd.extend_from_slice(plant.qd());
-            log.tau.extend_from_slice(ctl.torque());
-            log.r_momentum.extend_from_slice(ctl.momentum_residual());
-            log.r_error.extend_from_slice(ctl.error_residual());
-            log.q_ref.extend_from_slice(ctl.tracked());
-            let detector = &ctl.gate.detector;
-            log.active.push(detector.is_active());
-            log.contact.push(detector.is_contact());
-            let link = if detector.is_active() {
-                detector.link()
-            } else {
-                None
-            };
-            log.link.push(link.map_or(-1, |l| l as i64));
-            log.push_estimate(ctl.estimate());
-            log.steps += 1;
-        }
-        // The plant's first stage is at the state the controller has just seen (its
-        // kinematics read in place when the two arms have the same links).
-        let (tau, kinematics) = ctl.torque_and_kinematics();
-        plant
-            .step_from(tau, force.as_ref(), share_kinematics.then_some(kinematics))
-            .map_err(|e| match e {
-                Error::Overflow {
-                    what: crate::plant::STEP_OVERFLOW,
-                    ..
-                } => diverged(k, &contact, force.is_some(), dt),
-                other => other,
-            })?;
-        if record {
-            log.tau_ext.extend_from_slice(plant.external_torque());
-        }
+        log.link.push(link.map_or(-1, |l| l as i64));
+        log.push_estimate(ctl.estimate());
+        log.steps += 1;
+    }
+    // The plant's first stage is at the state the controller has just seen (its
+    // kinematics read in place when the two arms have the same links).
+    let (tau, kinematics) = ctl.torque_and_kinematics();
+    plant
+        .step_from(tau, force.as_ref(), share_kinematics.then_some(kinematics))
+        .map_err(|e| match e {
+            Error::Overflow {
+                what: crate::plant::STEP_OVERFLOW,
+                ..
+            } => diverged(k, contact, force.is_some(), dt),
+            other => other,
+        })?;
+    if RECORD {
+        log.tau_ext.extend_from_slice(plant.external_torque());
     }
     Ok(())
 }
