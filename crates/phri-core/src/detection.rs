@@ -450,7 +450,15 @@ fn highest_carrying(
     let (r, threshold, release) = (&r[..n], &threshold[..n], &release[..n]);
     let mut highest = None;
     for i in 0..n {
-        if r[i].abs() > (fraction * threshold[i]).max(release[i]) + extra(i) {
+        // The larger of the two by a comparison: both are finite (validated), where `max`
+        // would also test for NaN.
+        let noise = fraction * threshold[i];
+        let noise = if noise > release[i] {
+            noise
+        } else {
+            release[i]
+        };
+        if r[i].abs() > noise + extra(i) {
             highest = Some(i);
         }
     }
