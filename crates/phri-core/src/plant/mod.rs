@@ -170,7 +170,7 @@ impl<M: Model> PlantCore<M> {
     /// where they are, as the first stage's and the base the later RK4 stages rotate, instead
     /// of evaluating or copying them. The products use `start`'s scratch; its kinematics are
     /// left as they were.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn step_from(
         &mut self,
         tau: &[f64],
@@ -191,14 +191,15 @@ impl<M: Model> PlantCore<M> {
                 |q_next, qd_next| {
                     let (q, qd) = (&mut q.as_mut()[..n], &mut qd.as_mut()[..n]);
                     let (q_next, qd_next) = (&mut q_next[..n], &mut qd_next[..n]);
-                    let mut ok = true;
+                    let mut probe = 0.0;
                     for i in 0..n {
                         let v = qd[i] + h * kv0[i];
                         let x = q[i] + h * v;
-                        ok &= v.is_finite() & x.is_finite();
+                        probe += not_finite_probe(v) + not_finite_probe(x);
                         qd_next[i] = v;
                         q_next[i] = x;
                     }
+                    let ok = probe == 0.0;
                     if ok {
                         q.copy_from_slice(q_next);
                         qd.copy_from_slice(qd_next);
@@ -259,15 +260,16 @@ impl<M: Model> PlantCore<M> {
             |q_next, qd_next| {
                 let (q, qd) = (&mut q.as_mut()[..n], &mut qd.as_mut()[..n]);
                 let (q_next, qd_next) = (&mut q_next[..n], &mut qd_next[..n]);
-                let mut ok = true;
+                let mut probe = 0.0;
                 for i in 0..n {
                     let dq = kq0[i] + 2.0 * kq1[i] + 2.0 * kq2[i] + kq3[i];
                     let dv = kv0[i] + 2.0 * kv1[i] + 2.0 * kv2[i] + kv3[i];
                     let (qn, vn) = (q[i] + h_sixth * dq, qd[i] + h_sixth * dv);
-                    ok &= qn.is_finite() & vn.is_finite();
+                    probe += not_finite_probe(qn) + not_finite_probe(vn);
                     q_next[i] = qn;
                     qd_next[i] = vn;
                 }
+                let ok = probe == 0.0;
                 if ok {
                     q.copy_from_slice(q_next);
                     qd.copy_from_slice(qd_next);
@@ -561,6 +563,14 @@ impl Plant {
         }
         Ok((q_log, qd_log))
     }
+}
+
+/// `x − x`: 0 for a finite `x`, NaN for an infinite or NaN one. Summed over the next state,
+/// 0 exactly when all of it is finite (a NaN stays NaN through the sum): one comparison for
+/// the state instead of a test per value.
+#[inline(always)]
+fn not_finite_probe(x: f64) -> f64 {
+    x - x
 }
 
 /// A step whose state became non-finite: an overflow blamed on the larger of the torque and
