@@ -39,11 +39,15 @@ impl<D: Dim> Saturation<D> {
         if let Some(limit) = &self.limit {
             let n = self.dim.n();
             let (tau, limit) = (&mut tau[..n], &limit.as_ref()[..n]);
-            // `max`/`min`, not `clamp`: `clamp` checks its bounds with a branch to a panic, which
+            // Comparisons, not `clamp`: `clamp` checks its bounds with a branch to a panic, which
             // keeps the loop scalar, and the plant then reads the torque back as a vector that
-            // has to wait for the separate scalar stores (measured: ~5 % of a closed-loop tick).
+            // has to wait for the separate scalar stores (measured: ~5 % of a closed-loop tick);
+            // nor `max`/`min`, which also test for NaN: the torque is finite here (a step
+            // tests it before), the limits are positive.
             for i in 0..n {
-                tau[i] = tau[i].max(-limit[i]).min(limit[i]);
+                let (lo, hi) = (-limit[i], limit[i]);
+                let t = if tau[i] < lo { lo } else { tau[i] };
+                tau[i] = if t > hi { hi } else { t };
             }
         }
     }
