@@ -85,3 +85,17 @@ def test_cli_completes_and_writes_json(tmp_path, monkeypatch, capsys):
     assert set(data) >= {"machine", "cycle", "scaling", "world", "command"}
     assert data["scaling"]["sizes"] == list(TINY.sizes)
     assert dataclasses.asdict(TINY)["sizes"] == (2, 3, 7)
+
+
+def test_pair_times_the_batch_loops_side_by_side(capsys):
+    from benches.compare import pair
+
+    ns = pair.run(repeats=1, steps=200)
+    simulate = "phri batch: simulate(record=False)"
+    assert {simulate, f"{simulate}, Euler plant"} <= set(ns)
+    assert all(np.isfinite(t) and t > 0 for t in ns.values())
+    assert pair.main(["--repeats", "1", "--steps", "200"]) == 0
+    out = capsys.readouterr().out
+    assert all(name in out for name in ns)
+    assert "simulate RK4 / numba closed loop RK4" in out
+    assert "simulate Euler / C closed loop Euler" in out
