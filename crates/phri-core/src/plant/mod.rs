@@ -569,6 +569,7 @@ impl Plant {
 /// 0 exactly when all of it is finite (a NaN stays NaN through the sum): one comparison for
 /// the state instead of a test per value.
 #[inline(always)]
+#[allow(clippy::eq_op)] // `x − x` is the point: it is not 0 for an infinite or NaN `x`
 fn not_finite_probe(x: f64) -> f64 {
     x - x
 }
