@@ -216,10 +216,11 @@ pub fn run_closed_loop_interruptible(
     let outcome = each_size_pair!(
         (&mut ctl.core, &mut plant.core),
         (SizedController, SizedPlant),
-        (c, p) => if record {
-            run_loop::<_, true>(c, p, steps, contact, &mut log, stop, share_kinematics)
-        } else {
-            run_loop::<_, false>(c, p, steps, contact, &mut log, stop, share_kinematics)
+        (c, p) => match (record, p.is_euler()) {
+            (true, true) => run_loop::<_, true, true>(c, p, steps, contact, &mut log, stop, share_kinematics),
+            (true, false) => run_loop::<_, true, false>(c, p, steps, contact, &mut log, stop, share_kinematics),
+            (false, true) => run_loop::<_, false, true>(c, p, steps, contact, &mut log, stop, share_kinematics),
+            (false, false) => run_loop::<_, false, false>(c, p, steps, contact, &mut log, stop, share_kinematics),
         },
         else size_mismatch("plant", n)
     );
@@ -257,10 +258,11 @@ fn diverged(k: usize, contact: &ContactInput<'_>, force_on: bool, dt: f64) -> Er
     }
 }
 
-/// The loop itself, for one model, recording every tick or none (`RECORD`, chosen once per
-/// call): no allocation per tick (the log is sized up front). `stop` is asked between runs of
-/// [`INTERRUPT_CHECK_TICKS`] ticks, which themselves test nothing but the plant's refusal.
-fn run_loop<M: Model, const RECORD: bool>(
+/// The loop itself, for one model, recording every tick or none (`RECORD`) and for the plant's
+/// integrator (`EULER`), both chosen once per call: no allocation per tick (the log is sized up
+/// front). `stop` is asked between runs of [`INTERRUPT_CHECK_TICKS`] ticks, which themselves
+/// test nothing but the plant's refusal.
+fn run_loop<M: Model, const RECORD: bool, const EULER: bool>(
     ctl: &mut ControllerCore<M>,
     plant: &mut PlantCore<M>,
     steps: usize,
@@ -278,7 +280,7 @@ fn run_loop<M: Model, const RECORD: bool>(
         }
         let end = steps.min(start + INTERRUPT_CHECK_TICKS);
         for k in start..end {
-            tick::<M, RECORD>(ctl, plant, k, t0, dt, &contact, log, share_kinematics)?;
+            tick::<M, RECORD, EULER>(ctl, plant, k, t0, dt, &contact, log, share_kinematics)?;
         }
         start = end;
     }
@@ -287,7 +289,7 @@ fn run_loop<M: Model, const RECORD: bool>(
 
 /// Tick `k` of [`run_loop`].
 #[inline(always)]
-fn tick<M: Model, const RECORD: bool>(
+fn tick<M: Model, const RECORD: bool, const EULER: bool>(
     ctl: &mut ControllerCore<M>,
     plant: &mut PlantCore<M>,
     k: usize,
@@ -344,7 +346,7 @@ fn tick<M: Model, const RECORD: bool>(
     // kinematics read in place when the two arms have the same links).
     let (tau, kinematics) = ctl.torque_and_kinematics();
     plant
-        .step_from(tau, force.as_ref(), share_kinematics.then_some(kinematics))
+        .step_with::<EULER>(tau, force.as_ref(), share_kinematics.then_some(kinematics))
         .map_err(|e| match e {
             Error::Overflow {
                 what: crate::plant::STEP_OVERFLOW,

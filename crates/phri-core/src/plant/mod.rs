@@ -170,16 +170,40 @@ impl<M: Model> PlantCore<M> {
     /// where they are, as the first stage's and the base the later RK4 stages rotate, instead
     /// of evaluating or copying them. The products use `start`'s scratch; its kinematics are
     /// left as they were.
-    #[inline(always)]
+    #[inline]
     pub(crate) fn step_from(
+        &mut self,
+        tau: &[f64],
+        force: Option<&PointForce>,
+        start: Option<&mut M::Workspace>,
+    ) -> Result<()> {
+        if self.is_euler() {
+            self.step_with::<true>(tau, force, start)
+        } else {
+            self.step_with::<false>(tau, force, start)
+        }
+    }
+
+    /// Whether the plant steps by semi-implicit Euler (else RK4).
+    #[inline(always)]
+    pub(crate) fn is_euler(&self) -> bool {
+        self.integrator == Integrator::SemiImplicitEuler
+    }
+
+    /// [`PlantCore::step_from`] compiled for one integrator (`EULER`: semi-implicit Euler, else
+    /// RK4; it must be the plant's), for a caller that chooses it once for many steps (the
+    /// closed loop): its loop then holds one integrator's code.
+    #[inline(always)]
+    pub(crate) fn step_with<const EULER: bool>(
         &mut self,
         tau: &[f64],
         force: Option<&PointForce>,
         mut start: Option<&mut M::Workspace>,
     ) -> Result<()> {
+        debug_assert_eq!(EULER, self.is_euler());
         let n = self.model.dim().n();
         let h = self.dt;
-        if self.integrator == Integrator::SemiImplicitEuler {
+        if EULER {
             self.derivative_body(tau, force, 0, start, true)?;
             let kv0 = &self.kv[0].as_ref()[..n];
             let (q, qd) = (&mut self.q, &mut self.qd);
