@@ -175,11 +175,35 @@ impl<M: Model> PlantCore<M> {
         &mut self,
         tau: &[f64],
         force: Option<&PointForce>,
+        start: Option<&mut M::Workspace>,
+    ) -> Result<()> {
+        if self.is_euler() {
+            self.step_with::<true>(tau, force, start)
+        } else {
+            self.step_with::<false>(tau, force, start)
+        }
+    }
+
+    /// Whether the plant steps by semi-implicit Euler (else RK4).
+    #[inline(always)]
+    pub(crate) fn is_euler(&self) -> bool {
+        self.integrator == Integrator::SemiImplicitEuler
+    }
+
+    /// [`PlantCore::step_from`] compiled for one integrator (`EULER`: semi-implicit Euler, else
+    /// RK4; it must be the plant's), for a caller that chooses it once for many steps (the
+    /// closed loop): its loop then holds one integrator's code.
+    #[inline(always)]
+    pub(crate) fn step_with<const EULER: bool>(
+        &mut self,
+        tau: &[f64],
+        force: Option<&PointForce>,
         mut start: Option<&mut M::Workspace>,
     ) -> Result<()> {
+        debug_assert_eq!(EULER, self.is_euler());
         let n = self.model.dim().n();
         let h = self.dt;
-        if self.integrator == Integrator::SemiImplicitEuler {
+        if EULER {
             self.derivative_body(tau, force, 0, start, true)?;
             let kv0 = &self.kv[0].as_ref()[..n];
             let (q, qd) = (&mut self.q, &mut self.qd);
@@ -191,14 +215,15 @@ impl<M: Model> PlantCore<M> {
                 |q_next, qd_next| {
                     let (q, qd) = (&mut q.as_mut()[..n], &mut qd.as_mut()[..n]);
                     let (q_next, qd_next) = (&mut q_next[..n], &mut qd_next[..n]);
-                    let mut ok = true;
+                    let mut probe = 0.0;
                     for i in 0..n {
                         let v = qd[i] + h * kv0[i];
                         let x = q[i] + h * v;
-                        ok &= v.is_finite() & x.is_finite();
+                        probe += not_finite_probe(v) + not_finite_probe(x);
                         qd_next[i] = v;
                         q_next[i] = x;
                     }
+                    let ok = probe == 0.0;
                     if ok {
                         q.copy_from_slice(q_next);
                         qd.copy_from_slice(qd_next);
@@ -259,15 +284,16 @@ impl<M: Model> PlantCore<M> {
             |q_next, qd_next| {
                 let (q, qd) = (&mut q.as_mut()[..n], &mut qd.as_mut()[..n]);
                 let (q_next, qd_next) = (&mut q_next[..n], &mut qd_next[..n]);
-                let mut ok = true;
+                let mut probe = 0.0;
                 for i in 0..n {
                     let dq = kq0[i] + 2.0 * kq1[i] + 2.0 * kq2[i] + kq3[i];
                     let dv = kv0[i] + 2.0 * kv1[i] + 2.0 * kv2[i] + kv3[i];
                     let (qn, vn) = (q[i] + h_sixth * dq, qd[i] + h_sixth * dv);
-                    ok &= qn.is_finite() & vn.is_finite();
+                    probe += not_finite_probe(qn) + not_finite_probe(vn);
                     q_next[i] = qn;
                     qd_next[i] = vn;
                 }
+                let ok = probe == 0.0;
                 if ok {
                     q.copy_from_slice(q_next);
                     qd.copy_from_slice(qd_next);
@@ -561,6 +587,15 @@ impl Plant {
         }
         Ok((q_log, qd_log))
     }
+}
+
+/// `x − x`: 0 for a finite `x`, NaN for an infinite or NaN one. Summed over the next state,
+/// 0 exactly when all of it is finite (a NaN stays NaN through the sum): one comparison for
+/// the state instead of a test per value.
+#[inline(always)]
+#[allow(clippy::eq_op)] // `x − x` is the point: it is not 0 for an infinite or NaN `x`
+fn not_finite_probe(x: f64) -> f64 {
+    x - x
 }
 
 /// A step whose state became non-finite: an overflow blamed on the larger of the torque and
