@@ -82,9 +82,9 @@ pub use plant::closed_loop::{
 };
 pub use plant::{Integrator, Plant, PointForce};
 pub use residuals::{
-    ContactReplay, DOB_DAMPING, GeneratorSpec, MomentumObserver, ObserverCore, ObserverOptions,
-    Sampling, SuperTwistingGains, check_observer_gain, error_residual, error_residual_into,
-    error_residual_with, replay_contact, replay_generator, replay_observer, replay_observer_with,
-    solve_reaction_estimate,
+    ContactReplay, DOB_DAMPING, EstimateReplay, GeneratorSpec, MomentumObserver, ObserverCore,
+    ObserverOptions, Sampling, SuperTwistingGains, check_observer_gain, error_residual,
+    error_residual_into, error_residual_with, replay_contact, replay_estimate, replay_generator,
+    replay_observer, replay_observer_with, solve_reaction_estimate,
 };
 pub use stability::{ContactSpring, LoopStability, MARGIN_SEARCH_LIMIT, reaction_stability};

@@ -25,8 +25,8 @@ pub(crate) use momentum::{Momentum, check_friction};
 pub use momentum::{ObserverOptions, check_observer_gain};
 pub use observer::{MomentumObserver, ObserverCore};
 pub use replay::{
-    ContactReplay, GeneratorSpec, Sampling, replay_contact, replay_generator, replay_observer,
-    replay_observer_with,
+    ContactReplay, EstimateReplay, GeneratorSpec, Sampling, replay_contact, replay_estimate,
+    replay_generator, replay_observer, replay_observer_with,
 };
 pub(crate) use super_twisting::SuperTwisting;
 pub use super_twisting::SuperTwistingGains;

@@ -318,6 +318,98 @@ pub fn replay_contact(
     Ok(out)
 }
 
+/// The contact estimate of every tick of a log, from [`replay_estimate`]: force and point T×2
+/// row-major, the rest one value per tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EstimateReplay {
+    /// Number of ticks T.
+    pub steps: usize,
+    /// Force (N, base frame); zero on ticks without a link.
+    pub force: Vec<f64>,
+    /// Force along the link normal (N); zero on ticks without a link.
+    pub normal_force: Vec<f64>,
+    /// Contact point distance along the link (m); NaN on ticks without a link.
+    pub distance: Vec<f64>,
+    /// The contact point in the base frame (m); NaN on ticks without a link.
+    pub point: Vec<f64>,
+    /// Moment about the point the estimate is computed at (N·m); zero on ticks without a link.
+    pub moment: Vec<f64>,
+    /// Whether force and point are usable; false on ticks without a link.
+    pub valid: Vec<bool>,
+}
+
+/// Runs `estimator` (from its current state, left in its final one) over a log: `q` (rad) and
+/// `r` (N·m) T×n row-major and the colliding `link` of every tick (−1: none). Each tick is one
+/// [`ContactEstimator::update`] with that link (`None` for −1, which forgets the contact so the
+/// adaptive point restarts at the next one). On ticks without a link the outputs hold force,
+/// normal force and moment 0, distance and point NaN, valid false. Every input is checked
+/// before the first update, so an error leaves the estimator as it was.
+pub fn replay_estimate(
+    estimator: &mut ContactEstimator,
+    q: &[f64],
+    r: &[f64],
+    link: &[i64],
+) -> Result<EstimateReplay> {
+    let n = estimator.arm().n();
+    if q.len() % n != 0 {
+        return Err(Error::Invalid {
+            arg: "q",
+            reason: format!("expected a T×{n} array, got {} values", q.len()),
+        });
+    }
+    let steps = q.len() / n;
+    if r.len() != q.len() {
+        return Err(Error::Length {
+            arg: "r",
+            expected: q.len(),
+            got: r.len(),
+        });
+    }
+    if link.len() != steps {
+        return Err(Error::Length {
+            arg: "link",
+            expected: steps,
+            got: link.len(),
+        });
+    }
+    crate::error::check_finite_rows("q", q, n)?;
+    crate::error::check_finite_rows("r", r, n)?;
+    if let Some(k) = link.iter().position(|&l| l < -1 || l >= n as i64) {
+        return Err(Error::Row {
+            arg: "link",
+            row: k,
+            reason: format!(
+                "expected -1 (no contact) or a link in 0..={}, got {}",
+                n - 1,
+                link[k]
+            ),
+        });
+    }
+    let mut out = EstimateReplay {
+        steps,
+        force: vec![0.0; 2 * steps],
+        normal_force: vec![0.0; steps],
+        distance: vec![f64::NAN; steps],
+        point: vec![f64::NAN; 2 * steps],
+        moment: vec![0.0; steps],
+        valid: vec![false; steps],
+    };
+    for (k, &l) in link.iter().enumerate() {
+        let row = k * n..(k + 1) * n;
+        let e = estimator.update(&q[row.clone()], &r[row], (l >= 0).then_some(l))?;
+        if l < 0 {
+            continue;
+        }
+        out.force[2 * k..2 * k + 2].copy_from_slice(&e.force);
+        out.normal_force[k] = e.normal_force;
+        out.distance[k] = e.distance;
+        out.point[2 * k..2 * k + 2].copy_from_slice(&e.point);
+        out.moment[k] = e.moment;
+        out.valid[k] = e.is_valid();
+    }
+    Ok(out)
+}
+
 /// A residual generator other than the momentum observer, for [`replay_generator`].
 #[derive(Debug, Clone, PartialEq)]
 pub enum GeneratorSpec {
@@ -472,4 +564,105 @@ fn check_log_rows(n: usize, q: &[f64], qd: &[f64], tau: &[f64]) -> Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimation::{EstimatorConfig, EstimatorMethod};
+
+    fn estimator(arm: &PlanarArm) -> ContactEstimator {
+        let cfg = EstimatorConfig::try_new(EstimatorMethod::Adaptive, 10.0, 1e-3, 0.5, None);
+        ContactEstimator::try_new(arm, cfg.unwrap()).unwrap()
+    }
+
+    /// A 2-link log whose residual is a contact torque on varying links, with gaps.
+    fn log(steps: usize) -> (Vec<f64>, Vec<f64>, Vec<i64>) {
+        let mut q = Vec::new();
+        let mut r = Vec::new();
+        let mut link = Vec::new();
+        for k in 0..steps {
+            let s = k as f64 * 1e-2;
+            q.extend_from_slice(&[0.3 + s, -0.5 + 0.5 * s]);
+            r.extend_from_slice(&[2.0 + s.sin(), 1.0 + 0.3 * s.cos()]);
+            link.push(match (k / 7) % 4 {
+                0 | 2 => -1,
+                1 => 1,
+                _ => (k % 2) as i64,
+            });
+        }
+        (q, r, link)
+    }
+
+    #[test]
+    fn replay_estimate_equals_one_update_per_tick() {
+        let arm = PlanarArm::default_robot();
+        let (q, r, link) = log(60);
+        let mut batch = estimator(&arm);
+        let out = replay_estimate(&mut batch, &q, &r, &link).unwrap();
+        let mut single = estimator(&arm);
+        for (k, &l) in link.iter().enumerate() {
+            let e = single
+                .update(
+                    &q[2 * k..2 * k + 2],
+                    &r[2 * k..2 * k + 2],
+                    (l >= 0).then_some(l),
+                )
+                .unwrap();
+            if l < 0 {
+                assert_eq!(out.force[2 * k..2 * k + 2], [0.0, 0.0]);
+                assert!(out.distance[k].is_nan() && out.point[2 * k].is_nan());
+                assert!(!out.valid[k] && out.moment[k] == 0.0 && out.normal_force[k] == 0.0);
+            } else {
+                assert_eq!(out.force[2 * k..2 * k + 2], e.force);
+                assert_eq!(out.point[2 * k..2 * k + 2], e.point);
+                assert_eq!(out.distance[k].to_bits(), e.distance.to_bits());
+                assert_eq!(out.moment[k].to_bits(), e.moment.to_bits());
+                assert_eq!(out.valid[k], e.is_valid());
+            }
+        }
+        assert_eq!(batch.estimate(), single.estimate());
+        assert!(out.valid.iter().any(|&v| v));
+    }
+
+    #[test]
+    fn replay_estimate_refuses_bad_links_and_lengths_before_updating() {
+        let arm = PlanarArm::default_robot();
+        let (q, r, mut link) = log(10);
+        let mut est = estimator(&arm);
+        let before = *est.estimate();
+        for bad in [2, -2, i64::MAX, i64::MIN] {
+            link[4] = bad;
+            let e = replay_estimate(&mut est, &q, &r, &link).unwrap_err();
+            assert_eq!(e.arg(), Some("link"), "{bad}");
+        }
+        assert_eq!(
+            replay_estimate(&mut est, &q, &r, &link[..9])
+                .unwrap_err()
+                .arg(),
+            Some("link")
+        );
+        assert_eq!(
+            replay_estimate(&mut est, &q, &r[..18], &link)
+                .unwrap_err()
+                .arg(),
+            Some("r")
+        );
+        assert_eq!(
+            replay_estimate(&mut est, &q[..19], &r, &link)
+                .unwrap_err()
+                .arg(),
+            Some("q")
+        );
+        let mut nan = r.clone();
+        nan[7] = f64::NAN;
+        link[4] = 0;
+        assert_eq!(
+            replay_estimate(&mut est, &q, &nan, &link)
+                .unwrap_err()
+                .arg(),
+            Some("r")
+        );
+        assert_eq!(*est.estimate(), before);
+    }
 }
