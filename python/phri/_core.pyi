@@ -736,6 +736,17 @@ class ContactEstimator:
         """One update from the state q (rad), a residual r (N·m) and the colliding link (None:
         no contact, which also restarts the adaptive point)."""
 
+    def run(self, q: _Log, r: _Log, link: ArrayLike) -> dict[str, _FloatArray]:
+        """`update` on every tick of a log in one call, from the current state (left in the
+        final one): ``q`` (rad) and ``r`` (N·m) of shape (T, n), ``link`` (T,) integers, −1 on
+        a tick without contact (an update with None). Every input is checked before the first
+        update: a link below −1 or ≥ n raises `PhriError` naming ``link``.
+
+        Returns arrays: force (T, 2) (N, base frame), normal_force (T,) (N), distance (T,)
+        (m), point (T, 2) (m, base frame), moment (T,) (N·m), valid (T,) bool. On ticks
+        without contact force, normal_force and moment are 0, distance and point NaN, valid
+        False."""
+
     def reset(self) -> None:
         """Forgets the contact."""
 

@@ -1,12 +1,12 @@
 //! `phri.ContactEstimator` and `phri.ContactEstimate`.
 
-use numpy::PyArray1;
+use numpy::{PyArray1, PyArrayMethods};
 use phri_core::{AdaptiveLaw, ContactEstimate, ContactEstimator, EstimatorConfig, EstimatorMethod};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arm::PyPlanarArm;
-use crate::conv::{read_link, read_vec_into, vec_out};
+use crate::conv::{mat_out, read_link, read_rows, read_vec_into, vec_out};
 use crate::errors::IntoPyResult;
 
 #[doc = doc!(ContactEstimate)]
@@ -152,6 +152,37 @@ impl PyContactEstimator {
         })
     }
 
+    #[doc = doc!(ContactEstimator.run)]
+    #[pyo3(signature = (q, r, link, **kwargs))]
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        r: &Bound<'py, PyAny>,
+        link: &Bound<'py, PyAny>,
+        kwargs: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        crate::entry::guard("ContactEstimator.run", || {
+            crate::entry::reject_unknown(kwargs, "ContactEstimator", Some("run"))?;
+            let n = self.inner.arm().n();
+            let (q, steps) = read_rows(q, "q", n)?;
+            let (r, _) = read_rows(r, "r", n)?;
+            let link = read_link_log(link, "link")?;
+            let inner = &mut self.inner;
+            let rep = py
+                .detach(|| phri_core::replay_estimate(inner, &q, &r, &link))
+                .py()?;
+            let d = PyDict::new(py);
+            d.set_item("force", mat_out(py, rep.force, steps, 2)?)?;
+            d.set_item("normal_force", PyArray1::from_vec(py, rep.normal_force))?;
+            d.set_item("distance", PyArray1::from_vec(py, rep.distance))?;
+            d.set_item("point", mat_out(py, rep.point, steps, 2)?)?;
+            d.set_item("moment", PyArray1::from_vec(py, rep.moment))?;
+            d.set_item("valid", PyArray1::from_vec(py, rep.valid))?;
+            Ok(d)
+        })
+    }
+
     #[doc = doc!(ContactEstimator.reset)]
     #[pyo3(signature = (**kwargs))]
     fn reset(&mut self, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
@@ -177,4 +208,46 @@ impl PyContactEstimator {
             EstimatorMethod::Direct => "direct",
         }
     }
+}
+
+/// Reads a (T,) log of link indices (−1: none): an integer array of any integer dtype or a
+/// list of ints (an empty one too). Floats and bools are refused: a link is an index.
+fn read_link_log(obj: &Bound<'_, PyAny>, name: &'static str) -> PyResult<Vec<i64>> {
+    let np = PyModule::import(obj.py(), "numpy")?;
+    let arr = np.getattr("asarray")?.call1((obj,)).map_err(|_| {
+        crate::errors::type_error(
+            name,
+            format!("{name}: expected a (T,) array of link indices"),
+        )
+    })?;
+    let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
+    let size: usize = arr.getattr("size")?.extract()?;
+    if !(kind == "i" || kind == "u" || size == 0) {
+        return Err(crate::errors::type_error(
+            name,
+            format!("{name}: expected integer link indices, got dtype kind {kind:?}"),
+        ));
+    }
+    let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
+    if shape.len() != 1 {
+        return Err(crate::errors::shape_error(
+            name,
+            format!("{name}: expected an array of shape (T,), got shape {shape:?}"),
+        ));
+    }
+    // uint64 values beyond i64 would wrap in the cast: they are no link of any arm.
+    if kind == "u" && size > 0 {
+        let top: u64 = arr.call_method0("max")?.extract()?;
+        if top > i64::MAX as u64 {
+            return Err(crate::errors::domain_error(
+                name,
+                format!("{name}: expected -1 or a link index, got {top}"),
+            ));
+        }
+    }
+    let a = arr.call_method1("astype", (np.getattr("int64")?,))?;
+    let a = a
+        .cast::<PyArray1<i64>>()
+        .map_err(|_| crate::errors::type_error(name, format!("{name}: expected integers")))?;
+    Ok(a.readonly().as_array().iter().copied().collect())
 }
