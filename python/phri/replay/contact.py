@@ -1,5 +1,5 @@
-"""The contact estimate replayed over a log: `phri.ContactEstimator` run tick by tick on the
-measured q, a residual and the isolated link (`estimate_contact`)."""
+"""The contact estimate replayed over a log: `phri.ContactEstimator` run over every tick of
+the measured q, a residual and the isolated link in one call (`estimate_contact`)."""
 
 from __future__ import annotations
 
@@ -55,31 +55,20 @@ def estimate_contact(
     min_force: float = 0.5,
     law: str = "ratio",
 ) -> ContactTrack:
-    """Runs `phri.ContactEstimator` over a log: measured `q` (T, n) in rad, residual `r` (T, n)
-    in N·m, and the colliding `link` (T,) per tick (−1: no contact; the adaptive point restarts
-    at each new contact, as in the controller). `gain` k_a (1/s), `dt` (s), `min_force` (N);
-    `law` the adaptive point's update, "ratio" (the paper's eq. 23) or "normalised"
-    (docs/contact-estimation.md)."""
+    """Runs `phri.ContactEstimator` over a log in one call (`phri.ContactEstimator.run`):
+    measured `q` (T, n) in rad, residual `r` (T, n) in N·m, and the colliding `link` (T,)
+    integers per tick (−1: no contact; the adaptive point restarts at each new contact, as in
+    the controller; a link below −1 or ≥ n is refused). `gain` k_a (1/s), `dt` (s),
+    `min_force` (N); `law` the adaptive point's update, "ratio" (the paper's eq. 23) or
+    "normalised" (docs/contact-estimation.md)."""
     est = phri.ContactEstimator(arm, method=method, gain=gain, dt=dt, min_force=min_force, law=law)
-    t = q.shape[0]
-    force = np.zeros((t, 2))
-    normal = np.zeros(t)
-    dist = np.full(t, np.nan)
-    point = np.full((t, 2), np.nan)
-    moment = np.zeros(t)
-    valid = np.zeros(t, dtype=bool)
-    update = est.update
-    q = np.asarray(q, dtype=np.float64)
-    r = np.asarray(r, dtype=np.float64)
-    for k in range(t):
-        lk = int(link[k])
-        e = update(q[k], r[k], None if lk < 0 else lk)
-        if lk < 0:
-            continue
-        force[k] = e.force
-        normal[k] = e.normal_force
-        dist[k] = e.distance
-        point[k] = e.point
-        moment[k] = e.moment
-        valid[k] = e.valid
-    return ContactTrack(method, force, normal, dist, point, moment, valid)
+    out = est.run(q, r, link)
+    return ContactTrack(
+        method,
+        out["force"],
+        out["normal_force"],
+        out["distance"],
+        out["point"],
+        out["moment"],
+        out["valid"],
+    )
