@@ -726,6 +726,8 @@ def _sweep(args: argparse.Namespace) -> int:
         )
     else:
         given = {"n": args.n, "seed": args.seed, "residual": args.residual}
+        if args.residual is not None:  # the reactions that can act on it
+            given["reactions"] = sw.reactions_for(args.residual)
         spec = sw.SweepSpec(
             **{k: v for k, v in given.items() if v is not None},
             quick=args.quick,

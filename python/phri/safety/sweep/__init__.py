@@ -32,7 +32,7 @@ from .execution import SweepResult, check_controller, run_sweep
 from .flat import export
 from .runs import run_index
 from .sampling import sample
-from .spec import MAX_RUNS, SweepSpec
+from .spec import MAX_RUNS, SweepSpec, reactions_for
 from .store import (
     ROW_FIELDS,
     Store,
@@ -56,6 +56,7 @@ __all__ = [
     "export",
     "migrate",
     "poisson_upper_bound",
+    "reactions_for",
     "read_rows",
     "run_index",
     "run_sweep",

@@ -179,6 +179,20 @@ def _first_contact(log: Any) -> int:
     return int(np.argmax(c)) if c.any() else -1
 
 
+def _residual(log: Any, residual: str) -> np.ndarray:
+    """The run's residual in use, (T, n) N·m: the logged momentum or error residual, or, for a
+    generator the log does not record (the disturbance and super-twisting observers), its replay
+    over the run's signals at the default gains a scenario's controller runs, with the
+    controller's friction, as the sweep's calibration replays it."""
+    if residual in ("momentum", "error"):
+        return np.asarray(log.r_momentum if residual == "momentum" else log.r_error, dtype=float)
+    from phri.replay import ResidualSpec, replay_residuals
+    from phri.sim import Scenario
+
+    arm = Scenario.from_dict(log.meta["scenario"]).robot.build()
+    return replay_residuals(arm, log, (ResidualSpec(residual, residual),))[residual]
+
+
 def _ratios(
     log: Any, residual: str, thr: Sequence[float], k0: int, window_s: float = 0.05
 ) -> dict[str, float]:
@@ -187,7 +201,7 @@ def _ratios(
     with thresholds scaled by s alarms in the free part iff ratio_free > s and detects the
     contact within `window_s` iff ratio_contact > s (the reaction of the actual run may shape
     the residual after its own detection)."""
-    r = np.asarray(log.r_momentum if residual == "momentum" else log.r_error, dtype=np.float64)
+    r = _residual(log, residual)
     ratio = np.max(np.abs(r) / np.asarray(thr, dtype=np.float64)[None, :], axis=1)
     dt = float(log.meta["dt"])
     guard = round(0.005 / dt)

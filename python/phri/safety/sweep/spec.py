@@ -3,21 +3,41 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 from dataclasses import dataclass
 from typing import Any
 
-from phri import RESIDUALS, PhriError
+from phri import RESIDUALS, Controller, PhriError, PlanarArm
 from phri.safety.collisions import BODY_PARTS, REACTIONS
 
-__all__ = ["MAX_FREE_S", "MAX_RUNS", "SweepSpec"]
+__all__ = ["MAX_FREE_S", "MAX_RUNS", "SweepSpec", "reactions_for"]
 
 #: The most runs one sweep may have (docs/errors.md): 10 million rows are a few GB of results
 #: and, at the quick runs' ~5 runs/s per core, weeks of computing.
 MAX_RUNS = 10_000_000
 #: The longest free run (s): its log (~0.6 MB per simulated second) is held in memory.
 MAX_FREE_S = 600.0
+
+
+@functools.cache
+def reactions_for(residual: str) -> tuple[str, ...]:
+    """The reactions of `phri.safety.collisions.REACTIONS` a controller with `residual` takes
+    (the core decides: "strategy" acts only on the momentum or error residual), in their order;
+    every reaction for a residual the core does not know, which `SweepSpec.validate` refuses by
+    its own name."""
+    if residual not in RESIDUALS:
+        return REACTIONS
+    arm = PlanarArm.default()
+    taken = []
+    for r in REACTIONS:
+        try:
+            Controller(arm, residual=residual, reaction=r)
+        except PhriError:
+            continue
+        taken.append(r)
+    return tuple(taken)
 
 
 @dataclass(frozen=True)
@@ -101,6 +121,15 @@ class SweepSpec:
                     f"reactions: unknown reaction {r!r}; expected {list(REACTIONS)}",
                     arg="reactions",
                 )
+        refused = [r for r in self.reactions if r not in reactions_for(self.residual)]
+        if refused:
+            raise PhriError(
+                f"reactions: {refused} cannot act on the {self.residual!r} residual "
+                f"(`phri.Controller` refuses the pair); leave them out: "
+                f"reactions_for({self.residual!r}) = {list(reactions_for(self.residual))}",
+                arg="reactions",
+                value=refused,
+            )
         for p in self.parts:
             if p not in BODY_PARTS:
                 raise PhriError(
