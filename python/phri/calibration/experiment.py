@@ -27,6 +27,7 @@ __all__ = [
     "Calibration",
     "Validation",
     "calibrate",
+    "calibrate_on",
     "validate",
 ]
 
@@ -114,28 +115,14 @@ def calibrate(
         seed=seed + CALIBRATION_SEED_OFFSET,
         threshold=1e9,
     ).replace(name=f"calibration {setup.name}")
-    cal = calibrate_thresholds(
-        free,
-        factor=THRESHOLD_FACTOR,
-        residuals=residual_specs(tuple(observer_gains)),
-        hold_poses=[tuple(float(v) for v in p) for p in hold_poses],
-        hold_duration=hold_duration,
-        skip=STARTUP,
-        mismatch=(),
-    )
-    moving, *holds = cal.peaks
-    return Calibration(
+    return calibrate_on(
         setup,
-        float(duration),
-        tuple(float(g) for g in observer_gains),
-        cal.thresholds,
-        cal.log,
-        {k: np.max([h[k] for h in holds], axis=0) >= moving[k] for k in moving}
-        if holds
-        else {k: np.zeros_like(v, dtype=bool) for k, v in moving.items()},
-        seed + CALIBRATION_SEED_OFFSET,
-        tuple(tuple(float(v) for v in p) for p in hold_poses),
-        float(hold_duration),
+        free,
+        duration=duration,
+        hold_duration=hold_duration,
+        observer_gains=observer_gains,
+        seed=seed,
+        hold_poses=hold_poses,
     )
 
 
@@ -151,6 +138,47 @@ class Validation:
     peak_ratio: dict[str, np.ndarray]
     log: sim.Log
     residuals: dict[str, np.ndarray]
+
+
+def calibrate_on(
+    setup: Setup,
+    free: sim.Scenario,
+    *,
+    duration: float,
+    hold_duration: float,
+    observer_gains: Sequence[float],
+    seed: int,
+    hold_poses: Sequence[Sequence[float]],
+) -> Calibration:
+    """The `Calibration` of `setup` from its calibration run `free` (a contact-free scenario of
+    `duration` s, noise seed `seed + CALIBRATION_SEED_OFFSET`) and static holds of
+    `hold_duration` (s) at `hold_poses` (rad): `calibrate_thresholds` at `THRESHOLD_FACTOR`
+    with `STARTUP` left out, the momentum residuals at `observer_gains` replayed. `calibrate`
+    uses it for the default arm, the robustness cases for other arms."""
+    poses = tuple(tuple(float(v) for v in p) for p in hold_poses)
+    cal = calibrate_thresholds(
+        free,
+        factor=THRESHOLD_FACTOR,
+        residuals=residual_specs(tuple(observer_gains)),
+        hold_poses=list(poses),
+        hold_duration=hold_duration,
+        skip=STARTUP,
+        mismatch=(),
+    )
+    moving, *holds = cal.peaks
+    return Calibration(
+        setup,
+        float(duration),
+        tuple(float(g) for g in observer_gains),
+        cal.thresholds,
+        cal.log,
+        {k: np.max([h[k] for h in holds], axis=0) >= moving[k] for k in moving}
+        if holds
+        else {k: np.zeros_like(v, dtype=bool) for k, v in moving.items()},
+        seed + CALIBRATION_SEED_OFFSET,
+        poses,
+        float(hold_duration),
+    )
 
 
 def validate(calibration: Calibration, *, duration: float = 60.0, seed: int = 1) -> Validation:

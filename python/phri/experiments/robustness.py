@@ -38,6 +38,7 @@ from phri.calibration import (
     STARTUP,
     THRESHOLD_FACTOR,
     Calibration,
+    calibrate_on,
     calibrate_thresholds,
 )
 from phri.replay import detect, replay_residuals
@@ -435,26 +436,14 @@ def calibrate_three_links(
     free = _free_motion(
         st.sensors, st.friction, duration, "calibration", seed + CALIBRATION_SEED_OFFSET, 3
     ).replace(name=f"calibration 3 links {st.name}")
-    cal = calibrate_thresholds(
-        free,
-        factor=THRESHOLD_FACTOR,
-        residuals=residual_specs(calibration.observer_gains),
-        hold_poses=[list(p) for p in _THREE_LINK_HOLDS],
-        hold_duration=hold_duration,
-        skip=STARTUP,
-        mismatch=(),
-    )
-    moving, *holds = cal.peaks
-    return Calibration(
+    return calibrate_on(
         st,
-        float(duration),
-        calibration.observer_gains,
-        cal.thresholds,
-        cal.log,
-        {k: np.max([h[k] for h in holds], axis=0) >= moving[k] for k in moving},
-        seed + CALIBRATION_SEED_OFFSET,
-        _THREE_LINK_HOLDS,
-        float(hold_duration),
+        free,
+        duration=duration,
+        hold_duration=hold_duration,
+        observer_gains=calibration.observer_gains,
+        seed=seed,
+        hold_poses=_THREE_LINK_HOLDS,
     )
 
 
