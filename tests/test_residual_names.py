@@ -58,12 +58,15 @@ def test_the_sweep_judges_a_generator_on_its_own_residual() -> None:
     # is replayed (as the calibration replays it), not read from the error residual.
     from phri import sim
     from phri.replay import ResidualSpec, replay_residuals
-    from phri.safety.sweep.runs import _residual
+    from phri.safety.sweep.runs import _ratios
 
     sc = sim.free_motion(1.0, sensors="paper", friction="lugre", residual="dob", seed=3)
     log = sim.run(sc, progress=False)
-    r = _residual(log, "dob")
-    want = replay_residuals(sc.robot.build(), log, (ResidualSpec("dob", "dob"),))["dob"]
-    assert np.array_equal(r, want)
-    assert not np.allclose(r, log.r_error, atol=1e-6)
-    assert np.array_equal(_residual(log, "error"), log.r_error)
+    arm, thr = sc.robot.build(), np.array([0.7, 0.3])
+    want = replay_residuals(arm, log, (ResidualSpec("dob", "dob"),))["dob"]
+    peak = float(np.max(np.abs(want) / thr))
+    assert _ratios(log, arm, "dob", thr, -1)["peak_ratio_free"] == peak
+    assert not np.allclose(want, log.r_error, atol=1e-6)
+    assert _ratios(log, arm, "error", thr, -1)["peak_ratio_free"] == float(
+        np.max(np.abs(log.r_error) / thr)
+    )

@@ -120,7 +120,9 @@ def replay_residuals(
                 f"friction: expected 'controller', None or a JointFriction, got {friction!r}",
                 arg="friction",
             )
-        friction = controller_friction(log)
+        # Parsing the run's scenario is the costly part: only when a spec is replayed.
+        logged = all(s.kind == "error" or (s.kind == "momentum" and s.gain is None) for s in specs)
+        friction = None if logged else controller_friction(log)
     out: dict[str, np.ndarray] = {}
     for s in specs:
         if s.kind == "error":

@@ -106,7 +106,8 @@ def _simulate(spec: SweepSpec, s: dict[str, Any], thr: Sequence[float]) -> tuple
         log, metrics = res.log, dict(res.metrics)
         metrics["duration_s"] = res.built.scenario.duration
         k0 = _first_contact(log)
-        metrics.update(_ratios(log, spec.residual, thr_t, k0))
+        arm = res.built.scenario.robot.build()
+        metrics.update(_ratios(log, arm, spec.residual, thr_t, k0))
         return metrics, log
     world = {
         "mismatch_mass": _mismatch(s, "mass"),
@@ -164,7 +165,7 @@ def _simulate(spec: SweepSpec, s: dict[str, Any], thr: Sequence[float]) -> tuple
     metrics = col.collision_metrics(log, region="hand", clamped=False, limits=default_limits())
     metrics["duration_s"] = sc.duration
     k0 = _first_contact(log)
-    metrics.update(_ratios(log, spec.residual, thr_t, k0))
+    metrics.update(_ratios(log, sc.robot.build(), spec.residual, thr_t, k0))
     if s["kind"] == "press":
         metrics.update(_estimation_errors(log))
     return metrics, log
@@ -179,29 +180,25 @@ def _first_contact(log: Any) -> int:
     return int(np.argmax(c)) if c.any() else -1
 
 
-def _residual(log: Any, residual: str) -> np.ndarray:
-    """The run's residual in use, (T, n) N·m: the logged momentum or error residual, or, for a
-    generator the log does not record (the disturbance and super-twisting observers), its replay
-    over the run's signals at the default gains a scenario's controller runs, with the
-    controller's friction, as the sweep's calibration replays it."""
-    if residual in ("momentum", "error"):
-        return np.asarray(log.r_momentum if residual == "momentum" else log.r_error, dtype=float)
-    from phri.replay import ResidualSpec, replay_residuals
-    from phri.sim import Scenario
-
-    arm = Scenario.from_dict(log.meta["scenario"]).robot.build()
-    return replay_residuals(arm, log, (ResidualSpec(residual, residual),))[residual]
-
-
 def _ratios(
-    log: Any, residual: str, thr: Sequence[float], k0: int, window_s: float = 0.05
+    log: Any,
+    arm: Any,
+    residual: str,
+    thr: Sequence[float],
+    k0: int,
+    window_s: float = 0.05,
 ) -> dict[str, float]:
     """For the ROC: the largest max_i |r_i| / threshold_i in the free part of the run (before
     the first contact, less 5 ms) and in the first `window_s` (s) of the contact. A detector
     with thresholds scaled by s alarms in the free part iff ratio_free > s and detects the
     contact within `window_s` iff ratio_contact > s (the reaction of the actual run may shape
     the residual after its own detection)."""
-    r = _residual(log, residual)
+    # The residual in use: logged (momentum, error) or replayed over the run's signals with
+    # `arm`, the controller's model (the disturbance and super-twisting observers, at the
+    # default gains a scenario's controller runs), as the sweep's calibration reads it.
+    from phri.replay import ResidualSpec, replay_residuals
+
+    r = replay_residuals(arm, log, (ResidualSpec(residual, residual),))[residual]
     ratio = np.max(np.abs(r) / np.asarray(thr, dtype=np.float64)[None, :], axis=1)
     dt = float(log.meta["dt"])
     guard = round(0.005 / dt)
