@@ -196,6 +196,12 @@ class ControllerConfig:
     recommended reaction, docs/reaction.md). `friction` (a `ControllerFriction`, e.g. an
     identified one): the joint friction the controller's model knows.
 
+    The residual generators' gains, per joint (docs/residuals.md): `bandwidth` ω (s⁻¹, ω·dt ≤ 1)
+    of the disturbance observer (residual "dob"); `k1` K₁ (s⁻¹, K₁·dt < 2), `k2` K₂ (s⁻²), `t1`
+    T₁ (√(N·m/s)) and `t2` T₂ (N·m/s) of the super-twisting observer (residual
+    "super_twisting"). As in `phri.Controller`, each is checked whichever residual is in use and
+    read only by its own generator.
+
     Every field left at None takes `phri.Controller`'s own default (`Controller.settings` lists
     them; the core owns them). `kp`, `kd` and `torque_limit` are filled in by `Scenario` for its
     robot, so that a scenario reads as concrete gains: kp and kd as the controller resolves them
@@ -230,6 +236,11 @@ class ControllerConfig:
     release_delay: float | None = None
     estimator_law: str | None = None
     friction: ControllerFriction | None = None
+    bandwidth: ScalarOrVec | None = None
+    k1: ScalarOrVec | None = None
+    k2: ScalarOrVec | None = None
+    t1: ScalarOrVec | None = None
+    t2: ScalarOrVec | None = None
 
     def kwargs(self, n: int | None = None) -> dict[str, Any]:
         """Keyword arguments for `phri.Controller` (None entries left to its defaults) of an

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 from phri import PhriError
-from phri._core import MAX_LINKS, RESIDUALS
+from phri._core import MAX_LINKS, RESIDUALS, Controller
 
 if TYPE_CHECKING:  # pragma: no cover
     from .config import HandConfig, ObstacleConfig, ScalarOrVec, Scenario, Vec
@@ -23,6 +23,7 @@ __all__ = [
     "DT_RANGE",
     "ESTIMATORS",
     "FRICTION_MODELS",
+    "GENERATOR_GAINS",
     "MAX_ITERATIONS",
     "MAX_OBSTACLES",
     "MAX_SUBSTEPS",
@@ -58,6 +59,8 @@ REGIONS = (
 REACTIONS = ("none", "stop", "strategy", "impedance", "reflex", "brake")
 ESTIMATORS = ("adaptive", "direct")
 ESTIMATOR_LAWS = ("ratio", "normalised")
+#: The residual generators' gains of the controller (per joint; docs/residuals.md).
+GENERATOR_GAINS = ("bandwidth", "k1", "k2", "t1", "t2")
 #: The joint-friction models and the velocity estimators of the simulated world.
 FRICTION_MODELS = ("lugre", "viscous_coulomb", "none")
 VELOCITY_ESTIMATORS = ("tracking", "lowpass", "true")
@@ -304,6 +307,7 @@ def validate(s: Scenario) -> None:
     _optional(_positive, "controller.estimator_gain", c.estimator_gain)
     _optional(_nonneg, "controller.min_force", c.min_force)
     _optional(_nonneg, "controller.initial_distance", c.initial_distance)
+    _generator_gains(s, n)
 
     tr = s.trajectory
     _choice("trajectory.kind", tr.kind, ("hold", "sinusoid", "move"))
@@ -341,6 +345,33 @@ def validate(s: Scenario) -> None:
         raise PhriError(
             f"obstacles: every human part needs a unique name, got {names}", field="obstacles"
         )
+
+
+def _generator_gains(s: Scenario, n: int) -> None:
+    """The residual generators' gains the scenario gives: each entry finite and > 0 (`bandwidth`,
+    `k1`) or ≥ 0 (`k2`, `t1`, `t2`), then the discrete observers' stability bounds at the
+    scenario's dt (ω·dt ≤ 1, K₁·dt < 2), which the core states: a controller is built with those
+    gains and a gain it refuses is named as the field. Like the core, a gain is checked whether
+    or not the residual in use reads it."""
+    c = s.controller
+    _per_joint("controller.bandwidth", c.bandwidth, n, _positive)
+    _per_joint("controller.k1", c.k1, n, _positive)
+    for name in ("k2", "t1", "t2"):
+        _per_joint(f"controller.{name}", getattr(c, name), n, _nonneg)
+    given = {
+        name: list(v) if isinstance(v, tuple) else v
+        for name in GENERATOR_GAINS
+        if (v := getattr(c, name)) is not None
+    }
+    if not given:
+        return
+    try:
+        Controller(s.robot.build(), dt=s.dt, **given)
+    except PhriError as exc:
+        if exc.arg in given:
+            field = f"controller.{exc.arg}"
+            raise exc.restated(f"controller.{exc}", field=field, arg=None) from None
+        # Another setting at its default is refused at this dt: the run names it.
 
 
 def _validate_hand(h: HandConfig, lengths: Vec, link_width: float) -> None:
