@@ -66,7 +66,9 @@ def examples(tmp_path_factory):
 
 
 def _run_csv(exe):
-    out = subprocess.run([exe, "--csv"], check=True, capture_output=True, text=True).stdout
+    """The example's --csv output by column (`exe`: a path, or a command with its arguments)."""
+    cmd = list(exe) if isinstance(exe, list) else [exe, "--csv"]
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
     header, *rows = out.strip().splitlines()
     data = np.array([[float(x) for x in row.split(",")] for row in rows])
     return dict(zip(header.split(","), data.T, strict=True))
@@ -182,3 +184,48 @@ def test_examples_print_their_summary(examples):
     assert "detected at t = 0.501 s on link 1" in out
     out = subprocess.run([examples["cpp"]], check=True, capture_output=True, text=True).stdout
     assert "detected at t = 0.501 s" in out
+
+
+#: The generators' gains hold_push.c gives with --residual (its comment states them).
+HOLD_PUSH_GAINS = {"bandwidth": 300.0, "k1": 300.0, "k2": 22500.0, "t1": 3.0, "t2": 10.0}
+
+
+@pytest.mark.parametrize("residual", ["dob", "super_twisting"])
+def test_c_example_with_a_generator_is_the_python_controller_bit_for_bit(examples, residual):
+    """hold_push.c with `--residual dob|super_twisting` (gains through PhriGeneratorGains and
+    phri_controller_new_with_gains): every printed number equal to the Python controller's with
+    the same gains, stepped on the same exact plant (printed with 17 digits: exact)."""
+    c = _run_csv([examples["c"], "--csv", "--residual", residual])
+    arm = phri.PlanarArm.default()
+    ctl = phri.Controller(arm, dt=1e-3, residual=residual, threshold=0.2, **HOLD_PUSH_GAINS)
+    assert ctl.residual_kind == residual
+    q0 = [0.0, 0.6]
+    ctl.set_reference(q0)
+    plant = phri.Plant(arm, dt=1e-3, integrator="rk4")
+    plant.set_state(q0, [0.0, 0.0])
+    ctl.reset(q0, [0.0, 0.0])
+    push = np.array([10.0 * math.sin(0.6), -10.0 * math.cos(0.6)])
+    rows = {k: [] for k in ("tau0", "tau1", "r0", "r1", "active", "link", "fx", "fy")}
+    for k in range(2000):
+        tau = np.asarray(ctl.step(plant.q, plant.qd))
+        if k * 1e-3 >= 0.5:
+            plant.step(tau, push, 1, 0.3)
+        else:
+            plant.step(tau)
+        r, est = ctl.residual, ctl.estimate
+        for name, value in (
+            ("tau0", tau[0]),
+            ("tau1", tau[1]),
+            ("r0", r[0]),
+            ("r1", r[1]),
+            ("active", float(ctl.active)),
+            ("link", -1.0 if ctl.link is None else float(ctl.link)),
+            ("fx", est.force[0]),
+            ("fy", est.force[1]),
+        ):
+            rows[name].append(value)
+    for name, values in rows.items():
+        assert np.array_equal(c[name], np.asarray(values)), name
+    # The generator detects the push on link 1, a few ticks after it starts.
+    first = int(np.argmax(c["active"] > 0))
+    assert 0.5 < c["t"][first] < 0.52 and c["link"][-1] == 1.0

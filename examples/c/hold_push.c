@@ -6,13 +6,17 @@
  * link 1 at that pose, acts 0.3 m along the link. The momentum observer (K_I = 200 1/s) sees
  * it, the detector flags it on link 1, and the adaptive estimator converges on the force and
  * the point. The controller does not react: it keeps holding the pose, which the push
- * deflects.
+ * deflects. With `--residual dob` or `--residual super_twisting` the disturbance observer
+ * (bandwidth 300 1/s) or the super-twisting observer (K1 = 300 1/s, K2 = 22,500 1/s^2,
+ * T1 = 3, T2 = 10 N·m/s) is the residual instead, its gains given in a PhriGeneratorGains.
  *
  * Build (from the repository root, after `cargo build --release -p phri-c`):
  *   cc -O2 -Icrates/phri-c/include examples/c/hold_push.c \
  *      target/release/libphri_c.a -lm -lpthread -ldl -o hold_push
  * Run: ./hold_push          prints a summary
  *      ./hold_push --csv    prints every tick as CSV (what the test compares with Python)
+ *      ./hold_push --csv --residual dob    the same with the disturbance observer
+ * The CSV's r0, r1 are the residual in use (bias removed; no bias is captured here).
  */
 #include <math.h>
 #include <stdio.h>
@@ -37,7 +41,26 @@ static void check(PhriStatus status, const char *what) {
 }
 
 int main(int argc, char **argv) {
-  const int csv = argc > 1 && strcmp(argv[1], "--csv") == 0;
+  int csv = 0;
+  int32_t residual = PHRI_RESIDUAL_MOMENTUM;
+  for (int i = 1; i < argc; ++i) {
+    if (strcmp(argv[i], "--csv") == 0) {
+      csv = 1;
+    } else if (strcmp(argv[i], "--residual") == 0 && i + 1 < argc) {
+      ++i;
+      if (strcmp(argv[i], "dob") == 0) {
+        residual = PHRI_RESIDUAL_DOB;
+      } else if (strcmp(argv[i], "super_twisting") == 0) {
+        residual = PHRI_RESIDUAL_SUPER_TWISTING;
+      } else if (strcmp(argv[i], "momentum") != 0) {
+        fprintf(stderr, "--residual: expected momentum, dob or super_twisting, got %s\n", argv[i]);
+        return 2;
+      }
+    } else {
+      fprintf(stderr, "usage: %s [--csv] [--residual momentum|dob|super_twisting]\n", argv[0]);
+      return 2;
+    }
+  }
   const double q0[N] = {0.0, 0.6}, qd0[N] = {0.0, 0.0};
 
   /* Everything is created (and allocated) before the loop. */
@@ -47,10 +70,20 @@ int main(int argc, char **argv) {
   static const double threshold[] = {0.2}; /* N·m, every joint */
   PhriControllerOptions options = phri_controller_options_default();
   options.dt = phri_scalar(DT);
-  options.residual = PHRI_RESIDUAL_MOMENTUM;
+  options.residual = residual;
   options.threshold = phri_per_joint(threshold, 1);
+  /* The generators' gains (each read by its own generator only; zero fields: the defaults). */
+  static const double bandwidth[] = {300.0};        /* 1/s */
+  static const double k1[] = {300.0}, k2[] = {22500.0}; /* 1/s, 1/s^2 */
+  static const double t1[] = {3.0}, t2[] = {10.0};  /* sqrt(N·m/s), N·m/s */
+  PhriGeneratorGains gains = phri_generator_gains_default();
+  gains.bandwidth = phri_per_joint(bandwidth, 1);
+  gains.k1 = phri_per_joint(k1, 1);
+  gains.k2 = phri_per_joint(k2, 1);
+  gains.t1 = phri_per_joint(t1, 1);
+  gains.t2 = phri_per_joint(t2, 1);
   PhriController *ctl = NULL;
-  check(phri_controller_new(arm, &options, &ctl), "controller");
+  check(phri_controller_new_with_gains(arm, &options, &gains, &ctl), "controller");
   check(phri_controller_set_reference(ctl, q0, NULL, NULL, N), "reference");
 
   PhriPlant *plant = NULL;
@@ -78,7 +111,7 @@ int main(int argc, char **argv) {
     check(phri_plant_step(plant, tau, N, t >= T_ON ? &push : NULL), "plant step");
 
     /* What the tick found (reading it is optional in a real loop). */
-    check(phri_controller_signal(ctl, PHRI_SIGNAL_MOMENTUM_RESIDUAL, r, N), "residual");
+    check(phri_controller_signal(ctl, PHRI_SIGNAL_RESIDUAL, r, N), "residual");
     check(phri_controller_detection(ctl, &det), "detection");
     check(phri_controller_estimate(ctl, &est), "estimate");
     if (det.active && detected_at < 0.0) {

@@ -252,6 +252,17 @@ static PhriControllerOptions options(Bytes *b, size_t n) {
   return o;
 }
 
+static PhriGeneratorGains generator_gains(Bytes *b, size_t n) {
+  PhriGeneratorGains g = phri_generator_gains_default();
+  if (u8(b) % 2) return g;
+  g.bandwidth = per_joint(b, n);
+  g.k1 = per_joint(b, n);
+  g.k2 = per_joint(b, n);
+  g.t1 = per_joint(b, n);
+  g.t2 = per_joint(b, n);
+  return g;
+}
+
 /* A plausible state near the reference pose (or a garbage one). */
 static void state(Bytes *b, double *q, double *qd, size_t n) {
   const int garbage = u8(b) % 8 == 0;
@@ -340,7 +351,14 @@ static void one_call(Bytes *b) {
       fill_inputs(b);
       PhriControllerOptions o = options(b, arm_n(a));
       PhriController *c = NULL;
-      s = check(phri_controller_new(a, u8(b) % 16 ? &o : NULL, &c), "controller_new");
+      if (u8(b) % 2) {
+        PhriGeneratorGains g = generator_gains(b, arm_n(a));
+        s = check(phri_controller_new_with_gains(a, u8(b) % 16 ? &o : NULL,
+                                                 u8(b) % 16 ? &g : NULL, &c),
+                  "controller_new_with_gains");
+      } else {
+        s = check(phri_controller_new(a, u8(b) % 16 ? &o : NULL, &c), "controller_new");
+      }
       if (s == PHRI_STATUS_OK) {
         phri_controller_destroy(&ctls[slot]);
         ctls[slot] = c;

@@ -87,6 +87,12 @@ typedef enum PhriResidual {
   PHRI_RESIDUAL_ERROR = 1,
   // The momentum observer (valid under any controller).
   PHRI_RESIDUAL_MOMENTUM = 2,
+  // The disturbance observer on the filtered momentum dynamics (valid under any controller;
+  // gain `bandwidth` of `PhriGeneratorGains`).
+  PHRI_RESIDUAL_DOB = 3,
+  // The super-twisting momentum observer (valid under any controller; gains `k1`, `k2`,
+  // `t1`, `t2` of `PhriGeneratorGains`).
+  PHRI_RESIDUAL_SUPER_TWISTING = 4,
 } PhriResidual;
 
 // What the controller does while a collision is detected.
@@ -268,6 +274,23 @@ typedef struct PhriControllerOptions {
   // Bias capture window after each reset (s; 0 = off).
   struct PhriScalar bias_window;
 } PhriControllerOptions;
+
+// The residual generators' gains (`phri_controller_new_with_gains`), per joint. Every field
+// left zero takes phri's default; each given gain is validated whichever residual is in use
+// and read only by its own generator. A struct of its own, not fields of
+// `PhriControllerOptions`, so that the layout of that struct, which programs built against
+// an older 0.1 header allocate, stays as it was.
+typedef struct PhriGeneratorGains {
+  // The disturbance observer's bandwidth ω (1/s; ω·dt ≤ 1) (`PHRI_RESIDUAL_DOB`).
+  struct PhriPerJoint bandwidth;
+  // The super-twisting observer's K₁ (1/s; > 0, K₁·dt < 2) and K₂ (1/s², ≥ 0)
+  // (`PHRI_RESIDUAL_SUPER_TWISTING`).
+  struct PhriPerJoint k1;
+  struct PhriPerJoint k2;
+  // Its sliding terms T₁ (√(N·m/s), ≥ 0) and T₂ (N·m/s, ≥ 0).
+  struct PhriPerJoint t1;
+  struct PhriPerJoint t2;
+} PhriGeneratorGains;
 
 // The controller's detection state and clock after its last step.
 typedef struct PhriDetection {
@@ -491,6 +514,18 @@ struct PhriControllerOptions phri_controller_options_default(void);
 enum PhriStatus phri_controller_new(const PhriArm *arm,
                                     const struct PhriControllerOptions *options,
                                     PhriController **out);
+
+// Like `phri_controller_new`, with the residual generators' gains `gains` (NULL: every
+// default), for `PHRI_RESIDUAL_DOB` and `PHRI_RESIDUAL_SUPER_TWISTING`. A refused gain
+// returns its error, naming it, and leaves `*out` unchanged. Allocates; call it before the
+// control loop.
+enum PhriStatus phri_controller_new_with_gains(const PhriArm *arm,
+                                               const struct PhriControllerOptions *options,
+                                               const struct PhriGeneratorGains *gains,
+                                               PhriController **out);
+
+// Every generator gain at its default (all fields zero).
+struct PhriGeneratorGains phri_generator_gains_default(void);
 
 // Destroys the controller in `*controller` and sets `*controller` to NULL (NULL: nothing).
 void phri_controller_destroy(PhriController **controller);

@@ -105,12 +105,18 @@ impl PhriControllerOptions {
             residual: decode(
                 "residual",
                 self.residual,
-                &[ResidualKind::Error, ResidualKind::Momentum],
-                "PHRI_RESIDUAL_DEFAULT (0), PHRI_RESIDUAL_ERROR (1) or PHRI_RESIDUAL_MOMENTUM (2)",
+                &[
+                    ResidualKind::Error,
+                    ResidualKind::Momentum,
+                    ResidualKind::Dob,
+                    ResidualKind::SuperTwisting,
+                ],
+                "a PhriResidual from PHRI_RESIDUAL_DEFAULT (0) to \
+                 PHRI_RESIDUAL_SUPER_TWISTING (4)",
             )?,
             observer_gain: joints("observer_gain", self.observer_gain)?,
-            // The C ABI selects the momentum or the error residual only: the generators'
-            // gains are never read.
+            // The generators' gains are in `PhriGeneratorGains`
+            // (`phri_controller_new_with_gains`): this struct keeps the layout of 0.1.0.
             bandwidth: None,
             k1: None,
             k2: None,
@@ -167,6 +173,56 @@ impl PhriControllerOptions {
             estimator_law: None,
             // The C ABI has no friction model (yet).
             friction: None,
+        })
+    }
+}
+
+/// The residual generators' gains (`phri_controller_new_with_gains`), per joint. Every field
+/// left zero takes phri's default; each given gain is validated whichever residual is in use
+/// and read only by its own generator. A struct of its own, not fields of
+/// `PhriControllerOptions`, so that the layout of that struct, which programs built against
+/// an older 0.1 header allocate, stays as it was.
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct PhriGeneratorGains {
+    /// The disturbance observer's bandwidth ω (1/s; ω·dt ≤ 1) (`PHRI_RESIDUAL_DOB`).
+    pub bandwidth: PhriPerJoint,
+    /// The super-twisting observer's K₁ (1/s; > 0, K₁·dt < 2) and K₂ (1/s², ≥ 0)
+    /// (`PHRI_RESIDUAL_SUPER_TWISTING`).
+    pub k1: PhriPerJoint,
+    pub k2: PhriPerJoint,
+    /// Its sliding terms T₁ (√(N·m/s), ≥ 0) and T₂ (N·m/s, ≥ 0).
+    pub t1: PhriPerJoint,
+    pub t2: PhriPerJoint,
+}
+
+impl PhriGeneratorGains {
+    /// Every gain at its default.
+    const DEFAULT: Self = Self {
+        bandwidth: PhriPerJoint::NONE,
+        k1: PhriPerJoint::NONE,
+        k2: PhriPerJoint::NONE,
+        t1: PhriPerJoint::NONE,
+        t2: PhriPerJoint::NONE,
+    };
+
+    /// `options` with the gains given here.
+    ///
+    /// # Safety
+    /// Every `PhriPerJoint` with `len` > 0 points to `len` readable doubles.
+    pub(crate) unsafe fn apply(
+        self,
+        n: usize,
+        options: ControllerOptions,
+    ) -> Result<ControllerOptions, Failure> {
+        let joints = |arg, v: PhriPerJoint| unsafe { v.read(arg, n) };
+        Ok(ControllerOptions {
+            bandwidth: joints("bandwidth", self.bandwidth)?,
+            k1: joints("k1", self.k1)?,
+            k2: joints("k2", self.k2)?,
+            t1: joints("t1", self.t1)?,
+            t2: joints("t2", self.t2)?,
+            ..options
         })
     }
 }
@@ -238,6 +294,42 @@ pub unsafe extern "C" fn phri_controller_new(
             PhriController::build(arm, opts.to_core(arm.n())?)
         })
     }
+}
+
+/// Like `phri_controller_new`, with the residual generators' gains `gains` (NULL: every
+/// default), for `PHRI_RESIDUAL_DOB` and `PHRI_RESIDUAL_SUPER_TWISTING`. A refused gain
+/// returns its error, naming it, and leaves `*out` unchanged. Allocates; call it before the
+/// control loop.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_controller_new_with_gains(
+    arm: *const PhriArm,
+    options: *const PhriControllerOptions,
+    gains: *const PhriGeneratorGains,
+    out: *mut *mut PhriController,
+) -> PhriStatus {
+    unsafe {
+        create(out, || {
+            let arm = &get(arm)?.inner;
+            let opts = if options.is_null() {
+                PhriControllerOptions::DEFAULT
+            } else {
+                read(options, "options")?
+            };
+            let gains = if gains.is_null() {
+                PhriGeneratorGains::DEFAULT
+            } else {
+                read(gains, "gains")?
+            };
+            let n = arm.n();
+            PhriController::build(arm, gains.apply(n, opts.to_core(n)?)?)
+        })
+    }
+}
+
+/// Every generator gain at its default (all fields zero).
+#[unsafe(no_mangle)]
+pub extern "C" fn phri_generator_gains_default() -> PhriGeneratorGains {
+    PhriGeneratorGains::DEFAULT
 }
 
 /// Destroys the controller in `*controller` and sets `*controller` to NULL (NULL: nothing).

@@ -237,7 +237,7 @@ fn the_c_step_path_allocates_nothing() {
     let kc = [0.1];
     let (stiffness, damping, gain) = ([5.0], [2.0], [0.5]);
     for (arm, n) in [(arms[0], 2), (arms[1], 3)] {
-        let edits: [(&str, Edit<'_>); 6] = [
+        let edits: [(&str, Edit<'_>); 8] = [
             ("none", Box::new(|_| {})),
             ("stop", Box::new(|o| o.reaction = PhriReaction::Stop as i32)),
             (
@@ -269,6 +269,17 @@ fn the_c_step_path_allocates_nothing() {
                     o.reflex_gain = per_joint(&gain);
                     o.estimator = PhriEstimatorMethod::Direct as i32;
                 }),
+            ),
+            (
+                "disturbance observer, stop",
+                Box::new(|o| {
+                    o.residual = PhriResidual::Dob as i32;
+                    o.reaction = PhriReaction::Stop as i32;
+                }),
+            ),
+            (
+                "super-twisting observer",
+                Box::new(|o| o.residual = PhriResidual::SuperTwisting as i32),
             ),
         ];
         for (name, edit) in edits {

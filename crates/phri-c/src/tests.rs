@@ -180,9 +180,10 @@ fn refused_settings_name_the_setting() {
     let arm = default_arm();
     let cases: Vec<(Edit<'_>, PhriStatus, &str)> = vec![
         (
-            Box::new(|o| o.residual = 3),
+            Box::new(|o| o.residual = 5),
             PhriStatus::Invalid,
-            "residual: expected PHRI_RESIDUAL_DEFAULT (0)",
+            "residual: expected a PhriResidual from PHRI_RESIDUAL_DEFAULT (0) to \
+             PHRI_RESIDUAL_SUPER_TWISTING (4), got 5",
         ),
         (
             Box::new(|o| o.reaction = -1),
@@ -1236,4 +1237,224 @@ fn a_refused_profile_names_the_file_and_the_key() {
     assert_eq!(s, PhriStatus::BadHandle);
     unsafe { arm::phri_arm_destroy(&mut arm) };
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+fn controller_with_gains(
+    arm: *const PhriArm,
+    o: &PhriControllerOptions,
+    g: &PhriGeneratorGains,
+) -> *mut PhriController {
+    let mut c = null_mut();
+    let s = unsafe { controller::phri_controller_new_with_gains(arm, o, g, &mut c) };
+    assert_eq!(s, PhriStatus::Ok, "{}", message());
+    c
+}
+
+#[test]
+fn the_generators_and_their_gains_run_as_the_core_controller() {
+    // A disturbance observer and a super-twisting observer with their gains given through the
+    // ABI: the same configuration as the core's, then the same torques and residuals, bit for
+    // bit, over a moving state with a contact-like torque in its dynamics.
+    let arm = default_arm();
+    let a = unsafe { &(*arm).inner };
+    let (bandwidth, k1, k2, t1, t2) =
+        ([300.0, 250.0], [350.0], [30_000.0, 20_000.0], [4.0], [15.0]);
+    let thr = [0.5];
+    let cases = [
+        (
+            PhriResidual::Dob,
+            ResidualKind::Dob,
+            PhriGeneratorGains {
+                bandwidth: joints(&bandwidth),
+                ..phri_generator_gains_default()
+            },
+        ),
+        (
+            PhriResidual::SuperTwisting,
+            ResidualKind::SuperTwisting,
+            PhriGeneratorGains {
+                k1: joints(&k1),
+                k2: joints(&k2),
+                t1: joints(&t1),
+                t2: joints(&t2),
+                ..phri_generator_gains_default()
+            },
+        ),
+    ];
+    for (code, kind, gains) in &cases {
+        let mut o = phri_controller_options_default();
+        o.residual = *code as i32;
+        o.threshold = joints(&thr);
+        o.reaction = PhriReaction::Stop as i32;
+        let c = controller_with_gains(arm, &o, gains);
+        let opts = ControllerOptions {
+            residual: Some(*kind),
+            threshold: Some(thr.to_vec()),
+            reaction: Some(ReactionKind::Stop),
+            bandwidth: (*kind == ResidualKind::Dob).then(|| bandwidth.to_vec()),
+            k1: (*kind == ResidualKind::SuperTwisting).then(|| k1.to_vec()),
+            k2: (*kind == ResidualKind::SuperTwisting).then(|| k2.to_vec()),
+            t1: (*kind == ResidualKind::SuperTwisting).then(|| t1.to_vec()),
+            t2: (*kind == ResidualKind::SuperTwisting).then(|| t2.to_vec()),
+            ..Default::default()
+        };
+        let cfg = opts.resolve(a).unwrap();
+        assert_eq!(unsafe { (*c).inner.config() }, &cfg);
+        assert_eq!(cfg.residual, *kind);
+        let mut core = Controller::try_new(a, cfg).unwrap();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let (mut tau, mut r) = ([0.0; 2], [0.0; 2]);
+        let mut detected = false;
+        for k in 0..600 {
+            // A motion the controller does not command: its residual grows until it detects.
+            let t = k as f64 * 1e-3;
+            let q = [0.3 * (3.0 * t).sin(), 0.6 + 0.4 * t * t];
+            let qd = [0.9 * (3.0 * t).cos(), 0.8 * t];
+            let status = unsafe {
+                controller::phri_controller_step(c, q.as_ptr(), qd.as_ptr(), 2, tau.as_mut_ptr())
+            };
+            assert_eq!(status, PhriStatus::Ok, "{}", message());
+            let want = core.step(&q, &qd).unwrap().to_vec();
+            assert_eq!(bits(&tau), bits(&want), "{kind:?} tick {k}: torque");
+            let status = unsafe {
+                controller::phri_controller_signal(
+                    c,
+                    PhriSignal::Residual as i32,
+                    r.as_mut_ptr(),
+                    2,
+                )
+            };
+            assert_eq!(status, PhriStatus::Ok, "{}", message());
+            assert_eq!(
+                bits(&r),
+                bits(core.residual()),
+                "{kind:?} tick {k}: residual"
+            );
+            // The momentum observer still runs beside the generator, and is read as before.
+            let mut m = [0.0; 2];
+            let status = unsafe {
+                controller::phri_controller_signal(
+                    c,
+                    PhriSignal::MomentumResidual as i32,
+                    m.as_mut_ptr(),
+                    2,
+                )
+            };
+            assert_eq!(status, PhriStatus::Ok, "{}", message());
+            assert_eq!(
+                bits(&m),
+                bits(core.momentum_residual()),
+                "{kind:?} tick {k}"
+            );
+            detected |= core.is_active();
+        }
+        assert!(
+            detected,
+            "{kind:?}: the run never detects, so the reaction is never compared"
+        );
+        assert!(
+            r.iter().any(|x| x.abs() > thr[0]),
+            "{kind:?}: residual {r:?}"
+        );
+        let mut c = c;
+        unsafe { controller::phri_controller_destroy(&mut c) };
+    }
+    // NULL gains: the defaults, exactly what phri_controller_new gives.
+    let mut o = phri_controller_options_default();
+    o.residual = PhriResidual::SuperTwisting as i32;
+    let mut c = null_mut();
+    assert_eq!(
+        unsafe { controller::phri_controller_new_with_gains(arm, &o, null(), &mut c) },
+        PhriStatus::Ok
+    );
+    let plain = controller(arm, &o);
+    assert_eq!(unsafe { (*c).inner.config() }, unsafe {
+        (*plain).inner.config()
+    });
+    let mut plain = plain;
+    unsafe { controller::phri_controller_destroy(&mut c) };
+    unsafe { controller::phri_controller_destroy(&mut plain) };
+    let mut arm = arm;
+    unsafe { arm::phri_arm_destroy(&mut arm) };
+}
+
+#[test]
+fn refused_generator_gains_name_the_gain() {
+    // As in the core, a gain is checked whichever residual is in use: a bad bandwidth is
+    // refused under the error residual too.
+    let arm = default_arm();
+    let (neg, big, three) = ([-1.0], [1500.0], [1.0; 3]);
+    let cases: [(PhriGeneratorGains, i32, PhriStatus, &str); 5] = [
+        (
+            PhriGeneratorGains {
+                bandwidth: joints(&neg),
+                ..phri_generator_gains_default()
+            },
+            PhriResidual::Error as i32,
+            PhriStatus::Domain,
+            "bandwidth[0]: must be > 0, got -1.0",
+        ),
+        (
+            PhriGeneratorGains {
+                bandwidth: joints(&big),
+                ..phri_generator_gains_default()
+            },
+            PhriResidual::Dob as i32,
+            PhriStatus::Invalid,
+            "bandwidth: ω·dt = 1.5 on joint 0 must be ≤ 1",
+        ),
+        (
+            PhriGeneratorGains {
+                k1: joints(&[2500.0]),
+                ..phri_generator_gains_default()
+            },
+            PhriResidual::SuperTwisting as i32,
+            PhriStatus::Invalid,
+            "k1: K_I·dt = 2.5 must be < 2",
+        ),
+        (
+            PhriGeneratorGains {
+                t2: joints(&neg),
+                ..phri_generator_gains_default()
+            },
+            PhriResidual::SuperTwisting as i32,
+            PhriStatus::Domain,
+            "t2[0]: must be in [0.0, inf], got -1.0",
+        ),
+        (
+            PhriGeneratorGains {
+                k2: joints(&three),
+                ..phri_generator_gains_default()
+            },
+            PhriResidual::SuperTwisting as i32,
+            PhriStatus::Shape,
+            "k2: expected 1 value (every joint) or 2 values (one per joint), got 3",
+        ),
+    ];
+    for (gains, residual, status, text) in &cases {
+        let mut o = phri_controller_options_default();
+        o.residual = *residual;
+        let mut c = null_mut();
+        let got = unsafe { controller::phri_controller_new_with_gains(arm, &o, gains, &mut c) };
+        assert_eq!(got, *status, "{text}: {}", message());
+        assert!(message().starts_with(text), "{text} vs {}", message());
+        assert!(c.is_null());
+    }
+    let mut arm = arm;
+    unsafe { arm::phri_arm_destroy(&mut arm) };
+}
+
+#[test]
+#[cfg(target_pointer_width = "64")]
+fn the_options_struct_keeps_the_layout_of_0_1_0() {
+    // A caller built against the 0.1.0 header allocates `PhriControllerOptions` at that
+    // header's size (352 bytes, 8-aligned on a 64-bit target, as its C compiler lays it out)
+    // and receives it by value from `phri_controller_options_default`; the generators' gains
+    // are in `PhriGeneratorGains` so that this stays true.
+    assert_eq!(std::mem::size_of::<PhriControllerOptions>(), 352);
+    assert_eq!(std::mem::align_of::<PhriControllerOptions>(), 8);
+    assert_eq!(
+        std::mem::offset_of!(PhriControllerOptions, bias_window),
+        352 - std::mem::size_of::<PhriScalar>()
+    );
 }

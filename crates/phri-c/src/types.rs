@@ -80,6 +80,12 @@ pub enum PhriResidual {
     Error = 1,
     /// The momentum observer (valid under any controller).
     Momentum = 2,
+    /// The disturbance observer on the filtered momentum dynamics (valid under any controller;
+    /// gain `bandwidth` of `PhriGeneratorGains`).
+    Dob = 3,
+    /// The super-twisting momentum observer (valid under any controller; gains `k1`, `k2`,
+    /// `t1`, `t2` of `PhriGeneratorGains`).
+    SuperTwisting = 4,
 }
 
 /// What the controller does while a collision is detected.
