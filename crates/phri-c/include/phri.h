@@ -739,6 +739,15 @@ enum PhriStatus phri_profile_controller_new(const PhriProfile *profile,
                                             const struct PhriControllerOptions *options,
                                             PhriController **out);
 
+// Like `phri_profile_controller_new`, with the residual generators' gains `gains` (NULL:
+// every default) as `phri_controller_new_with_gains` takes them. A profile's thresholds are
+// the momentum observer's: with `PHRI_RESIDUAL_DOB` or `PHRI_RESIDUAL_SUPER_TWISTING`, give
+// thresholds calibrated on that generator in `options`.
+enum PhriStatus phri_profile_controller_new_with_gains(const PhriProfile *profile,
+                                                       const struct PhriControllerOptions *options,
+                                                       const struct PhriGeneratorGains *gains,
+                                                       PhriController **out);
+
 #ifdef __cplusplus
 }  // extern "C"
 #endif  // __cplusplus

@@ -20,7 +20,7 @@ use crate::abi::{
     with_ref,
 };
 use crate::arm::PhriArm;
-use crate::controller::{PhriController, PhriControllerOptions};
+use crate::controller::{PhriController, PhriControllerOptions, PhriGeneratorGains};
 
 /// The `[profile]` table's format name and the version this library reads.
 const FORMAT: &str = "phri-profile";
@@ -737,6 +737,37 @@ pub unsafe extern "C" fn phri_profile_controller_new(
                 read(options, "options")?
             };
             let given = opts.to_core(p.arm.n())?;
+            PhriController::build(&p.arm, p.controller_options(given))
+        })
+    }
+}
+
+/// Like `phri_profile_controller_new`, with the residual generators' gains `gains` (NULL:
+/// every default) as `phri_controller_new_with_gains` takes them. A profile's thresholds are
+/// the momentum observer's: with `PHRI_RESIDUAL_DOB` or `PHRI_RESIDUAL_SUPER_TWISTING`, give
+/// thresholds calibrated on that generator in `options`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn phri_profile_controller_new_with_gains(
+    profile: *const PhriProfile,
+    options: *const PhriControllerOptions,
+    gains: *const PhriGeneratorGains,
+    out: *mut *mut PhriController,
+) -> PhriStatus {
+    unsafe {
+        create(out, || {
+            let p = &get(profile)?.inner;
+            let opts = if options.is_null() {
+                phri_controller_options_default_value()
+            } else {
+                read(options, "options")?
+            };
+            let gains = if gains.is_null() {
+                crate::controller::phri_generator_gains_default()
+            } else {
+                read(gains, "gains")?
+            };
+            let n = p.arm.n();
+            let given = gains.apply(n, opts.to_core(n)?)?;
             PhriController::build(&p.arm, p.controller_options(given))
         })
     }

@@ -1095,6 +1095,25 @@ fn a_profile_written_by_python_is_read_to_the_last_bit() {
         unsafe { (*c).inner.config() },
         &mine.resolve(&expected_arm).unwrap()
     );
+    unsafe { controller::phri_controller_destroy(&mut c) };
+    // A generator with its gains on the profile's arm, friction and limits.
+    let bandwidth = [350.0, 300.0];
+    o.residual = PhriResidual::Dob as i32;
+    let gains = PhriGeneratorGains {
+        bandwidth: joints(&bandwidth),
+        ..phri_generator_gains_default()
+    };
+    let s = unsafe { profile::phri_profile_controller_new_with_gains(p, &o, &gains, &mut c) };
+    assert_eq!(s, PhriStatus::Ok, "{}", message());
+    let dob = ControllerOptions {
+        residual: Some(ResidualKind::Dob),
+        bandwidth: Some(bandwidth.to_vec()),
+        ..mine
+    };
+    assert_eq!(
+        unsafe { (*c).inner.config() },
+        &dob.resolve(&expected_arm).unwrap()
+    );
     unsafe {
         controller::phri_controller_destroy(&mut c);
         arm::phri_arm_destroy(&mut arm);
