@@ -57,6 +57,7 @@ __all__ = [
     "_SimVelocity",
     "_SimWorld",
     "__version__",
+    "_sim_hypot",
     "_sim_joint_positions",
     "assigned_deflection",
     "base_parameters",
@@ -1520,8 +1521,48 @@ class _SimWorld:
     ) -> None:
         """The reference `run` sets before every tick: (q_d rad, qd_d rad/s, qdd_d rad/s²), each
         `(ticks, n)`; None: the controller's own (a fixed reference or a sinusoid)."""
+    def set_hand(
+        self,
+        wrist: int,
+        hand: int,
+        *,
+        mode: str,
+        force: float,
+        depth: float,
+        x_touch: float,
+        wrist_start: float,
+        t_start: float,
+        approach_speed: float,
+        hold_time: float,
+        slide_distance: float,
+        slide_speed: float,
+        release_speed: float,
+        force_gain: float,
+        stiffness: float,
+        damping: float,
+        rest_length: float,
+        origin: tuple[float, float],
+        approach: tuple[float, float],
+        tangent: tuple[float, float],
+    ) -> None:
+        """Steps the hand script (``phri.sim.Hand``) at the start of every tick: the kinematic
+        wrist at address `wrist`, the hand at `hand`; `mode` "depth" or "force"; line
+        coordinates `x_touch` (the hand's centre at the first touch) and `wrist_start` (m) along
+        `approach` from `origin`, sliding along `tangent`; the rest as `Hand` names them (SI).
+        Each log row then ends with the spring force (N) and the phase index. Called again
+        with the same bodies, replaces the settings and keeps the script's state. Refuses a
+        non-finite value or a stiffness ≤ 0 naming it, and a second hand."""
+    def update_hand(self, t: float, dt: float) -> None:
+        """Advances the hand script to `t` (s) for a period of `dt` (s) outside a tick (a loop
+        of the caller's own)."""
+    def hand_state(self) -> tuple[int, float, float, float, float]:
+        """The hand script's state after its last update: (phase index, spring force N, wrist
+        line coordinate m, slide m, start of the phase s)."""
+    def hand_spring_force(self) -> float:
+        """The hand's spring–damper force now (N): k (L0 − ℓ) − c ℓ̇."""
     def sense(self) -> tuple[list[float], list[float]]:
-        """This tick's readings (q_meas rad, qd_meas rad/s) for a controller outside Rust."""
+        """This tick's start (the hand script, with a hand) and readings (q_meas rad, qd_meas
+        rad/s) for a controller outside Rust."""
     def act(self, tau_cmd: _Vector, state: list[float], *extra: float) -> None:
         """The rest of the tick after a controller outside Rust commanded `tau_cmd` (N·m):
         `state` is its row (3n + 13 values), `extra` the caller's values."""
@@ -1536,6 +1577,10 @@ class _SimWorld:
         """True while the true state is finite."""
     def log(self) -> NDArray[np.float64]:
         """The run's log rows so far, `(ticks, width)` (a copy)."""
+
+def _sim_hypot(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
+    """√(x² + y²) elementwise as the hand script computes the spring's length (CPython's
+    ``math.hypot`` algorithm), for tests."""
 
 def _sim_joint_positions(arm: PlanarArm, q: NDArray[np.float64]) -> NDArray[np.float64]:
     """The joint positions (base, joints, tip; m) at each row of a (T, n) trajectory q (rad):

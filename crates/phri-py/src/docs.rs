@@ -961,8 +961,29 @@ q_meas) at t = 0 for the controller's reset."#
         r#"The reference `run` sets before every tick: (q_d rad, qd_d rad/s, qdd_d rad/s²), each
 `(ticks, n)`; None: the controller's own (a fixed reference or a sinusoid)."#
     };
+    (_SimWorld . set_hand) => {
+        r#"Steps the hand script (``phri.sim.Hand``) at the start of every tick: the kinematic
+wrist at address `wrist`, the hand at `hand`; `mode` "depth" or "force"; line
+coordinates `x_touch` (the hand's centre at the first touch) and `wrist_start` (m) along
+`approach` from `origin`, sliding along `tangent`; the rest as `Hand` names them (SI).
+Each log row then ends with the spring force (N) and the phase index. Called again
+with the same bodies, replaces the settings and keeps the script's state. Refuses a
+non-finite value or a stiffness ≤ 0 naming it, and a second hand."#
+    };
+    (_SimWorld . update_hand) => {
+        r#"Advances the hand script to `t` (s) for a period of `dt` (s) outside a tick (a loop
+of the caller's own)."#
+    };
+    (_SimWorld . hand_state) => {
+        r#"The hand script's state after its last update: (phase index, spring force N, wrist
+line coordinate m, slide m, start of the phase s)."#
+    };
+    (_SimWorld . hand_spring_force) => {
+        r#"The hand's spring–damper force now (N): k (L0 − ℓ) − c ℓ̇."#
+    };
     (_SimWorld . sense) => {
-        r#"This tick's readings (q_meas rad, qd_meas rad/s) for a controller outside Rust."#
+        r#"This tick's start (the hand script, with a hand) and readings (q_meas rad, qd_meas
+rad/s) for a controller outside Rust."#
     };
     (_SimWorld . act) => {
         r#"The rest of the tick after a controller outside Rust commanded `tau_cmd` (N·m):
@@ -980,6 +1001,10 @@ ending with `extra`. Stops early, without an error, when the state turns non-fin
     };
     (_SimWorld . log) => {
         r#"The run's log rows so far, `(ticks, width)` (a copy)."#
+    };
+    (_sim_hypot) => {
+        r#"√(x² + y²) elementwise as the hand script computes the spring's length (CPython's
+``math.hypot`` algorithm), for tests."#
     };
     (_sim_joint_positions) => {
         r#"The joint positions (base, joints, tip; m) at each row of a (T, n) trajectory q (rad):

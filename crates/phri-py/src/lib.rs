@@ -65,7 +65,8 @@ mod _core {
     use super::replay::replay_contact;
     #[pymodule_export]
     use super::world::{
-        PySimEncoder, PySimFriction, PySimMotor, PySimVelocity, PySimWorld, sim_joint_positions,
+        PySimEncoder, PySimFriction, PySimMotor, PySimVelocity, PySimWorld, sim_hypot,
+        sim_joint_positions,
     };
 
     #[pymodule_init]

@@ -2,9 +2,14 @@
 //! velocity estimate, motors, and the world around pymunk's Chipmunk space. Private classes
 //! (`phri._core._Sim*`): `phri.sim` builds them from a validated scenario.
 
-use numpy::{PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{
+    PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
+    PyUntypedArrayMethods,
+};
 use phri_world::chipmunk::{Chipmunk, FUNCTIONS};
-use phri_world::{Encoder, Friction, LuGre, Motor, Velocity, World, controller_row};
+use phri_world::{
+    Encoder, Friction, Hand, HandMode, HandParams, LuGre, Motor, Velocity, World, controller_row,
+};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
@@ -312,6 +317,12 @@ pub struct PySimWorld {
 }
 
 impl PySimWorld {
+    fn hand(&self) -> PyResult<&Hand> {
+        self.inner.hand().ok_or_else(|| {
+            crate::errors::arg_error("hand", "hand: the world has no hand".to_owned())
+        })
+    }
+
     /// Checks the coming tick and writes the caller's `extra` values at the end of its row;
     /// returns the tick and the width of the world's part of the row.
     fn begin_row(&mut self, extra: &[f64]) -> PyResult<(usize, usize)> {
@@ -530,6 +541,105 @@ impl PySimWorld {
         Ok(())
     }
 
+    #[doc = doc!(_SimWorld.set_hand)]
+    #[pyo3(signature = (
+        wrist, hand, *, mode, force, depth, x_touch, wrist_start, t_start, approach_speed,
+        hold_time, slide_distance, slide_speed, release_speed, force_gain, stiffness, damping,
+        rest_length, origin, approach, tangent
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn set_hand(
+        &mut self,
+        wrist: usize,
+        hand: usize,
+        mode: &str,
+        force: f64,
+        depth: f64,
+        x_touch: f64,
+        wrist_start: f64,
+        t_start: f64,
+        approach_speed: f64,
+        hold_time: f64,
+        slide_distance: f64,
+        slide_speed: f64,
+        release_speed: f64,
+        force_gain: f64,
+        stiffness: f64,
+        damping: f64,
+        rest_length: f64,
+        origin: [f64; 2],
+        approach: [f64; 2],
+        tangent: [f64; 2],
+    ) -> PyResult<()> {
+        if wrist == 0 || hand == 0 {
+            return Err(PhriError::new_err("hand: null body address"));
+        }
+        let mode = match mode {
+            "depth" => HandMode::Depth,
+            "force" => HandMode::Force,
+            other => {
+                return Err(crate::errors::arg_error(
+                    "mode",
+                    format!("mode: expected 'depth' or 'force', got {other:?}"),
+                ));
+            }
+        };
+        let params = HandParams {
+            mode,
+            force,
+            depth,
+            x_touch,
+            wrist_start,
+            t_start,
+            approach_speed,
+            hold_time,
+            slide_distance,
+            slide_speed,
+            release_speed,
+            force_gain,
+            stiffness,
+            damping,
+            rest_length,
+            origin,
+            approach,
+            tangent,
+        };
+        match self.inner.hand_mut() {
+            Some(h) if h.bodies() == (wrist, hand) => h.set_params(params).py(),
+            Some(_) => Err(crate::errors::arg_error(
+                "hand",
+                "hand: the world has a hand already".to_owned(),
+            )),
+            None => {
+                let h = Hand::try_new(params, wrist, hand).py()?;
+                self.inner.set_hand(Some(h));
+                Ok(())
+            }
+        }
+    }
+
+    #[doc = doc!(_SimWorld.update_hand)]
+    fn update_hand(&mut self, t: f64, dt: f64) {
+        self.inner.update_hand(t, dt);
+    }
+
+    #[doc = doc!(_SimWorld.hand_state)]
+    fn hand_state(&self) -> PyResult<(u8, f64, f64, f64, f64)> {
+        let s = self.hand()?.state();
+        Ok((
+            s.phase as u8,
+            s.spring_force,
+            s.wrist,
+            s.slide,
+            s.phase_start,
+        ))
+    }
+
+    #[doc = doc!(_SimWorld.hand_spring_force)]
+    fn hand_spring_force(&self) -> PyResult<f64> {
+        Ok(self.hand()?.spring_force(&self.inner.physics))
+    }
+
     #[doc = doc!(_SimWorld.sense)]
     fn sense(&mut self) -> PyResult<(Vec<f64>, Vec<f64>)> {
         let (qm, qdm) = self.inner.sense().py()?;
@@ -615,6 +725,28 @@ impl PySimWorld {
         let arr = numpy::PyArray1::from_slice(py, &self.log);
         arr.reshape([self.ticks, self.width])
     }
+}
+
+#[doc = doc!(_sim_hypot)]
+#[pyfunction(name = "_sim_hypot")]
+pub fn sim_hypot<'py>(
+    py: Python<'py>,
+    x: PyReadonlyArray1<'py, f64>,
+    y: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (x, y) = (x.as_array(), y.as_array());
+    if x.len() != y.len() {
+        return Err(crate::errors::shape_error(
+            "y",
+            format!("y: expected {} values, got {}", x.len(), y.len()),
+        ));
+    }
+    let out: Vec<f64> = x
+        .iter()
+        .zip(y.iter())
+        .map(|(&a, &b)| phri_world::hand::hypot(a, b))
+        .collect();
+    Ok(PyArray1::from_vec(py, out))
 }
 
 #[doc = doc!(_sim_joint_positions)]

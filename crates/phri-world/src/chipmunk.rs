@@ -22,6 +22,7 @@ struct CpVect {
 type BodyF64 = unsafe extern "C" fn(*mut c_void) -> f64;
 type BodyVect = unsafe extern "C" fn(*mut c_void) -> CpVect;
 type BodySetF64 = unsafe extern "C" fn(*mut c_void, f64);
+type BodySetVect = unsafe extern "C" fn(*mut c_void, CpVect);
 type SpaceStep = unsafe extern "C" fn(*mut c_void, f64);
 type ArbiterFunc = unsafe extern "C" fn(*mut c_void, *mut c_void);
 type SpaceEachCachedArbiter = unsafe extern "C" fn(*mut c_void, ArbiterFunc, *mut c_void);
@@ -46,11 +47,14 @@ struct Api {
     arbiter_get_point_a: ArbiterPoint,
     arbiter_get_point_b: ArbiterPoint,
     arbiter_get_bodies: ArbiterBodies,
+    body_get_velocity: BodyVect,
+    body_set_position: BodySetVect,
+    body_set_velocity: BodySetVect,
 }
 
 /// The Chipmunk functions [`Chipmunk::new`] needs, by name, with the C type each must have
 /// (as cffi spells it): the order of its `functions` argument.
-pub const FUNCTIONS: [(&str, &str); 12] = [
+pub const FUNCTIONS: [(&str, &str); 15] = [
     ("cpBodyGetAngle", "double(*)(struct cpBody *)"),
     ("cpBodyGetAngularVelocity", "double(*)(struct cpBody *)"),
     ("cpBodyGetPosition", "struct cpVect(*)(struct cpBody *)"),
@@ -78,6 +82,15 @@ pub const FUNCTIONS: [(&str, &str); 12] = [
         "cpArbiterGetBodies",
         "void(*)(struct cpArbiter *, struct cpBody * *, struct cpBody * *)",
     ),
+    ("cpBodyGetVelocity", "struct cpVect(*)(struct cpBody *)"),
+    (
+        "cpBodySetPosition",
+        "void(*)(struct cpBody *, struct cpVect)",
+    ),
+    (
+        "cpBodySetVelocity",
+        "void(*)(struct cpBody *, struct cpVect)",
+    ),
 ];
 
 /// A Chipmunk space with the arm's link bodies.
@@ -89,7 +102,7 @@ pub struct Chipmunk {
 
 impl Chipmunk {
     /// Wraps a space and its link bodies, driven through the C functions at `functions`
-    /// (addresses in [`FUNCTIONS`]'s order). Returns None unless there are 12 non-null
+    /// (addresses in [`FUNCTIONS`]'s order). Returns None unless there are 15 non-null
     /// addresses, a non-null space and non-null link bodies.
     ///
     /// # Safety
@@ -125,6 +138,9 @@ impl Chipmunk {
                 arbiter_get_point_a: std::mem::transmute::<*const (), ArbiterPoint>(f(9)),
                 arbiter_get_point_b: std::mem::transmute::<*const (), ArbiterPoint>(f(10)),
                 arbiter_get_bodies: std::mem::transmute::<*const (), ArbiterBodies>(f(11)),
+                body_get_velocity: std::mem::transmute::<*const (), BodyVect>(f(12)),
+                body_set_position: std::mem::transmute::<*const (), BodySetVect>(f(13)),
+                body_set_velocity: std::mem::transmute::<*const (), BodySetVect>(f(14)),
             }
         };
         Some(Self {
@@ -192,9 +208,28 @@ impl Physics for Chipmunk {
     #[inline]
     fn body_position(&self, body: BodyId) -> [f64; 2] {
         // SAFETY: `body` is a link body or a body the caller registered (the force sensor's
-        // parts, the tracked bodies), all live bodies of the space by `new`'s contract.
+        // parts, the tracked bodies, the hand's), all live bodies of the space by `new`'s contract.
         let p = unsafe { (self.api.body_get_position)(body as *mut c_void) };
         [p.x, p.y]
+    }
+
+    #[inline]
+    fn body_velocity(&self, body: BodyId) -> [f64; 2] {
+        // SAFETY: as `body_position` (the hand's bodies are registered by the caller).
+        let v = unsafe { (self.api.body_get_velocity)(body as *mut c_void) };
+        [v.x, v.y]
+    }
+
+    #[inline]
+    fn set_body_position(&mut self, body: BodyId, p: [f64; 2]) {
+        // SAFETY: as `body_position`.
+        unsafe { (self.api.body_set_position)(body as *mut c_void, CpVect { x: p[0], y: p[1] }) }
+    }
+
+    #[inline]
+    fn set_body_velocity(&mut self, body: BodyId, v: [f64; 2]) {
+        // SAFETY: as `body_position`.
+        unsafe { (self.api.body_set_velocity)(body as *mut c_void, CpVect { x: v[0], y: v[1] }) }
     }
 
     #[inline]

@@ -1,5 +1,5 @@
-//! One control period of the simulated world, in one call: the encoder and the velocity
-//! estimate from the true state, the controller's step, the motors, the physics substeps with
+//! One control period of the simulated world, in one call: the hand's script (when the scene
+//! has a hand), the encoder and the velocity estimate from the true state, the controller's step, the motors, the physics substeps with
 //! joint friction re-applied before each and the force sensor read after each, the true state
 //! and the contact at the end of the period, and the log row.
 
@@ -7,6 +7,7 @@ use phri_core::{Controller, PlanarArm, Result, Workspace};
 
 use crate::contact::{CONTACT_FIELDS, ForceSensor};
 use crate::friction::Friction;
+use crate::hand::{HAND_FIELDS, Hand};
 use crate::physics::{BodyId, Physics};
 use crate::sensors::{Encoder, Motor, Velocity};
 
@@ -65,6 +66,7 @@ pub struct World<P: Physics> {
     dt: f64,
     substeps: usize,
     tracked: Vec<(BodyId, [f64; 2])>,
+    hand: Option<Hand>,
     tick: usize,
     // The true state at the start of the period, the sensors' readings, the torques.
     q: Vec<f64>,
@@ -113,6 +115,7 @@ impl<P: Physics> World<P> {
             dt,
             substeps: substeps.max(1),
             tracked: Vec::new(),
+            hand: None,
             tick: 0,
             q: zeros.clone(),
             qd: zeros.clone(),
@@ -144,11 +147,36 @@ impl<P: Physics> World<P> {
         self.tracked.push((body, offset));
     }
 
+    /// The hand script stepped at the start of every tick ([`World::sense`]); None: no hand.
+    pub fn set_hand(&mut self, hand: Option<Hand>) {
+        self.hand = hand;
+    }
+
+    /// The hand script, if the scene has one.
+    pub fn hand(&self) -> Option<&Hand> {
+        self.hand.as_ref()
+    }
+
+    /// The hand script, if the scene has one, to change its settings.
+    pub fn hand_mut(&mut self) -> Option<&mut Hand> {
+        self.hand.as_mut()
+    }
+
+    /// Advances the hand script (if any) to `t` (s) for a period of `dt` (s), outside a tick
+    /// (a loop of its own; [`World::sense`] does it within one).
+    pub fn update_hand(&mut self, t: f64, dt: f64) {
+        if let Some(hand) = &mut self.hand {
+            hand.update(&mut self.physics, t, dt);
+        }
+    }
+
     /// Width of a log row: q, qd, q_meas, qd_meas, tau_cmd, tau_applied, tau_friction (n each),
-    /// the controller's state ([`controller_width`]), the contact (10 + n), the tracked bodies.
+    /// the controller's state ([`controller_width`]), the contact (10 + n), the tracked bodies,
+    /// the hand's spring force and phase ([`HAND_FIELDS`], with a hand).
     pub fn row_width(&self) -> usize {
         let n = self.n();
-        7 * n + controller_width(n) + CONTACT_FIELDS + n + 2 * self.tracked.len()
+        let hand = if self.hand.is_some() { HAND_FIELDS } else { 0 };
+        7 * n + controller_width(n) + CONTACT_FIELDS + n + 2 * self.tracked.len() + hand
     }
 
     /// The true joint positions (rad) and velocities (rad/s) now: q_k = θ_k − θ_{k−1}.
@@ -222,8 +250,13 @@ impl<P: Physics> World<P> {
         Ok((&self.q, &self.qd, &self.qm))
     }
 
-    /// The tick's sensor readings: the encoder and the velocity estimate (rad, rad/s).
+    /// The tick's start: the hand script (if any) sets the wrist for the period at
+    /// t = tick · dt; then the sensor readings: the encoder and the velocity estimate (rad,
+    /// rad/s).
     pub fn sense(&mut self) -> Result<(&[f64], &[f64])> {
+        if let Some(hand) = &mut self.hand {
+            hand.update(&mut self.physics, self.tick as f64 * self.dt, self.dt);
+        }
         self.encoder.measure(self.tick, &self.q, &mut self.qm)?;
         self.velocity.update(&self.qm, &self.qd, &mut self.qdm);
         Ok((&self.qm, &self.qdm))
@@ -276,10 +309,14 @@ impl<P: Physics> World<P> {
         let q = std::mem::take(&mut self.q);
         self.collect(&q, contact);
         self.q = q;
+        let (tracked, hand) = tracked.split_at_mut(2 * self.tracked.len());
         for (slot, &(body, offset)) in tracked.chunks_exact_mut(2).zip(&self.tracked) {
             let p = self.physics.body_position(body);
             slot[0] = p[0] - offset[0];
             slot[1] = p[1] - offset[1];
+        }
+        if let Some(h) = &self.hand {
+            h.row(&mut hand[..HAND_FIELDS]);
         }
         self.tick += 1;
         Ok(())

@@ -1,5 +1,6 @@
 //! What the world needs from a rigid-body engine: the link bodies' poses and velocities, body
-//! torques, a step, and the contacts of the step.
+//! torques, a step, and the contacts of the step; for the hand script, a body's position and
+//! velocity, read and set.
 
 /// A body of the engine, by an identity the engine gives it (for Chipmunk: its address).
 pub type BodyId = usize;
@@ -33,6 +34,12 @@ pub trait Physics {
     fn link_angular_velocity(&self, k: usize) -> f64;
     /// Position (m, base frame) of a body's origin (a link's centre of mass).
     fn body_position(&self, body: BodyId) -> [f64; 2];
+    /// Velocity (m/s) of a body's origin.
+    fn body_velocity(&self, body: BodyId) -> [f64; 2];
+    /// Places a body's origin at `p` (m): the hand script's kinematic wrist.
+    fn set_body_position(&mut self, body: BodyId, p: [f64; 2]);
+    /// Sets a body's velocity (m/s): the hand script's kinematic wrist.
+    fn set_body_velocity(&mut self, body: BodyId, v: [f64; 2]);
     /// Sets the torque (N·m) on link `k`'s body for the next step (engines clear it after).
     fn set_link_torque(&mut self, k: usize, torque: f64);
     /// Advances the scene by `h` seconds.

@@ -67,6 +67,11 @@ impl Physics for Rotors {
             self.position[body]
         }
     }
+    fn body_velocity(&self, _body: BodyId) -> [f64; 2] {
+        [0.0, 0.0]
+    }
+    fn set_body_position(&mut self, _body: BodyId, _p: [f64; 2]) {}
+    fn set_body_velocity(&mut self, _body: BodyId, _v: [f64; 2]) {}
     fn set_link_torque(&mut self, k: usize, torque: f64) {
         self.torque[k] = torque;
     }

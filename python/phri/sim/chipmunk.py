@@ -3,11 +3,11 @@
 The world's per-substep and per-tick work runs in Rust (`phri._core._SimWorld`), which calls
 Chipmunk's C functions directly: this module hands it their addresses (`world_functions`, each
 checked against the C type the Rust side declares) and those of the space and the bodies
-(`address`). The hand's script, which runs in Python once per tick, uses the body accessors
-below on the raw handles: pymunk's property wrappers cost 3–4× the C calls (measured: 0.7 µs
-per property write, 0.15 µs direct). pyproject pins pymunk 7, whose binding
-(`pymunk._chipmunk`) this module relies on; importing it with another pymunk fails with one
-clear error. Building the scene (bodies, shapes, joints) uses pymunk's public API.
+(`address`); the hand's script runs there too. What reads or sets a body from Python
+(`phri.sim.Hand.state`) uses the accessors below on the raw handles: pymunk's property
+wrappers cost 3–4× the C calls (measured: 0.7 µs per property write, 0.15 µs direct).
+pyproject pins pymunk 7, whose binding (`pymunk._chipmunk`) this module relies on; importing
+it with another pymunk fails with one clear error. Building the scene (bodies, shapes, joints) uses pymunk's public API.
 """
 
 from __future__ import annotations

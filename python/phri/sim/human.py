@@ -19,10 +19,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pymunk
 
+from .. import PhriError
 from . import chipmunk
 from .config import HandConfig as H
 from .config import ObstacleConfig as O
@@ -43,6 +45,43 @@ __all__ = [
 
 #: Hand script phases, in order; the log stores the index.
 PHASES = ("wait", "press", "hold", "release", "done")
+
+#: The `Hand` settings its script runs with (sent to the world again when one is set).
+_SCRIPT = (
+    "force",
+    "depth",
+    "t_start",
+    "approach_speed",
+    "hold_time",
+    "slide_distance",
+    "slide_speed",
+    "release_speed",
+    "force_gain",
+    "stiffness",
+    "damping",
+    "rest_length",
+)
+
+#: The `Hand` settings that must be finite (checked before the script is handed to the world).
+_FINITE = (
+    "distance",
+    "force",
+    "depth",
+    "gap",
+    "t_start",
+    "approach_speed",
+    "hold_time",
+    "slide_distance",
+    "slide_speed",
+    "release_speed",
+    "force_gain",
+    "mass",
+    "radius",
+    "friction",
+    "stiffness",
+    "damping",
+    "rest_length",
+)
 
 
 def _gravity_free(body: pymunk.Body, gravity, damping: float, dt: float) -> None:
@@ -78,6 +117,11 @@ class Hand:
     trims what friction and model errors leave, and sliding the line by `slide_distance` (m)
     along the link at `slide_speed` (m/s); release: the wrist returns to its start at
     `release_speed` (m/s); done. Phases are `PHASES`.
+
+    The script itself runs in the world's Rust tick (the crate `phri-world`), which steps it at
+    the start of every tick; this object builds the bodies and the spring, hands the script its
+    settings (again when one of them is set) and reads its state back (`phase`,
+    `script_state`, `state()`). Non-finite settings are refused here, naming the field.
     """
 
     def __init__(
@@ -114,6 +158,8 @@ class Hand:
         pose_arr = np.asarray(pose, dtype=np.float64)
         self.world = world
         self.link, self.distance, self.side, self.mode = int(link), float(distance), side, mode
+        if mode not in ("depth", "force"):
+            raise PhriError(f"mode: expected 'depth' or 'force', got {mode!r}", arg="mode")
         self.force = float(force)
         self.depth = float(depth)
         self.gap = float(gap)
@@ -132,6 +178,10 @@ class Hand:
         self.rest_length = float(rest_length)
         self.region = region
         self.name = name
+        for field in _FINITE:
+            value = getattr(self, field)
+            if not math.isfinite(value):
+                raise PhriError(f"{field}: must be finite, got {value!r}", arg=field)
 
         start = pose_arr if start_pose is None else np.asarray(start_pose, dtype=np.float64)
         p0, u, t_dir, self._x_touch = touch_coordinate(
@@ -149,15 +199,11 @@ class Hand:
         self._p0 = (float(p0[0]), float(p0[1]))
         self._xh0 = self._x_touch - self.gap  # hand start on the line (m)
         self._xw0 = self._xh0 - self.rest_length  # wrist start on the line (m)
-        self._xw = self._xw0
-        self._slide = 0.0
-        self.phase = 0
-        self._t_phase = 0.0
 
         space = world.space
         wrist = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         wrist.angle = math.atan2(self._u[1], self._u[0])  # local x = approach direction
-        wrist.position = self._point(self._xw, 0.0)
+        wrist.position = self._point(self._xw0, 0.0)
         # A hand with surface friction does not roll along the link like a free wheel (which
         # would leave no tangential force): its rotation is locked. Without friction the contact
         # force passes through the centre and the rotation does not matter.
@@ -189,7 +235,34 @@ class Hand:
         world.human_parts.append(self.part)
         if sensor is not None:
             sensor.register(shape, len(world.human_parts) - 1)
-        self._last_force = 0.0
+        # The script runs in the world's Rust tick, which steps it at the start of every tick;
+        # a script setting changed later (`__setattr__`) is sent again.
+        self._engine = world.engine
+        self._send_script()
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in _SCRIPT and "_engine" in self.__dict__:
+            value = float(value)
+            if not math.isfinite(value):
+                raise PhriError(f"{name}: must be finite, got {value!r}", arg=name)
+            super().__setattr__(name, value)
+            self._send_script()
+        else:
+            super().__setattr__(name, value)
+
+    def _send_script(self) -> None:
+        """Hands the script's settings and line to the world (its state is kept)."""
+        self._engine.set_hand(
+            chipmunk.address(self._handles[0]),
+            chipmunk.address(self._handles[1]),
+            mode=self.mode,
+            x_touch=self._x_touch,
+            wrist_start=self._xw0,
+            origin=self._p0,
+            approach=self._u,
+            tangent=self._t,
+            **{name: getattr(self, name) for name in _SCRIPT},
+        )
 
     def _point(self, x: float, slide: float) -> tuple[float, float]:
         """World point at line coordinate `x` (m) with the line slid by `slide` (m)."""
@@ -197,70 +270,32 @@ class Hand:
         return (px + x * ux + slide * tx, py + x * uy + slide * ty)
 
     def spring_force(self) -> float:
-        """The spring–damper force pushing the hand towards the link (N): k (L0 − ℓ) − c ℓ̇."""
-        w_ptr, h_ptr = self._handles
-        get_p, get_v = chipmunk.position, chipmunk.velocity
-        wp, hp, wv, hv = get_p(w_ptr), get_p(h_ptr), get_v(w_ptr), get_v(h_ptr)
-        dx, dy = hp.x - wp.x, hp.y - wp.y
-        length = math.hypot(dx, dy)
-        rate = (dx * (hv.x - wv.x) + dy * (hv.y - wv.y)) / length if length > 0.0 else 0.0
-        return self.stiffness * (self.rest_length - length) - self.damping * rate
+        """The spring–damper force pushing the hand towards the link now (N):
+        k (L0 − ℓ) − c ℓ̇."""
+        return self._engine.hand_spring_force()
 
     def update(self, t: float, dt: float) -> None:
         """Advances the script to time `t` (s) and sets the wrist's pose and velocity for the
-        coming period of `dt` (s). Called once per control tick, before the physics."""
-        f_s = self.spring_force()
-        self._last_force = f_s
-        phase = self.phase
-        v = 0.0  # wrist speed along the line (m/s)
-        v_slide = 0.0
-        if phase == 0 and t >= self.t_start:
-            phase, self._t_phase = 1, t
-        if phase == 1:
-            if self.mode == "depth":
-                goal = self._x_touch + self.depth - self.rest_length
-            else:  # the spring compressed by force / k with the hand touching at `pose` (x = 0)
-                goal = self.force / self.stiffness - self.rest_length
-            v = min(self.approach_speed, max(-self.release_speed, (goal - self._xw) / dt))
-            if abs(goal - self._xw) <= 1e-12 + 1e-9 * abs(goal):
-                phase, self._t_phase, v = 2, t, 0.0
-        elif phase == 2:
-            if self.mode == "force":
-                v = self._servo(f_s)
-            remaining = self.slide_distance - self._slide
-            if remaining != 0.0:
-                v_slide = math.copysign(min(self.slide_speed, abs(remaining) / dt), remaining)
-            if t - self._t_phase >= self.hold_time:
-                phase, self._t_phase, v, v_slide = 3, t, 0.0, 0.0
-        if phase == 3:
-            v = max(-self.release_speed, (self._xw0 - self._xw) / dt)
-            if self._xw <= self._xw0 + 1e-12:
-                phase, v = 4, 0.0
-        self.phase = phase
-        (px, py), (ux, uy), (tx, ty) = self._p0, self._u, self._t
-        x, slide = self._xw, self._slide
-        position = (px + x * ux + slide * tx, py + x * uy + slide * ty)
-        velocity = (v * ux + v_slide * tx, v * uy + v_slide * ty)
-        chipmunk.set_position(self._handles[0], position)
-        chipmunk.set_velocity(self._handles[0], velocity)
-        self._xw += v * dt
-        self._slide += v_slide * dt
+        coming period of `dt` (s), for a loop of the caller's own: `Simulation.run`'s world
+        steps the script itself at the start of every tick."""
+        self._engine.update_hand(t, dt)
 
-    def _servo(self, f_s: float) -> float:
-        """Force-servo wrist speed (m/s): slow and rate-limited, like a person pushing."""
-        v = self.force_gain * (self.force - f_s)
-        return min(self.approach_speed, max(-self.release_speed, v))
+    @property
+    def phase(self) -> int:
+        """The script's phase index (`PHASES`) after its last update."""
+        return self._engine.hand_state()[0]
 
     @property
     def script_state(self) -> tuple[float, float]:
-        """(the spring force at the last `update` (N), the phase index): what the loop logs of
+        """(the spring force at the last update (N), the phase index): what the loop logs of
         the script besides the bodies' positions."""
-        return self._last_force, float(self.phase)
+        phase, force, *_ = self._engine.hand_state()
+        return force, float(phase)
 
     def state(self) -> list[float]:
         """[wrist x, wrist y, hand x, hand y (m), spring force (N), phase index]."""
         wp, hp = chipmunk.position(self._handles[0]), chipmunk.position(self._handles[1])
-        return [wp.x, wp.y, hp.x, hp.y, self._last_force, float(self.phase)]
+        return [wp.x, wp.y, hp.x, hp.y, *self.script_state]
 
     def describe(self) -> dict:
         """The script and the line as a JSON-ready dict."""

@@ -1,8 +1,8 @@
 """The 1 kHz loop: sensors → `phri.Controller.step` → motors → physics, every signal logged.
 
 Each control period i (t = i·dt):
-  1. the hand script sets the wrist for the period (Python, only with a hand); the reference
-     for t when it comes from Python;
+  1. the reference for t when it comes from Python; the hand script (with a hand) sets the
+     wrist for the period;
   2. encoder and velocity estimate from the true state at t;
   3. `tau_cmd = ctl.step(q_meas, qd_meas)` (the whole cycle);
   4. the motors deliver `tau_applied` (saturation, optional noise);
@@ -10,10 +10,12 @@ Each control period i (t = i·dt):
      closes the period;
   6. one row of the log is written.
 
-Steps 2–6 are one Rust call (`phri._core._SimWorld.run`, the crate `phri-world`), and with a
-`phri.Controller` and nothing to do in Python per tick the Rust loop runs a thousand ticks per
-call. A controller of another type is called from Python between `sense` and `act`. The speed
-is measured by ``python benches/world_bench.py``.
+The hand script and steps 2–6 are one Rust call (`phri._core._SimWorld.run`, the crate
+`phri-world`; `phri.sim.Hand` hands its script to the world once), and with a
+`phri.Controller` and no reference from a Python callable the Rust loop runs a thousand ticks
+per call, with or without a hand. A controller of another type is called from Python between
+`sense` (which steps the hand script first) and `act`. The speed is measured by
+``python benches/world_bench.py``.
 """
 
 from __future__ import annotations
@@ -380,7 +382,7 @@ class Simulation:
             ("contact_pairs", 1, np.int64),
             ("contact_tau", n, np.float64),
         ]
-        # The world tracks the bodies' positions; the loop adds the hand script's values.
+        # The world tracks the bodies' positions and logs the hand script's values after them.
         if self.human.hand is not None:
             cols += [("hand_wrist", 2, np.float64), ("hand_position", 2, np.float64)]
         if self.human.obstacles:
@@ -416,11 +418,11 @@ class Simulation:
             reference: override the scenario's trajectory: a callable t (s) → (q_d, qd_d, qdd_d)
                 or a tuple of three (ticks, n) arrays.
             profile: measure the wall-time split into `self.timing` (s): "world" (inside the
-                Rust tick: sensors, controller, motors, physics, force sensor, log row) and
-                "python" (the rest: the hand script, a Python reference or controller).
+                Rust tick: the hand script, sensors, controller, motors, physics, force sensor,
+                log row) and "python" (the rest: a Python reference or controller).
         """
         n, dt, ticks = self.n, self.dt, self.ticks
-        world, ctl, sensors, hand = self.world, self.controller, self.sensors, self.human.hand
+        world, ctl, sensors = self.world, self.controller, self.sensors
         q_d, qd_d, qdd_d = self._q_d, self._qd_d, self._qdd_d
         ref_fn: Reference | None = None
         if callable(reference):
@@ -440,9 +442,8 @@ class Simulation:
         world.set_state(self.q0, self.qd0)
         sensors.prepare(ticks)
         engine = world.engine
-        extra = 2 if hand is not None else 0
         _, qd, qm0 = engine.start(
-            ticks, sensors.encoder.native, sensors.velocity.native, sensors.motor.native, extra
+            ticks, sensors.encoder.native, sensors.velocity.native, sensors.motor.native, 0
         )
         port = _ControllerPort(ctl)
         port.reset(qm0, qd)
@@ -461,11 +462,10 @@ class Simulation:
                     *(np.ascontiguousarray(a, dtype=np.float64) for a in (q_d, qd_d, qdd_d))
                 )
                 per_tick_ref = False
-        per_tick = not native or hand is not None or ref_fn is not None or per_tick_ref
+        per_tick = not native or ref_fn is not None or per_tick_ref
 
         run_ticks, sense, act = engine.run, engine.sense, engine.act
         step_ctl, read_ctl, set_ref = port.step, port.state, port.set_reference
-        hand_update = hand.update if hand is not None else None
         perf = time.perf_counter
         t_engine = 0.0
         t_begin = perf()
@@ -500,20 +500,16 @@ class Simulation:
                         set_ref(r0, r1, r2)
                     elif per_tick_ref:
                         set_ref(q_d[i], qd_d[i], qdd_d[i])
-                    tail: tuple[float, ...] = ()
-                    if hand_update is not None:
-                        hand_update(t, dt)
-                        tail = hand.script_state
                     if native:
                         if profile:
                             t0 = perf()
-                            run_ticks(ctl, i + 1, *tail)
+                            run_ticks(ctl, i + 1)
                             t_engine += perf() - t0
                         else:
-                            run_ticks(ctl, i + 1, *tail)
+                            run_ticks(ctl, i + 1)
                     else:
                         qm, qdm = sense()
-                        act(step_ctl(qm, qdm), read_ctl(reasons), *tail)
+                        act(step_ctl(qm, qdm), read_ctl(reasons))
                     if not engine.finite:
                         break
             if not engine.finite:
