@@ -26,7 +26,7 @@ Scenarios:
 - ``free motion``: ``sim.free_motion()``: the calibration sinusoid, ideal sensors, no friction;
 - ``held contact``: ``sim.held_contact(sensors="paper", friction="lugre")``: Experiment 1 with
   the paper-like sensors and LuGre friction, the hand pressing (the heaviest path: the hand
-  script in Python every tick, contact in every substep).
+  script every tick, contact in every substep).
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@
 //! Every operation is the one the Python script performed before it moved here, in the same
 //! order, so runs are bit-identical to it: `min`/`max` keep Python's choice of operand on ties
 //! ([`py_min`], [`py_max`]) and the spring's length is CPython's `math.hypot` ([`hypot`]), not
-//! the C library's `hypot` (the two differ by one ulp on about 0.6 % of random pairs).
+//! the C library's `hypot` (the two differ by one ulp on 0.05–0.6 % of random pairs).
 
 use phri_core::{Arg, Error, Result};
 

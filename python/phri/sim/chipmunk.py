@@ -7,7 +7,8 @@ checked against the C type the Rust side declares) and those of the space and th
 (`phri.sim.Hand.state`) uses the accessors below on the raw handles: pymunk's property
 wrappers cost 3–4× the C calls (measured: 0.7 µs per property write, 0.15 µs direct).
 pyproject pins pymunk 7, whose binding (`pymunk._chipmunk`) this module relies on; importing
-it with another pymunk fails with one clear error. Building the scene (bodies, shapes, joints) uses pymunk's public API.
+it with another pymunk fails with one clear error. Building the scene (bodies, shapes, joints)
+uses pymunk's public API.
 """
 
 from __future__ import annotations
