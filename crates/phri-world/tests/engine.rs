@@ -4,8 +4,8 @@
 
 use phri_core::PlanarArm;
 use phri_world::{
-    Arbiter, BodyId, CONTACT_FIELDS, Encoder, Friction, Motor, Physics, Velocity, World,
-    controller_width,
+    Arbiter, BodyId, CONTACT_FIELDS, Encoder, Friction, HAND_FIELDS, Hand, HandMode, HandParams,
+    Motor, Physics, Velocity, World, controller_width,
 };
 
 const HUMAN: BodyId = 1000;
@@ -19,6 +19,8 @@ struct Rotors {
     /// Torques seen by each step (for the test), per link.
     applied: Vec<Vec<f64>>,
     contacts: Vec<Arbiter>,
+    /// The last position and velocity set on a body (the hand's wrist).
+    placed: Option<([f64; 2], [f64; 2])>,
 }
 
 impl Rotors {
@@ -46,6 +48,7 @@ impl Rotors {
             position,
             applied: vec![Vec::new(); n],
             contacts: Vec::new(),
+            placed: None,
         }
     }
 }
@@ -70,8 +73,12 @@ impl Physics for Rotors {
     fn body_velocity(&self, _body: BodyId) -> [f64; 2] {
         [0.0, 0.0]
     }
-    fn set_body_position(&mut self, _body: BodyId, _p: [f64; 2]) {}
-    fn set_body_velocity(&mut self, _body: BodyId, _v: [f64; 2]) {}
+    fn set_body_position(&mut self, _body: BodyId, p: [f64; 2]) {
+        self.placed = Some((p, self.placed.map_or([0.0; 2], |(_, v)| v)));
+    }
+    fn set_body_velocity(&mut self, _body: BodyId, v: [f64; 2]) {
+        self.placed = Some((self.placed.map_or([0.0; 2], |(p, _)| p), v));
+    }
     fn set_link_torque(&mut self, k: usize, torque: f64) {
         self.torque[k] = torque;
     }
@@ -212,4 +219,55 @@ fn a_tick_writes_the_row_the_loop_names() {
     assert_eq!(&row[width - 2..], &[1.0, -2.0]); // the tracked body minus its offset
     assert_eq!(w.tick_index(), 1);
     assert!(w.is_finite());
+}
+
+#[test]
+fn the_hand_script_runs_at_the_start_of_a_tick_and_ends_the_row() {
+    let mut w = world(&[0.0, 0.6], Friction::None);
+    w.track(HUMAN, [0.0, 0.0]);
+    let params = HandParams {
+        mode: HandMode::Force,
+        force: 10.0,
+        depth: 0.0,
+        x_touch: 0.0,
+        wrist_start: -0.25,
+        t_start: 0.0,
+        approach_speed: 0.2,
+        hold_time: 1.0,
+        slide_distance: 0.0,
+        slide_speed: 0.0,
+        release_speed: 0.2,
+        force_gain: 0.01,
+        stiffness: 2000.0,
+        damping: 10.0,
+        rest_length: 0.1,
+        origin: [0.5, 0.2],
+        approach: [0.0, -1.0],
+        tangent: [1.0, 0.0],
+    };
+    let bad = HandParams {
+        damping: f64::NAN,
+        ..params.clone()
+    };
+    assert_eq!(
+        Hand::try_new(bad, HUMAN, HUMAN).unwrap_err().to_string(),
+        "damping: must be finite, got NaN"
+    );
+    let without = w.row_width();
+    // Wrist and hand on the stand-in's one human body: the spring at zero length, at rest.
+    w.set_hand(Some(Hand::try_new(params, HUMAN, HUMAN).unwrap()));
+    assert_eq!(w.row_width(), without + HAND_FIELDS);
+    w.start().unwrap();
+    let mut row = vec![f64::NAN; w.row_width()];
+    w.sense().unwrap();
+    // First press tick: the wrist at its start on the line, moving at the approach speed.
+    let (p, v) = w.physics.placed.unwrap();
+    assert_eq!(p, [0.5, 0.2 + 0.25]);
+    assert_eq!(v, [0.0, -0.2]);
+    w.act(&[0.0, 0.0], |c| c.fill(0.0), &mut row).unwrap();
+    let n = row.len();
+    assert_eq!(&row[n - 4..n - 2], &[7.0, -3.0]); // the tracked body
+    assert_eq!(&row[n - 2..], &[2000.0 * 0.1, 1.0]); // k (L0 − 0), phase "press"
+    let s = w.hand().unwrap().state();
+    assert_eq!(s.wrist, -0.25 + 0.2 * 1e-3);
 }
