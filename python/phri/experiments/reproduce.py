@@ -14,7 +14,7 @@ covers all of it.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import partial
 from typing import Any
@@ -27,7 +27,13 @@ from phri.sim.loop import reuse_runs
 from .claims import Claim, evaluate_claims
 from .exp1 import Experiment1Result, experiment_1
 from .exp2 import Experiment2Result, experiment_2
-from .robustness import RobustnessResult, robustness
+from .robustness import (
+    RobustnessCase,
+    RobustnessResult,
+    combine_robustness,
+    robustness,
+    robustness_groups,
+)
 from .setups import REPORT_GAINS, SETUPS, setup
 
 __all__ = [
@@ -150,9 +156,10 @@ def reproduce(
     are `stage_count(quick)` stages. The stages of one phase are independent (each seeded on its
     own), so they may run on `workers` processes (`phri reproduce` uses both cores); the results
     are the same for any number of workers, and 1 runs everything in this process. Experiment
-    1, the validation and the robustness cases of a main setup run in one process, which
-    simulates the runs they share once (`_main_setup`). A script passing ``workers > 1`` must
-    guard its top level with ``if __name__ == "__main__":``."""
+    1, the validation and the robustness cases of a main setup that share their runs run in one
+    process, which simulates those runs once (`_main_setup`); its other robustness cases run as
+    separate stages (`robustness_groups`), joined by `combine_robustness`. A script passing
+    ``workers > 1`` must guard its top level with ``if __name__ == "__main__":``."""
     cal_s, hold_s, val_s = (10.0, 2.0, 10.0) if quick else (60.0, 5.0, 60.0)
     sens = SENSITIVITY_SETUPS
     t0 = time.perf_counter()
@@ -174,13 +181,25 @@ def reproduce(
             progress=progress,
         )
         calibrations = {name: calibrations[f"calibration {name}"] for name in sens}
-        # The longest stages first, so the last to finish is a short one.
+        # The longest stages first, so the last to finish is a short one: each main setup's
+        # Experiment 1, validation and robustness cases that share their runs, then the other
+        # groups of robustness cases (`robustness_groups`), Experiment 2, the other setups.
+        groups = robustness_groups()
         tasks: dict[str, Callable[[], Any]] = {}
         main = {f"main setup {name}": name for name in MAIN_SETUPS}
+        parts = {
+            name: [f"robustness {name} part {i}" for i in range(len(groups))]
+            for name in main.values()
+        }
         for task, name in main.items():
             tasks[task] = partial(
-                _main_setup, name, calibrations[name], validation_s=val_s, seed=seed
+                _main_setup, name, calibrations[name], groups[-1], validation_s=val_s, seed=seed
             )
+        for i, group in enumerate(groups[:-1]):
+            for name in MAIN_SETUPS:
+                tasks[parts[name][i]] = partial(
+                    robustness, calibrations[name], cases=group, validation_s=val_s, seed=seed
+                )
         for name in MAIN_SETUPS:
             for residual in ("error", "momentum"):
                 tasks[f"experiment 2 {name} {residual}"] = partial(
@@ -195,19 +214,34 @@ def reproduce(
                     observer_gains=REPORT_GAINS,
                     seed=seed,
                 )
+        # A main setup's robustness stage finishes with the last of its parts.
+        part_of = {p: name for name, ps in parts.items() for p in ps[:-1]}
+        robust_of = {**part_of, **{f"robustness {name}": name for name in MAIN_SETUPS}}
+        waiting = {name: len(ps) for name, ps in parts.items()}
 
         def finished(stage: str) -> None:
-            if progress is not None:
-                for sub in _main_stages(main[stage]) if stage in main else [stage]:
-                    progress(sub)
+            if progress is None:
+                return
+            for sub in _main_stages(main[stage]) if stage in main else [stage]:
+                name = robust_of.get(sub)
+                if name is not None:
+                    waiting[name] -= 1
+                    if waiting[name]:
+                        continue
+                    sub = f"robustness {name}"
+                progress(sub)
 
         phase: dict[str, float] = {}
         done = pool.run(tasks, timing=phase, progress=finished)
     for stage in tasks:
         if stage in main:
             results, times = done.pop(stage)
+            name = main[stage]
+            results[parts[name][-1]] = results.pop(f"robustness {name}")
             done.update(results)
             timing.update(times)
+        elif stage in part_of:
+            timing[f"robustness {part_of[stage]}"] += phase[stage]
         else:
             timing[stage] = phase[stage]
     validations = {name: done[f"validation {name}"] for name in MAIN_SETUPS}
@@ -217,7 +251,7 @@ def reproduce(
         for name in MAIN_SETUPS
         for residual in ("error", "momentum")
     }
-    robust = {name: done[f"robustness {name}"] for name in MAIN_SETUPS}
+    robust = {name: combine_robustness([done[p] for p in parts[name]]) for name in MAIN_SETUPS}
     rep = Reproduction(quick, calibrations, validations, exp1, exp2, robustness=robust)
     rep.sensitivity = sensitivity_rows(exp1)
     rep.claims = evaluate_claims(rep)
@@ -231,9 +265,14 @@ def _main_stages(name: str) -> list[str]:
 
 
 def _main_setup(
-    name: str, calibration: Calibration, *, validation_s: float, seed: int
+    name: str,
+    calibration: Calibration,
+    cases: Sequence[RobustnessCase],
+    *,
+    validation_s: float,
+    seed: int,
 ) -> tuple[dict[str, Any], dict[str, float]]:
-    """Experiment 1, the validation run and the robustness cases of main setup `name`, in one
+    """Experiment 1, the validation run and the robustness `cases` of main setup `name`, in one
     process and in that order, with `phri.sim.loop.reuse_runs`: the robustness cases' nominal
     press and free motion are the first two's runs (the same scenarios), simulated once.
     Returns the results and the wall time (s) by stage name (`_main_stages`)."""
@@ -249,7 +288,7 @@ def _main_setup(
                     seed=seed,
                 ),
                 partial(validate, calibration, duration=validation_s, seed=seed + 1),
-                partial(robustness, calibration, validation_s=validation_s, seed=seed),
+                partial(robustness, calibration, cases=cases, validation_s=validation_s, seed=seed),
             ),
             strict=True,
         )

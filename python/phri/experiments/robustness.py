@@ -24,6 +24,7 @@ robustness`). Every run is kept as a log
 from __future__ import annotations
 
 import dataclasses
+import functools
 import inspect
 import math
 from collections.abc import Sequence
@@ -32,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from phri import sim
+from phri import PhriError, sim
 from phri.calibration import (
     CALIBRATION_SEED_OFFSET,
     STARTUP,
@@ -61,11 +62,13 @@ __all__ = [
     "RobustnessResult",
     "analyse_robustness_case",
     "calibrate_three_links",
+    "combine_robustness",
     "false_alarms_per_hour",
     "force_errors",
     "identified_controller",
     "model_error",
     "robustness",
+    "robustness_groups",
     "true_robot",
 ]
 
@@ -258,6 +261,16 @@ class IdentifiedController:
         }
 
 
+@functools.lru_cache(maxsize=4)
+def _identification_trajectory(seed: int) -> Any:
+    """The exciting trajectory of `identified_controller` for the nominal arm (the same for
+    every case of one seed, so computed once per process)."""
+    import phri
+
+    nominal = sim.RobotConfig().build()
+    return phri.fourier_trajectory(nominal, **IDENTIFY_LIMITS, seed=seed)  # type: ignore[arg-type]
+
+
 def identified_controller(
     calibration: Calibration, plant: sim.RobotConfig, *, seed: int = 0
 ) -> IdentifiedController:
@@ -277,7 +290,7 @@ def identified_controller(
 
     st = calibration.setup
     nominal = sim.RobotConfig().build()
-    tr = phri.fourier_trajectory(nominal, **IDENTIFY_LIMITS, seed=seed)  # type: ignore[arg-type]
+    tr = _identification_trajectory(seed)
     ticks = len(tr.t)
     run = sim.free_motion(
         ticks * tr.dt,
@@ -636,14 +649,18 @@ def force_errors(log: sim.Log, force: np.ndarray, window: slice) -> dict[str, fl
     }
 
 
-def analyse_robustness_case(press: sim.Log, validation: sim.Log) -> list[dict[str, Any]]:
+def analyse_robustness_case(
+    press: sim.Log, validation: sim.Log, *, false_alarms: dict[str, float] | None = None
+) -> list[dict[str, Any]]:
     """The rows of one robustness case (one per residual; see `robustness`), recomputed from its
     two logs alone: the press (an Experiment 1 log, `analyse_experiment_1`, plus
-    ``meta["phri_robustness"]``) and the free motion of the same world (`false_alarms_per_hour`)."""
+    ``meta["phri_robustness"]``) and the free motion of the same world (`false_alarms_per_hour`;
+    `false_alarms`, when given, is its result for `validation`, computed before for another
+    case of that run)."""
     pm = press.meta["phri_robustness"]
     case = pm["case"]
     res = analyse_experiment_1(press, estimates=("adaptive", "normalised"))
-    false = false_alarms_per_hour(validation)
+    false = false_alarms_per_hour(validation) if false_alarms is None else false_alarms
     hold = res.windows.hold
     f = np.asarray(press.contact_force, dtype=np.float64)[hold]
     fn = np.asarray(press.contact_normal_force, dtype=np.float64)[hold]
@@ -729,6 +746,7 @@ def robustness(
     gains = calibration.observer_gains
     keys = [s.key for s in residual_specs(gains) if s.key in residuals]
     three: Calibration | None = None
+    false: dict[str, dict[str, float]] = {}  # per validation log, its false alarms
     for case in cases:
         cal = calibration
         model: IdentifiedController | None = None
@@ -798,7 +816,19 @@ def robustness(
             {**log.meta, "phri_experiment": meta, "phri_robustness": robust},
         )
         out.logs[case.slug] = press
-        out.rows += analyse_robustness_case(press, out.logs[case.validation_slug])
+        validation = out.logs[case.validation_slug]
+        if case.validation_slug not in false:
+            false[case.validation_slug] = false_alarms_per_hour(validation)
+        out.rows += analyse_robustness_case(
+            press, validation, false_alarms=false[case.validation_slug]
+        )
+    _set_breaks(out, cases, residuals)
+    return out
+
+
+def _set_breaks(
+    out: RobustnessResult, cases: Sequence[RobustnessCase], residuals: Sequence[str]
+) -> None:
     for family in dict.fromkeys(c.family for c in cases):
         out.breaks[family] = {}
         for key in residuals:
@@ -808,6 +838,52 @@ def robustness(
             out.breaks[family][key] = (
                 None if first is None else f"{first['label']} ({', '.join(first['reasons'])})"
             )
+
+
+def robustness_groups(
+    cases: Sequence[RobustnessCase] = CASES,
+) -> list[tuple[RobustnessCase, ...]]:
+    """`cases` split into groups that share no run, so that `robustness` may run each group on
+    its own (e.g. in parallel) and `combine_robustness` join them: every identified case (each
+    identifies and calibrates its own model, the costliest), the 3-link cases (one calibration
+    of that arm) and the rest (the cases of one validation run stay together), in that order.
+    Empty groups are left out."""
+    identified = [(c,) for c in cases if c.identified]
+    three = tuple(c for c in cases if not c.identified and c.links == 3)
+    rest = tuple(c for c in cases if not c.identified and c.links != 3)
+    return [g for g in (*identified, three, rest) if g]
+
+
+def combine_robustness(
+    parts: Sequence[RobustnessResult],
+    *,
+    cases: Sequence[RobustnessCase] = CASES,
+    residuals: Sequence[str] = ("error", "momentum200", "momentum50"),
+) -> RobustnessResult:
+    """The result `robustness` gives for `cases` from its results for groups of them
+    (`robustness_groups`; every part with the same calibration, residuals, validation run length
+    and seed): the rows, logs and identifications in the order of `cases`, the breaks over all
+    rows."""
+    if not parts:
+        raise PhriError("combine_robustness: no parts", arg="parts")
+    out = RobustnessResult(parts[0].setup, parts[0].validation_s)
+    logs: dict[str, sim.Log] = {}
+    idents: dict[str, dict[str, Any]] = {}
+    for part in parts:
+        if (part.setup, part.validation_s) != (out.setup, out.validation_s):
+            raise PhriError("combine_robustness: the parts are of different runs", arg="parts")
+        logs.update(part.logs)
+        idents.update(part.identifications)
+    order = {c.name: i for i, c in enumerate(cases)}
+    rows = [r for part in parts for r in part.rows]
+    out.rows = sorted(rows, key=lambda r: order[r["case"]])
+    for case in cases:
+        for stem in (case.validation_slug, case.slug):
+            if stem in logs and stem not in out.logs:
+                out.logs[stem] = logs[stem]
+        if case.slug in idents:
+            out.identifications[case.slug] = idents[case.slug]
+    _set_breaks(out, cases, residuals)
     return out
 
 
