@@ -32,6 +32,7 @@ __all__ = [
     "JOINT_NAMES",
     "ORDER",
     "PAPER_JOINT_NAMES",
+    "PNG_COMPRESS_LEVEL",
     "SETUP_TITLES",
     "TRUE_STYLE",
     "color",
@@ -72,6 +73,10 @@ TRUE_STYLE = {"color": "black", "linestyle": "--", "linewidth": 1.6}
 
 DPI = 110
 
+#: zlib level of the figures' PNG files: the fastest, about 5 % larger than the default 6 (the
+#: pixels are the same) and a third of the encoding time.
+PNG_COMPRESS_LEVEL = 1
+
 
 #: Joints as the code numbers them (from 0), for axis labels; `PAPER_JOINT_NAMES` for titles
 #: that cite a figure of the paper, which numbers them from 1.
@@ -98,14 +103,15 @@ def figure(rows: int, cols: int, *, width: float = 5.6, height: float = 3.3, **k
 def save(fig: Figure, out: Path, name: str) -> Path:
     """Saves `fig` as ``out/name.png`` at `DPI`. The figure's layout (constrained) is computed
     once at that resolution and then fixed, so that `savefig` draws the figure once instead of
-    twice (a layout pass, then the picture); the file is the same."""
+    twice (a layout pass, then the picture); the file is the same. The PNG is compressed at
+    `PNG_COMPRESS_LEVEL`."""
     path = out / f"{name}.png"
     engine = fig.get_layout_engine()
     if engine is not None and fig.axes:
         fig.set_dpi(DPI)
         engine.execute(fig)
         fig.set_layout_engine(None)
-    return save_figure(fig, path, dpi=DPI)
+    return save_figure(fig, path, dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
 
 
 def out_dir(out: str | os.PathLike) -> Path:
