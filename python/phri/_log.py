@@ -47,6 +47,9 @@ __all__ = [
 FORMAT = "phri.sim.log"
 FORMAT_VERSION = 1
 _META_KEY = "__meta__"
+#: The zlib level of a compressed log: the fastest; level 6 (zlib's default) makes the files
+#: under 1 % smaller and takes a third longer.
+_ZLIB_LEVEL = 1
 
 #: The largest log `load` reads (bytes of decompressed arrays): an hour at 1 kHz of a two-link
 #: run's ~100 columns is ~3 GB; longer runs are saved in parts.
@@ -247,10 +250,20 @@ def save(log: Log, path: str | os.PathLike, *, compress: bool = True) -> Path:
     meta_text = json.dumps(log.meta, allow_nan=True, sort_keys=True)
     arrays = dict(log.signals)
     arrays[_META_KEY] = np.array(meta_text)
-    writer = np.savez_compressed if compress else np.savez
+    # The layout of np.savez (one .npy member per array, zip64), deflated at zlib level
+    # `_ZLIB_LEVEL`: the logs' noisy floats barely compress further at higher levels.
+    method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
     try:
-        with atomic_file(p) as tmp, tmp.open("wb") as fh:
-            writer(fh, **arrays)
+        with (
+            atomic_file(p) as tmp,
+            tmp.open("wb") as fh,
+            zipfile.ZipFile(
+                fh, "w", compression=method, compresslevel=_ZLIB_LEVEL, allowZip64=True
+            ) as zf,
+        ):
+            for key, value in arrays.items():
+                with zf.open(f"{key}.npy", "w", force_zip64=True) as member:
+                    np.lib.format.write_array(member, np.asanyarray(value))
     except OSError as exc:
         raise PhriError(f"{p}: cannot write the log ({exc.strerror or exc})") from exc
     return p
