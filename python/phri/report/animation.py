@@ -34,7 +34,6 @@ def animate_experiment_1(
     dashed) and the adaptive estimate from `residual` (point and force arrow, coloured), one
     frame every `frame_step` s of simulated time; arrows `force_scale` m per N."""
     from matplotlib.patches import Circle
-    from PIL import Image  # a dependency of matplotlib
 
     from phri import sim
 
@@ -79,7 +78,7 @@ def animate_experiment_1(
     def arrow(line, p: np.ndarray, f: np.ndarray) -> None:
         line.set_data([p[0] - force_scale * f[0], p[0]], [p[1] - force_scale * f[1], p[1]])
 
-    images = []
+    images: list = []
     for k in frames:
         joints = np.asarray(arm.joint_positions(log.q_true[k]))
         arm_line.set_data(joints[:, 0], joints[:, 1])
@@ -105,10 +104,8 @@ def animate_experiment_1(
         canvas.restore_region(background)
         for a in artists:
             ax.draw_artist(a)
-        rgba = np.asarray(canvas.buffer_rgba())
-        images.append(
-            Image.fromarray(rgba[:, :, :3]).quantize(colors=64, method=Image.Quantize.MEDIANCUT)
-        )
+        images.append(np.array(canvas.buffer_rgba())[:, :, :3])
+    images = _paletted(images)
     p_out = Path(path)
     try:
         with atomic_file(p_out) as tmp:
@@ -123,3 +120,36 @@ def animate_experiment_1(
     except OSError as exc:
         raise PhriError(f"{p_out}: cannot write the animation ({exc})") from exc
     return p_out
+
+
+#: Colours of the GIF's palette, and how many frames (evenly spaced) it is chosen from.
+PALETTE_COLORS = 64
+PALETTE_FRAMES = 4
+
+
+def _paletted(frames: list[np.ndarray]) -> list:
+    """The (H, W, 3) uint8 `frames` as paletted images sharing one palette: `PALETTE_COLORS`
+    colours chosen by median cut from `PALETTE_FRAMES` evenly spaced frames (the background, the
+    legend and the artists' colours are in every frame), each pixel mapped to its nearest
+    palette colour (each distinct colour of a frame looked up once). As close to the frames as
+    a median cut of every frame, at a fraction of its time."""
+    from PIL import Image  # a dependency of matplotlib
+
+    picks = np.linspace(0, len(frames) - 1, min(PALETTE_FRAMES, len(frames))).round()
+    sample = np.concatenate([frames[int(i)] for i in picks], axis=0)
+    chosen = Image.fromarray(sample).quantize(
+        colors=PALETTE_COLORS, method=Image.Quantize.MEDIANCUT
+    )
+    palette = chosen.getpalette() or []
+    rgb = np.asarray(palette, dtype=np.int64).reshape(-1, 3)
+    out = []
+    for frame in frames:
+        a = frame.astype(np.int64)
+        packed = (a[..., 0] << 16) | (a[..., 1] << 8) | a[..., 2]
+        colours, index = np.unique(packed.ravel(), return_inverse=True)
+        c = np.stack([colours >> 16, (colours >> 8) & 255, colours & 255], axis=1)
+        nearest = np.argmin(((c[:, None, :] - rgb[None, :, :]) ** 2).sum(axis=2), axis=1)
+        image = Image.fromarray(nearest.astype(np.uint8)[index].reshape(a.shape[:2]), mode="P")
+        image.putpalette(palette)
+        out.append(image)
+    return out
