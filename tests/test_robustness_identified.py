@@ -126,3 +126,29 @@ def test_identify_calibrate_detect_removes_the_false_alarms_of_a_20_percent_mism
     assert identified["false_alarms_per_hour"] == 0.0
     assert identified["detection_delay_ms"] is not None
     assert "press_mismatch+20_identified" in res.identifications
+
+
+@pytest.mark.slow
+def test_robustness_in_groups_combines_to_the_run_of_all_cases_at_once() -> None:
+    cal = calibration.calibrate(get_setup("clean"), duration=4.0, hold_duration=1.0)
+    names = ("mismatch +0%", "mismatch +5%", "hand friction 0.25, sliding 6 cm")
+    cases = [c for c in rb.CASES if c.name in names or (c.links == 3 and c.value == 0.0)]
+    assert len(cases) == 4
+    kw = {"residuals": ("error", "momentum200"), "validation_s": 2.0}
+    whole = rb.robustness(cal, cases=cases, **kw)
+    groups = rb.robustness_groups(cases)
+    # the 3-link case apart from the three that share the nominal validation run
+    assert [len(g) for g in groups] == [1, 3]
+    parts = [rb.robustness(cal, cases=g, **kw) for g in groups]
+    joined = rb.combine_robustness(parts, cases=cases, residuals=kw["residuals"])
+    assert joined.rows == whole.rows
+    assert [r["case"] for r in joined.rows[::2]] == [c.name for c in cases]
+    assert joined.breaks == whole.breaks
+    assert list(joined.logs) == list(whole.logs)
+    for stem, log in whole.logs.items():
+        np.testing.assert_array_equal(joined.logs[stem]["q_meas"], log["q_meas"])
+    assert joined.metrics() == whole.metrics()
+    with pytest.raises(PhriError, match="parts"):
+        rb.combine_robustness([])
+    with pytest.raises(PhriError, match="parts"):
+        rb.combine_robustness([parts[0], replace(parts[1], validation_s=3.0)], cases=cases)
