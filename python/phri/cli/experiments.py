@@ -7,7 +7,9 @@ quote them from the functions' signatures.
 from __future__ import annotations
 
 import argparse
+import importlib
 import inspect
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -249,6 +251,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from phri import experiments, report
 
     t0 = time.perf_counter()
+    if args.workers > 1:
+        # matplotlib, which only the report needs, is imported on a thread while the worker
+        # processes start (a core is idle until they are up) instead of after the simulation.
+        threading.Thread(
+            target=importlib.import_module, args=("phri.report.experiment_figures",), daemon=True
+        ).start()
     progress = bar(experiments.stage_count(args.quick) + 3, "reproduce")
 
     def advance(stage: str) -> None:
