@@ -511,26 +511,21 @@ def main_experiment1(rep: Reproduction) -> dict[str, Any]:
 def _first_figures(
     experiment1: Mapping[str, Experiment1Result],
     sensitivity: Sequence[Mapping[str, Any]],
-    robustness: Mapping[str, Any],
     detection: Reproduction,
     out: str | os.PathLike,
 ) -> dict[str, Path]:
     paths = experiment1_figures(experiment1, out)
     paths["fig_sensitivity"] = sensitivity_figure(sensitivity, out)
     paths["fig_detection"] = detection_figure(detection, out)
-    if robustness:
-        paths["fig_robustness"] = robustness_figure(dict(robustness), out)
     return paths
 
 
 def first_figures(rep: Reproduction, out: str | os.PathLike) -> Callable[[], dict[str, Path]]:
     """About half of `reproduction_figures` by drawing time (Figs. 5–9, 11, 12, the
-    sensitivity, detection and robustness figures), as a job that reads only what they plot,
-    so that it pickles small enough to be drawn by another process: the main setups'
-    Experiment 1 results, calibrations and validations, the sensitivity rows, and the
-    robustness results without their logs (no figure reads them)."""
-    from dataclasses import replace
-
+    sensitivity and detection figures; the other half goes with compressing the logs), as a job
+    that reads only what they plot, so that it pickles small enough to be drawn by another
+    process: the main setups' Experiment 1 results, calibrations and validations, and the
+    sensitivity rows."""
     from phri.experiments.reproduce import MAIN_SETUPS, Reproduction
 
     main = main_experiment1(rep)
@@ -541,8 +536,7 @@ def first_figures(rep: Reproduction, out: str | os.PathLike) -> Callable[[], dic
         main,
         {},
     )
-    robust = {k: replace(r, logs={}) for k, r in rep.robustness.items()}
-    return partial(_first_figures, main, rep.sensitivity, robust, detection, out)
+    return partial(_first_figures, main, rep.sensitivity, detection, out)
 
 
 def reproduction_figures(
@@ -573,6 +567,8 @@ def reproduction_figures(
             Path(out) / "animation_experiment1.gif",
             frame_step=0.08 if rep.quick else 0.04,
         )
+    if rep.robustness:
+        rest["fig_robustness"] = robustness_figure(dict(rep.robustness), out)
     tick()
     paths = first()
     tick()

@@ -597,7 +597,7 @@ def write_report(
     """Writes everything of `rep` into `out` (see the module docstring). `progress(stage)` is
     called before each stage. The logs are written on a thread beside the figures; with
     ``workers > 1`` about half the figures (`first_figures`: Experiment 1, sensitivity,
-    robustness) are drawn in another process while this one draws the rest (the same files
+    detection) are drawn in another process while this one draws the rest (the same files
     either way). Returns {name: path} of every file written."""
 
     base = ensure_writable(out)
