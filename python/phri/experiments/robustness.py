@@ -55,6 +55,7 @@ __all__ = [
     "IDENTIFIED_FAMILY",
     "IDENTIFY_LIMITS",
     "PRESS_SIGNALS",
+    "RESIDUALS",
     "THREE_LINKS",
     "VALIDATION_SIGNALS",
     "IdentifiedController",
@@ -183,6 +184,9 @@ def _cases() -> tuple[RobustnessCase, ...]:
     ]
     return tuple(out)
 
+
+#: The residual keys `robustness` measures by default.
+RESIDUALS = ("error", "momentum200", "momentum50")
 
 #: The family of the cases whose controller runs a model identified on the mismatched arm
 #: (`identified_controller`), recalibrated: the user's remedy for a model error.
@@ -711,7 +715,7 @@ def robustness(
     calibration: Calibration,
     *,
     cases: Sequence[RobustnessCase] = CASES,
-    residuals: Sequence[str] = ("error", "momentum200", "momentum50"),
+    residuals: Sequence[str] = RESIDUALS,
     validation_s: float = 60.0,
     seed: int = 0,
 ) -> RobustnessResult:
@@ -858,7 +862,7 @@ def combine_robustness(
     parts: Sequence[RobustnessResult],
     *,
     cases: Sequence[RobustnessCase] = CASES,
-    residuals: Sequence[str] = ("error", "momentum200", "momentum50"),
+    residuals: Sequence[str] = RESIDUALS,
 ) -> RobustnessResult:
     """The result `robustness` gives for `cases` from its results for groups of them
     (`robustness_groups`; every part with the same calibration, residuals, validation run length
