@@ -84,3 +84,48 @@ def test_trajectory_kinematics_are_the_cores_row_by_row():
         _core._sim_joint_positions(arm, np.zeros((4, 2)))
     with pytest.raises(phri.PhriError):
         _core._sim_joint_positions(arm, np.full((2, 3), np.nan))
+
+
+def test_the_log_is_handed_over_once_and_a_tick_after_it_is_refused():
+    s = sim.Simulation(sim.free_motion(0.01))
+    first = s.run(progress=False)
+    engine = s.world.engine
+    with pytest.raises(phri.PhriError, match="log: the run's log was handed over"):
+        engine.log()
+    s.world.set_state(s.q0, s.qd0)
+    s.sensors.prepare(10)
+    sensors = (s.sensors.encoder.native, s.sensors.velocity.native, s.sensors.motor.native)
+    engine.start(10, *sensors, 0)
+    engine.run(s.controller, 4)
+    rows = engine.log()
+    assert rows.shape[0] == 10 and rows.flags.c_contiguous and rows.flags.owndata is False
+    assert np.all(rows[4:] == 0.0) and np.all(np.isfinite(rows[:4])) and rows[:4].any()
+    with pytest.raises(phri.PhriError, match="tick: the run's log was handed over"):
+        engine.run(s.controller, 6)
+    engine.start(10, *sensors, 0)  # a new run starts a new log
+    engine.run(s.controller, 2)
+    assert engine.tick == 2 and engine.log()[:2].any()
+    assert first.q_true.shape == (10, 2) and np.all(np.isfinite(first.q_true))
+
+
+def test_the_log_signals_are_the_engine_rows_column_by_column(monkeypatch):
+    # 5000 ticks: the rows are copied out in blocks of 4096, so one block boundary is crossed.
+    s = sim.Simulation(sim.held_contact(force=5.0, duration=5.0, threshold=(0.5, 0.2)))
+    make_log = sim.Simulation._make_log
+    seen: dict = {}
+
+    def spy(self, buf, layout, q_d, reasons):
+        seen["buf"], seen["layout"] = buf.copy(), layout
+        return make_log(self, buf, layout, q_d, reasons)
+
+    monkeypatch.setattr(sim.Simulation, "_make_log", spy)
+    log = s.run(progress=False)
+    buf, col = seen["buf"], 0
+    assert buf.shape[0] == 5000
+    for name, w, dtype in seen["layout"]:
+        want = buf[:, col : col + w].astype(dtype)
+        col += w
+        got = log[name]
+        assert got.dtype == np.dtype(dtype) and got.flags.c_contiguous, name
+        np.testing.assert_array_equal(got.reshape(5000, w), want, err_msg=name)
+    assert col == buf.shape[1]

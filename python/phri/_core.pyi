@@ -1535,7 +1535,8 @@ class _SimWorld:
     def finite(self) -> bool:
         """True while the true state is finite."""
     def log(self) -> NDArray[np.float64]:
-        """The run's log rows so far, `(ticks, width)` (a copy)."""
+        """The run's log rows so far, `(ticks, width)`, handed over without a copy: the world
+        keeps no log afterwards (a further tick or `log` is refused until `start`)."""
 
 def _sim_joint_positions(arm: PlanarArm, q: NDArray[np.float64]) -> NDArray[np.float64]:
     """The joint positions (base, joints, tip; m) at each row of a (T, n) trajectory q (rad):

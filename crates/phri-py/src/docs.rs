@@ -979,7 +979,8 @@ ending with `extra`. Stops early, without an error, when the state turns non-fin
         r#"True while the true state is finite."#
     };
     (_SimWorld . log) => {
-        r#"The run's log rows so far, `(ticks, width)` (a copy)."#
+        r#"The run's log rows so far, `(ticks, width)`, handed over without a copy: the world
+keeps no log afterwards (a further tick or `log` is refused until `start`)."#
     };
     (_sim_joint_positions) => {
         r#"The joint positions (base, joints, tip; m) at each row of a (T, n) trajectory q (rad):

@@ -329,6 +329,12 @@ impl PySimWorld {
             ));
         }
         let w = self.width;
+        if self.log.len() < (i + 1) * w {
+            return Err(crate::errors::arg_error(
+                "tick",
+                "tick: the run's log was handed over (log()); start a new run".to_owned(),
+            ));
+        }
         let engine = w - self.extra;
         self.log[i * w + engine..(i + 1) * w].copy_from_slice(extra);
         Ok((i, engine))
@@ -611,9 +617,16 @@ impl PySimWorld {
     }
 
     #[doc = doc!(_SimWorld.log)]
-    fn log<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let arr = numpy::PyArray1::from_slice(py, &self.log);
-        arr.reshape([self.ticks, self.width])
+    fn log<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        if self.log.len() != self.ticks * self.width {
+            return Err(crate::errors::arg_error(
+                "log",
+                "log: the run's log was handed over already; start a new run".to_owned(),
+            ));
+        }
+        // The buffer moves into the array (no copy); the world keeps no log until `start`.
+        let rows = std::mem::take(&mut self.log);
+        numpy::PyArray1::from_vec(py, rows).reshape([self.ticks, self.width])
     }
 }
 

@@ -547,15 +547,33 @@ class Simulation:
             "time": np.arange(self.ticks) * self.dt,
             "q_d": np.array(q_d, dtype=np.float64),
         }
-        col = 0
+        ticks = self.ticks
+        # The float signals are C-ordered slices of one array, the integer ones arrays of their
+        # own, all filled a block of rows at a time (the block stays in cache while its columns
+        # are copied out, where a column at a time would read the whole buffer per column).
+        floats = sum(w for _, w, dtype in layout if np.dtype(dtype) == np.float64)
+        store = np.empty(ticks * floats)
+        copies: list[tuple[np.ndarray, int, int]] = []
+        col = pos = 0
         for name, w, dtype in layout:
-            block = buf[:, col : col + w]
+            if np.dtype(dtype) == np.float64:
+                dst = store[pos : pos + ticks * w].reshape(ticks, w)
+                pos += ticks * w
+            else:
+                dst = np.empty((ticks, w), dtype=dtype)
+            copies.append((dst, col, w))
             col += w
             if w == 1:
-                block = block[:, 0]
-            if name == "obstacle_displacement":
-                block = block.reshape(self.ticks, -1, 2)
-            signals[name] = np.ascontiguousarray(block.astype(dtype))
+                signals[name] = dst[:, 0]
+            elif name == "obstacle_displacement":
+                signals[name] = dst.reshape(ticks, -1, 2)
+            else:
+                signals[name] = dst
+        rows = 4096  # a block of 4096 rows of a few dozen columns: 1–2 MB
+        for start in range(0, ticks, rows):
+            src = buf[start : start + rows]
+            for dst, c, w in copies:
+                np.copyto(dst[start : start + rows], src[:, c : c + w], casting="unsafe")
         return Log(signals, self._meta(reasons))
 
     def _meta(self, reasons: dict[str, int]) -> dict:
