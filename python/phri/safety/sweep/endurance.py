@@ -118,9 +118,18 @@ def varied_reference(
     amp = weight * (scale * intensity)[:, None]
     t = np.arange(int(ticks), dtype=np.float64)[:, None, None] * float(dt)
     arg = w[None] * t + phase[None]
-    q = np.asarray(offset, dtype=np.float64)[None, :] + np.sum(amp * np.sin(arg), axis=2)
-    qd = np.sum(amp * w * np.cos(arg), axis=2)
-    qdd = -np.sum(amp * w**2 * np.sin(arg), axis=2)
+    # Each sine and cosine evaluated once, the products in scratch arrays: the same
+    # operations in the same order as offset + Σ a sin, Σ a ω cos and −Σ a ω² sin.
+    trig = np.sin(arg)
+    term = np.multiply(amp, trig)
+    q = np.sum(term, axis=2)
+    np.add(np.asarray(offset, dtype=np.float64)[None, :], q, out=q)
+    np.multiply(amp * w**2, trig, out=term)
+    qdd = np.sum(term, axis=2)
+    np.negative(qdd, out=qdd)
+    np.cos(arg, out=trig)
+    np.multiply(amp * w, trig, out=term)
+    qd = np.sum(term, axis=2)
     return q, qd, qdd
 
 
