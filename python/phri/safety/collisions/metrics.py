@@ -136,9 +136,9 @@ def _torque_ratio(tau: np.ndarray, contact: np.ndarray, thr: np.ndarray, window:
     return np.max(np.abs(mean) / thr[None, :], axis=1)
 
 
-def _threshold(log: Log, n: int) -> np.ndarray | None:
+def _threshold(scenario: Scenario, n: int) -> np.ndarray | None:
     """The detection threshold of a run (N·m, per joint), from its scenario; None if unset."""
-    thr = _scenario(log).controller.threshold
+    thr = scenario.controller.threshold
     if thr is None:
         return None
     return np.broadcast_to(np.asarray(thr, dtype=np.float64), (n,)).copy()
@@ -276,7 +276,8 @@ def collision_metrics(
         link = int(clink[k0])
         d = float(log.contact_distance[k0])
         q, qd = log.q_true[k0], log.qd_true[k0]
-        arm = _scenario(log).true_arm()
+        sc = _scenario(log)  # parsed once for the arm, the threshold and the link width
+        arm = sc.true_arm()
         length = float(arm.lengths[link])
         speed = abs(normal_velocity(arm, q, qd, link, min(max(d, 0.0), length)))
         in_f = f[contact]
@@ -313,7 +314,7 @@ def collision_metrics(
         thr = (
             np.asarray(threshold, dtype=np.float64)
             if threshold is not None
-            else _threshold(log, int(arm.n))
+            else _threshold(sc, int(arm.n))
         )
         if thr is not None:
             ratio = _torque_ratio(log.contact_tau, contact, thr, round(DETECTABILITY_WINDOW_S / dt))
@@ -337,7 +338,7 @@ def collision_metrics(
                 torque_ratio=nan, detectability="", through_noise=False, detectable_delay_ms=nan
             )
         if centre is not None and radius_m is not None:
-            width = _scenario(log).world.link_width
+            width = sc.world.link_width
             pen = _penetration(arm, log.q_true, width, centre, radius_m)
             out["max_penetration_m"] = float(max(pen.max(), 0.0))
         else:
