@@ -148,6 +148,17 @@ def test_metrics_without_contact_count_every_detection_as_false_alarm() -> None:
     assert math.isnan(m["detection_delay_ms"]) and m["iso_passed"]
 
 
+def test_metrics_with_the_run_scenario_are_those_parsed_from_the_log(clamp_runs) -> None:
+    r = clamp_runs["stop"]
+    log = col.run_case(r.case, keep_log=True).log
+    kw = dict(region="hand", clamped=True, centre=r.built.centre_m, radius_m=r.built.radius_m)
+    parsed = col.collision_metrics(log, **kw)
+    given = col.collision_metrics(log, **kw, scenario=r.built.scenario)
+    assert parsed["contact"] and math.isfinite(parsed["torque_ratio"])
+    assert math.isfinite(parsed["max_penetration_m"])
+    assert json.dumps(given, sort_keys=True) == json.dumps(parsed, sort_keys=True)
+
+
 def test_contact_level_flag_rises_no_later_than_the_detection() -> None:
     case = col.hand_collision(
         reaction="stop", controller=(("contact_threshold", (0.5, 0.1)),), dwell_s=0.2

@@ -165,8 +165,10 @@ def collision_metrics(
     guard_s: float = 0.005,
     transient_window_s: float = DEFAULT_TRANSIENT_WINDOW_S,
     threshold: Sequence[float] | None = None,
+    scenario: Scenario | None = None,
 ) -> dict[str, Any]:
-    """The metrics of one collision run from its phri.sim `Log`.
+    """The metrics of one collision run from its phri.sim `Log` (`scenario`: the scenario the
+    log ran, when the caller has it; otherwise it is parsed from the log's metadata).
 
     A tick is in contact when the force sensor reads more than `CONTACT_FORCE_N`; the first
     such tick is the first true contact (k0). Returned keys (NaN where not applicable):
@@ -276,7 +278,7 @@ def collision_metrics(
         link = int(clink[k0])
         d = float(log.contact_distance[k0])
         q, qd = log.q_true[k0], log.qd_true[k0]
-        sc = _scenario(log)  # parsed once for the arm, the threshold and the link width
+        sc = scenario if scenario is not None else _scenario(log)
         arm = sc.true_arm()
         length = float(arm.lengths[link])
         speed = abs(normal_velocity(arm, q, qd, link, min(max(d, 0.0), length)))

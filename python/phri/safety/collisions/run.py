@@ -46,6 +46,7 @@ def run_case(
         limits=limits,
         centre=built.centre_m,
         radius_m=built.radius_m,
+        scenario=built.scenario,
     )
     metrics["stiffness_n_per_m"] = built.stiffness_n_per_m
     metrics["t_contact_ref_s"] = built.t_contact_s

@@ -162,7 +162,9 @@ def _simulate(spec: SweepSpec, s: dict[str, Any], thr: Sequence[float]) -> tuple
         controller=replace(sc.controller, **dict(spec.controller)),
     ).validate()
     log = sim.Simulation(sc).run(progress=False, reference=reference)
-    metrics = col.collision_metrics(log, region="hand", clamped=False, limits=default_limits())
+    metrics = col.collision_metrics(
+        log, region="hand", clamped=False, limits=default_limits(), scenario=sc
+    )
     metrics["duration_s"] = sc.duration
     k0 = _first_contact(log)
     metrics.update(_ratios(log, sc.robot.build(), spec.residual, thr_t, k0))
