@@ -524,7 +524,7 @@ def test_cli_sweep_whose_every_run_failed_exits_non_zero(tmp_path, capsys, monke
     # runs tasks in this process when it has no workers... use the synchronous local path.
     monkeypatch.setattr(
         "phri.safety.sweep.execution._local_rows",
-        lambda todo, args, workers: (runs.run_index(i, *args) for i in todo),
+        lambda todo, args, workers, pool=None: (runs.run_index(i, *args) for i in todo),
     )
     out = tmp_path / "bad.db"
     code = main(["sweep", "--n", "3", "--out", str(out), "--quick", "--no-progress"])

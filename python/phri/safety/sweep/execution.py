@@ -61,22 +61,43 @@ class SweepResult:
     thresholds: dict[str, list[float]] = field(default_factory=dict)
 
 
+def _pool(workers: int) -> cf.ProcessPoolExecutor:
+    ctx = multiprocessing.get_context("spawn")
+    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=worker_init)
+
+
+def _warm_up() -> None:
+    """A worker's imports of what a run needs (the simulated world, pymunk)."""
+    from phri import sim  # noqa: F401
+    from phri.safety import collisions  # noqa: F401
+
+
+def _started_pool(workers: int) -> cf.ProcessPoolExecutor:
+    """A local pool whose workers are starting and importing (`_warm_up`) while the caller
+    goes on (the sweep calibrates meanwhile, on its own core)."""
+    ex = _pool(workers)
+    for _ in range(workers):
+        ex.submit(_warm_up)
+    return ex
+
+
 def _local_rows(
     indices: Iterable[int],
     args: tuple,
     workers: int,
     max_restarts: int = 3,
+    pool: cf.ProcessPoolExecutor | None = None,
 ) -> Iterator[dict[str, Any]]:
-    """Rows of `indices` from a local process pool, in completion order. A dead worker (the
-    pool breaks) is replaced and the unfinished runs retried, up to `max_restarts` times."""
+    """Rows of `indices` from a local process pool (the first one `pool` if given), in
+    completion order. A dead worker (the pool breaks) is replaced and the unfinished runs
+    retried, up to `max_restarts` times."""
     source = iter(indices)
     retry: collections.deque[int] = collections.deque()  # in flight when a worker died
     restarts = 0
-    ctx = multiprocessing.get_context("spawn")
     while True:
         todo = _chain(retry, source)  # what a dead pool left in `retry` comes first
         inflight: dict[cf.Future, int] = {}
-        ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=worker_init)
+        ex, pool = pool if pool is not None else _pool(workers), None
         try:
             for i in todo:
                 inflight[ex.submit(run_index, i, *args)] = i
@@ -219,11 +240,14 @@ def run_sweep(
         thresholds = store.thresholds
     elif p.exists() and not overwrite:
         raise PhriError(f"{p}: exists; use --resume to continue it or --overwrite to start over")
+    pool: cf.ProcessPoolExecutor | None = None
     try:
         client, own_client = _connect(scheduler) if scheduler is not None else (None, False)
         try:
             if store is None:
                 if thresholds is None:
+                    if client is None:  # the workers start while the thresholds are calibrated
+                        pool = _started_pool(_workers(workers))
                     thresholds = calibrate(spec, progress=progress)
                 check_controller(spec, thresholds)
                 store = Store.create(p, spec, thresholds, overwrite=overwrite)
@@ -231,13 +255,19 @@ def run_sweep(
                 store.set_n(spec.n)
             if announce is not None:
                 announce(store.spec)
-            return _run(store, workers, client, log_dir, progress)
+            return _run(store, workers, client, log_dir, progress, pool)
         finally:
             if own_client:
                 client.close()
     finally:
+        if pool is not None:  # the runs shut it down; this is for an error before them
+            pool.shutdown(wait=False, cancel_futures=True)
         if store is not None:
             store.close()
+
+
+def _workers(workers: int | None) -> int:
+    return workers or os.cpu_count() or 1
 
 
 def check_controller(spec: SweepSpec, thresholds: dict[str, list[float]]) -> None:
@@ -264,6 +294,7 @@ def _run(
     client: Any,
     log_dir: str | os.PathLike | None,
     progress: bool,
+    pool: cf.ProcessPoolExecutor | None = None,
 ) -> SweepResult:
     spec, thresholds = store.spec, store.thresholds
     if log_dir is not None:
@@ -278,7 +309,7 @@ def _run(
     if client is not None:
         rows = _dask_rows(todo, args, client)
     else:
-        rows = _local_rows(todo, args, workers or os.cpu_count() or 1)
+        rows = _local_rows(todo, args, _workers(workers), pool=pool)
     try:
         for row in rows:
             store.add(row)
