@@ -1576,7 +1576,8 @@ class _SimWorld:
     def finite(self) -> bool:
         """True while the true state is finite."""
     def log(self) -> NDArray[np.float64]:
-        """The run's log rows so far, `(ticks, width)` (a copy)."""
+        """The run's log rows so far, `(ticks, width)`, handed over without a copy: the world
+        keeps no log afterwards (a further tick or `log` is refused until `start`)."""
 
 def _sim_hypot(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
     """√(x² + y²) elementwise as the hand script computes the spring's length (CPython's

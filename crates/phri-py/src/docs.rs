@@ -1000,7 +1000,8 @@ ending with `extra`. Stops early, without an error, when the state turns non-fin
         r#"True while the true state is finite."#
     };
     (_SimWorld . log) => {
-        r#"The run's log rows so far, `(ticks, width)` (a copy)."#
+        r#"The run's log rows so far, `(ticks, width)`, handed over without a copy: the world
+keeps no log afterwards (a further tick or `log` is refused until `start`)."#
     };
     (_sim_hypot) => {
         r#"√(x² + y²) elementwise as the hand script computes the spring's length (CPython's
