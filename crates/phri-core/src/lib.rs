@@ -74,7 +74,7 @@ pub use identify::{
 };
 pub use model::arm::{Drives, PlanarArm};
 pub use model::dynamics::{Workspace, closed_form2};
-pub use model::friction::{DEFAULT_SMOOTHING_VELOCITY, JointFriction};
+pub use model::friction::{DEFAULT_SMOOTHING_VELOCITY, JointFriction, exp_or_underflow};
 pub use model::signal::TorqueSignal;
 pub use plant::closed_loop::{
     ClosedLoopLog, ContactInput, INTERRUPT_CHECK_TICKS, run_closed_loop,

@@ -1,6 +1,8 @@
 //! Joint friction of the simulated arm, evaluated before every physics substep from the true
 //! joint velocities. The controller never sees it: friction shows up in every residual.
 
+use phri_core::exp_or_underflow;
+
 /// One joint friction model for all joints of the arm (N·m, opposing the motion: the joint
 /// receives `tau − friction`).
 #[derive(Clone, Debug, PartialEq)]
@@ -91,11 +93,11 @@ impl LuGre {
             let v = qd[k];
             let z = self.z[k];
             let u = v * inv_vs;
-            let g = fc + dfs * (-(u * u)).exp();
+            let g = fc + dfs * exp_or_underflow(-(u * u));
             let z_new = if v != 0.0 && g > 0.0 {
                 let a = s0 * v.abs() / g; // relaxation rate of z (1/s)
                 let z_ss = if v > 0.0 { g / s0 } else { -g / s0 };
-                z_ss + (z - z_ss) * (-a * h).exp()
+                z_ss + (z - z_ss) * exp_or_underflow(-a * h)
             } else if g > 0.0 {
                 z
             } else {

@@ -30,6 +30,15 @@ use crate::error::{Arg, Error, Result, check_non_negative, check_positive, expan
 /// Default smoothing velocity v_s (rad/s): [`crate::defaults::FRICTION_SMOOTHING_VELOCITY`].
 pub const DEFAULT_SMOOTHING_VELOCITY: f64 = crate::defaults::FRICTION_SMOOTHING_VELOCITY;
 
+/// `exp(x)`, with the underflow taken short: below −746 the double result is +0 (−745.13… is
+/// the last argument that still rounds to the smallest subnormal), so it is returned without
+/// libm's underflow path, which costs about five normal calls. The friction terms reach it at
+/// every sliding speed well past their Stribeck velocity; the result is the same bit for bit.
+#[inline(always)]
+pub fn exp_or_underflow(x: f64) -> f64 {
+    if x < -746.0 { 0.0 } else { x.exp() }
+}
+
 /// The regressor of one joint's friction at velocity `v`: `[φ_v, φ_c, φ_s]`, so that
 /// `tau_f = b φ_v + F_c φ_c + F_s φ_s`. `inv_smoothing = 1 / v_s`; `inv_stribeck = 1 / v_st`, or
 /// `None` without the Stribeck term (then `φ_s = 0` and `φ_c = tanh(v / v_s)`).
@@ -40,7 +49,7 @@ pub fn basis(v: f64, inv_smoothing: f64, inv_stribeck: Option<f64>) -> [f64; 3] 
         None => [v, t, 0.0],
         Some(inv) => {
             let x = v * inv;
-            let e = (-x * x).exp();
+            let e = exp_or_underflow(-x * x);
             [v, (1.0 - e) * t, e * t]
         }
     }
@@ -238,6 +247,20 @@ impl JointFriction {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_underflow_short_cut_is_exp_bit_for_bit() {
+        // Every 1e-4 from −800 to 0, and the edges of the subnormal range.
+        let mut x = -800.0_f64;
+        while x <= 0.0 {
+            assert_eq!(exp_or_underflow(x).to_bits(), x.exp().to_bits(), "x = {x}");
+            x += 1e-4;
+        }
+        for x in [-746.0, -745.5, -745.13, -708.4, f64::NEG_INFINITY, -0.0] {
+            assert_eq!(exp_or_underflow(x).to_bits(), x.exp().to_bits(), "x = {x}");
+        }
+        assert!(exp_or_underflow(f64::NAN).is_nan());
+    }
 
     #[test]
     fn matches_the_formula_and_is_odd() {
