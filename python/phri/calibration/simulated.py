@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -21,7 +21,7 @@ from phri.replay import ResidualSpec, replay_residuals
 from phri.sim import ModelMismatch, Scenario, TrajectoryConfig, WorldConfig, run
 from phri.sim.config import ScalarOrVec
 
-from .rule import THRESHOLD_FACTOR, peak_thresholds
+from .rule import THRESHOLD_FACTOR, peak_thresholds, rate_levels
 
 __all__ = ["MismatchScale", "ThresholdCalibration", "calibrate_thresholds"]
 
@@ -38,6 +38,9 @@ class ThresholdCalibration:
             scale s).
         log: the first run (free motion at the first mismatch scale).
         factor: the factor on the peaks.
+        rate: the false-alarm rate (per hour) of the rate rule, or None (the peak rule alone).
+        levels: per run, per residual key, the rate rule's level of each joint (N·m; empty
+            without `rate`).
     """
 
     thresholds: dict[str, np.ndarray]
@@ -45,6 +48,8 @@ class ThresholdCalibration:
     runs: list[str]
     log: Log
     factor: float
+    rate: float | None = None
+    levels: list[dict[str, np.ndarray]] = field(default_factory=list)
 
     @property
     def threshold(self) -> np.ndarray:
@@ -106,10 +111,13 @@ def calibrate_thresholds(
     hold_duration: float | None = None,
     skip: float = 0.0,
     mismatch: Sequence[MismatchScale] = (),
+    rate: float | None = None,
     progress: bool | None = False,
 ) -> ThresholdCalibration:
     """Detection thresholds from runs without contact: `factor` × the largest |residual| per
-    joint (N·m) over every run.
+    joint (N·m) over every run (the peak rule) or, with `rate` (false alarms per hour), the
+    larger of that and the largest over the runs of the level the residual's noise crosses at
+    `rate` (the rate rule, `phri.calibration.rule.rate_levels`).
 
     The runs are `scenario` with the human removed, no reaction and detection disabled (its
     free motion), then one static hold of `hold_duration` s (default: the scenario's duration)
@@ -128,6 +136,10 @@ def calibrate_thresholds(
     """
     if not (math.isfinite(factor) and factor > 0.0):
         raise PhriError(f"factor: must be finite and > 0, got {factor}", arg="factor")
+    if rate is not None and not (
+        isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0.0
+    ):
+        raise PhriError(f"rate: must be finite and > 0 (per hour), got {rate!r}", arg="rate")
     if not (math.isfinite(skip) and skip >= 0.0):
         raise PhriError(f"skip: must be finite and ≥ 0, got {skip}", arg="skip")
     free = scenario.replace(
@@ -161,6 +173,7 @@ def calibrate_thresholds(
         ]
     arm = free.robot.build()  # the controller's model: what the replayed observers use
     peaks: list[dict[str, np.ndarray]] = []
+    levels: list[dict[str, np.ndarray]] = []
     first: Log | None = None
     for _, sc in runs:
         log = run(sc, progress=progress)
@@ -172,6 +185,16 @@ def calibrate_thresholds(
         k0 = round(skip / float(log.meta["dt"]))
         residual = replay_residuals(arm, log, specs)
         peaks.append({k: np.max(np.abs(r[k0:]), axis=0) for k, r in residual.items()})
+        if rate is not None:
+            dt = float(log.meta["dt"])
+            levels.append({k: rate_levels(r[k0:], dt, rate) for k, r in residual.items()})
     assert first is not None
     thresholds = {k: peak_thresholds([p[k] for p in peaks], factor) for k in peaks[0]}
-    return ThresholdCalibration(thresholds, peaks, [name for name, _ in runs], first, factor)
+    if rate is not None:
+        thresholds = {
+            k: np.maximum(v, np.max([lv[k] for lv in levels], axis=0))
+            for k, v in thresholds.items()
+        }
+    return ThresholdCalibration(
+        thresholds, peaks, [name for name, _ in runs], first, factor, rate, levels
+    )

@@ -9,7 +9,14 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:  # the sweep's spec, read for its settings, residual, seed and factor
     from phri.safety.sweep.spec import SweepSpec
 
-__all__ = ["CALIBRATION_HOLDS", "progress_bar", "setting_key", "sweep_thresholds"]
+__all__ = [
+    "CALIBRATION_FREE_S",
+    "CALIBRATION_HOLDS",
+    "CALIBRATION_HOLD_S",
+    "progress_bar",
+    "setting_key",
+    "sweep_thresholds",
+]
 
 
 def progress_bar(total: int, desc: str, show: bool, initial: int = 0) -> Any:
@@ -28,17 +35,25 @@ def setting_key(sensors: str, friction: str) -> str:
 
 #: Elbow angles (rad) of the calibration holds: the range the sweep's runs start and rest at.
 CALIBRATION_HOLDS = (-1.2, -0.9, -0.6, 0.4, 0.7, 1.0)
+#: Length (s) of the calibration's free-motion run (three periods of the calibration
+#: trajectory) and of each static hold: long enough for the rate rule's windows (1 s each).
+CALIBRATION_FREE_S = 30.0
+CALIBRATION_HOLD_S = 10.0
 
 
 def sweep_thresholds(spec: SweepSpec, *, progress: bool = False) -> dict[str, list[float]]:
     """The detection thresholds (N·m, per joint) for every sensors/friction pair of `spec`, by
-    `calibrate_thresholds` (docs/calibration.md): `spec.threshold_factor` × the peak |residual|
-    of a 5 s free-motion run on the calibration trajectory and of 2 s static holds at the elbow
-    angles `CALIBRATION_HOLDS` (a quantized encoder makes the computed-torque loop dither at
-    rest: a noise the moving trajectory does not show), the maximum over the simulated arm at
-    1 − mismatch and at 1 + mismatch. Keys "sensors/friction" (`setting_key`)."""
+    `calibrate_thresholds` (docs/calibration.md) over a `CALIBRATION_FREE_S` free-motion run on
+    the calibration trajectory and `CALIBRATION_HOLD_S` static holds at the elbow angles
+    `CALIBRATION_HOLDS` (a quantized encoder makes the computed-torque loop dither at rest: a
+    noise the moving trajectory does not show), each with the simulated arm at 1 − mismatch
+    and at 1 + mismatch: the larger of `spec.threshold_factor` × the peak |residual| (the peak
+    rule) and the level the residual's noise crosses `FALSE_ALARM_RATE` times an hour in the
+    worst of these runs (the rate rule: the peaks of noise grow with the hours watched, which
+    a peak over seconds does not cover). Keys "sensors/friction" (`setting_key`)."""
     from phri import sim  # the simulated world (pymunk), only when a sweep calibrates
 
+    from .rule import FALSE_ALARM_RATE
     from .simulated import calibrate_thresholds
 
     out: dict[str, list[float]] = {}
@@ -46,7 +61,7 @@ def sweep_thresholds(spec: SweepSpec, *, progress: bool = False) -> dict[str, li
     bar = progress_bar(len(pairs), "calibrating", progress)
     for sensors, friction in pairs:
         free = sim.free_motion(
-            5.0,
+            CALIBRATION_FREE_S,
             sensors=sensors,
             friction=friction,
             residual=spec.residual,
@@ -56,8 +71,9 @@ def sweep_thresholds(spec: SweepSpec, *, progress: bool = False) -> dict[str, li
             free,
             factor=spec.threshold_factor,
             hold_poses=[(0.0, elbow) for elbow in CALIBRATION_HOLDS],
-            hold_duration=2.0,
+            hold_duration=CALIBRATION_HOLD_S,
             mismatch=sorted({1.0 - spec.mismatch, 1.0 + spec.mismatch}),
+            rate=FALSE_ALARM_RATE,
         )
         out[setting_key(sensors, friction)] = [float(v) for v in cal.threshold]
         if bar is not None:
