@@ -8,6 +8,7 @@ the sweep's calibration takes the larger of the two.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -18,6 +19,7 @@ from phri import PhriError
 __all__ = [
     "FALSE_ALARM_RATE",
     "RATE_WINDOW_S",
+    "SMOOTH_S",
     "THRESHOLD_FACTOR",
     "crossing_rate",
     "peak_thresholds",
@@ -40,34 +42,56 @@ def peak_thresholds(peaks: Sequence[np.ndarray], factor: float = THRESHOLD_FACTO
 #: a twentieth of the 0.1 per hour a detector is judged against, so that a 50 h endurance run
 #: of a detector at this rate counts at most one alarm with probability 0.97 (λT = 0.25).
 FALSE_ALARM_RATE = 0.005
-#: Length (s) of the windows in which the rate rule takes the residual as stationary.
+#: Length (s) of the windows in which the rate rule takes the residual's noise as stationary.
 RATE_WINDOW_S = 1.0
+#: Length (s) of the centred moving average that the rate rule takes as the residual's
+#: deterministic part (model error, friction: the motion's own frequencies); the rest is its
+#: noise, correlated over a few ticks (the observer's 1/K_I = 5 ms, the velocity filter's).
+SMOOTH_S = 0.02
 
 
-def _window_stats(r: np.ndarray, dt: float, window_s: float) -> tuple[np.ndarray, ...]:
-    """Per window of `window_s` s of `r` (ticks, n): the mean, the standard deviation and the
-    rate (1/s) of upcrossings of the mean, each (windows, n); a shorter tail is dropped unless
-    it is the only window."""
-    m = max(round(window_s / dt), 2)
-    k = max(r.shape[0] // m, 1)
-    m = min(m, r.shape[0])
-    w = r[: k * m].reshape(k, m, r.shape[1])
-    mean = w.mean(axis=1)
-    sd = w.std(axis=1)
-    c = w - mean[:, None, :]
-    up = np.sum((c[:, :-1, :] < 0.0) & (c[:, 1:, :] >= 0.0), axis=1)
-    return mean, sd, up / (m * dt)
+def _split(r: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """`r` (ticks, n) as its centred moving average over `SMOOTH_S` (edges held) and the
+    rest."""
+    m = max(round(SMOOTH_S / dt), 1) | 1  # odd: centred
+    pad = np.concatenate([np.repeat(r[:1], m // 2, 0), r, np.repeat(r[-1:], m // 2, 0)])
+    c = np.cumsum(np.vstack([np.zeros((1, r.shape[1])), pad]), axis=0)
+    smooth = (c[m:] - c[:-m]) / m
+    return smooth, r - smooth
 
 
-def crossing_rate(level: float, mean: np.ndarray, sd: np.ndarray, nu: np.ndarray) -> float:
-    """Rice's formula for the rate (1/h) at which |r| crosses `level` upwards, for a Gaussian
-    residual with, in each window, mean `mean`, standard deviation `sd` and `nu` upcrossings
-    of its mean per second (1-D arrays over the windows, one joint): the mean over the
-    windows of ν·(exp(−(u − m)²/2σ²) + exp(−(u + m)²/2σ²)). A window with σ = 0 crosses
-    only if |m| ≥ u (then at its ν, counted as ν ≥ 1/s)."""
+def _noise_stats(r: np.ndarray, dt: float, window_s: float) -> tuple[np.ndarray, ...]:
+    """`r` (ticks, n) as its deterministic part s per tick and, per window of `window_s` s
+    (a shorter tail joins the last window), the standard deviation of the rest (its noise)
+    and its rate (1/s) of upcrossings of zero, the two held over the window's ticks: three
+    (ticks, n) arrays (`_split`)."""
+    smooth, noise = _split(r, dt)
+    ticks = r.shape[0]
+    m = min(max(round(window_s / dt), 2), ticks)
+    edges = np.arange(0, ticks, m)
+    edges = edges[:-1] if edges.size > 1 and ticks - edges[-1] < m else edges
+    bounds = np.append(edges, ticks)
+    sd = np.empty_like(r)
+    nu = np.empty_like(r)
+    for lo, hi in itertools.pairwise(bounds):
+        w = noise[lo:hi]
+        up = np.sum((w[:-1] < 0.0) & (w[1:] >= 0.0), axis=0)
+        sd[lo:hi] = np.sqrt(np.mean(w**2, axis=0))
+        nu[lo:hi] = up / ((hi - lo) * dt)
+    return smooth, sd, nu
+
+
+def crossing_rate(level: float, smooth: np.ndarray, sd: np.ndarray, nu: np.ndarray) -> float:
+    """The rate (1/h) at which |r| = |s + e| crosses `level` upwards, for a deterministic part
+    s = `smooth` and Gaussian noise e of standard deviation `sd` with `nu` upcrossings of zero
+    per second (1-D arrays over the ticks, one joint), by Rice's formula with a slowly varying
+    mean: the mean over the ticks of ν·(exp(−(u − s)²/2σ²) + exp(−(u + s)²/2σ²)), where a
+    tick whose |s| reaches u counts ν (ν counted as ≥ 1/s)."""
+    hi = np.maximum(level - smooth, 0.0)
+    lo = np.maximum(level + smooth, 0.0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        z_hi = np.where(sd > 0.0, (level - mean) / sd, np.where(level > mean, np.inf, 0.0))
-        z_lo = np.where(sd > 0.0, (level + mean) / sd, np.where(level > -mean, np.inf, 0.0))
+        z_hi = np.where(sd > 0.0, hi / sd, np.where(hi > 0.0, np.inf, 0.0))
+        z_lo = np.where(sd > 0.0, lo / sd, np.where(lo > 0.0, np.inf, 0.0))
     per_s = np.maximum(nu, 1.0) * (np.exp(-0.5 * z_hi**2) + np.exp(-0.5 * z_lo**2))
     return float(3600.0 * np.mean(per_s))
 
@@ -80,8 +104,9 @@ def rate_levels(
 ) -> np.ndarray:
     """The level (N·m, per joint) that |r_j| of one contact-free run `residual` (ticks, n)
     crosses upwards `rate` / n times an hour by `crossing_rate` (the rate split evenly over
-    the joints, whose alarms add up), the run's windows of `window_s` s each taken as a
-    stationary Gaussian process (docs/calibration.md)."""
+    the joints, whose alarms add up): the residual's moving average over `SMOOTH_S` is its
+    deterministic part, the rest is Gaussian noise, stationary within each window of
+    `window_s` s (docs/calibration.md)."""
     r = np.asarray(residual, dtype=np.float64)
     if r.ndim != 2 or r.shape[0] < 2 or not np.all(np.isfinite(r)):
         raise PhriError(
@@ -91,16 +116,16 @@ def rate_levels(
     for name, v in (("rate", rate), ("window_s", window_s), ("dt", dt)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
             raise PhriError(f"{name}: must be finite and > 0, got {v!r}", arg=name)
-    mean, sd, nu = _window_stats(r, float(dt), float(window_s))
+    smooth, sd, nu = _noise_stats(r, float(dt), float(window_s))
     target = float(rate) / r.shape[1]
     out = np.empty(r.shape[1])
     for j in range(r.shape[1]):
-        lo, hi = 0.0, float(np.max(np.abs(mean[:, j]) + 40.0 * sd[:, j])) + 1e-12
-        for _ in range(200):  # bisection: the rate falls monotonically with the level
+        lo, hi = 0.0, float(np.max(np.abs(smooth[:, j]) + 40.0 * sd[:, j])) + 1e-12
+        for _ in range(60):  # bisection: the rate falls monotonically with the level
             mid = 0.5 * (lo + hi)
             if mid in (lo, hi):
                 break
-            if crossing_rate(mid, mean[:, j], sd[:, j], nu[:, j]) > target:
+            if crossing_rate(mid, smooth[:, j], sd[:, j], nu[:, j]) > target:
                 lo = mid
             else:
                 hi = mid
