@@ -1,7 +1,8 @@
 """phri.calibration: the detection thresholds, one module per job (docs/calibration.md).
 
-* `rule`: the one rule, `THRESHOLD_FACTOR` × the largest |residual| without contact per joint
-  (`peak_thresholds`);
+* `rule`: the peak rule, `THRESHOLD_FACTOR` × the largest |residual| without contact per joint
+  (`peak_thresholds`), and the rate rule, the level the residual's noise crosses
+  `FALSE_ALARM_RATE` times an hour (`rate_levels`), which the sweep's calibration adds;
 * `simulated`: the rule over simulated runs without contact — free motion, static holds, model
   mismatch scales (`calibrate_thresholds`, `ThresholdCalibration`);
 * `window`: the rule on a contact-free window of a log, its bias and the false alarms on the
