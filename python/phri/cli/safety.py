@@ -75,9 +75,10 @@ it too), so an interrupted or killed sweep keeps its rows: rerun the same comman
 refused). `phri sweep export FILE.db --to runs.csv` (or .parquet) writes a flat file for
 pandas or polars.
 
-Detection thresholds are calibrated first for every sensor/friction setting (1.25 × the peak
-residual of a free-motion run and of static holds, over the extremes of the model mismatch;
-a few seconds) and stored with the settings.
+Detection thresholds are calibrated first for every sensor/friction setting (the larger of
+1.25 × the peak residual of a free-motion run and of static holds and the level their noise
+crosses 0.005 times an hour, over the extremes of the model mismatch; a few seconds each)
+and stored with the settings.
 
 At the end (or with --summarize FILE.db) a summary is printed: detection delay distribution,
 false alarms per hour of free motion, force and contact-point estimation errors, isolation

@@ -111,8 +111,8 @@ def collision_benchmark(
         sensors: the phri.sim sensor preset.
         threshold_nm: detection thresholds (N·m per joint); None: the cases' own with ideal
             sensors, else calibrated for the sensors as a sweep calibrates them
-            (`phri.calibration.sweep_thresholds`: 1.25 × the peak residual of free motion and
-            holds).
+            (`phri.calibration.sweep_thresholds`: the larger of 1.25 × the peak residual of
+            free motion and holds and the level their noise crosses 0.005 times an hour).
         limits: the limit table (default: ISO/TS 15066).
         progress: called with 1 after every run (e.g. a tqdm bar's ``update``).
 
