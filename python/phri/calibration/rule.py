@@ -1,9 +1,14 @@
-"""The calibration rule (docs/calibration.md): a threshold is `THRESHOLD_FACTOR` × the largest
-|residual| seen without contact, per joint (`peak_thresholds`). Every calibration of the package
-(through simulated runs, on a log's window, per sweep setting) applies it."""
+"""The calibration rules (docs/calibration.md). The peak rule: a threshold is
+`THRESHOLD_FACTOR` × the largest |residual| seen without contact, per joint (`peak_thresholds`);
+every calibration of the package (through simulated runs, on a log's window, per sweep setting)
+applies it. The rate rule: the level the residual's noise crosses `FALSE_ALARM_RATE` times an
+hour, by Rice's formula over windows of a contact-free run (`rate_levels`, `crossing_rate`);
+the sweep's calibration takes the larger of the two.
+"""
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -11,7 +16,15 @@ import numpy as np
 
 from phri import PhriError
 
-__all__ = ["THRESHOLD_FACTOR", "peak_thresholds"]
+__all__ = [
+    "FALSE_ALARM_RATE",
+    "RATE_WINDOW_S",
+    "SMOOTH_S",
+    "THRESHOLD_FACTOR",
+    "crossing_rate",
+    "peak_thresholds",
+    "rate_levels",
+]
 
 #: The calibration rule's margin over the largest residual seen without contact.
 THRESHOLD_FACTOR = 1.25
@@ -23,3 +36,98 @@ def peak_thresholds(peaks: Sequence[np.ndarray], factor: float = THRESHOLD_FACTO
     if not (math.isfinite(factor) and factor > 0.0):
         raise PhriError(f"factor: must be finite and > 0, got {factor}", arg="factor")
     return factor * np.max(np.asarray(peaks, dtype=np.float64), axis=0)
+
+
+#: The false-alarm rate (per hour, all joints together) the rate rule sets its thresholds for:
+#: a twentieth of the 0.1 per hour a detector is judged against, so that a 50 h endurance run
+#: of a detector at this rate counts at most one alarm with probability 0.97 (λT = 0.25).
+FALSE_ALARM_RATE = 0.005
+#: Length (s) of the windows in which the rate rule takes the residual's noise as stationary.
+RATE_WINDOW_S = 1.0
+#: Length (s) of the centred moving average that the rate rule takes as the residual's
+#: deterministic part (model error, friction: the motion's own frequencies); the rest is its
+#: noise, correlated over a few ticks (the observer's 1/K_I = 5 ms, the velocity filter's).
+SMOOTH_S = 0.02
+
+
+def _split(r: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """`r` (ticks, n) as its centred moving average over `SMOOTH_S` (edges held) and the
+    rest."""
+    m = max(round(SMOOTH_S / dt), 1) | 1  # odd: centred
+    pad = np.concatenate([np.repeat(r[:1], m // 2, 0), r, np.repeat(r[-1:], m // 2, 0)])
+    c = np.cumsum(np.vstack([np.zeros((1, r.shape[1])), pad]), axis=0)
+    smooth = (c[m:] - c[:-m]) / m
+    return smooth, r - smooth
+
+
+def _noise_stats(r: np.ndarray, dt: float, window_s: float) -> tuple[np.ndarray, ...]:
+    """`r` (ticks, n) as its deterministic part s per tick and, per window of `window_s` s
+    (a shorter tail joins the last window), the standard deviation of the rest (its noise)
+    and its rate (1/s) of upcrossings of zero, the two held over the window's ticks: three
+    (ticks, n) arrays (`_split`)."""
+    smooth, noise = _split(r, dt)
+    ticks = r.shape[0]
+    m = min(max(round(window_s / dt), 2), ticks)
+    edges = np.arange(0, ticks, m)
+    edges = edges[:-1] if edges.size > 1 and ticks - edges[-1] < m else edges
+    bounds = np.append(edges, ticks)
+    sd = np.empty_like(r)
+    nu = np.empty_like(r)
+    for lo, hi in itertools.pairwise(bounds):
+        w = noise[lo:hi]
+        up = np.sum((w[:-1] < 0.0) & (w[1:] >= 0.0), axis=0)
+        sd[lo:hi] = np.sqrt(np.mean(w**2, axis=0))
+        nu[lo:hi] = up / ((hi - lo) * dt)
+    return smooth, sd, nu
+
+
+def crossing_rate(level: float, smooth: np.ndarray, sd: np.ndarray, nu: np.ndarray) -> float:
+    """The rate (1/h) at which |r| = |s + e| crosses `level` upwards, for a deterministic part
+    s = `smooth` and Gaussian noise e of standard deviation `sd` with `nu` upcrossings of zero
+    per second (1-D arrays over the ticks, one joint), by Rice's formula with a slowly varying
+    mean: the mean over the ticks of ν·(exp(−(u − s)²/2σ²) + exp(−(u + s)²/2σ²)), where a
+    tick whose |s| reaches u counts ν (ν counted as ≥ 1/s)."""
+    hi = np.maximum(level - smooth, 0.0)
+    lo = np.maximum(level + smooth, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z_hi = np.where(sd > 0.0, hi / sd, np.where(hi > 0.0, np.inf, 0.0))
+        z_lo = np.where(sd > 0.0, lo / sd, np.where(lo > 0.0, np.inf, 0.0))
+    per_s = np.maximum(nu, 1.0) * (np.exp(-0.5 * z_hi**2) + np.exp(-0.5 * z_lo**2))
+    return float(3600.0 * np.mean(per_s))
+
+
+def rate_levels(
+    residual: np.ndarray,
+    dt: float,
+    rate: float = FALSE_ALARM_RATE,
+    window_s: float = RATE_WINDOW_S,
+) -> np.ndarray:
+    """The level (N·m, per joint) that |r_j| of one contact-free run `residual` (ticks, n)
+    crosses upwards `rate` / n times an hour by `crossing_rate` (the rate split evenly over
+    the joints, whose alarms add up): the residual's moving average over `SMOOTH_S` is its
+    deterministic part, the rest is Gaussian noise, stationary within each window of
+    `window_s` s (docs/calibration.md)."""
+    r = np.asarray(residual, dtype=np.float64)
+    if r.ndim != 2 or r.shape[0] < 2 or not np.all(np.isfinite(r)):
+        raise PhriError(
+            f"residual: expected finite (ticks ≥ 2, joints) values, got shape {r.shape}",
+            arg="residual",
+        )
+    for name, v in (("rate", rate), ("window_s", window_s), ("dt", dt)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
+            raise PhriError(f"{name}: must be finite and > 0, got {v!r}", arg=name)
+    smooth, sd, nu = _noise_stats(r, float(dt), float(window_s))
+    target = float(rate) / r.shape[1]
+    out = np.empty(r.shape[1])
+    for j in range(r.shape[1]):
+        lo, hi = 0.0, float(np.max(np.abs(smooth[:, j]) + 40.0 * sd[:, j])) + 1e-12
+        for _ in range(60):  # bisection: the rate falls monotonically with the level
+            mid = 0.5 * (lo + hi)
+            if mid in (lo, hi):
+                break
+            if crossing_rate(mid, smooth[:, j], sd[:, j], nu[:, j]) > target:
+                lo = mid
+            else:
+                hi = mid
+        out[j] = hi
+    return out
