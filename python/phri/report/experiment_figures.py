@@ -29,6 +29,7 @@ from .style import (
     measured_force,
     ordered,
     out_dir,
+    panel_title,
     save,
     sensor_distance,
     setup_title,
@@ -87,7 +88,7 @@ def _direct_vs_adaptive(
         ax.axhline(0.0, label="zero (adaptive target)", **TRUE_STYLE)
         ax.set_ylabel("moment (N·m)")
     window(ax, t, r.windows)
-    ax.set_title(title, fontsize=9)
+    panel_title(ax, title, fontsize=9)
     ax.grid(alpha=0.3)
     if bottom:
         ax.set_xlabel("time (s)")
@@ -126,7 +127,7 @@ def experiment1_figures(
             window(ax, t, r.windows)
             ax.set_xlabel("time (s)")
             ax.set_ylabel(f"tau_ext on {JOINT_NAMES[j]} (N·m)")
-            ax.set_title(setup_title(name), fontsize=10)
+            panel_title(ax, setup_title(name), fontsize=10)
             ax.grid(alpha=0.3)
         figure_legend(fig, axes[0, 0])
         title(
@@ -153,7 +154,7 @@ def experiment1_figures(
         window(ax, t, r.windows)
         ax.set_xlabel("time (s)")
         ax.set_ylabel("contact force |F| (N)")
-        ax.set_title(setup_title(name) + " (touch impact clipped)", fontsize=10)
+        panel_title(ax, setup_title(name) + " (touch impact clipped)", fontsize=10)
         ax.grid(alpha=0.3)
         legend(ax, loc="lower center")
     title(fig, "Fig. 7", "Experiment 1: estimated vs measured contact force")
@@ -177,7 +178,7 @@ def experiment1_figures(
         window(ax, t, r.windows)
         ax.set_xlabel("time (s)")
         ax.set_ylabel("contact point along link 2 (m)")
-        ax.set_title(setup_title(name), fontsize=10)
+        panel_title(ax, setup_title(name), fontsize=10)
         ax.grid(alpha=0.3)
         legend(ax, loc="lower right")
     title(fig, "Fig. 8", "Experiment 1: adaptive contact-point estimate vs the true point")
@@ -202,7 +203,7 @@ def experiment1_figures(
         window(ax, t, r.windows)
         ax.set_xlabel("time (s)")
         ax.set_ylabel("moment at the estimated point (N·m)")
-        ax.set_title(setup_title(name), fontsize=10)
+        panel_title(ax, setup_title(name), fontsize=10)
         ax.grid(alpha=0.3)
         legend(ax, loc="lower right")
     title(fig, "Fig. 9", "Experiment 1: moment at the adaptive contact point")
@@ -296,7 +297,7 @@ def experiment2_figures(
             span = hi - lo
             ax.set_ylim(lo - 0.15 * span, hi + 0.15 * span)
             ax.set_ylabel(f"position error, {JOINT_NAMES[j]} (rad)")
-            ax.set_title(setup_title(name), fontsize=10)
+            panel_title(ax, setup_title(name), fontsize=10)
             ax.grid(alpha=0.3)
             if j == 1:
                 ax.set_xlabel("time (s)")
@@ -355,7 +356,7 @@ def experiment2_figures(
             ax.set_ylim(0.0, 2.2 * float(np.median(f_meas[r.windows.hold])))
             window(ax, r.time, r.windows)
             ax.set_ylabel("contact force |F| (N)")
-            ax.set_title(f"{setup_title(name)} — {r.label}", fontsize=9)
+            panel_title(ax, f"{setup_title(name)} — {r.label}", fontsize=9)
             ax.grid(alpha=0.3)
             if i == len(reactions) - 1:
                 ax.set_xlabel("time (s)")
@@ -471,7 +472,7 @@ def detection_figure(rep: Reproduction, out: str | os.PathLike) -> Path:
         ax.set_ylim(1e-2, 50)
         ax.set_xlabel("time (s)")
         ax.set_ylabel("max_i |r_i| / threshold_i")
-        ax.set_title(f"Experiment 1, {setup_title(name)}", fontsize=10)
+        panel_title(ax, f"Experiment 1, {setup_title(name)}", fontsize=10)
         ax.grid(alpha=0.3)
         legend(ax, loc="upper right", ncols=2)
         v = rep.validations[name]
@@ -493,7 +494,7 @@ def detection_figure(rep: Reproduction, out: str | os.PathLike) -> Path:
         ax.set_ylim(1e-3, 3)
         ax.set_xlabel("time (s)")
         ax.set_ylabel("max_i |r_i| / threshold_i")
-        ax.set_title(f"free motion, validation trajectory, {setup_title(name)}", fontsize=10)
+        panel_title(ax, f"free motion, validation trajectory, {setup_title(name)}", fontsize=10)
         ax.grid(alpha=0.3)
         legend(ax, loc="lower right", ncols=2)
     title(fig, "", "Detection at the calibrated thresholds (1.25 × free-motion peak)")

@@ -19,6 +19,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import ScalarFormatter
 
 from phri import PhriError
 from phri._files import save_figure
@@ -42,6 +43,7 @@ __all__ = [
     "measured_force",
     "ordered",
     "out_dir",
+    "panel_title",
     "save",
     "sensor_distance",
     "setup_title",
@@ -125,6 +127,17 @@ def out_dir(out: str | os.PathLike) -> Path:
 
 def title(fig: Figure, number: str, text: str) -> None:
     fig.suptitle(f"{number} — {text}" if number else text, fontsize=12, fontweight="bold")
+
+
+def panel_title(ax: Axes, text: str, *, fontsize: float = 10) -> None:
+    """`text` as the title of panel `ax`, fixed just above the axes. Matplotlib otherwise
+    searches, at every layout pass and draw, for ticks at the top or a y offset text under the
+    title to lift it over them; these panels have neither (the x ticks are at the bottom and the
+    y tick labels are plain numbers: no offset), so the picture is the same without the
+    search."""
+    if isinstance(ax.yaxis.get_major_formatter(), ScalarFormatter):
+        ax.ticklabel_format(axis="y", useOffset=False)
+    ax.set_title(text, fontsize=fontsize, y=1.0)
 
 
 def shade_hold(ax: Axes, t: np.ndarray, w: Any) -> None:
