@@ -133,10 +133,10 @@ def panel_title(ax: Axes, text: str, *, fontsize: float = 10) -> None:
     """`text` as the title of panel `ax`, fixed just above the axes. Matplotlib otherwise
     searches, at every layout pass and draw, for ticks at the top or a y offset text under the
     title to lift it over them; these panels have neither (the x ticks are at the bottom and the
-    y tick labels are plain numbers: no offset), so the picture is the same without the
-    search."""
+    y tick labels are plain numbers, with no offset or ×10ⁿ above the axis), so the picture is
+    the same without the search."""
     if isinstance(ax.yaxis.get_major_formatter(), ScalarFormatter):
-        ax.ticklabel_format(axis="y", useOffset=False)
+        ax.ticklabel_format(axis="y", style="plain", useOffset=False)
     ax.set_title(text, fontsize=fontsize, y=1.0)
 
 
