@@ -519,7 +519,9 @@ def test_cli_sweep_whose_every_run_failed_exits_non_zero(tmp_path, capsys, monke
         raise RuntimeError("the physics diverged")
 
     monkeypatch.setattr(runs, "_simulate", failing)
-    monkeypatch.setattr("phri.safety.sweep.execution.calibrate", lambda spec, progress=False: THR)
+    monkeypatch.setattr(
+        "phri.safety.sweep.execution.calibrate", lambda spec, progress=False, executor=None: THR
+    )
     # In-process (a scheduler-less run with workers would not see the patch): Dask's client
     # runs tasks in this process when it has no workers... use the synchronous local path.
     monkeypatch.setattr(

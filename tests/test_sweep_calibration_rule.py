@@ -137,3 +137,19 @@ def test_bad_input_is_refused_by_name() -> None:
 
     with pytest.raises(PhriError, match="rate"):
         calibrate_thresholds(sim.free_motion(0.1), rate=-1.0)
+
+
+def test_pairs_calibrated_as_an_executors_tasks_equal_the_serial_calibration() -> None:
+    # The sweep hands its worker pool to the calibration; each pair's thresholds depend on the
+    # pair and the spec alone, so a pool (here threads: the same code path) changes nothing,
+    # the keys keep the sensors × friction order.
+    from concurrent.futures import ThreadPoolExecutor
+
+    spec = sw.SweepSpec(n=1, sensors=("x4",), friction=("none", "lugre")).validate()
+    serial = sweep_thresholds(spec)
+    with ThreadPoolExecutor(2) as pool:
+        pooled = sweep_thresholds(spec, executor=pool)
+    assert list(pooled) == ["x4/none", "x4/lugre"] == list(serial)
+    for key in serial:
+        assert pooled[key] == serial[key], key  # bit for bit
+        assert all(math.isfinite(v) and v > 0.0 for v in pooled[key])

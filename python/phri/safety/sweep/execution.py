@@ -74,7 +74,7 @@ def _warm_up() -> None:
 
 def _started_pool(workers: int) -> cf.ProcessPoolExecutor:
     """A local pool whose workers are starting and importing (`_warm_up`) while the caller
-    goes on (the sweep calibrates meanwhile, on its own core)."""
+    goes on; the sweep's calibration is its first work, then the runs."""
     ex = _pool(workers)
     for _ in range(workers):
         ex.submit(_warm_up)
@@ -246,9 +246,9 @@ def run_sweep(
         try:
             if store is None:
                 if thresholds is None:
-                    if client is None:  # the workers start while the thresholds are calibrated
+                    if client is None:  # the pairs calibrate on the sweep's own workers
                         pool = _started_pool(_workers(workers))
-                    thresholds = calibrate(spec, progress=progress)
+                    thresholds = calibrate(spec, progress=progress, executor=pool)
                 check_controller(spec, thresholds)
                 store = Store.create(p, spec, thresholds, overwrite=overwrite)
             elif spec.n > store.spec.n:
