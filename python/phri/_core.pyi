@@ -504,6 +504,14 @@ class CollisionDetector:
     def update(self, r: _Vector) -> bool:
         """One update with the residual r (N·m); returns whether a collision is in progress."""
 
+    def run(self, r: _Log) -> tuple[NDArray[np.bool_], NDArray[np.int64]]:
+        """`update` with every row of a (T, n) residual log r (N·m), in order; returns
+        ``(active, link)``: (T,) bool, whether a collision is in progress after each row, and
+        (T,) int64, the isolated link after it (−1: none in progress or none isolated). The
+        detector is left as the row-by-row updates leave it. A non-finite value refuses the
+        whole log (`DomainError` naming its row and column) before any row is stepped: the
+        state is then unchanged."""
+
     def reset(self) -> None:
         """Clears the state."""
 

@@ -33,7 +33,8 @@ use crate::defaults::{
     ISOLATION_CONFIRM_DELAY, ISOLATION_FRACTION, RELEASE_DELAY, RELEASE_FRACTION,
 };
 use crate::error::{
-    Error, Result, check_non_negative, check_positive, check_positive_scalar, expand_per_joint,
+    Error, Result, check_finite_rows, check_len, check_non_negative, check_positive,
+    check_positive_scalar, expand_per_joint,
 };
 use crate::model::dim::{Dim, Dynamic};
 
@@ -337,6 +338,36 @@ impl CollisionDetector {
     pub fn update(&mut self, r: &[f64]) -> Result<bool> {
         crate::error::check_vec("r", r, self.cfg.threshold.len())?;
         Ok(self.update_unchecked(r))
+    }
+
+    /// Steps [`CollisionDetector::update`] over every row of a row-major T×n residual log
+    /// (`r.len()` = T·n) and writes, per row, whether a collision is in progress after it and
+    /// the isolated link (−1 while none is in progress, or none is isolated). The whole log is
+    /// validated before the first row: on error nothing is written and the state is unchanged.
+    /// Afterwards the state is the one the row-by-row updates leave.
+    pub fn run(&mut self, r: &[f64], active: &mut [bool], link: &mut [i64]) -> Result<()> {
+        let n = self.cfg.threshold.len();
+        let rows = active.len();
+        if link.len() != rows {
+            return Err(Error::Length {
+                arg: "link",
+                expected: rows,
+                got: link.len(),
+            });
+        }
+        check_len("r", r, rows.saturating_mul(n))?;
+        check_finite_rows("r", r, n)?;
+        // n ≥ 1 (a detector has a threshold per joint); `max` keeps `chunks_exact` total.
+        let rows_of_r = r.chunks_exact(n.max(1));
+        for ((row, a), l) in rows_of_r.zip(active.iter_mut()).zip(link.iter_mut()) {
+            let on = self.update_unchecked(row);
+            *a = on;
+            *l = match (on, self.link) {
+                (true, Some(k)) => k as i64,
+                _ => -1,
+            };
+        }
+        Ok(())
     }
 
     /// The hot-path update (r has the right length and is finite), fixed levels.

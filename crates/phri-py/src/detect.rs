@@ -1,10 +1,11 @@
 //! `phri.CollisionDetector`.
 
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use phri_core::{CollisionDetector, DetectorConfig};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::conv::{read_vec, read_vec_into};
+use crate::conv::{read_rows, read_vec, read_vec_into};
 use crate::errors::IntoPyResult;
 
 #[doc = doc!(CollisionDetector)]
@@ -30,6 +31,64 @@ impl PyCollisionDetector {
             self.buf = vec![0.0; n];
         }
         Ok(self.inner.as_mut().expect("built above"))
+    }
+}
+
+/// What `run` returns: per row, whether a collision is in progress, and the isolated link.
+type Detections<'py> = (Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<i64>>);
+
+impl PyCollisionDetector {
+    /// [`CollisionDetector::run`] over `rows` rows of `cols` residuals (row-major `values`).
+    /// The detector is built (its number of joints fixed) only by a log it accepts.
+    fn run_rows<'py>(
+        &mut self,
+        py: Python<'py>,
+        values: &[f64],
+        rows: usize,
+        cols: usize,
+    ) -> PyResult<Detections<'py>> {
+        let n = match &self.inner {
+            Some(_) => self.buf.len(),
+            None => cols,
+        };
+        if n == 0 || cols != n {
+            return Err(crate::errors::shape_error(
+                "r",
+                format!(
+                    "r: expected an array of shape (T, {}), got shape {:?}",
+                    n.max(1),
+                    [rows, cols]
+                ),
+            ));
+        }
+        phri_core::check_finite_rows("r", values, n).py()?;
+        let mut active = vec![false; rows];
+        let mut link = vec![-1_i64; rows];
+        if rows > 0 {
+            self.build(n)?;
+            let det = self.inner.as_mut().expect("built");
+            det.run(values, &mut active, &mut link).py()?;
+        }
+        Ok((PyArray1::from_vec(py, active), PyArray1::from_vec(py, link)))
+    }
+}
+
+/// The number of columns of a 2-D array-like (a residual log), refused by name otherwise.
+fn width(r: &Bound<'_, PyAny>) -> PyResult<usize> {
+    let np = PyModule::import(r.py(), "numpy")?;
+    let shape: Vec<usize> = np
+        .getattr("shape")?
+        .call1((r,))
+        .and_then(|s| s.extract())
+        .map_err(|_| {
+            crate::errors::type_error("r", "r: expected a (T, n) array of numbers".to_owned())
+        })?;
+    match shape[..] {
+        [_, cols] => Ok(cols),
+        _ => Err(crate::errors::shape_error(
+            "r",
+            format!("r: expected an array of shape (T, n), got shape {shape:?}"),
+        )),
     }
 }
 
@@ -110,6 +169,37 @@ impl PyCollisionDetector {
             };
             self.buf = buf;
             out
+        })
+    }
+
+    #[doc = doc!(CollisionDetector.run)]
+    #[pyo3(signature = (r, **kwargs))]
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        r: &Bound<'py, PyAny>,
+        kwargs: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Detections<'py>> {
+        crate::entry::guard("CollisionDetector.run", || {
+            crate::entry::reject_unknown(kwargs, "CollisionDetector", Some("run"))?;
+            // A C-contiguous float64 array is read in place, another float64 array copied in C
+            // order (`as_slice` would also accept a Fortran-ordered one, in its memory order),
+            // anything else converted.
+            if let Ok(arr) = r.cast::<PyArray2<f64>>() {
+                let ro = arr.readonly();
+                let [rows, cols] = [ro.shape()[0], ro.shape()[1]];
+                if let (true, Ok(values)) = (ro.is_c_contiguous(), ro.as_slice()) {
+                    return self.run_rows(py, values, rows, cols);
+                }
+                let values: Vec<f64> = ro.as_array().iter().copied().collect();
+                return self.run_rows(py, &values, rows, cols);
+            }
+            let cols = match &self.inner {
+                Some(_) => self.buf.len(),
+                None => width(r)?,
+            };
+            let (values, rows) = read_rows(r, "r", cols)?;
+            self.run_rows(py, &values, rows, cols)
         })
     }
 

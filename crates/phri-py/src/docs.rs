@@ -246,6 +246,14 @@ value or one per joint; ``dt`` (s)."#
     (CollisionDetector . update) => {
         r#"One update with the residual r (N·m); returns whether a collision is in progress."#
     };
+    (CollisionDetector . run) => {
+        r#"`update` with every row of a (T, n) residual log r (N·m), in order; returns
+``(active, link)``: (T,) bool, whether a collision is in progress after each row, and
+(T,) int64, the isolated link after it (−1: none in progress or none isolated). The
+detector is left as the row-by-row updates leave it. A non-finite value refuses the
+whole log (`DomainError` naming its row and column) before any row is stepped: the
+state is then unchanged."#
+    };
     (CollisionDetector . reset) => {
         r#"Clears the state."#
     };

@@ -1,5 +1,5 @@
-"""Detection replayed over a logged residual: `phri.CollisionDetector` run tick by tick
-(`detect`), and the detections a simulated run's controller made (`count_detections`)."""
+"""Detection replayed over a logged residual: `phri.CollisionDetector` over every tick in one
+call (`detect`), and the detections a simulated run's controller made (`count_detections`)."""
 
 from __future__ import annotations
 
@@ -53,15 +53,7 @@ def detect(r: np.ndarray, threshold: np.ndarray, release: np.ndarray | None = No
     thr = np.asarray(threshold, dtype=np.float64)
     rel = RELEASE_FRACTION * thr if release is None else np.asarray(release, dtype=np.float64)
     det = phri.CollisionDetector(thr, release=rel)
-    t = r.shape[0]
-    active = np.zeros(t, dtype=bool)
-    link = np.full(t, -1, dtype=np.int64)
-    update = det.update
-    for k, row in enumerate(np.asarray(r, dtype=np.float64)):
-        if update(row):
-            active[k] = True
-            lk = det.link
-            link[k] = -1 if lk is None else lk
+    active, link = det.run(np.ascontiguousarray(r, dtype=np.float64))
     rising = np.flatnonzero(active & ~np.concatenate(([False], active[:-1])))
     return Detection(thr, rel, active, link, rising)
 
