@@ -124,9 +124,11 @@ fn copy_array_into<D: Dimension>(
         *buf = phri_core::try_capacity::<f64>(name, "a copy of the input", ro.len())
             .map_err(crate::errors::to_py_err)?;
     }
+    // `as_slice` also accepts a Fortran-ordered array, whose memory order is not the rows'
+    // order: only a C-ordered one is read as it lies.
     match ro.as_slice() {
-        Ok(values) => buf.extend_from_slice(values),
-        Err(_) => buf.extend(ro.as_array().iter().copied()),
+        Ok(values) if ro.is_c_contiguous() => buf.extend_from_slice(values),
+        _ => buf.extend(ro.as_array().iter().copied()),
     }
     Ok(())
 }
