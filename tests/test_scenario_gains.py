@@ -152,3 +152,29 @@ def test_a_sweep_carries_the_gains_to_its_runs() -> None:
     bad = SweepSpec(**common, controller=(("bandwidth", 5000.0),)).validate()
     with pytest.raises(PhriError, match="bandwidth"):
         check_controller(bad, {"paper/lugre": [0.5, 0.5]})
+
+
+@pytest.mark.parametrize("residual", sorted(GAINS))
+def test_the_replay_reads_the_runs_gains(residual) -> None:
+    """`replay_residuals` replays a generator at the gains the run's controller was given (the
+    residual in use, as logged, to 1e-9 N·m); `gains=None` replays the core's defaults, and a
+    gain that is not a generator's is refused by name."""
+    from phri.replay import ResidualSpec, controller_gains, replay_residuals
+
+    gains = GAINS[residual]
+    data = sim.held_contact(force=15.0, distance=0.2, hold_time=0.3, settle=0.2).to_dict()
+    data["controller"]["residual"] = residual
+    data["controller"].update({k: list(v) if isinstance(v, tuple) else v for k, v in gains.items()})
+    sc = sim.Scenario.from_dict(data)
+    log = sim.Simulation(sc).run(progress=False)
+    arm = sc.robot.build()
+    spec = (ResidualSpec(residual, residual),)
+    assert set(controller_gains(log)) == set(GAINS[residual])
+    own = replay_residuals(arm, log, spec)[residual]
+    default = replay_residuals(arm, log, spec, gains=None)[residual]
+    r = np.asarray(log.r_reaction)
+    np.testing.assert_allclose(own[1:], r[1:], rtol=0, atol=1e-9)
+    assert np.abs(default[1:] - r[1:]).max() > 0.05
+    with pytest.raises(PhriError, match="gains: unknown") as err:
+        replay_residuals(arm, log, spec, gains={"kp": 1.0})
+    assert err.value.arg == "gains"

@@ -153,3 +153,18 @@ def test_pairs_calibrated_as_an_executors_tasks_equal_the_serial_calibration() -
     for key in serial:
         assert pooled[key] == serial[key], key  # bit for bit
         assert all(math.isfinite(v) and v > 0.0 for v in pooled[key])
+
+
+def test_the_calibration_runs_the_controller_of_the_sweeps_runs() -> None:
+    # A residual generator's gain set in the spec's controller reaches the calibration: its
+    # thresholds are those of a calibration run on that controller, not on the default gains.
+    from phri.calibration.sweep import setting_thresholds
+
+    setting = dict(n=1, residual="dob", reactions=("none",), sensors=("x4",), friction=("none",))
+    base = sw.SweepSpec(**setting).validate()
+    slow = sw.SweepSpec(**setting, controller=(("bandwidth", 5.0),)).validate()
+    default = setting_thresholds(base, "x4", "none")
+    narrow = setting_thresholds(slow, "x4", "none")
+    # A 5 rad/s observer filters the encoder's noise far more than the default bandwidth.
+    assert all(n < 0.9 * d for n, d in zip(narrow, default, strict=True)), (narrow, default)
+    assert setting_thresholds(slow, "x4", "none") == narrow  # repeatable

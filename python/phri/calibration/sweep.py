@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import sys
 from concurrent.futures import Executor, as_completed
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # the sweep's spec, read for its settings, residual, seed and factor
@@ -44,7 +45,10 @@ CALIBRATION_HOLD_S = 10.0
 
 def setting_thresholds(spec: SweepSpec, sensors: str, friction: str) -> list[float]:
     """The detection thresholds (N·m, per joint) of one sensors/friction pair of `spec`, by
-    `sweep_thresholds`' rule: a task of its own, so that pairs calibrate in parallel."""
+    `sweep_thresholds`' rule: a task of its own, so that pairs calibrate in parallel. The
+    calibration's controller is the runs' (`spec.controller` over the scenario's defaults,
+    e.g. a residual generator's gains); its reaction and detection are off while it
+    calibrates."""
     from phri import sim  # the simulated world (pymunk), only when a sweep calibrates
 
     from .rule import FALSE_ALARM_RATE
@@ -57,6 +61,8 @@ def setting_thresholds(spec: SweepSpec, sensors: str, friction: str) -> list[flo
         residual=spec.residual,
         seed=spec.seed + 7919,  # other noise than any run's
     )
+    if spec.controller:  # the controller the runs use: its gains shape the residual's noise
+        free = free.replace(controller=replace(free.controller, **dict(spec.controller)))
     cal = calibrate_thresholds(
         free,
         factor=spec.threshold_factor,

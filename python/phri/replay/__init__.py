@@ -24,6 +24,7 @@ from .residuals import (
     RESIDUAL_KINDS,
     ResidualSpec,
     controller_friction,
+    controller_gains,
     replay_residuals,
     residual_specs,
 )
@@ -36,6 +37,7 @@ __all__ = [
     "Detection",
     "ResidualSpec",
     "controller_friction",
+    "controller_gains",
     "count_detections",
     "detect",
     "estimate_contact",

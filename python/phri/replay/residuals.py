@@ -8,8 +8,9 @@ log (its residuals are logged every tick) or replays another over the logged sen
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -17,12 +18,14 @@ import phri
 from phri import PhriError
 from phri.io import Log
 from phri.sim import Scenario
+from phri.sim.validation import GENERATOR_GAINS, KIND_GAINS
 
 __all__ = [
     "PAPER_GAIN",
     "RESIDUAL_KINDS",
     "ResidualSpec",
     "controller_friction",
+    "controller_gains",
     "replay_residuals",
     "residual_specs",
 ]
@@ -32,7 +35,7 @@ __all__ = [
 PAPER_GAIN = float(phri.Controller(phri.PlanarArm.default()).settings["observer_gain"][0])
 #: Every residual generator a log's residual can come from (`phri.RESIDUALS`): the controller's
 #: error and momentum residuals (logged; a momentum observer at another gain is replayed) and
-#: the disturbance and super-twisting observers (replayed at their default gains).
+#: the disturbance and super-twisting observers (replayed at the run's controller's gains).
 RESIDUAL_KINDS = phri.RESIDUALS
 
 _LABELS = {
@@ -83,16 +86,29 @@ class ResidualSpec:
         return _LABELS[self.kind]
 
 
+def _logged_scenario(log: Log) -> Scenario | None:
+    data = log.meta.get("scenario")
+    return Scenario.from_dict(data) if isinstance(data, dict) else None
+
+
 def controller_friction(log: Log) -> phri.JointFriction | None:
     """The joint friction the controller's model of a simulated run knew
     (``controller.friction`` of the scenario in ``log.meta``), or None (none, or not a
     simulation log)."""
-    data = log.meta.get("scenario")
-    if not isinstance(data, dict):
-        return None
-    sc = Scenario.from_dict(data)
-    f = sc.controller.friction
+    sc = _logged_scenario(log)
+    f = None if sc is None else sc.controller.friction
     return None if f is None else f.build(sc.robot.n)
+
+
+def controller_gains(log: Log) -> dict[str, Any]:
+    """The residual generators' gains the controller of a simulated run was given
+    (`GENERATOR_GAINS` of ``controller`` in its scenario, those set), or {} (the core's
+    defaults, or not a simulation log)."""
+    sc = _logged_scenario(log)
+    if sc is None:
+        return {}
+    given = {k: getattr(sc.controller, k) for k in GENERATOR_GAINS}
+    return {k: v for k, v in given.items() if v is not None}
 
 
 def replay_residuals(
@@ -101,6 +117,7 @@ def replay_residuals(
     specs: Sequence[ResidualSpec],
     *,
     friction: phri.JointFriction | str | None = "controller",
+    gains: Mapping[str, Any] | str | None = "controller",
 ) -> dict[str, np.ndarray]:
     """Every residual of `specs` for a logged run, (T, n) in N·m, keyed by `ResidualSpec.key`.
 
@@ -108,10 +125,12 @@ def replay_residuals(
     the measured q and the tracked reference). "momentum" with a gain: `phri.replay_observer`
     over the measured q, qd and the applied torque (tau[k] acts from tick k to k + 1), dt from
     the log; without a gain: the controller's own (`log.r_momentum`). "dob" and
-    "super_twisting": `phri.replay_residual` over the same signals, at its default gains. The
-    replays subtract the joint friction `friction` from the torque (default "controller": the
-    friction the run's controller knew, `controller_friction`, as its own observer does; None:
-    none). `arm` is the model the replays use (the run's ``robot``, not its ``plant``).
+    "super_twisting": `phri.replay_residual` over the same signals, at the gains `gains`
+    (default "controller": those the run's controller was given, `controller_gains`, the
+    core's defaults for the rest; None: the core's defaults; a mapping of `GENERATOR_GAINS`).
+    The replays subtract the joint friction `friction` from the torque (default "controller":
+    the friction the run's controller knew, `controller_friction`, as its own observer does;
+    None: none). `arm` is the model the replays use (the run's ``robot``, not its ``plant``).
     """
     dt = float(log.meta["dt"])
     if isinstance(friction, str):
@@ -123,6 +142,21 @@ def replay_residuals(
         # Parsing the run's scenario is the costly part: only when a spec is replayed.
         logged = all(s.kind == "error" or (s.kind == "momentum" and s.gain is None) for s in specs)
         friction = None if logged else controller_friction(log)
+    generators = any(s.kind in KIND_GAINS for s in specs)
+    if isinstance(gains, str):
+        if gains != "controller":
+            raise PhriError(
+                f"gains: expected 'controller', None or a mapping of {list(GENERATOR_GAINS)}, "
+                f"got {gains!r}",
+                arg="gains",
+            )
+        gains = controller_gains(log) if generators else {}
+    gains = dict(gains or {})
+    unknown = sorted(set(gains) - set(GENERATOR_GAINS))
+    if unknown:
+        raise PhriError(
+            f"gains: unknown {unknown}; expected some of {list(GENERATOR_GAINS)}", arg="gains"
+        )
     out: dict[str, np.ndarray] = {}
     for s in specs:
         if s.kind == "error":
@@ -138,7 +172,14 @@ def replay_residuals(
         else:
             out[s.key] = np.asarray(
                 phri.replay_residual(
-                    arm, s.kind, log.q_meas, log.qd_meas, log.tau_applied, dt, friction=friction
+                    arm,
+                    s.kind,
+                    log.q_meas,
+                    log.qd_meas,
+                    log.tau_applied,
+                    dt,
+                    friction=friction,
+                    **{k: v for k, v in gains.items() if k in KIND_GAINS[s.kind]},
                 )
             )
     return out

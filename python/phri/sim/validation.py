@@ -24,6 +24,7 @@ __all__ = [
     "ESTIMATORS",
     "FRICTION_MODELS",
     "GENERATOR_GAINS",
+    "KIND_GAINS",
     "MAX_ITERATIONS",
     "MAX_OBSTACLES",
     "MAX_SUBSTEPS",
@@ -59,8 +60,11 @@ REGIONS = (
 REACTIONS = ("none", "stop", "strategy", "impedance", "reflex", "brake")
 ESTIMATORS = ("adaptive", "direct")
 ESTIMATOR_LAWS = ("ratio", "normalised")
-#: The residual generators' gains of the controller (per joint; docs/residuals.md).
-GENERATOR_GAINS = ("bandwidth", "k1", "k2", "t1", "t2")
+#: The gains of each residual generator of the controller (per joint; docs/residuals.md), as
+#: `phri.Controller` and `phri.replay_residual` name them.
+KIND_GAINS = {"dob": ("bandwidth",), "super_twisting": ("k1", "k2", "t1", "t2")}
+#: Every residual generator's gain.
+GENERATOR_GAINS = tuple(g for names in KIND_GAINS.values() for g in names)
 #: The joint-friction models and the velocity estimators of the simulated world.
 FRICTION_MODELS = ("lugre", "viscous_coulomb", "none")
 VELOCITY_ESTIMATORS = ("tracking", "lowpass", "true")

@@ -197,7 +197,7 @@ def _ratios(
     the residual after its own detection)."""
     # The residual in use: logged (momentum, error) or replayed over the run's signals with
     # `arm`, the controller's model (the disturbance and super-twisting observers, at the
-    # default gains a scenario's controller runs), as the sweep's calibration reads it.
+    # gains the run's controller was given), as the sweep's calibration reads it.
     from phri.replay import ResidualSpec, replay_residuals
 
     r = replay_residuals(arm, log, (ResidualSpec(residual, residual),))[residual]
