@@ -283,17 +283,8 @@ pub unsafe extern "C" fn phri_controller_new(
     options: *const PhriControllerOptions,
     out: *mut *mut PhriController,
 ) -> PhriStatus {
-    unsafe {
-        create(out, || {
-            let arm = &get(arm)?.inner;
-            let opts = if options.is_null() {
-                PhriControllerOptions::DEFAULT
-            } else {
-                read(options, "options")?
-            };
-            PhriController::build(arm, opts.to_core(arm.n())?)
-        })
-    }
+    // Every generator gain at its default: the same options, the same checks.
+    unsafe { phri_controller_new_with_gains(arm, options, std::ptr::null(), out) }
 }
 
 /// Like `phri_controller_new`, with the residual generators' gains `gains` (NULL: every

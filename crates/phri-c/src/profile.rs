@@ -728,18 +728,8 @@ pub unsafe extern "C" fn phri_profile_controller_new(
     options: *const PhriControllerOptions,
     out: *mut *mut PhriController,
 ) -> PhriStatus {
-    unsafe {
-        create(out, || {
-            let p = &get(profile)?.inner;
-            let opts = if options.is_null() {
-                phri_controller_options_default_value()
-            } else {
-                read(options, "options")?
-            };
-            let given = opts.to_core(p.arm.n())?;
-            PhriController::build(&p.arm, p.controller_options(given))
-        })
-    }
+    // Every generator gain at its default: the same options, the same checks.
+    unsafe { phri_profile_controller_new_with_gains(profile, options, std::ptr::null(), out) }
 }
 
 /// Like `phri_profile_controller_new`, with the residual generators' gains `gains` (NULL:
