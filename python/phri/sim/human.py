@@ -62,26 +62,16 @@ _SCRIPT = (
     "rest_length",
 )
 
-#: The `Hand` settings that must be finite (checked before the script is handed to the world).
-_FINITE = (
-    "distance",
-    "force",
-    "depth",
-    "gap",
-    "t_start",
-    "approach_speed",
-    "hold_time",
-    "slide_distance",
-    "slide_speed",
-    "release_speed",
-    "force_gain",
-    "mass",
-    "radius",
-    "friction",
-    "stiffness",
-    "damping",
-    "rest_length",
-)
+#: The `Hand` settings that must be finite (checked before the script is handed to the world):
+#: the line's and the body's, and the script's.
+_FINITE = ("distance", "gap", "mass", "radius", "friction", *_SCRIPT)
+
+
+def _finite(name: str, value: float) -> float:
+    """`value` when finite; else a `PhriError` naming the setting `name`."""
+    if not math.isfinite(value):
+        raise PhriError(f"{name}: must be finite, got {value!r}", arg=name)
+    return value
 
 
 def _gravity_free(body: pymunk.Body, gravity, damping: float, dt: float) -> None:
@@ -179,9 +169,7 @@ class Hand:
         self.region = region
         self.name = name
         for field in _FINITE:
-            value = getattr(self, field)
-            if not math.isfinite(value):
-                raise PhriError(f"{field}: must be finite, got {value!r}", arg=field)
+            _finite(field, getattr(self, field))
 
         start = pose_arr if start_pose is None else np.asarray(start_pose, dtype=np.float64)
         p0, u, t_dir, self._x_touch = touch_coordinate(
@@ -242,10 +230,7 @@ class Hand:
 
     def __setattr__(self, name: str, value: Any) -> None:
         if name in _SCRIPT and "_engine" in self.__dict__:
-            value = float(value)
-            if not math.isfinite(value):
-                raise PhriError(f"{name}: must be finite, got {value!r}", arg=name)
-            super().__setattr__(name, value)
+            super().__setattr__(name, _finite(name, float(value)))
             self._send_script()
         else:
             super().__setattr__(name, value)
