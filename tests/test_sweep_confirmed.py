@@ -170,6 +170,21 @@ def test_summary_reports_the_confirmed_isolation_and_the_delay_from_detectable(q
         # one friction model in this sweep: its presses are all the detectable ones
         assert sum(v.get("n", 0) for v in strong["by_friction"].values()) == strong.get("n", 0)
         assert set(strong["by_friction"]) <= {"none"}
+        # per sensor preset, recomputed from the rows
+        mine = [
+            r[key]
+            for r in rows
+            if r["kind"] == "press"
+            and r["detectability"] == "detectable"
+            and r["press_force_n"] >= 5.0
+            and not r["through_noise"]
+            and r["sensors"] == "paper"
+            and math.isfinite(r[key])
+        ]
+        paper = strong["by_sensors"].get("paper", {"n": 0})
+        assert paper["n"] == len(mine)
+        if mine:
+            assert paper["p90"] == pytest.approx(float(np.percentile(mine, 90)), rel=1e-12)
     from phri.report.text import format_summary
 
     text = format_summary(s)

@@ -226,16 +226,17 @@ def format_summary(summary: dict) -> str:
                         f"    {label}: median {sub['p50']:.2f} {unit}, p90 {sub['p90']:.2f} "
                         f"{unit}, max {sub['max']:.2f} {unit} ({sub['n']} runs)"
                     )
-                by_friction = sub.get("by_friction", {})
-                if by_friction:
-                    lines.append(
-                        "        by joint friction: "
-                        + ", ".join(
-                            f"{k} median {v['p50']:.2f} / p90 {v['p90']:.2f} ({v['n']})"
-                            for k, v in by_friction.items()
-                            if v.get("n", 0)
+                for what, field in (("joint friction", "by_friction"), ("sensors", "by_sensors")):
+                    groups = sub.get(field, {})
+                    if groups:
+                        lines.append(
+                            f"        by {what}: "
+                            + ", ".join(
+                                f"{k} median {v['p50']:.2f} / p90 {v['p90']:.2f} ({v['n']})"
+                                for k, v in groups.items()
+                                if v.get("n", 0)
+                            )
                         )
-                    )
     lines.append("ISO/TS 15066 pass rate per reaction (collisions with contact):")
     for reaction, e in s["iso_pass_rate"].items():
         parts = []

@@ -173,7 +173,7 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
       those detected through noise (also per sensor preset: the momentum residual's noise
       grows with the velocity noise, docs/residuals.md; ``detectable``: the presses of
       at least 5 N whose true torque is detectable, with their errors per friction model,
-      ``by_friction``; ``through_noise``: the ones left out);
+      ``by_friction``, and per sensor preset, ``by_sensors``; ``through_noise``: the ones left out);
     - ``onsets_per_contact``: per kind (collision, press), the distribution of detections that
       started during one contact (1: one detection per press), over detected contacts;
     - ``iso_pass_rate``: per reaction, over collisions with contact (and free/clamped);
@@ -292,6 +292,11 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
         detectable["by_friction"] = {
             str(v): _stats(a[key][strong & (a["friction"] == v)].astype(float))
             for v in sorted(set(a["friction"][strong].tolist()))
+        }
+        # the acceptance figures are per sensor preset (paper-like sensors)
+        detectable["by_sensors"] = {
+            str(v): _stats(a[key][strong & (a["sensors"] == v)].astype(float))
+            for v in sorted(set(a["sensors"][strong].tolist()))
         }
         st["detectable"] = detectable
         st["through_noise"] = _stats(a[key][press_all & noise].astype(float))
