@@ -313,6 +313,8 @@ class Simulation:
             ],
         )
         self._track_human()
+        if not self.world.human_parts:  # nothing to touch: no link shapes in the broadphase
+            self.world.set_link_contacts(False)
         self.sensors = build_sensors(s.sensors, n, s.dt, s.seed)
         self.controller = (
             controller

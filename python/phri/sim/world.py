@@ -172,6 +172,7 @@ class World:
             self.friction.native,
             [space, *self.bodies],
         )
+        self._link_contacts = True
         self.time = 0.0
         self.set_state([0.0] * n, [0.0] * n)
 
@@ -206,6 +207,27 @@ class World:
             body.torque = 0.0
         self.friction.reset()
         self.engine.reset_friction()
+
+    @property
+    def link_contacts(self) -> bool:
+        """Whether the link shapes are in the space (the default): a scene without human parts
+        may take them out (`set_link_contacts`)."""
+        return self._link_contacts
+
+    def set_link_contacts(self, on: bool) -> None:
+        """Puts the link shapes into the space (`on`) or takes them out. Nothing touches a link
+        without its shape; a scene without human parts (free motion) has nothing to touch, and
+        without the shapes Chipmunk skips their bounding boxes and broadphase every substep.
+        The shapes are massless (the bodies carry m and I), so the dynamics is the same either
+        way, bit for bit."""
+        on = bool(on)
+        if on == self._link_contacts:
+            return
+        if on:
+            self.space.add(*self.shapes)
+        else:
+            self.space.remove(*self.shapes)
+        self._link_contacts = on
 
     def state(self) -> tuple[list[float], list[float]]:
         """True joint positions (rad) and velocities (rad/s) as lists: q_k = θ_k − θ_{k−1}."""
