@@ -4,6 +4,7 @@ bit for bit."""
 from __future__ import annotations
 
 import numpy as np
+import phri
 import pytest
 from phri import sim
 
@@ -47,3 +48,55 @@ def test_link_contacts_switch_back_and_forth() -> None:
     world.set_link_contacts(True)
     world.set_link_contacts(True)
     assert set(world.space.shapes) == set(world.shapes) and world.link_contacts
+
+
+def _drive(s: sim.Simulation, blocks: list | None) -> None:
+    """Runs `s`'s scenario (a sinusoid, no human) on its world's engine, logging in `blocks`."""
+    s.world.set_state(s.q0, s.qd0)
+    s.sensors.prepare(s.ticks)
+    sensors = (s.sensors.encoder.native, s.sensors.velocity.native, s.sensors.motor.native)
+    _, qd, qm0 = s.world.engine.start(s.ticks, *sensors, 0, blocks)
+    s.controller.reset(np.array(qm0), np.array(qd))
+    traj = s.scenario.trajectory
+    s.controller.set_sinusoid(
+        np.asarray(traj.offset),
+        np.asarray(traj.amplitude),
+        np.asarray(traj.omega) / (2.0 * np.pi),
+        np.asarray(traj.phase),
+    )
+    s.world.engine.run(s.controller, s.ticks)
+
+
+def test_the_log_in_blocks_holds_the_values_of_whole_rows() -> None:
+    """The same run logged as whole rows (`log`) and in blocks of columns, one per signal
+    (`log_blocks`, as `Simulation.run` logs): the same values, column by column."""
+    sc = sim.free_motion(0.05, sensors="paper", seed=2)
+    by_rows, by_blocks = sim.Simulation(sc), sim.Simulation(sc)
+    layout = by_blocks._layout()
+    _drive(by_rows, None)
+    rows = by_rows.world.engine.log()
+    _drive(by_blocks, [(w, np.dtype(d) == np.float64) for _, w, d in layout])
+    floats, others = by_blocks.world.engine.log_blocks()
+    assert floats.size + others.size == rows.size and others.size > 0
+    at = {True: 0, False: 0}
+    col = 0
+    for name, w, dtype in layout:
+        is_float = np.dtype(dtype) == np.float64
+        store = floats if is_float else others
+        block = store[at[is_float] : at[is_float] + sc.ticks * w].reshape(sc.ticks, w)
+        at[is_float] += sc.ticks * w
+        assert np.array_equal(block, rows[:, col : col + w], equal_nan=True), name
+        col += w
+    assert col == rows.shape[1] and float(np.max(np.abs(rows))) > 0.0
+    engine = by_blocks.world.engine
+    with pytest.raises(phri.PhriError, match="log: the run's log was handed over"):
+        engine.log_blocks()
+    with pytest.raises(phri.ShapeError, match="blocks"):
+        _drive(by_blocks, [(1, True)])
+    _drive(by_blocks, [(rows.shape[1], False)])
+    with pytest.raises(phri.PhriError, match="log_blocks"):
+        engine.log()
+    floats, others = engine.log_blocks()
+    assert floats.size == 0 and others.size == rows.size  # one block, in the second store
+    n = by_blocks.n  # the rows start with q_true: the same start state
+    assert np.array_equal(others.reshape(rows.shape)[0, :n], rows[0, :n])

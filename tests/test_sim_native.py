@@ -108,24 +108,26 @@ def test_the_log_is_handed_over_once_and_a_tick_after_it_is_refused():
     assert first.q_true.shape == (10, 2) and np.all(np.isfinite(first.q_true))
 
 
-def test_the_log_signals_are_the_engine_rows_column_by_column(monkeypatch):
-    # 5000 ticks: the rows are copied out in blocks of 4096, so one block boundary is crossed.
+def test_the_log_signals_are_the_engine_blocks_one_by_one(monkeypatch):
+    # The engine logs each signal as a block of its own (tests/test_run_cost.py checks the
+    # blocks against whole rows); the float signals are views of the first store.
     s = sim.Simulation(sim.held_contact(force=5.0, duration=5.0, threshold=(0.5, 0.2)))
     make_log = sim.Simulation._make_log
     seen: dict = {}
 
-    def spy(self, buf, layout, q_d, reasons):
-        seen["buf"], seen["layout"] = buf.copy(), layout
-        return make_log(self, buf, layout, q_d, reasons)
+    def spy(self, floats, others, layout, q_d, reasons):
+        seen["stores"], seen["layout"] = (floats.copy(), others.copy()), layout
+        return make_log(self, floats, others, layout, q_d, reasons)
 
     monkeypatch.setattr(sim.Simulation, "_make_log", spy)
     log = s.run(progress=False)
-    buf, col = seen["buf"], 0
-    assert buf.shape[0] == 5000
+    (floats, others), at = seen["stores"], {True: 0, False: 0}
     for name, w, dtype in seen["layout"]:
-        want = buf[:, col : col + w].astype(dtype)
-        col += w
+        is_float = np.dtype(dtype) == np.float64
+        store = floats if is_float else others
+        want = store[at[is_float] : at[is_float] + 5000 * w].reshape(5000, w).astype(dtype)
+        at[is_float] += 5000 * w
         got = log[name]
         assert got.dtype == np.dtype(dtype) and got.flags.c_contiguous, name
         np.testing.assert_array_equal(got.reshape(5000, w), want, err_msg=name)
-    assert col == buf.shape[1]
+    assert at[True] == floats.size and at[False] == others.size > 0

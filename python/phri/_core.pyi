@@ -1517,10 +1517,14 @@ class _SimWorld:
         velocity: _SimVelocity,
         motor: _SimMotor,
         extra: int,
+        blocks: list[tuple[int, bool]] | None = None,
     ) -> tuple[list[float], list[float], list[float]]:
         """Starts a run of `ticks` periods with these sensors (random sequences prepared) and
         `extra` further values per row that the caller passes each tick. Returns (q, qd,
-        q_meas) at t = 0 for the controller's reset."""
+        q_meas) at t = 0 for the controller's reset. `blocks`: the row's columns as blocks of
+        (width, float) in order (the widths add up to the row's), each logged as one
+        `(ticks, width)` row-major block after the other, the float ones in the first store of
+        `log_blocks` and the others in the second; None: one block of the whole row (`log`)."""
     def set_reference(
         self,
         q_d: NDArray[np.float64] | None = None,
@@ -1585,7 +1589,11 @@ class _SimWorld:
         """True while the true state is finite."""
     def log(self) -> NDArray[np.float64]:
         """The run's log rows so far, `(ticks, width)`, handed over without a copy: the world
-        keeps no log afterwards (a further tick or `log` is refused until `start`)."""
+        keeps no log afterwards (a further tick or `log` is refused until `start`). Refused
+        for a run logged in blocks (`log_blocks`)."""
+    def log_blocks(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The run's log as the two stores of `start`'s blocks (1-D: the float blocks, then the
+        others, one after the other), handed over without a copy as `log`."""
 
 def _sim_hypot(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
     """√(x² + y²) elementwise as the hand script computes the spring's length (CPython's

@@ -963,7 +963,10 @@ spelling)."#
     (_SimWorld . start) => {
         r#"Starts a run of `ticks` periods with these sensors (random sequences prepared) and
 `extra` further values per row that the caller passes each tick. Returns (q, qd,
-q_meas) at t = 0 for the controller's reset."#
+q_meas) at t = 0 for the controller's reset. `blocks`: the row's columns as blocks of
+(width, float) in order (the widths add up to the row's), each logged as one
+`(ticks, width)` row-major block after the other, the float ones in the first store of
+`log_blocks` and the others in the second; None: one block of the whole row (`log`)."#
     };
     (_SimWorld . set_reference) => {
         r#"The reference `run` sets before every tick: (q_d rad, qd_d rad/s, qdd_d rad/s²), each
@@ -1009,7 +1012,12 @@ ending with `extra`. Stops early, without an error, when the state turns non-fin
     };
     (_SimWorld . log) => {
         r#"The run's log rows so far, `(ticks, width)`, handed over without a copy: the world
-keeps no log afterwards (a further tick or `log` is refused until `start`)."#
+keeps no log afterwards (a further tick or `log` is refused until `start`). Refused
+for a run logged in blocks (`log_blocks`)."#
+    };
+    (_SimWorld . log_blocks) => {
+        r#"The run's log as the two stores of `start`'s blocks (1-D: the float blocks, then the
+others, one after the other), handed over without a copy as `log`."#
     };
     (_sim_hypot) => {
         r#"√(x² + y²) elementwise as the hand script computes the spring's length (CPython's

@@ -307,7 +307,17 @@ pub struct PySimWorld {
     keep: Vec<Py<PyAny>>,
     n: usize,
     extra: usize,
+    /// The run's log: each block of columns (`blocks`) one `ticks × width` row-major block
+    /// after the other, in `log` (the blocks kept as floats) or `aux` (the others).
     log: Vec<f64>,
+    aux: Vec<f64>,
+    /// Per block: its first column in a row, its width, whether it is in `log`, and where its
+    /// block starts there (or in `aux`).
+    blocks: Vec<LogBlock>,
+    /// Whether the log was handed over (`log`, `log_blocks`) since `start`.
+    handed: bool,
+    /// The coming tick's row, scattered into the blocks once the tick is done.
+    row: Vec<f64>,
     ticks: usize,
     width: usize,
     buf: [Vec<f64>; 2],
@@ -316,7 +326,44 @@ pub struct PySimWorld {
     reference: [Vec<f64>; 3],
 }
 
+/// The two stores of a run's log (`PySimWorld::log_blocks`): the float blocks, the others.
+type Stores<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
+/// One block of a log row's columns (see `PySimWorld::blocks`).
+#[derive(Clone, Copy, Debug)]
+struct LogBlock {
+    col: usize,
+    width: usize,
+    float: bool,
+    start: usize,
+}
+
 impl PySimWorld {
+    /// Copies the coming tick's row (`row`) into its blocks, at tick `i`.
+    fn store_row(&mut self, i: usize) {
+        for b in &self.blocks {
+            let store = if b.float {
+                &mut self.log
+            } else {
+                &mut self.aux
+            };
+            let at = b.start + i * b.width;
+            store[at..at + b.width].copy_from_slice(&self.row[b.col..b.col + b.width]);
+        }
+    }
+
+    /// The run's two stores, moved out (no copy); the world keeps no log until `start`.
+    fn hand_over(&mut self) -> PyResult<(Vec<f64>, Vec<f64>)> {
+        if self.handed {
+            return Err(crate::errors::arg_error(
+                "log",
+                "log: the run's log was handed over already; start a new run".to_owned(),
+            ));
+        }
+        self.handed = true;
+        Ok((std::mem::take(&mut self.log), std::mem::take(&mut self.aux)))
+    }
+
     fn hand(&self) -> PyResult<&Hand> {
         self.inner.hand().ok_or_else(|| {
             crate::errors::arg_error("hand", "hand: the world has no hand".to_owned())
@@ -339,15 +386,14 @@ impl PySimWorld {
                 format!("extra: expected {} values, got {}", self.extra, extra.len()),
             ));
         }
-        let w = self.width;
-        if self.log.len() < (i + 1) * w {
+        if self.handed {
             return Err(crate::errors::arg_error(
                 "tick",
                 "tick: the run's log was handed over (log()); start a new run".to_owned(),
             ));
         }
-        let engine = w - self.extra;
-        self.log[i * w + engine..(i + 1) * w].copy_from_slice(extra);
+        let engine = self.width - self.extra;
+        self.row[engine..].copy_from_slice(extra);
         Ok((i, engine))
     }
 }
@@ -416,6 +462,10 @@ impl PySimWorld {
             n,
             extra: 0,
             log: Vec::new(),
+            aux: Vec::new(),
+            blocks: Vec::new(),
+            handed: true,
+            row: Vec::new(),
             ticks: 0,
             width: 0,
             buf: [vec![0.0; n], vec![0.0; n]],
@@ -493,6 +543,7 @@ impl PySimWorld {
     }
 
     #[doc = doc!(_SimWorld.start)]
+    #[pyo3(signature = (ticks, encoder, velocity, motor, extra, blocks = None))]
     fn start(
         &mut self,
         ticks: usize,
@@ -500,6 +551,7 @@ impl PySimWorld {
         velocity: PyRef<'_, PySimVelocity>,
         motor: PyRef<'_, PySimMotor>,
         extra: usize,
+        blocks: Option<Vec<(usize, bool)>>,
     ) -> PyResult<(Vec<f64>, Vec<f64>, Vec<f64>)> {
         if encoder.n != self.n || velocity.n != self.n || motor.n != self.n || extra > 8 {
             return Err(crate::errors::shape_error(
@@ -510,6 +562,15 @@ impl PySimWorld {
                 ),
             ));
         }
+        let width = self.inner.row_width() + extra;
+        let blocks = blocks.unwrap_or_else(|| vec![(width, true)]);
+        let total: usize = blocks.iter().map(|&(w, _)| w).sum();
+        if total != width || blocks.iter().any(|&(w, _)| w == 0) {
+            return Err(crate::errors::shape_error(
+                "blocks",
+                format!("blocks: widths ≥ 1 adding up to the row's {width} columns, got {total}"),
+            ));
+        }
         self.inner.set_sensors(
             encoder.inner.clone(),
             velocity.inner.clone(),
@@ -517,8 +578,24 @@ impl PySimWorld {
         );
         self.extra = extra;
         self.ticks = ticks;
-        self.width = self.inner.row_width() + extra;
-        self.log = vec![0.0; ticks * self.width];
+        self.width = width;
+        self.blocks.clear();
+        let (mut col, mut floats, mut others) = (0, 0, 0);
+        for (w, float) in blocks {
+            let start = if float { &mut floats } else { &mut others };
+            self.blocks.push(LogBlock {
+                col,
+                width: w,
+                float,
+                start: *start,
+            });
+            *start += ticks * w;
+            col += w;
+        }
+        self.log = vec![0.0; floats];
+        self.aux = vec![0.0; others];
+        self.row = vec![0.0; width];
+        self.handed = false;
         let (q, qd, qm) = self.inner.start().py()?;
         Ok((q.to_vec(), qd.to_vec(), qm.to_vec()))
     }
@@ -663,13 +740,17 @@ impl PySimWorld {
         read_vec_into(tau_cmd, "tau_cmd", &mut self.buf[0])?;
         check_len("state", &state, phri_world::controller_width(self.n))?;
         let values = read_extra(extra)?;
-        let tau = std::mem::take(&mut self.buf[0]);
         let (i, engine) = self.begin_row(&values[..extra.len()])?;
-        let w = self.width;
-        let row = &mut self.log[i * w..i * w + engine];
-        let res = self.inner.act(&tau, |out| out.copy_from_slice(&state), row);
+        let tau = std::mem::take(&mut self.buf[0]);
+        let res = self.inner.act(
+            &tau,
+            |out| out.copy_from_slice(&state),
+            &mut self.row[..engine],
+        );
         self.buf[0] = tau;
-        res.py()
+        res.py()?;
+        self.store_row(i);
+        Ok(())
     }
 
     #[doc = doc!(_SimWorld.run)]
@@ -704,9 +785,8 @@ impl PySimWorld {
                     }
                 }
             }
-            let w = self.width;
-            let row = &mut self.log[i * w..i * w + engine];
-            self.inner.tick(ctl, row).py()?;
+            self.inner.tick(ctl, &mut self.row[..engine]).py()?;
+            self.store_row(i);
             if !self.inner.is_finite() {
                 break;
             }
@@ -728,15 +808,23 @@ impl PySimWorld {
 
     #[doc = doc!(_SimWorld.log)]
     fn log<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        if self.log.len() != self.ticks * self.width {
+        if !self.handed && (self.blocks.len() > 1 || !self.aux.is_empty()) {
             return Err(crate::errors::arg_error(
                 "log",
-                "log: the run's log was handed over already; start a new run".to_owned(),
+                "log: the run logs in blocks of columns; read it with log_blocks()".to_owned(),
             ));
         }
-        // The buffer moves into the array (no copy); the world keeps no log until `start`.
-        let rows = std::mem::take(&mut self.log);
-        numpy::PyArray1::from_vec(py, rows).reshape([self.ticks, self.width])
+        let (floats, _) = self.hand_over()?;
+        numpy::PyArray1::from_vec(py, floats).reshape([self.ticks, self.width])
+    }
+
+    #[doc = doc!(_SimWorld.log_blocks)]
+    fn log_blocks<'py>(&mut self, py: Python<'py>) -> PyResult<Stores<'py>> {
+        let (floats, others) = self.hand_over()?;
+        Ok((
+            numpy::PyArray1::from_vec(py, floats),
+            numpy::PyArray1::from_vec(py, others),
+        ))
     }
 }
 

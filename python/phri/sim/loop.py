@@ -21,6 +21,7 @@ per call, with or without a hand. A controller of another type is called from Py
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import math
 import time
@@ -270,8 +271,6 @@ class Simulation:
         n = self.n = int(self.arm.n)
         self.dt = s.dt
         self.ticks = s.ticks
-        t = np.arange(self.ticks) * s.dt
-        self._q_d, self._qd_d, self._qdd_d = s.trajectory.sample(t, n)
         q0 = np.asarray(s.initial_q if s.initial_q is not None else self._q_d[0], np.float64)
         qd0 = np.asarray(s.initial_qd if s.initial_qd is not None else self._qd_d[0], np.float64)
         self.q0, self.qd0 = q0, qd0
@@ -323,6 +322,24 @@ class Simulation:
         )
         #: Wall-time split of the last `run(profile=True)` (s), else None.
         self.timing: dict[str, float] | None = None
+
+    @functools.cached_property
+    def _trajectory(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The scenario's reference (q_d, qd_d, qdd_d), each (ticks, n), sampled at first use
+        (a run given a reference of its own never needs it)."""
+        return self.scenario.trajectory.sample(np.arange(self.ticks) * self.dt, self.n)
+
+    @property
+    def _q_d(self) -> np.ndarray:
+        return self._trajectory[0]
+
+    @property
+    def _qd_d(self) -> np.ndarray:
+        return self._trajectory[1]
+
+    @property
+    def _qdd_d(self) -> np.ndarray:
+        return self._trajectory[2]
 
     def _build_hand(self) -> Hand | None:
         h = self.scenario.hand
@@ -425,11 +442,13 @@ class Simulation:
         """
         n, dt, ticks = self.n, self.dt, self.ticks
         world, ctl, sensors = self.world, self.controller, self.sensors
-        q_d, qd_d, qdd_d = self._q_d, self._qd_d, self._qdd_d
         ref_fn: Reference | None = None
-        if callable(reference):
+        if reference is None:
+            q_d, qd_d, qdd_d = self._trajectory
+        elif callable(reference):
             ref_fn = reference
-        elif reference is not None:
+            q_d = qd_d = qdd_d = np.empty((0, n))  # not read: the callable gives every row
+        else:
             q_d, qd_d, qdd_d = (np.ascontiguousarray(a, dtype=np.float64) for a in reference)
             if not (q_d.shape == qd_d.shape == qdd_d.shape == (ticks, n)):
                 raise PhriError(
@@ -444,8 +463,11 @@ class Simulation:
         world.set_state(self.q0, self.qd0)
         sensors.prepare(ticks)
         engine = world.engine
+        # The log in blocks of columns, one per signal (the float signals together): the
+        # signals are then views of the world's stores, with no copy of the rows.
+        blocks = [(w, np.dtype(dtype) == np.float64) for _, w, dtype in layout]
         _, qd, qm0 = engine.start(
-            ticks, sensors.encoder.native, sensors.velocity.native, sensors.motor.native, 0
+            ticks, sensors.encoder.native, sensors.velocity.native, sensors.motor.native, 0, blocks
         )
         port = _ControllerPort(ctl)
         port.reset(qm0, qd)
@@ -536,42 +558,37 @@ class Simulation:
             if profile
             else None
         )
-        return self._make_log(engine.log(), layout, q_d_log, reasons)
+        return self._make_log(*engine.log_blocks(), layout, q_d_log, reasons)
 
     def _make_log(
-        self, buf: np.ndarray, layout: list, q_d: np.ndarray, reasons: dict[str, int]
+        self,
+        floats: np.ndarray,
+        others: np.ndarray,
+        layout: list,
+        q_d: np.ndarray,
+        reasons: dict[str, int],
     ) -> Log:
+        """The `Log` of the world's two stores (`_SimWorld.log_blocks`, in `layout`'s blocks):
+        each float signal a view of `floats`, each other one cast from its block of `others`."""
         signals: dict[str, np.ndarray] = {
             "time": np.arange(self.ticks) * self.dt,
             "q_d": np.array(q_d, dtype=np.float64),
         }
         ticks = self.ticks
-        # The float signals are C-ordered slices of one array, the integer ones arrays of their
-        # own, all filled a block of rows at a time (the block stays in cache while its columns
-        # are copied out, where a column at a time would read the whole buffer per column).
-        floats = sum(w for _, w, dtype in layout if np.dtype(dtype) == np.float64)
-        store = np.empty(ticks * floats)
-        copies: list[tuple[np.ndarray, int, int]] = []
-        col = pos = 0
+        at_float = at_other = 0
         for name, w, dtype in layout:
             if np.dtype(dtype) == np.float64:
-                dst = store[pos : pos + ticks * w].reshape(ticks, w)
-                pos += ticks * w
+                dst = floats[at_float : at_float + ticks * w].reshape(ticks, w)
+                at_float += ticks * w
             else:
-                dst = np.empty((ticks, w), dtype=dtype)
-            copies.append((dst, col, w))
-            col += w
+                dst = others[at_other : at_other + ticks * w].reshape(ticks, w).astype(dtype)
+                at_other += ticks * w
             if w == 1:
                 signals[name] = dst[:, 0]
             elif name == "obstacle_displacement":
                 signals[name] = dst.reshape(ticks, -1, 2)
             else:
                 signals[name] = dst
-        rows = 4096  # a block of 4096 rows of a few dozen columns: 1–2 MB
-        for start in range(0, ticks, rows):
-            src = buf[start : start + rows]
-            for dst, c, w in copies:
-                np.copyto(dst[start : start + rows], src[:, c : c + w], casting="unsafe")
         return Log(signals, self._meta(reasons))
 
     def _meta(self, reasons: dict[str, int]) -> dict:
