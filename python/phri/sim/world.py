@@ -16,6 +16,7 @@ and does not check its arguments again.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -48,6 +49,13 @@ CT_HUMAN = 2
 ARM_GROUP = 1
 #: Shape-filter group of the human parts (the hand does not collide with the torso).
 HUMAN_GROUP = 2
+
+
+@functools.cache
+def _world_functions() -> tuple[int, ...]:
+    """The addresses of the Chipmunk functions the Rust world calls, resolved and checked once
+    per process (`phri.sim.chipmunk.world_functions`)."""
+    return tuple(chipmunk.world_functions(_core._SimWorld.function_names()))
 
 
 def _scales(value: float | Sequence[float], n: int) -> tuple[float, ...]:
@@ -162,7 +170,7 @@ class World:
         #: The Rust side of the world: substeps, friction, force sensor, sensors, log rows. It
         #: runs its own copy of `friction` (the model's state lives there).
         self.engine = _core._SimWorld(
-            chipmunk.world_functions(_core._SimWorld.function_names()),
+            list(_world_functions()),
             chipmunk.address(self.space_handle),
             [chipmunk.address(p) for p in self.handles],
             arm,
