@@ -100,3 +100,38 @@ def test_the_log_in_blocks_holds_the_values_of_whole_rows() -> None:
     assert floats.size == 0 and others.size == rows.size  # one block, in the second store
     n = by_blocks.n  # the rows start with q_true: the same start state
     assert np.array_equal(others.reshape(rows.shape)[0, :n], rows[0, :n])
+
+
+@pytest.mark.parametrize("ticks", [1, 7, 3000])
+def test_the_varied_reference_is_the_plain_sum_of_its_sinusoids(ticks: int) -> None:
+    """`varied_reference` laid out along the ticks gives, bit for bit, the sums written plainly
+    over (tick, joint, component) from the same draws: offset + Σ a sin, Σ a ω cos, −Σ a ω² sin."""
+    from phri.safety.sweep import endurance
+
+    env = {"offset": (0.1, 1.2), "amplitude": (0.8, 0.6), "omega": (1.3, 2.1)}
+    q, qd, qdd = endurance.varied_reference(11, ticks, 1e-3, **env)
+    # The draws, as the function makes them, and the scaling to the envelope.
+    rng = np.random.default_rng(np.random.SeedSequence((11, 0x5EED)))
+    a_env, w_env = np.array(env["amplitude"]), np.array(env["omega"])
+    w = w_env[:, None] * rng.uniform(0.3, 1.0, size=(2, 3))
+    phase = rng.uniform(0.0, 2.0 * np.pi, size=(2, 3))
+    weight = rng.uniform(0.2, 1.0, size=(2, 3))
+    intensity = rng.uniform(0.5, 1.0, size=2)
+    scale = np.min(
+        [
+            a_env / weight.sum(axis=1),
+            a_env * w_env / (weight * w).sum(axis=1),
+            a_env * w_env**2 / (weight * w**2).sum(axis=1),
+        ],
+        axis=0,
+    )
+    amp = weight * (scale * intensity)[:, None]
+    arg = w[None] * (np.arange(ticks, dtype=np.float64)[:, None, None] * 1e-3) + phase[None]
+    assert np.array_equal(q, np.array(env["offset"])[None] + np.sum(amp * np.sin(arg), axis=2))
+    assert np.array_equal(qd, np.sum(amp * w * np.cos(arg), axis=2))
+    assert np.array_equal(qdd, -np.sum(amp * w**2 * np.sin(arg), axis=2))
+    assert q.shape == (ticks, 2) and all(x.flags.c_contiguous for x in (q, qd, qdd))
+    # Inside the envelope: |q − offset| ≤ A, |q̇| ≤ A Ω, |q̈| ≤ A Ω² per joint.
+    assert np.all(np.abs(q - np.array(env["offset"])) <= a_env + 1e-12)
+    assert np.all(np.abs(qd) <= a_env * w_env + 1e-12)
+    assert np.all(np.abs(qdd) <= a_env * w_env**2 + 1e-12)

@@ -116,21 +116,31 @@ def varied_reference(
         axis=0,
     )
     amp = weight * (scale * intensity)[:, None]
-    t = np.arange(int(ticks), dtype=np.float64)[:, None, None] * float(dt)
-    arg = w[None] * t + phase[None]
-    # Each sine and cosine evaluated once, the products in scratch arrays: the same
-    # operations in the same order as offset + Σ a sin, Σ a ω cos and −Σ a ω² sin.
+    # Laid out (joint, component, tick), so that every operation runs along the ticks; the
+    # values are those of offset + Σ a sin, Σ a ω cos and −Σ a ω² sin, each sine and cosine
+    # evaluated once and the components added in order, a_1 + a_2 + a_3.
+    t = np.arange(int(ticks), dtype=np.float64) * float(dt)
+    arg = w[:, :, None] * t + phase[:, :, None]
     trig = np.sin(arg)
-    term = np.multiply(amp, trig)
-    q = np.sum(term, axis=2)
-    np.add(np.asarray(offset, dtype=np.float64)[None, :], q, out=q)
-    np.multiply(amp * w**2, trig, out=term)
-    qdd = np.sum(term, axis=2)
+    term = np.multiply(amp[:, :, None], trig)
+    q = _components_sum(term)
+    np.add(np.asarray(offset, dtype=np.float64)[:, None], q, out=q)
+    np.multiply((amp * w**2)[:, :, None], trig, out=term)
+    qdd = _components_sum(term)
     np.negative(qdd, out=qdd)
     np.cos(arg, out=trig)
-    np.multiply(amp * w, trig, out=term)
-    qd = np.sum(term, axis=2)
+    np.multiply((amp * w)[:, :, None], trig, out=term)
+    qd = _components_sum(term)
+    q, qd, qdd = (np.ascontiguousarray(x.T) for x in (q, qd, qdd))  # (tick, joint)
     return q, qd, qdd
+
+
+def _components_sum(term: np.ndarray) -> np.ndarray:
+    """Σ_k term[:, k] of a (joint, component, tick) array, added in component order."""
+    out = term[:, 0] + term[:, 1]
+    for k in range(2, term.shape[1]):
+        np.add(out, term[:, k], out=out)
+    return out
 
 
 def poisson_upper_bound(events: int, hours: float, confidence: float = 0.95) -> float:
