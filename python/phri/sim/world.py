@@ -227,7 +227,8 @@ class World:
         without its shape; a scene without human parts (free motion) has nothing to touch, and
         without the shapes Chipmunk skips their bounding boxes and broadphase every substep.
         The shapes are massless (the bodies carry m and I), so the dynamics is the same either
-        way, bit for bit."""
+        way, bit for bit. `phri.sim.Simulation` takes them out for a scenario without a hand
+        or obstacles; a human part added to such a world touches nothing until they are back."""
         on = bool(on)
         if on == self._link_contacts:
             return
