@@ -16,6 +16,7 @@ and does not check its arguments again.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -48,6 +49,13 @@ CT_HUMAN = 2
 ARM_GROUP = 1
 #: Shape-filter group of the human parts (the hand does not collide with the torso).
 HUMAN_GROUP = 2
+
+
+@functools.cache
+def _world_functions() -> tuple[int, ...]:
+    """The addresses of the Chipmunk functions the Rust world calls, resolved and checked once
+    per process (`phri.sim.chipmunk.world_functions`)."""
+    return tuple(chipmunk.world_functions(_core._SimWorld.function_names()))
 
 
 def _scales(value: float | Sequence[float], n: int) -> tuple[float, ...]:
@@ -162,7 +170,7 @@ class World:
         #: The Rust side of the world: substeps, friction, force sensor, sensors, log rows. It
         #: runs its own copy of `friction` (the model's state lives there).
         self.engine = _core._SimWorld(
-            chipmunk.world_functions(_core._SimWorld.function_names()),
+            list(_world_functions()),
             chipmunk.address(self.space_handle),
             [chipmunk.address(p) for p in self.handles],
             arm,
@@ -172,6 +180,7 @@ class World:
             self.friction.native,
             [space, *self.bodies],
         )
+        self._link_contacts = True
         self.time = 0.0
         self.set_state([0.0] * n, [0.0] * n)
 
@@ -206,6 +215,28 @@ class World:
             body.torque = 0.0
         self.friction.reset()
         self.engine.reset_friction()
+
+    @property
+    def link_contacts(self) -> bool:
+        """Whether the link shapes are in the space (the default): a scene without human parts
+        may take them out (`set_link_contacts`)."""
+        return self._link_contacts
+
+    def set_link_contacts(self, on: bool) -> None:
+        """Puts the link shapes into the space (`on`) or takes them out. Nothing touches a link
+        without its shape; a scene without human parts (free motion) has nothing to touch, and
+        without the shapes Chipmunk skips their bounding boxes and broadphase every substep.
+        The shapes are massless (the bodies carry m and I), so the dynamics is the same either
+        way, bit for bit. `phri.sim.Simulation` takes them out for a scenario without a hand
+        or obstacles; a human part added to such a world touches nothing until they are back."""
+        on = bool(on)
+        if on == self._link_contacts:
+            return
+        if on:
+            self.space.add(*self.shapes)
+        else:
+            self.space.remove(*self.shapes)
+        self._link_contacts = on
 
     def state(self) -> tuple[list[float], list[float]]:
         """True joint positions (rad) and velocities (rad/s) as lists: q_k = θ_k − θ_{k−1}."""
