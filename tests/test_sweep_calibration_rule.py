@@ -168,3 +168,23 @@ def test_the_calibration_runs_the_controller_of_the_sweeps_runs() -> None:
     # A 5 rad/s observer filters the encoder's noise far more than the default bandwidth.
     assert all(n < 0.9 * d for n, d in zip(narrow, default, strict=True)), (narrow, default)
     assert setting_thresholds(slow, "x4", "none") == narrow  # repeatable
+
+
+def test_the_bisection_reads_the_same_rates_as_crossing_rate_to_the_bit() -> None:
+    from phri.calibration.rule import _Crossings, _noise_stats
+
+    rng = np.random.default_rng(7)
+    r = _ar1(20_000, 2, 0.8, 0.05, 3) + 0.3 * np.sin(np.linspace(0.0, 40.0, 20_000))[:, None]
+    smooth, sd, nu = _noise_stats(r, 1e-3, 1.0)
+    for j in range(2):
+        rate_at = _Crossings(smooth[:, j], sd[:, j], nu[:, j])
+        assert rate_at.noisy
+        for level in (0.0, *rng.uniform(0.0, 2.0, 40), 5.0, 1e9):
+            assert rate_at(level) == crossing_rate(level, smooth[:, j], sd[:, j], nu[:, j])
+    # a window without noise (σ = 0) takes crossing_rate's own branch
+    flat = sd[:, 0].copy()
+    flat[:1000] = 0.0
+    rate_at = _Crossings(smooth[:, 0], flat, nu[:, 0])
+    assert not rate_at.noisy
+    for level in (0.0, 0.4, 3.0):
+        assert rate_at(level) == crossing_rate(level, smooth[:, 0], flat, nu[:, 0])

@@ -121,13 +121,48 @@ def rate_levels(
     out = np.empty(r.shape[1])
     for j in range(r.shape[1]):
         lo, hi = 0.0, float(np.max(np.abs(smooth[:, j]) + 40.0 * sd[:, j])) + 1e-12
+        rate_at = _Crossings(smooth[:, j], sd[:, j], nu[:, j])
         for _ in range(60):  # bisection: the rate falls monotonically with the level
             mid = 0.5 * (lo + hi)
             if mid in (lo, hi):
                 break
-            if crossing_rate(mid, smooth[:, j], sd[:, j], nu[:, j]) > target:
+            if rate_at(mid) > target:
                 lo = mid
             else:
                 hi = mid
         out[j] = hi
     return out
+
+
+class _Crossings:
+    """`crossing_rate(level, smooth, sd, nu)` as a function of `level` alone, for the ~60
+    levels of a bisection: what does not depend on the level (ν ≥ 1/s, where σ > 0) is
+    computed once and the per-tick terms go through two buffers. The same operations in the
+    same order as `crossing_rate`, so the same value to the bit (tested)."""
+
+    def __init__(self, smooth: np.ndarray, sd: np.ndarray, nu: np.ndarray) -> None:
+        self.smooth = np.ascontiguousarray(smooth)
+        self.sd = np.ascontiguousarray(sd)
+        self.noisy = bool(np.all(sd > 0.0))  # else: `crossing_rate` itself (σ = 0 somewhere)
+        self.nu = np.ascontiguousarray(nu)
+        self.nu_floor = np.maximum(self.nu, 1.0)
+        self.a = np.empty_like(self.smooth)
+        self.b = np.empty_like(self.smooth)
+
+    def __call__(self, level: float) -> float:
+        if not self.noisy:
+            return crossing_rate(level, self.smooth, self.sd, self.nu)
+        a, b = self.a, self.b
+        for buf, sign in ((a, -1.0), (b, 1.0)):
+            if sign < 0.0:
+                np.subtract(level, self.smooth, out=buf)
+            else:
+                np.add(level, self.smooth, out=buf)
+            np.maximum(buf, 0.0, out=buf)
+            np.divide(buf, self.sd, out=buf)
+            np.square(buf, out=buf)
+            np.multiply(-0.5, buf, out=buf)
+            np.exp(buf, out=buf)
+        np.add(a, b, out=a)
+        np.multiply(self.nu_floor, a, out=a)
+        return float(3600.0 * np.mean(a))
