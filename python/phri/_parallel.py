@@ -14,9 +14,11 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import os
+import queue
 import signal
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -71,7 +73,7 @@ class JobPool:
     module-level functions or `functools.partial` of them) on `workers` processes."""
 
     def __init__(self, workers: int = 1, *, preload: tuple[str, ...] = ("phri",)) -> None:
-        check_workers(workers)
+        self._workers = check_workers(workers)
         self._executor: cf.ProcessPoolExecutor | None = None
         if workers > 1:
             method = (
@@ -98,13 +100,22 @@ class JobPool:
         *,
         timing: dict[str, float] | None = None,
         progress: Callable[[str], None] | None = None,
+        share: bool = False,
     ) -> dict[str, Any]:
         """Runs every job; returns the results by name in the order of `jobs`. `progress(name)`
-        is called as each finishes; `timing[name]` receives its wall time (s), in `jobs` order."""
+        is called as each finishes; `timing[name]` receives its wall time (s), in `jobs` order.
+        With `share`, this process runs jobs too while it waits: each worker is handed the
+        next job from the front of `jobs` as it finishes one, and this process takes jobs from
+        the back (a job it takes is never pickled) until none is left."""
         done: dict[str, tuple[Any, float]] = {}
         if self._executor is None:
             for name, job in jobs.items():
                 done[name] = _timed(job)
+                if progress is not None:
+                    progress(name)
+        elif share:
+            for name, result in self._shared(jobs):
+                done[name] = result
                 if progress is not None:
                     progress(name)
         else:
@@ -116,6 +127,44 @@ class JobPool:
         if timing is not None:
             timing.update((name, done[name][1]) for name in jobs)
         return {name: done[name][0] for name in jobs}
+
+    def _shared(self, jobs: Mapping[str, Callable[[], Any]]) -> list[tuple[str, Any]]:
+        """`run` with ``share``; returns (name, (result, seconds)) in the order they finished."""
+        executor = self._executor
+        assert executor is not None
+        todo = deque(jobs)
+        finished: queue.SimpleQueue[tuple[str, cf.Future[Any]]] = queue.SimpleQueue()
+        lock = threading.Lock()
+        stopped = False
+
+        def hand_out() -> None:
+            # Called here and, as a job finishes, on the executor's thread: no job waits in
+            # a queue where this process could not take it.
+            with lock:
+                if stopped or not todo:
+                    return
+                name = todo.popleft()
+                future = executor.submit(_timed, jobs[name])
+            future.add_done_callback(lambda f: (hand_out(), finished.put((name, f))))
+
+        out: list[tuple[str, Any]] = []
+        try:
+            for _ in range(self._workers):
+                hand_out()
+            while len(out) < len(jobs):
+                try:
+                    name, future = finished.get_nowait() if todo else finished.get()
+                except queue.Empty:
+                    with lock:
+                        local = todo.pop() if todo else None
+                    if local is not None:
+                        out.append((local, _timed(jobs[local])))
+                    continue
+                out.append((name, future.result()))
+        finally:
+            with lock:
+                stopped = True
+        return out
 
     def __enter__(self) -> JobPool:
         return self

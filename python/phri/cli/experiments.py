@@ -15,12 +15,15 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from phri._parallel import default_workers
+from phri._parallel import JobPool, default_workers
 
 from .args import UsageError, bar, blame, output_dir, probe_writable, real, seed, whole
 
 __all__ = ["register"]
 
+
+#: The module of the report's figures (matplotlib's import with it).
+_FIGURES = "phri.report.experiment_figures"
 
 #: The ranges of the experiment options (SI units; docs/errors.md lists them).
 MAX_FORCE_N = 100.0
@@ -254,9 +257,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.workers > 1:
         # matplotlib, which only the report needs, is imported on a thread while the worker
         # processes start (a core is idle until they are up) instead of after the simulation.
-        threading.Thread(
-            target=importlib.import_module, args=("phri.report.experiment_figures",), daemon=True
-        ).start()
+        threading.Thread(target=importlib.import_module, args=(_FIGURES,), daemon=True).start()
     progress = bar(experiments.stage_count(args.quick) + 3, "reproduce")
 
     def advance(stage: str) -> None:
@@ -264,10 +265,13 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         progress.update(1)
 
     try:
-        rep = experiments.reproduce(quick=args.quick, progress=advance, workers=args.workers)
-        report.write_report(
-            rep, out, animation=not args.no_animation, progress=advance, workers=args.workers
-        )
+        # One pool for the simulation and the figures: its workers start (and import the
+        # figures' modules) once.
+        with JobPool(args.workers, preload=("phri.experiments", _FIGURES)) as pool:
+            rep = experiments.reproduce(quick=args.quick, progress=advance, pool=pool)
+            report.write_report(
+                rep, out, animation=not args.no_animation, progress=advance, pool=pool
+            )
     finally:
         progress.close()
     wall = time.perf_counter() - t0

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from functools import partial
 from typing import Any
@@ -149,6 +150,7 @@ def reproduce(
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
     workers: int = 1,
+    pool: JobPool | None = None,
 ) -> Reproduction:
     """Runs everything the report needs (see the module docstring) and evaluates the claims.
 
@@ -158,14 +160,20 @@ def reproduce(
     are the same for any number of workers, and 1 runs everything in this process. Experiment
     1, the validation and the robustness cases of a main setup that share their runs run in one
     process, which simulates those runs once (`_main_setup`); its other robustness cases run as
-    separate stages (`robustness_groups`), joined by `combine_robustness`. A script passing
-    ``workers > 1`` must guard its top level with ``if __name__ == "__main__":``."""
+    separate stages (`robustness_groups`), joined by `combine_robustness`. `pool`, when given,
+    runs the stages instead of a pool of `workers` started here (e.g. one that goes on to draw
+    the report: `phri.report.write_report`). A script passing ``workers > 1`` must guard its
+    top level with ``if __name__ == "__main__":``."""
     cal_s, hold_s, val_s = (10.0, 2.0, 10.0) if quick else (60.0, 5.0, 60.0)
     sens = SENSITIVITY_SETUPS
     t0 = time.perf_counter()
     timing: dict[str, float] = {}
-    with JobPool(workers, preload=("phri.experiments",)) as pool:
-        calibrations: dict[str, Calibration] = pool.run(
+    # A pool given is left open for its owner; one started here is shut down here.
+    runner = (
+        nullcontext(pool) if pool is not None else JobPool(workers, preload=("phri.experiments",))
+    )
+    with runner as jobs:
+        calibrations: dict[str, Calibration] = jobs.run(
             {
                 f"calibration {name}": partial(
                     calibrate,
@@ -179,6 +187,7 @@ def reproduce(
             },
             timing=timing,
             progress=progress,
+            share=True,
         )
         calibrations = {name: calibrations[f"calibration {name}"] for name in sens}
         # The longest stages first, so the last to finish is a short one: each main setup's
@@ -232,7 +241,7 @@ def reproduce(
                 progress(sub)
 
         phase: dict[str, float] = {}
-        done = pool.run(tasks, timing=phase, progress=finished)
+        done = jobs.run(tasks, timing=phase, progress=finished, share=True)
     for stage in tasks:
         if stage in main:
             results, times = done.pop(stage)

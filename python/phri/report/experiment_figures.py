@@ -39,13 +39,14 @@ from .style import (
 )
 
 if TYPE_CHECKING:  # pragma: no cover
+    from phri._parallel import JobPool
     from phri.experiments import Experiment1Result, Experiment2Result, Reproduction
 
 __all__ = [
     "detection_figure",
     "experiment1_figures",
     "experiment2_figures",
-    "first_figures",
+    "figure_jobs",
     "reproduction_figures",
     "result_figures",
     "sensitivity_figure",
@@ -95,50 +96,43 @@ def _direct_vs_adaptive(
     legend(ax, loc="lower right")
 
 
-def experiment1_figures(
-    results: Mapping[str, Experiment1Result], out: str | os.PathLike
-) -> dict[str, Path]:
-    """Figures 5–9, 11 and 12 for Experiment 1 results keyed by setup name (one column per
-    setup, e.g. clean | paper-like). Returns {figure id: PNG path}."""
-    out_p = out_dir(out)
-    if not results:
-        raise PhriError("experiment1_figures: no results to plot", arg="experiment1_figures")
-    res = list(results.items())
-    paths = {}
-    for j, (fid, number) in enumerate(
-        (("fig05_joint1_torque", "Fig. 5"), ("fig06_joint2_torque", "Fig. 6"))
-    ):
-        fig, axes = figure(1, len(res))
-        for ax, (name, r) in zip(axes[0], res, strict=True):
-            t = r.time
-            shade_hold(ax, t, r.windows)
-            for key in ordered(list(r.residuals)):
-                spec = r.spec(key)
-                lw, alpha = (0.7, 0.55) if key == "momentum200" else (1.1, 0.9)
-                ax.plot(
-                    t,
-                    r.residuals[key][:, j],
-                    color=color(key),
-                    lw=lw,
-                    alpha=alpha,
-                    label=spec.label,
-                )
-            ax.plot(t, r.log.contact_tau[:, j], label="true J_cᵀF (force sensor)", **TRUE_STYLE)
-            window(ax, t, r.windows)
-            ax.set_xlabel("time (s)")
-            ax.set_ylabel(f"tau_ext on {JOINT_NAMES[j]} (N·m)")
-            panel_title(ax, setup_title(name), fontsize=10)
-            ax.grid(alpha=0.3)
-        figure_legend(fig, axes[0, 0])
-        title(
-            fig,
-            number,
-            f"Experiment 1: estimated contact torque on {JOINT_NAMES[j]} ({PAPER_JOINT_NAMES[j]}), "
-            "momentum vs error-based",
-        )
-        paths[fid] = save(fig, out_p, fid)
+def _torque_figure(
+    res: Sequence[tuple[str, Experiment1Result]], out: Path, fid: str, number: str, j: int
+) -> Path:
+    """Figs. 5, 6: the estimated contact torque on joint `j` of every residual."""
+    fig, axes = figure(1, len(res))
+    for ax, (name, r) in zip(axes[0], res, strict=True):
+        t = r.time
+        shade_hold(ax, t, r.windows)
+        for key in ordered(list(r.residuals)):
+            spec = r.spec(key)
+            lw, alpha = (0.7, 0.55) if key == "momentum200" else (1.1, 0.9)
+            ax.plot(
+                t,
+                r.residuals[key][:, j],
+                color=color(key),
+                lw=lw,
+                alpha=alpha,
+                label=spec.label,
+            )
+        ax.plot(t, r.log.contact_tau[:, j], label="true J_cᵀF (force sensor)", **TRUE_STYLE)
+        window(ax, t, r.windows)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel(f"tau_ext on {JOINT_NAMES[j]} (N·m)")
+        panel_title(ax, setup_title(name), fontsize=10)
+        ax.grid(alpha=0.3)
+    figure_legend(fig, axes[0, 0])
+    title(
+        fig,
+        number,
+        f"Experiment 1: estimated contact torque on {JOINT_NAMES[j]} ({PAPER_JOINT_NAMES[j]}), "
+        "momentum vs error-based",
+    )
+    return save(fig, out, fid)
 
-    # Fig. 7: force
+
+def _force_figure(res: Sequence[tuple[str, Experiment1Result]], out: Path) -> Path:
+    """Fig. 7: the estimated contact force of every residual against the measured."""
     fig, axes = figure(1, len(res))
     for ax, (name, r) in zip(axes[0], res, strict=True):
         t = r.time
@@ -158,9 +152,11 @@ def experiment1_figures(
         ax.grid(alpha=0.3)
         legend(ax, loc="lower center")
     title(fig, "Fig. 7", "Experiment 1: estimated vs measured contact force")
-    paths["fig07_force"] = save(fig, out_p, "fig07_force")
+    return save(fig, out, "fig07_force")
 
-    # Fig. 8: adaptive point, every residual
+
+def _point_figure(res: Sequence[tuple[str, Experiment1Result]], out: Path) -> Path:
+    """Fig. 8: the adaptive contact point of every residual against the true point."""
     fig, axes = figure(1, len(res))
     for ax, (name, r) in zip(axes[0], res, strict=True):
         t = r.time
@@ -182,9 +178,11 @@ def experiment1_figures(
         ax.grid(alpha=0.3)
         legend(ax, loc="lower right")
     title(fig, "Fig. 8", "Experiment 1: adaptive contact-point estimate vs the true point")
-    paths["fig08_point"] = save(fig, out_p, "fig08_point")
+    return save(fig, out, "fig08_point")
 
-    # Fig. 9: moment at the adaptive point
+
+def _moment_figure(res: Sequence[tuple[str, Experiment1Result]], out: Path) -> Path:
+    """Fig. 9: the moment at the adaptive point of every residual."""
     fig, axes = figure(1, len(res))
     for ax, (name, r) in zip(axes[0], res, strict=True):
         t = r.time
@@ -207,34 +205,81 @@ def experiment1_figures(
         ax.grid(alpha=0.3)
         legend(ax, loc="lower right")
     title(fig, "Fig. 9", "Experiment 1: moment at the adaptive contact point")
-    paths["fig09_moment"] = save(fig, out_p, "fig09_moment")
+    return save(fig, out, "fig09_moment")
 
-    # Figs. 11, 12: direct vs adaptive, one row per residual
+
+def _direct_adaptive_figure(
+    res: Sequence[tuple[str, Experiment1Result]], out: Path, fid: str, number: str, what: str
+) -> Path:
+    """Figs. 11, 12: direct vs adaptive point or moment, one row per residual."""
     keys = ordered(list(res[0][1].residuals))[::-1]
-    for fid, number, what in (
-        ("fig11_point_direct_adaptive", "Fig. 11", "point"),
-        ("fig12_moment_direct_adaptive", "Fig. 12", "moment"),
-    ):
-        fig, axes = figure(len(keys), len(res), height=2.7, sharex="col")
-        for i, key in enumerate(keys):
-            for ax, (name, r) in zip(axes[i], res, strict=True):
-                _direct_vs_adaptive(
-                    ax,
-                    r,
-                    r.estimates[key],
-                    what,
-                    link_length=r.link_length,
-                    title=f"{setup_title(name)} — {r.spec(key).label}",
-                    bottom=i == len(keys) - 1,
-                    labels=_EQUATION_LABELS,
-                )
-        title(
-            fig,
-            number,
-            f"Experiment 1: contact {what}, direct computation vs the adaptive method",
+    fig, axes = figure(len(keys), len(res), height=2.7, sharex="col")
+    for i, key in enumerate(keys):
+        for ax, (name, r) in zip(axes[i], res, strict=True):
+            _direct_vs_adaptive(
+                ax,
+                r,
+                r.estimates[key],
+                what,
+                link_length=r.link_length,
+                title=f"{setup_title(name)} — {r.spec(key).label}",
+                bottom=i == len(keys) - 1,
+                labels=_EQUATION_LABELS,
+            )
+    title(
+        fig,
+        number,
+        f"Experiment 1: contact {what}, direct computation vs the adaptive method",
+    )
+    return save(fig, out, fid)
+
+
+#: The figures of `experiment1_figures` by id, in order: each draws from the results (as a
+#: list of (setup name, result)) into a directory.
+EXPERIMENT1_FIGURES: dict[str, Callable[[Sequence[tuple[str, Any]], Path], Path]] = {
+    "fig05_joint1_torque": partial(_torque_figure, fid="fig05_joint1_torque", number="Fig. 5", j=0),
+    "fig06_joint2_torque": partial(_torque_figure, fid="fig06_joint2_torque", number="Fig. 6", j=1),
+    "fig07_force": _force_figure,
+    "fig08_point": _point_figure,
+    "fig09_moment": _moment_figure,
+    "fig11_point_direct_adaptive": partial(
+        _direct_adaptive_figure, fid="fig11_point_direct_adaptive", number="Fig. 11", what="point"
+    ),
+    "fig12_moment_direct_adaptive": partial(
+        _direct_adaptive_figure,
+        fid="fig12_moment_direct_adaptive",
+        number="Fig. 12",
+        what="moment",
+    ),
+}
+
+
+def experiment1_figures(
+    results: Mapping[str, Experiment1Result],
+    out: str | os.PathLike,
+    *,
+    only: Sequence[str] | None = None,
+) -> dict[str, Path]:
+    """Figures 5–9, 11 and 12 for Experiment 1 results keyed by setup name (one column per
+    setup, e.g. clean | paper-like); `only`: those of these figure ids (`EXPERIMENT1_FIGURES`).
+    Returns {figure id: PNG path}."""
+    out_p = out_dir(out)
+    if not results:
+        raise PhriError("experiment1_figures: no results to plot", arg="experiment1_figures")
+    res = list(results.items())
+    return {fid: draw(res, out_p) for fid, draw in _chosen(EXPERIMENT1_FIGURES, only).items()}
+
+
+def _chosen(figures: dict[str, Any], only: Sequence[str] | None) -> dict[str, Any]:
+    """The entries of `figures` named in `only` (all when None), in `figures`' order."""
+    if only is None:
+        return figures
+    unknown = [f for f in only if f not in figures]
+    if unknown:
+        raise PhriError(
+            f"only: unknown figure ids {unknown} (known: {', '.join(figures)})", arg="only"
         )
-        paths[fid] = save(fig, out_p, fid)
-    return paths
+    return {fid: draw for fid, draw in figures.items() if fid in only}
 
 
 def _exp2_grid(results: Mapping[str, Experiment2Result]) -> tuple[list[str], list[str]]:
@@ -257,18 +302,9 @@ def _find2(
     return None
 
 
-def experiment2_figures(
-    results: Mapping[str, Experiment2Result], out: str | os.PathLike
-) -> dict[str, Path]:
-    """Figures 10, 13, 14 and 15 for Experiment 2 results (any keys; one column per setup, one
-    curve or row per reacting residual). Returns {figure id: PNG path}."""
-    out_p = out_dir(out)
-    if not results:
-        raise PhriError("experiment2_figures: no results to plot", arg="experiment2_figures")
+def _joint_errors_figure(results: Mapping[str, Experiment2Result], out: Path) -> Path:
+    """Fig. 13: joint errors against the assigned compliance."""
     setups, reactions = _exp2_grid(results)
-    paths = {}
-
-    # Fig. 13: joint errors vs assigned compliance
     fig, axes = figure(2, len(setups), sharex="col")
     for j in range(2):
         for ax, name in zip(axes[j], setups, strict=True):
@@ -307,9 +343,12 @@ def experiment2_figures(
         "Fig. 13",
         "Experiment 2: joint position errors (dashed: assigned compliance × measured J_cᵀF)",
     )
-    paths["fig13_exp2_joint_errors"] = save(fig, out_p, "fig13_exp2_joint_errors")
+    return save(fig, out, "fig13_exp2_joint_errors")
 
-    # Fig. 14: force, one row per reaction
+
+def _exp2_force_figure(results: Mapping[str, Experiment2Result], out: Path) -> Path:
+    """Fig. 14: the estimated against the measured force, one row per reaction."""
+    setups, reactions = _exp2_grid(results)
     fig, axes = figure(len(reactions), len(setups), height=2.9, sharex="col")
     for i, residual in enumerate(reactions):
         for ax, name in zip(axes[i], setups, strict=True):
@@ -364,37 +403,66 @@ def experiment2_figures(
     title(
         fig, "Fig. 14", "Experiment 2: estimated vs measured contact force (touch impact clipped)"
     )
-    paths["fig14_exp2_force"] = save(fig, out_p, "fig14_exp2_force")
+    return save(fig, out, "fig14_exp2_force")
 
-    # Figs. 10, 15: direct vs adaptive point and moment, one row per reaction
-    for fid, number, what in (
-        ("fig10_exp2_point", "Fig. 10", "point"),
-        ("fig15_exp2_moment", "Fig. 15", "moment"),
-    ):
-        fig, axes = figure(len(reactions), len(setups), height=2.9, sharex="col")
-        for i, residual in enumerate(reactions):
-            for ax, name in zip(axes[i], setups, strict=True):
-                r = _find2(results, name, residual)
-                if r is None:
-                    ax.set_visible(False)
-                    continue
-                _direct_vs_adaptive(
-                    ax,
-                    r,
-                    r.estimates,
-                    what,
-                    link_length=r.link_length,
-                    title=f"{setup_title(name)} — {r.label}",
-                    bottom=i == len(reactions) - 1,
-                    labels=None,
-                )
-        title(
-            fig,
-            number,
-            f"Experiment 2: contact {what}, direct computation vs the adaptive method",
-        )
-        paths[fid] = save(fig, out_p, fid)
-    return paths
+
+def _exp2_direct_adaptive_figure(
+    results: Mapping[str, Experiment2Result], out: Path, fid: str, number: str, what: str
+) -> Path:
+    """Figs. 10, 15: direct vs adaptive point or moment, one row per reaction."""
+    setups, reactions = _exp2_grid(results)
+    fig, axes = figure(len(reactions), len(setups), height=2.9, sharex="col")
+    for i, residual in enumerate(reactions):
+        for ax, name in zip(axes[i], setups, strict=True):
+            r = _find2(results, name, residual)
+            if r is None:
+                ax.set_visible(False)
+                continue
+            _direct_vs_adaptive(
+                ax,
+                r,
+                r.estimates,
+                what,
+                link_length=r.link_length,
+                title=f"{setup_title(name)} — {r.label}",
+                bottom=i == len(reactions) - 1,
+                labels=None,
+            )
+    title(
+        fig,
+        number,
+        f"Experiment 2: contact {what}, direct computation vs the adaptive method",
+    )
+    return save(fig, out, fid)
+
+
+#: The figures of `experiment2_figures` by id, in order: each draws from the results into a
+#: directory.
+EXPERIMENT2_FIGURES: dict[str, Callable[[Mapping[str, Any], Path], Path]] = {
+    "fig13_exp2_joint_errors": _joint_errors_figure,
+    "fig14_exp2_force": _exp2_force_figure,
+    "fig10_exp2_point": partial(
+        _exp2_direct_adaptive_figure, fid="fig10_exp2_point", number="Fig. 10", what="point"
+    ),
+    "fig15_exp2_moment": partial(
+        _exp2_direct_adaptive_figure, fid="fig15_exp2_moment", number="Fig. 15", what="moment"
+    ),
+}
+
+
+def experiment2_figures(
+    results: Mapping[str, Experiment2Result],
+    out: str | os.PathLike,
+    *,
+    only: Sequence[str] | None = None,
+) -> dict[str, Path]:
+    """Figures 10, 13, 14 and 15 for Experiment 2 results (any keys; one column per setup, one
+    curve or row per reacting residual); `only`: those of these figure ids
+    (`EXPERIMENT2_FIGURES`). Returns {figure id: PNG path}."""
+    out_p = out_dir(out)
+    if not results:
+        raise PhriError("experiment2_figures: no results to plot", arg="experiment2_figures")
+    return {fid: draw(results, out_p) for fid, draw in _chosen(EXPERIMENT2_FIGURES, only).items()}
 
 
 def sensitivity_figure(rows: Sequence[Mapping[str, Any]], out: str | os.PathLike) -> Path:
@@ -509,35 +577,86 @@ def main_experiment1(rep: Reproduction) -> dict[str, Any]:
     return {k: rep.experiment1[k] for k in MAIN_SETUPS if k in rep.experiment1}
 
 
-def _first_figures(
-    experiment1: Mapping[str, Experiment1Result],
-    sensitivity: Sequence[Mapping[str, Any]],
-    detection: Reproduction,
-    out: str | os.PathLike,
-) -> dict[str, Path]:
-    paths = experiment1_figures(experiment1, out)
-    paths["fig_sensitivity"] = sensitivity_figure(sensitivity, out)
-    paths["fig_detection"] = detection_figure(detection, out)
-    return paths
+def _robustness_rows(rep: Reproduction) -> dict[str, Any]:
+    """The robustness results of `rep` with the rows and breaks `robustness_figure` plots, and
+    without the logs (small to pickle)."""
+    from dataclasses import replace
+
+    return {k: replace(v, logs={}) for k, v in rep.robustness.items()}
 
 
-def first_figures(rep: Reproduction, out: str | os.PathLike) -> Callable[[], dict[str, Path]]:
-    """About half of `reproduction_figures` by drawing time (Figs. 5–9, 11, 12, the
-    sensitivity and detection figures; the other half goes with compressing the logs), as a job
-    that reads only what they plot, so that it pickles small enough to be drawn by another
-    process: the main setups' Experiment 1 results, calibrations and validations, and the
-    sensitivity rows."""
+def _detection_data(rep: Reproduction) -> Reproduction:
+    """What `detection_figure` reads of `rep`: the main setups' calibrations, validations and
+    Experiment 1 results."""
     from phri.experiments.reproduce import MAIN_SETUPS, Reproduction
 
-    main = main_experiment1(rep)
-    detection = Reproduction(
+    return Reproduction(
         rep.quick,
         {k: v for k, v in rep.calibrations.items() if k in MAIN_SETUPS},
         {k: v for k, v in rep.validations.items() if k in MAIN_SETUPS},
-        main,
+        main_experiment1(rep),
         {},
     )
-    return partial(_first_figures, main, rep.sensitivity, detection, out)
+
+
+def _one(fid: str, draw: Callable[..., Path], *args: Any, **kw: Any) -> dict[str, Path]:
+    return {fid: draw(*args, **kw)}
+
+
+#: How `figure_jobs` groups the figures of Experiments 1 and 2 into jobs (a few tenths of a
+#: second of drawing each).
+_EXPERIMENT1_JOBS = (
+    ("fig12_moment_direct_adaptive",),
+    ("fig11_point_direct_adaptive",),
+    ("fig07_force", "fig09_moment"),
+    ("fig05_joint1_torque", "fig06_joint2_torque"),
+    ("fig08_point",),
+)
+_EXPERIMENT2_JOBS = (
+    ("fig13_exp2_joint_errors",),
+    ("fig14_exp2_force",),
+    ("fig10_exp2_point",),
+    ("fig15_exp2_moment",),
+)
+
+
+def figure_jobs(
+    rep: Reproduction, out: str | os.PathLike, *, animation: bool = True
+) -> dict[str, Callable[[], dict[str, Path]]]:
+    """Every figure of `reproduction_figures` as jobs (zero-argument callables that pickle;
+    each returns {figure id: path}), in an order for `phri._parallel.JobPool.run` with
+    ``share`` (the workers take jobs from the front, the calling process from the back): the
+    longest of those that pickle small first, those that read Experiment 2's runs (the largest
+    to send to another process) last. Each job carries only what it plots."""
+    main = main_experiment1(rep)
+    jobs: dict[str, Callable[[], dict[str, Path]]] = {}
+    if rep.sensitivity:
+        jobs["fig_sensitivity"] = partial(
+            _one, "fig_sensitivity", sensitivity_figure, rep.sensitivity, out
+        )
+    if rep.robustness:
+        jobs["fig_robustness"] = partial(
+            _one, "fig_robustness", robustness_figure, _robustness_rows(rep), out
+        )
+    if main:
+        jobs["fig_detection"] = partial(
+            _one, "fig_detection", detection_figure, _detection_data(rep), out
+        )
+        for ids in _EXPERIMENT1_JOBS:
+            jobs[", ".join(ids)] = partial(experiment1_figures, main, out, only=ids)
+    if animation and "paper" in rep.experiment1:
+        jobs["animation_experiment1"] = partial(
+            _one,
+            "animation_experiment1",
+            animate_experiment_1,
+            rep.experiment1["paper"],
+            Path(out) / "animation_experiment1.gif",
+            frame_step=0.08 if rep.quick else 0.04,
+        )
+    if rep.experiment2:
+        for ids in _EXPERIMENT2_JOBS:
+            jobs[", ".join(ids)] = partial(experiment2_figures, rep.experiment2, out, only=ids)
+    return jobs
 
 
 def reproduction_figures(
@@ -545,35 +664,31 @@ def reproduction_figures(
     out: str | os.PathLike,
     *,
     animation: bool = True,
-    progress: Any = None,
-    first: Callable[[], dict[str, Path]] | None = None,
+    progress: Callable[[], None] | None = None,
+    pool: JobPool | None = None,
 ) -> dict[str, Path]:
     """Every figure of a `Reproduction` into `out`: Figs. 5–15 (clean | paper-like), the
-    sensitivity, detection and robustness figures and (optionally) the Experiment 1 GIF.
-    `progress()` is called after each group. `first`, when given, returns the figures of
-    `first_figures` (into `out`) drawn elsewhere, e.g. by another process meanwhile; the rest
-    are drawn here. Returns {figure id: path}."""
+    sensitivity, detection and robustness figures and (optionally) the Experiment 1 GIF, as
+    the jobs of `figure_jobs`, on `pool` (shared with this process) or here. `progress()` is
+    called after each job. The files are the same either way. Returns {figure id: path}."""
 
-    def tick() -> None:
+    def tick(_: str) -> None:
         if progress is not None:
             progress()
 
-    if first is None:
-        first = first_figures(rep, out)
-    rest = experiment2_figures(rep.experiment2, out)
-    tick()
-    if animation and "paper" in rep.experiment1:
-        rest["animation_experiment1"] = animate_experiment_1(
-            rep.experiment1["paper"],
-            Path(out) / "animation_experiment1.gif",
-            frame_step=0.08 if rep.quick else 0.04,
-        )
-    if rep.robustness:
-        rest["fig_robustness"] = robustness_figure(dict(rep.robustness), out)
-    tick()
-    paths = first()
-    tick()
-    return {**paths, **rest}
+    jobs = figure_jobs(rep, out, animation=animation)
+    out_dir(out)
+    if pool is None:
+        done = {}
+        for name, job in jobs.items():
+            done[name] = job()
+            tick(name)
+    else:
+        done = pool.run(jobs, progress=tick, share=True)
+    paths: dict[str, Path] = {}
+    for part in done.values():
+        paths.update(part)
+    return paths
 
 
 def result_figures(

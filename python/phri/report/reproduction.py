@@ -24,7 +24,8 @@ import json
 import os
 import tempfile
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from contextlib import nullcontext
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -42,10 +43,11 @@ from .document import (
     render_html,
     render_markdown,
 )
-from .experiment_figures import first_figures, reproduction_figures, result_figures
+from .experiment_figures import figure_jobs, result_figures
 from .text import fmt
 
 if TYPE_CHECKING:  # pragma: no cover
+    from phri._log import Log
     from phri.experiments import (
         Check,
         Claim,
@@ -568,22 +570,29 @@ def ensure_writable(out: str | os.PathLike) -> Path:
     return p
 
 
-def _write_logs(rep: Reproduction, logs_dir: Path) -> dict[str, Path]:
-    """Every log of `rep` as ``.npz`` under `logs_dir`; returns {name: path}."""
-    written: dict[str, Path] = {}
+def _save(name: str, log: Log, path: Path) -> dict[str, Path]:
+    return {name: log.save(path)}
+
+
+def _log_jobs(rep: Reproduction, logs_dir: Path) -> dict[str, Callable[[], dict[str, Path]]]:
+    """Every log of `rep` as a job writing its ``.npz`` under `logs_dir` (the directories are
+    made here) and returning {name: path}."""
+    jobs: dict[str, Callable[[], dict[str, Path]]] = {}
+
+    def add(name: str, log: Log, path: Path) -> None:
+        jobs[name] = partial(_save, name, log, path)
+
     for name, r in rep.experiment1.items():
-        written[f"log experiment1 {name}"] = r.log.save(logs_dir / f"experiment1_{name}.npz")
+        add(f"log experiment1 {name}", r.log, logs_dir / f"experiment1_{name}.npz")
     for key, r in rep.experiment2.items():
         setup, residual = key.split("/")
-        written[f"log experiment2 {key}"] = r.log.save(
-            logs_dir / f"experiment2_{setup}_{residual}.npz"
-        )
+        add(f"log experiment2 {key}", r.log, logs_dir / f"experiment2_{setup}_{residual}.npz")
     for setup, res in rep.robustness.items():
         robust_dir = logs_dir / "robustness" / setup
         robust_dir.mkdir(parents=True, exist_ok=True)
         for stem, log in res.logs.items():
-            written[f"log robustness {setup} {stem}"] = log.save(robust_dir / f"{stem}.npz")
-    return written
+            add(f"log robustness {setup} {stem}", log, robust_dir / f"{stem}.npz")
+    return jobs
 
 
 def write_report(
@@ -593,31 +602,38 @@ def write_report(
     animation: bool = True,
     progress: Callable[[str], None] | None = None,
     workers: int = 1,
+    pool: JobPool | None = None,
 ) -> dict[str, Path]:
     """Writes everything of `rep` into `out` (see the module docstring). `progress(stage)` is
-    called before each stage. The logs are written on a thread beside the figures; with
-    ``workers > 1`` about half the figures (`first_figures`: Experiment 1, sensitivity,
-    detection) are drawn in another process while this one draws the rest (the same files
-    either way). Returns {name: path} of every file written."""
+    called before each stage. The figures (`figure_jobs`) and the logs are written as the
+    jobs of one queue, by this process and, with ``workers > 1``, the workers of a pool
+    (`phri._parallel.JobPool.run` with ``share``: the workers take the figures from the front,
+    this process the logs, which it need not send anywhere, from the back); `pool`, when
+    given, is used instead of starting one, e.g. the pool that ran
+    `phri.experiments.reproduce`. The files are the same either way. Returns {name: path} of
+    every file written."""
 
     base = ensure_writable(out)
     figs_dir = base / "figures"
     logs_dir = base / "logs"
     logs_dir.mkdir(exist_ok=True)
+    figs_dir.mkdir(exist_ok=True)
 
     def stage(name: str) -> None:
         if progress is not None:
             progress(name)
 
-    written: dict[str, Path] = {}
     stage("logs")
-    # The logs are compressed on a thread (zlib releases the GIL) while this process draws.
-    with JobPool(workers, preload=("phri.report",)) as pool, ThreadPoolExecutor(1) as io:
-        first = pool.submit(first_figures(rep, figs_dir))
-        logs = io.submit(_write_logs, rep, logs_dir)
-        stage("figures")
-        figures = reproduction_figures(rep, figs_dir, animation=animation, first=first)
-        written.update(logs.result())
+    logs = _log_jobs(rep, logs_dir)
+    stage("figures")
+    # A pool given is left open for its owner; one started here is shut down here.
+    runner = nullcontext(pool) if pool is not None else JobPool(workers, preload=("phri.report",))
+    with runner as jobs:
+        done = jobs.run({**figure_jobs(rep, figs_dir, animation=animation), **logs}, share=True)
+    written: dict[str, Path] = {}
+    figures: dict[str, Path] = {}
+    for name, part in done.items():
+        (written if name in logs else figures).update(part)
     written.update(figures)
     stage("report")
     blocks = report_blocks(rep, figures, base)
