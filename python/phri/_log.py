@@ -50,6 +50,12 @@ _META_KEY = "__meta__"
 #: The zlib level of a compressed log: the fastest; level 6 (zlib's default) makes the files
 #: under 1 % smaller and takes a third longer.
 _ZLIB_LEVEL = 1
+#: A signal whose first `_SAMPLE_BYTES` deflate to more than `_STORE_RATIO` of their size is
+#: stored undeflated: the noisiest float signals (measured velocities, applied torques) shrink
+#: by under 10 % and would take most of the compression time (the logs of `phri reproduce
+#: --quick`: 2.5 % larger, written with a quarter less CPU).
+_SAMPLE_BYTES = 16 << 10
+_STORE_RATIO = 0.9
 
 #: The largest log `load` reads (bytes of decompressed arrays): an hour at 1 kHz of a two-link
 #: run's ~100 columns is ~3 GB; longer runs are saved in parts.
@@ -251,7 +257,8 @@ def save(log: Log, path: str | os.PathLike, *, compress: bool = True) -> Path:
     arrays = dict(log.signals)
     arrays[_META_KEY] = np.array(meta_text)
     # The layout of np.savez (one .npy member per array, zip64), deflated at zlib level
-    # `_ZLIB_LEVEL`: the logs' noisy floats barely compress further at higher levels.
+    # `_ZLIB_LEVEL` (the logs' noisy floats barely compress further at higher levels) but for
+    # the members that would barely shrink (`_deflates`).
     method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
     try:
         with (
@@ -262,11 +269,25 @@ def save(log: Log, path: str | os.PathLike, *, compress: bool = True) -> Path:
             ) as zf,
         ):
             for key, value in arrays.items():
+                array = np.asanyarray(value)
+                zf.compression = (
+                    zipfile.ZIP_DEFLATED if compress and _deflates(array) else zipfile.ZIP_STORED
+                )
                 with zf.open(f"{key}.npy", "w", force_zip64=True) as member:
-                    np.lib.format.write_array(member, np.asanyarray(value))
+                    np.lib.format.write_array(member, array)
     except OSError as exc:
         raise PhriError(f"{p}: cannot write the log ({exc.strerror or exc})") from exc
     return p
+
+
+def _deflates(array: np.ndarray) -> bool:
+    """Whether deflating `array` is worth it: its first `_SAMPLE_BYTES` shrink to at most
+    `_STORE_RATIO` of their size (text, the metadata, always does)."""
+    if array.dtype.kind in "SU":
+        return True
+    sample = np.ascontiguousarray(array.flat[: max(1, _SAMPLE_BYTES // array.itemsize)])
+    raw = sample.tobytes()
+    return len(zlib.compress(raw, _ZLIB_LEVEL)) <= _STORE_RATIO * len(raw)
 
 
 def load(path: str | os.PathLike) -> Log:
