@@ -104,8 +104,8 @@ class JobPool:
     ) -> dict[str, Any]:
         """Runs every job; returns the results by name in the order of `jobs`. `progress(name)`
         is called as each finishes; `timing[name]` receives its wall time (s), in `jobs` order.
-        With `share`, this process runs jobs too while it waits: each worker is handed the
-        next job from the front of `jobs` as it finishes one, and this process takes jobs from
+        With `share`, this process runs jobs too while it waits: the workers are handed the
+        jobs from the front of `jobs` as they finish theirs, and this process takes jobs from
         the back (a job it takes is never pickled) until none is left."""
         done: dict[str, tuple[Any, float]] = {}
         if self._executor is None:
@@ -138,8 +138,10 @@ class JobPool:
         stopped = False
 
         def hand_out() -> None:
-            # Called here and, as a job finishes, on the executor's thread: no job waits in
-            # a queue where this process could not take it.
+            # Called here and, as a job finishes, on the executor's thread: one job more than
+            # there are workers is handed out (one waits, sent, for the first worker free, so
+            # that no worker waits on this process while it runs a job of its own), and no
+            # other job is queued where this process could not take it.
             with lock:
                 if stopped or not todo:
                     return
@@ -149,7 +151,7 @@ class JobPool:
 
         out: list[tuple[str, Any]] = []
         try:
-            for _ in range(self._workers):
+            for _ in range(self._workers + 1):
                 hand_out()
             while len(out) < len(jobs):
                 try:
