@@ -604,7 +604,7 @@ def _one(fid: str, draw: Callable[..., Path], *args: Any, **kw: Any) -> dict[str
 
 
 #: How `figure_jobs` groups the figures of Experiments 1 and 2 into jobs (a few tenths of a
-#: second of drawing each).
+#: second of drawing each), the longest first.
 _EXPERIMENT1_JOBS = (
     ("fig12_moment_direct_adaptive",),
     ("fig11_point_direct_adaptive",),
@@ -626,24 +626,30 @@ def figure_jobs(
     """Every figure of `reproduction_figures` as jobs (zero-argument callables that pickle;
     each returns {figure id: path}), in an order for `phri._parallel.JobPool.run` with
     ``share`` (the workers take jobs from the front, the calling process from the back): the
-    longest of those that pickle small first, those that read Experiment 2's runs (the largest
-    to send to another process) last. Each job carries only what it plots."""
+    detection, sensitivity and Experiment 1 figures from the longest, the robustness figure,
+    then Experiment 2's (which read the largest results to send to another process) to the
+    longest and the animation, so that the shortest are run last, where the two sides meet.
+    Each job carries only what it plots."""
     main = main_experiment1(rep)
     jobs: dict[str, Callable[[], dict[str, Path]]] = {}
-    if rep.sensitivity:
-        jobs["fig_sensitivity"] = partial(
-            _one, "fig_sensitivity", sensitivity_figure, rep.sensitivity, out
-        )
-    if rep.robustness:
-        jobs["fig_robustness"] = partial(
-            _one, "fig_robustness", robustness_figure, _robustness_rows(rep), out
-        )
     if main:
         jobs["fig_detection"] = partial(
             _one, "fig_detection", detection_figure, _detection_data(rep), out
         )
+    if rep.sensitivity:
+        jobs["fig_sensitivity"] = partial(
+            _one, "fig_sensitivity", sensitivity_figure, rep.sensitivity, out
+        )
+    if main:
         for ids in _EXPERIMENT1_JOBS:
             jobs[", ".join(ids)] = partial(experiment1_figures, main, out, only=ids)
+    if rep.robustness:
+        jobs["fig_robustness"] = partial(
+            _one, "fig_robustness", robustness_figure, _robustness_rows(rep), out
+        )
+    if rep.experiment2:
+        for ids in _EXPERIMENT2_JOBS[::-1]:
+            jobs[", ".join(ids)] = partial(experiment2_figures, rep.experiment2, out, only=ids)
     if animation and "paper" in rep.experiment1:
         jobs["animation_experiment1"] = partial(
             _one,
@@ -653,9 +659,6 @@ def figure_jobs(
             Path(out) / "animation_experiment1.gif",
             frame_step=0.08 if rep.quick else 0.04,
         )
-    if rep.experiment2:
-        for ids in _EXPERIMENT2_JOBS:
-            jobs[", ".join(ids)] = partial(experiment2_figures, rep.experiment2, out, only=ids)
     return jobs
 
 
