@@ -86,11 +86,6 @@ class JobPool:
                 max_workers=workers, mp_context=ctx, initializer=worker_init
             )
 
-    @property
-    def workers(self) -> int:
-        """The number of worker processes (1: everything runs in the calling process)."""
-        return self._workers
-
     def submit(self, job: Callable[[], Any]) -> Callable[[], Any]:
         """Starts `job` on a worker (or, with one worker, defers it); returns a callable that
         waits for and returns its result."""

@@ -173,6 +173,7 @@ def reproduce(
         nullcontext(pool) if pool is not None else JobPool(workers, preload=("phri.experiments",))
     )
     with runner as jobs:
+        # This process runs calibrations too while the workers start (`JobPool.run`'s share).
         calibrations: dict[str, Calibration] = jobs.run(
             {
                 f"calibration {name}": partial(
@@ -190,10 +191,9 @@ def reproduce(
             share=True,
         )
         calibrations = {name: calibrations[f"calibration {name}"] for name in sens}
-        # The longest stages first (`_ends_in` puts the shortest where the workers and this
-        # process meet): each main setup's Experiment 1, validation and robustness cases that
-        # share their runs, then the other groups of robustness cases (`robustness_groups`),
-        # Experiment 2, the other setups.
+        # The longest stages first, so the last to finish is a short one: each main setup's
+        # Experiment 1, validation and robustness cases that share their runs, then the other
+        # groups of robustness cases (`robustness_groups`), Experiment 2, the other setups.
         groups = robustness_groups()
         tasks: dict[str, Callable[[], Any]] = {}
         main = {f"main setup {name}": name for name in MAIN_SETUPS}
@@ -242,8 +242,9 @@ def reproduce(
                 progress(sub)
 
         phase: dict[str, float] = {}
-        order = _ends_in(list(tasks), jobs.workers)
-        done = jobs.run({k: tasks[k] for k in order}, timing=phase, progress=finished, share=True)
+        # Two workers on two cores keep busy to the end here (the stages longest first), so
+        # this process runs none of them: a third would only share the cores.
+        done = jobs.run(tasks, timing=phase, progress=finished)
     for stage in tasks:
         if stage in main:
             results, times = done.pop(stage)
@@ -269,17 +270,6 @@ def reproduce(
     timing["total"] = time.perf_counter() - t0
     rep.timing = timing
     return rep
-
-
-def _ends_in(longest_first: list[str], workers: int) -> list[str]:
-    """Jobs named longest first, ordered for `JobPool.run` with ``share`` (the workers take
-    jobs from the front, this process from the back, about one in ``workers + 1``): every
-    ``workers + 1``-th job goes to the back, in reverse, so that both sides start with long
-    jobs and the last to run, where they meet, are short."""
-    step = workers + 1
-    front = [n for i, n in enumerate(longest_first) if i % step != step - 1]
-    back = [n for i, n in enumerate(longest_first) if i % step == step - 1]
-    return front + back[::-1]
 
 
 def _main_stages(name: str) -> list[str]:
