@@ -170,7 +170,18 @@ def test_the_calibration_runs_the_controller_of_the_sweeps_runs() -> None:
     assert setting_thresholds(slow, "x4", "none") == narrow  # repeatable
 
 
-def test_the_bisection_reads_the_same_rates_as_crossing_rate_to_the_bit() -> None:
+def _rice_reference(level, smooth, sd, nu) -> float:
+    """Rice's rate (1/h) written out with np.where, independently of the rule's buffers."""
+    hi = np.maximum(level - smooth, 0.0)
+    lo = np.maximum(level + smooth, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z_hi = np.where(sd > 0.0, hi / sd, np.where(hi > 0.0, np.inf, 0.0))
+        z_lo = np.where(sd > 0.0, lo / sd, np.where(lo > 0.0, np.inf, 0.0))
+    per_s = np.maximum(nu, 1.0) * (np.exp(-0.5 * z_hi**2) + np.exp(-0.5 * z_lo**2))
+    return float(3600.0 * np.mean(per_s))
+
+
+def test_the_bisection_reads_the_same_rates_as_the_written_out_formula_to_the_bit() -> None:
     from phri.calibration.rule import _Crossings, _noise_stats
 
     rng = np.random.default_rng(7)
@@ -178,13 +189,15 @@ def test_the_bisection_reads_the_same_rates_as_crossing_rate_to_the_bit() -> Non
     smooth, sd, nu = _noise_stats(r, 1e-3, 1.0)
     for j in range(2):
         rate_at = _Crossings(smooth[:, j], sd[:, j], nu[:, j])
-        assert rate_at.noisy
+        assert not rate_at.any_silent
         for level in (0.0, *rng.uniform(0.0, 2.0, 40), 5.0, 1e9):
-            assert rate_at(level) == crossing_rate(level, smooth[:, j], sd[:, j], nu[:, j])
-    # a window without noise (σ = 0) takes crossing_rate's own branch
+            want = _rice_reference(level, smooth[:, j], sd[:, j], nu[:, j])
+            assert rate_at(level) == want
+            assert crossing_rate(level, smooth[:, j], sd[:, j], nu[:, j]) == want
+    # ticks without noise (σ = 0): no crossing where |s| < u, ν where s reaches u
     flat = sd[:, 0].copy()
     flat[:1000] = 0.0
     rate_at = _Crossings(smooth[:, 0], flat, nu[:, 0])
-    assert not rate_at.noisy
-    for level in (0.0, 0.4, 3.0):
-        assert rate_at(level) == crossing_rate(level, smooth[:, 0], flat, nu[:, 0])
+    assert rate_at.any_silent
+    for level in (0.0, 0.4, 3.0, float(smooth[0, 0])):
+        assert rate_at(level) == _rice_reference(level, smooth[:, 0], flat, nu[:, 0])

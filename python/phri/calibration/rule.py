@@ -86,14 +86,9 @@ def crossing_rate(level: float, smooth: np.ndarray, sd: np.ndarray, nu: np.ndarr
     s = `smooth` and Gaussian noise e of standard deviation `sd` with `nu` upcrossings of zero
     per second (1-D arrays over the ticks, one joint), by Rice's formula with a slowly varying
     mean: the mean over the ticks of ν·(exp(−(u − s)²/2σ²) + exp(−(u + s)²/2σ²)), where a
-    tick whose |s| reaches u counts ν (ν counted as ≥ 1/s)."""
-    hi = np.maximum(level - smooth, 0.0)
-    lo = np.maximum(level + smooth, 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        z_hi = np.where(sd > 0.0, hi / sd, np.where(hi > 0.0, np.inf, 0.0))
-        z_lo = np.where(sd > 0.0, lo / sd, np.where(lo > 0.0, np.inf, 0.0))
-    per_s = np.maximum(nu, 1.0) * (np.exp(-0.5 * z_hi**2) + np.exp(-0.5 * z_lo**2))
-    return float(3600.0 * np.mean(per_s))
+    tick whose |s| reaches u counts ν (ν counted as ≥ 1/s; a tick without noise, σ = 0,
+    counts ν once for each side its |s| reaches u)."""
+    return _Crossings(smooth, sd, nu)(level)
 
 
 def rate_levels(
@@ -136,30 +131,29 @@ def rate_levels(
 
 class _Crossings:
     """`crossing_rate(level, smooth, sd, nu)` as a function of `level` alone, for the ~60
-    levels of a bisection: what does not depend on the level (ν ≥ 1/s, where σ > 0) is
-    computed once and the per-tick terms go through two buffers. The same operations in the
-    same order as `crossing_rate`, so the same value to the bit (tested)."""
+    levels of a bisection: what does not depend on the level (ν ≥ 1/s, the ticks without
+    noise) is computed once and the per-tick terms go through two buffers."""
 
     def __init__(self, smooth: np.ndarray, sd: np.ndarray, nu: np.ndarray) -> None:
-        self.smooth = np.ascontiguousarray(smooth)
-        self.sd = np.ascontiguousarray(sd)
-        self.noisy = bool(np.all(sd > 0.0))  # else: `crossing_rate` itself (σ = 0 somewhere)
-        self.nu = np.ascontiguousarray(nu)
-        self.nu_floor = np.maximum(self.nu, 1.0)
+        self.smooth = np.ascontiguousarray(smooth, dtype=np.float64)
+        self.sd = np.ascontiguousarray(sd, dtype=np.float64)
+        # σ = 0: a side with u ∓ s > 0 divides to +inf (no crossing); one with u ∓ s = 0
+        # to 0/0 = NaN, set to z = 0 (that side counts ν)
+        self.silent = self.sd <= 0.0
+        self.any_silent = bool(self.silent.any())
+        self.nu_floor = np.maximum(np.asarray(nu, dtype=np.float64), 1.0)
         self.a = np.empty_like(self.smooth)
         self.b = np.empty_like(self.smooth)
 
     def __call__(self, level: float) -> float:
-        if not self.noisy:
-            return crossing_rate(level, self.smooth, self.sd, self.nu)
         a, b = self.a, self.b
-        for buf, sign in ((a, -1.0), (b, 1.0)):
-            if sign < 0.0:
-                np.subtract(level, self.smooth, out=buf)
-            else:
-                np.add(level, self.smooth, out=buf)
+        for buf, side in ((a, np.subtract), (b, np.add)):  # u − s, u + s
+            side(level, self.smooth, out=buf)
             np.maximum(buf, 0.0, out=buf)
-            np.divide(buf, self.sd, out=buf)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                np.divide(buf, self.sd, out=buf)
+            if self.any_silent:
+                np.copyto(buf, 0.0, where=self.silent & np.isnan(buf))
             np.square(buf, out=buf)
             np.multiply(-0.5, buf, out=buf)
             np.exp(buf, out=buf)
