@@ -50,6 +50,17 @@ def test_link_contacts_switch_back_and_forth() -> None:
     assert set(world.space.shapes) == set(world.shapes) and world.link_contacts
 
 
+def test_a_part_added_to_a_free_motion_world_puts_the_link_shapes_back() -> None:
+    from phri.sim.human import BodyObstacle
+
+    s = sim.Simulation(sim.free_motion(0.05, seed=0))
+    world = s.world
+    assert not world.link_contacts
+    BodyObstacle(world, None, position=(0.5, 0.5))
+    assert world.link_contacts and len(world.human_parts) == 1
+    assert set(world.shapes) <= set(world.space.shapes)
+
+
 def _drive(s: sim.Simulation, blocks: list | None) -> None:
     """Runs `s`'s scenario (a sinusoid, no human) on its world's engine, logging in `blocks`."""
     s.world.set_state(s.q0, s.qd0)

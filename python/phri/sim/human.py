@@ -220,9 +220,9 @@ class Hand:
         self.wrist_body, self.hand_body, self.shape, self.spring = wrist, hand, shape, spring
         self._handles = (chipmunk.body_handle(wrist), chipmunk.body_handle(hand))
         self.part = HumanPart(name, self.region, hand, shape)
-        world.human_parts.append(self.part)
+        index = world.add_human_part(self.part)
         if sensor is not None:
-            sensor.register(shape, len(world.human_parts) - 1)
+            sensor.register(shape, index)
         # The script runs in the world's Rust tick, which steps it at the start of every tick;
         # a script setting changed later (`__setattr__`) is sent again.
         self._engine = world.engine
@@ -394,9 +394,9 @@ class BodyObstacle:
         space.add(*items)
         self.body, self.shape = body, shp
         self.part = HumanPart(name, self.region, body, shp)
-        world.human_parts.append(self.part)
+        index = world.add_human_part(self.part)
         if sensor is not None:
-            sensor.register(shp, len(world.human_parts) - 1)
+            sensor.register(shp, index)
 
     def displacement(self) -> tuple[float, float]:
         """How far the obstacle has been pushed from its rest position (m); 0 when fixed."""

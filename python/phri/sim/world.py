@@ -20,6 +20,7 @@ import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pymunk
@@ -141,7 +142,8 @@ class World:
         self.joints: list[pymunk.PivotJoint] = []
         #: Link index of each link shape.
         self.link_of_shape: dict[pymunk.Shape, int] = {}
-        #: Human parts registered by `phri.sim.human` (hand, obstacles), in order.
+        #: Human parts registered by `phri.sim.human` (hand, obstacles; `add_human_part`), in
+        #: order.
         self.human_parts: list = []
         half_w = 0.5 * self.link_width
         prev: pymunk.Body = space.static_body
@@ -228,7 +230,7 @@ class World:
         without the shapes Chipmunk skips their bounding boxes and broadphase every substep.
         The shapes are massless (the bodies carry m and I), so the dynamics is the same either
         way, bit for bit. `phri.sim.Simulation` takes them out for a scenario without a hand
-        or obstacles; a human part added to such a world touches nothing until they are back."""
+        or obstacles; registering a human part (`add_human_part`) puts them back."""
         on = bool(on)
         if on == self._link_contacts:
             return
@@ -237,6 +239,14 @@ class World:
         else:
             self.space.remove(*self.shapes)
         self._link_contacts = on
+
+    def add_human_part(self, part: Any) -> int:
+        """Registers a human part (`phri.sim.human`: its body and shape are already in the
+        space) and returns its index; the link shapes go back into the space if they were
+        out, so that the part touches the links."""
+        self.human_parts.append(part)
+        self.set_link_contacts(True)
+        return len(self.human_parts) - 1
 
     def state(self) -> tuple[list[float], list[float]]:
         """True joint positions (rad) and velocities (rad/s) as lists: q_k = θ_k − θ_{k−1}."""
