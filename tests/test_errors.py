@@ -277,8 +277,14 @@ def test_empty_arm_is_a_shape_error(call):
 # ---------------------------------------------------------------------------------------------
 
 
+def _ident(value: object) -> str:
+    """A test id that is the same in every process (a bare object's repr holds its address,
+    and pytest-xdist's workers must collect the same ids)."""
+    return "object()" if type(value) is object else repr(value)
+
+
 @pytest.mark.parametrize(
-    "value", ["ab", "", ["a", "b"], b"ab", {"q": 1}, {0.1, 0.2}, object()], ids=repr
+    "value", ["ab", "", ["a", "b"], b"ab", {"q": 1}, {0.1, 0.2}, object()], ids=_ident
 )
 @pytest.mark.parametrize(("call", "arg"), params_for(VECTORS))
 def test_not_numbers_where_a_vector_is_expected(call, arg, value):
@@ -298,7 +304,7 @@ def scalar_params():
                     continue  # gravity=None is the default (0)
                 if value is None and call.startswith("Plant."):
                     continue  # None means "no force" in Plant.step/run (tested below)
-                ident = f"{call}:{arg}:{type(value).__name__}:{value!r}"
+                ident = f"{call}:{arg}:{type(value).__name__}:{_ident(value)}"
                 out.append(pytest.param(call, arg, value, id=ident))
     return out
 
