@@ -152,3 +152,26 @@ def test_robustness_in_groups_combines_to_the_run_of_all_cases_at_once() -> None
         rb.combine_robustness([])
     with pytest.raises(PhriError, match="parts"):
         rb.combine_robustness([parts[0], replace(parts[1], validation_s=3.0)], cases=cases)
+
+
+@pytest.mark.slow
+def test_a_calibration_without_its_log_gives_the_same_robustness_runs() -> None:
+    import pickle
+
+    cal = calibration.calibrate(get_setup("clean"), duration=4.0, hold_duration=1.0)
+    light = cal.without_log()
+    assert light.log is None and cal.log is not None  # a copy: the original keeps its log
+    for field in ("setup", "duration_s", "observer_gains", "seed", "hold_poses"):
+        assert getattr(light, field) == getattr(cal, field)
+    assert light.thresholds.keys() == cal.thresholds.keys()
+    for key, thr in cal.thresholds.items():
+        np.testing.assert_array_equal(light.thresholds[key], thr)
+        np.testing.assert_array_equal(light.set_by_hold[key], cal.set_by_hold[key])
+    # what `phri reproduce` sends each stage: the log is nearly all of a calibration's bytes
+    assert len(pickle.dumps(light)) < 0.01 * len(pickle.dumps(cal))
+    cases = [c for c in rb.CASES if c.name == "mismatch +5%"]
+    kw = {"residuals": ("error",), "validation_s": 2.0}
+    assert (
+        rb.robustness(light, cases=cases, **kw).metrics()
+        == rb.robustness(cal, cases=cases, **kw).metrics()
+    )

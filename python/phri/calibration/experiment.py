@@ -6,7 +6,7 @@ calibration, through `calibrate_thresholds` with the experiments' runs, holds an
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -51,19 +51,26 @@ CALIBRATION_POSES: tuple[tuple[float, float], ...] = (
 @dataclass
 class Calibration:
     """Detection thresholds of one setup (docs/calibration.md, see `calibrate`): per residual key
-    (N·m, per joint); `log` is the free-motion run of `duration_s` (s); `set_by_hold[key]` says per
-    joint whether a static hold, not the free motion, set the threshold; `seed` is the noise seed
-    of the calibration's runs, `hold_poses` (rad) and `hold_duration_s` (s) its static holds."""
+    (N·m, per joint); `log` is the free-motion run of `duration_s` (s), None in a copy made by
+    `without_log`; `set_by_hold[key]` says per joint whether a static hold, not the free motion,
+    set the threshold; `seed` is the noise seed of the calibration's runs, `hold_poses` (rad)
+    and `hold_duration_s` (s) its static holds."""
 
     setup: Setup
     duration_s: float
     observer_gains: tuple[float, ...]
     thresholds: dict[str, np.ndarray]
-    log: sim.Log
+    log: sim.Log | None
     set_by_hold: dict[str, np.ndarray]
     seed: int = 0
     hold_poses: tuple[tuple[float, ...], ...] = ()
     hold_duration_s: float = 0.0
+
+    def without_log(self) -> Calibration:
+        """This calibration without its free-motion log (`log` None): what detecting and
+        recalibrating read (thresholds, gains, seed, holds), a few kB instead of the log's MB
+        to send to another process."""
+        return replace(self, log=None)
 
     def release(self, key: str) -> np.ndarray:
         """The release levels for residual `key` (N·m)."""

@@ -191,6 +191,9 @@ def reproduce(
             share=True,
         )
         calibrations = {name: calibrations[f"calibration {name}"] for name in sens}
+        # The stages read the thresholds and settings of a calibration, not its log: each is
+        # sent the calibration without it (a 60 s log is 23 MB to pickle for every stage).
+        sent = {name: cal.without_log() for name, cal in calibrations.items()}
         # The longest stages first, so the last to finish is a short one: each main setup's
         # Experiment 1, validation and robustness cases that share their runs, then the other
         # groups of robustness cases (`robustness_groups`), Experiment 2, the other setups.
@@ -203,24 +206,24 @@ def reproduce(
         }
         for task, name in main.items():
             tasks[task] = partial(
-                _main_setup, name, calibrations[name], groups[-1], validation_s=val_s, seed=seed
+                _main_setup, name, sent[name], groups[-1], validation_s=val_s, seed=seed
             )
         for i, group in enumerate(groups[:-1]):
             for name in MAIN_SETUPS:
                 tasks[parts[name][i]] = partial(
-                    robustness, calibrations[name], cases=group, validation_s=val_s, seed=seed
+                    robustness, sent[name], cases=group, validation_s=val_s, seed=seed
                 )
         for name in MAIN_SETUPS:
             for residual in ("error", "momentum"):
                 tasks[f"experiment 2 {name} {residual}"] = partial(
-                    experiment_2, name, residual=residual, calibration=calibrations[name], seed=seed
+                    experiment_2, name, residual=residual, calibration=sent[name], seed=seed
                 )
         for name in sens:
             if name not in MAIN_SETUPS:
                 tasks[f"experiment 1 {name}"] = partial(
                     experiment_1,
                     name,
-                    calibration=calibrations[name],
+                    calibration=sent[name],
                     observer_gains=REPORT_GAINS,
                     seed=seed,
                 )

@@ -592,7 +592,7 @@ def _detection_data(rep: Reproduction) -> Reproduction:
 
     return Reproduction(
         rep.quick,
-        {k: v for k, v in rep.calibrations.items() if k in MAIN_SETUPS},
+        {k: v.without_log() for k, v in rep.calibrations.items() if k in MAIN_SETUPS},
         {k: v for k, v in rep.validations.items() if k in MAIN_SETUPS},
         main_experiment1(rep),
         {},
