@@ -46,6 +46,22 @@ def test_shared_run_gives_the_results_in_order_and_uses_both_sides():
     assert 0 < len(here) < len(jobs)
 
 
+def test_a_given_pool_stays_open_and_a_new_one_is_shut_down():
+    from functools import partial
+
+    with JobPool(2) as owned:
+        with JobPool.given_or_new(owned, 1) as jobs:
+            assert jobs is owned
+        # still the owner's: it runs jobs after the block
+        assert owned.run({"a": partial(_where, 3)})["a"][0] == 9
+    with JobPool.given_or_new(None, 2) as made:
+        assert made.run({"b": partial(_where, 4)})["b"][0] == 16
+    with pytest.raises(RuntimeError, match="shutdown"):
+        made.submit(partial(_where, 5))
+    with JobPool.given_or_new(None, 1) as here:  # one worker: this process, no pool
+        assert here.run({"c": partial(_where, 2)})["c"] == (4, os.getpid())
+
+
 def test_shared_run_raises_a_failed_job_as_itself():
     from functools import partial
 

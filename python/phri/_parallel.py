@@ -20,6 +20,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Mapping
+from contextlib import AbstractContextManager, nullcontext
 from typing import Any
 
 from phri import PhriError
@@ -85,6 +86,14 @@ class JobPool:
             self._executor = cf.ProcessPoolExecutor(
                 max_workers=workers, mp_context=ctx, initializer=worker_init
             )
+
+    @staticmethod
+    def given_or_new(
+        pool: JobPool | None, workers: int = 1, *, preload: tuple[str, ...] = ("phri",)
+    ) -> AbstractContextManager[JobPool]:
+        """`pool` when one is given, left open for its owner (the ``with`` block does not shut
+        it down); else a new pool of `workers`, shut down at the end of the block."""
+        return nullcontext(pool) if pool is not None else JobPool(workers, preload=preload)
 
     def submit(self, job: Callable[[], Any]) -> Callable[[], Any]:
         """Starts `job` on a worker (or, with one worker, defers it); returns a callable that

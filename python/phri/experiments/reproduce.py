@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from contextlib import nullcontext
 from dataclasses import dataclass, field
 from functools import partial
 from typing import Any
@@ -168,11 +167,7 @@ def reproduce(
     sens = SENSITIVITY_SETUPS
     t0 = time.perf_counter()
     timing: dict[str, float] = {}
-    # A pool given is left open for its owner; one started here is shut down here.
-    runner = (
-        nullcontext(pool) if pool is not None else JobPool(workers, preload=("phri.experiments",))
-    )
-    with runner as jobs:
+    with JobPool.given_or_new(pool, workers, preload=("phri.experiments",)) as jobs:
         # This process runs calibrations too while the workers start (`JobPool.run`'s share).
         calibrations: dict[str, Calibration] = jobs.run(
             {

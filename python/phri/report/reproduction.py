@@ -24,7 +24,6 @@ import json
 import os
 import tempfile
 from collections.abc import Callable, Sequence
-from contextlib import nullcontext
 from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -626,9 +625,7 @@ def write_report(
     stage("logs")
     logs = _log_jobs(rep, logs_dir)
     stage("figures")
-    # A pool given is left open for its owner; one started here is shut down here.
-    runner = nullcontext(pool) if pool is not None else JobPool(workers, preload=("phri.report",))
-    with runner as jobs:
+    with JobPool.given_or_new(pool, workers, preload=("phri.report",)) as jobs:
         done = jobs.run({**figure_jobs(rep, figs_dir, animation=animation), **logs}, share=True)
     written: dict[str, Path] = {}
     figures: dict[str, Path] = {}
