@@ -139,6 +139,23 @@ def test_bad_input_is_refused_by_name() -> None:
         calibrate_thresholds(sim.free_motion(0.1), rate=-1.0)
 
 
+def test_a_residual_too_large_for_the_sums_is_refused_not_given_a_nan_threshold() -> None:
+    from phri.calibration.rule import peak_thresholds
+
+    noise = np.random.default_rng(3).uniform(-1.0, 1.0, (3000, 2))
+    # the rule scales with the residual while its sums stay finite
+    small, large = rate_levels(noise, DT), rate_levels(1e100 * noise, DT)
+    np.testing.assert_allclose(large, 1e100 * small, rtol=1e-9)
+    for magnitude in (1e200, 1e300, 1e308):  # mean of r² or the running sum overflows
+        with pytest.raises(PhriError, match="residual: too large"):
+            rate_levels(magnitude * noise, DT)
+    with pytest.raises(PhriError, match="peaks"):
+        peak_thresholds([np.array([1.7e308, 1.0])])  # 1.25 × 1.7e308 is inf
+    np.testing.assert_array_equal(
+        peak_thresholds([np.array([2.0, 1.0]), np.array([1.0, 3.0])], 1.5), [3.0, 4.5]
+    )
+
+
 def test_pairs_calibrated_as_an_executors_tasks_equal_the_serial_calibration() -> None:
     # The sweep hands its worker pool to the calibration; each pair's thresholds depend on the
     # pair and the spec alone, so a pool (here threads: the same code path) changes nothing,

@@ -35,7 +35,14 @@ def peak_thresholds(peaks: Sequence[np.ndarray], factor: float = THRESHOLD_FACTO
     (N·m), where each entry of `peaks` is the largest |r_i| of one contact-free run."""
     if not (math.isfinite(factor) and factor > 0.0):
         raise PhriError(f"factor: must be finite and > 0, got {factor}", arg="factor")
-    return factor * np.max(np.asarray(peaks, dtype=np.float64), axis=0)
+    with np.errstate(over="ignore"):
+        out = factor * np.max(np.asarray(peaks, dtype=np.float64), axis=0)
+    if not np.all(np.isfinite(out)):
+        raise PhriError(
+            f"peaks: {factor} × the largest peak is not a finite threshold, got {out.tolist()}",
+            arg="peaks",
+        )
+    return out
 
 
 #: The false-alarm rate (per hour, all joints together) the rate rule sets its thresholds for:
@@ -111,7 +118,10 @@ def rate_levels(
     for name, v in (("rate", rate), ("window_s", window_s), ("dt", dt)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
             raise PhriError(f"{name}: must be finite and > 0, got {v!r}", arg=name)
-    smooth, sd, nu = _noise_stats(r, float(dt), float(window_s))
+    with np.errstate(over="ignore", invalid="ignore"):
+        smooth, sd, nu = _noise_stats(r, float(dt), float(window_s))
+    if not (np.all(np.isfinite(smooth)) and np.all(np.isfinite(sd))):
+        raise _too_large(r)
     target = float(rate) / r.shape[1]
     out = np.empty(r.shape[1])
     for j in range(r.shape[1]):
@@ -126,7 +136,18 @@ def rate_levels(
             else:
                 hi = mid
         out[j] = hi
+    if not np.all(np.isfinite(out)):
+        raise _too_large(r)
     return out
+
+
+def _too_large(r: np.ndarray) -> PhriError:
+    """A residual finite but so large that the rate rule's sums overflow (no real torque)."""
+    return PhriError(
+        f"residual: too large for the rate rule (|r| up to {float(np.max(np.abs(r))):.3g} N·m "
+        "overflows its sums)",
+        arg="residual",
+    )
 
 
 class _Crossings:
