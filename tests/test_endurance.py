@@ -55,6 +55,41 @@ def test_bound_rejects_bad_input_and_has_no_value_without_exposure() -> None:
         poisson_upper_bound(1, 1.0, confidence=1.0)
 
 
+def test_a_huge_count_gives_its_bound_at_once_and_the_two_forms_meet() -> None:
+    # above 10⁶ events the χ² quantile's closed approximation: no array of the count's size
+    exact, closed = poisson_upper_bound(10**6, 1.0), poisson_upper_bound(10**6 + 1, 1.0)
+    assert 0.0 < closed - exact < 1.01  # one event more: the bound moves by about one
+    for k in (10**6, 10**9, 10**18):
+        lam = poisson_upper_bound(k, 1.0)
+        z = (lam - k) / math.sqrt(k)  # the normal limit: 1.645 σ above k
+        assert 1.64 < z < 1.65, (k, z)
+    with pytest.raises(PhriError, match="events"):
+        poisson_upper_bound(True, 1.0)  # a bool is not a count
+
+
+def test_varied_reference_refuses_bad_input_by_name() -> None:
+    env = {"offset": (0.0, 1.2), "amplitude": (0.8, 0.7), "omega": (3.0, 4.2)}
+    for kw, name in (
+        ({"seed": -1}, "seed"),
+        ({"ticks": -5}, "ticks"),
+        ({"ticks": 2.5}, "ticks"),
+        ({"dt": math.nan}, "dt"),
+        ({"dt": 0.0}, "dt"),
+        ({"omega": (math.inf, 4.2)}, "omega"),
+        ({"omega": (0.0, 4.2)}, "omega"),
+        ({"amplitude": (-0.1, 0.7)}, "amplitude"),
+        ({"offset": (0.0,)}, "offset"),
+        ({"offset": ("a", 1.0)}, "offset"),
+    ):
+        args = {"seed": 1, "ticks": 10, "dt": 0.001, **env, **kw}
+        with pytest.raises(PhriError, match=name):
+            varied_reference(args.pop("seed"), args.pop("ticks"), args.pop("dt"), **args)
+    q, qd, qdd = varied_reference(1, 0, 0.001, **env)
+    assert q.shape == qd.shape == qdd.shape == (0, 2)
+    with pytest.raises(PhriError, match="hours"):
+        sw.endurance_spec(hours=1e12)  # more runs than a sweep holds
+
+
 def test_the_spec_gives_every_setting_the_same_hours() -> None:
     spec = sw.endurance_spec(2.0, chunk_s=90.0, sensors=["paper", "ideal"], friction=["lugre"])
     per_setting = math.ceil(2.0 * 3600 / 90.0)
