@@ -154,6 +154,20 @@ def test_a_residual_too_large_for_the_sums_is_refused_not_given_a_nan_threshold(
     np.testing.assert_array_equal(
         peak_thresholds([np.array([2.0, 1.0]), np.array([1.0, 3.0])], 1.5), [3.0, 4.5]
     )
+    for peaks in (
+        [],
+        [np.ones(2), np.ones(3)],
+        [np.array([-1.0, 1.0])],
+        [np.array([np.nan, 1.0])],
+        ["ab"],
+    ):
+        with pytest.raises(PhriError, match="peaks"):
+            peak_thresholds(peaks)
+    for factor in (True, "x", 0.0, math.inf):
+        with pytest.raises(PhriError, match="factor"):
+            peak_thresholds([np.ones(2)], factor)
+    with pytest.raises(PhriError, match="index"):
+        sw.sample(sw.SweepSpec(n=10), -1)
 
 
 def test_pairs_calibrated_as_an_executors_tasks_equal_the_serial_calibration() -> None:

@@ -33,10 +33,26 @@ THRESHOLD_FACTOR = 1.25
 def peak_thresholds(peaks: Sequence[np.ndarray], factor: float = THRESHOLD_FACTOR) -> np.ndarray:
     """The calibration rule (docs/calibration.md): `factor` × the largest of `peaks` per joint
     (N·m), where each entry of `peaks` is the largest |r_i| of one contact-free run."""
-    if not (math.isfinite(factor) and factor > 0.0):
-        raise PhriError(f"factor: must be finite and > 0, got {factor}", arg="factor")
+    if not (
+        isinstance(factor, (int, float, np.floating, np.integer))
+        and not isinstance(factor, bool)
+        and math.isfinite(factor)
+        and factor > 0.0
+    ):
+        raise PhriError(f"factor: must be finite and > 0, got {factor!r}", arg="factor")
+    try:
+        p = np.asarray(peaks, dtype=np.float64)
+    except (TypeError, ValueError):
+        p = None
+    if p is None or p.ndim != 2 or p.shape[0] == 0 or p.shape[1] == 0 or not np.all(p >= 0.0):
+        got = repr(peaks)
+        raise PhriError(
+            "peaks: expected the largest |r_i| ≥ 0 of each of one or more runs, one value per "
+            f"joint each, got {got if len(got) <= 80 else got[:77] + '...'}",
+            arg="peaks",
+        )
     with np.errstate(over="ignore"):
-        out = factor * np.max(np.asarray(peaks, dtype=np.float64), axis=0)
+        out = factor * np.max(p, axis=0)
     if not np.all(np.isfinite(out)):
         raise PhriError(
             f"peaks: {factor} × the largest peak is not a finite threshold, got {out.tolist()}",
