@@ -44,14 +44,54 @@ STEP_SIGMA = 8.0
 STEP_DURATION = 0.02
 
 
+def _times(t: np.ndarray) -> np.ndarray:
+    """`t` as a 1-D float array of at least one finite, non-decreasing time (s), or a
+    PhriError naming it."""
+    try:
+        times = np.asarray(t, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise PhriError(f"t: expected sample times (s), got {type(t).__name__}", arg="t") from None
+    if times.ndim != 1 or times.size == 0 or not np.all(np.isfinite(times)):
+        raise PhriError(
+            f"t: expected finite sample times (s), one per sample, got shape {times.shape}",
+            arg="t",
+        )
+    if np.any(np.diff(times) < 0.0):
+        raise PhriError("t: the sample times (s) must not decrease", arg="t")
+    return times
+
+
+def _number(name: str, value: float, low: float, high: float = math.inf) -> float:
+    """`value` as a float in [`low`, `high`], or a PhriError naming `name`."""
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.integer, np.floating))
+        or not (math.isfinite(value) and low <= value <= high)
+    ):
+        raise PhriError(f"{name}: must be a number in [{low:g}, {high:g}], got {value!r}", arg=name)
+    return float(value)
+
+
+def _contact(contact: np.ndarray, ticks: int) -> np.ndarray:
+    """`contact` as a (ticks,) bool array, or a PhriError naming it."""
+    c = np.asarray(contact)
+    if c.shape != (ticks,):
+        raise PhriError(
+            f"contact: expected one flag per sample ({ticks}), got shape {c.shape}", arg="contact"
+        )
+    return c.astype(bool)
+
+
 def contact_free(
     t: np.ndarray, contact: np.ndarray | None, margin: float = CONTACT_MARGIN
 ) -> np.ndarray | None:
     """(T,) bool: the samples at least `margin` s from any known contact; None without
     knowledge of the contacts."""
+    t = _times(t)
+    margin = _number("margin", margin, 0.0)
     if contact is None:
         return None
-    contact = np.asarray(contact, dtype=bool)
+    contact = _contact(contact, len(t))
     if not contact.any():
         return np.ones(len(t), dtype=bool)
     times = t[contact]
@@ -72,6 +112,10 @@ def choose_window(
 ) -> tuple[tuple[float, float], str]:
     """The calibration window (start, end) in s and how it was chosen (a sentence for the
     report). A given window must lie in the log and, when the contacts are known, hold none."""
+    t = _times(t)
+    fraction = _number("fraction", fraction, 0.0, 1.0)
+    if fraction == 0.0:
+        raise PhriError("fraction: must be in (0, 1], got 0", arg="fraction")
     t0, t1 = float(t[0]), float(t[-1])
     free = contact_free(t, contact, margin)
     if window is not None:
@@ -179,6 +223,20 @@ def calibrate_window(
     """Bias and thresholds of residual `r` (T, n) over `window` (s), the first `skip` s of
     the window left out (a velocity estimate settling): bias = the window's mean, thresholds by
     the package's rule on |r − bias| (`peak_thresholds`)."""
+    t = _times(t)
+    r = np.asarray(r, dtype=np.float64)
+    if r.ndim != 2 or r.shape[0] != len(t) or r.shape[1] == 0 or not np.all(np.isfinite(r)):
+        raise PhriError(
+            f"r: expected finite values of shape ({len(t)}, n) (one row per sample time), got "
+            f"shape {r.shape}",
+            arg="r",
+        )
+    release_fraction = _number("release_fraction", release_fraction, 0.0, 1.0)
+    if release_fraction in (0.0, 1.0):
+        raise PhriError(
+            f"release_fraction: must be in (0, 1), got {release_fraction}", arg="release_fraction"
+        )
+    skip = _number("skip", skip, 0.0)
     start, end = window
     inside = (t >= start + skip) & (t < end)
     if inside.sum() < 10:
