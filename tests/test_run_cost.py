@@ -61,6 +61,28 @@ def test_a_part_added_to_a_free_motion_world_puts_the_link_shapes_back() -> None
     assert set(world.shapes) <= set(world.space.shapes)
 
 
+def test_the_world_refuses_what_is_not_a_part_or_a_switch_and_stays_as_it_was() -> None:
+    world = sim.Simulation(sim.free_motion(0.05, seed=0)).world
+    for junk in (object(), None, "hand"):
+        with pytest.raises(phri.PhriError, match=r"^part"):
+            world.add_human_part(junk)
+    for junk in ("yes", 1, None):
+        with pytest.raises(phri.PhriError, match=r"^on"):
+            world.set_link_contacts(junk)
+    # nothing registered, the shapes still out
+    assert world.human_parts == [] and not world.link_contacts
+
+
+def test_a_reference_that_is_not_three_arrays_or_rows_is_refused_by_name() -> None:
+    sc = sim.free_motion(0.02, seed=0)
+    rows = np.zeros((sc.ticks, 2))
+    for reference in ((rows, rows), "abc", lambda t: (0.0, 0.0), lambda t: ([0.0] * 3,) * 3):
+        with pytest.raises(phri.PhriError, match=r"^reference"):
+            sim.Simulation(sc).run(progress=False, reference=reference)
+    log = sim.Simulation(sc).run(progress=False, reference=lambda t: ([0.1, 0.2], [0, 0], [0, 0]))
+    np.testing.assert_array_equal(log.q_d, np.tile([0.1, 0.2], (sc.ticks, 1)))
+
+
 def _drive(s: sim.Simulation, blocks: list | None) -> None:
     """Runs `s`'s scenario (a sinusoid, no human) on its world's engine, logging in `blocks`."""
     s.world.set_state(s.q0, s.qd0)

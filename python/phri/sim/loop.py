@@ -449,7 +449,14 @@ class Simulation:
             ref_fn = reference
             q_d = qd_d = qdd_d = np.empty((0, n))  # not read: the callable gives every row
         else:
-            q_d, qd_d, qdd_d = (np.ascontiguousarray(a, dtype=np.float64) for a in reference)
+            try:
+                q_d, qd_d, qdd_d = (np.ascontiguousarray(a, dtype=np.float64) for a in reference)
+            except (TypeError, ValueError):
+                raise PhriError(
+                    f"reference: expected a callable or three arrays (q_d, qd_d, qdd_d) of "
+                    f"shape ({ticks}, {n}), got {type(reference).__name__}",
+                    arg="reference",
+                ) from None
             if not (q_d.shape == qd_d.shape == qdd_d.shape == (ticks, n)):
                 raise PhriError(
                     f"reference: arrays must have shape ({ticks}, {n})", arg="reference"
@@ -519,8 +526,15 @@ class Simulation:
                 for i in range(start, stop):
                     t = i * dt
                     if ref_fn is not None:
-                        r0, r1, r2 = ref_fn(t)
-                        q_d_log[i] = r0
+                        try:
+                            r0, r1, r2 = ref_fn(t)
+                            q_d_log[i] = r0
+                        except (TypeError, ValueError) as exc:
+                            raise PhriError(
+                                f"reference: the callable must return (q_d, qd_d, qdd_d), "
+                                f"{n} numbers each; at t = {t:g} s: {exc}",
+                                arg="reference",
+                            ) from exc
                         set_ref(r0, r1, r2)
                     elif per_tick_ref:
                         set_ref(q_d[i], qd_d[i], qdd_d[i])

@@ -231,6 +231,8 @@ class World:
         The shapes are massless (the bodies carry m and I), so the dynamics is the same either
         way, bit for bit. `phri.sim.Simulation` takes them out for a scenario without a hand
         or obstacles; registering a human part (`add_human_part`) puts them back."""
+        if not isinstance(on, (bool, np.bool_)):
+            raise PhriError(f"on: expected True or False, got {on!r}", arg="on")
         on = bool(on)
         if on == self._link_contacts:
             return
@@ -243,7 +245,14 @@ class World:
     def add_human_part(self, part: Any) -> int:
         """Registers a human part (`phri.sim.human`: its body and shape are already in the
         space) and returns its index; the link shapes go back into the space if they were
-        out, so that the part touches the links."""
+        out, so that the part touches the links. A part has a `name` and a `region` (the log's
+        metadata names them)."""
+        if not (isinstance(getattr(part, "name", None), str) and hasattr(part, "region")):
+            raise PhriError(
+                f"part: expected a human part of phri.sim.human (with a name and a region), "
+                f"got {type(part).__name__}",
+                arg="part",
+            )
         self.human_parts.append(part)
         self.set_link_contacts(True)
         return len(self.human_parts) - 1
