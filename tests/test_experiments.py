@@ -486,3 +486,12 @@ def test_analysis_with_fewer_estimates_keeps_the_others_metrics(rep):
         ), key
     with pytest.raises(PhriError, match="estimates"):
         analyse_experiment_1(full.log, estimates=("sideways",))
+
+
+def test_a_residual_name_experiment_1_does_not_know_is_refused_before_any_run():
+    from phri.experiments import experiment_1
+
+    for residuals in (("nope",), ("error", "momentun50"), ()):
+        with pytest.raises(PhriError, match="residuals"):
+            # a calibration of 1000 s would take minutes: the name is refused first
+            experiment_1(residuals=residuals, calibration_duration=1000.0)

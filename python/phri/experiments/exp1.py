@@ -148,6 +148,23 @@ def _link_length(log: sim.Log) -> float:
     return float(arm.lengths[int(log.meta["hand"]["link"])])
 
 
+def _kept(specs: tuple[ResidualSpec, ...], residuals: Sequence[str] | None) -> tuple:
+    """The `specs` named in `residuals` by key or kind (all for None); a name that is neither
+    is refused, so that a misspelt residual is not silently left out of the comparison."""
+    if residuals is None:
+        return specs
+    if isinstance(residuals, str):
+        residuals = (residuals,)
+    known = {s.key for s in specs} | {s.kind for s in specs}
+    unknown = [r for r in residuals if r not in known]
+    if unknown or not residuals:
+        raise PhriError(
+            f"residuals: expected keys or kinds of {sorted(known)}, got {list(residuals)!r}",
+            arg="residuals",
+        )
+    return tuple(s for s in specs if s.key in residuals or s.kind in residuals)
+
+
 def experiment_1(
     setup: str | Setup = "paper",
     *,
@@ -179,6 +196,7 @@ def experiment_1(
         seed: seed of the sensor noise.
     """
     st = get_setup(setup)
+    specs = _kept(residual_specs(tuple(observer_gains)), residuals)
     if calibration is None:
         calibration = calibrate(
             st, duration=calibration_duration, observer_gains=observer_gains, seed=seed
@@ -194,9 +212,6 @@ def experiment_1(
         seed=seed,
     )
     log = sim.run(sc, progress=False)
-    specs = residual_specs(tuple(observer_gains))
-    if residuals is not None:
-        specs = tuple(s for s in specs if s.key in residuals or s.kind in residuals)
     meta = {
         "experiment": 1,
         "setup": st.name,
