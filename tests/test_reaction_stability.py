@@ -170,3 +170,47 @@ def test_reaction_stability_refuses_bad_input_by_name() -> None:
         phri.reaction_stability(ctl, [0.0, math.inf], LINK, DIST, 1e3, 0.0)
     with pytest.raises(phri.PhriError, match="brake_rate"):
         phri.Controller(ARM, reaction="brake", brake_rate=2500.0)
+
+
+def test_the_stable_gain_region_and_the_effective_mass_refuse_bad_input_by_name() -> None:
+    from phri.safety.stability import stable_gain_region
+
+    arm = phri.PlanarArm.default()
+    ctl = phri.Controller(arm, residual="momentum", reaction="strategy")
+    small = {"stiffness_n_per_mm": (10.0,), "damping_ratios": (0.1,), "elbows": (1.0,)}
+    one = stable_gain_region(ctl, arm, gain=1.0, points=((1, 0.5),), **small)
+    assert math.isfinite(one["stable_gain"][0][0]) and one["stable_gain"][0][0] > 0.0
+    for kw, name in (
+        ({"gain": math.nan}, "gain"),
+        ({"gain": -1.0}, "gain"),
+        ({"stiffness_n_per_mm": ()}, "stiffness_n_per_mm"),
+        ({"stiffness_n_per_mm": (-5.0,)}, "stiffness_n_per_mm"),
+        ({"damping_ratios": (-1.0,)}, "damping_ratios"),
+        ({"elbows": (math.nan,)}, "elbows"),
+        # a point beyond the arm was skipped, and a table of none reported an infinite gain
+        ({"points": ((7, 0.5),)}, "points"),
+        ({"points": ((1, 1.5),)}, "points"),
+        ({"points": ()}, "points"),
+    ):
+        args = {"gain": 1.0, "points": ((1, 0.5),), **small, **kw}
+        with pytest.raises(phri.PhriError, match=name):
+            stable_gain_region(ctl, arm, **args)
+    # generators are read once
+    again = stable_gain_region(
+        ctl,
+        arm,
+        gain=1.0,
+        points=((1, 0.5),),
+        stiffness_n_per_mm=(k for k in (10.0,)),
+        damping_ratios=(0.1,),
+        elbows=(1.0,),
+    )
+    assert again == one
+    # the base joint's axis cannot move: refused, not an infinite mass
+    with pytest.raises(phri.PhriError, match="distance"):
+        robot_mass(arm, [0.3, 0.5], 0, 0.0)
+    # angles of many turns: the mass of the same pose, no overflow of their sum
+    turns = 2.0 * math.pi * 1e6
+    assert robot_mass(arm, [0.3 + turns, 0.5], 1, 0.2) == pytest.approx(
+        robot_mass(arm, [0.3, 0.5], 1, 0.2), rel=1e-6
+    )

@@ -28,13 +28,38 @@ CONTACT_POINTS = ((0, 0.6), (0, 1.0), (1, 0.4), (1, 1.0))
 def robot_mass(arm: phri.PlanarArm, q: Sequence[float], link: int, distance: float) -> float:
     """The arm's effective mass (kg) at the point `distance` (m) on `link` along the link's
     normal at pose `q` (rad): 1 / (nᵀ J M⁻¹ Jᵀ n)."""
+    jacobian = np.asarray(arm.point_jacobian(q, link, distance))[:2]  # checks q, link, distance
     qa = np.asarray(q, dtype=np.float64)
-    a = float(np.sum(qa[: link + 1]))
-    jn = (
-        np.array([-math.sin(a), math.cos(a)])
-        @ np.asarray(arm.point_jacobian(qa, link, distance))[:2]
-    )
-    return float(1.0 / (jn @ np.linalg.inv(np.asarray(arm.mass_matrix(qa))) @ jn))
+    # The link's absolute angle, each joint taken modulo 2π first (the same value for angles
+    # within a turn, added in the same order as before) so that no sum of finite angles
+    # overflows.
+    a = sum(math.fmod(float(v), 2.0 * math.pi) for v in qa[: link + 1])
+    jn = np.array([-math.sin(a), math.cos(a)]) @ jacobian
+    inverse = float(jn @ np.linalg.inv(np.asarray(arm.mass_matrix(qa))) @ jn)
+    if not inverse > 0.0 or not math.isfinite(1.0 / inverse):
+        raise phri.PhriError(
+            f"distance: the point {distance} m on link {link} cannot move along the link's "
+            "normal at this pose (on joint 0's axis): its effective mass is infinite",
+            arg="distance",
+        )
+    return 1.0 / inverse
+
+
+def _checked(name: str, values: Iterable[float], low: float, *, strict: bool) -> list[float]:
+    """`values` as a non-empty list of finite floats ≥ `low` (> `low` if `strict`), or a
+    PhriError naming `name`."""
+    try:
+        given = list(values)
+        out = [float(v) for v in given]
+    except (TypeError, ValueError):
+        raise phri.PhriError(f"{name}: expected numbers, got {values!r}", arg=name) from None
+    bad = [v for v in out if not math.isfinite(v) or v < low or (strict and v == low)]
+    if not out or bad or any(isinstance(v, bool) for v in given):
+        bound = "" if low == -math.inf else (f" > {low:g}" if strict else f" ≥ {low:g}")
+        raise phri.PhriError(
+            f"{name}: expected one or more finite numbers{bound}, got {given!r}", arg=name
+        )
+    return out
 
 
 def stable_gain_region(
@@ -52,8 +77,34 @@ def stable_gain_region(
     over `elbows` × `points`; `arm` is the controller's. Returns ``{"stiffness_n_per_mm":
     [...], "damping_ratios": [...], "stable_gain": [[per stiffness] per damping ratio],
     "gain": gain}``."""
-    ks = [float(k) for k in stiffness_n_per_mm]
-    zetas = [float(z) for z in damping_ratios]
+    if isinstance(gain, bool) or not (isinstance(gain, (int, float)) and 0.0 < gain < math.inf):
+        raise phri.PhriError(f"gain: must be a finite number > 0, got {gain!r}", arg="gain")
+    ks = _checked("stiffness_n_per_mm", stiffness_n_per_mm, 0.0, strict=True)
+    zetas = _checked("damping_ratios", damping_ratios, 0.0, strict=False)
+    elbows = _checked("elbows", elbows, -math.inf, strict=False)
+    # The default points are those of a two-link arm or longer: an arm with fewer links keeps
+    # the ones on its links. Points given are checked against the arm.
+    if points is CONTACT_POINTS:
+        points = [p for p in CONTACT_POINTS if p[0] < arm.n]
+    points = list(points)
+    for p in points:
+        ok = (
+            isinstance(p, (tuple, list))
+            and len(p) == 2
+            and isinstance(p[0], (int, np.integer))
+            and not isinstance(p[0], bool)
+            and 0 <= p[0] < arm.n
+            and isinstance(p[1], (int, float))
+            and 0.0 <= p[1] <= 1.0
+        )
+        if not ok:
+            raise phri.PhriError(
+                f"points: expected (link in 0..{arm.n - 1}, fraction of its length in [0, 1]) "
+                f"pairs, got {p!r}",
+                arg="points",
+            )
+    if not points:
+        raise phri.PhriError("points: needs at least one contact point", arg="points")
     table = []
     for zeta in zetas:
         row = []
@@ -62,8 +113,6 @@ def stable_gain_region(
             for q1 in elbows:
                 q = [0.0, float(q1)] + [0.0] * (arm.n - 2)
                 for link, frac in points:
-                    if link >= arm.n:
-                        continue
                     d = frac * float(arm.lengths[link])
                     c = 2.0 * zeta * math.sqrt(k * 1e3 * robot_mass(arm, q, link, d))
                     v = phri.reaction_stability(controller, q, link, d, k * 1e3, c)
