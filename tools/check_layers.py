@@ -17,8 +17,8 @@ log's window, per sweep setting) sits below its callers — the log analysis, th
 the sweep — and above ``replay`` (the residuals it calibrates are read or replayed over the
 runs' logs), which sits above ``sim`` (a simulated run's scenario says what its controller knew).
 The core's floor holds the extension and the modules ``import phri`` loads with it: the errors,
-the file helpers, the `Log` and the batch loop's wrapper (``_errors``, ``_files``, ``_log``,
-``_batch``).
+the argument checks, the file helpers, the `Log` and the batch loop's wrapper (``_errors``,
+``_checks``, ``_files``, ``_log``, ``_batch``).
 
 Run from the repository root: ``python tools/check_layers.py`` (exit 0, or 1 naming each circle
 and upward arrow). ``--rust DIR`` and ``--python DIR`` check other trees (the tests use them).
@@ -47,7 +47,7 @@ FLOORS: tuple[tuple[str, ...], ...] = (
     ("replay",),
     ("sim",),
     ("io",),
-    ("core", "_errors", "_files", "_log", "_batch"),
+    ("core", "_errors", "_checks", "_files", "_log", "_batch"),
 )
 
 #: Known upward arrows, each with why it is still there: reported, not refused (none today).

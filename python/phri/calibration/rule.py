@@ -15,6 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from phri import PhriError
+from phri._checks import number
 
 __all__ = [
     "FALSE_ALARM_RATE",
@@ -33,13 +34,7 @@ THRESHOLD_FACTOR = 1.25
 def peak_thresholds(peaks: Sequence[np.ndarray], factor: float = THRESHOLD_FACTOR) -> np.ndarray:
     """The calibration rule (docs/calibration.md): `factor` × the largest of `peaks` per joint
     (N·m), where each entry of `peaks` is the largest |r_i| of one contact-free run."""
-    if not (
-        isinstance(factor, (int, float, np.floating, np.integer))
-        and not isinstance(factor, bool)
-        and math.isfinite(factor)
-        and factor > 0.0
-    ):
-        raise PhriError(f"factor: must be finite and > 0, got {factor!r}", arg="factor")
+    factor = number("factor", factor, low=0.0, low_open=True)
     try:
         p = np.asarray(peaks, dtype=np.float64)
     except (TypeError, ValueError):

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from phri import PhriError
+from phri._checks import number
 
 from .rule import peak_thresholds
 
@@ -61,17 +62,6 @@ def _times(t: np.ndarray) -> np.ndarray:
     return times
 
 
-def _number(name: str, value: float, low: float, high: float = math.inf) -> float:
-    """`value` as a float in [`low`, `high`], or a PhriError naming `name`."""
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, (int, float, np.integer, np.floating))
-        or not (math.isfinite(value) and low <= value <= high)
-    ):
-        raise PhriError(f"{name}: must be a number in [{low:g}, {high:g}], got {value!r}", arg=name)
-    return float(value)
-
-
 def _contact(contact: np.ndarray, ticks: int) -> np.ndarray:
     """`contact` as a (ticks,) bool array, or a PhriError naming it."""
     c = np.asarray(contact)
@@ -88,7 +78,7 @@ def contact_free(
     """(T,) bool: the samples at least `margin` s from any known contact; None without
     knowledge of the contacts."""
     t = _times(t)
-    margin = _number("margin", margin, 0.0)
+    margin = number("margin", margin, low=0.0)
     if contact is None:
         return None
     contact = _contact(contact, len(t))
@@ -113,9 +103,7 @@ def choose_window(
     """The calibration window (start, end) in s and how it was chosen (a sentence for the
     report). A given window must lie in the log and, when the contacts are known, hold none."""
     t = _times(t)
-    fraction = _number("fraction", fraction, 0.0, 1.0)
-    if fraction == 0.0:
-        raise PhriError("fraction: must be in (0, 1], got 0", arg="fraction")
+    fraction = number("fraction", fraction, low=0.0, high=1.0, low_open=True)
     t0, t1 = float(t[0]), float(t[-1])
     free = contact_free(t, contact, margin)
     if window is not None:
@@ -231,12 +219,10 @@ def calibrate_window(
             f"shape {r.shape}",
             arg="r",
         )
-    release_fraction = _number("release_fraction", release_fraction, 0.0, 1.0)
-    if release_fraction in (0.0, 1.0):
-        raise PhriError(
-            f"release_fraction: must be in (0, 1), got {release_fraction}", arg="release_fraction"
-        )
-    skip = _number("skip", skip, 0.0)
+    release_fraction = number(
+        "release_fraction", release_fraction, low=0.0, high=1.0, low_open=True, high_open=True
+    )
+    skip = number("skip", skip, low=0.0)
     start, end = window
     inside = (t >= start + skip) & (t < end)
     if inside.sum() < 10:

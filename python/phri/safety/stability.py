@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 import phri
+from phri._checks import number, numbers
 
 __all__ = ["CONTACT_POINTS", "ELBOW_ANGLES", "robot_mass", "stable_gain_region"]
 
@@ -45,23 +46,6 @@ def robot_mass(arm: phri.PlanarArm, q: Sequence[float], link: int, distance: flo
     return 1.0 / inverse
 
 
-def _checked(name: str, values: Iterable[float], low: float, *, strict: bool) -> list[float]:
-    """`values` as a non-empty list of finite floats ≥ `low` (> `low` if `strict`), or a
-    PhriError naming `name`."""
-    try:
-        given = list(values)
-        out = [float(v) for v in given]
-    except (TypeError, ValueError):
-        raise phri.PhriError(f"{name}: expected numbers, got {values!r}", arg=name) from None
-    bad = [v for v in out if not math.isfinite(v) or v < low or (strict and v == low)]
-    if not out or bad or any(isinstance(v, bool) for v in given):
-        bound = "" if low == -math.inf else (f" > {low:g}" if strict else f" ≥ {low:g}")
-        raise phri.PhriError(
-            f"{name}: expected one or more finite numbers{bound}, got {given!r}", arg=name
-        )
-    return out
-
-
 def stable_gain_region(
     controller: phri.Controller,
     arm: phri.PlanarArm,
@@ -77,11 +61,10 @@ def stable_gain_region(
     over `elbows` × `points`; `arm` is the controller's. Returns ``{"stiffness_n_per_mm":
     [...], "damping_ratios": [...], "stable_gain": [[per stiffness] per damping ratio],
     "gain": gain}``."""
-    if isinstance(gain, bool) or not (isinstance(gain, (int, float)) and 0.0 < gain < math.inf):
-        raise phri.PhriError(f"gain: must be a finite number > 0, got {gain!r}", arg="gain")
-    ks = _checked("stiffness_n_per_mm", stiffness_n_per_mm, 0.0, strict=True)
-    zetas = _checked("damping_ratios", damping_ratios, 0.0, strict=False)
-    elbows = _checked("elbows", elbows, -math.inf, strict=False)
+    gain = number("gain", gain, low=0.0, low_open=True)
+    ks = numbers("stiffness_n_per_mm", stiffness_n_per_mm, low=0.0, low_open=True).tolist()
+    zetas = numbers("damping_ratios", damping_ratios, low=0.0).tolist()
+    elbows = numbers("elbows", elbows).tolist()
     # The default points are those of a two-link arm or longer: an arm with fewer links keeps
     # the ones on its links. Points given are checked against the arm.
     if points is CONTACT_POINTS:

@@ -26,6 +26,7 @@ from dataclasses import replace
 import numpy as np
 
 from phri import PhriError
+from phri._checks import number, numbers, whole
 
 from .spec import MAX_RUNS, SweepSpec
 
@@ -104,18 +105,16 @@ def varied_reference(
     Σ_k a_jk ω_jk² ≤ A_j Ω_j² (peak acceleration), times an intensity uniform in [0.5, 1].
     Returns (q_d, qd_d, qdd_d), each (ticks, n) in rad, rad/s, rad/s²; drawn from `seed`
     alone."""
-    if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
-        raise PhriError(f"seed: must be a whole number ≥ 0, got {seed!r}", arg="seed")
-    if not isinstance(ticks, (int, np.integer)) or isinstance(ticks, bool) or ticks < 0:
-        raise PhriError(f"ticks: must be a whole number ≥ 0, got {ticks!r}", arg="ticks")
-    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0):
-        raise PhriError(f"dt: must be finite and > 0 s, got {dt!r}", arg="dt")
-    envelope = {}
-    for name, values, low in (("offset", offset, -math.inf), ("amplitude", amplitude, 0.0)):
-        envelope[name] = _finite_vector(name, values, low, strict=False)
-    envelope["omega"] = _finite_vector("omega", omega, 0.0, strict=True)
+    seed = whole("seed", seed)
+    ticks = whole("ticks", ticks)
+    dt = number("dt", dt, low=0.0, low_open=True)
+    envelope = {
+        "offset": numbers("offset", offset),
+        "amplitude": numbers("amplitude", amplitude, low=0.0),
+        "omega": numbers("omega", omega, low=0.0, low_open=True),
+    }
     n = len(envelope["offset"])
-    if n == 0 or any(len(v) != n for v in envelope.values()):
+    if any(len(v) != n for v in envelope.values()):
         raise PhriError(
             "offset, amplitude, omega: one value per joint each, got "
             + ", ".join(str(len(v)) for v in envelope.values()),
@@ -158,20 +157,6 @@ def varied_reference(
     return q, qd, qdd
 
 
-def _finite_vector(name: str, values: Sequence[float], low: float, *, strict: bool) -> np.ndarray:
-    """`values` as a 1-D float array, each finite and ≥ `low` (> `low` if `strict`), or a
-    PhriError naming `name`."""
-    try:
-        v = np.asarray(values, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise PhriError(f"{name}: expected numbers, got {values!r}", arg=name) from None
-    bad = ~np.isfinite(v) | ((v <= low) if strict else (v < low))
-    if v.ndim != 1 or bad.any():
-        bound = f"> {low}" if strict else f"≥ {low}"
-        raise PhriError(f"{name}: expected finite values {bound}, got {values!r}", arg=name)
-    return v
-
-
 def _components_sum(term: np.ndarray) -> np.ndarray:
     """Σ_k term[:, k] of a (joint, component, tick) array, added in component order."""
     out = term[:, 0] + term[:, 1]
@@ -192,8 +177,7 @@ def poisson_upper_bound(events: int, hours: float, confidence: float = 0.95) -> 
     χ²_confidence(2·events + 2) / (2·hours); for 0 events −ln(1 − confidence) / hours
     (2.996 / hours at 95 %). NaN without exposure. Above 10⁶ events the χ² quantile is the
     Wilson–Hilferty approximation (relative error below 1e-11 there)."""
-    if not (isinstance(events, (int, np.integer)) and not isinstance(events, bool) and events >= 0):
-        raise PhriError(f"events: must be a whole number ≥ 0, got {events!r}")
+    whole("events", events)
     if not (math.isfinite(confidence) and 0.0 < confidence < 1.0):
         raise PhriError(f"confidence: must be in (0, 1), got {confidence}")
     if not (math.isfinite(hours) and hours > 0.0):

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 import phri
+from phri._checks import whole
 from phri.safety.collisions import BODY_PARTS
 
 from .spec import SweepSpec
@@ -18,8 +19,7 @@ __all__ = ["sample"]
 def sample(spec: SweepSpec, index: int) -> dict[str, Any]:
     """The scenario parameters of run `index` (a dict of `ROW_FIELDS` inputs), drawn from
     SeedSequence((spec.seed, index)): the same (spec, index) always gives the same draw."""
-    if not isinstance(index, (int, np.integer)) or isinstance(index, bool) or index < 0:
-        raise phri.PhriError(f"index: must be a whole number ≥ 0, got {index!r}", arg="index")
+    whole("index", index)
     lengths = [float(v) for v in phri.PlanarArm.default().lengths]
     rng = np.random.default_rng(np.random.SeedSequence((spec.seed, index)))
     kinds = [k for k, _ in spec.kinds]
