@@ -275,3 +275,30 @@ def test_cli_benchmark_refuses_options_of_one_case(capsys) -> None:
     assert main(["collide", "--benchmark", "--part", "hand"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--part" in err[0]
+
+
+def test_the_contact_helpers_and_the_case_builders_refuse_bad_input_by_name() -> None:
+    from phri.safety import transient_mask
+    from phri.safety.collisions import clamping, contact_count, hand_collision
+
+    contact = np.zeros(100, dtype=bool)
+    contact[20:40] = True
+    contact[70:80] = True
+    assert contact_count(contact, 0.001) == 2
+    assert contact_count(contact, 0.001, np.where(contact, 3.0, 0.0)) == 1  # re-impact < 5 N
+    assert transient_mask(contact, 0.001, 0.005, 0.02).sum() == 10  # 5 ticks of each episode
+    for call, name in (
+        (lambda: contact_count(contact, float("nan")), "dt"),
+        (lambda: contact_count(contact, -1.0), "dt"),
+        (lambda: contact_count(contact, 0.001, np.ones(5)), "force"),
+        (lambda: contact_count(contact, 0.001, gap_s=float("nan")), "gap_s"),
+        (lambda: contact_count("abc", 0.001), "contact"),
+        (lambda: transient_mask(contact, 0.0, 0.5, 0.02), "dt"),
+        (lambda: transient_mask(contact, 0.001, -0.5, 0.02), "window_s"),
+        (lambda: transient_mask(np.zeros((3, 3), bool), 0.001, 0.5, 0.02), "contact"),
+        (lambda: hand_collision(speed=0.2), "speed"),  # the field is speed_m_s
+        (lambda: clamping(depth=0.01), "depth"),
+    ):
+        with pytest.raises(phri.PhriError, match=name):
+            call()
+    assert hand_collision(speed_m_s=0.2).speed_m_s == 0.2

@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from phri import PhriError
+from phri._checks import flags, number
 
 __all__ = [
     "DEFAULT_TRANSIENT_WINDOW_S",
@@ -236,7 +237,10 @@ def transient_mask(contact: np.ndarray, dt: float, window_s: float, gap_s: float
     """Ticks in the transient phase: the first `window_s` (s) of every contact episode, an
     episode starting at a contact after at least `gap_s` (s) without contact (or at the first
     contact). Returns a bool array like `contact`."""
-    c = np.asarray(contact, dtype=bool)
+    c = flags("contact", contact)
+    dt = number("dt", dt, low=0.0, low_open=True)
+    window_s = number("window_s", window_s, low=0.0)
+    gap_s = number("gap_s", gap_s, low=0.0)
     out = np.zeros_like(c)
     if not c.any():
         return out

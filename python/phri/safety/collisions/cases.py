@@ -3,7 +3,7 @@ two named cases (`hand_collision`, `clamping`)."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 from phri import PhriError
@@ -135,7 +135,7 @@ def hand_collision(**changes: Any) -> CollisionCase:
     the elbow, the reference going 0.15 m on. With no reaction the arm keeps pushing the hand
     (until joint 1 saturates): ~210 N; every reaction stays below the hand's 140 N (the brake
     and the stop at 25 N, the impact itself). `changes` override `CollisionCase` fields."""
-    return replace(CollisionCase(), **changes)
+    return _changed(CollisionCase(), changes)
 
 
 def clamping(**changes: Any) -> CollisionCase:
@@ -162,4 +162,16 @@ def clamping(**changes: Any) -> CollisionCase:
         retreat=True,
         settle_s=0.8,
     )
+    return _changed(base, changes)
+
+
+def _changed(base: CollisionCase, changes: dict[str, Any]) -> CollisionCase:
+    """`base` with `changes`, a name that is no `CollisionCase` field refused by name."""
+    known = {f.name for f in fields(CollisionCase)}
+    unknown = sorted(set(changes) - known)
+    if unknown:
+        raise PhriError(
+            f"{', '.join(unknown)}: not a CollisionCase field; expected one of {sorted(known)}",
+            arg=unknown[0],
+        )
     return replace(base, **changes)

@@ -10,6 +10,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 import phri
+from phri import PhriError
+from phri._checks import flags, number, numbers
 from phri.safety.limits import DEFAULT_TRANSIENT_WINDOW_S, LimitTable, default_limits
 
 if TYPE_CHECKING:  # phri.sim imports pymunk: only when a run is made
@@ -63,7 +65,18 @@ def contact_count(
     at least `gap_s` (s) without contact whose peak `force` (N, per tick) reaches
     `min_force_n` — the first contact always counts (0 without contact; without `force` every
     run counts)."""
-    c = np.asarray(contact, dtype=bool)
+    c = flags("contact", contact)
+    dt = number("dt", dt, low=0.0, low_open=True)
+    gap_s = number("gap_s", gap_s, low=0.0)
+    min_force_n = number("min_force_n", min_force_n, low=0.0)
+    if force is not None:
+        force = np.asarray(force, dtype=np.float64)
+        if force.shape != c.shape or not np.all(np.isfinite(force)):
+            raise PhriError(
+                f"force: expected one finite force (N) per tick, shape {c.shape}, got shape "
+                f"{force.shape}",
+                arg="force",
+            )
     idx = np.flatnonzero(c)
     if idx.size == 0:
         return 0
@@ -221,6 +234,19 @@ def collision_metrics(
     """
     from phri.sim.geometry import normal_velocity
 
+    for name, value in (
+        ("post_window_s", post_window_s),
+        ("separation_gap_s", separation_gap_s),
+        ("guard_s", guard_s),
+        ("transient_window_s", transient_window_s),
+    ):
+        number(name, value, low=0.0)
+    if radius_m is not None:
+        number("radius_m", radius_m, low=0.0, low_open=True)
+    if centre is not None and len(numbers("centre", centre)) != 2:
+        raise PhriError(f"centre: expected (x, y) in m, got {centre!r}", arg="centre")
+    if threshold is not None:
+        numbers("threshold", threshold, low=0.0, low_open=True)
     dt = float(log.meta["dt"])
     f = np.asarray(log.contact_normal_force, dtype=np.float64)
     clink = np.asarray(log.contact_link)
