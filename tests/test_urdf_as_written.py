@@ -379,3 +379,25 @@ def test_what_breaks_the_planar_premise_is_still_refused(tmp_path):
     ]
     with pytest.raises(phri.PhriError, match=r"refers to link 'ground', which is not defined"):
         load(tmp_path, urdf(bodies, undefined))
+
+
+def test_the_writer_refuses_names_a_urdf_cannot_hold_and_the_reader_a_nan_tolerance(
+    tmp_path,
+) -> None:
+    from phri import PhriError
+    from phri.io import robot_from_urdf, urdf_text
+
+    arm = phri.PlanarArm.default()
+    for names in (["a", "a"], [1, 2], ["a", ""]):
+        with pytest.raises(PhriError, match="joint_names"):
+            urdf_text(arm, joint_names=names)
+    with pytest.raises(PhriError, match="name"):
+        urdf_text(arm, name="")
+    # markup in a name is escaped: the file reads back as the same arm
+    path = tmp_path / "arm.urdf"
+    path.write_text(urdf_text(arm, name="a&b<c>", joint_names=["j&1", "j<2>"]))
+    robot = robot_from_urdf(path)
+    np.testing.assert_allclose(robot.arm.lengths, arm.lengths, rtol=1e-12)
+    np.testing.assert_allclose(robot.arm.masses, arm.masses, rtol=1e-12)
+    with pytest.raises(PhriError, match="com_tolerance"):
+        robot_from_urdf(path, com_tolerance=float("nan"))

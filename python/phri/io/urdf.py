@@ -38,6 +38,7 @@ import numpy as np
 
 import phri
 from phri import DomainError, PhriError
+from phri._checks import number
 from phri._files import bounded, read_bytes
 
 from .robot import PlanarRobot
@@ -374,6 +375,8 @@ def robot_from_urdf(
     p = Path(path)
     if not (math.isfinite(gravity) and gravity >= 0.0):
         raise PhriError(f"gravity: must be finite and ≥ 0, got {gravity}")
+    # a NaN tolerance would pass every centre of mass, however far off its link's line
+    com_tolerance = number("com_tolerance", com_tolerance, low=0.0)
     links, joints, drives = _parse(p)
     src = str(p)
     for j in joints:

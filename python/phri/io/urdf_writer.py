@@ -41,7 +41,15 @@ def urdf_text(
     n = int(arm.n)
     names = list(joint_names) if joint_names else [f"joint{i}" for i in range(n)]
     if len(names) != n:
-        raise PhriError(f"joint_names: {len(names)} names for {n} joints")
+        raise PhriError(f"joint_names: {len(names)} names for {n} joints", arg="joint_names")
+    # URDF names its joints uniquely; a reader would take two alike for one joint
+    if not all(isinstance(v, str) and v for v in names) or len(set(names)) != n:
+        raise PhriError(
+            f"joint_names: expected {n} different, non-empty names, got {names!r}",
+            arg="joint_names",
+        )
+    if not (isinstance(name, str) and name):
+        raise PhriError(f"name: expected the robot's name, got {name!r}", arg="name")
     vertical = float(arm.gravity) > 0.0
     axis = "0 -1 0" if vertical else "0 0 1"
     lengths, masses, com, inertias = arm.lengths, arm.masses, arm.com, arm.inertias
