@@ -492,3 +492,20 @@ def test_the_offset_key_gives_back_a_zero_that_hangs_down(logs, tmp_path):
         fixed.run.calibration.thresholds, right.run.calibration.thresholds, rtol=1e-6
     )
     assert detected(fixed) == len(PULSES)
+
+
+def test_the_causal_velocity_refuses_times_and_positions_it_cannot_track() -> None:
+    t = np.arange(200) * 0.001
+    q = np.column_stack([np.sin(t), np.cos(t)])
+    v = causal_velocity(t, q)
+    assert np.all(np.isfinite(v)) and v.shape == q.shape
+    for tt, qq, name in (
+        (np.zeros(200), q, "t"),  # equal stamps: a step of 0 s
+        (t[::-1].copy(), q, "t"),
+        (t[:1], q[:1], "t"),
+        (t[:10], q, "q"),
+        (t, np.where(t[:, None] > 0.1, np.nan, q), "q"),
+        (t, np.where(np.arange(200)[:, None] % 2 == 0, 1e308, -1e308) * np.ones((1, 2)), "q"),
+    ):
+        with pytest.raises(phri.PhriError, match=name):
+            causal_velocity(tt, qq)

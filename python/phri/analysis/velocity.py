@@ -45,7 +45,18 @@ def causal_velocity(
         )
     t = np.asarray(t, dtype=np.float64)
     q = np.asarray(q, dtype=np.float64)
+    if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)):
+        raise PhriError(
+            f"t: expected two or more finite sample times (s), got shape {t.shape}", arg="t"
+        )
     steps = np.diff(t)
+    if not np.all(steps > 0.0):
+        raise PhriError("t: the sample times (s) must increase", arg="t")
+    if q.ndim != 2 or q.shape[0] != t.size or not np.all(np.isfinite(q)):
+        raise PhriError(
+            f"q: expected finite positions (rad) of shape ({t.size}, n), got shape {q.shape}",
+            arg="q",
+        )
     a, b = tracking_gains(steps, fn, zeta)
     out = np.empty_like(q)
     theta = q[0].copy()
@@ -58,6 +69,8 @@ def causal_velocity(
         omega = omega + a[k - 1] * e
         theta = predicted + b[k - 1] * e
         out[k] = omega
+    if not np.all(np.isfinite(out)):
+        raise PhriError("q: too large for the tracking loop (its estimate overflows)", arg="q")
     return out
 
 
