@@ -15,6 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from phri import PhriError
+from phri._checks import number
 
 __all__ = [
     "FALSE_ALARM_RATE",
@@ -33,9 +34,26 @@ THRESHOLD_FACTOR = 1.25
 def peak_thresholds(peaks: Sequence[np.ndarray], factor: float = THRESHOLD_FACTOR) -> np.ndarray:
     """The calibration rule (docs/calibration.md): `factor` × the largest of `peaks` per joint
     (N·m), where each entry of `peaks` is the largest |r_i| of one contact-free run."""
-    if not (math.isfinite(factor) and factor > 0.0):
-        raise PhriError(f"factor: must be finite and > 0, got {factor}", arg="factor")
-    return factor * np.max(np.asarray(peaks, dtype=np.float64), axis=0)
+    factor = number("factor", factor, low=0.0, low_open=True)
+    try:
+        p = np.asarray(peaks, dtype=np.float64)
+    except (TypeError, ValueError):
+        p = None
+    if p is None or p.ndim != 2 or p.shape[0] == 0 or p.shape[1] == 0 or not np.all(p >= 0.0):
+        got = repr(peaks)
+        raise PhriError(
+            "peaks: expected the largest |r_i| ≥ 0 of each of one or more runs, one value per "
+            f"joint each, got {got if len(got) <= 80 else got[:77] + '...'}",
+            arg="peaks",
+        )
+    with np.errstate(over="ignore"):
+        out = factor * np.max(p, axis=0)
+    if not np.all(np.isfinite(out)):
+        raise PhriError(
+            f"peaks: {factor} × the largest peak is not a finite threshold, got {out.tolist()}",
+            arg="peaks",
+        )
+    return out
 
 
 #: The false-alarm rate (per hour, all joints together) the rate rule sets its thresholds for:
@@ -111,7 +129,10 @@ def rate_levels(
     for name, v in (("rate", rate), ("window_s", window_s), ("dt", dt)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
             raise PhriError(f"{name}: must be finite and > 0, got {v!r}", arg=name)
-    smooth, sd, nu = _noise_stats(r, float(dt), float(window_s))
+    with np.errstate(over="ignore", invalid="ignore"):
+        smooth, sd, nu = _noise_stats(r, float(dt), float(window_s))
+    if not (np.all(np.isfinite(smooth)) and np.all(np.isfinite(sd))):
+        raise _too_large(r)
     target = float(rate) / r.shape[1]
     out = np.empty(r.shape[1])
     for j in range(r.shape[1]):
@@ -126,7 +147,18 @@ def rate_levels(
             else:
                 hi = mid
         out[j] = hi
+    if not np.all(np.isfinite(out)):
+        raise _too_large(r)
     return out
+
+
+def _too_large(r: np.ndarray) -> PhriError:
+    """A residual finite but so large that the rate rule's sums overflow (no real torque)."""
+    return PhriError(
+        f"residual: too large for the rate rule (|r| up to {float(np.max(np.abs(r))):.3g} N·m "
+        "overflows its sums)",
+        arg="residual",
+    )
 
 
 class _Crossings:
