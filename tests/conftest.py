@@ -8,11 +8,17 @@
 Select one with e.g. ``HYPOTHESIS_PROFILE=ci pytest``. A test that needs a different number of
 examples (because one example is expensive) sets it with its own ``@settings``; the profile
 still supplies everything else.
+
+A shell that starts a command in the background (``bash .ci/run &``) starts it with Ctrl-C
+ignored, and every process it starts inherits that, so the tests that press Ctrl-C on a child
+would see nothing happen. The session therefore puts Python's own Ctrl-C handler back when it
+finds SIGINT ignored: a child then starts with the default disposition, as from a terminal.
 """
 
 from __future__ import annotations
 
 import os
+import signal
 
 import pytest
 from hypothesis import settings
@@ -22,6 +28,9 @@ settings.register_profile("ci", max_examples=200, deadline=None, derandomize=Tru
 
 PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "dev")
 settings.load_profile(PROFILE)
+
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def pytest_report_header(config: pytest.Config) -> str:
