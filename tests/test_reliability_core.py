@@ -227,11 +227,17 @@ def test_ctrl_c_stops_a_long_unrecorded_simulate_at_a_consistent_state(tmp_path)
     proc = subprocess.Popen(
         [sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
-    assert proc.stdout.readline().strip() == "ready"
-    time.sleep(1.0)
-    sent = time.monotonic()
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=20)
+    try:
+        assert proc.stdout.readline().strip() == "ready"
+        time.sleep(1.0)
+        sent = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=20)
+    finally:
+        # a child that missed the Ctrl-C would simulate 10^10 ticks: it goes with the test
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
     assert time.monotonic() - sent < 5.0
     assert proc.returncode == 0, (out, err)
     assert out.startswith("interrupted"), (out, err)
