@@ -1,6 +1,7 @@
 """Checks of a function's arguments, each a `phri.PhriError` naming the argument: a number in a
-range, a whole number, one or more finite numbers. A bool is not a number here (``True`` is
-never a gain of 1 or a count of 1)."""
+range, a whole number, one or more finite numbers, flags, sample times. A bool is not a number
+here (``True`` is never a gain of 1 or a count of 1). `shown` is how a refused value is
+quoted."""
 
 from __future__ import annotations
 
@@ -12,12 +13,13 @@ import numpy as np
 
 from phri._errors import PhriError
 
-__all__ = ["flags", "number", "numbers", "whole"]
+__all__ = ["flags", "number", "numbers", "shown", "times", "whole"]
 
 _REAL = (int, float, np.integer, np.floating)
 
 
-def _short(value: Any) -> str:
+def shown(value: Any) -> str:
+    """`repr(value)`, cut to 80 characters (a refused value may be huge)."""
     text = repr(value)
     return text if len(text) <= 80 else text[:77] + "..."
 
@@ -53,7 +55,7 @@ def number(
     ):
         raise PhriError(
             f"{name}: must be a finite number{_range(low, high, low_open, high_open)}, "
-            f"got {_short(value)}",
+            f"got {shown(value)}",
             arg=name,
         )
     return float(value)
@@ -63,7 +65,7 @@ def whole(name: str, value: Any, *, low: int = 0) -> int:
     """`value` as an int ≥ `low` (a Python or NumPy integer, not a bool), or a PhriError naming
     `name`."""
     if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < low:
-        raise PhriError(f"{name}: must be a whole number ≥ {low}, got {_short(value)}", arg=name)
+        raise PhriError(f"{name}: must be a whole number ≥ {low}, got {shown(value)}", arg=name)
     return int(value)
 
 
@@ -75,7 +77,7 @@ def numbers(
     try:
         given = list(values)
     except TypeError:
-        raise PhriError(f"{name}: expected numbers, got {_short(values)}", arg=name) from None
+        raise PhriError(f"{name}: expected numbers, got {shown(values)}", arg=name) from None
     ok = bool(given) and all(
         isinstance(v, _REAL)
         and not isinstance(v, (bool, np.bool_))
@@ -85,7 +87,7 @@ def numbers(
     if not ok:
         raise PhriError(
             f"{name}: expected one or more numbers, each a finite number"
-            f"{_range(low, math.inf, low_open, False)}, got {_short(given)}",
+            f"{_range(low, math.inf, low_open, False)}, got {shown(given)}",
             arg=name,
         )
     return np.array([float(v) for v in given], dtype=np.float64)
@@ -102,7 +104,29 @@ def flags(name: str, values: Any) -> np.ndarray:
         a.dtype.kind == "b" or (a.dtype.kind in "iuf" and bool(np.all((a == 0) | (a == 1))))
     )
     if not ok:
-        raise PhriError(
-            f"{name}: expected one flag (bool) per tick, got {_short(values)}", arg=name
-        )
+        raise PhriError(f"{name}: expected one flag (bool) per tick, got {shown(values)}", arg=name)
     return a.astype(bool)
+
+
+def times(name: str, values: Any, *, min_size: int = 1, strict: bool = False) -> np.ndarray:
+    """`values` as a 1-D float array of at least `min_size` finite sample times (s) that do not
+    decrease (that increase, when `strict`), or a PhriError naming `name`."""
+    try:
+        t = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise PhriError(
+            f"{name}: expected sample times (s), got {type(values).__name__}", arg=name
+        ) from None
+    if t.ndim != 1 or t.size < min_size or not np.all(np.isfinite(t)):
+        raise PhriError(
+            f"{name}: expected {min_size} or more finite sample times (s), one per sample, got "
+            f"shape {t.shape}",
+            arg=name,
+        )
+    steps = np.diff(t)
+    if np.any(steps <= 0.0) if strict else np.any(steps < 0.0):
+        raise PhriError(
+            f"{name}: the sample times (s) must {'increase' if strict else 'not decrease'}",
+            arg=name,
+        )
+    return t

@@ -15,6 +15,7 @@ import numpy as np
 
 import phri
 from phri import PhriError
+from phri._checks import times
 
 __all__ = ["VELOCITIES", "causal_velocity", "joint_velocity"]
 
@@ -43,15 +44,9 @@ def causal_velocity(
         raise PhriError(
             f"causal velocity: bandwidth_hz and damping must be finite and > 0, got {fn}, {zeta}"
         )
-    t = np.asarray(t, dtype=np.float64)
+    t = times("t", t, min_size=2, strict=True)
     q = np.asarray(q, dtype=np.float64)
-    if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)):
-        raise PhriError(
-            f"t: expected two or more finite sample times (s), got shape {t.shape}", arg="t"
-        )
     steps = np.diff(t)
-    if not np.all(steps > 0.0):
-        raise PhriError("t: the sample times (s) must increase", arg="t")
     if q.ndim != 2 or q.shape[0] != t.size or not np.all(np.isfinite(q)):
         raise PhriError(
             f"q: expected finite positions (rad) of shape ({t.size}, n), got shape {q.shape}",

@@ -9,13 +9,12 @@ the sweep's calibration takes the larger of the two.
 from __future__ import annotations
 
 import itertools
-import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from phri import PhriError
-from phri._checks import number
+from phri._checks import number, shown
 
 __all__ = [
     "FALSE_ALARM_RATE",
@@ -40,10 +39,9 @@ def peak_thresholds(peaks: Sequence[np.ndarray], factor: float = THRESHOLD_FACTO
     except (TypeError, ValueError):
         p = None
     if p is None or p.ndim != 2 or p.shape[0] == 0 or p.shape[1] == 0 or not np.all(p >= 0.0):
-        got = repr(peaks)
         raise PhriError(
             "peaks: expected the largest |r_i| ≥ 0 of each of one or more runs, one value per "
-            f"joint each, got {got if len(got) <= 80 else got[:77] + '...'}",
+            f"joint each, got {shown(peaks)}",
             arg="peaks",
         )
     with np.errstate(over="ignore"):
@@ -127,8 +125,7 @@ def rate_levels(
             arg="residual",
         )
     for name, v in (("rate", rate), ("window_s", window_s), ("dt", dt)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
-            raise PhriError(f"{name}: must be finite and > 0, got {v!r}", arg=name)
+        number(name, v, low=0.0, low_open=True)
     with np.errstate(over="ignore", invalid="ignore"):
         smooth, sd, nu = _noise_stats(r, float(dt), float(window_s))
     if not (np.all(np.isfinite(smooth)) and np.all(np.isfinite(sd))):

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from phri import PhriError
-from phri._checks import number
+from phri._checks import flags, number, times
 
 from .rule import peak_thresholds
 
@@ -45,31 +45,14 @@ STEP_SIGMA = 8.0
 STEP_DURATION = 0.02
 
 
-def _times(t: np.ndarray) -> np.ndarray:
-    """`t` as a 1-D float array of at least one finite, non-decreasing time (s), or a
-    PhriError naming it."""
-    try:
-        times = np.asarray(t, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise PhriError(f"t: expected sample times (s), got {type(t).__name__}", arg="t") from None
-    if times.ndim != 1 or times.size == 0 or not np.all(np.isfinite(times)):
-        raise PhriError(
-            f"t: expected finite sample times (s), one per sample, got shape {times.shape}",
-            arg="t",
-        )
-    if np.any(np.diff(times) < 0.0):
-        raise PhriError("t: the sample times (s) must not decrease", arg="t")
-    return times
-
-
 def _contact(contact: np.ndarray, ticks: int) -> np.ndarray:
-    """`contact` as a (ticks,) bool array, or a PhriError naming it."""
-    c = np.asarray(contact)
+    """`contact` as (ticks,) flags, or a PhriError naming it."""
+    c = flags("contact", contact)
     if c.shape != (ticks,):
         raise PhriError(
             f"contact: expected one flag per sample ({ticks}), got shape {c.shape}", arg="contact"
         )
-    return c.astype(bool)
+    return c
 
 
 def contact_free(
@@ -77,18 +60,18 @@ def contact_free(
 ) -> np.ndarray | None:
     """(T,) bool: the samples at least `margin` s from any known contact; None without
     knowledge of the contacts."""
-    t = _times(t)
+    t = times("t", t)
     margin = number("margin", margin, low=0.0)
     if contact is None:
         return None
     contact = _contact(contact, len(t))
     if not contact.any():
         return np.ones(len(t), dtype=bool)
-    times = t[contact]
+    touched = t[contact]
     # Distance in time to the nearest contact sample.
-    k = np.searchsorted(times, t)
-    before = np.abs(t - times[np.clip(k - 1, 0, len(times) - 1)])
-    after = np.abs(times[np.clip(k, 0, len(times) - 1)] - t)
+    k = np.searchsorted(touched, t)
+    before = np.abs(t - touched[np.clip(k - 1, 0, len(touched) - 1)])
+    after = np.abs(touched[np.clip(k, 0, len(touched) - 1)] - t)
     return (np.minimum(before, after) >= margin) & ~contact
 
 
@@ -102,7 +85,7 @@ def choose_window(
 ) -> tuple[tuple[float, float], str]:
     """The calibration window (start, end) in s and how it was chosen (a sentence for the
     report). A given window must lie in the log and, when the contacts are known, hold none."""
-    t = _times(t)
+    t = times("t", t)
     fraction = number("fraction", fraction, low=0.0, high=1.0, low_open=True)
     t0, t1 = float(t[0]), float(t[-1])
     free = contact_free(t, contact, margin)
@@ -211,7 +194,7 @@ def calibrate_window(
     """Bias and thresholds of residual `r` (T, n) over `window` (s), the first `skip` s of
     the window left out (a velocity estimate settling): bias = the window's mean, thresholds by
     the package's rule on |r − bias| (`peak_thresholds`)."""
-    t = _times(t)
+    t = times("t", t)
     r = np.asarray(r, dtype=np.float64)
     if r.ndim != 2 or r.shape[0] != len(t) or r.shape[1] == 0 or not np.all(np.isfinite(r)):
         raise PhriError(

@@ -373,8 +373,7 @@ def robot_from_urdf(
     along the base frame's −z; `com_tolerance` (m) is how far a centre of mass may be off the
     line between its link's joints."""
     p = Path(path)
-    if not (math.isfinite(gravity) and gravity >= 0.0):
-        raise PhriError(f"gravity: must be finite and ≥ 0, got {gravity}")
+    gravity = number("gravity", gravity, low=0.0)
     # a NaN tolerance would pass every centre of mass, however far off its link's line
     com_tolerance = number("com_tolerance", com_tolerance, low=0.0)
     links, joints, drives = _parse(p)

@@ -178,8 +178,7 @@ def poisson_upper_bound(events: int, hours: float, confidence: float = 0.95) -> 
     (2.996 / hours at 95 %). NaN without exposure. Above 10⁶ events the χ² quantile is the
     Wilson–Hilferty approximation (relative error below 1e-11 there)."""
     whole("events", events)
-    if not (math.isfinite(confidence) and 0.0 < confidence < 1.0):
-        raise PhriError(f"confidence: must be in (0, 1), got {confidence}")
+    number("confidence", confidence, low=0.0, high=1.0, low_open=True, high_open=True)
     if not (math.isfinite(hours) and hours > 0.0):
         return math.nan
     k = int(events)
