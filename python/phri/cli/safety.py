@@ -732,7 +732,7 @@ def _sweep(args: argparse.Namespace) -> int:
         spec = sw.SweepSpec(
             **{k: v for k, v in given.items() if v is not None},
             quick=args.quick,
-            controller=_detector(args),
+            controller=sw.DEFAULT_CONTROLLER + _detector(args),
         ).validate()
     where = (
         f"Dask at {args.scheduler}"

@@ -10,6 +10,8 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from phri.sim.validation import RECOMMENDED_ESTIMATOR_LAW
+
 if TYPE_CHECKING:  # pragma: no cover
     from .reproduce import Reproduction
 
@@ -175,9 +177,9 @@ LABEL = {
     "momentum50": "K_I=50",
     "momentum10": "K_I=10 (matched)",
 }
-#: The adaptive law the report recommends for the contact point (claim 3): the normalised law
-#: (docs/contact-estimation.md); the paper's ratio law (eq. 23) is reported as measured.
-RECOMMENDED_LAW = "normalised"
+#: The adaptive law the report recommends for the contact point (claim 3); the paper's ratio
+#: law (eq. 23) is reported as measured.
+RECOMMENDED_LAW = RECOMMENDED_ESTIMATOR_LAW
 SETUP_LABEL = {"clean": "clean", "paper": "paper-like"}
 
 

@@ -32,7 +32,7 @@ from .execution import SweepResult, check_controller, run_sweep
 from .flat import export
 from .runs import run_index
 from .sampling import sample
-from .spec import MAX_RUNS, SweepSpec, reactions_for
+from .spec import DEFAULT_CONTROLLER, MAX_RUNS, SweepSpec, reactions_for
 from .store import (
     ROW_FIELDS,
     Store,
@@ -45,6 +45,7 @@ from .store import (
 from .summary import summarize
 
 __all__ = [
+    "DEFAULT_CONTROLLER",
     "MAX_RUNS",
     "ROW_FIELDS",
     "Store",

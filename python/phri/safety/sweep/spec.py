@@ -11,14 +11,20 @@ from typing import Any
 
 from phri import RESIDUALS, Controller, PhriError, PlanarArm
 from phri.safety.collisions import BODY_PARTS, REACTIONS
+from phri.sim.validation import RECOMMENDED_ESTIMATOR_LAW
 
-__all__ = ["MAX_FREE_S", "MAX_RUNS", "SweepSpec", "reactions_for"]
+__all__ = ["DEFAULT_CONTROLLER", "MAX_FREE_S", "MAX_RUNS", "SweepSpec", "reactions_for"]
 
 #: The most runs one sweep may have (docs/errors.md): 10 million rows are a few GB of results
 #: and, at the quick runs' ~5 runs/s per core, weeks of computing.
 MAX_RUNS = 10_000_000
 #: The longest free run (s): its log (~0.6 MB per simulated second) is held in memory.
 MAX_FREE_S = 600.0
+#: The controller settings of a sweep's runs unless `SweepSpec.controller` says otherwise: the
+#: contact point by the recommended adaptive law, so that the press estimates measure what
+#: phri recommends (the law changes only the estimated point, not the residual, the
+#: detection or the motion; docs/detection.md).
+DEFAULT_CONTROLLER: tuple[tuple[str, Any], ...] = (("estimator_law", RECOMMENDED_ESTIMATOR_LAW),)
 
 
 @functools.cache
@@ -61,7 +67,10 @@ class SweepSpec:
         threshold_factor: the calibration's factor on the peak residual (docs/calibration.md).
         controller: `phri.sim.ControllerConfig` fields set on every run, as (name, value)
             pairs, e.g. the detector options ``contact_threshold`` (N·m, the flag-only level),
-            ``threshold_velocity_gain`` (N·m·s/rad), ``bias_window`` (s).
+            ``threshold_velocity_gain`` (N·m·s/rad), ``bias_window`` (s). The default,
+            `DEFAULT_CONTROLLER`, sets the recommended adaptive law; a tuple given replaces it
+            (add `DEFAULT_CONTROLLER` to keep it), and ``()`` leaves every setting at the
+            scenario's own default (the paper's ratio law).
         quick: shorter runs (for smoke tests and memory checks).
         free_s: duration of a free run (s); None: the default (3 s, 1.5 s quick).
         trajectory: the free runs' motion: "validation" (`phri.sim.TRAJECTORIES`) or
@@ -85,7 +94,7 @@ class SweepSpec:
     mismatch: float = 0.05
     residual: str = "momentum"
     threshold_factor: float = 1.25
-    controller: tuple[tuple[str, Any], ...] = ()
+    controller: tuple[tuple[str, Any], ...] = DEFAULT_CONTROLLER
     quick: bool = False
     free_s: float | None = None
     trajectory: str = "validation"
