@@ -91,3 +91,13 @@ def test_a_friction_press_error_is_the_plants_friction(tmp_path) -> None:
     # the residual is the contact torque less the friction, to within 0.05 N·m over the hold
     gap = np.mean(r[ticks] - (np.asarray(log.contact_tau)[ticks] - friction[ticks]), axis=0)
     assert np.max(np.abs(gap)) < 0.05
+
+
+def test_the_summary_names_the_law_of_its_point_estimates(tmp_path) -> None:
+    from phri.safety.sweep.summary import _estimator_law
+
+    for controller, law in ((sw.DEFAULT_CONTROLLER, "normalised"), ((), "ratio")):
+        path = tmp_path / f"{law}.db"
+        spec = sw.SweepSpec(n=2, sensors=("paper",), controller=controller).validate()
+        sw.Store.create(path, spec, THRESHOLDS).close()
+        assert _estimator_law(path) == law

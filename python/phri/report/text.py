@@ -204,9 +204,12 @@ def format_summary(summary: dict) -> str:
     for key, unit in (("force_error_pct", "%"), ("point_error_cm", "cm")):
         st = s[key]
         name = key.split("_error")[0]
+        law = st.get("estimator_law")
         if st.get("n", 0):
             lines.append(
-                f"{name} estimation error (presses): median {st['p50']:.2f} {unit}, "
+                f"{name} estimation error (presses"
+                + (f", {law} law" if law else "")
+                + f"): median {st['p50']:.2f} {unit}, "
                 f"p90 {st['p90']:.2f} {unit}, max {st['max']:.2f} {unit} ({st['n']} runs)"
             )
             lines.append(

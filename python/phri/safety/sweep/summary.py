@@ -13,7 +13,7 @@ from phri import PhriError
 from phri.safety.collisions.metrics import DETECTABILITY, DETECTABLE_FACTOR
 
 from .endurance import poisson_upper_bound
-from .store import read_rows
+from .store import read_rows, stored_spec
 
 __all__ = ["summarize"]
 
@@ -67,6 +67,17 @@ def _class_counts(
             delay_from_detectable_ms=_stats(from_detectable[d]),
         )
     return out
+
+
+def _estimator_law(path: str | os.PathLike) -> str:
+    """The adaptive law the sweep's controllers estimated the contact point with: the spec's
+    `estimator_law`, or the controller's own default when the spec sets none."""
+    import phri
+
+    law = dict(stored_spec(path).controller).get("estimator_law")
+    if law is None:
+        law = phri.Controller(phri.PlanarArm.default()).settings["estimator_law"]
+    return str(law)
 
 
 def _detectability(a: dict[str, np.ndarray], ok: np.ndarray) -> dict[str, Any]:
@@ -173,7 +184,8 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
       those detected through noise (also per sensor preset: the momentum residual's noise
       grows with the velocity noise, docs/residuals.md; ``detectable``: the presses of
       at least 5 N whose true torque is detectable, with their errors per friction model,
-      ``by_friction``, and per sensor preset, ``by_sensors``; ``through_noise``: the ones left out);
+      ``by_friction``, and per sensor preset, ``by_sensors``; ``through_noise``: the ones left out;
+      ``point_error_cm["estimator_law"]``: the adaptive law of the point estimates);
     - ``onsets_per_contact``: per kind (collision, press), the distribution of detections that
       started during one contact (1: one detection per press), over detected contacts;
     - ``iso_pass_rate``: per reaction, over collisions with contact (and free/clamped);
@@ -301,6 +313,7 @@ def summarize(path: str | os.PathLike, *, roc_scales: Iterable[float] | None = N
         st["detectable"] = detectable
         st["through_noise"] = _stats(a[key][press_all & noise].astype(float))
         out[key] = st
+    out["point_error_cm"]["estimator_law"] = _estimator_law(path)
     iso: dict[str, Any] = {}
     coll = ok & (a["kind"] == "collision") & a["contact"].astype(bool)
     for r in sorted(set(a["reaction"][coll].tolist())):
