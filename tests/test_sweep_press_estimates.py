@@ -6,11 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from phri import PlanarArm, sim
+from phri import RECOMMENDED_ESTIMATOR_LAW, PlanarArm, sim
 from phri.cli.safety import _detector
 from phri.replay.contact import estimate_contact
 from phri.safety import sweep as sw
-from phri.sim.validation import RECOMMENDED_ESTIMATOR_LAW
 
 #: Presses of paper-like sensors only (the sweep's draws: index 150 is a 19.2 N press without
 #: joint friction, 153 a 16.3 N press with LuGre friction). The thresholds are given, near the

@@ -30,6 +30,7 @@ __all__ = [
     "MAX_BUFFER_BYTES",
     "MAX_LINKS",
     "PAPER_TORQUE_LIMIT",
+    "RECOMMENDED_ESTIMATOR_LAW",
     "RECOMMENDED_REACTION",
     "RESIDUALS",
     "CollisionDetector",
@@ -110,6 +111,10 @@ RECOMMENDED_REACTION: str
 
 #: The brake reaction's default rate (1/s).
 BRAKE_RATE: float
+
+#: The adaptive law phri recommends for the contact point (docs/contact-estimation.md):
+#: "normalised". The estimator's own default stays the paper's "ratio".
+RECOMMENDED_ESTIMATOR_LAW: str
 
 #: The core's numeric defaults by the keyword that takes them (``dt``, ``estimator_gain``,
 #: ``min_force``, ``reflex_duration``, ``reaction_filter``, ``brake_rate``, ``release_delay``,

@@ -171,6 +171,11 @@ pub enum AdaptiveLaw {
     Normalised,
 }
 
+/// The adaptive law phri recommends for the contact point: the normalised law, unbiased under
+/// residual noise (`docs/contact-estimation.md`). [`AdaptiveLaw::default`] stays the paper's
+/// ratio law, which reproducing the paper needs.
+pub const RECOMMENDED_ESTIMATOR_LAW: AdaptiveLaw = AdaptiveLaw::Normalised;
+
 impl AdaptiveLaw {
     /// Parses "ratio" or "normalised".
     pub fn parse(s: &str) -> Result<Self> {

@@ -46,6 +46,7 @@ pub mod defaults {
     pub use crate::controller::{
         ControllerOptions, check_brake_rate, impedance_damping, paper_pattern, reaction_kc,
     };
+    pub use crate::estimation::RECOMMENDED_ESTIMATOR_LAW;
 }
 
 pub use control::{

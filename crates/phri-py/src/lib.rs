@@ -82,6 +82,11 @@ mod _core {
             phri_core::defaults::RECOMMENDED_REACTION.name(),
         )?;
         m.add("BRAKE_RATE", phri_core::defaults::BRAKE_RATE)?;
+        // The adaptive law phri recommends for the contact point (docs/contact-estimation.md).
+        m.add(
+            "RECOMMENDED_ESTIMATOR_LAW",
+            phri_core::defaults::RECOMMENDED_ESTIMATOR_LAW.name(),
+        )?;
         // The core's numeric defaults, by the keyword that takes them: the literal defaults of
         // the text signatures are checked against these (tests/test_stub_agreement.py).
         let defaults = pyo3::types::PyDict::new(m.py());

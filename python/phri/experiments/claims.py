@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from phri.sim.validation import RECOMMENDED_ESTIMATOR_LAW
+from phri import RECOMMENDED_ESTIMATOR_LAW
 
 if TYPE_CHECKING:  # pragma: no cover
     from .reproduce import Reproduction

@@ -30,7 +30,6 @@ __all__ = [
     "MAX_SUBSTEPS",
     "MAX_TICKS",
     "REACTIONS",
-    "RECOMMENDED_ESTIMATOR_LAW",
     "REGIONS",
     "RESIDUALS",
     "VELOCITY_ESTIMATORS",
@@ -61,10 +60,6 @@ REGIONS = (
 REACTIONS = ("none", "stop", "strategy", "impedance", "reflex", "brake")
 ESTIMATORS = ("adaptive", "direct")
 ESTIMATOR_LAWS = ("ratio", "normalised")
-#: The adaptive law phri recommends for the contact point: the normalised one, unbiased under
-#: residual noise (docs/contact-estimation.md). The controller's own default stays the paper's
-#: ratio law (eq. 23), which the reproduction reports as measured.
-RECOMMENDED_ESTIMATOR_LAW = "normalised"
 #: The gains of each residual generator of the controller (per joint; docs/residuals.md), as
 #: `phri.Controller` and `phri.replay_residual` name them.
 KIND_GAINS = {"dob": ("bandwidth",), "super_twisting": ("k1", "k2", "t1", "t2")}

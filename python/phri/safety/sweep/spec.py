@@ -9,9 +9,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from phri import RESIDUALS, Controller, PhriError, PlanarArm
+from phri import RECOMMENDED_ESTIMATOR_LAW, RESIDUALS, Controller, PhriError, PlanarArm
 from phri.safety.collisions import BODY_PARTS, REACTIONS
-from phri.sim.validation import RECOMMENDED_ESTIMATOR_LAW
 
 __all__ = ["DEFAULT_CONTROLLER", "MAX_FREE_S", "MAX_RUNS", "SweepSpec", "reactions_for"]
 
