@@ -25,7 +25,7 @@ from typing import Any
 
 from phri import PhriError
 
-__all__ = ["JobPool", "check_workers", "default_workers", "one_blas_thread", "worker_init"]
+__all__ = ["JobPool", "check_workers", "default_workers", "worker_init"]
 
 #: Jobs of a phase are few and large: more workers than cores only adds memory.
 MAX_DEFAULT_WORKERS = 2
@@ -56,25 +56,12 @@ def _exit_with_parent() -> None:
     threading.Thread(target=watch, name="phri-parent-watch", daemon=True).start()
 
 
-def one_blas_thread() -> Any:
-    """Limits this process's BLAS (OpenBLAS, MKL, BLIS, through threadpoolctl) to one thread
-    and returns the limit (``restore_original_limits()`` undoes it). Workers and the process
-    that shares their work each keep a core busy: a BLAS pool's threads, which by default are
-    as many as the cores and spin while they wait for the next call, only take the cores from
-    the other processes (a 1,000-run sweep on two cores was ~10 % slower with them)."""
-    from threadpoolctl import threadpool_limits
-
-    return threadpool_limits(limits=1, user_api="blas")
-
-
 def worker_init() -> None:
     """A local worker's set-up: Ctrl-C goes to the whole process group, so the parent handles
     it (and keeps what has finished) while the worker ignores it; the worker exits when its
-    parent dies (a parent killed with ``kill -9`` cannot shut its pool down); its BLAS runs on
-    one thread (`one_blas_thread`)."""
+    parent dies (a parent killed with ``kill -9`` cannot shut its pool down)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _exit_with_parent()
-    one_blas_thread()
 
 
 def _timed(job: Callable[[], Any]) -> tuple[Any, float]:
@@ -89,7 +76,6 @@ class JobPool:
     def __init__(self, workers: int = 1, *, preload: tuple[str, ...] = ("phri",)) -> None:
         self._workers = check_workers(workers)
         self._executor: cf.ProcessPoolExecutor | None = None
-        self._blas: Any = None
         if workers > 1:
             method = (
                 "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
@@ -192,15 +178,9 @@ class JobPool:
         return out
 
     def __enter__(self) -> JobPool:
-        # This process shares the workers' jobs and cores while the pool is open.
-        if self._executor is not None and self._blas is None:
-            self._blas = one_blas_thread()
         return self
 
     def __exit__(self, *exc: object) -> None:
-        if self._blas is not None:
-            self._blas.restore_original_limits()
-            self._blas = None
         if self._executor is not None:
             # On an error or an interrupt, queued jobs are dropped rather than waited for.
             self._executor.shutdown(wait=True, cancel_futures=True)
