@@ -302,3 +302,28 @@ def test_the_contact_helpers_and_the_case_builders_refuse_bad_input_by_name() ->
         with pytest.raises(phri.PhriError, match=name):
             call()
     assert hand_collision(speed_m_s=0.2).speed_m_s == 0.2
+
+
+@pytest.mark.parametrize("fn", ["benchmark_summary", "first_impact_limits"])
+@pytest.mark.parametrize(
+    "rows, index, field",
+    [
+        ([{"reaction": "none", "part": "hand"}], 0, "clamped_case"),
+        ([{"kind": "collision", "status": "ok"}], 0, "reaction"),  # a sweep's row
+        ([None], 0, None),
+        ("rows", None, None),
+        (5, None, None),
+    ],
+)
+def test_benchmark_readers_refuse_rows_that_are_not_the_benchmarks(fn, rows, index, field):
+    with pytest.raises(phri.PhriError, match=r"^rows") as err:
+        getattr(col, fn)(rows)
+    assert err.value.arg == "rows"
+    assert err.value.index == index
+    if field is not None:
+        assert err.value.field == field
+
+
+def test_benchmark_readers_take_no_rows():
+    assert col.benchmark_summary([]) == {}
+    assert col.first_impact_limits([]) == {}

@@ -169,6 +169,33 @@ def collision_benchmark(
     return rows
 
 
+def _benchmark_rows(rows: object, fields: tuple[str, ...]) -> Sequence[dict[str, Any]]:
+    """`rows` when it is a sequence of `collision_benchmark` rows holding `fields`; else a
+    `phri.PhriError` naming the first row and field that is not."""
+    if isinstance(rows, (str, bytes)) or not isinstance(rows, Sequence):
+        raise phri.PhriError(
+            f"rows: expected the rows of collision_benchmark, got {type(rows).__name__}",
+            arg="rows",
+        )
+    for i, row in enumerate(rows):
+        if not isinstance(row, dict):
+            raise phri.PhriError(
+                f"rows[{i}]: expected a row of collision_benchmark (a dict), got "
+                f"{type(row).__name__}",
+                arg="rows",
+                index=i,
+            )
+        missing = [f for f in fields if f not in row]
+        if missing:
+            raise phri.PhriError(
+                f"rows[{i}]: not a row of collision_benchmark, no {missing[0]!r}",
+                arg="rows",
+                index=i,
+                field=missing[0],
+            )
+    return rows
+
+
 def first_impact_limits(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """Per body part and free/clamped case (one pose each): the arm's effective mass there, the
     approach speed up to which a free impact stays within the transient limit by the ISO/TS
@@ -177,6 +204,19 @@ def first_impact_limits(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     slowest). The two need not agree: the computed limit is the standard's two-body model (the
     region's effective mass behind its spring, a free impact), the measured one the simulated
     part (a light surface on the region's spring in series with its support, or clamped)."""
+    rows = _benchmark_rows(
+        rows,
+        (
+            "reaction",
+            "part",
+            "clamped_case",
+            "robot_mass_kg",
+            "permissible_speed_m_s",
+            "first_impact_ok",
+            "contact",
+            "speed_m_s",
+        ),
+    )
     out: dict[str, Any] = {}
     for w in rows:
         if w["reaction"] != "none":
@@ -201,6 +241,18 @@ def benchmark_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     the part, the cases where it did not (a false alarm stopped it before: ``no_contact``),
     cases worse than "none", the most contacts with one part, and the median peak force after
     the first 20 ms (N)."""
+    rows = _benchmark_rows(
+        rows,
+        (
+            "reaction",
+            "clamped_case",
+            "contact",
+            "benchmark_pass",
+            "worse_than_none",
+            "contacts",
+            "peak_force_after_n",
+        ),
+    )
     out: dict[str, Any] = {}
     for r in dict.fromkeys(row["reaction"] for row in rows):
         for clamp in (False, True):
