@@ -18,6 +18,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from phri import PhriError
+from phri._checks import shown
 from phri._core import MAX_LINKS
 
 __all__ = ["MAX_ENTRIES", "MAX_INT", "MAX_MAGNITUDE", "MAX_STRING", "build", "drop_none"]
@@ -39,11 +40,6 @@ def _type_name(tp: Any) -> str:
 
 def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-def _short(v: Any) -> str:
-    text = repr(v)
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 @functools.cache
@@ -78,11 +74,11 @@ def _convert(path: str, value: Any, tp: Any) -> Any:
         if len(args) == 1:
             return _convert(path, value, args[0])
         expected = " or ".join(_describe(a) for a in args)
-        raise PhriError(f"{path}: expected {expected}, got {_short(value)}", field=path)
+        raise PhriError(f"{path}: expected {expected}, got {shown(value)}", field=path)
     if origin is tuple:
         args = typing.get_args(tp)
         if not isinstance(value, (list, tuple)):
-            raise PhriError(f"{path}: expected a list, got {_short(value)}", field=path)
+            raise PhriError(f"{path}: expected a list, got {shown(value)}", field=path)
         if len(value) > MAX_ENTRIES:
             raise PhriError(f"{path}: at most {MAX_ENTRIES} entries, got {len(value)}", field=path)
         if len(args) == 2 and args[1] is Ellipsis:
@@ -97,17 +93,17 @@ def _convert(path: str, value: Any, tp: Any) -> Any:
             return value
         if not isinstance(value, Mapping):
             raise PhriError(
-                f"{path}: expected a table of {_type_name(tp)} fields, got {_short(value)}",
+                f"{path}: expected a table of {_type_name(tp)} fields, got {shown(value)}",
                 field=path,
             )
         return build(tp, value, path)
     if tp is float:
         if not _is_number(value):
-            raise PhriError(f"{path}: expected a number, got {_short(value)}", field=path)
+            raise PhriError(f"{path}: expected a number, got {shown(value)}", field=path)
         try:
             x = float(value)
         except OverflowError:
-            raise PhriError(f"{path}: too large, got {_short(value)}", field=path) from None
+            raise PhriError(f"{path}: too large, got {shown(value)}", field=path) from None
         if math.isnan(x) or (math.isfinite(x) and abs(x) > MAX_MAGNITUDE):
             raise PhriError(
                 f"{path}: must be a number of magnitude at most {MAX_MAGNITUDE:g}, got {x!r}",
@@ -118,20 +114,20 @@ def _convert(path: str, value: Any, tp: Any) -> Any:
         if isinstance(value, float) and value.is_integer():
             value = int(value)
         if not isinstance(value, int) or isinstance(value, bool):
-            raise PhriError(f"{path}: expected an integer, got {_short(value)}", field=path)
+            raise PhriError(f"{path}: expected an integer, got {shown(value)}", field=path)
         if abs(value) > MAX_INT:
             raise PhriError(
-                f"{path}: an integer of magnitude at most 2**63 - 1, got {_short(value)}",
+                f"{path}: an integer of magnitude at most 2**63 - 1, got {shown(value)}",
                 field=path,
             )
         return value
     if tp is bool:
         if not isinstance(value, bool):
-            raise PhriError(f"{path}: expected true or false, got {_short(value)}", field=path)
+            raise PhriError(f"{path}: expected true or false, got {shown(value)}", field=path)
         return value
     if tp is str:
         if not isinstance(value, str):
-            raise PhriError(f"{path}: expected a string, got {_short(value)}", field=path)
+            raise PhriError(f"{path}: expected a string, got {shown(value)}", field=path)
         if len(value) > MAX_STRING:
             raise PhriError(
                 f"{path}: at most {MAX_STRING} characters, got {len(value)}", field=path
@@ -152,7 +148,7 @@ def build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
     """Builds dataclass `cls` from `data`, converting each field; unknown keys raise."""
     if not isinstance(data, Mapping):
         raise PhriError(
-            f"{prefix or 'scenario'}: expected a table, got {_short(data)}",
+            f"{prefix or 'scenario'}: expected a table, got {shown(data)}",
             field=prefix or "scenario",
         )
     hints, names = _fields(cls)

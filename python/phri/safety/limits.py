@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from phri import PhriError
-from phri._checks import flags, number
+from phri._checks import flags, number, shown
 
 __all__ = [
     "DEFAULT_TRANSIENT_WINDOW_S",
@@ -160,7 +160,7 @@ class LimitTable:
         for name, target in aliases.items():
             if not isinstance(target, str) or target not in self.regions:
                 raise PhriError(
-                    f"{where}: aliases.{name}: unknown region {_short(target)}; "
+                    f"{where}: aliases.{name}: unknown region {shown(target)}; "
                     f"expected one of {sorted(self.regions)}"
                 )
         self.aliases: dict[str, str] = dict(aliases)
@@ -253,31 +253,25 @@ def transient_mask(contact: np.ndarray, dt: float, window_s: float, gap_s: float
     return out & c
 
 
-def _short(value: Any) -> str:
-    """`repr(value)`, cut to 60 characters (a value from a user's file may be huge)."""
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
 def _number(where: str, key: str, value: Any, *, required: bool, positive: bool = True) -> Any:
     if value is None:
         if required:
             raise PhriError(f"{where}: {key}: required")
         return None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise PhriError(f"{where}: {key}: expected a number, got {_short(value)}")
+        raise PhriError(f"{where}: {key}: expected a number, got {shown(value)}")
     try:
         v = float(value)
     except OverflowError:
-        raise PhriError(f"{where}: {key}: too large, got {_short(value)}") from None
+        raise PhriError(f"{where}: {key}: too large, got {shown(value)}") from None
     if not math.isfinite(v) or (positive and v <= 0.0):
-        raise PhriError(f"{where}: {key}: must be finite and > 0, got {_short(value)}")
+        raise PhriError(f"{where}: {key}: must be finite and > 0, got {shown(value)}")
     return v
 
 
 def _region(where: str, key: str, value: Any) -> RegionLimits:
     if not isinstance(value, dict):
-        raise PhriError(f"{where}: regions.{key}: expected an object, got {_short(value)}")
+        raise PhriError(f"{where}: regions.{key}: expected an object, got {shown(value)}")
     path = f"regions.{key}"
     known = {
         "name",
