@@ -177,9 +177,6 @@ LABEL = {
     "momentum50": "K_I=50",
     "momentum10": "K_I=10 (matched)",
 }
-#: The adaptive law the report recommends for the contact point (claim 3); the paper's ratio
-#: law (eq. 23) is reported as measured.
-RECOMMENDED_LAW = RECOMMENDED_ESTIMATOR_LAW
 SETUP_LABEL = {"clean": "clean", "paper": "paper-like"}
 
 
@@ -312,7 +309,7 @@ def _claim2(rep: Reproduction) -> Claim:
 
 def _claim3(rep: Reproduction) -> Claim:
     checks: list[Check] = []
-    rec = RECOMMENDED_LAW
+    rec = RECOMMENDED_ESTIMATOR_LAW  # claim 3's law; the paper's ratio law is reported too
     for key, lim_max, lim_end in (
         ("error", 1.0, 0.5),
         ("momentum50", 1.0, 0.5),
@@ -430,8 +427,9 @@ def _claim4(rep: Reproduction) -> Claim:
             )
             checks.append(
                 Check(
-                    f"moment at the point, {RECOMMENDED_LAW} law, end of hold, {LABEL[key]} ({s})",
-                    m[f"moment_{RECOMMENDED_LAW}_end_pct"],
+                    f"moment at the point, {RECOMMENDED_ESTIMATOR_LAW} law, end of hold, "
+                    f"{LABEL[key]} ({s})",
+                    m[f"moment_{RECOMMENDED_ESTIMATOR_LAW}_end_pct"],
                     unit="% of |F|·l",
                 )
             )
